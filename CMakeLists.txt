@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.22)
+project(ibr VERSION 0.1.0 LANGUAGES CXX)
+
+# Release by default: the renderer and the benchmarks are meaningless in Debug.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(IBR_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(IBR_WERROR "Treat compiler warnings as errors (CI turns this on)" OFF)
+set(IBR_SANITIZE "" CACHE STRING "Sanitizer to build with: address, thread, undefined or empty")
+
+# Warnings apply to our targets only (not to generated protobuf code, see proto/).
+add_library(ibr_warnings INTERFACE)
+target_compile_options(ibr_warnings INTERFACE -Wall -Wextra -Wpedantic
+  $<$<BOOL:${IBR_WERROR}>:-Werror>)
+
+if(IBR_SANITIZE)
+  add_compile_options(-fsanitize=${IBR_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${IBR_SANITIZE})
+endif()
+
+# Every find_package of the project lives here, so a missing dependency fails in one place.
+find_package(Threads REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
+find_package(absl CONFIG REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(OpenSSL REQUIRED)
+find_package(glog CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(OpenMP REQUIRED)
+if(IBR_BUILD_TESTS)
+  find_package(GTest CONFIG REQUIRED)
+endif()
+
+# Layer order (no cycles): common -> proto -> render -> tracker -> peer -> tools.
+add_subdirectory(common)
+add_subdirectory(proto)
+add_subdirectory(render)
+add_subdirectory(peer)
+add_subdirectory(tools)
+
+if(IBR_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,12 @@
+add_library(ibr_common
+  ids.h
+  sha256.cc sha256.h
+  status.cc status.h
+  fs.cc fs.h
+)
+add_library(ibr::common ALIAS ibr_common)
+target_include_directories(ibr_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(ibr_common
+  PUBLIC absl::status absl::statusor absl::strings
+         glog::glog
+  PRIVATE ibr_warnings OpenSSL::Crypto)

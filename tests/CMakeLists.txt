@@ -1,0 +1,26 @@
+include(GoogleTest)
+
+# One test executable per source file, registered as <folder>/<name> so that
+# `ctest -R render/` runs one folder.
+function(ibr_test folder name)
+  set(target ${folder}_${name})
+  add_executable(${target} ${folder}/${name}.cc)
+  target_link_libraries(${target} PRIVATE ibr_warnings ibr_test_support GTest::gtest_main
+    GTest::gmock ${ARGN})
+  add_test(NAME ${folder}/${name} COMMAND ${target})
+  set_tests_properties(${folder}/${name} PROPERTIES
+    ENVIRONMENT "IBR_BINARY=$<TARGET_FILE:ibr>;IBR_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endfunction()
+
+add_library(ibr_test_support STATIC support/test_support.cc support/test_support.h)
+target_link_libraries(ibr_test_support PUBLIC ibr_render ibr_common GTest::gtest GTest::gmock)
+
+ibr_test(common sha256_test ibr_common)
+ibr_test(common fs_test ibr_common)
+ibr_test(render camera_test ibr_render)
+ibr_test(render scene_test ibr_render)
+ibr_test(render colmap_test ibr_render opencv_imgproc)
+ibr_test(render synth_test ibr_render)
+ibr_test(peer shard_test ibr_peer)
+ibr_test(tools cli_test ibr_render)
+add_dependencies(tools_cli_test ibr)

@@ -1,0 +1,81 @@
+#include "tests/support/test_support.h"
+
+#include <stdlib.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include <glog/logging.h>
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+#include "common/fs.h"
+
+namespace ibr::testing {
+namespace fs = std::filesystem;
+
+TempDir::TempDir() {
+  std::string pattern = (fs::temp_directory_path() / "ibr-test-XXXXXX").string();
+  CHECK(mkdtemp(pattern.data()) != nullptr);
+  path_ = pattern;
+}
+
+TempDir::~TempDir() {
+  std::error_code ignored;
+  fs::remove_all(path_, ignored);
+}
+
+SceneManifest WriteTinyScene(const fs::path& dir, int num_images) {
+  SceneManifest manifest;
+  manifest.name = "tiny";
+  manifest.cameras.push_back({CameraId(1), Intrinsics{30, 30, 16, 12, 32, 24}});
+  std::mt19937 rng(42);
+  fs::create_directories(dir / kImagesDirName);
+  for (int i = 0; i < num_images; ++i) {
+    cv::Mat bgr(24, 32, CV_8UC3);
+    cv::randu(bgr, cv::Scalar::all(0), cv::Scalar::all(255));
+    ReferenceImage image;
+    image.id = ImageId(static_cast<uint32_t>(i + 1));
+    image.name = "img_" + std::to_string(i) + ".png";
+    image.camera_id = CameraId(1);
+    image.cam_from_world.translation = Eigen::Vector3d(-0.5 * i, 0, 0);
+    image.depth_range = {1.0, 10.0 + i};
+    CHECK(WriteReferenceImage(dir / kImagesDirName, bgr, image).ok());
+    manifest.images.push_back(image);
+  }
+  UpdateSceneDepthRange(manifest);
+  CHECK(WriteManifest(dir, manifest).ok());
+  return manifest;
+}
+
+CommandResult RunCommand(const std::string& command) {
+  CommandResult result;
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  CHECK(pipe != nullptr) << command;
+  std::array<char, 4096> buffer;
+  size_t n;
+  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) result.output.append(buffer.data(), n);
+  const int status = pclose(pipe);
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return result;
+}
+
+std::string IbrBinary() {
+  const char* binary = std::getenv("IBR_BINARY");
+  CHECK(binary != nullptr) << "IBR_BINARY is not set; run the test through ctest";
+  return binary;
+}
+
+void ReplaceInFile(const fs::path& path, const std::string& from, const std::string& to) {
+  auto text = ReadFile(path);
+  CHECK(text.ok()) << text.status();
+  const size_t at = text->find(from);
+  CHECK_NE(at, std::string::npos) << "'" << from << "' not in " << path;
+  text->replace(at, from.size(), to);
+  CHECK(WriteFileAtomic(path, *text).ok());
+}
+
+}  // namespace ibr::testing

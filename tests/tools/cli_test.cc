@@ -1,0 +1,68 @@
+// Runs the real `ibr` binary, as a user would.
+#include <gtest/gtest.h>
+
+#include "tests/support/test_support.h"
+
+namespace ibr {
+namespace {
+
+using ::ibr::testing::IbrBinary;
+using ::ibr::testing::RunCommand;
+using ::ibr::testing::TempDir;
+using ::testing::HasSubstr;
+
+TEST(Cli, EveryCommandHasHelp) {
+  for (const std::string command :
+       {"", "scene", "scene synth", "scene import-colmap", "scene info", "scene shard"}) {
+    const auto result = RunCommand(IbrBinary() + " " + command + " --help");
+    EXPECT_EQ(result.exit_code, 0) << command << ": " << result.output;
+    EXPECT_THAT(result.output, HasSubstr("Usage")) << command;
+  }
+}
+
+TEST(Cli, SynthInfoAndShard) {
+  TempDir dir;
+  const std::string scene = (dir / "corridor").string();
+  auto synth = RunCommand(IbrBinary() + " scene synth --preset corridor --width 64 --height 48 "
+                          "--supersample 1 --out " + scene);
+  ASSERT_EQ(synth.exit_code, 0) << synth.output;
+  EXPECT_THAT(synth.output, HasSubstr("16 references, 8 targets"));
+
+  auto again = RunCommand(IbrBinary() + " scene synth --preset corridor --width 64 --height 48 "
+                          "--supersample 1 --out " + scene);
+  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_THAT(again.output, HasSubstr("already exists (pass --force"));
+
+  auto info = RunCommand(IbrBinary() + " scene info " + scene);
+  ASSERT_EQ(info.exit_code, 0) << info.output;
+  EXPECT_THAT(info.output, ::testing::ContainsRegex("scene_id: [0-9a-f]{64}\n"));
+  EXPECT_THAT(info.output, HasSubstr("images: 16 (16 present"));
+  EXPECT_THAT(info.output, HasSubstr("nearest-neighbour centre distance min 0.5"));
+
+  auto shard = RunCommand(IbrBinary() + " scene shard " + scene + " --peers 3 --replication 2 "
+                          "--out " + (dir / "shards").string());
+  ASSERT_EQ(shard.exit_code, 0) << shard.output;
+  EXPECT_THAT(shard.output, HasSubstr("shard-2:"));
+  auto shard_info = RunCommand(IbrBinary() + " scene info " + (dir / "shards" / "shard-0").string());
+  ASSERT_EQ(shard_info.exit_code, 0) << shard_info.output;
+  EXPECT_THAT(shard_info.output, HasSubstr("present in this directory"));
+}
+
+TEST(Cli, BadInputIsReportedClearly) {
+  TempDir dir;
+  auto unknown = RunCommand(IbrBinary() + " scene synth --preset moon --out " + (dir / "x").string());
+  EXPECT_NE(unknown.exit_code, 0);
+  EXPECT_THAT(unknown.output, HasSubstr("moon"));
+  auto missing = RunCommand(IbrBinary() + " scene info " + (dir / "nothing").string());
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_THAT(missing.output, HasSubstr("ibr: error: "));
+  EXPECT_THAT(missing.output, HasSubstr("scene.json"));
+  auto no_depth = RunCommand(IbrBinary() + " scene import-colmap --model " + dir.path().string() +
+                             " --images " + dir.path().string() + " --out " +
+                             (dir / "s").string() + " --depth-range 5");
+  EXPECT_EQ(no_depth.exit_code, 1);
+  EXPECT_THAT(no_depth.output, HasSubstr("--depth-range '5': expected NEAR,FAR"));
+}
+
+}  // namespace
+}  // namespace ibr

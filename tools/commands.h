@@ -1,0 +1,21 @@
+#ifndef IBR_TOOLS_COMMANDS_H_
+#define IBR_TOOLS_COMMANDS_H_
+
+#include <CLI/CLI.hpp>
+
+#include "absl/status/status.h"
+
+namespace ibr {
+
+// `ibr scene synth | import-colmap | info | shard`.
+void AddSceneCommands(CLI::App& app);
+
+// Records the outcome of the command that ran: prints a failed status as
+// "ibr: error: <message>" on stderr.
+void Finish(const absl::Status& status);
+// 0 after success, 1 after a failed command.
+int ExitCode();
+
+}  // namespace ibr
+
+#endif  // IBR_TOOLS_COMMANDS_H_

@@ -1,0 +1,215 @@
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <optional>
+
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+#include "common/status.h"
+#include "peer/shard.h"
+#include "render/colmap.h"
+#include "render/scene.h"
+#include "render/synth.h"
+#include "tools/commands.h"
+#include "tools/progress.h"
+
+namespace ibr {
+namespace {
+
+int exit_code = 0;
+
+// "NEAR,FAR" as a depth range.
+absl::StatusOr<DepthRange> ParseDepthRange(const std::string& text) {
+  std::vector<std::string> parts = absl::StrSplit(text, ',');
+  DepthRange range;
+  if (parts.size() != 2 || !absl::SimpleAtod(parts[0], &range.near) ||
+      !absl::SimpleAtod(parts[1], &range.far)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--depth-range '", text, "': expected NEAR,FAR, e.g. 0.5,20"));
+  }
+  return range;
+}
+
+// The scene summary of `ibr scene info`.
+void PrintSceneInfo(const Scene& scene) {
+  const SceneManifest& m = scene.manifest;
+  std::cout << "scene: " << scene.dir.string() << "\n";
+  std::cout << "name: " << m.name << "\n";
+  std::cout << "scene_id: " << SceneIdOf(m) << "\n";
+  std::cout << "images: " << m.images.size() << " (" << scene.present.size()
+            << " present in this directory)\n";
+  uint64_t bytes = 0;
+  for (const ReferenceImage& image : m.images) bytes += image.byte_size;
+  std::cout << absl::StrFormat("bytes: %d (%.1f MiB)\n", bytes, bytes / 1048576.0);
+  std::cout << "cameras: " << m.cameras.size() << "\n";
+  for (const SceneCamera& camera : m.cameras) {
+    const Intrinsics& k = camera.intrinsics;
+    std::cout << absl::StrFormat("  camera %d: %dx%d fx=%.2f fy=%.2f cx=%.2f cy=%.2f\n",
+                                 camera.id.value(), k.width, k.height, k.fx, k.fy, k.cx, k.cy);
+  }
+  // Baselines: distance from each camera centre to its nearest neighbour.
+  std::vector<Eigen::Vector3d> centres;
+  for (const ReferenceImage& image : m.images) centres.push_back(m.CameraOf(image).Center());
+  std::vector<double> nearest;
+  double extent = 0;
+  for (size_t i = 0; i < centres.size(); ++i) {
+    double best = std::numeric_limits<double>::infinity();
+    for (size_t j = 0; j < centres.size(); ++j) {
+      if (i == j) continue;
+      const double d = (centres[i] - centres[j]).norm();
+      best = std::min(best, d);
+      extent = std::max(extent, d);
+    }
+    if (std::isfinite(best)) nearest.push_back(best);
+  }
+  if (!nearest.empty()) {
+    std::sort(nearest.begin(), nearest.end());
+    std::cout << absl::StrFormat(
+        "baseline: nearest-neighbour centre distance min %.4g median %.4g max %.4g; "
+        "largest %.4g\n",
+        nearest.front(), nearest[nearest.size() / 2], nearest.back(), extent);
+    if (extent <= 1e-9 * std::max(1.0, m.depth_range.far)) {
+      std::cout << "baseline: all centres coincide (a pure-rotation set)\n";
+    }
+  }
+  std::cout << absl::StrFormat("depth_range: %.4g .. %.4g\n", m.depth_range.near,
+                               m.depth_range.far);
+}
+
+void AddSynth(CLI::App& scene) {
+  auto options = std::make_shared<SynthOptions>();
+  CLI::App* cmd = scene.add_subcommand(
+      "synth",
+      "Generate a built-in synthetic scene with ground truth.\n"
+      "Writes OUT/scene.json and OUT/images/ (the references), and held-out targets:\n"
+      "OUT/targets/images/ (ground-truth views), OUT/targets/depth/*.pfm (their depth along\n"
+      "the optical axis) and OUT/targets/sparse/ (their poses as a COLMAP text model).\n"
+      "Deterministic for a given preset and size.");
+  cmd->add_option("--preset", options->preset, "Scene to build")
+      ->check(CLI::IsMember(SynthPresetNames()))
+      ->capture_default_str();
+  cmd->add_option("--out", options->out, "Scene directory to write")->required();
+  cmd->add_option("--width", options->width, "Image width, pixels")->capture_default_str();
+  cmd->add_option("--height", options->height, "Image height, pixels")->capture_default_str();
+  cmd->add_option("--supersample", options->supersample,
+                  "Rays per pixel along each axis (anti-aliasing)")
+      ->capture_default_str();
+  cmd->add_flag("--force", options->force, "Replace OUT if it exists");
+  cmd->callback([options] {
+    Progress progress("synth " + options->preset);
+    auto summary = WriteSynthScene(*options, [&](int done, int total) {
+      progress.Update(done, total);
+    });
+    if (summary.ok()) {
+      std::cout << absl::StrFormat("wrote %s: %d references, %d targets (%dx%d)\n",
+                                   options->out.string(), summary->references, summary->targets,
+                                   options->width, options->height);
+    }
+    Finish(summary.status());
+  });
+}
+
+void AddImportColmap(CLI::App& scene) {
+  auto options = std::make_shared<ImportColmapOptions>();
+  auto depth_range = std::make_shared<std::string>();
+  CLI::App* cmd = scene.add_subcommand(
+      "import-colmap",
+      "Import a COLMAP text model (cameras.txt, images.txt, points3D.txt) as a scene.\n"
+      "SIMPLE_PINHOLE and PINHOLE cameras are taken as they are and their images copied\n"
+      "byte for byte; SIMPLE_RADIAL, RADIAL and OPENCV cameras are undistorted with OpenCV\n"
+      "onto a pinhole camera with the same focal length and principal point. Each image's\n"
+      "depth range comes from the 3D points it observes (robust quantiles with a margin).");
+  cmd->add_option("--model", options->model_dir, "Directory of the COLMAP text model")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--images", options->images_dir, "Directory of the images, by name")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--out", options->out, "Scene directory to write")->required();
+  cmd->add_option("--name", options->scene_name, "Scene name (default: the name of OUT)");
+  cmd->add_option("--depth-range", *depth_range,
+                  "NEAR,FAR (scene units, along the optical axis) for images that observe no "
+                  "3D point, or all images when there is no points3D.txt");
+  cmd->add_flag("--force", options->force, "Replace OUT if it exists");
+  cmd->callback([options, depth_range] {
+    if (!depth_range->empty()) {
+      auto range = ParseDepthRange(*depth_range);
+      if (!range.ok()) return Finish(range.status());
+      options->fallback_depth_range = *range;
+    }
+    auto summary = ImportColmap(*options);
+    if (summary.ok()) {
+      std::cout << absl::StrFormat(
+          "wrote %s: %d images (%d undistorted); depth range from 3D points for %d, from "
+          "--depth-range for %d\n",
+          options->out.string(), summary->images, summary->undistorted,
+          summary->depth_from_points, summary->depth_from_fallback);
+    }
+    Finish(summary.status());
+  });
+}
+
+void AddInfo(CLI::App& scene) {
+  auto dir = std::make_shared<std::string>();
+  auto quick = std::make_shared<bool>(false);
+  CLI::App* cmd = scene.add_subcommand(
+      "info",
+      "Print a summary of a scene: its id (`scene_id: <id>`), images, cameras, baselines and\n"
+      "depth range. Verifies every image present (size, SHA-256, pixel size) unless --quick.");
+  cmd->add_option("SCENE", *dir, "Scene directory (or a shard of one)")->required();
+  cmd->add_flag("--quick", *quick, "Do not read the images, only check that they exist");
+  cmd->callback([dir, quick] {
+    LoadSceneOptions load;
+    load.require_all_images = false;
+    load.verify_images = !*quick;
+    auto scene = LoadScene(*dir, load);
+    if (scene.ok()) PrintSceneInfo(*scene);
+    Finish(scene.status());
+  });
+}
+
+void AddShard(CLI::App& scene) {
+  auto options = std::make_shared<ShardOptions>();
+  CLI::App* cmd = scene.add_subcommand(
+      "shard",
+      "Split a scene over N peers: writes OUT/shard-0 ... OUT/shard-<N-1>, each a scene\n"
+      "directory with the full manifest and its share of the images, every image on R shards.");
+  cmd->add_option("SCENE", options->scene, "Scene directory to split")->required();
+  cmd->add_option("--peers", options->peers, "Number of shards")->capture_default_str();
+  cmd->add_option("--replication", options->replication, "Shards holding each image")
+      ->capture_default_str();
+  cmd->add_option("--out", options->out, "Directory to write the shards into")->required();
+  cmd->add_flag("--force", options->force, "Replace OUT if it exists");
+  cmd->callback([options] {
+    auto shards = WriteShards(*options);
+    if (shards.ok()) {
+      for (size_t k = 0; k < shards->size(); ++k) {
+        std::cout << absl::StrFormat("shard-%d: %d images\n", k, (*shards)[k].size());
+      }
+    }
+    Finish(shards.status());
+  });
+}
+
+}  // namespace
+
+void Finish(const absl::Status& status) {
+  if (status.ok()) return;
+  std::cerr << "ibr: error: " << status.message() << "\n";
+  exit_code = 1;
+}
+
+int ExitCode() { return exit_code; }
+
+void AddSceneCommands(CLI::App& app) {
+  CLI::App* scene = app.add_subcommand(
+      "scene", "Build, import, inspect and split scenes (synth, import-colmap, info, shard)");
+  scene->require_subcommand(1);
+  AddSynth(*scene);
+  AddImportColmap(*scene);
+  AddInfo(*scene);
+  AddShard(*scene);
+}
+
+}  // namespace ibr
