@@ -44,6 +44,7 @@ endif()
 add_subdirectory(common)
 add_subdirectory(proto)
 add_subdirectory(render)
+add_subdirectory(tracker)
 add_subdirectory(peer)
 add_subdirectory(tools)
 

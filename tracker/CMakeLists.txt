@@ -1,0 +1,7 @@
+add_library(ibr_tracker
+  directory.cc directory.h
+)
+add_library(ibr::tracker ALIAS ibr_tracker)
+target_link_libraries(ibr_tracker
+  PUBLIC ibr_common absl::status absl::statusor absl::synchronization absl::time
+  PRIVATE ibr_warnings absl::strings absl::str_format)

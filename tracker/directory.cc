@@ -1,0 +1,130 @@
+#include "tracker/directory.h"
+
+#include <algorithm>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "common/sha256.h"
+
+namespace ibr {
+
+Directory::Directory(DirectorySettings settings, Clock clock)
+    : settings_(settings), clock_(std::move(clock)) {}
+
+bool Directory::Live(const Lease& lease, absl::Time now) const {
+  return now - lease.holder.last_seen <= settings_.lease_ttl;
+}
+
+absl::StatusOr<std::string> Directory::Publish(const std::string& name,
+                                               const std::string& manifest,
+                                               const std::vector<ImageId>& image_ids,
+                                               const std::string& claimed_id) {
+  if (manifest.size() > settings_.max_manifest_bytes) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "manifest of %d bytes exceeds the limit of %d", manifest.size(),
+        settings_.max_manifest_bytes));
+  }
+  const std::string id = Sha256Hex(manifest);
+  if (!claimed_id.empty() && claimed_id != id) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "scene id ", claimed_id, " does not match the manifest sent, which hashes to ", id));
+  }
+  absl::MutexLock lock(&mutex_);
+  if (scenes_.contains(id)) return id;
+  if (scenes_.size() >= settings_.max_scenes) {
+    return absl::ResourceExhaustedError(
+        absl::StrFormat("the tracker holds its limit of %d scenes", settings_.max_scenes));
+  }
+  SceneEntry& entry = scenes_[id];
+  entry.name = name;
+  entry.manifest = manifest;
+  entry.image_ids.insert(image_ids.begin(), image_ids.end());
+  return id;
+}
+
+absl::StatusOr<std::string> Directory::GetManifest(const std::string& scene_id) const {
+  absl::MutexLock lock(&mutex_);
+  auto it = scenes_.find(scene_id);
+  if (it == scenes_.end()) return absl::NotFoundError("no scene published with id " + scene_id);
+  return it->second.manifest;
+}
+
+absl::Status Directory::Announce(const Announcement& a) {
+  if (a.peer_id.empty()) return absl::InvalidArgumentError("announce: peer_id is empty");
+  if (a.address.size() > settings_.max_address_bytes) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "announce from %s: address longer than %d bytes", a.peer_id, settings_.max_address_bytes));
+  }
+  const absl::Time now = clock_();
+  absl::MutexLock lock(&mutex_);
+  auto it = scenes_.find(a.scene_id);
+  if (it == scenes_.end()) {
+    return absl::NotFoundError(absl::StrCat("announce from ", a.peer_id,
+                                            ": no scene published with id ", a.scene_id));
+  }
+  SceneEntry& scene = it->second;
+  for (ImageId id : a.held) {
+    if (!scene.image_ids.contains(id)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "announce from ", a.peer_id, ": image id ", id.value(), " is not in scene ", a.scene_id));
+    }
+  }
+  std::erase_if(scene.leases, [&](const auto& entry) { return !Live(entry.second, now); });
+  if (!scene.leases.contains(a.peer_id) &&
+      scene.leases.size() >= settings_.max_peers_per_scene) {
+    return absl::ResourceExhaustedError(absl::StrFormat(
+        "scene %s has its limit of %d live peers", a.scene_id, settings_.max_peers_per_scene));
+  }
+  Lease& lease = scene.leases[a.peer_id];
+  lease.holder = {a.peer_id, a.address, a.role, a.load, now};
+  lease.held = a.held;
+  std::sort(lease.held.begin(), lease.held.end());
+  lease.held.erase(std::unique(lease.held.begin(), lease.held.end()), lease.held.end());
+  return absl::OkStatus();
+}
+
+void Directory::Leave(const std::string& scene_id, const std::string& peer_id) {
+  absl::MutexLock lock(&mutex_);
+  auto it = scenes_.find(scene_id);
+  if (it != scenes_.end()) it->second.leases.erase(peer_id);
+}
+
+std::vector<SceneListing> Directory::ListScenes() const {
+  const absl::Time now = clock_();
+  absl::MutexLock lock(&mutex_);
+  std::vector<SceneListing> listings;
+  for (const auto& [id, scene] : scenes_) {
+    const auto live = std::count_if(scene.leases.begin(), scene.leases.end(),
+                                    [&](const auto& entry) { return Live(entry.second, now); });
+    listings.push_back({id, scene.name, scene.image_ids.size(), static_cast<size_t>(live)});
+  }
+  return listings;
+}
+
+absl::StatusOr<std::map<ImageId, std::vector<Holder>>> Directory::Locate(
+    const std::string& scene_id, const std::vector<ImageId>& image_ids) const {
+  const absl::Time now = clock_();
+  absl::MutexLock lock(&mutex_);
+  auto it = scenes_.find(scene_id);
+  if (it == scenes_.end()) return absl::NotFoundError("no scene published with id " + scene_id);
+  const SceneEntry& scene = it->second;
+  std::map<ImageId, std::vector<Holder>> holders;
+  for (ImageId id : image_ids) {
+    if (!scene.image_ids.contains(id)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("locate: image id ", id.value(), " is not in scene ", scene_id));
+    }
+    holders[id];
+  }
+  for (const auto& [peer_id, lease] : scene.leases) {
+    if (!Live(lease, now)) continue;
+    for (auto& [id, list] : holders) {
+      if (std::binary_search(lease.held.begin(), lease.held.end(), id)) {
+        list.push_back(lease.holder);
+      }
+    }
+  }
+  return holders;
+}
+
+}  // namespace ibr
