@@ -1,7 +1,12 @@
 add_library(ibr_peer
+  buffer_manager.cc buffer_manager.h
+  cache_simulation.cc cache_simulation.h
+  ranking.cc ranking.h
+  replacement_policy.cc replacement_policy.h
   shard.cc shard.h
+  two_level_buffer.cc two_level_buffer.h
 )
 add_library(ibr::peer ALIAS ibr_peer)
 target_link_libraries(ibr_peer
-  PUBLIC ibr_render ibr_common
+  PUBLIC ibr_render ibr_common Eigen3::Eigen
   PRIVATE ibr_warnings absl::strings absl::str_format)

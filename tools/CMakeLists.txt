@@ -1,8 +1,12 @@
 add_executable(ibr
+  bench_cache.cc bench_cache.h
+  bench_commands.cc
   main.cc
+  plot.cc plot.h
   commands.h
   progress.cc progress.h
   scene_commands.cc
 )
 target_link_libraries(ibr PRIVATE ibr_warnings ibr_peer ibr_render ibr_common CLI11::CLI11
+  opencv_core opencv_imgproc opencv_imgcodecs
   glog::glog absl::strings absl::str_format)

@@ -9,6 +9,8 @@ namespace ibr {
 
 // `ibr scene synth | import-colmap | info | shard`.
 void AddSceneCommands(CLI::App& app);
+// `ibr bench cache`.
+void AddBenchCommands(CLI::App& app);
 
 // Records the outcome of the command that ran: prints a failed status as
 // "ibr: error: <message>" on stderr.

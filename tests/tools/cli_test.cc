@@ -1,6 +1,8 @@
 // Runs the real `ibr` binary, as a user would.
 #include <gtest/gtest.h>
 
+#include "absl/strings/str_split.h"
+#include "common/fs.h"
 #include "tests/support/test_support.h"
 
 namespace ibr {
@@ -13,7 +15,8 @@ using ::testing::HasSubstr;
 
 TEST(Cli, EveryCommandHasHelp) {
   for (const std::string command :
-       {"", "scene", "scene synth", "scene import-colmap", "scene info", "scene shard"}) {
+       {"", "scene", "scene synth", "scene import-colmap", "scene info", "scene shard", "bench",
+        "bench cache"}) {
     const auto result = RunCommand(IbrBinary() + " " + command + " --help");
     EXPECT_EQ(result.exit_code, 0) << command << ": " << result.output;
     EXPECT_THAT(result.output, HasSubstr("Usage")) << command;
@@ -62,6 +65,35 @@ TEST(Cli, BadInputIsReportedClearly) {
                              (dir / "s").string() + " --depth-range 5");
   EXPECT_EQ(no_depth.exit_code, 1);
   EXPECT_THAT(no_depth.output, HasSubstr("--depth-range '5': expected NEAR,FAR"));
+}
+
+// The smoke test of `ibr bench cache`: its outputs exist and are well formed.
+TEST(Cli, BenchCacheQuickWritesItsReport) {
+  TempDir dir;
+  auto bench = RunCommand(IbrBinary() + " bench cache --quick --out " + dir.path().string());
+  ASSERT_EQ(bench.exit_code, 0) << bench.output;
+  auto csv = ReadFile(dir / "requests.csv");
+  ASSERT_TRUE(csv.ok());
+  std::vector<std::string> lines = absl::StrSplit(*csv, '\n', absl::SkipEmpty());
+  ASSERT_GT(lines.size(), 10u);
+  EXPECT_EQ(lines[0],
+            "experiment,movement,policy,steps,step_ratio,buffer_multiple,failure_rate,requests,"
+            "rank_mean,rank_max,rank_var");
+  for (const std::string& line : lines) {
+    EXPECT_EQ(std::count(line.begin(), line.end(), ','), 10) << line;
+  }
+  for (const char* movement : {",walk,", ",translate2d,", ",rotate,", ",random,", ",jump,"}) {
+    EXPECT_THAT(*csv, HasSubstr(movement));
+  }
+  auto tables = ReadFile(dir / "tables.md");
+  ASSERT_TRUE(tables.ok());
+  EXPECT_THAT(*tables, HasSubstr("## Targets"));
+  EXPECT_THAT(*tables, HasSubstr("Table 3.1"));
+  for (const char* png : {"failures.png", "movements.png"}) {
+    auto bytes = ReadFile(dir / png);
+    ASSERT_TRUE(bytes.ok()) << png;
+    EXPECT_TRUE(bytes->starts_with("\x89PNG")) << png;
+  }
 }
 
 }  // namespace

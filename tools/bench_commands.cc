@@ -1,0 +1,33 @@
+#include <iostream>
+
+#include "tools/bench_cache.h"
+#include "tools/commands.h"
+
+namespace ibr {
+namespace {
+
+void AddCache(CLI::App& bench) {
+  auto options = std::make_shared<CacheBenchOptions>();
+  CLI::App* cmd = bench.add_subcommand(
+      "cache",
+      "Buffer replacement policies on the trace-driven simulator (thesis ch. 3-4).\n"
+      "Writes OUT/requests.csv (experiment,movement,policy,steps,step_ratio,buffer_multiple,\n"
+      "failure_rate,requests,rank_mean,rank_max,rank_var), OUT/tables.md (Tables 3.1-3.4 and\n"
+      "Figs. 4.6-4.7 beside the thesis's numbers, the other movements, the targets) and\n"
+      "OUT/failures.png, OUT/movements.png. Deterministic for a seed.");
+  cmd->add_option("--out", options->out, "Directory to write the report into")->required();
+  cmd->add_flag("--quick", options->quick, "A small subset (seconds), for smoke tests");
+  cmd->add_option("--seed", options->seed, "Seed of the generated paths and failures")
+      ->capture_default_str();
+  cmd->callback([options] { Finish(RunCacheBench(*options)); });
+}
+
+}  // namespace
+
+void AddBenchCommands(CLI::App& app) {
+  CLI::App* bench = app.add_subcommand("bench", "Benchmarks that write reports (cache)");
+  bench->require_subcommand(1);
+  AddCache(*bench);
+}
+
+}  // namespace ibr
