@@ -1,13 +1,14 @@
 # Thin wrapper over CMake: `make demo` runs the main job, `make test` the test
 # suite. Both install the Debian packages they need first (tools/install-deps.sh).
 BUILD ?= build
+TSAN_BUILD ?= build-tsan
 JOBS ?= $(shell nproc)
 # CI sets CI=true: warnings become errors there.
 WERROR ?= $(if $(CI),ON,OFF)
 IBR := $(BUILD)/tools/ibr
 DEMO_OUT ?= out/demo
 
-.PHONY: all deps configure build test demo clean
+.PHONY: all deps configure build test tsan demo clean
 
 all: build
 
@@ -20,8 +21,17 @@ configure: deps
 build: configure
 	cmake --build $(BUILD) -j $(JOBS)
 
+# ctest runs last, so that its summary closes the output.
 test: build
+	$(MAKE) tsan
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
+
+# The concurrency stress test of the buffer service under ThreadSanitizer.
+tsan: deps
+	cmake -S . -B $(TSAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DIBR_SANITIZE=thread -DIBR_WERROR=$(WERROR)
+	cmake --build $(TSAN_BUILD) -j $(JOBS) --target peer_buffer_service_test
+	TSAN_OPTIONS=halt_on_error=1 $(TSAN_BUILD)/tests/peer_buffer_service_test
 
 # Until the viewer lands, the demo builds the three built-in scenes and prints
 # what they hold.
@@ -33,4 +43,4 @@ demo: build
 	@echo "demo: scenes written under $(DEMO_OUT)/"
 
 clean:
-	rm -rf $(BUILD)
+	rm -rf $(BUILD) $(TSAN_BUILD)
