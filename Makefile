@@ -27,9 +27,11 @@ test: build
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
 
 # The concurrency stress test of the buffer service under ThreadSanitizer.
+# Warnings are the main build's job: instrumented code draws false
+# maybe-uninitialized warnings from Eigen, so -Werror stays off here.
 tsan: deps
 	cmake -S . -B $(TSAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-	  -DIBR_SANITIZE=thread -DIBR_WERROR=$(WERROR)
+	  -DIBR_SANITIZE=thread -DIBR_WERROR=OFF
 	cmake --build $(TSAN_BUILD) -j $(JOBS) --target peer_buffer_service_test
 	TSAN_OPTIONS=halt_on_error=1 $(TSAN_BUILD)/tests/peer_buffer_service_test
 
