@@ -2,7 +2,6 @@ add_library(ibr_peer
   buffer_manager.cc buffer_manager.h
   buffer_service.cc buffer_service.h
   cache_simulation.cc cache_simulation.h
-  ranking.cc ranking.h
   replacement_policy.cc replacement_policy.h
   shard.cc shard.h
   two_level_buffer.cc two_level_buffer.h

@@ -5,7 +5,7 @@
 #include <memory>
 #include <vector>
 
-#include "peer/ranking.h"
+#include "render/ranking.h"
 #include "peer/replacement_policy.h"
 #include "peer/two_level_buffer.h"
 

@@ -7,7 +7,7 @@
 
 #include "absl/status/statusor.h"
 #include "peer/buffer_manager.h"
-#include "peer/ranking.h"
+#include "render/ranking.h"
 
 namespace ibr {
 

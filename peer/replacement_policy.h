@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "peer/ranking.h"
+#include "render/ranking.h"
 
 namespace ibr {
 

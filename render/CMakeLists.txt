@@ -1,6 +1,10 @@
 add_library(ibr_render
   camera.cc camera.h
   colmap.cc colmap.h
+  epipolar.cc epipolar.h
+  metrics.cc metrics.h
+  ranking.cc ranking.h
+  renderer.cc renderer.h
   scene.cc scene.h
   synth.cc synth.h
 )

@@ -5,6 +5,7 @@ add_executable(ibr
   plot.cc plot.h
   commands.h
   progress.cc progress.h
+  render_command.cc
   scene_commands.cc
 )
 target_link_libraries(ibr PRIVATE ibr_warnings ibr_peer ibr_render ibr_common CLI11::CLI11

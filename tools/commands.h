@@ -9,6 +9,8 @@ namespace ibr {
 
 // `ibr scene synth | import-colmap | info | shard`.
 void AddSceneCommands(CLI::App& app);
+// `ibr render`.
+void AddRenderCommand(CLI::App& app);
 // `ibr bench cache`.
 void AddBenchCommands(CLI::App& app);
 

@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   });
 
   ibr::AddSceneCommands(app);
+  ibr::AddRenderCommand(app);
   ibr::AddBenchCommands(app);
 
   try {

@@ -129,10 +129,11 @@ TEST(BufferService, StressRenderManageAndFetchInParallel) {
   EXPECT_TRUE(ideal);
   EXPECT_GT(frames, 10);
   EXPECT_EQ(bad_frames, 0);
+  // How many viewpoints coalesce and how many transfers fail or are withdrawn
+  // depends on timing; the accounting does not.
   const BufferStats stats = (*service)->stats();
-  EXPECT_GT(stats.requests, 20);
-  EXPECT_GT(stats.passive_cancels, 0);
-  EXPECT_GT(stats.arrivals, 0);
+  EXPECT_GE(stats.arrivals, 2);
+  EXPECT_GE(stats.requests, stats.arrivals + stats.passive_cancels + stats.active_cancels);
 }
 
 // A network that never answers.

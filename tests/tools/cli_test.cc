@@ -15,8 +15,8 @@ using ::testing::HasSubstr;
 
 TEST(Cli, EveryCommandHasHelp) {
   for (const std::string command :
-       {"", "scene", "scene synth", "scene import-colmap", "scene info", "scene shard", "bench",
-        "bench cache"}) {
+       {"", "scene", "scene synth", "scene import-colmap", "scene info", "scene shard", "render",
+        "bench", "bench cache"}) {
     const auto result = RunCommand(IbrBinary() + " " + command + " --help");
     EXPECT_EQ(result.exit_code, 0) << command << ": " << result.output;
     EXPECT_THAT(result.output, HasSubstr("Usage")) << command;
@@ -65,6 +65,29 @@ TEST(Cli, BadInputIsReportedClearly) {
                              (dir / "s").string() + " --depth-range 5");
   EXPECT_EQ(no_depth.exit_code, 1);
   EXPECT_THAT(no_depth.output, HasSubstr("--depth-range '5': expected NEAR,FAR"));
+}
+
+TEST(Cli, RenderWritesViewsAndTheirQuality) {
+  TempDir dir;
+  const std::string scene = (dir / "corridor").string();
+  ASSERT_EQ(RunCommand(IbrBinary() + " scene synth --preset corridor --width 96 --height 72 "
+                       "--supersample 1 --out " + scene).exit_code, 0);
+  auto render = RunCommand(IbrBinary() + " render --scene " + scene + " --targets " + scene +
+                           "/targets/sparse --out " + (dir / "out").string() +
+                           " --ground-truth " + scene + "/targets/images");
+  ASSERT_EQ(render.exit_code, 0) << render.output;
+  auto csv = ReadFile(dir / "out" / "render.csv");
+  ASSERT_TRUE(csv.ok());
+  std::vector<std::string> lines = absl::StrSplit(*csv, '\n', absl::SkipEmpty());
+  ASSERT_EQ(lines.size(), 9u);  // header and 8 targets
+  EXPECT_EQ(lines[0], "name,method,ms,psnr,ssim,coverage");
+  EXPECT_THAT(*csv, HasSubstr("tgt_007.png,nearest,"));  // coincides with a reference
+  EXPECT_THAT(*csv, HasSubstr("tgt_000.png,epipolar,"));
+  EXPECT_TRUE(ReadFile(dir / "out" / "tgt_000.png").ok());
+  auto bad = RunCommand(IbrBinary() + " render --scene " + scene + " --targets " + scene +
+                        "/targets/sparse --out " + (dir / "o2").string() + " --method nope");
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_THAT(bad.output, HasSubstr("unknown method 'nope'"));
 }
 
 // The smoke test of `ibr bench cache`: its outputs exist and are well formed.

@@ -1,5 +1,5 @@
-#ifndef IBR_PEER_RANKING_H_
-#define IBR_PEER_RANKING_H_
+#ifndef IBR_RENDER_RANKING_H_
+#define IBR_RENDER_RANKING_H_
 
 #include <functional>
 #include <vector>
@@ -65,4 +65,4 @@ class Ranking {
 
 }  // namespace ibr
 
-#endif  // IBR_PEER_RANKING_H_
+#endif  // IBR_RENDER_RANKING_H_

@@ -1,4 +1,4 @@
-#include "peer/ranking.h"
+#include "render/ranking.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

@@ -1,0 +1,542 @@
+#include "render/renderer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include <glog/logging.h>
+#include <opencv2/imgproc.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "render/epipolar.h"
+#include "render/ranking.h"
+
+namespace ibr {
+namespace {
+
+constexpr float kNoDepth = 0.0f;
+
+Viewpoint ViewOf(const Camera& camera, double focus_depth) {
+  Viewpoint view;
+  view.position = camera.Center();
+  view.forward = camera.cam_from_world().rotation.conjugate() * Eigen::Vector3d::UnitZ();
+  view.focus_depth = focus_depth;
+  return view;
+}
+
+// Bilinear sample of a CV_32FC(n) image at a continuous coordinate (pixel
+// centres at +0.5); false outside the area where all four taps exist.
+template <int kChannels>
+bool SampleF(const cv::Mat& image, double x, double y, float* out) {
+  const double u = x - 0.5, v = y - 0.5;
+  if (!(u >= 0 && v >= 0 && u <= image.cols - 1 && v <= image.rows - 1)) return false;
+  const int x0 = std::min(static_cast<int>(u), image.cols - 2);
+  const int y0 = std::min(static_cast<int>(v), image.rows - 2);
+  const float fx = static_cast<float>(u - x0), fy = static_cast<float>(v - y0);
+  const float* r0 = image.ptr<float>(y0) + x0 * kChannels;
+  const float* r1 = image.ptr<float>(y0 + 1) + x0 * kChannels;
+  for (int c = 0; c < kChannels; ++c) {
+    const float top = r0[c] + fx * (r0[c + kChannels] - r0[c]);
+    const float bottom = r1[c] + fx * (r1[c + kChannels] - r1[c]);
+    out[c] = top + fy * (bottom - top);
+  }
+  return true;
+}
+
+cv::Mat ToFloat(const cv::Mat& bgr) {
+  cv::Mat f;
+  bgr.convertTo(f, CV_32FC3);
+  return f;
+}
+
+cv::Mat ToGrey(const cv::Mat& bgr) {
+  cv::Mat grey, f;
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  grey.convertTo(f, CV_32F);
+  return f;
+}
+
+// OpenCV puts pixel centres at integers: conjugate a homography of ours.
+cv::Mat ToOpenCvHomography(const Eigen::Matrix3d& h) {
+  Eigen::Matrix3d shift = Eigen::Matrix3d::Identity();
+  shift(0, 2) = shift(1, 2) = 0.5;
+  const Eigen::Matrix3d m = shift.inverse() * h * shift;
+  cv::Mat out(3, 3, CV_64F);
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) out.at<double>(r, c) = m(r, c);
+  }
+  return out;
+}
+
+double PlaneDepth(const RenderOptions& options) {
+  return options.plane_depth > 0 ? options.plane_depth
+                                 : std::sqrt(options.depth_range.near * options.depth_range.far);
+}
+
+// The largest image motion, in target pixels, that depth can cause between
+// the target and a reference over the depth range: below half a pixel, depth
+// does not matter and the homography is exact enough.
+double MaxParallax(const Camera& target, const Camera& reference, const DepthRange& range) {
+  const double baseline = (target.Center() - reference.Center()).norm();
+  const double f = std::max(target.intrinsics().fx, target.intrinsics().fy);
+  return f * baseline * (1.0 / range.near - 1.0 / range.far);
+}
+
+bool SamePose(const Camera& a, const Camera& b) {
+  const double scale = std::max({1.0, a.Center().norm(), b.Center().norm()});
+  return (a.Center() - b.Center()).norm() <= 1e-9 * scale &&
+         a.cam_from_world().rotation.angularDistance(b.cam_from_world().rotation) <= 1e-9 &&
+         a.intrinsics() == b.intrinsics();
+}
+
+// --- the epipolar mesh (thesis §5.2.3) ------------------------------------
+
+struct MeshDepth {
+  cv::Mat inverse_depth;  // CV_64F per vertex (rows x cols of the grid)
+  int textureless = 0;    // vertices that took their depth from neighbours
+};
+
+// The grid positions along one axis: every `step` pixels from the first pixel
+// centre, and the last pixel centre.
+std::vector<double> GridAxis(int size, int step) {
+  std::vector<double> axis;
+  for (double x = 0.5; x < size - 0.5; x += step) axis.push_back(x);
+  axis.push_back(size - 0.5);
+  return axis;
+}
+
+MeshDepth SearchMeshDepth(const Camera& target, const std::vector<ReferenceView>& refs,
+                          const RenderOptions& options, const std::vector<double>& xs,
+                          const std::vector<double>& ys) {
+  const int k = static_cast<int>(refs.size());
+  std::vector<cv::Mat> grey;
+  std::vector<EpipolarGeometry> geometry;
+  for (const ReferenceView& ref : refs) {
+    grey.push_back(ToGrey(ref.bgr));
+    geometry.emplace_back(target, ref.camera);
+  }
+  const int samples = std::max(options.depth_samples, 2);
+  const int r = options.patch_radius;
+  const int patch = (2 * r + 1) * (2 * r + 1);
+  const double near = options.depth_range.near, far = options.depth_range.far;
+
+  MeshDepth mesh;
+  mesh.inverse_depth.create(static_cast<int>(ys.size()), static_cast<int>(xs.size()), CV_64F);
+  cv::Mat confident(mesh.inverse_depth.size(), CV_8U);
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int row = 0; row < static_cast<int>(ys.size()); ++row) {
+    std::vector<double> cost(samples);
+    std::vector<float> values(static_cast<size_t>(k) * patch);
+    std::vector<char> seen(k);
+    for (int col = 0; col < static_cast<int>(xs.size()); ++col) {
+      const Eigen::Vector2d pixel(xs[col], ys[row]);
+      double best_cost = std::numeric_limits<double>::infinity();
+      int best = -1;
+      double best_spread = 0;
+      for (int i = 0; i < samples; ++i) {
+        const double t = static_cast<double>(i) / (samples - 1);
+        const double depth = options.inverse_depth
+                                 ? 1.0 / (1.0 / far + t * (1.0 / near - 1.0 / far))
+                                 : near + t * (far - near);
+        // Project once per reference, then sample the patch around it.
+        int n = 0;
+        for (int j = 0; j < k; ++j) {
+          seen[j] = 0;
+          const auto at = geometry[j].Transfer(pixel, depth);
+          if (!at) continue;
+          float* v = &values[static_cast<size_t>(j) * patch];
+          bool inside = true;
+          for (int dy = -r, p = 0; dy <= r && inside; ++dy) {
+            for (int dx = -r; dx <= r; ++dx, ++p) {
+              if (!SampleF<1>(grey[j], at->x() + dx, at->y() + dy, &v[p])) {
+                inside = false;
+                break;
+              }
+            }
+          }
+          seen[j] = inside;
+          n += inside;
+        }
+        if (n < 2) {
+          cost[i] = std::numeric_limits<double>::infinity();
+          continue;
+        }
+        // Truncated pairwise differences; a pair with an unseen view costs T.
+        const double truncation = options.truncation;
+        double c = 0;
+        int pairs = 0;
+        for (int a = 0; a < k; ++a) {
+          for (int b = a + 1; b < k; ++b, ++pairs) {
+            if (!seen[a] || !seen[b]) {
+              c += truncation * patch;
+              continue;
+            }
+            const float* va = &values[static_cast<size_t>(a) * patch];
+            const float* vb = &values[static_cast<size_t>(b) * patch];
+            for (int p = 0; p < patch; ++p) {
+              c += std::min<double>(std::abs(va[p] - vb[p]), truncation);
+            }
+          }
+        }
+        cost[i] = c / (pairs * patch);
+        if (cost[i] < best_cost) {
+          best_cost = cost[i];
+          best = i;
+          // Texture of the first visible reference's patch at the best depth.
+          for (int j = 0; j < k; ++j) {
+            if (!seen[j]) continue;
+            double m = 0, m2 = 0;
+            for (int p = 0; p < patch; ++p) {
+              const double v = values[static_cast<size_t>(j) * patch + p];
+              m += v;
+              m2 += v * v;
+            }
+            m /= patch;
+            best_spread = std::sqrt(std::max(0.0, m2 / patch - m * m));
+            break;
+          }
+        }
+      }
+      // The best cost away from the winner (more than 2 samples off): a second
+      // minimum almost as good means the match is ambiguous.
+      double runner_up = std::numeric_limits<double>::infinity();
+      for (int i = 0; i < samples; ++i) {
+        if (std::abs(i - best) > 2) runner_up = std::min(runner_up, cost[i]);
+      }
+      const bool distinct = !(best_cost > options.ambiguity * runner_up);
+      double s = 0;
+      bool ok = best >= 0 && best_spread >= options.textureless_std && distinct;
+      if (best >= 0) {
+        const double s_far = 1.0 / far, s_near = 1.0 / near;
+        double t = static_cast<double>(best);
+        // Sub-sample refinement: the vertex of the parabola through 3 costs.
+        if (best > 0 && best < samples - 1 && std::isfinite(cost[best - 1]) &&
+            std::isfinite(cost[best + 1])) {
+          const double denom = cost[best - 1] - 2 * cost[best] + cost[best + 1];
+          if (denom > 0) t += 0.5 * (cost[best - 1] - cost[best + 1]) / denom;
+        }
+        t /= (samples - 1);
+        s = options.inverse_depth ? s_far + t * (s_near - s_far)
+                                  : 1.0 / (near + t * (far - near));
+      }
+      mesh.inverse_depth.at<double>(row, col) = s;
+      confident.at<uchar>(row, col) = ok;
+    }
+  }
+  // Textureless or unmatched vertices take the mean inverse depth of their
+  // confident neighbours, growing inwards from the confident ones.
+  mesh.textureless = static_cast<int>(confident.total()) - cv::countNonZero(confident);
+  for (bool changed = true; changed;) {
+    changed = false;
+    cv::Mat next = confident.clone();
+    for (int row = 0; row < confident.rows; ++row) {
+      for (int col = 0; col < confident.cols; ++col) {
+        if (confident.at<uchar>(row, col)) continue;
+        double sum = 0;
+        int n = 0;
+        for (const auto& [dr, dc] : {std::pair{-1, 0}, {1, 0}, {0, -1}, {0, 1}}) {
+          const int rr = row + dr, cc = col + dc;
+          if (rr < 0 || cc < 0 || rr >= confident.rows || cc >= confident.cols) continue;
+          if (!confident.at<uchar>(rr, cc)) continue;
+          sum += mesh.inverse_depth.at<double>(rr, cc);
+          ++n;
+        }
+        if (n == 0) continue;
+        mesh.inverse_depth.at<double>(row, col) = sum / n;
+        next.at<uchar>(row, col) = 1;
+        changed = true;
+      }
+    }
+    confident = next;
+  }
+  // Nothing confident at all (a blank view): the proxy plane.
+  if (cv::countNonZero(confident) == 0) mesh.inverse_depth.setTo(1.0 / PlaneDepth(options));
+  return mesh;
+}
+
+// Per-pixel depth from the vertex grid: each grid cell is two triangles, and
+// inverse depth is interpolated linearly in the image inside each (exact for
+// a planar patch).
+cv::Mat RasterizeMesh(const MeshDepth& mesh, const std::vector<double>& xs,
+                      const std::vector<double>& ys, int width, int height) {
+  cv::Mat depth(height, width, CV_32FC1);
+#pragma omp parallel for
+  for (int r = 0; r < height; ++r) {
+    const double y = r + 0.5;
+    const int gy = std::clamp(static_cast<int>(std::upper_bound(ys.begin(), ys.end(), y) - ys.begin()) - 1,
+                              0, static_cast<int>(ys.size()) - 2);
+    const double v = std::clamp((y - ys[gy]) / (ys[gy + 1] - ys[gy]), 0.0, 1.0);
+    int gx = 0;
+    for (int c = 0; c < width; ++c) {
+      const double x = c + 0.5;
+      while (gx + 2 < static_cast<int>(xs.size()) && x > xs[gx + 1]) ++gx;
+      const double u = std::clamp((x - xs[gx]) / (xs[gx + 1] - xs[gx]), 0.0, 1.0);
+      const double s00 = mesh.inverse_depth.at<double>(gy, gx);
+      const double s10 = mesh.inverse_depth.at<double>(gy, gx + 1);
+      const double s01 = mesh.inverse_depth.at<double>(gy + 1, gx);
+      const double s11 = mesh.inverse_depth.at<double>(gy + 1, gx + 1);
+      const double s = u + v <= 1 ? s00 + u * (s10 - s00) + v * (s01 - s00)
+                                  : s11 + (1 - u) * (s01 - s11) + (1 - v) * (s10 - s11);
+      depth.at<float>(r, c) = s > 0 ? static_cast<float>(1.0 / s) : kNoDepth;
+    }
+  }
+  return depth;
+}
+
+// --- plane sweep (Yang et al.; Collins' space sweep) -----------------------
+
+cv::Mat PlaneSweepDepth(const Camera& target, const std::vector<ReferenceView>& refs,
+                        const RenderOptions& options) {
+  const cv::Size size(target.width(), target.height());
+  const int k = static_cast<int>(refs.size());
+  std::vector<EpipolarGeometry> geometry;
+  for (const ReferenceView& ref : refs) geometry.emplace_back(target, ref.camera);
+  const Eigen::Matrix3d k_target_inv = target.intrinsics().K().inverse();
+  std::vector<cv::Mat> grey;
+  for (const ReferenceView& ref : refs) grey.push_back(ToGrey(ref.bgr));
+  cv::Mat best_cost(size, CV_32FC1, cv::Scalar(std::numeric_limits<float>::infinity()));
+  cv::Mat depth(size, CV_32FC1, cv::Scalar(kNoDepth));
+  const int planes = std::max(options.planes, 2);
+  const double s_far = 1.0 / options.depth_range.far, s_near = 1.0 / options.depth_range.near;
+  const float truncation = static_cast<float>(options.truncation);
+  // Out-of-image pixels warp to NaN, so that any difference with them is NaN
+  // and is replaced by the truncation below.
+  const float kOutside = std::numeric_limits<float>::quiet_NaN();
+  std::vector<cv::Mat> warped(k);
+  cv::Mat cost, diff;
+  for (int i = 0; i < planes; ++i) {
+    const double d = 1.0 / (s_far + (s_near - s_far) * i / (planes - 1));
+    for (int j = 0; j < k; ++j) {
+      // The plane z = d of the target: x_ref ~ K_ref (R + t n^T / d) K_target^-1 x.
+      Eigen::Matrix3d m = geometry[j].rotation();
+      m.col(2) += geometry[j].translation() / d;
+      const Eigen::Matrix3d h = refs[j].camera.intrinsics().K() * m * k_target_inv;
+      cv::warpPerspective(grey[j], warped[j], ToOpenCvHomography(h), size,
+                          cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT,
+                          cv::Scalar(kOutside));
+    }
+    // Truncated pairwise differences, the same cost as the epipolar search.
+    cost = cv::Mat::zeros(size, CV_32FC1);
+    int pairs = 0;
+    for (int a = 0; a < k; ++a) {
+      for (int b = a + 1; b < k; ++b, ++pairs) {
+        cv::absdiff(warped[a], warped[b], diff);
+        cv::patchNaNs(diff, truncation);
+        cv::min(diff, truncation, diff);
+        cost += diff;
+      }
+    }
+    cv::boxFilter(cost, cost, -1, cv::Size(options.window, options.window));
+    cv::Mat better = cost < best_cost;
+    cost.copyTo(best_cost, better);
+    depth.setTo(static_cast<float>(d), better);
+  }
+  return depth;
+}
+
+}  // namespace
+
+const char* RenderMethodName(RenderMethod method) {
+  switch (method) {
+    case RenderMethod::kAuto:
+      return "auto";
+    case RenderMethod::kEpipolar:
+      return "epipolar";
+    case RenderMethod::kPlaneSweep:
+      return "planesweep";
+    case RenderMethod::kNearest:
+      return "nearest";
+    case RenderMethod::kHomography:
+      return "homography";
+    case RenderMethod::kOracle:
+      return "oracle";
+  }
+  return "?";
+}
+
+absl::StatusOr<RenderMethod> ParseRenderMethod(const std::string& name) {
+  for (RenderMethod m : {RenderMethod::kAuto, RenderMethod::kEpipolar, RenderMethod::kPlaneSweep,
+                         RenderMethod::kNearest, RenderMethod::kHomography, RenderMethod::kOracle}) {
+    if (name == RenderMethodName(m)) return m;
+  }
+  return absl::InvalidArgumentError(absl::StrCat(
+      "unknown method '", name, "' (known: auto, epipolar, planesweep, nearest, homography, oracle)"));
+}
+
+std::vector<size_t> SelectReferences(const Camera& target, const std::vector<Camera>& cameras,
+                                     int k, double focus_depth) {
+  const Viewpoint view = ViewOf(target, focus_depth);
+  std::vector<size_t> order(cameras.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::vector<double> angular, facing, distance;
+  for (const Camera& camera : cameras) {
+    const Viewpoint reference = ViewOf(camera, focus_depth);
+    angular.push_back(AngularWeight(view, {reference.position, reference.forward}));
+    // Ties (references sharing the target's centre see the focus point along
+    // the same ray) go to the one facing the same way, then the nearest.
+    facing.push_back(reference.forward.dot(view.forward));
+    distance.push_back((camera.Center() - view.position).norm());
+  }
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    if (angular[a] != angular[b]) return angular[a] > angular[b];
+    if (facing[a] != facing[b]) return facing[a] > facing[b];
+    return distance[a] < distance[b];
+  });
+  order.resize(std::min<size_t>(order.size(), static_cast<size_t>(std::max(k, 1))));
+  return order;
+}
+
+void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs,
+                    const cv::Mat& depth, cv::Mat* bgr, cv::Mat* coverage) {
+  CHECK_EQ(depth.type(), CV_32FC1);
+  const int width = target.width(), height = target.height();
+  bgr->create(height, width, CV_8UC3);
+  coverage->create(height, width, CV_8UC1);
+  std::vector<cv::Mat> colour;
+  for (const ReferenceView& ref : refs) colour.push_back(ToFloat(ref.bgr));
+  const Eigen::Vector3d target_centre = target.Center();
+#pragma omp parallel for schedule(dynamic, 8)
+  for (int r = 0; r < height; ++r) {
+    auto* out = bgr->ptr<cv::Vec3b>(r);
+    auto* seen = coverage->ptr<uchar>(r);
+    for (int c = 0; c < width; ++c) {
+      const float d = depth.at<float>(r, c);
+      out[c] = cv::Vec3b(0, 0, 0);
+      seen[c] = 0;
+      if (!(d > 0) || !std::isfinite(d)) continue;
+      const Eigen::Vector3d point = target.WorldFromImg(Eigen::Vector2d(c + 0.5, r + 0.5), d);
+      const Eigen::Vector3d to_target = (target_centre - point).normalized();
+      double total = 0, acc[3] = {0, 0, 0};
+      for (size_t j = 0; j < refs.size(); ++j) {
+        const auto img = refs[j].camera.ImgFromWorld(point);
+        if (!img) continue;
+        float sample[3];
+        if (!SampleF<3>(colour[j], img->x(), img->y(), sample)) continue;
+        const double w =
+            std::max(0.0, (refs[j].camera.Center() - point).normalized().dot(to_target));
+        if (w <= 0) continue;
+        total += w;
+        for (int ch = 0; ch < 3; ++ch) acc[ch] += w * sample[ch];
+      }
+      if (total <= 0) continue;
+      for (int ch = 0; ch < 3; ++ch) {
+        out[c][ch] = cv::saturate_cast<uchar>(acc[ch] / total);
+      }
+      seen[c] = 255;
+    }
+  }
+}
+
+absl::StatusOr<RenderResult> RenderView(const Camera& target,
+                                        const std::vector<ReferenceView>& refs,
+                                        const RenderOptions& options) {
+  if (refs.empty()) return absl::InvalidArgumentError("render: no reference images");
+  const DepthRange& range = options.depth_range;
+  if (!(range.near > 0) || !(range.far > range.near) || !std::isfinite(range.far)) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "render: depth range %g..%g: need 0 < near < far, finite", range.near, range.far));
+  }
+  if (options.mesh_step < 1 || options.patch_radius < 0 || options.window < 1 ||
+      options.window % 2 == 0) {
+    return absl::InvalidArgumentError(
+        "render: need mesh_step >= 1, patch_radius >= 0 and an odd window >= 1");
+  }
+  for (const ReferenceView& ref : refs) {
+    if (ref.bgr.type() != CV_8UC3 || ref.bgr.cols != ref.camera.width() ||
+        ref.bgr.rows != ref.camera.height()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "render: reference ", ref.id.value(), " is not a CV_8UC3 image of its camera's size"));
+    }
+  }
+
+  if (refs.size() < 2 &&
+      (options.method == RenderMethod::kEpipolar || options.method == RenderMethod::kPlaneSweep)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "render: ", RenderMethodName(options.method),
+        " compares references and needs at least 2 (got 1)"));
+  }
+  RenderResult result;
+  RenderMethod method = options.method;
+  if (method == RenderMethod::kAuto) {
+    // Skip what the scene does not need, cheapest test first.
+    for (const ReferenceView& ref : refs) {
+      if (SamePose(target, ref.camera)) {
+        result.bgr = ref.bgr.clone();
+        result.coverage = cv::Mat(ref.bgr.size(), CV_8UC1, cv::Scalar(255));
+        result.method = RenderMethod::kNearest;
+        result.reason = absl::StrCat("target coincides with reference ", ref.id.value());
+        return result;
+      }
+    }
+    double parallax = 0;
+    bool pure_rotation = true;
+    for (const ReferenceView& ref : refs) {
+      parallax = std::max(parallax, MaxParallax(target, ref.camera, range));
+      pure_rotation = pure_rotation && EpipolarGeometry(target, ref.camera).centres_coincide();
+    }
+    if (pure_rotation) {
+      method = RenderMethod::kHomography;
+      result.reason = "all centres coincide (pure rotation): the homography is exact";
+    } else if (refs.size() < 2) {
+      method = RenderMethod::kHomography;
+      result.reason = "one reference: nothing to compare depths with, the plane proxy";
+    } else if (parallax < 0.5) {
+      method = RenderMethod::kHomography;
+      result.reason = absl::StrFormat(
+          "depth moves pixels by at most %.2f px over the depth range: the homography is "
+          "exact to half a pixel",
+          parallax);
+    } else {
+      method = RenderMethod::kEpipolar;
+      result.reason = absl::StrFormat("parallax up to %.0f px: depth search", parallax);
+    }
+  } else {
+    result.reason = RenderMethodName(method);
+  }
+  result.method = method;
+
+  const int width = target.width(), height = target.height();
+  switch (method) {
+    case RenderMethod::kNearest: {
+      std::vector<Camera> cameras;
+      for (const ReferenceView& ref : refs) cameras.push_back(ref.camera);
+      const size_t best = SelectReferences(target, cameras, 1, PlaneDepth(options))[0];
+      cv::resize(refs[best].bgr, result.bgr, cv::Size(width, height), 0, 0, cv::INTER_AREA);
+      result.coverage = cv::Mat(height, width, CV_8UC1, cv::Scalar(255));
+      break;
+    }
+    case RenderMethod::kHomography:
+      result.depth = cv::Mat(height, width, CV_32FC1, cv::Scalar(PlaneDepth(options)));
+      break;
+    case RenderMethod::kOracle:
+      if (options.oracle_depth.type() != CV_32FC1 || options.oracle_depth.cols != width ||
+          options.oracle_depth.rows != height) {
+        return absl::InvalidArgumentError("render: oracle needs the target's depth (CV_32FC1)");
+      }
+      result.depth = options.oracle_depth;
+      break;
+    case RenderMethod::kEpipolar: {
+      const std::vector<double> xs = GridAxis(width, options.mesh_step);
+      const std::vector<double> ys = GridAxis(height, options.mesh_step);
+      const MeshDepth mesh = SearchMeshDepth(target, refs, options, xs, ys);
+      result.depth = RasterizeMesh(mesh, xs, ys, width, height);
+      break;
+    }
+    case RenderMethod::kPlaneSweep:
+      result.depth = PlaneSweepDepth(target, refs, options);
+      break;
+    case RenderMethod::kAuto:
+      LOG(FATAL) << "auto was resolved above";
+  }
+  if (!result.depth.empty()) BlendWithDepth(target, refs, result.depth, &result.bgr, &result.coverage);
+  if (cv::countNonZero(result.coverage) == 0) {
+    return absl::FailedPreconditionError(absl::StrFormat(
+        "render: no reference sees any part of the target view (%d references tried)",
+        refs.size()));
+  }
+  return result;
+}
+
+}  // namespace ibr

@@ -1,0 +1,146 @@
+#include <chrono>
+#include <iostream>
+#include <map>
+
+#include <glog/logging.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "absl/strings/str_format.h"
+#include "common/fs.h"
+#include "common/status.h"
+#include "render/colmap.h"
+#include "render/metrics.h"
+#include "render/renderer.h"
+#include "render/scene.h"
+#include "render/synth.h"
+#include "tools/commands.h"
+#include "tools/progress.h"
+
+namespace ibr {
+namespace fs = std::filesystem;
+namespace {
+
+struct RenderCommandOptions {
+  fs::path scene;
+  fs::path targets;       // COLMAP text model of the target poses
+  fs::path out;
+  fs::path ground_truth;  // optional: images by target name
+  fs::path ground_truth_depth;  // optional: <stem>.pfm per target (method oracle)
+  std::string method = "auto";
+  RenderOptions render;
+};
+
+absl::Status RunRender(RenderCommandOptions o) {
+  IBR_ASSIGN_OR_RETURN(o.render.method, ParseRenderMethod(o.method));
+  LoadSceneOptions load;
+  load.verify_images = false;  // only the references used are read (and verified)
+  IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(o.scene, load));
+  IBR_ASSIGN_OR_RETURN(ColmapModel model, ReadColmapModel(o.targets));
+  IBR_ASSIGN_OR_RETURN(auto targets, ColmapPinholeCameras(model));
+  if (o.render.method == RenderMethod::kOracle && o.ground_truth_depth.empty()) {
+    return absl::InvalidArgumentError("--method oracle needs --ground-truth-depth DIR");
+  }
+  std::error_code ec;
+  fs::create_directories(o.out, ec);
+  if (ec) return absl::PermissionDeniedError(o.out.string() + ": cannot create: " + ec.message());
+
+  const SceneManifest& m = scene.manifest;
+  std::vector<Camera> cameras;
+  std::vector<const ReferenceImage*> present;
+  for (ImageId id : scene.present) {
+    present.push_back(m.FindImage(id));
+    cameras.push_back(m.CameraOf(*present.back()));
+  }
+  if (present.empty()) return absl::FailedPreconditionError(o.scene.string() + ": no images present");
+  std::map<size_t, cv::Mat> decoded;  // only the references some target uses
+  std::string csv = "name,method,ms,psnr,ssim,coverage\n";
+  Progress progress("render");
+  const double focus = std::sqrt(m.depth_range.near * m.depth_range.far);
+  for (size_t t = 0; t < targets.size(); ++t) {
+    const auto& [name, camera] = targets[t];
+    std::vector<ReferenceView> refs;
+    for (size_t index : SelectReferences(camera, cameras, o.render.refs, focus)) {
+      if (!decoded.contains(index)) {
+        IBR_ASSIGN_OR_RETURN(decoded[index], LoadImage(scene, *present[index]));
+      }
+      refs.push_back({present[index]->id, cameras[index], decoded[index]});
+    }
+    RenderOptions options = o.render;
+    // The scene's depth range is the references'; a target away from them sees
+    // depths up to that distance nearer or farther.
+    double offset = 0;
+    for (const ReferenceView& ref : refs) {
+      offset = std::max(offset, (ref.camera.Center() - camera.Center()).norm());
+    }
+    options.depth_range = {std::max(0.5 * m.depth_range.near, m.depth_range.near - offset),
+                           m.depth_range.far + offset};
+    if (options.method == RenderMethod::kOracle) {
+      IBR_ASSIGN_OR_RETURN(options.oracle_depth,
+                           ReadDepthMap(o.ground_truth_depth / fs::path(name).replace_extension(".pfm")));
+    }
+    const auto start = std::chrono::steady_clock::now();
+    absl::StatusOr<RenderResult> result = RenderView(camera, refs, options);
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    if (!result.ok()) return Annotate(result.status(), "target '" + name + "'");
+    const fs::path out_name = fs::path(name).replace_extension(".png");
+    IBR_ASSIGN_OR_RETURN(std::string png, EncodeImage(result->bgr, ImageEncoding::kPng));
+    fs::create_directories((o.out / out_name).parent_path(), ec);
+    IBR_RETURN_IF_ERROR(WriteFileAtomic(o.out / out_name, png));
+    std::string quality = ",,";
+    if (!o.ground_truth.empty()) {
+      const fs::path truth_path = o.ground_truth / name;
+      IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(truth_path));
+      IBR_ASSIGN_OR_RETURN(cv::Mat truth, DecodeImage(bytes, truth_path.string()));
+      if (truth.size() != result->bgr.size()) {
+        return absl::InvalidArgumentError(truth_path.string() + ": not the target's size");
+      }
+      // Quality over the pixels some reference sees; how many that is, is coverage.
+      quality = absl::StrFormat("%.3f,%.4f,%.4f", Psnr(result->bgr, truth, result->coverage),
+                                Ssim(result->bgr, truth, result->coverage),
+                                Coverage(result->coverage));
+    }
+    absl::StrAppendFormat(&csv, "%s,%s,%.2f,%s\n", name, RenderMethodName(result->method), ms, quality);
+    LOG(INFO) << name << ": " << result->reason;
+    progress.Update(static_cast<int>(t + 1), static_cast<int>(targets.size()));
+  }
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(o.out / "render.csv", csv));
+  std::cout << absl::StrFormat("wrote %d views and %s\n", targets.size(), (o.out / "render.csv").string());
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+void AddRenderCommand(CLI::App& app) {
+  auto o = std::make_shared<RenderCommandOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "render",
+      "Render target poses offline from a local scene.\n"
+      "The targets are a COLMAP text model (images.txt, cameras.txt; pinhole cameras). Writes\n"
+      "OUT/<target name>.png and OUT/render.csv (name,method,ms,psnr,ssim,coverage; the last\n"
+      "three only with --ground-truth; PSNR and SSIM over the covered pixels, coverage the share\n"
+      "of pixels some reference sees). ms is the rendering alone, references decoded.");
+  cmd->add_option("--scene", o->scene, "Scene directory")->required()->check(CLI::ExistingDirectory);
+  cmd->add_option("--targets", o->targets, "COLMAP text model of the target poses")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--out", o->out, "Directory for the rendered views")->required();
+  cmd->add_option("--method", o->method, "auto|epipolar|planesweep|nearest|homography|oracle")
+      ->capture_default_str();
+  cmd->add_option("--refs", o->render.refs, "References per view")->capture_default_str();
+  cmd->add_option("--mesh-step", o->render.mesh_step, "Epipolar: pixels between mesh vertices")
+      ->capture_default_str();
+  cmd->add_option("--depth-samples", o->render.depth_samples, "Epipolar: depth hypotheses per vertex")
+      ->capture_default_str();
+  cmd->add_option("--patch-radius", o->render.patch_radius, "Epipolar: matching patch radius, px")
+      ->capture_default_str();
+  cmd->add_option("--planes", o->render.planes, "Plane sweep: number of planes")->capture_default_str();
+  cmd->add_option("--window", o->render.window, "Plane sweep: aggregation window, px (odd)")
+      ->capture_default_str();
+  cmd->add_option("--ground-truth", o->ground_truth, "Ground-truth images, by target name");
+  cmd->add_option("--ground-truth-depth", o->ground_truth_depth,
+                  "Ground-truth depth maps (<name>.pfm), for --method oracle");
+  cmd->callback([o] { Finish(RunRender(*o)); });
+}
+
+}  // namespace ibr
