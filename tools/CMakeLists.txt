@@ -1,5 +1,6 @@
 add_executable(ibr
   bench_cache.cc bench_cache.h
+  bench_render.cc bench_render.h
   bench_commands.cc
   main.cc
   plot.cc plot.h

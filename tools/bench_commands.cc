@@ -1,6 +1,7 @@
 #include <iostream>
 
 #include "tools/bench_cache.h"
+#include "tools/bench_render.h"
 #include "tools/commands.h"
 
 namespace ibr {
@@ -22,12 +23,28 @@ void AddCache(CLI::App& bench) {
   cmd->callback([options] { Finish(RunCacheBench(*options)); });
 }
 
+void AddRender(CLI::App& bench) {
+  auto options = std::make_shared<RenderBenchOptions>();
+  CLI::App* cmd = bench.add_subcommand(
+      "render",
+      "Run time against error of every rendering method on the built-in scenes, sweeping\n"
+      "each method's parameters. Writes OUT/results.csv (scene,method,params,ms,psnr,ssim,\n"
+      "coverage), OUT/pareto.png and OUT/summary.md (the comparison with plane sweep and the\n"
+      "oracle, per scene). Takes minutes; --quick takes seconds.");
+  cmd->add_option("--out", options->out, "Directory to write the report into")->required();
+  cmd->add_flag("--quick", options->quick, "Small images and few configurations (smoke test)");
+  cmd->add_option("--runs", options->runs, "Timed runs per configuration and target (median)")
+      ->capture_default_str();
+  cmd->callback([options] { Finish(RunRenderBench(*options)); });
+}
+
 }  // namespace
 
 void AddBenchCommands(CLI::App& app) {
-  CLI::App* bench = app.add_subcommand("bench", "Benchmarks that write reports (cache)");
+  CLI::App* bench = app.add_subcommand("bench", "Benchmarks that write reports (cache, render)");
   bench->require_subcommand(1);
   AddCache(*bench);
+  AddRender(*bench);
 }
 
 }  // namespace ibr

@@ -16,7 +16,7 @@ using ::testing::HasSubstr;
 TEST(Cli, EveryCommandHasHelp) {
   for (const std::string command :
        {"", "scene", "scene synth", "scene import-colmap", "scene info", "scene shard", "render",
-        "bench", "bench cache"}) {
+        "bench", "bench cache", "bench render"}) {
     const auto result = RunCommand(IbrBinary() + " " + command + " --help");
     EXPECT_EQ(result.exit_code, 0) << command << ": " << result.output;
     EXPECT_THAT(result.output, HasSubstr("Usage")) << command;
@@ -117,6 +117,32 @@ TEST(Cli, BenchCacheQuickWritesItsReport) {
     ASSERT_TRUE(bytes.ok()) << png;
     EXPECT_TRUE(bytes->starts_with("\x89PNG")) << png;
   }
+}
+
+// The smoke test of `ibr bench render`: its outputs exist and are well formed.
+TEST(Cli, BenchRenderQuickWritesItsReport) {
+  TempDir dir;
+  auto bench = RunCommand(IbrBinary() + " bench render --quick --out " + dir.path().string());
+  ASSERT_EQ(bench.exit_code, 0) << bench.output;
+  auto csv = ReadFile(dir / "results.csv");
+  ASSERT_TRUE(csv.ok());
+  std::vector<std::string> lines = absl::StrSplit(*csv, '\n', absl::SkipEmpty());
+  EXPECT_EQ(lines[0], "scene,method,params,ms,psnr,ssim,coverage");
+  for (const char* method : {",nearest,", ",homography,", ",epipolar,", ",planesweep,", ",oracle,"}) {
+    for (const char* scene : {"corridor", "orbit", "rotation"}) {
+      EXPECT_THAT(*csv, HasSubstr(std::string(scene) + method));
+    }
+  }
+  for (size_t i = 1; i < lines.size(); ++i) {
+    EXPECT_EQ(std::count(lines[i].begin(), lines[i].end(), ','), 6) << lines[i];
+  }
+  auto summary = ReadFile(dir / "summary.md");
+  ASSERT_TRUE(summary.ok());
+  EXPECT_THAT(*summary, HasSubstr("## rotation"));
+  EXPECT_THAT(*summary, HasSubstr("oracle (the floor)"));
+  auto png = ReadFile(dir / "pareto.png");
+  ASSERT_TRUE(png.ok());
+  EXPECT_TRUE(png->starts_with("\x89PNG"));
 }
 
 }  // namespace

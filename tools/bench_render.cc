@@ -1,0 +1,288 @@
+#include "tools/bench_render.h"
+
+#include <algorithm>
+#include <chrono>
+#include <iostream>
+#include <map>
+
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "common/fs.h"
+#include "common/status.h"
+#include "render/metrics.h"
+#include "render/renderer.h"
+#include "render/synth.h"
+#include "tools/plot.h"
+#include "tools/progress.h"
+
+namespace ibr {
+namespace {
+
+struct Config {
+  RenderMethod method;
+  RenderOptions options;
+  std::string params;  // as written to results.csv
+};
+
+struct Row {
+  std::string scene;
+  Config config;
+  double ms = 0, psnr = 0, ssim = 0, coverage = 0;
+};
+
+std::vector<Config> Configs(bool quick) {
+  std::vector<Config> configs;
+  auto add = [&](RenderMethod method, RenderOptions o, std::string params) {
+    o.method = method;
+    configs.push_back({method, o, std::move(params)});
+  };
+  const RenderOptions base;
+  add(RenderMethod::kNearest, base, "refs=1");
+  add(RenderMethod::kHomography, base, "refs=3");
+  add(RenderMethod::kOracle, base, "refs=3");
+  const std::vector<int> steps = quick ? std::vector<int>{8} : std::vector<int>{4, 8, 16};
+  const std::vector<int> samples = quick ? std::vector<int>{24} : std::vector<int>{24, 48, 96};
+  for (int step : steps) {
+    for (int n : samples) {
+      RenderOptions o = base;
+      o.mesh_step = step;
+      o.depth_samples = n;
+      add(RenderMethod::kEpipolar, o, absl::StrFormat("step=%d;samples=%d;patch=2;refs=3", step, n));
+    }
+  }
+  if (!quick) {
+    for (int patch : {1, 3}) {
+      RenderOptions o = base;
+      o.patch_radius = patch;
+      add(RenderMethod::kEpipolar, o, absl::StrFormat("step=8;samples=48;patch=%d;refs=3", patch));
+    }
+    for (int refs : {2, 4}) {
+      RenderOptions o = base;
+      o.refs = refs;
+      add(RenderMethod::kEpipolar, o, absl::StrFormat("step=8;samples=48;patch=2;refs=%d", refs));
+    }
+  }
+  const std::vector<int> planes = quick ? std::vector<int>{24} : std::vector<int>{24, 48, 96};
+  const std::vector<int> windows = quick ? std::vector<int>{7} : std::vector<int>{5, 9};
+  for (int n : planes) {
+    for (int w : windows) {
+      RenderOptions o = base;
+      o.planes = n;
+      o.window = w;
+      add(RenderMethod::kPlaneSweep, o, absl::StrFormat("planes=%d;window=%d;refs=3", n, w));
+    }
+  }
+  return configs;
+}
+
+struct SceneData {
+  SynthPreset preset;
+  std::vector<ReferenceView> refs;
+  std::vector<NamedCamera> targets;
+  std::vector<cv::Mat> truth, depth;
+};
+
+SceneData MakeScene(const std::string& name, int width, int height, int max_targets) {
+  SceneData data{*MakeSynthPreset(name, width, height), {}, {}, {}, {}};
+  for (size_t i = 0; i < data.preset.references.size(); ++i) {
+    ReferenceView view{ImageId(static_cast<uint32_t>(i + 1)), data.preset.references[i].camera, {}};
+    RenderSynthView(*data.preset.world, view.camera, 2, &view.bgr, nullptr);
+    data.refs.push_back(view);
+  }
+  // Targets spread over the preset's list.
+  const int n = static_cast<int>(data.preset.targets.size());
+  for (int i = 0; i < std::min(max_targets, n); ++i) {
+    const NamedCamera& target = data.preset.targets[i * n / std::min(max_targets, n)];
+    cv::Mat truth, depth;
+    RenderSynthView(*data.preset.world, target.camera, 2, &truth, &depth);
+    data.targets.push_back(target);
+    data.truth.push_back(truth);
+    data.depth.push_back(depth);
+  }
+  return data;
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+absl::StatusOr<Row> Measure(const SceneData& scene, const std::string& name, const Config& config,
+                            int runs) {
+  Row row{name, config};
+  std::vector<Camera> cameras;
+  for (const ReferenceView& ref : scene.refs) cameras.push_back(ref.camera);
+  for (size_t t = 0; t < scene.targets.size(); ++t) {
+    const Camera& target = scene.targets[t].camera;
+    RenderOptions o = config.options;
+    o.oracle_depth = scene.depth[t];
+    std::vector<ReferenceView> refs;
+    double offset = 0;
+    for (size_t i : SelectReferences(target, cameras, config.method == RenderMethod::kNearest ? 1 : o.refs, 6.0)) {
+      refs.push_back(scene.refs[i]);
+      offset = std::max(offset, (cameras[i].Center() - target.Center()).norm());
+    }
+    o.depth_range = {std::max(0.5, 1.0 - offset), 30.0 + offset};
+    absl::StatusOr<RenderResult> result;
+    std::vector<double> times;
+    for (int run = 0; run <= runs; ++run) {  // run 0 is the warm-up
+      const auto start = std::chrono::steady_clock::now();
+      result = RenderView(target, refs, o);
+      const double ms =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+      if (!result.ok()) return Annotate(result.status(), name + " " + scene.targets[t].name);
+      if (run > 0) times.push_back(ms);
+    }
+    row.ms += Median(times);
+    row.psnr += Psnr(result->bgr, scene.truth[t], result->coverage);
+    row.ssim += Ssim(result->bgr, scene.truth[t], result->coverage);
+    row.coverage += Coverage(result->coverage);
+  }
+  const double n = static_cast<double>(scene.targets.size());
+  row.ms /= n;
+  row.psnr /= n;
+  row.ssim /= n;
+  row.coverage /= n;
+  return row;
+}
+
+// The rows no other row of the same scene and method beats in both time and PSNR.
+std::vector<Row> Frontier(std::vector<Row> rows) {
+  std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.ms < b.ms; });
+  std::vector<Row> frontier;
+  double best = -1e300;
+  for (const Row& r : rows) {
+    if (r.psnr > best) {
+      frontier.push_back(r);
+      best = r.psnr;
+    }
+  }
+  return frontier;
+}
+
+std::string Summary(const std::vector<Row>& rows, const std::vector<std::string>& scenes,
+                    const RenderBenchOptions& o, int width, int height, int targets) {
+  std::string md = absl::StrFormat(
+      "# Run time against error: `ibr bench render%s`\n\n"
+      "Built-in scenes at %dx%d, %d targets each (no target coincides with a reference), "
+      "references chosen by angular weight. ms: the mean over targets of the median of %d "
+      "timed runs after a warm-up, on this machine, 2 threads; PSNR (dB) and SSIM over the "
+      "covered pixels, coverage the share of pixels some reference sees, means over targets. "
+      "All methods share the texture mapping; they differ in the depth they map with (the "
+      "oracle uses the ground truth).\n\n",
+      o.quick ? " --quick" : "", width, height, targets, o.runs);
+  for (const std::string& scene : scenes) {
+    std::vector<Row> of;
+    for (const Row& r : rows) {
+      if (r.scene == scene) of.push_back(r);
+    }
+    auto best_of = [&](RenderMethod m) {
+      const Row* best = nullptr;
+      for (const Row& r : of) {
+        if (r.config.method == m && (best == nullptr || r.psnr > best->psnr)) best = &r;
+      }
+      return best;
+    };
+    const Row* sweep = best_of(RenderMethod::kPlaneSweep);
+    const Row* oracle = best_of(RenderMethod::kOracle);
+    const Row* nearest = best_of(RenderMethod::kNearest);
+    md += absl::StrFormat("## %s\n\n", scene);
+    const Row* fast = nullptr;
+    for (const Row& r : of) {
+      if (r.config.method == RenderMethod::kEpipolar && r.psnr >= sweep->psnr - 0.5 &&
+          (fast == nullptr || r.ms < fast->ms)) {
+        fast = &r;
+      }
+    }
+    const Row* best_epipolar = best_of(RenderMethod::kEpipolar);
+    md += absl::StrFormat("- plane sweep, best PSNR: %.2f dB in %.1f ms (%s).\n", sweep->psnr,
+                          sweep->ms, sweep->config.params);
+    if (fast != nullptr) {
+      md += absl::StrFormat(
+          "- fastest epipolar within 0.5 dB of it: %.2f dB in %.1f ms (%s): **%.1fx faster**.\n",
+          fast->psnr, fast->ms, fast->config.params, sweep->ms / fast->ms);
+    } else {
+      md += absl::StrFormat(
+          "- no epipolar configuration comes within 0.5 dB of it: the best is %.2f dB in %.1f ms "
+          "(%s), %.2f dB short, %.1fx faster.\n",
+          best_epipolar->psnr, best_epipolar->ms, best_epipolar->config.params,
+          sweep->psnr - best_epipolar->psnr, sweep->ms / best_epipolar->ms);
+    }
+    md += absl::StrFormat("- nearest: %.2f dB; best epipolar %+.2f dB above it.\n", nearest->psnr,
+                          best_epipolar->psnr - nearest->psnr);
+    md += absl::StrFormat("- oracle (the floor): %.2f dB in %.1f ms. Time as a multiple of the oracle's:",
+                          oracle->psnr, oracle->ms);
+    for (RenderMethod m : {RenderMethod::kNearest, RenderMethod::kHomography, RenderMethod::kEpipolar,
+                           RenderMethod::kPlaneSweep}) {
+      const Row* r = m == RenderMethod::kEpipolar && fast ? fast : best_of(m);
+      md += absl::StrFormat(" %s %.2fx;", RenderMethodName(m), r->ms / oracle->ms);
+    }
+    md += "\n\n| method | params | ms | PSNR | SSIM | coverage |\n|---|---|---|---|---|---|\n";
+    for (const Row& r : of) {
+      md += absl::StrFormat("| %s | %s | %.1f | %.2f | %.3f | %.3f |\n",
+                            RenderMethodName(r.config.method), r.config.params, r.ms, r.psnr,
+                            r.ssim, r.coverage);
+    }
+    md += "\n";
+  }
+  return md;
+}
+
+}  // namespace
+
+absl::Status RunRenderBench(const RenderBenchOptions& options) {
+  if (options.runs < 1) return absl::InvalidArgumentError("--runs must be at least 1");
+  const int width = options.quick ? 160 : 640, height = options.quick ? 120 : 480;
+  const int targets = options.quick ? 1 : 4;
+  const int runs = options.quick ? 1 : options.runs;
+  RenderBenchOptions effective = options;
+  effective.runs = runs;
+  std::error_code ec;
+  std::filesystem::create_directories(options.out, ec);
+  if (ec) return absl::PermissionDeniedError(options.out.string() + ": cannot create: " + ec.message());
+
+  const std::vector<Config> configs = Configs(options.quick);
+  const std::vector<std::string>& scenes = SynthPresetNames();
+  std::vector<Row> rows;
+  Progress progress("bench render");
+  int done = 0;
+  const int total = static_cast<int>(scenes.size() * configs.size());
+  for (const std::string& name : scenes) {
+    const SceneData scene = MakeScene(name, width, height, targets);
+    for (const Config& config : configs) {
+      IBR_ASSIGN_OR_RETURN(Row row, Measure(scene, name, config, runs));
+      rows.push_back(row);
+      progress.Update(++done, total);
+    }
+  }
+
+  std::string csv = "scene,method,params,ms,psnr,ssim,coverage\n";
+  for (const Row& r : rows) {
+    absl::StrAppendFormat(&csv, "%s,%s,%s,%.3f,%.3f,%.4f,%.4f\n", r.scene,
+                          RenderMethodName(r.config.method), r.config.params, r.ms, r.psnr, r.ssim,
+                          r.coverage);
+  }
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(options.out / "results.csv", csv));
+  std::vector<LineChart> panels;
+  for (const std::string& scene : scenes) {
+    LineChart chart{scene + ": PSNR against run time", "ms (log)", "PSNR dB", true, {}};
+    for (RenderMethod m : {RenderMethod::kNearest, RenderMethod::kHomography, RenderMethod::kEpipolar,
+                           RenderMethod::kPlaneSweep, RenderMethod::kOracle}) {
+      std::vector<Row> of;
+      for (const Row& r : rows) {
+        if (r.scene == scene && r.config.method == m) of.push_back(r);
+      }
+      Series series{RenderMethodName(m), {}};
+      for (const Row& r : Frontier(of)) series.points.emplace_back(std::max(r.ms, 1e-3), r.psnr);
+      chart.series.push_back(series);
+    }
+    panels.push_back(chart);
+  }
+  IBR_RETURN_IF_ERROR(WriteLineCharts(options.out / "pareto.png", panels));
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(options.out / "summary.md",
+                                      Summary(rows, scenes, effective, width, height, targets)));
+  std::cout << "wrote " << (options.out / "results.csv").string() << ", pareto.png, summary.md\n";
+  return absl::OkStatus();
+}
+
+}  // namespace ibr

@@ -1,0 +1,22 @@
+#ifndef IBR_TOOLS_BENCH_RENDER_H_
+#define IBR_TOOLS_BENCH_RENDER_H_
+
+#include <filesystem>
+
+#include "absl/status/status.h"
+
+namespace ibr {
+
+struct RenderBenchOptions {
+  std::filesystem::path out;  // gets results.csv, pareto.png and summary.md
+  bool quick = false;         // small images, few configurations: CI's smoke test
+  int runs = 5;               // timed runs per configuration and target (median)
+};
+
+// `ibr bench render`: run time against error for every method on the built-in
+// scenes, sweeping each method's parameters.
+absl::Status RunRenderBench(const RenderBenchOptions& options);
+
+}  // namespace ibr
+
+#endif  // IBR_TOOLS_BENCH_RENDER_H_
