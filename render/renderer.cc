@@ -1,6 +1,7 @@
 #include "render/renderer.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -389,7 +390,8 @@ std::vector<size_t> SelectReferences(const Camera& target, const std::vector<Cam
 }
 
 void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs,
-                    const cv::Mat& depth, cv::Mat* bgr, cv::Mat* coverage) {
+                    const cv::Mat& depth, RenderOptions::Blending blending, cv::Mat* bgr,
+                    cv::Mat* coverage) {
   CHECK_EQ(depth.type(), CV_32FC1);
   const int width = target.width(), height = target.height();
   bgr->create(height, width, CV_8UC3);
@@ -408,17 +410,35 @@ void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs
       if (!(d > 0) || !std::isfinite(d)) continue;
       const Eigen::Vector3d point = target.WorldFromImg(Eigen::Vector2d(c + 0.5, r + 0.5), d);
       const Eigen::Vector3d to_target = (target_centre - point).normalized();
-      double total = 0, acc[3] = {0, 0, 0};
-      for (size_t j = 0; j < refs.size(); ++j) {
+      // The samples and ray-angle cosines of the references that see the point.
+      float samples[8][3];
+      double cosines[8];
+      int n = 0;
+      for (size_t j = 0; j < refs.size() && n < 8; ++j) {
         const auto img = refs[j].camera.ImgFromWorld(point);
-        if (!img) continue;
-        float sample[3];
-        if (!SampleF<3>(colour[j], img->x(), img->y(), sample)) continue;
-        const double w =
-            std::max(0.0, (refs[j].camera.Center() - point).normalized().dot(to_target));
-        if (w <= 0) continue;
-        total += w;
-        for (int ch = 0; ch < 3; ++ch) acc[ch] += w * sample[ch];
+        if (!img || !SampleF<3>(colour[j], img->x(), img->y(), samples[n])) continue;
+        cosines[n] = (refs[j].camera.Center() - point).normalized().dot(to_target);
+        if (cosines[n] > 0) ++n;
+      }
+      double weights[8];
+      if (blending == RenderOptions::Blending::kCosine || n == 1) {
+        for (int j = 0; j < n; ++j) weights[j] = cosines[j];
+      } else {
+        double worst = 0;
+        std::array<double, 8> angles{};
+        for (int j = 0; j < n; ++j) {
+          angles[j] = std::acos(std::min(1.0, cosines[j]));
+          worst = std::max(worst, angles[j]);
+        }
+        // Relative to the worst angle (plus a little, so that it keeps a
+        // small weight and equal angles blend equally).
+        const double scale = worst * 1.1 + 1e-12;
+        for (int j = 0; j < n; ++j) weights[j] = 1.0 - angles[j] / scale;
+      }
+      double total = 0, acc[3] = {0, 0, 0};
+      for (int j = 0; j < n; ++j) {
+        total += weights[j];
+        for (int ch = 0; ch < 3; ++ch) acc[ch] += weights[j] * samples[j][ch];
       }
       if (total <= 0) continue;
       for (int ch = 0; ch < 3; ++ch) {
@@ -530,7 +550,9 @@ absl::StatusOr<RenderResult> RenderView(const Camera& target,
     case RenderMethod::kAuto:
       LOG(FATAL) << "auto was resolved above";
   }
-  if (!result.depth.empty()) BlendWithDepth(target, refs, result.depth, &result.bgr, &result.coverage);
+  if (!result.depth.empty()) {
+    BlendWithDepth(target, refs, result.depth, options.blending, &result.bgr, &result.coverage);
+  }
   if (cv::countNonZero(result.coverage) == 0) {
     return absl::FailedPreconditionError(absl::StrFormat(
         "render: no reference sees any part of the target view (%d references tried)",

@@ -59,6 +59,14 @@ struct RenderOptions {
   int planes = 48;   // fronto-parallel planes, uniform in 1/depth
   int window = 7;    // box window of the cost aggregation, pixels
 
+  // Texture mapping. The thesis weighs each reference by the cosine of the
+  // angle between its ray and the target's (kCosine); kRelativeAngle (after
+  // Buehler et al.'s unstructured lumigraph) weighs by 1 - angle / the largest
+  // angle among the references that see the point, so the best-aligned
+  // reference dominates and a reference that disagrees in depth blurs less.
+  enum class Blending { kCosine, kRelativeAngle };
+  Blending blending = Blending::kRelativeAngle;
+
   // Homography: the proxy plane's depth; 0 = geometric mean of depth_range.
   double plane_depth = 0;
 
@@ -82,10 +90,11 @@ std::vector<size_t> SelectReferences(const Camera& target, const std::vector<Cam
 
 // Texture mapping with a per-pixel depth (thesis §5.2.3): each pixel's 3D point
 // is projected into every reference that sees it (in front, inside the image)
-// and the bilinear samples are blended with weights = the cosine of the angle
-// between the reference ray and the target ray, normalized.
+// and the bilinear samples are blended with normalized weights from the angle
+// between the reference ray and the target ray (see RenderOptions::blending).
 void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs,
-                    const cv::Mat& depth, cv::Mat* bgr, cv::Mat* coverage);
+                    const cv::Mat& depth, RenderOptions::Blending blending, cv::Mat* bgr,
+                    cv::Mat* coverage);
 
 // Renders one target view. INVALID_ARGUMENT for no references, a bad option
 // or an oracle without depth; FAILED_PRECONDITION when no reference overlaps

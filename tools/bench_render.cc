@@ -5,6 +5,8 @@
 #include <iostream>
 #include <map>
 
+#include <opencv2/core.hpp>
+
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "common/fs.h"
@@ -77,16 +79,21 @@ std::vector<Config> Configs(bool quick) {
 
 struct SceneData {
   SynthPreset preset;
+  DepthRange range;  // of the references, as `ibr scene synth` writes it
   std::vector<ReferenceView> refs;
   std::vector<NamedCamera> targets;
   std::vector<cv::Mat> truth, depth;
 };
 
 SceneData MakeScene(const std::string& name, int width, int height, int max_targets) {
-  SceneData data{*MakeSynthPreset(name, width, height), {}, {}, {}, {}};
+  SceneData data{*MakeSynthPreset(name, width, height), {1e300, 0}, {}, {}, {}, {}};
   for (size_t i = 0; i < data.preset.references.size(); ++i) {
     ReferenceView view{ImageId(static_cast<uint32_t>(i + 1)), data.preset.references[i].camera, {}};
-    RenderSynthView(*data.preset.world, view.camera, 2, &view.bgr, nullptr);
+    cv::Mat depth;
+    RenderSynthView(*data.preset.world, view.camera, 2, &view.bgr, &depth);
+    double lo, hi;
+    cv::minMaxLoc(depth, &lo, &hi);
+    data.range = {std::min(data.range.near, lo / 1.05), std::max(data.range.far, hi * 1.05)};
     data.refs.push_back(view);
   }
   // Targets spread over the preset's list.
@@ -122,7 +129,9 @@ absl::StatusOr<Row> Measure(const SceneData& scene, const std::string& name, con
       refs.push_back(scene.refs[i]);
       offset = std::max(offset, (cameras[i].Center() - target.Center()).norm());
     }
-    o.depth_range = {std::max(0.5, 1.0 - offset), 30.0 + offset};
+    // As `ibr render` does: the references' range, widened by the target's offset.
+    o.depth_range = {std::max(0.5 * scene.range.near, scene.range.near - offset),
+                     scene.range.far + offset};
     absl::StatusOr<RenderResult> result;
     std::vector<double> times;
     for (int run = 0; run <= runs; ++run) {  // run 0 is the warm-up
