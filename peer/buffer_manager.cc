@@ -128,12 +128,4 @@ void BufferManager::OnRendered() {
   for (int image : buffer_.TextureImages()) policy_->OnUse(image, step_);
 }
 
-double BufferManager::TextureRank() const {
-  std::vector<int> texture = buffer_.TextureImages();
-  if (texture.empty() || ranking_.size() == 0) return 0;
-  double sum = 0;
-  for (int image : texture) sum += ranking_.rank(image);
-  return sum / static_cast<double>(texture.size());
-}
-
 }  // namespace ibr

@@ -67,12 +67,11 @@ class BufferManager {
   const BufferStats& stats() const { return stats_; }
   const Ranking& ranking() const { return ranking_; }
   const ReplacementPolicy& policy() const { return *policy_; }
-  // Mean rank of the texture set under the current ranking (0 when empty).
-  double TextureRank() const;
+  // The texture set's quality under the current ranking.
+  ViewQuality Quality() const;
 
  private:
   void Reorganize();
-  ViewQuality Quality() const;
 
   const BufferManagerOptions options_;
   std::unique_ptr<ReplacementPolicy> policy_;

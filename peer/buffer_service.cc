@@ -126,18 +126,13 @@ ViewQuality BufferService::LastQuality() const {
 
 void BufferService::Publish() {
   const TwoLevelBuffer& buffer = manager_->buffer();
-  const Ranking& ranking = manager_->ranking();
   auto set = std::make_shared<TextureSet>();
   set->images = buffer.TextureImages();
   for (int image : set->images) set->payloads.push_back(buffer.payload(image));
-  set->mean_rank = manager_->TextureRank();
-  if (ranking.size() > 0) {
-    std::vector<int> have, want;
-    for (int image : set->images) have.push_back(ranking.rank(image));
-    for (int image : ranking.Top(options_.buffer.texture_slots)) want.push_back(ranking.rank(image));
-    std::sort(have.begin(), have.end());
-    std::sort(want.begin(), want.end());
-    set->ideal = have == want;
+  if (manager_->ranking().size() > 0) {
+    const ViewQuality quality = manager_->Quality();
+    set->mean_rank = quality.mean_rank;
+    set->ideal = quality.ideal;
   }
   // Only this thread writes texture_, so reading it here needs no lock.
   if (texture_->images == set->images && texture_->mean_rank == set->mean_rank &&

@@ -44,7 +44,7 @@ struct TextureSet {
   int64_t version = 0;                // grows with every change
   std::vector<int> images;            // by texture slot
   std::vector<ImagePayload> payloads;  // the images' payloads, same order
-  double mean_rank = 0;               // under the latest viewpoint's ranking
+  double mean_rank = 0;               // under the latest ranking; empty slots count worst
   bool ideal = false;                 // the ideal set, up to ties
 };
 

@@ -389,6 +389,15 @@ std::vector<size_t> SelectReferences(const Camera& target, const std::vector<Cam
   return order;
 }
 
+DepthRange TargetDepthRange(const DepthRange& scene, const Camera& target,
+                            const std::vector<ReferenceView>& refs) {
+  double offset = 0;
+  for (const ReferenceView& ref : refs) {
+    offset = std::max(offset, (ref.camera.Center() - target.Center()).norm());
+  }
+  return {std::max(0.5 * scene.near, scene.near - offset), scene.far + offset};
+}
+
 void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs,
                     const cv::Mat& depth, RenderOptions::Blending blending, cv::Mat* bgr,
                     cv::Mat* coverage) {

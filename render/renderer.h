@@ -88,6 +88,12 @@ struct RenderResult {
 std::vector<size_t> SelectReferences(const Camera& target, const std::vector<Camera>& cameras,
                                      int k, double focus_depth);
 
+// Where to search depth for a target: the scene's (references') depth range,
+// widened by the target's largest distance from the references used, since a
+// target that far off sees depths up to that much nearer or farther.
+DepthRange TargetDepthRange(const DepthRange& scene, const Camera& target,
+                            const std::vector<ReferenceView>& refs);
+
 // Texture mapping with a per-pixel depth (thesis §5.2.3): each pixel's 3D point
 // is projected into every reference that sees it (in front, inside the image)
 // and the bilinear samples are blended with normalized weights from the angle

@@ -124,14 +124,10 @@ absl::StatusOr<Row> Measure(const SceneData& scene, const std::string& name, con
     RenderOptions o = config.options;
     o.oracle_depth = scene.depth[t];
     std::vector<ReferenceView> refs;
-    double offset = 0;
-    for (size_t i : SelectReferences(target, cameras, config.method == RenderMethod::kNearest ? 1 : o.refs, 6.0)) {
-      refs.push_back(scene.refs[i]);
-      offset = std::max(offset, (cameras[i].Center() - target.Center()).norm());
-    }
-    // As `ibr render` does: the references' range, widened by the target's offset.
-    o.depth_range = {std::max(0.5 * scene.range.near, scene.range.near - offset),
-                     scene.range.far + offset};
+    const int k = config.method == RenderMethod::kNearest ? 1 : o.refs;
+    const double focus = std::sqrt(scene.range.near * scene.range.far);  // as `ibr render`
+    for (size_t i : SelectReferences(target, cameras, k, focus)) refs.push_back(scene.refs[i]);
+    o.depth_range = TargetDepthRange(scene.range, target, refs);  // as `ibr render` does
     absl::StatusOr<RenderResult> result;
     std::vector<double> times;
     for (int run = 0; run <= runs; ++run) {  // run 0 is the warm-up

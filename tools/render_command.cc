@@ -66,14 +66,7 @@ absl::Status RunRender(RenderCommandOptions o) {
       refs.push_back({present[index]->id, cameras[index], decoded[index]});
     }
     RenderOptions options = o.render;
-    // The scene's depth range is the references'; a target away from them sees
-    // depths up to that distance nearer or farther.
-    double offset = 0;
-    for (const ReferenceView& ref : refs) {
-      offset = std::max(offset, (ref.camera.Center() - camera.Center()).norm());
-    }
-    options.depth_range = {std::max(0.5 * m.depth_range.near, m.depth_range.near - offset),
-                           m.depth_range.far + offset};
+    options.depth_range = TargetDepthRange(m.depth_range, camera, refs);
     if (options.method == RenderMethod::kOracle) {
       IBR_ASSIGN_OR_RETURN(options.oracle_depth,
                            ReadDepthMap(o.ground_truth_depth / fs::path(name).replace_extension(".pfm")));
