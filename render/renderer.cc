@@ -46,6 +46,26 @@ bool SampleF(const cv::Mat& image, double x, double y, float* out) {
   return true;
 }
 
+// The (2r+1)^2 patch of a CV_32FC1 image centred at a continuous coordinate,
+// by bilinear interpolation: every tap shares the centre's fractional offset,
+// so the weights are computed once. False where the patch leaves the image.
+bool SamplePatch(const cv::Mat& grey, double x, double y, int r, float* out) {
+  const double u = x - 0.5 - r, v = y - 0.5 - r;  // top-left tap, OpenCV indices
+  if (!(u >= 0 && v >= 0 && u + 2 * r < grey.cols - 1 && v + 2 * r < grey.rows - 1)) return false;
+  const int x0 = static_cast<int>(u), y0 = static_cast<int>(v);
+  const float fx = static_cast<float>(u - x0), fy = static_cast<float>(v - y0);
+  const float w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
+  const int side = 2 * r + 1;
+  for (int dy = 0; dy < side; ++dy) {
+    const float* top = grey.ptr<float>(y0 + dy) + x0;
+    const float* bottom = grey.ptr<float>(y0 + dy + 1) + x0;
+    for (int dx = 0; dx < side; ++dx) {
+      *out++ = w00 * top[dx] + w10 * top[dx + 1] + w01 * bottom[dx] + w11 * bottom[dx + 1];
+    }
+  }
+  return true;
+}
+
 cv::Mat ToFloat(const cv::Mat& bgr) {
   cv::Mat f;
   bgr.convertTo(f, CV_32FC3);
@@ -130,35 +150,39 @@ MeshDepth SearchMeshDepth(const Camera& target, const std::vector<ReferenceView>
   for (int row = 0; row < static_cast<int>(ys.size()); ++row) {
     std::vector<double> cost(samples);
     std::vector<float> values(static_cast<size_t>(k) * patch);
-    std::vector<char> seen(k);
+    std::vector<char> seen(k), valid(k);
+    std::vector<Eigen::Vector3d> h(k), step(k);
     for (int col = 0; col < static_cast<int>(xs.size()); ++col) {
       const Eigen::Vector2d pixel(xs[col], ys[row]);
       double best_cost = std::numeric_limits<double>::infinity();
       int best = -1;
       double best_spread = 0;
+      // Each reference's epipolar segment, stepped incrementally (thesis
+      // §5.2.3): the homogeneous point is a + s b in inverse depth s, or, up to
+      // scale, d a + b in depth d, so each hypothesis adds a fixed vector.
+      for (int j = 0; j < k; ++j) {
+        const auto segment = geometry[j].SegmentOf(pixel, near, far);
+        valid[j] = segment.has_value();
+        if (!valid[j]) continue;
+        if (options.inverse_depth) {
+          h[j] = segment->At(1.0 / far);
+          step[j] = ((1.0 / near - 1.0 / far) / (samples - 1)) * segment->b;
+        } else {
+          h[j] = near * segment->a + segment->b;
+          step[j] = ((far - near) / (samples - 1)) * segment->a;
+        }
+      }
       for (int i = 0; i < samples; ++i) {
-        const double t = static_cast<double>(i) / (samples - 1);
-        const double depth = options.inverse_depth
-                                 ? 1.0 / (1.0 / far + t * (1.0 / near - 1.0 / far))
-                                 : near + t * (far - near);
-        // Project once per reference, then sample the patch around it.
         int n = 0;
         for (int j = 0; j < k; ++j) {
           seen[j] = 0;
-          const auto at = geometry[j].Transfer(pixel, depth);
-          if (!at) continue;
-          float* v = &values[static_cast<size_t>(j) * patch];
-          bool inside = true;
-          for (int dy = -r, p = 0; dy <= r && inside; ++dy) {
-            for (int dx = -r; dx <= r; ++dx, ++p) {
-              if (!SampleF<1>(grey[j], at->x() + dx, at->y() + dy, &v[p])) {
-                inside = false;
-                break;
-              }
-            }
-          }
-          seen[j] = inside;
-          n += inside;
+          if (!valid[j]) continue;
+          const Eigen::Vector3d at = h[j];
+          h[j] += step[j];
+          if (!(at.z() > 0)) continue;  // this hypothesis is behind the reference
+          seen[j] = SamplePatch(grey[j], at.x() / at.z(), at.y() / at.z(), r,
+                                &values[static_cast<size_t>(j) * patch]);
+          n += seen[j];
         }
         if (n < 2) {
           cost[i] = std::numeric_limits<double>::infinity();
