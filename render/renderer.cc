@@ -426,45 +426,74 @@ void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs
                     const cv::Mat& depth, RenderOptions::Blending blending, cv::Mat* bgr,
                     cv::Mat* coverage) {
   CHECK_EQ(depth.type(), CV_32FC1);
+  constexpr int kMaxRefs = 8;
   const int width = target.width(), height = target.height();
+  const int k = std::min(static_cast<int>(refs.size()), kMaxRefs);
   bgr->create(height, width, CV_8UC3);
   coverage->create(height, width, CV_8UC1);
+  // Everything in the target's camera frame. A pixel p at depth d is the point
+  // X = d K^-1 p, seen in reference j at h ~ d * (H_j p) + K_j t_j with H_j the
+  // infinite homography: linear along a row, so a step right adds H_j's first
+  // column (the same incremental form as the epipolar search).
   std::vector<cv::Mat> colour;
-  for (const ReferenceView& ref : refs) colour.push_back(ToFloat(ref.bgr));
-  const Eigen::Vector3d target_centre = target.Center();
+  std::vector<EpipolarGeometry> geometry;
+  std::vector<Eigen::Vector3d> centre;  // reference centres in the target frame
+  for (int j = 0; j < k; ++j) {
+    colour.push_back(ToFloat(refs[j].bgr));
+    geometry.emplace_back(target, refs[j].camera);
+    centre.push_back(-(geometry[j].rotation().transpose() * geometry[j].translation()));
+  }
+  const Eigen::Matrix3d k_inv = target.intrinsics().K().inverse();
 #pragma omp parallel for schedule(dynamic, 8)
   for (int r = 0; r < height; ++r) {
     auto* out = bgr->ptr<cv::Vec3b>(r);
     auto* seen = coverage->ptr<uchar>(r);
-    for (int c = 0; c < width; ++c) {
-      const float d = depth.at<float>(r, c);
+    const float* row_depth = depth.ptr<float>(r);
+    Eigen::Vector3d a[kMaxRefs], da[kMaxRefs], b[kMaxRefs];
+    for (int j = 0; j < k; ++j) {
+      const Eigen::Matrix3d h = geometry[j].InfiniteHomography();
+      a[j] = h * Eigen::Vector3d(0.5, r + 0.5, 1.0);
+      da[j] = h.col(0);
+      b[j] = refs[j].camera.intrinsics().K() * geometry[j].translation();
+    }
+    Eigen::Vector3d ray = k_inv * Eigen::Vector3d(0.5, r + 0.5, 1.0);
+    const Eigen::Vector3d dray = k_inv.col(0);
+    for (int c = 0; c < width; ++c, ray += dray) {
+      const double d = row_depth[c];
       out[c] = cv::Vec3b(0, 0, 0);
       seen[c] = 0;
-      if (!(d > 0) || !std::isfinite(d)) continue;
-      const Eigen::Vector3d point = target.WorldFromImg(Eigen::Vector2d(c + 0.5, r + 0.5), d);
-      const Eigen::Vector3d to_target = (target_centre - point).normalized();
+      if (!(d > 0) || !std::isfinite(d)) {
+        for (int j = 0; j < k; ++j) a[j] += da[j];
+        continue;
+      }
+      const Eigen::Vector3d point = d * ray;
+      const Eigen::Vector3d to_target = (-point).normalized();
       // The samples and ray-angle cosines of the references that see the point.
-      float samples[8][3];
-      double cosines[8];
+      float samples[kMaxRefs][3];
+      double cosines[kMaxRefs];
       int n = 0;
-      for (size_t j = 0; j < refs.size() && n < 8; ++j) {
-        const auto img = refs[j].camera.ImgFromWorld(point);
-        if (!img || !SampleF<3>(colour[j], img->x(), img->y(), samples[n])) continue;
-        cosines[n] = (refs[j].camera.Center() - point).normalized().dot(to_target);
+      for (int j = 0; j < k; ++j) {
+        const Eigen::Vector3d hj = d * a[j] + b[j];
+        a[j] += da[j];
+        if (!(hj.z() > 0) ||
+            !SampleF<3>(colour[j], hj.x() / hj.z(), hj.y() / hj.z(), samples[n])) {
+          continue;
+        }
+        cosines[n] = (centre[j] - point).normalized().dot(to_target);
         if (cosines[n] > 0) ++n;
       }
-      double weights[8];
+      double weights[kMaxRefs];
       if (blending == RenderOptions::Blending::kCosine || n == 1) {
         for (int j = 0; j < n; ++j) weights[j] = cosines[j];
       } else {
-        double worst = 0;
-        std::array<double, 8> angles{};
+        // Angles from 1 - cos = 2 sin^2(angle / 2), exact and cheaper than acos.
+        double angles[kMaxRefs], worst = 0;
         for (int j = 0; j < n; ++j) {
-          angles[j] = std::acos(std::min(1.0, cosines[j]));
+          angles[j] = 2 * std::asin(std::sqrt(std::max(0.0, 0.5 * (1 - cosines[j]))));
           worst = std::max(worst, angles[j]);
         }
-        // Relative to the worst angle (plus a little, so that it keeps a
-        // small weight and equal angles blend equally).
+        // Relative to the worst angle (plus a little, so that it keeps a small
+        // weight and equal angles blend equally).
         const double scale = worst * 1.1 + 1e-12;
         for (int j = 0; j < n; ++j) weights[j] = 1.0 - angles[j] / scale;
       }
@@ -474,9 +503,7 @@ void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs
         for (int ch = 0; ch < 3; ++ch) acc[ch] += weights[j] * samples[j][ch];
       }
       if (total <= 0) continue;
-      for (int ch = 0; ch < 3; ++ch) {
-        out[c][ch] = cv::saturate_cast<uchar>(acc[ch] / total);
-      }
+      for (int ch = 0; ch < 3; ++ch) out[c][ch] = cv::saturate_cast<uchar>(acc[ch] / total);
       seen[c] = 255;
     }
   }

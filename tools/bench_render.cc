@@ -43,7 +43,7 @@ std::vector<Config> Configs(bool quick) {
   add(RenderMethod::kHomography, base, "refs=3");
   add(RenderMethod::kOracle, base, "refs=3");
   const std::vector<int> steps = quick ? std::vector<int>{8} : std::vector<int>{4, 8, 16};
-  const std::vector<int> samples = quick ? std::vector<int>{24} : std::vector<int>{24, 48, 96};
+  const std::vector<int> samples = quick ? std::vector<int>{24} : std::vector<int>{24, 48, 96, 192};
   for (int step : steps) {
     for (int n : samples) {
       RenderOptions o = base;
