@@ -34,3 +34,6 @@ ibr_test(peer two_level_buffer_test ibr_peer)
 ibr_test(tracker directory_test ibr_tracker)
 ibr_test(tools cli_test ibr_render)
 add_dependencies(tools_cli_test ibr)
+
+# Every micro-benchmark once, so that none rots unnoticed.
+add_test(NAME tools/microbench_smoke COMMAND ibr_microbench --benchmark_min_time=0)

@@ -12,3 +12,7 @@ add_executable(ibr
 target_link_libraries(ibr PRIVATE ibr_warnings ibr_peer ibr_render ibr_common CLI11::CLI11
   opencv_core opencv_imgproc opencv_imgcodecs
   glog::glog absl::strings absl::str_format)
+
+# Google Benchmark micro-benchmarks of the inner loops (see microbench.cc).
+add_executable(ibr_microbench microbench.cc)
+target_link_libraries(ibr_microbench PRIVATE ibr_warnings ibr_render benchmark::benchmark)

@@ -1,0 +1,92 @@
+// Google Benchmark micro-benchmarks of the inner loops:
+//   build/tools/ibr_microbench [--benchmark_filter=REGEX]
+// The test suite runs each once (--benchmark_min_time=0) as a smoke test.
+#include <random>
+
+#include <benchmark/benchmark.h>
+
+#include "render/epipolar.h"
+#include "render/ranking.h"
+#include "render/renderer.h"
+#include "render/synth.h"
+
+namespace ibr {
+namespace {
+
+Camera Reference(double x) {
+  Rigid3d pose;
+  pose.translation = Eigen::Vector3d(-x, 0, 0);
+  return Camera(Intrinsics{576, 576, 320, 240, 640, 480}, pose);
+}
+
+// One hypothesis as a full transfer: a 3x3 product and a division.
+void BM_EpipolarTransfer(benchmark::State& state) {
+  const EpipolarGeometry geometry(Reference(0), Reference(0.5));
+  const Eigen::Vector2d pixel(200.5, 100.5);
+  double depth = 2.0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(geometry.Transfer(pixel, depth));
+    depth += 1e-3;
+  }
+}
+BENCHMARK(BM_EpipolarTransfer);
+
+// One hypothesis stepped along the segment: three adds and a division.
+void BM_EpipolarStep(benchmark::State& state) {
+  const EpipolarGeometry geometry(Reference(0), Reference(0.5));
+  const auto segment = *geometry.SegmentOf({200.5, 100.5}, 2.0, 20.0);
+  Eigen::Vector3d h = segment.At(segment.s_min);
+  const Eigen::Vector3d step = 1e-6 * segment.b;
+  for (auto _ : state) {
+    h += step;
+    benchmark::DoNotOptimize(Eigen::Vector2d(h.x() / h.z(), h.y() / h.z()));
+  }
+}
+BENCHMARK(BM_EpipolarStep);
+
+// Ranking all references for a viewpoint (the buffer manager does it per step).
+void BM_Ranking(benchmark::State& state) {
+  std::mt19937 rng(1);
+  std::vector<ReferencePose> references;
+  for (int i = 0; i < state.range(0); ++i) {
+    references.push_back({Eigen::Vector3d(rng() % 1000 * 0.1, 0, 0), Eigen::Vector3d::UnitZ()});
+  }
+  Viewpoint view;
+  for (auto _ : state) {
+    view.position.x() += 0.01;
+    benchmark::DoNotOptimize(Ranking(view, references, InverseDistanceWeight));
+  }
+}
+BENCHMARK(BM_Ranking)->Arg(50)->Arg(1000);
+
+// Whole renderings of a 160x120 corridor target, per method.
+void BM_Render(benchmark::State& state) {
+  static const SynthPreset preset = *MakeSynthPreset("corridor", 160, 120);
+  static const std::vector<ReferenceView> refs = [] {
+    std::vector<ReferenceView> out;
+    for (int i : {6, 7, 8}) {
+      ReferenceView view{ImageId(static_cast<uint32_t>(i)), preset.references[i].camera, {}};
+      RenderSynthView(*preset.world, view.camera, 1, &view.bgr, nullptr);
+      out.push_back(view);
+    }
+    return out;
+  }();
+  const Camera& target = preset.targets[3].camera;
+  RenderOptions options;
+  options.method = static_cast<RenderMethod>(state.range(0));
+  options.depth_range = {2.0, 16.0};
+  cv::Mat ignored;
+  RenderSynthView(*preset.world, target, 1, &ignored, &options.oracle_depth);
+  for (auto _ : state) benchmark::DoNotOptimize(RenderView(target, refs, options));
+  state.SetLabel(RenderMethodName(options.method));
+}
+BENCHMARK(BM_Render)
+    ->Arg(static_cast<int>(RenderMethod::kEpipolar))
+    ->Arg(static_cast<int>(RenderMethod::kPlaneSweep))
+    ->Arg(static_cast<int>(RenderMethod::kOracle))
+    ->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace ibr
+
+BENCHMARK_MAIN();
