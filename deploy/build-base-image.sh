@@ -38,7 +38,7 @@ if [ -z "$mirror" ]; then
   exit 1
 fi
 
-rootfs=$(mktemp -d /var/tmp/ibr-rootfs.XXXXXX)
+rootfs=$(mktemp -d -p /var/tmp)
 log="$rootfs.log"
 trap 'rm -rf "$rootfs" "$log"' EXIT
 echo "build-base-image: debootstrap bookworm from $mirror into $rootfs (a few minutes)"
