@@ -35,14 +35,18 @@ tsan: deps
 	cmake --build $(TSAN_BUILD) -j $(JOBS) --target peer_buffer_service_test
 	TSAN_OPTIONS=halt_on_error=1 $(TSAN_BUILD)/tests/peer_buffer_service_test
 
-# Until the viewer lands, the demo builds the three built-in scenes and prints
-# what they hold.
+# Until the viewer lands, the demo builds the three built-in scenes, prints what
+# they hold, and renders the corridor's held-out targets offline against their
+# ground truth (method auto: it says per view what it chose).
 demo: build
 	@for preset in corridor orbit rotation; do \
 	  $(IBR) scene synth --preset $$preset --out $(DEMO_OUT)/$$preset --force && \
 	  $(IBR) scene info $(DEMO_OUT)/$$preset --quick || exit 1; \
 	done
-	@echo "demo: scenes written under $(DEMO_OUT)/"
+	$(IBR) render --scene $(DEMO_OUT)/corridor --targets $(DEMO_OUT)/corridor/targets/sparse \
+	  --ground-truth $(DEMO_OUT)/corridor/targets/images --out $(DEMO_OUT)/corridor-render
+	@cat $(DEMO_OUT)/corridor-render/render.csv
+	@echo "demo: scenes under $(DEMO_OUT)/, the corridor's rendered targets in $(DEMO_OUT)/corridor-render/"
 
 clean:
 	rm -rf $(BUILD) $(TSAN_BUILD)
