@@ -128,6 +128,97 @@ std::vector<double> GridAxis(int size, int step) {
   return axis;
 }
 
+// One sweep of depth hypotheses for one vertex: `count` values of the search
+// parameter (inverse depth, or depth) from `first` by `delta`, each reference's
+// epipolar segment stepped incrementally (thesis §5.2.3): the homogeneous
+// point is a + s b in inverse depth s, or, up to scale, d a + b in depth d, so
+// each hypothesis adds a fixed vector.
+struct Sweep {
+  std::vector<double> cost;  // per hypothesis; infinity where < 2 references see it
+  int best = -1;
+  double spread = 0;  // grey std of the best hypothesis's patch (first seeing reference)
+};
+
+void SweepVertex(const std::vector<EpipolarGeometry::Segment>& segments,
+                 const std::vector<char>& valid, const std::vector<cv::Mat>& grey,
+                 const RenderOptions& options, double first, double delta, int count,
+                 Sweep& sweep, std::vector<float>& values, std::vector<Eigen::Vector3d>& h) {
+  const int k = static_cast<int>(grey.size());
+  const int r = options.patch_radius;
+  const int patch = (2 * r + 1) * (2 * r + 1);
+  std::vector<Eigen::Vector3d> step(k);
+  for (int j = 0; j < k; ++j) {
+    if (!valid[j]) continue;
+    const EpipolarGeometry::Segment& segment = segments[j];
+    if (options.inverse_depth) {
+      h[j] = segment.At(first);
+      step[j] = delta * segment.b;
+    } else {
+      h[j] = first * segment.a + segment.b;
+      step[j] = delta * segment.a;
+    }
+  }
+  sweep.cost.assign(count, std::numeric_limits<double>::infinity());
+  sweep.best = -1;
+  double best_cost = std::numeric_limits<double>::infinity();
+  std::vector<char> seen(k);
+  for (int i = 0; i < count; ++i) {
+    int n = 0;
+    for (int j = 0; j < k; ++j) {
+      seen[j] = 0;
+      if (!valid[j]) continue;
+      const Eigen::Vector3d at = h[j];
+      h[j] += step[j];
+      if (!(at.z() > 0)) continue;  // this hypothesis is behind the reference
+      seen[j] = SamplePatch(grey[j], at.x() / at.z(), at.y() / at.z(), r,
+                            &values[static_cast<size_t>(j) * patch]);
+      n += seen[j];
+    }
+    if (n < 2) continue;
+    // Truncated pairwise differences; a pair with an unseen view costs T.
+    const double truncation = options.truncation;
+    double c = 0;
+    int pairs = 0;
+    for (int a = 0; a < k; ++a) {
+      for (int b = a + 1; b < k; ++b, ++pairs) {
+        if (!seen[a] || !seen[b]) {
+          c += truncation * patch;
+          continue;
+        }
+        const float* va = &values[static_cast<size_t>(a) * patch];
+        const float* vb = &values[static_cast<size_t>(b) * patch];
+        for (int p = 0; p < patch; ++p) c += std::min<double>(std::abs(va[p] - vb[p]), truncation);
+      }
+    }
+    sweep.cost[i] = c / (pairs * patch);
+    if (sweep.cost[i] < best_cost) {
+      best_cost = sweep.cost[i];
+      sweep.best = i;
+      for (int j = 0; j < k; ++j) {
+        if (!seen[j]) continue;
+        double m = 0, m2 = 0;
+        for (int p = 0; p < patch; ++p) {
+          const double v = values[static_cast<size_t>(j) * patch + p];
+          m += v;
+          m2 += v * v;
+        }
+        m /= patch;
+        sweep.spread = std::sqrt(std::max(0.0, m2 / patch - m * m));
+        break;
+      }
+    }
+  }
+}
+
+// The offset of the parabola's vertex through the costs around `best`, in
+// samples (0 at the ends or when the three costs do not make a minimum).
+double ParabolaOffset(const std::vector<double>& cost, int best) {
+  if (best <= 0 || best + 1 >= static_cast<int>(cost.size())) return 0;
+  if (!std::isfinite(cost[best - 1]) || !std::isfinite(cost[best + 1])) return 0;
+  const double denom = cost[best - 1] - 2 * cost[best] + cost[best + 1];
+  return denom > 0 ? 0.5 * (cost[best - 1] - cost[best + 1]) / denom : 0;
+}
+
 MeshDepth SearchMeshDepth(const Camera& target, const std::vector<ReferenceView>& refs,
                           const RenderOptions& options, const std::vector<double>& xs,
                           const std::vector<double>& ys) {
@@ -139,114 +230,58 @@ MeshDepth SearchMeshDepth(const Camera& target, const std::vector<ReferenceView>
     geometry.emplace_back(target, ref.camera);
   }
   const int samples = std::max(options.depth_samples, 2);
-  const int r = options.patch_radius;
-  const int patch = (2 * r + 1) * (2 * r + 1);
+  const int patch = (2 * options.patch_radius + 1) * (2 * options.patch_radius + 1);
   const double near = options.depth_range.near, far = options.depth_range.far;
+  // The search parameter: inverse depth from 1/far to 1/near, or depth.
+  const double first = options.inverse_depth ? 1.0 / far : near;
+  const double last = options.inverse_depth ? 1.0 / near : far;
+  const double delta = (last - first) / (samples - 1);
 
   MeshDepth mesh;
   mesh.inverse_depth.create(static_cast<int>(ys.size()), static_cast<int>(xs.size()), CV_64F);
   cv::Mat confident(mesh.inverse_depth.size(), CV_8U);
 #pragma omp parallel for schedule(dynamic, 1)
   for (int row = 0; row < static_cast<int>(ys.size()); ++row) {
-    std::vector<double> cost(samples);
     std::vector<float> values(static_cast<size_t>(k) * patch);
-    std::vector<char> seen(k), valid(k);
-    std::vector<Eigen::Vector3d> h(k), step(k);
+    std::vector<char> valid(k);
+    std::vector<EpipolarGeometry::Segment> segments(k);
+    std::vector<Eigen::Vector3d> h(k);
+    Sweep coarse, fine;
     for (int col = 0; col < static_cast<int>(xs.size()); ++col) {
       const Eigen::Vector2d pixel(xs[col], ys[row]);
-      double best_cost = std::numeric_limits<double>::infinity();
-      int best = -1;
-      double best_spread = 0;
-      // Each reference's epipolar segment, stepped incrementally (thesis
-      // §5.2.3): the homogeneous point is a + s b in inverse depth s, or, up to
-      // scale, d a + b in depth d, so each hypothesis adds a fixed vector.
       for (int j = 0; j < k; ++j) {
         const auto segment = geometry[j].SegmentOf(pixel, near, far);
         valid[j] = segment.has_value();
-        if (!valid[j]) continue;
-        if (options.inverse_depth) {
-          h[j] = segment->At(1.0 / far);
-          step[j] = ((1.0 / near - 1.0 / far) / (samples - 1)) * segment->b;
-        } else {
-          h[j] = near * segment->a + segment->b;
-          step[j] = ((far - near) / (samples - 1)) * segment->a;
-        }
+        if (valid[j]) segments[j] = *segment;
       }
-      for (int i = 0; i < samples; ++i) {
-        int n = 0;
-        for (int j = 0; j < k; ++j) {
-          seen[j] = 0;
-          if (!valid[j]) continue;
-          const Eigen::Vector3d at = h[j];
-          h[j] += step[j];
-          if (!(at.z() > 0)) continue;  // this hypothesis is behind the reference
-          seen[j] = SamplePatch(grey[j], at.x() / at.z(), at.y() / at.z(), r,
-                                &values[static_cast<size_t>(j) * patch]);
-          n += seen[j];
+      SweepVertex(segments, valid, grey, options, first, delta, samples, coarse, values, h);
+      double parameter = 0;
+      bool ok = false;
+      if (coarse.best >= 0) {
+        // A second minimum almost as good, away from the winner, means the
+        // match is ambiguous (repetitive texture).
+        double runner_up = std::numeric_limits<double>::infinity();
+        for (int i = 0; i < samples; ++i) {
+          if (std::abs(i - coarse.best) > 2) runner_up = std::min(runner_up, coarse.cost[i]);
         }
-        if (n < 2) {
-          cost[i] = std::numeric_limits<double>::infinity();
-          continue;
-        }
-        // Truncated pairwise differences; a pair with an unseen view costs T.
-        const double truncation = options.truncation;
-        double c = 0;
-        int pairs = 0;
-        for (int a = 0; a < k; ++a) {
-          for (int b = a + 1; b < k; ++b, ++pairs) {
-            if (!seen[a] || !seen[b]) {
-              c += truncation * patch;
-              continue;
-            }
-            const float* va = &values[static_cast<size_t>(a) * patch];
-            const float* vb = &values[static_cast<size_t>(b) * patch];
-            for (int p = 0; p < patch; ++p) {
-              c += std::min<double>(std::abs(va[p] - vb[p]), truncation);
-            }
-          }
-        }
-        cost[i] = c / (pairs * patch);
-        if (cost[i] < best_cost) {
-          best_cost = cost[i];
-          best = i;
-          // Texture of the first visible reference's patch at the best depth.
-          for (int j = 0; j < k; ++j) {
-            if (!seen[j]) continue;
-            double m = 0, m2 = 0;
-            for (int p = 0; p < patch; ++p) {
-              const double v = values[static_cast<size_t>(j) * patch + p];
-              m += v;
-              m2 += v * v;
-            }
-            m /= patch;
-            best_spread = std::sqrt(std::max(0.0, m2 / patch - m * m));
-            break;
+        const bool distinct = !(coarse.cost[coarse.best] > options.ambiguity * runner_up);
+        ok = coarse.spread >= options.textureless_std && distinct;
+        parameter = first + (coarse.best + ParabolaOffset(coarse.cost, coarse.best)) * delta;
+        // Refinement: `refine_samples` hypotheses over the two coarse steps
+        // around the winner, then the parabola there.
+        if (options.refine_samples >= 3) {
+          const double from = first + (coarse.best - 1) * delta;
+          const double fine_delta = 2 * delta / (options.refine_samples - 1);
+          SweepVertex(segments, valid, grey, options, from, fine_delta, options.refine_samples,
+                      fine, values, h);
+          if (fine.best >= 0) {
+            parameter = from + (fine.best + ParabolaOffset(fine.cost, fine.best)) * fine_delta;
           }
         }
       }
-      // The best cost away from the winner (more than 2 samples off): a second
-      // minimum almost as good means the match is ambiguous.
-      double runner_up = std::numeric_limits<double>::infinity();
-      for (int i = 0; i < samples; ++i) {
-        if (std::abs(i - best) > 2) runner_up = std::min(runner_up, cost[i]);
-      }
-      const bool distinct = !(best_cost > options.ambiguity * runner_up);
       double s = 0;
-      bool ok = best >= 0 && best_spread >= options.textureless_std && distinct;
-      if (best >= 0) {
-        const double s_far = 1.0 / far, s_near = 1.0 / near;
-        double t = static_cast<double>(best);
-        // Sub-sample refinement: the vertex of the parabola through 3 costs.
-        if (best > 0 && best < samples - 1 && std::isfinite(cost[best - 1]) &&
-            std::isfinite(cost[best + 1])) {
-          const double denom = cost[best - 1] - 2 * cost[best] + cost[best + 1];
-          if (denom > 0) t += 0.5 * (cost[best - 1] - cost[best + 1]) / denom;
-        }
-        t /= (samples - 1);
-        s = options.inverse_depth ? s_far + t * (s_near - s_far)
-                                  : 1.0 / (near + t * (far - near));
-      }
-      mesh.inverse_depth.at<double>(row, col) = s;
+      if (coarse.best >= 0) s = options.inverse_depth ? parameter : 1.0 / parameter;
+      mesh.inverse_depth.at<double>(row, col) = s > 0 ? s : 1.0 / far;
       confident.at<uchar>(row, col) = ok;
     }
   }

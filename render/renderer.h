@@ -41,7 +41,10 @@ struct RenderOptions {
 
   // Epipolar mesh.
   int mesh_step = 8;              // pixels between mesh vertices
-  int depth_samples = 48;         // hypotheses per vertex
+  int depth_samples = 48;         // hypotheses per vertex (the coarse search)
+  int refine_samples = 0;         // if >= 3: a second search with this many
+                                  // hypotheses over the 2 coarse steps around
+                                  // the winner (coarse to fine)
   int patch_radius = 2;           // matching patch is (2r+1)^2 pixels
   bool inverse_depth = true;      // hypotheses uniform in 1/depth (else in depth)
   double textureless_std = 2.0;   // patch std (grey levels) under which a vertex

@@ -52,6 +52,17 @@ std::vector<Config> Configs(bool quick) {
       add(RenderMethod::kEpipolar, o, absl::StrFormat("step=%d;samples=%d;patch=2;refs=3", step, n));
     }
   }
+  // Coarse to fine: the coarse hypotheses, then 16 over the 2 steps around the winner.
+  for (int step : steps) {
+    for (int n : quick ? std::vector<int>{24} : std::vector<int>{48, 96}) {
+      RenderOptions o = base;
+      o.mesh_step = step;
+      o.depth_samples = n;
+      o.refine_samples = 16;
+      add(RenderMethod::kEpipolar, o,
+          absl::StrFormat("step=%d;samples=%d+16;patch=2;refs=3", step, n));
+    }
+  }
   if (!quick) {
     for (int patch : {1, 3}) {
       RenderOptions o = base;
