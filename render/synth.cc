@@ -509,21 +509,28 @@ absl::StatusOr<SynthSummary> WriteSynthScene(const SynthOptions& options,
   manifest.name = preset.name;
   const CameraId camera_id(1);
   manifest.cameras.push_back({camera_id, MakeIntrinsics(options.width, options.height)});
-  for (size_t i = 0; i < preset.references.size(); ++i) {
-    const NamedCamera& view = preset.references[i];
-    cv::Mat bgr, depth;
-    RenderSynthView(*preset.world, view.camera, options.supersample, &bgr, &depth);
-    double min_depth, max_depth;
-    cv::minMaxLoc(depth, &min_depth, &max_depth);
+  // Ray-casts one view and writes its image into `images_dir`; its depth goes to `depth`.
+  auto write_view = [&](const NamedCamera& view, size_t index, const fs::path& images_dir,
+                        cv::Mat* depth) -> absl::StatusOr<ReferenceImage> {
+    cv::Mat bgr;
+    RenderSynthView(*preset.world, view.camera, options.supersample, &bgr, depth);
     ReferenceImage image;
-    image.id = ImageId(static_cast<uint32_t>(i + 1));
+    image.id = ImageId(static_cast<uint32_t>(index + 1));
     image.name = view.name;
     image.camera_id = camera_id;
     image.cam_from_world = view.camera.cam_from_world();
-    image.depth_range = {min_depth / 1.05, max_depth * 1.05};
-    IBR_RETURN_IF_ERROR(WriteReferenceImage(root / kImagesDirName, bgr, image));
-    manifest.images.push_back(std::move(image));
+    IBR_RETURN_IF_ERROR(WriteReferenceImage(images_dir, bgr, image));
     if (progress) progress(++done, total);
+    return image;
+  };
+  for (size_t i = 0; i < preset.references.size(); ++i) {
+    cv::Mat depth;
+    IBR_ASSIGN_OR_RETURN(ReferenceImage image,
+                         write_view(preset.references[i], i, root / kImagesDirName, &depth));
+    double min_depth, max_depth;
+    cv::minMaxLoc(depth, &min_depth, &max_depth);
+    image.depth_range = {min_depth / 1.05, max_depth * 1.05};
+    manifest.images.push_back(std::move(image));
   }
   UpdateSceneDepthRange(manifest);
   IBR_RETURN_IF_ERROR(WriteManifest(root, manifest));
@@ -531,26 +538,20 @@ absl::StatusOr<SynthSummary> WriteSynthScene(const SynthOptions& options,
   SceneManifest targets = manifest;  // same camera; the targets' poses
   targets.images.clear();
   const fs::path target_dir = root / "targets";
-  std::error_code ec;
-  fs::create_directories(target_dir / "images", ec);
-  fs::create_directories(target_dir / "depth", ec);
-  if (ec) return absl::InternalError(target_dir.string() + ": cannot create: " + ec.message());
+  for (const char* sub : {"images", "depth"}) {
+    std::error_code ec;
+    fs::create_directories(target_dir / sub, ec);
+    if (ec) return absl::InternalError((target_dir / sub).string() + ": cannot create: " + ec.message());
+  }
   for (size_t i = 0; i < preset.targets.size(); ++i) {
     const NamedCamera& view = preset.targets[i];
-    cv::Mat bgr, depth;
-    RenderSynthView(*preset.world, view.camera, options.supersample, &bgr, &depth);
-    ReferenceImage image;
-    image.id = ImageId(static_cast<uint32_t>(i + 1));
-    image.name = view.name;
-    image.camera_id = camera_id;
-    image.cam_from_world = view.camera.cam_from_world();
-    IBR_RETURN_IF_ERROR(WriteReferenceImage(target_dir / "images", bgr, image));
+    cv::Mat depth;
+    IBR_ASSIGN_OR_RETURN(ReferenceImage image, write_view(view, i, target_dir / "images", &depth));
     const fs::path depth_path = target_dir / "depth" / fs::path(view.name).replace_extension(".pfm");
     if (!cv::imwrite(depth_path.string(), depth)) {
       return absl::InternalError(depth_path.string() + ": cannot write depth map");
     }
     targets.images.push_back(std::move(image));
-    if (progress) progress(++done, total);
   }
   IBR_RETURN_IF_ERROR(WriteColmapModel(target_dir / "sparse", ColmapModelFromManifest(targets)));
   IBR_RETURN_IF_ERROR(staging.Commit(options.force));

@@ -7,6 +7,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "common/fs.h"
@@ -42,38 +43,30 @@ std::vector<Config> Configs(bool quick) {
   add(RenderMethod::kNearest, base, "refs=1");
   add(RenderMethod::kHomography, base, "refs=3");
   add(RenderMethod::kOracle, base, "refs=3");
+  // One epipolar configuration, and its params string (refine 0: no second pass).
+  auto epipolar = [&](int step, int samples, int refine, int patch, int refs) {
+    RenderOptions o = base;
+    o.mesh_step = step;
+    o.depth_samples = samples;
+    o.refine_samples = refine;
+    o.patch_radius = patch;
+    o.refs = refs;
+    add(RenderMethod::kEpipolar, o,
+        absl::StrFormat("step=%d;samples=%d%s;patch=%d;refs=%d", step, samples,
+                        refine > 0 ? absl::StrCat("+", refine) : "", patch, refs));
+  };
   const std::vector<int> steps = quick ? std::vector<int>{8} : std::vector<int>{4, 8, 16};
   const std::vector<int> samples = quick ? std::vector<int>{24} : std::vector<int>{24, 48, 96, 192};
   for (int step : steps) {
-    for (int n : samples) {
-      RenderOptions o = base;
-      o.mesh_step = step;
-      o.depth_samples = n;
-      add(RenderMethod::kEpipolar, o, absl::StrFormat("step=%d;samples=%d;patch=2;refs=3", step, n));
-    }
+    for (int n : samples) epipolar(step, n, 0, 2, 3);
   }
   // Coarse to fine: the coarse hypotheses, then 16 over the 2 steps around the winner.
   for (int step : steps) {
-    for (int n : quick ? std::vector<int>{24} : std::vector<int>{48, 96}) {
-      RenderOptions o = base;
-      o.mesh_step = step;
-      o.depth_samples = n;
-      o.refine_samples = 16;
-      add(RenderMethod::kEpipolar, o,
-          absl::StrFormat("step=%d;samples=%d+16;patch=2;refs=3", step, n));
-    }
+    for (int n : quick ? std::vector<int>{24} : std::vector<int>{48, 96}) epipolar(step, n, 16, 2, 3);
   }
   if (!quick) {
-    for (int patch : {1, 3}) {
-      RenderOptions o = base;
-      o.patch_radius = patch;
-      add(RenderMethod::kEpipolar, o, absl::StrFormat("step=8;samples=48;patch=%d;refs=3", patch));
-    }
-    for (int refs : {2, 4}) {
-      RenderOptions o = base;
-      o.refs = refs;
-      add(RenderMethod::kEpipolar, o, absl::StrFormat("step=8;samples=48;patch=2;refs=%d", refs));
-    }
+    for (int patch : {1, 3}) epipolar(8, 48, 0, patch, 3);
+    for (int refs : {2, 4}) epipolar(8, 48, 0, 2, refs);
   }
   const std::vector<int> planes = quick ? std::vector<int>{24} : std::vector<int>{24, 48, 96};
   const std::vector<int> windows = quick ? std::vector<int>{7} : std::vector<int>{5, 9};
