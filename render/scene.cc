@@ -15,6 +15,7 @@
 #include "common/sha256.h"
 #include "common/status.h"
 #include "ibr/v1/scene.pb.h"
+#include "render/scene_proto.h"
 
 namespace ibr {
 namespace fs = std::filesystem;
@@ -65,7 +66,7 @@ ImageEncoding EncodingFromName(absl::string_view name) {
 // the scene id (a hash of the binary form) must survive it.
 double Canonical(double v) { return v == 0 ? 0.0 : v; }
 
-v1::SceneManifest ToProto(const SceneManifest& manifest) {
+v1::SceneManifest ToProtoUnchecked(const SceneManifest& manifest) {
   v1::SceneManifest proto;
   proto.set_name(manifest.name);
   for (const SceneCamera& camera : manifest.cameras) {
@@ -107,7 +108,7 @@ v1::SceneManifest ToProto(const SceneManifest& manifest) {
   return proto;
 }
 
-absl::StatusOr<SceneManifest> FromProto(const v1::SceneManifest& proto) {
+absl::StatusOr<SceneManifest> FromProtoUnchecked(const v1::SceneManifest& proto) {
   SceneManifest manifest;
   manifest.name = proto.name();
   for (const v1::Camera& camera : proto.cameras()) {
@@ -177,6 +178,16 @@ Camera SceneManifest::CameraOf(const ReferenceImage& image) const {
 
 fs::path Scene::ImagePath(const ReferenceImage& image) const {
   return dir / kImagesDirName / image.name;
+}
+
+v1::SceneManifest ManifestToProto(const SceneManifest& manifest) {
+  return ToProtoUnchecked(manifest);
+}
+
+absl::StatusOr<SceneManifest> ManifestFromProto(const v1::SceneManifest& proto) {
+  IBR_ASSIGN_OR_RETURN(SceneManifest manifest, FromProtoUnchecked(proto));
+  IBR_RETURN_IF_ERROR(ValidateManifest(manifest));
+  return manifest;
 }
 
 absl::Status ValidateManifest(const SceneManifest& manifest) {
@@ -273,7 +284,7 @@ std::string ManifestToJson(const SceneManifest& manifest) {
   options.always_print_primitive_fields = true;
   options.always_print_enums_as_ints = false;
   std::string json;
-  CHECK(google::protobuf::util::MessageToJsonString(ToProto(manifest), &json, options).ok());
+  CHECK(google::protobuf::util::MessageToJsonString(ToProtoUnchecked(manifest), &json, options).ok());
   return json;
 }
 
@@ -287,7 +298,7 @@ absl::StatusOr<SceneManifest> ManifestFromJson(absl::string_view json, absl::str
     return absl::InvalidArgumentError(
         absl::StrCat(source, ": not a valid ibr.v1.SceneManifest: ", parsed.message().as_string()));
   }
-  absl::StatusOr<SceneManifest> manifest = FromProto(proto);
+  absl::StatusOr<SceneManifest> manifest = FromProtoUnchecked(proto);
   if (!manifest.ok()) return Annotate(manifest.status(), source);
   IBR_RETURN_IF_ERROR(Annotate(ValidateManifest(*manifest), source));
   return manifest;
@@ -298,7 +309,7 @@ std::string SerializeManifest(const SceneManifest& manifest) {
   google::protobuf::io::StringOutputStream stream(&bytes);
   google::protobuf::io::CodedOutputStream coded(&stream);
   coded.SetSerializationDeterministic(true);
-  CHECK(ToProto(manifest).SerializeToCodedStream(&coded));
+  CHECK(ToProtoUnchecked(manifest).SerializeToCodedStream(&coded));
   coded.Trim();
   return bytes;
 }

@@ -3,13 +3,14 @@ add_executable(ibr
   bench_render.cc bench_render.h
   bench_commands.cc
   main.cc
+  network_commands.cc
   plot.cc plot.h
   commands.h
   progress.cc progress.h
   render_command.cc
   scene_commands.cc
 )
-target_link_libraries(ibr PRIVATE ibr_warnings ibr_peer ibr_render ibr_common CLI11::CLI11
+target_link_libraries(ibr PRIVATE ibr_warnings ibr_tracker ibr_peer ibr_render ibr_common CLI11::CLI11
   opencv_core opencv_imgproc opencv_imgcodecs
   glog::glog absl::strings absl::str_format)
 

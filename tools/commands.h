@@ -11,8 +11,10 @@ namespace ibr {
 void AddSceneCommands(CLI::App& app);
 // `ibr render`.
 void AddRenderCommand(CLI::App& app);
-// `ibr bench cache`.
+// `ibr bench cache | render | transport`.
 void AddBenchCommands(CLI::App& app);
+// `ibr tracker`, `ibr peer`, `ibr fetch`.
+void AddNetworkCommands(CLI::App& app);
 
 // Records the outcome of the command that ran: prints a failed status as
 // "ibr: error: <message>" on stderr.

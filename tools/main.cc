@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   ibr::AddSceneCommands(app);
   ibr::AddRenderCommand(app);
   ibr::AddBenchCommands(app);
+  ibr::AddNetworkCommands(app);
 
   try {
     app.parse(argc, argv);

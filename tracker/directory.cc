@@ -51,6 +51,13 @@ absl::StatusOr<std::string> Directory::GetManifest(const std::string& scene_id) 
 
 absl::Status Directory::Announce(const Announcement& a) {
   if (a.peer_id.empty()) return absl::InvalidArgumentError("announce: peer_id is empty");
+  if (a.peer_id.size() > settings_.max_peer_id_bytes) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "announce: peer_id longer than %d bytes", settings_.max_peer_id_bytes));
+  }
+  if (a.address.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat("announce from ", a.peer_id, ": address is empty"));
+  }
   if (a.address.size() > settings_.max_address_bytes) {
     return absl::InvalidArgumentError(absl::StrFormat(
         "announce from %s: address longer than %d bytes", a.peer_id, settings_.max_address_bytes));
@@ -108,6 +115,11 @@ absl::StatusOr<std::map<ImageId, std::vector<Holder>>> Directory::Locate(
   auto it = scenes_.find(scene_id);
   if (it == scenes_.end()) return absl::NotFoundError("no scene published with id " + scene_id);
   const SceneEntry& scene = it->second;
+  if (image_ids.size() > scene.image_ids.size()) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "locate: %d image ids asked, more than the %d of scene %s", image_ids.size(),
+        scene.image_ids.size(), scene_id));
+  }
   std::map<ImageId, std::vector<Holder>> holders;
   for (ImageId id : image_ids) {
     if (!scene.image_ids.contains(id)) {

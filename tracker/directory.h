@@ -28,6 +28,7 @@ struct DirectorySettings {
   size_t max_manifest_bytes = 8 << 20;                  // per scene
   size_t max_peers_per_scene = 1024;                    // live leases per scene
   size_t max_address_bytes = 256;                       // per announce
+  size_t max_peer_id_bytes = 128;                       // per announce
 };
 
 enum class PeerRole { kOrigin, kPeer, kViewer };

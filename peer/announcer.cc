@@ -1,0 +1,125 @@
+#include "peer/announcer.h"
+
+#include <chrono>
+
+#include <glog/logging.h>
+
+#include "absl/strings/str_cat.h"
+#include "common/grpc_util.h"
+#include "common/status.h"
+#include "render/scene_proto.h"
+
+namespace ibr {
+namespace {
+
+constexpr absl::Duration kCallDeadline = absl::Seconds(2);
+constexpr absl::Duration kRetryInterval = absl::Milliseconds(500);
+
+void SetDeadline(grpc::ClientContext& context, absl::Duration timeout) {
+  context.set_deadline(absl::ToChronoTime(absl::Now() + timeout));
+}
+
+}  // namespace
+
+Announcer::Announcer(AnnouncerOptions options)
+    : options_(std::move(options)), scene_id_(SceneIdOf(options_.manifest)) {}
+
+absl::StatusOr<std::unique_ptr<Announcer>> Announcer::Start(AnnouncerOptions options) {
+  std::unique_ptr<Announcer> announcer(new Announcer(std::move(options)));
+  const AnnouncerOptions& o = announcer->options_;
+  auto channel = MakeChannel(o.tracker);
+  if (!channel->WaitForConnected(absl::ToChronoTime(absl::Now() + o.connect_timeout))) {
+    return absl::UnavailableError(absl::StrCat("cannot reach the tracker at ", o.tracker,
+                                               " within ",
+                                               absl::FormatDuration(o.connect_timeout)));
+  }
+  announcer->stub_ = v1::Tracker::NewStub(channel);
+  if (absl::Status status = announcer->AnnounceOnce(); !status.ok()) {
+    return Annotate(status, absl::StrCat("tracker ", o.tracker));
+  }
+  announcer->thread_ = std::thread([a = announcer.get()] { a->Run(); });
+  return announcer;
+}
+
+Announcer::~Announcer() { Stop(); }
+
+absl::Status Announcer::AnnounceOnce() {
+  v1::AnnounceRequest request;
+  request.set_scene_id(scene_id_);
+  request.set_peer_id(options_.peer_id);
+  request.set_address(options_.address);
+  request.set_role(options_.role);
+  for (ImageId id : options_.held()) request.add_held_image_ids(id.value());
+  request.set_load(options_.load ? options_.load() : 0);
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    v1::AnnounceResponse response;
+    grpc::ClientContext context;
+    SetDeadline(context, kCallDeadline);
+    const grpc::Status status = stub_->Announce(&context, request, &response);
+    if (status.ok()) {
+      interval_ = absl::Milliseconds(std::max<uint32_t>(response.announce_interval_ms(), 100));
+      return absl::OkStatus();
+    }
+    if (status.error_code() != grpc::StatusCode::NOT_FOUND || attempt > 0) {
+      return FromGrpc(status);
+    }
+    // The tracker does not know the scene: publish it, then announce again.
+    v1::PublishSceneRequest publish;
+    *publish.mutable_manifest() = ManifestToProto(options_.manifest);
+    publish.set_scene_id(scene_id_);
+    v1::PublishSceneResponse published;
+    grpc::ClientContext publish_context;
+    SetDeadline(publish_context, kCallDeadline);
+    if (grpc::Status s = stub_->PublishScene(&publish_context, publish, &published); !s.ok()) {
+      return Annotate(FromGrpc(s), "PublishScene");
+    }
+    LOG(INFO) << "published scene " << scene_id_ << " ('" << options_.manifest.name << "')";
+  }
+  return absl::OkStatus();
+}
+
+void Announcer::Run() {
+  absl::Duration wait = interval_;
+  std::unique_lock lock(mutex_);
+  while (!stopping_) {
+    wake_.wait_for(lock, absl::ToChronoMilliseconds(wait),
+                   [&] { return stopping_ || notified_; });
+    if (stopping_) break;
+    notified_ = false;
+    lock.unlock();
+    const absl::Status status = AnnounceOnce();
+    if (!status.ok()) {
+      LOG(WARNING) << "announce to " << options_.tracker << " failed: " << status;
+    }
+    wait = status.ok() ? interval_ : kRetryInterval;
+    lock.lock();
+  }
+}
+
+void Announcer::Notify() {
+  std::lock_guard lock(mutex_);
+  notified_ = true;
+  wake_.notify_all();
+}
+
+void Announcer::Stop() {
+  {
+    std::lock_guard lock(mutex_);
+    if (stopping_) return;
+    stopping_ = true;
+    wake_.notify_all();
+  }
+  if (thread_.joinable()) thread_.join();
+  if (stub_ == nullptr) return;
+  v1::LeaveRequest request;
+  request.set_scene_id(scene_id_);
+  request.set_peer_id(options_.peer_id);
+  v1::LeaveResponse response;
+  grpc::ClientContext context;
+  SetDeadline(context, absl::Seconds(1));
+  if (grpc::Status status = stub_->Leave(&context, request, &response); !status.ok()) {
+    LOG(WARNING) << "leave at " << options_.tracker << " failed: " << status.error_message();
+  }
+}
+
+}  // namespace ibr

@@ -1,0 +1,401 @@
+#include "peer/grpc_fetcher.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include <glog/logging.h>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_format.h"
+#include "common/grpc_util.h"
+#include "common/sha256.h"
+
+namespace ibr {
+namespace {
+
+constexpr absl::Duration kControlDeadline = absl::Seconds(2);  // Locate, Ping
+constexpr double kSmoothing = 0.3;                              // of the EWMAs
+constexpr double kDefaultRttMs = 5;
+
+double Smooth(double old_value, double sample) {
+  return old_value <= 0 ? sample : (1 - kSmoothing) * old_value + kSmoothing * sample;
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<GrpcFetcher>> GrpcFetcher::Create(GrpcFetcherOptions options) {
+  if (options.tracker.empty()) return absl::InvalidArgumentError("fetcher: no tracker address");
+  if (options.max_in_flight < 1 || options.max_attempts < 1) {
+    return absl::InvalidArgumentError("fetcher: max_in_flight and max_attempts must be >= 1");
+  }
+  if (!options.make_payload) {
+    options.make_payload = [](ImageId, std::shared_ptr<const std::string> bytes) {
+      return ImagePayload(std::move(bytes));
+    };
+  }
+  return std::unique_ptr<GrpcFetcher>(new GrpcFetcher(std::move(options)));
+}
+
+GrpcFetcher::GrpcFetcher(GrpcFetcherOptions options)
+    : options_(std::move(options)),
+      scene_id_(SceneIdOf(options_.manifest)),
+      tracker_(v1::Tracker::NewStub(MakeChannel(options_.tracker))) {
+  for (int i = 0; i < options_.max_in_flight; ++i) workers_.emplace_back([this] { Work(); });
+}
+
+GrpcFetcher::~GrpcFetcher() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+    for (auto& [image, job] : jobs_) {
+      job->cancelled = true;
+      if (job->context != nullptr) job->context->TryCancel();
+    }
+  }
+  wake_.notify_all();
+  for (std::thread& worker : workers_) worker.join();
+}
+
+void GrpcFetcher::Start(int image, std::shared_ptr<FetchSink> sink) {
+  CHECK_GE(image, 0);
+  CHECK_LT(image, static_cast<int>(options_.manifest.images.size()));
+  auto job = std::make_shared<Job>();
+  job->image = image;
+  job->progress = [sink, image](uint64_t received, uint64_t expected) {
+    sink->OnProgress(image, received, expected);
+  };
+  const ImageId id = options_.manifest.images[image].id;
+  job->done = [this, sink, image, id](absl::StatusOr<std::shared_ptr<const std::string>> bytes) {
+    if (bytes.ok()) {
+      sink->OnArrived(image, options_.make_payload(id, *std::move(bytes)));
+    } else {
+      sink->OnFailed(image);
+    }
+  };
+  Enqueue(std::move(job));
+}
+
+void GrpcFetcher::Enqueue(std::shared_ptr<Job> job) {
+  {
+    std::lock_guard lock(mutex_);
+    ++stats_.images;
+    jobs_[job->image] = job;
+    queue_.push_back(std::move(job));
+  }
+  wake_.notify_one();
+}
+
+void GrpcFetcher::Cancel(int image) {
+  std::lock_guard lock(mutex_);
+  auto it = jobs_.find(image);
+  if (it == jobs_.end()) return;
+  std::shared_ptr<Job> job = it->second;
+  job->cancelled = true;
+  if (job->context != nullptr) {
+    job->context->TryCancel();  // the worker counts the cancel when the stream ends
+    return;
+  }
+  auto queued = std::find(queue_.begin(), queue_.end(), job);
+  if (queued != queue_.end()) {
+    queue_.erase(queued);
+    jobs_.erase(it);
+    ++stats_.cancels;
+  }
+}
+
+std::vector<absl::StatusOr<std::shared_ptr<const std::string>>> GrpcFetcher::FetchAll(
+    const std::vector<int>& images) {
+  struct Results {
+    std::mutex mutex;
+    std::condition_variable done;
+    int left = 0;
+    std::vector<absl::StatusOr<std::shared_ptr<const std::string>>> values;
+  };
+  auto results = std::make_shared<Results>();
+  results->left = static_cast<int>(images.size());
+  results->values.assign(images.size(), absl::UnknownError("not fetched"));
+  for (size_t i = 0; i < images.size(); ++i) {
+    auto job = std::make_shared<Job>();
+    job->image = images[i];
+    job->progress = [](uint64_t, uint64_t) {};
+    job->done = [results, i](absl::StatusOr<std::shared_ptr<const std::string>> bytes) {
+      std::lock_guard lock(results->mutex);
+      results->values[i] = std::move(bytes);
+      if (--results->left == 0) results->done.notify_all();
+    };
+    Enqueue(std::move(job));
+  }
+  std::unique_lock lock(results->mutex);
+  results->done.wait(lock, [&] { return results->left == 0; });
+  return results->values;
+}
+
+void GrpcFetcher::Work() {
+  std::unique_lock lock(mutex_);
+  while (true) {
+    wake_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+    if (stopping_) return;
+    std::shared_ptr<Job> job = std::move(queue_.front());
+    queue_.pop_front();
+    lock.unlock();
+    Transfer(*job);
+    lock.lock();
+    auto it = jobs_.find(job->image);
+    if (it != jobs_.end() && it->second == job) jobs_.erase(it);
+  }
+}
+
+std::vector<GrpcFetcher::Candidate> GrpcFetcher::Holders(ImageId id, bool refresh) {
+  {
+    std::lock_guard lock(mutex_);
+    if (!refresh && absl::Now() - holders_time_ < options_.locate_ttl) return holders_[id];
+  }
+  // One Locate for the whole scene: a manifest is small, and every worker
+  // then reads the same fresh list.
+  v1::LocateRequest request;
+  request.set_scene_id(scene_id_);
+  for (const ReferenceImage& image : options_.manifest.images) {
+    request.add_image_ids(image.id.value());
+  }
+  v1::LocateResponse response;
+  grpc::ClientContext context;
+  context.set_deadline(absl::ToChronoTime(absl::Now() + kControlDeadline));
+  const grpc::Status status = tracker_->Locate(&context, request, &response);
+  std::lock_guard lock(mutex_);
+  if (!status.ok()) {
+    LOG_EVERY_N(WARNING, 20) << "Locate at the tracker " << options_.tracker
+                             << " failed (using the last holder lists): "
+                             << status.error_message();
+    return holders_[id];
+  }
+  holders_.clear();
+  for (const v1::Location& location : response.locations()) {
+    std::vector<Candidate>& list = holders_[ImageId(location.image_id())];
+    for (const v1::Holder& holder : location.holders()) {
+      if (holder.peer_id() == options_.self_peer_id) continue;
+      list.push_back({holder.address(), holder.peer_id(), holder.role() == v1::ROLE_ORIGIN,
+                      holder.load()});
+      Source& source = sources_[holder.address()];
+      if (source.stub == nullptr) {
+        source.stub = v1::Peer::NewStub(MakeChannel(holder.address()));
+        source.stats.address = holder.address();
+      }
+      source.stats.peer_id = holder.peer_id();
+      source.stats.origin = holder.role() == v1::ROLE_ORIGIN;
+      source.load = holder.load();
+    }
+  }
+  holders_time_ = absl::Now();
+  return holders_[id];
+}
+
+void GrpcFetcher::PingIfNew(const std::string& address) {
+  v1::Peer::Stub* stub = nullptr;
+  {
+    std::lock_guard lock(mutex_);
+    Source& source = sources_[address];
+    if (source.pinged || source.stub == nullptr) return;
+    source.pinged = true;
+    stub = source.stub.get();  // sources are never erased: the pointer stays valid
+  }
+  grpc::ClientContext context;
+  context.set_deadline(absl::ToChronoTime(absl::Now() + kControlDeadline));
+  v1::PingResponse response;
+  const absl::Time start = absl::Now();
+  const grpc::Status status = stub->Ping(&context, v1::PingRequest(), &response);
+  const double rtt_ms = absl::ToDoubleMilliseconds(absl::Now() - start);
+  std::lock_guard lock(mutex_);
+  Source& source = sources_[address];
+  if (status.ok()) {
+    source.stats.rtt_ms = Smooth(source.stats.rtt_ms, rtt_ms);
+    source.load = response.load();
+  } else {
+    source.cooldown_until = absl::Now() + options_.failure_cooldown;
+  }
+}
+
+std::string GrpcFetcher::PickSource(ImageId id, uint64_t bytes_left,
+                                    const std::set<std::string>& tried) {
+  std::vector<Candidate> candidates = Holders(id, false);
+  if (candidates.empty()) candidates = Holders(id, true);
+  for (const Candidate& c : candidates) PingIfNew(c.address);
+
+  std::lock_guard lock(mutex_);
+  const absl::Time now = absl::Now();
+  // Pass 0: healthy sources not yet tried for this image; 1: also tried or
+  // cooling down; 2: also banned (better a suspect copy, checked by its hash,
+  // than none).
+  for (int pass = 0; pass < 3; ++pass) {
+    std::string best;
+    double best_cost = std::numeric_limits<double>::infinity();
+    for (const Candidate& c : candidates) {
+      const Source& source = sources_[c.address];
+      if (source.stats.banned && pass < 2) continue;
+      if (pass == 0 && (tried.contains(c.address) || source.cooldown_until > now)) continue;
+      const double rtt_s = (source.stats.rtt_ms > 0 ? source.stats.rtt_ms : kDefaultRttMs) / 1e3;
+      const double load = 1.0 + source.in_flight + std::max(source.load, c.load);
+      const double cost = (rtt_s + bytes_left / bytes_per_second_) * load *
+                          (c.origin ? options_.origin_cost : 1.0);
+      if (cost < best_cost) {
+        best_cost = cost;
+        best = c.address;
+      }
+    }
+    if (!best.empty()) return best;
+  }
+  return "";
+}
+
+absl::Duration GrpcFetcher::Deadline(const std::string& address, uint64_t bytes_left) {
+  std::lock_guard lock(mutex_);
+  const double rtt_ms = std::max(sources_[address].stats.rtt_ms, kDefaultRttMs);
+  const absl::Duration expected =
+      absl::Milliseconds(rtt_ms) + absl::Seconds(bytes_left / bytes_per_second_);
+  return std::clamp(4 * expected, options_.timeout_floor, options_.timeout_cap);
+}
+
+void GrpcFetcher::Transfer(Job& job) {
+  const ReferenceImage& image = options_.manifest.images[job.image];
+  auto buffer = std::make_shared<std::string>();
+  buffer->reserve(image.byte_size);
+  std::set<std::string> tried;
+  std::set<std::string> contributors;  // sources of the bytes in `buffer`
+  std::string last_error = "no live holder";
+
+  auto cancelled = [&] {
+    std::lock_guard lock(mutex_);
+    if (job.cancelled) ++stats_.cancels;
+    return job.cancelled;
+  };
+  for (int attempt = 0; attempt < options_.max_attempts; ++attempt) {
+    if (cancelled()) return;
+    const uint64_t offset = buffer->size();
+    const std::string address = PickSource(image.id, image.byte_size - offset, tried);
+    if (address.empty()) {
+      // Nobody holds it now: wait a little (peers may be announcing) and look again.
+      std::this_thread::sleep_for(std::chrono::milliseconds(50 << std::min(attempt, 4)));
+      Holders(image.id, true);
+      continue;
+    }
+    tried.insert(address);
+    grpc::ClientContext context;
+    context.set_deadline(absl::ToChronoTime(absl::Now() + Deadline(address, image.byte_size - offset)));
+    v1::Peer::Stub* stub = nullptr;
+    {
+      std::lock_guard lock(mutex_);
+      if (job.cancelled) {
+        ++stats_.cancels;
+        return;
+      }
+      Source& source = sources_[address];
+      stub = source.stub.get();
+      job.context = &context;
+      ++source.in_flight;
+      ++source.stats.streams;
+      ++stats_.requests;
+      if (attempt > 0) ++stats_.retries;
+    }
+    v1::FetchRequest request;
+    request.set_scene_id(scene_id_);
+    request.set_image_id(image.id.value());
+    request.set_offset(offset);
+    const absl::Time start = absl::Now();
+    absl::Time first_chunk = absl::InfiniteFuture();
+    std::unique_ptr<grpc::ClientReader<v1::FetchChunk>> reader = stub->Fetch(&context, request);
+    v1::FetchChunk chunk;
+    bool bad_bytes = false;
+    while (reader->Read(&chunk)) {
+      if (first_chunk == absl::InfiniteFuture()) first_chunk = absl::Now();
+      if (chunk.offset() != buffer->size() || chunk.total_size() != image.byte_size ||
+          buffer->size() + chunk.data().size() > image.byte_size) {
+        bad_bytes = true;
+        context.TryCancel();
+        break;
+      }
+      buffer->append(chunk.data());
+      job.progress(buffer->size(), image.byte_size);
+    }
+    const grpc::Status status = reader->Finish();
+    const uint64_t received = buffer->size() - offset;
+    const absl::Time end = absl::Now();
+    std::unique_lock lock(mutex_);
+    job.context = nullptr;
+    Source& source = sources_[address];
+    --source.in_flight;
+    source.stats.bytes += received;
+    stats_.bytes += received;
+    if (received > 0) contributors.insert(address);
+    if (first_chunk != absl::InfiniteFuture()) {
+      source.stats.rtt_ms =
+          Smooth(source.stats.rtt_ms, absl::ToDoubleMilliseconds(first_chunk - start));
+    }
+    if (job.cancelled) {
+      ++stats_.cancels;
+      return;
+    }
+    if (bad_bytes) {
+      source.stats.banned = true;
+      last_error = absl::StrCat(address, " sent a chunk that does not fit the image");
+      buffer->clear();
+      contributors.clear();
+      continue;
+    }
+    if (status.ok() && buffer->size() == image.byte_size) {
+      lock.unlock();
+      const bool intact = Sha256Hex(*buffer) == image.sha256;
+      lock.lock();
+      if (intact) {
+        if (received > (64 << 10)) {
+          bytes_per_second_ =
+              Smooth(bytes_per_second_, received / std::max(1e-6, absl::ToDoubleSeconds(end - start)));
+        }
+        source.failures_in_row = 0;
+        ++stats_.arrived;
+        lock.unlock();
+        job.done(std::shared_ptr<const std::string>(std::move(buffer)));
+        return;
+      }
+      // Only a source that sent every byte is known to be bad; bytes from
+      // several are refetched from one, which then decides.
+      if (contributors.size() == 1) {
+        source.stats.banned = true;
+        ++source.stats.corrupt;
+      }
+      last_error = absl::StrCat("the bytes from ", absl::StrJoin(contributors, ", "),
+                                " fail the manifest's SHA-256");
+      LOG(WARNING) << "image " << image.id.value() << " ('" << image.name << "'): " << last_error;
+      buffer->clear();
+      contributors.clear();
+      continue;
+    }
+    // An error, a deadline, or a stream that ended early: keep what arrived
+    // (the next source resumes from there) and rest this one.
+    ++source.stats.failures;
+    if (status.error_code() != grpc::StatusCode::NOT_FOUND) {
+      ++source.failures_in_row;
+      source.cooldown_until =
+          end + options_.failure_cooldown * (1 << std::min(source.failures_in_row - 1, 4));
+    }
+    last_error = status.ok() ? absl::StrCat(address, " ended the stream early")
+                             : absl::StrCat(address, ": ", status.error_message());
+  }
+  {
+    std::lock_guard lock(mutex_);
+    ++stats_.failed;
+  }
+  job.done(absl::UnavailableError(absl::StrFormat(
+      "image %d ('%s'): no intact copy after %d attempts; last: %s", image.id.value(),
+      image.name, options_.max_attempts, last_error)));
+}
+
+FetcherStats GrpcFetcher::stats() const {
+  std::lock_guard lock(mutex_);
+  FetcherStats stats = stats_;
+  for (const auto& [address, source] : sources_) stats.sources.push_back(source.stats);
+  return stats;
+}
+
+}  // namespace ibr

@@ -1,0 +1,149 @@
+#ifndef IBR_PEER_GRPC_FETCHER_H_
+#define IBR_PEER_GRPC_FETCHER_H_
+
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/time/time.h"
+#include "ibr/v1/peer.grpc.pb.h"
+#include "ibr/v1/tracker.grpc.pb.h"
+#include "peer/buffer_service.h"
+#include "render/scene.h"
+
+namespace ibr {
+
+struct GrpcFetcherOptions {
+  std::string tracker;  // host:port
+  SceneManifest manifest;
+  std::string self_peer_id;  // never fetch from this peer (a viewer's own entry)
+  int max_in_flight = 4;     // parallel streams
+  int max_attempts = 8;      // per image, over all sources
+  // Per-attempt deadline: 4x the time the image should take at the measured
+  // rate plus the source's round trip, clamped to [floor, cap].
+  absl::Duration timeout_floor = absl::Milliseconds(750);
+  absl::Duration timeout_cap = absl::Seconds(15);
+  absl::Duration locate_ttl = absl::Milliseconds(500);  // holder lists cached this long
+  // A source that failed is skipped this long (doubling with each failure in a row).
+  absl::Duration failure_cooldown = absl::Milliseconds(500);
+  // Cost factor of an origin against a peer: the origin is the source of last resort.
+  double origin_cost = 4.0;
+  // Turns verified bytes into what the buffer holds (decoded image, ...).
+  // Default: the bytes themselves, as a std::string.
+  std::function<ImagePayload(ImageId, std::shared_ptr<const std::string>)> make_payload;
+};
+
+struct SourceStats {
+  std::string peer_id;
+  std::string address;
+  bool origin = false;
+  uint64_t bytes = 0;     // received from it, verified or not
+  int streams = 0;        // Fetch calls made to it
+  int failures = 0;       // calls that ended in error or timeout
+  int corrupt = 0;        // images from it that failed SHA-256
+  bool banned = false;    // sent bad bytes: no longer used
+  double rtt_ms = 0;      // smoothed
+};
+
+struct FetcherStats {
+  int images = 0;     // fetches started
+  int arrived = 0;    // verified
+  int failed = 0;     // given up after max_attempts or with no source
+  int cancels = 0;
+  int requests = 0;   // Fetch streams opened
+  int retries = 0;    // streams beyond the first of an image
+  uint64_t bytes = 0;
+  std::vector<SourceStats> sources;  // by address
+};
+
+// The buffer manager's network side: moves images from the origin and the
+// live holders the tracker knows, over gRPC server streams.
+// - picks a source per attempt by expected time: round trip plus the image at
+//   the source's measured rate, scaled by its load (its announced streams and
+//   ours to it); an origin costs origin_cost times more;
+// - at most max_in_flight streams at once (worker threads, sync API);
+// - SHA-256 against the manifest before an image counts; a source that sent
+//   bad bytes is banned (used again only when nothing else holds the image);
+// - Cancel() withdraws a queued fetch or TryCancel()s the stream;
+// - on error or deadline, retries elsewhere and resumes from the bytes
+//   already received (identical bytes everywhere: the hash decides at the end).
+class GrpcFetcher : public Fetcher {
+ public:
+  static absl::StatusOr<std::unique_ptr<GrpcFetcher>> Create(GrpcFetcherOptions options);
+  ~GrpcFetcher() override;  // cancels everything and joins the workers
+
+  // Fetcher: `image` indexes options.manifest.images.
+  void Start(int image, std::shared_ptr<FetchSink> sink) override;
+  void Cancel(int image) override;
+
+  // Fetches the images (indices into the manifest) and blocks until each has
+  // arrived or failed; results in the same order.
+  std::vector<absl::StatusOr<std::shared_ptr<const std::string>>> FetchAll(
+      const std::vector<int>& images);
+
+  FetcherStats stats() const;
+
+ private:
+  struct Job {
+    int image = -1;
+    std::function<void(uint64_t, uint64_t)> progress;
+    std::function<void(absl::StatusOr<std::shared_ptr<const std::string>>)> done;
+    bool cancelled = false;                 // guarded by mutex_
+    grpc::ClientContext* context = nullptr;  // the live stream, guarded by mutex_
+  };
+  struct Source {
+    SourceStats stats;
+    std::unique_ptr<v1::Peer::Stub> stub;
+    bool pinged = false;
+    int in_flight = 0;
+    uint32_t load = 0;
+    int failures_in_row = 0;
+    absl::Time cooldown_until = absl::InfinitePast();
+  };
+  struct Candidate {
+    std::string address;
+    std::string peer_id;
+    bool origin = false;
+    uint32_t load = 0;
+  };
+
+  explicit GrpcFetcher(GrpcFetcherOptions options);
+  void Enqueue(std::shared_ptr<Job> job);
+  void Work();
+  void Transfer(Job& job);
+  // The best source for an image, excluding `tried` unless nothing else is
+  // left; empty when no live holder is known.
+  std::string PickSource(ImageId id, uint64_t bytes_left, const std::set<std::string>& tried);
+  std::vector<Candidate> Holders(ImageId id, bool refresh);
+  void PingIfNew(const std::string& address);
+  absl::Duration Deadline(const std::string& address, uint64_t bytes_left);
+
+  const GrpcFetcherOptions options_;
+  const std::string scene_id_;
+  std::unique_ptr<v1::Tracker::Stub> tracker_;
+
+  mutable std::mutex mutex_;  // guards everything below
+  std::condition_variable wake_;
+  bool stopping_ = false;
+  std::deque<std::shared_ptr<Job>> queue_;
+  std::map<int, std::shared_ptr<Job>> jobs_;  // queued or active, by image
+  std::map<std::string, Source> sources_;     // by address
+  std::map<ImageId, std::vector<Candidate>> holders_;
+  absl::Time holders_time_ = absl::InfinitePast();
+  double bytes_per_second_ = 50e6;  // smoothed over completed streams; a guess at first
+  FetcherStats stats_;
+  std::vector<std::thread> workers_;
+};
+
+}  // namespace ibr
+
+#endif  // IBR_PEER_GRPC_FETCHER_H_

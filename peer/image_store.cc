@@ -1,0 +1,75 @@
+#include "peer/image_store.h"
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "common/fs.h"
+#include "common/sha256.h"
+#include "common/status.h"
+
+namespace ibr {
+
+absl::StatusOr<std::unique_ptr<ImageStore>> ImageStore::Open(const std::filesystem::path& dir,
+                                                             bool require_all) {
+  LoadSceneOptions options;
+  options.require_all_images = require_all;
+  options.verify_images = false;  // checked below, on the bytes that will be served
+  IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(dir, options));
+  auto store = std::make_unique<ImageStore>(scene.manifest);
+  for (ImageId id : scene.present) {
+    const ReferenceImage& image = *scene.manifest.FindImage(id);
+    IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(scene.ImagePath(image)));
+    IBR_RETURN_IF_ERROR(Annotate(
+        store->Add(id, std::make_shared<const std::string>(std::move(bytes))),
+        scene.ImagePath(image).string()));
+  }
+  return store;
+}
+
+ImageStore::ImageStore(SceneManifest manifest)
+    : manifest_(std::move(manifest)), scene_id_(SceneIdOf(manifest_)) {}
+
+std::shared_ptr<const std::string> ImageStore::Get(ImageId id) const {
+  absl::MutexLock lock(&mutex_);
+  auto it = images_.find(id);
+  return it == images_.end() ? nullptr : it->second;
+}
+
+absl::Status ImageStore::Add(ImageId id, std::shared_ptr<const std::string> bytes) {
+  const ReferenceImage* image = manifest_.FindImage(id);
+  if (image == nullptr) {
+    return absl::NotFoundError(absl::StrCat("image id ", id.value(), " is not in the manifest"));
+  }
+  if (bytes->size() != image->byte_size) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "image %d ('%s'): %d bytes, the manifest says %d", id.value(), image->name,
+        bytes->size(), image->byte_size));
+  }
+  if (Sha256Hex(*bytes) != image->sha256) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "image %d ('%s'): SHA-256 differs from the manifest's", id.value(), image->name));
+  }
+  absl::MutexLock lock(&mutex_);
+  images_[id] = std::move(bytes);
+  return absl::OkStatus();
+}
+
+void ImageStore::Remove(ImageId id) {
+  absl::MutexLock lock(&mutex_);
+  images_.erase(id);
+}
+
+std::vector<ImageId> ImageStore::Held() const {
+  absl::MutexLock lock(&mutex_);
+  std::vector<ImageId> ids;
+  for (const auto& [id, bytes] : images_) ids.push_back(id);
+  return ids;
+}
+
+size_t ImageStore::HeldBytes() const {
+  absl::MutexLock lock(&mutex_);
+  size_t total = 0;
+  for (const auto& [id, bytes] : images_) total += bytes->size();
+  return total;
+}
+
+}  // namespace ibr

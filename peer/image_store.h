@@ -1,0 +1,52 @@
+#ifndef IBR_PEER_IMAGE_STORE_H_
+#define IBR_PEER_IMAGE_STORE_H_
+
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "common/ids.h"
+#include "render/scene.h"
+
+namespace ibr {
+
+// The encoded image files a peer serves, held in memory (a scene's references
+// are tens of MB; serving from memory keeps the disk off the transfer path)
+// and checked against the manifest: nothing unverified is ever served.
+// Thread-safe.
+class ImageStore {
+ public:
+  // Loads a scene directory or a shard of one: every present image is read and
+  // verified (size, SHA-256). With `require_all`, a missing image is an error
+  // (an origin holds the whole scene).
+  static absl::StatusOr<std::unique_ptr<ImageStore>> Open(const std::filesystem::path& dir,
+                                                          bool require_all);
+  // An empty store for a manifest (a viewer's cache).
+  explicit ImageStore(SceneManifest manifest);
+
+  const SceneManifest& manifest() const { return manifest_; }
+  const std::string& scene_id() const { return scene_id_; }
+
+  // The bytes of a held image, or nullptr.
+  std::shared_ptr<const std::string> Get(ImageId id) const;
+  // Adds an image after checking its size and SHA-256 against the manifest
+  // (INVALID_ARGUMENT names the image otherwise; NOT_FOUND for an id not in it).
+  absl::Status Add(ImageId id, std::shared_ptr<const std::string> bytes);
+  void Remove(ImageId id);
+  std::vector<ImageId> Held() const;  // ascending
+  size_t HeldBytes() const;
+
+ private:
+  const SceneManifest manifest_;
+  const std::string scene_id_;
+  mutable absl::Mutex mutex_;
+  std::map<ImageId, std::shared_ptr<const std::string>> images_ ABSL_GUARDED_BY(mutex_);
+};
+
+}  // namespace ibr
+
+#endif  // IBR_PEER_IMAGE_STORE_H_

@@ -1,0 +1,72 @@
+#ifndef IBR_PEER_PEER_SERVICE_H_
+#define IBR_PEER_PEER_SERVICE_H_
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <mutex>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "ibr/v1/peer.grpc.pb.h"
+#include "peer/image_store.h"
+
+namespace ibr {
+
+// Faults a peer injects on purpose, for the fault tests (`ibr peer --fault-*`).
+struct FaultOptions {
+  double drop = 0;      // share of Fetch streams ended with UNAVAILABLE mid-transfer
+  double corrupt = 0;   // share of images (fixed per image id) served with a flipped byte
+  double stall = 0;     // share of Fetch streams that stop sending without closing
+  int latency_ms = 0;   // added before the first chunk of every Fetch and to Ping
+  uint64_t seed = 1;    // of the choices above
+  bool any() const { return drop > 0 || corrupt > 0 || stall > 0 || latency_ms > 0; }
+};
+
+struct PeerServiceOptions {
+  std::string peer_id;
+  size_t chunk_bytes = 256 << 10;
+  FaultOptions faults;
+  // Fetches the given images into the store (replication on request); sets
+  // the number fetched. Unset: Replicate answers UNIMPLEMENTED.
+  std::function<absl::StatusOr<int>(const std::vector<ImageId>&)> replicate;
+};
+
+// The ibr.v1.Peer service over an ImageStore.
+class PeerService final : public v1::Peer::Service {
+ public:
+  PeerService(ImageStore* store, PeerServiceOptions options);
+
+  grpc::Status Fetch(grpc::ServerContext* context, const v1::FetchRequest* request,
+                     grpc::ServerWriter<v1::FetchChunk>* writer) override;
+  grpc::Status Holdings(grpc::ServerContext*, const v1::HoldingsRequest* request,
+                        v1::HoldingsResponse* response) override;
+  grpc::Status Ping(grpc::ServerContext*, const v1::PingRequest*,
+                    v1::PingResponse* response) override;
+  grpc::Status Replicate(grpc::ServerContext*, const v1::ReplicateRequest* request,
+                         v1::ReplicateResponse* response) override;
+
+  // Fetch streams being served now.
+  uint32_t load() const { return load_.load(); }
+  // Fetch streams started so far, and bytes sent.
+  uint64_t streams() const { return streams_.load(); }
+  uint64_t bytes_sent() const { return bytes_sent_.load(); }
+
+ private:
+  double Uniform();  // [0, 1), from the fault seed
+  bool CorruptImage(ImageId id) const;
+
+  ImageStore& store_;
+  const PeerServiceOptions options_;
+  std::atomic<uint32_t> load_{0};
+  std::atomic<uint64_t> streams_{0};
+  std::atomic<uint64_t> bytes_sent_{0};
+  std::mutex rng_mutex_;
+  std::mt19937_64 rng_;
+};
+
+}  // namespace ibr
+
+#endif  // IBR_PEER_PEER_SERVICE_H_

@@ -1,0 +1,386 @@
+// `ibr tracker`, `ibr peer` and `ibr fetch`: the P2P service on the command line.
+#include <unistd.h>
+
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <glog/logging.h>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
+#include "common/fs.h"
+#include "common/grpc_util.h"
+#include "common/status.h"
+#include "ibr/v1/tracker.grpc.pb.h"
+#include "peer/announcer.h"
+#include "peer/grpc_fetcher.h"
+#include "peer/image_store.h"
+#include "peer/peer_service.h"
+#include "render/scene_proto.h"
+#include "tools/commands.h"
+#include "tracker/tracker_service.h"
+
+namespace ibr {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Shutting down: streams get this long to end before they are cancelled.
+constexpr absl::Duration kShutdownGrace = absl::Seconds(2);
+
+std::string SignalName(int signal) { return signal == SIGTERM ? "SIGTERM" : "SIGINT"; }
+
+absl::Status CheckFraction(double value, const char* flag) {
+  if (value < 0 || value > 1) {
+    return absl::InvalidArgumentError(absl::StrFormat("%s: %g is not in [0, 1]", flag, value));
+  }
+  return absl::OkStatus();
+}
+
+// ---- ibr tracker --------------------------------------------------------------
+
+struct TrackerFlags {
+  std::string listen = "127.0.0.1:7700";
+  std::string port_file;
+  int lease_ttl_ms = 10'000;
+  int announce_interval_ms = 3'000;
+};
+
+absl::Status RunTracker(const TrackerFlags& flags) {
+  if (flags.announce_interval_ms <= 0 || flags.lease_ttl_ms <= flags.announce_interval_ms) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "--lease-ttl-ms (%d) must be larger than --announce-interval-ms (%d) > 0",
+        flags.lease_ttl_ms, flags.announce_interval_ms));
+  }
+  BlockTerminationSignals();
+  DirectorySettings settings;
+  settings.lease_ttl = absl::Milliseconds(flags.lease_ttl_ms);
+  settings.announce_interval = absl::Milliseconds(flags.announce_interval_ms);
+  Directory directory(settings);
+  TrackerService service(&directory);
+  grpc::ServerBuilder builder;
+  ConfigureServer(builder);
+  builder.RegisterService(&service);
+  int port = 0;
+  IBR_ASSIGN_OR_RETURN(std::unique_ptr<grpc::Server> server,
+                       StartServer(builder, flags.listen, &port));
+  if (!flags.port_file.empty()) IBR_RETURN_IF_ERROR(WritePortFile(flags.port_file, port));
+  std::cerr << "ibr tracker: listening on " << AdvertisedAddress(flags.listen, port, "127.0.0.1")
+            << std::endl;
+  const int signal = WaitForTerminationSignal();
+  std::cerr << "ibr tracker: " << SignalName(signal) << ", shutting down" << std::endl;
+  server->Shutdown(absl::ToChronoTime(absl::Now() + kShutdownGrace));
+  return absl::OkStatus();
+}
+
+void AddTrackerCommand(CLI::App& app) {
+  auto flags = std::make_shared<TrackerFlags>();
+  CLI::App* cmd = app.add_subcommand(
+      "tracker",
+      "Run the tracker: the directory of scenes (their manifests) and of the live peers that\n"
+      "hold each image. Peers keep a lease by announcing; one that stops is dropped after the\n"
+      "lease TTL. Serves ibr.v1.Tracker, grpc.health.v1.Health and reflection. Stops cleanly\n"
+      "on SIGTERM or SIGINT.");
+  cmd->add_option("--listen", flags->listen, "host:port to listen on (port 0: any free port)")
+      ->capture_default_str();
+  cmd->add_option("--port-file", flags->port_file,
+                  "Write the bound port to this file once listening (for scripts and tests)");
+  cmd->add_option("--lease-ttl-ms", flags->lease_ttl_ms,
+                  "A peer that has not announced for this long is gone")
+      ->capture_default_str();
+  cmd->add_option("--announce-interval-ms", flags->announce_interval_ms,
+                  "How often peers are told to announce")
+      ->capture_default_str();
+  cmd->callback([flags] { Finish(RunTracker(*flags)); });
+}
+
+// ---- ibr peer -----------------------------------------------------------------
+
+struct PeerFlags {
+  std::string listen = "127.0.0.1:0";
+  std::string advertise;
+  std::string tracker = "127.0.0.1:7700";
+  std::string scene;
+  std::string peer_id;
+  std::string port_file;
+  bool origin = false;
+  int chunk_kib = 256;
+  int tracker_wait_s = 10;
+  FaultOptions faults;
+};
+
+absl::Status RunPeer(const PeerFlags& flags) {
+  IBR_RETURN_IF_ERROR(CheckFraction(flags.faults.drop, "--fault-drop"));
+  IBR_RETURN_IF_ERROR(CheckFraction(flags.faults.corrupt, "--fault-corrupt"));
+  IBR_RETURN_IF_ERROR(CheckFraction(flags.faults.stall, "--fault-stall"));
+  if (flags.faults.latency_ms < 0) {
+    return absl::InvalidArgumentError("--fault-latency-ms must be >= 0");
+  }
+  if (flags.chunk_kib < 1 || flags.chunk_kib > 8192) {
+    return absl::InvalidArgumentError("--chunk-kib must be in [1, 8192]");
+  }
+  BlockTerminationSignals();
+  IBR_ASSIGN_OR_RETURN(std::unique_ptr<ImageStore> store,
+                       ImageStore::Open(flags.scene, /*require_all=*/flags.origin));
+  const std::string peer_id =
+      flags.peer_id.empty() ? absl::StrCat(flags.origin ? "origin-" : "peer-", getpid())
+                            : flags.peer_id;
+
+  // A peer fetches for Replicate with a fetcher of its own.
+  GrpcFetcherOptions fetcher_options;
+  fetcher_options.tracker = flags.tracker;
+  fetcher_options.manifest = store->manifest();
+  fetcher_options.self_peer_id = peer_id;
+  IBR_ASSIGN_OR_RETURN(std::unique_ptr<GrpcFetcher> fetcher,
+                       GrpcFetcher::Create(fetcher_options));
+  Announcer* announcer_ptr = nullptr;  // set below, before the server starts
+  PeerServiceOptions service_options;
+  service_options.peer_id = peer_id;
+  service_options.chunk_bytes = static_cast<size_t>(flags.chunk_kib) << 10;
+  service_options.faults = flags.faults;
+  service_options.replicate =
+      [&](const std::vector<ImageId>& ids) -> absl::StatusOr<int> {
+    std::vector<int> indices;
+    for (ImageId id : ids) {
+      indices.push_back(static_cast<int>(store->manifest().FindImage(id) -
+                                         store->manifest().images.data()));
+    }
+    int fetched = 0;
+    auto results = fetcher->FetchAll(indices);
+    for (size_t i = 0; i < ids.size(); ++i) {
+      if (!results[i].ok()) return results[i].status();
+      IBR_RETURN_IF_ERROR(store->Add(ids[i], *results[i]));
+      ++fetched;
+    }
+    if (announcer_ptr != nullptr) announcer_ptr->Notify();
+    return fetched;
+  };
+  PeerService service(store.get(), service_options);
+
+  grpc::ServerBuilder builder;
+  ConfigureServer(builder);
+  builder.RegisterService(&service);
+  int port = 0;
+  IBR_ASSIGN_OR_RETURN(std::unique_ptr<grpc::Server> server,
+                       StartServer(builder, flags.listen, &port));
+  const std::string address = flags.advertise.empty()
+                                  ? AdvertisedAddress(flags.listen, port, "127.0.0.1")
+                                  : AdvertisedAddress(flags.advertise + ":0", port, "");
+
+  AnnouncerOptions announce;
+  announce.tracker = flags.tracker;
+  announce.manifest = store->manifest();
+  announce.peer_id = peer_id;
+  announce.address = address;
+  announce.role = flags.origin ? v1::ROLE_ORIGIN : v1::ROLE_PEER;
+  announce.held = [&store] { return store->Held(); };
+  announce.load = [&service] { return service.load(); };
+  announce.connect_timeout = absl::Seconds(flags.tracker_wait_s);
+  absl::StatusOr<std::unique_ptr<Announcer>> announcer = Announcer::Start(announce);
+  if (!announcer.ok()) {
+    server->Shutdown(absl::ToChronoTime(absl::Now()));
+    return announcer.status();
+  }
+  announcer_ptr = announcer->get();
+  if (!flags.port_file.empty()) IBR_RETURN_IF_ERROR(WritePortFile(flags.port_file, port));
+  std::cerr << absl::StrFormat(
+                   "ibr peer: %s (%s) serving %d of %d images of scene '%s' (%s) on %s%s",
+                   peer_id, flags.origin ? "origin" : "peer", store->Held().size(),
+                   store->manifest().images.size(), store->manifest().name, store->scene_id(),
+                   address, flags.faults.any() ? ", with fault injection" : "")
+            << std::endl;
+
+  const int signal = WaitForTerminationSignal();
+  std::cerr << "ibr peer: " << SignalName(signal) << ", leaving and shutting down" << std::endl;
+  (*announcer)->Stop();  // leave first: fetchers stop picking this peer
+  server->Shutdown(absl::ToChronoTime(absl::Now() + kShutdownGrace));
+  return absl::OkStatus();
+}
+
+void AddPeerCommand(CLI::App& app) {
+  auto flags = std::make_shared<PeerFlags>();
+  CLI::App* cmd = app.add_subcommand(
+      "peer",
+      "Serve a scene directory, or a shard of one (`ibr scene shard`), to the swarm: announce\n"
+      "its images to the tracker and stream them to fetchers (ibr.v1.Peer). Every image is\n"
+      "verified against the manifest before it is served. --origin holds the whole scene and\n"
+      "publishes it. The --fault-* flags inject faults, for testing fetchers. Stops cleanly\n"
+      "on SIGTERM or SIGINT (leaves the tracker, ends streams).");
+  cmd->add_option("--listen", flags->listen, "host:port to listen on (port 0: any free port)")
+      ->capture_default_str();
+  cmd->add_option("--advertise", flags->advertise,
+                  "Host others reach this peer at (default: the listen host, or 127.0.0.1 for "
+                  "a wildcard)");
+  cmd->add_option("--tracker", flags->tracker, "Tracker address, host:port")
+      ->capture_default_str();
+  cmd->add_option("--scene", flags->scene, "Scene directory (or shard) to serve")->required();
+  cmd->add_flag("--origin", flags->origin,
+                "This peer is the origin: it must hold every image of the scene");
+  cmd->add_option("--peer-id", flags->peer_id, "Stable id (default: role and process id)");
+  cmd->add_option("--port-file", flags->port_file,
+                  "Write the bound port to this file once announced (for scripts and tests)");
+  cmd->add_option("--chunk-kib", flags->chunk_kib, "Fetch stream chunk size, KiB")
+      ->capture_default_str();
+  cmd->add_option("--tracker-wait-s", flags->tracker_wait_s,
+                  "How long to wait for the tracker to answer at start")
+      ->capture_default_str();
+  cmd->add_option("--fault-drop", flags->faults.drop,
+                  "Share of Fetch streams dropped mid-transfer (0..1)");
+  cmd->add_option("--fault-corrupt", flags->faults.corrupt,
+                  "Share of images served with a flipped byte (0..1, fixed per image)");
+  cmd->add_option("--fault-latency-ms", flags->faults.latency_ms,
+                  "Delay before the first chunk of every stream and every Ping, ms");
+  cmd->add_option("--fault-stall", flags->faults.stall,
+                  "Share of streams that stop sending without closing (0..1)");
+  cmd->add_option("--fault-seed", flags->faults.seed, "Seed of the fault choices")
+      ->capture_default_str();
+  cmd->callback([flags] { Finish(RunPeer(*flags)); });
+}
+
+// ---- ibr fetch ----------------------------------------------------------------
+
+struct FetchFlags {
+  std::string tracker = "127.0.0.1:7700";
+  std::string scene_id;
+  std::string scene_name;
+  std::string images;
+  bool all = false;
+  std::string out;
+  int parallel = 4;
+  int timeout_floor_ms = 750;
+};
+
+// The scene's manifest from the tracker, checked against its id.
+absl::StatusOr<std::pair<std::string, SceneManifest>> GetScene(const std::string& tracker,
+                                                               const std::string& scene_id,
+                                                               const std::string& scene_name) {
+  auto stub = v1::Tracker::NewStub(MakeChannel(tracker));
+  v1::GetSceneRequest request;
+  if (!scene_id.empty()) {
+    request.set_scene_id(scene_id);
+  } else {
+    request.set_name(scene_name);
+  }
+  v1::GetSceneResponse response;
+  grpc::ClientContext context;
+  context.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(5)));
+  if (grpc::Status status = stub->GetScene(&context, request, &response); !status.ok()) {
+    return Annotate(FromGrpc(status), absl::StrCat("tracker ", tracker));
+  }
+  IBR_ASSIGN_OR_RETURN(SceneManifest manifest, ManifestFromProto(response.manifest()));
+  const std::string id = SceneIdOf(manifest);
+  if (id != response.scene_id()) {
+    return absl::DataLossError(absl::StrCat("tracker ", tracker, " sent a manifest hashing to ",
+                                            id, " for scene ", response.scene_id()));
+  }
+  return std::make_pair(id, std::move(manifest));
+}
+
+absl::Status RunFetch(const FetchFlags& flags) {
+  if (flags.scene_id.empty() == flags.scene_name.empty()) {
+    return absl::InvalidArgumentError("give exactly one of --scene-id and --scene-name");
+  }
+  if (flags.images.empty() == !flags.all) {
+    return absl::InvalidArgumentError("give exactly one of --images and --all");
+  }
+  IBR_ASSIGN_OR_RETURN(auto scene, GetScene(flags.tracker, flags.scene_id, flags.scene_name));
+  const SceneManifest& manifest = scene.second;
+  std::vector<int> indices;
+  if (flags.all) {
+    for (size_t i = 0; i < manifest.images.size(); ++i) indices.push_back(static_cast<int>(i));
+  } else {
+    for (absl::string_view part : absl::StrSplit(flags.images, ',', absl::SkipEmpty())) {
+      uint32_t raw = 0;
+      if (!absl::SimpleAtoi(part, &raw) || manifest.FindImage(ImageId(raw)) == nullptr) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "--images: '", part, "' is not an image id of scene '", manifest.name, "'"));
+      }
+      indices.push_back(static_cast<int>(manifest.FindImage(ImageId(raw)) -
+                                         manifest.images.data()));
+    }
+  }
+  std::error_code error;
+  fs::create_directories(flags.out, error);
+  if (error) return absl::InternalError(absl::StrCat(flags.out, ": ", error.message()));
+
+  GrpcFetcherOptions options;
+  options.tracker = flags.tracker;
+  options.manifest = manifest;
+  options.max_in_flight = flags.parallel;
+  options.timeout_floor = absl::Milliseconds(flags.timeout_floor_ms);
+  IBR_ASSIGN_OR_RETURN(std::unique_ptr<GrpcFetcher> fetcher, GrpcFetcher::Create(options));
+  const absl::Time start = absl::Now();
+  auto results = fetcher->FetchAll(indices);
+  const double seconds = absl::ToDoubleSeconds(absl::Now() - start);
+
+  int failed = 0;
+  for (size_t i = 0; i < indices.size(); ++i) {
+    const ReferenceImage& image = manifest.images[indices[i]];
+    if (!results[i].ok()) {
+      std::cerr << "ibr fetch: " << results[i].status().message() << "\n";
+      ++failed;
+      continue;
+    }
+    const fs::path path = fs::path(flags.out) / image.name;
+    fs::create_directories(path.parent_path(), error);
+    IBR_RETURN_IF_ERROR(WriteFileAtomic(path, **results[i]));
+  }
+  const FetcherStats stats = fetcher->stats();
+  std::printf("fetched %d of %zu images of '%s' (%s) in %.2f s: %d requests, %d retries, "
+              "%d cancels, %.1f MB\n",
+              stats.arrived, indices.size(), manifest.name.c_str(), scene.first.c_str(), seconds,
+              stats.requests, stats.retries, stats.cancels, stats.bytes / 1e6);
+  std::printf("%-24s %-22s %-7s %10s %8s %8s %8s %8s\n", "source", "address", "role", "bytes",
+              "streams", "failures", "corrupt", "rtt_ms");
+  for (const SourceStats& s : stats.sources) {
+    std::printf("%-24s %-22s %-7s %10llu %8d %8d %8d %8.2f%s\n", s.peer_id.c_str(),
+                s.address.c_str(), s.origin ? "origin" : "peer",
+                static_cast<unsigned long long>(s.bytes), s.streams, s.failures, s.corrupt,
+                s.rtt_ms, s.banned ? "  banned" : "");
+  }
+  if (failed > 0) {
+    return absl::UnavailableError(
+        absl::StrFormat("%d of %d images could not be fetched intact", failed, indices.size()));
+  }
+  return absl::OkStatus();
+}
+
+void AddFetchCommand(CLI::App& app) {
+  auto flags = std::make_shared<FetchFlags>();
+  CLI::App* cmd = app.add_subcommand(
+      "fetch",
+      "Fetch images of a scene from the swarm with the viewer's fetcher, on its own (for\n"
+      "debugging and scripts): writes each image, verified against the manifest's SHA-256,\n"
+      "into --out under its name; prints bytes, streams, failures per source. Exits non-zero\n"
+      "if any image could not be fetched intact.");
+  cmd->add_option("--tracker", flags->tracker, "Tracker address, host:port")
+      ->capture_default_str();
+  cmd->add_option("--scene-id", flags->scene_id, "Scene id (`ibr scene info` prints it)");
+  cmd->add_option("--scene-name", flags->scene_name, "Scene name, if unique at the tracker");
+  cmd->add_option("--images", flags->images, "Comma-separated image ids");
+  cmd->add_flag("--all", flags->all, "Every image of the scene");
+  cmd->add_option("--out", flags->out, "Output directory")->required();
+  cmd->add_option("--parallel", flags->parallel, "Streams in flight")->capture_default_str();
+  cmd->add_option("--timeout-floor-ms", flags->timeout_floor_ms,
+                  "Shortest per-stream deadline (deadlines adapt to measured rates)")
+      ->capture_default_str();
+  cmd->callback([flags] { Finish(RunFetch(*flags)); });
+}
+
+}  // namespace
+
+void AddNetworkCommands(CLI::App& app) {
+  AddTrackerCommand(app);
+  AddPeerCommand(app);
+  AddFetchCommand(app);
+}
+
+}  // namespace ibr

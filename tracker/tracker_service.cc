@@ -1,0 +1,138 @@
+#include "tracker/tracker_service.h"
+
+#include "absl/strings/str_cat.h"
+#include "common/grpc_util.h"
+#include "common/status.h"
+#include "render/scene.h"
+#include "render/scene_proto.h"
+
+namespace ibr {
+
+v1::Role ToProto(PeerRole role) {
+  switch (role) {
+    case PeerRole::kOrigin:
+      return v1::ROLE_ORIGIN;
+    case PeerRole::kViewer:
+      return v1::ROLE_VIEWER;
+    case PeerRole::kPeer:
+      break;
+  }
+  return v1::ROLE_PEER;
+}
+
+PeerRole FromProto(v1::Role role) {
+  switch (role) {
+    case v1::ROLE_ORIGIN:
+      return PeerRole::kOrigin;
+    case v1::ROLE_VIEWER:
+      return PeerRole::kViewer;
+    default:
+      return PeerRole::kPeer;
+  }
+}
+
+grpc::Status TrackerService::PublishScene(grpc::ServerContext*,
+                                          const v1::PublishSceneRequest* request,
+                                          v1::PublishSceneResponse* response) {
+  absl::StatusOr<SceneManifest> manifest = ManifestFromProto(request->manifest());
+  if (!manifest.ok()) return ToGrpc(Annotate(manifest.status(), "PublishScene: manifest"));
+  std::vector<ImageId> ids;
+  for (const ReferenceImage& image : manifest->images) ids.push_back(image.id);
+  absl::StatusOr<std::string> id =
+      directory_.Publish(manifest->name, SerializeManifest(*manifest), ids, request->scene_id());
+  if (!id.ok()) return ToGrpc(Annotate(id.status(), "PublishScene"));
+  response->set_scene_id(*id);
+  return grpc::Status::OK;
+}
+
+grpc::Status TrackerService::GetScene(grpc::ServerContext*, const v1::GetSceneRequest* request,
+                                      v1::GetSceneResponse* response) {
+  std::string id = request->scene_id();
+  if (request->scene_case() == v1::GetSceneRequest::kName) {
+    int matches = 0;
+    for (const SceneListing& listing : directory_.ListScenes()) {
+      if (listing.name != request->name()) continue;
+      id = listing.scene_id;
+      ++matches;
+    }
+    if (matches == 0) {
+      return {grpc::StatusCode::NOT_FOUND,
+              absl::StrCat("GetScene: no scene published with name '", request->name(), "'")};
+    }
+    if (matches > 1) {
+      return {grpc::StatusCode::FAILED_PRECONDITION,
+              absl::StrCat("GetScene: ", matches, " scenes are named '", request->name(),
+                           "'; ask by scene_id")};
+    }
+  } else if (request->scene_case() != v1::GetSceneRequest::kSceneId) {
+    return {grpc::StatusCode::INVALID_ARGUMENT, "GetScene: set scene_id or name"};
+  }
+  absl::StatusOr<std::string> bytes = directory_.GetManifest(id);
+  if (!bytes.ok()) return ToGrpc(Annotate(bytes.status(), "GetScene"));
+  response->set_scene_id(id);
+  if (!response->mutable_manifest()->ParseFromString(*bytes)) {
+    return {grpc::StatusCode::INTERNAL, "GetScene: stored manifest does not parse"};
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status TrackerService::Announce(grpc::ServerContext*, const v1::AnnounceRequest* request,
+                                      v1::AnnounceResponse* response) {
+  Announcement a;
+  a.scene_id = request->scene_id();
+  a.peer_id = request->peer_id();
+  a.address = request->address();
+  a.role = FromProto(request->role());
+  a.load = request->load();
+  a.held.reserve(request->held_image_ids_size());
+  for (uint32_t id : request->held_image_ids()) a.held.push_back(ImageId(id));
+  if (absl::Status status = directory_.Announce(a); !status.ok()) {
+    return ToGrpc(Annotate(status, "Announce"));
+  }
+  response->set_lease_ttl_ms(absl::ToInt64Milliseconds(directory_.settings().lease_ttl));
+  response->set_announce_interval_ms(
+      absl::ToInt64Milliseconds(directory_.settings().announce_interval));
+  return grpc::Status::OK;
+}
+
+grpc::Status TrackerService::Leave(grpc::ServerContext*, const v1::LeaveRequest* request,
+                                   v1::LeaveResponse*) {
+  directory_.Leave(request->scene_id(), request->peer_id());
+  return grpc::Status::OK;
+}
+
+grpc::Status TrackerService::ListScenes(grpc::ServerContext*, const v1::ListScenesRequest*,
+                                        v1::ListScenesResponse* response) {
+  for (const SceneListing& listing : directory_.ListScenes()) {
+    v1::SceneListing* out = response->add_scenes();
+    out->set_scene_id(listing.scene_id);
+    out->set_name(listing.name);
+    out->set_images(listing.images);
+    out->set_live_peers(listing.live_peers);
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status TrackerService::Locate(grpc::ServerContext*, const v1::LocateRequest* request,
+                                    v1::LocateResponse* response) {
+  std::vector<ImageId> ids;
+  ids.reserve(request->image_ids_size());
+  for (uint32_t id : request->image_ids()) ids.push_back(ImageId(id));
+  auto holders = directory_.Locate(request->scene_id(), ids);
+  if (!holders.ok()) return ToGrpc(Annotate(holders.status(), "Locate"));
+  for (ImageId id : ids) {
+    v1::Location* location = response->add_locations();
+    location->set_image_id(id.value());
+    for (const Holder& holder : (*holders)[id]) {
+      v1::Holder* out = location->add_holders();
+      out->set_peer_id(holder.peer_id);
+      out->set_address(holder.address);
+      out->set_role(ToProto(holder.role));
+      out->set_load(holder.load);
+      out->set_last_seen_unix_ms(absl::ToUnixMillis(holder.last_seen));
+    }
+  }
+  return grpc::Status::OK;
+}
+
+}  // namespace ibr
