@@ -7,6 +7,11 @@
 
 namespace ibr {
 
+ReferencePose ReferencePoseOf(const Rigid3d& cam_from_world) {
+  const Eigen::Quaterniond world_from_cam = cam_from_world.rotation.conjugate();
+  return {-(world_from_cam * cam_from_world.translation), world_from_cam * Eigen::Vector3d::UnitZ()};
+}
+
 double InverseDistanceWeight(const Viewpoint& view, const ReferencePose& reference) {
   // The floor keeps a coincident centre finite and still the best.
   return 1.0 / std::max((reference.centre - view.position).norm(), 1e-12);

@@ -6,6 +6,8 @@
 
 #include <Eigen/Core>
 
+#include "render/camera.h"
+
 namespace ibr {
 
 // The virtual camera, as the buffer manager sees it.
@@ -20,6 +22,9 @@ struct ReferencePose {
   Eigen::Vector3d centre;   // camera centre, world
   Eigen::Vector3d forward;  // unit viewing direction, world
 };
+
+// The centre and viewing direction (+z of the camera) of a pose.
+ReferencePose ReferencePoseOf(const Rigid3d& cam_from_world);
 
 // A weight function: larger is more useful for rendering the viewpoint. Only
 // the order it induces matters to the buffer (thesis §4.3: policies need the

@@ -37,3 +37,8 @@ add_dependencies(tools_cli_test ibr)
 
 # Every micro-benchmark once, so that none rots unnoticed.
 add_test(NAME tools/microbench_smoke COMMAND ibr_microbench --benchmark_min_time=0)
+
+# The swarm on loopback: real tracker and peer processes (the `ibr` binary).
+ibr_test(net swarm_test ibr_peer ibr_tracker)
+add_dependencies(net_swarm_test ibr)
+set_tests_properties(net/swarm_test PROPERTIES TIMEOUT 300)

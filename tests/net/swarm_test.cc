@@ -1,0 +1,361 @@
+// The P2P service end to end: a tracker, an origin and peers as real `ibr`
+// processes on loopback, and the fetcher in this process, with faults.
+#include <signal.h>
+
+#include <chrono>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "absl/strings/str_cat.h"
+#include "common/grpc_util.h"
+#include "common/sha256.h"
+#include "ibr/v1/tracker.grpc.pb.h"
+#include "peer/buffer_service.h"
+#include "peer/grpc_fetcher.h"
+#include "render/ranking.h"
+#include "render/scene.h"
+#include "tests/support/test_support.h"
+
+namespace ibr {
+namespace {
+
+namespace fs = std::filesystem;
+using ::ibr::testing::ChildProcess;
+using ::ibr::testing::IbrBinary;
+using ::ibr::testing::RunCommand;
+using ::ibr::testing::TempDir;
+using ::ibr::testing::WaitForFile;
+
+using Bytes = std::shared_ptr<const std::string>;
+
+// One scene for the whole suite: the corridor at 320x240 (16 references of
+// 60-100 KB), sharded over 3 peers with every image on 2 of them.
+class SwarmTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir();
+    const std::string ibr = IbrBinary();
+    ASSERT_EQ(RunCommand(absl::StrCat(ibr, " scene synth --preset corridor --width 320 "
+                                      "--height 240 --supersample 1 --out ",
+                                      (dir_->path() / "scene").string()))
+                  .exit_code,
+              0);
+    ASSERT_EQ(RunCommand(absl::StrCat(ibr, " scene shard ", (dir_->path() / "scene").string(),
+                                      " --peers 3 --replication 2 --out ",
+                                      (dir_->path() / "shards").string()))
+                  .exit_code,
+              0);
+    auto scene = LoadScene(dir_->path() / "scene");
+    ASSERT_TRUE(scene.ok()) << scene.status();
+    manifest_ = new SceneManifest(scene->manifest);
+  }
+  static void TearDownTestSuite() {
+    delete manifest_;
+    delete dir_;
+  }
+
+  static fs::path Scene() { return dir_->path() / "scene"; }
+  static fs::path Shard(int k) { return dir_->path() / "shards" / absl::StrCat("shard-", k); }
+  static const SceneManifest& manifest() { return *manifest_; }
+
+  fs::path Work(const std::string& name) const { return work_.path() / name; }
+
+  void StartTracker(int port = 0) {
+    const fs::path port_file = Work(absl::StrCat("tracker-", ++trackers_, ".port"));
+    tracker_ = std::make_unique<ChildProcess>(
+        std::vector<std::string>{IbrBinary(), "tracker", "--listen",
+                                 absl::StrCat("127.0.0.1:", port), "--port-file",
+                                 port_file.string(), "--announce-interval-ms", "200",
+                                 "--lease-ttl-ms", "1500"},
+        Work(absl::StrCat("tracker-", trackers_, ".log")));
+    const std::string bound = WaitForFile(port_file, 10);
+    ASSERT_FALSE(bound.empty()) << tracker_->log();
+    tracker_port_ = std::stoi(bound);
+  }
+  std::string tracker() const { return absl::StrCat("127.0.0.1:", tracker_port_); }
+
+  ChildProcess& StartPeer(const std::string& id, const fs::path& scene,
+                          std::vector<std::string> extra = {}) {
+    const fs::path port_file = Work(id + ".port");
+    std::vector<std::string> argv = {IbrBinary(), "peer",       "--tracker", tracker(),
+                                     "--scene",   scene.string(), "--peer-id", id,
+                                     "--port-file", port_file.string()};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    peers_.push_back(std::make_unique<ChildProcess>(argv, Work(id + ".log")));
+    EXPECT_FALSE(WaitForFile(port_file, 15).empty()) << peers_.back()->log();
+    return *peers_.back();
+  }
+  ChildProcess& StartOrigin(std::vector<std::string> extra = {}) {
+    extra.push_back("--origin");
+    return StartPeer("origin", Scene(), extra);
+  }
+  void StartShardPeers(std::vector<std::string> extra = {}) {
+    for (int k = 0; k < 3; ++k) StartPeer(absl::StrCat("peer-", k), Shard(k), extra);
+  }
+
+  std::unique_ptr<GrpcFetcher> MakeFetcher(int in_flight = 4) {
+    GrpcFetcherOptions options;
+    options.tracker = tracker();
+    options.manifest = manifest();
+    options.max_in_flight = in_flight;
+    auto fetcher = GrpcFetcher::Create(options);
+    EXPECT_TRUE(fetcher.ok()) << fetcher.status();
+    return *std::move(fetcher);
+  }
+
+  static std::vector<int> AllImages() {
+    std::vector<int> all;
+    for (size_t i = 0; i < manifest().images.size(); ++i) all.push_back(static_cast<int>(i));
+    return all;
+  }
+  static uint64_t SceneBytes() {
+    uint64_t total = 0;
+    for (const ReferenceImage& image : manifest().images) total += image.byte_size;
+    return total;
+  }
+
+  // Every image arrived, and its bytes hash to the manifest's SHA-256.
+  static void ExpectAllIntact(const std::vector<absl::StatusOr<Bytes>>& results,
+                              const std::vector<int>& images) {
+    ASSERT_EQ(results.size(), images.size());
+    for (size_t i = 0; i < images.size(); ++i) {
+      const ReferenceImage& image = manifest().images[images[i]];
+      ASSERT_TRUE(results[i].ok()) << results[i].status();
+      EXPECT_EQ(Sha256Hex(**results[i]), image.sha256) << image.name;
+    }
+  }
+
+  static const SourceStats* FindSource(const FetcherStats& stats, const std::string& peer_id) {
+    for (const SourceStats& s : stats.sources) {
+      if (s.peer_id == peer_id) return &s;
+    }
+    return nullptr;
+  }
+
+  // The run's report, as the issue asks: requests, retries and bytes per source.
+  static void Report(const std::string& what, const FetcherStats& stats) {
+    std::string line = absl::StrCat(what, ": ", stats.requests, " requests, ", stats.retries,
+                                    " retries, ", stats.bytes, " bytes;");
+    for (const SourceStats& s : stats.sources) {
+      absl::StrAppend(&line, " ", s.peer_id, "=", s.bytes, s.banned ? "(banned)" : "");
+    }
+    std::cout << line << std::endl;
+  }
+
+  TempDir work_;
+  std::unique_ptr<ChildProcess> tracker_;
+  std::vector<std::unique_ptr<ChildProcess>> peers_;
+  int tracker_port_ = 0;
+  int trackers_ = 0;
+
+  static TempDir* dir_;
+  static SceneManifest* manifest_;
+};
+
+TempDir* SwarmTest::dir_ = nullptr;
+SceneManifest* SwarmTest::manifest_ = nullptr;
+
+// A sink that records arrivals, for the buffer-service walk.
+TEST_F(SwarmTest, WalkGetsTheIdealSetAtEveryStepWithIntactBytesMostlyFromPeers) {
+  StartTracker();
+  StartOrigin();
+  StartShardPeers();
+  std::unique_ptr<GrpcFetcher> fetcher = MakeFetcher();
+
+  BufferServiceOptions options;
+  options.buffer.texture_slots = 2;
+  options.buffer.communication_slots = 4;
+  for (const ReferenceImage& image : manifest().images) {
+    options.references.push_back(ReferencePoseOf(image.cam_from_world));
+  }
+  auto service = BufferService::Create(options, fetcher.get());
+  ASSERT_TRUE(service.ok()) << service.status();
+
+  // The walk of the thesis: along the line of reference cameras, end to end.
+  const std::vector<ReferencePose>& refs = options.references;
+  int steps = 0;
+  for (size_t i = 0; i + 1 < refs.size(); ++i) {
+    for (double t : {0.0, 0.5}) {
+      Viewpoint view;
+      view.position = (1 - t) * refs[i].centre + t * refs[i + 1].centre;
+      view.forward = refs[i].forward;
+      (*service)->SetViewpoint(view);
+      std::shared_ptr<const TextureSet> texture;
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+      do {
+        (*service)->WaitIdle();
+        texture = (*service)->Texture();
+        if (texture->ideal) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      } while (std::chrono::steady_clock::now() < deadline);
+      ASSERT_TRUE(texture->ideal) << "step " << steps;
+      for (size_t k = 0; k < texture->images.size(); ++k) {
+        const auto* bytes = static_cast<const std::string*>(texture->payloads[k].get());
+        ASSERT_NE(bytes, nullptr);
+        EXPECT_EQ(Sha256Hex(*bytes), manifest().images[texture->images[k]].sha256);
+      }
+      (*service)->Rendered();
+      ++steps;
+    }
+  }
+  const FetcherStats stats = fetcher->stats();
+  Report("walk", stats);
+  EXPECT_EQ(stats.failed, 0);
+  EXPECT_GE(stats.arrived, static_cast<int>(refs.size()) - 1);
+  const SourceStats* origin = FindSource(stats, "origin");
+  const uint64_t origin_bytes = origin == nullptr ? 0 : origin->bytes;
+  EXPECT_LT(origin_bytes, stats.bytes / 4) << "the origin is the source of last resort";
+}
+
+TEST_F(SwarmTest, ThirtyPercentDroppedStreamsResumeWithFewExtraBytes) {
+  StartTracker();
+  StartOrigin({"--fault-drop", "0.3", "--fault-seed", "7"});
+  StartShardPeers({"--fault-drop", "0.3", "--fault-seed", "11"});
+  std::unique_ptr<GrpcFetcher> fetcher = MakeFetcher();
+  const std::vector<int> all = AllImages();
+  ExpectAllIntact(fetcher->FetchAll(all), all);
+  const FetcherStats stats = fetcher->stats();
+  Report("30% drops", stats);
+  EXPECT_GT(stats.retries, 0) << "no stream was dropped: the fault flag did nothing";
+  EXPECT_LE(stats.bytes, SceneBytes() * 1.10);
+}
+
+TEST_F(SwarmTest, CorruptingPeerIsBannedAndEveryImageArrivesIntact) {
+  StartTracker();
+  StartOrigin();
+  // Holds everything and is cheaper than the origin, so it is tried first.
+  StartPeer("liar", Scene(), {"--fault-corrupt", "1"});
+  std::unique_ptr<GrpcFetcher> fetcher = MakeFetcher();
+  const std::vector<int> all = AllImages();
+  ExpectAllIntact(fetcher->FetchAll(all), all);
+  const FetcherStats stats = fetcher->stats();
+  Report("corrupting peer", stats);
+  const SourceStats* liar = FindSource(stats, "liar");
+  ASSERT_NE(liar, nullptr);
+  EXPECT_TRUE(liar->banned);
+  EXPECT_GE(liar->corrupt, 1);
+  // Banned after its first bad image: at most the streams in flight then.
+  EXPECT_LE(liar->streams, 4);
+}
+
+TEST_F(SwarmTest, StallingPeerTimesOutAndImagesComeFromElsewhere) {
+  StartTracker();
+  StartOrigin();
+  StartPeer("staller", Scene(), {"--fault-stall", "1"});
+  std::unique_ptr<GrpcFetcher> fetcher = MakeFetcher();
+  const std::vector<int> all = AllImages();
+  ExpectAllIntact(fetcher->FetchAll(all), all);
+  const FetcherStats stats = fetcher->stats();
+  Report("stalling peer", stats);
+  const SourceStats* staller = FindSource(stats, "staller");
+  ASSERT_NE(staller, nullptr);
+  EXPECT_GE(staller->failures, 1);
+}
+
+TEST_F(SwarmTest, KilledPeersImagesAreFetchedElsewhere) {
+  StartTracker();
+  StartOrigin();
+  // The victim is slow to start each stream, so streams are open when it dies.
+  ChildProcess& victim = StartPeer("victim", Scene(), {"--fault-latency-ms", "300"});
+  StartPeer("peer-1", Shard(1), {"--fault-latency-ms", "300"});
+  std::unique_ptr<GrpcFetcher> fetcher = MakeFetcher();
+  const std::vector<int> all = AllImages();
+  std::vector<absl::StatusOr<Bytes>> results;
+  std::thread fetching([&] { results = fetcher->FetchAll(all); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
+  victim.Signal(SIGKILL);
+  const auto killed = std::chrono::steady_clock::now();
+  fetching.join();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+  ExpectAllIntact(results, all);
+  const FetcherStats stats = fetcher->stats();
+  Report(absl::StrCat("killed peer (all in ", seconds, " s after the kill)"), stats);
+  EXPECT_GE(FindSource(stats, "victim")->failures, 1) << "no stream was open at the kill";
+}
+
+TEST_F(SwarmTest, PeersRepublishAndReannounceToARestartedTracker) {
+  StartTracker();
+  StartOrigin();
+  StartShardPeers();
+  const int port = tracker_port_;
+  tracker_->Signal(SIGKILL);
+  tracker_->Wait(5);
+  StartTracker(port);  // empty: no scene, no lease
+  // Within a few announce intervals (200 ms) the scene and the holders are back.
+  auto stub = v1::Tracker::NewStub(MakeChannel(tracker()));
+  int live_peers = 0;
+  for (int i = 0; i < 100 && live_peers < 4; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    grpc::ClientContext context;
+    v1::ListScenesResponse response;
+    ASSERT_TRUE(stub->ListScenes(&context, v1::ListScenesRequest(), &response).ok());
+    live_peers = response.scenes_size() == 1 ? response.scenes(0).live_peers() : 0;
+  }
+  EXPECT_EQ(live_peers, 4);
+  std::unique_ptr<GrpcFetcher> fetcher = MakeFetcher();
+  const std::vector<int> all = AllImages();
+  ExpectAllIntact(fetcher->FetchAll(all), all);
+}
+
+TEST_F(SwarmTest, PeerLeavesOnSigtermAndExitsCleanly) {
+  StartTracker();
+  ChildProcess& origin = StartOrigin();
+  origin.Signal(SIGTERM);
+  EXPECT_EQ(origin.Wait(10), 0) << origin.log();
+  EXPECT_THAT(origin.log(), ::testing::HasSubstr("SIGTERM, leaving"));
+  auto stub = v1::Tracker::NewStub(MakeChannel(tracker()));
+  grpc::ClientContext context;
+  v1::ListScenesResponse response;
+  ASSERT_TRUE(stub->ListScenes(&context, v1::ListScenesRequest(), &response).ok());
+  ASSERT_EQ(response.scenes_size(), 1);
+  EXPECT_EQ(response.scenes(0).live_peers(), 0u) << "the lease outlived the peer";
+  tracker_->Signal(SIGTERM);
+  EXPECT_EQ(tracker_->Wait(10), 0);
+}
+
+TEST_F(SwarmTest, FetchCommandWritesVerifiedFilesAndFailsWhenAnImageIsNowhere) {
+  StartTracker();
+  StartPeer("peer-0", Shard(0));  // two thirds of the scene, and no origin
+  const fs::path out = Work("fetched");
+  const std::string fetch = absl::StrCat(IbrBinary(), " fetch --tracker ", tracker(),
+                                         " --scene-name corridor --out ", out.string());
+  // Image ids of shard 0 and of another shard only.
+  auto shard = LoadScene(Shard(0), {.require_all_images = false, .verify_images = false});
+  ASSERT_TRUE(shard.ok());
+  const ReferenceImage& held = *manifest().FindImage(shard->present[0]);
+  auto ok = RunCommand(absl::StrCat(fetch, " --images ", held.id.value()));
+  EXPECT_EQ(ok.exit_code, 0) << ok.output;
+  EXPECT_THAT(ok.output, ::testing::HasSubstr("fetched 1 of 1 images"));
+  EXPECT_TRUE(fs::exists(out / held.name));
+
+  auto all = RunCommand(fetch + " --all");
+  EXPECT_NE(all.exit_code, 0);
+  EXPECT_THAT(all.output, ::testing::HasSubstr("could not be fetched intact"));
+  EXPECT_THAT(all.output, ::testing::HasSubstr("no live holder"));
+}
+
+TEST_F(SwarmTest, BadFlagsAndAnUnreachableTrackerAreReportedClearly) {
+  const std::string ibr = IbrBinary();
+  auto bad = RunCommand(absl::StrCat(ibr, " peer --scene ", Scene().string(),
+                                     " --fault-drop 1.5"));
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_THAT(bad.output, ::testing::HasSubstr("--fault-drop: 1.5 is not in [0, 1]"));
+  auto unreachable = RunCommand(absl::StrCat(ibr, " peer --scene ", Scene().string(),
+                                             " --tracker 127.0.0.1:1 --tracker-wait-s 1"));
+  EXPECT_NE(unreachable.exit_code, 0);
+  EXPECT_THAT(unreachable.output, ::testing::HasSubstr("cannot reach the tracker at 127.0.0.1:1"));
+  auto missing = RunCommand(absl::StrCat(ibr, " peer --origin --scene ", Shard(0).string(),
+                                         " --tracker 127.0.0.1:1"));
+  EXPECT_NE(missing.exit_code, 0);
+  EXPECT_THAT(missing.output, ::testing::HasSubstr("images/"));
+}
+
+}  // namespace
+}  // namespace ibr
