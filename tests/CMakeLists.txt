@@ -39,6 +39,7 @@ add_dependencies(tools_cli_test ibr)
 add_test(NAME tools/microbench_smoke COMMAND ibr_microbench --benchmark_min_time=0)
 
 # The swarm on loopback: real tracker and peer processes (the `ibr` binary).
+ibr_test(net services_test ibr_peer ibr_tracker)
 ibr_test(net swarm_test ibr_peer ibr_tracker)
 add_dependencies(net_swarm_test ibr)
 set_tests_properties(net/swarm_test PROPERTIES TIMEOUT 300)
