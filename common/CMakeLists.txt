@@ -4,6 +4,7 @@ add_library(ibr_common
   status.cc status.h
   fs.cc fs.h
   grpc_util.cc grpc_util.h
+  process.cc process.h
 )
 add_library(ibr::common ALIAS ibr_common)
 target_include_directories(ibr_common PUBLIC ${PROJECT_SOURCE_DIR})

@@ -4,6 +4,9 @@
 #include <chrono>
 #include <thread>
 
+#include <grpcpp/alarm.h>
+#include <grpcpp/support/proto_buffer_reader.h>
+
 #include "absl/strings/str_cat.h"
 #include "common/grpc_util.h"
 #include "common/status.h"
@@ -12,16 +15,6 @@ namespace ibr {
 namespace {
 
 void SleepMs(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); }
-
-// Counts a stream as load while it lives.
-class LoadGuard {
- public:
-  explicit LoadGuard(std::atomic<uint32_t>& load) : load_(load) { ++load_; }
-  ~LoadGuard() { --load_; }
-
- private:
-  std::atomic<uint32_t>& load_;
-};
 
 }  // namespace
 
@@ -39,63 +32,178 @@ bool PeerService::CorruptImage(ImageId id) const {
   return std::uniform_real_distribution<double>(0, 1)(rng) < options_.faults.corrupt;
 }
 
-grpc::Status PeerService::Fetch(grpc::ServerContext* context, const v1::FetchRequest* request,
-                                grpc::ServerWriter<v1::FetchChunk>* writer) {
-  LoadGuard guard(load_);
-  ++streams_;
-  const ImageId id(request->image_id());
-  if (request->scene_id() != store_.scene_id()) {
-    return {grpc::StatusCode::INVALID_ARGUMENT,
-            absl::StrCat("Fetch: this peer serves scene ", store_.scene_id(), ", not '",
-                         request->scene_id(), "'")};
-  }
-  std::shared_ptr<const std::string> bytes = store_.Get(id);
-  if (bytes == nullptr) {
-    return {grpc::StatusCode::NOT_FOUND,
-            absl::StrCat("Fetch: peer ", options_.peer_id, " does not hold image ", id.value())};
-  }
-  const uint64_t size = bytes->size();
-  if (request->offset() > size) {
-    return {grpc::StatusCode::OUT_OF_RANGE,
-            absl::StrCat("Fetch: offset ", request->offset(), " is past the ", size,
-                         " bytes of image ", id.value())};
-  }
-  const FaultOptions& faults = options_.faults;
-  uint64_t cut = size + 1;  // where a dropped or stalled stream stops
-  bool stall = false;
-  if (faults.any()) {
-    if (faults.latency_ms > 0) SleepMs(faults.latency_ms);
-    const uint64_t remaining = size - request->offset();
-    if (Uniform() < faults.drop) {
-      cut = request->offset() + static_cast<uint64_t>(Uniform() * remaining);
-    } else if (Uniform() < faults.stall) {
-      cut = request->offset() + static_cast<uint64_t>(Uniform() * remaining);
-      stall = true;
-    }
-  }
-  const bool corrupt = CorruptImage(id);
+// One Fetch stream: writes chunk after chunk, each when the last is sent.
+// Faults: a latency before the first chunk (an alarm, not a sleep: callback
+// threads are shared), a drop (finish with UNAVAILABLE at the cut), a stall
+// (stop at the cut and wait for the client to cancel).
+class PeerService::FetchReactor : public grpc::ServerWriteReactor<grpc::ByteBuffer> {
+ public:
+  struct Plan {
+    std::shared_ptr<const std::string> bytes;
+    uint64_t offset = 0;
+    uint64_t cut = 0;  // no byte at or past it is sent
+    bool stall = false;
+    bool corrupt = false;
+    int latency_ms = 0;
+    size_t chunk_bytes = 0;
+  };
 
-  v1::FetchChunk chunk;
-  chunk.set_total_size(size);
-  for (uint64_t offset = request->offset(); offset < size;) {
-    if (offset >= cut) {
-      if (!stall) return {grpc::StatusCode::UNAVAILABLE, "fault injection: stream dropped"};
-      while (!context->IsCancelled()) SleepMs(10);  // until the client gives up
-      return {grpc::StatusCode::CANCELLED, "fault injection: stalled"};
-    }
-    const uint64_t n = std::min<uint64_t>(options_.chunk_bytes, std::min(size, cut) - offset);
-    chunk.set_offset(offset);
-    chunk.set_data(bytes->data() + offset, n);
-    if (corrupt && offset <= size / 2 && size / 2 < offset + n) {
-      (*chunk.mutable_data())[size / 2 - offset] ^= 0x5A;
-    }
-    if (!writer->Write(chunk)) {
-      return {grpc::StatusCode::CANCELLED, "Fetch: the client went away"};
-    }
-    bytes_sent_ += n;
-    offset += n;
+  FetchReactor(std::atomic<uint32_t>* load, const grpc::Status& error) : load_(*load) {
+    ++load_;
+    Finish(error);
   }
-  return grpc::Status::OK;
+  FetchReactor(std::atomic<uint32_t>* load, Plan plan) : load_(*load), plan_(std::move(plan)) {
+    ++load_;
+    if (plan_.latency_ms > 0) {
+      alarm_.Set(std::chrono::system_clock::now() + std::chrono::milliseconds(plan_.latency_ms),
+                 [this](bool) { Next(); });
+    } else {
+      Next();
+    }
+  }
+
+  void OnWriteDone(bool ok) override {
+    if (!ok) {
+      End({grpc::StatusCode::CANCELLED, "Fetch: the client went away"});
+      return;
+    }
+    plan_.offset += sent_;
+    Next();
+  }
+  void OnCancel() override {
+    std::lock_guard lock(mutex_);
+    cancelled_ = true;
+    if (stalled_) EndLocked({grpc::StatusCode::CANCELLED, "fault injection: stalled"});
+  }
+  void OnDone() override {
+    --load_;
+    delete this;
+  }
+
+ private:
+  static void PutVarint(std::string& out, uint64_t value) {
+    while (value >= 0x80) {
+      out.push_back(static_cast<char>(value | 0x80));
+      value >>= 7;
+    }
+    out.push_back(static_cast<char>(value));
+  }
+
+  void Next() {
+    const uint64_t size = plan_.bytes->size();
+    if (plan_.offset >= size) {
+      End(grpc::Status::OK);
+      return;
+    }
+    if (plan_.offset >= plan_.cut) {
+      if (!plan_.stall) {
+        End({grpc::StatusCode::UNAVAILABLE, "fault injection: stream dropped"});
+        return;
+      }
+      std::lock_guard lock(mutex_);
+      stalled_ = true;  // OnCancel ends it
+      if (cancelled_) EndLocked({grpc::StatusCode::CANCELLED, "fault injection: stalled"});
+      return;
+    }
+    const uint64_t n =
+        std::min<uint64_t>(plan_.chunk_bytes, std::min(size, plan_.cut) - plan_.offset);
+    // FetchChunk on the wire: offset (field 1), total_size (3), data (2).
+    std::string header;
+    header.push_back(0x08);
+    PutVarint(header, plan_.offset);
+    header.push_back(0x18);
+    PutVarint(header, size);
+    header.push_back(0x12);
+    PutVarint(header, n);
+    grpc::Slice slices[2] = {grpc::Slice(header), DataSlice(n)};
+    message_ = grpc::ByteBuffer(slices, 2);
+    sent_ = n;
+    StartWrite(&message_);
+  }
+
+  // The chunk's bytes: a view of the held image, which the slice keeps alive;
+  // a corrupted copy when this image is to be served corrupted.
+  grpc::Slice DataSlice(uint64_t n) {
+    const std::string& bytes = *plan_.bytes;
+    const uint64_t middle = bytes.size() / 2;
+    if (plan_.corrupt && plan_.offset <= middle && middle < plan_.offset + n) {
+      std::string copy = bytes.substr(plan_.offset, n);
+      copy[middle - plan_.offset] ^= 0x5A;
+      return grpc::Slice(copy);
+    }
+    auto* hold = new std::shared_ptr<const std::string>(plan_.bytes);
+    return grpc::Slice(
+        const_cast<char*>(bytes.data()) + plan_.offset, n,
+        [](void* p) { delete static_cast<std::shared_ptr<const std::string>*>(p); }, hold);
+  }
+
+  void End(const grpc::Status& status) {
+    std::lock_guard lock(mutex_);
+    EndLocked(status);
+  }
+  void EndLocked(const grpc::Status& status) {
+    if (finished_) return;
+    finished_ = true;
+    Finish(status);
+  }
+
+  std::atomic<uint32_t>& load_;
+  Plan plan_;
+  grpc::Alarm alarm_;
+  grpc::ByteBuffer message_;
+  uint64_t sent_ = 0;
+  std::mutex mutex_;  // guards the flags below
+  bool cancelled_ = false;
+  bool stalled_ = false;
+  bool finished_ = false;
+};
+
+grpc::ServerWriteReactor<grpc::ByteBuffer>* PeerService::Fetch(grpc::CallbackServerContext*,
+                                                               const grpc::ByteBuffer* raw) {
+  v1::FetchRequest request;
+  grpc::ByteBuffer copy(*raw);
+  if (!grpc::GenericDeserialize<grpc::ProtoBufferReader, v1::FetchRequest>(&copy, &request)
+           .ok()) {
+    return new FetchReactor(&load_, {grpc::StatusCode::INVALID_ARGUMENT,
+                                     "Fetch: the request is not an ibr.v1.FetchRequest"});
+  }
+  const ImageId id(request.image_id());
+  if (request.scene_id() != store_.scene_id()) {
+    return new FetchReactor(
+        &load_, {grpc::StatusCode::INVALID_ARGUMENT,
+                 absl::StrCat("Fetch: this peer serves scene ", store_.scene_id(), ", not '",
+                              request.scene_id(), "'")});
+  }
+  FetchReactor::Plan plan;
+  plan.bytes = store_.Get(id);
+  if (plan.bytes == nullptr) {
+    return new FetchReactor(&load_, {grpc::StatusCode::NOT_FOUND,
+                                     absl::StrCat("Fetch: peer ", options_.peer_id,
+                                                  " does not hold image ", id.value())});
+  }
+  const uint64_t size = plan.bytes->size();
+  if (request.offset() > size) {
+    return new FetchReactor(
+        &load_, {grpc::StatusCode::OUT_OF_RANGE,
+                 absl::StrCat("Fetch: offset ", request.offset(), " is past the ", size,
+                              " bytes of image ", id.value())});
+  }
+  plan.offset = request.offset();
+  plan.cut = size + 1;
+  plan.chunk_bytes = options_.chunk_bytes;
+  const FaultOptions& faults = options_.faults;
+  if (faults.any()) {
+    plan.latency_ms = faults.latency_ms;
+    const uint64_t remaining = size - plan.offset;
+    if (Uniform() < faults.drop) {
+      plan.cut = plan.offset + static_cast<uint64_t>(Uniform() * remaining);
+    } else if (Uniform() < faults.stall) {
+      plan.cut = plan.offset + static_cast<uint64_t>(Uniform() * remaining);
+      plan.stall = true;
+    }
+    plan.corrupt = CorruptImage(id);
+  }
+  return new FetchReactor(&load_, std::move(plan));
 }
 
 grpc::Status PeerService::Holdings(grpc::ServerContext*, const v1::HoldingsRequest* request,

@@ -34,13 +34,17 @@ struct PeerServiceOptions {
   std::function<absl::StatusOr<int>(const std::vector<ImageId>&)> replicate;
 };
 
-// The ibr.v1.Peer service over an ImageStore.
-class PeerService final : public v1::Peer::Service {
+// The ibr.v1.Peer service over an ImageStore. Fetch is served by the
+// callback API with raw messages: each chunk goes out as a small header (the
+// FetchChunk fields, encoded by hand) and a slice that points into the held
+// image, so the server copies no image byte in user space (README,
+// "Transport"). To a client it is the FetchChunk stream of peer.proto.
+class PeerService final : public v1::Peer::WithRawCallbackMethod_Fetch<v1::Peer::Service> {
  public:
   PeerService(ImageStore* store, PeerServiceOptions options);
 
-  grpc::Status Fetch(grpc::ServerContext* context, const v1::FetchRequest* request,
-                     grpc::ServerWriter<v1::FetchChunk>* writer) override;
+  grpc::ServerWriteReactor<grpc::ByteBuffer>* Fetch(grpc::CallbackServerContext* context,
+                                                    const grpc::ByteBuffer* request) override;
   grpc::Status Holdings(grpc::ServerContext*, const v1::HoldingsRequest* request,
                         v1::HoldingsResponse* response) override;
   grpc::Status Ping(grpc::ServerContext*, const v1::PingRequest*,
@@ -50,19 +54,15 @@ class PeerService final : public v1::Peer::Service {
 
   // Fetch streams being served now.
   uint32_t load() const { return load_.load(); }
-  // Fetch streams started so far, and bytes sent.
-  uint64_t streams() const { return streams_.load(); }
-  uint64_t bytes_sent() const { return bytes_sent_.load(); }
 
  private:
+  class FetchReactor;
   double Uniform();  // [0, 1), from the fault seed
   bool CorruptImage(ImageId id) const;
 
   ImageStore& store_;
   const PeerServiceOptions options_;
   std::atomic<uint32_t> load_{0};
-  std::atomic<uint64_t> streams_{0};
-  std::atomic<uint64_t> bytes_sent_{0};
   std::mutex rng_mutex_;
   std::mt19937_64 rng_;
 };

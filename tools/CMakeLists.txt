@@ -1,6 +1,7 @@
 add_executable(ibr
   bench_cache.cc bench_cache.h
   bench_render.cc bench_render.h
+  bench_transport.cc bench_transport.h
   bench_commands.cc
   main.cc
   network_commands.cc

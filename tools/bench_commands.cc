@@ -2,6 +2,7 @@
 
 #include "tools/bench_cache.h"
 #include "tools/bench_render.h"
+#include "tools/bench_transport.h"
 #include "tools/commands.h"
 
 namespace ibr {
@@ -38,13 +39,32 @@ void AddRender(CLI::App& bench) {
   cmd->callback([options] { Finish(RunRenderBench(*options)); });
 }
 
+void AddTransport(CLI::App& bench) {
+  auto options = std::make_shared<TransportBenchOptions>();
+  CLI::App* cmd = bench.add_subcommand(
+      "transport",
+      "Loopback transport of the P2P service against nginx (started on a loopback port) on\n"
+      "the same files: throughput and time to the first complete image at 1, 4 and 16\n"
+      "parallel fetches; the peer's chunk size swept; and the origin's share of the bytes\n"
+      "with 1 origin + 4 peers + 8 fetchers. Writes OUT/transport.csv (system,parallel,\n"
+      "mb_per_s,first_image_ms), OUT/swarm.csv (sources,fetchers,origin_share),\n"
+      "OUT/chunks.csv and OUT/summary.md. About a minute; --quick takes seconds.");
+  cmd->add_option("--out", options->out, "Directory to write the report into")->required();
+  cmd->add_flag("--quick", options->quick, "Small images, one run (smoke test)");
+  cmd->add_option("--runs", options->runs, "Timed runs per configuration (median)")
+      ->capture_default_str();
+  cmd->add_option("--nginx", options->nginx, "The nginx binary")->capture_default_str();
+  cmd->callback([options] { Finish(RunTransportBench(*options)); });
+}
+
 }  // namespace
 
 void AddBenchCommands(CLI::App& app) {
-  CLI::App* bench = app.add_subcommand("bench", "Benchmarks that write reports (cache, render)");
+  CLI::App* bench = app.add_subcommand("bench", "Benchmarks that write reports (cache, render, transport)");
   bench->require_subcommand(1);
   AddCache(*bench);
   AddRender(*bench);
+  AddTransport(*bench);
 }
 
 }  // namespace ibr

@@ -1,5 +1,7 @@
 // The `ibr` command line: one binary, one subcommand per job. The command line
 // is mapped onto the libraries' options structs here and nowhere else.
+#include <malloc.h>
+
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -10,6 +12,13 @@
 #include "tools/commands.h"
 
 int main(int argc, char** argv) {
+  // Image transfers allocate and free buffers of hundreds of KB many times a
+  // second; glibc's defaults give that memory back to the kernel at once and
+  // fault it in again, which cut loopback throughput by 7x at 256 KiB chunks
+  // (README, "Transport"). Keep up to 64 MB of free heap instead.
+  mallopt(M_MMAP_THRESHOLD, 8 << 20);
+  mallopt(M_TRIM_THRESHOLD, 64 << 20);
+  mallopt(M_TOP_PAD, 16 << 20);
   google::InitGoogleLogging(argv[0]);
   FLAGS_logtostderr = true;
   FLAGS_minloglevel = google::GLOG_WARNING;

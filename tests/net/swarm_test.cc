@@ -26,11 +26,11 @@ namespace ibr {
 namespace {
 
 namespace fs = std::filesystem;
-using ::ibr::testing::ChildProcess;
+
 using ::ibr::testing::IbrBinary;
 using ::ibr::testing::RunCommand;
 using ::ibr::testing::TempDir;
-using ::ibr::testing::WaitForFile;
+
 
 using Bytes = std::shared_ptr<const std::string>;
 

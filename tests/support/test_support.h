@@ -9,6 +9,7 @@
 #include <gmock/gmock.h>
 
 #include "absl/status/status.h"
+#include "common/process.h"
 #include "render/scene.h"
 
 namespace ibr::testing {
@@ -37,32 +38,6 @@ struct CommandResult {
   std::string output;
 };
 CommandResult RunCommand(const std::string& command);
-
-// A child process (an `ibr` server in the swarm tests), with its stdout and
-// stderr in a log file. It is killed with SIGKILL when this object goes, and
-// when the test process dies (PR_SET_PDEATHSIG), so no server outlives a test.
-class ChildProcess {
- public:
-  ChildProcess(const std::vector<std::string>& argv, const std::filesystem::path& log);
-  ~ChildProcess();
-  ChildProcess(const ChildProcess&) = delete;
-  ChildProcess& operator=(const ChildProcess&) = delete;
-
-  void Signal(int signal);
-  // Waits up to `timeout_s` for the process to end; its exit code (128 + signal
-  // if a signal ended it), or -1 if it is still running.
-  int Wait(double timeout_s);
-  bool running();
-  std::string log() const;  // what it wrote so far
-
- private:
-  int pid_ = -1;
-  int status_ = -1;
-  std::filesystem::path log_;
-};
-
-// Polls for a file to exist and be non-empty; its contents, or "" after the timeout.
-std::string WaitForFile(const std::filesystem::path& path, double timeout_s);
 
 // The `ibr` binary under test (set by CTest in IBR_BINARY).
 std::string IbrBinary();

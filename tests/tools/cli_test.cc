@@ -16,7 +16,7 @@ using ::testing::HasSubstr;
 TEST(Cli, EveryCommandHasHelp) {
   for (const std::string command :
        {"", "scene", "scene synth", "scene import-colmap", "scene info", "scene shard", "render",
-        "bench", "bench cache", "bench render"}) {
+        "bench", "bench cache", "bench render", "bench transport", "tracker", "peer", "fetch"}) {
     const auto result = RunCommand(IbrBinary() + " " + command + " --help");
     EXPECT_EQ(result.exit_code, 0) << command << ": " << result.output;
     EXPECT_THAT(result.output, HasSubstr("Usage")) << command;
@@ -143,6 +143,32 @@ TEST(Cli, BenchRenderQuickWritesItsReport) {
   auto png = ReadFile(dir / "pareto.png");
   ASSERT_TRUE(png.ok());
   EXPECT_TRUE(png->starts_with("\x89PNG"));
+}
+
+// The smoke test of `ibr bench transport`: a real peer and nginx on loopback.
+TEST(Cli, BenchTransportQuickWritesItsReport) {
+  TempDir dir;
+  auto bench = RunCommand(IbrBinary() + " bench transport --quick --out " + dir.path().string());
+  ASSERT_EQ(bench.exit_code, 0) << bench.output;
+  auto transport = ReadFile(dir / "transport.csv");
+  ASSERT_TRUE(transport.ok());
+  std::vector<std::string> lines = absl::StrSplit(*transport, '\n', absl::SkipEmpty());
+  ASSERT_EQ(lines.size(), 7u) << *transport;
+  EXPECT_EQ(lines[0], "system,parallel,mb_per_s,first_image_ms");
+  for (const char* row : {"ibr,1,", "ibr,4,", "ibr,16,", "nginx,1,", "nginx,4,", "nginx,16,"}) {
+    EXPECT_THAT(*transport, HasSubstr(std::string("\n") + row));
+  }
+  for (size_t i = 1; i < lines.size(); ++i) {
+    std::vector<std::string> fields = absl::StrSplit(lines[i], ',');
+    ASSERT_EQ(fields.size(), 4u) << lines[i];
+    EXPECT_GT(std::stod(fields[2]), 0) << lines[i];
+  }
+  auto swarm = ReadFile(dir / "swarm.csv");
+  ASSERT_TRUE(swarm.ok());
+  EXPECT_THAT(*swarm, ::testing::MatchesRegex("sources,fetchers,origin_share\n5,8,[01]\\.[0-9]+\n"));
+  auto summary = ReadFile(dir / "summary.md");
+  ASSERT_TRUE(summary.ok());
+  EXPECT_THAT(*summary, HasSubstr("Target, ibr at least 60% of nginx at 4 parallel"));
 }
 
 }  // namespace

@@ -1,0 +1,555 @@
+#include "tools/bench_transport.h"
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <iostream>
+#include <latch>
+#include <map>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
+#include "common/fs.h"
+#include "common/grpc_util.h"
+#include "common/process.h"
+#include "common/status.h"
+#include "ibr/v1/peer.grpc.pb.h"
+#include "peer/grpc_fetcher.h"
+#include "peer/shard.h"
+#include "render/synth.h"
+
+namespace ibr {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+constexpr int kShippedChunkKib = 256;  // `ibr peer --chunk-kib` default
+
+double Median(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  const size_t n = values.size();
+  return n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+}
+
+int FreePort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof(address));
+  socklen_t length = sizeof(address);
+  getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length);
+  close(fd);
+  return ntohs(address.sin_port);
+}
+
+int Connect(int port) {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(port);
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof(address)) != 0) {
+    close(fd);
+    return -1;
+  }
+  const int one = 1;
+  setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
+  return fd;
+}
+
+// One connection that fetches whole images into memory. Both kinds do the
+// same client-side work: receive every byte into a buffer of the image's
+// size; no hashing (the fetcher's SHA-256 is measured apart, in the swarm).
+class Client {
+ public:
+  virtual ~Client() = default;
+  virtual absl::StatusOr<uint64_t> Fetch(int image) = 0;
+};
+
+struct BenchImage {
+  uint32_t id;
+  std::string name;
+  uint64_t size;
+};
+
+class GrpcClient : public Client {
+ public:
+  GrpcClient(const std::string& address, std::string scene_id,
+             const std::vector<BenchImage>& images)
+      : channel_(MakeChannel(address)),
+        stub_(v1::Peer::NewStub(channel_)),
+        scene_id_(std::move(scene_id)),
+        images_(images) {}
+  bool Connected() {
+    return channel_->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  }
+  absl::StatusOr<uint64_t> Fetch(int image) override {
+    const BenchImage& target = images_[image];
+    v1::FetchRequest request;
+    request.set_scene_id(scene_id_);
+    request.set_image_id(target.id);
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+    auto reader = stub_->Fetch(&context, request);
+    buffer_.clear();
+    buffer_.reserve(target.size);
+    v1::FetchChunk chunk;
+    while (reader->Read(&chunk)) {
+      if (buffer_.empty()) {
+        buffer_.swap(*chunk.mutable_data());  // the first chunk: no copy
+      } else {
+        buffer_.append(chunk.data());
+      }
+    }
+    IBR_RETURN_IF_ERROR(Annotate(FromGrpc(reader->Finish()), "Fetch " + target.name));
+    if (buffer_.size() != target.size) return absl::DataLossError("short image " + target.name);
+    return buffer_.size();
+  }
+
+ private:
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::Peer::Stub> stub_;
+  std::string scene_id_;
+  const std::vector<BenchImage>& images_;
+  std::string buffer_;
+};
+
+// HTTP/1.1 with keep-alive: GET, headers, Content-Length bytes of body.
+class HttpClient : public Client {
+ public:
+  HttpClient(int port, const std::vector<BenchImage>& images)
+      : fd_(Connect(port)), images_(images) {}
+  ~HttpClient() override {
+    if (fd_ >= 0) close(fd_);
+  }
+  bool Connected() const { return fd_ >= 0; }
+  absl::StatusOr<uint64_t> Fetch(int image) override {
+    const BenchImage& target = images_[image];
+    const std::string request =
+        absl::StrCat("GET /", target.name, " HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+    if (send(fd_, request.data(), request.size(), MSG_NOSIGNAL) !=
+        static_cast<ssize_t>(request.size())) {
+      return absl::UnavailableError("nginx: send failed");
+    }
+    // Headers (and maybe the start of the body) arrive in `pending_`.
+    size_t header_end;
+    while ((header_end = pending_.find("\r\n\r\n")) == std::string::npos) {
+      IBR_RETURN_IF_ERROR(ReadMore());
+    }
+    const std::string headers = pending_.substr(0, header_end);
+    if (!absl::StartsWith(headers, "HTTP/1.1 200")) {
+      return absl::NotFoundError(absl::StrCat("nginx: ", headers.substr(0, headers.find('\r')),
+                                              " for ", target.name));
+    }
+    uint64_t length = 0;
+    for (absl::string_view line : absl::StrSplit(headers, "\r\n")) {
+      if (absl::StartsWithIgnoreCase(line, "content-length:")) {
+        (void)absl::SimpleAtoi(absl::StripAsciiWhitespace(line.substr(15)), &length);
+      }
+    }
+    buffer_.clear();
+    buffer_.reserve(length);
+    buffer_.append(pending_, header_end + 4, std::string::npos);
+    pending_.clear();
+    char chunk[256 << 10];
+    while (buffer_.size() < length) {
+      const ssize_t n = recv(fd_, chunk, std::min<size_t>(sizeof(chunk), length - buffer_.size()), 0);
+      if (n <= 0) return absl::UnavailableError("nginx: connection closed mid-body");
+      buffer_.append(chunk, n);
+    }
+    if (length != target.size) return absl::DataLossError("nginx: wrong size for " + target.name);
+    return length;
+  }
+
+ private:
+  absl::Status ReadMore() {
+    char chunk[16 << 10];
+    const ssize_t n = recv(fd_, chunk, sizeof(chunk), 0);
+    if (n <= 0) return absl::UnavailableError("nginx: connection closed");
+    pending_.append(chunk, n);
+    return absl::OkStatus();
+  }
+
+  int fd_;
+  const std::vector<BenchImage>& images_;
+  std::string pending_;
+  std::string buffer_;
+};
+
+struct Measurement {
+  double mb_per_s = 0;
+  double first_image_ms = 0;
+};
+
+// `clients` workers (their connections already open) pull image indices from
+// one counter until `fetches` images have arrived; the clock starts when all
+// are released at once.
+absl::StatusOr<Measurement> MeasureOnce(std::vector<std::unique_ptr<Client>>& clients,
+                                        int fetches, int images) {
+  std::atomic<int> next{0};
+  std::atomic<uint64_t> bytes{0};
+  std::atomic<int64_t> first_ns{std::numeric_limits<int64_t>::max()};
+  std::latch start(1);
+  std::mutex error_mutex;
+  absl::Status error;
+  std::vector<std::thread> workers;
+  Clock::time_point t0;
+  for (auto& client : clients) {
+    workers.emplace_back([&, c = client.get()] {
+      start.wait();
+      for (int i; (i = next++) < fetches;) {
+        absl::StatusOr<uint64_t> got = c->Fetch(i % images);
+        if (!got.ok()) {
+          std::lock_guard lock(error_mutex);
+          error = got.status();
+          return;
+        }
+        bytes += *got;
+        const int64_t ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                               Clock::now() - t0).count();
+        int64_t seen = first_ns.load();
+        while (ns < seen && !first_ns.compare_exchange_weak(seen, ns)) {
+        }
+      }
+    });
+  }
+  t0 = Clock::now();
+  start.count_down();
+  for (std::thread& worker : workers) worker.join();
+  const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  IBR_RETURN_IF_ERROR(error);
+  return Measurement{bytes / 1e6 / seconds, first_ns.load() / 1e6};
+}
+
+template <typename MakeClient>
+absl::StatusOr<Measurement> Measure(int parallel, int fetches, int images, int runs,
+                                    MakeClient make_client) {
+  std::vector<std::unique_ptr<Client>> clients;
+  for (int i = 0; i < parallel; ++i) {
+    IBR_ASSIGN_OR_RETURN(std::unique_ptr<Client> client, make_client());
+    clients.push_back(std::move(client));
+  }
+  IBR_RETURN_IF_ERROR(MeasureOnce(clients, images, images).status());  // warm-up
+  std::vector<double> rates, firsts;
+  for (int run = 0; run < runs; ++run) {
+    IBR_ASSIGN_OR_RETURN(Measurement m, MeasureOnce(clients, fetches, images));
+    rates.push_back(m.mb_per_s);
+    firsts.push_back(m.first_image_ms);
+  }
+  return Measurement{Median(rates), Median(firsts)};
+}
+
+// The servers of the benchmark, as child processes.
+class Servers {
+ public:
+  explicit Servers(fs::path dir) : dir_(std::move(dir)) {}
+
+  absl::Status StartTracker() {
+    IBR_ASSIGN_OR_RETURN(int port, Start("tracker", {"tracker", "--listen", "127.0.0.1:0"}));
+    tracker_ = absl::StrCat("127.0.0.1:", port);
+    return absl::OkStatus();
+  }
+  // Returns the peer's address.
+  absl::StatusOr<std::string> StartPeer(const std::string& id, const fs::path& scene,
+                                        bool origin, int chunk_kib) {
+    std::vector<std::string> args = {"peer",      "--tracker", tracker_, "--scene",
+                                     scene.string(), "--peer-id", id,    "--chunk-kib",
+                                     absl::StrCat(chunk_kib)};
+    if (origin) args.push_back("--origin");
+    IBR_ASSIGN_OR_RETURN(int port, Start(id, args));
+    return absl::StrCat("127.0.0.1:", port);
+  }
+  void Stop(const std::string& name) { children_.erase(name); }
+  const std::string& tracker() const { return tracker_; }
+
+ private:
+  absl::StatusOr<int> Start(const std::string& name, std::vector<std::string> args) {
+    const fs::path port_file = dir_ / (name + ".port");
+    fs::remove(port_file);
+    args.insert(args.begin(), fs::read_symlink("/proc/self/exe").string());
+    args.push_back("--port-file");
+    args.push_back(port_file.string());
+    children_.erase(name);
+    auto child = std::make_unique<ChildProcess>(args, dir_ / (name + ".log"));
+    const std::string port = WaitForFile(port_file, 20);
+    int value = 0;
+    if (!absl::SimpleAtoi(absl::StripAsciiWhitespace(port), &value)) {
+      return absl::InternalError(absl::StrCat(name, " did not start: ", child->log()));
+    }
+    children_[name] = std::move(child);
+    return value;
+  }
+
+  fs::path dir_;
+  std::string tracker_;
+  std::map<std::string, std::unique_ptr<ChildProcess>> children_;
+};
+
+// nginx on a loopback port, serving `root`, with the settings a static file
+// server would use (sendfile, keep-alive, no access log).
+absl::StatusOr<std::unique_ptr<ChildProcess>> StartNginx(const std::string& binary,
+                                                         const fs::path& dir,
+                                                         const fs::path& root, int port) {
+  if (!fs::exists(binary)) {
+    return absl::NotFoundError(absl::StrCat(
+        "nginx not found at ", binary, " (tools/install-deps.sh installs nginx-light)"));
+  }
+  for (const char* sub : {"tmp/body", "tmp/proxy", "tmp/fastcgi", "tmp/uwsgi", "tmp/scgi"}) {
+    fs::create_directories(dir / sub);
+  }
+  const std::string d = dir.string();
+  const std::string conf = absl::StrFormat(
+      R"(%sworker_processes 2;
+daemon off;
+pid %s/nginx.pid;
+error_log %s/error.log warn;
+events { worker_connections 1024; }
+http {
+  access_log off;
+  sendfile on;
+  tcp_nopush on;
+  tcp_nodelay on;
+  keepalive_requests 1000000;
+  keepalive_timeout 300s;
+  default_type application/octet-stream;
+  client_body_temp_path %s/tmp/body;
+  proxy_temp_path %s/tmp/proxy;
+  fastcgi_temp_path %s/tmp/fastcgi;
+  uwsgi_temp_path %s/tmp/uwsgi;
+  scgi_temp_path %s/tmp/scgi;
+  server {
+    listen 127.0.0.1:%d;
+    root %s;
+  }
+}
+)",
+      geteuid() == 0 ? "user root;\n" : "", d, d, d, d, d, d, d, port, root.string());
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(dir / "nginx.conf", conf));
+  auto nginx = std::make_unique<ChildProcess>(
+      std::vector<std::string>{binary, "-p", d, "-c", (dir / "nginx.conf").string()},
+      dir / "nginx.log");
+  for (int i = 0; i < 250; ++i) {
+    const int fd = Connect(port);
+    if (fd >= 0) {
+      close(fd);
+      return nginx;
+    }
+    if (!nginx->running()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  std::string log = nginx->log();
+  auto error_log = ReadFile(dir / "error.log");
+  if (error_log.ok()) log += *error_log;
+  return absl::UnavailableError(absl::StrCat("nginx did not start on port ", port, ": ", log));
+}
+
+}  // namespace
+
+absl::Status RunTransportBench(const TransportBenchOptions& options) {
+  if (options.runs < 1) return absl::InvalidArgumentError("--runs must be >= 1");
+  const int runs = options.quick ? 1 : options.runs;
+  std::error_code ec;
+  fs::create_directories(options.out, ec);
+  if (ec) return absl::InternalError(absl::StrCat(options.out.string(), ": ", ec.message()));
+  const fs::path work = options.out / "work";
+  fs::remove_all(work);
+  fs::create_directories(work);
+
+  // The corridor's references, as a scene directory and as 4 shards.
+  std::cerr << "bench transport: building the corridor scene\n";
+  SynthOptions synth;
+  synth.preset = "corridor";
+  synth.width = options.quick ? 160 : 640;
+  synth.height = options.quick ? 120 : 480;
+  synth.supersample = 1;
+  synth.out = work / "scene";
+  IBR_RETURN_IF_ERROR(WriteSynthScene(synth).status());
+  IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(synth.out));
+  ShardOptions shard;
+  shard.scene = synth.out;
+  shard.peers = 4;
+  shard.replication = 2;
+  shard.out = work / "shards";
+  IBR_RETURN_IF_ERROR(WriteShards(shard).status());
+
+  std::vector<BenchImage> images;
+  uint64_t scene_bytes = 0;
+  for (const ReferenceImage& image : scene.manifest.images) {
+    images.push_back({image.id.value(), image.name, image.byte_size});
+    scene_bytes += image.byte_size;
+  }
+  const int n = static_cast<int>(images.size());
+  // Each timed run moves about 100 MB (4 MB when quick).
+  const int fetches = std::max(n, static_cast<int>(n * ((options.quick ? 4e6 : 100e6) / scene_bytes)));
+  const std::string scene_id = SceneIdOf(scene.manifest);
+
+  Servers servers(work);
+  IBR_RETURN_IF_ERROR(servers.StartTracker());
+  auto grpc_client = [&](const std::string& address) {
+    return [&, address]() -> absl::StatusOr<std::unique_ptr<Client>> {
+      auto client = std::make_unique<GrpcClient>(address, scene_id, images);
+      if (!client->Connected()) return absl::UnavailableError("cannot connect to " + address);
+      return std::unique_ptr<Client>(std::move(client));
+    };
+  };
+  const std::vector<int> parallels = {1, 4, 16};
+
+  // The peer's chunk size, swept at 1 and 4 streams.
+  std::string chunks_csv = "chunk_kib,parallel,mb_per_s,first_image_ms\n";
+  const std::vector<int> chunk_sizes =
+      options.quick ? std::vector<int>{kShippedChunkKib} : std::vector<int>{64, 128, 256, 512, 1024};
+  for (int chunk_kib : chunk_sizes) {
+    IBR_ASSIGN_OR_RETURN(std::string address,
+                         servers.StartPeer("sweep", synth.out, false, chunk_kib));
+    for (int parallel : {1, 4}) {
+      std::cerr << absl::StrFormat("bench transport: ibr chunk %d KiB, %d parallel\n", chunk_kib,
+                                   parallel);
+      IBR_ASSIGN_OR_RETURN(Measurement m,
+                           Measure(parallel, fetches, n, runs, grpc_client(address)));
+      absl::StrAppendFormat(&chunks_csv, "%d,%d,%.1f,%.3f\n", chunk_kib, parallel, m.mb_per_s,
+                            m.first_image_ms);
+    }
+    servers.Stop("sweep");
+  }
+
+  // ibr (the shipped chunk size) against nginx, same files, same client work.
+  std::string transport_csv = "system,parallel,mb_per_s,first_image_ms\n";
+  std::map<std::pair<std::string, int>, Measurement> results;
+  {
+    IBR_ASSIGN_OR_RETURN(std::string address,
+                         servers.StartPeer("origin", synth.out, true, kShippedChunkKib));
+    for (int parallel : parallels) {
+      std::cerr << absl::StrFormat("bench transport: ibr, %d parallel\n", parallel);
+      const auto key = std::make_pair(std::string("ibr"), parallel);
+      IBR_ASSIGN_OR_RETURN(results[key], Measure(parallel, fetches, n, runs, grpc_client(address)));
+    }
+    const int port = FreePort();
+    IBR_ASSIGN_OR_RETURN(std::unique_ptr<ChildProcess> nginx,
+                         StartNginx(options.nginx, work / "nginx", synth.out / kImagesDirName, port));
+    auto http_client = [&]() -> absl::StatusOr<std::unique_ptr<Client>> {
+      auto client = std::make_unique<HttpClient>(port, images);
+      if (!client->Connected()) return absl::UnavailableError("cannot connect to nginx");
+      return std::unique_ptr<Client>(std::move(client));
+    };
+    for (int parallel : parallels) {
+      std::cerr << absl::StrFormat("bench transport: nginx, %d parallel\n", parallel);
+      const auto key = std::make_pair(std::string("nginx"), parallel);
+      IBR_ASSIGN_OR_RETURN(results[key], Measure(parallel, fetches, n, runs, http_client));
+    }
+    nginx->Signal(SIGTERM);
+    nginx->Wait(5);
+  }
+  for (const std::string system : {"ibr", "nginx"}) {
+    for (int parallel : parallels) {
+      const Measurement& m = results[{system, parallel}];
+      absl::StrAppendFormat(&transport_csv, "%s,%d,%.1f,%.3f\n", system, parallel, m.mb_per_s,
+                            m.first_image_ms);
+    }
+  }
+
+  // The swarm: the origin above, 4 peers with half the scene each, 8
+  // fetchers (the viewer's GrpcFetcher, SHA-256 included) taking everything.
+  constexpr int kPeers = 4, kFetchers = 8;
+  for (int k = 0; k < kPeers; ++k) {
+    IBR_RETURN_IF_ERROR(servers
+                            .StartPeer(absl::StrCat("peer-", k),
+                                       shard.out / absl::StrCat("shard-", k), false,
+                                       kShippedChunkKib)
+                            .status());
+  }
+  std::cerr << "bench transport: swarm of 1 origin, 4 peers, 8 fetchers\n";
+  std::vector<std::unique_ptr<GrpcFetcher>> fetchers;
+  for (int f = 0; f < kFetchers; ++f) {
+    GrpcFetcherOptions fo;
+    fo.tracker = servers.tracker();
+    fo.manifest = scene.manifest;
+    IBR_ASSIGN_OR_RETURN(std::unique_ptr<GrpcFetcher> fetcher, GrpcFetcher::Create(fo));
+    fetchers.push_back(std::move(fetcher));
+  }
+  std::vector<int> all(n);
+  for (int i = 0; i < n; ++i) all[i] = i;
+  const int rounds = options.quick ? 1 : 3;
+  std::vector<std::thread> threads;
+  std::atomic<int> failures{0};
+  const Clock::time_point swarm_start = Clock::now();
+  for (auto& fetcher : fetchers) {
+    threads.emplace_back([&, f = fetcher.get()] {
+      for (int round = 0; round < rounds; ++round) {
+        for (const auto& result : f->FetchAll(all)) failures += !result.ok();
+      }
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  const double swarm_s = std::chrono::duration<double>(Clock::now() - swarm_start).count();
+  if (failures > 0) return absl::InternalError(absl::StrCat("swarm: ", failures.load(), " failed fetches"));
+  uint64_t origin_bytes = 0, total_bytes = 0;
+  for (const auto& fetcher : fetchers) {
+    for (const SourceStats& s : fetcher->stats().sources) {
+      total_bytes += s.bytes;
+      if (s.origin) origin_bytes += s.bytes;
+    }
+  }
+  const double origin_share = total_bytes == 0 ? 0 : static_cast<double>(origin_bytes) / total_bytes;
+  const std::string swarm_csv =
+      absl::StrFormat("sources,fetchers,origin_share\n%d,%d,%.4f\n", kPeers + 1, kFetchers, origin_share);
+
+  // The summary: the targets of the P2P issue, measured.
+  std::string md = "# Transport benchmark\n\n";
+  absl::StrAppendFormat(&md,
+                        "Scene: corridor %dx%d, %d images, %.2f MB; %d fetches (%.0f MB) per timed "
+                        "run, median of %d runs after a warm-up; %u cores. Loopback; both "
+                        "clients receive every byte into memory, neither hashes.\n\n",
+                        synth.width, synth.height, n, scene_bytes / 1e6, fetches,
+                        fetches * (scene_bytes / 1e6) / n, runs, std::thread::hardware_concurrency());
+  md += "| parallel | ibr MB/s | nginx MB/s | ibr / nginx | ibr first image ms | nginx first image ms |\n";
+  md += "|---:|---:|---:|---:|---:|---:|\n";
+  for (int parallel : parallels) {
+    const Measurement& a = results[{"ibr", parallel}];
+    const Measurement& b = results[{"nginx", parallel}];
+    absl::StrAppendFormat(&md, "| %d | %.0f | %.0f | %.0f%% | %.2f | %.2f |\n", parallel,
+                          a.mb_per_s, b.mb_per_s, 100 * a.mb_per_s / b.mb_per_s, a.first_image_ms,
+                          b.first_image_ms);
+  }
+  for (int parallel : {1, 4}) {
+    const double ratio = results[{"ibr", parallel}].mb_per_s / results[{"nginx", parallel}].mb_per_s;
+    absl::StrAppendFormat(&md, "\nTarget, ibr at least 60%% of nginx at %d parallel: %.0f%%, %s.",
+                          parallel, 100 * ratio, ratio >= 0.6 ? "met" : "NOT met");
+  }
+  md += "\n\n## Chunk size (ibr peer --chunk-kib)\n\n| chunk KiB | parallel | MB/s | first image ms |\n|---:|---:|---:|---:|\n";
+  for (absl::string_view line : absl::StrSplit(chunks_csv, '\n', absl::SkipEmpty())) {
+    if (absl::StartsWith(line, "chunk")) continue;
+    std::vector<std::string> f = absl::StrSplit(line, ',');
+    absl::StrAppendFormat(&md, "| %s | %s | %s | %s |\n", f[0], f[1], f[2], f[3]);
+  }
+  absl::StrAppendFormat(&md,
+                        "\n## Swarm\n\n1 origin + %d peers (each image on 2), %d fetchers "
+                        "(GrpcFetcher, SHA-256 checked) taking the whole scene %d times each in "
+                        "%.2f s: the origin served %.1f%% of %.1f MB. Target at most 25%%: %s.\n",
+                        kPeers, kFetchers, rounds, swarm_s, 100 * origin_share, total_bytes / 1e6,
+                        origin_share <= 0.25 ? "met" : "NOT met");
+
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(options.out / "transport.csv", transport_csv));
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(options.out / "chunks.csv", chunks_csv));
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(options.out / "swarm.csv", swarm_csv));
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(options.out / "summary.md", md));
+  std::cout << md << "\nwrote " << (options.out / "transport.csv").string() << ", swarm.csv, "
+            << "chunks.csv, summary.md\n";
+  return absl::OkStatus();
+}
+
+}  // namespace ibr

@@ -1,0 +1,26 @@
+#ifndef IBR_TOOLS_BENCH_TRANSPORT_H_
+#define IBR_TOOLS_BENCH_TRANSPORT_H_
+
+#include <filesystem>
+
+#include "absl/status/status.h"
+
+namespace ibr {
+
+struct TransportBenchOptions {
+  std::filesystem::path out;  // gets transport.csv, swarm.csv, chunks.csv, summary.md
+  bool quick = false;         // small images, one run: a smoke test
+  int runs = 5;               // timed runs per configuration (median)
+  std::string nginx = "/usr/sbin/nginx";
+};
+
+// `ibr bench transport`: loopback throughput and time to the first complete
+// image of an `ibr peer` against nginx serving the same files to an HTTP/1.1
+// keep-alive client, at 1, 4 and 16 parallel fetches; the peer's chunk size
+// swept; and the origin's share of the bytes in a swarm of 1 origin, 4 peers
+// and 8 fetchers.
+absl::Status RunTransportBench(const TransportBenchOptions& options);
+
+}  // namespace ibr
+
+#endif  // IBR_TOOLS_BENCH_TRANSPORT_H_
