@@ -188,7 +188,7 @@ TEST_F(ServicesTest, StoreRefusesBytesThatAreNotTheManifests) {
               StatusIs(absl::StatusCode::kNotFound, "not in the manifest"));
 }
 
-TEST_F(ServicesTest, HealthAndHoldingsAnswer) {
+TEST_F(ServicesTest, HoldingsListTheStoreAndHealthIsServed) {
   v1::HoldingsRequest request;
   request.set_scene_id(store_->scene_id());
   v1::HoldingsResponse response;

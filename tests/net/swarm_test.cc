@@ -2,6 +2,8 @@
 // processes on loopback, and the fetcher in this process, with faults.
 #include <signal.h>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <memory>
@@ -15,6 +17,7 @@
 #include "absl/strings/str_cat.h"
 #include "common/grpc_util.h"
 #include "common/sha256.h"
+#include "ibr/v1/peer.grpc.pb.h"
 #include "ibr/v1/tracker.grpc.pb.h"
 #include "peer/buffer_service.h"
 #include "peer/grpc_fetcher.h"
@@ -318,6 +321,78 @@ TEST_F(SwarmTest, PeerLeavesOnSigtermAndExitsCleanly) {
   EXPECT_EQ(response.scenes(0).live_peers(), 0u) << "the lease outlived the peer";
   tracker_->Signal(SIGTERM);
   EXPECT_EQ(tracker_->Wait(10), 0);
+}
+
+TEST_F(SwarmTest, ReplicateFetchesWhatAPeerLacksAndTheTrackerThenListsIt) {
+  StartTracker();
+  StartOrigin();
+  StartPeer("peer-0", Shard(0));
+  auto shard = LoadScene(Shard(0), {.require_all_images = false, .verify_images = false});
+  ASSERT_TRUE(shard.ok());
+  const auto& present = shard->present;
+  ImageId missing;
+  for (const ReferenceImage& image : manifest().images) {
+    if (std::find(present.begin(), present.end(), image.id) == present.end()) missing = image.id;
+  }
+  auto peer = v1::Peer::NewStub(MakeChannel(
+      absl::StrCat("127.0.0.1:", std::stoi(WaitForFile(Work("peer-0.port"), 1)))));
+  v1::ReplicateRequest request;
+  request.set_scene_id(SceneIdOf(manifest()));
+  request.add_image_ids(missing.value());
+  request.add_image_ids(present[0].value());
+  v1::ReplicateResponse response;
+  grpc::ClientContext context;
+  ASSERT_TRUE(peer->Replicate(&context, request, &response).ok());
+  EXPECT_EQ(response.fetched(), 1u);
+  EXPECT_EQ(response.already_held(), 1u);
+  // The peer announces at once; the tracker then lists it as a holder.
+  auto tracker_stub = v1::Tracker::NewStub(MakeChannel(tracker()));
+  bool listed = false;
+  for (int i = 0; i < 50 && !listed; ++i) {
+    v1::LocateRequest locate;
+    locate.set_scene_id(SceneIdOf(manifest()));
+    locate.add_image_ids(missing.value());
+    v1::LocateResponse located;
+    grpc::ClientContext c;
+    ASSERT_TRUE(tracker_stub->Locate(&c, locate, &located).ok());
+    for (const v1::Holder& holder : located.locations(0).holders()) {
+      listed |= holder.peer_id() == "peer-0";
+    }
+    if (!listed) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_TRUE(listed);
+}
+
+TEST_F(SwarmTest, CancelStopsAStreamAndNothingArrives) {
+  StartTracker();
+  // Each stream (and Ping) waits 1.5 s before its first byte.
+  StartPeer("slow", Scene(), {"--fault-latency-ms", "1500"});
+  std::unique_ptr<GrpcFetcher> fetcher = MakeFetcher();
+  struct Sink : FetchSink {
+    void OnProgress(int, uint64_t, uint64_t) override {}
+    void OnArrived(int, ImagePayload) override { ++arrived; }
+    void OnFailed(int) override { ++failed; }
+    std::atomic<int> arrived{0}, failed{0};
+  };
+  auto sink = std::make_shared<Sink>();
+  fetcher->Start(0, sink);
+  fetcher->Start(1, sink);
+  for (int i = 0; i < 500 && fetcher->stats().requests < 2; ++i) {  // both streams open
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_EQ(fetcher->stats().requests, 2);
+  const auto start = std::chrono::steady_clock::now();
+  fetcher->Cancel(0);
+  fetcher->Cancel(1);
+  for (int i = 0; i < 100 && fetcher->stats().cancels < 2; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(fetcher->stats().cancels, 2);
+  EXPECT_LT(seconds, 1.0) << "the streams were not cancelled, they ran out";
+  EXPECT_EQ(sink->arrived, 0);
+  EXPECT_EQ(sink->failed, 0);
 }
 
 TEST_F(SwarmTest, FetchCommandWritesVerifiedFilesAndFailsWhenAnImageIsNowhere) {
