@@ -13,7 +13,7 @@ void AddSceneCommands(CLI::App& app);
 void AddRenderCommand(CLI::App& app);
 // `ibr bench cache | render | transport`.
 void AddBenchCommands(CLI::App& app);
-// `ibr tracker`, `ibr peer`, `ibr fetch`.
+// `ibr tracker`, `ibr peer`, `ibr fetch`, `ibr health`.
 void AddNetworkCommands(CLI::App& app);
 
 // Records the outcome of the command that ran: prints a failed status as

@@ -10,7 +10,10 @@
 #include <string>
 #include <vector>
 
+#include <future>
+
 #include <glog/logging.h>
+#include <grpcpp/generic/generic_stub.h>
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
@@ -375,12 +378,66 @@ void AddFetchCommand(CLI::App& app) {
   cmd->callback([flags] { Finish(RunFetch(*flags)); });
 }
 
+// ---- ibr health ---------------------------------------------------------------
+
+struct HealthFlags {
+  std::string address;
+  std::string service;
+  int timeout_ms = 2000;
+};
+
+// grpc.health.v1.Health/Check by a raw call (the message is one field, encoded
+// by hand): the probe of docker-compose's health checks.
+absl::Status RunHealth(const HealthFlags& flags) {
+  grpc::GenericStub stub(MakeChannel(flags.address));
+  std::string request;
+  if (!flags.service.empty()) {
+    request.push_back(0x0A);  // field 1, length-delimited
+    request.push_back(static_cast<char>(flags.service.size()));
+    request += flags.service;
+  }
+  grpc::Slice slice(request);
+  grpc::ByteBuffer request_buffer(&slice, 1);
+  grpc::ByteBuffer response;
+  grpc::ClientContext context;
+  context.set_deadline(absl::ToChronoTime(absl::Now() + absl::Milliseconds(flags.timeout_ms)));
+  std::promise<grpc::Status> done;
+  stub.UnaryCall(&context, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request_buffer,
+                 &response, [&done](grpc::Status status) { done.set_value(status); });
+  const grpc::Status status = done.get_future().get();
+  if (!status.ok()) return Annotate(FromGrpc(status), absl::StrCat("health of ", flags.address));
+  std::vector<grpc::Slice> slices;
+  (void)response.Dump(&slices);
+  std::string bytes;
+  for (const grpc::Slice& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
+  // HealthCheckResponse: field 1 (varint) status; 1 = SERVING.
+  const int serving = bytes.size() >= 2 && bytes[0] == 0x08 ? bytes[1] : 0;
+  if (serving != 1) {
+    return absl::UnavailableError(absl::StrCat(flags.address, " is not serving (status ", serving, ")"));
+  }
+  std::printf("%s: SERVING\n", flags.address.c_str());
+  return absl::OkStatus();
+}
+
+void AddHealthCommand(CLI::App& app) {
+  auto flags = std::make_shared<HealthFlags>();
+  CLI::App* cmd = app.add_subcommand(
+      "health",
+      "Ask a tracker or peer for its grpc.health.v1 status; exits 0 when SERVING (for\n"
+      "container health checks and scripts).");
+  cmd->add_option("address", flags->address, "host:port")->required();
+  cmd->add_option("--service", flags->service, "Service name (default: the server as a whole)");
+  cmd->add_option("--timeout-ms", flags->timeout_ms, "Deadline of the call")->capture_default_str();
+  cmd->callback([flags] { Finish(RunHealth(*flags)); });
+}
+
 }  // namespace
 
 void AddNetworkCommands(CLI::App& app) {
   AddTrackerCommand(app);
   AddPeerCommand(app);
   AddFetchCommand(app);
+  AddHealthCommand(app);
 }
 
 }  // namespace ibr
