@@ -35,18 +35,13 @@ tsan: deps
 	cmake --build $(TSAN_BUILD) -j $(JOBS) --target peer_buffer_service_test
 	TSAN_OPTIONS=halt_on_error=1 $(TSAN_BUILD)/tests/peer_buffer_service_test
 
-# Until the viewer lands, the demo builds the three built-in scenes, prints what
-# they hold, and renders the corridor's held-out targets offline against their
-# ground truth (method auto: it says per view what it chose).
+# The main job: a tracker, an origin and 3 peers with shards of the corridor as
+# child processes on loopback, and a viewer flying the thesis's walk through
+# them (`ibr demo --help`). Results in $(DEMO_OUT)/: demo.mp4, frames/,
+# frames.csv, summary.json, logs/.
 demo: build
-	@for preset in corridor orbit rotation; do \
-	  $(IBR) scene synth --preset $$preset --out $(DEMO_OUT)/$$preset --force && \
-	  $(IBR) scene info $(DEMO_OUT)/$$preset --quick || exit 1; \
-	done
-	$(IBR) render --scene $(DEMO_OUT)/corridor --targets $(DEMO_OUT)/corridor/targets/sparse \
-	  --ground-truth $(DEMO_OUT)/corridor/targets/images --out $(DEMO_OUT)/corridor-render
-	@cat $(DEMO_OUT)/corridor-render/render.csv
-	@echo "demo: scenes under $(DEMO_OUT)/, the corridor's rendered targets in $(DEMO_OUT)/corridor-render/"
+	$(IBR) demo --out $(DEMO_OUT)
+	@cat $(DEMO_OUT)/summary.json
 
 clean:
 	rm -rf $(BUILD) $(TSAN_BUILD)

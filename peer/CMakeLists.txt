@@ -8,7 +8,9 @@ add_library(ibr_peer
   peer_service.cc peer_service.h
   replacement_policy.cc replacement_policy.h
   shard.cc shard.h
+  tracker_client.cc tracker_client.h
   two_level_buffer.cc two_level_buffer.h
+  viewer.cc viewer.h
 )
 add_library(ibr::peer ALIAS ibr_peer)
 target_link_libraries(ibr_peer

@@ -68,24 +68,32 @@ ViewQuality BufferManager::OnViewpoint(const Viewpoint& view, Ranking ranking, i
   Reorganize();
   const ViewQuality quality = Quality();
 
-  // Withdraw transfers that are no longer ideal.
+  // Withdraw transfers that are no longer wanted (ideal, or next in rank when
+  // prefetching).
+  const std::vector<int> wanted = ranking_.Top(options_.texture_slots + options_.prefetch);
+  auto is_wanted = [&](int image) {
+    return std::find(wanted.begin(), wanted.end(), image) != wanted.end();
+  };
   for (int image : buffer_.CommunicationImages(ImageState::kTransmission)) {
-    if (std::find(ideal_.begin(), ideal_.end(), image) != ideal_.end()) continue;
+    if (is_wanted(image)) continue;
     CHECK(buffer_.Cancel(image).ok());
     source_->CancelFetch(image);
     policy_->OnRemove(image);
     ++stats_.active_cancels;
   }
-  // Require the ideal images that are not here, making room if needed.
-  for (int image : ideal_) {
+  // Require the wanted images that are not here, ideal ones first, making
+  // room if needed (never by evicting a wanted image).
+  for (size_t i = 0; i < wanted.size(); ++i) {
+    const int image = wanted[i];
+    const bool ideal = static_cast<int>(i) < options_.texture_slots;
     if (buffer_.state(image) != ImageState::kRemote) continue;
     if (buffer_.FreeCommunicationSlots() == 0) {
       std::vector<EvictionCandidate> candidates;
       for (int c : buffer_.CommunicationImages(ImageState::kBuffered)) {
-        candidates.push_back({c, buffer_.slot(c)});
+        if (ideal || !is_wanted(c)) candidates.push_back({c, buffer_.slot(c)});
       }
       if (candidates.empty()) {
-        ++stats_.deferred;  // every communication slot is a transfer in progress
+        if (ideal) ++stats_.deferred;  // every communication slot is a transfer in progress
         continue;
       }
       const int victim = policy_->ChooseVictim(candidates, ranking_, step);

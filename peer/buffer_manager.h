@@ -25,6 +25,10 @@ class ImageSource {
 struct BufferManagerOptions {
   int texture_slots = 2;        // images one rendering uses (the ideal set's size)
   int communication_slots = 6;  // transfers and arrived images waiting
+  // Images past the ideal set, next in rank, also fetched (and kept from
+  // active cancel) so that the image about to become ideal is already here
+  // when it does. 0 is the thesis's buffer: only ideal images are fetched.
+  int prefetch = 0;
 };
 
 struct BufferStats {

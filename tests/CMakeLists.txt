@@ -31,9 +31,13 @@ ibr_test(render renderer_test ibr_render)
 ibr_test(peer replacement_policy_test ibr_peer)
 ibr_test(peer shard_test ibr_peer)
 ibr_test(peer two_level_buffer_test ibr_peer)
+ibr_test(peer viewer_test ibr_peer)
 ibr_test(tracker directory_test ibr_tracker)
 ibr_test(tools cli_test ibr_render)
 add_dependencies(tools_cli_test ibr)
+ibr_test(tools demo_test ibr_common)
+add_dependencies(tools_demo_test ibr)
+set_tests_properties(tools/demo_test PROPERTIES TIMEOUT 300)
 
 # Every micro-benchmark once, so that none rots unnoticed.
 add_test(NAME tools/microbench_smoke COMMAND ibr_microbench --benchmark_min_time=0)

@@ -10,9 +10,10 @@ add_executable(ibr
   progress.cc progress.h
   render_command.cc
   scene_commands.cc
+  view_command.cc
 )
 target_link_libraries(ibr PRIVATE ibr_warnings ibr_tracker ibr_peer ibr_render ibr_common CLI11::CLI11
-  opencv_core opencv_imgproc opencv_imgcodecs
+  opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio opencv_highgui
   glog::glog absl::strings absl::str_format)
 
 # Google Benchmark micro-benchmarks of the inner loops (see microbench.cc).

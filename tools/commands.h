@@ -15,6 +15,8 @@ void AddRenderCommand(CLI::App& app);
 void AddBenchCommands(CLI::App& app);
 // `ibr tracker`, `ibr peer`, `ibr fetch`, `ibr health`.
 void AddNetworkCommands(CLI::App& app);
+// `ibr view`, `ibr demo`.
+void AddViewCommands(CLI::App& app);
 
 // Records the outcome of the command that ran: prints a failed status as
 // "ibr: error: <message>" on stderr.

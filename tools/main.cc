@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
   ibr::AddRenderCommand(app);
   ibr::AddBenchCommands(app);
   ibr::AddNetworkCommands(app);
+  ibr::AddViewCommands(app);
 
   try {
     app.parse(argc, argv);

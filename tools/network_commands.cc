@@ -26,6 +26,7 @@
 #include "peer/announcer.h"
 #include "peer/grpc_fetcher.h"
 #include "peer/image_store.h"
+#include "peer/tracker_client.h"
 #include "peer/peer_service.h"
 #include "render/scene_proto.h"
 #include "tools/commands.h"
@@ -261,32 +262,6 @@ struct FetchFlags {
   int timeout_floor_ms = 750;
 };
 
-// The scene's manifest from the tracker, checked against its id.
-absl::StatusOr<std::pair<std::string, SceneManifest>> GetScene(const std::string& tracker,
-                                                               const std::string& scene_id,
-                                                               const std::string& scene_name) {
-  auto stub = v1::Tracker::NewStub(MakeChannel(tracker));
-  v1::GetSceneRequest request;
-  if (!scene_id.empty()) {
-    request.set_scene_id(scene_id);
-  } else {
-    request.set_name(scene_name);
-  }
-  v1::GetSceneResponse response;
-  grpc::ClientContext context;
-  context.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(5)));
-  if (grpc::Status status = stub->GetScene(&context, request, &response); !status.ok()) {
-    return Annotate(FromGrpc(status), absl::StrCat("tracker ", tracker));
-  }
-  IBR_ASSIGN_OR_RETURN(SceneManifest manifest, ManifestFromProto(response.manifest()));
-  const std::string id = SceneIdOf(manifest);
-  if (id != response.scene_id()) {
-    return absl::DataLossError(absl::StrCat("tracker ", tracker, " sent a manifest hashing to ",
-                                            id, " for scene ", response.scene_id()));
-  }
-  return std::make_pair(id, std::move(manifest));
-}
-
 absl::Status RunFetch(const FetchFlags& flags) {
   if (flags.scene_id.empty() == flags.scene_name.empty()) {
     return absl::InvalidArgumentError("give exactly one of --scene-id and --scene-name");
@@ -294,7 +269,7 @@ absl::Status RunFetch(const FetchFlags& flags) {
   if (flags.images.empty() == !flags.all) {
     return absl::InvalidArgumentError("give exactly one of --images and --all");
   }
-  IBR_ASSIGN_OR_RETURN(auto scene, GetScene(flags.tracker, flags.scene_id, flags.scene_name));
+  IBR_ASSIGN_OR_RETURN(auto scene, GetSceneFromTracker(flags.tracker, flags.scene_id, flags.scene_name));
   const SceneManifest& manifest = scene.second;
   std::vector<int> indices;
   if (flags.all) {

@@ -59,6 +59,27 @@ TEST_F(BufferManagerTest, RequiresTheIdealImagesAndPromotesThemOnArrival) {
   EXPECT_EQ(manager_->stats().requests, 2);
 }
 
+TEST(BufferManagerPrefetch, FetchesTheNextInRankAndKeepsItFromActiveCancel) {
+  FakeSource source;
+  BufferManagerOptions options;
+  options.texture_slots = 2;
+  options.communication_slots = 3;  // room for one image past the ideal pair
+  options.prefetch = 1;
+  BufferManager manager(8, options, *MakeReplacementPolicy("pq", 8), &source);
+  Viewpoint view;
+  // Around(3, 4): 3 and 4 are ideal; 2 ranks third (weight 1/2, before 5's 1/3).
+  manager.OnViewpoint(view, Around(3, 4), 0);
+  EXPECT_THAT(source.fetched, ElementsAre(3, 4, 2));
+  // Still wanted at the next viewpoint: not cancelled while in transit.
+  manager.OnViewpoint(view, Around(3, 4), 1);
+  EXPECT_THAT(source.cancelled, IsEmpty());
+  for (int image : std::exchange(source.fetched, {})) manager.OnArrived(image, nullptr);
+  // Moving so that 2 becomes ideal: it is already here, the texture set is ideal at once.
+  const ViewQuality quality = manager.OnViewpoint(view, Around(3, 2), 2);
+  EXPECT_TRUE(quality.ideal);
+  EXPECT_EQ(manager.stats().requests, 3);
+}
+
 TEST_F(BufferManagerTest, QualityIsMeasuredBeforeTheRequest) {
   manager_->OnViewpoint(view_, Around(3, 4), 0);
   ArriveAll();

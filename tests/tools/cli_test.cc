@@ -16,7 +16,7 @@ using ::testing::HasSubstr;
 TEST(Cli, EveryCommandHasHelp) {
   for (const std::string command :
        {"", "scene", "scene synth", "scene import-colmap", "scene info", "scene shard", "render",
-        "bench", "bench cache", "bench render", "bench transport", "tracker", "peer", "fetch", "health"}) {
+        "bench", "bench cache", "bench render", "bench transport", "tracker", "peer", "fetch", "health", "view", "demo"}) {
     const auto result = RunCommand(IbrBinary() + " " + command + " --help");
     EXPECT_EQ(result.exit_code, 0) << command << ": " << result.output;
     EXPECT_THAT(result.output, HasSubstr("Usage")) << command;

@@ -1,0 +1,121 @@
+# A swarm on one host: a tracker, an origin with the whole corridor scene, three peers
+# with a shard each (every image on two shards), and a viewer that walks through it.
+#
+#   deploy/build-base-image.sh                       # only where no registry serves debian:bookworm
+#   docker compose -f deploy/docker-compose.yml up --build --exit-code-from viewer
+#
+# (docker-compose 1.29 reads this file too.) The viewer writes into ./out beside this
+# file (deploy/out/, or $IBR_OUT); it runs as $IBR_USER (default 0:0, root, so that a
+# directory docker creates for the bind mount is writable; give IBR_USER=$(id -u):$(id -g)
+# after `mkdir -p deploy/out` to own the files). Everything else runs as the image's
+# unprivileged user `ibr`. The tracker (7700) and the origin (7701) are published on
+# 127.0.0.1 only, for grpcurl and `ibr health` from the host; IBR_TRACKER_PORT and
+# IBR_ORIGIN_PORT move them (empty: any free port). The peers advertise their service
+# names, so only containers on this project's network can fetch from them.
+#
+# The scene lives in the named volume `scenes`: the one-shot `scene` service writes it
+# once (synth, then shard) and leaves it in place on later runs; `down -v` drops it.
+
+x-ibr: &ibr
+  image: ibr:latest
+  build:
+    context: ..
+    dockerfile: deploy/Dockerfile
+  volumes:
+    - scenes:/data:ro
+  restart: "no"
+
+# grpc.health.v1 through the binary itself (exit 0 when SERVING).
+x-health: &health
+  interval: 2s
+  timeout: 3s
+  retries: 15
+  start_period: 5s
+
+services:
+  scene:
+    <<: *ibr
+    volumes:
+      - scenes:/data
+    entrypoint: ["/bin/sh", "-ec"]
+    command:
+      - |
+        if [ -f /data/scene/scene.json ] && [ -f /data/shards/shard-2/scene.json ]; then
+          echo "scene: /data/scene and /data/shards already there, kept"
+          exit 0
+        fi
+        ibr scene synth --preset corridor --width 320 --height 240 --out /data/scene --force
+        ibr scene shard /data/scene --peers 3 --replication 2 --out /data/shards --force
+
+  tracker:
+    <<: *ibr
+    volumes: []
+    command: ["tracker", "--listen", "0.0.0.0:7700"]
+    ports:
+      - "127.0.0.1:${IBR_TRACKER_PORT-7700}:7700"
+    healthcheck:
+      <<: *health
+      test: ["CMD", "ibr", "health", "--timeout-ms", "1000", "127.0.0.1:7700"]
+
+  origin:
+    <<: *ibr
+    command: ["peer", "--listen", "0.0.0.0:7701", "--advertise", "origin",
+              "--tracker", "tracker:7700", "--scene", "/data/scene", "--origin",
+              "--peer-id", "origin"]
+    ports:
+      - "127.0.0.1:${IBR_ORIGIN_PORT-7701}:7701"
+    depends_on: &after-scene-and-tracker
+      scene:
+        condition: service_completed_successfully
+      tracker:
+        condition: service_healthy
+    healthcheck: &peer-health
+      <<: *health
+      test: ["CMD", "ibr", "health", "--timeout-ms", "1000", "127.0.0.1:7701"]
+
+  peer0:
+    <<: *ibr
+    command: ["peer", "--listen", "0.0.0.0:7701", "--advertise", "peer0",
+              "--tracker", "tracker:7700", "--scene", "/data/shards/shard-0",
+              "--peer-id", "peer0"]
+    depends_on: *after-scene-and-tracker
+    healthcheck: *peer-health
+
+  peer1:
+    <<: *ibr
+    command: ["peer", "--listen", "0.0.0.0:7701", "--advertise", "peer1",
+              "--tracker", "tracker:7700", "--scene", "/data/shards/shard-1",
+              "--peer-id", "peer1"]
+    depends_on: *after-scene-and-tracker
+    healthcheck: *peer-health
+
+  peer2:
+    <<: *ibr
+    command: ["peer", "--listen", "0.0.0.0:7701", "--advertise", "peer2",
+              "--tracker", "tracker:7700", "--scene", "/data/shards/shard-2",
+              "--peer-id", "peer2"]
+    depends_on: *after-scene-and-tracker
+    healthcheck: *peer-health
+
+  # IBR_VIEWER_COMMAND replaces the arguments of `ibr` (split like a shell would), e.g.
+  # IBR_VIEWER_COMMAND="fetch --tracker tracker:7700 --scene-name corridor --all --out /out/fetched".
+  viewer:
+    <<: *ibr
+    user: "${IBR_USER:-0:0}"
+    command: ${IBR_VIEWER_COMMAND:-view --tracker tracker:7700 --scene-name corridor --walk seed --out /out}
+    volumes:
+      - "${IBR_OUT:-./out}:/out"
+    depends_on:
+      tracker:
+        condition: service_healthy
+      origin:
+        condition: service_healthy
+      peer0:
+        condition: service_healthy
+      peer1:
+        condition: service_healthy
+      peer2:
+        condition: service_healthy
+
+volumes:
+  scenes:

@@ -1,0 +1,170 @@
+#!/usr/bin/env bash
+# Smoke test of deploy/docker-compose.yml: build the image, bring up the tracker, the
+# origin and three peers, wait until grpc.health.v1 says they serve, run the viewer, then
+# SIGKILL one peer and run the viewer again: it must still finish, from the origin and the
+# other replicas. Exits 77 (skipped) where docker is not usable.
+#
+#   tests/deploy/compose_smoke.sh
+#
+# Environment: IBR_SMOKE_VIEWER=view|fetch picks the viewer command (default: `view` when
+# the image's ibr has that command, else `ibr fetch --all`); IBR_SMOKE_KEEP=1 keeps the
+# output directory. Each phase is bounded with timeout(1) and timed. The project name is
+# unique, the published ports are any free ones, and `down -v` runs on every exit.
+set -euo pipefail
+
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
+compose_file="$root/deploy/docker-compose.yml"
+
+if ! timeout 20 docker info >/dev/null 2>&1; then
+  echo "compose_smoke: docker is not usable here: skipped"
+  exit 77
+fi
+if timeout 20 docker compose version >/dev/null 2>&1; then
+  compose_cmd=(docker compose)
+elif command -v docker-compose >/dev/null 2>&1; then
+  compose_cmd=(docker-compose)
+else
+  echo "compose_smoke: neither \`docker compose\` nor docker-compose is installed: skipped"
+  exit 77
+fi
+
+project="ibr-smoke-$$-$(date +%s)"
+work=$(mktemp -d -p "${TMPDIR:-/tmp}" ibr-compose-smoke.XXXXXX)
+# Any free host ports, so that a running `docker compose up` does not collide.
+export IBR_TRACKER_PORT="" IBR_ORIGIN_PORT=""
+export IBR_USER="$(id -u):$(id -g)"
+export IBR_OUT="$work/unused"
+compose() { "${compose_cmd[@]}" -p "$project" -f "$compose_file" "$@"; }
+
+cleanup() {
+  local rc=$?
+  trap - EXIT INT TERM
+  if [ "$rc" -ne 0 ]; then
+    echo "compose_smoke: FAILED (exit $rc); container logs:" >&2
+    timeout 60 "${compose_cmd[@]}" -p "$project" -f "$compose_file" logs --no-color --tail 40 >&2 || true
+  fi
+  timeout 120 "${compose_cmd[@]}" -p "$project" -f "$compose_file" down -v --remove-orphans \
+    >/dev/null 2>&1 || echo "compose_smoke: warning: down -v failed for project $project" >&2
+  if [ "${IBR_SMOKE_KEEP:-0}" = 1 ]; then
+    echo "compose_smoke: outputs kept in $work"
+  else
+    rm -rf "$work"
+  fi
+  exit "$rc"
+}
+trap cleanup EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
+
+timings=()
+phase_start=0
+phase() { phase_name=$1; phase_start=$(date +%s.%N); echo "== $phase_name"; }
+phase_end() {
+  local took
+  took=$(awk -v a="$phase_start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }')
+  timings+=("$(printf '%-28s %7s s' "$phase_name" "$took")")
+  echo "== $phase_name: ${took} s"
+}
+total_start=$(date +%s.%N)
+
+phase "base image"
+timeout 900 "$root/deploy/build-base-image.sh"
+phase_end
+
+phase "compose build"
+timeout 2400 compose build
+phase_end
+
+# The viewer: `ibr view` where the image has it, else the fetcher on its own.
+mode=${IBR_SMOKE_VIEWER:-}
+if [ -z "$mode" ]; then
+  if timeout 30 docker run --rm ibr:latest view --help >/dev/null 2>&1; then mode=view; else mode=fetch; fi
+fi
+case "$mode" in
+  view) viewer_args=() ;;  # the command of the compose file
+  fetch) viewer_args=(fetch --tracker tracker:7700 --scene-name corridor --all --out /out/fetched) ;;
+  *) echo "compose_smoke: IBR_SMOKE_VIEWER must be view or fetch" >&2; exit 2 ;;
+esac
+if [ "$mode" = view ]; then
+  echo "compose_smoke: viewer: the compose file's command (ibr view)"
+else
+  echo "compose_smoke: viewer: ibr ${viewer_args[*]}"
+fi
+
+phase "up (scene, swarm)"
+timeout 300 compose up -d tracker origin peer0 peer1 peer2
+phase_end
+
+phase "wait healthy"
+services=(tracker origin peer0 peer1 peer2)
+deadline=$(( $(date +%s) + 120 ))
+while :; do
+  pending=()
+  for s in "${services[@]}"; do
+    id=$(compose ps -q "$s")
+    status=$(docker inspect -f '{{if .State.Health}}{{.State.Health.Status}}{{else}}{{.State.Status}}{{end}}' "$id" 2>/dev/null || echo missing)
+    if [ "$status" = unhealthy ] || [ "$status" = exited ] || [ "$status" = missing ]; then
+      echo "compose_smoke: $s is $status" >&2
+      exit 1
+    fi
+    [ "$status" = healthy ] || pending+=("$s:$status")
+  done
+  [ ${#pending[@]} -eq 0 ] && break
+  if [ "$(date +%s)" -ge "$deadline" ]; then
+    echo "compose_smoke: not healthy after 120 s: ${pending[*]}" >&2
+    exit 1
+  fi
+  sleep 1
+done
+phase_end
+
+# The published tracker port answers grpc.health.v1 from the host side too.
+tracker_port=$(compose port tracker 7700 | sed 's/.*://')
+timeout 30 docker run --rm --network host ibr:latest health "127.0.0.1:$tracker_port"
+echo "compose_smoke: tracker SERVING on published 127.0.0.1:$tracker_port"
+
+# Runs the viewer into $work/$1 (it must exit 0 and leave files there).
+run_viewer() {
+  local out="$work/$1"
+  mkdir -p "$out"
+  IBR_OUT="$out" timeout 300 compose run --rm -T --no-deps viewer ${viewer_args[@]+"${viewer_args[@]}"}
+  local files
+  files=$(find "$out" -type f | wc -l)
+  if [ "$files" -eq 0 ]; then
+    echo "compose_smoke: the viewer wrote nothing into $out" >&2
+    exit 1
+  fi
+  if [ "$mode" = fetch ] && [ "$files" -ne 16 ]; then
+    echo "compose_smoke: fetched $files files, the corridor has 16 images" >&2
+    exit 1
+  fi
+  echo "compose_smoke: viewer wrote $files files into $out"
+}
+
+phase "viewer, full swarm"
+run_viewer run1
+phase_end
+
+phase "kill peer1"
+timeout 60 compose kill peer1
+phase_end
+
+# Right after the SIGKILL: the tracker still lists peer1 until its lease runs out, so
+# the viewer meets a dead source and has to go to the other replicas or the origin.
+phase "viewer, peer1 killed"
+run_viewer run2
+phase_end
+
+if [ "$mode" = fetch ]; then
+  diff -r "$work/run1" "$work/run2" >/dev/null || { echo "compose_smoke: runs differ" >&2; exit 1; }
+fi
+
+phase "down -v"
+timeout 120 compose down -v --remove-orphans
+phase_end
+
+total=$(awk -v a="$total_start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }')
+echo "compose_smoke: timings"
+printf '  %s\n' "${timings[@]}"
+printf '  %-28s %7s s\n' total "$total"
+echo "compose_smoke: PASS (viewer: $mode)"
