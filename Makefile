@@ -8,12 +8,17 @@ WERROR ?= $(if $(CI),ON,OFF)
 IBR := $(BUILD)/tools/ibr
 DEMO_OUT ?= out/demo
 
-.PHONY: all deps configure build test tsan demo clean
+.PHONY: all deps grpcurl configure build test tsan demo clean
 
 all: build
 
 deps:
 	bash tools/install-deps.sh
+
+# grpcurl (Go, through the module proxy) for tests/net/grpcurl_test.sh, which
+# is skipped where it cannot be installed.
+grpcurl:
+	bash tools/install-grpcurl.sh || echo "grpcurl not installed: net/grpcurl_test will be skipped"
 
 configure: deps
 	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DIBR_WERROR=$(WERROR)
@@ -22,7 +27,7 @@ build: configure
 	cmake --build $(BUILD) -j $(JOBS)
 
 # ctest runs last, so that its summary closes the output.
-test: build
+test: build grpcurl
 	$(MAKE) tsan
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
 

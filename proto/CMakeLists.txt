@@ -1,6 +1,7 @@
 # Generated code goes to the build tree and is wrapped as one library, ibr_proto.
 # Every .proto here gets both the message code and the gRPC service stubs.
-set(IBR_PROTOS ibr/v1/scene.proto ibr/v1/tracker.proto ibr/v1/peer.proto)
+set(IBR_PROTOS ibr/v1/scene.proto ibr/v1/tracker.proto ibr/v1/peer.proto
+  grpc/health/v1/health.proto)
 
 set(_gen_dir ${CMAKE_CURRENT_BINARY_DIR})
 set(_gen_srcs)

@@ -47,3 +47,11 @@ ibr_test(net services_test ibr_peer ibr_tracker)
 ibr_test(net swarm_test ibr_peer ibr_tracker)
 add_dependencies(net_swarm_test ibr)
 set_tests_properties(net/swarm_test PROPERTIES TIMEOUT 300)
+
+# grpcurl against a real tracker and origin peer (reflection, health, Fetch).
+# Skipped (77) where grpcurl is not installed: tools/install-grpcurl.sh.
+add_test(NAME net/grpcurl_test COMMAND ${PROJECT_SOURCE_DIR}/tests/net/grpcurl_test.sh)
+set_tests_properties(net/grpcurl_test PROPERTIES
+  ENVIRONMENT "IBR_BINARY=$<TARGET_FILE:ibr>"
+  SKIP_RETURN_CODE 77
+  TIMEOUT 120)

@@ -2,6 +2,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/grpc_util.h"
+#include "grpc/health/v1/health.pb.h"
 #include "common/status.h"
 #include "render/scene.h"
 #include "render/scene_proto.h"
@@ -29,6 +30,12 @@ PeerRole FromProto(v1::Role role) {
     default:
       return PeerRole::kPeer;
   }
+}
+
+TrackerService::TrackerService(Directory* directory) : directory_(*directory) {
+  // Server reflection describes grpc.health.v1.Health only if its descriptor
+  // is linked in (proto/grpc/health/v1/health.proto); this keeps it.
+  (void)grpc::health::v1::HealthCheckRequest::descriptor();
 }
 
 grpc::Status TrackerService::PublishScene(grpc::ServerContext*,

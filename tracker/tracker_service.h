@@ -10,7 +10,7 @@ namespace ibr {
 // and keeps the state): this class only converts messages.
 class TrackerService final : public v1::Tracker::Service {
  public:
-  explicit TrackerService(Directory* directory) : directory_(*directory) {}
+  explicit TrackerService(Directory* directory);
 
   grpc::Status PublishScene(grpc::ServerContext*, const v1::PublishSceneRequest* request,
                             v1::PublishSceneResponse* response) override;

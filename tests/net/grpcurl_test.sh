@@ -176,47 +176,15 @@ gc "$tracker" describe ibr.v1.Tracker.GetScene
 expect 'rpc GetScene \( *\.ibr\.v1\.GetSceneRequest *\) returns \( *\.ibr\.v1\.GetSceneResponse *\)' \
   "the GetScene method's signature"
 
-# gRPC C++'s default health service is hand-serialized: its descriptor is not
-# in the generated pool, so reflection lists grpc.health.v1.Health but cannot
-# describe it ("target server does not expose service"). grpcurl then needs
-# the .proto; this is grpc/health/v1/health.proto of grpc-proto, comments
-# dropped. Reflection is tried first, so a server that does describe Health
-# is checked that way.
-mkdir -p "$T/proto/grpc/health/v1"
-cat >"$T/proto/grpc/health/v1/health.proto" <<'PROTO'
-syntax = "proto3";
-package grpc.health.v1;
-message HealthCheckRequest {
-  string service = 1;
-}
-message HealthCheckResponse {
-  enum ServingStatus {
-    UNKNOWN = 0;
-    SERVING = 1;
-    NOT_SERVING = 2;
-    SERVICE_UNKNOWN = 3;
-  }
-  ServingStatus status = 1;
-}
-service Health {
-  rpc Check(HealthCheckRequest) returns (HealthCheckResponse);
-  rpc Watch(HealthCheckRequest) returns (stream HealthCheckResponse);
-}
-PROTO
+# Reflection describes grpc.health.v1.Health too (ibr compiles its proto in:
+# proto/grpc/health/v1/health.proto), so no .proto file is needed here.
+step="describe grpc.health.v1.Health"
+gc "$tracker" describe grpc.health.v1.Health
+expect 'rpc Check' "the Health service's Check method"
 
 # health_check ADDRESS NAME
 health_check() {
-  if timeout "$CALL_TIMEOUT" "$grpcurl_bin" -plaintext -max-time "$CALL_TIMEOUT" \
-      "$1" grpc.health.v1.Health/Check >"$T/out" 2>&1; then
-    :
-  elif grep -q 'does not expose service\|Symbol not found' "$T/out"; then
-    echo "grpcurl_test: note: $2 does not describe grpc.health.v1.Health by reflection;" \
-      "checking with a local health.proto" >&2
-    gc "$1" -import-path "$T/proto" -proto grpc/health/v1/health.proto grpc.health.v1.Health/Check
-  else
-    cat "$T/out" >&2
-    fail "grpcurl call failed (or ran past ${CALL_TIMEOUT} s)"
-  fi
+  gc "$1" grpc.health.v1.Health/Check
   expect '"status": *"SERVING"' "status SERVING from the $2"
 }
 
