@@ -140,7 +140,12 @@ absl::Status ViewAndRecord(const ViewFlags& flags, const std::string& peer_label
     total = static_cast<int>(path.size());
     if (flags.window) {
       if (!flight) flight.emplace(path.front());
-      if (frame > 0 && !flight->Key(cv::waitKey(1) & 0xFF)) return std::nullopt;
+      if (frame > 0) {
+        const int key = cv::waitKey(1);
+        // Esc, or the window closed by the window manager, ends the flight.
+        if (cv::getWindowProperty("ibr view", cv::WND_PROP_VISIBLE) < 1) return std::nullopt;
+        if (key >= 0 && !flight->Key(key & 0xFF)) return std::nullopt;
+      }
       flown.push_back(flight->pose());
       return flight->pose();
     }
