@@ -8,7 +8,7 @@ WERROR ?= $(if $(CI),ON,OFF)
 IBR := $(BUILD)/tools/ibr
 DEMO_OUT ?= out/demo
 
-.PHONY: all deps grpcurl configure build test tsan demo clean
+.PHONY: all deps grpcurl configure build test test-docker tsan demo clean
 
 all: build
 
@@ -29,7 +29,12 @@ build: configure
 # ctest runs last, so that its summary closes the output.
 test: build grpcurl
 	$(MAKE) tsan
-	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
+	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS) -LE docker
+
+# The docker-compose smoke test (label docker): builds the base image and the
+# ibr image, minutes; .ci/run runs it where a Docker engine answers.
+test-docker: build
+	ctest --test-dir $(BUILD) --output-on-failure -L docker
 
 # The concurrency stress test of the buffer service under ThreadSanitizer.
 # Warnings are the main build's job: instrumented code draws false

@@ -13,6 +13,10 @@
 
 #include <glog/logging.h>
 
+#include "absl/strings/ascii.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+
 namespace ibr {
 
 namespace fs = std::filesystem;
@@ -87,6 +91,24 @@ std::string WaitForFile(const fs::path& path, double timeout_s) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   return "";
+}
+
+absl::StatusOr<ServerProcess> StartServerProcess(std::vector<std::string> argv,
+                                                 const fs::path& dir, const std::string& name,
+                                                 double timeout_s) {
+  const fs::path port_file = dir / (name + ".port");
+  std::error_code error;
+  fs::remove(port_file, error);
+  argv.push_back("--port-file");
+  argv.push_back(port_file.string());
+  ServerProcess server;
+  server.process = std::make_unique<ChildProcess>(argv, dir / (name + ".log"));
+  const std::string port = WaitForFile(port_file, timeout_s);
+  if (port.empty() || !absl::SimpleAtoi(absl::StripAsciiWhitespace(port), &server.port)) {
+    return absl::UnavailableError(
+        absl::StrCat(name, " did not start; its log: ", server.process->log()));
+  }
+  return server;
 }
 
 }  // namespace ibr

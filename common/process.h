@@ -2,8 +2,11 @@
 #define IBR_COMMON_PROCESS_H_
 
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
+
+#include "absl/status/statusor.h"
 
 namespace ibr {
 
@@ -32,6 +35,17 @@ class ChildProcess {
 
 // Polls for a file to exist and be non-empty; its contents, or "" after the timeout.
 std::string WaitForFile(const std::filesystem::path& path, double timeout_s);
+
+// An `ibr` server (tracker or peer) as a child process: runs `argv` with
+// `--port-file DIR/NAME.port` appended, its log in DIR/NAME.log, and waits up
+// to `timeout_s` for the port it bound. UNAVAILABLE with the log otherwise.
+struct ServerProcess {
+  std::unique_ptr<ChildProcess> process;
+  int port = 0;
+};
+absl::StatusOr<ServerProcess> StartServerProcess(std::vector<std::string> argv,
+                                                 const std::filesystem::path& dir,
+                                                 const std::string& name, double timeout_s = 30);
 
 }  // namespace ibr
 

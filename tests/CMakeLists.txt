@@ -55,3 +55,11 @@ set_tests_properties(net/grpcurl_test PROPERTIES
   ENVIRONMENT "IBR_BINARY=$<TARGET_FILE:ibr>"
   SKIP_RETURN_CODE 77
   TIMEOUT 120)
+
+# docker-compose end to end (label docker: `make test-docker`, run by .ci/run
+# where a Docker engine answers; it skips itself, 77, where none does).
+add_test(NAME deploy/compose_smoke COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy/compose_smoke.sh)
+set_tests_properties(deploy/compose_smoke PROPERTIES
+  LABELS docker
+  SKIP_RETURN_CODE 77
+  TIMEOUT 2400)

@@ -279,20 +279,11 @@ class Servers {
 
  private:
   absl::StatusOr<int> Start(const std::string& name, std::vector<std::string> args) {
-    const fs::path port_file = dir_ / (name + ".port");
-    fs::remove(port_file);
     args.insert(args.begin(), fs::read_symlink("/proc/self/exe").string());
-    args.push_back("--port-file");
-    args.push_back(port_file.string());
     children_.erase(name);
-    auto child = std::make_unique<ChildProcess>(args, dir_ / (name + ".log"));
-    const std::string port = WaitForFile(port_file, 20);
-    int value = 0;
-    if (!absl::SimpleAtoi(absl::StripAsciiWhitespace(port), &value)) {
-      return absl::InternalError(absl::StrCat(name, " did not start: ", child->log()));
-    }
-    children_[name] = std::move(child);
-    return value;
+    IBR_ASSIGN_OR_RETURN(ServerProcess server, StartServerProcess(args, dir_, name, 20));
+    children_[name] = std::move(server.process);
+    return server.port;
   }
 
   fs::path dir_;

@@ -298,18 +298,10 @@ absl::Status RunDemo(DemoFlags flags) {
   const std::string self = fs::read_symlink("/proc/self/exe").string();
   std::vector<std::unique_ptr<ChildProcess>> children;
   auto start = [&](const std::string& name, std::vector<std::string> args) -> absl::StatusOr<int> {
-    const fs::path port_file = logs / (name + ".port");
-    fs::remove(port_file);
     args.insert(args.begin(), self);
-    args.push_back("--port-file");
-    args.push_back(port_file.string());
-    children.push_back(std::make_unique<ChildProcess>(args, logs / (name + ".log")));
-    const std::string port = WaitForFile(port_file, 30);
-    if (port.empty()) {
-      return absl::UnavailableError(
-          absl::StrCat(name, " did not start; its log: ", children.back()->log()));
-    }
-    return std::stoi(port);
+    IBR_ASSIGN_OR_RETURN(ServerProcess server, StartServerProcess(args, logs, name));
+    children.push_back(std::move(server.process));
+    return server.port;
   };
   IBR_ASSIGN_OR_RETURN(int tracker_port, start("tracker", {"tracker", "--listen", "127.0.0.1:0"}));
   const std::string tracker = absl::StrCat("127.0.0.1:", tracker_port);

@@ -11,6 +11,7 @@
 #include <thread>
 #include <vector>
 
+#include <glog/logging.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -70,28 +71,24 @@ class SwarmTest : public ::testing::Test {
   fs::path Work(const std::string& name) const { return work_.path() / name; }
 
   void StartTracker(int port = 0) {
-    const fs::path port_file = Work(absl::StrCat("tracker-", ++trackers_, ".port"));
-    tracker_ = std::make_unique<ChildProcess>(
-        std::vector<std::string>{IbrBinary(), "tracker", "--listen",
-                                 absl::StrCat("127.0.0.1:", port), "--port-file",
-                                 port_file.string(), "--announce-interval-ms", "200",
-                                 "--lease-ttl-ms", "1500"},
-        Work(absl::StrCat("tracker-", trackers_, ".log")));
-    const std::string bound = WaitForFile(port_file, 10);
-    ASSERT_FALSE(bound.empty()) << tracker_->log();
-    tracker_port_ = std::stoi(bound);
+    auto server = StartServerProcess(
+        {IbrBinary(), "tracker", "--listen", absl::StrCat("127.0.0.1:", port),
+         "--announce-interval-ms", "200", "--lease-ttl-ms", "1500"},
+        work_.path(), absl::StrCat("tracker-", ++trackers_), 10);
+    ASSERT_TRUE(server.ok()) << server.status();
+    tracker_ = std::move(server->process);
+    tracker_port_ = server->port;
   }
   std::string tracker() const { return absl::StrCat("127.0.0.1:", tracker_port_); }
 
   ChildProcess& StartPeer(const std::string& id, const fs::path& scene,
                           std::vector<std::string> extra = {}) {
-    const fs::path port_file = Work(id + ".port");
-    std::vector<std::string> argv = {IbrBinary(), "peer",       "--tracker", tracker(),
-                                     "--scene",   scene.string(), "--peer-id", id,
-                                     "--port-file", port_file.string()};
+    std::vector<std::string> argv = {IbrBinary(), "peer",         "--tracker", tracker(),
+                                     "--scene",   scene.string(), "--peer-id", id};
     argv.insert(argv.end(), extra.begin(), extra.end());
-    peers_.push_back(std::make_unique<ChildProcess>(argv, Work(id + ".log")));
-    EXPECT_FALSE(WaitForFile(port_file, 15).empty()) << peers_.back()->log();
+    auto server = StartServerProcess(argv, work_.path(), id, 15);
+    CHECK(server.ok()) << server.status();  // a test cannot go on without its peer
+    peers_.push_back(std::move(server->process));
     return *peers_.back();
   }
   ChildProcess& StartOrigin(std::vector<std::string> extra = {}) {
