@@ -1,6 +1,7 @@
 #include "common/fs.h"
 
 #include <stdlib.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -38,6 +39,7 @@ absl::Status WriteFileAtomic(const fs::path& path, absl::string_view data) {
   std::string temp = absl::StrCat(path.string(), ".tmp-XXXXXX");
   int fd = mkstemp(temp.data());
   if (fd < 0) return ErrnoError("cannot create a temporary file beside", path, errno);
+  fchmod(fd, 0644);  // mkstemp's 0600 would make every output private
   const char* p = data.data();
   size_t left = data.size();
   while (left > 0) {

@@ -1,20 +1,28 @@
 # A swarm on one host: a tracker, an origin with the whole corridor scene, three peers
-# with a shard each (every image on two shards), and a viewer that walks through it.
+# with a shard each (every image on two shards), and a viewer that flies the thesis's
+# walk through them and exits.
 #
-#   deploy/build-base-image.sh                       # only where no registry serves debian:bookworm
-#   docker compose -f deploy/docker-compose.yml up --build --exit-code-from viewer
+#   deploy/build-base-image.sh            # only where no registry serves debian:bookworm
+#   docker compose -f deploy/docker-compose.yml up --build -d    # returns once the swarm is up
+#   docker compose -f deploy/docker-compose.yml logs -f viewer   # the walk, until it exits
+#   docker compose -f deploy/docker-compose.yml run --rm viewer  # fly again
+#   docker compose -f deploy/docker-compose.yml down -v          # stop, drop the scene volume
 #
-# (docker-compose 1.29 reads this file too.) The viewer writes into ./out beside this
-# file (deploy/out/, or $IBR_OUT); it runs as $IBR_USER (default 0:0, root, so that a
-# directory docker creates for the bind mount is writable; give IBR_USER=$(id -u):$(id -g)
-# after `mkdir -p deploy/out` to own the files). Everything else runs as the image's
-# unprivileged user `ibr`. The tracker (7700) and the origin (7701) are published on
-# 127.0.0.1 only, for grpcurl and `ibr health` from the host; IBR_TRACKER_PORT and
-# IBR_ORIGIN_PORT move them (empty: any free port). The peers advertise their service
-# names, so only containers on this project's network can fetch from them.
+# (docker-compose 1.29 reads this file too. Not `up --exit-code-from viewer`: it stops
+# everything as soon as the one-shot `scene` service exits.) The viewer writes into ./out
+# beside this file (deploy/out/, or $IBR_OUT); it runs as $IBR_USER (default 0:0, root,
+# so that a directory docker creates for the bind mount is writable; give
+# IBR_USER=$(id -u):$(id -g) after `mkdir -p deploy/out` to own the files). Everything
+# else runs as the image's unprivileged user `ibr`. The tracker (7700) and the origin
+# (7701) are published on 127.0.0.1 only, for grpcurl and `ibr health` from the host;
+# IBR_TRACKER_PORT and IBR_ORIGIN_PORT move them (empty: any free port). The peers
+# advertise their service names, so only containers on this project's network can fetch
+# from them.
 #
 # The scene lives in the named volume `scenes`: the one-shot `scene` service writes it
 # once (synth, then shard) and leaves it in place on later runs; `down -v` drops it.
+# Every service names the same build and image, ibr:latest (`build scene` builds it for
+# all; `build` alone builds it once per service, from cache after the first).
 
 x-ibr: &ibr
   image: ibr:latest
@@ -102,7 +110,7 @@ services:
   viewer:
     <<: *ibr
     user: "${IBR_USER:-0:0}"
-    command: ${IBR_VIEWER_COMMAND:-view --tracker tracker:7700 --scene-name corridor --walk seed --out /out}
+    command: ${IBR_VIEWER_COMMAND:-view --tracker tracker:7700 --scene-name corridor --walk seed --listen 0.0.0.0:7702 --advertise viewer --out /out}
     volumes:
       - "${IBR_OUT:-./out}:/out"
     depends_on:

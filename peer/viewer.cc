@@ -290,7 +290,9 @@ absl::StatusOr<ViewerSummary> RunViewer(
   announce.tracker = options.tracker;
   announce.manifest = manifest;
   announce.peer_id = peer_id;
-  announce.address = AdvertisedAddress(options.listen, port, "127.0.0.1");
+  announce.address = options.advertise.empty()
+                         ? AdvertisedAddress(options.listen, port, "127.0.0.1")
+                         : absl::StrCat(options.advertise, ":", port);
   announce.role = v1::ROLE_VIEWER;
   announce.held = [&store] { return store.Held(); };
   announce.load = [&peer_service] { return peer_service.load(); };

@@ -50,6 +50,8 @@ struct ViewerOptions {
   std::string policy = "lookahead";
   int max_in_flight = 4;
   std::string listen = "127.0.0.1:0";  // where the viewer serves its cache
+  std::string advertise;  // the host others reach it at (default: the listen host, or
+                          // 127.0.0.1 for a wildcard)
   std::string peer_id;                 // default: viewer-<pid>
   double startup_wait_s = 10;  // before the first frame, for the first texture set
   // Frames are shown at this rate (a display's pace): a frame that renders

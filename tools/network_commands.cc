@@ -77,7 +77,8 @@ absl::Status RunTracker(const TrackerFlags& flags) {
   IBR_ASSIGN_OR_RETURN(std::unique_ptr<grpc::Server> server,
                        StartServer(builder, flags.listen, &port));
   if (!flags.port_file.empty()) IBR_RETURN_IF_ERROR(WritePortFile(flags.port_file, port));
-  std::cerr << "ibr tracker: listening on " << AdvertisedAddress(flags.listen, port, "127.0.0.1")
+  std::cerr << "ibr tracker: listening on " << flags.listen.substr(0, flags.listen.rfind(':'))
+            << ":" << port
             << std::endl;
   const int signal = WaitForTerminationSignal();
   std::cerr << "ibr tracker: " << SignalName(signal) << ", shutting down" << std::endl;
@@ -177,7 +178,7 @@ absl::Status RunPeer(const PeerFlags& flags) {
                        StartServer(builder, flags.listen, &port));
   const std::string address = flags.advertise.empty()
                                   ? AdvertisedAddress(flags.listen, port, "127.0.0.1")
-                                  : AdvertisedAddress(flags.advertise + ":0", port, "");
+                                  : absl::StrCat(flags.advertise, ":", port);
 
   AnnouncerOptions announce;
   announce.tracker = flags.tracker;

@@ -49,6 +49,8 @@ struct ViewFlags {
   int refs = 3;
   std::string policy = "lookahead";
   std::string video = "view.mp4";
+  std::string listen = "127.0.0.1:0";
+  std::string advertise;
   double fps = 10;  // display pace and video rate
 };
 
@@ -122,6 +124,8 @@ absl::Status ViewAndRecord(const ViewFlags& flags, const std::string& peer_label
   options.render.refs = flags.refs;
   options.policy = flags.policy;
   options.fps = flags.fps;
+  options.listen = flags.listen;
+  options.advertise = flags.advertise;
   if (!peer_label.empty()) options.peer_id = peer_label;
 
   std::optional<Flight> flight;
@@ -251,6 +255,12 @@ void AddViewCommand(CLI::App& app) {
   cmd->add_flag("--window", flags->window, "Show a live window (needs a display)");
   cmd->add_option("--record", flags->record, "Save the path flown in the window to this file");
   cmd->add_option("--video", flags->video, "Video file name in OUT")->capture_default_str();
+  cmd->add_option("--listen", flags->listen,
+                  "Where the viewer serves its cache to other peers, host:port")
+      ->capture_default_str();
+  cmd->add_option("--advertise", flags->advertise,
+                  "Host others reach the viewer at (default: the listen host, or 127.0.0.1 "
+                  "for a wildcard)");
   AddViewOptions(cmd, flags.get());
   cmd->callback([flags] { Finish(ViewAndRecord(*flags, "")); });
 }

@@ -8,8 +8,11 @@
 #
 # Environment: IBR_SMOKE_VIEWER=view|fetch picks the viewer command (default: `view` when
 # the image's ibr has that command, else `ibr fetch --all`); IBR_SMOKE_KEEP=1 keeps the
-# output directory. Each phase is bounded with timeout(1) and timed. The project name is
-# unique, the published ports are any free ones, and `down -v` runs on every exit.
+# output directory; IBR_SMOKE_SKIP_BUILD=1 takes the ibr:latest there is (quick reruns);
+# IBR_SMOKE_BUDGET_S (default 2150) bounds the whole run before the
+# cleanup, which takes at most 3 minutes more (ctest gives it 2400 s). Each phase is
+# bounded with timeout(1) and timed. The project name is unique, the published ports are
+# any free ones, and `down -v` runs on every exit.
 set -euo pipefail
 
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
@@ -34,16 +37,16 @@ work=$(mktemp -d -p "${TMPDIR:-/tmp}" ibr-compose-smoke.XXXXXX)
 export IBR_TRACKER_PORT="" IBR_ORIGIN_PORT=""
 export IBR_USER="$(id -u):$(id -g)"
 export IBR_OUT="$work/unused"
-compose() { "${compose_cmd[@]}" -p "$project" -f "$compose_file" "$@"; }
+compose=("${compose_cmd[@]}" -p "$project" -f "$compose_file")
 
 cleanup() {
   local rc=$?
   trap - EXIT INT TERM
   if [ "$rc" -ne 0 ]; then
     echo "compose_smoke: FAILED (exit $rc); container logs:" >&2
-    timeout 60 "${compose_cmd[@]}" -p "$project" -f "$compose_file" logs --no-color --tail 40 >&2 || true
+    timeout 60 "${compose[@]}" logs --no-color --tail 40 >&2 || true
   fi
-  timeout 120 "${compose_cmd[@]}" -p "$project" -f "$compose_file" down -v --remove-orphans \
+  timeout 120 "${compose[@]}" down -v --remove-orphans \
     >/dev/null 2>&1 || echo "compose_smoke: warning: down -v failed for project $project" >&2
   if [ "${IBR_SMOKE_KEEP:-0}" = 1 ]; then
     echo "compose_smoke: outputs kept in $work"
@@ -55,6 +58,17 @@ cleanup() {
 trap cleanup EXIT
 trap 'exit 130' INT
 trap 'exit 143' TERM
+
+budget_end=$(( $(date +%s) + ${IBR_SMOKE_BUDGET_S:-2150} ))
+# bound CAP: seconds for the next step, CAP or what is left of the budget.
+bound() {
+  local rest=$(( budget_end - $(date +%s) ))
+  if [ "$rest" -lt 1 ]; then
+    echo "compose_smoke: out of time (IBR_SMOKE_BUDGET_S)" >&2
+    exit 124
+  fi
+  echo $(( $1 < rest ? $1 : rest ))
+}
 
 timings=()
 phase_start=0
@@ -68,17 +82,29 @@ phase_end() {
 total_start=$(date +%s.%N)
 
 phase "base image"
-timeout 900 "$root/deploy/build-base-image.sh"
+timeout "$(bound 600)" "$root/deploy/build-base-image.sh"
 phase_end
 
+# Every service names the same build and image (ibr:latest); building one builds it
+# for all (`compose build` would build it once per service, from cache after the first,
+# and again from scratch for each if the sources change meanwhile).
 phase "compose build"
-timeout 2400 compose build
+if [ "${IBR_SMOKE_SKIP_BUILD:-0}" = 1 ] && docker image inspect ibr:latest >/dev/null 2>&1; then
+  echo "compose_smoke: IBR_SMOKE_SKIP_BUILD=1: the existing ibr:latest"
+else
+  timeout "$(bound 1800)" "${compose[@]}" build scene
+fi
 phase_end
 
 # The viewer: `ibr view` where the image has it, else the fetcher on its own.
 mode=${IBR_SMOKE_VIEWER:-}
 if [ -z "$mode" ]; then
-  if timeout 30 docker run --rm ibr:latest view --help >/dev/null 2>&1; then mode=view; else mode=fetch; fi
+  # (`ibr view --help` would print the top-level help and exit 0 without the command.)
+  if timeout "$(bound 30)" docker run --rm ibr:latest --help | grep -qE '^ +view( |$)'; then
+    mode=view
+  else
+    mode=fetch
+  fi
 fi
 case "$mode" in
   view) viewer_args=() ;;  # the command of the compose file
@@ -92,7 +118,7 @@ else
 fi
 
 phase "up (scene, swarm)"
-timeout 300 compose up -d tracker origin peer0 peer1 peer2
+timeout "$(bound 300)" "${compose[@]}" up -d tracker origin peer0 peer1 peer2
 phase_end
 
 phase "wait healthy"
@@ -101,7 +127,7 @@ deadline=$(( $(date +%s) + 120 ))
 while :; do
   pending=()
   for s in "${services[@]}"; do
-    id=$(compose ps -q "$s")
+    id=$(timeout "$(bound 30)" "${compose[@]}" ps -q "$s")
     status=$(docker inspect -f '{{if .State.Health}}{{.State.Health.Status}}{{else}}{{.State.Status}}{{end}}' "$id" 2>/dev/null || echo missing)
     if [ "$status" = unhealthy ] || [ "$status" = exited ] || [ "$status" = missing ]; then
       echo "compose_smoke: $s is $status" >&2
@@ -119,15 +145,15 @@ done
 phase_end
 
 # The published tracker port answers grpc.health.v1 from the host side too.
-tracker_port=$(compose port tracker 7700 | sed 's/.*://')
-timeout 30 docker run --rm --network host ibr:latest health "127.0.0.1:$tracker_port"
+tracker_port=$(timeout "$(bound 30)" "${compose[@]}" port tracker 7700 | sed 's/.*://')
+timeout "$(bound 30)" docker run --rm --network host ibr:latest health "127.0.0.1:$tracker_port"
 echo "compose_smoke: tracker SERVING on published 127.0.0.1:$tracker_port"
 
 # Runs the viewer into $work/$1 (it must exit 0 and leave files there).
 run_viewer() {
   local out="$work/$1"
   mkdir -p "$out"
-  IBR_OUT="$out" timeout 300 compose run --rm -T --no-deps viewer ${viewer_args[@]+"${viewer_args[@]}"}
+  IBR_OUT="$out" timeout "$(bound 300)" "${compose[@]}" run --rm -T --no-deps viewer ${viewer_args[@]+"${viewer_args[@]}"}
   local files
   files=$(find "$out" -type f | wc -l)
   if [ "$files" -eq 0 ]; then
@@ -146,7 +172,7 @@ run_viewer run1
 phase_end
 
 phase "kill peer1"
-timeout 60 compose kill peer1
+timeout "$(bound 60)" "${compose[@]}" kill peer1
 phase_end
 
 # Right after the SIGKILL: the tracker still lists peer1 until its lease runs out, so
@@ -160,7 +186,7 @@ if [ "$mode" = fetch ]; then
 fi
 
 phase "down -v"
-timeout 120 compose down -v --remove-orphans
+timeout "$(bound 120)" "${compose[@]}" down -v --remove-orphans
 phase_end
 
 total=$(awk -v a="$total_start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }')
