@@ -2,7 +2,6 @@
 
 #include <stdlib.h>
 
-
 #include <array>
 #include <cstdio>
 #include <fstream>

@@ -3,13 +3,11 @@
 
 #include <filesystem>
 #include <string>
-#include <vector>
 
 #include <Eigen/Core>
 #include <gmock/gmock.h>
 
 #include "absl/status/status.h"
-#include "common/process.h"
 #include "render/scene.h"
 
 namespace ibr::testing {
