@@ -2,9 +2,11 @@ add_library(ibr_render
   camera.cc camera.h
   colmap.cc colmap.h
   epipolar.cc epipolar.h
+  epipolar_mesh.cc epipolar_mesh.h
   metrics.cc metrics.h
   ranking.cc ranking.h
   renderer.cc renderer.h
+  sampling.h
   scene.cc scene.h
   synth.cc synth.h
 )

@@ -12,12 +12,18 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "render/epipolar.h"
+#include "render/epipolar_mesh.h"
 #include "render/ranking.h"
+#include "render/sampling.h"
 
 namespace ibr {
 namespace {
 
 constexpr float kNoDepth = 0.0f;
+// A point is hidden from a reference when it is this much farther than what
+// the reference's z-buffer holds there (3%: the z-buffer's own interpolation
+// error on slanted surfaces stays under it).
+constexpr double kOcclusionMargin = 1.03;
 
 Viewpoint ViewOf(const Camera& camera, double focus_depth) {
   Viewpoint view;
@@ -27,55 +33,9 @@ Viewpoint ViewOf(const Camera& camera, double focus_depth) {
   return view;
 }
 
-// Bilinear sample of a CV_32FC(n) image at a continuous coordinate (pixel
-// centres at +0.5); false outside the area where all four taps exist.
-template <int kChannels>
-bool SampleF(const cv::Mat& image, double x, double y, float* out) {
-  const double u = x - 0.5, v = y - 0.5;
-  if (!(u >= 0 && v >= 0 && u <= image.cols - 1 && v <= image.rows - 1)) return false;
-  const int x0 = std::min(static_cast<int>(u), image.cols - 2);
-  const int y0 = std::min(static_cast<int>(v), image.rows - 2);
-  const float fx = static_cast<float>(u - x0), fy = static_cast<float>(v - y0);
-  const float* r0 = image.ptr<float>(y0) + x0 * kChannels;
-  const float* r1 = image.ptr<float>(y0 + 1) + x0 * kChannels;
-  for (int c = 0; c < kChannels; ++c) {
-    const float top = r0[c] + fx * (r0[c + kChannels] - r0[c]);
-    const float bottom = r1[c] + fx * (r1[c + kChannels] - r1[c]);
-    out[c] = top + fy * (bottom - top);
-  }
-  return true;
-}
-
-// The (2r+1)^2 patch of a CV_32FC1 image centred at a continuous coordinate,
-// by bilinear interpolation: every tap shares the centre's fractional offset,
-// so the weights are computed once. False where the patch leaves the image.
-bool SamplePatch(const cv::Mat& grey, double x, double y, int r, float* out) {
-  const double u = x - 0.5 - r, v = y - 0.5 - r;  // top-left tap, OpenCV indices
-  if (!(u >= 0 && v >= 0 && u + 2 * r < grey.cols - 1 && v + 2 * r < grey.rows - 1)) return false;
-  const int x0 = static_cast<int>(u), y0 = static_cast<int>(v);
-  const float fx = static_cast<float>(u - x0), fy = static_cast<float>(v - y0);
-  const float w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
-  const int side = 2 * r + 1;
-  for (int dy = 0; dy < side; ++dy) {
-    const float* top = grey.ptr<float>(y0 + dy) + x0;
-    const float* bottom = grey.ptr<float>(y0 + dy + 1) + x0;
-    for (int dx = 0; dx < side; ++dx) {
-      *out++ = w00 * top[dx] + w10 * top[dx + 1] + w01 * bottom[dx] + w11 * bottom[dx + 1];
-    }
-  }
-  return true;
-}
-
 cv::Mat ToFloat(const cv::Mat& bgr) {
   cv::Mat f;
   bgr.convertTo(f, CV_32FC3);
-  return f;
-}
-
-cv::Mat ToGrey(const cv::Mat& bgr) {
-  cv::Mat grey, f;
-  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
-  grey.convertTo(f, CV_32F);
   return f;
 }
 
@@ -110,239 +70,6 @@ bool SamePose(const Camera& a, const Camera& b) {
   return (a.Center() - b.Center()).norm() <= 1e-9 * scale &&
          a.cam_from_world().rotation.angularDistance(b.cam_from_world().rotation) <= 1e-9 &&
          a.intrinsics() == b.intrinsics();
-}
-
-// --- the epipolar mesh (thesis §5.2.3) ------------------------------------
-
-struct MeshDepth {
-  cv::Mat inverse_depth;  // CV_64F per vertex (rows x cols of the grid)
-  int textureless = 0;    // vertices that took their depth from neighbours
-};
-
-// The grid positions along one axis: every `step` pixels from the first pixel
-// centre, and the last pixel centre.
-std::vector<double> GridAxis(int size, int step) {
-  std::vector<double> axis;
-  for (double x = 0.5; x < size - 0.5; x += step) axis.push_back(x);
-  axis.push_back(size - 0.5);
-  return axis;
-}
-
-// One sweep of depth hypotheses for one vertex: `count` values of the search
-// parameter (inverse depth, or depth) from `first` by `delta`, each reference's
-// epipolar segment stepped incrementally (thesis §5.2.3): the homogeneous
-// point is a + s b in inverse depth s, or, up to scale, d a + b in depth d, so
-// each hypothesis adds a fixed vector.
-struct Sweep {
-  std::vector<double> cost;  // per hypothesis; infinity where < 2 references see it
-  int best = -1;
-  double spread = 0;  // grey std of the best hypothesis's patch (first seeing reference)
-};
-
-void SweepVertex(const std::vector<EpipolarGeometry::Segment>& segments,
-                 const std::vector<char>& valid, const std::vector<cv::Mat>& grey,
-                 const RenderOptions& options, double first, double delta, int count,
-                 Sweep& sweep, std::vector<float>& values, std::vector<Eigen::Vector3d>& h) {
-  const int k = static_cast<int>(grey.size());
-  const int r = options.patch_radius;
-  const int patch = (2 * r + 1) * (2 * r + 1);
-  std::vector<Eigen::Vector3d> step(k);
-  for (int j = 0; j < k; ++j) {
-    if (!valid[j]) continue;
-    const EpipolarGeometry::Segment& segment = segments[j];
-    if (options.inverse_depth) {
-      h[j] = segment.At(first);
-      step[j] = delta * segment.b;
-    } else {
-      h[j] = first * segment.a + segment.b;
-      step[j] = delta * segment.a;
-    }
-  }
-  sweep.cost.assign(count, std::numeric_limits<double>::infinity());
-  sweep.best = -1;
-  double best_cost = std::numeric_limits<double>::infinity();
-  std::vector<char> seen(k);
-  for (int i = 0; i < count; ++i) {
-    int n = 0;
-    for (int j = 0; j < k; ++j) {
-      seen[j] = 0;
-      if (!valid[j]) continue;
-      const Eigen::Vector3d at = h[j];
-      h[j] += step[j];
-      if (!(at.z() > 0)) continue;  // this hypothesis is behind the reference
-      seen[j] = SamplePatch(grey[j], at.x() / at.z(), at.y() / at.z(), r,
-                            &values[static_cast<size_t>(j) * patch]);
-      n += seen[j];
-    }
-    if (n < 2) continue;
-    // Truncated pairwise differences; a pair with an unseen view costs T.
-    const double truncation = options.truncation;
-    double c = 0;
-    int pairs = 0;
-    for (int a = 0; a < k; ++a) {
-      for (int b = a + 1; b < k; ++b, ++pairs) {
-        if (!seen[a] || !seen[b]) {
-          c += truncation * patch;
-          continue;
-        }
-        const float* va = &values[static_cast<size_t>(a) * patch];
-        const float* vb = &values[static_cast<size_t>(b) * patch];
-        for (int p = 0; p < patch; ++p) c += std::min<double>(std::abs(va[p] - vb[p]), truncation);
-      }
-    }
-    sweep.cost[i] = c / (pairs * patch);
-    if (sweep.cost[i] < best_cost) {
-      best_cost = sweep.cost[i];
-      sweep.best = i;
-      for (int j = 0; j < k; ++j) {
-        if (!seen[j]) continue;
-        double m = 0, m2 = 0;
-        for (int p = 0; p < patch; ++p) {
-          const double v = values[static_cast<size_t>(j) * patch + p];
-          m += v;
-          m2 += v * v;
-        }
-        m /= patch;
-        sweep.spread = std::sqrt(std::max(0.0, m2 / patch - m * m));
-        break;
-      }
-    }
-  }
-}
-
-// The offset of the parabola's vertex through the costs around `best`, in
-// samples (0 at the ends or when the three costs do not make a minimum).
-double ParabolaOffset(const std::vector<double>& cost, int best) {
-  if (best <= 0 || best + 1 >= static_cast<int>(cost.size())) return 0;
-  if (!std::isfinite(cost[best - 1]) || !std::isfinite(cost[best + 1])) return 0;
-  const double denom = cost[best - 1] - 2 * cost[best] + cost[best + 1];
-  return denom > 0 ? 0.5 * (cost[best - 1] - cost[best + 1]) / denom : 0;
-}
-
-MeshDepth SearchMeshDepth(const Camera& target, const std::vector<ReferenceView>& refs,
-                          const RenderOptions& options, const std::vector<double>& xs,
-                          const std::vector<double>& ys) {
-  const int k = static_cast<int>(refs.size());
-  std::vector<cv::Mat> grey;
-  std::vector<EpipolarGeometry> geometry;
-  for (const ReferenceView& ref : refs) {
-    grey.push_back(ToGrey(ref.bgr));
-    geometry.emplace_back(target, ref.camera);
-  }
-  const int samples = std::max(options.depth_samples, 2);
-  const int patch = (2 * options.patch_radius + 1) * (2 * options.patch_radius + 1);
-  const double near = options.depth_range.near, far = options.depth_range.far;
-  // The search parameter: inverse depth from 1/far to 1/near, or depth.
-  const double first = options.inverse_depth ? 1.0 / far : near;
-  const double last = options.inverse_depth ? 1.0 / near : far;
-  const double delta = (last - first) / (samples - 1);
-
-  MeshDepth mesh;
-  mesh.inverse_depth.create(static_cast<int>(ys.size()), static_cast<int>(xs.size()), CV_64F);
-  cv::Mat confident(mesh.inverse_depth.size(), CV_8U);
-#pragma omp parallel for schedule(dynamic, 1)
-  for (int row = 0; row < static_cast<int>(ys.size()); ++row) {
-    std::vector<float> values(static_cast<size_t>(k) * patch);
-    std::vector<char> valid(k);
-    std::vector<EpipolarGeometry::Segment> segments(k);
-    std::vector<Eigen::Vector3d> h(k);
-    Sweep coarse, fine;
-    for (int col = 0; col < static_cast<int>(xs.size()); ++col) {
-      const Eigen::Vector2d pixel(xs[col], ys[row]);
-      for (int j = 0; j < k; ++j) {
-        const auto segment = geometry[j].SegmentOf(pixel, near, far);
-        valid[j] = segment.has_value();
-        if (valid[j]) segments[j] = *segment;
-      }
-      SweepVertex(segments, valid, grey, options, first, delta, samples, coarse, values, h);
-      double parameter = 0;
-      bool ok = false;
-      if (coarse.best >= 0) {
-        // A second minimum almost as good, away from the winner, means the
-        // match is ambiguous (repetitive texture).
-        double runner_up = std::numeric_limits<double>::infinity();
-        for (int i = 0; i < samples; ++i) {
-          if (std::abs(i - coarse.best) > 2) runner_up = std::min(runner_up, coarse.cost[i]);
-        }
-        const bool distinct = !(coarse.cost[coarse.best] > options.ambiguity * runner_up);
-        ok = coarse.spread >= options.textureless_std && distinct;
-        parameter = first + (coarse.best + ParabolaOffset(coarse.cost, coarse.best)) * delta;
-        // Refinement: `refine_samples` hypotheses over the two coarse steps
-        // around the winner, then the parabola there.
-        if (options.refine_samples >= 3) {
-          const double from = first + (coarse.best - 1) * delta;
-          const double fine_delta = 2 * delta / (options.refine_samples - 1);
-          SweepVertex(segments, valid, grey, options, from, fine_delta, options.refine_samples,
-                      fine, values, h);
-          if (fine.best >= 0) {
-            parameter = from + (fine.best + ParabolaOffset(fine.cost, fine.best)) * fine_delta;
-          }
-        }
-      }
-      double s = 0;
-      if (coarse.best >= 0) s = options.inverse_depth ? parameter : 1.0 / parameter;
-      mesh.inverse_depth.at<double>(row, col) = s > 0 ? s : 1.0 / far;
-      confident.at<uchar>(row, col) = ok;
-    }
-  }
-  // Textureless or unmatched vertices take the mean inverse depth of their
-  // confident neighbours, growing inwards from the confident ones.
-  mesh.textureless = static_cast<int>(confident.total()) - cv::countNonZero(confident);
-  for (bool changed = true; changed;) {
-    changed = false;
-    cv::Mat next = confident.clone();
-    for (int row = 0; row < confident.rows; ++row) {
-      for (int col = 0; col < confident.cols; ++col) {
-        if (confident.at<uchar>(row, col)) continue;
-        double sum = 0;
-        int n = 0;
-        for (const auto& [dr, dc] : {std::pair{-1, 0}, {1, 0}, {0, -1}, {0, 1}}) {
-          const int rr = row + dr, cc = col + dc;
-          if (rr < 0 || cc < 0 || rr >= confident.rows || cc >= confident.cols) continue;
-          if (!confident.at<uchar>(rr, cc)) continue;
-          sum += mesh.inverse_depth.at<double>(rr, cc);
-          ++n;
-        }
-        if (n == 0) continue;
-        mesh.inverse_depth.at<double>(row, col) = sum / n;
-        next.at<uchar>(row, col) = 1;
-        changed = true;
-      }
-    }
-    confident = next;
-  }
-  // Nothing confident at all (a blank view): the proxy plane.
-  if (cv::countNonZero(confident) == 0) mesh.inverse_depth.setTo(1.0 / PlaneDepth(options));
-  return mesh;
-}
-
-// Per-pixel depth from the vertex grid: each grid cell is two triangles, and
-// inverse depth is interpolated linearly in the image inside each (exact for
-// a planar patch).
-cv::Mat RasterizeMesh(const MeshDepth& mesh, const std::vector<double>& xs,
-                      const std::vector<double>& ys, int width, int height) {
-  cv::Mat depth(height, width, CV_32FC1);
-#pragma omp parallel for
-  for (int r = 0; r < height; ++r) {
-    const double y = r + 0.5;
-    const int gy = std::clamp(static_cast<int>(std::upper_bound(ys.begin(), ys.end(), y) - ys.begin()) - 1,
-                              0, static_cast<int>(ys.size()) - 2);
-    const double v = std::clamp((y - ys[gy]) / (ys[gy + 1] - ys[gy]), 0.0, 1.0);
-    int gx = 0;
-    for (int c = 0; c < width; ++c) {
-      const double x = c + 0.5;
-      while (gx + 2 < static_cast<int>(xs.size()) && x > xs[gx + 1]) ++gx;
-      const double u = std::clamp((x - xs[gx]) / (xs[gx + 1] - xs[gx]), 0.0, 1.0);
-      const double s00 = mesh.inverse_depth.at<double>(gy, gx);
-      const double s10 = mesh.inverse_depth.at<double>(gy, gx + 1);
-      const double s01 = mesh.inverse_depth.at<double>(gy + 1, gx);
-      const double s11 = mesh.inverse_depth.at<double>(gy + 1, gx + 1);
-      const double s = u + v <= 1 ? s00 + u * (s10 - s00) + v * (s01 - s00)
-                                  : s11 + (1 - u) * (s01 - s11) + (1 - v) * (s10 - s11);
-      depth.at<float>(r, c) = s > 0 ? static_cast<float>(1.0 / s) : kNoDepth;
-    }
-  }
-  return depth;
 }
 
 // --- plane sweep (Yang et al.; Collins' space sweep) -----------------------
@@ -425,6 +152,27 @@ absl::StatusOr<RenderMethod> ParseRenderMethod(const std::string& name) {
       "unknown method '", name, "' (known: auto, epipolar, planesweep, nearest, homography, oracle)"));
 }
 
+const char* MatchCostName(RenderOptions::MatchCost cost) {
+  switch (cost) {
+    case RenderOptions::MatchCost::kSad:
+      return "sad";
+    case RenderOptions::MatchCost::kZncc:
+      return "zncc";
+    case RenderOptions::MatchCost::kCensus:
+      return "census";
+  }
+  return "?";
+}
+
+absl::StatusOr<RenderOptions::MatchCost> ParseMatchCost(const std::string& name) {
+  for (auto cost : {RenderOptions::MatchCost::kSad, RenderOptions::MatchCost::kZncc,
+                    RenderOptions::MatchCost::kCensus}) {
+    if (name == MatchCostName(cost)) return cost;
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat("unknown matching cost '", name, "' (known: sad, zncc, census)"));
+}
+
 std::vector<size_t> SelectReferences(const Camera& target, const std::vector<Camera>& cameras,
                                      int k, double focus_depth) {
   const Viewpoint view = ViewOf(target, focus_depth);
@@ -458,8 +206,8 @@ DepthRange TargetDepthRange(const DepthRange& scene, const Camera& target,
 }
 
 void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs,
-                    const cv::Mat& depth, RenderOptions::Blending blending, cv::Mat* bgr,
-                    cv::Mat* coverage) {
+                    const cv::Mat& depth, RenderOptions::Blending blending, bool occlusion,
+                    cv::Mat* bgr, cv::Mat* coverage) {
   CHECK_EQ(depth.type(), CV_32FC1);
   constexpr int kMaxRefs = 8;
   const int width = target.width(), height = target.height();
@@ -479,6 +227,49 @@ void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs
     centre.push_back(-(geometry[j].rotation().transpose() * geometry[j].translation()));
   }
   const Eigen::Matrix3d k_inv = target.intrinsics().K().inverse();
+  // Occlusion: what each reference sees of the depth, a z-buffer made by
+  // splatting every target pixel's point into it (a 2x2 footprint, so a
+  // surface the reference sees magnified leaves no holes). A point farther
+  // than the z-buffer there is hidden from that reference by a nearer one.
+  std::vector<cv::Mat> zbuffer(k);
+  if (occlusion) {
+    // Two halves of the target's rows per reference, each into its own
+    // buffer (no write races), merged by a minimum.
+    std::vector<cv::Mat> half(2 * k);
+#pragma omp parallel for schedule(dynamic, 1)
+    for (int task = 0; task < 2 * k; ++task) {
+      const int j = task / 2;
+      cv::Mat& z = half[task];
+      z.create(refs[j].bgr.size(), CV_32FC1);
+      z.setTo(std::numeric_limits<float>::infinity());
+      const Eigen::Matrix3d h = geometry[j].InfiniteHomography();
+      const Eigen::Vector3d b = refs[j].camera.intrinsics().K() * geometry[j].translation();
+      const int from = task % 2 == 0 ? 0 : height / 2, to = task % 2 == 0 ? height / 2 : height;
+      for (int r = from; r < to; ++r) {
+        const float* row_depth = depth.ptr<float>(r);
+        const Eigen::Vector3d a = h * Eigen::Vector3d(0.5, r + 0.5, 1.0);
+        double ax = a.x(), ay = a.y(), az = a.z();
+        for (int c = 0; c < width; ++c, ax += h(0, 0), ay += h(1, 0), az += h(2, 0)) {
+          const double d = row_depth[c];
+          if (!(d > 0 && d < std::numeric_limits<float>::max())) continue;
+          const double pz = d * az + b.z();
+          if (!(pz > 0)) continue;
+          // The 2x2 pixels around the point, OpenCV indices; +1 keeps the cast a floor.
+          const double x = (d * ax + b.x()) / pz + 0.5, y = (d * ay + b.y()) / pz + 0.5;
+          if (!(x > 0 && y > 0 && x < z.cols + 1 && y < z.rows + 1)) continue;
+          const int x1 = static_cast<int>(x), y1 = static_cast<int>(y);  // x0 + 1
+          const float zf = static_cast<float>(pz);
+          for (int yy = std::max(y1 - 1, 0); yy <= std::min(y1, z.rows - 1); ++yy) {
+            float* zrow = z.ptr<float>(yy);
+            for (int xx = std::max(x1 - 1, 0); xx <= std::min(x1, z.cols - 1); ++xx) {
+              zrow[xx] = std::min(zrow[xx], zf);
+            }
+          }
+        }
+      }
+    }
+    for (int j = 0; j < k; ++j) cv::min(half[2 * j], half[2 * j + 1], zbuffer[j]);
+  }
 #pragma omp parallel for schedule(dynamic, 8)
   for (int r = 0; r < height; ++r) {
     auto* out = bgr->ptr<cv::Vec3b>(r);
@@ -510,9 +301,12 @@ void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs
       for (int j = 0; j < k; ++j) {
         const Eigen::Vector3d hj = d * a[j] + b[j];
         a[j] += da[j];
-        if (!(hj.z() > 0) ||
-            !SampleF<3>(colour[j], hj.x() / hj.z(), hj.y() / hj.z(), samples[n])) {
-          continue;
+        if (!(hj.z() > 0)) continue;
+        const double x = hj.x() / hj.z(), y = hj.y() / hj.z();
+        if (!SampleF<3>(colour[j], x, y, samples[n])) continue;
+        if (occlusion && hj.z() > kOcclusionMargin * zbuffer[j].at<float>(static_cast<int>(y),
+                                                                          static_cast<int>(x))) {
+          continue;  // something nearer is in the way
         }
         cosines[n] = (centre[j] - point).normalized().dot(to_target);
         if (cosines[n] > 0) ++n;
@@ -553,10 +347,15 @@ absl::StatusOr<RenderResult> RenderView(const Camera& target,
     return absl::InvalidArgumentError(absl::StrFormat(
         "render: depth range %g..%g: need 0 < near < far, finite", range.near, range.far));
   }
-  if (options.mesh_step < 1 || options.patch_radius < 0 || options.window < 1 ||
-      options.window % 2 == 0) {
+  if (options.mesh_step < 1 || options.min_step < 1 || options.patch_radius < 0 ||
+      options.window < 1 || options.window % 2 == 0) {
     return absl::InvalidArgumentError(
-        "render: need mesh_step >= 1, patch_radius >= 0 and an odd window >= 1");
+        "render: need mesh_step >= 1, min_step >= 1, patch_radius >= 0 and an odd window >= 1");
+  }
+  if (options.match_cost != RenderOptions::MatchCost::kSad &&
+      (options.patch_radius < 1 || options.patch_radius > 3)) {
+    return absl::InvalidArgumentError(
+        "render: zncc and census need a patch radius of 1 to 3 (census holds 64 taps)");
   }
   for (const ReferenceView& ref : refs) {
     if (ref.bgr.type() != CV_8UC3 || ref.bgr.cols != ref.camera.width() ||
@@ -574,6 +373,8 @@ absl::StatusOr<RenderResult> RenderView(const Camera& target,
   }
   RenderResult result;
   RenderMethod method = options.method;
+  // The homography's plane: fronto-parallel at PlaneDepth, unless auto finds the scene's.
+  InverseDepthPlane plane{0, 0, 1.0 / PlaneDepth(options)};
   if (method == RenderMethod::kAuto) {
     // Skip what the scene does not need, cheapest test first.
     for (const ReferenceView& ref : refs) {
@@ -603,6 +404,12 @@ absl::StatusOr<RenderResult> RenderView(const Camera& target,
           "depth moves pixels by at most %.2f px over the depth range: the homography is "
           "exact to half a pixel",
           parallax);
+    } else if (double residual = 0; auto fit = ProbeScenePlane(target, refs, options, &residual)) {
+      method = RenderMethod::kHomography;
+      plane = *fit;
+      result.reason = absl::StrFormat(
+          "the view shows one plane (90%% of the probes within %.2f px of it): its homography",
+          residual);
     } else {
       method = RenderMethod::kEpipolar;
       result.reason = absl::StrFormat("parallax up to %.0f px: depth search", parallax);
@@ -623,7 +430,7 @@ absl::StatusOr<RenderResult> RenderView(const Camera& target,
       break;
     }
     case RenderMethod::kHomography:
-      result.depth = cv::Mat(height, width, CV_32FC1, cv::Scalar(PlaneDepth(options)));
+      result.depth = PlaneDepthMap(plane, width, height);
       break;
     case RenderMethod::kOracle:
       if (options.oracle_depth.type() != CV_32FC1 || options.oracle_depth.cols != width ||
@@ -632,13 +439,9 @@ absl::StatusOr<RenderResult> RenderView(const Camera& target,
       }
       result.depth = options.oracle_depth;
       break;
-    case RenderMethod::kEpipolar: {
-      const std::vector<double> xs = GridAxis(width, options.mesh_step);
-      const std::vector<double> ys = GridAxis(height, options.mesh_step);
-      const MeshDepth mesh = SearchMeshDepth(target, refs, options, xs, ys);
-      result.depth = RasterizeMesh(mesh, xs, ys, width, height);
+    case RenderMethod::kEpipolar:
+      result.depth = EpipolarMeshDepth(target, refs, options, &result.mesh);
       break;
-    }
     case RenderMethod::kPlaneSweep:
       result.depth = PlaneSweepDepth(target, refs, options);
       break;
@@ -646,7 +449,8 @@ absl::StatusOr<RenderResult> RenderView(const Camera& target,
       LOG(FATAL) << "auto was resolved above";
   }
   if (!result.depth.empty()) {
-    BlendWithDepth(target, refs, result.depth, options.blending, &result.bgr, &result.coverage);
+    BlendWithDepth(target, refs, result.depth, options.blending, options.occlusion, &result.bgr,
+                   &result.coverage);
   }
   if (cv::countNonZero(result.coverage) == 0) {
     return absl::FailedPreconditionError(absl::StrFormat(

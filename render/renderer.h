@@ -39,24 +39,40 @@ struct RenderOptions {
   int refs = 3;  // references used per view (the best by angular weight)
   DepthRange depth_range{0.5, 50};  // where depth is searched, target camera's axis
 
-  // Epipolar mesh.
-  int mesh_step = 8;              // pixels between mesh vertices
-  int depth_samples = 48;         // hypotheses per vertex (the coarse search)
-  int refine_samples = 0;         // if >= 3: a second search with this many
-                                  // hypotheses over the 2 coarse steps around
-                                  // the winner (coarse to fine)
+  // Epipolar mesh. The search starts on a coarse grid of vertices `mesh_step`
+  // pixels apart, each searched over the whole depth range and the grid's costs
+  // aggregated semi-globally; then each coarse cell where depth jumps is split
+  // in four, again and again down to `min_step`, the new vertices searched
+  // over the depths of the cell's corners; elsewhere new vertices are
+  // interpolated, not searched.
+  int mesh_step = 16;             // pixels between coarse vertices
+  int min_step = 4;               // the finest step refinement goes down to
+                                  // (= mesh_step: a uniform mesh, no refinement)
+  int depth_samples = 64;         // hypotheses per coarse vertex
+  int refine_samples = 12;        // hypotheses per refined vertex
+  double jump_px = 4.0;           // a coarse cell is refined where the second difference of
+                                  // inverse depth over its vertices moves pixels by more
+                                  // than this (depth jumps or folds; planes never)
   int patch_radius = 2;           // matching patch is (2r+1)^2 pixels
   bool inverse_depth = true;      // hypotheses uniform in 1/depth (else in depth)
-  double textureless_std = 2.0;   // patch std (grey levels) under which a vertex
-                                  // takes its depth from its neighbours
-  double ambiguity = 0.9;         // best cost over the best away from it, above
-                                  // which a vertex is ambiguous (repetitive
-                                  // texture) and takes its neighbours' depth too
-  // Both depth searches: the matching cost is the mean over reference pairs of
-  // |grey difference| truncated at this, a pair with a reference that does not
-  // see the point costing the full truncation (so a hypothesis is not favoured
-  // for being seen by fewer references, nor broken by one occluded view).
-  double truncation = 30;
+  // The colour-consistency cost of two patches, each in [0, 1]: truncated
+  // |grey difference| (kSad, truncated at `truncation` grey levels), (1 - ZNCC)/2
+  // (kZncc), or the Hamming distance of census transforms over the taps (kCensus).
+  // The cost of a hypothesis is the mean over reference pairs, a pair with a
+  // reference that does not see the point costing 1 (so a hypothesis is not
+  // favoured for being seen by fewer references, nor broken by one occluded view).
+  enum class MatchCost { kSad, kZncc, kCensus };
+  MatchCost match_cost = MatchCost::kSad;
+  double truncation = 30;         // kSad, and plane sweep: grey levels
+  double textureless_std = 2.0;   // a vertex whose patch in the best reference has a
+                                  // grey std under this along the whole epipolar segment
+                                  // is not searched: it takes its depth from neighbours
+  // Semi-global aggregation over the coarse grid (Hirschmuller's SGM on the
+  // mesh's vertices, 4 paths): neighbouring vertices pay `smoothness` (in cost
+  // units) for a depth jump, and smoothness / 8 per pixel of parallax for a
+  // smaller change. 0: winner-take-all per vertex, the textureless ones filled
+  // from their neighbours.
+  double smoothness = 1.0;
 
   // Plane sweep.
   int planes = 48;   // fronto-parallel planes, uniform in 1/depth
@@ -69,6 +85,13 @@ struct RenderOptions {
   // reference dominates and a reference that disagrees in depth blurs less.
   enum class Blending { kCosine, kRelativeAngle };
   Blending blending = Blending::kRelativeAngle;
+  // Skip a reference at a pixel it cannot see for a nearer surface of the
+  // depth map in the way: each reference gets a z-buffer of the target's depth
+  // splatted into it, and a point more than 3% behind it is occluded there.
+  // Off by default: with the true depth it removes the ghosts (+4 to +7 dB for
+  // the oracle), but a searched depth's wrong near blobs then hide the right
+  // reference from correct pixels (-0.5 to -1.5 dB for the mesh; README).
+  bool occlusion = false;
 
   // Homography: the proxy plane's depth; 0 = geometric mean of depth_range.
   double plane_depth = 0;
@@ -77,12 +100,24 @@ struct RenderOptions {
   cv::Mat oracle_depth;
 };
 
+// "sad", "zncc", "census".
+const char* MatchCostName(RenderOptions::MatchCost cost);
+absl::StatusOr<RenderOptions::MatchCost> ParseMatchCost(const std::string& name);
+
 struct RenderResult {
   cv::Mat bgr;                     // CV_8UC3, the target's size
   cv::Mat coverage;                // CV_8UC1: 255 where some reference sees the pixel
   cv::Mat depth;                   // CV_32FC1 depth used (empty for nearest)
   RenderMethod method = RenderMethod::kAuto;  // the method that ran
   std::string reason;              // why auto chose it, or the method's name
+  // The epipolar mesh's work (zero for the other methods).
+  struct MeshStats {
+    int coarse = 0;        // coarse vertices
+    int textureless = 0;   // vertices not searched for lack of texture
+    int refined = 0;       // vertices added where depth jumps, searched
+    int interpolated = 0;  // vertices added elsewhere, interpolated
+  };
+  MeshStats mesh;
 };
 
 // The `k` references most useful for a target, best first: by the angular
@@ -101,9 +136,11 @@ DepthRange TargetDepthRange(const DepthRange& scene, const Camera& target,
 // is projected into every reference that sees it (in front, inside the image)
 // and the bilinear samples are blended with normalized weights from the angle
 // between the reference ray and the target ray (see RenderOptions::blending).
+// With `occlusion`, a reference is skipped where the depth itself says it is
+// hidden (RenderOptions::occlusion).
 void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs,
-                    const cv::Mat& depth, RenderOptions::Blending blending, cv::Mat* bgr,
-                    cv::Mat* coverage);
+                    const cv::Mat& depth, RenderOptions::Blending blending, bool occlusion,
+                    cv::Mat* bgr, cv::Mat* coverage);
 
 // Renders one target view. INVALID_ARGUMENT for no references, a bad option
 // or an oracle without depth; FAILED_PRECONDITION when no reference overlaps

@@ -36,6 +36,8 @@ void AddRender(CLI::App& bench) {
   cmd->add_flag("--quick", options->quick, "Small images and few configurations (smoke test)");
   cmd->add_option("--runs", options->runs, "Timed runs per configuration and target (median)")
       ->capture_default_str();
+  cmd->add_option("--scenes", options->scenes, "Only these built-in scenes (comma-separated)")
+      ->delimiter(',');
   cmd->callback([options] { Finish(RunRenderBench(*options)); });
 }
 

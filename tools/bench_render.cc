@@ -33,6 +33,16 @@ struct Row {
   double ms = 0, psnr = 0, ssim = 0, coverage = 0;
 };
 
+// Every parameter of an epipolar configuration, as results.csv shows it:
+// step=coarse>finest, samples=coarse+refined.
+std::string EpipolarParams(const RenderOptions& o) {
+  return absl::StrFormat(
+      "step=%d>%d;samples=%d+%d;patch=%d;cost=%s;smooth=%g;jump=%g;%s%s%srefs=%d", o.mesh_step,
+      o.min_step, o.depth_samples, o.refine_samples, o.patch_radius, MatchCostName(o.match_cost),
+      o.smoothness, o.jump_px, o.inverse_depth ? "" : "depth-uniform;",
+      o.textureless_std > 0 ? "" : "no-textureless-skip;", o.occlusion ? "occlusion;" : "", o.refs);
+}
+
 std::vector<Config> Configs(bool quick) {
   std::vector<Config> configs;
   auto add = [&](RenderMethod method, RenderOptions o, std::string params) {
@@ -43,30 +53,33 @@ std::vector<Config> Configs(bool quick) {
   add(RenderMethod::kNearest, base, "refs=1");
   add(RenderMethod::kHomography, base, "refs=3");
   add(RenderMethod::kOracle, base, "refs=3");
-  // One epipolar configuration, and its params string (refine 0: no second pass).
-  auto epipolar = [&](int step, int samples, int refine, int patch, int refs) {
+  RenderOptions occluding = base;
+  occluding.occlusion = true;
+  add(RenderMethod::kOracle, occluding, "refs=3;occlusion");
+  // The defaults with one change each (a full grid would take hours).
+  auto epipolar = [&](auto change) {
     RenderOptions o = base;
-    o.mesh_step = step;
-    o.depth_samples = samples;
-    o.refine_samples = refine;
-    o.patch_radius = patch;
-    o.refs = refs;
-    add(RenderMethod::kEpipolar, o,
-        absl::StrFormat("step=%d;samples=%d%s;patch=%d;refs=%d", step, samples,
-                        refine > 0 ? absl::StrCat("+", refine) : "", patch, refs));
+    change(o);
+    add(RenderMethod::kEpipolar, o, EpipolarParams(o));
   };
-  const std::vector<int> steps = quick ? std::vector<int>{8} : std::vector<int>{4, 8, 16};
-  const std::vector<int> samples = quick ? std::vector<int>{24} : std::vector<int>{24, 48, 96, 192};
-  for (int step : steps) {
-    for (int n : samples) epipolar(step, n, 0, 2, 3);
-  }
-  // Coarse to fine: the coarse hypotheses, then 16 over the 2 steps around the winner.
-  for (int step : steps) {
-    for (int n : quick ? std::vector<int>{24} : std::vector<int>{48, 96}) epipolar(step, n, 16, 2, 3);
-  }
+  epipolar([](RenderOptions&) {});
   if (!quick) {
-    for (int patch : {1, 3}) epipolar(8, 48, 0, patch, 3);
-    for (int refs : {2, 4}) epipolar(8, 48, 0, 2, refs);
+    for (auto [coarse, finest] : {std::pair{4, 4}, {8, 8}, {16, 16}, {8, 4}, {16, 8}, {32, 4},
+                                  {32, 8}}) {
+      epipolar([&](RenderOptions& o) { o.mesh_step = coarse, o.min_step = finest; });
+    }
+    for (int n : {32, 128}) epipolar([&](RenderOptions& o) { o.depth_samples = n; });
+    for (int n : {6, 24}) epipolar([&](RenderOptions& o) { o.refine_samples = n; });
+    for (int r : {1, 3}) epipolar([&](RenderOptions& o) { o.patch_radius = r; });
+    for (auto cost : {RenderOptions::MatchCost::kZncc, RenderOptions::MatchCost::kCensus}) {
+      epipolar([&](RenderOptions& o) { o.match_cost = cost; });
+    }
+    for (double p : {0.0, 0.5, 2.0, 4.0}) epipolar([&](RenderOptions& o) { o.smoothness = p; });
+    for (double j : {0.5, 2.0}) epipolar([&](RenderOptions& o) { o.jump_px = j; });
+    epipolar([](RenderOptions& o) { o.inverse_depth = false; });
+    epipolar([](RenderOptions& o) { o.textureless_std = 0; });
+    epipolar([](RenderOptions& o) { o.occlusion = true; });
+    for (int k : {2, 4}) epipolar([&](RenderOptions& o) { o.refs = k; });
   }
   const std::vector<int> planes = quick ? std::vector<int>{24} : std::vector<int>{24, 48, 96};
   const std::vector<int> windows = quick ? std::vector<int>{7} : std::vector<int>{5, 9};
@@ -178,7 +191,8 @@ std::string Summary(const std::vector<Row>& rows, const std::vector<std::string>
       "timed runs after a warm-up, on this machine, 2 threads; PSNR (dB) and SSIM over the "
       "covered pixels, coverage the share of pixels some reference sees, means over targets. "
       "All methods share the texture mapping; they differ in the depth they map with (the "
-      "oracle uses the ground truth).\n\n",
+      "oracle uses the ground truth). The oracle is timed with the same blending as the "
+      "others' defaults (no occlusion test); with the test it shows what the references see.\n\n",
       o.quick ? " --quick" : "", width, height, targets, o.runs);
   for (const std::string& scene : scenes) {
     std::vector<Row> of;
@@ -193,9 +207,20 @@ std::string Summary(const std::vector<Row>& rows, const std::vector<std::string>
       return best;
     };
     const Row* sweep = best_of(RenderMethod::kPlaneSweep);
-    const Row* oracle = best_of(RenderMethod::kOracle);
     const Row* nearest = best_of(RenderMethod::kNearest);
+    const Row* best_epipolar = best_of(RenderMethod::kEpipolar);
+    // The time floor: the oracle with the blending the other methods use by default.
+    const Row* oracle = nullptr;
+    const Row* oracle_occlusion = nullptr;
+    for (const Row& r : of) {
+      if (r.config.method != RenderMethod::kOracle) continue;
+      (r.config.options.occlusion ? oracle_occlusion : oracle) = &r;
+    }
     md += absl::StrFormat("## %s\n\n", scene);
+    if (sweep == nullptr || nearest == nullptr || best_epipolar == nullptr || oracle == nullptr) {
+      md += "(not every method ran)\n\n";
+      continue;
+    }
     const Row* fast = nullptr;
     for (const Row& r : of) {
       if (r.config.method == RenderMethod::kEpipolar && r.psnr >= sweep->psnr - 0.5 &&
@@ -203,7 +228,6 @@ std::string Summary(const std::vector<Row>& rows, const std::vector<std::string>
         fast = &r;
       }
     }
-    const Row* best_epipolar = best_of(RenderMethod::kEpipolar);
     md += absl::StrFormat("- plane sweep, best PSNR: %.2f dB in %.1f ms (%s).\n", sweep->psnr,
                           sweep->ms, sweep->config.params);
     if (fast != nullptr) {
@@ -217,15 +241,35 @@ std::string Summary(const std::vector<Row>& rows, const std::vector<std::string>
           best_epipolar->psnr, best_epipolar->ms, best_epipolar->config.params,
           sweep->psnr - best_epipolar->psnr, sweep->ms / best_epipolar->ms);
     }
-    md += absl::StrFormat("- nearest: %.2f dB; best epipolar %+.2f dB above it.\n", nearest->psnr,
-                          best_epipolar->psnr - nearest->psnr);
+    md += absl::StrFormat("- nearest: %.2f dB; best epipolar %+.2f dB above it (%s).\n",
+                          nearest->psnr, best_epipolar->psnr - nearest->psnr,
+                          best_epipolar->config.params);
     md += absl::StrFormat("- oracle (the floor): %.2f dB in %.1f ms. Time as a multiple of the oracle's:",
                           oracle->psnr, oracle->ms);
     for (RenderMethod m : {RenderMethod::kNearest, RenderMethod::kHomography, RenderMethod::kEpipolar,
                            RenderMethod::kPlaneSweep}) {
       const Row* r = m == RenderMethod::kEpipolar && fast ? fast : best_of(m);
-      md += absl::StrFormat(" %s %.2fx;", RenderMethodName(m), r->ms / oracle->ms);
+      if (r != nullptr) md += absl::StrFormat(" %s %.2fx;", RenderMethodName(m), r->ms / oracle->ms);
     }
+    md += "\n";
+    if (oracle_occlusion != nullptr) {
+      md += absl::StrFormat(
+          "- oracle with the occlusion test: %.2f dB over %.1f%% of the view (without: %.1f%%): "
+          "the rest is hidden from every reference used, or outside them.\n",
+          oracle_occlusion->psnr, 100 * oracle_occlusion->coverage, 100 * oracle->coverage);
+    }
+    // The targets, each met or not.
+    const Row* timed = fast != nullptr ? fast : best_epipolar;
+    const double speedup = fast != nullptr ? sweep->ms / fast->ms : 0;
+    const double over_oracle = timed->ms / oracle->ms;
+    const double over_nearest = best_epipolar->psnr - nearest->psnr;
+    md += absl::StrFormat(
+        "- targets: 10x plane sweep's speed at equal PSNR: %s (%.1fx); within 3x of the oracle's "
+        "time: %s (%.2fx); 5 dB above nearest: %s (%+.2f dB; the oracle itself is %+.2f dB "
+        "above it).\n",
+        speedup >= 10 ? "met" : "**not met**", speedup, over_oracle <= 3 ? "met" : "**not met**",
+        over_oracle, over_nearest >= 5 ? "met" : "**not met**", over_nearest,
+        oracle->psnr - nearest->psnr);
     md += "\n\n| method | params | ms | PSNR | SSIM | coverage |\n|---|---|---|---|---|---|\n";
     for (const Row& r : of) {
       md += absl::StrFormat("| %s | %s | %.1f | %.2f | %.3f | %.3f |\n",
@@ -251,7 +295,16 @@ absl::Status RunRenderBench(const RenderBenchOptions& options) {
   if (ec) return absl::PermissionDeniedError(options.out.string() + ": cannot create: " + ec.message());
 
   const std::vector<Config> configs = Configs(options.quick);
-  const std::vector<std::string>& scenes = SynthPresetNames();
+  std::vector<std::string> scenes = SynthPresetNames();
+  if (!options.scenes.empty()) {
+    for (const std::string& name : options.scenes) {
+      if (std::find(scenes.begin(), scenes.end(), name) == scenes.end()) {
+        return absl::InvalidArgumentError(absl::StrCat("--scenes: unknown scene '", name,
+                                                       "' (known: ", absl::StrJoin(scenes, ", "), ")"));
+      }
+    }
+    scenes = options.scenes;
+  }
   std::vector<Row> rows;
   Progress progress("bench render");
   int done = 0;

@@ -2,6 +2,8 @@
 #define IBR_TOOLS_BENCH_RENDER_H_
 
 #include <filesystem>
+#include <string>
+#include <vector>
 
 #include "absl/status/status.h"
 
@@ -11,6 +13,7 @@ struct RenderBenchOptions {
   std::filesystem::path out;  // gets results.csv, pareto.png and summary.md
   bool quick = false;         // small images, few configurations: CI's smoke test
   int runs = 5;               // timed runs per configuration and target (median)
+  std::vector<std::string> scenes;  // built-in scenes to run; empty: all
 };
 
 // `ibr bench render`: run time against error for every method on the built-in

@@ -5,6 +5,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "absl/strings/str_cat.h"
 #include "render/epipolar.h"
 #include "render/ranking.h"
 #include "render/renderer.h"
@@ -74,16 +75,19 @@ void BM_Render(benchmark::State& state) {
   const Camera& target = preset.targets[3].camera;
   RenderOptions options;
   options.method = static_cast<RenderMethod>(state.range(0));
+  options.occlusion = state.range(1) != 0;
   options.depth_range = {2.0, 16.0};
   cv::Mat ignored;
   RenderSynthView(*preset.world, target, 1, &ignored, &options.oracle_depth);
   for (auto _ : state) benchmark::DoNotOptimize(RenderView(target, refs, options));
-  state.SetLabel(RenderMethodName(options.method));
+  state.SetLabel(absl::StrCat(RenderMethodName(options.method),
+                              options.occlusion ? "" : ", no occlusion test"));
 }
 BENCHMARK(BM_Render)
-    ->Arg(static_cast<int>(RenderMethod::kEpipolar))
-    ->Arg(static_cast<int>(RenderMethod::kPlaneSweep))
-    ->Arg(static_cast<int>(RenderMethod::kOracle))
+    ->Args({static_cast<int>(RenderMethod::kEpipolar), 1})
+    ->Args({static_cast<int>(RenderMethod::kPlaneSweep), 1})
+    ->Args({static_cast<int>(RenderMethod::kOracle), 1})
+    ->Args({static_cast<int>(RenderMethod::kOracle), 0})
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace

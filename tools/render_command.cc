@@ -4,6 +4,7 @@
 
 #include <glog/logging.h>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "absl/strings/str_format.h"
 #include "common/fs.h"
@@ -27,11 +28,14 @@ struct RenderCommandOptions {
   fs::path ground_truth;  // optional: images by target name
   fs::path ground_truth_depth;  // optional: <stem>.pfm per target (method oracle)
   std::string method = "auto";
+  std::string cost = "sad";
+  bool write_depth = false;  // OUT/depth/<name>.png: the depth used, as inverse depth
   RenderOptions render;
 };
 
 absl::Status RunRender(RenderCommandOptions o) {
   IBR_ASSIGN_OR_RETURN(o.render.method, ParseRenderMethod(o.method));
+  IBR_ASSIGN_OR_RETURN(o.render.match_cost, ParseMatchCost(o.cost));
   LoadSceneOptions load;
   load.verify_images = false;  // only the references used are read (and verified)
   IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(o.scene, load));
@@ -80,6 +84,20 @@ absl::Status RunRender(RenderCommandOptions o) {
     IBR_ASSIGN_OR_RETURN(std::string png, EncodeImage(result->bgr, ImageEncoding::kPng));
     fs::create_directories((o.out / out_name).parent_path(), ec);
     IBR_RETURN_IF_ERROR(WriteFileAtomic(o.out / out_name, png));
+    if (o.write_depth && !result->depth.empty()) {
+      // 8-bit inverse depth over the searched range: white near, black far or unknown.
+      const double s_far = 1.0 / options.depth_range.far, s_near = 1.0 / options.depth_range.near;
+      cv::Mat inverse = 1.0 / result->depth;
+      cv::Mat grey;
+      inverse.convertTo(grey, CV_8U, 255.0 / (s_near - s_far), -255.0 * s_far / (s_near - s_far));
+      grey.setTo(0, result->depth <= 0);
+      cv::Mat bgr;
+      cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
+      IBR_ASSIGN_OR_RETURN(std::string depth_png, EncodeImage(bgr, ImageEncoding::kPng));
+      const fs::path depth_name = fs::path("depth") / out_name;
+      fs::create_directories((o.out / depth_name).parent_path(), ec);
+      IBR_RETURN_IF_ERROR(WriteFileAtomic(o.out / depth_name, depth_png));
+    }
     std::string quality = ",,";
     if (!o.ground_truth.empty()) {
       const fs::path truth_path = o.ground_truth / name;
@@ -95,6 +113,12 @@ absl::Status RunRender(RenderCommandOptions o) {
     }
     absl::StrAppendFormat(&csv, "%s,%s,%.2f,%s\n", name, RenderMethodName(result->method), ms, quality);
     LOG(INFO) << name << ": " << result->reason;
+    if (result->method == RenderMethod::kEpipolar) {
+      const RenderResult::MeshStats& mesh = result->mesh;
+      LOG(INFO) << absl::StrFormat(
+          "%s: mesh of %d coarse vertices (%d textureless), %d refined, %d interpolated", name,
+          mesh.coarse, mesh.textureless, mesh.refined, mesh.interpolated);
+    }
     progress.Update(static_cast<int>(t + 1), static_cast<int>(targets.size()));
   }
   IBR_RETURN_IF_ERROR(WriteFileAtomic(o.out / "render.csv", csv));
@@ -125,8 +149,25 @@ void AddRenderCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--depth-samples", o->render.depth_samples, "Epipolar: depth hypotheses per vertex")
       ->capture_default_str();
+  cmd->add_option("--min-step", o->render.min_step,
+                  "Epipolar: finest step of the refinement where depth jumps, px")
+      ->capture_default_str();
+  cmd->add_option("--refine-samples", o->render.refine_samples,
+                  "Epipolar: depth hypotheses per refined vertex")
+      ->capture_default_str();
+  cmd->add_option("--jump-px", o->render.jump_px,
+                  "Epipolar: parallax, px, of a depth jump that makes a cell split")
+      ->capture_default_str();
   cmd->add_option("--patch-radius", o->render.patch_radius, "Epipolar: matching patch radius, px")
       ->capture_default_str();
+  cmd->add_option("--cost", o->cost, "Epipolar: matching cost, sad|zncc|census")->capture_default_str();
+  cmd->add_option("--smoothness", o->render.smoothness,
+                  "Epipolar: cost of a depth jump between coarse vertices (0: no aggregation)")
+      ->capture_default_str();
+  cmd->add_flag("--occlusion", o->render.occlusion,
+                "Skip a reference where the depth says a nearer surface hides the point");
+  cmd->add_flag("--write-depth", o->write_depth,
+                "Also write OUT/depth/<name>.png, the depth used (inverse depth, white = near)");
   cmd->add_option("--planes", o->render.planes, "Plane sweep: number of planes")->capture_default_str();
   cmd->add_option("--window", o->render.window, "Plane sweep: aggregation window, px (odd)")
       ->capture_default_str();

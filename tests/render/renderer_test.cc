@@ -48,6 +48,67 @@ struct Fixture {
   }
 };
 
+// A slanted textured plane seen by cameras on a line (all looking along +z):
+// references at x = -b, 0, b and a target between them, with a narrower field
+// of view so that every reference sees all of it. Ray-cast exactly, 2x2
+// supersampled; `distance` is the plane's depth on the optical axis.
+struct PlaneScene {
+  std::vector<ReferenceView> refs;
+  Camera target;
+  cv::Mat truth;
+  Eigen::Vector3d point, normal;
+
+  PlaneScene(double baseline, double distance)
+      : point(0, 0, distance), normal(Eigen::Vector3d(0.3, -0.2, -1).normalized()) {
+    const Intrinsics wide{120, 120, 80, 60, 160, 120}, narrow{200, 200, 80, 60, 160, 120};
+    auto at = [](double x, double y, const Intrinsics& k) {
+      Rigid3d cam_from_world;
+      cam_from_world.translation = -Eigen::Vector3d(x, y, 0);
+      return Camera(k, cam_from_world);
+    };
+    uint32_t id = 1;
+    for (double x : {-baseline, 0.0, baseline}) {
+      refs.push_back({ImageId(id++), at(x, 0, wide), Render(at(x, 0, wide))});
+    }
+    target = at(0.45 * baseline, 0.2 * baseline, narrow);
+    truth = Render(target);
+  }
+  cv::Mat Render(const Camera& camera) const {
+    cv::Mat bgr(camera.height(), camera.width(), CV_8UC3);
+    const Eigen::Vector3d u = normal.cross(Eigen::Vector3d::UnitY()).normalized();
+    const Eigen::Vector3d v = normal.cross(u);
+    for (int r = 0; r < bgr.rows; ++r) {
+      for (int c = 0; c < bgr.cols; ++c) {
+        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+        for (double dy : {0.25, 0.75}) {
+          for (double dx : {0.25, 0.75}) {
+            const Ray ray = camera.RayThrough(Eigen::Vector2d(c + dx, r + dy));
+            const double t = (point - ray.origin).dot(normal) / ray.direction.dot(normal);
+            const Eigen::Vector3d q = ray.origin + t * ray.direction - point;
+            const double a = 2 * q.dot(u), b = 2 * q.dot(v);  // wavelengths 8-30 px
+            const double g = 40 * std::sin(7.1 * a + 2 * std::sin(3.3 * b)) +
+                             30 * std::sin(5.3 * b + 1.7 * std::sin(4.1 * a)) +
+                             20 * std::sin(13 * a + 11 * b);
+            sum += Eigen::Vector3d(128 + g, 128 + 0.8 * g + 20 * std::sin(2 * a), 128 - 0.6 * g);
+          }
+        }
+        bgr.at<cv::Vec3b>(r, c) = cv::Vec3b(cv::saturate_cast<uchar>(sum.x() / 4),
+                                            cv::saturate_cast<uchar>(sum.y() / 4),
+                                            cv::saturate_cast<uchar>(sum.z() / 4));
+      }
+    }
+    return bgr;
+  }
+  absl::StatusOr<RenderResult> Render(RenderMethod method, RenderOptions o = {}) const {
+    o.method = method;
+    o.depth_range = {2, 30};
+    return RenderView(target, refs, o);
+  }
+  double Quality(const RenderResult& result) const {
+    return Psnr(result.bgr, truth, result.coverage);
+  }
+};
+
 // The texture mapping itself, with the true depth: conventions right, the
 // reprojection is sharp (a half-pixel slip or a wrong pose shows here).
 TEST(RenderView, OracleDepthReproducesTheTarget) {
@@ -92,6 +153,126 @@ TEST(RenderView, AutoTakesTheHomographyForPureRotation) {
   const double homography = f.Quality(target, RenderMethod::kHomography);
   const double oracle = f.Quality(target, RenderMethod::kOracle);
   EXPECT_NEAR(homography, oracle, 0.5);
+}
+
+// A view of one plane takes the plane's homography, no dense search, and loses
+// nothing by it; the mesh itself never splits a cell on a plane.
+TEST(RenderView, AutoTakesThePlaneForASinglePlane) {
+  const PlaneScene scene(0.5, 6.0);
+  auto automatic = scene.Render(RenderMethod::kAuto);
+  auto epipolar = scene.Render(RenderMethod::kEpipolar);
+  ASSERT_TRUE(automatic.ok() && epipolar.ok());
+  EXPECT_EQ(automatic->method, RenderMethod::kHomography);
+  EXPECT_THAT(automatic->reason, HasSubstr("one plane"));
+  EXPECT_EQ(epipolar->mesh.refined, 0);
+  EXPECT_GE(scene.Quality(*automatic), scene.Quality(*epipolar) - 0.1);
+  EXPECT_GT(scene.Quality(*automatic), 30.0);
+  // The fronto-parallel plane at the mean depth is not that plane.
+  auto fronto = scene.Render(RenderMethod::kHomography);
+  ASSERT_TRUE(fronto.ok());
+  EXPECT_GT(scene.Quality(*automatic), scene.Quality(*fronto) + 5);
+}
+
+// A scene far beyond the baseline: depth moves nothing by half a pixel, so the
+// homography is exact and the search is skipped.
+TEST(RenderView, AutoTakesTheHomographyBeyondTheBaseline) {
+  const PlaneScene scene(0.0005, 6.0);
+  auto automatic = scene.Render(RenderMethod::kAuto);
+  auto epipolar = scene.Render(RenderMethod::kEpipolar);
+  ASSERT_TRUE(automatic.ok() && epipolar.ok());
+  EXPECT_EQ(automatic->method, RenderMethod::kHomography);
+  EXPECT_THAT(automatic->reason, HasSubstr("half a pixel"));
+  EXPECT_GE(scene.Quality(*automatic), scene.Quality(*epipolar) - 0.1);
+  EXPECT_GT(scene.Quality(*automatic), 30.0);
+}
+
+// A scene of many depths is not mistaken for a plane.
+TEST(RenderView, AutoSearchesDepthWhereTheSceneHasMany) {
+  Fixture f("corridor");
+  const Camera& target = f.preset.targets[3].camera;
+  auto result = RenderView(target, f.Select(target, 3), f.options);
+  ASSERT_TRUE(result.ok());
+  EXPECT_EQ(result->method, RenderMethod::kEpipolar);
+  EXPECT_GT(result->mesh.coarse, 0);
+}
+
+// Textureless vertices take their depth from their neighbours, unsearched, at
+// no cost in accuracy.
+TEST(RenderView, TexturelessVerticesSkipTheSearchAtNoCost) {
+  Fixture f("corridor");
+  const Camera& target = f.preset.targets[3].camera;
+  cv::Mat truth;
+  RenderSynthView(*f.preset.world, target, 2, &truth, nullptr);
+  RenderOptions o = f.options;
+  o.method = RenderMethod::kEpipolar;
+  auto skipping = RenderView(target, f.Select(target, 3), o);
+  o.textureless_std = 0;
+  auto searching = RenderView(target, f.Select(target, 3), o);
+  ASSERT_TRUE(skipping.ok() && searching.ok());
+  EXPECT_GT(skipping->mesh.textureless, 0);
+  EXPECT_EQ(searching->mesh.textureless, 0);
+  EXPECT_GE(Psnr(skipping->bgr, truth, skipping->coverage),
+            Psnr(searching->bgr, truth, searching->coverage) - 0.2);
+}
+
+// Refining only where depth jumps searches a fraction of the vertices of the
+// uniform fine mesh and matches its accuracy.
+TEST(RenderView, RefinementWhereDepthJumpsMatchesTheUniformMesh) {
+  Fixture f("corridor");
+  const Camera& target = f.preset.targets[3].camera;
+  cv::Mat truth;
+  RenderSynthView(*f.preset.world, target, 2, &truth, nullptr);
+  RenderOptions o = f.options;
+  o.method = RenderMethod::kEpipolar;
+  o.mesh_step = 16;
+  o.min_step = 4;
+  auto adaptive = RenderView(target, f.Select(target, 3), o);
+  o.mesh_step = 4;
+  auto uniform = RenderView(target, f.Select(target, 3), o);
+  ASSERT_TRUE(adaptive.ok() && uniform.ok());
+  EXPECT_GT(adaptive->mesh.refined, 0);
+  EXPECT_GT(adaptive->mesh.interpolated, 0);
+  EXPECT_EQ(uniform->mesh.refined + uniform->mesh.interpolated, 0);
+  EXPECT_LT(adaptive->mesh.coarse + adaptive->mesh.refined, uniform->mesh.coarse);
+  EXPECT_GE(Psnr(adaptive->bgr, truth, adaptive->coverage),
+            Psnr(uniform->bgr, truth, uniform->coverage) - 0.3);
+}
+
+// With the true depth, the occlusion test drops the references that do not see
+// a pixel: fewer pixels covered, and the ghosts gone from those that are.
+TEST(BlendWithDepth, OcclusionTestRemovesGhosts) {
+  Fixture f("corridor");
+  const Camera& target = f.preset.targets[2].camera;  // sees past the left wall's end
+  cv::Mat truth, depth;
+  RenderSynthView(*f.preset.world, target, 2, &truth, &depth);
+  const std::vector<ReferenceView> refs = f.Select(target, 3);
+  cv::Mat plain, plain_coverage, tested, tested_coverage;
+  BlendWithDepth(target, refs, depth, RenderOptions::Blending::kRelativeAngle, false, &plain,
+                 &plain_coverage);
+  BlendWithDepth(target, refs, depth, RenderOptions::Blending::kRelativeAngle, true, &tested,
+                 &tested_coverage);
+  EXPECT_LE(Coverage(tested_coverage), Coverage(plain_coverage));
+  EXPECT_GT(Psnr(tested, truth, tested_coverage), Psnr(plain, truth, plain_coverage) + 1);
+}
+
+// Every matching cost finds depth better than the cheap ends; the ones that
+// need a patch refuse a single tap.
+TEST(RenderView, EveryMatchingCostWorks) {
+  Fixture f("corridor");
+  const Camera& target = f.preset.targets[3].camera;
+  const double nearest = f.Quality(target, RenderMethod::kNearest);
+  for (auto cost : {RenderOptions::MatchCost::kSad, RenderOptions::MatchCost::kZncc,
+                    RenderOptions::MatchCost::kCensus}) {
+    f.options.match_cost = cost;
+    EXPECT_GT(f.Quality(target, RenderMethod::kEpipolar), nearest + 2) << MatchCostName(cost);
+    f.options.patch_radius = 0;
+    f.options.method = RenderMethod::kEpipolar;
+    if (cost != RenderOptions::MatchCost::kSad) {
+      EXPECT_THAT(RenderView(target, f.Select(target, 3), f.options).status(),
+                  StatusIs(absl::StatusCode::kInvalidArgument, "patch radius"));
+    }
+    f.options = Fixture("corridor").options;
+  }
 }
 
 TEST(RenderView, NoOverlapIsAClearError) {
