@@ -71,6 +71,10 @@ class Searcher {
       baseline = std::max(baseline, geometry_.back().baseline());
     }
     parallax_ = std::max(target.intrinsics().fx, target.intrinsics().fy) * baseline;
+    std::vector<Camera> cameras;
+    for (const ReferenceView& ref : refs) cameras.push_back(ref.camera);
+    anchor_ = static_cast<int>(
+        SelectReferences(target, cameras, 1, std::sqrt(near_ * far_)).front());
     // Local grey std of every reference, over at least 3x3 (a single tap has none).
     const int window = 2 * std::max(options.patch_radius, 1) + 1;
     for (const cv::Mat& grey : grey_) {
@@ -114,11 +118,13 @@ class Searcher {
     return n >= 2;
   }
 
-  // Whether the first reference with a segment (the best, the references being
-  // sorted) is textureless along all of it: no search could decide there.
+  // Whether the anchor's patch is textureless along the whole segment (or,
+  // where the anchor has none, the first reference's that has one): no search
+  // could decide there.
   bool Textureless(Scratch& s) const {
     if (!(options_.textureless_std > 0)) return false;
-    for (int j = 0; j < k_; ++j) {
+    for (int i = 0; i < k_; ++i) {
+      const int j = i == 0 ? anchor_ : (i == anchor_ ? 0 : i);
       if (!s.valid[j]) continue;
       const cv::Mat& texture = texture_[j];
       const int count = std::max(options_.depth_samples, 2);
@@ -172,7 +178,8 @@ class Searcher {
   }
 
  private:
-  // The mean over reference pairs of the pair cost in [0, 1] of the sampled patches.
+  // The mean pair cost in [0, 1] of the sampled patches, the anchor against
+  // each other reference.
   float Cost(Scratch& s) const {
     const float* v = s.values.data();
     switch (options_.match_cost) {
@@ -207,48 +214,50 @@ class Searcher {
         break;
     }
     const float truncation = static_cast<float>(options_.truncation);
+    const int a = anchor_;
     float total = 0;
-    int pairs = 0;
-    for (int a = 0; a < k_; ++a) {
-      for (int b = a + 1; b < k_; ++b, ++pairs) {
-        if (!s.seen[a] || !s.seen[b]) {
-          total += 1;
-          continue;
+    for (int b = 0; b < k_; ++b) {
+      if (b == a) continue;
+      if (!s.seen[a] || !s.seen[b]) {
+        total += 1;
+        continue;
+      }
+      const float* va = &v[static_cast<size_t>(a) * patch_];
+      const float* vb = &v[static_cast<size_t>(b) * patch_];
+      switch (options_.match_cost) {
+        case RenderOptions::MatchCost::kSad: {
+          float sum = 0;
+          for (int t = 0; t < patch_; ++t) sum += std::min(std::abs(va[t] - vb[t]), truncation);
+          total += sum / (truncation * patch_);
+          break;
         }
-        const float* va = &v[static_cast<size_t>(a) * patch_];
-        const float* vb = &v[static_cast<size_t>(b) * patch_];
-        switch (options_.match_cost) {
-          case RenderOptions::MatchCost::kSad: {
-            float sum = 0;
-            for (int t = 0; t < patch_; ++t) sum += std::min(std::abs(va[t] - vb[t]), truncation);
-            total += sum / (truncation * patch_);
+        case RenderOptions::MatchCost::kZncc: {
+          const float denom = s.norm[a] * s.norm[b];
+          if (!(denom > 1e-3f)) {  // a flat patch: no correlation to measure
+            total += 0.5f;
             break;
           }
-          case RenderOptions::MatchCost::kZncc: {
-            const float denom = s.norm[a] * s.norm[b];
-            if (!(denom > 1e-3f)) {  // a flat patch: no correlation to measure
-              total += 0.5f;
-              break;
-            }
-            float dot = 0;
-            for (int t = 0; t < patch_; ++t) dot += va[t] * vb[t];
-            total += 0.5f * (1 - dot / denom);
-            break;
-          }
-          case RenderOptions::MatchCost::kCensus:
-            total += static_cast<float>(std::popcount(s.census[a] ^ s.census[b])) /
-                     static_cast<float>(std::max(std::min(patch_, 64) - 1, 1));
-            break;
+          float dot = 0;
+          for (int t = 0; t < patch_; ++t) dot += va[t] * vb[t];
+          total += 0.5f * (1 - dot / denom);
+          break;
         }
+        case RenderOptions::MatchCost::kCensus:
+          total += static_cast<float>(std::popcount(s.census[a] ^ s.census[b])) /
+                   static_cast<float>(std::max(std::min(patch_, 64) - 1, 1));
+          break;
       }
     }
-    return total / pairs;
+    return total / (k_ - 1);
   }
 
   const RenderOptions& options_;
   const int k_, side_, patch_;
   const double near_, far_;
   double parallax_ = 0;
+  // The reference best aligned with the target (SelectReferences' first), the
+  // one most likely to see what the target sees: every pair includes it.
+  int anchor_ = 0;
   std::vector<cv::Mat> grey_, texture_;
   std::vector<EpipolarGeometry> geometry_;
 };

@@ -93,6 +93,9 @@ cv::Mat PlaneSweepDepth(const Camera& target, const std::vector<ReferenceView>& 
   const float kOutside = std::numeric_limits<float>::quiet_NaN();
   std::vector<cv::Mat> warped(k);
   cv::Mat cost, diff;
+  std::vector<Camera> cameras;
+  for (const ReferenceView& ref : refs) cameras.push_back(ref.camera);
+  const int anchor = static_cast<int>(SelectReferences(target, cameras, 1, PlaneDepth(options))[0]);
   for (int i = 0; i < planes; ++i) {
     const double d = 1.0 / (s_far + (s_near - s_far) * i / (planes - 1));
     for (int j = 0; j < k; ++j) {
@@ -104,16 +107,15 @@ cv::Mat PlaneSweepDepth(const Camera& target, const std::vector<ReferenceView>& 
                           cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT,
                           cv::Scalar(kOutside));
     }
-    // Truncated pairwise differences, the same cost as the epipolar search.
+    // Truncated differences of the anchor with each other reference, the
+    // same cost as the epipolar search.
     cost = cv::Mat::zeros(size, CV_32FC1);
-    int pairs = 0;
-    for (int a = 0; a < k; ++a) {
-      for (int b = a + 1; b < k; ++b, ++pairs) {
-        cv::absdiff(warped[a], warped[b], diff);
-        cv::patchNaNs(diff, truncation);
-        cv::min(diff, truncation, diff);
-        cost += diff;
-      }
+    for (int b = 0; b < k; ++b) {
+      if (b == anchor) continue;
+      cv::absdiff(warped[anchor], warped[b], diff);
+      cv::patchNaNs(diff, truncation);
+      cv::min(diff, truncation, diff);
+      cost += diff;
     }
     cv::boxFilter(cost, cost, -1, cv::Size(options.window, options.window));
     cv::Mat better = cost < best_cost;
@@ -206,8 +208,11 @@ DepthRange TargetDepthRange(const DepthRange& scene, const Camera& target,
 }
 
 void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs,
-                    const cv::Mat& depth, RenderOptions::Blending blending, bool occlusion,
-                    cv::Mat* bgr, cv::Mat* coverage) {
+                    const cv::Mat& depth, const RenderOptions& options, cv::Mat* bgr,
+                    cv::Mat* coverage) {
+  const RenderOptions::Blending blending = options.blending;
+  const bool occlusion = options.occlusion;
+  const double consistency = options.consistency;
   CHECK_EQ(depth.type(), CV_32FC1);
   constexpr int kMaxRefs = 8;
   const int width = target.width(), height = target.height();
@@ -325,6 +330,24 @@ void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs
         // weight and equal angles blend equally).
         const double scale = worst * 1.1 + 1e-12;
         for (int j = 0; j < n; ++j) weights[j] = 1.0 - angles[j] / scale;
+      }
+      // Photo-consistency: a sample that disagrees with the best-weighted one
+      // (the best-aligned reference) by a mean |colour difference| d loses
+      // weight by 1 / (1 + (d / tau)^2): where the depth is wrong, or the point
+      // hidden from a reference, the references disagree, and a blend of them
+      // would ghost; the best-aligned one alone is sharper.
+      if (consistency > 0 && n > 1) {
+        int top = 0;
+        for (int j = 1; j < n; ++j) {
+          if (weights[j] > weights[top]) top = j;
+        }
+        for (int j = 0; j < n; ++j) {
+          const double d = (std::abs(samples[j][0] - samples[top][0]) +
+                            std::abs(samples[j][1] - samples[top][1]) +
+                            std::abs(samples[j][2] - samples[top][2])) /
+                           (3 * consistency);
+          weights[j] /= 1 + d * d;
+        }
       }
       double total = 0, acc[3] = {0, 0, 0};
       for (int j = 0; j < n; ++j) {
@@ -449,8 +472,7 @@ absl::StatusOr<RenderResult> RenderView(const Camera& target,
       LOG(FATAL) << "auto was resolved above";
   }
   if (!result.depth.empty()) {
-    BlendWithDepth(target, refs, result.depth, options.blending, options.occlusion, &result.bgr,
-                   &result.coverage);
+    BlendWithDepth(target, refs, result.depth, options, &result.bgr, &result.coverage);
   }
   if (cv::countNonZero(result.coverage) == 0) {
     return absl::FailedPreconditionError(absl::StrFormat(

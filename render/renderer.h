@@ -58,9 +58,11 @@ struct RenderOptions {
   // The colour-consistency cost of two patches, each in [0, 1]: truncated
   // |grey difference| (kSad, truncated at `truncation` grey levels), (1 - ZNCC)/2
   // (kZncc), or the Hamming distance of census transforms over the taps (kCensus).
-  // The cost of a hypothesis is the mean over reference pairs, a pair with a
-  // reference that does not see the point costing 1 (so a hypothesis is not
-  // favoured for being seen by fewer references, nor broken by one occluded view).
+  // The cost of a hypothesis is the mean over the pairs of the anchor (the
+  // reference best aligned with the target, which most likely sees what the
+  // target sees) with each other reference, a pair where one does not see the
+  // point costing 1, so that a hypothesis is not favoured for being seen by
+  // fewer references. (All pairs measured no better and cost k(k-1)/2.)
   enum class MatchCost { kSad, kZncc, kCensus };
   MatchCost match_cost = MatchCost::kSad;
   double truncation = 30;         // kSad, and plane sweep: grey levels
@@ -92,6 +94,13 @@ struct RenderOptions {
   // the oracle), but a searched depth's wrong near blobs then hide the right
   // reference from correct pixels (-0.5 to -1.5 dB for the mesh; README).
   bool occlusion = false;
+  // Photo-consistency weighting, grey levels: a reference's sample that differs
+  // from the best-aligned reference's by a mean |colour difference| d has its
+  // weight divided by 1 + (d / consistency)^2. 0: off, the default: measured
+  // at 640x480 (README) it gains 2.4 dB for the mesh and 1.3 dB for the oracle
+  // on the corridor but loses 0.5 dB on the orbit, and at 160x120 it loses
+  // 1 dB with the true depth (aliasing differences lose their averaging).
+  double consistency = 0;
 
   // Homography: the proxy plane's depth; 0 = geometric mean of depth_range.
   double plane_depth = 0;
@@ -135,12 +144,13 @@ DepthRange TargetDepthRange(const DepthRange& scene, const Camera& target,
 // Texture mapping with a per-pixel depth (thesis §5.2.3): each pixel's 3D point
 // is projected into every reference that sees it (in front, inside the image)
 // and the bilinear samples are blended with normalized weights from the angle
-// between the reference ray and the target ray (see RenderOptions::blending).
-// With `occlusion`, a reference is skipped where the depth itself says it is
-// hidden (RenderOptions::occlusion).
+// between the reference ray and the target ray (RenderOptions::blending),
+// lowered where a sample disagrees with the best-aligned one
+// (RenderOptions::consistency); with RenderOptions::occlusion, a reference is
+// skipped where the depth itself says it is hidden.
 void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs,
-                    const cv::Mat& depth, RenderOptions::Blending blending, bool occlusion,
-                    cv::Mat* bgr, cv::Mat* coverage);
+                    const cv::Mat& depth, const RenderOptions& options, cv::Mat* bgr,
+                    cv::Mat* coverage);
 
 // Renders one target view. INVALID_ARGUMENT for no references, a bad option
 // or an oracle without depth; FAILED_PRECONDITION when no reference overlaps

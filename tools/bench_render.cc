@@ -37,10 +37,11 @@ struct Row {
 // step=coarse>finest, samples=coarse+refined.
 std::string EpipolarParams(const RenderOptions& o) {
   return absl::StrFormat(
-      "step=%d>%d;samples=%d+%d;patch=%d;cost=%s;smooth=%g;jump=%g;%s%s%srefs=%d", o.mesh_step,
+      "step=%d>%d;samples=%d+%d;patch=%d;cost=%s;smooth=%g;jump=%g;%s%s%s%srefs=%d", o.mesh_step,
       o.min_step, o.depth_samples, o.refine_samples, o.patch_radius, MatchCostName(o.match_cost),
       o.smoothness, o.jump_px, o.inverse_depth ? "" : "depth-uniform;",
-      o.textureless_std > 0 ? "" : "no-textureless-skip;", o.occlusion ? "occlusion;" : "", o.refs);
+      o.textureless_std > 0 ? "" : "no-textureless-skip;", o.occlusion ? "occlusion;" : "",
+      o.consistency > 0 ? absl::StrFormat("consistency=%g;", o.consistency) : "", o.refs);
 }
 
 std::vector<Config> Configs(bool quick) {
@@ -56,6 +57,9 @@ std::vector<Config> Configs(bool quick) {
   RenderOptions occluding = base;
   occluding.occlusion = true;
   add(RenderMethod::kOracle, occluding, "refs=3;occlusion");
+  RenderOptions consistent = base;
+  consistent.consistency = 10;
+  add(RenderMethod::kOracle, consistent, "refs=3;consistency=10");
   // The defaults with one change each (a full grid would take hours).
   auto epipolar = [&](auto change) {
     RenderOptions o = base;
@@ -79,6 +83,8 @@ std::vector<Config> Configs(bool quick) {
     epipolar([](RenderOptions& o) { o.inverse_depth = false; });
     epipolar([](RenderOptions& o) { o.textureless_std = 0; });
     epipolar([](RenderOptions& o) { o.occlusion = true; });
+    epipolar([](RenderOptions& o) { o.consistency = 10; });
+    epipolar([](RenderOptions& o) { o.consistency = 10, o.refs = 2; });
     for (int k : {2, 4}) epipolar([&](RenderOptions& o) { o.refs = k; });
   }
   const std::vector<int> planes = quick ? std::vector<int>{24} : std::vector<int>{24, 48, 96};
@@ -90,6 +96,13 @@ std::vector<Config> Configs(bool quick) {
       o.window = w;
       add(RenderMethod::kPlaneSweep, o, absl::StrFormat("planes=%d;window=%d;refs=3", n, w));
     }
+  }
+  if (!quick) {  // the blending options the mesh gets, for a baseline as strong
+    RenderOptions o = base;
+    o.planes = 96;
+    o.window = 9;
+    o.consistency = 10;
+    add(RenderMethod::kPlaneSweep, o, "planes=96;window=9;consistency=10;refs=3");
   }
   return configs;
 }
@@ -214,7 +227,11 @@ std::string Summary(const std::vector<Row>& rows, const std::vector<std::string>
     const Row* oracle_occlusion = nullptr;
     for (const Row& r : of) {
       if (r.config.method != RenderMethod::kOracle) continue;
-      (r.config.options.occlusion ? oracle_occlusion : oracle) = &r;
+      if (r.config.options.occlusion) {
+        oracle_occlusion = &r;
+      } else if (r.config.options.consistency == 0) {
+        oracle = &r;
+      }
     }
     md += absl::StrFormat("## %s\n\n", scene);
     if (sweep == nullptr || nearest == nullptr || best_epipolar == nullptr || oracle == nullptr) {

@@ -164,6 +164,10 @@ void AddRenderCommand(CLI::App& app) {
   cmd->add_option("--smoothness", o->render.smoothness,
                   "Epipolar: cost of a depth jump between coarse vertices (0: no aggregation)")
       ->capture_default_str();
+  cmd->add_option("--consistency", o->render.consistency,
+                  "Blending: down-weight samples that differ from the best-aligned one's by "
+                  "about this many grey levels (0: off)")
+      ->capture_default_str();
   cmd->add_flag("--occlusion", o->render.occlusion,
                 "Skip a reference where the depth says a nearer surface hides the point");
   cmd->add_flag("--write-depth", o->write_depth,

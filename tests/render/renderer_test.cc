@@ -247,12 +247,32 @@ TEST(BlendWithDepth, OcclusionTestRemovesGhosts) {
   RenderSynthView(*f.preset.world, target, 2, &truth, &depth);
   const std::vector<ReferenceView> refs = f.Select(target, 3);
   cv::Mat plain, plain_coverage, tested, tested_coverage;
-  BlendWithDepth(target, refs, depth, RenderOptions::Blending::kRelativeAngle, false, &plain,
-                 &plain_coverage);
-  BlendWithDepth(target, refs, depth, RenderOptions::Blending::kRelativeAngle, true, &tested,
-                 &tested_coverage);
+  RenderOptions o;
+  o.consistency = 0;  // its own test below
+  BlendWithDepth(target, refs, depth, o, &plain, &plain_coverage);
+  o.occlusion = true;
+  BlendWithDepth(target, refs, depth, o, &tested, &tested_coverage);
   EXPECT_LE(Coverage(tested_coverage), Coverage(plain_coverage));
   EXPECT_GT(Psnr(tested, truth, tested_coverage), Psnr(plain, truth, plain_coverage) + 1);
+}
+
+// A reference that disagrees with the best-aligned one loses its weight: here
+// one whose colours are inverted, which a plain blend lets through.
+TEST(BlendWithDepth, ConsistencyWeightingSuppressesADisagreeingReference) {
+  Fixture f("corridor");
+  const Camera& target = f.preset.targets[3].camera;
+  cv::Mat truth, depth;
+  RenderSynthView(*f.preset.world, target, 2, &truth, &depth);
+  std::vector<ReferenceView> refs = f.Select(target, 3);
+  refs.back().bgr = cv::Scalar(255, 255, 255) - refs.back().bgr;
+  RenderOptions o;
+  auto quality = [&](double consistency) {
+    o.consistency = consistency;
+    cv::Mat bgr, coverage;
+    BlendWithDepth(target, refs, depth, o, &bgr, &coverage);
+    return Psnr(bgr, truth, coverage);
+  };
+  EXPECT_GT(quality(10), quality(0) + 3);
 }
 
 // Every matching cost finds depth better than the cheap ends; the ones that
