@@ -19,5 +19,3 @@ target_link_libraries(ibr PRIVATE ibr_warnings ibr_tracker ibr_peer ibr_render i
 # Google Benchmark micro-benchmarks of the inner loops (see microbench.cc).
 add_executable(ibr_microbench microbench.cc)
 target_link_libraries(ibr_microbench PRIVATE ibr_warnings ibr_render benchmark::benchmark absl::strings)
-add_executable(ibr_dbg2 /tmp/dbg/dbg2.cc)
-target_link_libraries(ibr_dbg2 PRIVATE ibr_render opencv_imgproc)
