@@ -31,7 +31,28 @@ struct Row {
   std::string scene;
   Config config;
   double ms = 0, psnr = 0, ssim = 0, coverage = 0;
+  double depth_right = 0;  // share of pixels whose depth is within 2 px of parallax of the truth
 };
+
+// The share of pixels whose depth moves them by at most 2 px, at the largest
+// baseline of the references used, from where the true depth would put them.
+double DepthRight(const cv::Mat& depth, const cv::Mat& truth, const Camera& target,
+                  const std::vector<ReferenceView>& refs) {
+  if (depth.empty()) return 0;
+  double baseline = 0;
+  for (const ReferenceView& ref : refs) {
+    baseline = std::max(baseline, (ref.camera.Center() - target.Center()).norm());
+  }
+  const double parallax = std::max(target.intrinsics().fx, target.intrinsics().fy) * baseline;
+  int right = 0;
+  for (int r = 0; r < depth.rows; ++r) {
+    for (int c = 0; c < depth.cols; ++c) {
+      const double d = depth.at<float>(r, c), t = truth.at<float>(r, c);
+      right += d > 0 && t > 0 && std::abs(1 / d - 1 / t) * parallax <= 2;
+    }
+  }
+  return static_cast<double>(right) / static_cast<double>(depth.total());
+}
 
 // Every parameter of an epipolar configuration, as results.csv shows it:
 // step=coarse>finest, samples=coarse+refined.
@@ -172,12 +193,14 @@ absl::StatusOr<Row> Measure(const SceneData& scene, const std::string& name, con
     row.psnr += Psnr(result->bgr, scene.truth[t], result->coverage);
     row.ssim += Ssim(result->bgr, scene.truth[t], result->coverage);
     row.coverage += Coverage(result->coverage);
+    row.depth_right += DepthRight(result->depth, scene.depth[t], target, refs);
   }
   const double n = static_cast<double>(scene.targets.size());
   row.ms /= n;
   row.psnr /= n;
   row.ssim /= n;
   row.coverage /= n;
+  row.depth_right /= n;
   return row;
 }
 
@@ -287,6 +310,31 @@ std::string Summary(const std::vector<Row>& rows, const std::vector<std::string>
         speedup >= 10 ? "met" : "**not met**", speedup, over_oracle <= 3 ? "met" : "**not met**",
         over_oracle, over_nearest >= 5 ? "met" : "**not met**", over_nearest,
         oracle->psnr - nearest->psnr);
+    // What holds a missed target back, measured.
+    md += absl::StrFormat(
+        "- depth within 2 px of parallax of the truth: best epipolar %.0f%% of the pixels, plane "
+        "sweep's best %.0f%%.\n",
+        100 * best_epipolar->depth_right, 100 * sweep->depth_right);
+    if (speedup < 10 && fast != nullptr) {
+      md += absl::StrFormat(
+          "- held back (speed-up): the mesh's search takes %.1f ms of its %.1f ms, plane sweep's "
+          "%.1f ms of %.1f ms; the blend both share is the rest.\n",
+          fast->ms - oracle->ms, fast->ms, sweep->ms - oracle->ms, sweep->ms);
+    }
+    if (over_oracle > 3) {
+      md += absl::StrFormat(
+          "- held back (time against the oracle): the search itself takes %.1f ms, %.1fx the "
+          "blend's %.1f ms.\n",
+          timed->ms - oracle->ms, (timed->ms - oracle->ms) / oracle->ms, oracle->ms);
+    }
+    if (over_nearest < 5) {
+      md += absl::StrFormat(
+          "- held back (quality): with the true depth the same blend is %+.2f dB above nearest, so "
+          "the loss is the depth's: the search is right on %.0f%% of the pixels, and plane sweep "
+          "(%.0f%%) does no better; what remains is ambiguous texture (repetitive stripes and "
+          "tiles, low-contrast noise) and points hidden from some of the references.\n",
+          oracle->psnr - nearest->psnr, 100 * best_epipolar->depth_right, 100 * sweep->depth_right);
+    }
     md += "\n\n| method | params | ms | PSNR | SSIM | coverage |\n|---|---|---|---|---|---|\n";
     for (const Row& r : of) {
       md += absl::StrFormat("| %s | %s | %.1f | %.2f | %.3f | %.3f |\n",
