@@ -75,15 +75,13 @@ class Searcher {
     for (const ReferenceView& ref : refs) cameras.push_back(ref.camera);
     anchor_ = static_cast<int>(
         SelectReferences(target, cameras, 1, std::sqrt(near_ * far_)).front());
-    // Local grey std of every reference, over at least 3x3 (a single tap has none).
+    // The anchor's local grey std, over at least 3x3 (a single tap has none).
     const int window = 2 * std::max(options.patch_radius, 1) + 1;
-    for (const cv::Mat& grey : grey_) {
-      cv::Mat mean, mean2, square;
-      cv::boxFilter(grey, mean, CV_32F, cv::Size(window, window));
-      cv::boxFilter(grey.mul(grey), mean2, CV_32F, cv::Size(window, window));
-      cv::sqrt(cv::max(mean2 - mean.mul(mean), 0.0), square);
-      texture_.push_back(square);
-    }
+    const cv::Mat& grey = grey_[anchor_];
+    cv::Mat mean, mean2;
+    cv::boxFilter(grey, mean, CV_32F, cv::Size(window, window));
+    cv::boxFilter(grey.mul(grey), mean2, CV_32F, cv::Size(window, window));
+    cv::sqrt(cv::max(mean2 - mean.mul(mean), 0.0), texture_);
   }
 
   // Per-thread scratch.
@@ -118,30 +116,24 @@ class Searcher {
     return n >= 2;
   }
 
-  // Whether the anchor's patch is textureless along the whole segment (or,
-  // where the anchor has none, the first reference's that has one): no search
-  // could decide there.
+  // Whether the anchor's patch is textureless along its whole segment: no
+  // search could decide there. (Without a segment in the anchor, every pair
+  // costs 1 and the search cannot decide either; it is left to find that.)
   bool Textureless(Scratch& s) const {
-    if (!(options_.textureless_std > 0)) return false;
-    for (int i = 0; i < k_; ++i) {
-      const int j = i == 0 ? anchor_ : (i == anchor_ ? 0 : i);
-      if (!s.valid[j]) continue;
-      const cv::Mat& texture = texture_[j];
-      const int count = std::max(options_.depth_samples, 2);
-      const double first = s_min(), delta = (s_max() - s_min()) / (count - 1);
-      bool inside = false;
-      for (int i = 0; i < count; ++i) {
-        const Eigen::Vector3d at = s.segments[j].At(first + i * delta);
-        if (!(at.z() > 0)) continue;
-        const int x = static_cast<int>(std::floor(at.x() / at.z()));
-        const int y = static_cast<int>(std::floor(at.y() / at.z()));
-        if (x < 0 || y < 0 || x >= texture.cols || y >= texture.rows) continue;
-        if (texture.at<float>(y, x) >= options_.textureless_std) return false;
-        inside = true;
-      }
-      return inside;
+    if (!(options_.textureless_std > 0) || !s.valid[anchor_]) return false;
+    const int count = std::max(options_.depth_samples, 2);
+    const double first = s_min(), delta = (s_max() - s_min()) / (count - 1);
+    bool inside = false;
+    for (int i = 0; i < count; ++i) {
+      const Eigen::Vector3d at = s.segments[anchor_].At(first + i * delta);
+      if (!(at.z() > 0)) continue;
+      const int x = static_cast<int>(std::floor(at.x() / at.z()));
+      const int y = static_cast<int>(std::floor(at.y() / at.z()));
+      if (x < 0 || y < 0 || x >= texture_.cols || y >= texture_.rows) continue;
+      if (texture_.at<float>(y, x) >= options_.textureless_std) return false;
+      inside = true;
     }
-    return false;
+    return inside;
   }
 
   // The costs of `count` hypotheses of the search parameter from `first` by
@@ -258,7 +250,8 @@ class Searcher {
   // The reference best aligned with the target (SelectReferences' first), the
   // one most likely to see what the target sees: every pair includes it.
   int anchor_ = 0;
-  std::vector<cv::Mat> grey_, texture_;
+  std::vector<cv::Mat> grey_;
+  cv::Mat texture_;  // the anchor's local grey std
   std::vector<EpipolarGeometry> geometry_;
 };
 
@@ -372,8 +365,16 @@ std::vector<int> CoarseIndices(int n, int stride) {
 
 cv::Mat EpipolarMeshDepth(const Camera& target, const std::vector<ReferenceView>& refs,
                           const RenderOptions& options, RenderResult::MeshStats* stats) {
-  const Searcher searcher(target, refs, options);
   const int width = target.width(), height = target.height();
+  const DepthRange& range = options.depth_range;
+  if (std::all_of(refs.begin(), refs.end(), [&](const ReferenceView& ref) {
+        return EpipolarGeometry(target, ref.camera).centres_coincide();
+      })) {
+    // A pure rotation: every depth maps alike, nothing to search. The plane.
+    if (stats != nullptr) *stats = {};
+    return cv::Mat(height, width, CV_32FC1, cv::Scalar(std::sqrt(range.near * range.far)));
+  }
+  const Searcher searcher(target, refs, options);
   const int min_step = std::max(1, std::min(options.min_step, options.mesh_step));
   const std::vector<double> xs = GridAxis(width, min_step), ys = GridAxis(height, min_step);
   const int nx = static_cast<int>(xs.size()), ny = static_cast<int>(ys.size());

@@ -145,9 +145,9 @@ void AddRenderCommand(CLI::App& app) {
   cmd->add_option("--method", o->method, "auto|epipolar|planesweep|nearest|homography|oracle")
       ->capture_default_str();
   cmd->add_option("--refs", o->render.refs, "References per view")->capture_default_str();
-  cmd->add_option("--mesh-step", o->render.mesh_step, "Epipolar: pixels between mesh vertices")
+  cmd->add_option("--mesh-step", o->render.mesh_step, "Epipolar: pixels between coarse mesh vertices")
       ->capture_default_str();
-  cmd->add_option("--depth-samples", o->render.depth_samples, "Epipolar: depth hypotheses per vertex")
+  cmd->add_option("--depth-samples", o->render.depth_samples, "Epipolar: depth hypotheses per coarse vertex")
       ->capture_default_str();
   cmd->add_option("--min-step", o->render.min_step,
                   "Epipolar: finest step of the refinement where depth jumps, px")
