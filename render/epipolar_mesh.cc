@@ -361,29 +361,45 @@ std::vector<int> CoarseIndices(int n, int stride) {
   return out;
 }
 
-}  // namespace
+// The fine vertex grid's pixel positions (every min_step pixels).
+struct Grid {
+  std::vector<double> xs, ys;
+  int cols() const { return static_cast<int>(xs.size()); }
+  int rows() const { return static_cast<int>(ys.size()); }
+};
 
-cv::Mat EpipolarMeshDepth(const Camera& target, const std::vector<ReferenceView>& refs,
-                          const RenderOptions& options, RenderResult::MeshStats* stats) {
-  const int width = target.width(), height = target.height();
-  const DepthRange& range = options.depth_range;
-  if (std::all_of(refs.begin(), refs.end(), [&](const ReferenceView& ref) {
-        return EpipolarGeometry(target, ref.camera).centres_coincide();
-      })) {
-    // A pure rotation: every depth maps alike, nothing to search. The plane.
-    if (stats != nullptr) *stats = {};
-    return cv::Mat(height, width, CV_32FC1, cv::Scalar(std::sqrt(range.near * range.far)));
+// One level of the refinement: the fine indices of its vertices along each
+// axis, and which of its cells may split (by their top-left fine vertex).
+struct Level {
+  std::vector<int> x, y;
+  cv::Mat splits;  // CV_8U over the fine grid
+};
+
+bool HasGap(const std::vector<int>& axis) {
+  for (size_t i = 1; i < axis.size(); ++i) {
+    if (axis[i] - axis[i - 1] >= 2) return true;
   }
-  const Searcher searcher(target, refs, options);
-  const int min_step = std::max(1, std::min(options.min_step, options.mesh_step));
-  const std::vector<double> xs = GridAxis(width, min_step), ys = GridAxis(height, min_step);
-  const int nx = static_cast<int>(xs.size()), ny = static_cast<int>(ys.size());
-  cv::Mat s(ny, nx, CV_64F, cv::Scalar(0.0));  // inverse depth at every fine vertex
+  return false;
+}
 
-  // --- the coarse grid: every vertex searched over the whole range -------
-  const int stride = std::max(1, options.mesh_step / min_step);
-  const std::vector<int> cx = CoarseIndices(nx, stride), cy = CoarseIndices(ny, stride);
-  const int rows = static_cast<int>(cy.size()), cols = static_cast<int>(cx.size());
+// The axis with the midpoints of its gaps.
+std::vector<int> Split(const std::vector<int>& axis) {
+  std::vector<int> out;
+  for (size_t i = 0; i + 1 < axis.size(); ++i) {
+    out.push_back(axis[i]);
+    if (axis[i + 1] - axis[i] >= 2) out.push_back((axis[i] + axis[i + 1]) / 2);
+  }
+  out.push_back(axis.back());
+  return out;
+}
+
+// The coarse grid's inverse depth (level.y x level.x vertices): every vertex
+// searched over the whole range (the textureless ones not, and counted), the
+// cost volume aggregated semi-globally, or without aggregation each vertex's
+// winner with the undecided ones filled from their neighbours.
+cv::Mat SearchCoarseGrid(const Searcher& searcher, const RenderOptions& options, const Grid& grid,
+                         const Level& level, int* textureless_count) {
+  const int rows = static_cast<int>(level.y.size()), cols = static_cast<int>(level.x.size());
   const int samples = std::max(options.depth_samples, 2);
   const double first = searcher.Parameter(searcher.s_min());
   const double delta = (searcher.Parameter(searcher.s_max()) - first) / (samples - 1);
@@ -397,7 +413,7 @@ cv::Mat EpipolarMeshDepth(const Camera& target, const std::vector<ReferenceView>
     for (int r = 0; r < rows; ++r) {
       for (int c = 0; c < cols; ++c) {
         float* row_cost = &cost[(static_cast<size_t>(r) * cols + c) * samples];
-        const Eigen::Vector2d pixel(xs[cx[c]], ys[cy[r]]);
+        const Eigen::Vector2d pixel(grid.xs[level.x[c]], grid.ys[level.y[r]]);
         float flat = 1;  // no reference pair sees it: every hypothesis as bad
         if (searcher.Segments(pixel, scratch)) {
           if (searcher.Textureless(scratch)) {
@@ -405,8 +421,7 @@ cv::Mat EpipolarMeshDepth(const Camera& target, const std::vector<ReferenceView>
             ++textureless;
           } else {
             searcher.Sweep(scratch, first, delta, samples, row_cost);
-            const int best = ArgMin(row_cost, samples);
-            if (best >= 0) {
+            if (ArgMin(row_cost, samples) >= 0) {
               known.at<uchar>(r, c) = 1;
               for (int i = 0; i < samples; ++i) row_cost[i] = std::min(row_cost[i], 1.0f);
               continue;
@@ -417,10 +432,11 @@ cv::Mat EpipolarMeshDepth(const Camera& target, const std::vector<ReferenceView>
       }
     }
   }
-  // The winner per vertex: after aggregation, or alone and then filled in.
+  *textureless_count = textureless;
   std::vector<float> total;
   if (options.smoothness > 0) {
-    const double px_per_sample = searcher.parallax() * (searcher.s_max() - searcher.s_min()) / (samples - 1);
+    const double px_per_sample =
+        searcher.parallax() * (searcher.s_max() - searcher.s_min()) / (samples - 1);
     const float p2 = static_cast<float>(options.smoothness);
     total = Aggregate(cost, rows, cols, samples, static_cast<float>(p2 / 8 * px_per_sample), p2);
     known.setTo(1);
@@ -439,134 +455,153 @@ cv::Mat EpipolarMeshDepth(const Camera& target, const std::vector<ReferenceView>
   if (!FillFromNeighbours(coarse, known)) {
     coarse.setTo(std::sqrt(searcher.s_min() * searcher.s_max()));  // a blank view: one plane
   }
-  for (int r = 0; r < rows; ++r) {
-    for (int c = 0; c < cols; ++c) s.at<double>(cy[r], cx[c]) = coarse.at<double>(r, c);
-  }
-  if (stats != nullptr) *stats = {rows * cols, textureless, 0, 0};
+  return coarse;
+}
 
-  // --- refinement: split the cells where depth jumps ---------------------
-  std::vector<int> lx = cx, ly = cy;  // the current level's fine indices
-  cv::Mat eligible(ny, nx, CV_8U, cv::Scalar(1));  // cells (by top-left vertex) that may split
-  const double margin = (searcher.s_max() - searcher.s_min()) / (samples - 1);
-  auto has_gap = [](const std::vector<int>& axis) {
-    for (size_t i = 1; i < axis.size(); ++i) {
-      if (axis[i] - axis[i - 1] >= 2) return true;
+// One refinement level: the cells that split get their new vertices (edge
+// midpoints and centre) searched over the depths of the cell's corners, one
+// coarse sample wider each way, winner-take-all; the new vertices of the other
+// cells are interpolated on the cell's triangles. Then `level` becomes the
+// next one. Whether a cell splits is decided once, on the coarse grid (`first`,
+// whose depth is aggregated, so smooth where the scene is): where the second
+// difference of inverse depth through a corner, along a row or a column, or
+// across the cell moves pixels by more than jump_px; its children split down to
+// min_step. Deciding again on the refined vertices, searched alone and
+// noisier, would split nearly everything.
+void RefineLevel(const Searcher& searcher, const RenderOptions& options, const Grid& grid,
+                 bool first, Level& level, cv::Mat& s, RenderResult::MeshStats& work) {
+  const std::vector<int>& lx = level.x;
+  const std::vector<int>& ly = level.y;
+  const int lr = static_cast<int>(ly.size()), lc = static_cast<int>(lx.size());
+  const int nx = grid.cols(), ny = grid.rows();
+  auto at = [&](int r, int c) { return s.at<double>(ly[r], lx[c]); };
+  auto moves = [&](double d) { return std::abs(d) * searcher.parallax() > options.jump_px; };
+  cv::Mat jump(lr, lc, CV_8U, cv::Scalar(0));
+  for (int r = 0; first && r < lr; ++r) {
+    for (int c = 0; c < lc; ++c) {
+      jump.at<uchar>(r, c) =
+          (c > 0 && c + 1 < lc && moves(at(r, c - 1) - 2 * at(r, c) + at(r, c + 1))) ||
+          (r > 0 && r + 1 < lr && moves(at(r - 1, c) - 2 * at(r, c) + at(r + 1, c)));
     }
-    return false;
-  };
-  for (bool first_level = true; has_gap(lx) || has_gap(ly); first_level = false) {
-    const int lr = static_cast<int>(ly.size()), lc = static_cast<int>(lx.size());
-    auto at = [&](int r, int c) { return s.at<double>(ly[r], lx[c]); };
-    // A vertex is on a jump where the second difference of inverse depth
-    // through it, along a row or a column, moves pixels by more than jump_px.
-    cv::Mat jump(lr, lc, CV_8U, cv::Scalar(0));
-    for (int r = 0; first_level && r < lr; ++r) {
-      for (int c = 0; c < lc; ++c) {
-        double d2 = 0;
-        if (c > 0 && c + 1 < lc) d2 = std::abs(at(r, c - 1) - 2 * at(r, c) + at(r, c + 1));
-        if (r > 0 && r + 1 < lr) d2 = std::max(d2, std::abs(at(r - 1, c) - 2 * at(r, c) + at(r + 1, c)));
-        jump.at<uchar>(r, c) = d2 * searcher.parallax() > options.jump_px;
-      }
-    }
-    cv::Mat want(ny, nx, CV_8U, cv::Scalar(0)), assigned(ny, nx, CV_8U, cv::Scalar(0));
-    cv::Mat lo(ny, nx, CV_64F, cv::Scalar(1e300)), hi(ny, nx, CV_64F, cv::Scalar(-1e300));
-    cv::Mat next_eligible(ny, nx, CV_8U, cv::Scalar(0));
-    for (int r = 0; r + 1 < lr; ++r) {
-      for (int c = 0; c + 1 < lc; ++c) {
-        const int x0 = lx[c], x1 = lx[c + 1], y0 = ly[r], y1 = ly[r + 1];
-        const int mx = x1 - x0 >= 2 ? (x0 + x1) / 2 : -1, my = y1 - y0 >= 2 ? (y0 + y1) / 2 : -1;
-        if (mx < 0 && my < 0) continue;
-        const double s00 = at(r, c), s10 = at(r, c + 1), s01 = at(r + 1, c), s11 = at(r + 1, c + 1);
-        // Whether the cell splits is decided once, on the coarse grid (whose
-        // depth is aggregated, so smooth where the scene is); its children
-        // split down to min_step. Deciding again on the refined vertices,
-        // searched alone and noisier, would split nearly everything.
-        const bool refine =
-            first_level ? jump.at<uchar>(r, c) || jump.at<uchar>(r, c + 1) ||
-                              jump.at<uchar>(r + 1, c) || jump.at<uchar>(r + 1, c + 1) ||
-                              std::abs(s00 + s11 - s10 - s01) * searcher.parallax() > options.jump_px
-                        : eligible.at<uchar>(y0, x0) != 0;
-        const double cell_lo = std::min({s00, s10, s01, s11}), cell_hi = std::max({s00, s10, s01, s11});
-        auto visit = [&](int x, int y) {
-          if (x < 0 || y < 0) return;
-          if (!assigned.at<uchar>(y, x)) {
-            const double u = (xs[x] - xs[x0]) / (xs[x1] - xs[x0]);
-            const double v = (ys[y] - ys[y0]) / (ys[y1] - ys[y0]);
-            s.at<double>(y, x) = InterpolateCell(s00, s10, s01, s11, u, v);
-            assigned.at<uchar>(y, x) = 1;
-          }
-          if (!refine) return;
-          want.at<uchar>(y, x) = 1;
-          lo.at<double>(y, x) = std::min(lo.at<double>(y, x), cell_lo);
-          hi.at<double>(y, x) = std::max(hi.at<double>(y, x), cell_hi);
-        };
-        visit(mx, y0);
-        visit(mx, y1);
-        visit(x0, my);
-        visit(x1, my);
-        if (mx >= 0 && my >= 0) visit(mx, my);
-        if (refine) {
-          for (int x : {x0, mx}) {
-            for (int y : {y0, my}) {
-              if (x >= 0 && y >= 0) next_eligible.at<uchar>(y, x) = 1;
-            }
-          }
-        }
-      }
-    }
-    // Search the wanted vertices over their cells' depths (one coarse sample
-    // wider each way), winner-take-all; a textureless one keeps its interpolation.
-    std::vector<std::pair<int, int>> todo;
-    for (int y = 0; y < ny; ++y) {
-      for (int x = 0; x < nx; ++x) {
-        if (want.at<uchar>(y, x)) todo.emplace_back(x, y);
-      }
-    }
-    const int n_refine = std::max(options.refine_samples, 2);
-    int skipped = 0, searched = 0;
-#pragma omp parallel reduction(+ : skipped, searched)
-    {
-      Searcher::Scratch scratch(searcher);
-      std::vector<float> fine(n_refine);
-#pragma omp for schedule(dynamic, 16)
-      for (size_t i = 0; i < todo.size(); ++i) {
-        const auto [x, y] = todo[i];
-        if (!searcher.Segments(Eigen::Vector2d(xs[x], ys[y]), scratch)) continue;
-        if (searcher.Textureless(scratch)) {
-          ++skipped;
-          continue;
-        }
-        const double from = searcher.Parameter(std::max(searcher.s_min(), lo.at<double>(y, x) - margin));
-        const double to = searcher.Parameter(std::min(searcher.s_max(), hi.at<double>(y, x) + margin));
-        const double step = (to - from) / (n_refine - 1);
-        searcher.Sweep(scratch, from, step, n_refine, fine.data());
-        const int best = ArgMin(fine.data(), n_refine);
-        if (best < 0) continue;  // no pair sees it: the interpolation stays
-        ++searched;
-        s.at<double>(y, x) =
-            searcher.InverseDepth(from + (best + ParabolaOffset(fine.data(), n_refine, best)) * step);
-      }
-    }
-    if (stats != nullptr) {
-      stats->refined += searched;
-      stats->textureless += skipped;
-      stats->interpolated += cv::countNonZero(assigned) - static_cast<int>(todo.size());
-    }
-    // The next level: the current axes with the midpoints of their gaps.
-    auto split = [](const std::vector<int>& axis) {
-      std::vector<int> out;
-      for (size_t i = 0; i + 1 < axis.size(); ++i) {
-        out.push_back(axis[i]);
-        if (axis[i + 1] - axis[i] >= 2) out.push_back((axis[i] + axis[i + 1]) / 2);
-      }
-      out.push_back(axis.back());
-      return out;
-    };
-    lx = split(lx);
-    ly = split(ly);
-    eligible = next_eligible;
   }
-  return RasterizeMesh(s, xs, ys, width, height);
+  cv::Mat want(ny, nx, CV_8U, cv::Scalar(0)), assigned(ny, nx, CV_8U, cv::Scalar(0));
+  cv::Mat lo(ny, nx, CV_64F, cv::Scalar(1e300)), hi(ny, nx, CV_64F, cv::Scalar(-1e300));
+  cv::Mat next_splits(ny, nx, CV_8U, cv::Scalar(0));
+  for (int r = 0; r + 1 < lr; ++r) {
+    for (int c = 0; c + 1 < lc; ++c) {
+      const int x0 = lx[c], x1 = lx[c + 1], y0 = ly[r], y1 = ly[r + 1];
+      const int mx = x1 - x0 >= 2 ? (x0 + x1) / 2 : -1, my = y1 - y0 >= 2 ? (y0 + y1) / 2 : -1;
+      if (mx < 0 && my < 0) continue;
+      const double s00 = at(r, c), s10 = at(r, c + 1), s01 = at(r + 1, c), s11 = at(r + 1, c + 1);
+      const bool refine = first ? jump.at<uchar>(r, c) || jump.at<uchar>(r, c + 1) ||
+                                      jump.at<uchar>(r + 1, c) || jump.at<uchar>(r + 1, c + 1) ||
+                                      moves(s00 + s11 - s10 - s01)
+                                : level.splits.at<uchar>(y0, x0) != 0;
+      const double cell_lo = std::min({s00, s10, s01, s11});
+      const double cell_hi = std::max({s00, s10, s01, s11});
+      auto visit = [&](int x, int y) {
+        if (x < 0 || y < 0) return;
+        if (!assigned.at<uchar>(y, x)) {
+          const double u = (grid.xs[x] - grid.xs[x0]) / (grid.xs[x1] - grid.xs[x0]);
+          const double v = (grid.ys[y] - grid.ys[y0]) / (grid.ys[y1] - grid.ys[y0]);
+          s.at<double>(y, x) = InterpolateCell(s00, s10, s01, s11, u, v);
+          assigned.at<uchar>(y, x) = 1;
+        }
+        if (!refine) return;
+        want.at<uchar>(y, x) = 1;
+        lo.at<double>(y, x) = std::min(lo.at<double>(y, x), cell_lo);
+        hi.at<double>(y, x) = std::max(hi.at<double>(y, x), cell_hi);
+      };
+      visit(mx, y0);
+      visit(mx, y1);
+      visit(x0, my);
+      visit(x1, my);
+      if (mx >= 0 && my >= 0) visit(mx, my);
+      if (!refine) continue;
+      for (int x : {x0, mx}) {
+        for (int y : {y0, my}) {
+          if (x >= 0 && y >= 0) next_splits.at<uchar>(y, x) = 1;
+        }
+      }
+    }
+  }
+  std::vector<std::pair<int, int>> todo;
+  for (int y = 0; y < ny; ++y) {
+    for (int x = 0; x < nx; ++x) {
+      if (want.at<uchar>(y, x)) todo.emplace_back(x, y);
+    }
+  }
+  const int samples = std::max(options.refine_samples, 2);
+  const double margin =
+      (searcher.s_max() - searcher.s_min()) / (std::max(options.depth_samples, 2) - 1);
+  int skipped = 0, searched = 0;
+#pragma omp parallel reduction(+ : skipped, searched)
+  {
+    Searcher::Scratch scratch(searcher);
+    std::vector<float> cost(samples);
+#pragma omp for schedule(dynamic, 16)
+    for (size_t i = 0; i < todo.size(); ++i) {
+      const auto [x, y] = todo[i];
+      if (!searcher.Segments(Eigen::Vector2d(grid.xs[x], grid.ys[y]), scratch)) continue;
+      if (searcher.Textureless(scratch)) {  // keeps its interpolation
+        ++skipped;
+        continue;
+      }
+      const double from =
+          searcher.Parameter(std::max(searcher.s_min(), lo.at<double>(y, x) - margin));
+      const double to = searcher.Parameter(std::min(searcher.s_max(), hi.at<double>(y, x) + margin));
+      const double step = (to - from) / (samples - 1);
+      searcher.Sweep(scratch, from, step, samples, cost.data());
+      const int best = ArgMin(cost.data(), samples);
+      if (best < 0) continue;  // no pair sees it: the interpolation stays
+      ++searched;
+      s.at<double>(y, x) =
+          searcher.InverseDepth(from + (best + ParabolaOffset(cost.data(), samples, best)) * step);
+    }
+  }
+  work.refined += searched;
+  work.textureless += skipped;
+  work.interpolated += cv::countNonZero(assigned) - static_cast<int>(todo.size());
+  level = {Split(lx), Split(ly), next_splits};
+}
+
+}  // namespace
+
+cv::Mat EpipolarMeshDepth(const Camera& target, const std::vector<ReferenceView>& refs,
+                          const RenderOptions& options, RenderResult::MeshStats* stats) {
+  const int width = target.width(), height = target.height();
+  const DepthRange& range = options.depth_range;
+  if (std::all_of(refs.begin(), refs.end(), [&](const ReferenceView& ref) {
+        return EpipolarGeometry(target, ref.camera).centres_coincide();
+      })) {
+    // A pure rotation: every depth maps alike, nothing to search. The plane.
+    if (stats != nullptr) *stats = {};
+    return cv::Mat(height, width, CV_32FC1, cv::Scalar(std::sqrt(range.near * range.far)));
+  }
+  const Searcher searcher(target, refs, options);
+  const int min_step = std::max(1, std::min(options.min_step, options.mesh_step));
+  const Grid grid{GridAxis(width, min_step), GridAxis(height, min_step)};
+  cv::Mat s(grid.rows(), grid.cols(), CV_64F, cv::Scalar(0.0));  // inverse depth per fine vertex
+
+  // The coarse grid: every vertex searched over the whole range.
+  const int stride = std::max(1, options.mesh_step / min_step);
+  Level level{CoarseIndices(grid.cols(), stride), CoarseIndices(grid.rows(), stride),
+              cv::Mat(grid.rows(), grid.cols(), CV_8U, cv::Scalar(1))};
+  int textureless = 0;
+  const cv::Mat coarse = SearchCoarseGrid(searcher, options, grid, level, &textureless);
+  for (size_t r = 0; r < level.y.size(); ++r) {
+    for (size_t c = 0; c < level.x.size(); ++c) {
+      s.at<double>(level.y[r], level.x[c]) = coarse.at<double>(static_cast<int>(r), static_cast<int>(c));
+    }
+  }
+  RenderResult::MeshStats work{coarse.rows * coarse.cols, textureless, 0, 0};
+
+  // Refinement: split the coarse cells where depth jumps, down to min_step.
+  for (bool first = true; HasGap(level.x) || HasGap(level.y); first = false) {
+    RefineLevel(searcher, options, grid, first, level, s, work);
+  }
+  if (stats != nullptr) *stats = work;
+  return RasterizeMesh(s, grid.xs, grid.ys, width, height);
 }
 
 std::optional<InverseDepthPlane> ProbeScenePlane(const Camera& target,
