@@ -525,10 +525,10 @@ void RefineLevel(const Searcher& searcher, const RenderOptions& options, const G
       }
     }
   }
-  std::vector<std::pair<int, int>> todo;
+  std::vector<std::pair<int, int>> to_search;
   for (int y = 0; y < ny; ++y) {
     for (int x = 0; x < nx; ++x) {
-      if (want.at<uchar>(y, x)) todo.emplace_back(x, y);
+      if (want.at<uchar>(y, x)) to_search.emplace_back(x, y);
     }
   }
   const int samples = std::max(options.refine_samples, 2);
@@ -540,8 +540,8 @@ void RefineLevel(const Searcher& searcher, const RenderOptions& options, const G
     Searcher::Scratch scratch(searcher);
     std::vector<float> cost(samples);
 #pragma omp for schedule(dynamic, 16)
-    for (size_t i = 0; i < todo.size(); ++i) {
-      const auto [x, y] = todo[i];
+    for (size_t i = 0; i < to_search.size(); ++i) {
+      const auto [x, y] = to_search[i];
       if (!searcher.Segments(Eigen::Vector2d(grid.xs[x], grid.ys[y]), scratch)) continue;
       if (searcher.Textureless(scratch)) {  // keeps its interpolation
         ++skipped;
@@ -561,7 +561,7 @@ void RefineLevel(const Searcher& searcher, const RenderOptions& options, const G
   }
   work.refined += searched;
   work.textureless += skipped;
-  work.interpolated += cv::countNonZero(assigned) - static_cast<int>(todo.size());
+  work.interpolated += cv::countNonZero(assigned) - static_cast<int>(to_search.size());
   level = {Split(lx), Split(ly), next_splits};
 }
 
