@@ -41,12 +41,17 @@ if(IBR_BUILD_TESTS)
   find_package(GTest CONFIG REQUIRED)
 endif()
 
-# Layer order (no cycles): common -> proto -> render -> tracker -> peer -> tools.
+# Layer order, dependencies pointing down only (README, "Architecture"):
+# common -> proto -> scene -> scene/io -> render -> buffer -> tracker -> peer
+# -> viewer -> tools.
 add_subdirectory(common)
 add_subdirectory(proto)
+add_subdirectory(scene)
 add_subdirectory(render)
+add_subdirectory(buffer)
 add_subdirectory(tracker)
 add_subdirectory(peer)
+add_subdirectory(viewer)
 add_subdirectory(tools)
 
 if(IBR_BUILD_TESTS)

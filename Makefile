@@ -42,8 +42,8 @@ test-docker: build
 tsan: deps
 	cmake -S . -B $(TSAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 	  -DIBR_SANITIZE=thread -DIBR_WERROR=OFF
-	cmake --build $(TSAN_BUILD) -j $(JOBS) --target peer_buffer_service_test
-	TSAN_OPTIONS=halt_on_error=1 $(TSAN_BUILD)/tests/peer_buffer_service_test
+	cmake --build $(TSAN_BUILD) -j $(JOBS) --target buffer_buffer_service_test
+	TSAN_OPTIONS=halt_on_error=1 $(TSAN_BUILD)/tests/buffer_buffer_service_test
 
 # The main job: a tracker, an origin and 3 peers with shards of the corridor as
 # child processes on loopback, and a viewer flying the thesis's walk through

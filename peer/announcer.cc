@@ -5,9 +5,9 @@
 #include <glog/logging.h>
 
 #include "absl/strings/str_cat.h"
-#include "common/grpc_util.h"
+#include "proto/rpc.h"
 #include "common/status.h"
-#include "render/scene_proto.h"
+#include "scene/manifest_proto.h"
 
 namespace ibr {
 namespace {

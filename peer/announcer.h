@@ -13,7 +13,7 @@
 #include "absl/time/time.h"
 #include "common/ids.h"
 #include "ibr/v1/tracker.grpc.pb.h"
-#include "render/scene.h"
+#include "scene/scene.h"
 
 namespace ibr {
 

@@ -10,7 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_format.h"
-#include "common/grpc_util.h"
+#include "proto/rpc.h"
 #include "common/sha256.h"
 
 namespace ibr {

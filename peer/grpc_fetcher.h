@@ -17,8 +17,8 @@
 #include "absl/time/time.h"
 #include "ibr/v1/peer.grpc.pb.h"
 #include "ibr/v1/tracker.grpc.pb.h"
-#include "peer/buffer_service.h"
-#include "render/scene.h"
+#include "buffer/buffer_service.h"
+#include "scene/scene.h"
 
 namespace ibr {
 

@@ -10,7 +10,7 @@
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "common/ids.h"
-#include "render/scene.h"
+#include "scene/scene.h"
 
 namespace ibr {
 

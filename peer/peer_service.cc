@@ -8,8 +8,7 @@
 #include <grpcpp/support/proto_buffer_reader.h>
 
 #include "absl/strings/str_cat.h"
-#include "common/grpc_util.h"
-#include "grpc/health/v1/health.pb.h"
+#include "proto/rpc.h"
 #include "common/status.h"
 
 namespace ibr {
@@ -21,9 +20,6 @@ void SleepMs(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)
 
 PeerService::PeerService(ImageStore* store, PeerServiceOptions options)
     : store_(*store), options_(std::move(options)), rng_(options_.faults.seed) {
-  // Server reflection describes grpc.health.v1.Health only if its descriptor
-  // is linked in (proto/grpc/health/v1/health.proto); this keeps it.
-  (void)grpc::health::v1::HealthCheckRequest::descriptor();
 }
 
 double PeerService::Uniform() {

@@ -1,10 +1,10 @@
 #include "peer/tracker_client.h"
 
 #include "absl/strings/str_cat.h"
-#include "common/grpc_util.h"
+#include "proto/rpc.h"
 #include "common/status.h"
 #include "ibr/v1/tracker.grpc.pb.h"
-#include "render/scene_proto.h"
+#include "scene/manifest_proto.h"
 
 namespace ibr {
 

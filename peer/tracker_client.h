@@ -5,7 +5,7 @@
 #include <utility>
 
 #include "absl/status/statusor.h"
-#include "render/scene.h"
+#include "scene/scene.h"
 
 namespace ibr {
 

@@ -1,4 +1,5 @@
-# Generated code goes to the build tree and is wrapped as one library, ibr_proto.
+# Generated code goes to the build tree and is wrapped, with rpc.{h,cc} (the
+# settings every channel and server shares), as one library: ibr_proto.
 # Every .proto here gets both the message code and the gRPC service stubs.
 set(IBR_PROTOS ibr/v1/scene.proto ibr/v1/tracker.proto ibr/v1/peer.proto
   grpc/health/v1/health.proto)
@@ -22,7 +23,13 @@ foreach(_proto ${IBR_PROTOS})
   list(APPEND _gen_srcs ${_outs})
 endforeach()
 
-add_library(ibr_proto ${_gen_srcs})
+# The generated code, compiled without our warnings.
+add_library(ibr_proto_generated STATIC ${_gen_srcs})
+target_include_directories(ibr_proto_generated PUBLIC ${_gen_dir})
+target_link_libraries(ibr_proto_generated PUBLIC protobuf::libprotobuf gRPC::grpc++)
+
+add_library(ibr_proto rpc.cc rpc.h)
 add_library(ibr::proto ALIAS ibr_proto)
-target_include_directories(ibr_proto PUBLIC ${_gen_dir})
-target_link_libraries(ibr_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
+target_link_libraries(ibr_proto
+  PUBLIC ibr_proto_generated ibr_common gRPC::grpc++ absl::status absl::statusor
+  PRIVATE ibr_warnings gRPC::grpc++_reflection absl::strings)

@@ -5,7 +5,7 @@
 
 #include <Eigen/Core>
 
-#include "render/camera.h"
+#include "scene/camera.h"
 
 namespace ibr {
 

@@ -1,4 +1,4 @@
-#include "render/epipolar_mesh.h"
+#include "render/internal/epipolar_mesh.h"
 
 #include <algorithm>
 #include <bit>
@@ -10,7 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "render/epipolar.h"
-#include "render/sampling.h"
+#include "render/internal/sampling.h"
 
 namespace ibr {
 namespace {

@@ -12,9 +12,9 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "render/epipolar.h"
-#include "render/epipolar_mesh.h"
-#include "render/ranking.h"
-#include "render/sampling.h"
+#include "render/internal/epipolar_mesh.h"
+#include "scene/ranking.h"
+#include "render/internal/sampling.h"
 
 namespace ibr {
 namespace {
@@ -24,14 +24,6 @@ constexpr float kNoDepth = 0.0f;
 // the reference's z-buffer holds there (3%: the z-buffer's own interpolation
 // error on slanted surfaces stays under it).
 constexpr double kOcclusionMargin = 1.03;
-
-Viewpoint ViewOf(const Camera& camera, double focus_depth) {
-  Viewpoint view;
-  view.position = camera.Center();
-  view.forward = camera.cam_from_world().rotation.conjugate() * Eigen::Vector3d::UnitZ();
-  view.focus_depth = focus_depth;
-  return view;
-}
 
 cv::Mat ToFloat(const cv::Mat& bgr) {
   cv::Mat f;

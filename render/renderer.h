@@ -8,8 +8,8 @@
 
 #include "absl/status/statusor.h"
 #include "common/ids.h"
-#include "render/camera.h"
-#include "render/scene.h"
+#include "scene/camera.h"
+#include "scene/scene.h"
 
 namespace ibr {
 

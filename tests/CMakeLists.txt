@@ -3,7 +3,7 @@ include(GoogleTest)
 # One test executable per source file, registered as <folder>/<name> so that
 # `ctest -R render/` runs one folder.
 function(ibr_test folder name)
-  set(target ${folder}_${name})
+  string(REPLACE "/" "_" target "${folder}_${name}")
   add_executable(${target} ${folder}/${name}.cc)
   target_link_libraries(${target} PRIVATE ibr_warnings ibr_test_support GTest::gtest_main
     GTest::gmock ${ARGN})
@@ -13,27 +13,30 @@ function(ibr_test folder name)
 endfunction()
 
 add_library(ibr_test_support STATIC support/test_support.cc support/test_support.h)
-target_link_libraries(ibr_test_support PUBLIC ibr_render ibr_common GTest::gtest GTest::gmock)
+target_link_libraries(ibr_test_support PUBLIC ibr_scene_io ibr_scene ibr_common GTest::gtest
+  GTest::gmock)
 
 ibr_test(common sha256_test ibr_common)
 ibr_test(common fs_test ibr_common)
-ibr_test(render camera_test ibr_render)
-ibr_test(render scene_test ibr_render)
-ibr_test(render colmap_test ibr_render opencv_imgproc)
-ibr_test(render epipolar_test ibr_render)
-ibr_test(render synth_test ibr_render)
-ibr_test(peer buffer_manager_test ibr_peer)
-ibr_test(peer buffer_service_test ibr_peer)
-ibr_test(peer cache_simulation_test ibr_peer)
+ibr_test(scene camera_test ibr_scene)
+ibr_test(scene ranking_test ibr_scene)
+ibr_test(scene scene_test ibr_scene_io)
+ibr_test(scene image_header_test ibr_scene_io)
+ibr_test(scene walk_test ibr_scene)
+ibr_test(scene/io camera_path_test ibr_scene_io)
+ibr_test(scene/io colmap_test ibr_scene_io opencv_imgproc)
+ibr_test(scene/io shard_test ibr_scene_io)
+ibr_test(scene/io synth_test ibr_scene_io)
+ibr_test(render epipolar_test ibr_render ibr_scene_io)
 ibr_test(render metrics_test ibr_render opencv_imgproc)
-ibr_test(render ranking_test ibr_render)
-ibr_test(render renderer_test ibr_render)
-ibr_test(peer replacement_policy_test ibr_peer)
-ibr_test(peer shard_test ibr_peer)
-ibr_test(peer two_level_buffer_test ibr_peer)
-ibr_test(peer viewer_test ibr_peer)
+ibr_test(render renderer_test ibr_render ibr_scene_io)
+ibr_test(buffer buffer_manager_test ibr_buffer)
+ibr_test(buffer buffer_service_test ibr_buffer)
+ibr_test(buffer cache_simulation_test ibr_buffer)
+ibr_test(buffer replacement_policy_test ibr_buffer)
+ibr_test(buffer two_level_buffer_test ibr_buffer)
 ibr_test(tracker directory_test ibr_tracker)
-ibr_test(tools cli_test ibr_render)
+ibr_test(tools cli_test ibr_scene_io)
 add_dependencies(tools_cli_test ibr)
 ibr_test(tools demo_test ibr_common)
 add_dependencies(tools_demo_test ibr)
@@ -63,3 +66,11 @@ set_tests_properties(deploy/compose_smoke PROPERTIES
   LABELS docker
   SKIP_RETURN_CODE 77
   TIMEOUT 2400)
+
+# The layering (README, "Architecture"): includes point down only, and ibrd
+# and the tracker library link no OpenCV or OpenMP (checked with ldd).
+add_executable(layering_tracker_probe layering/tracker_probe.cc)
+target_link_libraries(layering_tracker_probe PRIVATE ibr_warnings ibr_tracker)
+add_test(NAME layering/layering_test
+  COMMAND ${PROJECT_SOURCE_DIR}/tests/layering/layering_test.sh ${PROJECT_SOURCE_DIR}
+          $<TARGET_FILE:ibrd> $<TARGET_FILE:layering_tracker_probe>)

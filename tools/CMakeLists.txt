@@ -1,21 +1,38 @@
+# The command line. ibr_cli holds what `ibr` and `ibrd` share (set-up,
+# parsing, the daemon commands) and links no OpenCV.
+add_library(ibr_cli STATIC
+  cli.cc cli.h
+  commands.h
+  network_commands.cc
+  progress.cc progress.h
+)
+target_link_libraries(ibr_cli
+  PUBLIC ibr_common CLI11::CLI11 absl::status
+  PRIVATE ibr_warnings ibr_tracker ibr_peer ibr_scene ibr_proto ibr_common glog::glog
+          absl::strings absl::str_format)
+
+# `ibrd`: tracker, peer, fetch, health.
+add_executable(ibrd ibrd_main.cc)
+target_link_libraries(ibrd PRIVATE ibr_warnings ibr_cli)
+
+# `ibr`: every command.
 add_executable(ibr
   bench_cache.cc bench_cache.h
+  bench_commands.cc
   bench_render.cc bench_render.h
   bench_transport.cc bench_transport.h
-  bench_commands.cc
   main.cc
-  network_commands.cc
   plot.cc plot.h
-  commands.h
-  progress.cc progress.h
   render_command.cc
   scene_commands.cc
   view_command.cc
 )
-target_link_libraries(ibr PRIVATE ibr_warnings ibr_tracker ibr_peer ibr_render ibr_common CLI11::CLI11
+target_link_libraries(ibr PRIVATE ibr_warnings ibr_cli ibr_viewer ibr_tracker ibr_peer ibr_buffer
+  ibr_render ibr_scene_io ibr_scene ibr_proto ibr_common CLI11::CLI11
   opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio opencv_highgui
   glog::glog absl::strings absl::str_format)
 
 # Google Benchmark micro-benchmarks of the inner loops (see microbench.cc).
 add_executable(ibr_microbench microbench.cc)
-target_link_libraries(ibr_microbench PRIVATE ibr_warnings ibr_render benchmark::benchmark absl::strings)
+target_link_libraries(ibr_microbench PRIVATE ibr_warnings ibr_render ibr_scene_io
+  benchmark::benchmark absl::strings)

@@ -9,8 +9,8 @@
 #include "absl/strings/str_join.h"
 #include "common/fs.h"
 #include "common/status.h"
-#include "peer/cache_simulation.h"
-#include "peer/replacement_policy.h"
+#include "buffer/cache_simulation.h"
+#include "buffer/replacement_policy.h"
 #include "tools/plot.h"
 #include "tools/progress.h"
 

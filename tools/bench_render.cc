@@ -11,10 +11,11 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "common/fs.h"
+#include "common/stats.h"
 #include "common/status.h"
 #include "render/metrics.h"
 #include "render/renderer.h"
-#include "render/synth.h"
+#include "scene/io/synth.h"
 #include "tools/plot.h"
 #include "tools/progress.h"
 
@@ -158,11 +159,6 @@ SceneData MakeScene(const std::string& name, int width, int height, int max_targ
     data.depth.push_back(depth);
   }
   return data;
-}
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
 }
 
 absl::StatusOr<Row> Measure(const SceneData& scene, const std::string& name, const Config& config,

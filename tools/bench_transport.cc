@@ -23,13 +23,14 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "common/fs.h"
-#include "common/grpc_util.h"
+#include "proto/rpc.h"
 #include "common/process.h"
+#include "common/stats.h"
 #include "common/status.h"
 #include "ibr/v1/peer.grpc.pb.h"
 #include "peer/grpc_fetcher.h"
-#include "peer/shard.h"
-#include "render/synth.h"
+#include "scene/io/shard.h"
+#include "scene/io/synth.h"
 
 namespace ibr {
 namespace {
@@ -38,12 +39,6 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 constexpr int kShippedChunkKib = 256;  // `ibr peer --chunk-kib` default
-
-double Median(std::vector<double> values) {
-  std::sort(values.begin(), values.end());
-  const size_t n = values.size();
-  return n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
-}
 
 int FreePort() {
   const int fd = socket(AF_INET, SOCK_STREAM, 0);

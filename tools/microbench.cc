@@ -7,9 +7,9 @@
 
 #include "absl/strings/str_cat.h"
 #include "render/epipolar.h"
-#include "render/ranking.h"
+#include "scene/ranking.h"
 #include "render/renderer.h"
-#include "render/synth.h"
+#include "scene/io/synth.h"
 
 namespace ibr {
 namespace {

@@ -20,7 +20,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "common/fs.h"
-#include "common/grpc_util.h"
+#include "proto/rpc.h"
 #include "common/status.h"
 #include "ibr/v1/tracker.grpc.pb.h"
 #include "peer/announcer.h"
@@ -28,7 +28,7 @@
 #include "peer/image_store.h"
 #include "peer/tracker_client.h"
 #include "peer/peer_service.h"
-#include "render/scene_proto.h"
+#include "scene/manifest_proto.h"
 #include "tools/commands.h"
 #include "tracker/tracker_service.h"
 

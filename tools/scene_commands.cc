@@ -7,17 +7,15 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "common/status.h"
-#include "peer/shard.h"
-#include "render/colmap.h"
-#include "render/scene.h"
-#include "render/synth.h"
+#include "scene/io/shard.h"
+#include "scene/io/colmap.h"
+#include "scene/scene.h"
+#include "scene/io/synth.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
 
 namespace ibr {
 namespace {
-
-int exit_code = 0;
 
 // "NEAR,FAR" as a depth range.
 absl::StatusOr<DepthRange> ParseDepthRange(const std::string& text) {
@@ -193,14 +191,6 @@ void AddShard(CLI::App& scene) {
 }
 
 }  // namespace
-
-void Finish(const absl::Status& status) {
-  if (status.ok()) return;
-  std::cerr << "ibr: error: " << status.message() << "\n";
-  exit_code = 1;
-}
-
-int ExitCode() { return exit_code; }
 
 void AddSceneCommands(CLI::App& app) {
   CLI::App* scene = app.add_subcommand(

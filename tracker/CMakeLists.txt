@@ -1,9 +1,9 @@
+# The directory and its gRPC service. No OpenCV.
 add_library(ibr_tracker
   directory.cc directory.h
   tracker_service.cc tracker_service.h
 )
 add_library(ibr::tracker ALIAS ibr_tracker)
 target_link_libraries(ibr_tracker
-  PUBLIC ibr_render ibr_proto ibr_common absl::status absl::statusor absl::synchronization
-         absl::time
+  PUBLIC ibr_scene ibr_proto absl::status absl::statusor absl::synchronization absl::time
   PRIVATE ibr_warnings absl::strings absl::str_format)

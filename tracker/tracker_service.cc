@@ -1,11 +1,10 @@
 #include "tracker/tracker_service.h"
 
 #include "absl/strings/str_cat.h"
-#include "common/grpc_util.h"
-#include "grpc/health/v1/health.pb.h"
+#include "proto/rpc.h"
 #include "common/status.h"
-#include "render/scene.h"
-#include "render/scene_proto.h"
+#include "scene/scene.h"
+#include "scene/manifest_proto.h"
 
 namespace ibr {
 
@@ -33,9 +32,6 @@ PeerRole FromProto(v1::Role role) {
 }
 
 TrackerService::TrackerService(Directory* directory) : directory_(*directory) {
-  // Server reflection describes grpc.health.v1.Health only if its descriptor
-  // is linked in (proto/grpc/health/v1/health.proto); this keeps it.
-  (void)grpc::health::v1::HealthCheckRequest::descriptor();
 }
 
 grpc::Status TrackerService::PublishScene(grpc::ServerContext*,

@@ -6,13 +6,13 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "common/grpc_util.h"
+#include "proto/rpc.h"
 #include "common/status.h"
 #include "ibr/v1/peer.grpc.pb.h"
 #include "ibr/v1/tracker.grpc.pb.h"
 #include "peer/image_store.h"
 #include "peer/peer_service.h"
-#include "render/scene_proto.h"
+#include "scene/manifest_proto.h"
 #include "tests/support/test_support.h"
 #include "tracker/tracker_service.h"
 

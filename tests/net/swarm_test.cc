@@ -16,15 +16,15 @@
 #include <gtest/gtest.h>
 
 #include "absl/strings/str_cat.h"
-#include "common/grpc_util.h"
+#include "proto/rpc.h"
 #include "common/process.h"
 #include "common/sha256.h"
 #include "ibr/v1/peer.grpc.pb.h"
 #include "ibr/v1/tracker.grpc.pb.h"
-#include "peer/buffer_service.h"
+#include "buffer/buffer_service.h"
 #include "peer/grpc_fetcher.h"
-#include "render/ranking.h"
-#include "render/scene.h"
+#include "scene/ranking.h"
+#include "scene/scene.h"
 #include "tests/support/test_support.h"
 
 namespace ibr {

@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "render/metrics.h"
-#include "render/synth.h"
+#include "scene/io/synth.h"
 #include "tests/support/test_support.h"
 
 namespace ibr {

@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 
 #include "common/fs.h"
+#include "scene/io/image_io.h"
 
 namespace ibr::testing {
 namespace fs = std::filesystem;

@@ -8,7 +8,7 @@
 #include <gmock/gmock.h>
 
 #include "absl/status/status.h"
-#include "render/scene.h"
+#include "scene/scene.h"
 
 namespace ibr::testing {
 

@@ -1,0 +1,63 @@
+#ifndef IBR_RENDER_INTERNAL_SAMPLING_H_
+#define IBR_RENDER_INTERNAL_SAMPLING_H_
+
+// Image sampling shared by the renderers (internal to render/). Coordinates
+// are continuous with pixel centres at +0.5, as everywhere in ibr.
+
+#include <algorithm>
+
+#include <opencv2/core/mat.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace ibr {
+
+// Bilinear sample of a CV_32FC(n) image; false outside the area where all four
+// taps exist.
+template <int kChannels>
+bool SampleF(const cv::Mat& image, double x, double y, float* out) {
+  const double u = x - 0.5, v = y - 0.5;
+  if (!(u >= 0 && v >= 0 && u <= image.cols - 1 && v <= image.rows - 1)) return false;
+  const int x0 = std::min(static_cast<int>(u), image.cols - 2);
+  const int y0 = std::min(static_cast<int>(v), image.rows - 2);
+  const float fx = static_cast<float>(u - x0), fy = static_cast<float>(v - y0);
+  const float* r0 = image.ptr<float>(y0) + x0 * kChannels;
+  const float* r1 = image.ptr<float>(y0 + 1) + x0 * kChannels;
+  for (int c = 0; c < kChannels; ++c) {
+    const float top = r0[c] + fx * (r0[c + kChannels] - r0[c]);
+    const float bottom = r1[c] + fx * (r1[c + kChannels] - r1[c]);
+    out[c] = top + fy * (bottom - top);
+  }
+  return true;
+}
+
+// The (2r+1)^2 patch of a CV_32FC1 image centred at a continuous coordinate,
+// by bilinear interpolation: every tap shares the centre's fractional offset,
+// so the weights are computed once. False where the patch leaves the image.
+inline bool SamplePatch(const cv::Mat& grey, double x, double y, int r, float* out) {
+  const double u = x - 0.5 - r, v = y - 0.5 - r;  // top-left tap, OpenCV indices
+  if (!(u >= 0 && v >= 0 && u + 2 * r < grey.cols - 1 && v + 2 * r < grey.rows - 1)) return false;
+  const int x0 = static_cast<int>(u), y0 = static_cast<int>(v);
+  const float fx = static_cast<float>(u - x0), fy = static_cast<float>(v - y0);
+  const float w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
+  const int side = 2 * r + 1;
+  for (int dy = 0; dy < side; ++dy) {
+    const float* top = grey.ptr<float>(y0 + dy) + x0;
+    const float* bottom = grey.ptr<float>(y0 + dy + 1) + x0;
+    for (int dx = 0; dx < side; ++dx) {
+      *out++ = w00 * top[dx] + w10 * top[dx + 1] + w01 * bottom[dx] + w11 * bottom[dx + 1];
+    }
+  }
+  return true;
+}
+
+// CV_8UC3 BGR to CV_32FC1 grey levels (0..255).
+inline cv::Mat ToGrey(const cv::Mat& bgr) {
+  cv::Mat grey, f;
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  grey.convertTo(f, CV_32F);
+  return f;
+}
+
+}  // namespace ibr
+
+#endif  // IBR_RENDER_INTERNAL_SAMPLING_H_

@@ -1,0 +1,34 @@
+#ifndef IBR_SCENE_IMAGE_HEADER_H_
+#define IBR_SCENE_IMAGE_HEADER_H_
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "scene/manifest.h"
+
+namespace ibr {
+
+// What the first bytes of an encoded image say, read without decoding it: a
+// peer checks what it serves with this (the daemon links no image codec), and
+// everyone checks it before a decode, so that a header claiming 60000x60000
+// pixels is refused before it costs memory.
+struct ImageHeader {
+  ImageEncoding encoding = ImageEncoding::kPng;
+  int width = 0;   // pixels
+  int height = 0;  // pixels
+};
+
+// PNG (the IHDR chunk) or baseline/progressive JPEG (the first SOFn segment).
+// DATA_LOSS when the bytes are neither, or are cut before the size.
+absl::StatusOr<ImageHeader> ReadImageHeader(absl::string_view bytes);
+
+// Checks encoded bytes against their manifest entry: byte size, SHA-256, and
+// the header's format and pixel size against the entry's encoding and camera.
+// DATA_LOSS for a size or hash mismatch, INVALID_ARGUMENT for a header that
+// disagrees; `label` (a file or image name) goes in front of the message.
+absl::Status CheckImageBytes(const SceneManifest& manifest, const ReferenceImage& image,
+                             absl::string_view bytes, absl::string_view label);
+
+}  // namespace ibr
+
+#endif  // IBR_SCENE_IMAGE_HEADER_H_

@@ -1,0 +1,14 @@
+# Scenes in and out, with OpenCV: image encode/decode, COLMAP import, the
+# synthetic scenes, sharding, camera path files.
+add_library(ibr_scene_io
+  camera_path.cc camera_path.h
+  colmap.cc colmap.h
+  image_io.cc image_io.h
+  shard.cc shard.h
+  synth.cc synth.h
+)
+add_library(ibr::scene_io ALIAS ibr_scene_io)
+target_link_libraries(ibr_scene_io
+  PUBLIC ibr_scene opencv_core
+  PRIVATE ibr_warnings opencv_imgproc opencv_imgcodecs opencv_calib3d absl::strings
+          absl::str_format)

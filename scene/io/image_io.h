@@ -1,0 +1,48 @@
+#ifndef IBR_SCENE_IO_IMAGE_IO_H_
+#define IBR_SCENE_IO_IMAGE_IO_H_
+
+#include <filesystem>
+#include <string>
+
+#include <opencv2/core/mat.hpp>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "scene/manifest.h"
+#include "scene/scene.h"
+
+namespace ibr {
+
+// Image encode and decode (OpenCV). Images are 8-bit, 3-channel BGR cv::Mat
+// (OpenCV order). Every decode in ibr goes through DecodeImage.
+
+// The most pixels DecodeImage accepts (a 16k x 16k image): its header is read
+// first, so a file that claims more costs nothing.
+inline constexpr int64_t kMaxDecodePixels = int64_t{1} << 28;
+
+// PNG (compression 6) or JPEG (quality 95).
+absl::StatusOr<std::string> EncodeImage(const cv::Mat& bgr, ImageEncoding encoding);
+
+// Decodes a PNG or JPEG after reading its header (ReadImageHeader) and
+// refusing more than kMaxDecodePixels. DATA_LOSS names `source` for bytes that
+// do not decode, OpenCV's exceptions included.
+absl::StatusOr<cv::Mat> DecodeImage(absl::string_view bytes, absl::string_view source);
+
+// Checks the bytes against their manifest entry (CheckImageBytes: size,
+// SHA-256, format and pixel size against the camera), then decodes them.
+absl::StatusOr<cv::Mat> DecodeReferenceImage(const SceneManifest& manifest,
+                                             const ReferenceImage& image,
+                                             absl::string_view bytes, absl::string_view source);
+
+// Reads, checks and decodes one image of a scene.
+absl::StatusOr<cv::Mat> LoadImage(const Scene& scene, const ReferenceImage& image);
+
+// Encodes `bgr` into `images_dir / image.name` and fills in image.byte_size,
+// image.sha256 and image.encoding (from the name's extension: .png or .jpg).
+absl::Status WriteReferenceImage(const std::filesystem::path& images_dir,
+                                 const cv::Mat& bgr, ReferenceImage& image);
+
+}  // namespace ibr
+
+#endif  // IBR_SCENE_IO_IMAGE_IO_H_

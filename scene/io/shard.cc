@@ -1,0 +1,66 @@
+#include "scene/io/shard.h"
+
+#include <glog/logging.h>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "common/fs.h"
+#include "common/status.h"
+
+namespace ibr {
+namespace fs = std::filesystem;
+
+std::vector<std::vector<ImageId>> PlanShards(const SceneManifest& manifest, int peers,
+                                             int replication) {
+  CHECK_GE(replication, 1);
+  CHECK_LE(replication, peers);
+  std::vector<std::vector<ImageId>> shards(static_cast<size_t>(peers));
+  for (size_t i = 0; i < manifest.images.size(); ++i) {
+    for (int j = 0; j < replication; ++j) {
+      shards[(i + static_cast<size_t>(j)) % shards.size()].push_back(manifest.images[i].id);
+    }
+  }
+  for (auto& shard : shards) std::sort(shard.begin(), shard.end());
+  return shards;
+}
+
+absl::StatusOr<std::vector<std::vector<ImageId>>> WriteShards(const ShardOptions& options) {
+  if (options.peers < 1 || options.peers > 1000) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("--peers %d: must be in [1, 1000]", options.peers));
+  }
+  if (options.replication < 1 || options.replication > options.peers) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "--replication %d: must be in [1, --peers %d]", options.replication, options.peers));
+  }
+  IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(options.scene));
+  auto shards = PlanShards(scene.manifest, options.peers, options.replication);
+  IBR_ASSIGN_OR_RETURN(StagingDir staging, StagingDir::Create(options.out));
+  for (size_t k = 0; k < shards.size(); ++k) {
+    const fs::path shard_dir = staging.path() / absl::StrCat("shard-", k);
+    std::error_code ec;
+    fs::create_directories(shard_dir / kImagesDirName, ec);
+    if (ec) return absl::InternalError(shard_dir.string() + ": cannot create: " + ec.message());
+    IBR_RETURN_IF_ERROR(WriteManifest(shard_dir, scene.manifest));
+    for (ImageId id : shards[k]) {
+      const ReferenceImage& image = *scene.manifest.FindImage(id);
+      const fs::path from = scene.ImagePath(image);
+      const fs::path to = shard_dir / kImagesDirName / image.name;
+      fs::create_directories(to.parent_path(), ec);
+      fs::create_hard_link(from, to, ec);
+      if (ec) {
+        ec.clear();
+        fs::copy_file(from, to, ec);
+      }
+      if (ec) {
+        return absl::InternalError(
+            absl::StrCat(to.string(), ": cannot link or copy from ", from.string(), ": ",
+                         ec.message()));
+      }
+    }
+  }
+  IBR_RETURN_IF_ERROR(staging.Commit(options.force));
+  return shards;
+}
+
+}  // namespace ibr

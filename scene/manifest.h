@@ -1,0 +1,92 @@
+#ifndef IBR_SCENE_MANIFEST_H_
+#define IBR_SCENE_MANIFEST_H_
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "common/ids.h"
+#include "scene/camera.h"
+
+namespace ibr {
+
+// The scene model: the manifest of reference images and their calibration, in
+// plain C++ types. On disk it is `scene.json`, the ibr.v1.SceneManifest in
+// protobuf JSON (proto/ibr/v1/scene.proto); the protobuf types stay inside
+// scene/manifest_proto.cc.
+
+enum class ImageEncoding { kPng, kJpeg };
+
+// Depths along the optical axis (camera z), scene units. Valid: 0 < near < far < inf.
+struct DepthRange {
+  double near = 0;
+  double far = 0;
+  bool operator==(const DepthRange&) const = default;
+};
+
+struct SceneCamera {
+  CameraId id;
+  Intrinsics intrinsics;
+};
+
+struct ReferenceImage {
+  ImageId id;
+  std::string name;  // relative to images/
+  CameraId camera_id;
+  Rigid3d cam_from_world;
+  DepthRange depth_range;
+  ImageEncoding encoding = ImageEncoding::kPng;
+  uint64_t byte_size = 0;  // bytes of the encoded file
+  std::string sha256;      // of the encoded file, lower-case hex
+};
+
+struct SceneManifest {
+  std::string name;
+  std::vector<SceneCamera> cameras;
+  std::vector<ReferenceImage> images;  // ascending id
+  DepthRange depth_range;              // union of the images' ranges
+
+  // nullptr when there is no such camera / image.
+  const SceneCamera* FindCamera(CameraId id) const;
+  const ReferenceImage* FindImage(ImageId id) const;
+  // The calibrated camera of an image of a validated manifest.
+  Camera CameraOf(const ReferenceImage& image) const;
+};
+
+// Checks everything about a manifest that needs no image file: unique ids and
+// names, safe names, known camera ids, positive finite focal lengths and sizes,
+// finite unit quaternions (to 1e-6), finite translations, valid depth ranges.
+// The error names the field, e.g. "images[3] (id 4, 'r003.png').pose: ...".
+absl::Status ValidateManifest(const SceneManifest& manifest);
+
+// "images[3] (id 4, 'r003.png')": how errors name an image of a manifest.
+std::string ManifestImageLabel(size_t index, const ReferenceImage& image);
+
+// A name from a manifest or a model becomes a path under images/, so it must be
+// relative, with '/' separators and no '.' or '..' component.
+absl::Status ValidateImageName(const std::string& name);
+
+// The encoding a file name's extension stands for: .jpg or .jpeg is JPEG,
+// anything else PNG.
+ImageEncoding EncodingFromName(absl::string_view name);
+
+// Sets manifest.depth_range to the union of the images' ranges.
+void UpdateSceneDepthRange(SceneManifest& manifest);
+
+// Protobuf JSON text of the manifest (snake_case field names), and back. Parsing
+// validates; `source` (a file name) is put in front of any error.
+std::string ManifestToJson(const SceneManifest& manifest);
+absl::StatusOr<SceneManifest> ManifestFromJson(absl::string_view json, absl::string_view source);
+
+// The canonical binary encoding of the manifest (deterministic protobuf
+// serialization), and the scene id: its SHA-256 in hex. Anyone holding the id
+// can verify the manifest, and through the manifest every image.
+std::string SerializeManifest(const SceneManifest& manifest);
+std::string SceneIdOf(const SceneManifest& manifest);
+
+}  // namespace ibr
+
+#endif  // IBR_SCENE_MANIFEST_H_

@@ -1,0 +1,75 @@
+#include "scene/scene.h"
+
+#include <glog/logging.h>
+
+#include "absl/strings/str_cat.h"
+#include "common/fs.h"
+#include "common/status.h"
+#include "scene/image_header.h"
+
+namespace ibr {
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string FileLabel(const Scene& scene, size_t index, const ReferenceImage& image) {
+  return absl::StrCat(scene.ImagePath(image).string(), " (", kManifestFileName, " ",
+                      ManifestImageLabel(index, image), ")");
+}
+
+absl::StatusOr<std::string> ReadAndCheck(const Scene& scene, size_t index,
+                                         const ReferenceImage& image) {
+  const std::string label = FileLabel(scene, index, image);
+  absl::StatusOr<std::string> bytes = ReadFile(scene.ImagePath(image));
+  if (!bytes.ok()) {
+    return absl::Status(bytes.status().code(), absl::StrCat(label, ": cannot read the file"));
+  }
+  IBR_RETURN_IF_ERROR(CheckImageBytes(scene.manifest, image, *bytes, label));
+  return bytes;
+}
+
+}  // namespace
+
+fs::path Scene::ImagePath(const ReferenceImage& image) const {
+  return dir / kImagesDirName / image.name;
+}
+
+absl::StatusOr<Scene> LoadScene(const fs::path& dir, const LoadSceneOptions& options) {
+  Scene scene;
+  scene.dir = dir;
+  const fs::path manifest_path = dir / kManifestFileName;
+  absl::StatusOr<std::string> json = ReadFile(manifest_path);
+  if (!json.ok()) {
+    return absl::Status(json.status().code(),
+                        absl::StrCat(manifest_path.string(),
+                                     ": cannot read the scene manifest (is ", dir.string(),
+                                     " a scene directory?)"));
+  }
+  IBR_ASSIGN_OR_RETURN(scene.manifest, ManifestFromJson(*json, manifest_path.string()));
+  for (size_t i = 0; i < scene.manifest.images.size(); ++i) {
+    const ReferenceImage& image = scene.manifest.images[i];
+    std::error_code ec;
+    if (!fs::exists(scene.ImagePath(image), ec)) {
+      if (options.require_all_images) {
+        return absl::NotFoundError(absl::StrCat(FileLabel(scene, i, image), ": file is missing"));
+      }
+      continue;
+    }
+    if (options.verify_images) IBR_RETURN_IF_ERROR(ReadAndCheck(scene, i, image).status());
+    scene.present.push_back(image.id);
+  }
+  return scene;
+}
+
+absl::StatusOr<std::string> ReadImageFile(const Scene& scene, const ReferenceImage& image) {
+  const size_t index = static_cast<size_t>(&image - scene.manifest.images.data());
+  CHECK_LT(index, scene.manifest.images.size()) << "image not of this scene";
+  return ReadAndCheck(scene, index, image);
+}
+
+absl::Status WriteManifest(const fs::path& dir, const SceneManifest& manifest) {
+  IBR_RETURN_IF_ERROR(Annotate(ValidateManifest(manifest), "refusing to write an invalid manifest"));
+  return WriteFileAtomic(dir / kManifestFileName, ManifestToJson(manifest));
+}
+
+}  // namespace ibr

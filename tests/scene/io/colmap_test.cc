@@ -1,0 +1,336 @@
+#include "scene/io/colmap.h"
+
+#include <random>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "common/fs.h"
+#include "scene/io/image_io.h"
+#include "tests/support/test_support.h"
+
+namespace ibr {
+namespace {
+
+namespace fs = std::filesystem;
+using ::ibr::testing::EigenNear;
+using ::ibr::testing::StatusIs;
+using ::ibr::testing::TempDir;
+using ::testing::HasSubstr;
+
+// A small reconstruction: cameras looking at a cloud of points, with exact
+// observations (COLMAP pixel convention, which is ours).
+struct Fixture {
+  ColmapModel model;
+  std::map<CameraId, Intrinsics> pinhole;  // the cameras' pinhole part
+};
+
+Fixture MakeModel(ColmapCameraModel second_model = ColmapCameraModel::kPinhole) {
+  Fixture f;
+  f.model.cameras.push_back({CameraId(1), ColmapCameraModel::kSimplePinhole, 64, 48, {50, 32.3, 23.7}});
+  std::vector<double> params = {55, 52, 31.5, 24.5};
+  if (second_model == ColmapCameraModel::kOpenCv) {
+    params.insert(params.end(), {-0.12, 0.03, 0.002, -0.001});
+  }
+  f.model.cameras.push_back({CameraId(3), second_model, 64, 48, params});
+  f.pinhole[CameraId(1)] = Intrinsics{50, 50, 32.3, 23.7, 64, 48};
+  f.pinhole[CameraId(3)] = Intrinsics{55, 52, 31.5, 24.5, 64, 48};
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> unit(-1, 1);
+  for (int64_t id = 0; id < 40; ++id) {
+    f.model.points3d[id + 100] = {Eigen::Vector3d(unit(rng), unit(rng), 5 + 2 * unit(rng))};
+  }
+  f.model.has_points3d = true;
+  for (int i = 0; i < 4; ++i) {
+    ColmapImage image;
+    image.id = ImageId(static_cast<uint32_t>(10 + 2 * i));  // sparse ids, as COLMAP has
+    image.camera_id = CameraId(i % 2 ? 3 : 1);
+    image.name = "views/im" + std::to_string(i) + (i % 2 ? ".png" : ".jpg");
+    image.cam_from_world.rotation =
+        Eigen::Quaterniond(Eigen::AngleAxisd(0.05 * i, Eigen::Vector3d(0.2, 1, 0.1).normalized()));
+    image.cam_from_world.translation = Eigen::Vector3d(-0.3 * i, 0.1, 0.05 * i);
+    const ColmapCamera& camera = *f.model.FindCamera(image.camera_id);
+    const Camera pinhole(f.pinhole[image.camera_id], image.cam_from_world);
+    for (const auto& [id, point] : f.model.points3d) {
+      const Eigen::Vector3d in_cam = image.cam_from_world * point.xyz;
+      // Observations are where COLMAP's model (with its distortion) puts them.
+      const Eigen::Vector2d distorted =
+          ColmapDistortNormalized(camera, in_cam.hnormalized());
+      const Intrinsics& k = f.pinhole[image.camera_id];
+      image.points2d.push_back(
+          {Eigen::Vector2d(k.fx * distorted.x() + k.cx, k.fy * distorted.y() + k.cy), id});
+      EXPECT_TRUE(pinhole.ImgFromWorld(point.xyz).has_value());
+    }
+    image.points2d.push_back({Eigen::Vector2d(1, 2), kNoPoint3D});
+    f.model.images.push_back(image);
+  }
+  return f;
+}
+
+ImportColmapOptions ImportOptions(const TempDir& dir) {
+  ImportColmapOptions options;
+  options.model_dir = dir / "sparse";
+  options.images_dir = dir / "images";
+  options.out = dir / "scene";
+  return options;
+}
+
+void WriteImages(const ColmapModel& model, const fs::path& dir) {
+  for (const ColmapImage& image : model.images) {
+    const ColmapCamera& camera = *model.FindCamera(image.camera_id);
+    cv::Mat bgr(camera.height, camera.width, CV_8UC3);
+    cv::randu(bgr, cv::Scalar::all(0), cv::Scalar::all(255));
+    fs::create_directories((dir / image.name).parent_path());
+    ASSERT_TRUE(cv::imwrite((dir / image.name).string(), bgr));
+  }
+}
+
+TEST(ImportColmap, RoundTripColmapToSceneToColmap) {
+  TempDir dir;
+  Fixture f = MakeModel();
+  ASSERT_TRUE(WriteColmapModel(dir / "sparse", f.model).ok());
+  WriteImages(f.model, dir / "images");
+  ImportColmapOptions options = ImportOptions(dir);
+  auto summary = ImportColmap(options);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->images, 4);
+  EXPECT_EQ(summary->depth_from_points, 4);
+
+  auto scene = LoadScene(dir / "scene");
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  EXPECT_EQ(scene->manifest.name, "scene");
+  ASSERT_TRUE(WriteColmapModel(dir / "exported", ColmapModelFromManifest(scene->manifest)).ok());
+  auto exported = ReadColmapModel(dir / "exported");
+  ASSERT_TRUE(exported.ok()) << exported.status();
+  ASSERT_EQ(exported->images.size(), f.model.images.size());
+  for (size_t i = 0; i < f.model.images.size(); ++i) {
+    const ColmapImage& a = f.model.images[i];
+    const ColmapImage& b = exported->images[i];
+    EXPECT_EQ(a.id, b.id);
+    EXPECT_EQ(a.name, b.name);
+    EXPECT_EQ(a.camera_id, b.camera_id);
+    EXPECT_NEAR(a.cam_from_world.rotation.angularDistance(b.cam_from_world.rotation), 0, 1e-12);
+    EXPECT_THAT(b.cam_from_world.translation, EigenNear(a.cam_from_world.translation, 1e-12));
+    auto intrinsics = PinholeIntrinsics(*exported->FindCamera(b.camera_id));
+    ASSERT_TRUE(intrinsics.ok());
+    EXPECT_EQ(*intrinsics, f.pinhole[a.camera_id]);
+  }
+  // Pinhole images are copied byte for byte.
+  EXPECT_EQ(*ReadFile(dir / "scene" / "images" / "views/im0.jpg"),
+            *ReadFile(dir / "images" / "views/im0.jpg"));
+  EXPECT_EQ(scene->manifest.images[0].encoding, ImageEncoding::kJpeg);
+  EXPECT_EQ(scene->manifest.images[1].encoding, ImageEncoding::kPng);
+}
+
+TEST(ImportColmap, PointsReprojectOntoTheirObservations) {
+  TempDir dir;
+  Fixture f = MakeModel();
+  ASSERT_TRUE(WriteColmapModel(dir / "sparse", f.model).ok());
+  WriteImages(f.model, dir / "images");
+  ASSERT_TRUE(ImportColmap(ImportOptions(dir)).ok());
+  auto scene = LoadScene(dir / "scene");
+  ASSERT_TRUE(scene.ok());
+  auto model = ReadColmapModel(dir / "sparse");  // as read back from text
+  ASSERT_TRUE(model.ok());
+  int checked = 0;
+  for (const ColmapImage& image : model->images) {
+    const Camera camera = scene->manifest.CameraOf(*scene->manifest.FindImage(image.id));
+    for (const ColmapObservation& o : image.points2d) {
+      if (o.point3d_id == kNoPoint3D) continue;
+      auto projected = camera.ImgFromWorld(model->points3d.at(o.point3d_id).xyz);
+      ASSERT_TRUE(projected.has_value());
+      EXPECT_LT((*projected - o.xy).norm(), 0.01);
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 160);
+}
+
+TEST(ImportColmap, DepthRangeCoversTheObservedPoints) {
+  TempDir dir;
+  Fixture f = MakeModel();
+  ASSERT_TRUE(WriteColmapModel(dir / "sparse", f.model).ok());
+  WriteImages(f.model, dir / "images");
+  ASSERT_TRUE(ImportColmap(ImportOptions(dir)).ok());
+  auto scene = LoadScene(dir / "scene");
+  ASSERT_TRUE(scene.ok());
+  for (const ColmapImage& image : f.model.images) {
+    const DepthRange& range = scene->manifest.FindImage(image.id)->depth_range;
+    for (const auto& [id, point] : f.model.points3d) {
+      const double z = (image.cam_from_world * point.xyz).z();
+      EXPECT_GT(z, range.near);
+      EXPECT_LT(z, range.far);
+    }
+    EXPECT_GT(range.near, 2.0);  // the points lie at depths 3..7
+    EXPECT_LT(range.far, 10.0);
+  }
+}
+
+TEST(ImportColmap, WithoutPointsNeedsAFallbackDepthRange) {
+  TempDir dir;
+  Fixture f = MakeModel();
+  ASSERT_TRUE(WriteColmapModel(dir / "sparse", f.model).ok());
+  fs::remove(dir / "sparse" / "points3D.txt");
+  WriteImages(f.model, dir / "images");
+  ImportColmapOptions options = ImportOptions(dir);
+  EXPECT_THAT(ImportColmap(options).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "pass --depth-range NEAR,FAR"));
+  EXPECT_FALSE(fs::exists(dir / "scene"));  // nothing half-written
+  options.fallback_depth_range = DepthRange{0.5, 20};
+  auto summary = ImportColmap(options);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->depth_from_fallback, 4);
+  auto scene = LoadScene(dir / "scene");
+  ASSERT_TRUE(scene.ok());
+  EXPECT_EQ(scene->manifest.images[0].depth_range, (DepthRange{0.5, 20}));
+}
+
+TEST(ImportColmap, ImageSizeDisagreeingWithCameraIsNamed) {
+  TempDir dir;
+  Fixture f = MakeModel();
+  ASSERT_TRUE(WriteColmapModel(dir / "sparse", f.model).ok());
+  WriteImages(f.model, dir / "images");
+  cv::imwrite((dir / "images" / "views/im1.png").string(), cv::Mat(10, 10, CV_8UC3));
+  EXPECT_THAT(ImportColmap(ImportOptions(dir)).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       "views/im1.png is 10x10 pixels but camera 3 in cameras.txt says 64x48"));
+}
+
+// A Gaussian dot at a known position of a distorted image must land, after
+// import, where the pinhole camera projects the same ray: this catches a wrong
+// distortion model, wrong coefficients or a wrong principal point. (A half-pixel
+// slip of the principal point in both OpenCV matrices nearly cancels in this
+// remap; the pixel convention is tested where it matters, in synth_test.)
+TEST(ImportColmap, UndistortsOpenCvModelsOntoTheirPinholeCamera) {
+  TempDir dir;
+  Fixture f = MakeModel(ColmapCameraModel::kOpenCv);
+  f.model.cameras[1].width = 160;
+  f.model.cameras[1].height = 120;
+  f.model.cameras[1].params = {120, 118, 80.5, 60.5, -0.25, 0.04, 0.003, -0.002};
+  ASSERT_TRUE(WriteColmapModel(dir / "sparse", f.model).ok());
+  WriteImages(f.model, dir / "images");
+  const ColmapCamera& camera = f.model.cameras[1];
+  const Eigen::Vector2d ray(0.45, -0.3);  // normalized image coordinates
+  const Eigen::Vector2d d = ColmapDistortNormalized(camera, ray);
+  const Eigen::Vector2d dot_distorted(120 * d.x() + 80.5, 118 * d.y() + 60.5);
+  const Eigen::Vector2d dot_pinhole(120 * ray.x() + 80.5, 118 * ray.y() + 60.5);
+  cv::Mat image(120, 160, CV_8UC3);
+  for (int r = 0; r < image.rows; ++r) {
+    for (int c = 0; c < image.cols; ++c) {
+      const double dist2 = (Eigen::Vector2d(c + 0.5, r + 0.5) - dot_distorted).squaredNorm();
+      image.at<cv::Vec3b>(r, c) = cv::Vec3b::all(cv::saturate_cast<uint8_t>(250 * std::exp(-dist2 / 4)));
+    }
+  }
+  for (const ColmapImage& im : f.model.images) {
+    if (im.camera_id == camera.id) {
+      ASSERT_TRUE(cv::imwrite((dir / "images" / im.name).string(), image));
+    }
+  }
+  auto summary = ImportColmap(ImportOptions(dir));
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->undistorted, 2);
+  auto scene = LoadScene(dir / "scene");
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  const ReferenceImage& ref = scene->manifest.images[1];
+  EXPECT_EQ(scene->manifest.FindCamera(ref.camera_id)->intrinsics,
+            (Intrinsics{120, 118, 80.5, 60.5, 160, 120}));
+  auto undistorted = LoadImage(*scene, ref);
+  ASSERT_TRUE(undistorted.ok());
+  double sum = 0;
+  Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+  for (int r = 0; r < undistorted->rows; ++r) {
+    for (int c = 0; c < undistorted->cols; ++c) {
+      const double w = undistorted->at<cv::Vec3b>(r, c)[0];
+      sum += w;
+      centroid += w * Eigen::Vector2d(c + 0.5, r + 0.5);
+    }
+  }
+  centroid /= sum;
+  EXPECT_LT((centroid - dot_pinhole).norm(), 0.15)
+      << "centroid " << centroid.transpose() << " expected " << dot_pinhole.transpose();
+  EXPECT_GT((dot_distorted - dot_pinhole).norm(), 2.0);  // the test has teeth
+}
+
+TEST(PinholeIntrinsics, RefusesDistortedModels) {
+  ColmapCamera camera{CameraId(2), ColmapCameraModel::kRadial, 10, 10, {5, 5, 5, 0.1, 0.01}};
+  EXPECT_THAT(PinholeIntrinsics(camera).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "distorted model RADIAL"));
+}
+
+// Malformed files: the error names the file and the line.
+struct MalformedCase {
+  std::string name;
+  std::string file;
+  std::string text;
+  std::string expected;
+};
+
+class MalformedColmap : public ::testing::TestWithParam<MalformedCase> {};
+
+TEST_P(MalformedColmap, ErrorNamesTheLine) {
+  TempDir dir;
+  const std::string cameras = "# comment\n1 PINHOLE 64 48 50 50 32 24\n";
+  const std::string images =
+      "# IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME\n"
+      "1 1 0 0 0 0 0 0 1 a.png\n"
+      "10 20 -1\n";
+  std::map<std::string, std::string> files = {{"cameras.txt", cameras},
+                                              {"images.txt", images}};
+  files[GetParam().file] = GetParam().text;
+  for (const auto& [name, text] : files) {
+    ASSERT_TRUE(WriteFileAtomic(dir / name, text).ok());
+  }
+  auto model = ReadColmapModel(dir.path());
+  ASSERT_FALSE(model.ok());
+  EXPECT_THAT(std::string(model.status().message()), HasSubstr(GetParam().expected));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Lines, MalformedColmap,
+    ::testing::Values(
+        MalformedCase{"CameraFieldCount", "cameras.txt", "1 PINHOLE 64 48 50 50 32\n",
+                      "cameras.txt:1: PINHOLE takes 4 parameters, got 3"},
+        MalformedCase{"CameraTooFewFields", "cameras.txt", "\n\n1 PINHOLE 64\n",
+                      "cameras.txt:3: expected at least 4 fields"},
+        MalformedCase{"UnknownModel", "cameras.txt", "1 FISHEYE_9 64 48 1 2 3\n",
+                      "cameras.txt:1: unknown or unsupported camera model 'FISHEYE_9'"},
+        MalformedCase{"NonNumericParam", "cameras.txt", "1 PINHOLE 64 48 50 abc 32 24\n",
+                      "cameras.txt:1: field 6 (PARAMS) is not a finite number: 'abc'"},
+        MalformedCase{"DuplicateCamera", "cameras.txt",
+                      "1 PINHOLE 64 48 50 50 32 24\n1 PINHOLE 64 48 50 50 32 24\n",
+                      "cameras.txt:2: duplicate CAMERA_ID 1"},
+        MalformedCase{"ImageFieldCount", "images.txt", "1 1 0 0 0 0 0 1 a.png\n\n",
+                      "images.txt:1: expected at least 10 fields"},
+        MalformedCase{"NonNumericPose", "images.txt", "1 1 0 zero 0 0 0 0 1 a.png\n\n",
+                      "images.txt:1: field 4 (QY) is not a finite number: 'zero'"},
+        MalformedCase{"DuplicateImage", "images.txt",
+                      "1 1 0 0 0 0 0 0 1 a.png\n\n1 1 0 0 0 0 0 0 1 b.png\n\n",
+                      "images.txt:3: duplicate IMAGE_ID 1"},
+        MalformedCase{"UnknownCameraId", "images.txt", "1 1 0 0 0 0 0 0 9 a.png\n\n",
+                      "images.txt:1: CAMERA_ID 9 is not in cameras.txt"},
+        MalformedCase{"NonUnitQuaternion", "images.txt", "1 2 0 0 0 0 0 0 1 a.png\n\n",
+                      "images.txt:1: quaternion (QW QX QY QZ) has norm 2"},
+        MalformedCase{"BrokenPoints2D", "images.txt", "1 1 0 0 0 0 0 0 1 a.png\n1 2\n",
+                      "images.txt:2: POINTS2D line must hold triples"},
+        MalformedCase{"Points3DFieldCount", "points3D.txt", "5 1 2 3 255 0\n",
+                      "points3D.txt:1: expected at least 8 fields"},
+        MalformedCase{"DuplicatePoint", "points3D.txt",
+                      "5 1 2 3 255 0 0 0.5\n5 1 2 3 255 0 0 0.5\n",
+                      "points3D.txt:2: duplicate POINT3D_ID 5"}),
+    [](const auto& info) { return info.param.name; });
+
+TEST(ReadColmapModel, EmptyPoints2DLineIsAllowed) {
+  TempDir dir;
+  ASSERT_TRUE(WriteFileAtomic(dir / "cameras.txt", "1 SIMPLE_PINHOLE 64 48 50 32 24\n").ok());
+  ASSERT_TRUE(WriteFileAtomic(dir / "images.txt",
+                              "1 1 0 0 0 0 0 0 1 a.png\n\n2 1 0 0 0 1 0 0 1 b.png\n\n")
+                  .ok());
+  auto model = ReadColmapModel(dir.path());
+  ASSERT_TRUE(model.ok()) << model.status();
+  ASSERT_EQ(model->images.size(), 2u);
+  EXPECT_EQ(model->images[1].name, "b.png");
+  EXPECT_FALSE(model->has_points3d);
+}
+
+}  // namespace
+}  // namespace ibr

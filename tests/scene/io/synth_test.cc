@@ -1,0 +1,182 @@
+#include "scene/io/synth.h"
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+#include "common/fs.h"
+#include "common/sha256.h"
+#include "scene/io/colmap.h"
+#include "scene/scene.h"
+#include "tests/support/test_support.h"
+
+namespace ibr {
+namespace {
+
+namespace fs = std::filesystem;
+using ::ibr::testing::StatusIs;
+using ::ibr::testing::TempDir;
+
+// Hash of every file under `dir`, by relative path.
+std::map<std::string, std::string> TreeDigest(const fs::path& dir) {
+  std::map<std::string, std::string> digest;
+  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
+    if (!entry.is_regular_file()) continue;
+    digest[fs::relative(entry.path(), dir).string()] = Sha256Hex(*ReadFile(entry.path()));
+  }
+  return digest;
+}
+
+class SynthPresetTest : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(SynthPresetTest, IsDeterministicAndComplete) {
+  TempDir dir;
+  SynthOptions options;
+  options.preset = GetParam();
+  options.width = 48;
+  options.height = 36;
+  options.supersample = 1;
+  options.out = dir / "a";
+  auto summary = WriteSynthScene(options);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  options.out = dir / "b";
+  ASSERT_TRUE(WriteSynthScene(options).ok());
+  EXPECT_EQ(TreeDigest(dir / "a"), TreeDigest(dir / "b"));
+
+  auto scene = LoadScene(dir / "a");
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  EXPECT_EQ(static_cast<int>(scene->manifest.images.size()), summary->references);
+  auto targets = ReadColmapModel(dir / "a" / "targets" / "sparse");
+  ASSERT_TRUE(targets.ok()) << targets.status();
+  auto cameras = ColmapPinholeCameras(*targets);
+  ASSERT_TRUE(cameras.ok());
+  ASSERT_EQ(static_cast<int>(cameras->size()), summary->targets);
+  for (const auto& [name, camera] : *cameras) {
+    EXPECT_TRUE(fs::exists(dir / "a" / "targets" / "images" / name)) << name;
+    auto depth = ReadDepthMap(dir / "a" / "targets" / "depth" /
+                              fs::path(name).replace_extension(".pfm"));
+    ASSERT_TRUE(depth.ok()) << depth.status();
+    EXPECT_EQ(depth->cols, 48);
+    double lo, hi;
+    cv::minMaxLoc(*depth, &lo, &hi);
+    EXPECT_GT(lo, 0);
+    EXPECT_TRUE(std::isfinite(hi));
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Presets, SynthPresetTest, ::testing::ValuesIn(SynthPresetNames()));
+
+TEST(MakeSynthPreset, CorridorIsALineOfParallelCameras) {
+  auto preset = MakeSynthPreset("corridor", 64, 48);
+  ASSERT_TRUE(preset.ok());
+  const auto& refs = preset->references;
+  ASSERT_GE(refs.size(), 8u);
+  const Eigen::Vector3d step = refs[1].camera.Center() - refs[0].camera.Center();
+  for (size_t i = 1; i < refs.size(); ++i) {
+    EXPECT_LT((refs[i].camera.Center() - refs[i - 1].camera.Center() - step).norm(), 1e-12);
+    const Eigen::Vector3d axis =
+        refs[i].camera.cam_from_world().rotation.conjugate() * Eigen::Vector3d::UnitZ();
+    EXPECT_NEAR(axis.dot(step.normalized()), 0, 1e-12);  // perpendicular to the line
+  }
+  // The viewer moves behind the line (against the viewing direction).
+  const Eigen::Vector3d forward =
+      refs[0].camera.cam_from_world().rotation.conjugate() * Eigen::Vector3d::UnitZ();
+  for (const NamedCamera& target : preset->targets) {
+    EXPECT_LE((target.camera.Center() - refs[0].camera.Center()).dot(forward), 1e-12);
+  }
+}
+
+TEST(MakeSynthPreset, RotationSharesOneCentre) {
+  auto preset = MakeSynthPreset("rotation", 64, 48);
+  ASSERT_TRUE(preset.ok());
+  const Eigen::Vector3d centre = preset->references[0].camera.Center();
+  for (const auto& views : {preset->references, preset->targets}) {
+    for (const NamedCamera& view : views) {
+      EXPECT_LT((view.camera.Center() - centre).norm(), 1e-12) << view.name;
+    }
+  }
+}
+
+TEST(MakeSynthPreset, RejectsUnknownPresetsAndSizes) {
+  EXPECT_THAT(MakeSynthPreset("moon", 64, 48).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "known: corridor, orbit, rotation"));
+  EXPECT_THAT(MakeSynthPreset("orbit", 8, 48).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "[16, 8192]"));
+}
+
+// Bilinear sample of a BGR image at a continuous coordinate (pixel centres at
+// +0.5, DESIGN.md).
+Eigen::Vector3d Sample(const cv::Mat& bgr, const Eigen::Vector2d& img) {
+  const double x = img.x() - 0.5, y = img.y() - 0.5;
+  const int x0 = std::clamp(static_cast<int>(std::floor(x)), 0, bgr.cols - 2);
+  const int y0 = std::clamp(static_cast<int>(std::floor(y)), 0, bgr.rows - 2);
+  const double fx = std::clamp(x - x0, 0.0, 1.0), fy = std::clamp(y - y0, 0.0, 1.0);
+  Eigen::Vector3d out = Eigen::Vector3d::Zero();
+  for (int dy = 0; dy < 2; ++dy) {
+    for (int dx = 0; dx < 2; ++dx) {
+      const cv::Vec3b& p = bgr.at<cv::Vec3b>(y0 + dy, x0 + dx);
+      const double w = (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy);
+      out += w * Eigen::Vector3d(p[0], p[1], p[2]);
+    }
+  }
+  return out;
+}
+
+// Mean colour difference between a target's ground truth and a reference, at
+// the reference pixel where the target's ground-truth depth puts each surface
+// point (where the reference sees that point), with the reference lookup moved
+// by `shift` pixels. Returns (mean difference, share of pixels compared).
+std::pair<double, double> ReprojectionError(const SynthPreset& preset, const NamedCamera& target,
+                                            const NamedCamera& reference, double shift) {
+  cv::Mat target_bgr, target_depth, ref_bgr, ref_depth;
+  RenderSynthView(*preset.world, target.camera, 3, &target_bgr, &target_depth);
+  RenderSynthView(*preset.world, reference.camera, 3, &ref_bgr, &ref_depth);
+  double sum = 0;
+  int count = 0;
+  for (int r = 0; r < target_bgr.rows; ++r) {
+    for (int c = 0; c < target_bgr.cols; ++c) {
+      const Eigen::Vector3d point = target.camera.WorldFromImg(
+          Eigen::Vector2d(c + 0.5, r + 0.5), target_depth.at<float>(r, c));
+      auto img = reference.camera.ImgFromWorld(point);
+      if (!img || img->x() < 1 || img->y() < 1 || img->x() > ref_bgr.cols - 1 ||
+          img->y() > ref_bgr.rows - 1) {
+        continue;
+      }
+      const double z = (reference.camera.cam_from_world() * point).z();
+      const float seen = ref_depth.at<float>(static_cast<int>(img->y()), static_cast<int>(img->x()));
+      if (std::abs(seen - z) > 0.01 * z) continue;  // occluded in the reference
+      const cv::Vec3b& t = target_bgr.at<cv::Vec3b>(r, c);
+      sum += (Sample(ref_bgr, *img + Eigen::Vector2d(shift, shift)) -
+              Eigen::Vector3d(t[0], t[1], t[2])).cwiseAbs().mean();
+      ++count;
+    }
+  }
+  return {sum / std::max(count, 1), static_cast<double>(count) / target_bgr.total()};
+}
+
+// The ground truth is self-consistent: a target's depth, reprojected into a
+// reference, lands on the same surface colour. A half-pixel slip anywhere in
+// the conventions would show as a clearly larger difference.
+TEST(RenderSynthView, GroundTruthDepthReprojectsOntoTheSameColour) {
+  for (const std::string name : {"corridor", "orbit"}) {
+    auto preset = MakeSynthPreset(name, 160, 120);
+    ASSERT_TRUE(preset.ok());
+    const NamedCamera& target = preset->targets[1];
+    // The reference whose centre is nearest the target.
+    const NamedCamera* best = &preset->references[0];
+    for (const NamedCamera& ref : preset->references) {
+      if ((ref.camera.Center() - target.camera.Center()).norm() <
+          (best->camera.Center() - target.camera.Center()).norm()) {
+        best = &ref;
+      }
+    }
+    const auto [error, share] = ReprojectionError(*preset, target, *best, 0.0);
+    const auto [shifted_error, unused] = ReprojectionError(*preset, target, *best, 0.5);
+    SCOPED_TRACE(name);
+    EXPECT_GT(share, 0.5);
+    EXPECT_LT(error, 6.0);  // of 255
+    EXPECT_LT(error, 0.75 * shifted_error);
+  }
+}
+
+}  // namespace
+}  // namespace ibr

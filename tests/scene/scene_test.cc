@@ -1,0 +1,162 @@
+#include "scene/scene.h"
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "common/fs.h"
+#include "common/sha256.h"
+#include "scene/io/image_io.h"
+#include "tests/support/test_support.h"
+
+namespace ibr {
+namespace {
+
+namespace fs = std::filesystem;
+using ::ibr::testing::ReplaceInFile;
+using ::ibr::testing::StatusIs;
+using ::ibr::testing::TempDir;
+using ::ibr::testing::WriteTinyScene;
+using ::testing::HasSubstr;
+
+TEST(LoadScene, RoundTripsTheManifest) {
+  TempDir dir;
+  const SceneManifest written = WriteTinyScene(dir.path(), 3);
+  auto scene = LoadScene(dir.path());
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  const SceneManifest& read = scene->manifest;
+  EXPECT_EQ(read.name, "tiny");
+  ASSERT_EQ(read.images.size(), 3u);
+  EXPECT_EQ(read.images[2].name, written.images[2].name);
+  EXPECT_EQ(read.images[2].sha256, written.images[2].sha256);
+  EXPECT_EQ(read.images[2].depth_range, written.images[2].depth_range);
+  EXPECT_TRUE(read.images[2].cam_from_world.translation.isApprox(
+      written.images[2].cam_from_world.translation));
+  EXPECT_EQ(read.cameras[0].intrinsics, written.cameras[0].intrinsics);
+  EXPECT_EQ(scene->present.size(), 3u);
+  EXPECT_EQ(SceneIdOf(read), SceneIdOf(written));
+  auto image = LoadImage(*scene, read.images[1]);
+  ASSERT_TRUE(image.ok()) << image.status();
+  EXPECT_EQ(image->cols, 32);
+}
+
+TEST(SceneIdOf, ChangesWithAnyField) {
+  TempDir dir;
+  SceneManifest manifest = WriteTinyScene(dir.path(), 2);
+  const std::string id = SceneIdOf(manifest);
+  EXPECT_EQ(id.size(), 64u);
+  manifest.images[1].depth_range.far += 1e-9;
+  EXPECT_NE(SceneIdOf(manifest), id);
+}
+
+// Each bad manifest field gives an error that names the file and the field.
+struct BadManifestCase {
+  std::string name;
+  std::string from;  // text in scene.json of the tiny scene
+  std::string to;
+  std::string expected;  // in the message
+};
+
+class BadManifest : public ::testing::TestWithParam<BadManifestCase> {};
+
+TEST_P(BadManifest, ErrorNamesFileAndField) {
+  TempDir dir;
+  WriteTinyScene(dir.path(), 2);
+  ReplaceInFile(dir / "scene.json", GetParam().from, GetParam().to);
+  auto scene = LoadScene(dir.path());
+  ASSERT_FALSE(scene.ok());
+  EXPECT_THAT(std::string(scene.status().message()), HasSubstr("scene.json"));
+  EXPECT_THAT(std::string(scene.status().message()), HasSubstr(GetParam().expected));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Fields, BadManifest,
+    ::testing::Values(
+        BadManifestCase{"NonUnitQuaternion", "\"qw\": 1", "\"qw\": 1.5",
+                        "images[0] (id 1, 'img_0.png').pose.qw/qx/qy/qz: quaternion norm"},
+        BadManifestCase{"NonFiniteQuaternion", "\"qw\": 1", "\"qw\": \"NaN\"", "not finite"},
+        BadManifestCase{"ZeroFocal", "\"fx\": 30", "\"fx\": 0", "cameras[0] (id 1).intrinsics.fx"},
+        BadManifestCase{"NegativeFocal", "\"fy\": 30", "\"fy\": -30", "focal length must be positive"},
+        BadManifestCase{"ZeroWidth", "\"width\": 32", "\"width\": 0", "intrinsics.width/height"},
+        BadManifestCase{"BadDepthRange", "\"near\": 1", "\"near\": 20", "images[0] (id 1, 'img_0.png').depth_range"},
+        BadManifestCase{"UnknownCamera", "\"camera_id\": 1", "\"camera_id\": 7", ".camera_id: no camera with id 7"},
+        BadManifestCase{"DuplicateName", "img_1.png", "img_0.png", "duplicate name"},
+        BadManifestCase{"EscapingName", "img_1.png", "../img_1.png", ".name: name must not contain"},
+        BadManifestCase{"UnknownField", "\"name\": \"tiny\"", "\"nmae\": \"tiny\"", "nmae"},
+        BadManifestCase{"NotJson", "{", "[", "not a valid ibr.v1.SceneManifest"}),
+    [](const auto& info) { return info.param.name; });
+
+TEST(LoadScene, MissingImageNamesTheFile) {
+  TempDir dir;
+  WriteTinyScene(dir.path(), 2);
+  fs::remove(dir / "images" / "img_1.png");
+  EXPECT_THAT(LoadScene(dir.path()).status(),
+              StatusIs(absl::StatusCode::kNotFound, "images/img_1.png"));
+  // A shard holds only some images: allowed when asked.
+  LoadSceneOptions shard;
+  shard.require_all_images = false;
+  auto scene = LoadScene(dir.path(), shard);
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  EXPECT_EQ(scene->present, std::vector<ImageId>{ImageId(1)});
+}
+
+TEST(LoadScene, ShaMismatchNamesTheFileAndField) {
+  TempDir dir;
+  WriteTinyScene(dir.path(), 2);
+  auto bytes = ReadFile(dir / "images" / "img_0.png");
+  ASSERT_TRUE(bytes.ok());
+  (*bytes)[bytes->size() / 2] ^= 0x55;
+  ASSERT_TRUE(WriteFileAtomic(dir / "images" / "img_0.png", *bytes).ok());
+  EXPECT_THAT(LoadScene(dir.path()).status(),
+              StatusIs(absl::StatusCode::kDataLoss, "img_0.png')"));
+  EXPECT_THAT(LoadScene(dir.path()).status(),
+              StatusIs(absl::StatusCode::kDataLoss, ".sha256: mismatch"));
+}
+
+TEST(LoadScene, UnreadableImageNamesTheFile) {
+  TempDir dir;
+  SceneManifest manifest = WriteTinyScene(dir.path(), 2);
+  // A file whose size and hash match the manifest but that is no image.
+  const std::string garbage(100, 'g');
+  ASSERT_TRUE(WriteFileAtomic(dir / "images" / "img_1.png", garbage).ok());
+  manifest.images[1].byte_size = garbage.size();
+  manifest.images[1].sha256 = Sha256Hex(garbage);
+  ASSERT_TRUE(WriteManifest(dir.path(), manifest).ok());
+  EXPECT_THAT(LoadScene(dir.path()).status(),
+              StatusIs(absl::StatusCode::kDataLoss, "img_1.png')"));
+  // Loading checks the header without decoding; decoding says why too.
+  EXPECT_THAT(LoadScene(dir.path()).status(),
+              StatusIs(absl::StatusCode::kDataLoss, "neither a PNG nor a JPEG"));
+  EXPECT_THAT(DecodeImage(garbage, "img_1.png").status(),
+              StatusIs(absl::StatusCode::kDataLoss, "img_1.png: neither a PNG nor a JPEG"));
+}
+
+TEST(LoadScene, PixelSizeDisagreeingWithCameraIsNamed) {
+  TempDir dir;
+  SceneManifest manifest = WriteTinyScene(dir.path(), 2);
+  cv::Mat small(10, 12, CV_8UC3, cv::Scalar(1, 2, 3));
+  ASSERT_TRUE(WriteReferenceImage(dir / "images", small, manifest.images[0]).ok());
+  ASSERT_TRUE(WriteManifest(dir.path(), manifest).ok());
+  EXPECT_THAT(LoadScene(dir.path()).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       "image is 12x10 pixels but its camera 1 (cameras.intrinsics.width/height) "
+                       "says 32x24"));
+}
+
+TEST(LoadScene, NotASceneDirectory) {
+  TempDir dir;
+  EXPECT_THAT(LoadScene(dir.path()).status(),
+              StatusIs(absl::StatusCode::kNotFound, "is " + dir.path().string() + " a scene"));
+}
+
+TEST(WriteManifest, RefusesAnInvalidManifestAndKeepsTheOldFile) {
+  TempDir dir;
+  SceneManifest manifest = WriteTinyScene(dir.path(), 2);
+  const auto before = ReadFile(dir / "scene.json");
+  manifest.cameras[0].intrinsics.fx = -1;
+  EXPECT_THAT(WriteManifest(dir.path(), manifest),
+              StatusIs(absl::StatusCode::kInvalidArgument, "refusing to write"));
+  EXPECT_EQ(*ReadFile(dir / "scene.json"), *before);
+}
+
+}  // namespace
+}  // namespace ibr

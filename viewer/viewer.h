@@ -1,0 +1,86 @@
+#ifndef IBR_VIEWER_VIEWER_H_
+#define IBR_VIEWER_VIEWER_H_
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "absl/status/statusor.h"
+#include "scene/camera.h"
+#include "render/renderer.h"
+#include "scene/scene.h"
+
+namespace ibr {
+
+struct ViewerOptions {
+  std::string tracker;     // host:port
+  std::string scene_id;    // or, if empty,
+  std::string scene_name;  // the scene's name at the tracker
+  // The next pose to render, given the frame number and the scene; nullopt
+  // ends the session. Called on the render thread.
+  std::function<std::optional<Rigid3d>(int frame, const SceneManifest& manifest)> next_pose;
+  int width = 0;  // of the virtual camera (the scene camera's intrinsics scaled); 0: as is
+  RenderOptions render;  // method etc.; refs = texture slots; depth range from the scene
+  int communication_slots = 6;
+  int prefetch = 1;  // images past the ideal set also fetched (BufferManagerOptions)
+  std::string policy = "lookahead";
+  int max_in_flight = 4;
+  std::string listen = "127.0.0.1:0";  // where the viewer serves its cache
+  std::string advertise;  // the host others reach it at (default: the listen host, or
+                          // 127.0.0.1 for a wildcard)
+  std::string peer_id;                 // default: viewer-<pid>
+  double startup_wait_s = 10;  // before the first frame, for the first texture set
+  // Frames are shown at this rate (a display's pace): a frame that renders
+  // faster waits for its slot, a slower one is late. 0: as fast as possible.
+  double fps = 10;
+};
+
+// One rendered frame, as the render thread saw it.
+struct ViewerFrame {
+  int index = 0;
+  Rigid3d cam_from_world;
+  cv::Mat bgr;             // empty when nothing had arrived
+  double ms = 0;           // render time of the frame
+  double interval_ms = 0;  // since the previous frame was shown
+  bool ideal = false;      // rendered with the ideal texture set of its viewpoint
+  double mean_rank = 0;    // of the texture set, empty slots counting worst
+  std::vector<ImageId> texture;
+  std::string method;      // what ran, and why (auto)
+  int requests_in_flight = 0;
+};
+
+struct ViewerSummary {
+  std::string scene_id;
+  int frames = 0;
+  double startup_ms = 0;  // joining until the first texture set
+  double frame_ms_p50 = 0, frame_ms_p99 = 0;  // render time per frame
+  double fps_p50 = 0, fps_p99 = 0;            // 1000 / the render times above
+  double interval_ms_p50 = 0, interval_ms_p99 = 0;  // between frames shown
+  int64_t requests = 0, retries = 0, cancels = 0, failed = 0;
+  double mean_rank = 0;
+  double ideal_share = 0;
+  std::map<std::string, uint64_t> bytes_per_source;  // by peer id
+  std::map<std::string, int> methods;                // frames per method
+  std::string ToJson() const;
+};
+
+// Joins the scene as a viewer: fetches the manifest from the tracker (checked
+// against its id), announces itself (role viewer) and serves every image it
+// has fetched, and runs the three parallel tasks of thesis §4.3.1: the buffer
+// service on its thread, the gRPC fetcher on its workers, rendering on the
+// calling thread. The render thread never waits on the network: a frame whose
+// ideal set has not arrived is rendered from what is present, and says so in
+// its ViewerFrame. `on_frame` gets every frame (write it, show it); an error
+// from it ends the session.
+absl::StatusOr<ViewerSummary> RunViewer(const ViewerOptions& options,
+                                        const std::function<absl::Status(const ViewerFrame&)>& on_frame);
+
+}  // namespace ibr
+
+#endif  // IBR_VIEWER_VIEWER_H_
