@@ -10,5 +10,5 @@ add_library(ibr_scene_io
 add_library(ibr::scene_io ALIAS ibr_scene_io)
 target_link_libraries(ibr_scene_io
   PUBLIC ibr_scene opencv_core
-  PRIVATE ibr_warnings opencv_imgproc opencv_imgcodecs opencv_calib3d absl::strings
+  PRIVATE ibr_warnings opencv_imgproc opencv_imgcodecs opencv_calib3d OpenMP::OpenMP_CXX absl::strings
           absl::str_format)

@@ -37,6 +37,8 @@ struct Material {
   Vector3d b{0.5, 0.5, 0.5};  // second colour
   double scale = 1.0;         // feature size (period, brick width), scene units
   uint32_t seed = 0;
+  double specular = 0.0;      // Blinn-Phong highlight strength (0: Lambertian only)
+  double shininess = 30.0;    // Blinn-Phong exponent
 };
 
 uint32_t Hash(int32_t x, int32_t y, uint32_t seed) {
@@ -250,9 +252,14 @@ class SynthWorld {
   std::vector<Sphere> spheres;
   Vector3d to_light = Vector3d(0, -1, 0);  // unit vector towards the light
   double ambient = 0.35;
+  // What a ray that meets no surface sees (the presets without one are closed).
+  Vector3d background = Vector3d::Zero();
 
-  int AddMaterial(Pattern pattern, Vector3d a, Vector3d b, double scale) {
-    materials.push_back({pattern, a, b, scale, static_cast<uint32_t>(materials.size() * 7919 + 13)});
+  int AddMaterial(Pattern pattern, Vector3d a, Vector3d b, double scale, double specular = 0,
+                  double shininess = 30) {
+    materials.push_back({pattern, a, b, scale,
+                         static_cast<uint32_t>(materials.size() * 7919 + 13), specular,
+                         shininess});
     return static_cast<int>(materials.size()) - 1;
   }
 
@@ -264,10 +271,18 @@ class SynthWorld {
     return hit;
   }
 
-  Vector3d Radiance(const Hit& hit) const {
-    if (hit.material < 0) return Vector3d::Zero();
+  // The light leaving the hit point towards the ray's origin.
+  Vector3d Radiance(const Hit& hit, const Vector3d& ray_direction) const {
+    if (hit.material < 0) return background;
+    const Material& m = materials[hit.material];
     const double lambert = std::max(0.0, hit.normal.dot(to_light));
-    return Albedo(materials[hit.material], hit.uv) * (ambient + (1 - ambient) * lambert);
+    Vector3d radiance = Albedo(m, hit.uv) * (ambient + (1 - ambient) * lambert);
+    if (m.specular > 0 && lambert > 0) {
+      const Vector3d half = (to_light - ray_direction).normalized();
+      radiance += Vector3d::Constant(
+          m.specular * std::pow(std::max(0.0, hit.normal.dot(half)), m.shininess));
+    }
+    return radiance;
   }
 };
 
@@ -319,7 +334,7 @@ SynthPreset MakeCorridor(const Intrinsics& k) {
   const Vector3d down = Vector3d::UnitY();
   for (int i = 0; i < kCameras; ++i) {
     const Vector3d eye(-3.75 + kSpacing * i, 0, 0);
-    preset.references.push_back({ViewName("ref", i), Camera(k, LookAt(eye, eye + z, down))});
+    preset.references.push_back({ViewName("ref", i), Camera(k, LookAt(eye, eye + z, down)), {}});
   }
   // Behind the line, between cameras, some turned a little; the last one
   // coincides with reference 8.
@@ -331,7 +346,7 @@ SynthPreset MakeCorridor(const Intrinsics& k) {
     const Target& t = kTargets[i];
     const Vector3d eye(t.x, t.y, t.z);
     const Vector3d forward = Yaw(t.yaw, down) * z;
-    preset.targets.push_back({ViewName("tgt", i), Camera(k, LookAt(eye, eye + forward, down))});
+    preset.targets.push_back({ViewName("tgt", i), Camera(k, LookAt(eye, eye + forward, down)), {}});
   }
   return preset;
 }
@@ -375,11 +390,11 @@ SynthPreset MakeOrbit(const Intrinsics& k) {
   constexpr int kCameras = 24;
   for (int i = 0; i < kCameras; ++i) {
     const Vector3d eye = OnRing(360.0 * i / kCameras, 5.5, 2.0);
-    preset.references.push_back({ViewName("ref", i), Camera(k, LookAt(eye, look, down))});
+    preset.references.push_back({ViewName("ref", i), Camera(k, LookAt(eye, look, down)), {}});
   }
   for (int i = 0; i < 8; ++i) {
     const Vector3d eye = OnRing(7.5 + 45.0 * i, i % 2 ? 6.2 : 4.8, i % 3 ? 1.6 : 2.5);
-    preset.targets.push_back({ViewName("tgt", i), Camera(k, LookAt(eye, look, down))});
+    preset.targets.push_back({ViewName("tgt", i), Camera(k, LookAt(eye, look, down)), {}});
   }
   return preset;
 }
@@ -412,13 +427,182 @@ SynthPreset MakeRotation(const Intrinsics& k) {
   };
   int index = 0;
   for (int i = 0; i < 12; ++i) {
-    preset.references.push_back({ViewName("ref", index++), view(30.0 * i, -12, 0)});
+    preset.references.push_back({ViewName("ref", index++), view(30.0 * i, -12, 0), {}});
   }
   for (int i = 0; i < 6; ++i) {
-    preset.references.push_back({ViewName("ref", index++), view(15.0 + 60.0 * i, 15, 0)});
+    preset.references.push_back({ViewName("ref", index++), view(15.0 + 60.0 * i, 15, 0), {}});
   }
   for (int i = 0; i < 8; ++i) {
-    preset.targets.push_back({ViewName("tgt", i), view(12.0 + 45.0 * i, -4 + 2 * (i % 3), i % 2 ? 5 : -3)});
+    preset.targets.push_back(
+        {ViewName("tgt", i), view(12.0 + 45.0 * i, -4 + 2 * (i % 3), i % 2 ? 5 : -3), {}});
+  }
+  return preset;
+}
+
+// A standard normal deviate as a function of (seed, pixel, channel): two
+// hashed uniforms through Box-Muller, so that noise does not depend on the
+// order threads render pixels in.
+double PixelNoise(uint32_t seed, int col, int row, int channel) {
+  const uint32_t s = seed * 3u + static_cast<uint32_t>(channel);
+  const double u1 = (Lattice(col, row, s) * 4294967295.0 + 1.0) / 4294967297.0;
+  const double u2 = Lattice(col, row, s + 0x5bd1e995u);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2 * M_PI * u2);
+}
+
+// The sensor's response to a pixel's radiance: exposure gain, vignetting by
+// the off-axis angle, additive noise.
+Vector3d Expose(const Vector3d& radiance, const Camera& camera, int col, int row,
+                const SynthPhotometry& p) {
+  if (p.exposure == 1.0 && p.vignetting == 0.0 && p.noise_sigma == 0.0) return radiance;
+  double gain = p.exposure;
+  if (p.vignetting > 0) {
+    const Intrinsics& k = camera.intrinsics();
+    const double x = (col + 0.5 - k.cx) / k.fx, y = (row + 0.5 - k.cy) / k.fy;
+    const double cos2 = 1.0 / (1.0 + x * x + y * y);  // cos^2 of the off-axis angle
+    gain *= 1.0 - p.vignetting * (1.0 - cos2 * cos2);
+  }
+  Vector3d out = radiance * gain;
+  if (p.noise_sigma > 0) {
+    for (int ch = 0; ch < 3; ++ch) out[ch] += p.noise_sigma * PixelNoise(p.noise_seed, col, row, ch);
+  }
+  return out;
+}
+
+// A uniform deviate in [lo, hi) for (index, slot) of a preset: jitter that is
+// the same on every platform (no std:: distribution).
+double Jitter(int index, int slot, double lo, double hi) {
+  return lo + (hi - lo) * Lattice(index, slot, 0xA5A5u);
+}
+
+// The standard 360-degree object benchmark, made: an object of textured,
+// specular, textureless and repetitive parts floating over nothing, seen
+// against a uniform white background from about 100 cameras on a hemisphere,
+// with held-out targets on the same hemisphere between them. World y up.
+SynthPreset MakeObject(const Intrinsics& k) {
+  auto world = std::make_shared<SynthWorld>();
+  SynthWorld& w = *world;
+  w.to_light = Vector3d(0.4, 1.0, 0.3).normalized();
+  w.ambient = 0.45;
+  w.background = Vector3d::Constant(1.0);
+  const Vector3d up = Vector3d::UnitY();
+  const int marble =
+      w.AddMaterial(Pattern::kMarble, {0.92, 0.88, 0.8}, {0.35, 0.25, 0.3}, 0.35, 0.35, 40);
+  const int bricks = w.AddMaterial(Pattern::kBricks, {0.6, 0.3, 0.2}, {0.8, 0.55, 0.35}, 0.25);
+  const int colourful =
+      w.AddMaterial(Pattern::kNoise, {0.9, 0.5, 0.1}, {0.1, 0.35, 0.8}, 0.12, 0.2, 25);
+  const int stripes = w.AddMaterial(Pattern::kStripes, {0.15, 0.3, 0.7}, {0.9, 0.88, 0.8}, 0.06);
+  const int flat = w.AddMaterial(Pattern::kFlat, {0.85, 0.45, 0.15}, {}, 1.0, 0.25, 60);
+  const int checker = w.AddMaterial(Pattern::kChecker, {0.1, 0.1, 0.1}, {0.92, 0.92, 0.9}, 0.08);
+  const int moss = w.AddMaterial(Pattern::kNoise, {0.25, 0.45, 0.1}, {0.7, 0.75, 0.3}, 0.1);
+  w.boxes.push_back({Vector3d(0, -0.45, 0), Yaw(20, up), Vector3d(0.75, 0.14, 0.6), bricks});
+  w.spheres.push_back({Vector3d(0.05, 0.12, 0.05), 0.45, marble});
+  w.spheres.push_back({Vector3d(0.55, -0.12, 0.35), 0.18, colourful});
+  w.boxes.push_back({Vector3d(-0.5, -0.05, -0.3), Yaw(-25, up), Vector3d(0.08, 0.3, 0.08), stripes});
+  w.boxes.push_back({Vector3d(0.45, -0.17, -0.35), Yaw(35, up), Vector3d(0.14, 0.14, 0.14), flat});
+  w.boxes.push_back({Vector3d(-0.45, -0.22, 0.35), Yaw(10, up), Vector3d(0.09, 0.09, 0.09), checker});
+  w.spheres.push_back({Vector3d(-0.1, 0.62, -0.05), 0.12, moss});
+
+  SynthPreset preset{"object", world, {}, {}};
+  const Vector3d look(0, -0.05, 0), down = -up;
+  constexpr double kRadius = 3.0;
+  // Points of a Fibonacci spiral over the upper hemisphere, elevations 8 to 80
+  // degrees; `offset` in [0, 1) shifts the spiral (the targets sit between).
+  auto on_hemisphere = [&](int i, int n, double offset) {
+    const double golden = M_PI * (3.0 - std::sqrt(5.0));
+    const double s = (i + offset) / n;
+    const double elevation = (8.0 + 72.0 * s) * M_PI / 180.0;
+    const double azimuth = golden * (i + offset) * n / 7.0;
+    Vector3d eye = look;
+    eye.x() += kRadius * std::cos(elevation) * std::cos(azimuth);
+    eye.y() += kRadius * std::sin(elevation);
+    eye.z() += kRadius * std::cos(elevation) * std::sin(azimuth);
+    return eye;
+  };
+  const SynthPhotometry sensor{1.0, 0.3, 1.0 / 255.0, 0};
+  constexpr int kCameras = 100;
+  for (int i = 0; i < kCameras; ++i) {
+    SynthPhotometry p = sensor;
+    p.exposure = Jitter(i, 0, 0.9, 1.1);
+    p.noise_seed = 1000u + static_cast<uint32_t>(i);
+    preset.references.push_back(
+        {ViewName("ref", i), Camera(k, LookAt(on_hemisphere(i, kCameras, 0), look, down)), p});
+  }
+  constexpr int kTargets = 8;
+  for (int i = 0; i < kTargets; ++i) {
+    SynthPhotometry p = sensor;
+    p.noise_seed = 2000u + static_cast<uint32_t>(i);
+    const int slot = (i * kCameras) / kTargets + 3;
+    preset.targets.push_back(
+        {ViewName("tgt", i), Camera(k, LookAt(on_hemisphere(slot, kCameras, 0.5), look, down)),
+         p});
+  }
+  return preset;
+}
+
+// The standard forward-facing capture, made: 20 hand-held photos in a rough
+// 5x4 grid facing a cluttered scene 1.5 to 9 units deep, each with its own
+// small pose error and exposure, all with vignetting, noise and highlights;
+// targets at cells of the grid between them. World y down.
+SynthPreset MakeForward(const Intrinsics& k) {
+  auto world = std::make_shared<SynthWorld>();
+  SynthWorld& w = *world;
+  w.to_light = Vector3d(-0.3, -1.0, -0.5).normalized();
+  w.ambient = 0.4;
+  const Vector3d x = Vector3d::UnitX(), y = Vector3d::UnitY(), z = Vector3d::UnitZ();
+  const int wall = w.AddMaterial(Pattern::kNoise, {0.75, 0.7, 0.55}, {0.3, 0.35, 0.5}, 0.9);
+  const int bricks = w.AddMaterial(Pattern::kBricks, {0.6, 0.28, 0.2}, {0.8, 0.5, 0.35}, 0.5);
+  const int table = w.AddMaterial(Pattern::kMarble, {0.9, 0.88, 0.82}, {0.4, 0.3, 0.3}, 0.6, 0.3, 50);
+  const int leaves = w.AddMaterial(Pattern::kNoise, {0.15, 0.45, 0.1}, {0.55, 0.75, 0.25}, 0.05);
+  const int glossy = w.AddMaterial(Pattern::kNoise, {0.8, 0.2, 0.15}, {0.95, 0.6, 0.2}, 0.15, 0.6, 80);
+  const int poster = w.AddMaterial(Pattern::kFlat, {0.3, 0.5, 0.7}, {}, 1.0);
+  const int checker = w.AddMaterial(Pattern::kChecker, {0.12, 0.12, 0.12}, {0.9, 0.9, 0.85}, 0.12);
+  w.planes.push_back({Vector3d(0, 0, 9), x, y, kInf, kInf, wall});                   // back wall
+  w.planes.push_back({Vector3d(-1.6, 0, 8.95), x, y, 1.2, 0.9, bricks});             // brick panel
+  w.planes.push_back({Vector3d(1.9, -0.9, 8.9), x, y, 0.9, 0.6, poster});            // textureless
+  w.planes.push_back({Vector3d(0, 1.6, 0), x, z, kInf, kInf, wall});                 // floor
+  w.boxes.push_back({Vector3d(0.3, 1.1, 5.0), Yaw(12, y), Vector3d(1.6, 0.5, 0.9), table});
+  w.spheres.push_back({Vector3d(0.9, 0.25, 4.6), 0.35, glossy});
+  w.boxes.push_back({Vector3d(-1.1, 0.2, 6.2), Yaw(-20, y), Vector3d(0.35, 0.4, 0.35), checker});
+  // A plant: a cluster of small leaves in front, the fine, layered detail
+  // forward-facing captures are known for.
+  for (int i = 0; i < 24; ++i) {
+    const Vector3d at(-0.6 + Jitter(i, 1, -0.45, 0.45), -0.1 + Jitter(i, 2, -0.5, 0.4),
+                      2.4 + Jitter(i, 3, -0.3, 0.3));
+    w.spheres.push_back({at, Jitter(i, 4, 0.06, 0.14), leaves});
+  }
+  w.boxes.push_back({Vector3d(-0.6, 0.75, 2.5), Eigen::Matrix3d::Identity(),
+                     Vector3d(0.04, 0.45, 0.04), leaves});  // the stem
+
+  SynthPreset preset{"forward", world, {}, {}};
+  const Vector3d down = y;
+  constexpr int kColumns = 5, kRows = 4;
+  constexpr double kDx = 0.16, kDy = 0.12;
+  // A hand-held shot at grid position (gx, gy): the centre and the aim jitter.
+  auto shot = [&](double gx, double gy, int index) {
+    const Vector3d eye((gx - (kColumns - 1) / 2.0) * kDx + Jitter(index, 5, -0.03, 0.03),
+                       (gy - (kRows - 1) / 2.0) * kDy + Jitter(index, 6, -0.03, 0.03),
+                       Jitter(index, 7, -0.04, 0.04));
+    const Vector3d aim(Jitter(index, 8, -0.03, 0.03), Jitter(index, 9, -0.025, 0.025), 1.0);
+    return Camera(k, LookAt(eye, eye + aim, down, Jitter(index, 10, -1.0, 1.0)));
+  };
+  const SynthPhotometry sensor{1.0, 0.5, 2.0 / 255.0, 0};
+  int index = 0;
+  for (int gy = 0; gy < kRows; ++gy) {
+    for (int gx = 0; gx < kColumns; ++gx, ++index) {
+      SynthPhotometry p = sensor;
+      p.exposure = Jitter(index, 11, 0.8, 1.2);
+      p.noise_seed = 3000u + static_cast<uint32_t>(index);
+      preset.references.push_back({ViewName("ref", index), shot(gx, gy, index), p});
+    }
+  }
+  const double kTargetCells[][2] = {{0.5, 0.5}, {2.5, 0.5}, {1.5, 1.5}, {3.5, 1.5},
+                                    {0.5, 2.5}, {2.5, 2.5}};
+  for (size_t i = 0; i < std::size(kTargetCells); ++i) {
+    SynthPhotometry p = sensor;
+    p.noise_seed = 4000u + static_cast<uint32_t>(i);
+    preset.targets.push_back({ViewName("tgt", i),
+                              shot(kTargetCells[i][0], kTargetCells[i][1], 100 + static_cast<int>(i)),
+                              p});
   }
   return preset;
 }
@@ -440,7 +624,8 @@ cv::Mat ToBgr8(const std::vector<Vector3d>& rgb, int width, int height) {
 }  // namespace
 
 const std::vector<std::string>& SynthPresetNames() {
-  static const std::vector<std::string> kNames = {"corridor", "orbit", "rotation"};
+  static const std::vector<std::string> kNames = {"corridor", "orbit", "rotation", "object",
+                                                   "forward"};
   return kNames;
 }
 
@@ -453,12 +638,14 @@ absl::StatusOr<SynthPreset> MakeSynthPreset(const std::string& name, int width, 
   if (name == "corridor") return MakeCorridor(k);
   if (name == "orbit") return MakeOrbit(k);
   if (name == "rotation") return MakeRotation(k);
+  if (name == "object") return MakeObject(k);
+  if (name == "forward") return MakeForward(k);
   return absl::InvalidArgumentError(absl::StrFormat(
       "unknown preset '%s' (known: %s)", name, absl::StrJoin(SynthPresetNames(), ", ")));
 }
 
 void RenderSynthView(const SynthWorld& world, const Camera& camera, int supersample,
-                     cv::Mat* bgr, cv::Mat* depth) {
+                     cv::Mat* bgr, cv::Mat* depth, const SynthPhotometry& photometry) {
   CHECK_GE(supersample, 1);
   const int width = camera.width(), height = camera.height();
   std::vector<Vector3d> rgb(static_cast<size_t>(width) * height);
@@ -471,14 +658,19 @@ void RenderSynthView(const SynthWorld& world, const Camera& camera, int supersam
       for (int sy = 0; sy < supersample; ++sy) {
         for (int sx = 0; sx < supersample; ++sx) {
           const Vector2d img(c + (sx + 0.5) * inv, r + (sy + 0.5) * inv);
-          sum += world.Radiance(world.Trace(camera.RayThrough(img)));
+          const Ray ray = camera.RayThrough(img);
+          sum += world.Radiance(world.Trace(ray), ray.direction);
         }
       }
-      rgb[static_cast<size_t>(r) * width + c] = sum * (inv * inv);
+      rgb[static_cast<size_t>(r) * width + c] =
+          Expose(sum * (inv * inv), camera, c, r, photometry);
       if (depth != nullptr) {
         const Ray ray = camera.RayThrough(Vector2d(c + 0.5, r + 0.5));
         const Hit hit = world.Trace(ray);
-        const double z = (camera.cam_from_world() * (ray.origin + hit.t * ray.direction)).z();
+        const double z =
+            hit.material < 0
+                ? 0.0
+                : (camera.cam_from_world() * (ray.origin + hit.t * ray.direction)).z();
         depth->at<float>(r, c) = static_cast<float>(z);
       }
     }
@@ -493,6 +685,29 @@ absl::StatusOr<cv::Mat> ReadDepthMap(const fs::path& path) {
   }
   return depth;
 }
+
+namespace {
+
+absl::Status CreateDirectories(const fs::path& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) return absl::InternalError(dir.string() + ": cannot create: " + ec.message());
+  return absl::OkStatus();
+}
+
+// "ref_003.png" -> "ref_003.pfm".
+std::string DepthFileName(const std::string& view_name) {
+  return fs::path(view_name).replace_extension(".pfm").string();
+}
+
+absl::Status WriteDepthMap(const fs::path& path, const cv::Mat& depth) {
+  if (!cv::imwrite(path.string(), depth)) {
+    return absl::InternalError(path.string() + ": cannot write depth map");
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
 
 absl::StatusOr<SynthSummary> WriteSynthScene(const SynthOptions& options,
                                              const std::function<void(int, int)>& progress) {
@@ -514,7 +729,7 @@ absl::StatusOr<SynthSummary> WriteSynthScene(const SynthOptions& options,
   auto write_view = [&](const NamedCamera& view, size_t index, const fs::path& images_dir,
                         cv::Mat* depth) -> absl::StatusOr<ReferenceImage> {
     cv::Mat bgr;
-    RenderSynthView(*preset.world, view.camera, options.supersample, &bgr, depth);
+    RenderSynthView(*preset.world, view.camera, options.supersample, &bgr, depth, view.photometry);
     ReferenceImage image;
     image.id = ImageId(static_cast<uint32_t>(index + 1));
     image.name = view.name;
@@ -524,13 +739,20 @@ absl::StatusOr<SynthSummary> WriteSynthScene(const SynthOptions& options,
     if (progress) progress(++done, total);
     return image;
   };
+  const fs::path truth_dir = root / "truth" / "depth";
+  IBR_RETURN_IF_ERROR(CreateDirectories(truth_dir));
   for (size_t i = 0; i < preset.references.size(); ++i) {
+    const NamedCamera& view = preset.references[i];
     cv::Mat depth;
     IBR_ASSIGN_OR_RETURN(ReferenceImage image,
-                         write_view(preset.references[i], i, root / kImagesDirName, &depth));
+                         write_view(view, i, root / kImagesDirName, &depth));
     double min_depth, max_depth;
-    cv::minMaxLoc(depth, &min_depth, &max_depth);
+    cv::minMaxLoc(depth, &min_depth, &max_depth, nullptr, nullptr, depth > 0);
+    if (!(max_depth > 0)) {
+      return absl::InternalError(view.name + ": the preset's reference sees no surface");
+    }
     image.depth_range = {min_depth / 1.05, max_depth * 1.05};
+    IBR_RETURN_IF_ERROR(WriteDepthMap(truth_dir / DepthFileName(view.name), depth));
     manifest.images.push_back(std::move(image));
   }
   UpdateSceneDepthRange(manifest);
@@ -539,19 +761,12 @@ absl::StatusOr<SynthSummary> WriteSynthScene(const SynthOptions& options,
   SceneManifest targets = manifest;  // same camera; the targets' poses
   targets.images.clear();
   const fs::path target_dir = root / "targets";
-  for (const char* sub : {"images", "depth"}) {
-    std::error_code ec;
-    fs::create_directories(target_dir / sub, ec);
-    if (ec) return absl::InternalError((target_dir / sub).string() + ": cannot create: " + ec.message());
-  }
+  for (const char* sub : {"images", "depth"}) IBR_RETURN_IF_ERROR(CreateDirectories(target_dir / sub));
   for (size_t i = 0; i < preset.targets.size(); ++i) {
     const NamedCamera& view = preset.targets[i];
     cv::Mat depth;
     IBR_ASSIGN_OR_RETURN(ReferenceImage image, write_view(view, i, target_dir / "images", &depth));
-    const fs::path depth_path = target_dir / "depth" / fs::path(view.name).replace_extension(".pfm");
-    if (!cv::imwrite(depth_path.string(), depth)) {
-      return absl::InternalError(depth_path.string() + ": cannot write depth map");
-    }
+    IBR_RETURN_IF_ERROR(WriteDepthMap(target_dir / "depth" / DepthFileName(view.name), depth));
     targets.images.push_back(std::move(image));
   }
   IBR_RETURN_IF_ERROR(WriteColmapModel(target_dir / "sparse", ColmapModelFromManifest(targets)));

@@ -1,5 +1,7 @@
 #include "scene/io/synth.h"
 
+#include <set>
+
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
@@ -45,6 +47,16 @@ TEST_P(SynthPresetTest, IsDeterministicAndComplete) {
   auto scene = LoadScene(dir / "a");
   ASSERT_TRUE(scene.ok()) << scene.status();
   EXPECT_EQ(static_cast<int>(scene->manifest.images.size()), summary->references);
+  // Every reference has its true depth beside it, at the depth range's scale.
+  for (const ReferenceImage& image : scene->manifest.images) {
+    auto depth = ReadDepthMap(dir / "a" / "truth" / "depth" /
+                              fs::path(image.name).replace_extension(".pfm"));
+    ASSERT_TRUE(depth.ok()) << depth.status();
+    double lo, hi;
+    cv::minMaxLoc(*depth, &lo, &hi, nullptr, nullptr, *depth > 0);
+    EXPECT_GE(lo, image.depth_range.near) << image.name;
+    EXPECT_LE(hi, image.depth_range.far) << image.name;
+  }
   auto targets = ReadColmapModel(dir / "a" / "targets" / "sparse");
   ASSERT_TRUE(targets.ok()) << targets.status();
   auto cameras = ColmapPinholeCameras(*targets);
@@ -58,7 +70,13 @@ TEST_P(SynthPresetTest, IsDeterministicAndComplete) {
     EXPECT_EQ(depth->cols, 48);
     double lo, hi;
     cv::minMaxLoc(*depth, &lo, &hi);
-    EXPECT_GT(lo, 0);
+    // Only the object stands before a background, which has no depth (0).
+    if (GetParam() == "object") {
+      EXPECT_EQ(lo, 0);
+    } else {
+      EXPECT_GT(lo, 0);
+    }
+    EXPECT_GT(hi, 0);
     EXPECT_TRUE(std::isfinite(hi));
   }
 }
@@ -101,6 +119,75 @@ TEST(MakeSynthPreset, RejectsUnknownPresetsAndSizes) {
               StatusIs(absl::StatusCode::kInvalidArgument, "known: corridor, orbit, rotation"));
   EXPECT_THAT(MakeSynthPreset("orbit", 8, 48).status(),
               StatusIs(absl::StatusCode::kInvalidArgument, "[16, 8192]"));
+}
+
+TEST(MakeSynthPreset, CaptureLikePresetsVaryTheirPhotometry) {
+  for (const std::string name : {"object", "forward"}) {
+    auto preset = MakeSynthPreset(name, 64, 48);
+    ASSERT_TRUE(preset.ok());
+    double lo = 10, hi = 0;
+    std::set<uint32_t> seeds;
+    for (const NamedCamera& view : preset->references) {
+      lo = std::min(lo, view.photometry.exposure);
+      hi = std::max(hi, view.photometry.exposure);
+      EXPECT_GT(view.photometry.noise_sigma, 0) << name;
+      EXPECT_GT(view.photometry.vignetting, 0) << name;
+      seeds.insert(view.photometry.noise_seed);
+    }
+    EXPECT_GT(hi - lo, 0.15) << name << ": exposure barely changes between references";
+    EXPECT_EQ(seeds.size(), preset->references.size()) << name << ": noise repeats";
+  }
+  auto object = MakeSynthPreset("object", 64, 48);
+  EXPECT_GE(object->references.size(), 90u);
+  auto forward = MakeSynthPreset("forward", 64, 48);
+  EXPECT_EQ(forward->references.size(), 20u);
+}
+
+TEST(RenderSynthView, PhotometryIsGainVignettingAndSeededNoise) {
+  auto preset = MakeSynthPreset("forward", 96, 72);
+  ASSERT_TRUE(preset.ok());
+  const Camera& camera = preset->references[7].camera;
+  cv::Mat clean, bright, vignetted, noisy, noisy_again, other_noise;
+  RenderSynthView(*preset->world, camera, 1, &clean, nullptr);
+  RenderSynthView(*preset->world, camera, 1, &bright, nullptr, {1.2, 0, 0, 0});
+  RenderSynthView(*preset->world, camera, 1, &vignetted, nullptr, {1.0, 1.0, 0, 0});
+  RenderSynthView(*preset->world, camera, 1, &noisy, nullptr, {1.0, 0, 0.02, 5});
+  RenderSynthView(*preset->world, camera, 1, &noisy_again, nullptr, {1.0, 0, 0.02, 5});
+  RenderSynthView(*preset->world, camera, 1, &other_noise, nullptr, {1.0, 0, 0.02, 6});
+  EXPECT_NEAR(cv::mean(bright)[1] / cv::mean(clean)[1], 1.2, 0.05);
+  // Vignetting leaves the centre and darkens the corners.
+  const cv::Vec3b centre = clean.at<cv::Vec3b>(36, 48), corner = clean.at<cv::Vec3b>(0, 0);
+  EXPECT_NEAR(vignetted.at<cv::Vec3b>(36, 48)[1], centre[1], 1);
+  EXPECT_LT(vignetted.at<cv::Vec3b>(0, 0)[1], 0.8 * corner[1]);
+  // Noise of about 5 grey levels, the same for the same seed only.
+  cv::Mat diff;
+  cv::absdiff(noisy, clean, diff);
+  EXPECT_GT(cv::mean(diff)[0], 2.0);
+  EXPECT_LT(cv::mean(diff)[0], 6.0);
+  EXPECT_EQ(cv::norm(noisy, noisy_again, cv::NORM_INF), 0);
+  EXPECT_GT(cv::norm(noisy, other_noise, cv::NORM_L1), 0);
+}
+
+TEST(RenderSynthView, ObjectBackgroundIsWhiteAtNoDepthAndHighlightsMoveWithTheView) {
+  auto preset = MakeSynthPreset("object", 96, 72);
+  ASSERT_TRUE(preset.ok());
+  cv::Mat bgr, depth;
+  RenderSynthView(*preset->world, preset->references[0].camera, 1, &bgr, &depth);
+  EXPECT_EQ(depth.at<float>(0, 0), 0.0f);
+  EXPECT_EQ(bgr.at<cv::Vec3b>(0, 0), cv::Vec3b(255, 255, 255));
+  EXPECT_GT(depth.at<float>(36, 48), 0.0f);  // the object is in the middle
+  // A point of the specular sphere (its top, seen from two references) changes
+  // colour with the view more than a Lambertian surface would (0).
+  const Eigen::Vector3d top(0.05, 0.57, 0.05);
+  std::vector<double> greens;
+  for (int i : {10, 60}) {
+    const Camera& camera = preset->references[i].camera;
+    RenderSynthView(*preset->world, camera, 1, &bgr, &depth);
+    auto img = camera.ImgFromWorld(top);
+    ASSERT_TRUE(img && camera.InImage(*img));
+    greens.push_back(bgr.at<cv::Vec3b>(static_cast<int>(img->y()), static_cast<int>(img->x()))[1]);
+  }
+  EXPECT_GT(std::abs(greens[0] - greens[1]), 3.0);
 }
 
 // Bilinear sample of a BGR image at a continuous coordinate (pixel centres at
