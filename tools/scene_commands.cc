@@ -1,16 +1,23 @@
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <iostream>
 #include <optional>
+#include <string>
+#include <utility>
+#include <vector>
 
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "common/status.h"
-#include "scene/io/shard.h"
 #include "scene/io/colmap.h"
-#include "scene/scene.h"
+#include "scene/io/shard.h"
 #include "scene/io/synth.h"
+#include "scene/scene.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
 
@@ -27,6 +34,21 @@ absl::StatusOr<DepthRange> ParseDepthRange(const std::string& text) {
         absl::StrCat("--depth-range '", text, "': expected NEAR,FAR, e.g. 0.5,20"));
   }
   return range;
+}
+
+// A library's error names the options field it is about, since libraries know
+// no flags; here, where flags are mapped onto those fields, it gets the flags
+// too. `flag_of_field`: ("ShardOptions.peers", "--peers"), ...
+absl::Status WithFlags(
+    const absl::Status& status,
+    std::initializer_list<std::pair<absl::string_view, absl::string_view>> flag_of_field) {
+  std::vector<absl::string_view> flags;
+  for (const auto& [field, flag] : flag_of_field) {
+    if (absl::StrContains(status.message(), field)) flags.push_back(flag);
+  }
+  if (flags.empty()) return status;
+  return absl::Status(status.code(), absl::StrCat(status.message(), " (on the command line: ",
+                                                  absl::StrJoin(flags, ", "), ")"));
 }
 
 // The scene summary of `ibr scene info`.
@@ -144,7 +166,8 @@ void AddImportColmap(CLI::App& scene) {
           options->out.string(), summary->images, summary->undistorted,
           summary->depth_from_points, summary->depth_from_fallback);
     }
-    Finish(summary.status());
+    Finish(WithFlags(summary.status(),
+                     {{"ImportColmapOptions.fallback_depth_range", "--depth-range NEAR,FAR"}}));
   });
 }
 
@@ -186,7 +209,8 @@ void AddShard(CLI::App& scene) {
         std::cout << absl::StrFormat("shard-%d: %d images\n", k, (*shards)[k].size());
       }
     }
-    Finish(shards.status());
+    Finish(WithFlags(shards.status(), {{"ShardOptions.peers", "--peers"},
+                                       {"ShardOptions.replication", "--replication"}}));
   });
 }
 

@@ -435,7 +435,8 @@ absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& opti
     const DepthRange& r = *options.fallback_depth_range;
     if (!(r.near > 0) || !(r.far > r.near) || !std::isfinite(r.far)) {
       return absl::InvalidArgumentError(absl::StrFormat(
-          "--depth-range %g,%g: need 0 < NEAR < FAR, both finite", r.near, r.far));
+          "ImportColmapOptions.fallback_depth_range %g,%g: need 0 < near < far, both finite",
+          r.near, r.far));
     }
   }
   IBR_ASSIGN_OR_RETURN(ColmapModel model, ReadColmapModel(options.model_dir));
@@ -483,8 +484,8 @@ absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& opti
           label,
           model.has_points3d ? " observes no 3D point in front of it"
                              : " has no depth information (the model has no points3D.txt)",
-          "; pass --depth-range NEAR,FAR (scene units, along the optical axis) to use for such "
-          "images"));
+          ", and ImportColmapOptions.fallback_depth_range is not set (the depth range to give "
+          "such images, scene units along the optical axis)"));
     }
 
     const fs::path source = options.images_dir / colmap_image.name;

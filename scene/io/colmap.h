@@ -88,7 +88,7 @@ struct ImportColmapOptions {
   std::filesystem::path out;         // the scene directory to write
   std::string scene_name;            // default: the name of `out`
   // For images that observe no 3D point, or all images when the model has no
-  // points3D.txt. Without it such an import fails, saying to pass it.
+  // points3D.txt. Without it such an import fails, naming this field.
   std::optional<DepthRange> fallback_depth_range;
   // Per-image depth range from the depths of its observed points: the
   // `depth_percentile` and 1 - `depth_percentile` quantiles, widened by the

@@ -27,11 +27,12 @@ std::vector<std::vector<ImageId>> PlanShards(const SceneManifest& manifest, int 
 absl::StatusOr<std::vector<std::vector<ImageId>>> WriteShards(const ShardOptions& options) {
   if (options.peers < 1 || options.peers > 1000) {
     return absl::InvalidArgumentError(
-        absl::StrFormat("--peers %d: must be in [1, 1000]", options.peers));
+        absl::StrFormat("ShardOptions.peers %d: must be in [1, 1000]", options.peers));
   }
   if (options.replication < 1 || options.replication > options.peers) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "--replication %d: must be in [1, --peers %d]", options.replication, options.peers));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("ShardOptions.replication %d: must be in [1, ShardOptions.peers %d]",
+                        options.replication, options.peers));
   }
   IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(options.scene));
   auto shards = PlanShards(scene.manifest, options.peers, options.replication);

@@ -67,6 +67,36 @@ TEST(Cli, BadInputIsReportedClearly) {
   EXPECT_THAT(no_depth.output, HasSubstr("--depth-range '5': expected NEAR,FAR"));
 }
 
+// The libraries name the options field; the command adds the flag that sets it.
+TEST(Cli, LibraryErrorsNameTheFlag) {
+  TempDir dir;
+  const std::string scene = (dir / "corridor").string();
+  ASSERT_EQ(RunCommand(IbrBinary() + " scene synth --preset corridor --width 64 --height 48 " +
+                       "--supersample 1 --out " + scene)
+                .exit_code,
+            0);
+  // The targets' model has no 3D points, so every image needs the fallback.
+  auto no_points = RunCommand(IbrBinary() + " scene import-colmap --model " + scene +
+                              "/targets/sparse --images " + scene + "/targets/images --out " +
+                              (dir / "imported").string());
+  EXPECT_EQ(no_points.exit_code, 1);
+  EXPECT_THAT(no_points.output,
+              HasSubstr("ImportColmapOptions.fallback_depth_range is not set (the depth range"));
+  EXPECT_THAT(no_points.output, HasSubstr("(on the command line: --depth-range NEAR,FAR)"));
+  auto bad_range = RunCommand(IbrBinary() + " scene import-colmap --model " + scene +
+                              "/targets/sparse --images " + scene + "/targets/images --out " +
+                              (dir / "imported").string() + " --depth-range 2,1");
+  EXPECT_EQ(bad_range.exit_code, 1);
+  EXPECT_THAT(bad_range.output, HasSubstr("fallback_depth_range 2,1: need 0 < near < far"));
+  EXPECT_THAT(bad_range.output, HasSubstr("(on the command line: --depth-range NEAR,FAR)"));
+  auto shard = RunCommand(IbrBinary() + " scene shard " + scene +
+                          " --peers 2 --replication 3 --out " + (dir / "shards").string());
+  EXPECT_EQ(shard.exit_code, 1);
+  EXPECT_THAT(shard.output,
+              HasSubstr("ShardOptions.replication 3: must be in [1, ShardOptions.peers 2] (on "
+                        "the command line: --peers, --replication)"));
+}
+
 TEST(Cli, RenderWritesViewsAndTheirQuality) {
   TempDir dir;
   const std::string scene = (dir / "corridor").string();

@@ -174,7 +174,8 @@ TEST(ImportColmap, WithoutPointsNeedsAFallbackDepthRange) {
   WriteImages(f.model, dir / "images");
   ImportColmapOptions options = ImportOptions(dir);
   EXPECT_THAT(ImportColmap(options).status(),
-              StatusIs(absl::StatusCode::kInvalidArgument, "pass --depth-range NEAR,FAR"));
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       "ImportColmapOptions.fallback_depth_range is not set"));
   EXPECT_FALSE(fs::exists(dir / "scene"));  // nothing half-written
   options.fallback_depth_range = DepthRange{0.5, 20};
   auto summary = ImportColmap(options);
@@ -183,6 +184,15 @@ TEST(ImportColmap, WithoutPointsNeedsAFallbackDepthRange) {
   auto scene = LoadScene(dir / "scene");
   ASSERT_TRUE(scene.ok());
   EXPECT_EQ(scene->manifest.images[0].depth_range, (DepthRange{0.5, 20}));
+}
+
+TEST(ImportColmap, InvalidFallbackDepthRangeIsNamed) {
+  TempDir dir;
+  ImportColmapOptions options = ImportOptions(dir);
+  options.fallback_depth_range = DepthRange{2, 1};
+  EXPECT_THAT(ImportColmap(options).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       "ImportColmapOptions.fallback_depth_range 2,1: need 0 < near < far"));
 }
 
 TEST(ImportColmap, ImageSizeDisagreeingWithCameraIsNamed) {

@@ -62,9 +62,9 @@ TEST(WriteShards, RejectsBadCounts) {
   TempDir dir;
   WriteTinyScene(dir / "scene", 2);
   EXPECT_THAT(WriteShards(Options(dir / "scene", 2, 3, dir / "out")).status(),
-              StatusIs(absl::StatusCode::kInvalidArgument, "--replication 3"));
+              StatusIs(absl::StatusCode::kInvalidArgument, "ShardOptions.replication 3"));
   EXPECT_THAT(WriteShards(Options(dir / "scene", 0, 1, dir / "out")).status(),
-              StatusIs(absl::StatusCode::kInvalidArgument, "--peers 0"));
+              StatusIs(absl::StatusCode::kInvalidArgument, "ShardOptions.peers 0"));
   EXPECT_FALSE(fs::exists(dir / "out"));
 }
 
