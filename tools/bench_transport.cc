@@ -8,27 +8,34 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
+#include <functional>
 #include <iostream>
 #include <latch>
+#include <limits>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
 #include "common/fs.h"
-#include "proto/rpc.h"
 #include "common/process.h"
 #include "common/stats.h"
 #include "common/status.h"
 #include "ibr/v1/peer.grpc.pb.h"
 #include "peer/grpc_fetcher.h"
+#include "proto/rpc.h"
 #include "scene/io/shard.h"
 #include "scene/io/synth.h"
 
@@ -148,8 +155,8 @@ class HttpClient : public Client {
     }
     const std::string headers = pending_.substr(0, header_end);
     if (!absl::StartsWith(headers, "HTTP/1.1 200")) {
-      return absl::NotFoundError(absl::StrCat("nginx: ", headers.substr(0, headers.find('\r')),
-                                              " for ", target.name));
+      return absl::NotFoundError(
+          absl::StrCat("nginx: ", headers.substr(0, headers.find('\r')), " for ", target.name));
     }
     uint64_t length = 0;
     for (absl::string_view line : absl::StrSplit(headers, "\r\n")) {
@@ -163,7 +170,8 @@ class HttpClient : public Client {
     pending_.clear();
     char chunk[256 << 10];
     while (buffer_.size() < length) {
-      const ssize_t n = recv(fd_, chunk, std::min<size_t>(sizeof(chunk), length - buffer_.size()), 0);
+      const ssize_t n =
+          recv(fd_, chunk, std::min<size_t>(sizeof(chunk), length - buffer_.size()), 0);
       if (n <= 0) return absl::UnavailableError("nginx: connection closed mid-body");
       buffer_.append(chunk, n);
     }
@@ -194,8 +202,8 @@ struct Measurement {
 // `clients` workers (their connections already open) pull image indices from
 // one counter until `fetches` images have arrived; the clock starts when all
 // are released at once.
-absl::StatusOr<Measurement> MeasureOnce(std::vector<std::unique_ptr<Client>>& clients,
-                                        int fetches, int images) {
+absl::StatusOr<Measurement> MeasureOnce(std::vector<std::unique_ptr<Client>>& clients, int fetches,
+                                        int images) {
   std::atomic<int> next{0};
   std::atomic<uint64_t> bytes{0};
   std::atomic<int64_t> first_ns{std::numeric_limits<int64_t>::max()};
@@ -215,8 +223,8 @@ absl::StatusOr<Measurement> MeasureOnce(std::vector<std::unique_ptr<Client>>& cl
           return;
         }
         bytes += *got;
-        const int64_t ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                               Clock::now() - t0).count();
+        const int64_t ns =
+            std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - t0).count();
         int64_t seen = first_ns.load();
         while (ns < seen && !first_ns.compare_exchange_weak(seen, ns)) {
         }
@@ -231,18 +239,32 @@ absl::StatusOr<Measurement> MeasureOnce(std::vector<std::unique_ptr<Client>>& cl
   return Measurement{bytes / 1e6 / seconds, first_ns.load() / 1e6};
 }
 
-template <typename MakeClient>
-absl::StatusOr<Measurement> Measure(int parallel, int fetches, int images, int runs,
-                                    MakeClient make_client) {
+// Measurements by the number of parallel fetches.
+using ByParallel = std::map<int, Measurement>;
+
+// Opens a client's connection; called once per parallel fetch, before the clock starts.
+using ClientFactory = std::function<absl::StatusOr<std::unique_ptr<Client>>()>;
+
+// How much one configuration fetches.
+struct Workload {
+  int images = 0;   // in the scene: fetches cycle over them
+  int fetches = 0;  // images per timed run
+  int runs = 0;     // timed runs after a warm-up; the result is their median
+};
+
+// `parallel` clients, each with its connection open, fetch the scene once to
+// warm up, then `workload.runs` times `workload.fetches` images.
+absl::StatusOr<Measurement> Measure(int parallel, const Workload& workload,
+                                    const ClientFactory& make_client) {
   std::vector<std::unique_ptr<Client>> clients;
   for (int i = 0; i < parallel; ++i) {
     IBR_ASSIGN_OR_RETURN(std::unique_ptr<Client> client, make_client());
     clients.push_back(std::move(client));
   }
-  IBR_RETURN_IF_ERROR(MeasureOnce(clients, images, images).status());  // warm-up
+  IBR_RETURN_IF_ERROR(MeasureOnce(clients, workload.images, workload.images).status());  // warm-up
   std::vector<double> rates, firsts;
-  for (int run = 0; run < runs; ++run) {
-    IBR_ASSIGN_OR_RETURN(Measurement m, MeasureOnce(clients, fetches, images));
+  for (int run = 0; run < workload.runs; ++run) {
+    IBR_ASSIGN_OR_RETURN(Measurement m, MeasureOnce(clients, workload.fetches, workload.images));
     rates.push_back(m.mb_per_s);
     firsts.push_back(m.first_image_ms);
   }
@@ -260,11 +282,11 @@ class Servers {
     return absl::OkStatus();
   }
   // Returns the peer's address.
-  absl::StatusOr<std::string> StartPeer(const std::string& id, const fs::path& scene,
-                                        bool origin, int chunk_kib) {
-    std::vector<std::string> args = {"peer",      "--tracker", tracker_, "--scene",
-                                     scene.string(), "--peer-id", id,    "--chunk-kib",
-                                     absl::StrCat(chunk_kib)};
+  absl::StatusOr<std::string> StartPeer(const std::string& id, const fs::path& scene, bool origin,
+                                        int chunk_kib) {
+    std::vector<std::string> args = {"peer",    "--tracker",    tracker_,
+                                     "--scene", scene.string(), "--peer-id",
+                                     id,        "--chunk-kib",  absl::StrCat(chunk_kib)};
     if (origin) args.push_back("--origin");
     IBR_ASSIGN_OR_RETURN(int port, Start(id, args));
     return absl::StrCat("127.0.0.1:", port);
@@ -289,11 +311,11 @@ class Servers {
 // nginx on a loopback port, serving `root`, with the settings a static file
 // server would use (sendfile, keep-alive, no access log).
 absl::StatusOr<std::unique_ptr<ChildProcess>> StartNginx(const std::string& binary,
-                                                         const fs::path& dir,
-                                                         const fs::path& root, int port) {
+                                                         const fs::path& dir, const fs::path& root,
+                                                         int port) {
   if (!fs::exists(binary)) {
-    return absl::NotFoundError(absl::StrCat(
-        "nginx not found at ", binary, " (tools/install-deps.sh installs nginx-light)"));
+    return absl::NotFoundError(absl::StrCat("nginx not found at ", binary,
+                                            " (tools/install-deps.sh installs nginx-light)"));
   }
   for (const char* sub : {"tmp/body", "tmp/proxy", "tmp/fastcgi", "tmp/uwsgi", "tmp/scgi"}) {
     fs::create_directories(dir / sub);
@@ -344,135 +366,170 @@ http {
   return absl::UnavailableError(absl::StrCat("nginx did not start on port ", port, ": ", log));
 }
 
-}  // namespace
+// The benchmark's scene: the corridor's references as a scene directory, the
+// same split over the swarm's peers, and what the clients fetch of it.
+struct BenchScene {
+  int width = 0, height = 0;  // of the images, pixels
+  fs::path dir;               // the whole scene: the origin's, and nginx's root
+  fs::path shards;            // shard-0 ... shard-<kSwarmPeers - 1>
+  SceneManifest manifest;
+  std::string id;
+  std::vector<BenchImage> images;
+  uint64_t bytes = 0;  // of all images
+};
 
-absl::Status RunTransportBench(const TransportBenchOptions& options) {
-  if (options.runs < 1) return absl::InvalidArgumentError("--runs must be >= 1");
-  const int runs = options.quick ? 1 : options.runs;
-  std::error_code ec;
-  fs::create_directories(options.out, ec);
-  if (ec) return absl::InternalError(absl::StrCat(options.out.string(), ": ", ec.message()));
-  const fs::path work = options.out / "work";
-  fs::remove_all(work);
-  fs::create_directories(work);
+constexpr int kSwarmPeers = 4;                         // besides the origin
+constexpr int kSwarmReplication = 2;                   // shard peers holding each image
+constexpr int kSwarmFetchers = 8;                      // GrpcFetchers taking the whole scene
+constexpr std::array<int, 3> kParallels = {1, 4, 16};  // parallel fetches against nginx
 
-  // The corridor's references, as a scene directory and as 4 shards.
+absl::StatusOr<BenchScene> MakeBenchScene(const fs::path& work, bool quick) {
   std::cerr << "bench transport: building the corridor scene\n";
   SynthOptions synth;
   synth.preset = "corridor";
-  synth.width = options.quick ? 160 : 640;
-  synth.height = options.quick ? 120 : 480;
+  synth.width = quick ? 160 : 640;
+  synth.height = quick ? 120 : 480;
   synth.supersample = 1;
   synth.out = work / "scene";
   IBR_RETURN_IF_ERROR(WriteSynthScene(synth).status());
-  IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(synth.out));
   ShardOptions shard;
   shard.scene = synth.out;
-  shard.peers = 4;
-  shard.replication = 2;
+  shard.peers = kSwarmPeers;
+  shard.replication = kSwarmReplication;
   shard.out = work / "shards";
   IBR_RETURN_IF_ERROR(WriteShards(shard).status());
 
-  std::vector<BenchImage> images;
-  uint64_t scene_bytes = 0;
-  for (const ReferenceImage& image : scene.manifest.images) {
-    images.push_back({image.id.value(), image.name, image.byte_size});
-    scene_bytes += image.byte_size;
+  IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(synth.out));
+  BenchScene bench;
+  bench.width = synth.width;
+  bench.height = synth.height;
+  bench.dir = synth.out;
+  bench.shards = shard.out;
+  bench.manifest = scene.manifest;
+  bench.id = SceneIdOf(scene.manifest);
+  for (const ReferenceImage& image : bench.manifest.images) {
+    bench.images.push_back({image.id.value(), image.name, image.byte_size});
+    bench.bytes += image.byte_size;
   }
-  const int n = static_cast<int>(images.size());
-  // Each timed run moves about 100 MB (4 MB when quick).
-  const int fetches = std::max(n, static_cast<int>(n * ((options.quick ? 4e6 : 100e6) / scene_bytes)));
-  const std::string scene_id = SceneIdOf(scene.manifest);
+  return bench;
+}
 
-  Servers servers(work);
-  IBR_RETURN_IF_ERROR(servers.StartTracker());
-  auto grpc_client = [&](const std::string& address) {
-    return [&, address]() -> absl::StatusOr<std::unique_ptr<Client>> {
-      auto client = std::make_unique<GrpcClient>(address, scene_id, images);
-      if (!client->Connected()) return absl::UnavailableError("cannot connect to " + address);
-      return std::unique_ptr<Client>(std::move(client));
-    };
+// Whole passes over the scene, about 100 MB per timed run (4 MB when quick).
+Workload WorkloadOf(const BenchScene& scene, bool quick, int runs) {
+  Workload workload;
+  workload.images = static_cast<int>(scene.images.size());
+  workload.fetches = std::max(
+      workload.images, static_cast<int>(workload.images * ((quick ? 4e6 : 100e6) / scene.bytes)));
+  workload.runs = quick ? 1 : runs;
+  return workload;
+}
+
+ClientFactory GrpcClients(const std::string& address, const BenchScene& scene) {
+  return [&scene, address]() -> absl::StatusOr<std::unique_ptr<Client>> {
+    auto client = std::make_unique<GrpcClient>(address, scene.id, scene.images);
+    if (!client->Connected()) return absl::UnavailableError("cannot connect to " + address);
+    return std::unique_ptr<Client>(std::move(client));
   };
-  const std::vector<int> parallels = {1, 4, 16};
+}
 
-  // The peer's chunk size, swept at 1 and 4 streams.
-  std::string chunks_csv = "chunk_kib,parallel,mb_per_s,first_image_ms\n";
-  const std::vector<int> chunk_sizes =
-      options.quick ? std::vector<int>{kShippedChunkKib} : std::vector<int>{64, 128, 256, 512, 1024};
+ClientFactory HttpClients(int port, const BenchScene& scene) {
+  return [&scene, port]() -> absl::StatusOr<std::unique_ptr<Client>> {
+    auto client = std::make_unique<HttpClient>(port, scene.images);
+    if (!client->Connected()) return absl::UnavailableError("cannot connect to nginx");
+    return std::unique_ptr<Client>(std::move(client));
+  };
+}
+
+// One row of chunks.csv.
+struct ChunkResult {
+  int chunk_kib = 0;
+  int parallel = 0;
+  Measurement measurement;
+};
+
+// The peer's chunk size, swept at 1 and 4 streams, one peer per size.
+absl::StatusOr<std::vector<ChunkResult>> MeasureChunkSizes(Servers& servers,
+                                                           const BenchScene& scene,
+                                                           const std::vector<int>& chunk_sizes,
+                                                           const Workload& workload) {
+  std::vector<ChunkResult> results;
   for (int chunk_kib : chunk_sizes) {
     IBR_ASSIGN_OR_RETURN(std::string address,
-                         servers.StartPeer("sweep", synth.out, false, chunk_kib));
+                         servers.StartPeer("sweep", scene.dir, false, chunk_kib));
     for (int parallel : {1, 4}) {
       std::cerr << absl::StrFormat("bench transport: ibr chunk %d KiB, %d parallel\n", chunk_kib,
                                    parallel);
-      IBR_ASSIGN_OR_RETURN(Measurement m,
-                           Measure(parallel, fetches, n, runs, grpc_client(address)));
-      absl::StrAppendFormat(&chunks_csv, "%d,%d,%.1f,%.3f\n", chunk_kib, parallel, m.mb_per_s,
-                            m.first_image_ms);
+      IBR_ASSIGN_OR_RETURN(Measurement m, Measure(parallel, workload, GrpcClients(address, scene)));
+      results.push_back({chunk_kib, parallel, m});
     }
     servers.Stop("sweep");
   }
+  return results;
+}
 
-  // ibr (the shipped chunk size) against nginx, same files, same client work.
-  std::string transport_csv = "system,parallel,mb_per_s,first_image_ms\n";
-  std::map<std::pair<std::string, int>, Measurement> results;
-  {
-    IBR_ASSIGN_OR_RETURN(std::string address,
-                         servers.StartPeer("origin", synth.out, true, kShippedChunkKib));
-    for (int parallel : parallels) {
-      std::cerr << absl::StrFormat("bench transport: ibr, %d parallel\n", parallel);
-      const auto key = std::make_pair(std::string("ibr"), parallel);
-      IBR_ASSIGN_OR_RETURN(results[key], Measure(parallel, fetches, n, runs, grpc_client(address)));
-    }
-    const int port = FreePort();
-    IBR_ASSIGN_OR_RETURN(std::unique_ptr<ChildProcess> nginx,
-                         StartNginx(options.nginx, work / "nginx", synth.out / kImagesDirName, port));
-    auto http_client = [&]() -> absl::StatusOr<std::unique_ptr<Client>> {
-      auto client = std::make_unique<HttpClient>(port, images);
-      if (!client->Connected()) return absl::UnavailableError("cannot connect to nginx");
-      return std::unique_ptr<Client>(std::move(client));
-    };
-    for (int parallel : parallels) {
-      std::cerr << absl::StrFormat("bench transport: nginx, %d parallel\n", parallel);
-      const auto key = std::make_pair(std::string("nginx"), parallel);
-      IBR_ASSIGN_OR_RETURN(results[key], Measure(parallel, fetches, n, runs, http_client));
-    }
-    nginx->Signal(SIGTERM);
-    nginx->Wait(5);
+// `system`'s clients at each of kParallels; by parallel fetches.
+absl::StatusOr<ByParallel> MeasureParallels(const std::string& system, const Workload& workload,
+                                            const ClientFactory& make_client) {
+  ByParallel results;
+  for (int parallel : kParallels) {
+    std::cerr << absl::StrFormat("bench transport: %s, %d parallel\n", system, parallel);
+    IBR_ASSIGN_OR_RETURN(results[parallel], Measure(parallel, workload, make_client));
   }
-  for (const std::string system : {"ibr", "nginx"}) {
-    for (int parallel : parallels) {
-      const Measurement& m = results[{system, parallel}];
-      absl::StrAppendFormat(&transport_csv, "%s,%d,%.1f,%.3f\n", system, parallel, m.mb_per_s,
-                            m.first_image_ms);
-    }
-  }
+  return results;
+}
 
-  // The swarm: the origin above, 4 peers with half the scene each, 8
-  // fetchers (the viewer's GrpcFetcher, SHA-256 included) taking everything.
-  constexpr int kPeers = 4, kFetchers = 8;
-  for (int k = 0; k < kPeers; ++k) {
+// nginx serving the scene's images, measured like the peer, then stopped.
+absl::StatusOr<ByParallel> MeasureNginx(const std::string& binary, const fs::path& dir,
+                                        const BenchScene& scene, const Workload& workload) {
+  const int port = FreePort();
+  IBR_ASSIGN_OR_RETURN(std::unique_ptr<ChildProcess> nginx,
+                       StartNginx(binary, dir, scene.dir / kImagesDirName, port));
+  IBR_ASSIGN_OR_RETURN(ByParallel results,
+                       MeasureParallels("nginx", workload, HttpClients(port, scene)));
+  nginx->Signal(SIGTERM);
+  nginx->Wait(5);
+  return results;
+}
+
+// The shard peers of the swarm, one per shard of the scene.
+absl::Status StartSwarmPeers(Servers& servers, const BenchScene& scene) {
+  for (int k = 0; k < kSwarmPeers; ++k) {
     IBR_RETURN_IF_ERROR(servers
                             .StartPeer(absl::StrCat("peer-", k),
-                                       shard.out / absl::StrCat("shard-", k), false,
+                                       scene.shards / absl::StrCat("shard-", k), false,
                                        kShippedChunkKib)
                             .status());
   }
-  std::cerr << "bench transport: swarm of 1 origin, 4 peers, 8 fetchers\n";
+  return absl::OkStatus();
+}
+
+struct SwarmResult {
+  int rounds = 0;      // times each fetcher took the whole scene
+  double seconds = 0;  // for all of them
+  uint64_t total_bytes = 0;
+  double origin_share = 0;  // of total_bytes, served by the origin
+};
+
+// The swarm: the origin and kSwarmPeers shard peers (already serving),
+// kSwarmFetchers fetchers (the viewer's GrpcFetcher, SHA-256 included) each
+// taking the whole scene `rounds` times in parallel.
+absl::StatusOr<SwarmResult> MeasureSwarm(const std::string& tracker, const BenchScene& scene,
+                                         int rounds) {
+  std::cerr << absl::StrFormat("bench transport: swarm of 1 origin, %d peers, %d fetchers\n",
+                               kSwarmPeers, kSwarmFetchers);
   std::vector<std::unique_ptr<GrpcFetcher>> fetchers;
-  for (int f = 0; f < kFetchers; ++f) {
+  for (int f = 0; f < kSwarmFetchers; ++f) {
     GrpcFetcherOptions fo;
-    fo.tracker = servers.tracker();
+    fo.tracker = tracker;
     fo.manifest = scene.manifest;
     IBR_ASSIGN_OR_RETURN(std::unique_ptr<GrpcFetcher> fetcher, GrpcFetcher::Create(fo));
     fetchers.push_back(std::move(fetcher));
   }
-  std::vector<int> all(n);
-  for (int i = 0; i < n; ++i) all[i] = i;
-  const int rounds = options.quick ? 1 : 3;
+  std::vector<int> all(scene.images.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
   std::vector<std::thread> threads;
   std::atomic<int> failures{0};
-  const Clock::time_point swarm_start = Clock::now();
+  const Clock::time_point start = Clock::now();
   for (auto& fetcher : fetchers) {
     threads.emplace_back([&, f = fetcher.get()] {
       for (int round = 0; round < rounds; ++round) {
@@ -481,61 +538,155 @@ absl::Status RunTransportBench(const TransportBenchOptions& options) {
     });
   }
   for (std::thread& t : threads) t.join();
-  const double swarm_s = std::chrono::duration<double>(Clock::now() - swarm_start).count();
-  if (failures > 0) return absl::InternalError(absl::StrCat("swarm: ", failures.load(), " failed fetches"));
-  uint64_t origin_bytes = 0, total_bytes = 0;
+  SwarmResult result;
+  result.rounds = rounds;
+  result.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  if (failures > 0) {
+    return absl::InternalError(absl::StrCat("swarm: ", failures.load(), " failed fetches"));
+  }
+  uint64_t origin_bytes = 0;
   for (const auto& fetcher : fetchers) {
     for (const SourceStats& s : fetcher->stats().sources) {
-      total_bytes += s.bytes;
+      result.total_bytes += s.bytes;
       if (s.origin) origin_bytes += s.bytes;
     }
   }
-  const double origin_share = total_bytes == 0 ? 0 : static_cast<double>(origin_bytes) / total_bytes;
-  const std::string swarm_csv =
-      absl::StrFormat("sources,fetchers,origin_share\n%d,%d,%.4f\n", kPeers + 1, kFetchers, origin_share);
+  result.origin_share =
+      result.total_bytes == 0 ? 0 : static_cast<double>(origin_bytes) / result.total_bytes;
+  return result;
+}
 
-  // The summary: the targets of the P2P issue, measured.
+// Everything the benchmark measured, for its report.
+struct TransportResults {
+  Workload workload;
+  std::vector<ChunkResult> chunks;
+  ByParallel ibr, nginx;  // by parallel fetches
+  SwarmResult swarm;
+};
+
+std::string TransportCsv(const TransportResults& results) {
+  std::string csv = "system,parallel,mb_per_s,first_image_ms\n";
+  for (const auto& [system, by_parallel] :
+       {std::pair{"ibr", &results.ibr}, std::pair{"nginx", &results.nginx}}) {
+    for (const auto& [parallel, m] : *by_parallel) {
+      absl::StrAppendFormat(&csv, "%s,%d,%.1f,%.3f\n", system, parallel, m.mb_per_s,
+                            m.first_image_ms);
+    }
+  }
+  return csv;
+}
+
+std::string ChunksCsv(const TransportResults& results) {
+  std::string csv = "chunk_kib,parallel,mb_per_s,first_image_ms\n";
+  for (const ChunkResult& chunk : results.chunks) {
+    absl::StrAppendFormat(&csv, "%d,%d,%.1f,%.3f\n", chunk.chunk_kib, chunk.parallel,
+                          chunk.measurement.mb_per_s, chunk.measurement.first_image_ms);
+  }
+  return csv;
+}
+
+std::string SwarmCsv(const TransportResults& results) {
+  return absl::StrFormat("sources,fetchers,origin_share\n%d,%d,%.4f\n", kSwarmPeers + 1,
+                         kSwarmFetchers, results.swarm.origin_share);
+}
+
+// The summary: the targets of the P2P issue, measured.
+std::string SummaryMarkdown(const BenchScene& scene, const TransportResults& results) {
+  const Workload& workload = results.workload;
+  const int n = workload.images;
   std::string md = "# Transport benchmark\n\n";
   absl::StrAppendFormat(&md,
                         "Scene: corridor %dx%d, %d images, %.2f MB; %d fetches (%.0f MB) per timed "
                         "run, median of %d runs after a warm-up; %u cores. Loopback; both "
                         "clients receive every byte into memory, neither hashes.\n\n",
-                        synth.width, synth.height, n, scene_bytes / 1e6, fetches,
-                        fetches * (scene_bytes / 1e6) / n, runs, std::thread::hardware_concurrency());
-  md += "| parallel | ibr MB/s | nginx MB/s | ibr / nginx | ibr first image ms | nginx first image ms |\n";
+                        scene.width, scene.height, n, scene.bytes / 1e6, workload.fetches,
+                        workload.fetches * (scene.bytes / 1e6) / n, workload.runs,
+                        std::thread::hardware_concurrency());
+  md +=
+      "| parallel | ibr MB/s | nginx MB/s | ibr / nginx | ibr first image ms | nginx first "
+      "image ms |\n";
   md += "|---:|---:|---:|---:|---:|---:|\n";
-  for (int parallel : parallels) {
-    const Measurement& a = results[{"ibr", parallel}];
-    const Measurement& b = results[{"nginx", parallel}];
+  for (int parallel : kParallels) {
+    const Measurement& a = results.ibr.at(parallel);
+    const Measurement& b = results.nginx.at(parallel);
     absl::StrAppendFormat(&md, "| %d | %.0f | %.0f | %.0f%% | %.2f | %.2f |\n", parallel,
                           a.mb_per_s, b.mb_per_s, 100 * a.mb_per_s / b.mb_per_s, a.first_image_ms,
                           b.first_image_ms);
   }
   for (int parallel : {1, 4}) {
-    const double ratio = results[{"ibr", parallel}].mb_per_s / results[{"nginx", parallel}].mb_per_s;
+    const double ratio = results.ibr.at(parallel).mb_per_s / results.nginx.at(parallel).mb_per_s;
     absl::StrAppendFormat(&md, "\nTarget, ibr at least 60%% of nginx at %d parallel: %.0f%%, %s.",
                           parallel, 100 * ratio, ratio >= 0.6 ? "met" : "NOT met");
   }
-  md += "\n\n## Chunk size (ibr peer --chunk-kib)\n\n| chunk KiB | parallel | MB/s | first image ms |\n|---:|---:|---:|---:|\n";
-  for (absl::string_view line : absl::StrSplit(chunks_csv, '\n', absl::SkipEmpty())) {
-    if (absl::StartsWith(line, "chunk")) continue;
-    std::vector<std::string> f = absl::StrSplit(line, ',');
-    absl::StrAppendFormat(&md, "| %s | %s | %s | %s |\n", f[0], f[1], f[2], f[3]);
+  md +=
+      "\n\n## Chunk size (ibr peer --chunk-kib)\n\n"
+      "| chunk KiB | parallel | MB/s | first image ms |\n|---:|---:|---:|---:|\n";
+  for (const ChunkResult& chunk : results.chunks) {
+    absl::StrAppendFormat(&md, "| %d | %d | %.1f | %.3f |\n", chunk.chunk_kib, chunk.parallel,
+                          chunk.measurement.mb_per_s, chunk.measurement.first_image_ms);
   }
+  const SwarmResult& swarm = results.swarm;
   absl::StrAppendFormat(&md,
-                        "\n## Swarm\n\n1 origin + %d peers (each image on 2), %d fetchers "
+                        "\n## Swarm\n\n1 origin + %d peers (each image on %d), %d fetchers "
                         "(GrpcFetcher, SHA-256 checked) taking the whole scene %d times each in "
                         "%.2f s: the origin served %.1f%% of %.1f MB. Target at most 25%%: %s.\n",
-                        kPeers, kFetchers, rounds, swarm_s, 100 * origin_share, total_bytes / 1e6,
-                        origin_share <= 0.25 ? "met" : "NOT met");
+                        kSwarmPeers, kSwarmReplication, kSwarmFetchers, swarm.rounds, swarm.seconds,
+                        100 * swarm.origin_share, swarm.total_bytes / 1e6,
+                        swarm.origin_share <= 0.25 ? "met" : "NOT met");
+  return md;
+}
 
-  IBR_RETURN_IF_ERROR(WriteFileAtomic(options.out / "transport.csv", transport_csv));
-  IBR_RETURN_IF_ERROR(WriteFileAtomic(options.out / "chunks.csv", chunks_csv));
-  IBR_RETURN_IF_ERROR(WriteFileAtomic(options.out / "swarm.csv", swarm_csv));
-  IBR_RETURN_IF_ERROR(WriteFileAtomic(options.out / "summary.md", md));
-  std::cout << md << "\nwrote " << (options.out / "transport.csv").string() << ", swarm.csv, "
+// transport.csv, chunks.csv, swarm.csv and summary.md in `out`; the summary on stdout.
+absl::Status WriteResults(const fs::path& out, const BenchScene& scene,
+                          const TransportResults& results) {
+  const std::string md = SummaryMarkdown(scene, results);
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "transport.csv", TransportCsv(results)));
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "chunks.csv", ChunksCsv(results)));
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "swarm.csv", SwarmCsv(results)));
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "summary.md", md));
+  std::cout << md << "\nwrote " << (out / "transport.csv").string() << ", swarm.csv, "
             << "chunks.csv, summary.md\n";
   return absl::OkStatus();
+}
+
+// `out`, and an empty `out/work` for the scene, the shards and the servers' files.
+absl::StatusOr<fs::path> MakeWorkDir(const fs::path& out) {
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec) return absl::InternalError(absl::StrCat(out.string(), ": ", ec.message()));
+  const fs::path work = out / "work";
+  fs::remove_all(work);
+  fs::create_directories(work);
+  return work;
+}
+
+}  // namespace
+
+absl::Status RunTransportBench(const TransportBenchOptions& options) {
+  if (options.runs < 1) return absl::InvalidArgumentError("--runs must be >= 1");
+  IBR_ASSIGN_OR_RETURN(const fs::path work, MakeWorkDir(options.out));
+  IBR_ASSIGN_OR_RETURN(const BenchScene scene, MakeBenchScene(work, options.quick));
+  TransportResults results;
+  results.workload = WorkloadOf(scene, options.quick, options.runs);
+  const Workload& workload = results.workload;
+
+  Servers servers(work);
+  IBR_RETURN_IF_ERROR(servers.StartTracker());
+  const std::vector<int> chunk_sizes = options.quick ? std::vector<int>{kShippedChunkKib}
+                                                     : std::vector<int>{64, 128, 256, 512, 1024};
+  IBR_ASSIGN_OR_RETURN(results.chunks, MeasureChunkSizes(servers, scene, chunk_sizes, workload));
+
+  // ibr (the shipped chunk size) against nginx, same files, same client work.
+  // The origin stays up for the swarm.
+  IBR_ASSIGN_OR_RETURN(const std::string origin,
+                       servers.StartPeer("origin", scene.dir, true, kShippedChunkKib));
+  IBR_ASSIGN_OR_RETURN(results.ibr, MeasureParallels("ibr", workload, GrpcClients(origin, scene)));
+  IBR_ASSIGN_OR_RETURN(results.nginx, MeasureNginx(options.nginx, work / "nginx", scene, workload));
+
+  IBR_RETURN_IF_ERROR(StartSwarmPeers(servers, scene));
+  IBR_ASSIGN_OR_RETURN(results.swarm,
+                       MeasureSwarm(servers.tracker(), scene, options.quick ? 1 : 3));
+  return WriteResults(options.out, scene, results);
 }
 
 }  // namespace ibr
