@@ -1,0 +1,140 @@
+#include "viewer/recorder.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+#include "absl/strings/str_split.h"
+#include "common/fs.h"
+#include "scene/io/camera_path.h"
+#include "scene/io/image_io.h"
+#include "tests/support/test_support.h"
+
+namespace ibr {
+namespace {
+
+namespace fs = std::filesystem;
+using ::ibr::testing::EigenNear;
+using ::ibr::testing::IsOk;
+using ::ibr::testing::TempDir;
+using ::testing::HasSubstr;
+
+ViewerFrame Frame(int index) {
+  ViewerFrame frame;
+  frame.index = index;
+  frame.cam_from_world.rotation =
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * index, Eigen::Vector3d::UnitY()));
+  frame.cam_from_world.translation = Eigen::Vector3d(0.5 * index, 0, 0);
+  frame.bgr = cv::Mat(48, 64, CV_8UC3, cv::Scalar(40 * index, 100, 200));
+  frame.ms = 10.25 + index;
+  frame.ideal = index != 1;
+  frame.mean_rank = 2;
+  frame.texture = {ImageId(3), ImageId(1), ImageId(2)};
+  frame.method = index == 2 ? "nearest: coincides with image 3, within 1e-9" : "epipolar";
+  return frame;
+}
+
+// Every entry under `dir`, recursively, by its path relative to `dir`.
+std::vector<std::string> Listing(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
+    names.push_back(fs::relative(entry.path(), dir).string());
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+TEST(Recorder, WritesFramesVideoCsvSummaryAndPath) {
+  TempDir dir;
+  RecorderOptions options;
+  options.out = dir / "out";
+  options.video = "flight.mp4";
+  options.camera_path = dir / "flown.txt";
+  auto recorder = Recorder::Create(options);
+  ASSERT_TRUE(recorder.ok()) << recorder.status();
+  std::vector<Rigid3d> poses;
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_THAT(recorder->Add(Frame(i)), IsOk());
+    poses.push_back(Frame(i).cam_from_world);
+  }
+  ViewerSummary summary;
+  summary.scene_id = "abc";
+  summary.frames = 3;
+  ASSERT_THAT(recorder->Finish(summary), IsOk());
+
+  EXPECT_THAT(
+      Listing(options.out),
+      ::testing::ElementsAre("flight.mp4", "frames", "frames.csv", "frames/frame-00000.png",
+                             "frames/frame-00001.png", "frames/frame-00002.png", "summary.json"));
+  auto png = ReadFile(options.out / "frames" / "frame-00002.png");
+  ASSERT_TRUE(png.ok());
+  auto decoded = DecodeImage(*png, "frame-00002.png");
+  ASSERT_TRUE(decoded.ok());
+  EXPECT_EQ(cv::norm(*decoded, Frame(2).bgr, cv::NORM_INF), 0);
+  auto video = ReadFile(options.out / "flight.mp4");
+  ASSERT_TRUE(video.ok());
+  EXPECT_EQ(video->substr(4, 4), "ftyp");  // an MP4 container
+
+  auto csv = ReadFile(options.out / "frames.csv");
+  ASSERT_TRUE(csv.ok());
+  EXPECT_EQ(*csv,
+            "frame,ms,ideal,mean_rank,method,texture\n"
+            "0,10.250,1,2.000,epipolar,3 1 2\n"
+            "1,11.250,0,2.000,epipolar,3 1 2\n"
+            "2,12.250,1,2.000,nearest,3 1 2\n");
+  auto json = ReadFile(options.out / "summary.json");
+  ASSERT_TRUE(json.ok());
+  EXPECT_EQ(*json, summary.ToJson());
+  EXPECT_THAT(*json, HasSubstr("\"frames\": 3,"));
+
+  auto flown = ReadCameraPath(options.camera_path);
+  ASSERT_TRUE(flown.ok()) << flown.status();
+  ASSERT_EQ(flown->size(), poses.size());
+  for (size_t i = 0; i < poses.size(); ++i) {
+    EXPECT_THAT((*flown)[i].translation, EigenNear(poses[i].translation, 1e-9));
+    EXPECT_NEAR((*flown)[i].rotation.angularDistance(poses[i].rotation), 0, 1e-9);
+  }
+}
+
+TEST(Recorder, WritesNoPathUnlessAskedFor) {
+  TempDir dir;
+  RecorderOptions options;
+  options.out = dir / "out";
+  auto recorder = Recorder::Create(options);
+  ASSERT_TRUE(recorder.ok()) << recorder.status();
+  ASSERT_THAT(recorder->Add(Frame(0)), IsOk());
+  ASSERT_THAT(recorder->Finish(ViewerSummary()), IsOk());
+  EXPECT_THAT(Listing(dir.path()), ::testing::ElementsAre("out", "out/frames", "out/frames.csv",
+                                                          "out/frames/frame-00000.png",
+                                                          "out/summary.json", "out/view.mp4"));
+}
+
+TEST(Recorder, SessionThatEndsWithoutFinishLeavesNoVideo) {
+  TempDir dir;
+  RecorderOptions options;
+  options.out = dir / "out";
+  {
+    auto recorder = Recorder::Create(options);
+    ASSERT_TRUE(recorder.ok()) << recorder.status();
+    ASSERT_THAT(recorder->Add(Frame(0)), IsOk());
+  }
+  EXPECT_THAT(Listing(options.out), ::testing::ElementsAre("frames", "frames/frame-00000.png"));
+}
+
+TEST(Recorder, CreateNamesAnOutputItCannotMake) {
+  TempDir dir;
+  ASSERT_THAT(WriteFileAtomic(dir / "file", "x"), IsOk());
+  RecorderOptions options;
+  options.out = dir / "file" / "out";
+  EXPECT_THAT(Recorder::Create(options).status(),
+              ::ibr::testing::StatusIs(absl::StatusCode::kInternal, (dir / "file").string()));
+}
+
+}  // namespace
+}  // namespace ibr
