@@ -128,7 +128,9 @@ std::string TablesMarkdown(const Results& results, const Plan& plan, const Cache
     return absl::StrFormat(fmt, ours) + " (" + absl::StrFormat(fmt, thesis) + ")";
   };
   {
-    md += "## Table 3.1: requests, 300-step walk, step ratio 0.5\n\n| policy | 2x | 4x | 8x |\n|---|---|---|---|\n";
+    md +=
+        "## Table 3.1: requests, 300-step walk, step ratio 0.5\n\n"
+        "| policy | 2x | 4x | 8x |\n|---|---|---|---|\n";
     for (const std::string& p : policies) {
       md += "| " + p;
       for (size_t m = 0; m < plan.walk_multiples.size(); ++m) {
@@ -138,7 +140,9 @@ std::string TablesMarkdown(const Results& results, const Plan& plan, const Cache
       }
       md += " |\n";
     }
-    md += "\n## Table 3.2: FIFO requests, 300-step walk\n\n| step ratio | 2x | 4x | 8x |\n|---|---|---|---|\n";
+    md +=
+        "\n## Table 3.2: FIFO requests, 300-step walk\n\n"
+        "| step ratio | 2x | 4x | 8x |\n|---|---|---|---|\n";
     for (double ratio : plan.walk_ratios) {
       md += absl::StrFormat("| %.1f", ratio);
       for (size_t m = 0; m < plan.walk_multiples.size(); ++m) {
@@ -147,7 +151,9 @@ std::string TablesMarkdown(const Results& results, const Plan& plan, const Cache
       }
       md += " |\n";
     }
-    md += "\n## Table 3.3: average order statistic, CLOCK, buffer 2x\n\n| | ratio 0.5 | ratio 1.0 | ratio 2.0 |\n|---|---|---|---|\n";
+    md +=
+        "\n## Table 3.3: average order statistic, CLOCK, buffer 2x\n\n"
+        "| | ratio 0.5 | ratio 1.0 | ratio 2.0 |\n|---|---|---|---|\n";
     const char* stats[] = {"max", "mean", "var"};
     for (int s = 0; s < 3; ++s) {
       md += absl::StrCat("| ", stats[s]);
@@ -158,7 +164,9 @@ std::string TablesMarkdown(const Results& results, const Plan& plan, const Cache
       }
       md += " |\n";
     }
-    md += "\n## Table 3.4: max average order statistic, buffer 2x\n\n| policy | ratio 0.5 | ratio 1.0 | ratio 2.0 |\n|---|---|---|---|\n";
+    md +=
+        "\n## Table 3.4: max average order statistic, buffer 2x\n\n"
+        "| policy | ratio 0.5 | ratio 1.0 | ratio 2.0 |\n|---|---|---|---|\n";
     for (const std::string& p : policies) {
       md += "| " + p;
       for (size_t i = 0; i < plan.walk_ratios.size(); ++i) {
@@ -212,13 +220,17 @@ std::string TablesMarkdown(const Results& results, const Plan& plan, const Cache
       const auto& r = results.Get("failures", "translate2d", p, 0.5, plan.failure_multiple, f);
       md += absl::StrFormat(" | %d (%.2f)", r.requests, r.rank_mean);
     }
-    const auto& lo = results.Get("failures", "translate2d", p, 0.5, plan.failure_multiple, plan.failures.front());
-    const auto& hi = results.Get("failures", "translate2d", p, 0.5, plan.failure_multiple, plan.failures.back());
+    const auto& lo = results.Get("failures", "translate2d", p, 0.5, plan.failure_multiple,
+                                 plan.failures.front());
+    const auto& hi =
+        results.Get("failures", "translate2d", p, 0.5, plan.failure_multiple, plan.failures.back());
     md += absl::StrFormat(" | %+.0f%% |\n", Change(hi.requests, lo.requests));
   }
   {
-    const auto& lo = results.Get("failures", "translate2d", "pq", 0.5, plan.failure_multiple, plan.failures.front());
-    const auto& hi = results.Get("failures", "translate2d", "pq", 0.5, plan.failure_multiple, plan.failures.back());
+    const auto& lo = results.Get("failures", "translate2d", "pq", 0.5, plan.failure_multiple,
+                                 plan.failures.front());
+    const auto& hi = results.Get("failures", "translate2d", "pq", 0.5, plan.failure_multiple,
+                                 plan.failures.back());
     md += absl::StrFormat(
         "\nThe thesis saw requests grow by about 3%% from 2%% to 30%% failures; ours (PQ) grow "
         "by %.0f%%. Here every failed request counts and the image, still ideal at the next "
@@ -264,12 +276,14 @@ std::string TablesMarkdown(const Results& results, const Plan& plan, const Cache
     double worst = 0;
     for (double ratio : plan.walk_ratios) {
       for (int m : plan.walk_multiples) {
-        worst = std::max(worst, Change(results.Get("thesis_walk", "walk", "pq", ratio, m).requests,
-                                       results.Get("thesis_walk", "walk", "min", ratio, m).requests));
+        worst =
+            std::max(worst, Change(results.Get("thesis_walk", "walk", "pq", ratio, m).requests,
+                                   results.Get("thesis_walk", "walk", "min", ratio, m).requests));
       }
     }
-    md += absl::StrFormat("- PQ within 10%% of MIN on the thesis's walks: worst case %+.1f%%: %s.\n",
-                          worst, worst <= 10 ? "met" : "NOT met");
+    md += absl::StrFormat(
+        "- PQ within 10%% of MIN on the thesis's walks: worst case %+.1f%%: %s.\n", worst,
+        worst <= 10 ? "met" : "NOT met");
   }
   for (const char* movement : {"random", "jump"}) {
     for (double ratio : plan.movement_ratios) {
@@ -292,8 +306,10 @@ std::string TablesMarkdown(const Results& results, const Plan& plan, const Cache
     }
   }
   for (const char* p : {"pq", "lookahead"}) {
-    const auto& lo = results.Get("failures", "translate2d", p, 0.5, plan.failure_multiple, plan.failures.front());
-    const auto& hi = results.Get("failures", "translate2d", p, 0.5, plan.failure_multiple, plan.failures.back());
+    const auto& lo = results.Get("failures", "translate2d", p, 0.5, plan.failure_multiple,
+                                 plan.failures.front());
+    const auto& hi =
+        results.Get("failures", "translate2d", p, 0.5, plan.failure_multiple, plan.failures.back());
     md += absl::StrFormat(
         "- %s: mean rank at %.0f%% failures %.2f vs %.2f at %.0f%%, within 0.5: %s.\n", p,
         100 * plan.failures.back(), hi.rank_mean, lo.rank_mean, 100 * plan.failures.front(),
@@ -320,11 +336,13 @@ absl::Status WriteCharts(const fs::path& out, const Results& results, const Plan
 
   const double ratio = plan.movement_ratios.back();
   const int multiple = 4;  // in both the full and the quick plan
-  BarChart bars{absl::StrFormat("Requests relative to LRU (ratio %.1f, buffer %dx)", ratio, multiple),
+  BarChart bars{absl::StrFormat("Requests relative to LRU (ratio %.1f, buffer %dx)", ratio,
+                                multiple),
                 "requests / LRU's", {}, policies, {}};
   for (Movement movement : AllMovements()) {
     bars.categories.push_back(MovementName(movement));
-    const double lru = results.Get("movements", MovementName(movement), "lru", ratio, multiple).requests;
+    const double lru =
+        results.Get("movements", MovementName(movement), "lru", ratio, multiple).requests;
     std::vector<double> row;
     for (const std::string& p : policies) {
       row.push_back(results.Get("movements", MovementName(movement), p, ratio, multiple).requests /
@@ -351,7 +369,8 @@ absl::Status RunCacheBench(const CacheBenchOptions& options) {
   for (const std::string& p : policies) {
     for (double ratio : plan.walk_ratios) {
       for (int m : plan.walk_multiples) {
-        cases.push_back(MakeCase("thesis_walk", Movement::kWalk, p, 300, ratio, m, 0, options.seed));
+        cases.push_back(
+            MakeCase("thesis_walk", Movement::kWalk, p, 300, ratio, m, 0, options.seed));
       }
     }
     for (double f : plan.failures) {
@@ -369,7 +388,9 @@ absl::Status RunCacheBench(const CacheBenchOptions& options) {
   }
   std::error_code ec;
   fs::create_directories(options.out, ec);
-  if (ec) return absl::PermissionDeniedError(options.out.string() + ": cannot create: " + ec.message());
+  if (ec) {
+    return absl::PermissionDeniedError(options.out.string() + ": cannot create: " + ec.message());
+  }
 
   std::cerr << absl::StrFormat("bench cache: %d cases, seed %d\n", cases.size(), options.seed);
   Progress progress("bench cache");
@@ -380,7 +401,8 @@ absl::Status RunCacheBench(const CacheBenchOptions& options) {
     progress.Update(static_cast<int>(i + 1), static_cast<int>(cases.size()));
   }
   IBR_RETURN_IF_ERROR(WriteFileAtomic(options.out / "requests.csv", Csv(results)));
-  IBR_RETURN_IF_ERROR(WriteFileAtomic(options.out / "tables.md", TablesMarkdown(results, plan, options)));
+  IBR_RETURN_IF_ERROR(
+      WriteFileAtomic(options.out / "tables.md", TablesMarkdown(results, plan, options)));
   IBR_RETURN_IF_ERROR(WriteCharts(options.out, results, plan));
   std::cout << "wrote " << (options.out / "requests.csv").string() << ", tables.md, failures.png, "
             << "movements.png\n";

@@ -106,7 +106,8 @@ cv::Mat DrawLineChart(const LineChart& chart) {
                  cv::LINE_AA);
       }
     }
-    const cv::Point key(kLeft + 10 + static_cast<int>(i % 4) * 140, kTop + 16 + static_cast<int>(i / 4) * 16);
+    const cv::Point key(kLeft + 10 + static_cast<int>(i % 4) * 140,
+                        kTop + 16 + static_cast<int>(i / 4) * 16);
     cv::line(img, key, key + cv::Point(18, 0), Colour(i), 2);
     Text(img, s.name, key + cv::Point(22, 4), 0.4);
   }
@@ -152,8 +153,8 @@ absl::Status WriteBarChart(const std::filesystem::path& path, const BarChart& ch
                     {static_cast<int>(x0 + (b + 1) * bar_width) - 1, kHeight - kBottom},
                     Colour(b), cv::FILLED);
     }
-    Text(img, chart.categories[g], {static_cast<int>(x0 + group_width * 0.4), kHeight - kBottom + 18},
-         0.4, true);
+    Text(img, chart.categories[g],
+         {static_cast<int>(x0 + group_width * 0.4), kHeight - kBottom + 18}, 0.4, true);
   }
   for (int b = 0; b < bars; ++b) {
     const cv::Point key(kLeft + 10 + (b % 4) * 140, kTop + 16 + (b / 4) * 16);

@@ -16,7 +16,8 @@ using ::testing::HasSubstr;
 TEST(Cli, EveryCommandHasHelp) {
   for (const std::string command :
        {"", "scene", "scene synth", "scene import-colmap", "scene info", "scene shard", "render",
-        "bench", "bench cache", "bench render", "bench transport", "tracker", "peer", "fetch", "health", "view", "demo"}) {
+        "bench", "bench cache", "bench render", "bench transport", "tracker", "peer", "fetch",
+        "health", "view", "demo"}) {
     const auto result = RunCommand(IbrBinary() + " " + command + " --help");
     EXPECT_EQ(result.exit_code, 0) << command << ": " << result.output;
     EXPECT_THAT(result.output, HasSubstr("Usage")) << command;
@@ -46,14 +47,16 @@ TEST(Cli, SynthInfoAndShard) {
                           "--out " + (dir / "shards").string());
   ASSERT_EQ(shard.exit_code, 0) << shard.output;
   EXPECT_THAT(shard.output, HasSubstr("shard-2:"));
-  auto shard_info = RunCommand(IbrBinary() + " scene info " + (dir / "shards" / "shard-0").string());
+  auto shard_info =
+      RunCommand(IbrBinary() + " scene info " + (dir / "shards" / "shard-0").string());
   ASSERT_EQ(shard_info.exit_code, 0) << shard_info.output;
   EXPECT_THAT(shard_info.output, HasSubstr("present in this directory"));
 }
 
 TEST(Cli, BadInputIsReportedClearly) {
   TempDir dir;
-  auto unknown = RunCommand(IbrBinary() + " scene synth --preset moon --out " + (dir / "x").string());
+  auto unknown =
+      RunCommand(IbrBinary() + " scene synth --preset moon --out " + (dir / "x").string());
   EXPECT_NE(unknown.exit_code, 0);
   EXPECT_THAT(unknown.output, HasSubstr("moon"));
   auto missing = RunCommand(IbrBinary() + " scene info " + (dir / "nothing").string());
@@ -158,7 +161,8 @@ TEST(Cli, BenchRenderQuickWritesItsReport) {
   ASSERT_TRUE(csv.ok());
   std::vector<std::string> lines = absl::StrSplit(*csv, '\n', absl::SkipEmpty());
   EXPECT_EQ(lines[0], "scene,method,params,ms,psnr,ssim,coverage");
-  for (const char* method : {",nearest,", ",homography,", ",epipolar,", ",planesweep,", ",oracle,"}) {
+  for (const char* method :
+       {",nearest,", ",homography,", ",epipolar,", ",planesweep,", ",oracle,"}) {
     for (const char* scene : {"corridor", "orbit", "rotation"}) {
       EXPECT_THAT(*csv, HasSubstr(std::string(scene) + method));
     }
@@ -195,7 +199,8 @@ TEST(Cli, BenchTransportQuickWritesItsReport) {
   }
   auto swarm = ReadFile(dir / "swarm.csv");
   ASSERT_TRUE(swarm.ok());
-  EXPECT_THAT(*swarm, ::testing::MatchesRegex("sources,fetchers,origin_share\n5,8,[01]\\.[0-9]+\n"));
+  EXPECT_THAT(*swarm,
+              ::testing::MatchesRegex("sources,fetchers,origin_share\n5,8,[01]\\.[0-9]+\n"));
   auto summary = ReadFile(dir / "summary.md");
   ASSERT_TRUE(summary.ok());
   EXPECT_THAT(*summary, HasSubstr("Target, ibr at least 60% of nginx at 4 parallel"));

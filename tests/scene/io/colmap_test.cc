@@ -27,7 +27,8 @@ struct Fixture {
 
 Fixture MakeModel(ColmapCameraModel second_model = ColmapCameraModel::kPinhole) {
   Fixture f;
-  f.model.cameras.push_back({CameraId(1), ColmapCameraModel::kSimplePinhole, 64, 48, {50, 32.3, 23.7}});
+  f.model.cameras.push_back(
+      {CameraId(1), ColmapCameraModel::kSimplePinhole, 64, 48, {50, 32.3, 23.7}});
   std::vector<double> params = {55, 52, 31.5, 24.5};
   if (second_model == ColmapCameraModel::kOpenCv) {
     params.insert(params.end(), {-0.12, 0.03, 0.002, -0.001});
@@ -228,7 +229,8 @@ TEST(ImportColmap, UndistortsOpenCvModelsOntoTheirPinholeCamera) {
   for (int r = 0; r < image.rows; ++r) {
     for (int c = 0; c < image.cols; ++c) {
       const double dist2 = (Eigen::Vector2d(c + 0.5, r + 0.5) - dot_distorted).squaredNorm();
-      image.at<cv::Vec3b>(r, c) = cv::Vec3b::all(cv::saturate_cast<uint8_t>(250 * std::exp(-dist2 / 4)));
+      image.at<cv::Vec3b>(r, c) =
+          cv::Vec3b::all(cv::saturate_cast<uint8_t>(250 * std::exp(-dist2 / 4)));
     }
   }
   for (const ColmapImage& im : f.model.images) {
