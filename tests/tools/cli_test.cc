@@ -16,7 +16,8 @@ using ::testing::HasSubstr;
 TEST(Cli, EveryCommandHasHelp) {
   for (const std::string command :
        {"", "scene", "scene synth", "scene import-colmap", "scene info", "scene shard", "render",
-        "bench", "bench cache", "bench render", "bench transport", "tracker", "peer", "fetch", "health", "view", "demo"}) {
+        "bench", "bench cache", "bench render", "bench transport", "tracker", "peer", "fetch",
+        "health", "view", "demo"}) {
     const auto result = RunCommand(IbrBinary() + " " + command + " --help");
     EXPECT_EQ(result.exit_code, 0) << command << ": " << result.output;
     EXPECT_THAT(result.output, HasSubstr("Usage")) << command;
@@ -46,14 +47,16 @@ TEST(Cli, SynthInfoAndShard) {
                           "--out " + (dir / "shards").string());
   ASSERT_EQ(shard.exit_code, 0) << shard.output;
   EXPECT_THAT(shard.output, HasSubstr("shard-2:"));
-  auto shard_info = RunCommand(IbrBinary() + " scene info " + (dir / "shards" / "shard-0").string());
+  auto shard_info =
+      RunCommand(IbrBinary() + " scene info " + (dir / "shards" / "shard-0").string());
   ASSERT_EQ(shard_info.exit_code, 0) << shard_info.output;
   EXPECT_THAT(shard_info.output, HasSubstr("present in this directory"));
 }
 
 TEST(Cli, BadInputIsReportedClearly) {
   TempDir dir;
-  auto unknown = RunCommand(IbrBinary() + " scene synth --preset moon --out " + (dir / "x").string());
+  auto unknown =
+      RunCommand(IbrBinary() + " scene synth --preset moon --out " + (dir / "x").string());
   EXPECT_NE(unknown.exit_code, 0);
   EXPECT_THAT(unknown.output, HasSubstr("moon"));
   auto missing = RunCommand(IbrBinary() + " scene info " + (dir / "nothing").string());
@@ -65,6 +68,36 @@ TEST(Cli, BadInputIsReportedClearly) {
                              (dir / "s").string() + " --depth-range 5");
   EXPECT_EQ(no_depth.exit_code, 1);
   EXPECT_THAT(no_depth.output, HasSubstr("--depth-range '5': expected NEAR,FAR"));
+}
+
+// The libraries name the options field; the command adds the flag that sets it.
+TEST(Cli, LibraryErrorsNameTheFlag) {
+  TempDir dir;
+  const std::string scene = (dir / "corridor").string();
+  ASSERT_EQ(RunCommand(IbrBinary() + " scene synth --preset corridor --width 64 --height 48 " +
+                       "--supersample 1 --out " + scene)
+                .exit_code,
+            0);
+  // The targets' model has no 3D points, so every image needs the fallback.
+  auto no_points = RunCommand(IbrBinary() + " scene import-colmap --model " + scene +
+                              "/targets/sparse --images " + scene + "/targets/images --out " +
+                              (dir / "imported").string());
+  EXPECT_EQ(no_points.exit_code, 1);
+  EXPECT_THAT(no_points.output,
+              HasSubstr("ImportColmapOptions.fallback_depth_range is not set (the depth range"));
+  EXPECT_THAT(no_points.output, HasSubstr("(on the command line: --depth-range NEAR,FAR)"));
+  auto bad_range = RunCommand(IbrBinary() + " scene import-colmap --model " + scene +
+                              "/targets/sparse --images " + scene + "/targets/images --out " +
+                              (dir / "imported").string() + " --depth-range 2,1");
+  EXPECT_EQ(bad_range.exit_code, 1);
+  EXPECT_THAT(bad_range.output, HasSubstr("fallback_depth_range 2,1: need 0 < near < far"));
+  EXPECT_THAT(bad_range.output, HasSubstr("(on the command line: --depth-range NEAR,FAR)"));
+  auto shard = RunCommand(IbrBinary() + " scene shard " + scene +
+                          " --peers 2 --replication 3 --out " + (dir / "shards").string());
+  EXPECT_EQ(shard.exit_code, 1);
+  EXPECT_THAT(shard.output,
+              HasSubstr("ShardOptions.replication 3: must be in [1, ShardOptions.peers 2] (on "
+                        "the command line: --peers, --replication)"));
 }
 
 TEST(Cli, RenderWritesViewsAndTheirQuality) {
@@ -128,7 +161,8 @@ TEST(Cli, BenchRenderQuickWritesItsReport) {
   ASSERT_TRUE(csv.ok());
   std::vector<std::string> lines = absl::StrSplit(*csv, '\n', absl::SkipEmpty());
   EXPECT_EQ(lines[0], "scene,method,params,ms,psnr,ssim,coverage");
-  for (const char* method : {",nearest,", ",homography,", ",epipolar,", ",planesweep,", ",oracle,"}) {
+  for (const char* method :
+       {",nearest,", ",homography,", ",epipolar,", ",planesweep,", ",oracle,"}) {
     for (const char* scene : {"corridor", "orbit", "rotation"}) {
       EXPECT_THAT(*csv, HasSubstr(std::string(scene) + method));
     }
@@ -165,7 +199,8 @@ TEST(Cli, BenchTransportQuickWritesItsReport) {
   }
   auto swarm = ReadFile(dir / "swarm.csv");
   ASSERT_TRUE(swarm.ok());
-  EXPECT_THAT(*swarm, ::testing::MatchesRegex("sources,fetchers,origin_share\n5,8,[01]\\.[0-9]+\n"));
+  EXPECT_THAT(*swarm,
+              ::testing::MatchesRegex("sources,fetchers,origin_share\n5,8,[01]\\.[0-9]+\n"));
   auto summary = ReadFile(dir / "summary.md");
   ASSERT_TRUE(summary.ok());
   EXPECT_THAT(*summary, HasSubstr("Target, ibr at least 60% of nginx at 4 parallel"));
