@@ -5,6 +5,7 @@ add_library(ibr_render
   internal/epipolar_mesh.h epipolar_mesh.cc
   internal/sampling.h
   metrics.cc metrics.h
+  reference_depth.cc reference_depth.h
   renderer.cc renderer.h
 )
 add_library(ibr::render ALIAS ibr_render)
