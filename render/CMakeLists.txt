@@ -1,6 +1,7 @@
 # The renderer: epipolar geometry, the epipolar mesh, plane sweep, blending,
 # metrics. No proto, no gRPC, no file formats.
 add_library(ibr_render
+  depth_warp.cc depth_warp.h
   epipolar.cc epipolar.h
   internal/epipolar_mesh.h epipolar_mesh.cc
   internal/sampling.h

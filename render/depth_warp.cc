@@ -1,0 +1,178 @@
+#include "render/depth_warp.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <glog/logging.h>
+#include <omp.h>
+
+#include <opencv2/core.hpp>
+
+namespace ibr {
+namespace {
+
+// A reference pixel's vertex in the target: image position and 1/depth
+// (affine in the image over a planar triangle, so it interpolates exactly);
+// inverse 0 marks a vertex that takes no part.
+struct Vertex {
+  float x = 0, y = 0;
+  float inverse = 0;
+  float depth = 0;  // in the reference, for the jump test
+};
+
+// Every vertex of one reference's map, projected into the target:
+// q ~ z * (K_t R K_r^-1) p + K_t t, with (R, t) = target_from_reference,
+// stepped along each row.
+std::vector<Vertex> ProjectVertices(const Camera& target, const DepthMapView& map,
+                                    float min_confidence) {
+  const int w = map.camera.width(), h = map.camera.height();
+  const Rigid3d t_from_r = target.cam_from_world() * map.camera.cam_from_world().Inverse();
+  const Eigen::Matrix3d k_t = target.intrinsics().K();
+  const Eigen::Matrix3d a = k_t * t_from_r.rotation.toRotationMatrix() *
+                            map.camera.intrinsics().K().inverse();
+  const Eigen::Vector3d b = k_t * t_from_r.translation;
+  std::vector<Vertex> vertices(static_cast<size_t>(w) * h);
+#pragma omp parallel for schedule(static)
+  for (int r = 0; r < h; ++r) {
+    const float* depth = map.depth.ptr<float>(r);
+    const float* confidence = map.confidence.empty() ? nullptr : map.confidence.ptr<float>(r);
+    Eigen::Vector3d ray = a * Eigen::Vector3d(0.5, r + 0.5, 1.0);
+    for (int c = 0; c < w; ++c, ray += a.col(0)) {
+      const float z = depth[c];
+      if (!(z > 0) || (confidence != nullptr && !(confidence[c] >= min_confidence))) continue;
+      const Eigen::Vector3d q = z * ray + b;
+      if (!(q.z() > 1e-9)) continue;  // behind the target
+      Vertex& v = vertices[static_cast<size_t>(r) * w + c];
+      v.x = static_cast<float>(q.x() / q.z());
+      v.y = static_cast<float>(q.y() / q.z());
+      v.inverse = static_cast<float>(1.0 / q.z());
+      v.depth = z;
+    }
+  }
+  return vertices;
+}
+
+// Draws one triangle into a z-buffer of inverse depths (larger is nearer):
+// every pixel centre inside it (edges included, so that neighbours leave no
+// crack) keeps the larger of what it has and the triangle's 1/depth there.
+void DrawTriangle(const Vertex& p0, const Vertex& p1, const Vertex& p2, cv::Mat& nearest) {
+  const float area = (p1.x - p0.x) * (p2.y - p0.y) - (p2.x - p0.x) * (p1.y - p0.y);
+  if (std::abs(area) < 1e-8f) return;
+  const float inv_area = 1.0f / area;
+  // Pixel centres at +0.5: pixel i covers [i, i + 1).
+  const int x_lo = std::max(0, static_cast<int>(std::ceil(std::min({p0.x, p1.x, p2.x}) - 0.5f)));
+  const int x_hi = std::min(nearest.cols - 1,
+                            static_cast<int>(std::floor(std::max({p0.x, p1.x, p2.x}) - 0.5f)));
+  const int y_lo = std::max(0, static_cast<int>(std::ceil(std::min({p0.y, p1.y, p2.y}) - 0.5f)));
+  const int y_hi = std::min(nearest.rows - 1,
+                            static_cast<int>(std::floor(std::max({p0.y, p1.y, p2.y}) - 0.5f)));
+  for (int y = y_lo; y <= y_hi; ++y) {
+    float* row = nearest.ptr<float>(y);
+    const float py = y + 0.5f;
+    for (int x = x_lo; x <= x_hi; ++x) {
+      const float px = x + 0.5f;
+      // Barycentric coordinates of the pixel centre.
+      const float b1 = ((px - p0.x) * (p2.y - p0.y) - (p2.x - p0.x) * (py - p0.y)) * inv_area;
+      const float b2 = ((p1.x - p0.x) * (py - p0.y) - (px - p0.x) * (p1.y - p0.y)) * inv_area;
+      const float b0 = 1.0f - b1 - b2;
+      constexpr float kEdge = -1e-5f;
+      if (b0 < kEdge || b1 < kEdge || b2 < kEdge) continue;
+      const float inverse = b0 * p0.inverse + b1 * p1.inverse + b2 * p2.inverse;
+      row[x] = std::max(row[x], inverse);
+    }
+  }
+}
+
+bool Spans(const Vertex& a, const Vertex& b, const Vertex& c, float max_ratio) {
+  if (a.inverse == 0 || b.inverse == 0 || c.inverse == 0) return false;
+  const float lo = std::min({a.depth, b.depth, c.depth}), hi = std::max({a.depth, b.depth, c.depth});
+  return hi <= max_ratio * lo;
+}
+
+}  // namespace
+
+cv::Mat RasteriseDepthMaps(const Camera& target, const std::vector<DepthMapView>& maps,
+                           const DepthWarpOptions& options) {
+  const cv::Size size(target.width(), target.height());
+  // Each thread draws into its own buffer of inverse depths; the nearest of
+  // all wins at the end.
+  std::vector<cv::Mat> nearest(static_cast<size_t>(omp_get_max_threads()));
+  for (cv::Mat& m : nearest) m = cv::Mat::zeros(size, CV_32FC1);
+  const auto max_ratio = static_cast<float>(options.max_depth_ratio);
+  for (const DepthMapView& map : maps) {
+    CHECK_EQ(map.depth.type(), CV_32FC1);
+    CHECK(map.depth.rows == map.camera.height() && map.depth.cols == map.camera.width());
+    const std::vector<Vertex> vertices = ProjectVertices(target, map, options.min_confidence);
+    const int w = map.camera.width(), h = map.camera.height();
+#pragma omp parallel for schedule(dynamic, 8)
+    for (int r = 0; r < h - 1; ++r) {
+      cv::Mat& mine = nearest[static_cast<size_t>(omp_get_thread_num())];
+      for (int c = 0; c < w - 1; ++c) {
+        const Vertex& v00 = vertices[static_cast<size_t>(r) * w + c];
+        const Vertex& v01 = vertices[static_cast<size_t>(r) * w + c + 1];
+        const Vertex& v10 = vertices[static_cast<size_t>(r + 1) * w + c];
+        const Vertex& v11 = vertices[static_cast<size_t>(r + 1) * w + c + 1];
+        if (Spans(v00, v01, v10, max_ratio)) DrawTriangle(v00, v01, v10, mine);
+        if (Spans(v01, v11, v10, max_ratio)) DrawTriangle(v01, v11, v10, mine);
+      }
+    }
+  }
+  for (size_t i = 1; i < nearest.size(); ++i) cv::max(nearest[0], nearest[i], nearest[0]);
+  cv::Mat depth = cv::Mat::zeros(size, CV_32FC1);
+  cv::divide(1.0, nearest[0], depth);
+  depth.setTo(0.0f, nearest[0] == 0);
+  return depth;
+}
+
+void FillDepthHoles(cv::Mat& depth, float far) {
+  CHECK_EQ(depth.type(), CV_32FC1);
+  const int w = depth.cols, h = depth.rows;
+  // The nearest depth met going left, right, up and down from each hole;
+  // the largest of them fills it.
+  cv::Mat fill = cv::Mat::zeros(depth.size(), CV_32FC1);
+  for (int r = 0; r < h; ++r) {
+    const float* in = depth.ptr<float>(r);
+    float* out = fill.ptr<float>(r);
+    float seen = 0;
+    for (int c = 0; c < w; ++c) {
+      if (in[c] > 0) {
+        seen = in[c];
+      } else {
+        out[c] = seen;
+      }
+    }
+    seen = 0;
+    for (int c = w - 1; c >= 0; --c) {
+      if (in[c] > 0) {
+        seen = in[c];
+      } else {
+        out[c] = std::max(out[c], seen);
+      }
+    }
+  }
+  for (int c = 0; c < w; ++c) {
+    float seen = 0;
+    for (int r = 0; r < h; ++r) {
+      const float v = depth.at<float>(r, c);
+      if (v > 0) {
+        seen = v;
+      } else {
+        fill.at<float>(r, c) = std::max(fill.at<float>(r, c), seen);
+      }
+    }
+    seen = 0;
+    for (int r = h - 1; r >= 0; --r) {
+      const float v = depth.at<float>(r, c);
+      if (v > 0) {
+        seen = v;
+      } else {
+        fill.at<float>(r, c) = std::max(fill.at<float>(r, c), seen);
+      }
+    }
+  }
+  fill.setTo(far, fill == 0);
+  fill.copyTo(depth, depth == 0);
+}
+
+}  // namespace ibr

@@ -1,0 +1,45 @@
+#ifndef IBR_RENDER_DEPTH_WARP_H_
+#define IBR_RENDER_DEPTH_WARP_H_
+
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "scene/camera.h"
+
+namespace ibr {
+
+// The novel view's depth from the references' own depth maps (computed once
+// per scene, render/reference_depth.h), with no search: each reference's map
+// is a mesh over its pixel grid, a vertex per pixel centre, broken where depth
+// jumps; its triangles are projected into the target and rasterised with a
+// z-buffer, the front-most surface of all references winning each pixel.
+
+struct DepthMapView {
+  Camera camera;
+  cv::Mat depth;       // CV_32FC1 along the camera's optical axis; 0: none
+  cv::Mat confidence;  // CV_32FC1 in [0, 1]; empty: 1 wherever there is depth
+};
+
+struct DepthWarpOptions {
+  // A pixel of a reference's map takes part only at this confidence or more.
+  float min_confidence = 0.05f;
+  // A triangle whose vertices' depths differ by more than this ratio spans a
+  // depth jump (an occluding edge), not a surface, and is not drawn.
+  double max_depth_ratio = 1.05;
+};
+
+// The target's depth along its optical axis (CV_32FC1), 0 where no
+// reference's mesh covers the pixel.
+cv::Mat RasteriseDepthMaps(const Camera& target, const std::vector<DepthMapView>& maps,
+                           const DepthWarpOptions& options);
+
+// Fills the pixels at 0 of a depth map from around them, preferring the far
+// side (a hole the references do not cover is mostly a disocclusion, whose
+// surface lies behind what is next to it): each takes the largest of the
+// nearest depths met going left, right, up and down; where none is met, `far`.
+void FillDepthHoles(cv::Mat& depth, float far);
+
+}  // namespace ibr
+
+#endif  // IBR_RENDER_DEPTH_WARP_H_

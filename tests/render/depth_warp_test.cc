@@ -1,0 +1,104 @@
+#include "render/depth_warp.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+namespace ibr {
+namespace {
+
+const Intrinsics kIntrinsics{100, 100, 64, 48, 128, 96};
+
+// A camera at (x, y, 0) looking along +z (world y down).
+Camera At(double x, double y) {
+  Rigid3d pose;
+  pose.translation = Eigen::Vector3d(-x, -y, 0);
+  return Camera(kIntrinsics, pose);
+}
+
+// Two layers seen along +z: a square of half-side 0.6 centred on the axis at
+// z = 3 before a wall at z = 6. The depth of a camera looking along +z.
+cv::Mat TwoLayerDepth(const Camera& camera) {
+  cv::Mat depth(camera.height(), camera.width(), CV_32FC1);
+  const double z0 = -camera.cam_from_world().translation.z();
+  for (int r = 0; r < camera.height(); ++r) {
+    for (int c = 0; c < camera.width(); ++c) {
+      const Eigen::Vector3d front = camera.WorldFromImg(Eigen::Vector2d(c + 0.5, r + 0.5), 3 - z0);
+      const bool on_square = std::abs(front.x()) <= 0.6 && std::abs(front.y()) <= 0.6;
+      depth.at<float>(r, c) = static_cast<float>((on_square ? 3 : 6) - z0);
+    }
+  }
+  return depth;
+}
+
+TEST(RasteriseDepthMaps, FrontLayerWinsAndTheMeshBreaksAtTheJump) {
+  const Camera target = At(0.05, 0.02);
+  std::vector<DepthMapView> maps;
+  for (double x : {-0.3, 0.3}) {
+    const Camera reference = At(x, 0);
+    maps.push_back({reference, TwoLayerDepth(reference), cv::Mat()});
+  }
+  const cv::Mat depth = RasteriseDepthMaps(target, maps, DepthWarpOptions());
+  const cv::Mat truth = TwoLayerDepth(target);
+  int covered = 0, right = 0, between = 0;
+  for (int r = 0; r < depth.rows; ++r) {
+    for (int c = 0; c < depth.cols; ++c) {
+      const float z = depth.at<float>(r, c);
+      if (z == 0) continue;
+      ++covered;
+      right += std::abs(z - truth.at<float>(r, c)) <= 1e-4 * truth.at<float>(r, c);
+      between += z > 3.05f && z < 5.95f;
+    }
+  }
+  EXPECT_GT(covered, 0.97 * depth.total());
+  EXPECT_GT(right, 0.99 * covered);  // planes are drawn exactly
+  EXPECT_EQ(between, 0);             // no rubber sheet across the jump
+  // The square's centre and a corner of the wall.
+  EXPECT_NEAR(depth.at<float>(48, 64), 3.0, 1e-4);
+  EXPECT_NEAR(depth.at<float>(2, 2), 6.0, 1e-4);
+}
+
+TEST(RasteriseDepthMaps, UnconfidentPixelsTakeNoPart) {
+  const Camera reference = At(0, 0);
+  DepthMapView map{reference, TwoLayerDepth(reference), cv::Mat::zeros(96, 128, CV_32FC1)};
+  // Confident on the left half only.
+  map.confidence(cv::Rect(0, 0, 64, 96)).setTo(1.0f);
+  const cv::Mat depth = RasteriseDepthMaps(reference, {map}, DepthWarpOptions());
+  EXPECT_GT(cv::countNonZero(depth(cv::Rect(0, 0, 63, 96))), 0.99 * 63 * 96);
+  EXPECT_EQ(cv::countNonZero(depth(cv::Rect(65, 0, 63, 96))), 0);
+}
+
+TEST(RasteriseDepthMaps, NothingBehindTheTargetIsDrawn) {
+  // The target stands off to the side between the square (z = 3, now behind
+  // it) and the wall (z = 6, 1.5 ahead): only the wall is drawn.
+  Rigid3d pose;
+  pose.translation = Eigen::Vector3d(2, 0, -4.5);
+  const Camera target(kIntrinsics, pose);
+  const Camera reference = At(0, 0);
+  const cv::Mat depth =
+      RasteriseDepthMaps(target, {{reference, TwoLayerDepth(reference), {}}}, DepthWarpOptions());
+  for (int r = 0; r < depth.rows; ++r) {
+    for (int c = 0; c < depth.cols; ++c) {
+      const float z = depth.at<float>(r, c);
+      ASSERT_TRUE(z == 0 || std::abs(z - 1.5f) < 1e-4f) << r << "," << c << ": " << z;
+    }
+  }
+  EXPECT_GT(cv::countNonZero(depth), 0.5 * depth.total());
+}
+
+TEST(FillDepthHoles, HolesTakeTheFarSideAndEmptyMapsTheFarPlane) {
+  cv::Mat depth = cv::Mat::zeros(16, 16, CV_32FC1);
+  depth(cv::Rect(0, 0, 6, 16)).setTo(2.0f);   // near, on the left
+  depth(cv::Rect(10, 0, 6, 16)).setTo(5.0f);  // far, on the right
+  FillDepthHoles(depth, 50.0f);
+  EXPECT_EQ(cv::countNonZero(depth == 0), 0);
+  EXPECT_EQ(depth.at<float>(8, 7), 5.0f);  // the gap takes the far side
+  EXPECT_EQ(depth.at<float>(8, 2), 2.0f);  // what had depth keeps it
+  cv::Mat empty = cv::Mat::zeros(5, 7, CV_32FC1);
+  FillDepthHoles(empty, 50.0f);
+  EXPECT_EQ(cv::countNonZero(empty == 50.0f), 35);
+}
+
+}  // namespace
+}  // namespace ibr
