@@ -140,11 +140,12 @@ struct SceneData {
 SceneData MakeScene(const std::string& name, int width, int height, int max_targets) {
   SceneData data{*MakeSynthPreset(name, width, height), {1e300, 0}, {}, {}, {}, {}};
   for (size_t i = 0; i < data.preset.references.size(); ++i) {
-    ReferenceView view{ImageId(static_cast<uint32_t>(i + 1)), data.preset.references[i].camera, {}};
+    const NamedCamera& reference = data.preset.references[i];
+    ReferenceView view{ImageId(static_cast<uint32_t>(i + 1)), reference.camera, {}};
     cv::Mat depth;
-    RenderSynthView(*data.preset.world, view.camera, 2, &view.bgr, &depth);
+    RenderSynthView(*data.preset.world, view.camera, 2, &view.bgr, &depth, reference.photometry);
     double lo, hi;
-    cv::minMaxLoc(depth, &lo, &hi);
+    cv::minMaxLoc(depth, &lo, &hi, nullptr, nullptr, depth > 0);  // 0: the background
     data.range = {std::min(data.range.near, lo / 1.05), std::max(data.range.far, hi * 1.05)};
     data.refs.push_back(view);
   }
@@ -153,7 +154,7 @@ SceneData MakeScene(const std::string& name, int width, int height, int max_targ
   for (int i = 0; i < std::min(max_targets, n); ++i) {
     const NamedCamera& target = data.preset.targets[i * n / std::min(max_targets, n)];
     cv::Mat truth, depth;
-    RenderSynthView(*data.preset.world, target.camera, 2, &truth, &depth);
+    RenderSynthView(*data.preset.world, target.camera, 2, &truth, &depth, target.photometry);
     data.targets.push_back(target);
     data.truth.push_back(truth);
     data.depth.push_back(depth);
