@@ -21,19 +21,19 @@ void BufferManager::Reorganize() {
   // Fill free texture slots with the best buffered images, then swap while the
   // best buffered image beats the worst texture image.
   for (;;) {
-    std::vector<int> buffered = buffer_.CommunicationImages(ImageState::kBuffered);
+    std::vector<RefIndex> buffered = buffer_.CommunicationImages(ImageState::kBuffered);
     if (buffered.empty()) return;
-    const int best = *std::min_element(buffered.begin(), buffered.end(), [&](int a, int b) {
-      return ranking_.rank(a) < ranking_.rank(b);
-    });
+    const RefIndex best = *std::min_element(
+        buffered.begin(), buffered.end(),
+        [&](RefIndex a, RefIndex b) { return ranking_.rank(a) < ranking_.rank(b); });
     if (buffer_.FreeTextureSlots() > 0) {
       CHECK(buffer_.Promote(best).ok());
       continue;
     }
-    std::vector<int> texture = buffer_.TextureImages();
-    const int worst = *std::max_element(texture.begin(), texture.end(), [&](int a, int b) {
-      return ranking_.rank(a) < ranking_.rank(b);
-    });
+    std::vector<RefIndex> texture = buffer_.TextureImages();
+    const RefIndex worst = *std::max_element(
+        texture.begin(), texture.end(),
+        [&](RefIndex a, RefIndex b) { return ranking_.rank(a) < ranking_.rank(b); });
     if (ranking_.rank(best) >= ranking_.rank(worst)) return;
     CHECK(buffer_.Swap(best, worst).ok());
   }
@@ -41,18 +41,18 @@ void BufferManager::Reorganize() {
 
 ViewQuality BufferManager::Quality() const {
   ViewQuality quality;
-  std::vector<int> texture = buffer_.TextureImages();
+  std::vector<RefIndex> texture = buffer_.TextureImages();
   if (texture.empty()) return quality;
   quality.any = true;
   // Missing texture images count as the worst rank.
   std::vector<int> ranks;
-  for (int image : texture) ranks.push_back(ranking_.rank(image));
+  for (RefIndex image : texture) ranks.push_back(ranking_.rank(image));
   while (static_cast<int>(ranks.size()) < options_.texture_slots) ranks.push_back(ranking_.size());
   double sum = 0;
   for (int r : ranks) sum += r;
   quality.mean_rank = sum / static_cast<double>(ranks.size());
   std::vector<int> ideal_ranks;
-  for (int image : ideal_) ideal_ranks.push_back(ranking_.rank(image));
+  for (RefIndex image : ideal_) ideal_ranks.push_back(ranking_.rank(image));
   std::sort(ranks.begin(), ranks.end());
   std::sort(ideal_ranks.begin(), ideal_ranks.end());
   quality.ideal = ranks == ideal_ranks;
@@ -70,11 +70,11 @@ ViewQuality BufferManager::OnViewpoint(const Viewpoint& view, Ranking ranking, i
 
   // Withdraw transfers that are no longer wanted (ideal, or next in rank when
   // prefetching).
-  const std::vector<int> wanted = ranking_.Top(options_.texture_slots + options_.prefetch);
-  auto is_wanted = [&](int image) {
+  const std::vector<RefIndex> wanted = ranking_.Top(options_.texture_slots + options_.prefetch);
+  auto is_wanted = [&](RefIndex image) {
     return std::find(wanted.begin(), wanted.end(), image) != wanted.end();
   };
-  for (int image : buffer_.CommunicationImages(ImageState::kTransmission)) {
+  for (RefIndex image : buffer_.CommunicationImages(ImageState::kTransmission)) {
     if (is_wanted(image)) continue;
     CHECK(buffer_.Cancel(image).ok());
     source_->CancelFetch(image);
@@ -84,19 +84,19 @@ ViewQuality BufferManager::OnViewpoint(const Viewpoint& view, Ranking ranking, i
   // Require the wanted images that are not here, ideal ones first, making
   // room if needed (never by evicting a wanted image).
   for (size_t i = 0; i < wanted.size(); ++i) {
-    const int image = wanted[i];
+    const RefIndex image = wanted[i];
     const bool ideal = static_cast<int>(i) < options_.texture_slots;
     if (buffer_.state(image) != ImageState::kRemote) continue;
     if (buffer_.FreeCommunicationSlots() == 0) {
       std::vector<EvictionCandidate> candidates;
-      for (int c : buffer_.CommunicationImages(ImageState::kBuffered)) {
+      for (RefIndex c : buffer_.CommunicationImages(ImageState::kBuffered)) {
         if (ideal || !is_wanted(c)) candidates.push_back({c, buffer_.slot(c)});
       }
       if (candidates.empty()) {
         if (ideal) ++stats_.deferred;  // every communication slot is a transfer in progress
         continue;
       }
-      const int victim = policy_->ChooseVictim(candidates, ranking_, step);
+      const RefIndex victim = policy_->ChooseVictim(candidates, ranking_, step);
       CHECK(buffer_.Remove(victim).ok());
       policy_->OnRemove(victim);
       ++stats_.removals;
@@ -108,14 +108,14 @@ ViewQuality BufferManager::OnViewpoint(const Viewpoint& view, Ranking ranking, i
   return quality;
 }
 
-void BufferManager::OnProgress(int image, uint64_t received, uint64_t expected) {
+void BufferManager::OnProgress(RefIndex image, uint64_t received, uint64_t expected) {
   if (buffer_.state(image) != ImageState::kTransmission || received >= expected) return;
   if (!buffer_.Arrive(image, received, expected).ok()) {
     VLOG(1) << "ignoring inconsistent progress for image " << image;
   }
 }
 
-void BufferManager::OnArrived(int image, ImagePayload payload) {
+void BufferManager::OnArrived(RefIndex image, ImagePayload payload) {
   // A result for a transfer already withdrawn is dropped.
   if (buffer_.state(image) != ImageState::kTransmission) return;
   const uint64_t size = std::max<uint64_t>(buffer_.expected(image), 1);
@@ -125,7 +125,7 @@ void BufferManager::OnArrived(int image, ImagePayload payload) {
   Reorganize();
 }
 
-void BufferManager::OnFailed(int image) {
+void BufferManager::OnFailed(RefIndex image) {
   if (buffer_.state(image) != ImageState::kTransmission) return;
   CHECK(buffer_.Cancel(image).ok());
   policy_->OnRemove(image);
@@ -133,7 +133,7 @@ void BufferManager::OnFailed(int image) {
 }
 
 void BufferManager::OnRendered() {
-  for (int image : buffer_.TextureImages()) policy_->OnUse(image, step_);
+  for (RefIndex image : buffer_.TextureImages()) policy_->OnUse(image, step_);
 }
 
 }  // namespace ibr

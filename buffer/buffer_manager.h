@@ -8,6 +8,7 @@
 #include "scene/ranking.h"
 #include "buffer/replacement_policy.h"
 #include "buffer/two_level_buffer.h"
+#include "common/ids.h"
 
 namespace ibr {
 
@@ -17,9 +18,9 @@ class ImageSource {
  public:
   virtual ~ImageSource() = default;
   // Starts fetching an image.
-  virtual void Fetch(int image) = 0;
+  virtual void Fetch(RefIndex image) = 0;
   // Withdraws a fetch; no result needs to follow.
-  virtual void CancelFetch(int image) = 0;
+  virtual void CancelFetch(RefIndex image) = 0;
 };
 
 struct BufferManagerOptions {
@@ -61,9 +62,9 @@ class BufferManager {
 
   ViewQuality OnViewpoint(const Viewpoint& view, Ranking ranking, int64_t step);
   // Partial arrival: `received` of `expected` bytes.
-  void OnProgress(int image, uint64_t received, uint64_t expected);
-  void OnArrived(int image, ImagePayload payload);
-  void OnFailed(int image);
+  void OnProgress(RefIndex image, uint64_t received, uint64_t expected);
+  void OnArrived(RefIndex image, ImagePayload payload);
+  void OnFailed(RefIndex image);
   // The texture set was used for a rendering (LRU and CLOCK count uses).
   void OnRendered();
 
@@ -82,7 +83,7 @@ class BufferManager {
   ImageSource* source_;
   TwoLevelBuffer buffer_;
   Ranking ranking_;
-  std::vector<int> ideal_;
+  std::vector<RefIndex> ideal_;
   int64_t step_ = 0;
   BufferStats stats_;
 };

@@ -15,23 +15,23 @@ class BufferService::SourceAdapter : public ImageSource {
  public:
   SourceAdapter(Fetcher* fetcher, std::shared_ptr<FetchSink> sink)
       : fetcher_(fetcher), sink_(std::move(sink)) {}
-  void Fetch(int image) override {
+  void Fetch(RefIndex image) override {
     in_flight_.push_back(image);
     fetcher_->Start(image, sink_);
   }
-  void CancelFetch(int image) override {
+  void CancelFetch(RefIndex image) override {
     std::erase(in_flight_, image);
     fetcher_->Cancel(image);
   }
-  void Done(int image) { std::erase(in_flight_, image); }
+  void Done(RefIndex image) { std::erase(in_flight_, image); }
   void CancelAll() {
-    for (int image : std::exchange(in_flight_, {})) fetcher_->Cancel(image);
+    for (RefIndex image : std::exchange(in_flight_, {})) fetcher_->Cancel(image);
   }
 
  private:
   Fetcher* fetcher_;
   std::shared_ptr<FetchSink> sink_;
-  std::vector<int> in_flight_;
+  std::vector<RefIndex> in_flight_;
 };
 
 absl::StatusOr<std::unique_ptr<BufferService>> BufferService::Create(
@@ -85,13 +85,13 @@ void BufferService::Inbox::Post(Event event) {
   wake.notify_one();
 }
 
-void BufferService::Inbox::OnProgress(int image, uint64_t received, uint64_t expected) {
+void BufferService::Inbox::OnProgress(RefIndex image, uint64_t received, uint64_t expected) {
   Post({Event::kProgress, image, received, expected, {}});
 }
-void BufferService::Inbox::OnArrived(int image, ImagePayload payload) {
+void BufferService::Inbox::OnArrived(RefIndex image, ImagePayload payload) {
   Post({Event::kArrived, image, 0, 0, std::move(payload)});
 }
-void BufferService::Inbox::OnFailed(int image) { Post({Event::kFailed, image, 0, 0, {}}); }
+void BufferService::Inbox::OnFailed(RefIndex image) { Post({Event::kFailed, image, 0, 0, {}}); }
 
 void BufferService::SetViewpoint(const Viewpoint& view) {
   {
@@ -101,7 +101,7 @@ void BufferService::SetViewpoint(const Viewpoint& view) {
   inbox_->wake.notify_one();
 }
 
-void BufferService::Rendered() { inbox_->Post({Event::kRendered, -1, 0, 0, {}}); }
+void BufferService::Rendered() { inbox_->Post({Event::kRendered, RefIndex::Invalid(), 0, 0, {}}); }
 
 std::shared_ptr<const TextureSet> BufferService::Texture() const {
   std::lock_guard lock(texture_mutex_);
@@ -128,7 +128,7 @@ void BufferService::Publish() {
   const TwoLevelBuffer& buffer = manager_->buffer();
   auto set = std::make_shared<TextureSet>();
   set->images = buffer.TextureImages();
-  for (int image : set->images) set->payloads.push_back(buffer.payload(image));
+  for (RefIndex image : set->images) set->payloads.push_back(buffer.payload(image));
   if (manager_->ranking().size() > 0) {
     const ViewQuality quality = manager_->Quality();
     set->mean_rank = quality.mean_rank;

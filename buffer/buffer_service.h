@@ -13,6 +13,7 @@
 
 #include "absl/status/statusor.h"
 #include "buffer/buffer_manager.h"
+#include "common/ids.h"
 #include "scene/ranking.h"
 
 namespace ibr {
@@ -21,28 +22,29 @@ namespace ibr {
 class FetchSink {
  public:
   virtual ~FetchSink() = default;
-  virtual void OnProgress(int image, uint64_t received, uint64_t expected) = 0;
-  virtual void OnArrived(int image, ImagePayload payload) = 0;
-  virtual void OnFailed(int image) = 0;
+  virtual void OnProgress(RefIndex image, uint64_t received, uint64_t expected) = 0;
+  virtual void OnArrived(RefIndex image, ImagePayload payload) = 0;
+  virtual void OnFailed(RefIndex image) = 0;
 };
 
-// Moves images over the network (the gRPC fetcher, or a test fake). Called
-// from the buffer service's thread only; reports come back on any thread.
+// Moves images over the network (the gRPC fetcher, or a test fake). Images are
+// named by their index in the scene manifest. Called from the buffer service's
+// thread only; reports come back on any thread.
 class Fetcher {
  public:
   virtual ~Fetcher() = default;
   // Starts fetching; results go to `sink`, possibly before Start returns. The
   // fetcher keeps the sink as long as it may report: a sink outlives the
   // service that made it and drops reports once that service is gone.
-  virtual void Start(int image, std::shared_ptr<FetchSink> sink) = 0;
+  virtual void Start(RefIndex image, std::shared_ptr<FetchSink> sink) = 0;
   // Withdraws a fetch and returns promptly; a report that still comes is ignored.
-  virtual void Cancel(int image) = 0;
+  virtual void Cancel(RefIndex image) = 0;
 };
 
 // What the render thread reads: an immutable snapshot of the texture buffer.
 struct TextureSet {
   int64_t version = 0;                // grows with every change
-  std::vector<int> images;            // by texture slot
+  std::vector<RefIndex> images;       // by texture slot
   std::vector<ImagePayload> payloads;  // the images' payloads, same order
   double mean_rank = 0;               // under the latest ranking; empty slots count worst
   bool ideal = false;                 // the ideal set, up to ties
@@ -82,7 +84,7 @@ class BufferService {
  private:
   struct Event {
     enum Kind { kProgress, kArrived, kFailed, kRendered } kind;
-    int image = -1;
+    RefIndex image;  // invalid for kRendered
     uint64_t received = 0, expected = 0;
     ImagePayload payload;
   };
@@ -91,9 +93,9 @@ class BufferService {
   // what is posted.
   struct Inbox : FetchSink {
     void Post(Event event);
-    void OnProgress(int image, uint64_t received, uint64_t expected) override;
-    void OnArrived(int image, ImagePayload payload) override;
-    void OnFailed(int image) override;
+    void OnProgress(RefIndex image, uint64_t received, uint64_t expected) override;
+    void OnArrived(RefIndex image, ImagePayload payload) override;
+    void OnFailed(RefIndex image) override;
 
     std::mutex mutex;  // guards the fields below
     std::condition_variable wake;

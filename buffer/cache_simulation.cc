@@ -40,12 +40,12 @@ double Reflect(double v, double lo, double hi) {
 // Records what the manager asks for; the simulation resolves it after the step.
 class RecordingSource : public ImageSource {
  public:
-  void Fetch(int image) override { pending_.push_back(image); }
-  void CancelFetch(int image) override { std::erase(pending_, image); }
-  std::vector<int> Take() { return std::exchange(pending_, {}); }
+  void Fetch(RefIndex image) override { pending_.push_back(image); }
+  void CancelFetch(RefIndex image) override { std::erase(pending_, image); }
+  std::vector<RefIndex> Take() { return std::exchange(pending_, {}); }
 
  private:
-  std::vector<int> pending_;
+  std::vector<RefIndex> pending_;
 };
 
 }  // namespace
@@ -198,7 +198,7 @@ absl::StatusOr<SimulationResult> RunSimulation(const SimulationCase& params,
       ranks.push_back(quality.mean_rank);
       ideal_steps += quality.ideal;
     }
-    for (int image : source.Take()) {
+    for (RefIndex image : source.Take()) {
       if (unit(failures) < params.failure_rate) {
         manager.OnFailed(image);
       } else {

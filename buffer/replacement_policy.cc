@@ -17,9 +17,9 @@ constexpr int64_t kNever = std::numeric_limits<int64_t>::max();
 
 // The candidate minimizing `key` (ties: the first).
 template <typename Key>
-int ArgMin(const std::vector<EvictionCandidate>& candidates, Key key) {
+RefIndex ArgMin(const std::vector<EvictionCandidate>& candidates, Key key) {
   CHECK(!candidates.empty());
-  int best = candidates[0].image;
+  RefIndex best = candidates[0].image;
   auto best_key = key(best);
   for (const EvictionCandidate& c : candidates) {
     auto k = key(c.image);
@@ -33,9 +33,10 @@ class FifoPolicy : public ReplacementPolicy {
  public:
   explicit FifoPolicy(int num_images) : inserted_(num_images, 0) {}
   std::string name() const override { return "fifo"; }
-  void OnInsert(int image, int, int64_t) override { inserted_[image] = ++clock_; }
-  int ChooseVictim(const std::vector<EvictionCandidate>& c, const Ranking&, int64_t) override {
-    return ArgMin(c, [&](int image) { return inserted_[image]; });
+  void OnInsert(RefIndex image, int, int64_t) override { inserted_[image.value()] = ++clock_; }
+  RefIndex ChooseVictim(const std::vector<EvictionCandidate>& c, const Ranking&,
+                        int64_t) override {
+    return ArgMin(c, [&](RefIndex image) { return inserted_[image.value()]; });
   }
 
  private:
@@ -48,10 +49,11 @@ class LruPolicy : public ReplacementPolicy {
  public:
   explicit LruPolicy(int num_images) : used_(num_images, 0) {}
   std::string name() const override { return "lru"; }
-  void OnInsert(int image, int, int64_t) override { used_[image] = ++clock_; }
-  void OnUse(int image, int64_t) override { used_[image] = ++clock_; }
-  int ChooseVictim(const std::vector<EvictionCandidate>& c, const Ranking&, int64_t) override {
-    return ArgMin(c, [&](int image) { return used_[image]; });
+  void OnInsert(RefIndex image, int, int64_t) override { used_[image.value()] = ++clock_; }
+  void OnUse(RefIndex image, int64_t) override { used_[image.value()] = ++clock_; }
+  RefIndex ChooseVictim(const std::vector<EvictionCandidate>& c, const Ranking&,
+                        int64_t) override {
+    return ArgMin(c, [&](RefIndex image) { return used_[image.value()]; });
   }
 
  private:
@@ -67,10 +69,10 @@ class ClockPolicy : public ReplacementPolicy {
  public:
   explicit ClockPolicy(int num_images) : keep_(num_images, false) {}
   std::string name() const override { return "clock"; }
-  void OnInsert(int image, int, int64_t) override { keep_[image] = true; }
-  void OnUse(int image, int64_t) override { keep_[image] = true; }
-  int ChooseVictim(const std::vector<EvictionCandidate>& candidates, const Ranking&,
-                   int64_t) override {
+  void OnInsert(RefIndex image, int, int64_t) override { keep_[image.value()] = true; }
+  void OnUse(RefIndex image, int64_t) override { keep_[image.value()] = true; }
+  RefIndex ChooseVictim(const std::vector<EvictionCandidate>& candidates, const Ranking&,
+                        int64_t) override {
     CHECK(!candidates.empty());
     std::vector<EvictionCandidate> by_slot = candidates;
     std::sort(by_slot.begin(), by_slot.end(),
@@ -79,8 +81,8 @@ class ClockPolicy : public ReplacementPolicy {
     while (start < by_slot.size() && by_slot[start].slot < hand_) ++start;
     for (size_t i = 0; i <= by_slot.size(); ++i) {  // at most one round plus one step
       const EvictionCandidate& c = by_slot[(start + i) % by_slot.size()];
-      if (keep_[c.image]) {
-        keep_[c.image] = false;
+      if (keep_[c.image.value()]) {
+        keep_[c.image.value()] = false;
         continue;
       }
       hand_ = c.slot + 1;
@@ -98,9 +100,9 @@ class ClockPolicy : public ReplacementPolicy {
 class PriorityQueuePolicy : public ReplacementPolicy {
  public:
   std::string name() const override { return "pq"; }
-  int ChooseVictim(const std::vector<EvictionCandidate>& c, const Ranking& ranking,
-                   int64_t) override {
-    return ArgMin(c, [&](int image) { return ranking.weight(image); });
+  RefIndex ChooseVictim(const std::vector<EvictionCandidate>& c, const Ranking& ranking,
+                        int64_t) override {
+    return ArgMin(c, [&](RefIndex image) { return ranking.weight(image); });
   }
 };
 
@@ -110,14 +112,16 @@ class MinPolicy : public ReplacementPolicy {
  public:
   MinPolicy(int num_images, const IdealSchedule& future) : uses_(num_images) {
     for (size_t step = 0; step < future.size(); ++step) {
-      for (int image : future[step]) uses_[image].push_back(static_cast<int64_t>(step));
+      for (RefIndex image : future[step]) {
+        uses_[image.value()].push_back(static_cast<int64_t>(step));
+      }
     }
   }
   std::string name() const override { return "min"; }
-  int ChooseVictim(const std::vector<EvictionCandidate>& c, const Ranking& ranking,
-                   int64_t step) override {
-    return ArgMin(c, [&](int image) {
-      const auto& uses = uses_[image];
+  RefIndex ChooseVictim(const std::vector<EvictionCandidate>& c, const Ranking& ranking,
+                        int64_t step) override {
+    return ArgMin(c, [&](RefIndex image) {
+      const auto& uses = uses_[image.value()];
       auto next = std::upper_bound(uses.begin(), uses.end(), step);
       const int64_t when = next == uses.end() ? kNever : *next;
       return std::make_pair(-when, ranking.weight(image));
@@ -180,15 +184,16 @@ class LookaheadPolicy : public ReplacementPolicy {
     const bool after_jump = last_jump_ >= 0 && step - last_jump_ <= inputs_.jump_memory_steps;
     const double decay = after_jump ? inputs_.memory_decay : inputs_.recency_decay;
     for (double& m : memory_) m *= decay;
-    for (int image : ranking.Top(k_)) memory_[image] += 1;
+    for (RefIndex image : ranking.Top(k_)) memory_[image.value()] += 1;
     probed_step_ = -1;  // probes are computed when first needed at this step
   }
 
-  int ChooseVictim(const std::vector<EvictionCandidate>& candidates, const Ranking& ranking,
-                   int64_t step) override {
+  RefIndex ChooseVictim(const std::vector<EvictionCandidate>& candidates,
+                        const Ranking& ranking, int64_t step) override {
     if (probed_step_ != step) Probe(step);
-    return ArgMin(candidates, [&](int image) {
-      return std::make_tuple(-reach_[image], memory_[image], ranking.weight(image));
+    return ArgMin(candidates, [&](RefIndex image) {
+      return std::make_tuple(-reach_[image.value()], memory_[image.value()],
+                             ranking.weight(image));
     });
   }
 
@@ -219,7 +224,7 @@ class LookaheadPolicy : public ReplacementPolicy {
         }
       }
       for (const Viewpoint& probe : probes) {
-        for (int image : ranker_(probe).Top(k_)) reach_[image] = j;
+        for (RefIndex image : ranker_(probe).Top(k_)) reach_[image.value()] = j;
       }
     }
   }

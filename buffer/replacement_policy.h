@@ -8,13 +8,14 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "common/ids.h"
 #include "scene/ranking.h"
 
 namespace ibr {
 
 // A fully arrived image in the communication buffer, which may be removed.
 struct EvictionCandidate {
-  int image;
+  RefIndex image;
   int slot;  // its buffer slot, stable while it stays in the buffer
 };
 
@@ -31,19 +32,19 @@ class ReplacementPolicy {
   virtual void OnViewpoint(const Viewpoint& /*view*/, const Ranking& /*ranking*/,
                            int64_t /*step*/) {}
   // An image arrived into `slot`.
-  virtual void OnInsert(int /*image*/, int /*slot*/, int64_t /*step*/) {}
+  virtual void OnInsert(RefIndex /*image*/, int /*slot*/, int64_t /*step*/) {}
   // An image was used for a rendering.
-  virtual void OnUse(int /*image*/, int64_t /*step*/) {}
+  virtual void OnUse(RefIndex /*image*/, int64_t /*step*/) {}
   // An image left the buffer.
-  virtual void OnRemove(int /*image*/) {}
+  virtual void OnRemove(RefIndex /*image*/) {}
 
   // One of `candidates` (never empty) to remove.
-  virtual int ChooseVictim(const std::vector<EvictionCandidate>& candidates,
-                           const Ranking& ranking, int64_t step) = 0;
+  virtual RefIndex ChooseVictim(const std::vector<EvictionCandidate>& candidates,
+                                const Ranking& ranking, int64_t step) = 0;
 };
 
 // The future, for the offline MIN policy: the images that are ideal at each step.
-using IdealSchedule = std::vector<std::vector<int>>;
+using IdealSchedule = std::vector<std::vector<RefIndex>>;
 
 // Ranks all images for any viewpoint (the lookahead policy probes around the
 // current one).

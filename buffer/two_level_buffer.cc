@@ -31,24 +31,24 @@ TwoLevelBuffer::TwoLevelBuffer(int num_images, int texture_slots, int communicat
   for (size_t i = 0; i < slot_of_position_.size(); ++i) slot_of_position_[i] = static_cast<int>(i);
 }
 
-uint64_t TwoLevelBuffer::received(int image) const {
-  return meta_[image].state == ImageState::kTransmission
-             ? slots_[slot_of_position_[meta_[image].position]].received
+uint64_t TwoLevelBuffer::received(RefIndex image) const {
+  return meta(image).state == ImageState::kTransmission
+             ? slots_[slot_of_position_[meta(image).position]].received
              : 0;
 }
 
-uint64_t TwoLevelBuffer::expected(int image) const {
-  return meta_[image].state == ImageState::kTransmission
-             ? slots_[slot_of_position_[meta_[image].position]].expected
+uint64_t TwoLevelBuffer::expected(RefIndex image) const {
+  return meta(image).state == ImageState::kTransmission
+             ? slots_[slot_of_position_[meta(image).position]].expected
              : 0;
 }
 
-int TwoLevelBuffer::slot(int image) const {
-  const int position = meta_[image].position;
+int TwoLevelBuffer::slot(RefIndex image) const {
+  const int position = meta(image).position;
   return position < 0 ? -1 : slot_of_position_[position];
 }
 
-const ImagePayload& TwoLevelBuffer::payload(int image) const {
+const ImagePayload& TwoLevelBuffer::payload(RefIndex image) const {
   static const ImagePayload kNone;
   const int s = slot(image);
   return s < 0 ? kNone : slots_[s].payload;
@@ -56,80 +56,81 @@ const ImagePayload& TwoLevelBuffer::payload(int image) const {
 
 int TwoLevelBuffer::FreePosition(int begin, int end) const {
   for (int p = begin; p < end; ++p) {
-    if (slots_[slot_of_position_[p]].image < 0) return p;
+    if (!slots_[slot_of_position_[p]].image.IsValid()) return p;
   }
   return -1;
 }
 
 int TwoLevelBuffer::FreeTextureSlots() const {
   int n = 0;
-  for (int p = 0; p < texture_slots_; ++p) n += slots_[slot_of_position_[p]].image < 0;
+  for (int p = 0; p < texture_slots_; ++p) n += !slots_[slot_of_position_[p]].image.IsValid();
   return n;
 }
 
 int TwoLevelBuffer::FreeCommunicationSlots() const {
   int n = 0;
   for (size_t p = texture_slots_; p < slot_of_position_.size(); ++p) {
-    n += slots_[slot_of_position_[p]].image < 0;
+    n += !slots_[slot_of_position_[p]].image.IsValid();
   }
   return n;
 }
 
-std::vector<int> TwoLevelBuffer::TextureImages() const {
-  std::vector<int> images;
+std::vector<RefIndex> TwoLevelBuffer::TextureImages() const {
+  std::vector<RefIndex> images;
   for (int p = 0; p < texture_slots_; ++p) {
-    const int image = slots_[slot_of_position_[p]].image;
-    if (image >= 0) images.push_back(image);
+    const RefIndex image = slots_[slot_of_position_[p]].image;
+    if (image.IsValid()) images.push_back(image);
   }
   return images;
 }
 
-std::vector<int> TwoLevelBuffer::CommunicationImages(ImageState state) const {
-  std::vector<int> images;
+std::vector<RefIndex> TwoLevelBuffer::CommunicationImages(ImageState state) const {
+  std::vector<RefIndex> images;
   for (size_t p = texture_slots_; p < slot_of_position_.size(); ++p) {
-    const int image = slots_[slot_of_position_[p]].image;
-    if (image >= 0 && meta_[image].state == state) images.push_back(image);
+    const RefIndex image = slots_[slot_of_position_[p]].image;
+    if (image.IsValid() && meta(image).state == state) images.push_back(image);
   }
   return images;
 }
 
-absl::Status TwoLevelBuffer::Forbidden(const char* action, int image, const char* why) const {
-  return absl::FailedPreconditionError(absl::StrFormat(
-      "%s image %d: %s (it is %s)", action, image, why, ImageStateName(meta_[image].state)));
+absl::Status TwoLevelBuffer::Forbidden(const char* action, RefIndex image, const char* why) const {
+  return absl::FailedPreconditionError(absl::StrFormat("%s image %d: %s (it is %s)", action,
+                                                       image.value(), why,
+                                                       ImageStateName(meta(image).state)));
 }
 
 void TwoLevelBuffer::SwapPositions(int a, int b) {
   std::swap(slot_of_position_[a], slot_of_position_[b]);
   for (int p : {a, b}) {
-    const int image = slots_[slot_of_position_[p]].image;
-    if (image >= 0) meta_[image].position = p;
+    const RefIndex image = slots_[slot_of_position_[p]].image;
+    if (image.IsValid()) meta(image).position = p;
   }
 }
 
-void TwoLevelBuffer::Release(int image) {
-  slots_[slot_of_position_[meta_[image].position]] = Slot();
-  meta_[image] = Meta();
+void TwoLevelBuffer::Release(RefIndex image) {
+  slots_[slot_of_position_[meta(image).position]] = Slot();
+  meta(image) = Meta();
 }
 
-absl::Status TwoLevelBuffer::Require(int image, uint64_t expected_bytes) {
-  CHECK(image >= 0 && image < num_images()) << image;
-  if (meta_[image].state != ImageState::kRemote) {
+absl::Status TwoLevelBuffer::Require(RefIndex image, uint64_t expected_bytes) {
+  CHECK_LT(image.value(), meta_.size()) << image;
+  if (meta(image).state != ImageState::kRemote) {
     return Forbidden("Require", image, "only a remote image can be required");
   }
   const int p = FreePosition(texture_slots_, static_cast<int>(slot_of_position_.size()));
   if (p < 0) return Forbidden("Require", image, "no free communication slot");
   slots_[slot_of_position_[p]] = Slot{image, 0, expected_bytes, {}};
-  meta_[image] = Meta{ImageState::kTransmission, p};
+  meta(image) = Meta{ImageState::kTransmission, p};
   return absl::OkStatus();
 }
 
-absl::Status TwoLevelBuffer::Arrive(int image, uint64_t received, uint64_t expected,
+absl::Status TwoLevelBuffer::Arrive(RefIndex image, uint64_t received, uint64_t expected,
                                     ImagePayload payload) {
-  CHECK(image >= 0 && image < num_images()) << image;
-  if (meta_[image].state != ImageState::kTransmission) {
+  CHECK_LT(image.value(), meta_.size()) << image;
+  if (meta(image).state != ImageState::kTransmission) {
     return Forbidden("Arrive", image, "only an image in transmission can arrive");
   }
-  Slot& slot = slots_[slot_of_position_[meta_[image].position]];
+  Slot& slot = slots_[slot_of_position_[meta(image).position]];
   if (received > expected || received < slot.received) {
     return Forbidden("Arrive", image, "received bytes must grow up to the expected size");
   }
@@ -137,53 +138,53 @@ absl::Status TwoLevelBuffer::Arrive(int image, uint64_t received, uint64_t expec
   slot.expected = expected;
   if (received == expected) {
     slot.payload = std::move(payload);
-    meta_[image].state = ImageState::kBuffered;
+    meta(image).state = ImageState::kBuffered;
   }
   return absl::OkStatus();
 }
 
-absl::Status TwoLevelBuffer::Promote(int image) {
-  CHECK(image >= 0 && image < num_images()) << image;
-  if (meta_[image].state != ImageState::kBuffered) {
+absl::Status TwoLevelBuffer::Promote(RefIndex image) {
+  CHECK_LT(image.value(), meta_.size()) << image;
+  if (meta(image).state != ImageState::kBuffered) {
     return Forbidden("Promote", image, "only a buffered image can be promoted");
   }
   const int p = FreePosition(0, texture_slots_);
   if (p < 0) return Forbidden("Promote", image, "no free texture slot (swap instead)");
-  SwapPositions(p, meta_[image].position);
-  meta_[image].state = ImageState::kTexture;
+  SwapPositions(p, meta(image).position);
+  meta(image).state = ImageState::kTexture;
   return absl::OkStatus();
 }
 
-absl::Status TwoLevelBuffer::Demote(int image) {
-  CHECK(image >= 0 && image < num_images()) << image;
-  if (meta_[image].state != ImageState::kTexture) {
+absl::Status TwoLevelBuffer::Demote(RefIndex image) {
+  CHECK_LT(image.value(), meta_.size()) << image;
+  if (meta(image).state != ImageState::kTexture) {
     return Forbidden("Demote", image, "only a texture image can be demoted");
   }
   const int p = FreePosition(texture_slots_, static_cast<int>(slot_of_position_.size()));
   if (p < 0) return Forbidden("Demote", image, "no free communication slot (swap instead)");
-  SwapPositions(p, meta_[image].position);
-  meta_[image].state = ImageState::kBuffered;
+  SwapPositions(p, meta(image).position);
+  meta(image).state = ImageState::kBuffered;
   return absl::OkStatus();
 }
 
-absl::Status TwoLevelBuffer::Swap(int promote, int demote) {
-  CHECK(promote >= 0 && promote < num_images()) << promote;
-  CHECK(demote >= 0 && demote < num_images()) << demote;
-  if (meta_[promote].state != ImageState::kBuffered) {
+absl::Status TwoLevelBuffer::Swap(RefIndex promote, RefIndex demote) {
+  CHECK_LT(promote.value(), meta_.size()) << promote;
+  CHECK_LT(demote.value(), meta_.size()) << demote;
+  if (meta(promote).state != ImageState::kBuffered) {
     return Forbidden("Promote", promote, "only a buffered image can be promoted");
   }
-  if (meta_[demote].state != ImageState::kTexture) {
+  if (meta(demote).state != ImageState::kTexture) {
     return Forbidden("Demote", demote, "only a texture image can be demoted");
   }
-  SwapPositions(meta_[promote].position, meta_[demote].position);
-  meta_[promote].state = ImageState::kTexture;
-  meta_[demote].state = ImageState::kBuffered;
+  SwapPositions(meta(promote).position, meta(demote).position);
+  meta(promote).state = ImageState::kTexture;
+  meta(demote).state = ImageState::kBuffered;
   return absl::OkStatus();
 }
 
-absl::Status TwoLevelBuffer::Remove(int image) {
-  CHECK(image >= 0 && image < num_images()) << image;
-  if (meta_[image].state != ImageState::kBuffered) {
+absl::Status TwoLevelBuffer::Remove(RefIndex image) {
+  CHECK_LT(image.value(), meta_.size()) << image;
+  if (meta(image).state != ImageState::kBuffered) {
     return Forbidden("Remove", image,
                      "only a buffered image in the communication buffer can be removed");
   }
@@ -191,9 +192,9 @@ absl::Status TwoLevelBuffer::Remove(int image) {
   return absl::OkStatus();
 }
 
-absl::Status TwoLevelBuffer::Cancel(int image) {
-  CHECK(image >= 0 && image < num_images()) << image;
-  if (meta_[image].state != ImageState::kTransmission) {
+absl::Status TwoLevelBuffer::Cancel(RefIndex image) {
+  CHECK_LT(image.value(), meta_.size()) << image;
+  if (meta(image).state != ImageState::kTransmission) {
     return Forbidden("Cancel", image, "only an image in transmission can be cancelled");
   }
   Release(image);

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "common/ids.h"
 
 namespace ibr {
 
@@ -25,8 +26,8 @@ using ImagePayload = std::shared_ptr<const void>;
 // The two-level buffer of thesis §4.2-4.3: one pool of slots split by a
 // slot-pointer array into a texture buffer (the first `texture_slots`
 // positions: what one rendering uses) and a communication buffer (the rest:
-// transfers in progress and arrived images waiting). Images are dense indices
-// 0..num_images-1 into the scene; a metadata array indexed by image holds each
+// transfers in progress and arrived images waiting). Images are their scene
+// indices, RefIndex 0..num_images-1; a metadata array indexed by image holds each
 // image's state and position, so every action is O(1) and moving an image
 // between the buffers swaps two pointers, never image data.
 //
@@ -41,47 +42,48 @@ class TwoLevelBuffer {
   int num_images() const { return static_cast<int>(meta_.size()); }
   int texture_slots() const { return texture_slots_; }
   int communication_slots() const { return static_cast<int>(slot_of_position_.size()) - texture_slots_; }
-  ImageState state(int image) const { return meta_[image].state; }
+  ImageState state(RefIndex image) const { return meta(image).state; }
   // Bytes received and expected of an image in transmission (0, 0 otherwise).
-  uint64_t received(int image) const;
-  uint64_t expected(int image) const;
+  uint64_t received(RefIndex image) const;
+  uint64_t expected(RefIndex image) const;
   // The slot (0..texture+communication-1) an image occupies, -1 if remote.
   // A slot stays with its image across promotion and demotion.
-  int slot(int image) const;
-  const ImagePayload& payload(int image) const;
+  int slot(RefIndex image) const;
+  const ImagePayload& payload(RefIndex image) const;
 
   int FreeTextureSlots() const;
   int FreeCommunicationSlots() const;
   // Images in the texture buffer, by position.
-  std::vector<int> TextureImages() const;
+  std::vector<RefIndex> TextureImages() const;
   // Images in the communication buffer in the given state, by position.
-  std::vector<int> CommunicationImages(ImageState state) const;
+  std::vector<RefIndex> CommunicationImages(ImageState state) const;
 
   // Require: Remote -> Transmission, into a free communication slot.
-  absl::Status Require(int image, uint64_t expected_bytes = 0);
+  absl::Status Require(RefIndex image, uint64_t expected_bytes = 0);
   // Arrive: bytes of an image in transmission. While `received` < `expected`
   // it is a partial arrival (progress only); at `received` == `expected` the
   // image is Buffered with its payload.
-  absl::Status Arrive(int image, uint64_t received, uint64_t expected, ImagePayload payload = {});
+  absl::Status Arrive(RefIndex image, uint64_t received, uint64_t expected,
+                      ImagePayload payload = {});
   // Promote: Buffered -> Texture, into a free texture slot.
-  absl::Status Promote(int image);
+  absl::Status Promote(RefIndex image);
   // Demote: Texture -> Buffered, into a free communication slot.
-  absl::Status Demote(int image);
+  absl::Status Demote(RefIndex image);
   // Promote and Demote at once, swapping the two images' positions: needs no
   // free slot (the usual case once the buffer is full).
-  absl::Status Swap(int promote, int demote);
+  absl::Status Swap(RefIndex promote, RefIndex demote);
   // Remove: Buffered -> Remote, freeing its communication slot. Images in the
   // texture buffer are never removed directly (demote them first), so the
   // texture set stays consistent.
-  absl::Status Remove(int image);
+  absl::Status Remove(RefIndex image);
   // Cancel: Transmission -> Remote, freeing the slot. Active (the image is no
   // longer ideal) and passive (the transfer failed, or its bytes did not verify
   // or decode) cancels are the same move; the buffer manager counts them apart.
-  absl::Status Cancel(int image);
+  absl::Status Cancel(RefIndex image);
 
  private:
   struct Slot {
-    int image = -1;
+    RefIndex image;  // invalid when the slot is free
     uint64_t received = 0;
     uint64_t expected = 0;
     ImagePayload payload;
@@ -91,10 +93,12 @@ class TwoLevelBuffer {
     int position = -1;  // index into slot_of_position_, -1 when remote
   };
 
-  absl::Status Forbidden(const char* action, int image, const char* why) const;
+  const Meta& meta(RefIndex image) const { return meta_[image.value()]; }
+  Meta& meta(RefIndex image) { return meta_[image.value()]; }
+  absl::Status Forbidden(const char* action, RefIndex image, const char* why) const;
   int FreePosition(int begin, int end) const;
   void SwapPositions(int a, int b);
-  void Release(int image);
+  void Release(RefIndex image);
 
   int texture_slots_;
   std::vector<Slot> slots_;             // the buffer slots array

@@ -37,6 +37,10 @@ std::ostream& operator<<(std::ostream& os, Id<Tag> id) {
 
 using ImageId = Id<struct ImageIdTag>;
 using CameraId = Id<struct CameraIdTag>;
+// A reference image's position in its scene manifest's `images` (0-based): the
+// dense index the ranking and the buffer work with, where ImageId is the name
+// the manifest and the wire give the image.
+using RefIndex = Id<struct RefIndexTag>;
 
 }  // namespace ibr
 

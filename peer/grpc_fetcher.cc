@@ -59,15 +59,14 @@ GrpcFetcher::~GrpcFetcher() {
   for (std::thread& worker : workers_) worker.join();
 }
 
-void GrpcFetcher::Start(int image, std::shared_ptr<FetchSink> sink) {
-  CHECK_GE(image, 0);
-  CHECK_LT(image, static_cast<int>(options_.manifest.images.size()));
+void GrpcFetcher::Start(RefIndex image, std::shared_ptr<FetchSink> sink) {
+  CHECK_LT(image.value(), options_.manifest.images.size()) << image;
   auto job = std::make_shared<Job>();
   job->image = image;
   job->progress = [sink, image](uint64_t received, uint64_t expected) {
     sink->OnProgress(image, received, expected);
   };
-  const ImageId id = options_.manifest.images[image].id;
+  const ImageId id = options_.manifest.images[image.value()].id;
   job->done = [this, sink, image, id](absl::StatusOr<std::shared_ptr<const std::string>> bytes) {
     if (bytes.ok()) {
       sink->OnArrived(image, options_.make_payload(id, *std::move(bytes)));
@@ -88,7 +87,7 @@ void GrpcFetcher::Enqueue(std::shared_ptr<Job> job) {
   wake_.notify_one();
 }
 
-void GrpcFetcher::Cancel(int image) {
+void GrpcFetcher::Cancel(RefIndex image) {
   std::lock_guard lock(mutex_);
   auto it = jobs_.find(image);
   if (it == jobs_.end()) return;
@@ -119,7 +118,7 @@ std::vector<absl::StatusOr<std::shared_ptr<const std::string>>> GrpcFetcher::Fet
   results->values.assign(images.size(), absl::UnknownError("not fetched"));
   for (size_t i = 0; i < images.size(); ++i) {
     auto job = std::make_shared<Job>();
-    job->image = images[i];
+    job->image = RefIndex(images[i]);
     job->progress = [](uint64_t, uint64_t) {};
     job->done = [results, i](absl::StatusOr<std::shared_ptr<const std::string>> bytes) {
       std::lock_guard lock(results->mutex);
@@ -258,7 +257,7 @@ absl::Duration GrpcFetcher::Deadline(const std::string& address, uint64_t bytes_
 }
 
 void GrpcFetcher::Transfer(Job& job) {
-  const ReferenceImage& image = options_.manifest.images[job.image];
+  const ReferenceImage& image = options_.manifest.images[job.image.value()];
   auto buffer = std::make_shared<std::string>();
   buffer->reserve(image.byte_size);
   std::set<std::string> tried;

@@ -82,8 +82,8 @@ class GrpcFetcher : public Fetcher {
   ~GrpcFetcher() override;  // cancels everything and joins the workers
 
   // Fetcher: `image` indexes options.manifest.images.
-  void Start(int image, std::shared_ptr<FetchSink> sink) override;
-  void Cancel(int image) override;
+  void Start(RefIndex image, std::shared_ptr<FetchSink> sink) override;
+  void Cancel(RefIndex image) override;
 
   // Fetches the images (indices into the manifest) and blocks until each has
   // arrived or failed; results in the same order.
@@ -94,7 +94,7 @@ class GrpcFetcher : public Fetcher {
 
  private:
   struct Job {
-    int image = -1;
+    RefIndex image;
     std::function<void(uint64_t, uint64_t)> progress;
     std::function<void(absl::StatusOr<std::shared_ptr<const std::string>>)> done;
     bool cancelled = false;                 // guarded by mutex_
@@ -135,7 +135,7 @@ class GrpcFetcher : public Fetcher {
   std::condition_variable wake_;
   bool stopping_ = false;
   std::deque<std::shared_ptr<Job>> queue_;
-  std::map<int, std::shared_ptr<Job>> jobs_;  // queued or active, by image
+  std::map<RefIndex, std::shared_ptr<Job>> jobs_;  // queued or active, by image
   std::map<std::string, Source> sources_;     // by address
   std::map<ImageId, std::vector<Candidate>> holders_;
   absl::Time holders_time_ = absl::InfinitePast();

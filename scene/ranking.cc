@@ -1,7 +1,6 @@
 #include "scene/ranking.h"
 
 #include <algorithm>
-#include <numeric>
 
 #include <Eigen/Geometry>
 
@@ -47,19 +46,21 @@ void Ranking::Sort() {
   // A comparison sort: the thesis used counting sort, which needs integer keys
   // we do not have; for the hundreds to thousands of references of a scene this
   // takes microseconds.
-  order_.resize(weights_.size());
-  std::iota(order_.begin(), order_.end(), 0);
+  order_.clear();
+  order_.reserve(weights_.size());
+  for (size_t i = 0; i < weights_.size(); ++i) order_.emplace_back(static_cast<uint32_t>(i));
   std::stable_sort(order_.begin(), order_.end(),
-                   [&](int a, int b) { return weights_[a] > weights_[b]; });
+                   [&](RefIndex a, RefIndex b) { return weight(a) > weight(b); });
   ranks_.assign(weights_.size(), 0);
   for (size_t i = 0; i < order_.size(); ++i) {
-    const bool tie = i > 0 && weights_[order_[i]] == weights_[order_[i - 1]];
-    ranks_[order_[i]] = tie ? ranks_[order_[i - 1]] : static_cast<int>(i) + 1;
+    const bool tie = i > 0 && weight(order_[i]) == weight(order_[i - 1]);
+    ranks_[order_[i].value()] = tie ? rank(order_[i - 1]) : static_cast<int>(i) + 1;
   }
 }
 
-std::vector<int> Ranking::Top(int k) const {
-  return std::vector<int>(order_.begin(), order_.begin() + std::min<size_t>(k, order_.size()));
+std::vector<RefIndex> Ranking::Top(int k) const {
+  return std::vector<RefIndex>(order_.begin(),
+                               order_.begin() + std::min<size_t>(k, order_.size()));
 }
 
 }  // namespace ibr

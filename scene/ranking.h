@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 
+#include "common/ids.h"
 #include "scene/camera.h"
 
 namespace ibr {
@@ -47,7 +48,8 @@ double AngularWeight(const Viewpoint& view, const ReferencePose& reference);
 // The order of all references for one viewpoint. Ranks are 1-based order
 // statistics with ties sharing the best rank ("1224"): two references at the
 // same distance both rank 1, which is why the thesis's ideal average rank of
-// two images is 1.0 or 1.5.
+// two images is 1.0 or 1.5. References are named by their RefIndex: the
+// position of their pose in `references` (of their weight in `weights`).
 class Ranking {
  public:
   Ranking() = default;
@@ -57,19 +59,19 @@ class Ranking {
   explicit Ranking(std::vector<double> weights);
 
   int size() const { return static_cast<int>(weights_.size()); }
-  double weight(int image) const { return weights_[image]; }
-  int rank(int image) const { return ranks_[image]; }
-  // Image indices, best first; ties in index order.
-  const std::vector<int>& order() const { return order_; }
-  // The `k` best images (the ideal set for k texture slots).
-  std::vector<int> Top(int k) const;
+  double weight(RefIndex image) const { return weights_[image.value()]; }
+  int rank(RefIndex image) const { return ranks_[image.value()]; }
+  // All references, best first; ties in index order.
+  const std::vector<RefIndex>& order() const { return order_; }
+  // The `k` best references (the ideal set for k texture slots).
+  std::vector<RefIndex> Top(int k) const;
 
  private:
   void Sort();
 
-  std::vector<double> weights_;
-  std::vector<int> order_;
-  std::vector<int> ranks_;
+  std::vector<double> weights_;   // by index
+  std::vector<RefIndex> order_;
+  std::vector<int> ranks_;        // by index
 };
 
 }  // namespace ibr

@@ -203,7 +203,7 @@ absl::StatusOr<ViewerSummary> RunViewer(
     frame.cam_from_world = *pose;
     for (size_t slot = 0; slot < texture->images.size(); ++slot) {
       const auto* cached = static_cast<const CachedImage*>(texture->payloads[slot].get());
-      const ReferenceImage& image = manifest.images[texture->images[slot]];
+      const ReferenceImage& image = manifest.images[texture->images[slot].value()];
       frame.texture.push_back(image.id);
       if (cached == nullptr || cached->bgr.empty()) continue;
       refs.push_back({image.id, manifest.CameraOf(image), cached->bgr});
@@ -227,7 +227,7 @@ absl::StatusOr<ViewerSummary> RunViewer(
     const Ranking ranking(view, buffer.references, AngularWeight);
     int ranks = 0;
     frame.ideal = static_cast<int>(texture->images.size()) == k;
-    for (int image : texture->images) {
+    for (RefIndex image : texture->images) {
       ranks += ranking.rank(image);
       frame.ideal &= ranking.rank(image) <= k;
     }

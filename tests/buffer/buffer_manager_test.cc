@@ -13,9 +13,9 @@ using ::testing::UnorderedElementsAre;
 
 class FakeSource : public ImageSource {
  public:
-  void Fetch(int image) override { fetched.push_back(image); }
-  void CancelFetch(int image) override { cancelled.push_back(image); }
-  std::vector<int> fetched, cancelled;
+  void Fetch(RefIndex image) override { fetched.push_back(image); }
+  void CancelFetch(RefIndex image) override { cancelled.push_back(image); }
+  std::vector<RefIndex> fetched, cancelled;
 };
 
 // Weights that make `best` and `second` the ideal pair among 8 images, the
@@ -38,7 +38,7 @@ class BufferManagerTest : public ::testing::Test {
                                                &source_);
   }
   void ArriveAll() {
-    for (int image : std::exchange(source_.fetched, {})) manager_->OnArrived(image, nullptr);
+    for (RefIndex image : std::exchange(source_.fetched, {})) manager_->OnArrived(image, nullptr);
   }
 
   FakeSource source_;
@@ -49,9 +49,9 @@ class BufferManagerTest : public ::testing::Test {
 TEST_F(BufferManagerTest, RequiresTheIdealImagesAndPromotesThemOnArrival) {
   const ViewQuality first = manager_->OnViewpoint(view_, Around(3, 4), 0);
   EXPECT_FALSE(first.any);  // nothing to render yet
-  EXPECT_THAT(source_.fetched, UnorderedElementsAre(3, 4));
+  EXPECT_THAT(source_.fetched, UnorderedElementsAre(RefIndex(3), RefIndex(4)));
   ArriveAll();
-  EXPECT_THAT(manager_->buffer().TextureImages(), UnorderedElementsAre(3, 4));
+  EXPECT_THAT(manager_->buffer().TextureImages(), UnorderedElementsAre(RefIndex(3), RefIndex(4)));
   const ViewQuality second = manager_->OnViewpoint(view_, Around(3, 4), 1);
   EXPECT_TRUE(second.ideal);
   EXPECT_DOUBLE_EQ(second.mean_rank, 1.5);
@@ -69,11 +69,11 @@ TEST(BufferManagerPrefetch, FetchesTheNextInRankAndKeepsItFromActiveCancel) {
   Viewpoint view;
   // Around(3, 4): 3 and 4 are ideal; 2 ranks third (weight 1/2, before 5's 1/3).
   manager.OnViewpoint(view, Around(3, 4), 0);
-  EXPECT_THAT(source.fetched, ElementsAre(3, 4, 2));
+  EXPECT_THAT(source.fetched, ElementsAre(RefIndex(3), RefIndex(4), RefIndex(2)));
   // Still wanted at the next viewpoint: not cancelled while in transit.
   manager.OnViewpoint(view, Around(3, 4), 1);
   EXPECT_THAT(source.cancelled, IsEmpty());
-  for (int image : std::exchange(source.fetched, {})) manager.OnArrived(image, nullptr);
+  for (RefIndex image : std::exchange(source.fetched, {})) manager.OnArrived(image, nullptr);
   // Moving so that 2 becomes ideal: it is already here, the texture set is ideal at once.
   const ViewQuality quality = manager.OnViewpoint(view, Around(3, 2), 2);
   EXPECT_TRUE(quality.ideal);
@@ -88,33 +88,33 @@ TEST_F(BufferManagerTest, QualityIsMeasuredBeforeTheRequest) {
   const ViewQuality quality = manager_->OnViewpoint(view_, Around(4, 5), 1);
   EXPECT_FALSE(quality.ideal);
   EXPECT_DOUBLE_EQ(quality.mean_rank, 2.0);
-  EXPECT_THAT(source_.fetched, ElementsAre(5));
+  EXPECT_THAT(source_.fetched, ElementsAre(RefIndex(5)));
   ArriveAll();
-  EXPECT_THAT(manager_->buffer().TextureImages(), UnorderedElementsAre(4, 5));
-  EXPECT_EQ(manager_->buffer().state(3), ImageState::kBuffered);  // demoted, kept
+  EXPECT_THAT(manager_->buffer().TextureImages(), UnorderedElementsAre(RefIndex(4), RefIndex(5)));
+  EXPECT_EQ(manager_->buffer().state(RefIndex(3)), ImageState::kBuffered);  // demoted, kept
 }
 
 TEST_F(BufferManagerTest, CancelsTransfersThatAreNoLongerIdeal) {
   manager_->OnViewpoint(view_, Around(3, 4), 0);
-  manager_->OnProgress(3, 10, 100);
-  EXPECT_EQ(manager_->buffer().received(3), 10u);
+  manager_->OnProgress(RefIndex(3), 10, 100);
+  EXPECT_EQ(manager_->buffer().received(RefIndex(3)), 10u);
   manager_->OnViewpoint(view_, Around(6, 7), 1);  // far away before anything arrived
-  EXPECT_THAT(source_.cancelled, UnorderedElementsAre(3, 4));
+  EXPECT_THAT(source_.cancelled, UnorderedElementsAre(RefIndex(3), RefIndex(4)));
   EXPECT_EQ(manager_->stats().active_cancels, 2);
-  EXPECT_EQ(manager_->buffer().state(3), ImageState::kRemote);
+  EXPECT_EQ(manager_->buffer().state(RefIndex(3)), ImageState::kRemote);
   // A late result of a withdrawn transfer is dropped.
-  manager_->OnArrived(3, nullptr);
-  EXPECT_EQ(manager_->buffer().state(3), ImageState::kRemote);
+  manager_->OnArrived(RefIndex(3), nullptr);
+  EXPECT_EQ(manager_->buffer().state(RefIndex(3)), ImageState::kRemote);
 }
 
 TEST_F(BufferManagerTest, AFailedTransferIsRequiredAgainAtTheNextViewpoint) {
   manager_->OnViewpoint(view_, Around(3, 4), 0);
-  manager_->OnFailed(3);
+  manager_->OnFailed(RefIndex(3));
   EXPECT_EQ(manager_->stats().passive_cancels, 1);
-  EXPECT_EQ(manager_->buffer().state(3), ImageState::kRemote);
+  EXPECT_EQ(manager_->buffer().state(RefIndex(3)), ImageState::kRemote);
   source_.fetched.clear();
   manager_->OnViewpoint(view_, Around(3, 4), 1);
-  EXPECT_THAT(source_.fetched, ElementsAre(3));
+  EXPECT_THAT(source_.fetched, ElementsAre(RefIndex(3)));
   EXPECT_EQ(manager_->stats().requests, 3);
 }
 
@@ -124,12 +124,12 @@ TEST_F(BufferManagerTest, MakesRoomWithThePolicy) {
   manager_->OnViewpoint(view_, Around(2, 3), 1);
   ArriveAll();  // texture {2, 3}; 0 and 1 demoted into the communication buffer
   EXPECT_THAT(manager_->buffer().CommunicationImages(ImageState::kBuffered),
-              UnorderedElementsAre(0, 1));
+              UnorderedElementsAre(RefIndex(0), RefIndex(1)));
   manager_->OnViewpoint(view_, Around(3, 5), 2);  // 5 needs a slot: PQ removes 0, the lighter
   EXPECT_EQ(manager_->stats().removals, 1);
-  EXPECT_EQ(manager_->buffer().state(0), ImageState::kRemote);
-  EXPECT_EQ(manager_->buffer().state(1), ImageState::kBuffered);
-  EXPECT_THAT(source_.fetched, ElementsAre(5));
+  EXPECT_EQ(manager_->buffer().state(RefIndex(0)), ImageState::kRemote);
+  EXPECT_EQ(manager_->buffer().state(RefIndex(1)), ImageState::kBuffered);
+  EXPECT_THAT(source_.fetched, ElementsAre(RefIndex(5)));
 }
 
 TEST(BufferManager, DefersWhenEveryCommunicationSlotIsATransfer) {
@@ -139,11 +139,11 @@ TEST(BufferManager, DefersWhenEveryCommunicationSlotIsATransfer) {
   options.communication_slots = 1;
   BufferManager manager(8, options, *MakeReplacementPolicy("lru", 8), &source);
   manager.OnViewpoint(Viewpoint(), Around(3, 4), 0);
-  EXPECT_THAT(source.fetched, ElementsAre(3));
+  EXPECT_THAT(source.fetched, ElementsAre(RefIndex(3)));
   EXPECT_EQ(manager.stats().deferred, 1);
-  manager.OnArrived(3, nullptr);  // promoted: its slot is free again
+  manager.OnArrived(RefIndex(3), nullptr);  // promoted: its slot is free again
   manager.OnViewpoint(Viewpoint(), Around(3, 4), 1);
-  EXPECT_THAT(source.fetched, ElementsAre(3, 4));
+  EXPECT_THAT(source.fetched, ElementsAre(RefIndex(3), RefIndex(4)));
 }
 
 }  // namespace

@@ -35,7 +35,7 @@ class ThreadedFetcher : public Fetcher {
   void set_failure_rate(double rate) { failure_rate_ = rate; }
   int cancels() const { return cancels_; }
 
-  void Start(int image, std::shared_ptr<FetchSink> sink) override {
+  void Start(RefIndex image, std::shared_ptr<FetchSink> sink) override {
     auto cancelled = std::make_shared<std::atomic<bool>>(false);
     std::lock_guard lock(mutex_);
     cancel_[image] = cancelled;
@@ -51,12 +51,13 @@ class ThreadedFetcher : public Fetcher {
       if (std::uniform_real_distribution<double>(0, 1)(rng) < failure_rate_) {
         sink->OnFailed(image);
       } else {
-        sink->OnArrived(image, std::make_shared<const Bytes>(kSize, static_cast<uint8_t>(image)));
+        sink->OnArrived(image,
+                        std::make_shared<const Bytes>(kSize, static_cast<uint8_t>(image.value())));
       }
     });
   }
 
-  void Cancel(int image) override {
+  void Cancel(RefIndex image) override {
     ++cancels_;
     std::lock_guard lock(mutex_);
     auto it = cancel_.find(image);
@@ -67,7 +68,7 @@ class ThreadedFetcher : public Fetcher {
   std::atomic<double> failure_rate_;
   std::atomic<int> cancels_{0};
   std::mutex mutex_;
-  std::map<int, std::shared_ptr<std::atomic<bool>>> cancel_;
+  std::map<RefIndex, std::shared_ptr<std::atomic<bool>>> cancel_;
   std::vector<std::thread> threads_;
   uint64_t fetches_ = 0;
 };
@@ -96,8 +97,8 @@ TEST(BufferService, StressRenderManageAndFetchInParallel) {
       ASSERT_EQ(set->images.size(), set->payloads.size());
       for (size_t i = 0; i < set->images.size(); ++i) {
         const auto& bytes = *std::static_pointer_cast<const Bytes>(set->payloads[i]);
-        const bool right = bytes.size() == 4096 && bytes.front() == set->images[i] &&
-                           bytes.back() == set->images[i];
+        const bool right = bytes.size() == 4096 && bytes.front() == set->images[i].value() &&
+                           bytes.back() == set->images[i].value();
         bad_frames += !right;
         for (size_t j = 0; j < i; ++j) bad_frames += set->images[j] == set->images[i];
       }
@@ -139,9 +140,9 @@ TEST(BufferService, StressRenderManageAndFetchInParallel) {
 // A network that never answers.
 class StalledFetcher : public Fetcher {
  public:
-  void Start(int image, std::shared_ptr<FetchSink>) override { started.push_back(image); }
-  void Cancel(int image) override { cancelled.push_back(image); }
-  std::vector<int> started, cancelled;  // touched on the service thread only
+  void Start(RefIndex image, std::shared_ptr<FetchSink>) override { started.push_back(image); }
+  void Cancel(RefIndex image) override { cancelled.push_back(image); }
+  std::vector<RefIndex> started, cancelled;  // touched on the service thread only
 };
 
 TEST(BufferService, RenderingNeverWaitsAndMovingAwayCancels) {
@@ -161,7 +162,8 @@ TEST(BufferService, RenderingNeverWaitsAndMovingAwayCancels) {
   (*service)->WaitIdle();
   // The two transfers for x = 10 were withdrawn before the new ones began.
   ASSERT_EQ(fetcher.cancelled.size(), 2u);
-  EXPECT_EQ(fetcher.cancelled, std::vector<int>(fetcher.started.begin(), fetcher.started.begin() + 2));
+  EXPECT_EQ(fetcher.cancelled,
+            std::vector<RefIndex>(fetcher.started.begin(), fetcher.started.begin() + 2));
   EXPECT_EQ(fetcher.started.size(), 4u);
   EXPECT_EQ((*service)->stats().active_cancels, 2);
 }

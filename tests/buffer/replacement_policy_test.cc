@@ -19,12 +19,13 @@ std::unique_ptr<ReplacementPolicy> Make(const std::string& name, const PolicyInp
 }
 
 // Images 0..3 in slots 10..13, inserted in that order; 1 and 3 used later.
-const std::vector<EvictionCandidate> kCandidates = {{0, 10}, {1, 11}, {2, 12}, {3, 13}};
+const std::vector<EvictionCandidate> kCandidates = {
+    {RefIndex(0), 10}, {RefIndex(1), 11}, {RefIndex(2), 12}, {RefIndex(3), 13}};
 
 void Fill(ReplacementPolicy& policy) {
   for (const auto& c : kCandidates) policy.OnInsert(c.image, c.slot, 0);
-  policy.OnUse(1, 1);
-  policy.OnUse(3, 1);
+  policy.OnUse(RefIndex(1), 1);
+  policy.OnUse(RefIndex(3), 1);
 }
 
 const Ranking kRanking(std::vector<double>{3, 1, 4, 2, 0, 0, 0, 0});
@@ -32,15 +33,15 @@ const Ranking kRanking(std::vector<double>{3, 1, 4, 2, 0, 0, 0, 0});
 TEST(FifoPolicy, EvictsTheOldestArrival) {
   auto policy = Make("fifo");
   Fill(*policy);
-  EXPECT_EQ(policy->ChooseVictim(kCandidates, kRanking, 2), 0);
+  EXPECT_EQ(policy->ChooseVictim(kCandidates, kRanking, 2), RefIndex(0));
 }
 
 TEST(LruPolicy, EvictsTheLeastRecentlyUsed) {
   auto policy = Make("lru");
   Fill(*policy);
-  EXPECT_EQ(policy->ChooseVictim(kCandidates, kRanking, 2), 0);
-  policy->OnUse(0, 2);
-  EXPECT_EQ(policy->ChooseVictim(kCandidates, kRanking, 2), 2);
+  EXPECT_EQ(policy->ChooseVictim(kCandidates, kRanking, 2), RefIndex(0));
+  policy->OnUse(RefIndex(0), 2);
+  EXPECT_EQ(policy->ChooseVictim(kCandidates, kRanking, 2), RefIndex(2));
 }
 
 TEST(ClockPolicy, GivesASecondChance) {
@@ -48,25 +49,29 @@ TEST(ClockPolicy, GivesASecondChance) {
   Fill(*policy);
   // Everything is KEEP after arrival: one round clears them, then the first
   // slot after the hand goes.
-  EXPECT_EQ(policy->ChooseVictim(kCandidates, kRanking, 2), 0);
+  EXPECT_EQ(policy->ChooseVictim(kCandidates, kRanking, 2), RefIndex(0));
   // Now 1..3 are DISCARD and the hand is past slot 10; a use saves image 1.
-  policy->OnUse(1, 3);
-  EXPECT_EQ(policy->ChooseVictim({{1, 11}, {2, 12}, {3, 13}}, kRanking, 3), 2);
+  policy->OnUse(RefIndex(1), 3);
+  EXPECT_EQ(policy->ChooseVictim({{RefIndex(1), 11}, {RefIndex(2), 12}, {RefIndex(3), 13}},
+                                 kRanking, 3),
+            RefIndex(2));
 }
 
 TEST(PriorityQueuePolicy, EvictsTheLowestWeight) {
   auto policy = Make("pq");
-  EXPECT_EQ(policy->ChooseVictim(kCandidates, kRanking, 2), 1);
+  EXPECT_EQ(policy->ChooseVictim(kCandidates, kRanking, 2), RefIndex(1));
 }
 
 TEST(MinPolicy, EvictsTheImageNeededFarthestAhead) {
   // Step 3: image 0 ideal; step 4: image 2; step 5: image 3; image 1 never.
-  const IdealSchedule future = {{}, {}, {}, {0}, {2}, {3}};
+  const IdealSchedule future = {{}, {}, {}, {RefIndex(0)}, {RefIndex(2)}, {RefIndex(3)}};
   PolicyInputs inputs;
   inputs.future = &future;
   auto policy = Make("min", inputs);
-  EXPECT_EQ(policy->ChooseVictim(kCandidates, kRanking, 2), 1);
-  EXPECT_EQ(policy->ChooseVictim({{0, 10}, {2, 12}, {3, 13}}, kRanking, 2), 3);
+  EXPECT_EQ(policy->ChooseVictim(kCandidates, kRanking, 2), RefIndex(1));
+  EXPECT_EQ(policy->ChooseVictim({{RefIndex(0), 10}, {RefIndex(2), 12}, {RefIndex(3), 13}},
+                                 kRanking, 2),
+            RefIndex(3));
 }
 
 TEST(MakeReplacementPolicy, RefusesUnknownNamesAndMissingInputs) {
@@ -114,9 +119,9 @@ TEST(LookaheadPolicy, KeepsWhatAShortMotionBringsBack) {
   policy->OnViewpoint(before, inputs.ranker(before), 0);
   policy->OnViewpoint(current, inputs.ranker(current), 1);
   const Ranking now = inputs.ranker(current);
-  const std::vector<EvictionCandidate> candidates = {{5, 0}, {6, 1}};
-  EXPECT_EQ(Make("pq")->ChooseVictim(candidates, now, 1), 5);
-  EXPECT_EQ(policy->ChooseVictim(candidates, now, 1), 6);
+  const std::vector<EvictionCandidate> candidates = {{RefIndex(5), 0}, {RefIndex(6), 1}};
+  EXPECT_EQ(Make("pq")->ChooseVictim(candidates, now, 1), RefIndex(5));
+  EXPECT_EQ(policy->ChooseVictim(candidates, now, 1), RefIndex(6));
 }
 
 // Once the viewer jumps, the images of a place it dwelt at are remembered over
@@ -142,7 +147,9 @@ TEST(LookaheadPolicy, RemembersThePlaceLeftByAJump) {
   for (int i = 0; i < 10; ++i) visit(40 + 0.5 * i);       // walk on: 40 .. 44.5
   // Neither 5 nor 41 is a short motion away from x = 44.5; 41 was ideal for a
   // few steps just now, 5 for thirty before the jump: memory keeps 5.
-  EXPECT_EQ((*policy)->ChooseVictim({{5, 0}, {41, 1}}, inputs.ranker(view), step - 1), 41);
+  EXPECT_EQ((*policy)->ChooseVictim({{RefIndex(5), 0}, {RefIndex(41), 1}}, inputs.ranker(view),
+                                    step - 1),
+            RefIndex(41));
 }
 
 }  // namespace

@@ -199,7 +199,7 @@ TEST_F(SwarmTest, WalkGetsTheIdealSetAtEveryStepWithIntactBytesMostlyFromPeers) 
       for (size_t k = 0; k < texture->images.size(); ++k) {
         const auto* bytes = static_cast<const std::string*>(texture->payloads[k].get());
         ASSERT_NE(bytes, nullptr);
-        EXPECT_EQ(Sha256Hex(*bytes), manifest().images[texture->images[k]].sha256);
+        EXPECT_EQ(Sha256Hex(*bytes), manifest().images[texture->images[k].value()].sha256);
       }
       (*service)->Rendered();
       ++steps;
@@ -367,21 +367,21 @@ TEST_F(SwarmTest, CancelStopsAStreamAndNothingArrives) {
   StartPeer("slow", Scene(), {"--fault-latency-ms", "1500"});
   std::unique_ptr<GrpcFetcher> fetcher = MakeFetcher();
   struct Sink : FetchSink {
-    void OnProgress(int, uint64_t, uint64_t) override {}
-    void OnArrived(int, ImagePayload) override { ++arrived; }
-    void OnFailed(int) override { ++failed; }
+    void OnProgress(RefIndex, uint64_t, uint64_t) override {}
+    void OnArrived(RefIndex, ImagePayload) override { ++arrived; }
+    void OnFailed(RefIndex) override { ++failed; }
     std::atomic<int> arrived{0}, failed{0};
   };
   auto sink = std::make_shared<Sink>();
-  fetcher->Start(0, sink);
-  fetcher->Start(1, sink);
+  fetcher->Start(RefIndex(0), sink);
+  fetcher->Start(RefIndex(1), sink);
   for (int i = 0; i < 500 && fetcher->stats().requests < 2; ++i) {  // both streams open
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   ASSERT_EQ(fetcher->stats().requests, 2);
   const auto start = std::chrono::steady_clock::now();
-  fetcher->Cancel(0);
-  fetcher->Cancel(1);
+  fetcher->Cancel(RefIndex(0));
+  fetcher->Cancel(RefIndex(1));
   for (int i = 0; i < 100 && fetcher->stats().cancels < 2; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }

@@ -10,12 +10,14 @@ using ::testing::ElementsAre;
 
 TEST(Ranking, TiesShareTheBestRank) {
   const Ranking ranking(std::vector<double>{0.5, 2.0, 1.0, 2.0, 0.1});
-  EXPECT_THAT(ranking.order(), ElementsAre(1, 3, 2, 0, 4));
-  EXPECT_EQ(ranking.rank(1), 1);
-  EXPECT_EQ(ranking.rank(3), 1);
-  EXPECT_EQ(ranking.rank(2), 3);
-  EXPECT_EQ(ranking.rank(4), 5);
-  EXPECT_THAT(ranking.Top(2), ElementsAre(1, 3));
+  EXPECT_THAT(ranking.order(),
+              ElementsAre(RefIndex(1), RefIndex(3), RefIndex(2), RefIndex(0), RefIndex(4)));
+  EXPECT_EQ(ranking.rank(RefIndex(1)), 1);
+  EXPECT_EQ(ranking.rank(RefIndex(3)), 1);
+  EXPECT_EQ(ranking.rank(RefIndex(2)), 3);
+  EXPECT_EQ(ranking.rank(RefIndex(4)), 5);
+  EXPECT_THAT(ranking.Top(2), ElementsAre(RefIndex(1), RefIndex(3)));
+  EXPECT_EQ(ranking.Top(9).size(), 5u);  // never more than there are
 }
 
 TEST(InverseDistanceWeight, NearerIsHeavierAndCoincidentIsFinite) {
