@@ -119,11 +119,6 @@ BufferStats BufferService::stats() const {
   return inbox_->stats;
 }
 
-ViewQuality BufferService::LastQuality() const {
-  std::lock_guard lock(inbox_->mutex);
-  return inbox_->quality;
-}
-
 void BufferService::Publish() {
   const TwoLevelBuffer& buffer = manager_->buffer();
   auto set = std::make_shared<TextureSet>();
@@ -174,16 +169,13 @@ void BufferService::Run() {
           break;
       }
     }
-    ViewQuality quality;
     if (view) {
-      quality = manager_->OnViewpoint(
-          *view, Ranking(*view, options_.references, options_.weight), step_++);
+      manager_->OnViewpoint(*view, Ranking(*view, options_.references, options_.weight), step_++);
     }
     Publish();
 
     lock.lock();
     in.stats = manager_->stats();
-    if (view) in.quality = quality;
     in.busy = false;
     if (in.events.empty() && !in.pending_view) in.idle.notify_all();
   }

@@ -78,8 +78,6 @@ class BufferService {
   // Blocks until every event posted so far has been handled.
   void WaitIdle();
   BufferStats stats() const;
-  // The last viewpoint's quality before its requests (thesis §3.4.2).
-  ViewQuality LastQuality() const;
 
  private:
   struct Event {
@@ -105,7 +103,6 @@ class BufferService {
     bool busy = false;
     bool closed = false;
     BufferStats stats;
-    ViewQuality quality;
   };
   class SourceAdapter;
 

@@ -6,7 +6,6 @@
 
 #include <glog/logging.h>
 
-#include "absl/strings/str_cat.h"
 #include "common/status.h"
 
 namespace ibr {
@@ -64,14 +63,6 @@ const char* MovementName(Movement movement) {
       return "jump";
   }
   return "?";
-}
-
-absl::StatusOr<Movement> ParseMovement(const std::string& name) {
-  for (Movement m : kMovements) {
-    if (name == MovementName(m)) return m;
-  }
-  return absl::InvalidArgumentError(absl::StrCat(
-      "unknown movement '", name, "' (known: walk, translate2d, rotate, random, jump)"));
 }
 
 const std::vector<Movement>& AllMovements() {

@@ -26,7 +26,6 @@ namespace ibr {
 //   jump        dwelling near one of a few bookmarks, then jumping to another
 enum class Movement { kWalk, kTranslate2d, kRotate, kRandom, kJump };
 const char* MovementName(Movement movement);
-absl::StatusOr<Movement> ParseMovement(const std::string& name);
 const std::vector<Movement>& AllMovements();
 
 struct SimulationScene {
