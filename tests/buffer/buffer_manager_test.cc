@@ -1,5 +1,6 @@
 #include "buffer/buffer_manager.h"
 
+#include <glog/logging.h>
 #include <gtest/gtest.h>
 
 #include "tests/support/test_support.h"
@@ -18,6 +19,13 @@ class FakeSource : public ImageSource {
   std::vector<RefIndex> fetched, cancelled;
 };
 
+// A policy for the 8 images of these tests.
+std::unique_ptr<ReplacementPolicy> Policy(const std::string& name) {
+  auto policy = MakeReplacementPolicy(name, 8);
+  CHECK(policy.ok()) << policy.status();
+  return *std::move(policy);
+}
+
 // Weights that make `best` and `second` the ideal pair among 8 images, the
 // others falling off with distance from `best`.
 Ranking Around(int best, int second) {
@@ -34,8 +42,7 @@ class BufferManagerTest : public ::testing::Test {
     BufferManagerOptions options;
     options.texture_slots = 2;
     options.communication_slots = 2;
-    manager_ = std::make_unique<BufferManager>(8, options, *MakeReplacementPolicy("pq", 8),
-                                               &source_);
+    manager_ = std::make_unique<BufferManager>(8, options, Policy("pq"), &source_);
   }
   void ArriveAll() {
     for (RefIndex image : std::exchange(source_.fetched, {})) manager_->OnArrived(image, nullptr);
@@ -65,7 +72,7 @@ TEST(BufferManagerPrefetch, FetchesTheNextInRankAndKeepsItFromActiveCancel) {
   options.texture_slots = 2;
   options.communication_slots = 3;  // room for one image past the ideal pair
   options.prefetch = 1;
-  BufferManager manager(8, options, *MakeReplacementPolicy("pq", 8), &source);
+  BufferManager manager(8, options, Policy("pq"), &source);
   Viewpoint view;
   // Around(3, 4): 3 and 4 are ideal; 2 ranks third (weight 1/2, before 5's 1/3).
   manager.OnViewpoint(view, Around(3, 4), 0);
@@ -137,7 +144,7 @@ TEST(BufferManager, DefersWhenEveryCommunicationSlotIsATransfer) {
   BufferManagerOptions options;
   options.texture_slots = 2;
   options.communication_slots = 1;
-  BufferManager manager(8, options, *MakeReplacementPolicy("lru", 8), &source);
+  BufferManager manager(8, options, Policy("lru"), &source);
   manager.OnViewpoint(Viewpoint(), Around(3, 4), 0);
   EXPECT_THAT(source.fetched, ElementsAre(RefIndex(3)));
   EXPECT_EQ(manager.stats().deferred, 1);

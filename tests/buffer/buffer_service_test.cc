@@ -148,7 +148,7 @@ class StalledFetcher : public Fetcher {
 TEST(BufferService, RenderingNeverWaitsAndMovingAwayCancels) {
   StalledFetcher fetcher;
   auto service = BufferService::Create(Options(), &fetcher);
-  ASSERT_TRUE(service.ok());
+  ASSERT_TRUE(service.ok()) << service.status();
   Viewpoint view;
   view.position = Eigen::Vector3d(10, 0, -1);
   (*service)->SetViewpoint(view);

@@ -14,6 +14,13 @@ using ::ibr::testing::StatusIs;
 TEST(RunSimulation, ReproducesTheThesisWalk) {
   const int expected[] = {145, 137, 121};
   const int multiples[] = {2, 4, 8};
+  // Our mean ranks of the same walks (bench cache's tables.md; the thesis's
+  // Table 3.3 counts ranks differently). The ideal pair averages 1.25: 1.0 at
+  // the steps midway between two cameras (both rank 1), 1.5 at the steps on a
+  // camera (itself, and a neighbour tied at rank 2). Measured before each
+  // step's request, a step onto a camera whose neighbour is not here yet
+  // counts 2.0, which is also the worst any step may be at this ratio.
+  const double rank_means[] = {1.5702, 1.5569, 1.5301};
   for (int i = 0; i < 3; ++i) {
     SimulationCase c;
     c.policy = "fifo";
@@ -22,9 +29,8 @@ TEST(RunSimulation, ReproducesTheThesisWalk) {
     ASSERT_TRUE(result.ok()) << result.status();
     EXPECT_EQ(result->requests, expected[i]) << multiples[i] << "x";
     EXPECT_EQ(result->measured_steps, 299);
-    // Half the steps sit midway between two cameras (rank 1 + 1 = 1.0 each).
-    EXPECT_GE(result->rank_mean, 1.0);
-    EXPECT_LE(result->rank_max, 2.0);
+    EXPECT_NEAR(result->rank_mean, rank_means[i], 1e-4) << multiples[i] << "x";
+    EXPECT_EQ(result->rank_max, 2.0) << multiples[i] << "x";
   }
 }
 
@@ -38,11 +44,14 @@ TEST(RunSimulation, IsDeterministicForASeed) {
     c.policy = "lookahead";
     auto a = RunSimulation(c);
     auto b = RunSimulation(c);
-    ASSERT_TRUE(a.ok() && b.ok());
+    ASSERT_TRUE(a.ok()) << a.status();
+    ASSERT_TRUE(b.ok()) << b.status();
     EXPECT_EQ(a->requests, b->requests) << MovementName(movement);
     EXPECT_EQ(a->rank_mean, b->rank_mean) << MovementName(movement);
     c.seed = 2;
-    differ_with_other_seed += RunSimulation(c)->requests != a->requests;
+    auto other_seed = RunSimulation(c);
+    ASSERT_TRUE(other_seed.ok()) << other_seed.status();
+    differ_with_other_seed += other_seed->requests != a->requests;
   }
   EXPECT_GE(differ_with_other_seed, 3);  // the seed drives paths and failures
 }

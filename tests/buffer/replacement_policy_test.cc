@@ -92,10 +92,14 @@ TEST(MinPolicy, NoPolicyBeatsItOnAnyMovement) {
     c.step_ratio = 1.0;
     c.buffer_multiple = 4;
     c.policy = "min";
-    const int64_t min_requests = RunSimulation(c)->requests;
+    auto min = RunSimulation(c);
+    ASSERT_TRUE(min.ok()) << min.status();
     for (const std::string& name : ReplacementPolicyNames()) {
+      if (name == "min") continue;
       c.policy = name;
-      EXPECT_LE(min_requests, RunSimulation(c)->requests) << MovementName(movement) << " " << name;
+      auto online = RunSimulation(c);
+      ASSERT_TRUE(online.ok()) << online.status();
+      EXPECT_LE(min->requests, online->requests) << MovementName(movement) << " " << name;
     }
   }
 }
@@ -133,7 +137,7 @@ TEST(LookaheadPolicy, RemembersThePlaceLeftByAJump) {
     return Ranking(view, references, InverseDistanceWeight);
   };
   auto policy = MakeReplacementPolicy("lookahead", static_cast<int>(references.size()), inputs);
-  ASSERT_TRUE(policy.ok());
+  ASSERT_TRUE(policy.ok()) << policy.status();
   Viewpoint view;
   int64_t step = 0;
   auto visit = [&](double x) {
