@@ -41,10 +41,12 @@ void BufferManager::Reorganize() {
 
 ViewQuality BufferManager::Quality() const {
   ViewQuality quality;
-  std::vector<RefIndex> texture = buffer_.TextureImages();
-  if (texture.empty()) return quality;
-  quality.any = true;
-  // Missing texture images count as the worst rank.
+  const std::vector<RefIndex> texture = buffer_.TextureImages();
+  quality.any = !texture.empty();
+  // Missing texture images count as the worst rank. A set with a missing
+  // image is not ideal even where the worst rank is an ideal one (as few
+  // images as slots).
+  const bool full = static_cast<int>(texture.size()) == options_.texture_slots;
   std::vector<int> ranks;
   for (RefIndex image : texture) ranks.push_back(ranking_.rank(image));
   while (static_cast<int>(ranks.size()) < options_.texture_slots) ranks.push_back(ranking_.size());
@@ -55,7 +57,7 @@ ViewQuality BufferManager::Quality() const {
   for (RefIndex image : ideal_) ideal_ranks.push_back(ranking_.rank(image));
   std::sort(ranks.begin(), ranks.end());
   std::sort(ideal_ranks.begin(), ideal_ranks.end());
-  quality.ideal = ranks == ideal_ranks;
+  quality.ideal = full && ranks == ideal_ranks;
   return quality;
 }
 

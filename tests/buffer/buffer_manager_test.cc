@@ -19,9 +19,9 @@ class FakeSource : public ImageSource {
   std::vector<RefIndex> fetched, cancelled;
 };
 
-// A policy for the 8 images of these tests.
-std::unique_ptr<ReplacementPolicy> Policy(const std::string& name) {
-  auto policy = MakeReplacementPolicy(name, 8);
+// A policy for the 8 images of most of these tests.
+std::unique_ptr<ReplacementPolicy> Policy(const std::string& name, int num_images = 8) {
+  auto policy = MakeReplacementPolicy(name, num_images);
   CHECK(policy.ok()) << policy.status();
   return *std::move(policy);
 }
@@ -99,6 +99,28 @@ TEST_F(BufferManagerTest, QualityIsMeasuredBeforeTheRequest) {
   ArriveAll();
   EXPECT_THAT(manager_->buffer().TextureImages(), UnorderedElementsAre(RefIndex(4), RefIndex(5)));
   EXPECT_EQ(manager_->buffer().state(RefIndex(3)), ImageState::kBuffered);  // demoted, kept
+}
+
+// With as many slots as images the worst rank is an ideal one: an empty slot
+// must still keep the set from being ideal.
+TEST(BufferManagerQuality, EmptySlotsCountAsTheWorstRankAndAreNeverIdeal) {
+  FakeSource source;
+  BufferManagerOptions options;
+  options.texture_slots = 2;
+  options.communication_slots = 2;
+  BufferManager manager(2, options, Policy("pq", 2), &source);
+  const ViewQuality empty = manager.OnViewpoint(Viewpoint(), Ranking({2.0, 1.0}), 0);
+  EXPECT_FALSE(empty.any);
+  EXPECT_DOUBLE_EQ(empty.mean_rank, 2.0);
+  EXPECT_FALSE(empty.ideal);
+  manager.OnArrived(RefIndex(0), nullptr);
+  const ViewQuality half = manager.Quality();
+  EXPECT_TRUE(half.any);
+  EXPECT_DOUBLE_EQ(half.mean_rank, 1.5);  // rank 1, and 2 for the empty slot
+  EXPECT_FALSE(half.ideal);
+  manager.OnArrived(RefIndex(1), nullptr);
+  EXPECT_TRUE(manager.Quality().ideal);
+  EXPECT_DOUBLE_EQ(manager.Quality().mean_rank, 1.5);
 }
 
 TEST_F(BufferManagerTest, CancelsTransfersThatAreNoLongerIdeal) {
