@@ -5,16 +5,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <random>
 #include <thread>
 
 #include <glog/logging.h>
 
-#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "absl/strings/str_split.h"
-#include "common/fs.h"
 #include "proto/rpc.h"
 #include "common/stats.h"
 #include "common/status.h"
@@ -24,15 +20,14 @@
 #include "peer/image_store.h"
 #include "peer/peer_service.h"
 #include "peer/tracker_client.h"
-#include "scene/io/colmap.h"
 #include "scene/io/image_io.h"
 #include "scene/ranking.h"
 
 namespace ibr {
 namespace {
 
-namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
+using FrameCallback = std::function<absl::Status(const ViewerFrame&)>;
 
 double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
 
@@ -51,7 +46,292 @@ struct CachedImage {
   cv::Mat bgr;
 };
 
+// The viewer's Peer service: serves its cache under its own peer id.
+PeerServiceOptions ServeAs(const std::string& peer_id) {
+  PeerServiceOptions options;
+  options.peer_id = peer_id;
+  return options;
+}
+
+// The fetcher's part of a ViewerSummary.
+void AddFetches(const FetcherStats& stats, ViewerSummary& summary) {
+  summary.requests = stats.requests;
+  summary.retries = stats.retries;
+  summary.cancels = stats.cancels;
+  summary.failed = stats.failed;
+  for (const SourceStats& s : stats.sources) summary.bytes_per_source[s.peer_id] += s.bytes;
+}
+
+// A viewer joined to a scene, running the three parallel tasks of thesis
+// §4.3.1: it serves what it has fetched (and announces it), fetches on the
+// gRPC fetcher's workers, manages the buffer on the buffer service's thread
+// and renders on the calling thread. Join starts them in that order; Stop,
+// also run by the destructor, stops them in the reverse order.
+class ViewerSession {
+ public:
+  static absl::StatusOr<std::unique_ptr<ViewerSession>> Join(const ViewerOptions& options);
+  ~ViewerSession() { Stop(); }
+
+  // The start-up, then a frame for each pose of the path, paced; stops the
+  // session and returns its summary.
+  absl::StatusOr<ViewerSummary> Run(const FrameCallback& on_frame);
+
+ private:
+  ViewerSession(const ViewerOptions& options, Clock::time_point joined, std::string scene_id,
+                SceneManifest manifest);
+  absl::Status StartServing();
+  absl::Status StartFetching();
+  absl::Status StartBuffer();
+  // As a player buffers before playing: waits, at most startup_wait_s, for
+  // the first viewpoint's texture set to fill. Afterwards no frame waits.
+  void WaitForFirstTexture(const Camera& target);
+  // The buffer's texture set for a viewpoint: the buffer manager's step for
+  // it (promote what has arrived, require what is missing) is local work on
+  // its thread, microseconds; nothing here waits on the network.
+  std::shared_ptr<const TextureSet> TextureFor(const Camera& target);
+  ViewerFrame RenderFrame(int index, const Camera& target, const TextureSet& texture);
+  // Stops the buffer service, the fetcher, the announcer and the server, in
+  // that order (each uses the ones after it); idempotent.
+  void Stop();
+
+  const ViewerOptions options_;
+  const Clock::time_point joined_;
+  const std::string scene_id_;
+  const SceneManifest manifest_;
+  const std::string peer_id_;
+  const int texture_slots_;      // references per rendering
+  const Intrinsics intrinsics_;  // of the virtual camera
+  const double focus_depth_;     // of its viewpoints: the scene's mid depth, scene units
+  RenderOptions render_;         // options.render for these slots and the scene's depth range
+  ImageStore store_;             // every image fetched, served to others
+  PeerService peer_service_;
+  std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<Announcer> announcer_;
+  std::unique_ptr<GrpcFetcher> fetcher_;    // its workers use store_ and announcer_
+  std::unique_ptr<BufferService> service_;  // its thread uses fetcher_
+};
+
+absl::StatusOr<std::unique_ptr<ViewerSession>> ViewerSession::Join(const ViewerOptions& options) {
+  const Clock::time_point joined = Clock::now();
+  IBR_ASSIGN_OR_RETURN(auto scene,
+                       GetSceneFromTracker(options.tracker, options.scene_id, options.scene_name));
+  std::unique_ptr<ViewerSession> session(
+      new ViewerSession(options, joined, std::move(scene.first), std::move(scene.second)));
+  IBR_RETURN_IF_ERROR(session->StartServing());
+  IBR_RETURN_IF_ERROR(session->StartFetching());
+  IBR_RETURN_IF_ERROR(session->StartBuffer());
+  return session;
+}
+
+ViewerSession::ViewerSession(const ViewerOptions& options, Clock::time_point joined,
+                             std::string scene_id, SceneManifest manifest)
+    : options_(options),
+      joined_(joined),
+      scene_id_(std::move(scene_id)),
+      manifest_(std::move(manifest)),
+      peer_id_(options.peer_id.empty() ? absl::StrCat("viewer-", getpid()) : options.peer_id),
+      texture_slots_(std::clamp(options.render.refs, 1, static_cast<int>(manifest_.images.size()))),
+      intrinsics_(ScaledIntrinsics(manifest_.cameras.front().intrinsics, options.width)),
+      focus_depth_(std::sqrt(manifest_.depth_range.near * manifest_.depth_range.far)),
+      render_(options.render),
+      store_(manifest_),
+      peer_service_(&store_, ServeAs(peer_id_)) {
+  render_.refs = texture_slots_;
+  render_.depth_range = manifest_.depth_range;
+}
+
+absl::Status ViewerSession::StartServing() {
+  grpc::ServerBuilder builder;
+  ConfigureServer(builder);
+  builder.RegisterService(&peer_service_);
+  int port = 0;
+  IBR_ASSIGN_OR_RETURN(server_, StartServer(builder, options_.listen, &port));
+  AnnouncerOptions announce;
+  announce.tracker = options_.tracker;
+  announce.manifest = manifest_;
+  announce.peer_id = peer_id_;
+  announce.address = options_.advertise.empty()
+                         ? AdvertisedAddress(options_.listen, port, "127.0.0.1")
+                         : absl::StrCat(options_.advertise, ":", port);
+  announce.role = v1::ROLE_VIEWER;
+  announce.held = [this] { return store_.Held(); };
+  announce.load = [this] { return peer_service_.load(); };
+  IBR_ASSIGN_OR_RETURN(announcer_, Announcer::Start(announce));
+  return absl::OkStatus();
+}
+
+absl::Status ViewerSession::StartFetching() {
+  GrpcFetcherOptions fetch;
+  fetch.tracker = options_.tracker;
+  fetch.manifest = manifest_;
+  fetch.self_peer_id = peer_id_;
+  fetch.max_in_flight = options_.max_in_flight;
+  // Decoded on the fetcher's workers, so the render thread gets images ready to use.
+  fetch.make_payload = [this](ImageId id, std::shared_ptr<const std::string> bytes) {
+    auto cached = std::make_shared<CachedImage>();
+    absl::StatusOr<cv::Mat> bgr = DecodeImage(*bytes, manifest_.FindImage(id)->name);
+    if (bgr.ok()) cached->bgr = *bgr;
+    if (absl::Status added = store_.Add(id, bytes); added.ok()) {
+      announcer_->Notify();
+    } else {
+      LOG(WARNING) << added;
+    }
+    cached->bytes = std::move(bytes);
+    return ImagePayload(std::shared_ptr<const CachedImage>(std::move(cached)));
+  };
+  IBR_ASSIGN_OR_RETURN(fetcher_, GrpcFetcher::Create(fetch));
+  return absl::OkStatus();
+}
+
+absl::Status ViewerSession::StartBuffer() {
+  BufferServiceOptions buffer;
+  buffer.buffer.texture_slots = texture_slots_;
+  buffer.buffer.communication_slots = options_.communication_slots;
+  buffer.buffer.prefetch = options_.prefetch;
+  buffer.policy = options_.policy;
+  for (const ReferenceImage& image : manifest_.images) {
+    buffer.references.push_back(ReferencePoseOf(image.cam_from_world));
+  }
+  buffer.weight = AngularWeight;
+  IBR_ASSIGN_OR_RETURN(service_, BufferService::Create(buffer, fetcher_.get()));
+  return absl::OkStatus();
+}
+
+void ViewerSession::WaitForFirstTexture(const Camera& target) {
+  service_->SetViewpoint(ViewOf(target, focus_depth_));
+  const Clock::time_point until =
+      Clock::now() + std::chrono::milliseconds(static_cast<int>(options_.startup_wait_s * 1000));
+  while (Clock::now() < until &&
+         static_cast<int>(service_->Texture()->images.size()) < texture_slots_) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+}
+
+std::shared_ptr<const TextureSet> ViewerSession::TextureFor(const Camera& target) {
+  service_->SetViewpoint(ViewOf(target, focus_depth_));
+  service_->WaitIdle();
+  // Published after this viewpoint's step, so its mean rank and ideal flag
+  // are under this viewpoint's ranking.
+  return service_->Texture();
+}
+
+ViewerFrame ViewerSession::RenderFrame(int index, const Camera& target, const TextureSet& texture) {
+  const Clock::time_point start = Clock::now();
+  ViewerFrame frame;
+  frame.index = index;
+  frame.cam_from_world = target.cam_from_world();
+  frame.ideal = texture.ideal;
+  frame.mean_rank = texture.mean_rank;
+  std::vector<ReferenceView> refs;
+  for (size_t slot = 0; slot < texture.images.size(); ++slot) {
+    const ReferenceImage& image = manifest_.images[texture.images[slot].value()];
+    frame.texture.push_back(image.id);
+    const auto* cached = static_cast<const CachedImage*>(texture.payloads[slot].get());
+    if (cached == nullptr || cached->bgr.empty()) continue;
+    refs.push_back({image.id, manifest_.CameraOf(image), cached->bgr});
+  }
+  const absl::StatusOr<RenderResult> result =
+      refs.empty() ? absl::UnavailableError("no reference has arrived")
+                   : RenderView(target, refs, render_);
+  if (result.ok()) {
+    frame.bgr = result->bgr;
+    frame.method = RenderMethodName(result->method);
+  } else {
+    frame.bgr = cv::Mat::zeros(intrinsics_.height, intrinsics_.width, CV_8UC3);
+    frame.method = absl::StrCat("none: ", result.status().message());
+  }
+  frame.ms = Ms(Clock::now() - start);
+  service_->Rendered();
+  const FetcherStats stats = fetcher_->stats();
+  frame.requests_in_flight = stats.images - stats.arrived - stats.failed - stats.cancels;
+  return frame;
+}
+
+absl::StatusOr<ViewerSummary> ViewerSession::Run(const FrameCallback& on_frame) {
+  std::optional<Rigid3d> pose = options_.next_pose(0, manifest_);
+  if (!pose) return absl::InvalidArgumentError("the camera path is empty");
+  WaitForFirstTexture(Camera(intrinsics_, *pose));
+  const double startup_ms = Ms(Clock::now() - joined_);
+
+  FrameStatistics statistics;
+  FramePacer pacer(options_.fps, Clock::now());
+  Clock::time_point last_shown;
+  for (int index = 0; pose; pose = options_.next_pose(++index, manifest_)) {
+    const Camera target(intrinsics_, *pose);
+    ViewerFrame frame = RenderFrame(index, target, *TextureFor(target));
+    std::this_thread::sleep_until(pacer.Show(Clock::now()));
+    const Clock::time_point shown = Clock::now();
+    frame.interval_ms = index == 0 ? 0 : Ms(shown - last_shown);
+    last_shown = shown;
+    IBR_RETURN_IF_ERROR(on_frame(frame));
+    statistics.Add(frame);
+  }
+
+  ViewerSummary summary = statistics.Summary();
+  summary.scene_id = scene_id_;
+  summary.startup_ms = startup_ms;
+  service_.reset();  // cancels what is in flight, so that the fetcher counts it
+  AddFetches(fetcher_->stats(), summary);
+  Stop();
+  return summary;
+}
+
+void ViewerSession::Stop() {
+  service_.reset();
+  fetcher_.reset();
+  announcer_.reset();  // leaves the swarm
+  if (server_ != nullptr) {
+    server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(1));
+    server_.reset();
+  }
+}
+
 }  // namespace
+
+Intrinsics ScaledIntrinsics(const Intrinsics& intrinsics, int width) {
+  if (width <= 0 || width == intrinsics.width) return intrinsics;
+  const double s = static_cast<double>(width) / intrinsics.width;
+  return Intrinsics{intrinsics.fx * s, intrinsics.fy * s, intrinsics.cx * s, intrinsics.cy * s,
+                    width, std::max(1, static_cast<int>(std::lround(intrinsics.height * s)))};
+}
+
+FramePacer::FramePacer(double fps, Clock::time_point start)
+    : period_(fps > 0 ? std::chrono::duration_cast<Clock::duration>(
+                            std::chrono::duration<double>(1 / fps))
+                      : Clock::duration::zero()),
+      slot_(start) {}
+
+FramePacer::Clock::time_point FramePacer::Show(Clock::time_point ready) {
+  slot_ += period_;
+  const Clock::time_point shown = std::max(ready, slot_);
+  if (shown > slot_ + period_) slot_ = shown;  // late: do not try to catch up
+  return shown;
+}
+
+void FrameStatistics::Add(const ViewerFrame& frame) {
+  frame_ms_.push_back(frame.ms);
+  if (frame.index > 0) interval_ms_.push_back(frame.interval_ms);
+  rank_sum_ += frame.mean_rank;
+  ideal_frames_ += frame.ideal;
+  ++methods_[frame.method.substr(0, frame.method.find(':'))];
+}
+
+ViewerSummary FrameStatistics::Summary() const {
+  ViewerSummary summary;
+  summary.frames = static_cast<int>(frame_ms_.size());
+  summary.frame_ms_p50 = Quantile(frame_ms_, 0.5);
+  summary.frame_ms_p99 = Quantile(frame_ms_, 0.99);
+  summary.fps_p50 = summary.frame_ms_p50 > 0 ? 1000 / summary.frame_ms_p50 : 0;
+  summary.fps_p99 = summary.frame_ms_p99 > 0 ? 1000 / summary.frame_ms_p99 : 0;
+  summary.interval_ms_p50 = Quantile(interval_ms_, 0.5);
+  summary.interval_ms_p99 = Quantile(interval_ms_, 0.99);
+  if (summary.frames > 0) {
+    summary.mean_rank = rank_sum_ / summary.frames;
+    summary.ideal_share = static_cast<double>(ideal_frames_) / summary.frames;
+  }
+  summary.methods = methods_;
+  return summary;
+}
 
 std::string ViewerSummary::ToJson() const {
   std::string json = "{\n";
@@ -85,191 +365,10 @@ std::string ViewerSummary::ToJson() const {
   return json;
 }
 
-absl::StatusOr<ViewerSummary> RunViewer(
-    const ViewerOptions& options, const std::function<absl::Status(const ViewerFrame&)>& on_frame) {
-  const Clock::time_point joined = Clock::now();
-  IBR_ASSIGN_OR_RETURN(auto scene,
-                       GetSceneFromTracker(options.tracker, options.scene_id, options.scene_name));
-  const SceneManifest& manifest = scene.second;
-  const int n = static_cast<int>(manifest.images.size());
-  const int k = std::clamp(options.render.refs, 1, n);
-  const std::string peer_id =
-      options.peer_id.empty() ? absl::StrCat("viewer-", getpid()) : options.peer_id;
-
-  // Serve the cache: every image this viewer fetched.
-  ImageStore store(manifest);
-  PeerServiceOptions serve;
-  serve.peer_id = peer_id;
-  PeerService peer_service(&store, serve);
-  grpc::ServerBuilder builder;
-  ConfigureServer(builder);
-  builder.RegisterService(&peer_service);
-  int port = 0;
-  IBR_ASSIGN_OR_RETURN(std::unique_ptr<grpc::Server> server,
-                       StartServer(builder, options.listen, &port));
-  AnnouncerOptions announce;
-  announce.tracker = options.tracker;
-  announce.manifest = manifest;
-  announce.peer_id = peer_id;
-  announce.address = options.advertise.empty()
-                         ? AdvertisedAddress(options.listen, port, "127.0.0.1")
-                         : absl::StrCat(options.advertise, ":", port);
-  announce.role = v1::ROLE_VIEWER;
-  announce.held = [&store] { return store.Held(); };
-  announce.load = [&peer_service] { return peer_service.load(); };
-  IBR_ASSIGN_OR_RETURN(std::unique_ptr<Announcer> announcer, Announcer::Start(announce));
-
-  // The fetcher decodes on its workers, so the render thread gets images ready to use.
-  GrpcFetcherOptions fetch;
-  fetch.tracker = options.tracker;
-  fetch.manifest = manifest;
-  fetch.self_peer_id = peer_id;
-  fetch.max_in_flight = options.max_in_flight;
-  fetch.make_payload = [&](ImageId id, std::shared_ptr<const std::string> bytes) {
-    auto cached = std::make_shared<CachedImage>();
-    const ReferenceImage& image = *manifest.FindImage(id);
-    absl::StatusOr<cv::Mat> bgr = DecodeImage(*bytes, image.name);
-    if (bgr.ok()) cached->bgr = *bgr;
-    if (absl::Status added = store.Add(id, bytes); added.ok()) {
-      announcer->Notify();
-    } else {
-      LOG(WARNING) << added;
-    }
-    cached->bytes = std::move(bytes);
-    return ImagePayload(std::shared_ptr<const CachedImage>(std::move(cached)));
-  };
-  IBR_ASSIGN_OR_RETURN(std::unique_ptr<GrpcFetcher> fetcher, GrpcFetcher::Create(fetch));
-
-  BufferServiceOptions buffer;
-  buffer.buffer.texture_slots = k;
-  buffer.buffer.communication_slots = options.communication_slots;
-  buffer.buffer.prefetch = options.prefetch;
-  buffer.policy = options.policy;
-  for (const ReferenceImage& image : manifest.images) {
-    buffer.references.push_back(ReferencePoseOf(image.cam_from_world));
-  }
-  buffer.weight = AngularWeight;
-  IBR_ASSIGN_OR_RETURN(std::unique_ptr<BufferService> service,
-                       BufferService::Create(buffer, fetcher.get()));
-
-  // The virtual camera: the scene's first camera, scaled to `width`.
-  Intrinsics intrinsics = manifest.cameras.front().intrinsics;
-  if (options.width > 0 && options.width != intrinsics.width) {
-    const double s = static_cast<double>(options.width) / intrinsics.width;
-    intrinsics = Intrinsics{intrinsics.fx * s, intrinsics.fy * s, intrinsics.cx * s,
-                            intrinsics.cy * s, options.width,
-                            std::max(1, static_cast<int>(std::lround(intrinsics.height * s)))};
-  }
-  const double focus = std::sqrt(manifest.depth_range.near * manifest.depth_range.far);
-  RenderOptions render = options.render;
-  render.refs = k;
-  render.depth_range = manifest.depth_range;
-
-  ViewerSummary summary;
-  summary.scene_id = scene.first;
-  std::optional<Rigid3d> pose = options.next_pose(0, manifest);
-  if (!pose) return absl::InvalidArgumentError("the camera path is empty");
-  // Start-up: the first viewpoint's texture set, as a player buffers before
-  // playing; afterwards no frame waits.
-  service->SetViewpoint(ViewOf(Camera(intrinsics, *pose), focus));
-  const Clock::time_point wait_until =
-      Clock::now() + std::chrono::milliseconds(static_cast<int>(options.startup_wait_s * 1000));
-  while (Clock::now() < wait_until &&
-         static_cast<int>(service->Texture()->images.size()) < k) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  }
-  summary.startup_ms = Ms(Clock::now() - joined);
-
-  std::vector<double> frame_ms, interval_ms;
-  double rank_sum = 0;
-  int ideal_frames = 0;
-  const Clock::duration period =
-      options.fps > 0 ? std::chrono::duration_cast<Clock::duration>(
-                            std::chrono::duration<double>(1 / options.fps))
-                      : Clock::duration::zero();
-  Clock::time_point slot = Clock::now(), last_shown = Clock::now();
-  for (int index = 0; pose; pose = options.next_pose(++index, manifest)) {
-    const Camera target(intrinsics, *pose);
-    const Viewpoint view = ViewOf(target, focus);
-    service->SetViewpoint(view);
-    // The buffer manager's step for this viewpoint (promote what has arrived):
-    // local work on its thread, microseconds; nothing here waits on the network.
-    service->WaitIdle();
-    const Clock::time_point start = Clock::now();
-    const std::shared_ptr<const TextureSet> texture = service->Texture();
-    std::vector<ReferenceView> refs;
-    ViewerFrame frame;
-    frame.index = index;
-    frame.cam_from_world = *pose;
-    for (size_t slot = 0; slot < texture->images.size(); ++slot) {
-      const auto* cached = static_cast<const CachedImage*>(texture->payloads[slot].get());
-      const ReferenceImage& image = manifest.images[texture->images[slot].value()];
-      frame.texture.push_back(image.id);
-      if (cached == nullptr || cached->bgr.empty()) continue;
-      refs.push_back({image.id, manifest.CameraOf(image), cached->bgr});
-    }
-    if (refs.empty()) {
-      frame.bgr = cv::Mat::zeros(intrinsics.height, intrinsics.width, CV_8UC3);
-      frame.method = "none: no reference has arrived";
-    } else {
-      absl::StatusOr<RenderResult> result = RenderView(target, refs, render);
-      if (result.ok()) {
-        frame.bgr = result->bgr;
-        frame.method = RenderMethodName(result->method);
-      } else {
-        frame.bgr = cv::Mat::zeros(intrinsics.height, intrinsics.width, CV_8UC3);
-        frame.method = absl::StrCat("none: ", result.status().message());
-      }
-    }
-    frame.ms = Ms(Clock::now() - start);
-    service->Rendered();
-
-    const Ranking ranking(view, buffer.references, AngularWeight);
-    int ranks = 0;
-    frame.ideal = static_cast<int>(texture->images.size()) == k;
-    for (RefIndex image : texture->images) {
-      ranks += ranking.rank(image);
-      frame.ideal &= ranking.rank(image) <= k;
-    }
-    frame.mean_rank =
-        static_cast<double>(ranks + (k - static_cast<int>(texture->images.size())) * n) / k;
-    const FetcherStats stats = fetcher->stats();
-    frame.requests_in_flight = stats.images - stats.arrived - stats.failed - stats.cancels;
-    slot += period;
-    if (period > Clock::duration::zero()) std::this_thread::sleep_until(slot);
-    const Clock::time_point shown = Clock::now();
-    frame.interval_ms = index == 0 ? 0 : Ms(shown - last_shown);
-    last_shown = shown;
-    if (Clock::now() > slot + period) slot = Clock::now();  // late: do not try to catch up
-    IBR_RETURN_IF_ERROR(on_frame(frame));
-
-    frame_ms.push_back(frame.ms);
-    if (index > 0) interval_ms.push_back(frame.interval_ms);
-    rank_sum += frame.mean_rank;
-    ideal_frames += frame.ideal;
-    ++summary.methods[frame.method.substr(0, frame.method.find(':'))];
-  }
-
-  summary.frames = static_cast<int>(frame_ms.size());
-  summary.frame_ms_p50 = Quantile(frame_ms, 0.5);
-  summary.frame_ms_p99 = Quantile(frame_ms, 0.99);
-  summary.fps_p50 = summary.frame_ms_p50 > 0 ? 1000 / summary.frame_ms_p50 : 0;
-  summary.fps_p99 = summary.frame_ms_p99 > 0 ? 1000 / summary.frame_ms_p99 : 0;
-  summary.interval_ms_p50 = Quantile(interval_ms, 0.5);
-  summary.interval_ms_p99 = Quantile(interval_ms, 0.99);
-  summary.mean_rank = summary.frames > 0 ? rank_sum / summary.frames : 0;
-  summary.ideal_share = summary.frames > 0 ? static_cast<double>(ideal_frames) / summary.frames : 0;
-  service.reset();  // stops the buffer thread; cancels what is in flight
-  const FetcherStats stats = fetcher->stats();
-  summary.requests = stats.requests;
-  summary.retries = stats.retries;
-  summary.cancels = stats.cancels;
-  summary.failed = stats.failed;
-  for (const SourceStats& s : stats.sources) summary.bytes_per_source[s.peer_id] += s.bytes;
-  fetcher.reset();
-  announcer->Stop();
-  server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(1));
-  return summary;
+absl::StatusOr<ViewerSummary> RunViewer(const ViewerOptions& options,
+                                        const FrameCallback& on_frame) {
+  IBR_ASSIGN_OR_RETURN(std::unique_ptr<ViewerSession> session, ViewerSession::Join(options));
+  return session->Run(on_frame);
 }
 
 }  // namespace ibr

@@ -1,6 +1,7 @@
 #ifndef IBR_VIEWER_VIEWER_H_
 #define IBR_VIEWER_VIEWER_H_
 
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -45,13 +46,16 @@ struct ViewerOptions {
 struct ViewerFrame {
   int index = 0;
   Rigid3d cam_from_world;
-  cv::Mat bgr;             // empty when nothing had arrived
+  cv::Mat bgr;             // black when nothing had arrived or rendering failed
   double ms = 0;           // render time of the frame
   double interval_ms = 0;  // since the previous frame was shown
-  bool ideal = false;      // rendered with the ideal texture set of its viewpoint
-  double mean_rank = 0;    // of the texture set, empty slots counting worst
+  // The buffer's measure of the texture set under this viewpoint's ranking
+  // (TextureSet, BufferManager::Quality): the ideal set, and its mean rank
+  // with empty slots counting worst.
+  bool ideal = false;
+  double mean_rank = 0;
   std::vector<ImageId> texture;
-  std::string method;      // what ran, and why (auto)
+  std::string method;  // what ran, and why (auto)
   int requests_in_flight = 0;
 };
 
@@ -70,6 +74,44 @@ struct ViewerSummary {
   std::string ToJson() const;
 };
 
+// The virtual camera's intrinsics: `intrinsics` scaled to `width` pixels (the
+// height rounded, at least 1); unchanged for width 0 or their own width.
+Intrinsics ScaledIntrinsics(const Intrinsics& intrinsics, int width);
+
+// Paces frames as a display does (ViewerOptions::fps). Each frame has a slot
+// one period after the previous frame's: a frame ready before its slot is
+// shown at the slot, a later one at once; one more than a period late moves
+// the slots to its time, so that the next frames do not rush to catch up.
+class FramePacer {
+ public:
+  using Clock = std::chrono::steady_clock;
+  // The first slot is one period after `start`; fps 0: no pacing.
+  FramePacer(double fps, Clock::time_point start);
+  // When the next frame, ready at `ready`, is to be shown.
+  Clock::time_point Show(Clock::time_point ready);
+
+ private:
+  Clock::duration period_;
+  Clock::time_point slot_;  // the previous frame's
+};
+
+// The frames' part of a ViewerSummary, gathered frame by frame.
+class FrameStatistics {
+ public:
+  void Add(const ViewerFrame& frame);
+  // frames, the render time and interval percentiles (the first frame has no
+  // interval), fps, mean_rank and ideal_share (means over the frames) and
+  // methods (by the method's name, before any ':'); the rest is left empty.
+  ViewerSummary Summary() const;
+
+ private:
+  std::vector<double> frame_ms_;
+  std::vector<double> interval_ms_;
+  double rank_sum_ = 0;
+  int ideal_frames_ = 0;
+  std::map<std::string, int> methods_;
+};
+
 // Joins the scene as a viewer: fetches the manifest from the tracker (checked
 // against its id), announces itself (role viewer) and serves every image it
 // has fetched, and runs the three parallel tasks of thesis §4.3.1: the buffer
@@ -78,8 +120,8 @@ struct ViewerSummary {
 // ideal set has not arrived is rendered from what is present, and says so in
 // its ViewerFrame. `on_frame` gets every frame (write it, show it); an error
 // from it ends the session.
-absl::StatusOr<ViewerSummary> RunViewer(const ViewerOptions& options,
-                                        const std::function<absl::Status(const ViewerFrame&)>& on_frame);
+absl::StatusOr<ViewerSummary> RunViewer(
+    const ViewerOptions& options, const std::function<absl::Status(const ViewerFrame&)>& on_frame);
 
 }  // namespace ibr
 
