@@ -1,0 +1,161 @@
+#include "viewer/viewer.h"
+
+#include <chrono>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+namespace ibr {
+namespace {
+
+using ::testing::ElementsAre;
+using ::testing::Pair;
+using std::chrono::milliseconds;
+
+TEST(ScaledIntrinsics, ScalesFocalLengthsAndPrincipalPointAndRoundsTheHeight) {
+  const Intrinsics scene{500, 510, 320, 240, 640, 481};
+  const Intrinsics half = ScaledIntrinsics(scene, 320);
+  EXPECT_DOUBLE_EQ(half.fx, 250);
+  EXPECT_DOUBLE_EQ(half.fy, 255);
+  EXPECT_DOUBLE_EQ(half.cx, 160);
+  EXPECT_DOUBLE_EQ(half.cy, 120);
+  EXPECT_EQ(half.width, 320);
+  EXPECT_EQ(half.height, 241);  // 240.5, rounded half away from zero
+}
+
+TEST(ScaledIntrinsics, KeepsTheSceneCameraForWidthZeroOrItsOwnWidth) {
+  const Intrinsics scene{500, 510, 320, 240, 640, 481};
+  EXPECT_EQ(ScaledIntrinsics(scene, 0), scene);
+  EXPECT_EQ(ScaledIntrinsics(scene, 640), scene);
+}
+
+TEST(ScaledIntrinsics, NeverMakesAnEmptyImage) {
+  const Intrinsics wide{500, 500, 320, 50, 640, 100};
+  EXPECT_EQ(ScaledIntrinsics(wide, 2).height, 1);  // 0.3125 would round to 0
+}
+
+constexpr FramePacer::Clock::time_point kStart{std::chrono::seconds(100)};
+
+TEST(FramePacer, ShowsAnEarlyFrameAtItsSlot) {
+  FramePacer pacer(10, kStart);  // slots 100 ms apart
+  EXPECT_EQ(pacer.Show(kStart + milliseconds(1)), kStart + milliseconds(100));
+  EXPECT_EQ(pacer.Show(kStart + milliseconds(150)), kStart + milliseconds(200));
+}
+
+TEST(FramePacer, ShowsALateFrameAtOnceAndCatchesUpWithinAPeriod) {
+  FramePacer pacer(10, kStart);
+  EXPECT_EQ(pacer.Show(kStart + milliseconds(150)), kStart + milliseconds(150));  // slot 100
+  // Less than a period late: the next slot is still the schedule's.
+  EXPECT_EQ(pacer.Show(kStart + milliseconds(160)), kStart + milliseconds(200));
+}
+
+TEST(FramePacer, MoreThanAPeriodLateRestartsTheSlotsFromThatFrame) {
+  FramePacer pacer(10, kStart);
+  EXPECT_EQ(pacer.Show(kStart + milliseconds(350)), kStart + milliseconds(350));  // slot 100
+  // Not 200 (at once, to catch up) but a period after the late frame.
+  EXPECT_EQ(pacer.Show(kStart + milliseconds(360)), kStart + milliseconds(450));
+}
+
+TEST(FramePacer, WithoutARateShowsEveryFrameWhenReady) {
+  FramePacer pacer(0, kStart);
+  EXPECT_EQ(pacer.Show(kStart + milliseconds(5)), kStart + milliseconds(5));
+  EXPECT_EQ(pacer.Show(kStart + milliseconds(6)), kStart + milliseconds(6));
+  EXPECT_EQ(pacer.Show(kStart + milliseconds(500)), kStart + milliseconds(500));
+}
+
+ViewerFrame Frame(int index, double ms, double interval_ms, double mean_rank, bool ideal,
+                  const std::string& method) {
+  ViewerFrame frame;
+  frame.index = index;
+  frame.ms = ms;
+  frame.interval_ms = interval_ms;
+  frame.mean_rank = mean_rank;
+  frame.ideal = ideal;
+  frame.method = method;
+  return frame;
+}
+
+TEST(FrameStatistics, SummarizesRenderTimesIntervalsRanksAndMethods) {
+  FrameStatistics statistics;
+  // The first frame's interval is not one (nothing was shown before it).
+  statistics.Add(Frame(0, 10, 999, 1.0, true, "epipolar"));
+  statistics.Add(Frame(1, 30, 100, 1.5, true, "epipolar"));
+  statistics.Add(Frame(2, 20, 140, 3.0, false, "none: no reference has arrived"));
+  statistics.Add(Frame(3, 40, 120, 1.5, true, "epipolar: no depth maps"));
+  const ViewerSummary summary = statistics.Summary();
+  EXPECT_EQ(summary.frames, 4);
+  EXPECT_DOUBLE_EQ(summary.frame_ms_p50, 25);    // between 20 and 30
+  EXPECT_DOUBLE_EQ(summary.frame_ms_p99, 39.7);  // 30 + 0.97 * (40 - 30)
+  EXPECT_DOUBLE_EQ(summary.fps_p50, 40);
+  EXPECT_DOUBLE_EQ(summary.fps_p99, 1000 / 39.7);
+  EXPECT_DOUBLE_EQ(summary.interval_ms_p50, 120);
+  EXPECT_DOUBLE_EQ(summary.interval_ms_p99, 139.6);  // 120 + 0.98 * (140 - 120)
+  EXPECT_DOUBLE_EQ(summary.mean_rank, 1.75);
+  EXPECT_DOUBLE_EQ(summary.ideal_share, 0.75);
+  EXPECT_THAT(summary.methods, ElementsAre(Pair("epipolar", 3), Pair("none", 1)));
+  EXPECT_TRUE(summary.scene_id.empty());
+  EXPECT_EQ(summary.requests, 0);
+}
+
+TEST(FrameStatistics, NoFramesGiveZerosNotNaN) {
+  const ViewerSummary summary = FrameStatistics().Summary();
+  EXPECT_EQ(summary.frames, 0);
+  EXPECT_EQ(summary.frame_ms_p50, 0);
+  EXPECT_EQ(summary.fps_p50, 0);
+  EXPECT_EQ(summary.fps_p99, 0);
+  EXPECT_EQ(summary.interval_ms_p99, 0);
+  EXPECT_EQ(summary.mean_rank, 0);
+  EXPECT_EQ(summary.ideal_share, 0);
+  EXPECT_TRUE(summary.methods.empty());
+}
+
+TEST(ViewerSummary, ToJsonWritesEveryFieldAndEscapesStrings) {
+  ViewerSummary summary;
+  summary.scene_id = "a\"b\\c\n";
+  summary.frames = 3;
+  summary.startup_ms = 12.5;
+  summary.frame_ms_p50 = 10;
+  summary.frame_ms_p99 = 20;
+  summary.fps_p50 = 100;
+  summary.fps_p99 = 50;
+  summary.interval_ms_p50 = 100;
+  summary.interval_ms_p99 = 150;
+  summary.requests = 7;
+  summary.retries = 1;
+  summary.cancels = 2;
+  summary.failed = 0;
+  summary.mean_rank = 1.25;
+  summary.ideal_share = 2.0 / 3;
+  summary.bytes_per_source = {{"peer-1", 2048}, {"origin", 100}};
+  summary.methods = {{"none", 1}, {"epipolar", 2}};
+  // Quotes and backslashes escaped, control characters dropped; maps by key.
+  EXPECT_EQ(summary.ToJson(), R"json({
+  "scene_id": "a\"b\\c",
+  "frames": 3,
+  "startup_ms": 12.500,
+  "frame_ms_p50": 10.000,
+  "frame_ms_p99": 20.000,
+  "fps_p50": 100.000,
+  "fps_p99": 50.000,
+  "interval_ms_p50": 100.000,
+  "interval_ms_p99": 150.000,
+  "requests": 7,
+  "retries": 1,
+  "cancels": 2,
+  "failed": 0,
+  "mean_rank": 1.2500,
+  "ideal_share": 0.6667,
+  "bytes_per_source": {"origin": 100, "peer-1": 2048},
+  "methods": {"epipolar": 2, "none": 1}
+}
+)json");
+}
+
+TEST(ViewerSummary, ToJsonWritesEmptyMapsAsEmptyObjects) {
+  const std::string json = ViewerSummary().ToJson();
+  EXPECT_THAT(json, ::testing::HasSubstr("\"bytes_per_source\": {},\n"));
+  EXPECT_THAT(json, ::testing::HasSubstr("\"methods\": {}\n}\n"));
+}
+
+}  // namespace
+}  // namespace ibr
