@@ -8,6 +8,7 @@
 #include "scene/ranking.h"
 #include "buffer/replacement_policy.h"
 #include "buffer/two_level_buffer.h"
+#include "common/ids.h"
 
 namespace ibr {
 
@@ -17,9 +18,9 @@ class ImageSource {
  public:
   virtual ~ImageSource() = default;
   // Starts fetching an image.
-  virtual void Fetch(int image) = 0;
+  virtual void Fetch(RefIndex image) = 0;
   // Withdraws a fetch; no result needs to follow.
-  virtual void CancelFetch(int image) = 0;
+  virtual void CancelFetch(RefIndex image) = 0;
 };
 
 struct BufferManagerOptions {
@@ -43,9 +44,11 @@ struct BufferStats {
 // What a viewpoint's texture set was worth, measured before requesting
 // (thesis §3.4.2: after the request the ideal images would always be there).
 struct ViewQuality {
-  bool any = false;         // false while nothing has arrived yet
-  double mean_rank = 0;     // average order statistic of the texture set
-  bool ideal = false;       // the texture set is the ideal set (up to ties)
+  bool any = false;         // false while the texture set is empty
+  // Average order statistic of the texture set, an empty slot counting as the
+  // worst rank (the number of images), so every slot while `any` is false.
+  double mean_rank = 0;
+  bool ideal = false;       // the texture set is the ideal set (up to ties), no slot empty
 };
 
 // The buffer management of thesis ch. 4: on each viewpoint it ranks, reorganizes
@@ -61,9 +64,9 @@ class BufferManager {
 
   ViewQuality OnViewpoint(const Viewpoint& view, Ranking ranking, int64_t step);
   // Partial arrival: `received` of `expected` bytes.
-  void OnProgress(int image, uint64_t received, uint64_t expected);
-  void OnArrived(int image, ImagePayload payload);
-  void OnFailed(int image);
+  void OnProgress(RefIndex image, uint64_t received, uint64_t expected);
+  void OnArrived(RefIndex image, ImagePayload payload);
+  void OnFailed(RefIndex image);
   // The texture set was used for a rendering (LRU and CLOCK count uses).
   void OnRendered();
 
@@ -82,7 +85,7 @@ class BufferManager {
   ImageSource* source_;
   TwoLevelBuffer buffer_;
   Ranking ranking_;
-  std::vector<int> ideal_;
+  std::vector<RefIndex> ideal_;
   int64_t step_ = 0;
   BufferStats stats_;
 };

@@ -6,7 +6,6 @@
 
 #include <glog/logging.h>
 
-#include "absl/strings/str_cat.h"
 #include "common/status.h"
 
 namespace ibr {
@@ -40,12 +39,12 @@ double Reflect(double v, double lo, double hi) {
 // Records what the manager asks for; the simulation resolves it after the step.
 class RecordingSource : public ImageSource {
  public:
-  void Fetch(int image) override { pending_.push_back(image); }
-  void CancelFetch(int image) override { std::erase(pending_, image); }
-  std::vector<int> Take() { return std::exchange(pending_, {}); }
+  void Fetch(RefIndex image) override { pending_.push_back(image); }
+  void CancelFetch(RefIndex image) override { std::erase(pending_, image); }
+  std::vector<RefIndex> Take() { return std::exchange(pending_, {}); }
 
  private:
-  std::vector<int> pending_;
+  std::vector<RefIndex> pending_;
 };
 
 }  // namespace
@@ -64,14 +63,6 @@ const char* MovementName(Movement movement) {
       return "jump";
   }
   return "?";
-}
-
-absl::StatusOr<Movement> ParseMovement(const std::string& name) {
-  for (Movement m : kMovements) {
-    if (name == MovementName(m)) return m;
-  }
-  return absl::InvalidArgumentError(absl::StrCat(
-      "unknown movement '", name, "' (known: walk, translate2d, rotate, random, jump)"));
 }
 
 const std::vector<Movement>& AllMovements() {
@@ -198,7 +189,7 @@ absl::StatusOr<SimulationResult> RunSimulation(const SimulationCase& params,
       ranks.push_back(quality.mean_rank);
       ideal_steps += quality.ideal;
     }
-    for (int image : source.Take()) {
+    for (RefIndex image : source.Take()) {
       if (unit(failures) < params.failure_rate) {
         manager.OnFailed(image);
       } else {
