@@ -4,6 +4,7 @@ add_library(ibr_peer
   announcer.cc announcer.h
   grpc_fetcher.cc grpc_fetcher.h
   image_store.cc image_store.h
+  internal/source_choice.cc internal/source_choice.h
   peer_service.cc peer_service.h
   tracker_client.cc tracker_client.h
 )

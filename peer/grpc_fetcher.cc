@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <limits>
+#include <optional>
 
 #include <glog/logging.h>
 
@@ -12,13 +12,13 @@
 #include "absl/strings/str_format.h"
 #include "proto/rpc.h"
 #include "common/sha256.h"
+#include "peer/internal/source_choice.h"
 
 namespace ibr {
 namespace {
 
 constexpr absl::Duration kControlDeadline = absl::Seconds(2);  // Locate, Ping
-constexpr double kSmoothing = 0.3;                              // of the EWMAs
-constexpr double kDefaultRttMs = 5;
+constexpr double kSmoothing = 0.3;                             // of the EWMAs
 
 double Smooth(double old_value, double sample) {
   return old_value <= 0 ? sample : (1 - kSmoothing) * old_value + kSmoothing * sample;
@@ -225,36 +225,28 @@ std::string GrpcFetcher::PickSource(ImageId id, uint64_t bytes_left,
 
   std::lock_guard lock(mutex_);
   const absl::Time now = absl::Now();
-  // Pass 0: healthy sources not yet tried for this image; 1: also tried or
-  // cooling down; 2: also banned (better a suspect copy, checked by its hash,
-  // than none).
-  for (int pass = 0; pass < 3; ++pass) {
-    std::string best;
-    double best_cost = std::numeric_limits<double>::infinity();
-    for (const Candidate& c : candidates) {
-      const Source& source = sources_[c.address];
-      if (source.stats.banned && pass < 2) continue;
-      if (pass == 0 && (tried.contains(c.address) || source.cooldown_until > now)) continue;
-      const double rtt_s = (source.stats.rtt_ms > 0 ? source.stats.rtt_ms : kDefaultRttMs) / 1e3;
-      const double load = 1.0 + source.in_flight + std::max(source.load, c.load);
-      const double cost = (rtt_s + bytes_left / bytes_per_second_) * load *
-                          (c.origin ? options_.origin_cost : 1.0);
-      if (cost < best_cost) {
-        best_cost = cost;
-        best = c.address;
-      }
-    }
-    if (!best.empty()) return best;
+  std::vector<internal::SourceView> views;
+  views.reserve(candidates.size());
+  for (const Candidate& c : candidates) {
+    const Source& source = sources_[c.address];
+    views.push_back({.rtt_ms = source.stats.rtt_ms,
+                     .in_flight = source.in_flight,
+                     .load = std::max(source.load, c.load),
+                     .origin = c.origin,
+                     .banned = source.stats.banned,
+                     .tried = tried.contains(c.address),
+                     .cooling_down = source.cooldown_until > now});
   }
-  return "";
+  const std::optional<size_t> best = internal::ChooseSource(
+      views, bytes_left,
+      {.bytes_per_second = bytes_per_second_, .origin_cost = options_.origin_cost});
+  return best.has_value() ? candidates[*best].address : "";
 }
 
 absl::Duration GrpcFetcher::Deadline(const std::string& address, uint64_t bytes_left) {
   std::lock_guard lock(mutex_);
-  const double rtt_ms = std::max(sources_[address].stats.rtt_ms, kDefaultRttMs);
-  const absl::Duration expected =
-      absl::Milliseconds(rtt_ms) + absl::Seconds(bytes_left / bytes_per_second_);
-  return std::clamp(4 * expected, options_.timeout_floor, options_.timeout_cap);
+  return internal::StreamDeadline(sources_[address].stats.rtt_ms, bytes_left, bytes_per_second_,
+                                  options_.timeout_floor, options_.timeout_cap);
 }
 
 void GrpcFetcher::Transfer(Job& job) {
