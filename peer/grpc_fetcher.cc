@@ -243,6 +243,12 @@ std::string GrpcFetcher::PickSource(ImageId id, uint64_t bytes_left,
   return best.has_value() ? candidates[*best].address : "";
 }
 
+void GrpcFetcher::AwaitHolders(ImageId id, int attempt) {
+  const auto wait = std::chrono::milliseconds(50 << std::min(attempt, 4));
+  std::this_thread::sleep_for(wait);
+  Holders(id, true);
+}
+
 absl::Duration GrpcFetcher::Deadline(const std::string& address, uint64_t bytes_left) {
   std::lock_guard lock(mutex_);
   return internal::StreamDeadline(sources_[address].stats.rtt_ms, bytes_left, bytes_per_second_,
@@ -250,137 +256,191 @@ absl::Duration GrpcFetcher::Deadline(const std::string& address, uint64_t bytes_
 }
 
 void GrpcFetcher::Transfer(Job& job) {
-  const ReferenceImage& image = options_.manifest.images[job.image];
-  auto buffer = std::make_shared<std::string>();
-  buffer->reserve(image.byte_size);
-  std::set<std::string> tried;
-  std::set<std::string> contributors;  // sources of the bytes in `buffer`
-  std::string last_error = "no live holder";
+  Partial partial;
+  partial.bytes->reserve(options_.manifest.images[job.image].byte_size);
+  Outcome outcome = Outcome::kRetry;
+  for (int attempt = 0; attempt < options_.max_attempts && outcome == Outcome::kRetry; ++attempt) {
+    outcome = Attempt(job, attempt, partial);
+  }
+  if (outcome == Outcome::kArrived) {
+    job.done(std::shared_ptr<const std::string>(std::move(partial.bytes)));
+  } else if (outcome == Outcome::kRetry) {
+    job.done(GiveUp(options_.manifest.images[job.image], partial));
+  }
+}
 
-  auto cancelled = [&] {
+GrpcFetcher::Outcome GrpcFetcher::Attempt(Job& job, int attempt, Partial& partial) {
+  const ReferenceImage& image = options_.manifest.images[job.image];
+  if (CancelledNow(job)) return Outcome::kCancelled;
+  const uint64_t offset = partial.bytes->size();
+  const std::string address = PickSource(image.id, image.byte_size - offset, partial.tried);
+  if (address.empty()) {
+    AwaitHolders(image.id, attempt);
+    return Outcome::kRetry;
+  }
+  partial.tried.insert(address);
+  const absl::Duration deadline = Deadline(address, image.byte_size - offset);
+  grpc::ClientContext context;
+  context.set_deadline(absl::ToChronoTime(absl::Now() + deadline));
+  v1::Peer::Stub* stub = BeginStream(job, address, attempt > 0, &context);
+  if (stub == nullptr) return Outcome::kCancelled;
+  const StreamResult stream = ReceiveChunks(*stub, address, &context, job, image, partial);
+  return Settle(job, image, stream, partial);
+}
+
+bool GrpcFetcher::CancelledNow(Job& job) {
+  std::lock_guard lock(mutex_);
+  if (job.cancelled) ++stats_.cancels;
+  return job.cancelled;
+}
+
+v1::Peer::Stub* GrpcFetcher::BeginStream(Job& job, const std::string& address, bool retry,
+                                         grpc::ClientContext* context) {
+  std::lock_guard lock(mutex_);
+  if (job.cancelled) {
+    ++stats_.cancels;
+    return nullptr;
+  }
+  Source& source = sources_[address];
+  job.context = context;
+  ++source.in_flight;
+  ++source.stats.streams;
+  ++stats_.requests;
+  if (retry) ++stats_.retries;
+  return source.stub.get();  // sources are never erased: the pointer stays valid
+}
+
+GrpcFetcher::StreamResult GrpcFetcher::ReceiveChunks(v1::Peer::Stub& stub,
+                                                     const std::string& address,
+                                                     grpc::ClientContext* context, Job& job,
+                                                     const ReferenceImage& image,
+                                                     Partial& partial) {
+  std::string& bytes = *partial.bytes;
+  StreamResult result;
+  result.address = address;
+  result.offset = bytes.size();
+  v1::FetchRequest request;
+  request.set_scene_id(scene_id_);
+  request.set_image_id(image.id.value());
+  request.set_offset(result.offset);
+  result.start = absl::Now();
+  std::unique_ptr<grpc::ClientReader<v1::FetchChunk>> reader = stub.Fetch(context, request);
+  v1::FetchChunk chunk;
+  while (reader->Read(&chunk)) {
+    if (result.first_chunk == absl::InfiniteFuture()) result.first_chunk = absl::Now();
+    if (chunk.offset() != bytes.size() || chunk.total_size() != image.byte_size ||
+        bytes.size() + chunk.data().size() > image.byte_size) {
+      result.misfit = true;
+      context->TryCancel();
+      break;
+    }
+    bytes.append(chunk.data());
+    job.progress(bytes.size(), image.byte_size);
+  }
+  result.status = reader->Finish();
+  result.received = bytes.size() - result.offset;
+  result.end = absl::Now();
+  return result;
+}
+
+GrpcFetcher::Outcome GrpcFetcher::Settle(Job& job, const ReferenceImage& image,
+                                         const StreamResult& stream, Partial& partial) {
+  {
     std::lock_guard lock(mutex_);
-    if (job.cancelled) ++stats_.cancels;
-    return job.cancelled;
-  };
-  for (int attempt = 0; attempt < options_.max_attempts; ++attempt) {
-    if (cancelled()) return;
-    const uint64_t offset = buffer->size();
-    const std::string address = PickSource(image.id, image.byte_size - offset, tried);
-    if (address.empty()) {
-      // Nobody holds it now: wait a little (peers may be announcing) and look again.
-      std::this_thread::sleep_for(std::chrono::milliseconds(50 << std::min(attempt, 4)));
-      Holders(image.id, true);
-      continue;
-    }
-    tried.insert(address);
-    grpc::ClientContext context;
-    context.set_deadline(absl::ToChronoTime(absl::Now() + Deadline(address, image.byte_size - offset)));
-    v1::Peer::Stub* stub = nullptr;
-    {
-      std::lock_guard lock(mutex_);
-      if (job.cancelled) {
-        ++stats_.cancels;
-        return;
-      }
-      Source& source = sources_[address];
-      stub = source.stub.get();
-      job.context = &context;
-      ++source.in_flight;
-      ++source.stats.streams;
-      ++stats_.requests;
-      if (attempt > 0) ++stats_.retries;
-    }
-    v1::FetchRequest request;
-    request.set_scene_id(scene_id_);
-    request.set_image_id(image.id.value());
-    request.set_offset(offset);
-    const absl::Time start = absl::Now();
-    absl::Time first_chunk = absl::InfiniteFuture();
-    std::unique_ptr<grpc::ClientReader<v1::FetchChunk>> reader = stub->Fetch(&context, request);
-    v1::FetchChunk chunk;
-    bool bad_bytes = false;
-    while (reader->Read(&chunk)) {
-      if (first_chunk == absl::InfiniteFuture()) first_chunk = absl::Now();
-      if (chunk.offset() != buffer->size() || chunk.total_size() != image.byte_size ||
-          buffer->size() + chunk.data().size() > image.byte_size) {
-        bad_bytes = true;
-        context.TryCancel();
-        break;
-      }
-      buffer->append(chunk.data());
-      job.progress(buffer->size(), image.byte_size);
-    }
-    const grpc::Status status = reader->Finish();
-    const uint64_t received = buffer->size() - offset;
-    const absl::Time end = absl::Now();
-    std::unique_lock lock(mutex_);
-    job.context = nullptr;
-    Source& source = sources_[address];
-    --source.in_flight;
-    source.stats.bytes += received;
-    stats_.bytes += received;
-    if (received > 0) contributors.insert(address);
-    if (first_chunk != absl::InfiniteFuture()) {
-      source.stats.rtt_ms =
-          Smooth(source.stats.rtt_ms, absl::ToDoubleMilliseconds(first_chunk - start));
-    }
+    EndStream(job, stream, partial);
     if (job.cancelled) {
       ++stats_.cancels;
-      return;
+      return Outcome::kCancelled;
     }
-    if (bad_bytes) {
-      source.stats.banned = true;
-      last_error = absl::StrCat(address, " sent a chunk that does not fit the image");
-      buffer->clear();
-      contributors.clear();
-      continue;
+    if (stream.misfit) {
+      RecordMisfit(stream, partial);
+      return Outcome::kRetry;
     }
-    if (status.ok() && buffer->size() == image.byte_size) {
-      lock.unlock();
-      const bool intact = Sha256Hex(*buffer) == image.sha256;
-      lock.lock();
-      if (intact) {
-        if (received > (64 << 10)) {
-          bytes_per_second_ =
-              Smooth(bytes_per_second_, received / std::max(1e-6, absl::ToDoubleSeconds(end - start)));
-        }
-        source.failures_in_row = 0;
-        ++stats_.arrived;
-        lock.unlock();
-        job.done(std::shared_ptr<const std::string>(std::move(buffer)));
-        return;
-      }
-      // Only a source that sent every byte is known to be bad; bytes from
-      // several are refetched from one, which then decides.
-      if (contributors.size() == 1) {
-        source.stats.banned = true;
-        ++source.stats.corrupt;
-      }
-      last_error = absl::StrCat("the bytes from ", absl::StrJoin(contributors, ", "),
-                                " fail the manifest's SHA-256");
-      LOG(WARNING) << "image " << image.id.value() << " ('" << image.name << "'): " << last_error;
-      buffer->clear();
-      contributors.clear();
-      continue;
+    if (!stream.status.ok() || partial.bytes->size() != image.byte_size) {
+      RecordFailure(stream, partial);
+      return Outcome::kRetry;
     }
-    // An error, a deadline, or a stream that ended early: keep what arrived
-    // (the next source resumes from there) and rest this one.
-    ++source.stats.failures;
-    if (status.error_code() != grpc::StatusCode::NOT_FOUND) {
-      ++source.failures_in_row;
-      source.cooldown_until =
-          end + options_.failure_cooldown * (1 << std::min(source.failures_in_row - 1, 4));
-    }
-    last_error = status.ok() ? absl::StrCat(address, " ended the stream early")
-                             : absl::StrCat(address, ": ", status.error_message());
   }
+  // Hashing a whole image takes milliseconds: not under the lock.
+  const bool intact = Sha256Hex(*partial.bytes) == image.sha256;
+  std::lock_guard lock(mutex_);
+  if (!intact) {
+    RecordCorrupt(image, stream, partial);
+    return Outcome::kRetry;
+  }
+  RecordArrival(stream);
+  return Outcome::kArrived;
+}
+
+void GrpcFetcher::EndStream(Job& job, const StreamResult& stream, Partial& partial) {
+  job.context = nullptr;
+  Source& source = sources_[stream.address];
+  --source.in_flight;
+  source.stats.bytes += stream.received;
+  stats_.bytes += stream.received;
+  if (stream.received > 0) partial.contributors.insert(stream.address);
+  if (stream.first_chunk != absl::InfiniteFuture()) {
+    source.stats.rtt_ms =
+        Smooth(source.stats.rtt_ms, absl::ToDoubleMilliseconds(stream.first_chunk - stream.start));
+  }
+}
+
+void GrpcFetcher::RecordMisfit(const StreamResult& stream, Partial& partial) {
+  sources_[stream.address].stats.banned = true;
+  partial.last_error = absl::StrCat(stream.address, " sent a chunk that does not fit the image");
+  partial.Discard();
+}
+
+void GrpcFetcher::RecordFailure(const StreamResult& stream, Partial& partial) {
+  // An error, a deadline, or a stream that ended early: keep what arrived
+  // (the next source resumes from there) and rest this one, unless it only
+  // no longer holds the image (a stale holder list).
+  Source& source = sources_[stream.address];
+  ++source.stats.failures;
+  absl::Duration rest = absl::ZeroDuration();
+  if (stream.status.error_code() != grpc::StatusCode::NOT_FOUND) {
+    ++source.failures_in_row;
+    rest = options_.failure_cooldown * (1 << std::min(source.failures_in_row - 1, 4));
+    source.cooldown_until = stream.end + rest;
+  }
+  partial.last_error = stream.status.ok()
+                           ? absl::StrCat(stream.address, " ended the stream early")
+                           : absl::StrCat(stream.address, ": ", stream.status.error_message());
+}
+
+void GrpcFetcher::RecordCorrupt(const ReferenceImage& image, const StreamResult& stream,
+                                Partial& partial) {
+  // Only a source that sent every byte is known to be bad; bytes from
+  // several are refetched from one, which then decides.
+  if (partial.contributors.size() == 1) {
+    Source& source = sources_[stream.address];
+    source.stats.banned = true;
+    ++source.stats.corrupt;
+  }
+  partial.last_error = absl::StrCat("the bytes from ", absl::StrJoin(partial.contributors, ", "),
+                                    " fail the manifest's SHA-256");
+  LOG(WARNING) << "image " << image.id.value() << " ('" << image.name
+               << "'): " << partial.last_error;
+  partial.Discard();
+}
+
+void GrpcFetcher::RecordArrival(const StreamResult& stream) {
+  const double seconds = absl::ToDoubleSeconds(stream.end - stream.start);
+  if (stream.received > (64 << 10)) {
+    bytes_per_second_ = Smooth(bytes_per_second_, stream.received / std::max(1e-6, seconds));
+  }
+  sources_[stream.address].failures_in_row = 0;
+  ++stats_.arrived;
+}
+
+absl::Status GrpcFetcher::GiveUp(const ReferenceImage& image, const Partial& partial) {
   {
     std::lock_guard lock(mutex_);
     ++stats_.failed;
   }
-  job.done(absl::UnavailableError(absl::StrFormat(
-      "image %d ('%s'): no intact copy after %d attempts; last: %s", image.id.value(),
-      image.name, options_.max_attempts, last_error)));
+  return absl::UnavailableError(
+      absl::StrFormat("image %d ('%s'): no intact copy after %d attempts; last: %s",
+                      image.id.value(), image.name, options_.max_attempts, partial.last_error));
 }
 
 FetcherStats GrpcFetcher::stats() const {

@@ -115,17 +115,69 @@ class GrpcFetcher : public Fetcher {
     bool origin = false;
     uint32_t load = 0;
   };
+  // One image's transfer over its attempts: the bytes so far, in order from
+  // offset 0 (the next stream resumes at their end), and who sent them.
+  struct Partial {
+    std::shared_ptr<std::string> bytes = std::make_shared<std::string>();
+    std::set<std::string> contributors;  // sources of `bytes`
+    std::set<std::string> tried;         // sources streamed from
+    std::string last_error = "no live holder";
+    void Discard() {
+      bytes->clear();
+      contributors.clear();
+    }
+  };
+  // How one Fetch stream went.
+  struct StreamResult {
+    std::string address;
+    uint64_t offset = 0;    // where it started
+    uint64_t received = 0;  // bytes it appended
+    grpc::Status status;
+    bool misfit = false;  // a chunk did not fit the image (the stream was cancelled)
+    absl::Time start;
+    absl::Time first_chunk = absl::InfiniteFuture();  // never, without a chunk
+    absl::Time end;
+  };
+  enum class Outcome { kArrived, kRetry, kCancelled };
 
   explicit GrpcFetcher(GrpcFetcherOptions options);
   void Enqueue(std::shared_ptr<Job> job);
   void Work();
+  // Runs a job's attempts until one delivers the image, it is cancelled, or
+  // max_attempts are spent; then reports to the job.
   void Transfer(Job& job);
+  // One attempt: choose a source, stream from the end of `partial`, settle.
+  Outcome Attempt(Job& job, int attempt, Partial& partial);
+  // Counts the cancel when the job is cancelled.
+  bool CancelledNow(Job& job);
   // The best source for an image, excluding `tried` unless nothing else is
   // left; empty when no live holder is known.
   std::string PickSource(ImageId id, uint64_t bytes_left, const std::set<std::string>& tried);
+  // No holder known: waits a little (peers may be announcing) and looks again.
+  void AwaitHolders(ImageId id, int attempt);
   std::vector<Candidate> Holders(ImageId id, bool refresh);
   void PingIfNew(const std::string& address);
   absl::Duration Deadline(const std::string& address, uint64_t bytes_left);
+  // Makes `context` the job's live stream and counts it; the stub to call, or
+  // nullptr (and the cancel counted) when the job was cancelled meanwhile.
+  v1::Peer::Stub* BeginStream(Job& job, const std::string& address, bool retry,
+                              grpc::ClientContext* context);
+  // Reads the stream's chunks onto `partial`, stopping at one that does not fit.
+  StreamResult ReceiveChunks(v1::Peer::Stub& stub, const std::string& address,
+                             grpc::ClientContext* context, Job& job, const ReferenceImage& image,
+                             Partial& partial);
+  // Records the stream in the stats, verifies a complete image, and says what
+  // comes next.
+  Outcome Settle(Job& job, const ReferenceImage& image, const StreamResult& stream,
+                 Partial& partial);
+  // The outcomes, recorded in the source's stats; mutex_ held.
+  void EndStream(Job& job, const StreamResult& stream, Partial& partial);
+  void RecordMisfit(const StreamResult& stream, Partial& partial);
+  void RecordFailure(const StreamResult& stream, Partial& partial);
+  void RecordCorrupt(const ReferenceImage& image, const StreamResult& stream, Partial& partial);
+  void RecordArrival(const StreamResult& stream);
+  // No attempt delivered the image: counts the failure; the job's error.
+  absl::Status GiveUp(const ReferenceImage& image, const Partial& partial);
 
   const GrpcFetcherOptions options_;
   const std::string scene_id_;
