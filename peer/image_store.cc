@@ -1,10 +1,9 @@
 #include "peer/image_store.h"
 
 #include "absl/strings/str_cat.h"
-#include "absl/strings/str_format.h"
 #include "common/fs.h"
-#include "common/sha256.h"
 #include "common/status.h"
+#include "scene/image_header.h"
 
 namespace ibr {
 
@@ -39,15 +38,8 @@ absl::Status ImageStore::Add(ImageId id, std::shared_ptr<const std::string> byte
   if (image == nullptr) {
     return absl::NotFoundError(absl::StrCat("image id ", id.value(), " is not in the manifest"));
   }
-  if (bytes->size() != image->byte_size) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "image %d ('%s'): %d bytes, the manifest says %d", id.value(), image->name,
-        bytes->size(), image->byte_size));
-  }
-  if (Sha256Hex(*bytes) != image->sha256) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "image %d ('%s'): SHA-256 differs from the manifest's", id.value(), image->name));
-  }
+  IBR_RETURN_IF_ERROR(CheckImageBytes(manifest_, *image, *bytes,
+                                      ManifestImageLabel(image - manifest_.images.data(), *image)));
   absl::MutexLock lock(&mutex_);
   images_[id] = std::move(bytes);
   return absl::OkStatus();
@@ -63,13 +55,6 @@ std::vector<ImageId> ImageStore::Held() const {
   std::vector<ImageId> ids;
   for (const auto& [id, bytes] : images_) ids.push_back(id);
   return ids;
-}
-
-size_t ImageStore::HeldBytes() const {
-  absl::MutexLock lock(&mutex_);
-  size_t total = 0;
-  for (const auto& [id, bytes] : images_) total += bytes->size();
-  return total;
 }
 
 }  // namespace ibr

@@ -21,8 +21,8 @@ namespace ibr {
 class ImageStore {
  public:
   // Loads a scene directory or a shard of one: every present image is read and
-  // verified (size, SHA-256). With `require_all`, a missing image is an error
-  // (an origin holds the whole scene).
+  // added (Add's checks; the error names the file). With `require_all`, a
+  // missing image is an error (an origin holds the whole scene).
   static absl::StatusOr<std::unique_ptr<ImageStore>> Open(const std::filesystem::path& dir,
                                                           bool require_all);
   // An empty store for a manifest (a viewer's cache).
@@ -33,12 +33,15 @@ class ImageStore {
 
   // The bytes of a held image, or nullptr.
   std::shared_ptr<const std::string> Get(ImageId id) const;
-  // Adds an image after checking its size and SHA-256 against the manifest
-  // (INVALID_ARGUMENT names the image otherwise; NOT_FOUND for an id not in it).
+  // Adds an image after checking it against its manifest entry without a
+  // decode (CheckImageBytes): DATA_LOSS for bytes whose size or SHA-256
+  // differ, or that are no PNG or JPEG; INVALID_ARGUMENT for a header whose
+  // format or pixel size disagrees with the entry and its camera (the
+  // manifest itself is wrong); NOT_FOUND for an id not in the manifest. The
+  // message names the image.
   absl::Status Add(ImageId id, std::shared_ptr<const std::string> bytes);
   void Remove(ImageId id);
   std::vector<ImageId> Held() const;  // ascending
-  size_t HeldBytes() const;
 
  private:
   const SceneManifest manifest_;

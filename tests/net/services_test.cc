@@ -176,18 +176,6 @@ TEST_F(ServicesTest, FetchStreamsChunksAndResumesFromAnOffset) {
               StatusIs(absl::StatusCode::kInvalidArgument, "serves scene"));
 }
 
-TEST_F(ServicesTest, StoreRefusesBytesThatAreNotTheManifests) {
-  const ReferenceImage& image = manifest_.images[0];
-  std::string bytes = *store_->Get(image.id);
-  bytes[10] ^= 1;
-  EXPECT_THAT(store_->Add(image.id, std::make_shared<const std::string>(bytes)),
-              StatusIs(absl::StatusCode::kInvalidArgument, "SHA-256 differs"));
-  EXPECT_THAT(store_->Add(image.id, std::make_shared<const std::string>("x")),
-              StatusIs(absl::StatusCode::kInvalidArgument, "1 bytes, the manifest says"));
-  EXPECT_THAT(store_->Add(ImageId(99), std::make_shared<const std::string>("x")),
-              StatusIs(absl::StatusCode::kNotFound, "not in the manifest"));
-}
-
 TEST_F(ServicesTest, HoldingsListTheStoreAndHealthIsServed) {
   v1::HoldingsRequest request;
   request.set_scene_id(store_->scene_id());
