@@ -37,6 +37,9 @@ absl::StatusOr<std::unique_ptr<Announcer>> Announcer::Start(AnnouncerOptions opt
   if (absl::Status status = announcer->AnnounceOnce(); !status.ok()) {
     return Annotate(status, absl::StrCat("tracker ", o.tracker));
   }
+  LOG(INFO) << "announced to the tracker at " << o.tracker << " as '" << o.peer_id << "' ("
+            << v1::Role_Name(o.role) << ") at " << o.address << "; renewing every "
+            << absl::FormatDuration(announcer->interval_);
   announcer->thread_ = std::thread([a = announcer.get()] { a->Run(); });
   return announcer;
 }
@@ -56,6 +59,8 @@ absl::Status Announcer::AnnounceOnce() {
     grpc::ClientContext context;
     SetDeadline(context, kCallDeadline);
     const grpc::Status status = stub_->Announce(&context, request, &response);
+    VLOG(1) << "announced " << request.held_image_ids_size() << " images, load " << request.load()
+            << ", to " << options_.tracker << ": " << FromGrpc(status);
     if (status.ok()) {
       interval_ = absl::Milliseconds(std::max<uint32_t>(response.announce_interval_ms(), 100));
       return absl::OkStatus();
@@ -89,7 +94,8 @@ void Announcer::Run() {
     lock.unlock();
     const absl::Status status = AnnounceOnce();
     if (!status.ok()) {
-      LOG(WARNING) << "announce to " << options_.tracker << " failed: " << status;
+      LOG(WARNING) << "announce to " << options_.tracker << " failed (retrying in "
+                   << absl::FormatDuration(kRetryInterval) << "): " << status;
     }
     wait = status.ok() ? interval_ : kRetryInterval;
     lock.lock();
@@ -119,7 +125,9 @@ void Announcer::Stop() {
   SetDeadline(context, absl::Seconds(1));
   if (grpc::Status status = stub_->Leave(&context, request, &response); !status.ok()) {
     LOG(WARNING) << "leave at " << options_.tracker << " failed: " << status.error_message();
+    return;
   }
+  LOG(INFO) << "left the tracker at " << options_.tracker;
 }
 
 }  // namespace ibr

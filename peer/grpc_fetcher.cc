@@ -189,6 +189,8 @@ std::vector<GrpcFetcher::Candidate> GrpcFetcher::Holders(ImageId id, bool refres
     }
   }
   holders_time_ = absl::Now();
+  VLOG(1) << "Locate at the tracker " << options_.tracker << ": holders of "
+          << response.locations_size() << " images";
   return holders_[id];
 }
 
@@ -212,8 +214,12 @@ void GrpcFetcher::PingIfNew(const std::string& address) {
   if (status.ok()) {
     source.stats.rtt_ms = Smooth(source.stats.rtt_ms, rtt_ms);
     source.load = response.load();
+    VLOG(1) << "Ping of " << address << ": " << rtt_ms << " ms, load " << response.load();
   } else {
     source.cooldown_until = absl::Now() + options_.failure_cooldown;
+    LOG(WARNING) << "Ping of " << address << " failed (it rests "
+                 << absl::FormatDuration(options_.failure_cooldown)
+                 << "): " << status.error_message();
   }
 }
 
@@ -245,6 +251,7 @@ std::string GrpcFetcher::PickSource(ImageId id, uint64_t bytes_left,
 
 void GrpcFetcher::AwaitHolders(ImageId id, int attempt) {
   const auto wait = std::chrono::milliseconds(50 << std::min(attempt, 4));
+  VLOG(1) << "image " << id << ": no live holder known; looking again in " << wait.count() << " ms";
   std::this_thread::sleep_for(wait);
   Holders(id, true);
 }
@@ -284,6 +291,9 @@ GrpcFetcher::Outcome GrpcFetcher::Attempt(Job& job, int attempt, Partial& partia
   context.set_deadline(absl::ToChronoTime(absl::Now() + deadline));
   v1::Peer::Stub* stub = BeginStream(job, address, attempt > 0, &context);
   if (stub == nullptr) return Outcome::kCancelled;
+  VLOG(1) << "image " << image.id << " ('" << image.name << "'): attempt " << attempt + 1
+          << " from " << address << " at byte " << offset << ", deadline "
+          << absl::FormatDuration(deadline);
   const StreamResult stream = ReceiveChunks(*stub, address, &context, job, image, partial);
   return Settle(job, image, stream, partial);
 }
@@ -328,6 +338,8 @@ GrpcFetcher::StreamResult GrpcFetcher::ReceiveChunks(v1::Peer::Stub& stub,
   v1::FetchChunk chunk;
   while (reader->Read(&chunk)) {
     if (result.first_chunk == absl::InfiniteFuture()) result.first_chunk = absl::Now();
+    VLOG(2) << "image " << image.id << ": chunk at byte " << chunk.offset() << ", "
+            << chunk.data().size() << " bytes from " << address;
     if (chunk.offset() != bytes.size() || chunk.total_size() != image.byte_size ||
         bytes.size() + chunk.data().size() > image.byte_size) {
       result.misfit = true;
@@ -350,14 +362,16 @@ GrpcFetcher::Outcome GrpcFetcher::Settle(Job& job, const ReferenceImage& image,
     EndStream(job, stream, partial);
     if (job.cancelled) {
       ++stats_.cancels;
+      VLOG(1) << "image " << image.id << ": cancelled, " << stream.received << " bytes from "
+              << stream.address;
       return Outcome::kCancelled;
     }
     if (stream.misfit) {
-      RecordMisfit(stream, partial);
+      RecordMisfit(image, stream, partial);
       return Outcome::kRetry;
     }
     if (!stream.status.ok() || partial.bytes->size() != image.byte_size) {
-      RecordFailure(stream, partial);
+      RecordFailure(image, stream, partial);
       return Outcome::kRetry;
     }
   }
@@ -368,7 +382,7 @@ GrpcFetcher::Outcome GrpcFetcher::Settle(Job& job, const ReferenceImage& image,
     RecordCorrupt(image, stream, partial);
     return Outcome::kRetry;
   }
-  RecordArrival(stream);
+  RecordArrival(image, stream);
   return Outcome::kArrived;
 }
 
@@ -385,13 +399,17 @@ void GrpcFetcher::EndStream(Job& job, const StreamResult& stream, Partial& parti
   }
 }
 
-void GrpcFetcher::RecordMisfit(const StreamResult& stream, Partial& partial) {
+void GrpcFetcher::RecordMisfit(const ReferenceImage& image, const StreamResult& stream,
+                               Partial& partial) {
   sources_[stream.address].stats.banned = true;
   partial.last_error = absl::StrCat(stream.address, " sent a chunk that does not fit the image");
+  LOG(WARNING) << "image " << image.id << " ('" << image.name << "'): " << partial.last_error
+               << "; banned it, starting over elsewhere";
   partial.Discard();
 }
 
-void GrpcFetcher::RecordFailure(const StreamResult& stream, Partial& partial) {
+void GrpcFetcher::RecordFailure(const ReferenceImage& image, const StreamResult& stream,
+                                Partial& partial) {
   // An error, a deadline, or a stream that ended early: keep what arrived
   // (the next source resumes from there) and rest this one, unless it only
   // no longer holds the image (a stale holder list).
@@ -406,6 +424,9 @@ void GrpcFetcher::RecordFailure(const StreamResult& stream, Partial& partial) {
   partial.last_error = stream.status.ok()
                            ? absl::StrCat(stream.address, " ended the stream early")
                            : absl::StrCat(stream.address, ": ", stream.status.error_message());
+  LOG(WARNING) << "image " << image.id << " ('" << image.name << "'): " << partial.last_error
+               << "; resuming at byte " << partial.bytes->size() << " elsewhere, " << stream.address
+               << " rests " << absl::FormatDuration(rest);
 }
 
 void GrpcFetcher::RecordCorrupt(const ReferenceImage& image, const StreamResult& stream,
@@ -419,18 +440,22 @@ void GrpcFetcher::RecordCorrupt(const ReferenceImage& image, const StreamResult&
   }
   partial.last_error = absl::StrCat("the bytes from ", absl::StrJoin(partial.contributors, ", "),
                                     " fail the manifest's SHA-256");
-  LOG(WARNING) << "image " << image.id.value() << " ('" << image.name
-               << "'): " << partial.last_error;
+  LOG(WARNING) << "image " << image.id << " ('" << image.name << "'): " << partial.last_error
+               << (partial.contributors.size() == 1 ? "; banned it" : "")
+               << ", starting over elsewhere";
   partial.Discard();
 }
 
-void GrpcFetcher::RecordArrival(const StreamResult& stream) {
+void GrpcFetcher::RecordArrival(const ReferenceImage& image, const StreamResult& stream) {
   const double seconds = absl::ToDoubleSeconds(stream.end - stream.start);
   if (stream.received > (64 << 10)) {
     bytes_per_second_ = Smooth(bytes_per_second_, stream.received / std::max(1e-6, seconds));
   }
   sources_[stream.address].failures_in_row = 0;
   ++stats_.arrived;
+  VLOG(1) << "image " << image.id << " ('" << image.name << "'): intact, " << stream.received
+          << " bytes from " << stream.address << " in "
+          << absl::FormatDuration(stream.end - stream.start);
 }
 
 absl::Status GrpcFetcher::GiveUp(const ReferenceImage& image, const Partial& partial) {
@@ -438,6 +463,9 @@ absl::Status GrpcFetcher::GiveUp(const ReferenceImage& image, const Partial& par
     std::lock_guard lock(mutex_);
     ++stats_.failed;
   }
+  // Not a warning: the caller gets the reason and reports it.
+  VLOG(1) << "image " << image.id << " ('" << image.name << "'): given up after "
+          << options_.max_attempts << " attempts";
   return absl::UnavailableError(
       absl::StrFormat("image %d ('%s'): no intact copy after %d attempts; last: %s",
                       image.id.value(), image.name, options_.max_attempts, partial.last_error));

@@ -172,10 +172,10 @@ class GrpcFetcher : public Fetcher {
                  Partial& partial);
   // The outcomes, recorded in the source's stats; mutex_ held.
   void EndStream(Job& job, const StreamResult& stream, Partial& partial);
-  void RecordMisfit(const StreamResult& stream, Partial& partial);
-  void RecordFailure(const StreamResult& stream, Partial& partial);
+  void RecordMisfit(const ReferenceImage& image, const StreamResult& stream, Partial& partial);
+  void RecordFailure(const ReferenceImage& image, const StreamResult& stream, Partial& partial);
   void RecordCorrupt(const ReferenceImage& image, const StreamResult& stream, Partial& partial);
-  void RecordArrival(const StreamResult& stream);
+  void RecordArrival(const ReferenceImage& image, const StreamResult& stream);
   // No attempt delivered the image: counts the failure; the job's error.
   absl::Status GiveUp(const ReferenceImage& image, const Partial& partial);
 

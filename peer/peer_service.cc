@@ -4,6 +4,7 @@
 #include <chrono>
 #include <thread>
 
+#include <glog/logging.h>
 #include <grpcpp/alarm.h>
 #include <grpcpp/support/proto_buffer_reader.h>
 
@@ -40,6 +41,8 @@ bool PeerService::CorruptImage(ImageId id) const {
 class PeerService::FetchReactor : public grpc::ServerWriteReactor<grpc::ByteBuffer> {
  public:
   struct Plan {
+    ImageId id;
+    std::string client;  // the peer address of the caller, for the log
     std::shared_ptr<const std::string> bytes;
     uint64_t offset = 0;
     uint64_t cut = 0;  // no byte at or past it is sent
@@ -53,7 +56,8 @@ class PeerService::FetchReactor : public grpc::ServerWriteReactor<grpc::ByteBuff
     ++load_;
     Finish(error);
   }
-  FetchReactor(std::atomic<uint32_t>* load, Plan plan) : load_(*load), plan_(std::move(plan)) {
+  FetchReactor(std::atomic<uint32_t>* load, Plan plan)
+      : load_(*load), plan_(std::move(plan)), start_offset_(plan_.offset) {
     ++load_;
     if (plan_.latency_ms > 0) {
       alarm_.Set(std::chrono::system_clock::now() + std::chrono::milliseconds(plan_.latency_ms),
@@ -119,6 +123,8 @@ class PeerService::FetchReactor : public grpc::ServerWriteReactor<grpc::ByteBuff
     grpc::Slice slices[2] = {grpc::Slice(header), DataSlice(n)};
     message_ = grpc::ByteBuffer(slices, 2);
     sent_ = n;
+    VLOG(2) << "Fetch of image " << plan_.id << " by " << plan_.client << ": chunk at byte "
+            << plan_.offset << ", " << n << " bytes";
     StartWrite(&message_);
   }
 
@@ -145,11 +151,15 @@ class PeerService::FetchReactor : public grpc::ServerWriteReactor<grpc::ByteBuff
   void EndLocked(const grpc::Status& status) {
     if (finished_) return;
     finished_ = true;
+    VLOG(1) << "Fetch of image " << plan_.id << " by " << plan_.client << " from byte "
+            << start_offset_ << ": sent " << plan_.offset - start_offset_ << " of "
+            << plan_.bytes->size() << " bytes, " << FromGrpc(status);
     Finish(status);
   }
 
   std::atomic<uint32_t>& load_;
   Plan plan_;
+  const uint64_t start_offset_ = 0;
   grpc::Alarm alarm_;
   grpc::ByteBuffer message_;
   uint64_t sent_ = 0;
@@ -159,36 +169,41 @@ class PeerService::FetchReactor : public grpc::ServerWriteReactor<grpc::ByteBuff
   bool finished_ = false;
 };
 
-grpc::ServerWriteReactor<grpc::ByteBuffer>* PeerService::Fetch(grpc::CallbackServerContext*,
+grpc::ServerWriteReactor<grpc::ByteBuffer>* PeerService::Fetch(grpc::CallbackServerContext* context,
                                                                const grpc::ByteBuffer* raw) {
+  auto refuse = [&](grpc::StatusCode code, const std::string& message) {
+    const grpc::Status status(code, message);
+    VLOG(1) << "Fetch by " << context->peer() << " refused: " << FromGrpc(status);
+    return new FetchReactor(&load_, status);
+  };
   v1::FetchRequest request;
   grpc::ByteBuffer copy(*raw);
   if (!grpc::GenericDeserialize<grpc::ProtoBufferReader, v1::FetchRequest>(&copy, &request)
            .ok()) {
-    return new FetchReactor(&load_, {grpc::StatusCode::INVALID_ARGUMENT,
-                                     "Fetch: the request is not an ibr.v1.FetchRequest"});
+    return refuse(grpc::StatusCode::INVALID_ARGUMENT,
+                  "Fetch: the request is not an ibr.v1.FetchRequest");
   }
   const ImageId id(request.image_id());
   if (request.scene_id() != store_.scene_id()) {
-    return new FetchReactor(
-        &load_, {grpc::StatusCode::INVALID_ARGUMENT,
-                 absl::StrCat("Fetch: this peer serves scene ", store_.scene_id(), ", not '",
-                              request.scene_id(), "'")});
+    return refuse(grpc::StatusCode::INVALID_ARGUMENT,
+                  absl::StrCat("Fetch: this peer serves scene ", store_.scene_id(), ", not '",
+                               request.scene_id(), "'"));
   }
   FetchReactor::Plan plan;
+  plan.id = id;
   plan.bytes = store_.Get(id);
   if (plan.bytes == nullptr) {
-    return new FetchReactor(&load_, {grpc::StatusCode::NOT_FOUND,
-                                     absl::StrCat("Fetch: peer ", options_.peer_id,
-                                                  " does not hold image ", id.value())});
+    return refuse(grpc::StatusCode::NOT_FOUND, absl::StrCat("Fetch: peer ", options_.peer_id,
+                                                            " does not hold image ", id.value()));
   }
   const uint64_t size = plan.bytes->size();
   if (request.offset() > size) {
-    return new FetchReactor(
-        &load_, {grpc::StatusCode::OUT_OF_RANGE,
-                 absl::StrCat("Fetch: offset ", request.offset(), " is past the ", size,
-                              " bytes of image ", id.value())});
+    return refuse(grpc::StatusCode::OUT_OF_RANGE,
+                  absl::StrCat("Fetch: offset ", request.offset(), " is past the ", size,
+                               " bytes of image ", id.value()));
   }
+  // The caller's address costs an allocation: only when it is logged.
+  if (VLOG_IS_ON(1)) plan.client = context->peer();
   plan.offset = request.offset();
   plan.cut = size + 1;
   plan.chunk_bytes = options_.chunk_bytes;
@@ -198,49 +213,62 @@ grpc::ServerWriteReactor<grpc::ByteBuffer>* PeerService::Fetch(grpc::CallbackSer
     const uint64_t remaining = size - plan.offset;
     if (Uniform() < faults.drop) {
       plan.cut = plan.offset + static_cast<uint64_t>(Uniform() * remaining);
+      VLOG(1) << "fault injection: the Fetch of image " << id << " drops at byte " << plan.cut;
     } else if (Uniform() < faults.stall) {
       plan.cut = plan.offset + static_cast<uint64_t>(Uniform() * remaining);
       plan.stall = true;
+      VLOG(1) << "fault injection: the Fetch of image " << id << " stalls at byte " << plan.cut;
     }
     plan.corrupt = CorruptImage(id);
+    if (plan.corrupt) VLOG(1) << "fault injection: image " << id << " goes out corrupted";
   }
   return new FetchReactor(&load_, std::move(plan));
 }
 
-grpc::Status PeerService::Holdings(grpc::ServerContext*, const v1::HoldingsRequest* request,
+grpc::Status PeerService::Holdings(grpc::ServerContext* context, const v1::HoldingsRequest* request,
                                    v1::HoldingsResponse* response) {
   if (!request->scene_id().empty() && request->scene_id() != store_.scene_id()) {
+    VLOG(1) << "Holdings by " << context->peer() << " refused: another scene";
     return {grpc::StatusCode::INVALID_ARGUMENT,
             absl::StrCat("Holdings: this peer serves scene ", store_.scene_id())};
   }
   for (ImageId id : store_.Held()) response->add_image_ids(id.value());
   response->set_load(load_.load());
+  VLOG(1) << "Holdings by " << context->peer() << ": " << response->image_ids_size() << " images";
   return grpc::Status::OK;
 }
 
-grpc::Status PeerService::Ping(grpc::ServerContext*, const v1::PingRequest*,
+grpc::Status PeerService::Ping(grpc::ServerContext* context, const v1::PingRequest*,
                                v1::PingResponse* response) {
+  VLOG(1) << "Ping by " << context->peer();
   if (options_.faults.latency_ms > 0) SleepMs(options_.faults.latency_ms);
   response->set_load(load_.load());
   response->set_peer_id(options_.peer_id);
   return grpc::Status::OK;
 }
 
-grpc::Status PeerService::Replicate(grpc::ServerContext*, const v1::ReplicateRequest* request,
+grpc::Status PeerService::Replicate(grpc::ServerContext* context,
+                                    const v1::ReplicateRequest* request,
                                     v1::ReplicateResponse* response) {
+  auto answer = [&](const grpc::Status& status) {
+    VLOG(1) << "Replicate of " << request->image_ids_size() << " images by " << context->peer()
+            << ": " << response->fetched() << " fetched, " << response->already_held()
+            << " already held, " << FromGrpc(status);
+    return status;
+  };
   if (!options_.replicate) {
-    return {grpc::StatusCode::UNIMPLEMENTED, "Replicate: this peer does not fetch"};
+    return answer({grpc::StatusCode::UNIMPLEMENTED, "Replicate: this peer does not fetch"});
   }
   if (request->scene_id() != store_.scene_id()) {
-    return {grpc::StatusCode::INVALID_ARGUMENT,
-            absl::StrCat("Replicate: this peer serves scene ", store_.scene_id())};
+    return answer({grpc::StatusCode::INVALID_ARGUMENT,
+                   absl::StrCat("Replicate: this peer serves scene ", store_.scene_id())});
   }
   std::vector<ImageId> missing;
   for (uint32_t raw : request->image_ids()) {
     const ImageId id(raw);
     if (store_.manifest().FindImage(id) == nullptr) {
-      return {grpc::StatusCode::INVALID_ARGUMENT,
-              absl::StrCat("Replicate: image id ", raw, " is not in the scene")};
+      return answer({grpc::StatusCode::INVALID_ARGUMENT,
+                     absl::StrCat("Replicate: image id ", raw, " is not in the scene")});
     }
     if (store_.Get(id) != nullptr) {
       response->set_already_held(response->already_held() + 1);
@@ -249,9 +277,9 @@ grpc::Status PeerService::Replicate(grpc::ServerContext*, const v1::ReplicateReq
     }
   }
   absl::StatusOr<int> fetched = options_.replicate(missing);
-  if (!fetched.ok()) return ToGrpc(Annotate(fetched.status(), "Replicate"));
+  if (!fetched.ok()) return answer(ToGrpc(Annotate(fetched.status(), "Replicate")));
   response->set_fetched(*fetched);
-  return grpc::Status::OK;
+  return answer(grpc::Status::OK);
 }
 
 }  // namespace ibr

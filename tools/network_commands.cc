@@ -42,6 +42,11 @@ constexpr absl::Duration kShutdownGrace = absl::Seconds(2);
 
 std::string SignalName(int signal) { return signal == SIGTERM ? "SIGTERM" : "SIGINT"; }
 
+// A daemon's lifecycle (listening, announced, shutting down) is what it says
+// to its operator and what scripts wait for: logged at INFO, which the other
+// commands show only with -v.
+void ShowLifecycleLog() { FLAGS_minloglevel = google::GLOG_INFO; }
+
 absl::Status CheckFraction(double value, const char* flag) {
   if (value < 0 || value > 1) {
     return absl::InvalidArgumentError(absl::StrFormat("%s: %g is not in [0, 1]", flag, value));
@@ -64,6 +69,7 @@ absl::Status RunTracker(const TrackerFlags& flags) {
         "--lease-ttl-ms (%d) must be larger than --announce-interval-ms (%d) > 0",
         flags.lease_ttl_ms, flags.announce_interval_ms));
   }
+  ShowLifecycleLog();
   BlockTerminationSignals();
   DirectorySettings settings;
   settings.lease_ttl = absl::Milliseconds(flags.lease_ttl_ms);
@@ -77,12 +83,13 @@ absl::Status RunTracker(const TrackerFlags& flags) {
   IBR_ASSIGN_OR_RETURN(std::unique_ptr<grpc::Server> server,
                        StartServer(builder, flags.listen, &port));
   if (!flags.port_file.empty()) IBR_RETURN_IF_ERROR(WritePortFile(flags.port_file, port));
-  std::cerr << "ibr tracker: listening on " << flags.listen.substr(0, flags.listen.rfind(':'))
-            << ":" << port
-            << std::endl;
+  LOG(INFO) << "tracker listening on " << flags.listen.substr(0, flags.listen.rfind(':')) << ":"
+            << port << " (lease " << flags.lease_ttl_ms << " ms, announce every "
+            << flags.announce_interval_ms << " ms)";
   const int signal = WaitForTerminationSignal();
-  std::cerr << "ibr tracker: " << SignalName(signal) << ", shutting down" << std::endl;
+  LOG(INFO) << SignalName(signal) << ", shutting down";
   server->Shutdown(absl::ToChronoTime(absl::Now() + kShutdownGrace));
+  LOG(INFO) << "tracker stopped";
   return absl::OkStatus();
 }
 
@@ -132,6 +139,7 @@ absl::Status RunPeer(const PeerFlags& flags) {
   if (flags.chunk_kib < 1 || flags.chunk_kib > 8192) {
     return absl::InvalidArgumentError("--chunk-kib must be in [1, 8192]");
   }
+  ShowLifecycleLog();
   BlockTerminationSignals();
   IBR_ASSIGN_OR_RETURN(std::unique_ptr<ImageStore> store,
                        ImageStore::Open(flags.scene, /*require_all=*/flags.origin));
@@ -196,17 +204,17 @@ absl::Status RunPeer(const PeerFlags& flags) {
   }
   announcer_ptr = announcer->get();
   if (!flags.port_file.empty()) IBR_RETURN_IF_ERROR(WritePortFile(flags.port_file, port));
-  std::cerr << absl::StrFormat(
-                   "ibr peer: %s (%s) serving %d of %d images of scene '%s' (%s) on %s%s",
-                   peer_id, flags.origin ? "origin" : "peer", store->Held().size(),
-                   store->manifest().images.size(), store->manifest().name, store->scene_id(),
-                   address, flags.faults.any() ? ", with fault injection" : "")
-            << std::endl;
+  LOG(INFO) << absl::StrFormat("%s (%s) serving %d of %d images of scene '%s' (%s) on %s%s",
+                               peer_id, flags.origin ? "origin" : "peer", store->Held().size(),
+                               store->manifest().images.size(), store->manifest().name,
+                               store->scene_id(), address,
+                               flags.faults.any() ? ", with fault injection" : "");
 
   const int signal = WaitForTerminationSignal();
-  std::cerr << "ibr peer: " << SignalName(signal) << ", leaving and shutting down" << std::endl;
+  LOG(INFO) << SignalName(signal) << ", leaving and shutting down";
   (*announcer)->Stop();  // leave first: fetchers stop picking this peer
   server->Shutdown(absl::ToChronoTime(absl::Now() + kShutdownGrace));
+  LOG(INFO) << peer_id << " stopped";
   return absl::OkStatus();
 }
 

@@ -1,5 +1,7 @@
 #include "tracker/tracker_service.h"
 
+#include <glog/logging.h>
+
 #include "absl/strings/str_cat.h"
 #include "proto/rpc.h"
 #include "common/status.h"
@@ -7,6 +9,13 @@
 #include "scene/manifest_proto.h"
 
 namespace ibr {
+namespace {
+
+// A scene id as the log shows it: its first 12 hex digits, like a short git
+// hash (and never a whole unchecked request field).
+std::string ShortId(const std::string& scene_id) { return scene_id.substr(0, 12); }
+
+}  // namespace
 
 v1::Role ToProto(PeerRole role) {
   switch (role) {
@@ -34,22 +43,39 @@ PeerRole FromProto(v1::Role role) {
 TrackerService::TrackerService(Directory* directory) : directory_(*directory) {
 }
 
-grpc::Status TrackerService::PublishScene(grpc::ServerContext*,
+grpc::Status TrackerService::PublishScene(grpc::ServerContext* context,
                                           const v1::PublishSceneRequest* request,
                                           v1::PublishSceneResponse* response) {
+  auto answer = [&](const grpc::Status& status) {
+    VLOG(1) << "PublishScene '" << request->manifest().name().substr(0, 64) << "' by "
+            << context->peer() << ": "
+            << (status.ok() ? ShortId(response->scene_id()) : FromGrpc(status).ToString());
+    return status;
+  };
   absl::StatusOr<SceneManifest> manifest = ManifestFromProto(request->manifest());
-  if (!manifest.ok()) return ToGrpc(Annotate(manifest.status(), "PublishScene: manifest"));
+  if (!manifest.ok()) {
+    return answer(ToGrpc(Annotate(manifest.status(), "PublishScene: manifest")));
+  }
   std::vector<ImageId> ids;
   for (const ReferenceImage& image : manifest->images) ids.push_back(image.id);
   absl::StatusOr<std::string> id =
       directory_.Publish(manifest->name, SerializeManifest(*manifest), ids, request->scene_id());
-  if (!id.ok()) return ToGrpc(Annotate(id.status(), "PublishScene"));
+  if (!id.ok()) return answer(ToGrpc(Annotate(id.status(), "PublishScene")));
   response->set_scene_id(*id);
-  return grpc::Status::OK;
+  return answer(grpc::Status::OK);
 }
 
-grpc::Status TrackerService::GetScene(grpc::ServerContext*, const v1::GetSceneRequest* request,
+grpc::Status TrackerService::GetScene(grpc::ServerContext* context,
+                                      const v1::GetSceneRequest* request,
                                       v1::GetSceneResponse* response) {
+  auto answer = [&](const grpc::Status& status) {
+    VLOG(1) << "GetScene "
+            << (request->scene_case() == v1::GetSceneRequest::kName
+                    ? absl::StrCat("'", request->name().substr(0, 64), "'")
+                    : ShortId(request->scene_id()))
+            << " by " << context->peer() << ": " << FromGrpc(status);
+    return status;
+  };
   std::string id = request->scene_id();
   if (request->scene_case() == v1::GetSceneRequest::kName) {
     int matches = 0;
@@ -59,24 +85,25 @@ grpc::Status TrackerService::GetScene(grpc::ServerContext*, const v1::GetSceneRe
       ++matches;
     }
     if (matches == 0) {
-      return {grpc::StatusCode::NOT_FOUND,
-              absl::StrCat("GetScene: no scene published with name '", request->name(), "'")};
+      return answer(
+          {grpc::StatusCode::NOT_FOUND,
+           absl::StrCat("GetScene: no scene published with name '", request->name(), "'")});
     }
     if (matches > 1) {
-      return {grpc::StatusCode::FAILED_PRECONDITION,
-              absl::StrCat("GetScene: ", matches, " scenes are named '", request->name(),
-                           "'; ask by scene_id")};
+      return answer({grpc::StatusCode::FAILED_PRECONDITION,
+                     absl::StrCat("GetScene: ", matches, " scenes are named '", request->name(),
+                                  "'; ask by scene_id")});
     }
   } else if (request->scene_case() != v1::GetSceneRequest::kSceneId) {
-    return {grpc::StatusCode::INVALID_ARGUMENT, "GetScene: set scene_id or name"};
+    return answer({grpc::StatusCode::INVALID_ARGUMENT, "GetScene: set scene_id or name"});
   }
   absl::StatusOr<std::string> bytes = directory_.GetManifest(id);
-  if (!bytes.ok()) return ToGrpc(Annotate(bytes.status(), "GetScene"));
+  if (!bytes.ok()) return answer(ToGrpc(Annotate(bytes.status(), "GetScene")));
   response->set_scene_id(id);
   if (!response->mutable_manifest()->ParseFromString(*bytes)) {
-    return {grpc::StatusCode::INTERNAL, "GetScene: stored manifest does not parse"};
+    return answer({grpc::StatusCode::INTERNAL, "GetScene: stored manifest does not parse"});
   }
-  return grpc::Status::OK;
+  return answer(grpc::Status::OK);
 }
 
 grpc::Status TrackerService::Announce(grpc::ServerContext*, const v1::AnnounceRequest* request,
@@ -89,9 +116,11 @@ grpc::Status TrackerService::Announce(grpc::ServerContext*, const v1::AnnounceRe
   a.load = request->load();
   a.held.reserve(request->held_image_ids_size());
   for (uint32_t id : request->held_image_ids()) a.held.push_back(ImageId(id));
-  if (absl::Status status = directory_.Announce(a); !status.ok()) {
-    return ToGrpc(Annotate(status, "Announce"));
-  }
+  const absl::Status status = directory_.Announce(a);
+  VLOG(1) << "Announce of " << a.held.size() << " images of scene " << ShortId(a.scene_id)
+          << " by peer '" << a.peer_id.substr(0, 64) << "' at " << a.address.substr(0, 64)
+          << ", load " << a.load << ": " << status;
+  if (!status.ok()) return ToGrpc(Annotate(status, "Announce"));
   response->set_lease_ttl_ms(absl::ToInt64Milliseconds(directory_.settings().lease_ttl));
   response->set_announce_interval_ms(
       absl::ToInt64Milliseconds(directory_.settings().announce_interval));
@@ -100,11 +129,13 @@ grpc::Status TrackerService::Announce(grpc::ServerContext*, const v1::AnnounceRe
 
 grpc::Status TrackerService::Leave(grpc::ServerContext*, const v1::LeaveRequest* request,
                                    v1::LeaveResponse*) {
+  VLOG(1) << "Leave of scene " << ShortId(request->scene_id()) << " by peer '"
+          << request->peer_id().substr(0, 64) << "'";
   directory_.Leave(request->scene_id(), request->peer_id());
   return grpc::Status::OK;
 }
 
-grpc::Status TrackerService::ListScenes(grpc::ServerContext*, const v1::ListScenesRequest*,
+grpc::Status TrackerService::ListScenes(grpc::ServerContext* context, const v1::ListScenesRequest*,
                                         v1::ListScenesResponse* response) {
   for (const SceneListing& listing : directory_.ListScenes()) {
     v1::SceneListing* out = response->add_scenes();
@@ -113,15 +144,18 @@ grpc::Status TrackerService::ListScenes(grpc::ServerContext*, const v1::ListScen
     out->set_images(listing.images);
     out->set_live_peers(listing.live_peers);
   }
+  VLOG(1) << "ListScenes by " << context->peer() << ": " << response->scenes_size() << " scenes";
   return grpc::Status::OK;
 }
 
-grpc::Status TrackerService::Locate(grpc::ServerContext*, const v1::LocateRequest* request,
+grpc::Status TrackerService::Locate(grpc::ServerContext* context, const v1::LocateRequest* request,
                                     v1::LocateResponse* response) {
   std::vector<ImageId> ids;
   ids.reserve(request->image_ids_size());
   for (uint32_t id : request->image_ids()) ids.push_back(ImageId(id));
   auto holders = directory_.Locate(request->scene_id(), ids);
+  VLOG(1) << "Locate of " << ids.size() << " images of scene " << ShortId(request->scene_id())
+          << " by " << context->peer() << ": " << holders.status();
   if (!holders.ok()) return ToGrpc(Annotate(holders.status(), "Locate"));
   for (ImageId id : ids) {
     v1::Location* location = response->add_locations();

@@ -82,10 +82,12 @@ class SwarmTest : public ::testing::Test {
   }
   std::string tracker() const { return absl::StrCat("127.0.0.1:", tracker_port_); }
 
+  // `verbose`: `ibr -v peer`, which logs every request.
   ChildProcess& StartPeer(const std::string& id, const fs::path& scene,
-                          std::vector<std::string> extra = {}) {
+                          std::vector<std::string> extra = {}, bool verbose = false) {
     std::vector<std::string> argv = {IbrBinary(), "peer",         "--tracker", tracker(),
                                      "--scene",   scene.string(), "--peer-id", id};
+    if (verbose) argv.insert(argv.begin() + 1, "-v");
     argv.insert(argv.end(), extra.begin(), extra.end());
     auto server = StartServerProcess(argv, work_.path(), id, 15);
     CHECK(server.ok()) << server.status();  // a test cannot go on without its peer
@@ -319,6 +321,21 @@ TEST_F(SwarmTest, PeerLeavesOnSigtermAndExitsCleanly) {
   EXPECT_EQ(response.scenes(0).live_peers(), 0u) << "the lease outlived the peer";
   tracker_->Signal(SIGTERM);
   EXPECT_EQ(tracker_->Wait(10), 0);
+}
+
+TEST_F(SwarmTest, VerbosePeerLogsEachFetchAndItsOutcome) {
+  StartTracker();
+  ChildProcess& origin = StartPeer("origin", Scene(), {"--origin"}, /*verbose=*/true);
+  std::unique_ptr<GrpcFetcher> fetcher = MakeFetcher();
+  ExpectAllIntact(fetcher->FetchAll({0}), {0});
+  origin.Signal(SIGTERM);
+  ASSERT_EQ(origin.Wait(10), 0) << origin.log();
+  const ReferenceImage& image = manifest().images[0];
+  EXPECT_THAT(origin.log(),
+              ::testing::HasSubstr(absl::StrCat("Fetch of image ", image.id.value(), " by ")));
+  EXPECT_THAT(origin.log(),
+              ::testing::HasSubstr(absl::StrCat("from byte 0: sent ", image.byte_size, " of ",
+                                                image.byte_size, " bytes, OK")));
 }
 
 TEST_F(SwarmTest, ReplicateFetchesWhatAPeerLacksAndTheTrackerThenListsIt) {
