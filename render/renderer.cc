@@ -64,6 +64,215 @@ bool SamePose(const Camera& a, const Camera& b) {
          a.intrinsics() == b.intrinsics();
 }
 
+// --- texture mapping (thesis §5.2.3) ---------------------------------------
+
+// One reference as the blend sees it. Everything is in the target's camera
+// frame: a target pixel p at depth d is the point X = d K^-1 p, seen in the
+// reference at h ~ d (H p) + e, with H the infinite homography and e = K_ref t
+// the epipole (the target's centre seen by the reference). H p is linear along
+// a row: a step right adds H's first column (the epipolar search's incremental
+// form).
+struct BlendReference {
+  cv::Mat colour;              // CV_32FC3, the reference's image
+  Eigen::Matrix3d homography;  // H, target pixel to reference pixel at infinite depth
+  Eigen::Vector3d epipole;     // e = K_ref t, homogeneous
+  Eigen::Vector3d centre;      // the reference's centre
+  cv::Mat zbuffer;             // CV_32FC1, the nearest depth it sees (occlusion test only)
+};
+
+std::vector<BlendReference> PrepareBlendReferences(const Camera& target,
+                                                   const std::vector<ReferenceView>& refs) {
+  std::vector<BlendReference> blend;
+  blend.reserve(refs.size());
+  for (const ReferenceView& ref : refs) {
+    const EpipolarGeometry geometry(target, ref.camera);
+    blend.push_back({ToFloat(ref.bgr), geometry.InfiniteHomography(),
+                     ref.camera.intrinsics().K() * geometry.translation(),
+                     -(geometry.rotation().transpose() * geometry.translation()), cv::Mat()});
+  }
+  return blend;
+}
+
+// Keeps the nearer of `z` and each of the 2x2 pixels of `zbuffer` whose
+// bottom-right one is (x1, y1), those inside it.
+void KeepNearer2x2(int x1, int y1, float z, cv::Mat& zbuffer) {
+  for (int y = std::max(y1 - 1, 0); y <= std::min(y1, zbuffer.rows - 1); ++y) {
+    float* row = zbuffer.ptr<float>(y);
+    for (int x = std::max(x1 - 1, 0); x <= std::min(x1, zbuffer.cols - 1); ++x) {
+      row[x] = std::min(row[x], z);
+    }
+  }
+}
+
+// Splats the points of the target's rows [from, to) at `depth` into the
+// reference's z-buffer `zbuffer`: each into the 2x2 pixels around where the
+// reference sees it, so that a surface the reference sees magnified leaves no
+// holes, the nearest point kept.
+void SplatIntoZBuffer(const cv::Mat& depth, const BlendReference& ref, int from, int to,
+                      cv::Mat& zbuffer) {
+  const Eigen::Matrix3d& h = ref.homography;
+  const Eigen::Vector3d& e = ref.epipole;
+  for (int r = from; r < to; ++r) {
+    const float* row_depth = depth.ptr<float>(r);
+    const Eigen::Vector3d a = h * Eigen::Vector3d(0.5, r + 0.5, 1.0);
+    double ax = a.x(), ay = a.y(), az = a.z();
+    for (int c = 0; c < depth.cols; ++c, ax += h(0, 0), ay += h(1, 0), az += h(2, 0)) {
+      const double d = row_depth[c];
+      if (!(d > 0 && d < std::numeric_limits<float>::max())) continue;
+      const double pz = d * az + e.z();
+      if (!(pz > 0)) continue;
+      // OpenCV indices of the bottom-right pixel; +1 keeps the cast a floor.
+      const double x = (d * ax + e.x()) / pz + 0.5, y = (d * ay + e.y()) / pz + 0.5;
+      if (!(x > 0 && y > 0 && x < zbuffer.cols + 1 && y < zbuffer.rows + 1)) continue;
+      KeepNearer2x2(static_cast<int>(x), static_cast<int>(y), static_cast<float>(pz), zbuffer);
+    }
+  }
+}
+
+// The occlusion test's z-buffers: what each reference sees of the depth, every
+// target pixel's point splatted into it. A point farther than the z-buffer
+// there is hidden from that reference by a nearer one.
+void BuildZBuffers(const cv::Mat& depth, std::vector<BlendReference>& blend) {
+  const int k = static_cast<int>(blend.size()), middle = depth.rows / 2;
+  // Two halves of the target's rows per reference, each into its own buffer
+  // (no write races), merged by a minimum.
+  std::vector<cv::Mat> half(2 * k);
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int task = 0; task < 2 * k; ++task) {
+    const BlendReference& ref = blend[task / 2];
+    half[task].create(ref.colour.size(), CV_32FC1);
+    half[task].setTo(std::numeric_limits<float>::infinity());
+    const bool top = task % 2 == 0;
+    SplatIntoZBuffer(depth, ref, top ? 0 : middle, top ? middle : depth.rows, half[task]);
+  }
+  for (int j = 0; j < k; ++j) cv::min(half[2 * j], half[2 * j + 1], blend[j].zbuffer);
+}
+
+// One pixel's samples, from the references that see its point; scratch of
+// one thread, sized for every reference.
+struct PixelSamples {
+  explicit PixelSamples(size_t k) : colour(k), cosine(k), weight(k) {}
+  std::vector<std::array<float, 3>> colour;  // bilinear, BGR
+  std::vector<double> cosine;  // of the angle between the reference's ray and the target's
+  std::vector<double> weight;
+  int count = 0;
+};
+
+// The samples of the point at depth `d` along `ray` (K^-1 p) from the
+// references that see it: in front of the reference, inside its image, not
+// behind its z-buffer (with `occlusion`), on the target's side.
+// `at_infinity[j]` is H_j p.
+void GatherSamples(const std::vector<BlendReference>& blend,
+                   const std::vector<Eigen::Vector3d>& at_infinity, double d,
+                   const Eigen::Vector3d& ray, bool occlusion, PixelSamples& samples) {
+  const Eigen::Vector3d point = d * ray;
+  const Eigen::Vector3d to_target = (-point).normalized();
+  samples.count = 0;
+  for (size_t j = 0; j < blend.size(); ++j) {
+    const BlendReference& ref = blend[j];
+    const Eigen::Vector3d h = d * at_infinity[j] + ref.epipole;
+    if (!(h.z() > 0)) continue;
+    const double x = h.x() / h.z(), y = h.y() / h.z();
+    if (!SampleF<3>(ref.colour, x, y, samples.colour[samples.count].data())) continue;
+    if (occlusion && h.z() > kOcclusionMargin *
+                                 ref.zbuffer.at<float>(static_cast<int>(y), static_cast<int>(x))) {
+      continue;  // something nearer is in the way
+    }
+    const double cosine = (ref.centre - point).normalized().dot(to_target);
+    if (!(cosine > 0)) continue;
+    samples.cosine[samples.count++] = cosine;
+  }
+}
+
+// The samples' weights from their ray angles (RenderOptions::blending).
+void AngularWeights(RenderOptions::Blending blending, PixelSamples& samples) {
+  const int n = samples.count;
+  if (blending == RenderOptions::Blending::kCosine || n == 1) {
+    for (int j = 0; j < n; ++j) samples.weight[j] = samples.cosine[j];
+    return;
+  }
+  // Angles from 1 - cos = 2 sin^2(angle / 2), exact and cheaper than acos.
+  double worst = 0;
+  for (int j = 0; j < n; ++j) {
+    samples.weight[j] = 2 * std::asin(std::sqrt(std::max(0.0, 0.5 * (1 - samples.cosine[j]))));
+    worst = std::max(worst, samples.weight[j]);
+  }
+  // Relative to the worst angle (plus a little, so that it keeps a small
+  // weight and equal angles blend equally).
+  const double scale = worst * 1.1 + 1e-12;
+  for (int j = 0; j < n; ++j) samples.weight[j] = 1.0 - samples.weight[j] / scale;
+}
+
+// Photo-consistency (RenderOptions::consistency, > 0): a sample that disagrees
+// with the best-weighted one (the best-aligned reference) by a mean |colour
+// difference| d loses weight by 1 / (1 + (d / consistency)^2): where the
+// depth is wrong, or the point hidden from a reference, the references
+// disagree, and a blend of them would ghost; the best-aligned one alone is
+// sharper.
+void LowerInconsistentWeights(double consistency, PixelSamples& samples) {
+  const int n = samples.count;
+  int top = 0;
+  for (int j = 1; j < n; ++j) {
+    if (samples.weight[j] > samples.weight[top]) top = j;
+  }
+  const std::array<float, 3>& best = samples.colour[top];
+  for (int j = 0; j < n; ++j) {
+    const std::array<float, 3>& colour = samples.colour[j];
+    const double d = (std::abs(colour[0] - best[0]) + std::abs(colour[1] - best[1]) +
+                      std::abs(colour[2] - best[2])) /
+                     (3 * consistency);
+    samples.weight[j] /= 1 + d * d;
+  }
+}
+
+// The samples' mean by their weights, normalized; false where the weights sum
+// to nothing.
+bool WeightedMean(const PixelSamples& samples, cv::Vec3b* bgr) {
+  double total = 0, acc[3] = {0, 0, 0};
+  for (int j = 0; j < samples.count; ++j) {
+    total += samples.weight[j];
+    for (int ch = 0; ch < 3; ++ch) acc[ch] += samples.weight[j] * samples.colour[j][ch];
+  }
+  if (total <= 0) return false;
+  for (int ch = 0; ch < 3; ++ch) (*bgr)[ch] = cv::saturate_cast<uchar>(acc[ch] / total);
+  return true;
+}
+
+// One pixel's colour, blended from the references at depth `d` along `ray`;
+// false (and black) where none sees it or the depth is unknown.
+bool BlendPixel(const std::vector<BlendReference>& blend,
+                const std::vector<Eigen::Vector3d>& at_infinity, double d,
+                const Eigen::Vector3d& ray, const RenderOptions& options, PixelSamples& samples,
+                cv::Vec3b* bgr) {
+  *bgr = cv::Vec3b(0, 0, 0);
+  if (!(d > 0) || !std::isfinite(d)) return false;
+  GatherSamples(blend, at_infinity, d, ray, options.occlusion, samples);
+  if (samples.count == 0) return false;
+  AngularWeights(options.blending, samples);
+  if (options.consistency > 0 && samples.count > 1) {
+    LowerInconsistentWeights(options.consistency, samples);
+  }
+  return WeightedMean(samples, bgr);
+}
+
+// Row `r` of the blend; `at_infinity` and `samples` are the thread's scratch.
+void BlendRow(const std::vector<BlendReference>& blend, const Eigen::Matrix3d& k_inv,
+              const cv::Mat& depth, const RenderOptions& options, int r,
+              std::vector<Eigen::Vector3d>& at_infinity, PixelSamples& samples, cv::Vec3b* bgr,
+              uchar* coverage) {
+  const Eigen::Vector3d first(0.5, r + 0.5, 1.0);
+  for (size_t j = 0; j < blend.size(); ++j) at_infinity[j] = blend[j].homography * first;
+  Eigen::Vector3d ray = k_inv * first;
+  const Eigen::Vector3d step = k_inv.col(0);
+  const float* row_depth = depth.ptr<float>(r);
+  for (int c = 0; c < depth.cols; ++c) {
+    coverage[c] =
+        BlendPixel(blend, at_infinity, row_depth[c], ray, options, samples, &bgr[c]) ? 255 : 0;
+    ray += step;
+    for (size_t j = 0; j < blend.size(); ++j) at_infinity[j] += blend[j].homography.col(0);
+  }
+}
+
 // --- plane sweep (Yang et al.; Collins' space sweep) -----------------------
 
 cv::Mat PlaneSweepDepth(const Camera& target, const std::vector<ReferenceView>& refs,
@@ -202,153 +411,22 @@ DepthRange TargetDepthRange(const DepthRange& scene, const Camera& target,
 void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs,
                     const cv::Mat& depth, const RenderOptions& options, cv::Mat* bgr,
                     cv::Mat* coverage) {
-  const RenderOptions::Blending blending = options.blending;
-  const bool occlusion = options.occlusion;
-  const double consistency = options.consistency;
   CHECK_EQ(depth.type(), CV_32FC1);
-  constexpr int kMaxRefs = 8;
-  const int width = target.width(), height = target.height();
-  const int k = std::min(static_cast<int>(refs.size()), kMaxRefs);
-  bgr->create(height, width, CV_8UC3);
-  coverage->create(height, width, CV_8UC1);
-  // Everything in the target's camera frame. A pixel p at depth d is the point
-  // X = d K^-1 p, seen in reference j at h ~ d * (H_j p) + K_j t_j with H_j the
-  // infinite homography: linear along a row, so a step right adds H_j's first
-  // column (the same incremental form as the epipolar search).
-  std::vector<cv::Mat> colour;
-  std::vector<EpipolarGeometry> geometry;
-  std::vector<Eigen::Vector3d> centre;  // reference centres in the target frame
-  for (int j = 0; j < k; ++j) {
-    colour.push_back(ToFloat(refs[j].bgr));
-    geometry.emplace_back(target, refs[j].camera);
-    centre.push_back(-(geometry[j].rotation().transpose() * geometry[j].translation()));
-  }
+  CHECK_EQ(depth.cols, target.width());
+  CHECK_EQ(depth.rows, target.height());
+  std::vector<BlendReference> blend = PrepareBlendReferences(target, refs);
+  if (options.occlusion) BuildZBuffers(depth, blend);
   const Eigen::Matrix3d k_inv = target.intrinsics().K().inverse();
-  // Occlusion: what each reference sees of the depth, a z-buffer made by
-  // splatting every target pixel's point into it (a 2x2 footprint, so a
-  // surface the reference sees magnified leaves no holes). A point farther
-  // than the z-buffer there is hidden from that reference by a nearer one.
-  std::vector<cv::Mat> zbuffer(k);
-  if (occlusion) {
-    // Two halves of the target's rows per reference, each into its own
-    // buffer (no write races), merged by a minimum.
-    std::vector<cv::Mat> half(2 * k);
-#pragma omp parallel for schedule(dynamic, 1)
-    for (int task = 0; task < 2 * k; ++task) {
-      const int j = task / 2;
-      cv::Mat& z = half[task];
-      z.create(refs[j].bgr.size(), CV_32FC1);
-      z.setTo(std::numeric_limits<float>::infinity());
-      const Eigen::Matrix3d h = geometry[j].InfiniteHomography();
-      const Eigen::Vector3d b = refs[j].camera.intrinsics().K() * geometry[j].translation();
-      const int from = task % 2 == 0 ? 0 : height / 2, to = task % 2 == 0 ? height / 2 : height;
-      for (int r = from; r < to; ++r) {
-        const float* row_depth = depth.ptr<float>(r);
-        const Eigen::Vector3d a = h * Eigen::Vector3d(0.5, r + 0.5, 1.0);
-        double ax = a.x(), ay = a.y(), az = a.z();
-        for (int c = 0; c < width; ++c, ax += h(0, 0), ay += h(1, 0), az += h(2, 0)) {
-          const double d = row_depth[c];
-          if (!(d > 0 && d < std::numeric_limits<float>::max())) continue;
-          const double pz = d * az + b.z();
-          if (!(pz > 0)) continue;
-          // The 2x2 pixels around the point, OpenCV indices; +1 keeps the cast a floor.
-          const double x = (d * ax + b.x()) / pz + 0.5, y = (d * ay + b.y()) / pz + 0.5;
-          if (!(x > 0 && y > 0 && x < z.cols + 1 && y < z.rows + 1)) continue;
-          const int x1 = static_cast<int>(x), y1 = static_cast<int>(y);  // x0 + 1
-          const float zf = static_cast<float>(pz);
-          for (int yy = std::max(y1 - 1, 0); yy <= std::min(y1, z.rows - 1); ++yy) {
-            float* zrow = z.ptr<float>(yy);
-            for (int xx = std::max(x1 - 1, 0); xx <= std::min(x1, z.cols - 1); ++xx) {
-              zrow[xx] = std::min(zrow[xx], zf);
-            }
-          }
-        }
-      }
-    }
-    for (int j = 0; j < k; ++j) cv::min(half[2 * j], half[2 * j + 1], zbuffer[j]);
-  }
-#pragma omp parallel for schedule(dynamic, 8)
-  for (int r = 0; r < height; ++r) {
-    auto* out = bgr->ptr<cv::Vec3b>(r);
-    auto* seen = coverage->ptr<uchar>(r);
-    const float* row_depth = depth.ptr<float>(r);
-    Eigen::Vector3d a[kMaxRefs], da[kMaxRefs], b[kMaxRefs];
-    for (int j = 0; j < k; ++j) {
-      const Eigen::Matrix3d h = geometry[j].InfiniteHomography();
-      a[j] = h * Eigen::Vector3d(0.5, r + 0.5, 1.0);
-      da[j] = h.col(0);
-      b[j] = refs[j].camera.intrinsics().K() * geometry[j].translation();
-    }
-    Eigen::Vector3d ray = k_inv * Eigen::Vector3d(0.5, r + 0.5, 1.0);
-    const Eigen::Vector3d dray = k_inv.col(0);
-    for (int c = 0; c < width; ++c, ray += dray) {
-      const double d = row_depth[c];
-      out[c] = cv::Vec3b(0, 0, 0);
-      seen[c] = 0;
-      if (!(d > 0) || !std::isfinite(d)) {
-        for (int j = 0; j < k; ++j) a[j] += da[j];
-        continue;
-      }
-      const Eigen::Vector3d point = d * ray;
-      const Eigen::Vector3d to_target = (-point).normalized();
-      // The samples and ray-angle cosines of the references that see the point.
-      float samples[kMaxRefs][3];
-      double cosines[kMaxRefs];
-      int n = 0;
-      for (int j = 0; j < k; ++j) {
-        const Eigen::Vector3d hj = d * a[j] + b[j];
-        a[j] += da[j];
-        if (!(hj.z() > 0)) continue;
-        const double x = hj.x() / hj.z(), y = hj.y() / hj.z();
-        if (!SampleF<3>(colour[j], x, y, samples[n])) continue;
-        if (occlusion && hj.z() > kOcclusionMargin * zbuffer[j].at<float>(static_cast<int>(y),
-                                                                          static_cast<int>(x))) {
-          continue;  // something nearer is in the way
-        }
-        cosines[n] = (centre[j] - point).normalized().dot(to_target);
-        if (cosines[n] > 0) ++n;
-      }
-      double weights[kMaxRefs];
-      if (blending == RenderOptions::Blending::kCosine || n == 1) {
-        for (int j = 0; j < n; ++j) weights[j] = cosines[j];
-      } else {
-        // Angles from 1 - cos = 2 sin^2(angle / 2), exact and cheaper than acos.
-        double angles[kMaxRefs], worst = 0;
-        for (int j = 0; j < n; ++j) {
-          angles[j] = 2 * std::asin(std::sqrt(std::max(0.0, 0.5 * (1 - cosines[j]))));
-          worst = std::max(worst, angles[j]);
-        }
-        // Relative to the worst angle (plus a little, so that it keeps a small
-        // weight and equal angles blend equally).
-        const double scale = worst * 1.1 + 1e-12;
-        for (int j = 0; j < n; ++j) weights[j] = 1.0 - angles[j] / scale;
-      }
-      // Photo-consistency: a sample that disagrees with the best-weighted one
-      // (the best-aligned reference) by a mean |colour difference| d loses
-      // weight by 1 / (1 + (d / tau)^2): where the depth is wrong, or the point
-      // hidden from a reference, the references disagree, and a blend of them
-      // would ghost; the best-aligned one alone is sharper.
-      if (consistency > 0 && n > 1) {
-        int top = 0;
-        for (int j = 1; j < n; ++j) {
-          if (weights[j] > weights[top]) top = j;
-        }
-        for (int j = 0; j < n; ++j) {
-          const double d = (std::abs(samples[j][0] - samples[top][0]) +
-                            std::abs(samples[j][1] - samples[top][1]) +
-                            std::abs(samples[j][2] - samples[top][2])) /
-                           (3 * consistency);
-          weights[j] /= 1 + d * d;
-        }
-      }
-      double total = 0, acc[3] = {0, 0, 0};
-      for (int j = 0; j < n; ++j) {
-        total += weights[j];
-        for (int ch = 0; ch < 3; ++ch) acc[ch] += weights[j] * samples[j][ch];
-      }
-      if (total <= 0) continue;
-      for (int ch = 0; ch < 3; ++ch) out[c][ch] = cv::saturate_cast<uchar>(acc[ch] / total);
-      seen[c] = 255;
+  bgr->create(depth.size(), CV_8UC3);
+  coverage->create(depth.size(), CV_8UC1);
+#pragma omp parallel
+  {
+    std::vector<Eigen::Vector3d> at_infinity(blend.size());
+    PixelSamples samples(blend.size());
+#pragma omp for schedule(dynamic, 8)
+    for (int r = 0; r < depth.rows; ++r) {
+      BlendRow(blend, k_inv, depth, options, r, at_infinity, samples, bgr->ptr<cv::Vec3b>(r),
+               coverage->ptr<uchar>(r));
     }
   }
 }

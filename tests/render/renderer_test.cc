@@ -1,6 +1,7 @@
 #include "render/renderer.h"
 
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
 
 #include "render/metrics.h"
 #include "scene/io/synth.h"
@@ -273,6 +274,35 @@ TEST(BlendWithDepth, ConsistencyWeightingSuppressesADisagreeingReference) {
     return Psnr(bgr, truth, coverage);
   };
   EXPECT_GT(quality(10), quality(0) + 3);
+}
+
+// References past the eighth count like the first ones: eight that see
+// nothing of what the target sees, then two that do, blend as the two alone,
+// with the occlusion test and the consistency weighting too.
+TEST(BlendWithDepth, UsesReferencesPastTheEighth) {
+  Fixture f("corridor");
+  const Camera& target = f.preset.targets[3].camera;
+  cv::Mat truth, depth;
+  RenderSynthView(*f.preset.world, target, 2, &truth, &depth);
+  const std::vector<ReferenceView> seeing = f.Select(target, 2);
+  Rigid3d ahead;  // 1 km ahead of the reference: every point the target sees is behind it
+  ahead.translation = Eigen::Vector3d(0, 0, -1e3);
+  std::vector<ReferenceView> refs(8, seeing[0]);
+  for (ReferenceView& blind : refs) {
+    blind.camera = Camera(blind.camera.intrinsics(), ahead * blind.camera.cam_from_world());
+  }
+  refs.insert(refs.end(), seeing.begin(), seeing.end());
+  RenderOptions plain, occluding, consistent;
+  occluding.occlusion = true;
+  consistent.consistency = 10;
+  for (const RenderOptions& o : {plain, occluding, consistent}) {
+    cv::Mat ten, ten_coverage, two, two_coverage;
+    BlendWithDepth(target, refs, depth, o, &ten, &ten_coverage);
+    BlendWithDepth(target, seeing, depth, o, &two, &two_coverage);
+    EXPECT_GT(Coverage(two_coverage), 0.5);
+    EXPECT_EQ(cv::norm(ten, two, cv::NORM_INF), 0);
+    EXPECT_EQ(cv::norm(ten_coverage, two_coverage, cv::NORM_INF), 0);
+  }
 }
 
 // Every matching cost finds depth better than the cheap ends; the ones that
