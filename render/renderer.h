@@ -90,16 +90,15 @@ struct RenderOptions {
   // Skip a reference at a pixel it cannot see for a nearer surface of the
   // depth map in the way: each reference gets a z-buffer of the target's depth
   // splatted into it, and a point more than 3% behind it is occluded there.
-  // Off by default: with the true depth it removes the ghosts (+4 to +7 dB for
-  // the oracle), but a searched depth's wrong near blobs then hide the right
-  // reference from correct pixels (-0.5 to -1.5 dB for the mesh; README).
+  // Off by default: with the true depth it removes the ghosts, but a searched
+  // depth's wrong near blobs then hide the right reference from correct pixels
+  // (measured in the README, "The renderer").
   bool occlusion = false;
   // Photo-consistency weighting, grey levels: a reference's sample that differs
   // from the best-aligned reference's by a mean |colour difference| d has its
-  // weight divided by 1 + (d / consistency)^2. 0: off, the default: measured
-  // at 640x480 (README) it gains 2.4 dB for the mesh and 1.3 dB for the oracle
-  // on the corridor but loses 0.5 dB on the orbit, and at 160x120 it loses
-  // 1 dB with the true depth (aliasing differences lose their averaging).
+  // weight divided by 1 + (d / consistency)^2. 0: off, the default: it gives up
+  // the averaging of the references' resampling noise and measured a loss on
+  // the built-in scenes (README, "The renderer").
   double consistency = 0;
 
   // Homography: the proxy plane's depth; 0 = geometric mean of depth_range.
