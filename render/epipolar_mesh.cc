@@ -121,7 +121,7 @@ class Searcher {
   // costs 1 and the search cannot decide either; it is left to find that.)
   bool Textureless(Scratch& s) const {
     if (!(options_.textureless_std > 0) || !s.valid[anchor_]) return false;
-    const int count = std::max(options_.depth_samples, 2);
+    const int count = options_.depth_samples;
     const double first = s_min(), delta = (s_max() - s_min()) / (count - 1);
     bool inside = false;
     for (int i = 0; i < count; ++i) {
@@ -400,7 +400,7 @@ std::vector<int> Split(const std::vector<int>& axis) {
 cv::Mat SearchCoarseGrid(const Searcher& searcher, const RenderOptions& options, const Grid& grid,
                          const Level& level, int* textureless_count) {
   const int rows = static_cast<int>(level.y.size()), cols = static_cast<int>(level.x.size());
-  const int samples = std::max(options.depth_samples, 2);
+  const int samples = options.depth_samples;
   const double first = searcher.Parameter(searcher.s_min());
   const double delta = (searcher.Parameter(searcher.s_max()) - first) / (samples - 1);
   std::vector<float> cost(static_cast<size_t>(rows) * cols * samples);
@@ -531,9 +531,8 @@ void RefineLevel(const Searcher& searcher, const RenderOptions& options, const G
       if (want.at<uchar>(y, x)) to_search.emplace_back(x, y);
     }
   }
-  const int samples = std::max(options.refine_samples, 2);
-  const double margin =
-      (searcher.s_max() - searcher.s_min()) / (std::max(options.depth_samples, 2) - 1);
+  const int samples = options.refine_samples;
+  const double margin = (searcher.s_max() - searcher.s_min()) / (options.depth_samples - 1);
   int skipped = 0, searched = 0;
 #pragma omp parallel reduction(+ : skipped, searched)
   {
@@ -579,12 +578,12 @@ cv::Mat EpipolarMeshDepth(const Camera& target, const std::vector<ReferenceView>
     return cv::Mat(height, width, CV_32FC1, cv::Scalar(std::sqrt(range.near * range.far)));
   }
   const Searcher searcher(target, refs, options);
-  const int min_step = std::max(1, std::min(options.min_step, options.mesh_step));
+  const int min_step = options.min_step;
   const Grid grid{GridAxis(width, min_step), GridAxis(height, min_step)};
   cv::Mat s(grid.rows(), grid.cols(), CV_64F, cv::Scalar(0.0));  // inverse depth per fine vertex
 
   // The coarse grid: every vertex searched over the whole range.
-  const int stride = std::max(1, options.mesh_step / min_step);
+  const int stride = options.mesh_step / min_step;
   Level level{CoarseIndices(grid.cols(), stride), CoarseIndices(grid.rows(), stride),
               cv::Mat(grid.rows(), grid.cols(), CV_8U, cv::Scalar(1))};
   int textureless = 0;
@@ -612,7 +611,7 @@ std::optional<InverseDepthPlane> ProbeScenePlane(const Camera& target,
   if (!(searcher.parallax() > 0)) return std::nullopt;
   const int step = std::max(8, std::max(target.width(), target.height()) / 8);
   const std::vector<double> xs = GridAxis(target.width(), step), ys = GridAxis(target.height(), step);
-  const int samples = std::max(options.depth_samples, 2);
+  const int samples = options.depth_samples;
   const double first = searcher.Parameter(searcher.s_min());
   const double delta = (searcher.Parameter(searcher.s_max()) - first) / (samples - 1);
   std::vector<Eigen::Vector3d> probes;  // x, y, inverse depth

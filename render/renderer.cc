@@ -5,12 +5,16 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <glog/logging.h>
 #include <opencv2/imgproc.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "common/status.h"
 #include "render/epipolar.h"
 #include "render/internal/epipolar_mesh.h"
 #include "scene/ranking.h"
@@ -62,6 +66,14 @@ bool SamePose(const Camera& a, const Camera& b) {
   return (a.Center() - b.Center()).norm() <= 1e-9 * scale &&
          a.cam_from_world().rotation.angularDistance(b.cam_from_world().rotation) <= 1e-9 &&
          a.intrinsics() == b.intrinsics();
+}
+
+// The reference best aligned with the target (SelectReferences' first).
+size_t BestAligned(const Camera& target, const std::vector<ReferenceView>& refs,
+                   double focus_depth) {
+  std::vector<Camera> cameras;
+  for (const ReferenceView& ref : refs) cameras.push_back(ref.camera);
+  return SelectReferences(target, cameras, 1, focus_depth)[0];
 }
 
 // --- texture mapping (thesis §5.2.3) ---------------------------------------
@@ -286,7 +298,7 @@ cv::Mat PlaneSweepDepth(const Camera& target, const std::vector<ReferenceView>& 
   for (const ReferenceView& ref : refs) grey.push_back(ToGrey(ref.bgr));
   cv::Mat best_cost(size, CV_32FC1, cv::Scalar(std::numeric_limits<float>::infinity()));
   cv::Mat depth(size, CV_32FC1, cv::Scalar(kNoDepth));
-  const int planes = std::max(options.planes, 2);
+  const int planes = options.planes;
   const double s_far = 1.0 / options.depth_range.far, s_near = 1.0 / options.depth_range.near;
   const float truncation = static_cast<float>(options.truncation);
   // Out-of-image pixels warp to NaN, so that any difference with them is NaN
@@ -294,9 +306,7 @@ cv::Mat PlaneSweepDepth(const Camera& target, const std::vector<ReferenceView>& 
   const float kOutside = std::numeric_limits<float>::quiet_NaN();
   std::vector<cv::Mat> warped(k);
   cv::Mat cost, diff;
-  std::vector<Camera> cameras;
-  for (const ReferenceView& ref : refs) cameras.push_back(ref.camera);
-  const int anchor = static_cast<int>(SelectReferences(target, cameras, 1, PlaneDepth(options))[0]);
+  const int anchor = static_cast<int>(BestAligned(target, refs, PlaneDepth(options)));
   for (int i = 0; i < planes; ++i) {
     const double d = 1.0 / (s_far + (s_near - s_far) * i / (planes - 1));
     for (int j = 0; j < k; ++j) {
@@ -324,6 +334,142 @@ cv::Mat PlaneSweepDepth(const Camera& target, const std::vector<ReferenceView>& 
     depth.setTo(static_cast<float>(d), better);
   }
   return depth;
+}
+
+// INVALID_ARGUMENT for RenderOptions.<field>: "must be <rule> (got <value>)".
+absl::Status Breaks(absl::string_view field, absl::string_view rule, const absl::AlphaNum& got) {
+  return absl::InvalidArgumentError(
+      absl::StrCat("RenderOptions.", field, ": must be ", rule, " (got ", got, ")"));
+}
+
+// --- RenderView's steps ------------------------------------------------------
+
+// What RenderView needs of its inputs beyond RenderOptions::Validate: the
+// references, and the oracle's depth against the target.
+absl::Status CheckInputs(const Camera& target, const std::vector<ReferenceView>& refs,
+                         const RenderOptions& options) {
+  if (refs.empty()) return absl::InvalidArgumentError("render: no reference images");
+  for (const ReferenceView& ref : refs) {
+    if (ref.bgr.type() != CV_8UC3 || ref.bgr.cols != ref.camera.width() ||
+        ref.bgr.rows != ref.camera.height()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "render: reference ", ref.id.value(), " is not a CV_8UC3 image of its camera's size"));
+    }
+  }
+  if (refs.size() < 2 &&
+      (options.method == RenderMethod::kEpipolar || options.method == RenderMethod::kPlaneSweep)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("render: ", RenderMethodName(options.method),
+                     " compares references and needs at least 2 (got 1)"));
+  }
+  const cv::Mat& oracle = options.oracle_depth;
+  if (options.method == RenderMethod::kOracle &&
+      (oracle.cols != target.width() || oracle.rows != target.height())) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("RenderOptions.oracle_depth: must be the target's size, %dx%d (got %dx%d)",
+                        target.width(), target.height(), oracle.cols, oracle.rows));
+  }
+  return absl::OkStatus();
+}
+
+// A reference at the target's pose: auto returns it as it is.
+const ReferenceView* CoincidentReference(const Camera& target,
+                                         const std::vector<ReferenceView>& refs) {
+  for (const ReferenceView& ref : refs) {
+    if (SamePose(target, ref.camera)) return &ref;
+  }
+  return nullptr;
+}
+
+RenderResult AsItIs(const ReferenceView& ref) {
+  RenderResult result;
+  result.bgr = ref.bgr.clone();
+  result.coverage = cv::Mat(ref.bgr.size(), CV_8UC1, cv::Scalar(255));
+  result.method = RenderMethod::kNearest;
+  result.reason = absl::StrCat("target coincides with reference ", ref.id.value());
+  return result;
+}
+
+// The method that renders a view and why.
+struct MethodChoice {
+  RenderMethod method = RenderMethod::kAuto;
+  std::string reason;  // why auto chose it, or the method's name
+  // The homography's plane: fronto-parallel at PlaneDepth, unless auto found
+  // the scene's.
+  InverseDepthPlane plane;
+};
+
+// The method auto takes for a view without a coincident reference, skipping
+// what the view does not need, cheapest test first.
+MethodChoice ChooseAutomatically(const Camera& target, const std::vector<ReferenceView>& refs,
+                                 const RenderOptions& options, const InverseDepthPlane& fronto) {
+  double parallax = 0;
+  bool pure_rotation = true;
+  for (const ReferenceView& ref : refs) {
+    parallax = std::max(parallax, MaxParallax(target, ref.camera, options.depth_range));
+    pure_rotation = pure_rotation && EpipolarGeometry(target, ref.camera).centres_coincide();
+  }
+  if (pure_rotation) {
+    return {RenderMethod::kHomography,
+            "all centres coincide (pure rotation): the homography is exact", fronto};
+  }
+  if (refs.size() < 2) {
+    return {RenderMethod::kHomography,
+            "one reference: nothing to compare depths with, the plane proxy", fronto};
+  }
+  if (parallax < 0.5) {
+    return {RenderMethod::kHomography,
+            absl::StrFormat("depth moves pixels by at most %.2f px over the depth range: the "
+                            "homography is exact to half a pixel",
+                            parallax),
+            fronto};
+  }
+  double residual = 0;
+  if (auto fit = ProbeScenePlane(target, refs, options, &residual)) {
+    return {
+        RenderMethod::kHomography,
+        absl::StrFormat("the view shows one plane (90%% of the probes within %.2f px of it): its "
+                        "homography",
+                        residual),
+        *fit};
+  }
+  return {RenderMethod::kEpipolar,
+          absl::StrFormat("parallax up to %.0f px: depth search", parallax), fronto};
+}
+
+// options.method, or for kAuto what it chooses.
+MethodChoice ChooseMethod(const Camera& target, const std::vector<ReferenceView>& refs,
+                          const RenderOptions& options) {
+  const InverseDepthPlane fronto{0, 0, 1.0 / PlaneDepth(options)};
+  if (options.method == RenderMethod::kAuto) {
+    return ChooseAutomatically(target, refs, options, fronto);
+  }
+  return {options.method, RenderMethodName(options.method), fronto};
+}
+
+// The movie map: the best-aligned reference, resampled to the target's size.
+void NearestReference(const Camera& target, const std::vector<ReferenceView>& refs,
+                      const RenderOptions& options, cv::Mat* bgr, cv::Mat* coverage) {
+  const cv::Size size(target.width(), target.height());
+  const size_t best = BestAligned(target, refs, PlaneDepth(options));
+  cv::resize(refs[best].bgr, *bgr, size, 0, 0, cv::INTER_AREA);
+  *coverage = cv::Mat(size, CV_8UC1, cv::Scalar(255));
+}
+
+// The per-pixel depth of the chosen method, which is not kNearest.
+cv::Mat TargetDepth(const Camera& target, const std::vector<ReferenceView>& refs,
+                    const RenderOptions& options, const MethodChoice& choice,
+                    RenderResult::MeshStats* mesh) {
+  if (choice.method == RenderMethod::kHomography) {
+    return PlaneDepthMap(choice.plane, target.width(), target.height());
+  }
+  if (choice.method == RenderMethod::kOracle) return options.oracle_depth;
+  if (choice.method == RenderMethod::kEpipolar) {
+    return EpipolarMeshDepth(target, refs, options, mesh);
+  }
+  CHECK(choice.method == RenderMethod::kPlaneSweep)
+      << "no depth for " << RenderMethodName(choice.method);
+  return PlaneSweepDepth(target, refs, options);
 }
 
 }  // namespace
@@ -374,6 +520,47 @@ absl::StatusOr<RenderOptions::MatchCost> ParseMatchCost(const std::string& name)
   }
   return absl::InvalidArgumentError(
       absl::StrCat("unknown matching cost '", name, "' (known: sad, zncc, census)"));
+}
+
+absl::Status RenderOptions::Validate() const {
+  if (refs < 1) return Breaks("refs", ">= 1", refs);
+  const DepthRange& range = depth_range;
+  if (!(range.near > 0 && range.near < range.far && std::isfinite(range.far))) {
+    return Breaks("depth_range", "0 < near < far < infinity",
+                  absl::StrFormat("near %g, far %g", range.near, range.far));
+  }
+  if (min_step < 1) return Breaks("min_step", ">= 1", min_step);
+  if (mesh_step < min_step) {
+    return Breaks("mesh_step", ">= RenderOptions.min_step",
+                  absl::StrFormat("%d < %d", mesh_step, min_step));
+  }
+  if (depth_samples < 2) return Breaks("depth_samples", ">= 2", depth_samples);
+  if (refine_samples < 2) return Breaks("refine_samples", ">= 2", refine_samples);
+  if (!(jump_px >= 0)) return Breaks("jump_px", ">= 0", jump_px);
+  if (patch_radius < 0) return Breaks("patch_radius", ">= 0", patch_radius);
+  if (match_cost != MatchCost::kSad && (patch_radius < 1 || patch_radius > 3)) {
+    return Breaks("patch_radius",
+                  "1 to 3 with RenderOptions.match_cost zncc or census (a census holds 64 taps)",
+                  patch_radius);
+  }
+  if (!(truncation > 0 && std::isfinite(truncation))) {
+    return Breaks("truncation", "> 0 and finite", truncation);
+  }
+  if (!(textureless_std >= 0)) return Breaks("textureless_std", ">= 0", textureless_std);
+  if (!(smoothness >= 0 && std::isfinite(smoothness))) {
+    return Breaks("smoothness", ">= 0 and finite", smoothness);
+  }
+  if (planes < 2) return Breaks("planes", ">= 2", planes);
+  if (window < 1 || window % 2 == 0) return Breaks("window", "odd and >= 1", window);
+  if (!(consistency >= 0)) return Breaks("consistency", ">= 0", consistency);
+  if (!(plane_depth >= 0 && std::isfinite(plane_depth))) {
+    return Breaks("plane_depth", ">= 0 and finite", plane_depth);
+  }
+  if (method == RenderMethod::kOracle && oracle_depth.type() != CV_32FC1) {
+    return Breaks("oracle_depth", "a CV_32FC1 depth map for the oracle method",
+                  oracle_depth.empty() ? "none" : "another type");
+  }
+  return absl::OkStatus();
 }
 
 std::vector<size_t> SelectReferences(const Camera& target, const std::vector<Camera>& cameras,
@@ -434,114 +621,19 @@ void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs
 absl::StatusOr<RenderResult> RenderView(const Camera& target,
                                         const std::vector<ReferenceView>& refs,
                                         const RenderOptions& options) {
-  if (refs.empty()) return absl::InvalidArgumentError("render: no reference images");
-  const DepthRange& range = options.depth_range;
-  if (!(range.near > 0) || !(range.far > range.near) || !std::isfinite(range.far)) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "render: depth range %g..%g: need 0 < near < far, finite", range.near, range.far));
+  IBR_RETURN_IF_ERROR(options.Validate());
+  IBR_RETURN_IF_ERROR(CheckInputs(target, refs, options));
+  if (options.method == RenderMethod::kAuto) {
+    if (const ReferenceView* same = CoincidentReference(target, refs)) return AsItIs(*same);
   }
-  if (options.mesh_step < 1 || options.min_step < 1 || options.patch_radius < 0 ||
-      options.window < 1 || options.window % 2 == 0) {
-    return absl::InvalidArgumentError(
-        "render: need mesh_step >= 1, min_step >= 1, patch_radius >= 0 and an odd window >= 1");
-  }
-  if (options.match_cost != RenderOptions::MatchCost::kSad &&
-      (options.patch_radius < 1 || options.patch_radius > 3)) {
-    return absl::InvalidArgumentError(
-        "render: zncc and census need a patch radius of 1 to 3 (census holds 64 taps)");
-  }
-  for (const ReferenceView& ref : refs) {
-    if (ref.bgr.type() != CV_8UC3 || ref.bgr.cols != ref.camera.width() ||
-        ref.bgr.rows != ref.camera.height()) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "render: reference ", ref.id.value(), " is not a CV_8UC3 image of its camera's size"));
-    }
-  }
-
-  if (refs.size() < 2 &&
-      (options.method == RenderMethod::kEpipolar || options.method == RenderMethod::kPlaneSweep)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "render: ", RenderMethodName(options.method),
-        " compares references and needs at least 2 (got 1)"));
-  }
+  MethodChoice choice = ChooseMethod(target, refs, options);
   RenderResult result;
-  RenderMethod method = options.method;
-  // The homography's plane: fronto-parallel at PlaneDepth, unless auto finds the scene's.
-  InverseDepthPlane plane{0, 0, 1.0 / PlaneDepth(options)};
-  if (method == RenderMethod::kAuto) {
-    // Skip what the scene does not need, cheapest test first.
-    for (const ReferenceView& ref : refs) {
-      if (SamePose(target, ref.camera)) {
-        result.bgr = ref.bgr.clone();
-        result.coverage = cv::Mat(ref.bgr.size(), CV_8UC1, cv::Scalar(255));
-        result.method = RenderMethod::kNearest;
-        result.reason = absl::StrCat("target coincides with reference ", ref.id.value());
-        return result;
-      }
-    }
-    double parallax = 0;
-    bool pure_rotation = true;
-    for (const ReferenceView& ref : refs) {
-      parallax = std::max(parallax, MaxParallax(target, ref.camera, range));
-      pure_rotation = pure_rotation && EpipolarGeometry(target, ref.camera).centres_coincide();
-    }
-    if (pure_rotation) {
-      method = RenderMethod::kHomography;
-      result.reason = "all centres coincide (pure rotation): the homography is exact";
-    } else if (refs.size() < 2) {
-      method = RenderMethod::kHomography;
-      result.reason = "one reference: nothing to compare depths with, the plane proxy";
-    } else if (parallax < 0.5) {
-      method = RenderMethod::kHomography;
-      result.reason = absl::StrFormat(
-          "depth moves pixels by at most %.2f px over the depth range: the homography is "
-          "exact to half a pixel",
-          parallax);
-    } else if (double residual = 0; auto fit = ProbeScenePlane(target, refs, options, &residual)) {
-      method = RenderMethod::kHomography;
-      plane = *fit;
-      result.reason = absl::StrFormat(
-          "the view shows one plane (90%% of the probes within %.2f px of it): its homography",
-          residual);
-    } else {
-      method = RenderMethod::kEpipolar;
-      result.reason = absl::StrFormat("parallax up to %.0f px: depth search", parallax);
-    }
+  result.method = choice.method;
+  result.reason = std::move(choice.reason);
+  if (choice.method == RenderMethod::kNearest) {
+    NearestReference(target, refs, options, &result.bgr, &result.coverage);
   } else {
-    result.reason = RenderMethodName(method);
-  }
-  result.method = method;
-
-  const int width = target.width(), height = target.height();
-  switch (method) {
-    case RenderMethod::kNearest: {
-      std::vector<Camera> cameras;
-      for (const ReferenceView& ref : refs) cameras.push_back(ref.camera);
-      const size_t best = SelectReferences(target, cameras, 1, PlaneDepth(options))[0];
-      cv::resize(refs[best].bgr, result.bgr, cv::Size(width, height), 0, 0, cv::INTER_AREA);
-      result.coverage = cv::Mat(height, width, CV_8UC1, cv::Scalar(255));
-      break;
-    }
-    case RenderMethod::kHomography:
-      result.depth = PlaneDepthMap(plane, width, height);
-      break;
-    case RenderMethod::kOracle:
-      if (options.oracle_depth.type() != CV_32FC1 || options.oracle_depth.cols != width ||
-          options.oracle_depth.rows != height) {
-        return absl::InvalidArgumentError("render: oracle needs the target's depth (CV_32FC1)");
-      }
-      result.depth = options.oracle_depth;
-      break;
-    case RenderMethod::kEpipolar:
-      result.depth = EpipolarMeshDepth(target, refs, options, &result.mesh);
-      break;
-    case RenderMethod::kPlaneSweep:
-      result.depth = PlaneSweepDepth(target, refs, options);
-      break;
-    case RenderMethod::kAuto:
-      LOG(FATAL) << "auto was resolved above";
-  }
-  if (!result.depth.empty()) {
+    result.depth = TargetDepth(target, refs, options, choice, &result.mesh);
     BlendWithDepth(target, refs, result.depth, options, &result.bgr, &result.coverage);
   }
   if (cv::countNonZero(result.coverage) == 0) {

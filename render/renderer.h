@@ -6,6 +6,7 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "common/ids.h"
 #include "scene/camera.h"
@@ -34,10 +35,13 @@ struct ReferenceView {
   cv::Mat bgr;  // CV_8UC3, the camera's size
 };
 
+// How to render a view. Each field's rule is in its comment; Validate checks
+// them all.
 struct RenderOptions {
   RenderMethod method = RenderMethod::kAuto;
-  int refs = 3;  // references used per view (the best by angular weight)
-  DepthRange depth_range{0.5, 50};  // where depth is searched, target camera's axis
+  int refs = 3;  // references used per view (the best by angular weight), >= 1
+  DepthRange depth_range{0.5, 50};  // where depth is searched, target camera's axis;
+                                    // 0 < near < far < infinity
 
   // Epipolar mesh. The search starts on a coarse grid of vertices `mesh_step`
   // pixels apart, each searched over the whole depth range and the grid's costs
@@ -45,15 +49,16 @@ struct RenderOptions {
   // in four, again and again down to `min_step`, the new vertices searched
   // over the depths of the cell's corners; elsewhere new vertices are
   // interpolated, not searched.
-  int mesh_step = 16;             // pixels between coarse vertices
-  int min_step = 4;               // the finest step refinement goes down to
+  int mesh_step = 16;             // pixels between coarse vertices, >= min_step
+  int min_step = 4;               // the finest step refinement goes down to, >= 1
                                   // (= mesh_step: a uniform mesh, no refinement)
-  int depth_samples = 64;         // hypotheses per coarse vertex
-  int refine_samples = 12;        // hypotheses per refined vertex
+  int depth_samples = 64;         // hypotheses per coarse vertex, >= 2
+  int refine_samples = 12;        // hypotheses per refined vertex, >= 2
   double jump_px = 4.0;           // a coarse cell is refined where the second difference of
                                   // inverse depth over its vertices moves pixels by more
-                                  // than this (depth jumps or folds; planes never)
-  int patch_radius = 2;           // matching patch is (2r+1)^2 pixels
+                                  // than this (depth jumps or folds; planes never), >= 0
+  int patch_radius = 2;           // matching patch is (2r+1)^2 pixels; >= 0, and 1 to 3
+                                  // for kZncc and kCensus (a census holds 64 taps)
   bool inverse_depth = true;      // hypotheses uniform in 1/depth (else in depth)
   // The colour-consistency cost of two patches, each in [0, 1]: truncated
   // |grey difference| (kSad, truncated at `truncation` grey levels), (1 - ZNCC)/2
@@ -65,20 +70,21 @@ struct RenderOptions {
   // fewer references. (All pairs measured no better and cost k(k-1)/2.)
   enum class MatchCost { kSad, kZncc, kCensus };
   MatchCost match_cost = MatchCost::kSad;
-  double truncation = 30;         // kSad, and plane sweep: grey levels
+  double truncation = 30;         // kSad, and plane sweep: grey levels, > 0 and finite
   double textureless_std = 2.0;   // a vertex whose patch in the best reference has a
                                   // grey std under this along the whole epipolar segment
-                                  // is not searched: it takes its depth from neighbours
+                                  // is not searched: it takes its depth from neighbours;
+                                  // >= 0 (0: every vertex searched)
   // Semi-global aggregation over the coarse grid (Hirschmuller's SGM on the
   // mesh's vertices, 4 paths): neighbouring vertices pay `smoothness` (in cost
   // units) for a depth jump, and smoothness / 8 per pixel of parallax for a
   // smaller change. 0: winner-take-all per vertex, the textureless ones filled
-  // from their neighbours.
+  // from their neighbours. >= 0 and finite.
   double smoothness = 1.0;
 
   // Plane sweep.
-  int planes = 48;   // fronto-parallel planes, uniform in 1/depth
-  int window = 7;    // box window of the cost aggregation, pixels
+  int planes = 48;   // fronto-parallel planes, uniform in 1/depth, >= 2
+  int window = 7;    // box window of the cost aggregation, pixels, odd and >= 1
 
   // Texture mapping. The thesis weighs each reference by the cosine of the
   // angle between its ray and the target's (kCosine); kRelativeAngle (after
@@ -94,18 +100,26 @@ struct RenderOptions {
   // depth's wrong near blobs then hide the right reference from correct pixels
   // (measured in the README, "The renderer").
   bool occlusion = false;
-  // Photo-consistency weighting, grey levels: a reference's sample that differs
-  // from the best-aligned reference's by a mean |colour difference| d has its
-  // weight divided by 1 + (d / consistency)^2. 0: off, the default: it gives up
-  // the averaging of the references' resampling noise and measured a loss on
-  // the built-in scenes (README, "The renderer").
+  // Photo-consistency weighting, grey levels, >= 0: a reference's sample that
+  // differs from the best-aligned reference's by a mean |colour difference| d
+  // has its weight divided by 1 + (d / consistency)^2. 0: off, the default: it
+  // gives up the averaging of the references' resampling noise and measured a
+  // loss on the built-in scenes (README, "The renderer").
   double consistency = 0;
 
-  // Homography: the proxy plane's depth; 0 = geometric mean of depth_range.
+  // Homography: the proxy plane's depth, >= 0 and finite; 0 = geometric mean of
+  // depth_range.
   double plane_depth = 0;
 
-  // Oracle: the ground-truth depth of the target (CV_32FC1).
+  // Oracle: the ground-truth depth of the target (CV_32FC1, the target's size;
+  // required for kOracle).
   cv::Mat oracle_depth;
+
+  // OK, or INVALID_ARGUMENT naming the first field that breaks its rule, the
+  // rule and the value (after Ceres' Solver::Options::IsValid), e.g.
+  // "RenderOptions.mesh_step: must be >= RenderOptions.min_step (got 2 < 4)".
+  // What needs the target (oracle_depth's size) is RenderView's to check.
+  absl::Status Validate() const;
 };
 
 // "sad", "zncc", "census".
@@ -153,9 +167,11 @@ void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs
                     const cv::Mat& depth, const RenderOptions& options, cv::Mat* bgr,
                     cv::Mat* coverage);
 
-// Renders one target view. INVALID_ARGUMENT for no references, a bad option
-// or an oracle without depth; FAILED_PRECONDITION when no reference overlaps
-// the view (nothing to render from) instead of a black image.
+// Renders one target view. INVALID_ARGUMENT for no references, a reference
+// image not of its camera's size, fewer than 2 references for a method that
+// compares them, options that fail Validate or an oracle depth not of the
+// target's size; FAILED_PRECONDITION when no reference overlaps the view
+// (nothing to render from) instead of a black image.
 absl::StatusOr<RenderResult> RenderView(const Camera& target,
                                         const std::vector<ReferenceView>& refs,
                                         const RenderOptions& options);

@@ -1,12 +1,17 @@
 #include <chrono>
 #include <iostream>
 #include <map>
+#include <string>
+#include <utility>
 
 #include <glog/logging.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_replace.h"
+#include "absl/strings/string_view.h"
 #include "common/fs.h"
 #include "common/status.h"
 #include "scene/io/colmap.h"
@@ -33,6 +38,32 @@ struct RenderCommandOptions {
   bool write_depth = false;  // OUT/depth/<name>.png: the depth used, as inverse depth
   RenderOptions render;
 };
+
+// The flags that set RenderOptions' fields, so that an error about a field
+// names the flag the user typed.
+constexpr std::pair<absl::string_view, absl::string_view> kFlagOfField[] = {
+    {"refs", "--refs"},
+    {"mesh_step", "--mesh-step"},
+    {"min_step", "--min-step"},
+    {"depth_samples", "--depth-samples"},
+    {"refine_samples", "--refine-samples"},
+    {"jump_px", "--jump-px"},
+    {"patch_radius", "--patch-radius"},
+    {"match_cost", "--cost"},
+    {"smoothness", "--smoothness"},
+    {"consistency", "--consistency"},
+    {"planes", "--planes"},
+    {"window", "--window"},
+};
+
+// `status` with each "RenderOptions.<field>" that a flag sets replaced by the flag.
+absl::Status InTermsOfFlags(const absl::Status& status) {
+  std::string message(status.message());
+  for (const auto& [field, flag] : kFlagOfField) {
+    message = absl::StrReplaceAll(message, {{absl::StrCat("RenderOptions.", field), flag}});
+  }
+  return absl::Status(status.code(), message);
+}
 
 absl::Status RunRender(RenderCommandOptions o) {
   IBR_ASSIGN_OR_RETURN(o.render.method, ParseRenderMethod(o.method));
@@ -80,7 +111,7 @@ absl::Status RunRender(RenderCommandOptions o) {
     absl::StatusOr<RenderResult> result = RenderView(camera, refs, options);
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-    if (!result.ok()) return Annotate(result.status(), "target '" + name + "'");
+    if (!result.ok()) return Annotate(InTermsOfFlags(result.status()), "target '" + name + "'");
     const fs::path out_name = fs::path(name).replace_extension(".png");
     IBR_ASSIGN_OR_RETURN(std::string png, EncodeImage(result->bgr, ImageEncoding::kPng));
     fs::create_directories((o.out / out_name).parent_path(), ec);

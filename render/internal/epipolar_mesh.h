@@ -13,6 +13,8 @@
 
 namespace ibr {
 
+// The options given to these functions are valid (RenderOptions::Validate).
+
 // The target's depth (CV_32FC1, optical axis; 0 where unknown) from a 2D mesh
 // of vertices whose depth is searched along the references' epipolar lines
 // (see RenderOptions: coarse grid, semi-global aggregation, refinement where
