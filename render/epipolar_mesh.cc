@@ -255,11 +255,10 @@ class Searcher {
   std::vector<EpipolarGeometry> geometry_;
 };
 
-// Semi-global aggregation (Hirschmuller) of a cost volume over a grid of
-// vertices, rows x cols x n, along 4 paths (both ways along rows and columns):
-// neighbouring vertices at hypotheses i and j pay min(p1 |i - j|, p2).
-std::vector<float> Aggregate(const std::vector<float>& cost, int rows, int cols, int n, float p1,
-                             float p2) {
+}  // namespace
+
+std::vector<float> AggregateSemiGlobal(const std::vector<float>& cost, int rows, int cols, int n,
+                                       float p1, float p2) {
   std::vector<float> total(cost.size(), 0.0f);
   // One path: `len` vertices from `start`, `stride` vertices apart.
   auto path = [&](int start, int stride, int len, std::vector<float>& prev,
@@ -297,6 +296,14 @@ std::vector<float> Aggregate(const std::vector<float>& cost, int rows, int cols,
   }
   return total;
 }
+
+std::optional<double> BestHypothesis(const float* cost, int count) {
+  const int best = ArgMin(cost, count);
+  if (best < 0) return std::nullopt;
+  return best + ParabolaOffset(cost, count, best);
+}
+
+namespace {
 
 // Textureless or unmatched vertices take the mean inverse depth of their
 // known neighbours, growing inwards from the known ones. False if none is known.
@@ -438,7 +445,8 @@ cv::Mat SearchCoarseGrid(const Searcher& searcher, const RenderOptions& options,
     const double px_per_sample =
         searcher.parallax() * (searcher.s_max() - searcher.s_min()) / (samples - 1);
     const float p2 = static_cast<float>(options.smoothness);
-    total = Aggregate(cost, rows, cols, samples, static_cast<float>(p2 / 8 * px_per_sample), p2);
+    const float p1 = static_cast<float>(p2 / 8 * px_per_sample);
+    total = AggregateSemiGlobal(cost, rows, cols, samples, p1, p2);
     known.setTo(1);
   }
   const std::vector<float>& decide = options.smoothness > 0 ? total : cost;
@@ -446,10 +454,9 @@ cv::Mat SearchCoarseGrid(const Searcher& searcher, const RenderOptions& options,
   for (int r = 0; r < rows; ++r) {
     for (int c = 0; c < cols; ++c) {
       const float* v = &decide[(static_cast<size_t>(r) * cols + c) * samples];
-      const int best = ArgMin(v, samples);
+      const std::optional<double> best = BestHypothesis(v, samples);
       coarse.at<double>(r, c) =
-          best < 0 ? searcher.s_min()
-                   : searcher.InverseDepth(first + (best + ParabolaOffset(v, samples, best)) * delta);
+          best ? searcher.InverseDepth(first + *best * delta) : searcher.s_min();
     }
   }
   if (!FillFromNeighbours(coarse, known)) {
@@ -551,11 +558,10 @@ void RefineLevel(const Searcher& searcher, const RenderOptions& options, const G
       const double to = searcher.Parameter(std::min(searcher.s_max(), hi.at<double>(y, x) + margin));
       const double step = (to - from) / (samples - 1);
       searcher.Sweep(scratch, from, step, samples, cost.data());
-      const int best = ArgMin(cost.data(), samples);
-      if (best < 0) continue;  // no pair sees it: the interpolation stays
+      const std::optional<double> best = BestHypothesis(cost.data(), samples);
+      if (!best) continue;  // no pair sees it: the interpolation stays
       ++searched;
-      s.at<double>(y, x) =
-          searcher.InverseDepth(from + (best + ParabolaOffset(cost.data(), samples, best)) * step);
+      s.at<double>(y, x) = searcher.InverseDepth(from + *best * step);
     }
   }
   work.refined += searched;
@@ -623,9 +629,9 @@ std::optional<InverseDepthPlane> ProbeScenePlane(const Camera& target,
         continue;
       }
       searcher.Sweep(scratch, first, delta, samples, cost.data());
-      const int best = ArgMin(cost.data(), samples);
-      if (best < 0) continue;
-      const double p = first + (best + ParabolaOffset(cost.data(), samples, best)) * delta;
+      const std::optional<double> best = BestHypothesis(cost.data(), samples);
+      if (!best) continue;
+      const double p = first + *best * delta;
       probes.emplace_back(x, y, searcher.InverseDepth(p));
     }
   }

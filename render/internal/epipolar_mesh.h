@@ -22,6 +22,24 @@ namespace ibr {
 cv::Mat EpipolarMeshDepth(const Camera& target, const std::vector<ReferenceView>& refs,
                           const RenderOptions& options, RenderResult::MeshStats* stats);
 
+// Semi-global aggregation (H. Hirschmuller, "Stereo Processing by Semiglobal
+// Matching and Mutual Information", PAMI 2008), on the coarse grid's vertices
+// rather than on pixels: `cost` is a volume of rows x cols vertices (row after
+// row) of n hypotheses each (contiguous), and each of 4 paths (both ways along
+// the rows and along the columns) adds, vertex after vertex, the cheapest way
+// to reach each hypothesis from the previous vertex's, where neighbours at
+// hypotheses i and j pay min(p1 |i - j|, p2), minus the previous vertex's
+// minimum (so that the sums stay bounded). Returns the sum of the 4 paths'
+// costs, the same layout as `cost`.
+std::vector<float> AggregateSemiGlobal(const std::vector<float>& cost, int rows, int cols, int n,
+                                       float p1, float p2);
+
+// The best of `count` hypotheses' costs as a fractional index: the lowest
+// finite cost's (the first of equal ones), moved to the vertex of the parabola
+// through it and its two neighbours where they make a minimum (not at the
+// ends nor next to an infinite cost). nullopt when every cost is infinite.
+std::optional<double> BestHypothesis(const float* cost, int count);
+
 // A plane seen by the target, as its inverse depth, affine in the pixel:
 // 1/depth = a x + b y + c (exact for any plane).
 struct InverseDepthPlane {
