@@ -90,6 +90,34 @@ BENCHMARK(BM_Render)
     ->Args({static_cast<int>(RenderMethod::kOracle), 0})
     ->Unit(benchmark::kMillisecond);
 
+// The texture mapping alone, of the same target with its true depth, from
+// the best k references (any number: past 8 too).
+void BM_BlendWithDepth(benchmark::State& state) {
+  static const SynthPreset preset = *MakeSynthPreset("corridor", 160, 120);
+  const Camera& target = preset.targets[3].camera;
+  std::vector<Camera> cameras;
+  for (const NamedCamera& reference : preset.references) cameras.push_back(reference.camera);
+  std::vector<ReferenceView> refs;
+  for (size_t i : SelectReferences(target, cameras, static_cast<int>(state.range(0)), 6.0)) {
+    ReferenceView view{ImageId(static_cast<uint32_t>(i + 1)), cameras[i], {}};
+    RenderSynthView(*preset.world, view.camera, 1, &view.bgr, nullptr);
+    refs.push_back(view);
+  }
+  cv::Mat depth, ignored, bgr, coverage;
+  RenderSynthView(*preset.world, target, 1, &ignored, &depth);
+  RenderOptions options;
+  options.occlusion = state.range(1) != 0;
+  for (auto _ : state) BlendWithDepth(target, refs, depth, options, &bgr, &coverage);
+  state.SetLabel(absl::StrCat(refs.size(), " references",
+                              options.occlusion ? "" : ", no occlusion test"));
+}
+BENCHMARK(BM_BlendWithDepth)
+    ->Args({3, 0})
+    ->Args({10, 0})
+    ->Args({3, 1})
+    ->Args({10, 1})
+    ->Unit(benchmark::kMillisecond);
+
 }  // namespace
 }  // namespace ibr
 
