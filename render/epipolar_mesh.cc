@@ -121,7 +121,7 @@ class Searcher {
   // costs 1 and the search cannot decide either; it is left to find that.)
   bool Textureless(Scratch& s) const {
     if (!(options_.textureless_std > 0) || !s.valid[anchor_]) return false;
-    const int count = std::max(options_.depth_samples, 2);
+    const int count = options_.depth_samples;
     const double first = s_min(), delta = (s_max() - s_min()) / (count - 1);
     bool inside = false;
     for (int i = 0; i < count; ++i) {
@@ -255,11 +255,10 @@ class Searcher {
   std::vector<EpipolarGeometry> geometry_;
 };
 
-// Semi-global aggregation (Hirschmuller) of a cost volume over a grid of
-// vertices, rows x cols x n, along 4 paths (both ways along rows and columns):
-// neighbouring vertices at hypotheses i and j pay min(p1 |i - j|, p2).
-std::vector<float> Aggregate(const std::vector<float>& cost, int rows, int cols, int n, float p1,
-                             float p2) {
+}  // namespace
+
+std::vector<float> AggregateSemiGlobal(const std::vector<float>& cost, int rows, int cols, int n,
+                                       float p1, float p2) {
   std::vector<float> total(cost.size(), 0.0f);
   // One path: `len` vertices from `start`, `stride` vertices apart.
   auto path = [&](int start, int stride, int len, std::vector<float>& prev,
@@ -297,6 +296,14 @@ std::vector<float> Aggregate(const std::vector<float>& cost, int rows, int cols,
   }
   return total;
 }
+
+std::optional<double> BestHypothesis(const float* cost, int count) {
+  const int best = ArgMin(cost, count);
+  if (best < 0) return std::nullopt;
+  return best + ParabolaOffset(cost, count, best);
+}
+
+namespace {
 
 // Textureless or unmatched vertices take the mean inverse depth of their
 // known neighbours, growing inwards from the known ones. False if none is known.
@@ -400,7 +407,7 @@ std::vector<int> Split(const std::vector<int>& axis) {
 cv::Mat SearchCoarseGrid(const Searcher& searcher, const RenderOptions& options, const Grid& grid,
                          const Level& level, int* textureless_count) {
   const int rows = static_cast<int>(level.y.size()), cols = static_cast<int>(level.x.size());
-  const int samples = std::max(options.depth_samples, 2);
+  const int samples = options.depth_samples;
   const double first = searcher.Parameter(searcher.s_min());
   const double delta = (searcher.Parameter(searcher.s_max()) - first) / (samples - 1);
   std::vector<float> cost(static_cast<size_t>(rows) * cols * samples);
@@ -438,7 +445,8 @@ cv::Mat SearchCoarseGrid(const Searcher& searcher, const RenderOptions& options,
     const double px_per_sample =
         searcher.parallax() * (searcher.s_max() - searcher.s_min()) / (samples - 1);
     const float p2 = static_cast<float>(options.smoothness);
-    total = Aggregate(cost, rows, cols, samples, static_cast<float>(p2 / 8 * px_per_sample), p2);
+    const float p1 = static_cast<float>(p2 / 8 * px_per_sample);
+    total = AggregateSemiGlobal(cost, rows, cols, samples, p1, p2);
     known.setTo(1);
   }
   const std::vector<float>& decide = options.smoothness > 0 ? total : cost;
@@ -446,10 +454,9 @@ cv::Mat SearchCoarseGrid(const Searcher& searcher, const RenderOptions& options,
   for (int r = 0; r < rows; ++r) {
     for (int c = 0; c < cols; ++c) {
       const float* v = &decide[(static_cast<size_t>(r) * cols + c) * samples];
-      const int best = ArgMin(v, samples);
+      const std::optional<double> best = BestHypothesis(v, samples);
       coarse.at<double>(r, c) =
-          best < 0 ? searcher.s_min()
-                   : searcher.InverseDepth(first + (best + ParabolaOffset(v, samples, best)) * delta);
+          best ? searcher.InverseDepth(first + *best * delta) : searcher.s_min();
     }
   }
   if (!FillFromNeighbours(coarse, known)) {
@@ -531,9 +538,8 @@ void RefineLevel(const Searcher& searcher, const RenderOptions& options, const G
       if (want.at<uchar>(y, x)) to_search.emplace_back(x, y);
     }
   }
-  const int samples = std::max(options.refine_samples, 2);
-  const double margin =
-      (searcher.s_max() - searcher.s_min()) / (std::max(options.depth_samples, 2) - 1);
+  const int samples = options.refine_samples;
+  const double margin = (searcher.s_max() - searcher.s_min()) / (options.depth_samples - 1);
   int skipped = 0, searched = 0;
 #pragma omp parallel reduction(+ : skipped, searched)
   {
@@ -552,11 +558,10 @@ void RefineLevel(const Searcher& searcher, const RenderOptions& options, const G
       const double to = searcher.Parameter(std::min(searcher.s_max(), hi.at<double>(y, x) + margin));
       const double step = (to - from) / (samples - 1);
       searcher.Sweep(scratch, from, step, samples, cost.data());
-      const int best = ArgMin(cost.data(), samples);
-      if (best < 0) continue;  // no pair sees it: the interpolation stays
+      const std::optional<double> best = BestHypothesis(cost.data(), samples);
+      if (!best) continue;  // no pair sees it: the interpolation stays
       ++searched;
-      s.at<double>(y, x) =
-          searcher.InverseDepth(from + (best + ParabolaOffset(cost.data(), samples, best)) * step);
+      s.at<double>(y, x) = searcher.InverseDepth(from + *best * step);
     }
   }
   work.refined += searched;
@@ -579,12 +584,12 @@ cv::Mat EpipolarMeshDepth(const Camera& target, const std::vector<ReferenceView>
     return cv::Mat(height, width, CV_32FC1, cv::Scalar(std::sqrt(range.near * range.far)));
   }
   const Searcher searcher(target, refs, options);
-  const int min_step = std::max(1, std::min(options.min_step, options.mesh_step));
+  const int min_step = options.min_step;
   const Grid grid{GridAxis(width, min_step), GridAxis(height, min_step)};
   cv::Mat s(grid.rows(), grid.cols(), CV_64F, cv::Scalar(0.0));  // inverse depth per fine vertex
 
   // The coarse grid: every vertex searched over the whole range.
-  const int stride = std::max(1, options.mesh_step / min_step);
+  const int stride = options.mesh_step / min_step;
   Level level{CoarseIndices(grid.cols(), stride), CoarseIndices(grid.rows(), stride),
               cv::Mat(grid.rows(), grid.cols(), CV_8U, cv::Scalar(1))};
   int textureless = 0;
@@ -612,7 +617,7 @@ std::optional<InverseDepthPlane> ProbeScenePlane(const Camera& target,
   if (!(searcher.parallax() > 0)) return std::nullopt;
   const int step = std::max(8, std::max(target.width(), target.height()) / 8);
   const std::vector<double> xs = GridAxis(target.width(), step), ys = GridAxis(target.height(), step);
-  const int samples = std::max(options.depth_samples, 2);
+  const int samples = options.depth_samples;
   const double first = searcher.Parameter(searcher.s_min());
   const double delta = (searcher.Parameter(searcher.s_max()) - first) / (samples - 1);
   std::vector<Eigen::Vector3d> probes;  // x, y, inverse depth
@@ -624,9 +629,9 @@ std::optional<InverseDepthPlane> ProbeScenePlane(const Camera& target,
         continue;
       }
       searcher.Sweep(scratch, first, delta, samples, cost.data());
-      const int best = ArgMin(cost.data(), samples);
-      if (best < 0) continue;
-      const double p = first + (best + ParabolaOffset(cost.data(), samples, best)) * delta;
+      const std::optional<double> best = BestHypothesis(cost.data(), samples);
+      if (!best) continue;
+      const double p = first + *best * delta;
       probes.emplace_back(x, y, searcher.InverseDepth(p));
     }
   }

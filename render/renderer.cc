@@ -5,12 +5,16 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <glog/logging.h>
 #include <opencv2/imgproc.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "common/status.h"
 #include "render/epipolar.h"
 #include "render/internal/epipolar_mesh.h"
 #include "scene/ranking.h"
@@ -64,6 +68,223 @@ bool SamePose(const Camera& a, const Camera& b) {
          a.intrinsics() == b.intrinsics();
 }
 
+// The reference best aligned with the target (SelectReferences' first).
+size_t BestAligned(const Camera& target, const std::vector<ReferenceView>& refs,
+                   double focus_depth) {
+  std::vector<Camera> cameras;
+  for (const ReferenceView& ref : refs) cameras.push_back(ref.camera);
+  return SelectReferences(target, cameras, 1, focus_depth)[0];
+}
+
+// --- texture mapping (thesis §5.2.3) ---------------------------------------
+
+// One reference as the blend sees it. Everything is in the target's camera
+// frame: a target pixel p at depth d is the point X = d K^-1 p, seen in the
+// reference at h ~ d (H p) + e, with H the infinite homography and e = K_ref t
+// the epipole (the target's centre seen by the reference). H p is linear along
+// a row: a step right adds H's first column (the epipolar search's incremental
+// form).
+struct BlendReference {
+  cv::Mat colour;              // CV_32FC3, the reference's image
+  Eigen::Matrix3d homography;  // H, target pixel to reference pixel at infinite depth
+  Eigen::Vector3d epipole;     // e = K_ref t, homogeneous
+  Eigen::Vector3d centre;      // the reference's centre
+  cv::Mat zbuffer;             // CV_32FC1, the nearest depth it sees (occlusion test only)
+};
+
+std::vector<BlendReference> PrepareBlendReferences(const Camera& target,
+                                                   const std::vector<ReferenceView>& refs) {
+  std::vector<BlendReference> blend;
+  blend.reserve(refs.size());
+  for (const ReferenceView& ref : refs) {
+    const EpipolarGeometry geometry(target, ref.camera);
+    blend.push_back({ToFloat(ref.bgr), geometry.InfiniteHomography(),
+                     ref.camera.intrinsics().K() * geometry.translation(),
+                     -(geometry.rotation().transpose() * geometry.translation()), cv::Mat()});
+  }
+  return blend;
+}
+
+// Keeps the nearer of `z` and each of the 2x2 pixels of `zbuffer` whose
+// bottom-right one is (x1, y1), those inside it.
+void KeepNearer2x2(int x1, int y1, float z, cv::Mat& zbuffer) {
+  for (int y = std::max(y1 - 1, 0); y <= std::min(y1, zbuffer.rows - 1); ++y) {
+    float* row = zbuffer.ptr<float>(y);
+    for (int x = std::max(x1 - 1, 0); x <= std::min(x1, zbuffer.cols - 1); ++x) {
+      row[x] = std::min(row[x], z);
+    }
+  }
+}
+
+// Splats the points of the target's rows [from, to) at `depth` into the
+// reference's z-buffer `zbuffer`: each into the 2x2 pixels around where the
+// reference sees it, so that a surface the reference sees magnified leaves no
+// holes, the nearest point kept.
+void SplatIntoZBuffer(const cv::Mat& depth, const BlendReference& ref, int from, int to,
+                      cv::Mat& zbuffer) {
+  const Eigen::Matrix3d& h = ref.homography;
+  const Eigen::Vector3d& e = ref.epipole;
+  for (int r = from; r < to; ++r) {
+    const float* row_depth = depth.ptr<float>(r);
+    const Eigen::Vector3d a = h * Eigen::Vector3d(0.5, r + 0.5, 1.0);
+    double ax = a.x(), ay = a.y(), az = a.z();
+    for (int c = 0; c < depth.cols; ++c, ax += h(0, 0), ay += h(1, 0), az += h(2, 0)) {
+      const double d = row_depth[c];
+      if (!(d > 0 && d < std::numeric_limits<float>::max())) continue;
+      const double pz = d * az + e.z();
+      if (!(pz > 0)) continue;
+      // OpenCV indices of the bottom-right pixel; +1 keeps the cast a floor.
+      const double x = (d * ax + e.x()) / pz + 0.5, y = (d * ay + e.y()) / pz + 0.5;
+      if (!(x > 0 && y > 0 && x < zbuffer.cols + 1 && y < zbuffer.rows + 1)) continue;
+      KeepNearer2x2(static_cast<int>(x), static_cast<int>(y), static_cast<float>(pz), zbuffer);
+    }
+  }
+}
+
+// The occlusion test's z-buffers: what each reference sees of the depth, every
+// target pixel's point splatted into it. A point farther than the z-buffer
+// there is hidden from that reference by a nearer one.
+void BuildZBuffers(const cv::Mat& depth, std::vector<BlendReference>& blend) {
+  const int k = static_cast<int>(blend.size()), middle = depth.rows / 2;
+  // Two halves of the target's rows per reference, each into its own buffer
+  // (no write races), merged by a minimum.
+  std::vector<cv::Mat> half(2 * k);
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int task = 0; task < 2 * k; ++task) {
+    const BlendReference& ref = blend[task / 2];
+    half[task].create(ref.colour.size(), CV_32FC1);
+    half[task].setTo(std::numeric_limits<float>::infinity());
+    const bool top = task % 2 == 0;
+    SplatIntoZBuffer(depth, ref, top ? 0 : middle, top ? middle : depth.rows, half[task]);
+  }
+  for (int j = 0; j < k; ++j) cv::min(half[2 * j], half[2 * j + 1], blend[j].zbuffer);
+}
+
+// One pixel's samples, from the references that see its point; scratch of
+// one thread, sized for every reference.
+struct PixelSamples {
+  explicit PixelSamples(size_t k) : colour(k), cosine(k), weight(k) {}
+  std::vector<std::array<float, 3>> colour;  // bilinear, BGR
+  std::vector<double> cosine;  // of the angle between the reference's ray and the target's
+  std::vector<double> weight;
+  int count = 0;
+};
+
+// The samples of the point at depth `d` along `ray` (K^-1 p) from the
+// references that see it: in front of the reference, inside its image, not
+// behind its z-buffer (with `occlusion`), on the target's side.
+// `at_infinity[j]` is H_j p.
+void GatherSamples(const std::vector<BlendReference>& blend,
+                   const std::vector<Eigen::Vector3d>& at_infinity, double d,
+                   const Eigen::Vector3d& ray, bool occlusion, PixelSamples& samples) {
+  const Eigen::Vector3d point = d * ray;
+  const Eigen::Vector3d to_target = (-point).normalized();
+  samples.count = 0;
+  for (size_t j = 0; j < blend.size(); ++j) {
+    const BlendReference& ref = blend[j];
+    const Eigen::Vector3d h = d * at_infinity[j] + ref.epipole;
+    if (!(h.z() > 0)) continue;
+    const double x = h.x() / h.z(), y = h.y() / h.z();
+    if (!SampleF<3>(ref.colour, x, y, samples.colour[samples.count].data())) continue;
+    if (occlusion && h.z() > kOcclusionMargin *
+                                 ref.zbuffer.at<float>(static_cast<int>(y), static_cast<int>(x))) {
+      continue;  // something nearer is in the way
+    }
+    const double cosine = (ref.centre - point).normalized().dot(to_target);
+    if (!(cosine > 0)) continue;
+    samples.cosine[samples.count++] = cosine;
+  }
+}
+
+// The samples' weights from their ray angles (RenderOptions::blending).
+void AngularWeights(RenderOptions::Blending blending, PixelSamples& samples) {
+  const int n = samples.count;
+  if (blending == RenderOptions::Blending::kCosine || n == 1) {
+    for (int j = 0; j < n; ++j) samples.weight[j] = samples.cosine[j];
+    return;
+  }
+  // Angles from 1 - cos = 2 sin^2(angle / 2), exact and cheaper than acos.
+  double worst = 0;
+  for (int j = 0; j < n; ++j) {
+    samples.weight[j] = 2 * std::asin(std::sqrt(std::max(0.0, 0.5 * (1 - samples.cosine[j]))));
+    worst = std::max(worst, samples.weight[j]);
+  }
+  // Relative to the worst angle (plus a little, so that it keeps a small
+  // weight and equal angles blend equally).
+  const double scale = worst * 1.1 + 1e-12;
+  for (int j = 0; j < n; ++j) samples.weight[j] = 1.0 - samples.weight[j] / scale;
+}
+
+// Photo-consistency (RenderOptions::consistency, > 0): a sample that disagrees
+// with the best-weighted one (the best-aligned reference) by a mean |colour
+// difference| d loses weight by 1 / (1 + (d / consistency)^2): where the
+// depth is wrong, or the point hidden from a reference, the references
+// disagree, and a blend of them would ghost; the best-aligned one alone is
+// sharper.
+void LowerInconsistentWeights(double consistency, PixelSamples& samples) {
+  const int n = samples.count;
+  int top = 0;
+  for (int j = 1; j < n; ++j) {
+    if (samples.weight[j] > samples.weight[top]) top = j;
+  }
+  const std::array<float, 3>& best = samples.colour[top];
+  for (int j = 0; j < n; ++j) {
+    const std::array<float, 3>& colour = samples.colour[j];
+    const double d = (std::abs(colour[0] - best[0]) + std::abs(colour[1] - best[1]) +
+                      std::abs(colour[2] - best[2])) /
+                     (3 * consistency);
+    samples.weight[j] /= 1 + d * d;
+  }
+}
+
+// The samples' mean by their weights, normalized; false where the weights sum
+// to nothing.
+bool WeightedMean(const PixelSamples& samples, cv::Vec3b* bgr) {
+  double total = 0, acc[3] = {0, 0, 0};
+  for (int j = 0; j < samples.count; ++j) {
+    total += samples.weight[j];
+    for (int ch = 0; ch < 3; ++ch) acc[ch] += samples.weight[j] * samples.colour[j][ch];
+  }
+  if (total <= 0) return false;
+  for (int ch = 0; ch < 3; ++ch) (*bgr)[ch] = cv::saturate_cast<uchar>(acc[ch] / total);
+  return true;
+}
+
+// One pixel's colour, blended from the references at depth `d` along `ray`;
+// false (and black) where none sees it or the depth is unknown.
+bool BlendPixel(const std::vector<BlendReference>& blend,
+                const std::vector<Eigen::Vector3d>& at_infinity, double d,
+                const Eigen::Vector3d& ray, const RenderOptions& options, PixelSamples& samples,
+                cv::Vec3b* bgr) {
+  *bgr = cv::Vec3b(0, 0, 0);
+  if (!(d > 0) || !std::isfinite(d)) return false;
+  GatherSamples(blend, at_infinity, d, ray, options.occlusion, samples);
+  if (samples.count == 0) return false;
+  AngularWeights(options.blending, samples);
+  if (options.consistency > 0 && samples.count > 1) {
+    LowerInconsistentWeights(options.consistency, samples);
+  }
+  return WeightedMean(samples, bgr);
+}
+
+// Row `r` of the blend; `at_infinity` and `samples` are the thread's scratch.
+void BlendRow(const std::vector<BlendReference>& blend, const Eigen::Matrix3d& k_inv,
+              const cv::Mat& depth, const RenderOptions& options, int r,
+              std::vector<Eigen::Vector3d>& at_infinity, PixelSamples& samples, cv::Vec3b* bgr,
+              uchar* coverage) {
+  const Eigen::Vector3d first(0.5, r + 0.5, 1.0);
+  for (size_t j = 0; j < blend.size(); ++j) at_infinity[j] = blend[j].homography * first;
+  Eigen::Vector3d ray = k_inv * first;
+  const Eigen::Vector3d step = k_inv.col(0);
+  const float* row_depth = depth.ptr<float>(r);
+  for (int c = 0; c < depth.cols; ++c) {
+    coverage[c] =
+        BlendPixel(blend, at_infinity, row_depth[c], ray, options, samples, &bgr[c]) ? 255 : 0;
+    ray += step;
+    for (size_t j = 0; j < blend.size(); ++j) at_infinity[j] += blend[j].homography.col(0);
+  }
+}
+
 // --- plane sweep (Yang et al.; Collins' space sweep) -----------------------
 
 cv::Mat PlaneSweepDepth(const Camera& target, const std::vector<ReferenceView>& refs,
@@ -77,7 +298,7 @@ cv::Mat PlaneSweepDepth(const Camera& target, const std::vector<ReferenceView>& 
   for (const ReferenceView& ref : refs) grey.push_back(ToGrey(ref.bgr));
   cv::Mat best_cost(size, CV_32FC1, cv::Scalar(std::numeric_limits<float>::infinity()));
   cv::Mat depth(size, CV_32FC1, cv::Scalar(kNoDepth));
-  const int planes = std::max(options.planes, 2);
+  const int planes = options.planes;
   const double s_far = 1.0 / options.depth_range.far, s_near = 1.0 / options.depth_range.near;
   const float truncation = static_cast<float>(options.truncation);
   // Out-of-image pixels warp to NaN, so that any difference with them is NaN
@@ -85,9 +306,7 @@ cv::Mat PlaneSweepDepth(const Camera& target, const std::vector<ReferenceView>& 
   const float kOutside = std::numeric_limits<float>::quiet_NaN();
   std::vector<cv::Mat> warped(k);
   cv::Mat cost, diff;
-  std::vector<Camera> cameras;
-  for (const ReferenceView& ref : refs) cameras.push_back(ref.camera);
-  const int anchor = static_cast<int>(SelectReferences(target, cameras, 1, PlaneDepth(options))[0]);
+  const int anchor = static_cast<int>(BestAligned(target, refs, PlaneDepth(options)));
   for (int i = 0; i < planes; ++i) {
     const double d = 1.0 / (s_far + (s_near - s_far) * i / (planes - 1));
     for (int j = 0; j < k; ++j) {
@@ -115,6 +334,142 @@ cv::Mat PlaneSweepDepth(const Camera& target, const std::vector<ReferenceView>& 
     depth.setTo(static_cast<float>(d), better);
   }
   return depth;
+}
+
+// INVALID_ARGUMENT for RenderOptions.<field>: "must be <rule> (got <value>)".
+absl::Status Breaks(absl::string_view field, absl::string_view rule, const absl::AlphaNum& got) {
+  return absl::InvalidArgumentError(
+      absl::StrCat("RenderOptions.", field, ": must be ", rule, " (got ", got, ")"));
+}
+
+// --- RenderView's steps ------------------------------------------------------
+
+// What RenderView needs of its inputs beyond RenderOptions::Validate: the
+// references, and the oracle's depth against the target.
+absl::Status CheckInputs(const Camera& target, const std::vector<ReferenceView>& refs,
+                         const RenderOptions& options) {
+  if (refs.empty()) return absl::InvalidArgumentError("render: no reference images");
+  for (const ReferenceView& ref : refs) {
+    if (ref.bgr.type() != CV_8UC3 || ref.bgr.cols != ref.camera.width() ||
+        ref.bgr.rows != ref.camera.height()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "render: reference ", ref.id.value(), " is not a CV_8UC3 image of its camera's size"));
+    }
+  }
+  if (refs.size() < 2 &&
+      (options.method == RenderMethod::kEpipolar || options.method == RenderMethod::kPlaneSweep)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("render: ", RenderMethodName(options.method),
+                     " compares references and needs at least 2 (got 1)"));
+  }
+  const cv::Mat& oracle = options.oracle_depth;
+  if (options.method == RenderMethod::kOracle &&
+      (oracle.cols != target.width() || oracle.rows != target.height())) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("RenderOptions.oracle_depth: must be the target's size, %dx%d (got %dx%d)",
+                        target.width(), target.height(), oracle.cols, oracle.rows));
+  }
+  return absl::OkStatus();
+}
+
+// A reference at the target's pose: auto returns it as it is.
+const ReferenceView* CoincidentReference(const Camera& target,
+                                         const std::vector<ReferenceView>& refs) {
+  for (const ReferenceView& ref : refs) {
+    if (SamePose(target, ref.camera)) return &ref;
+  }
+  return nullptr;
+}
+
+RenderResult AsItIs(const ReferenceView& ref) {
+  RenderResult result;
+  result.bgr = ref.bgr.clone();
+  result.coverage = cv::Mat(ref.bgr.size(), CV_8UC1, cv::Scalar(255));
+  result.method = RenderMethod::kNearest;
+  result.reason = absl::StrCat("target coincides with reference ", ref.id.value());
+  return result;
+}
+
+// The method that renders a view and why.
+struct MethodChoice {
+  RenderMethod method = RenderMethod::kAuto;
+  std::string reason;  // why auto chose it, or the method's name
+  // The homography's plane: fronto-parallel at PlaneDepth, unless auto found
+  // the scene's.
+  InverseDepthPlane plane;
+};
+
+// The method auto takes for a view without a coincident reference, skipping
+// what the view does not need, cheapest test first.
+MethodChoice ChooseAutomatically(const Camera& target, const std::vector<ReferenceView>& refs,
+                                 const RenderOptions& options, const InverseDepthPlane& fronto) {
+  double parallax = 0;
+  bool pure_rotation = true;
+  for (const ReferenceView& ref : refs) {
+    parallax = std::max(parallax, MaxParallax(target, ref.camera, options.depth_range));
+    pure_rotation = pure_rotation && EpipolarGeometry(target, ref.camera).centres_coincide();
+  }
+  if (pure_rotation) {
+    return {RenderMethod::kHomography,
+            "all centres coincide (pure rotation): the homography is exact", fronto};
+  }
+  if (refs.size() < 2) {
+    return {RenderMethod::kHomography,
+            "one reference: nothing to compare depths with, the plane proxy", fronto};
+  }
+  if (parallax < 0.5) {
+    return {RenderMethod::kHomography,
+            absl::StrFormat("depth moves pixels by at most %.2f px over the depth range: the "
+                            "homography is exact to half a pixel",
+                            parallax),
+            fronto};
+  }
+  double residual = 0;
+  if (auto fit = ProbeScenePlane(target, refs, options, &residual)) {
+    return {
+        RenderMethod::kHomography,
+        absl::StrFormat("the view shows one plane (90%% of the probes within %.2f px of it): its "
+                        "homography",
+                        residual),
+        *fit};
+  }
+  return {RenderMethod::kEpipolar,
+          absl::StrFormat("parallax up to %.0f px: depth search", parallax), fronto};
+}
+
+// options.method, or for kAuto what it chooses.
+MethodChoice ChooseMethod(const Camera& target, const std::vector<ReferenceView>& refs,
+                          const RenderOptions& options) {
+  const InverseDepthPlane fronto{0, 0, 1.0 / PlaneDepth(options)};
+  if (options.method == RenderMethod::kAuto) {
+    return ChooseAutomatically(target, refs, options, fronto);
+  }
+  return {options.method, RenderMethodName(options.method), fronto};
+}
+
+// The movie map: the best-aligned reference, resampled to the target's size.
+void NearestReference(const Camera& target, const std::vector<ReferenceView>& refs,
+                      const RenderOptions& options, cv::Mat* bgr, cv::Mat* coverage) {
+  const cv::Size size(target.width(), target.height());
+  const size_t best = BestAligned(target, refs, PlaneDepth(options));
+  cv::resize(refs[best].bgr, *bgr, size, 0, 0, cv::INTER_AREA);
+  *coverage = cv::Mat(size, CV_8UC1, cv::Scalar(255));
+}
+
+// The per-pixel depth of the chosen method, which is not kNearest.
+cv::Mat TargetDepth(const Camera& target, const std::vector<ReferenceView>& refs,
+                    const RenderOptions& options, const MethodChoice& choice,
+                    RenderResult::MeshStats* mesh) {
+  if (choice.method == RenderMethod::kHomography) {
+    return PlaneDepthMap(choice.plane, target.width(), target.height());
+  }
+  if (choice.method == RenderMethod::kOracle) return options.oracle_depth;
+  if (choice.method == RenderMethod::kEpipolar) {
+    return EpipolarMeshDepth(target, refs, options, mesh);
+  }
+  CHECK(choice.method == RenderMethod::kPlaneSweep)
+      << "no depth for " << RenderMethodName(choice.method);
+  return PlaneSweepDepth(target, refs, options);
 }
 
 }  // namespace
@@ -167,6 +522,47 @@ absl::StatusOr<RenderOptions::MatchCost> ParseMatchCost(const std::string& name)
       absl::StrCat("unknown matching cost '", name, "' (known: sad, zncc, census)"));
 }
 
+absl::Status RenderOptions::Validate() const {
+  if (refs < 1) return Breaks("refs", ">= 1", refs);
+  const DepthRange& range = depth_range;
+  if (!(range.near > 0 && range.near < range.far && std::isfinite(range.far))) {
+    return Breaks("depth_range", "0 < near < far < infinity",
+                  absl::StrFormat("near %g, far %g", range.near, range.far));
+  }
+  if (min_step < 1) return Breaks("min_step", ">= 1", min_step);
+  if (mesh_step < min_step) {
+    return Breaks("mesh_step", ">= RenderOptions.min_step",
+                  absl::StrFormat("%d < %d", mesh_step, min_step));
+  }
+  if (depth_samples < 2) return Breaks("depth_samples", ">= 2", depth_samples);
+  if (refine_samples < 2) return Breaks("refine_samples", ">= 2", refine_samples);
+  if (!(jump_px >= 0)) return Breaks("jump_px", ">= 0", jump_px);
+  if (patch_radius < 0) return Breaks("patch_radius", ">= 0", patch_radius);
+  if (match_cost != MatchCost::kSad && (patch_radius < 1 || patch_radius > 3)) {
+    return Breaks("patch_radius",
+                  "1 to 3 with RenderOptions.match_cost zncc or census (a census holds 64 taps)",
+                  patch_radius);
+  }
+  if (!(truncation > 0 && std::isfinite(truncation))) {
+    return Breaks("truncation", "> 0 and finite", truncation);
+  }
+  if (!(textureless_std >= 0)) return Breaks("textureless_std", ">= 0", textureless_std);
+  if (!(smoothness >= 0 && std::isfinite(smoothness))) {
+    return Breaks("smoothness", ">= 0 and finite", smoothness);
+  }
+  if (planes < 2) return Breaks("planes", ">= 2", planes);
+  if (window < 1 || window % 2 == 0) return Breaks("window", "odd and >= 1", window);
+  if (!(consistency >= 0)) return Breaks("consistency", ">= 0", consistency);
+  if (!(plane_depth >= 0 && std::isfinite(plane_depth))) {
+    return Breaks("plane_depth", ">= 0 and finite", plane_depth);
+  }
+  if (method == RenderMethod::kOracle && oracle_depth.type() != CV_32FC1) {
+    return Breaks("oracle_depth", "a CV_32FC1 depth map for the oracle method",
+                  oracle_depth.empty() ? "none" : "another type");
+  }
+  return absl::OkStatus();
+}
+
 std::vector<size_t> SelectReferences(const Camera& target, const std::vector<Camera>& cameras,
                                      int k, double focus_depth) {
   const Viewpoint view = ViewOf(target, focus_depth);
@@ -202,153 +598,22 @@ DepthRange TargetDepthRange(const DepthRange& scene, const Camera& target,
 void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs,
                     const cv::Mat& depth, const RenderOptions& options, cv::Mat* bgr,
                     cv::Mat* coverage) {
-  const RenderOptions::Blending blending = options.blending;
-  const bool occlusion = options.occlusion;
-  const double consistency = options.consistency;
   CHECK_EQ(depth.type(), CV_32FC1);
-  constexpr int kMaxRefs = 8;
-  const int width = target.width(), height = target.height();
-  const int k = std::min(static_cast<int>(refs.size()), kMaxRefs);
-  bgr->create(height, width, CV_8UC3);
-  coverage->create(height, width, CV_8UC1);
-  // Everything in the target's camera frame. A pixel p at depth d is the point
-  // X = d K^-1 p, seen in reference j at h ~ d * (H_j p) + K_j t_j with H_j the
-  // infinite homography: linear along a row, so a step right adds H_j's first
-  // column (the same incremental form as the epipolar search).
-  std::vector<cv::Mat> colour;
-  std::vector<EpipolarGeometry> geometry;
-  std::vector<Eigen::Vector3d> centre;  // reference centres in the target frame
-  for (int j = 0; j < k; ++j) {
-    colour.push_back(ToFloat(refs[j].bgr));
-    geometry.emplace_back(target, refs[j].camera);
-    centre.push_back(-(geometry[j].rotation().transpose() * geometry[j].translation()));
-  }
+  CHECK_EQ(depth.cols, target.width());
+  CHECK_EQ(depth.rows, target.height());
+  std::vector<BlendReference> blend = PrepareBlendReferences(target, refs);
+  if (options.occlusion) BuildZBuffers(depth, blend);
   const Eigen::Matrix3d k_inv = target.intrinsics().K().inverse();
-  // Occlusion: what each reference sees of the depth, a z-buffer made by
-  // splatting every target pixel's point into it (a 2x2 footprint, so a
-  // surface the reference sees magnified leaves no holes). A point farther
-  // than the z-buffer there is hidden from that reference by a nearer one.
-  std::vector<cv::Mat> zbuffer(k);
-  if (occlusion) {
-    // Two halves of the target's rows per reference, each into its own
-    // buffer (no write races), merged by a minimum.
-    std::vector<cv::Mat> half(2 * k);
-#pragma omp parallel for schedule(dynamic, 1)
-    for (int task = 0; task < 2 * k; ++task) {
-      const int j = task / 2;
-      cv::Mat& z = half[task];
-      z.create(refs[j].bgr.size(), CV_32FC1);
-      z.setTo(std::numeric_limits<float>::infinity());
-      const Eigen::Matrix3d h = geometry[j].InfiniteHomography();
-      const Eigen::Vector3d b = refs[j].camera.intrinsics().K() * geometry[j].translation();
-      const int from = task % 2 == 0 ? 0 : height / 2, to = task % 2 == 0 ? height / 2 : height;
-      for (int r = from; r < to; ++r) {
-        const float* row_depth = depth.ptr<float>(r);
-        const Eigen::Vector3d a = h * Eigen::Vector3d(0.5, r + 0.5, 1.0);
-        double ax = a.x(), ay = a.y(), az = a.z();
-        for (int c = 0; c < width; ++c, ax += h(0, 0), ay += h(1, 0), az += h(2, 0)) {
-          const double d = row_depth[c];
-          if (!(d > 0 && d < std::numeric_limits<float>::max())) continue;
-          const double pz = d * az + b.z();
-          if (!(pz > 0)) continue;
-          // The 2x2 pixels around the point, OpenCV indices; +1 keeps the cast a floor.
-          const double x = (d * ax + b.x()) / pz + 0.5, y = (d * ay + b.y()) / pz + 0.5;
-          if (!(x > 0 && y > 0 && x < z.cols + 1 && y < z.rows + 1)) continue;
-          const int x1 = static_cast<int>(x), y1 = static_cast<int>(y);  // x0 + 1
-          const float zf = static_cast<float>(pz);
-          for (int yy = std::max(y1 - 1, 0); yy <= std::min(y1, z.rows - 1); ++yy) {
-            float* zrow = z.ptr<float>(yy);
-            for (int xx = std::max(x1 - 1, 0); xx <= std::min(x1, z.cols - 1); ++xx) {
-              zrow[xx] = std::min(zrow[xx], zf);
-            }
-          }
-        }
-      }
-    }
-    for (int j = 0; j < k; ++j) cv::min(half[2 * j], half[2 * j + 1], zbuffer[j]);
-  }
-#pragma omp parallel for schedule(dynamic, 8)
-  for (int r = 0; r < height; ++r) {
-    auto* out = bgr->ptr<cv::Vec3b>(r);
-    auto* seen = coverage->ptr<uchar>(r);
-    const float* row_depth = depth.ptr<float>(r);
-    Eigen::Vector3d a[kMaxRefs], da[kMaxRefs], b[kMaxRefs];
-    for (int j = 0; j < k; ++j) {
-      const Eigen::Matrix3d h = geometry[j].InfiniteHomography();
-      a[j] = h * Eigen::Vector3d(0.5, r + 0.5, 1.0);
-      da[j] = h.col(0);
-      b[j] = refs[j].camera.intrinsics().K() * geometry[j].translation();
-    }
-    Eigen::Vector3d ray = k_inv * Eigen::Vector3d(0.5, r + 0.5, 1.0);
-    const Eigen::Vector3d dray = k_inv.col(0);
-    for (int c = 0; c < width; ++c, ray += dray) {
-      const double d = row_depth[c];
-      out[c] = cv::Vec3b(0, 0, 0);
-      seen[c] = 0;
-      if (!(d > 0) || !std::isfinite(d)) {
-        for (int j = 0; j < k; ++j) a[j] += da[j];
-        continue;
-      }
-      const Eigen::Vector3d point = d * ray;
-      const Eigen::Vector3d to_target = (-point).normalized();
-      // The samples and ray-angle cosines of the references that see the point.
-      float samples[kMaxRefs][3];
-      double cosines[kMaxRefs];
-      int n = 0;
-      for (int j = 0; j < k; ++j) {
-        const Eigen::Vector3d hj = d * a[j] + b[j];
-        a[j] += da[j];
-        if (!(hj.z() > 0)) continue;
-        const double x = hj.x() / hj.z(), y = hj.y() / hj.z();
-        if (!SampleF<3>(colour[j], x, y, samples[n])) continue;
-        if (occlusion && hj.z() > kOcclusionMargin * zbuffer[j].at<float>(static_cast<int>(y),
-                                                                          static_cast<int>(x))) {
-          continue;  // something nearer is in the way
-        }
-        cosines[n] = (centre[j] - point).normalized().dot(to_target);
-        if (cosines[n] > 0) ++n;
-      }
-      double weights[kMaxRefs];
-      if (blending == RenderOptions::Blending::kCosine || n == 1) {
-        for (int j = 0; j < n; ++j) weights[j] = cosines[j];
-      } else {
-        // Angles from 1 - cos = 2 sin^2(angle / 2), exact and cheaper than acos.
-        double angles[kMaxRefs], worst = 0;
-        for (int j = 0; j < n; ++j) {
-          angles[j] = 2 * std::asin(std::sqrt(std::max(0.0, 0.5 * (1 - cosines[j]))));
-          worst = std::max(worst, angles[j]);
-        }
-        // Relative to the worst angle (plus a little, so that it keeps a small
-        // weight and equal angles blend equally).
-        const double scale = worst * 1.1 + 1e-12;
-        for (int j = 0; j < n; ++j) weights[j] = 1.0 - angles[j] / scale;
-      }
-      // Photo-consistency: a sample that disagrees with the best-weighted one
-      // (the best-aligned reference) by a mean |colour difference| d loses
-      // weight by 1 / (1 + (d / tau)^2): where the depth is wrong, or the point
-      // hidden from a reference, the references disagree, and a blend of them
-      // would ghost; the best-aligned one alone is sharper.
-      if (consistency > 0 && n > 1) {
-        int top = 0;
-        for (int j = 1; j < n; ++j) {
-          if (weights[j] > weights[top]) top = j;
-        }
-        for (int j = 0; j < n; ++j) {
-          const double d = (std::abs(samples[j][0] - samples[top][0]) +
-                            std::abs(samples[j][1] - samples[top][1]) +
-                            std::abs(samples[j][2] - samples[top][2])) /
-                           (3 * consistency);
-          weights[j] /= 1 + d * d;
-        }
-      }
-      double total = 0, acc[3] = {0, 0, 0};
-      for (int j = 0; j < n; ++j) {
-        total += weights[j];
-        for (int ch = 0; ch < 3; ++ch) acc[ch] += weights[j] * samples[j][ch];
-      }
-      if (total <= 0) continue;
-      for (int ch = 0; ch < 3; ++ch) out[c][ch] = cv::saturate_cast<uchar>(acc[ch] / total);
-      seen[c] = 255;
+  bgr->create(depth.size(), CV_8UC3);
+  coverage->create(depth.size(), CV_8UC1);
+#pragma omp parallel
+  {
+    std::vector<Eigen::Vector3d> at_infinity(blend.size());
+    PixelSamples samples(blend.size());
+#pragma omp for schedule(dynamic, 8)
+    for (int r = 0; r < depth.rows; ++r) {
+      BlendRow(blend, k_inv, depth, options, r, at_infinity, samples, bgr->ptr<cv::Vec3b>(r),
+               coverage->ptr<uchar>(r));
     }
   }
 }
@@ -356,114 +621,19 @@ void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs
 absl::StatusOr<RenderResult> RenderView(const Camera& target,
                                         const std::vector<ReferenceView>& refs,
                                         const RenderOptions& options) {
-  if (refs.empty()) return absl::InvalidArgumentError("render: no reference images");
-  const DepthRange& range = options.depth_range;
-  if (!(range.near > 0) || !(range.far > range.near) || !std::isfinite(range.far)) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "render: depth range %g..%g: need 0 < near < far, finite", range.near, range.far));
+  IBR_RETURN_IF_ERROR(options.Validate());
+  IBR_RETURN_IF_ERROR(CheckInputs(target, refs, options));
+  if (options.method == RenderMethod::kAuto) {
+    if (const ReferenceView* same = CoincidentReference(target, refs)) return AsItIs(*same);
   }
-  if (options.mesh_step < 1 || options.min_step < 1 || options.patch_radius < 0 ||
-      options.window < 1 || options.window % 2 == 0) {
-    return absl::InvalidArgumentError(
-        "render: need mesh_step >= 1, min_step >= 1, patch_radius >= 0 and an odd window >= 1");
-  }
-  if (options.match_cost != RenderOptions::MatchCost::kSad &&
-      (options.patch_radius < 1 || options.patch_radius > 3)) {
-    return absl::InvalidArgumentError(
-        "render: zncc and census need a patch radius of 1 to 3 (census holds 64 taps)");
-  }
-  for (const ReferenceView& ref : refs) {
-    if (ref.bgr.type() != CV_8UC3 || ref.bgr.cols != ref.camera.width() ||
-        ref.bgr.rows != ref.camera.height()) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "render: reference ", ref.id.value(), " is not a CV_8UC3 image of its camera's size"));
-    }
-  }
-
-  if (refs.size() < 2 &&
-      (options.method == RenderMethod::kEpipolar || options.method == RenderMethod::kPlaneSweep)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "render: ", RenderMethodName(options.method),
-        " compares references and needs at least 2 (got 1)"));
-  }
+  MethodChoice choice = ChooseMethod(target, refs, options);
   RenderResult result;
-  RenderMethod method = options.method;
-  // The homography's plane: fronto-parallel at PlaneDepth, unless auto finds the scene's.
-  InverseDepthPlane plane{0, 0, 1.0 / PlaneDepth(options)};
-  if (method == RenderMethod::kAuto) {
-    // Skip what the scene does not need, cheapest test first.
-    for (const ReferenceView& ref : refs) {
-      if (SamePose(target, ref.camera)) {
-        result.bgr = ref.bgr.clone();
-        result.coverage = cv::Mat(ref.bgr.size(), CV_8UC1, cv::Scalar(255));
-        result.method = RenderMethod::kNearest;
-        result.reason = absl::StrCat("target coincides with reference ", ref.id.value());
-        return result;
-      }
-    }
-    double parallax = 0;
-    bool pure_rotation = true;
-    for (const ReferenceView& ref : refs) {
-      parallax = std::max(parallax, MaxParallax(target, ref.camera, range));
-      pure_rotation = pure_rotation && EpipolarGeometry(target, ref.camera).centres_coincide();
-    }
-    if (pure_rotation) {
-      method = RenderMethod::kHomography;
-      result.reason = "all centres coincide (pure rotation): the homography is exact";
-    } else if (refs.size() < 2) {
-      method = RenderMethod::kHomography;
-      result.reason = "one reference: nothing to compare depths with, the plane proxy";
-    } else if (parallax < 0.5) {
-      method = RenderMethod::kHomography;
-      result.reason = absl::StrFormat(
-          "depth moves pixels by at most %.2f px over the depth range: the homography is "
-          "exact to half a pixel",
-          parallax);
-    } else if (double residual = 0; auto fit = ProbeScenePlane(target, refs, options, &residual)) {
-      method = RenderMethod::kHomography;
-      plane = *fit;
-      result.reason = absl::StrFormat(
-          "the view shows one plane (90%% of the probes within %.2f px of it): its homography",
-          residual);
-    } else {
-      method = RenderMethod::kEpipolar;
-      result.reason = absl::StrFormat("parallax up to %.0f px: depth search", parallax);
-    }
+  result.method = choice.method;
+  result.reason = std::move(choice.reason);
+  if (choice.method == RenderMethod::kNearest) {
+    NearestReference(target, refs, options, &result.bgr, &result.coverage);
   } else {
-    result.reason = RenderMethodName(method);
-  }
-  result.method = method;
-
-  const int width = target.width(), height = target.height();
-  switch (method) {
-    case RenderMethod::kNearest: {
-      std::vector<Camera> cameras;
-      for (const ReferenceView& ref : refs) cameras.push_back(ref.camera);
-      const size_t best = SelectReferences(target, cameras, 1, PlaneDepth(options))[0];
-      cv::resize(refs[best].bgr, result.bgr, cv::Size(width, height), 0, 0, cv::INTER_AREA);
-      result.coverage = cv::Mat(height, width, CV_8UC1, cv::Scalar(255));
-      break;
-    }
-    case RenderMethod::kHomography:
-      result.depth = PlaneDepthMap(plane, width, height);
-      break;
-    case RenderMethod::kOracle:
-      if (options.oracle_depth.type() != CV_32FC1 || options.oracle_depth.cols != width ||
-          options.oracle_depth.rows != height) {
-        return absl::InvalidArgumentError("render: oracle needs the target's depth (CV_32FC1)");
-      }
-      result.depth = options.oracle_depth;
-      break;
-    case RenderMethod::kEpipolar:
-      result.depth = EpipolarMeshDepth(target, refs, options, &result.mesh);
-      break;
-    case RenderMethod::kPlaneSweep:
-      result.depth = PlaneSweepDepth(target, refs, options);
-      break;
-    case RenderMethod::kAuto:
-      LOG(FATAL) << "auto was resolved above";
-  }
-  if (!result.depth.empty()) {
+    result.depth = TargetDepth(target, refs, options, choice, &result.mesh);
     BlendWithDepth(target, refs, result.depth, options, &result.bgr, &result.coverage);
   }
   if (cv::countNonZero(result.coverage) == 0) {
