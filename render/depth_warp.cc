@@ -60,13 +60,20 @@ void DrawTriangle(const Vertex& p0, const Vertex& p1, const Vertex& p2, cv::Mat&
   const float area = (p1.x - p0.x) * (p2.y - p0.y) - (p2.x - p0.x) * (p1.y - p0.y);
   if (std::abs(area) < 1e-8f) return;
   const float inv_area = 1.0f / area;
-  // Pixel centres at +0.5: pixel i covers [i, i + 1).
-  const int x_lo = std::max(0, static_cast<int>(std::ceil(std::min({p0.x, p1.x, p2.x}) - 0.5f)));
-  const int x_hi = std::min(nearest.cols - 1,
-                            static_cast<int>(std::floor(std::max({p0.x, p1.x, p2.x}) - 0.5f)));
-  const int y_lo = std::max(0, static_cast<int>(std::ceil(std::min({p0.y, p1.y, p2.y}) - 0.5f)));
-  const int y_hi = std::min(nearest.rows - 1,
-                            static_cast<int>(std::floor(std::max({p0.y, p1.y, p2.y}) - 0.5f)));
+  // Pixel centres at +0.5: pixel i covers [i, i + 1). The box is clamped to
+  // the image in float first: a vertex just in front of the target projects
+  // far outside it, beyond what an int holds.
+  const float cols = static_cast<float>(nearest.cols), rows = static_cast<float>(nearest.rows);
+  auto clamp_x = [&](float v) { return std::clamp(v, -1.0f, cols); };
+  auto clamp_y = [&](float v) { return std::clamp(v, -1.0f, rows); };
+  const int x_lo =
+      std::max(0, static_cast<int>(std::ceil(clamp_x(std::min({p0.x, p1.x, p2.x}) - 0.5f))));
+  const int x_hi = std::min(
+      nearest.cols - 1, static_cast<int>(std::floor(clamp_x(std::max({p0.x, p1.x, p2.x}) - 0.5f))));
+  const int y_lo =
+      std::max(0, static_cast<int>(std::ceil(clamp_y(std::min({p0.y, p1.y, p2.y}) - 0.5f))));
+  const int y_hi = std::min(
+      nearest.rows - 1, static_cast<int>(std::floor(clamp_y(std::max({p0.y, p1.y, p2.y}) - 0.5f))));
   for (int y = y_lo; y <= y_hi; ++y) {
     float* row = nearest.ptr<float>(y);
     const float py = y + 0.5f;
@@ -86,7 +93,8 @@ void DrawTriangle(const Vertex& p0, const Vertex& p1, const Vertex& p2, cv::Mat&
 
 bool Spans(const Vertex& a, const Vertex& b, const Vertex& c, float max_ratio) {
   if (a.inverse == 0 || b.inverse == 0 || c.inverse == 0) return false;
-  const float lo = std::min({a.depth, b.depth, c.depth}), hi = std::max({a.depth, b.depth, c.depth});
+  const float lo = std::min({a.depth, b.depth, c.depth}),
+              hi = std::max({a.depth, b.depth, c.depth});
   return hi <= max_ratio * lo;
 }
 
@@ -103,6 +111,8 @@ cv::Mat RasteriseDepthMaps(const Camera& target, const std::vector<DepthMapView>
   for (const DepthMapView& map : maps) {
     CHECK_EQ(map.depth.type(), CV_32FC1);
     CHECK(map.depth.rows == map.camera.height() && map.depth.cols == map.camera.width());
+    CHECK(map.confidence.empty() ||
+          (map.confidence.type() == CV_32FC1 && map.confidence.size() == map.depth.size()));
     const std::vector<Vertex> vertices = ProjectVertices(target, map, options.min_confidence);
     const int w = map.camera.width(), h = map.camera.height();
 #pragma omp parallel for schedule(dynamic, 8)

@@ -555,7 +555,8 @@ void RefineLevel(const Searcher& searcher, const RenderOptions& options, const G
       }
       const double from =
           searcher.Parameter(std::max(searcher.s_min(), lo.at<double>(y, x) - margin));
-      const double to = searcher.Parameter(std::min(searcher.s_max(), hi.at<double>(y, x) + margin));
+      const double to =
+          searcher.Parameter(std::min(searcher.s_max(), hi.at<double>(y, x) + margin));
       const double step = (to - from) / (samples - 1);
       searcher.Sweep(scratch, from, step, samples, cost.data());
       const std::optional<double> best = BestHypothesis(cost.data(), samples);
@@ -596,7 +597,8 @@ cv::Mat EpipolarMeshDepth(const Camera& target, const std::vector<ReferenceView>
   const cv::Mat coarse = SearchCoarseGrid(searcher, options, grid, level, &textureless);
   for (size_t r = 0; r < level.y.size(); ++r) {
     for (size_t c = 0; c < level.x.size(); ++c) {
-      s.at<double>(level.y[r], level.x[c]) = coarse.at<double>(static_cast<int>(r), static_cast<int>(c));
+      s.at<double>(level.y[r], level.x[c]) =
+          coarse.at<double>(static_cast<int>(r), static_cast<int>(c));
     }
   }
   RenderResult::MeshStats work{coarse.rows * coarse.cols, textureless, 0, 0};
@@ -616,7 +618,8 @@ std::optional<InverseDepthPlane> ProbeScenePlane(const Camera& target,
   const Searcher searcher(target, refs, options);
   if (!(searcher.parallax() > 0)) return std::nullopt;
   const int step = std::max(8, std::max(target.width(), target.height()) / 8);
-  const std::vector<double> xs = GridAxis(target.width(), step), ys = GridAxis(target.height(), step);
+  const std::vector<double> xs = GridAxis(target.width(), step),
+                            ys = GridAxis(target.height(), step);
   const int samples = options.depth_samples;
   const double first = searcher.Parameter(searcher.s_min());
   const double delta = (searcher.Parameter(searcher.s_max()) - first) / (samples - 1);
@@ -639,7 +642,8 @@ std::optional<InverseDepthPlane> ProbeScenePlane(const Camera& target,
   if (probes.size() < kMinProbes) return std::nullopt;
   // Least squares, then again over the probes within a tolerance of the first
   // fit: one hypothesis step (what a probe can resolve), or jump_px if larger.
-  const double px_per_sample = searcher.parallax() * (searcher.s_max() - searcher.s_min()) / (samples - 1);
+  const double px_per_sample =
+      searcher.parallax() * (searcher.s_max() - searcher.s_min()) / (samples - 1);
   const double tolerance = std::max(options.jump_px, px_per_sample);
   InverseDepthPlane plane;
   std::vector<double> residuals;

@@ -32,18 +32,6 @@ absl::Status Rule(bool ok, const char* field, const std::string& rule) {
   return absl::InvalidArgumentError(absl::StrFormat("ReferenceDepthOptions.%s: %s", field, rule));
 }
 
-// OpenCV puts pixel centres at integers: conjugate a homography of ours.
-cv::Mat ToOpenCv(const Eigen::Matrix3d& h) {
-  Eigen::Matrix3d shift = Eigen::Matrix3d::Identity();
-  shift(0, 2) = shift(1, 2) = 0.5;
-  const Eigen::Matrix3d m = shift.inverse() * h * shift;
-  cv::Mat out(3, 3, CV_64F);
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) out.at<double>(r, c) = m(r, c);
-  }
-  return out;
-}
-
 // neighbour_from_reference, and the homography of the reference's plane z = d
 // (its optical axis) into the neighbour: K_n (R + t e3^T / d) K_r^-1.
 struct PlaneHomographies {
@@ -79,8 +67,9 @@ std::vector<double> InverseDepths(const std::vector<DepthView>& views, int index
     const auto far = other.ImgFromWorld(ref.camera.WorldFromImg(centre, ref.depth_range.far));
     if (near && far) parallax = std::max(parallax, (*near - *far).norm());
   }
-  const int planes = std::clamp(static_cast<int>(std::ceil(parallax / options.plane_step_px)) + 1,
-                                options.min_planes, options.max_planes);
+  const double steps = std::min(std::ceil(parallax / options.plane_step_px) + 1,
+                                static_cast<double>(options.max_planes));
+  const int planes = std::max(static_cast<int>(steps), options.min_planes);
   const double s_far = 1.0 / ref.depth_range.far, s_near = 1.0 / ref.depth_range.near;
   std::vector<double> s(planes);
   for (int i = 0; i < planes; ++i) s[i] = s_far + (s_near - s_far) * i / (planes - 1);
@@ -120,8 +109,8 @@ void NeighbourCost(const WindowStats& ref, const cv::Mat& grey, const Eigen::Mat
                    int window, NeighbourBuffers& buffers) {
   const cv::Size size = ref.centred.size();
   cv::Mat& warped = buffers.warped;
-  cv::warpPerspective(grey, warped, ToOpenCv(h), size, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
-                      cv::BORDER_REPLICATE);
+  cv::warpPerspective(grey, warped, ToOpenCvHomography(h), size,
+                      cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
   const cv::Size box(window, window);
   cv::boxFilter(warped, buffers.mean, CV_32F, box, {-1, -1}, true, cv::BORDER_REFLECT);
   cv::multiply(warped, warped, buffers.product);
@@ -377,7 +366,8 @@ std::vector<int> SelectDepthNeighbours(const std::vector<DepthView>& views, int 
     const Eigen::Vector3d other_forward =
         other.cam_from_world().rotation.conjugate() * Eigen::Vector3d::UnitZ();
     if (forward.dot(other_forward) < std::cos(60.0 * M_PI / 180.0)) continue;
-    const Eigen::Vector3d a = (centre - focus).normalized(), b = (other.Center() - focus).normalized();
+    const Eigen::Vector3d a = (centre - focus).normalized(),
+                          b = (other.Center() - focus).normalized();
     const double angle = std::acos(std::clamp(a.dot(b), -1.0, 1.0));
     if (angle < 1e-6) continue;  // the same centre: no parallax at all
     scored.push_back({std::abs(std::log(angle / kBestAngle)), i});
@@ -395,13 +385,45 @@ absl::StatusOr<ReferenceDepth> EstimateReferenceDepth(const std::vector<DepthVie
                                                       const std::vector<int>& neighbours,
                                                       const ReferenceDepthOptions& options) {
   if (absl::Status valid = options.Validate(); !valid.ok()) return valid;
+  if (index < 0 || index >= static_cast<int>(views.size())) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("reference %d: not one of the %d views", index, views.size()));
+  }
+  for (int n : neighbours) {
+    if (n < 0 || n >= static_cast<int>(views.size()) || n == index) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("reference %d: neighbour %d is not another of the %d views", index, n,
+                          views.size()));
+    }
+  }
+  for (int i : neighbours) {
+    const DepthView& v = views[i];
+    if (v.grey.type() != CV_32FC1 || v.grey.cols != v.camera.width() ||
+        v.grey.rows != v.camera.height()) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "view %d: grey must be a CV_32FC1 image of its camera's size", i));
+    }
+  }
+  {
+    const DepthView& v = views[index];
+    if (v.grey.type() != CV_32FC1 || v.grey.cols != v.camera.width() ||
+        v.grey.rows != v.camera.height()) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "view %d: grey must be a CV_32FC1 image of its camera's size", index));
+    }
+    if (!(v.depth_range.near > 0 && v.depth_range.far > v.depth_range.near &&
+          std::isfinite(v.depth_range.far))) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "view %d: depth range %g..%g: need 0 < near < far, finite", index, v.depth_range.near,
+          v.depth_range.far));
+    }
+  }
   if (neighbours.empty()) {
     return absl::InvalidArgumentError(absl::StrFormat(
         "reference %d: no neighbour to match against (one view, or none that sees what it "
         "sees with parallax)", index));
   }
   const DepthView& ref = views[index];
-  CHECK_EQ(ref.grey.type(), CV_32FC1);
   const std::vector<double> s = InverseDepths(views, index, neighbours, options);
   const WindowStats stats = StatsOf(ref.grey, options.window);
   cv::Mat standard_deviation;
@@ -432,8 +454,7 @@ absl::StatusOr<ReferenceDepth> EstimateReferenceDepth(const std::vector<DepthVie
       const int best = static_cast<int>(std::min_element(total, total + d) - total);
       double offset = 0;
       if (best > 0 && best + 1 < d) {
-        const uint16_t* raw = volume.At(r, c);
-        const double a = raw[best - 1], b = raw[best], e = raw[best + 1];
+        const double a = total[best - 1], b = total[best], e = total[best + 1];
         const double curvature = a - 2 * b + e;
         if (curvature > 0) offset = std::clamp(0.5 * (a - e) / curvature, -0.5, 0.5);
       }
@@ -460,6 +481,9 @@ void ApplyGeometricConsistency(const std::vector<DepthView>& views,
     if (maps[i].depth.empty()) continue;
     const Camera& ref = views[i].camera;
     keep[i] = cv::Mat::zeros(maps[i].depth.size(), CV_8UC1);
+    // A map matched against fewer neighbours than min_consistent needs all of them.
+    const int required =
+        std::min(options.min_consistent, static_cast<int>(maps[i].neighbours.size()));
 #pragma omp parallel for schedule(static)
     for (int r = 0; r < ref.height(); ++r) {
       for (int c = 0; c < ref.width(); ++c) {
@@ -477,14 +501,14 @@ void ApplyGeometricConsistency(const std::vector<DepthView>& views,
           const int oc = std::min(static_cast<int>(seen->x()), other.width() - 1);
           const int orow = std::min(static_cast<int>(seen->y()), other.height() - 1);
           const float z_other = maps[n].depth.at<float>(orow, oc);
-          if (!(z_other > 0) ||
+          if (!(maps[n].confidence.at<float>(orow, oc) > 0) || !(z_other > 0) ||
               std::abs(z_other - in_other.z()) > options.consistency_depth * in_other.z()) {
             continue;
           }
           const auto back = ref.ImgFromWorld(other.WorldFromImg(*seen, z_other));
           if (back && (*back - pixel).norm() <= options.consistency_px) ++agree;
         }
-        if (agree >= options.min_consistent) keep[i].at<uint8_t>(r, c) = 1;
+        if (agree >= required) keep[i].at<uint8_t>(r, c) = 1;
       }
     }
   }

@@ -35,14 +35,13 @@ namespace ibr {
 //    p2 for a jump), winner-take-all, a parabola through the minimum's
 //    neighbours for the sub-plane depth.
 // 4. Confidence in [0, 1]: 0 where the reference's window is textureless
-//    (grey std under `min_texture`), where the best ZNCC is poor, or where
-//    the minimum is not unique; the rest by how well the best ZNCC matches.
+//    (grey std under `min_texture`) or the best ZNCC poor (under `min_zncc`);
+//    the rest by how well the best ZNCC matches.
 // 5. With every reference's map at hand (ApplyGeometricConsistency): a pixel
 //    keeps its confidence only where at least `min_consistent` neighbours'
-//    maps agree with its depth (relative difference under
-//    `consistency_depth`, and the point reprojected back within
-//    `consistency_px`); elsewhere it gets 0. A confident wrong depth is what
-//    rendering must not get.
+//    maps (all of them, if it has fewer) agree, confidently, with its depth (relative difference
+//    under `consistency_depth`, and the point reprojected back within `consistency_px`); elsewhere
+//    it gets 0. A confident wrong depth is what rendering must not get.
 
 struct ReferenceDepthOptions {
   int neighbours = 4;            // views matched against each reference
@@ -73,7 +72,8 @@ struct DepthView {
 };
 
 struct ReferenceDepth {
-  cv::Mat depth;       // CV_32FC1 depth along the optical axis; 0 where none was found
+  cv::Mat depth;       // CV_32FC1 depth along the optical axis, everywhere; where the
+                       // confidence is 0 it is what the aggregation carried in: a guess
   cv::Mat confidence;  // CV_32FC1 in [0, 1]
   std::vector<int> neighbours;  // the views it was matched against
   int planes = 0;               // hypotheses searched
@@ -86,8 +86,9 @@ struct ReferenceDepth {
 // see the same surfaces). Fewer than `count` when fewer qualify.
 std::vector<int> SelectDepthNeighbours(const std::vector<DepthView>& views, int index, int count);
 
-// Steps 1-4 for one reference. INVALID_ARGUMENT for bad options or no
-// neighbour.
+// Steps 1-4 for one reference. INVALID_ARGUMENT for bad options, an index or
+// neighbour out of range (or the reference itself), a grey image not of its
+// camera's size, a bad depth range, or no neighbour.
 absl::StatusOr<ReferenceDepth> EstimateReferenceDepth(const std::vector<DepthView>& views,
                                                       int index,
                                                       const std::vector<int>& neighbours,

@@ -15,6 +15,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "common/status.h"
+#include "render/depth_warp.h"
 #include "render/epipolar.h"
 #include "render/internal/epipolar_mesh.h"
 #include "scene/ranking.h"
@@ -33,18 +34,6 @@ cv::Mat ToFloat(const cv::Mat& bgr) {
   cv::Mat f;
   bgr.convertTo(f, CV_32FC3);
   return f;
-}
-
-// OpenCV puts pixel centres at integers: conjugate a homography of ours.
-cv::Mat ToOpenCvHomography(const Eigen::Matrix3d& h) {
-  Eigen::Matrix3d shift = Eigen::Matrix3d::Identity();
-  shift(0, 2) = shift(1, 2) = 0.5;
-  const Eigen::Matrix3d m = shift.inverse() * h * shift;
-  cv::Mat out(3, 3, CV_64F);
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) out.at<double>(r, c) = m(r, c);
-  }
-  return out;
 }
 
 double PlaneDepth(const RenderOptions& options) {
@@ -90,6 +79,8 @@ struct BlendReference {
   Eigen::Vector3d epipole;     // e = K_ref t, homogeneous
   Eigen::Vector3d centre;      // the reference's centre
   cv::Mat zbuffer;             // CV_32FC1, the nearest depth it sees (occlusion test only)
+  cv::Mat own_depth;           // ReferenceView::depth: what it sees, when the scene ships it
+  cv::Mat confidence;          // ReferenceView::confidence
 };
 
 std::vector<BlendReference> PrepareBlendReferences(const Camera& target,
@@ -100,7 +91,8 @@ std::vector<BlendReference> PrepareBlendReferences(const Camera& target,
     const EpipolarGeometry geometry(target, ref.camera);
     blend.push_back({ToFloat(ref.bgr), geometry.InfiniteHomography(),
                      ref.camera.intrinsics().K() * geometry.translation(),
-                     -(geometry.rotation().transpose() * geometry.translation()), cv::Mat()});
+                     -(geometry.rotation().transpose() * geometry.translation()), cv::Mat(),
+                     ref.depth, ref.confidence});
   }
   return blend;
 }
@@ -163,10 +155,11 @@ void BuildZBuffers(const cv::Mat& depth, std::vector<BlendReference>& blend) {
 // One pixel's samples, from the references that see its point; scratch of
 // one thread, sized for every reference.
 struct PixelSamples {
-  explicit PixelSamples(size_t k) : colour(k), cosine(k), weight(k) {}
+  explicit PixelSamples(size_t k) : colour(k), cosine(k), weight(k), confidence(k) {}
   std::vector<std::array<float, 3>> colour;  // bilinear, BGR
   std::vector<double> cosine;  // of the angle between the reference's ray and the target's
   std::vector<double> weight;
+  std::vector<double> confidence;  // of the reference's own depth there (1 without one)
   int count = 0;
 };
 
@@ -186,12 +179,21 @@ void GatherSamples(const std::vector<BlendReference>& blend,
     if (!(h.z() > 0)) continue;
     const double x = h.x() / h.z(), y = h.y() / h.z();
     if (!SampleF<3>(ref.colour, x, y, samples.colour[samples.count].data())) continue;
-    if (occlusion && h.z() > kOcclusionMargin *
-                                 ref.zbuffer.at<float>(static_cast<int>(y), static_cast<int>(x))) {
+    const int col = static_cast<int>(x), row = static_cast<int>(y);
+    if (occlusion && h.z() > kOcclusionMargin * ref.zbuffer.at<float>(row, col)) {
       continue;  // something nearer is in the way
+    }
+    double confidence = 1;
+    if (!ref.own_depth.empty()) {
+      if (!ref.confidence.empty()) confidence = ref.confidence.at<float>(row, col);
+      // The reference's own depth, where it is confident, says what it sees
+      // there: a point well behind that is hidden from it.
+      const float seen = ref.own_depth.at<float>(row, col);
+      if (confidence > 0 && seen > 0 && h.z() > kOcclusionMargin * seen) continue;
     }
     const double cosine = (ref.centre - point).normalized().dot(to_target);
     if (!(cosine > 0)) continue;
+    samples.confidence[samples.count] = confidence;
     samples.cosine[samples.count++] = cosine;
   }
 }
@@ -261,6 +263,9 @@ bool BlendPixel(const std::vector<BlendReference>& blend,
   GatherSamples(blend, at_infinity, d, ray, options.occlusion, samples);
   if (samples.count == 0) return false;
   AngularWeights(options.blending, samples);
+  // Times the confidence of the reference's depth there, with a floor: where
+  // no reference is confident (a uniform surface) they still blend.
+  for (int j = 0; j < samples.count; ++j) samples.weight[j] *= 0.1 + 0.9 * samples.confidence[j];
   if (options.consistency > 0 && samples.count > 1) {
     LowerInconsistentWeights(options.consistency, samples);
   }
@@ -362,6 +367,25 @@ absl::Status CheckInputs(const Camera& target, const std::vector<ReferenceView>&
         absl::StrCat("render: ", RenderMethodName(options.method),
                      " compares references and needs at least 2 (got 1)"));
   }
+  for (const ReferenceView& ref : refs) {
+    const bool sized = ref.depth.empty() || (ref.depth.type() == CV_32FC1 &&
+                                             ref.depth.size() == ref.bgr.size());
+    const bool confidence_sized =
+        ref.confidence.empty() ||
+        (ref.confidence.type() == CV_32FC1 && ref.confidence.size() == ref.bgr.size());
+    if (!sized || !confidence_sized) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "render: reference ", ref.id.value(),
+          "'s depth map or confidence is not a CV_32FC1 image of its size"));
+    }
+  }
+  if (options.method == RenderMethod::kDepth &&
+      std::none_of(refs.begin(), refs.end(),
+                   [](const ReferenceView& ref) { return !ref.depth.empty(); })) {
+    return absl::FailedPreconditionError(
+        "render: depth warps the references' depth maps, and none of these references has one "
+        "(compute them with `ibr scene depth`, or use another method)");
+  }
   const cv::Mat& oracle = options.oracle_depth;
   if (options.method == RenderMethod::kOracle &&
       (oracle.cols != target.width() || oracle.rows != target.height())) {
@@ -413,6 +437,11 @@ MethodChoice ChooseAutomatically(const Camera& target, const std::vector<Referen
     return {RenderMethod::kHomography,
             "all centres coincide (pure rotation): the homography is exact", fronto};
   }
+  if (std::all_of(refs.begin(), refs.end(),
+                  [](const ReferenceView& ref) { return !ref.depth.empty(); })) {
+    return {RenderMethod::kDepth, "every reference ships its depth map: warped, no search",
+            fronto};
+  }
   if (refs.size() < 2) {
     return {RenderMethod::kHomography,
             "one reference: nothing to compare depths with, the plane proxy", fronto};
@@ -456,6 +485,20 @@ void NearestReference(const Camera& target, const std::vector<ReferenceView>& re
   *coverage = cv::Mat(size, CV_8UC1, cv::Scalar(255));
 }
 
+// kDepth: the references' depth maps rasterised into the target; what none
+// covers takes the far side of its surroundings, else the far end of the
+// depth range, so that no pixel is left without depth.
+cv::Mat DepthFromReferenceMaps(const Camera& target, const std::vector<ReferenceView>& refs,
+                               const RenderOptions& options) {
+  std::vector<DepthMapView> maps;
+  for (const ReferenceView& ref : refs) {
+    if (!ref.depth.empty()) maps.push_back({ref.camera, ref.depth, ref.confidence});
+  }
+  cv::Mat depth = RasteriseDepthMaps(target, maps, DepthWarpOptions());
+  FillDepthHoles(depth, static_cast<float>(options.depth_range.far));
+  return depth;
+}
+
 // The per-pixel depth of the chosen method, which is not kNearest.
 cv::Mat TargetDepth(const Camera& target, const std::vector<ReferenceView>& refs,
                     const RenderOptions& options, const MethodChoice& choice,
@@ -464,6 +507,7 @@ cv::Mat TargetDepth(const Camera& target, const std::vector<ReferenceView>& refs
     return PlaneDepthMap(choice.plane, target.width(), target.height());
   }
   if (choice.method == RenderMethod::kOracle) return options.oracle_depth;
+  if (choice.method == RenderMethod::kDepth) return DepthFromReferenceMaps(target, refs, options);
   if (choice.method == RenderMethod::kEpipolar) {
     return EpipolarMeshDepth(target, refs, options, mesh);
   }
@@ -488,17 +532,21 @@ const char* RenderMethodName(RenderMethod method) {
       return "homography";
     case RenderMethod::kOracle:
       return "oracle";
+    case RenderMethod::kDepth:
+      return "depth";
   }
   return "?";
 }
 
 absl::StatusOr<RenderMethod> ParseRenderMethod(const std::string& name) {
   for (RenderMethod m : {RenderMethod::kAuto, RenderMethod::kEpipolar, RenderMethod::kPlaneSweep,
-                         RenderMethod::kNearest, RenderMethod::kHomography, RenderMethod::kOracle}) {
+                         RenderMethod::kNearest, RenderMethod::kHomography, RenderMethod::kOracle,
+                         RenderMethod::kDepth}) {
     if (name == RenderMethodName(m)) return m;
   }
   return absl::InvalidArgumentError(absl::StrCat(
-      "unknown method '", name, "' (known: auto, epipolar, planesweep, nearest, homography, oracle)"));
+      "unknown method '", name,
+      "' (known: auto, epipolar, planesweep, nearest, homography, oracle, depth)"));
 }
 
 const char* MatchCostName(RenderOptions::MatchCost cost) {

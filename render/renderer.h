@@ -2,6 +2,7 @@
 #define IBR_RENDER_RENDERER_H_
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
@@ -14,9 +15,10 @@
 
 namespace ibr {
 
-// View synthesis from calibrated reference images, without depth maps
-// (thesis ch. 5). All methods blend the references with the same texture
-// mapping (BlendWithDepth) and differ in where the depth comes from.
+// View synthesis from calibrated reference images (thesis ch. 5): by depth
+// search without depth maps, or by warping the references' own depth maps
+// where the scene ships them. All methods blend the references with the same
+// texture mapping (BlendWithDepth) and differ in where the depth comes from.
 
 enum class RenderMethod {
   kAuto,        // choose per view (see RenderView), and say why
@@ -25,14 +27,28 @@ enum class RenderMethod {
   kNearest,     // the best reference, shown as it is (the movie map, §2.7.2)
   kHomography,  // one plane (or infinite depth) as the proxy
   kOracle,      // texture mapping with the ground-truth depth: the floor
+  kDepth,       // the references' own depth maps, computed once per scene, warped: no search
 };
 const char* RenderMethodName(RenderMethod method);
 absl::StatusOr<RenderMethod> ParseRenderMethod(const std::string& name);
 
 struct ReferenceView {
+  ReferenceView() = default;
+  ReferenceView(ImageId id, Camera camera, cv::Mat bgr, cv::Mat depth = {},
+                cv::Mat confidence = {})
+      : id(id), camera(std::move(camera)), bgr(std::move(bgr)), depth(std::move(depth)),
+        confidence(std::move(confidence)) {}
+
   ImageId id;
   Camera camera;
   cv::Mat bgr;  // CV_8UC3, the camera's size
+  // The reference's own depth map (render/reference_depth.h), when the scene
+  // ships one: CV_32FC1 along its optical axis, 0 where none, and its
+  // confidence (CV_32FC1 in [0, 1]). Empty: the reference has none. Where it
+  // has one, the blend also skips the reference at a point it sees a nearer
+  // surface in front of, and weighs its samples by their confidence.
+  cv::Mat depth;
+  cv::Mat confidence;
 };
 
 // How to render a view. Each field's rule is in its comment; Validate checks
@@ -169,9 +185,11 @@ void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs
 
 // Renders one target view. INVALID_ARGUMENT for no references, a reference
 // image not of its camera's size, fewer than 2 references for a method that
-// compares them, options that fail Validate or an oracle depth not of the
-// target's size; FAILED_PRECONDITION when no reference overlaps the view
-// (nothing to render from) instead of a black image.
+// compares them, options that fail Validate, an oracle depth not of the
+// target's size, or a reference depth map or confidence not CV_32FC1 of its
+// size; FAILED_PRECONDITION when no reference overlaps the view (nothing to
+// render from) instead of a black image, or for kDepth when no reference has
+// a depth map.
 absl::StatusOr<RenderResult> RenderView(const Camera& target,
                                         const std::vector<ReferenceView>& refs,
                                         const RenderOptions& options);

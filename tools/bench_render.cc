@@ -6,6 +6,7 @@
 #include <map>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -14,6 +15,7 @@
 #include "common/stats.h"
 #include "common/status.h"
 #include "render/metrics.h"
+#include "render/reference_depth.h"
 #include "render/renderer.h"
 #include "scene/io/synth.h"
 #include "tools/plot.h"
@@ -26,6 +28,15 @@ struct Config {
   RenderMethod method;
   RenderOptions options;
   std::string params;  // as written to results.csv
+  bool shipped_depth = false;  // the references carry the depth maps computed once
+};
+
+// How the references' own depth maps came out.
+struct ReferenceDepthStats {
+  double ms_per_reference = 0;            // to compute, all of a scene's over its count
+  double within_1_percent = 0;            // share of surface pixels within 1% of the truth
+  double confident = 0;                   // share of surface pixels with confidence > 0
+  double confident_within_1_percent = 0;  // of those, within 1%
 };
 
 struct Row {
@@ -73,6 +84,11 @@ std::vector<Config> Configs(bool quick) {
     configs.push_back({method, o, std::move(params)});
   };
   const RenderOptions base;
+  // With the references' depth maps, computed once per scene.
+  for (RenderMethod method : {RenderMethod::kDepth, RenderMethod::kAuto}) {
+    add(method, base, "refs=3;shipped-depth");
+    configs.back().shipped_depth = true;
+  }
   add(RenderMethod::kNearest, base, "refs=1");
   add(RenderMethod::kHomography, base, "refs=3");
   add(RenderMethod::kOracle, base, "refs=3");
@@ -135,10 +151,58 @@ struct SceneData {
   std::vector<ReferenceView> refs;
   std::vector<NamedCamera> targets;
   std::vector<cv::Mat> truth, depth;
+  std::vector<ReferenceDepth> ref_depth;  // computed once, as `ibr scene depth` would
+  ReferenceDepthStats depth_stats;
 };
 
+// Every reference's depth map from its own pixels (render/reference_depth.h),
+// timed, and how it compares with the truth.
+void ComputeReferenceDepth(const std::vector<cv::Mat>& truth, SceneData& data) {
+  std::vector<DepthView> views;
+  for (size_t i = 0; i < data.refs.size(); ++i) {
+    double lo, hi;
+    cv::minMaxLoc(truth[i], &lo, &hi, nullptr, nullptr, truth[i] > 0);
+    cv::Mat grey, grey_f;
+    cv::cvtColor(data.refs[i].bgr, grey, cv::COLOR_BGR2GRAY);
+    grey.convertTo(grey_f, CV_32F);
+    views.push_back({data.refs[i].camera, grey_f, {lo / 1.05, hi * 1.05}});
+  }
+  const ReferenceDepthOptions options;
+  data.ref_depth.resize(views.size());
+  const auto start = std::chrono::steady_clock::now();
+  for (int i = 0; i < static_cast<int>(views.size()); ++i) {
+    absl::StatusOr<ReferenceDepth> map = EstimateReferenceDepth(
+        views, i, SelectDepthNeighbours(views, i, options.neighbours), options);
+    if (map.ok()) data.ref_depth[i] = *std::move(map);  // else (no parallax): none
+  }
+  ApplyGeometricConsistency(views, data.ref_depth, options);
+  data.depth_stats.ms_per_reference =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+          .count() / static_cast<double>(views.size());
+  double surface = 0, within = 0, confident = 0, confident_within = 0;
+  for (size_t i = 0; i < views.size(); ++i) {
+    if (data.ref_depth[i].depth.empty()) continue;
+    for (int r = 0; r < truth[i].rows; ++r) {
+      for (int c = 0; c < truth[i].cols; ++c) {
+        const float t = truth[i].at<float>(r, c);
+        if (!(t > 0)) continue;
+        const bool right = std::abs(data.ref_depth[i].depth.at<float>(r, c) - t) <= 0.01f * t;
+        const bool sure = data.ref_depth[i].confidence.at<float>(r, c) > 0;
+        ++surface;
+        within += right;
+        confident += sure;
+        confident_within += right && sure;
+      }
+    }
+  }
+  data.depth_stats.within_1_percent = surface > 0 ? within / surface : 0;
+  data.depth_stats.confident = surface > 0 ? confident / surface : 0;
+  data.depth_stats.confident_within_1_percent = confident > 0 ? confident_within / confident : 0;
+}
+
 SceneData MakeScene(const std::string& name, int width, int height, int max_targets) {
-  SceneData data{*MakeSynthPreset(name, width, height), {1e300, 0}, {}, {}, {}, {}};
+  SceneData data{*MakeSynthPreset(name, width, height), {1e300, 0}, {}, {}, {}, {}, {}, {}};
+  std::vector<cv::Mat> ref_truth;
   for (size_t i = 0; i < data.preset.references.size(); ++i) {
     const NamedCamera& reference = data.preset.references[i];
     ReferenceView view{ImageId(static_cast<uint32_t>(i + 1)), reference.camera, {}};
@@ -148,7 +212,9 @@ SceneData MakeScene(const std::string& name, int width, int height, int max_targ
     cv::minMaxLoc(depth, &lo, &hi, nullptr, nullptr, depth > 0);  // 0: the background
     data.range = {std::min(data.range.near, lo / 1.05), std::max(data.range.far, hi * 1.05)};
     data.refs.push_back(view);
+    ref_truth.push_back(depth);
   }
+  ComputeReferenceDepth(ref_truth, data);
   // Targets spread over the preset's list.
   const int n = static_cast<int>(data.preset.targets.size());
   for (int i = 0; i < std::min(max_targets, n); ++i) {
@@ -174,7 +240,13 @@ absl::StatusOr<Row> Measure(const SceneData& scene, const std::string& name, con
     std::vector<ReferenceView> refs;
     const int k = config.method == RenderMethod::kNearest ? 1 : o.refs;
     const double focus = std::sqrt(scene.range.near * scene.range.far);  // as `ibr render`
-    for (size_t i : SelectReferences(target, cameras, k, focus)) refs.push_back(scene.refs[i]);
+    for (size_t i : SelectReferences(target, cameras, k, focus)) {
+      refs.push_back(scene.refs[i]);
+      if (config.shipped_depth) {
+        refs.back().depth = scene.ref_depth[i].depth;
+        refs.back().confidence = scene.ref_depth[i].confidence;
+      }
+    }
     o.depth_range = TargetDepthRange(scene.range, target, refs);  // as `ibr render` does
     absl::StatusOr<RenderResult> result;
     std::vector<double> times;
@@ -182,7 +254,8 @@ absl::StatusOr<Row> Measure(const SceneData& scene, const std::string& name, con
       const auto start = std::chrono::steady_clock::now();
       result = RenderView(target, refs, o);
       const double ms =
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+              .count();
       if (!result.ok()) return Annotate(result.status(), name + " " + scene.targets[t].name);
       if (run > 0) times.push_back(ms);
     }
@@ -215,7 +288,50 @@ std::vector<Row> Frontier(std::vector<Row> rows) {
   return frontier;
 }
 
+// The lines of a scene's summary about the depth maps computed once per
+// reference, and the targets of the depth issue, each met or not.
+std::string ShippedDepthSummary(const std::vector<Row>& of, const std::string& scene,
+                                const ReferenceDepthStats& stats, const Row& sweep,
+                                const Row& epipolar, const Row& nearest, const Row& oracle,
+                                int width, int height) {
+  const Row* depth = nullptr;
+  const Row* automatic = nullptr;
+  for (const Row& r : of) {
+    if (!r.config.shipped_depth) continue;
+    (r.config.method == RenderMethod::kDepth ? depth : automatic) = &r;
+  }
+  if (depth == nullptr || automatic == nullptr) {
+    return "- shipped depth: none (no reference has a neighbour with parallax to compute its "
+           "depth from).\n";
+  }
+  auto met = [](bool ok) { return ok ? "met" : "**not met**"; };
+  const double per_vga = stats.ms_per_reference * (640.0 * 480.0) / (width * height);
+  std::string md = absl::StrFormat(
+      "- shipped depth, computed once: %.0f ms per reference (%.0f ms scaled to 640x480); "
+      "%.0f%% of the references' surface pixels within 1%% of the true depth, %.0f%% "
+      "confident, %.0f%% of those within 1%%. `depth` %.2f dB in %.1f ms, `auto` with it "
+      "%.2f dB in %.1f ms (%s).\n",
+      stats.ms_per_reference, per_vga, 100 * stats.within_1_percent, 100 * stats.confident,
+      100 * stats.confident_within_1_percent, depth->psnr, depth->ms, automatic->psnr,
+      automatic->ms, RenderMethodName(automatic->config.method));
+  const double a = automatic->psnr;
+  md += absl::StrFormat(
+      "- depth targets: auto >= best plane sweep + 1 dB: %s (%+.2f); >= best epipolar + 1 dB: "
+      "%s (%+.2f); within 1.5 dB of the oracle: %s (%+.2f); time <= the oracle's: %s (%.2fx); "
+      "precompute <= 2 s per 640x480 reference: %s",
+      met(a >= sweep.psnr + 1), a - sweep.psnr, met(a >= epipolar.psnr + 1), a - epipolar.psnr,
+      met(a >= oracle.psnr - 1.5), a - oracle.psnr, met(automatic->ms <= oracle.ms),
+      automatic->ms / oracle.ms, met(per_vga <= 2000));
+  if (scene == "object" || scene == "forward") {
+    const double over = scene == "object" ? 8 : 6;
+    md += absl::StrFormat("; >= nearest + %.0f dB: %s (%+.2f)", over, met(a >= nearest.psnr + over),
+                          a - nearest.psnr);
+  }
+  return md + ".\n";
+}
+
 std::string Summary(const std::vector<Row>& rows, const std::vector<std::string>& scenes,
+                    const std::map<std::string, ReferenceDepthStats>& depth_stats,
                     const RenderBenchOptions& o, int width, int height, int targets) {
   std::string md = absl::StrFormat(
       "# Run time against error: `ibr bench render%s`\n\n"
@@ -281,14 +397,18 @@ std::string Summary(const std::vector<Row>& rows, const std::vector<std::string>
     md += absl::StrFormat("- nearest: %.2f dB; best epipolar %+.2f dB above it (%s).\n",
                           nearest->psnr, best_epipolar->psnr - nearest->psnr,
                           best_epipolar->config.params);
-    md += absl::StrFormat("- oracle (the floor): %.2f dB in %.1f ms. Time as a multiple of the oracle's:",
-                          oracle->psnr, oracle->ms);
-    for (RenderMethod m : {RenderMethod::kNearest, RenderMethod::kHomography, RenderMethod::kEpipolar,
-                           RenderMethod::kPlaneSweep}) {
+    md += absl::StrFormat(
+        "- oracle (the floor): %.2f dB in %.1f ms. Time as a multiple of the oracle's:",
+        oracle->psnr, oracle->ms);
+    for (RenderMethod m : {RenderMethod::kNearest, RenderMethod::kHomography,
+                           RenderMethod::kEpipolar, RenderMethod::kPlaneSweep}) {
       const Row* r = m == RenderMethod::kEpipolar && fast ? fast : best_of(m);
-      if (r != nullptr) md += absl::StrFormat(" %s %.2fx;", RenderMethodName(m), r->ms / oracle->ms);
+      if (r != nullptr)
+        md += absl::StrFormat(" %s %.2fx;", RenderMethodName(m), r->ms / oracle->ms);
     }
     md += "\n";
+    md += ShippedDepthSummary(of, scene, depth_stats.at(scene), *sweep, *best_epipolar, *nearest,
+                              *oracle, width, height);
     if (oracle_occlusion != nullptr) {
       md += absl::StrFormat(
           "- oracle with the occlusion test: %.2f dB over %.1f%% of the view (without: %.1f%%): "
@@ -354,15 +474,16 @@ absl::Status RunRenderBench(const RenderBenchOptions& options) {
   effective.runs = runs;
   std::error_code ec;
   std::filesystem::create_directories(options.out, ec);
-  if (ec) return absl::PermissionDeniedError(options.out.string() + ": cannot create: " + ec.message());
+  if (ec)
+    return absl::PermissionDeniedError(options.out.string() + ": cannot create: " + ec.message());
 
   const std::vector<Config> configs = Configs(options.quick);
   std::vector<std::string> scenes = SynthPresetNames();
   if (!options.scenes.empty()) {
     for (const std::string& name : options.scenes) {
       if (std::find(scenes.begin(), scenes.end(), name) == scenes.end()) {
-        return absl::InvalidArgumentError(absl::StrCat("--scenes: unknown scene '", name,
-                                                       "' (known: ", absl::StrJoin(scenes, ", "), ")"));
+        return absl::InvalidArgumentError(absl::StrCat(
+            "--scenes: unknown scene '", name, "' (known: ", absl::StrJoin(scenes, ", "), ")"));
       }
     }
     scenes = options.scenes;
@@ -371,12 +492,17 @@ absl::Status RunRenderBench(const RenderBenchOptions& options) {
   Progress progress("bench render");
   int done = 0;
   const int total = static_cast<int>(scenes.size() * configs.size());
+  std::map<std::string, ReferenceDepthStats> depth_stats;
   for (const std::string& name : scenes) {
     const SceneData scene = MakeScene(name, width, height, targets);
+    depth_stats[name] = scene.depth_stats;
+    const bool any_depth = std::any_of(scene.ref_depth.begin(), scene.ref_depth.end(),
+                                       [](const ReferenceDepth& d) { return !d.depth.empty(); });
     for (const Config& config : configs) {
+      progress.Update(++done, total);
+      if (config.shipped_depth && !any_depth) continue;  // no parallax to compute depth from
       IBR_ASSIGN_OR_RETURN(Row row, Measure(scene, name, config, runs));
       rows.push_back(row);
-      progress.Update(++done, total);
     }
   }
 
@@ -390,8 +516,9 @@ absl::Status RunRenderBench(const RenderBenchOptions& options) {
   std::vector<LineChart> panels;
   for (const std::string& scene : scenes) {
     LineChart chart{scene + ": PSNR against run time", "ms (log)", "PSNR dB", true, {}};
-    for (RenderMethod m : {RenderMethod::kNearest, RenderMethod::kHomography, RenderMethod::kEpipolar,
-                           RenderMethod::kPlaneSweep, RenderMethod::kOracle}) {
+    for (RenderMethod m :
+         {RenderMethod::kNearest, RenderMethod::kHomography, RenderMethod::kEpipolar,
+          RenderMethod::kPlaneSweep, RenderMethod::kOracle, RenderMethod::kDepth}) {
       std::vector<Row> of;
       for (const Row& r : rows) {
         if (r.scene == scene && r.config.method == m) of.push_back(r);
@@ -404,7 +531,8 @@ absl::Status RunRenderBench(const RenderBenchOptions& options) {
   }
   IBR_RETURN_IF_ERROR(WriteLineCharts(options.out / "pareto.png", panels));
   IBR_RETURN_IF_ERROR(WriteFileAtomic(options.out / "summary.md",
-                                      Summary(rows, scenes, effective, width, height, targets)));
+                                      Summary(rows, scenes, depth_stats, effective, width, height,
+                                              targets)));
   std::cout << "wrote " << (options.out / "results.csv").string() << ", pareto.png, summary.md\n";
   return absl::OkStatus();
 }

@@ -62,6 +62,15 @@ absl::StatusOr<ViewerOptions> ViewerOptionsOf(const ViewFlags& flags,
   options.scene_name = flags.scene_name;
   options.width = flags.width;
   IBR_ASSIGN_OR_RETURN(options.render.method, ParseRenderMethod(flags.method));
+  // The viewer has no ground truth, and its references no depth maps yet.
+  if (options.render.method == RenderMethod::kOracle ||
+      options.render.method == RenderMethod::kDepth) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--method ", flags.method, ": not available in the viewer (", flags.method == "oracle"
+            ? "it needs the ground-truth depth of every frame"
+            : "the references it fetches carry no depth maps yet",
+        "); use auto, epipolar, planesweep, nearest or homography"));
+  }
   options.render.refs = flags.refs;
   options.policy = flags.policy;
   options.fps = flags.fps;

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 
+#include <Eigen/Core>
 #include <opencv2/core/mat.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -51,6 +52,19 @@ inline bool SamplePatch(const cv::Mat& grey, double x, double y, int r, float* o
 }
 
 // CV_8UC3 BGR to CV_32FC1 grey levels (0..255).
+// OpenCV puts pixel centres at integers: a homography of ours (centres at
+// +0.5), conjugated for cv::warpPerspective.
+inline cv::Mat ToOpenCvHomography(const Eigen::Matrix3d& h) {
+  Eigen::Matrix3d shift = Eigen::Matrix3d::Identity();
+  shift(0, 2) = shift(1, 2) = 0.5;
+  const Eigen::Matrix3d m = shift.inverse() * h * shift;
+  cv::Mat out(3, 3, CV_64F);
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) out.at<double>(r, c) = m(r, c);
+  }
+  return out;
+}
+
 inline cv::Mat ToGrey(const cv::Mat& bgr) {
   cv::Mat grey, f;
   cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);

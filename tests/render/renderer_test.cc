@@ -136,6 +136,30 @@ TEST(RenderView, DepthSearchBeatsTheCheapEnds) {
   EXPECT_GT(sweep, homography + 1) << "sweep " << sweep << " homography " << homography;
 }
 
+// The references' own true depth maps, warped: as good as the oracle's
+// blend, within what the warp's mesh and the occlusion test change; auto
+// takes it; without any map `depth` is refused.
+TEST(RenderView, DepthWarpsTheReferencesOwnMaps) {
+  Fixture f("orbit");
+  const Camera& target = f.preset.targets[2].camera;
+  for (ReferenceView& ref : f.all) {
+    RenderSynthView(*f.preset.world, ref.camera, 2, &ref.bgr, &ref.depth);
+    ref.confidence = cv::Mat::ones(ref.depth.size(), CV_32FC1);
+  }
+  const double oracle = f.Quality(target, RenderMethod::kOracle);
+  const double depth = f.Quality(target, RenderMethod::kDepth);
+  EXPECT_GT(depth, oracle - 1.0) << "depth " << depth << " oracle " << oracle;
+  RenderOptions o = f.options;
+  auto chosen = RenderView(target, f.Select(target, 3), o);
+  ASSERT_TRUE(chosen.ok()) << chosen.status();
+  EXPECT_EQ(chosen->method, RenderMethod::kDepth) << chosen->reason;
+  EXPECT_EQ(cv::countNonZero(chosen->depth == 0), 0);  // holes filled, none left
+  for (ReferenceView& ref : f.all) ref.depth = ref.confidence = cv::Mat();
+  o.method = RenderMethod::kDepth;
+  EXPECT_THAT(RenderView(target, f.Select(target, 3), o).status(),
+              StatusIs(absl::StatusCode::kFailedPrecondition, "none of these references has one"));
+}
+
 TEST(RenderView, AutoReturnsACoincidentReferenceAsItIs) {
   Fixture f("corridor");
   const NamedCamera& target = f.preset.targets.back();  // coincides with reference 8
@@ -366,14 +390,16 @@ TEST(RenderView, RejectsBadInput) {
   EXPECT_THAT(RenderView(target, f.Select(target, 3), o).status(),
               StatusIs(absl::StatusCode::kInvalidArgument, "RenderOptions.oracle_depth"));
   o.oracle_depth = cv::Mat(60, 80, CV_32FC1, cv::Scalar(5));
-  EXPECT_THAT(RenderView(target, f.Select(target, 3), o).status(),
-              StatusIs(absl::StatusCode::kInvalidArgument,
-                       "RenderOptions.oracle_depth: must be the target's size, 160x120 (got 80x60)"));
+  EXPECT_THAT(
+      RenderView(target, f.Select(target, 3), o).status(),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               "RenderOptions.oracle_depth: must be the target's size, 160x120 (got 80x60)"));
   std::vector<ReferenceView> refs = f.Select(target, 3);
   refs[1].bgr = refs[1].bgr(cv::Rect(0, 0, 80, 60)).clone();
   o = f.options;
-  EXPECT_THAT(RenderView(target, refs, o).status(),
-              StatusIs(absl::StatusCode::kInvalidArgument, "not a CV_8UC3 image of its camera's size"));
+  EXPECT_THAT(
+      RenderView(target, refs, o).status(),
+      StatusIs(absl::StatusCode::kInvalidArgument, "not a CV_8UC3 image of its camera's size"));
 }
 
 TEST(RenderOptionsValidate, TheDefaultsAndEveryRulesBoundaryAreValid) {
@@ -411,13 +437,26 @@ TEST(RenderOptionsValidate, RefusesEveryBrokenRuleNamingTheField) {
   const double inf = std::numeric_limits<double>::infinity();
   const std::vector<std::pair<std::function<void(RenderOptions&)>, std::string>> cases = {
       {[](RenderOptions& o) { o.refs = 0; }, "RenderOptions.refs: must be >= 1 (got 0)"},
-      {[](RenderOptions& o) { o.depth_range = {0, 10}; },
+      {[](RenderOptions& o) {
+         o.depth_range = {0, 10};
+       },
        "RenderOptions.depth_range: must be 0 < near < far < infinity (got near 0, far 10)"},
-      {[](RenderOptions& o) { o.depth_range = {5, 1}; },
+      {[](RenderOptions& o) {
+         o.depth_range = {5, 1};
+       },
        "RenderOptions.depth_range: must be 0 < near < far < infinity (got near 5, far 1)"},
-      {[](RenderOptions& o) { o.depth_range = {5, 5}; }, "RenderOptions.depth_range"},
-      {[&](RenderOptions& o) { o.depth_range = {1, inf}; }, "RenderOptions.depth_range"},
-      {[&](RenderOptions& o) { o.depth_range = {nan, 10}; }, "RenderOptions.depth_range"},
+      {[](RenderOptions& o) {
+         o.depth_range = {5, 5};
+       },
+       "RenderOptions.depth_range"},
+      {[&](RenderOptions& o) {
+         o.depth_range = {1, inf};
+       },
+       "RenderOptions.depth_range"},
+      {[&](RenderOptions& o) {
+         o.depth_range = {nan, 10};
+       },
+       "RenderOptions.depth_range"},
       {[](RenderOptions& o) { o.min_step = 0; }, "RenderOptions.min_step: must be >= 1 (got 0)"},
       {[](RenderOptions& o) { o.mesh_step = 2; },
        "RenderOptions.mesh_step: must be >= RenderOptions.min_step (got 2 < 4)"},
@@ -431,7 +470,9 @@ TEST(RenderOptionsValidate, RefusesEveryBrokenRuleNamingTheField) {
        "RenderOptions.patch_radius: must be >= 0 (got -1)"},
       {[](RenderOptions& o) { o.match_cost = RenderOptions::MatchCost::kZncc, o.patch_radius = 0; },
        "RenderOptions.patch_radius: must be 1 to 3 with RenderOptions.match_cost zncc or census"},
-      {[](RenderOptions& o) { o.match_cost = RenderOptions::MatchCost::kCensus, o.patch_radius = 4; },
+      {[](RenderOptions& o) {
+         o.match_cost = RenderOptions::MatchCost::kCensus, o.patch_radius = 4;
+       },
        "RenderOptions.patch_radius: must be 1 to 3 with RenderOptions.match_cost zncc or census "
        "(a census holds 64 taps) (got 4)"},
       {[](RenderOptions& o) { o.truncation = 0; },
@@ -445,7 +486,8 @@ TEST(RenderOptionsValidate, RefusesEveryBrokenRuleNamingTheField) {
       {[&](RenderOptions& o) { o.smoothness = inf; },
        "RenderOptions.smoothness: must be >= 0 and finite (got inf)"},
       {[](RenderOptions& o) { o.planes = 1; }, "RenderOptions.planes: must be >= 2 (got 1)"},
-      {[](RenderOptions& o) { o.window = 4; }, "RenderOptions.window: must be odd and >= 1 (got 4)"},
+      {[](RenderOptions& o) { o.window = 4; },
+       "RenderOptions.window: must be odd and >= 1 (got 4)"},
       {[](RenderOptions& o) { o.window = -1; },
        "RenderOptions.window: must be odd and >= 1 (got -1)"},
       {[](RenderOptions& o) { o.consistency = -1; },
