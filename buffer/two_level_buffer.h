@@ -41,7 +41,9 @@ class TwoLevelBuffer {
 
   int num_images() const { return static_cast<int>(meta_.size()); }
   int texture_slots() const { return texture_slots_; }
-  int communication_slots() const { return static_cast<int>(slot_of_position_.size()) - texture_slots_; }
+  int communication_slots() const {
+    return static_cast<int>(slot_of_position_.size()) - texture_slots_;
+  }
   ImageState state(RefIndex image) const { return meta(image).state; }
   // Bytes received and expected of an image in transmission (0, 0 otherwise).
   uint64_t received(RefIndex image) const;

@@ -125,7 +125,8 @@ std::string ManifestToJson(const SceneManifest& manifest) {
   options.always_print_primitive_fields = true;
   options.always_print_enums_as_ints = false;
   std::string json;
-  CHECK(google::protobuf::util::MessageToJsonString(ToProtoUnchecked(manifest), &json, options).ok());
+  CHECK(
+      google::protobuf::util::MessageToJsonString(ToProtoUnchecked(manifest), &json, options).ok());
   return json;
 }
 

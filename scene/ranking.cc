@@ -8,7 +8,8 @@ namespace ibr {
 
 ReferencePose ReferencePoseOf(const Rigid3d& cam_from_world) {
   const Eigen::Quaterniond world_from_cam = cam_from_world.rotation.conjugate();
-  return {-(world_from_cam * cam_from_world.translation), world_from_cam * Eigen::Vector3d::UnitZ()};
+  return {-(world_from_cam * cam_from_world.translation),
+          world_from_cam * Eigen::Vector3d::UnitZ()};
 }
 
 Viewpoint ViewOf(const Camera& camera, double focus_depth) {

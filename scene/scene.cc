@@ -21,9 +21,7 @@ absl::StatusOr<std::string> ReadAndCheck(const Scene& scene, size_t index,
                                          const ReferenceImage& image) {
   const std::string label = FileLabel(scene, index, image);
   absl::StatusOr<std::string> bytes = ReadFile(scene.ImagePath(image));
-  if (!bytes.ok()) {
-    return absl::Status(bytes.status().code(), absl::StrCat(label, ": cannot read the file"));
-  }
+  if (!bytes.ok()) return Annotate(bytes.status(), label + ": cannot read the file");
   IBR_RETURN_IF_ERROR(CheckImageBytes(scene.manifest, image, *bytes, label));
   return bytes;
 }
@@ -68,7 +66,8 @@ absl::StatusOr<std::string> ReadImageFile(const Scene& scene, const ReferenceIma
 }
 
 absl::Status WriteManifest(const fs::path& dir, const SceneManifest& manifest) {
-  IBR_RETURN_IF_ERROR(Annotate(ValidateManifest(manifest), "refusing to write an invalid manifest"));
+  IBR_RETURN_IF_ERROR(
+      Annotate(ValidateManifest(manifest), "refusing to write an invalid manifest"));
   return WriteFileAtomic(dir / kManifestFileName, ManifestToJson(manifest));
 }
 

@@ -114,7 +114,7 @@ std::string TablesMarkdown(const Results& results, const Plan& plan, const Cache
   const std::vector<std::string>& policies = ReplacementPolicyNames();
   std::string md = absl::StrFormat(
       "# Buffer replacement policies: `ibr bench cache%s --seed %d`\n\n"
-      "Trace-driven simulation (peer/cache_simulation.h) of the thesis's setup (Fig. 4.3): "
+      "Trace-driven simulation (buffer/cache_simulation.h) of the thesis's setup (Fig. 4.3): "
       "51 cameras 1 unit apart on a line, all facing the same way; the viewer behind the "
       "line; 2 images per rendering; the buffer is `buffer_multiple` x 2 slots (2 texture, "
       "the rest communication). Requests that do not fail arrive before the next step. The "

@@ -62,7 +62,8 @@ void AddTransport(CLI::App& bench) {
 }  // namespace
 
 void AddBenchCommands(CLI::App& app) {
-  CLI::App* bench = app.add_subcommand("bench", "Benchmarks that write reports (cache, render, transport)");
+  CLI::App* bench =
+      app.add_subcommand("bench", "Benchmarks that write reports (cache, render, transport)");
   bench->require_subcommand(1);
   AddCache(*bench);
   AddRender(*bench);

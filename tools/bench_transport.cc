@@ -654,7 +654,10 @@ absl::StatusOr<fs::path> MakeWorkDir(const fs::path& out) {
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec) return absl::InternalError(absl::StrCat(out.string(), ": ", ec.message()));
-  const fs::path work = out / "work";
+  // Absolute: nginx resolves its configuration's path against its prefix (-p),
+  // so a relative --out named the file twice.
+  const fs::path work = fs::absolute(out / "work", ec);
+  if (ec) return absl::InternalError(absl::StrCat(out.string(), ": ", ec.message()));
   fs::remove_all(work);
   fs::create_directories(work);
   return work;

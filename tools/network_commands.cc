@@ -278,7 +278,8 @@ absl::Status RunFetch(const FetchFlags& flags) {
   if (flags.images.empty() == !flags.all) {
     return absl::InvalidArgumentError("give exactly one of --images and --all");
   }
-  IBR_ASSIGN_OR_RETURN(auto scene, GetSceneFromTracker(flags.tracker, flags.scene_id, flags.scene_name));
+  IBR_ASSIGN_OR_RETURN(auto scene,
+                       GetSceneFromTracker(flags.tracker, flags.scene_id, flags.scene_name));
   const SceneManifest& manifest = scene.second;
   std::vector<int> indices;
   if (flags.all) {
@@ -393,11 +394,13 @@ absl::Status RunHealth(const HealthFlags& flags) {
   std::vector<grpc::Slice> slices;
   (void)response.Dump(&slices);
   std::string bytes;
-  for (const grpc::Slice& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
+  for (const grpc::Slice& s : slices)
+    bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
   // HealthCheckResponse: field 1 (varint) status; 1 = SERVING.
   const int serving = bytes.size() >= 2 && bytes[0] == 0x08 ? bytes[1] : 0;
   if (serving != 1) {
-    return absl::UnavailableError(absl::StrCat(flags.address, " is not serving (status ", serving, ")"));
+    return absl::UnavailableError(
+        absl::StrCat(flags.address, " is not serving (status ", serving, ")"));
   }
   std::printf("%s: SERVING\n", flags.address.c_str());
   return absl::OkStatus();

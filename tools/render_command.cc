@@ -87,7 +87,8 @@ absl::Status RunRender(RenderCommandOptions o) {
     present.push_back(m.FindImage(id));
     cameras.push_back(m.CameraOf(*present.back()));
   }
-  if (present.empty()) return absl::FailedPreconditionError(o.scene.string() + ": no images present");
+  if (present.empty())
+    return absl::FailedPreconditionError(o.scene.string() + ": no images present");
   std::map<size_t, cv::Mat> decoded;  // only the references some target uses
   std::string csv = "name,method,ms,psnr,ssim,coverage\n";
   Progress progress("render");
@@ -104,8 +105,9 @@ absl::Status RunRender(RenderCommandOptions o) {
     RenderOptions options = o.render;
     options.depth_range = TargetDepthRange(m.depth_range, camera, refs);
     if (options.method == RenderMethod::kOracle) {
-      IBR_ASSIGN_OR_RETURN(options.oracle_depth,
-                           ReadDepthMap(o.ground_truth_depth / fs::path(name).replace_extension(".pfm")));
+      IBR_ASSIGN_OR_RETURN(
+          options.oracle_depth,
+          ReadDepthMap(o.ground_truth_depth / fs::path(name).replace_extension(".pfm")));
     }
     const auto start = std::chrono::steady_clock::now();
     absl::StatusOr<RenderResult> result = RenderView(camera, refs, options);
@@ -143,7 +145,8 @@ absl::Status RunRender(RenderCommandOptions o) {
                                 Ssim(result->bgr, truth, result->coverage),
                                 Coverage(result->coverage));
     }
-    absl::StrAppendFormat(&csv, "%s,%s,%.2f,%s\n", name, RenderMethodName(result->method), ms, quality);
+    absl::StrAppendFormat(&csv, "%s,%s,%.2f,%s\n", name, RenderMethodName(result->method), ms,
+                          quality);
     LOG(INFO) << name << ": " << result->reason;
     if (result->method == RenderMethod::kEpipolar) {
       const RenderResult::MeshStats& mesh = result->mesh;
@@ -154,7 +157,8 @@ absl::Status RunRender(RenderCommandOptions o) {
     progress.Update(static_cast<int>(t + 1), static_cast<int>(targets.size()));
   }
   IBR_RETURN_IF_ERROR(WriteFileAtomic(o.out / "render.csv", csv));
-  std::cout << absl::StrFormat("wrote %d views and %s\n", targets.size(), (o.out / "render.csv").string());
+  std::cout << absl::StrFormat("wrote %d views and %s\n", targets.size(),
+                               (o.out / "render.csv").string());
   return absl::OkStatus();
 }
 
@@ -169,7 +173,9 @@ void AddRenderCommand(CLI::App& app) {
       "OUT/<target name>.png and OUT/render.csv (name,method,ms,psnr,ssim,coverage; the last\n"
       "three only with --ground-truth; PSNR and SSIM over the covered pixels, coverage the share\n"
       "of pixels some reference sees). ms is the rendering alone, references decoded.");
-  cmd->add_option("--scene", o->scene, "Scene directory")->required()->check(CLI::ExistingDirectory);
+  cmd->add_option("--scene", o->scene, "Scene directory")
+      ->required()
+      ->check(CLI::ExistingDirectory);
   cmd->add_option("--targets", o->targets, "COLMAP text model of the target poses")
       ->required()
       ->check(CLI::ExistingDirectory);
@@ -177,9 +183,11 @@ void AddRenderCommand(CLI::App& app) {
   cmd->add_option("--method", o->method, "auto|epipolar|planesweep|nearest|homography|oracle")
       ->capture_default_str();
   cmd->add_option("--refs", o->render.refs, "References per view")->capture_default_str();
-  cmd->add_option("--mesh-step", o->render.mesh_step, "Epipolar: pixels between coarse mesh vertices")
+  cmd->add_option("--mesh-step", o->render.mesh_step,
+                  "Epipolar: pixels between coarse mesh vertices")
       ->capture_default_str();
-  cmd->add_option("--depth-samples", o->render.depth_samples, "Epipolar: depth hypotheses per coarse vertex")
+  cmd->add_option("--depth-samples", o->render.depth_samples,
+                  "Epipolar: depth hypotheses per coarse vertex")
       ->capture_default_str();
   cmd->add_option("--min-step", o->render.min_step,
                   "Epipolar: finest step of the refinement where depth jumps, px")
@@ -192,7 +200,8 @@ void AddRenderCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--patch-radius", o->render.patch_radius, "Epipolar: matching patch radius, px")
       ->capture_default_str();
-  cmd->add_option("--cost", o->cost, "Epipolar: matching cost, sad|zncc|census")->capture_default_str();
+  cmd->add_option("--cost", o->cost, "Epipolar: matching cost, sad|zncc|census")
+      ->capture_default_str();
   cmd->add_option("--smoothness", o->render.smoothness,
                   "Epipolar: cost of a depth jump between coarse vertices (0: no aggregation)")
       ->capture_default_str();
@@ -204,7 +213,8 @@ void AddRenderCommand(CLI::App& app) {
                 "Skip a reference where the depth says a nearer surface hides the point");
   cmd->add_flag("--write-depth", o->write_depth,
                 "Also write OUT/depth/<name>.png, the depth used (inverse depth, white = near)");
-  cmd->add_option("--planes", o->render.planes, "Plane sweep: number of planes")->capture_default_str();
+  cmd->add_option("--planes", o->render.planes, "Plane sweep: number of planes")
+      ->capture_default_str();
   cmd->add_option("--window", o->render.window, "Plane sweep: aggregation window, px (odd)")
       ->capture_default_str();
   cmd->add_option("--ground-truth", o->ground_truth, "Ground-truth images, by target name");

@@ -56,7 +56,8 @@ absl::Status Directory::Announce(const Announcement& a) {
         "announce: peer_id longer than %d bytes", settings_.max_peer_id_bytes));
   }
   if (a.address.empty()) {
-    return absl::InvalidArgumentError(absl::StrCat("announce from ", a.peer_id, ": address is empty"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("announce from ", a.peer_id, ": address is empty"));
   }
   if (a.address.size() > settings_.max_address_bytes) {
     return absl::InvalidArgumentError(absl::StrFormat(

@@ -170,7 +170,12 @@ absl::Status ViewerSession::StartFetching() {
   fetch.make_payload = [this](ImageId id, std::shared_ptr<const std::string> bytes) {
     auto cached = std::make_shared<CachedImage>();
     absl::StatusOr<cv::Mat> bgr = DecodeImage(*bytes, manifest_.FindImage(id)->name);
-    if (bgr.ok()) cached->bgr = *bgr;
+    if (bgr.ok()) {
+      cached->bgr = *bgr;
+    } else {
+      // Verified bytes that do not decode: unusable for this reference, never fatal.
+      LOG(WARNING) << "image " << id << " is not rendered from: " << bgr.status();
+    }
     if (absl::Status added = store_.Add(id, bytes); added.ok()) {
       announcer_->Notify();
     } else {

@@ -57,7 +57,8 @@ absl::StatusOr<std::vector<Rigid3d>> ReadCameraPath(const fs::path& path) {
 }
 
 absl::Status WriteCameraPath(const fs::path& path, const std::vector<Rigid3d>& poses) {
-  std::string text = "# ibr camera path: qw qx qy qz tx ty tz (cam_from_world), one pose per line\n";
+  std::string text =
+      "# ibr camera path: qw qx qy qz tx ty tz (cam_from_world), one pose per line\n";
   for (const Rigid3d& p : poses) {
     const Eigen::Quaterniond& q = p.rotation;
     absl::StrAppendFormat(&text, "%.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", q.w(), q.x(),

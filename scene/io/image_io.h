@@ -29,12 +29,6 @@ absl::StatusOr<std::string> EncodeImage(const cv::Mat& bgr, ImageEncoding encodi
 // do not decode, OpenCV's exceptions included.
 absl::StatusOr<cv::Mat> DecodeImage(absl::string_view bytes, absl::string_view source);
 
-// Checks the bytes against their manifest entry (CheckImageBytes: size,
-// SHA-256, format and pixel size against the camera), then decodes them.
-absl::StatusOr<cv::Mat> DecodeReferenceImage(const SceneManifest& manifest,
-                                             const ReferenceImage& image,
-                                             absl::string_view bytes, absl::string_view source);
-
 // Reads, checks and decodes one image of a scene.
 absl::StatusOr<cv::Mat> LoadImage(const Scene& scene, const ReferenceImage& image);
 

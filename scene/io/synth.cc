@@ -463,7 +463,8 @@ Vector3d Expose(const Vector3d& radiance, const Camera& camera, int col, int row
   }
   Vector3d out = radiance * gain;
   if (p.noise_sigma > 0) {
-    for (int ch = 0; ch < 3; ++ch) out[ch] += p.noise_sigma * PixelNoise(p.noise_seed, col, row, ch);
+    for (int ch = 0; ch < 3; ++ch)
+      out[ch] += p.noise_sigma * PixelNoise(p.noise_seed, col, row, ch);
   }
   return out;
 }
@@ -497,9 +498,11 @@ SynthPreset MakeObject(const Intrinsics& k) {
   w.boxes.push_back({Vector3d(0, -0.45, 0), Yaw(20, up), Vector3d(0.75, 0.14, 0.6), bricks});
   w.spheres.push_back({Vector3d(0.05, 0.12, 0.05), 0.45, marble});
   w.spheres.push_back({Vector3d(0.55, -0.12, 0.35), 0.18, colourful});
-  w.boxes.push_back({Vector3d(-0.5, -0.05, -0.3), Yaw(-25, up), Vector3d(0.08, 0.3, 0.08), stripes});
+  w.boxes.push_back(
+      {Vector3d(-0.5, -0.05, -0.3), Yaw(-25, up), Vector3d(0.08, 0.3, 0.08), stripes});
   w.boxes.push_back({Vector3d(0.45, -0.17, -0.35), Yaw(35, up), Vector3d(0.14, 0.14, 0.14), flat});
-  w.boxes.push_back({Vector3d(-0.45, -0.22, 0.35), Yaw(10, up), Vector3d(0.09, 0.09, 0.09), checker});
+  w.boxes.push_back(
+      {Vector3d(-0.45, -0.22, 0.35), Yaw(10, up), Vector3d(0.09, 0.09, 0.09), checker});
   w.spheres.push_back({Vector3d(-0.1, 0.62, -0.05), 0.12, moss});
 
   SynthPreset preset{"object", world, {}, {}};
@@ -551,9 +554,11 @@ SynthPreset MakeForward(const Intrinsics& k) {
   const Vector3d x = Vector3d::UnitX(), y = Vector3d::UnitY(), z = Vector3d::UnitZ();
   const int wall = w.AddMaterial(Pattern::kNoise, {0.75, 0.7, 0.55}, {0.3, 0.35, 0.5}, 0.9);
   const int bricks = w.AddMaterial(Pattern::kBricks, {0.6, 0.28, 0.2}, {0.8, 0.5, 0.35}, 0.5);
-  const int table = w.AddMaterial(Pattern::kMarble, {0.9, 0.88, 0.82}, {0.4, 0.3, 0.3}, 0.6, 0.3, 50);
+  const int table =
+      w.AddMaterial(Pattern::kMarble, {0.9, 0.88, 0.82}, {0.4, 0.3, 0.3}, 0.6, 0.3, 50);
   const int leaves = w.AddMaterial(Pattern::kNoise, {0.15, 0.45, 0.1}, {0.55, 0.75, 0.25}, 0.05);
-  const int glossy = w.AddMaterial(Pattern::kNoise, {0.8, 0.2, 0.15}, {0.95, 0.6, 0.2}, 0.15, 0.6, 80);
+  const int glossy =
+      w.AddMaterial(Pattern::kNoise, {0.8, 0.2, 0.15}, {0.95, 0.6, 0.2}, 0.15, 0.6, 80);
   const int poster = w.AddMaterial(Pattern::kFlat, {0.3, 0.5, 0.7}, {}, 1.0);
   const int checker = w.AddMaterial(Pattern::kChecker, {0.12, 0.12, 0.12}, {0.9, 0.9, 0.85}, 0.12);
   w.planes.push_back({Vector3d(0, 0, 9), x, y, kInf, kInf, wall});                   // back wall
@@ -600,9 +605,9 @@ SynthPreset MakeForward(const Intrinsics& k) {
   for (size_t i = 0; i < std::size(kTargetCells); ++i) {
     SynthPhotometry p = sensor;
     p.noise_seed = 4000u + static_cast<uint32_t>(i);
-    preset.targets.push_back({ViewName("tgt", i),
-                              shot(kTargetCells[i][0], kTargetCells[i][1], 100 + static_cast<int>(i)),
-                              p});
+    preset.targets.push_back(
+        {ViewName("tgt", i),
+         shot(kTargetCells[i][0], kTargetCells[i][1], 100 + static_cast<int>(i)), p});
   }
   return preset;
 }
@@ -761,7 +766,8 @@ absl::StatusOr<SynthSummary> WriteSynthScene(const SynthOptions& options,
   SceneManifest targets = manifest;  // same camera; the targets' poses
   targets.images.clear();
   const fs::path target_dir = root / "targets";
-  for (const char* sub : {"images", "depth"}) IBR_RETURN_IF_ERROR(CreateDirectories(target_dir / sub));
+  for (const char* sub : {"images", "depth"})
+    IBR_RETURN_IF_ERROR(CreateDirectories(target_dir / sub));
   for (size_t i = 0; i < preset.targets.size(); ++i) {
     const NamedCamera& view = preset.targets[i];
     cv::Mat depth;

@@ -84,7 +84,8 @@ TEST(SimulationPath, StaysBehindTheLine) {
 TEST(RunSimulation, RejectsBadCases) {
   SimulationCase c;
   c.failure_rate = 1.0;
-  EXPECT_THAT(RunSimulation(c).status(), StatusIs(absl::StatusCode::kInvalidArgument, "failure_rate"));
+  EXPECT_THAT(RunSimulation(c).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "failure_rate"));
   c.failure_rate = 0;
   c.policy = "nope";
   EXPECT_THAT(RunSimulation(c).status(), StatusIs(absl::StatusCode::kInvalidArgument, "nope"));

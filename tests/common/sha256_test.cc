@@ -13,7 +13,8 @@ TEST(Sha256Hex, KnownVectors) {
 TEST(Sha256, IncrementalEqualsOneShot) {
   const std::string data(100000, 'x');
   Sha256 hasher;
-  for (size_t i = 0; i < data.size(); i += 777) hasher.Update(absl::string_view(data).substr(i, 777));
+  for (size_t i = 0; i < data.size(); i += 777)
+    hasher.Update(absl::string_view(data).substr(i, 777));
   EXPECT_EQ(hasher.FinishHex(), Sha256Hex(data));
 }
 

@@ -9,11 +9,13 @@ src=$1 ibrd=$2 tracker_probe=$3
 failures=0
 fail() { echo "layering: $*"; failures=$((failures + 1)); }
 
-# folder: the project folders its files may include from.
+# layer: the layers its files may include from. A file's layer is its
+# folder's (render/internal/ is render's); generated code (ibr/v1/*.pb.h,
+# grpc/health/...) counts as proto.
 declare -A allowed=(
   [common]="common"
   [proto]="common proto"
-  [scene]="common proto scene"
+  [scene]="common scene"
   [scene/io]="common scene scene/io"
   [render]="common scene render"
   [buffer]="common scene buffer"
@@ -21,27 +23,35 @@ declare -A allowed=(
   [peer]="common proto scene buffer peer"
   [viewer]="common proto scene scene/io render buffer peer viewer"
 )
-project_dirs="common proto scene render buffer tracker peer viewer tools tests"
-for folder in "${!allowed[@]}"; do
-  for file in $(find "$src/$folder" -maxdepth 1 -name '*.h' -o -maxdepth 1 -name '*.cc'); do
-    rel=${file#"$src/"}
-    while IFS= read -r target; do
-      top=${target%%/*}
-      [ "$top" = scene ] && [[ $target == scene/io/* ]] && top=scene/io
-      case " $project_dirs scene/io " in *" $top "*) ;; *) continue ;; esac
-      case " ${allowed[$folder]} " in
-        *" $top "*) ;;
-        *) fail "$rel includes $target: $folder may include only from ${allowed[$folder]}" ;;
-      esac
-    done < <(sed -n 's/^#include "\([^"]*\)".*/\1/p' "$file")
-  done
+layer_of() {  # the layer of an include target or a source path
+  case $1 in
+    ibr/*|grpc/*) echo proto ;;
+    scene/io/*) echo scene/io ;;
+    *) echo "${1%%/*}" ;;
+  esac
+}
+for file in $(find "$src/common" "$src/proto" "$src/scene" "$src/render" "$src/buffer" \
+                   "$src/tracker" "$src/peer" "$src/viewer" -name '*.h' -o -name '*.cc'); do
+  rel=${file#"$src/"}
+  folder=$(layer_of "$rel")
+  may=${allowed[$folder]}
+  # Only manifest_proto.{h,cc} converts between scene types and protobuf.
+  case $rel in scene/manifest_proto.*) may="$may proto" ;; esac
+  while IFS= read -r target; do
+    top=$(layer_of "$target")
+    [ -n "${allowed[$top]+x}" ] || continue  # not a project header (absl/, ...)
+    case " $may " in
+      *" $top "*) ;;
+      *) fail "$rel includes $target: $folder may include only from $may" ;;
+    esac
+  done < <(sed -n 's/^#include "\([^"]*\)".*/\1/p' "$file")
 done
 
 # OpenCV only in scene/io, render, viewer and tools.
-for folder in common proto scene buffer tracker peer; do
-  for file in $(find "$src/$folder" -maxdepth 1 -name '*.h' -o -maxdepth 1 -name '*.cc'); do
-    grep -q '#include <opencv2/' "$file" && fail "${file#"$src/"} includes OpenCV"
-  done
+for file in $(find "$src/common" "$src/proto" "$src/scene" "$src/buffer" "$src/tracker" \
+                   "$src/peer" -name '*.h' -o -name '*.cc'); do
+  case ${file#"$src/"} in scene/io/*) continue ;; esac
+  grep -q '#include <opencv2/' "$file" && fail "${file#"$src/"} includes OpenCV"
 done
 
 # Protobuf: render/ and buffer/ never see a generated type; in scene/ only
@@ -56,8 +66,8 @@ done
 # The daemon and the tracker library link no OpenCV and no OpenMP.
 for binary in "$ibrd" "$tracker_probe"; do
   linked=$(ldd "$binary") || { fail "ldd $binary failed"; continue; }
-  if grep -Eq 'libopencv|libgomp' <<<"$linked"; then
-    fail "$(basename "$binary") links $(grep -Eo 'lib(opencv_[a-z0-9]+|gomp)' <<<"$linked" | sort -u | tr '\n' ' ')"
+  if grep -Eq 'libopencv|libgomp|libomp' <<<"$linked"; then
+    fail "$(basename "$binary") links $(grep -Eo 'lib(opencv_[a-z0-9]+|gomp|omp)' <<<"$linked" | sort -u | tr '\n' ' ')"
   fi
 done
 

@@ -98,7 +98,8 @@ TEST_F(DirectoryTest, BadAnnouncementsAreRefusedWithAMessage) {
 
 TEST_F(DirectoryTest, PeersPerSceneAreBoundedButExpiredLeasesMakeRoom) {
   const std::string id = PublishScene();
-  for (const char* peer : {"a", "b", "c"}) ASSERT_TRUE(directory_.Announce(Peer(id, peer, {})).ok());
+  for (const char* peer : {"a", "b", "c"})
+    ASSERT_TRUE(directory_.Announce(Peer(id, peer, {})).ok());
   EXPECT_THAT(directory_.Announce(Peer(id, "d", {})),
               StatusIs(absl::StatusCode::kResourceExhausted, "limit of 3 live peers"));
   EXPECT_TRUE(directory_.Announce(Peer(id, "a", {ImageId(1)})).ok());  // renewal is fine

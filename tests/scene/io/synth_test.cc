@@ -52,10 +52,14 @@ TEST_P(SynthPresetTest, IsDeterministicAndComplete) {
     auto depth = ReadDepthMap(dir / "a" / "truth" / "depth" /
                               fs::path(image.name).replace_extension(".pfm"));
     ASSERT_TRUE(depth.ok()) << depth.status();
+    EXPECT_EQ(depth->cols, 48);
+    EXPECT_EQ(depth->rows, 36);
+    EXPECT_GT(cv::countNonZero(*depth > 0), depth->total() / 10) << image.name;
+    // The manifest's range is the surfaces' (not the background's 0), 5% wider.
     double lo, hi;
     cv::minMaxLoc(*depth, &lo, &hi, nullptr, nullptr, *depth > 0);
-    EXPECT_GE(lo, image.depth_range.near) << image.name;
-    EXPECT_LE(hi, image.depth_range.far) << image.name;
+    EXPECT_NEAR(image.depth_range.near * 1.05, lo, 1e-5 * lo) << image.name;
+    EXPECT_NEAR(image.depth_range.far / 1.05, hi, 1e-5 * hi) << image.name;
   }
   auto targets = ReadColmapModel(dir / "a" / "targets" / "sparse");
   ASSERT_TRUE(targets.ok()) << targets.status();
@@ -168,7 +172,7 @@ TEST(RenderSynthView, PhotometryIsGainVignettingAndSeededNoise) {
   EXPECT_GT(cv::norm(noisy, other_noise, cv::NORM_L1), 0);
 }
 
-TEST(RenderSynthView, ObjectBackgroundIsWhiteAtNoDepthAndHighlightsMoveWithTheView) {
+TEST(RenderSynthView, ObjectBackgroundIsWhiteAtNoDepthAndHighlightsChangeWithTheView) {
   auto preset = MakeSynthPreset("object", 96, 72);
   ASSERT_TRUE(preset.ok());
   cv::Mat bgr, depth;
@@ -176,18 +180,26 @@ TEST(RenderSynthView, ObjectBackgroundIsWhiteAtNoDepthAndHighlightsMoveWithTheVi
   EXPECT_EQ(depth.at<float>(0, 0), 0.0f);
   EXPECT_EQ(bgr.at<cv::Vec3b>(0, 0), cv::Vec3b(255, 255, 255));
   EXPECT_GT(depth.at<float>(36, 48), 0.0f);  // the object is in the middle
-  // A point of the specular sphere (its top, seen from two references) changes
-  // colour with the view more than a Lambertian surface would (0).
-  const Eigen::Vector3d top(0.05, 0.57, 0.05);
-  std::vector<double> greens;
-  for (int i : {10, 60}) {
+  // The top of the flat orange box: a flat albedo and one normal, so its
+  // Lambertian colour is the same from every view, and what changes between
+  // the references that see it is the specular highlight.
+  const Eigen::Vector3d top(0.45, -0.03, -0.35);
+  double lo = 255, hi = 0;
+  int seen = 0;
+  for (size_t i = 0; i < preset->references.size(); i += 3) {
     const Camera& camera = preset->references[i].camera;
-    RenderSynthView(*preset->world, camera, 1, &bgr, &depth);
     auto img = camera.ImgFromWorld(top);
-    ASSERT_TRUE(img && camera.InImage(*img));
-    greens.push_back(bgr.at<cv::Vec3b>(static_cast<int>(img->y()), static_cast<int>(img->x()))[1]);
+    if (!img || !camera.InImage(*img)) continue;
+    RenderSynthView(*preset->world, camera, 1, &bgr, &depth);
+    const int x = static_cast<int>(img->x()), y = static_cast<int>(img->y());
+    const double z = (camera.cam_from_world() * top).z();
+    if (std::abs(depth.at<float>(y, x) - z) > 0.01 * z) continue;  // hidden from it
+    ++seen;
+    lo = std::min<double>(lo, bgr.at<cv::Vec3b>(y, x)[1]);
+    hi = std::max<double>(hi, bgr.at<cv::Vec3b>(y, x)[1]);
   }
-  EXPECT_GT(std::abs(greens[0] - greens[1]), 3.0);
+  EXPECT_GE(seen, 5);
+  EXPECT_GT(hi - lo, 10.0) << "green from " << lo << " to " << hi << " over " << seen << " views";
 }
 
 // Bilinear sample of a BGR image at a continuous coordinate (pixel centres at
@@ -229,7 +241,8 @@ std::pair<double, double> ReprojectionError(const SynthPreset& preset, const Nam
         continue;
       }
       const double z = (reference.camera.cam_from_world() * point).z();
-      const float seen = ref_depth.at<float>(static_cast<int>(img->y()), static_cast<int>(img->x()));
+      const float seen =
+          ref_depth.at<float>(static_cast<int>(img->y()), static_cast<int>(img->x()));
       if (std::abs(seen - z) > 0.01 * z) continue;  // occluded in the reference
       const cv::Vec3b& t = target_bgr.at<cv::Vec3b>(r, c);
       sum += (Sample(ref_bgr, *img + Eigen::Vector2d(shift, shift)) -
