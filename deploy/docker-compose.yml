@@ -21,14 +21,29 @@
 #
 # The scene lives in the named volume `scenes`: the one-shot `scene` service writes it
 # once (synth, then shard) and leaves it in place on later runs; `down -v` drops it.
-# Every service names the same build and image, ibr:latest (`build scene` builds it for
-# all; `build` alone builds it once per service, from cache after the first).
+# Two images from one Dockerfile: the daemons (tracker, origin, peers) run ibr-node
+# (`ibrd`, no OpenCV), the scene tools and the viewer ibr-viewer (`ibr`). `build scene
+# tracker` builds both (their build stage once); `build` alone builds each service's
+# image, from cache after the first.
 
-x-ibr: &ibr
-  image: ibr:latest
+x-build: &build
+  context: ..
+  dockerfile: deploy/Dockerfile
+
+x-node: &node
+  image: ibr-node:latest
   build:
-    context: ..
-    dockerfile: deploy/Dockerfile
+    <<: *build
+    target: node
+  volumes:
+    - scenes:/data:ro
+  restart: "no"
+
+x-viewer: &viewer
+  image: ibr-viewer:latest
+  build:
+    <<: *build
+    target: viewer
   volumes:
     - scenes:/data:ro
   restart: "no"
@@ -42,7 +57,7 @@ x-health: &health
 
 services:
   scene:
-    <<: *ibr
+    <<: *viewer
     volumes:
       - scenes:/data
     entrypoint: ["/bin/sh", "-ec"]
@@ -56,17 +71,17 @@ services:
         ibr scene shard /data/scene --peers 3 --replication 2 --out /data/shards --force
 
   tracker:
-    <<: *ibr
+    <<: *node
     volumes: []
     command: ["tracker", "--listen", "0.0.0.0:7700"]
     ports:
       - "127.0.0.1:${IBR_TRACKER_PORT-7700}:7700"
     healthcheck:
       <<: *health
-      test: ["CMD", "ibr", "health", "--timeout-ms", "1000", "127.0.0.1:7700"]
+      test: ["CMD", "ibrd", "health", "--timeout-ms", "1000", "127.0.0.1:7700"]
 
   origin:
-    <<: *ibr
+    <<: *node
     command: ["peer", "--listen", "0.0.0.0:7701", "--advertise", "origin",
               "--tracker", "tracker:7700", "--scene", "/data/scene", "--origin",
               "--peer-id", "origin"]
@@ -79,10 +94,10 @@ services:
         condition: service_healthy
     healthcheck: &peer-health
       <<: *health
-      test: ["CMD", "ibr", "health", "--timeout-ms", "1000", "127.0.0.1:7701"]
+      test: ["CMD", "ibrd", "health", "--timeout-ms", "1000", "127.0.0.1:7701"]
 
   peer0:
-    <<: *ibr
+    <<: *node
     command: ["peer", "--listen", "0.0.0.0:7701", "--advertise", "peer0",
               "--tracker", "tracker:7700", "--scene", "/data/shards/shard-0",
               "--peer-id", "peer0"]
@@ -90,7 +105,7 @@ services:
     healthcheck: *peer-health
 
   peer1:
-    <<: *ibr
+    <<: *node
     command: ["peer", "--listen", "0.0.0.0:7701", "--advertise", "peer1",
               "--tracker", "tracker:7700", "--scene", "/data/shards/shard-1",
               "--peer-id", "peer1"]
@@ -98,7 +113,7 @@ services:
     healthcheck: *peer-health
 
   peer2:
-    <<: *ibr
+    <<: *node
     command: ["peer", "--listen", "0.0.0.0:7701", "--advertise", "peer2",
               "--tracker", "tracker:7700", "--scene", "/data/shards/shard-2",
               "--peer-id", "peer2"]
@@ -108,7 +123,7 @@ services:
   # IBR_VIEWER_COMMAND replaces the arguments of `ibr` (split like a shell would), e.g.
   # IBR_VIEWER_COMMAND="fetch --tracker tracker:7700 --scene-name corridor --all --out /out/fetched".
   viewer:
-    <<: *ibr
+    <<: *viewer
     user: "${IBR_USER:-0:0}"
     command: ${IBR_VIEWER_COMMAND:-view --tracker tracker:7700 --scene-name corridor --walk seed --listen 0.0.0.0:7702 --advertise viewer --out /out}
     volumes:

@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
-# Smoke test of deploy/docker-compose.yml: build the image, bring up the tracker, the
+# Smoke test of deploy/docker-compose.yml: build the images, bring up the tracker, the
 # origin and three peers, wait until grpc.health.v1 says they serve, run the viewer, then
 # SIGKILL one peer and run the viewer again: it must still finish, from the origin and the
 # other replicas. Exits 77 (skipped) where docker is not usable.
 #
 #   tests/deploy/compose_smoke.sh
 #
-# Environment: IBR_SMOKE_VIEWER=view|fetch picks the viewer command (default: `view` when
-# the image's ibr has that command, else `ibr fetch --all`); IBR_SMOKE_KEEP=1 keeps the
-# output directory; IBR_SMOKE_SKIP_BUILD=1 takes the ibr:latest there is (quick reruns);
+# Environment: IBR_SMOKE_VIEWER=view|fetch picks the viewer command (default `view`, the
+# compose file's; `fetch` runs `ibr fetch --all` instead); IBR_SMOKE_KEEP=1 keeps the
+# output directory; IBR_SMOKE_SKIP_BUILD=1 takes the ibr-node:latest and ibr-viewer:latest
+# there are (quick reruns);
 # IBR_SMOKE_BUDGET_S (default 2150) bounds the whole run before the
 # cleanup, which takes at most 3 minutes more (ctest gives it 2400 s). Each phase is
 # bounded with timeout(1) and timed. The project name is unique, the published ports are
@@ -85,27 +86,32 @@ phase "base image"
 timeout "$(bound 600)" "$root/deploy/build-base-image.sh"
 phase_end
 
-# Every service names the same build and image (ibr:latest); building one builds it
-# for all (`compose build` would build it once per service, from cache after the first,
-# and again from scratch for each if the sources change meanwhile).
+# The services name two images, ibr-viewer (scene) and ibr-node (tracker); building
+# those two services builds them for all (`compose build` would build each once per
+# service, from cache after the first).
 phase "compose build"
-if [ "${IBR_SMOKE_SKIP_BUILD:-0}" = 1 ] && docker image inspect ibr:latest >/dev/null 2>&1; then
-  echo "compose_smoke: IBR_SMOKE_SKIP_BUILD=1: the existing ibr:latest"
+if [ "${IBR_SMOKE_SKIP_BUILD:-0}" = 1 ] && docker image inspect ibr-node:latest ibr-viewer:latest \
+    >/dev/null 2>&1; then
+  echo "compose_smoke: IBR_SMOKE_SKIP_BUILD=1: the existing ibr-node and ibr-viewer images"
 else
-  timeout "$(bound 1800)" "${compose[@]}" build scene
+  timeout "$(bound 1800)" "${compose[@]}" build scene tracker
 fi
 phase_end
-
-# The viewer: `ibr view` where the image has it, else the fetcher on its own.
-mode=${IBR_SMOKE_VIEWER:-}
-if [ -z "$mode" ]; then
-  # (`ibr view --help` would print the top-level help and exit 0 without the command.)
-  if timeout "$(bound 30)" docker run --rm ibr:latest --help | grep -qE '^ +view( |$)'; then
-    mode=view
-  else
-    mode=fetch
-  fi
+for image in ibr-node:latest ibr-viewer:latest; do
+  size=$(docker image inspect -f '{{.Size}}' "$image")
+  echo "compose_smoke: $image is $(( size / 1000000 )) MB"
+done
+# The node image runs ibrd, which must not need OpenCV.
+linked=$(docker run --rm --entrypoint /bin/sh ibr-node:latest -c 'ldd /usr/local/bin/ibrd') || {
+  echo "compose_smoke: cannot run ldd in ibr-node" >&2
+  exit 1
+}
+if grep -q opencv <<<"$linked"; then
+  echo "compose_smoke: ibr-node's ibrd links OpenCV" >&2
+  exit 1
 fi
+
+mode=${IBR_SMOKE_VIEWER:-view}
 case "$mode" in
   view) viewer_args=() ;;  # the command of the compose file
   fetch) viewer_args=(fetch --tracker tracker:7700 --scene-name corridor --all --out /out/fetched) ;;
@@ -146,7 +152,7 @@ phase_end
 
 # The published tracker port answers grpc.health.v1 from the host side too.
 tracker_port=$(timeout "$(bound 30)" "${compose[@]}" port tracker 7700 | sed 's/.*://')
-timeout "$(bound 30)" docker run --rm --network host ibr:latest health "127.0.0.1:$tracker_port"
+timeout "$(bound 30)" docker run --rm --network host ibr-node:latest health "127.0.0.1:$tracker_port"
 echo "compose_smoke: tracker SERVING on published 127.0.0.1:$tracker_port"
 
 # Runs the viewer into $work/$1 (it must exit 0 and leave files there).
