@@ -378,7 +378,7 @@ GrpcFetcher::Outcome GrpcFetcher::Settle(Job& job, const ReferenceImage& image,
   const bool intact = Sha256Hex(*partial.bytes) == image.sha256;
   std::lock_guard lock(mutex_);
   if (!intact) {
-    RecordCorrupt(image, stream, partial);
+    RecordCorrupt(image, partial);
     return Outcome::kRetry;
   }
   RecordArrival(image, stream);
@@ -428,12 +428,13 @@ void GrpcFetcher::RecordFailure(const ReferenceImage& image, const StreamResult&
                << " rests " << absl::FormatDuration(rest);
 }
 
-void GrpcFetcher::RecordCorrupt(const ReferenceImage& image, const StreamResult& stream,
-                                Partial& partial) {
+void GrpcFetcher::RecordCorrupt(const ReferenceImage& image, Partial& partial) {
   // Only a source that sent every byte is known to be bad; bytes from
   // several are refetched from one, which then decides.
+  // That source is the one contributor, which need not be this stream's: a
+  // resume that found nothing left to send contributed no byte.
   if (partial.contributors.size() == 1) {
-    Source& source = sources_[stream.address];
+    Source& source = sources_[*partial.contributors.begin()];
     source.stats.banned = true;
     ++source.stats.corrupt;
   }

@@ -174,7 +174,7 @@ class GrpcFetcher : public Fetcher {
   void EndStream(Job& job, const StreamResult& stream, Partial& partial);
   void RecordMisfit(const ReferenceImage& image, const StreamResult& stream, Partial& partial);
   void RecordFailure(const ReferenceImage& image, const StreamResult& stream, Partial& partial);
-  void RecordCorrupt(const ReferenceImage& image, const StreamResult& stream, Partial& partial);
+  void RecordCorrupt(const ReferenceImage& image, Partial& partial);
   void RecordArrival(const ReferenceImage& image, const StreamResult& stream);
   // No attempt delivered the image: counts the failure; the job's error.
   absl::Status GiveUp(const ReferenceImage& image, const Partial& partial);
