@@ -1,5 +1,7 @@
 # The renderer: epipolar geometry, the epipolar mesh, plane sweep, blending,
-# metrics. No proto, no gRPC, no file formats.
+# metrics, the references' own depth; and `ibr scene depth`'s driver
+# (scene_depth), which reads and writes scenes through scene/io. No proto, no
+# gRPC, no file format of its own.
 add_library(ibr_render
   depth_warp.cc depth_warp.h
   epipolar.cc epipolar.h
@@ -8,8 +10,9 @@ add_library(ibr_render
   metrics.cc metrics.h
   reference_depth.cc reference_depth.h
   renderer.cc renderer.h
+  scene_depth.cc scene_depth.h
 )
 add_library(ibr::render ALIAS ibr_render)
 target_link_libraries(ibr_render
-  PUBLIC ibr_scene Eigen3::Eigen opencv_core absl::status absl::statusor
+  PUBLIC ibr_scene ibr_scene_io Eigen3::Eigen opencv_core absl::status absl::statusor
   PRIVATE ibr_warnings opencv_imgproc OpenMP::OpenMP_CXX absl::strings absl::str_format)

@@ -80,23 +80,29 @@ absl::StatusOr<ImageHeader> ReadImageHeader(absl::string_view bytes) {
   return header;
 }
 
-absl::Status CheckImageBytes(const SceneManifest& manifest, const ReferenceImage& image,
-                             absl::string_view bytes, absl::string_view label) {
-  if (bytes.size() != image.byte_size) {
-    return absl::DataLossError(absl::StrFormat("%s.byte_size: manifest says %d bytes, file has %d",
-                                               label, image.byte_size, bytes.size()));
+namespace {
+
+// What CheckImageBytes and CheckDepthMapBytes check; `field` names the
+// manifest entry's fields ("" for the image's own, ".depth" for its map's).
+absl::Status CheckBytes(const SceneManifest& manifest, const ReferenceImage& image,
+                        uint64_t byte_size, const std::string& sha256, ImageEncoding encoding,
+                        absl::string_view bytes, absl::string_view label,
+                        absl::string_view field) {
+  if (bytes.size() != byte_size) {
+    return absl::DataLossError(absl::StrFormat("%s%s.byte_size: manifest says %d bytes, file has %d",
+                                               label, field, byte_size, bytes.size()));
   }
   const std::string digest = Sha256Hex(bytes);
-  if (digest != image.sha256) {
+  if (digest != sha256) {
     return absl::DataLossError(absl::StrFormat(
-        "%s.sha256: mismatch: manifest says %s, file hashes to %s", label, image.sha256, digest));
+        "%s%s.sha256: mismatch: manifest says %s, file hashes to %s", label, field, sha256, digest));
   }
   absl::StatusOr<ImageHeader> header = ReadImageHeader(bytes);
   if (!header.ok()) return Annotate(header.status(), label);
-  if (header->encoding != image.encoding) {
+  if (header->encoding != encoding) {
     return absl::InvalidArgumentError(
-        absl::StrFormat("%s.encoding: manifest says %s, the file is %s", label,
-                        EncodingName(image.encoding), EncodingName(header->encoding)));
+        absl::StrFormat("%s%s.encoding: manifest says %s, the file is %s", label, field,
+                        EncodingName(encoding), EncodingName(header->encoding)));
   }
   const SceneCamera* camera = manifest.FindCamera(image.camera_id);
   if (camera == nullptr) {
@@ -106,10 +112,28 @@ absl::Status CheckImageBytes(const SceneManifest& manifest, const ReferenceImage
   const Intrinsics& k = camera->intrinsics;
   if (header->width != k.width || header->height != k.height) {
     return absl::InvalidArgumentError(absl::StrFormat(
-        "%s: image is %dx%d pixels but its camera %d (cameras.intrinsics.width/height) says %dx%d",
-        label, header->width, header->height, image.camera_id.value(), k.width, k.height));
+        "%s: %s is %dx%d pixels but its camera %d (cameras.intrinsics.width/height) says %dx%d",
+        label, field.empty() ? "image" : "depth map", header->width, header->height,
+        image.camera_id.value(), k.width, k.height));
   }
   return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status CheckImageBytes(const SceneManifest& manifest, const ReferenceImage& image,
+                             absl::string_view bytes, absl::string_view label) {
+  return CheckBytes(manifest, image, image.byte_size, image.sha256, image.encoding, bytes, label,
+                    "");
+}
+
+absl::Status CheckDepthMapBytes(const SceneManifest& manifest, const ReferenceImage& image,
+                                absl::string_view bytes, absl::string_view label) {
+  if (!image.depth.has_value()) {
+    return absl::NotFoundError(absl::StrCat(label, ".depth: the manifest lists no depth map"));
+  }
+  return CheckBytes(manifest, image, image.depth->byte_size, image.depth->sha256,
+                    ImageEncoding::kPng, bytes, label, ".depth");
 }
 
 }  // namespace ibr

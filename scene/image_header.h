@@ -29,6 +29,11 @@ absl::StatusOr<ImageHeader> ReadImageHeader(absl::string_view bytes);
 absl::Status CheckImageBytes(const SceneManifest& manifest, const ReferenceImage& image,
                              absl::string_view bytes, absl::string_view label);
 
+// The same for an image's depth map file (its entry's `depth`: a PNG of the
+// camera's pixel size); NOT_FOUND when the entry lists no depth map.
+absl::Status CheckDepthMapBytes(const SceneManifest& manifest, const ReferenceImage& image,
+                                absl::string_view bytes, absl::string_view label);
+
 }  // namespace ibr
 
 #endif  // IBR_SCENE_IMAGE_HEADER_H_

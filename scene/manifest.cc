@@ -33,7 +33,13 @@ absl::Status ValidateDepthRange(const DepthRange& range, absl::string_view field
   return absl::OkStatus();
 }
 
+bool IsSha256Hex(const std::string& s) {
+  return s.size() == 64 && s.find_first_not_of("0123456789abcdef") == std::string::npos;
+}
+
 }  // namespace
+
+std::string DepthMapName(ImageId id) { return absl::StrCat(id.value(), ".png"); }
 
 std::string ManifestImageLabel(size_t index, const ReferenceImage& image) {
   return absl::StrFormat("images[%d] (id %d, '%s')", index, image.id.value(), image.name);
@@ -147,13 +153,26 @@ absl::Status ValidateManifest(const SceneManifest& manifest) {
           absl::StrCat(label, ".pose.tx/ty/tz: translation is not finite"));
     }
     IBR_RETURN_IF_ERROR(ValidateDepthRange(image.depth_range, label + ".depth_range"));
-    if (image.sha256.size() != 64 ||
-        image.sha256.find_first_not_of("0123456789abcdef") != std::string::npos) {
+    if (!IsSha256Hex(image.sha256)) {
       return absl::InvalidArgumentError(
           absl::StrCat(label, ".sha256: must be 64 lower-case hex characters"));
     }
     if (image.byte_size == 0) {
       return absl::InvalidArgumentError(absl::StrCat(label, ".byte_size: must be positive"));
+    }
+    if (image.depth.has_value()) {
+      if (!IsSha256Hex(image.depth->sha256)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(label, ".depth.sha256: must be 64 lower-case hex characters"));
+      }
+      if (!IsSha256Hex(image.depth->inputs_sha256)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(label, ".depth.inputs_sha256: must be 64 lower-case hex characters"));
+      }
+      if (image.depth->byte_size == 0) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(label, ".depth.byte_size: must be positive"));
+      }
     }
   }
   return ValidateDepthRange(manifest.depth_range, "depth_range");

@@ -2,6 +2,7 @@
 #define IBR_SCENE_MANIFEST_H_
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,16 @@ struct DepthRange {
   bool operator==(const DepthRange&) const = default;
 };
 
+// A reference's depth map file, `depth/<image id>.png` (proto DepthMap; its
+// one encoding is DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8, see scene.proto
+// and scene/io/depth_io.h).
+struct DepthMapFile {
+  uint64_t byte_size = 0;     // bytes of the file
+  std::string sha256;         // of the file, lower-case hex
+  std::string inputs_sha256;  // of what it was computed from: a change makes it stale
+  bool operator==(const DepthMapFile&) const = default;
+};
+
 struct SceneCamera {
   CameraId id;
   Intrinsics intrinsics;
@@ -41,6 +52,7 @@ struct ReferenceImage {
   ImageEncoding encoding = ImageEncoding::kPng;
   uint64_t byte_size = 0;  // bytes of the encoded file
   std::string sha256;      // of the encoded file, lower-case hex
+  std::optional<DepthMapFile> depth;  // none: viewers search depth per frame
 };
 
 struct SceneManifest {
@@ -64,6 +76,9 @@ absl::Status ValidateManifest(const SceneManifest& manifest);
 
 // "images[3] (id 4, 'r003.png')": how errors name an image of a manifest.
 std::string ManifestImageLabel(size_t index, const ReferenceImage& image);
+
+// The depth map's file name of an image, relative to the scene's depth/.
+std::string DepthMapName(ImageId id);
 
 // A name from a manifest or a model becomes a path under images/, so it must be
 // relative, with '/' separators and no '.' or '..' component.

@@ -54,6 +54,13 @@ v1::SceneManifest ToProtoUnchecked(const SceneManifest& manifest) {
                                                              : v1::ENCODING_PNG);
     out->set_byte_size(image.byte_size);
     out->set_sha256(image.sha256);
+    if (image.depth.has_value()) {
+      v1::DepthMap* depth = out->mutable_depth();
+      depth->set_encoding(v1::DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8);
+      depth->set_byte_size(image.depth->byte_size);
+      depth->set_sha256(image.depth->sha256);
+      depth->set_inputs_sha256(image.depth->inputs_sha256);
+    }
   }
   proto.mutable_depth_range()->set_near(Canonical(manifest.depth_range.near));
   proto.mutable_depth_range()->set_far(Canonical(manifest.depth_range.far));
@@ -100,6 +107,16 @@ absl::StatusOr<SceneManifest> FromProtoUnchecked(const v1::SceneManifest& proto)
     }
     out.byte_size = image.byte_size();
     out.sha256 = image.sha256();
+    if (image.has_depth()) {
+      const v1::DepthMap& depth = image.depth();
+      if (depth.encoding() != v1::DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8) {
+        return absl::InvalidArgumentError(absl::StrFormat(
+            "images (id %d, '%s').depth.encoding: must be "
+            "DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8",
+            image.id(), image.name()));
+      }
+      out.depth = DepthMapFile{depth.byte_size(), depth.sha256(), depth.inputs_sha256()};
+    }
     manifest.images.push_back(std::move(out));
   }
   manifest.depth_range = {proto.depth_range().near(), proto.depth_range().far()};

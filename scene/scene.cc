@@ -1,5 +1,7 @@
 #include "scene/scene.h"
 
+#include <algorithm>
+
 #include <glog/logging.h>
 
 #include "absl/strings/str_cat.h"
@@ -26,10 +28,38 @@ absl::StatusOr<std::string> ReadAndCheck(const Scene& scene, size_t index,
   return bytes;
 }
 
+std::string DepthFileLabel(const Scene& scene, size_t index, const ReferenceImage& image) {
+  return absl::StrCat(scene.DepthPath(image).string(), " (", kManifestFileName, " ",
+                      ManifestImageLabel(index, image), ")");
+}
+
+absl::StatusOr<std::string> ReadAndCheckDepth(const Scene& scene, size_t index,
+                                              const ReferenceImage& image) {
+  const std::string label = DepthFileLabel(scene, index, image);
+  absl::StatusOr<std::string> bytes = ReadFile(scene.DepthPath(image));
+  if (!bytes.ok()) return Annotate(bytes.status(), label + ": cannot read the file");
+  IBR_RETURN_IF_ERROR(CheckDepthMapBytes(scene.manifest, image, *bytes, label));
+  return bytes;
+}
+
+size_t IndexOf(const Scene& scene, const ReferenceImage& image) {
+  const size_t index = static_cast<size_t>(&image - scene.manifest.images.data());
+  CHECK_LT(index, scene.manifest.images.size()) << "image not of this scene";
+  return index;
+}
+
 }  // namespace
 
 fs::path Scene::ImagePath(const ReferenceImage& image) const {
   return dir / kImagesDirName / image.name;
+}
+
+fs::path Scene::DepthPath(const ReferenceImage& image) const {
+  return dir / kDepthDirName / DepthMapName(image.id);
+}
+
+bool Scene::HasDepth(ImageId id) const {
+  return std::binary_search(depth_present.begin(), depth_present.end(), id);
 }
 
 absl::StatusOr<Scene> LoadScene(const fs::path& dir, const LoadSceneOptions& options) {
@@ -55,14 +85,30 @@ absl::StatusOr<Scene> LoadScene(const fs::path& dir, const LoadSceneOptions& opt
     }
     if (options.verify_images) IBR_RETURN_IF_ERROR(ReadAndCheck(scene, i, image).status());
     scene.present.push_back(image.id);
+    if (!image.depth.has_value()) continue;
+    if (!fs::exists(scene.DepthPath(image), ec)) {
+      scene.warnings.push_back(absl::StrCat(DepthFileLabel(scene, i, image),
+                                            ": depth map is missing; its depth will be searched"));
+      continue;
+    }
+    if (options.verify_images) {
+      if (absl::Status s = ReadAndCheckDepth(scene, i, image).status(); !s.ok()) {
+        scene.warnings.push_back(
+            absl::StrCat(s.message(), "; the depth map is not used, its depth will be searched"));
+        continue;
+      }
+    }
+    scene.depth_present.push_back(image.id);
   }
   return scene;
 }
 
 absl::StatusOr<std::string> ReadImageFile(const Scene& scene, const ReferenceImage& image) {
-  const size_t index = static_cast<size_t>(&image - scene.manifest.images.data());
-  CHECK_LT(index, scene.manifest.images.size()) << "image not of this scene";
-  return ReadAndCheck(scene, index, image);
+  return ReadAndCheck(scene, IndexOf(scene, image), image);
+}
+
+absl::StatusOr<std::string> ReadDepthMapFile(const Scene& scene, const ReferenceImage& image) {
+  return ReadAndCheckDepth(scene, IndexOf(scene, image), image);
 }
 
 absl::Status WriteManifest(const fs::path& dir, const SceneManifest& manifest) {

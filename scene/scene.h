@@ -12,20 +12,24 @@
 
 namespace ibr {
 
-// A scene directory: `scene.json` (the manifest) and `images/`. Loading it
-// checks every image file by size, SHA-256 and header (format, pixel size
-// against its camera) without decoding it, so the daemons that only move
-// bytes need no image codec; decoding is scene/io/image_io.h's.
+// A scene directory: `scene.json` (the manifest), `images/` and, where the
+// scene ships depth, `depth/` (DepthMapName per image). Loading it checks
+// every image file, and every depth map the manifest lists, by size, SHA-256
+// and header (format, pixel size against its camera) without decoding it, so
+// the daemons that only move bytes need no image codec; decoding is
+// scene/io's. A missing or corrupt image is an error; a missing or corrupt
+// depth map is a warning: its image stays usable, with depth searched.
 
 inline constexpr char kManifestFileName[] = "scene.json";
 inline constexpr char kImagesDirName[] = "images";
+inline constexpr char kDepthDirName[] = "depth";
 
 struct LoadSceneOptions {
   // Fail when an image of the manifest has no file. Off for a peer's shard,
   // which holds only some of the images.
   bool require_all_images = true;
-  // Read every present image and check its byte size, SHA-256 and header.
-  // Off: only check that the file exists.
+  // Read every present image and depth map and check its byte size, SHA-256
+  // and header. Off: only check that the file exists.
   bool verify_images = true;
 };
 
@@ -33,8 +37,15 @@ struct Scene {
   std::filesystem::path dir;
   SceneManifest manifest;
   std::vector<ImageId> present;  // images whose file exists, ascending id
+  // Present images whose listed depth map is there too (and checked, with
+  // verify_images), ascending id.
+  std::vector<ImageId> depth_present;
+  // What loading let pass: listed depth maps missing or failing their checks.
+  std::vector<std::string> warnings;
 
   std::filesystem::path ImagePath(const ReferenceImage& image) const;
+  std::filesystem::path DepthPath(const ReferenceImage& image) const;
+  bool HasDepth(ImageId id) const;  // in depth_present
 };
 
 // Loads and validates a scene directory. Errors name the file and the field.
@@ -44,6 +55,9 @@ absl::StatusOr<Scene> LoadScene(const std::filesystem::path& dir,
 // Reads one image file of a scene and checks it against the manifest
 // (CheckImageBytes); the error names the file and the manifest entry.
 absl::StatusOr<std::string> ReadImageFile(const Scene& scene, const ReferenceImage& image);
+
+// The same for the image's depth map (CheckDepthMapBytes).
+absl::StatusOr<std::string> ReadDepthMapFile(const Scene& scene, const ReferenceImage& image);
 
 // Validates the manifest and writes `dir/scene.json` atomically.
 absl::Status WriteManifest(const std::filesystem::path& dir, const SceneManifest& manifest);

@@ -14,6 +14,7 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "common/status.h"
+#include "render/scene_depth.h"
 #include "scene/io/colmap.h"
 #include "scene/io/shard.h"
 #include "scene/io/synth.h"
@@ -62,6 +63,17 @@ void PrintSceneInfo(const Scene& scene) {
   uint64_t bytes = 0;
   for (const ReferenceImage& image : m.images) bytes += image.byte_size;
   std::cout << absl::StrFormat("bytes: %d (%.1f MiB)\n", bytes, bytes / 1048576.0);
+  uint64_t depth_bytes = 0;
+  int listed = 0;
+  for (const ReferenceImage& image : m.images) {
+    if (!image.depth.has_value()) continue;
+    ++listed;
+    depth_bytes += image.depth->byte_size;
+  }
+  std::cout << absl::StrFormat("depth maps: %d listed, %d present (%.1f MiB)%s\n", listed,
+                               scene.depth_present.size(), depth_bytes / 1048576.0,
+                               listed == 0 ? "; `ibr scene depth` computes them" : "");
+  for (const std::string& warning : scene.warnings) std::cout << "warning: " << warning << "\n";
   std::cout << "cameras: " << m.cameras.size() << "\n";
   for (const SceneCamera& camera : m.cameras) {
     const Intrinsics& k = camera.intrinsics;
@@ -190,6 +202,50 @@ void AddInfo(CLI::App& scene) {
   });
 }
 
+void AddDepth(CLI::App& scene) {
+  auto dir = std::make_shared<std::string>();
+  auto options = std::make_shared<SceneDepthOptions>();
+  CLI::App* cmd = scene.add_subcommand(
+      "depth",
+      "Compute a depth map and a confidence map for every reference, from its own pixels\n"
+      "against its best neighbours (a reference-centric plane sweep: ZNCC, semi-global\n"
+      "aggregation, multi-view consistency; see render/reference_depth.h). Writes\n"
+      "SCENE/depth/<image id>.png and lists each map in SCENE/scene.json (which changes the\n"
+      "scene id). Only maps that are missing, corrupt or stale (their image, a neighbour's\n"
+      "image or pose, or the options changed) are computed, unless --force. Deterministic.\n"
+      "Viewers then warp these maps (render method `depth`) instead of searching depth.");
+  cmd->add_option("SCENE", *dir, "Scene directory (the whole scene, not a shard)")->required();
+  cmd->add_flag("--force", options->force, "Recompute every map");
+  cmd->add_option("--jobs", options->jobs, "Threads (0: one per core)")->capture_default_str();
+  cmd->add_option("--neighbours", options->depth.neighbours,
+                  "Views each reference is matched against")
+      ->capture_default_str();
+  cmd->callback([dir, options] {
+    Progress progress("depth");
+    options->progress = [&](int done, int total) { progress.Update(done, total); };
+    absl::StatusOr<SceneDepthReport> report = ComputeSceneDepth(*dir, *options);
+    if (report.ok() && report->computed == 0 && report->no_depth.empty()) {
+      std::cout << absl::StrFormat("%s: all %d depth maps up to date (--force recomputes them)\n",
+                                   *dir, report->kept);
+    } else if (report.ok()) {
+      const int total = report->computed + report->kept;
+      std::cout << absl::StrFormat(
+          "%s: %d depth maps computed (%.2f s each, %.0f%% of pixels confident), %d up to "
+          "date; %d bytes of maps in all (%.0f per reference)\n",
+          *dir, report->computed, report->seconds_per_map, 100 * report->confident,
+          report->kept, report->bytes, total > 0 ? static_cast<double>(report->bytes) / total : 0);
+      if (!report->no_depth.empty()) {
+        std::cout << absl::StrFormat(
+            "%d references have no map: no neighbour with parallax (a pure rotation?); "
+            "viewers search their depth\n",
+            report->no_depth.size());
+      }
+    }
+    Finish(WithFlags(report.status(), {{"SceneDepthOptions.jobs", "--jobs"},
+                                       {"neighbours", "--neighbours"}}));
+  });
+}
+
 void AddShard(CLI::App& scene) {
   auto options = std::make_shared<ShardOptions>();
   CLI::App* cmd = scene.add_subcommand(
@@ -218,11 +274,13 @@ void AddShard(CLI::App& scene) {
 
 void AddSceneCommands(CLI::App& app) {
   CLI::App* scene = app.add_subcommand(
-      "scene", "Build, import, inspect and split scenes (synth, import-colmap, info, shard)");
+      "scene", "Build, import, inspect, add depth to and split scenes (synth, import-colmap, info, depth,\n"
+      "shard)");
   scene->require_subcommand(1);
   AddSynth(*scene);
   AddImportColmap(*scene);
   AddInfo(*scene);
+  AddDepth(*scene);
   AddShard(*scene);
 }
 

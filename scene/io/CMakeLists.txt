@@ -2,6 +2,7 @@
 # synthetic scenes, sharding, camera path files.
 add_library(ibr_scene_io
   camera_path.cc camera_path.h
+  depth_io.cc depth_io.h
   colmap.cc colmap.h
   image_io.cc image_io.h
   shard.cc shard.h

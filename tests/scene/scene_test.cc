@@ -5,6 +5,7 @@
 
 #include "common/fs.h"
 #include "common/sha256.h"
+#include "scene/io/depth_io.h"
 #include "scene/io/image_io.h"
 #include "tests/support/test_support.h"
 
@@ -161,6 +162,71 @@ TEST(WriteManifest, RefusesAnInvalidManifestAndKeepsTheOldFile) {
               StatusIs(absl::StatusCode::kInvalidArgument, "refusing to write"));
   EXPECT_EQ(*ReadFile(dir / "scene.json"), *before);
 }
+
+// Writes a depth map for every image of the tiny scene (a constant depth).
+SceneManifest AddDepthMaps(const fs::path& dir, SceneManifest manifest) {
+  for (ReferenceImage& image : manifest.images) {
+    const Intrinsics& k = manifest.cameras[0].intrinsics;
+    const DepthMap map{cv::Mat(k.height, k.width, CV_32FC1, cv::Scalar(2.0f)),
+                       cv::Mat(k.height, k.width, CV_32FC1, cv::Scalar(0.5f))};
+    EXPECT_TRUE(WriteDepthMap(dir / "depth", map, std::string(64, 'a'), image).ok());
+  }
+  EXPECT_TRUE(WriteManifest(dir, manifest).ok());
+  return manifest;
+}
+
+TEST(LoadScene, ReadsAndChecksDepthMaps) {
+  TempDir dir;
+  const SceneManifest manifest = AddDepthMaps(dir.path(), WriteTinyScene(dir.path(), 2));
+  auto scene = LoadScene(dir.path());
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  ASSERT_TRUE(scene->manifest.images[1].depth.has_value());
+  EXPECT_EQ(*scene->manifest.images[1].depth, *manifest.images[1].depth);
+  EXPECT_EQ(scene->depth_present, (std::vector<ImageId>{ImageId(1), ImageId(2)}));
+  EXPECT_TRUE(scene->warnings.empty());
+  auto map = LoadDepthMap(*scene, scene->manifest.images[0]);
+  ASSERT_TRUE(map.ok()) << map.status();
+  EXPECT_NEAR(map->depth.at<float>(3, 4), 2.0f, 1e-3);
+  EXPECT_NEAR(map->confidence.at<float>(3, 4), 0.5f, 0.5 / 255 + 1e-6);
+  // The maps are part of the scene's identity.
+  SceneManifest without = manifest;
+  without.images[1].depth.reset();
+  EXPECT_NE(SceneIdOf(without), SceneIdOf(manifest));
+}
+
+TEST(LoadScene, MissingOrCorruptDepthMapIsAWarningNotAnError) {
+  TempDir dir;
+  AddDepthMaps(dir.path(), WriteTinyScene(dir.path(), 3));
+  fs::remove(dir / "depth" / "1.png");
+  auto bytes = ReadFile(dir / "depth" / "2.png");
+  ASSERT_TRUE(bytes.ok());
+  (*bytes)[bytes->size() / 2] ^= 0x55;
+  ASSERT_TRUE(WriteFileAtomic(dir / "depth" / "2.png", *bytes).ok());
+  auto scene = LoadScene(dir.path());
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  EXPECT_EQ(scene->present.size(), 3u);
+  EXPECT_EQ(scene->depth_present, std::vector<ImageId>{ImageId(3)});
+  ASSERT_EQ(scene->warnings.size(), 2u);
+  EXPECT_THAT(scene->warnings[0], HasSubstr("depth/1.png"));
+  EXPECT_THAT(scene->warnings[0], HasSubstr("missing"));
+  EXPECT_THAT(scene->warnings[1], HasSubstr("depth/2.png"));
+  EXPECT_THAT(scene->warnings[1], HasSubstr(".depth.sha256: mismatch"));
+  EXPECT_THAT(ReadDepthMapFile(*scene, scene->manifest.images[1]).status(),
+              StatusIs(absl::StatusCode::kDataLoss, ".depth.sha256"));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    DepthFields, BadManifest,
+    ::testing::Values(BadManifestCase{"DepthEncoding", "\"name\": \"img_0.png\",",
+                                      "\"name\": \"img_0.png\", \"depth\": {\"encoding\": "
+                                      "\"DEPTH_ENCODING_UNSPECIFIED\"},",
+                                      "(id 1, 'img_0.png').depth.encoding: must be"},
+                      BadManifestCase{"DepthSha", "\"name\": \"img_0.png\",",
+                                      "\"name\": \"img_0.png\", \"depth\": {\"encoding\": "
+                                      "\"DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8\", "
+                                      "\"byte_size\": 5, \"sha256\": \"ab\"},",
+                                      "images[0] (id 1, 'img_0.png').depth.sha256: must be 64"}),
+    [](const auto& info) { return info.param.name; });
 
 }  // namespace
 }  // namespace ibr

@@ -1,0 +1,160 @@
+#include "render/scene_depth.h"
+
+#include <chrono>
+#include <set>
+#include <utility>
+
+#include <glog/logging.h>
+#include <omp.h>
+#include <opencv2/imgproc.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "common/sha256.h"
+#include "common/status.h"
+#include "scene/io/depth_io.h"
+#include "scene/io/image_io.h"
+#include "scene/scene.h"
+
+namespace ibr {
+namespace fs = std::filesystem;
+
+namespace {
+
+// Bumped whenever the estimate changes in a way that its options do not show,
+// so that every map computed before goes stale.
+constexpr int kMethodVersion = 1;
+
+void AppendView(const SceneManifest& manifest, const ReferenceImage& image, std::string& out) {
+  const Intrinsics& k = manifest.FindCamera(image.camera_id)->intrinsics;
+  const Eigen::Quaterniond& q = image.cam_from_world.rotation;
+  const Eigen::Vector3d& t = image.cam_from_world.translation;
+  absl::StrAppendFormat(&out, "image %d %s %.17g %.17g %.17g %.17g %d %d ", image.id.value(),
+                        image.sha256, k.fx, k.fy, k.cx, k.cy, k.width, k.height);
+  absl::StrAppendFormat(&out, "%.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", q.w(),
+                        q.x(), q.y(), q.z(), t.x(), t.y(), t.z(), image.depth_range.near,
+                        image.depth_range.far);
+}
+
+absl::StatusOr<DepthView> ViewOf(const Scene& scene, const ReferenceImage& image) {
+  IBR_ASSIGN_OR_RETURN(cv::Mat bgr, LoadImage(scene, image));
+  cv::Mat grey, grey_f;
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  grey.convertTo(grey_f, CV_32F);
+  return DepthView{scene.manifest.CameraOf(image), grey_f, image.depth_range};
+}
+
+}  // namespace
+
+std::string SceneDepthInputs(const SceneManifest& manifest, int index,
+                             const std::vector<int>& neighbours,
+                             const ReferenceDepthOptions& o) {
+  std::string text = absl::StrFormat(
+      "ibr reference depth v%d\nneighbours %d best_of %d planes %d-%d step %.17g window %d "
+      "texture %.17g zncc %.17g p1 %.17g p2 %.17g consistency %.17g %.17g %d\n",
+      kMethodVersion, o.neighbours, o.best_of, o.min_planes, o.max_planes, o.plane_step_px,
+      o.window, o.min_texture, o.min_zncc, o.p1, o.p2, o.consistency_depth, o.consistency_px,
+      o.min_consistent);
+  AppendView(manifest, manifest.images[index], text);
+  for (int n : neighbours) AppendView(manifest, manifest.images[n], text);
+  return Sha256Hex(text);
+}
+
+absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const fs::path& dir,
+                                                   const SceneDepthOptions& options) {
+  IBR_RETURN_IF_ERROR(Annotate(options.depth.Validate(), "SceneDepthOptions.depth"));
+  if (options.jobs < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("SceneDepthOptions.jobs: ", options.jobs, ": must be >= 0 (0: every core)"));
+  }
+  IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(dir));
+  for (const std::string& warning : scene.warnings) LOG(WARNING) << warning;
+  SceneManifest& manifest = scene.manifest;
+  const int n = static_cast<int>(manifest.images.size());
+
+  std::vector<DepthView> views;
+  for (const ReferenceImage& image : manifest.images) {
+    IBR_ASSIGN_OR_RETURN(DepthView view, ViewOf(scene, image));
+    views.push_back(std::move(view));
+  }
+  std::vector<std::vector<int>> neighbours(n);
+  std::vector<std::string> inputs(n);
+  std::vector<int> stale;
+  for (int i = 0; i < n; ++i) {
+    neighbours[i] = SelectDepthNeighbours(views, i, options.depth.neighbours);
+    inputs[i] = SceneDepthInputs(manifest, i, neighbours[i], options.depth);
+    const ReferenceImage& image = manifest.images[i];
+    const bool current = image.depth.has_value() && image.depth->inputs_sha256 == inputs[i] &&
+                         scene.HasDepth(image.id);
+    if (options.force || !current) stale.push_back(i);
+  }
+
+  SceneDepthReport report;
+  report.kept = n - static_cast<int>(stale.size());
+  const int saved_threads = omp_get_max_threads();
+  if (options.jobs > 0) omp_set_num_threads(options.jobs);
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<ReferenceDepth> maps(n);
+  std::set<int> computed;
+  absl::Status failure;
+  for (size_t s = 0; s < stale.size(); ++s) {
+    const int i = stale[s];
+    absl::StatusOr<ReferenceDepth> map =
+        EstimateReferenceDepth(views, i, neighbours[i], options.depth);
+    if (map.ok()) {
+      maps[i] = *std::move(map);
+      computed.insert(i);
+    } else if (neighbours[i].empty()) {
+      report.no_depth.push_back(manifest.images[i].id);  // e.g. a pure rotation
+    } else {
+      failure = Annotate(map.status(), ManifestImageLabel(i, manifest.images[i]));
+      break;
+    }
+    if (options.progress) options.progress(static_cast<int>(s) + 1, static_cast<int>(stale.size()));
+  }
+  omp_set_num_threads(saved_threads);
+  IBR_RETURN_IF_ERROR(failure);
+  // The consistency check of a new map looks at its neighbours' maps: new
+  // ones unfiltered, kept ones as shipped.
+  for (int i : computed) {
+    for (int j : neighbours[i]) {
+      if (!maps[j].depth.empty() || !scene.HasDepth(manifest.images[j].id)) continue;
+      absl::StatusOr<DepthMap> kept = LoadDepthMap(scene, manifest.images[j]);
+      if (!kept.ok()) continue;  // checked at load, so only a file changed since
+      maps[j].depth = kept->depth;
+      maps[j].confidence = kept->confidence;
+      maps[j].neighbours = neighbours[j];
+    }
+  }
+  ApplyGeometricConsistency(views, maps, options.depth);
+
+  const fs::path depth_dir = dir / kDepthDirName;
+  double confident = 0, pixels = 0;
+  for (int i : stale) {
+    ReferenceImage& image = manifest.images[i];
+    if (!computed.contains(i)) {
+      image.depth.reset();
+      continue;
+    }
+    // Only confident depth is shipped: nothing downstream trusts the rest, and
+    // the file is then mostly what the surfaces need (a plain background
+    // compresses to nothing).
+    DepthMap map{maps[i].depth.clone(), maps[i].confidence};
+    map.depth.setTo(0.0f, map.confidence <= 0);
+    IBR_RETURN_IF_ERROR(WriteDepthMap(depth_dir, map, inputs[i], image));
+    confident += cv::countNonZero(map.confidence > 0);
+    pixels += static_cast<double>(map.confidence.total());
+    ++report.computed;
+  }
+  for (const ReferenceImage& image : manifest.images) {
+    if (image.depth.has_value()) report.bytes += image.depth->byte_size;
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (report.computed > 0) report.seconds_per_map = seconds / report.computed;
+  report.confident = pixels > 0 ? confident / pixels : 0;
+  if (!stale.empty()) IBR_RETURN_IF_ERROR(WriteManifest(dir, manifest));
+  return report;
+}
+
+}  // namespace ibr

@@ -1,0 +1,54 @@
+#ifndef IBR_RENDER_SCENE_DEPTH_H_
+#define IBR_RENDER_SCENE_DEPTH_H_
+
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "common/ids.h"
+#include "render/reference_depth.h"
+
+namespace ibr {
+
+// `ibr scene depth`: every reference's depth map (render/reference_depth.h),
+// written into the scene directory's depth/ (scene/io/depth_io.h) and listed
+// in its manifest. Each map records the SHA-256 of what it was computed from
+// (SceneDepthInputs): a run recomputes only the maps that are missing,
+// corrupt, or whose inputs changed, unless forced. Deterministic: the same
+// scene and options give the same bytes (the estimate has no random step and
+// its parallel loops write disjoint pixels).
+
+struct SceneDepthOptions {
+  ReferenceDepthOptions depth;
+  bool force = false;  // recompute every map
+  int jobs = 0;        // threads; 0: one per core
+  // After each map computed: how many of `total` are done.
+  std::function<void(int done, int total)> progress;
+};
+
+struct SceneDepthReport {
+  int computed = 0;                // maps written
+  int kept = 0;                    // up to date, left alone
+  std::vector<ImageId> no_depth;   // no neighbour with parallax: no map
+  double seconds_per_map = 0;      // of the computed ones, wall time
+  double confident = 0;            // share of the computed maps' pixels with confidence > 0
+  uint64_t bytes = 0;              // of all the scene's maps
+};
+
+// The staleness key of view `index`'s map: a SHA-256 over the method version,
+// `options`, and the image bytes' SHA-256, camera, pose and depth range of the
+// view and of each of `neighbours` (manifest indices).
+std::string SceneDepthInputs(const SceneManifest& manifest, int index,
+                             const std::vector<int>& neighbours,
+                             const ReferenceDepthOptions& options);
+
+// Computes the missing and stale maps of the scene in `dir` and rewrites its
+// manifest (atomically, last). Errors name the file or the option.
+absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const std::filesystem::path& dir,
+                                                   const SceneDepthOptions& options);
+
+}  // namespace ibr
+
+#endif  // IBR_RENDER_SCENE_DEPTH_H_
