@@ -251,7 +251,8 @@ void AddShard(CLI::App& scene) {
   CLI::App* cmd = scene.add_subcommand(
       "shard",
       "Split a scene over N peers: writes OUT/shard-0 ... OUT/shard-<N-1>, each a scene\n"
-      "directory with the full manifest and its share of the images, every image on R shards.");
+      "directory with the full manifest and its share of the images (with their depth maps),\n"
+      "every image on R shards.");
   cmd->add_option("SCENE", options->scene, "Scene directory to split")->required();
   cmd->add_option("--peers", options->peers, "Number of shards")->capture_default_str();
   cmd->add_option("--replication", options->replication, "Shards holding each image")

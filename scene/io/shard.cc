@@ -24,6 +24,25 @@ std::vector<std::vector<ImageId>> PlanShards(const SceneManifest& manifest, int 
   return shards;
 }
 
+namespace {
+
+absl::Status LinkOrCopy(const fs::path& from, const fs::path& to) {
+  std::error_code ec;
+  fs::create_directories(to.parent_path(), ec);
+  fs::create_hard_link(from, to, ec);
+  if (ec) {
+    ec.clear();
+    fs::copy_file(from, to, ec);
+  }
+  if (ec) {
+    return absl::InternalError(absl::StrCat(to.string(), ": cannot link or copy from ",
+                                            from.string(), ": ", ec.message()));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
 absl::StatusOr<std::vector<std::vector<ImageId>>> WriteShards(const ShardOptions& options) {
   if (options.peers < 1 || options.peers > 1000) {
     return absl::InvalidArgumentError(
@@ -35,6 +54,7 @@ absl::StatusOr<std::vector<std::vector<ImageId>>> WriteShards(const ShardOptions
                         options.replication, options.peers));
   }
   IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(options.scene));
+  for (const std::string& warning : scene.warnings) LOG(WARNING) << warning;
   auto shards = PlanShards(scene.manifest, options.peers, options.replication);
   IBR_ASSIGN_OR_RETURN(StagingDir staging, StagingDir::Create(options.out));
   for (size_t k = 0; k < shards.size(); ++k) {
@@ -45,18 +65,12 @@ absl::StatusOr<std::vector<std::vector<ImageId>>> WriteShards(const ShardOptions
     IBR_RETURN_IF_ERROR(WriteManifest(shard_dir, scene.manifest));
     for (ImageId id : shards[k]) {
       const ReferenceImage& image = *scene.manifest.FindImage(id);
-      const fs::path from = scene.ImagePath(image);
-      const fs::path to = shard_dir / kImagesDirName / image.name;
-      fs::create_directories(to.parent_path(), ec);
-      fs::create_hard_link(from, to, ec);
-      if (ec) {
-        ec.clear();
-        fs::copy_file(from, to, ec);
-      }
-      if (ec) {
-        return absl::InternalError(
-            absl::StrCat(to.string(), ": cannot link or copy from ", from.string(), ": ",
-                         ec.message()));
+      IBR_RETURN_IF_ERROR(
+          LinkOrCopy(scene.ImagePath(image), shard_dir / kImagesDirName / image.name));
+      // An image's depth map goes wherever the image goes.
+      if (scene.HasDepth(id)) {
+        IBR_RETURN_IF_ERROR(LinkOrCopy(scene.DepthPath(image),
+                                       shard_dir / kDepthDirName / DepthMapName(image.id)));
       }
     }
   }

@@ -27,7 +27,8 @@ struct ShardOptions {
 };
 
 // Writes `out/shard-<k>`, each a scene directory with the full manifest and its
-// share of the images (hard links where the file system allows, else copies).
+// share of the images and their depth maps (hard links where the file system
+// allows, else copies).
 // The scene is verified first; the output is staged and renamed into place.
 absl::StatusOr<std::vector<std::vector<ImageId>>> WriteShards(const ShardOptions& options);
 

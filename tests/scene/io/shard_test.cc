@@ -4,7 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/core.hpp>
+
 #include "common/fs.h"
+#include "scene/io/depth_io.h"
 #include "tests/support/test_support.h"
 
 namespace ibr {
@@ -56,6 +59,27 @@ TEST(WriteShards, WritesLoadableShardsWithTheFullManifest) {
     union_of_shards.insert(shard->present.begin(), shard->present.end());
   }
   EXPECT_EQ(union_of_shards.size(), 5u);
+}
+
+TEST(WriteShards, CarriesEachImagesDepthMapWithIt) {
+  TempDir dir;
+  SceneManifest manifest = WriteTinyScene(dir / "scene", 4);
+  for (ReferenceImage& image : manifest.images) {
+    const DepthMap map{cv::Mat(24, 32, CV_32FC1, cv::Scalar(2.0f)),
+                       cv::Mat(24, 32, CV_32FC1, cv::Scalar(1.0f))};
+    ASSERT_TRUE(WriteDepthMap(dir / "scene" / "depth", map, std::string(64, 'b'), image).ok());
+  }
+  ASSERT_TRUE(WriteManifest(dir / "scene", manifest).ok());
+  auto shards = WriteShards(Options(dir / "scene", 2, 1, dir / "shards"));
+  ASSERT_TRUE(shards.ok()) << shards.status();
+  for (int k = 0; k < 2; ++k) {
+    LoadSceneOptions load;
+    load.require_all_images = false;
+    auto shard = LoadScene(dir / "shards" / ("shard-" + std::to_string(k)), load);
+    ASSERT_TRUE(shard.ok()) << shard.status();
+    EXPECT_EQ(shard->depth_present, (*shards)[k]);
+    EXPECT_TRUE(shard->warnings.empty());
+  }
 }
 
 TEST(WriteShards, RejectsBadCounts) {
