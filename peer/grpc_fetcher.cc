@@ -32,8 +32,8 @@ absl::StatusOr<std::unique_ptr<GrpcFetcher>> GrpcFetcher::Create(GrpcFetcherOpti
     return absl::InvalidArgumentError("fetcher: max_in_flight and max_attempts must be >= 1");
   }
   if (!options.make_payload) {
-    options.make_payload = [](ImageId, std::shared_ptr<const std::string> bytes) {
-      return ImagePayload(std::move(bytes));
+    options.make_payload = [](ImageId, FetchedImage fetched) {
+      return ImagePayload(std::make_shared<const FetchedImage>(std::move(fetched)));
     };
   }
   return std::unique_ptr<GrpcFetcher>(new GrpcFetcher(std::move(options)));
@@ -67,9 +67,9 @@ void GrpcFetcher::Start(RefIndex image, std::shared_ptr<FetchSink> sink) {
     sink->OnProgress(image, received, expected);
   };
   const ImageId id = options_.manifest.images[image.value()].id;
-  job->done = [this, sink, image, id](absl::StatusOr<std::shared_ptr<const std::string>> bytes) {
-    if (bytes.ok()) {
-      sink->OnArrived(image, options_.make_payload(id, *std::move(bytes)));
+  job->done = [this, sink, image, id](absl::StatusOr<FetchedImage> fetched) {
+    if (fetched.ok()) {
+      sink->OnArrived(image, options_.make_payload(id, *std::move(fetched)));
     } else {
       sink->OnFailed(image);
     }
@@ -105,13 +105,12 @@ void GrpcFetcher::Cancel(RefIndex image) {
   }
 }
 
-std::vector<absl::StatusOr<std::shared_ptr<const std::string>>> GrpcFetcher::FetchAll(
-    const std::vector<int>& images) {
+std::vector<absl::StatusOr<FetchedImage>> GrpcFetcher::FetchAll(const std::vector<int>& images) {
   struct Results {
     std::mutex mutex;
     std::condition_variable done;
     int left = 0;
-    std::vector<absl::StatusOr<std::shared_ptr<const std::string>>> values;
+    std::vector<absl::StatusOr<FetchedImage>> values;
   };
   auto results = std::make_shared<Results>();
   results->left = static_cast<int>(images.size());
@@ -120,9 +119,9 @@ std::vector<absl::StatusOr<std::shared_ptr<const std::string>>> GrpcFetcher::Fet
     auto job = std::make_shared<Job>();
     job->image = RefIndex(images[i]);
     job->progress = [](uint64_t, uint64_t) {};
-    job->done = [results, i](absl::StatusOr<std::shared_ptr<const std::string>> bytes) {
+    job->done = [results, i](absl::StatusOr<FetchedImage> fetched) {
       std::lock_guard lock(results->mutex);
-      results->values[i] = std::move(bytes);
+      results->values[i] = std::move(fetched);
       if (--results->left == 0) results->done.notify_all();
     };
     Enqueue(std::move(job));
@@ -262,39 +261,64 @@ absl::Duration GrpcFetcher::Deadline(const std::string& address, uint64_t bytes_
 }
 
 void GrpcFetcher::Transfer(Job& job) {
-  Partial partial;
-  partial.bytes->reserve(options_.manifest.images[job.image.value()].byte_size);
-  Outcome outcome = Outcome::kRetry;
-  for (int attempt = 0; attempt < options_.max_attempts && outcome == Outcome::kRetry; ++attempt) {
-    outcome = Attempt(job, attempt, partial);
+  const ReferenceImage& image = options_.manifest.images[job.image.value()];
+  const std::string name = absl::StrFormat("image %d ('%s')", image.id.value(), image.name);
+  const uint64_t total = image.byte_size + (image.depth ? image.depth->byte_size : 0);
+  absl::StatusOr<std::shared_ptr<const std::string>> bytes = TransferAsset(
+      job, {v1::ASSET_IMAGE, image.id, image.byte_size, image.sha256, name, 0, total});
+  if (absl::IsCancelled(bytes.status())) return;
+  if (!bytes.ok()) return job.done(bytes.status());
+  FetchedImage fetched{*std::move(bytes), nullptr};
+  if (image.depth.has_value()) {
+    absl::StatusOr<std::shared_ptr<const std::string>> depth =
+        TransferAsset(job, {v1::ASSET_DEPTH, image.id, image.depth->byte_size,
+                            image.depth->sha256, "depth map of " + name, image.byte_size, total});
+    if (absl::IsCancelled(depth.status())) return;
+    std::lock_guard lock(mutex_);
+    if (depth.ok()) {
+      fetched.depth = *std::move(depth);
+      ++stats_.depth_arrived;
+    } else {
+      ++stats_.depth_missed;
+      LOG(WARNING) << depth.status().message() << "; the image is used without it (its depth is "
+                   << "searched per frame)";
+    }
   }
-  if (outcome == Outcome::kArrived) {
-    job.done(std::shared_ptr<const std::string>(std::move(partial.bytes)));
-  } else if (outcome == Outcome::kRetry) {
-    job.done(GiveUp(options_.manifest.images[job.image.value()], partial));
-  }
+  job.done(std::move(fetched));
 }
 
-GrpcFetcher::Outcome GrpcFetcher::Attempt(Job& job, int attempt, Partial& partial) {
-  const ReferenceImage& image = options_.manifest.images[job.image.value()];
+absl::StatusOr<std::shared_ptr<const std::string>> GrpcFetcher::TransferAsset(
+    Job& job, const AssetSpec& asset) {
+  Partial partial;
+  partial.bytes->reserve(asset.byte_size);
+  Outcome outcome = Outcome::kRetry;
+  for (int attempt = 0; attempt < options_.max_attempts && outcome == Outcome::kRetry; ++attempt) {
+    outcome = Attempt(job, asset, attempt, partial);
+  }
+  if (outcome == Outcome::kArrived) return std::shared_ptr<const std::string>(std::move(partial.bytes));
+  if (outcome == Outcome::kCancelled) return absl::CancelledError(asset.label);
+  return GiveUp(asset, partial);
+}
+
+GrpcFetcher::Outcome GrpcFetcher::Attempt(Job& job, const AssetSpec& asset, int attempt,
+                                          Partial& partial) {
   if (CancelledNow(job)) return Outcome::kCancelled;
   const uint64_t offset = partial.bytes->size();
-  const std::string address = PickSource(image.id, image.byte_size - offset, partial.tried);
+  const std::string address = PickSource(asset.id, asset.byte_size - offset, partial.tried);
   if (address.empty()) {
-    AwaitHolders(image.id, attempt);
+    AwaitHolders(asset.id, attempt);
     return Outcome::kRetry;
   }
   partial.tried.insert(address);
-  const absl::Duration deadline = Deadline(address, image.byte_size - offset);
+  const absl::Duration deadline = Deadline(address, asset.byte_size - offset);
   grpc::ClientContext context;
   context.set_deadline(absl::ToChronoTime(absl::Now() + deadline));
   v1::Peer::Stub* stub = BeginStream(job, address, attempt > 0, &context);
   if (stub == nullptr) return Outcome::kCancelled;
-  VLOG(1) << "image " << image.id << " ('" << image.name << "'): attempt " << attempt + 1
-          << " from " << address << " at byte " << offset << ", deadline "
-          << absl::FormatDuration(deadline);
-  const StreamResult stream = ReceiveChunks(*stub, address, &context, job, image, partial);
-  return Settle(job, image, stream, partial);
+  VLOG(1) << asset.label << ": attempt " << attempt + 1 << " from " << address << " at byte "
+          << offset << ", deadline " << absl::FormatDuration(deadline);
+  const StreamResult stream = ReceiveChunks(*stub, address, &context, job, asset, partial);
+  return Settle(job, asset, stream, partial);
 }
 
 bool GrpcFetcher::CancelledNow(Job& job) {
@@ -322,31 +346,31 @@ v1::Peer::Stub* GrpcFetcher::BeginStream(Job& job, const std::string& address, b
 GrpcFetcher::StreamResult GrpcFetcher::ReceiveChunks(v1::Peer::Stub& stub,
                                                      const std::string& address,
                                                      grpc::ClientContext* context, Job& job,
-                                                     const ReferenceImage& image,
-                                                     Partial& partial) {
+                                                     const AssetSpec& asset, Partial& partial) {
   std::string& bytes = *partial.bytes;
   StreamResult result;
   result.address = address;
   result.offset = bytes.size();
   v1::FetchRequest request;
   request.set_scene_id(scene_id_);
-  request.set_image_id(image.id.value());
+  request.set_image_id(asset.id.value());
   request.set_offset(result.offset);
+  request.set_asset(asset.asset);
   result.start = absl::Now();
   std::unique_ptr<grpc::ClientReader<v1::FetchChunk>> reader = stub.Fetch(context, request);
   v1::FetchChunk chunk;
   while (reader->Read(&chunk)) {
     if (result.first_chunk == absl::InfiniteFuture()) result.first_chunk = absl::Now();
-    VLOG(2) << "image " << image.id << ": chunk at byte " << chunk.offset() << ", "
+    VLOG(2) << asset.label << ": chunk at byte " << chunk.offset() << ", "
             << chunk.data().size() << " bytes from " << address;
-    if (chunk.offset() != bytes.size() || chunk.total_size() != image.byte_size ||
-        bytes.size() + chunk.data().size() > image.byte_size) {
+    if (chunk.offset() != bytes.size() || chunk.total_size() != asset.byte_size ||
+        bytes.size() + chunk.data().size() > asset.byte_size) {
       result.misfit = true;
       context->TryCancel();
       break;
     }
     bytes.append(chunk.data());
-    job.progress(bytes.size(), image.byte_size);
+    job.progress(asset.progress_base + bytes.size(), asset.progress_total);
   }
   result.status = reader->Finish();
   result.received = bytes.size() - result.offset;
@@ -354,34 +378,34 @@ GrpcFetcher::StreamResult GrpcFetcher::ReceiveChunks(v1::Peer::Stub& stub,
   return result;
 }
 
-GrpcFetcher::Outcome GrpcFetcher::Settle(Job& job, const ReferenceImage& image,
+GrpcFetcher::Outcome GrpcFetcher::Settle(Job& job, const AssetSpec& asset,
                                          const StreamResult& stream, Partial& partial) {
   {
     std::lock_guard lock(mutex_);
     EndStream(job, stream, partial);
     if (job.cancelled) {
       ++stats_.cancels;
-      VLOG(1) << "image " << image.id << ": cancelled, " << stream.received << " bytes from "
+      VLOG(1) << asset.label << ": cancelled, " << stream.received << " bytes from "
               << stream.address;
       return Outcome::kCancelled;
     }
     if (stream.misfit) {
-      RecordMisfit(image, stream, partial);
+      RecordMisfit(asset, stream, partial);
       return Outcome::kRetry;
     }
-    if (!stream.status.ok() || partial.bytes->size() != image.byte_size) {
-      RecordFailure(image, stream, partial);
+    if (!stream.status.ok() || partial.bytes->size() != asset.byte_size) {
+      RecordFailure(asset, stream, partial);
       return Outcome::kRetry;
     }
   }
   // Hashing a whole image takes milliseconds: not under the lock.
-  const bool intact = Sha256Hex(*partial.bytes) == image.sha256;
+  const bool intact = Sha256Hex(*partial.bytes) == asset.sha256;
   std::lock_guard lock(mutex_);
   if (!intact) {
-    RecordCorrupt(image, partial);
+    RecordCorrupt(asset, partial);
     return Outcome::kRetry;
   }
-  RecordArrival(image, stream);
+  RecordArrival(asset, stream);
   return Outcome::kArrived;
 }
 
@@ -398,16 +422,16 @@ void GrpcFetcher::EndStream(Job& job, const StreamResult& stream, Partial& parti
   }
 }
 
-void GrpcFetcher::RecordMisfit(const ReferenceImage& image, const StreamResult& stream,
+void GrpcFetcher::RecordMisfit(const AssetSpec& asset, const StreamResult& stream,
                                Partial& partial) {
   sources_[stream.address].stats.banned = true;
-  partial.last_error = absl::StrCat(stream.address, " sent a chunk that does not fit the image");
-  LOG(WARNING) << "image " << image.id << " ('" << image.name << "'): " << partial.last_error
+  partial.last_error = absl::StrCat(stream.address, " sent a chunk that does not fit the file");
+  LOG(WARNING) << asset.label << ": " << partial.last_error
                << "; banned it, starting over elsewhere";
   partial.Discard();
 }
 
-void GrpcFetcher::RecordFailure(const ReferenceImage& image, const StreamResult& stream,
+void GrpcFetcher::RecordFailure(const AssetSpec& asset, const StreamResult& stream,
                                 Partial& partial) {
   // An error, a deadline, or a stream that ended early: keep what arrived
   // (the next source resumes from there) and rest this one, unless it only
@@ -423,12 +447,15 @@ void GrpcFetcher::RecordFailure(const ReferenceImage& image, const StreamResult&
   partial.last_error = stream.status.ok()
                            ? absl::StrCat(stream.address, " ended the stream early")
                            : absl::StrCat(stream.address, ": ", stream.status.error_message());
-  LOG(WARNING) << "image " << image.id << " ('" << image.name << "'): " << partial.last_error
-               << "; resuming at byte " << partial.bytes->size() << " elsewhere, " << stream.address
+  // A holder without the depth map is expected (a viewer whose copy failed):
+  // not worth a warning each time.
+  const bool absent = stream.status.error_code() == grpc::StatusCode::NOT_FOUND;
+  LOG_IF(WARNING, !absent || asset.asset == v1::ASSET_IMAGE)
+      << asset.label << ": " << partial.last_error << "; resuming at byte " << partial.bytes->size() << " elsewhere, " << stream.address
                << " rests " << absl::FormatDuration(rest);
 }
 
-void GrpcFetcher::RecordCorrupt(const ReferenceImage& image, Partial& partial) {
+void GrpcFetcher::RecordCorrupt(const AssetSpec& asset, Partial& partial) {
   // Only a source that sent every byte is known to be bad; bytes from
   // several are refetched from one, which then decides.
   // That source is the one contributor, which need not be this stream's: a
@@ -440,35 +467,34 @@ void GrpcFetcher::RecordCorrupt(const ReferenceImage& image, Partial& partial) {
   }
   partial.last_error = absl::StrCat("the bytes from ", absl::StrJoin(partial.contributors, ", "),
                                     " fail the manifest's SHA-256");
-  LOG(WARNING) << "image " << image.id << " ('" << image.name << "'): " << partial.last_error
+  LOG(WARNING) << asset.label << ": " << partial.last_error
                << (partial.contributors.size() == 1 ? "; banned it" : "")
                << ", starting over elsewhere";
   partial.Discard();
 }
 
-void GrpcFetcher::RecordArrival(const ReferenceImage& image, const StreamResult& stream) {
+void GrpcFetcher::RecordArrival(const AssetSpec& asset, const StreamResult& stream) {
   const double seconds = absl::ToDoubleSeconds(stream.end - stream.start);
   if (stream.received > (64 << 10)) {
     bytes_per_second_ = Smooth(bytes_per_second_, stream.received / std::max(1e-6, seconds));
   }
   sources_[stream.address].failures_in_row = 0;
-  ++stats_.arrived;
-  VLOG(1) << "image " << image.id << " ('" << image.name << "'): intact, " << stream.received
+  if (asset.asset == v1::ASSET_IMAGE) ++stats_.arrived;
+  VLOG(1) << asset.label << ": intact, " << stream.received
           << " bytes from " << stream.address << " in "
           << absl::FormatDuration(stream.end - stream.start);
 }
 
-absl::Status GrpcFetcher::GiveUp(const ReferenceImage& image, const Partial& partial) {
-  {
+absl::Status GrpcFetcher::GiveUp(const AssetSpec& asset, const Partial& partial) {
+  if (asset.asset == v1::ASSET_IMAGE) {
     std::lock_guard lock(mutex_);
     ++stats_.failed;
   }
   // Not a warning: the caller gets the reason and reports it.
-  VLOG(1) << "image " << image.id << " ('" << image.name << "'): given up after "
-          << options_.max_attempts << " attempts";
-  return absl::UnavailableError(
-      absl::StrFormat("image %d ('%s'): no intact copy after %d attempts; last: %s",
-                      image.id.value(), image.name, options_.max_attempts, partial.last_error));
+  VLOG(1) << asset.label << ": given up after " << options_.max_attempts << " attempts";
+  return absl::UnavailableError(absl::StrFormat("%s: no intact copy after %d attempts; last: %s",
+                                                asset.label, options_.max_attempts,
+                                                partial.last_error));
 }
 
 FetcherStats GrpcFetcher::stats() const {

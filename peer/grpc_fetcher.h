@@ -22,6 +22,14 @@
 
 namespace ibr {
 
+// What a fetch delivers: the image's bytes, and its depth map's where the
+// manifest lists one and some holder had it intact (else null: the image is
+// usable without it, with depth searched per frame).
+struct FetchedImage {
+  std::shared_ptr<const std::string> image;
+  std::shared_ptr<const std::string> depth;
+};
+
 struct GrpcFetcherOptions {
   std::string tracker;  // host:port
   SceneManifest manifest;
@@ -38,8 +46,8 @@ struct GrpcFetcherOptions {
   // Cost factor of an origin against a peer: the origin is the source of last resort.
   double origin_cost = 4.0;
   // Turns verified bytes into what the buffer holds (decoded image, ...).
-  // Default: the bytes themselves, as a std::string.
-  std::function<ImagePayload(ImageId, std::shared_ptr<const std::string>)> make_payload;
+  // Default: the FetchedImage itself.
+  std::function<ImagePayload(ImageId, FetchedImage)> make_payload;
 };
 
 struct SourceStats {
@@ -56,7 +64,9 @@ struct SourceStats {
 
 struct FetcherStats {
   int images = 0;     // fetches started
-  int arrived = 0;    // verified
+  int arrived = 0;    // verified images
+  int depth_arrived = 0;  // verified depth maps, fetched after their image
+  int depth_missed = 0;   // listed depth maps no holder had intact: their image came alone
   int failed = 0;     // given up after max_attempts or with no source
   int cancels = 0;
   int requests = 0;   // Fetch streams opened
@@ -65,8 +75,9 @@ struct FetcherStats {
   std::vector<SourceStats> sources;  // by address
 };
 
-// The buffer manager's network side: moves images from the origin and the
-// live holders the tracker knows, over gRPC server streams.
+// The buffer manager's network side: moves images, and after each its depth
+// map where the manifest lists one, from the origin and the live holders the
+// tracker knows, over gRPC server streams.
 // - picks a source per attempt by expected time: round trip plus the image at
 //   the source's measured rate, scaled by its load (its announced streams and
 //   ours to it); an origin costs origin_cost times more;
@@ -87,16 +98,15 @@ class GrpcFetcher : public Fetcher {
 
   // Fetches the images (indices into the manifest) and blocks until each has
   // arrived or failed; results in the same order.
-  std::vector<absl::StatusOr<std::shared_ptr<const std::string>>> FetchAll(
-      const std::vector<int>& images);
+  std::vector<absl::StatusOr<FetchedImage>> FetchAll(const std::vector<int>& images);
 
   FetcherStats stats() const;
 
  private:
   struct Job {
     RefIndex image;
-    std::function<void(uint64_t, uint64_t)> progress;
-    std::function<void(absl::StatusOr<std::shared_ptr<const std::string>>)> done;
+    std::function<void(uint64_t, uint64_t)> progress;  // over the image and its depth map
+    std::function<void(absl::StatusOr<FetchedImage>)> done;
     bool cancelled = false;                 // guarded by mutex_
     grpc::ClientContext* context = nullptr;  // the live stream, guarded by mutex_
   };
@@ -139,15 +149,28 @@ class GrpcFetcher : public Fetcher {
     absl::Time end;
   };
   enum class Outcome { kArrived, kRetry, kCancelled };
+  // One file of an image: the image, or its depth map.
+  struct AssetSpec {
+    v1::Asset asset = v1::ASSET_IMAGE;
+    ImageId id;
+    uint64_t byte_size = 0;
+    std::string sha256;
+    std::string label;        // "image 4 ('r003.png')", "depth map of image 4 ('r003.png')"
+    uint64_t progress_base = 0;   // bytes of the job before this file
+    uint64_t progress_total = 0;  // bytes of the whole job
+  };
 
   explicit GrpcFetcher(GrpcFetcherOptions options);
   void Enqueue(std::shared_ptr<Job> job);
   void Work();
-  // Runs a job's attempts until one delivers the image, it is cancelled, or
-  // max_attempts are spent; then reports to the job.
+  // Fetches a job's image, then its depth map, and reports to the job.
   void Transfer(Job& job);
+  // Runs attempts at one file until one delivers it (its bytes), the job is
+  // cancelled (CANCELLED), or max_attempts are spent (UNAVAILABLE).
+  absl::StatusOr<std::shared_ptr<const std::string>> TransferAsset(Job& job,
+                                                                   const AssetSpec& asset);
   // One attempt: choose a source, stream from the end of `partial`, settle.
-  Outcome Attempt(Job& job, int attempt, Partial& partial);
+  Outcome Attempt(Job& job, const AssetSpec& asset, int attempt, Partial& partial);
   // Counts the cancel when the job is cancelled.
   bool CancelledNow(Job& job);
   // The best source for an image, excluding `tried` unless nothing else is
@@ -164,20 +187,20 @@ class GrpcFetcher : public Fetcher {
                               grpc::ClientContext* context);
   // Reads the stream's chunks onto `partial`, stopping at one that does not fit.
   StreamResult ReceiveChunks(v1::Peer::Stub& stub, const std::string& address,
-                             grpc::ClientContext* context, Job& job, const ReferenceImage& image,
+                             grpc::ClientContext* context, Job& job, const AssetSpec& asset,
                              Partial& partial);
   // Records the stream in the stats, verifies a complete image, and says what
   // comes next.
-  Outcome Settle(Job& job, const ReferenceImage& image, const StreamResult& stream,
+  Outcome Settle(Job& job, const AssetSpec& asset, const StreamResult& stream,
                  Partial& partial);
   // The outcomes, recorded in the source's stats; mutex_ held.
   void EndStream(Job& job, const StreamResult& stream, Partial& partial);
-  void RecordMisfit(const ReferenceImage& image, const StreamResult& stream, Partial& partial);
-  void RecordFailure(const ReferenceImage& image, const StreamResult& stream, Partial& partial);
-  void RecordCorrupt(const ReferenceImage& image, Partial& partial);
-  void RecordArrival(const ReferenceImage& image, const StreamResult& stream);
-  // No attempt delivered the image: counts the failure; the job's error.
-  absl::Status GiveUp(const ReferenceImage& image, const Partial& partial);
+  void RecordMisfit(const AssetSpec& asset, const StreamResult& stream, Partial& partial);
+  void RecordFailure(const AssetSpec& asset, const StreamResult& stream, Partial& partial);
+  void RecordCorrupt(const AssetSpec& asset, Partial& partial);
+  void RecordArrival(const AssetSpec& asset, const StreamResult& stream);
+  // No attempt delivered the file: counts the failure; the error.
+  absl::Status GiveUp(const AssetSpec& asset, const Partial& partial);
 
   const GrpcFetcherOptions options_;
   const std::string scene_id_;

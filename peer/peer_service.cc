@@ -189,12 +189,19 @@ grpc::ServerWriteReactor<grpc::ByteBuffer>* PeerService::Fetch(grpc::CallbackSer
                   absl::StrCat("Fetch: this peer serves scene ", store_.scene_id(), ", not '",
                                request.scene_id(), "'"));
   }
+  const bool depth = request.asset() == v1::ASSET_DEPTH;
+  if (!depth && request.asset() != v1::ASSET_IMAGE) {
+    return refuse(grpc::StatusCode::INVALID_ARGUMENT,
+                  absl::StrCat("Fetch: asset ", request.asset(),
+                               " is neither ASSET_IMAGE nor ASSET_DEPTH"));
+  }
   FetchReactor::Plan plan;
   plan.id = id;
-  plan.bytes = store_.Get(id);
+  plan.bytes = depth ? store_.GetDepth(id) : store_.Get(id);
   if (plan.bytes == nullptr) {
-    return refuse(grpc::StatusCode::NOT_FOUND, absl::StrCat("Fetch: peer ", options_.peer_id,
-                                                            " does not hold image ", id.value()));
+    return refuse(grpc::StatusCode::NOT_FOUND,
+                  absl::StrCat("Fetch: peer ", options_.peer_id, " does not hold ",
+                               depth ? "the depth map of " : "", "image ", id.value()));
   }
   const uint64_t size = plan.bytes->size();
   if (request.offset() > size) {
@@ -233,6 +240,7 @@ grpc::Status PeerService::Holdings(grpc::ServerContext* context, const v1::Holdi
             absl::StrCat("Holdings: this peer serves scene ", store_.scene_id())};
   }
   for (ImageId id : store_.Held()) response->add_image_ids(id.value());
+  for (ImageId id : store_.HeldDepth()) response->add_depth_image_ids(id.value());
   response->set_load(load_.load());
   VLOG(1) << "Holdings by " << context->peer() << ": " << response->image_ids_size() << " images";
   return grpc::Status::OK;

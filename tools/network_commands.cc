@@ -170,7 +170,10 @@ absl::Status RunPeer(const PeerFlags& flags) {
     auto results = fetcher->FetchAll(indices);
     for (size_t i = 0; i < ids.size(); ++i) {
       if (!results[i].ok()) return results[i].status();
-      IBR_RETURN_IF_ERROR(store->Add(ids[i], *results[i]));
+      IBR_RETURN_IF_ERROR(store->Add(ids[i], results[i]->image));
+      if (results[i]->depth != nullptr) {
+        IBR_RETURN_IF_ERROR(store->AddDepth(ids[i], results[i]->depth));
+      }
       ++fetched;
     }
     if (announcer_ptr != nullptr) announcer_ptr->Notify();
@@ -319,13 +322,19 @@ absl::Status RunFetch(const FetchFlags& flags) {
     }
     const fs::path path = fs::path(flags.out) / image.name;
     fs::create_directories(path.parent_path(), error);
-    IBR_RETURN_IF_ERROR(WriteFileAtomic(path, **results[i]));
+    IBR_RETURN_IF_ERROR(WriteFileAtomic(path, *results[i]->image));
+    if (results[i]->depth != nullptr) {
+      const fs::path depth = fs::path(flags.out) / kDepthDirName / DepthMapName(image.id);
+      fs::create_directories(depth.parent_path(), error);
+      IBR_RETURN_IF_ERROR(WriteFileAtomic(depth, *results[i]->depth));
+    }
   }
   const FetcherStats stats = fetcher->stats();
-  std::printf("fetched %d of %zu images of '%s' (%s) in %.2f s: %d requests, %d retries, "
-              "%d cancels, %.1f MB\n",
-              stats.arrived, indices.size(), manifest.name.c_str(), scene.first.c_str(), seconds,
-              stats.requests, stats.retries, stats.cancels, stats.bytes / 1e6);
+  std::printf("fetched %d of %zu images of '%s' (%s) and %d depth maps in %.2f s: %d requests, "
+              "%d retries, %d cancels, %.1f MB\n",
+              stats.arrived, indices.size(), manifest.name.c_str(), scene.first.c_str(),
+              stats.depth_arrived, seconds, stats.requests, stats.retries, stats.cancels,
+              stats.bytes / 1e6);
   std::printf("%-24s %-22s %-7s %10s %8s %8s %8s %8s\n", "source", "address", "role", "bytes",
               "streams", "failures", "corrupt", "rtt_ms");
   for (const SourceStats& s : stats.sources) {

@@ -17,6 +17,7 @@
 #include "scene/io/colmap.h"
 #include "render/metrics.h"
 #include "render/renderer.h"
+#include "scene/io/depth_io.h"
 #include "scene/io/image_io.h"
 #include "scene/scene.h"
 #include "scene/io/synth.h"
@@ -65,6 +66,24 @@ absl::Status InTermsOfFlags(const absl::Status& status) {
   return absl::Status(status.code(), message);
 }
 
+// A reference as rendering takes it: decoded, with its depth map where the
+// scene ships one (a map that is missing or fails its checks is warned about
+// and left out: the reference is then used with searched depth).
+absl::StatusOr<ReferenceView> LoadReference(const Scene& scene, const ReferenceImage& image) {
+  IBR_ASSIGN_OR_RETURN(cv::Mat bgr, LoadImage(scene, image));
+  ReferenceView view(image.id, scene.manifest.CameraOf(image), bgr);
+  if (!image.depth.has_value()) return view;
+  absl::StatusOr<DepthMap> map = LoadDepthMap(scene, image);
+  if (map.ok()) {
+    view.depth = map->depth;
+    view.confidence = map->confidence;
+  } else {
+    LOG(WARNING) << map.status().message() << "; image " << image.id
+                 << " is used without it (its depth is searched)";
+  }
+  return view;
+}
+
 absl::Status RunRender(RenderCommandOptions o) {
   IBR_ASSIGN_OR_RETURN(o.render.method, ParseRenderMethod(o.method));
   IBR_ASSIGN_OR_RETURN(o.render.match_cost, ParseMatchCost(o.cost));
@@ -89,7 +108,7 @@ absl::Status RunRender(RenderCommandOptions o) {
   }
   if (present.empty())
     return absl::FailedPreconditionError(o.scene.string() + ": no images present");
-  std::map<size_t, cv::Mat> decoded;  // only the references some target uses
+  std::map<size_t, ReferenceView> decoded;  // only the references some target uses
   std::string csv = "name,method,ms,psnr,ssim,coverage\n";
   Progress progress("render");
   const double focus = std::sqrt(m.depth_range.near * m.depth_range.far);
@@ -98,9 +117,10 @@ absl::Status RunRender(RenderCommandOptions o) {
     std::vector<ReferenceView> refs;
     for (size_t index : SelectReferences(camera, cameras, o.render.refs, focus)) {
       if (!decoded.contains(index)) {
-        IBR_ASSIGN_OR_RETURN(decoded[index], LoadImage(scene, *present[index]));
+        IBR_ASSIGN_OR_RETURN(ReferenceView view, LoadReference(scene, *present[index]));
+        decoded.emplace(index, std::move(view));
       }
-      refs.push_back({present[index]->id, cameras[index], decoded[index]});
+      refs.push_back(decoded.at(index));
     }
     RenderOptions options = o.render;
     options.depth_range = TargetDepthRange(m.depth_range, camera, refs);
@@ -180,7 +200,8 @@ void AddRenderCommand(CLI::App& app) {
       ->required()
       ->check(CLI::ExistingDirectory);
   cmd->add_option("--out", o->out, "Directory for the rendered views")->required();
-  cmd->add_option("--method", o->method, "auto|epipolar|planesweep|nearest|homography|oracle")
+  cmd->add_option("--method", o->method, "auto|depth|epipolar|planesweep|nearest|homography|oracle (auto: depth where "
+                  "every reference used ships its depth map, else epipolar)")
       ->capture_default_str();
   cmd->add_option("--refs", o->render.refs, "References per view")->capture_default_str();
   cmd->add_option("--mesh-step", o->render.mesh_step,

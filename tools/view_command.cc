@@ -18,6 +18,7 @@
 #include "common/process.h"
 #include "common/status.h"
 #include "scene/io/camera_path.h"
+#include "render/scene_depth.h"
 #include "scene/io/shard.h"
 #include "scene/io/synth.h"
 #include "scene/walk.h"
@@ -62,14 +63,11 @@ absl::StatusOr<ViewerOptions> ViewerOptionsOf(const ViewFlags& flags,
   options.scene_name = flags.scene_name;
   options.width = flags.width;
   IBR_ASSIGN_OR_RETURN(options.render.method, ParseRenderMethod(flags.method));
-  // The viewer has no ground truth, and its references no depth maps yet.
-  if (options.render.method == RenderMethod::kOracle ||
-      options.render.method == RenderMethod::kDepth) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--method ", flags.method, ": not available in the viewer (", flags.method == "oracle"
-            ? "it needs the ground-truth depth of every frame"
-            : "the references it fetches carry no depth maps yet",
-        "); use auto, epipolar, planesweep, nearest or homography"));
+  // The viewer has no ground truth.
+  if (options.render.method == RenderMethod::kOracle) {
+    return absl::InvalidArgumentError(
+        "--method oracle: not available in the viewer (it needs the ground-truth depth of "
+        "every frame); use auto, depth, epipolar, planesweep, nearest or homography");
   }
   options.render.refs = flags.refs;
   options.policy = flags.policy;
@@ -153,7 +151,8 @@ void AddViewOptions(CLI::App* cmd, ViewFlags* flags) {
   cmd->add_option("--seed", flags->seed, "Seed of the random walk")->capture_default_str();
   cmd->add_option("--width", flags->width, "Width of the rendered view (height follows)")
       ->capture_default_str();
-  cmd->add_option("--method", flags->method, "auto, epipolar, planesweep, nearest or homography")
+  cmd->add_option("--method", flags->method, "auto (depth where every reference in use has its depth map, else epipolar), depth, "
+                  "epipolar, planesweep, nearest or homography")
       ->capture_default_str();
   cmd->add_option("--refs", flags->refs, "References per frame (texture slots)")
       ->capture_default_str();
@@ -210,8 +209,8 @@ struct DemoScene {
   fs::path shards;  // shard-0 ... shard-<peers - 1>
 };
 
-// The corridor in `out/scene` (kept between runs: the synthesis is
-// deterministic), split over `peers` shards in `out/shards`.
+// The corridor in `out/scene` with its depth maps (kept between runs: both
+// are deterministic), split over `peers` shards in `out/shards`.
 absl::StatusOr<DemoScene> WriteDemoScene(const fs::path& out, int peers) {
   DemoScene demo{out / "scene", out / "shards"};
   if (!fs::exists(demo.scene / kManifestFileName)) {
@@ -227,6 +226,12 @@ absl::StatusOr<DemoScene> WriteDemoScene(const fs::path& out, int peers) {
                           progress.Update(done, total);
                         }).status());
   }
+  // Depth maps, so that the viewer warps them instead of searching depth;
+  // computed once, kept while current.
+  SceneDepthOptions depth;
+  Progress progress("demo: depth maps of the references");
+  depth.progress = [&](int done, int total) { progress.Update(done, total); };
+  IBR_RETURN_IF_ERROR(ComputeSceneDepth(demo.scene, depth).status());
   ShardOptions shard;
   shard.scene = demo.scene;
   shard.peers = peers;
@@ -322,7 +327,8 @@ void AddDemoCommand(CLI::App& app) {
   auto flags = std::make_shared<DemoFlags>();
   CLI::App* cmd = app.add_subcommand(
       "demo",
-      "The whole system on this machine: synthesize the corridor, shard it, start a tracker,\n"
+      "The whole system on this machine: synthesize the corridor, compute its depth maps,\n"
+      "shard it, start a tracker,\n"
       "an origin and --peers peers as child processes on loopback, fly a viewer along the\n"
       "thesis's walk, write OUT/demo.mp4, OUT/frames/, OUT/frames.csv and OUT/summary.json,\n"
       "and shut everything down.");

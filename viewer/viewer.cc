@@ -20,6 +20,7 @@
 #include "peer/image_store.h"
 #include "peer/peer_service.h"
 #include "peer/tracker_client.h"
+#include "scene/io/depth_io.h"
 #include "scene/io/image_io.h"
 #include "scene/ranking.h"
 
@@ -42,8 +43,9 @@ std::string JsonString(const std::string& s) {
 
 // What the buffer holds for an image: the verified bytes and the decoded image.
 struct CachedImage {
-  std::shared_ptr<const std::string> bytes;
-  cv::Mat bgr;
+  cv::Mat bgr;         // empty: the image did not decode
+  cv::Mat depth;       // its depth map, decoded; empty: none
+  cv::Mat confidence;
 };
 
 // The viewer's Peer service: serves its cache under its own peer id.
@@ -81,6 +83,9 @@ class ViewerSession {
                 SceneManifest manifest);
   absl::Status StartServing();
   absl::Status StartFetching();
+  // What the buffer holds of a fetched image: it and its depth map decoded
+  // (on the fetcher's workers), and both added to the served store.
+  std::shared_ptr<const CachedImage> Cache(ImageId id, const FetchedImage& fetched);
   absl::Status StartBuffer();
   // As a player buffers before playing: waits, at most startup_wait_s, for
   // the first viewpoint's texture set to fill. Afterwards no frame waits.
@@ -167,25 +172,44 @@ absl::Status ViewerSession::StartFetching() {
   fetch.self_peer_id = peer_id_;
   fetch.max_in_flight = options_.max_in_flight;
   // Decoded on the fetcher's workers, so the render thread gets images ready to use.
-  fetch.make_payload = [this](ImageId id, std::shared_ptr<const std::string> bytes) {
-    auto cached = std::make_shared<CachedImage>();
-    absl::StatusOr<cv::Mat> bgr = DecodeImage(*bytes, manifest_.FindImage(id)->name);
-    if (bgr.ok()) {
-      cached->bgr = *bgr;
-    } else {
-      // Verified bytes that do not decode: unusable for this reference, never fatal.
-      LOG(WARNING) << "image " << id << " is not rendered from: " << bgr.status();
-    }
-    if (absl::Status added = store_.Add(id, bytes); added.ok()) {
-      announcer_->Notify();
-    } else {
-      LOG(WARNING) << added;
-    }
-    cached->bytes = std::move(bytes);
-    return ImagePayload(std::shared_ptr<const CachedImage>(std::move(cached)));
+  fetch.make_payload = [this](ImageId id, FetchedImage fetched) {
+    return ImagePayload(std::shared_ptr<const CachedImage>(Cache(id, fetched)));
   };
   IBR_ASSIGN_OR_RETURN(fetcher_, GrpcFetcher::Create(fetch));
   return absl::OkStatus();
+}
+
+std::shared_ptr<const CachedImage> ViewerSession::Cache(ImageId id, const FetchedImage& fetched) {
+  const ReferenceImage& image = *manifest_.FindImage(id);
+  auto cached = std::make_shared<CachedImage>();
+  absl::StatusOr<cv::Mat> bgr = DecodeImage(*fetched.image, image.name);
+  if (bgr.ok()) {
+    cached->bgr = *bgr;
+  } else {
+    // Verified bytes that do not decode: unusable for this reference, never fatal.
+    LOG(WARNING) << "image " << id << " is not rendered from: " << bgr.status();
+  }
+  if (fetched.depth != nullptr) {
+    const Intrinsics& k = manifest_.CameraOf(image).intrinsics();
+    absl::StatusOr<DepthMap> map =
+        DecodeDepthMap(*fetched.depth, k.width, k.height, image.depth_range,
+                       absl::StrCat("depth map of image ", id.value()));
+    if (map.ok()) {
+      cached->depth = map->depth;
+      cached->confidence = map->confidence;
+    } else {
+      LOG(WARNING) << map.status().message()
+                   << "; the image is used without it (its depth is searched per frame)";
+    }
+  }
+  absl::Status added = store_.Add(id, fetched.image);
+  if (added.ok() && fetched.depth != nullptr) added = store_.AddDepth(id, fetched.depth);
+  if (added.ok()) {
+    announcer_->Notify();
+  } else {
+    LOG(WARNING) << added;
+  }
+  return cached;
 }
 
 absl::Status ViewerSession::StartBuffer() {
@@ -233,11 +257,18 @@ ViewerFrame ViewerSession::RenderFrame(int index, const Camera& target, const Te
     frame.texture.push_back(image.id);
     const auto* cached = static_cast<const CachedImage*>(texture.payloads[slot].get());
     if (cached == nullptr || cached->bgr.empty()) continue;
-    refs.push_back({image.id, manifest_.CameraOf(image), cached->bgr});
+    refs.push_back(
+        {image.id, manifest_.CameraOf(image), cached->bgr, cached->depth, cached->confidence});
   }
+  // A reference without its depth map is still used: where `depth` is asked
+  // for and one is missing, `auto` decides (the epipolar search).
+  RenderOptions render = render_;
+  const bool all_depth = std::all_of(refs.begin(), refs.end(),
+                                     [](const ReferenceView& ref) { return !ref.depth.empty(); });
+  if (render.method == RenderMethod::kDepth && !all_depth) render.method = RenderMethod::kAuto;
   const absl::StatusOr<RenderResult> result =
       refs.empty() ? absl::UnavailableError("no reference has arrived")
-                   : RenderView(target, refs, render_);
+                   : RenderView(target, refs, render);
   if (result.ok()) {
     frame.bgr = result->bgr;
     frame.method = RenderMethodName(result->method);

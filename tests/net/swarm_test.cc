@@ -17,6 +17,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "proto/rpc.h"
+#include "common/fs.h"
 #include "common/process.h"
 #include "common/sha256.h"
 #include "ibr/v1/peer.grpc.pb.h"
@@ -37,10 +38,11 @@ using ::ibr::testing::RunCommand;
 using ::ibr::testing::TempDir;
 
 
-using Bytes = std::shared_ptr<const std::string>;
+using Fetched = FetchedImage;
 
 // One scene for the whole suite: the corridor at 320x240 (16 references of
-// 60-100 KB), sharded over 3 peers with every image on 2 of them.
+// 60-100 KB) with its depth maps, sharded over 3 peers with every image on 2
+// of them.
 class SwarmTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -49,6 +51,9 @@ class SwarmTest : public ::testing::Test {
     ASSERT_EQ(RunCommand(absl::StrCat(ibr, " scene synth --preset corridor --width 320 "
                                       "--height 240 --supersample 1 --out ",
                                       (dir_->path() / "scene").string()))
+                  .exit_code,
+              0);
+    ASSERT_EQ(RunCommand(absl::StrCat(ibr, " scene depth ", (dir_->path() / "scene").string()))
                   .exit_code,
               0);
     ASSERT_EQ(RunCommand(absl::StrCat(ibr, " scene shard ", (dir_->path() / "scene").string(),
@@ -119,18 +124,24 @@ class SwarmTest : public ::testing::Test {
   }
   static uint64_t SceneBytes() {
     uint64_t total = 0;
-    for (const ReferenceImage& image : manifest().images) total += image.byte_size;
+    for (const ReferenceImage& image : manifest().images) {
+      total += image.byte_size + (image.depth ? image.depth->byte_size : 0);
+    }
     return total;
   }
 
-  // Every image arrived, and its bytes hash to the manifest's SHA-256.
-  static void ExpectAllIntact(const std::vector<absl::StatusOr<Bytes>>& results,
+  // Every image arrived with its depth map, and their bytes hash to the
+  // manifest's SHA-256.
+  static void ExpectAllIntact(const std::vector<absl::StatusOr<Fetched>>& results,
                               const std::vector<int>& images) {
     ASSERT_EQ(results.size(), images.size());
     for (size_t i = 0; i < images.size(); ++i) {
       const ReferenceImage& image = manifest().images[images[i]];
       ASSERT_TRUE(results[i].ok()) << results[i].status();
-      EXPECT_EQ(Sha256Hex(**results[i]), image.sha256) << image.name;
+      EXPECT_EQ(Sha256Hex(*results[i]->image), image.sha256) << image.name;
+      ASSERT_TRUE(image.depth.has_value()) << image.name;
+      ASSERT_NE(results[i]->depth, nullptr) << image.name;
+      EXPECT_EQ(Sha256Hex(*results[i]->depth), image.depth->sha256) << image.name;
     }
   }
 
@@ -199,9 +210,10 @@ TEST_F(SwarmTest, WalkGetsTheIdealSetAtEveryStepWithIntactBytesMostlyFromPeers) 
       } while (std::chrono::steady_clock::now() < deadline);
       ASSERT_TRUE(texture->ideal) << "step " << steps;
       for (size_t k = 0; k < texture->images.size(); ++k) {
-        const auto* bytes = static_cast<const std::string*>(texture->payloads[k].get());
-        ASSERT_NE(bytes, nullptr);
-        EXPECT_EQ(Sha256Hex(*bytes), manifest().images[texture->images[k].value()].sha256);
+        const auto* fetched = static_cast<const FetchedImage*>(texture->payloads[k].get());
+        ASSERT_NE(fetched, nullptr);
+        EXPECT_EQ(Sha256Hex(*fetched->image),
+                  manifest().images[texture->images[k].value()].sha256);
       }
       (*service)->Rendered();
       ++steps;
@@ -269,7 +281,7 @@ TEST_F(SwarmTest, KilledPeersImagesAreFetchedElsewhere) {
   StartPeer("peer-1", Shard(1), {"--fault-latency-ms", "300"});
   std::unique_ptr<GrpcFetcher> fetcher = MakeFetcher();
   const std::vector<int> all = AllImages();
-  std::vector<absl::StatusOr<Bytes>> results;
+  std::vector<absl::StatusOr<Fetched>> results;
   std::thread fetching([&] { results = fetcher->FetchAll(all); });
   std::this_thread::sleep_for(std::chrono::milliseconds(150));
   victim.Signal(SIGKILL);
@@ -376,6 +388,46 @@ TEST_F(SwarmTest, ReplicateFetchesWhatAPeerLacksAndTheTrackerThenListsIt) {
     if (!listed) std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   EXPECT_TRUE(listed);
+  // It fetched the image's depth map with it.
+  v1::HoldingsRequest holdings;
+  holdings.set_scene_id(SceneIdOf(manifest()));
+  v1::HoldingsResponse held;
+  grpc::ClientContext c;
+  ASSERT_TRUE(peer->Holdings(&c, holdings, &held).ok());
+  EXPECT_THAT(held.depth_image_ids(), ::testing::Contains(missing.value()));
+}
+
+TEST_F(SwarmTest, MissingOrCorruptDepthMapsLeaveTheirImagesUsable) {
+  // The origin's copy of the scene lacks one depth map and has another
+  // corrupted: it serves those images without them, with a warning.
+  const fs::path copy = Work("scene");
+  fs::copy(Scene(), copy, fs::copy_options::recursive);
+  const ReferenceImage& lacking = manifest().images[0];
+  const ReferenceImage& corrupt = manifest().images[1];
+  fs::remove(copy / "depth" / DepthMapName(lacking.id));
+  ASSERT_TRUE(WriteFileAtomic(copy / "depth" / DepthMapName(corrupt.id), "not a png").ok());
+  StartTracker();
+  ChildProcess& origin = StartPeer("origin", copy, {"--origin"});
+  std::unique_ptr<GrpcFetcher> fetcher = MakeFetcher();
+  const std::vector<int> all = AllImages();
+  const auto results = fetcher->FetchAll(all);
+  for (size_t i = 0; i < all.size(); ++i) {
+    const ReferenceImage& image = manifest().images[all[i]];
+    ASSERT_TRUE(results[i].ok()) << results[i].status();
+    EXPECT_EQ(Sha256Hex(*results[i]->image), image.sha256) << image.name;
+    const bool served = image.id != lacking.id && image.id != corrupt.id;
+    EXPECT_EQ(results[i]->depth != nullptr, served) << image.name;
+  }
+  const FetcherStats stats = fetcher->stats();
+  EXPECT_EQ(stats.arrived, static_cast<int>(all.size()));
+  EXPECT_EQ(stats.depth_arrived, static_cast<int>(all.size()) - 2);
+  EXPECT_EQ(stats.depth_missed, 2);
+  origin.Signal(SIGTERM);
+  ASSERT_EQ(origin.Wait(10), 0) << origin.log();
+  EXPECT_THAT(origin.log(), ::testing::HasSubstr(absl::StrCat(
+                                DepthMapName(lacking.id), " (scene.json images[0]")));
+  EXPECT_THAT(origin.log(), ::testing::HasSubstr("depth map is missing"));
+  EXPECT_THAT(origin.log(), ::testing::HasSubstr(".depth.byte_size: manifest says"));
 }
 
 TEST_F(SwarmTest, CancelStopsAStreamAndNothingArrives) {
@@ -423,7 +475,9 @@ TEST_F(SwarmTest, FetchCommandWritesVerifiedFilesAndFailsWhenAnImageIsNowhere) {
   auto ok = RunCommand(absl::StrCat(fetch, " --images ", held.id.value()));
   EXPECT_EQ(ok.exit_code, 0) << ok.output;
   EXPECT_THAT(ok.output, ::testing::HasSubstr("fetched 1 of 1 images"));
+  EXPECT_THAT(ok.output, ::testing::HasSubstr("and 1 depth maps"));
   EXPECT_TRUE(fs::exists(out / held.name));
+  EXPECT_TRUE(fs::exists(out / "depth" / DepthMapName(held.id)));
 
   auto all = RunCommand(fetch + " --all");
   EXPECT_NE(all.exit_code, 0);

@@ -18,6 +18,7 @@ namespace fs = std::filesystem;
 using ::ibr::testing::ReplaceInFile;
 using ::ibr::testing::StatusIs;
 using ::ibr::testing::TempDir;
+using ::ibr::testing::WriteTinyDepthMaps;
 using ::ibr::testing::WriteTinyScene;
 using ::testing::ElementsAre;
 using ::testing::IsEmpty;
@@ -118,6 +119,29 @@ TEST_F(ImageStoreTest, RemoveDropsAnImageAndHeldStaysAscending) {
   store.Remove(ImageId(99));  // not held: nothing happens
   EXPECT_THAT(store.Held(), ElementsAre(IdAt(0), IdAt(2)));
   EXPECT_EQ(store.Get(IdAt(1)), nullptr);
+}
+
+TEST_F(ImageStoreTest, HoldsDepthMapsAndLeavesOutABadOneWithItsImageServed) {
+  const SceneManifest with_depth = WriteTinyDepthMaps(dir_.path(), manifest_);
+  const fs::path bad = dir_.path() / kDepthDirName / DepthMapName(IdAt(1));
+  std::string bytes = ReadFile(bad).value();
+  bytes[bytes.size() / 2] ^= 1;
+  ASSERT_TRUE(WriteFileAtomic(bad, bytes).ok());
+  auto store = ImageStore::Open(dir_.path(), /*require_all=*/true);
+  ASSERT_TRUE(store.ok()) << store.status();
+  EXPECT_THAT((*store)->Held(), ElementsAre(IdAt(0), IdAt(1), IdAt(2)));
+  EXPECT_THAT((*store)->HeldDepth(), ElementsAre(IdAt(0), IdAt(2)));
+  EXPECT_EQ((*store)->GetDepth(IdAt(1)), nullptr);
+  EXPECT_EQ(*(*store)->GetDepth(IdAt(2)),
+            ReadFile(dir_.path() / kDepthDirName / DepthMapName(IdAt(2))).value());
+  // Checked like images; refused when the manifest lists none.
+  EXPECT_THAT((*store)->AddDepth(IdAt(1), Shared(bytes)),
+              StatusIs(absl::StatusCode::kDataLoss, "(id 2, 'img_1.png').depth.sha256"));
+  EXPECT_THAT(ImageStore(manifest_).AddDepth(IdAt(0), Shared(bytes)),
+              StatusIs(absl::StatusCode::kNotFound, "lists no depth map"));
+  (*store)->Remove(IdAt(2));
+  EXPECT_THAT((*store)->HeldDepth(), ElementsAre(IdAt(0)));
+  EXPECT_EQ(with_depth.images.size(), 3u);
 }
 
 }  // namespace

@@ -21,6 +21,7 @@ namespace {
 
 using ::ibr::testing::StatusIs;
 using ::ibr::testing::TempDir;
+using ::ibr::testing::WriteTinyDepthMaps;
 using ::ibr::testing::WriteTinyScene;
 using ::testing::ElementsAre;
 
@@ -58,11 +59,13 @@ class PeerServiceTest : public ::testing::Test {
   }
 
   Fetched Fetch(const std::string& scene_id, uint32_t image, uint64_t offset,
-                absl::Duration deadline = absl::Seconds(10)) {
+                absl::Duration deadline = absl::Seconds(10),
+                v1::Asset asset = v1::ASSET_IMAGE) {
     v1::FetchRequest request;
     request.set_scene_id(scene_id);
     request.set_image_id(image);
     request.set_offset(offset);
+    request.set_asset(asset);
     grpc::ClientContext context;
     context.set_deadline(absl::ToChronoTime(absl::Now() + deadline));
     auto reader = stub_->Fetch(&context, request);
@@ -70,7 +73,9 @@ class PeerServiceTest : public ::testing::Test {
     Fetched fetched;
     while (reader->Read(&chunk)) {
       EXPECT_EQ(chunk.offset(), offset + fetched.bytes.size());
-      EXPECT_EQ(chunk.total_size(), store_->Get(ImageId(image))->size());
+      EXPECT_EQ(chunk.total_size(), asset == v1::ASSET_DEPTH
+                                        ? store_->GetDepth(ImageId(image))->size()
+                                        : store_->Get(ImageId(image))->size());
       fetched.bytes += chunk.data();
       ++fetched.chunks;
     }
@@ -134,6 +139,31 @@ TEST_F(PeerServiceTest, FetchRefusesWhatItCannotServeWithTheReason) {
               StatusIs(absl::StatusCode::kInvalidArgument, "serves scene"));
   store_->Remove(image.id);
   EXPECT_THAT(Fetch(image).status, StatusIs(absl::StatusCode::kNotFound, "does not hold"));
+}
+
+TEST_F(PeerServiceTest, FetchServesADepthMapAsItsOwnAsset) {
+  WriteTinyDepthMaps(dir_.path(), manifest_);
+  std::filesystem::remove(dir_.path() / kDepthDirName / DepthMapName(manifest_.images[2].id));
+  auto store = ImageStore::Open(dir_.path(), /*require_all=*/true);
+  ASSERT_TRUE(store.ok()) << store.status();
+  store_ = *std::move(store);
+  Start();
+  const uint32_t id = manifest_.images[0].id.value();
+  const Fetched depth =
+      Fetch(store_->scene_id(), id, 0, absl::Seconds(10), v1::ASSET_DEPTH);
+  ASSERT_TRUE(depth.status.ok()) << depth.status;
+  EXPECT_EQ(depth.bytes, *store_->GetDepth(ImageId(id)));
+  EXPECT_NE(depth.bytes, *store_->Get(ImageId(id)));
+  EXPECT_THAT(Fetch(store_->scene_id(), manifest_.images[2].id.value(), 0, absl::Seconds(10),
+                    v1::ASSET_DEPTH)
+                  .status,
+              StatusIs(absl::StatusCode::kNotFound, "does not hold the depth map of image 3"));
+  EXPECT_THAT(Fetch(store_->scene_id(), id, 0, absl::Seconds(10), static_cast<v1::Asset>(7))
+                  .status,
+              StatusIs(absl::StatusCode::kInvalidArgument, "asset 7"));
+  auto holdings = Holdings(store_->scene_id());
+  ASSERT_TRUE(holdings.ok()) << holdings.status();
+  EXPECT_THAT(holdings->depth_image_ids(), ::testing::ElementsAre(1u, 2u));
 }
 
 TEST_F(PeerServiceTest, HoldingsListTheStoreAndPingNamesThePeer) {

@@ -16,6 +16,7 @@ namespace fs = std::filesystem;
 using ::ibr::testing::ReplaceInFile;
 using ::ibr::testing::StatusIs;
 using ::ibr::testing::TempDir;
+using ::ibr::testing::WriteTinyDepthMaps;
 using ::ibr::testing::WriteTinyScene;
 using ::testing::HasSubstr;
 
@@ -163,21 +164,9 @@ TEST(WriteManifest, RefusesAnInvalidManifestAndKeepsTheOldFile) {
   EXPECT_EQ(*ReadFile(dir / "scene.json"), *before);
 }
 
-// Writes a depth map for every image of the tiny scene (a constant depth).
-SceneManifest AddDepthMaps(const fs::path& dir, SceneManifest manifest) {
-  for (ReferenceImage& image : manifest.images) {
-    const Intrinsics& k = manifest.cameras[0].intrinsics;
-    const DepthMap map{cv::Mat(k.height, k.width, CV_32FC1, cv::Scalar(2.0f)),
-                       cv::Mat(k.height, k.width, CV_32FC1, cv::Scalar(0.5f))};
-    EXPECT_TRUE(WriteDepthMap(dir / "depth", map, std::string(64, 'a'), image).ok());
-  }
-  EXPECT_TRUE(WriteManifest(dir, manifest).ok());
-  return manifest;
-}
-
 TEST(LoadScene, ReadsAndChecksDepthMaps) {
   TempDir dir;
-  const SceneManifest manifest = AddDepthMaps(dir.path(), WriteTinyScene(dir.path(), 2));
+  const SceneManifest manifest = WriteTinyDepthMaps(dir.path(), WriteTinyScene(dir.path(), 2));
   auto scene = LoadScene(dir.path());
   ASSERT_TRUE(scene.ok()) << scene.status();
   ASSERT_TRUE(scene->manifest.images[1].depth.has_value());
@@ -196,7 +185,7 @@ TEST(LoadScene, ReadsAndChecksDepthMaps) {
 
 TEST(LoadScene, MissingOrCorruptDepthMapIsAWarningNotAnError) {
   TempDir dir;
-  AddDepthMaps(dir.path(), WriteTinyScene(dir.path(), 3));
+  WriteTinyDepthMaps(dir.path(), WriteTinyScene(dir.path(), 3));
   fs::remove(dir / "depth" / "1.png");
   auto bytes = ReadFile(dir / "depth" / "2.png");
   ASSERT_TRUE(bytes.ok());

@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 
 #include "common/fs.h"
+#include "scene/io/depth_io.h"
 #include "scene/io/image_io.h"
 
 namespace ibr::testing {
@@ -48,6 +49,17 @@ SceneManifest WriteTinyScene(const fs::path& dir, int num_images) {
     manifest.images.push_back(image);
   }
   UpdateSceneDepthRange(manifest);
+  CHECK(WriteManifest(dir, manifest).ok());
+  return manifest;
+}
+
+SceneManifest WriteTinyDepthMaps(const fs::path& dir, SceneManifest manifest) {
+  const Intrinsics& k = manifest.cameras[0].intrinsics;
+  for (ReferenceImage& image : manifest.images) {
+    const DepthMap map{cv::Mat(k.height, k.width, CV_32FC1, cv::Scalar(2.0f)),
+                       cv::Mat(k.height, k.width, CV_32FC1, cv::Scalar(0.5f))};
+    CHECK(WriteDepthMap(dir / kDepthDirName, map, std::string(64, 'a'), image).ok());
+  }
   CHECK(WriteManifest(dir, manifest).ok());
   return manifest;
 }

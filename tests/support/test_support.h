@@ -30,6 +30,10 @@ class TempDir {
 // a line of cameras looking along +z. Returns its manifest.
 SceneManifest WriteTinyScene(const std::filesystem::path& dir, int num_images);
 
+// Adds a depth map (depth 2 everywhere, confidence 0.5) for every image of a
+// tiny scene and rewrites its manifest. Returns the manifest.
+SceneManifest WriteTinyDepthMaps(const std::filesystem::path& dir, SceneManifest manifest);
+
 // Runs a shell command; returns its exit status and its stdout and stderr together.
 struct CommandResult {
   int exit_code = -1;

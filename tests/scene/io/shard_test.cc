@@ -4,10 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include <opencv2/core.hpp>
-
 #include "common/fs.h"
-#include "scene/io/depth_io.h"
 #include "tests/support/test_support.h"
 
 namespace ibr {
@@ -16,6 +13,7 @@ namespace {
 namespace fs = std::filesystem;
 using ::ibr::testing::StatusIs;
 using ::ibr::testing::TempDir;
+using ::ibr::testing::WriteTinyDepthMaps;
 using ::ibr::testing::WriteTinyScene;
 
 ShardOptions Options(const fs::path& scene, int peers, int replication, const fs::path& out) {
@@ -63,13 +61,7 @@ TEST(WriteShards, WritesLoadableShardsWithTheFullManifest) {
 
 TEST(WriteShards, CarriesEachImagesDepthMapWithIt) {
   TempDir dir;
-  SceneManifest manifest = WriteTinyScene(dir / "scene", 4);
-  for (ReferenceImage& image : manifest.images) {
-    const DepthMap map{cv::Mat(24, 32, CV_32FC1, cv::Scalar(2.0f)),
-                       cv::Mat(24, 32, CV_32FC1, cv::Scalar(1.0f))};
-    ASSERT_TRUE(WriteDepthMap(dir / "scene" / "depth", map, std::string(64, 'b'), image).ok());
-  }
-  ASSERT_TRUE(WriteManifest(dir / "scene", manifest).ok());
+  WriteTinyDepthMaps(dir / "scene", WriteTinyScene(dir / "scene", 4));
   auto shards = WriteShards(Options(dir / "scene", 2, 1, dir / "shards"));
   ASSERT_TRUE(shards.ok()) << shards.status();
   for (int k = 0; k < 2; ++k) {
