@@ -97,7 +97,8 @@ absl::Status ViewAndRecord(const ViewFlags& flags, const std::string& peer_label
   RecorderOptions recording;
   recording.out = flags.out;
   recording.video = flags.video;
-  recording.fps = flags.fps;
+  // Unpaced frames still make a video, at the default rate.
+  recording.fps = flags.fps > 0 ? flags.fps : RecorderOptions().fps;
   recording.camera_path = flags.record;
   IBR_ASSIGN_OR_RETURN(Recorder recorder, Recorder::Create(recording));
   IBR_ASSIGN_OR_RETURN(ViewerOptions options, ViewerOptionsOf(flags, peer_label));
@@ -159,7 +160,7 @@ void AddViewOptions(CLI::App* cmd, ViewFlags* flags) {
   cmd->add_option("--policy", flags->policy, "Buffer replacement policy")->capture_default_str();
   cmd->add_option("--fps", flags->fps,
                   "Frames shown per second (the display's pace, and the video's); 0: as fast as "
-                  "rendering allows")
+                  "rendering allows (the video then plays at 10)")
       ->capture_default_str();
 }
 

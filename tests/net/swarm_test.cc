@@ -462,6 +462,29 @@ TEST_F(SwarmTest, CancelStopsAStreamAndNothingArrives) {
   EXPECT_EQ(sink->failed, 0);
 }
 
+TEST_F(SwarmTest, ViewerWarpsDepthMapsAndSearchesWhereOneIsMissing) {
+  // The origin lacks the depth map of every other image: frames whose
+  // references all have theirs are warped, the others searched; none fails.
+  const fs::path copy = Work("scene");
+  fs::copy(Scene(), copy, fs::copy_options::recursive);
+  for (size_t i = 0; i < manifest().images.size(); i += 2) {
+    fs::remove(copy / "depth" / DepthMapName(manifest().images[i].id));
+  }
+  StartTracker();
+  StartPeer("origin", copy, {"--origin"});
+  const fs::path out = Work("view");
+  auto view = RunCommand(absl::StrCat(IbrBinary(), " view --tracker ", tracker(),
+                                      " --scene-name corridor --walk seed --frames 12 --width 96 "
+                                      "--fps 0 --method depth --out ",
+                                      out.string()));
+  ASSERT_EQ(view.exit_code, 0) << view.output;
+  auto summary = ReadFile(out / "summary.json");
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_THAT(*summary, ::testing::Not(::testing::HasSubstr("\"none\"")));
+  EXPECT_THAT(*summary, ::testing::HasSubstr("\"epipolar\": "));
+  EXPECT_THAT(view.output, ::testing::HasSubstr("is used without it"));
+}
+
 TEST_F(SwarmTest, FetchCommandWritesVerifiedFilesAndFailsWhenAnImageIsNowhere) {
   StartTracker();
   StartPeer("peer-0", Shard(0));  // two thirds of the scene, and no origin
