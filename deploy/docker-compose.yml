@@ -20,7 +20,7 @@
 # from them.
 #
 # The scene lives in the named volume `scenes`: the one-shot `scene` service writes it
-# once (synth, then shard) and leaves it in place on later runs; `down -v` drops it.
+# once (synth, depth, then shard) and leaves it in place on later runs; `down -v` drops it.
 # Two images from one Dockerfile: the daemons (tracker, origin, peers) run ibr-node
 # (`ibrd`, no OpenCV), the scene tools and the viewer ibr-viewer (`ibr`). `build scene
 # tracker` builds both (their build stage once); `build` alone builds each service's
@@ -68,6 +68,7 @@ services:
           exit 0
         fi
         ibr scene synth --preset corridor --width 320 --height 240 --out /data/scene --force
+        ibr scene depth /data/scene
         ibr scene shard /data/scene --peers 3 --replication 2 --out /data/shards --force
 
   tracker:

@@ -2,7 +2,8 @@
 # The swarm's gRPC surface as a debugging user sees it with grpcurl: a real
 # tracker and origin peer (the `ibr` binary) on loopback, queried through server
 # reflection only (no .proto files), checking list, describe, health, the
-# Tracker calls and a Fetch whose chunks decode to the image file's bytes.
+# Tracker calls and a Fetch whose chunks decode to the image file's bytes (and
+# one of a depth map to the depth file's).
 #
 # Usage: IBR_BINARY=/path/to/ibr tests/net/grpcurl_test.sh
 #   IBR_BINARY  the ibr binary (ctest sets it; default: build/tools/ibr of this
@@ -130,6 +131,8 @@ chunk_data() {
 step="scene synth"
 "$IBR_BINARY" scene synth --preset corridor --width 160 --height 120 --supersample 1 \
   --out "$T/scene" >"$T/synth.log" 2>&1 || fail "ibr scene synth failed"
+step="scene depth"
+"$IBR_BINARY" scene depth "$T/scene" >"$T/depth.log" 2>&1 || fail "ibr scene depth failed"
 "$IBR_BINARY" scene info --quick "$T/scene" >"$T/info.txt" 2>"$T/info.log" ||
   fail "ibr scene info failed"
 scene_id="$(sed -n 's/^scene_id: *\([0-9a-f]\{64\}\)$/\1/p' "$T/info.txt")"
@@ -235,6 +238,17 @@ want="$(tail -c +"$((offset + 1))" "$image_file" | sha256sum | cut -d' ' -f1)"
 got="$(chunk_data "$T/resume.json" | sha256sum | cut -d' ' -f1)"
 [ "$got" = "$want" ] ||
   fail "bytes fetched from offset $offset have SHA-256 $got, the file's tail has $want"
+
+step="Fetch the depth map of image $image_id"
+depth_file="$T/scene/depth/$image_id.png"
+[ -f "$depth_file" ] || fail "$depth_file (the depth map of image $image_id) does not exist"
+gc "$peer" -format json \
+  -d "{\"scene_id\":\"$scene_id\",\"image_id\":$image_id,\"asset\":\"ASSET_DEPTH\"}" \
+  ibr.v1.Peer/Fetch
+cp "$T/out" "$T/depth.json"
+want="$(sha256sum <"$depth_file" | cut -d' ' -f1)"
+got="$(chunk_data "$T/depth.json" | sha256sum | cut -d' ' -f1)"
+[ "$got" = "$want" ] || fail "fetched depth map has SHA-256 $got, $depth_file has $want"
 
 step="Fetch past the end"
 if timeout "$CALL_TIMEOUT" "$grpcurl_bin" -plaintext -max-time "$CALL_TIMEOUT" \
