@@ -36,7 +36,7 @@ void AppendView(const SceneManifest& manifest, const ReferenceImage& image, std:
                         image.depth_range.far);
 }
 
-absl::StatusOr<DepthView> ViewOf(const Scene& scene, const ReferenceImage& image) {
+absl::StatusOr<DepthView> DepthViewOf(const Scene& scene, const ReferenceImage& image) {
   IBR_ASSIGN_OR_RETURN(cv::Mat bgr, LoadImage(scene, image));
   cv::Mat grey, grey_f;
   cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
@@ -74,7 +74,7 @@ absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const fs::path& dir,
 
   std::vector<DepthView> views;
   for (const ReferenceImage& image : manifest.images) {
-    IBR_ASSIGN_OR_RETURN(DepthView view, ViewOf(scene, image));
+    IBR_ASSIGN_OR_RETURN(DepthView view, DepthViewOf(scene, image));
     views.push_back(std::move(view));
   }
   std::vector<std::vector<int>> neighbours(n);

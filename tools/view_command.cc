@@ -328,11 +328,11 @@ void AddDemoCommand(CLI::App& app) {
   auto flags = std::make_shared<DemoFlags>();
   CLI::App* cmd = app.add_subcommand(
       "demo",
-      "The whole system on this machine: synthesize the corridor, compute its depth maps,\n"
-      "shard it, start a tracker,\n"
-      "an origin and --peers peers as child processes on loopback, fly a viewer along the\n"
-      "thesis's walk, write OUT/demo.mp4, OUT/frames/, OUT/frames.csv and OUT/summary.json,\n"
-      "and shut everything down.");
+      "The whole system on this machine: synthesize the corridor, compute its depth maps\n"
+      "(both kept in OUT/scene for later runs), shard it, start a tracker, an origin and\n"
+      "--peers peers as child processes on loopback, fly a viewer along the thesis's walk,\n"
+      "write OUT/demo.mp4, OUT/frames/, OUT/frames.csv and OUT/summary.json, and shut\n"
+      "everything down.");
   cmd->add_option("--out", flags->out, "Output directory")->capture_default_str();
   cmd->add_option("--peers", flags->peers, "Peers holding shards")->capture_default_str();
   AddViewOptions(cmd, &flags->view);
