@@ -6,6 +6,14 @@ add_library(ibr_cli STATIC
   network_commands.cc
   progress.cc progress.h
 )
+# `ibr --version`: the project's version and the commit it was configured at.
+execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+  OUTPUT_VARIABLE IBR_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT IBR_GIT_COMMIT)
+  set(IBR_GIT_COMMIT unknown)
+endif()
+set_source_files_properties(cli.cc PROPERTIES COMPILE_DEFINITIONS
+  "IBR_VERSION=\"${PROJECT_VERSION}\";IBR_GIT_COMMIT=\"${IBR_GIT_COMMIT}\"")
 target_link_libraries(ibr_cli
   PUBLIC ibr_common CLI11::CLI11 absl::status
   PRIVATE ibr_warnings ibr_tracker ibr_peer ibr_scene ibr_proto ibr_common glog::glog

@@ -2,16 +2,45 @@
 
 #include <malloc.h>
 
+#include <filesystem>
 #include <iostream>
 
 #include <glog/logging.h>
 
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "tools/commands.h"
 
 namespace ibr {
 namespace {
 
 int exit_code = 0;
+
+// "ibr: error: unknown command 'bogus' (commands: scene, render, ...)" when
+// the first word after the options of a command that takes subcommands is
+// none of them, else "". (CLI11 alone says only that a subcommand is required.)
+std::string UnknownCommand(const CLI::App& app, int argc, char** argv) {
+  const CLI::App* current = &app;
+  std::string path;
+  for (int i = 1; i < argc && !current->get_subcommands({}).empty(); ++i) {
+    const std::string word = argv[i];
+    if (word.empty() || word[0] == '-') continue;
+    const CLI::App* next = nullptr;
+    std::vector<std::string> names;
+    for (const CLI::App* sub : current->get_subcommands({})) {
+      names.push_back(sub->get_name());
+      if (sub->get_name() == word) next = sub;
+    }
+    if (next == nullptr) {
+      return absl::StrCat("ibr: error: unknown command '", absl::StrCat(path, word), "' (",
+                          path.empty() ? "commands" : path + "commands", ": ",
+                          absl::StrJoin(names, ", "), ")");
+    }
+    path += word + " ";
+    current = next;
+  }
+  return "";
+}
 
 }  // namespace
 
@@ -39,6 +68,13 @@ int RunCommandLine(int argc, char** argv, const char* description,
   CLI::App app{description};
   app.require_subcommand(1);
   app.set_help_all_flag("--help-all", "Print the help of every command");
+  app.set_version_flag("--version",
+                       absl::StrCat(std::filesystem::path(argv[0]).filename().string(), " ",
+                                    IBR_VERSION, " (git ", IBR_GIT_COMMIT, ")"));
+  // Options a subcommand does not know fall through to its parents, so the
+  // global -v works before or after the command (`ibr -v peer`, `ibr peer -v`);
+  // subcommands inherit this when they are added.
+  app.fallthrough();
   int verbose = 0;
   app.add_flag("-v,--verbose", verbose,
                "More logging: -v lifecycle and per-request logs, -vv per chunk");
@@ -47,6 +83,10 @@ int RunCommandLine(int argc, char** argv, const char* description,
     FLAGS_v = verbose;
   });
   add_commands(app);
+  if (const std::string unknown = UnknownCommand(app, argc, argv); !unknown.empty()) {
+    std::cerr << unknown << "\n";
+    return 109;  // CLI11's exit code for an extra positional
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -427,12 +427,49 @@ void AddHealthCommand(CLI::App& app) {
   cmd->callback([flags] { Finish(RunHealth(*flags)); });
 }
 
+struct ScenesFlags {
+  std::string tracker = "127.0.0.1:7700";
+  int timeout_ms = 2000;
+};
+
+absl::Status RunScenes(const ScenesFlags& flags) {
+  auto stub = v1::Tracker::NewStub(MakeChannel(flags.tracker));
+  grpc::ClientContext context;
+  context.set_deadline(absl::ToChronoTime(absl::Now() + absl::Milliseconds(flags.timeout_ms)));
+  v1::ListScenesResponse response;
+  const grpc::Status status = stub->ListScenes(&context, v1::ListScenesRequest(), &response);
+  if (!status.ok()) {
+    return Annotate(FromGrpc(status), absl::StrCat("ListScenes at the tracker ", flags.tracker));
+  }
+  if (response.scenes().empty()) {
+    std::printf("%s: no scene published\n", flags.tracker.c_str());
+    return absl::OkStatus();
+  }
+  std::printf("%-64s  %-20s %7s %10s\n", "scene_id", "name", "images", "live_peers");
+  for (const v1::SceneListing& scene : response.scenes()) {
+    std::printf("%-64s  %-20s %7u %10u\n", scene.scene_id().c_str(), scene.name().c_str(),
+                scene.images(), scene.live_peers());
+  }
+  return absl::OkStatus();
+}
+
+void AddScenesCommand(CLI::App& app) {
+  auto flags = std::make_shared<ScenesFlags>();
+  CLI::App* cmd = app.add_subcommand(
+      "scenes", "List the scenes a tracker knows: id, name, images and live peers.");
+  cmd->add_option("--tracker", flags->tracker, "Tracker address, host:port")
+      ->capture_default_str();
+  cmd->add_option("--timeout-ms", flags->timeout_ms, "Deadline of the call")->capture_default_str();
+  cmd->callback([flags] { Finish(RunScenes(*flags)); });
+}
+
 }  // namespace
 
 void AddNetworkCommands(CLI::App& app) {
   AddTrackerCommand(app);
   AddPeerCommand(app);
   AddFetchCommand(app);
+  AddScenesCommand(app);
   AddHealthCommand(app);
 }
 

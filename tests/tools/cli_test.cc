@@ -15,13 +15,38 @@ using ::testing::HasSubstr;
 
 TEST(Cli, EveryCommandHasHelp) {
   for (const std::string command :
-       {"", "scene", "scene synth", "scene import-colmap", "scene info", "scene shard", "render",
-        "bench", "bench cache", "bench render", "bench transport", "tracker", "peer", "fetch",
-        "health", "view", "demo"}) {
+       {"", "scene", "scene synth", "scene import-colmap", "scene info", "scene depth",
+        "scene shard", "render", "bench", "bench cache", "bench render", "bench transport",
+        "tracker", "peer", "fetch", "scenes", "health", "view", "demo"}) {
     const auto result = RunCommand(IbrBinary() + " " + command + " --help");
     EXPECT_EQ(result.exit_code, 0) << command << ": " << result.output;
     EXPECT_THAT(result.output, HasSubstr("Usage")) << command;
   }
+}
+
+TEST(Cli, NamesAnUnknownCommandAndPrintsItsVersion) {
+  auto bogus = RunCommand(IbrBinary() + " bogus");
+  EXPECT_NE(bogus.exit_code, 0);
+  EXPECT_THAT(bogus.output, HasSubstr("unknown command 'bogus' (commands: scene, render"));
+  auto nested = RunCommand(IbrBinary() + " -v scene bogus");
+  EXPECT_NE(nested.exit_code, 0);
+  EXPECT_THAT(nested.output, HasSubstr("unknown command 'scene bogus' (scene commands: synth"));
+  auto version = RunCommand(IbrBinary() + " --version");
+  EXPECT_EQ(version.exit_code, 0) << version.output;
+  EXPECT_THAT(version.output, ::testing::ContainsRegex("ibr 0\\.[0-9]+\\.[0-9]+ \\(git "));
+}
+
+TEST(Cli, GlobalVerboseWorksAfterTheCommandToo) {
+  TempDir dir;
+  const std::string synth = " scene synth --preset corridor --width 32 --height 24 "
+                            "--supersample 1 --out ";
+  auto after = RunCommand(IbrBinary() + synth + (dir / "a").string() + " -v");
+  EXPECT_EQ(after.exit_code, 0) << after.output;
+  auto before = RunCommand(IbrBinary() + " -v" + synth + (dir / "b").string());
+  EXPECT_EQ(before.exit_code, 0) << before.output;
+  auto wrong = RunCommand(IbrBinary() + synth + (dir / "c").string() + " --no-such-flag");
+  EXPECT_NE(wrong.exit_code, 0);
+  EXPECT_THAT(wrong.output, HasSubstr("--no-such-flag"));
 }
 
 TEST(Cli, SynthInfoAndShard) {
