@@ -272,9 +272,10 @@ bool BlendPixel(const std::vector<BlendReference>& blend,
   return WeightedMean(samples, bgr);
 }
 
-// Row `r` of the blend; `at_infinity` and `samples` are the thread's scratch.
+// Row `r` of the blend, the pixels set in `mask` (null: all);
+// `at_infinity` and `samples` are the thread's scratch.
 void BlendRow(const std::vector<BlendReference>& blend, const Eigen::Matrix3d& k_inv,
-              const cv::Mat& depth, const RenderOptions& options, int r,
+              const cv::Mat& depth, const RenderOptions& options, int r, const uchar* mask,
               std::vector<Eigen::Vector3d>& at_infinity, PixelSamples& samples, cv::Vec3b* bgr,
               uchar* coverage) {
   const Eigen::Vector3d first(0.5, r + 0.5, 1.0);
@@ -283,10 +284,32 @@ void BlendRow(const std::vector<BlendReference>& blend, const Eigen::Matrix3d& k
   const Eigen::Vector3d step = k_inv.col(0);
   const float* row_depth = depth.ptr<float>(r);
   for (int c = 0; c < depth.cols; ++c) {
-    coverage[c] =
-        BlendPixel(blend, at_infinity, row_depth[c], ray, options, samples, &bgr[c]) ? 255 : 0;
+    if (mask == nullptr || mask[c]) {
+      coverage[c] =
+          BlendPixel(blend, at_infinity, row_depth[c], ray, options, samples, &bgr[c]) ? 255 : 0;
+    }
     ray += step;
     for (size_t j = 0; j < blend.size(); ++j) at_infinity[j] += blend[j].homography.col(0);
+  }
+}
+
+// The blend of `refs` at `depth` into `bgr` and `coverage` (allocated, the
+// target's size), at the pixels set in `mask` (CV_8UC1; empty: all).
+void BlendInto(const Camera& target, const std::vector<ReferenceView>& refs,
+               const cv::Mat& depth, const RenderOptions& options, const cv::Mat& mask,
+               cv::Mat* bgr, cv::Mat* coverage) {
+  std::vector<BlendReference> blend = PrepareBlendReferences(target, refs);
+  if (options.occlusion) BuildZBuffers(depth, blend);
+  const Eigen::Matrix3d k_inv = target.intrinsics().K().inverse();
+#pragma omp parallel
+  {
+    std::vector<Eigen::Vector3d> at_infinity(blend.size());
+    PixelSamples samples(blend.size());
+#pragma omp for schedule(dynamic, 8)
+    for (int r = 0; r < depth.rows; ++r) {
+      BlendRow(blend, k_inv, depth, options, r, mask.empty() ? nullptr : mask.ptr<uchar>(r),
+               at_infinity, samples, bgr->ptr<cv::Vec3b>(r), coverage->ptr<uchar>(r));
+    }
   }
 }
 
@@ -485,18 +508,88 @@ void NearestReference(const Camera& target, const std::vector<ReferenceView>& re
   *coverage = cv::Mat(size, CV_8UC1, cv::Scalar(255));
 }
 
-// kDepth: the references' depth maps rasterised into the target; what none
-// covers takes the far side of its surroundings, else the far end of the
-// depth range, so that no pixel is left without depth.
-cv::Mat DepthFromReferenceMaps(const Camera& target, const std::vector<ReferenceView>& refs,
-                               const RenderOptions& options) {
+// kDepth's references: the first `options.refs` (the caller's best) blend;
+// the rest only fill what those do not see.
+std::pair<std::vector<ReferenceView>, std::vector<ReferenceView>> SplitForDepth(
+    const std::vector<ReferenceView>& refs, const RenderOptions& options) {
+  const size_t used = std::min(refs.size(), static_cast<size_t>(options.refs));
+  return {{refs.begin(), refs.begin() + static_cast<std::ptrdiff_t>(used)},
+          {refs.begin() + static_cast<std::ptrdiff_t>(used), refs.end()}};
+}
+
+// The rasterised depth of the maps of `refs` (those that have one).
+cv::Mat RasteriseReferences(const Camera& target, const std::vector<ReferenceView>& refs) {
   std::vector<DepthMapView> maps;
   for (const ReferenceView& ref : refs) {
     if (!ref.depth.empty()) maps.push_back({ref.camera, ref.depth, ref.confidence});
   }
-  cv::Mat depth = RasteriseDepthMaps(target, maps, DepthWarpOptions());
+  if (maps.empty()) return cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
+  return RasteriseDepthMaps(target, maps, DepthWarpOptions());
+}
+
+// kDepth: the references' depth maps rasterised into the target; what none
+// of the blended ones covers from the spare references' maps, then the far
+// side of its surroundings, else the far end of the depth range, so that no
+// pixel is left without depth.
+cv::Mat DepthFromReferenceMaps(const Camera& target, const std::vector<ReferenceView>& refs,
+                               const RenderOptions& options) {
+  const auto [used, spare] = SplitForDepth(refs, options);
+  cv::Mat depth = RasteriseReferences(target, used);
+  if (!spare.empty() && cv::countNonZero(depth == 0) > 0) {
+    const cv::Mat more = RasteriseReferences(target, spare);
+    more.copyTo(depth, depth == 0);
+  }
   FillDepthHoles(depth, static_cast<float>(options.depth_range.far));
   return depth;
+}
+
+// Gives every pixel not set in `coverage` the mean colour of the nearest set
+// pixels met going left, right, up and down (none set: left as it is): a
+// colour near what surrounds it rather than black.
+void FillColourHoles(const cv::Mat& coverage, cv::Mat& bgr) {
+  const int w = bgr.cols, h = bgr.rows;
+  cv::Mat sum = cv::Mat::zeros(bgr.size(), CV_32FC4);  // B, G, R, count
+  auto scan = [&](int r, int c, const cv::Vec3b*& seen) {
+    if (coverage.at<uchar>(r, c)) {
+      seen = &bgr.at<cv::Vec3b>(r, c);
+    } else if (seen != nullptr) {
+      sum.at<cv::Vec4f>(r, c) += cv::Vec4f((*seen)[0], (*seen)[1], (*seen)[2], 1);
+    }
+  };
+  for (int r = 0; r < h; ++r) {
+    const cv::Vec3b* seen = nullptr;
+    for (int c = 0; c < w; ++c) scan(r, c, seen);
+    seen = nullptr;
+    for (int c = w - 1; c >= 0; --c) scan(r, c, seen);
+  }
+  for (int c = 0; c < w; ++c) {
+    const cv::Vec3b* seen = nullptr;
+    for (int r = 0; r < h; ++r) scan(r, c, seen);
+    seen = nullptr;
+    for (int r = h - 1; r >= 0; --r) scan(r, c, seen);
+  }
+  for (int r = 0; r < h; ++r) {
+    for (int c = 0; c < w; ++c) {
+      const cv::Vec4f& s = sum.at<cv::Vec4f>(r, c);
+      if (coverage.at<uchar>(r, c) || s[3] == 0) continue;
+      bgr.at<cv::Vec3b>(r, c) = cv::Vec3b(cv::saturate_cast<uchar>(s[0] / s[3]),
+                                          cv::saturate_cast<uchar>(s[1] / s[3]),
+                                          cv::saturate_cast<uchar>(s[2] / s[3]));
+    }
+  }
+}
+
+// kDepth's blend: the used references, then the spare ones where those see
+// nothing, then the colour around what no reference sees, never black.
+void BlendReferenceDepth(const Camera& target, const std::vector<ReferenceView>& refs,
+                         const cv::Mat& depth, const RenderOptions& options, cv::Mat* bgr,
+                         cv::Mat* coverage) {
+  const auto [used, spare] = SplitForDepth(refs, options);
+  BlendWithDepth(target, used, depth, options, bgr, coverage);
+  if (!spare.empty() && cv::countNonZero(*coverage) < static_cast<int>(coverage->total())) {
+    BlendInto(target, spare, depth, options, *coverage == 0, bgr, coverage);
+  }
+  FillColourHoles(*coverage, *bgr);
 }
 
 // The per-pixel depth of the chosen method, which is not kNearest.
@@ -649,21 +742,9 @@ void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs
   CHECK_EQ(depth.type(), CV_32FC1);
   CHECK_EQ(depth.cols, target.width());
   CHECK_EQ(depth.rows, target.height());
-  std::vector<BlendReference> blend = PrepareBlendReferences(target, refs);
-  if (options.occlusion) BuildZBuffers(depth, blend);
-  const Eigen::Matrix3d k_inv = target.intrinsics().K().inverse();
   bgr->create(depth.size(), CV_8UC3);
   coverage->create(depth.size(), CV_8UC1);
-#pragma omp parallel
-  {
-    std::vector<Eigen::Vector3d> at_infinity(blend.size());
-    PixelSamples samples(blend.size());
-#pragma omp for schedule(dynamic, 8)
-    for (int r = 0; r < depth.rows; ++r) {
-      BlendRow(blend, k_inv, depth, options, r, at_infinity, samples, bgr->ptr<cv::Vec3b>(r),
-               coverage->ptr<uchar>(r));
-    }
-  }
+  BlendInto(target, refs, depth, options, cv::Mat(), bgr, coverage);
 }
 
 absl::StatusOr<RenderResult> RenderView(const Camera& target,
@@ -682,7 +763,11 @@ absl::StatusOr<RenderResult> RenderView(const Camera& target,
     NearestReference(target, refs, options, &result.bgr, &result.coverage);
   } else {
     result.depth = TargetDepth(target, refs, options, choice, &result.mesh);
-    BlendWithDepth(target, refs, result.depth, options, &result.bgr, &result.coverage);
+    if (choice.method == RenderMethod::kDepth) {
+      BlendReferenceDepth(target, refs, result.depth, options, &result.bgr, &result.coverage);
+    } else {
+      BlendWithDepth(target, refs, result.depth, options, &result.bgr, &result.coverage);
+    }
   }
   if (cv::countNonZero(result.coverage) == 0) {
     return absl::FailedPreconditionError(absl::StrFormat(

@@ -34,15 +34,18 @@ struct Config {
 // How the references' own depth maps came out.
 struct ReferenceDepthStats {
   double ms_per_reference = 0;            // to compute, all of a scene's over its count
+  double ms_at_640x480 = 0;               // one reference's EstimateReferenceDepth at 640x480
   double within_1_percent = 0;            // share of surface pixels within 1% of the truth
   double confident = 0;                   // share of surface pixels with confidence > 0
   double confident_within_1_percent = 0;  // of those, within 1%
+  double background_confident = 0;        // share of background pixels with confidence > 0
 };
 
 struct Row {
   std::string scene;
   Config config;
-  double ms = 0, psnr = 0, ssim = 0, coverage = 0;
+  double ms = 0, psnr = 0, ssim = 0, coverage = 0;  // PSNR and SSIM over the whole image
+  double psnr_covered = 0;  // PSNR over the pixels some reference sees
   double depth_right = 0;  // share of pixels whose depth is within 2 px of parallax of the truth
 };
 
@@ -152,11 +155,40 @@ struct SceneData {
   std::vector<NamedCamera> targets;
   std::vector<cv::Mat> truth, depth;
   std::vector<ReferenceDepth> ref_depth;  // computed once, as `ibr scene depth` would
+  std::vector<ReferenceDepth> shipped;    // the same, quantised as a scene ships it
   ReferenceDepthStats depth_stats;
 };
 
+// A depth map as a scene ships it: inverse depth in 16 bits, 65534 levels
+// uniform in 1/z over the reference's depth range (code 0: no depth), and the
+// confidence in 8 bits, so that the bench measures what users get.
+ReferenceDepth AsShipped(const ReferenceDepth& map, const DepthRange& range) {
+  ReferenceDepth out{{}, {}, map.neighbours, map.planes};
+  if (map.depth.empty()) return out;
+  // New buffers: assigning zeros() to a copy of `map`'s headers would
+  // overwrite `map` itself.
+  out.depth = cv::Mat(map.depth.size(), CV_32FC1, cv::Scalar(0));
+  out.confidence = cv::Mat(map.depth.size(), CV_32FC1, cv::Scalar(0));
+  const double s_far = 1.0 / range.far, s_near = 1.0 / range.near;
+  constexpr double kLevels = 65534;
+  for (int r = 0; r < map.depth.rows; ++r) {
+    for (int c = 0; c < map.depth.cols; ++c) {
+      const float z = map.depth.at<float>(r, c);
+      if (!(z > 0)) continue;
+      const double t = std::clamp((1.0 / z - s_far) / (s_near - s_far), 0.0, 1.0);
+      const double code = 1 + std::round(t * (kLevels - 1));  // 1..65534
+      out.depth.at<float>(r, c) =
+          static_cast<float>(1.0 / (s_far + (code - 1) / (kLevels - 1) * (s_near - s_far)));
+      out.confidence.at<float>(r, c) =
+          static_cast<float>(std::round(map.confidence.at<float>(r, c) * 255.0) / 255.0);
+    }
+  }
+  return out;
+}
+
 // Every reference's depth map from its own pixels (render/reference_depth.h),
-// timed, and how it compares with the truth.
+// timed, and how it compares with the truth (before quantisation); what the
+// renderer gets is the map as shipped (AsShipped).
 void ComputeReferenceDepth(const std::vector<cv::Mat>& truth, SceneData& data) {
   std::vector<DepthView> views;
   for (size_t i = 0; i < data.refs.size(); ++i) {
@@ -179,15 +211,24 @@ void ComputeReferenceDepth(const std::vector<cv::Mat>& truth, SceneData& data) {
   data.depth_stats.ms_per_reference =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
           .count() / static_cast<double>(views.size());
+  data.shipped.clear();
+  for (size_t i = 0; i < views.size(); ++i) {
+    data.shipped.push_back(AsShipped(data.ref_depth[i], views[i].depth_range));
+  }
   double surface = 0, within = 0, confident = 0, confident_within = 0;
+  double background = 0, background_confident = 0;
   for (size_t i = 0; i < views.size(); ++i) {
     if (data.ref_depth[i].depth.empty()) continue;
     for (int r = 0; r < truth[i].rows; ++r) {
       for (int c = 0; c < truth[i].cols; ++c) {
         const float t = truth[i].at<float>(r, c);
-        if (!(t > 0)) continue;
-        const bool right = std::abs(data.ref_depth[i].depth.at<float>(r, c) - t) <= 0.01f * t;
         const bool sure = data.ref_depth[i].confidence.at<float>(r, c) > 0;
+        if (!(t > 0)) {
+          ++background;
+          background_confident += sure;
+          continue;
+        }
+        const bool right = std::abs(data.ref_depth[i].depth.at<float>(r, c) - t) <= 0.01f * t;
         ++surface;
         within += right;
         confident += sure;
@@ -198,10 +239,47 @@ void ComputeReferenceDepth(const std::vector<cv::Mat>& truth, SceneData& data) {
   data.depth_stats.within_1_percent = surface > 0 ? within / surface : 0;
   data.depth_stats.confident = surface > 0 ? confident / surface : 0;
   data.depth_stats.confident_within_1_percent = confident > 0 ? confident_within / confident : 0;
+  data.depth_stats.background_confident = background > 0 ? background_confident / background : 0;
+}
+
+// The depth precompute of one reference (the scene's first) at 640x480, the
+// size the target is stated for: the median of 3 runs of
+// EstimateReferenceDepth against its neighbours (the consistency check over
+// all maps adds a few per cent and needs them all).
+double PrecomputeMsAt640x480(const std::string& name) {
+  const SynthPreset preset = *MakeSynthPreset(name, 640, 480);
+  const ReferenceDepthOptions options;
+  std::vector<DepthView> views;
+  for (const NamedCamera& reference : preset.references) {
+    views.push_back({reference.camera, {}, {1, 2}});
+  }
+  auto render = [&](int i, cv::Mat* depth) {
+    cv::Mat bgr, grey;
+    RenderSynthView(*preset.world, views[i].camera, 2, &bgr, depth, preset.references[i].photometry);
+    cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+    grey.convertTo(views[i].grey, CV_32F);
+  };
+  cv::Mat depth;
+  render(0, &depth);
+  double lo, hi;
+  cv::minMaxLoc(depth, &lo, &hi, nullptr, nullptr, depth > 0);
+  views[0].depth_range = {lo / 1.05, hi * 1.05};
+  const std::vector<int> neighbours = SelectDepthNeighbours(views, 0, options.neighbours);
+  if (neighbours.empty()) return 0;
+  for (int n : neighbours) render(n, &depth);
+  std::vector<double> times;
+  for (int run = 0; run < 3; ++run) {
+    const auto start = std::chrono::steady_clock::now();
+    if (!EstimateReferenceDepth(views, 0, neighbours, options).ok()) return 0;
+    times.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+            .count());
+  }
+  return Median(times);
 }
 
 SceneData MakeScene(const std::string& name, int width, int height, int max_targets) {
-  SceneData data{*MakeSynthPreset(name, width, height), {1e300, 0}, {}, {}, {}, {}, {}, {}};
+  SceneData data{*MakeSynthPreset(name, width, height), {1e300, 0}, {}, {}, {}, {}, {}, {}, {}};
   std::vector<cv::Mat> ref_truth;
   for (size_t i = 0; i < data.preset.references.size(); ++i) {
     const NamedCamera& reference = data.preset.references[i];
@@ -215,6 +293,9 @@ SceneData MakeScene(const std::string& name, int width, int height, int max_targ
     ref_truth.push_back(depth);
   }
   ComputeReferenceDepth(ref_truth, data);
+  data.depth_stats.ms_at_640x480 = width == 640 && height == 480
+                                       ? data.depth_stats.ms_per_reference
+                                       : PrecomputeMsAt640x480(name);
   // Targets spread over the preset's list.
   const int n = static_cast<int>(data.preset.targets.size());
   for (int i = 0; i < std::min(max_targets, n); ++i) {
@@ -236,18 +317,25 @@ absl::StatusOr<Row> Measure(const SceneData& scene, const std::string& name, con
   for (size_t t = 0; t < scene.targets.size(); ++t) {
     const Camera& target = scene.targets[t].camera;
     RenderOptions o = config.options;
-    o.oracle_depth = scene.depth[t];
     std::vector<ReferenceView> refs;
-    const int k = config.method == RenderMethod::kNearest ? 1 : o.refs;
+    // With shipped depth, as many again after the blended ones: `depth` fills
+    // from them what those do not see.
+    const int k = config.method == RenderMethod::kNearest ? 1
+                  : config.shipped_depth                  ? 2 * o.refs
+                                                          : o.refs;
     const double focus = std::sqrt(scene.range.near * scene.range.far);  // as `ibr render`
     for (size_t i : SelectReferences(target, cameras, k, focus)) {
       refs.push_back(scene.refs[i]);
       if (config.shipped_depth) {
-        refs.back().depth = scene.ref_depth[i].depth;
-        refs.back().confidence = scene.ref_depth[i].confidence;
+        refs.back().depth = scene.shipped[i].depth;
+        refs.back().confidence = scene.shipped[i].confidence;
       }
     }
     o.depth_range = TargetDepthRange(scene.range, target, refs);  // as `ibr render` does
+    // The true depth; the background (at infinity, depth 0 in the truth) at
+    // the far end of the range, where every reference sees it too.
+    o.oracle_depth = scene.depth[t].clone();
+    o.oracle_depth.setTo(static_cast<float>(o.depth_range.far), scene.depth[t] == 0);
     absl::StatusOr<RenderResult> result;
     std::vector<double> times;
     for (int run = 0; run <= runs; ++run) {  // run 0 is the warm-up
@@ -260,14 +348,16 @@ absl::StatusOr<Row> Measure(const SceneData& scene, const std::string& name, con
       if (run > 0) times.push_back(ms);
     }
     row.ms += Median(times);
-    row.psnr += Psnr(result->bgr, scene.truth[t], result->coverage);
-    row.ssim += Ssim(result->bgr, scene.truth[t], result->coverage);
+    row.psnr += Psnr(result->bgr, scene.truth[t]);
+    row.psnr_covered += Psnr(result->bgr, scene.truth[t], result->coverage);
+    row.ssim += Ssim(result->bgr, scene.truth[t]);
     row.coverage += Coverage(result->coverage);
     row.depth_right += DepthRight(result->depth, scene.depth[t], target, refs);
   }
   const double n = static_cast<double>(scene.targets.size());
   row.ms /= n;
   row.psnr /= n;
+  row.psnr_covered /= n;
   row.ssim /= n;
   row.coverage /= n;
   row.depth_right /= n;
@@ -305,14 +395,15 @@ std::string ShippedDepthSummary(const std::vector<Row>& of, const std::string& s
            "depth from).\n";
   }
   auto met = [](bool ok) { return ok ? "met" : "**not met**"; };
-  const double per_vga = stats.ms_per_reference * (640.0 * 480.0) / (width * height);
+  const double per_vga = stats.ms_at_640x480;
   std::string md = absl::StrFormat(
-      "- shipped depth, computed once: %.0f ms per reference (%.0f ms scaled to 640x480); "
-      "%.0f%% of the references' surface pixels within 1%% of the true depth, %.0f%% "
-      "confident, %.0f%% of those within 1%%. `depth` %.2f dB in %.1f ms, `auto` with it "
-      "%.2f dB in %.1f ms (%s).\n",
-      stats.ms_per_reference, per_vga, 100 * stats.within_1_percent, 100 * stats.confident,
-      100 * stats.confident_within_1_percent, depth->psnr, depth->ms, automatic->psnr,
+      "- shipped depth, computed once: %.0f ms per %dx%d reference (one reference at 640x480: "
+      "%.0f ms); %.1f%% of the references' surface pixels within 1%% of the true depth, %.1f%% "
+      "confident, %.1f%% of those within 1%%; %.2f%% of the background (no surface) "
+      "confident. `depth` %.2f dB in %.1f ms, `auto` with it %.2f dB in %.1f ms (%s).\n",
+      stats.ms_per_reference, width, height, per_vga, 100 * stats.within_1_percent,
+      100 * stats.confident, 100 * stats.confident_within_1_percent,
+      100 * stats.background_confident, depth->psnr, depth->ms, automatic->psnr,
       automatic->ms, RenderMethodName(automatic->config.method));
   const double a = automatic->psnr;
   md += absl::StrFormat(
@@ -338,10 +429,14 @@ std::string Summary(const std::vector<Row>& rows, const std::vector<std::string>
       "Built-in scenes at %dx%d, %d targets each (no target coincides with a reference), "
       "references chosen by angular weight. ms: the mean over targets of the median of %d "
       "timed runs after a warm-up, on this machine, 2 threads; PSNR (dB) and SSIM over the "
-      "covered pixels, coverage the share of pixels some reference sees, means over targets. "
+      "whole image (what an uncovered, black pixel costs counts), PSNR also over the covered "
+      "pixels, coverage the share of pixels some reference sees, means over targets. "
       "All methods share the texture mapping; they differ in the depth they map with (the "
       "oracle uses the ground truth). The oracle is timed with the same blending as the "
-      "others' defaults (no occlusion test); with the test it shows what the references see.\n\n",
+      "others' defaults (no occlusion test); with the test it shows what the references see. "
+      "The oracle's background (no depth in the truth) lies at the far end of the depth range. "
+      "`shipped-depth` rows use the references' maps quantised as a scene ships them (16-bit "
+      "inverse depth, 8-bit confidence).\n\n",
       o.quick ? " --quick" : "", width, height, targets, o.runs);
   for (const std::string& scene : scenes) {
     std::vector<Row> of;
@@ -452,11 +547,12 @@ std::string Summary(const std::vector<Row>& rows, const std::vector<std::string>
           "tiles, low-contrast noise) and points hidden from some of the references.\n",
           oracle->psnr - nearest->psnr, 100 * best_epipolar->depth_right, 100 * sweep->depth_right);
     }
-    md += "\n\n| method | params | ms | PSNR | SSIM | coverage |\n|---|---|---|---|---|---|\n";
+    md += "\n\n| method | params | ms | PSNR | PSNR covered | SSIM | coverage |\n"
+          "|---|---|---|---|---|---|---|\n";
     for (const Row& r : of) {
-      md += absl::StrFormat("| %s | %s | %.1f | %.2f | %.3f | %.3f |\n",
+      md += absl::StrFormat("| %s | %s | %.1f | %.2f | %.2f | %.3f | %.3f |\n",
                             RenderMethodName(r.config.method), r.config.params, r.ms, r.psnr,
-                            r.ssim, r.coverage);
+                            r.psnr_covered, r.ssim, r.coverage);
     }
     md += "\n";
   }
@@ -506,6 +602,7 @@ absl::Status RunRenderBench(const RenderBenchOptions& options) {
     }
   }
 
+  // The columns other tools read; psnr and ssim over the whole image.
   std::string csv = "scene,method,params,ms,psnr,ssim,coverage\n";
   for (const Row& r : rows) {
     absl::StrAppendFormat(&csv, "%s,%s,%s,%.3f,%.3f,%.4f,%.4f\n", r.scene,
