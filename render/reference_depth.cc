@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "absl/strings/str_format.h"
+#include "common/status.h"
 #include "render/internal/sampling.h"
 
 namespace ibr {
@@ -309,6 +310,200 @@ void AggregatePath(const CostVolume& volume, int dx, int dy, uint16_t p1, uint16
   }
 }
 
+// The views at half the size (only the reference and its neighbours get a
+// grey image; the others keep just their camera): continuous image
+// coordinates scale by the size ratio, so the intrinsics do too.
+std::vector<DepthView> HalfSize(const std::vector<DepthView>& views, int index,
+                                const std::vector<int>& neighbours) {
+  std::vector<DepthView> half;
+  half.reserve(views.size());
+  for (const DepthView& v : views) {
+    const Intrinsics& k = v.camera.intrinsics();
+    const int w = std::max(1, k.width / 2), h = std::max(1, k.height / 2);
+    const double sx = static_cast<double>(w) / k.width, sy = static_cast<double>(h) / k.height;
+    half.push_back({Camera(Intrinsics{k.fx * sx, k.fy * sy, k.cx * sx, k.cy * sy, w, h},
+                           v.camera.cam_from_world()),
+                    cv::Mat(), v.depth_range});
+  }
+  auto shrink = [&](int i) {
+    cv::resize(views[i].grey, half[i].grey, cv::Size(half[i].camera.width(), half[i].camera.height()),
+               0, 0, cv::INTER_AREA);
+  };
+  shrink(index);
+  for (int n : neighbours) shrink(n);
+  return half;
+}
+
+// (1 - ZNCC) / 2 of the reference's windows against one neighbour warped by
+// a per-pixel inverse depth `s` (each pixel's sample taken where its own
+// hypothesis puts it, so a window over a slanted surface matches without the
+// fronto-parallel assumption); kUnseen where the neighbour does not see it.
+// Leaves it in buffers.cost.
+void PerPixelNeighbourCost(const WindowStats& ref, const cv::Mat& grey, const Camera& reference,
+                           const Camera& neighbour, const cv::Mat& s, int window,
+                           NeighbourBuffers& buffers, cv::Mat& map_x, cv::Mat& map_y) {
+  // A pixel p at inverse depth s is seen at q ~ A p + s b in the neighbour
+  // (the point (1/s) K_r^-1 p, scaled by s).
+  const PlaneHomographies h(reference, neighbour);
+  const Eigen::Matrix3d a = h.k_n * h.rotation * h.k_r_inv;
+  const Eigen::Vector3d b = h.k_n * h.translation;
+  const cv::Size size = s.size();
+  map_x.create(size, CV_32FC1);
+  map_y.create(size, CV_32FC1);
+  cv::Mat seen(size, CV_8UC1);
+  const double margin = window / 2 + 1;
+  const double max_x = grey.cols - margin, max_y = grey.rows - margin;
+  for (int r = 0; r < size.height; ++r) {
+    const float* sr = s.ptr<float>(r);
+    float* mx = map_x.ptr<float>(r);
+    float* my = map_y.ptr<float>(r);
+    uint8_t* ok = seen.ptr<uint8_t>(r);
+    Eigen::Vector3d p = a * Eigen::Vector3d(0.5, r + 0.5, 1.0);
+    for (int c = 0; c < size.width; ++c, p += a.col(0)) {
+      const Eigen::Vector3d q = p + static_cast<double>(sr[c]) * b;
+      const double x = q.x() / q.z(), y = q.y() / q.z();
+      ok[c] = q.z() > 0 && x >= margin && y >= margin && x <= max_x && y <= max_y;
+      // OpenCV's remap puts pixel centres at integers.
+      mx[c] = ok[c] ? static_cast<float>(x - 0.5) : -1.0f;
+      my[c] = ok[c] ? static_cast<float>(y - 0.5) : -1.0f;
+    }
+  }
+  cv::Mat& warped = buffers.warped;
+  cv::remap(grey, warped, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  const cv::Size box(window, window);
+  cv::boxFilter(warped, buffers.mean, CV_32F, box, {-1, -1}, true, cv::BORDER_REFLECT);
+  cv::multiply(warped, warped, buffers.product);
+  cv::boxFilter(buffers.product, buffers.square, CV_32F, box, {-1, -1}, true, cv::BORDER_REFLECT);
+  cv::multiply(warped, ref.centred, buffers.product);
+  cv::boxFilter(buffers.product, buffers.cross, CV_32F, box, {-1, -1}, true, cv::BORDER_REFLECT);
+  buffers.cost.create(size, CV_32FC1);
+  for (int r = 0; r < size.height; ++r) {
+    const float* mr = ref.mean.ptr<float>(r);
+    const float* vr = ref.variance.ptr<float>(r);
+    const float* mw = buffers.mean.ptr<float>(r);
+    const float* sw = buffers.square.ptr<float>(r);
+    const float* cw = buffers.cross.ptr<float>(r);
+    const uint8_t* ok = seen.ptr<uint8_t>(r);
+    float* out = buffers.cost.ptr<float>(r);
+    for (int c = 0; c < size.width; ++c) {
+      const float var_w = sw[c] - mw[c] * mw[c];
+      const float covariance = cw[c] - mr[c] * mw[c];
+      const float denominator = std::sqrt(std::max(vr[c], 0.0f) * std::max(var_w, 0.0f));
+      const float zncc = denominator > 1e-3f ? covariance / denominator : -1.0f;
+      out[c] = ok[c] ? 0.5f * (1.0f - std::clamp(zncc, -1.0f, 1.0f)) : kUnseen;
+    }
+  }
+}
+
+// Per pixel, the mean of the `best_of` lowest neighbour costs of the
+// hypotheses `s` (CV_32FC1 of the reference's size), into `cost`.
+void HypothesisCost(const std::vector<DepthView>& views, int index,
+                    const std::vector<int>& neighbours, const WindowStats& stats,
+                    const std::vector<cv::Mat>& centred, const cv::Mat& s,
+                    const ReferenceDepthOptions& options, cv::Mat& cost) {
+  const int k = static_cast<int>(neighbours.size());
+  std::vector<NeighbourBuffers> buffers(k);
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int j = 0; j < k; ++j) {
+    cv::Mat map_x, map_y;
+    PerPixelNeighbourCost(stats, centred[j], views[index].camera, views[neighbours[j]].camera, s,
+                          options.window, buffers[j], map_x, map_y);
+  }
+  const int best_of = std::min(options.best_of, k);
+  cost.create(s.size(), CV_32FC1);
+#pragma omp parallel for schedule(static)
+  for (int r = 0; r < s.rows; ++r) {
+    float* out = cost.ptr<float>(r);
+    for (int c = 0; c < s.cols; ++c) {
+      std::array<float, 16> v;
+      for (int j = 0; j < k; ++j) v[j] = buffers[j].cost.ptr<float>(r)[c];
+      std::partial_sort(v.begin(), v.begin() + best_of, v.begin() + k);
+      float total = 0;
+      for (int j = 0; j < best_of; ++j) total += v[j];
+      out[c] = total / static_cast<float>(best_of);
+    }
+  }
+}
+
+// Full-resolution refinement of an inverse depth `s` upsampled from the half
+// size (after the propagation of PatchMatch stereo, Bleyer et al. 2011, and
+// the coarse-to-fine search of multi-resolution stereo): first each pixel
+// tries the hypotheses of the pixels `window` away left, right, above and
+// below (where the coarse map smeared an edge, the right side's depth is
+// there), then `refine_steps` plane steps either side of its own, a
+// parabola through the best and its two neighbours giving the sub-step, then
+// a 3x3 median. Every hypothesis is scored by the same ZNCC as the sweep;
+// textureless pixels keep what they had. Returns the best ZNCC per pixel,
+// -1 where the median moved the pixel by more than a plane step.
+cv::Mat RefineInverseDepth(const std::vector<DepthView>& views, int index,
+                           const std::vector<int>& neighbours, const WindowStats& stats,
+                           const cv::Mat& textured, double step,
+                           const ReferenceDepthOptions& options, cv::Mat& s) {
+  std::vector<cv::Mat> centred;
+  for (int n : neighbours) {
+    cv::Mat g;
+    views[n].grey.convertTo(g, CV_32F, 1.0, -128.0);
+    centred.push_back(g);
+  }
+  const DepthView& ref = views[index];
+  const float s_lo = static_cast<float>(1.0 / ref.depth_range.far);
+  const float s_hi = static_cast<float>(1.0 / ref.depth_range.near);
+  cv::Mat best_cost, cost, candidate;
+  HypothesisCost(views, index, neighbours, stats, centred, s, options, best_cost);
+  // Propagation: the hypotheses `window` pixels away (the border replicated).
+  const int d = options.window;
+  for (const auto& [dx, dy] : {std::pair{d, 0}, {-d, 0}, {0, d}, {0, -d}}) {
+    const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, -dx, 0, 1, -dy);
+    cv::warpAffine(s, candidate, shift, s.size(), cv::INTER_NEAREST, cv::BORDER_REPLICATE);
+    HypothesisCost(views, index, neighbours, stats, centred, candidate, options, cost);
+    const cv::Mat better = (cost < best_cost) & textured;
+    candidate.copyTo(s, better);
+    cost.copyTo(best_cost, better);
+  }
+  // Steps either side, then the parabola.
+  cv::Mat zncc(s.size(), CV_32FC1);
+  auto search = [&](int n, double h) {
+    std::vector<cv::Mat> costs(2 * n + 1);
+    best_cost.copyTo(costs[n]);
+    for (int i = -n; i <= n; ++i) {
+      if (i == 0) continue;
+      candidate = s + static_cast<double>(i) * h;
+      HypothesisCost(views, index, neighbours, stats, centred, candidate, options, costs[i + n]);
+    }
+#pragma omp parallel for schedule(static)
+    for (int r = 0; r < s.rows; ++r) {
+      float* sr = s.ptr<float>(r);
+      float* zr = zncc.ptr<float>(r);
+      const uint8_t* has_texture = textured.ptr<uint8_t>(r);
+      for (int c = 0; c < s.cols; ++c) {
+        int best = n;
+        for (int i = 0; i <= 2 * n; ++i) {
+          if (costs[i].at<float>(r, c) < costs[best].at<float>(r, c)) best = i;
+        }
+        const float b = costs[best].at<float>(r, c);
+        zr[c] = 1.0f - 2.0f * b;
+        if (!has_texture[c]) continue;
+        double offset = 0;
+        if (best > 0 && best < 2 * n) {
+          const double a = costs[best - 1].at<float>(r, c), e = costs[best + 1].at<float>(r, c);
+          const double curvature = a - 2 * b + e;
+          if (curvature > 0) offset = std::clamp(0.5 * (a - e) / curvature, -0.5, 0.5);
+        }
+        sr[c] = std::clamp(static_cast<float>(sr[c] + (best - n + offset) * h), s_lo, s_hi);
+      }
+    }
+  };
+  search(options.refine_steps, step);
+  // The per-pixel choice has no smoothness term: a 3x3 median removes its
+  // isolated outliers (edges and ramps pass through it), and a pixel that
+  // was more than a plane step off its median is not trusted.
+  cv::Mat median;
+  cv::medianBlur(s, median, 3);
+  zncc.setTo(-1.0f, cv::abs(s - median) > step);
+  median.copyTo(s, textured);
+  return zncc;
+}
+
 }  // namespace
 
 absl::Status ReferenceDepthOptions::Validate() const {
@@ -340,6 +535,10 @@ absl::Status ReferenceDepthOptions::Validate() const {
            Rule(min_consistent >= 0 && min_consistent <= neighbours, "min_consistent",
                 absl::StrFormat("must be in [0, neighbours = %d] (got %d)", neighbours,
                                 min_consistent)),
+           Rule(coarse_levels >= 0 && coarse_levels <= 4, "coarse_levels",
+                absl::StrFormat("must be in [0, 4] (got %d)", coarse_levels)),
+           Rule(refine_steps >= 1 && refine_steps <= 8, "refine_steps",
+                absl::StrFormat("must be in [1, 8] (got %d)", refine_steps)),
        }) {
     if (!s.ok()) return s;
   }
@@ -429,6 +628,28 @@ absl::StatusOr<ReferenceDepth> EstimateReferenceDepth(const std::vector<DepthVie
   cv::Mat standard_deviation;
   cv::sqrt(cv::max(stats.variance, 0.0), standard_deviation);
   const cv::Mat textured = standard_deviation >= options.min_texture;
+  if (options.coarse_levels > 0 &&
+      std::min(ref.camera.width(), ref.camera.height()) / 2 >= 4 * options.window) {
+    ReferenceDepthOptions coarse = options;
+    coarse.coarse_levels = options.coarse_levels - 1;
+    IBR_ASSIGN_OR_RETURN(ReferenceDepth half,
+                         EstimateReferenceDepth(HalfSize(views, index, neighbours), index,
+                                                neighbours, coarse));
+    cv::Mat inverse;
+    cv::divide(1.0, half.depth, inverse);
+    cv::resize(inverse, inverse, ref.grey.size(), 0, 0, cv::INTER_LINEAR);
+    const cv::Mat zncc = RefineInverseDepth(views, index, neighbours, stats, textured,
+                                            s[1] - s[0], options, inverse);
+    ReferenceDepth out;
+    out.neighbours = neighbours;
+    out.planes = half.planes;
+    cv::divide(1.0, inverse, out.depth);
+    const float min_zncc = static_cast<float>(options.min_zncc);
+    out.confidence = (zncc - min_zncc) / (1.0f - min_zncc);
+    out.confidence = cv::max(cv::min(out.confidence, 1.0), 0.0);
+    out.confidence.setTo(0.0f, textured == 0);
+    return out;
+  }
   const CostVolume volume =
       BuildCostVolume(views, index, neighbours, s, stats, textured, options);
 

@@ -42,6 +42,32 @@ namespace ibr {
 //    maps (all of them, if it has fewer) agree, confidently, with its depth (relative difference
 //    under `consistency_depth`, and the point reprojected back within `consistency_px`); elsewhere
 //    it gets 0. A confident wrong depth is what rendering must not get.
+//
+// Coarse to fine (`coarse_levels`): steps 1-4 run on the views at half the
+// size, and the full-size map refines the half-size one: each pixel tries the
+// depths `window` pixels away (the propagation of PatchMatch stereo, Bleyer et
+// al. 2011, which puts back an edge the coarse level smeared), then
+// `refine_steps` plane steps either side of its own and a parabola for the
+// sub-step, every hypothesis scored by the same ZNCC, each window sample
+// warped by its own pixel's depth (so a slanted surface matches); then a 3x3
+// median, a pixel it moved by more than a plane step losing its confidence.
+// Measured by `ibr bench render --quick` on one reference per scene at
+// 640x480 before step 5 (a loaded 2-core machine, 2026-12-15; times vary 2x
+// with the load), pixels within 1% of the truth / confident / confident ones
+// within 1%:
+//   full-size sweep (0 levels), 6.0-8.2 s: forward 69.5/71.6/76.8%, object
+//     81.0/80.6/83.3%, corridor 60.4/64.2/71.2%, orbit 62.8/73.4/74.5%;
+//   1 level, no median, 0.9-1.1 s: 63.0/66.7/75.7, 80.4/78.6/83.2,
+//     55.5/61.8/69.7, 62.0/65.4/80.6;
+//   1 level, a second parabola at half a step: worse on the noisy forward
+//     scene (55.8/62.8/68.3);
+//   1 level with the median and its outlier test (the default), 0.5-2.1 s:
+//     65.8/63.3/82.6, 81.3/73.1/86.5, 56.3/57.4/75.0, 63.0/61.4/85.2;
+//   2 levels, no median, 0.26-0.31 s: 59.7/65.6/73.5, 78.1/76.5/82.0,
+//     51.8/60.7/68.9, 59.5/62.9/80.8.
+// One level meets the 2 s per 640x480 reference, and with the median
+// its confident pixels are right more often than the full-size sweep's; it
+// marks fewer confident, and finds a few points fewer right on corridor.
 
 struct ReferenceDepthOptions {
   int neighbours = 4;            // views matched against each reference
@@ -59,6 +85,14 @@ struct ReferenceDepthOptions {
   double consistency_depth = 0.01;  // relative depth agreement with a neighbour's map
   double consistency_px = 1.0;      // reprojection agreement, pixels
   int min_consistent = 1;           // neighbours that must agree
+  // Coarse to fine: the sweep and aggregation run at half the size this many
+  // times over (each level half the last), and each finer level refines the
+  // coarser one's depth (RefineInverseDepth in the .cc: propagation from
+  // `window` pixels away, then `refine_steps` plane steps either side);
+  // 0: the sweep at full size. Levels stop where the image would get
+  // narrower than 4 windows.
+  int coarse_levels = 1;            // in [0, 4]
+  int refine_steps = 2;             // plane steps of the finer level tried either side, [1, 8]
 
   // OK, or INVALID_ARGUMENT naming the field and the rule.
   absl::Status Validate() const;

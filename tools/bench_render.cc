@@ -35,6 +35,10 @@ struct Config {
 struct ReferenceDepthStats {
   double ms_per_reference = 0;            // to compute, all of a scene's over its count
   double ms_at_640x480 = 0;               // one reference's EstimateReferenceDepth at 640x480
+  struct Accuracy {                       // of that reference's map (or all, at 640x480)
+    double within_1_percent = 0, confident = 0, confident_within_1_percent = 0;
+  };
+  Accuracy at_640x480;
   double within_1_percent = 0;            // share of surface pixels within 1% of the truth
   double confident = 0;                   // share of surface pixels with confidence > 0
   double confident_within_1_percent = 0;  // of those, within 1%
@@ -245,8 +249,9 @@ void ComputeReferenceDepth(const std::vector<cv::Mat>& truth, SceneData& data) {
 // The depth precompute of one reference (the scene's first) at 640x480, the
 // size the target is stated for: the median of 3 runs of
 // EstimateReferenceDepth against its neighbours (the consistency check over
-// all maps adds a few per cent and needs them all).
-double PrecomputeMsAt640x480(const std::string& name) {
+// all maps adds a few per cent and needs them all), and how its map compares
+// with the truth (before the consistency check) into `stats`.
+double PrecomputeMsAt640x480(const std::string& name, ReferenceDepthStats::Accuracy& stats) {
   const SynthPreset preset = *MakeSynthPreset(name, 640, 480);
   const ReferenceDepthOptions options;
   std::vector<DepthView> views;
@@ -266,15 +271,35 @@ double PrecomputeMsAt640x480(const std::string& name) {
   views[0].depth_range = {lo / 1.05, hi * 1.05};
   const std::vector<int> neighbours = SelectDepthNeighbours(views, 0, options.neighbours);
   if (neighbours.empty()) return 0;
+  cv::Mat truth;
+  render(0, &truth);
   for (int n : neighbours) render(n, &depth);
   std::vector<double> times;
+  absl::StatusOr<ReferenceDepth> map;
   for (int run = 0; run < 3; ++run) {
     const auto start = std::chrono::steady_clock::now();
-    if (!EstimateReferenceDepth(views, 0, neighbours, options).ok()) return 0;
+    map = EstimateReferenceDepth(views, 0, neighbours, options);
+    if (!map.ok()) return 0;
     times.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
             .count());
   }
+  double surface = 0, within = 0, confident = 0, confident_within = 0;
+  for (int r = 0; r < truth.rows; ++r) {
+    for (int c = 0; c < truth.cols; ++c) {
+      const float t = truth.at<float>(r, c);
+      if (!(t > 0)) continue;
+      const bool right = std::abs(map->depth.at<float>(r, c) - t) <= 0.01f * t;
+      const bool sure = map->confidence.at<float>(r, c) > 0;
+      ++surface;
+      within += right;
+      confident += sure;
+      confident_within += right && sure;
+    }
+  }
+  stats.within_1_percent = surface > 0 ? within / surface : 0;
+  stats.confident = surface > 0 ? confident / surface : 0;
+  stats.confident_within_1_percent = confident > 0 ? confident_within / confident : 0;
   return Median(times);
 }
 
@@ -293,9 +318,13 @@ SceneData MakeScene(const std::string& name, int width, int height, int max_targ
     ref_truth.push_back(depth);
   }
   ComputeReferenceDepth(ref_truth, data);
-  data.depth_stats.ms_at_640x480 = width == 640 && height == 480
-                                       ? data.depth_stats.ms_per_reference
-                                       : PrecomputeMsAt640x480(name);
+  if (width == 640 && height == 480) {
+    data.depth_stats.ms_at_640x480 = data.depth_stats.ms_per_reference;
+    data.depth_stats.at_640x480 = {data.depth_stats.within_1_percent, data.depth_stats.confident,
+                                   data.depth_stats.confident_within_1_percent};
+  } else {
+    data.depth_stats.ms_at_640x480 = PrecomputeMsAt640x480(name, data.depth_stats.at_640x480);
+  }
   // Targets spread over the preset's list.
   const int n = static_cast<int>(data.preset.targets.size());
   for (int i = 0; i < std::min(max_targets, n); ++i) {
@@ -400,10 +429,14 @@ std::string ShippedDepthSummary(const std::vector<Row>& of, const std::string& s
       "- shipped depth, computed once: %.0f ms per %dx%d reference (one reference at 640x480: "
       "%.0f ms); %.1f%% of the references' surface pixels within 1%% of the true depth, %.1f%% "
       "confident, %.1f%% of those within 1%%; %.2f%% of the background (no surface) "
-      "confident. `depth` %.2f dB in %.1f ms, `auto` with it %.2f dB in %.1f ms (%s).\n",
+      "confident; at 640x480 (one reference, before the consistency check): %.1f%% within "
+      "1%%, %.1f%% confident, %.1f%% of those within 1%%. `depth` %.2f dB in %.1f ms, `auto` "
+      "with it %.2f dB in %.1f ms (%s).\n",
       stats.ms_per_reference, width, height, per_vga, 100 * stats.within_1_percent,
       100 * stats.confident, 100 * stats.confident_within_1_percent,
-      100 * stats.background_confident, depth->psnr, depth->ms, automatic->psnr,
+      100 * stats.background_confident, 100 * stats.at_640x480.within_1_percent,
+      100 * stats.at_640x480.confident, 100 * stats.at_640x480.confident_within_1_percent,
+      depth->psnr, depth->ms, automatic->psnr,
       automatic->ms, RenderMethodName(automatic->config.method));
   const double a = automatic->psnr;
   md += absl::StrFormat(

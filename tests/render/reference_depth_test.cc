@@ -261,6 +261,10 @@ TEST(ReferenceDepthOptions, EveryRuleIsNamed) {
   refused([](auto& o) { o.consistency_depth = 0; }, "consistency_depth");
   refused([](auto& o) { o.consistency_px = -1; }, "consistency_px");
   refused([](auto& o) { o.min_consistent = 5; }, "min_consistent");
+  refused([](auto& o) { o.coarse_levels = -1; }, "coarse_levels");
+  refused([](auto& o) { o.coarse_levels = 5; }, "coarse_levels");
+  refused([](auto& o) { o.refine_steps = 0; }, "refine_steps");
+  refused([](auto& o) { o.refine_steps = 9; }, "refine_steps");
   std::vector<DepthView> one = {{CamerasOnALine(1, 1)[0], cv::Mat(120, 160, CV_32FC1), {1, 2}}};
   EXPECT_THAT(EstimateReferenceDepth(one, 0, {}, ReferenceDepthOptions()).status(),
               StatusIs(absl::StatusCode::kInvalidArgument, "no neighbour"));

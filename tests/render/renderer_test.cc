@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "render/metrics.h"
 #include "scene/io/synth.h"
@@ -158,6 +159,154 @@ TEST(RenderView, DepthWarpsTheReferencesOwnMaps) {
   o.method = RenderMethod::kDepth;
   EXPECT_THAT(RenderView(target, f.Select(target, 3), o).status(),
               StatusIs(absl::StatusCode::kFailedPrecondition, "none of these references has one"));
+}
+
+// Two textured layers seen along +z: a square of half-side 0.6 at z = 3
+// before a wall at z = 6, ray-cast 2x2 per pixel; the depth of the pixel
+// centre's ray. Cameras at (x, y, 0) look along +z.
+struct TwoLayers {
+  static Camera At(double x, double y) {
+    Rigid3d pose;
+    pose.translation = Eigen::Vector3d(-x, -y, 0);
+    return Camera(Intrinsics{100, 100, 64, 48, 128, 96}, pose);
+  }
+  // The surface a ray meets: its point and whether it is the square.
+  static Eigen::Vector3d Hit(const Ray& ray, bool* square) {
+    const Eigen::Vector3d front = ray.origin + (3 - ray.origin.z()) / ray.direction.z() * ray.direction;
+    *square = std::abs(front.x()) <= 0.6 && std::abs(front.y()) <= 0.6;
+    return *square ? front : ray.origin + (6 - ray.origin.z()) / ray.direction.z() * ray.direction;
+  }
+  static ReferenceView Render(const Camera& camera, uint32_t id, cv::Mat* depth) {
+    ReferenceView view{ImageId(id), camera, cv::Mat(camera.height(), camera.width(), CV_8UC3)};
+    depth->create(camera.height(), camera.width(), CV_32FC1);
+    for (int r = 0; r < camera.height(); ++r) {
+      for (int c = 0; c < camera.width(); ++c) {
+        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+        for (double dy : {0.25, 0.75}) {
+          for (double dx : {0.25, 0.75}) {
+            bool square = false;
+            const Eigen::Vector3d p = Hit(camera.RayThrough(Eigen::Vector2d(c + dx, r + dy)), &square);
+            // The square reddish with fine stripes, the wall greenish with blobs.
+            const double g = square ? 60 * std::sin(19 * p.x() + 7 * p.y())
+                                    : 50 * std::sin(9 * p.x()) * std::cos(8 * p.y());
+            sum += square ? Eigen::Vector3d(60 + 0.5 * g, 80 + g, 200 + 0.5 * g)
+                          : Eigen::Vector3d(90 + g, 170 + 0.6 * g, 70 - 0.4 * g);
+          }
+        }
+        view.bgr.at<cv::Vec3b>(r, c) = cv::Vec3b(cv::saturate_cast<uchar>(sum.x() / 4),
+                                                 cv::saturate_cast<uchar>(sum.y() / 4),
+                                                 cv::saturate_cast<uchar>(sum.z() / 4));
+        bool square = false;
+        const Ray ray = camera.RayThrough(Eigen::Vector2d(c + 0.5, r + 0.5));
+        depth->at<float>(r, c) = static_cast<float>(Hit(ray, &square).z());
+      }
+    }
+    return view;
+  }
+};
+
+// The depth method on a known two-layer scene: the near square where the
+// target sees it, the wall in what the square hides from the best-aligned
+// reference (disoccluded: a reference on the other side sees it), and no
+// ghost of the square on the wall, which blending every reference at the
+// true depth without an occlusion test does leave.
+TEST(RenderView, DepthShowsTheNearLayerAndTheDisoccludedFarOneWithoutGhosts) {
+  std::vector<ReferenceView> refs;
+  uint32_t id = 1;
+  for (double x : {0.1, -0.5, 0.7}) {  // best aligned with the target first
+    cv::Mat depth;
+    refs.push_back(TwoLayers::Render(TwoLayers::At(x, 0), id++, &depth));
+    refs.back().depth = depth;
+    refs.back().confidence = cv::Mat::ones(depth.size(), CV_32FC1);
+  }
+  const Camera target = TwoLayers::At(0.2, 0.05);
+  cv::Mat true_depth;
+  const cv::Mat truth = TwoLayers::Render(target, 9, &true_depth).bgr;
+  RenderOptions o;
+  o.depth_range = {2, 10};
+  o.method = RenderMethod::kDepth;
+  auto result = RenderView(target, refs, o);
+  ASSERT_THAT(result.status(), IsOk());
+  // The wall that the square hides from the reference at x = -0.5 (the
+  // square's shadow seen from there, cast onto the wall) but the target sees.
+  const Camera& hiding = refs[1].camera;
+  cv::Mat disoccluded = cv::Mat::zeros(true_depth.size(), CV_8UC1);
+  cv::Mat near = true_depth < 4.0f;
+  for (int r = 0; r < true_depth.rows; ++r) {
+    for (int c = 0; c < true_depth.cols; ++c) {
+      if (true_depth.at<float>(r, c) < 4.0f) continue;
+      const Eigen::Vector3d wall = target.WorldFromImg(Eigen::Vector2d(c + 0.5, r + 0.5), 6.0);
+      bool square = false;
+      TwoLayers::Hit({hiding.Center(), (wall - hiding.Center()).normalized()}, &square);
+      // Away from the edges, where resampling blurs the two layers.
+      if (square && c > 2 && r > 2 && c < true_depth.cols - 3 && r < true_depth.rows - 3) {
+        disoccluded.at<uint8_t>(r, c) = 255;
+      }
+    }
+  }
+  cv::erode(near, near, cv::Mat::ones(5, 5, CV_8UC1));
+  cv::erode(disoccluded, disoccluded, cv::Mat::ones(3, 3, CV_8UC1));
+  ASSERT_GT(cv::countNonZero(disoccluded), 100);
+  ASSERT_GT(cv::countNonZero(near), 1000);
+  // The depth is the right layer's on both.
+  int right_layer = 0;
+  for (int r = 0; r < true_depth.rows; ++r) {
+    for (int c = 0; c < true_depth.cols; ++c) {
+      if (!near.at<uint8_t>(r, c) && !disoccluded.at<uint8_t>(r, c)) continue;
+      right_layer += std::abs(result->depth.at<float>(r, c) - true_depth.at<float>(r, c)) < 0.01f;
+    }
+  }
+  EXPECT_EQ(right_layer, cv::countNonZero(near) + cv::countNonZero(disoccluded));
+  const double on_near = Psnr(result->bgr, truth, near);
+  const double on_disoccluded = Psnr(result->bgr, truth, disoccluded);
+  EXPECT_GT(on_near, 30) << on_near;
+  EXPECT_GT(on_disoccluded, 30) << on_disoccluded;
+  // Without the references' own depth to say what each sees, the square's
+  // colour ghosts onto the disoccluded wall.
+  o.method = RenderMethod::kOracle;
+  o.oracle_depth = true_depth;
+  std::vector<ReferenceView> plain = refs;
+  for (ReferenceView& ref : plain) ref.depth = ref.confidence = cv::Mat();
+  auto ghosted = RenderView(target, plain, o);
+  ASSERT_THAT(ghosted.status(), IsOk());
+  EXPECT_GT(on_disoccluded, Psnr(ghosted->bgr, truth, disoccluded) + 3);
+}
+
+// What the references used do not see comes from the spare references given
+// after them, and what none sees takes the colour around it: no black pixel,
+// no pixel without depth.
+TEST(RenderView, DepthLeavesNoHoleBlack) {
+  std::vector<ReferenceView> refs;
+  uint32_t id = 1;
+  // The used references are left of the target, so the right of its view
+  // is outside them; the spare one, on the right, sees part of it.
+  for (double x : {-0.4, -0.6, 0.9}) {
+    cv::Mat depth;
+    refs.push_back(TwoLayers::Render(TwoLayers::At(x, 0), id++, &depth));
+    refs.back().depth = depth;
+    refs.back().confidence = cv::Mat::ones(depth.size(), CV_32FC1);
+  }
+  Rigid3d pose;  // at x = 0.3, turned a little to the right
+  pose.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(-0.25, Eigen::Vector3d::UnitY()));
+  pose.translation = -(pose.rotation * Eigen::Vector3d(0.3, 0, 0));
+  const Camera target(Intrinsics{100, 100, 64, 48, 128, 96}, pose);
+  RenderOptions o;
+  o.depth_range = {2, 10};
+  o.method = RenderMethod::kDepth;
+  o.refs = 2;
+  auto used_only = RenderView(target, {refs[0], refs[1]}, o);
+  auto with_spare = RenderView(target, refs, o);
+  ASSERT_THAT(used_only.status(), IsOk());
+  ASSERT_THAT(with_spare.status(), IsOk());
+  // The spare reference covers what the used ones miss.
+  EXPECT_GT(cv::countNonZero(with_spare->coverage), cv::countNonZero(used_only->coverage) + 200);
+  for (const RenderResult* result : {&*used_only, &*with_spare}) {
+    EXPECT_LT(cv::countNonZero(result->coverage), static_cast<int>(result->coverage.total()));
+    EXPECT_EQ(cv::countNonZero(result->depth <= 0), 0);
+    cv::Mat grey;
+    cv::cvtColor(result->bgr, grey, cv::COLOR_BGR2GRAY);
+    EXPECT_EQ(cv::countNonZero(grey == 0), 0);
+  }
 }
 
 TEST(RenderView, AutoReturnsACoincidentReferenceAsItIs) {
