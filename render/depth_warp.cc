@@ -102,7 +102,53 @@ bool Spans(const Vertex& a, const Vertex& b, const Vertex& c, float max_ratio) {
 
 cv::Mat RasteriseDepthMaps(const Camera& target, const std::vector<DepthMapView>& maps,
                            const DepthWarpOptions& options) {
+  cv::Mat depth = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
+  RasteriseIntoHoles(target, maps, options, depth);
+  return depth;
+}
+
+void RasteriseIntoHoles(const Camera& target, const std::vector<DepthMapView>& maps,
+                        const DepthWarpOptions& options, cv::Mat& depth) {
   const cv::Size size(target.width(), target.height());
+  CHECK(depth.type() == CV_32FC1 && depth.size() == size);
+  const cv::Mat holes = depth == 0;
+  // Tiles of kTile x kTile target pixels that hold a hole: a triangle over
+  // none of them is skipped before it is drawn (most, when few holes are left).
+  constexpr int kTile = 8;
+  const int tiles_x = (size.width + kTile - 1) / kTile, tiles_y = (size.height + kTile - 1) / kTile;
+  cv::Mat tile_has_hole;
+  {
+    cv::Mat padded = cv::Mat::zeros(tiles_y * kTile, tiles_x * kTile, CV_8UC1);
+    holes.copyTo(padded(cv::Rect(0, 0, size.width, size.height)));
+    cv::Mat pooled(tiles_y, tiles_x, CV_8UC1);
+    for (int ty = 0; ty < tiles_y; ++ty) {
+      for (int tx = 0; tx < tiles_x; ++tx) {
+        pooled.at<uint8_t>(ty, tx) =
+            cv::countNonZero(padded(cv::Rect(tx * kTile, ty * kTile, kTile, kTile))) > 0;
+      }
+    }
+    tile_has_hole = pooled;
+  }
+  const bool all_holes = cv::countNonZero(holes) == static_cast<int>(holes.total());
+  if (cv::countNonZero(holes) == 0) return;
+  // Whether a triangle's box meets a tile with a hole.
+  auto needed = [&](const Vertex& a, const Vertex& b, const Vertex& c) {
+    if (all_holes) return true;
+    const float lo_x = std::min({a.x, b.x, c.x}), hi_x = std::max({a.x, b.x, c.x});
+    const float lo_y = std::min({a.y, b.y, c.y}), hi_y = std::max({a.y, b.y, c.y});
+    if (!(hi_x >= 0 && hi_y >= 0 && lo_x < size.width && lo_y < size.height)) return false;
+    const int x0 = std::max(0, static_cast<int>(lo_x) / kTile);
+    const int x1 = std::min(tiles_x - 1, static_cast<int>(std::min(hi_x, size.width - 1.0f)) / kTile);
+    const int y0 = std::max(0, static_cast<int>(lo_y) / kTile);
+    const int y1 =
+        std::min(tiles_y - 1, static_cast<int>(std::min(hi_y, size.height - 1.0f)) / kTile);
+    for (int ty = y0; ty <= y1; ++ty) {
+      for (int tx = x0; tx <= x1; ++tx) {
+        if (tile_has_hole.at<uint8_t>(ty, tx)) return true;
+      }
+    }
+    return false;
+  };
   // Each thread draws into its own buffer of inverse depths; the nearest of
   // all wins at the end.
   std::vector<cv::Mat> nearest(static_cast<size_t>(omp_get_max_threads()));
@@ -123,16 +169,20 @@ cv::Mat RasteriseDepthMaps(const Camera& target, const std::vector<DepthMapView>
         const Vertex& v01 = vertices[static_cast<size_t>(r) * w + c + 1];
         const Vertex& v10 = vertices[static_cast<size_t>(r + 1) * w + c];
         const Vertex& v11 = vertices[static_cast<size_t>(r + 1) * w + c + 1];
-        if (Spans(v00, v01, v10, max_ratio)) DrawTriangle(v00, v01, v10, mine);
-        if (Spans(v01, v11, v10, max_ratio)) DrawTriangle(v01, v11, v10, mine);
+        if (Spans(v00, v01, v10, max_ratio) && needed(v00, v01, v10)) {
+          DrawTriangle(v00, v01, v10, mine);
+        }
+        if (Spans(v01, v11, v10, max_ratio) && needed(v01, v11, v10)) {
+          DrawTriangle(v01, v11, v10, mine);
+        }
       }
     }
   }
   for (size_t i = 1; i < nearest.size(); ++i) cv::max(nearest[0], nearest[i], nearest[0]);
-  cv::Mat depth = cv::Mat::zeros(size, CV_32FC1);
-  cv::divide(1.0, nearest[0], depth);
-  depth.setTo(0.0f, nearest[0] == 0);
-  return depth;
+  cv::Mat drawn;
+  cv::divide(1.0, nearest[0], drawn);
+  drawn.setTo(0.0f, nearest[0] == 0);
+  drawn.copyTo(depth, holes);
 }
 
 void FillDepthHoles(cv::Mat& depth, float far) {

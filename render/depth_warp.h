@@ -34,6 +34,13 @@ struct DepthWarpOptions {
 cv::Mat RasteriseDepthMaps(const Camera& target, const std::vector<DepthMapView>& maps,
                            const DepthWarpOptions& options);
 
+// The same into the pixels of `depth` (CV_32FC1, the target's size) at 0
+// only, the rest kept: what a first reference's map leaves uncovered, from
+// the next ones. Triangles over no hole are skipped unseen, so that filling a
+// few holes costs little more than projecting the maps' vertices.
+void RasteriseIntoHoles(const Camera& target, const std::vector<DepthMapView>& maps,
+                        const DepthWarpOptions& options, cv::Mat& depth);
+
 // Fills the pixels at 0 of a depth map from around them, preferring the far
 // side (a hole the references do not cover is mostly a disocclusion, whose
 // surface lies behind what is next to it): each takes the largest of the

@@ -517,27 +517,34 @@ std::pair<std::vector<ReferenceView>, std::vector<ReferenceView>> SplitForDepth(
           {refs.begin() + static_cast<std::ptrdiff_t>(used), refs.end()}};
 }
 
-// The rasterised depth of the maps of `refs` (those that have one).
-cv::Mat RasteriseReferences(const Camera& target, const std::vector<ReferenceView>& refs) {
+// The maps of `refs` (those that have one).
+std::vector<DepthMapView> MapsOf(const std::vector<ReferenceView>& refs) {
   std::vector<DepthMapView> maps;
   for (const ReferenceView& ref : refs) {
     if (!ref.depth.empty()) maps.push_back({ref.camera, ref.depth, ref.confidence});
   }
-  if (maps.empty()) return cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
-  return RasteriseDepthMaps(target, maps, DepthWarpOptions());
+  return maps;
 }
 
-// kDepth: the references' depth maps rasterised into the target; what none
-// of the blended ones covers from the spare references' maps, then the far
-// side of its surroundings, else the far end of the depth range, so that no
-// pixel is left without depth.
+// kDepth: the references' depth maps rasterised into the target, the best
+// aligned one's first (the surface the target sees is in front in it too,
+// but where its map is wrong), the next used ones' into what it leaves, the
+// spare references' into what those leave; then the far side of what
+// surrounds a hole, else the far end of the depth range, so that no pixel is
+// left without depth. Rasterising each map only into the holes of the ones
+// before skips most of their triangles: on `forward` at 640x480 with 3
+// references (BM_RenderDepth640x480, loaded machine) 164 ms against 251 ms
+// for z-buffering every used map whole, and `ibr bench render --quick`
+// `depth` PSNR forward / object / orbit / corridor 28.31 / 27.49 / 22.01 /
+// 24.04 dB against 28.31 / 27.24 / 21.99 / 24.06.
 cv::Mat DepthFromReferenceMaps(const Camera& target, const std::vector<ReferenceView>& refs,
                                const RenderOptions& options) {
   const auto [used, spare] = SplitForDepth(refs, options);
-  cv::Mat depth = RasteriseReferences(target, used);
-  if (!spare.empty() && cv::countNonZero(depth == 0) > 0) {
-    const cv::Mat more = RasteriseReferences(target, spare);
-    more.copyTo(depth, depth == 0);
+  cv::Mat depth = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
+  for (const std::vector<ReferenceView>* group : {&used, &spare}) {
+    for (const DepthMapView& map : MapsOf(*group)) {
+      RasteriseIntoHoles(target, {map}, DepthWarpOptions(), depth);
+    }
   }
   FillDepthHoles(depth, static_cast<float>(options.depth_range.far));
   return depth;

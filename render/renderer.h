@@ -27,7 +27,10 @@ enum class RenderMethod {
   kNearest,     // the best reference, shown as it is (the movie map, §2.7.2)
   kHomography,  // one plane (or infinite depth) as the proxy
   kOracle,      // texture mapping with the ground-truth depth: the floor
-  kDepth,       // the references' own depth maps, computed once per scene, warped: no search
+  kDepth,       // the references' own depth maps, computed once per scene, warped: no search.
+                // It blends the first RenderOptions::refs references given (the best
+                // first) and uses any after them only where those see nothing; no pixel
+                // is left black (what no reference sees takes the colour around it)
 };
 const char* RenderMethodName(RenderMethod method);
 absl::StatusOr<RenderMethod> ParseRenderMethod(const std::string& name);

@@ -24,6 +24,11 @@
 namespace ibr {
 namespace {
 
+// References blended by the shipped-depth configurations, and the spare
+// ones given after them to fill what those do not see.
+constexpr int kShippedDepthReferences = 6;
+constexpr int kSpareReferences = 3;
+
 struct Config {
   RenderMethod method;
   RenderOptions options;
@@ -91,9 +96,17 @@ std::vector<Config> Configs(bool quick) {
     configs.push_back({method, o, std::move(params)});
   };
   const RenderOptions base;
-  // With the references' depth maps, computed once per scene.
+  // With the references' depth maps, computed once per scene, blending
+  // kShippedDepthReferences: each reference's own depth says what it sees, so
+  // more of them average noise and exposure without ghosting. Measured
+  // (`--quick`, 160x120, `depth` PSNR forward / object / orbit / corridor):
+  // 3 references 25.71 / 27.14 / 21.68 / 24.43 dB, 4: 26.99 / 27.29 / 21.77 /
+  // 24.16, 6: 28.31 / 27.24 / 21.99 / 24.06, 8: 28.61 / 26.50 / 22.18 / 23.80.
+  RenderOptions shipped = base;
+  shipped.refs = kShippedDepthReferences;
   for (RenderMethod method : {RenderMethod::kDepth, RenderMethod::kAuto}) {
-    add(method, base, "refs=3;shipped-depth");
+    add(method, shipped, absl::StrFormat("refs=%d;spare=%d;shipped-depth",
+                                         kShippedDepthReferences, kSpareReferences));
     configs.back().shipped_depth = true;
   }
   add(RenderMethod::kNearest, base, "refs=1");
@@ -347,10 +360,10 @@ absl::StatusOr<Row> Measure(const SceneData& scene, const std::string& name, con
     const Camera& target = scene.targets[t].camera;
     RenderOptions o = config.options;
     std::vector<ReferenceView> refs;
-    // With shipped depth, as many again after the blended ones: `depth` fills
-    // from them what those do not see.
+    // With shipped depth, kSpareReferences more after the blended ones:
+    // `depth` fills from them what those do not see.
     const int k = config.method == RenderMethod::kNearest ? 1
-                  : config.shipped_depth                  ? 2 * o.refs
+                  : config.shipped_depth                  ? o.refs + kSpareReferences
                                                           : o.refs;
     const double focus = std::sqrt(scene.range.near * scene.range.far);  // as `ibr render`
     for (size_t i : SelectReferences(target, cameras, k, focus)) {

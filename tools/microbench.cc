@@ -1,12 +1,16 @@
 // Google Benchmark micro-benchmarks of the inner loops:
 //   build/tools/ibr_microbench [--benchmark_filter=REGEX]
 // The test suite runs each once (--benchmark_min_time=0) as a smoke test.
+#include <algorithm>
 #include <random>
+
+#include <opencv2/imgproc.hpp>
 
 #include <benchmark/benchmark.h>
 
 #include "absl/strings/str_cat.h"
 #include "render/epipolar.h"
+#include "render/reference_depth.h"
 #include "scene/ranking.h"
 #include "render/renderer.h"
 #include "scene/io/synth.h"
@@ -117,6 +121,76 @@ BENCHMARK(BM_BlendWithDepth)
     ->Args({3, 1})
     ->Args({10, 1})
     ->Unit(benchmark::kMillisecond);
+
+// A 640x480 `forward` scene's references with their true depth (as a scene
+// ships it, confidence 1) and a target's true depth, for the depth method.
+struct ForwardAt640x480 {
+  SynthPreset preset = *MakeSynthPreset("forward", 640, 480);
+  std::vector<ReferenceView> refs;  // best first for the target
+  Camera target;
+  cv::Mat target_depth;
+  ForwardAt640x480() {
+    target = preset.targets[0].camera;
+    std::vector<Camera> cameras;
+    for (const NamedCamera& reference : preset.references) cameras.push_back(reference.camera);
+    for (size_t i : SelectReferences(target, cameras, 9, 3.0)) {
+      ReferenceView view{ImageId(static_cast<uint32_t>(i + 1)), cameras[i], {}};
+      RenderSynthView(*preset.world, view.camera, 1, &view.bgr, &view.depth,
+                      preset.references[i].photometry);
+      view.confidence = cv::Mat::ones(view.depth.size(), CV_32FC1);
+      refs.push_back(view);
+    }
+    cv::Mat ignored;
+    RenderSynthView(*preset.world, target, 1, &ignored, &target_depth);
+  }
+};
+
+// The depth method against the oracle's texture pass at 640x480: args are
+// the method and the references blended (the depth method also gets 3
+// spare ones after them).
+void BM_RenderDepth640x480(benchmark::State& state) {
+  static const ForwardAt640x480 scene;
+  RenderOptions options;
+  options.method = static_cast<RenderMethod>(state.range(0));
+  options.refs = static_cast<int>(state.range(1));
+  options.depth_range = {1.0, 20.0};
+  options.oracle_depth = scene.target_depth;
+  std::vector<ReferenceView> refs = scene.refs;
+  refs.resize(std::min(refs.size(), static_cast<size_t>(
+                                        options.refs + (options.method == RenderMethod::kDepth ? 3 : 0))));
+  for (auto _ : state) benchmark::DoNotOptimize(RenderView(scene.target, refs, options));
+  state.SetLabel(absl::StrCat(RenderMethodName(options.method), ", ", options.refs, " references"));
+}
+BENCHMARK(BM_RenderDepth640x480)
+    ->Args({static_cast<int>(RenderMethod::kOracle), 3})
+    ->Args({static_cast<int>(RenderMethod::kDepth), 3})
+    ->Args({static_cast<int>(RenderMethod::kDepth), 6})
+    ->Unit(benchmark::kMillisecond);
+
+// One reference's depth precompute at 640x480 (the target: 2 s on
+// 2 cores, goal 0.5 s), against its best 4 neighbours.
+void BM_EstimateReferenceDepth640x480(benchmark::State& state) {
+  static const ForwardAt640x480 scene;
+  std::vector<DepthView> views;
+  for (const ReferenceView& ref : scene.refs) {
+    cv::Mat grey;
+    cv::cvtColor(ref.bgr, grey, cv::COLOR_BGR2GRAY);
+    DepthView view{ref.camera, {}, {}};
+    grey.convertTo(view.grey, CV_32F);
+    double lo, hi;
+    cv::minMaxLoc(ref.depth, &lo, &hi);
+    view.depth_range = {lo / 1.05, hi * 1.05};
+    views.push_back(view);
+  }
+  ReferenceDepthOptions options;
+  options.coarse_levels = static_cast<int>(state.range(0));
+  const std::vector<int> neighbours = SelectDepthNeighbours(views, 0, options.neighbours);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(EstimateReferenceDepth(views, 0, neighbours, options));
+  }
+  state.SetLabel(absl::StrCat(options.coarse_levels, " coarse levels"));
+}
+BENCHMARK(BM_EstimateReferenceDepth640x480)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace ibr

@@ -87,6 +87,35 @@ TEST(RasteriseDepthMaps, NothingBehindTheTargetIsDrawn) {
   EXPECT_GT(cv::countNonZero(depth), 0.5 * depth.total());
 }
 
+// What has depth keeps it, even where the map drawn is nearer; the holes get
+// the map's front-most surface.
+TEST(RasteriseIntoHoles, DrawsOnlyIntoTheHoles) {
+  const Camera target = At(0.05, 0.02);
+  const Camera reference = At(0.3, 0);
+  cv::Mat depth(target.height(), target.width(), CV_32FC1, cv::Scalar(9.0f));
+  depth(cv::Rect(40, 30, 48, 36)).setTo(0.0f);  // a hole over the square and the wall
+  RasteriseIntoHoles(target, {{reference, TwoLayerDepth(reference), {}}}, DepthWarpOptions(),
+                     depth);
+  const cv::Mat truth = TwoLayerDepth(target);
+  int kept = 0, filled = 0, right = 0;
+  for (int r = 0; r < depth.rows; ++r) {
+    for (int c = 0; c < depth.cols; ++c) {
+      const float z = depth.at<float>(r, c);
+      if (cv::Rect(40, 30, 48, 36).contains(cv::Point(c, r))) {
+        filled += z > 0;
+        right += std::abs(z - truth.at<float>(r, c)) <= 1e-4 * truth.at<float>(r, c);
+      } else {
+        kept += z == 9.0f;
+      }
+    }
+  }
+  EXPECT_EQ(kept, static_cast<int>(depth.total()) - 48 * 36);
+  // (Less than all: the wall beside the square that this one reference does
+  // not see, and the break of its mesh at the jump.)
+  EXPECT_GT(filled, 0.9 * 48 * 36);
+  EXPECT_EQ(right, filled);
+}
+
 TEST(FillDepthHoles, HolesTakeTheFarSideAndEmptyMapsTheFarPlane) {
   cv::Mat depth = cv::Mat::zeros(16, 16, CV_32FC1);
   depth(cv::Rect(0, 0, 6, 16)).setTo(2.0f);   // near, on the left
