@@ -187,6 +187,7 @@ void RasteriseIntoHoles(const Camera& target, const std::vector<DepthMapView>& m
 
 void FillDepthHoles(cv::Mat& depth, float far) {
   CHECK_EQ(depth.type(), CV_32FC1);
+  if (cv::countNonZero(depth) == static_cast<int>(depth.total())) return;
   const int w = depth.cols, h = depth.rows;
   // The nearest depth met going left, right, up and down from each hole;
   // the largest of them fills it.

@@ -554,6 +554,7 @@ cv::Mat DepthFromReferenceMaps(const Camera& target, const std::vector<Reference
 // pixels met going left, right, up and down (none set: left as it is): a
 // colour near what surrounds it rather than black.
 void FillColourHoles(const cv::Mat& coverage, cv::Mat& bgr) {
+  if (cv::countNonZero(coverage) == static_cast<int>(coverage.total())) return;
   const int w = bgr.cols, h = bgr.rows;
   cv::Mat sum = cv::Mat::zeros(bgr.size(), CV_32FC4);  // B, G, R, count
   auto scan = [&](int r, int c, const cv::Vec3b*& seen) {
