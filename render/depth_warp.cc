@@ -138,7 +138,8 @@ void RasteriseIntoHoles(const Camera& target, const std::vector<DepthMapView>& m
     const float lo_y = std::min({a.y, b.y, c.y}), hi_y = std::max({a.y, b.y, c.y});
     if (!(hi_x >= 0 && hi_y >= 0 && lo_x < size.width && lo_y < size.height)) return false;
     const int x0 = std::max(0, static_cast<int>(lo_x) / kTile);
-    const int x1 = std::min(tiles_x - 1, static_cast<int>(std::min(hi_x, size.width - 1.0f)) / kTile);
+    const int x1 =
+        std::min(tiles_x - 1, static_cast<int>(std::min(hi_x, size.width - 1.0f)) / kTile);
     const int y0 = std::max(0, static_cast<int>(lo_y) / kTile);
     const int y1 =
         std::min(tiles_y - 1, static_cast<int>(std::min(hi_y, size.height - 1.0f)) / kTile);

@@ -326,8 +326,8 @@ std::vector<DepthView> HalfSize(const std::vector<DepthView>& views, int index,
                     cv::Mat(), v.depth_range});
   }
   auto shrink = [&](int i) {
-    cv::resize(views[i].grey, half[i].grey, cv::Size(half[i].camera.width(), half[i].camera.height()),
-               0, 0, cv::INTER_AREA);
+    cv::resize(views[i].grey, half[i].grey,
+               cv::Size(half[i].camera.width(), half[i].camera.height()), 0, 0, cv::INTER_AREA);
   };
   shrink(index);
   for (int n : neighbours) shrink(n);

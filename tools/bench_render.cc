@@ -273,7 +273,8 @@ double PrecomputeMsAt640x480(const std::string& name, ReferenceDepthStats::Accur
   }
   auto render = [&](int i, cv::Mat* depth) {
     cv::Mat bgr, grey;
-    RenderSynthView(*preset.world, views[i].camera, 2, &bgr, depth, preset.references[i].photometry);
+    RenderSynthView(*preset.world, views[i].camera, 2, &bgr, depth,
+                    preset.references[i].photometry);
     cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
     grey.convertTo(views[i].grey, CV_32F);
   };

@@ -156,8 +156,9 @@ void BM_RenderDepth640x480(benchmark::State& state) {
   options.depth_range = {1.0, 20.0};
   options.oracle_depth = scene.target_depth;
   std::vector<ReferenceView> refs = scene.refs;
-  refs.resize(std::min(refs.size(), static_cast<size_t>(
-                                        options.refs + (options.method == RenderMethod::kDepth ? 3 : 0))));
+  refs.resize(std::min(
+      refs.size(),
+      static_cast<size_t>(options.refs + (options.method == RenderMethod::kDepth ? 3 : 0))));
   for (auto _ : state) benchmark::DoNotOptimize(RenderView(scene.target, refs, options));
   state.SetLabel(absl::StrCat(RenderMethodName(options.method), ", ", options.refs, " references"));
 }

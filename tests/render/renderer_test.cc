@@ -172,7 +172,8 @@ struct TwoLayers {
   }
   // The surface a ray meets: its point and whether it is the square.
   static Eigen::Vector3d Hit(const Ray& ray, bool* square) {
-    const Eigen::Vector3d front = ray.origin + (3 - ray.origin.z()) / ray.direction.z() * ray.direction;
+    const Eigen::Vector3d front =
+        ray.origin + (3 - ray.origin.z()) / ray.direction.z() * ray.direction;
     *square = std::abs(front.x()) <= 0.6 && std::abs(front.y()) <= 0.6;
     return *square ? front : ray.origin + (6 - ray.origin.z()) / ray.direction.z() * ray.direction;
   }
@@ -185,7 +186,8 @@ struct TwoLayers {
         for (double dy : {0.25, 0.75}) {
           for (double dx : {0.25, 0.75}) {
             bool square = false;
-            const Eigen::Vector3d p = Hit(camera.RayThrough(Eigen::Vector2d(c + dx, r + dy)), &square);
+            const Eigen::Vector3d p =
+                Hit(camera.RayThrough(Eigen::Vector2d(c + dx, r + dy)), &square);
             // The square reddish with fine stripes, the wall greenish with blobs.
             const double g = square ? 60 * std::sin(19 * p.x() + 7 * p.y())
                                     : 50 * std::sin(9 * p.x()) * std::cos(8 * p.y());
