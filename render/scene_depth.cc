@@ -12,7 +12,6 @@
 #include "absl/strings/str_format.h"
 #include "common/sha256.h"
 #include "common/status.h"
-#include "scene/io/depth_io.h"
 #include "scene/io/image_io.h"
 #include "scene/scene.h"
 
@@ -46,15 +45,26 @@ absl::StatusOr<DepthView> DepthViewOf(const Scene& scene, const ReferenceImage& 
 
 }  // namespace
 
+DepthMap ShippedDepthMap(const ReferenceDepth& map, const DepthRange& range) {
+  if (map.depth.empty()) return {};
+  // Only confident depth: nothing downstream trusts the rest, and the file is
+  // then mostly what the surfaces need (a plain background compresses to
+  // nothing).
+  DepthMap confident{map.depth.clone(), map.confidence};
+  confident.depth.setTo(0.0f, map.confidence <= 0);
+  return QuantiseDepthMap(confident, range);
+}
+
 std::string SceneDepthInputs(const SceneManifest& manifest, int index,
                              const std::vector<int>& neighbours,
                              const ReferenceDepthOptions& o) {
   std::string text = absl::StrFormat(
       "ibr reference depth v%d\nneighbours %d best_of %d planes %d-%d step %.17g window %d "
-      "texture %.17g zncc %.17g p1 %.17g p2 %.17g consistency %.17g %.17g %d\n",
+      "texture %.17g zncc %.17g p1 %.17g p2 %.17g consistency %.17g %.17g %d coarse %d "
+      "refine %d\n",
       kMethodVersion, o.neighbours, o.best_of, o.min_planes, o.max_planes, o.plane_step_px,
       o.window, o.min_texture, o.min_zncc, o.p1, o.p2, o.consistency_depth, o.consistency_px,
-      o.min_consistent);
+      o.min_consistent, o.coarse_levels, o.refine_steps);
   AppendView(manifest, manifest.images[index], text);
   for (int n : neighbours) AppendView(manifest, manifest.images[n], text);
   return Sha256Hex(text);
@@ -136,11 +146,7 @@ absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const fs::path& dir,
       image.depth.reset();
       continue;
     }
-    // Only confident depth is shipped: nothing downstream trusts the rest, and
-    // the file is then mostly what the surfaces need (a plain background
-    // compresses to nothing).
-    DepthMap map{maps[i].depth.clone(), maps[i].confidence};
-    map.depth.setTo(0.0f, map.confidence <= 0);
+    const DepthMap map = ShippedDepthMap(maps[i], image.depth_range);
     IBR_RETURN_IF_ERROR(WriteDepthMap(depth_dir, map, inputs[i], image));
     confident += cv::countNonZero(map.confidence > 0);
     pixels += static_cast<double>(map.confidence.total());

@@ -9,6 +9,7 @@
 #include "absl/status/statusor.h"
 #include "common/ids.h"
 #include "render/reference_depth.h"
+#include "scene/io/depth_io.h"
 
 namespace ibr {
 
@@ -36,6 +37,11 @@ struct SceneDepthReport {
   double confident = 0;            // share of the computed maps' pixels with confidence > 0
   uint64_t bytes = 0;              // of all the scene's maps
 };
+
+// What a scene ships of a map (and so what viewers render from): only its
+// confident depth, quantised as the depth file quantises it
+// (scene/io/depth_io.h).
+DepthMap ShippedDepthMap(const ReferenceDepth& map, const DepthRange& range);
 
 // The staleness key of view `index`'s map: a SHA-256 over the method version,
 // `options`, and the image bytes' SHA-256, camera, pose and depth range of the

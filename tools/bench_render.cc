@@ -16,6 +16,7 @@
 #include "common/status.h"
 #include "render/metrics.h"
 #include "render/reference_depth.h"
+#include "render/scene_depth.h"
 #include "render/renderer.h"
 #include "scene/io/synth.h"
 #include "tools/plot.h"
@@ -176,31 +177,11 @@ struct SceneData {
   ReferenceDepthStats depth_stats;
 };
 
-// A depth map as a scene ships it: inverse depth in 16 bits, 65534 levels
-// uniform in 1/z over the reference's depth range (code 0: no depth), and the
-// confidence in 8 bits, so that the bench measures what users get.
+// The map as a scene ships it (ShippedDepthMap), so that the bench measures
+// what users get.
 ReferenceDepth AsShipped(const ReferenceDepth& map, const DepthRange& range) {
-  ReferenceDepth out{{}, {}, map.neighbours, map.planes};
-  if (map.depth.empty()) return out;
-  // New buffers: assigning zeros() to a copy of `map`'s headers would
-  // overwrite `map` itself.
-  out.depth = cv::Mat(map.depth.size(), CV_32FC1, cv::Scalar(0));
-  out.confidence = cv::Mat(map.depth.size(), CV_32FC1, cv::Scalar(0));
-  const double s_far = 1.0 / range.far, s_near = 1.0 / range.near;
-  constexpr double kLevels = 65534;
-  for (int r = 0; r < map.depth.rows; ++r) {
-    for (int c = 0; c < map.depth.cols; ++c) {
-      const float z = map.depth.at<float>(r, c);
-      if (!(z > 0)) continue;
-      const double t = std::clamp((1.0 / z - s_far) / (s_near - s_far), 0.0, 1.0);
-      const double code = 1 + std::round(t * (kLevels - 1));  // 1..65534
-      out.depth.at<float>(r, c) =
-          static_cast<float>(1.0 / (s_far + (code - 1) / (kLevels - 1) * (s_near - s_far)));
-      out.confidence.at<float>(r, c) =
-          static_cast<float>(std::round(map.confidence.at<float>(r, c) * 255.0) / 255.0);
-    }
-  }
-  return out;
+  const DepthMap shipped = ShippedDepthMap(map, range);
+  return {shipped.depth, shipped.confidence, map.neighbours, map.planes};
 }
 
 // Every reference's depth map from its own pixels (render/reference_depth.h),

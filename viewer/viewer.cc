@@ -190,9 +190,9 @@ std::shared_ptr<const CachedImage> ViewerSession::Cache(ImageId id, const Fetche
     LOG(WARNING) << "image " << id << " is not rendered from: " << bgr.status();
   }
   if (fetched.depth != nullptr) {
-    const Intrinsics& k = manifest_.CameraOf(image).intrinsics();
+    const Camera camera = manifest_.CameraOf(image);
     absl::StatusOr<DepthMap> map =
-        DecodeDepthMap(*fetched.depth, k.width, k.height, image.depth_range,
+        DecodeDepthMap(*fetched.depth, camera.width(), camera.height(), image.depth_range,
                        absl::StrCat("depth map of image ", id.value()));
     if (map.ok()) {
       cached->depth = map->depth;
