@@ -37,6 +37,11 @@ struct RenderCommandOptions {
   std::string method = "auto";
   std::string cost = "sad";
   bool write_depth = false;  // OUT/depth/<name>.png: the depth used, as inverse depth
+  // Where every reference has its depth map and the method is depth or auto:
+  // references blended, and more only filling what those do not see (README,
+  // "Depth computed once per reference": 6 blend best on the captures).
+  int depth_refs = 6;
+  int spare_refs = 3;
   RenderOptions render;
 };
 
@@ -112,10 +117,18 @@ absl::Status RunRender(RenderCommandOptions o) {
   std::string csv = "name,method,ms,psnr,ssim,coverage\n";
   Progress progress("render");
   const double focus = std::sqrt(m.depth_range.near * m.depth_range.far);
+  if (o.depth_refs < 1 || o.spare_refs < 0) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "--depth-refs %d, --spare-refs %d: need >= 1 and >= 0", o.depth_refs, o.spare_refs));
+  }
+  const bool warp = scene.depth_present.size() == scene.present.size() &&
+                    (o.render.method == RenderMethod::kDepth ||
+                     o.render.method == RenderMethod::kAuto);
+  const int k = warp ? o.depth_refs + o.spare_refs : o.render.refs;
   for (size_t t = 0; t < targets.size(); ++t) {
     const auto& [name, camera] = targets[t];
     std::vector<ReferenceView> refs;
-    for (size_t index : SelectReferences(camera, cameras, o.render.refs, focus)) {
+    for (size_t index : SelectReferences(camera, cameras, k, focus)) {
       if (!decoded.contains(index)) {
         IBR_ASSIGN_OR_RETURN(ReferenceView view, LoadReference(scene, *present[index]));
         decoded.emplace(index, std::move(view));
@@ -123,6 +136,7 @@ absl::Status RunRender(RenderCommandOptions o) {
       refs.push_back(decoded.at(index));
     }
     RenderOptions options = o.render;
+    if (warp) options.refs = o.depth_refs;
     options.depth_range = TargetDepthRange(m.depth_range, camera, refs);
     if (options.method == RenderMethod::kOracle) {
       IBR_ASSIGN_OR_RETURN(
@@ -203,7 +217,16 @@ void AddRenderCommand(CLI::App& app) {
   cmd->add_option("--method", o->method, "auto|depth|epipolar|planesweep|nearest|homography|oracle (auto: depth where "
                   "every reference used ships its depth map, else epipolar)")
       ->capture_default_str();
-  cmd->add_option("--refs", o->render.refs, "References per view")->capture_default_str();
+  cmd->add_option("--refs", o->render.refs, "References per view (searched depth)")
+      ->capture_default_str();
+  cmd->add_option("--depth-refs", o->depth_refs,
+                  "References blended where the scene ships every reference's depth map "
+                  "(method depth, or auto)")
+      ->capture_default_str();
+  cmd->add_option("--spare-refs", o->spare_refs,
+                  "With depth maps: references past --depth-refs that only fill what those "
+                  "do not see")
+      ->capture_default_str();
   cmd->add_option("--mesh-step", o->render.mesh_step,
                   "Epipolar: pixels between coarse mesh vertices")
       ->capture_default_str();

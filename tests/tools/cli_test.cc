@@ -8,6 +8,7 @@
 namespace ibr {
 namespace {
 
+namespace fs = std::filesystem;
 using ::ibr::testing::IbrBinary;
 using ::ibr::testing::RunCommand;
 using ::ibr::testing::TempDir;
@@ -146,6 +147,33 @@ TEST(Cli, RenderWritesViewsAndTheirQuality) {
                         "/targets/sparse --out " + (dir / "o2").string() + " --method nope");
   EXPECT_EQ(bad.exit_code, 1);
   EXPECT_THAT(bad.output, HasSubstr("unknown method 'nope'"));
+}
+
+TEST(Cli, SceneDepthThenRenderWarpsTheMapsAndAMissingOneFallsBackToSearch) {
+  TempDir dir;
+  const std::string scene = (dir / "corridor").string();
+  ASSERT_EQ(RunCommand(IbrBinary() + " scene synth --preset corridor --width 96 --height 72 "
+                       "--supersample 1 --out " + scene).exit_code, 0);
+  auto depth = RunCommand(IbrBinary() + " scene depth " + scene);
+  ASSERT_EQ(depth.exit_code, 0) << depth.output;
+  EXPECT_THAT(depth.output, HasSubstr("16 depth maps computed"));
+  auto again = RunCommand(IbrBinary() + " scene depth " + scene);
+  EXPECT_THAT(again.output, HasSubstr("all 16 depth maps up to date"));
+  const std::string render = IbrBinary() + " render --scene " + scene + " --targets " + scene +
+                             "/targets/sparse --ground-truth " + scene + "/targets/images --out ";
+  auto warped = RunCommand(render + (dir / "warped").string());
+  ASSERT_EQ(warped.exit_code, 0) << warped.output;
+  auto csv = ReadFile(dir / "warped" / "render.csv");
+  ASSERT_TRUE(csv.ok());
+  EXPECT_THAT(*csv, HasSubstr("tgt_000.png,depth,"));
+  // One map corrupted on disk: its reference is used without it, with a warning.
+  ASSERT_TRUE(WriteFileAtomic(fs::path(scene) / "depth" / "3.png", "not a png").ok());
+  auto fallback = RunCommand(render + (dir / "fallback").string());
+  ASSERT_EQ(fallback.exit_code, 0) << fallback.output;
+  EXPECT_THAT(fallback.output, HasSubstr("depth/3.png"));
+  EXPECT_THAT(fallback.output, HasSubstr("is used without it"));
+  auto info = RunCommand(IbrBinary() + " scene info " + scene);
+  EXPECT_THAT(info.output, HasSubstr("depth maps: 16 listed, 15 present"));
 }
 
 // The smoke test of `ibr bench cache`: its outputs exist and are well formed.
