@@ -1,5 +1,6 @@
 # The bottom layer: no gRPC, no OpenCV, no protobuf.
 add_library(ibr_common
+  address.cc address.h
   fs.cc fs.h
   ids.h
   process.cc process.h

@@ -9,6 +9,7 @@
 #include <grpcpp/support/proto_buffer_reader.h>
 
 #include "absl/strings/str_cat.h"
+#include "common/address.h"
 #include "proto/rpc.h"
 #include "common/status.h"
 
@@ -187,7 +188,7 @@ grpc::ServerWriteReactor<grpc::ByteBuffer>* PeerService::Fetch(grpc::CallbackSer
   if (request.scene_id() != store_.scene_id()) {
     return refuse(grpc::StatusCode::INVALID_ARGUMENT,
                   absl::StrCat("Fetch: this peer serves scene ", store_.scene_id(), ", not '",
-                               request.scene_id(), "'"));
+                               ClipForMessage(request.scene_id()), "'"));
   }
   const bool depth = request.asset() == v1::ASSET_DEPTH;
   if (!depth && request.asset() != v1::ASSET_IMAGE) {

@@ -18,6 +18,7 @@ target_link_libraries(ibr_test_support PUBLIC ibr_scene_io ibr_scene ibr_common 
 
 ibr_test(common sha256_test ibr_common)
 ibr_test(common fs_test ibr_common)
+ibr_test(common address_test ibr_common)
 ibr_test(scene camera_test ibr_scene)
 ibr_test(scene ranking_test ibr_scene)
 ibr_test(scene scene_test ibr_scene_io)

@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "common/address.h"
 #include "common/sha256.h"
 
 namespace ibr {
@@ -26,8 +27,9 @@ absl::StatusOr<std::string> Directory::Publish(const std::string& name,
   }
   const std::string id = Sha256Hex(manifest);
   if (!claimed_id.empty() && claimed_id != id) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "scene id ", claimed_id, " does not match the manifest sent, which hashes to ", id));
+    return absl::FailedPreconditionError(
+        absl::StrCat("scene id ", ClipForMessage(claimed_id),
+                     " does not match the manifest sent, which hashes to ", id));
   }
   absl::MutexLock lock(&mutex_);
   if (scenes_.contains(id)) return id;
@@ -45,7 +47,9 @@ absl::StatusOr<std::string> Directory::Publish(const std::string& name,
 absl::StatusOr<std::string> Directory::GetManifest(const std::string& scene_id) const {
   absl::MutexLock lock(&mutex_);
   auto it = scenes_.find(scene_id);
-  if (it == scenes_.end()) return absl::NotFoundError("no scene published with id " + scene_id);
+  if (it == scenes_.end()) {
+    return absl::NotFoundError("no scene published with id " + ClipForMessage(scene_id));
+  }
   return it->second.manifest;
 }
 
@@ -63,12 +67,17 @@ absl::Status Directory::Announce(const Announcement& a) {
     return absl::InvalidArgumentError(absl::StrFormat(
         "announce from %s: address longer than %d bytes", a.peer_id, settings_.max_address_bytes));
   }
+  // A holder list is what fetchers dial: nothing but host:port goes in.
+  if (absl::Status s = ValidateHostPort(a.address); !s.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("announce from ", a.peer_id, ": ", s.message()));
+  }
   const absl::Time now = clock_();
   absl::MutexLock lock(&mutex_);
   auto it = scenes_.find(a.scene_id);
   if (it == scenes_.end()) {
     return absl::NotFoundError(absl::StrCat("announce from ", a.peer_id,
-                                            ": no scene published with id ", a.scene_id));
+                                            ": no scene published with id ",
+                                            ClipForMessage(a.scene_id)));
   }
   SceneEntry& scene = it->second;
   for (ImageId id : a.held) {
@@ -114,7 +123,9 @@ absl::StatusOr<std::map<ImageId, std::vector<Holder>>> Directory::Locate(
   const absl::Time now = clock_();
   absl::MutexLock lock(&mutex_);
   auto it = scenes_.find(scene_id);
-  if (it == scenes_.end()) return absl::NotFoundError("no scene published with id " + scene_id);
+  if (it == scenes_.end()) {
+    return absl::NotFoundError("no scene published with id " + ClipForMessage(scene_id));
+  }
   const SceneEntry& scene = it->second;
   if (image_ids.size() > scene.image_ids.size()) {
     return absl::InvalidArgumentError(absl::StrFormat(

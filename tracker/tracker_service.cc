@@ -3,6 +3,7 @@
 #include <glog/logging.h>
 
 #include "absl/strings/str_cat.h"
+#include "common/address.h"
 #include "proto/rpc.h"
 #include "common/status.h"
 #include "scene/scene.h"
@@ -87,11 +88,12 @@ grpc::Status TrackerService::GetScene(grpc::ServerContext* context,
     if (matches == 0) {
       return answer(
           {grpc::StatusCode::NOT_FOUND,
-           absl::StrCat("GetScene: no scene published with name '", request->name(), "'")});
+           absl::StrCat("GetScene: no scene published with name '",
+                        ClipForMessage(request->name()), "'")});
     }
     if (matches > 1) {
       return answer({grpc::StatusCode::FAILED_PRECONDITION,
-                     absl::StrCat("GetScene: ", matches, " scenes are named '", request->name(),
+                     absl::StrCat("GetScene: ", matches, " scenes are named '", ClipForMessage(request->name()),
                                   "'; ask by scene_id")});
     }
   } else if (request->scene_case() != v1::GetSceneRequest::kSceneId) {

@@ -31,7 +31,7 @@ class DirectoryTest : public ::testing::Test {
 
   Announcement Peer(const std::string& scene_id, const std::string& peer_id,
                     std::vector<ImageId> held) {
-    return {scene_id, peer_id, "127.0.0.1:" + peer_id, PeerRole::kPeer, std::move(held), 0};
+    return {scene_id, peer_id, peer_id + ".local:7701", PeerRole::kPeer, std::move(held), 0};
   }
 
   absl::Time now_ = absl::FromUnixSeconds(1000);
@@ -92,6 +92,19 @@ TEST_F(DirectoryTest, BadAnnouncementsAreRefusedWithAMessage) {
               StatusIs(absl::StatusCode::kNotFound, "no scene published with id nope"));
   EXPECT_THAT(directory_.Announce(Peer(id, "", {})),
               StatusIs(absl::StatusCode::kInvalidArgument, "peer_id is empty"));
+  // Only host:port goes into the holder lists fetchers dial.
+  for (const char* address : {"unix:/tmp/x", "not an address", "127.0.0.1:99999"}) {
+    Announcement bad = Peer(id, "a", {});
+    bad.address = address;
+    EXPECT_THAT(directory_.Announce(bad),
+                StatusIs(absl::StatusCode::kInvalidArgument, "announce from a: address '"))
+        << address;
+  }
+  // Nothing from a request is echoed whole.
+  EXPECT_THAT(std::string(directory_.Announce(Peer(std::string(1 << 20, 's'), "a", {}))
+                              .message())
+                  .size(),
+              ::testing::Lt(200u));
   EXPECT_THAT(directory_.Locate(id, {ImageId(0)}).status(),
               StatusIs(absl::StatusCode::kInvalidArgument, "image id 0"));
 }

@@ -58,7 +58,7 @@ class TrackerServiceTest : public ::testing::Test {
     v1::AnnounceRequest request;
     request.set_scene_id(scene_id);
     request.set_peer_id(peer_id);
-    request.set_address("127.0.0.1:" + peer_id);
+    request.set_address(peer_id + ".local:7701");
     request.set_role(role);
     request.set_load(load);
     for (uint32_t id : held) request.add_held_image_ids(id);
@@ -169,7 +169,7 @@ TEST_F(TrackerServiceTest, LocateAnswersEveryImageAskedWithItsLiveHolders) {
   ASSERT_EQ(response->locations(1).holders_size(), 1);
   const v1::Holder& origin = response->locations(1).holders(0);
   EXPECT_EQ(origin.peer_id(), "o");
-  EXPECT_EQ(origin.address(), "127.0.0.1:o");
+  EXPECT_EQ(origin.address(), "o.local:7701");
   EXPECT_EQ(origin.role(), v1::ROLE_ORIGIN);
   EXPECT_EQ(origin.load(), 3u);
   EXPECT_EQ(origin.last_seen_unix_ms(), 1'000'000);
