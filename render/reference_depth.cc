@@ -102,6 +102,19 @@ struct NeighbourBuffers {
   cv::Mat warped, product, mean, square, cross, cost;
 };
 
+// The warped neighbour's window mean and mean square, and its mean product
+// with the reference's centred grey, over `window` x `window` windows (box
+// filters), into buffers.mean, .square and .cross.
+void WindowMoments(const WindowStats& ref, int window, NeighbourBuffers& buffers) {
+  const cv::Size box(window, window);
+  const cv::Mat& warped = buffers.warped;
+  cv::boxFilter(warped, buffers.mean, CV_32F, box, {-1, -1}, true, cv::BORDER_REFLECT);
+  cv::multiply(warped, warped, buffers.product);
+  cv::boxFilter(buffers.product, buffers.square, CV_32F, box, {-1, -1}, true, cv::BORDER_REFLECT);
+  cv::multiply(warped, ref.centred, buffers.product);
+  cv::boxFilter(buffers.product, buffers.cross, CV_32F, box, {-1, -1}, true, cv::BORDER_REFLECT);
+}
+
 // (1 - ZNCC) / 2 of the reference's windows against one warped neighbour,
 // kUnseen where the neighbour does not see the pixel's point at this depth
 // (behind it, or its window outside the neighbour's image). Leaves it in
@@ -112,12 +125,7 @@ void NeighbourCost(const WindowStats& ref, const cv::Mat& grey, const Eigen::Mat
   cv::Mat& warped = buffers.warped;
   cv::warpPerspective(grey, warped, ToOpenCvHomography(h), size,
                       cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
-  const cv::Size box(window, window);
-  cv::boxFilter(warped, buffers.mean, CV_32F, box, {-1, -1}, true, cv::BORDER_REFLECT);
-  cv::multiply(warped, warped, buffers.product);
-  cv::boxFilter(buffers.product, buffers.square, CV_32F, box, {-1, -1}, true, cv::BORDER_REFLECT);
-  cv::multiply(warped, ref.centred, buffers.product);
-  cv::boxFilter(buffers.product, buffers.cross, CV_32F, box, {-1, -1}, true, cv::BORDER_REFLECT);
+  WindowMoments(ref, window, buffers);
   const cv::Mat& mean = buffers.mean;
   const cv::Mat& square = buffers.square;
   const cv::Mat& cross = buffers.cross;
@@ -370,12 +378,7 @@ void PerPixelNeighbourCost(const WindowStats& ref, const cv::Mat& grey, const Ca
   }
   cv::Mat& warped = buffers.warped;
   cv::remap(grey, warped, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-  const cv::Size box(window, window);
-  cv::boxFilter(warped, buffers.mean, CV_32F, box, {-1, -1}, true, cv::BORDER_REFLECT);
-  cv::multiply(warped, warped, buffers.product);
-  cv::boxFilter(buffers.product, buffers.square, CV_32F, box, {-1, -1}, true, cv::BORDER_REFLECT);
-  cv::multiply(warped, ref.centred, buffers.product);
-  cv::boxFilter(buffers.product, buffers.cross, CV_32F, box, {-1, -1}, true, cv::BORDER_REFLECT);
+  WindowMoments(ref, window, buffers);
   buffers.cost.create(size, CV_32FC1);
   for (int r = 0; r < size.height; ++r) {
     const float* mr = ref.mean.ptr<float>(r);
