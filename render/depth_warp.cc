@@ -21,36 +21,57 @@ struct Vertex {
   float depth = 0;  // in the reference, for the jump test
 };
 
-// Every vertex of one reference's map, projected into the target:
-// q ~ z * (K_t R K_r^-1) p + K_t t, with (R, t) = target_from_reference,
-// stepped along each row.
-std::vector<Vertex> ProjectVertices(const Camera& target, const DepthMapView& map,
-                                    float min_confidence) {
-  const int w = map.camera.width(), h = map.camera.height();
+// The vertices of one reference's map, every `stride`-th pixel along both
+// axes, projected into the target: q ~ z * (K_t R K_r^-1) p + K_t t, with
+// (R, t) = target_from_reference, stepped along each row. `w` x `h` of them.
+struct VertexGrid {
+  int w = 0, h = 0;
+  std::vector<Vertex> vertices;
+  const Vertex& at(int r, int c) const { return vertices[static_cast<size_t>(r) * w + c]; }
+};
+
+VertexGrid ProjectVertices(const Camera& target, const DepthMapView& map, float min_confidence,
+                           int stride) {
+  VertexGrid grid;
+  grid.w = (map.camera.width() - 1) / stride + 1;
+  grid.h = (map.camera.height() - 1) / stride + 1;
   const Rigid3d t_from_r = target.cam_from_world() * map.camera.cam_from_world().Inverse();
   const Eigen::Matrix3d k_t = target.intrinsics().K();
   const Eigen::Matrix3d a = k_t * t_from_r.rotation.toRotationMatrix() *
                             map.camera.intrinsics().K().inverse();
   const Eigen::Vector3d b = k_t * t_from_r.translation;
-  std::vector<Vertex> vertices(static_cast<size_t>(w) * h);
+  const Eigen::Vector3d step = stride * a.col(0);
+  grid.vertices.resize(static_cast<size_t>(grid.w) * grid.h);
 #pragma omp parallel for schedule(static)
-  for (int r = 0; r < h; ++r) {
-    const float* depth = map.depth.ptr<float>(r);
-    const float* confidence = map.confidence.empty() ? nullptr : map.confidence.ptr<float>(r);
-    Eigen::Vector3d ray = a * Eigen::Vector3d(0.5, r + 0.5, 1.0);
-    for (int c = 0; c < w; ++c, ray += a.col(0)) {
-      const float z = depth[c];
-      if (!(z > 0) || (confidence != nullptr && !(confidence[c] >= min_confidence))) continue;
+  for (int r = 0; r < grid.h; ++r) {
+    const int row = r * stride;
+    const float* depth = map.depth.ptr<float>(row);
+    const float* confidence = map.confidence.empty() ? nullptr : map.confidence.ptr<float>(row);
+    Eigen::Vector3d ray = a * Eigen::Vector3d(0.5, row + 0.5, 1.0);
+    for (int c = 0; c < grid.w; ++c, ray += step) {
+      const float z = depth[c * stride];
+      if (!(z > 0) || (confidence != nullptr && !(confidence[c * stride] >= min_confidence))) {
+        continue;
+      }
       const Eigen::Vector3d q = z * ray + b;
       if (!(q.z() > 1e-9)) continue;  // behind the target
-      Vertex& v = vertices[static_cast<size_t>(r) * w + c];
+      Vertex& v = grid.vertices[static_cast<size_t>(r) * grid.w + c];
       v.x = static_cast<float>(q.x() / q.z());
       v.y = static_cast<float>(q.y() / q.z());
       v.inverse = static_cast<float>(1.0 / q.z());
       v.depth = z;
     }
   }
-  return vertices;
+  return grid;
+}
+
+// The mesh's vertex spacing, in reference pixels: about one target pixel.
+// A reference sharper than the target (its focal length, in pixels, a
+// multiple of the target's) would otherwise draw several triangles per
+// target pixel, at no gain: a 640x480 map into a 320x240 view drew four.
+int MeshStride(const Camera& reference, const Camera& target) {
+  const double ratio = reference.intrinsics().fx / target.intrinsics().fx;
+  return std::clamp(static_cast<int>(std::floor(ratio + 1e-9)), 1, 8);
 }
 
 // Draws one triangle into a z-buffer of inverse depths (larger is nearer):
@@ -160,16 +181,16 @@ void RasteriseIntoHoles(const Camera& target, const std::vector<DepthMapView>& m
     CHECK(map.depth.rows == map.camera.height() && map.depth.cols == map.camera.width());
     CHECK(map.confidence.empty() ||
           (map.confidence.type() == CV_32FC1 && map.confidence.size() == map.depth.size()));
-    const std::vector<Vertex> vertices = ProjectVertices(target, map, options.min_confidence);
-    const int w = map.camera.width(), h = map.camera.height();
+    const VertexGrid grid = ProjectVertices(target, map, options.min_confidence,
+                                            MeshStride(map.camera, target));
 #pragma omp parallel for schedule(dynamic, 8)
-    for (int r = 0; r < h - 1; ++r) {
+    for (int r = 0; r < grid.h - 1; ++r) {
       cv::Mat& mine = nearest[static_cast<size_t>(omp_get_thread_num())];
-      for (int c = 0; c < w - 1; ++c) {
-        const Vertex& v00 = vertices[static_cast<size_t>(r) * w + c];
-        const Vertex& v01 = vertices[static_cast<size_t>(r) * w + c + 1];
-        const Vertex& v10 = vertices[static_cast<size_t>(r + 1) * w + c];
-        const Vertex& v11 = vertices[static_cast<size_t>(r + 1) * w + c + 1];
+      for (int c = 0; c < grid.w - 1; ++c) {
+        const Vertex& v00 = grid.at(r, c);
+        const Vertex& v01 = grid.at(r, c + 1);
+        const Vertex& v10 = grid.at(r + 1, c);
+        const Vertex& v11 = grid.at(r + 1, c + 1);
         if (Spans(v00, v01, v10, max_ratio) && needed(v00, v01, v10)) {
           DrawTriangle(v00, v01, v10, mine);
         }

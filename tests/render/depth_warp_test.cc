@@ -59,6 +59,33 @@ TEST(RasteriseDepthMaps, FrontLayerWinsAndTheMeshBreaksAtTheJump) {
   EXPECT_NEAR(depth.at<float>(2, 2), 6.0, 1e-4);
 }
 
+TEST(RasteriseDepthMaps, AReferenceSharperThanTheTargetIsMeshedAtTheTargetsScale) {
+  // References at 4x the target's resolution (their mesh then takes every
+  // fourth pixel): the same planes, the same jump, as at equal resolution.
+  const Camera target = At(0.05, 0.02);
+  const Intrinsics sharp{400, 400, 256, 192, 512, 384};
+  std::vector<DepthMapView> maps;
+  for (double x : {-0.3, 0.3}) {
+    const Camera reference(sharp, At(x, 0).cam_from_world());
+    maps.push_back({reference, TwoLayerDepth(reference), cv::Mat()});
+  }
+  const cv::Mat depth = RasteriseDepthMaps(target, maps, DepthWarpOptions());
+  const cv::Mat truth = TwoLayerDepth(target);
+  int covered = 0, right = 0, between = 0;
+  for (int r = 0; r < depth.rows; ++r) {
+    for (int c = 0; c < depth.cols; ++c) {
+      const float z = depth.at<float>(r, c);
+      if (z == 0) continue;
+      ++covered;
+      right += std::abs(z - truth.at<float>(r, c)) <= 1e-4 * truth.at<float>(r, c);
+      between += z > 3.05f && z < 5.95f;
+    }
+  }
+  EXPECT_GT(covered, 0.95 * depth.total());
+  EXPECT_GT(right, 0.98 * covered);
+  EXPECT_EQ(between, 0);
+}
+
 TEST(RasteriseDepthMaps, UnconfidentPixelsTakeNoPart) {
   const Camera reference = At(0, 0);
   DepthMapView map{reference, TwoLayerDepth(reference), cv::Mat::zeros(96, 128, CV_32FC1)};
