@@ -1,6 +1,9 @@
 #include "scene/io/colmap.h"
 
 #include <algorithm>
+#include <bit>
+#include <cstring>
+#include <limits>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -13,6 +16,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "common/fs.h"
@@ -62,6 +66,10 @@ class Line {
 
   absl::Status Error(absl::string_view message) const {
     return absl::InvalidArgumentError(absl::StrCat(file_, ":", number_, ": ", message));
+  }
+  // `status` (from a check shared with the binary format) with this line's place.
+  absl::Status Locate(const absl::Status& status) const {
+    return Annotate(status, absl::StrCat(file_, ":", number_));
   }
   absl::Status ExpectFields(size_t at_least, absl::string_view layout) const {
     if (fields_.size() >= at_least) return absl::OkStatus();
@@ -116,19 +124,77 @@ absl::StatusOr<std::vector<std::pair<int, std::string>>> ReadLines(const fs::pat
   return lines;
 }
 
+// Checks shared by the text and the binary reader. Their messages say what is
+// wrong; the reader puts the place (file and line, or file and record) in front.
+
+const ModelInfo* FindModel(absl::string_view name) {
+  for (const ModelInfo& info : kModels) {
+    if (name == info.name) return &info;
+  }
+  return nullptr;
+}
+
+absl::Status CheckImageSize(int64_t width, int64_t height) {
+  if (width <= 0 || height <= 0 || width > (1 << 16) || height > (1 << 16)) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("image size %dx%d is out of range", width, height));
+  }
+  return absl::OkStatus();
+}
+
+// Adds `camera` (its params already read) to `model`.
+absl::Status AddCamera(ColmapCamera camera, ColmapModel& model) {
+  const bool two_focals = camera.model == ColmapCameraModel::kPinhole ||
+                          camera.model == ColmapCameraModel::kOpenCv;
+  if (!(camera.params[0] > 0) || (two_focals && !(camera.params[1] > 0))) {
+    return absl::InvalidArgumentError("focal length must be positive");
+  }
+  if (model.FindCamera(camera.id) != nullptr) {
+    return absl::InvalidArgumentError(absl::StrCat("duplicate CAMERA_ID ", camera.id.value()));
+  }
+  model.cameras.push_back(std::move(camera));
+  return absl::OkStatus();
+}
+
+// Checks an image's pose, camera and identity; normalizes its quaternion.
+absl::Status CheckImage(ColmapImage& image, const ColmapModel& model,
+                        std::set<ImageId>& seen_ids, std::set<std::string>& seen_names) {
+  // COLMAP writes unit quaternions (to 17 digits in text); anything far from
+  // unit norm is a broken file, not rounding.
+  const double norm = image.cam_from_world.rotation.norm();
+  if (std::abs(norm - 1.0) > 1e-3) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("quaternion (QW QX QY QZ) has norm %g, expected 1", norm));
+  }
+  image.cam_from_world.rotation.normalize();
+  if (model.FindCamera(image.camera_id) == nullptr) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "CAMERA_ID ", image.camera_id.value(), " is not in ", model.FileName("cameras")));
+  }
+  if (image.name.empty()) return absl::InvalidArgumentError("NAME is empty");
+  if (!seen_ids.insert(image.id).second) {
+    return absl::InvalidArgumentError(absl::StrCat("duplicate IMAGE_ID ", image.id.value()));
+  }
+  if (!seen_names.insert(image.name).second) {
+    return absl::InvalidArgumentError(absl::StrCat("duplicate NAME ", image.name));
+  }
+  return absl::OkStatus();
+}
+
+void SortImages(ColmapModel& model) {
+  std::sort(model.images.begin(), model.images.end(),
+            [](const ColmapImage& a, const ColmapImage& b) { return a.id < b.id; });
+}
+
 absl::Status ParseCameras(const fs::path& path, ColmapModel& model) {
   IBR_ASSIGN_OR_RETURN(auto lines, ReadLines(path, /*skip_blank=*/true));
-  std::set<CameraId> seen;
   for (const auto& [number, text] : lines) {
     Line line(path.string(), number, text);
     IBR_RETURN_IF_ERROR(line.ExpectFields(4, "CAMERA_ID MODEL WIDTH HEIGHT PARAMS[]"));
     ColmapCamera camera;
     IBR_ASSIGN_OR_RETURN(uint32_t id, line.Id(0, "CAMERA_ID"));
     camera.id = CameraId(id);
-    const ModelInfo* info = nullptr;
-    for (const ModelInfo& candidate : kModels) {
-      if (line.field(1) == candidate.name) info = &candidate;
-    }
+    const ModelInfo* info = FindModel(line.field(1));
     if (info == nullptr) {
       return line.Error(absl::StrCat(
           "unknown or unsupported camera model '", line.field(1),
@@ -142,24 +208,14 @@ absl::Status ParseCameras(const fs::path& path, ColmapModel& model) {
     }
     IBR_ASSIGN_OR_RETURN(int64_t width, line.Int(2, "WIDTH"));
     IBR_ASSIGN_OR_RETURN(int64_t height, line.Int(3, "HEIGHT"));
-    if (width <= 0 || height <= 0 || width > (1 << 16) || height > (1 << 16)) {
-      return line.Error(absl::StrFormat("image size %dx%d is out of range", width, height));
-    }
+    IBR_RETURN_IF_ERROR(line.Locate(CheckImageSize(width, height)));
     camera.width = static_cast<int>(width);
     camera.height = static_cast<int>(height);
     for (size_t i = 4; i < line.size(); ++i) {
       IBR_ASSIGN_OR_RETURN(double value, line.Double(i, "PARAMS"));
       camera.params.push_back(value);
     }
-    const bool two_focals = camera.model == ColmapCameraModel::kPinhole ||
-                            camera.model == ColmapCameraModel::kOpenCv;
-    if (!(camera.params[0] > 0) || (two_focals && !(camera.params[1] > 0))) {
-      return line.Error("focal length must be positive");
-    }
-    if (!seen.insert(camera.id).second) {
-      return line.Error(absl::StrCat("duplicate CAMERA_ID ", id));
-    }
-    model.cameras.push_back(std::move(camera));
+    IBR_RETURN_IF_ERROR(line.Locate(AddCamera(std::move(camera), model)));
   }
   if (model.cameras.empty()) return absl::InvalidArgumentError(path.string() + ": no cameras");
   return absl::OkStatus();
@@ -187,30 +243,15 @@ absl::Status ParseImages(const fs::path& path, ColmapModel& model) {
     for (int k = 0; k < 4; ++k) {
       IBR_ASSIGN_OR_RETURN(q[k], line.Double(1 + k, kQNames[k]));
     }
-    Eigen::Quaterniond rotation(q[0], q[1], q[2], q[3]);
-    // COLMAP writes unit quaternions to 17 digits; anything far from unit norm
-    // is a broken file, not rounding.
-    if (std::abs(rotation.norm() - 1.0) > 1e-3) {
-      return line.Error(absl::StrFormat("quaternion (QW QX QY QZ) has norm %g, expected 1",
-                                        rotation.norm()));
-    }
-    image.cam_from_world.rotation = rotation.normalized();
+    image.cam_from_world.rotation = Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
     static constexpr const char* kTNames[] = {"TX", "TY", "TZ"};
     for (int k = 0; k < 3; ++k) {
       IBR_ASSIGN_OR_RETURN(image.cam_from_world.translation[k], line.Double(5 + k, kTNames[k]));
     }
     IBR_ASSIGN_OR_RETURN(uint32_t camera_id, line.Id(8, "CAMERA_ID"));
     image.camera_id = CameraId(camera_id);
-    if (model.FindCamera(image.camera_id) == nullptr) {
-      return line.Error(absl::StrCat("CAMERA_ID ", camera_id, " is not in cameras.txt"));
-    }
     image.name = std::string(line.field(9));
-    if (!seen_ids.insert(image.id).second) {
-      return line.Error(absl::StrCat("duplicate IMAGE_ID ", id));
-    }
-    if (!seen_names.insert(image.name).second) {
-      return line.Error(absl::StrCat("duplicate NAME ", image.name));
-    }
+    IBR_RETURN_IF_ERROR(line.Locate(CheckImage(image, model, seen_ids, seen_names)));
     // The POINTS2D line follows unconditionally (it may be empty).
     if (i + 1 < lines.size()) {
       ++i;
@@ -230,8 +271,7 @@ absl::Status ParseImages(const fs::path& path, ColmapModel& model) {
     model.images.push_back(std::move(image));
   }
   if (model.images.empty()) return absl::InvalidArgumentError(path.string() + ": no images");
-  std::sort(model.images.begin(), model.images.end(),
-            [](const ColmapImage& a, const ColmapImage& b) { return a.id < b.id; });
+  SortImages(model);
   return absl::OkStatus();
 }
 
@@ -256,6 +296,261 @@ absl::Status ParsePoints3D(const fs::path& path, ColmapModel& model) {
   return absl::OkStatus();
 }
 
+// COLMAP's binary files are its in-memory layout, little-endian, unpadded.
+static_assert(std::endian::native == std::endian::little,
+              "the COLMAP binary reader and writer assume a little-endian host");
+
+// Reads a COLMAP binary file front to back. Every error names the file, the
+// record being read (index and byte offset) and the field, and no count is
+// trusted before it is checked against the bytes that are left.
+class BinaryReader {
+ public:
+  BinaryReader(std::string file, std::string data)
+      : file_(std::move(file)), data_(std::move(data)) {}
+
+  // Names the record the next fields belong to, e.g. "image 2 of 5".
+  void StartRecord(absl::string_view kind, uint64_t index, uint64_t count) {
+    record_ = absl::StrFormat("%s %d of %d (byte %d)", kind, index, count, offset_);
+  }
+
+  template <typename T>
+  absl::StatusOr<T> Read(absl::string_view field) {
+    if (data_.size() - offset_ < sizeof(T)) {
+      return Error(field, absl::StrFormat("file ends at byte %d, %d bytes short", data_.size(),
+                                          sizeof(T) - (data_.size() - offset_)));
+    }
+    T value;
+    std::memcpy(&value, data_.data() + offset_, sizeof(T));
+    offset_ += sizeof(T);
+    return value;
+  }
+
+  absl::StatusOr<double> Double(absl::string_view field) {
+    IBR_ASSIGN_OR_RETURN(double value, Read<double>(field));
+    if (!std::isfinite(value)) return Error(field, absl::StrCat("not finite: ", value));
+    return value;
+  }
+
+  // A count of records of at least `min_bytes` each that must follow.
+  absl::StatusOr<uint64_t> Count(absl::string_view field, size_t min_bytes) {
+    IBR_ASSIGN_OR_RETURN(uint64_t count, Read<uint64_t>(field));
+    const size_t left = data_.size() - offset_;
+    if (count > left / min_bytes) {
+      return Error(field, absl::StrFormat("%d records of at least %d bytes each do not fit in "
+                                          "the %d bytes left",
+                                          count, min_bytes, left));
+    }
+    return count;
+  }
+
+  // A NUL-terminated string.
+  absl::StatusOr<std::string> String(absl::string_view field) {
+    const size_t end = data_.find('\0', offset_);
+    if (end == std::string::npos) return Error(field, "no terminating NUL before the file ends");
+    std::string value = data_.substr(offset_, end - offset_);
+    offset_ = end + 1;
+    return value;
+  }
+
+  absl::Status ExpectEnd() {
+    if (offset_ == data_.size()) return absl::OkStatus();
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "%s: %d bytes after the last record (byte %d of %d)", file_, data_.size() - offset_,
+        offset_, data_.size()));
+  }
+
+  absl::Status Error(absl::string_view field, absl::string_view message) const {
+    return absl::InvalidArgumentError(absl::StrCat(Where(), ": field ", field, ": ", message));
+  }
+  // "FILE: image 2 of 5 (byte 170)", for errors from the shared checks.
+  std::string Where() const {
+    return record_.empty() ? file_ : absl::StrCat(file_, ": ", record_);
+  }
+
+ private:
+  std::string file_;
+  std::string data_;
+  size_t offset_ = 0;
+  std::string record_;
+};
+
+absl::StatusOr<BinaryReader> OpenBinary(const fs::path& path) {
+  IBR_ASSIGN_OR_RETURN(std::string data, ReadFile(path));
+  return BinaryReader(path.string(), std::move(data));
+}
+
+// A 32-bit id that is not our invalid sentinel.
+absl::StatusOr<uint32_t> BinaryId(BinaryReader& in, absl::string_view field) {
+  IBR_ASSIGN_OR_RETURN(uint32_t id, in.Read<uint32_t>(field));
+  if (id == CameraId::kInvalidValue) return in.Error(field, absl::StrCat("out of range: ", id));
+  return id;
+}
+
+// COLMAP's camera model ids (colmap/sensor/models.h) for the models we read.
+constexpr int kColmapModelIds[] = {0, 1, 2, 3, 4};  // in the order of kModels
+
+absl::Status ParseCamerasBinary(const fs::path& path, ColmapModel& model) {
+  IBR_ASSIGN_OR_RETURN(BinaryReader in, OpenBinary(path));
+  // camera_id u32, model_id i32, width u64, height u64, then the params.
+  IBR_ASSIGN_OR_RETURN(uint64_t count, in.Count("num_cameras", 24));
+  for (uint64_t i = 0; i < count; ++i) {
+    in.StartRecord("camera", i, count);
+    ColmapCamera camera;
+    IBR_ASSIGN_OR_RETURN(uint32_t id, BinaryId(in, "camera_id"));
+    camera.id = CameraId(id);
+    IBR_ASSIGN_OR_RETURN(int32_t model_id, in.Read<int32_t>("model_id"));
+    const ModelInfo* info = nullptr;
+    for (size_t k = 0; k < std::size(kModels); ++k) {
+      if (kColmapModelIds[k] == model_id) info = &kModels[k];
+    }
+    if (info == nullptr) {
+      return in.Error("model_id",
+                      absl::StrCat("unknown or unsupported camera model id ", model_id,
+                                   " (supported: 0 SIMPLE_PINHOLE, 1 PINHOLE, 2 SIMPLE_RADIAL, "
+                                   "3 RADIAL, 4 OPENCV; undistort others with colmap "
+                                   "image_undistorter first)"));
+    }
+    camera.model = info->model;
+    IBR_ASSIGN_OR_RETURN(uint64_t width, in.Read<uint64_t>("width"));
+    IBR_ASSIGN_OR_RETURN(uint64_t height, in.Read<uint64_t>("height"));
+    constexpr uint64_t kMax = std::numeric_limits<int64_t>::max();
+    IBR_RETURN_IF_ERROR(Annotate(CheckImageSize(static_cast<int64_t>(std::min(width, kMax)),
+                                                static_cast<int64_t>(std::min(height, kMax))),
+                                 in.Where()));
+    camera.width = static_cast<int>(width);
+    camera.height = static_cast<int>(height);
+    for (size_t k = 0; k < info->num_params; ++k) {
+      IBR_ASSIGN_OR_RETURN(double value, in.Double(absl::StrCat("params[", k, "]")));
+      camera.params.push_back(value);
+    }
+    IBR_RETURN_IF_ERROR(Annotate(AddCamera(std::move(camera), model), in.Where()));
+  }
+  IBR_RETURN_IF_ERROR(in.ExpectEnd());
+  if (model.cameras.empty()) return absl::InvalidArgumentError(path.string() + ": no cameras");
+  return absl::OkStatus();
+}
+
+absl::Status ParseImagesBinary(const fs::path& path, ColmapModel& model) {
+  IBR_ASSIGN_OR_RETURN(BinaryReader in, OpenBinary(path));
+  // image_id u32, qvec f64[4], tvec f64[3], camera_id u32, name + NUL,
+  // num_points2D u64: at least 73 bytes; each point2D (x, y, point3D_id) 24.
+  IBR_ASSIGN_OR_RETURN(uint64_t count, in.Count("num_reg_images", 73));
+  std::set<ImageId> seen_ids;
+  std::set<std::string> seen_names;
+  for (uint64_t i = 0; i < count; ++i) {
+    in.StartRecord("image", i, count);
+    ColmapImage image;
+    IBR_ASSIGN_OR_RETURN(uint32_t id, BinaryId(in, "image_id"));
+    image.id = ImageId(id);
+    double q[4];
+    for (int k = 0; k < 4; ++k) {
+      IBR_ASSIGN_OR_RETURN(q[k], in.Double(absl::StrCat("qvec[", k, "]")));
+    }
+    image.cam_from_world.rotation = Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
+    for (int k = 0; k < 3; ++k) {
+      IBR_ASSIGN_OR_RETURN(image.cam_from_world.translation[k],
+                           in.Double(absl::StrCat("tvec[", k, "]")));
+    }
+    IBR_ASSIGN_OR_RETURN(uint32_t camera_id, BinaryId(in, "camera_id"));
+    image.camera_id = CameraId(camera_id);
+    IBR_ASSIGN_OR_RETURN(image.name, in.String("name"));
+    IBR_RETURN_IF_ERROR(Annotate(CheckImage(image, model, seen_ids, seen_names), in.Where()));
+    IBR_ASSIGN_OR_RETURN(uint64_t num_points, in.Count("num_points2D", 24));
+    image.points2d.resize(num_points);
+    for (uint64_t k = 0; k < num_points; ++k) {
+      ColmapObservation& o = image.points2d[k];
+      IBR_ASSIGN_OR_RETURN(o.xy.x(), in.Double(absl::StrCat("points2D[", k, "].x")));
+      IBR_ASSIGN_OR_RETURN(o.xy.y(), in.Double(absl::StrCat("points2D[", k, "].y")));
+      IBR_ASSIGN_OR_RETURN(o.point3d_id,
+                           in.Read<int64_t>(absl::StrCat("points2D[", k, "].point3D_id")));
+    }
+    model.images.push_back(std::move(image));
+  }
+  IBR_RETURN_IF_ERROR(in.ExpectEnd());
+  if (model.images.empty()) return absl::InvalidArgumentError(path.string() + ": no images");
+  SortImages(model);
+  return absl::OkStatus();
+}
+
+absl::Status ParsePoints3DBinary(const fs::path& path, ColmapModel& model) {
+  IBR_ASSIGN_OR_RETURN(BinaryReader in, OpenBinary(path));
+  // point3D_id u64, xyz f64[3], rgb u8[3], error f64, track_length u64: 51
+  // bytes; each track element (image_id u32, point2D_idx u32) 8.
+  IBR_ASSIGN_OR_RETURN(uint64_t count, in.Count("num_points3D", 51));
+  for (uint64_t i = 0; i < count; ++i) {
+    in.StartRecord("point3D", i, count);
+    IBR_ASSIGN_OR_RETURN(uint64_t id, in.Read<uint64_t>("point3D_id"));
+    if (id > static_cast<uint64_t>(std::numeric_limits<int64_t>::max())) {
+      return in.Error("point3D_id", absl::StrCat("out of range: ", id));
+    }
+    ColmapPoint3D point;
+    for (int k = 0; k < 3; ++k) {
+      IBR_ASSIGN_OR_RETURN(point.xyz[k], in.Double(absl::StrCat("xyz[", k, "]")));
+    }
+    for (int k = 0; k < 3; ++k) {
+      IBR_RETURN_IF_ERROR(in.Read<uint8_t>(absl::StrCat("rgb[", k, "]")).status());
+    }
+    IBR_RETURN_IF_ERROR(in.Read<double>("error").status());
+    IBR_ASSIGN_OR_RETURN(uint64_t track_length, in.Count("track_length", 8));
+    for (uint64_t k = 0; k < track_length; ++k) {
+      IBR_RETURN_IF_ERROR(in.Read<uint64_t>(absl::StrCat("track[", k, "]")).status());
+    }
+    if (!model.points3d.emplace(static_cast<int64_t>(id), point).second) {
+      return Annotate(absl::InvalidArgumentError(absl::StrCat("duplicate POINT3D_ID ", id)),
+                      in.Where());
+    }
+  }
+  return in.ExpectEnd();
+}
+
+template <typename T>
+void Put(std::string& out, T value) {
+  out.append(reinterpret_cast<const char*>(&value), sizeof(T));
+}
+
+absl::Status WriteBinary(const fs::path& dir, const ColmapModel& model) {
+  std::string cameras;
+  Put<uint64_t>(cameras, model.cameras.size());
+  for (const ColmapCamera& camera : model.cameras) {
+    Put<uint32_t>(cameras, camera.id.value());
+    for (size_t k = 0; k < std::size(kModels); ++k) {
+      if (kModels[k].model == camera.model) Put<int32_t>(cameras, kColmapModelIds[k]);
+    }
+    Put<uint64_t>(cameras, camera.width);
+    Put<uint64_t>(cameras, camera.height);
+    for (double p : camera.params) Put<double>(cameras, p);
+  }
+  std::string images;
+  Put<uint64_t>(images, model.images.size());
+  for (const ColmapImage& image : model.images) {
+    const Eigen::Quaterniond& q = image.cam_from_world.rotation;
+    Put<uint32_t>(images, image.id.value());
+    for (double v : {q.w(), q.x(), q.y(), q.z()}) Put<double>(images, v);
+    for (int k = 0; k < 3; ++k) Put<double>(images, image.cam_from_world.translation[k]);
+    Put<uint32_t>(images, image.camera_id.value());
+    images.append(image.name);
+    images.push_back('\0');
+    Put<uint64_t>(images, image.points2d.size());
+    for (const ColmapObservation& o : image.points2d) {
+      Put<double>(images, o.xy.x());
+      Put<double>(images, o.xy.y());
+      Put<int64_t>(images, o.point3d_id);
+    }
+  }
+  std::string points;
+  Put<uint64_t>(points, model.points3d.size());
+  for (const auto& [id, point] : model.points3d) {
+    Put<uint64_t>(points, static_cast<uint64_t>(id));
+    for (int k = 0; k < 3; ++k) Put<double>(points, point.xyz[k]);
+    for (int k = 0; k < 3; ++k) Put<uint8_t>(points, 128);
+    Put<double>(points, 0.0);     // reprojection error: not kept
+    Put<uint64_t>(points, 0);     // track: not kept
+  }
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(dir / "cameras.bin", cameras));
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(dir / "images.bin", images));
+  return WriteFileAtomic(dir / "points3D.bin", points);
+}
+
 std::string FormatDouble(double v) { return absl::StrFormat("%.17g", v); }
 
 // The pinhole camera of a model: the camera itself for SIMPLE_PINHOLE and
@@ -278,22 +573,63 @@ const ColmapCamera* ColmapModel::FindCamera(CameraId id) const {
   return nullptr;
 }
 
+std::string ColmapModel::FileName(absl::string_view stem) const {
+  return absl::StrCat(stem, format == ColmapFormat::kBinary ? ".bin" : ".txt");
+}
+
+namespace {
+
+bool IsFile(const fs::path& path) {
+  std::error_code ec;
+  return fs::is_regular_file(path, ec);
+}
+
+bool IsDirectory(const fs::path& path) {
+  std::error_code ec;
+  return fs::is_directory(path, ec);
+}
+
+}  // namespace
+
+absl::StatusOr<ColmapFormat> DetectColmapFormat(const fs::path& dir) {
+  if (IsFile(dir / "cameras.bin") && IsFile(dir / "images.bin")) return ColmapFormat::kBinary;
+  if (IsFile(dir / "cameras.txt") && IsFile(dir / "images.txt")) return ColmapFormat::kText;
+  return absl::NotFoundError(absl::StrCat(
+      dir.string(), ": no COLMAP model (looked for cameras.bin and images.bin, or cameras.txt "
+                    "and images.txt)"));
+}
+
 absl::StatusOr<ColmapModel> ReadColmapModel(const fs::path& dir) {
   ColmapModel model;
-  IBR_RETURN_IF_ERROR(ParseCameras(dir / "cameras.txt", model));
-  IBR_RETURN_IF_ERROR(ParseImages(dir / "images.txt", model));
-  std::error_code ec;
-  if (fs::exists(dir / "points3D.txt", ec)) {
+  IBR_ASSIGN_OR_RETURN(model.format, DetectColmapFormat(dir));
+  const bool binary = model.format == ColmapFormat::kBinary;
+  const fs::path cameras = dir / model.FileName("cameras");
+  const fs::path images = dir / model.FileName("images");
+  const fs::path points = dir / model.FileName("points3D");
+  IBR_RETURN_IF_ERROR(binary ? ParseCamerasBinary(cameras, model) : ParseCameras(cameras, model));
+  IBR_RETURN_IF_ERROR(binary ? ParseImagesBinary(images, model) : ParseImages(images, model));
+  if (IsFile(points)) {
     model.has_points3d = true;
-    IBR_RETURN_IF_ERROR(ParsePoints3D(dir / "points3D.txt", model));
+    IBR_RETURN_IF_ERROR(binary ? ParsePoints3DBinary(points, model)
+                               : ParsePoints3D(points, model));
   }
   return model;
 }
 
-absl::Status WriteColmapModel(const fs::path& dir, const ColmapModel& model) {
+absl::Status WriteColmapModel(const fs::path& dir, const ColmapModel& model,
+                              ColmapFormat format) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) return absl::PermissionDeniedError(dir.string() + ": cannot create: " + ec.message());
+  if (format == ColmapFormat::kBinary) return WriteBinary(dir, model);
+  for (const ColmapImage& image : model.images) {
+    if (image.name.find_first_of(" \t\n") != std::string::npos) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "image %d: name '%s' has whitespace, which the text format cannot hold (write the "
+          "binary format)",
+          image.id.value(), image.name));
+    }
+  }
   std::string cameras =
       "# Camera list with one line of data per camera:\n"
       "#   CAMERA_ID, MODEL, WIDTH, HEIGHT, PARAMS[]\n";
@@ -332,6 +668,43 @@ absl::Status WriteColmapModel(const fs::path& dir, const ColmapModel& model) {
   IBR_RETURN_IF_ERROR(WriteFileAtomic(dir / "cameras.txt", cameras));
   IBR_RETURN_IF_ERROR(WriteFileAtomic(dir / "images.txt", images));
   return WriteFileAtomic(dir / "points3D.txt", points);
+}
+
+absl::StatusOr<ColmapWorkspace> FindColmapWorkspace(const fs::path& source) {
+  if (!IsDirectory(source)) {
+    return absl::NotFoundError(source.string() + ": not a directory");
+  }
+  ColmapWorkspace workspace;
+  std::vector<std::string> looked_at;
+  for (const fs::path& candidate :
+       {source, source / "sparse" / "0", source / "sparse", source / "0"}) {
+    absl::StatusOr<ColmapFormat> format = DetectColmapFormat(candidate);
+    looked_at.push_back(candidate.string());
+    if (format.ok()) {
+      workspace.model_dir = candidate;
+      workspace.format = *format;
+      break;
+    }
+  }
+  if (workspace.model_dir.empty()) {
+    return absl::NotFoundError(absl::StrCat(
+        source.string(),
+        ": no COLMAP model (cameras.bin and images.bin, or cameras.txt and images.txt) in any "
+        "of ",
+        absl::StrJoin(looked_at, ", ")));
+  }
+  // The model folder's ancestors, made absolute so that "." has a parent.
+  fs::path model = fs::absolute(workspace.model_dir).lexically_normal();
+  if (!model.has_filename()) model = model.parent_path();
+  for (const fs::path& candidate : {source / kImagesDirName, model.parent_path() / kImagesDirName,
+                                    model.parent_path().parent_path() / kImagesDirName}) {
+    if (IsDirectory(candidate)) {
+      workspace.images_dir = candidate;
+      break;
+    }
+    workspace.images_looked_at.push_back(candidate);
+  }
+  return workspace;
 }
 
 absl::StatusOr<Intrinsics> PinholeIntrinsics(const ColmapCamera& camera) {
@@ -439,7 +812,20 @@ absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& opti
           r.near, r.far));
     }
   }
-  IBR_ASSIGN_OR_RETURN(ColmapModel model, ReadColmapModel(options.model_dir));
+  IBR_ASSIGN_OR_RETURN(ColmapWorkspace workspace, FindColmapWorkspace(options.model_dir));
+  fs::path images_dir = options.images_dir;
+  if (images_dir.empty()) {
+    if (workspace.images_dir.empty()) {
+      std::vector<std::string> looked_at;
+      for (const fs::path& path : workspace.images_looked_at) looked_at.push_back(path.string());
+      return absl::NotFoundError(absl::StrCat(
+          "ImportColmapOptions.images_dir is not set and no images folder was found beside the "
+          "model ",
+          workspace.model_dir.string(), " (looked for ", absl::StrJoin(looked_at, ", "), ")"));
+    }
+    images_dir = workspace.images_dir;
+  }
+  IBR_ASSIGN_OR_RETURN(ColmapModel model, ReadColmapModel(workspace.model_dir));
   IBR_ASSIGN_OR_RETURN(StagingDir staging, StagingDir::Create(options.out));
   const fs::path images_out = staging.path() / kImagesDirName;
 
@@ -452,6 +838,9 @@ absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& opti
   }
 
   ImportColmapSummary summary;
+  summary.model_dir = workspace.model_dir;
+  summary.images_dir = images_dir;
+  summary.format = model.format;
   for (const ColmapImage& colmap_image : model.images) {
     const ColmapCamera& camera = *model.FindCamera(colmap_image.camera_id);
     ReferenceImage image;
@@ -460,7 +849,7 @@ absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& opti
     image.camera_id = colmap_image.camera_id;
     image.cam_from_world = colmap_image.cam_from_world;
     const std::string label = absl::StrFormat("%s: image %d '%s'",
-                                              (options.model_dir / "images.txt").string(),
+                                              (workspace.model_dir / model.FileName("images")).string(),
                                               image.id.value(), image.name);
 
     // Depth range from the 3D points this image observes.
@@ -483,19 +872,20 @@ absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& opti
       return absl::InvalidArgumentError(absl::StrCat(
           label,
           model.has_points3d ? " observes no 3D point in front of it"
-                             : " has no depth information (the model has no points3D.txt)",
+                             : absl::StrCat(" has no depth information (the model has no ",
+                                            model.FileName("points3D"), ")"),
           ", and ImportColmapOptions.fallback_depth_range is not set (the depth range to give "
           "such images, scene units along the optical axis)"));
     }
 
-    const fs::path source = options.images_dir / colmap_image.name;
+    const fs::path source = images_dir / colmap_image.name;
     absl::StatusOr<std::string> bytes = ReadFile(source);
     if (!bytes.ok()) return Annotate(bytes.status(), label);
     IBR_ASSIGN_OR_RETURN(cv::Mat decoded, DecodeImage(*bytes, source.string()));
     if (decoded.cols != camera.width || decoded.rows != camera.height) {
       return absl::InvalidArgumentError(absl::StrFormat(
-          "%s: %s is %dx%d pixels but camera %d in cameras.txt says %dx%d", label,
-          source.string(), decoded.cols, decoded.rows, camera.id.value(), camera.width,
+          "%s: %s is %dx%d pixels but camera %d in %s says %dx%d", label, source.string(),
+          decoded.cols, decoded.rows, camera.id.value(), model.FileName("cameras"), camera.width,
           camera.height));
     }
     const bool is_png = bytes->starts_with("\x89PNG");

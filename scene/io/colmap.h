@@ -11,15 +11,20 @@
 #include <Eigen/Core>
 
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "common/ids.h"
 #include "scene/camera.h"
 #include "scene/scene.h"
 
 namespace ibr {
 
-// COLMAP's text model format (cameras.txt, images.txt, points3D.txt), see
-// https://colmap.github.io/format.html. COLMAP's pixel convention is ours: the
-// centre of the top-left pixel is (0.5, 0.5), so coordinates pass unchanged.
+// COLMAP's model formats, see https://colmap.github.io/format.html: text
+// (cameras.txt, images.txt, points3D.txt) and binary (cameras.bin, images.bin,
+// points3D.bin: little-endian, COLMAP's default output). COLMAP's pixel
+// convention is ours: the centre of the top-left pixel is (0.5, 0.5), so
+// coordinates pass unchanged.
+
+enum class ColmapFormat { kText, kBinary };
 
 enum class ColmapCameraModel { kSimplePinhole, kPinhole, kSimpleRadial, kRadial, kOpenCv };
 
@@ -56,18 +61,48 @@ struct ColmapModel {
   std::vector<ColmapCamera> cameras;  // file order
   std::vector<ColmapImage> images;    // ascending id
   std::map<int64_t, ColmapPoint3D> points3d;
-  bool has_points3d = false;  // points3D.txt was present
+  bool has_points3d = false;  // points3D.txt / points3D.bin was present
+  ColmapFormat format = ColmapFormat::kText;  // what ReadColmapModel read
+
+  // "images.txt" or "images.bin", as `format` names its files.
+  std::string FileName(absl::string_view stem) const;
 
   const ColmapCamera* FindCamera(CameraId id) const;
 };
 
-// Reads a text model from `dir`. points3D.txt is optional. Errors name the file
-// and line: "DIR/images.txt:7: field 3 (QY) is not a number: 'abc'".
+// The format of the model in `dir`: binary when it holds cameras.bin and
+// images.bin (even if text files are there too: COLMAP writes binary by default
+// and a text copy beside it is usually an older export), else text when it holds
+// cameras.txt and images.txt. NOT_FOUND lists what was looked for.
+absl::StatusOr<ColmapFormat> DetectColmapFormat(const std::filesystem::path& dir);
+
+// Reads the model in `dir`, text or binary (DetectColmapFormat). points3D is
+// optional. Text errors name the file and line: "DIR/images.txt:7: field 3 (QY)
+// is not a finite number: 'abc'"; binary errors the file, record and field:
+// "DIR/images.bin: image 2 (byte 170): field TX: file ends ...". A count is
+// checked against the bytes left before anything is allocated for it.
 absl::StatusOr<ColmapModel> ReadColmapModel(const std::filesystem::path& dir);
 
-// Writes cameras.txt, images.txt and points3D.txt into `dir` (created if
-// needed), each file atomically.
-absl::Status WriteColmapModel(const std::filesystem::path& dir, const ColmapModel& model);
+// Writes the model into `dir` (created if needed) as cameras, images and
+// points3D in `format`, each file atomically. Image names must not contain
+// whitespace in the text format.
+absl::Status WriteColmapModel(const std::filesystem::path& dir, const ColmapModel& model,
+                              ColmapFormat format = ColmapFormat::kText);
+
+// Where a COLMAP model and its images are in a folder a user points at.
+struct ColmapWorkspace {
+  std::filesystem::path model_dir;   // holds cameras.{bin,txt} and images.{bin,txt}
+  std::filesystem::path images_dir;  // empty when not found
+  std::vector<std::filesystem::path> images_looked_at;  // when not found
+  ColmapFormat format = ColmapFormat::kText;
+};
+
+// Finds the model in `source`: `source` itself, or `source`/sparse/0,
+// `source`/sparse, `source`/0 (the first that holds a model). The images are
+// the first existing folder of `source`/images, and `images` beside the model
+// folder or beside its parent (the workspace layout: W/images next to
+// W/sparse/0). NOT_FOUND lists every folder looked at.
+absl::StatusOr<ColmapWorkspace> FindColmapWorkspace(const std::filesystem::path& source);
 
 // The pinhole intrinsics of a SIMPLE_PINHOLE or PINHOLE camera. A distorted
 // model is refused (INVALID_ARGUMENT saying to import it, which undistorts).
@@ -83,8 +118,11 @@ absl::StatusOr<std::vector<std::pair<std::string, Camera>>> ColmapPinholeCameras
 ColmapModel ColmapModelFromManifest(const SceneManifest& manifest);
 
 struct ImportColmapOptions {
-  std::filesystem::path model_dir;   // cameras.txt, images.txt, points3D.txt
-  std::filesystem::path images_dir;  // the images, by the names in images.txt
+  // A model folder (text or binary) or a workspace holding one, as
+  // FindColmapWorkspace finds it.
+  std::filesystem::path model_dir;
+  // The images, by the names in the model; empty: found by FindColmapWorkspace.
+  std::filesystem::path images_dir;
   std::filesystem::path out;         // the scene directory to write
   std::string scene_name;            // default: the name of `out`
   // For images that observe no 3D point, or all images when the model has no
@@ -99,13 +137,16 @@ struct ImportColmapOptions {
 };
 
 struct ImportColmapSummary {
+  std::filesystem::path model_dir;   // the model folder read
+  std::filesystem::path images_dir;  // the images folder read
+  ColmapFormat format = ColmapFormat::kText;
   int images = 0;
   int undistorted = 0;            // images remapped from a distorted camera model
   int depth_from_points = 0;      // images whose depth range came from 3D points
   int depth_from_fallback = 0;    // images that took fallback_depth_range
 };
 
-// Imports a COLMAP text model as a scene. Pinhole models are taken as they are
+// Imports a COLMAP model (text or binary) as a scene. Pinhole models are taken as they are
 // and their image files copied byte for byte. Distorted models (SIMPLE_RADIAL,
 // RADIAL, OPENCV) are undistorted with OpenCV onto a pinhole camera with the
 // same focal length and principal point (pixels whose source falls outside the

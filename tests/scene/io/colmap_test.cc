@@ -1,5 +1,6 @@
 #include "scene/io/colmap.h"
 
+#include <cstring>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -330,6 +331,267 @@ INSTANTIATE_TEST_SUITE_P(
                       "5 1 2 3 255 0 0 0.5\n5 1 2 3 255 0 0 0.5\n",
                       "points3D.txt:2: duplicate POINT3D_ID 5"}),
     [](const auto& info) { return info.param.name; });
+
+
+// Every field of two models, exactly: the binary format keeps doubles bit for
+// bit and the text format writes 17 significant digits, so both read back equal.
+void ExpectSameModel(const ColmapModel& a, const ColmapModel& b) {
+  ASSERT_EQ(a.cameras.size(), b.cameras.size());
+  for (size_t i = 0; i < a.cameras.size(); ++i) {
+    EXPECT_EQ(a.cameras[i].id, b.cameras[i].id);
+    EXPECT_EQ(a.cameras[i].model, b.cameras[i].model);
+    EXPECT_EQ(a.cameras[i].width, b.cameras[i].width);
+    EXPECT_EQ(a.cameras[i].height, b.cameras[i].height);
+    EXPECT_EQ(a.cameras[i].params, b.cameras[i].params);
+  }
+  ASSERT_EQ(a.images.size(), b.images.size());
+  for (size_t i = 0; i < a.images.size(); ++i) {
+    const ColmapImage& x = a.images[i];
+    const ColmapImage& y = b.images[i];
+    EXPECT_EQ(x.id, y.id);
+    EXPECT_EQ(x.name, y.name);
+    EXPECT_EQ(x.camera_id, y.camera_id);
+    EXPECT_EQ(x.cam_from_world.rotation.coeffs(), y.cam_from_world.rotation.coeffs());
+    EXPECT_EQ(x.cam_from_world.translation, y.cam_from_world.translation);
+    ASSERT_EQ(x.points2d.size(), y.points2d.size());
+    for (size_t k = 0; k < x.points2d.size(); ++k) {
+      EXPECT_EQ(x.points2d[k].xy, y.points2d[k].xy);
+      EXPECT_EQ(x.points2d[k].point3d_id, y.points2d[k].point3d_id);
+    }
+  }
+  ASSERT_EQ(a.points3d.size(), b.points3d.size());
+  for (const auto& [id, point] : a.points3d) {
+    ASSERT_TRUE(b.points3d.count(id)) << id;
+    EXPECT_EQ(point.xyz, b.points3d.at(id).xyz);
+  }
+  EXPECT_EQ(a.has_points3d, b.has_points3d);
+}
+
+TEST(ReadColmapModel, BinaryReadsBackAsWritten) {
+  TempDir dir;
+  Fixture f = MakeModel(ColmapCameraModel::kOpenCv);
+  ASSERT_TRUE(WriteColmapModel(dir / "bin", f.model, ColmapFormat::kBinary).ok());
+  EXPECT_TRUE(fs::exists(dir / "bin" / "points3D.bin"));
+  EXPECT_FALSE(fs::exists(dir / "bin" / "cameras.txt"));
+  auto model = ReadColmapModel(dir / "bin");
+  ASSERT_TRUE(model.ok()) << model.status();
+  EXPECT_EQ(model->format, ColmapFormat::kBinary);
+  ExpectSameModel(f.model, *model);
+}
+
+TEST(ReadColmapModel, BinaryEqualsText) {
+  TempDir dir;
+  Fixture f = MakeModel(ColmapCameraModel::kOpenCv);
+  ASSERT_TRUE(WriteColmapModel(dir / "txt", f.model, ColmapFormat::kText).ok());
+  ASSERT_TRUE(WriteColmapModel(dir / "bin", f.model, ColmapFormat::kBinary).ok());
+  auto text = ReadColmapModel(dir / "txt");
+  auto binary = ReadColmapModel(dir / "bin");
+  ASSERT_TRUE(text.ok()) << text.status();
+  ASSERT_TRUE(binary.ok()) << binary.status();
+  EXPECT_EQ(text->format, ColmapFormat::kText);
+  ExpectSameModel(*text, *binary);
+}
+
+// COLMAP writes binary by default; a text copy beside it is the export.
+TEST(ReadColmapModel, BinaryWinsWhenBothArePresent) {
+  TempDir dir;
+  Fixture f = MakeModel();
+  ASSERT_TRUE(WriteColmapModel(dir.path(), f.model, ColmapFormat::kBinary).ok());
+  f.model.images.resize(1);
+  ASSERT_TRUE(WriteColmapModel(dir.path(), f.model, ColmapFormat::kText).ok());
+  auto model = ReadColmapModel(dir.path());
+  ASSERT_TRUE(model.ok()) << model.status();
+  EXPECT_EQ(model->format, ColmapFormat::kBinary);
+  EXPECT_EQ(model->images.size(), 4u);
+}
+
+TEST(ReadColmapModel, NoModelSaysWhatWasLookedFor) {
+  TempDir dir;
+  ASSERT_TRUE(WriteFileAtomic(dir / "cameras.bin", "").ok());  // images.bin missing
+  EXPECT_THAT(ReadColmapModel(dir.path()).status(),
+              StatusIs(absl::StatusCode::kNotFound,
+                       "no COLMAP model (looked for cameras.bin and images.bin, or cameras.txt "
+                       "and images.txt)"));
+}
+
+TEST(WriteColmapModel, TextRefusesNamesWithSpaces) {
+  TempDir dir;
+  Fixture f = MakeModel();
+  f.model.images[0].name = "my photo.jpg";
+  EXPECT_THAT(WriteColmapModel(dir.path(), f.model),
+              StatusIs(absl::StatusCode::kInvalidArgument, "'my photo.jpg' has whitespace"));
+  ASSERT_TRUE(WriteColmapModel(dir.path(), f.model, ColmapFormat::kBinary).ok());
+  auto model = ReadColmapModel(dir.path());
+  ASSERT_TRUE(model.ok()) << model.status();
+  EXPECT_EQ(model->images[0].name, "my photo.jpg");
+}
+
+// Every truncation of every file is an error naming the file: never a crash,
+// never a model read from part of a file.
+TEST(ReadColmapModel, EveryTruncatedBinaryFileIsAnError) {
+  TempDir dir;
+  Fixture f = MakeModel();
+  f.model.images.resize(2);
+  for (ColmapImage& image : f.model.images) image.points2d.resize(3);
+  ASSERT_TRUE(WriteColmapModel(dir / "good", f.model, ColmapFormat::kBinary).ok());
+  for (const std::string file : {"cameras.bin", "images.bin", "points3D.bin"}) {
+    const std::string bytes = *ReadFile(dir / "good" / file);
+    for (size_t size = 0; size < bytes.size(); ++size) {
+      fs::remove_all(dir / "cut");
+      fs::copy(dir / "good", dir / "cut");
+      ASSERT_TRUE(WriteFileAtomic(dir / "cut" / file, bytes.substr(0, size)).ok());
+      auto model = ReadColmapModel(dir / "cut");
+      ASSERT_FALSE(model.ok()) << file << " cut to " << size << " bytes";
+      EXPECT_THAT(std::string(model.status().message()), HasSubstr((dir / "cut" / file).string()))
+          << size;
+    }
+  }
+}
+
+// A malformed binary file: `patch` overwrites bytes at `offset` of `file`.
+struct MalformedBinaryCase {
+  std::string name;
+  std::string file;
+  size_t offset;
+  std::string patch;  // empty: append `append`
+  std::string append;
+  std::string expected;
+};
+
+std::string Bytes(uint64_t value, size_t size) {
+  std::string bytes(size, '\0');
+  std::memcpy(bytes.data(), &value, size);
+  return bytes;
+}
+
+class MalformedColmapBinary : public ::testing::TestWithParam<MalformedBinaryCase> {};
+
+TEST_P(MalformedColmapBinary, ErrorNamesFileRecordAndField) {
+  TempDir dir;
+  Fixture f = MakeModel();
+  ASSERT_TRUE(WriteColmapModel(dir.path(), f.model, ColmapFormat::kBinary).ok());
+  const MalformedBinaryCase& c = GetParam();
+  std::string bytes = *ReadFile(dir / c.file);
+  ASSERT_LE(c.offset + c.patch.size(), bytes.size());
+  bytes.replace(c.offset, c.patch.size(), c.patch);
+  bytes += c.append;
+  ASSERT_TRUE(WriteFileAtomic(dir / c.file, bytes).ok());
+  auto model = ReadColmapModel(dir.path());
+  ASSERT_FALSE(model.ok());
+  EXPECT_THAT(std::string(model.status().message()),
+              HasSubstr((dir / c.file).string() + ": " + c.expected));
+}
+
+// cameras.bin: count u64 at 0; camera 0 at 8 (id, model_id at 12, width at 16,
+// height at 24, 3 params); camera 1 at 56. images.bin: count at 0; image 0 at 8
+// (id, qvec at 12, tvec at 44, camera_id at 68, name at 72, num_points2D at 86 for image 0). points3D.bin:
+// count at 0; point 0 at 8 (id, xyz at 16, rgb at 40, error at 43, track at 51).
+INSTANTIATE_TEST_SUITE_P(
+    Fields, MalformedColmapBinary,
+    ::testing::Values(
+        MalformedBinaryCase{"UnknownModelId", "cameras.bin", 12, Bytes(99, 4), "",
+                            "camera 0 of 2 (byte 8): field model_id: unknown or unsupported "
+                            "camera model id 99"},
+        MalformedBinaryCase{"CameraCountLargerThanFile", "cameras.bin", 0, Bytes(1u << 31, 8), "",
+                            "field num_cameras: 2147483648 records of at least 24 bytes each do "
+                            "not fit in the 104 bytes left"},
+        MalformedBinaryCase{"HugeWidth", "cameras.bin", 16, Bytes(~0ull, 8), "",
+                            "camera 0 of 2 (byte 8): image size"},
+        MalformedBinaryCase{"NanParam", "cameras.bin", 32, Bytes(0x7ff8000000000000ull, 8), "",
+                            "camera 0 of 2 (byte 8): field params[0]: not finite"},
+        MalformedBinaryCase{"DuplicateCamera", "cameras.bin", 56, Bytes(1, 4), "",
+                            "camera 1 of 2 (byte 56): duplicate CAMERA_ID 1"},
+        MalformedBinaryCase{"TrailingBytes", "cameras.bin", 0, "", "xyz",
+                            "3 bytes after the last record"},
+        MalformedBinaryCase{"ImageCountLargerThanFile", "images.bin", 0, Bytes(1ull << 40, 8),
+                            "", "field num_reg_images: 1099511627776 records"},
+        MalformedBinaryCase{"NonUnitQuaternion", "images.bin", 12, Bytes(0x4000000000000000ull, 8),
+                            "", "image 0 of 4 (byte 8): quaternion (QW QX QY QZ) has norm 2"},
+        MalformedBinaryCase{"UnknownCamera", "images.bin", 68, Bytes(9, 4), "",
+                            "image 0 of 4 (byte 8): CAMERA_ID 9 is not in cameras.bin"},
+        MalformedBinaryCase{"PointCountLargerThanFile", "images.bin", 86, Bytes(1ull << 40, 8),
+                            "", "image 0 of 4 (byte 8): field num_points2D: 1099511627776"},
+        MalformedBinaryCase{"Points3DCountLargerThanFile", "points3D.bin", 0,
+                            Bytes(~0ull, 8), "", "field num_points3D: 18446744073709551615"},
+        MalformedBinaryCase{"TrackLengthLargerThanFile", "points3D.bin", 51, Bytes(1ull << 40, 8),
+                            "", "point3D 0 of 40 (byte 8): field track_length: 1099511627776"}),
+    [](const auto& info) { return info.param.name; });
+
+// A workspace as COLMAP leaves it: W/images, W/sparse/0/*.bin.
+TEST(FindColmapWorkspace, FindsTheModelAndImagesOfAWorkspace) {
+  TempDir dir;
+  Fixture f = MakeModel();
+  ASSERT_TRUE(WriteColmapModel(dir / "w" / "sparse" / "0", f.model, ColmapFormat::kBinary).ok());
+  fs::create_directories(dir / "w" / "images");
+  for (const fs::path& source : {dir / "w", dir / "w" / "sparse", dir / "w" / "sparse" / "0"}) {
+    auto workspace = FindColmapWorkspace(source);
+    ASSERT_TRUE(workspace.ok()) << workspace.status();
+    EXPECT_EQ(fs::canonical(workspace->model_dir), fs::canonical(dir / "w" / "sparse" / "0"))
+        << source;
+    EXPECT_EQ(fs::canonical(workspace->images_dir), fs::canonical(dir / "w" / "images"))
+        << source;
+    EXPECT_EQ(workspace->format, ColmapFormat::kBinary);
+  }
+  // The undistorter's layout: W/sparse/*.txt beside W/images.
+  ASSERT_TRUE(WriteColmapModel(dir / "u" / "sparse", f.model).ok());
+  fs::create_directories(dir / "u" / "images");
+  auto undistorted = FindColmapWorkspace(dir / "u");
+  ASSERT_TRUE(undistorted.ok()) << undistorted.status();
+  EXPECT_EQ(undistorted->model_dir, dir / "u" / "sparse");
+  EXPECT_EQ(undistorted->format, ColmapFormat::kText);
+}
+
+TEST(FindColmapWorkspace, ListsWhatItLookedFor) {
+  TempDir dir;
+  fs::create_directories(dir / "sparse");
+  auto workspace = FindColmapWorkspace(dir.path());
+  EXPECT_THAT(workspace.status(),
+              StatusIs(absl::StatusCode::kNotFound, (dir / "sparse" / "0").string()));
+  EXPECT_THAT(workspace.status(), StatusIs(absl::StatusCode::kNotFound, "cameras.bin"));
+  EXPECT_THAT(FindColmapWorkspace(dir / "nothing").status(),
+              StatusIs(absl::StatusCode::kNotFound, "not a directory"));
+}
+
+// COLMAP's default output, found from the workspace: the same scene as the
+// text import, and nothing written when the images are not found.
+TEST(ImportColmap, BinaryWorkspaceImportsAsTheTextModel) {
+  TempDir dir;
+  Fixture f = MakeModel();
+  ASSERT_TRUE(WriteColmapModel(dir / "sparse", f.model).ok());
+  WriteImages(f.model, dir / "images");
+  ASSERT_TRUE(ImportColmap(ImportOptions(dir)).ok());
+
+  ASSERT_TRUE(WriteColmapModel(dir / "w" / "sparse" / "0", f.model, ColmapFormat::kBinary).ok());
+  ImportColmapOptions options;
+  options.model_dir = dir / "w";
+  options.out = dir / "from_bin";
+  EXPECT_THAT(ImportColmap(options).status(),
+              StatusIs(absl::StatusCode::kNotFound,
+                       "ImportColmapOptions.images_dir is not set and no images folder was "
+                       "found"));
+  EXPECT_FALSE(fs::exists(dir / "from_bin"));
+  fs::copy(dir / "images", dir / "w" / "images", fs::copy_options::recursive);
+  auto summary = ImportColmap(options);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->format, ColmapFormat::kBinary);
+  EXPECT_EQ(summary->model_dir, dir / "w" / "sparse" / "0");
+
+  auto text = LoadScene(dir / "scene");
+  auto binary = LoadScene(dir / "from_bin");
+  ASSERT_TRUE(text.ok()) << text.status();
+  ASSERT_TRUE(binary.ok()) << binary.status();
+  ASSERT_EQ(text->manifest.images.size(), binary->manifest.images.size());
+  for (size_t i = 0; i < text->manifest.images.size(); ++i) {
+    const ReferenceImage& a = text->manifest.images[i];
+    const ReferenceImage& b = binary->manifest.images[i];
+    EXPECT_EQ(a.name, b.name);
+    EXPECT_NEAR(a.cam_from_world.rotation.angularDistance(b.cam_from_world.rotation), 0, 1e-9);
+    EXPECT_THAT(b.cam_from_world.translation, EigenNear(a.cam_from_world.translation, 1e-9));
+    EXPECT_EQ(a.depth_range, b.depth_range);
+    EXPECT_EQ(a.sha256, b.sha256);
+  }
+  EXPECT_EQ(text->manifest.cameras.size(), binary->manifest.cameras.size());
+}
 
 TEST(ReadColmapModel, EmptyPoints2DLineIsAllowed) {
   TempDir dir;
