@@ -16,6 +16,7 @@
 #include "common/status.h"
 #include "render/scene_depth.h"
 #include "scene/io/colmap.h"
+#include "scene/io/dataset.h"
 #include "scene/io/shard.h"
 #include "scene/io/synth.h"
 #include "scene/scene.h"
@@ -142,45 +143,106 @@ void AddSynth(CLI::App& scene) {
   });
 }
 
+// Runs a COLMAP import and reports it; `import` and `import-colmap` share it.
+void RunImportColmap(ImportColmapOptions& options, const std::string& depth_range) {
+  if (!depth_range.empty()) {
+    auto range = ParseDepthRange(depth_range);
+    if (!range.ok()) return Finish(range.status());
+    options.fallback_depth_range = *range;
+  }
+  auto summary = ImportColmap(options);
+  if (summary.ok()) {
+    std::cout << absl::StrFormat(
+        "wrote %s: %d images from the COLMAP %s model %s (images from %s; %d undistorted); "
+        "depth range from 3D points for %d, from --depth-range for %d\n",
+        options.out.string(), summary->images,
+        summary->format == ColmapFormat::kBinary ? "binary" : "text",
+        summary->model_dir.string(), summary->images_dir.string(), summary->undistorted,
+        summary->depth_from_points, summary->depth_from_fallback);
+  }
+  Finish(WithFlags(summary.status(),
+                   {{"ImportColmapOptions.fallback_depth_range", "--depth-range NEAR,FAR"},
+                    {"ImportColmapOptions.images_dir", "--images DIR"}}));
+}
+
+constexpr char kColmapImportHelp[] =
+    "COLMAP: a text (cameras.txt, images.txt, points3D.txt) or binary (cameras.bin, images.bin,\n"
+    "points3D.bin; taken when both are there) model, in the folder given or in its sparse/0,\n"
+    "sparse or 0; the images in --images or else the first of images/ in the folder, beside\n"
+    "the model folder or beside its parent. SIMPLE_PINHOLE and PINHOLE cameras are taken as\n"
+    "they are and their images copied byte for byte; SIMPLE_RADIAL, RADIAL and OPENCV cameras\n"
+    "are undistorted with OpenCV onto a pinhole camera with the same focal length and\n"
+    "principal point. Each image's depth range comes from the 3D points it observes (robust\n"
+    "quantiles with a margin).";
+
+constexpr char kDepthRangeHelp[] =
+    "NEAR,FAR (scene units, along the optical axis) for images that observe no 3D point, or "
+    "all images when there is no points3D file";
+
+void AddImport(CLI::App& scene) {
+  auto options = std::make_shared<ImportColmapOptions>();
+  auto depth_range = std::make_shared<std::string>();
+  auto format = std::make_shared<std::string>("auto");
+  CLI::App* cmd = scene.add_subcommand(
+      "import",
+      absl::StrCat("Import a dataset folder as a scene, written to a temporary folder and\n"
+                   "renamed into place (a failed import writes nothing). The format is detected\n"
+                   "from what SOURCE holds (--format auto): LLFF when it has poses_bounds.npy,\n"
+                   "NeRF when it has transforms.json or transforms_train.json, else COLMAP.\n"
+                   "LLFF and NeRF are detected but not imported yet.\n",
+                   kColmapImportHelp));
+  cmd->add_option("SOURCE", options->model_dir, "Dataset folder (for COLMAP: a model or workspace)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--out", options->out, "Scene directory to write")->required();
+  cmd->add_option("--format", *format, "Dataset format; auto detects it from SOURCE")
+      ->check(CLI::IsMember({"auto", "colmap", "llff", "nerf"}))
+      ->capture_default_str();
+  cmd->add_option("--images", options->images_dir,
+                  "Directory of the images, by name (default: found beside the model)")
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--name", options->scene_name, "Scene name (default: the name of OUT)");
+  cmd->add_option("--depth-range", *depth_range, kDepthRangeHelp);
+  cmd->add_flag("--force", options->force, "Replace OUT if it exists");
+  cmd->callback([options, depth_range, format] {
+    DetectedDataset dataset{DatasetFormat::kColmap, options->model_dir};
+    if (*format == "auto") {
+      auto detected = DetectDataset(options->model_dir);
+      if (!detected.ok()) return Finish(detected.status());
+      dataset = *detected;
+    } else if (*format != "colmap") {
+      dataset.format = *format == "llff" ? DatasetFormat::kLlff : DatasetFormat::kNerf;
+    }
+    if (dataset.format != DatasetFormat::kColmap) {
+      return Finish(absl::UnimplementedError(absl::StrCat(
+          options->model_dir.string(), ": ", DatasetFormatName(dataset.format),
+          " import is not supported yet",
+          *format == "auto" ? absl::StrCat(" (detected from ", dataset.file.string(), ")") : "",
+          "; if the folder also holds a COLMAP model, --format colmap imports that")));
+    }
+    RunImportColmap(*options, *depth_range);
+  });
+}
+
+// `import-colmap --model DIR`: the COLMAP import under its first name.
 void AddImportColmap(CLI::App& scene) {
   auto options = std::make_shared<ImportColmapOptions>();
   auto depth_range = std::make_shared<std::string>();
   CLI::App* cmd = scene.add_subcommand(
-      "import-colmap",
-      "Import a COLMAP text model (cameras.txt, images.txt, points3D.txt) as a scene.\n"
-      "SIMPLE_PINHOLE and PINHOLE cameras are taken as they are and their images copied\n"
-      "byte for byte; SIMPLE_RADIAL, RADIAL and OPENCV cameras are undistorted with OpenCV\n"
-      "onto a pinhole camera with the same focal length and principal point. Each image's\n"
-      "depth range comes from the 3D points it observes (robust quantiles with a margin).");
-  cmd->add_option("--model", options->model_dir, "Directory of the COLMAP text model")
+      "import-colmap", absl::StrCat("Import a COLMAP model as a scene (as `import --format "
+                                    "colmap`).\n",
+                                    kColmapImportHelp));
+  cmd->add_option("--model", options->model_dir, "Directory of the COLMAP model, or a workspace")
       ->required()
       ->check(CLI::ExistingDirectory);
-  cmd->add_option("--images", options->images_dir, "Directory of the images, by name")
-      ->required()
+  cmd->add_option("--images", options->images_dir,
+                  "Directory of the images, by name (default: found beside the model)")
       ->check(CLI::ExistingDirectory);
   cmd->add_option("--out", options->out, "Scene directory to write")->required();
   cmd->add_option("--name", options->scene_name, "Scene name (default: the name of OUT)");
-  cmd->add_option("--depth-range", *depth_range,
-                  "NEAR,FAR (scene units, along the optical axis) for images that observe no "
-                  "3D point, or all images when there is no points3D.txt");
+  cmd->add_option("--depth-range", *depth_range, kDepthRangeHelp);
   cmd->add_flag("--force", options->force, "Replace OUT if it exists");
-  cmd->callback([options, depth_range] {
-    if (!depth_range->empty()) {
-      auto range = ParseDepthRange(*depth_range);
-      if (!range.ok()) return Finish(range.status());
-      options->fallback_depth_range = *range;
-    }
-    auto summary = ImportColmap(*options);
-    if (summary.ok()) {
-      std::cout << absl::StrFormat(
-          "wrote %s: %d images (%d undistorted); depth range from 3D points for %d, from "
-          "--depth-range for %d\n",
-          options->out.string(), summary->images, summary->undistorted,
-          summary->depth_from_points, summary->depth_from_fallback);
-    }
-    Finish(WithFlags(summary.status(),
-                     {{"ImportColmapOptions.fallback_depth_range", "--depth-range NEAR,FAR"}}));
-  });
+  cmd->callback([options, depth_range] { RunImportColmap(*options, *depth_range); });
 }
 
 void AddInfo(CLI::App& scene) {
@@ -275,10 +337,11 @@ void AddShard(CLI::App& scene) {
 
 void AddSceneCommands(CLI::App& app) {
   CLI::App* scene = app.add_subcommand(
-      "scene", "Build, import, inspect, add depth to and split scenes (synth, import-colmap, info, depth,\n"
-      "shard)");
+      "scene", "Build, import, inspect, add depth to and split scenes (synth, import, import-colmap,\n"
+      "info, depth, shard)");
   scene->require_subcommand(1);
   AddSynth(*scene);
+  AddImport(*scene);
   AddImportColmap(*scene);
   AddInfo(*scene);
   AddDepth(*scene);

@@ -3,6 +3,7 @@
 
 #include "absl/strings/str_split.h"
 #include "common/fs.h"
+#include "scene/io/colmap.h"
 #include "tests/support/test_support.h"
 
 namespace ibr {
@@ -15,7 +16,7 @@ using ::testing::HasSubstr;
 
 TEST(Cli, EveryCommandHasHelp) {
   for (const std::string command :
-       {"", "scene", "scene synth", "scene import-colmap", "scene info", "scene shard", "render",
+       {"", "scene", "scene synth", "scene import", "scene import-colmap", "scene info", "scene shard", "render",
         "bench", "bench cache", "bench render", "bench transport", "tracker", "peer", "fetch",
         "health", "view", "demo"}) {
     const auto result = RunCommand(IbrBinary() + " " + command + " --help");
@@ -51,6 +52,44 @@ TEST(Cli, SynthInfoAndShard) {
       RunCommand(IbrBinary() + " scene info " + (dir / "shards" / "shard-0").string());
   ASSERT_EQ(shard_info.exit_code, 0) << shard_info.output;
   EXPECT_THAT(shard_info.output, HasSubstr("present in this directory"));
+}
+
+// A COLMAP workspace, binary as COLMAP writes it by default: `ibr scene import`
+// finds the model and the images, detects the format and says what it read.
+TEST(Cli, ImportDetectsAColmapWorkspace) {
+  TempDir dir;
+  const std::string scene = (dir / "corridor").string();
+  ASSERT_EQ(RunCommand(IbrBinary() + " scene synth --preset corridor --width 64 --height 48 " +
+                       "--supersample 1 --out " + scene)
+                .exit_code,
+            0);
+  auto model = ReadColmapModel(dir / "corridor" / "targets" / "sparse");
+  ASSERT_TRUE(model.ok()) << model.status();
+  ASSERT_TRUE(WriteColmapModel(dir / "ws" / "sparse" / "0", *model, ColmapFormat::kBinary).ok());
+  std::filesystem::copy(dir / "corridor" / "targets" / "images", dir / "ws" / "images");
+  const std::string out = (dir / "imported").string();
+  auto import = RunCommand(IbrBinary() + " scene import " + (dir / "ws").string() + " --out " +
+                           out + " --depth-range 0.5,20");
+  ASSERT_EQ(import.exit_code, 0) << import.output;
+  EXPECT_THAT(import.output, HasSubstr("8 images from the COLMAP binary model"));
+  EXPECT_THAT(import.output, HasSubstr("sparse/0"));
+  auto info = RunCommand(IbrBinary() + " scene info " + out);
+  EXPECT_EQ(info.exit_code, 0) << info.output;
+  EXPECT_THAT(info.output, HasSubstr("images: 8 (8 present"));
+
+  // Without images beside the model, the error says where it looked and the flag.
+  std::filesystem::remove_all(dir / "ws" / "images");
+  auto no_images = RunCommand(IbrBinary() + " scene import " + (dir / "ws").string() +
+                              " --out " + (dir / "again").string() + " --depth-range 0.5,20");
+  EXPECT_EQ(no_images.exit_code, 1);
+  EXPECT_THAT(no_images.output, HasSubstr("no images folder was found"));
+  EXPECT_THAT(no_images.output, HasSubstr("(on the command line: --images DIR)"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "again"));
+
+  auto nothing = RunCommand(IbrBinary() + " scene import " + (dir / "corridor" / "images").string() +
+                            " --out " + (dir / "again").string());
+  EXPECT_EQ(nothing.exit_code, 1);
+  EXPECT_THAT(nothing.output, HasSubstr("no dataset found: looked for poses_bounds.npy (LLFF)"));
 }
 
 TEST(Cli, BadInputIsReportedClearly) {

@@ -433,6 +433,7 @@ TEST(ReadColmapModel, EveryTruncatedBinaryFileIsAnError) {
   Fixture f = MakeModel();
   f.model.images.resize(2);
   for (ColmapImage& image : f.model.images) image.points2d.resize(3);
+  f.model.points3d.erase(f.model.points3d.upper_bound(102), f.model.points3d.end());
   ASSERT_TRUE(WriteColmapModel(dir / "good", f.model, ColmapFormat::kBinary).ok());
   for (const std::string file : {"cameras.bin", "images.bin", "points3D.bin"}) {
     const std::string bytes = *ReadFile(dir / "good" / file);
