@@ -35,6 +35,13 @@ absl::StatusOr<std::string> ReadFile(const fs::path& path) {
   return std::move(contents).str();
 }
 
+absl::Status CreateDirectories(const fs::path& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) return absl::InternalError(dir.string() + ": cannot create: " + ec.message());
+  return absl::OkStatus();
+}
+
 absl::Status WriteFileAtomic(const fs::path& path, absl::string_view data) {
   std::string temp = absl::StrCat(path.string(), ".tmp-XXXXXX");
   int fd = mkstemp(temp.data());

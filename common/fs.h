@@ -14,6 +14,9 @@ namespace ibr {
 // Reads a whole file. NOT_FOUND names the path when it does not exist.
 absl::StatusOr<std::string> ReadFile(const std::filesystem::path& path);
 
+// Creates `dir` and its parents; INTERNAL names it when that fails.
+absl::Status CreateDirectories(const std::filesystem::path& dir);
+
 // Writes `data` to a temporary file in the same directory, then renames it over
 // `path`, so that a reader never sees a half-written file.
 absl::Status WriteFileAtomic(const std::filesystem::path& path, absl::string_view data);

@@ -17,6 +17,7 @@
 #include "render/scene_depth.h"
 #include "scene/io/colmap.h"
 #include "scene/io/dataset.h"
+#include "scene/io/llff.h"
 #include "scene/io/shard.h"
 #include "scene/io/synth.h"
 #include "scene/scene.h"
@@ -179,48 +180,109 @@ constexpr char kDepthRangeHelp[] =
     "NEAR,FAR (scene units, along the optical axis) for images that observe no 3D point, or "
     "all images when there is no points3D file";
 
+// The flags of `ibr scene import`, before they are mapped onto the options of
+// the format's importer.
+struct ImportFlags {
+  std::filesystem::path source;
+  std::filesystem::path out;
+  std::string format = "auto";
+  std::filesystem::path images;
+  std::string name;
+  std::string depth_range;
+  std::string split = "none";
+  bool force = false;
+};
+
+void RunImportLlff(const ImportFlags& flags) {
+  if (!flags.depth_range.empty()) {
+    return Finish(absl::InvalidArgumentError(
+        "--depth-range: an LLFF scene's depth ranges are the bounds of poses_bounds.npy"));
+  }
+  ImportLlffOptions options;
+  options.source = flags.source;
+  options.images_dir = flags.images;
+  options.out = flags.out;
+  options.scene_name = flags.name;
+  options.split = flags.split == "standard" ? DatasetSplit::kStandard : DatasetSplit::kNone;
+  options.force = flags.force;
+  auto summary = ImportLlff(options);
+  if (summary.ok()) {
+    std::cout << absl::StrFormat(
+        "wrote %s: %d references, %d targets from the LLFF scene %s (images from %s, %.4g "
+        "times the poses' size)\n",
+        flags.out.string(), summary->references, summary->targets, flags.source.string(),
+        summary->images_dir.string(), summary->scale);
+  }
+  Finish(WithFlags(summary.status(), {{"ImportLlffOptions.images_dir", "--images DIR"}}));
+}
+
 void AddImport(CLI::App& scene) {
-  auto options = std::make_shared<ImportColmapOptions>();
-  auto depth_range = std::make_shared<std::string>();
-  auto format = std::make_shared<std::string>("auto");
+  auto flags = std::make_shared<ImportFlags>();
   CLI::App* cmd = scene.add_subcommand(
       "import",
-      absl::StrCat("Import a dataset folder as a scene, written to a temporary folder and\n"
-                   "renamed into place (a failed import writes nothing). The format is detected\n"
-                   "from what SOURCE holds (--format auto): LLFF when it has poses_bounds.npy,\n"
-                   "NeRF when it has transforms.json or transforms_train.json, else COLMAP.\n"
-                   "LLFF and NeRF are detected but not imported yet.\n",
-                   kColmapImportHelp));
-  cmd->add_option("SOURCE", options->model_dir, "Dataset folder (for COLMAP: a model or workspace)")
+      absl::StrCat(
+          "Import a dataset folder as a scene, written to a temporary folder and renamed into\n"
+          "place (a failed import writes nothing). The format is detected from what SOURCE\n"
+          "holds (--format auto): LLFF when it has poses_bounds.npy, NeRF when it has\n"
+          "transforms.json or transforms_train.json, else COLMAP. NeRF is detected but not\n"
+          "imported yet.\n",
+          kColmapImportHelp,
+          "\nLLFF: poses_bounds.npy (N x 17 float64: a camera-to-world [down right backwards |\n"
+          "centre | H W f] and near, far bounds per image, in image name order) with the\n"
+          "images of --images or else the first of images/, images_4/, images_8/ (the\n"
+          "intrinsics scaled to the images' size); depth ranges from the bounds."));
+  cmd->add_option("SOURCE", flags->source, "Dataset folder (for COLMAP: a model or workspace)")
       ->required()
       ->check(CLI::ExistingDirectory);
-  cmd->add_option("--out", options->out, "Scene directory to write")->required();
-  cmd->add_option("--format", *format, "Dataset format; auto detects it from SOURCE")
+  cmd->add_option("--out", flags->out, "Scene directory to write")->required();
+  cmd->add_option("--format", flags->format, "Dataset format; auto detects it from SOURCE")
       ->check(CLI::IsMember({"auto", "colmap", "llff", "nerf"}))
       ->capture_default_str();
-  cmd->add_option("--images", options->images_dir,
-                  "Directory of the images, by name (default: found beside the model)")
+  cmd->add_option("--images", flags->images,
+                  "Directory of the images (default: found in SOURCE by the format's layout)")
       ->check(CLI::ExistingDirectory);
-  cmd->add_option("--name", options->scene_name, "Scene name (default: the name of OUT)");
-  cmd->add_option("--depth-range", *depth_range, kDepthRangeHelp);
-  cmd->add_flag("--force", options->force, "Replace OUT if it exists");
-  cmd->callback([options, depth_range, format] {
-    DetectedDataset dataset{DatasetFormat::kColmap, options->model_dir};
-    if (*format == "auto") {
-      auto detected = DetectDataset(options->model_dir);
+  cmd->add_option("--name", flags->name, "Scene name (default: the name of OUT)");
+  cmd->add_option("--depth-range", flags->depth_range,
+                  absl::StrCat("COLMAP: ", kDepthRangeHelp));
+  cmd->add_option("--split", flags->split,
+                  "standard: hold out the format's customary test views as targets with ground "
+                  "truth (OUT/targets/images, OUT/targets/sparse; LLFF: every 8th image from the "
+                  "first); none: every view is a reference")
+      ->check(CLI::IsMember({"none", "standard"}))
+      ->capture_default_str();
+  cmd->add_flag("--force", flags->force, "Replace OUT if it exists");
+  cmd->callback([flags] {
+    DetectedDataset dataset{DatasetFormat::kColmap, flags->source};
+    if (flags->format == "auto") {
+      auto detected = DetectDataset(flags->source);
       if (!detected.ok()) return Finish(detected.status());
       dataset = *detected;
-    } else if (*format != "colmap") {
-      dataset.format = *format == "llff" ? DatasetFormat::kLlff : DatasetFormat::kNerf;
+    } else if (flags->format != "colmap") {
+      dataset.format = flags->format == "llff" ? DatasetFormat::kLlff : DatasetFormat::kNerf;
     }
-    if (dataset.format != DatasetFormat::kColmap) {
-      return Finish(absl::UnimplementedError(absl::StrCat(
-          options->model_dir.string(), ": ", DatasetFormatName(dataset.format),
-          " import is not supported yet",
-          *format == "auto" ? absl::StrCat(" (detected from ", dataset.file.string(), ")") : "",
-          "; if the folder also holds a COLMAP model, --format colmap imports that")));
+    switch (dataset.format) {
+      case DatasetFormat::kLlff:
+        return RunImportLlff(*flags);
+      case DatasetFormat::kNerf:
+        return Finish(absl::UnimplementedError(absl::StrCat(
+            flags->source.string(), ": NeRF import is not supported yet",
+            flags->format == "auto" ? absl::StrCat(" (detected from ", dataset.file.string(), ")")
+                                    : "",
+            "; if the folder also holds a COLMAP model, --format colmap imports that")));
+      case DatasetFormat::kColmap:
+        break;
     }
-    RunImportColmap(*options, *depth_range);
+    if (flags->split != "none") {
+      return Finish(absl::InvalidArgumentError(
+          "--split standard: COLMAP models have no customary held-out views (--split none)"));
+    }
+    ImportColmapOptions options;
+    options.model_dir = flags->source;
+    options.images_dir = flags->images;
+    options.out = flags->out;
+    options.scene_name = flags->name;
+    options.force = flags->force;
+    RunImportColmap(options, flags->depth_range);
   });
 }
 

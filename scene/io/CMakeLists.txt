@@ -1,10 +1,12 @@
-# Scenes in and out, with OpenCV: image encode/decode, dataset import (COLMAP), the
+# Scenes in and out, with OpenCV: image encode/decode, dataset import (COLMAP, LLFF), the
 # synthetic scenes, sharding, camera path files.
 add_library(ibr_scene_io
   camera_path.cc camera_path.h
   depth_io.cc depth_io.h
   colmap.cc colmap.h
   dataset.cc dataset.h
+  llff.cc llff.h
+  npy.cc npy.h
   image_io.cc image_io.h
   shard.cc shard.h
   synth.cc synth.h

@@ -3,7 +3,13 @@
 #include <system_error>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "common/fs.h"
+#include "common/sha256.h"
+#include "common/status.h"
+#include "scene/image_header.h"
 #include "scene/io/colmap.h"
+#include "scene/scene.h"
 
 namespace ibr {
 namespace fs = std::filesystem;
@@ -40,6 +46,65 @@ absl::StatusOr<DetectedDataset> DetectDataset(const fs::path& source) {
       ": no dataset found: looked for poses_bounds.npy (LLFF), transforms.json or "
       "transforms_train.json (NeRF), and a COLMAP model: ",
       colmap.status().message()));
+}
+
+absl::StatusOr<DatasetSceneSummary> WriteDatasetScene(const std::vector<DatasetView>& views,
+                                                      const DatasetSceneOptions& options) {
+  IBR_ASSIGN_OR_RETURN(StagingDir staging, StagingDir::Create(options.out));
+  SceneManifest manifest;
+  manifest.name = options.scene_name.empty()
+                      ? fs::absolute(options.out).lexically_normal().filename().string()
+                      : options.scene_name;
+  SceneManifest targets;
+  DatasetSceneSummary summary;
+  for (size_t i = 0; i < views.size(); ++i) {
+    const DatasetView& view = views[i];
+    CameraId camera_id;
+    for (const SceneCamera& camera : manifest.cameras) {
+      if (camera.intrinsics == view.intrinsics) camera_id = camera.id;
+    }
+    if (!camera_id.IsValid()) {
+      camera_id = CameraId(static_cast<uint32_t>(manifest.cameras.size() + 1));
+      manifest.cameras.push_back({camera_id, view.intrinsics});
+    }
+    ReferenceImage image;
+    image.id = ImageId(static_cast<uint32_t>(i + 1));
+    image.name = view.name;
+    image.camera_id = camera_id;
+    image.cam_from_world = view.cam_from_world;
+    image.depth_range = view.depth_range;
+    absl::StatusOr<std::string> bytes = ReadFile(view.source);
+    if (!bytes.ok()) return Annotate(bytes.status(), view.label);
+    absl::StatusOr<ImageHeader> header = ReadImageHeader(*bytes);
+    if (!header.ok()) return Annotate(header.status(), view.label + ": " + view.source.string());
+    if (header->width != view.intrinsics.width || header->height != view.intrinsics.height) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "%s: %s is %dx%d pixels, expected %dx%d", view.label, view.source.string(),
+          header->width, header->height, view.intrinsics.width, view.intrinsics.height));
+    }
+    image.encoding = header->encoding;
+    image.byte_size = bytes->size();
+    image.sha256 = Sha256Hex(*bytes);
+    const fs::path dir = view.target ? staging.path() / "targets" / kImagesDirName
+                                     : staging.path() / kImagesDirName;
+    IBR_RETURN_IF_ERROR(CreateDirectories((dir / image.name).parent_path()));
+    IBR_RETURN_IF_ERROR(WriteFileAtomic(dir / image.name, *bytes));
+    (view.target ? targets : manifest).images.push_back(std::move(image));
+    ++(view.target ? summary.targets : summary.references);
+  }
+  if (manifest.images.empty()) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "all %d views are targets: a scene needs at least one reference", views.size()));
+  }
+  UpdateSceneDepthRange(manifest);
+  IBR_RETURN_IF_ERROR(WriteManifest(staging.path(), manifest));
+  if (!targets.images.empty()) {
+    targets.cameras = manifest.cameras;
+    IBR_RETURN_IF_ERROR(WriteColmapModel(staging.path() / "targets" / "sparse",
+                                         ColmapModelFromManifest(targets)));
+  }
+  IBR_RETURN_IF_ERROR(staging.Commit(options.force));
+  return summary;
 }
 
 }  // namespace ibr

@@ -693,13 +693,6 @@ absl::StatusOr<cv::Mat> ReadDepthMap(const fs::path& path) {
 
 namespace {
 
-absl::Status CreateDirectories(const fs::path& dir) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) return absl::InternalError(dir.string() + ": cannot create: " + ec.message());
-  return absl::OkStatus();
-}
-
 // "ref_003.png" -> "ref_003.pfm".
 std::string DepthFileName(const std::string& view_name) {
   return fs::path(view_name).replace_extension(".pfm").string();

@@ -4,6 +4,9 @@
 #include "absl/strings/str_split.h"
 #include "common/fs.h"
 #include "scene/io/colmap.h"
+#include "scene/io/llff.h"
+#include "scene/io/npy.h"
+#include "scene/scene.h"
 #include "tests/support/test_support.h"
 
 namespace ibr {
@@ -90,6 +93,51 @@ TEST(Cli, ImportDetectsAColmapWorkspace) {
                             " --out " + (dir / "again").string());
   EXPECT_EQ(nothing.exit_code, 1);
   EXPECT_THAT(nothing.output, HasSubstr("no dataset found: looked for poses_bounds.npy (LLFF)"));
+}
+
+// A built-in scene written as an LLFF folder (poses_bounds.npy, images/), then
+// imported with the standard split and rendered against its held-out views.
+TEST(Cli, ImportsAnLlffFolderWithTheStandardSplit) {
+  TempDir dir;
+  const std::string scene = (dir / "corridor").string();
+  ASSERT_EQ(RunCommand(IbrBinary() + " scene synth --preset corridor --width 64 --height 48 " +
+                       "--supersample 1 --out " + scene)
+                .exit_code,
+            0);
+  auto synth = LoadScene(dir / "corridor");
+  ASSERT_TRUE(synth.ok()) << synth.status();
+  NpyMatrix poses{synth->manifest.images.size(), kLlffColumns, {}};
+  for (const ReferenceImage& image : synth->manifest.images) {
+    const auto row = LlffRowFromCamera(synth->manifest.CameraOf(image), image.depth_range);
+    poses.values.insert(poses.values.end(), row.begin(), row.end());
+  }
+  std::filesystem::create_directories(dir / "llff");
+  ASSERT_TRUE(WriteNpyMatrix(dir / "llff" / "poses_bounds.npy", poses).ok());
+  std::filesystem::copy(dir / "corridor" / "images", dir / "llff" / "images");
+
+  const std::string out = (dir / "imported").string();
+  auto import = RunCommand(IbrBinary() + " scene import " + (dir / "llff").string() +
+                           " --split standard --out " + out);
+  ASSERT_EQ(import.exit_code, 0) << import.output;
+  EXPECT_THAT(import.output, HasSubstr("14 references, 2 targets from the LLFF scene"));
+  auto render = RunCommand(IbrBinary() + " render --scene " + out + " --targets " + out +
+                           "/targets/sparse --ground-truth " + out + "/targets/images --out " +
+                           (dir / "render").string());
+  ASSERT_EQ(render.exit_code, 0) << render.output;
+  auto csv = ReadFile(dir / "render" / "render.csv");
+  ASSERT_TRUE(csv.ok());
+  EXPECT_THAT(*csv, HasSubstr("ref_008.png,"));
+
+  auto depth = RunCommand(IbrBinary() + " scene import " + (dir / "llff").string() +
+                          " --depth-range 1,2 --out " + (dir / "again").string());
+  EXPECT_EQ(depth.exit_code, 1);
+  EXPECT_THAT(depth.output, HasSubstr("depth ranges are the bounds of poses_bounds.npy"));
+  std::filesystem::remove(dir / "llff" / "images" / "ref_003.png");
+  auto missing = RunCommand(IbrBinary() + " scene import " + (dir / "llff").string() +
+                            " --out " + (dir / "again").string());
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_THAT(missing.output, HasSubstr("has 16 rows but"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "again"));
 }
 
 TEST(Cli, BadInputIsReportedClearly) {
