@@ -35,6 +35,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio h
 find_package(OpenSSL REQUIRED)
 find_package(glog CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
+find_package(nlohmann_json 3 CONFIG REQUIRED)
 find_package(OpenMP REQUIRED)
 find_package(benchmark CONFIG REQUIRED)
 if(IBR_BUILD_TESTS)

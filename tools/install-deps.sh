@@ -10,7 +10,7 @@ packages=(
   libabsl-dev libssl-dev
   libeigen3-dev libopencv-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libcli11-dev libgoogle-glog-dev libgflags-dev nginx-light
+  libcli11-dev nlohmann-json3-dev libgoogle-glog-dev libgflags-dev nginx-light
 )
 
 missing=()

@@ -1,4 +1,6 @@
 #include <algorithm>
+#include <array>
+#include <cstdint>
 #include <cmath>
 #include <initializer_list>
 #include <iostream>
@@ -18,6 +20,7 @@
 #include "scene/io/colmap.h"
 #include "scene/io/dataset.h"
 #include "scene/io/llff.h"
+#include "scene/io/nerf.h"
 #include "scene/io/shard.h"
 #include "scene/io/synth.h"
 #include "scene/scene.h"
@@ -190,8 +193,56 @@ struct ImportFlags {
   std::string name;
   std::string depth_range;
   std::string split = "none";
+  std::string background = "white";
   bool force = false;
 };
+
+// "white", "black" or "R,G,B" (0..255 each).
+absl::StatusOr<std::array<uint8_t, 3>> ParseBackground(const std::string& text) {
+  if (text == "white") return std::array<uint8_t, 3>{255, 255, 255};
+  if (text == "black") return std::array<uint8_t, 3>{0, 0, 0};
+  std::vector<std::string> parts = absl::StrSplit(text, ',');
+  std::array<uint8_t, 3> rgb;
+  for (size_t k = 0; parts.size() == 3 && k < 3; ++k) {
+    int value;
+    if (!absl::SimpleAtoi(parts[k], &value) || value < 0 || value > 255) break;
+    rgb[k] = static_cast<uint8_t>(value);
+    if (k == 2) return rgb;
+  }
+  return absl::InvalidArgumentError(absl::StrCat(
+      "--background '", text, "': expected white, black or R,G,B (0..255 each), e.g. 128,128,128"));
+}
+
+void RunImportNerf(const ImportFlags& flags) {
+  ImportNerfOptions options;
+  options.source = flags.source;
+  options.out = flags.out;
+  options.scene_name = flags.name;
+  options.split = flags.split == "standard" ? DatasetSplit::kStandard : DatasetSplit::kNone;
+  options.force = flags.force;
+  if (!flags.images.empty()) {
+    return Finish(absl::InvalidArgumentError(
+        "--images: a NeRF scene's images are where each frame's file_path says"));
+  }
+  if (!flags.depth_range.empty()) {
+    auto range = ParseDepthRange(flags.depth_range);
+    if (!range.ok()) return Finish(range.status());
+    options.depth_range = *range;
+  }
+  auto background = ParseBackground(flags.background);
+  if (!background.ok()) return Finish(background.status());
+  options.background = *background;
+  auto summary = ImportNerf(options);
+  if (summary.ok()) {
+    std::cout << absl::StrFormat(
+        "wrote %s: %d references, %d targets from the NeRF scene %s (%d files; %d RGBA images "
+        "composited onto %s)\n",
+        flags.out.string(), summary->references, summary->targets, flags.source.string(),
+        summary->files.size(), summary->composited, flags.background);
+  }
+  Finish(WithFlags(summary.status(), {{"ImportNerfOptions.depth_range", "--depth-range NEAR,FAR"},
+                                      {"ImportNerfOptions.split", "--split"}}));
+}
 
 void RunImportLlff(const ImportFlags& flags) {
   if (!flags.depth_range.empty()) {
@@ -224,13 +275,17 @@ void AddImport(CLI::App& scene) {
           "Import a dataset folder as a scene, written to a temporary folder and renamed into\n"
           "place (a failed import writes nothing). The format is detected from what SOURCE\n"
           "holds (--format auto): LLFF when it has poses_bounds.npy, NeRF when it has\n"
-          "transforms.json or transforms_train.json, else COLMAP. NeRF is detected but not\n"
-          "imported yet.\n",
+          "transforms.json or transforms_train.json, else COLMAP.\n",
           kColmapImportHelp,
           "\nLLFF: poses_bounds.npy (N x 17 float64: a camera-to-world [down right backwards |\n"
           "centre | H W f] and near, far bounds per image, in image name order) with the\n"
           "images of --images or else the first of images/, images_4/, images_8/ (the\n"
-          "intrinsics scaled to the images' size); depth ranges from the bounds."));
+          "intrinsics scaled to the images' size); depth ranges from the bounds.\n"
+          "NeRF: transforms.json, or transforms_train.json (+ _val) and transforms_test.json;\n"
+          "camera_angle_x or fl_x/fl_y/cx/cy/w/h (global or per frame), OpenGL camera axes\n"
+          "converted to ours, file_path with or without extension, RGBA composited onto\n"
+          "--background; the depth range is --depth-range (required: the files give none).\n"
+          "Distorted captures (k1, k2, p1, p2) are refused for now."));
   cmd->add_option("SOURCE", flags->source, "Dataset folder (for COLMAP: a model or workspace)")
       ->required()
       ->check(CLI::ExistingDirectory);
@@ -243,12 +298,17 @@ void AddImport(CLI::App& scene) {
       ->check(CLI::ExistingDirectory);
   cmd->add_option("--name", flags->name, "Scene name (default: the name of OUT)");
   cmd->add_option("--depth-range", flags->depth_range,
-                  absl::StrCat("COLMAP: ", kDepthRangeHelp));
+                  absl::StrCat("COLMAP: ", kDepthRangeHelp,
+                               ". NeRF: every view's range (required, e.g. 2,6 for the Blender "
+                               "scenes)"));
   cmd->add_option("--split", flags->split,
                   "standard: hold out the format's customary test views as targets with ground "
                   "truth (OUT/targets/images, OUT/targets/sparse; LLFF: every 8th image from the "
-                  "first); none: every view is a reference")
+                  "first; NeRF: the test split); none: every view is a reference")
       ->check(CLI::IsMember({"none", "standard"}))
+      ->capture_default_str();
+  cmd->add_option("--background", flags->background,
+                  "NeRF: the colour RGBA images are composited onto: white, black or R,G,B")
       ->capture_default_str();
   cmd->add_flag("--force", flags->force, "Replace OUT if it exists");
   cmd->callback([flags] {
@@ -264,11 +324,7 @@ void AddImport(CLI::App& scene) {
       case DatasetFormat::kLlff:
         return RunImportLlff(*flags);
       case DatasetFormat::kNerf:
-        return Finish(absl::UnimplementedError(absl::StrCat(
-            flags->source.string(), ": NeRF import is not supported yet",
-            flags->format == "auto" ? absl::StrCat(" (detected from ", dataset.file.string(), ")")
-                                    : "",
-            "; if the folder also holds a COLMAP model, --format colmap imports that")));
+        return RunImportNerf(*flags);
       case DatasetFormat::kColmap:
         break;
     }

@@ -1,4 +1,4 @@
-# Scenes in and out, with OpenCV: image encode/decode, dataset import (COLMAP, LLFF), the
+# Scenes in and out, with OpenCV: image encode/decode, dataset import (COLMAP, LLFF, NeRF), the
 # synthetic scenes, sharding, camera path files.
 add_library(ibr_scene_io
   camera_path.cc camera_path.h
@@ -6,6 +6,7 @@ add_library(ibr_scene_io
   colmap.cc colmap.h
   dataset.cc dataset.h
   llff.cc llff.h
+  nerf.cc nerf.h
   npy.cc npy.h
   image_io.cc image_io.h
   shard.cc shard.h
@@ -14,5 +15,5 @@ add_library(ibr_scene_io
 add_library(ibr::scene_io ALIAS ibr_scene_io)
 target_link_libraries(ibr_scene_io
   PUBLIC ibr_scene opencv_core
-  PRIVATE ibr_warnings opencv_imgproc opencv_imgcodecs opencv_calib3d OpenMP::OpenMP_CXX absl::strings
+  PRIVATE ibr_warnings opencv_imgproc opencv_imgcodecs opencv_calib3d nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX absl::strings
           absl::str_format)

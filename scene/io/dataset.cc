@@ -73,7 +73,8 @@ absl::StatusOr<DatasetSceneSummary> WriteDatasetScene(const std::vector<DatasetV
     image.camera_id = camera_id;
     image.cam_from_world = view.cam_from_world;
     image.depth_range = view.depth_range;
-    absl::StatusOr<std::string> bytes = ReadFile(view.source);
+    absl::StatusOr<std::string> bytes =
+        view.bytes.empty() ? ReadFile(view.source) : absl::StatusOr<std::string>(view.bytes);
     if (!bytes.ok()) return Annotate(bytes.status(), view.label);
     absl::StatusOr<ImageHeader> header = ReadImageHeader(*bytes);
     if (!header.ok()) return Annotate(header.status(), view.label + ": " + view.source.string());

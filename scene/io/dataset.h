@@ -33,13 +33,14 @@ absl::StatusOr<DetectedDataset> DetectDataset(const std::filesystem::path& sourc
 // Which views of a dataset are held out as targets with ground truth.
 enum class DatasetSplit {
   kNone,      // every view is a reference
-  kStandard,  // the format's customary test views (LLFF: every 8th from 0)
+  kStandard,  // the format's customary test views (LLFF: every 8th from 0; NeRF: test)
 };
 
 // One view of a dataset, as an importer found it, in our conventions.
 struct DatasetView {
   std::string name;              // file name in the scene (relative to images/)
   std::filesystem::path source;  // the image file, PNG or JPEG, copied byte for byte
+  std::string bytes;             // when not empty: the encoded image to write instead
   std::string label;             // where it came from, for errors: "FILE row 3"
   Intrinsics intrinsics;         // pinhole; its size must be the image's
   Rigid3d cam_from_world;

@@ -1,10 +1,15 @@
 // Runs the real `ibr` binary, as a user would.
+#include <tuple>
+
 #include <gtest/gtest.h>
 
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "common/fs.h"
 #include "scene/io/colmap.h"
 #include "scene/io/llff.h"
+#include "scene/io/nerf.h"
 #include "scene/io/npy.h"
 #include "scene/scene.h"
 #include "tests/support/test_support.h"
@@ -138,6 +143,72 @@ TEST(Cli, ImportsAnLlffFolderWithTheStandardSplit) {
   EXPECT_EQ(missing.exit_code, 1);
   EXPECT_THAT(missing.output, HasSubstr("has 16 rows but"));
   EXPECT_FALSE(std::filesystem::exists(dir / "again"));
+}
+
+// A built-in scene written as a NeRF folder (transforms_train.json with the
+// references, transforms_test.json with the targets), imported with the
+// standard split and rendered against the test views.
+TEST(Cli, ImportsANerfFolderWithTheStandardSplit) {
+  TempDir dir;
+  const std::string scene = (dir / "corridor").string();
+  ASSERT_EQ(RunCommand(IbrBinary() + " scene synth --preset corridor --width 64 --height 48 " +
+                       "--supersample 1 --out " + scene)
+                .exit_code,
+            0);
+  auto synth = LoadScene(dir / "corridor");
+  ASSERT_TRUE(synth.ok()) << synth.status();
+  auto targets = ReadColmapModel(dir / "corridor" / "targets" / "sparse");
+  ASSERT_TRUE(targets.ok()) << targets.status();
+  auto target_cameras = ColmapPinholeCameras(*targets);
+  ASSERT_TRUE(target_cameras.ok());
+  std::vector<std::pair<std::string, Camera>> references;
+  for (const ReferenceImage& image : synth->manifest.images) {
+    references.emplace_back(image.name, synth->manifest.CameraOf(image));
+  }
+  for (const auto& [split, cameras, images] :
+       {std::tuple{"train", &references, dir / "corridor" / "images"},
+        std::tuple{"test", &*target_cameras, dir / "corridor" / "targets" / "images"}}) {
+    std::string frames;
+    for (const auto& [name, camera] : *cameras) {
+      std::filesystem::create_directories(dir / "nerf" / split);
+      std::filesystem::copy(images / name, dir / "nerf" / split / name);
+      const Eigen::Matrix4d m = NerfTransformFromCamera(camera);
+      std::string rows;
+      for (int r = 0; r < 4; ++r) {
+        absl::StrAppend(&rows, r ? ", " : "", absl::StrFormat("[%.17g, %.17g, %.17g, %.17g]",
+                                                              m(r, 0), m(r, 1), m(r, 2), m(r, 3)));
+      }
+      absl::StrAppend(&frames, frames.empty() ? "" : ", ", "{\"file_path\": \"./", split, "/",
+                      std::filesystem::path(name).stem().string(),
+                      "\", \"transform_matrix\": [", rows, "]}");
+    }
+    const Intrinsics& k = cameras->front().second.intrinsics();
+    ASSERT_TRUE(WriteFileAtomic(dir / "nerf" / absl::StrCat("transforms_", split, ".json"),
+                                absl::StrFormat("{\"fl_x\": %.17g, \"frames\": [%s]}", k.fx,
+                                                frames))
+                    .ok());
+  }
+
+  const std::string out = (dir / "imported").string();
+  auto no_depth = RunCommand(IbrBinary() + " scene import " + (dir / "nerf").string() +
+                             " --split standard --out " + out);
+  EXPECT_EQ(no_depth.exit_code, 1);
+  EXPECT_THAT(no_depth.output, HasSubstr("(on the command line: --depth-range NEAR,FAR)"));
+  auto import = RunCommand(IbrBinary() + " scene import " + (dir / "nerf").string() +
+                           " --split standard --depth-range 0.5,30 --out " + out);
+  ASSERT_EQ(import.exit_code, 0) << import.output;
+  EXPECT_THAT(import.output, HasSubstr("16 references, 8 targets from the NeRF scene"));
+  auto render = RunCommand(IbrBinary() + " render --scene " + out + " --targets " + out +
+                           "/targets/sparse --ground-truth " + out + "/targets/images --out " +
+                           (dir / "render").string());
+  ASSERT_EQ(render.exit_code, 0) << render.output;
+  auto csv = ReadFile(dir / "render" / "render.csv");
+  ASSERT_TRUE(csv.ok());
+  EXPECT_THAT(*csv, HasSubstr("test/tgt_007.png,nearest,"));  // coincides with a reference
+  auto bad = RunCommand(IbrBinary() + " scene import " + (dir / "nerf").string() +
+                        " --depth-range 0.5,30 --background pink --out " + out);
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_THAT(bad.output, HasSubstr("--background 'pink': expected white, black or R,G,B"));
 }
 
 TEST(Cli, BadInputIsReportedClearly) {

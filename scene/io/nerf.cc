@@ -1,0 +1,256 @@
+#include "scene/io/nerf.h"
+
+#include <cmath>
+#include <system_error>
+
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "common/fs.h"
+#include "common/status.h"
+#include "scene/io/image_io.h"
+
+namespace ibr {
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+namespace {
+
+const Eigen::Matrix3d kFlipYZ = Eigen::Vector3d(1, -1, -1).asDiagonal();
+
+// A number under `key` of the frame, else of the file, else nullopt.
+absl::StatusOr<std::optional<double>> Number(const Json& frame, const Json& file,
+                                             const char* key) {
+  for (const Json* object : {&frame, &file}) {
+    auto it = object->find(key);
+    if (it == object->end()) continue;
+    if (!it->is_number() || !std::isfinite(it->get<double>())) {
+      return absl::InvalidArgumentError(absl::StrCat(key, " is not a finite number"));
+    }
+    return std::optional<double>(it->get<double>());
+  }
+  return std::optional<double>();
+}
+
+// The image of a frame: `file_path` as it is, else with .png, .jpg, .jpeg.
+absl::StatusOr<fs::path> FindImage(const fs::path& dir, const std::string& file_path) {
+  std::error_code ec;
+  const fs::path base = (dir / file_path).lexically_normal();
+  if (fs::is_regular_file(base, ec)) return base;
+  for (const char* ext : {".png", ".jpg", ".jpeg", ".PNG", ".JPG"}) {
+    fs::path candidate = base;
+    candidate += ext;
+    if (fs::is_regular_file(candidate, ec)) return candidate;
+  }
+  return absl::NotFoundError(absl::StrCat("file_path '", file_path, "': no image ",
+                                          base.string(), " (nor with .png, .jpg, .jpeg)"));
+}
+
+struct Frame {
+  DatasetView view;
+  bool rgba = false;
+};
+
+// One frame of a transforms file as a view.
+absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::path& dir,
+                                const ImportNerfOptions& options) {
+  if (!frame.is_object()) return absl::InvalidArgumentError("is not an object");
+  auto path_it = frame.find("file_path");
+  if (path_it == frame.end() || !path_it->is_string()) {
+    return absl::InvalidArgumentError("no file_path (a string)");
+  }
+  auto matrix_it = frame.find("transform_matrix");
+  if (matrix_it == frame.end()) return absl::InvalidArgumentError("no transform_matrix");
+  Eigen::Matrix4d m;
+  if (!matrix_it->is_array() || matrix_it->size() < 3) {
+    return absl::InvalidArgumentError("transform_matrix is not a 4x4 (or 3x4) array of rows");
+  }
+  m.setIdentity();
+  for (size_t r = 0; r < matrix_it->size() && r < 4; ++r) {
+    const Json& row = (*matrix_it)[r];
+    if (!row.is_array() || row.size() != 4) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("transform_matrix row %d is not 4 numbers", r));
+    }
+    for (size_t c = 0; c < 4; ++c) {
+      if (!row[c].is_number() || !std::isfinite(row[c].get<double>())) {
+        return absl::InvalidArgumentError(
+            absl::StrFormat("transform_matrix[%d][%d] is not a finite number", r, c));
+      }
+      m(r, c) = row[c].get<double>();
+    }
+  }
+  const Eigen::Matrix3d world_from_cam = m.topLeftCorner<3, 3>() * kFlipYZ;
+  const double error = (world_from_cam.transpose() * world_from_cam - Eigen::Matrix3d::Identity())
+                           .cwiseAbs()
+                           .maxCoeff();
+  if (error > 1e-4 || world_from_cam.determinant() < 0 ||
+      (m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "transform_matrix is not rigid (R^T R - I up to %g, det %g, last row %g %g %g %g)", error,
+        m.topLeftCorner<3, 3>().determinant(), m(3, 0), m(3, 1), m(3, 2), m(3, 3)));
+  }
+  for (const char* key : {"k1", "k2", "p1", "p2", "k3", "k4"}) {
+    IBR_ASSIGN_OR_RETURN(std::optional<double> k, Number(frame, file, key));
+    if (k && *k != 0) {
+      return absl::UnimplementedError(absl::StrCat(
+          key, " is ", *k, ": distorted NeRF captures are not supported yet (undistort them, "
+          "e.g. with nerfstudio's or COLMAP's undistorter, or import the COLMAP model)"));
+    }
+  }
+
+  Frame out;
+  IBR_ASSIGN_OR_RETURN(out.view.source, FindImage(dir, path_it->get<std::string>()));
+  IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(out.view.source));
+  cv::Mat pixels;
+  try {
+    pixels = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, bytes.data()),
+                          cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception&) {
+  }
+  if (pixels.empty() || pixels.depth() != CV_8U) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(out.view.source.string(), ": not an 8-bit PNG or JPEG image"));
+  }
+  const int width = pixels.cols, height = pixels.rows;
+  IBR_ASSIGN_OR_RETURN(std::optional<double> w, Number(frame, file, "w"));
+  IBR_ASSIGN_OR_RETURN(std::optional<double> h, Number(frame, file, "h"));
+  if ((w && *w != width) || (h && *h != height)) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "%s is %dx%d pixels but w, h say %gx%g", out.view.source.string(), width, height,
+        w.value_or(width), h.value_or(height)));
+  }
+  IBR_ASSIGN_OR_RETURN(std::optional<double> fl_x, Number(frame, file, "fl_x"));
+  IBR_ASSIGN_OR_RETURN(std::optional<double> fl_y, Number(frame, file, "fl_y"));
+  IBR_ASSIGN_OR_RETURN(std::optional<double> angle_x, Number(frame, file, "camera_angle_x"));
+  IBR_ASSIGN_OR_RETURN(std::optional<double> cx, Number(frame, file, "cx"));
+  IBR_ASSIGN_OR_RETURN(std::optional<double> cy, Number(frame, file, "cy"));
+  double fx;
+  if (fl_x) {
+    fx = *fl_x;
+  } else if (angle_x && *angle_x > 0 && *angle_x < M_PI) {
+    fx = 0.5 * width / std::tan(0.5 * *angle_x);
+  } else {
+    return absl::InvalidArgumentError(
+        "no focal length: neither fl_x nor camera_angle_x (in (0, pi)) is given");
+  }
+  const double fy = fl_y.value_or(fx);
+  if (!(fx > 0) || !(fy > 0)) return absl::InvalidArgumentError("fl_x, fl_y must be positive");
+  out.view.intrinsics =
+      Intrinsics{fx, fy, cx.value_or(width / 2.0), cy.value_or(height / 2.0), width, height};
+  out.view.cam_from_world.rotation = Eigen::Quaterniond(world_from_cam.transpose()).normalized();
+  out.view.cam_from_world.translation =
+      -(out.view.cam_from_world.rotation * Eigen::Vector3d(m.topRightCorner<3, 1>()));
+  out.view.depth_range = *options.depth_range;
+  out.view.name = fs::relative(out.view.source, options.source).generic_string();
+
+  if (pixels.channels() == 4) {
+    // Straight (not premultiplied) alpha, as PNG stores it.
+    const cv::Vec3d background(options.background[2], options.background[1],
+                               options.background[0]);
+    cv::Mat bgr(pixels.size(), CV_8UC3);
+    for (int r = 0; r < pixels.rows; ++r) {
+      for (int c = 0; c < pixels.cols; ++c) {
+        const cv::Vec4b p = pixels.at<cv::Vec4b>(r, c);
+        const double a = p[3] / 255.0;
+        cv::Vec3b& q = bgr.at<cv::Vec3b>(r, c);
+        for (int k = 0; k < 3; ++k) {
+          q[k] = cv::saturate_cast<uint8_t>(a * p[k] + (1 - a) * background[k]);
+        }
+      }
+    }
+    IBR_ASSIGN_OR_RETURN(out.view.bytes, EncodeImage(bgr, ImageEncoding::kPng));
+    out.view.name = fs::path(out.view.name).replace_extension(".png").generic_string();
+    out.rgba = true;
+  } else if (pixels.channels() != 3) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "%s has %d channels (3 or 4 are read)", out.view.source.string(), pixels.channels()));
+  }
+  return out;
+}
+
+}  // namespace
+
+Eigen::Matrix4d NerfTransformFromCamera(const Camera& camera) {
+  const Rigid3d& cam_from_world = camera.cam_from_world();
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topLeftCorner<3, 3>() = cam_from_world.rotation.toRotationMatrix().transpose() * kFlipYZ;
+  m.topRightCorner<3, 1>() = camera.Center();
+  return m;
+}
+
+absl::StatusOr<ImportNerfSummary> ImportNerf(const ImportNerfOptions& options) {
+  if (!options.depth_range) {
+    return absl::InvalidArgumentError(
+        "ImportNerfOptions.depth_range is not set: NeRF transforms files give no depth; give "
+        "the scene's NEAR,FAR along the optical axis (the Blender synthetic scenes: 2,6)");
+  }
+  const DepthRange& range = *options.depth_range;
+  if (!(range.near > 0) || !(range.far > range.near) || !std::isfinite(range.far)) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "ImportNerfOptions.depth_range %g,%g: need 0 < near < far, both finite", range.near,
+        range.far));
+  }
+  std::error_code ec;
+  // (file, its frames are targets)
+  std::vector<std::pair<fs::path, bool>> files;
+  const bool standard = options.split == DatasetSplit::kStandard;
+  if (fs::is_regular_file(options.source / "transforms.json", ec)) {
+    if (standard) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          (options.source / "transforms.json").string(),
+          ": one transforms file has no test split (ImportNerfOptions.split standard needs "
+          "transforms_test.json)"));
+    }
+    files.emplace_back(options.source / "transforms.json", false);
+  } else {
+    for (const char* split : {"train", "val", "test"}) {
+      const fs::path path = options.source / absl::StrCat("transforms_", split, ".json");
+      if (fs::is_regular_file(path, ec)) {
+        files.emplace_back(path, standard && std::string(split) == "test");
+      } else if (std::string(split) != "val") {
+        return absl::NotFoundError(absl::StrCat(
+            options.source.string(), ": no transforms.json, and ", path.filename().string(),
+            " is missing (the split layout needs transforms_train.json and "
+            "transforms_test.json)"));
+      }
+    }
+  }
+  ImportNerfSummary summary;
+  std::vector<DatasetView> views;
+  for (const auto& [path, targets] : files) {
+    summary.files.push_back(path);
+    IBR_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
+    Json file;
+    try {
+      file = Json::parse(text);
+    } catch (const Json::parse_error& e) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s: not JSON (at byte %d): %s", path.string(), e.byte, e.what()));
+    }
+    auto frames = file.find("frames");
+    if (!file.is_object() || frames == file.end() || !frames->is_array()) {
+      return absl::InvalidArgumentError(path.string() + ": no frames array");
+    }
+    for (size_t i = 0; i < frames->size(); ++i) {
+      absl::StatusOr<Frame> frame = ReadFrame((*frames)[i], file, path.parent_path(), options);
+      if (!frame.ok()) {
+        return Annotate(frame.status(), absl::StrFormat("%s: frames[%d]", path.string(), i));
+      }
+      frame->view.label = absl::StrFormat("%s: frames[%d]", path.string(), i);
+      frame->view.target = targets;
+      summary.composited += frame->rgba ? 1 : 0;
+      views.push_back(std::move(frame->view));
+    }
+  }
+  IBR_ASSIGN_OR_RETURN(DatasetSceneSummary written,
+                       WriteDatasetScene(views, {options.out, options.scene_name, options.force}));
+  summary.references = written.references;
+  summary.targets = written.targets;
+  return summary;
+}
+
+}  // namespace ibr
