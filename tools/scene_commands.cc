@@ -19,6 +19,7 @@
 #include "render/scene_depth.h"
 #include "scene/io/colmap.h"
 #include "scene/io/dataset.h"
+#include "scene/io/export.h"
 #include "scene/io/llff.h"
 #include "scene/io/nerf.h"
 #include "scene/io/shard.h"
@@ -363,6 +364,39 @@ void AddImportColmap(CLI::App& scene) {
   cmd->callback([options, depth_range] { RunImportColmap(*options, *depth_range); });
 }
 
+void AddExport(CLI::App& scene) {
+  auto options = std::make_shared<ExportOptions>();
+  auto format = std::make_shared<std::string>("colmap-bin");
+  CLI::App* cmd = scene.add_subcommand(
+      "export",
+      "Write a scene in another tool's format, so that COLMAP, NeRF or 3DGS trainers work on\n"
+      "the same scene; `ibr scene import` reads it back with the same poses and intrinsics.\n"
+      "colmap-text, colmap-bin: OUT/sparse/0 (no 3D points: a re-import needs --depth-range)\n"
+      "and OUT/images. llff: OUT/poses_bounds.npy (bounds = the depth ranges) and OUT/images\n"
+      "(needs fx = fy and the principal point at the centre). nerf: OUT/transforms_train.json\n"
+      "(the references) and transforms_test.json (the scene's targets/, if any), images in\n"
+      "OUT/train and OUT/test (no depth ranges: a re-import needs --depth-range).");
+  cmd->add_option("SCENE", options->scene, "Scene directory")->required();
+  cmd->add_option("--format", *format, "Format to write")
+      ->check(CLI::IsMember({"colmap-text", "colmap-bin", "llff", "nerf"}))
+      ->capture_default_str();
+  cmd->add_option("--out", options->out, "Dataset folder to write")->required();
+  cmd->add_flag("--force", options->force, "Replace OUT if it exists");
+  cmd->callback([options, format] {
+    options->format = *format == "colmap-text"  ? ExportFormat::kColmapText
+                      : *format == "colmap-bin" ? ExportFormat::kColmapBinary
+                      : *format == "llff"       ? ExportFormat::kLlff
+                                                : ExportFormat::kNerf;
+    auto summary = ExportScene(*options);
+    if (summary.ok()) {
+      std::cout << absl::StrFormat("wrote %s (%s): %d references, %d targets\n",
+                                   options->out.string(), *format, summary->references,
+                                   summary->targets);
+    }
+    Finish(summary.status());
+  });
+}
+
 void AddInfo(CLI::App& scene) {
   auto dir = std::make_shared<std::string>();
   auto quick = std::make_shared<bool>(false);
@@ -456,11 +490,12 @@ void AddShard(CLI::App& scene) {
 void AddSceneCommands(CLI::App& app) {
   CLI::App* scene = app.add_subcommand(
       "scene", "Build, import, inspect, add depth to and split scenes (synth, import, import-colmap,\n"
-      "info, depth, shard)");
+      "export, info, depth, shard)");
   scene->require_subcommand(1);
   AddSynth(*scene);
   AddImport(*scene);
   AddImportColmap(*scene);
+  AddExport(*scene);
   AddInfo(*scene);
   AddDepth(*scene);
   AddShard(*scene);

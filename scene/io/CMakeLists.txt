@@ -1,10 +1,11 @@
-# Scenes in and out, with OpenCV: image encode/decode, dataset import (COLMAP, LLFF, NeRF), the
+# Scenes in and out, with OpenCV: image encode/decode, dataset import (COLMAP, LLFF, NeRF) and export, the
 # synthetic scenes, sharding, camera path files.
 add_library(ibr_scene_io
   camera_path.cc camera_path.h
   depth_io.cc depth_io.h
   colmap.cc colmap.h
   dataset.cc dataset.h
+  export.cc export.h
   llff.cc llff.h
   nerf.cc nerf.h
   npy.cc npy.h

@@ -24,7 +24,7 @@ using ::testing::HasSubstr;
 
 TEST(Cli, EveryCommandHasHelp) {
   for (const std::string command :
-       {"", "scene", "scene synth", "scene import", "scene import-colmap", "scene info", "scene shard", "render",
+       {"", "scene", "scene synth", "scene import", "scene import-colmap", "scene export", "scene info", "scene shard", "render",
         "bench", "bench cache", "bench render", "bench transport", "tracker", "peer", "fetch",
         "health", "view", "demo"}) {
     const auto result = RunCommand(IbrBinary() + " " + command + " --help");

@@ -1,0 +1,136 @@
+#include "scene/io/export.h"
+
+#include <algorithm>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "common/fs.h"
+#include "common/status.h"
+#include "scene/io/colmap.h"
+#include "scene/io/llff.h"
+#include "scene/io/nerf.h"
+#include "scene/io/npy.h"
+#include "scene/scene.h"
+
+namespace ibr {
+namespace fs = std::filesystem;
+
+namespace {
+
+// Copies an image file into `dir` under `name`.
+absl::Status CopyImage(const fs::path& from, const fs::path& dir, const std::string& name) {
+  IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(from));
+  IBR_RETURN_IF_ERROR(CreateDirectories((dir / name).parent_path()));
+  return WriteFileAtomic(dir / name, bytes);
+}
+
+absl::Status WriteLlff(const Scene& scene, const fs::path& out) {
+  std::vector<const ReferenceImage*> images;
+  for (const ReferenceImage& image : scene.manifest.images) images.push_back(&image);
+  // LLFF's rows are in image name order.
+  std::sort(images.begin(), images.end(),
+            [](const ReferenceImage* a, const ReferenceImage* b) { return a->name < b->name; });
+  NpyMatrix poses{images.size(), kLlffColumns, {}};
+  for (const ReferenceImage* image : images) {
+    const Camera camera = scene.manifest.CameraOf(*image);
+    const Intrinsics& k = camera.intrinsics();
+    if (k.fx != k.fy || k.cx != k.width / 2.0 || k.cy != k.height / 2.0 ||
+        image->name.find('/') != std::string::npos) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "image %d '%s': LLFF holds one focal length, the principal point at the image centre "
+          "and file names without folders (fx %g fy %g cx %g cy %g, %dx%d)",
+          image->id.value(), image->name, k.fx, k.fy, k.cx, k.cy, k.width, k.height));
+    }
+    const auto row = LlffRowFromCamera(camera, image->depth_range);
+    poses.values.insert(poses.values.end(), row.begin(), row.end());
+    IBR_RETURN_IF_ERROR(CopyImage(scene.dir / kImagesDirName / image->name,
+                                  out / kImagesDirName, image->name));
+  }
+  return WriteNpyMatrix(out / "poses_bounds.npy", poses);
+}
+
+nlohmann::json NerfFrames(const std::vector<std::pair<std::string, Camera>>& cameras,
+                          const std::string& split) {
+  nlohmann::json frames = nlohmann::json::array();
+  for (const auto& [name, camera] : cameras) {
+    const Eigen::Matrix4d m = NerfTransformFromCamera(camera);
+    nlohmann::json matrix = nlohmann::json::array();
+    for (int r = 0; r < 4; ++r) matrix.push_back({m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
+    const Intrinsics& k = camera.intrinsics();
+    frames.push_back({{"file_path", absl::StrCat("./", split, "/", name)},
+                      {"fl_x", k.fx},
+                      {"fl_y", k.fy},
+                      {"cx", k.cx},
+                      {"cy", k.cy},
+                      {"w", k.width},
+                      {"h", k.height},
+                      {"transform_matrix", matrix}});
+  }
+  return frames;
+}
+
+absl::StatusOr<int> WriteNerf(const Scene& scene, const fs::path& out) {
+  std::vector<std::pair<std::string, Camera>> references;
+  for (const ReferenceImage& image : scene.manifest.images) {
+    references.emplace_back(image.name, scene.manifest.CameraOf(image));
+    IBR_RETURN_IF_ERROR(
+        CopyImage(scene.dir / kImagesDirName / image.name, out / "train", image.name));
+  }
+  std::vector<std::pair<std::string, Camera>> targets;
+  std::error_code ec;
+  const fs::path targets_dir = scene.dir / "targets";
+  if (fs::is_directory(targets_dir / "sparse", ec)) {
+    IBR_ASSIGN_OR_RETURN(ColmapModel model, ReadColmapModel(targets_dir / "sparse"));
+    IBR_ASSIGN_OR_RETURN(targets, ColmapPinholeCameras(model));
+    for (const auto& [name, camera] : targets) {
+      IBR_RETURN_IF_ERROR(CopyImage(targets_dir / kImagesDirName / name, out / "test", name));
+    }
+  }
+  for (const auto& [split, cameras] : {std::pair{"train", &references},
+                                       std::pair{"test", &targets}}) {
+    const nlohmann::json file = {{"frames", NerfFrames(*cameras, split)}};
+    IBR_RETURN_IF_ERROR(
+        WriteFileAtomic(out / absl::StrCat("transforms_", split, ".json"), file.dump(2)));
+  }
+  return static_cast<int>(targets.size());
+}
+
+}  // namespace
+
+absl::StatusOr<ExportSummary> ExportScene(const ExportOptions& options) {
+  IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(options.scene));
+  IBR_ASSIGN_OR_RETURN(StagingDir staging, StagingDir::Create(options.out));
+  ExportSummary summary;
+  summary.references = static_cast<int>(scene.manifest.images.size());
+  switch (options.format) {
+    case ExportFormat::kColmapText:
+    case ExportFormat::kColmapBinary: {
+      ColmapModel model = ColmapModelFromManifest(scene.manifest);
+      IBR_RETURN_IF_ERROR(WriteColmapModel(staging.path() / "sparse" / "0", model,
+                                           options.format == ExportFormat::kColmapText
+                                               ? ColmapFormat::kText
+                                               : ColmapFormat::kBinary));
+      for (const ReferenceImage& image : scene.manifest.images) {
+        IBR_RETURN_IF_ERROR(CopyImage(scene.dir / kImagesDirName / image.name,
+                                      staging.path() / kImagesDirName, image.name));
+      }
+      break;
+    }
+    case ExportFormat::kLlff:
+      IBR_RETURN_IF_ERROR(WriteLlff(scene, staging.path()));
+      break;
+    case ExportFormat::kNerf: {
+      IBR_ASSIGN_OR_RETURN(summary.targets, WriteNerf(scene, staging.path()));
+      break;
+    }
+  }
+  IBR_RETURN_IF_ERROR(staging.Commit(options.force));
+  return summary;
+}
+
+}  // namespace ibr
