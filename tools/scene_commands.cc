@@ -286,7 +286,7 @@ void AddImport(CLI::App& scene) {
           "camera_angle_x or fl_x/fl_y/cx/cy/w/h (global or per frame), OpenGL camera axes\n"
           "converted to ours, file_path with or without extension, RGBA composited onto\n"
           "--background; the depth range is --depth-range (required: the files give none).\n"
-          "Distorted captures (k1, k2, p1, p2) are refused for now."));
+          "k1 k2 p1 p2 distortion is undistorted as for COLMAP's OPENCV model."));
   cmd->add_option("SOURCE", flags->source, "Dataset folder (for COLMAP: a model or workspace)")
       ->required()
       ->check(CLI::ExistingDirectory);

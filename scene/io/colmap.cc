@@ -770,11 +770,10 @@ Eigen::Vector2d ColmapDistortNormalized(const ColmapCamera& camera, const Eigen:
           v * radial + 2 * p2 * u * v + p1 * (r2 + 2 * v * v)};
 }
 
-namespace {
-
-// Remaps a distorted image onto its pinhole camera with OpenCV. OpenCV puts
-// pixel centres at integer coordinates, so the principal point moves by -0.5.
-cv::Mat Undistort(const cv::Mat& distorted, const ColmapCamera& camera) {
+// OpenCV puts pixel centres at integer coordinates, so the principal point
+// moves by -0.5.
+cv::Mat UndistortColmapImage(const cv::Mat& distorted, const ColmapCamera& camera) {
+  if (!InfoOf(camera.model).distorted) return distorted;
   const Intrinsics k = PinholePart(camera);
   const std::vector<double>& p = camera.params;
   cv::Mat k_cv = (cv::Mat_<double>(3, 3) << k.fx, 0, k.cx - 0.5, 0, k.fy, k.cy - 0.5, 0, 0, 1);
@@ -800,8 +799,6 @@ cv::Mat Undistort(const cv::Mat& distorted, const ColmapCamera& camera) {
   cv::remap(distorted, undistorted, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
   return undistorted;
 }
-
-}  // namespace
 
 absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& options) {
   if (options.fallback_depth_range) {
@@ -892,7 +889,7 @@ absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& opti
     const bool is_jpeg = bytes->starts_with("\xFF\xD8\xFF");
     const bool distorted = InfoOf(camera.model).distorted;
     if (distorted || !(is_png || is_jpeg)) {
-      const cv::Mat pixels = distorted ? Undistort(decoded, camera) : decoded;
+      const cv::Mat pixels = UndistortColmapImage(decoded, camera);
       IBR_RETURN_IF_ERROR(Annotate(WriteReferenceImage(images_out, pixels, image), label));
       if (distorted) ++summary.undistorted;
     } else {

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <opencv2/core/mat.hpp>
 
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
@@ -153,6 +154,11 @@ struct ImportColmapSummary {
 // original image become black) and re-encoded in the original format. The
 // scene is written to a temporary directory and renamed into place.
 absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& options);
+
+// Remaps an image of `camera` onto its pinhole camera (the same focal lengths
+// and principal point; pixels whose source falls outside the image become
+// black), as ImportColmap does; an image of a pinhole camera is returned as is.
+cv::Mat UndistortColmapImage(const cv::Mat& image, const ColmapCamera& camera);
 
 // COLMAP's distortion of normalized image coordinates (x/z, y/z) for a camera
 // model; identity for the pinhole models. Exposed for tests.

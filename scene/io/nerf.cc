@@ -11,6 +11,7 @@
 #include "absl/strings/str_format.h"
 #include "common/fs.h"
 #include "common/status.h"
+#include "scene/io/colmap.h"
 #include "scene/io/image_io.h"
 
 namespace ibr {
@@ -52,6 +53,7 @@ absl::StatusOr<fs::path> FindImage(const fs::path& dir, const std::string& file_
 struct Frame {
   DatasetView view;
   bool rgba = false;
+  bool undistorted = false;
 };
 
 // One frame of a transforms file as a view.
@@ -93,12 +95,20 @@ absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::p
         "transform_matrix is not rigid (R^T R - I up to %g, det %g, last row %g %g %g %g)", error,
         m.topLeftCorner<3, 3>().determinant(), m(3, 0), m(3, 1), m(3, 2), m(3, 3)));
   }
-  for (const char* key : {"k1", "k2", "p1", "p2", "k3", "k4"}) {
+  // OPENCV's k1 k2 p1 p2 are undistorted as the COLMAP import does; the
+  // fisheye and higher-order terms are not.
+  double distortion[4] = {0, 0, 0, 0};
+  static constexpr const char* kDistortion[] = {"k1", "k2", "p1", "p2"};
+  for (int k = 0; k < 4; ++k) {
+    IBR_ASSIGN_OR_RETURN(std::optional<double> value, Number(frame, file, kDistortion[k]));
+    distortion[k] = value.value_or(0);
+  }
+  for (const char* key : {"k3", "k4"}) {
     IBR_ASSIGN_OR_RETURN(std::optional<double> k, Number(frame, file, key));
     if (k && *k != 0) {
       return absl::UnimplementedError(absl::StrCat(
-          key, " is ", *k, ": distorted NeRF captures are not supported yet (undistort them, "
-          "e.g. with nerfstudio's or COLMAP's undistorter, or import the COLMAP model)"));
+          key, " is ", *k, ": only k1 k2 p1 p2 distortion is undistorted (undistort the "
+          "capture first, e.g. with COLMAP's image_undistorter)"));
     }
   }
 
@@ -147,6 +157,8 @@ absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::p
   out.view.depth_range = *options.depth_range;
   out.view.name = fs::relative(out.view.source, options.source).generic_string();
 
+  const bool distorted = distortion[0] != 0 || distortion[1] != 0 || distortion[2] != 0 ||
+                         distortion[3] != 0;
   if (pixels.channels() == 4) {
     // Straight (not premultiplied) alpha, as PNG stores it.
     const cv::Vec3d background(options.background[2], options.background[1],
@@ -162,12 +174,23 @@ absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::p
         }
       }
     }
-    IBR_ASSIGN_OR_RETURN(out.view.bytes, EncodeImage(bgr, ImageEncoding::kPng));
+    pixels = bgr;
     out.view.name = fs::path(out.view.name).replace_extension(".png").generic_string();
     out.rgba = true;
   } else if (pixels.channels() != 3) {
     return absl::InvalidArgumentError(absl::StrFormat(
         "%s has %d channels (3 or 4 are read)", out.view.source.string(), pixels.channels()));
+  }
+  if (distorted) {
+    const Intrinsics& k = out.view.intrinsics;
+    const ColmapCamera camera{CameraId(1), ColmapCameraModel::kOpenCv, width, height,
+                              {k.fx, k.fy, k.cx, k.cy, distortion[0], distortion[1],
+                               distortion[2], distortion[3]}};
+    pixels = UndistortColmapImage(pixels, camera);
+    out.undistorted = true;
+  }
+  if (out.rgba || distorted) {
+    IBR_ASSIGN_OR_RETURN(out.view.bytes, EncodeImage(pixels, EncodingFromName(out.view.name)));
   }
   return out;
 }
@@ -243,6 +266,7 @@ absl::StatusOr<ImportNerfSummary> ImportNerf(const ImportNerfOptions& options) {
       frame->view.label = absl::StrFormat("%s: frames[%d]", path.string(), i);
       frame->view.target = targets;
       summary.composited += frame->rgba ? 1 : 0;
+      summary.undistorted += frame->undistorted ? 1 : 0;
       views.push_back(std::move(frame->view));
     }
   }

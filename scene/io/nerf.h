@@ -26,7 +26,9 @@ namespace ibr {
 // looking down -z). Ours: x right, y down, z forward, so world_from_cam =
 // M[:3,:3] * diag(1, -1, -1), centre M[:3,3]. cx, cy are in our continuous
 // pixel convention (nerfstudio's); without them the principal point is the
-// image centre, where Blender renders it.
+// image centre, where Blender renders it. `k1 k2 p1 p2` (OpenCV's radial and
+// tangential terms, global or per frame) are undistorted as the COLMAP import
+// does with an OPENCV camera, onto the pinhole camera with the same fx fy cx cy.
 
 // The transform_matrix of a camera (tests and export).
 Eigen::Matrix4d NerfTransformFromCamera(const Camera& camera);
@@ -52,7 +54,8 @@ struct ImportNerfSummary {
   std::vector<std::filesystem::path> files;  // the transforms files read
   int references = 0;
   int targets = 0;
-  int composited = 0;  // RGBA images composited onto the background
+  int composited = 0;   // RGBA images composited onto the background
+  int undistorted = 0;  // images remapped from k1 k2 p1 p2 distortion
 };
 
 // Imports a NeRF scene folder. Errors name the file, the frame index and the

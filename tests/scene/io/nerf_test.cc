@@ -183,6 +183,45 @@ TEST(ImportNerf, StandardSplitMakesTheTestFramesTargets) {
   EXPECT_TRUE(fs::exists(dir / "scene" / "targets" / "images" / "test/r_1.png"));
 }
 
+// Distortion is undistorted as the COLMAP import undistorts an OPENCV camera:
+// the same pixels, the same pinhole camera.
+TEST(ImportNerf, UndistortsAsTheColmapImport) {
+  TempDir dir;
+  cv::Mat bgr(kHeight, kWidth, CV_8UC3);
+  cv::randu(bgr, cv::Scalar::all(0), cv::Scalar::all(255));
+  fs::create_directories(dir / "nerf");
+  ASSERT_TRUE(cv::imwrite((dir / "nerf" / "a.png").string(), bgr));
+  Json file = {{"fl_x", 30}, {"fl_y", 29}, {"cx", 20.5}, {"cy", 14.5}, {"k1", -0.2}, {"k2", 0.05},
+               {"p1", 0.002}, {"p2", -0.001},
+               {"frames", {{{"file_path", "a"}, {"transform_matrix", Matrix(Eigen::Matrix4d::Identity())}}}}};
+  ASSERT_TRUE(WriteFileAtomic(dir / "nerf" / "transforms.json", file.dump()).ok());
+  auto summary = ImportNerf(Options(dir));
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->undistorted, 1);
+
+  ColmapModel model;
+  model.cameras.push_back({CameraId(1), ColmapCameraModel::kOpenCv, kWidth, kHeight,
+                           {30, 29, 20.5, 14.5, -0.2, 0.05, 0.002, -0.001}});
+  model.images.push_back({ImageId(1), Rigid3d(), CameraId(1), "a.png", {}});
+  ASSERT_TRUE(WriteColmapModel(dir / "colmap", model).ok());
+  ImportColmapOptions colmap;
+  colmap.model_dir = dir / "colmap";
+  colmap.images_dir = dir / "nerf";
+  colmap.out = dir / "from_colmap";
+  colmap.fallback_depth_range = DepthRange{2, 6};
+  ASSERT_TRUE(ImportColmap(colmap).ok());
+
+  auto nerf_scene = LoadScene(dir / "scene");
+  auto colmap_scene = LoadScene(dir / "from_colmap");
+  ASSERT_TRUE(nerf_scene.ok() && colmap_scene.ok());
+  EXPECT_EQ(nerf_scene->manifest.cameras[0].intrinsics, colmap_scene->manifest.cameras[0].intrinsics);
+  auto a = LoadImage(*nerf_scene, nerf_scene->manifest.images[0]);
+  auto b = LoadImage(*colmap_scene, colmap_scene->manifest.images[0]);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(cv::norm(*a, *b, cv::NORM_INF), 0);
+  EXPECT_GT(cv::norm(*a, bgr, cv::NORM_INF), 0);  // it did remap
+}
+
 struct MalformedCase {
   std::string name;
   std::function<void(const fs::path&, ImportNerfOptions&)> damage;
@@ -246,8 +285,8 @@ INSTANTIATE_TEST_SUITE_P(
                         ASSERT_TRUE(WriteFileAtomic(dir / "transforms_train.json", "{\"frames\": [").ok());
                       },
                       "transforms_train.json: not JSON"},
-        MalformedCase{"Distorted", EditFrame(0, [](Json& frame) { frame["k1"] = 0.1; }),
-                      "frames[0]: k1 is 0.1: distorted NeRF captures are not supported yet"},
+        MalformedCase{"FisheyeTerm", EditFrame(0, [](Json& frame) { frame["k3"] = 0.1; }),
+                      "frames[0]: k3 is 0.1: only k1 k2 p1 p2 distortion is undistorted"},
         MalformedCase{"NoTestSplit",
                       [](const fs::path& dir, ImportNerfOptions&) {
                         fs::remove(dir / "transforms_test.json");
