@@ -1,4 +1,6 @@
 #include <algorithm>
+#include <array>
+#include <cstdint>
 #include <cmath>
 #include <initializer_list>
 #include <iostream>
@@ -16,6 +18,10 @@
 #include "common/status.h"
 #include "render/scene_depth.h"
 #include "scene/io/colmap.h"
+#include "scene/io/dataset.h"
+#include "scene/io/export.h"
+#include "scene/io/llff.h"
+#include "scene/io/nerf.h"
 #include "scene/io/shard.h"
 #include "scene/io/synth.h"
 #include "scene/scene.h"
@@ -142,44 +148,252 @@ void AddSynth(CLI::App& scene) {
   });
 }
 
+// Runs a COLMAP import and reports it; `import` and `import-colmap` share it.
+void RunImportColmap(ImportColmapOptions& options, const std::string& depth_range) {
+  if (!depth_range.empty()) {
+    auto range = ParseDepthRange(depth_range);
+    if (!range.ok()) return Finish(range.status());
+    options.fallback_depth_range = *range;
+  }
+  auto summary = ImportColmap(options);
+  if (summary.ok()) {
+    std::cout << absl::StrFormat(
+        "wrote %s: %d images from the COLMAP %s model %s (images from %s; %d undistorted); "
+        "depth range from 3D points for %d, from --depth-range for %d\n",
+        options.out.string(), summary->images,
+        summary->format == ColmapFormat::kBinary ? "binary" : "text",
+        summary->model_dir.string(), summary->images_dir.string(), summary->undistorted,
+        summary->depth_from_points, summary->depth_from_fallback);
+  }
+  Finish(WithFlags(summary.status(),
+                   {{"ImportColmapOptions.fallback_depth_range", "--depth-range NEAR,FAR"},
+                    {"ImportColmapOptions.images_dir", "--images DIR"}}));
+}
+
+constexpr char kColmapImportHelp[] =
+    "COLMAP: a text (cameras.txt, images.txt, points3D.txt) or binary (cameras.bin, images.bin,\n"
+    "points3D.bin; taken when both are there) model, in the folder given or in its sparse/0,\n"
+    "sparse or 0; the images in --images or else the first of images/ in the folder, beside\n"
+    "the model folder or beside its parent. SIMPLE_PINHOLE and PINHOLE cameras are taken as\n"
+    "they are and their images copied byte for byte; SIMPLE_RADIAL, RADIAL and OPENCV cameras\n"
+    "are undistorted with OpenCV onto a pinhole camera with the same focal length and\n"
+    "principal point. Each image's depth range comes from the 3D points it observes (robust\n"
+    "quantiles with a margin).";
+
+constexpr char kDepthRangeHelp[] =
+    "NEAR,FAR (scene units, along the optical axis) for images that observe no 3D point, or "
+    "all images when there is no points3D file";
+
+// The flags of `ibr scene import`, before they are mapped onto the options of
+// the format's importer.
+struct ImportFlags {
+  std::filesystem::path source;
+  std::filesystem::path out;
+  std::string format = "auto";
+  std::filesystem::path images;
+  std::string name;
+  std::string depth_range;
+  std::string split = "none";
+  std::string background = "white";
+  bool force = false;
+};
+
+// "white", "black" or "R,G,B" (0..255 each).
+absl::StatusOr<std::array<uint8_t, 3>> ParseBackground(const std::string& text) {
+  if (text == "white") return std::array<uint8_t, 3>{255, 255, 255};
+  if (text == "black") return std::array<uint8_t, 3>{0, 0, 0};
+  std::vector<std::string> parts = absl::StrSplit(text, ',');
+  std::array<uint8_t, 3> rgb;
+  for (size_t k = 0; parts.size() == 3 && k < 3; ++k) {
+    int value;
+    if (!absl::SimpleAtoi(parts[k], &value) || value < 0 || value > 255) break;
+    rgb[k] = static_cast<uint8_t>(value);
+    if (k == 2) return rgb;
+  }
+  return absl::InvalidArgumentError(absl::StrCat(
+      "--background '", text, "': expected white, black or R,G,B (0..255 each), e.g. 128,128,128"));
+}
+
+void RunImportNerf(const ImportFlags& flags) {
+  ImportNerfOptions options;
+  options.source = flags.source;
+  options.out = flags.out;
+  options.scene_name = flags.name;
+  options.split = flags.split == "standard" ? DatasetSplit::kStandard : DatasetSplit::kNone;
+  options.force = flags.force;
+  if (!flags.images.empty()) {
+    return Finish(absl::InvalidArgumentError(
+        "--images: a NeRF scene's images are where each frame's file_path says"));
+  }
+  if (!flags.depth_range.empty()) {
+    auto range = ParseDepthRange(flags.depth_range);
+    if (!range.ok()) return Finish(range.status());
+    options.depth_range = *range;
+  }
+  auto background = ParseBackground(flags.background);
+  if (!background.ok()) return Finish(background.status());
+  options.background = *background;
+  auto summary = ImportNerf(options);
+  if (summary.ok()) {
+    std::cout << absl::StrFormat(
+        "wrote %s: %d references, %d targets from the NeRF scene %s (%d files; %d RGBA images "
+        "composited onto %s)\n",
+        flags.out.string(), summary->references, summary->targets, flags.source.string(),
+        summary->files.size(), summary->composited, flags.background);
+  }
+  Finish(WithFlags(summary.status(), {{"ImportNerfOptions.depth_range", "--depth-range NEAR,FAR"},
+                                      {"ImportNerfOptions.split", "--split"}}));
+}
+
+void RunImportLlff(const ImportFlags& flags) {
+  if (!flags.depth_range.empty()) {
+    return Finish(absl::InvalidArgumentError(
+        "--depth-range: an LLFF scene's depth ranges are the bounds of poses_bounds.npy"));
+  }
+  ImportLlffOptions options;
+  options.source = flags.source;
+  options.images_dir = flags.images;
+  options.out = flags.out;
+  options.scene_name = flags.name;
+  options.split = flags.split == "standard" ? DatasetSplit::kStandard : DatasetSplit::kNone;
+  options.force = flags.force;
+  auto summary = ImportLlff(options);
+  if (summary.ok()) {
+    std::cout << absl::StrFormat(
+        "wrote %s: %d references, %d targets from the LLFF scene %s (images from %s, %.4g "
+        "times the poses' size)\n",
+        flags.out.string(), summary->references, summary->targets, flags.source.string(),
+        summary->images_dir.string(), summary->scale);
+  }
+  Finish(WithFlags(summary.status(), {{"ImportLlffOptions.images_dir", "--images DIR"}}));
+}
+
+void AddImport(CLI::App& scene) {
+  auto flags = std::make_shared<ImportFlags>();
+  CLI::App* cmd = scene.add_subcommand(
+      "import",
+      absl::StrCat(
+          "Import a dataset folder as a scene, written to a temporary folder and renamed into\n"
+          "place (a failed import writes nothing). The format is detected from what SOURCE\n"
+          "holds (--format auto): LLFF when it has poses_bounds.npy, NeRF when it has\n"
+          "transforms.json or transforms_train.json, else COLMAP.\n",
+          kColmapImportHelp,
+          "\nLLFF: poses_bounds.npy (N x 17 float64: a camera-to-world [down right backwards |\n"
+          "centre | H W f] and near, far bounds per image, in image name order) with the\n"
+          "images of --images or else the first of images/, images_4/, images_8/ (the\n"
+          "intrinsics scaled to the images' size); depth ranges from the bounds.\n"
+          "NeRF: transforms.json, or transforms_train.json (+ _val) and transforms_test.json;\n"
+          "camera_angle_x or fl_x/fl_y/cx/cy/w/h (global or per frame), OpenGL camera axes\n"
+          "converted to ours, file_path with or without extension, RGBA composited onto\n"
+          "--background; the depth range is --depth-range (required: the files give none).\n"
+          "k1 k2 p1 p2 distortion is undistorted as for COLMAP's OPENCV model."));
+  cmd->add_option("SOURCE", flags->source, "Dataset folder (for COLMAP: a model or workspace)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--out", flags->out, "Scene directory to write")->required();
+  cmd->add_option("--format", flags->format, "Dataset format; auto detects it from SOURCE")
+      ->check(CLI::IsMember({"auto", "colmap", "llff", "nerf"}))
+      ->capture_default_str();
+  cmd->add_option("--images", flags->images,
+                  "Directory of the images (default: found in SOURCE by the format's layout)")
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--name", flags->name, "Scene name (default: the name of OUT)");
+  cmd->add_option("--depth-range", flags->depth_range,
+                  absl::StrCat("COLMAP: ", kDepthRangeHelp,
+                               ". NeRF: every view's range (required, e.g. 2,6 for the Blender "
+                               "scenes)"));
+  cmd->add_option("--split", flags->split,
+                  "standard: hold out the format's customary test views as targets with ground "
+                  "truth (OUT/targets/images, OUT/targets/sparse; LLFF: every 8th image from the "
+                  "first; NeRF: the test split); none: every view is a reference")
+      ->check(CLI::IsMember({"none", "standard"}))
+      ->capture_default_str();
+  cmd->add_option("--background", flags->background,
+                  "NeRF: the colour RGBA images are composited onto: white, black or R,G,B")
+      ->capture_default_str();
+  cmd->add_flag("--force", flags->force, "Replace OUT if it exists");
+  cmd->callback([flags] {
+    DetectedDataset dataset{DatasetFormat::kColmap, flags->source};
+    if (flags->format == "auto") {
+      auto detected = DetectDataset(flags->source);
+      if (!detected.ok()) return Finish(detected.status());
+      dataset = *detected;
+    } else if (flags->format != "colmap") {
+      dataset.format = flags->format == "llff" ? DatasetFormat::kLlff : DatasetFormat::kNerf;
+    }
+    switch (dataset.format) {
+      case DatasetFormat::kLlff:
+        return RunImportLlff(*flags);
+      case DatasetFormat::kNerf:
+        return RunImportNerf(*flags);
+      case DatasetFormat::kColmap:
+        break;
+    }
+    if (flags->split != "none") {
+      return Finish(absl::InvalidArgumentError(
+          "--split standard: COLMAP models have no customary held-out views (--split none)"));
+    }
+    ImportColmapOptions options;
+    options.model_dir = flags->source;
+    options.images_dir = flags->images;
+    options.out = flags->out;
+    options.scene_name = flags->name;
+    options.force = flags->force;
+    RunImportColmap(options, flags->depth_range);
+  });
+}
+
+// `import-colmap --model DIR`: the COLMAP import under its first name.
 void AddImportColmap(CLI::App& scene) {
   auto options = std::make_shared<ImportColmapOptions>();
   auto depth_range = std::make_shared<std::string>();
   CLI::App* cmd = scene.add_subcommand(
-      "import-colmap",
-      "Import a COLMAP text model (cameras.txt, images.txt, points3D.txt) as a scene.\n"
-      "SIMPLE_PINHOLE and PINHOLE cameras are taken as they are and their images copied\n"
-      "byte for byte; SIMPLE_RADIAL, RADIAL and OPENCV cameras are undistorted with OpenCV\n"
-      "onto a pinhole camera with the same focal length and principal point. Each image's\n"
-      "depth range comes from the 3D points it observes (robust quantiles with a margin).");
-  cmd->add_option("--model", options->model_dir, "Directory of the COLMAP text model")
+      "import-colmap", absl::StrCat("Import a COLMAP model as a scene (as `import --format "
+                                    "colmap`).\n",
+                                    kColmapImportHelp));
+  cmd->add_option("--model", options->model_dir, "Directory of the COLMAP model, or a workspace")
       ->required()
       ->check(CLI::ExistingDirectory);
-  cmd->add_option("--images", options->images_dir, "Directory of the images, by name")
-      ->required()
+  cmd->add_option("--images", options->images_dir,
+                  "Directory of the images, by name (default: found beside the model)")
       ->check(CLI::ExistingDirectory);
   cmd->add_option("--out", options->out, "Scene directory to write")->required();
   cmd->add_option("--name", options->scene_name, "Scene name (default: the name of OUT)");
-  cmd->add_option("--depth-range", *depth_range,
-                  "NEAR,FAR (scene units, along the optical axis) for images that observe no "
-                  "3D point, or all images when there is no points3D.txt");
+  cmd->add_option("--depth-range", *depth_range, kDepthRangeHelp);
   cmd->add_flag("--force", options->force, "Replace OUT if it exists");
-  cmd->callback([options, depth_range] {
-    if (!depth_range->empty()) {
-      auto range = ParseDepthRange(*depth_range);
-      if (!range.ok()) return Finish(range.status());
-      options->fallback_depth_range = *range;
-    }
-    auto summary = ImportColmap(*options);
+  cmd->callback([options, depth_range] { RunImportColmap(*options, *depth_range); });
+}
+
+void AddExport(CLI::App& scene) {
+  auto options = std::make_shared<ExportOptions>();
+  auto format = std::make_shared<std::string>("colmap-bin");
+  CLI::App* cmd = scene.add_subcommand(
+      "export",
+      "Write a scene in another tool's format, so that COLMAP, NeRF or 3DGS trainers work on\n"
+      "the same scene; `ibr scene import` reads it back with the same poses and intrinsics.\n"
+      "colmap-text, colmap-bin: OUT/sparse/0 (no 3D points: a re-import needs --depth-range)\n"
+      "and OUT/images. llff: OUT/poses_bounds.npy (bounds = the depth ranges) and OUT/images\n"
+      "(needs fx = fy and the principal point at the centre). nerf: OUT/transforms_train.json\n"
+      "(the references) and transforms_test.json (the scene's targets/, if any), images in\n"
+      "OUT/train and OUT/test (no depth ranges: a re-import needs --depth-range).");
+  cmd->add_option("SCENE", options->scene, "Scene directory")->required();
+  cmd->add_option("--format", *format, "Format to write")
+      ->check(CLI::IsMember({"colmap-text", "colmap-bin", "llff", "nerf"}))
+      ->capture_default_str();
+  cmd->add_option("--out", options->out, "Dataset folder to write")->required();
+  cmd->add_flag("--force", options->force, "Replace OUT if it exists");
+  cmd->callback([options, format] {
+    options->format = *format == "colmap-text"  ? ExportFormat::kColmapText
+                      : *format == "colmap-bin" ? ExportFormat::kColmapBinary
+                      : *format == "llff"       ? ExportFormat::kLlff
+                                                : ExportFormat::kNerf;
+    auto summary = ExportScene(*options);
     if (summary.ok()) {
-      std::cout << absl::StrFormat(
-          "wrote %s: %d images (%d undistorted); depth range from 3D points for %d, from "
-          "--depth-range for %d\n",
-          options->out.string(), summary->images, summary->undistorted,
-          summary->depth_from_points, summary->depth_from_fallback);
+      std::cout << absl::StrFormat("wrote %s (%s): %d references, %d targets\n",
+                                   options->out.string(), *format, summary->references,
+                                   summary->targets);
     }
-    Finish(WithFlags(summary.status(),
-                     {{"ImportColmapOptions.fallback_depth_range", "--depth-range NEAR,FAR"}}));
+    Finish(summary.status());
   });
 }
 
@@ -275,11 +489,13 @@ void AddShard(CLI::App& scene) {
 
 void AddSceneCommands(CLI::App& app) {
   CLI::App* scene = app.add_subcommand(
-      "scene", "Build, import, inspect, add depth to and split scenes (synth, import-colmap, info, depth,\n"
-      "shard)");
+      "scene", "Build, import, inspect, add depth to and split scenes (synth, import, import-colmap,\n"
+      "export, info, depth, shard)");
   scene->require_subcommand(1);
   AddSynth(*scene);
+  AddImport(*scene);
   AddImportColmap(*scene);
+  AddExport(*scene);
   AddInfo(*scene);
   AddDepth(*scene);
   AddShard(*scene);
