@@ -32,6 +32,25 @@ cv::Mat TwoLayerDepth(const Camera& camera) {
   return depth;
 }
 
+// Of a rasterised two-layer depth: the pixels covered, those within 1e-4 of
+// the truth, and those between the layers (a rubber sheet across the jump).
+struct Counts {
+  int covered = 0, right = 0, between = 0;
+};
+Counts Agreement(const cv::Mat& depth, const cv::Mat& truth) {
+  Counts n;
+  for (int r = 0; r < depth.rows; ++r) {
+    for (int c = 0; c < depth.cols; ++c) {
+      const float z = depth.at<float>(r, c);
+      if (z == 0) continue;
+      ++n.covered;
+      n.right += std::abs(z - truth.at<float>(r, c)) <= 1e-4 * truth.at<float>(r, c);
+      n.between += z > 3.05f && z < 5.95f;
+    }
+  }
+  return n;
+}
+
 TEST(RasteriseDepthMaps, FrontLayerWinsAndTheMeshBreaksAtTheJump) {
   const Camera target = At(0.05, 0.02);
   std::vector<DepthMapView> maps;
@@ -40,17 +59,7 @@ TEST(RasteriseDepthMaps, FrontLayerWinsAndTheMeshBreaksAtTheJump) {
     maps.push_back({reference, TwoLayerDepth(reference), cv::Mat()});
   }
   const cv::Mat depth = RasteriseDepthMaps(target, maps, DepthWarpOptions());
-  const cv::Mat truth = TwoLayerDepth(target);
-  int covered = 0, right = 0, between = 0;
-  for (int r = 0; r < depth.rows; ++r) {
-    for (int c = 0; c < depth.cols; ++c) {
-      const float z = depth.at<float>(r, c);
-      if (z == 0) continue;
-      ++covered;
-      right += std::abs(z - truth.at<float>(r, c)) <= 1e-4 * truth.at<float>(r, c);
-      between += z > 3.05f && z < 5.95f;
-    }
-  }
+  const auto [covered, right, between] = Agreement(depth, TwoLayerDepth(target));
   EXPECT_GT(covered, 0.97 * depth.total());
   EXPECT_GT(right, 0.99 * covered);  // planes are drawn exactly
   EXPECT_EQ(between, 0);             // no rubber sheet across the jump
@@ -70,17 +79,7 @@ TEST(RasteriseDepthMaps, AReferenceSharperThanTheTargetIsMeshedAtTheTargetsScale
     maps.push_back({reference, TwoLayerDepth(reference), cv::Mat()});
   }
   const cv::Mat depth = RasteriseDepthMaps(target, maps, DepthWarpOptions());
-  const cv::Mat truth = TwoLayerDepth(target);
-  int covered = 0, right = 0, between = 0;
-  for (int r = 0; r < depth.rows; ++r) {
-    for (int c = 0; c < depth.cols; ++c) {
-      const float z = depth.at<float>(r, c);
-      if (z == 0) continue;
-      ++covered;
-      right += std::abs(z - truth.at<float>(r, c)) <= 1e-4 * truth.at<float>(r, c);
-      between += z > 3.05f && z < 5.95f;
-    }
-  }
+  const auto [covered, right, between] = Agreement(depth, TwoLayerDepth(target));
   EXPECT_GT(covered, 0.95 * depth.total());
   EXPECT_GT(right, 0.98 * covered);
   EXPECT_EQ(between, 0);
