@@ -31,8 +31,10 @@ add_executable(ibr
   bench_transport.cc bench_transport.h
   main.cc
   plot.cc plot.h
+  eval_command.cc
   render_command.cc
   scene_commands.cc
+  target_render.cc target_render.h
   view_command.cc
 )
 target_link_libraries(ibr PRIVATE ibr_warnings ibr_cli ibr_viewer ibr_tracker ibr_peer ibr_buffer

@@ -11,6 +11,8 @@ namespace ibr {
 void AddSceneCommands(CLI::App& app);
 // `ibr render`.
 void AddRenderCommand(CLI::App& app);
+// `ibr eval`.
+void AddEvalCommand(CLI::App& app);
 // `ibr bench cache | render | transport`.
 void AddBenchCommands(CLI::App& app);
 // `ibr tracker`, `ibr peer`, `ibr fetch`, `ibr health`.

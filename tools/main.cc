@@ -8,11 +8,13 @@ int main(int argc, char** argv) {
       argc, argv,
       "ibr: peer-to-peer image-based rendering.\n"
       "Reference photographs with their camera calibration are spread over peers; a viewer\n"
-      "fetches the most useful ones and renders novel views on the CPU by epipolar search.\n"
+      "fetches the most useful ones and renders novel views on the CPU: by warping the depth\n"
+      "maps a scene ships, or by epipolar search where it ships none.\n"
       "Run `ibr <command> --help` for the options of each command.",
       [](CLI::App& app) {
         ibr::AddSceneCommands(app);
         ibr::AddRenderCommand(app);
+        ibr::AddEvalCommand(app);
         ibr::AddBenchCommands(app);
         ibr::AddNetworkCommands(app);
         ibr::AddViewCommands(app);

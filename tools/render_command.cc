@@ -1,12 +1,10 @@
-#include <chrono>
-#include <iostream>
-#include <map>
-#include <string>
-#include <utility>
-
 #include <glog/logging.h>
+
+#include <iostream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <string>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -14,15 +12,16 @@
 #include "absl/strings/string_view.h"
 #include "common/fs.h"
 #include "common/status.h"
-#include "scene/io/colmap.h"
 #include "render/metrics.h"
 #include "render/renderer.h"
+#include "scene/io/colmap.h"
 #include "scene/io/depth_io.h"
 #include "scene/io/image_io.h"
-#include "scene/scene.h"
 #include "scene/io/synth.h"
+#include "scene/scene.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
+#include "tools/target_render.h"
 
 namespace ibr {
 namespace fs = std::filesystem;
@@ -30,9 +29,9 @@ namespace {
 
 struct RenderCommandOptions {
   fs::path scene;
-  fs::path targets;       // COLMAP text model of the target poses
+  fs::path targets;  // COLMAP text model of the target poses
   fs::path out;
-  fs::path ground_truth;  // optional: images by target name
+  fs::path ground_truth;        // optional: images by target name
   fs::path ground_truth_depth;  // optional: <stem>.pfm per target (method oracle)
   std::string method = "auto";
   std::string cost = "sad";
@@ -71,24 +70,6 @@ absl::Status InTermsOfFlags(const absl::Status& status) {
   return absl::Status(status.code(), message);
 }
 
-// A reference as rendering takes it: decoded, with its depth map where the
-// scene ships one (a map that is missing or fails its checks is warned about
-// and left out: the reference is then used with searched depth).
-absl::StatusOr<ReferenceView> LoadReference(const Scene& scene, const ReferenceImage& image) {
-  IBR_ASSIGN_OR_RETURN(cv::Mat bgr, LoadImage(scene, image));
-  ReferenceView view(image.id, scene.manifest.CameraOf(image), bgr);
-  if (!image.depth.has_value()) return view;
-  absl::StatusOr<DepthMap> map = LoadDepthMap(scene, image);
-  if (map.ok()) {
-    view.depth = map->depth;
-    view.confidence = map->confidence;
-  } else {
-    LOG(WARNING) << map.status().message() << "; image " << image.id
-                 << " is used without it (its depth is searched)";
-  }
-  return view;
-}
-
 absl::Status RunRender(RenderCommandOptions o) {
   IBR_ASSIGN_OR_RETURN(o.render.method, ParseRenderMethod(o.method));
   IBR_ASSIGN_OR_RETURN(o.render.match_cost, ParseMatchCost(o.cost));
@@ -104,61 +85,39 @@ absl::Status RunRender(RenderCommandOptions o) {
   fs::create_directories(o.out, ec);
   if (ec) return absl::PermissionDeniedError(o.out.string() + ": cannot create: " + ec.message());
 
-  const SceneManifest& m = scene.manifest;
-  std::vector<Camera> cameras;
-  std::vector<const ReferenceImage*> present;
-  for (ImageId id : scene.present) {
-    present.push_back(m.FindImage(id));
-    cameras.push_back(m.CameraOf(*present.back()));
-  }
-  if (present.empty())
+  if (scene.present.empty())
     return absl::FailedPreconditionError(o.scene.string() + ": no images present");
-  std::map<size_t, ReferenceView> decoded;  // only the references some target uses
-  std::string csv = "name,method,ms,psnr,ssim,coverage\n";
-  Progress progress("render");
-  const double focus = std::sqrt(m.depth_range.near * m.depth_range.far);
   if (o.depth_refs < 1 || o.spare_refs < 0) {
     return absl::InvalidArgumentError(absl::StrFormat(
         "--depth-refs %d, --spare-refs %d: need >= 1 and >= 0", o.depth_refs, o.spare_refs));
   }
-  const bool warp = scene.depth_present.size() == scene.present.size() &&
-                    (o.render.method == RenderMethod::kDepth ||
-                     o.render.method == RenderMethod::kAuto);
-  const int k = warp ? o.depth_refs + o.spare_refs : o.render.refs;
+  TargetRenderer renderer(scene, o.depth_refs, o.spare_refs);
+  std::string csv = "name,method,ms,psnr,ssim,coverage\n";
+  Progress progress("render");
   for (size_t t = 0; t < targets.size(); ++t) {
     const auto& [name, camera] = targets[t];
-    std::vector<ReferenceView> refs;
-    for (size_t index : SelectReferences(camera, cameras, k, focus)) {
-      if (!decoded.contains(index)) {
-        IBR_ASSIGN_OR_RETURN(ReferenceView view, LoadReference(scene, *present[index]));
-        decoded.emplace(index, std::move(view));
-      }
-      refs.push_back(decoded.at(index));
-    }
     RenderOptions options = o.render;
-    if (warp) options.refs = o.depth_refs;
-    options.depth_range = TargetDepthRange(m.depth_range, camera, refs);
     if (options.method == RenderMethod::kOracle) {
       IBR_ASSIGN_OR_RETURN(
           options.oracle_depth,
           ReadDepthMap(o.ground_truth_depth / fs::path(name).replace_extension(".pfm")));
     }
-    const auto start = std::chrono::steady_clock::now();
-    absl::StatusOr<RenderResult> result = RenderView(camera, refs, options);
-    const double ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-    if (!result.ok()) return Annotate(InTermsOfFlags(result.status()), "target '" + name + "'");
+    absl::StatusOr<TargetRenderer::View> view = renderer.Render(camera, std::move(options));
+    if (!view.ok()) return Annotate(InTermsOfFlags(view.status()), "target '" + name + "'");
+    const RenderResult& result = view->result;
+    const double ms = view->ms;
+    const DepthRange& range = view->options.depth_range;
     const fs::path out_name = fs::path(name).replace_extension(".png");
-    IBR_ASSIGN_OR_RETURN(std::string png, EncodeImage(result->bgr, ImageEncoding::kPng));
+    IBR_ASSIGN_OR_RETURN(std::string png, EncodeImage(result.bgr, ImageEncoding::kPng));
     fs::create_directories((o.out / out_name).parent_path(), ec);
     IBR_RETURN_IF_ERROR(WriteFileAtomic(o.out / out_name, png));
-    if (o.write_depth && !result->depth.empty()) {
+    if (o.write_depth && !result.depth.empty()) {
       // 8-bit inverse depth over the searched range: white near, black far or unknown.
-      const double s_far = 1.0 / options.depth_range.far, s_near = 1.0 / options.depth_range.near;
-      cv::Mat inverse = 1.0 / result->depth;
+      const double s_far = 1.0 / range.far, s_near = 1.0 / range.near;
+      cv::Mat inverse = 1.0 / result.depth;
       cv::Mat grey;
       inverse.convertTo(grey, CV_8U, 255.0 / (s_near - s_far), -255.0 * s_far / (s_near - s_far));
-      grey.setTo(0, result->depth <= 0);
+      grey.setTo(0, result.depth <= 0);
       cv::Mat bgr;
       cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
       IBR_ASSIGN_OR_RETURN(std::string depth_png, EncodeImage(bgr, ImageEncoding::kPng));
@@ -171,19 +130,19 @@ absl::Status RunRender(RenderCommandOptions o) {
       const fs::path truth_path = o.ground_truth / name;
       IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(truth_path));
       IBR_ASSIGN_OR_RETURN(cv::Mat truth, DecodeImage(bytes, truth_path.string()));
-      if (truth.size() != result->bgr.size()) {
+      if (truth.size() != result.bgr.size()) {
         return absl::InvalidArgumentError(truth_path.string() + ": not the target's size");
       }
       // Quality over the pixels some reference sees; how many that is, is coverage.
-      quality = absl::StrFormat("%.3f,%.4f,%.4f", Psnr(result->bgr, truth, result->coverage),
-                                Ssim(result->bgr, truth, result->coverage),
-                                Coverage(result->coverage));
+      quality =
+          absl::StrFormat("%.3f,%.4f,%.4f", Psnr(result.bgr, truth, result.coverage),
+                          Ssim(result.bgr, truth, result.coverage), Coverage(result.coverage));
     }
-    absl::StrAppendFormat(&csv, "%s,%s,%.2f,%s\n", name, RenderMethodName(result->method), ms,
+    absl::StrAppendFormat(&csv, "%s,%s,%.2f,%s\n", name, RenderMethodName(result.method), ms,
                           quality);
-    LOG(INFO) << name << ": " << result->reason;
-    if (result->method == RenderMethod::kEpipolar) {
-      const RenderResult::MeshStats& mesh = result->mesh;
+    LOG(INFO) << name << ": " << result.reason;
+    if (result.method == RenderMethod::kEpipolar) {
+      const RenderResult::MeshStats& mesh = result.mesh;
       LOG(INFO) << absl::StrFormat(
           "%s: mesh of %d coarse vertices (%d textureless), %d refined, %d interpolated", name,
           mesh.coarse, mesh.textureless, mesh.refined, mesh.interpolated);
@@ -214,7 +173,8 @@ void AddRenderCommand(CLI::App& app) {
       ->required()
       ->check(CLI::ExistingDirectory);
   cmd->add_option("--out", o->out, "Directory for the rendered views")->required();
-  cmd->add_option("--method", o->method, "auto|depth|epipolar|planesweep|nearest|homography|oracle (auto: depth where "
+  cmd->add_option("--method", o->method,
+                  "auto|depth|epipolar|planesweep|nearest|homography|oracle (auto: depth where "
                   "every reference used ships its depth map, else epipolar)")
       ->capture_default_str();
   cmd->add_option("--refs", o->render.refs, "References per view (searched depth)")

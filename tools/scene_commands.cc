@@ -237,9 +237,10 @@ void RunImportNerf(const ImportFlags& flags) {
   if (summary.ok()) {
     std::cout << absl::StrFormat(
         "wrote %s: %d references, %d targets from the NeRF scene %s (%d files; %d RGBA images "
-        "composited onto %s)\n",
+        "composited onto %s; depth range %.4g,%.4g%s)\n",
         flags.out.string(), summary->references, summary->targets, flags.source.string(),
-        summary->files.size(), summary->composited, flags.background);
+        summary->files.size(), summary->composited, flags.background, summary->depth_range.near,
+        summary->depth_range.far, flags.depth_range.empty() ? ", derived: --depth-range sets it" : "");
   }
   Finish(WithFlags(summary.status(), {{"ImportNerfOptions.depth_range", "--depth-range NEAR,FAR"},
                                       {"ImportNerfOptions.split", "--split"}}));
@@ -280,12 +281,15 @@ void AddImport(CLI::App& scene) {
           kColmapImportHelp,
           "\nLLFF: poses_bounds.npy (N x 17 float64: a camera-to-world [down right backwards |\n"
           "centre | H W f] and near, far bounds per image, in image name order) with the\n"
-          "images of --images or else the first of images/, images_4/, images_8/ (the\n"
+          "images of --images or else the first of images/, images_4/, images_8/ (with\n"
+          "--split standard images_8/ first: the protocol scores at an eighth of the size; the\n"
           "intrinsics scaled to the images' size); depth ranges from the bounds.\n"
           "NeRF: transforms.json, or transforms_train.json (+ _val) and transforms_test.json;\n"
           "camera_angle_x or fl_x/fl_y/cx/cy/w/h (global or per frame), OpenGL camera axes\n"
           "converted to ours, file_path with or without extension, RGBA composited onto\n"
-          "--background; the depth range is --depth-range (required: the files give none).\n"
+          "--background; the depth range is --depth-range, else the file's near and far keys,\n"
+          "else to the far corner of its aabb_scale box, else, where the cameras converge on\n"
+          "one point (an object capture), 0.5 to 1.5 times its depth in the views.\n"
           "k1 k2 p1 p2 distortion is undistorted as for COLMAP's OPENCV model."));
   cmd->add_option("SOURCE", flags->source, "Dataset folder (for COLMAP: a model or workspace)")
       ->required()

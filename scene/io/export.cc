@@ -93,7 +93,11 @@ absl::StatusOr<int> WriteNerf(const Scene& scene, const fs::path& out) {
   }
   for (const auto& [split, cameras] : {std::pair{"train", &references},
                                        std::pair{"test", &targets}}) {
-    const nlohmann::json file = {{"frames", NerfFrames(*cameras, split)}};
+    // near and far: the scene's depth range, which transforms files do not
+    // otherwise carry (ImportNerf reads them back).
+    const nlohmann::json file = {{"near", scene.manifest.depth_range.near},
+                                 {"far", scene.manifest.depth_range.far},
+                                 {"frames", NerfFrames(*cameras, split)}};
     IBR_RETURN_IF_ERROR(
         WriteFileAtomic(out / absl::StrCat("transforms_", split, ".json"), file.dump(2)));
   }

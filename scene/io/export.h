@@ -32,7 +32,8 @@ struct ExportSummary {
 //                     its principal point off the centre, or a name with a folder
 //   nerf              OUT/transforms_train.json (the references), transforms_test.json
 //                     (SCENE/targets/, if any), per-frame fl_x fl_y cx cy w h, images
-//                     beside them in train/ and test/; no depth ranges
+//                     beside them in train/ and test/; the scene's depth range as
+//                     near, far (not each image's)
 // Written to a temporary folder and renamed into place.
 absl::StatusOr<ExportSummary> ExportScene(const ExportOptions& options);
 

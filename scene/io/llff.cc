@@ -1,11 +1,11 @@
 #include "scene/io/llff.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <system_error>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
@@ -34,9 +34,9 @@ bool IsImageFile(const fs::path& path) {
 
 }  // namespace
 
-std::array<double, kLlffColumns> LlffRowFromCamera(const Camera& camera,
-                                                   const DepthRange& bounds) {
-  const Eigen::Matrix3d world_from_cam = camera.cam_from_world().rotation.toRotationMatrix().transpose();
+std::array<double, kLlffColumns> LlffRowFromCamera(const Camera& camera, const DepthRange& bounds) {
+  const Eigen::Matrix3d world_from_cam =
+      camera.cam_from_world().rotation.toRotationMatrix().transpose();
   Eigen::Matrix<double, 3, 5> m;
   m.col(0) = world_from_cam.col(1);   // down
   m.col(1) = world_from_cam.col(0);   // right
@@ -62,14 +62,14 @@ absl::StatusOr<LlffView> LlffViewFromRow(const double* row, int width, int heigh
   const double h = At(row, 0, 4), w = At(row, 1, 4), f = At(row, 2, 4);
   if (!(h > 0) || !(w > 0) || !(f > 0)) {
     return absl::InvalidArgumentError(absl::StrFormat(
-        "hwf (columns 4, 9, 14) is %g, %g, %g: height, width and focal length must be positive",
-        h, w, f));
+        "hwf (columns 4, 9, 14) is %g, %g, %g: height, width and focal length must be positive", h,
+        w, f));
   }
   const double sx = width / w, sy = height / h;
   if (std::abs(sx / sy - 1) > 0.01) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "hwf says %gx%g pixels, the image is %dx%d: not the same aspect ratio", w, h, width,
-        height));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("hwf says %gx%g pixels, the image is %dx%d: not the same aspect ratio", w,
+                        h, width, height));
   }
   Eigen::Matrix3d llff;
   for (int r = 0; r < 3; ++r) {
@@ -79,8 +79,9 @@ absl::StatusOr<LlffView> LlffViewFromRow(const double* row, int width, int heigh
   world_from_cam.col(0) = llff.col(1);
   world_from_cam.col(1) = llff.col(0);
   world_from_cam.col(2) = -llff.col(2);
-  const double error =
-      (world_from_cam.transpose() * world_from_cam - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  const double error = (world_from_cam.transpose() * world_from_cam - Eigen::Matrix3d::Identity())
+                           .cwiseAbs()
+                           .maxCoeff();
   if (error > 1e-4 || world_from_cam.determinant() < 0) {
     return absl::InvalidArgumentError(absl::StrFormat(
         "the rotation (columns 0-2, 5-7, 10-12) is not a rotation (R^T R - I up to %g, det %g)",
@@ -105,17 +106,22 @@ absl::StatusOr<ImportLlffSummary> ImportLlff(const ImportLlffOptions& options) {
   ImportLlffSummary summary;
   std::error_code ec;
   if (options.images_dir.empty()) {
-    for (const char* name : {"images", "images_4", "images_8"}) {
+    // The standard protocol (NeRF's, LLFF's) scores at an eighth of the
+    // capture's size: images_8 first where it splits so.
+    const bool standard = options.split == DatasetSplit::kStandard;
+    static constexpr std::array<const char*, 3> kFullFirst = {"images", "images_4", "images_8"};
+    static constexpr std::array<const char*, 3> kEighthFirst = {"images_8", "images", "images_4"};
+    for (const char* name : standard ? kEighthFirst : kFullFirst) {
       if (fs::is_directory(options.source / name, ec)) {
         summary.images_dir = options.source / name;
         break;
       }
     }
     if (summary.images_dir.empty()) {
-      return absl::NotFoundError(absl::StrCat(
-          options.source.string(),
-          ": no images folder (looked for images, images_4, images_8; "
-          "ImportLlffOptions.images_dir names another)"));
+      return absl::NotFoundError(
+          absl::StrCat(options.source.string(),
+                       ": no images folder (looked for images, images_4, images_8; "
+                       "ImportLlffOptions.images_dir names another)"));
     }
   } else {
     summary.images_dir = options.images_dir;

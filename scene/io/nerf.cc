@@ -1,11 +1,15 @@
 #include "scene/io/nerf.h"
 
-#include <cmath>
-#include <system_error>
-
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <optional>
+#include <system_error>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -23,8 +27,7 @@ namespace {
 const Eigen::Matrix3d kFlipYZ = Eigen::Vector3d(1, -1, -1).asDiagonal();
 
 // A number under `key` of the frame, else of the file, else nullopt.
-absl::StatusOr<std::optional<double>> Number(const Json& frame, const Json& file,
-                                             const char* key) {
+absl::StatusOr<std::optional<double>> Number(const Json& frame, const Json& file, const char* key) {
   for (const Json* object : {&frame, &file}) {
     auto it = object->find(key);
     if (it == object->end()) continue;
@@ -46,8 +49,8 @@ absl::StatusOr<fs::path> FindImage(const fs::path& dir, const std::string& file_
     candidate += ext;
     if (fs::is_regular_file(candidate, ec)) return candidate;
   }
-  return absl::NotFoundError(absl::StrCat("file_path '", file_path, "': no image ",
-                                          base.string(), " (nor with .png, .jpg, .jpeg)"));
+  return absl::NotFoundError(absl::StrCat("file_path '", file_path, "': no image ", base.string(),
+                                          " (nor with .png, .jpg, .jpeg)"));
 }
 
 struct Frame {
@@ -106,9 +109,10 @@ absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::p
   for (const char* key : {"k3", "k4"}) {
     IBR_ASSIGN_OR_RETURN(std::optional<double> k, Number(frame, file, key));
     if (k && *k != 0) {
-      return absl::UnimplementedError(absl::StrCat(
-          key, " is ", *k, ": only k1 k2 p1 p2 distortion is undistorted (undistort the "
-          "capture first, e.g. with COLMAP's image_undistorter)"));
+      return absl::UnimplementedError(
+          absl::StrCat(key, " is ", *k,
+                       ": only k1 k2 p1 p2 distortion is undistorted (undistort the "
+                       "capture first, e.g. with COLMAP's image_undistorter)"));
     }
   }
 
@@ -129,9 +133,9 @@ absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::p
   IBR_ASSIGN_OR_RETURN(std::optional<double> w, Number(frame, file, "w"));
   IBR_ASSIGN_OR_RETURN(std::optional<double> h, Number(frame, file, "h"));
   if ((w && *w != width) || (h && *h != height)) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "%s is %dx%d pixels but w, h say %gx%g", out.view.source.string(), width, height,
-        w.value_or(width), h.value_or(height)));
+    return absl::InvalidArgumentError(absl::StrFormat("%s is %dx%d pixels but w, h say %gx%g",
+                                                      out.view.source.string(), width, height,
+                                                      w.value_or(width), h.value_or(height)));
   }
   IBR_ASSIGN_OR_RETURN(std::optional<double> fl_x, Number(frame, file, "fl_x"));
   IBR_ASSIGN_OR_RETURN(std::optional<double> fl_y, Number(frame, file, "fl_y"));
@@ -154,15 +158,13 @@ absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::p
   out.view.cam_from_world.rotation = Eigen::Quaterniond(world_from_cam.transpose()).normalized();
   out.view.cam_from_world.translation =
       -(out.view.cam_from_world.rotation * Eigen::Vector3d(m.topRightCorner<3, 1>()));
-  out.view.depth_range = *options.depth_range;
   out.view.name = fs::relative(out.view.source, options.source).generic_string();
 
-  const bool distorted = distortion[0] != 0 || distortion[1] != 0 || distortion[2] != 0 ||
-                         distortion[3] != 0;
+  const bool distorted =
+      distortion[0] != 0 || distortion[1] != 0 || distortion[2] != 0 || distortion[3] != 0;
   if (pixels.channels() == 4) {
     // Straight (not premultiplied) alpha, as PNG stores it.
-    const cv::Vec3d background(options.background[2], options.background[1],
-                               options.background[0]);
+    const cv::Vec3d background(options.background[2], options.background[1], options.background[0]);
     cv::Mat bgr(pixels.size(), CV_8UC3);
     for (int r = 0; r < pixels.rows; ++r) {
       for (int c = 0; c < pixels.cols; ++c) {
@@ -178,14 +180,17 @@ absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::p
     out.view.name = fs::path(out.view.name).replace_extension(".png").generic_string();
     out.rgba = true;
   } else if (pixels.channels() != 3) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "%s has %d channels (3 or 4 are read)", out.view.source.string(), pixels.channels()));
+    return absl::InvalidArgumentError(absl::StrFormat("%s has %d channels (3 or 4 are read)",
+                                                      out.view.source.string(), pixels.channels()));
   }
   if (distorted) {
     const Intrinsics& k = out.view.intrinsics;
-    const ColmapCamera camera{CameraId(1), ColmapCameraModel::kOpenCv, width, height,
-                              {k.fx, k.fy, k.cx, k.cy, distortion[0], distortion[1],
-                               distortion[2], distortion[3]}};
+    const ColmapCamera camera{
+        CameraId(1),
+        ColmapCameraModel::kOpenCv,
+        width,
+        height,
+        {k.fx, k.fy, k.cx, k.cy, distortion[0], distortion[1], distortion[2], distortion[3]}};
     pixels = UndistortColmapImage(pixels, camera);
     out.undistorted = true;
   }
@@ -193,6 +198,121 @@ absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::p
     IBR_ASSIGN_OR_RETURN(out.view.bytes, EncodeImage(pixels, EncodingFromName(out.view.name)));
   }
   return out;
+}
+
+// What a transforms file may say about the scene's extent: `near` and `far`
+// (scene units along the optical axis), or instant-ngp's `aabb_scale` (the
+// scene fits a cube of that side in its unit space, which is ours scaled by
+// `scale`, 0.33 by default, and shifted by `offset`, 0.5 on every axis).
+struct Bounds {
+  std::optional<double> near, far;
+  std::optional<Eigen::Vector3d> box_centre;
+  double box_half = 0;
+};
+
+absl::Status ReadBounds(const Json& file, const fs::path& path, Bounds& bounds) {
+  auto number = [&](const char* key) -> absl::StatusOr<std::optional<double>> {
+    auto it = file.find(key);
+    if (it == file.end()) return std::nullopt;
+    if (!it->is_number() || !std::isfinite(it->get<double>())) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(path.string(), ": ", key, " is not a finite number"));
+    }
+    return it->get<double>();
+  };
+  IBR_ASSIGN_OR_RETURN(std::optional<double> near, number("near"));
+  IBR_ASSIGN_OR_RETURN(std::optional<double> far, number("far"));
+  if (near.has_value() != far.has_value() || (near && !(*near > 0 && *far > *near))) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path.string(), ": near and far must come together, 0 < near < far"));
+  }
+  if (near) bounds.near = near, bounds.far = far;
+  IBR_ASSIGN_OR_RETURN(std::optional<double> aabb, number("aabb_scale"));
+  if (!aabb) return absl::OkStatus();
+  IBR_ASSIGN_OR_RETURN(std::optional<double> scale, number("scale"));
+  Eigen::Vector3d offset(0.5, 0.5, 0.5);
+  if (auto it = file.find("offset"); it != file.end()) {
+    if (!it->is_array() || it->size() != 3 || !(*it)[0].is_number() || !(*it)[1].is_number() ||
+        !(*it)[2].is_number()) {
+      return absl::InvalidArgumentError(path.string() + ": offset is not 3 numbers");
+    }
+    offset =
+        Eigen::Vector3d((*it)[0].get<double>(), (*it)[1].get<double>(), (*it)[2].get<double>());
+  }
+  const double s = scale.value_or(0.33);
+  if (!(*aabb > 0) || !(s > 0)) {
+    return absl::InvalidArgumentError(path.string() + ": aabb_scale and scale must be positive");
+  }
+  bounds.box_centre = (Eigen::Vector3d(0.5, 0.5, 0.5) - offset) / s;
+  bounds.box_half = 0.5 * *aabb / s;
+  return absl::OkStatus();
+}
+
+// The point nearest every optical axis (least squares), when the cameras
+// converge on one as an object capture's do: at least 3 views, axes spread
+// over more than a few degrees, the point in front of every camera and near
+// every axis. Its depth in the views is {min, max} over them.
+std::optional<std::pair<double, double>> ConvergenceDepths(const std::vector<DatasetView>& views) {
+  if (views.size() < 3) return std::nullopt;
+  Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> axes;  // centre, direction
+  for (const DatasetView& view : views) {
+    const Eigen::Matrix3d world_from_cam =
+        view.cam_from_world.rotation.toRotationMatrix().transpose();
+    const Eigen::Vector3d centre = -(world_from_cam * view.cam_from_world.translation);
+    const Eigen::Vector3d axis = world_from_cam.col(2);
+    const Eigen::Matrix3d across = Eigen::Matrix3d::Identity() - axis * axis.transpose();
+    a += across;
+    b += across * centre;
+    axes.emplace_back(centre, axis);
+  }
+  // Parallel axes leave `a` singular along them: a forward-facing capture.
+  const double spread = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(a).eigenvalues()(0);
+  if (!(spread > 0.01 * views.size())) return std::nullopt;
+  const Eigen::Vector3d point = a.ldlt().solve(b);
+  double lo = std::numeric_limits<double>::infinity(), hi = 0;
+  for (const auto& [centre, axis] : axes) {
+    const double depth = axis.dot(point - centre);
+    const double off_axis = (point - centre - depth * axis).norm();
+    if (!(depth > 0) || off_axis > 0.25 * depth) return std::nullopt;
+    lo = std::min(lo, depth);
+    hi = std::max(hi, depth);
+  }
+  return std::pair{lo, hi};
+}
+
+// The depth range of an object capture: from half the nearest view's depth of
+// the point the cameras converge on to 1.5 times the farthest's (the Blender
+// scenes, cameras 4 from the object: 2 to 6, the range NeRF uses for them).
+std::optional<DepthRange> ConvergenceDepthRange(const std::vector<DatasetView>& views) {
+  const std::optional<std::pair<double, double>> depths = ConvergenceDepths(views);
+  if (!depths) return std::nullopt;
+  return DepthRange{0.5 * depths->first, 1.5 * depths->second};
+}
+
+// The range that near/far keys give, or else that an aabb_scale box gives: to
+// the farthest of its corners in any view, from the convergence range's near
+// (or a thousandth of that far).
+std::optional<DepthRange> DeclaredDepthRange(const Bounds& bounds,
+                                             const std::vector<DatasetView>& views) {
+  if (bounds.near) return DepthRange{*bounds.near, *bounds.far};
+  if (!bounds.box_centre || views.empty()) return std::nullopt;
+  double far = 0;
+  for (const DatasetView& view : views) {
+    for (int corner = 0; corner < 8; ++corner) {
+      const Eigen::Vector3d sign((corner & 1) ? 1 : -1, (corner & 2) ? 1 : -1,
+                                 (corner & 4) ? 1 : -1);
+      const Eigen::Vector3d x =
+          view.cam_from_world.rotation * (*bounds.box_centre + bounds.box_half * sign) +
+          view.cam_from_world.translation;
+      far = std::max(far, x.z());
+    }
+  }
+  if (!(far > 0)) return std::nullopt;
+  const std::optional<DepthRange> converged = ConvergenceDepthRange(views);
+  const double near = converged && converged->near < far ? converged->near : far / 1000;
+  return DepthRange{near, far};
 }
 
 }  // namespace
@@ -206,16 +326,13 @@ Eigen::Matrix4d NerfTransformFromCamera(const Camera& camera) {
 }
 
 absl::StatusOr<ImportNerfSummary> ImportNerf(const ImportNerfOptions& options) {
-  if (!options.depth_range) {
-    return absl::InvalidArgumentError(
-        "ImportNerfOptions.depth_range is not set: NeRF transforms files give no depth; give "
-        "the scene's NEAR,FAR along the optical axis (the Blender synthetic scenes: 2,6)");
-  }
-  const DepthRange& range = *options.depth_range;
-  if (!(range.near > 0) || !(range.far > range.near) || !std::isfinite(range.far)) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "ImportNerfOptions.depth_range %g,%g: need 0 < near < far, both finite", range.near,
-        range.far));
+  if (options.depth_range) {
+    const DepthRange& range = *options.depth_range;
+    if (!(range.near > 0) || !(range.far > range.near) || !std::isfinite(range.far)) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("ImportNerfOptions.depth_range %g,%g: need 0 < near < far, both finite",
+                          range.near, range.far));
+    }
   }
   std::error_code ec;
   // (file, its frames are targets)
@@ -244,6 +361,7 @@ absl::StatusOr<ImportNerfSummary> ImportNerf(const ImportNerfOptions& options) {
   }
   ImportNerfSummary summary;
   std::vector<DatasetView> views;
+  Bounds bounds;
   for (const auto& [path, targets] : files) {
     summary.files.push_back(path);
     IBR_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
@@ -254,6 +372,7 @@ absl::StatusOr<ImportNerfSummary> ImportNerf(const ImportNerfOptions& options) {
       return absl::InvalidArgumentError(
           absl::StrFormat("%s: not JSON (at byte %d): %s", path.string(), e.byte, e.what()));
     }
+    IBR_RETURN_IF_ERROR(ReadBounds(file, path, bounds));
     auto frames = file.find("frames");
     if (!file.is_object() || frames == file.end() || !frames->is_array()) {
       return absl::InvalidArgumentError(path.string() + ": no frames array");
@@ -270,6 +389,18 @@ absl::StatusOr<ImportNerfSummary> ImportNerf(const ImportNerfOptions& options) {
       views.push_back(std::move(frame->view));
     }
   }
+  std::optional<DepthRange> range = options.depth_range;
+  if (!range) range = DeclaredDepthRange(bounds, views);
+  if (!range) range = ConvergenceDepthRange(views);
+  if (!range) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "ImportNerfOptions.depth_range is not set, and ", summary.files.front().string(),
+        " gives none: no near and far keys, no aabb_scale, and the cameras do not converge on "
+        "one point (as an object capture's do); give the scene's NEAR,FAR along the optical "
+        "axis"));
+  }
+  summary.depth_range = *range;
+  for (DatasetView& view : views) view.depth_range = *range;
   IBR_ASSIGN_OR_RETURN(DatasetSceneSummary written,
                        WriteDatasetScene(views, {options.out, options.scene_name, options.force}));
   summary.references = written.references;

@@ -42,8 +42,11 @@ struct ImportNerfOptions {
   // kStandard: the frames of transforms_test.json are the targets (a lone
   // transforms.json has no test split and is refused).
   DatasetSplit split = DatasetSplit::kNone;
-  // The transforms files give no depth: the range of every view, scene units
-  // along the optical axis (the Blender scenes: 2,6). Required.
+  // The range of every view, scene units along the optical axis. Unset: the
+  // transforms file's `near` and `far` keys; else, with `aabb_scale`, to the
+  // farthest corner of instant-ngp's box; else, where the cameras converge on
+  // one point (an object capture), half the nearest view's depth of it to 1.5
+  // times the farthest's (the Blender scenes: 2,6, NeRF's own); else an error.
   std::optional<DepthRange> depth_range;
   // RGBA images are composited onto this colour (R, G, B) and written as PNG.
   std::array<uint8_t, 3> background = {255, 255, 255};
@@ -56,6 +59,7 @@ struct ImportNerfSummary {
   int targets = 0;
   int composited = 0;   // RGBA images composited onto the background
   int undistorted = 0;  // images remapped from k1 k2 p1 p2 distortion
+  DepthRange depth_range;  // of every view (ImportNerfOptions.depth_range)
 };
 
 // Imports a NeRF scene folder. Errors name the file, the frame index and the

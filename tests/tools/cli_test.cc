@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_split.h"
 #include "common/fs.h"
 #include "scene/io/colmap.h"
@@ -26,7 +27,7 @@ using ::testing::HasSubstr;
 TEST(Cli, EveryCommandHasHelp) {
   for (const std::string command :
        {"", "scene", "scene synth", "scene import", "scene import-colmap", "scene export",
-        "scene info", "scene depth", "scene shard", "render", "bench", "bench cache",
+        "scene info", "scene depth", "scene shard", "render", "eval", "bench", "bench cache",
         "bench render", "bench transport", "tracker", "peer", "fetch", "scenes", "health", "view",
         "demo"}) {
     const auto result = RunCommand(IbrBinary() + " " + command + " --help");
@@ -333,6 +334,49 @@ TEST(Cli, SceneDepthThenRenderWarpsTheMapsAndAMissingOneFallsBackToSearch) {
   EXPECT_THAT(fallback.output, HasSubstr("is used without it"));
   auto info = RunCommand(IbrBinary() + " scene info " + scene);
   EXPECT_THAT(info.output, HasSubstr("depth maps: 16 listed, 15 present"));
+}
+
+TEST(Cli, EvalScoresEveryTargetAndWritesThePaperTable) {
+  TempDir dir;
+  const std::string scene = (dir / "corridor").string();
+  ASSERT_EQ(RunCommand(IbrBinary() + " scene synth --preset corridor --width 64 --height 48 "
+                       "--supersample 1 --out " + scene).exit_code, 0);
+  const std::string out = (dir / "eval").string();
+  auto eval = RunCommand(IbrBinary() + " eval " + scene + " --out " + out + " --save-images");
+  ASSERT_EQ(eval.exit_code, 0) << eval.output;
+  EXPECT_THAT(eval.output, HasSubstr("`ibr scene depth"));  // no maps: auto searches depth
+  auto csv = ReadFile(dir / "eval" / "eval.csv");
+  ASSERT_TRUE(csv.ok());
+  std::vector<std::string> lines = absl::StrSplit(*csv, '\n', absl::SkipEmpty());
+  ASSERT_EQ(lines.size(), 17u);  // header, then 8 targets for each of auto and nearest
+  EXPECT_EQ(lines[0], "scene,method,view,psnr,ssim,ms,psnr_covered,ssim_covered,coverage,used");
+  EXPECT_THAT(lines[1], ::testing::StartsWith("corridor,auto,tgt_000.png,"));
+  EXPECT_THAT(lines[9], ::testing::StartsWith("corridor,nearest,tgt_000.png,"));
+  for (size_t i = 1; i < lines.size(); ++i) {
+    std::vector<std::string> fields = absl::StrSplit(lines[i], ',');
+    ASSERT_EQ(fields.size(), 10u) << lines[i];
+    double psnr, ssim;
+    ASSERT_TRUE(absl::SimpleAtod(fields[3], &psnr) && absl::SimpleAtod(fields[4], &ssim));
+    EXPECT_GT(psnr, 5) << lines[i];
+    EXPECT_GT(ssim, 0) << lines[i];
+    EXPECT_LE(ssim, 1) << lines[i];
+  }
+  auto md = ReadFile(dir / "eval" / "eval.md");
+  ASSERT_TRUE(md.ok());
+  EXPECT_THAT(*md, HasSubstr("| auto | epipolar"));
+  EXPECT_THAT(*md, HasSubstr("| nearest | nearest | 8 |"));
+  EXPECT_THAT(*md, HasSubstr("PSNR over the whole image"));
+  EXPECT_TRUE(ReadFile(dir / "eval" / "nearest" / "tgt_003.png").ok());
+
+  auto twice = RunCommand(IbrBinary() + " eval " + scene + " --method auto --method auto");
+  EXPECT_EQ(twice.exit_code, 1);
+  EXPECT_THAT(twice.output, HasSubstr("--method auto: given twice"));
+  auto bogus = RunCommand(IbrBinary() + " eval " + scene + " --method nope");
+  EXPECT_THAT(bogus.output, HasSubstr("--method: unknown method 'nope'"));
+  fs::remove_all(fs::path(scene) / "targets");
+  auto none = RunCommand(IbrBinary() + " eval " + scene + " --out " + out);
+  EXPECT_EQ(none.exit_code, 1);
+  EXPECT_THAT(none.output, HasSubstr("targets/sparse: no held-out targets"));
 }
 
 // The smoke test of `ibr bench cache`: its outputs exist and are well formed.

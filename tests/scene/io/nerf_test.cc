@@ -1,9 +1,9 @@
 #include "scene/io/nerf.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <functional>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -73,11 +73,13 @@ Fixture MakeNerf(const fs::path& dir) {
     for (size_t i = 0; i < cameras->size(); ++i) {
       const std::string stem = absl::StrCat("r_", i);
       EXPECT_TRUE(cv::imwrite((dir / split / (stem + ".png")).string(), RgbaImage()));
-      file["frames"].push_back({{"file_path", absl::StrCat("./", split, "/", stem)},
-                                {"rotation", 0.1},
-                                {"transform_matrix", Matrix(NerfTransformFromCamera((*cameras)[i]))}});
+      file["frames"].push_back(
+          {{"file_path", absl::StrCat("./", split, "/", stem)},
+           {"rotation", 0.1},
+           {"transform_matrix", Matrix(NerfTransformFromCamera((*cameras)[i]))}});
     }
-    EXPECT_TRUE(WriteFileAtomic(dir / absl::StrCat("transforms_", split, ".json"), file.dump(2)).ok());
+    EXPECT_TRUE(
+        WriteFileAtomic(dir / absl::StrCat("transforms_", split, ".json"), file.dump(2)).ok());
   }
   return f;
 }
@@ -90,8 +92,10 @@ ImportNerfOptions Options(const TempDir& dir) {
   return options;
 }
 
-void ExpectSameCamera(const Camera& got, const Camera& want, const std::vector<Eigen::Vector3d>& points) {
-  EXPECT_NEAR(got.cam_from_world().rotation.angularDistance(want.cam_from_world().rotation), 0, 1e-9);
+void ExpectSameCamera(const Camera& got, const Camera& want,
+                      const std::vector<Eigen::Vector3d>& points) {
+  EXPECT_NEAR(got.cam_from_world().rotation.angularDistance(want.cam_from_world().rotation), 0,
+              1e-9);
   EXPECT_THAT(got.cam_from_world().translation, EigenNear(want.cam_from_world().translation, 1e-9));
   for (const Eigen::Vector3d& point : points) {
     auto a = got.ImgFromWorld(point);
@@ -131,8 +135,15 @@ TEST(ImportNerf, ConvertsOpenGlAxesToOurs) {
   TempDir dir;
   fs::create_directories(dir / "nerf");
   ASSERT_TRUE(cv::imwrite((dir / "nerf" / "a.jpg").string(), cv::Mat(kHeight, kWidth, CV_8UC3)));
-  Json file = {{"fl_x", 30}, {"fl_y", 31}, {"cx", 19.5}, {"cy", 15.25}, {"w", kWidth}, {"h", kHeight},
-               {"frames", {{{"file_path", "a.jpg"}, {"transform_matrix", Matrix(Eigen::Matrix4d::Identity())}}}}};
+  Json file = {
+      {"fl_x", 30},
+      {"fl_y", 31},
+      {"cx", 19.5},
+      {"cy", 15.25},
+      {"w", kWidth},
+      {"h", kHeight},
+      {"frames",
+       {{{"file_path", "a.jpg"}, {"transform_matrix", Matrix(Eigen::Matrix4d::Identity())}}}}};
   ASSERT_TRUE(WriteFileAtomic(dir / "nerf" / "transforms.json", file.dump()).ok());
   auto summary = ImportNerf(Options(dir));
   ASSERT_TRUE(summary.ok()) << summary.status();
@@ -141,9 +152,10 @@ TEST(ImportNerf, ConvertsOpenGlAxesToOurs) {
   ASSERT_TRUE(scene.ok()) << scene.status();
   const Camera camera = scene->manifest.CameraOf(scene->manifest.images[0]);
   EXPECT_EQ(camera.intrinsics(), (Intrinsics{30, 31, 19.5, 15.25, kWidth, kHeight}));
-  EXPECT_THAT(*camera.ImgFromWorld(Eigen::Vector3d(0, 0, -5)), EigenNear(Eigen::Vector2d(19.5, 15.25), 1e-12));
-  EXPECT_GT(camera.ImgFromWorld(Eigen::Vector3d(1, 0, -5))->x(), 19.5);   // right is right
-  EXPECT_LT(camera.ImgFromWorld(Eigen::Vector3d(0, 1, -5))->y(), 15.25);  // up is up
+  EXPECT_THAT(*camera.ImgFromWorld(Eigen::Vector3d(0, 0, -5)),
+              EigenNear(Eigen::Vector2d(19.5, 15.25), 1e-12));
+  EXPECT_GT(camera.ImgFromWorld(Eigen::Vector3d(1, 0, -5))->x(), 19.5);     // right is right
+  EXPECT_LT(camera.ImgFromWorld(Eigen::Vector3d(0, 1, -5))->y(), 15.25);    // up is up
   EXPECT_FALSE(camera.ImgFromWorld(Eigen::Vector3d(0, 0, 5)).has_value());  // behind
   // A 3-channel JPEG is copied byte for byte.
   EXPECT_EQ(*ReadFile(dir / "scene" / "images" / "a.jpg"), *ReadFile(dir / "nerf" / "a.jpg"));
@@ -159,7 +171,7 @@ TEST(ImportNerf, CompositesRgbaOntoTheBackground) {
   ASSERT_TRUE(scene.ok()) << scene.status();
   auto image = LoadImage(*scene, scene->manifest.images[0]);
   ASSERT_TRUE(image.ok()) << image.status();
-  EXPECT_EQ(image->at<cv::Vec3b>(5, 5), cv::Vec3b(30, 20, 10));        // transparent: BGR of 10,20,30
+  EXPECT_EQ(image->at<cv::Vec3b>(5, 5), cv::Vec3b(30, 20, 10));  // transparent: BGR of 10,20,30
   EXPECT_EQ(image->at<cv::Vec3b>(5, kWidth - 1), cv::Vec3b(0, 0, 255));  // opaque red
   EXPECT_EQ(image->at<cv::Vec3b>(0, 0), cv::Vec3b(15, 110, 5));          // half: 128/255
 }
@@ -191,16 +203,26 @@ TEST(ImportNerf, UndistortsAsTheColmapImport) {
   cv::randu(bgr, cv::Scalar::all(0), cv::Scalar::all(255));
   fs::create_directories(dir / "nerf");
   ASSERT_TRUE(cv::imwrite((dir / "nerf" / "a.png").string(), bgr));
-  Json file = {{"fl_x", 30}, {"fl_y", 29}, {"cx", 20.5}, {"cy", 14.5}, {"k1", -0.2}, {"k2", 0.05},
-               {"p1", 0.002}, {"p2", -0.001},
-               {"frames", {{{"file_path", "a"}, {"transform_matrix", Matrix(Eigen::Matrix4d::Identity())}}}}};
+  Json file = {{"fl_x", 30},
+               {"fl_y", 29},
+               {"cx", 20.5},
+               {"cy", 14.5},
+               {"k1", -0.2},
+               {"k2", 0.05},
+               {"p1", 0.002},
+               {"p2", -0.001},
+               {"frames",
+                {{{"file_path", "a"}, {"transform_matrix", Matrix(Eigen::Matrix4d::Identity())}}}}};
   ASSERT_TRUE(WriteFileAtomic(dir / "nerf" / "transforms.json", file.dump()).ok());
   auto summary = ImportNerf(Options(dir));
   ASSERT_TRUE(summary.ok()) << summary.status();
   EXPECT_EQ(summary->undistorted, 1);
 
   ColmapModel model;
-  model.cameras.push_back({CameraId(1), ColmapCameraModel::kOpenCv, kWidth, kHeight,
+  model.cameras.push_back({CameraId(1),
+                           ColmapCameraModel::kOpenCv,
+                           kWidth,
+                           kHeight,
                            {30, 29, 20.5, 14.5, -0.2, 0.05, 0.002, -0.001}});
   model.images.push_back({ImageId(1), Rigid3d(), CameraId(1), "a.png", {}});
   ASSERT_TRUE(WriteColmapModel(dir / "colmap", model).ok());
@@ -214,7 +236,8 @@ TEST(ImportNerf, UndistortsAsTheColmapImport) {
   auto nerf_scene = LoadScene(dir / "scene");
   auto colmap_scene = LoadScene(dir / "from_colmap");
   ASSERT_TRUE(nerf_scene.ok() && colmap_scene.ok());
-  EXPECT_EQ(nerf_scene->manifest.cameras[0].intrinsics, colmap_scene->manifest.cameras[0].intrinsics);
+  EXPECT_EQ(nerf_scene->manifest.cameras[0].intrinsics,
+            colmap_scene->manifest.cameras[0].intrinsics);
   auto a = LoadImage(*nerf_scene, nerf_scene->manifest.images[0]);
   auto b = LoadImage(*colmap_scene, colmap_scene->manifest.images[0]);
   ASSERT_TRUE(a.ok() && b.ok());
@@ -238,6 +261,61 @@ std::function<void(const fs::path&, ImportNerfOptions&)> EditFrame(
     edit(file["frames"][i]);
     ASSERT_TRUE(WriteFileAtomic(dir / "transforms_train.json", file.dump()).ok());
   };
+}
+
+// Every frame looking down world -z from a grid of centres: a forward-facing
+// set, whose optical axes meet nowhere.
+void ParallelCameras(const fs::path& dir) {
+  for (const char* split : {"train", "test"}) {
+    const fs::path path = dir / absl::StrCat("transforms_", split, ".json");
+    Json file = Json::parse(*ReadFile(path));
+    for (size_t i = 0; i < file["frames"].size(); ++i) {
+      Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+      m(0, 3) = 0.2 * i;
+      m(1, 3) = 0.1 * (i % 2);
+      file["frames"][i]["transform_matrix"] = Matrix(m);
+    }
+    ASSERT_TRUE(WriteFileAtomic(path, file.dump()).ok());
+  }
+}
+
+// Without a range given: an object capture's from where its cameras converge,
+// else the file's near and far, else its aabb_scale box.
+TEST(ImportNerf, DerivesTheDepthRange) {
+  TempDir dir;
+  MakeNerf(dir / "nerf");
+  ImportNerfOptions options = Options(dir);
+  options.depth_range.reset();
+  auto summary = ImportNerf(options);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  const double d = std::sqrt(16 + 0.09);  // every ring camera's depth of the origin
+  EXPECT_NEAR(summary->depth_range.near, 0.5 * d, 1e-9);
+  EXPECT_NEAR(summary->depth_range.far, 1.5 * d, 1e-9);
+  auto scene = LoadScene(dir / "scene");
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  EXPECT_NEAR(scene->manifest.images[3].depth_range.far, 1.5 * d, 1e-9);
+
+  ParallelCameras(dir / "nerf");
+  Json file = Json::parse(*ReadFile(dir / "nerf" / "transforms_train.json"));
+  file["near"] = 0.7;
+  file["far"] = 9.0;
+  ASSERT_TRUE(WriteFileAtomic(dir / "nerf" / "transforms_train.json", file.dump()).ok());
+  options.force = true;
+  summary = ImportNerf(options);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->depth_range, (DepthRange{0.7, 9.0}));
+
+  // instant-ngp's box: side 2 in its space = 2 / 0.33 in ours, about the
+  // origin; every camera looks down -z from z = 0, so the far corners are at
+  // depth 1 / 0.33.
+  file.erase("near");
+  file.erase("far");
+  file["aabb_scale"] = 2;
+  ASSERT_TRUE(WriteFileAtomic(dir / "nerf" / "transforms_train.json", file.dump()).ok());
+  summary = ImportNerf(options);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_NEAR(summary->depth_range.far, 1 / 0.33, 1e-9);
+  EXPECT_NEAR(summary->depth_range.near, summary->depth_range.far / 1000, 1e-12);
 }
 
 class MalformedNerf : public ::testing::TestWithParam<MalformedCase> {};
@@ -265,24 +343,24 @@ INSTANTIATE_TEST_SUITE_P(
         MalformedCase{"NotANumber",
                       EditFrame(1, [](Json& frame) { frame["transform_matrix"][2][3] = "x"; }),
                       "frames[1]: transform_matrix[2][3] is not a finite number"},
-        MalformedCase{"ImageMissing",
-                      [](const fs::path& dir, ImportNerfOptions&) {
-                        fs::remove(dir / "train" / "r_3.png");
-                      },
-                      "transforms_train.json: frames[3]: file_path './train/r_3': no image"},
-        MalformedCase{"WrongSize",
-                      EditFrame(0, [](Json& frame) { frame["w"] = 64; }),
+        MalformedCase{
+            "ImageMissing",
+            [](const fs::path& dir, ImportNerfOptions&) { fs::remove(dir / "train" / "r_3.png"); },
+            "transforms_train.json: frames[3]: file_path './train/r_3': no image"},
+        MalformedCase{"WrongSize", EditFrame(0, [](Json& frame) { frame["w"] = 64; }),
                       "is 40x30 pixels but w, h say 64x30"},
         MalformedCase{"NoFocal",
                       [](const fs::path& dir, ImportNerfOptions&) {
                         Json file = Json::parse(*ReadFile(dir / "transforms_test.json"));
                         file.erase("camera_angle_x");
-                        ASSERT_TRUE(WriteFileAtomic(dir / "transforms_test.json", file.dump()).ok());
+                        ASSERT_TRUE(
+                            WriteFileAtomic(dir / "transforms_test.json", file.dump()).ok());
                       },
                       "transforms_test.json: frames[0]: no focal length"},
         MalformedCase{"NotJson",
                       [](const fs::path& dir, ImportNerfOptions&) {
-                        ASSERT_TRUE(WriteFileAtomic(dir / "transforms_train.json", "{\"frames\": [").ok());
+                        ASSERT_TRUE(
+                            WriteFileAtomic(dir / "transforms_train.json", "{\"frames\": [").ok());
                       },
                       "transforms_train.json: not JSON"},
         MalformedCase{"FisheyeTerm", EditFrame(0, [](Json& frame) { frame["k3"] = 0.1; }),
@@ -293,10 +371,20 @@ INSTANTIATE_TEST_SUITE_P(
                       },
                       "transforms_test.json is missing"},
         MalformedCase{"NoDepthRange",
-                      [](const fs::path&, ImportNerfOptions& options) {
+                      [](const fs::path& dir, ImportNerfOptions& options) {
                         options.depth_range.reset();
+                        ParallelCameras(dir);
                       },
-                      "ImportNerfOptions.depth_range is not set"}),
+                      "ImportNerfOptions.depth_range is not set, and"},
+        MalformedCase{"HalfBounds",
+                      [](const fs::path& dir, ImportNerfOptions& options) {
+                        options.depth_range.reset();
+                        Json file = Json::parse(*ReadFile(dir / "transforms_train.json"));
+                        file["near"] = 1.0;
+                        ASSERT_TRUE(
+                            WriteFileAtomic(dir / "transforms_train.json", file.dump()).ok());
+                      },
+                      "transforms_train.json: near and far must come together"}),
     [](const auto& info) { return info.param.name; });
 
 }  // namespace

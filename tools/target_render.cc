@@ -1,0 +1,68 @@
+#include "tools/target_render.h"
+
+#include <glog/logging.h>
+
+#include <chrono>
+#include <cmath>
+#include <utility>
+
+#include "common/status.h"
+#include "scene/io/depth_io.h"
+#include "scene/io/image_io.h"
+
+namespace ibr {
+
+absl::StatusOr<ReferenceView> LoadReference(const Scene& scene, const ReferenceImage& image) {
+  IBR_ASSIGN_OR_RETURN(cv::Mat bgr, LoadImage(scene, image));
+  ReferenceView view(image.id, scene.manifest.CameraOf(image), bgr);
+  if (!image.depth.has_value()) return view;
+  absl::StatusOr<DepthMap> map = LoadDepthMap(scene, image);
+  if (map.ok()) {
+    view.depth = map->depth;
+    view.confidence = map->confidence;
+  } else {
+    LOG(WARNING) << map.status().message() << "; image " << image.id
+                 << " is used without it (its depth is searched)";
+  }
+  return view;
+}
+
+TargetRenderer::TargetRenderer(const Scene& scene, int depth_refs, int spare_refs)
+    : scene_(scene),
+      depth_refs_(depth_refs),
+      spare_refs_(spare_refs),
+      focus_(std::sqrt(scene.manifest.depth_range.near * scene.manifest.depth_range.far)),
+      all_depth_(!scene.present.empty() && scene.depth_present.size() == scene.present.size()) {
+  for (ImageId id : scene.present) {
+    present_.push_back(scene.manifest.FindImage(id));
+    cameras_.push_back(scene.manifest.CameraOf(*present_.back()));
+  }
+}
+
+absl::StatusOr<TargetRenderer::View> TargetRenderer::Render(const Camera& target,
+                                                            RenderOptions options) {
+  if (present_.empty()) {
+    return absl::FailedPreconditionError(scene_.dir.string() + ": no images present");
+  }
+  const bool warp = all_depth_ && (options.method == RenderMethod::kDepth ||
+                                   options.method == RenderMethod::kAuto);
+  const int k = warp ? depth_refs_ + spare_refs_ : options.refs;
+  std::vector<ReferenceView> refs;
+  for (size_t index : SelectReferences(target, cameras_, k, focus_)) {
+    if (!decoded_.contains(index)) {
+      IBR_ASSIGN_OR_RETURN(ReferenceView view, LoadReference(scene_, *present_[index]));
+      decoded_.emplace(index, std::move(view));
+    }
+    refs.push_back(decoded_.at(index));
+  }
+  if (warp) options.refs = depth_refs_;
+  options.depth_range = TargetDepthRange(scene_.manifest.depth_range, target, refs);
+  const auto start = std::chrono::steady_clock::now();
+  IBR_ASSIGN_OR_RETURN(RenderResult result, RenderView(target, refs, options));
+  View view{std::move(result), std::move(options), 0};
+  view.ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  return view;
+}
+
+}  // namespace ibr

@@ -1,0 +1,50 @@
+#ifndef IBR_TOOLS_TARGET_RENDER_H_
+#define IBR_TOOLS_TARGET_RENDER_H_
+
+#include <cstddef>
+#include <map>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "render/renderer.h"
+#include "scene/scene.h"
+
+namespace ibr {
+
+// Renders novel views offline from a local scene, the way `ibr render` and
+// `ibr eval` do: per target, the references nearest it by angular weight
+// (decoded once, with their depth maps where the scene ships them), the
+// target's depth range widened by its distance from them, then RenderView.
+// Where every present reference has its depth map and the method is depth or
+// auto, `depth_refs` references are blended and `spare_refs` more only fill
+// what those do not see; otherwise `options.refs` are used.
+class TargetRenderer {
+ public:
+  // `scene` must outlive the renderer.
+  TargetRenderer(const Scene& scene, int depth_refs, int spare_refs);
+
+  struct View {
+    RenderResult result;
+    RenderOptions options;  // as rendered: refs and depth range set per view
+    double ms = 0;          // RenderView alone, references decoded
+  };
+  absl::StatusOr<View> Render(const Camera& target, RenderOptions options);
+
+ private:
+  const Scene& scene_;
+  int depth_refs_, spare_refs_;
+  double focus_;
+  bool all_depth_;
+  std::vector<const ReferenceImage*> present_;
+  std::vector<Camera> cameras_;
+  std::map<size_t, ReferenceView> decoded_;  // only the references some target used
+};
+
+// A reference as rendering takes it: decoded, with its depth map where the
+// scene ships one (a map that is missing or fails its checks is warned about
+// and left out: the reference is then used with searched depth).
+absl::StatusOr<ReferenceView> LoadReference(const Scene& scene, const ReferenceImage& image);
+
+}  // namespace ibr
+
+#endif  // IBR_TOOLS_TARGET_RENDER_H_
