@@ -158,9 +158,9 @@ void RunImportColmap(ImportColmapOptions& options, const std::string& depth_rang
   auto summary = ImportColmap(options);
   if (summary.ok()) {
     std::cout << absl::StrFormat(
-        "wrote %s: %d images from the COLMAP %s model %s (images from %s; %d undistorted); "
-        "depth range from 3D points for %d, from --depth-range for %d\n",
-        options.out.string(), summary->images,
+        "wrote %s: %d references, %d targets from the COLMAP %s model %s (images from %s; %d "
+        "undistorted); depth range from 3D points for %d, from --depth-range for %d\n",
+        options.out.string(), summary->images, summary->targets,
         summary->format == ColmapFormat::kBinary ? "binary" : "text",
         summary->model_dir.string(), summary->images_dir.string(), summary->undistorted,
         summary->depth_from_points, summary->depth_from_fallback);
@@ -237,10 +237,11 @@ void RunImportNerf(const ImportFlags& flags) {
   if (summary.ok()) {
     std::cout << absl::StrFormat(
         "wrote %s: %d references, %d targets from the NeRF scene %s (%d files; %d RGBA images "
-        "composited onto %s; depth range %.4g,%.4g%s)\n",
+        "composited onto %s; depth range %.4g,%.4g from %s)\n",
         flags.out.string(), summary->references, summary->targets, flags.source.string(),
         summary->files.size(), summary->composited, flags.background, summary->depth_range.near,
-        summary->depth_range.far, flags.depth_range.empty() ? ", derived: --depth-range sets it" : "");
+        summary->depth_range.far,
+        flags.depth_range.empty() ? summary->depth_range_from : "--depth-range");
   }
   Finish(WithFlags(summary.status(), {{"ImportNerfOptions.depth_range", "--depth-range NEAR,FAR"},
                                       {"ImportNerfOptions.split", "--split"}}));
@@ -308,8 +309,9 @@ void AddImport(CLI::App& scene) {
                                "scenes)"));
   cmd->add_option("--split", flags->split,
                   "standard: hold out the format's customary test views as targets with ground "
-                  "truth (OUT/targets/images, OUT/targets/sparse; LLFF: every 8th image from the "
-                  "first; NeRF: the test split); none: every view is a reference")
+                  "truth (OUT/targets/images, OUT/targets/sparse; LLFF and COLMAP: every 8th image "
+                  "in name order from the first; NeRF: the test split); none: every view is a "
+                  "reference")
       ->check(CLI::IsMember({"none", "standard"}))
       ->capture_default_str();
   cmd->add_option("--background", flags->background,
@@ -333,15 +335,12 @@ void AddImport(CLI::App& scene) {
       case DatasetFormat::kColmap:
         break;
     }
-    if (flags->split != "none") {
-      return Finish(absl::InvalidArgumentError(
-          "--split standard: COLMAP models have no customary held-out views (--split none)"));
-    }
     ImportColmapOptions options;
     options.model_dir = flags->source;
     options.images_dir = flags->images;
     options.out = flags->out;
     options.scene_name = flags->name;
+    options.split = flags->split == "standard" ? DatasetSplit::kStandard : DatasetSplit::kNone;
     options.force = flags->force;
     RunImportColmap(options, flags->depth_range);
   });

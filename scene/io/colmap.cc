@@ -824,7 +824,6 @@ absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& opti
   }
   IBR_ASSIGN_OR_RETURN(ColmapModel model, ReadColmapModel(workspace.model_dir));
   IBR_ASSIGN_OR_RETURN(StagingDir staging, StagingDir::Create(options.out));
-  const fs::path images_out = staging.path() / kImagesDirName;
 
   SceneManifest manifest;
   manifest.name = options.scene_name.empty()
@@ -838,6 +837,16 @@ absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& opti
   summary.model_dir = workspace.model_dir;
   summary.images_dir = images_dir;
   summary.format = model.format;
+  // The standard split of COLMAP scenes (Mip-NeRF 360's and 3DGS's `llffhold`):
+  // every 8th image in name order, from the first, is held out.
+  std::set<std::string> held_out;
+  if (options.split == DatasetSplit::kStandard) {
+    std::vector<std::string> names;
+    for (const ColmapImage& image : model.images) names.push_back(image.name);
+    std::sort(names.begin(), names.end());
+    for (size_t i = 0; i < names.size(); i += 8) held_out.insert(names[i]);
+  }
+  SceneManifest targets;
   for (const ColmapImage& colmap_image : model.images) {
     const ColmapCamera& camera = *model.FindCamera(colmap_image.camera_id);
     ReferenceImage image;
@@ -885,6 +894,9 @@ absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& opti
           decoded.cols, decoded.rows, camera.id.value(), model.FileName("cameras"), camera.width,
           camera.height));
     }
+    const bool target = held_out.contains(image.name);
+    const fs::path images_out =
+        target ? staging.path() / "targets" / kImagesDirName : staging.path() / kImagesDirName;
     const bool is_png = bytes->starts_with("\x89PNG");
     const bool is_jpeg = bytes->starts_with("\xFF\xD8\xFF");
     const bool distorted = InfoOf(camera.model).distorted;
@@ -902,11 +914,21 @@ absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& opti
       image.sha256 = Sha256Hex(*bytes);
       image.encoding = is_png ? ImageEncoding::kPng : ImageEncoding::kJpeg;
     }
-    manifest.images.push_back(std::move(image));
-    ++summary.images;
+    (target ? targets : manifest).images.push_back(std::move(image));
+    ++(target ? summary.targets : summary.images);
+  }
+  if (manifest.images.empty()) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "%s: all %d images are held out: a scene needs at least one reference",
+        workspace.model_dir.string(), summary.targets));
   }
   UpdateSceneDepthRange(manifest);
   IBR_RETURN_IF_ERROR(WriteManifest(staging.path(), manifest));
+  if (!targets.images.empty()) {
+    targets.cameras = manifest.cameras;
+    IBR_RETURN_IF_ERROR(WriteColmapModel(staging.path() / "targets" / "sparse",
+                                         ColmapModelFromManifest(targets)));
+  }
   IBR_RETURN_IF_ERROR(staging.Commit(options.force));
   return summary;
 }

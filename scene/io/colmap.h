@@ -15,6 +15,7 @@
 #include "absl/strings/string_view.h"
 #include "common/ids.h"
 #include "scene/camera.h"
+#include "scene/io/dataset.h"
 #include "scene/scene.h"
 
 namespace ibr {
@@ -134,6 +135,9 @@ struct ImportColmapOptions {
   // factor (1 + depth_margin) on each side (near / f, far * f).
   double depth_percentile = 0.02;
   double depth_margin = 0.25;
+  // kStandard: every 8th image in name order from the first is a target
+  // (Mip-NeRF 360's and 3DGS's protocol), written as synth writes targets.
+  DatasetSplit split = DatasetSplit::kNone;
   bool force = false;  // replace an existing `out`
 };
 
@@ -141,7 +145,8 @@ struct ImportColmapSummary {
   std::filesystem::path model_dir;   // the model folder read
   std::filesystem::path images_dir;  // the images folder read
   ColmapFormat format = ColmapFormat::kText;
-  int images = 0;
+  int images = 0;   // references
+  int targets = 0;  // held out (ImportColmapOptions.split)
   int undistorted = 0;            // images remapped from a distorted camera model
   int depth_from_points = 0;      // images whose depth range came from 3D points
   int depth_from_fallback = 0;    // images that took fallback_depth_range

@@ -33,7 +33,9 @@ absl::StatusOr<DetectedDataset> DetectDataset(const std::filesystem::path& sourc
 // Which views of a dataset are held out as targets with ground truth.
 enum class DatasetSplit {
   kNone,      // every view is a reference
-  kStandard,  // the format's customary test views (LLFF: every 8th from 0; NeRF: test)
+  // The format's customary test views: LLFF and COLMAP every 8th from 0 (in
+  // name order), NeRF the test split.
+  kStandard,
 };
 
 // One view of a dataset, as an importer found it, in our conventions.

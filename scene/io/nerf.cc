@@ -390,8 +390,15 @@ absl::StatusOr<ImportNerfSummary> ImportNerf(const ImportNerfOptions& options) {
     }
   }
   std::optional<DepthRange> range = options.depth_range;
-  if (!range) range = DeclaredDepthRange(bounds, views);
-  if (!range) range = ConvergenceDepthRange(views);
+  summary.depth_range_from = "ImportNerfOptions.depth_range";
+  if (!range) {
+    range = DeclaredDepthRange(bounds, views);
+    summary.depth_range_from = bounds.near ? "the near and far keys" : "the aabb_scale box";
+  }
+  if (!range) {
+    range = ConvergenceDepthRange(views);
+    summary.depth_range_from = "the point the cameras converge on";
+  }
   if (!range) {
     return absl::InvalidArgumentError(absl::StrCat(
         "ImportNerfOptions.depth_range is not set, and ", summary.files.front().string(),

@@ -107,7 +107,7 @@ TEST(Cli, ImportDetectsAColmapWorkspace) {
   auto import = RunCommand(IbrBinary() + " scene import " + (dir / "ws").string() + " --out " +
                            out + " --depth-range 0.5,20");
   ASSERT_EQ(import.exit_code, 0) << import.output;
-  EXPECT_THAT(import.output, HasSubstr("8 images from the COLMAP binary model"));
+  EXPECT_THAT(import.output, HasSubstr("8 references, 0 targets from the COLMAP binary model"));
   EXPECT_THAT(import.output, HasSubstr("sparse/0"));
   auto info = RunCommand(IbrBinary() + " scene info " + out);
   EXPECT_EQ(info.exit_code, 0) << info.output;
@@ -233,6 +233,11 @@ TEST(Cli, ImportsANerfFolderWithTheStandardSplit) {
   auto csv = ReadFile(dir / "render" / "render.csv");
   ASSERT_TRUE(csv.ok());
   EXPECT_THAT(*csv, HasSubstr("test/tgt_007.png,nearest,"));  // coincides with a reference
+  // The second command of the protocol: the paper table of the held-out views.
+  auto eval = RunCommand(IbrBinary() + " eval " + out + " --method nearest --limit 2 --out " +
+                         (dir / "eval").string());
+  ASSERT_EQ(eval.exit_code, 0) << eval.output;
+  EXPECT_THAT(eval.output, HasSubstr("| nearest | nearest | 2 |"));
   auto bad = RunCommand(IbrBinary() + " scene import " + (dir / "nerf").string() +
                         " --depth-range 0.5,30 --background pink --out " + out);
   EXPECT_EQ(bad.exit_code, 1);

@@ -1,5 +1,6 @@
 #include "scene/io/colmap.h"
 
+#include <algorithm>
 #include <cstring>
 #include <random>
 
@@ -122,6 +123,37 @@ TEST(ImportColmap, RoundTripColmapToSceneToColmap) {
             *ReadFile(dir / "images" / "views/im0.jpg"));
   EXPECT_EQ(scene->manifest.images[0].encoding, ImageEncoding::kJpeg);
   EXPECT_EQ(scene->manifest.images[1].encoding, ImageEncoding::kPng);
+}
+
+// Every 8th image in name order from the first becomes a target, written as
+// synth writes targets, with its pose and the original bytes.
+TEST(ImportColmap, StandardSplitHoldsOutEveryEighthImageByName) {
+  TempDir dir;
+  Fixture f = MakeModel();
+  std::reverse(f.model.images.begin(), f.model.images.end());  // not in name order
+  ASSERT_TRUE(WriteColmapModel(dir / "sparse", f.model).ok());
+  WriteImages(f.model, dir / "images");
+  ImportColmapOptions options = ImportOptions(dir);
+  options.split = DatasetSplit::kStandard;
+  auto summary = ImportColmap(options);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->images, 3);
+  EXPECT_EQ(summary->targets, 1);
+  auto scene = LoadScene(dir / "scene");
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  ASSERT_EQ(scene->manifest.images.size(), 3u);
+  for (const ReferenceImage& image : scene->manifest.images) {
+    EXPECT_NE(image.name, "views/im0.jpg");
+  }
+  auto targets = ReadColmapModel(dir / "scene" / "targets" / "sparse");
+  ASSERT_TRUE(targets.ok()) << targets.status();
+  ASSERT_EQ(targets->images.size(), 1u);
+  EXPECT_EQ(targets->images[0].name, "views/im0.jpg");
+  const ColmapImage& original = f.model.images.back();
+  EXPECT_THAT(targets->images[0].cam_from_world.translation,
+              EigenNear(original.cam_from_world.translation, 1e-12));
+  EXPECT_EQ(*ReadFile(dir / "scene" / "targets" / "images" / "views/im0.jpg"),
+            *ReadFile(dir / "images" / "views/im0.jpg"));
 }
 
 TEST(ImportColmap, PointsReprojectOntoTheirObservations) {

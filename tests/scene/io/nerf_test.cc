@@ -291,6 +291,7 @@ TEST(ImportNerf, DerivesTheDepthRange) {
   const double d = std::sqrt(16 + 0.09);  // every ring camera's depth of the origin
   EXPECT_NEAR(summary->depth_range.near, 0.5 * d, 1e-9);
   EXPECT_NEAR(summary->depth_range.far, 1.5 * d, 1e-9);
+  EXPECT_EQ(summary->depth_range_from, "the point the cameras converge on");
   auto scene = LoadScene(dir / "scene");
   ASSERT_TRUE(scene.ok()) << scene.status();
   EXPECT_NEAR(scene->manifest.images[3].depth_range.far, 1.5 * d, 1e-9);
@@ -304,6 +305,7 @@ TEST(ImportNerf, DerivesTheDepthRange) {
   summary = ImportNerf(options);
   ASSERT_TRUE(summary.ok()) << summary.status();
   EXPECT_EQ(summary->depth_range, (DepthRange{0.7, 9.0}));
+  EXPECT_EQ(summary->depth_range_from, "the near and far keys");
 
   // instant-ngp's box: side 2 in its space = 2 / 0.33 in ours, about the
   // origin; every camera looks down -z from z = 0, so the far corners are at
