@@ -90,6 +90,16 @@ std::string EvalMarkdown(const Scene& scene, size_t views,
         Mean(scores, &ViewScore::ssim), Median(ms), Mean(scores, &ViewScore::psnr_covered),
         Mean(scores, &ViewScore::ssim_covered), Mean(scores, &ViewScore::coverage));
   }
+  for (const auto& [method, scores] : rows) {
+    int capped = 0;
+    for (const ViewScore& s : scores) capped += s.psnr >= kPsnrCap ? 1 : 0;
+    if (capped > 0) {
+      absl::StrAppendFormat(&md,
+                            "\n%s: %d of %d views equal their ground truth (a target that "
+                            "coincides with a reference), counted at %.0f dB.\n",
+                            method, capped, scores.size(), kPsnrCap);
+    }
+  }
   absl::StrAppendFormat(
       &md,
       "\nConventions: PSNR over the whole image (every pixel, the three 8-bit channels, peak "
