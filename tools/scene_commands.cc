@@ -327,6 +327,12 @@ void AddImport(CLI::App& scene) {
     } else if (flags->format != "colmap") {
       dataset.format = flags->format == "llff" ? DatasetFormat::kLlff : DatasetFormat::kNerf;
     }
+    if (dataset.format != DatasetFormat::kNerf && flags->background != "white") {
+      // Only NeRF scenes ship RGBA images; said, rather than ignored.
+      return Finish(absl::InvalidArgumentError(
+          "--background: only a NeRF scene's RGBA images are composited; this is a " +
+          std::string(dataset.format == DatasetFormat::kLlff ? "LLFF" : "COLMAP") + " dataset"));
+    }
     switch (dataset.format) {
       case DatasetFormat::kLlff:
         return RunImportLlff(*flags);

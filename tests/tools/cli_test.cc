@@ -165,6 +165,10 @@ TEST(Cli, ImportsAnLlffFolderWithTheStandardSplit) {
                           " --depth-range 1,2 --out " + (dir / "again").string());
   EXPECT_EQ(depth.exit_code, 1);
   EXPECT_THAT(depth.output, HasSubstr("depth ranges are the bounds of poses_bounds.npy"));
+  auto background = RunCommand(IbrBinary() + " scene import " + (dir / "llff").string() +
+                               " --background black --out " + (dir / "again").string());
+  EXPECT_EQ(background.exit_code, 1);
+  EXPECT_THAT(background.output, HasSubstr("--background: only a NeRF scene's RGBA images"));
   std::filesystem::remove(dir / "llff" / "images" / "ref_003.png");
   auto missing = RunCommand(IbrBinary() + " scene import " + (dir / "llff").string() +
                             " --out " + (dir / "again").string());
