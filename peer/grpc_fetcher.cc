@@ -1,18 +1,18 @@
 #include "peer/grpc_fetcher.h"
 
+#include <glog/logging.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <optional>
 
-#include <glog/logging.h>
-
 #include "absl/strings/str_cat.h"
-#include "absl/strings/str_join.h"
 #include "absl/strings/str_format.h"
-#include "proto/rpc.h"
+#include "absl/strings/str_join.h"
 #include "common/sha256.h"
 #include "peer/internal/source_choice.h"
+#include "proto/rpc.h"
 
 namespace ibr {
 namespace {
@@ -28,8 +28,16 @@ double Smooth(double old_value, double sample) {
 
 absl::StatusOr<std::unique_ptr<GrpcFetcher>> GrpcFetcher::Create(GrpcFetcherOptions options) {
   if (options.tracker.empty()) return absl::InvalidArgumentError("fetcher: no tracker address");
-  if (options.max_in_flight < 1 || options.max_attempts < 1) {
-    return absl::InvalidArgumentError("fetcher: max_in_flight and max_attempts must be >= 1");
+  if (options.max_in_flight < 1 || options.max_attempts < 1 ||
+      options.max_attempts_per_second < 1) {
+    return absl::InvalidArgumentError(
+        "fetcher: max_in_flight, max_attempts and max_attempts_per_second must be >= 1");
+  }
+  if (options.failure_cooldown < absl::ZeroDuration() ||
+      options.failure_cooldown_cap < options.failure_cooldown ||
+      options.connect_timeout <= absl::ZeroDuration()) {
+    return absl::InvalidArgumentError(
+        "fetcher: failure_cooldown must be >= 0 and <= failure_cooldown_cap, connect_timeout > 0");
   }
   if (!options.make_payload) {
     options.make_payload = [](ImageId, FetchedImage fetched) {
@@ -56,6 +64,7 @@ GrpcFetcher::~GrpcFetcher() {
     }
   }
   wake_.notify_all();
+  rested_.notify_all();
   for (std::thread& worker : workers_) worker.join();
 }
 
@@ -93,6 +102,7 @@ void GrpcFetcher::Cancel(RefIndex image) {
   if (it == jobs_.end()) return;
   std::shared_ptr<Job> job = it->second;
   job->cancelled = true;
+  rested_.notify_all();  // a worker waiting out a rest for it
   if (job->context != nullptr) {
     job->context->TryCancel();  // the worker counts the cancel when the stream ends
     return;
@@ -165,8 +175,7 @@ std::vector<GrpcFetcher::Candidate> GrpcFetcher::Holders(ImageId id, bool refres
   std::lock_guard lock(mutex_);
   if (!status.ok()) {
     LOG_EVERY_N(WARNING, 20) << "Locate at the tracker " << options_.tracker
-                             << " failed (using the last holder lists): "
-                             << status.error_message();
+                             << " failed (using the last holder lists): " << status.error_message();
     return holders_[id];
   }
   holders_.clear();
@@ -174,11 +183,12 @@ std::vector<GrpcFetcher::Candidate> GrpcFetcher::Holders(ImageId id, bool refres
     std::vector<Candidate>& list = holders_[ImageId(location.image_id())];
     for (const v1::Holder& holder : location.holders()) {
       if (holder.peer_id() == options_.self_peer_id) continue;
-      list.push_back({holder.address(), holder.peer_id(), holder.role() == v1::ROLE_ORIGIN,
-                      holder.load()});
+      list.push_back(
+          {holder.address(), holder.peer_id(), holder.role() == v1::ROLE_ORIGIN, holder.load()});
       Source& source = sources_[holder.address()];
       if (source.stub == nullptr) {
-        source.stub = v1::Peer::NewStub(MakeChannel(holder.address()));
+        source.channel = MakeChannel(holder.address());
+        source.stub = v1::Peer::NewStub(source.channel);
         source.stats.address = holder.address();
       }
       source.stats.peer_id = holder.peer_id();
@@ -197,7 +207,12 @@ void GrpcFetcher::PingIfNew(const std::string& address) {
   {
     std::lock_guard lock(mutex_);
     Source& source = sources_[address];
-    if (source.pinged || source.stub == nullptr) return;
+    // Only a source that is up: a ping of one that never answers would hold
+    // the worker for the ping's whole deadline.
+    if (source.pinged || source.stub == nullptr ||
+        source.channel->GetState(false) != GRPC_CHANNEL_READY) {
+      return;
+    }
     source.pinged = true;
     stub = source.stub.get();  // sources are never erased: the pointer stays valid
   }
@@ -214,37 +229,93 @@ void GrpcFetcher::PingIfNew(const std::string& address) {
     source.load = response.load();
     VLOG(1) << "Ping of " << address << ": " << rtt_ms << " ms, load " << response.load();
   } else {
-    source.cooldown_until = absl::Now() + options_.failure_cooldown;
-    LOG(WARNING) << "Ping of " << address << " failed (it rests "
-                 << absl::FormatDuration(options_.failure_cooldown)
+    ++source.stats.failures;
+    const absl::Duration rest = FailSource(source, absl::Now());
+    LOG(WARNING) << "Ping of " << address << " failed (it rests " << absl::FormatDuration(rest)
                  << "): " << status.error_message();
   }
 }
 
-std::string GrpcFetcher::PickSource(ImageId id, uint64_t bytes_left,
+absl::Duration GrpcFetcher::FailSource(Source& source, absl::Time now) {
+  const absl::Duration rest = internal::RecordSourceFailure(
+      source.health, now,
+      {.first = options_.failure_cooldown, .cap = options_.failure_cooldown_cap});
+  // A connect still pending counts again only a whole connect_timeout after the rest.
+  source.connect_since = source.health.rest_until;
+  return rest;
+}
+
+bool GrpcFetcher::CheckConnected(Source& source, absl::Time now) {
+  const grpc_connectivity_state state = source.channel->GetState(/*try_to_connect=*/true);
+  if (state == GRPC_CHANNEL_READY) {
+    source.connect_since = absl::InfinitePast();
+    return true;
+  }
+  if (internal::Resting(source.health, now)) return false;
+  if (source.connect_since == absl::InfinitePast()) source.connect_since = now;
+  const bool refused = state == GRPC_CHANNEL_TRANSIENT_FAILURE;
+  if (refused || now - source.connect_since > options_.connect_timeout) {
+    ++source.stats.failures;
+    const absl::Duration rest = FailSource(source, now);
+    LOG(WARNING) << "holder " << source.stats.address << " ("
+                 << (source.stats.peer_id.empty() ? "?" : source.stats.peer_id) << ") "
+                 << (refused ? "refused the connection"
+                             : absl::StrCat("did not connect within ",
+                                            absl::FormatDuration(options_.connect_timeout)))
+                 << "; it rests " << absl::FormatDuration(rest);
+  }
+  return false;
+}
+
+bool GrpcFetcher::SleepUntil(std::unique_lock<std::mutex>& lock, Job& job, absl::Time until) {
+  rested_.wait_until(lock, absl::ToChronoTime(until), [&] { return stopping_ || job.cancelled; });
+  return !stopping_ && !job.cancelled;
+}
+
+std::string GrpcFetcher::PickSource(Job& job, ImageId id, uint64_t bytes_left,
                                     const std::set<std::string>& tried) {
   std::vector<Candidate> candidates = Holders(id, false);
   if (candidates.empty()) candidates = Holders(id, true);
-  for (const Candidate& c : candidates) PingIfNew(c.address);
-
-  std::lock_guard lock(mutex_);
-  const absl::Time now = absl::Now();
-  std::vector<internal::SourceView> views;
-  views.reserve(candidates.size());
-  for (const Candidate& c : candidates) {
-    const Source& source = sources_[c.address];
-    views.push_back({.rtt_ms = source.stats.rtt_ms,
-                     .in_flight = source.in_flight,
-                     .load = std::max(source.load, c.load),
-                     .origin = c.origin,
-                     .banned = source.stats.banned,
-                     .tried = tried.contains(c.address),
-                     .cooling_down = source.cooldown_until > now});
+  while (true) {
+    for (const Candidate& c : candidates) PingIfNew(c.address);
+    std::unique_lock lock(mutex_);
+    const absl::Time now = absl::Now();
+    std::vector<internal::SourceView> views;
+    views.reserve(candidates.size());
+    for (const Candidate& c : candidates) {
+      Source& source = sources_[c.address];
+      const bool connected = CheckConnected(source, now);
+      views.push_back({.rtt_ms = source.stats.rtt_ms,
+                       .in_flight = source.in_flight,
+                       .load = std::max(source.load, c.load),
+                       .origin = c.origin,
+                       .banned = source.stats.banned,
+                       .tried = tried.contains(c.address),
+                       .cooling_down = internal::Resting(source.health, now),
+                       .failed_recently = internal::FailedRecently(source.health),
+                       .connected = connected});
+    }
+    const std::optional<size_t> best = internal::ChooseSource(
+        views, bytes_left,
+        {.bytes_per_second = bytes_per_second_, .origin_cost = options_.origin_cost});
+    if (!best.has_value()) return "";
+    const std::string& address = candidates[*best].address;
+    // The best is still connecting: look again shortly (it comes up, or its
+    // connect_timeout makes it a failure and another wins).
+    if (internal::ClassOf(views[*best]) == internal::SourceClass::kConnecting) {
+      constexpr absl::Duration kConnectPoll = absl::Milliseconds(2);
+      if (!SleepUntil(lock, job, now + kConnectPoll)) return "";
+      continue;
+    }
+    // Nothing but resting holders: the rest is honoured.
+    const absl::Time rest_until = sources_[address].health.rest_until;
+    if (rest_until > now) {
+      VLOG(1) << "image " << id << ": every holder failed recently; waiting "
+              << absl::FormatDuration(rest_until - now) << " for " << address;
+      if (!SleepUntil(lock, job, rest_until)) return "";
+    }
+    return address;
   }
-  const std::optional<size_t> best = internal::ChooseSource(
-      views, bytes_left,
-      {.bytes_per_second = bytes_per_second_, .origin_cost = options_.origin_cost});
-  return best.has_value() ? candidates[*best].address : "";
 }
 
 void GrpcFetcher::AwaitHolders(ImageId id, int attempt) {
@@ -271,8 +342,8 @@ void GrpcFetcher::Transfer(Job& job) {
   FetchedImage fetched{*std::move(bytes), nullptr};
   if (image.depth.has_value()) {
     absl::StatusOr<std::shared_ptr<const std::string>> depth =
-        TransferAsset(job, {v1::ASSET_DEPTH, image.id, image.depth->byte_size,
-                            image.depth->sha256, "depth map of " + name, image.byte_size, total});
+        TransferAsset(job, {v1::ASSET_DEPTH, image.id, image.depth->byte_size, image.depth->sha256,
+                            "depth map of " + name, image.byte_size, total});
     if (absl::IsCancelled(depth.status())) return;
     std::lock_guard lock(mutex_);
     if (depth.ok()) {
@@ -295,7 +366,8 @@ absl::StatusOr<std::shared_ptr<const std::string>> GrpcFetcher::TransferAsset(
   for (int attempt = 0; attempt < options_.max_attempts && outcome == Outcome::kRetry; ++attempt) {
     outcome = Attempt(job, asset, attempt, partial);
   }
-  if (outcome == Outcome::kArrived) return std::shared_ptr<const std::string>(std::move(partial.bytes));
+  if (outcome == Outcome::kArrived)
+    return std::shared_ptr<const std::string>(std::move(partial.bytes));
   if (outcome == Outcome::kCancelled) return absl::CancelledError(asset.label);
   return GiveUp(asset, partial);
 }
@@ -303,13 +375,24 @@ absl::StatusOr<std::shared_ptr<const std::string>> GrpcFetcher::TransferAsset(
 GrpcFetcher::Outcome GrpcFetcher::Attempt(Job& job, const AssetSpec& asset, int attempt,
                                           Partial& partial) {
   if (CancelledNow(job)) return Outcome::kCancelled;
+  {
+    std::unique_lock lock(mutex_);
+    const absl::Time next = internal::NextAttemptAt(partial.attempt_starts,
+                                                    options_.max_attempts_per_second, absl::Now());
+    if (!SleepUntil(lock, job, next)) {
+      ++stats_.cancels;
+      return Outcome::kCancelled;
+    }
+  }
   const uint64_t offset = partial.bytes->size();
-  const std::string address = PickSource(asset.id, asset.byte_size - offset, partial.tried);
+  const std::string address = PickSource(job, asset.id, asset.byte_size - offset, partial.tried);
+  if (CancelledNow(job)) return Outcome::kCancelled;
   if (address.empty()) {
     AwaitHolders(asset.id, attempt);
     return Outcome::kRetry;
   }
   partial.tried.insert(address);
+  partial.attempt_starts.push_back(absl::Now());
   const absl::Duration deadline = Deadline(address, asset.byte_size - offset);
   grpc::ClientContext context;
   context.set_deadline(absl::ToChronoTime(absl::Now() + deadline));
@@ -361,8 +444,8 @@ GrpcFetcher::StreamResult GrpcFetcher::ReceiveChunks(v1::Peer::Stub& stub,
   v1::FetchChunk chunk;
   while (reader->Read(&chunk)) {
     if (result.first_chunk == absl::InfiniteFuture()) result.first_chunk = absl::Now();
-    VLOG(2) << asset.label << ": chunk at byte " << chunk.offset() << ", "
-            << chunk.data().size() << " bytes from " << address;
+    VLOG(2) << asset.label << ": chunk at byte " << chunk.offset() << ", " << chunk.data().size()
+            << " bytes from " << address;
     if (chunk.offset() != bytes.size() || chunk.total_size() != asset.byte_size ||
         bytes.size() + chunk.data().size() > asset.byte_size) {
       result.misfit = true;
@@ -440,9 +523,7 @@ void GrpcFetcher::RecordFailure(const AssetSpec& asset, const StreamResult& stre
   ++source.stats.failures;
   absl::Duration rest = absl::ZeroDuration();
   if (stream.status.error_code() != grpc::StatusCode::NOT_FOUND) {
-    ++source.failures_in_row;
-    rest = options_.failure_cooldown * (1 << std::min(source.failures_in_row - 1, 4));
-    source.cooldown_until = stream.end + rest;
+    rest = FailSource(source, stream.end);
   }
   partial.last_error = stream.status.ok()
                            ? absl::StrCat(stream.address, " ended the stream early")
@@ -451,8 +532,8 @@ void GrpcFetcher::RecordFailure(const AssetSpec& asset, const StreamResult& stre
   // not worth a warning each time.
   const bool absent = stream.status.error_code() == grpc::StatusCode::NOT_FOUND;
   LOG_IF(WARNING, !absent || asset.asset == v1::ASSET_IMAGE)
-      << asset.label << ": " << partial.last_error << "; resuming at byte " << partial.bytes->size() << " elsewhere, " << stream.address
-               << " rests " << absl::FormatDuration(rest);
+      << asset.label << ": " << partial.last_error << "; resuming at byte " << partial.bytes->size()
+      << " elsewhere, " << stream.address << " rests " << absl::FormatDuration(rest);
 }
 
 void GrpcFetcher::RecordCorrupt(const AssetSpec& asset, Partial& partial) {
@@ -478,11 +559,10 @@ void GrpcFetcher::RecordArrival(const AssetSpec& asset, const StreamResult& stre
   if (stream.received > (64 << 10)) {
     bytes_per_second_ = Smooth(bytes_per_second_, stream.received / std::max(1e-6, seconds));
   }
-  sources_[stream.address].failures_in_row = 0;
+  internal::RecordSourceSuccess(sources_[stream.address].health);
   if (asset.asset == v1::ASSET_IMAGE) ++stats_.arrived;
-  VLOG(1) << asset.label << ": intact, " << stream.received
-          << " bytes from " << stream.address << " in "
-          << absl::FormatDuration(stream.end - stream.start);
+  VLOG(1) << asset.label << ": intact, " << stream.received << " bytes from " << stream.address
+          << " in " << absl::FormatDuration(stream.end - stream.start);
 }
 
 absl::Status GrpcFetcher::GiveUp(const AssetSpec& asset, const Partial& partial) {

@@ -15,9 +15,10 @@
 
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
+#include "buffer/buffer_service.h"
 #include "ibr/v1/peer.grpc.pb.h"
 #include "ibr/v1/tracker.grpc.pb.h"
-#include "buffer/buffer_service.h"
+#include "peer/internal/source_choice.h"
 #include "scene/scene.h"
 
 namespace ibr {
@@ -36,13 +37,24 @@ struct GrpcFetcherOptions {
   std::string self_peer_id;  // never fetch from this peer (a viewer's own entry)
   int max_in_flight = 4;     // parallel streams
   int max_attempts = 8;      // per image, over all sources
+  // Streams started per image (or depth map) in any one second, at most: a
+  // swarm of failing holders cannot burn max_attempts in milliseconds.
+  int max_attempts_per_second = 4;
   // Per-attempt deadline: 4x the time the image should take at the measured
   // rate plus the source's round trip, clamped to [floor, cap].
   absl::Duration timeout_floor = absl::Milliseconds(750);
   absl::Duration timeout_cap = absl::Seconds(15);
   absl::Duration locate_ttl = absl::Milliseconds(500);  // holder lists cached this long
-  // A source that failed is skipped this long (doubling with each failure in a row).
+  // A source that failed rests this long (doubling with each failure in a
+  // row, up to failure_cooldown_cap): it is picked only when no other holder
+  // is left, and then not before its rest is over. Until its next success it
+  // ranks behind the holders that did not fail.
   absl::Duration failure_cooldown = absl::Milliseconds(500);
+  absl::Duration failure_cooldown_cap = absl::Seconds(8);
+  // A holder whose channel is not up this long after the fetcher first
+  // wanted it (a port that accepts and never answers, or refuses) has failed.
+  // While a connected holder is left, no stream waits on a connect.
+  absl::Duration connect_timeout = absl::Seconds(1);
   // Cost factor of an origin against a peer: the origin is the source of last resort.
   double origin_cost = 4.0;
   // Turns verified bytes into what the buffer holds (decoded image, ...).
@@ -54,23 +66,23 @@ struct SourceStats {
   std::string peer_id;
   std::string address;
   bool origin = false;
-  uint64_t bytes = 0;     // received from it, verified or not
-  int streams = 0;        // Fetch calls made to it
-  int failures = 0;       // calls that ended in error or timeout
-  int corrupt = 0;        // images from it that failed SHA-256
-  bool banned = false;    // sent bad bytes: no longer used
-  double rtt_ms = 0;      // smoothed
+  uint64_t bytes = 0;   // received from it, verified or not
+  int streams = 0;      // Fetch calls made to it
+  int failures = 0;     // calls or connects that ended in error or timeout
+  int corrupt = 0;      // images from it that failed SHA-256
+  bool banned = false;  // sent bad bytes: no longer used
+  double rtt_ms = 0;    // smoothed
 };
 
 struct FetcherStats {
-  int images = 0;     // fetches started
-  int arrived = 0;    // verified images
+  int images = 0;         // fetches started
+  int arrived = 0;        // verified images
   int depth_arrived = 0;  // verified depth maps, fetched after their image
   int depth_missed = 0;   // listed depth maps no holder had intact: their image came alone
-  int failed = 0;     // given up after max_attempts or with no source
+  int failed = 0;         // given up after max_attempts or with no source
   int cancels = 0;
-  int requests = 0;   // Fetch streams opened
-  int retries = 0;    // streams beyond the first of an image
+  int requests = 0;  // Fetch streams opened
+  int retries = 0;   // streams beyond the first of an image
   uint64_t bytes = 0;
   std::vector<SourceStats> sources;  // by address
 };
@@ -84,6 +96,11 @@ struct FetcherStats {
 // - at most max_in_flight streams at once (worker threads, sync API);
 // - SHA-256 against the manifest before an image counts; a source that sent
 //   bad bytes is banned (used again only when nothing else holds the image);
+// - a source whose call or connect failed rests (failure_cooldown, doubling)
+//   and ranks behind the others until it succeeds again; holders that are
+//   connected go before those still connecting, so that fake holders (a port
+//   that never answers) cost a fetch next to nothing while an honest one is
+//   up; at most max_attempts_per_second streams per file;
 // - Cancel() withdraws a queued fetch or TryCancel()s the stream;
 // - on error or deadline, retries elsewhere and resumes from the bytes
 //   already received (identical bytes everywhere: the hash decides at the end).
@@ -107,17 +124,20 @@ class GrpcFetcher : public Fetcher {
     RefIndex image;
     std::function<void(uint64_t, uint64_t)> progress;  // over the image and its depth map
     std::function<void(absl::StatusOr<FetchedImage>)> done;
-    bool cancelled = false;                 // guarded by mutex_
+    bool cancelled = false;                  // guarded by mutex_
     grpc::ClientContext* context = nullptr;  // the live stream, guarded by mutex_
   };
   struct Source {
     SourceStats stats;
+    std::shared_ptr<grpc::Channel> channel;
     std::unique_ptr<v1::Peer::Stub> stub;
     bool pinged = false;
     int in_flight = 0;
     uint32_t load = 0;
-    int failures_in_row = 0;
-    absl::Time cooldown_until = absl::InfinitePast();
+    internal::SourceHealth health;
+    // Since when the fetcher has waited for its channel to come up; never
+    // while it is up.
+    absl::Time connect_since = absl::InfinitePast();
   };
   struct Candidate {
     std::string address;
@@ -129,8 +149,9 @@ class GrpcFetcher : public Fetcher {
   // offset 0 (the next stream resumes at their end), and who sent them.
   struct Partial {
     std::shared_ptr<std::string> bytes = std::make_shared<std::string>();
-    std::set<std::string> contributors;  // sources of `bytes`
-    std::set<std::string> tried;         // sources streamed from
+    std::set<std::string> contributors;      // sources of `bytes`
+    std::set<std::string> tried;             // sources streamed from
+    std::vector<absl::Time> attempt_starts;  // of the streams, oldest first
     std::string last_error = "no live holder";
     void Discard() {
       bytes->clear();
@@ -155,7 +176,7 @@ class GrpcFetcher : public Fetcher {
     ImageId id;
     uint64_t byte_size = 0;
     std::string sha256;
-    std::string label;        // "image 4 ('r003.png')", "depth map of image 4 ('r003.png')"
+    std::string label;            // "image 4 ('r003.png')", "depth map of image 4 ('r003.png')"
     uint64_t progress_base = 0;   // bytes of the job before this file
     uint64_t progress_total = 0;  // bytes of the whole job
   };
@@ -173,9 +194,21 @@ class GrpcFetcher : public Fetcher {
   Outcome Attempt(Job& job, const AssetSpec& asset, int attempt, Partial& partial);
   // Counts the cancel when the job is cancelled.
   bool CancelledNow(Job& job);
-  // The best source for an image, excluding `tried` unless nothing else is
-  // left; empty when no live holder is known.
-  std::string PickSource(ImageId id, uint64_t bytes_left, const std::set<std::string>& tried);
+  // The best source for an image (internal::ChooseSource); empty when no live
+  // holder is known. While the best is a holder still connecting, it waits
+  // (up to connect_timeout) for one to come up or fail. When the best is
+  // resting, it waits for the end of that rest. Returns early when the job
+  // is cancelled.
+  std::string PickSource(Job& job, ImageId id, uint64_t bytes_left,
+                         const std::set<std::string>& tried);
+  // Whether the source's channel is up; asks it to connect, and counts a
+  // refused connect, or one past connect_timeout, as a failure. mutex_ held.
+  bool CheckConnected(Source& source, absl::Time now);
+  // A failed call or connect: the source rests. Returns the rest. mutex_ held.
+  absl::Duration FailSource(Source& source, absl::Time now);
+  // Waits until `until` unless the job is cancelled or the fetcher stops
+  // meanwhile; false then. With `lock` held on mutex_.
+  bool SleepUntil(std::unique_lock<std::mutex>& lock, Job& job, absl::Time until);
   // No holder known: waits a little (peers may be announcing) and looks again.
   void AwaitHolders(ImageId id, int attempt);
   std::vector<Candidate> Holders(ImageId id, bool refresh);
@@ -191,8 +224,7 @@ class GrpcFetcher : public Fetcher {
                              Partial& partial);
   // Records the stream in the stats, verifies a complete image, and says what
   // comes next.
-  Outcome Settle(Job& job, const AssetSpec& asset, const StreamResult& stream,
-                 Partial& partial);
+  Outcome Settle(Job& job, const AssetSpec& asset, const StreamResult& stream, Partial& partial);
   // The outcomes, recorded in the source's stats; mutex_ held.
   void EndStream(Job& job, const StreamResult& stream, Partial& partial);
   void RecordMisfit(const AssetSpec& asset, const StreamResult& stream, Partial& partial);
@@ -206,12 +238,13 @@ class GrpcFetcher : public Fetcher {
   const std::string scene_id_;
   std::unique_ptr<v1::Tracker::Stub> tracker_;
 
-  mutable std::mutex mutex_;  // guards everything below
-  std::condition_variable wake_;
+  mutable std::mutex mutex_;        // guards everything below
+  std::condition_variable wake_;    // a job was queued, or the fetcher stops
+  std::condition_variable rested_;  // a job was cancelled, or the fetcher stops
   bool stopping_ = false;
   std::deque<std::shared_ptr<Job>> queue_;
   std::map<RefIndex, std::shared_ptr<Job>> jobs_;  // queued or active, by image
-  std::map<std::string, Source> sources_;     // by address
+  std::map<std::string, Source> sources_;          // by address
   std::map<ImageId, std::vector<Candidate>> holders_;
   absl::Time holders_time_ = absl::InfinitePast();
   double bytes_per_second_ = 50e6;  // smoothed over completed streams; a guess at first

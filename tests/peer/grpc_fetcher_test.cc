@@ -1,18 +1,27 @@
-// The GrpcFetcher without a swarm: its cost model and deadlines (the pure
-// functions of peer/internal/source_choice.h), its options, and how it gives
-// up when no one holds an image. The swarm tests (tests/net/swarm_test.cc)
-// check the transfers themselves with real peers.
+// The GrpcFetcher: its cost model, deadlines and failure handling (the pure
+// functions of peer/internal/source_choice.h, on times the tests give), its
+// options, how it gives up when no one holds an image, and a fetch among
+// fake holders. The swarm tests (tests/net/swarm_test.cc) check the
+// transfers themselves with real peer processes.
 #include "peer/grpc_fetcher.h"
 
+#include <glog/logging.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <future>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
+#include "common/fs.h"
+#include "peer/image_store.h"
 #include "peer/internal/source_choice.h"
+#include "peer/peer_service.h"
 #include "proto/rpc.h"
 #include "scene/manifest_proto.h"
 #include "tests/support/test_support.h"
@@ -22,8 +31,17 @@ namespace ibr {
 namespace {
 
 using ::ibr::internal::ChooseSource;
+using ::ibr::internal::ClassOf;
 using ::ibr::internal::CostModel;
 using ::ibr::internal::ExpectedSeconds;
+using ::ibr::internal::FailedRecently;
+using ::ibr::internal::NextAttemptAt;
+using ::ibr::internal::RecordSourceFailure;
+using ::ibr::internal::RecordSourceSuccess;
+using ::ibr::internal::Resting;
+using ::ibr::internal::RestPolicy;
+using ::ibr::internal::SourceClass;
+using ::ibr::internal::SourceHealth;
 using ::ibr::internal::SourceView;
 using ::ibr::internal::StreamDeadline;
 using ::ibr::testing::StatusIs;
@@ -111,6 +129,99 @@ TEST(ChooseSource, BannedSourcesComeLastEvenBehindTriedOnes) {
   EXPECT_THAT(ChooseSource({banned_far, banned}, kMegabyte, kModel), Optional(1u));
 }
 
+TEST(ChooseSource, AConnectedHolderGoesBeforeCheaperOnesStillConnecting) {
+  // The fakes of a swarm: never measured, never up.
+  SourceView connecting = Peer(0);
+  connecting.connected = false;
+  SourceView honest = Peer(10);
+  honest.load = 3;  // (10 ms + 10 ms) x 4 = 80 ms against 15 ms
+  EXPECT_EQ(ClassOf(connecting), SourceClass::kConnecting);
+  EXPECT_EQ(ClassOf(honest), SourceClass::kFresh);
+  EXPECT_THAT(ChooseSource({connecting, connecting, honest}, kMegabyte, kModel), Optional(2u));
+  // Nothing is up yet: the cheapest of those connecting.
+  SourceView far = connecting;
+  far.rtt_ms = 50;
+  EXPECT_THAT(ChooseSource({far, connecting}, kMegabyte, kModel), Optional(1u));
+}
+
+TEST(ChooseSource, HoldersThatFailedRecentlyComeAfterFreshOnes) {
+  SourceView failed = Peer(1);
+  failed.failed_recently = true;  // its rest is over
+  SourceView connecting = Peer(100);
+  connecting.connected = false;
+  EXPECT_EQ(ClassOf(failed), SourceClass::kFailedRecently);
+  EXPECT_THAT(ChooseSource({failed, connecting}, kMegabyte, kModel), Optional(1u));
+  EXPECT_THAT(ChooseSource({failed, Peer(100)}, kMegabyte, kModel), Optional(1u));
+  // Still ahead of the tried and the resting ones.
+  SourceView resting = Peer(1);
+  resting.cooling_down = true;
+  resting.failed_recently = true;
+  SourceView failed_far = failed;
+  failed_far.rtt_ms = 100;
+  EXPECT_THAT(ChooseSource({resting, failed_far}, kMegabyte, kModel), Optional(1u));
+}
+
+TEST(ChooseSource, WithinAClassConnectedHoldersGoFirst) {
+  SourceView failed_down = Peer(0);
+  failed_down.failed_recently = true;
+  failed_down.connected = false;
+  SourceView failed_up = Peer(50);
+  failed_up.failed_recently = true;
+  EXPECT_THAT(ChooseSource({failed_down, failed_up}, kMegabyte, kModel), Optional(1u));
+}
+
+const RestPolicy kRest{.first = absl::Milliseconds(500), .cap = absl::Seconds(8)};
+const absl::Time kT0 = absl::FromUnixSeconds(1'000'000);
+
+TEST(RecordSourceFailure, RestsHalfASecondDoublingUpToTheCap) {
+  SourceHealth health;
+  EXPECT_FALSE(FailedRecently(health));
+  EXPECT_FALSE(Resting(health, kT0));
+  std::vector<absl::Duration> rests;
+  absl::Time now = kT0;
+  for (int i = 0; i < 8; ++i) {
+    rests.push_back(RecordSourceFailure(health, now, kRest));
+    EXPECT_TRUE(Resting(health, now));
+    EXPECT_TRUE(Resting(health, now + rests.back() - absl::Milliseconds(1)));
+    EXPECT_FALSE(Resting(health, now + rests.back()));
+    now += rests.back();
+  }
+  EXPECT_THAT(rests, ::testing::ElementsAre(absl::Milliseconds(500), absl::Seconds(1),
+                                            absl::Seconds(2), absl::Seconds(4), absl::Seconds(8),
+                                            absl::Seconds(8), absl::Seconds(8), absl::Seconds(8)));
+  EXPECT_TRUE(FailedRecently(health));  // its rest over, it still ranks behind the others
+  EXPECT_EQ(health.failures_in_row, 8);
+}
+
+TEST(RecordSourceFailure, ALongRunOfFailuresStaysAtTheCap) {
+  SourceHealth health{.failures_in_row = 1'000'000, .rest_until = absl::InfinitePast()};
+  EXPECT_EQ(RecordSourceFailure(health, kT0, kRest), absl::Seconds(8));
+  EXPECT_EQ(health.rest_until, kT0 + absl::Seconds(8));
+}
+
+TEST(RecordSourceSuccess, EndsTheRestAndStartsTheCountAgain) {
+  SourceHealth health;
+  RecordSourceFailure(health, kT0, kRest);
+  RecordSourceFailure(health, kT0, kRest);
+  RecordSourceSuccess(health);
+  EXPECT_FALSE(FailedRecently(health));
+  EXPECT_FALSE(Resting(health, kT0));
+  EXPECT_EQ(RecordSourceFailure(health, kT0, kRest), absl::Milliseconds(500));
+}
+
+TEST(NextAttemptAt, AllowsPerSecondAttemptsInAnySecond) {
+  std::vector<absl::Time> starts;
+  EXPECT_EQ(NextAttemptAt(starts, 4, kT0), kT0);
+  for (int i = 0; i < 4; ++i) starts.push_back(kT0 + absl::Milliseconds(10 * i));
+  // The fifth waits for a second after the first.
+  EXPECT_EQ(NextAttemptAt(starts, 4, kT0 + absl::Milliseconds(40)), kT0 + absl::Seconds(1));
+  // Later than that: at once.
+  EXPECT_EQ(NextAttemptAt(starts, 4, kT0 + absl::Seconds(2)), kT0 + absl::Seconds(2));
+  // The sixth waits for a second after the second.
+  starts.push_back(kT0 + absl::Seconds(1));
+  EXPECT_EQ(NextAttemptAt(starts, 4, kT0 + absl::Seconds(1)), kT0 + absl::Milliseconds(1010));
+}
+
 TEST(StreamDeadline, IsFourTimesTheExpectedTimeWithinTheFloorAndCap) {
   const absl::Duration floor = absl::Milliseconds(750);
   const absl::Duration cap = absl::Seconds(15);
@@ -136,6 +247,18 @@ TEST(GrpcFetcherCreate, RefusesOptionsItCannotRunWith) {
   options.max_attempts = 0;
   EXPECT_THAT(GrpcFetcher::Create(options).status(),
               StatusIs(absl::StatusCode::kInvalidArgument, "max_attempts"));
+  options.max_attempts = 1;
+  options.max_attempts_per_second = 0;
+  EXPECT_THAT(GrpcFetcher::Create(options).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "max_attempts_per_second"));
+  options.max_attempts_per_second = 1;
+  options.failure_cooldown_cap = absl::Milliseconds(100);
+  EXPECT_THAT(GrpcFetcher::Create(options).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "failure_cooldown_cap"));
+  options.failure_cooldown_cap = absl::Seconds(8);
+  options.connect_timeout = absl::ZeroDuration();
+  EXPECT_THAT(GrpcFetcher::Create(options).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "connect_timeout"));
 }
 
 // A tracker in process that knows the scene, and no peer holding anything.
@@ -147,6 +270,9 @@ class GrpcFetcherWithoutHolders : public ::testing::Test {
                     .Publish(manifest_.name, SerializeManifest(manifest_),
                              {manifest_.images[0].id, manifest_.images[1].id})
                     .ok());
+    StartTracker();
+  }
+  void StartTracker() {
     grpc::ServerBuilder builder;
     ConfigureServer(builder);
     builder.RegisterService(&tracker_service_);
@@ -183,6 +309,155 @@ TEST_F(GrpcFetcherWithoutHolders, GivesUpAfterMaxAttemptsSayingNoOneHoldsIt) {
   EXPECT_EQ(stats.arrived, 0);
   EXPECT_EQ(stats.requests, 0);  // no stream was opened
   EXPECT_TRUE(stats.sources.empty());
+}
+
+// A loopback port that accepts TCP connections (the kernel completes the
+// handshake into the backlog) and never answers a byte.
+class BlackHole {
+ public:
+  BlackHole() : fd_(socket(AF_INET, SOCK_STREAM, 0)) {
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    CHECK_EQ(bind(fd_, reinterpret_cast<sockaddr*>(&address), sizeof(address)), 0);
+    CHECK_EQ(listen(fd_, 128), 0);
+    socklen_t length = sizeof(address);
+    getsockname(fd_, reinterpret_cast<sockaddr*>(&address), &length);
+    port_ = ntohs(address.sin_port);
+  }
+  ~BlackHole() { close(fd_); }
+  int port() const { return port_; }
+
+ private:
+  int fd_;
+  int port_ = 0;
+};
+
+// A loopback port nothing listens on (bound, so that no one else takes it
+// during the test, but not listening: connects are refused).
+class ClosedPort {
+ public:
+  ClosedPort() : fd_(socket(AF_INET, SOCK_STREAM, 0)) {
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    CHECK_EQ(bind(fd_, reinterpret_cast<sockaddr*>(&address), sizeof(address)), 0);
+    socklen_t length = sizeof(address);
+    getsockname(fd_, reinterpret_cast<sockaddr*>(&address), &length);
+    port_ = ntohs(address.sin_port);
+  }
+  ~ClosedPort() { close(fd_); }
+  int port() const { return port_; }
+
+ private:
+  int fd_;
+  int port_ = 0;
+};
+
+// The tracker of GrpcFetcherWithoutHolders, one honest peer holding the whole
+// scene, and fake holders announced for every image: black holes and closed
+// ports (the attack: 10 fakes made a fetch fail 2 of 16).
+class GrpcFetcherAmongFakeHolders : public GrpcFetcherWithoutHolders {
+ protected:
+  static constexpr int kImages = 8;
+  static constexpr int kBlackHoles = 6;
+  static constexpr int kClosedPorts = 4;
+
+  void SetUp() override {
+    manifest_ = WriteTinyScene(dir_.path(), kImages);
+    std::vector<ImageId> ids;
+    for (const ReferenceImage& image : manifest_.images) ids.push_back(image.id);
+    auto published = directory_.Publish(manifest_.name, SerializeManifest(manifest_), ids);
+    ASSERT_TRUE(published.ok()) << published.status();
+    scene_id_ = *published;
+    StartTracker();
+
+    auto store = ImageStore::Open(dir_.path(), /*require_all=*/true);
+    ASSERT_TRUE(store.ok()) << store.status();
+    store_ = *std::move(store);
+    PeerServiceOptions peer_options;
+    peer_options.peer_id = "honest";
+    peer_service_ = std::make_unique<PeerService>(store_.get(), std::move(peer_options));
+    grpc::ServerBuilder builder;
+    ConfigureServer(builder);
+    builder.RegisterService(peer_service_.get());
+    int port = 0;
+    auto server = StartServer(builder, "127.0.0.1:0", &port);
+    ASSERT_TRUE(server.ok()) << server.status();
+    peer_server_ = *std::move(server);
+    honest_address_ = "127.0.0.1:" + std::to_string(port);
+    Announce("honest", honest_address_, ids);
+    for (int i = 0; i < kBlackHoles; ++i) {
+      black_holes_.push_back(std::make_unique<BlackHole>());
+      Announce("hole-" + std::to_string(i),
+               "127.0.0.1:" + std::to_string(black_holes_.back()->port()), ids);
+    }
+    for (int i = 0; i < kClosedPorts; ++i) {
+      closed_ports_.push_back(std::make_unique<ClosedPort>());
+      Announce("closed-" + std::to_string(i),
+               "127.0.0.1:" + std::to_string(closed_ports_.back()->port()), ids);
+    }
+  }
+  void TearDown() override {
+    peer_server_->Shutdown();
+    GrpcFetcherWithoutHolders::TearDown();
+  }
+  void Announce(const std::string& peer_id, const std::string& address,
+                const std::vector<ImageId>& ids) {
+    const absl::Status status = directory_.Announce({.scene_id = scene_id_,
+                                                     .peer_id = peer_id,
+                                                     .address = address,
+                                                     .role = PeerRole::kPeer,
+                                                     .held = ids,
+                                                     .load = 0});
+    ASSERT_TRUE(status.ok()) << status;
+  }
+
+  std::string scene_id_;
+  std::unique_ptr<ImageStore> store_;
+  std::unique_ptr<PeerService> peer_service_;
+  std::unique_ptr<grpc::Server> peer_server_;
+  std::string honest_address_;
+  std::vector<std::unique_ptr<BlackHole>> black_holes_;
+  std::vector<std::unique_ptr<ClosedPort>> closed_ports_;
+};
+
+TEST_F(GrpcFetcherAmongFakeHolders, DeliversEveryImageVerifiedFromTheHonestHolder) {
+  // Far beyond what the honest holder needs to connect on a loaded machine:
+  // no fake is ever given up on while it could still pass for a slow one,
+  // and the honest holder is never taken for a fake.
+  options_.connect_timeout = absl::Seconds(5);
+  auto fetcher = GrpcFetcher::Create(options_);
+  ASSERT_TRUE(fetcher.ok()) << fetcher.status();
+  std::vector<int> all;
+  for (int i = 0; i < kImages; ++i) all.push_back(i);
+  // Bounded: a fetcher that waited on the fakes' connects without end fails
+  // the test rather than hanging it. The bound is no timing claim (that is
+  // `ibr bench transport`'s): it is far beyond any rest or connect deadline.
+  auto fetching = std::async(std::launch::async, [&] { return (*fetcher)->FetchAll(all); });
+  ASSERT_EQ(fetching.wait_for(std::chrono::seconds(60)), std::future_status::ready);
+  const auto results = fetching.get();
+  ASSERT_EQ(results.size(), all.size());
+  for (int i = 0; i < kImages; ++i) {
+    ASSERT_TRUE(results[i].ok()) << results[i].status();
+    auto file = ReadFile(dir_.path() / kImagesDirName / manifest_.images[i].name);
+    ASSERT_TRUE(file.ok()) << file.status();
+    EXPECT_EQ(*results[i]->image, *file) << manifest_.images[i].name;
+  }
+  const FetcherStats stats = (*fetcher)->stats();
+  EXPECT_EQ(stats.arrived, kImages);
+  EXPECT_EQ(stats.failed, 0);
+  // Every byte came from the honest holder; no stream waited on a fake.
+  for (const SourceStats& source : stats.sources) {
+    if (source.address == honest_address_) {
+      EXPECT_EQ(source.streams, kImages);
+      EXPECT_EQ(source.failures, 0);
+    } else {
+      EXPECT_EQ(source.bytes, 0u) << source.address;
+      EXPECT_EQ(source.streams, 0) << source.address;
+    }
+  }
+  EXPECT_EQ(stats.requests, kImages);
 }
 
 }  // namespace
