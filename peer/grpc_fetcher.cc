@@ -300,11 +300,17 @@ std::string GrpcFetcher::PickSource(Job& job, ImageId id, uint64_t bytes_left,
         {.bytes_per_second = bytes_per_second_, .origin_cost = options_.origin_cost});
     if (!best.has_value()) return "";
     const std::string& address = candidates[*best].address;
-    // The best is still connecting: look again shortly (it comes up, or its
-    // connect_timeout makes it a failure and another wins).
+    // The best is still connecting: wait a little for its channel to change
+    // (it comes up, or its connect_timeout makes it a failure and another
+    // wins). Waiting on a channel polls gRPC's I/O, which is what moves every
+    // pending connect on: a channel no call waits on is not polled.
     if (internal::ClassOf(views[*best]) == internal::SourceClass::kConnecting) {
       constexpr absl::Duration kConnectPoll = absl::Milliseconds(2);
-      if (!SleepUntil(lock, job, now + kConnectPoll)) return "";
+      const std::shared_ptr<grpc::Channel> channel = sources_[address].channel;
+      lock.unlock();
+      channel->WaitForStateChange(channel->GetState(false), absl::ToChronoTime(now + kConnectPoll));
+      lock.lock();
+      if (stopping_ || job.cancelled) return "";
       continue;
     }
     // Nothing but resting holders: the rest is honoured.

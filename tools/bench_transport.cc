@@ -34,6 +34,7 @@
 #include "common/stats.h"
 #include "common/status.h"
 #include "ibr/v1/peer.grpc.pb.h"
+#include "ibr/v1/tracker.grpc.pb.h"
 #include "peer/grpc_fetcher.h"
 #include "proto/rpc.h"
 #include "scene/io/shard.h"
@@ -556,12 +557,133 @@ absl::StatusOr<SwarmResult> MeasureSwarm(const std::string& tracker, const Bench
   return result;
 }
 
+// Fake holders announced for every image (the security issue's attack 2):
+// ports that accept TCP and never answer, and closed ports.
+constexpr int kBlackHoles = 8;
+constexpr int kClosedPorts = 2;
+
+// A loopback socket bound to a free port: listening (the kernel accepts
+// connections into its backlog, no byte is ever answered) or not (connects
+// are refused while it holds the port).
+class FakeHolder {
+ public:
+  explicit FakeHolder(bool listening) : fd_(socket(AF_INET, SOCK_STREAM, 0)) {
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    bind(fd_, reinterpret_cast<sockaddr*>(&address), sizeof(address));
+    if (listening) listen(fd_, 1024);
+    socklen_t length = sizeof(address);
+    getsockname(fd_, reinterpret_cast<sockaddr*>(&address), &length);
+    port_ = ntohs(address.sin_port);
+  }
+  ~FakeHolder() { close(fd_); }
+  FakeHolder(const FakeHolder&) = delete;
+  FakeHolder& operator=(const FakeHolder&) = delete;
+  std::string address() const { return absl::StrCat("127.0.0.1:", port_); }
+
+ private:
+  int fd_;
+  int port_ = 0;
+};
+
+struct FakesResult {
+  int runs = 0;
+  double seconds_without = 0;  // median of fresh fetchers taking the whole scene
+  double seconds_with = 0;     // the same with the fakes announced
+  int failed_without = 0;      // images not delivered, over all runs
+  int failed_with = 0;
+  int requests_with = 0;  // Fetch streams, over all runs
+};
+
+// One fresh GrpcFetcher (as `ibr fetch` makes) taking the whole scene; its
+// seconds, and the images it failed and the streams it opened added up.
+absl::StatusOr<double> FetchSceneOnce(const std::string& tracker, const BenchScene& scene,
+                                      int& failed, int& requests) {
+  GrpcFetcherOptions fo;
+  fo.tracker = tracker;
+  fo.manifest = scene.manifest;
+  IBR_ASSIGN_OR_RETURN(std::unique_ptr<GrpcFetcher> fetcher, GrpcFetcher::Create(fo));
+  std::vector<int> all(scene.images.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  const Clock::time_point start = Clock::now();
+  for (const auto& result : fetcher->FetchAll(all)) failed += !result.ok();
+  const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  requests += fetcher->stats().requests;
+  return seconds;
+}
+
+// Announces each fake as a holder of every image (a lease the tracker keeps
+// for its TTL: called before each run).
+absl::Status AnnounceFakes(v1::Tracker::Stub& tracker, const BenchScene& scene,
+                           const std::vector<std::unique_ptr<FakeHolder>>& fakes) {
+  for (size_t i = 0; i < fakes.size(); ++i) {
+    v1::AnnounceRequest request;
+    request.set_scene_id(scene.id);
+    request.set_peer_id(absl::StrCat("fake-", i));
+    request.set_address(fakes[i]->address());
+    request.set_role(v1::ROLE_PEER);
+    for (const BenchImage& image : scene.images) request.add_held_image_ids(image.id);
+    v1::AnnounceResponse response;
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    IBR_RETURN_IF_ERROR(
+        Annotate(FromGrpc(tracker.Announce(&context, request, &response)), "Announce fake"));
+  }
+  return absl::OkStatus();
+}
+
+// The swarm's honest holders (already serving) and `runs` fresh fetchers
+// taking the whole scene one after the other; then the same with the fakes
+// announced. Runs alternate (without, with) so that a noisy neighbour hits both.
+absl::StatusOr<FakesResult> MeasureFakes(const std::string& tracker, const BenchScene& scene,
+                                         int runs) {
+  std::cerr << absl::StrFormat(
+      "bench transport: whole-scene fetches with and without %d fake holders\n",
+      kBlackHoles + kClosedPorts);
+  std::vector<std::unique_ptr<FakeHolder>> fakes;
+  for (int i = 0; i < kBlackHoles + kClosedPorts; ++i) {
+    fakes.push_back(std::make_unique<FakeHolder>(/*listening=*/i < kBlackHoles));
+  }
+  std::unique_ptr<v1::Tracker::Stub> stub = v1::Tracker::NewStub(MakeChannel(tracker));
+  FakesResult result;
+  result.runs = runs;
+  int unused_requests = 0;
+  IBR_RETURN_IF_ERROR(
+      FetchSceneOnce(tracker, scene, result.failed_without, unused_requests).status());  // warm-up
+  result.failed_without = 0;
+  std::vector<double> without, with;
+  for (int run = 0; run < runs; ++run) {
+    // Without: the fakes' leases are dropped (Leave) before, announced again after.
+    for (size_t i = 0; i < fakes.size(); ++i) {
+      v1::LeaveRequest leave;
+      leave.set_scene_id(scene.id);
+      leave.set_peer_id(absl::StrCat("fake-", i));
+      v1::LeaveResponse response;
+      grpc::ClientContext context;
+      context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+      IBR_RETURN_IF_ERROR(FromGrpc(stub->Leave(&context, leave, &response)));
+    }
+    IBR_ASSIGN_OR_RETURN(double s,
+                         FetchSceneOnce(tracker, scene, result.failed_without, unused_requests));
+    without.push_back(s);
+    IBR_RETURN_IF_ERROR(AnnounceFakes(*stub, scene, fakes));
+    IBR_ASSIGN_OR_RETURN(s,
+                         FetchSceneOnce(tracker, scene, result.failed_with, result.requests_with));
+    with.push_back(s);
+  }
+  result.seconds_without = Median(without);
+  result.seconds_with = Median(with);
+  return result;
+}
+
 // Everything the benchmark measured, for its report.
 struct TransportResults {
   Workload workload;
   std::vector<ChunkResult> chunks;
   ByParallel ibr, nginx;  // by parallel fetches
   SwarmResult swarm;
+  FakesResult fakes;
 };
 
 std::string TransportCsv(const TransportResults& results) {
@@ -583,6 +705,13 @@ std::string ChunksCsv(const TransportResults& results) {
                           chunk.measurement.mb_per_s, chunk.measurement.first_image_ms);
   }
   return csv;
+}
+
+std::string FakesCsv(const TransportResults& results) {
+  const FakesResult& f = results.fakes;
+  return absl::StrFormat("fakes,runs,median_s,failed_images\n0,%d,%.4f,%d\n%d,%d,%.4f,%d\n", f.runs,
+                         f.seconds_without, f.failed_without, kBlackHoles + kClosedPorts, f.runs,
+                         f.seconds_with, f.failed_with);
 }
 
 std::string SwarmCsv(const TransportResults& results) {
@@ -633,6 +762,20 @@ std::string SummaryMarkdown(const BenchScene& scene, const TransportResults& res
                         kSwarmPeers, kSwarmReplication, kSwarmFetchers, swarm.rounds, swarm.seconds,
                         100 * swarm.origin_share, swarm.total_bytes / 1e6,
                         swarm.origin_share <= 0.25 ? "met" : "NOT met");
+  const FakesResult& fakes = results.fakes;
+  const double ratio = fakes.seconds_with / std::max(1e-9, fakes.seconds_without);
+  absl::StrAppendFormat(
+      &md,
+      "\n## Fake holders\n\nA fresh fetcher (as `ibr fetch`) taking the whole scene from the "
+      "swarm above, median of %d runs: %.3f s without fakes, %.3f s with %d fake holders of "
+      "every image announced (%d ports that accept TCP and never answer, %d closed ports): "
+      "%.2fx; images failed %d without, %d with; %.1f streams per image with the fakes. "
+      "Target at most 2x and none failed: %s.\n",
+      fakes.runs, fakes.seconds_without, fakes.seconds_with, kBlackHoles + kClosedPorts,
+      kBlackHoles, kClosedPorts, ratio, fakes.failed_without, fakes.failed_with,
+      static_cast<double>(fakes.requests_with) /
+          std::max<size_t>(1, fakes.runs * scene.images.size()),
+      ratio <= 2 && fakes.failed_with == 0 ? "met" : "NOT met");
   return md;
 }
 
@@ -643,9 +786,10 @@ absl::Status WriteResults(const fs::path& out, const BenchScene& scene,
   IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "transport.csv", TransportCsv(results)));
   IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "chunks.csv", ChunksCsv(results)));
   IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "swarm.csv", SwarmCsv(results)));
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "fakes.csv", FakesCsv(results)));
   IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "summary.md", md));
   std::cout << md << "\nwrote " << (out / "transport.csv").string() << ", swarm.csv, "
-            << "chunks.csv, summary.md\n";
+            << "chunks.csv, fakes.csv, summary.md\n";
   return absl::OkStatus();
 }
 
@@ -689,6 +833,8 @@ absl::Status RunTransportBench(const TransportBenchOptions& options) {
   IBR_RETURN_IF_ERROR(StartSwarmPeers(servers, scene));
   IBR_ASSIGN_OR_RETURN(results.swarm,
                        MeasureSwarm(servers.tracker(), scene, options.quick ? 1 : 3));
+  IBR_ASSIGN_OR_RETURN(results.fakes,
+                       MeasureFakes(servers.tracker(), scene, options.quick ? 1 : options.runs));
   return WriteResults(options.out, scene, results);
 }
 

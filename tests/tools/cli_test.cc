@@ -413,6 +413,11 @@ TEST(Cli, BenchTransportQuickWritesItsReport) {
   ASSERT_TRUE(swarm.ok());
   EXPECT_THAT(*swarm,
               ::testing::MatchesRegex("sources,fetchers,origin_share\n5,8,[01]\\.[0-9]+\n"));
+  // Whole-scene fetches without and with 10 fake holders: every image delivered.
+  auto fakes = ReadFile(dir / "fakes.csv");
+  ASSERT_TRUE(fakes.ok());
+  EXPECT_THAT(*fakes, ::testing::MatchesRegex(
+                          "fakes,runs,median_s,failed_images\n0,1,[0-9.]+,0\n10,1,[0-9.]+,0\n"));
   auto summary = ReadFile(dir / "summary.md");
   ASSERT_TRUE(summary.ok());
   EXPECT_THAT(*summary, HasSubstr("Target, ibr at least 60% of nginx at 4 parallel"));
