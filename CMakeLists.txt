@@ -14,11 +14,23 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(IBR_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(IBR_WERROR "Treat compiler warnings as errors (CI turns this on)" OFF)
 set(IBR_SANITIZE "" CACHE STRING "Sanitizer to build with: address, thread, undefined or empty")
+option(IBR_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; `make fuzz`)" OFF)
 
 # Warnings apply to our targets only (not to generated protobuf code, see proto/).
 add_library(ibr_warnings INTERFACE)
 target_compile_options(ibr_warnings INTERFACE -Wall -Wextra -Wpedantic
   $<$<BOOL:${IBR_WERROR}>:-Werror>)
+
+# The fuzz build: every library with libFuzzer's coverage instrumentation,
+# ASan and UBSan (a finding of UBSan aborts, so that libFuzzer keeps it).
+if(IBR_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "IBR_FUZZ needs clang (CXX=clang++): libFuzzer is clang's")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+    -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 if(IBR_SANITIZE)
   add_compile_options(-fsanitize=${IBR_SANITIZE} -fno-omit-frame-pointer)
@@ -58,4 +70,7 @@ add_subdirectory(tools)
 if(IBR_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(IBR_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

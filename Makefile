@@ -8,7 +8,7 @@ WERROR ?= $(if $(CI),ON,OFF)
 IBR := $(BUILD)/tools/ibr
 DEMO_OUT ?= out/demo
 
-.PHONY: all deps grpcurl configure build test test-docker tsan demo clean
+.PHONY: all deps grpcurl configure build test test-docker tsan demo clean fuzz
 
 all: build
 
@@ -53,5 +53,17 @@ demo: build
 	$(IBR) demo --out $(DEMO_OUT)
 	@cat $(DEMO_OUT)/summary.json
 
+# libFuzzer targets (tests/fuzz/) built with clang, ASan and UBSan in their
+# own build directory, each run FUZZ_SECONDS on its corpus. The main build
+# stays with the default compiler.
+FUZZ_BUILD ?= build-fuzz
+FUZZ_SECONDS ?= 30
+fuzz:
+	bash tools/install-deps.sh --fuzz
+	CC=clang CXX=clang++ cmake -S . -B $(FUZZ_BUILD) -G Ninja \
+	  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DIBR_FUZZ=ON -DIBR_BUILD_TESTS=OFF -DIBR_WERROR=OFF
+	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target fuzz_targets
+	bash tests/fuzz/run.sh $(FUZZ_BUILD) $(FUZZ_SECONDS)
+
 clean:
-	rm -rf $(BUILD) $(TSAN_BUILD)
+	rm -rf $(BUILD) $(TSAN_BUILD) $(FUZZ_BUILD)

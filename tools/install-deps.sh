@@ -12,6 +12,11 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libgoogle-glog-dev libgflags-dev nginx-light
 )
+# `make fuzz` (tools/install-deps.sh --fuzz): clang, its libFuzzer and
+# sanitizer runtimes, and its OpenMP; the main build does not use them.
+if [ "${1:-}" = "--fuzz" ]; then
+  packages+=(clang libclang-rt-dev libomp-dev)
+fi
 
 missing=()
 for p in "${packages[@]}"; do
