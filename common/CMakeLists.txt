@@ -1,6 +1,7 @@
 # The bottom layer: no gRPC, no OpenCV, no protobuf.
 add_library(ibr_common
   address.cc address.h
+  identity.cc identity.h
   fs.cc fs.h
   ids.h
   process.cc process.h

@@ -35,16 +35,16 @@ RUN set -e; cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DIBR_BUILD
       echo "$bin runtime packages:" $(cat /usr/local/share/ibr/$bin.packages); \
     done
 
-# What both runtime images share: the unprivileged user, and /data (scenes) and
-# /out (viewer output) owned by it, so that named volumes mounted there start out
-# writable by it.
+# What both runtime images share: the unprivileged user, and /data (scenes), /tls
+# (the swarm's identities, docker-compose.yml) and /out (viewer output) owned by it,
+# so that named volumes mounted there start out writable by it.
 FROM debian:bookworm AS runtime
 ENV DEBIAN_FRONTEND=noninteractive
 RUN groupadd --gid 10001 ibr \
  && useradd --uid 10001 --gid ibr --create-home --home-dir /home/ibr \
       --shell /usr/sbin/nologin ibr \
- && mkdir -p /data /out \
- && chown ibr:ibr /data /out
+ && mkdir -p /data /out /tls \
+ && chown ibr:ibr /data /out /tls
 WORKDIR /home/ibr
 # 7700: the tracker; 7701: the peers in deploy/docker-compose.yml.
 EXPOSE 7700 7701

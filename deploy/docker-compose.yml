@@ -19,6 +19,12 @@
 # advertise their service names, so only containers on this project's network can fetch
 # from them.
 #
+# Everything runs over mutual TLS (README, "Trust model"): the `scene` service also
+# creates the swarm's CA and one identity per service (/tls/NAME: ca.crt, node.crt,
+# node.key) in the named volume `tls`, once; each service mounts it read-only and runs
+# with --tls /tls/NAME. From the host, use /tls/viewer's files with grpcurl -cacert
+# -cert -key (`docker compose cp`), or `docker compose exec`.
+#
 # The scene lives in the named volume `scenes`: the one-shot `scene` service writes it
 # once (synth, depth, then shard) and leaves it in place on later runs; `down -v` drops it.
 # Two images from one Dockerfile: the daemons (tracker, origin, peers) run ibr-node
@@ -37,6 +43,7 @@ x-node: &node
     target: node
   volumes:
     - scenes:/data:ro
+    - tls:/tls:ro
   restart: "no"
 
 x-viewer: &viewer
@@ -46,6 +53,7 @@ x-viewer: &viewer
     target: viewer
   volumes:
     - scenes:/data:ro
+    - tls:/tls:ro
   restart: "no"
 
 # grpc.health.v1 through the binary itself (exit 0 when SERVING).
@@ -60,9 +68,20 @@ services:
     <<: *viewer
     volumes:
       - scenes:/data
+      - tls:/tls
     entrypoint: ["/bin/sh", "-ec"]
     command:
       - |
+        if ! [ -f /tls/viewer/node.crt ]; then
+          ibr swarm init --out /tls/ca
+          ibr swarm issue --ca /tls/ca --role tracker --name tracker --dns tracker --dns localhost --ip 127.0.0.1 --out /tls/tracker
+          ibr swarm issue --ca /tls/ca --role origin --name origin --dns origin --dns localhost --ip 127.0.0.1 --out /tls/origin
+          for p in peer0 peer1 peer2; do
+            ibr swarm issue --ca /tls/ca --role peer --name $$p --dns localhost --ip 127.0.0.1 --out /tls/$$p
+          done
+          ibr swarm issue --ca /tls/ca --role viewer --name viewer --out /tls/viewer
+          chmod 0755 /tls/*/ && rm /tls/ca/ca.key  # no node needs the CA's key
+        fi
         if [ -f /data/scene/scene.json ] && [ -f /data/shards/shard-2/scene.json ]; then
           echo "scene: /data/scene and /data/shards already there, kept"
           exit 0
@@ -73,17 +92,20 @@ services:
 
   tracker:
     <<: *node
-    volumes: []
-    command: ["tracker", "--listen", "0.0.0.0:7700"]
+    volumes:
+      - tls:/tls:ro
+    command: ["--tls", "/tls/tracker", "tracker", "--listen", "0.0.0.0:7700"]
     ports:
       - "127.0.0.1:${IBR_TRACKER_PORT-7700}:7700"
     healthcheck:
       <<: *health
-      test: ["CMD", "ibrd", "health", "--timeout-ms", "1000", "127.0.0.1:7700"]
+      test: ["CMD", "ibrd", "--tls", "/tls/tracker", "health", "--timeout-ms", "1000",
+             "127.0.0.1:7700"]
 
   origin:
     <<: *node
-    command: ["peer", "--listen", "0.0.0.0:7701", "--advertise", "origin",
+    hostname: origin
+    command: ["--tls", "/tls/origin", "peer", "--listen", "0.0.0.0:7701", "--advertise", "origin",
               "--tracker", "tracker:7700", "--scene", "/data/scene", "--origin",
               "--peer-id", "origin"]
     ports:
@@ -95,11 +117,12 @@ services:
         condition: service_healthy
     healthcheck: &peer-health
       <<: *health
-      test: ["CMD", "ibrd", "health", "--timeout-ms", "1000", "127.0.0.1:7701"]
+      test: ["CMD", "sh", "-c", "ibrd --tls /tls/$$(cat /etc/hostname) health --timeout-ms 1000 127.0.0.1:7701"]
 
   peer0:
     <<: *node
-    command: ["peer", "--listen", "0.0.0.0:7701", "--advertise", "peer0",
+    hostname: peer0
+    command: ["--tls", "/tls/peer0", "peer", "--listen", "0.0.0.0:7701", "--advertise", "peer0",
               "--tracker", "tracker:7700", "--scene", "/data/shards/shard-0",
               "--peer-id", "peer0"]
     depends_on: *after-scene-and-tracker
@@ -107,7 +130,8 @@ services:
 
   peer1:
     <<: *node
-    command: ["peer", "--listen", "0.0.0.0:7701", "--advertise", "peer1",
+    hostname: peer1
+    command: ["--tls", "/tls/peer1", "peer", "--listen", "0.0.0.0:7701", "--advertise", "peer1",
               "--tracker", "tracker:7700", "--scene", "/data/shards/shard-1",
               "--peer-id", "peer1"]
     depends_on: *after-scene-and-tracker
@@ -115,18 +139,19 @@ services:
 
   peer2:
     <<: *node
-    command: ["peer", "--listen", "0.0.0.0:7701", "--advertise", "peer2",
+    hostname: peer2
+    command: ["--tls", "/tls/peer2", "peer", "--listen", "0.0.0.0:7701", "--advertise", "peer2",
               "--tracker", "tracker:7700", "--scene", "/data/shards/shard-2",
               "--peer-id", "peer2"]
     depends_on: *after-scene-and-tracker
     healthcheck: *peer-health
 
   # IBR_VIEWER_COMMAND replaces the arguments of `ibr` (split like a shell would), e.g.
-  # IBR_VIEWER_COMMAND="fetch --tracker tracker:7700 --scene-name corridor --all --out /out/fetched".
+  # IBR_VIEWER_COMMAND="--tls /tls/viewer fetch --tracker tracker:7700 --scene-name corridor --all --out /out/fetched".
   viewer:
     <<: *viewer
     user: "${IBR_USER:-0:0}"
-    command: ${IBR_VIEWER_COMMAND:-view --tracker tracker:7700 --scene-name corridor --walk seed --listen 0.0.0.0:7702 --advertise viewer --out /out}
+    command: ${IBR_VIEWER_COMMAND:---tls /tls/viewer view --tracker tracker:7700 --scene-name corridor --walk seed --listen 0.0.0.0:7702 --advertise viewer --out /out}
     volumes:
       - "${IBR_OUT:-./out}:/out"
     depends_on:
@@ -143,3 +168,4 @@ services:
 
 volumes:
   scenes:
+  tls:

@@ -178,7 +178,8 @@ std::vector<GrpcFetcher::Candidate> GrpcFetcher::Holders(ImageId id, bool refres
                       holder.load()});
       Source& source = sources_[holder.address()];
       if (source.stub == nullptr) {
-        source.stub = v1::Peer::NewStub(MakeChannel(holder.address()));
+        // Under TLS the holder must prove the name the tracker gave.
+        source.stub = v1::Peer::NewStub(MakeChannelToPeer(holder.address(), holder.peer_id()));
         source.stats.address = holder.address();
       }
       source.stats.peer_id = holder.peer_id();

@@ -268,6 +268,20 @@ grpc::Status PeerService::Replicate(grpc::ServerContext* context,
   if (!options_.replicate) {
     return answer({grpc::StatusCode::UNIMPLEMENTED, "Replicate: this peer does not fetch"});
   }
+  // Replicate makes this peer dial and fetch: over TLS only a swarm member
+  // that is not a viewer may ask (README, "Trust model").
+  if (SecureCall(*context)) {
+    const std::optional<CallerIdentity> caller = CallerOf(*context);
+    if (!caller.has_value()) {
+      return answer({grpc::StatusCode::UNAUTHENTICATED,
+                     "Replicate needs a client certificate of the swarm"});
+    }
+    if (caller->role != "tracker" && caller->role != "origin" && caller->role != "peer") {
+      return answer({grpc::StatusCode::PERMISSION_DENIED,
+                     absl::StrCat("Replicate: '", caller->name, "' is a ",
+                                  caller->role.substr(0, 16), ", not a tracker, origin or peer")});
+    }
+  }
   if (request->scene_id() != store_.scene_id()) {
     return answer({grpc::StatusCode::INVALID_ARGUMENT,
                    absl::StrCat("Replicate: this peer serves scene ", store_.scene_id())});

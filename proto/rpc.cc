@@ -7,7 +7,10 @@
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "common/address.h"
 #include "common/fs.h"
+#include "common/identity.h"
+#include "common/status.h"
 #include "grpc/health/v1/health.pb.h"
 
 namespace ibr {
@@ -21,7 +24,88 @@ constexpr int kMaxFrameBytes = 1 << 20;
 constexpr int kKeepaliveMs = 20'000;
 constexpr int kKeepaliveTimeoutMs = 5'000;
 
+TlsFiles* process_tls = nullptr;  // set once by UseTls, never freed
+bool require_client_cert = false;
+
 }  // namespace
+
+absl::StatusOr<TlsFiles> LoadTlsFiles(const std::filesystem::path& dir) {
+  TlsFiles tls;
+  tls.dir = dir.string();
+  IBR_ASSIGN_OR_RETURN(tls.ca_pem, ReadFile(dir / kCaCertFile));
+  const bool has_cert = std::filesystem::exists(dir / kNodeCertFile);
+  const bool has_key = std::filesystem::exists(dir / kNodeKeyFile);
+  if (has_cert != has_key) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(dir.string(), ": has ", has_cert ? kNodeCertFile : kNodeKeyFile, " without ",
+                     has_cert ? kNodeKeyFile : kNodeCertFile));
+  }
+  if (has_cert) {
+    IBR_ASSIGN_OR_RETURN(tls.cert_pem, ReadFile(dir / kNodeCertFile));
+    IBR_ASSIGN_OR_RETURN(tls.key_pem, ReadFile(dir / kNodeKeyFile));
+    absl::StatusOr<CertificateIdentity> identity = IdentityFromPem(tls.cert_pem);
+    if (!identity.ok()) {
+      return Annotate(identity.status(), (dir / kNodeCertFile).string());
+    }
+    tls.name = identity->name;
+    tls.role = identity->role;
+  }
+  return tls;
+}
+
+absl::Status UseTls(const std::filesystem::path& dir, bool require) {
+  IBR_ASSIGN_OR_RETURN(TlsFiles tls, LoadTlsFiles(dir));
+  process_tls = new TlsFiles(std::move(tls));
+  require_client_cert = require;
+  return absl::OkStatus();
+}
+
+const TlsFiles* ProcessTls() { return process_tls; }
+bool RequireClientCert() { return require_client_cert; }
+
+std::shared_ptr<grpc::ChannelCredentials> ChannelCredentialsFor(const TlsFiles* tls) {
+  if (tls == nullptr) return grpc::InsecureChannelCredentials();
+  grpc::SslCredentialsOptions options;
+  options.pem_root_certs = tls->ca_pem;
+  options.pem_cert_chain = tls->cert_pem;
+  options.pem_private_key = tls->key_pem;
+  return grpc::SslCredentials(options);
+}
+
+std::shared_ptr<grpc::ServerCredentials> ServerCredentialsFor(const TlsFiles* tls, bool require) {
+  if (tls == nullptr) return grpc::InsecureServerCredentials();
+  grpc::SslServerCredentialsOptions options(
+      require ? GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY
+              : GRPC_SSL_REQUEST_CLIENT_CERTIFICATE_AND_VERIFY);
+  options.pem_root_certs = tls->ca_pem;
+  options.pem_key_cert_pairs.push_back({tls->key_pem, tls->cert_pem});
+  return grpc::SslServerCredentials(options);
+}
+
+std::optional<CallerIdentity> CallerOf(const grpc::ServerContext& context) {
+  const std::shared_ptr<const grpc::AuthContext> auth = context.auth_context();
+  if (auth == nullptr || !auth->IsPeerAuthenticated()) return std::nullopt;
+  const std::vector<grpc::string_ref> pem =
+      auth->FindPropertyValues(GRPC_X509_PEM_CERT_PROPERTY_NAME);
+  if (pem.empty()) return std::nullopt;
+  absl::StatusOr<CertificateIdentity> identity =
+      IdentityFromPem(absl::string_view(pem[0].data(), pem[0].size()));
+  if (!identity.ok()) return std::nullopt;
+  return CallerIdentity{identity->name, identity->role};
+}
+
+bool SecureCall(const grpc::ServerContext& context) {
+  const std::shared_ptr<const grpc::AuthContext> auth = context.auth_context();
+  if (auth == nullptr) return false;
+  const std::vector<grpc::string_ref> type =
+      auth->FindPropertyValues(GRPC_TRANSPORT_SECURITY_TYPE_PROPERTY_NAME);
+  return !type.empty() && type[0] == GRPC_SSL_TRANSPORT_SECURITY_TYPE;
+}
+
+bool IsLoopbackListen(const std::string& listen) {
+  const std::string host = listen.substr(0, listen.rfind(':'));
+  return host == "localhost" || host == "[::1]" || host.rfind("127.", 0) == 0;
+}
 
 absl::Status FromGrpc(const grpc::Status& status) {
   if (status.ok()) return absl::OkStatus();
@@ -35,7 +119,20 @@ grpc::Status ToGrpc(const absl::Status& status) {
 }
 
 std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address) {
+  return MakeChannel(address, ChannelCredentialsFor(ProcessTls()));
+}
+
+std::shared_ptr<grpc::Channel> MakeChannelToPeer(const std::string& address,
+                                                 const std::string& expected_name) {
+  return MakeChannel(address, ChannelCredentialsFor(ProcessTls()),
+                     ProcessTls() != nullptr ? expected_name : "");
+}
+
+std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address,
+                                           std::shared_ptr<grpc::ChannelCredentials> credentials,
+                                           const std::string& expected_name) {
   grpc::ChannelArguments args;
+  if (!expected_name.empty()) args.SetSslTargetNameOverride(expected_name);
   args.SetMaxReceiveMessageSize(kMaxMessageBytes);
   args.SetMaxSendMessageSize(kMaxMessageBytes);
   args.SetInt(GRPC_ARG_KEEPALIVE_TIME_MS, kKeepaliveMs);
@@ -46,7 +143,7 @@ std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address) {
   // otherwise share one TCP connection, and a benchmark or a fetcher that
   // wants several connections would get one.
   args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
-  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
+  return grpc::CreateCustomChannel(address, credentials, args);
 }
 
 void ConfigureServer(grpc::ServerBuilder& builder) {
@@ -68,7 +165,24 @@ void ConfigureServer(grpc::ServerBuilder& builder) {
 
 absl::StatusOr<std::unique_ptr<grpc::Server>> StartServer(grpc::ServerBuilder& builder,
                                                           const std::string& listen, int* port) {
-  builder.AddListeningPort(listen, grpc::InsecureServerCredentials(), port);
+  return StartServer(builder, listen, port, ProcessTls(), RequireClientCert());
+}
+
+absl::StatusOr<std::unique_ptr<grpc::Server>> StartServer(grpc::ServerBuilder& builder,
+                                                          const std::string& listen, int* port,
+                                                          const TlsFiles* tls,
+                                                          bool require_client_cert) {
+  if (tls == nullptr && !IsLoopbackListen(listen)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "refusing to listen on ", ClipForMessage(listen),
+        " without TLS: without --tls a server is a loopback-only dev server (listen on "
+        "127.0.0.1), or give --tls DIR (`ibr swarm issue`)"));
+  }
+  if (tls != nullptr && tls->cert_pem.empty()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(tls->dir, ": a server needs node.crt and node.key (`ibr swarm issue`)"));
+  }
+  builder.AddListeningPort(listen, ServerCredentialsFor(tls, require_client_cert), port);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (server == nullptr || *port == 0) {
     return absl::UnavailableError(

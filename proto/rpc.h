@@ -1,11 +1,12 @@
 #ifndef IBR_PROTO_RPC_H_
 #define IBR_PROTO_RPC_H_
 
+#include <grpcpp/grpcpp.h>
+
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
-
-#include <grpcpp/grpcpp.h>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -23,9 +24,59 @@ grpc::Status ToGrpc(const absl::Status& status);
 // images, or one chunk, fits easily.
 inline constexpr int kMaxMessageBytes = 16 << 20;
 
+// Transport security (README, "Trust model"). A process either runs without
+// TLS (dev mode: servers bind loopback only, there are no identities) or with
+// the identity directory of `--tls DIR` (common/identity.h): every channel and
+// server of the process then uses TLS with the swarm CA of DIR.
+struct TlsFiles {
+  std::string dir;
+  std::string ca_pem;
+  std::string cert_pem;  // node.crt; empty for a client without an identity
+  std::string key_pem;
+  std::string name;  // CN and OU of node.crt, empty without one
+  std::string role;
+};
+// Reads DIR/ca.crt and, if present, DIR/node.{crt,key}; errors name the file.
+absl::StatusOr<TlsFiles> LoadTlsFiles(const std::filesystem::path& dir);
+
+// Makes `dir` the process's identity (call once, before any channel or
+// server is made). `require_client_cert`: this process's servers refuse
+// clients without a swarm certificate (otherwise one is asked for and
+// verified if presented, and reads work without one).
+absl::Status UseTls(const std::filesystem::path& dir, bool require_client_cert);
+// The process's identity; null in dev mode.
+const TlsFiles* ProcessTls();
+bool RequireClientCert();
+
+// Credentials from `tls` (null: insecure).
+std::shared_ptr<grpc::ChannelCredentials> ChannelCredentialsFor(const TlsFiles* tls);
+std::shared_ptr<grpc::ServerCredentials> ServerCredentialsFor(const TlsFiles* tls,
+                                                              bool require_client_cert);
+
 // A channel to `address` (host:port) with keepalive and the HTTP/2 flow-control
-// settings of the transport benchmark (README, "Transport").
+// settings of the transport benchmark (README, "Transport"), secured by the
+// process's identity (ProcessTls).
 std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address);
+// The same with explicit credentials. With TLS and a non-empty
+// `expected_name`, the server must present a swarm certificate for that name
+// (a DNS name in its subjectAltName), not one for the address's host: how a
+// fetcher checks that a holder is who the tracker said.
+std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address,
+                                           std::shared_ptr<grpc::ChannelCredentials> credentials,
+                                           const std::string& expected_name = "");
+// MakeChannel with the process's credentials and `expected_name` (under TLS).
+std::shared_ptr<grpc::Channel> MakeChannelToPeer(const std::string& address,
+                                                 const std::string& expected_name);
+
+// Who called, as its verified client certificate says (name = CN, role = OU).
+// nullopt when the call came without a certificate or without TLS.
+struct CallerIdentity {
+  std::string name;
+  std::string role;
+};
+std::optional<CallerIdentity> CallerOf(const grpc::ServerContext& context);
+// Whether the call came over TLS.
+bool SecureCall(const grpc::ServerContext& context);
 
 // Adds reflection and grpc.health.v1.Health (serving), keepalive and limits;
 // call before AddListeningPort and BuildAndStart.
@@ -33,9 +84,17 @@ void ConfigureServer(grpc::ServerBuilder& builder);
 
 // Builds and starts the server on `listen` (host:port; port 0 picks a free
 // one). Sets `*port` to the bound port. UNAVAILABLE names the address when it
-// cannot be bound.
+// cannot be bound. Secured by the process's identity; without one (dev mode)
+// only a loopback `listen` is accepted (INVALID_ARGUMENT says why otherwise).
 absl::StatusOr<std::unique_ptr<grpc::Server>> StartServer(grpc::ServerBuilder& builder,
                                                           const std::string& listen, int* port);
+// The same with explicit credentials (`tls` null: insecure, loopback only).
+absl::StatusOr<std::unique_ptr<grpc::Server>> StartServer(grpc::ServerBuilder& builder,
+                                                          const std::string& listen, int* port,
+                                                          const TlsFiles* tls,
+                                                          bool require_client_cert);
+// Whether `listen`'s host is 127.0.0.0/8, ::1 or localhost.
+bool IsLoopbackListen(const std::string& listen);
 
 // Writes the port as a decimal line, atomically (tests and scripts wait for it).
 absl::Status WritePortFile(const std::filesystem::path& path, int port);

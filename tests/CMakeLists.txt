@@ -89,3 +89,13 @@ target_link_libraries(layering_tracker_probe PRIVATE ibr_warnings ibr_tracker)
 add_test(NAME layering/layering_test
   COMMAND ${PROJECT_SOURCE_DIR}/tests/layering/layering_test.sh ${PROJECT_SOURCE_DIR}
           $<TARGET_FILE:ibrd> $<TARGET_FILE:layering_tracker_probe>)
+
+# Issue 14, attacks 1-4: identities over TLS (real tracker and peers with
+# certificates of one swarm CA) and tracker state that cannot be taken.
+ibr_test(security tls_attacks_test ibr_peer ibr_tracker)
+add_dependencies(security_tls_attacks_test ibr)
+set_tests_properties(security/tls_attacks_test PROPERTIES LABELS security TIMEOUT 300)
+ibr_test(security tracker_state_test ibr_tracker)
+set_tests_properties(security/tracker_state_test PROPERTIES LABELS security)
+ibr_test(security tls_identity_test ibr_common)
+set_tests_properties(security/tls_identity_test PROPERTIES LABELS security)

@@ -1,14 +1,15 @@
 #include "tools/cli.h"
 
+#include <glog/logging.h>
 #include <malloc.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 
-#include <glog/logging.h>
-
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "proto/rpc.h"
 #include "tools/commands.h"
 
 namespace ibr {
@@ -24,7 +25,19 @@ std::string UnknownCommand(const CLI::App& app, int argc, char** argv) {
   std::string path;
   for (int i = 1; i < argc && !current->get_subcommands({}).empty(); ++i) {
     const std::string word = argv[i];
-    if (word.empty() || word[0] == '-') continue;
+    if (!word.empty() && word[0] == '-') {
+      // An option that takes a value (`--tls DIR`, here or in a parent the
+      // subcommand falls through to): its value is no command.
+      for (const CLI::App* app_or_parent = current; app_or_parent != nullptr;
+           app_or_parent = app_or_parent->get_parent()) {
+        const CLI::Option* option = app_or_parent->get_option_no_throw(word);
+        if (option == nullptr) continue;
+        if (option->get_type_size() > 0 && word.find('=') == std::string::npos) ++i;
+        break;
+      }
+      continue;
+    }
+    if (word.empty()) continue;
     const CLI::App* next = nullptr;
     std::vector<std::string> names;
     for (const CLI::App* sub : current->get_subcommands({})) {
@@ -68,9 +81,8 @@ int RunCommandLine(int argc, char** argv, const char* description,
   CLI::App app{description};
   app.require_subcommand(1);
   app.set_help_all_flag("--help-all", "Print the help of every command");
-  app.set_version_flag("--version",
-                       absl::StrCat(std::filesystem::path(argv[0]).filename().string(), " ",
-                                    IBR_VERSION, " (git ", IBR_GIT_COMMIT, ")"));
+  app.set_version_flag("--version", absl::StrCat(std::filesystem::path(argv[0]).filename().string(),
+                                                 " ", IBR_VERSION, " (git ", IBR_GIT_COMMIT, ")"));
   // Options a subcommand does not know fall through to its parents, so the
   // global -v works before or after the command (`ibr -v peer`, `ibr peer -v`);
   // subcommands inherit this when they are added.
@@ -78,9 +90,31 @@ int RunCommandLine(int argc, char** argv, const char* description,
   int verbose = 0;
   app.add_flag("-v,--verbose", verbose,
                "More logging: -v lifecycle and per-request logs, -vv per chunk");
+  // Transport security for every server and channel of the command (README,
+  // "Trust model"); global like -v, so `ibr --tls DIR peer` and
+  // `ibr peer --tls DIR` both work.
+  std::string tls_dir;
+  bool require_client_cert = false;
+  app.add_option("--tls", tls_dir,
+                 "Identity directory (ca.crt, node.crt, node.key from `ibr swarm issue`): every "
+                 "server and channel uses TLS with this swarm's CA. Without it: loopback-only "
+                 "dev mode, no identities");
+  app.add_flag("--require-client-cert", require_client_cert,
+               "With --tls: this command's servers refuse clients without a swarm certificate "
+               "(reads included)");
   app.parse_complete_callback([&] {
     if (verbose > 0) FLAGS_minloglevel = google::GLOG_INFO;
     FLAGS_v = verbose;
+    if (require_client_cert && tls_dir.empty()) {
+      std::cerr << "ibr: error: --require-client-cert needs --tls DIR\n";
+      std::exit(2);
+    }
+    if (!tls_dir.empty()) {
+      if (absl::Status status = UseTls(tls_dir, require_client_cert); !status.ok()) {
+        std::cerr << "ibr: error: --tls: " << status.message() << "\n";
+        std::exit(2);
+      }
+    }
   });
   add_commands(app);
   if (const std::string unknown = UnknownCommand(app, argc, argv); !unknown.empty()) {

@@ -20,6 +20,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "common/fs.h"
+#include "common/identity.h"
 #include "proto/rpc.h"
 #include "common/status.h"
 #include "ibr/v1/tracker.grpc.pb.h"
@@ -54,6 +55,15 @@ absl::Status CheckFraction(double value, const char* flag) {
   return absl::OkStatus();
 }
 
+// What a server says at start about its transport (README, "Trust model").
+std::string SecurityNote() {
+  const TlsFiles* tls = ProcessTls();
+  if (tls == nullptr) return "no TLS: loopback-only dev mode, no identities";
+  return absl::StrCat("TLS as '", tls->name, "' (", tls->role, ") of the CA in ", tls->dir,
+                      RequireClientCert() ? ", client certificates required"
+                                          : ", client certificates required for writes");
+}
+
 // ---- ibr tracker --------------------------------------------------------------
 
 struct TrackerFlags {
@@ -61,6 +71,9 @@ struct TrackerFlags {
   std::string port_file;
   int lease_ttl_ms = 10'000;
   int announce_interval_ms = 3'000;
+  int scene_ttl_s = 600;
+  int max_scenes_per_identity = 16;
+  double announces_per_second = 20;
 };
 
 absl::Status RunTracker(const TrackerFlags& flags) {
@@ -74,6 +87,14 @@ absl::Status RunTracker(const TrackerFlags& flags) {
   DirectorySettings settings;
   settings.lease_ttl = absl::Milliseconds(flags.lease_ttl_ms);
   settings.announce_interval = absl::Milliseconds(flags.announce_interval_ms);
+  if (flags.scene_ttl_s < 1 || flags.max_scenes_per_identity < 1 ||
+      !(flags.announces_per_second > 0)) {
+    return absl::InvalidArgumentError(
+        "--scene-ttl-s, --max-scenes-per-identity and --announces-per-second must be > 0");
+  }
+  settings.scene_ttl = absl::Seconds(flags.scene_ttl_s);
+  settings.max_scenes_per_identity = static_cast<size_t>(flags.max_scenes_per_identity);
+  settings.announces_per_second = flags.announces_per_second;
   Directory directory(settings);
   TrackerService service(&directory);
   grpc::ServerBuilder builder;
@@ -85,7 +106,7 @@ absl::Status RunTracker(const TrackerFlags& flags) {
   if (!flags.port_file.empty()) IBR_RETURN_IF_ERROR(WritePortFile(flags.port_file, port));
   LOG(INFO) << "tracker listening on " << flags.listen.substr(0, flags.listen.rfind(':')) << ":"
             << port << " (lease " << flags.lease_ttl_ms << " ms, announce every "
-            << flags.announce_interval_ms << " ms)";
+            << flags.announce_interval_ms << " ms); " << SecurityNote();
   const int signal = WaitForTerminationSignal();
   LOG(INFO) << SignalName(signal) << ", shutting down";
   server->Shutdown(absl::ToChronoTime(absl::Now() + kShutdownGrace));
@@ -110,6 +131,15 @@ void AddTrackerCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--announce-interval-ms", flags->announce_interval_ms,
                   "How often peers are told to announce")
+      ->capture_default_str();
+  cmd->add_option("--scene-ttl-s", flags->scene_ttl_s,
+                  "A scene with no live peer is dropped after this long")
+      ->capture_default_str();
+  cmd->add_option("--max-scenes-per-identity", flags->max_scenes_per_identity,
+                  "Scenes one publisher identity may own")
+      ->capture_default_str();
+  cmd->add_option("--announces-per-second", flags->announces_per_second,
+                  "Announces one identity may make per second (bursts of twice that)")
       ->capture_default_str();
   cmd->callback([flags] { Finish(RunTracker(*flags)); });
 }
@@ -143,9 +173,26 @@ absl::Status RunPeer(const PeerFlags& flags) {
   BlockTerminationSignals();
   IBR_ASSIGN_OR_RETURN(std::unique_ptr<ImageStore> store,
                        ImageStore::Open(flags.scene, /*require_all=*/flags.origin));
+  // Under TLS a peer is who its certificate says.
+  const TlsFiles* tls = ProcessTls();
+  if (tls != nullptr && !flags.peer_id.empty() && flags.peer_id != tls->name) {
+    return absl::InvalidArgumentError(absl::StrCat("--peer-id ", flags.peer_id,
+                                                   ": under --tls the peer id is the "
+                                                   "certificate's name, '",
+                                                   tls->name, "'"));
+  }
+  if (tls != nullptr && tls->name.empty()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(tls->dir, ": a peer needs node.crt and node.key (`ibr swarm issue`)"));
+  }
+  if (tls != nullptr && flags.origin && tls->role != "origin") {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--origin: the certificate in ", tls->dir, " is a ", tls->role, "'s, not an origin's"));
+  }
   const std::string peer_id =
-      flags.peer_id.empty() ? absl::StrCat(flags.origin ? "origin-" : "peer-", getpid())
-                            : flags.peer_id;
+      tls != nullptr        ? tls->name
+      : flags.peer_id.empty() ? absl::StrCat(flags.origin ? "origin-" : "peer-", getpid())
+                              : flags.peer_id;
 
   // A peer fetches for Replicate with a fetcher of its own.
   GrpcFetcherOptions fetcher_options;
@@ -207,11 +254,12 @@ absl::Status RunPeer(const PeerFlags& flags) {
   }
   announcer_ptr = announcer->get();
   if (!flags.port_file.empty()) IBR_RETURN_IF_ERROR(WritePortFile(flags.port_file, port));
-  LOG(INFO) << absl::StrFormat("%s (%s) serving %d of %d images of scene '%s' (%s) on %s%s",
+  LOG(INFO) << absl::StrFormat("%s (%s) serving %d of %d images of scene '%s' (%s) on %s%s; %s",
                                peer_id, flags.origin ? "origin" : "peer", store->Held().size(),
                                store->manifest().images.size(), store->manifest().name,
                                store->scene_id(), address,
-                               flags.faults.any() ? ", with fault injection" : "");
+                               flags.faults.any() ? ", with fault injection" : "",
+                               SecurityNote());
 
   const int signal = WaitForTerminationSignal();
   LOG(INFO) << SignalName(signal) << ", leaving and shutting down";
@@ -463,9 +511,69 @@ void AddScenesCommand(CLI::App& app) {
   cmd->callback([flags] { Finish(RunScenes(*flags)); });
 }
 
+// ---- ibr swarm ----------------------------------------------------------------
+
+struct SwarmIssueFlags {
+  std::string ca;
+  std::string role;
+  std::string name;
+  std::vector<std::string> dns;
+  std::vector<std::string> ips;
+  std::string out;
+  int days = 825;
+};
+
+absl::Status RunSwarmIssue(const SwarmIssueFlags& flags) {
+  IssueOptions options;
+  options.ca = flags.ca;
+  IBR_ASSIGN_OR_RETURN(options.role, ParseSwarmRole(flags.role));
+  options.name = flags.name;
+  options.dns = flags.dns;
+  options.ips = flags.ips;
+  options.out = flags.out;
+  options.days = flags.days;
+  IBR_RETURN_IF_ERROR(IssueIdentity(options));
+  std::printf("issued '%s' (%s) in %s: node.key (0600), node.crt, ca.crt; use --tls %s\n",
+              flags.name.c_str(), flags.role.c_str(), flags.out.c_str(), flags.out.c_str());
+  return absl::OkStatus();
+}
+
+void AddSwarmCommand(CLI::App& app) {
+  CLI::App* swarm = app.add_subcommand(
+      "swarm",
+      "A swarm's identities (README, \"Trust model\"): a CA, and a key and certificate per\n"
+      "tracker, origin, peer and viewer, for --tls.");
+  swarm->require_subcommand(1);
+  auto out = std::make_shared<std::string>();
+  CLI::App* init = swarm->add_subcommand(
+      "init", "Create a swarm CA (ECDSA P-256): OUT/ca.key (0600, keep it off the nodes) and "
+              "OUT/ca.crt.");
+  init->add_option("--out", *out, "CA directory")->required();
+  init->callback([out] {
+    const absl::Status status = CreateSwarmCa(*out);
+    if (status.ok()) std::printf("swarm CA in %s (ca.key, ca.crt)\n", out->c_str());
+    Finish(status);
+  });
+  auto flags = std::make_shared<SwarmIssueFlags>();
+  CLI::App* issue = swarm->add_subcommand(
+      "issue",
+      "Issue a key and certificate signed by the CA: subject CN=NAME, OU=ROLE; subjectAltName\n"
+      "NAME and, unless --dns or --ip is given, localhost and 127.0.0.1. Writes OUT/node.key\n"
+      "(0600), OUT/node.crt and OUT/ca.crt: the directory to pass as --tls.");
+  issue->add_option("--ca", flags->ca, "CA directory (`ibr swarm init`)")->required();
+  issue->add_option("--role", flags->role, "tracker, origin, peer or viewer")->required();
+  issue->add_option("--name", flags->name, "Name: the peer id under TLS ([a-z0-9-])")->required();
+  issue->add_option("--dns", flags->dns, "subjectAltName DNS names (repeatable)");
+  issue->add_option("--ip", flags->ips, "subjectAltName IP addresses (repeatable)");
+  issue->add_option("--days", flags->days, "Validity")->capture_default_str();
+  issue->add_option("--out", flags->out, "Identity directory to write")->required();
+  issue->callback([flags] { Finish(RunSwarmIssue(*flags)); });
+}
+
 }  // namespace
 
 void AddNetworkCommands(CLI::App& app) {
+  AddSwarmCommand(app);
   AddTrackerCommand(app);
   AddPeerCommand(app);
   AddFetchCommand(app);

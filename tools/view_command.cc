@@ -15,6 +15,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "common/identity.h"
 #include "common/process.h"
 #include "common/status.h"
 #include "scene/io/camera_path.h"
@@ -27,6 +28,7 @@
 #include "viewer/flight.h"
 #include "viewer/recorder.h"
 #include "viewer/viewer.h"
+#include "proto/rpc.h"
 
 namespace ibr {
 namespace {
@@ -243,12 +245,31 @@ absl::StatusOr<DemoScene> WriteDemoScene(const fs::path& out, int peers) {
   return demo;
 }
 
+// The demo's identities (README, "Trust model"): a CA in OUT/tls/ca (kept
+// between runs) and a key and certificate per participant in OUT/tls/NAME.
+absl::Status WriteDemoIdentities(const fs::path& tls, int peers) {
+  if (!fs::exists(tls / "ca" / kCaKeyFile)) IBR_RETURN_IF_ERROR(CreateSwarmCa(tls / "ca"));
+  std::vector<std::pair<std::string, SwarmRole>> names = {{"tracker", SwarmRole::kTracker},
+                                                          {"origin", SwarmRole::kOrigin},
+                                                          {"viewer", SwarmRole::kViewer}};
+  for (int k = 0; k < peers; ++k) names.push_back({absl::StrCat("peer-", k), SwarmRole::kPeer});
+  for (const auto& [name, role] : names) {
+    IssueOptions issue;
+    issue.ca = tls / "ca";
+    issue.role = role;
+    issue.name = name;
+    issue.out = tls / name;
+    IBR_RETURN_IF_ERROR(IssueIdentity(issue));
+  }
+  return absl::OkStatus();
+}
+
 // The demo's servers, as child processes of this one on loopback: a tracker,
 // an origin with the whole scene and a peer per shard, their logs in `logs`.
 // Whatever is still running when this goes is killed (ChildProcess).
 class DemoSwarm {
  public:
-  explicit DemoSwarm(fs::path logs) : logs_(std::move(logs)) {}
+  DemoSwarm(fs::path logs, fs::path tls) : logs_(std::move(logs)), tls_(std::move(tls)) {}
 
   absl::Status Start(const DemoScene& scene, int peers) {
     IBR_ASSIGN_OR_RETURN(int tracker_port,
@@ -285,13 +306,16 @@ class DemoSwarm {
  private:
   // Starts `ibr <args>`; the port it bound.
   absl::StatusOr<int> Spawn(const std::string& name, std::vector<std::string> args) {
-    args.insert(args.begin(), fs::read_symlink("/proc/self/exe").string());
+    // Each server is the identity of its name: tracker, origin, peer-K.
+    args.insert(args.begin(),
+                {fs::read_symlink("/proc/self/exe").string(), "--tls", (tls_ / name).string()});
     IBR_ASSIGN_OR_RETURN(ServerProcess server, StartServerProcess(args, logs_, name));
     children_.push_back(std::move(server.process));
     return server.port;
   }
 
   fs::path logs_;
+  fs::path tls_;
   std::string tracker_;
   std::vector<std::unique_ptr<ChildProcess>> children_;
 };
@@ -305,7 +329,10 @@ absl::Status RunDemo(DemoFlags flags) {
   if (flags.peers < 1) return absl::InvalidArgumentError("--peers must be >= 1");
 
   IBR_ASSIGN_OR_RETURN(const DemoScene scene, WriteDemoScene(out, flags.peers));
-  DemoSwarm swarm(logs);
+  // The whole demo runs over mutual TLS; this process is its viewer.
+  IBR_RETURN_IF_ERROR(WriteDemoIdentities(out / "tls", flags.peers));
+  IBR_RETURN_IF_ERROR(UseTls(out / "tls" / "viewer", /*require_client_cert=*/false));
+  DemoSwarm swarm(logs, out / "tls");
   IBR_RETURN_IF_ERROR(swarm.Start(scene, flags.peers));
   std::cerr << absl::StrFormat("demo: tracker on %s, an origin and %d peers with shards\n",
                                swarm.tracker(), flags.peers);

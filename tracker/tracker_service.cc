@@ -4,10 +4,10 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/address.h"
-#include "proto/rpc.h"
 #include "common/status.h"
-#include "scene/scene.h"
+#include "proto/rpc.h"
 #include "scene/manifest_proto.h"
+#include "scene/scene.h"
 
 namespace ibr {
 namespace {
@@ -15,6 +15,50 @@ namespace {
 // A scene id as the log shows it: its first 12 hex digits, like a short git
 // hash (and never a whole unchecked request field).
 std::string ShortId(const std::string& scene_id) { return scene_id.substr(0, 12); }
+
+// Who may write (README, "Trust model"). Over TLS a write needs a client
+// certificate of the swarm: the caller is its name, and only an origin
+// publishes or announces as ROLE_ORIGIN. Without TLS (dev mode, loopback only)
+// there are no identities: the announcer is the peer_id it gives, and
+// publishers are anonymous.
+struct Writer {
+  grpc::Status status;  // not OK: refuse the call with it
+  bool secure = false;
+  std::string name;  // the certificate's name; empty in dev mode
+  std::string role;
+};
+
+Writer WriterOf(const grpc::ServerContext& context, const char* rpc) {
+  Writer writer;
+  writer.secure = SecureCall(context);
+  if (!writer.secure) return writer;
+  std::optional<CallerIdentity> caller = CallerOf(context);
+  if (!caller.has_value()) {
+    writer.status = {grpc::StatusCode::UNAUTHENTICATED,
+                     absl::StrCat(rpc,
+                                  " needs a client certificate of the swarm (--tls DIR "
+                                  "with node.crt from `ibr swarm issue`)")};
+    return writer;
+  }
+  writer.name = caller->name;
+  writer.role = caller->role;
+  return writer;
+}
+
+// Under TLS the peer id is the certificate's name; a request naming another
+// is refused (empty: the certificate's).
+grpc::Status PeerIdOf(const Writer& writer, const std::string& requested, const char* rpc,
+                      std::string* peer_id) {
+  *peer_id = requested;
+  if (!writer.secure) return grpc::Status::OK;
+  if (!requested.empty() && requested != writer.name) {
+    return {grpc::StatusCode::PERMISSION_DENIED,
+            absl::StrCat(rpc, ": peer_id '", ClipForMessage(requested),
+                         "' is not the caller's certificate name '", writer.name, "'")};
+  }
+  *peer_id = writer.name;
+  return grpc::Status::OK;
+}
 
 }  // namespace
 
@@ -41,8 +85,7 @@ PeerRole FromProto(v1::Role role) {
   }
 }
 
-TrackerService::TrackerService(Directory* directory) : directory_(*directory) {
-}
+TrackerService::TrackerService(Directory* directory) : directory_(*directory) {}
 
 grpc::Status TrackerService::PublishScene(grpc::ServerContext* context,
                                           const v1::PublishSceneRequest* request,
@@ -53,14 +96,21 @@ grpc::Status TrackerService::PublishScene(grpc::ServerContext* context,
             << (status.ok() ? ShortId(response->scene_id()) : FromGrpc(status).ToString());
     return status;
   };
+  const Writer writer = WriterOf(*context, "PublishScene");
+  if (!writer.status.ok()) return answer(writer.status);
+  if (writer.secure && writer.role != "origin") {
+    return answer({grpc::StatusCode::PERMISSION_DENIED,
+                   absl::StrCat("PublishScene: only an origin publishes; '", writer.name, "' is a ",
+                                ClipForMessage(writer.role, 16))});
+  }
   absl::StatusOr<SceneManifest> manifest = ManifestFromProto(request->manifest());
   if (!manifest.ok()) {
     return answer(ToGrpc(Annotate(manifest.status(), "PublishScene: manifest")));
   }
   std::vector<ImageId> ids;
   for (const ReferenceImage& image : manifest->images) ids.push_back(image.id);
-  absl::StatusOr<std::string> id =
-      directory_.Publish(manifest->name, SerializeManifest(*manifest), ids, request->scene_id());
+  absl::StatusOr<std::string> id = directory_.Publish(manifest->name, SerializeManifest(*manifest),
+                                                      ids, request->scene_id(), writer.name);
   if (!id.ok()) return answer(ToGrpc(Annotate(id.status(), "PublishScene")));
   response->set_scene_id(*id);
   return answer(grpc::Status::OK);
@@ -87,14 +137,13 @@ grpc::Status TrackerService::GetScene(grpc::ServerContext* context,
     }
     if (matches == 0) {
       return answer(
-          {grpc::StatusCode::NOT_FOUND,
-           absl::StrCat("GetScene: no scene published with name '",
-                        ClipForMessage(request->name()), "'")});
+          {grpc::StatusCode::NOT_FOUND, absl::StrCat("GetScene: no scene published with name '",
+                                                     ClipForMessage(request->name()), "'")});
     }
     if (matches > 1) {
       return answer({grpc::StatusCode::FAILED_PRECONDITION,
-                     absl::StrCat("GetScene: ", matches, " scenes are named '", ClipForMessage(request->name()),
-                                  "'; ask by scene_id")});
+                     absl::StrCat("GetScene: ", matches, " scenes are named '",
+                                  ClipForMessage(request->name()), "'; ask by scene_id")});
     }
   } else if (request->scene_case() != v1::GetSceneRequest::kSceneId) {
     return answer({grpc::StatusCode::INVALID_ARGUMENT, "GetScene: set scene_id or name"});
@@ -108,17 +157,27 @@ grpc::Status TrackerService::GetScene(grpc::ServerContext* context,
   return answer(grpc::Status::OK);
 }
 
-grpc::Status TrackerService::Announce(grpc::ServerContext*, const v1::AnnounceRequest* request,
+grpc::Status TrackerService::Announce(grpc::ServerContext* context,
+                                      const v1::AnnounceRequest* request,
                                       v1::AnnounceResponse* response) {
+  const Writer writer = WriterOf(*context, "Announce");
+  if (!writer.status.ok()) return writer.status;
   Announcement a;
+  if (grpc::Status s = PeerIdOf(writer, request->peer_id(), "Announce", &a.peer_id); !s.ok()) {
+    return s;
+  }
+  if (writer.secure && request->role() == v1::ROLE_ORIGIN && writer.role != "origin") {
+    return {grpc::StatusCode::PERMISSION_DENIED,
+            absl::StrCat("Announce: only an origin announces ROLE_ORIGIN; '", writer.name,
+                         "' is a ", ClipForMessage(writer.role, 16))};
+  }
   a.scene_id = request->scene_id();
-  a.peer_id = request->peer_id();
   a.address = request->address();
   a.role = FromProto(request->role());
   a.load = request->load();
   a.held.reserve(request->held_image_ids_size());
   for (uint32_t id : request->held_image_ids()) a.held.push_back(ImageId(id));
-  const absl::Status status = directory_.Announce(a);
+  const absl::Status status = directory_.Announce(a, writer.name);
   VLOG(1) << "Announce of " << a.held.size() << " images of scene " << ShortId(a.scene_id)
           << " by peer '" << a.peer_id.substr(0, 64) << "' at " << a.address.substr(0, 64)
           << ", load " << a.load << ": " << status;
@@ -129,11 +188,15 @@ grpc::Status TrackerService::Announce(grpc::ServerContext*, const v1::AnnounceRe
   return grpc::Status::OK;
 }
 
-grpc::Status TrackerService::Leave(grpc::ServerContext*, const v1::LeaveRequest* request,
+grpc::Status TrackerService::Leave(grpc::ServerContext* context, const v1::LeaveRequest* request,
                                    v1::LeaveResponse*) {
+  const Writer writer = WriterOf(*context, "Leave");
+  if (!writer.status.ok()) return writer.status;
+  std::string peer_id;
+  if (grpc::Status s = PeerIdOf(writer, request->peer_id(), "Leave", &peer_id); !s.ok()) return s;
   VLOG(1) << "Leave of scene " << ShortId(request->scene_id()) << " by peer '"
-          << request->peer_id().substr(0, 64) << "'";
-  directory_.Leave(request->scene_id(), request->peer_id());
+          << peer_id.substr(0, 64) << "'";
+  directory_.Leave(request->scene_id(), peer_id);
   return grpc::Status::OK;
 }
 

@@ -134,7 +134,10 @@ ViewerSession::ViewerSession(const ViewerOptions& options, Clock::time_point joi
       joined_(joined),
       scene_id_(std::move(scene_id)),
       manifest_(std::move(manifest)),
-      peer_id_(options.peer_id.empty() ? absl::StrCat("viewer-", getpid()) : options.peer_id),
+      // Under TLS the viewer is who its certificate says.
+      peer_id_(!options.peer_id.empty()                              ? options.peer_id
+               : ProcessTls() != nullptr && !ProcessTls()->name.empty() ? ProcessTls()->name
+                                                                      : absl::StrCat("viewer-", getpid())),
       texture_slots_(std::clamp(options.render.refs, 1, static_cast<int>(manifest_.images.size()))),
       intrinsics_(ScaledIntrinsics(manifest_.cameras.front().intrinsics, options.width)),
       focus_depth_(std::sqrt(manifest_.depth_range.near * manifest_.depth_range.far)),

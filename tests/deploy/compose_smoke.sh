@@ -114,7 +114,7 @@ fi
 mode=${IBR_SMOKE_VIEWER:-view}
 case "$mode" in
   view) viewer_args=() ;;  # the command of the compose file
-  fetch) viewer_args=(fetch --tracker tracker:7700 --scene-name corridor --all --out /out/fetched) ;;
+  fetch) viewer_args=(--tls /tls/viewer fetch --tracker tracker:7700 --scene-name corridor --all --out /out/fetched) ;;
   *) echo "compose_smoke: IBR_SMOKE_VIEWER must be view or fetch" >&2; exit 2 ;;
 esac
 if [ "$mode" = view ]; then
@@ -152,7 +152,9 @@ phase_end
 
 # The published tracker port answers grpc.health.v1 from the host side too.
 tracker_port=$(timeout "$(bound 30)" "${compose[@]}" port tracker 7700 | sed 's/.*://')
-timeout "$(bound 30)" docker run --rm --network host ibr-node:latest health "127.0.0.1:$tracker_port"
+# Over TLS, as the viewer (the identities are in the project's `tls` volume).
+timeout "$(bound 30)" docker run --rm --network host -v "${project}_tls:/tls:ro" \
+  ibr-node:latest --tls /tls/viewer health "127.0.0.1:$tracker_port"
 echo "compose_smoke: tracker SERVING on published 127.0.0.1:$tracker_port"
 
 # Runs the viewer into $work/$1 (it must exit 0 and leave files there).

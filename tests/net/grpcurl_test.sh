@@ -3,7 +3,9 @@
 # tracker and origin peer (the `ibr` binary) on loopback, queried through server
 # reflection only (no .proto files), checking list, describe, health, the
 # Tracker calls and a Fetch whose chunks decode to the image file's bytes (and
-# one of a depth map to the depth file's).
+# one of a depth map to the depth file's). Over mutual TLS, as the README shows:
+# a swarm CA, the servers' identities and grpcurl's (a viewer's), and
+# `grpcurl -cacert -cert -key`; a plaintext call is refused.
 #
 # Usage: IBR_BINARY=/path/to/ibr tests/net/grpcurl_test.sh
 #   IBR_BINARY  the ibr binary (ctest sets it; default: build/tools/ibr of this
@@ -66,7 +68,7 @@ fail() {
   exit 1
 }
 
-# grpcurl ADDRESS ARGS...: grpcurl -plaintext against ADDRESS, bounded in time;
+# grpcurl ADDRESS ARGS...: grpcurl over TLS (as $T/tls/client) against ADDRESS, bounded in time;
 # its output (stdout and stderr) goes to $T/out. Fails the step on error.
 gc() {
   local addr="$1"
@@ -84,7 +86,7 @@ gc() {
     fi
   done
   rest=("$@")
-  if ! timeout "$CALL_TIMEOUT" "$grpcurl_bin" -plaintext -max-time "$CALL_TIMEOUT" \
+  if ! timeout "$CALL_TIMEOUT" "$grpcurl_bin" "${tls[@]}" -max-time "$CALL_TIMEOUT" \
       "${flags[@]}" "$addr" "${rest[@]}" >"$T/out" 2>&1; then
     echo "--- grpcurl ${flags[*]} $addr ${rest[*]}:" >&2
     cat "$T/out" >&2
@@ -150,15 +152,24 @@ image_file="$T/scene/images/$image_name"
 [ -f "$image_file" ] || fail "$image_file (image $image_id) does not exist"
 image_size="$(wc -c <"$image_file" | tr -d ' ')"
 
+step="swarm identities"
+"$IBR_BINARY" swarm init --out "$T/tls/ca" >"$T/swarm.log" 2>&1 || fail "ibr swarm init failed"
+for id in tracker:tracker origin:origin client:viewer; do
+  "$IBR_BINARY" swarm issue --ca "$T/tls/ca" --name "${id%%:*}" --role "${id##*:}" \
+    --out "$T/tls/${id%%:*}" >>"$T/swarm.log" 2>&1 || fail "ibr swarm issue ${id%%:*} failed"
+done
+[ "$(stat -c %a "$T/tls/client/node.key")" = 600 ] || fail "node.key is not 0600"
+tls=(-cacert "$T/tls/client/ca.crt" -cert "$T/tls/client/node.crt" -key "$T/tls/client/node.key")
+
 step="start tracker"
-"$IBR_BINARY" tracker --listen 127.0.0.1:0 --port-file "$T/tracker.port" >"$T/tracker.log" 2>&1 &
+"$IBR_BINARY" --tls "$T/tls/tracker" tracker --listen 127.0.0.1:0 --port-file "$T/tracker.port" >"$T/tracker.log" 2>&1 &
 pids+=($!)
 tport="$(wait_port "$T/tracker.port" "${pids[-1]}" tracker)"
 tracker="127.0.0.1:$tport"
 
 step="start peer"
 # Small chunks, so that the image comes in several and their order matters.
-"$IBR_BINARY" peer --tracker "$tracker" --scene "$T/scene" --origin --peer-id origin \
+"$IBR_BINARY" --tls "$T/tls/origin" peer --tracker "$tracker" --scene "$T/scene" --origin --peer-id origin \
   --chunk-kib 8 --port-file "$T/peer.port" >"$T/peer.log" 2>&1 &
 pids+=($!)
 pport="$(wait_port "$T/peer.port" "${pids[-1]}" peer)"
@@ -251,11 +262,25 @@ got="$(chunk_data "$T/depth.json" | sha256sum | cut -d' ' -f1)"
 [ "$got" = "$want" ] || fail "fetched depth map has SHA-256 $got, $depth_file has $want"
 
 step="Fetch past the end"
-if timeout "$CALL_TIMEOUT" "$grpcurl_bin" -plaintext -max-time "$CALL_TIMEOUT" \
+if timeout "$CALL_TIMEOUT" "$grpcurl_bin" "${tls[@]}" -max-time "$CALL_TIMEOUT" \
     -d "{\"scene_id\":\"$scene_id\",\"image_id\":$image_id,\"offset\":$((image_size + 1))}" \
     "$peer" ibr.v1.Peer/Fetch >"$T/out" 2>&1; then
   fail "Fetch at offset $((image_size + 1)) of a $image_size-byte image succeeded"
 fi
 expect 'OutOfRange|OUT_OF_RANGE' "status OUT_OF_RANGE"
+
+step="plaintext refused"
+if timeout "$CALL_TIMEOUT" "$grpcurl_bin" -plaintext -max-time "$CALL_TIMEOUT" \
+    "$tracker" list >"$T/out" 2>&1; then
+  fail "a plaintext call to the TLS tracker succeeded"
+fi
+
+step="write without a client certificate"
+if timeout "$CALL_TIMEOUT" "$grpcurl_bin" -cacert "$T/tls/client/ca.crt" -max-time "$CALL_TIMEOUT" \
+    -d "{\"scene_id\":\"$scene_id\",\"peer_id\":\"origin\"}" \
+    "$tracker" ibr.v1.Tracker/Leave >"$T/out" 2>&1; then
+  fail "Leave without a client certificate succeeded"
+fi
+expect 'Unauthenticated|UNAUTHENTICATED' "status UNAUTHENTICATED"
 
 echo "grpcurl_test: OK"

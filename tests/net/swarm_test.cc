@@ -1,5 +1,7 @@
 // The P2P service end to end: a tracker, an origin and peers as real `ibr`
-// processes on loopback, and the fetcher in this process, with faults.
+// processes on loopback, and the fetcher in this process, with faults; over
+// mutual TLS, each process with its identity of one swarm CA (README, "Trust
+// model"); this process is the peer "tester".
 #include <signal.h>
 
 #include <algorithm>
@@ -64,6 +66,21 @@ class SwarmTest : public ::testing::Test {
     auto scene = LoadScene(dir_->path() / "scene");
     ASSERT_TRUE(scene.ok()) << scene.status();
     manifest_ = new SceneManifest(scene->manifest);
+    const fs::path ca = dir_->path() / "ca";
+    ASSERT_EQ(RunCommand(absl::StrCat(ibr, " swarm init --out ", ca.string())).exit_code, 0);
+    for (const std::string name : {"tracker", "origin", "peer-0", "peer-1", "peer-2", "liar",
+                                   "staller", "victim", "slow", "tester", "viewer"}) {
+      const std::string role = name == "tracker"  ? "tracker"
+                               : name == "origin" ? "origin"
+                               : name == "viewer" ? "viewer"
+                                                  : "peer";
+      ASSERT_EQ(RunCommand(absl::StrCat(ibr, " swarm issue --ca ", ca.string(), " --role ", role,
+                                        " --name ", name, " --out ", Id(name).string()))
+                    .exit_code,
+                0)
+          << name;
+    }
+    ASSERT_TRUE(UseTls(Id("tester"), false).ok());
   }
   static void TearDownTestSuite() {
     delete manifest_;
@@ -71,6 +88,11 @@ class SwarmTest : public ::testing::Test {
   }
 
   static fs::path Scene() { return dir_->path() / "scene"; }
+  // The identity directory of `name` (--tls).
+  static fs::path Id(const std::string& name) { return dir_->path() / "ids" / name; }
+  static std::string Tls(const std::string& name) {
+    return absl::StrCat(" --tls ", Id(name).string());
+  }
   static fs::path Shard(int k) { return dir_->path() / "shards" / absl::StrCat("shard-", k); }
   static const SceneManifest& manifest() { return *manifest_; }
 
@@ -78,7 +100,8 @@ class SwarmTest : public ::testing::Test {
 
   void StartTracker(int port = 0) {
     auto server = StartServerProcess(
-        {IbrBinary(), "tracker", "--listen", absl::StrCat("127.0.0.1:", port),
+        {IbrBinary(), "--tls", Id("tracker").string(), "tracker", "--listen",
+         absl::StrCat("127.0.0.1:", port),
          "--announce-interval-ms", "200", "--lease-ttl-ms", "1500"},
         work_.path(), absl::StrCat("tracker-", ++trackers_), 10);
     ASSERT_TRUE(server.ok()) << server.status();
@@ -90,9 +113,10 @@ class SwarmTest : public ::testing::Test {
   // `verbose`: `ibr -v peer`, which logs every request.
   ChildProcess& StartPeer(const std::string& id, const fs::path& scene,
                           std::vector<std::string> extra = {}, bool verbose = false) {
-    std::vector<std::string> argv = {IbrBinary(), "peer",         "--tracker", tracker(),
-                                     "--scene",   scene.string(), "--peer-id", id};
-    if (verbose) argv.insert(argv.begin() + 1, "-v");
+    std::vector<std::string> argv = {IbrBinary(), "--tls",  Id(id).string(), "peer",
+                                     "--tracker", tracker(), "--scene", scene.string(),
+                                     "--peer-id", id};
+    if (verbose) argv.insert(argv.begin() + 1, "-v");  // before --tls DIR
     argv.insert(argv.end(), extra.begin(), extra.end());
     auto server = StartServerProcess(argv, work_.path(), id, 15);
     CHECK(server.ok()) << server.status();  // a test cannot go on without its peer
@@ -473,7 +497,7 @@ TEST_F(SwarmTest, ViewerWarpsDepthMapsAndSearchesWhereOneIsMissing) {
   StartTracker();
   StartPeer("origin", copy, {"--origin"});
   const fs::path out = Work("view");
-  auto view = RunCommand(absl::StrCat(IbrBinary(), " view --tracker ", tracker(),
+  auto view = RunCommand(absl::StrCat(IbrBinary(), Tls("viewer"), " view --tracker ", tracker(),
                                       " --scene-name corridor --walk seed --frames 12 --width 96 "
                                       "--fps 0 --method depth --out ",
                                       out.string()));
@@ -489,7 +513,7 @@ TEST_F(SwarmTest, FetchCommandWritesVerifiedFilesAndFailsWhenAnImageIsNowhere) {
   StartTracker();
   StartPeer("peer-0", Shard(0));  // two thirds of the scene, and no origin
   const fs::path out = Work("fetched");
-  const std::string fetch = absl::StrCat(IbrBinary(), " fetch --tracker ", tracker(),
+  const std::string fetch = absl::StrCat(IbrBinary(), Tls("viewer"), " fetch --tracker ", tracker(),
                                          " --scene-name corridor --out ", out.string());
   // Image ids of shard 0 and of another shard only.
   auto shard = LoadScene(Shard(0), {.require_all_images = false, .verify_images = false});

@@ -28,7 +28,7 @@ TEST(Cli, EveryCommandHasHelp) {
        {"", "scene", "scene synth", "scene import", "scene import-colmap", "scene export",
         "scene info", "scene depth", "scene shard", "render", "bench", "bench cache",
         "bench render", "bench transport", "tracker", "peer", "fetch", "scenes", "health", "view",
-        "demo"}) {
+        "demo", "swarm", "swarm init", "swarm issue"}) {
     const auto result = RunCommand(IbrBinary() + " " + command + " --help");
     EXPECT_EQ(result.exit_code, 0) << command << ": " << result.output;
     EXPECT_THAT(result.output, HasSubstr("Usage")) << command;

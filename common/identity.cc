@@ -1,0 +1,290 @@
+#include "common/identity.h"
+
+#include <fcntl.h>
+#include <openssl/bio.h>
+#include <openssl/ec.h>
+#include <openssl/err.h>
+#include <openssl/evp.h>
+#include <openssl/pem.h>
+#include <openssl/rand.h>
+#include <openssl/x509.h>
+#include <openssl/x509v3.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <memory>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "common/fs.h"
+#include "common/status.h"
+
+namespace ibr {
+namespace {
+
+namespace fs = std::filesystem;
+
+template <typename T, void (*F)(T*)>
+struct Deleter {
+  void operator()(T* p) const { F(p); }
+};
+using Key = std::unique_ptr<EVP_PKEY, Deleter<EVP_PKEY, EVP_PKEY_free>>;
+using Cert = std::unique_ptr<X509, Deleter<X509, X509_free>>;
+using Bio = std::unique_ptr<BIO, Deleter<BIO, BIO_free_all>>;
+
+std::string OpenSslError(absl::string_view what) {
+  char buffer[256] = "unknown error";
+  if (unsigned long code = ERR_get_error(); code != 0) {
+    ERR_error_string_n(code, buffer, sizeof buffer);
+  }
+  ERR_clear_error();
+  return absl::StrCat(what, ": ", buffer);
+}
+
+// Writes `data` to `path` with `mode` via a temporary file in the same
+// directory and a rename: a reader never sees half a key.
+absl::Status WriteFileWithMode(const fs::path& path, absl::string_view data, mode_t mode) {
+  const std::string tmp = path.string() + ".tmp-XXXXXX";
+  std::vector<char> name(tmp.begin(), tmp.end());
+  name.push_back('\0');
+  const int fd = mkstemp(name.data());  // 0600
+  if (fd < 0) return absl::InternalError(absl::StrCat(tmp, ": ", std::strerror(errno)));
+  bool ok = fchmod(fd, mode) == 0;
+  size_t done = 0;
+  while (ok && done < data.size()) {
+    const ssize_t n = write(fd, data.data() + done, data.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    ok = n > 0;
+    if (ok) done += static_cast<size_t>(n);
+  }
+  ok = ok && fsync(fd) == 0;
+  const int saved = errno;
+  ok = close(fd) == 0 && ok;
+  if (!ok || rename(name.data(), path.c_str()) != 0) {
+    const int error = ok ? errno : saved;
+    unlink(name.data());
+    return absl::InternalError(absl::StrCat(path.string(), ": ", std::strerror(error)));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<Key> NewP256Key() {
+  Key key(EVP_EC_gen("P-256"));
+  if (key == nullptr) return absl::InternalError(OpenSslError("generating a P-256 key"));
+  return key;
+}
+
+std::string BioString(BIO* bio) {
+  char* data = nullptr;
+  const long size = BIO_get_mem_data(bio, &data);
+  return std::string(data, static_cast<size_t>(size));
+}
+
+absl::StatusOr<std::string> KeyPem(EVP_PKEY* key) {
+  Bio bio(BIO_new(BIO_s_mem()));
+  if (!PEM_write_bio_PrivateKey(bio.get(), key, nullptr, nullptr, 0, nullptr, nullptr)) {
+    return absl::InternalError(OpenSslError("writing a key"));
+  }
+  return BioString(bio.get());
+}
+
+absl::StatusOr<std::string> CertPem(X509* cert) {
+  Bio bio(BIO_new(BIO_s_mem()));
+  if (!PEM_write_bio_X509(bio.get(), cert)) {
+    return absl::InternalError(OpenSslError("writing a certificate"));
+  }
+  return BioString(bio.get());
+}
+
+absl::StatusOr<Cert> ParseCert(absl::string_view pem, const std::string& where) {
+  Bio bio(BIO_new_mem_buf(pem.data(), static_cast<int>(pem.size())));
+  Cert cert(PEM_read_bio_X509(bio.get(), nullptr, nullptr, nullptr));
+  if (cert == nullptr) {
+    return absl::InvalidArgumentError(OpenSslError(absl::StrCat(where, ": not a PEM certificate")));
+  }
+  return cert;
+}
+
+absl::StatusOr<Key> ParseKey(absl::string_view pem, const std::string& where) {
+  Bio bio(BIO_new_mem_buf(pem.data(), static_cast<int>(pem.size())));
+  Key key(PEM_read_bio_PrivateKey(bio.get(), nullptr, nullptr, nullptr));
+  if (key == nullptr) {
+    return absl::InvalidArgumentError(OpenSslError(absl::StrCat(where, ": not a PEM key")));
+  }
+  return key;
+}
+
+// A certificate with a random serial, valid from an hour ago (clock skew)
+// for `days`, with `subject` and `issuer`.
+absl::StatusOr<Cert> NewCert(X509_NAME* subject, X509_NAME* issuer, EVP_PKEY* key, int days) {
+  Cert cert(X509_new());
+  unsigned char serial[16];
+  if (cert == nullptr || RAND_bytes(serial, sizeof serial) != 1) {
+    return absl::InternalError(OpenSslError("new certificate"));
+  }
+  serial[0] &= 0x7f;  // positive
+  BIGNUM* bn = BN_bin2bn(serial, sizeof serial, nullptr);
+  const bool ok = X509_set_version(cert.get(), 2) &&
+                  BN_to_ASN1_INTEGER(bn, X509_get_serialNumber(cert.get())) != nullptr &&
+                  X509_gmtime_adj(X509_getm_notBefore(cert.get()), -3600) != nullptr &&
+                  X509_gmtime_adj(X509_getm_notAfter(cert.get()), 86400L * days) != nullptr &&
+                  X509_set_subject_name(cert.get(), subject) &&
+                  X509_set_issuer_name(cert.get(), issuer) && X509_set_pubkey(cert.get(), key);
+  BN_free(bn);
+  if (!ok) return absl::InternalError(OpenSslError("filling a certificate"));
+  return cert;
+}
+
+absl::Status AddExtension(X509* cert, X509* issuer, int nid, const std::string& value) {
+  X509V3_CTX ctx;
+  X509V3_set_ctx_nodb(&ctx);
+  X509V3_set_ctx(&ctx, issuer, cert, nullptr, nullptr, 0);
+  X509_EXTENSION* ext = X509V3_EXT_conf_nid(nullptr, &ctx, nid, value.c_str());
+  if (ext == nullptr) {
+    return absl::InvalidArgumentError(
+        OpenSslError(absl::StrCat("certificate extension ", OBJ_nid2sn(nid), "=", value)));
+  }
+  const bool ok = X509_add_ext(cert, ext, -1);
+  X509_EXTENSION_free(ext);
+  if (!ok) return absl::InternalError(OpenSslError("adding an extension"));
+  return absl::OkStatus();
+}
+
+std::string EntryOf(X509_NAME* name, int nid) {
+  const int index = X509_NAME_get_index_by_NID(name, nid, -1);
+  if (index < 0) return "";
+  ASN1_STRING* data = X509_NAME_ENTRY_get_data(X509_NAME_get_entry(name, index));
+  unsigned char* utf8 = nullptr;
+  const int size = ASN1_STRING_to_UTF8(&utf8, data);
+  if (size < 0) return "";
+  std::string out(reinterpret_cast<char*>(utf8), static_cast<size_t>(size));
+  OPENSSL_free(utf8);
+  return out;
+}
+
+}  // namespace
+
+const char* SwarmRoleName(SwarmRole role) {
+  switch (role) {
+    case SwarmRole::kTracker:
+      return "tracker";
+    case SwarmRole::kOrigin:
+      return "origin";
+    case SwarmRole::kViewer:
+      return "viewer";
+    case SwarmRole::kPeer:
+      break;
+  }
+  return "peer";
+}
+
+absl::StatusOr<SwarmRole> ParseSwarmRole(absl::string_view word) {
+  for (SwarmRole role :
+       {SwarmRole::kTracker, SwarmRole::kOrigin, SwarmRole::kPeer, SwarmRole::kViewer}) {
+    if (word == SwarmRoleName(role)) return role;
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat("role '", word.substr(0, 32), "' is none of tracker, origin, peer, viewer"));
+}
+
+absl::Status ValidateIdentityName(absl::string_view name) {
+  bool ok = !name.empty() && name.size() <= 63 && absl::ascii_isalnum(name[0]);
+  for (char c : name) {
+    ok = ok && (absl::ascii_isdigit(c) || (c >= 'a' && c <= 'z') || c == '-');
+  }
+  if (!ok) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("name '", name.substr(0, 64),
+                     "' must be 1 to 63 of a-z, 0-9 and '-', starting with a letter or digit"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CreateSwarmCa(const fs::path& out, int days) {
+  IBR_RETURN_IF_ERROR(CreateDirectories(out));
+  if (fs::exists(out / kCaKeyFile)) {
+    return absl::AlreadyExistsError(
+        absl::StrCat((out / kCaKeyFile).string(), " exists; not overwriting a CA"));
+  }
+  IBR_ASSIGN_OR_RETURN(Key key, NewP256Key());
+  X509_NAME* subject = X509_NAME_new();
+  X509_NAME_add_entry_by_txt(subject, "CN", MBSTRING_ASC,
+                             reinterpret_cast<const unsigned char*>("ibr swarm CA"), -1, -1, 0);
+  X509_NAME_add_entry_by_txt(subject, "OU", MBSTRING_ASC,
+                             reinterpret_cast<const unsigned char*>("ca"), -1, -1, 0);
+  absl::StatusOr<Cert> cert = NewCert(subject, subject, key.get(), days);
+  X509_NAME_free(subject);
+  if (!cert.ok()) return cert.status();
+  IBR_RETURN_IF_ERROR(
+      AddExtension(cert->get(), cert->get(), NID_basic_constraints, "critical,CA:TRUE,pathlen:0"));
+  IBR_RETURN_IF_ERROR(
+      AddExtension(cert->get(), cert->get(), NID_key_usage, "critical,keyCertSign,cRLSign"));
+  IBR_RETURN_IF_ERROR(AddExtension(cert->get(), cert->get(), NID_subject_key_identifier, "hash"));
+  if (!X509_sign(cert->get(), key.get(), EVP_sha256())) {
+    return absl::InternalError(OpenSslError("signing the CA certificate"));
+  }
+  IBR_ASSIGN_OR_RETURN(const std::string key_pem, KeyPem(key.get()));
+  IBR_ASSIGN_OR_RETURN(const std::string cert_pem, CertPem(cert->get()));
+  IBR_RETURN_IF_ERROR(WriteFileWithMode(out / kCaKeyFile, key_pem, 0600));
+  return WriteFileWithMode(out / kCaCertFile, cert_pem, 0644);
+}
+
+absl::Status IssueIdentity(const IssueOptions& o) {
+  IBR_RETURN_IF_ERROR(ValidateIdentityName(o.name));
+  IBR_ASSIGN_OR_RETURN(const std::string ca_cert_pem, ReadFile(o.ca / kCaCertFile));
+  IBR_ASSIGN_OR_RETURN(const std::string ca_key_pem, ReadFile(o.ca / kCaKeyFile));
+  IBR_ASSIGN_OR_RETURN(Cert ca_cert, ParseCert(ca_cert_pem, (o.ca / kCaCertFile).string()));
+  IBR_ASSIGN_OR_RETURN(Key ca_key, ParseKey(ca_key_pem, (o.ca / kCaKeyFile).string()));
+  std::vector<std::string> san = {absl::StrCat("DNS:", o.name)};
+  if (o.dns.empty() && o.ips.empty()) {
+    san.push_back("DNS:localhost");
+    san.push_back("IP:127.0.0.1");
+  }
+  for (const std::string& dns : o.dns) san.push_back(absl::StrCat("DNS:", dns));
+  for (const std::string& ip : o.ips) san.push_back(absl::StrCat("IP:", ip));
+
+  IBR_ASSIGN_OR_RETURN(Key key, NewP256Key());
+  X509_NAME* subject = X509_NAME_new();
+  X509_NAME_add_entry_by_txt(subject, "CN", MBSTRING_ASC,
+                             reinterpret_cast<const unsigned char*>(o.name.c_str()), -1, -1, 0);
+  X509_NAME_add_entry_by_txt(subject, "OU", MBSTRING_ASC,
+                             reinterpret_cast<const unsigned char*>(SwarmRoleName(o.role)), -1, -1,
+                             0);
+  absl::StatusOr<Cert> cert =
+      NewCert(subject, X509_get_subject_name(ca_cert.get()), key.get(), o.days);
+  X509_NAME_free(subject);
+  if (!cert.ok()) return cert.status();
+  IBR_RETURN_IF_ERROR(
+      AddExtension(cert->get(), ca_cert.get(), NID_basic_constraints, "critical,CA:FALSE"));
+  IBR_RETURN_IF_ERROR(AddExtension(cert->get(), ca_cert.get(), NID_key_usage,
+                                   "critical,digitalSignature,keyAgreement"));
+  IBR_RETURN_IF_ERROR(
+      AddExtension(cert->get(), ca_cert.get(), NID_ext_key_usage, "serverAuth,clientAuth"));
+  IBR_RETURN_IF_ERROR(
+      AddExtension(cert->get(), ca_cert.get(), NID_subject_alt_name, absl::StrJoin(san, ",")));
+  if (!X509_sign(cert->get(), ca_key.get(), EVP_sha256())) {
+    return absl::InternalError(OpenSslError("signing the certificate"));
+  }
+  IBR_ASSIGN_OR_RETURN(const std::string key_pem, KeyPem(key.get()));
+  IBR_ASSIGN_OR_RETURN(const std::string cert_pem, CertPem(cert->get()));
+  IBR_RETURN_IF_ERROR(CreateDirectories(o.out));
+  IBR_RETURN_IF_ERROR(WriteFileWithMode(o.out / kNodeKeyFile, key_pem, 0600));
+  IBR_RETURN_IF_ERROR(WriteFileWithMode(o.out / kNodeCertFile, cert_pem, 0644));
+  return WriteFileWithMode(o.out / kCaCertFile, ca_cert_pem, 0644);
+}
+
+absl::StatusOr<CertificateIdentity> IdentityFromPem(absl::string_view pem) {
+  IBR_ASSIGN_OR_RETURN(Cert cert, ParseCert(pem, "peer certificate"));
+  X509_NAME* subject = X509_get_subject_name(cert.get());
+  CertificateIdentity identity{EntryOf(subject, NID_commonName),
+                               EntryOf(subject, NID_organizationalUnitName)};
+  if (identity.name.empty()) {
+    return absl::InvalidArgumentError("peer certificate: subject has no CN");
+  }
+  return identity;
+}
+
+}  // namespace ibr

@@ -1,0 +1,379 @@
+// Attacks 1-4 of issue 14 against a swarm over mutual TLS: a tracker, an
+// origin and two shard peers as real `ibr` processes on loopback, each with
+// its own identity of one swarm CA; the attacker is this process with
+// certificates of its own (a peer's, an origin's, one of another CA). Each
+// test asserts the attack fails and an honest fetch still gets every image.
+#include <glog/logging.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "common/fs.h"
+#include "common/identity.h"
+#include "common/process.h"
+#include "common/sha256.h"
+#include "ibr/v1/peer.grpc.pb.h"
+#include "ibr/v1/tracker.grpc.pb.h"
+#include "peer/grpc_fetcher.h"
+#include "proto/rpc.h"
+#include "scene/manifest_proto.h"
+#include "scene/scene.h"
+#include "tests/support/test_support.h"
+
+namespace ibr {
+namespace {
+
+namespace fs = std::filesystem;
+
+using ::ibr::testing::IbrBinary;
+using ::ibr::testing::RunCommand;
+using ::ibr::testing::TempDir;
+
+// A TCP port that accepts connections and never answers (the kernel
+// completes the handshake from the backlog): a black hole.
+class BlackHole {
+ public:
+  BlackHole() {
+    fd_ = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    CHECK_EQ(bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+    CHECK_EQ(listen(fd_, 64), 0);
+    socklen_t size = sizeof addr;
+    getsockname(fd_, reinterpret_cast<sockaddr*>(&addr), &size);
+    port_ = ntohs(addr.sin_port);
+  }
+  ~BlackHole() { close(fd_); }
+  std::string address() const { return absl::StrCat("127.0.0.1:", port_); }
+
+ private:
+  int fd_ = -1;
+  int port_ = 0;
+};
+
+class TlsAttacksTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir();
+    const std::string ibr = IbrBinary();
+    const fs::path d = dir_->path();
+    ASSERT_EQ(RunCommand(absl::StrCat(ibr,
+                                      " scene synth --preset corridor --width 160 "
+                                      "--height 120 --supersample 1 --out ",
+                                      (d / "scene").string()))
+                  .exit_code,
+              0);
+    ASSERT_EQ(RunCommand(absl::StrCat(ibr, " scene shard ", (d / "scene").string(),
+                                      " --peers 2 --replication 1 --out ", (d / "shards").string()))
+                  .exit_code,
+              0);
+    // The swarm's CA and identities, and a rogue CA with an impostor "peer-0".
+    ASSERT_EQ(RunCommand(absl::StrCat(ibr, " swarm init --out ", (d / "ca").string())).exit_code,
+              0);
+    ASSERT_EQ(
+        RunCommand(absl::StrCat(ibr, " swarm init --out ", (d / "rogue-ca").string())).exit_code,
+        0);
+    for (const auto& [name, role, ca] :
+         std::vector<std::tuple<std::string, std::string, std::string>>{
+             {"tracker", "tracker", "ca"},
+             {"origin", "origin", "ca"},
+             {"peer-0", "peer", "ca"},
+             {"peer-1", "peer", "ca"},
+             {"viewer", "viewer", "ca"},
+             {"mallory", "peer", "ca"},
+             {"evil-origin", "origin", "ca"},
+             {"impostor", "peer", "rogue-ca"}}) {
+      const std::string name_arg = name == "impostor" ? "peer-0" : name;
+      ASSERT_EQ(
+          RunCommand(absl::StrCat(ibr, " swarm issue --ca ", (d / ca).string(), " --role ", role,
+                                  " --name ", name_arg, " --out ", (d / "ids" / name).string()))
+              .exit_code,
+          0)
+          << name;
+    }
+    auto scene = LoadScene(d / "scene");
+    ASSERT_TRUE(scene.ok()) << scene.status();
+    manifest_ = new SceneManifest(scene->manifest);
+    // This process fetches as the viewer (the process identity); the attacks
+    // use explicit credentials.
+    ASSERT_TRUE(UseTls(d / "ids" / "viewer", false).ok());
+  }
+  static void TearDownTestSuite() {
+    delete manifest_;
+    delete dir_;
+  }
+
+  static fs::path Id(const std::string& name) { return dir_->path() / "ids" / name; }
+  static const SceneManifest& manifest() { return *manifest_; }
+  static std::string scene_id() { return SceneIdOf(manifest()); }
+
+  void SetUp() override {
+    auto tracker = StartServerProcess({IbrBinary(), "--tls", Id("tracker").string(), "tracker",
+                                       "--listen", "127.0.0.1:0", "--announce-interval-ms", "200",
+                                       "--lease-ttl-ms", "1500", "--max-scenes-per-identity", "4"},
+                                      work_.path(), "tracker", 10);
+    ASSERT_TRUE(tracker.ok()) << tracker.status();
+    tracker_ = std::move(tracker->process);
+    tracker_address_ = absl::StrCat("127.0.0.1:", tracker->port);
+    StartPeer("origin", dir_->path() / "scene", {"--origin"});
+    peer_addresses_.push_back(StartPeer("peer-0", dir_->path() / "shards" / "shard-0"));
+    peer_addresses_.push_back(StartPeer("peer-1", dir_->path() / "shards" / "shard-1"));
+  }
+
+  std::string StartPeer(const std::string& name, const fs::path& scene,
+                        std::vector<std::string> extra = {}) {
+    std::vector<std::string> argv = {IbrBinary(), "--tls",       Id(name).string(),
+                                     "peer",      "--tracker",   tracker_address_,
+                                     "--scene",   scene.string()};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    auto server = StartServerProcess(argv, work_.path(), name, 15);
+    CHECK(server.ok()) << server.status();
+    peers_.push_back(std::move(server->process));
+    return absl::StrCat("127.0.0.1:", server->port);
+  }
+
+  // The attacker's credentials: those of identity directory `name`, or of
+  // the swarm's CA alone (TLS without a client certificate).
+  static std::shared_ptr<grpc::ChannelCredentials> As(const std::string& name) {
+    auto files = LoadTlsFiles(Id(name));
+    CHECK(files.ok()) << files.status();
+    return ChannelCredentialsFor(&*files);
+  }
+  static std::shared_ptr<grpc::ChannelCredentials> Anonymous() {
+    TlsFiles files;
+    auto ca = ReadFile(dir_->path() / "ca" / kCaCertFile);
+    CHECK(ca.ok());
+    files.ca_pem = *ca;
+    return ChannelCredentialsFor(&files);
+  }
+  std::unique_ptr<v1::Tracker::Stub> TrackerAs(
+      std::shared_ptr<grpc::ChannelCredentials> credentials) const {
+    return v1::Tracker::NewStub(MakeChannel(tracker_address_, std::move(credentials)));
+  }
+
+  static grpc::Status Announce(v1::Tracker::Stub& stub, const std::string& peer_id,
+                               const std::string& address, v1::Role role = v1::ROLE_PEER) {
+    v1::AnnounceRequest request;
+    request.set_scene_id(scene_id());
+    request.set_peer_id(peer_id);
+    request.set_address(address);
+    request.set_role(role);
+    for (const ReferenceImage& image : manifest().images) {
+      request.add_held_image_ids(image.id.value());
+    }
+    v1::AnnounceResponse response;
+    grpc::ClientContext context;
+    context.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(5)));
+    return stub.Announce(&context, request, &response);
+  }
+  static grpc::Status Leave(v1::Tracker::Stub& stub, const std::string& peer_id) {
+    v1::LeaveRequest request;
+    request.set_scene_id(scene_id());
+    request.set_peer_id(peer_id);
+    v1::LeaveResponse response;
+    grpc::ClientContext context;
+    context.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(5)));
+    return stub.Leave(&context, request, &response);
+  }
+  static grpc::Status Publish(v1::Tracker::Stub& stub, const SceneManifest& manifest) {
+    v1::PublishSceneRequest request;
+    *request.mutable_manifest() = ManifestToProto(manifest);
+    v1::PublishSceneResponse response;
+    grpc::ClientContext context;
+    context.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(5)));
+    return stub.PublishScene(&context, request, &response);
+  }
+
+  // The holders the tracker lists for the scene's first image, by peer id.
+  std::map<std::string, std::string> HoldersOfFirstImage() const {
+    auto stub = TrackerAs(As("viewer"));
+    v1::LocateRequest request;
+    request.set_scene_id(scene_id());
+    request.add_image_ids(manifest().images[0].id.value());
+    v1::LocateResponse response;
+    grpc::ClientContext context;
+    EXPECT_TRUE(stub->Locate(&context, request, &response).ok());
+    std::map<std::string, std::string> holders;
+    for (const v1::Holder& h : response.locations(0).holders()) holders[h.peer_id()] = h.address();
+    return holders;
+  }
+
+  // The honest fetch: every image, intact, as the viewer.
+  void ExpectHonestFetchSucceeds() const {
+    GrpcFetcherOptions options;
+    options.tracker = tracker_address_;
+    options.manifest = manifest();
+    auto fetcher = GrpcFetcher::Create(options);
+    ASSERT_TRUE(fetcher.ok()) << fetcher.status();
+    std::vector<int> all;
+    for (size_t i = 0; i < manifest().images.size(); ++i) all.push_back(static_cast<int>(i));
+    const auto results = (*fetcher)->FetchAll(all);
+    for (size_t i = 0; i < all.size(); ++i) {
+      ASSERT_TRUE(results[i].ok()) << results[i].status();
+      EXPECT_EQ(Sha256Hex(*results[i]->image), manifest().images[i].sha256);
+    }
+  }
+
+  TempDir work_;
+  std::unique_ptr<ChildProcess> tracker_;
+  std::vector<std::unique_ptr<ChildProcess>> peers_;
+  std::string tracker_address_;
+  std::vector<std::string> peer_addresses_;
+
+  static TempDir* dir_;
+  static SceneManifest* manifest_;
+};
+
+TempDir* TlsAttacksTest::dir_ = nullptr;
+SceneManifest* TlsAttacksTest::manifest_ = nullptr;
+
+// Attack 1: announce an existing peer_id with another address.
+TEST_F(TlsAttacksTest, AnnouncingAnotherPeersIdIsRefused) {
+  BlackHole hole;
+  // A swarm member naming another peer's id.
+  auto mallory = TrackerAs(As("mallory"));
+  EXPECT_EQ(Announce(*mallory, "peer-0", hole.address()).error_code(),
+            grpc::StatusCode::PERMISSION_DENIED);
+  // TLS without a certificate.
+  auto anonymous = TrackerAs(Anonymous());
+  EXPECT_EQ(Announce(*anonymous, "peer-0", hole.address()).error_code(),
+            grpc::StatusCode::UNAUTHENTICATED);
+  // A certificate named peer-0 from another CA: the handshake fails.
+  auto impostor = TrackerAs(As("impostor"));
+  EXPECT_EQ(Announce(*impostor, "peer-0", hole.address()).error_code(),
+            grpc::StatusCode::UNAVAILABLE);
+  // No TLS at all.
+  auto plain =
+      v1::Tracker::NewStub(MakeChannel(tracker_address_, grpc::InsecureChannelCredentials()));
+  EXPECT_EQ(Announce(*plain, "peer-0", hole.address()).error_code(), grpc::StatusCode::UNAVAILABLE);
+
+  const auto holders = HoldersOfFirstImage();
+  for (const auto& [peer_id, address] : holders) EXPECT_NE(address, hole.address()) << peer_id;
+  ExpectHonestFetchSucceeds();
+}
+
+// Attack 2: fake peers pointing at a black hole, or at another peer's port;
+// Replicate asked by anyone.
+TEST_F(TlsAttacksTest, FakePeersAreRefusedOrFailTheirHandshake) {
+  BlackHole hole;
+  auto mallory = TrackerAs(As("mallory"));
+  // Ten invented peer ids: none is mallory's name.
+  for (int k = 0; k < 10; ++k) {
+    EXPECT_EQ(Announce(*mallory, absl::StrCat("fake-", k), hole.address()).error_code(),
+              grpc::StatusCode::PERMISSION_DENIED);
+  }
+  auto anonymous = TrackerAs(Anonymous());
+  EXPECT_EQ(Announce(*anonymous, "fake", hole.address()).error_code(),
+            grpc::StatusCode::UNAUTHENTICATED);
+  // Mallory may announce as itself only (one lease), here at peer-1's port:
+  // dialled as "mallory", peer-1's certificate fails the handshake at once
+  // (UNAVAILABLE, not a deadline).
+  ASSERT_TRUE(Announce(*mallory, "", peer_addresses_[1]).ok());
+  EXPECT_EQ(HoldersOfFirstImage().count("mallory"), 1u);
+  for (int k = 0; k < 10; ++k) EXPECT_EQ(HoldersOfFirstImage().count(absl::StrCat("fake-", k)), 0u);
+  auto as_mallory = v1::Peer::NewStub(MakeChannelToPeer(peer_addresses_[1], "mallory"));
+  grpc::ClientContext ping_context;
+  ping_context.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(20)));
+  v1::PingResponse pong;
+  EXPECT_EQ(as_mallory->Ping(&ping_context, v1::PingRequest(), &pong).error_code(),
+            grpc::StatusCode::UNAVAILABLE);
+  auto as_peer1 = v1::Peer::NewStub(MakeChannelToPeer(peer_addresses_[1], "peer-1"));
+  grpc::ClientContext ping_ok;
+  EXPECT_TRUE(as_peer1->Ping(&ping_ok, v1::PingRequest(), &pong).ok());
+
+  // Replicate makes a peer dial: not for a client without a certificate, nor
+  // for a viewer.
+  v1::ReplicateRequest replicate;
+  replicate.set_scene_id(scene_id());
+  replicate.add_image_ids(manifest().images[0].id.value());
+  v1::ReplicateResponse replicated;
+  auto anonymous_peer = v1::Peer::NewStub(MakeChannel(peer_addresses_[0], Anonymous(), "peer-0"));
+  grpc::ClientContext c1;
+  EXPECT_EQ(anonymous_peer->Replicate(&c1, replicate, &replicated).error_code(),
+            grpc::StatusCode::UNAUTHENTICATED);
+  auto viewer_peer = v1::Peer::NewStub(MakeChannel(peer_addresses_[0], As("viewer"), "peer-0"));
+  grpc::ClientContext c2;
+  EXPECT_EQ(viewer_peer->Replicate(&c2, replicate, &replicated).error_code(),
+            grpc::StatusCode::PERMISSION_DENIED);
+
+  ExpectHonestFetchSucceeds();
+}
+
+// Attack 3: Leave for another peer's id; claiming ROLE_ORIGIN.
+TEST_F(TlsAttacksTest, LeavingForAnotherPeerOrClaimingTheOriginRoleIsRefused) {
+  auto mallory = TrackerAs(As("mallory"));
+  auto anonymous = TrackerAs(Anonymous());
+  for (const std::string victim : {"peer-0", "peer-1", "origin"}) {
+    EXPECT_EQ(Leave(*mallory, victim).error_code(), grpc::StatusCode::PERMISSION_DENIED);
+    EXPECT_EQ(Leave(*anonymous, victim).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  }
+  EXPECT_EQ(Announce(*mallory, "", "127.0.0.1:9", v1::ROLE_ORIGIN).error_code(),
+            grpc::StatusCode::PERMISSION_DENIED);
+  EXPECT_EQ(Announce(*mallory, "mallory", "127.0.0.1:9", v1::ROLE_ORIGIN).error_code(),
+            grpc::StatusCode::PERMISSION_DENIED);
+  const auto holders = HoldersOfFirstImage();
+  EXPECT_EQ(holders.count("origin"), 1u);
+  EXPECT_EQ(holders.count("mallory"), 0u);
+  ExpectHonestFetchSucceeds();
+}
+
+// Attack 4: publishing under someone else's scene name; filling the table.
+TEST_F(TlsAttacksTest, PublishingUnderAnotherOwnersNameOrFillingTheTableIsRefused) {
+  SceneManifest forged = manifest();
+  forged.images[0].sha256 = std::string(64, '0');  // same name, another manifest
+  auto mallory = TrackerAs(As("mallory"));
+  EXPECT_EQ(Publish(*mallory, forged).error_code(), grpc::StatusCode::PERMISSION_DENIED)
+      << "a peer does not publish";
+  auto anonymous = TrackerAs(Anonymous());
+  EXPECT_EQ(Publish(*anonymous, forged).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  auto evil = TrackerAs(As("evil-origin"));
+  EXPECT_EQ(Publish(*evil, forged).error_code(), grpc::StatusCode::PERMISSION_DENIED)
+      << "the name belongs to the origin that published it first";
+  // Junk scenes: the publisher's quota (4 at this tracker) ends it.
+  int published = 0;
+  grpc::Status last;
+  for (int k = 0; k < 10; ++k) {
+    SceneManifest junk = manifest();
+    junk.name = absl::StrCat("junk-", k);
+    last = Publish(*evil, junk);
+    if (!last.ok()) break;
+    ++published;
+  }
+  EXPECT_EQ(published, 4);
+  EXPECT_EQ(last.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  // The real origin still publishes, and the name still means its scene.
+  auto origin = TrackerAs(As("origin"));
+  SceneManifest second = manifest();
+  second.name = "corridor-2";
+  EXPECT_TRUE(Publish(*origin, second).ok());
+  v1::GetSceneRequest get;
+  get.set_name(manifest().name);
+  v1::GetSceneResponse got;
+  grpc::ClientContext context;
+  ASSERT_TRUE(TrackerAs(As("viewer"))->GetScene(&context, get, &got).ok());
+  EXPECT_EQ(got.scene_id(), scene_id());
+  ExpectHonestFetchSucceeds();
+}
+
+// Reads need no client certificate; dev mode refuses a non-loopback listen.
+TEST_F(TlsAttacksTest, ReadsWorkForAnyTlsClientAndPlainServersStayOnLoopback) {
+  v1::ListScenesResponse listed;
+  grpc::ClientContext context;
+  ASSERT_TRUE(TrackerAs(Anonymous())->ListScenes(&context, v1::ListScenesRequest(), &listed).ok());
+  EXPECT_EQ(listed.scenes_size(), 1);
+  const auto refused = RunCommand(absl::StrCat(IbrBinary(), " tracker --listen 0.0.0.0:0 2>&1"));
+  EXPECT_NE(refused.exit_code, 0);
+  EXPECT_THAT(refused.output, ::testing::HasSubstr("without TLS"));
+}
+
+}  // namespace
+}  // namespace ibr
