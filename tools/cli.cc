@@ -32,7 +32,7 @@ std::string UnknownCommand(const CLI::App& app, int argc, char** argv) {
            app_or_parent = app_or_parent->get_parent()) {
         const CLI::Option* option = app_or_parent->get_option_no_throw(word);
         if (option == nullptr) continue;
-        if (option->get_type_size() > 0 && word.find('=') == std::string::npos) ++i;
+        if (option->get_items_expected_min() > 0 && word.find('=') == std::string::npos) ++i;
         break;
       }
       continue;

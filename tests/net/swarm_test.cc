@@ -26,6 +26,7 @@
 #include "ibr/v1/tracker.grpc.pb.h"
 #include "buffer/buffer_service.h"
 #include "peer/grpc_fetcher.h"
+#include "scene/manifest_proto.h"
 #include "scene/ranking.h"
 #include "scene/scene.h"
 #include "tests/support/test_support.h"
@@ -70,10 +71,10 @@ class SwarmTest : public ::testing::Test {
     ASSERT_EQ(RunCommand(absl::StrCat(ibr, " swarm init --out ", ca.string())).exit_code, 0);
     for (const std::string name : {"tracker", "origin", "peer-0", "peer-1", "peer-2", "liar",
                                    "staller", "victim", "slow", "tester", "viewer"}) {
-      const std::string role = name == "tracker"  ? "tracker"
-                               : name == "origin" ? "origin"
-                               : name == "viewer" ? "viewer"
-                                                  : "peer";
+      const std::string role = name == "tracker"                    ? "tracker"
+                               : name == "origin" || name == "slow" ? "origin"
+                               : name == "viewer"                   ? "viewer"
+                                                                    : "peer";
       ASSERT_EQ(RunCommand(absl::StrCat(ibr, " swarm issue --ca ", ca.string(), " --role ", role,
                                         " --name ", name, " --out ", Id(name).string()))
                     .exit_code,
@@ -457,7 +458,7 @@ TEST_F(SwarmTest, MissingOrCorruptDepthMapsLeaveTheirImagesUsable) {
 TEST_F(SwarmTest, CancelStopsAStreamAndNothingArrives) {
   StartTracker();
   // Each stream (and Ping) waits 1.5 s before its first byte.
-  StartPeer("slow", Scene(), {"--fault-latency-ms", "1500"});
+  StartPeer("slow", Scene(), {"--origin", "--fault-latency-ms", "1500"});
   std::unique_ptr<GrpcFetcher> fetcher = MakeFetcher();
   struct Sink : FetchSink {
     void OnProgress(RefIndex, uint64_t, uint64_t) override {}
@@ -511,7 +512,19 @@ TEST_F(SwarmTest, ViewerWarpsDepthMapsAndSearchesWhereOneIsMissing) {
 
 TEST_F(SwarmTest, FetchCommandWritesVerifiedFilesAndFailsWhenAnImageIsNowhere) {
   StartTracker();
-  StartPeer("peer-0", Shard(0));  // two thirds of the scene, and no origin
+  // Two thirds of the scene, and no origin: the scene published by the origin
+  // identity (under TLS a peer does not publish).
+  {
+    auto origin = LoadTlsFiles(Id("origin"));
+    ASSERT_TRUE(origin.ok()) << origin.status();
+    auto stub = v1::Tracker::NewStub(MakeChannel(tracker(), ChannelCredentialsFor(&*origin)));
+    v1::PublishSceneRequest request;
+    *request.mutable_manifest() = ManifestToProto(manifest());
+    v1::PublishSceneResponse response;
+    grpc::ClientContext context;
+    ASSERT_TRUE(stub->PublishScene(&context, request, &response).ok());
+  }
+  StartPeer("peer-0", Shard(0));
   const fs::path out = Work("fetched");
   const std::string fetch = absl::StrCat(IbrBinary(), Tls("viewer"), " fetch --tracker ", tracker(),
                                          " --scene-name corridor --out ", out.string());
