@@ -187,7 +187,8 @@ std::vector<GrpcFetcher::Candidate> GrpcFetcher::Holders(ImageId id, bool refres
           {holder.address(), holder.peer_id(), holder.role() == v1::ROLE_ORIGIN, holder.load()});
       Source& source = sources_[holder.address()];
       if (source.stub == nullptr) {
-        source.channel = MakeChannel(holder.address());
+        // Under TLS the holder must prove the name the tracker gave.
+        source.channel = MakeChannelToPeer(holder.address(), holder.peer_id());
         source.stub = v1::Peer::NewStub(source.channel);
         source.stats.address = holder.address();
       }
