@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 #include <glog/logging.h>
@@ -119,7 +120,218 @@ bool Spans(const Vertex& a, const Vertex& b, const Vertex& c, float max_ratio) {
   return hi <= max_ratio * lo;
 }
 
+// Which kTile x kTile tiles of the target hold a pixel at 0.
+class HoleTiles {
+ public:
+  static constexpr int kTile = 8;
+
+  explicit HoleTiles(cv::Size size)
+      : size_(size),
+        tiles_x_((size.width + kTile - 1) / kTile),
+        tiles_y_((size.height + kTile - 1) / kTile),
+        has_(static_cast<size_t>(tiles_x_) * tiles_y_) {}
+
+  // From `depth`; the number of holes.
+  int Update(const cv::Mat& depth) {
+    std::fill(has_.begin(), has_.end(), 0);
+    int holes = 0;
+    for (int y = 0; y < size_.height; ++y) {
+      const float* row = depth.ptr<float>(y);
+      uint8_t* tiles = &has_[static_cast<size_t>(y / kTile) * tiles_x_];
+      for (int x = 0; x < size_.width; ++x) {
+        if (row[x] == 0) {
+          tiles[x / kTile] = 1;
+          ++holes;
+        }
+      }
+    }
+    return holes;
+  }
+
+  // Whether the box [lo_x, hi_x] x [lo_y, hi_y] (target pixels) meets a tile
+  // with a hole.
+  bool Meets(float lo_x, float hi_x, float lo_y, float hi_y) const {
+    if (!(hi_x >= 0 && hi_y >= 0 && lo_x < size_.width && lo_y < size_.height)) return false;
+    const int x0 = std::max(0, static_cast<int>(lo_x) / kTile);
+    const int x1 =
+        std::min(tiles_x_ - 1, static_cast<int>(std::min(hi_x, size_.width - 1.0f)) / kTile);
+    const int y0 = std::max(0, static_cast<int>(lo_y) / kTile);
+    const int y1 =
+        std::min(tiles_y_ - 1, static_cast<int>(std::min(hi_y, size_.height - 1.0f)) / kTile);
+    for (int ty = y0; ty <= y1; ++ty) {
+      const uint8_t* tiles = &has_[static_cast<size_t>(ty) * tiles_x_];
+      for (int tx = x0; tx <= x1; ++tx) {
+        if (tiles[tx]) return true;
+      }
+    }
+    return false;
+  }
+
+ private:
+  cv::Size size_;
+  int tiles_x_, tiles_y_;
+  std::vector<uint8_t> has_;
+};
+
+// One map's projection into the target: q ~ z * a p + b for the pixel p
+// (homogeneous, centres at +0.5) at depth z.
+struct MapProjection {
+  Eigen::Matrix3d a;
+  Eigen::Vector3d b;
+  int stride = 1;
+  int w = 0, h = 0;  // vertices along each axis
+
+  MapProjection(const Camera& target, const DepthMapView& map) {
+    const Rigid3d t_from_r = target.cam_from_world() * map.camera.cam_from_world().Inverse();
+    const Eigen::Matrix3d k_t = target.intrinsics().K();
+    a = k_t * t_from_r.rotation.toRotationMatrix() * map.camera.intrinsics().K().inverse();
+    b = k_t * t_from_r.translation;
+    stride = MeshStride(map.camera, target);
+    w = (map.camera.width() - 1) / stride + 1;
+    h = (map.camera.height() - 1) / stride + 1;
+  }
+
+  Eigen::Vector3d Ray(int r, int c) const {
+    return a * Eigen::Vector3d(c * stride + 0.5, r * stride + 0.5, 1.0);
+  }
+};
+
+// The depth of vertex (r, c) of `map` where it takes part, else 0.
+inline float VertexDepth(const DepthMapView& map, const MapProjection& p, float min_confidence,
+                         int r, int c) {
+  const float z = map.depth.at<float>(r * p.stride, c * p.stride);
+  if (!(z > 0)) return 0;
+  if (!map.confidence.empty() &&
+      !(map.confidence.at<float>(r * p.stride, c * p.stride) >= min_confidence)) {
+    return 0;
+  }
+  return z;
+}
+
+// Whether the vertices [r0, r1] x [c0, c1] of `map` can draw into a tile
+// with a hole: every point of them lies, in 3D, in the frustum between the
+// block's least and largest depth over its corner rays, which projects
+// inside the hull of its 8 corners. False also where the block has no vertex.
+bool BlockMeetsHoles(const DepthMapView& map, const MapProjection& p, float min_confidence, int r0,
+                     int r1, int c0, int c1, const HoleTiles& tiles) {
+  float lo = std::numeric_limits<float>::infinity(), hi = 0;
+  for (int r = r0; r <= r1; ++r) {
+    for (int c = c0; c <= c1; ++c) {
+      const float z = VertexDepth(map, p, min_confidence, r, c);
+      if (z > 0) {
+        lo = std::min(lo, z);
+        hi = std::max(hi, z);
+      }
+    }
+  }
+  if (hi == 0) return false;
+  float x_lo = std::numeric_limits<float>::infinity(), x_hi = -x_lo, y_lo = x_lo, y_hi = -x_lo;
+  for (int corner = 0; corner < 4; ++corner) {
+    const Eigen::Vector3d ray = p.Ray(corner < 2 ? r0 : r1, corner % 2 == 0 ? c0 : c1);
+    for (const float z : {lo, hi}) {
+      const Eigen::Vector3d q = static_cast<double>(z) * ray + p.b;
+      if (!(q.z() > 1e-9)) return true;  // reaches behind the target: no bound
+      const auto x = static_cast<float>(q.x() / q.z()), y = static_cast<float>(q.y() / q.z());
+      x_lo = std::min(x_lo, x);
+      x_hi = std::max(x_hi, x);
+      y_lo = std::min(y_lo, y);
+      y_hi = std::max(y_hi, y);
+    }
+  }
+  return tiles.Meets(x_lo - 1, x_hi + 1, y_lo - 1, y_hi + 1);
+}
+
 }  // namespace
+
+void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps,
+                     const DepthWarpOptions& options, cv::Mat& depth) {
+  const cv::Size size(target.width(), target.height());
+  CHECK(depth.type() == CV_32FC1 && depth.size() == size);
+  HoleTiles tiles(size);
+  // Each thread draws into its own buffer of inverse depths (larger is
+  // nearer); a hole takes the nearest of them after each map. A buffer is 0
+  // at every hole left (a pixel drawn is no longer one), so none is cleared
+  // between maps.
+  std::vector<cv::Mat> nearest(static_cast<size_t>(omp_get_max_threads()));
+  const auto max_ratio = static_cast<float>(options.max_depth_ratio);
+  const float min_confidence = options.min_confidence;
+  constexpr int kBlock = 16;  // grid cells per block side
+  for (const DepthMapView& map : maps) {
+    CHECK_EQ(map.depth.type(), CV_32FC1);
+    CHECK(map.depth.rows == map.camera.height() && map.depth.cols == map.camera.width());
+    CHECK(map.confidence.empty() ||
+          (map.confidence.type() == CV_32FC1 && map.confidence.size() == map.depth.size()));
+    const int holes = tiles.Update(depth);
+    if (holes == 0) return;
+    const bool all_holes = holes == static_cast<int>(depth.total());
+    for (cv::Mat& m : nearest) {
+      if (m.empty()) m = cv::Mat::zeros(size, CV_32FC1);
+    }
+    const MapProjection p(target, map);
+    if (p.w < 2 || p.h < 2) continue;
+    const int blocks_x = (p.w - 2) / kBlock + 1, blocks_y = (p.h - 2) / kBlock + 1;
+#pragma omp parallel
+    {
+      cv::Mat& mine = nearest[static_cast<size_t>(omp_get_thread_num())];
+      std::vector<Vertex> block(static_cast<size_t>(kBlock + 1) * (kBlock + 1));
+#pragma omp for schedule(dynamic, 1)
+      for (int by = 0; by < blocks_y; ++by) {
+        const int r0 = by * kBlock, r1 = std::min(r0 + kBlock, p.h - 1);
+        for (int bx = 0; bx < blocks_x; ++bx) {
+          const int c0 = bx * kBlock, c1 = std::min(c0 + kBlock, p.w - 1);
+          if (!all_holes && !BlockMeetsHoles(map, p, min_confidence, r0, r1, c0, c1, tiles)) {
+            continue;
+          }
+          // The block's vertices, projected, stepping along each row.
+          const int bw = c1 - c0 + 1;
+          const Eigen::Vector3d step = p.stride * p.a.col(0);
+          for (int r = r0; r <= r1; ++r) {
+            Eigen::Vector3d ray = p.Ray(r, c0);
+            Vertex* out = &block[static_cast<size_t>(r - r0) * bw];
+            for (int c = c0; c <= c1; ++c, ray += step, ++out) {
+              *out = Vertex();
+              const float z = VertexDepth(map, p, min_confidence, r, c);
+              if (z == 0) continue;
+              const Eigen::Vector3d q = static_cast<double>(z) * ray + p.b;
+              if (!(q.z() > 1e-9)) continue;  // behind the target
+              out->x = static_cast<float>(q.x() / q.z());
+              out->y = static_cast<float>(q.y() / q.z());
+              out->inverse = static_cast<float>(1.0 / q.z());
+              out->depth = z;
+            }
+          }
+          auto needed = [&](const Vertex& a, const Vertex& b, const Vertex& c) {
+            return all_holes || tiles.Meets(std::min({a.x, b.x, c.x}), std::max({a.x, b.x, c.x}),
+                                            std::min({a.y, b.y, c.y}), std::max({a.y, b.y, c.y}));
+          };
+          for (int r = 0; r < r1 - r0; ++r) {
+            const Vertex* top = &block[static_cast<size_t>(r) * bw];
+            const Vertex* bottom = top + bw;
+            for (int c = 0; c < bw - 1; ++c) {
+              const Vertex &v00 = top[c], &v01 = top[c + 1], &v10 = bottom[c], &v11 = bottom[c + 1];
+              if (Spans(v00, v01, v10, max_ratio) && needed(v00, v01, v10)) {
+                DrawTriangle(v00, v01, v10, mine);
+              }
+              if (Spans(v01, v11, v10, max_ratio) && needed(v01, v11, v10)) {
+                DrawTriangle(v01, v11, v10, mine);
+              }
+            }
+          }
+        }
+      }
+    }
+    // The holes the map covers take the nearest surface any thread drew.
+    for (int y = 0; y < size.height; ++y) {
+      float* out = depth.ptr<float>(y);
+      for (int x = 0; x < size.width; ++x) {
+        if (out[x] != 0) continue;
+        float best = 0;
+        for (const cv::Mat& m : nearest) best = std::max(best, m.ptr<float>(y)[x]);
+        if (best > 0) out[x] = 1.0f / best;
+      }
+    }
+  }
+}
 
 cv::Mat RasteriseDepthMaps(const Camera& target, const std::vector<DepthMapView>& maps,
                            const DepthWarpOptions& options) {

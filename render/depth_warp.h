@@ -41,6 +41,17 @@ cv::Mat RasteriseDepthMaps(const Camera& target, const std::vector<DepthMapView>
 void RasteriseIntoHoles(const Camera& target, const std::vector<DepthMapView>& maps,
                         const DepthWarpOptions& options, cv::Mat& depth);
 
+// The maps in turn into the pixels of `depth` at 0 (CV_32FC1, the target's
+// size), each only into what the ones before it leave: the first (best
+// aligned) map wins wherever it has a surface, the next ones fill its holes.
+// The same result as RasteriseIntoHoles called once per map, at a fraction of
+// the cost: one set of buffers for all maps, and a later map's vertices are
+// projected only in the blocks of its grid whose depths can land on a tile
+// with a hole (a block's pixels between its least and largest depth project
+// inside the hull of its 8 corners), most of them none.
+void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps,
+                     const DepthWarpOptions& options, cv::Mat& depth);
+
 // Fills the pixels at 0 of a depth map from around them, preferring the far
 // side (a hole the references do not cover is mostly a disocclusion, whose
 // surface lies behind what is next to it): each takes the largest of the

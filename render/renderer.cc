@@ -30,12 +30,6 @@ constexpr float kNoDepth = 0.0f;
 // error on slanted surfaces stays under it).
 constexpr double kOcclusionMargin = 1.03;
 
-cv::Mat ToFloat(const cv::Mat& bgr) {
-  cv::Mat f;
-  bgr.convertTo(f, CV_32FC3);
-  return f;
-}
-
 double PlaneDepth(const RenderOptions& options) {
   return options.plane_depth > 0 ? options.plane_depth
                                  : std::sqrt(options.depth_range.near * options.depth_range.far);
@@ -74,13 +68,15 @@ size_t BestAligned(const Camera& target, const std::vector<ReferenceView>& refs,
 // a row: a step right adds H's first column (the epipolar search's incremental
 // form).
 struct BlendReference {
-  cv::Mat colour;              // CV_32FC3, the reference's image
-  Eigen::Matrix3d homography;  // H, target pixel to reference pixel at infinite depth
-  Eigen::Vector3d epipole;     // e = K_ref t, homogeneous
-  Eigen::Vector3d centre;      // the reference's centre
-  cv::Mat zbuffer;             // CV_32FC1, the nearest depth it sees (occlusion test only)
-  cv::Mat own_depth;           // ReferenceView::depth: what it sees, when the scene ships it
-  cv::Mat confidence;          // ReferenceView::confidence
+  cv::Mat colour;               // CV_8UC3, the reference's image (sampled as it is)
+  Eigen::Matrix3d homography;   // H, target pixel to reference pixel at infinite depth
+  Eigen::Vector3d epipole;      // e = K_ref t, homogeneous
+  Eigen::Vector3d centre;       // the reference's centre
+  cv::Mat zbuffer;              // CV_32FC1, the nearest depth it sees (occlusion test only)
+  cv::Mat own_depth;            // ReferenceView::depth: what it sees, when the scene ships it
+  cv::Mat confidence;           // ReferenceView::confidence
+  bool has_depth = false;       // own_depth is set
+  bool has_confidence = false;  // confidence is set
 };
 
 std::vector<BlendReference> PrepareBlendReferences(const Camera& target,
@@ -89,10 +85,10 @@ std::vector<BlendReference> PrepareBlendReferences(const Camera& target,
   blend.reserve(refs.size());
   for (const ReferenceView& ref : refs) {
     const EpipolarGeometry geometry(target, ref.camera);
-    blend.push_back({ToFloat(ref.bgr), geometry.InfiniteHomography(),
+    blend.push_back({ref.bgr, geometry.InfiniteHomography(),
                      ref.camera.intrinsics().K() * geometry.translation(),
                      -(geometry.rotation().transpose() * geometry.translation()), cv::Mat(),
-                     ref.depth, ref.confidence});
+                     ref.depth, ref.confidence, !ref.depth.empty(), !ref.confidence.empty()});
   }
   return blend;
 }
@@ -155,18 +151,22 @@ void BuildZBuffers(const cv::Mat& depth, std::vector<BlendReference>& blend) {
 // One pixel's samples, from the references that see its point; scratch of
 // one thread, sized for every reference.
 struct PixelSamples {
-  explicit PixelSamples(size_t k) : colour(k), cosine(k), weight(k), confidence(k) {}
+  explicit PixelSamples(size_t k)
+      : colour(k), cosine(k), weight(k), confidence(k), reference(k), x(k), y(k) {}
   std::vector<std::array<float, 3>> colour;  // bilinear, BGR
   std::vector<double> cosine;  // of the angle between the reference's ray and the target's
   std::vector<double> weight;
   std::vector<double> confidence;  // of the reference's own depth there (1 without one)
+  std::vector<int> reference;      // index into the blend's references
+  std::vector<double> x, y;        // where that reference sees the point
   int count = 0;
 };
 
 // The samples of the point at depth `d` along `ray` (K^-1 p) from the
 // references that see it: in front of the reference, inside its image, not
 // behind its z-buffer (with `occlusion`), on the target's side.
-// `at_infinity[j]` is H_j p.
+// `at_infinity[j]` is H_j p. Their colours are SampleColours', once the
+// weights say which count.
 void GatherSamples(const std::vector<BlendReference>& blend,
                    const std::vector<Eigen::Vector3d>& at_infinity, double d,
                    const Eigen::Vector3d& ray, bool occlusion, PixelSamples& samples) {
@@ -178,14 +178,15 @@ void GatherSamples(const std::vector<BlendReference>& blend,
     const Eigen::Vector3d h = d * at_infinity[j] + ref.epipole;
     if (!(h.z() > 0)) continue;
     const double x = h.x() / h.z(), y = h.y() / h.z();
-    if (!SampleF<3>(ref.colour, x, y, samples.colour[samples.count].data())) continue;
+    const double u = x - 0.5, v = y - 0.5;  // SampleU8's taps all inside
+    if (!(u >= 0 && v >= 0 && u <= ref.colour.cols - 1 && v <= ref.colour.rows - 1)) continue;
     const int col = static_cast<int>(x), row = static_cast<int>(y);
     if (occlusion && h.z() > kOcclusionMargin * ref.zbuffer.at<float>(row, col)) {
       continue;  // something nearer is in the way
     }
     double confidence = 1;
-    if (!ref.own_depth.empty()) {
-      if (!ref.confidence.empty()) confidence = ref.confidence.at<float>(row, col);
+    if (ref.has_depth) {
+      if (ref.has_confidence) confidence = ref.confidence.at<float>(row, col);
       // The reference's own depth, where it is confident, says what it sees
       // there: a point well behind that is hidden from it.
       const float seen = ref.own_depth.at<float>(row, col);
@@ -194,12 +195,25 @@ void GatherSamples(const std::vector<BlendReference>& blend,
     const double cosine = (ref.centre - point).normalized().dot(to_target);
     if (!(cosine > 0)) continue;
     samples.confidence[samples.count] = confidence;
+    samples.reference[samples.count] = static_cast<int>(j);
+    samples.x[samples.count] = x;
+    samples.y[samples.count] = y;
     samples.cosine[samples.count++] = cosine;
   }
 }
 
+// The colours of the samples whose weight is above 0 (the others count for
+// nothing, and their sampling is skipped).
+void SampleColours(const std::vector<BlendReference>& blend, PixelSamples& samples) {
+  for (int j = 0; j < samples.count; ++j) {
+    if (!(samples.weight[j] > 0)) continue;
+    SampleU8<3>(blend[static_cast<size_t>(samples.reference[j])].colour, samples.x[j], samples.y[j],
+                samples.colour[j].data());
+  }
+}
+
 // The samples' weights from their ray angles (RenderOptions::blending).
-void AngularWeights(RenderOptions::Blending blending, PixelSamples& samples) {
+void AngularWeights(RenderOptions::Blending blending, int nearest, PixelSamples& samples) {
   const int n = samples.count;
   if (blending == RenderOptions::Blending::kCosine || n == 1) {
     for (int j = 0; j < n; ++j) samples.weight[j] = samples.cosine[j];
@@ -212,9 +226,20 @@ void AngularWeights(RenderOptions::Blending blending, PixelSamples& samples) {
     worst = std::max(worst, samples.weight[j]);
   }
   // Relative to the worst angle (plus a little, so that it keeps a small
-  // weight and equal angles blend equally).
-  const double scale = worst * 1.1 + 1e-12;
-  for (int j = 0; j < n; ++j) samples.weight[j] = 1.0 - samples.weight[j] / scale;
+  // weight and equal angles blend equally); with `nearest` (> 0) and more
+  // samples than that, relative to the angle of the first sample past the
+  // `nearest` best, which gets 0 as do the ones after it (Buehler et al.'s
+  // k-nearest threshold: the weights fall to 0 where a reference drops out of
+  // the k best, so a view near one reference takes mostly that one).
+  double scale = worst * 1.1 + 1e-12;
+  if (nearest > 0 && n > nearest) {
+    std::array<double, 64> angles{};
+    const int m = std::min(n, static_cast<int>(angles.size()));
+    std::copy(samples.weight.begin(), samples.weight.begin() + m, angles.begin());
+    std::nth_element(angles.begin(), angles.begin() + std::min(nearest, m - 1), angles.begin() + m);
+    scale = angles[static_cast<size_t>(std::min(nearest, m - 1))] + 1e-12;
+  }
+  for (int j = 0; j < n; ++j) samples.weight[j] = std::max(0.0, 1.0 - samples.weight[j] / scale);
 }
 
 // Photo-consistency (RenderOptions::consistency, > 0): a sample that disagrees
@@ -244,6 +269,7 @@ void LowerInconsistentWeights(double consistency, PixelSamples& samples) {
 bool WeightedMean(const PixelSamples& samples, cv::Vec3b* bgr) {
   double total = 0, acc[3] = {0, 0, 0};
   for (int j = 0; j < samples.count; ++j) {
+    if (!(samples.weight[j] > 0)) continue;
     total += samples.weight[j];
     for (int ch = 0; ch < 3; ++ch) acc[ch] += samples.weight[j] * samples.colour[j][ch];
   }
@@ -262,10 +288,11 @@ bool BlendPixel(const std::vector<BlendReference>& blend,
   if (!(d > 0) || !std::isfinite(d)) return false;
   GatherSamples(blend, at_infinity, d, ray, options.occlusion, samples);
   if (samples.count == 0) return false;
-  AngularWeights(options.blending, samples);
+  AngularWeights(options.blending, options.blend_nearest, samples);
   // Times the confidence of the reference's depth there, with a floor: where
   // no reference is confident (a uniform surface) they still blend.
   for (int j = 0; j < samples.count; ++j) samples.weight[j] *= 0.1 + 0.9 * samples.confidence[j];
+  SampleColours(blend, samples);
   if (options.consistency > 0 && samples.count > 1) {
     LowerInconsistentWeights(options.consistency, samples);
   }
@@ -541,11 +568,9 @@ cv::Mat DepthFromReferenceMaps(const Camera& target, const std::vector<Reference
                                const RenderOptions& options) {
   const auto [used, spare] = SplitForDepth(refs, options);
   cv::Mat depth = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
-  for (const std::vector<ReferenceView>* group : {&used, &spare}) {
-    for (const DepthMapView& map : MapsOf(*group)) {
-      RasteriseIntoHoles(target, {map}, DepthWarpOptions(), depth);
-    }
-  }
+  std::vector<DepthMapView> maps = MapsOf(used);
+  for (const DepthMapView& map : MapsOf(spare)) maps.push_back(map);
+  RasteriseInTurn(target, maps, DepthWarpOptions(), depth);
   FillDepthHoles(depth, static_cast<float>(options.depth_range.far));
   return depth;
 }
@@ -702,6 +727,7 @@ absl::Status RenderOptions::Validate() const {
   if (planes < 2) return Breaks("planes", ">= 2", planes);
   if (window < 1 || window % 2 == 0) return Breaks("window", "odd and >= 1", window);
   if (!(consistency >= 0)) return Breaks("consistency", ">= 0", consistency);
+  if (blend_nearest < 0) return Breaks("blend_nearest", ">= 0", blend_nearest);
   if (!(plane_depth >= 0 && std::isfinite(plane_depth))) {
     return Breaks("plane_depth", ">= 0 and finite", plane_depth);
   }
@@ -771,7 +797,11 @@ absl::StatusOr<RenderResult> RenderView(const Camera& target,
     NearestReference(target, refs, options, &result.bgr, &result.coverage);
   } else {
     result.depth = TargetDepth(target, refs, options, choice, &result.mesh);
-    if (choice.method == RenderMethod::kDepth) {
+    // The oracle given more references than it blends does as kDepth does
+    // with them: the floor of that same blend, with the true depth.
+    if (choice.method == RenderMethod::kDepth ||
+        (choice.method == RenderMethod::kOracle &&
+         refs.size() > static_cast<size_t>(options.refs))) {
       BlendReferenceDepth(target, refs, result.depth, options, &result.bgr, &result.coverage);
     } else {
       BlendWithDepth(target, refs, result.depth, options, &result.bgr, &result.coverage);

@@ -26,7 +26,9 @@ enum class RenderMethod {
   kPlaneSweep,  // Yang et al.'s baseline: fronto-parallel planes, per-pixel depth
   kNearest,     // the best reference, shown as it is (the movie map, §2.7.2)
   kHomography,  // one plane (or infinite depth) as the proxy
-  kOracle,      // texture mapping with the ground-truth depth: the floor
+  kOracle,      // texture mapping with the ground-truth depth: the floor. Given more
+                // references than RenderOptions::refs, it blends them as kDepth does
+                // (the first `refs`, the rest only where those see nothing, no black)
   kDepth,       // the references' own depth maps, computed once per scene, warped: no search.
                 // It blends the first RenderOptions::refs references given (the best
                 // first) and uses any after them only where those see nothing; no pixel
@@ -112,6 +114,12 @@ struct RenderOptions {
   // reference dominates and a reference that disagrees in depth blurs less.
   enum class Blending { kCosine, kRelativeAngle };
   Blending blending = Blending::kRelativeAngle;
+  // kRelativeAngle only, >= 0: where more than this many references see a
+  // point, the angles are taken relative to that of the first one past the
+  // `blend_nearest` best (which, and those after it, get 0) rather than to
+  // the worst: the unstructured lumigraph's k-nearest falloff. 0: off, every
+  // reference that sees the point blends.
+  int blend_nearest = 0;
   // Skip a reference at a pixel it cannot see for a nearer surface of the
   // depth map in the way: each reference gets a z-buffer of the target's depth
   // splatted into it, and a point more than 3% behind it is occluded there.

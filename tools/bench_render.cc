@@ -110,6 +110,12 @@ std::vector<Config> Configs(bool quick) {
                                          kShippedDepthReferences, kSpareReferences));
     configs.back().shipped_depth = true;
   }
+  // The oracle with the shipped-depth rows' own blend (the same references,
+  // each one's depth for its occlusion test, the spare ones into what those
+  // leave): what that blend gives with the true depth of the target.
+  add(RenderMethod::kOracle, shipped,
+      absl::StrFormat("refs=%d;spare=%d;shipped-depth", kShippedDepthReferences, kSpareReferences));
+  configs.back().shipped_depth = true;
   add(RenderMethod::kNearest, base, "refs=1");
   add(RenderMethod::kHomography, base, "refs=3");
   add(RenderMethod::kOracle, base, "refs=3");
@@ -410,9 +416,12 @@ std::string ShippedDepthSummary(const std::vector<Row>& of, const std::string& s
                                 int width, int height) {
   const Row* depth = nullptr;
   const Row* automatic = nullptr;
+  const Row* same_blend = nullptr;  // the oracle with the same blend
   for (const Row& r : of) {
     if (!r.config.shipped_depth) continue;
-    (r.config.method == RenderMethod::kDepth ? depth : automatic) = &r;
+    if (r.config.method == RenderMethod::kDepth) depth = &r;
+    if (r.config.method == RenderMethod::kAuto) automatic = &r;
+    if (r.config.method == RenderMethod::kOracle) same_blend = &r;
   }
   if (depth == nullptr || automatic == nullptr) {
     return "- shipped depth: none (no reference has a neighbour with parallax to compute its "
@@ -446,7 +455,16 @@ std::string ShippedDepthSummary(const std::vector<Row>& of, const std::string& s
     md += absl::StrFormat("; >= nearest + %.0f dB: %s (%+.2f)", over, met(a >= nearest.psnr + over),
                           a - nearest.psnr);
   }
-  return md + ".\n";
+  md += ".\n";
+  if (same_blend != nullptr) {
+    md += absl::StrFormat(
+        "- the same blend with the true depth of the target (oracle, %s): %.2f dB (%+.2f over "
+        "nearest) in %.1f ms; `depth` %+.2f dB from it, in %.2fx its time (the rest is the "
+        "rasterisation of the maps).\n",
+        same_blend->config.params, same_blend->psnr, same_blend->psnr - nearest.psnr,
+        same_blend->ms, depth->psnr - same_blend->psnr, depth->ms / same_blend->ms);
+  }
+  return md;
 }
 
 std::string Summary(const std::vector<Row>& rows, const std::vector<std::string>& scenes,
@@ -486,6 +504,7 @@ std::string Summary(const std::vector<Row>& rows, const std::vector<std::string>
     const Row* oracle_occlusion = nullptr;
     for (const Row& r : of) {
       if (r.config.method != RenderMethod::kOracle) continue;
+      if (r.config.shipped_depth) continue;  // the shipped-depth blend's, in its own line
       if (r.config.options.occlusion) {
         oracle_occlusion = &r;
       } else if (r.config.options.consistency == 0) {

@@ -31,6 +31,27 @@ bool SampleF(const cv::Mat& image, double x, double y, float* out) {
   return true;
 }
 
+// The same from a CV_8UC(n) image, into floats (0..255): the same values as
+// SampleF of the image converted to float, without converting it (a 640x480
+// colour image is 3.7 MB as floats, written anew for every rendered view).
+template <int kChannels>
+bool SampleU8(const cv::Mat& image, double x, double y, float* out) {
+  const double u = x - 0.5, v = y - 0.5;
+  if (!(u >= 0 && v >= 0 && u <= image.cols - 1 && v <= image.rows - 1)) return false;
+  const int x0 = std::min(static_cast<int>(u), image.cols - 2);
+  const int y0 = std::min(static_cast<int>(v), image.rows - 2);
+  const float fx = static_cast<float>(u - x0), fy = static_cast<float>(v - y0);
+  const uchar* r0 = image.ptr<uchar>(y0) + x0 * kChannels;
+  const uchar* r1 = image.ptr<uchar>(y0 + 1) + x0 * kChannels;
+  for (int c = 0; c < kChannels; ++c) {
+    const float a = r0[c], b = r0[c + kChannels], d = r1[c], e = r1[c + kChannels];
+    const float top = a + fx * (b - a);
+    const float bottom = d + fx * (e - d);
+    out[c] = top + fy * (bottom - top);
+  }
+  return true;
+}
+
 // The (2r+1)^2 patch of a CV_32FC1 image centred at a continuous coordinate,
 // by bilinear interpolation: every tap shares the centre's fractional offset,
 // so the weights are computed once. False where the patch leaves the image.

@@ -142,6 +142,63 @@ TEST(RasteriseIntoHoles, DrawsOnlyIntoTheHoles) {
   EXPECT_EQ(right, filled);
 }
 
+// In turn, each map only into what the ones before leave: the same depth as
+// RasteriseIntoHoles once per map, whichever blocks of the later maps are
+// culled for landing on no hole. The first map sees only its left half
+// (confidence 0 elsewhere), the second is behind-left, the third far right:
+// each fills some of what the ones before leave, over both layers.
+TEST(RasteriseInTurn, EqualsRasterisingEachMapIntoTheHolesOfTheOnesBefore) {
+  const Camera target = At(0.05, 0.02);
+  std::vector<DepthMapView> maps;
+  for (double x : {0.1, -0.4, 0.7}) {
+    const Camera reference = At(x, 0.05 * x);
+    maps.push_back({reference, TwoLayerDepth(reference),
+                    cv::Mat::ones(reference.height(), reference.width(), CV_32FC1)});
+  }
+  maps[0].confidence(cv::Rect(64, 0, 64, 96)).setTo(0.0f);
+  // Part of the second map's square goes (a hole in a surface, not at the
+  // jump) so that only the third can fill it.
+  maps[1].depth(cv::Rect(50, 40, 10, 10)).setTo(0.0f);
+  cv::Mat one_by_one = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
+  for (const DepthMapView& map : maps) {
+    RasteriseIntoHoles(target, {map}, DepthWarpOptions(), one_by_one);
+  }
+  cv::Mat in_turn = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
+  RasteriseInTurn(target, maps, DepthWarpOptions(), in_turn);
+  // Each map added pixels, and the result covers most of the view.
+  cv::Mat first = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
+  RasteriseInTurn(target, {maps[0]}, DepthWarpOptions(), first);
+  EXPECT_GT(cv::countNonZero(in_turn), cv::countNonZero(first) + 1000);
+  EXPECT_GT(cv::countNonZero(in_turn), 0.97 * in_turn.total());
+  int differ = 0;
+  for (int r = 0; r < in_turn.rows; ++r) {
+    for (int c = 0; c < in_turn.cols; ++c) {
+      const float a = in_turn.at<float>(r, c), b = one_by_one.at<float>(r, c);
+      differ += (a == 0) != (b == 0) || std::abs(a - b) > 1e-5f * b;
+    }
+  }
+  EXPECT_EQ(differ, 0);
+  const auto [covered, right, between] = Agreement(in_turn, TwoLayerDepth(target));
+  EXPECT_GT(right, 0.99 * covered);
+  EXPECT_EQ(between, 0);
+}
+
+// What has depth already is kept, and a map that lands on no hole changes
+// nothing.
+TEST(RasteriseInTurn, KeepsWhatHasDepth) {
+  const Camera target = At(0.05, 0.02);
+  const Camera reference = At(0.3, 0);
+  cv::Mat depth(target.height(), target.width(), CV_32FC1, cv::Scalar(9.0f));
+  RasteriseInTurn(target, {{reference, TwoLayerDepth(reference), {}}}, DepthWarpOptions(), depth);
+  EXPECT_EQ(cv::countNonZero(depth != 9.0f), 0);
+  depth(cv::Rect(40, 30, 48, 36)).setTo(0.0f);
+  cv::Mat expected = depth.clone();
+  RasteriseIntoHoles(target, {{reference, TwoLayerDepth(reference), {}}}, DepthWarpOptions(),
+                     expected);
+  RasteriseInTurn(target, {{reference, TwoLayerDepth(reference), {}}}, DepthWarpOptions(), depth);
+  EXPECT_EQ(cv::countNonZero(depth != expected), 0);
+}
+
 TEST(FillDepthHoles, HolesTakeTheFarSideAndEmptyMapsTheFarPlane) {
   cv::Mat depth = cv::Mat::zeros(16, 16, CV_32FC1);
   depth(cv::Rect(0, 0, 6, 16)).setTo(2.0f);   // near, on the left

@@ -311,6 +311,51 @@ TEST(RenderView, DepthLeavesNoHoleBlack) {
   }
 }
 
+// The oracle given more references than it blends does as the depth method
+// does with them: the true depth, the first `refs` blended with each one's
+// occlusion test by its own depth, the spare ones only where those see
+// nothing, the rest the colour around it: the floor of the depth method's
+// own blend.
+TEST(RenderView, OracleWithSpareReferencesBlendsAsTheDepthMethodDoes) {
+  std::vector<ReferenceView> refs;
+  uint32_t id = 1;
+  for (double x : {-0.4, -0.6, 0.9}) {
+    cv::Mat depth;
+    refs.push_back(TwoLayers::Render(TwoLayers::At(x, 0), id++, &depth));
+    refs.back().depth = depth;
+    refs.back().confidence = cv::Mat::ones(depth.size(), CV_32FC1);
+  }
+  Rigid3d pose;
+  pose.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(-0.25, Eigen::Vector3d::UnitY()));
+  pose.translation = -(pose.rotation * Eigen::Vector3d(0.3, 0, 0));
+  const Camera target(Intrinsics{100, 100, 64, 48, 128, 96}, pose);
+  cv::Mat true_depth;
+  const cv::Mat truth = TwoLayers::Render(target, 9, &true_depth).bgr;
+  RenderOptions o;
+  o.depth_range = {2, 10};
+  o.refs = 2;
+  o.method = RenderMethod::kOracle;
+  o.oracle_depth = true_depth;
+  auto used_only = RenderView(target, {refs[0], refs[1]}, o);
+  auto oracle = RenderView(target, refs, o);
+  o.refs = 3;  // all three blended everywhere
+  auto all = RenderView(target, refs, o);
+  ASSERT_THAT(used_only.status(), IsOk());
+  ASSERT_THAT(oracle.status(), IsOk());
+  ASSERT_THAT(all.status(), IsOk());
+  // The spare reference covers what the used ones miss, and no pixel that
+  // none sees is left black.
+  EXPECT_GT(cv::countNonZero(oracle->coverage), cv::countNonZero(used_only->coverage) + 200);
+  cv::Mat grey;
+  cv::cvtColor(oracle->bgr, grey, cv::COLOR_BGR2GRAY);
+  EXPECT_EQ(cv::countNonZero(grey == 0), 0);
+  cv::Mat covered = oracle->coverage.clone();
+  cv::erode(covered, covered, cv::Mat::ones(5, 5, CV_8UC1));
+  EXPECT_GT(Psnr(oracle->bgr, truth, covered), 28);
+  // Blending all three everywhere is another blend.
+  EXPECT_GT(cv::norm(all->bgr, oracle->bgr, cv::NORM_L1), 0);
+}
+
 TEST(RenderView, AutoReturnsACoincidentReferenceAsItIs) {
   Fixture f("corridor");
   const NamedCamera& target = f.preset.targets.back();  // coincides with reference 8
@@ -461,6 +506,41 @@ TEST(BlendWithDepth, ConsistencyWeightingSuppressesADisagreeingReference) {
 // References past the eighth count like the first ones: eight that see
 // nothing of what the target sees, then two that do, blend as the two alone,
 // with the occlusion test and the consistency weighting too.
+// RenderOptions::blend_nearest: where more references see a point than the
+// k best, the others get no weight. The reference farthest from the target
+// (at -b; the target is at 0.45 b) is never among the 2 best, so with k = 2
+// inverting its colours changes nothing, while the default blend shows it.
+TEST(BlendWithDepth, BlendNearestGivesTheReferencesPastTheKBestNoWeight) {
+  PlaneScene scene(0.3, 4);
+  cv::Mat depth(scene.target.height(), scene.target.width(), CV_32FC1);
+  for (int r = 0; r < depth.rows; ++r) {
+    for (int c = 0; c < depth.cols; ++c) {
+      const Ray ray = scene.target.RayThrough(Eigen::Vector2d(c + 0.5, r + 0.5));
+      const double t =
+          (scene.point - ray.origin).dot(scene.normal) / ray.direction.dot(scene.normal);
+      const Eigen::Vector3d world = ray.origin + t * ray.direction;
+      const Eigen::Vector3d cam = scene.target.cam_from_world().rotation * world +
+                                  scene.target.cam_from_world().translation;
+      depth.at<float>(r, c) = static_cast<float>(cam.z());
+    }
+  }
+  std::vector<ReferenceView> inverted = scene.refs;
+  cv::bitwise_not(scene.refs[0].bgr, inverted[0].bgr);
+  auto blend = [&](const std::vector<ReferenceView>& refs, int k, cv::Mat* coverage) {
+    RenderOptions o;
+    o.blend_nearest = k;
+    cv::Mat bgr;
+    BlendWithDepth(scene.target, refs, depth, o, &bgr, coverage);
+    return bgr;
+  };
+  cv::Mat coverage, ignored;
+  const cv::Mat plain = blend(scene.refs, 2, &coverage);
+  EXPECT_GT(Coverage(coverage), 0.9);
+  EXPECT_GT(Psnr(plain, scene.truth, coverage), 30);
+  EXPECT_GT(Psnr(blend(inverted, 2, &ignored), plain, coverage), 45);
+  EXPECT_LT(Psnr(blend(inverted, 0, &ignored), plain, coverage), 40);
+}
+
 TEST(BlendWithDepth, UsesReferencesPastTheEighth) {
   Fixture f("corridor");
   const Camera& target = f.preset.targets[3].camera;
@@ -643,6 +723,8 @@ TEST(RenderOptionsValidate, RefusesEveryBrokenRuleNamingTheField) {
        "RenderOptions.window: must be odd and >= 1 (got -1)"},
       {[](RenderOptions& o) { o.consistency = -1; },
        "RenderOptions.consistency: must be >= 0 (got -1)"},
+      {[](RenderOptions& o) { o.blend_nearest = -1; },
+       "RenderOptions.blend_nearest: must be >= 0 (got -1)"},
       {[](RenderOptions& o) { o.plane_depth = -1; },
        "RenderOptions.plane_depth: must be >= 0 and finite (got -1)"},
       {[](RenderOptions& o) { o.method = RenderMethod::kOracle; },
