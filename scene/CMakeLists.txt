@@ -1,6 +1,7 @@
 # The scene model: cameras, ranking, the manifest (types, validation, id),
 # scene directories checked without decoding, walks. No OpenCV: the daemons
 # (ibrd) link this. Protobuf is private: only manifest_proto.{h,cc} knows it.
+# zlib (private) inflates PNG image data to check a file's structure.
 add_library(ibr_scene
   camera.cc camera.h
   image_header.cc image_header.h
@@ -13,6 +14,6 @@ add_library(ibr_scene
 add_library(ibr::scene ALIAS ibr_scene)
 target_link_libraries(ibr_scene
   PUBLIC ibr_common Eigen3::Eigen absl::status absl::statusor absl::strings
-  PRIVATE ibr_warnings ibr_proto absl::str_format)
+  PRIVATE ibr_warnings ibr_proto absl::str_format ZLIB::ZLIB)
 
 add_subdirectory(io)

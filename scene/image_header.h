@@ -22,8 +22,20 @@ struct ImageHeader {
 // DATA_LOSS when the bytes are neither, or are cut before the size.
 absl::StatusOr<ImageHeader> ReadImageHeader(absl::string_view bytes);
 
-// Checks encoded bytes against their manifest entry: byte size, SHA-256, and
-// the header's format and pixel size against the entry's encoding and camera.
+// Checks the structure of a PNG or JPEG file without an image codec, so that a
+// file cut short (or damaged) whose SHA-256 was recomputed into the manifest is
+// refused by a peer before it is served. PNG: the signature, IHDR first (a
+// valid bit depth and colour type), every chunk's length within the file and
+// its CRC, at least one IDAT, the IDATs consecutive and inflating (zlib) to
+// exactly the filtered byte count that IHDR's size implies, IEND last with
+// nothing after it. JPEG: SOI, every segment's length within the file up to
+// the first scan, a frame header before it, EOI at the end. DATA_LOSS says
+// what is wrong and at which byte. Costs one inflate, no pixel memory.
+absl::Status CheckImageStructure(absl::string_view bytes);
+
+// Checks encoded bytes against their manifest entry: byte size, SHA-256, the
+// header's format and pixel size against the entry's encoding and camera, and
+// then the file's structure (CheckImageStructure).
 // DATA_LOSS for a size or hash mismatch, INVALID_ARGUMENT for a header that
 // disagrees; `label` (a file or image name) goes in front of the message.
 absl::Status CheckImageBytes(const SceneManifest& manifest, const ReferenceImage& image,
