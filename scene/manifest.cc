@@ -51,6 +51,13 @@ absl::Status ValidateImageName(const std::string& name) {
       name.find('\0') != std::string::npos) {
     return absl::InvalidArgumentError("name must be a relative path with '/' separators");
   }
+  if (name.back() == '/')
+    return absl::InvalidArgumentError("name must name a file, not end in '/'");
+  for (char c : name) {
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7F) {
+      return absl::InvalidArgumentError("name must not contain control characters");
+    }
+  }
   for (const auto& part : fs::path(name)) {
     if (part == ".." || part == ".") {
       return absl::InvalidArgumentError("name must not contain '.' or '..' components");
@@ -113,6 +120,11 @@ absl::Status ValidateManifest(const SceneManifest& manifest) {
     if (k.width <= 0 || k.height <= 0) {
       return absl::InvalidArgumentError(absl::StrFormat(
           "%s.width/height: must be positive, got %dx%d", field, k.width, k.height));
+    }
+    if (int64_t{k.width} * k.height > kMaxImagePixels) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s.width/height: %dx%d pixels, more than the %d that ibr reads", field,
+                          k.width, k.height, kMaxImagePixels));
     }
   }
   std::set<std::string> names;

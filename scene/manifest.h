@@ -68,8 +68,14 @@ struct SceneManifest {
   Camera CameraOf(const ReferenceImage& image) const;
 };
 
+// The most pixels a camera of a manifest may have (8192 x 8192; a 64 MP image
+// decodes to 192 MiB): a manifest cannot make a reader allocate more, and
+// every decode refuses a header that claims more before it starts.
+inline constexpr int64_t kMaxImagePixels = int64_t{1} << 26;
+
 // Checks everything about a manifest that needs no image file: unique ids and
-// names, safe names, known camera ids, positive finite focal lengths and sizes,
+// names, safe names, known camera ids, positive finite focal lengths and sizes
+// (at most kMaxImagePixels),
 // finite unit quaternions (to 1e-6), finite translations, valid depth ranges.
 // The error names the field, e.g. "images[3] (id 4, 'r003.png').pose: ...".
 absl::Status ValidateManifest(const SceneManifest& manifest);
@@ -81,7 +87,9 @@ std::string ManifestImageLabel(size_t index, const ReferenceImage& image);
 std::string DepthMapName(ImageId id);
 
 // A name from a manifest or a model becomes a path under images/, so it must be
-// relative, with '/' separators and no '.' or '..' component.
+// relative, with '/' separators, no '.' or '..' component, no control
+// character, and name a file (no trailing '/'). Every importer checks its
+// model's names with this before it writes anything.
 absl::Status ValidateImageName(const std::string& name);
 
 // The encoding a file name's extension stands for: .jpg or .jpeg is JPEG,

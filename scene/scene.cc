@@ -83,7 +83,13 @@ absl::StatusOr<Scene> LoadScene(const fs::path& dir, const LoadSceneOptions& opt
       }
       continue;
     }
-    if (options.verify_images) IBR_RETURN_IF_ERROR(ReadAndCheck(scene, i, image).status());
+    if (options.verify_images) {
+      if (absl::Status s = ReadAndCheck(scene, i, image).status(); !s.ok()) {
+        if (!options.skip_unusable_images) return s;
+        scene.warnings.push_back(absl::StrCat(s.message(), "; the image is not used"));
+        continue;
+      }
+    }
     scene.present.push_back(image.id);
     if (!image.depth.has_value()) continue;
     if (!fs::exists(scene.DepthPath(image), ec)) {

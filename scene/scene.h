@@ -17,8 +17,9 @@ namespace ibr {
 // every image file, and every depth map the manifest lists, by size, SHA-256
 // and header (format, pixel size against its camera) without decoding it, so
 // the daemons that only move bytes need no image codec; decoding is
-// scene/io's. A missing or corrupt image is an error; a missing or corrupt
-// depth map is a warning: its image stays usable, with depth searched.
+// scene/io's. A missing or corrupt image is an error (a warning with
+// LoadSceneOptions::skip_unusable_images); a missing or corrupt depth map is a
+// warning: its image stays usable, with depth searched.
 
 inline constexpr char kManifestFileName[] = "scene.json";
 inline constexpr char kImagesDirName[] = "images";
@@ -31,6 +32,11 @@ struct LoadSceneOptions {
   // Read every present image and depth map and check its byte size, SHA-256
   // and header. Off: only check that the file exists.
   bool verify_images = true;
+  // With verify_images: an image that fails its checks is left out of
+  // `present` with a warning (that reference is unusable; the rest of the
+  // scene is) instead of failing the load. For the commands that show or
+  // render a scene; those that write one (shard, export) keep it an error.
+  bool skip_unusable_images = false;
 };
 
 struct Scene {
@@ -40,7 +46,8 @@ struct Scene {
   // Present images whose listed depth map is there too (and checked, with
   // verify_images), ascending id.
   std::vector<ImageId> depth_present;
-  // What loading let pass: listed depth maps missing or failing their checks.
+  // What loading let pass: listed depth maps missing or failing their checks,
+  // and images left out by skip_unusable_images.
   std::vector<std::string> warnings;
 
   std::filesystem::path ImagePath(const ReferenceImage& image) const;

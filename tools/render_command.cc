@@ -5,6 +5,7 @@
 #include <utility>
 
 #include <glog/logging.h>
+#include <set>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -97,6 +98,13 @@ absl::Status RunRender(RenderCommandOptions o) {
   IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(o.scene, load));
   IBR_ASSIGN_OR_RETURN(ColmapModel model, ReadColmapModel(o.targets));
   IBR_ASSIGN_OR_RETURN(auto targets, ColmapPinholeCameras(model));
+  // A target's NAME becomes a path under --out: all checked before any write.
+  for (const auto& target : targets) {
+    if (absl::Status s = ValidateImageName(target.first); !s.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat(o.targets.string(), ": target image NAME '",
+                                                     target.first, "': ", s.message()));
+    }
+  }
   if (o.render.method == RenderMethod::kOracle && o.ground_truth_depth.empty()) {
     return absl::InvalidArgumentError("--method oracle needs --ground-truth-depth DIR");
   }
@@ -114,6 +122,7 @@ absl::Status RunRender(RenderCommandOptions o) {
   if (present.empty())
     return absl::FailedPreconditionError(o.scene.string() + ": no images present");
   std::map<size_t, ReferenceView> decoded;  // only the references some target uses
+  std::set<size_t> unusable;                // references that failed to load
   std::string csv = "name,method,ms,psnr,ssim,coverage\n";
   Progress progress("render");
   const double focus = std::sqrt(m.depth_range.near * m.depth_range.far);
@@ -129,9 +138,17 @@ absl::Status RunRender(RenderCommandOptions o) {
     const auto& [name, camera] = targets[t];
     std::vector<ReferenceView> refs;
     for (size_t index : SelectReferences(camera, cameras, k, focus)) {
+      if (unusable.contains(index)) continue;
       if (!decoded.contains(index)) {
-        IBR_ASSIGN_OR_RETURN(ReferenceView view, LoadReference(scene, *present[index]));
-        decoded.emplace(index, std::move(view));
+        absl::StatusOr<ReferenceView> view = LoadReference(scene, *present[index]);
+        if (!view.ok()) {
+          // A reference that fails its checks or its decode: unusable, never fatal.
+          LOG(WARNING) << view.status().message() << "; image " << present[index]->id
+                       << " is not used";
+          unusable.insert(index);
+          continue;
+        }
+        decoded.emplace(index, *std::move(view));
       }
       refs.push_back(decoded.at(index));
     }

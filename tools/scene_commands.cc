@@ -410,6 +410,7 @@ void AddInfo(CLI::App& scene) {
     LoadSceneOptions load;
     load.require_all_images = false;
     load.verify_images = !*quick;
+    load.skip_unusable_images = true;  // listed as warnings: info never fails on one image
     auto scene = LoadScene(*dir, load);
     if (scene.ok()) PrintSceneInfo(*scene);
     Finish(scene.status());

@@ -147,7 +147,7 @@ ViewerSession::ViewerSession(const ViewerOptions& options, Clock::time_point joi
 
 absl::Status ViewerSession::StartServing() {
   grpc::ServerBuilder builder;
-  ConfigureServer(builder);
+  ConfigureServer(builder, kPeerMaxRequestBytes);
   builder.RegisterService(&peer_service_);
   int port = 0;
   IBR_ASSIGN_OR_RETURN(server_, StartServer(builder, options_.listen, &port));
@@ -182,11 +182,14 @@ absl::Status ViewerSession::StartFetching() {
 std::shared_ptr<const CachedImage> ViewerSession::Cache(ImageId id, const FetchedImage& fetched) {
   const ReferenceImage& image = *manifest_.FindImage(id);
   auto cached = std::make_shared<CachedImage>();
-  absl::StatusOr<cv::Mat> bgr = DecodeImage(*fetched.image, image.name);
+  // Checked against its manifest entry and camera before the decode.
+  absl::StatusOr<cv::Mat> bgr =
+      DecodeReferenceImage(manifest_, image, *fetched.image, absl::StrCat("image ", image.name));
   if (bgr.ok()) {
     cached->bgr = *bgr;
   } else {
-    // Verified bytes that do not decode: unusable for this reference, never fatal.
+    // Bytes that fail their checks or do not decode: unusable for this
+    // reference, never fatal.
     LOG(WARNING) << "image " << id << " is not rendered from: " << bgr.status();
   }
   if (fetched.depth != nullptr) {

@@ -23,6 +23,7 @@
 #include "common/sha256.h"
 #include "common/stats.h"
 #include "common/status.h"
+#include "scene/image_header.h"
 #include "scene/io/image_io.h"
 
 namespace ibr {
@@ -823,6 +824,16 @@ absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& opti
     images_dir = workspace.images_dir;
   }
   IBR_ASSIGN_OR_RETURN(ColmapModel model, ReadColmapModel(workspace.model_dir));
+  // A NAME is read under images_dir and written under the output: every one is
+  // checked before anything is read or written, so `../../x` or an absolute
+  // NAME can neither escape the output nor leave a file behind.
+  for (const ColmapImage& colmap_image : model.images) {
+    if (absl::Status s = ValidateImageName(colmap_image.name); !s.ok()) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "%s: image %d: NAME '%s': %s", (workspace.model_dir / model.FileName("images")).string(),
+          colmap_image.id.value(), colmap_image.name, s.message()));
+    }
+  }
   IBR_ASSIGN_OR_RETURN(StagingDir staging, StagingDir::Create(options.out));
   const fs::path images_out = staging.path() / kImagesDirName;
 
@@ -878,13 +889,16 @@ absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& opti
     const fs::path source = images_dir / colmap_image.name;
     absl::StatusOr<std::string> bytes = ReadFile(source);
     if (!bytes.ok()) return Annotate(bytes.status(), label);
-    IBR_ASSIGN_OR_RETURN(cv::Mat decoded, DecodeImage(*bytes, source.string()));
-    if (decoded.cols != camera.width || decoded.rows != camera.height) {
+    // The size from the header, against the camera, before any decode.
+    absl::StatusOr<ImageHeader> header = ReadImageHeader(*bytes);
+    if (!header.ok()) return Annotate(header.status(), absl::StrCat(label, ": ", source.string()));
+    if (header->width != camera.width || header->height != camera.height) {
       return absl::InvalidArgumentError(absl::StrFormat(
           "%s: %s is %dx%d pixels but camera %d in %s says %dx%d", label, source.string(),
-          decoded.cols, decoded.rows, camera.id.value(), model.FileName("cameras"), camera.width,
-          camera.height));
+          header->width, header->height, camera.id.value(), model.FileName("cameras"),
+          camera.width, camera.height));
     }
+    IBR_ASSIGN_OR_RETURN(cv::Mat decoded, DecodeImage(*bytes, source.string()));
     const bool is_png = bytes->starts_with("\x89PNG");
     const bool is_jpeg = bytes->starts_with("\xFF\xD8\xFF");
     const bool distorted = InfoOf(camera.model).distorted;

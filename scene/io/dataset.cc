@@ -50,6 +50,14 @@ absl::StatusOr<DetectedDataset> DetectDataset(const fs::path& source) {
 
 absl::StatusOr<DatasetSceneSummary> WriteDatasetScene(const std::vector<DatasetView>& views,
                                                       const DatasetSceneOptions& options) {
+  // Every name becomes a path under the output: all are checked before
+  // anything is written, so a bad one leaves nothing behind.
+  for (const DatasetView& view : views) {
+    if (absl::Status s = ValidateImageName(view.name); !s.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(view.label, ": image name '", view.name, "': ", s.message()));
+    }
+  }
   IBR_ASSIGN_OR_RETURN(StagingDir staging, StagingDir::Create(options.out));
   SceneManifest manifest;
   manifest.name = options.scene_name.empty()

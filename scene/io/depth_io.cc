@@ -13,6 +13,7 @@
 #include "common/sha256.h"
 #include "common/status.h"
 #include "scene/image_header.h"
+#include "scene/io/image_io.h"
 
 namespace ibr {
 namespace fs = std::filesystem;
@@ -91,16 +92,9 @@ absl::StatusOr<DepthMap> DecodeDepthMap(absl::string_view bytes, int width, int 
         "%s: depth range near %g, far %g: need 0 < near < far < inf", source, range.near,
         range.far));
   }
-  cv::Mat packed;
-  try {
-    const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8UC1,
-                      const_cast<char*>(bytes.data()));
-    packed = cv::imdecode(raw, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    return absl::DataLossError(absl::StrCat(source, ": cannot decode: ", e.what()));
-  }
-  if (packed.empty() || packed.type() != CV_8UC3 || packed.cols != width ||
-      packed.rows != height) {
+  IBR_ASSIGN_OR_RETURN(const cv::Mat packed,
+                       DecodeImage(bytes, source, DecodedChannels::kAsStored));
+  if (packed.type() != CV_8UC3 || packed.cols != width || packed.rows != height) {
     return absl::DataLossError(
         absl::StrCat(source, ": not an 8-bit RGB PNG depth map (DEPTH_ENCODING_PNG_INVERSE16_"
                              "CONFIDENCE8)"));

@@ -33,19 +33,21 @@ absl::StatusOr<std::string> EncodeImage(const cv::Mat& bgr, ImageEncoding encodi
   return std::string(buffer.begin(), buffer.end());
 }
 
-absl::StatusOr<cv::Mat> DecodeImage(absl::string_view bytes, absl::string_view source) {
+absl::StatusOr<cv::Mat> DecodeImage(absl::string_view bytes, absl::string_view source,
+                                    DecodedChannels channels) {
   absl::StatusOr<ImageHeader> header = ReadImageHeader(bytes);
   if (!header.ok()) return Annotate(header.status(), source);
-  if (int64_t{header->width} * header->height > kMaxDecodePixels) {
+  if (int64_t{header->width} * header->height > kMaxImagePixels) {
     return absl::InvalidArgumentError(
         absl::StrFormat("%s: %dx%d pixels, more than the %d that ibr decodes", source,
-                        header->width, header->height, kMaxDecodePixels));
+                        header->width, header->height, kMaxImagePixels));
   }
   cv::Mat image;
   try {
     const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8UC1,
                       const_cast<char*>(bytes.data()));
-    image = cv::imdecode(raw, cv::IMREAD_COLOR);
+    image = cv::imdecode(
+        raw, channels == DecodedChannels::kBgr ? cv::IMREAD_COLOR : cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
     return absl::DataLossError(absl::StrCat(source, ": cannot decode: ", e.what()));
   }
@@ -53,6 +55,13 @@ absl::StatusOr<cv::Mat> DecodeImage(absl::string_view bytes, absl::string_view s
     return absl::DataLossError(absl::StrCat(source, ": cannot decode as PNG or JPEG"));
   }
   return image;
+}
+
+absl::StatusOr<cv::Mat> DecodeReferenceImage(const SceneManifest& manifest,
+                                             const ReferenceImage& image, absl::string_view bytes,
+                                             absl::string_view source) {
+  IBR_RETURN_IF_ERROR(CheckImageBytes(manifest, image, bytes, source));
+  return DecodeImage(bytes, source);
 }
 
 absl::StatusOr<cv::Mat> LoadImage(const Scene& scene, const ReferenceImage& image) {
@@ -66,8 +75,7 @@ absl::Status WriteReferenceImage(const fs::path& images_dir, const cv::Mat& bgr,
   image.encoding = EncodingFromName(image.name);
   IBR_ASSIGN_OR_RETURN(std::string bytes, EncodeImage(bgr, image.encoding));
   const fs::path path = images_dir / image.name;
-  std::error_code ec;
-  fs::create_directories(path.parent_path(), ec);
+  IBR_RETURN_IF_ERROR(CreateDirectories(path.parent_path()));
   IBR_RETURN_IF_ERROR(WriteFileAtomic(path, bytes));
   image.byte_size = bytes.size();
   image.sha256 = Sha256Hex(bytes);

@@ -17,17 +17,26 @@ namespace ibr {
 // Image encode and decode (OpenCV). Images are 8-bit, 3-channel BGR cv::Mat
 // (OpenCV order). Every decode in ibr goes through DecodeImage.
 
-// The most pixels DecodeImage accepts (a 16k x 16k image): its header is read
-// first, so a file that claims more costs nothing.
-inline constexpr int64_t kMaxDecodePixels = int64_t{1} << 28;
+// What DecodeImage returns: 8-bit BGR (reference images), or the file's own
+// channels and bit depth (depth maps, imports that look at alpha).
+enum class DecodedChannels { kBgr, kAsStored };
 
 // PNG (compression 6) or JPEG (quality 95).
 absl::StatusOr<std::string> EncodeImage(const cv::Mat& bgr, ImageEncoding encoding);
 
 // Decodes a PNG or JPEG after reading its header (ReadImageHeader) and
-// refusing more than kMaxDecodePixels. DATA_LOSS names `source` for bytes that
-// do not decode, OpenCV's exceptions included.
-absl::StatusOr<cv::Mat> DecodeImage(absl::string_view bytes, absl::string_view source);
+// refusing more than kMaxImagePixels before any pixel memory is taken.
+// DATA_LOSS names `source` for bytes that do not decode, OpenCV's exceptions
+// included: this never throws.
+absl::StatusOr<cv::Mat> DecodeImage(absl::string_view bytes, absl::string_view source,
+                                    DecodedChannels channels = DecodedChannels::kBgr);
+
+// Checks a reference image's bytes against its manifest entry (size, SHA-256,
+// the header against its camera, the file's structure: CheckImageBytes), then
+// decodes it: nothing is decoded at a size other than its camera's.
+absl::StatusOr<cv::Mat> DecodeReferenceImage(const SceneManifest& manifest,
+                                             const ReferenceImage& image, absl::string_view bytes,
+                                             absl::string_view source);
 
 // Reads, checks and decodes one image of a scene.
 absl::StatusOr<cv::Mat> LoadImage(const Scene& scene, const ReferenceImage& image);

@@ -115,16 +115,14 @@ absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::p
   Frame out;
   IBR_ASSIGN_OR_RETURN(out.view.source, FindImage(dir, path_it->get<std::string>()));
   IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(out.view.source));
-  cv::Mat pixels;
-  try {
-    pixels = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, bytes.data()),
-                          cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception&) {
-  }
-  if (pixels.empty() || pixels.depth() != CV_8U) {
+  absl::StatusOr<cv::Mat> decoded =
+      DecodeImage(bytes, out.view.source.string(), DecodedChannels::kAsStored);
+  if (!decoded.ok() || decoded->depth() != CV_8U) {
     return absl::InvalidArgumentError(
-        absl::StrCat(out.view.source.string(), ": not an 8-bit PNG or JPEG image"));
+        absl::StrCat(out.view.source.string(), ": not an 8-bit PNG or JPEG image",
+                     decoded.ok() ? "" : absl::StrCat(" (", decoded.status().message(), ")")));
   }
+  cv::Mat pixels = *std::move(decoded);
   const int width = pixels.cols, height = pixels.rows;
   IBR_ASSIGN_OR_RETURN(std::optional<double> w, Number(frame, file, "w"));
   IBR_ASSIGN_OR_RETURN(std::optional<double> h, Number(frame, file, "h"));
