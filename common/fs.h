@@ -4,12 +4,21 @@
 #include <filesystem>
 #include <string>
 #include <string_view>
+#include <system_error>
 
 #include "absl/status/status.h"
 #include "absl/strings/string_view.h"
 #include "absl/status/statusor.h"
 
 namespace ibr {
+
+// The status for a file operation on `path` that failed with `err` (an errno
+// value): "PATH: WHAT: REASON". NOT_FOUND for ENOENT, PERMISSION_DENIED for
+// EACCES, EPERM and EROFS, RESOURCE_EXHAUSTED "no space left on device" for
+// ENOSPC and EDQUOT (a full disk, not an I/O error), INTERNAL otherwise.
+absl::Status FileError(const std::filesystem::path& path, absl::string_view what, int err);
+absl::Status FileError(const std::filesystem::path& path, absl::string_view what,
+                       const std::error_code& ec);
 
 // Reads a whole file. NOT_FOUND names the path when it does not exist.
 absl::StatusOr<std::string> ReadFile(const std::filesystem::path& path);
@@ -24,9 +33,18 @@ absl::Status WriteFileAtomic(const std::filesystem::path& path, absl::string_vie
 // A directory built in a temporary place beside its final path and renamed into
 // position by Commit(). If Commit() is never reached (an error on the way), the
 // destructor removes the temporary directory: a failed write leaves nothing.
+// A process killed on the way (kill -9) cannot run the destructor; its staging
+// directory carries a marker file (kStagingMarkerName, with the writer's pid),
+// and the next Create for the same final path removes every staging directory
+// of that path whose marker names a process that is gone. A directory without
+// the marker is never touched, whatever its name.
+inline constexpr char kStagingMarkerName[] = ".ibr-staging";
+
 class StagingDir {
  public:
-  // Creates `<final_path>.tmp-XXXXXX`. Fails if the parent cannot be created.
+  // Removes stale staging directories of `final_path` (see above), then
+  // creates `<final_path>.tmp-XXXXXX` with its marker. Fails if the parent
+  // cannot be created.
   static absl::StatusOr<StagingDir> Create(const std::filesystem::path& final_path);
 
   StagingDir(StagingDir&& other) noexcept;
@@ -37,7 +55,7 @@ class StagingDir {
   // Where to write the contents.
   const std::filesystem::path& path() const { return staging_path_; }
 
-  // Moves the staged directory to its final path. An existing final path is
+  // Removes the marker and moves the staged directory to its final path. An existing final path is
   // replaced only when `replace` is true (it is first moved aside, then removed);
   // otherwise ALREADY_EXISTS names it.
   absl::Status Commit(bool replace);

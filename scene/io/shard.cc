@@ -27,18 +27,14 @@ std::vector<std::vector<ImageId>> PlanShards(const SceneManifest& manifest, int 
 namespace {
 
 absl::Status LinkOrCopy(const fs::path& from, const fs::path& to) {
+  IBR_RETURN_IF_ERROR(CreateDirectories(to.parent_path()));
   std::error_code ec;
-  fs::create_directories(to.parent_path(), ec);
   fs::create_hard_link(from, to, ec);
-  if (ec) {
-    ec.clear();
-    fs::copy_file(from, to, ec);
-  }
-  if (ec) {
-    return absl::InternalError(absl::StrCat(to.string(), ": cannot link or copy from ",
-                                            from.string(), ": ", ec.message()));
-  }
-  return absl::OkStatus();
+  if (!ec) return absl::OkStatus();
+  // Another file system (or one without hard links): a copy, written like
+  // every other output so that a full disk says so.
+  IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(from));
+  return Annotate(WriteFileAtomic(to, bytes), absl::StrCat("copying ", from.string()));
 }
 
 }  // namespace
@@ -59,9 +55,7 @@ absl::StatusOr<std::vector<std::vector<ImageId>>> WriteShards(const ShardOptions
   IBR_ASSIGN_OR_RETURN(StagingDir staging, StagingDir::Create(options.out));
   for (size_t k = 0; k < shards.size(); ++k) {
     const fs::path shard_dir = staging.path() / absl::StrCat("shard-", k);
-    std::error_code ec;
-    fs::create_directories(shard_dir / kImagesDirName, ec);
-    if (ec) return absl::InternalError(shard_dir.string() + ": cannot create: " + ec.message());
+    IBR_RETURN_IF_ERROR(CreateDirectories(shard_dir / kImagesDirName));
     IBR_RETURN_IF_ERROR(WriteManifest(shard_dir, scene.manifest));
     for (ImageId id : shards[k]) {
       const ReferenceImage& image = *scene.manifest.FindImage(id);
