@@ -23,13 +23,23 @@ grpc::Status ToGrpc(const absl::Status& status);
 // images, or one chunk, fits easily.
 inline constexpr int kMaxMessageBytes = 16 << 20;
 
+// Largest request a server accepts, per service (ConfigureServer): gRPC holds
+// a request whole before a handler sees it, so a server accepts no more than
+// its largest honest request. Every peer request (Fetch, Holdings, Ping,
+// Replicate of thousands of ids) is a few bytes to kilobytes; only the
+// tracker's PublishScene carries a manifest.
+inline constexpr int kPeerMaxRequestBytes = 256 << 10;
+inline constexpr int kTrackerMaxRequestBytes = kMaxMessageBytes;
+
 // A channel to `address` (host:port) with keepalive and the HTTP/2 flow-control
 // settings of the transport benchmark (README, "Transport").
 std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address);
 
-// Adds reflection and grpc.health.v1.Health (serving), keepalive and limits;
-// call before AddListeningPort and BuildAndStart.
-void ConfigureServer(grpc::ServerBuilder& builder);
+// Adds reflection and grpc.health.v1.Health (serving), keepalive and limits:
+// a request over `max_request_bytes` (kPeerMaxRequestBytes,
+// kTrackerMaxRequestBytes) fails with RESOURCE_EXHAUSTED before it is parsed.
+// Call before AddListeningPort and BuildAndStart.
+void ConfigureServer(grpc::ServerBuilder& builder, int max_request_bytes);
 
 // Builds and starts the server on `listen` (host:port; port 0 picks a free
 // one). Sets `*port` to the bound port. UNAVAILABLE names the address when it

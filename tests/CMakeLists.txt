@@ -89,3 +89,12 @@ target_link_libraries(layering_tracker_probe PRIVATE ibr_warnings ibr_tracker)
 add_test(NAME layering/layering_test
   COMMAND ${PROJECT_SOURCE_DIR}/tests/layering/layering_test.sh ${PROJECT_SOURCE_DIR}
           $<TARGET_FILE:ibrd> $<TARGET_FILE:layering_tracker_probe>)
+
+# Issue 14's attacks on inputs and limits (5 to 8), each a test that the
+# attack fails now and the honest path still works (`ctest -L security`).
+foreach(name image_bomb_test path_escape_test oversized_request_test truncated_image_test
+             stale_staging_test full_disk_test)
+  ibr_test(security ${name} ibr_peer ibr_tracker opencv_imgcodecs ZLIB::ZLIB)
+  add_dependencies(security_${name} ibr)
+  set_tests_properties(security/${name} PROPERTIES LABELS security)
+endforeach()

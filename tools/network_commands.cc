@@ -77,7 +77,7 @@ absl::Status RunTracker(const TrackerFlags& flags) {
   Directory directory(settings);
   TrackerService service(&directory);
   grpc::ServerBuilder builder;
-  ConfigureServer(builder);
+  ConfigureServer(builder, kTrackerMaxRequestBytes);
   builder.RegisterService(&service);
   int port = 0;
   IBR_ASSIGN_OR_RETURN(std::unique_ptr<grpc::Server> server,
@@ -182,7 +182,7 @@ absl::Status RunPeer(const PeerFlags& flags) {
   PeerService service(store.get(), service_options);
 
   grpc::ServerBuilder builder;
-  ConfigureServer(builder);
+  ConfigureServer(builder, kPeerMaxRequestBytes);
   builder.RegisterService(&service);
   int port = 0;
   IBR_ASSIGN_OR_RETURN(std::unique_ptr<grpc::Server> server,

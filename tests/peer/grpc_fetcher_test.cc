@@ -148,7 +148,7 @@ class GrpcFetcherWithoutHolders : public ::testing::Test {
                              {manifest_.images[0].id, manifest_.images[1].id})
                     .ok());
     grpc::ServerBuilder builder;
-    ConfigureServer(builder);
+    ConfigureServer(builder, kPeerMaxRequestBytes);
     builder.RegisterService(&tracker_service_);
     int port = 0;
     auto server = StartServer(builder, "127.0.0.1:0", &port);

@@ -51,7 +51,7 @@ class PeerServiceTest : public ::testing::Test {
     options.chunk_bytes = kChunkBytes;
     service_ = std::make_unique<PeerService>(store_.get(), std::move(options));
     grpc::ServerBuilder builder;
-    ConfigureServer(builder);
+    ConfigureServer(builder, kPeerMaxRequestBytes);
     builder.RegisterService(service_.get());
     server_ = builder.BuildAndStart();
     ASSERT_NE(server_, nullptr);

@@ -1,0 +1,148 @@
+// Attack 7 of issue 14: twelve Fetch requests carrying a 15 MB scene_id grew
+// the origin from 90 to 820 MB (and the tracker from 90 to 287 MB): every
+// server accepted 16 MiB requests. Now each service takes no more than its
+// largest honest request (a peer kilobytes, the tracker a manifest): a larger
+// one fails with RESOURCE_EXHAUSTED before it is parsed, and honest requests
+// still work. Real servers on 127.0.0.1, a client that sends anything.
+#include <gmock/gmock.h>
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <string>
+
+#include "absl/strings/str_cat.h"
+#include "common/status.h"
+#include "ibr/v1/peer.grpc.pb.h"
+#include "ibr/v1/tracker.grpc.pb.h"
+#include "peer/image_store.h"
+#include "peer/peer_service.h"
+#include "proto/rpc.h"
+#include "scene/manifest_proto.h"
+#include "tests/support/test_support.h"
+#include "tracker/directory.h"
+#include "tracker/tracker_service.h"
+
+namespace ibr {
+namespace {
+
+using ::ibr::testing::StatusIs;
+using ::ibr::testing::TempDir;
+using ::ibr::testing::WriteTinyScene;
+
+constexpr size_t kAttackBytes = 15'000'000;  // the issue's scene_id
+
+// A channel that sends messages of any size: the attacker's client.
+std::shared_ptr<grpc::Channel> UnlimitedChannel(int port) {
+  grpc::ChannelArguments args;
+  args.SetMaxSendMessageSize(-1);
+  args.SetMaxReceiveMessageSize(-1);
+  return grpc::CreateCustomChannel(absl::StrCat("127.0.0.1:", port),
+                                   grpc::InsecureChannelCredentials(), args);
+}
+
+class PeerRequestSizeTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    manifest_ = WriteTinyScene(dir_.path(), 2);
+    absl::StatusOr<std::unique_ptr<ImageStore>> store = ImageStore::Open(dir_.path(), true);
+    ASSERT_TRUE(store.ok()) << store.status();
+    store_ = *std::move(store);
+    PeerServiceOptions options;
+    options.peer_id = "origin";
+    service_ = std::make_unique<PeerService>(store_.get(), options);
+    grpc::ServerBuilder builder;
+    ConfigureServer(builder, kPeerMaxRequestBytes);
+    builder.RegisterService(service_.get());
+    int port = 0;
+    absl::StatusOr<std::unique_ptr<grpc::Server>> server =
+        StartServer(builder, "127.0.0.1:0", &port);
+    ASSERT_TRUE(server.ok()) << server.status();
+    server_ = *std::move(server);
+    stub_ = v1::Peer::NewStub(UnlimitedChannel(port));
+  }
+  void TearDown() override {
+    if (server_ != nullptr) server_->Shutdown();
+  }
+
+  // The bytes a Fetch streamed, or how it ended.
+  absl::StatusOr<std::string> Fetch(const v1::FetchRequest& request) {
+    grpc::ClientContext context;
+    std::unique_ptr<grpc::ClientReader<v1::FetchChunk>> reader = stub_->Fetch(&context, request);
+    std::string bytes;
+    v1::FetchChunk chunk;
+    while (reader->Read(&chunk)) bytes += chunk.data();
+    IBR_RETURN_IF_ERROR(FromGrpc(reader->Finish()));
+    return bytes;
+  }
+
+  TempDir dir_;
+  SceneManifest manifest_;
+  std::unique_ptr<ImageStore> store_;
+  std::unique_ptr<PeerService> service_;
+  std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<v1::Peer::Stub> stub_;
+};
+
+TEST_F(PeerRequestSizeTest, AFifteenMegabyteFetchIsRefusedAndAnHonestOneServed) {
+  v1::FetchRequest attack;
+  attack.set_scene_id(std::string(kAttackBytes, 'a'));
+  attack.set_image_id(manifest_.images[0].id.value());
+  EXPECT_THAT(Fetch(attack).status(), StatusIs(absl::StatusCode::kResourceExhausted, ""));
+
+  v1::FetchRequest honest;
+  honest.set_scene_id(store_->scene_id());
+  honest.set_image_id(manifest_.images[0].id.value());
+  absl::StatusOr<std::string> bytes = Fetch(honest);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  EXPECT_EQ(*bytes, *store_->Get(manifest_.images[0].id));
+}
+
+TEST_F(PeerRequestSizeTest, ARequestJustOverTheLimitIsRefusedToo) {
+  v1::ReplicateRequest request;
+  request.set_scene_id(std::string(kPeerMaxRequestBytes, 'a'));
+  v1::ReplicateResponse response;
+  grpc::ClientContext context;
+  EXPECT_THAT(FromGrpc(stub_->Replicate(&context, request, &response)),
+              StatusIs(absl::StatusCode::kResourceExhausted, ""));
+}
+
+TEST(TrackerRequestSize, ARequestOverTheManifestLimitIsRefusedAndPublishStillWorks) {
+  TempDir dir;
+  const SceneManifest manifest = WriteTinyScene(dir.path(), 2);
+  Directory directory;
+  TrackerService service(&directory);
+  grpc::ServerBuilder builder;
+  ConfigureServer(builder, kTrackerMaxRequestBytes);
+  builder.RegisterService(&service);
+  int port = 0;
+  absl::StatusOr<std::unique_ptr<grpc::Server>> server = StartServer(builder, "127.0.0.1:0", &port);
+  ASSERT_TRUE(server.ok()) << server.status();
+  std::unique_ptr<v1::Tracker::Stub> stub = v1::Tracker::NewStub(UnlimitedChannel(port));
+
+  v1::GetSceneRequest attack;
+  attack.set_name(std::string(kTrackerMaxRequestBytes + 1000, 'a'));
+  v1::GetSceneResponse got;
+  {
+    grpc::ClientContext context;
+    EXPECT_THAT(FromGrpc(stub->GetScene(&context, attack, &got)),
+                StatusIs(absl::StatusCode::kResourceExhausted, ""));
+  }
+
+  v1::PublishSceneRequest publish;
+  *publish.mutable_manifest() = ManifestToProto(manifest);
+  v1::PublishSceneResponse published;
+  {
+    grpc::ClientContext context;
+    ASSERT_TRUE(stub->PublishScene(&context, publish, &published).ok());
+  }
+  v1::GetSceneRequest honest;
+  honest.set_scene_id(published.scene_id());
+  grpc::ClientContext context;
+  ASSERT_TRUE(stub->GetScene(&context, honest, &got).ok());
+  EXPECT_EQ(got.manifest().images_size(), 2);
+  (*server)->Shutdown();
+}
+
+}  // namespace
+}  // namespace ibr
