@@ -182,14 +182,19 @@ absl::Status ViewerSession::StartFetching() {
 std::shared_ptr<const CachedImage> ViewerSession::Cache(ImageId id, const FetchedImage& fetched) {
   const ReferenceImage& image = *manifest_.FindImage(id);
   auto cached = std::make_shared<CachedImage>();
-  // Checked against its manifest entry and camera before the decode.
-  absl::StatusOr<cv::Mat> bgr =
-      DecodeReferenceImage(manifest_, image, *fetched.image, absl::StrCat("image ", image.name));
+  // Added first: the store checks the bytes against the manifest entry and its
+  // camera (size, SHA-256, header, structure: CheckImageBytes), so nothing is
+  // decoded at a size its camera does not have, and the check is made once.
+  const absl::Status added = store_.Add(id, fetched.image);
+  if (!added.ok()) {
+    LOG(WARNING) << "image " << id << " is not rendered from: " << added;
+    return cached;
+  }
+  absl::StatusOr<cv::Mat> bgr = DecodeImage(*fetched.image, absl::StrCat("image ", image.name));
   if (bgr.ok()) {
     cached->bgr = *bgr;
   } else {
-    // Bytes that fail their checks or do not decode: unusable for this
-    // reference, never fatal.
+    // Verified bytes that do not decode: unusable for this reference, never fatal.
     LOG(WARNING) << "image " << id << " is not rendered from: " << bgr.status();
   }
   if (fetched.depth != nullptr) {
@@ -204,14 +209,10 @@ std::shared_ptr<const CachedImage> ViewerSession::Cache(ImageId id, const Fetche
       LOG(WARNING) << map.status().message()
                    << "; the image is used without it (its depth is searched per frame)";
     }
+    const absl::Status depth_added = store_.AddDepth(id, fetched.depth);
+    LOG_IF(WARNING, !depth_added.ok()) << depth_added;
   }
-  absl::Status added = store_.Add(id, fetched.image);
-  if (added.ok() && fetched.depth != nullptr) added = store_.AddDepth(id, fetched.depth);
-  if (added.ok()) {
-    announcer_->Notify();
-  } else {
-    LOG(WARNING) << added;
-  }
+  announcer_->Notify();
   return cached;
 }
 

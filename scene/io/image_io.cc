@@ -57,13 +57,6 @@ absl::StatusOr<cv::Mat> DecodeImage(absl::string_view bytes, absl::string_view s
   return image;
 }
 
-absl::StatusOr<cv::Mat> DecodeReferenceImage(const SceneManifest& manifest,
-                                             const ReferenceImage& image, absl::string_view bytes,
-                                             absl::string_view source) {
-  IBR_RETURN_IF_ERROR(CheckImageBytes(manifest, image, bytes, source));
-  return DecodeImage(bytes, source);
-}
-
 absl::StatusOr<cv::Mat> LoadImage(const Scene& scene, const ReferenceImage& image) {
   IBR_ASSIGN_OR_RETURN(std::string bytes, ReadImageFile(scene, image));
   return DecodeImage(bytes, scene.ImagePath(image).string());

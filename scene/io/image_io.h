@@ -31,13 +31,6 @@ absl::StatusOr<std::string> EncodeImage(const cv::Mat& bgr, ImageEncoding encodi
 absl::StatusOr<cv::Mat> DecodeImage(absl::string_view bytes, absl::string_view source,
                                     DecodedChannels channels = DecodedChannels::kBgr);
 
-// Checks a reference image's bytes against its manifest entry (size, SHA-256,
-// the header against its camera, the file's structure: CheckImageBytes), then
-// decodes it: nothing is decoded at a size other than its camera's.
-absl::StatusOr<cv::Mat> DecodeReferenceImage(const SceneManifest& manifest,
-                                             const ReferenceImage& image, absl::string_view bytes,
-                                             absl::string_view source);
-
 // Reads, checks and decodes one image of a scene.
 absl::StatusOr<cv::Mat> LoadImage(const Scene& scene, const ReferenceImage& image);
 

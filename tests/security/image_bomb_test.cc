@@ -67,7 +67,7 @@ class ImageBombTest : public ::testing::Test {
 
 TEST_F(ImageBombTest, TheHeaderIsCheckedAgainstTheCameraBeforeAnyDecode) {
   EXPECT_THAT(
-      DecodeReferenceImage(manifest_, manifest_.images[kBomb], bomb_, "bomb.png").status(),
+      CheckImageBytes(manifest_, manifest_.images[kBomb], bomb_, "bomb.png"),
       StatusIs(absl::StatusCode::kInvalidArgument, "image is 60000x60000 pixels but its camera 1"));
   EXPECT_THAT(DecodeImage(bomb_, "bomb.png").status(),
               StatusIs(absl::StatusCode::kInvalidArgument, "bomb.png: 60000x60000 pixels"));
