@@ -99,3 +99,12 @@ ibr_test(security tracker_state_test ibr_tracker)
 set_tests_properties(security/tracker_state_test PROPERTIES LABELS security)
 ibr_test(security tls_identity_test ibr_common)
 set_tests_properties(security/tls_identity_test PROPERTIES LABELS security)
+
+# Issue 14's attacks on inputs and limits (5 to 8), each a test that the
+# attack fails now and the honest path still works (`ctest -L security`).
+foreach(name image_bomb_test path_escape_test oversized_request_test truncated_image_test
+             stale_staging_test full_disk_test)
+  ibr_test(security ${name} ibr_peer ibr_tracker opencv_imgcodecs ZLIB::ZLIB)
+  add_dependencies(security_${name} ibr)
+  set_tests_properties(security/${name} PROPERTIES LABELS security)
+endforeach()

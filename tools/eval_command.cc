@@ -18,6 +18,7 @@
 #include "scene/io/colmap.h"
 #include "scene/io/image_io.h"
 #include "scene/io/synth.h"
+#include "scene/manifest.h"
 #include "scene/scene.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
@@ -145,6 +146,13 @@ absl::Status RunEval(const EvalOptions& o) {
   }
   IBR_ASSIGN_OR_RETURN(ColmapModel model, ReadColmapModel(model_dir));
   IBR_ASSIGN_OR_RETURN(auto targets, ColmapPinholeCameras(model));
+  // A target's NAME becomes a path (its ground truth, its saved image).
+  for (const auto& target : targets) {
+    if (absl::Status s = ValidateImageName(target.first); !s.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat(model_dir.string(), ": target image NAME '",
+                                                     target.first, "': ", s.message()));
+    }
+  }
   if (o.limit > 0 && targets.size() > static_cast<size_t>(o.limit)) targets.resize(o.limit);
   if (targets.empty()) return absl::FailedPreconditionError(model_dir.string() + ": no targets");
   if (scene.depth_present.size() < scene.present.size()) {

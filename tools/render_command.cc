@@ -1,10 +1,10 @@
-#include <glog/logging.h>
-
 #include <iostream>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <string>
 #include <utility>
+
+#include <glog/logging.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -78,6 +78,13 @@ absl::Status RunRender(RenderCommandOptions o) {
   IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(o.scene, load));
   IBR_ASSIGN_OR_RETURN(ColmapModel model, ReadColmapModel(o.targets));
   IBR_ASSIGN_OR_RETURN(auto targets, ColmapPinholeCameras(model));
+  // A target's NAME becomes a path under --out: all checked before any write.
+  for (const auto& target : targets) {
+    if (absl::Status s = ValidateImageName(target.first); !s.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat(o.targets.string(), ": target image NAME '",
+                                                     target.first, "': ", s.message()));
+    }
+  }
   if (o.render.method == RenderMethod::kOracle && o.ground_truth_depth.empty()) {
     return absl::InvalidArgumentError("--method oracle needs --ground-truth-depth DIR");
   }

@@ -49,11 +49,22 @@ absl::StatusOr<TargetRenderer::View> TargetRenderer::Render(const Camera& target
   const int k = warp ? depth_refs_ + spare_refs_ : options.refs;
   std::vector<ReferenceView> refs;
   for (size_t index : SelectReferences(target, cameras_, k, focus_)) {
+    if (unusable_.contains(index)) continue;
     if (!decoded_.contains(index)) {
-      IBR_ASSIGN_OR_RETURN(ReferenceView view, LoadReference(scene_, *present_[index]));
-      decoded_.emplace(index, std::move(view));
+      absl::StatusOr<ReferenceView> view = LoadReference(scene_, *present_[index]);
+      if (!view.ok()) {
+        LOG(WARNING) << view.status().message() << "; image " << present_[index]->id
+                     << " is not used";
+        unusable_.insert(index);
+        continue;
+      }
+      decoded_.emplace(index, *std::move(view));
     }
     refs.push_back(decoded_.at(index));
+  }
+  if (refs.empty()) {
+    return absl::FailedPreconditionError(
+        "none of the references nearest the view could be loaded (see the warnings)");
   }
   if (warp) options.refs = depth_refs_;
   options.depth_range = TargetDepthRange(scene_.manifest.depth_range, target, refs);

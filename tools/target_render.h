@@ -3,6 +3,7 @@
 
 #include <cstddef>
 #include <map>
+#include <set>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -17,7 +18,8 @@ namespace ibr {
 // target's depth range widened by its distance from them, then RenderView.
 // Where every present reference has its depth map and the method is depth or
 // auto, `depth_refs` references are blended and `spare_refs` more only fill
-// what those do not see; otherwise `options.refs` are used.
+// what those do not see; otherwise `options.refs` are used. A reference that
+// fails its checks or its decode is warned about once and never used.
 class TargetRenderer {
  public:
   // `scene` must outlive the renderer.
@@ -38,6 +40,7 @@ class TargetRenderer {
   std::vector<const ReferenceImage*> present_;
   std::vector<Camera> cameras_;
   std::map<size_t, ReferenceView> decoded_;  // only the references some target used
+  std::set<size_t> unusable_;                // references that failed to load
 };
 
 // A reference as rendering takes it: decoded, with its depth map where the

@@ -150,7 +150,7 @@ ViewerSession::ViewerSession(const ViewerOptions& options, Clock::time_point joi
 
 absl::Status ViewerSession::StartServing() {
   grpc::ServerBuilder builder;
-  ConfigureServer(builder);
+  ConfigureServer(builder, kPeerMaxRequestBytes);
   builder.RegisterService(&peer_service_);
   int port = 0;
   IBR_ASSIGN_OR_RETURN(server_, StartServer(builder, options_.listen, &port));
@@ -185,7 +185,15 @@ absl::Status ViewerSession::StartFetching() {
 std::shared_ptr<const CachedImage> ViewerSession::Cache(ImageId id, const FetchedImage& fetched) {
   const ReferenceImage& image = *manifest_.FindImage(id);
   auto cached = std::make_shared<CachedImage>();
-  absl::StatusOr<cv::Mat> bgr = DecodeImage(*fetched.image, image.name);
+  // Added first: the store checks the bytes against the manifest entry and its
+  // camera (size, SHA-256, header, structure: CheckImageBytes), so nothing is
+  // decoded at a size its camera does not have, and the check is made once.
+  const absl::Status added = store_.Add(id, fetched.image);
+  if (!added.ok()) {
+    LOG(WARNING) << "image " << id << " is not rendered from: " << added;
+    return cached;
+  }
+  absl::StatusOr<cv::Mat> bgr = DecodeImage(*fetched.image, absl::StrCat("image ", image.name));
   if (bgr.ok()) {
     cached->bgr = *bgr;
   } else {
@@ -204,14 +212,10 @@ std::shared_ptr<const CachedImage> ViewerSession::Cache(ImageId id, const Fetche
       LOG(WARNING) << map.status().message()
                    << "; the image is used without it (its depth is searched per frame)";
     }
+    const absl::Status depth_added = store_.AddDepth(id, fetched.depth);
+    LOG_IF(WARNING, !depth_added.ok()) << depth_added;
   }
-  absl::Status added = store_.Add(id, fetched.image);
-  if (added.ok() && fetched.depth != nullptr) added = store_.AddDepth(id, fetched.depth);
-  if (added.ok()) {
-    announcer_->Notify();
-  } else {
-    LOG(WARNING) << added;
-  }
+  announcer_->Notify();
   return cached;
 }
 

@@ -37,7 +37,7 @@ struct Peer {
     };
     service = std::make_unique<PeerService>(store.get(), std::move(options));
     grpc::ServerBuilder builder;
-    ConfigureServer(builder);
+    ConfigureServer(builder, kPeerMaxRequestBytes);
     builder.RegisterService(service.get());
     server = builder.BuildAndStart();
     CHECK(server != nullptr);

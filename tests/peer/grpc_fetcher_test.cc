@@ -274,7 +274,7 @@ class GrpcFetcherWithoutHolders : public ::testing::Test {
   }
   void StartTracker() {
     grpc::ServerBuilder builder;
-    ConfigureServer(builder);
+    ConfigureServer(builder, kPeerMaxRequestBytes);
     builder.RegisterService(&tracker_service_);
     int port = 0;
     auto server = StartServer(builder, "127.0.0.1:0", &port);
@@ -379,7 +379,7 @@ class GrpcFetcherAmongFakeHolders : public GrpcFetcherWithoutHolders {
     peer_options.peer_id = "honest";
     peer_service_ = std::make_unique<PeerService>(store_.get(), std::move(peer_options));
     grpc::ServerBuilder builder;
-    ConfigureServer(builder);
+    ConfigureServer(builder, kPeerMaxRequestBytes);
     builder.RegisterService(peer_service_.get());
     int port = 0;
     auto server = StartServer(builder, "127.0.0.1:0", &port);
