@@ -95,6 +95,10 @@ services:
     volumes:
       - tls:/tls:ro
     command: ["--tls", "/tls/tracker", "tracker", "--listen", "0.0.0.0:7700"]
+    # Its identity is written by `scene`.
+    depends_on:
+      scene:
+        condition: service_completed_successfully
     ports:
       - "127.0.0.1:${IBR_TRACKER_PORT-7700}:7700"
     healthcheck:
