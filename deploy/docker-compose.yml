@@ -129,7 +129,9 @@ services:
     command: ["--tls", "/tls/peer0", "peer", "--listen", "0.0.0.0:7701", "--advertise", "peer0",
               "--tracker", "tracker:7700", "--scene", "/data/shards/shard-0",
               "--peer-id", "peer0"]
-    depends_on: *after-scene-and-tracker
+    depends_on: &after-origin
+      origin:
+        condition: service_healthy
     healthcheck: *peer-health
 
   peer1:
@@ -138,7 +140,7 @@ services:
     command: ["--tls", "/tls/peer1", "peer", "--listen", "0.0.0.0:7701", "--advertise", "peer1",
               "--tracker", "tracker:7700", "--scene", "/data/shards/shard-1",
               "--peer-id", "peer1"]
-    depends_on: *after-scene-and-tracker
+    depends_on: *after-origin
     healthcheck: *peer-health
 
   peer2:
@@ -147,7 +149,7 @@ services:
     command: ["--tls", "/tls/peer2", "peer", "--listen", "0.0.0.0:7701", "--advertise", "peer2",
               "--tracker", "tracker:7700", "--scene", "/data/shards/shard-2",
               "--peer-id", "peer2"]
-    depends_on: *after-scene-and-tracker
+    depends_on: *after-origin
     healthcheck: *peer-health
 
   # IBR_VIEWER_COMMAND replaces the arguments of `ibr` (split like a shell would), e.g.
@@ -158,6 +160,7 @@ services:
     command: ${IBR_VIEWER_COMMAND:---tls /tls/viewer view --tracker tracker:7700 --scene-name corridor --walk seed --listen 0.0.0.0:7702 --advertise viewer --out /out}
     volumes:
       - "${IBR_OUT:-./out}:/out"
+      - tls:/tls:ro
     depends_on:
       tracker:
         condition: service_healthy
