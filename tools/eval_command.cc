@@ -12,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "common/fs.h"
+#include "common/stats.h"
 #include "common/status.h"
 #include "render/metrics.h"
 #include "render/renderer.h"
@@ -49,13 +50,6 @@ struct ViewScore {
   double psnr = 0, ssim = 0, ms = 0;
   double psnr_covered = 0, ssim_covered = 0, coverage = 0;
 };
-
-double Median(std::vector<double> values) {
-  if (values.empty()) return 0;
-  std::sort(values.begin(), values.end());
-  const size_t n = values.size();
-  return n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
-}
 
 double Mean(const std::vector<ViewScore>& scores, double ViewScore::*field) {
   double sum = 0;
