@@ -10,6 +10,7 @@
 
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
+#include "scene/io/colmap.h"
 #include "scene/io/image_io.h"
 #include "scene/scene.h"
 
@@ -69,6 +70,21 @@ const fs::path& ScratchDir() {
     return new fs::path(pattern);
   }();
   return *dir;
+}
+
+void FuzzColmapModel(absl::string_view data, const char* subdir, const char* const names[3]) {
+  const std::filesystem::path dir = ScratchDir() / subdir;
+  std::filesystem::create_directories(dir);
+  const std::vector<std::string> parts = SplitParts(data, 3);
+  for (int i = 0; i < 3; ++i) {
+    if (i == 2 && parts[i].empty()) {
+      std::filesystem::remove(dir / names[i]);  // points3D is optional
+    } else {
+      PutFile(dir / names[i], parts[i]);
+    }
+  }
+  absl::StatusOr<ColmapModel> model = ReadColmapModel(dir);
+  if (model.ok()) (void)ColmapPinholeCameras(*model);
 }
 
 }  // namespace ibr::fuzz

@@ -32,6 +32,12 @@ void PutFile(const std::filesystem::path& path, absl::string_view data);
 // A fresh directory of this process under /dev/shm (or the temp dir), created once.
 const std::filesystem::path& ScratchDir();
 
+// The colmap_text and colmap_binary targets: the input's three parts written
+// as `names` (cameras, images, points3D; an empty points3D part: no such file,
+// it is optional) into `subdir` of the scratch directory, read with
+// ReadColmapModel and on to the pinhole cameras an import makes of it.
+void FuzzColmapModel(absl::string_view data, const char* subdir, const char* const names[3]);
+
 // In a request, this scene_id stands for the scene the target serves (its id
 // is a hash the seeds cannot know ahead), so that mutations reach past the
 // id check.
