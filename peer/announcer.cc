@@ -34,8 +34,18 @@ absl::StatusOr<std::unique_ptr<Announcer>> Announcer::Start(AnnouncerOptions opt
                                                absl::FormatDuration(o.connect_timeout)));
   }
   announcer->stub_ = v1::Tracker::NewStub(channel);
-  if (absl::Status status = announcer->AnnounceOnce(); !status.ok()) {
-    return Annotate(status, absl::StrCat("tracker ", o.tracker));
+  // A peer started before its origin finds the scene unknown and may not
+  // publish it itself: it waits for the origin, as long as for the tracker.
+  const absl::Time give_up = absl::Now() + o.connect_timeout;
+  for (bool said = false;; said = true) {
+    absl::Status status = announcer->AnnounceOnce();
+    if (status.ok()) break;
+    if (!absl::IsFailedPrecondition(status) || absl::Now() + kRetryInterval > give_up) {
+      return Annotate(status, absl::StrCat("tracker ", o.tracker));
+    }
+    LOG_IF(INFO, !said) << status.message() << "; waiting up to "
+                        << absl::FormatDuration(o.connect_timeout) << " for it";
+    absl::SleepFor(kRetryInterval);
   }
   LOG(INFO) << "announced to the tracker at " << o.tracker << " as '" << o.peer_id << "' ("
             << v1::Role_Name(o.role) << ") at " << o.address << "; renewing every "
@@ -76,6 +86,12 @@ absl::Status Announcer::AnnounceOnce() {
     grpc::ClientContext publish_context;
     SetDeadline(publish_context, kCallDeadline);
     if (grpc::Status s = stub_->PublishScene(&publish_context, publish, &published); !s.ok()) {
+      if (s.error_code() == grpc::StatusCode::PERMISSION_DENIED &&
+          options_.role != v1::ROLE_ORIGIN) {
+        return absl::FailedPreconditionError(absl::StrCat(
+            "the tracker does not know scene ", scene_id_, " ('", options_.manifest.name,
+            "') and only its origin may publish it (", s.error_message(), ")"));
+      }
       return Annotate(FromGrpc(s), "PublishScene");
     }
     LOG(INFO) << "published scene " << scene_id_ << " ('" << options_.manifest.name << "')";

@@ -36,7 +36,9 @@ class Announcer {
  public:
   // Publishes the scene if the tracker lacks it and announces once; an
   // unreachable tracker (within connect_timeout) is an UNAVAILABLE error that
-  // names its address.
+  // names its address. A peer that may not publish (under TLS only an origin
+  // may) waits up to connect_timeout for the origin to, then fails
+  // FAILED_PRECONDITION.
   static absl::StatusOr<std::unique_ptr<Announcer>> Start(AnnouncerOptions options);
   ~Announcer();  // Stop()
 

@@ -344,6 +344,37 @@ TEST_F(SwarmTest, PeersRepublishAndReannounceToARestartedTracker) {
   ExpectAllIntact(fetcher->FetchAll(all), all);
 }
 
+TEST_F(SwarmTest, PeerStartedBeforeItsOriginWaitsForItThenServes) {
+  StartTracker();
+  // Under TLS only the origin may publish: alone, a peer gives up after
+  // --tracker-wait-s and says why.
+  ChildProcess lonely({IbrBinary(), "--tls", Id("peer-1").string(), "peer", "--tracker", tracker(),
+                       "--scene", Shard(1).string(), "--peer-id", "peer-1", "--tracker-wait-s",
+                       "1"},
+                      Work("lonely.log"));
+  EXPECT_NE(lonely.Wait(15), 0) << lonely.log();
+  EXPECT_THAT(lonely.log(), ::testing::HasSubstr("only its origin may publish it"));
+
+  // Started first, it waits; the origin comes up; it announces and serves.
+  const fs::path port_file = Work("early.port");
+  ChildProcess early({IbrBinary(), "--tls", Id("peer-0").string(), "peer", "--tracker", tracker(),
+                      "--scene", Shard(0).string(), "--peer-id", "peer-0", "--port-file",
+                      port_file.string()},
+                     Work("early.log"));
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  ASSERT_TRUE(early.running()) << early.log();
+  EXPECT_FALSE(fs::exists(port_file)) << "announced before the scene was published";
+  StartOrigin();
+  EXPECT_NE(WaitForFile(port_file, 15), "") << early.log();
+  EXPECT_THAT(early.log(), ::testing::HasSubstr("waiting up to 10s for it"));
+  auto stub = v1::Tracker::NewStub(MakeChannel(tracker()));
+  grpc::ClientContext context;
+  v1::ListScenesResponse response;
+  ASSERT_TRUE(stub->ListScenes(&context, v1::ListScenesRequest(), &response).ok());
+  ASSERT_EQ(response.scenes_size(), 1);
+  EXPECT_EQ(response.scenes(0).live_peers(), 2u);
+}
+
 TEST_F(SwarmTest, PeerLeavesOnSigtermAndExitsCleanly) {
   StartTracker();
   ChildProcess& origin = StartOrigin();
