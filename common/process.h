@@ -25,6 +25,7 @@ class ChildProcess {
   // if a signal ended it), or -1 if it is still running.
   int Wait(double timeout_s);
   bool running();
+  int pid() const { return pid_; }
   std::string log() const;  // what it wrote so far
 
  private:

@@ -28,6 +28,7 @@ add_executable(ibr
   bench_cache.cc bench_cache.h
   bench_commands.cc
   bench_render.cc bench_render.h
+  bench_soak.cc bench_soak.h
   bench_transport.cc bench_transport.h
   main.cc
   plot.cc plot.h

@@ -2,6 +2,7 @@
 
 #include "tools/bench_cache.h"
 #include "tools/bench_render.h"
+#include "tools/bench_soak.h"
 #include "tools/bench_transport.h"
 #include "tools/commands.h"
 
@@ -59,15 +60,38 @@ void AddTransport(CLI::App& bench) {
   cmd->callback([options] { Finish(RunTransportBench(*options)); });
 }
 
+void AddSoak(CLI::App& bench) {
+  auto options = std::make_shared<SoakBenchOptions>();
+  CLI::App* cmd = bench.add_subcommand(
+      "soak",
+      "A swarm on loopback over mutual TLS under faults for --minutes: a tracker, an origin\n"
+      "and 4 shard peers, every server dropping 10% of its streams and one peer corrupting\n"
+      "half its images; shard peers killed (SIGKILL) and restarted at random; `ibr view`\n"
+      "clients joining, flying a walk and leaving; fetchers taking the whole scene again and\n"
+      "again, every file they deliver compared byte for byte with the scene's. Writes\n"
+      "OUT/summary.json, OUT/summary.md (images fetched, corrupt ones delivered, frames\n"
+      "rendered, crashes, RSS of the long-lived processes at start, after warm-up and at\n"
+      "the end), OUT/rss.csv (t_s,process,rss_kib) and the servers' logs in OUT/logs.\n"
+      "Exits non-zero on a crash or a corrupt file delivered. --quick runs 20 s.");
+  cmd->add_option("--out", options->out, "Directory to write the report into")->required();
+  cmd->add_option("--minutes", options->minutes, "How long the faults run")
+      ->capture_default_str();
+  cmd->add_flag("--quick", options->quick, "20 s on a small scene (smoke test)");
+  cmd->add_option("--seed", options->seed, "Seed of the kills, restarts and walks")
+      ->capture_default_str();
+  cmd->callback([options] { Finish(RunSoakBench(*options)); });
+}
+
 }  // namespace
 
 void AddBenchCommands(CLI::App& app) {
   CLI::App* bench =
-      app.add_subcommand("bench", "Benchmarks that write reports (cache, render, transport)");
+      app.add_subcommand("bench", "Benchmarks that write reports (cache, render, transport, soak)");
   bench->require_subcommand(1);
   AddCache(*bench);
   AddRender(*bench);
   AddTransport(*bench);
+  AddSoak(*bench);
 }
 
 }  // namespace ibr

@@ -28,7 +28,7 @@ TEST(Cli, EveryCommandHasHelp) {
   for (const std::string command :
        {"", "scene", "scene synth", "scene import", "scene import-colmap", "scene export",
         "scene info", "scene depth", "scene shard", "render", "eval", "bench", "bench cache",
-        "bench render", "bench transport", "tracker", "peer", "fetch", "scenes", "health", "view",
+        "bench render", "bench transport", "bench soak", "tracker", "peer", "fetch", "scenes", "health", "view",
         "demo", "swarm", "swarm init", "swarm issue"}) {
     const auto result = RunCommand(IbrBinary() + " " + command + " --help");
     EXPECT_EQ(result.exit_code, 0) << command << ": " << result.output;
@@ -442,6 +442,39 @@ TEST(Cli, BenchRenderQuickWritesItsReport) {
   auto png = ReadFile(dir / "pareto.png");
   ASSERT_TRUE(png.ok());
   EXPECT_TRUE(png->starts_with("\x89PNG"));
+}
+
+// The smoke test of `ibr bench soak`: the swarm under kills, drops and a
+// corrupting peer for 20 s; what was delivered is intact and nothing crashed.
+TEST(Cli, BenchSoakQuickDeliversOnlyIntactFilesAndWritesItsReport) {
+  TempDir dir;
+  auto bench = RunCommand(IbrBinary() + " bench soak --quick --out " + dir.path().string());
+  ASSERT_EQ(bench.exit_code, 0) << bench.output;
+  auto json = ReadFile(dir / "summary.json");
+  ASSERT_TRUE(json.ok());
+  for (const char* field : {"\"corrupt_delivered\": 0,", "\"crashes\": 0,"}) {
+    EXPECT_THAT(*json, HasSubstr(field)) << *json;
+  }
+  for (const char* field : {"images_delivered", "frames_rendered", "peer_kills"}) {
+    EXPECT_THAT(*json, ::testing::ContainsRegex(absl::StrCat("\"", field, "\": [1-9]")))
+        << *json;
+  }
+  for (const char* process : {"tracker", "origin", "peer-0", "bench (fetchers)"}) {
+    EXPECT_THAT(*json, HasSubstr(absl::StrCat("{\"process\": \"", process, "\", \"start\": ")));
+  }
+  auto rss = ReadFile(dir / "rss.csv");
+  ASSERT_TRUE(rss.ok());
+  std::vector<std::string> lines = absl::StrSplit(*rss, '\n', absl::SkipEmpty());
+  ASSERT_GT(lines.size(), 4u * 20);  // 4 processes sampled every 250 ms for 20 s
+  EXPECT_EQ(lines[0], "t_s,process,rss_kib");
+  for (size_t i = 1; i < lines.size(); ++i) {
+    EXPECT_THAT(lines[i], ::testing::MatchesRegex("[0-9.]+,[a-z0-9 ()-]+,[1-9][0-9]*")) << i;
+  }
+  auto summary = ReadFile(dir / "summary.md");
+  ASSERT_TRUE(summary.ok());
+  EXPECT_THAT(*summary, HasSubstr("0 corrupt images delivered: met; 0 crashes: met"));
+  EXPECT_TRUE(fs::exists(dir / "logs" / "tracker.log"));
+  EXPECT_FALSE(fs::exists(dir / "work")) << "the scene and identities are removed";
 }
 
 // The smoke test of `ibr bench transport`: a real peer and nginx on loopback.

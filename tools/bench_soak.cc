@@ -1,0 +1,614 @@
+#include "tools/bench_soak.h"
+
+#include <signal.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <random>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include <glog/logging.h>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/strip.h"
+#include "common/fs.h"
+#include "common/identity.h"
+#include "common/process.h"
+#include "common/stats.h"
+#include "common/status.h"
+#include "peer/grpc_fetcher.h"
+#include "proto/rpc.h"
+#include "render/scene_depth.h"
+#include "scene/io/shard.h"
+#include "scene/io/synth.h"
+#include "scene/scene.h"
+#include "tools/progress.h"
+
+namespace ibr {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+constexpr int kShardPeers = 4;  // besides the origin; each image on 2 of them
+constexpr int kSteadyPeer = 0;  // never killed: its RSS is measured
+constexpr int kCorruptPeer = kShardPeers - 1;
+constexpr double kDropShare = 0.1;     // of every server's Fetch streams
+constexpr double kCorruptShare = 0.5;  // of the corrupting peer's images
+constexpr int kViewers = 2;            // `ibr view` clients at any time
+constexpr int kFetchers = 2;           // in-process fetchers at any time
+constexpr int kViewerFrames = 40;
+
+std::string PeerName(int k) { return absl::StrCat("peer-", k); }
+
+double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+// VmRSS of a process in KiB; 0 if it is gone.
+int64_t RssKib(int pid) {
+  std::ifstream in(absl::StrCat("/proc/", pid, "/status"));
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmRSS:", 0) != 0) continue;
+    absl::string_view value = absl::StripSuffix(absl::StripAsciiWhitespace(line.substr(6)), "kB");
+    int64_t kib = 0;
+    return absl::SimpleAtoi(absl::StripAsciiWhitespace(value), &kib) ? kib : 0;
+  }
+  return 0;
+}
+
+// What went wrong, for summary.md; guarded by Report::mutex.
+struct Report {
+  std::mutex mutex;
+  std::vector<std::string> crashes;   // a process that ended without being told to
+  std::vector<std::string> problems;  // everything else that failed
+  void Crash(std::string what) {
+    std::lock_guard lock(mutex);
+    std::cerr << "bench soak: CRASH: " << what << "\n";
+    crashes.push_back(std::move(what));
+  }
+  void Problem(std::string what) {
+    std::lock_guard lock(mutex);
+    std::cerr << "bench soak: " << what << "\n";
+    if (problems.size() < 20) problems.push_back(std::move(what));
+  }
+};
+
+// The last lines of a log, for a crash report.
+std::string Tail(const std::string& log) {
+  size_t start = log.size();
+  for (int lines = 0; lines < 4 && start > 0; ++lines) start = log.rfind('\n', start - 2) + 1;
+  return std::string(absl::StripAsciiWhitespace(log.substr(start == std::string::npos ? 0 : start)));
+}
+
+// The swarm's servers as child processes, each with its identity (--tls).
+class Swarm {
+ public:
+  Swarm(fs::path ids, fs::path logs, fs::path scene, fs::path shards, std::string ibr)
+      : ids_(std::move(ids)),
+        logs_(std::move(logs)),
+        scene_(std::move(scene)),
+        shards_(std::move(shards)),
+        ibr_(std::move(ibr)) {}
+
+  absl::Status StartTracker() {
+    IBR_ASSIGN_OR_RETURN(ServerProcess server,
+                         Start("tracker", "tracker",
+                               {"tracker", "--listen", "127.0.0.1:0", "--announce-interval-ms",
+                                "300", "--lease-ttl-ms", "1500"}));
+    tracker_ = absl::StrCat("127.0.0.1:", server.port);
+    tracker_process_ = std::move(server.process);
+    return absl::OkStatus();
+  }
+  absl::Status StartOrigin() {
+    IBR_ASSIGN_OR_RETURN(ServerProcess server,
+                         Start("origin", "origin", PeerArgs("origin", scene_, 0, {"--origin"})));
+    origin_ = std::move(server.process);
+    return absl::OkStatus();
+  }
+  // Shard peer k, as incarnation `life` (its log file).
+  absl::Status StartPeer(int k, int life) {
+    std::vector<std::string> extra;
+    if (k == kCorruptPeer) extra = {"--fault-corrupt", absl::StrCat(kCorruptShare)};
+    IBR_ASSIGN_OR_RETURN(
+        ServerProcess server,
+        Start(PeerName(k), absl::StrCat(PeerName(k), ".", life),
+              PeerArgs(PeerName(k), shards_ / absl::StrCat("shard-", k), 100 * (k + 1) + life,
+                       extra)));
+    peers_[k] = std::move(server.process);
+    return absl::OkStatus();
+  }
+  ChildProcess* peer(int k) { return peers_[k].get(); }
+  void StopPeer(int k) { peers_[k].reset(); }  // SIGKILL
+  ChildProcess& tracker_process() { return *tracker_process_; }
+  ChildProcess& origin() { return *origin_; }
+  const std::string& tracker() const { return tracker_; }
+
+  // `ibr view` as a viewer identity: a walk of kViewerFrames frames.
+  std::unique_ptr<ChildProcess> StartViewer(int run, uint64_t seed, const fs::path& out) const {
+    return std::make_unique<ChildProcess>(
+        std::vector<std::string>{ibr_, "--tls", (ids_ / "viewer").string(), "view", "--tracker",
+                                 tracker_, "--scene-name", "corridor", "--walk", "random",
+                                 "--seed", absl::StrCat(seed), "--frames",
+                                 absl::StrCat(kViewerFrames), "--width", "96", "--fps", "0",
+                                 "--out", out.string()},
+        logs_ / absl::StrCat("view-", run, ".log"));
+  }
+
+ private:
+  std::vector<std::string> PeerArgs(const std::string& id, const fs::path& scene,
+                                    int fault_seed, const std::vector<std::string>& extra) const {
+    std::vector<std::string> args = {"peer",         "--tracker",
+                                     tracker_,       "--scene",
+                                     scene.string(), "--peer-id",
+                                     id,             "--fault-drop",
+                                     absl::StrCat(kDropShare), "--fault-seed",
+                                     absl::StrCat(fault_seed)};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return args;
+  }
+  absl::StatusOr<ServerProcess> Start(const std::string& identity, const std::string& log_name,
+                                      std::vector<std::string> args) const {
+    args.insert(args.begin(), {ibr_, "--tls", (ids_ / identity).string()});
+    return StartServerProcess(args, logs_, log_name, 20);
+  }
+
+  fs::path ids_, logs_, scene_, shards_;
+  std::string ibr_;
+  std::string tracker_;
+  std::unique_ptr<ChildProcess> tracker_process_, origin_;
+  std::unique_ptr<ChildProcess> peers_[kShardPeers];
+};
+
+// Counters shared by the loops.
+struct Counts {
+  std::atomic<int64_t> fetcher_rounds{0};
+  std::atomic<int64_t> images_delivered{0};  // handed over by a fetcher as verified
+  std::atomic<int64_t> images_identical{0};  // of those, byte for byte the scene's file
+  std::atomic<int64_t> depth_delivered{0};
+  std::atomic<int64_t> depth_identical{0};
+  std::atomic<int64_t> fetch_failed{0};      // images a fetcher gave up on
+  std::atomic<int64_t> corrupt_rejected{0};  // images a fetcher caught by SHA-256
+  std::atomic<int64_t> streams{0};
+  std::atomic<int64_t> viewer_runs{0};
+  std::atomic<int64_t> viewer_failures{0};  // exited with an error
+  std::atomic<int64_t> frames{0};           // rendered, from the viewers' summary.json
+  std::atomic<int64_t> viewer_fetch_failed{0};
+  int64_t kills = 0;
+  int64_t restart_failures = 0;
+};
+
+// The scene's files, to compare what a fetcher delivers against.
+struct Originals {
+  std::vector<std::string> images;  // by manifest index
+  std::vector<std::string> depth;   // "" where the image has no map
+};
+
+absl::StatusOr<Originals> ReadOriginals(const fs::path& scene, const SceneManifest& manifest) {
+  Originals originals;
+  for (const ReferenceImage& image : manifest.images) {
+    IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(scene / "images" / image.name));
+    originals.images.push_back(std::move(bytes));
+    std::string depth;
+    if (image.depth) {
+      IBR_ASSIGN_OR_RETURN(depth, ReadFile(scene / kDepthDirName / DepthMapName(image.id)));
+    }
+    originals.depth.push_back(std::move(depth));
+  }
+  return originals;
+}
+
+// A fetcher joins (a fresh GrpcFetcher, as `ibr fetch` makes), takes the
+// whole scene, compares every delivered byte and leaves; again until the end.
+void FetcherLoop(const std::string& tracker, const SceneManifest& manifest,
+                 const Originals& originals, Clock::time_point end, Counts& counts,
+                 Report& report) {
+  std::vector<int> all(manifest.images.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  while (Clock::now() < end) {
+    GrpcFetcherOptions options;
+    options.tracker = tracker;
+    options.manifest = manifest;
+    absl::StatusOr<std::unique_ptr<GrpcFetcher>> fetcher = GrpcFetcher::Create(options);
+    if (!fetcher.ok()) {
+      report.Problem(absl::StrCat("fetcher: ", fetcher.status().ToString()));
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+      continue;
+    }
+    const std::vector<absl::StatusOr<FetchedImage>> results = (*fetcher)->FetchAll(all);
+    for (size_t i = 0; i < results.size(); ++i) {
+      if (!results[i].ok()) {
+        ++counts.fetch_failed;
+        report.Problem(absl::StrCat("fetch of ", manifest.images[i].name, ": ",
+                                    results[i].status().ToString()));
+        continue;
+      }
+      ++counts.images_delivered;
+      counts.images_identical += *results[i]->image == originals.images[i];
+      if (results[i]->depth) {
+        ++counts.depth_delivered;
+        counts.depth_identical += *results[i]->depth == originals.depth[i];
+      }
+    }
+    const FetcherStats stats = (*fetcher)->stats();
+    for (const SourceStats& source : stats.sources) counts.corrupt_rejected += source.corrupt;
+    counts.streams += stats.requests;
+    ++counts.fetcher_rounds;
+  }
+}
+
+int64_t JsonInt(const std::string& json, const std::string& key) {
+  const size_t at = json.find(absl::StrCat("\"", key, "\": "));
+  if (at == std::string::npos) return -1;
+  int64_t value = -1;
+  const size_t start = at + key.size() + 4;
+  (void)absl::SimpleAtoi(json.substr(start, json.find_first_of(",\n}", start) - start), &value);
+  return value;
+}
+
+// Viewers join, fly a walk of kViewerFrames frames and leave; the last one
+// starts no later than `last_start`.
+void ViewerLoop(const Swarm& swarm, int slot, const fs::path& work, uint64_t seed,
+                Clock::time_point last_start, Counts& counts, Report& report) {
+  for (int run = slot; Clock::now() < last_start; run += kViewers) {
+    const fs::path out = work / absl::StrCat("view-", run);
+    std::unique_ptr<ChildProcess> viewer = swarm.StartViewer(run, seed + run, out);
+    const int code = viewer->Wait(300);
+    ++counts.viewer_runs;
+    if (code < 0) {
+      report.Problem(absl::StrCat("viewer ", run, " still running after 300 s: killed"));
+      ++counts.viewer_failures;
+    } else if (code >= 128) {
+      report.Crash(absl::StrCat("viewer ", run, " (signal ", code - 128, "): ", Tail(viewer->log())));
+    } else if (code != 0) {
+      ++counts.viewer_failures;
+      report.Problem(absl::StrCat("viewer ", run, " exit ", code, ": ", Tail(viewer->log())));
+    } else if (absl::StatusOr<std::string> summary = ReadFile(out / "summary.json");
+               summary.ok()) {
+      counts.frames += std::max<int64_t>(0, JsonInt(*summary, "frames"));
+      counts.viewer_fetch_failed += std::max<int64_t>(0, JsonInt(*summary, "failed"));
+    } else {
+      ++counts.viewer_failures;
+      report.Problem(absl::StrCat("viewer ", run, ": ", summary.status().ToString()));
+    }
+    std::error_code ignored;
+    fs::remove_all(out, ignored);
+  }
+}
+
+// RSS samples of one long-lived process.
+struct RssSeries {
+  std::string process;
+  int pid = 0;
+  std::vector<std::pair<double, int64_t>> samples;  // (seconds since the start, KiB)
+  // Medians of the samples in [from, to) seconds.
+  int64_t MedianIn(double from, double to) const {
+    std::vector<double> values;
+    for (const auto& [t, kib] : samples) {
+      if (t >= from && t < to && kib > 0) values.push_back(static_cast<double>(kib));
+    }
+    return values.empty() ? 0 : static_cast<int64_t>(Median(values));
+  }
+};
+
+absl::Status MakeIdentities(const fs::path& ids) {
+  IBR_RETURN_IF_ERROR(CreateSwarmCa(ids / "ca"));
+  std::vector<std::pair<std::string, SwarmRole>> names = {{"tracker", SwarmRole::kTracker},
+                                                          {"origin", SwarmRole::kOrigin},
+                                                          {"viewer", SwarmRole::kViewer},
+                                                          {"soak", SwarmRole::kViewer}};
+  for (int k = 0; k < kShardPeers; ++k) names.emplace_back(PeerName(k), SwarmRole::kPeer);
+  for (const auto& [name, role] : names) {
+    IssueOptions issue;
+    issue.ca = ids / "ca";
+    issue.role = role;
+    issue.name = name;
+    issue.out = ids / name;
+    IBR_RETURN_IF_ERROR(IssueIdentity(issue));
+  }
+  return absl::OkStatus();
+}
+
+struct Setup {
+  fs::path scene, shards;
+  SceneManifest manifest;
+};
+
+absl::StatusOr<Setup> MakeScene(const fs::path& work, bool quick) {
+  std::cerr << "bench soak: building the corridor scene, its depth maps and 4 shards\n";
+  SynthOptions synth;
+  synth.preset = "corridor";
+  synth.width = quick ? 160 : 320;
+  synth.height = quick ? 120 : 240;
+  synth.supersample = 1;
+  synth.out = work / "scene";
+  IBR_RETURN_IF_ERROR(WriteSynthScene(synth).status());
+  IBR_RETURN_IF_ERROR(ComputeSceneDepth(synth.out, {}).status());
+  ShardOptions shard;
+  shard.scene = synth.out;
+  shard.peers = kShardPeers;
+  shard.replication = 2;
+  shard.out = work / "shards";
+  IBR_RETURN_IF_ERROR(WriteShards(shard).status());
+  IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(synth.out));
+  return Setup{synth.out, shard.out, scene.manifest};
+}
+
+struct Results {
+  double seconds = 0;
+  double warmup_s = 0;
+  Counts* counts = nullptr;
+  Report* report = nullptr;
+  std::vector<RssSeries> rss;
+};
+
+// RSS figures of a series: after the start, at the end of the warm-up, at the end.
+struct RssFigures {
+  int64_t start = 0, warm = 0, end = 0;
+  double growth = 0;  // end / warm - 1
+};
+RssFigures FiguresOf(const RssSeries& series, double seconds, double warmup_s) {
+  const double window = std::max(2.0, 0.1 * seconds);
+  RssFigures f;
+  f.start = series.samples.empty() ? 0 : series.samples.front().second;
+  f.warm = series.MedianIn(warmup_s, warmup_s + window);
+  f.end = series.MedianIn(seconds - window, seconds + 1);
+  f.growth = f.warm > 0 ? static_cast<double>(f.end) / f.warm - 1 : 0;
+  return f;
+}
+
+constexpr double kRssGrowthGoal = 0.10;
+
+std::string SummaryJson(const Results& r) {
+  const Counts& c = *r.counts;
+  const int64_t corrupt = (c.images_delivered - c.images_identical) +
+                          (c.depth_delivered - c.depth_identical);
+  std::string json = "{\n";
+  absl::StrAppendFormat(&json, "  \"seconds\": %.1f,\n  \"warmup_s\": %.1f,\n", r.seconds,
+                        r.warmup_s);
+  absl::StrAppendFormat(&json,
+                        "  \"fetcher_rounds\": %d,\n  \"images_delivered\": %d,\n"
+                        "  \"images_identical\": %d,\n  \"depth_delivered\": %d,\n"
+                        "  \"depth_identical\": %d,\n  \"corrupt_delivered\": %d,\n"
+                        "  \"corrupt_rejected\": %d,\n  \"fetch_failed\": %d,\n"
+                        "  \"streams\": %d,\n",
+                        c.fetcher_rounds.load(), c.images_delivered.load(),
+                        c.images_identical.load(), c.depth_delivered.load(),
+                        c.depth_identical.load(), corrupt, c.corrupt_rejected.load(),
+                        c.fetch_failed.load(), c.streams.load());
+  absl::StrAppendFormat(&json,
+                        "  \"viewer_runs\": %d,\n  \"viewer_failures\": %d,\n"
+                        "  \"frames_rendered\": %d,\n  \"viewer_fetch_failed\": %d,\n"
+                        "  \"peer_kills\": %d,\n  \"restart_failures\": %d,\n"
+                        "  \"crashes\": %d,\n",
+                        c.viewer_runs.load(), c.viewer_failures.load(), c.frames.load(),
+                        c.viewer_fetch_failed.load(), c.kills, c.restart_failures,
+                        r.report->crashes.size());
+  json += "  \"rss_kib\": [";
+  for (size_t i = 0; i < r.rss.size(); ++i) {
+    const RssFigures f = FiguresOf(r.rss[i], r.seconds, r.warmup_s);
+    absl::StrAppendFormat(&json,
+                          "%s\n    {\"process\": \"%s\", \"start\": %d, \"warm\": %d, "
+                          "\"end\": %d, \"growth\": %.4f}",
+                          i ? "," : "", r.rss[i].process, f.start, f.warm, f.end, f.growth);
+  }
+  json += "\n  ]\n}\n";
+  return json;
+}
+
+std::string SummaryMd(const Results& r) {
+  const Counts& c = *r.counts;
+  const int64_t corrupt = (c.images_delivered - c.images_identical) +
+                          (c.depth_delivered - c.depth_identical);
+  std::string md = absl::StrFormat(
+      "# ibr bench soak\n\n"
+      "A swarm on loopback over mutual TLS for %.0f s: a tracker, an origin and %d shard "
+      "peers (each image on 2), every server dropping %.0f%% of its Fetch streams mid-transfer "
+      "and %s also serving %.0f%% of its images with a flipped byte; shard peers other than "
+      "%s killed (SIGKILL) and restarted at random; %d `ibr view` clients at a time joining, "
+      "flying a random walk of %d frames and leaving; %d fetchers in the bench process taking "
+      "the whole scene again and again, each a fresh client, every image and depth map they "
+      "deliver compared byte for byte with the scene's file.\n\n",
+      r.seconds, kShardPeers, kDropShare * 100, PeerName(kCorruptPeer), kCorruptShare * 100,
+      PeerName(kSteadyPeer), kViewers, kViewerFrames, kFetchers);
+  absl::StrAppendFormat(
+      &md,
+      "| measure | value |\n|---|---:|\n"
+      "| whole-scene fetches | %d |\n| images delivered (all compared) | %d |\n"
+      "| depth maps delivered (all compared) | %d |\n| **corrupt delivered** | **%d** |\n"
+      "| corrupt images caught by SHA-256 | %d |\n| images given up on | %d |\n"
+      "| Fetch streams | %d |\n| viewer runs (failed) | %d (%d) |\n"
+      "| frames rendered | %d |\n| peer kills (restarts failed) | %d (%d) |\n"
+      "| **crashes** | **%zu** |\n\n",
+      c.fetcher_rounds.load(), c.images_delivered.load(), c.depth_delivered.load(), corrupt,
+      c.corrupt_rejected.load(), c.fetch_failed.load(), c.streams.load(), c.viewer_runs.load(),
+      c.viewer_failures.load(), c.frames.load(), c.kills, c.restart_failures,
+      r.report->crashes.size());
+  absl::StrAppendFormat(&md,
+                        "RSS (KiB; medians of the samples in the first 10%% of the run after "
+                        "a warm-up of %.0f s, and in the last 10%%):\n\n"
+                        "| process | at start | after warm-up | at end | growth |\n"
+                        "|---|---:|---:|---:|---:|\n",
+                        r.warmup_s);
+  bool rss_ok = true;
+  for (const RssSeries& series : r.rss) {
+    const RssFigures f = FiguresOf(series, r.seconds, r.warmup_s);
+    rss_ok = rss_ok && f.growth < kRssGrowthGoal;
+    absl::StrAppendFormat(&md, "| %s | %d | %d | %d | %+.1f%% |\n", series.process, f.start,
+                          f.warm, f.end, 100 * f.growth);
+  }
+  const auto verdict = [](bool met) { return met ? "met" : "NOT met"; };
+  absl::StrAppendFormat(&md,
+                        "\nGoals: 0 corrupt images delivered: %s; 0 crashes: %s; RSS growth "
+                        "after the warm-up under %.0f%% in every long-lived process: %s.\n",
+                        verdict(corrupt == 0), verdict(r.report->crashes.empty()),
+                        100 * kRssGrowthGoal, verdict(rss_ok));
+  if (!r.report->crashes.empty()) {
+    md += "\nCrashes:\n\n";
+    for (const std::string& crash : r.report->crashes) md += "- " + crash + "\n";
+  }
+  if (!r.report->problems.empty()) {
+    md += "\nOther failures (the first 20):\n\n";
+    for (const std::string& problem : r.report->problems) md += "- " + problem + "\n";
+  }
+  return md;
+}
+
+std::string RssCsv(const std::vector<RssSeries>& rss) {
+  std::string csv = "t_s,process,rss_kib\n";
+  for (const RssSeries& series : rss) {
+    for (const auto& [t, kib] : series.samples) {
+      absl::StrAppendFormat(&csv, "%.1f,%s,%d\n", t, series.process, kib);
+    }
+  }
+  return csv;
+}
+
+}  // namespace
+
+absl::Status RunSoakBench(const SoakBenchOptions& options) {
+  if (!(options.minutes > 0 && options.minutes <= 24 * 60)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--minutes must be in (0, 1440], got ", options.minutes));
+  }
+  const double seconds = options.quick ? 20 : options.minutes * 60;
+  const fs::path out = fs::absolute(options.out);
+  const fs::path work = out / "work";
+  const fs::path logs = out / "logs";
+  std::error_code ignored;
+  fs::remove_all(work, ignored);
+  fs::remove_all(logs, ignored);
+  IBR_RETURN_IF_ERROR(CreateDirectories(work));
+  IBR_RETURN_IF_ERROR(CreateDirectories(logs));
+
+  IBR_ASSIGN_OR_RETURN(Setup setup, MakeScene(work, options.quick));
+  IBR_ASSIGN_OR_RETURN(Originals originals, ReadOriginals(setup.scene, setup.manifest));
+  const fs::path ids = work / "ids";
+  IBR_RETURN_IF_ERROR(MakeIdentities(ids));
+  IBR_RETURN_IF_ERROR(UseTls(ids / "soak", /*require_client_cert=*/false));
+
+  auto swarm_owner = std::make_unique<Swarm>(ids, logs, setup.scene, setup.shards,
+                                             fs::read_symlink("/proc/self/exe").string());
+  Swarm& swarm = *swarm_owner;
+  IBR_RETURN_IF_ERROR(swarm.StartTracker());
+  IBR_RETURN_IF_ERROR(swarm.StartOrigin());
+  std::vector<int> lives(kShardPeers, 0);
+  for (int k = 0; k < kShardPeers; ++k) IBR_RETURN_IF_ERROR(swarm.StartPeer(k, 0));
+
+  Counts counts;
+  Report report;
+  const Clock::time_point start = Clock::now();
+  const Clock::time_point end = start + std::chrono::duration_cast<Clock::duration>(
+                                            std::chrono::duration<double>(seconds));
+  // A viewer takes a few seconds: the last starts early enough to end near `end`.
+  const Clock::time_point last_viewer = end - std::chrono::seconds(options.quick ? 5 : 15);
+  std::cerr << absl::StrFormat("bench soak: %.0f s of faults; logs in %s\n", seconds,
+                               logs.string());
+
+  // The fetchers' warnings (every dropped stream, every ban) would bury the
+  // progress: this process reports errors only; the servers log to logs/.
+  if (FLAGS_v == 0) FLAGS_minloglevel = google::GLOG_ERROR;
+  std::vector<std::thread> loops;
+  for (int f = 0; f < kFetchers; ++f) {
+    loops.emplace_back(FetcherLoop, swarm.tracker(), std::cref(setup.manifest),
+                       std::cref(originals), end, std::ref(counts), std::ref(report));
+  }
+  for (int v = 0; v < kViewers; ++v) {
+    loops.emplace_back(ViewerLoop, std::cref(swarm), v, work, options.seed * 1000, last_viewer,
+                       std::ref(counts), std::ref(report));
+  }
+
+  // RSS of the processes that live through the whole run, sampled every
+  // second by this thread, which also runs the kills.
+  std::vector<RssSeries> rss = {{"tracker", swarm.tracker_process().pid(), {}},
+                                {"origin", swarm.origin().pid(), {}},
+                                {PeerName(kSteadyPeer), swarm.peer(kSteadyPeer)->pid(), {}},
+                                {"bench (fetchers)", static_cast<int>(getpid()), {}}};
+  std::mt19937_64 random(options.seed);
+  const auto uniform = [&](double lo, double hi) {
+    return std::uniform_real_distribution<double>(lo, hi)(random);
+  };
+  const double kill_lo = options.quick ? 2 : 4, kill_hi = options.quick ? 4 : 10;
+  Clock::time_point next_kill = start + std::chrono::milliseconds(
+                                            static_cast<int>(1000 * uniform(kill_lo, kill_hi)));
+  int dead = -1;  // the shard peer now down, if any
+  Clock::time_point restart_at;
+  Progress progress("bench soak");
+  while (Clock::now() < end) {
+    const double t = Seconds(Clock::now() - start);
+    for (RssSeries& series : rss) series.samples.emplace_back(t, RssKib(series.pid));
+    progress.Update(static_cast<int>(t), static_cast<int>(seconds));
+    for (int k = 0; k < kShardPeers; ++k) {
+      if (k != dead && swarm.peer(k) != nullptr && !swarm.peer(k)->running()) {
+        report.Crash(absl::StrCat(PeerName(k), " exited (", swarm.peer(k)->Wait(0),
+                                  ") without being killed: ", Tail(swarm.peer(k)->log())));
+        swarm.StopPeer(k);
+      }
+    }
+    if (dead >= 0 && Clock::now() >= restart_at) {
+      if (absl::Status status = swarm.StartPeer(dead, ++lives[dead]); !status.ok()) {
+        ++counts.restart_failures;
+        report.Problem(absl::StrCat("restart of ", PeerName(dead), ": ", status.ToString()));
+      }
+      dead = -1;
+    }
+    if (dead < 0 && Clock::now() >= next_kill) {
+      // Any shard peer but the steady one, the corrupting one included.
+      dead = 1 + static_cast<int>(uniform(0, kShardPeers - 1));
+      if (swarm.peer(dead) != nullptr) {
+        swarm.StopPeer(dead);
+        ++counts.kills;
+      }
+      restart_at = Clock::now() + std::chrono::milliseconds(static_cast<int>(1000 * uniform(0.3, 2)));
+      next_kill = Clock::now() + std::chrono::milliseconds(
+                                     static_cast<int>(1000 * uniform(kill_lo, kill_hi)));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(options.quick ? 250 : 1000));
+  }
+  const double final_t = Seconds(Clock::now() - start);
+  for (RssSeries& series : rss) series.samples.emplace_back(final_t, RssKib(series.pid));
+  std::cerr << "bench soak: waiting for the last viewers and fetchers\n";
+  for (std::thread& loop : loops) loop.join();
+  for (auto [name, process] : {std::pair<std::string, ChildProcess*>{"tracker", &swarm.tracker_process()},
+                               {"origin", &swarm.origin()},
+                               {PeerName(kSteadyPeer), swarm.peer(kSteadyPeer)}}) {
+    if (process == nullptr || !process->running()) {
+      report.Crash(absl::StrCat(name, " is not running at the end",
+                                process ? ": " + Tail(process->log()) : ""));
+    }
+  }
+
+  Results results;
+  results.seconds = final_t;
+  results.warmup_s = std::min(60.0, 0.25 * seconds);
+  results.counts = &counts;
+  results.report = &report;
+  results.rss = std::move(rss);
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "summary.json", SummaryJson(results)));
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "summary.md", SummaryMd(results)));
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "rss.csv", RssCsv(results.rss)));
+  swarm_owner.reset();  // the servers go before their files
+  fs::remove_all(work, ignored);
+  std::cout << SummaryMd(results);
+  std::cout << "wrote " << (out / "summary.json").string() << ", summary.md, rss.csv\n";
+  const int64_t corrupt = (counts.images_delivered - counts.images_identical) +
+                          (counts.depth_delivered - counts.depth_identical);
+  if (!report.crashes.empty() || corrupt > 0) {
+    return absl::InternalError(absl::StrFormat(
+        "soak: %d crashes and %d corrupt files delivered (summary.md lists them)",
+        report.crashes.size(), corrupt));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace ibr

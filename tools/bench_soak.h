@@ -1,0 +1,29 @@
+#ifndef IBR_TOOLS_BENCH_SOAK_H_
+#define IBR_TOOLS_BENCH_SOAK_H_
+
+#include <cstdint>
+#include <filesystem>
+
+#include "absl/status/status.h"
+
+namespace ibr {
+
+struct SoakBenchOptions {
+  std::filesystem::path out;  // gets summary.json, summary.md, rss.csv and logs/
+  double minutes = 10;        // of faults, after the set-up
+  bool quick = false;         // 20 s on a small scene: the smoke test
+  uint64_t seed = 1;          // of the kills, restarts and walks
+};
+
+// `ibr bench soak`: a swarm on loopback over mutual TLS (a tracker, an origin
+// and shard peers, every one dropping 10% of its streams, one of them also
+// corrupting images) is run for `minutes` while shard peers are killed and
+// restarted at random, `ibr view` clients join, fly a walk and leave, and
+// fetchers in this process take the whole scene again and again, each image
+// they are handed compared byte for byte with the scene's file. Reports what
+// was fetched and rendered, any crash, and the RSS of the long-lived processes.
+absl::Status RunSoakBench(const SoakBenchOptions& options);
+
+}  // namespace ibr
+
+#endif  // IBR_TOOLS_BENCH_SOAK_H_
