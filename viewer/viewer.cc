@@ -90,6 +90,9 @@ class ViewerSession {
   // As a player buffers before playing: waits, at most startup_wait_s, for
   // the first viewpoint's texture set to fill. Afterwards no frame waits.
   void WaitForFirstTexture(const Camera& target);
+  // The virtual camera of a request: the scene camera's intrinsics scaled to
+  // its width (or the options' width).
+  Camera TargetOf(const ViewRequest& request) const;
   // The buffer's texture set for a viewpoint: the buffer manager's step for
   // it (promote what has arrived, require what is missing) is local work on
   // its thread, microseconds; nothing here waits on the network.
@@ -105,7 +108,6 @@ class ViewerSession {
   const SceneManifest manifest_;
   const std::string peer_id_;
   const int texture_slots_;      // references per rendering
-  const Intrinsics intrinsics_;  // of the virtual camera
   const double focus_depth_;     // of its viewpoints: the scene's mid depth, scene units
   RenderOptions render_;         // options.render for these slots and the scene's depth range
   ImageStore store_;             // every image fetched, served to others
@@ -139,7 +141,6 @@ ViewerSession::ViewerSession(const ViewerOptions& options, Clock::time_point joi
                : ProcessTls() != nullptr && !ProcessTls()->name.empty() ? ProcessTls()->name
                                                                       : absl::StrCat("viewer-", getpid())),
       texture_slots_(std::clamp(options.render.refs, 1, static_cast<int>(manifest_.images.size()))),
-      intrinsics_(ScaledIntrinsics(manifest_.cameras.front().intrinsics, options.width)),
       focus_depth_(std::sqrt(manifest_.depth_range.near * manifest_.depth_range.far)),
       render_(options.render),
       store_(manifest_),
@@ -243,6 +244,12 @@ void ViewerSession::WaitForFirstTexture(const Camera& target) {
   }
 }
 
+Camera ViewerSession::TargetOf(const ViewRequest& request) const {
+  return Camera(ScaledIntrinsics(manifest_.cameras.front().intrinsics,
+                                 request.width > 0 ? request.width : options_.width),
+                request.cam_from_world);
+}
+
 std::shared_ptr<const TextureSet> ViewerSession::TextureFor(const Camera& target) {
   service_->SetViewpoint(ViewOf(target, focus_depth_));
   service_->WaitIdle();
@@ -280,27 +287,28 @@ ViewerFrame ViewerSession::RenderFrame(int index, const Camera& target, const Te
     frame.bgr = result->bgr;
     frame.method = RenderMethodName(result->method);
   } else {
-    frame.bgr = cv::Mat::zeros(intrinsics_.height, intrinsics_.width, CV_8UC3);
+    frame.bgr = cv::Mat::zeros(target.height(), target.width(), CV_8UC3);
     frame.method = absl::StrCat("none: ", result.status().message());
   }
   frame.ms = Ms(Clock::now() - start);
   service_->Rendered();
   const FetcherStats stats = fetcher_->stats();
   frame.requests_in_flight = stats.images - stats.arrived - stats.failed - stats.cancels;
+  frame.bytes_fetched = stats.bytes;
   return frame;
 }
 
 absl::StatusOr<ViewerSummary> ViewerSession::Run(const FrameCallback& on_frame) {
-  std::optional<Rigid3d> pose = options_.next_pose(0, manifest_);
-  if (!pose) return absl::InvalidArgumentError("the camera path is empty");
-  WaitForFirstTexture(Camera(intrinsics_, *pose));
+  std::optional<ViewRequest> request = options_.next_pose(0, manifest_);
+  if (!request) return absl::InvalidArgumentError("the camera path is empty");
+  WaitForFirstTexture(TargetOf(*request));
   const double startup_ms = Ms(Clock::now() - joined_);
 
   FrameStatistics statistics;
   FramePacer pacer(options_.fps, Clock::now());
   Clock::time_point last_shown;
-  for (int index = 0; pose; pose = options_.next_pose(++index, manifest_)) {
-    const Camera target(intrinsics_, *pose);
+  for (int index = 0; request; request = options_.next_pose(++index, manifest_)) {
+    const Camera target = TargetOf(*request);
     ViewerFrame frame = RenderFrame(index, target, *TextureFor(target));
     std::this_thread::sleep_until(pacer.Show(Clock::now()));
     const Clock::time_point shown = Clock::now();

@@ -19,13 +19,21 @@
 
 namespace ibr {
 
+// The next frame to render: where from, and at what size.
+struct ViewRequest {
+  ViewRequest(const Rigid3d& cam_from_world, int width = 0)  // NOLINT: a pose is a request
+      : cam_from_world(cam_from_world), width(width) {}
+  Rigid3d cam_from_world;
+  int width = 0;  // of the rendered view, pixels (the height follows); 0: ViewerOptions::width
+};
+
 struct ViewerOptions {
   std::string tracker;     // host:port
   std::string scene_id;    // or, if empty,
   std::string scene_name;  // the scene's name at the tracker
-  // The next pose to render, given the frame number and the scene; nullopt
+  // The next view to render, given the frame number and the scene; nullopt
   // ends the session. Called on the render thread.
-  std::function<std::optional<Rigid3d>(int frame, const SceneManifest& manifest)> next_pose;
+  std::function<std::optional<ViewRequest>(int frame, const SceneManifest& manifest)> next_pose;
   int width = 0;  // of the virtual camera (the scene camera's intrinsics scaled); 0: as is
   RenderOptions render;  // method etc.; refs = texture slots; depth range from the scene
   int communication_slots = 6;
@@ -57,6 +65,7 @@ struct ViewerFrame {
   std::vector<ImageId> texture;
   std::string method;  // what ran, and why (auto)
   int requests_in_flight = 0;
+  uint64_t bytes_fetched = 0;  // by the viewer so far, images and depth maps
 };
 
 struct ViewerSummary {
