@@ -43,7 +43,7 @@ find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
 find_package(absl CONFIG REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio highgui)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio)
 find_package(OpenSSL REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(glog CONFIG REQUIRED)
@@ -51,6 +51,20 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 CONFIG REQUIRED)
 find_package(OpenMP REQUIRED)
 find_package(benchmark CONFIG REQUIRED)
+# The viewer's window: GLFW, OpenGL (fixed function, 2.1) and Dear ImGui, whose
+# Debian package is a static library with its GLFW and OpenGL 2 backends and
+# no CMake config; it uses the system's stb.
+find_package(glfw3 3.3 CONFIG REQUIRED)
+set(OpenGL_GL_PREFERENCE GLVND)
+find_package(OpenGL REQUIRED)
+find_path(IMGUI_INCLUDE_DIR imgui.h PATH_SUFFIXES imgui REQUIRED)
+find_library(IMGUI_LIBRARY imgui REQUIRED)
+find_library(STB_LIBRARY stb REQUIRED)
+add_library(imgui::imgui STATIC IMPORTED)
+set_target_properties(imgui::imgui PROPERTIES
+  IMPORTED_LOCATION ${IMGUI_LIBRARY}
+  INTERFACE_INCLUDE_DIRECTORIES ${IMGUI_INCLUDE_DIR}
+  INTERFACE_LINK_LIBRARIES "${STB_LIBRARY};glfw;OpenGL::GL")
 if(IBR_BUILD_TESTS)
   find_package(GTest CONFIG REQUIRED)
 endif()

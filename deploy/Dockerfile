@@ -71,7 +71,5 @@ RUN apt-get update -q \
 COPY --from=build /usr/local/bin/ibr /usr/local/bin/ibr
 RUN ! ldd /usr/local/bin/ibr | grep 'not found' && ibr --help >/dev/null
 USER ibr
-# No display in a container: Qt (linked through OpenCV's highgui) must not look for one.
-ENV QT_QPA_PLATFORM=offscreen
 ENTRYPOINT ["ibr"]
 CMD ["--help"]

@@ -52,6 +52,11 @@ ibr_test(peer peer_service_test ibr_peer)
 ibr_test(viewer flight_test ibr_viewer)
 ibr_test(viewer recorder_test ibr_viewer)
 ibr_test(viewer viewer_test ibr_viewer)
+# The window under Xvfb, driven by xdotool; skipped where either or OpenGL is missing.
+ibr_test(viewer window_test ibr_scene_io ibr_common)
+add_dependencies(viewer_window_test ibr)
+set_tests_properties(viewer/window_test PROPERTIES TIMEOUT 180
+  SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 ibr_test(tools cli_test ibr_scene_io)
 add_dependencies(tools_cli_test ibr)
 ibr_test(tools demo_test ibr_common)

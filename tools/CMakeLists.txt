@@ -39,7 +39,7 @@ add_executable(ibr
 )
 target_link_libraries(ibr PRIVATE ibr_warnings ibr_cli ibr_viewer ibr_tracker ibr_peer ibr_buffer
   ibr_render ibr_scene_io ibr_scene ibr_proto ibr_common CLI11::CLI11
-  opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio opencv_highgui
+  opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio
   glog::glog absl::strings absl::str_format)
 
 # Google Benchmark micro-benchmarks of the inner loops (see microbench.cc).

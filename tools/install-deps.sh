@@ -11,6 +11,9 @@ packages=(
   libeigen3-dev libopencv-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libgoogle-glog-dev libgflags-dev nginx-light
+  # The viewer's window (GLFW, OpenGL, Dear ImGui); its test runs it under Xvfb
+  # with Mesa's software OpenGL and drives it with xdotool.
+  libglfw3-dev libimgui-dev libgl-dev libgl1-mesa-dri xvfb xauth xdotool
 )
 # `make fuzz` (tools/install-deps.sh --fuzz): clang, its libFuzzer and
 # sanitizer runtimes, and its OpenMP; the main build does not use them.

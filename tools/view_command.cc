@@ -15,6 +15,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "common/fs.h"
 #include "common/identity.h"
 #include "common/process.h"
 #include "common/status.h"
@@ -26,6 +27,7 @@
 #include "tools/commands.h"
 #include "tools/progress.h"
 #include "viewer/flight.h"
+#include "viewer/flight_window.h"
 #include "viewer/recorder.h"
 #include "viewer/viewer.h"
 #include "proto/rpc.h"
@@ -54,6 +56,10 @@ struct ViewFlags {
   std::string listen = "127.0.0.1:0";
   std::string advertise;
   double fps = 10;  // display pace and video rate
+  // The window's (--window):
+  double max_fps = 0;         // 0: as fast as rendering and the display's refresh allow
+  double speed = 1.5;         // camera spacings per second at the start
+  double render_scale = 0.25;  // rendered width / window width at the start
 };
 
 // The viewer's options from the flags; `peer_label` names the viewer (default: viewer-<pid>).
@@ -80,17 +86,99 @@ absl::StatusOr<ViewerOptions> ViewerOptionsOf(const ViewFlags& flags,
   return options;
 }
 
+// The session's line on stdout.
+void PrintSummary(const ViewerSummary& summary) {
+  std::printf(
+      "%d frames, render %.1f ms (p50; p99 %.1f), shown every %.1f ms (p50; p99 %.1f), "
+      "%.0f%% with the ideal texture set, %lld requests, %lld retries, %lld cancels\n",
+      summary.frames, summary.frame_ms_p50, summary.frame_ms_p99, summary.interval_ms_p50,
+      summary.interval_ms_p99, 100 * summary.ideal_share, static_cast<long long>(summary.requests),
+      static_cast<long long>(summary.retries), static_cast<long long>(summary.cancels));
+}
+
+// Flies a viewer in a window (FlightWindow) from the start of the --path or
+// --walk (default: the seed walk's); writes OUT/summary.json, the path flown to
+// --record, and what the window's keys ask for (recorded paths, snapshots).
+absl::Status FlyInWindow(const ViewFlags& flags, const std::string& peer_label) {
+  if (std::getenv("DISPLAY") == nullptr) {
+    return absl::FailedPreconditionError("--window needs a display, and DISPLAY is not set");
+  }
+  if (flags.max_fps < 0 || flags.speed <= 0 || flags.render_scale <= 0) {
+    return absl::InvalidArgumentError(
+        "--max-fps must be >= 0, --speed and --render-scale > 0");
+  }
+  std::optional<Rigid3d> start;
+  if (!flags.path.empty()) {
+    IBR_ASSIGN_OR_RETURN(std::vector<Rigid3d> path, ReadCameraPath(flags.path));
+    if (path.empty()) return absl::InvalidArgumentError(flags.path + ": the camera path is empty");
+    start = path.front();
+  }
+  std::error_code error;
+  fs::create_directories(flags.out, error);
+  if (error) return absl::InternalError(absl::StrCat(flags.out, ": ", error.message()));
+  IBR_ASSIGN_OR_RETURN(ViewerOptions options, ViewerOptionsOf(flags, peer_label));
+  // The window's pace: the renderer's, capped by the display's refresh (vsync)
+  // or --max-fps.
+  options.fps = flags.max_fps;
+
+  // The window opens once the scene is known: the speed is in its camera spacings.
+  std::unique_ptr<FlightWindow> window;
+  absl::Status opened;
+  options.next_pose = [&](int, const SceneManifest& manifest) -> std::optional<ViewRequest> {
+    if (window == nullptr) {
+      if (!start) {
+        absl::StatusOr<std::vector<Rigid3d>> walk = MakeWalk(
+            manifest, flags.walk.empty() ? "seed" : flags.walk, flags.frames, flags.seed);
+        if (!walk.ok()) {
+          opened = walk.status();
+          return std::nullopt;
+        }
+        start = walk->front();
+      }
+      FlightWindowOptions window_options;
+      const Intrinsics& camera = manifest.cameras.front().intrinsics;
+      window_options.aspect = static_cast<double>(camera.height) / camera.width;
+      window_options.render_scale = flags.render_scale;
+      window_options.method = flags.method;
+      window_options.out = flags.out;
+      FlightOptions flight;
+      flight.speed = flags.speed * CameraSpacing(manifest);
+      absl::StatusOr<std::unique_ptr<FlightWindow>> made =
+          FlightWindow::Open(window_options, *start, flight);
+      if (!made.ok()) {
+        opened = made.status();
+        return std::nullopt;
+      }
+      window = *std::move(made);
+    }
+    return window->Next();
+  };
+  auto on_frame = [&](const ViewerFrame& frame) { return window->Show(frame); };
+  absl::StatusOr<ViewerSummary> summary = RunViewer(options, on_frame);
+  IBR_RETURN_IF_ERROR(opened);
+  IBR_RETURN_IF_ERROR(summary.status());
+  IBR_RETURN_IF_ERROR(window->Finish());
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(fs::path(flags.out) / "summary.json", summary->ToJson()));
+  if (!flags.record.empty()) IBR_RETURN_IF_ERROR(WriteCameraPath(flags.record, window->flown()));
+  PrintSummary(*summary);
+  std::printf("wrote %s/summary.json\n", flags.out.c_str());
+  return absl::OkStatus();
+}
+
 // Runs a viewer along the --path or --walk, or flown in a --window, and
 // records what it renders into --out.
 absl::Status ViewAndRecord(const ViewFlags& flags, const std::string& peer_label) {
   if (flags.scene_id.empty() == flags.scene_name.empty()) {
     return absl::InvalidArgumentError("give exactly one of --scene-id and --scene-name");
   }
-  if (flags.path.empty() == flags.walk.empty() && !flags.window) {
-    return absl::InvalidArgumentError("give exactly one of --path and --walk");
+  if (flags.window) {
+    if (!flags.path.empty() && !flags.walk.empty()) {
+      return absl::InvalidArgumentError("give at most one of --path and --walk");
+    }
+    return FlyInWindow(flags, peer_label);
   }
-  if (flags.window && std::getenv("DISPLAY") == nullptr) {
-    return absl::FailedPreconditionError("--window needs a display, and DISPLAY is not set");
+  if (flags.path.empty() == flags.walk.empty()) {
+    return absl::InvalidArgumentError("give exactly one of --path and --walk");
   }
   std::vector<Rigid3d> path;
   if (!flags.path.empty()) {
@@ -106,9 +194,8 @@ absl::Status ViewAndRecord(const ViewFlags& flags, const std::string& peer_label
   IBR_ASSIGN_OR_RETURN(ViewerOptions options, ViewerOptionsOf(flags, peer_label));
 
   // A walk needs the scene, which the viewer gets from the tracker: it is made
-  // at the first pose. The window's flight starts where the path does.
-  std::optional<FlightWindow> window;
-  options.next_pose = [&](int frame, const SceneManifest& manifest) -> std::optional<Rigid3d> {
+  // at the first pose.
+  options.next_pose = [&](int frame, const SceneManifest& manifest) -> std::optional<ViewRequest> {
     if (path.empty()) {
       absl::StatusOr<std::vector<Rigid3d>> walk =
           MakeWalk(manifest, flags.walk.empty() ? "seed" : flags.walk, flags.frames, flags.seed);
@@ -118,32 +205,18 @@ absl::Status ViewAndRecord(const ViewFlags& flags, const std::string& peer_label
       }
       path = *std::move(walk);
     }
-    if (flags.window) {
-      if (!window) window.emplace(path.front());
-      if (frame > 0 && !window->Poll()) return std::nullopt;
-      return window->pose();
-    }
     if (frame >= static_cast<int>(path.size())) return std::nullopt;
     return path[frame];
   };
   Progress progress("view");
   auto on_frame = [&](const ViewerFrame& frame) -> absl::Status {
     IBR_RETURN_IF_ERROR(recorder.Add(frame));
-    if (window) {
-      window->Show(frame);
-    } else {
-      progress.Update(frame.index + 1, static_cast<int>(path.size()));
-    }
+    progress.Update(frame.index + 1, static_cast<int>(path.size()));
     return absl::OkStatus();
   };
   IBR_ASSIGN_OR_RETURN(ViewerSummary summary, RunViewer(options, on_frame));
   IBR_RETURN_IF_ERROR(recorder.Finish(summary));
-  std::printf(
-      "%d frames, render %.1f ms (p50; p99 %.1f), shown every %.1f ms (p50; p99 %.1f), "
-      "%.0f%% with the ideal texture set, %lld requests, %lld retries, %lld cancels\n",
-      summary.frames, summary.frame_ms_p50, summary.frame_ms_p99, summary.interval_ms_p50,
-      summary.interval_ms_p99, 100 * summary.ideal_share, static_cast<long long>(summary.requests),
-      static_cast<long long>(summary.retries), static_cast<long long>(summary.cancels));
+  PrintSummary(summary);
   std::printf("wrote %s, %s/frames/, frames.csv, summary.json\n",
               (fs::path(flags.out) / flags.video).string().c_str(), flags.out.c_str());
   return absl::OkStatus();
@@ -174,8 +247,11 @@ void AddViewCommand(CLI::App& app) {
       "references, the fetcher streams the missing ones from the swarm, and each frame is\n"
       "rendered from what is present (the render thread never waits on the network). The\n"
       "viewer serves what it fetched to others. Writes OUT/frames/*.png, OUT/<video>\n"
-      "(mp4v), OUT/frames.csv and OUT/summary.json. With --window, a live window driven by\n"
-      "the keyboard: w/s/a/d move (thesis Fig. 4.3), q/e turn, +/- speed, Esc ends.\n"
+      "(mp4v), OUT/frames.csv and OUT/summary.json. With --window, an interactive window\n"
+      "instead, from the start of the --path or --walk (default: seed), as fast as rendering\n"
+      "allows: held w/a/s/d move, q/e down/up, mouse drag looks, the wheel sets the speed,\n"
+      "r resets, p records the path (OUT/path-NN.txt), F12 writes OUT/snapshot-NN.png,\n"
+      "-/= or the overlay's slider set the resolution, Esc ends; it writes OUT/summary.json.\n"
       "Camera path file: one `qw qx qy qz tx ty tz` (cam_from_world) per line, '#' comments;\n"
       "or a COLMAP text model directory / images.txt.");
   cmd->add_option("--tracker", flags->tracker, "Tracker address, host:port")->capture_default_str();
@@ -184,7 +260,20 @@ void AddViewCommand(CLI::App& app) {
   cmd->add_option("--path", flags->path, "Camera path file (format above)");
   cmd->add_option("--walk", flags->walk, "Generated path: seed (the thesis's walk), orbit, random");
   cmd->add_option("--out", flags->out, "Output directory")->required();
-  cmd->add_flag("--window", flags->window, "Show a live window (needs a display)");
+  cmd->add_flag("--window", flags->window,
+                "Fly interactively in a window (needs a display and OpenGL) instead of a path");
+  cmd->add_option("--max-fps", flags->max_fps,
+                  "Window: frames per second at most; 0: as fast as rendering and the display's "
+                  "refresh allow")
+      ->capture_default_str();
+  cmd->add_option("--speed", flags->speed,
+                  "Window: flight speed at the start, camera spacings (the median distance "
+                  "between neighbouring references) per second")
+      ->capture_default_str();
+  cmd->add_option("--render-scale", flags->render_scale,
+                  "Window: rendered width / window width at the start (the image is scaled to "
+                  "the window)")
+      ->capture_default_str();
   cmd->add_option("--record", flags->record,
                   "Save the path flown (the poses of the frames, format above) to this file");
   cmd->add_option("--video", flags->video, "Video file name in OUT")->capture_default_str();

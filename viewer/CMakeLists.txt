@@ -1,8 +1,9 @@
 # The viewer application: joins a scene, wires the buffer service, the fetcher
-# and the renderer, runs the frame loop; its window with keyboard flight, and
-# the recording of a session.
+# and the renderer, runs the frame loop; its window (GLFW, OpenGL, Dear ImGui)
+# with keyboard and mouse flight, and the recording of a session.
 add_library(ibr_viewer
   flight.cc flight.h
+  flight_window.cc flight_window.h
   recorder.cc recorder.h
   viewer.cc viewer.h
 )
@@ -10,4 +11,4 @@ add_library(ibr::viewer ALIAS ibr_viewer)
 target_link_libraries(ibr_viewer
   PUBLIC ibr_peer ibr_render ibr_scene_io ibr_scene opencv_core
   PRIVATE ibr_warnings absl::strings absl::str_format opencv_imgproc opencv_videoio
-          opencv_highgui)
+          imgui::imgui glfw OpenGL::GL)

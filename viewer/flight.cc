@@ -1,79 +1,78 @@
 #include "viewer/flight.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Geometry>
-#include <opencv2/highgui.hpp>
-#include <opencv2/imgproc.hpp>
 
-#include "absl/strings/str_format.h"
-#include "absl/strings/str_join.h"
+#include "common/stats.h"
 
 namespace ibr {
+namespace {
 
-bool Flight::Key(int key) {
-  if (key == kEscape) return false;
-  const Eigen::Matrix3d world_from_cam = pose_.rotation.conjugate().toRotationMatrix();
-  Eigen::Vector3d centre = -(pose_.rotation.conjugate() * pose_.translation);
-  const Eigen::Vector3d right = world_from_cam.col(0), down = world_from_cam.col(1),
-                        forward = world_from_cam.col(2);
-  Eigen::Quaterniond rotation = pose_.rotation;
-  switch (key) {
-    case 'w':
-      centre += step_ * forward;
-      break;
-    case 's':
-      centre -= step_ * forward;
-      break;
-    case 'a':
-      centre -= step_ * right;
-      break;
-    case 'd':
-      centre += step_ * right;
-      break;
-    case 'q':
-    case 'e': {
-      const double angle = key == 'q' ? -kTurnRadians : kTurnRadians;
-      rotation = pose_.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(angle, down));
-      break;
+Eigen::Vector3d CentreOf(const Rigid3d& cam_from_world) {
+  return -(cam_from_world.rotation.conjugate() * cam_from_world.translation);
+}
+
+}  // namespace
+
+Flight::Flight(const Rigid3d& start_cam_from_world, const FlightOptions& options)
+    : start_(start_cam_from_world), options_(options) {
+  Reset();
+}
+
+void Flight::Reset() {
+  centre_ = CentreOf(start_);
+  yaw_ = 0;
+  pitch_ = 0;
+  speed_ = options_.speed;
+}
+
+Rigid3d Flight::pose() const {
+  // world_from_cam = world_from_start * turn, turn = yaw about y (down), then
+  // pitch about the turned x (right): +yaw takes +z towards +x (right), +pitch
+  // takes it towards -y (up).
+  const Eigen::Quaterniond turn = Eigen::AngleAxisd(yaw_, Eigen::Vector3d::UnitY()) *
+                                  Eigen::AngleAxisd(pitch_, Eigen::Vector3d::UnitX());
+  Rigid3d cam_from_world;
+  cam_from_world.rotation = (turn.conjugate() * start_.rotation).normalized();
+  cam_from_world.translation = -(cam_from_world.rotation * centre_);
+  return cam_from_world;
+}
+
+void Flight::Advance(const FlightInput& input, double dt_s) {
+  yaw_ += options_.look_radians_per_pixel * input.drag_pixels.x();
+  pitch_ = std::clamp(pitch_ - options_.look_radians_per_pixel * input.drag_pixels.y(),
+                      -options_.max_pitch_radians, options_.max_pitch_radians);
+  speed_ *= std::pow(options_.wheel_factor, input.wheel_notches);
+
+  const Eigen::Matrix3d world_from_cam = pose().rotation.conjugate().toRotationMatrix();
+  const Eigen::Vector3d vertical_down = start_.rotation.conjugate() * Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d direction =
+      (input.forward - input.back) * world_from_cam.col(2) +
+      (input.right - input.left) * world_from_cam.col(0) + (input.down - input.up) * vertical_down;
+  // No key (or opposite keys): the centre stays exactly where it was.
+  if (direction.squaredNorm() == 0 || dt_s <= 0) return;
+  centre_ += speed_ * dt_s * direction.normalized();
+}
+
+double CameraSpacing(const SceneManifest& manifest) {
+  std::vector<Eigen::Vector3d> centres;
+  for (const ReferenceImage& image : manifest.images) {
+    centres.push_back(CentreOf(image.cam_from_world));
+  }
+  std::vector<double> nearest;
+  for (size_t i = 0; i < centres.size(); ++i) {
+    double best = std::numeric_limits<double>::infinity();
+    for (size_t j = 0; j < centres.size(); ++j) {
+      if (j != i) best = std::min(best, (centres[i] - centres[j]).norm());
     }
-    case '+':
-      step_ *= 1.5;
-      break;
-    case '-':
-      step_ /= 1.5;
-      break;
-    default:
-      break;
+    if (best > 0 && std::isfinite(best)) nearest.push_back(best);
   }
-  pose_.rotation = rotation.normalized();
-  pose_.translation = -(pose_.rotation * centre);
-  return true;
+  return nearest.empty() ? 1 : Median(std::move(nearest));
 }
-
-cv::Mat WithOverlay(const ViewerFrame& frame) {
-  cv::Mat shown = frame.bgr.clone();
-  const std::string lines[] = {
-      absl::StrFormat("%.1f ms (%.0f fps)  %s", frame.ms, 1000 / std::max(frame.ms, 1e-3),
-                      frame.method.substr(0, 40)),
-      absl::StrFormat("texture [%s] %s, mean rank %.2f",
-                      absl::StrJoin(frame.texture, " ", absl::StreamFormatter()),
-                      frame.ideal ? "ideal" : "NOT ideal", frame.mean_rank),
-      absl::StrFormat("requests in flight: %d   wasd move, q/e turn, +/- speed, Esc quit",
-                      frame.requests_in_flight)};
-  for (int i = 0; i < 3; ++i) {
-    cv::putText(shown, lines[i], {6, 16 + 16 * i}, cv::FONT_HERSHEY_SIMPLEX, 0.4,
-                cv::Scalar(0, 255, 255), 1, cv::LINE_AA);
-  }
-  return shown;
-}
-
-bool FlightWindow::Poll() {
-  const int key = cv::waitKey(1);
-  if (cv::getWindowProperty(kTitle, cv::WND_PROP_VISIBLE) < 1) return false;
-  return key < 0 || flight_.Key(key & 0xFF);
-}
-
-void FlightWindow::Show(const ViewerFrame& frame) { cv::imshow(kTitle, WithOverlay(frame)); }
 
 }  // namespace ibr

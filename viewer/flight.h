@@ -1,63 +1,64 @@
 #ifndef IBR_VIEWER_FLIGHT_H_
 #define IBR_VIEWER_FLIGHT_H_
 
-#include <string>
-
-#include <opencv2/core/mat.hpp>
+#include <Eigen/Core>
 
 #include "scene/camera.h"
-#include "viewer/viewer.h"
+#include "scene/manifest.h"
 
 namespace ibr {
 
-// Keyboard flight of the virtual camera: w/s forward and back and a/d left and
-// right (the four directions of the thesis's Fig. 4.3) by the step, q/e turn by
-// kTurnRadians about the camera's down axis, +/- make the step 1.5 times longer
-// or shorter; Esc ends. Moves keep the orientation and turns the centre.
+struct FlightOptions {
+  double speed = 1;  // at the start and after a reset, scene units per second
+  double look_radians_per_pixel = 0.004;  // turn per pixel of mouse drag
+  double wheel_factor = 1.25;             // speed multiplier per wheel notch
+  double max_pitch_radians = 1.5;         // up or down from the start's level, about 86°
+};
+
+// What the user does between two frames.
+struct FlightInput {
+  // Held keys: w/s forward and back along the view, a/d left and right, q/e
+  // down and up (along the start camera's down axis, the scene's vertical).
+  bool forward = false, back = false, left = false, right = false, down = false, up = false;
+  // Mouse movement with the button held, pixels: x right, y down. Right turns
+  // right (yaw), down looks down (pitch).
+  Eigen::Vector2d drag_pixels = Eigen::Vector2d::Zero();
+  double wheel_notches = 0;  // positive (wheel up): faster
+};
+
+// Continuous flight of the virtual camera, as in SIBR's and 3DGS's viewers:
+// held keys move at a speed in scene units per second, the mouse turns it. The
+// orientation is the start camera's turned by yaw about its down axis, then
+// pitch about the turned right axis, so that the horizon stays level. Pure:
+// key state and elapsed time in, pose out; the window (flight_window.h) feeds it.
 class Flight {
  public:
-  static constexpr int kEscape = 27;
-  static constexpr double kTurnRadians = 0.05;
+  Flight(const Rigid3d& start_cam_from_world, const FlightOptions& options);
 
-  explicit Flight(const Rigid3d& cam_from_world) : pose_(cam_from_world) {}
+  // Turns by the drag and scales the speed by the wheel, then moves for `dt_s`
+  // seconds at the speed along the new orientation's axes (diagonal moves are
+  // not faster). Pitch stays within ±max_pitch_radians.
+  void Advance(const FlightInput& input, double dt_s);
+  // Back to the start pose and speed.
+  void Reset();
 
-  // Applies a key (its character, or kEscape; other keys do nothing); false
-  // for Esc, which ends the flight.
-  bool Key(int key);
-
-  const Rigid3d& pose() const { return pose_; }  // cam_from_world
-  double step() const { return step_; }          // scene units per move
-
- private:
-  Rigid3d pose_;
-  double step_ = 0.05;
-};
-
-// `frame` with its overlay in the top-left corner: render time and method, the
-// texture set and whether it is the ideal one, requests in flight, the keys.
-cv::Mat WithOverlay(const ViewerFrame& frame);
-
-// The live window of a viewer (OpenCV highgui; needs a display): shows each
-// frame with its overlay and flies the camera with the keyboard (Flight).
-// Used from the render thread: both RunViewer's next_pose and on_frame run there.
-class FlightWindow {
- public:
-  // The flight starts at `cam_from_world`; the window opens at the first Show.
-  explicit FlightWindow(const Rigid3d& cam_from_world) : flight_(cam_from_world) {}
-
-  // Handles the key pressed since the last call, if any; false when the
-  // flight ends: Esc, or the window closed (by its window manager).
-  bool Poll();
-
-  const Rigid3d& pose() const { return flight_.pose(); }
-
-  // Shows the frame with its overlay.
-  void Show(const ViewerFrame& frame);
+  Rigid3d pose() const;  // cam_from_world
+  double speed() const { return speed_; }  // scene units per second
+  double yaw() const { return yaw_; }      // radians, positive: turned right
+  double pitch() const { return pitch_; }  // radians, positive: looking up
 
  private:
-  static constexpr const char* kTitle = "ibr view";
-  Flight flight_;
+  const Rigid3d start_;
+  const FlightOptions options_;
+  Eigen::Vector3d centre_;  // in the world
+  double yaw_ = 0, pitch_ = 0;
+  double speed_;
 };
+
+// The scene's camera spacing, the scale of its motion: the median distance from
+// each reference's centre to the nearest other one; 1 for fewer than two
+// references or coincident centres.
+double CameraSpacing(const SceneManifest& manifest);
 
 }  // namespace ibr
 

@@ -5,7 +5,6 @@
 #include <Eigen/Geometry>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <opencv2/core.hpp>
 
 #include "tests/support/test_support.h"
 
@@ -32,77 +31,161 @@ Eigen::Vector3d AxisOf(const Rigid3d& cam_from_world, int i) {
   return cam_from_world.rotation.conjugate().toRotationMatrix().col(i);
 }
 
-TEST(Flight, MovesByTheStepAlongTheCameraAxesKeepingTheOrientation) {
+FlightOptions Options() {
+  FlightOptions options;
+  options.speed = 2.0;
+  options.look_radians_per_pixel = 0.01;
+  return options;
+}
+
+TEST(Flight, HeldKeysMoveAtTheSpeedForTheTimeHeldKeepingTheOrientation) {
   const Rigid3d start = StartPose();
-  const Eigen::Vector3d centre = CentreOf(start);
   const struct {
-    int key;
+    bool FlightInput::*key;
     int axis;
     double sign;
-  } moves[] = {{'w', 2, 1}, {'s', 2, -1}, {'d', 0, 1}, {'a', 0, -1}};
+  } moves[] = {{&FlightInput::forward, 2, 1}, {&FlightInput::back, 2, -1},
+               {&FlightInput::right, 0, 1},   {&FlightInput::left, 0, -1},
+               {&FlightInput::down, 1, 1},    {&FlightInput::up, 1, -1}};
   for (const auto& move : moves) {
-    Flight flight(start);
-    EXPECT_TRUE(flight.Key(move.key));
-    EXPECT_THAT(CentreOf(flight.pose()),
-                EigenNear(centre + move.sign * flight.step() * AxisOf(start, move.axis), 1e-12))
-        << static_cast<char>(move.key);
-    EXPECT_NEAR(flight.pose().rotation.angularDistance(start.rotation), 0, 1e-12);
+    for (const double dt_s : {0.25, 1.0}) {
+      Flight flight(start, Options());
+      FlightInput input;
+      input.*move.key = true;
+      flight.Advance(input, dt_s);
+      EXPECT_THAT(CentreOf(flight.pose()),
+                  EigenNear(CentreOf(start) + move.sign * 2.0 * dt_s * AxisOf(start, move.axis),
+                            1e-12))
+          << move.axis << " " << move.sign << " " << dt_s;
+      EXPECT_NEAR(flight.pose().rotation.angularDistance(start.rotation), 0, 1e-12);
+    }
   }
 }
 
-TEST(Flight, TurnsAboutTheDownAxisKeepingTheCentre) {
+TEST(Flight, FramesAddUpToTheTimeHeld) {
+  // Ten frames of 0.1 s move as far as one of 1 s.
+  Flight many(StartPose(), Options()), one(StartPose(), Options());
+  FlightInput input;
+  input.forward = true;
+  for (int i = 0; i < 10; ++i) many.Advance(input, 0.1);
+  one.Advance(input, 1.0);
+  EXPECT_THAT(CentreOf(many.pose()), EigenNear(CentreOf(one.pose()), 1e-12));
+}
+
+TEST(Flight, DiagonalsAreNotFasterAndOppositeKeysCancel) {
   const Rigid3d start = StartPose();
-  for (const int key : {'q', 'e'}) {
-    Flight flight(start);
-    EXPECT_TRUE(flight.Key(key));
-    EXPECT_THAT(CentreOf(flight.pose()), EigenNear(CentreOf(start), 1e-12));
-    EXPECT_THAT(AxisOf(flight.pose(), 1), EigenNear(AxisOf(start, 1), 1e-12));
-    EXPECT_NEAR(flight.pose().rotation.angularDistance(start.rotation), Flight::kTurnRadians,
-                1e-12);
-    EXPECT_NEAR(std::acos(AxisOf(flight.pose(), 2).dot(AxisOf(start, 2))), Flight::kTurnRadians,
-                1e-9);
-  }
-  // q and e turn opposite ways: one undoes the other.
-  Flight flight(start);
-  flight.Key('q');
-  flight.Key('e');
-  EXPECT_NEAR(flight.pose().rotation.angularDistance(start.rotation), 0, 1e-12);
+  Flight diagonal(start, Options());
+  FlightInput input;
+  input.forward = input.right = true;
+  diagonal.Advance(input, 1.0);
+  EXPECT_NEAR((CentreOf(diagonal.pose()) - CentreOf(start)).norm(), 2.0, 1e-12);
+
+  Flight still(start, Options());
+  const Rigid3d before = still.pose();
+  FlightInput opposite;
+  opposite.forward = opposite.back = true;
+  still.Advance(opposite, 1.0);
+  still.Advance(FlightInput(), 1.0);
+  // Exactly: nothing is added, so frames without a key have the same pose.
+  EXPECT_EQ(still.pose().translation, before.translation);
+  EXPECT_EQ(still.pose().rotation.coeffs(), before.rotation.coeffs());
+}
+
+TEST(Flight, DragRightTurnsRightAboutTheStartDownAxis) {
+  const Rigid3d start = StartPose();
+  Flight flight(start, Options());
+  FlightInput input;
+  input.drag_pixels = Eigen::Vector2d(30, 0);
+  flight.Advance(input, 0.1);
+  EXPECT_NEAR(flight.yaw(), 0.3, 1e-12);
   EXPECT_THAT(CentreOf(flight.pose()), EigenNear(CentreOf(start), 1e-12));
+  EXPECT_THAT(AxisOf(flight.pose(), 1), EigenNear(AxisOf(start, 1), 1e-12));
+  const Eigen::Vector3d forward = AxisOf(flight.pose(), 2);
+  EXPECT_NEAR(forward.dot(AxisOf(start, 0)), std::sin(0.3), 1e-12);  // towards the right
+  EXPECT_NEAR(forward.dot(AxisOf(start, 2)), std::cos(0.3), 1e-12);
 }
 
-TEST(Flight, PlusAndMinusScaleTheStep) {
-  Flight flight(StartPose());
-  const double step = flight.step();
-  EXPECT_TRUE(flight.Key('+'));
-  EXPECT_DOUBLE_EQ(flight.step(), 1.5 * step);
-  EXPECT_TRUE(flight.Key('-'));
-  EXPECT_TRUE(flight.Key('-'));
-  EXPECT_DOUBLE_EQ(flight.step(), step / 1.5);
-  EXPECT_THAT(CentreOf(flight.pose()), EigenNear(CentreOf(StartPose()), 1e-12));
-}
-
-TEST(Flight, EscapeEndsAndOtherKeysDoNothing) {
+TEST(Flight, DragUpLooksUpWithinTheLimitAndTheHorizonStaysLevel) {
   const Rigid3d start = StartPose();
-  Flight flight(start);
-  EXPECT_TRUE(flight.Key('x'));
-  EXPECT_TRUE(flight.Key(' '));
-  EXPECT_THAT(flight.pose().translation, EigenNear(start.translation, 1e-12));
-  EXPECT_NEAR(flight.pose().rotation.angularDistance(start.rotation), 0, 1e-12);
-  EXPECT_FALSE(flight.Key(Flight::kEscape));
+  Flight flight(start, Options());
+  FlightInput input;
+  input.drag_pixels = Eigen::Vector2d(20, -40);  // up and to the right
+  flight.Advance(input, 0.1);
+  EXPECT_NEAR(flight.pitch(), 0.4, 1e-12);
+  const Eigen::Vector3d down = AxisOf(start, 1);
+  EXPECT_NEAR(AxisOf(flight.pose(), 2).dot(-down), std::sin(0.4), 1e-12);  // looks up
+  EXPECT_NEAR(AxisOf(flight.pose(), 0).dot(down), 0, 1e-12);               // no roll
+
+  input.drag_pixels = Eigen::Vector2d(0, -1000);
+  flight.Advance(input, 0.1);
+  EXPECT_DOUBLE_EQ(flight.pitch(), Options().max_pitch_radians);
+  input.drag_pixels = Eigen::Vector2d(0, 2000);
+  flight.Advance(input, 0.1);
+  EXPECT_DOUBLE_EQ(flight.pitch(), -Options().max_pitch_radians);
 }
 
-TEST(WithOverlay, DrawsOnACopyOfTheFrame) {
-  ViewerFrame frame;
-  frame.bgr = cv::Mat::zeros(120, 160, CV_8UC3);
-  frame.ms = 12.5;
-  frame.method = "epipolar";
-  frame.texture = {ImageId(1), ImageId(3)};
-  const cv::Mat shown = WithOverlay(frame);
-  EXPECT_EQ(shown.size(), frame.bgr.size());
-  EXPECT_EQ(shown.type(), frame.bgr.type());
-  EXPECT_GT(cv::countNonZero(shown.reshape(1)), 0);                    // the text
-  EXPECT_EQ(cv::countNonZero(frame.bgr.reshape(1)), 0);                // the frame itself untouched
-  EXPECT_EQ(cv::countNonZero(shown.rowRange(60, 120).reshape(1)), 0);  // only the top corner
+TEST(Flight, MovesAlongTheTurnedViewButUpAndDownAlongTheStartVertical) {
+  const Rigid3d start = StartPose();
+  Flight flight(start, Options());
+  FlightInput look;
+  look.drag_pixels = Eigen::Vector2d(50, -30);
+  flight.Advance(look, 0.1);
+  const Rigid3d turned = flight.pose();
+
+  FlightInput forward;
+  forward.forward = true;
+  flight.Advance(forward, 0.5);
+  EXPECT_THAT(CentreOf(flight.pose()),
+              EigenNear(CentreOf(start) + 1.0 * AxisOf(turned, 2), 1e-12));
+  FlightInput up;
+  up.up = true;
+  const Eigen::Vector3d before = CentreOf(flight.pose());
+  flight.Advance(up, 0.5);
+  EXPECT_THAT(CentreOf(flight.pose()), EigenNear(before - 1.0 * AxisOf(start, 1), 1e-12));
+}
+
+TEST(Flight, WheelScalesTheSpeedAndResetRestoresEverything) {
+  const Rigid3d start = StartPose();
+  Flight flight(start, Options());
+  FlightInput input;
+  input.wheel_notches = 2;
+  input.forward = true;
+  input.drag_pixels = Eigen::Vector2d(10, 10);
+  flight.Advance(input, 1.0);
+  EXPECT_DOUBLE_EQ(flight.speed(), 2.0 * 1.25 * 1.25);
+  input.wheel_notches = -1;
+  flight.Advance(input, 0);
+  EXPECT_DOUBLE_EQ(flight.speed(), 2.0 * 1.25);
+
+  flight.Reset();
+  EXPECT_DOUBLE_EQ(flight.speed(), 2.0);
+  EXPECT_EQ(flight.yaw(), 0);
+  EXPECT_EQ(flight.pitch(), 0);
+  EXPECT_THAT(CentreOf(flight.pose()), EigenNear(CentreOf(start), 1e-12));
+  EXPECT_NEAR(flight.pose().rotation.angularDistance(start.rotation), 0, 1e-12);
+}
+
+SceneManifest CamerasAt(const std::vector<Eigen::Vector3d>& centres) {
+  SceneManifest manifest;
+  for (const Eigen::Vector3d& centre : centres) {
+    ReferenceImage image;
+    image.cam_from_world.translation = -centre;  // identity rotation
+    manifest.images.push_back(image);
+  }
+  return manifest;
+}
+
+TEST(CameraSpacing, IsTheMedianNearestNeighbourDistance) {
+  // Spacings 0.3, 0.3, 0.5 and a far camera: nearest distances 0.3 0.3 0.3 0.5 4.
+  EXPECT_NEAR(CameraSpacing(CamerasAt({{0, 0, 0}, {0.3, 0, 0}, {0.6, 0, 0}, {1.1, 0, 0},
+                                       {5.1, 0, 0}})),
+              0.3, 1e-12);
+}
+
+TEST(CameraSpacing, IsOneWithoutTwoDistinctCentres) {
+  EXPECT_EQ(CameraSpacing(CamerasAt({})), 1);
+  EXPECT_EQ(CameraSpacing(CamerasAt({{1, 2, 3}})), 1);
+  EXPECT_EQ(CameraSpacing(CamerasAt({{1, 2, 3}, {1, 2, 3}})), 1);
 }
 
 }  // namespace

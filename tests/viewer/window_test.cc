@@ -1,0 +1,180 @@
+// The interactive window (`ibr view --window`) as a user drives it: a real X
+// server (Xvfb), a tracker and an origin as `ibr` processes, and xdotool
+// holding keys and dragging the mouse. Skipped, with the reason, where Xvfb,
+// xdotool or OpenGL are missing (tools/install-deps.sh installs them).
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
+#include "common/process.h"
+#include "scene/io/camera_path.h"
+#include "tests/support/test_support.h"
+
+namespace ibr {
+namespace {
+
+namespace fs = std::filesystem;
+using ::ibr::testing::IbrBinary;
+using ::ibr::testing::RunCommand;
+using ::ibr::testing::TempDir;
+using Clock = std::chrono::steady_clock;
+
+Eigen::Vector3d CentreOf(const Rigid3d& cam_from_world) {
+  return -(cam_from_world.rotation.conjugate() * cam_from_world.translation);
+}
+
+// The absolute path of a program on the PATH; empty if there is none.
+std::string Which(const std::string& program) {
+  const auto found = RunCommand("command -v " + program);
+  return found.exit_code == 0 ? std::string(absl::StripAsciiWhitespace(found.output)) : "";
+}
+
+void Xdotool(const std::string& args) {
+  const auto done = RunCommand("xdotool " + args);
+  EXPECT_EQ(done.exit_code, 0) << "xdotool " << args << ": " << done.output;
+}
+
+// Holds `key` for about `s` seconds; the time from the press to the release, measured.
+double HoldKey(const std::string& key, double s) {
+  Xdotool("keydown " + key);
+  const Clock::time_point pressed = Clock::now();
+  std::this_thread::sleep_for(std::chrono::duration<double>(s));
+  Xdotool("keyup " + key);
+  return std::chrono::duration<double>(Clock::now() - pressed).count();
+}
+
+// The scale "flying at X scene units per second" from the viewer's log; 0 if absent.
+double SpeedIn(const std::string& log) {
+  const std::string marker = "flying at ";
+  const size_t at = log.find(marker);
+  if (at == std::string::npos) return 0;
+  const size_t begin = at + marker.size();
+  double speed = 0;
+  return absl::SimpleAtod(log.substr(begin, log.find(' ', begin) - begin), &speed) ? speed : 0;
+}
+
+TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldAndADragTurns) {
+  const std::string xvfb = Which("Xvfb");
+  if (xvfb.empty() || Which("xdotool").empty()) {
+    GTEST_SKIP() << "needs Xvfb and xdotool (tools/install-deps.sh installs them)";
+  }
+  TempDir dir;
+  // A display number nobody uses.
+  int display = 90;
+  while (display < 200 && (fs::exists(absl::StrCat("/tmp/.X11-unix/X", display)) ||
+                           fs::exists(absl::StrCat("/tmp/.X", display, "-lock")))) {
+    ++display;
+  }
+  ChildProcess server({xvfb, absl::StrCat(":", display), "-screen", "0", "1280x1024x24",
+                       "-nolisten", "tcp"},
+                      dir / "xvfb.log");
+  const Clock::time_point until = Clock::now() + std::chrono::seconds(20);
+  while (!fs::exists(absl::StrCat("/tmp/.X11-unix/X", display)) && Clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  if (!fs::exists(absl::StrCat("/tmp/.X11-unix/X", display))) {
+    GTEST_SKIP() << "Xvfb did not start: " << server.log();
+  }
+  setenv("DISPLAY", absl::StrCat(":", display).c_str(), 1);
+
+  const std::string ibr = IbrBinary();
+  ASSERT_EQ(RunCommand(absl::StrCat(ibr, " scene synth --preset corridor --width 160 --height 120 "
+                                    "--supersample 1 --out ",
+                                    (dir / "scene").string()))
+                .exit_code,
+            0);
+  auto tracker = StartServerProcess({ibr, "tracker", "--listen", "127.0.0.1:0"}, dir.path(),
+                                    "tracker");
+  ASSERT_TRUE(tracker.ok()) << tracker.status();
+  const std::string address = absl::StrCat("127.0.0.1:", tracker->port);
+  auto origin = StartServerProcess({ibr, "peer", "--tracker", address, "--scene",
+                                    (dir / "scene").string(), "--origin", "--peer-id", "origin"},
+                                   dir.path(), "origin");
+  ASSERT_TRUE(origin.ok()) << origin.status();
+
+  const fs::path flown = dir / "flown.txt";
+  // -v: the window logs its speed and its first frame.
+  ChildProcess viewer({ibr, "-v", "view", "--tracker", address, "--scene-name", "corridor", "--window",
+                       "--render-scale", "0.15", "--record", flown.string(), "--out",
+                       (dir / "out").string()},
+                      dir / "viewer.log");
+  const Clock::time_point shown_by = Clock::now() + std::chrono::seconds(60);
+  while (viewer.log().find("window: first frame shown") == std::string::npos && viewer.running() &&
+         Clock::now() < shown_by) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  if (!viewer.running() && viewer.log().find("cannot open") != std::string::npos) {
+    GTEST_SKIP() << "no OpenGL window under Xvfb: " << viewer.log();
+  }
+  ASSERT_THAT(viewer.log(), ::testing::HasSubstr("window: first frame shown"));
+  const double speed = SpeedIn(viewer.log());
+  ASSERT_GT(speed, 0) << viewer.log();
+
+  // Keys go to the window under the pointer (Xvfb has no window manager).
+  const auto search = RunCommand("xdotool search --onlyvisible --name '^ibr view$'");
+  ASSERT_EQ(search.exit_code, 0) << search.output;
+  const std::string window = search.output.substr(0, search.output.find('\n'));
+  Xdotool(absl::StrCat("mousemove --window ", window, " 300 300"));
+  Xdotool(absl::StrCat("windowfocus ", window));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const double short_s = HoldKey("w", 1.0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  const double long_s = HoldKey("w", 2.5);
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  // A drag right and down, in steps as a hand moves.
+  Xdotool("mousedown 1");
+  for (int i = 0; i < 10; ++i) {
+    Xdotool("mousemove_relative -- 10 4");
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  Xdotool("mouseup 1");
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  Xdotool("key Escape");
+  ASSERT_EQ(viewer.Wait(60), 0) << viewer.log();
+
+  auto poses = ReadCameraPath(flown);
+  ASSERT_TRUE(poses.ok()) << poses.status();
+  // The runs of frames in which the camera moved: one per hold.
+  std::vector<double> runs;
+  std::vector<size_t> run_ends;
+  for (size_t i = 1; i < poses->size(); ++i) {
+    const double step = (CentreOf((*poses)[i]) - CentreOf((*poses)[i - 1])).norm();
+    if (step < 1e-9) continue;  // rounding, as a turn recomputes the translation
+    if (run_ends.empty() || run_ends.back() != i - 1) {
+      runs.push_back(0);
+      run_ends.push_back(i);
+    }
+    runs.back() += step;
+    run_ends.back() = i;
+  }
+  ASSERT_EQ(runs.size(), 2u) << ::testing::PrintToString(runs) << " ending at frames "
+                            << ::testing::PrintToString(run_ends) << " of " << poses->size();
+  // Within a frame or so at each end of a hold.
+  EXPECT_NEAR(runs[0] / (speed * short_s), 1, 0.35) << runs[0] << " in " << short_s << " s";
+  EXPECT_NEAR(runs[1] / (speed * long_s), 1, 0.35) << runs[1] << " in " << long_s << " s";
+  EXPECT_NEAR((runs[1] / runs[0]) / (long_s / short_s), 1, 0.4);
+
+  // The drag turned the camera without moving it: 100 px right and 40 down at
+  // 0.004 rad per pixel.
+  const Rigid3d& before = (*poses)[run_ends[1]];
+  const Rigid3d& after = poses->back();
+  EXPECT_LT((CentreOf(after) - CentreOf(before)).norm(), 1e-9);
+  const double turned = after.rotation.angularDistance(before.rotation);
+  EXPECT_GT(turned, 0.3);
+  EXPECT_LT(turned, 0.6);
+  EXPECT_TRUE(fs::exists(dir / "out" / "summary.json"));
+}
+
+}  // namespace
+}  // namespace ibr
