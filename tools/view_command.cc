@@ -57,8 +57,8 @@ struct ViewFlags {
   std::string advertise;
   double fps = 10;  // display pace and video rate
   // The window's (--window):
-  double max_fps = 0;         // 0: as fast as rendering and the display's refresh allow
-  double speed = 1.5;         // camera spacings per second at the start
+  double max_fps = 0;          // 0: as fast as rendering and the display's refresh allow
+  double speed = 1.5;          // camera spacings per second at the start
   double render_scale = 0.25;  // rendered width / window width at the start
 };
 
@@ -104,8 +104,7 @@ absl::Status FlyInWindow(const ViewFlags& flags, const std::string& peer_label) 
     return absl::FailedPreconditionError("--window needs a display, and DISPLAY is not set");
   }
   if (flags.max_fps < 0 || flags.speed <= 0 || flags.render_scale <= 0) {
-    return absl::InvalidArgumentError(
-        "--max-fps must be >= 0, --speed and --render-scale > 0");
+    return absl::InvalidArgumentError("--max-fps must be >= 0, --speed and --render-scale > 0");
   }
   std::optional<Rigid3d> start;
   if (!flags.path.empty()) {
@@ -127,8 +126,8 @@ absl::Status FlyInWindow(const ViewFlags& flags, const std::string& peer_label) 
   options.next_pose = [&](int, const SceneManifest& manifest) -> std::optional<ViewRequest> {
     if (window == nullptr) {
       if (!start) {
-        absl::StatusOr<std::vector<Rigid3d>> walk = MakeWalk(
-            manifest, flags.walk.empty() ? "seed" : flags.walk, flags.frames, flags.seed);
+        absl::StatusOr<std::vector<Rigid3d>> walk =
+            MakeWalk(manifest, flags.walk.empty() ? "seed" : flags.walk, flags.frames, flags.seed);
         if (!walk.ok()) {
           opened = walk.status();
           return std::nullopt;
@@ -225,7 +224,8 @@ absl::Status ViewAndRecord(const ViewFlags& flags, const std::string& peer_label
 void AddViewOptions(CLI::App* cmd, ViewFlags* flags) {
   cmd->add_option("--frames", flags->frames, "Frames of a generated walk")->capture_default_str();
   cmd->add_option("--seed", flags->seed, "Seed of the random walk")->capture_default_str();
-  cmd->add_option("--width", flags->width, "Width of the rendered view (height follows)")
+  cmd->add_option("--width", flags->width,
+                  "Width of the rendered view (height follows); the window's is --render-scale's")
       ->capture_default_str();
   cmd->add_option("--method", flags->method, "auto (depth where every reference in use has its depth map, else epipolar), depth, "
                   "epipolar, planesweep, nearest or homography")

@@ -51,9 +51,9 @@ void Flight::Advance(const FlightInput& input, double dt_s) {
 
   const Eigen::Matrix3d world_from_cam = pose().rotation.conjugate().toRotationMatrix();
   const Eigen::Vector3d vertical_down = start_.rotation.conjugate() * Eigen::Vector3d::UnitY();
-  const Eigen::Vector3d direction =
-      (input.forward - input.back) * world_from_cam.col(2) +
-      (input.right - input.left) * world_from_cam.col(0) + (input.down - input.up) * vertical_down;
+  const Eigen::Vector3d direction = (input.forward - input.back) * world_from_cam.col(2) +
+                                    (input.right - input.left) * world_from_cam.col(0) +
+                                    (input.down - input.up) * vertical_down;
   // No key (or opposite keys): the centre stays exactly where it was.
   if (direction.squaredNorm() == 0 || dt_s <= 0) return;
   centre_ += speed_ * dt_s * direction.normalized();

@@ -9,7 +9,7 @@
 namespace ibr {
 
 struct FlightOptions {
-  double speed = 1;  // at the start and after a reset, scene units per second
+  double speed = 1;                       // at the start and after a reset, scene units per second
   double look_radians_per_pixel = 0.004;  // turn per pixel of mouse drag
   double wheel_factor = 1.25;             // speed multiplier per wheel notch
   double max_pitch_radians = 1.5;         // up or down from the start's level, about 86°
@@ -42,7 +42,7 @@ class Flight {
   // Back to the start pose and speed.
   void Reset();
 
-  Rigid3d pose() const;  // cam_from_world
+  Rigid3d pose() const;                    // cam_from_world
   double speed() const { return speed_; }  // scene units per second
   double yaw() const { return yaw_; }      // radians, positive: turned right
   double pitch() const { return pitch_; }  // radians, positive: looking up

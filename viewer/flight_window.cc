@@ -43,8 +43,9 @@ std::string Megabytes(uint64_t bytes) { return absl::StrFormat("%.2f MB", bytes 
 
 }  // namespace
 
-absl::StatusOr<std::unique_ptr<FlightWindow>> FlightWindow::Open(
-    const FlightWindowOptions& options, const Rigid3d& start, const FlightOptions& flight) {
+absl::StatusOr<std::unique_ptr<FlightWindow>> FlightWindow::Open(const FlightWindowOptions& options,
+                                                                 const Rigid3d& start,
+                                                                 const FlightOptions& flight) {
   glfwSetErrorCallback(OnGlfwError);
   if (!glfwInit()) {
     return absl::FailedPreconditionError(
@@ -63,8 +64,7 @@ absl::StatusOr<std::unique_ptr<FlightWindow>> FlightWindow::Open(
   if (window == nullptr) {
     const std::string error = LastGlfwError();
     glfwTerminate();
-    return absl::FailedPreconditionError(
-        absl::StrCat("cannot open an OpenGL 2.1 window: ", error));
+    return absl::FailedPreconditionError(absl::StrCat("cannot open an OpenGL 2.1 window: ", error));
   }
   glfwMakeContextCurrent(window);
   glfwSwapInterval(options.vsync ? 1 : 0);
@@ -192,8 +192,8 @@ std::optional<ViewRequest> FlightWindow::Next() {
   if (recording_) recorded_.push_back(pose);
   int framebuffer_width = 0, framebuffer_height = 0;
   glfwGetFramebufferSize(window_, &framebuffer_width, &framebuffer_height);
-  return ViewRequest(pose, std::max(16, static_cast<int>(std::lround(framebuffer_width *
-                                                                      render_scale_))));
+  return ViewRequest(
+      pose, std::max(16, static_cast<int>(std::lround(framebuffer_width * render_scale_))));
 }
 
 absl::Status FlightWindow::ToggleRecording() {
@@ -234,8 +234,8 @@ void FlightWindow::DrawImage(const cv::Mat& bgr) {
                bgr.data);
   glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
   // Scaled to fit, centred, the aspect kept; in normalized device coordinates.
-  const double scale = std::min(static_cast<double>(width) / bgr.cols,
-                                static_cast<double>(height) / bgr.rows);
+  const double scale =
+      std::min(static_cast<double>(width) / bgr.cols, static_cast<double>(height) / bgr.rows);
   const float x = static_cast<float>(scale * bgr.cols / width);
   const float y = static_cast<float>(scale * bgr.rows / height);
   glMatrixMode(GL_PROJECTION);

@@ -27,9 +27,9 @@ struct FlightWindowOptions {
   // Rendered width / the window's width at the start; the overlay's slider and
   // -/= change it. The image is scaled to the window.
   double render_scale = 0.25;
-  bool vsync = true;                // swaps wait for the display's refresh
-  std::string method = "auto";      // asked for, shown beside what ran
-  std::filesystem::path out;        // where snapshots and recorded paths go
+  bool vsync = true;            // swaps wait for the display's refresh
+  std::string method = "auto";  // asked for, shown beside what ran
+  std::filesystem::path out;    // where snapshots and recorded paths go
 };
 
 // The viewer's interactive window (GLFW, OpenGL, Dear ImGui): shows each frame
@@ -61,7 +61,6 @@ class FlightWindow {
   absl::Status Finish();
 
   const std::vector<Rigid3d>& flown() const { return flown_; }  // every pose Next returned
-  double speed() const { return flight_.speed(); }
 
  private:
   FlightWindow(const FlightWindowOptions& options, GLFWwindow* window, const Rigid3d& start,

@@ -53,9 +53,9 @@ TEST(Flight, HeldKeysMoveAtTheSpeedForTheTimeHeldKeepingTheOrientation) {
       FlightInput input;
       input.*move.key = true;
       flight.Advance(input, dt_s);
-      EXPECT_THAT(CentreOf(flight.pose()),
-                  EigenNear(CentreOf(start) + move.sign * 2.0 * dt_s * AxisOf(start, move.axis),
-                            1e-12))
+      EXPECT_THAT(
+          CentreOf(flight.pose()),
+          EigenNear(CentreOf(start) + move.sign * 2.0 * dt_s * AxisOf(start, move.axis), 1e-12))
           << move.axis << " " << move.sign << " " << dt_s;
       EXPECT_NEAR(flight.pose().rotation.angularDistance(start.rotation), 0, 1e-12);
     }
@@ -135,8 +135,7 @@ TEST(Flight, MovesAlongTheTurnedViewButUpAndDownAlongTheStartVertical) {
   FlightInput forward;
   forward.forward = true;
   flight.Advance(forward, 0.5);
-  EXPECT_THAT(CentreOf(flight.pose()),
-              EigenNear(CentreOf(start) + 1.0 * AxisOf(turned, 2), 1e-12));
+  EXPECT_THAT(CentreOf(flight.pose()), EigenNear(CentreOf(start) + 1.0 * AxisOf(turned, 2), 1e-12));
   FlightInput up;
   up.up = true;
   const Eigen::Vector3d before = CentreOf(flight.pose());
@@ -177,9 +176,9 @@ SceneManifest CamerasAt(const std::vector<Eigen::Vector3d>& centres) {
 
 TEST(CameraSpacing, IsTheMedianNearestNeighbourDistance) {
   // Spacings 0.3, 0.3, 0.5 and a far camera: nearest distances 0.3 0.3 0.3 0.5 4.
-  EXPECT_NEAR(CameraSpacing(CamerasAt({{0, 0, 0}, {0.3, 0, 0}, {0.6, 0, 0}, {1.1, 0, 0},
-                                       {5.1, 0, 0}})),
-              0.3, 1e-12);
+  EXPECT_NEAR(
+      CameraSpacing(CamerasAt({{0, 0, 0}, {0.3, 0, 0}, {0.6, 0, 0}, {1.1, 0, 0}, {5.1, 0, 0}})),
+      0.3, 1e-12);
 }
 
 TEST(CameraSpacing, IsOneWithoutTwoDistinctCentres) {

@@ -76,9 +76,9 @@ TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldAndADragTurns) {
                            fs::exists(absl::StrCat("/tmp/.X", display, "-lock")))) {
     ++display;
   }
-  ChildProcess server({xvfb, absl::StrCat(":", display), "-screen", "0", "1280x1024x24",
-                       "-nolisten", "tcp"},
-                      dir / "xvfb.log");
+  ChildProcess server(
+      {xvfb, absl::StrCat(":", display), "-screen", "0", "1280x1024x24", "-nolisten", "tcp"},
+      dir / "xvfb.log");
   const Clock::time_point until = Clock::now() + std::chrono::seconds(20);
   while (!fs::exists(absl::StrCat("/tmp/.X11-unix/X", display)) && Clock::now() < until) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
@@ -89,13 +89,14 @@ TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldAndADragTurns) {
   setenv("DISPLAY", absl::StrCat(":", display).c_str(), 1);
 
   const std::string ibr = IbrBinary();
-  ASSERT_EQ(RunCommand(absl::StrCat(ibr, " scene synth --preset corridor --width 160 --height 120 "
+  ASSERT_EQ(RunCommand(absl::StrCat(ibr,
+                                    " scene synth --preset corridor --width 160 --height 120 "
                                     "--supersample 1 --out ",
                                     (dir / "scene").string()))
                 .exit_code,
             0);
-  auto tracker = StartServerProcess({ibr, "tracker", "--listen", "127.0.0.1:0"}, dir.path(),
-                                    "tracker");
+  auto tracker =
+      StartServerProcess({ibr, "tracker", "--listen", "127.0.0.1:0"}, dir.path(), "tracker");
   ASSERT_TRUE(tracker.ok()) << tracker.status();
   const std::string address = absl::StrCat("127.0.0.1:", tracker->port);
   auto origin = StartServerProcess({ibr, "peer", "--tracker", address, "--scene",
@@ -105,10 +106,10 @@ TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldAndADragTurns) {
 
   const fs::path flown = dir / "flown.txt";
   // -v: the window logs its speed and its first frame.
-  ChildProcess viewer({ibr, "-v", "view", "--tracker", address, "--scene-name", "corridor", "--window",
-                       "--render-scale", "0.15", "--record", flown.string(), "--out",
-                       (dir / "out").string()},
-                      dir / "viewer.log");
+  ChildProcess viewer(
+      {ibr, "-v", "view", "--tracker", address, "--scene-name", "corridor", "--window",
+       "--render-scale", "0.15", "--record", flown.string(), "--out", (dir / "out").string()},
+      dir / "viewer.log");
   const Clock::time_point shown_by = Clock::now() + std::chrono::seconds(60);
   while (viewer.log().find("window: first frame shown") == std::string::npos && viewer.running() &&
          Clock::now() < shown_by) {
@@ -159,7 +160,7 @@ TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldAndADragTurns) {
     run_ends.back() = i;
   }
   ASSERT_EQ(runs.size(), 2u) << ::testing::PrintToString(runs) << " ending at frames "
-                            << ::testing::PrintToString(run_ends) << " of " << poses->size();
+                             << ::testing::PrintToString(run_ends) << " of " << poses->size();
   // Within a frame or so at each end of a hold.
   EXPECT_NEAR(runs[0] / (speed * short_s), 1, 0.35) << runs[0] << " in " << short_s << " s";
   EXPECT_NEAR(runs[1] / (speed * long_s), 1, 0.35) << runs[1] << " in " << long_s << " s";
