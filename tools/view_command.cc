@@ -222,6 +222,20 @@ absl::Status ViewAndRecord(const ViewFlags& flags, const std::string& peer_label
 }
 
 void AddViewOptions(CLI::App* cmd, ViewFlags* flags) {
+  cmd->add_flag("--window", flags->window,
+                "Fly interactively in a window (needs a display and OpenGL) instead of a path");
+  cmd->add_option("--max-fps", flags->max_fps,
+                  "Window: frames per second at most; 0: as fast as rendering and the display's "
+                  "refresh allow")
+      ->capture_default_str();
+  cmd->add_option("--speed", flags->speed,
+                  "Window: flight speed at the start, camera spacings (the median distance "
+                  "between neighbouring references) per second")
+      ->capture_default_str();
+  cmd->add_option("--render-scale", flags->render_scale,
+                  "Window: rendered width / window width at the start (the image is scaled to "
+                  "the window)")
+      ->capture_default_str();
   cmd->add_option("--frames", flags->frames, "Frames of a generated walk")->capture_default_str();
   cmd->add_option("--seed", flags->seed, "Seed of the random walk")->capture_default_str();
   cmd->add_option("--width", flags->width,
@@ -260,20 +274,6 @@ void AddViewCommand(CLI::App& app) {
   cmd->add_option("--path", flags->path, "Camera path file (format above)");
   cmd->add_option("--walk", flags->walk, "Generated path: seed (the thesis's walk), orbit, random");
   cmd->add_option("--out", flags->out, "Output directory")->required();
-  cmd->add_flag("--window", flags->window,
-                "Fly interactively in a window (needs a display and OpenGL) instead of a path");
-  cmd->add_option("--max-fps", flags->max_fps,
-                  "Window: frames per second at most; 0: as fast as rendering and the display's "
-                  "refresh allow")
-      ->capture_default_str();
-  cmd->add_option("--speed", flags->speed,
-                  "Window: flight speed at the start, camera spacings (the median distance "
-                  "between neighbouring references) per second")
-      ->capture_default_str();
-  cmd->add_option("--render-scale", flags->render_scale,
-                  "Window: rendered width / window width at the start (the image is scaled to "
-                  "the window)")
-      ->capture_default_str();
   cmd->add_option("--record", flags->record,
                   "Save the path flown (the poses of the frames, format above) to this file");
   cmd->add_option("--video", flags->video, "Video file name in OUT")->capture_default_str();
@@ -435,7 +435,9 @@ absl::Status RunDemo(DemoFlags flags) {
   const absl::Status stopped = swarm.Stop();
   IBR_RETURN_IF_ERROR(viewed);
   IBR_RETURN_IF_ERROR(stopped);
-  std::printf("demo: results in %s (demo.mp4, frames/, summary.json; server logs in logs/)\n",
+  std::printf(flags.view.window
+                  ? "demo: results in %s (summary.json; server logs in logs/)\n"
+                  : "demo: results in %s (demo.mp4, frames/, summary.json; server logs in logs/)\n",
               out.string().c_str());
   return absl::OkStatus();
 }
@@ -448,7 +450,7 @@ void AddDemoCommand(CLI::App& app) {
       "(both kept in OUT/scene for later runs), shard it, start a tracker, an origin and\n"
       "--peers peers as child processes on loopback, fly a viewer along the thesis's walk,\n"
       "write OUT/demo.mp4, OUT/frames/, OUT/frames.csv and OUT/summary.json, and shut\n"
-      "everything down.");
+      "everything down. With --window, fly the corridor yourself instead (`ibr view --help`).");
   cmd->add_option("--out", flags->out, "Output directory")->capture_default_str();
   cmd->add_option("--peers", flags->peers, "Peers holding shards")->capture_default_str();
   AddViewOptions(cmd, &flags->view);

@@ -16,6 +16,7 @@
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "common/process.h"
 #include "scene/io/camera_path.h"
@@ -70,22 +71,22 @@ TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldAndADragTurns) {
     GTEST_SKIP() << "needs Xvfb and xdotool (tools/install-deps.sh installs them)";
   }
   TempDir dir;
-  // A display number nobody uses.
-  int display = 90;
-  while (display < 200 && (fs::exists(absl::StrCat("/tmp/.X11-unix/X", display)) ||
-                           fs::exists(absl::StrCat("/tmp/.X", display, "-lock")))) {
-    ++display;
-  }
+  // Xvfb picks a free display and writes its number to its stdout, the log.
   ChildProcess server(
-      {xvfb, absl::StrCat(":", display), "-screen", "0", "1280x1024x24", "-nolisten", "tcp"},
+      {xvfb, "-displayfd", "1", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"},
       dir / "xvfb.log");
+  int display = -1;
   const Clock::time_point until = Clock::now() + std::chrono::seconds(20);
-  while (!fs::exists(absl::StrCat("/tmp/.X11-unix/X", display)) && Clock::now() < until) {
+  while (display < 0 && server.running() && Clock::now() < until) {
+    std::string log = server.log();
+    log.resize(log.rfind('\n') + 1);  // whole lines only (none: npos + 1 == 0)
+    for (absl::string_view line : absl::StrSplit(log, '\n')) {
+      if (!line.empty() && absl::SimpleAtoi(line, &display)) break;
+      display = -1;
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  if (!fs::exists(absl::StrCat("/tmp/.X11-unix/X", display))) {
-    GTEST_SKIP() << "Xvfb did not start: " << server.log();
-  }
+  if (display < 0) GTEST_SKIP() << "Xvfb did not start: " << server.log();
   setenv("DISPLAY", absl::StrCat(":", display).c_str(), 1);
 
   const std::string ibr = IbrBinary();
