@@ -65,16 +65,15 @@ double SpeedIn(const std::string& log) {
   return absl::SimpleAtod(log.substr(begin, log.find(' ', begin) - begin), &speed) ? speed : 0;
 }
 
-TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldAndADragTurns) {
+TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldADragTurnsAndKeysRecordAndReset) {
   const std::string xvfb = Which("Xvfb");
   if (xvfb.empty() || Which("xdotool").empty()) {
     GTEST_SKIP() << "needs Xvfb and xdotool (tools/install-deps.sh installs them)";
   }
   TempDir dir;
   // Xvfb picks a free display and writes its number to its stdout, the log.
-  ChildProcess server(
-      {xvfb, "-displayfd", "1", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"},
-      dir / "xvfb.log");
+  ChildProcess server({xvfb, "-displayfd", "1", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"},
+                      dir / "xvfb.log");
   int display = -1;
   const Clock::time_point until = Clock::now() + std::chrono::seconds(20);
   while (display < 0 && server.running() && Clock::now() < until) {
@@ -142,12 +141,18 @@ TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldAndADragTurns) {
   }
   Xdotool("mouseup 1");
   std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  // p starts recording the path, F12 writes a snapshot, p stops and writes
+  // the path; then r resets.
+  for (const std::string key : {"p", "F12", "p", "r"}) {
+    Xdotool("key " + key);
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  }
   Xdotool("key Escape");
   ASSERT_EQ(viewer.Wait(60), 0) << viewer.log();
 
   auto poses = ReadCameraPath(flown);
   ASSERT_TRUE(poses.ok()) << poses.status();
-  // The runs of frames in which the camera moved: one per hold.
+  // The runs of frames in which the camera moved: one per hold, and the reset's jump.
   std::vector<double> runs;
   std::vector<size_t> run_ends;
   for (size_t i = 1; i < poses->size(); ++i) {
@@ -160,7 +165,7 @@ TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldAndADragTurns) {
     runs.back() += step;
     run_ends.back() = i;
   }
-  ASSERT_EQ(runs.size(), 2u) << ::testing::PrintToString(runs) << " ending at frames "
+  ASSERT_EQ(runs.size(), 3u) << ::testing::PrintToString(runs) << " ending at frames "
                              << ::testing::PrintToString(run_ends) << " of " << poses->size();
   // Within a frame or so at each end of a hold.
   EXPECT_NEAR(runs[0] / (speed * short_s), 1, 0.35) << runs[0] << " in " << short_s << " s";
@@ -169,12 +174,25 @@ TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldAndADragTurns) {
 
   // The drag turned the camera without moving it: 100 px right and 40 down at
   // 0.004 rad per pixel.
-  const Rigid3d& before = (*poses)[run_ends[1]];
-  const Rigid3d& after = poses->back();
+  const Rigid3d before = (*poses)[run_ends[1]];
+  const Rigid3d after = (*poses)[run_ends[2] - 1];
   EXPECT_LT((CentreOf(after) - CentreOf(before)).norm(), 1e-9);
   const double turned = after.rotation.angularDistance(before.rotation);
   EXPECT_GT(turned, 0.3);
   EXPECT_LT(turned, 0.6);
+
+  // The path recorded while the camera stood there, the snapshot, and the
+  // reset back to the start.
+  auto recorded = ReadCameraPath(dir / "out" / "path-00.txt");
+  ASSERT_TRUE(recorded.ok()) << recorded.status();
+  ASSERT_FALSE(recorded->empty());
+  for (const Rigid3d& pose : *recorded) {
+    EXPECT_LT((CentreOf(pose) - CentreOf(after)).norm(), 1e-6);
+    EXPECT_LT(pose.rotation.angularDistance(after.rotation), 1e-6);
+  }
+  EXPECT_TRUE(fs::exists(dir / "out" / "snapshot-00.png"));
+  EXPECT_LT((CentreOf(poses->back()) - CentreOf(poses->front())).norm(), 1e-9);
+  EXPECT_LT(poses->back().rotation.angularDistance(poses->front().rotation), 1e-9);
   EXPECT_TRUE(fs::exists(dir / "out" / "summary.json"));
 }
 
