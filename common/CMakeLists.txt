@@ -3,6 +3,7 @@ add_library(ibr_common
   address.cc address.h
   identity.cc identity.h
   fs.cc fs.h
+  output_dir.cc output_dir.h
   ids.h
   process.cc process.h
   sha256.cc sha256.h
