@@ -11,6 +11,7 @@ packages=(
   libeigen3-dev libopencv-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libgoogle-glog-dev libgflags-dev nginx-light
+  ffmpeg  # ffprobe: the tests check that videos are H.264 (OpenCV encodes through libavcodec)
 )
 # `make fuzz` (tools/install-deps.sh --fuzz): clang, its libFuzzer and
 # sanitizer runtimes, and its OpenMP; the main build does not use them.

@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/core/types.hpp>
+
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "scene/camera.h"
@@ -18,25 +20,29 @@ class VideoWriter;
 namespace ibr {
 
 struct RecorderOptions {
-  // The session's directory: gets frames/frame-NNNNN.png, the video,
-  // frames.csv and summary.json. Created if needed.
+  // The session's directory: gets the video, frames.csv and summary.json.
+  // Created if needed.
   std::filesystem::path out;
-  std::string video = "view.mp4";  // the mp4v video's file name in `out`
+  // Where each frame also goes as frame-NNNNN.png; empty: no PNGs (the video
+  // has the frames). Created if needed.
+  std::filesystem::path frames_dir;
+  std::string video = "view.mp4";  // the video's file name in `out`
   double fps = 10;                 // the video's frame rate, frames per second
+  // The video codecs to try, as FourCCs, best first: H.264 (plays in browsers)
+  // where the platform's FFmpeg has an encoder, else MPEG-4 Part 2 (mp4v), with
+  // a warning. All in an MP4 container.
+  std::vector<std::string> codecs = {"avc1", "mp4v"};
   // Where to save the poses of the frames as a camera path
   // (scene/io/camera_path.h), the path flown; empty: not saved.
   std::filesystem::path camera_path;
 };
 
-// Writes what a viewer session rendered: each frame as it comes (its PNG, and
-// the video), and at the end frames.csv (`frame,ms,ideal,mean_rank,method,
-// texture`), summary.json and the camera path. Files are written atomically and
-// the video is staged under a hidden name until Finish, so that a session that
-// fails leaves no half-written file. Used from the render thread (RunViewer's
-// on_frame), one frame after the other.
+// What a FourCC of RecorderOptions::codecs is, in words ("H.264").
+std::string CodecName(const std::string& fourcc);
+
 class Recorder {
  public:
-  // Creates `options.out/frames`.
+  // Creates `options.out` and `options.frames_dir`.
   static absl::StatusOr<Recorder> Create(RecorderOptions options);
   Recorder(Recorder&& other) noexcept;
   Recorder& operator=(Recorder&&) = delete;
@@ -44,20 +50,27 @@ class Recorder {
   // Removes the staged video when Finish was not reached.
   ~Recorder();
 
-  // Writes the frame's PNG, appends it to the video (opened at the first frame,
-  // at its size) and keeps its row of frames.csv and its pose.
+  // Appends the frame to the video (opened at the first frame, at its size,
+  // with the first codec that opens), writes its PNG if asked for, and keeps
+  // its row of frames.csv and its pose.
   absl::Status Add(const ViewerFrame& frame);
 
   // Renames the video into place and writes frames.csv, summary.json and, if
   // asked for, the camera path.
   absl::Status Finish(const ViewerSummary& summary);
 
+  // The FourCC the video is written with; empty before the first frame.
+  const std::string& codec() const { return codec_; }
+
  private:
   explicit Recorder(RecorderOptions options);
+  // Opens the video with the first of options_.codecs that works.
+  absl::Status OpenVideo(cv::Size size);
 
   RecorderOptions options_;
   std::filesystem::path staged_video_;      // the video until Finish
   std::unique_ptr<cv::VideoWriter> video_;  // null once moved from
+  std::string codec_;                       // of the open video
   std::string csv_;                         // frames.csv so far
   std::vector<Rigid3d> poses_;              // cam_from_world of each frame
 };

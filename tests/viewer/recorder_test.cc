@@ -55,6 +55,7 @@ TEST(Recorder, WritesFramesVideoCsvSummaryAndPath) {
   RecorderOptions options;
   options.out = dir / "out";
   options.video = "flight.mp4";
+  options.frames_dir = options.out / "frames";
   options.camera_path = dir / "flown.txt";
   auto recorder = Recorder::Create(options);
   ASSERT_TRUE(recorder.ok()) << recorder.status();
@@ -102,7 +103,7 @@ TEST(Recorder, WritesFramesVideoCsvSummaryAndPath) {
   }
 }
 
-TEST(Recorder, WritesNoPathUnlessAskedFor) {
+TEST(Recorder, WritesNoFramesOrPathUnlessAskedFor) {
   TempDir dir;
   RecorderOptions options;
   options.out = dir / "out";
@@ -110,8 +111,7 @@ TEST(Recorder, WritesNoPathUnlessAskedFor) {
   ASSERT_TRUE(recorder.ok()) << recorder.status();
   ASSERT_THAT(recorder->Add(Frame(0)), IsOk());
   ASSERT_THAT(recorder->Finish(ViewerSummary()), IsOk());
-  EXPECT_THAT(Listing(dir.path()), ::testing::ElementsAre("out", "out/frames", "out/frames.csv",
-                                                          "out/frames/frame-00000.png",
+  EXPECT_THAT(Listing(dir.path()), ::testing::ElementsAre("out", "out/frames.csv",
                                                           "out/summary.json", "out/view.mp4"));
 }
 
@@ -119,12 +119,63 @@ TEST(Recorder, SessionThatEndsWithoutFinishLeavesNoVideo) {
   TempDir dir;
   RecorderOptions options;
   options.out = dir / "out";
+  options.frames_dir = options.out / "frames";
   {
     auto recorder = Recorder::Create(options);
     ASSERT_TRUE(recorder.ok()) << recorder.status();
     ASSERT_THAT(recorder->Add(Frame(0)), IsOk());
   }
   EXPECT_THAT(Listing(options.out), ::testing::ElementsAre("frames", "frames/frame-00000.png"));
+}
+
+// The video's codec as ffprobe reads it; empty where ffprobe is not installed.
+std::string ProbedCodec(const fs::path& video) {
+  auto probe = ::ibr::testing::RunCommand(
+      "ffprobe -v error -select_streams v:0 -show_entries stream=codec_name,pix_fmt "
+      "-of default=noprint_wrappers=1 " + video.string());
+  return probe.exit_code == 0 ? probe.output : "";
+}
+
+bool HaveFfprobe() {
+  return ::ibr::testing::RunCommand("ffprobe -version").exit_code == 0;
+}
+
+TEST(Recorder, VideoIsH264WhereFfmpegHasAnEncoder) {
+  if (!HaveFfprobe()) GTEST_SKIP() << "ffprobe is not installed (tools/install-deps.sh)";
+  TempDir dir;
+  RecorderOptions options;
+  options.out = dir / "out";
+  auto recorder = Recorder::Create(options);
+  ASSERT_TRUE(recorder.ok()) << recorder.status();
+  for (int i = 0; i < 5; ++i) ASSERT_THAT(recorder->Add(Frame(i)), IsOk());
+  ASSERT_THAT(recorder->Finish(ViewerSummary()), IsOk());
+  if (recorder->codec() != "avc1") {
+    GTEST_SKIP() << "this OpenCV/FFmpeg has no H.264 encoder; the video is "
+                 << CodecName(recorder->codec());
+  }
+  // yuv420p: the pixel format browsers decode.
+  EXPECT_EQ(ProbedCodec(options.out / "view.mp4"), "codec_name=h264\npix_fmt=yuv420p\n");
+}
+
+TEST(Recorder, FallsBackToTheNextCodecThatOpens) {
+  TempDir dir;
+  RecorderOptions options;
+  options.out = dir / "out";
+  options.codecs = {"zzzz", "mp4v"};
+  auto recorder = Recorder::Create(options);
+  ASSERT_TRUE(recorder.ok()) << recorder.status();
+  ASSERT_THAT(recorder->Add(Frame(0)), IsOk());
+  ASSERT_THAT(recorder->Finish(ViewerSummary()), IsOk());
+  EXPECT_EQ(recorder->codec(), "mp4v");
+  if (HaveFfprobe()) {
+    EXPECT_THAT(ProbedCodec(options.out / "view.mp4"), HasSubstr("codec_name=mpeg4\n"));
+  }
+  RecorderOptions none = options;
+  none.codecs = {"zzzz"};
+  auto failing = Recorder::Create(none);
+  ASSERT_TRUE(failing.ok());
+  EXPECT_THAT(failing->Add(Frame(0)),
+              ::ibr::testing::StatusIs(absl::StatusCode::kInternal, "cannot write a video (zzzz)"));
 }
 
 TEST(Recorder, CreateNamesAnOutputItCannotMake) {
