@@ -18,6 +18,7 @@ target_link_libraries(ibr_test_support PUBLIC ibr_scene_io ibr_scene ibr_common 
 
 ibr_test(common sha256_test ibr_common)
 ibr_test(common fs_test ibr_common)
+ibr_test(common output_dir_test ibr_common)
 ibr_test(common address_test ibr_common)
 ibr_test(scene camera_test ibr_scene)
 ibr_test(scene ranking_test ibr_scene)
@@ -54,6 +55,9 @@ ibr_test(viewer recorder_test ibr_viewer)
 ibr_test(viewer viewer_test ibr_viewer)
 ibr_test(tools cli_test ibr_scene_io)
 add_dependencies(tools_cli_test ibr)
+# The charts' axes and drawing (tools/plot.cc is part of the `ibr` binary).
+ibr_test(tools plot_test ibr_common opencv_imgcodecs opencv_imgproc absl::str_format)
+target_sources(tools_plot_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/plot.cc)
 ibr_test(tools demo_test ibr_common)
 add_dependencies(tools_demo_test ibr)
 set_tests_properties(tools/demo_test PROPERTIES TIMEOUT 300)

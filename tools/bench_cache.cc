@@ -323,7 +323,7 @@ absl::Status WriteCharts(const fs::path& out, const Results& results, const Plan
   LineChart requests{"Fig. 4.6: requests vs failure rate", "failure rate", "requests", false, {}};
   LineChart rank{"Fig. 4.7: mean rank vs failure rate", "failure rate", "mean rank", false, {}};
   for (const std::string& p : policies) {
-    Series r{p, {}}, k{p, {}};
+    Series r{p, {}, {}}, k{p, {}, {}};
     for (double f : plan.failures) {
       const auto& row = results.Get("failures", "translate2d", p, 0.5, plan.failure_multiple, f);
       r.points.emplace_back(f, row.requests);
@@ -404,8 +404,7 @@ absl::Status RunCacheBench(const CacheBenchOptions& options) {
   IBR_RETURN_IF_ERROR(
       WriteFileAtomic(options.out / "tables.md", TablesMarkdown(results, plan, options)));
   IBR_RETURN_IF_ERROR(WriteCharts(options.out, results, plan));
-  std::cout << "wrote " << (options.out / "requests.csv").string() << ", tables.md, failures.png, "
-            << "movements.png\n";
+  std::cout << "wrote requests.csv, tables.md, failures.png, movements.png\n";
   return absl::OkStatus();
 }
 

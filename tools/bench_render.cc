@@ -467,6 +467,13 @@ std::string ShippedDepthSummary(const std::vector<Row>& of, const std::string& s
   return md;
 }
 
+// "3.1x faster" for a time ratio (theirs / ours) of 3.1, "2.0x slower" for 0.5:
+// a ratio under 1 is not "0.5x faster".
+std::string FasterOrSlower(double ratio) {
+  return ratio >= 1 ? absl::StrFormat("**%.1fx faster**", ratio)
+                    : absl::StrFormat("%.1fx slower", 1 / ratio);
+}
+
 std::string Summary(const std::vector<Row>& rows, const std::vector<std::string>& scenes,
                     const std::map<std::string, ReferenceDepthStats>& depth_stats,
                     const RenderBenchOptions& o, int width, int height, int targets) {
@@ -484,6 +491,11 @@ std::string Summary(const std::vector<Row>& rows, const std::vector<std::string>
       "`shipped-depth` rows use the references' maps quantised as a scene ships them (16-bit "
       "inverse depth, 8-bit confidence).\n\n",
       o.quick ? " --quick" : "", width, height, targets, o.runs);
+  if (o.quick) {
+    md += "**--quick**: tiny images, few configurations and one timed run each: this shows "
+          "that the bench runs, not how fast the methods are. The speed figures the README "
+          "quotes come from the full run (`ibr bench render --out DIR`).\n\n";
+  }
   for (const std::string& scene : scenes) {
     std::vector<Row> of;
     for (const Row& r : rows) {
@@ -527,14 +539,15 @@ std::string Summary(const std::vector<Row>& rows, const std::vector<std::string>
                           sweep->ms, sweep->config.params);
     if (fast != nullptr) {
       md += absl::StrFormat(
-          "- fastest epipolar within 0.5 dB of it: %.2f dB in %.1f ms (%s): **%.1fx faster**.\n",
-          fast->psnr, fast->ms, fast->config.params, sweep->ms / fast->ms);
+          "- fastest epipolar within 0.5 dB of it: %.2f dB in %.1f ms (%s): %s than plane "
+          "sweep.\n",
+          fast->psnr, fast->ms, fast->config.params, FasterOrSlower(sweep->ms / fast->ms));
     } else {
       md += absl::StrFormat(
           "- no epipolar configuration comes within 0.5 dB of it: the best is %.2f dB in %.1f ms "
-          "(%s), %.2f dB short, %.1fx faster.\n",
+          "(%s), %.2f dB short, %s than plane sweep.\n",
           best_epipolar->psnr, best_epipolar->ms, best_epipolar->config.params,
-          sweep->psnr - best_epipolar->psnr, sweep->ms / best_epipolar->ms);
+          sweep->psnr - best_epipolar->psnr, FasterOrSlower(sweep->ms / best_epipolar->ms));
     }
     md += absl::StrFormat("- nearest: %.2f dB; best epipolar %+.2f dB above it (%s).\n",
                           nearest->psnr, best_epipolar->psnr - nearest->psnr,
@@ -659,7 +672,8 @@ absl::Status RunRenderBench(const RenderBenchOptions& options) {
   IBR_RETURN_IF_ERROR(WriteFileAtomic(options.out / "results.csv", csv));
   std::vector<LineChart> panels;
   for (const std::string& scene : scenes) {
-    LineChart chart{scene + ": PSNR against run time", "ms (log)", "PSNR dB", true, {}};
+    LineChart chart{scene + ": PSNR against run time (best per method)", "ms per view (log)",
+                    "PSNR dB", true, {}};
     for (RenderMethod m :
          {RenderMethod::kNearest, RenderMethod::kHomography, RenderMethod::kEpipolar,
           RenderMethod::kPlaneSweep, RenderMethod::kOracle, RenderMethod::kDepth}) {
@@ -667,8 +681,12 @@ absl::Status RunRenderBench(const RenderBenchOptions& options) {
       for (const Row& r : rows) {
         if (r.scene == scene && r.config.method == m) of.push_back(r);
       }
-      Series series{RenderMethodName(m), {}};
-      for (const Row& r : Frontier(of)) series.points.emplace_back(std::max(r.ms, 1e-3), r.psnr);
+      Series series{RenderMethodName(m), {}, {}};
+      for (const Row& r : Frontier(of)) {
+        series.points.emplace_back(std::max(r.ms, 1e-3), r.psnr);
+        // What the point is, short: its first parameter (planes=24, refs=3, ...).
+        series.labels.push_back(r.config.params.substr(0, r.config.params.find(';')));
+      }
       chart.series.push_back(series);
     }
     panels.push_back(chart);
@@ -677,7 +695,7 @@ absl::Status RunRenderBench(const RenderBenchOptions& options) {
   IBR_RETURN_IF_ERROR(WriteFileAtomic(options.out / "summary.md",
                                       Summary(rows, scenes, depth_stats, effective, width, height,
                                               targets)));
-  std::cout << "wrote " << (options.out / "results.csv").string() << ", pareto.png, summary.md\n";
+  std::cout << "wrote results.csv, pareto.png, summary.md\n";
   return absl::OkStatus();
 }
 

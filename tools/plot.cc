@@ -12,8 +12,11 @@
 namespace ibr {
 namespace {
 
-constexpr int kWidth = 640, kHeight = 420;
-constexpr int kLeft = 70, kRight = 20, kTop = 50, kBottom = 60;
+// The plot area is [kLeft, kWidth - kLegend - kRight] x [kTop, kHeight - kBottom];
+// the legend has the column to its right, outside the data.
+constexpr int kWidth = 760, kHeight = 420;
+constexpr int kLeft = 70, kRight = 12, kTop = 40, kBottom = 60, kLegend = 130;
+constexpr int kPlotRight = kWidth - kLegend - kRight;
 
 const cv::Scalar kInk(40, 40, 40), kGrid(225, 225, 225), kPaper(255, 255, 255);
 
@@ -25,60 +28,142 @@ cv::Scalar Colour(size_t i) {
 }
 
 void Text(cv::Mat& img, const std::string& text, cv::Point at, double scale = 0.45,
-          bool centre = false) {
+          int align = -1) {  // align: -1 left, 0 centre, 1 right of `at`
   int baseline = 0;
   const cv::Size size = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, 1, &baseline);
-  if (centre) at.x -= size.width / 2;
+  if (align == 0) at.x -= size.width / 2;
+  if (align == 1) at.x -= size.width;
   cv::putText(img, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, kInk, 1, cv::LINE_AA);
 }
 
-// A tick label with as many decimals as ticks `step` apart need.
-std::string Tick(double v, double step) {
-  if (std::abs(v) >= 1e5 || (v != 0 && std::abs(v) < 1e-4)) return absl::StrFormat("%.1e", v);
-  const int decimals = std::clamp(static_cast<int>(std::ceil(-std::log10(step))), 0, 4);
-  return absl::StrFormat("%.*f", decimals, v);
-}
-
-// Axis range padded a little, and 5 ticks.
-std::pair<double, double> Range(double lo, double hi) {
-  if (!(hi > lo)) {
-    lo -= 0.5;
-    hi += 0.5;
+// The smallest nice step (1, 2 or 5 x 10^k) of at least `raw`.
+double NiceStep(double raw) {
+  const double decade = std::pow(10, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 5.0}) {
+    if (m * decade >= raw * (1 - 1e-9)) return m * decade;
   }
-  const double pad = 0.05 * (hi - lo);
-  return {lo - pad, hi + pad};
+  return 10 * decade;
 }
 
 struct Frame {
-  double x0, x1, y0, y1;
+  Axis x, y;
   bool log_x;
-  cv::Point Map(double x, double y) const {
-    const double fx = log_x ? (std::log10(x) - x0) / (x1 - x0) : (x - x0) / (x1 - x0);
-    const double fy = (y - y0) / (y1 - y0);
-    return {kLeft + static_cast<int>(fx * (kWidth - kLeft - kRight)),
-            kHeight - kBottom - static_cast<int>(fy * (kHeight - kTop - kBottom))};
+  double Fraction(const Axis& axis, double v, bool log) const {
+    return log ? (std::log10(v) - std::log10(axis.lo)) / (std::log10(axis.hi) - std::log10(axis.lo))
+               : (v - axis.lo) / (axis.hi - axis.lo);
+  }
+  cv::Point Map(double xv, double yv) const {
+    return {kLeft + static_cast<int>(std::lround(Fraction(x, xv, log_x) * (kPlotRight - kLeft))),
+            kHeight - kBottom -
+                static_cast<int>(std::lround(Fraction(y, yv, false) * (kHeight - kTop - kBottom)))};
   }
 };
 
 void Axes(cv::Mat& img, const Frame& f, const std::string& title, const std::string& x_label,
           const std::string& y_label, bool x_ticks) {
-  for (int i = 0; i <= 4; ++i) {
-    const double y = f.y0 + (f.y1 - f.y0) * i / 4;
-    const cv::Point p = f.Map(f.log_x ? std::pow(10, f.x0) : f.x0, y);
-    cv::line(img, {kLeft, p.y}, {kWidth - kRight, p.y}, kGrid);
-    Text(img, Tick(y, (f.y1 - f.y0) / 4), {5, p.y + 4}, 0.4);
-    if (!x_ticks) continue;
-    const double xv = f.x0 + (f.x1 - f.x0) * i / 4;
-    const double x = f.log_x ? std::pow(10, xv) : xv;
-    const cv::Point q = f.Map(x, f.y0);
-    cv::line(img, {q.x, kTop}, {q.x, kHeight - kBottom}, kGrid);
-    Text(img, f.log_x ? Tick(x, x / 2) : Tick(x, (f.x1 - f.x0) / 4), {q.x, kHeight - kBottom + 18},
-         0.4, true);
+  for (double y : f.y.ticks) {
+    const int row = f.Map(f.x.lo, y).y;
+    cv::line(img, {kLeft, row}, {kPlotRight, row}, kGrid);
+    Text(img, TickLabel(y, f.y.step), {kLeft - 6, row + 4}, 0.4, 1);
   }
-  cv::rectangle(img, {kLeft, kTop}, {kWidth - kRight, kHeight - kBottom}, kInk);
-  Text(img, title, {kWidth / 2, 20}, 0.55, true);
-  Text(img, x_label, {kWidth / 2, kHeight - 12}, 0.45, true);
-  Text(img, y_label, {5, kTop - 8}, 0.45);
+  if (x_ticks) {
+    for (double x : f.x.ticks) {
+      const int col = f.Map(x, f.y.lo).x;
+      cv::line(img, {col, kTop}, {col, kHeight - kBottom}, kGrid);
+      Text(img, TickLabel(x, f.log_x ? 0 : f.x.step), {col, kHeight - kBottom + 18}, 0.4, 0);
+    }
+  }
+  cv::rectangle(img, {kLeft, kTop}, {kPlotRight, kHeight - kBottom}, kInk);
+  Text(img, title, {(kLeft + kPlotRight) / 2, 22}, 0.55, 0);
+  Text(img, x_label, {(kLeft + kPlotRight) / 2, kHeight - 14}, 0.45, 0);
+  Text(img, y_label, {8, kTop - 8}, 0.45);
+}
+
+// Marker `shape` (one per series) centred at `p`.
+void Marker(cv::Mat& img, cv::Point p, size_t shape, int r, const cv::Scalar& colour) {
+  switch (shape % 6) {
+    case 0:
+      cv::circle(img, p, r, colour, cv::FILLED, cv::LINE_AA);
+      break;
+    case 1:
+      cv::rectangle(img, p - cv::Point(r, r), p + cv::Point(r, r), colour, cv::FILLED);
+      break;
+    case 2: {
+      const std::vector<cv::Point> triangle = {p + cv::Point(0, -r - 1), p + cv::Point(r + 1, r),
+                                               p + cv::Point(-r - 1, r)};
+      cv::fillConvexPoly(img, triangle, colour, cv::LINE_AA);
+      break;
+    }
+    case 3: {
+      const std::vector<cv::Point> diamond = {p + cv::Point(0, -r - 1), p + cv::Point(r + 1, 0),
+                                              p + cv::Point(0, r + 1), p + cv::Point(-r - 1, 0)};
+      cv::fillConvexPoly(img, diamond, colour, cv::LINE_AA);
+      break;
+    }
+    case 4:
+      cv::line(img, p - cv::Point(r, r), p + cv::Point(r, r), colour, 2, cv::LINE_AA);
+      cv::line(img, p + cv::Point(-r, r), p + cv::Point(r, -r), colour, 2, cv::LINE_AA);
+      break;
+    default:
+      cv::circle(img, p, r, colour, 2, cv::LINE_AA);
+      break;
+  }
+}
+
+// A line from `a` to `b` in dash `pattern` (one per series: solid, dashed,
+// dotted, dash-dot), `phase` pixels into the pattern; returns the phase at `b`.
+double DashedLine(cv::Mat& img, cv::Point a, cv::Point b, size_t pattern, double phase,
+                  const cv::Scalar& colour, int thickness) {
+  static const std::vector<std::vector<double>> kPatterns = {
+      {}, {10, 5}, {2, 4}, {10, 4, 2, 4}};  // on, off, on, off ... pixels
+  const std::vector<double>& dashes = kPatterns[pattern % kPatterns.size()];
+  const cv::Point2d d = cv::Point2d(b - a);
+  const double length = std::hypot(d.x, d.y);
+  if (dashes.empty() || length == 0) {
+    cv::line(img, a, b, colour, thickness, cv::LINE_AA);
+    return phase + length;
+  }
+  double period = 0;
+  for (double dash : dashes) period += dash;
+  double t = 0;
+  while (t < length) {
+    // Where in the pattern `phase + t` falls, and how long that piece lasts.
+    double into = std::fmod(phase + t, period);
+    size_t k = 0;
+    while (into >= dashes[k]) into -= dashes[k++];
+    const double piece = std::min(dashes[k] - into, length - t);
+    if (k % 2 == 0) {
+      const cv::Point2d from = cv::Point2d(a) + d * (t / length);
+      const cv::Point2d to = cv::Point2d(a) + d * ((t + piece) / length);
+      cv::line(img, cv::Point(from), cv::Point(to), colour, thickness, cv::LINE_AA);
+    }
+    t += piece;
+  }
+  return phase + length;
+}
+
+// The legend, one row per entry, in the column right of the plot.
+void LegendRow(cv::Mat& img, int row, const std::string& name) {
+  Text(img, name.size() > 16 ? name.substr(0, 15) + "." : name,
+       {kPlotRight + 44, kTop + 12 + 20 * row + 4}, 0.4);
+}
+
+// Where series `i`'s marker at `p` goes beside the markers of other series
+// at the same place (within 4 px): side by side, 8 px apart, centred on `p`.
+int Dodge(const LineChart& chart, const Frame& frame, size_t i, cv::Point p) {
+  int before = 0, group = 0;
+  for (size_t k = 0; k < chart.series.size(); ++k) {
+    for (const auto& [x, y] : chart.series[k].points) {
+      if (chart.log_x && !(x > 0)) continue;
+      const cv::Point q = frame.Map(x, y);
+      if (std::abs(q.x - p.x) <= 4 && std::abs(q.y - p.y) <= 4) {
+        ++group;
+        before += k < i;
+        break;
+      }
+    }
+  }
+  return static_cast<int>(std::lround((before - (group - 1) / 2.0) * 8));
 }
 
 cv::Mat DrawLineChart(const LineChart& chart) {
@@ -86,30 +171,43 @@ cv::Mat DrawLineChart(const LineChart& chart) {
   double x_lo = INFINITY, x_hi = -INFINITY, y_lo = INFINITY, y_hi = -INFINITY;
   for (const Series& s : chart.series) {
     for (const auto& [x, y] : s.points) {
-      const double xv = chart.log_x ? std::log10(std::max(x, 1e-300)) : x;
-      x_lo = std::min(x_lo, xv), x_hi = std::max(x_hi, xv);
+      if (chart.log_x && !(x > 0)) continue;
+      x_lo = std::min(x_lo, x), x_hi = std::max(x_hi, x);
       y_lo = std::min(y_lo, y), y_hi = std::max(y_hi, y);
     }
   }
-  if (!std::isfinite(x_lo)) x_lo = 0, x_hi = 1, y_lo = 0, y_hi = 1;
-  const auto [fx0, fx1] = Range(x_lo, x_hi);
-  const auto [fy0, fy1] = Range(y_lo, y_hi);
-  const Frame frame{fx0, fx1, fy0, fy1, chart.log_x};
+  if (!std::isfinite(x_lo)) x_lo = 1, x_hi = 10, y_lo = 0, y_hi = 1;
+  const Frame frame{chart.log_x ? LogAxis(x_lo, x_hi) : LinearAxis(x_lo, x_hi),
+                    LinearAxis(y_lo, y_hi), chart.log_x};
   Axes(img, frame, chart.title, chart.x_label, chart.y_label, true);
-  for (size_t i = 0; i < chart.series.size(); ++i) {
+  // The first series is drawn thickest and the later ones thinner on top, so
+  // that lines lying on one another all show.
+  const size_t n = chart.series.size();
+  for (size_t i = 0; i < n; ++i) {
     const Series& s = chart.series[i];
+    const int thickness = std::max(1, static_cast<int>(n - i) + 1 - static_cast<int>(n) / 2);
+    const int radius = std::max(2, 6 - static_cast<int>(i) / 2);
+    double phase = 0;
     for (size_t j = 0; j < s.points.size(); ++j) {
+      if (chart.log_x && !(s.points[j].first > 0)) continue;
       const cv::Point p = frame.Map(s.points[j].first, s.points[j].second);
-      cv::circle(img, p, 3, Colour(i), cv::FILLED, cv::LINE_AA);
       if (j > 0) {
-        cv::line(img, frame.Map(s.points[j - 1].first, s.points[j - 1].second), p, Colour(i), 2,
-                 cv::LINE_AA);
+        phase = DashedLine(img, frame.Map(s.points[j - 1].first, s.points[j - 1].second), p, i,
+                           phase, Colour(i), thickness);
       }
     }
-    const cv::Point key(kLeft + 10 + static_cast<int>(i % 4) * 140,
-                        kTop + 16 + static_cast<int>(i / 4) * 16);
-    cv::line(img, key, key + cv::Point(18, 0), Colour(i), 2);
-    Text(img, s.name, key + cv::Point(22, 4), 0.4);
+    for (size_t j = 0; j < s.points.size(); ++j) {
+      if (chart.log_x && !(s.points[j].first > 0)) continue;
+      const cv::Point p = frame.Map(s.points[j].first, s.points[j].second);
+      Marker(img, p + cv::Point(Dodge(chart, frame, i, p), 0), i, radius, Colour(i));
+      if (j < s.labels.size() && !s.labels[j].empty()) {
+        Text(img, s.labels[j], p + cv::Point(radius + 3, -radius - 2), 0.32);
+      }
+    }
+    const cv::Point key(kPlotRight + 10, kTop + 12 + 20 * static_cast<int>(i));
+    DashedLine(img, key, key + cv::Point(28, 0), i, 0, Colour(i), thickness);
+    Marker(img, key + cv::Point(14, 0), i, radius, Colour(i));
+    LegendRow(img, static_cast<int>(i), s.name);
   }
   return img;
 }
@@ -123,6 +221,59 @@ absl::Status WritePng(const std::filesystem::path& path, const cv::Mat& img) {
 }
 
 }  // namespace
+
+Axis LinearAxis(double lo, double hi, int max_ticks) {
+  if (!(hi > lo)) {  // one value: a range around it
+    const double half = lo == 0 ? 0.5 : 0.1 * std::abs(lo);
+    lo -= half;
+    hi += half;
+  }
+  Axis axis;
+  axis.step = NiceStep((hi - lo) / std::max(1, max_ticks - 1));
+  // Widening to the ticks around the data can need one tick more than asked.
+  while (std::ceil(hi / axis.step - 1e-9) - std::floor(lo / axis.step + 1e-9) + 1 > max_ticks) {
+    axis.step = NiceStep(axis.step * 1.01);
+  }
+  const double first = std::floor(lo / axis.step + 1e-9);
+  const double last = std::ceil(hi / axis.step - 1e-9);
+  axis.lo = first * axis.step;
+  axis.hi = last * axis.step;
+  for (double k = first; k <= last; ++k) {
+    const double tick = k * axis.step;
+    axis.ticks.push_back(std::abs(tick) < 1e-12 * axis.step ? 0 : tick);
+  }
+  return axis;
+}
+
+Axis LogAxis(double lo, double hi) {
+  Axis axis;
+  axis.step = 0;
+  const int first = static_cast<int>(std::floor(std::log10(lo) + 1e-9));
+  int last = static_cast<int>(std::ceil(std::log10(hi) - 1e-9));
+  if (last == first) ++last;
+  axis.lo = std::pow(10, first);
+  axis.hi = std::pow(10, last);
+  const bool minor = last - first <= 2;
+  for (int e = first; e <= last; ++e) {
+    const double decade = std::pow(10, e);
+    axis.ticks.push_back(decade);
+    if (minor && e < last) {
+      axis.ticks.push_back(2 * decade);
+      axis.ticks.push_back(5 * decade);
+    }
+  }
+  return axis;
+}
+
+std::string TickLabel(double value, double step) {
+  if (step == 0) {
+    if (value >= 1e5 || value < 1e-3) return absl::StrFormat("%.0e", value);
+    return absl::StrFormat("%g", value);
+  }
+  if (std::abs(value) >= 1e6) return absl::StrFormat("%.0e", value);
+  const int decimals = std::max(0, static_cast<int>(-std::floor(std::log10(step) + 1e-9)));
+  return absl::StrFormat("%.*f", decimals, value);
+}
 
 absl::Status WriteLineCharts(const std::filesystem::path& path,
                              const std::vector<LineChart>& panels) {
@@ -139,11 +290,11 @@ absl::Status WriteBarChart(const std::filesystem::path& path, const BarChart& ch
   for (const auto& row : chart.values) {
     for (double v : row) hi = std::max(hi, v);
   }
-  const Frame frame{0, 1, 0, hi > 0 ? hi * 1.1 : 1, false};
+  const Frame frame{LinearAxis(0, 1), LinearAxis(0, hi > 0 ? hi : 1), false};
   Axes(img, frame, chart.title, "", chart.y_label, false);
   const int groups = static_cast<int>(chart.categories.size());
   const int bars = static_cast<int>(chart.series.size());
-  const double group_width = (kWidth - kLeft - kRight) / std::max(groups, 1);
+  const double group_width = static_cast<double>(kPlotRight - kLeft) / std::max(groups, 1);
   const double bar_width = group_width * 0.8 / std::max(bars, 1);
   for (int g = 0; g < groups; ++g) {
     const double x0 = kLeft + g * group_width + group_width * 0.1;
@@ -154,12 +305,12 @@ absl::Status WriteBarChart(const std::filesystem::path& path, const BarChart& ch
                     Colour(b), cv::FILLED);
     }
     Text(img, chart.categories[g],
-         {static_cast<int>(x0 + group_width * 0.4), kHeight - kBottom + 18}, 0.4, true);
+         {static_cast<int>(x0 + group_width * 0.4), kHeight - kBottom + 18}, 0.4, 0);
   }
   for (int b = 0; b < bars; ++b) {
-    const cv::Point key(kLeft + 10 + (b % 4) * 140, kTop + 16 + (b / 4) * 16);
-    cv::rectangle(img, key - cv::Point(0, 5), key + cv::Point(14, 5), Colour(b), cv::FILLED);
-    Text(img, chart.series[b], key + cv::Point(20, 4), 0.4);
+    const cv::Point key(kPlotRight + 10, kTop + 12 + 20 * b);
+    cv::rectangle(img, key - cv::Point(0, 6), key + cv::Point(28, 6), Colour(b), cv::FILLED);
+    LegendRow(img, b, chart.series[b]);
   }
   return WritePng(path, img);
 }

@@ -10,11 +10,16 @@
 
 namespace ibr {
 
-// Small charts for benchmark reports, drawn with OpenCV and written as PNG.
+// Small charts for benchmark reports, drawn with OpenCV and written as PNG:
+// ticks at nice numbers (1, 2, 5 x 10^k on linear axes, decades on log axes),
+// the legend beside the plot, never over the data, and each series with its
+// own colour, marker and dash, so that series lying on one another stay
+// distinguishable.
 
 struct Series {
   std::string name;
   std::vector<std::pair<double, double>> points;  // (x, y), in x order
+  std::vector<std::string> labels;  // one per point, drawn beside it; empty: none
 };
 
 struct LineChart {
@@ -33,6 +38,23 @@ struct BarChart {
   std::vector<std::string> series;
   std::vector<std::vector<double>> values;  // [category][series]
 };
+
+// An axis: its range and where its labelled ticks are, in data units.
+struct Axis {
+  double lo = 0, hi = 1;
+  std::vector<double> ticks;  // ascending, within [lo, hi]
+  double step = 1;            // between linear ticks (for their decimals); 0 on log axes
+};
+
+// A linear axis covering [lo, hi]: at most `max_ticks` ticks a nice step
+// apart (1, 2 or 5 x 10^k), the range widened to the ticks around the data.
+Axis LinearAxis(double lo, double hi, int max_ticks = 8);
+// A log axis covering [lo, hi] (both > 0): the range widened to whole decades,
+// a tick at each; at 2 and 5 times each too where the range spans at most two.
+Axis LogAxis(double lo, double hi);
+// A tick's text: as many decimals as `step` needs (0.5 -> "0.5", 20 -> "20");
+// step 0 (log axes): the shortest exact form ("0.001", "10", "1e+06").
+std::string TickLabel(double value, double step);
 
 // Several charts side by side in one image (panels), written atomically.
 absl::Status WriteLineCharts(const std::filesystem::path& path,
