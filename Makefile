@@ -47,11 +47,12 @@ tsan: deps
 
 # The main job: a tracker, an origin and 3 peers with shards of the corridor as
 # child processes on loopback, and a viewer flying the thesis's walk through
-# them (`ibr demo --help`). Results in $(DEMO_OUT)/: demo.mp4, frames/,
-# frames.csv, summary.json, logs/.
+# them (`ibr demo --help`). Results in $(DEMO_OUT)/: demo.mp4, frames.csv,
+# summary.json (timing and quality against the ground truth), summary.md (the
+# same in words, printed), logs/.
 demo: build
 	$(IBR) demo --out $(DEMO_OUT)
-	@cat $(DEMO_OUT)/summary.json
+	@cat $(DEMO_OUT)/summary.md
 
 # libFuzzer targets (tests/fuzz/) built with clang, ASan and UBSan in their
 # own build directory, each run FUZZ_SECONDS on its corpus. The main build

@@ -1,5 +1,7 @@
 #include "common/output_dir.h"
 
+#include <sys/stat.h>
+
 #include <system_error>
 
 #include "absl/strings/str_cat.h"
@@ -25,6 +27,12 @@ absl::StatusOr<OutputDir> OutputDir::Create(const fs::path& final_path, std::str
         "); choose another --out, or pass --force to replace it whole"));
   }
   IBR_ASSIGN_OR_RETURN(StagingDir staging, StagingDir::Create(final_path));
+  // mkdtemp makes it 0700; an output is as readable as any directory the
+  // user makes (the umask's).
+  const mode_t mask = umask(0);
+  umask(mask);
+  fs::permissions(staging.path(), static_cast<fs::perms>(0777 & ~mask), ec);
+  if (ec) return FileError(staging.path(), "cannot set permissions", ec);
   return OutputDir(std::move(staging), final_path, std::move(command));
 }
 

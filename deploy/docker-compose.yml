@@ -157,7 +157,7 @@ services:
   viewer:
     <<: *viewer
     user: "${IBR_USER:-0:0}"
-    command: ${IBR_VIEWER_COMMAND:---tls /tls/viewer view --tracker tracker:7700 --scene-name corridor --walk seed --listen 0.0.0.0:7702 --advertise viewer --out /out}
+    command: ${IBR_VIEWER_COMMAND:---tls /tls/viewer view --tracker tracker:7700 --scene-name corridor --walk seed --listen 0.0.0.0:7702 --advertise viewer --out /out/view}
     volumes:
       - "${IBR_OUT:-./out}:/out"
       - tls:/tls:ro

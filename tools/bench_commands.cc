@@ -1,4 +1,6 @@
+#include <filesystem>
 #include <iostream>
+#include <memory>
 
 #include "tools/bench_cache.h"
 #include "tools/bench_render.h"
@@ -7,6 +9,8 @@
 
 namespace ibr {
 namespace {
+
+namespace fs = std::filesystem;
 
 void AddCache(CLI::App& bench) {
   auto options = std::make_shared<CacheBenchOptions>();
@@ -21,7 +25,15 @@ void AddCache(CLI::App& bench) {
   cmd->add_flag("--quick", options->quick, "A small subset (seconds), for smoke tests");
   cmd->add_option("--seed", options->seed, "Seed of the generated paths and failures")
       ->capture_default_str();
-  cmd->callback([options] { Finish(RunCacheBench(*options)); });
+  auto force = std::make_shared<bool>(false);
+  AddForceFlag(cmd, force.get());
+  cmd->callback([options, force] {
+    Finish(WriteOutputDir(options->out, "bench cache", *force, [&](const fs::path& dir) {
+      auto staged = *options;
+      staged.out = dir;
+      return RunCacheBench(staged);
+    }));
+  });
 }
 
 void AddRender(CLI::App& bench) {
@@ -38,7 +50,15 @@ void AddRender(CLI::App& bench) {
       ->capture_default_str();
   cmd->add_option("--scenes", options->scenes, "Only these built-in scenes (comma-separated)")
       ->delimiter(',');
-  cmd->callback([options] { Finish(RunRenderBench(*options)); });
+  auto force = std::make_shared<bool>(false);
+  AddForceFlag(cmd, force.get());
+  cmd->callback([options, force] {
+    Finish(WriteOutputDir(options->out, "bench render", *force, [&](const fs::path& dir) {
+      auto staged = *options;
+      staged.out = dir;
+      return RunRenderBench(staged);
+    }));
+  });
 }
 
 void AddTransport(CLI::App& bench) {
@@ -56,7 +76,15 @@ void AddTransport(CLI::App& bench) {
   cmd->add_option("--runs", options->runs, "Timed runs per configuration (median)")
       ->capture_default_str();
   cmd->add_option("--nginx", options->nginx, "The nginx binary")->capture_default_str();
-  cmd->callback([options] { Finish(RunTransportBench(*options)); });
+  auto force = std::make_shared<bool>(false);
+  AddForceFlag(cmd, force.get());
+  cmd->callback([options, force] {
+    Finish(WriteOutputDir(options->out, "bench transport", *force, [&](const fs::path& dir) {
+      auto staged = *options;
+      staged.out = dir;
+      return RunTransportBench(staged);
+    }));
+  });
 }
 
 }  // namespace

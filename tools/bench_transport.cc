@@ -788,8 +788,7 @@ absl::Status WriteResults(const fs::path& out, const BenchScene& scene,
   IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "swarm.csv", SwarmCsv(results)));
   IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "fakes.csv", FakesCsv(results)));
   IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "summary.md", md));
-  std::cout << md << "\nwrote " << (out / "transport.csv").string() << ", swarm.csv, "
-            << "chunks.csv, fakes.csv, summary.md\n";
+  std::cout << md << "\nwrote transport.csv, swarm.csv, chunks.csv, fakes.csv, summary.md\n";
   return absl::OkStatus();
 }
 

@@ -1,9 +1,16 @@
 #ifndef IBR_TOOLS_COMMANDS_H_
 #define IBR_TOOLS_COMMANDS_H_
 
+#include <filesystem>
+#include <functional>
+#include <iostream>
+#include <string>
+
 #include <CLI/CLI.hpp>
 
 #include "absl/status/status.h"
+#include "common/output_dir.h"
+#include "common/status.h"
 
 namespace ibr {
 
@@ -25,6 +32,26 @@ void AddViewCommands(CLI::App& app);
 void Finish(const absl::Status& status);
 // 0 after success, 1 after a failed command.
 int ExitCode();
+
+// Runs `write` on a staging directory for a command's --out and, when it
+// succeeds, puts it in place of the previous run's whole (OutputDir: someone
+// else's directory only with `force`); prints where the results are.
+inline absl::Status WriteOutputDir(
+    const std::filesystem::path& out, const std::string& command, bool force,
+    const std::function<absl::Status(const std::filesystem::path& dir)>& write) {
+  IBR_ASSIGN_OR_RETURN(OutputDir dir, OutputDir::Create(out, command, force));
+  IBR_RETURN_IF_ERROR(write(dir.path()));
+  IBR_RETURN_IF_ERROR(dir.Commit());
+  std::cout << "ibr " << command << ": results in " << out.string() << "\n";
+  return absl::OkStatus();
+}
+
+// The --force flag of a command that writes an --out directory.
+inline void AddForceFlag(CLI::App* cmd, bool* force) {
+  cmd->add_flag("--force", *force,
+                "Replace --out even if it exists and is not a previous ibr output (each run "
+                "replaces its output whole)");
+}
 
 }  // namespace ibr
 

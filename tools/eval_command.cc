@@ -4,6 +4,7 @@
 #include <iostream>
 #include <limits>
 #include <map>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <string>
 #include <utility>
@@ -229,8 +230,7 @@ absl::Status RunEval(const EvalOptions& o) {
   const std::string md = EvalMarkdown(scene, targets.size(), rows);
   IBR_RETURN_IF_ERROR(WriteFileAtomic(o.out / "eval.csv", csv));
   IBR_RETURN_IF_ERROR(WriteFileAtomic(o.out / "eval.md", md));
-  std::cout << md << "\nwrote " << (o.out / "eval.csv").string() << " and "
-            << (o.out / "eval.md").string() << "\n";
+  std::cout << md << "\nwrote eval.csv and eval.md\n";
   return absl::OkStatus();
 }
 
@@ -265,14 +265,20 @@ void AddEvalCommand(CLI::App& app) {
                   "With depth maps: references past --depth-refs that only fill holes")
       ->capture_default_str();
   cmd->add_flag("--save-images", o->save_images, "Also write OUT/<method>/<view>.png");
-  cmd->callback([o] {
+  auto force = std::make_shared<bool>(false);
+  AddForceFlag(cmd, force.get());
+  cmd->callback([o, force] {
     EvalOptions options = *o;
     if (options.out.empty()) {
       fs::path dir = fs::absolute(options.scene).lexically_normal();
       if (dir.filename().empty()) dir = dir.parent_path();  // "scene/"
       options.out = "eval-" + dir.filename().string();
     }
-    Finish(RunEval(options));
+    Finish(WriteOutputDir(options.out, "eval", *force, [&](const fs::path& dir) {
+      EvalOptions staged = options;
+      staged.out = dir;
+      return RunEval(staged);
+    }));
   });
 }
 

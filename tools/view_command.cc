@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -13,12 +14,17 @@
 #include <utility>
 #include <vector>
 
+#include <opencv2/core.hpp>
+
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "common/fs.h"
 #include "common/identity.h"
+#include "common/output_dir.h"
 #include "common/process.h"
 #include "common/status.h"
 #include "scene/io/camera_path.h"
+#include "render/metrics.h"
 #include "render/scene_depth.h"
 #include "scene/io/shard.h"
 #include "scene/io/synth.h"
@@ -35,6 +41,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// The methods `ibr view` accepts: all of the renderer's but oracle.
+constexpr char kViewMethods[] = "auto, depth, epipolar, planesweep, nearest or homography";
+
 struct ViewFlags {
   std::string tracker = "127.0.0.1:7700";
   std::string scene_id;
@@ -44,6 +53,9 @@ struct ViewFlags {
   int frames = 120;
   uint64_t seed = 1;
   std::string out;
+  bool force = false;       // replace an --out that is not a previous ibr output
+  bool save_frames = false;  // OUT/frames/frame-NNNNN.png
+  std::string frames_dir;    // the PNGs elsewhere, a directory of their own
   bool window = false;
   std::string record;
   int width = 320;
@@ -64,13 +76,17 @@ absl::StatusOr<ViewerOptions> ViewerOptionsOf(const ViewFlags& flags,
   options.scene_id = flags.scene_id;
   options.scene_name = flags.scene_name;
   options.width = flags.width;
-  IBR_ASSIGN_OR_RETURN(options.render.method, ParseRenderMethod(flags.method));
-  // The viewer has no ground truth.
-  if (options.render.method == RenderMethod::kOracle) {
-    return absl::InvalidArgumentError(
-        "--method oracle: not available in the viewer (it needs the ground-truth depth of "
-        "every frame); use auto, depth, epipolar, planesweep, nearest or homography");
+  absl::StatusOr<RenderMethod> method = ParseRenderMethod(flags.method);
+  // The viewer has no ground-truth depth, which oracle needs.
+  const bool oracle = method.ok() && *method == RenderMethod::kOracle;
+  if (!method.ok() || oracle) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--method ", flags.method,
+        oracle ? ": not available in the viewer (it needs the ground-truth depth of every frame)"
+               : ": unknown method",
+        "; use ", kViewMethods));
   }
+  options.render.method = *method;
   options.render.refs = flags.refs;
   options.policy = flags.policy;
   options.fps = flags.fps;
@@ -80,9 +96,13 @@ absl::StatusOr<ViewerOptions> ViewerOptionsOf(const ViewFlags& flags,
   return options;
 }
 
-// Runs a viewer along the --path or --walk, or flown in a --window, and
-// records what it renders into --out.
-absl::Status ViewAndRecord(const ViewFlags& flags, const std::string& peer_label) {
+// The ground truth of a view: `cam_from_world` rendered at `size` (the demo
+// ray-casts its synthetic scene).
+using GroundTruth = std::function<cv::Mat(const Rigid3d& cam_from_world, cv::Size size)>;
+
+// The view's checks that need no network, before anything is written.
+absl::Status CheckViewFlags(const ViewFlags& flags) {
+  IBR_RETURN_IF_ERROR(ViewerOptionsOf(flags, "").status());
   if (flags.scene_id.empty() == flags.scene_name.empty()) {
     return absl::InvalidArgumentError("give exactly one of --scene-id and --scene-name");
   }
@@ -92,12 +112,37 @@ absl::Status ViewAndRecord(const ViewFlags& flags, const std::string& peer_label
   if (flags.window && std::getenv("DISPLAY") == nullptr) {
     return absl::FailedPreconditionError("--window needs a display, and DISPLAY is not set");
   }
+  if (flags.save_frames && !flags.frames_dir.empty()) {
+    return absl::InvalidArgumentError("give at most one of --save-frames and --frames-dir");
+  }
+  if (!flags.frames_dir.empty()) {
+    const fs::path inside = fs::absolute(flags.frames_dir)
+                                .lexically_normal()
+                                .lexically_relative(fs::absolute(flags.out).lexically_normal());
+    if (inside.empty() || *inside.begin() != "..") {
+      return absl::InvalidArgumentError(
+          "--frames-dir: inside --out, which each run replaces whole; use --save-frames for "
+          "OUT/frames");
+    }
+  }
+  return absl::OkStatus();
+}
+
+// Runs a viewer along the --path or --walk, or flown in a --window, and
+// records what it renders into `out` (the staged --out) and the frame PNGs, if
+// asked for, into `frames_dir`. With a `truth`, scores every frame against it.
+// The summary, for the caller to report once the output is in place.
+absl::StatusOr<ViewerSummary> ViewAndRecord(const ViewFlags& flags, const std::string& peer_label,
+                                            const fs::path& out, const fs::path& frames_dir,
+                                            const GroundTruth& truth, std::string* codec) {
+  IBR_RETURN_IF_ERROR(CheckViewFlags(flags));
   std::vector<Rigid3d> path;
   if (!flags.path.empty()) {
     IBR_ASSIGN_OR_RETURN(path, ReadCameraPath(flags.path));
   }
   RecorderOptions recording;
-  recording.out = flags.out;
+  recording.out = out;
+  recording.frames_dir = frames_dir;
   recording.video = flags.video;
   // Unpaced frames still make a video, at the default rate.
   recording.fps = flags.fps > 0 ? flags.fps : RecorderOptions().fps;
@@ -127,8 +172,12 @@ absl::Status ViewAndRecord(const ViewFlags& flags, const std::string& peer_label
     return path[frame];
   };
   Progress progress("view");
+  // The frames to score, scored once the flight is over: the ground truth is
+  // not the render loop's work.
+  std::vector<std::pair<Rigid3d, cv::Mat>> shown;
   auto on_frame = [&](const ViewerFrame& frame) -> absl::Status {
     IBR_RETURN_IF_ERROR(recorder.Add(frame));
+    if (truth) shown.emplace_back(frame.cam_from_world, frame.bgr.clone());
     if (window) {
       window->Show(frame);
     } else {
@@ -137,15 +186,55 @@ absl::Status ViewAndRecord(const ViewFlags& flags, const std::string& peer_label
     return absl::OkStatus();
   };
   IBR_ASSIGN_OR_RETURN(ViewerSummary summary, RunViewer(options, on_frame));
+  if (truth) {
+    Progress scoring("ground truth of each frame");
+    for (const auto& [cam_from_world, bgr] : shown) {
+      const cv::Mat expected = truth(cam_from_world, bgr.size());
+      summary.psnr.push_back(Psnr(bgr, expected));
+      summary.ssim.push_back(Ssim(bgr, expected));
+      scoring.Update(static_cast<int>(summary.psnr.size()), static_cast<int>(shown.size()));
+    }
+  }
   IBR_RETURN_IF_ERROR(recorder.Finish(summary));
+  *codec = recorder.codec();
+  return summary;
+}
+
+// What a run measured, in one line for the terminal.
+void PrintViewSummary(const ViewerSummary& summary) {
   std::printf(
       "%d frames, render %.1f ms (p50; p99 %.1f), shown every %.1f ms (p50; p99 %.1f), "
       "%.0f%% with the ideal texture set, %lld requests, %lld retries, %lld cancels\n",
       summary.frames, summary.frame_ms_p50, summary.frame_ms_p99, summary.interval_ms_p50,
       summary.interval_ms_p99, 100 * summary.ideal_share, static_cast<long long>(summary.requests),
       static_cast<long long>(summary.retries), static_cast<long long>(summary.cancels));
-  std::printf("wrote %s, %s/frames/, frames.csv, summary.json\n",
-              (fs::path(flags.out) / flags.video).string().c_str(), flags.out.c_str());
+}
+
+// `ibr view`: the session into --out (replaced whole), the PNGs into
+// OUT/frames or --frames-dir if asked for.
+absl::Status RunView(const ViewFlags& flags) {
+  IBR_RETURN_IF_ERROR(CheckViewFlags(flags));
+  IBR_ASSIGN_OR_RETURN(OutputDir out, OutputDir::Create(flags.out, "view", flags.force));
+  std::optional<OutputDir> frames;
+  if (!flags.frames_dir.empty()) {
+    absl::StatusOr<OutputDir> made = OutputDir::Create(flags.frames_dir, "view", flags.force);
+    if (!made.ok()) return made.status();
+    frames.emplace(*std::move(made));
+  }
+  const fs::path frames_dir = frames            ? frames->path()
+                              : flags.save_frames ? out.path() / "frames"
+                                                  : fs::path();
+  std::string codec;
+  IBR_ASSIGN_OR_RETURN(ViewerSummary summary,
+                       ViewAndRecord(flags, "", out.path(), frames_dir, {}, &codec));
+  IBR_RETURN_IF_ERROR(out.Commit());
+  if (frames) IBR_RETURN_IF_ERROR(frames->Commit());
+  PrintViewSummary(summary);
+  std::printf("wrote %s (%s), frames.csv, summary.json%s\n",
+              (fs::path(flags.out) / flags.video).string().c_str(), CodecName(codec).c_str(),
+              frames ? absl::StrCat("; frames in ", flags.frames_dir).c_str()
+              : flags.save_frames ? ", frames/"
+                                  : "");
   return absl::OkStatus();
 }
 
@@ -154,8 +243,10 @@ void AddViewOptions(CLI::App* cmd, ViewFlags* flags) {
   cmd->add_option("--seed", flags->seed, "Seed of the random walk")->capture_default_str();
   cmd->add_option("--width", flags->width, "Width of the rendered view (height follows)")
       ->capture_default_str();
-  cmd->add_option("--method", flags->method, "auto (depth where every reference in use has its depth map, else epipolar), depth, "
-                  "epipolar, planesweep, nearest or homography")
+  cmd->add_option("--method", flags->method,
+                  absl::StrCat("Render method: ", kViewMethods,
+                               " (auto: depth where every reference in use has its depth map, "
+                               "else epipolar; oracle needs ground-truth depth, not here)"))
       ->capture_default_str();
   cmd->add_option("--refs", flags->refs, "References per frame (texture slots)")
       ->capture_default_str();
@@ -164,6 +255,9 @@ void AddViewOptions(CLI::App* cmd, ViewFlags* flags) {
                   "Frames shown per second (the display's pace, and the video's); 0: as fast as "
                   "rendering allows (the video then plays at 10)")
       ->capture_default_str();
+  cmd->add_flag("--force", flags->force,
+                "Replace --out even if it exists and is not a previous ibr output");
+  cmd->add_flag("--save-frames", flags->save_frames, "Also write each frame as OUT/frames/*.png");
 }
 
 void AddViewCommand(CLI::App& app) {
@@ -173,8 +267,10 @@ void AddViewCommand(CLI::App& app) {
       "Join a scene as a viewer and fly a camera path: the buffer manager keeps the best\n"
       "references, the fetcher streams the missing ones from the swarm, and each frame is\n"
       "rendered from what is present (the render thread never waits on the network). The\n"
-      "viewer serves what it fetched to others. Writes OUT/frames/*.png, OUT/<video>\n"
-      "(mp4v), OUT/frames.csv and OUT/summary.json. With --window, a live window driven by\n"
+      "viewer serves what it fetched to others. Writes OUT/<video> (H.264 in MP4 where\n"
+      "FFmpeg has the encoder, else MPEG-4 Part 2 with a warning), OUT/frames.csv and\n"
+      "OUT/summary.json; the frames as PNGs only with --save-frames or --frames-dir. OUT is\n"
+      "replaced whole by each run. With --window, a live window driven by\n"
       "the keyboard: w/s/a/d move (thesis Fig. 4.3), q/e turn, +/- speed, Esc ends.\n"
       "Camera path file: one `qw qx qy qz tx ty tz` (cam_from_world) per line, '#' comments;\n"
       "or a COLMAP text model directory / images.txt.");
@@ -188,6 +284,9 @@ void AddViewCommand(CLI::App& app) {
   cmd->add_option("--record", flags->record,
                   "Save the path flown (the poses of the frames, format above) to this file");
   cmd->add_option("--video", flags->video, "Video file name in OUT")->capture_default_str();
+  cmd->add_option("--frames-dir", flags->frames_dir,
+                  "Write each frame as DIR/frame-NNNNN.png (a directory of its own, outside "
+                  "OUT, replaced whole)");
   cmd->add_option("--listen", flags->listen,
                   "Where the viewer serves its cache to other peers, host:port")
       ->capture_default_str();
@@ -195,7 +294,7 @@ void AddViewCommand(CLI::App& app) {
                   "Host others reach the viewer at (default: the listen host, or 127.0.0.1 "
                   "for a wildcard)");
   AddViewOptions(cmd, flags.get());
-  cmd->callback([flags] { Finish(ViewAndRecord(*flags, "")); });
+  cmd->callback([flags] { Finish(RunView(*flags)); });
 }
 
 // ---- ibr demo -------------------------------------------------------------------
@@ -212,6 +311,9 @@ struct DemoScene {
   fs::path shards;  // shard-0 ... shard-<peers - 1>
 };
 
+// The demo's corridor: its size and rays per pixel.
+constexpr int kDemoWidth = 640, kDemoHeight = 480, kDemoSupersample = 2;
+
 // The corridor in `out/scene` with its depth maps (kept between runs: both
 // are deterministic), split over `peers` shards in `out/shards`.
 absl::StatusOr<DemoScene> WriteDemoScene(const fs::path& out, int peers) {
@@ -219,9 +321,9 @@ absl::StatusOr<DemoScene> WriteDemoScene(const fs::path& out, int peers) {
   if (!fs::exists(demo.scene / kManifestFileName)) {
     SynthOptions synth;
     synth.preset = "corridor";
-    synth.width = 640;
-    synth.height = 480;
-    synth.supersample = 2;
+    synth.width = kDemoWidth;
+    synth.height = kDemoHeight;
+    synth.supersample = kDemoSupersample;
     synth.out = demo.scene;
     synth.force = true;
     Progress progress("demo: synthesizing the corridor");
@@ -297,8 +399,7 @@ class DemoSwarm {
     int unclean = 0;
     for (auto& child : children_) unclean += child->Wait(10) != 0;
     if (unclean > 0) {
-      return absl::InternalError(
-          absl::StrCat(unclean, " servers did not stop cleanly; see ", logs_.string()));
+      return absl::InternalError(absl::StrCat(unclean, " servers did not stop cleanly"));
     }
     return absl::OkStatus();
   }
@@ -320,34 +421,113 @@ class DemoSwarm {
   std::vector<std::unique_ptr<ChildProcess>> children_;
 };
 
+// The demo's summary.md: what was measured, in words.
+std::string DemoMarkdown(const DemoFlags& flags, const ViewerSummary& summary,
+                         const std::string& codec) {
+  std::string md = "# ibr demo\n\n";
+  absl::StrAppendFormat(
+      &md,
+      "A viewer flew %d frames of the thesis's walk (seed %d) through the synthetic corridor at "
+      "%d pixels wide, fetching its references over mutual TLS from an origin and %d peers "
+      "(child processes on loopback), and rendered each frame with `--method %s` from the "
+      "references present at that moment.\n\n",
+      summary.frames, static_cast<int>(flags.view.seed), flags.view.width, flags.peers,
+      flags.view.method);
+  absl::StrAppendFormat(
+      &md,
+      "- Render time per frame (the renderer alone, on this machine's CPU): %.1f ms median, "
+      "%.1f ms at the 99th percentile.\n"
+      "- Frames were shown every %.1f ms (median; %s), %.1f ms at the 99th percentile.\n"
+      "- From joining to the first texture set: %.0f ms.\n"
+      "- %.0f%% of the frames had the ideal texture set (the %d references the buffer ranks "
+      "best for the pose); the mean rank of the set in use was %.2f (the ideal set's: %.2f).\n"
+      "- Requests: %lld, of which %lld retried elsewhere and %lld cancelled; %lld failed.\n",
+      summary.frame_ms_p50, summary.frame_ms_p99, summary.interval_ms_p50,
+      flags.view.fps > 0 ? absl::StrFormat("paced at %g frames per second", flags.view.fps)
+                         : std::string("unpaced, as fast as rendering allows"),
+      summary.interval_ms_p99, summary.startup_ms, 100 * summary.ideal_share, flags.view.refs,
+      summary.mean_rank, (flags.view.refs + 1) / 2.0,
+      static_cast<long long>(summary.requests), static_cast<long long>(summary.retries),
+      static_cast<long long>(summary.cancels), static_cast<long long>(summary.failed));
+  if (!summary.psnr.empty()) {
+    absl::StrAppendFormat(
+        &md,
+        "- Quality against the ground truth (each pose ray-cast from the corridor's geometry, "
+        "the same as the references were): PSNR %.2f dB mean (lowest frame %.2f), SSIM %.4f "
+        "mean (lowest %.4f), over all %d frames, the first ones rendered before every "
+        "reference had arrived included. Per frame: summary.json (`psnr`, `ssim`).\n",
+        summary.PsnrMean(), summary.PsnrMin(), summary.SsimMean(), summary.SsimMin(),
+        static_cast<int>(summary.psnr.size()));
+  }
+  absl::StrAppendFormat(&md,
+                        "\nFiles: demo.mp4 (%s), frames.csv (per frame: render ms, ideal set, "
+                        "mean rank, method, texture set), summary.json, logs/ (the servers').\n",
+                        CodecName(codec));
+  return md;
+}
+
 absl::Status RunDemo(DemoFlags flags) {
-  const fs::path out(flags.out);
-  const fs::path logs = out / "logs";
-  std::error_code error;
-  fs::create_directories(logs, error);
-  if (error) return absl::InternalError(absl::StrCat(out.string(), ": ", error.message()));
   if (flags.peers < 1) return absl::InvalidArgumentError("--peers must be >= 1");
+  const fs::path final_out(flags.out);
+  IBR_ASSIGN_OR_RETURN(OutputDir output, OutputDir::Create(final_out, "demo", flags.view.force));
+  // The scene with its depth maps and the CA are deterministic or meant to
+  // last: carried over from the previous run; everything else is new.
+  IBR_RETURN_IF_ERROR(output.Keep("scene"));
+  IBR_RETURN_IF_ERROR(output.Keep(fs::path("tls") / "ca"));
+  const fs::path out = output.path();
+  IBR_RETURN_IF_ERROR(CreateDirectories(out / "logs"));
 
   IBR_ASSIGN_OR_RETURN(const DemoScene scene, WriteDemoScene(out, flags.peers));
   // The whole demo runs over mutual TLS; this process is its viewer.
   IBR_RETURN_IF_ERROR(WriteDemoIdentities(out / "tls", flags.peers));
   IBR_RETURN_IF_ERROR(UseTls(out / "tls" / "viewer", /*require_client_cert=*/false));
-  DemoSwarm swarm(logs, out / "tls");
-  IBR_RETURN_IF_ERROR(swarm.Start(scene, flags.peers));
-  std::cerr << absl::StrFormat("demo: tracker on %s, an origin and %d peers with shards\n",
-                               swarm.tracker(), flags.peers);
+  // The ground truth of the walk: the corridor ray-cast at each frame's pose,
+  // with the intrinsics the viewer scales from the references'.
+  IBR_ASSIGN_OR_RETURN(const SynthPreset corridor,
+                       MakeSynthPreset("corridor", kDemoWidth, kDemoHeight));
+  const GroundTruth truth = [&corridor](const Rigid3d& cam_from_world, cv::Size size) {
+    const Camera camera(
+        ScaledIntrinsics(corridor.references.front().camera.intrinsics(), size.width),
+        cam_from_world);
+    cv::Mat bgr;
+    RenderSynthView(*corridor.world, camera, kDemoSupersample, &bgr, nullptr);
+    return bgr;
+  };
 
-  flags.view.tracker = swarm.tracker();
-  flags.view.scene_name = "corridor";
-  flags.view.walk = "seed";
-  flags.view.out = out.string();
-  flags.view.video = "demo.mp4";
-  const absl::Status viewed = ViewAndRecord(flags.view, "viewer");
+  DemoSwarm swarm(out / "logs", out / "tls");
+  const absl::Status started = swarm.Start(scene, flags.peers);
+  absl::StatusOr<ViewerSummary> summary = absl::UnknownError("the viewer did not run");
+  std::string codec;
+  if (!started.ok()) {
+    summary = started;
+  } else {
+    std::cerr << absl::StrFormat("demo: tracker on %s, an origin and %d peers with shards\n",
+                                 swarm.tracker(), flags.peers);
+    flags.view.tracker = swarm.tracker();
+    flags.view.scene_name = "corridor";
+    flags.view.walk = "seed";
+    flags.view.out = out.string();
+    flags.view.video = "demo.mp4";
+    summary = ViewAndRecord(flags.view, "viewer", out,
+                            flags.view.save_frames ? out / "frames" : fs::path(), truth, &codec);
+  }
   const absl::Status stopped = swarm.Stop();
-  IBR_RETURN_IF_ERROR(viewed);
-  IBR_RETURN_IF_ERROR(stopped);
-  std::printf("demo: results in %s (demo.mp4, frames/, summary.json; server logs in logs/)\n",
-              out.string().c_str());
+  if (summary.ok()) {
+    IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "summary.md", DemoMarkdown(flags, *summary, codec)));
+  }
+  // A failed run is kept too, for its servers' logs: it replaces the previous
+  // run whole all the same.
+  IBR_RETURN_IF_ERROR(output.Commit());
+  const std::string logs = (final_out / "logs").string();
+  if (!summary.ok()) return Annotate(summary.status(), "demo (server logs in " + logs + ")");
+  if (!stopped.ok()) return Annotate(stopped, "demo (server logs in " + logs + ")");
+  PrintViewSummary(*summary);
+  std::printf("quality against the ground truth: PSNR %.2f dB, SSIM %.4f (means over %d frames)\n",
+              summary->PsnrMean(), summary->SsimMean(), summary->frames);
+  std::printf("demo: results in %s (demo.mp4 %s, summary.md, summary.json, frames.csv%s; server "
+              "logs in logs/)\n",
+              final_out.string().c_str(), CodecName(codec).c_str(),
+              flags.view.save_frames ? ", frames/" : "");
   return absl::OkStatus();
 }
 
@@ -358,8 +538,10 @@ void AddDemoCommand(CLI::App& app) {
       "The whole system on this machine: synthesize the corridor, compute its depth maps\n"
       "(both kept in OUT/scene for later runs), shard it, start a tracker, an origin and\n"
       "--peers peers as child processes on loopback, fly a viewer along the thesis's walk,\n"
-      "write OUT/demo.mp4, OUT/frames/, OUT/frames.csv and OUT/summary.json, and shut\n"
-      "everything down.");
+      "score each frame against its ground truth (the corridor ray-cast at the frame's pose:\n"
+      "PSNR, SSIM), write OUT/demo.mp4, OUT/frames.csv, OUT/summary.json (timing and\n"
+      "quality) and OUT/summary.md (the same in words), and shut everything down. OUT is\n"
+      "replaced whole by each run (the scene and the CA carried over).");
   cmd->add_option("--out", flags->out, "Output directory")->capture_default_str();
   cmd->add_option("--peers", flags->peers, "Peers holding shards")->capture_default_str();
   AddViewOptions(cmd, &flags->view);

@@ -376,6 +376,32 @@ ViewerSummary FrameStatistics::Summary() const {
   return summary;
 }
 
+namespace {
+
+double CappedPsnr(double db) { return std::min(db, 100.0); }
+
+}  // namespace
+
+double ViewerSummary::PsnrMean() const {
+  double sum = 0;
+  for (double db : psnr) sum += CappedPsnr(db);
+  return psnr.empty() ? 0 : sum / psnr.size();
+}
+
+double ViewerSummary::PsnrMin() const {
+  return psnr.empty() ? 0 : CappedPsnr(*std::min_element(psnr.begin(), psnr.end()));
+}
+
+double ViewerSummary::SsimMean() const {
+  double sum = 0;
+  for (double value : ssim) sum += value;
+  return ssim.empty() ? 0 : sum / ssim.size();
+}
+
+double ViewerSummary::SsimMin() const {
+  return ssim.empty() ? 0 : *std::min_element(ssim.begin(), ssim.end());
+}
+
 std::string ViewerSummary::ToJson() const {
   std::string json = "{\n";
   absl::StrAppendFormat(&json, "  \"scene_id\": %s,\n", JsonString(scene_id));
@@ -404,7 +430,23 @@ std::string ViewerSummary::ToJson() const {
     absl::StrAppendFormat(&json, "%s%s: %d", first ? "" : ", ", JsonString(method), count);
     first = false;
   }
-  json += "}\n}\n";
+  json += "}";
+  if (!psnr.empty()) {
+    absl::StrAppendFormat(&json, ",\n  \"psnr_mean\": %.3f,\n  \"ssim_mean\": %.4f,\n",
+                          PsnrMean(), SsimMean());
+    absl::StrAppendFormat(&json, "  \"psnr_min\": %.3f,\n  \"ssim_min\": %.4f,\n", PsnrMin(),
+                          SsimMin());
+    json += "  \"psnr\": [";
+    for (size_t i = 0; i < psnr.size(); ++i) {
+      absl::StrAppendFormat(&json, "%s%.2f", i == 0 ? "" : ", ", CappedPsnr(psnr[i]));
+    }
+    json += "],\n  \"ssim\": [";
+    for (size_t i = 0; i < ssim.size(); ++i) {
+      absl::StrAppendFormat(&json, "%s%.4f", i == 0 ? "" : ", ", ssim[i]);
+    }
+    json += "]";
+  }
+  json += "\n}\n";
   return json;
 }
 

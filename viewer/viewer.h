@@ -71,6 +71,15 @@ struct ViewerSummary {
   double ideal_share = 0;
   std::map<std::string, uint64_t> bytes_per_source;  // by peer id
   std::map<std::string, int> methods;                // frames per method
+  // Quality of each frame against its ground truth, where the caller has one
+  // (the demo ray-casts its synthetic scene): PSNR in dB, SSIM; empty: none.
+  std::vector<double> psnr, ssim;
+  // Their means and minima, each PSNR capped at 100 dB (identical images have
+  // an infinite PSNR, which JSON cannot hold); 0 when there are none.
+  double PsnrMean() const;
+  double PsnrMin() const;
+  double SsimMean() const;
+  double SsimMin() const;
   std::string ToJson() const;
 };
 

@@ -1,6 +1,7 @@
 #include "common/output_dir.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include "common/fs.h"
 #include "tests/support/test_support.h"
@@ -23,6 +24,10 @@ TEST(OutputDir, ReplacesAPreviousRunWhole) {
     ASSERT_TRUE(first->Commit().ok());
   }
   EXPECT_TRUE(fs::exists(dir / "out" / kOutputMarkerName));
+  // Not mkdtemp's 0700: the umask's, as for any directory.
+  const mode_t mask = umask(0);
+  umask(mask);
+  EXPECT_EQ(static_cast<unsigned>(fs::status(dir / "out").permissions()), 0777u & ~mask);
   auto second = OutputDir::Create(dir / "out", "test", /*force=*/false);
   ASSERT_TRUE(second.ok()) << second.status();
   ASSERT_TRUE(second->Keep("cache").ok());

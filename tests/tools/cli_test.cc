@@ -1,5 +1,8 @@
 // Runs the real `ibr` binary, as a user would.
+#include <algorithm>
+#include <string>
 #include <tuple>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -386,6 +389,83 @@ TEST(Cli, EvalScoresEveryTargetAndWritesThePaperTable) {
   auto none = RunCommand(IbrBinary() + " eval " + scene + " --out " + out);
   EXPECT_EQ(none.exit_code, 1);
   EXPECT_THAT(none.output, HasSubstr("targets/sparse: no held-out targets"));
+}
+
+// Each run of a command that writes --out replaces the previous run's output
+// whole; a directory that is not an ibr output is left alone unless --force.
+TEST(Cli, OutputDirectoriesAreReplacedWholeOrRefused) {
+  TempDir dir;
+  const fs::path out = dir / "report";
+  const std::string bench = IbrBinary() + " bench cache --quick --out ";
+  auto first = RunCommand(bench + out.string());
+  ASSERT_EQ(first.exit_code, 0) << first.output;
+  EXPECT_THAT(first.output, HasSubstr("ibr bench cache: results in " + out.string()));
+  EXPECT_TRUE(fs::exists(out / ".ibr-output"));
+  ASSERT_TRUE(WriteFileAtomic(out / "frame-00099.png", "from an earlier run").ok());
+  auto second = RunCommand(bench + out.string());
+  ASSERT_EQ(second.exit_code, 0) << second.output;
+  EXPECT_FALSE(fs::exists(out / "frame-00099.png"));
+  EXPECT_TRUE(fs::exists(out / "requests.csv"));
+
+  const fs::path mine = dir / "mine";
+  fs::create_directories(mine);
+  ASSERT_TRUE(WriteFileAtomic(mine / "notes.txt", "keep me").ok());
+  for (const std::string& command : std::vector<std::string>{
+           " bench cache --quick", " bench render --quick", " bench transport --quick",
+           " eval " + dir.path().string(),
+           " view --scene-name corridor --walk seed --tracker 127.0.0.1:1", " demo"}) {
+    auto refused = RunCommand(IbrBinary() + command + " --out " + mine.string());
+    EXPECT_EQ(refused.exit_code, 1) << command << ": " << refused.output;
+    EXPECT_THAT(refused.output, HasSubstr("is not an ibr output directory")) << command;
+    EXPECT_THAT(refused.output, HasSubstr("--force")) << command;
+  }
+  EXPECT_EQ(*ReadFile(mine / "notes.txt"), "keep me");
+  auto forced = RunCommand(bench + mine.string() + " --force");
+  ASSERT_EQ(forced.exit_code, 0) << forced.output;
+  EXPECT_FALSE(fs::exists(mine / "notes.txt"));
+  // Nothing is left beside them.
+  std::vector<std::string> names;
+  for (const auto& entry : fs::directory_iterator(dir.path())) {
+    names.push_back(entry.path().filename().string());
+  }
+  std::sort(names.begin(), names.end());
+  EXPECT_THAT(names, ::testing::ElementsAre("mine", "report"));
+}
+
+// Every method of the renderer is accepted by `ibr view` or refused with the
+// list of those it accepts.
+TEST(Cli, ViewAcceptsEveryMethodButOracleAndListsThem) {
+  // The renderer's methods, as it lists them.
+  TempDir dir;
+  auto eval = RunCommand(IbrBinary() + " eval " + dir.path().string() + " --method none --out " +
+                         (dir / "e").string());
+  const std::string known = "(known: ";
+  const size_t at = eval.output.find(known);
+  ASSERT_NE(at, std::string::npos) << eval.output;
+  const std::string list =
+      eval.output.substr(at + known.size(), eval.output.find(')', at) - at - known.size());
+  const std::vector<std::string> methods = absl::StrSplit(list, ", ");
+  ASSERT_GE(methods.size(), 7u) << list;
+  const std::string allowed = "use auto, depth, epipolar, planesweep, nearest or homography";
+  for (const std::string& method : methods) {
+    // --scene-id and --scene-name both given: refused after the method's check,
+    // before any network.
+    auto view = RunCommand(IbrBinary() + " view --scene-id a --scene-name c --walk seed --method " +
+                           method + " --out " + (dir / "v").string());
+    EXPECT_EQ(view.exit_code, 1) << method;
+    if (method == "oracle") {
+      EXPECT_THAT(view.output, HasSubstr("--method oracle: not available in the viewer"));
+      EXPECT_THAT(view.output, HasSubstr(allowed));
+    } else {
+      EXPECT_THAT(allowed, HasSubstr(method));
+      EXPECT_THAT(view.output, HasSubstr("give exactly one of --scene-id")) << method;
+      EXPECT_THAT(view.output, ::testing::Not(HasSubstr("--method"))) << method;
+    }
+  }
+  auto bogus = RunCommand(IbrBinary() + " view --scene-name c --walk seed --method bogus --out " +
+                          (dir / "v").string());
+  EXPECT_THAT(bogus.output, HasSubstr("--method bogus: unknown method; " + allowed));
+  EXPECT_FALSE(fs::exists(dir / "v"));
 }
 
 // The smoke test of `ibr bench cache`: its outputs exist and are well formed.

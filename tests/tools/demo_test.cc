@@ -1,6 +1,8 @@
 // `ibr demo` end to end: a tracker, an origin and peers as processes, and a
 // viewer on the thesis's walk.
+#include <algorithm>
 #include <filesystem>
+#include <iostream>
 #include <regex>
 #include <string>
 
@@ -46,7 +48,19 @@ TEST(Demo, RendersTheWalkWithTheIdealSetAndStopsEverythingCleanly) {
   EXPECT_GE(JsonNumber(*summary, "ideal_share"), 0.6) << *summary;
   EXPECT_EQ(JsonNumber(*summary, "failed"), 0);
   EXPECT_GT(fs::file_size(out / "demo.mp4"), 1000u);
-  EXPECT_TRUE(fs::exists(out / "frames" / "frame-00039.png"));
+  // Frames as PNGs only when asked for (--save-frames).
+  EXPECT_FALSE(fs::exists(out / "frames"));
+  // The quality against the ray-cast ground truth, beside the timing figures.
+  // The README's demo section has 26.7 dB and 0.894 at 320 px, 120 frames; the
+  // bounds leave room for a loaded machine (late references, black frames).
+  EXPECT_GT(JsonNumber(*summary, "psnr_mean"), 15) << *summary;
+  EXPECT_GT(JsonNumber(*summary, "ssim_mean"), 0.3) << *summary;
+  EXPECT_LE(JsonNumber(*summary, "ssim_mean"), 1) << *summary;
+  EXPECT_THAT(*summary, ::testing::ContainsRegex("\"psnr\": \\[([0-9.]+, ){39}[0-9.]+\\]"));
+  auto words = ReadFile(out / "summary.md");
+  ASSERT_TRUE(words.ok());
+  EXPECT_THAT(*words, HasSubstr("Quality against the ground truth"));
+  EXPECT_THAT(*words, HasSubstr("A viewer flew 40 frames of the thesis's walk"));
   auto frames = ReadFile(out / "frames.csv");
   ASSERT_TRUE(frames.ok());
   EXPECT_THAT(*frames, ::testing::StartsWith("frame,ms,ideal,mean_rank,method,texture\n"));
@@ -58,6 +72,39 @@ TEST(Demo, RendersTheWalkWithTheIdealSetAndStopsEverythingCleanly) {
     EXPECT_FALSE(std::regex_search(*log, std::regex("(^|\n)[EF][0-9]{8} ")))
         << entry.path() << ":\n" << *log;
     EXPECT_THAT(*log, HasSubstr("SIGTERM")) << entry.path();
+  }
+
+  // The video plays in browsers: H.264 in yuv420p.
+  auto probe = RunCommand("ffprobe -v error -select_streams v:0 -show_entries "
+                          "stream=codec_name,pix_fmt -of default=noprint_wrappers=1 " +
+                          (out / "demo.mp4").string());
+  if (RunCommand("ffprobe -version").exit_code != 0) {
+    std::cout << "[  SKIPPED ] the video's codec: ffprobe is not installed\n";
+  } else if (demo.output.find("cannot encode H.264") != std::string::npos) {
+    std::cout << "[  SKIPPED ] the video's codec: this FFmpeg has no H.264 encoder\n";
+  } else {
+    EXPECT_EQ(probe.output, "codec_name=h264\npix_fmt=yuv420p\n");
+  }
+
+  // A second, shorter run replaces the first whole: no frame, log or row of
+  // the first survives; the scene is carried over, not synthesized again.
+  ASSERT_TRUE(WriteFileAtomic(out / "stray.txt", "from before").ok());
+  auto again = RunCommand(absl::StrCat(IbrBinary(), " demo --frames 5 --width 160 --save-frames "
+                                       "--out ", out.string()));
+  ASSERT_EQ(again.exit_code, 0) << again.output;
+  EXPECT_THAT(again.output, ::testing::Not(HasSubstr("synthesizing")));
+  EXPECT_FALSE(fs::exists(out / "stray.txt"));
+  int pngs = 0;
+  for (const auto& entry : fs::directory_iterator(out / "frames")) {
+    pngs += entry.path().extension() == ".png";
+  }
+  EXPECT_EQ(pngs, 5);
+  auto rows = ReadFile(out / "frames.csv");
+  ASSERT_TRUE(rows.ok());
+  EXPECT_EQ(std::count(rows->begin(), rows->end(), '\n'), 6);
+  // Nothing is left beside it.
+  for (const auto& entry : fs::directory_iterator(dir.path())) {
+    EXPECT_EQ(entry.path().filename(), "demo") << entry.path();
   }
 }
 

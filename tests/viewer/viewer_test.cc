@@ -1,6 +1,7 @@
 #include "viewer/viewer.h"
 
 #include <chrono>
+#include <limits>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -155,6 +156,27 @@ TEST(ViewerSummary, ToJsonWritesEmptyMapsAsEmptyObjects) {
   const std::string json = ViewerSummary().ToJson();
   EXPECT_THAT(json, ::testing::HasSubstr("\"bytes_per_source\": {},\n"));
   EXPECT_THAT(json, ::testing::HasSubstr("\"methods\": {}\n}\n"));
+}
+
+TEST(ViewerSummary, ToJsonWritesTheQualityAgainstTheGroundTruthWhereThereIsOne) {
+  ViewerSummary summary;
+  summary.psnr = {30, std::numeric_limits<double>::infinity(), 20};
+  summary.ssim = {0.9, 1, 0.5};
+  // An identical frame counts 100 dB, so that the mean stays a number.
+  EXPECT_DOUBLE_EQ(summary.PsnrMean(), 50);
+  EXPECT_DOUBLE_EQ(summary.PsnrMin(), 20);
+  EXPECT_DOUBLE_EQ(summary.SsimMean(), 0.8);
+  EXPECT_DOUBLE_EQ(summary.SsimMin(), 0.5);
+  EXPECT_THAT(summary.ToJson(), ::testing::HasSubstr(R"json("methods": {},
+  "psnr_mean": 50.000,
+  "ssim_mean": 0.8000,
+  "psnr_min": 20.000,
+  "ssim_min": 0.5000,
+  "psnr": [30.00, 100.00, 20.00],
+  "ssim": [0.9000, 1.0000, 0.5000]
+}
+)json"));
+  EXPECT_THAT(ViewerSummary().ToJson(), ::testing::Not(::testing::HasSubstr("psnr")));
 }
 
 }  // namespace
