@@ -166,6 +166,34 @@ int Dodge(const LineChart& chart, const Frame& frame, size_t i, cv::Point p) {
   return static_cast<int>(std::lround((before - (group - 1) / 2.0) * 8));
 }
 
+// A point's label beside it, inside the plot, where no label is yet: above
+// right, else further up or down, else left of it; left out where all are taken.
+void PointLabel(cv::Mat& img, const std::string& label, cv::Point p, int radius,
+                std::vector<cv::Rect>* taken) {
+  constexpr double kScale = 0.32;
+  int baseline = 0;
+  const cv::Size size = cv::getTextSize(label, cv::FONT_HERSHEY_SIMPLEX, kScale, 1, &baseline);
+  const cv::Rect plot(kLeft + 1, kTop + 1, kPlotRight - kLeft - 2, kHeight - kBottom - kTop - 2);
+  for (int side : {1, -1}) {
+    const int x = side > 0 ? p.x + radius + 3 : p.x - radius - 3 - size.width;
+    for (int dy : {0, -12, 12, -24, 24, 36}) {
+      const cv::Rect box(x, p.y - radius - 2 + dy - size.height, size.width, size.height + 2);
+      if ((box & plot) != box) continue;
+      if (std::any_of(taken->begin(), taken->end(),
+                      [&](const cv::Rect& r) {
+                        const cv::Rect apart(r.x - 4, r.y - 1, r.width + 8, r.height + 2);
+                        return (apart & box).area() > 0;
+                      })) {
+        continue;
+      }
+      taken->push_back(box);
+      cv::putText(img, label, {box.x, box.y + size.height}, cv::FONT_HERSHEY_SIMPLEX, kScale,
+                  kInk, 1, cv::LINE_AA);
+      return;
+    }
+  }
+}
+
 cv::Mat DrawLineChart(const LineChart& chart) {
   cv::Mat img(kHeight, kWidth, CV_8UC3, kPaper);
   double x_lo = INFINITY, x_hi = -INFINITY, y_lo = INFINITY, y_hi = -INFINITY;
@@ -177,12 +205,15 @@ cv::Mat DrawLineChart(const LineChart& chart) {
     }
   }
   if (!std::isfinite(x_lo)) x_lo = 1, x_hi = 10, y_lo = 0, y_hi = 1;
-  const Frame frame{chart.log_x ? LogAxis(x_lo, x_hi) : LinearAxis(x_lo, x_hi),
-                    LinearAxis(y_lo, y_hi), chart.log_x};
+  // A margin, so that no point sits on the frame.
+  const double y_pad = 0.04 * (y_hi - y_lo);
+  const Frame frame{chart.log_x ? LogAxis(x_lo / 1.2, x_hi * 1.2) : LinearAxis(x_lo, x_hi),
+                    LinearAxis(y_lo - y_pad, y_hi + y_pad), chart.log_x};
   Axes(img, frame, chart.title, chart.x_label, chart.y_label, true);
   // The first series is drawn thickest and the later ones thinner on top, so
   // that lines lying on one another all show.
   const size_t n = chart.series.size();
+  std::vector<cv::Rect> taken;  // the point labels drawn so far
   for (size_t i = 0; i < n; ++i) {
     const Series& s = chart.series[i];
     const int thickness = std::max(1, static_cast<int>(n - i) + 1 - static_cast<int>(n) / 2);
@@ -201,7 +232,7 @@ cv::Mat DrawLineChart(const LineChart& chart) {
       const cv::Point p = frame.Map(s.points[j].first, s.points[j].second);
       Marker(img, p + cv::Point(Dodge(chart, frame, i, p), 0), i, radius, Colour(i));
       if (j < s.labels.size() && !s.labels[j].empty()) {
-        Text(img, s.labels[j], p + cv::Point(radius + 3, -radius - 2), 0.32);
+        PointLabel(img, s.labels[j], p, radius, &taken);
       }
     }
     const cv::Point key(kPlotRight + 10, kTop + 12 + 20 * static_cast<int>(i));
