@@ -1,4 +1,6 @@
+#include <filesystem>
 #include <iostream>
+#include <memory>
 
 #include "tools/bench_cache.h"
 #include "tools/bench_render.h"
@@ -8,6 +10,8 @@
 
 namespace ibr {
 namespace {
+
+namespace fs = std::filesystem;
 
 void AddCache(CLI::App& bench) {
   auto options = std::make_shared<CacheBenchOptions>();
@@ -22,7 +26,15 @@ void AddCache(CLI::App& bench) {
   cmd->add_flag("--quick", options->quick, "A small subset (seconds), for smoke tests");
   cmd->add_option("--seed", options->seed, "Seed of the generated paths and failures")
       ->capture_default_str();
-  cmd->callback([options] { Finish(RunCacheBench(*options)); });
+  auto force = std::make_shared<bool>(false);
+  AddForceFlag(cmd, force.get());
+  cmd->callback([options, force] {
+    Finish(WriteOutputDir(options->out, "bench cache", *force, [&](const fs::path& dir) {
+      auto staged = *options;
+      staged.out = dir;
+      return RunCacheBench(staged);
+    }));
+  });
 }
 
 void AddRender(CLI::App& bench) {
@@ -39,7 +51,15 @@ void AddRender(CLI::App& bench) {
       ->capture_default_str();
   cmd->add_option("--scenes", options->scenes, "Only these built-in scenes (comma-separated)")
       ->delimiter(',');
-  cmd->callback([options] { Finish(RunRenderBench(*options)); });
+  auto force = std::make_shared<bool>(false);
+  AddForceFlag(cmd, force.get());
+  cmd->callback([options, force] {
+    Finish(WriteOutputDir(options->out, "bench render", *force, [&](const fs::path& dir) {
+      auto staged = *options;
+      staged.out = dir;
+      return RunRenderBench(staged);
+    }));
+  });
 }
 
 void AddTransport(CLI::App& bench) {
@@ -57,7 +77,15 @@ void AddTransport(CLI::App& bench) {
   cmd->add_option("--runs", options->runs, "Timed runs per configuration (median)")
       ->capture_default_str();
   cmd->add_option("--nginx", options->nginx, "The nginx binary")->capture_default_str();
-  cmd->callback([options] { Finish(RunTransportBench(*options)); });
+  auto force = std::make_shared<bool>(false);
+  AddForceFlag(cmd, force.get());
+  cmd->callback([options, force] {
+    Finish(WriteOutputDir(options->out, "bench transport", *force, [&](const fs::path& dir) {
+      auto staged = *options;
+      staged.out = dir;
+      return RunTransportBench(staged);
+    }));
+  });
 }
 
 void AddSoak(CLI::App& bench) {
@@ -79,7 +107,22 @@ void AddSoak(CLI::App& bench) {
   cmd->add_flag("--quick", options->quick, "20 s on a small scene (smoke test)");
   cmd->add_option("--seed", options->seed, "Seed of the kills, restarts and walks")
       ->capture_default_str();
-  cmd->callback([options] { Finish(RunSoakBench(*options)); });
+  auto force = std::make_shared<bool>(false);
+  AddForceFlag(cmd, force.get());
+  cmd->callback([options, force] {
+    absl::StatusOr<OutputDir> dir = OutputDir::Create(options->out, "bench soak", *force);
+    if (!dir.ok()) return Finish(dir.status());
+    SoakBenchOptions staged = *options;
+    staged.out = dir->path();
+    const absl::Status soaked = RunSoakBench(staged);
+    // A soak that found a crash keeps its report and logs: what it is for.
+    const absl::Status committed =
+        fs::exists(dir->path() / "summary.json") ? dir->Commit() : absl::OkStatus();
+    if (soaked.ok() && committed.ok()) {
+      std::cout << "ibr bench soak: results in " << options->out.string() << "\n";
+    }
+    Finish(soaked.ok() ? committed : soaked);
+  });
 }
 
 }  // namespace

@@ -485,9 +485,6 @@ absl::Status RunSoakBench(const SoakBenchOptions& options) {
   const fs::path out = fs::absolute(options.out);
   const fs::path work = out / "work";
   const fs::path logs = out / "logs";
-  std::error_code ignored;
-  fs::remove_all(work, ignored);
-  fs::remove_all(logs, ignored);
   IBR_RETURN_IF_ERROR(CreateDirectories(work));
   IBR_RETURN_IF_ERROR(CreateDirectories(logs));
 
@@ -512,8 +509,8 @@ absl::Status RunSoakBench(const SoakBenchOptions& options) {
                                             std::chrono::duration<double>(seconds));
   // A viewer takes a few seconds: the last starts early enough to end near `end`.
   const Clock::time_point last_viewer = end - std::chrono::seconds(options.quick ? 5 : 15);
-  std::cerr << absl::StrFormat("bench soak: %.0f s of faults; logs in %s\n", seconds,
-                               logs.string());
+  std::cerr << absl::StrFormat("bench soak: %.0f s of faults; the servers' logs go to OUT/logs\n",
+                               seconds);
 
   // The fetchers' warnings (every dropped stream, every ban) would bury the
   // progress: this process reports errors only; the servers log to logs/.
@@ -598,9 +595,9 @@ absl::Status RunSoakBench(const SoakBenchOptions& options) {
   IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "summary.md", SummaryMd(results)));
   IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "rss.csv", RssCsv(results.rss)));
   swarm_owner.reset();  // the servers go before their files
+  std::error_code ignored;
   fs::remove_all(work, ignored);
   std::cout << SummaryMd(results);
-  std::cout << "wrote " << (out / "summary.json").string() << ", summary.md, rss.csv\n";
   const int64_t corrupt = (counts.images_delivered - counts.images_identical) +
                           (counts.depth_delivered - counts.depth_identical);
   if (!report.crashes.empty() || corrupt > 0) {

@@ -14,6 +14,7 @@ packages=(
   # The viewer's window (GLFW, OpenGL, Dear ImGui); its test runs it under Xvfb
   # with Mesa's software OpenGL and drives it with xdotool.
   libglfw3-dev libimgui-dev libgl-dev libgl1-mesa-dri xvfb xauth xdotool
+  ffmpeg  # ffprobe: the tests check that videos are H.264 (OpenCV encodes through libavcodec)
 )
 # `make fuzz` (tools/install-deps.sh --fuzz): clang, its libFuzzer and
 # sanitizer runtimes, and its OpenMP; the main build does not use them.
