@@ -5,30 +5,61 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "common/ids.h"
 #include "scene/camera.h"
 
 namespace ibr {
 
+// A camera's image in normalized coordinates (x/z, y/z of points in the
+// camera's frame; x right, y down): the pixel rectangle [0, width] x [0,
+// height] through the intrinsics. Unknown (all 0) where only a pose is given.
+struct FieldOfView {
+  double left = 0, right = 0;   // x/z at the image's left and right edges
+  double top = 0, bottom = 0;   // y/z at its top and bottom edges
+  bool known() const { return right > left && bottom > top; }
+};
+FieldOfView FieldOfViewOf(const Intrinsics& intrinsics);
+
 // The virtual camera, as the buffer manager sees it.
 struct Viewpoint {
+  Viewpoint() = default;
+  Viewpoint(const Eigen::Vector3d& position, const Eigen::Vector3d& forward, double focus_depth)
+      : position(position), forward(forward), focus_depth(focus_depth) {}
+
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // camera centre, world
   Eigen::Vector3d forward = Eigen::Vector3d::UnitZ();  // unit viewing direction, world
   double focus_depth = 5.0;  // distance to the point the view is about, scene units
+  // The frustum, for ViewCoverageWeight: the camera's rotation (its +z is
+  // `forward`) and image. With the image unknown the view is its central ray.
+  Eigen::Quaterniond cam_from_world_rotation = Eigen::Quaterniond::Identity();
+  FieldOfView fov;
 };
 
 // What ranking needs of a reference image.
 struct ReferencePose {
-  Eigen::Vector3d centre;   // camera centre, world
-  Eigen::Vector3d forward;  // unit viewing direction, world
+  ReferencePose() = default;
+  // A pose alone (the simulator's, the thesis's): the frustum unknown.
+  ReferencePose(const Eigen::Vector3d& centre, const Eigen::Vector3d& forward)
+      : centre(centre), forward(forward) {}
+
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();    // camera centre, world
+  Eigen::Vector3d forward = Eigen::Vector3d::UnitZ();  // unit viewing direction, world
+  // For ViewCoverageWeight: the rotation (its +z is `forward`) and image; with
+  // the image unknown the reference sees everything in front of it.
+  Eigen::Quaterniond cam_from_world_rotation = Eigen::Quaterniond::Identity();
+  FieldOfView fov;
 };
 
-// The centre and viewing direction (+z of the camera) of a pose.
+// The centre and viewing direction (+z of the camera) of a pose, with its
+// rotation; the field of view unknown.
 ReferencePose ReferencePoseOf(const Rigid3d& cam_from_world);
+// The same with the camera's field of view.
+ReferencePose ReferencePoseOf(const Camera& camera);
 
 // A camera as the viewpoint the buffer manager ranks for, looking at the point
-// `focus_depth` in front of it.
+// `focus_depth` in front of it, with its frustum.
 Viewpoint ViewOf(const Camera& camera, double focus_depth);
 
 // A weight function: larger is more useful for rendering the viewpoint. Only
@@ -44,6 +75,22 @@ double InverseDistanceWeight(const Viewpoint& view, const ReferencePose& referen
 // from the viewpoint and the ray from the reference; a reference that has the
 // focus point behind it gets -2, below any cosine.
 double AngularWeight(const Viewpoint& view, const ReferencePose& reference);
+
+// Beyond the thesis (its rankings look at the centres, or at one focus point):
+// what a reference can texture of the view. The view's image is sampled on a
+// kCoverageGrid x kCoverageGrid grid of rays, each to the point at
+// `focus_depth` along the optical axis; a sample counts where that point lies
+// in front of the reference and inside its image, weighted by the cosine of
+// the angle at the point between the view's ray and the reference's (0 past
+// 90 degrees, as after Buehler et al.'s angular penalty). The weight is the
+// mean over the samples, in [0, 1]: the share of the view the reference sees,
+// discounted by how obliquely. So a camera turned or pitched in place ranks
+// first the references looking where it now looks, which centre distance and
+// AngularWeight (whose one point may sit at the edge of a reference that sees
+// nothing else of the view) do not. Where neither field of view is known it is
+// AngularWeight's cosine at the focus point, 0 when the point is behind.
+inline constexpr int kCoverageGrid = 5;
+double ViewCoverageWeight(const Viewpoint& view, const ReferencePose& reference);
 
 // The order of all references for one viewpoint. Ranks are 1-based order
 // statistics with ties sharing the best rank ("1224"): two references at the

@@ -225,10 +225,12 @@ absl::Status ViewerSession::StartBuffer() {
   buffer.buffer.communication_slots = options_.communication_slots;
   buffer.buffer.prefetch = options_.prefetch;
   buffer.policy = options_.policy;
+  // Ranked by what each reference sees of the view, so that turning in place
+  // brings in the references looking where the camera now looks.
   for (const ReferenceImage& image : manifest_.images) {
-    buffer.references.push_back(ReferencePoseOf(image.cam_from_world));
+    buffer.references.push_back(ReferencePoseOf(manifest_.CameraOf(image)));
   }
-  buffer.weight = AngularWeight;
+  buffer.weight = ViewCoverageWeight;
   IBR_ASSIGN_OR_RETURN(service_, BufferService::Create(buffer, fetcher_.get()));
   return absl::OkStatus();
 }
