@@ -3,9 +3,12 @@
 #include <glog/logging.h>
 #include <malloc.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <string>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
@@ -16,6 +19,59 @@ namespace ibr {
 namespace {
 
 int exit_code = 0;
+
+// Levenshtein distance, for the suggestion after an unknown command.
+size_t EditDistance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diagonal = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t substitute = diagonal + (a[i - 1] == b[j - 1] ? 0 : 1);
+      diagonal = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, substitute});
+    }
+  }
+  return row[b.size()];
+}
+
+// The name closest to `word`: the one name it is a prefix of, or the nearest
+// with at most a third of its letters wrong; "" when none is.
+std::string Closest(const std::string& word, const std::vector<std::string>& names) {
+  std::vector<std::string> prefixed;
+  for (const std::string& name : names) {
+    if (name.starts_with(word)) prefixed.push_back(name);
+  }
+  if (prefixed.size() == 1) return prefixed.front();
+  std::string best;
+  size_t best_distance = std::max<size_t>(1, word.size() / 3) + 1;
+  for (const std::string& name : names) {
+    const size_t distance = EditDistance(word, name);
+    if (distance < best_distance) {
+      best_distance = distance;
+      best = name;
+    }
+  }
+  return best;
+}
+
+std::string DidYouMean(const std::string& word, const std::vector<std::string>& names) {
+  const std::string closest = Closest(word, names);
+  return closest.empty() ? "" : absl::StrCat("; did you mean '", closest, "'?");
+}
+
+// The command that was given (`scene synth` in `ibr scene synth ...`), after
+// parsing, and its name from the binary's on.
+const CLI::App* GivenCommand(const CLI::App& app, std::string* name) {
+  const CLI::App* command = &app;
+  *name = command->get_name();
+  while (!command->get_subcommands().empty()) {
+    command = command->get_subcommands().front();
+    absl::StrAppend(name, " ", command->get_name());
+  }
+  return command;
+}
 
 // "ibr: error: unknown command 'bogus' (commands: scene, render, ...)" when
 // the first word after the options of a command that takes subcommands is
@@ -47,12 +103,23 @@ std::string UnknownCommand(const CLI::App& app, int argc, char** argv) {
     if (next == nullptr) {
       return absl::StrCat("ibr: error: unknown command '", absl::StrCat(path, word), "' (",
                           path.empty() ? "commands" : path + "commands", ": ",
-                          absl::StrJoin(names, ", "), ")");
+                          absl::StrJoin(names, ", "), ")", DidYouMean(word, names));
     }
     path += word + " ";
     current = next;
   }
   return "";
+}
+
+// `--help-all`: the help of `app` and of every command under it, depth first,
+// each under a rule with its full name. (CLI11's own lists the options of the
+// first level of commands only.)
+void PrintHelpTree(const CLI::App& app, const std::string& parent, std::ostream& out) {
+  const std::string name =
+      parent.empty() ? app.get_name() : absl::StrCat(parent, " ", app.get_name());
+  out << "==== " << name << " " << std::string(name.size() < 70 ? 70 - name.size() : 0, '=')
+      << "\n" << app.help(parent) << "\n";
+  for (const CLI::App* sub : app.get_subcommands({})) PrintHelpTree(*sub, name, out);
 }
 
 }  // namespace
@@ -78,7 +145,7 @@ int RunCommandLine(int argc, char** argv, const char* description,
   FLAGS_logtostderr = true;
   FLAGS_minloglevel = google::GLOG_WARNING;
 
-  CLI::App app{description};
+  CLI::App app{description, std::filesystem::path(argv[0]).filename().string()};
   app.require_subcommand(1);
   app.set_help_all_flag("--help-all", "Print the help of every command");
   app.set_version_flag("--version", absl::StrCat(std::filesystem::path(argv[0]).filename().string(),
@@ -123,6 +190,36 @@ int RunCommandLine(int argc, char** argv, const char* description,
   }
   try {
     app.parse(argc, argv);
+  } catch (const CLI::CallForAllHelp&) {
+    // The tree of the command it was given to (`ibr scene --help-all`).
+    std::string name;
+    const CLI::App* command = GivenCommand(app, &name);
+    const size_t own = command->get_name().size();
+    PrintHelpTree(*command, name.size() > own ? name.substr(0, name.size() - own - 1) : "",
+                  std::cout);
+    return 0;
+  } catch (const CLI::ExtrasError& e) {
+    // An option no command on the way knows: the closest one that exists.
+    const int code = app.exit(e);
+    std::string name;
+    std::vector<std::string> options;
+    for (const CLI::App* command = GivenCommand(app, &name); command != nullptr;
+         command = command->get_parent()) {
+      for (const CLI::Option* option : command->get_options()) {
+        for (const std::string& long_name : option->get_lnames()) {
+          options.push_back("--" + long_name);
+        }
+      }
+    }
+    for (const std::string& extra : app.remaining(true)) {
+      if (!extra.starts_with("--")) continue;
+      const std::string closest = Closest(extra.substr(0, extra.find('=')), options);
+      if (!closest.empty()) {
+        std::cerr << "ibr: '" << extra << "' is no option of `" << name << "`; did you mean '"
+                  << closest << "'?\n";
+      }
+    }
+    return code;
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
