@@ -14,6 +14,7 @@
 #include "common/status.h"
 #include "render/metrics.h"
 #include "render/renderer.h"
+#include "scene/io/camera_path.h"
 #include "scene/io/colmap.h"
 #include "scene/io/depth_io.h"
 #include "scene/io/image_io.h"
@@ -29,7 +30,7 @@ namespace {
 
 struct RenderCommandOptions {
   fs::path scene;
-  fs::path targets;  // COLMAP text model of the target poses
+  fs::path targets;  // a COLMAP model of the target poses, or a camera path file
   fs::path out;
   fs::path ground_truth;        // optional: images by target name
   fs::path ground_truth_depth;  // optional: <stem>.pfm per target (method oracle)
@@ -58,7 +59,7 @@ constexpr std::pair<absl::string_view, absl::string_view> kFlagOfField[] = {
     {"smoothness", "--smoothness"},
     {"consistency", "--consistency"},
     {"planes", "--planes"},
-    {"window", "--window"},
+    {"window", "--sweep-window"},
 };
 
 // `status` with each "RenderOptions.<field>" that a flag sets replaced by the flag.
@@ -70,14 +71,36 @@ absl::Status InTermsOfFlags(const absl::Status& status) {
   return absl::Status(status.code(), message);
 }
 
+// The targets, named: a COLMAP model (a directory, or its images.txt) with
+// its cameras and image names, or a camera path file (`ibr view --record`,
+// scene/io/camera_path.h) whose poses take the scene's first camera and the
+// names of the frames `ibr view` writes, frame-00000.png on.
+absl::StatusOr<std::vector<std::pair<std::string, Camera>>> ReadTargets(
+    const fs::path& path, const SceneManifest& manifest) {
+  if (fs::is_directory(path) || path.filename() == "images.txt") {
+    IBR_ASSIGN_OR_RETURN(ColmapModel model,
+                         ReadColmapModel(fs::is_directory(path) ? path : path.parent_path()));
+    return ColmapPinholeCameras(model);
+  }
+  IBR_ASSIGN_OR_RETURN(std::vector<Rigid3d> poses, ReadCameraPath(path));
+  if (manifest.cameras.empty()) {
+    return absl::FailedPreconditionError("the scene has no camera to render its path with");
+  }
+  std::vector<std::pair<std::string, Camera>> targets;
+  for (size_t i = 0; i < poses.size(); ++i) {
+    targets.emplace_back(absl::StrFormat("frame-%05d.png", i),
+                         Camera(manifest.cameras.front().intrinsics, poses[i]));
+  }
+  return targets;
+}
+
 absl::Status RunRender(RenderCommandOptions o) {
   IBR_ASSIGN_OR_RETURN(o.render.method, ParseRenderMethod(o.method));
   IBR_ASSIGN_OR_RETURN(o.render.match_cost, ParseMatchCost(o.cost));
   LoadSceneOptions load;
   load.verify_images = false;  // only the references used are read (and verified)
   IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(o.scene, load));
-  IBR_ASSIGN_OR_RETURN(ColmapModel model, ReadColmapModel(o.targets));
-  IBR_ASSIGN_OR_RETURN(auto targets, ColmapPinholeCameras(model));
+  IBR_ASSIGN_OR_RETURN(auto targets, ReadTargets(o.targets, scene.manifest));
   // A target's NAME becomes a path under --out: all checked before any write.
   for (const auto& target : targets) {
     if (absl::Status s = ValidateImageName(target.first); !s.ok()) {
@@ -169,16 +192,19 @@ void AddRenderCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "render",
       "Render target poses offline from a local scene.\n"
-      "The targets are a COLMAP text model (images.txt, cameras.txt; pinhole cameras). Writes\n"
+      "The targets are a COLMAP model (text or binary; pinhole cameras), or a camera path file\n"
+      "as `ibr view --record` writes it (one `qw qx qy qz tx ty tz`, cam_from_world, per line),\n"
+      "rendered with the scene's first camera and named frame-00000.png on. Writes\n"
       "OUT/<target name>.png and OUT/render.csv (name,method,ms,psnr,ssim,coverage; the last\n"
       "three only with --ground-truth; PSNR and SSIM over the covered pixels, coverage the share\n"
       "of pixels some reference sees). ms is the rendering alone, references decoded.");
   cmd->add_option("--scene", o->scene, "Scene directory")
       ->required()
       ->check(CLI::ExistingDirectory);
-  cmd->add_option("--targets", o->targets, "COLMAP text model of the target poses")
+  cmd->add_option("--targets", o->targets,
+                  "Target poses: a COLMAP model directory, or a camera path file")
       ->required()
-      ->check(CLI::ExistingDirectory);
+      ->check(CLI::ExistingPath);
   cmd->add_option("--out", o->out, "Directory for the rendered views")->required();
   cmd->add_option("--method", o->method,
                   "auto|depth|epipolar|planesweep|nearest|homography|oracle (auto: depth where "
@@ -211,7 +237,8 @@ void AddRenderCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--patch-radius", o->render.patch_radius, "Epipolar: matching patch radius, px")
       ->capture_default_str();
-  cmd->add_option("--cost", o->cost, "Epipolar: matching cost, sad|zncc|census")
+  cmd->add_option("--cost", o->cost, "Epipolar: matching cost")
+      ->check(CLI::IsMember({"sad", "zncc", "census"}))
       ->capture_default_str();
   cmd->add_option("--smoothness", o->render.smoothness,
                   "Epipolar: cost of a depth jump between coarse vertices (0: no aggregation)")
@@ -226,7 +253,8 @@ void AddRenderCommand(CLI::App& app) {
                 "Also write OUT/depth/<name>.png, the depth used (inverse depth, white = near)");
   cmd->add_option("--planes", o->render.planes, "Plane sweep: number of planes")
       ->capture_default_str();
-  cmd->add_option("--window", o->render.window, "Plane sweep: aggregation window, px (odd)")
+  cmd->add_option("--sweep-window", o->render.window,
+                  "Plane sweep: aggregation window, px (odd)")
       ->capture_default_str();
   cmd->add_option("--ground-truth", o->ground_truth, "Ground-truth images, by target name");
   cmd->add_option("--ground-truth-depth", o->ground_truth_depth,

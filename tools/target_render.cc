@@ -21,7 +21,7 @@ absl::StatusOr<ReferenceView> LoadReference(const Scene& scene, const ReferenceI
     view.depth = map->depth;
     view.confidence = map->confidence;
   } else {
-    LOG(WARNING) << map.status().message() << "; image " << image.id
+    LOG(WARNING) << map.status().message() << "; " << image.name
                  << " is used without it (its depth is searched)";
   }
   return view;

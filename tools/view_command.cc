@@ -15,6 +15,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "buffer/replacement_policy.h"
 #include "common/identity.h"
 #include "common/process.h"
 #include "common/status.h"
@@ -159,7 +160,13 @@ void AddViewOptions(CLI::App* cmd, ViewFlags* flags) {
       ->capture_default_str();
   cmd->add_option("--refs", flags->refs, "References per frame (texture slots)")
       ->capture_default_str();
-  cmd->add_option("--policy", flags->policy, "Buffer replacement policy")->capture_default_str();
+  // Every policy but the offline MIN, which needs the whole path in advance.
+  std::vector<std::string> policies = ReplacementPolicyNames();
+  std::erase(policies, "min");
+  cmd->add_option("--policy", flags->policy,
+                  "Buffer replacement policy (README, \"The buffer manager\")")
+      ->check(CLI::IsMember(policies))
+      ->capture_default_str();
   cmd->add_option("--fps", flags->fps,
                   "Frames shown per second (the display's pace, and the video's); 0: as fast as "
                   "rendering allows (the video then plays at 10)")
@@ -179,7 +186,7 @@ void AddViewCommand(CLI::App& app) {
       "Camera path file: one `qw qx qy qz tx ty tz` (cam_from_world) per line, '#' comments;\n"
       "or a COLMAP text model directory / images.txt.");
   cmd->add_option("--tracker", flags->tracker, "Tracker address, host:port")->capture_default_str();
-  cmd->add_option("--scene-id", flags->scene_id, "Scene id");
+  cmd->add_option("--scene-id", flags->scene_id, "Scene id, or a unique prefix of it");
   cmd->add_option("--scene-name", flags->scene_name, "Scene name, if unique at the tracker");
   cmd->add_option("--path", flags->path, "Camera path file (format above)");
   cmd->add_option("--walk", flags->walk, "Generated path: seed (the thesis's walk), orbit, random");
