@@ -1,6 +1,12 @@
 #include "peer/tracker_client.h"
 
+#include <algorithm>
+#include <vector>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "proto/rpc.h"
 #include "common/status.h"
 #include "ibr/v1/tracker.grpc.pb.h"
@@ -8,12 +14,61 @@
 
 namespace ibr {
 
+namespace {
+
+// A scene id is the SHA-256 of its manifest, 64 hex digits.
+constexpr size_t kSceneIdLength = 64;
+
+// The one scene id at the tracker that starts with `prefix`.
+absl::StatusOr<std::string> ResolveScenePrefix(v1::Tracker::Stub& stub, const std::string& tracker,
+                                               const std::string& prefix) {
+  v1::ListScenesResponse response;
+  grpc::ClientContext context;
+  context.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(5)));
+  if (grpc::Status status = stub.ListScenes(&context, v1::ListScenesRequest(), &response);
+      !status.ok()) {
+    return Annotate(FromGrpc(status), absl::StrCat("tracker ", tracker));
+  }
+  std::vector<const v1::SceneListing*> matches;
+  for (const v1::SceneListing& scene : response.scenes()) {
+    if (absl::StartsWith(scene.scene_id(), prefix)) matches.push_back(&scene);
+  }
+  if (matches.empty()) {
+    return absl::NotFoundError(absl::StrCat("tracker ", tracker,
+                                            " has no scene whose id starts with '", prefix,
+                                            "' (`ibr scenes --tracker ", tracker,
+                                            "` lists them)"));
+  }
+  if (matches.size() > 1) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "scene id prefix '", prefix, "' is ambiguous at tracker ", tracker, ": ",
+        absl::StrJoin(matches, ", ",
+                      [](std::string* out, const v1::SceneListing* scene) {
+                        absl::StrAppend(out, scene->scene_id().substr(0, 16), "... ('",
+                                        scene->name(), "')");
+                      })));
+  }
+  return matches.front()->scene_id();
+}
+
+}  // namespace
+
 absl::StatusOr<std::pair<std::string, SceneManifest>> GetSceneFromTracker(
     const std::string& tracker, const std::string& scene_id, const std::string& scene_name) {
   auto stub = v1::Tracker::NewStub(MakeChannel(tracker));
   v1::GetSceneRequest request;
   if (!scene_id.empty()) {
-    request.set_scene_id(scene_id);
+    const std::string id = absl::AsciiStrToLower(scene_id);
+    if (id.size() > kSceneIdLength || !std::all_of(id.begin(), id.end(), absl::ascii_isxdigit)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "scene id '", scene_id, "': expected up to 64 hex digits (a prefix is enough)"));
+    }
+    if (id.size() == kSceneIdLength) {
+      request.set_scene_id(id);
+    } else {
+      IBR_ASSIGN_OR_RETURN(std::string full, ResolveScenePrefix(*stub, tracker, id));
+      request.set_scene_id(full);
+    }
   } else {
     request.set_name(scene_name);
   }

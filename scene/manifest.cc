@@ -9,7 +9,9 @@
 
 #include <glog/logging.h>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "common/status.h"
@@ -85,6 +87,26 @@ const ReferenceImage* SceneManifest::FindImage(ImageId id) const {
   auto it = std::lower_bound(images.begin(), images.end(), id,
                              [](const ReferenceImage& image, ImageId v) { return image.id < v; });
   return it != images.end() && it->id == id ? &*it : nullptr;
+}
+
+absl::StatusOr<size_t> FindImageByUserName(const SceneManifest& manifest,
+                                           absl::string_view name) {
+  for (const bool whole : {true, false}) {
+    for (size_t i = 0; i < manifest.images.size(); ++i) {
+      const std::string& image = manifest.images[i].name;
+      if (whole ? image == name : fs::path(image).replace_extension().string() == name) return i;
+    }
+  }
+  size_t index = 0;
+  if (!name.empty() && std::all_of(name.begin(), name.end(), absl::ascii_isdigit) &&
+      absl::SimpleAtoi(name, &index) && index < manifest.images.size()) {
+    return index;
+  }
+  return absl::NotFoundError(absl::StrFormat(
+      "'%s' is no image of scene '%s': give an image's file name (e.g. '%s'), that name "
+      "without its extension, or a 0-based index below %d",
+      name, manifest.name, manifest.images.empty() ? "" : manifest.images.front().name,
+      manifest.images.size()));
 }
 
 Camera SceneManifest::CameraOf(const ReferenceImage& image) const {

@@ -83,6 +83,14 @@ absl::Status ValidateManifest(const SceneManifest& manifest);
 // "images[3] (id 4, 'r003.png')": how errors name an image of a manifest.
 std::string ManifestImageLabel(size_t index, const ReferenceImage& image);
 
+// The image a person names on the command line: by its file name under
+// images/ ("ref_003.png"), by that name without its extension ("ref_003"), or,
+// where no name matches, by its 0-based position in the manifest ("3"), which
+// is how the built-in scenes number their files (image ids start at 1, as in
+// COLMAP, and are no user's business). Its index in `images`; NOT_FOUND saying
+// what was tried otherwise.
+absl::StatusOr<size_t> FindImageByUserName(const SceneManifest& manifest, absl::string_view name);
+
 // The depth map's file name of an image, relative to the scene's depth/.
 std::string DepthMapName(ImageId id);
 

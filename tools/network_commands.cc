@@ -315,7 +315,7 @@ struct FetchFlags {
   std::string tracker = "127.0.0.1:7700";
   std::string scene_id;
   std::string scene_name;
-  std::string images;
+  std::string only;  // images by name or 0-based index, comma-separated
   bool all = false;
   std::string out;
   int parallel = 4;
@@ -326,8 +326,8 @@ absl::Status RunFetch(const FetchFlags& flags) {
   if (flags.scene_id.empty() == flags.scene_name.empty()) {
     return absl::InvalidArgumentError("give exactly one of --scene-id and --scene-name");
   }
-  if (flags.images.empty() == !flags.all) {
-    return absl::InvalidArgumentError("give exactly one of --images and --all");
+  if (flags.only.empty() == !flags.all) {
+    return absl::InvalidArgumentError("give exactly one of --only and --all");
   }
   IBR_ASSIGN_OR_RETURN(auto scene,
                        GetSceneFromTracker(flags.tracker, flags.scene_id, flags.scene_name));
@@ -336,14 +336,10 @@ absl::Status RunFetch(const FetchFlags& flags) {
   if (flags.all) {
     for (size_t i = 0; i < manifest.images.size(); ++i) indices.push_back(static_cast<int>(i));
   } else {
-    for (absl::string_view part : absl::StrSplit(flags.images, ',', absl::SkipEmpty())) {
-      uint32_t raw = 0;
-      if (!absl::SimpleAtoi(part, &raw) || manifest.FindImage(ImageId(raw)) == nullptr) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "--images: '", part, "' is not an image id of scene '", manifest.name, "'"));
-      }
-      indices.push_back(static_cast<int>(manifest.FindImage(ImageId(raw)) -
-                                         manifest.images.data()));
+    for (absl::string_view part : absl::StrSplit(flags.only, ',', absl::SkipEmpty())) {
+      absl::StatusOr<size_t> index = FindImageByUserName(manifest, part);
+      if (!index.ok()) return Annotate(index.status(), "--only");
+      indices.push_back(static_cast<int>(*index));
     }
   }
   std::error_code error;
@@ -408,9 +404,12 @@ void AddFetchCommand(CLI::App& app) {
       "if any image could not be fetched intact.");
   cmd->add_option("--tracker", flags->tracker, "Tracker address, host:port")
       ->capture_default_str();
-  cmd->add_option("--scene-id", flags->scene_id, "Scene id (`ibr scene info` prints it)");
+  cmd->add_option("--scene-id", flags->scene_id,
+                  "Scene id (`ibr scene info`, `ibr scenes` print it), or a unique prefix of it");
   cmd->add_option("--scene-name", flags->scene_name, "Scene name, if unique at the tracker");
-  cmd->add_option("--images", flags->images, "Comma-separated image ids");
+  cmd->add_option("--only", flags->only,
+                  "Comma-separated images: file names (ref_003.png), names without extension "
+                  "(ref_003) or 0-based indices (3)");
   cmd->add_flag("--all", flags->all, "Every image of the scene");
   cmd->add_option("--out", flags->out, "Output directory")->required();
   cmd->add_option("--parallel", flags->parallel, "Streams in flight")->capture_default_str();

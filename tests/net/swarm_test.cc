@@ -528,11 +528,11 @@ TEST_F(SwarmTest, FetchCommandWritesVerifiedFilesAndFailsWhenAnImageIsNowhere) {
   const fs::path out = Work("fetched");
   const std::string fetch = absl::StrCat(IbrBinary(), Tls("viewer"), " fetch --tracker ", tracker(),
                                          " --scene-name corridor --out ", out.string());
-  // Image ids of shard 0 and of another shard only.
+  // Images of shard 0 (by name) and of another shard only.
   auto shard = LoadScene(Shard(0), {.require_all_images = false, .verify_images = false});
   ASSERT_TRUE(shard.ok());
   const ReferenceImage& held = *manifest().FindImage(shard->present[0]);
-  auto ok = RunCommand(absl::StrCat(fetch, " --images ", held.id.value()));
+  auto ok = RunCommand(absl::StrCat(fetch, " --only ", held.name));
   EXPECT_EQ(ok.exit_code, 0) << ok.output;
   EXPECT_THAT(ok.output, ::testing::HasSubstr("fetched 1 of 1 images"));
   EXPECT_THAT(ok.output, ::testing::HasSubstr("and 1 depth maps"));
