@@ -36,14 +36,21 @@ size_t EditDistance(const std::string& a, const std::string& b) {
   return row[b.size()];
 }
 
-// The name closest to `word`: the one name it is a prefix of, or the nearest
-// with at most a third of its letters wrong; "" when none is.
+// The name closest to `word`: the one name it is a prefix of, the one name
+// whose last hyphenated part(s) it is (`--window` for `--sweep-window`,
+// `colmap` for `import-colmap`), or the nearest with at most a third of its
+// letters wrong; "" when none is.
 std::string Closest(const std::string& word, const std::vector<std::string>& names) {
-  std::vector<std::string> prefixed;
-  for (const std::string& name : names) {
-    if (name.starts_with(word)) prefixed.push_back(name);
+  const std::string bare = word.substr(std::min(word.find_first_not_of('-'), word.size()));
+  for (const bool prefix : {true, false}) {
+    std::vector<std::string> matches;
+    for (const std::string& name : names) {
+      if (prefix ? name.starts_with(word) : !bare.empty() && name.ends_with("-" + bare)) {
+        matches.push_back(name);
+      }
+    }
+    if (matches.size() == 1) return matches.front();
   }
-  if (prefixed.size() == 1) return prefixed.front();
   std::string best;
   size_t best_distance = std::max<size_t>(1, word.size() / 3) + 1;
   for (const std::string& name : names) {
