@@ -8,7 +8,9 @@ WERROR ?= $(if $(CI),ON,OFF)
 IBR := $(BUILD)/tools/ibr
 DEMO_OUT ?= out/demo
 
-.PHONY: all deps grpcurl configure build test test-docker tsan demo clean fuzz
+PREFIX ?= /usr/local
+
+.PHONY: all deps grpcurl configure build install test test-docker tsan demo clean fuzz
 
 all: build
 
@@ -25,6 +27,11 @@ configure: deps
 
 build: configure
 	cmake --build $(BUILD) -j $(JOBS)
+
+# `ibr` and `ibrd` into $(PREFIX)/bin (default /usr/local/bin, on the PATH;
+# `make install PREFIX=~/.local` needs no root).
+install: build
+	cmake --install $(BUILD) --prefix $(PREFIX)
 
 # ctest runs last, so that its summary closes the output.
 test: build grpcurl

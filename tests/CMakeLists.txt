@@ -57,6 +57,9 @@ add_dependencies(tools_cli_test ibr)
 ibr_test(tools demo_test ibr_common)
 add_dependencies(tools_demo_test ibr)
 set_tests_properties(tools/demo_test PROPERTIES TIMEOUT 300)
+# `cmake --install` into a temporary prefix: ibr and ibrd, and nothing else.
+add_test(NAME tools/install_test
+  COMMAND ${PROJECT_SOURCE_DIR}/tests/tools/install_test.sh ${CMAKE_BINARY_DIR})
 
 # Every micro-benchmark once, so that none rots unnoticed.
 add_test(NAME tools/microbench_smoke COMMAND ibr_microbench --benchmark_min_time=0)

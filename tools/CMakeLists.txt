@@ -12,6 +12,13 @@ execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${PROJEC
 if(NOT IBR_GIT_COMMIT)
   set(IBR_GIT_COMMIT unknown)
 endif()
+# A commit or checkout moves HEAD and appends to its log: CMake then configures
+# again, so the commit printed is the one built, not the one first configured.
+execute_process(COMMAND git rev-parse --absolute-git-dir WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+  OUTPUT_VARIABLE IBR_GIT_DIR OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(IBR_GIT_DIR AND EXISTS "${IBR_GIT_DIR}/logs/HEAD")
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${IBR_GIT_DIR}/logs/HEAD")
+endif()
 set_source_files_properties(cli.cc PROPERTIES COMPILE_DEFINITIONS
   "IBR_VERSION=\"${PROJECT_VERSION}\";IBR_GIT_COMMIT=\"${IBR_GIT_COMMIT}\"")
 target_link_libraries(ibr_cli
@@ -41,6 +48,11 @@ target_link_libraries(ibr PRIVATE ibr_warnings ibr_cli ibr_viewer ibr_tracker ib
   ibr_render ibr_scene_io ibr_scene ibr_proto ibr_common CLI11::CLI11
   opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio opencv_highgui
   glog::glog absl::strings absl::str_format)
+
+# `cmake --install build [--prefix DIR]` (or `make install`): the two binaries
+# into DIR/bin (default /usr/local/bin), on the PATH.
+include(GNUInstallDirs)
+install(TARGETS ibr ibrd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # Google Benchmark micro-benchmarks of the inner loops (see microbench.cc).
 add_executable(ibr_microbench microbench.cc)
