@@ -3,11 +3,14 @@
 
 #include <gtest/gtest.h>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_split.h"
 #include "common/fs.h"
+#include "common/process.h"
+#include "scene/io/camera_path.h"
 #include "scene/io/colmap.h"
 #include "scene/io/llff.h"
 #include "scene/io/nerf.h"
@@ -43,9 +46,60 @@ TEST(Cli, NamesAnUnknownCommandAndPrintsItsVersion) {
   auto nested = RunCommand(IbrBinary() + " -v scene bogus");
   EXPECT_NE(nested.exit_code, 0);
   EXPECT_THAT(nested.output, HasSubstr("unknown command 'scene bogus' (scene commands: synth"));
+  EXPECT_THAT(bogus.output, ::testing::Not(HasSubstr("did you mean")));  // nothing is close
+  auto typo = RunCommand(IbrBinary() + " rendr --scene x");
+  EXPECT_NE(typo.exit_code, 0);
+  EXPECT_THAT(typo.output, HasSubstr("unknown command 'rendr'"));
+  EXPECT_THAT(typo.output, HasSubstr("did you mean 'render'?"));
+  auto prefix = RunCommand(IbrBinary() + " scene synt");
+  EXPECT_THAT(prefix.output, HasSubstr("did you mean 'synth'?"));
   auto version = RunCommand(IbrBinary() + " --version");
   EXPECT_EQ(version.exit_code, 0) << version.output;
-  EXPECT_THAT(version.output, ::testing::ContainsRegex("ibr 0\\.[0-9]+\\.[0-9]+ \\(git "));
+  EXPECT_THAT(version.output,
+              ::testing::ContainsRegex("^ibr 0\\.[0-9]+\\.[0-9]+ \\(git [0-9a-f]{12}\\)"));
+}
+
+// --help-all: every command under its full name, with all of its options.
+TEST(Cli, HelpAllShowsEveryCommandWithItsOptions) {
+  auto all = RunCommand(IbrBinary() + " --help-all");
+  ASSERT_EQ(all.exit_code, 0) << all.output;
+  for (const std::string command :
+       {"scene synth", "scene import", "scene info", "scene depth", "scene shard", "render",
+        "eval", "bench cache", "bench render", "bench transport", "tracker", "peer", "fetch",
+        "scenes", "health", "view", "demo", "swarm init", "swarm issue"}) {
+    EXPECT_THAT(all.output, HasSubstr("==== ibr " + command + " =")) << command;
+  }
+  // Options of commands two levels down, which CLI11's own --help-all leaves out.
+  for (const char* option : {"--preset", "--supersample", "--replication", "--neighbours",
+                             "--nginx", "--role", "--fault-drop", "--sweep-window"}) {
+    EXPECT_THAT(all.output, HasSubstr(option)) << option;
+  }
+  auto scene = RunCommand(IbrBinary() + " scene --help-all");
+  ASSERT_EQ(scene.exit_code, 0) << scene.output;
+  EXPECT_THAT(scene.output, HasSubstr("==== ibr scene synth ="));
+  EXPECT_THAT(scene.output, ::testing::Not(HasSubstr("==== ibr render")));
+}
+
+// One meaning per flag name, and the allowed values of a choice in its help.
+TEST(Cli, FlagsMeanOneThingAndChoicesListTheirValues) {
+  // --window is the viewer's live window; the plane sweep's is --sweep-window.
+  auto render = RunCommand(IbrBinary() + " render --help");
+  EXPECT_THAT(render.output, HasSubstr("--sweep-window"));
+  EXPECT_THAT(render.output, ::testing::Not(HasSubstr("--window")));
+  auto window = RunCommand(IbrBinary() + " render --scene . --targets . --out z --window 5");
+  EXPECT_NE(window.exit_code, 0);
+  EXPECT_THAT(window.output, HasSubstr("did you mean '--sweep-window'?"));
+  EXPECT_THAT(render.output, HasSubstr("{sad,zncc,census}"));
+  // --name is an identity's (swarm issue); a scene's is --scene-name everywhere.
+  auto import = RunCommand(IbrBinary() + " scene import --help");
+  EXPECT_THAT(import.output, HasSubstr("--scene-name"));
+  EXPECT_THAT(import.output, ::testing::Not(HasSubstr("--name")));
+  auto view = RunCommand(IbrBinary() + " view --help");
+  EXPECT_THAT(view.output, ::testing::ContainsRegex("--policy TEXT:\\{[a-z,]*lru[a-z,]*\\}"));
+  auto bad = RunCommand(IbrBinary() + " view --tracker x --scene-name y --walk seed --out z "
+                        "--policy nope");
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_THAT(bad.output, HasSubstr("nope not in {"));
 }
 
 TEST(Cli, GlobalVerboseWorksAfterTheCommandToo) {
@@ -59,6 +113,16 @@ TEST(Cli, GlobalVerboseWorksAfterTheCommandToo) {
   auto wrong = RunCommand(IbrBinary() + synth + (dir / "c").string() + " --no-such-flag");
   EXPECT_NE(wrong.exit_code, 0);
   EXPECT_THAT(wrong.output, HasSubstr("--no-such-flag"));
+  EXPECT_THAT(wrong.output, ::testing::Not(HasSubstr("did you mean")));
+  auto typo = RunCommand(IbrBinary() + synth + (dir / "c").string() + " --widht 32");
+  EXPECT_NE(typo.exit_code, 0);
+  EXPECT_THAT(typo.output,
+              HasSubstr("'--widht' is no option of `ibr scene synth`; did you mean '--width'?"));
+  // Every global option: --tls after the command is read as the global one.
+  auto tls = RunCommand(IbrBinary() + " scenes --tracker 127.0.0.1:1 --tls " +
+                        (dir / "no-identity").string());
+  EXPECT_EQ(tls.exit_code, 2) << tls.output;
+  EXPECT_THAT(tls.output, HasSubstr("ibr: error: --tls: "));
 }
 
 TEST(Cli, SynthInfoAndShard) {
@@ -318,6 +382,83 @@ TEST(Cli, RenderWritesViewsAndTheirQuality) {
   EXPECT_THAT(bad.output, HasSubstr("unknown method 'nope'"));
 }
 
+// A camera path file, as `ibr view --record` writes it, is a set of targets
+// too: rendered with the scene's camera, named like the viewer's frames.
+TEST(Cli, RenderTakesARecordedPath) {
+  TempDir dir;
+  const std::string scene = (dir / "corridor").string();
+  ASSERT_EQ(RunCommand(IbrBinary() + " scene synth --preset corridor --width 64 --height 48 "
+                       "--supersample 1 --out " + scene).exit_code, 0);
+  auto targets = ReadColmapModel(dir / "corridor" / "targets" / "sparse");
+  ASSERT_TRUE(targets.ok()) << targets.status();
+  ASSERT_TRUE(WriteCameraPath(dir / "flown.txt", {targets->images[0].cam_from_world,
+                                                   targets->images[1].cam_from_world})
+                  .ok());
+  auto render = RunCommand(IbrBinary() + " render --scene " + scene + " --targets " +
+                           (dir / "flown.txt").string() + " --out " + (dir / "out").string());
+  ASSERT_EQ(render.exit_code, 0) << render.output;
+  EXPECT_THAT(render.output, HasSubstr("wrote 2 views"));
+  auto csv = ReadFile(dir / "out" / "render.csv");
+  ASSERT_TRUE(csv.ok());
+  EXPECT_THAT(*csv, HasSubstr("\nframe-00000.png,"));
+  EXPECT_THAT(*csv, HasSubstr("\nframe-00001.png,"));
+  EXPECT_TRUE(ReadFile(dir / "out" / "frame-00001.png").ok());
+  ASSERT_TRUE(WriteFileAtomic(dir / "bad.txt", "1 0 0 0 0 0\n").ok());
+  auto bad = RunCommand(IbrBinary() + " render --scene " + scene + " --targets " +
+                        (dir / "bad.txt").string() + " --out " + (dir / "bad").string());
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_THAT(bad.output, HasSubstr("bad.txt:1: expected 7 numbers"));
+}
+
+// A tracker and an origin on loopback: `ibr scenes` lists what the tracker
+// knows; `ibr fetch` takes a unique prefix of the scene id and images by name
+// or 0-based index, as the files are named.
+TEST(Cli, ScenesListsATrackerAndFetchTakesIdsInTheUsersTerms) {
+  TempDir dir;
+  const std::string scene = (dir / "corridor").string();
+  ASSERT_EQ(RunCommand(IbrBinary() + " scene synth --preset corridor --width 32 --height 24 "
+                       "--supersample 1 --out " + scene).exit_code, 0);
+  auto loaded = LoadScene(scene);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  const std::string id = SceneIdOf(loaded->manifest);
+  auto tracker = StartServerProcess({IbrBinary(), "tracker", "--listen", "127.0.0.1:0"},
+                                    dir.path(), "tracker", 20);
+  ASSERT_TRUE(tracker.ok()) << tracker.status();
+  const std::string address = absl::StrCat("127.0.0.1:", tracker->port);
+  auto origin = StartServerProcess({IbrBinary(), "peer", "--origin", "--scene", scene,
+                                    "--tracker", address, "--listen", "127.0.0.1:0"},
+                                   dir.path(), "origin", 20);
+  ASSERT_TRUE(origin.ok()) << origin.status();
+
+  auto scenes = RunCommand(IbrBinary() + " scenes --tracker " + address);
+  ASSERT_EQ(scenes.exit_code, 0) << scenes.output;
+  EXPECT_THAT(scenes.output, ::testing::ContainsRegex(id + " +corridor +16 +1\n"));
+
+  const std::string fetch = IbrBinary() + " fetch --tracker " + address + " --out " +
+                            (dir / "fetched").string();
+  auto by_name = RunCommand(fetch + " --scene-id " + id.substr(0, 6) +
+                            " --only ref_003.png,0,ref_005");
+  ASSERT_EQ(by_name.exit_code, 0) << by_name.output;
+  EXPECT_THAT(by_name.output, HasSubstr("fetched 3 of 3 images"));
+  for (const char* name : {"ref_000.png", "ref_003.png", "ref_005.png"}) {
+    EXPECT_TRUE(fs::exists(dir / "fetched" / name)) << name;
+  }
+  auto upper = RunCommand(fetch + " --scene-id " + absl::AsciiStrToUpper(id.substr(0, 8)) +
+                          " --only 15");
+  EXPECT_EQ(upper.exit_code, 0) << upper.output;
+  auto no_image = RunCommand(fetch + " --scene-id " + id.substr(0, 6) + " --only 16");
+  EXPECT_EQ(no_image.exit_code, 1);
+  EXPECT_THAT(no_image.output, HasSubstr("--only: '16' is no image of scene 'corridor'"));
+  EXPECT_THAT(no_image.output, HasSubstr("0-based index below 16"));
+  const std::string other = std::string(1, id[0] == '0' ? '1' : '0') + id.substr(1, 5);
+  auto no_scene = RunCommand(fetch + " --scene-id " + other + " --all");
+  EXPECT_EQ(no_scene.exit_code, 1);
+  EXPECT_THAT(no_scene.output, HasSubstr("has no scene whose id starts with '" + other + "'"));
+  auto not_hex = RunCommand(fetch + " --scene-id corridor --all");
+  EXPECT_EQ(not_hex.exit_code, 1);
+  EXPECT_THAT(not_hex.output, HasSubstr("expected up to 64 hex digits"));
+}
+
 TEST(Cli, SceneDepthThenRenderWarpsTheMapsAndAMissingOneFallsBackToSearch) {
   TempDir dir;
   const std::string scene = (dir / "corridor").string();
@@ -340,7 +481,7 @@ TEST(Cli, SceneDepthThenRenderWarpsTheMapsAndAMissingOneFallsBackToSearch) {
   auto fallback = RunCommand(render + (dir / "fallback").string());
   ASSERT_EQ(fallback.exit_code, 0) << fallback.output;
   EXPECT_THAT(fallback.output, HasSubstr("depth/3.png"));
-  EXPECT_THAT(fallback.output, HasSubstr("is used without it"));
+  EXPECT_THAT(fallback.output, HasSubstr("ref_002.png is used without it"));  // image id 3
   auto info = RunCommand(IbrBinary() + " scene info " + scene);
   EXPECT_THAT(info.output, HasSubstr("depth maps: 16 listed, 15 present"));
 }
