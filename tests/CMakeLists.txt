@@ -66,6 +66,9 @@ target_sources(tools_plot_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/plot.cc)
 ibr_test(tools demo_test ibr_common)
 add_dependencies(tools_demo_test ibr)
 set_tests_properties(tools/demo_test PROPERTIES TIMEOUT 300)
+# `cmake --install` into a temporary prefix: ibr and ibrd, and nothing else.
+add_test(NAME tools/install_test
+  COMMAND ${PROJECT_SOURCE_DIR}/tests/tools/install_test.sh ${CMAKE_BINARY_DIR})
 
 # Every micro-benchmark once, so that none rots unnoticed.
 add_test(NAME tools/microbench_smoke COMMAND ibr_microbench --benchmark_min_time=0)
