@@ -16,3 +16,8 @@ add_library(ibr::render ALIAS ibr_render)
 target_link_libraries(ibr_render
   PUBLIC ibr_scene ibr_scene_io Eigen3::Eigen opencv_core absl::status absl::statusor
   PRIVATE ibr_warnings opencv_imgproc OpenMP::OpenMP_CXX absl::strings absl::str_format)
+# Math functions need not set errno and floating-point operations need not
+# keep their traps (nothing here reads either; no result changes, unlike
+# -ffast-math): GCC then vectorises the blend's per-row loop, its square roots
+# (sqrtps instead of a call per element) and selects (both sides computed).
+target_compile_options(ibr_render PRIVATE -fno-math-errno -fno-trapping-math)

@@ -131,18 +131,20 @@ class HoleTiles {
         tiles_y_((size.height + kTile - 1) / kTile),
         has_(static_cast<size_t>(tiles_x_) * tiles_y_) {}
 
-  // From `depth`; the number of holes.
+  // From `depth`; the number of holes. Branchless over each tile's span of a
+  // row (it vectorises): the scan runs over the whole view once per map.
   int Update(const cv::Mat& depth) {
     std::fill(has_.begin(), has_.end(), 0);
     int holes = 0;
     for (int y = 0; y < size_.height; ++y) {
       const float* row = depth.ptr<float>(y);
       uint8_t* tiles = &has_[static_cast<size_t>(y / kTile) * tiles_x_];
-      for (int x = 0; x < size_.width; ++x) {
-        if (row[x] == 0) {
-          tiles[x / kTile] = 1;
-          ++holes;
-        }
+      for (int tx = 0; tx < tiles_x_; ++tx) {
+        const int x0 = tx * kTile, x1 = std::min(x0 + kTile, size_.width);
+        int count = 0;
+        for (int x = x0; x < x1; ++x) count += row[x] == 0;
+        tiles[tx] |= count > 0;
+        holes += count;
       }
     }
     return holes;
@@ -216,12 +218,17 @@ bool BlockMeetsHoles(const DepthMapView& map, const MapProjection& p, float min_
                      int r1, int c0, int c1, const HoleTiles& tiles) {
   float lo = std::numeric_limits<float>::infinity(), hi = 0;
   for (int r = r0; r <= r1; ++r) {
+    // VertexDepth's test, branchless (selects only) so that it vectorises;
+    // without confidences, the depth stands in for them, at no floor.
+    const float* depth = map.depth.ptr<float>(r * p.stride);
+    const bool confident = !map.confidence.empty();
+    const float* confidence = confident ? map.confidence.ptr<float>(r * p.stride) : depth;
+    const float floor = confident ? min_confidence : -std::numeric_limits<float>::infinity();
     for (int c = c0; c <= c1; ++c) {
-      const float z = VertexDepth(map, p, min_confidence, r, c);
-      if (z > 0) {
-        lo = std::min(lo, z);
-        hi = std::max(hi, z);
-      }
+      const float z = depth[c * p.stride];
+      const bool part = (z > 0) & (confidence[c * p.stride] >= floor);
+      lo = std::min(lo, part ? z : std::numeric_limits<float>::infinity());
+      hi = std::max(hi, part ? z : 0.0f);
     }
   }
   if (hi == 0) return false;
@@ -323,11 +330,12 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
     // The holes the map covers take the nearest surface any thread drew.
     for (int y = 0; y < size.height; ++y) {
       float* out = depth.ptr<float>(y);
+      const float* first = nearest[0].ptr<float>(y);
       for (int x = 0; x < size.width; ++x) {
-        if (out[x] != 0) continue;
-        float best = 0;
-        for (const cv::Mat& m : nearest) best = std::max(best, m.ptr<float>(y)[x]);
-        if (best > 0) out[x] = 1.0f / best;
+        float best = first[x];
+        for (size_t t = 1; t < nearest.size(); ++t) best = std::max(best, nearest[t].ptr<float>(y)[x]);
+        // Only the holes take it (a select, so that the loop vectorises).
+        out[x] = out[x] == 0 && best > 0 ? 1.0f / best : out[x];
       }
     }
   }

@@ -148,57 +148,151 @@ void BuildZBuffers(const cv::Mat& depth, std::vector<BlendReference>& blend) {
   for (int j = 0; j < k; ++j) cv::min(half[2 * j], half[2 * j + 1], blend[j].zbuffer);
 }
 
+// The references' view of one target row, reference-major (reference j's
+// sample of column c at j * cols + c): projecting a row into one reference is
+// one loop without branches, which the compiler vectorises (4 floats at a
+// time). Float, not double: a position of 640 px is held to 4e-5 px, the
+// angle to 1e-6 of itself, far below what an 8-bit bilinear sample resolves.
+// A thread's scratch.
+struct RowSamples {
+  RowSamples(size_t k, int cols)
+      : cols(cols), x(k * cols), y(k * cols), z(k * cols), angle(k * cols), confidence(k * cols) {}
+  size_t at(size_t j, int c) const { return j * static_cast<size_t>(cols) + c; }
+  int cols;
+  std::vector<float> x, y;        // where the reference sees the column's point
+  std::vector<float> z;           // the point's depth in the reference
+  std::vector<float> angle;       // between the reference's ray and the target's, radians;
+                                  // < 0: the reference does not see the point
+  std::vector<float> confidence;  // of the reference's own depth there (1 without one)
+};
+
+// asin(x) for 0 <= x <= sqrt(1/2), to float precision (Cephes' asinf, its
+// branch as a select so that a loop over it vectorises): above 1/2, from
+// asin(x) = pi/2 - 2 asin(sqrt((1 - x) / 2)).
+inline float AsinToHalfRightAngle(float x) {
+  const bool big = x > 0.5f;
+  const float z = big ? 0.5f * (1.0f - x) : x * x;
+  const float root = std::sqrt(z);  // unconditional: no branch in the loop
+  const float s = big ? root : x;
+  const float p =
+      ((((4.2163199048e-2f * z + 2.4181311049e-2f) * z + 4.5470025998e-2f) * z +
+        7.4953002686e-2f) * z + 1.6666752422e-1f) * z * s + s;
+  constexpr float kHalfPi = 1.57079632679489662f;
+  return big ? kHalfPi - 2.0f * p : p;
+}
+
+// Reference `j`'s samples of target row `r` at `row_depth`, columns
+// [from, to): where it sees each column's point and at what angle to the
+// target's ray; angle -1 where it does not (no depth, behind it, outside its
+// image or past a right angle from the target's side).
+void ProjectRow(const BlendReference& ref, size_t j, const Eigen::Matrix3d& k_inv,
+                const float* row_depth, int r, int from, int to, RowSamples& samples) {
+  const Eigen::Vector3d first(0.5, r + 0.5, 1.0);
+  const Eigen::Vector3d a = ref.homography * first, a_step = ref.homography.col(0);
+  const Eigen::Vector3d ray = k_inv * first, ray_step = k_inv.col(0);
+  const float ax = static_cast<float>(a.x()), ay = static_cast<float>(a.y()),
+              az = static_cast<float>(a.z());
+  const float sx = static_cast<float>(a_step.x()), sy = static_cast<float>(a_step.y()),
+              sz = static_cast<float>(a_step.z());
+  const float ex = static_cast<float>(ref.epipole.x()), ey = static_cast<float>(ref.epipole.y()),
+              ez = static_cast<float>(ref.epipole.z());
+  const float rx = static_cast<float>(ray.x()), ry = static_cast<float>(ray.y()),
+              rz = static_cast<float>(ray.z());
+  const float qx = static_cast<float>(ray_step.x()), qy = static_cast<float>(ray_step.y()),
+              qz = static_cast<float>(ray_step.z());
+  const float cx = static_cast<float>(ref.centre.x()), cy = static_cast<float>(ref.centre.y()),
+              cz = static_cast<float>(ref.centre.z());
+  // SampleU8's taps all inside: x - 0.5 in [0, cols - 1].
+  const float x_hi = static_cast<float>(ref.colour.cols) - 0.5f,
+              y_hi = static_cast<float>(ref.colour.rows) - 0.5f;
+  const float sine_right = static_cast<float>(std::sqrt(0.5));  // sin(45 deg)
+  const size_t base = samples.at(j, 0);
+  float* __restrict xs = samples.x.data() + base;
+  float* __restrict ys = samples.y.data() + base;
+  float* __restrict zs = samples.z.data() + base;
+  float* __restrict angles = samples.angle.data() + base;
+#pragma omp simd
+  for (int c = from; c < to; ++c) {
+    const float d = row_depth[c], fc = static_cast<float>(c);
+    const float hx = d * (ax + fc * sx) + ex, hy = d * (ay + fc * sy) + ey,
+                hz = d * (az + fc * sz) + ez;
+    const float x = hx / hz, y = hy / hz;
+    // The point, in the target's frame; the half chord between the unit rays
+    // from it to the reference's centre and to the target's is sin(angle / 2),
+    // exact for small angles where 1 - cos would cancel.
+    const float px = d * (rx + fc * qx), py = d * (ry + fc * qy), pz = d * (rz + fc * qz);
+    const float ux = cx - px, uy = cy - py, uz = cz - pz;
+    const float u_inv = 1.0f / std::sqrt(ux * ux + uy * uy + uz * uz);
+    const float p_inv = 1.0f / std::sqrt(px * px + py * py + pz * pz);
+    const float dx = ux * u_inv + px * p_inv, dy = uy * u_inv + py * p_inv,
+                dz = uz * u_inv + pz * p_inv;
+    const float sine = 0.5f * std::sqrt(dx * dx + dy * dy + dz * dz);
+    const bool sees = (d > 0) & (d <= std::numeric_limits<float>::max()) & (hz > 0) &
+                      (x >= 0.5f) & (y >= 0.5f) & (x <= x_hi) & (y <= y_hi) &
+                      (sine < sine_right);
+    xs[c] = x;
+    ys[c] = y;
+    zs[c] = hz;
+    angles[c] = sees ? 2.0f * AsinToHalfRightAngle(sine) : -1.0f;
+  }
+}
+
+// Reference `j`'s occlusion tests and confidences over columns [from, to) of
+// the row ProjectRow gave: a point behind its z-buffer (with `occlusion`) or
+// well behind what its confident own depth sees is hidden from it.
+void TestOcclusionInRow(const BlendReference& ref, size_t j, bool occlusion, int from, int to,
+                        RowSamples& samples) {
+  constexpr float kMargin = static_cast<float>(kOcclusionMargin);
+  for (int c = from; c < to; ++c) {
+    const size_t i = samples.at(j, c);
+    samples.confidence[i] = 1;
+    if (samples.angle[i] < 0) continue;
+    const int col = static_cast<int>(samples.x[i]), row = static_cast<int>(samples.y[i]);
+    const float z = samples.z[i];
+    if (occlusion && z > kMargin * ref.zbuffer.at<float>(row, col)) {
+      samples.angle[i] = -1;  // something nearer is in the way
+      continue;
+    }
+    if (!ref.has_depth) continue;
+    const float confidence = ref.has_confidence ? ref.confidence.at<float>(row, col) : 1.0f;
+    // The reference's own depth, where it is confident, says what it sees
+    // there: a point well behind that is hidden from it.
+    const float seen = ref.own_depth.at<float>(row, col);
+    if (confidence > 0 && seen > 0 && z > kMargin * seen) {
+      samples.angle[i] = -1;
+      continue;
+    }
+    samples.confidence[i] = confidence;
+  }
+}
+
 // One pixel's samples, from the references that see its point; scratch of
 // one thread, sized for every reference.
 struct PixelSamples {
   explicit PixelSamples(size_t k)
-      : colour(k), cosine(k), weight(k), confidence(k), reference(k), x(k), y(k) {}
+      : colour(k), angle(k), weight(k), confidence(k), reference(k), x(k), y(k) {}
   std::vector<std::array<float, 3>> colour;  // bilinear, BGR
-  std::vector<double> cosine;  // of the angle between the reference's ray and the target's
-  std::vector<double> weight;
-  std::vector<double> confidence;  // of the reference's own depth there (1 without one)
-  std::vector<int> reference;      // index into the blend's references
-  std::vector<double> x, y;        // where that reference sees the point
+  std::vector<float> angle;  // between the reference's ray and the target's, radians
+  std::vector<float> weight;
+  std::vector<float> confidence;  // of the reference's own depth there (1 without one)
+  std::vector<int> reference;     // index into the blend's references
+  std::vector<float> x, y;        // where that reference sees the point
   int count = 0;
 };
 
-// The samples of the point at depth `d` along `ray` (K^-1 p) from the
-// references that see it: in front of the reference, inside its image, not
-// behind its z-buffer (with `occlusion`), on the target's side.
-// `at_infinity[j]` is H_j p. Their colours are SampleColours', once the
-// weights say which count.
-void GatherSamples(const std::vector<BlendReference>& blend,
-                   const std::vector<Eigen::Vector3d>& at_infinity, double d,
-                   const Eigen::Vector3d& ray, bool occlusion, PixelSamples& samples) {
-  const Eigen::Vector3d point = d * ray;
-  const Eigen::Vector3d to_target = (-point).normalized();
+// Column `c`'s samples, from the references that see its point.
+void GatherSamples(const RowSamples& row, int c, PixelSamples& samples) {
   samples.count = 0;
-  for (size_t j = 0; j < blend.size(); ++j) {
-    const BlendReference& ref = blend[j];
-    const Eigen::Vector3d h = d * at_infinity[j] + ref.epipole;
-    if (!(h.z() > 0)) continue;
-    const double x = h.x() / h.z(), y = h.y() / h.z();
-    const double u = x - 0.5, v = y - 0.5;  // SampleU8's taps all inside
-    if (!(u >= 0 && v >= 0 && u <= ref.colour.cols - 1 && v <= ref.colour.rows - 1)) continue;
-    const int col = static_cast<int>(x), row = static_cast<int>(y);
-    if (occlusion && h.z() > kOcclusionMargin * ref.zbuffer.at<float>(row, col)) {
-      continue;  // something nearer is in the way
-    }
-    double confidence = 1;
-    if (ref.has_depth) {
-      if (ref.has_confidence) confidence = ref.confidence.at<float>(row, col);
-      // The reference's own depth, where it is confident, says what it sees
-      // there: a point well behind that is hidden from it.
-      const float seen = ref.own_depth.at<float>(row, col);
-      if (confidence > 0 && seen > 0 && h.z() > kOcclusionMargin * seen) continue;
-    }
-    const double cosine = (ref.centre - point).normalized().dot(to_target);
-    if (!(cosine > 0)) continue;
-    samples.confidence[samples.count] = confidence;
-    samples.reference[samples.count] = static_cast<int>(j);
-    samples.x[samples.count] = x;
-    samples.y[samples.count] = y;
-    samples.cosine[samples.count++] = cosine;
+  const size_t k = row.angle.size() / static_cast<size_t>(row.cols);
+  for (size_t j = 0; j < k; ++j) {
+    const size_t i = row.at(j, c);
+    if (!(row.angle[i] >= 0)) continue;
+    const int n = samples.count++;
+    samples.angle[n] = row.angle[i];
+    samples.confidence[n] = row.confidence[i];
+    samples.reference[n] = static_cast<int>(j);
+    samples.x[n] = row.x[i];
+    samples.y[n] = row.y[i];
   }
 }
 
@@ -216,30 +310,29 @@ void SampleColours(const std::vector<BlendReference>& blend, PixelSamples& sampl
 void AngularWeights(RenderOptions::Blending blending, int nearest, PixelSamples& samples) {
   const int n = samples.count;
   if (blending == RenderOptions::Blending::kCosine || n == 1) {
-    for (int j = 0; j < n; ++j) samples.weight[j] = samples.cosine[j];
+    for (int j = 0; j < n; ++j) samples.weight[j] = std::cos(samples.angle[j]);
     return;
   }
-  // Angles from 1 - cos = 2 sin^2(angle / 2), exact and cheaper than acos.
-  double worst = 0;
-  for (int j = 0; j < n; ++j) {
-    samples.weight[j] = 2 * std::asin(std::sqrt(std::max(0.0, 0.5 * (1 - samples.cosine[j]))));
-    worst = std::max(worst, samples.weight[j]);
-  }
+  float worst = 0;
+  for (int j = 0; j < n; ++j) worst = std::max(worst, samples.angle[j]);
   // Relative to the worst angle (plus a little, so that it keeps a small
   // weight and equal angles blend equally); with `nearest` (> 0) and more
   // samples than that, relative to the angle of the first sample past the
   // `nearest` best, which gets 0 as do the ones after it (Buehler et al.'s
   // k-nearest threshold: the weights fall to 0 where a reference drops out of
   // the k best, so a view near one reference takes mostly that one).
-  double scale = worst * 1.1 + 1e-12;
+  float scale = worst * 1.1f + 1e-12f;
   if (nearest > 0 && n > nearest) {
-    std::array<double, 64> angles{};
+    std::array<float, 64> angles{};
     const int m = std::min(n, static_cast<int>(angles.size()));
-    std::copy(samples.weight.begin(), samples.weight.begin() + m, angles.begin());
+    std::copy(samples.angle.begin(), samples.angle.begin() + m, angles.begin());
     std::nth_element(angles.begin(), angles.begin() + std::min(nearest, m - 1), angles.begin() + m);
-    scale = angles[static_cast<size_t>(std::min(nearest, m - 1))] + 1e-12;
+    scale = angles[static_cast<size_t>(std::min(nearest, m - 1))] + 1e-12f;
   }
-  for (int j = 0; j < n; ++j) samples.weight[j] = std::max(0.0, 1.0 - samples.weight[j] / scale);
+  const float inv_scale = 1.0f / scale;
+  for (int j = 0; j < n; ++j) {
+    samples.weight[j] = std::max(0.0f, 1.0f - samples.angle[j] * inv_scale);
+  }
 }
 
 // Photo-consistency (RenderOptions::consistency, > 0): a sample that disagrees
@@ -260,14 +353,14 @@ void LowerInconsistentWeights(double consistency, PixelSamples& samples) {
     const double d = (std::abs(colour[0] - best[0]) + std::abs(colour[1] - best[1]) +
                       std::abs(colour[2] - best[2])) /
                      (3 * consistency);
-    samples.weight[j] /= 1 + d * d;
+    samples.weight[j] = static_cast<float>(samples.weight[j] / (1 + d * d));
   }
 }
 
 // The samples' mean by their weights, normalized; false where the weights sum
 // to nothing.
 bool WeightedMean(const PixelSamples& samples, cv::Vec3b* bgr) {
-  double total = 0, acc[3] = {0, 0, 0};
+  float total = 0, acc[3] = {0, 0, 0};
   for (int j = 0; j < samples.count; ++j) {
     if (!(samples.weight[j] > 0)) continue;
     total += samples.weight[j];
@@ -278,20 +371,16 @@ bool WeightedMean(const PixelSamples& samples, cv::Vec3b* bgr) {
   return true;
 }
 
-// One pixel's colour, blended from the references at depth `d` along `ray`;
-// false (and black) where none sees it or the depth is unknown.
-bool BlendPixel(const std::vector<BlendReference>& blend,
-                const std::vector<Eigen::Vector3d>& at_infinity, double d,
-                const Eigen::Vector3d& ray, const RenderOptions& options, PixelSamples& samples,
-                cv::Vec3b* bgr) {
+// One pixel's colour, blended from the samples GatherSamples gave; false
+// (and black) where none sees it.
+bool BlendPixel(const std::vector<BlendReference>& blend, const RenderOptions& options,
+                PixelSamples& samples, cv::Vec3b* bgr) {
   *bgr = cv::Vec3b(0, 0, 0);
-  if (!(d > 0) || !std::isfinite(d)) return false;
-  GatherSamples(blend, at_infinity, d, ray, options.occlusion, samples);
   if (samples.count == 0) return false;
   AngularWeights(options.blending, options.blend_nearest, samples);
   // Times the confidence of the reference's depth there, with a floor: where
   // no reference is confident (a uniform surface) they still blend.
-  for (int j = 0; j < samples.count; ++j) samples.weight[j] *= 0.1 + 0.9 * samples.confidence[j];
+  for (int j = 0; j < samples.count; ++j) samples.weight[j] *= 0.1f + 0.9f * samples.confidence[j];
   SampleColours(blend, samples);
   if (options.consistency > 0 && samples.count > 1) {
     LowerInconsistentWeights(options.consistency, samples);
@@ -299,24 +388,27 @@ bool BlendPixel(const std::vector<BlendReference>& blend,
   return WeightedMean(samples, bgr);
 }
 
-// Row `r` of the blend, the pixels set in `mask` (null: all);
-// `at_infinity` and `samples` are the thread's scratch.
+// Row `r` of the blend, the pixels set in `mask` (null: all); `row` and
+// `samples` are the thread's scratch.
 void BlendRow(const std::vector<BlendReference>& blend, const Eigen::Matrix3d& k_inv,
               const cv::Mat& depth, const RenderOptions& options, int r, const uchar* mask,
-              std::vector<Eigen::Vector3d>& at_infinity, PixelSamples& samples, cv::Vec3b* bgr,
-              uchar* coverage) {
-  const Eigen::Vector3d first(0.5, r + 0.5, 1.0);
-  for (size_t j = 0; j < blend.size(); ++j) at_infinity[j] = blend[j].homography * first;
-  Eigen::Vector3d ray = k_inv * first;
-  const Eigen::Vector3d step = k_inv.col(0);
+              RowSamples& row, PixelSamples& samples, cv::Vec3b* bgr, uchar* coverage) {
+  // Only the span of the row that the mask covers is projected.
+  int from = 0, to = depth.cols;
+  if (mask != nullptr) {
+    while (from < to && !mask[from]) ++from;
+    while (to > from && !mask[to - 1]) --to;
+    if (from == to) return;
+  }
   const float* row_depth = depth.ptr<float>(r);
-  for (int c = 0; c < depth.cols; ++c) {
-    if (mask == nullptr || mask[c]) {
-      coverage[c] =
-          BlendPixel(blend, at_infinity, row_depth[c], ray, options, samples, &bgr[c]) ? 255 : 0;
-    }
-    ray += step;
-    for (size_t j = 0; j < blend.size(); ++j) at_infinity[j] += blend[j].homography.col(0);
+  for (size_t j = 0; j < blend.size(); ++j) {
+    ProjectRow(blend[j], j, k_inv, row_depth, r, from, to, row);
+    TestOcclusionInRow(blend[j], j, options.occlusion, from, to, row);
+  }
+  for (int c = from; c < to; ++c) {
+    if (mask != nullptr && !mask[c]) continue;
+    GatherSamples(row, c, samples);
+    coverage[c] = BlendPixel(blend, options, samples, &bgr[c]) ? 255 : 0;
   }
 }
 
@@ -330,12 +422,12 @@ void BlendInto(const Camera& target, const std::vector<ReferenceView>& refs,
   const Eigen::Matrix3d k_inv = target.intrinsics().K().inverse();
 #pragma omp parallel
   {
-    std::vector<Eigen::Vector3d> at_infinity(blend.size());
+    RowSamples row(blend.size(), depth.cols);
     PixelSamples samples(blend.size());
 #pragma omp for schedule(dynamic, 8)
     for (int r = 0; r < depth.rows; ++r) {
-      BlendRow(blend, k_inv, depth, options, r, mask.empty() ? nullptr : mask.ptr<uchar>(r),
-               at_infinity, samples, bgr->ptr<cv::Vec3b>(r), coverage->ptr<uchar>(r));
+      BlendRow(blend, k_inv, depth, options, r, mask.empty() ? nullptr : mask.ptr<uchar>(r), row,
+               samples, bgr->ptr<cv::Vec3b>(r), coverage->ptr<uchar>(r));
     }
   }
 }
