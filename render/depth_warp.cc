@@ -79,9 +79,6 @@ int MeshStride(const Camera& reference, const Camera& target) {
 // every pixel centre inside it (edges included, so that neighbours leave no
 // crack) keeps the larger of what it has and the triangle's 1/depth there.
 void DrawTriangle(const Vertex& p0, const Vertex& p1, const Vertex& p2, cv::Mat& nearest) {
-  const float area = (p1.x - p0.x) * (p2.y - p0.y) - (p2.x - p0.x) * (p1.y - p0.y);
-  if (std::abs(area) < 1e-8f) return;
-  const float inv_area = 1.0f / area;
   // Pixel centres at +0.5: pixel i covers [i, i + 1). The box is clamped to
   // the image in float first: a vertex just in front of the target projects
   // far outside it, beyond what an int holds.
@@ -96,6 +93,12 @@ void DrawTriangle(const Vertex& p0, const Vertex& p1, const Vertex& p2, cv::Mat&
       std::max(0, static_cast<int>(std::ceil(clamp_y(std::min({p0.y, p1.y, p2.y}) - 0.5f))));
   const int y_hi = std::min(
       nearest.rows - 1, static_cast<int>(std::floor(clamp_y(std::max({p0.y, p1.y, p2.y}) - 0.5f))));
+  // Most triangles of a mesh at about a target pixel per vertex hold no pixel
+  // centre: they leave before the division.
+  if (x_lo > x_hi || y_lo > y_hi) return;
+  const float area = (p1.x - p0.x) * (p2.y - p0.y) - (p2.x - p0.x) * (p1.y - p0.y);
+  if (std::abs(area) < 1e-8f) return;
+  const float inv_area = 1.0f / area;
   for (int y = y_lo; y <= y_hi; ++y) {
     float* row = nearest.ptr<float>(y);
     const float py = y + 0.5f;
@@ -125,25 +128,44 @@ class HoleTiles {
  public:
   static constexpr int kTile = 8;
 
+  // Every tile holds a hole until Update says otherwise.
   explicit HoleTiles(cv::Size size)
       : size_(size),
         tiles_x_((size.width + kTile - 1) / kTile),
         tiles_y_((size.height + kTile - 1) / kTile),
-        has_(static_cast<size_t>(tiles_x_) * tiles_y_) {}
+        has_(static_cast<size_t>(tiles_x_) * tiles_y_, 1) {}
 
-  // From `depth`; the number of holes. Branchless over each tile's span of a
-  // row (it vectorises): the scan runs over the whole view once per map.
-  int Update(const cv::Mat& depth) {
-    std::fill(has_.begin(), has_.end(), 0);
-    int holes = 0;
-    for (int y = 0; y < size_.height; ++y) {
-      const float* row = depth.ptr<float>(y);
-      uint8_t* tiles = &has_[static_cast<size_t>(y / kTile) * tiles_x_];
+  // The pixel box of tile (tx, ty), clipped to the view.
+  cv::Rect Box(int tx, int ty) const {
+    return cv::Rect(tx * kTile, ty * kTile, std::min(kTile, size_.width - tx * kTile),
+                    std::min(kTile, size_.height - ty * kTile));
+  }
+
+  // Calls f(box) for every tile that holds a hole.
+  template <typename F>
+  void ForEach(F f) const {
+    for (int ty = 0; ty < tiles_y_; ++ty) {
       for (int tx = 0; tx < tiles_x_; ++tx) {
-        const int x0 = tx * kTile, x1 = std::min(x0 + kTile, size_.width);
+        if (has_[static_cast<size_t>(ty) * tiles_x_ + tx]) f(Box(tx, ty));
+      }
+    }
+  }
+
+  // From `depth`, whose holes are only ever filled: only the tiles that held
+  // one are scanned again (after the first map, a few). The number of holes.
+  int Update(const cv::Mat& depth) {
+    int holes = 0;
+    for (int ty = 0; ty < tiles_y_; ++ty) {
+      for (int tx = 0; tx < tiles_x_; ++tx) {
+        uint8_t& has = has_[static_cast<size_t>(ty) * tiles_x_ + tx];
+        if (!has) continue;
+        const cv::Rect box = Box(tx, ty);
         int count = 0;
-        for (int x = x0; x < x1; ++x) count += row[x] == 0;
-        tiles[tx] |= count > 0;
+        for (int y = box.y; y < box.y + box.height; ++y) {
+          const float* row = depth.ptr<float>(y);
+          for (int x = box.x; x < box.x + box.width; ++x) count += row[x] == 0;
+        }
+        has = count > 0;
         holes += count;
       }
     }
@@ -301,9 +323,11 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
               if (z == 0) continue;
               const Eigen::Vector3d q = static_cast<double>(z) * ray + p.b;
               if (!(q.z() > 1e-9)) continue;  // behind the target
-              out->x = static_cast<float>(q.x() / q.z());
-              out->y = static_cast<float>(q.y() / q.z());
-              out->inverse = static_cast<float>(1.0 / q.z());
+              // One division: x and y in double to within an ulp, then float.
+              const double inverse = 1.0 / q.z();
+              out->x = static_cast<float>(q.x() * inverse);
+              out->y = static_cast<float>(q.y() * inverse);
+              out->inverse = static_cast<float>(inverse);
               out->depth = z;
             }
           }
@@ -327,17 +351,19 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
         }
       }
     }
-    // The holes the map covers take the nearest surface any thread drew.
-    for (int y = 0; y < size.height; ++y) {
-      float* out = depth.ptr<float>(y);
-      const float* first = nearest[0].ptr<float>(y);
-      for (int x = 0; x < size.width; ++x) {
-        float best = first[x];
-        for (size_t t = 1; t < nearest.size(); ++t) best = std::max(best, nearest[t].ptr<float>(y)[x]);
-        // Only the holes take it (a select, so that the loop vectorises).
-        out[x] = out[x] == 0 && best > 0 ? 1.0f / best : out[x];
+    // The holes the map covers take the nearest surface any thread drew;
+    // pixels outside the tiles with a hole are set already.
+    tiles.ForEach([&](const cv::Rect& box) {
+      for (int y = box.y; y < box.y + box.height; ++y) {
+        float* out = depth.ptr<float>(y);
+        for (int x = box.x; x < box.x + box.width; ++x) {
+          if (out[x] != 0) continue;
+          float best = 0;
+          for (const cv::Mat& m : nearest) best = std::max(best, m.ptr<float>(y)[x]);
+          if (best > 0) out[x] = 1.0f / best;
+        }
       }
-    }
+    });
   }
 }
 
