@@ -146,8 +146,10 @@ struct ForwardAt640x480 {
 };
 
 // The depth method against the oracle's texture pass at 640x480: args are
-// the method and the references blended (the depth method also gets 3
-// spare ones after them).
+// the method, the references blended and the spare ones after them (which
+// fill only what those do not see). The oracle with 6 + 3 is the depth
+// method's own blend with the true depth: their difference is what getting
+// the depth from the maps costs.
 void BM_RenderDepth640x480(benchmark::State& state) {
   static const ForwardAt640x480 scene;
   RenderOptions options;
@@ -155,17 +157,18 @@ void BM_RenderDepth640x480(benchmark::State& state) {
   options.refs = static_cast<int>(state.range(1));
   options.depth_range = {1.0, 20.0};
   options.oracle_depth = scene.target_depth;
+  const int spare = static_cast<int>(state.range(2));
   std::vector<ReferenceView> refs = scene.refs;
-  refs.resize(std::min(
-      refs.size(),
-      static_cast<size_t>(options.refs + (options.method == RenderMethod::kDepth ? 3 : 0))));
+  refs.resize(std::min(refs.size(), static_cast<size_t>(options.refs + spare)));
   for (auto _ : state) benchmark::DoNotOptimize(RenderView(scene.target, refs, options));
-  state.SetLabel(absl::StrCat(RenderMethodName(options.method), ", ", options.refs, " references"));
+  state.SetLabel(absl::StrCat(RenderMethodName(options.method), ", ", options.refs, " (+", spare,
+                              " spare) references"));
 }
 BENCHMARK(BM_RenderDepth640x480)
-    ->Args({static_cast<int>(RenderMethod::kOracle), 3})
-    ->Args({static_cast<int>(RenderMethod::kDepth), 3})
-    ->Args({static_cast<int>(RenderMethod::kDepth), 6})
+    ->Args({static_cast<int>(RenderMethod::kOracle), 3, 0})
+    ->Args({static_cast<int>(RenderMethod::kOracle), 6, 3})
+    ->Args({static_cast<int>(RenderMethod::kDepth), 3, 3})
+    ->Args({static_cast<int>(RenderMethod::kDepth), 6, 3})
     ->Unit(benchmark::kMillisecond);
 
 // One reference's depth precompute at 640x480 (the target: 2 s on
