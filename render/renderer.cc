@@ -174,9 +174,12 @@ inline float AsinToHalfRightAngle(float x) {
   const float z = big ? 0.5f * (1.0f - x) : x * x;
   const float root = std::sqrt(z);  // unconditional: no branch in the loop
   const float s = big ? root : x;
-  const float p =
-      ((((4.2163199048e-2f * z + 2.4181311049e-2f) * z + 4.5470025998e-2f) * z +
-        7.4953002686e-2f) * z + 1.6666752422e-1f) * z * s + s;
+  float p = 4.2163199048e-2f;  // Horner's scheme in z = s^2
+  p = p * z + 2.4181311049e-2f;
+  p = p * z + 4.5470025998e-2f;
+  p = p * z + 7.4953002686e-2f;
+  p = p * z + 1.6666752422e-1f;
+  p = p * z * s + s;
   constexpr float kHalfPi = 1.57079632679489662f;
   return big ? kHalfPi - 2.0f * p : p;
 }
@@ -227,9 +230,8 @@ void ProjectRow(const BlendReference& ref, size_t j, const Eigen::Matrix3d& k_in
     const float dx = ux * u_inv + px * p_inv, dy = uy * u_inv + py * p_inv,
                 dz = uz * u_inv + pz * p_inv;
     const float sine = 0.5f * std::sqrt(dx * dx + dy * dy + dz * dz);
-    const bool sees = (d > 0) & (d <= std::numeric_limits<float>::max()) & (hz > 0) &
-                      (x >= 0.5f) & (y >= 0.5f) & (x <= x_hi) & (y <= y_hi) &
-                      (sine < sine_right);
+    const bool sees = (d > 0) & (d <= std::numeric_limits<float>::max()) & (hz > 0) & (x >= 0.5f) &
+                      (y >= 0.5f) & (x <= x_hi) & (y <= y_hi) & (sine < sine_right);
     xs[c] = x;
     ys[c] = y;
     zs[c] = hz;
