@@ -34,7 +34,7 @@ TEST(Cli, EveryCommandHasHelp) {
   for (const std::string command :
        {"", "scene", "scene synth", "scene import", "scene import-colmap", "scene export",
         "scene info", "scene depth", "scene shard", "render", "eval", "bench", "bench cache",
-        "bench render", "bench transport", "bench soak", "tracker", "peer", "fetch", "scenes", "health", "view",
+        "bench render", "bench transport", "bench soak", "bench tracker", "tracker", "peer", "fetch", "scenes", "health", "view",
         "demo", "swarm", "swarm init", "swarm issue"}) {
     const auto result = RunCommand(IbrBinary() + " " + command + " --help");
     EXPECT_EQ(result.exit_code, 0) << command << ": " << result.output;
@@ -553,7 +553,7 @@ TEST(Cli, OutputDirectoriesAreReplacedWholeOrRefused) {
   ASSERT_TRUE(WriteFileAtomic(mine / "notes.txt", "keep me").ok());
   for (const std::string& command : std::vector<std::string>{
            " bench cache --quick", " bench render --quick", " bench transport --quick",
-           " eval " + dir.path().string(),
+           " bench soak --quick", " eval " + dir.path().string(),
            " view --scene-name corridor --walk seed --tracker 127.0.0.1:1", " demo"}) {
     auto refused = RunCommand(IbrBinary() + command + " --out " + mine.string());
     EXPECT_EQ(refused.exit_code, 1) << command << ": " << refused.output;
@@ -696,6 +696,47 @@ TEST(Cli, BenchSoakQuickDeliversOnlyIntactFilesAndWritesItsReport) {
   EXPECT_THAT(*summary, HasSubstr("0 corrupt images delivered: met; 0 crashes: met"));
   EXPECT_TRUE(fs::exists(dir / "logs" / "tracker.log"));
   EXPECT_FALSE(fs::exists(dir / "work")) << "the scene and identities are removed";
+}
+
+// The smoke test of `ibr bench tracker`: ghz against a real tracker.
+TEST(Cli, BenchTrackerQuickWritesItsReport) {
+  if (RunCommand("command -v ghz || test -x /usr/local/bin/ghz || test -x $HOME/go/bin/ghz")
+          .exit_code != 0) {
+    GTEST_SKIP() << "ghz is not installed (tools/install-ghz.sh; `make test` runs it)";
+  }
+  TempDir dir;
+  auto bench = RunCommand(IbrBinary() + " bench tracker --quick --out " + dir.path().string());
+  ASSERT_EQ(bench.exit_code, 0) << bench.output;
+  auto csv = ReadFile(dir / "tracker.csv");
+  ASSERT_TRUE(csv.ok());
+  std::vector<std::string> lines = absl::StrSplit(*csv, '\n', absl::SkipEmpty());
+  ASSERT_GE(lines.size(), 3u) << *csv;
+  EXPECT_EQ(lines[0], "store,trackers,rpc,concurrency,rps,p50_ms,p99_ms,errors");
+  EXPECT_THAT(lines[1], ::testing::MatchesRegex("memory,1,Announce,50,[0-9.]+,[0-9.]+,[0-9.]+,0"));
+  EXPECT_THAT(lines[2], ::testing::MatchesRegex("memory,1,Locate,50,[0-9.]+,[0-9.]+,[0-9.]+,0"));
+  for (size_t i = 1; i < lines.size(); ++i) {
+    std::vector<std::string> fields = absl::StrSplit(lines[i], ',');
+    ASSERT_EQ(fields.size(), 8u) << lines[i];
+    EXPECT_GT(std::stod(fields[4]), 0) << lines[i];
+    EXPECT_LE(std::stod(fields[5]), std::stod(fields[6])) << "p50 above p99: " << lines[i];
+  }
+  auto png = ReadFile(dir / "tracker.png");
+  ASSERT_TRUE(png.ok());
+  EXPECT_TRUE(png->starts_with("\x89PNG"));
+  auto summary = ReadFile(dir / "summary.md");
+  ASSERT_TRUE(summary.ok());
+  EXPECT_THAT(*summary, HasSubstr("its rates are not measurements"));
+}
+
+TEST(Cli, BenchSoakRefusesADurationOutOfRangeAndWritesNothing) {
+  TempDir dir;
+  for (const char* minutes : {"0", "-1", "2000"}) {
+    auto bad = RunCommand(absl::StrCat(IbrBinary(), " bench soak --minutes ", minutes, " --out ",
+                                       (dir / "soak").string()));
+    EXPECT_EQ(bad.exit_code, 1) << bad.output;
+    EXPECT_THAT(bad.output, HasSubstr("--minutes must be in (0, 1440]")) << minutes;
+  }
+  EXPECT_TRUE(fs::is_empty(dir.path()));
 }
 
 // The smoke test of `ibr bench transport`: a real peer and nginx on loopback.
