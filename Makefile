@@ -10,7 +10,7 @@ DEMO_OUT ?= out/demo
 
 PREFIX ?= /usr/local
 
-.PHONY: all deps grpcurl configure build install test test-docker tsan demo clean fuzz
+.PHONY: all deps grpcurl ghz configure build install test test-docker tsan demo clean fuzz
 
 all: build
 
@@ -21,6 +21,11 @@ deps:
 # is skipped where it cannot be installed.
 grpcurl:
 	bash tools/install-grpcurl.sh || echo "grpcurl not installed: net/grpcurl_test will be skipped"
+
+# ghz (Go, the same way) for `ibr bench tracker`, whose smoke test is skipped
+# where it cannot be installed.
+ghz:
+	bash tools/install-ghz.sh || echo "ghz not installed: the bench tracker smoke test will be skipped"
 
 configure: deps
 	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DIBR_WERROR=$(WERROR)
@@ -34,7 +39,7 @@ install: build
 	cmake --install $(BUILD) --prefix $(PREFIX)
 
 # ctest runs last, so that its summary closes the output.
-test: build grpcurl
+test: build grpcurl ghz
 	$(MAKE) tsan
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS) -LE docker
 

@@ -36,6 +36,7 @@ add_executable(ibr
   bench_commands.cc
   bench_render.cc bench_render.h
   bench_soak.cc bench_soak.h
+  bench_tracker.cc bench_tracker.h
   bench_transport.cc bench_transport.h
   main.cc
   plot.cc plot.h
@@ -48,7 +49,7 @@ add_executable(ibr
 target_link_libraries(ibr PRIVATE ibr_warnings ibr_cli ibr_viewer ibr_tracker ibr_peer ibr_buffer
   ibr_render ibr_scene_io ibr_scene ibr_proto ibr_common CLI11::CLI11
   opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio
-  glog::glog absl::strings absl::str_format)
+  nlohmann_json::nlohmann_json glog::glog absl::strings absl::str_format)
 
 # `cmake --install build [--prefix DIR]` (or `make install`): the two binaries
 # into DIR/bin (default /usr/local/bin), on the PATH.

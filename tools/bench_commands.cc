@@ -5,6 +5,7 @@
 #include "tools/bench_cache.h"
 #include "tools/bench_render.h"
 #include "tools/bench_soak.h"
+#include "tools/bench_tracker.h"
 #include "tools/bench_transport.h"
 #include "tools/commands.h"
 
@@ -125,16 +126,47 @@ void AddSoak(CLI::App& bench) {
   });
 }
 
+void AddTracker(CLI::App& bench) {
+  auto options = std::make_shared<TrackerBenchOptions>();
+  CLI::App* cmd = bench.add_subcommand(
+      "tracker",
+      "ghz (a gRPC load generator; tools/install-ghz.sh) against `ibr tracker` on loopback:\n"
+      "Announce and Locate at fixed concurrency, bounded in time, the tracker and ghz pinned\n"
+      "to separate cores (taskset) where there are two. Writes OUT/tracker.csv (store,\n"
+      "trackers,rpc,concurrency,rps,p50_ms,p99_ms,errors), OUT/tracker.png, OUT/summary.md\n"
+      "and ghz's reports in OUT/logs. About a minute; --quick takes seconds.");
+  cmd->add_option("--out", options->out, "Directory to write the report into")->required();
+  cmd->add_flag("--quick", options->quick, "3000 calls per row (smoke test)");
+  cmd->add_option("--seconds", options->seconds, "Load per row, after a warm-up")
+      ->capture_default_str();
+  cmd->add_option("--concurrency", options->concurrency, "Concurrent calls (ghz -c)")
+      ->capture_default_str();
+  cmd->add_option("--connections", options->connections, "Connections (ghz --connections)")
+      ->capture_default_str();
+  cmd->add_option("--ghz", options->ghz,
+                  "The ghz binary (default: on PATH, /usr/local/bin, ~/go/bin)");
+  auto force = std::make_shared<bool>(false);
+  AddForceFlag(cmd, force.get());
+  cmd->callback([options, force] {
+    Finish(WriteOutputDir(options->out, "bench tracker", *force, [&](const fs::path& dir) {
+      auto staged = *options;
+      staged.out = dir;
+      return RunTrackerBench(staged);
+    }));
+  });
+}
+
 }  // namespace
 
 void AddBenchCommands(CLI::App& app) {
   CLI::App* bench =
-      app.add_subcommand("bench", "Benchmarks that write reports (cache, render, transport, soak)");
+      app.add_subcommand("bench", "Benchmarks that write reports (cache, render, transport, soak, tracker)");
   bench->require_subcommand(1);
   AddCache(*bench);
   AddRender(*bench);
   AddTransport(*bench);
   AddSoak(*bench);
+  AddTracker(*bench);
 }
 
 }  // namespace ibr

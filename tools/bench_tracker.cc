@@ -1,0 +1,310 @@
+#include "tools/bench_tracker.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+#include "common/fs.h"
+#include "common/process.h"
+#include "common/status.h"
+#include "ibr/v1/tracker.grpc.pb.h"
+#include "proto/rpc.h"
+#include "scene/io/synth.h"
+#include "scene/manifest_proto.h"
+#include "scene/scene.h"
+#include "tools/plot.h"
+
+namespace ibr {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kHolders = 4;  // leases besides the one Announce renews
+
+// ghz: --ghz, else on PATH, /usr/local/bin, ~/go/bin (where `go install` puts it).
+absl::StatusOr<std::string> FindGhz(const std::string& given) {
+  if (!given.empty()) {
+    if (access(given.c_str(), X_OK) == 0) return given;
+    return absl::NotFoundError(absl::StrCat("--ghz ", given, ": not an executable"));
+  }
+  std::vector<fs::path> places;
+  if (const char* path = std::getenv("PATH")) {
+    for (absl::string_view dir : absl::StrSplit(path, ':', absl::SkipEmpty())) {
+      places.push_back(fs::path(std::string(dir)) / "ghz");
+    }
+  }
+  places.push_back("/usr/local/bin/ghz");
+  if (const char* home = std::getenv("HOME")) places.push_back(fs::path(home) / "go/bin/ghz");
+  for (const fs::path& place : places) {
+    if (access(place.c_str(), X_OK) == 0) return place.string();
+  }
+  return absl::NotFoundError(
+      "ghz not found (on PATH, /usr/local/bin or ~/go/bin): tools/install-ghz.sh installs it "
+      "with `go install`, or pass --ghz");
+}
+
+// `taskset -c CPU` where this machine has a second core and taskset: the
+// tracker on core 0, ghz on core 1, so that they do not take each other's.
+std::vector<std::string> PinTo(int cpu) {
+  if (std::thread::hardware_concurrency() < 2 || access("/usr/bin/taskset", X_OK) != 0) return {};
+  return {"/usr/bin/taskset", "-c", absl::StrCat(cpu)};
+}
+
+struct Row {
+  std::string store;
+  int trackers = 1;
+  std::string rpc;
+  int concurrency = 0;
+  double rps = 0;
+  double p50_ms = 0;
+  double p99_ms = 0;
+  int64_t errors = 0;  // calls that did not end OK
+};
+
+// The figures of a ghz --format json report.
+absl::StatusOr<Row> ParseGhzReport(const fs::path& path, Row row) {
+  IBR_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
+  const nlohmann::json report = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (report.is_discarded() || !report.contains("rps")) {
+    return absl::DataLossError(absl::StrCat(path.string(), ": not a ghz JSON report"));
+  }
+  row.rps = report["rps"].get<double>();
+  const nlohmann::json latencies = report.value("latencyDistribution", nlohmann::json::array());
+  for (const nlohmann::json& bucket : latencies) {
+    const int percentage = bucket.value("percentage", 0);
+    const double ms = bucket.value("latency", 0.0) / 1e6;  // Go durations: ns
+    if (percentage == 50) row.p50_ms = ms;
+    if (percentage == 99) row.p99_ms = ms;
+  }
+  const nlohmann::json codes = report.value("statusCodeDistribution", nlohmann::json::object());
+  row.errors = report.value("count", int64_t{0}) - codes.value("OK", int64_t{0});
+  return row;
+}
+
+class Bench {
+ public:
+  Bench(TrackerBenchOptions options, std::string ghz, fs::path logs)
+      : options_(std::move(options)), ghz_(std::move(ghz)), logs_(std::move(logs)) {}
+
+  // The scene every row publishes and announces: the corridor's manifest
+  // (16 images); its pixels are not needed.
+  absl::Status MakeScene(const fs::path& work) {
+    SynthOptions synth;
+    synth.width = 64;
+    synth.height = 48;
+    synth.supersample = 1;
+    synth.out = work / "scene";
+    IBR_RETURN_IF_ERROR(WriteSynthScene(synth).status());
+    IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(synth.out));
+    manifest_ = ManifestToProto(scene.manifest);
+    scene_id_ = SceneIdOf(scene.manifest);
+    for (const ReferenceImage& image : scene.manifest.images) ids_.push_back(image.id.value());
+    return absl::OkStatus();
+  }
+
+  // One tracker with the in-memory directory; the scene published and
+  // kHolders leases holding every image.
+  absl::StatusOr<std::string> StartTracker(const std::string& name) {
+    std::vector<std::string> args = PinTo(0);
+    args.insert(args.end(), {fs::read_symlink("/proc/self/exe").string(), "tracker", "--listen",
+                             "127.0.0.1:0", "--announces-per-second", "1e9", "--lease-ttl-ms",
+                             "600000"});
+    IBR_ASSIGN_OR_RETURN(ServerProcess server, StartServerProcess(args, logs_, name, 20));
+    trackers_.push_back(std::move(server.process));
+    const std::string address = absl::StrCat("127.0.0.1:", server.port);
+    auto stub = v1::Tracker::NewStub(MakeChannel(address));
+    {
+      v1::PublishSceneRequest request;
+      *request.mutable_manifest() = manifest_;
+      v1::PublishSceneResponse response;
+      grpc::ClientContext context;
+      IBR_RETURN_IF_ERROR(
+          Annotate(FromGrpc(stub->PublishScene(&context, request, &response)), "PublishScene"));
+    }
+    for (int k = 0; k < kHolders; ++k) {
+      v1::AnnounceRequest request = AnnounceRequestOf(absl::StrCat("holder-", k));
+      v1::AnnounceResponse response;
+      grpc::ClientContext context;
+      IBR_RETURN_IF_ERROR(
+          Annotate(FromGrpc(stub->Announce(&context, request, &response)), "Announce"));
+    }
+    return address;
+  }
+
+  // ghz against `address` for `rpc`: a short warm-up, then the timed run.
+  absl::StatusOr<Row> Measure(const std::string& address, Row row) {
+    std::string data;
+    if (row.rpc == "Announce") {
+      data = absl::StrFormat(
+          R"({"scene_id":"%s","peer_id":"bench","address":"127.0.0.1:9","role":"ROLE_PEER",)"
+          R"("held_image_ids":[%s]})",
+          scene_id_, absl::StrJoin(ids_, ","));
+    } else {
+      data = absl::StrFormat(R"({"scene_id":"%s","image_ids":[%s]})", scene_id_,
+                             absl::StrJoin(ids_, ","));
+    }
+    const std::string name = absl::StrCat(row.store, "-", row.trackers, "-", row.rpc);
+    IBR_RETURN_IF_ERROR(Ghz(address, row.rpc, data, name + "-warmup", {"-n", "2000"}).status());
+    const std::vector<std::string> bound =
+        options_.quick ? std::vector<std::string>{"-n", "3000"}
+                       : std::vector<std::string>{"-z", absl::StrCat(options_.seconds, "s")};
+    IBR_ASSIGN_OR_RETURN(fs::path report, Ghz(address, row.rpc, data, name, bound));
+    row.concurrency = options_.concurrency;
+    return ParseGhzReport(report, row);
+  }
+
+ private:
+  v1::AnnounceRequest AnnounceRequestOf(const std::string& peer_id) const {
+    v1::AnnounceRequest request;
+    request.set_scene_id(scene_id_);
+    request.set_peer_id(peer_id);
+    request.set_address("127.0.0.1:9");
+    request.set_role(v1::ROLE_PEER);
+    for (uint32_t id : ids_) request.add_held_image_ids(id);
+    return request;
+  }
+
+  // Runs ghz, bounded by `bound` and by a deadline; the report's path.
+  absl::StatusOr<fs::path> Ghz(const std::string& address, const std::string& rpc,
+                               const std::string& data, const std::string& name,
+                               const std::vector<std::string>& bound) {
+    const fs::path report = logs_ / (name + ".json");
+    std::vector<std::string> args = PinTo(1);
+    args.insert(args.end(), {ghz_, "--insecure", "--call", "ibr.v1.Tracker." + rpc, "-d", data,
+                             "-c", absl::StrCat(options_.concurrency), "--connections",
+                             absl::StrCat(options_.connections), "--format", "json", "-o",
+                             report.string()});
+    args.insert(args.end(), bound.begin(), bound.end());
+    args.push_back(address);
+    ChildProcess ghz(args, logs_ / (name + ".log"));
+    const int code = ghz.Wait(options_.seconds + 120);
+    if (code != 0) {
+      return absl::InternalError(absl::StrCat(
+          "ghz ", rpc, code < 0 ? ": still running past its deadline" : " failed", ": ",
+          ghz.log()));
+    }
+    return report;
+  }
+
+  TrackerBenchOptions options_;
+  std::string ghz_;
+  fs::path logs_;
+  v1::SceneManifest manifest_;
+  std::string scene_id_;
+  std::vector<uint32_t> ids_;
+  std::vector<std::unique_ptr<ChildProcess>> trackers_;
+};
+
+std::string Csv(const std::vector<Row>& rows) {
+  std::string csv = "store,trackers,rpc,concurrency,rps,p50_ms,p99_ms,errors\n";
+  for (const Row& r : rows) {
+    absl::StrAppendFormat(&csv, "%s,%d,%s,%d,%.1f,%.3f,%.3f,%d\n", r.store, r.trackers, r.rpc,
+                          r.concurrency, r.rps, r.p50_ms, r.p99_ms, r.errors);
+  }
+  return csv;
+}
+
+std::string Summary(const TrackerBenchOptions& options, const std::vector<Row>& rows,
+                    bool pinned) {
+  std::string md = absl::StrFormat(
+      "# ibr bench tracker\n\n"
+      "ghz against `ibr tracker` on loopback (dev mode, no TLS), %d concurrent calls over %d "
+      "connections, %s per row after a warm-up of 2000 calls; %s. Announce renews one lease "
+      "holding the 16 images of a published scene; Locate asks for those 16 images, each held "
+      "by %d leases.\n\n"
+      "| store | trackers | rpc | calls/s | p50 ms | p99 ms | errors |\n"
+      "|---|---:|---|---:|---:|---:|---:|\n",
+      options.concurrency, options.connections,
+      options.quick ? std::string("3000 calls") : absl::StrFormat("%g s", options.seconds),
+      pinned ? "the tracker pinned to core 0 and ghz to core 1 (taskset)"
+             : "tracker and ghz unpinned (one core, or no taskset)",
+      kHolders + 1);
+  for (const Row& r : rows) {
+    absl::StrAppendFormat(&md, "| %s | %d | %s | %.0f | %.2f | %.2f | %d |\n", r.store,
+                          r.trackers, r.rpc, r.rps, r.p50_ms, r.p99_ms, r.errors);
+  }
+  if (options.quick) {
+    md += "\n--quick: a smoke test; its rates are not measurements.\n";
+    return md;
+  }
+  for (const Row& r : rows) {
+    if (r.store == "memory" && r.rpc == "Announce") {
+      absl::StrAppendFormat(&md,
+                            "\nTarget, in memory: >= 50000 Announce/s with p99 < 5 ms: %.0f/s, "
+                            "p99 %.2f ms, %s.\n",
+                            r.rps, r.p99_ms,
+                            r.rps >= 50000 && r.p99_ms < 5 ? "met" : "NOT met");
+    }
+  }
+  return md;
+}
+
+}  // namespace
+
+absl::Status RunTrackerBench(const TrackerBenchOptions& options) {
+  if (options.concurrency < 1 || options.connections < 1) {
+    return absl::InvalidArgumentError("--concurrency and --connections must be >= 1");
+  }
+  if (!(options.seconds > 0 && options.seconds <= 600)) {
+    return absl::InvalidArgumentError("--seconds must be in (0, 600]");
+  }
+  IBR_ASSIGN_OR_RETURN(const std::string ghz, FindGhz(options.ghz));
+  const fs::path out = fs::absolute(options.out);
+  IBR_RETURN_IF_ERROR(CreateDirectories(out / "logs"));
+  Bench bench(options, ghz, out / "logs");
+  IBR_RETURN_IF_ERROR(bench.MakeScene(out / "work"));
+
+  std::vector<Row> rows;
+  IBR_ASSIGN_OR_RETURN(const std::string memory, bench.StartTracker("tracker-memory"));
+  for (const char* rpc : {"Announce", "Locate"}) {
+    std::cerr << "bench tracker: memory, " << rpc << "\n";
+    IBR_ASSIGN_OR_RETURN(Row row, bench.Measure(memory, {.store = "memory", .rpc = rpc}));
+    rows.push_back(row);
+  }
+
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "tracker.csv", Csv(rows)));
+  BarChart chart;
+  chart.title = "ibr tracker under ghz";
+  chart.y_label = "calls per second";
+  chart.categories = {"Announce", "Locate"};
+  // Short names: the legend's column is narrow.
+  const auto series_of = [](const Row& r) {
+    return r.trackers == 1 ? r.store : absl::StrCat(r.store, " x", r.trackers);
+  };
+  for (const Row& r : rows) {
+    const std::string series = series_of(r);
+    if (std::find(chart.series.begin(), chart.series.end(), series) == chart.series.end()) {
+      chart.series.push_back(series);
+    }
+  }
+  chart.values.assign(chart.categories.size(), std::vector<double>(chart.series.size(), 0));
+  for (const Row& r : rows) {
+    const size_t c = r.rpc == "Announce" ? 0 : 1;
+    const size_t s =
+        std::find(chart.series.begin(), chart.series.end(), series_of(r)) - chart.series.begin();
+    chart.values[c][s] = r.rps;
+  }
+  IBR_RETURN_IF_ERROR(WriteBarChart(out / "tracker.png", chart));
+  const std::string md = Summary(options, rows, !PinTo(0).empty());
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "summary.md", md));
+  std::error_code ignored;
+  fs::remove_all(out / "work", ignored);
+  std::cout << md;
+  return absl::OkStatus();
+}
+
+}  // namespace ibr
