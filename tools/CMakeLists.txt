@@ -24,7 +24,7 @@ set_source_files_properties(cli.cc PROPERTIES COMPILE_DEFINITIONS
 target_link_libraries(ibr_cli
   PUBLIC ibr_common CLI11::CLI11 absl::status
   PRIVATE ibr_warnings ibr_tracker ibr_peer ibr_scene ibr_proto ibr_common glog::glog
-          absl::strings absl::str_format)
+          absl::strings absl::str_format absl::synchronization)
 
 # `ibrd`: tracker, peer, fetch, health.
 add_executable(ibrd ibrd_main.cc)
