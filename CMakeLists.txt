@@ -65,6 +65,13 @@ set_target_properties(imgui::imgui PROPERTIES
   IMPORTED_LOCATION ${IMGUI_LIBRARY}
   INTERFACE_INCLUDE_DIRECTORIES ${IMGUI_INCLUDE_DIR}
   INTERFACE_LINK_LIBRARIES "${STB_LIBRARY};glfw;OpenGL::GL")
+# The tracker's Redis store (Debian's libhiredis-dev ships no imported target).
+find_path(HIREDIS_INCLUDE_DIR hiredis/hiredis.h REQUIRED)
+find_library(HIREDIS_LIBRARY hiredis REQUIRED)
+add_library(hiredis::hiredis UNKNOWN IMPORTED)
+set_target_properties(hiredis::hiredis PROPERTIES
+  IMPORTED_LOCATION ${HIREDIS_LIBRARY}
+  INTERFACE_INCLUDE_DIRECTORIES ${HIREDIS_INCLUDE_DIR})
 if(IBR_BUILD_TESTS)
   find_package(GTest CONFIG REQUIRED)
 endif()

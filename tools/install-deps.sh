@@ -14,6 +14,7 @@ packages=(
   # The viewer's window (GLFW, OpenGL, Dear ImGui); its test runs it under Xvfb
   # with Mesa's software OpenGL and drives it with xdotool.
   libglfw3-dev libimgui-dev libgl-dev libgl1-mesa-dri xvfb xauth xdotool
+  libhiredis-dev redis-server  # the tracker's Redis store (--store redis://...) and its tests
   ffmpeg  # ffprobe: the tests check that videos are H.264 (OpenCV encodes through libavcodec)
 )
 # `make fuzz` (tools/install-deps.sh --fuzz): clang, its libFuzzer and
