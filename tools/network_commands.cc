@@ -68,6 +68,7 @@ std::string SecurityNote() {
 
 struct TrackerFlags {
   std::string listen = "127.0.0.1:7700";
+  std::string store = "memory";
   std::string port_file;
   int lease_ttl_ms = 10'000;
   int announce_interval_ms = 3'000;
@@ -95,8 +96,8 @@ absl::Status RunTracker(const TrackerFlags& flags) {
   settings.scene_ttl = absl::Seconds(flags.scene_ttl_s);
   settings.max_scenes_per_identity = static_cast<size_t>(flags.max_scenes_per_identity);
   settings.announces_per_second = flags.announces_per_second;
-  Directory directory(settings);
-  TrackerService service(&directory);
+  IBR_ASSIGN_OR_RETURN(std::unique_ptr<Directory> directory, OpenDirectory(flags.store, settings));
+  TrackerService service(directory.get());
   grpc::ServerBuilder builder;
   ConfigureServer(builder, kTrackerMaxRequestBytes);
   builder.RegisterService(&service);
@@ -106,7 +107,8 @@ absl::Status RunTracker(const TrackerFlags& flags) {
   if (!flags.port_file.empty()) IBR_RETURN_IF_ERROR(WritePortFile(flags.port_file, port));
   LOG(INFO) << "tracker listening on " << flags.listen.substr(0, flags.listen.rfind(':')) << ":"
             << port << " (lease " << flags.lease_ttl_ms << " ms, announce every "
-            << flags.announce_interval_ms << " ms); " << SecurityNote();
+            << flags.announce_interval_ms << " ms, store " << flags.store << "); "
+            << SecurityNote();
   const int signal = WaitForTerminationSignal();
   LOG(INFO) << SignalName(signal) << ", shutting down";
   server->Shutdown(absl::ToChronoTime(absl::Now() + kShutdownGrace));
@@ -121,8 +123,15 @@ void AddTrackerCommand(CLI::App& app) {
       "Run the tracker: the directory of scenes (their manifests) and of the live peers that\n"
       "hold each image. Peers keep a lease by announcing; one that stops is dropped after the\n"
       "lease TTL. Serves ibr.v1.Tracker, grpc.health.v1.Health and reflection. Stops cleanly\n"
-      "on SIGTERM or SIGINT.");
+      "on SIGTERM or SIGINT. The directory lives in this process (--store memory) or in a\n"
+      "Redis that several trackers share (--store redis://HOST:PORT[/DB] or\n"
+      "unix:///PATH/TO.sock); trackers on one Redis give the same answers.");
   cmd->add_option("--listen", flags->listen, "host:port to listen on (port 0: any free port)")
+      ->capture_default_str();
+  cmd->add_option("--store", flags->store,
+                  "Where the directory lives: memory, redis://HOST:PORT[/DB] or "
+                  "unix:///PATH/TO.sock (Redis must be reachable at start; later outages "
+                  "answer UNAVAILABLE)")
       ->capture_default_str();
   cmd->add_option("--port-file", flags->port_file,
                   "Write the bound port to this file once listening (for scripts and tests)");

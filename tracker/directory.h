@@ -4,13 +4,12 @@
 #include <cstdint>
 #include <functional>
 #include <map>
-#include <set>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
-#include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "common/ids.h"
 
@@ -19,7 +18,12 @@ namespace ibr {
 // The tracker's state, with no network: which scenes are published (their
 // canonical manifest bytes) and which live peers hold which images. A peer's
 // entry is a lease: it lives `lease_ttl` past its last announce, and goes at
-// once when the peer leaves. Thread-safe. The gRPC service wraps it.
+// once when the peer leaves. The gRPC service wraps it.
+//
+// One interface, two stores: MemoryDirectory (memory_directory.h, the
+// default: nothing to start) and RedisDirectory (redis_directory.h: several
+// trackers share one Redis). Both keep the same rules, checked by the same
+// tests; time is always the tracker's injected clock.
 
 struct DirectorySettings {
   absl::Duration lease_ttl = absl::Seconds(10);         // a silent peer is gone after this
@@ -64,10 +68,17 @@ struct SceneListing {
   size_t live_peers = 0;
 };
 
+// Thread-safe in both implementations. The checks that need no state
+// (sizes, the scene id, addresses) are made here, once, for both stores; the
+// store does the rest atomically, so two trackers on one store cannot both
+// take a name, a quota slot or a lease slot.
 class Directory {
  public:
   using Clock = std::function<absl::Time()>;
-  explicit Directory(DirectorySettings settings = {}, Clock clock = absl::Now);
+  Directory(DirectorySettings settings, Clock clock);
+  virtual ~Directory() = default;
+  Directory(const Directory&) = delete;
+  Directory& operator=(const Directory&) = delete;
 
   const DirectorySettings& settings() const { return settings_; }
 
@@ -79,13 +90,14 @@ class Directory {
   // another owner's different manifest under that name is PERMISSION_DENIED
   // (dev mode publishes with the empty owner: no ownership among anonymous
   // publishers). RESOURCE_EXHAUSTED past max_scenes or the owner's quota.
+  // Every call below may also fail with UNAVAILABLE when the store is down.
   absl::StatusOr<std::string> Publish(const std::string& name, const std::string& manifest,
                                       const std::vector<ImageId>& image_ids,
                                       const std::string& claimed_id = "",
                                       const std::string& owner = "");
 
   // The manifest bytes of a published scene; NOT_FOUND otherwise.
-  absl::StatusOr<std::string> GetManifest(const std::string& scene_id) const;
+  virtual absl::StatusOr<std::string> GetManifest(const std::string& scene_id) const = 0;
 
   // Records or renews a peer's lease and replaces its holdings. NOT_FOUND for
   // an unknown scene, INVALID_ARGUMENT for an image id not in the manifest or
@@ -95,50 +107,40 @@ class Directory {
   absl::Status Announce(const Announcement& announcement, const std::string& identity = "");
 
   // Drops a peer's lease at once. Unknown peers are ignored.
-  void Leave(const std::string& scene_id, const std::string& peer_id);
+  virtual absl::Status Leave(const std::string& scene_id, const std::string& peer_id) = 0;
 
-  std::vector<SceneListing> ListScenes() const;
+  // The live scenes, by scene id.
+  virtual absl::StatusOr<std::vector<SceneListing>> ListScenes() const = 0;
 
   // The live holders of each requested image (an image with none maps to an
-  // empty list). NOT_FOUND for an unknown scene, INVALID_ARGUMENT for an id
-  // not in the manifest.
-  absl::StatusOr<std::map<ImageId, std::vector<Holder>>> Locate(
-      const std::string& scene_id, const std::vector<ImageId>& image_ids) const;
+  // empty list), each list by peer id. NOT_FOUND for an unknown scene,
+  // INVALID_ARGUMENT for an id not in the manifest.
+  virtual absl::StatusOr<std::map<ImageId, std::vector<Holder>>> Locate(
+      const std::string& scene_id, const std::vector<ImageId>& image_ids) const = 0;
+
+ protected:
+  // Publish and Announce once the stateless checks passed: `id` is the
+  // manifest's hash, `held` is sorted and unique, `identity` is not empty.
+  virtual absl::StatusOr<std::string> PublishChecked(const std::string& id, const std::string& name,
+                                                     const std::string& manifest,
+                                                     const std::vector<ImageId>& image_ids,
+                                                     const std::string& owner) = 0;
+  virtual absl::Status AnnounceChecked(const Announcement& announcement,
+                                       const std::string& identity) = 0;
+
+  absl::Time Now() const { return clock_(); }
 
  private:
-  struct Lease {
-    Holder holder;
-    std::vector<ImageId> held;
-  };
-  struct SceneEntry {
-    std::string name;
-    std::string owner;
-    absl::Time alive_until;  // published, or the end of its last lease
-    std::string manifest;
-    std::set<ImageId> image_ids;
-    std::map<std::string, Lease> leases;  // by peer id
-  };
-
-  struct Bucket {
-    double tokens = 0;
-    absl::Time last;
-  };
-
-  bool Live(const Lease& lease, absl::Time now) const;
-  bool Expired(const SceneEntry& scene, absl::Time now) const;
-  // Expired, counting its leases (for readers, which do not update the entry).
-  bool ExpiredNow(const SceneEntry& scene, absl::Time now) const;
-  void ExpireScenes(absl::Time now) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
-  // Takes one announce from `identity`'s bucket; false when it is empty.
-  bool TakeAnnounceToken(const std::string& identity, absl::Time now)
-      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
-
   const DirectorySettings settings_;
   const Clock clock_;
-  mutable absl::Mutex mutex_;
-  std::map<std::string, SceneEntry> scenes_ ABSL_GUARDED_BY(mutex_);
-  std::map<std::string, Bucket> announce_buckets_ ABSL_GUARDED_BY(mutex_);
 };
+
+// The directory a `--store` names: "memory" (MemoryDirectory),
+// "redis://HOST:PORT[/DB]" or "unix:///PATH/TO.sock" (RedisDirectory, which
+// connects once here: UNAVAILABLE if it cannot). INVALID_ARGUMENT otherwise.
+absl::StatusOr<std::unique_ptr<Directory>> OpenDirectory(const std::string& store,
+                                                         DirectorySettings settings = {},
+                                                         Directory::Clock clock = absl::Now);
 
 }  // namespace ibr
 

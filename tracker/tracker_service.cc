@@ -129,8 +129,10 @@ grpc::Status TrackerService::GetScene(grpc::ServerContext* context,
   };
   std::string id = request->scene_id();
   if (request->scene_case() == v1::GetSceneRequest::kName) {
+    absl::StatusOr<std::vector<SceneListing>> listings = directory_.ListScenes();
+    if (!listings.ok()) return answer(ToGrpc(Annotate(listings.status(), "GetScene")));
     int matches = 0;
-    for (const SceneListing& listing : directory_.ListScenes()) {
+    for (const SceneListing& listing : *listings) {
       if (listing.name != request->name()) continue;
       id = listing.scene_id;
       ++matches;
@@ -196,13 +198,14 @@ grpc::Status TrackerService::Leave(grpc::ServerContext* context, const v1::Leave
   if (grpc::Status s = PeerIdOf(writer, request->peer_id(), "Leave", &peer_id); !s.ok()) return s;
   VLOG(1) << "Leave of scene " << ShortId(request->scene_id()) << " by peer '"
           << peer_id.substr(0, 64) << "'";
-  directory_.Leave(request->scene_id(), peer_id);
-  return grpc::Status::OK;
+  return ToGrpc(Annotate(directory_.Leave(request->scene_id(), peer_id), "Leave"));
 }
 
 grpc::Status TrackerService::ListScenes(grpc::ServerContext* context, const v1::ListScenesRequest*,
                                         v1::ListScenesResponse* response) {
-  for (const SceneListing& listing : directory_.ListScenes()) {
+  absl::StatusOr<std::vector<SceneListing>> listings = directory_.ListScenes();
+  if (!listings.ok()) return ToGrpc(Annotate(listings.status(), "ListScenes"));
+  for (const SceneListing& listing : *listings) {
     v1::SceneListing* out = response->add_scenes();
     out->set_scene_id(listing.scene_id);
     out->set_name(listing.name);

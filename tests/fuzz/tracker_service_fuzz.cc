@@ -14,7 +14,7 @@
 #include "scene/manifest.h"
 #include "scene/manifest_proto.h"
 #include "tests/fuzz/fuzz_support.h"
-#include "tracker/directory.h"
+#include "tracker/memory_directory.h"
 #include "tracker/tracker_service.h"
 
 namespace ibr::fuzz {
@@ -31,7 +31,7 @@ struct Tracker {
     scene_id = *directory.Publish(manifest.name, SerializeManifest(manifest), ids);
     proto = ManifestToProto(manifest);
   }
-  Directory directory;
+  MemoryDirectory directory;
   TrackerService service{&directory};
   std::string scene_id;
   v1::SceneManifest proto;

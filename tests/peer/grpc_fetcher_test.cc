@@ -25,6 +25,7 @@
 #include "proto/rpc.h"
 #include "scene/manifest_proto.h"
 #include "tests/support/test_support.h"
+#include "tracker/memory_directory.h"
 #include "tracker/tracker_service.h"
 
 namespace ibr {
@@ -287,7 +288,7 @@ class GrpcFetcherWithoutHolders : public ::testing::Test {
 
   TempDir dir_;
   SceneManifest manifest_;
-  Directory directory_;
+  MemoryDirectory directory_;
   TrackerService tracker_service_{&directory_};
   std::unique_ptr<grpc::Server> server_;
   GrpcFetcherOptions options_;

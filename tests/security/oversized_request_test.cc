@@ -20,7 +20,7 @@
 #include "proto/rpc.h"
 #include "scene/manifest_proto.h"
 #include "tests/support/test_support.h"
-#include "tracker/directory.h"
+#include "tracker/memory_directory.h"
 #include "tracker/tracker_service.h"
 
 namespace ibr {
@@ -110,7 +110,7 @@ TEST_F(PeerRequestSizeTest, ARequestJustOverTheLimitIsRefusedToo) {
 TEST(TrackerRequestSize, ARequestOverTheManifestLimitIsRefusedAndPublishStillWorks) {
   TempDir dir;
   const SceneManifest manifest = WriteTinyScene(dir.path(), 2);
-  Directory directory;
+  MemoryDirectory directory;
   TrackerService service(&directory);
   grpc::ServerBuilder builder;
   ConfigureServer(builder, kTrackerMaxRequestBytes);

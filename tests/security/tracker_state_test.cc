@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "absl/strings/str_cat.h"
+#include "tests/support/directory_stores.h"
 #include "tests/support/test_support.h"
 #include "tracker/directory.h"
 
@@ -14,9 +15,13 @@ namespace {
 
 using ::ibr::testing::StatusIs;
 
-class TrackerStateTest : public ::testing::Test {
+class TrackerStateTest : public ::testing::TestWithParam<testing::Store> {
  protected:
-  TrackerStateTest() : directory_(Settings(), [this] { return now_; }) {}
+  TrackerStateTest() : store_(GetParam()) {}
+  void SetUp() override {
+    if (!store_.unavailable().empty()) GTEST_SKIP() << store_.unavailable();
+    directory_ = store_.Open(Settings(), [this] { return now_; });
+  }
 
   static DirectorySettings Settings() {
     DirectorySettings settings;
@@ -30,7 +35,7 @@ class TrackerStateTest : public ::testing::Test {
 
   absl::StatusOr<std::string> Publish(const std::string& name, const std::string& bytes,
                                       const std::string& owner) {
-    return directory_.Publish(name, bytes, {ImageId(1), ImageId(2)}, "", owner);
+    return directory_->Publish(name, bytes, {ImageId(1), ImageId(2)}, "", owner);
   }
   static Announcement Peer(const std::string& scene_id, const std::string& peer_id) {
     Announcement a;
@@ -42,22 +47,23 @@ class TrackerStateTest : public ::testing::Test {
   }
 
   absl::Time now_ = absl::FromUnixSeconds(1000);
-  Directory directory_;
+  testing::DirectoryStore store_;
+  Directory* directory_ = nullptr;
 };
 
-TEST_F(TrackerStateTest, ANameBelongsToItsFirstPublisher) {
+TEST_P(TrackerStateTest, ANameBelongsToItsFirstPublisher) {
   auto honest = Publish("corridor", "honest-manifest", "origin");
   ASSERT_TRUE(honest.ok()) << honest.status();
   EXPECT_THAT(Publish("corridor", "forged-manifest", "evil").status(),
               StatusIs(absl::StatusCode::kPermissionDenied, "belongs to another publisher"));
   // Only one scene goes by the name; its owner may publish another version.
-  EXPECT_EQ(directory_.ListScenes().size(), 1u);
+  EXPECT_EQ(directory_->ListScenes()->size(), 1u);
   EXPECT_TRUE(Publish("corridor", "honest-manifest-v2", "origin").ok());
   // The same bytes by anyone are the same scene: a no-op, not a takeover.
   EXPECT_EQ(*Publish("corridor", "honest-manifest", "evil"), *honest);
 }
 
-TEST_F(TrackerStateTest, APublishersQuotaLeavesRoomForOthers) {
+TEST_P(TrackerStateTest, APublishersQuotaLeavesRoomForOthers) {
   for (int k = 0; k < 3; ++k) {
     ASSERT_TRUE(Publish(absl::StrCat("junk-", k), absl::StrCat("junk-", k), "evil").ok());
   }
@@ -66,40 +72,44 @@ TEST_F(TrackerStateTest, APublishersQuotaLeavesRoomForOthers) {
   EXPECT_TRUE(Publish("corridor", "honest-manifest", "origin").ok());
 }
 
-TEST_F(TrackerStateTest, ScenesWithNoLivePeerExpireAfterTheTtl) {
+TEST_P(TrackerStateTest, ScenesWithNoLivePeerExpireAfterTheTtl) {
   const std::string junk = *Publish("junk", "junk", "evil");
   const std::string kept = *Publish("corridor", "honest-manifest", "origin");
   now_ += absl::Seconds(50);
-  ASSERT_TRUE(directory_.Announce(Peer(kept, "origin"), "origin").ok());
+  ASSERT_TRUE(directory_->Announce(Peer(kept, "origin"), "origin").ok());
   now_ += absl::Seconds(20);  // junk: 70 s with no peer; corridor's lease ended 10 s ago
-  EXPECT_THAT(directory_.GetManifest(junk).status(), StatusIs(absl::StatusCode::kNotFound, ""));
-  EXPECT_TRUE(directory_.GetManifest(kept).ok());
-  ASSERT_EQ(directory_.ListScenes().size(), 1u);
-  EXPECT_EQ(directory_.ListScenes()[0].scene_id, kept);
+  EXPECT_THAT(directory_->GetManifest(junk).status(), StatusIs(absl::StatusCode::kNotFound, ""));
+  EXPECT_TRUE(directory_->GetManifest(kept).ok());
+  ASSERT_EQ(directory_->ListScenes()->size(), 1u);
+  EXPECT_EQ((*directory_->ListScenes())[0].scene_id, kept);
   // The expired scene's quota is free again; its name too.
   EXPECT_TRUE(Publish("junk", "other-junk", "someone-else").ok());
   now_ += absl::Seconds(61);  // the corridor's last lease ended 71 s ago
-  EXPECT_THAT(directory_.Announce(Peer(kept, "origin"), "origin"),
+  EXPECT_THAT(directory_->Announce(Peer(kept, "origin"), "origin"),
               StatusIs(absl::StatusCode::kNotFound, "no scene published"));
 }
 
-TEST_F(TrackerStateTest, AnnouncesAreRateLimitedPerIdentity) {
+TEST_P(TrackerStateTest, AnnouncesAreRateLimitedPerIdentity) {
   const std::string id = *Publish("corridor", "honest-manifest", "origin");
   // A burst of twice the rate, then RESOURCE_EXHAUSTED.
   int accepted = 0;
   absl::Status last;
   for (int k = 0; k < 20; ++k) {
-    last = directory_.Announce(Peer(id, "mallory"), "mallory");
+    last = directory_->Announce(Peer(id, "mallory"), "mallory");
     if (!last.ok()) break;
     ++accepted;
   }
   EXPECT_EQ(accepted, 10);
   EXPECT_THAT(last, StatusIs(absl::StatusCode::kResourceExhausted, "announces a second"));
   // Another identity is not affected; mallory's bucket refills with time.
-  EXPECT_TRUE(directory_.Announce(Peer(id, "peer-0"), "peer-0").ok());
+  EXPECT_TRUE(directory_->Announce(Peer(id, "peer-0"), "peer-0").ok());
   now_ += absl::Seconds(1);
-  EXPECT_TRUE(directory_.Announce(Peer(id, "mallory"), "mallory").ok());
+  EXPECT_TRUE(directory_->Announce(Peer(id, "mallory"), "mallory").ok());
 }
+
+INSTANTIATE_TEST_SUITE_P(Stores, TrackerStateTest,
+                         ::testing::Values(testing::Store::kMemory, testing::Store::kRedis),
+                         testing::StoreName);
 
 }  // namespace
 }  // namespace ibr

@@ -3,7 +3,12 @@
 #include <glog/logging.h>
 #include <gtest/gtest.h>
 
+#include <array>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
 #include "common/sha256.h"
+#include "tests/support/directory_stores.h"
 #include "tests/support/test_support.h"
 
 namespace ibr {
@@ -11,9 +16,13 @@ namespace {
 
 using ::ibr::testing::StatusIs;
 
-class DirectoryTest : public ::testing::Test {
+class DirectoryTest : public ::testing::TestWithParam<testing::Store> {
  protected:
-  DirectoryTest() : directory_(Settings(), [this] { return now_; }) {}
+  DirectoryTest() : store_(GetParam()) {}
+  void SetUp() override {
+    if (!store_.unavailable().empty()) GTEST_SKIP() << store_.unavailable();
+    directory_ = store_.Open(Settings(), [this] { return now_; });
+  }
 
   static DirectorySettings Settings() {
     DirectorySettings settings;
@@ -23,8 +32,8 @@ class DirectoryTest : public ::testing::Test {
   }
 
   std::string PublishScene() {
-    auto id = directory_.Publish("corridor", "manifest-bytes",
-                                 {ImageId(1), ImageId(2), ImageId(3)});
+    auto id =
+        directory_->Publish("corridor", "manifest-bytes", {ImageId(1), ImageId(2), ImageId(3)});
     CHECK(id.ok()) << id.status();
     return *id;
   }
@@ -35,90 +44,199 @@ class DirectoryTest : public ::testing::Test {
   }
 
   absl::Time now_ = absl::FromUnixSeconds(1000);
-  Directory directory_;
+  testing::DirectoryStore store_;
+  Directory* directory_ = nullptr;
 };
 
-TEST_F(DirectoryTest, SceneIdIsTheHashOfTheManifest) {
+TEST_P(DirectoryTest, SceneIdIsTheHashOfTheManifest) {
   const std::string id = PublishScene();
   EXPECT_EQ(id, Sha256Hex("manifest-bytes"));
-  EXPECT_EQ(*directory_.GetManifest(id), "manifest-bytes");
-  EXPECT_EQ(*directory_.Publish("corridor", "manifest-bytes", {ImageId(1)}), id);  // idempotent
-  ASSERT_EQ(directory_.ListScenes().size(), 1u);
-  EXPECT_EQ(directory_.ListScenes()[0].images, 3u);
+  EXPECT_EQ(*directory_->GetManifest(id), "manifest-bytes");
+  EXPECT_EQ(*directory_->Publish("corridor", "manifest-bytes", {ImageId(1)}), id);  // idempotent
+  ASSERT_EQ(directory_->ListScenes()->size(), 1u);
+  EXPECT_EQ((*directory_->ListScenes())[0].images, 3u);
 }
 
-TEST_F(DirectoryTest, ManifestConflictingWithItsIdIsRefused) {
-  EXPECT_THAT(directory_.Publish("x", "other-bytes", {ImageId(1)}, Sha256Hex("manifest-bytes"))
-                  .status(),
-              StatusIs(absl::StatusCode::kFailedPrecondition, "does not match the manifest"));
+TEST_P(DirectoryTest, ManifestConflictingWithItsIdIsRefused) {
+  EXPECT_THAT(
+      directory_->Publish("x", "other-bytes", {ImageId(1)}, Sha256Hex("manifest-bytes")).status(),
+      StatusIs(absl::StatusCode::kFailedPrecondition, "does not match the manifest"));
 }
 
-TEST_F(DirectoryTest, LocateListsLiveHoldersOnly) {
+TEST_P(DirectoryTest, LocateListsLiveHoldersOnly) {
   const std::string id = PublishScene();
-  ASSERT_TRUE(directory_.Announce(Peer(id, "a", {ImageId(1), ImageId(2)})).ok());
+  ASSERT_TRUE(directory_->Announce(Peer(id, "a", {ImageId(1), ImageId(2)})).ok());
   now_ += absl::Seconds(6);
-  ASSERT_TRUE(directory_.Announce(Peer(id, "b", {ImageId(2)})).ok());
-  auto holders = directory_.Locate(id, {ImageId(1), ImageId(2), ImageId(3)});
+  ASSERT_TRUE(directory_->Announce(Peer(id, "b", {ImageId(2)})).ok());
+  auto holders = directory_->Locate(id, {ImageId(1), ImageId(2), ImageId(3)});
   ASSERT_TRUE(holders.ok());
   EXPECT_EQ((*holders)[ImageId(1)].size(), 1u);
   EXPECT_EQ((*holders)[ImageId(2)].size(), 2u);
   EXPECT_TRUE((*holders)[ImageId(3)].empty());
   // a's lease (10 s) runs out; b's does not.
   now_ += absl::Seconds(5);
-  holders = directory_.Locate(id, {ImageId(1), ImageId(2)});
+  holders = directory_->Locate(id, {ImageId(1), ImageId(2)});
   ASSERT_TRUE(holders.ok());
   EXPECT_TRUE((*holders)[ImageId(1)].empty());
   ASSERT_EQ((*holders)[ImageId(2)].size(), 1u);
   EXPECT_EQ((*holders)[ImageId(2)][0].peer_id, "b");
 }
 
-TEST_F(DirectoryTest, LeaveIsImmediateAndAnnounceReplacesHoldings) {
+TEST_P(DirectoryTest, LeaveIsImmediateAndAnnounceReplacesHoldings) {
   const std::string id = PublishScene();
-  ASSERT_TRUE(directory_.Announce(Peer(id, "a", {ImageId(1)})).ok());
-  ASSERT_TRUE(directory_.Announce(Peer(id, "a", {ImageId(3)})).ok());
-  auto holders = directory_.Locate(id, {ImageId(1), ImageId(3)});
+  ASSERT_TRUE(directory_->Announce(Peer(id, "a", {ImageId(1)})).ok());
+  ASSERT_TRUE(directory_->Announce(Peer(id, "a", {ImageId(3)})).ok());
+  auto holders = directory_->Locate(id, {ImageId(1), ImageId(3)});
   EXPECT_TRUE((*holders)[ImageId(1)].empty());
   EXPECT_EQ((*holders)[ImageId(3)].size(), 1u);
-  directory_.Leave(id, "a");
-  holders = directory_.Locate(id, {ImageId(3)});
+  ASSERT_TRUE(directory_->Leave(id, "a").ok());
+  holders = directory_->Locate(id, {ImageId(3)});
   EXPECT_TRUE((*holders)[ImageId(3)].empty());
 }
 
-TEST_F(DirectoryTest, BadAnnouncementsAreRefusedWithAMessage) {
+TEST_P(DirectoryTest, BadAnnouncementsAreRefusedWithAMessage) {
   const std::string id = PublishScene();
-  EXPECT_THAT(directory_.Announce(Peer(id, "a", {ImageId(9)})),
+  EXPECT_THAT(directory_->Announce(Peer(id, "a", {ImageId(9)})),
               StatusIs(absl::StatusCode::kInvalidArgument, "image id 9 is not in scene"));
-  EXPECT_THAT(directory_.Announce(Peer("nope", "a", {})),
+  EXPECT_THAT(directory_->Announce(Peer("nope", "a", {})),
               StatusIs(absl::StatusCode::kNotFound, "no scene published with id nope"));
-  EXPECT_THAT(directory_.Announce(Peer(id, "", {})),
+  EXPECT_THAT(directory_->Announce(Peer(id, "", {})),
               StatusIs(absl::StatusCode::kInvalidArgument, "peer_id is empty"));
   // Only host:port goes into the holder lists fetchers dial.
   for (const char* address : {"unix:/tmp/x", "not an address", "127.0.0.1:99999"}) {
     Announcement bad = Peer(id, "a", {});
     bad.address = address;
-    EXPECT_THAT(directory_.Announce(bad),
+    EXPECT_THAT(directory_->Announce(bad),
                 StatusIs(absl::StatusCode::kInvalidArgument, "announce from a: address '"))
         << address;
   }
   // Nothing from a request is echoed whole.
-  EXPECT_THAT(std::string(directory_.Announce(Peer(std::string(1 << 20, 's'), "a", {}))
-                              .message())
-                  .size(),
-              ::testing::Lt(200u));
-  EXPECT_THAT(directory_.Locate(id, {ImageId(0)}).status(),
+  EXPECT_THAT(
+      std::string(directory_->Announce(Peer(std::string(1 << 20, 's'), "a", {})).message()).size(),
+      ::testing::Lt(200u));
+  EXPECT_THAT(directory_->Locate(id, {ImageId(0)}).status(),
               StatusIs(absl::StatusCode::kInvalidArgument, "image id 0"));
 }
 
-TEST_F(DirectoryTest, PeersPerSceneAreBoundedButExpiredLeasesMakeRoom) {
+TEST_P(DirectoryTest, PeersPerSceneAreBoundedButExpiredLeasesMakeRoom) {
   const std::string id = PublishScene();
   for (const char* peer : {"a", "b", "c"})
-    ASSERT_TRUE(directory_.Announce(Peer(id, peer, {})).ok());
-  EXPECT_THAT(directory_.Announce(Peer(id, "d", {})),
+    ASSERT_TRUE(directory_->Announce(Peer(id, peer, {})).ok());
+  EXPECT_THAT(directory_->Announce(Peer(id, "d", {})),
               StatusIs(absl::StatusCode::kResourceExhausted, "limit of 3 live peers"));
-  EXPECT_TRUE(directory_.Announce(Peer(id, "a", {ImageId(1)})).ok());  // renewal is fine
+  EXPECT_TRUE(directory_->Announce(Peer(id, "a", {ImageId(1)})).ok());  // renewal is fine
   now_ += absl::Seconds(11);
-  EXPECT_TRUE(directory_.Announce(Peer(id, "d", {})).ok());
+  EXPECT_TRUE(directory_->Announce(Peer(id, "d", {})).ok());
 }
+
+// Two trackers on one store (for memory: one directory, trivially) see one
+// world: what one is told, the other answers.
+TEST_P(DirectoryTest, TwoTrackersOnOneStoreGiveTheSameAnswers) {
+  Directory* other = store_.Open(Settings(), [this] { return now_; });
+  const std::string id = PublishScene();
+  EXPECT_EQ(*other->GetManifest(id), "manifest-bytes");
+  ASSERT_TRUE(directory_->Announce(Peer(id, "a", {ImageId(1), ImageId(2)})).ok());
+  ASSERT_TRUE(other->Announce(Peer(id, "b", {ImageId(2)})).ok());
+  for (Directory* tracker : {directory_, other}) {
+    auto holders = tracker->Locate(id, {ImageId(1), ImageId(2)});
+    ASSERT_TRUE(holders.ok()) << holders.status();
+    ASSERT_EQ((*holders)[ImageId(2)].size(), 2u);
+    EXPECT_EQ((*holders)[ImageId(2)][0].peer_id, "a");
+    EXPECT_EQ((*holders)[ImageId(2)][0].address, "a.local:7701");
+    EXPECT_EQ((*holders)[ImageId(2)][0].last_seen, now_);
+    EXPECT_EQ((*holders)[ImageId(2)][1].peer_id, "b");
+    ASSERT_EQ(tracker->ListScenes()->size(), 1u);
+    EXPECT_EQ((*tracker->ListScenes())[0].live_peers, 2u);
+  }
+  ASSERT_TRUE(other->Leave(id, "a").ok());
+  EXPECT_TRUE((*directory_->Locate(id, {ImageId(1)}))[ImageId(1)].empty());
+  // The name is owned across trackers too.
+  EXPECT_THAT(other->Publish("corridor", "forged", {ImageId(1)}, "", "evil").status(),
+              StatusIs(absl::StatusCode::kPermissionDenied, "belongs to another publisher"));
+}
+
+// Publishing a name is atomic: two trackers racing to publish each name for
+// different owners give it to exactly one of them.
+TEST_P(DirectoryTest, ANameRacedByTwoOwnersHasExactlyOneWinner) {
+  constexpr int kNames = 12;  // under the quota of 16 names per owner
+  Directory* other = store_.Open(Settings(), [this] { return now_; });
+  std::array<std::array<absl::StatusCode, kNames>, 2> codes;
+  auto publish = [&](int side, Directory* tracker) {
+    for (int k = 0; k < kNames; ++k) {
+      codes[side][k] = tracker
+                           ->Publish(absl::StrCat("name-", k), absl::StrCat("bytes-", k, "-", side),
+                                     {ImageId(1)}, "", absl::StrCat("owner-", side))
+                           .status()
+                           .code();
+    }
+  };
+  std::thread first(publish, 0, directory_);
+  std::thread second(publish, 1, other);
+  first.join();
+  second.join();
+  for (int k = 0; k < kNames; ++k) {
+    EXPECT_EQ((codes[0][k] == absl::StatusCode::kOk) + (codes[1][k] == absl::StatusCode::kOk), 1)
+        << "name-" << k;
+    for (const auto& side : codes) {
+      EXPECT_THAT(side[k],
+                  ::testing::AnyOf(absl::StatusCode::kOk, absl::StatusCode::kPermissionDenied));
+    }
+  }
+  EXPECT_EQ(directory_->ListScenes()->size(), static_cast<size_t>(kNames));
+}
+
+// The live-peer bound holds when two trackers take the last slots at once.
+TEST_P(DirectoryTest, PeersPerSceneBoundHoldsUnderRacingTrackers) {
+  const std::string id = PublishScene();
+  Directory* other = store_.Open(Settings(), [this] { return now_; });
+  std::array<int, 2> accepted = {0, 0};
+  auto announce = [&](int side, Directory* tracker) {
+    for (int k = 0; k < 10; ++k) {
+      accepted[side] +=
+          tracker->Announce(Peer(id, absl::StrCat("p", side, "-", k), {ImageId(1)})).ok();
+    }
+  };
+  std::thread first(announce, 0, directory_);
+  std::thread second(announce, 1, other);
+  first.join();
+  second.join();
+  EXPECT_EQ(accepted[0] + accepted[1], 3);
+  EXPECT_EQ((*directory_->Locate(id, {ImageId(1)}))[ImageId(1)].size(), 3u);
+}
+
+// Redis down: every call answers UNAVAILABLE naming the store, and the
+// directory reconnects once it is back (empty: this Redis keeps nothing).
+TEST(RedisDirectoryTest, AStoreThatIsDownIsUnavailableThenReconnects) {
+  if (testing::RedisServer::Binary().empty()) GTEST_SKIP() << "redis-server is not installed";
+  testing::RedisServer redis;
+  auto directory = OpenDirectory(redis.store());
+  ASSERT_TRUE(directory.ok()) << directory.status();
+  ASSERT_TRUE((*directory)->Publish("corridor", "bytes", {ImageId(1)}).ok());
+  redis.Stop();
+  const std::string store = redis.store();
+  EXPECT_THAT((*directory)->Publish("corridor", "bytes", {ImageId(1)}).status(),
+              StatusIs(absl::StatusCode::kUnavailable, store));
+  EXPECT_THAT((*directory)->ListScenes().status(), StatusIs(absl::StatusCode::kUnavailable, store));
+  EXPECT_THAT((*directory)->Locate(Sha256Hex("bytes"), {ImageId(1)}).status(),
+              StatusIs(absl::StatusCode::kUnavailable, store));
+  EXPECT_THAT(OpenDirectory(store).status(), StatusIs(absl::StatusCode::kUnavailable, store));
+  redis.Start();
+  EXPECT_TRUE((*directory)->Publish("corridor", "bytes", {ImageId(1)}).ok());
+  EXPECT_EQ(*(*directory)->GetManifest(Sha256Hex("bytes")), "bytes");
+}
+
+TEST(OpenDirectoryTest, BadStoresAreRefusedWithTheForms) {
+  for (const char* store : {"redis", "redis://nohost", "redis://h:0", "redis://h:1/x",
+                            "unix://relative.sock", "mysql://h:1"}) {
+    EXPECT_THAT(OpenDirectory(store).status(),
+                StatusIs(absl::StatusCode::kInvalidArgument, "store '"))
+        << store;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Stores, DirectoryTest,
+                         ::testing::Values(testing::Store::kMemory, testing::Store::kRedis),
+                         testing::StoreName);
 
 }  // namespace
 }  // namespace ibr

@@ -1,6 +1,7 @@
 // The ibr.v1.Tracker service in process: each rpc called as gRPC would call
 // it, no socket. What it answers, errors included, and that it converts
 // between the messages and the Directory faithfully.
+#include "tracker/memory_directory.h"
 #include "tracker/tracker_service.h"
 
 #include <string>
@@ -82,7 +83,7 @@ class TrackerServiceTest : public ::testing::Test {
   TempDir dir_;
   SceneManifest manifest_ = WriteTinyScene(dir_.path(), 3);
   absl::Time now_ = absl::FromUnixSeconds(1000);
-  Directory directory_{Settings(), [this] { return now_; }};
+  MemoryDirectory directory_{Settings(), [this] { return now_; }};
   TrackerService service_{&directory_};
 };
 
@@ -102,7 +103,7 @@ TEST_F(TrackerServiceTest, PublishRefusesAnInvalidManifestNamingTheField) {
   EXPECT_THAT(Publish(bad).status(),
               StatusIs(absl::StatusCode::kInvalidArgument, "PublishScene: manifest"));
   EXPECT_THAT(Publish(bad).status(), StatusIs(absl::StatusCode::kInvalidArgument, "images[1]"));
-  EXPECT_TRUE(directory_.ListScenes().empty());
+  EXPECT_TRUE(directory_.ListScenes()->empty());
 }
 
 TEST_F(TrackerServiceTest, GetSceneByNameOrIdGivesTheManifestThatWasPublished) {

@@ -1,0 +1,72 @@
+#include "tests/support/directory_stores.h"
+
+#include <glog/logging.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <cstdlib>
+#include <thread>
+
+#include "absl/strings/str_split.h"
+
+namespace ibr::testing {
+
+std::string RedisServer::Binary() {
+  const char* path = std::getenv("PATH");
+  for (absl::string_view dir : absl::StrSplit(path ? path : "", ':', absl::SkipEmpty())) {
+    const std::filesystem::path candidate =
+        std::filesystem::path(std::string(dir)) / "redis-server";
+    if (access(candidate.c_str(), X_OK) == 0) return candidate.string();
+  }
+  return "";
+}
+
+RedisServer::RedisServer() : socket_(dir_ / "redis.sock") { Start(); }
+
+RedisServer::~RedisServer() { Stop(); }
+
+void RedisServer::Start() {
+  const std::string binary = Binary();
+  CHECK(!binary.empty()) << "redis-server is not installed";
+  process_ = std::make_unique<ChildProcess>(
+      std::vector<std::string>{binary, "--port", "0", "--unixsocket", socket_.string(), "--save",
+                               "", "--appendonly", "no", "--dir", dir_.path().string()},
+      dir_ / "redis.log");
+  for (int k = 0; k < 1000 && !std::filesystem::is_socket(socket_); ++k) {
+    CHECK(process_->running()) << "redis-server stopped: " << process_->log();
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  CHECK(std::filesystem::is_socket(socket_)) << "redis-server did not start: " << process_->log();
+}
+
+void RedisServer::Stop() {
+  if (process_ == nullptr) return;
+  process_->Signal(SIGKILL);
+  process_->Wait(10);
+  process_.reset();
+  std::filesystem::remove(socket_);
+}
+
+std::string StoreName(const ::testing::TestParamInfo<Store>& info) {
+  return info.param == Store::kMemory ? "Memory" : "Redis";
+}
+
+DirectoryStore::DirectoryStore(Store store) : store_(store) {
+  if (store_ != Store::kRedis) return;
+  if (RedisServer::Binary().empty()) {
+    unavailable_ = "redis-server is not installed (apt-get install redis-server)";
+    return;
+  }
+  redis_ = std::make_unique<RedisServer>();
+}
+
+Directory* DirectoryStore::Open(const DirectorySettings& settings, Directory::Clock clock) {
+  if (store_ == Store::kMemory && !directories_.empty()) return directories_.front().get();
+  absl::StatusOr<std::unique_ptr<Directory>> directory = OpenDirectory(
+      store_ == Store::kMemory ? "memory" : redis_->store(), settings, std::move(clock));
+  CHECK(directory.ok()) << directory.status();
+  directories_.push_back(std::move(*directory));
+  return directories_.back().get();
+}
+
+}  // namespace ibr::testing

@@ -1,0 +1,62 @@
+#ifndef IBR_TESTS_SUPPORT_DIRECTORY_STORES_H_
+#define IBR_TESTS_SUPPORT_DIRECTORY_STORES_H_
+
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <string>
+
+#include "common/process.h"
+#include "tests/support/test_support.h"
+#include "tracker/directory.h"
+
+namespace ibr::testing {
+
+// A redis-server of its own for a test: on a unix socket in a temp dir, no
+// TCP port, no persistence; killed when this object goes.
+class RedisServer {
+ public:
+  // Where redis-server is on PATH; "" if it is not installed.
+  static std::string Binary();
+
+  RedisServer();  // CHECKs that it starts (within 10 s)
+  ~RedisServer();
+  RedisServer(const RedisServer&) = delete;
+  RedisServer& operator=(const RedisServer&) = delete;
+
+  std::string store() const { return "unix://" + socket_.string(); }  // for OpenDirectory
+  void Stop();
+  void Start();  // again, on the same socket, empty
+
+ private:
+  TempDir dir_;
+  std::filesystem::path socket_;
+  std::unique_ptr<ChildProcess> process_;
+};
+
+// The stores the Directory tests run against, as a test parameter.
+enum class Store { kMemory, kRedis };
+std::string StoreName(const ::testing::TestParamInfo<Store>& info);
+
+// A test fixture's directories on one store: for kRedis a redis-server of its
+// own (the test is skipped, with a message, where redis-server is not
+// installed). Open() again gives a second tracker on the same Redis; for
+// kMemory there is one directory, and Open() returns it again.
+class DirectoryStore {
+ public:
+  explicit DirectoryStore(Store store);
+  // Why the store cannot run here ("" when it can): GTEST_SKIP with it.
+  const std::string& unavailable() const { return unavailable_; }
+  Directory* Open(const DirectorySettings& settings, Directory::Clock clock);
+  RedisServer* redis() { return redis_.get(); }
+
+ private:
+  Store store_;
+  std::string unavailable_;
+  std::unique_ptr<RedisServer> redis_;
+  std::vector<std::unique_ptr<Directory>> directories_;
+};
+
+}  // namespace ibr::testing
+
+#endif  // IBR_TESTS_SUPPORT_DIRECTORY_STORES_H_
