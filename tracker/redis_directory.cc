@@ -36,14 +36,15 @@ local now, lease_ttl, scene_ttl, gc_ms =
 local function num(x) return string.format('%.0f', x) end
 local function skey(id) return P .. 'scene:' .. id end
 -- The end of a scene's life before its TTL: the later of its stored `alive`
--- and its latest lease's end; nil when the scene is not there.
+-- and its latest lease's end, and the stored `alive`; nil when the scene is
+-- not there.
 local function alive_until(k)
-  local alive = redis.call('HGET', k, 'alive')
-  if not alive then return nil end
-  alive = tonumber(alive)
+  local stored = redis.call('HGET', k, 'alive')
+  if not stored then return nil end
+  stored = tonumber(stored)
   local last = redis.call('ZREVRANGE', k .. ':peers', 0, 0, 'WITHSCORES')
-  if last[2] then alive = math.max(alive, tonumber(last[2]) + lease_ttl) end
-  return alive
+  if last[2] then return math.max(stored, tonumber(last[2]) + lease_ttl), stored end
+  return stored, stored
 end
 local function live(k)
   local alive = alive_until(k)
@@ -64,9 +65,9 @@ end
 local function expire_scenes()
   for _, id in ipairs(redis.call('SMEMBERS', P .. 'scenes')) do
     local k = skey(id)
-    local alive = alive_until(k)
+    local alive, stored = alive_until(k)
     if alive ~= nil and now - alive <= scene_ttl then
-      if tonumber(redis.call('HGET', k, 'alive')) ~= alive then
+      if stored ~= alive then
         redis.call('HSET', k, 'alive', num(alive))
       end
     else
@@ -198,16 +199,21 @@ for i = 6, #ARGV do
   if redis.call('SISMEMBER', k .. ':images', ARGV[i]) == 0 then return {'image', ARGV[i]} end
 end
 local out = {'ok'}
+local holders = {}  -- peer -> its reply fields, or false when not live
 for i = 6, #ARGV do
   local list = {}
   for _, peer in ipairs(redis.call('SMEMBERS', k .. ':img:' .. ARGV[i])) do
-    local seen = redis.call('ZSCORE', k .. ':peers', peer)
-    local lease = redis.call('HGET', k .. ':leases', peer)
-    if seen and lease and tonumber(seen) >= now - lease_ttl then
-      lease = cjson.decode(lease)
-      for _, v in ipairs({peer, lease.a, lease.r, lease.l, num(tonumber(seen))}) do
-        list[#list + 1] = v
+    if holders[peer] == nil then
+      holders[peer] = false
+      local seen = redis.call('ZSCORE', k .. ':peers', peer)
+      local lease = redis.call('HGET', k .. ':leases', peer)
+      if seen and lease and tonumber(seen) >= now - lease_ttl then
+        lease = cjson.decode(lease)
+        holders[peer] = {peer, lease.a, lease.r, lease.l, num(tonumber(seen))}
       end
+    end
+    if holders[peer] then
+      for _, v in ipairs(holders[peer]) do list[#list + 1] = v end
     end
   end
   out[#out + 1] = list
