@@ -1,19 +1,20 @@
 // The ibr.v1.Tracker service in process: each rpc called as gRPC would call
 // it, no socket. What it answers, errors included, and that it converts
 // between the messages and the Directory faithfully.
-#include "tracker/memory_directory.h"
 #include "tracker/tracker_service.h"
-
-#include <string>
-#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <string>
+#include <vector>
+
 #include "common/status.h"
 #include "proto/rpc.h"
 #include "scene/manifest_proto.h"
+#include "tests/support/directory_stores.h"
 #include "tests/support/test_support.h"
+#include "tracker/memory_directory.h"
 
 namespace ibr {
 namespace {
@@ -218,6 +219,54 @@ TEST(TrackerRoles, RoundTripAndAnUnspecifiedRoleIsAPeer) {
   EXPECT_EQ(ToProto(PeerRole::kOrigin), v1::ROLE_ORIGIN);
   EXPECT_EQ(ToProto(PeerRole::kViewer), v1::ROLE_VIEWER);
   EXPECT_EQ(FromProto(v1::ROLE_UNSPECIFIED), PeerRole::kPeer);
+}
+
+// The service over a Redis store that went down: every rpc answers
+// UNAVAILABLE naming the store (the tracker stays up and serves again once
+// Redis is back).
+TEST(TrackerServiceOnRedisTest, EveryRpcIsUnavailableWhileTheStoreIsDown) {
+  if (testing::RedisServer::Binary().empty()) GTEST_SKIP() << "redis-server is not installed";
+  testing::RedisServer redis;
+  absl::StatusOr<std::unique_ptr<Directory>> directory = OpenDirectory(redis.store());
+  ASSERT_TRUE(directory.ok()) << directory.status();
+  TrackerService service(directory->get());
+  TempDir dir;
+  const SceneManifest manifest = WriteTinyScene(dir.path(), 2);
+  v1::PublishSceneRequest publish;
+  *publish.mutable_manifest() = ManifestToProto(manifest);
+  v1::AnnounceRequest announce;
+  announce.set_scene_id(SceneIdOf(manifest));
+  announce.set_peer_id("p");
+  announce.set_address("127.0.0.1:7701");
+  v1::GetSceneRequest get;
+  get.set_name(manifest.name);
+  v1::LocateRequest locate;
+  locate.set_scene_id(SceneIdOf(manifest));
+  v1::LeaveRequest leave;
+  leave.set_scene_id(SceneIdOf(manifest));
+  leave.set_peer_id("p");
+  v1::ListScenesRequest list;
+  auto call_all = [&] {
+    grpc::ServerContext c1, c2, c3, c4, c5, c6;
+    v1::PublishSceneResponse r1;
+    v1::AnnounceResponse r2;
+    v1::GetSceneResponse r3;
+    v1::LocateResponse r4;
+    v1::ListScenesResponse r5;
+    v1::LeaveResponse r6;
+    return std::vector<grpc::Status>{
+        service.PublishScene(&c1, &publish, &r1), service.Announce(&c2, &announce, &r2),
+        service.GetScene(&c3, &get, &r3),         service.Locate(&c4, &locate, &r4),
+        service.ListScenes(&c5, &list, &r5),      service.Leave(&c6, &leave, &r6)};
+  };
+  for (const grpc::Status& status : call_all()) EXPECT_TRUE(status.ok()) << status.error_message();
+  redis.Stop();
+  for (const grpc::Status& status : call_all()) {
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::UNAVAILABLE);
+    EXPECT_THAT(status.error_message(), ::testing::HasSubstr(redis.store()));
+  }
+  redis.Start();
+  for (const grpc::Status& status : call_all()) EXPECT_TRUE(status.ok()) << status.error_message();
 }
 
 }  // namespace
