@@ -5,6 +5,9 @@
 #include <glog/logging.h>
 #include <gtest/gtest.h>
 
+#include <array>
+#include <thread>
+
 #include "absl/strings/str_cat.h"
 #include "tests/support/directory_stores.h"
 #include "tests/support/test_support.h"
@@ -105,6 +108,40 @@ TEST_P(TrackerStateTest, AnnouncesAreRateLimitedPerIdentity) {
   EXPECT_TRUE(directory_->Announce(Peer(id, "peer-0"), "peer-0").ok());
   now_ += absl::Seconds(1);
   EXPECT_TRUE(directory_->Announce(Peer(id, "mallory"), "mallory").ok());
+}
+
+// The quotas hold across trackers on one store taking them at once: one
+// identity's burst is 10 announces in all, not 10 per tracker.
+TEST_P(TrackerStateTest, TheAnnounceRateHoldsAcrossRacingTrackers) {
+  const std::string id = *Publish("corridor", "honest-manifest", "origin");
+  Directory* other = store_.Open(Settings(), [this] { return now_; });
+  std::array<int, 2> accepted = {0, 0};
+  auto announce = [&](int side, Directory* tracker) {
+    for (int k = 0; k < 20; ++k)
+      accepted[side] += tracker->Announce(Peer(id, "mallory"), "mallory").ok();
+  };
+  std::thread first(announce, 0, directory_);
+  std::thread second(announce, 1, other);
+  first.join();
+  second.join();
+  EXPECT_EQ(accepted[0] + accepted[1], 10);
+}
+
+// A publisher's scene quota (3) holds across racing trackers too.
+TEST_P(TrackerStateTest, APublishersQuotaHoldsAcrossRacingTrackers) {
+  Directory* other = store_.Open(Settings(), [this] { return now_; });
+  std::array<int, 2> accepted = {0, 0};
+  auto publish = [&](int side, Directory* tracker) {
+    for (int k = 0; k < 4; ++k) {
+      const std::string name = absl::StrCat("junk-", side, "-", k);
+      accepted[side] += tracker->Publish(name, name, {ImageId(1)}, "", "evil").ok();
+    }
+  };
+  std::thread first(publish, 0, directory_);
+  std::thread second(publish, 1, other);
+  first.join();
+  second.join();
+  EXPECT_EQ(accepted[0] + accepted[1], 3);
 }
 
 INSTANTIATE_TEST_SUITE_P(Stores, TrackerStateTest,
