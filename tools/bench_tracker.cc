@@ -14,6 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
@@ -91,8 +92,37 @@ absl::StatusOr<Row> ParseGhzReport(const fs::path& path, Row row) {
     if (percentage == 99) row.p99_ms = ms;
   }
   const nlohmann::json codes = report.value("statusCodeDistribution", nlohmann::json::object());
-  row.errors = report.value("count", int64_t{0}) - codes.value("OK", int64_t{0});
+  // ghz -z ends the calls in flight when its time is up (Canceled, or
+  // Unavailable "transport is closing"): the harness's, not the tracker's.
+  int64_t cut = codes.value("Canceled", int64_t{0});
+  const nlohmann::json errors = report.value("errorDistribution", nlohmann::json::object());
+  for (const auto& [message, count] : errors.items()) {
+    if (absl::StrContains(message, "transport is closing")) cut += count.get<int64_t>();
+  }
+  row.errors = report.value("count", int64_t{0}) - codes.value("OK", int64_t{0}) - cut;
   return row;
+}
+
+// redis-server on a unix socket in `dir`, no persistence, on the servers'
+// core; NOT_FOUND where it is not installed.
+absl::StatusOr<std::unique_ptr<ChildProcess>> StartRedis(const fs::path& dir,
+                                                          const fs::path& logs) {
+  const char* binary = "/usr/bin/redis-server";
+  if (access(binary, X_OK) != 0) {
+    return absl::NotFoundError("redis-server is not installed (tools/install-deps.sh)");
+  }
+  std::vector<std::string> args = PinTo(0);
+  args.insert(args.end(), {binary, "--port", "0", "--unixsocket", (dir / "redis.sock").string(),
+                           "--save", "", "--appendonly", "no", "--dir", dir.string()});
+  auto redis = std::make_unique<ChildProcess>(args, logs / "redis.log");
+  for (int i = 0; i < 200 && !fs::is_socket(dir / "redis.sock"); ++i) {
+    if (!redis->running()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  }
+  if (!fs::is_socket(dir / "redis.sock")) {
+    return absl::UnavailableError("redis-server did not start: " + redis->log());
+  }
+  return redis;
 }
 
 class Bench {
@@ -116,13 +146,14 @@ class Bench {
     return absl::OkStatus();
   }
 
-  // One tracker with the in-memory directory; the scene published and
-  // kHolders leases holding every image.
-  absl::StatusOr<std::string> StartTracker(const std::string& name) {
+  // One tracker on `store`; the scene published and kHolders leases holding
+  // every image (again, for a second tracker on the same Redis: a no-op).
+  absl::StatusOr<std::string> StartTracker(const std::string& name,
+                                           const std::string& store = "memory") {
     std::vector<std::string> args = PinTo(0);
     args.insert(args.end(), {fs::read_symlink("/proc/self/exe").string(), "tracker", "--listen",
                              "127.0.0.1:0", "--announces-per-second", "1e9", "--lease-ttl-ms",
-                             "600000"});
+                             "600000", "--store", store});
     IBR_ASSIGN_OR_RETURN(ServerProcess server, StartServerProcess(args, logs_, name, 20));
     trackers_.push_back(std::move(server.process));
     const std::string address = absl::StrCat("127.0.0.1:", server.port);
@@ -145,8 +176,10 @@ class Bench {
     return address;
   }
 
-  // ghz against `address` for `rpc`: a short warm-up, then the timed run.
-  absl::StatusOr<Row> Measure(const std::string& address, Row row) {
+  // One ghz per tracker in `addresses` at once, the concurrency split between
+  // them, for `rpc`: a short warm-up, then the timed run. Calls per second
+  // add up; the latencies are the slowest tracker's.
+  absl::StatusOr<Row> Measure(const std::vector<std::string>& addresses, Row row) {
     std::string data;
     if (row.rpc == "Announce") {
       data = absl::StrFormat(
@@ -158,13 +191,32 @@ class Bench {
                              absl::StrJoin(ids_, ","));
     }
     const std::string name = absl::StrCat(row.store, "-", row.trackers, "-", row.rpc);
-    IBR_RETURN_IF_ERROR(Ghz(address, row.rpc, data, name + "-warmup", {"-n", "2000"}).status());
+    const int n = static_cast<int>(addresses.size());
     const std::vector<std::string> bound =
-        options_.quick ? std::vector<std::string>{"-n", "3000"}
+        options_.quick ? std::vector<std::string>{"-n", absl::StrCat(3000 / n)}
                        : std::vector<std::string>{"-z", absl::StrCat(options_.seconds, "s")};
-    IBR_ASSIGN_OR_RETURN(fs::path report, Ghz(address, row.rpc, data, name, bound));
+    std::vector<std::unique_ptr<ChildProcess>> warmups, runs;
+    for (int i = 0; i < n; ++i) {
+      warmups.push_back(StartGhz(addresses[i], row.rpc, data, absl::StrCat(name, "-warmup-", i),
+                                 {"-n", absl::StrCat(2000 / n)}, n));
+    }
+    for (int i = 0; i < n; ++i) {
+      IBR_RETURN_IF_ERROR(Finished(*warmups[i], row.rpc));
+    }
+    for (int i = 0; i < n; ++i) {
+      runs.push_back(StartGhz(addresses[i], row.rpc, data, absl::StrCat(name, "-", i), bound, n));
+    }
     row.concurrency = options_.concurrency;
-    return ParseGhzReport(report, row);
+    Row total = row;
+    for (int i = 0; i < n; ++i) {
+      IBR_RETURN_IF_ERROR(Finished(*runs[i], row.rpc));
+      IBR_ASSIGN_OR_RETURN(Row one, ParseGhzReport(logs_ / absl::StrCat(name, "-", i, ".json"), row));
+      total.rps += one.rps;
+      total.p50_ms = std::max(total.p50_ms, one.p50_ms);
+      total.p99_ms = std::max(total.p99_ms, one.p99_ms);
+      total.errors += one.errors;
+    }
+    return total;
   }
 
  private:
@@ -178,26 +230,27 @@ class Bench {
     return request;
   }
 
-  // Runs ghz, bounded by `bound` and by a deadline; the report's path.
-  absl::StatusOr<fs::path> Ghz(const std::string& address, const std::string& rpc,
-                               const std::string& data, const std::string& name,
-                               const std::vector<std::string>& bound) {
-    const fs::path report = logs_ / (name + ".json");
+  // Starts ghz, bounded by `bound`, with 1/`share` of the concurrency and
+  // connections; its report goes to logs/NAME.json.
+  std::unique_ptr<ChildProcess> StartGhz(const std::string& address, const std::string& rpc,
+                                         const std::string& data, const std::string& name,
+                                         const std::vector<std::string>& bound, int share) const {
     std::vector<std::string> args = PinTo(1);
-    args.insert(args.end(), {ghz_, "--insecure", "--call", "ibr.v1.Tracker." + rpc, "-d", data,
-                             "-c", absl::StrCat(options_.concurrency), "--connections",
-                             absl::StrCat(options_.connections), "--format", "json", "-o",
-                             report.string()});
+    args.insert(args.end(),
+                {ghz_, "--insecure", "--call", "ibr.v1.Tracker." + rpc, "-d", data, "-c",
+                 absl::StrCat(std::max(1, options_.concurrency / share)), "--connections",
+                 absl::StrCat(std::max(1, options_.connections / share)), "--format", "json",
+                 "-o", (logs_ / (name + ".json")).string()});
     args.insert(args.end(), bound.begin(), bound.end());
     args.push_back(address);
-    ChildProcess ghz(args, logs_ / (name + ".log"));
+    return std::make_unique<ChildProcess>(args, logs_ / (name + ".log"));
+  }
+  // Waits for a ghz run, with a deadline.
+  absl::Status Finished(ChildProcess& ghz, const std::string& rpc) const {
     const int code = ghz.Wait(options_.seconds + 120);
-    if (code != 0) {
-      return absl::InternalError(absl::StrCat(
-          "ghz ", rpc, code < 0 ? ": still running past its deadline" : " failed", ": ",
-          ghz.log()));
-    }
-    return report;
+    if (code == 0) return absl::OkStatus();
+    return absl::InternalError(absl::StrCat(
+        "ghz ", rpc, code < 0 ? ": still running past its deadline" : " failed", ": ", ghz.log()));
   }
 
   TrackerBenchOptions options_;
@@ -222,7 +275,8 @@ std::string Summary(const TrackerBenchOptions& options, const std::vector<Row>& 
                     bool pinned) {
   std::string md = absl::StrFormat(
       "# ibr bench tracker\n\n"
-      "ghz against `ibr tracker` on loopback (dev mode, no TLS), %d concurrent calls over %d "
+      "ghz against `ibr tracker` on loopback (dev mode, no TLS), in memory and on one Redis "
+      "(redis-server on a unix socket), %d concurrent calls over %d "
       "connections, %s per row after a warm-up of 2000 calls; %s. Announce renews one lease "
       "holding the 16 images of a published scene; Locate asks for those 16 images, each held "
       "by %d leases.\n\n"
@@ -230,7 +284,7 @@ std::string Summary(const TrackerBenchOptions& options, const std::vector<Row>& 
       "|---|---:|---|---:|---:|---:|---:|\n",
       options.concurrency, options.connections,
       options.quick ? std::string("3000 calls") : absl::StrFormat("%g s", options.seconds),
-      pinned ? "the tracker pinned to core 0 and ghz to core 1 (taskset)"
+      pinned ? "the servers pinned to core 0 and ghz to core 1 (taskset)"
              : "tracker and ghz unpinned (one core, or no taskset)",
       kHolders + 1);
   for (const Row& r : rows) {
@@ -241,15 +295,30 @@ std::string Summary(const TrackerBenchOptions& options, const std::vector<Row>& 
     md += "\n--quick: a smoke test; its rates are not measurements.\n";
     return md;
   }
-  for (const Row& r : rows) {
-    if (r.store == "memory" && r.rpc == "Announce") {
-      absl::StrAppendFormat(&md,
-                            "\nTarget, in memory: >= 50000 Announce/s with p99 < 5 ms: %.0f/s, "
-                            "p99 %.2f ms, %s.\n",
-                            r.rps, r.p99_ms,
-                            r.rps >= 50000 && r.p99_ms < 5 ? "met" : "NOT met");
+  const auto find = [&](const std::string& store, int trackers) -> const Row* {
+    for (const Row& r : rows) {
+      if (r.store == store && r.trackers == trackers && r.rpc == "Announce") return &r;
+    }
+    return nullptr;
+  };
+  const auto verdict = [](bool met) { return met ? "met" : "NOT met"; };
+  md += "\nTargets (Announce):\n";
+  if (const Row* memory = find("memory", 1)) {
+    absl::StrAppendFormat(&md, "- in memory >= 50000 calls/s with p99 < 5 ms: %.0f/s, p99 %.2f ms, %s.\n",
+                          memory->rps, memory->p99_ms,
+                          verdict(memory->rps >= 50000 && memory->p99_ms < 5));
+    if (const Row* redis = find("redis", 1)) {
+      absl::StrAppendFormat(&md, "- Redis >= 40%% of in memory: %.0f%%, %s.\n",
+                            100 * redis->rps / memory->rps,
+                            verdict(redis->rps >= 0.4 * memory->rps));
+      if (const Row* two = find("redis", 2)) {
+        absl::StrAppendFormat(&md, "- two trackers on one Redis >= 1.6x one: %.2fx, %s.\n",
+                              two->rps / redis->rps, verdict(two->rps >= 1.6 * redis->rps));
+      }
     }
   }
+  md += "\nThe servers (trackers and Redis) share one core and ghz has the other: two trackers "
+        "on one Redis can add only what the Redis and the core leave.\n";
   return md;
 }
 
@@ -269,11 +338,30 @@ absl::Status RunTrackerBench(const TrackerBenchOptions& options) {
   IBR_RETURN_IF_ERROR(bench.MakeScene(out / "work"));
 
   std::vector<Row> rows;
+  const auto measure = [&](const std::vector<std::string>& trackers,
+                           const std::string& store) -> absl::Status {
+    for (const char* rpc : {"Announce", "Locate"}) {
+      std::cerr << absl::StrFormat("bench tracker: %s, %d tracker(s), %s\n", store,
+                                   trackers.size(), rpc);
+      Row row{.store = store, .trackers = static_cast<int>(trackers.size()), .rpc = rpc};
+      IBR_ASSIGN_OR_RETURN(row, bench.Measure(trackers, row));
+      rows.push_back(row);
+    }
+    return absl::OkStatus();
+  };
   IBR_ASSIGN_OR_RETURN(const std::string memory, bench.StartTracker("tracker-memory"));
-  for (const char* rpc : {"Announce", "Locate"}) {
-    std::cerr << "bench tracker: memory, " << rpc << "\n";
-    IBR_ASSIGN_OR_RETURN(Row row, bench.Measure(memory, {.store = "memory", .rpc = rpc}));
-    rows.push_back(row);
+  IBR_RETURN_IF_ERROR(measure({memory}, "memory"));
+  std::string redis_note;
+  absl::StatusOr<std::unique_ptr<ChildProcess>> redis = StartRedis(out / "work", out / "logs");
+  if (redis.ok()) {
+    const std::string store = "unix://" + (out / "work" / "redis.sock").string();
+    IBR_ASSIGN_OR_RETURN(const std::string first, bench.StartTracker("tracker-redis-0", store));
+    IBR_RETURN_IF_ERROR(measure({first}, "redis"));
+    IBR_ASSIGN_OR_RETURN(const std::string second, bench.StartTracker("tracker-redis-1", store));
+    IBR_RETURN_IF_ERROR(measure({first, second}, "redis"));
+  } else {
+    redis_note = std::string(redis.status().message());
+    std::cerr << "bench tracker: no Redis rows: " << redis_note << "\n";
   }
 
   IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "tracker.csv", Csv(rows)));
@@ -299,7 +387,8 @@ absl::Status RunTrackerBench(const TrackerBenchOptions& options) {
     chart.values[c][s] = r.rps;
   }
   IBR_RETURN_IF_ERROR(WriteBarChart(out / "tracker.png", chart));
-  const std::string md = Summary(options, rows, !PinTo(0).empty());
+  std::string md = Summary(options, rows, !PinTo(0).empty());
+  if (!redis_note.empty()) md += "\nNo Redis rows: " + redis_note + "\n";
   IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "summary.md", md));
   std::error_code ignored;
   fs::remove_all(out / "work", ignored);

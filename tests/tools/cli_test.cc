@@ -714,6 +714,11 @@ TEST(Cli, BenchTrackerQuickWritesItsReport) {
   EXPECT_EQ(lines[0], "store,trackers,rpc,concurrency,rps,p50_ms,p99_ms,errors");
   EXPECT_THAT(lines[1], ::testing::MatchesRegex("memory,1,Announce,50,[0-9.]+,[0-9.]+,[0-9.]+,0"));
   EXPECT_THAT(lines[2], ::testing::MatchesRegex("memory,1,Locate,50,[0-9.]+,[0-9.]+,[0-9.]+,0"));
+  if (fs::exists("/usr/bin/redis-server")) {  // tools/install-deps.sh installs it
+    ASSERT_EQ(lines.size(), 7u) << *csv;
+    EXPECT_THAT(lines[3], ::testing::StartsWith("redis,1,Announce,50,"));
+    EXPECT_THAT(lines[6], ::testing::StartsWith("redis,2,Locate,50,"));
+  }
   for (size_t i = 1; i < lines.size(); ++i) {
     std::vector<std::string> fields = absl::StrSplit(lines[i], ',');
     ASSERT_EQ(fields.size(), 8u) << lines[i];
