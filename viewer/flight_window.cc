@@ -276,7 +276,7 @@ void FlightWindow::DrawOverlay(const ViewerFrame& frame) {
     ImGui::Text("method: %s", ran.c_str());
   }
   ImGui::Text("texture [%s] %s, mean rank %.2f",
-              absl::StrJoin(frame.texture, " ", absl::StreamFormatter()).c_str(),
+              absl::StrJoin(frame.texture, " ").c_str(),
               frame.ideal ? "ideal" : "NOT ideal", frame.mean_rank);
   ImGui::Text("requests in flight %d, fetched %s", frame.requests_in_flight,
               Megabytes(frame.bytes_fetched).c_str());

@@ -83,7 +83,7 @@ absl::Status Recorder::Add(const ViewerFrame& frame) {
   // The method without auto's reason, which may hold commas.
   absl::StrAppendFormat(&csv_, "%d,%.3f,%d,%.3f,%s,%s\n", frame.index, frame.ms, frame.ideal,
                         frame.mean_rank, frame.method.substr(0, frame.method.find(':')),
-                        absl::StrJoin(frame.texture, " ", absl::StreamFormatter()));
+                        absl::StrJoin(frame.texture, " "));
   poses_.push_back(frame.cam_from_world);
   return absl::OkStatus();
 }

@@ -270,7 +270,7 @@ ViewerFrame ViewerSession::RenderFrame(int index, const Camera& target, const Te
   std::vector<ReferenceView> refs;
   for (size_t slot = 0; slot < texture.images.size(); ++slot) {
     const ReferenceImage& image = manifest_.images[texture.images[slot].value()];
-    frame.texture.push_back(image.id);
+    frame.texture.push_back(image.name);
     const auto* cached = static_cast<const CachedImage*>(texture.payloads[slot].get());
     if (cached == nullptr || cached->bgr.empty()) continue;
     refs.push_back(

@@ -62,7 +62,7 @@ struct ViewerFrame {
   // with empty slots counting worst.
   bool ideal = false;
   double mean_rank = 0;
-  std::vector<ImageId> texture;
+  std::vector<std::string> texture;  // the texture set, by image name (as the files are named)
   std::string method;  // what ran, and why (auto)
   int requests_in_flight = 0;
   uint64_t bytes_fetched = 0;  // by the viewer so far, images and depth maps

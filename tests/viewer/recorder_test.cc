@@ -35,7 +35,7 @@ ViewerFrame Frame(int index) {
   frame.ms = 10.25 + index;
   frame.ideal = index != 1;
   frame.mean_rank = 2;
-  frame.texture = {ImageId(3), ImageId(1), ImageId(2)};
+  frame.texture = {"ref_002.png", "ref_000.png", "ref_001.png"};
   frame.method = index == 2 ? "nearest: coincides with image 3, within 1e-9" : "epipolar";
   return frame;
 }
@@ -86,9 +86,9 @@ TEST(Recorder, WritesFramesVideoCsvSummaryAndPath) {
   ASSERT_TRUE(csv.ok());
   EXPECT_EQ(*csv,
             "frame,ms,ideal,mean_rank,method,texture\n"
-            "0,10.250,1,2.000,epipolar,3 1 2\n"
-            "1,11.250,0,2.000,epipolar,3 1 2\n"
-            "2,12.250,1,2.000,nearest,3 1 2\n");
+            "0,10.250,1,2.000,epipolar,ref_002.png ref_000.png ref_001.png\n"
+            "1,11.250,0,2.000,epipolar,ref_002.png ref_000.png ref_001.png\n"
+            "2,12.250,1,2.000,nearest,ref_002.png ref_000.png ref_001.png\n");
   auto json = ReadFile(options.out / "summary.json");
   ASSERT_TRUE(json.ok());
   EXPECT_EQ(*json, summary.ToJson());
