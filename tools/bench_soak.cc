@@ -84,11 +84,11 @@ struct Report {
   }
 };
 
-// The last lines of a log, for a crash report.
+// The end of a log, for a crash report.
 std::string Tail(const std::string& log) {
-  size_t start = log.size();
-  for (int lines = 0; lines < 4 && start > 0; ++lines) start = log.rfind('\n', start - 2) + 1;
-  return std::string(absl::StripAsciiWhitespace(log.substr(start == std::string::npos ? 0 : start)));
+  constexpr size_t kTail = 400;
+  return std::string(
+      absl::StripAsciiWhitespace(log.size() > kTail ? log.substr(log.size() - kTail) : log));
 }
 
 // The swarm's servers as child processes, each with its identity (--tls).
