@@ -287,4 +287,21 @@ absl::StatusOr<CertificateIdentity> IdentityFromPem(absl::string_view pem) {
   return identity;
 }
 
+absl::Status IssueSwarmIdentities(
+    const std::filesystem::path& dir,
+    const std::vector<std::pair<std::string, SwarmRole>>& members) {
+  if (!std::filesystem::exists(dir / "ca" / kCaKeyFile)) {
+    IBR_RETURN_IF_ERROR(CreateSwarmCa(dir / "ca"));
+  }
+  for (const auto& [name, role] : members) {
+    IssueOptions issue;
+    issue.ca = dir / "ca";
+    issue.role = role;
+    issue.name = name;
+    issue.out = dir / name;
+    IBR_RETURN_IF_ERROR(IssueIdentity(issue));
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace ibr

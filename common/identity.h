@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -55,6 +56,13 @@ struct IssueOptions {
 // name). Writes node.key (0600), node.crt and ca.crt into `out`, each
 // atomically.
 absl::Status IssueIdentity(const IssueOptions& options);
+
+// A whole swarm's identities for a test, a demo or a bench on one machine:
+// the CA in DIR/ca (created unless it is there: kept between runs) and each
+// member's key and certificate in DIR/NAME, as IssueIdentity writes them.
+absl::Status IssueSwarmIdentities(
+    const std::filesystem::path& dir,
+    const std::vector<std::pair<std::string, SwarmRole>>& members);
 
 // Name and role as a certificate's subject carries them (CN, OU).
 struct CertificateIdentity {

@@ -302,21 +302,12 @@ struct RssSeries {
 };
 
 absl::Status MakeIdentities(const fs::path& ids) {
-  IBR_RETURN_IF_ERROR(CreateSwarmCa(ids / "ca"));
   std::vector<std::pair<std::string, SwarmRole>> names = {{"tracker", SwarmRole::kTracker},
                                                           {"origin", SwarmRole::kOrigin},
                                                           {"viewer", SwarmRole::kViewer},
                                                           {"soak", SwarmRole::kViewer}};
   for (int k = 0; k < kShardPeers; ++k) names.emplace_back(PeerName(k), SwarmRole::kPeer);
-  for (const auto& [name, role] : names) {
-    IssueOptions issue;
-    issue.ca = ids / "ca";
-    issue.role = role;
-    issue.name = name;
-    issue.out = ids / name;
-    IBR_RETURN_IF_ERROR(IssueIdentity(issue));
-  }
-  return absl::OkStatus();
+  return IssueSwarmIdentities(ids, names);
 }
 
 struct Setup {

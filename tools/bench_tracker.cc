@@ -163,6 +163,7 @@ class Bench {
       *request.mutable_manifest() = manifest_;
       v1::PublishSceneResponse response;
       grpc::ClientContext context;
+      context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
       IBR_RETURN_IF_ERROR(
           Annotate(FromGrpc(stub->PublishScene(&context, request, &response)), "PublishScene"));
     }
@@ -170,6 +171,7 @@ class Bench {
       v1::AnnounceRequest request = AnnounceRequestOf(absl::StrCat("holder-", k));
       v1::AnnounceResponse response;
       grpc::ClientContext context;
+      context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
       IBR_RETURN_IF_ERROR(
           Annotate(FromGrpc(stub->Announce(&context, request, &response)), "Announce"));
     }

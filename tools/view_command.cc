@@ -441,20 +441,11 @@ absl::StatusOr<DemoScene> WriteDemoScene(const fs::path& out, int peers) {
 // The demo's identities (README, "Trust model"): a CA in OUT/tls/ca (kept
 // between runs) and a key and certificate per participant in OUT/tls/NAME.
 absl::Status WriteDemoIdentities(const fs::path& tls, int peers) {
-  if (!fs::exists(tls / "ca" / kCaKeyFile)) IBR_RETURN_IF_ERROR(CreateSwarmCa(tls / "ca"));
   std::vector<std::pair<std::string, SwarmRole>> names = {{"tracker", SwarmRole::kTracker},
                                                           {"origin", SwarmRole::kOrigin},
                                                           {"viewer", SwarmRole::kViewer}};
   for (int k = 0; k < peers; ++k) names.push_back({absl::StrCat("peer-", k), SwarmRole::kPeer});
-  for (const auto& [name, role] : names) {
-    IssueOptions issue;
-    issue.ca = tls / "ca";
-    issue.role = role;
-    issue.name = name;
-    issue.out = tls / name;
-    IBR_RETURN_IF_ERROR(IssueIdentity(issue));
-  }
-  return absl::OkStatus();
+  return IssueSwarmIdentities(tls, names);
 }
 
 // The demo's servers, as child processes of this one on loopback: a tracker,
