@@ -7,6 +7,7 @@ add_library(ibr_peer
   internal/source_choice.cc internal/source_choice.h
   peer_service.cc peer_service.h
   tracker_client.cc tracker_client.h
+  tracker_set.cc tracker_set.h
 )
 add_library(ibr::peer ALIAS ibr_peer)
 target_link_libraries(ibr_peer

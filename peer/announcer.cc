@@ -1,12 +1,12 @@
 #include "peer/announcer.h"
 
-#include <chrono>
-
 #include <glog/logging.h>
 
+#include <chrono>
+
 #include "absl/strings/str_cat.h"
-#include "proto/rpc.h"
 #include "common/status.h"
+#include "proto/rpc.h"
 #include "scene/manifest_proto.h"
 
 namespace ibr {
@@ -14,10 +14,6 @@ namespace {
 
 constexpr absl::Duration kCallDeadline = absl::Seconds(2);
 constexpr absl::Duration kRetryInterval = absl::Milliseconds(500);
-
-void SetDeadline(grpc::ClientContext& context, absl::Duration timeout) {
-  context.set_deadline(absl::ToChronoTime(absl::Now() + timeout));
-}
 
 }  // namespace
 
@@ -27,13 +23,12 @@ Announcer::Announcer(AnnouncerOptions options)
 absl::StatusOr<std::unique_ptr<Announcer>> Announcer::Start(AnnouncerOptions options) {
   std::unique_ptr<Announcer> announcer(new Announcer(std::move(options)));
   const AnnouncerOptions& o = announcer->options_;
-  auto channel = MakeChannel(o.tracker);
-  if (!channel->WaitForConnected(absl::ToChronoTime(absl::Now() + o.connect_timeout))) {
+  IBR_ASSIGN_OR_RETURN(announcer->trackers_, TrackerSet::Create(o.tracker));
+  if (!announcer->trackers_->WaitForAny(o.connect_timeout)) {
     return absl::UnavailableError(absl::StrCat("cannot reach the tracker at ", o.tracker,
                                                " within ",
                                                absl::FormatDuration(o.connect_timeout)));
   }
-  announcer->stub_ = v1::Tracker::NewStub(channel);
   // A peer started before its origin finds the scene unknown and may not
   // publish it itself: it waits for the origin, as long as for the tracker.
   const absl::Time give_up = absl::Now() + o.connect_timeout;
@@ -47,9 +42,9 @@ absl::StatusOr<std::unique_ptr<Announcer>> Announcer::Start(AnnouncerOptions opt
                         << absl::FormatDuration(o.connect_timeout) << " for it";
     absl::SleepFor(kRetryInterval);
   }
-  LOG(INFO) << "announced to the tracker at " << o.tracker << " as '" << o.peer_id << "' ("
-            << v1::Role_Name(o.role) << ") at " << o.address << "; renewing every "
-            << absl::FormatDuration(announcer->interval_);
+  LOG(INFO) << "announced to the tracker at " << announcer->trackers_->current() << " as '"
+            << o.peer_id << "' (" << v1::Role_Name(o.role) << ") at " << o.address
+            << "; renewing every " << absl::FormatDuration(announcer->interval_);
   announcer->thread_ = std::thread([a = announcer.get()] { a->Run(); });
   return announcer;
 }
@@ -66,11 +61,15 @@ absl::Status Announcer::AnnounceOnce() {
   request.set_load(options_.load ? options_.load() : 0);
   for (int attempt = 0; attempt < 2; ++attempt) {
     v1::AnnounceResponse response;
-    grpc::ClientContext context;
-    SetDeadline(context, kCallDeadline);
-    const grpc::Status status = stub_->Announce(&context, request, &response);
+    std::string tracker;
+    const grpc::Status status = trackers_->Invoke(
+        kCallDeadline,
+        [&](v1::Tracker::Stub& stub, grpc::ClientContext& context) {
+          return stub.Announce(&context, request, &response);
+        },
+        &tracker);
     VLOG(1) << "announced " << request.held_image_ids_size() << " images, load " << request.load()
-            << ", to " << options_.tracker << ": " << FromGrpc(status);
+            << ", to " << tracker << ": " << FromGrpc(status);
     if (status.ok()) {
       interval_ = absl::Milliseconds(std::max<uint32_t>(response.announce_interval_ms(), 100));
       return absl::OkStatus();
@@ -83,9 +82,11 @@ absl::Status Announcer::AnnounceOnce() {
     *publish.mutable_manifest() = ManifestToProto(options_.manifest);
     publish.set_scene_id(scene_id_);
     v1::PublishSceneResponse published;
-    grpc::ClientContext publish_context;
-    SetDeadline(publish_context, kCallDeadline);
-    if (grpc::Status s = stub_->PublishScene(&publish_context, publish, &published); !s.ok()) {
+    if (grpc::Status s = trackers_->Invoke(kCallDeadline,
+                                           [&](v1::Tracker::Stub& stub, grpc::ClientContext& c) {
+                                             return stub.PublishScene(&c, publish, &published);
+                                           });
+        !s.ok()) {
       if (s.error_code() == grpc::StatusCode::PERMISSION_DENIED &&
           options_.role != v1::ROLE_ORIGIN) {
         return absl::FailedPreconditionError(absl::StrCat(
@@ -103,8 +104,7 @@ void Announcer::Run() {
   absl::Duration wait = interval_;
   std::unique_lock lock(mutex_);
   while (!stopping_) {
-    wake_.wait_for(lock, absl::ToChronoMilliseconds(wait),
-                   [&] { return stopping_ || notified_; });
+    wake_.wait_for(lock, absl::ToChronoMilliseconds(wait), [&] { return stopping_ || notified_; });
     if (stopping_) break;
     notified_ = false;
     lock.unlock();
@@ -132,18 +132,23 @@ void Announcer::Stop() {
     wake_.notify_all();
   }
   if (thread_.joinable()) thread_.join();
-  if (stub_ == nullptr) return;
+  if (trackers_ == nullptr) return;
   v1::LeaveRequest request;
   request.set_scene_id(scene_id_);
   request.set_peer_id(options_.peer_id);
   v1::LeaveResponse response;
-  grpc::ClientContext context;
-  SetDeadline(context, absl::Seconds(1));
-  if (grpc::Status status = stub_->Leave(&context, request, &response); !status.ok()) {
+  std::string tracker;
+  if (grpc::Status status = trackers_->Invoke(
+          absl::Seconds(1),
+          [&](v1::Tracker::Stub& stub, grpc::ClientContext& context) {
+            return stub.Leave(&context, request, &response);
+          },
+          &tracker);
+      !status.ok()) {
     LOG(WARNING) << "leave at " << options_.tracker << " failed: " << status.error_message();
     return;
   }
-  LOG(INFO) << "left the tracker at " << options_.tracker;
+  LOG(INFO) << "left the tracker at " << tracker;
 }
 
 }  // namespace ibr

@@ -13,12 +13,13 @@
 #include "absl/time/time.h"
 #include "common/ids.h"
 #include "ibr/v1/tracker.grpc.pb.h"
+#include "peer/tracker_set.h"
 #include "scene/scene.h"
 
 namespace ibr {
 
 struct AnnouncerOptions {
-  std::string tracker;  // host:port
+  std::string tracker;  // host:port, or several comma-separated (TrackerSet: failover)
   SceneManifest manifest;
   std::string peer_id;
   std::string address;  // where this peer's service listens, as others reach it
@@ -36,7 +37,8 @@ class Announcer {
  public:
   // Publishes the scene if the tracker lacks it and announces once; an
   // unreachable tracker (within connect_timeout) is an UNAVAILABLE error that
-  // names its address. A peer that may not publish (under TLS only an origin
+  // names its address. With several trackers, every call fails over
+  // (TrackerSet): a lease is renewed at whichever answers. A peer that may not publish (under TLS only an origin
   // may) waits up to connect_timeout for the origin to, then fails
   // FAILED_PRECONDITION.
   static absl::StatusOr<std::unique_ptr<Announcer>> Start(AnnouncerOptions options);
@@ -52,7 +54,7 @@ class Announcer {
 
   const AnnouncerOptions options_;
   const std::string scene_id_;
-  std::unique_ptr<v1::Tracker::Stub> stub_;
+  std::unique_ptr<TrackerSet> trackers_;  // set by Start
   absl::Duration interval_ = absl::Seconds(3);  // Run thread only after Start
 
   std::mutex mutex_;

@@ -11,6 +11,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "common/sha256.h"
+#include "common/status.h"
 #include "peer/internal/source_choice.h"
 #include "proto/rpc.h"
 
@@ -28,6 +29,7 @@ double Smooth(double old_value, double sample) {
 
 absl::StatusOr<std::unique_ptr<GrpcFetcher>> GrpcFetcher::Create(GrpcFetcherOptions options) {
   if (options.tracker.empty()) return absl::InvalidArgumentError("fetcher: no tracker address");
+  IBR_ASSIGN_OR_RETURN(std::unique_ptr<TrackerSet> trackers, TrackerSet::Create(options.tracker));
   if (options.max_in_flight < 1 || options.max_attempts < 1 ||
       options.max_attempts_per_second < 1) {
     return absl::InvalidArgumentError(
@@ -44,13 +46,13 @@ absl::StatusOr<std::unique_ptr<GrpcFetcher>> GrpcFetcher::Create(GrpcFetcherOpti
       return ImagePayload(std::make_shared<const FetchedImage>(std::move(fetched)));
     };
   }
-  return std::unique_ptr<GrpcFetcher>(new GrpcFetcher(std::move(options)));
+  return std::unique_ptr<GrpcFetcher>(new GrpcFetcher(std::move(options), std::move(trackers)));
 }
 
-GrpcFetcher::GrpcFetcher(GrpcFetcherOptions options)
+GrpcFetcher::GrpcFetcher(GrpcFetcherOptions options, std::unique_ptr<TrackerSet> trackers)
     : options_(std::move(options)),
       scene_id_(SceneIdOf(options_.manifest)),
-      tracker_(v1::Tracker::NewStub(MakeChannel(options_.tracker))) {
+      trackers_(std::move(trackers)) {
   for (int i = 0; i < options_.max_in_flight; ++i) workers_.emplace_back([this] { Work(); });
 }
 
@@ -169,12 +171,16 @@ std::vector<GrpcFetcher::Candidate> GrpcFetcher::Holders(ImageId id, bool refres
     request.add_image_ids(image.id.value());
   }
   v1::LocateResponse response;
-  grpc::ClientContext context;
-  context.set_deadline(absl::ToChronoTime(absl::Now() + kControlDeadline));
-  const grpc::Status status = tracker_->Locate(&context, request, &response);
+  std::string tracker;
+  const grpc::Status status = trackers_->Invoke(
+      kControlDeadline,
+      [&](v1::Tracker::Stub& stub, grpc::ClientContext& context) {
+        return stub.Locate(&context, request, &response);
+      },
+      &tracker);
   std::lock_guard lock(mutex_);
   if (!status.ok()) {
-    LOG_EVERY_N(WARNING, 20) << "Locate at the tracker " << options_.tracker
+    LOG_EVERY_N(WARNING, 20) << "Locate at the tracker " << tracker
                              << " failed (using the last holder lists): " << status.error_message();
     return holders_[id];
   }
@@ -198,8 +204,8 @@ std::vector<GrpcFetcher::Candidate> GrpcFetcher::Holders(ImageId id, bool refres
     }
   }
   holders_time_ = absl::Now();
-  VLOG(1) << "Locate at the tracker " << options_.tracker << ": holders of "
-          << response.locations_size() << " images";
+  VLOG(1) << "Locate at the tracker " << tracker << ": holders of " << response.locations_size()
+          << " images";
   return holders_[id];
 }
 

@@ -18,6 +18,7 @@
 #include "buffer/buffer_service.h"
 #include "ibr/v1/peer.grpc.pb.h"
 #include "ibr/v1/tracker.grpc.pb.h"
+#include "peer/tracker_set.h"
 #include "peer/internal/source_choice.h"
 #include "scene/scene.h"
 
@@ -32,7 +33,7 @@ struct FetchedImage {
 };
 
 struct GrpcFetcherOptions {
-  std::string tracker;  // host:port
+  std::string tracker;  // host:port, or several comma-separated (TrackerSet: failover)
   SceneManifest manifest;
   std::string self_peer_id;  // never fetch from this peer (a viewer's own entry)
   int max_in_flight = 4;     // parallel streams
@@ -181,7 +182,7 @@ class GrpcFetcher : public Fetcher {
     uint64_t progress_total = 0;  // bytes of the whole job
   };
 
-  explicit GrpcFetcher(GrpcFetcherOptions options);
+  GrpcFetcher(GrpcFetcherOptions options, std::unique_ptr<TrackerSet> trackers);
   void Enqueue(std::shared_ptr<Job> job);
   void Work();
   // Fetches a job's image, then its depth map, and reports to the job.
@@ -236,7 +237,7 @@ class GrpcFetcher : public Fetcher {
 
   const GrpcFetcherOptions options_;
   const std::string scene_id_;
-  std::unique_ptr<v1::Tracker::Stub> tracker_;
+  const std::unique_ptr<TrackerSet> trackers_;
 
   mutable std::mutex mutex_;        // guards everything below
   std::condition_variable wake_;    // a job was queued, or the fetcher stops

@@ -7,9 +7,10 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
-#include "proto/rpc.h"
 #include "common/status.h"
 #include "ibr/v1/tracker.grpc.pb.h"
+#include "peer/tracker_set.h"
+#include "proto/rpc.h"
 #include "scene/manifest_proto.h"
 
 namespace ibr {
@@ -18,14 +19,17 @@ namespace {
 
 // A scene id is the SHA-256 of its manifest, 64 hex digits.
 constexpr size_t kSceneIdLength = 64;
+constexpr absl::Duration kCallDeadline = absl::Seconds(5);
 
 // The one scene id at the tracker that starts with `prefix`.
-absl::StatusOr<std::string> ResolveScenePrefix(v1::Tracker::Stub& stub, const std::string& tracker,
-                                               const std::string& prefix) {
+absl::StatusOr<std::string> ResolveScenePrefix(TrackerSet& trackers, const std::string& prefix) {
+  const std::string& tracker = trackers.list();
   v1::ListScenesResponse response;
-  grpc::ClientContext context;
-  context.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(5)));
-  if (grpc::Status status = stub.ListScenes(&context, v1::ListScenesRequest(), &response);
+  if (grpc::Status status = trackers.Invoke(kCallDeadline,
+                                            [&](v1::Tracker::Stub& stub, grpc::ClientContext& c) {
+                                              return stub.ListScenes(&c, v1::ListScenesRequest(),
+                                                                     &response);
+                                            });
       !status.ok()) {
     return Annotate(FromGrpc(status), absl::StrCat("tracker ", tracker));
   }
@@ -36,17 +40,14 @@ absl::StatusOr<std::string> ResolveScenePrefix(v1::Tracker::Stub& stub, const st
   if (matches.empty()) {
     return absl::NotFoundError(absl::StrCat("tracker ", tracker,
                                             " has no scene whose id starts with '", prefix,
-                                            "' (`ibr scenes --tracker ", tracker,
-                                            "` lists them)"));
+                                            "' (`ibr scenes --tracker ", tracker, "` lists them)"));
   }
   if (matches.size() > 1) {
     return absl::InvalidArgumentError(absl::StrCat(
         "scene id prefix '", prefix, "' is ambiguous at tracker ", tracker, ": ",
-        absl::StrJoin(matches, ", ",
-                      [](std::string* out, const v1::SceneListing* scene) {
-                        absl::StrAppend(out, scene->scene_id().substr(0, 16), "... ('",
-                                        scene->name(), "')");
-                      })));
+        absl::StrJoin(matches, ", ", [](std::string* out, const v1::SceneListing* scene) {
+          absl::StrAppend(out, scene->scene_id().substr(0, 16), "... ('", scene->name(), "')");
+        })));
   }
   return matches.front()->scene_id();
 }
@@ -55,7 +56,7 @@ absl::StatusOr<std::string> ResolveScenePrefix(v1::Tracker::Stub& stub, const st
 
 absl::StatusOr<std::pair<std::string, SceneManifest>> GetSceneFromTracker(
     const std::string& tracker, const std::string& scene_id, const std::string& scene_name) {
-  auto stub = v1::Tracker::NewStub(MakeChannel(tracker));
+  IBR_ASSIGN_OR_RETURN(std::unique_ptr<TrackerSet> trackers, TrackerSet::Create(tracker));
   v1::GetSceneRequest request;
   if (!scene_id.empty()) {
     const std::string id = absl::AsciiStrToLower(scene_id);
@@ -66,23 +67,25 @@ absl::StatusOr<std::pair<std::string, SceneManifest>> GetSceneFromTracker(
     if (id.size() == kSceneIdLength) {
       request.set_scene_id(id);
     } else {
-      IBR_ASSIGN_OR_RETURN(std::string full, ResolveScenePrefix(*stub, tracker, id));
+      IBR_ASSIGN_OR_RETURN(std::string full, ResolveScenePrefix(*trackers, id));
       request.set_scene_id(full);
     }
   } else {
     request.set_name(scene_name);
   }
   v1::GetSceneResponse response;
-  grpc::ClientContext context;
-  context.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(5)));
-  if (grpc::Status status = stub->GetScene(&context, request, &response); !status.ok()) {
+  if (grpc::Status status = trackers->Invoke(kCallDeadline,
+                                             [&](v1::Tracker::Stub& stub, grpc::ClientContext& c) {
+                                               return stub.GetScene(&c, request, &response);
+                                             });
+      !status.ok()) {
     return Annotate(FromGrpc(status), absl::StrCat("tracker ", tracker));
   }
   IBR_ASSIGN_OR_RETURN(SceneManifest manifest, ManifestFromProto(response.manifest()));
   const std::string id = SceneIdOf(manifest);
   if (id != response.scene_id()) {
-    return absl::DataLossError(absl::StrCat("tracker ", tracker, " sent a manifest hashing to ",
-                                            id, " for scene ", response.scene_id()));
+    return absl::DataLossError(absl::StrCat("tracker ", tracker, " sent a manifest hashing to ", id,
+                                            " for scene ", response.scene_id()));
   }
   return std::make_pair(id, std::move(manifest));
 }

@@ -23,6 +23,10 @@ constexpr int kStreamWindowBytes = 8 << 20;
 constexpr int kMaxFrameBytes = 1 << 20;
 constexpr int kKeepaliveMs = 20'000;
 constexpr int kKeepaliveTimeoutMs = 5'000;
+// gRPC's reconnect backoff grows to 120 s by default: a tracker or peer that
+// comes back (a restart, a failover target) would stay unused for minutes.
+// Capped here, a channel retries a lost server at least every 2 s.
+constexpr int kMaxReconnectBackoffMs = 2'000;
 
 TlsFiles* process_tls = nullptr;  // set once by UseTls, never freed
 bool require_client_cert = false;
@@ -137,6 +141,7 @@ std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address,
   args.SetMaxSendMessageSize(kMaxMessageBytes);
   args.SetInt(GRPC_ARG_KEEPALIVE_TIME_MS, kKeepaliveMs);
   args.SetInt(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, kKeepaliveTimeoutMs);
+  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, kMaxReconnectBackoffMs);
   args.SetInt(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, kStreamWindowBytes);
   args.SetInt(GRPC_ARG_HTTP2_MAX_FRAME_SIZE, kMaxFrameBytes);
   // A fresh channel per call site: channels with equal arguments would

@@ -77,7 +77,7 @@ add_test(NAME tools/install_test
 add_test(NAME tools/microbench_smoke COMMAND ibr_microbench --benchmark_min_time=0)
 
 # The swarm on loopback: real tracker and peer processes (the `ibr` binary).
-ibr_test(net swarm_test ibr_peer ibr_tracker)
+ibr_test(net swarm_test ibr_peer ibr_directory_stores)
 add_dependencies(net_swarm_test ibr)
 set_tests_properties(net/swarm_test PROPERTIES TIMEOUT 300)
 

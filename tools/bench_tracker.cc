@@ -1,5 +1,6 @@
 #include "tools/bench_tracker.h"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -7,12 +8,12 @@
 #include <cstdlib>
 #include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <thread>
 #include <utility>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
@@ -24,6 +25,7 @@
 #include "common/status.h"
 #include "ibr/v1/tracker.grpc.pb.h"
 #include "proto/rpc.h"
+#include "scene/io/shard.h"
 #include "scene/io/synth.h"
 #include "scene/manifest_proto.h"
 #include "scene/scene.h"
@@ -106,7 +108,7 @@ absl::StatusOr<Row> ParseGhzReport(const fs::path& path, Row row) {
 // redis-server on a unix socket in `dir`, no persistence, on the servers'
 // core; NOT_FOUND where it is not installed.
 absl::StatusOr<std::unique_ptr<ChildProcess>> StartRedis(const fs::path& dir,
-                                                          const fs::path& logs) {
+                                                         const fs::path& logs) {
   const char* binary = "/usr/bin/redis-server";
   if (access(binary, X_OK) != 0) {
     return absl::NotFoundError("redis-server is not installed (tools/install-deps.sh)");
@@ -151,9 +153,9 @@ class Bench {
   absl::StatusOr<std::string> StartTracker(const std::string& name,
                                            const std::string& store = "memory") {
     std::vector<std::string> args = PinTo(0);
-    args.insert(args.end(), {fs::read_symlink("/proc/self/exe").string(), "tracker", "--listen",
-                             "127.0.0.1:0", "--announces-per-second", "1e9", "--lease-ttl-ms",
-                             "600000", "--store", store});
+    args.insert(args.end(),
+                {fs::read_symlink("/proc/self/exe").string(), "tracker", "--listen", "127.0.0.1:0",
+                 "--announces-per-second", "1e9", "--lease-ttl-ms", "600000", "--store", store});
     IBR_ASSIGN_OR_RETURN(ServerProcess server, StartServerProcess(args, logs_, name, 20));
     trackers_.push_back(std::move(server.process));
     const std::string address = absl::StrCat("127.0.0.1:", server.port);
@@ -212,7 +214,8 @@ class Bench {
     Row total = row;
     for (int i = 0; i < n; ++i) {
       IBR_RETURN_IF_ERROR(Finished(*runs[i], row.rpc));
-      IBR_ASSIGN_OR_RETURN(Row one, ParseGhzReport(logs_ / absl::StrCat(name, "-", i, ".json"), row));
+      IBR_ASSIGN_OR_RETURN(Row one,
+                           ParseGhzReport(logs_ / absl::StrCat(name, "-", i, ".json"), row));
       total.rps += one.rps;
       total.p50_ms = std::max(total.p50_ms, one.p50_ms);
       total.p99_ms = std::max(total.p99_ms, one.p99_ms);
@@ -241,8 +244,8 @@ class Bench {
     args.insert(args.end(),
                 {ghz_, "--insecure", "--call", "ibr.v1.Tracker." + rpc, "-d", data, "-c",
                  absl::StrCat(std::max(1, options_.concurrency / share)), "--connections",
-                 absl::StrCat(std::max(1, options_.connections / share)), "--format", "json",
-                 "-o", (logs_ / (name + ".json")).string()});
+                 absl::StrCat(std::max(1, options_.connections / share)), "--format", "json", "-o",
+                 (logs_ / (name + ".json")).string()});
     args.insert(args.end(), bound.begin(), bound.end());
     args.push_back(address);
     return std::make_unique<ChildProcess>(args, logs_ / (name + ".log"));
@@ -273,8 +276,7 @@ std::string Csv(const std::vector<Row>& rows) {
   return csv;
 }
 
-std::string Summary(const TrackerBenchOptions& options, const std::vector<Row>& rows,
-                    bool pinned) {
+std::string Summary(const TrackerBenchOptions& options, const std::vector<Row>& rows, bool pinned) {
   std::string md = absl::StrFormat(
       "# ibr bench tracker\n\n"
       "ghz against `ibr tracker` on loopback (dev mode, no TLS), in memory and on one Redis "
@@ -290,8 +292,8 @@ std::string Summary(const TrackerBenchOptions& options, const std::vector<Row>& 
              : "tracker and ghz unpinned (one core, or no taskset)",
       kHolders + 1);
   for (const Row& r : rows) {
-    absl::StrAppendFormat(&md, "| %s | %d | %s | %.0f | %.2f | %.2f | %d |\n", r.store,
-                          r.trackers, r.rpc, r.rps, r.p50_ms, r.p99_ms, r.errors);
+    absl::StrAppendFormat(&md, "| %s | %d | %s | %.0f | %.2f | %.2f | %d |\n", r.store, r.trackers,
+                          r.rpc, r.rps, r.p50_ms, r.p99_ms, r.errors);
   }
   if (options.quick) {
     md += "\n--quick: a smoke test; its rates are not measurements.\n";
@@ -306,9 +308,9 @@ std::string Summary(const TrackerBenchOptions& options, const std::vector<Row>& 
   const auto verdict = [](bool met) { return met ? "met" : "NOT met"; };
   md += "\nTargets (Announce):\n";
   if (const Row* memory = find("memory", 1)) {
-    absl::StrAppendFormat(&md, "- in memory >= 50000 calls/s with p99 < 5 ms: %.0f/s, p99 %.2f ms, %s.\n",
-                          memory->rps, memory->p99_ms,
-                          verdict(memory->rps >= 50000 && memory->p99_ms < 5));
+    absl::StrAppendFormat(
+        &md, "- in memory >= 50000 calls/s with p99 < 5 ms: %.0f/s, p99 %.2f ms, %s.\n",
+        memory->rps, memory->p99_ms, verdict(memory->rps >= 50000 && memory->p99_ms < 5));
     if (const Row* redis = find("redis", 1)) {
       absl::StrAppendFormat(&md, "- Redis >= 40%% of in memory: %.0f%%, %s.\n",
                             100 * redis->rps / memory->rps,
@@ -319,9 +321,108 @@ std::string Summary(const TrackerBenchOptions& options, const std::vector<Row>& 
       }
     }
   }
-  md += "\nThe servers (trackers and Redis) share one core and ghz has the other: two trackers "
-        "on one Redis can add only what the Redis and the core leave.\n";
+  md +=
+      "\nThe servers (trackers and Redis) share one core and ghz has the other: two trackers "
+      "on one Redis can add only what the Redis and the core leave.\n";
   return md;
+}
+
+// ---- Failover: a viewer through the loss of one of two trackers --------------
+
+struct Failover {
+  double steady_ideal = 0;    // share of frames with the ideal texture set, both trackers up
+  double failover_ideal = 0;  // the same walk, the first tracker killed a third of the way in
+  int frames = 0;
+  double kill_at_s = 0;
+  bool failed_over = false;  // the viewer's log says a call went to the second tracker
+};
+
+// The ideal_share of an `ibr view` summary.json.
+absl::StatusOr<double> IdealShareOf(const fs::path& summary) {
+  IBR_ASSIGN_OR_RETURN(std::string text, ReadFile(summary));
+  const nlohmann::json json = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (json.is_discarded() || !json.contains("ideal_share")) {
+    return absl::DataLossError(absl::StrCat(summary.string(), ": no ideal_share"));
+  }
+  return json["ideal_share"].get<double>();
+}
+
+// Two trackers on one Redis, an origin and two shard peers given both, and
+// `ibr view --tracker A,B` flying the seed walk at 10 frames per second twice:
+// once with both trackers up, once with the first SIGKILLed a third of the way
+// in. Dev mode on loopback; the trackers ask for an announce every 500 ms.
+absl::StatusOr<Failover> MeasureFailover(const std::string& store, const fs::path& work,
+                                         const fs::path& logs, bool quick) {
+  std::cerr << "bench tracker: failover, two trackers on one Redis and a viewer\n";
+  const std::string ibr = fs::read_symlink("/proc/self/exe").string();
+  SynthOptions synth;
+  synth.preset = "corridor";
+  synth.width = 160;
+  synth.height = 120;
+  synth.supersample = 1;
+  synth.out = work / "failover-scene";
+  IBR_RETURN_IF_ERROR(WriteSynthScene(synth).status());
+  ShardOptions shard;
+  shard.scene = synth.out;
+  shard.peers = 2;
+  shard.out = work / "failover-shards";
+  IBR_RETURN_IF_ERROR(WriteShards(shard).status());
+  IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(synth.out));
+  const std::string scene_id = SceneIdOf(scene.manifest);  // its name is the rows' scene's too
+
+  std::vector<std::unique_ptr<ChildProcess>> trackers, peers;
+  std::vector<std::string> addresses;
+  for (int i = 0; i < 2; ++i) {
+    IBR_ASSIGN_OR_RETURN(
+        ServerProcess server,
+        StartServerProcess({ibr, "tracker", "--listen", "127.0.0.1:0", "--store", store,
+                            "--announce-interval-ms", "500", "--lease-ttl-ms", "2000"},
+                           logs, absl::StrCat("failover-tracker-", i), 20));
+    trackers.push_back(std::move(server.process));
+    addresses.push_back(absl::StrCat("127.0.0.1:", server.port));
+  }
+  const std::string list = absl::StrJoin(addresses, ",");
+  const auto start_peer = [&](const std::string& id, const fs::path& scene,
+                              std::vector<std::string> extra) -> absl::Status {
+    std::vector<std::string> args = {ibr,        "peer",         "--tracker", list,
+                                     "--scene",  scene.string(), "--peer-id", id,
+                                     "--listen", "127.0.0.1:0"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    IBR_ASSIGN_OR_RETURN(ServerProcess server,
+                         StartServerProcess(args, logs, "failover-" + id, 20));
+    peers.push_back(std::move(server.process));
+    return absl::OkStatus();
+  };
+  IBR_RETURN_IF_ERROR(start_peer("origin", synth.out, {"--origin"}));
+  for (int k = 0; k < shard.peers; ++k) {
+    IBR_RETURN_IF_ERROR(
+        start_peer(absl::StrCat("peer-", k), shard.out / absl::StrCat("shard-", k), {}));
+  }
+
+  Failover result;
+  result.frames = quick ? 30 : 100;
+  result.kill_at_s = result.frames / 10.0 / 3;
+  const auto fly = [&](const std::string& name, bool kill) -> absl::StatusOr<double> {
+    const fs::path out = work / name;
+    ChildProcess viewer(
+        {ibr, "view", "--tracker", list, "--scene-id", scene_id, "--walk", "seed", "--frames",
+         absl::StrCat(result.frames), "--fps", "10", "--width", "160", "--out", out.string()},
+        logs / (name + ".log"));
+    if (kill) {
+      std::this_thread::sleep_for(std::chrono::duration<double>(result.kill_at_s));
+      trackers.front()->Signal(SIGKILL);
+    }
+    const int code = viewer.Wait(120);
+    if (kill) result.failed_over = absl::StrContains(viewer.log(), "did not answer; using");
+    if (code != 0) {
+      return absl::InternalError(absl::StrCat(
+          "ibr view (", name, ") ", code < 0 ? "did not end" : "failed", ": ", viewer.log()));
+    }
+    return IdealShareOf(out / "summary.json");
+  };
+  IBR_ASSIGN_OR_RETURN(result.steady_ideal, fly("failover-view-steady", false));
+  IBR_ASSIGN_OR_RETURN(result.failover_ideal, fly("failover-view-killed", true));
+  return result;
 }
 
 }  // namespace
@@ -343,8 +444,8 @@ absl::Status RunTrackerBench(const TrackerBenchOptions& options) {
   const auto measure = [&](const std::vector<std::string>& trackers,
                            const std::string& store) -> absl::Status {
     for (const char* rpc : {"Announce", "Locate"}) {
-      std::cerr << absl::StrFormat("bench tracker: %s, %d tracker(s), %s\n", store,
-                                   trackers.size(), rpc);
+      std::cerr << absl::StrFormat("bench tracker: %s, %d tracker(s), %s\n", store, trackers.size(),
+                                   rpc);
       Row row{.store = store, .trackers = static_cast<int>(trackers.size()), .rpc = rpc};
       IBR_ASSIGN_OR_RETURN(row, bench.Measure(trackers, row));
       rows.push_back(row);
@@ -354,6 +455,7 @@ absl::Status RunTrackerBench(const TrackerBenchOptions& options) {
   IBR_ASSIGN_OR_RETURN(const std::string memory, bench.StartTracker("tracker-memory"));
   IBR_RETURN_IF_ERROR(measure({memory}, "memory"));
   std::string redis_note;
+  std::optional<Failover> failover;
   absl::StatusOr<std::unique_ptr<ChildProcess>> redis = StartRedis(out / "work", out / "logs");
   if (redis.ok()) {
     const std::string store = "unix://" + (out / "work" / "redis.sock").string();
@@ -361,6 +463,9 @@ absl::Status RunTrackerBench(const TrackerBenchOptions& options) {
     IBR_RETURN_IF_ERROR(measure({first}, "redis"));
     IBR_ASSIGN_OR_RETURN(const std::string second, bench.StartTracker("tracker-redis-1", store));
     IBR_RETURN_IF_ERROR(measure({first, second}, "redis"));
+    // On a database of its own: the rows' scene and leases stay out of it.
+    IBR_ASSIGN_OR_RETURN(failover,
+                         MeasureFailover(store, out / "work", out / "logs", options.quick));
   } else {
     redis_note = std::string(redis.status().message());
     std::cerr << "bench tracker: no Redis rows: " << redis_note << "\n";
@@ -390,6 +495,31 @@ absl::Status RunTrackerBench(const TrackerBenchOptions& options) {
   }
   IBR_RETURN_IF_ERROR(WriteBarChart(out / "tracker.png", chart));
   std::string md = Summary(options, rows, !PinTo(0).empty());
+  if (failover) {
+    const double drop = 100 * (failover->steady_ideal - failover->failover_ideal);
+    const char* verdict = options.quick ? "--quick: not a measurement"
+                          : !failover->failed_over
+                              ? "not measured: the viewer asked no tracker after the kill"
+                          : drop <= 2 ? "met"
+                                      : "NOT met";
+    absl::StrAppendFormat(
+        &md,
+        "\nFailover: `ibr view --tracker A,B` (two trackers on one Redis, an origin and 2 shard "
+        "peers given both) flies the seed walk of %d frames at 10 frames/s twice; the second "
+        "time the first tracker is SIGKILLed %.1f s in%s. Frames with the ideal texture set: "
+        "%.1f%% with both up, %.1f%% through the loss: %+.1f points (target: a drop of at most "
+        "2), %s.\n",
+        failover->frames, failover->kill_at_s,
+        failover->failed_over ? " (the viewer's log shows its calls going to the second)" : "",
+        100 * failover->steady_ideal, 100 * failover->failover_ideal, -drop + 0.0, verdict);
+    IBR_RETURN_IF_ERROR(WriteFileAtomic(
+        out / "failover.csv",
+        absl::StrFormat(
+            "frames,kill_at_s,steady_ideal_share,failover_ideal_share,failed_over\n"
+            "%d,%.2f,%.4f,%.4f,%d\n",
+            failover->frames, failover->kill_at_s, failover->steady_ideal,
+            failover->failover_ideal, failover->failed_over)));
+  }
   if (!redis_note.empty()) md += "\nNo Redis rows: " + redis_note + "\n";
   IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "summary.md", md));
   std::error_code ignored;

@@ -1,12 +1,11 @@
 #ifndef IBR_TOOLS_COMMANDS_H_
 #define IBR_TOOLS_COMMANDS_H_
 
+#include <CLI/CLI.hpp>
 #include <filesystem>
 #include <functional>
 #include <iostream>
 #include <string>
-
-#include <CLI/CLI.hpp>
 
 #include "absl/status/status.h"
 #include "common/output_dir.h"
@@ -45,6 +44,12 @@ inline absl::Status WriteOutputDir(
   std::cout << "ibr " << command << ": results in " << out.string() << "\n";
   return absl::OkStatus();
 }
+
+// The help of every --tracker flag: one meaning across commands.
+inline constexpr const char* kTrackerFlagHelp =
+    "Tracker address, host:port; several, comma-separated (A,B), are tried in turn: trackers "
+    "that share one --store redis://... give the same answers, and a client fails over to the "
+    "next when one does not answer";
 
 // The --force flag of a command that writes an --out directory.
 inline void AddForceFlag(CLI::App* cmd, bool* force) {

@@ -28,6 +28,7 @@
 #include "peer/grpc_fetcher.h"
 #include "peer/image_store.h"
 #include "peer/tracker_client.h"
+#include "peer/tracker_set.h"
 #include "peer/peer_service.h"
 #include "scene/manifest_proto.h"
 #include "tools/commands.h"
@@ -292,7 +293,7 @@ void AddPeerCommand(CLI::App& app) {
   cmd->add_option("--advertise", flags->advertise,
                   "Host others reach this peer at (default: the listen host, or 127.0.0.1 for "
                   "a wildcard)");
-  cmd->add_option("--tracker", flags->tracker, "Tracker address, host:port")
+  cmd->add_option("--tracker", flags->tracker, kTrackerFlagHelp)
       ->capture_default_str();
   cmd->add_option("--scene", flags->scene, "Scene directory (or shard) to serve")->required();
   cmd->add_flag("--origin", flags->origin,
@@ -411,7 +412,7 @@ void AddFetchCommand(CLI::App& app) {
       "debugging and scripts): writes each image, verified against the manifest's SHA-256,\n"
       "into --out under its name; prints bytes, streams, failures per source. Exits non-zero\n"
       "if any image could not be fetched intact.");
-  cmd->add_option("--tracker", flags->tracker, "Tracker address, host:port")
+  cmd->add_option("--tracker", flags->tracker, kTrackerFlagHelp)
       ->capture_default_str();
   cmd->add_option("--scene-id", flags->scene_id,
                   "Scene id (`ibr scene info`, `ibr scenes` print it), or a unique prefix of it");
@@ -489,11 +490,13 @@ struct ScenesFlags {
 };
 
 absl::Status RunScenes(const ScenesFlags& flags) {
-  auto stub = v1::Tracker::NewStub(MakeChannel(flags.tracker));
-  grpc::ClientContext context;
-  context.set_deadline(absl::ToChronoTime(absl::Now() + absl::Milliseconds(flags.timeout_ms)));
+  IBR_ASSIGN_OR_RETURN(std::unique_ptr<TrackerSet> trackers, TrackerSet::Create(flags.tracker));
   v1::ListScenesResponse response;
-  const grpc::Status status = stub->ListScenes(&context, v1::ListScenesRequest(), &response);
+  const grpc::Status status =
+      trackers->Invoke(absl::Milliseconds(flags.timeout_ms),
+                       [&](v1::Tracker::Stub& stub, grpc::ClientContext& context) {
+                         return stub.ListScenes(&context, v1::ListScenesRequest(), &response);
+                       });
   if (!status.ok()) {
     return Annotate(FromGrpc(status), absl::StrCat("ListScenes at the tracker ", flags.tracker));
   }
@@ -513,7 +516,7 @@ void AddScenesCommand(CLI::App& app) {
   auto flags = std::make_shared<ScenesFlags>();
   CLI::App* cmd = app.add_subcommand(
       "scenes", "List the scenes a tracker knows: id, name, images and live peers.");
-  cmd->add_option("--tracker", flags->tracker, "Tracker address, host:port")
+  cmd->add_option("--tracker", flags->tracker, kTrackerFlagHelp)
       ->capture_default_str();
   cmd->add_option("--timeout-ms", flags->timeout_ms, "Deadline of the call")->capture_default_str();
   cmd->callback([flags] { Finish(RunScenes(*flags)); });

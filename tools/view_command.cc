@@ -366,7 +366,7 @@ void AddViewCommand(CLI::App& app) {
       "overlay's slider set the resolution, Esc ends; it writes OUT/summary.json.\n"
       "Camera path file: one `qw qx qy qz tx ty tz` (cam_from_world) per line, '#' comments;\n"
       "or a COLMAP text model directory / images.txt.");
-  cmd->add_option("--tracker", flags->tracker, "Tracker address, host:port")->capture_default_str();
+  cmd->add_option("--tracker", flags->tracker, kTrackerFlagHelp)->capture_default_str();
   cmd->add_option("--scene-id", flags->scene_id, "Scene id, or a unique prefix of it");
   cmd->add_option("--scene-name", flags->scene_name, "Scene name, if unique at the tracker");
   cmd->add_option("--path", flags->path, "Camera path file (format above)");

@@ -2,6 +2,9 @@
 // processes on loopback, and the fetcher in this process, with faults; over
 // mutual TLS, each process with its identity of one swarm CA (README, "Trust
 // model"); this process is the peer "tester".
+#include <glog/logging.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 
 #include <algorithm>
@@ -13,22 +16,19 @@
 #include <thread>
 #include <vector>
 
-#include <glog/logging.h>
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include "absl/strings/str_cat.h"
-#include "proto/rpc.h"
+#include "buffer/buffer_service.h"
 #include "common/fs.h"
 #include "common/process.h"
 #include "common/sha256.h"
 #include "ibr/v1/peer.grpc.pb.h"
 #include "ibr/v1/tracker.grpc.pb.h"
-#include "buffer/buffer_service.h"
 #include "peer/grpc_fetcher.h"
+#include "proto/rpc.h"
 #include "scene/manifest_proto.h"
 #include "scene/ranking.h"
 #include "scene/scene.h"
+#include "tests/support/directory_stores.h"
 #include "tests/support/test_support.h"
 
 namespace ibr {
@@ -40,7 +40,6 @@ using ::ibr::testing::IbrBinary;
 using ::ibr::testing::RunCommand;
 using ::ibr::testing::TempDir;
 
-
 using Fetched = FetchedImage;
 
 // One scene for the whole suite: the corridor at 320x240 (16 references of
@@ -51,14 +50,15 @@ class SwarmTest : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = new TempDir();
     const std::string ibr = IbrBinary();
-    ASSERT_EQ(RunCommand(absl::StrCat(ibr, " scene synth --preset corridor --width 320 "
+    ASSERT_EQ(RunCommand(absl::StrCat(ibr,
+                                      " scene synth --preset corridor --width 320 "
                                       "--height 240 --supersample 1 --out ",
                                       (dir_->path() / "scene").string()))
                   .exit_code,
               0);
-    ASSERT_EQ(RunCommand(absl::StrCat(ibr, " scene depth ", (dir_->path() / "scene").string()))
-                  .exit_code,
-              0);
+    ASSERT_EQ(
+        RunCommand(absl::StrCat(ibr, " scene depth ", (dir_->path() / "scene").string())).exit_code,
+        0);
     ASSERT_EQ(RunCommand(absl::StrCat(ibr, " scene shard ", (dir_->path() / "scene").string(),
                                       " --peers 3 --replication 2 --out ",
                                       (dir_->path() / "shards").string()))
@@ -99,23 +99,34 @@ class SwarmTest : public ::testing::Test {
 
   fs::path Work(const std::string& name) const { return work_.path() / name; }
 
-  void StartTracker(int port = 0) {
-    auto server = StartServerProcess(
-        {IbrBinary(), "--tls", Id("tracker").string(), "tracker", "--listen",
-         absl::StrCat("127.0.0.1:", port),
-         "--announce-interval-ms", "200", "--lease-ttl-ms", "1500"},
-        work_.path(), absl::StrCat("tracker-", ++trackers_), 10);
+  // `extra`: more `ibr tracker` flags (--store).
+  void StartTracker(int port = 0, std::vector<std::string> extra = {}) {
+    std::vector<std::string> argv = {IbrBinary(),
+                                     "--tls",
+                                     Id("tracker").string(),
+                                     "tracker",
+                                     "--listen",
+                                     absl::StrCat("127.0.0.1:", port),
+                                     "--announce-interval-ms",
+                                     "200",
+                                     "--lease-ttl-ms",
+                                     "1500"};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    auto server = StartServerProcess(argv, work_.path(), absl::StrCat("tracker-", ++trackers_), 10);
     ASSERT_TRUE(server.ok()) << server.status();
     tracker_ = std::move(server->process);
     tracker_port_ = server->port;
   }
-  std::string tracker() const { return absl::StrCat("127.0.0.1:", tracker_port_); }
+  // What peers and fetchers are given: the last tracker, or tracker_list_.
+  std::string tracker() const {
+    return tracker_list_.empty() ? absl::StrCat("127.0.0.1:", tracker_port_) : tracker_list_;
+  }
 
   // `verbose`: `ibr -v peer`, which logs every request.
   ChildProcess& StartPeer(const std::string& id, const fs::path& scene,
                           std::vector<std::string> extra = {}, bool verbose = false) {
-    std::vector<std::string> argv = {IbrBinary(), "--tls",  Id(id).string(), "peer",
-                                     "--tracker", tracker(), "--scene", scene.string(),
+    std::vector<std::string> argv = {IbrBinary(), "--tls",   Id(id).string(), "peer",
+                                     "--tracker", tracker(), "--scene",       scene.string(),
                                      "--peer-id", id};
     if (verbose) argv.insert(argv.begin() + 1, "-v");  // before --tls DIR
     argv.insert(argv.end(), extra.begin(), extra.end());
@@ -192,6 +203,7 @@ class SwarmTest : public ::testing::Test {
   std::vector<std::unique_ptr<ChildProcess>> peers_;
   int tracker_port_ = 0;
   int trackers_ = 0;
+  std::string tracker_list_;  // "A,B" when a test runs several trackers
 
   static TempDir* dir_;
   static SceneManifest* manifest_;
@@ -237,8 +249,7 @@ TEST_F(SwarmTest, WalkGetsTheIdealSetAtEveryStepWithIntactBytesMostlyFromPeers) 
       for (size_t k = 0; k < texture->images.size(); ++k) {
         const auto* fetched = static_cast<const FetchedImage*>(texture->payloads[k].get());
         ASSERT_NE(fetched, nullptr);
-        EXPECT_EQ(Sha256Hex(*fetched->image),
-                  manifest().images[texture->images[k].value()].sha256);
+        EXPECT_EQ(Sha256Hex(*fetched->image), manifest().images[texture->images[k].value()].sha256);
       }
       (*service)->Rendered();
       ++steps;
@@ -344,23 +355,69 @@ TEST_F(SwarmTest, PeersRepublishAndReannounceToARestartedTracker) {
   ExpectAllIntact(fetcher->FetchAll(all), all);
 }
 
+// Two trackers on one Redis, and every server and client given both: the
+// first is killed; the leases are renewed at the second, so after twice their
+// TTL the whole scene still arrives, from the shard peers, and the CLI's
+// calls fail over too.
+TEST_F(SwarmTest, TwoTrackersOnOneRedisRideOutTheLossOfEither) {
+  if (::ibr::testing::RedisServer::Binary().empty()) {
+    GTEST_SKIP() << "redis-server is not installed (tools/install-deps.sh installs it)";
+  }
+  ::ibr::testing::RedisServer redis;
+  StartTracker(0, {"--store", redis.store()});
+  std::unique_ptr<ChildProcess> first = std::move(tracker_);
+  const std::string first_address = absl::StrCat("127.0.0.1:", tracker_port_);
+  StartTracker(0, {"--store", redis.store()});
+  std::unique_ptr<ChildProcess> second = std::move(tracker_);
+  const std::string second_address = absl::StrCat("127.0.0.1:", tracker_port_);
+  tracker_list_ = absl::StrCat(first_address, ",", second_address);
+  StartOrigin();
+  StartShardPeers();
+  const std::vector<int> all = AllImages();
+  ExpectAllIntact(MakeFetcher()->FetchAll(all), all);
+
+  first->Signal(SIGKILL);
+  first->Wait(5);
+  std::this_thread::sleep_for(std::chrono::milliseconds(3000));  // 2 lease TTLs
+  std::unique_ptr<GrpcFetcher> fetcher = MakeFetcher();
+  ExpectAllIntact(fetcher->FetchAll(all), all);
+  const FetcherStats stats = fetcher->stats();
+  Report("first tracker killed", stats);
+  uint64_t from_peers = 0;
+  for (const SourceStats& source : stats.sources) {
+    if (!source.origin) from_peers += source.bytes;
+  }
+  EXPECT_GT(from_peers, 0u) << "the shard peers' leases lapsed: they did not fail over";
+  const ::ibr::testing::CommandResult scenes = RunCommand(
+      absl::StrCat(IbrBinary(), Tls("viewer"), " scenes --tracker ", tracker_list_, " 2>&1"));
+  EXPECT_EQ(scenes.exit_code, 0) << scenes.output;
+  EXPECT_THAT(scenes.output, ::testing::HasSubstr(manifest().name));
+
+  // The first back (on its port), the second killed: back to the first.
+  StartTracker(std::stoi(first_address.substr(first_address.rfind(':') + 1)),
+               {"--store", redis.store()});
+  second->Signal(SIGKILL);
+  std::this_thread::sleep_for(std::chrono::milliseconds(3000));
+  ExpectAllIntact(MakeFetcher()->FetchAll(all), all);
+}
+
 TEST_F(SwarmTest, PeerStartedBeforeItsOriginWaitsForItThenServes) {
   StartTracker();
   // Under TLS only the origin may publish: alone, a peer gives up after
   // --tracker-wait-s and says why.
-  ChildProcess lonely({IbrBinary(), "--tls", Id("peer-1").string(), "peer", "--tracker", tracker(),
-                       "--scene", Shard(1).string(), "--peer-id", "peer-1", "--tracker-wait-s",
-                       "1"},
-                      Work("lonely.log"));
+  ChildProcess lonely(
+      {IbrBinary(), "--tls", Id("peer-1").string(), "peer", "--tracker", tracker(), "--scene",
+       Shard(1).string(), "--peer-id", "peer-1", "--tracker-wait-s", "1"},
+      Work("lonely.log"));
   EXPECT_NE(lonely.Wait(15), 0) << lonely.log();
   EXPECT_THAT(lonely.log(), ::testing::HasSubstr("only its origin may publish it"));
 
   // Started first, it waits; the origin comes up; it announces and serves.
   const fs::path port_file = Work("early.port");
-  ChildProcess early({IbrBinary(), "--tls", Id("peer-0").string(), "peer", "--tracker", tracker(),
-                      "--scene", Shard(0).string(), "--peer-id", "peer-0", "--port-file",
-                      port_file.string()},
-                     Work("early.log"));
+  ChildProcess early(
+      {IbrBinary(), "--tls", Id("peer-0").string(), "peer", "--tracker", tracker(), "--scene",
+       Shard(0).string(), "--peer-id", "peer-0", "--port-file", port_file.string()},
+      Work("early.log"));
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   ASSERT_TRUE(early.running()) << early.log();
   EXPECT_FALSE(fs::exists(port_file)) << "announced before the scene was published";
@@ -417,8 +474,8 @@ TEST_F(SwarmTest, ReplicateFetchesWhatAPeerLacksAndTheTrackerThenListsIt) {
   for (const ReferenceImage& image : manifest().images) {
     if (std::find(present.begin(), present.end(), image.id) == present.end()) missing = image.id;
   }
-  auto peer = v1::Peer::NewStub(MakeChannel(
-      absl::StrCat("127.0.0.1:", std::stoi(WaitForFile(Work("peer-0.port"), 1)))));
+  auto peer = v1::Peer::NewStub(
+      MakeChannel(absl::StrCat("127.0.0.1:", std::stoi(WaitForFile(Work("peer-0.port"), 1)))));
   v1::ReplicateRequest request;
   request.set_scene_id(SceneIdOf(manifest()));
   request.add_image_ids(missing.value());
@@ -480,8 +537,8 @@ TEST_F(SwarmTest, MissingOrCorruptDepthMapsLeaveTheirImagesUsable) {
   EXPECT_EQ(stats.depth_missed, 2);
   origin.Signal(SIGTERM);
   ASSERT_EQ(origin.Wait(10), 0) << origin.log();
-  EXPECT_THAT(origin.log(), ::testing::HasSubstr(absl::StrCat(
-                                DepthMapName(lacking.id), " (scene.json images[0]")));
+  EXPECT_THAT(origin.log(), ::testing::HasSubstr(
+                                absl::StrCat(DepthMapName(lacking.id), " (scene.json images[0]")));
   EXPECT_THAT(origin.log(), ::testing::HasSubstr("depth map is missing"));
   EXPECT_THAT(origin.log(), ::testing::HasSubstr(".depth.byte_size: manifest says"));
 }
@@ -578,16 +635,15 @@ TEST_F(SwarmTest, FetchCommandWritesVerifiedFilesAndFailsWhenAnImageIsNowhere) {
 
 TEST_F(SwarmTest, BadFlagsAndAnUnreachableTrackerAreReportedClearly) {
   const std::string ibr = IbrBinary();
-  auto bad = RunCommand(absl::StrCat(ibr, " peer --scene ", Scene().string(),
-                                     " --fault-drop 1.5"));
+  auto bad = RunCommand(absl::StrCat(ibr, " peer --scene ", Scene().string(), " --fault-drop 1.5"));
   EXPECT_NE(bad.exit_code, 0);
   EXPECT_THAT(bad.output, ::testing::HasSubstr("--fault-drop: 1.5 is not in [0, 1]"));
   auto unreachable = RunCommand(absl::StrCat(ibr, " peer --scene ", Scene().string(),
                                              " --tracker 127.0.0.1:1 --tracker-wait-s 1"));
   EXPECT_NE(unreachable.exit_code, 0);
   EXPECT_THAT(unreachable.output, ::testing::HasSubstr("cannot reach the tracker at 127.0.0.1:1"));
-  auto missing = RunCommand(absl::StrCat(ibr, " peer --origin --scene ", Shard(0).string(),
-                                         " --tracker 127.0.0.1:1"));
+  auto missing = RunCommand(
+      absl::StrCat(ibr, " peer --origin --scene ", Shard(0).string(), " --tracker 127.0.0.1:1"));
   EXPECT_NE(missing.exit_code, 0);
   EXPECT_THAT(missing.output, ::testing::HasSubstr("images/"));
 }

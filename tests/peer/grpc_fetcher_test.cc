@@ -22,6 +22,7 @@
 #include "peer/image_store.h"
 #include "peer/internal/source_choice.h"
 #include "peer/peer_service.h"
+#include "peer/tracker_set.h"
 #include "proto/rpc.h"
 #include "scene/manifest_proto.h"
 #include "tests/support/test_support.h"
@@ -459,6 +460,121 @@ TEST_F(GrpcFetcherAmongFakeHolders, DeliversEveryImageVerifiedFromTheHonestHolde
     }
   }
   EXPECT_EQ(stats.requests, kImages);
+}
+
+// ---- Several trackers (TrackerSet) ----------------------------------------
+
+TEST(TrackerSet, RefusesABadListNamingTheEntry) {
+  EXPECT_THAT(TrackerSet::Create("").status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "tracker list"));
+  EXPECT_THAT(TrackerSet::Create("127.0.0.1:7700,").status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "tracker list '127.0.0.1:7700,'"));
+  EXPECT_THAT(TrackerSet::Create("127.0.0.1:7700,tracker").status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "tracker"));
+  EXPECT_THAT(TrackerSet::Create("a:1, a:1").status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "names a:1 twice"));
+  auto set = TrackerSet::Create("a:1, b:2");
+  ASSERT_TRUE(set.ok()) << set.status();
+  EXPECT_EQ((*set)->size(), 2u);
+  EXPECT_EQ((*set)->current(), "a:1");
+}
+
+// Two trackers in process, each with its own directory that knows the scene
+// (as two trackers on one Redis would).
+class TrackerSetTest : public ::testing::Test {
+ protected:
+  struct Server {
+    MemoryDirectory directory;
+    TrackerService service{&directory};
+    std::unique_ptr<grpc::Server> server;
+    std::string address;
+  };
+  void SetUp() override {
+    manifest_ = WriteTinyScene(dir_.path(), 2);
+    for (Server& s : servers_) {
+      auto id = s.directory.Publish(manifest_.name, SerializeManifest(manifest_),
+                                    {manifest_.images[0].id, manifest_.images[1].id});
+      ASSERT_TRUE(id.ok()) << id.status();
+      scene_id_ = *id;
+      grpc::ServerBuilder builder;
+      ConfigureServer(builder, kPeerMaxRequestBytes);
+      builder.RegisterService(&s.service);
+      int port = 0;
+      auto server = StartServer(builder, "127.0.0.1:0", &port);
+      ASSERT_TRUE(server.ok()) << server.status();
+      s.server = *std::move(server);
+      s.address = "127.0.0.1:" + std::to_string(port);
+    }
+  }
+  void TearDown() override {
+    for (Server& s : servers_) {
+      if (s.server != nullptr) s.server->Shutdown();
+    }
+  }
+  // GetScene of `scene_id` through `set`; the address that answered.
+  static grpc::Status GetScene(TrackerSet& set, const std::string& scene_id,
+                               std::string* answered) {
+    v1::GetSceneRequest request;
+    request.set_scene_id(scene_id);
+    v1::GetSceneResponse response;
+    return set.Invoke(
+        absl::Milliseconds(500),
+        [&](v1::Tracker::Stub& stub, grpc::ClientContext& context) {
+          return stub.GetScene(&context, request, &response);
+        },
+        answered);
+  }
+
+  TempDir dir_;
+  SceneManifest manifest_;
+  std::string scene_id_;
+  Server servers_[2];
+};
+
+TEST_F(TrackerSetTest, StaysWithTheFirstUntilItStopsAnsweringThenUsesTheNext) {
+  auto set = TrackerSet::Create(servers_[0].address + "," + servers_[1].address);
+  ASSERT_TRUE(set.ok()) << set.status();
+  ASSERT_TRUE((*set)->WaitForAny(absl::Seconds(5)));
+  std::string answered;
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_TRUE(GetScene(**set, scene_id_, &answered).ok());
+    EXPECT_EQ(answered, servers_[0].address);
+  }
+  servers_[0].server->Shutdown();
+  servers_[0].server.reset();
+  EXPECT_TRUE(GetScene(**set, scene_id_, &answered).ok());
+  EXPECT_EQ(answered, servers_[1].address);
+  EXPECT_EQ((*set)->current(), servers_[1].address);  // and stays there
+  servers_[1].server->Shutdown();
+  servers_[1].server.reset();
+  EXPECT_EQ(GetScene(**set, scene_id_, &answered).error_code(), grpc::StatusCode::UNAVAILABLE);
+}
+
+TEST_F(TrackerSetTest, AnAnswerIsNotFailedOverOnlyASilence) {
+  auto set = TrackerSet::Create(servers_[0].address + "," + servers_[1].address);
+  ASSERT_TRUE(set.ok()) << set.status();
+  std::string answered;
+  EXPECT_EQ(GetScene(**set, std::string(64, 'a'), &answered).error_code(),
+            grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(answered, servers_[0].address);
+}
+
+TEST_F(TrackerSetTest, AHungTrackerCostsOneDeadlineThenTheNextAnswers) {
+  BlackHole hung;
+  auto set =
+      TrackerSet::Create("127.0.0.1:" + std::to_string(hung.port()) + "," + servers_[1].address);
+  ASSERT_TRUE(set.ok()) << set.status();
+  std::string answered;
+  EXPECT_TRUE(GetScene(**set, scene_id_, &answered).ok());
+  EXPECT_EQ(answered, servers_[1].address);
+}
+
+TEST_F(TrackerSetTest, TheFetcherTakesAListAndRefusesABadOne) {
+  GrpcFetcherOptions options;
+  options.manifest = manifest_;
+  options.tracker = servers_[0].address + ",,";
+  EXPECT_THAT(GrpcFetcher::Create(options).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "tracker list"));
 }
 
 }  // namespace

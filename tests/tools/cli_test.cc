@@ -718,6 +718,12 @@ TEST(Cli, BenchTrackerQuickWritesItsReport) {
     ASSERT_EQ(lines.size(), 7u) << *csv;
     EXPECT_THAT(lines[3], ::testing::StartsWith("redis,1,Announce,50,"));
     EXPECT_THAT(lines[6], ::testing::StartsWith("redis,2,Locate,50,"));
+    // The viewer through the loss of one of two trackers: it went on at the second.
+    auto failover = ReadFile(dir / "failover.csv");
+    ASSERT_TRUE(failover.ok()) << failover.status();
+    EXPECT_THAT(*failover,
+                ::testing::MatchesRegex("frames,kill_at_s,steady_ideal_share,failover_ideal_share,"
+                                        "failed_over\n30,[0-9.]+,[01][.][0-9]+,[01][.][0-9]+,1\n"));
   }
   for (size_t i = 1; i < lines.size(); ++i) {
     std::vector<std::string> fields = absl::StrSplit(lines[i], ',');
