@@ -79,6 +79,17 @@ local function expire_scenes()
     end
   end
 end
+-- The first of ARGV[first..] that is not in the set `key`, or nil: one
+-- SMISMEMBER per 1000 (unpack's stack limit), not one SISMEMBER each.
+local function first_missing(key, first)
+  for i = first, #ARGV, 1000 do
+    local flags = redis.call('SMISMEMBER', key, unpack(ARGV, i, math.min(i + 999, #ARGV)))
+    for j, flag in ipairs(flags) do
+      if flag == 0 then return ARGV[i + j - 1] end
+    end
+  end
+  return nil
+end
 -- Garbage collection only (Redis's clock): what a dead tracker left goes.
 local function keep(k)
   for _, key in ipairs({k, k .. ':images', k .. ':peers', k .. ':leases'}) do
@@ -136,9 +147,8 @@ redis.call('PEXPIRE', bucket, gc_ms)
 if not taken then return {'rate'} end
 local k = skey(scene)
 if redis.call('EXISTS', k) == 0 then return {'scene'} end
-for i = 13, #ARGV do
-  if redis.call('SISMEMBER', k .. ':images', ARGV[i]) == 0 then return {'image', ARGV[i]} end
-end
+local missing = first_missing(k .. ':images', 13)
+if missing then return {'image', missing} end
 for _, dead in ipairs(redis.call('ZRANGEBYSCORE', k .. ':peers', '-inf', '(' .. num(now - lease_ttl))) do
   drop_lease(k, dead)
 end
@@ -146,17 +156,33 @@ if not redis.call('ZSCORE', k .. ':peers', peer) and
     redis.call('ZCARD', k .. ':peers') >= max_peers then
   return {'peers'}
 end
-drop_lease(k, peer)
 local held = {}
-for i = 13, #ARGV do
-  held[#held + 1] = ARGV[i]
-  redis.call('SADD', k .. ':img:' .. ARGV[i], peer)
-  redis.call('PEXPIRE', k .. ':img:' .. ARGV[i], gc_ms)
+for i = 13, #ARGV do held[#held + 1] = ARGV[i] end
+-- A renewal that holds what the lease held leaves the image sets as they
+-- are; their GC TTLs (and the scene's) are refreshed once a quarter of it
+-- (`g`, when they last were), not on every announce.
+local refreshed = now
+local old = redis.call('HGET', k .. ':leases', peer)
+if old then
+  old = cjson.decode(old)
+  if old.g and now - old.g < gc_ms * 250 and #old.h == #held then
+    refreshed = old.g
+    for i = 1, #held do
+      if old.h[i] ~= held[i] then refreshed = now break end
+    end
+  end
 end
-redis.call('HSET', k .. ':leases', peer,
-           cjson.encode({a = ARGV[10], r = tonumber(ARGV[11]), l = tonumber(ARGV[12]), h = held}))
+if refreshed == now then
+  drop_lease(k, peer)
+  for _, image in ipairs(held) do
+    redis.call('SADD', k .. ':img:' .. image, peer)
+    redis.call('PEXPIRE', k .. ':img:' .. image, gc_ms)
+  end
+  keep(k)
+end
+redis.call('HSET', k .. ':leases', peer, cjson.encode(
+    {a = ARGV[10], r = tonumber(ARGV[11]), l = tonumber(ARGV[12]), h = held, g = refreshed}))
 redis.call('ZADD', k .. ':peers', num(now), peer)
-keep(k)
 return {'ok'}
 )lua";
 
@@ -195,9 +221,8 @@ local k = skey(ARGV[5])
 if not live(k) then return {'scene'} end
 local images = redis.call('SCARD', k .. ':images')
 if #ARGV - 5 > images then return {'many', images} end
-for i = 6, #ARGV do
-  if redis.call('SISMEMBER', k .. ':images', ARGV[i]) == 0 then return {'image', ARGV[i]} end
-end
+local missing = first_missing(k .. ':images', 6)
+if missing then return {'image', missing} end
 local out = {'ok'}
 local holders = {}  -- peer -> its reply fields, or false when not live
 for i = 6, #ARGV do

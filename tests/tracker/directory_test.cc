@@ -94,6 +94,38 @@ TEST_P(DirectoryTest, LeaveIsImmediateAndAnnounceReplacesHoldings) {
   EXPECT_TRUE((*holders)[ImageId(3)].empty());
 }
 
+// A renewal with the same holdings (the store may skip rewriting them) keeps
+// the peer located, updates its address and load, and a later change of
+// holdings still replaces them, also after the renewals have run for long.
+TEST_P(DirectoryTest, RenewalsWithTheSameHoldingsKeepThePeerLocated) {
+  const std::string id = PublishScene();
+  Announcement a = Peer(id, "a", {ImageId(1), ImageId(2)});
+  for (int i = 0; i < 5; ++i) {
+    now_ += absl::Seconds(3);
+    a.load = i;
+    ASSERT_TRUE(directory_->Announce(a).ok());
+  }
+  a.address = "a.moved:7701";
+  now_ += absl::Minutes(5);  // past the lease, not the scene: it comes back as a new lease
+  ASSERT_TRUE(directory_->Announce(a).ok());
+  for (int i = 0; i < 60; ++i) {  // 5 min of renewals: past the Redis store's GC refresh period
+    now_ += absl::Seconds(5);
+    ASSERT_TRUE(directory_->Announce(a).ok());
+  }
+  auto holders = directory_->Locate(id, {ImageId(1), ImageId(2), ImageId(3)});
+  ASSERT_TRUE(holders.ok()) << holders.status();
+  ASSERT_EQ((*holders)[ImageId(1)].size(), 1u);
+  EXPECT_EQ((*holders)[ImageId(1)][0].address, "a.moved:7701");
+  EXPECT_EQ((*holders)[ImageId(2)].size(), 1u);
+  EXPECT_TRUE((*holders)[ImageId(3)].empty());
+  a.held = {ImageId(2), ImageId(3)};
+  ASSERT_TRUE(directory_->Announce(a).ok());
+  holders = directory_->Locate(id, {ImageId(1), ImageId(2), ImageId(3)});
+  EXPECT_TRUE((*holders)[ImageId(1)].empty());
+  EXPECT_EQ((*holders)[ImageId(2)].size(), 1u);
+  EXPECT_EQ((*holders)[ImageId(3)].size(), 1u);
+}
+
 TEST_P(DirectoryTest, BadAnnouncementsAreRefusedWithAMessage) {
   const std::string id = PublishScene();
   EXPECT_THAT(directory_->Announce(Peer(id, "a", {ImageId(9)})),
