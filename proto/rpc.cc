@@ -86,7 +86,7 @@ std::shared_ptr<grpc::ServerCredentials> ServerCredentialsFor(const TlsFiles* tl
   return grpc::SslServerCredentials(options);
 }
 
-std::optional<CallerIdentity> CallerOf(const grpc::ServerContext& context) {
+std::optional<CallerIdentity> CallerOf(const grpc::ServerContextBase& context) {
   const std::shared_ptr<const grpc::AuthContext> auth = context.auth_context();
   if (auth == nullptr || !auth->IsPeerAuthenticated()) return std::nullopt;
   const std::vector<grpc::string_ref> pem =
@@ -98,7 +98,7 @@ std::optional<CallerIdentity> CallerOf(const grpc::ServerContext& context) {
   return CallerIdentity{identity->name, identity->role};
 }
 
-bool SecureCall(const grpc::ServerContext& context) {
+bool SecureCall(const grpc::ServerContextBase& context) {
   const std::shared_ptr<const grpc::AuthContext> auth = context.auth_context();
   if (auth == nullptr) return false;
   const std::vector<grpc::string_ref> type =

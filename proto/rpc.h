@@ -82,9 +82,9 @@ struct CallerIdentity {
   std::string name;
   std::string role;
 };
-std::optional<CallerIdentity> CallerOf(const grpc::ServerContext& context);
+std::optional<CallerIdentity> CallerOf(const grpc::ServerContextBase& context);
 // Whether the call came over TLS.
-bool SecureCall(const grpc::ServerContext& context);
+bool SecureCall(const grpc::ServerContextBase& context);
 
 // Adds reflection and grpc.health.v1.Health (serving), keepalive and limits:
 // a request over `max_request_bytes` (kPeerMaxRequestBytes,

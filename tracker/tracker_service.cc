@@ -28,7 +28,7 @@ struct Writer {
   std::string role;
 };
 
-Writer WriterOf(const grpc::ServerContext& context, const char* rpc) {
+Writer WriterOf(const grpc::ServerContextBase& context, const char* rpc) {
   Writer writer;
   writer.secure = SecureCall(context);
   if (!writer.secure) return writer;
@@ -60,6 +60,14 @@ grpc::Status PeerIdOf(const Writer& writer, const std::string& requested, const 
   return grpc::Status::OK;
 }
 
+// A callback rpc's answer, given at once.
+grpc::ServerUnaryReactor* Answer(grpc::CallbackServerContext* context,
+                                 const grpc::Status& status) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  reactor->Finish(status);
+  return reactor;
+}
+
 }  // namespace
 
 v1::Role ToProto(PeerRole role) {
@@ -87,7 +95,7 @@ PeerRole FromProto(v1::Role role) {
 
 TrackerService::TrackerService(Directory* directory) : directory_(*directory) {}
 
-grpc::Status TrackerService::PublishScene(grpc::ServerContext* context,
+grpc::Status TrackerService::PublishScene(grpc::ServerContextBase* context,
                                           const v1::PublishSceneRequest* request,
                                           v1::PublishSceneResponse* response) {
   auto answer = [&](const grpc::Status& status) {
@@ -116,7 +124,7 @@ grpc::Status TrackerService::PublishScene(grpc::ServerContext* context,
   return answer(grpc::Status::OK);
 }
 
-grpc::Status TrackerService::GetScene(grpc::ServerContext* context,
+grpc::Status TrackerService::GetScene(grpc::ServerContextBase* context,
                                       const v1::GetSceneRequest* request,
                                       v1::GetSceneResponse* response) {
   auto answer = [&](const grpc::Status& status) {
@@ -159,7 +167,7 @@ grpc::Status TrackerService::GetScene(grpc::ServerContext* context,
   return answer(grpc::Status::OK);
 }
 
-grpc::Status TrackerService::Announce(grpc::ServerContext* context,
+grpc::Status TrackerService::Announce(grpc::ServerContextBase* context,
                                       const v1::AnnounceRequest* request,
                                       v1::AnnounceResponse* response) {
   const Writer writer = WriterOf(*context, "Announce");
@@ -190,7 +198,7 @@ grpc::Status TrackerService::Announce(grpc::ServerContext* context,
   return grpc::Status::OK;
 }
 
-grpc::Status TrackerService::Leave(grpc::ServerContext* context, const v1::LeaveRequest* request,
+grpc::Status TrackerService::Leave(grpc::ServerContextBase* context, const v1::LeaveRequest* request,
                                    v1::LeaveResponse*) {
   const Writer writer = WriterOf(*context, "Leave");
   if (!writer.status.ok()) return writer.status;
@@ -201,7 +209,7 @@ grpc::Status TrackerService::Leave(grpc::ServerContext* context, const v1::Leave
   return ToGrpc(Annotate(directory_.Leave(request->scene_id(), peer_id), "Leave"));
 }
 
-grpc::Status TrackerService::ListScenes(grpc::ServerContext* context, const v1::ListScenesRequest*,
+grpc::Status TrackerService::ListScenes(grpc::ServerContextBase* context, const v1::ListScenesRequest*,
                                         v1::ListScenesResponse* response) {
   absl::StatusOr<std::vector<SceneListing>> listings = directory_.ListScenes();
   if (!listings.ok()) return ToGrpc(Annotate(listings.status(), "ListScenes"));
@@ -216,7 +224,7 @@ grpc::Status TrackerService::ListScenes(grpc::ServerContext* context, const v1::
   return grpc::Status::OK;
 }
 
-grpc::Status TrackerService::Locate(grpc::ServerContext* context, const v1::LocateRequest* request,
+grpc::Status TrackerService::Locate(grpc::ServerContextBase* context, const v1::LocateRequest* request,
                                     v1::LocateResponse* response) {
   std::vector<ImageId> ids;
   ids.reserve(request->image_ids_size());
@@ -238,6 +246,42 @@ grpc::Status TrackerService::Locate(grpc::ServerContext* context, const v1::Loca
     }
   }
   return grpc::Status::OK;
+}
+
+grpc::ServerUnaryReactor* TrackerService::PublishScene(grpc::CallbackServerContext* context,
+                                              const v1::PublishSceneRequest* request,
+                                              v1::PublishSceneResponse* response) {
+  return Answer(context, PublishScene(static_cast<grpc::ServerContextBase*>(context), request, response));
+}
+
+grpc::ServerUnaryReactor* TrackerService::GetScene(grpc::CallbackServerContext* context,
+                                              const v1::GetSceneRequest* request,
+                                              v1::GetSceneResponse* response) {
+  return Answer(context, GetScene(static_cast<grpc::ServerContextBase*>(context), request, response));
+}
+
+grpc::ServerUnaryReactor* TrackerService::Announce(grpc::CallbackServerContext* context,
+                                              const v1::AnnounceRequest* request,
+                                              v1::AnnounceResponse* response) {
+  return Answer(context, Announce(static_cast<grpc::ServerContextBase*>(context), request, response));
+}
+
+grpc::ServerUnaryReactor* TrackerService::Leave(grpc::CallbackServerContext* context,
+                                              const v1::LeaveRequest* request,
+                                              v1::LeaveResponse* response) {
+  return Answer(context, Leave(static_cast<grpc::ServerContextBase*>(context), request, response));
+}
+
+grpc::ServerUnaryReactor* TrackerService::ListScenes(grpc::CallbackServerContext* context,
+                                              const v1::ListScenesRequest* request,
+                                              v1::ListScenesResponse* response) {
+  return Answer(context, ListScenes(static_cast<grpc::ServerContextBase*>(context), request, response));
+}
+
+grpc::ServerUnaryReactor* TrackerService::Locate(grpc::CallbackServerContext* context,
+                                              const v1::LocateRequest* request,
+                                              v1::LocateResponse* response) {
+  return Answer(context, Locate(static_cast<grpc::ServerContextBase*>(context), request, response));
 }
 
 }  // namespace ibr

@@ -37,8 +37,10 @@ struct Tracker {
   v1::SceneManifest proto;
 };
 
-template <typename Request, typename Response, typename Method>
-void Call(Tracker& tracker, absl::string_view bytes, Method method) {
+template <typename Request, typename Response>
+void Call(Tracker& tracker, absl::string_view bytes,
+          grpc::Status (TrackerService::*method)(grpc::ServerContextBase*, const Request*,
+                                                 Response*)) {
   Request request;
   if (!request.ParseFromArray(bytes.data(), static_cast<int>(bytes.size()))) return;
   if constexpr (requires { request.scene_id(); }) {
