@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
@@ -76,7 +77,42 @@ struct Row {
   double p50_ms = 0;
   double p99_ms = 0;
   int64_t errors = 0;  // calls that did not end OK
+  int64_t calls = 0;
+  // CPU time per call (user + system) of the trackers and of ghz: which side
+  // a rate is bound by.
+  double tracker_cpu_us = 0;
+  double client_cpu_us = 0;
 };
+
+// The CPU seconds (user + system) process `pid` has used, from /proc/PID/stat
+// (readable until the process is reaped); 0 when it is not there.
+double CpuSeconds(int pid) {
+  const absl::StatusOr<std::string> text = ReadFile(absl::StrCat("/proc/", pid, "/stat"));
+  if (!text.ok()) return 0;
+  // The fields after the command's ")": state (field 3) first; utime and stime are 14 and 15.
+  const size_t close = text->rfind(')');
+  if (close == std::string::npos) return 0;
+  const std::vector<std::string> fields =
+      absl::StrSplit(text->substr(close + 2), ' ', absl::SkipEmpty());
+  double utime = 0, stime = 0;
+  if (fields.size() < 13 || !absl::SimpleAtod(fields[11], &utime) ||
+      !absl::SimpleAtod(fields[12], &stime)) {
+    return 0;
+  }
+  return (utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+// Waits (up to `timeout_s`) for `pid` to exit without reaping it, so that
+// its CPU time can still be read.
+void AwaitExit(int pid, double timeout_s) {
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < give_up) {
+    const absl::StatusOr<std::string> text = ReadFile(absl::StrCat("/proc/", pid, "/stat"));
+    const size_t close = text.ok() ? text->rfind(')') : std::string::npos;
+    if (close == std::string::npos || text->substr(close + 2, 1) == "Z") return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
 
 // The figures of a ghz --format json report.
 absl::StatusOr<Row> ParseGhzReport(const fs::path& path, Row row) {
@@ -101,7 +137,8 @@ absl::StatusOr<Row> ParseGhzReport(const fs::path& path, Row row) {
   for (const auto& [message, count] : errors.items()) {
     if (absl::StrContains(message, "transport is closing")) cut += count.get<int64_t>();
   }
-  row.errors = report.value("count", int64_t{0}) - codes.value("OK", int64_t{0}) - cut;
+  row.calls = report.value("count", int64_t{0});
+  row.errors = row.calls - codes.value("OK", int64_t{0}) - cut;
   return row;
 }
 
@@ -210,6 +247,18 @@ class Bench {
     for (int i = 0; i < n; ++i) {
       runs.push_back(StartGhz(addresses[i], row.rpc, data, absl::StrCat(name, "-", i), bound, n));
     }
+    const auto trackers_cpu = [&] {
+      double total = 0;
+      for (const auto& tracker : trackers_) total += CpuSeconds(tracker->pid());
+      return total;
+    };
+    const double trackers_before = trackers_cpu();
+    double client_cpu = 0;
+    for (int i = 0; i < n; ++i) {
+      AwaitExit(runs[i]->pid(), options_.seconds + 120);
+      client_cpu += CpuSeconds(runs[i]->pid());
+    }
+    const double trackers_used = trackers_cpu() - trackers_before;
     row.concurrency = options_.concurrency;
     Row total = row;
     for (int i = 0; i < n; ++i) {
@@ -220,6 +269,11 @@ class Bench {
       total.p50_ms = std::max(total.p50_ms, one.p50_ms);
       total.p99_ms = std::max(total.p99_ms, one.p99_ms);
       total.errors += one.errors;
+      total.calls += one.calls;
+    }
+    if (total.calls > 0) {
+      total.tracker_cpu_us = 1e6 * trackers_used / static_cast<double>(total.calls);
+      total.client_cpu_us = 1e6 * client_cpu / static_cast<double>(total.calls);
     }
     return total;
   }
@@ -268,10 +322,12 @@ class Bench {
 };
 
 std::string Csv(const std::vector<Row>& rows) {
-  std::string csv = "store,trackers,rpc,concurrency,rps,p50_ms,p99_ms,errors\n";
+  std::string csv =
+      "store,trackers,rpc,concurrency,rps,p50_ms,p99_ms,errors,tracker_cpu_us,client_cpu_us\n";
   for (const Row& r : rows) {
-    absl::StrAppendFormat(&csv, "%s,%d,%s,%d,%.1f,%.3f,%.3f,%d\n", r.store, r.trackers, r.rpc,
-                          r.concurrency, r.rps, r.p50_ms, r.p99_ms, r.errors);
+    absl::StrAppendFormat(&csv, "%s,%d,%s,%d,%.1f,%.3f,%.3f,%d,%.1f,%.1f\n", r.store,
+                          r.trackers, r.rpc, r.concurrency, r.rps, r.p50_ms, r.p99_ms, r.errors,
+                          r.tracker_cpu_us, r.client_cpu_us);
   }
   return csv;
 }
@@ -284,16 +340,18 @@ std::string Summary(const TrackerBenchOptions& options, const std::vector<Row>& 
       "connections, %s per row after a warm-up of 2000 calls; %s. Announce renews one lease "
       "holding the 16 images of a published scene; Locate asks for those 16 images, each held "
       "by %d leases.\n\n"
-      "| store | trackers | rpc | calls/s | p50 ms | p99 ms | errors |\n"
-      "|---|---:|---|---:|---:|---:|---:|\n",
+      "| store | trackers | rpc | calls/s | p50 ms | p99 ms | errors | tracker CPU us/call | "
+      "ghz CPU us/call |\n"
+      "|---|---:|---|---:|---:|---:|---:|---:|---:|\n",
       options.concurrency, options.connections,
       options.quick ? std::string("3000 calls") : absl::StrFormat("%g s", options.seconds),
       pinned ? "the servers pinned to core 0 and ghz to core 1 (taskset)"
              : "tracker and ghz unpinned (one core, or no taskset)",
       kHolders + 1);
   for (const Row& r : rows) {
-    absl::StrAppendFormat(&md, "| %s | %d | %s | %.0f | %.2f | %.2f | %d |\n", r.store, r.trackers,
-                          r.rpc, r.rps, r.p50_ms, r.p99_ms, r.errors);
+    absl::StrAppendFormat(&md, "| %s | %d | %s | %.0f | %.2f | %.2f | %d | %.1f | %.1f |\n",
+                          r.store, r.trackers, r.rpc, r.rps, r.p50_ms, r.p99_ms, r.errors,
+                          r.tracker_cpu_us, r.client_cpu_us);
   }
   if (options.quick) {
     md += "\n--quick: a smoke test; its rates are not measurements.\n";

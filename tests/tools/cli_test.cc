@@ -711,9 +711,12 @@ TEST(Cli, BenchTrackerQuickWritesItsReport) {
   ASSERT_TRUE(csv.ok());
   std::vector<std::string> lines = absl::StrSplit(*csv, '\n', absl::SkipEmpty());
   ASSERT_GE(lines.size(), 3u) << *csv;
-  EXPECT_EQ(lines[0], "store,trackers,rpc,concurrency,rps,p50_ms,p99_ms,errors");
-  EXPECT_THAT(lines[1], ::testing::MatchesRegex("memory,1,Announce,50,[0-9.]+,[0-9.]+,[0-9.]+,0"));
-  EXPECT_THAT(lines[2], ::testing::MatchesRegex("memory,1,Locate,50,[0-9.]+,[0-9.]+,[0-9.]+,0"));
+  EXPECT_EQ(lines[0],
+            "store,trackers,rpc,concurrency,rps,p50_ms,p99_ms,errors,tracker_cpu_us,client_cpu_us");
+  EXPECT_THAT(lines[1], ::testing::MatchesRegex(
+                            "memory,1,Announce,50,[0-9.]+,[0-9.]+,[0-9.]+,0,[0-9.]+,[0-9.]+"));
+  EXPECT_THAT(lines[2], ::testing::MatchesRegex(
+                            "memory,1,Locate,50,[0-9.]+,[0-9.]+,[0-9.]+,0,[0-9.]+,[0-9.]+"));
   if (fs::exists("/usr/bin/redis-server")) {  // tools/install-deps.sh installs it
     ASSERT_EQ(lines.size(), 7u) << *csv;
     EXPECT_THAT(lines[3], ::testing::StartsWith("redis,1,Announce,50,"));
@@ -727,8 +730,10 @@ TEST(Cli, BenchTrackerQuickWritesItsReport) {
   }
   for (size_t i = 1; i < lines.size(); ++i) {
     std::vector<std::string> fields = absl::StrSplit(lines[i], ',');
-    ASSERT_EQ(fields.size(), 8u) << lines[i];
+    ASSERT_EQ(fields.size(), 10u) << lines[i];
     EXPECT_GT(std::stod(fields[4]), 0) << lines[i];
+    EXPECT_GT(std::stod(fields[8]), 0) << "no tracker CPU measured: " << lines[i];
+    EXPECT_GT(std::stod(fields[9]), 0) << "no ghz CPU measured: " << lines[i];
     EXPECT_LE(std::stod(fields[5]), std::stod(fields[6])) << "p50 above p99: " << lines[i];
   }
   auto png = ReadFile(dir / "tracker.png");
