@@ -3,6 +3,7 @@
 #include <signal.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -11,6 +12,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -18,6 +20,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/synchronization/notification.h"
 #include "buffer/replacement_policy.h"
 #include "common/fs.h"
 #include "common/identity.h"
@@ -69,7 +72,7 @@ struct ViewFlags {
   std::string advertise;
   double fps = 10;  // display pace and video rate
   // The window's (--window):
-  double max_fps = 0;          // 0: as fast as rendering and the display's refresh allow
+  double max_fps = 60;         // display frames per second at most; 0: the display's refresh
   double speed = 1.5;          // camera spacings per second at the start
   double render_scale = 0.25;  // rendered width / window width at the start
 };
@@ -102,19 +105,60 @@ absl::StatusOr<ViewerOptions> ViewerOptionsOf(const ViewFlags& flags,
   return options;
 }
 
-// The session's line on stdout.
+// The session's line on stdout; a window's says what its display showed apart
+// from what was rendered.
 void PrintSummary(const ViewerSummary& summary) {
+  const std::string fetches = absl::StrFormat(
+      "%.0f%% with the ideal texture set, %d requests, %d retries, %d cancels",
+      100 * summary.ideal_share, summary.requests, summary.retries, summary.cancels);
+  if (summary.display_frames > 0) {
+    std::printf(
+        "%d frames rendered, %.1f ms each (p50; p99 %.1f), one every %.1f ms (p50; p99 %.1f); "
+        "the window showed %d frames, every %.1f ms (p50; p99 %.1f), the image shown %.0f ms "
+        "old (p50; p99 %.0f); %s\n",
+        summary.frames, summary.frame_ms_p50, summary.frame_ms_p99, summary.interval_ms_p50,
+        summary.interval_ms_p99, summary.display_frames, summary.display_interval_ms_p50,
+        summary.display_interval_ms_p99, summary.display_age_ms_p50, summary.display_age_ms_p99,
+        fetches.c_str());
+    return;
+  }
   std::printf(
-      "%d frames, render %.1f ms (p50; p99 %.1f), shown every %.1f ms (p50; p99 %.1f), "
-      "%.0f%% with the ideal texture set, %lld requests, %lld retries, %lld cancels\n",
+      "%d frames, render %.1f ms (p50; p99 %.1f), shown every %.1f ms (p50; p99 %.1f), %s\n",
       summary.frames, summary.frame_ms_p50, summary.frame_ms_p99, summary.interval_ms_p50,
-      summary.interval_ms_p99, 100 * summary.ideal_share, static_cast<long long>(summary.requests),
-      static_cast<long long>(summary.retries), static_cast<long long>(summary.cancels));
+      summary.interval_ms_p99, fetches.c_str());
+}
+
+// The window of a flight over `manifest`, from `start` or the first pose of
+// the --walk (default: the seed walk's).
+absl::StatusOr<std::unique_ptr<FlightWindow>> OpenFlightWindow(const ViewFlags& flags,
+                                                               const SceneManifest& manifest,
+                                                               std::optional<Rigid3d> start,
+                                                               const fs::path& out) {
+  if (!start) {
+    IBR_ASSIGN_OR_RETURN(
+        std::vector<Rigid3d> walk,
+        MakeWalk(manifest, flags.walk.empty() ? "seed" : flags.walk, flags.frames, flags.seed));
+    start = walk.front();
+  }
+  FlightWindowOptions window;
+  window.camera = manifest.cameras.front().intrinsics;
+  // The viewer's focus for ranking too (ViewOf): the scene's mid depth.
+  window.focus_depth = std::sqrt(manifest.depth_range.near * manifest.depth_range.far);
+  window.render_scale = flags.render_scale;
+  window.max_fps = flags.max_fps;
+  window.method = flags.method;
+  window.out = out;
+  FlightOptions flight;
+  // The speed is in the scene's camera spacings.
+  flight.speed = flags.speed * CameraSpacing(manifest);
+  return FlightWindow::Open(window, *start, flight);
 }
 
 // Flies a viewer in a window (FlightWindow) from the start of the --path or
 // --walk (default: the seed walk's); writes `out`/summary.json, the path flown
 // to --record, and what the window's keys ask for (recorded paths, snapshots).
+// The viewer renders on a thread of its own, fed through a FrameExchange;
+// this thread, which opened the window, flies and shows.
 absl::StatusOr<ViewerSummary> FlyInWindow(const ViewFlags& flags, const std::string& peer_label,
                                           const fs::path& out) {
   std::optional<Rigid3d> start;
@@ -124,47 +168,47 @@ absl::StatusOr<ViewerSummary> FlyInWindow(const ViewFlags& flags, const std::str
     start = path.front();
   }
   IBR_ASSIGN_OR_RETURN(ViewerOptions options, ViewerOptionsOf(flags, peer_label));
-  // The window's pace: the renderer's, capped by the display's refresh (vsync)
-  // or --max-fps.
-  options.fps = flags.max_fps;
+  // Rendering is paced by the views the window posts, one per display frame.
+  options.fps = 0;
 
-  // The window opens once the scene is known: the speed is in its camera spacings.
-  std::unique_ptr<FlightWindow> window;
-  absl::Status opened;
-  options.next_pose = [&](int, const SceneManifest& manifest) -> std::optional<ViewRequest> {
-    if (window == nullptr) {
-      if (!start) {
-        absl::StatusOr<std::vector<Rigid3d>> walk =
-            MakeWalk(manifest, flags.walk.empty() ? "seed" : flags.walk, flags.frames, flags.seed);
-        if (!walk.ok()) {
-          opened = walk.status();
-          return std::nullopt;
-        }
-        start = walk->front();
-      }
-      FlightWindowOptions window_options;
-      const Intrinsics& camera = manifest.cameras.front().intrinsics;
-      window_options.aspect = static_cast<double>(camera.height) / camera.width;
-      window_options.render_scale = flags.render_scale;
-      window_options.method = flags.method;
-      window_options.out = out;
-      FlightOptions flight;
-      flight.speed = flags.speed * CameraSpacing(manifest);
-      absl::StatusOr<std::unique_ptr<FlightWindow>> made =
-          FlightWindow::Open(window_options, *start, flight);
-      if (!made.ok()) {
-        opened = made.status();
-        return std::nullopt;
-      }
-      window = *std::move(made);
+  // The window opens once the scene is known (its camera, its spacing): the
+  // render thread hands it over at its first pose, or ends without one.
+  FrameExchange exchange;
+  std::optional<SceneManifest> manifest;
+  absl::Notification scene_known;
+  options.next_pose = [&](int index, const SceneManifest& scene) -> std::optional<ViewRequest> {
+    if (index == 0) {
+      manifest = scene;
+      scene_known.Notify();
     }
-    return window->Next();
+    return exchange.Take();
   };
-  auto on_frame = [&](const ViewerFrame& frame) { return window->Show(frame); };
-  absl::StatusOr<ViewerSummary> summary = RunViewer(options, on_frame);
-  IBR_RETURN_IF_ERROR(opened);
+  absl::StatusOr<ViewerSummary> summary;
+  std::thread render_thread([&] {
+    summary = RunViewer(options, [&](const ViewerFrame& frame) {
+      exchange.Publish(frame);
+      return absl::OkStatus();
+    });
+    exchange.Close();
+    if (!scene_known.HasBeenNotified()) scene_known.Notify();
+  });
+  scene_known.WaitForNotification();
+  absl::Status flown;
+  std::unique_ptr<FlightWindow> window;
+  if (manifest) {
+    absl::StatusOr<std::unique_ptr<FlightWindow>> opened =
+        OpenFlightWindow(flags, *manifest, start, out);
+    flown = opened.status();
+    if (opened.ok()) {
+      window = *std::move(opened);
+      flown = window->Fly(exchange);
+    }
+  }
+  exchange.Close();  // ends the render thread's session, if the window ended first
+  render_thread.join();
+  IBR_RETURN_IF_ERROR(flown);
   IBR_RETURN_IF_ERROR(summary.status());
-  IBR_RETURN_IF_ERROR(window->Finish());
+  window->AddDisplayTo(*summary);
   IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "summary.json", summary->ToJson()));
   if (!flags.record.empty()) IBR_RETURN_IF_ERROR(WriteCameraPath(flags.record, window->flown()));
   return summary;
@@ -310,8 +354,8 @@ void AddViewOptions(CLI::App* cmd, ViewFlags* flags) {
   cmd->add_flag("--window", flags->window,
                 "Fly interactively in a window (needs a display and OpenGL) instead of a path");
   cmd->add_option("--max-fps", flags->max_fps,
-                  "Window: frames per second at most; 0: as fast as rendering and the display's "
-                  "refresh allow")
+                  "Window: display frames per second at most (the display's refresh, vsync, "
+                  "also paces them; rendering runs apart, as fast as it can); 0: vsync alone")
       ->capture_default_str();
   cmd->add_option("--speed", flags->speed,
                   "Window: flight speed at the start, camera spacings (the median distance "

@@ -59,6 +59,17 @@ void Flight::Advance(const FlightInput& input, double dt_s) {
   centre_ += speed_ * dt_s * direction.normalized();
 }
 
+Eigen::Matrix3d ReprojectionHomography(const Intrinsics& intrinsics,
+                                       const Rigid3d& frame_cam_from_world,
+                                       const Rigid3d& cam_from_world, double depth) {
+  const Rigid3d view_from_frame = cam_from_world * frame_cam_from_world.Inverse();
+  const Eigen::Matrix3d k = intrinsics.K();
+  return k *
+         (view_from_frame.rotation.toRotationMatrix() +
+          view_from_frame.translation * Eigen::RowVector3d(0, 0, 1) / depth) *
+         k.inverse();
+}
+
 double CameraSpacing(const SceneManifest& manifest) {
   std::vector<Eigen::Vector3d> centres;
   for (const ReferenceImage& image : manifest.images) {

@@ -55,6 +55,17 @@ class Flight {
   double speed_;
 };
 
+// Where the camera is now, the last rendered frame, made at another pose, is
+// shown warped until the next one arrives (as a VR compositor reprojects a
+// late frame): the homography from the frame's pixels to the view's, both with
+// `intrinsics`, H = K (R + t n^T / d) K^-1 with (R, t) the view from the
+// frame's camera and n^T X = d the plane at `depth` along the frame's axis.
+// Exact for a turn in place and for the points on that plane; elsewhere,
+// parallax the next rendered frame corrects.
+Eigen::Matrix3d ReprojectionHomography(const Intrinsics& intrinsics,
+                                       const Rigid3d& frame_cam_from_world,
+                                       const Rigid3d& cam_from_world, double depth);
+
 // The scene's camera spacing, the scale of its motion: the median distance from
 // each reference's centre to the nearest other one; 1 for fewer than two
 // references or coincident centres.

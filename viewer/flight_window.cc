@@ -1,7 +1,9 @@
 #include "viewer/flight_window.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <thread>
 #include <utility>
 
 #define GL_SILENCE_DEPRECATION
@@ -15,6 +17,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "common/fs.h"
+#include "common/stats.h"
 #include "common/status.h"
 #include "scene/io/camera_path.h"
 #include "scene/io/image_io.h"
@@ -41,6 +44,10 @@ FlightWindow* Owner(GLFWwindow* window) {
 
 std::string Megabytes(uint64_t bytes) { return absl::StrFormat("%.2f MB", bytes / 1e6); }
 
+double Ms(std::chrono::steady_clock::duration d) {
+  return std::chrono::duration<double, std::milli>(d).count();
+}
+
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<FlightWindow>> FlightWindow::Open(const FlightWindowOptions& options,
@@ -52,12 +59,13 @@ absl::StatusOr<std::unique_ptr<FlightWindow>> FlightWindow::Open(const FlightWin
         absl::StrCat("cannot open a window (is DISPLAY an X server?): ", LastGlfwError()));
   }
   // The largest window of the asked-for width and aspect within 90% of the screen.
+  const double aspect = static_cast<double>(options.camera.height) / options.camera.width;
   int width = options.width;
   if (const GLFWvidmode* mode = glfwGetVideoMode(glfwGetPrimaryMonitor()); mode != nullptr) {
     width = std::min({width, static_cast<int>(0.9 * mode->width),
-                      static_cast<int>(0.9 * mode->height / options.aspect)});
+                      static_cast<int>(0.9 * mode->height / aspect)});
   }
-  const int height = std::max(1, static_cast<int>(std::lround(width * options.aspect)));
+  const int height = std::max(1, static_cast<int>(std::lround(width * aspect)));
   glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 2);
   glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 1);
   GLFWwindow* window = glfwCreateWindow(width, height, options.title.c_str(), nullptr, nullptr);
@@ -158,16 +166,57 @@ void FlightWindow::OnScroll(GLFWwindow* window, double, double dy) {
   if (!ImGui::GetIO().WantCaptureMouse) self.wheel_ += dy;
 }
 
-std::optional<ViewRequest> FlightWindow::Next() {
-  glfwPollEvents();
-  if (glfwWindowShouldClose(window_)) return std::nullopt;
-  if (reset_) flight_.Reset();
-  if (toggle_recording_) {
-    const absl::Status toggled = ToggleRecording();
-    LOG_IF(WARNING, !toggled.ok()) << toggled;
+absl::Status FlightWindow::Fly(FrameExchange& exchange) {
+  FramePacer pacer(options_.max_fps, Clock::now());
+  std::optional<Clock::time_point> last_moved, last_swapped;
+  while (true) {
+    glfwPollEvents();
+    if (glfwWindowShouldClose(window_) || exchange.closed()) break;
+    // Moves by the time since the previous display frame, once the first
+    // rendered frame is up (the start-up waits for the first texture set); a
+    // stall of the whole program (the window dragged, say) counts at most 1 s.
+    const Clock::time_point now = Clock::now();
+    Move(shown_ && last_moved ? std::min(1.0, Ms(now - *last_moved) / 1000) : 0);
+    last_moved = now;
+    exchange.Post(Request(), now);
+    if (std::optional<FrameExchange::Published> published = exchange.TakeFrame()) {
+      Receive(*std::move(published), now);
+    }
+    DrawImage();
+    DrawOverlay(now);
+    std::this_thread::sleep_until(pacer.Show(Clock::now()));
+    glfwSwapBuffers(window_);
+    const Clock::time_point swapped = Clock::now();
+    if (shown_) {
+      if (last_swapped) display_interval_ms_.push_back(Ms(swapped - *last_swapped));
+      display_age_ms_.push_back(Ms(swapped - shown_->posted));
+      ++rates_display_frames_;
+      const double since_s = Ms(swapped - rates_since_) / 1000;
+      if (since_s >= 0.5) {
+        display_fps_ = rates_display_frames_ / since_s;
+        render_fps_ = (shown_->frame.index - rates_first_index_) / since_s;
+        rates_since_ = swapped;
+        rates_display_frames_ = 0;
+        rates_first_index_ = shown_->frame.index;
+      }
+      last_swapped = swapped;
+    }
+    if (std::exchange(snapshot_, false)) {
+      const absl::Status written = WriteSnapshot();
+      if (!written.ok()) Tell(std::string(written.message()), /*failed=*/true);
+    }
   }
-  reset_ = toggle_recording_ = false;
+  exchange.Close();
+  if (!recording_) return absl::OkStatus();
+  return ToggleRecording();
+}
 
+void FlightWindow::Move(double dt_s) {
+  if (std::exchange(reset_, false)) flight_.Reset();
+  if (std::exchange(toggle_recording_, false)) {
+    const absl::Status toggled = ToggleRecording();
+    if (!toggled.ok()) Tell(std::string(toggled.message()), /*failed=*/true);
+  }
   FlightInput input;
   auto held = [this](int key) { return glfwGetKey(window_, key) == GLFW_PRESS; };
   input.forward = held(GLFW_KEY_W);
@@ -178,22 +227,35 @@ std::optional<ViewRequest> FlightWindow::Next() {
   input.up = held(GLFW_KEY_E);
   input.drag_pixels = std::exchange(drag_, Eigen::Vector2d::Zero());
   input.wheel_notches = std::exchange(wheel_, 0);
-  // Moves by the time since the last move, a frame's time (none before the
-  // first frame was shown: the start-up waits for the first texture set); a
-  // stall of the whole program (the window dragged, say) counts at most 1 s.
-  const Clock::time_point now = Clock::now();
-  const double dt_s =
-      last_moved_ ? std::min(1.0, std::chrono::duration<double>(now - *last_moved_).count()) : 0;
-  if (last_moved_) last_moved_ = now;
   flight_.Advance(input, dt_s);
-
   const Rigid3d pose = flight_.pose();
   flown_.push_back(pose);
   if (recording_) recorded_.push_back(pose);
+}
+
+ViewRequest FlightWindow::Request() const {
   int framebuffer_width = 0, framebuffer_height = 0;
   glfwGetFramebufferSize(window_, &framebuffer_width, &framebuffer_height);
   return ViewRequest(
-      pose, std::max(16, static_cast<int>(std::lround(framebuffer_width * render_scale_))));
+      flight_.pose(),
+      std::max(16, static_cast<int>(std::lround(framebuffer_width * render_scale_))));
+}
+
+void FlightWindow::Receive(FrameExchange::Published published, Clock::time_point now) {
+  if (!shown_) {
+    LOG(INFO) << "window: first frame shown";
+    rates_since_ = now;
+    rates_first_index_ = published.frame.index;
+  }
+  shown_ = std::move(published);
+  const cv::Mat& bgr = shown_->frame.bgr;
+  if (bgr.empty()) return;
+  glBindTexture(GL_TEXTURE_2D, texture_);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  glPixelStorei(GL_UNPACK_ROW_LENGTH, static_cast<GLint>(bgr.step / bgr.elemSize()));
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, bgr.cols, bgr.rows, 0, GL_BGR, GL_UNSIGNED_BYTE,
+               bgr.data);
+  glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
 }
 
 absl::Status FlightWindow::ToggleRecording() {
@@ -209,55 +271,83 @@ absl::Status FlightWindow::ToggleRecording() {
   return absl::OkStatus();
 }
 
-void FlightWindow::Tell(const std::string& message) {
-  LOG(INFO) << "window: " << message;
+absl::Status FlightWindow::WriteSnapshot() {
+  if (!shown_ || shown_->frame.bgr.empty()) {
+    return absl::FailedPreconditionError("no frame to snapshot yet");
+  }
+  const std::filesystem::path path =
+      options_.out / absl::StrFormat("snapshot-%02d.png", snapshots_++);
+  IBR_ASSIGN_OR_RETURN(std::string png, EncodeImage(shown_->frame.bgr, ImageEncoding::kPng));
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(path, png));
+  Tell("wrote " + path.string());
+  return absl::OkStatus();
+}
+
+void FlightWindow::Tell(const std::string& message, bool failed) {
+  LOG_IF(INFO, !failed) << "window: " << message;
+  LOG_IF(WARNING, failed) << "window: " << message;
   told_ = message;
   told_until_ = Clock::now() + std::chrono::seconds(4);
 }
 
-absl::Status FlightWindow::Finish() {
-  if (!recording_) return absl::OkStatus();
-  return ToggleRecording();
+void FlightWindow::AddDisplayTo(ViewerSummary& summary) const {
+  summary.display_frames = static_cast<int>(display_age_ms_.size());
+  summary.display_interval_ms_p50 = Quantile(display_interval_ms_, 0.5);
+  summary.display_interval_ms_p99 = Quantile(display_interval_ms_, 0.99);
+  summary.display_age_ms_p50 = Quantile(display_age_ms_, 0.5);
+  summary.display_age_ms_p99 = Quantile(display_age_ms_, 0.99);
 }
 
-void FlightWindow::DrawImage(const cv::Mat& bgr) {
+void FlightWindow::DrawImage() {
   int width = 0, height = 0;
   glfwGetFramebufferSize(window_, &width, &height);
   glViewport(0, 0, width, height);
   glClearColor(0, 0, 0, 1);
   glClear(GL_COLOR_BUFFER_BIT);
-  if (bgr.empty() || width <= 0 || height <= 0) return;
-  glBindTexture(GL_TEXTURE_2D, texture_);
-  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-  glPixelStorei(GL_UNPACK_ROW_LENGTH, static_cast<GLint>(bgr.step / bgr.elemSize()));
-  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, bgr.cols, bgr.rows, 0, GL_BGR, GL_UNSIGNED_BYTE,
-               bgr.data);
-  glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
-  // Scaled to fit, centred, the aspect kept; in normalized device coordinates.
+  if (!shown_ || shown_->frame.bgr.empty() || width <= 0 || height <= 0) return;
+  const cv::Mat& bgr = shown_->frame.bgr;
+  // Scaled to fit, centred, the aspect kept: the frame's pixel (u, v) at
+  // (sx (2 u / cols - 1), sy (1 - 2 v / rows)) in normalized device coordinates.
   const double scale =
       std::min(static_cast<double>(width) / bgr.cols, static_cast<double>(height) / bgr.rows);
-  const float x = static_cast<float>(scale * bgr.cols / width);
-  const float y = static_cast<float>(scale * bgr.rows / height);
+  const double sx = scale * bgr.cols / width, sy = scale * bgr.rows / height;
+  // Each corner carried to where the camera is now, in homogeneous
+  // coordinates, which OpenGL interpolates the texture across correctly; as
+  // rendered where a corner would fall behind the camera (a turn of most of
+  // the field of view within one frame).
+  const Eigen::Matrix3d reproject =
+      ReprojectionHomography(ScaledIntrinsics(options_.camera, bgr.cols),
+                             shown_->frame.cam_from_world, flight_.pose(), options_.focus_depth);
+  const std::array<Eigen::Vector2d, 4> corners = {
+      Eigen::Vector2d(0, bgr.rows), Eigen::Vector2d(bgr.cols, bgr.rows),
+      Eigen::Vector2d(bgr.cols, 0), Eigen::Vector2d(0, 0)};
+  std::array<Eigen::Vector3d, 4> warped;
+  bool in_front = true;
+  for (size_t i = 0; i < corners.size(); ++i) {
+    warped[i] = reproject * corners[i].homogeneous();
+    in_front = in_front && warped[i].z() > 0;
+  }
+  if (!in_front) {
+    for (size_t i = 0; i < corners.size(); ++i) warped[i] = corners[i].homogeneous();
+  }
   glMatrixMode(GL_PROJECTION);
   glLoadIdentity();
   glMatrixMode(GL_MODELVIEW);
   glLoadIdentity();
+  glBindTexture(GL_TEXTURE_2D, texture_);
   glEnable(GL_TEXTURE_2D);
   glColor4f(1, 1, 1, 1);
   glBegin(GL_QUADS);  // image row 0 at the top
-  glTexCoord2f(0, 1);
-  glVertex2f(-x, -y);
-  glTexCoord2f(1, 1);
-  glVertex2f(x, -y);
-  glTexCoord2f(1, 0);
-  glVertex2f(x, y);
-  glTexCoord2f(0, 0);
-  glVertex2f(-x, y);
+  for (size_t i = 0; i < corners.size(); ++i) {
+    const Eigen::Vector3d& p = warped[i];
+    glTexCoord2d(corners[i].x() / bgr.cols, corners[i].y() / bgr.rows);
+    glVertex4d(sx * (2 * p.x() / bgr.cols - p.z()), sy * (p.z() - 2 * p.y() / bgr.rows), 0, p.z());
+  }
   glEnd();
   glDisable(GL_TEXTURE_2D);
 }
 
-void FlightWindow::DrawOverlay(const ViewerFrame& frame) {
+void FlightWindow::DrawOverlay(Clock::time_point now) {
   ImGui_ImplOpenGL2_NewFrame();
   ImGui_ImplGlfw_NewFrame();
   ImGui::NewFrame();
@@ -267,58 +357,37 @@ void FlightWindow::DrawOverlay(const ViewerFrame& frame) {
                ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_AlwaysAutoResize |
                    ImGuiWindowFlags_NoSavedSettings | ImGuiWindowFlags_NoFocusOnAppearing |
                    ImGuiWindowFlags_NoNav);
-  ImGui::Text("%.1f frames/s shown, render %.1f ms at %dx%d", shown_fps_, frame.ms, frame.bgr.cols,
-              frame.bgr.rows);
-  const std::string ran = frame.method.substr(0, 60);
-  if (options_.method == "auto") {
-    ImGui::Text("method: auto chose %s", ran.c_str());
+  if (!shown_) {
+    ImGui::TextUnformatted("waiting for the first references to arrive");
   } else {
-    ImGui::Text("method: %s", ran.c_str());
+    const ViewerFrame& frame = shown_->frame;
+    // What the user sees: the window's own rate, and apart from it how often
+    // a new image arrives and how old the one shown is (from its view's pose).
+    ImGui::Text("display %.0f frames/s; rendered %.1f frames/s, %.0f ms each at %dx%d",
+                display_fps_, render_fps_, frame.ms, frame.bgr.cols, frame.bgr.rows);
+    ImGui::Text("image shown: %.0f ms old", Ms(now - shown_->posted));
+    const std::string ran = frame.method.substr(0, 60);
+    if (options_.method == "auto") {
+      ImGui::Text("method: auto chose %s", ran.c_str());
+    } else {
+      ImGui::Text("method: %s", ran.c_str());
+    }
+    ImGui::Text("texture [%s] %s, mean rank %.2f", absl::StrJoin(frame.texture, " ").c_str(),
+                frame.ideal ? "ideal" : "NOT ideal", frame.mean_rank);
+    ImGui::Text("requests in flight %d, fetched %s", frame.requests_in_flight,
+                Megabytes(frame.bytes_fetched).c_str());
   }
-  ImGui::Text("texture [%s] %s, mean rank %.2f",
-              absl::StrJoin(frame.texture, " ").c_str(),
-              frame.ideal ? "ideal" : "NOT ideal", frame.mean_rank);
-  ImGui::Text("requests in flight %d, fetched %s", frame.requests_in_flight,
-              Megabytes(frame.bytes_fetched).c_str());
   ImGui::Text("speed %.3g units/s%s", flight_.speed(), recording_ ? "   RECORDING" : "");
   float scale = static_cast<float>(render_scale_);
   if (ImGui::SliderFloat("resolution", &scale, kMinRenderScale, kMaxRenderScale, "%.2f")) {
     render_scale_ = scale;
   }
-  if (Clock::now() < told_until_) ImGui::TextUnformatted(told_.c_str());
+  if (now < told_until_) ImGui::TextUnformatted(told_.c_str());
   ImGui::TextUnformatted("w/a/s/d move, q/e down/up, drag look, wheel speed");
   ImGui::TextUnformatted("r reset, p record path, F12 snapshot, -/= resolution, Esc quit");
   ImGui::End();
   ImGui::Render();
   ImGui_ImplOpenGL2_RenderDrawData(ImGui::GetDrawData());
-}
-
-absl::Status FlightWindow::Show(const ViewerFrame& frame) {
-  DrawImage(frame.bgr);
-  DrawOverlay(frame);
-  glfwSwapBuffers(window_);
-  const Clock::time_point now = Clock::now();
-  if (last_shown_) {
-    ++fps_frames_;
-  } else {
-    fps_since_ = now;
-    last_moved_ = now;
-    LOG(INFO) << "window: first frame shown";
-  }
-  last_shown_ = now;
-  const double since_s = std::chrono::duration<double>(now - fps_since_).count();
-  if (since_s >= 0.5) {
-    shown_fps_ = fps_frames_ / since_s;
-    fps_frames_ = 0;
-    fps_since_ = now;
-  }
-  if (!std::exchange(snapshot_, false)) return absl::OkStatus();
-  const std::filesystem::path path =
-      options_.out / absl::StrFormat("snapshot-%02d.png", snapshots_++);
-  IBR_ASSIGN_OR_RETURN(std::string png, EncodeImage(frame.bgr, ImageEncoding::kPng));
-  IBR_RETURN_IF_ERROR(WriteFileAtomic(path, png));
-  Tell("wrote " + path.string());
-  return absl::OkStatus();
 }
 
 }  // namespace ibr

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <thread>
+#include <utility>
 
 #include <glog/logging.h>
 
@@ -361,6 +362,46 @@ FramePacer::Clock::time_point FramePacer::Show(Clock::time_point ready) {
   return shown;
 }
 
+void FrameExchange::Post(const ViewRequest& request, Clock::time_point posted) {
+  {
+    std::lock_guard lock(mutex_);
+    view_ = request;
+    view_posted_ = posted;
+  }
+  posted_.notify_one();
+}
+
+std::optional<ViewRequest> FrameExchange::Take() {
+  std::unique_lock lock(mutex_);
+  posted_.wait(lock, [this] { return closed_ || view_.has_value(); });
+  if (closed_) return std::nullopt;
+  taken_posted_ = view_posted_;
+  return std::exchange(view_, std::nullopt);
+}
+
+void FrameExchange::Publish(ViewerFrame frame) {
+  std::lock_guard lock(mutex_);
+  frame_ = Published{std::move(frame), taken_posted_};
+}
+
+std::optional<FrameExchange::Published> FrameExchange::TakeFrame() {
+  std::lock_guard lock(mutex_);
+  return std::exchange(frame_, std::nullopt);
+}
+
+void FrameExchange::Close() {
+  {
+    std::lock_guard lock(mutex_);
+    closed_ = true;
+  }
+  posted_.notify_all();
+}
+
+bool FrameExchange::closed() const {
+  std::lock_guard lock(mutex_);
+  return closed_;
+}
+
 void FrameStatistics::Add(const ViewerFrame& frame) {
   frame_ms_.push_back(frame.ms);
   if (frame.index > 0) interval_ms_.push_back(frame.interval_ms);
@@ -441,6 +482,15 @@ std::string ViewerSummary::ToJson() const {
     first = false;
   }
   json += "}";
+  if (display_frames > 0) {
+    absl::StrAppendFormat(&json, ",\n  \"display_frames\": %d,\n", display_frames);
+    absl::StrAppendFormat(&json,
+                          "  \"display_interval_ms_p50\": %.3f,\n  \"display_interval_ms_p99\": "
+                          "%.3f,\n",
+                          display_interval_ms_p50, display_interval_ms_p99);
+    absl::StrAppendFormat(&json, "  \"display_age_ms_p50\": %.3f,\n  \"display_age_ms_p99\": %.3f",
+                          display_age_ms_p50, display_age_ms_p99);
+  }
   if (!psnr.empty()) {
     absl::StrAppendFormat(&json, ",\n  \"psnr_mean\": %.3f,\n  \"ssim_mean\": %.4f,\n",
                           PsnrMean(), SsimMean());

@@ -2,10 +2,12 @@
 #define IBR_VIEWER_VIEWER_H_
 
 #include <chrono>
+#include <condition_variable>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -80,6 +82,14 @@ struct ViewerSummary {
   double ideal_share = 0;
   std::map<std::string, uint64_t> bytes_per_source;  // by peer id
   std::map<std::string, int> methods;                // frames per method
+  // Where a window showed the frames on a thread of its own (FlightWindow):
+  // the frames it showed (a rendered frame stays up until a newer one is
+  // ready, so there are more of them than rendered frames when rendering is
+  // slower than the display), the interval between them, and the age of the
+  // frame shown, from the moment its view was posted. 0 display frames: no window.
+  int display_frames = 0;
+  double display_interval_ms_p50 = 0, display_interval_ms_p99 = 0;
+  double display_age_ms_p50 = 0, display_age_ms_p99 = 0;
   // Quality of each frame against its ground truth, where the caller has one
   // (the demo ray-casts its synthetic scene): PSNR in dB, SSIM; empty: none.
   std::vector<double> psnr, ssim;
@@ -111,6 +121,46 @@ class FramePacer {
  private:
   Clock::duration period_;
   Clock::time_point slot_;  // the previous frame's
+};
+
+// Between a display's thread and the render thread, when they are two (a
+// window that keeps showing and flying while a frame renders): the display
+// posts the view to render next into a single slot, a newer view replacing one
+// not yet taken; the render thread takes the latest, renders it and publishes
+// the frame into a slot of its own, from which the display takes the newest
+// frame. So the display never waits for rendering, and rendering always
+// starts from the newest view. Either side may close it.
+class FrameExchange {
+ public:
+  using Clock = std::chrono::steady_clock;
+  // A rendered frame and when the view it was rendered from was posted.
+  struct Published {
+    ViewerFrame frame;
+    Clock::time_point posted;
+  };
+
+  // Display: the view to render next, posted at `posted`.
+  void Post(const ViewRequest& request, Clock::time_point posted);
+  // Render thread: waits for a view posted since the last Take and takes it;
+  // nullopt once closed.
+  std::optional<ViewRequest> Take();
+  // Render thread: the frame of the view last taken, replacing one the
+  // display has not taken.
+  void Publish(ViewerFrame frame);
+  // Display: the newest frame published since the last call, if any.
+  std::optional<Published> TakeFrame();
+  // No more views: Take returns nullopt from now on (it wakes a waiting one).
+  void Close();
+  bool closed() const;
+
+ private:
+  mutable std::mutex mutex_;  // guards the fields below
+  std::condition_variable posted_;
+  std::optional<ViewRequest> view_;
+  Clock::time_point view_posted_;
+  Clock::time_point taken_posted_;  // of the view last taken
+  std::optional<Published> frame_;
+  bool closed_ = false;
 };
 
 // The frames' part of a ViewerSummary, gathered frame by frame.

@@ -187,5 +187,55 @@ TEST(CameraSpacing, IsOneWithoutTwoDistinctCentres) {
   EXPECT_EQ(CameraSpacing(CamerasAt({{1, 2, 3}, {1, 2, 3}})), 1);
 }
 
+// The pixel (continuous coordinates) where `cam_from_world` sees `point`.
+Eigen::Vector2d PixelOf(const Intrinsics& intrinsics, const Rigid3d& cam_from_world,
+                        const Eigen::Vector3d& point) {
+  return (intrinsics.K() * (cam_from_world * point)).hnormalized();
+}
+
+constexpr Intrinsics kIntrinsics{200, 210, 160, 118, 320, 240};
+
+TEST(ReprojectionHomography, IsTheIdentityAtTheFramesPose) {
+  const Eigen::Matrix3d h = ReprojectionHomography(kIntrinsics, StartPose(), StartPose(), 3);
+  EXPECT_THAT(h / h(2, 2), EigenNear(Eigen::Matrix3d::Identity(), 1e-12));
+}
+
+TEST(ReprojectionHomography, CarriesEveryPointExactlyForATurnInPlace) {
+  const Rigid3d frame = StartPose();
+  Flight flight(frame, Options());
+  FlightInput turn;
+  turn.drag_pixels = Eigen::Vector2d(12, -5);  // right and up
+  flight.Advance(turn, 0);
+  const Eigen::Matrix3d h = ReprojectionHomography(kIntrinsics, frame, flight.pose(), 3);
+  // Points at any depth: a turn has no parallax.
+  for (const Eigen::Vector3d& in_frame :
+       {Eigen::Vector3d(0.2, -0.1, 1), Eigen::Vector3d(-1, 2, 9)}) {
+    const Eigen::Vector3d point = frame.Inverse() * in_frame;
+    const Eigen::Vector2d before = PixelOf(kIntrinsics, frame, point);
+    EXPECT_THAT((h * before.homogeneous()).hnormalized(),
+                EigenNear(PixelOf(kIntrinsics, flight.pose(), point), 1e-9));
+  }
+}
+
+TEST(ReprojectionHomography, CarriesThePlaneAtTheDepthExactlyAfterAMove) {
+  const Rigid3d frame = StartPose();
+  Flight flight(frame, Options());
+  FlightInput move;
+  move.forward = move.right = true;
+  move.drag_pixels = Eigen::Vector2d(-7, 3);
+  flight.Advance(move, 0.25);
+  const double depth = 4;
+  const Eigen::Matrix3d h = ReprojectionHomography(kIntrinsics, frame, flight.pose(), depth);
+  const Eigen::Vector3d on_plane = frame.Inverse() * Eigen::Vector3d(0.5, -0.3, depth);
+  EXPECT_THAT((h * PixelOf(kIntrinsics, frame, on_plane).homogeneous()).hnormalized(),
+              EigenNear(PixelOf(kIntrinsics, flight.pose(), on_plane), 1e-9));
+  // Off the plane, the parallax the next frame corrects.
+  const Eigen::Vector3d nearer = frame.Inverse() * Eigen::Vector3d(0.5, -0.3, depth / 2);
+  EXPECT_GT(((h * PixelOf(kIntrinsics, frame, nearer).homogeneous()).hnormalized() -
+             PixelOf(kIntrinsics, flight.pose(), nearer))
+                .norm(),
+            1);
+}
+
 }  // namespace
 }  // namespace ibr

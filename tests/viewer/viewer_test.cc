@@ -2,6 +2,8 @@
 
 #include <chrono>
 #include <limits>
+#include <optional>
+#include <thread>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -177,6 +179,56 @@ TEST(ViewerSummary, ToJsonWritesTheQualityAgainstTheGroundTruthWhereThereIsOne) 
 }
 )json"));
   EXPECT_THAT(ViewerSummary().ToJson(), ::testing::Not(::testing::HasSubstr("psnr")));
+}
+
+// A view `width` pixels wide at the origin: the width tells views apart.
+ViewRequest ViewOfWidth(int width) { return ViewRequest(Rigid3d(), width); }
+
+TEST(FrameExchange, RenderingTakesTheNewestViewPostedAndEachOnlyOnce) {
+  FrameExchange exchange;
+  exchange.Post(ViewOfWidth(100), kStart);
+  exchange.Post(ViewOfWidth(200), kStart + milliseconds(16));  // replaces the first
+  std::optional<ViewRequest> taken = exchange.Take();
+  ASSERT_TRUE(taken.has_value());
+  EXPECT_EQ(taken->width, 200);
+  // The next Take waits for a view posted after this one.
+  std::thread render([&] { taken = exchange.Take(); });
+  exchange.Post(ViewOfWidth(300), kStart + milliseconds(33));
+  render.join();
+  ASSERT_TRUE(taken.has_value());
+  EXPECT_EQ(taken->width, 300);
+}
+
+TEST(FrameExchange, TheDisplayTakesTheNewestFrameWithWhenItsViewWasPosted) {
+  FrameExchange exchange;
+  EXPECT_FALSE(exchange.TakeFrame().has_value());
+  exchange.Post(ViewOfWidth(100), kStart);
+  ASSERT_TRUE(exchange.Take().has_value());
+  // A view posted while the frame renders: the frame is still the older view's.
+  exchange.Post(ViewOfWidth(200), kStart + milliseconds(16));
+  ViewerFrame first;
+  first.index = 7;
+  exchange.Publish(first);
+  ViewerFrame second;
+  second.index = 8;
+  exchange.Publish(second);  // before the display took the first: replaces it
+  std::optional<FrameExchange::Published> shown = exchange.TakeFrame();
+  ASSERT_TRUE(shown.has_value());
+  EXPECT_EQ(shown->frame.index, 8);
+  EXPECT_EQ(shown->posted, kStart);
+  EXPECT_FALSE(exchange.TakeFrame().has_value());  // nothing newer
+}
+
+TEST(FrameExchange, ClosingEndsAWaitingTakeAndEveryLaterOne) {
+  FrameExchange exchange;
+  std::optional<ViewRequest> taken = ViewOfWidth(1);
+  std::thread render([&] { taken = exchange.Take(); });
+  exchange.Close();
+  render.join();
+  EXPECT_FALSE(taken.has_value());
+  EXPECT_TRUE(exchange.closed());
+  exchange.Post(ViewOfWidth(100), kStart);
+  EXPECT_FALSE(exchange.Take().has_value());
 }
 
 }  // namespace

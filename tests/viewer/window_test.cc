@@ -18,6 +18,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
+#include "common/fs.h"
 #include "common/process.h"
 #include "scene/io/camera_path.h"
 #include "tests/support/test_support.h"
@@ -65,6 +66,21 @@ double SpeedIn(const std::string& log) {
   return absl::SimpleAtod(log.substr(begin, log.find(' ', begin) - begin), &speed) ? speed : 0;
 }
 
+// A number in the summary's JSON, by key; -1 if absent.
+double JsonNumber(const std::string& json, const std::string& key) {
+  const std::string marker = "\"" + key + "\": ";
+  const size_t at = json.find(marker);
+  if (at == std::string::npos) return -1;
+  const size_t begin = at + marker.size();
+  double value = -1;
+  return absl::SimpleAtod(json.substr(begin, json.find_first_of(",\n}", begin) - begin), &value)
+             ? value
+             : -1;
+}
+
+// Rendering is slow here on purpose (576x432 on the CPU, a few frames a
+// second): the window still shows and flies at the display's pace, the
+// camera moving by the time each key is held, not by whole rendered frames.
 TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldADragTurnsAndKeysRecordAndReset) {
   const std::string xvfb = Which("Xvfb");
   if (xvfb.empty() || Which("xdotool").empty()) {
@@ -108,7 +124,7 @@ TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldADragTurnsAndKeysRecordA
   // -v: the window logs its speed and its first frame.
   ChildProcess viewer(
       {ibr, "-v", "view", "--tracker", address, "--scene-name", "corridor", "--window",
-       "--render-scale", "0.15", "--record", flown.string(), "--out", (dir / "out").string()},
+       "--render-scale", "0.5", "--record", flown.string(), "--out", (dir / "out").string()},
       dir / "viewer.log");
   const Clock::time_point shown_by = Clock::now() + std::chrono::seconds(60);
   while (viewer.log().find("window: first frame shown") == std::string::npos && viewer.running() &&
@@ -167,10 +183,11 @@ TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldADragTurnsAndKeysRecordA
   }
   ASSERT_EQ(runs.size(), 3u) << ::testing::PrintToString(runs) << " ending at frames "
                              << ::testing::PrintToString(run_ends) << " of " << poses->size();
-  // Within a frame or so at each end of a hold.
-  EXPECT_NEAR(runs[0] / (speed * short_s), 1, 0.35) << runs[0] << " in " << short_s << " s";
-  EXPECT_NEAR(runs[1] / (speed * long_s), 1, 0.35) << runs[1] << " in " << long_s << " s";
-  EXPECT_NEAR((runs[1] / runs[0]) / (long_s / short_s), 1, 0.4);
+  // Within a display frame or so at each end of a hold, and xdotool's own
+  // latency: a rendered frame (hundreds of ms here) does not count.
+  EXPECT_NEAR(runs[0] / (speed * short_s), 1, 0.25) << runs[0] << " in " << short_s << " s";
+  EXPECT_NEAR(runs[1] / (speed * long_s), 1, 0.25) << runs[1] << " in " << long_s << " s";
+  EXPECT_NEAR((runs[1] / runs[0]) / (long_s / short_s), 1, 0.3);
 
   // The drag turned the camera without moving it: 100 px right and 40 down at
   // 0.004 rad per pixel.
@@ -193,7 +210,13 @@ TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldADragTurnsAndKeysRecordA
   EXPECT_TRUE(fs::exists(dir / "out" / "snapshot-00.png"));
   EXPECT_LT((CentreOf(poses->back()) - CentreOf(poses->front())).norm(), 1e-9);
   EXPECT_LT(poses->back().rotation.angularDistance(poses->front().rotation), 1e-9);
-  EXPECT_TRUE(fs::exists(dir / "out" / "summary.json"));
+  // The window kept showing (and flying) while the next frame rendered:
+  // more display frames than rendered ones.
+  const absl::StatusOr<std::string> summary = ReadFile(dir / "out" / "summary.json");
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  const double rendered = JsonNumber(*summary, "frames");
+  ASSERT_GT(rendered, 0) << *summary;
+  EXPECT_GT(JsonNumber(*summary, "display_frames"), 2 * rendered) << *summary;
 }
 
 }  // namespace
