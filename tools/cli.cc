@@ -132,6 +132,22 @@ void PrintHelpTree(const CLI::App& app, const std::string& parent, std::ostream&
 
 }  // namespace
 
+void AddRenamedFlag(CLI::App* cmd, const std::string& old_name, const std::string& new_name) {
+  std::string command = cmd->get_name();
+  for (const CLI::App* parent = cmd->get_parent(); parent != nullptr;
+       parent = parent->get_parent()) {
+    command = absl::StrCat(parent->get_name(), " ", command);
+  }
+  const std::string message = absl::StrCat(old_name, " is now ", new_name, " in `", command, "`");
+  // CLI11 reports a failed option through an exception from its callback,
+  // which RunCommandLine's parse turns into the message and an exit code.
+  cmd->add_option_function<std::vector<std::string>>(
+         old_name,
+         [message](const std::vector<std::string>&) { throw CLI::ValidationError(message); })
+      ->expected(0, 1)
+      ->group("");
+}
+
 void Finish(const absl::Status& status) {
   if (status.ok()) return;
   std::cerr << "ibr: error: " << status.message() << "\n";
@@ -219,6 +235,7 @@ int RunCommandLine(int argc, char** argv, const char* description,
     for (const CLI::App* command = GivenCommand(app, &name); command != nullptr;
          command = command->get_parent()) {
       for (const CLI::Option* option : command->get_options()) {
+        if (option->get_group().empty()) continue;  // hidden: a renamed flag's old spelling
         for (const std::string& long_name : option->get_lnames()) {
           options.push_back("--" + long_name);
         }

@@ -32,6 +32,11 @@ void AddViewCommands(CLI::App& app);
 void Finish(const absl::Status& status);
 // 0 after success, 1 after a failed command.
 int ExitCode();
+// A flag of `cmd` renamed: its old spelling, with a value or without, is
+// refused with an error that names the new one ("--window is now
+// --sweep-window in `ibr render`"), not taken for an unknown option. Hidden
+// from the help and from the suggestions after a typo.
+void AddRenamedFlag(CLI::App* cmd, const std::string& old_name, const std::string& new_name);
 
 // Runs `write` on a staging directory for a command's --out and, when it
 // succeeds, puts it in place of the previous run's whole (OutputDir: someone

@@ -419,6 +419,7 @@ void AddFetchCommand(CLI::App& app) {
   cmd->add_option("--only", flags->only,
                   "Comma-separated images: file names (ref_003.png), names without extension "
                   "(ref_003) or 0-based indices (3)");
+  AddRenamedFlag(cmd, "--images", "--only");
   cmd->add_flag("--all", flags->all, "Every image of the scene");
   cmd->add_option("--out", flags->out, "Output directory")->required();
   cmd->add_option("--parallel", flags->parallel, "Streams in flight")->capture_default_str();

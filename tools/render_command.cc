@@ -253,6 +253,7 @@ void AddRenderCommand(CLI::App& app) {
                 "Also write OUT/depth/<name>.png, the depth used (inverse depth, white = near)");
   cmd->add_option("--planes", o->render.planes, "Plane sweep: number of planes")
       ->capture_default_str();
+  AddRenamedFlag(cmd, "--window", "--sweep-window");
   cmd->add_option("--sweep-window", o->render.window,
                   "Plane sweep: aggregation window, px (odd)")
       ->capture_default_str();

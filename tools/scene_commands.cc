@@ -303,6 +303,7 @@ void AddImport(CLI::App& scene) {
                   "Directory of the images (default: found in SOURCE by the format's layout)")
       ->check(CLI::ExistingDirectory);
   cmd->add_option("--scene-name", flags->name, "Scene name (default: the name of OUT)");
+  AddRenamedFlag(cmd, "--name", "--scene-name");
   cmd->add_option("--depth-range", flags->depth_range,
                   absl::StrCat("COLMAP: ", kDepthRangeHelp,
                                ". NeRF: every view's range (required, e.g. 2,6 for the Blender "
@@ -368,6 +369,7 @@ void AddImportColmap(CLI::App& scene) {
       ->check(CLI::ExistingDirectory);
   cmd->add_option("--out", options->out, "Scene directory to write")->required();
   cmd->add_option("--scene-name", options->scene_name, "Scene name (default: the name of OUT)");
+  AddRenamedFlag(cmd, "--name", "--scene-name");
   cmd->add_option("--depth-range", *depth_range, kDepthRangeHelp);
   cmd->add_flag("--force", options->force, "Replace OUT if it exists");
   cmd->callback([options, depth_range] { RunImportColmap(*options, *depth_range); });

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <string>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -89,9 +90,6 @@ TEST(Cli, FlagsMeanOneThingAndChoicesListTheirValues) {
   auto render = RunCommand(IbrBinary() + " render --help");
   EXPECT_THAT(render.output, HasSubstr("--sweep-window"));
   EXPECT_THAT(render.output, ::testing::Not(HasSubstr("--window")));
-  auto window = RunCommand(IbrBinary() + " render --scene . --targets . --out z --window 5");
-  EXPECT_NE(window.exit_code, 0);
-  EXPECT_THAT(window.output, HasSubstr("did you mean '--sweep-window'?"));
   EXPECT_THAT(render.output, HasSubstr("{sad,zncc,census}"));
   // --name is an identity's (swarm issue); a scene's is --scene-name everywhere.
   auto import = RunCommand(IbrBinary() + " scene import --help");
@@ -103,6 +101,28 @@ TEST(Cli, FlagsMeanOneThingAndChoicesListTheirValues) {
                         "--policy nope");
   EXPECT_NE(bad.exit_code, 0);
   EXPECT_THAT(bad.output, HasSubstr("nope not in {"));
+}
+
+// A renamed flag's old spelling is refused with the new one's name, with a
+// value or without, before any other complaint about the command line.
+TEST(Cli, ARenamedFlagsOldSpellingNamesTheNewOne) {
+  for (const auto& [command, expected] : std::vector<std::pair<std::string, std::string>>{
+           {"render --scene . --targets . --out z --window 5",
+            "--window is now --sweep-window in `ibr render`"},
+           {"render --window", "--window is now --sweep-window in `ibr render`"},
+           {"scene import . --out z --name corridor",
+            "--name is now --scene-name in `ibr scene import`"},
+           {"scene import-colmap --name=corridor",
+            "--name is now --scene-name in `ibr scene import-colmap`"},
+           {"fetch --scene-name corridor --images 1,2 --out z",
+            "--images is now --only in `ibr fetch`"}}) {
+    auto refused = RunCommand(IbrBinary() + " " + command);
+    EXPECT_NE(refused.exit_code, 0) << command;
+    EXPECT_THAT(refused.output, HasSubstr(expected)) << command;
+  }
+  // The old spellings are in no help.
+  EXPECT_THAT(RunCommand(IbrBinary() + " fetch --help").output,
+              ::testing::Not(HasSubstr("--images")));
 }
 
 TEST(Cli, GlobalVerboseWorksAfterTheCommandToo) {
