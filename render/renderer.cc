@@ -493,6 +493,12 @@ absl::Status Breaks(absl::string_view field, absl::string_view rule, const absl:
 
 // --- RenderView's steps ------------------------------------------------------
 
+// A reference in messages, in the user's terms: its image's file name.
+std::string NameOf(const ReferenceView& ref) {
+  return ref.name.empty() ? absl::StrCat("reference ", ref.id.value())
+                          : absl::StrCat("reference ", ref.name);
+}
+
 // What RenderView needs of its inputs beyond RenderOptions::Validate: the
 // references, and the oracle's depth against the target.
 absl::Status CheckInputs(const Camera& target, const std::vector<ReferenceView>& refs,
@@ -502,7 +508,7 @@ absl::Status CheckInputs(const Camera& target, const std::vector<ReferenceView>&
     if (ref.bgr.type() != CV_8UC3 || ref.bgr.cols != ref.camera.width() ||
         ref.bgr.rows != ref.camera.height()) {
       return absl::InvalidArgumentError(absl::StrCat(
-          "render: reference ", ref.id.value(), " is not a CV_8UC3 image of its camera's size"));
+          "render: ", NameOf(ref), " is not a CV_8UC3 image of its camera's size"));
     }
   }
   if (refs.size() < 2 &&
@@ -519,8 +525,7 @@ absl::Status CheckInputs(const Camera& target, const std::vector<ReferenceView>&
         (ref.confidence.type() == CV_32FC1 && ref.confidence.size() == ref.bgr.size());
     if (!sized || !confidence_sized) {
       return absl::InvalidArgumentError(absl::StrCat(
-          "render: reference ", ref.id.value(),
-          "'s depth map or confidence is not a CV_32FC1 image of its size"));
+          "render: ", NameOf(ref), "'s depth map or confidence is not a CV_32FC1 image of its size"));
     }
   }
   if (options.method == RenderMethod::kDepth &&
@@ -554,7 +559,7 @@ RenderResult AsItIs(const ReferenceView& ref) {
   result.bgr = ref.bgr.clone();
   result.coverage = cv::Mat(ref.bgr.size(), CV_8UC1, cv::Scalar(255));
   result.method = RenderMethod::kNearest;
-  result.reason = absl::StrCat("target coincides with reference ", ref.id.value());
+  result.reason = absl::StrCat("target coincides with ", NameOf(ref));
   return result;
 }
 

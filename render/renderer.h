@@ -45,6 +45,7 @@ struct ReferenceView {
         confidence(std::move(confidence)) {}
 
   ImageId id;
+  std::string name;  // the image's file name, for messages; empty: they say its id
   Camera camera;
   cv::Mat bgr;  // CV_8UC3, the camera's size
   // The reference's own depth map (render/reference_depth.h), when the scene

@@ -15,6 +15,7 @@ namespace ibr {
 absl::StatusOr<ReferenceView> LoadReference(const Scene& scene, const ReferenceImage& image) {
   IBR_ASSIGN_OR_RETURN(cv::Mat bgr, LoadImage(scene, image));
   ReferenceView view(image.id, scene.manifest.CameraOf(image), bgr);
+  view.name = image.name;
   if (!image.depth.has_value()) return view;
   absl::StatusOr<DepthMap> map = LoadDepthMap(scene, image);
   if (map.ok()) {
@@ -53,7 +54,7 @@ absl::StatusOr<TargetRenderer::View> TargetRenderer::Render(const Camera& target
     if (!decoded_.contains(index)) {
       absl::StatusOr<ReferenceView> view = LoadReference(scene_, *present_[index]);
       if (!view.ok()) {
-        LOG(WARNING) << view.status().message() << "; image " << present_[index]->id
+        LOG(WARNING) << view.status().message() << "; image " << present_[index]->name
                      << " is not used";
         unusable_.insert(index);
         continue;

@@ -192,7 +192,7 @@ std::shared_ptr<const CachedImage> ViewerSession::Cache(ImageId id, const Fetche
   // decoded at a size its camera does not have, and the check is made once.
   const absl::Status added = store_.Add(id, fetched.image);
   if (!added.ok()) {
-    LOG(WARNING) << "image " << id << " is not rendered from: " << added;
+    LOG(WARNING) << "image " << image.name << " is not rendered from: " << added;
     return cached;
   }
   absl::StatusOr<cv::Mat> bgr = DecodeImage(*fetched.image, absl::StrCat("image ", image.name));
@@ -200,13 +200,13 @@ std::shared_ptr<const CachedImage> ViewerSession::Cache(ImageId id, const Fetche
     cached->bgr = *bgr;
   } else {
     // Verified bytes that do not decode: unusable for this reference, never fatal.
-    LOG(WARNING) << "image " << id << " is not rendered from: " << bgr.status();
+    LOG(WARNING) << "image " << image.name << " is not rendered from: " << bgr.status();
   }
   if (fetched.depth != nullptr) {
     const Camera camera = manifest_.CameraOf(image);
     absl::StatusOr<DepthMap> map =
         DecodeDepthMap(*fetched.depth, camera.width(), camera.height(), image.depth_range,
-                       absl::StrCat("depth map of image ", id.value()));
+                       absl::StrCat("depth map of image ", image.name));
     if (map.ok()) {
       cached->depth = map->depth;
       cached->confidence = map->confidence;
@@ -276,6 +276,7 @@ ViewerFrame ViewerSession::RenderFrame(int index, const Camera& target, const Te
     if (cached == nullptr || cached->bgr.empty()) continue;
     refs.push_back(
         {image.id, manifest_.CameraOf(image), cached->bgr, cached->depth, cached->confidence});
+    refs.back().name = image.name;
   }
   // A reference without its depth map is still used: where `depth` is asked
   // for and one is missing, `auto` decides (the epipolar search).

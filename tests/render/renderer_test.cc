@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "absl/strings/str_format.h"
 #include "render/metrics.h"
 #include "scene/io/synth.h"
 #include "tests/support/test_support.h"
@@ -30,6 +31,7 @@ struct Fixture {
   explicit Fixture(const std::string& name) : preset(*MakeSynthPreset(name, 160, 120)) {
     for (size_t i = 0; i < preset.references.size(); ++i) {
       ReferenceView view{ImageId(static_cast<uint32_t>(i + 1)), preset.references[i].camera, {}};
+      view.name = absl::StrFormat("ref_%03d.png", i);
       RenderSynthView(*preset.world, view.camera, 2, &view.bgr, nullptr);
       all.push_back(view);
     }
@@ -362,7 +364,8 @@ TEST(RenderView, AutoReturnsACoincidentReferenceAsItIs) {
   auto result = RenderView(target.camera, f.Select(target.camera, 3), f.options);
   ASSERT_TRUE(result.ok());
   EXPECT_EQ(result->method, RenderMethod::kNearest);
-  EXPECT_THAT(result->reason, HasSubstr("coincides with reference"));
+  // Named as the user knows it: by its file, not its manifest id.
+  EXPECT_THAT(result->reason, HasSubstr("coincides with reference ref_008.png"));
   cv::Mat truth;
   RenderSynthView(*f.preset.world, target.camera, 2, &truth, nullptr);
   EXPECT_TRUE(std::isinf(Psnr(result->bgr, truth)));  // costs no accuracy: it is exact
