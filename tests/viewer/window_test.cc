@@ -78,7 +78,7 @@ double JsonNumber(const std::string& json, const std::string& key) {
              : -1;
 }
 
-// Rendering is slow here on purpose (576x432 on the CPU, a few frames a
+// Rendering is slow here on purpose (1152x864 on the CPU, a few frames a
 // second): the window still shows and flies at the display's pace, the
 // camera moving by the time each key is held, not by whole rendered frames.
 TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldADragTurnsAndKeysRecordAndReset) {
@@ -124,7 +124,7 @@ TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldADragTurnsAndKeysRecordA
   // -v: the window logs its speed and its first frame.
   ChildProcess viewer(
       {ibr, "-v", "view", "--tracker", address, "--scene-name", "corridor", "--window",
-       "--render-scale", "0.5", "--record", flown.string(), "--out", (dir / "out").string()},
+       "--render-scale", "1", "--record", flown.string(), "--out", (dir / "out").string()},
       dir / "viewer.log");
   const Clock::time_point shown_by = Clock::now() + std::chrono::seconds(60);
   while (viewer.log().find("window: first frame shown") == std::string::npos && viewer.running() &&
