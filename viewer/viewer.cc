@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <thread>
+#include <utility>
 
 #include <glog/logging.h>
 
@@ -191,7 +192,7 @@ std::shared_ptr<const CachedImage> ViewerSession::Cache(ImageId id, const Fetche
   // decoded at a size its camera does not have, and the check is made once.
   const absl::Status added = store_.Add(id, fetched.image);
   if (!added.ok()) {
-    LOG(WARNING) << "image " << id << " is not rendered from: " << added;
+    LOG(WARNING) << "image " << image.name << " is not rendered from: " << added;
     return cached;
   }
   absl::StatusOr<cv::Mat> bgr = DecodeImage(*fetched.image, absl::StrCat("image ", image.name));
@@ -199,13 +200,13 @@ std::shared_ptr<const CachedImage> ViewerSession::Cache(ImageId id, const Fetche
     cached->bgr = *bgr;
   } else {
     // Verified bytes that do not decode: unusable for this reference, never fatal.
-    LOG(WARNING) << "image " << id << " is not rendered from: " << bgr.status();
+    LOG(WARNING) << "image " << image.name << " is not rendered from: " << bgr.status();
   }
   if (fetched.depth != nullptr) {
     const Camera camera = manifest_.CameraOf(image);
     absl::StatusOr<DepthMap> map =
         DecodeDepthMap(*fetched.depth, camera.width(), camera.height(), image.depth_range,
-                       absl::StrCat("depth map of image ", id.value()));
+                       absl::StrCat("depth map of image ", image.name));
     if (map.ok()) {
       cached->depth = map->depth;
       cached->confidence = map->confidence;
@@ -275,6 +276,7 @@ ViewerFrame ViewerSession::RenderFrame(int index, const Camera& target, const Te
     if (cached == nullptr || cached->bgr.empty()) continue;
     refs.push_back(
         {image.id, manifest_.CameraOf(image), cached->bgr, cached->depth, cached->confidence});
+    refs.back().name = image.name;
   }
   // A reference without its depth map is still used: where `depth` is asked
   // for and one is missing, `auto` decides (the epipolar search).
@@ -361,6 +363,46 @@ FramePacer::Clock::time_point FramePacer::Show(Clock::time_point ready) {
   return shown;
 }
 
+void FrameExchange::Post(const ViewRequest& request, Clock::time_point posted) {
+  {
+    std::lock_guard lock(mutex_);
+    view_ = request;
+    view_posted_ = posted;
+  }
+  posted_.notify_one();
+}
+
+std::optional<ViewRequest> FrameExchange::Take() {
+  std::unique_lock lock(mutex_);
+  posted_.wait(lock, [this] { return closed_ || view_.has_value(); });
+  if (closed_) return std::nullopt;
+  taken_posted_ = view_posted_;
+  return std::exchange(view_, std::nullopt);
+}
+
+void FrameExchange::Publish(ViewerFrame frame) {
+  std::lock_guard lock(mutex_);
+  frame_ = Published{std::move(frame), taken_posted_};
+}
+
+std::optional<FrameExchange::Published> FrameExchange::TakeFrame() {
+  std::lock_guard lock(mutex_);
+  return std::exchange(frame_, std::nullopt);
+}
+
+void FrameExchange::Close() {
+  {
+    std::lock_guard lock(mutex_);
+    closed_ = true;
+  }
+  posted_.notify_all();
+}
+
+bool FrameExchange::closed() const {
+  std::lock_guard lock(mutex_);
+  return closed_;
+}
+
 void FrameStatistics::Add(const ViewerFrame& frame) {
   frame_ms_.push_back(frame.ms);
   if (frame.index > 0) interval_ms_.push_back(frame.interval_ms);
@@ -441,6 +483,15 @@ std::string ViewerSummary::ToJson() const {
     first = false;
   }
   json += "}";
+  if (display_frames > 0) {
+    absl::StrAppendFormat(&json, ",\n  \"display_frames\": %d,\n", display_frames);
+    absl::StrAppendFormat(&json,
+                          "  \"display_interval_ms_p50\": %.3f,\n  \"display_interval_ms_p99\": "
+                          "%.3f,\n",
+                          display_interval_ms_p50, display_interval_ms_p99);
+    absl::StrAppendFormat(&json, "  \"display_age_ms_p50\": %.3f,\n  \"display_age_ms_p99\": %.3f",
+                          display_age_ms_p50, display_age_ms_p99);
+  }
   if (!psnr.empty()) {
     absl::StrAppendFormat(&json, ",\n  \"psnr_mean\": %.3f,\n  \"ssim_mean\": %.4f,\n",
                           PsnrMean(), SsimMean());
