@@ -77,6 +77,7 @@ struct BlendReference {
   cv::Mat confidence;           // ReferenceView::confidence
   bool has_depth = false;       // own_depth is set
   bool has_confidence = false;  // confidence is set
+  float inverse_gain = 1;       // its samples times this: its exposure against the others'
 };
 
 std::vector<BlendReference> PrepareBlendReferences(const Camera& target,
@@ -303,8 +304,10 @@ void GatherSamples(const RowSamples& row, int c, PixelSamples& samples) {
 void SampleColours(const std::vector<BlendReference>& blend, PixelSamples& samples) {
   for (int j = 0; j < samples.count; ++j) {
     if (!(samples.weight[j] > 0)) continue;
-    SampleU8<3>(blend[static_cast<size_t>(samples.reference[j])].colour, samples.x[j], samples.y[j],
-                samples.colour[j].data());
+    const BlendReference& ref = blend[static_cast<size_t>(samples.reference[j])];
+    std::array<float, 3>& colour = samples.colour[j];
+    SampleU8<3>(ref.colour, samples.x[j], samples.y[j], colour.data());
+    for (float& v : colour) v *= ref.inverse_gain;
   }
 }
 
@@ -414,12 +417,104 @@ void BlendRow(const std::vector<BlendReference>& blend, const Eigen::Matrix3d& k
   }
 }
 
+// Each reference's exposure gain against the others' (after Brown and Lowe's
+// gain compensation of panoramas, in the log domain): on every kGainStride-th
+// pixel of every kGainStride-th row, each reference that sees the point (and,
+// with its own depth, is confident there) gives the grey level of its sample,
+// saturated and dark ones left out. Then, 8 times in turn, each pixel's level
+// a_p is the mean over its samples of log I_jp - g_j, and each reference's log
+// gain g_j the median over its samples of log I_jp - a_p (robust to the
+// points a reference sees otherwise: a highlight, a wrong depth), the logs
+// centred to sum to 0 over the references: a view is rendered at their mean
+// exposure (its own is unknown). A reference with too few samples, or fewer
+// than 2 references, keeps gain 1.
+std::vector<float> ExposureGains(const std::vector<BlendReference>& blend,
+                                 const Eigen::Matrix3d& k_inv, const cv::Mat& depth) {
+  const size_t k = blend.size();
+  std::vector<float> gains(k, 1.0f);
+  if (k < 2) return gains;
+  constexpr int kGainStride = 8;
+  constexpr float kMinConfidence = 0.5f;
+  constexpr float kDark = 8, kBright = 247;  // usable grey levels of a sample, all channels
+  constexpr int kMinSamples = 32;
+  // The samples, grouped by pixel: log grey level and reference.
+  std::vector<float> level;
+  std::vector<int> reference;
+  std::vector<size_t> pixel_start{0};
+  RowSamples row(k, depth.cols);
+  for (int r = kGainStride / 2; r < depth.rows; r += kGainStride) {
+    const float* row_depth = depth.ptr<float>(r);
+    for (size_t j = 0; j < k; ++j) {
+      ProjectRow(blend[j], j, k_inv, row_depth, r, 0, depth.cols, row);
+      TestOcclusionInRow(blend[j], j, false, 0, depth.cols, row);
+    }
+    for (int c = kGainStride / 2; c < depth.cols; c += kGainStride) {
+      const size_t first = level.size();
+      for (size_t j = 0; j < k; ++j) {
+        const size_t i = row.at(j, c);
+        if (!(row.angle[i] >= 0) || (blend[j].has_depth && row.confidence[i] < kMinConfidence)) {
+          continue;
+        }
+        float colour[3];
+        SampleU8<3>(blend[j].colour, row.x[i], row.y[i], colour);
+        const float lo = std::min({colour[0], colour[1], colour[2]}),
+                    hi = std::max({colour[0], colour[1], colour[2]});
+        if (lo < kDark || hi > kBright) continue;
+        level.push_back(std::log((colour[0] + colour[1] + colour[2]) / 3));
+        reference.push_back(static_cast<int>(j));
+      }
+      if (level.size() - first < 2) {  // nothing to compare
+        level.resize(first);
+        reference.resize(first);
+      } else {
+        pixel_start.push_back(level.size());
+      }
+    }
+  }
+  std::vector<std::vector<float>> residuals(k);
+  for (size_t j = 0; j < k; ++j) residuals[j].reserve(level.size() / k + 1);
+  std::vector<double> log_gain(k, 0.0);
+  for (int iteration = 0; iteration < 8; ++iteration) {
+    for (auto& r : residuals) r.clear();
+    for (size_t p = 0; p + 1 < pixel_start.size(); ++p) {
+      double a = 0;
+      for (size_t s = pixel_start[p]; s < pixel_start[p + 1]; ++s) {
+        a += level[s] - log_gain[static_cast<size_t>(reference[s])];
+      }
+      a /= static_cast<double>(pixel_start[p + 1] - pixel_start[p]);
+      for (size_t s = pixel_start[p]; s < pixel_start[p + 1]; ++s) {
+        residuals[static_cast<size_t>(reference[s])].push_back(static_cast<float>(level[s] - a));
+      }
+    }
+    double sum = 0;
+    int counted = 0;
+    for (size_t j = 0; j < k; ++j) {
+      std::vector<float>& r = residuals[j];
+      if (r.size() < kMinSamples) {
+        log_gain[j] = 0;
+        continue;
+      }
+      std::nth_element(r.begin(), r.begin() + static_cast<std::ptrdiff_t>(r.size() / 2), r.end());
+      log_gain[j] = r[r.size() / 2];
+      sum += log_gain[j];
+      ++counted;
+    }
+    for (size_t j = 0; j < k; ++j) {
+      if (residuals[j].size() >= kMinSamples) log_gain[j] -= sum / counted;
+    }
+  }
+  for (size_t j = 0; j < k; ++j) gains[j] = static_cast<float>(std::exp(log_gain[j]));
+  return gains;
+}
+
 // The blend of `refs` at `depth` into `bgr` and `coverage` (allocated, the
-// target's size), at the pixels set in `mask` (CV_8UC1; empty: all).
-void BlendInto(const Camera& target, const std::vector<ReferenceView>& refs,
-               const cv::Mat& depth, const RenderOptions& options, const cv::Mat& mask,
+// target's size), at the pixels set in `mask` (CV_8UC1; empty: all), each
+// reference's samples divided by its gain in `gains` (empty: all 1).
+void BlendInto(const Camera& target, const std::vector<ReferenceView>& refs, const cv::Mat& depth,
+               const RenderOptions& options, const std::vector<float>& gains, const cv::Mat& mask,
                cv::Mat* bgr, cv::Mat* coverage) {
   std::vector<BlendReference> blend = PrepareBlendReferences(target, refs);
+  for (size_t j = 0; j < gains.size(); ++j) blend[j].inverse_gain = 1.0f / gains[j];
   if (options.occlusion) BuildZBuffers(depth, blend);
   const Eigen::Matrix3d k_inv = target.intrinsics().K().inverse();
 #pragma omp parallel
@@ -432,6 +527,15 @@ void BlendInto(const Camera& target, const std::vector<ReferenceView>& refs,
                samples, bgr->ptr<cv::Vec3b>(r), coverage->ptr<uchar>(r));
     }
   }
+}
+
+// The gains of `refs` for the blend at `depth` (ExposureGains), or all 1
+// without RenderOptions::compensate_exposure.
+std::vector<float> GainsFor(const Camera& target, const std::vector<ReferenceView>& refs,
+                            const cv::Mat& depth, const RenderOptions& options) {
+  if (!options.compensate_exposure) return {};
+  return ExposureGains(PrepareBlendReferences(target, refs), target.intrinsics().K().inverse(),
+                       depth);
 }
 
 // --- plane sweep (Yang et al.; Collins' space sweep) -----------------------
@@ -712,9 +816,20 @@ void BlendReferenceDepth(const Camera& target, const std::vector<ReferenceView>&
                          const cv::Mat& depth, const RenderOptions& options, cv::Mat* bgr,
                          cv::Mat* coverage) {
   const auto [used, spare] = SplitForDepth(refs, options);
-  BlendWithDepth(target, used, depth, options, bgr, coverage);
+  // One set of gains over all of them, so that the spare ones' fill matches.
+  const std::vector<float> gains = GainsFor(target, refs, depth, options);
+  auto of = [&](size_t from, size_t count) {
+    return gains.empty()
+               ? gains
+               : std::vector<float>(gains.begin() + static_cast<std::ptrdiff_t>(from),
+                                    gains.begin() + static_cast<std::ptrdiff_t>(from + count));
+  };
+  bgr->create(depth.size(), CV_8UC3);
+  coverage->create(depth.size(), CV_8UC1);
+  BlendInto(target, used, depth, options, of(0, used.size()), cv::Mat(), bgr, coverage);
   if (!spare.empty() && cv::countNonZero(*coverage) < static_cast<int>(coverage->total())) {
-    BlendInto(target, spare, depth, options, *coverage == 0, bgr, coverage);
+    BlendInto(target, spare, depth, options, of(used.size(), spare.size()), *coverage == 0, bgr,
+              coverage);
   }
   FillColourHoles(*coverage, *bgr);
 }
@@ -872,7 +987,8 @@ void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs
   CHECK_EQ(depth.rows, target.height());
   bgr->create(depth.size(), CV_8UC3);
   coverage->create(depth.size(), CV_8UC1);
-  BlendInto(target, refs, depth, options, cv::Mat(), bgr, coverage);
+  BlendInto(target, refs, depth, options, GainsFor(target, refs, depth, options), cv::Mat(), bgr,
+            coverage);
 }
 
 absl::StatusOr<RenderResult> RenderView(const Camera& target,

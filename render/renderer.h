@@ -133,6 +133,12 @@ struct RenderOptions {
   // gives up the averaging of the references' resampling noise and measured a
   // loss on the built-in scenes (README, "The renderer").
   double consistency = 0;
+  // Exposure compensation: each reference's gain against the others' is
+  // estimated from the grey levels they give the same points of the view (the
+  // confident ones, unsaturated), and its samples are divided by it, so that
+  // references shot at different exposures blend without seams and the view
+  // comes out at their mean exposure. Off: samples are blended as they are.
+  bool compensate_exposure = true;
 
   // Homography: the proxy plane's depth, >= 0 and finite; 0 = geometric mean of
   // depth_range.

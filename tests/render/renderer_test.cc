@@ -116,6 +116,21 @@ struct PlaneScene {
   double Quality(const RenderResult& result) const {
     return Psnr(result.bgr, truth, result.coverage);
   }
+  // The target's true depth (CV_32FC1).
+  cv::Mat TargetDepth() const {
+    cv::Mat depth(target.height(), target.width(), CV_32FC1);
+    for (int r = 0; r < depth.rows; ++r) {
+      for (int c = 0; c < depth.cols; ++c) {
+        const Ray ray = target.RayThrough(Eigen::Vector2d(c + 0.5, r + 0.5));
+        const double t = (point - ray.origin).dot(normal) / ray.direction.dot(normal);
+        const Eigen::Vector3d world = ray.origin + t * ray.direction;
+        const Eigen::Vector3d cam =
+            target.cam_from_world().rotation * world + target.cam_from_world().translation;
+        depth.at<float>(r, c) = static_cast<float>(cam.z());
+      }
+    }
+    return depth;
+  }
 };
 
 // The texture mapping itself, with the true depth: conventions right, the
@@ -494,6 +509,7 @@ TEST(BlendWithDepth, ConsistencyWeightingSuppressesADisagreeingReference) {
   std::vector<ReferenceView> refs = f.Select(target, 3);
   refs.back().bgr = cv::Scalar(255, 255, 255) - refs.back().bgr;
   RenderOptions o;
+  o.compensate_exposure = false;  // an inverted image has no gain to compensate
   auto quality = [&](double consistency) {
     o.consistency = consistency;
     cv::Mat bgr, coverage;
@@ -512,18 +528,7 @@ TEST(BlendWithDepth, ConsistencyWeightingSuppressesADisagreeingReference) {
 // inverting its colours changes nothing, while the default blend shows it.
 TEST(BlendWithDepth, BlendNearestGivesTheReferencesPastTheKBestNoWeight) {
   PlaneScene scene(0.3, 4);
-  cv::Mat depth(scene.target.height(), scene.target.width(), CV_32FC1);
-  for (int r = 0; r < depth.rows; ++r) {
-    for (int c = 0; c < depth.cols; ++c) {
-      const Ray ray = scene.target.RayThrough(Eigen::Vector2d(c + 0.5, r + 0.5));
-      const double t =
-          (scene.point - ray.origin).dot(scene.normal) / ray.direction.dot(scene.normal);
-      const Eigen::Vector3d world = ray.origin + t * ray.direction;
-      const Eigen::Vector3d cam = scene.target.cam_from_world().rotation * world +
-                                  scene.target.cam_from_world().translation;
-      depth.at<float>(r, c) = static_cast<float>(cam.z());
-    }
-  }
+  const cv::Mat depth = scene.TargetDepth();
   std::vector<ReferenceView> inverted = scene.refs;
   cv::bitwise_not(scene.refs[0].bgr, inverted[0].bgr);
   auto blend = [&](const std::vector<ReferenceView>& refs, int k, cv::Mat* coverage) {
@@ -539,6 +544,37 @@ TEST(BlendWithDepth, BlendNearestGivesTheReferencesPastTheKBestNoWeight) {
   EXPECT_GT(Psnr(plain, scene.truth, coverage), 30);
   EXPECT_GT(Psnr(blend(inverted, 2, &ignored), plain, coverage), 45);
   EXPECT_LT(Psnr(blend(inverted, 0, &ignored), plain, coverage), 40);
+}
+
+// RenderOptions::compensate_exposure: references shot at exposures 0.85, 1
+// and 1 / 0.85 (their mean, in the log, 1) blend as if shot alike, where a
+// plain blend is as bright as the weights happen to make it; with gains all 1
+// it changes nothing.
+TEST(BlendWithDepth, ExposureCompensationBlendsReferencesShotAtDifferentExposures) {
+  PlaneScene scene(0.3, 4);
+  const cv::Mat depth = scene.TargetDepth();
+  auto blend = [&](const std::vector<ReferenceView>& refs, bool compensate, cv::Mat* coverage) {
+    RenderOptions o;
+    o.compensate_exposure = compensate;
+    cv::Mat bgr;
+    BlendWithDepth(scene.target, refs, depth, o, &bgr, coverage);
+    return bgr;
+  };
+  std::vector<ReferenceView> exposed = scene.refs;
+  const double gains[] = {0.85, 1.0, 1 / 0.85};
+  for (size_t i = 0; i < exposed.size(); ++i) {
+    cv::Mat shot;  // not in place: the copy shares the scene's pixels
+    scene.refs[i].bgr.convertTo(shot, CV_8UC3, gains[i]);
+    exposed[i].bgr = shot;
+  }
+  cv::Mat coverage, ignored;
+  const cv::Mat alike = blend(scene.refs, false, &coverage);
+  EXPECT_GT(Coverage(coverage), 0.9);
+  const double plain = Psnr(blend(exposed, false, &ignored), scene.truth, coverage);
+  const double compensated = Psnr(blend(exposed, true, &ignored), scene.truth, coverage);
+  EXPECT_GT(compensated, 30);
+  EXPECT_GT(compensated, plain + 3) << "plain " << plain;
+  EXPECT_GT(Psnr(blend(scene.refs, true, &ignored), alike, coverage), 45);
 }
 
 TEST(BlendWithDepth, UsesReferencesPastTheEighth) {
