@@ -270,6 +270,62 @@ bool BlockMeetsHoles(const DepthMapView& map, const MapProjection& p, float min_
   return tiles.Meets(x_lo - 1, x_hi + 1, y_lo - 1, y_hi + 1);
 }
 
+// A block's projected vertices, `w` per row.
+struct BlockVertices {
+  const Vertex* vertices;
+  int w;
+  const Vertex& at(int r, int c) const { return vertices[static_cast<size_t>(r) * w + c]; }
+};
+
+// Whether the vertices [r0, r1] x [c0, c1] of `block` all take part and lie
+// on one plane of the reference: their inverse depths (in the reference)
+// affine over its pixel grid to within `tolerance` of themselves.
+bool Planar(const BlockVertices& block, int r0, int r1, int c0, int c1, float tolerance) {
+  const Vertex &a = block.at(r0, c0), &b = block.at(r0, c1), &c = block.at(r1, c0),
+               &d = block.at(r1, c1);
+  if (a.inverse == 0 || b.inverse == 0 || c.inverse == 0 || d.inverse == 0) return false;
+  const float i00 = 1 / a.depth, i01 = 1 / b.depth, i10 = 1 / c.depth, i11 = 1 / d.depth;
+  if (std::abs(i00 + i11 - i01 - i10) > tolerance * i00) return false;  // no twist
+  const float per_row = (i10 - i00) / static_cast<float>(r1 - r0),
+              per_col = (i01 - i00) / static_cast<float>(c1 - c0);
+  for (int r = r0; r <= r1; ++r) {
+    const Vertex* row = &block.at(r, 0);
+    const float start = i00 + static_cast<float>(r - r0) * per_row;
+    bool off = false;
+    for (int col = c0; col <= c1; ++col) {
+      const float expected = start + static_cast<float>(col - c0) * per_col;
+      // A vertex that takes no part has depth 0: 1 / 0 is off any plane.
+      off |= !(std::abs(1 / row[col].depth - expected) <= tolerance * expected);
+    }
+    if (off) return false;
+  }
+  return true;
+}
+
+// Draws the cells [r0, r1) x [c0, c1) of `block`: as two triangles where
+// they are planar (and more than one), else split in four down to single
+// cells, each drawn as two triangles where they span no depth jump.
+// `draw(v0, v1, v2)` draws one triangle.
+template <typename Draw>
+void DrawCells(const BlockVertices& block, int r0, int r1, int c0, int c1, float tolerance,
+               float max_ratio, Draw& draw) {
+  const bool single = r1 - r0 == 1 && c1 - c0 == 1;
+  if (single || (tolerance > 0 && Planar(block, r0, r1, c0, c1, tolerance))) {
+    const Vertex &v00 = block.at(r0, c0), &v01 = block.at(r0, c1), &v10 = block.at(r1, c0),
+                 &v11 = block.at(r1, c1);
+    if (!single || Spans(v00, v01, v10, max_ratio)) draw(v00, v01, v10);
+    if (!single || Spans(v01, v11, v10, max_ratio)) draw(v01, v11, v10);
+    return;
+  }
+  const int rm = r1 - r0 > 1 ? (r0 + r1) / 2 : r1, cm = c1 - c0 > 1 ? (c0 + c1) / 2 : c1;
+  DrawCells(block, r0, rm, c0, cm, tolerance, max_ratio, draw);
+  if (cm < c1) DrawCells(block, r0, rm, cm, c1, tolerance, max_ratio, draw);
+  if (rm < r1) {
+    DrawCells(block, rm, r1, c0, cm, tolerance, max_ratio, draw);
+    if (cm < c1) DrawCells(block, rm, r1, cm, c1, tolerance, max_ratio, draw);
+  }
+}
+
 }  // namespace
 
 void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps,
@@ -331,23 +387,14 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
               out->depth = z;
             }
           }
-          auto needed = [&](const Vertex& a, const Vertex& b, const Vertex& c) {
-            return all_holes || tiles.Meets(std::min({a.x, b.x, c.x}), std::max({a.x, b.x, c.x}),
-                                            std::min({a.y, b.y, c.y}), std::max({a.y, b.y, c.y}));
-          };
-          for (int r = 0; r < r1 - r0; ++r) {
-            const Vertex* top = &block[static_cast<size_t>(r) * bw];
-            const Vertex* bottom = top + bw;
-            for (int c = 0; c < bw - 1; ++c) {
-              const Vertex &v00 = top[c], &v01 = top[c + 1], &v10 = bottom[c], &v11 = bottom[c + 1];
-              if (Spans(v00, v01, v10, max_ratio) && needed(v00, v01, v10)) {
-                DrawTriangle(v00, v01, v10, mine);
-              }
-              if (Spans(v01, v11, v10, max_ratio) && needed(v01, v11, v10)) {
-                DrawTriangle(v01, v11, v10, mine);
-              }
+          auto draw = [&](const Vertex& a, const Vertex& b, const Vertex& c) {
+            if (all_holes || tiles.Meets(std::min({a.x, b.x, c.x}), std::max({a.x, b.x, c.x}),
+                                         std::min({a.y, b.y, c.y}), std::max({a.y, b.y, c.y}))) {
+              DrawTriangle(a, b, c, mine);
             }
-          }
+          };
+          DrawCells(BlockVertices{block.data(), bw}, 0, r1 - r0, 0, bw - 1,
+                    options.planar_tolerance, max_ratio, draw);
         }
       }
     }

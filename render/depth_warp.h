@@ -27,6 +27,13 @@ struct DepthWarpOptions {
   // A triangle whose vertices' depths differ by more than this ratio spans a
   // depth jump (an occluding edge), not a surface, and is not drawn.
   double max_depth_ratio = 1.05;
+  // RasteriseInTurn only: a square of the mesh's cells (16 x 16 down to 2 x 2)
+  // whose vertices' inverse depths are affine over the reference's pixel grid
+  // (one plane) to within this share of themselves is drawn as two triangles,
+  // not two per cell: exact for a plane, and a plane's parallax error of
+  // 1e-3 of its inverse depth moves a 640x480 forward view's samples by
+  // under 0.1 px. 0: every cell drawn as its own.
+  float planar_tolerance = 1e-3f;
 };
 
 // The target's depth along its optical axis (CV_32FC1), 0 where no
@@ -48,7 +55,9 @@ void RasteriseIntoHoles(const Camera& target, const std::vector<DepthMapView>& m
 // the cost: one set of buffers for all maps, and a later map's vertices are
 // projected only in the blocks of its grid whose depths can land on a tile
 // with a hole (a block's pixels between its least and largest depth project
-// inside the hull of its 8 corners), most of them none.
+// inside the hull of its 8 corners), most of them none; and where the map is
+// planar (DepthWarpOptions::planar_tolerance) a square of cells is drawn as
+// two triangles.
 void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps,
                      const DepthWarpOptions& options, cv::Mat& depth);
 

@@ -9,6 +9,7 @@
 #include <benchmark/benchmark.h>
 
 #include "absl/strings/str_cat.h"
+#include "render/depth_warp.h"
 #include "render/epipolar.h"
 #include "render/reference_depth.h"
 #include "scene/ranking.h"
@@ -170,6 +171,27 @@ BENCHMARK(BM_RenderDepth640x480)
     ->Args({static_cast<int>(RenderMethod::kDepth), 3, 3})
     ->Args({static_cast<int>(RenderMethod::kDepth), 6, 3})
     ->Unit(benchmark::kMillisecond);
+
+// The depth method's rasterisation alone at 640x480: the 6 + 3 maps in turn
+// into the target (RasteriseInTurn), every cell drawn as its own two
+// triangles (arg 0) or planar squares as two (arg 1, the default).
+void BM_RasteriseInTurn640x480(benchmark::State& state) {
+  static const ForwardAt640x480 scene;
+  std::vector<DepthMapView> maps;
+  for (const ReferenceView& ref : scene.refs) {
+    maps.push_back({ref.camera, ref.depth, ref.confidence});
+  }
+  DepthWarpOptions options;
+  if (state.range(0) == 0) options.planar_tolerance = 0;
+  cv::Mat depth(scene.target.height(), scene.target.width(), CV_32FC1);
+  for (auto _ : state) {
+    depth.setTo(0.0f);
+    RasteriseInTurn(scene.target, maps, options, depth);
+    benchmark::DoNotOptimize(depth.data);
+  }
+  state.SetLabel(state.range(0) == 0 ? "every cell" : "planar squares whole");
+}
+BENCHMARK(BM_RasteriseInTurn640x480)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // One reference's depth precompute at 640x480 (the target: 2 s on
 // 2 cores, goal 0.5 s), against its best 4 neighbours.

@@ -188,15 +188,50 @@ TEST(RasteriseInTurn, EqualsRasterisingEachMapIntoTheHolesOfTheOnesBefore) {
 TEST(RasteriseInTurn, KeepsWhatHasDepth) {
   const Camera target = At(0.05, 0.02);
   const Camera reference = At(0.3, 0);
+  DepthWarpOptions options;
+  options.planar_tolerance = 0;  // every cell, as RasteriseIntoHoles draws them
   cv::Mat depth(target.height(), target.width(), CV_32FC1, cv::Scalar(9.0f));
-  RasteriseInTurn(target, {{reference, TwoLayerDepth(reference), {}}}, DepthWarpOptions(), depth);
+  RasteriseInTurn(target, {{reference, TwoLayerDepth(reference), {}}}, options, depth);
   EXPECT_EQ(cv::countNonZero(depth != 9.0f), 0);
   depth(cv::Rect(40, 30, 48, 36)).setTo(0.0f);
   cv::Mat expected = depth.clone();
-  RasteriseIntoHoles(target, {{reference, TwoLayerDepth(reference), {}}}, DepthWarpOptions(),
-                     expected);
-  RasteriseInTurn(target, {{reference, TwoLayerDepth(reference), {}}}, DepthWarpOptions(), depth);
+  RasteriseIntoHoles(target, {{reference, TwoLayerDepth(reference), {}}}, options, expected);
+  RasteriseInTurn(target, {{reference, TwoLayerDepth(reference), {}}}, options, depth);
   EXPECT_EQ(cv::countNonZero(depth != expected), 0);
+}
+
+// DepthWarpOptions::planar_tolerance: drawing the planar squares of a map
+// as two triangles gives the per-cell mesh's depth, on planes (the two
+// layers, the jump between them still broken) and on a curved surface (a
+// sphere's cap, which only its smallest squares approximate), to within
+// twice the tolerance, covering the same pixels but for a few at the edges.
+TEST(RasteriseInTurn, PlanarSquaresDrawAsTheirCells) {
+  const Camera target = At(0.05, 0.02);
+  const Camera reference = At(0.3, 0.1);
+  cv::Mat curved(reference.height(), reference.width(), CV_32FC1);
+  for (int r = 0; r < curved.rows; ++r) {
+    for (int c = 0; c < curved.cols; ++c) {
+      const double x = (c - 64) / 100.0, y = (r - 48) / 100.0;
+      curved.at<float>(r, c) = static_cast<float>(4 - std::sqrt(4 - x * x - y * y) + 2);
+    }
+  }
+  for (const cv::Mat& map : {TwoLayerDepth(reference), curved}) {
+    DepthWarpOptions per_cell;
+    per_cell.planar_tolerance = 0;
+    cv::Mat cells = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
+    cv::Mat squares = cells.clone();
+    RasteriseInTurn(target, {{reference, map, {}}}, per_cell, cells);
+    RasteriseInTurn(target, {{reference, map, {}}}, DepthWarpOptions(), squares);
+    int differ = 0;
+    for (int r = 0; r < cells.rows; ++r) {
+      for (int c = 0; c < cells.cols; ++c) {
+        const float a = squares.at<float>(r, c), b = cells.at<float>(r, c);
+        differ += (a == 0) != (b == 0) || std::abs(a - b) > 2e-3f * b;
+      }
+    }
+    EXPECT_GT(cv::countNonZero(cells), 0.9 * cells.total());
+    EXPECT_LE(differ, 0.001 * cells.total());
+  }
 }
 
 TEST(FillDepthHoles, HolesTakeTheFarSideAndEmptyMapsTheFarPlane) {
