@@ -188,9 +188,12 @@ inline float AsinToHalfRightAngle(float x) {
 // Reference `j`'s samples of target row `r` at `row_depth`, columns
 // [from, to): where it sees each column's point and at what angle to the
 // target's ray; angle -1 where it does not (no depth, behind it, outside its
-// image or past a right angle from the target's side).
-void ProjectRow(const BlendReference& ref, size_t j, const Eigen::Matrix3d& k_inv,
-                const float* row_depth, int r, int from, int to, RowSamples& samples) {
+// image or past a right angle from the target's side). Always inlined, as is
+// TestOcclusionInRow: the blend and ExposureGains both call them, and as
+// calls the blend was 10-20% slower.
+[[gnu::always_inline]] inline void ProjectRow(const BlendReference& ref, size_t j,
+                                              const Eigen::Matrix3d& k_inv, const float* row_depth,
+                                              int r, int from, int to, RowSamples& samples) {
   const Eigen::Vector3d first(0.5, r + 0.5, 1.0);
   const Eigen::Vector3d a = ref.homography * first, a_step = ref.homography.col(0);
   const Eigen::Vector3d ray = k_inv * first, ray_step = k_inv.col(0);
@@ -243,8 +246,9 @@ void ProjectRow(const BlendReference& ref, size_t j, const Eigen::Matrix3d& k_in
 // Reference `j`'s occlusion tests and confidences over columns [from, to) of
 // the row ProjectRow gave: a point behind its z-buffer (with `occlusion`) or
 // well behind what its confident own depth sees is hidden from it.
-void TestOcclusionInRow(const BlendReference& ref, size_t j, bool occlusion, int from, int to,
-                        RowSamples& samples) {
+[[gnu::always_inline]] inline void TestOcclusionInRow(const BlendReference& ref, size_t j,
+                                                      bool occlusion, int from, int to,
+                                                      RowSamples& samples) {
   constexpr float kMargin = static_cast<float>(kOcclusionMargin);
   for (int c = from; c < to; ++c) {
     const size_t i = samples.at(j, c);
@@ -418,8 +422,8 @@ void BlendRow(const std::vector<BlendReference>& blend, const Eigen::Matrix3d& k
 }
 
 // Each reference's exposure gain against the others' (after Brown and Lowe's
-// gain compensation of panoramas, in the log domain): on every kGainStride-th
-// pixel of every kGainStride-th row, each reference that sees the point (and,
+// gain compensation of panoramas, in the log domain): on a grid of about
+// kGainPixels pixels of the view, each reference that sees the point (and,
 // with its own depth, is confident there) gives the grey level of its sample,
 // saturated and dark ones left out. Then, 8 times in turn, each pixel's level
 // a_p is the mean over its samples of log I_jp - g_j, and each reference's log
@@ -433,7 +437,11 @@ std::vector<float> ExposureGains(const std::vector<BlendReference>& blend,
   const size_t k = blend.size();
   std::vector<float> gains(k, 1.0f);
   if (k < 2) return gains;
-  constexpr int kGainStride = 8;
+  // About kGainPixels pixels at any size: every 16th of every 16th row at
+  // 640x480 (more cost the blend 10%), every 4th at 160x120 (fewer leave
+  // an object on a plain background too few samples).
+  constexpr double kGainPixels = 1200;
+  const int stride = std::max(1, static_cast<int>(std::sqrt(depth.total() / kGainPixels)));
   constexpr float kMinConfidence = 0.5f;
   constexpr float kDark = 8, kBright = 247;  // usable grey levels of a sample, all channels
   constexpr int kMinSamples = 32;
@@ -442,20 +450,20 @@ std::vector<float> ExposureGains(const std::vector<BlendReference>& blend,
   std::vector<int> reference;
   std::vector<size_t> pixel_start{0};
   RowSamples row(k, depth.cols);
-  for (int r = kGainStride / 2; r < depth.rows; r += kGainStride) {
+  for (int r = stride / 2; r < depth.rows; r += stride) {
     const float* row_depth = depth.ptr<float>(r);
     for (size_t j = 0; j < k; ++j) {
       ProjectRow(blend[j], j, k_inv, row_depth, r, 0, depth.cols, row);
       TestOcclusionInRow(blend[j], j, false, 0, depth.cols, row);
     }
-    for (int c = kGainStride / 2; c < depth.cols; c += kGainStride) {
+    for (int c = stride / 2; c < depth.cols; c += stride) {
       const size_t first = level.size();
       for (size_t j = 0; j < k; ++j) {
         const size_t i = row.at(j, c);
         if (!(row.angle[i] >= 0) || (blend[j].has_depth && row.confidence[i] < kMinConfidence)) {
           continue;
         }
-        float colour[3];
+        float colour[3] = {0, 0, 0};
         SampleU8<3>(blend[j].colour, row.x[i], row.y[i], colour);
         const float lo = std::min({colour[0], colour[1], colour[2]}),
                     hi = std::max({colour[0], colour[1], colour[2]});
