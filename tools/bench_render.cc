@@ -99,22 +99,38 @@ std::vector<Config> Configs(bool quick) {
   const RenderOptions base;
   // With the references' depth maps, computed once per scene, blending
   // kShippedDepthReferences: each reference's own depth says what it sees, so
-  // more of them average noise and exposure without ghosting. Measured
-  // (`--quick`, 160x120, `depth` PSNR forward / object / orbit / corridor):
-  // 3 references 25.71 / 27.14 / 21.68 / 24.43 dB, 4: 26.99 / 27.29 / 21.77 /
-  // 24.16, 6: 28.31 / 27.24 / 21.99 / 24.06, 8: 28.61 / 26.50 / 22.18 / 23.80.
+  // more of them average noise without ghosting, but blur more where the
+  // depth is off. Measured (`--quick`, 160x120, `depth` PSNR forward / object
+  // / orbit / corridor) before exposure compensation: 3 references 25.71 /
+  // 27.14 / 21.68 / 24.43 dB, 4: 26.99 / 27.29 / 21.77 / 24.16, 6: 28.31 /
+  // 27.24 / 21.99 / 24.06, 8: 28.61 / 26.50 / 22.18 / 23.80; with it (what
+  // six had averaged on forward was mostly exposure), 3: 28.74 / 28.76 /
+  // 21.67 / 24.40, 4: 29.48 / 28.83 / 21.76 / 24.13, 6: 29.57 / 28.25 /
+  // 22.01 / 24.04. 3 blend in about 60% of the time of 6 but cost the orbit
+  // its margin over the epipolar search (+0.8 dB, not the 1 its target asks);
+  // the rows with 3, and with 6 without compensation, show the trade.
   RenderOptions shipped = base;
   shipped.refs = kShippedDepthReferences;
+  auto shipped_params = [](const RenderOptions& o) {
+    return absl::StrFormat("refs=%d;spare=%d;%sshipped-depth", o.refs, kSpareReferences,
+                           o.compensate_exposure ? "" : "no-exposure-compensation;");
+  };
   for (RenderMethod method : {RenderMethod::kDepth, RenderMethod::kAuto}) {
-    add(method, shipped, absl::StrFormat("refs=%d;spare=%d;shipped-depth",
-                                         kShippedDepthReferences, kSpareReferences));
+    add(method, shipped, shipped_params(shipped));
+    configs.back().shipped_depth = true;
+  }
+  RenderOptions fewer = shipped;
+  fewer.refs = 3;
+  RenderOptions uncompensated = shipped;
+  uncompensated.compensate_exposure = false;
+  for (const RenderOptions& o : {fewer, uncompensated}) {
+    add(RenderMethod::kDepth, o, shipped_params(o));
     configs.back().shipped_depth = true;
   }
   // The oracle with the shipped-depth rows' own blend (the same references,
   // each one's depth for its occlusion test, the spare ones into what those
   // leave): what that blend gives with the true depth of the target.
-  add(RenderMethod::kOracle, shipped,
-      absl::StrFormat("refs=%d;spare=%d;shipped-depth", kShippedDepthReferences, kSpareReferences));
+  add(RenderMethod::kOracle, shipped, shipped_params(shipped));
   configs.back().shipped_depth = true;
   add(RenderMethod::kNearest, base, "refs=1");
   add(RenderMethod::kHomography, base, "refs=3");
@@ -418,7 +434,11 @@ std::string ShippedDepthSummary(const std::vector<Row>& of, const std::string& s
   const Row* automatic = nullptr;
   const Row* same_blend = nullptr;  // the oracle with the same blend
   for (const Row& r : of) {
-    if (!r.config.shipped_depth) continue;
+    // The default shipped-depth configuration's rows, not the trade's.
+    if (!r.config.shipped_depth || r.config.options.refs != kShippedDepthReferences ||
+        !r.config.options.compensate_exposure) {
+      continue;
+    }
     if (r.config.method == RenderMethod::kDepth) depth = &r;
     if (r.config.method == RenderMethod::kAuto) automatic = &r;
     if (r.config.method == RenderMethod::kOracle) same_blend = &r;
