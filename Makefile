@@ -43,8 +43,9 @@ test: build grpcurl ghz
 	$(MAKE) tsan
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS) -LE docker
 
-# The docker-compose smoke test (label docker): builds the base image and the
-# ibr image, minutes; .ci/run runs it where a Docker engine answers.
+# The deploy smoke tests (label docker): docker-compose, then the Docker Swarm
+# stack on the same images; they build the base image and the images, minutes;
+# .ci/run runs them where a Docker engine answers.
 test-docker: build
 	ctest --test-dir $(BUILD) --output-on-failure -L docker
 

@@ -97,6 +97,15 @@ set_tests_properties(deploy/compose_smoke PROPERTIES
   SKIP_RETURN_CODE 77
   TIMEOUT 2400)
 
+# The Docker Swarm stack (deploy/stack.yml) on a single-node swarm; after compose_smoke,
+# whose images it reuses.
+add_test(NAME deploy/stack_smoke COMMAND ${PROJECT_SOURCE_DIR}/tests/deploy/stack_smoke.sh)
+set_tests_properties(deploy/stack_smoke PROPERTIES
+  LABELS docker
+  SKIP_RETURN_CODE 77
+  DEPENDS deploy/compose_smoke
+  TIMEOUT 2400)
+
 # The layering (README, "Architecture"): includes point down only, and ibrd
 # and the tracker library link no OpenCV or OpenMP (checked with ldd).
 add_executable(layering_tracker_probe layering/tracker_probe.cc)

@@ -60,27 +60,10 @@ trap cleanup EXIT
 trap 'exit 130' INT
 trap 'exit 143' TERM
 
-budget_end=$(( $(date +%s) + ${IBR_SMOKE_BUDGET_S:-2150} ))
-# bound CAP: seconds for the next step, CAP or what is left of the budget.
-bound() {
-  local rest=$(( budget_end - $(date +%s) ))
-  if [ "$rest" -lt 1 ]; then
-    echo "compose_smoke: out of time (IBR_SMOKE_BUDGET_S)" >&2
-    exit 124
-  fi
-  echo $(( $1 < rest ? $1 : rest ))
-}
-
-timings=()
-phase_start=0
-phase() { phase_name=$1; phase_start=$(date +%s.%N); echo "== $phase_name"; }
-phase_end() {
-  local took
-  took=$(awk -v a="$phase_start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }')
-  timings+=("$(printf '%-28s %7s s' "$phase_name" "$took")")
-  echo "== $phase_name: ${took} s"
-}
-total_start=$(date +%s.%N)
+smoke_name=compose_smoke
+smoke_budget_s=${IBR_SMOKE_BUDGET_S:-2150}
+# shellcheck source=tests/deploy/smoke_lib.sh
+source "$root/tests/deploy/smoke_lib.sh"
 
 phase "base image"
 timeout "$(bound 600)" "$root/deploy/build-base-image.sh"
@@ -197,8 +180,5 @@ phase "down -v"
 timeout "$(bound 120)" "${compose[@]}" down -v --remove-orphans
 phase_end
 
-total=$(awk -v a="$total_start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }')
-echo "compose_smoke: timings"
-printf '  %s\n' "${timings[@]}"
-printf '  %-28s %7s s\n' total "$total"
+print_timings
 echo "compose_smoke: PASS (viewer: $mode)"
