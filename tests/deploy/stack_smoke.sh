@@ -168,8 +168,9 @@ task_state() {
 # wait_job SERVICE KNOWN_TASKS CAP: waits for a task of the job SERVICE that is not in
 # KNOWN_TASKS (space-separated ids) to end, and fails unless it completed with exit 0.
 wait_job() {
-  local service=$1 known=" $2 " deadline=$(( $(date +%s) + $(bound "$3") ))
-  local task state
+  local service=$1 known=" $2 " cap
+  cap=$(bound "$3")
+  local deadline=$(( $(date +%s) + cap )) task state
   while :; do
     for task in $(docker service ps -q "$service"); do
       [[ "$known" == *" $task "* ]] && continue
@@ -183,7 +184,7 @@ wait_job() {
       esac
     done
     if [ "$(date +%s)" -ge "$deadline" ]; then
-      echo "stack_smoke: no task of $service completed within $3 s" >&2
+      echo "stack_smoke: no task of $service completed within $cap s" >&2
       exit 1
     fi
     sleep 1
@@ -196,7 +197,8 @@ phase_end
 
 # Every running task of each daemon service healthy, as many as its replicas.
 phase "wait healthy"
-deadline=$(( $(date +%s) + $(bound 300) ))
+cap=$(bound 300)
+deadline=$(( $(date +%s) + cap ))
 while :; do
   pending=()
   for s in "${daemons[@]}"; do
@@ -213,7 +215,7 @@ while :; do
   done
   [ ${#pending[@]} -eq 0 ] && break
   if [ "$(date +%s)" -ge "$deadline" ]; then
-    echo "stack_smoke: not healthy after 300 s: ${pending[*]}" >&2
+    echo "stack_smoke: not healthy after $cap s: ${pending[*]}" >&2
     exit 1
   fi
   sleep 2
