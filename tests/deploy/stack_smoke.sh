@@ -285,6 +285,25 @@ wait_job "${stack}_viewer" "$known" 600
 check_view run2
 phase_end
 
+# Every daemon kept its lease through the one tracker left: once the viewer's lease is
+# past its TTL (10 s), the corridor has exactly the origin and the three peers live
+# (peer2 as its new task).
+phase "leases after the faults"
+sleep 11
+cap=$(bound 30)
+deadline=$(( $(date +%s) + cap ))
+until live=$(docker run --rm --network "${stack}_default" -v "${stack}_tls:/tls:ro" \
+      ibr-viewer:latest --tls /tls/viewer scenes --tracker tracker:7700 |
+      awk '$2 == "corridor" { print $4 }') && [ "$live" = 4 ]; do
+  if [ "$(date +%s)" -ge "$deadline" ]; then
+    echo "stack_smoke: the tracker lists ${live:-no} live peers of the corridor, not 4" >&2
+    exit 1
+  fi
+  sleep 2
+done
+echo "stack_smoke: the corridor has 4 live peers at the remaining tracker"
+phase_end
+
 phase "teardown"
 teardown
 phase_end
