@@ -10,7 +10,9 @@
 #   docker stack deploy --resolve-image never -c deploy/stack.yml ibr
 #   docker service logs -f ibr_viewer               # the walk, until the job completes
 #   docker service update --force ibr_viewer        # fly again (the job's next iteration)
-#   docker stack rm ibr                             # then: docker volume rm ibr_scenes ibr_tls ibr_out
+#   docker stack rm ibr                             # leaves the jobs' exited containers:
+#   docker rm $(docker ps -aq --filter name=^ibr_ --filter status=exited)
+#   docker volume rm ibr_scenes ibr_tls ibr_out     # once no ibr_ container is left
 #
 # `docker stack deploy` builds nothing: the images must be on every node that runs their
 # tasks (README, "Docker Swarm": a second host). `--resolve-image never` keeps it from

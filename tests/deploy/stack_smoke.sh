@@ -34,6 +34,12 @@ case "$swarm_state" in
       echo "stack_smoke: this engine is a swarm worker (stacks deploy from a manager): skipped"
       exit 77
     fi
+    # Tasks on another node would find neither the images nor the volumes built here.
+    nodes=$(timeout 20 docker info -f '{{.Swarm.Nodes}}')
+    if [ "$nodes" != 1 ]; then
+      echo "stack_smoke: this engine manages a swarm of $nodes nodes, not one: skipped"
+      exit 77
+    fi
     ;;
   *)
     echo "stack_smoke: the engine's swarm state is '$swarm_state', neither inactive nor active" >&2
@@ -147,9 +153,9 @@ phase_end
 phase "swarm"
 if [ "$swarm_state" = inactive ]; then
   # The address of the default route: an engine with several addresses needs one named.
-  addr=$(ip -o route get 1.1.1.1 2>/dev/null | sed -n 's/.* src \([^ ]*\).*/\1/p')
-  timeout "$(bound 60)" docker swarm init ${addr:+--advertise-addr "$addr"} >/dev/null
+  addr=$(ip -o route get 1.1.1.1 2>/dev/null | sed -n 's/.* src \([^ ]*\).*/\1/p') || addr=
   initialised_swarm=1
+  timeout "$(bound 60)" docker swarm init ${addr:+--advertise-addr "$addr"} >/dev/null
   echo "stack_smoke: initialised a single-node swarm${addr:+ advertising $addr}"
 else
   echo "stack_smoke: deploying into the swarm this engine manages"
