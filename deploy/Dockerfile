@@ -7,7 +7,7 @@
 # - node: `ibrd` only (tracker, peer, origin, fetch, health), which links no OpenCV,
 #   so the image carries no image stack (149 MB, 117 of them the Debian base).
 # - viewer: `ibr`, every command (scene tools, render, view), with OpenCV's runtime
-#   (761 MB: Debian's OpenCV pulls GDAL, FFmpeg, Mesa and Qt).
+#   (721 MB: Debian's OpenCV pulls GDAL, FFmpeg, Mesa and Qt).
 # The `build` stage installs the build dependencies with tools/install-deps.sh (the
 # project's one list of Debian packages), builds both binaries without tests, and
 # lists each binary's runtime packages (deploy/runtime-packages.sh: the packages of
