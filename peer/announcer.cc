@@ -62,12 +62,8 @@ absl::Status Announcer::AnnounceOnce() {
   for (int attempt = 0; attempt < 2; ++attempt) {
     v1::AnnounceResponse response;
     std::string tracker;
-    const grpc::Status status = trackers_->Invoke(
-        kCallDeadline,
-        [&](v1::Tracker::Stub& stub, grpc::ClientContext& context) {
-          return stub.Announce(&context, request, &response);
-        },
-        &tracker);
+    const grpc::Status status =
+        trackers_->Call(&v1::Tracker::Stub::Announce, kCallDeadline, request, &response, &tracker);
     VLOG(1) << "announced " << request.held_image_ids_size() << " images, load " << request.load()
             << ", to " << tracker << ": " << FromGrpc(status);
     if (status.ok()) {
@@ -82,10 +78,8 @@ absl::Status Announcer::AnnounceOnce() {
     *publish.mutable_manifest() = ManifestToProto(options_.manifest);
     publish.set_scene_id(scene_id_);
     v1::PublishSceneResponse published;
-    if (grpc::Status s = trackers_->Invoke(kCallDeadline,
-                                           [&](v1::Tracker::Stub& stub, grpc::ClientContext& c) {
-                                             return stub.PublishScene(&c, publish, &published);
-                                           });
+    if (grpc::Status s =
+            trackers_->Call(&v1::Tracker::Stub::PublishScene, kCallDeadline, publish, &published);
         !s.ok()) {
       if (s.error_code() == grpc::StatusCode::PERMISSION_DENIED &&
           options_.role != v1::ROLE_ORIGIN) {
@@ -138,12 +132,8 @@ void Announcer::Stop() {
   request.set_peer_id(options_.peer_id);
   v1::LeaveResponse response;
   std::string tracker;
-  if (grpc::Status status = trackers_->Invoke(
-          absl::Seconds(1),
-          [&](v1::Tracker::Stub& stub, grpc::ClientContext& context) {
-            return stub.Leave(&context, request, &response);
-          },
-          &tracker);
+  if (grpc::Status status = trackers_->Call(&v1::Tracker::Stub::Leave, absl::Seconds(1), request,
+                                            &response, &tracker);
       !status.ok()) {
     LOG(WARNING) << "leave at " << options_.tracker << " failed: " << status.error_message();
     return;

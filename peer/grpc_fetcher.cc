@@ -172,12 +172,8 @@ std::vector<GrpcFetcher::Candidate> GrpcFetcher::Holders(ImageId id, bool refres
   }
   v1::LocateResponse response;
   std::string tracker;
-  const grpc::Status status = trackers_->Invoke(
-      kControlDeadline,
-      [&](v1::Tracker::Stub& stub, grpc::ClientContext& context) {
-        return stub.Locate(&context, request, &response);
-      },
-      &tracker);
+  const grpc::Status status =
+      trackers_->Call(&v1::Tracker::Stub::Locate, kControlDeadline, request, &response, &tracker);
   std::lock_guard lock(mutex_);
   if (!status.ok()) {
     LOG_EVERY_N(WARNING, 20) << "Locate at the tracker " << tracker

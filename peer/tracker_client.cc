@@ -25,11 +25,8 @@ constexpr absl::Duration kCallDeadline = absl::Seconds(5);
 absl::StatusOr<std::string> ResolveScenePrefix(TrackerSet& trackers, const std::string& prefix) {
   const std::string& tracker = trackers.list();
   v1::ListScenesResponse response;
-  if (grpc::Status status = trackers.Invoke(kCallDeadline,
-                                            [&](v1::Tracker::Stub& stub, grpc::ClientContext& c) {
-                                              return stub.ListScenes(&c, v1::ListScenesRequest(),
-                                                                     &response);
-                                            });
+  if (grpc::Status status = trackers.Call(&v1::Tracker::Stub::ListScenes, kCallDeadline,
+                                          v1::ListScenesRequest(), &response);
       !status.ok()) {
     return Annotate(FromGrpc(status), absl::StrCat("tracker ", tracker));
   }
@@ -74,10 +71,8 @@ absl::StatusOr<std::pair<std::string, SceneManifest>> GetSceneFromTracker(
     request.set_name(scene_name);
   }
   v1::GetSceneResponse response;
-  if (grpc::Status status = trackers->Invoke(kCallDeadline,
-                                             [&](v1::Tracker::Stub& stub, grpc::ClientContext& c) {
-                                               return stub.GetScene(&c, request, &response);
-                                             });
+  if (grpc::Status status =
+          trackers->Call(&v1::Tracker::Stub::GetScene, kCallDeadline, request, &response);
       !status.ok()) {
     return Annotate(FromGrpc(status), absl::StrCat("tracker ", tracker));
   }

@@ -38,7 +38,8 @@ absl::StatusOr<std::unique_ptr<TrackerSet>> TrackerSet::Create(const std::string
 
 std::string TrackerSet::current() const { return trackers_[current_.load()].address; }
 
-grpc::Status TrackerSet::Invoke(absl::Duration timeout, const Call& call, std::string* answered) {
+grpc::Status TrackerSet::Invoke(absl::Duration timeout, const Attempt& attempt,
+                                std::string* answered) {
   const size_t n = trackers_.size();
   const size_t first = current_.load();
   // The last one that answered first, then the others in order, those whose
@@ -58,7 +59,7 @@ grpc::Status TrackerSet::Invoke(absl::Duration timeout, const Call& call, std::s
     Tracker& tracker = trackers_[order[k]];
     grpc::ClientContext context;
     context.set_deadline(absl::ToChronoTime(absl::Now() + timeout));
-    status = call(*tracker.stub, context);
+    status = attempt(*tracker.stub, context);
     if (answered != nullptr) *answered = tracker.address;
     if (!IsTrackerDown(status.error_code())) {
       if (order[k] != first) {

@@ -29,11 +29,23 @@ class TrackerSet {
   // bad or repeated entry.
   static absl::StatusOr<std::unique_ptr<TrackerSet>> Create(const std::string& list);
 
-  using Call = std::function<grpc::Status(v1::Tracker::Stub&, grpc::ClientContext&)>;
-  // Makes `call` with a fresh context per attempt, each with a deadline
-  // `timeout` ahead. The status is the last attempt's; `*answered`, if given,
-  // is set to the address that gave it.
-  grpc::Status Invoke(absl::Duration timeout, const Call& call, std::string* answered = nullptr);
+  // Makes the rpc `method` of the stub, e.g.
+  //   trackers.Call(&v1::Tracker::Stub::Locate, timeout, request, &response),
+  // with a fresh context per attempt, each with a deadline `timeout` ahead.
+  // The status is the last attempt's; `*answered`, if given, is set to the
+  // address that gave it.
+  template <typename Request, typename Response>
+  grpc::Status Call(grpc::Status (v1::Tracker::Stub::*method)(grpc::ClientContext*, const Request&,
+                                                              Response*),
+                    absl::Duration timeout, const Request& request, Response* response,
+                    std::string* answered = nullptr) {
+    return Invoke(
+        timeout,
+        [&](v1::Tracker::Stub& stub, grpc::ClientContext& context) {
+          return (stub.*method)(&context, request, response);
+        },
+        answered);
+  }
 
   // Waits until some tracker's channel is connected; false after `timeout`.
   bool WaitForAny(absl::Duration timeout);
@@ -49,6 +61,8 @@ class TrackerSet {
     std::unique_ptr<v1::Tracker::Stub> stub;
   };
   explicit TrackerSet(std::string list) : list_(std::move(list)) {}
+  using Attempt = std::function<grpc::Status(v1::Tracker::Stub&, grpc::ClientContext&)>;
+  grpc::Status Invoke(absl::Duration timeout, const Attempt& attempt, std::string* answered);
 
   const std::string list_;
   std::vector<Tracker> trackers_;

@@ -494,10 +494,8 @@ absl::Status RunScenes(const ScenesFlags& flags) {
   IBR_ASSIGN_OR_RETURN(std::unique_ptr<TrackerSet> trackers, TrackerSet::Create(flags.tracker));
   v1::ListScenesResponse response;
   const grpc::Status status =
-      trackers->Invoke(absl::Milliseconds(flags.timeout_ms),
-                       [&](v1::Tracker::Stub& stub, grpc::ClientContext& context) {
-                         return stub.ListScenes(&context, v1::ListScenesRequest(), &response);
-                       });
+      trackers->Call(&v1::Tracker::Stub::ListScenes, absl::Milliseconds(flags.timeout_ms),
+                     v1::ListScenesRequest(), &response);
   if (!status.ok()) {
     return Annotate(FromGrpc(status), absl::StrCat("ListScenes at the tracker ", flags.tracker));
   }

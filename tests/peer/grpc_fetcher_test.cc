@@ -517,12 +517,8 @@ class TrackerSetTest : public ::testing::Test {
     v1::GetSceneRequest request;
     request.set_scene_id(scene_id);
     v1::GetSceneResponse response;
-    return set.Invoke(
-        absl::Milliseconds(500),
-        [&](v1::Tracker::Stub& stub, grpc::ClientContext& context) {
-          return stub.GetScene(&context, request, &response);
-        },
-        answered);
+    return set.Call(&v1::Tracker::Stub::GetScene, absl::Milliseconds(500), request, &response,
+                    answered);
   }
 
   TempDir dir_;
