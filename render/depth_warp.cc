@@ -239,18 +239,33 @@ inline float VertexDepth(const DepthMapView& map, const MapProjection& p, float 
 bool BlockMeetsHoles(const DepthMapView& map, const MapProjection& p, float min_confidence, int r0,
                      int r1, int c0, int c1, const HoleTiles& tiles) {
   float lo = std::numeric_limits<float>::infinity(), hi = 0;
+  // VertexDepth's test, branchless (selects only) so that it vectorises;
+  // without confidences, the depth stands in for them, at no floor. A
+  // stride of 1 (the usual) has a loop of its own over contiguous floats:
+  // with a stride unknown, GCC vectorised neither, and testing each later map's
+  // blocks took about 1 ms at 640x480.
+  auto bound = [&](const float* depth, const float* confidence, float floor, int n, int stride) {
+    float l = lo, h = hi;
+#pragma omp simd reduction(min : l) reduction(max : h)
+    for (int i = 0; i < n; ++i) {
+      const float z = depth[i * stride];
+      const bool part = (z > 0) & (confidence[i * stride] >= floor);
+      l = std::min(l, part ? z : std::numeric_limits<float>::infinity());
+      h = std::max(h, part ? z : 0.0f);
+    }
+    lo = l;
+    hi = h;
+  };
+  const bool confident = !map.confidence.empty();
+  const float floor = confident ? min_confidence : -std::numeric_limits<float>::infinity();
   for (int r = r0; r <= r1; ++r) {
-    // VertexDepth's test, branchless (selects only) so that it vectorises;
-    // without confidences, the depth stands in for them, at no floor.
-    const float* depth = map.depth.ptr<float>(r * p.stride);
-    const bool confident = !map.confidence.empty();
-    const float* confidence = confident ? map.confidence.ptr<float>(r * p.stride) : depth;
-    const float floor = confident ? min_confidence : -std::numeric_limits<float>::infinity();
-    for (int c = c0; c <= c1; ++c) {
-      const float z = depth[c * p.stride];
-      const bool part = (z > 0) & (confidence[c * p.stride] >= floor);
-      lo = std::min(lo, part ? z : std::numeric_limits<float>::infinity());
-      hi = std::max(hi, part ? z : 0.0f);
+    const float* depth = map.depth.ptr<float>(r * p.stride) + c0 * p.stride;
+    const float* confidence =
+        confident ? map.confidence.ptr<float>(r * p.stride) + c0 * p.stride : depth;
+    if (p.stride == 1) {
+      bound(depth, confidence, floor, c1 - c0 + 1, 1);
+    } else {
+      bound(depth, confidence, floor, c1 - c0 + 1, p.stride);
     }
   }
   if (hi == 0) return false;

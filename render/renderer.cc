@@ -157,7 +157,15 @@ void BuildZBuffers(const cv::Mat& depth, std::vector<BlendReference>& blend) {
 // A thread's scratch.
 struct RowSamples {
   RowSamples(size_t k, int cols)
-      : cols(cols), x(k * cols), y(k * cols), z(k * cols), angle(k * cols), confidence(k * cols) {}
+      : cols(cols),
+        x(k * cols),
+        y(k * cols),
+        z(k * cols),
+        angle(k * cols),
+        confidence(k * cols),
+        inv_scale(cols),
+        total(cols),
+        sum(4 * static_cast<size_t>(cols)) {}
   size_t at(size_t j, int c) const { return j * static_cast<size_t>(cols) + c; }
   int cols;
   std::vector<float> x, y;        // where the reference sees the column's point
@@ -165,6 +173,9 @@ struct RowSamples {
   std::vector<float> angle;       // between the reference's ray and the target's, radians;
                                   // < 0: the reference does not see the point
   std::vector<float> confidence;  // of the reference's own depth there (1 without one)
+  // BlendRowByReference's: 1 / the angle the weights are relative to, and the
+  // weights' and weighted colours' sums (B, G, R and a spare lane per column).
+  std::vector<float> inv_scale, total, sum;
 };
 
 // asin(x) for 0 <= x <= sqrt(1/2), to float precision (Cephes' asinf, its
@@ -397,6 +408,82 @@ bool BlendPixel(const std::vector<BlendReference>& blend, const RenderOptions& o
   return WeightedMean(samples, bgr);
 }
 
+// Whether BlendRowByReference blends as BlendPixel does for `options`: the
+// default blending (relative angles, every reference that sees the point, no
+// photo-consistency weighting), whose weights need no sample's colour and no
+// sort.
+bool BlendsByReference(const RenderOptions& options) {
+  return options.blending == RenderOptions::Blending::kRelativeAngle &&
+         options.blend_nearest == 0 && options.consistency == 0;
+}
+
+// BlendPixel over columns [from, to) of the row ProjectRow and
+// TestOcclusionInRow gave, reference-major: each step a loop over the row
+// (the weights' vectorise), no per-pixel gathering of samples. The same
+// weights as AngularWeights (one sample: any weight blends to its colour
+// alone), times the confidence factor, the same sums in the same order.
+[[gnu::always_inline]] inline void BlendRowByReference(const std::vector<BlendReference>& blend,
+                                                       int from, int to, const uchar* mask,
+                                                       RowSamples& row, cv::Vec3b* bgr,
+                                                       uchar* coverage) {
+  const size_t k = blend.size();
+  float* __restrict inv_scale = row.inv_scale.data();
+  float* __restrict total = row.total.data();
+  float* __restrict sum = row.sum.data();
+  for (int c = from; c < to; ++c) inv_scale[c] = -1;  // the worst angle first
+  for (size_t j = 0; j < k; ++j) {
+    const float* __restrict angle = row.angle.data() + row.at(j, 0);
+#pragma omp simd
+    for (int c = from; c < to; ++c) inv_scale[c] = std::max(inv_scale[c], angle[c]);
+  }
+#pragma omp simd
+  for (int c = from; c < to; ++c) {
+    inv_scale[c] = 1.0f / (inv_scale[c] * 1.1f + 1e-12f);
+    total[c] = 0;
+  }
+  std::fill(sum + 4 * from, sum + 4 * to, 0.0f);
+  for (size_t j = 0; j < k; ++j) {
+    const BlendReference& ref = blend[j];
+    float* __restrict weight = row.angle.data() + row.at(j, 0);  // the angles become weights
+    const float* __restrict confidence = row.confidence.data() + row.at(j, 0);
+#pragma omp simd
+    for (int c = from; c < to; ++c) {
+      const float w =
+          std::max(0.0f, 1.0f - weight[c] * inv_scale[c]) * (0.1f + 0.9f * confidence[c]);
+      weight[c] = weight[c] >= 0 ? w : 0.0f;
+    }
+    const float* xs = row.x.data() + row.at(j, 0);
+    const float* ys = row.y.data() + row.at(j, 0);
+#if defined(__SSE2__)
+    const __m128 gain = _mm_set1_ps(ref.inverse_gain);
+#endif
+    for (int c = from; c < to; ++c) {
+      const float w = weight[c];
+      if (!(w > 0) || (mask != nullptr && !mask[c])) continue;
+      total[c] += w;
+      float* out = sum + 4 * c;
+#if defined(__SSE2__)
+      const __m128 colour = _mm_mul_ps(SampleBgrInside(ref.colour, xs[c], ys[c]), gain);
+      _mm_storeu_ps(out, _mm_add_ps(_mm_loadu_ps(out), _mm_mul_ps(_mm_set1_ps(w), colour)));
+#else
+      float colour[3] = {0, 0, 0};
+      SampleU8<3>(ref.colour, xs[c], ys[c], colour);
+      for (int ch = 0; ch < 3; ++ch) out[ch] += w * (colour[ch] * ref.inverse_gain);
+#endif
+    }
+  }
+  for (int c = from; c < to; ++c) {
+    if (mask != nullptr && !mask[c]) continue;
+    const bool seen = total[c] > 0;
+    const float* s = sum + 4 * c;
+    bgr[c] = seen ? cv::Vec3b(cv::saturate_cast<uchar>(s[0] / total[c]),
+                              cv::saturate_cast<uchar>(s[1] / total[c]),
+                              cv::saturate_cast<uchar>(s[2] / total[c]))
+                  : cv::Vec3b(0, 0, 0);
+    coverage[c] = seen ? 255 : 0;
+  }
+}
+
 // Row `r` of the blend, the pixels set in `mask` (null: all); `row` and
 // `samples` are the thread's scratch.
 void BlendRow(const std::vector<BlendReference>& blend, const Eigen::Matrix3d& k_inv,
@@ -413,6 +500,10 @@ void BlendRow(const std::vector<BlendReference>& blend, const Eigen::Matrix3d& k
   for (size_t j = 0; j < blend.size(); ++j) {
     ProjectRow(blend[j], j, k_inv, row_depth, r, from, to, row);
     TestOcclusionInRow(blend[j], j, options.occlusion, from, to, row);
+  }
+  if (BlendsByReference(options)) {
+    BlendRowByReference(blend, from, to, mask, row, bgr, coverage);
+    return;
   }
   for (int c = from; c < to; ++c) {
     if (mask != nullptr && !mask[c]) continue;
@@ -445,39 +536,60 @@ std::vector<float> ExposureGains(const std::vector<BlendReference>& blend,
   constexpr float kMinConfidence = 0.5f;
   constexpr float kDark = 8, kBright = 247;  // usable grey levels of a sample, all channels
   constexpr int kMinSamples = 32;
-  // The samples, grouped by pixel: log grey level and reference.
+  // The samples of each grid row, grouped by pixel: log grey level and
+  // reference, and where each pixel's end. Rows in parallel (a tenth of the
+  // blend's time at 640x480, all of it serial before), joined in order.
+  struct GridRow {
+    std::vector<float> level;
+    std::vector<int> reference;
+    std::vector<size_t> pixel_end;
+  };
+  const int first_row = stride / 2, grid_rows = (depth.rows - first_row + stride - 1) / stride;
+  std::vector<GridRow> grid(static_cast<size_t>(std::max(grid_rows, 0)));
+#pragma omp parallel
+  {
+    RowSamples row(k, depth.cols);
+#pragma omp for schedule(dynamic, 1)
+    for (int g = 0; g < grid_rows; ++g) {
+      const int r = first_row + g * stride;
+      GridRow& out = grid[static_cast<size_t>(g)];
+      const float* row_depth = depth.ptr<float>(r);
+      for (size_t j = 0; j < k; ++j) {
+        ProjectRow(blend[j], j, k_inv, row_depth, r, 0, depth.cols, row);
+        TestOcclusionInRow(blend[j], j, false, 0, depth.cols, row);
+      }
+      for (int c = stride / 2; c < depth.cols; c += stride) {
+        const size_t first = out.level.size();
+        for (size_t j = 0; j < k; ++j) {
+          const size_t i = row.at(j, c);
+          if (!(row.angle[i] >= 0) || (blend[j].has_depth && row.confidence[i] < kMinConfidence)) {
+            continue;
+          }
+          float colour[3] = {0, 0, 0};
+          SampleU8<3>(blend[j].colour, row.x[i], row.y[i], colour);
+          const float lo = std::min({colour[0], colour[1], colour[2]}),
+                      hi = std::max({colour[0], colour[1], colour[2]});
+          if (lo < kDark || hi > kBright) continue;
+          out.level.push_back(std::log((colour[0] + colour[1] + colour[2]) / 3));
+          out.reference.push_back(static_cast<int>(j));
+        }
+        if (out.level.size() - first < 2) {  // nothing to compare
+          out.level.resize(first);
+          out.reference.resize(first);
+        } else {
+          out.pixel_end.push_back(out.level.size());
+        }
+      }
+    }
+  }
   std::vector<float> level;
   std::vector<int> reference;
   std::vector<size_t> pixel_start{0};
-  RowSamples row(k, depth.cols);
-  for (int r = stride / 2; r < depth.rows; r += stride) {
-    const float* row_depth = depth.ptr<float>(r);
-    for (size_t j = 0; j < k; ++j) {
-      ProjectRow(blend[j], j, k_inv, row_depth, r, 0, depth.cols, row);
-      TestOcclusionInRow(blend[j], j, false, 0, depth.cols, row);
-    }
-    for (int c = stride / 2; c < depth.cols; c += stride) {
-      const size_t first = level.size();
-      for (size_t j = 0; j < k; ++j) {
-        const size_t i = row.at(j, c);
-        if (!(row.angle[i] >= 0) || (blend[j].has_depth && row.confidence[i] < kMinConfidence)) {
-          continue;
-        }
-        float colour[3] = {0, 0, 0};
-        SampleU8<3>(blend[j].colour, row.x[i], row.y[i], colour);
-        const float lo = std::min({colour[0], colour[1], colour[2]}),
-                    hi = std::max({colour[0], colour[1], colour[2]});
-        if (lo < kDark || hi > kBright) continue;
-        level.push_back(std::log((colour[0] + colour[1] + colour[2]) / 3));
-        reference.push_back(static_cast<int>(j));
-      }
-      if (level.size() - first < 2) {  // nothing to compare
-        level.resize(first);
-        reference.resize(first);
-      } else {
-        pixel_start.push_back(level.size());
-      }
-    }
+  for (const GridRow& g : grid) {
+    const size_t offset = level.size();
+    level.insert(level.end(), g.level.begin(), g.level.end());
+    reference.insert(reference.end(), g.reference.begin(), g.reference.end());
+    for (const size_t end : g.pixel_end) pixel_start.push_back(offset + end);
   }
   std::vector<std::vector<float>> residuals(k);
   for (size_t j = 0; j < k; ++j) residuals[j].reserve(level.size() / k + 1);

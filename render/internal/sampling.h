@@ -5,6 +5,12 @@
 // are continuous with pixel centres at +0.5, as everywhere in ibr.
 
 #include <algorithm>
+#include <cstdint>
+#include <cstring>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include <Eigen/Core>
 #include <opencv2/core/mat.hpp>
@@ -53,6 +59,40 @@ template <int kChannels>
   }
   return true;
 }
+
+#if defined(__SSE2__)
+// SampleU8<3>'s sample of a CV_8UC3 image at (x, y), where its four taps are
+// all inside the image (the caller has checked), as B, G, R and a lane of no
+// meaning: the same arithmetic in 4 lanes at once, so the same values. Each
+// row's two taps are two 4-byte loads, the second 2 bytes on, that read
+// nothing past the right tap: B0 G0 R0 B1 and R0 B1 G1 R1.
+[[gnu::always_inline]] inline __m128 SampleBgrInside(const cv::Mat& image, float x, float y) {
+  // x - 0.5 is exact in float for x under 2^22, as SampleU8's double.
+  const float u = x - 0.5f, v = y - 0.5f;
+  const int x0 = std::min(static_cast<int>(u), image.cols - 2);
+  const int y0 = std::min(static_cast<int>(v), image.rows - 2);
+  const __m128 fx = _mm_set1_ps(u - static_cast<float>(x0));
+  const __m128 fy = _mm_set1_ps(v - static_cast<float>(y0));
+  auto taps = [](const uchar* p, __m128* left, __m128* right) {
+    uint32_t a, b;
+    std::memcpy(&a, p, 4);
+    std::memcpy(&b, p + 2, 4);
+    const __m128i zero = _mm_setzero_si128();
+    const __m128i l =
+        _mm_unpacklo_epi16(_mm_unpacklo_epi8(_mm_cvtsi32_si128(static_cast<int>(a)), zero), zero);
+    const __m128i r = _mm_unpacklo_epi16(
+        _mm_unpacklo_epi8(_mm_cvtsi32_si128(static_cast<int>(b >> 8)), zero), zero);
+    *left = _mm_cvtepi32_ps(l);
+    *right = _mm_cvtepi32_ps(r);
+  };
+  __m128 a, b, d, e;
+  taps(image.ptr<uchar>(y0) + x0 * 3, &a, &b);
+  taps(image.ptr<uchar>(y0 + 1) + x0 * 3, &d, &e);
+  const __m128 top = _mm_add_ps(a, _mm_mul_ps(fx, _mm_sub_ps(b, a)));
+  const __m128 bottom = _mm_add_ps(d, _mm_mul_ps(fx, _mm_sub_ps(e, d)));
+  return _mm_add_ps(top, _mm_mul_ps(fy, _mm_sub_ps(bottom, top)));
+}
+#endif
 
 // The (2r+1)^2 patch of a CV_32FC1 image centred at a continuous coordinate,
 // by bilinear interpolation: every tap shares the centre's fractional offset,

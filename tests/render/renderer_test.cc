@@ -549,6 +549,42 @@ TEST(BlendWithDepth, BlendNearestGivesTheReferencesPastTheKBestNoWeight) {
   EXPECT_LT(Psnr(blend(inverted, 0, &ignored), plain, coverage), 40);
 }
 
+// The default blend runs row by row, reference-major (no per-pixel
+// gathering); blend_nearest above the number of references gives every
+// reference the same weights through the per-pixel path. The two agree at
+// every pixel, with the references' own depth (confidence-weighted, occluded
+// samples dropped) and exposure gains, and with a mask of where to blend.
+TEST(BlendWithDepth, TheRowWiseDefaultBlendIsThePerPixelOne) {
+  Fixture f("orbit");
+  const Camera target = f.preset.targets[0].camera;
+  cv::Mat truth, depth;
+  RenderSynthView(*f.preset.world, target, 2, &truth, &depth);
+  depth.setTo(static_cast<float>(f.options.depth_range.far), depth == 0);
+  std::vector<ReferenceView> refs = f.Select(target, 5);
+  for (size_t i = 0; i < refs.size(); ++i) {
+    RenderSynthView(*f.preset.world, refs[i].camera, 2, &refs[i].bgr, &refs[i].depth);
+    refs[i].confidence = cv::Mat(refs[i].depth.size(), CV_32FC1, cv::Scalar(0.25 * (i % 4 + 1)));
+    refs[i].bgr.convertTo(refs[i].bgr, -1, 1.0 + 0.1 * static_cast<double>(i));  // exposures differ
+  }
+  auto blend = [&](int nearest, cv::Mat* coverage) {
+    RenderOptions o = f.options;
+    o.blend_nearest = nearest;
+    cv::Mat bgr;
+    BlendWithDepth(target, refs, depth, o, &bgr, coverage);
+    return bgr;
+  };
+  cv::Mat row_coverage, pixel_coverage;
+  const cv::Mat by_row = blend(0, &row_coverage), by_pixel = blend(100, &pixel_coverage);
+  EXPECT_GT(Coverage(row_coverage), 0.9);
+  EXPECT_EQ(cv::countNonZero(row_coverage != pixel_coverage), 0);
+  cv::Mat difference;
+  cv::absdiff(by_row, by_pixel, difference);
+  double worst = 0;
+  cv::minMaxLoc(difference.reshape(1), nullptr, &worst);
+  EXPECT_LE(worst, 1);  // float rounding of one sample's weight, nothing more
+  EXPECT_GT(Psnr(by_row, truth, row_coverage), 20);
+}
+
 // RenderOptions::compensate_exposure: references shot at exposures 0.85, 1
 // and 1 / 0.85 (their mean, in the log, 1) blend as if shot alike, where a
 // plain blend is as bright as the weights happen to make it; with gains all 1
