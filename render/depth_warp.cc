@@ -520,8 +520,11 @@ void FillDepthHoles(cv::Mat& depth, float far) {
   if (cv::countNonZero(depth) == static_cast<int>(depth.total())) return;
   const int w = depth.cols, h = depth.rows;
   // The nearest depth met going left, right, up and down from each hole;
-  // the largest of them fills it.
+  // the largest of them fills it. Every pass walks the rows in memory order
+  // (the vertical ones keep the last depth met in each column), each thread
+  // its own rows or columns.
   cv::Mat fill = cv::Mat::zeros(depth.size(), CV_32FC1);
+#pragma omp parallel for schedule(static)
   for (int r = 0; r < h; ++r) {
     const float* in = depth.ptr<float>(r);
     float* out = fill.ptr<float>(r);
@@ -542,23 +545,25 @@ void FillDepthHoles(cv::Mat& depth, float far) {
       }
     }
   }
-  for (int c = 0; c < w; ++c) {
-    float seen = 0;
-    for (int r = 0; r < h; ++r) {
-      const float v = depth.at<float>(r, c);
-      if (v > 0) {
-        seen = v;
-      } else {
-        fill.at<float>(r, c) = std::max(fill.at<float>(r, c), seen);
-      }
-    }
-    seen = 0;
-    for (int r = h - 1; r >= 0; --r) {
-      const float v = depth.at<float>(r, c);
-      if (v > 0) {
-        seen = v;
-      } else {
-        fill.at<float>(r, c) = std::max(fill.at<float>(r, c), seen);
+  constexpr int kColumns = 64;  // per task: a cache line's worth of floats, several times
+#pragma omp parallel for schedule(static)
+  for (int from = 0; from < w; from += kColumns) {
+    const int to = std::min(w, from + kColumns);
+    float seen[kColumns];
+    for (const bool down : {true, false}) {
+      std::fill(seen, seen + kColumns, 0.0f);
+      for (int i = 0; i < h; ++i) {
+        const int r = down ? i : h - 1 - i;
+        const float* in = depth.ptr<float>(r);
+        float* out = fill.ptr<float>(r);
+        for (int c = from; c < to; ++c) {
+          float& last = seen[c - from];
+          if (in[c] > 0) {
+            last = in[c];
+          } else {
+            out[c] = std::max(out[c], last);
+          }
+        }
       }
     }
   }

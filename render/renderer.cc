@@ -554,12 +554,12 @@ std::vector<float> ExposureGains(const std::vector<BlendReference>& blend,
       const int r = first_row + g * stride;
       GridRow& out = grid[static_cast<size_t>(g)];
       const float* row_depth = depth.ptr<float>(r);
-      for (size_t j = 0; j < k; ++j) {
-        ProjectRow(blend[j], j, k_inv, row_depth, r, 0, depth.cols, row);
-        TestOcclusionInRow(blend[j], j, false, 0, depth.cols, row);
-      }
       for (int c = stride / 2; c < depth.cols; c += stride) {
         const size_t first = out.level.size();
+        for (size_t j = 0; j < k; ++j) {  // the grid's columns only
+          ProjectRow(blend[j], j, k_inv, row_depth, r, c, c + 1, row);
+          TestOcclusionInRow(blend[j], j, false, c, c + 1, row);
+        }
         for (size_t j = 0; j < k; ++j) {
           const size_t i = row.at(j, c);
           if (!(row.angle[i] >= 0) || (blend[j].has_depth && row.confidence[i] < kMinConfidence)) {
@@ -905,25 +905,37 @@ void FillColourHoles(const cv::Mat& coverage, cv::Mat& bgr) {
   if (cv::countNonZero(coverage) == static_cast<int>(coverage.total())) return;
   const int w = bgr.cols, h = bgr.rows;
   cv::Mat sum = cv::Mat::zeros(bgr.size(), CV_32FC4);  // B, G, R, count
-  auto scan = [&](int r, int c, const cv::Vec3b*& seen) {
+  // Each pass walks the rows in memory order (the vertical ones keep the
+  // last covered colour met in each column), each thread its own rows or
+  // columns.
+  auto visit = [&](int r, int c, const cv::Vec3b*& seen) {
     if (coverage.at<uchar>(r, c)) {
       seen = &bgr.at<cv::Vec3b>(r, c);
     } else if (seen != nullptr) {
       sum.at<cv::Vec4f>(r, c) += cv::Vec4f((*seen)[0], (*seen)[1], (*seen)[2], 1);
     }
   };
+#pragma omp parallel for schedule(static)
   for (int r = 0; r < h; ++r) {
     const cv::Vec3b* seen = nullptr;
-    for (int c = 0; c < w; ++c) scan(r, c, seen);
+    for (int c = 0; c < w; ++c) visit(r, c, seen);
     seen = nullptr;
-    for (int c = w - 1; c >= 0; --c) scan(r, c, seen);
+    for (int c = w - 1; c >= 0; --c) visit(r, c, seen);
   }
-  for (int c = 0; c < w; ++c) {
-    const cv::Vec3b* seen = nullptr;
-    for (int r = 0; r < h; ++r) scan(r, c, seen);
-    seen = nullptr;
-    for (int r = h - 1; r >= 0; --r) scan(r, c, seen);
+  constexpr int kColumns = 64;
+#pragma omp parallel for schedule(static)
+  for (int from = 0; from < w; from += kColumns) {
+    const int to = std::min(w, from + kColumns);
+    const cv::Vec3b* seen[kColumns];
+    for (const bool down : {true, false}) {
+      std::fill(seen, seen + kColumns, nullptr);
+      for (int i = 0; i < h; ++i) {
+        const int r = down ? i : h - 1 - i;
+        for (int c = from; c < to; ++c) visit(r, c, seen[c - from]);
+      }
+    }
   }
+#pragma omp parallel for schedule(static)
   for (int r = 0; r < h; ++r) {
     for (int c = 0; c < w; ++c) {
       const cv::Vec4f& s = sum.at<cv::Vec4f>(r, c);
