@@ -261,26 +261,47 @@ inline float AsinToHalfRightAngle(float x) {
                                                       bool occlusion, int from, int to,
                                                       RowSamples& samples) {
   constexpr float kMargin = static_cast<float>(kOcclusionMargin);
-  for (int c = from; c < to; ++c) {
-    const size_t i = samples.at(j, c);
-    samples.confidence[i] = 1;
-    if (samples.angle[i] < 0) continue;
-    const int col = static_cast<int>(samples.x[i]), row = static_cast<int>(samples.y[i]);
-    const float z = samples.z[i];
-    if (occlusion && z > kMargin * ref.zbuffer.at<float>(row, col)) {
-      samples.angle[i] = -1;  // something nearer is in the way
-      continue;
+  const size_t base = samples.at(j, 0);
+  float* __restrict angle = samples.angle.data() + base;
+  float* __restrict confidence = samples.confidence.data() + base;
+  const float* __restrict xs = samples.x.data() + base;
+  const float* __restrict ys = samples.y.data() + base;
+  const float* __restrict zs = samples.z.data() + base;
+  if (occlusion) {
+    for (int c = from; c < to; ++c) {
+      if (angle[c] >= 0 && zs[c] > kMargin * ref.zbuffer.at<float>(static_cast<int>(ys[c]),
+                                                                   static_cast<int>(xs[c]))) {
+        angle[c] = -1;  // something nearer is in the way
+      }
     }
-    if (!ref.has_depth) continue;
-    const float confidence = ref.has_confidence ? ref.confidence.at<float>(row, col) : 1.0f;
-    // The reference's own depth, where it is confident, says what it sees
-    // there: a point well behind that is hidden from it.
-    const float seen = ref.own_depth.at<float>(row, col);
-    if (confidence > 0 && seen > 0 && z > kMargin * seen) {
-      samples.angle[i] = -1;
-      continue;
+  }
+  if (!ref.has_depth) {
+    std::fill(confidence + from, confidence + to, 1.0f);
+    return;
+  }
+  // The reference's own depth, where it is confident, says what it sees
+  // there: a point well behind that is hidden from it. Branchless (a column
+  // the reference does not see reads pixel 0 and keeps its angle), so that
+  // the loop vectorises, its reads gathered.
+  const float* __restrict own = ref.own_depth.ptr<float>(0);
+  const int own_step = static_cast<int>(ref.own_depth.step1());
+  auto test = [&](const float* __restrict confident, int confident_step) {
+#pragma omp simd
+    for (int c = from; c < to; ++c) {
+      const bool sees = angle[c] >= 0;
+      const int col = sees ? static_cast<int>(xs[c]) : 0;
+      const int row = sees ? static_cast<int>(ys[c]) : 0;
+      const float seen = own[row * own_step + col];
+      const float trust = confident != nullptr ? confident[row * confident_step + col] : 1.0f;
+      const bool hidden = sees & (trust > 0) & (seen > 0) & (zs[c] > kMargin * seen);
+      angle[c] = hidden ? -1.0f : angle[c];
+      confidence[c] = sees & !hidden ? trust : 1.0f;
     }
-    samples.confidence[i] = confidence;
+  };
+  if (ref.has_confidence) {
+    test(ref.confidence.ptr<float>(0), static_cast<int>(ref.confidence.step1()));
+  } else {
+    test(nullptr, 0);
   }
 }
 
@@ -484,11 +505,13 @@ bool BlendsByReference(const RenderOptions& options) {
   }
 }
 
-// Row `r` of the blend, the pixels set in `mask` (null: all); `row` and
-// `samples` are the thread's scratch.
-void BlendRow(const std::vector<BlendReference>& blend, const Eigen::Matrix3d& k_inv,
-              const cv::Mat& depth, const RenderOptions& options, int r, const uchar* mask,
-              RowSamples& row, PixelSamples& samples, cv::Vec3b* bgr, uchar* coverage) {
+// What BlendRow (below) does, for each instruction set it is compiled for.
+[[gnu::always_inline]] inline void BlendRowBody(const std::vector<BlendReference>& blend,
+                                                const Eigen::Matrix3d& k_inv, const cv::Mat& depth,
+                                                const RenderOptions& options, int r,
+                                                const uchar* mask, RowSamples& row,
+                                                PixelSamples& samples, cv::Vec3b* bgr,
+                                                uchar* coverage) {
   // Only the span of the row that the mask covers is projected.
   int from = 0, to = depth.cols;
   if (mask != nullptr) {
@@ -510,6 +533,40 @@ void BlendRow(const std::vector<BlendReference>& blend, const Eigen::Matrix3d& k
     GatherSamples(row, c, samples);
     coverage[c] = BlendPixel(blend, options, samples, &bgr[c]) ? 255 : 0;
   }
+}
+
+// BlendRowBody compiled twice: for any x86-64 (SSE2, 4 floats a vector) and
+// for AVX2 (8), chosen once by what the CPU has. No FMA in either: the
+// same operations, rounded alike, so the same image on every machine.
+void BlendRowPortable(const std::vector<BlendReference>& blend, const Eigen::Matrix3d& k_inv,
+                      const cv::Mat& depth, const RenderOptions& options, int r, const uchar* mask,
+                      RowSamples& row, PixelSamples& samples, cv::Vec3b* bgr, uchar* coverage) {
+  BlendRowBody(blend, k_inv, depth, options, r, mask, row, samples, bgr, coverage);
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+[[gnu::target("avx2")]] void BlendRowAvx2(const std::vector<BlendReference>& blend,
+                                          const Eigen::Matrix3d& k_inv, const cv::Mat& depth,
+                                          const RenderOptions& options, int r, const uchar* mask,
+                                          RowSamples& row, PixelSamples& samples, cv::Vec3b* bgr,
+                                          uchar* coverage) {
+  BlendRowBody(blend, k_inv, depth, options, r, mask, row, samples, bgr, coverage);
+}
+#endif
+
+// Row `r` of the blend, the pixels set in `mask` (null: all); `row` and
+// `samples` are the thread's scratch.
+void BlendRow(const std::vector<BlendReference>& blend, const Eigen::Matrix3d& k_inv,
+              const cv::Mat& depth, const RenderOptions& options, int r, const uchar* mask,
+              RowSamples& row, PixelSamples& samples, cv::Vec3b* bgr, uchar* coverage) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  if (avx2) {
+    BlendRowAvx2(blend, k_inv, depth, options, r, mask, row, samples, bgr, coverage);
+    return;
+  }
+#endif
+  BlendRowPortable(blend, k_inv, depth, options, r, mask, row, samples, bgr, coverage);
 }
 
 // Each reference's exposure gain against the others' (after Brown and Lowe's
