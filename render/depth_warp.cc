@@ -78,7 +78,12 @@ int MeshStride(const Camera& reference, const Camera& target) {
 // Draws one triangle into a z-buffer of inverse depths (larger is nearer):
 // every pixel centre inside it (edges included, so that neighbours leave no
 // crack) keeps the larger of what it has and the triangle's 1/depth there.
-void DrawTriangle(const Vertex& p0, const Vertex& p1, const Vertex& p2, cv::Mat& nearest) {
+//
+// With `holes` (a depth map of the target's size, 0 at a hole), only into
+// its holes: a triangle whose pixel centres hold none is left before it is
+// set up.
+void DrawTriangle(const Vertex& p0, const Vertex& p1, const Vertex& p2, cv::Mat& nearest,
+                  const cv::Mat* holes) {
   // Pixel centres at +0.5: pixel i covers [i, i + 1). The box is clamped to
   // the image in float first: a vertex just in front of the target projects
   // far outside it, beyond what an int holds.
@@ -96,6 +101,14 @@ void DrawTriangle(const Vertex& p0, const Vertex& p1, const Vertex& p2, cv::Mat&
   // Most triangles of a mesh at about a target pixel per vertex hold no pixel
   // centre: they leave before the division.
   if (x_lo > x_hi || y_lo > y_hi) return;
+  if (holes != nullptr) {
+    bool any = false;
+    for (int y = y_lo; y <= y_hi; ++y) {
+      const float* row = holes->ptr<float>(y);
+      for (int x = x_lo; x <= x_hi; ++x) any |= row[x] == 0;
+    }
+    if (!any) return;
+  }
   const float area = (p1.x - p0.x) * (p2.y - p0.y) - (p2.x - p0.x) * (p1.y - p0.y);
   if (std::abs(area) < 1e-8f) return;
   const float inv_area = 1.0f / area;
@@ -117,10 +130,10 @@ void DrawTriangle(const Vertex& p0, const Vertex& p1, const Vertex& p2, cv::Mat&
 }
 
 bool Spans(const Vertex& a, const Vertex& b, const Vertex& c, float max_ratio) {
-  if (a.inverse == 0 || b.inverse == 0 || c.inverse == 0) return false;
+  // A vertex that takes no part has depth 0: then lo is 0. No branch.
   const float lo = std::min({a.depth, b.depth, c.depth}),
               hi = std::max({a.depth, b.depth, c.depth});
-  return hi <= max_ratio * lo;
+  return (lo > 0) & (hi <= max_ratio * lo);
 }
 
 // Which kTile x kTile tiles of the target hold a pixel at 0.
@@ -141,9 +154,11 @@ class HoleTiles {
                     std::min(kTile, size_.height - ty * kTile));
   }
 
-  // Calls f(box) for every tile that holds a hole.
+  // Calls f(box) for every tile that holds a hole, rows of tiles in
+  // parallel.
   template <typename F>
   void ForEach(F f) const {
+#pragma omp parallel for schedule(static)
     for (int ty = 0; ty < tiles_y_; ++ty) {
       for (int tx = 0; tx < tiles_x_; ++tx) {
         if (has_[static_cast<size_t>(ty) * tiles_x_ + tx]) f(Box(tx, ty));
@@ -155,6 +170,7 @@ class HoleTiles {
   // one are scanned again (after the first map, a few). The number of holes.
   int Update(const cv::Mat& depth) {
     int holes = 0;
+#pragma omp parallel for schedule(static) reduction(+ : holes)
     for (int ty = 0; ty < tiles_y_; ++ty) {
       for (int tx = 0; tx < tiles_x_; ++tx) {
         uint8_t& has = has_[static_cast<size_t>(ty) * tiles_x_ + tx];
@@ -370,6 +386,31 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
     const MapProjection p(target, map);
     if (p.w < 2 || p.h < 2) continue;
     const int blocks_x = (p.w - 2) / kBlock + 1, blocks_y = (p.h - 2) / kBlock + 1;
+    const bool confident = !map.confidence.empty();
+    const float floor = confident ? min_confidence : -std::numeric_limits<float>::infinity();
+    const Eigen::Vector3d step = p.stride * p.a.col(0);
+    // `n` vertices of one row from `ray` (the first one's), `stride` pixels apart.
+    auto project = [&](const Eigen::Vector3d& ray, const float* depth_row,
+                       const float* confidence_row, int stride, int n, Vertex* out) {
+      const double ax = ray.x(), ay = ray.y(), az = ray.z();
+      const double sx = step.x(), sy = step.y(), sz = step.z();
+      const double bx = p.b.x(), by = p.b.y(), bz = p.b.z();
+#pragma omp simd
+      for (int i = 0; i < n; ++i) {
+        const float z = depth_row[i * stride];
+        const double d = z, f = i;
+        const double qx = d * (ax + f * sx) + bx, qy = d * (ay + f * sy) + by,
+                     qz = d * (az + f * sz) + bz;
+        // Takes part, and is in front of the target.
+        const bool ok = (z > 0) & (confidence_row[i * stride] >= floor) & (qz > 1e-9);
+        // One division: x and y in double to within an ulp, then float.
+        const double inverse = 1.0 / qz;
+        out[i].x = ok ? static_cast<float>(qx * inverse) : 0.0f;
+        out[i].y = ok ? static_cast<float>(qy * inverse) : 0.0f;
+        out[i].inverse = ok ? static_cast<float>(inverse) : 0.0f;
+        out[i].depth = ok ? z : 0.0f;
+      }
+    };
 #pragma omp parallel
     {
       cv::Mat& mine = nearest[static_cast<size_t>(omp_get_thread_num())];
@@ -382,31 +423,23 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
           if (!all_holes && !BlockMeetsHoles(map, p, min_confidence, r0, r1, c0, c1, tiles)) {
             continue;
           }
-          // The block's vertices, projected, stepping along each row.
+          // The block's vertices, projected: a loop without branches per
+          // row, which GCC vectorises (VertexDepth's test as selects; a
+          // vertex that takes no part, or is behind the target, all 0).
           const int bw = c1 - c0 + 1;
-          const Eigen::Vector3d step = p.stride * p.a.col(0);
           for (int r = r0; r <= r1; ++r) {
-            Eigen::Vector3d ray = p.Ray(r, c0);
+            const float* depth_row = map.depth.ptr<float>(r * p.stride) + c0 * p.stride;
+            const float* confidence_row =
+                confident ? map.confidence.ptr<float>(r * p.stride) + c0 * p.stride : depth_row;
             Vertex* out = &block[static_cast<size_t>(r - r0) * bw];
-            for (int c = c0; c <= c1; ++c, ray += step, ++out) {
-              *out = Vertex();
-              const float z = VertexDepth(map, p, min_confidence, r, c);
-              if (z == 0) continue;
-              const Eigen::Vector3d q = static_cast<double>(z) * ray + p.b;
-              if (!(q.z() > 1e-9)) continue;  // behind the target
-              // One division: x and y in double to within an ulp, then float.
-              const double inverse = 1.0 / q.z();
-              out->x = static_cast<float>(q.x() * inverse);
-              out->y = static_cast<float>(q.y() * inverse);
-              out->inverse = static_cast<float>(inverse);
-              out->depth = z;
+            if (p.stride == 1) {
+              project(p.Ray(r, c0), depth_row, confidence_row, 1, bw, out);
+            } else {
+              project(p.Ray(r, c0), depth_row, confidence_row, p.stride, bw, out);
             }
           }
           auto draw = [&](const Vertex& a, const Vertex& b, const Vertex& c) {
-            if (all_holes || tiles.Meets(std::min({a.x, b.x, c.x}), std::max({a.x, b.x, c.x}),
-                                         std::min({a.y, b.y, c.y}), std::max({a.y, b.y, c.y}))) {
-              DrawTriangle(a, b, c, mine);
-            }
+            DrawTriangle(a, b, c, mine, all_holes ? nullptr : &depth);
           };
           DrawCells(BlockVertices{block.data(), bw}, 0, r1 - r0, 0, bw - 1,
                     options.planar_tolerance, max_ratio, draw);
@@ -500,10 +533,10 @@ void RasteriseIntoHoles(const Camera& target, const std::vector<DepthMapView>& m
         const Vertex& v10 = grid.at(r + 1, c);
         const Vertex& v11 = grid.at(r + 1, c + 1);
         if (Spans(v00, v01, v10, max_ratio) && needed(v00, v01, v10)) {
-          DrawTriangle(v00, v01, v10, mine);
+          DrawTriangle(v00, v01, v10, mine, nullptr);
         }
         if (Spans(v01, v11, v10, max_ratio) && needed(v01, v11, v10)) {
-          DrawTriangle(v01, v11, v10, mine);
+          DrawTriangle(v01, v11, v10, mine, nullptr);
         }
       }
     }

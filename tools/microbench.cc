@@ -1,20 +1,20 @@
 // Google Benchmark micro-benchmarks of the inner loops:
 //   build/tools/ibr_microbench [--benchmark_filter=REGEX]
 // The test suite runs each once (--benchmark_min_time=0) as a smoke test.
-#include <algorithm>
-#include <random>
-
-#include <opencv2/imgproc.hpp>
-
 #include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <opencv2/imgproc.hpp>
+#include <random>
 
 #include "absl/strings/str_cat.h"
 #include "render/depth_warp.h"
 #include "render/epipolar.h"
 #include "render/reference_depth.h"
-#include "scene/ranking.h"
 #include "render/renderer.h"
+#include "render/scene_depth.h"
 #include "scene/io/synth.h"
+#include "scene/ranking.h"
 
 namespace ibr {
 namespace {
@@ -146,13 +146,50 @@ struct ForwardAt640x480 {
   }
 };
 
+// The same view with the maps a scene ships: every reference's depth
+// estimated from its own pixels against its neighbours among all the
+// scene's references, the consistency check over them, quantised
+// (ShippedDepthMap), as `ibr scene depth` and `ibr bench render` do. Not the
+// truth's large clean planes: noisier, with holes where confidence is low,
+// so the rasteriser draws more of its cells one by one and the later maps
+// fill more.
+struct ForwardShippedAt640x480 : ForwardAt640x480 {
+  ForwardShippedAt640x480() {
+    std::vector<DepthView> views;
+    for (const NamedCamera& reference : preset.references) {
+      cv::Mat bgr, depth, grey, grey_f;
+      RenderSynthView(*preset.world, reference.camera, 1, &bgr, &depth, reference.photometry);
+      double lo, hi;
+      cv::minMaxLoc(depth, &lo, &hi, nullptr, nullptr, depth > 0);
+      cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+      grey.convertTo(grey_f, CV_32F);
+      views.push_back({reference.camera, grey_f, {lo / 1.05, hi * 1.05}});
+    }
+    const ReferenceDepthOptions options;
+    std::vector<ReferenceDepth> maps(views.size());
+    for (int i = 0; i < static_cast<int>(views.size()); ++i) {
+      absl::StatusOr<ReferenceDepth> map = EstimateReferenceDepth(
+          views, i, SelectDepthNeighbours(views, i, options.neighbours), options);
+      if (map.ok()) maps[static_cast<size_t>(i)] = *std::move(map);
+    }
+    ApplyGeometricConsistency(views, maps, options);
+    for (ReferenceView& view : refs) {
+      const size_t i = view.id.value() - 1;
+      const DepthMap shipped = ShippedDepthMap(maps[i], views[i].depth_range);
+      view.depth = shipped.depth;
+      view.confidence = shipped.confidence;
+    }
+  }
+};
+
 // The depth method against the oracle's texture pass at 640x480: args are
 // the method, the references blended and the spare ones after them (which
 // fill only what those do not see). The oracle with 6 + 3 is the depth
 // method's own blend with the true depth: their difference is what getting
 // the depth from the maps costs.
+template <typename Scene>
 void BM_RenderDepth640x480(benchmark::State& state) {
-  static const ForwardAt640x480 scene;
+  static const Scene scene;
   RenderOptions options;
   options.method = static_cast<RenderMethod>(state.range(0));
   options.refs = static_cast<int>(state.range(1));
@@ -165,7 +202,13 @@ void BM_RenderDepth640x480(benchmark::State& state) {
   state.SetLabel(absl::StrCat(RenderMethodName(options.method), ", ", options.refs, " (+", spare,
                               " spare) references"));
 }
-BENCHMARK(BM_RenderDepth640x480)
+BENCHMARK_TEMPLATE(BM_RenderDepth640x480, ForwardAt640x480)
+    ->Args({static_cast<int>(RenderMethod::kOracle), 3, 0})
+    ->Args({static_cast<int>(RenderMethod::kOracle), 6, 3})
+    ->Args({static_cast<int>(RenderMethod::kDepth), 3, 3})
+    ->Args({static_cast<int>(RenderMethod::kDepth), 6, 3})
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_RenderDepth640x480, ForwardShippedAt640x480)
     ->Args({static_cast<int>(RenderMethod::kOracle), 3, 0})
     ->Args({static_cast<int>(RenderMethod::kOracle), 6, 3})
     ->Args({static_cast<int>(RenderMethod::kDepth), 3, 3})
