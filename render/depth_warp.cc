@@ -236,18 +236,6 @@ struct MapProjection {
   }
 };
 
-// The depth of vertex (r, c) of `map` where it takes part, else 0.
-inline float VertexDepth(const DepthMapView& map, const MapProjection& p, float min_confidence,
-                         int r, int c) {
-  const float z = map.depth.at<float>(r * p.stride, c * p.stride);
-  if (!(z > 0)) return 0;
-  if (!map.confidence.empty() &&
-      !(map.confidence.at<float>(r * p.stride, c * p.stride) >= min_confidence)) {
-    return 0;
-  }
-  return z;
-}
-
 // Whether the vertices [r0, r1] x [c0, c1] of `map` can draw into a tile
 // with a hole: every point of them lies, in 3D, in the frustum between the
 // block's least and largest depth over its corner rays, which projects
@@ -255,11 +243,10 @@ inline float VertexDepth(const DepthMapView& map, const MapProjection& p, float 
 bool BlockMeetsHoles(const DepthMapView& map, const MapProjection& p, float min_confidence, int r0,
                      int r1, int c0, int c1, const HoleTiles& tiles) {
   float lo = std::numeric_limits<float>::infinity(), hi = 0;
-  // VertexDepth's test, branchless (selects only) so that it vectorises;
-  // without confidences, the depth stands in for them, at no floor. A
-  // stride of 1 (the usual) has a loop of its own over contiguous floats:
-  // with a stride unknown, GCC vectorised neither, and testing each later map's
-  // blocks took about 1 ms at 640x480.
+  // Over the vertices that take part (depth > 0, confidence at least
+  // `min_confidence`), as selects so that the loop vectorises; without
+  // confidences, the depth stands in for them, at no floor. A stride of 1
+  // (the usual) has a loop of its own, over contiguous floats.
   auto bound = [&](const float* depth, const float* confidence, float floor, int n, int stride) {
     float l = lo, h = hi;
 #pragma omp simd reduction(min : l) reduction(max : h)
@@ -424,8 +411,8 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
             continue;
           }
           // The block's vertices, projected: a loop without branches per
-          // row, which GCC vectorises (VertexDepth's test as selects; a
-          // vertex that takes no part, or is behind the target, all 0).
+          // row, which GCC vectorises (a vertex that takes no part, or is
+          // behind the target, all 0).
           const int bw = c1 - c0 + 1;
           for (int r = r0; r <= r1; ++r) {
             const float* depth_row = map.depth.ptr<float>(r * p.stride) + c0 * p.stride;
@@ -578,7 +565,7 @@ void FillDepthHoles(cv::Mat& depth, float far) {
       }
     }
   }
-  constexpr int kColumns = 64;  // per task: a cache line's worth of floats, several times
+  constexpr int kColumns = 64;  // per task: whole cache lines of every row
 #pragma omp parallel for schedule(static)
   for (int from = 0; from < w; from += kColumns) {
     const int to = std::min(w, from + kColumns);

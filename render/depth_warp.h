@@ -55,9 +55,12 @@ void RasteriseIntoHoles(const Camera& target, const std::vector<DepthMapView>& m
 // the cost: one set of buffers for all maps, and a later map's vertices are
 // projected only in the blocks of its grid whose depths can land on a tile
 // with a hole (a block's pixels between its least and largest depth project
-// inside the hull of its 8 corners), most of them none; and where the map is
-// planar (DepthWarpOptions::planar_tolerance) a square of cells is drawn as
-// two triangles.
+// inside the hull of its 8 corners), and its triangles set up only where
+// their pixel centres hold a hole; and where the map is planar
+// (DepthWarpOptions::planar_tolerance) a square of cells is drawn as two
+// triangles. With the maps a scene ships, which hold no depth where they are
+// not confident, a later map still has holes near most of its blocks, and the
+// rasteriser costs about twice the blend of 6 references (README).
 void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps,
                      const DepthWarpOptions& options, cv::Mat& depth);
 
