@@ -202,18 +202,17 @@ void BM_RenderDepth640x480(benchmark::State& state) {
   state.SetLabel(absl::StrCat(RenderMethodName(options.method), ", ", options.refs, " (+", spare,
                               " spare) references"));
 }
-BENCHMARK_TEMPLATE(BM_RenderDepth640x480, ForwardAt640x480)
-    ->Args({static_cast<int>(RenderMethod::kOracle), 3, 0})
-    ->Args({static_cast<int>(RenderMethod::kOracle), 6, 3})
-    ->Args({static_cast<int>(RenderMethod::kDepth), 3, 3})
-    ->Args({static_cast<int>(RenderMethod::kDepth), 6, 3})
-    ->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_RenderDepth640x480, ForwardShippedAt640x480)
-    ->Args({static_cast<int>(RenderMethod::kOracle), 3, 0})
-    ->Args({static_cast<int>(RenderMethod::kOracle), 6, 3})
-    ->Args({static_cast<int>(RenderMethod::kDepth), 3, 3})
-    ->Args({static_cast<int>(RenderMethod::kDepth), 6, 3})
-    ->Unit(benchmark::kMillisecond);
+// The rows of both scenes: the oracle with 3 and with 6 + 3 references,
+// `depth` with 3 + 3 and 6 + 3.
+void DepthRows(benchmark::internal::Benchmark* b) {
+  b->Args({static_cast<int>(RenderMethod::kOracle), 3, 0})
+      ->Args({static_cast<int>(RenderMethod::kOracle), 6, 3})
+      ->Args({static_cast<int>(RenderMethod::kDepth), 3, 3})
+      ->Args({static_cast<int>(RenderMethod::kDepth), 6, 3})
+      ->Unit(benchmark::kMillisecond);
+}
+BENCHMARK_TEMPLATE(BM_RenderDepth640x480, ForwardAt640x480)->Apply(DepthRows);
+BENCHMARK_TEMPLATE(BM_RenderDepth640x480, ForwardShippedAt640x480)->Apply(DepthRows);
 
 // The depth method's rasterisation alone at 640x480: the 6 + 3 maps in turn
 // into the target (RasteriseInTurn), every cell drawn as its own two
