@@ -535,6 +535,59 @@ void RasteriseIntoHoles(const Camera& target, const std::vector<DepthMapView>& m
   drawn.copyTo(depth, holes);
 }
 
+namespace {
+
+// Along each row of `depth` (0: none), the runs of at most `max_gap` zeros
+// whose ends agree to within `max_ratio`: into `sum` their inverse-depth
+// interpolation, and 1 into `count`.
+void CloseAlongRows(const cv::Mat& depth, const HoleClosing& closing, cv::Mat& sum,
+                    cv::Mat& count) {
+#pragma omp parallel for schedule(static)
+  for (int r = 0; r < depth.rows; ++r) {
+    const float* in = depth.ptr<float>(r);
+    float* s = sum.ptr<float>(r);
+    float* n = count.ptr<float>(r);
+    int last = -1;  // the last column with depth
+    for (int c = 0; c < depth.cols; ++c) {
+      if (!(in[c] > 0)) continue;
+      const int gap = c - last - 1;
+      if (last >= 0 && gap > 0 && gap <= closing.max_gap &&
+          std::max(in[c], in[last]) <= closing.max_ratio * std::min(in[c], in[last])) {
+        const float from = 1 / in[last], to = 1 / in[c];
+        for (int k = last + 1; k < c; ++k) {
+          const float t = static_cast<float>(k - last) / static_cast<float>(gap + 1);
+          s[k] += 1 / (from + t * (to - from));
+          n[k] += 1;
+        }
+      }
+      last = c;
+    }
+  }
+}
+
+}  // namespace
+
+cv::Mat MeshDepth(const DepthMapView& map, float min_confidence, const HoleClosing& closing) {
+  CHECK_EQ(map.depth.type(), CV_32FC1);
+  cv::Mat depth = map.depth.clone();
+  if (!map.confidence.empty()) depth.setTo(0.0f, map.confidence < min_confidence);
+  if (closing.max_gap < 1) return depth;
+  cv::Mat sum = cv::Mat::zeros(depth.size(), CV_32FC1), count = sum.clone();
+  CloseAlongRows(depth, closing, sum, count);
+  // The columns as the rows of the transposed maps.
+  cv::Mat depth_t, sum_t, count_t;
+  cv::transpose(depth, depth_t);
+  cv::transpose(sum, sum_t);
+  cv::transpose(count, count_t);
+  CloseAlongRows(depth_t, closing, sum_t, count_t);
+  cv::transpose(sum_t, sum);
+  cv::transpose(count_t, count);
+  cv::Mat closed;
+  cv::divide(sum, count, closed);
+  closed.copyTo(depth, count > 0);
+  return depth;
+}
+
 void FillDepthHoles(cv::Mat& depth, float far) {
   CHECK_EQ(depth.type(), CV_32FC1);
   if (cv::countNonZero(depth) == static_cast<int>(depth.total())) return;

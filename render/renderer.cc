@@ -799,14 +799,13 @@ absl::Status CheckInputs(const Camera& target, const std::vector<ReferenceView>&
                      " compares references and needs at least 2 (got 1)"));
   }
   for (const ReferenceView& ref : refs) {
-    const bool sized = ref.depth.empty() || (ref.depth.type() == CV_32FC1 &&
-                                             ref.depth.size() == ref.bgr.size());
-    const bool confidence_sized =
-        ref.confidence.empty() ||
-        (ref.confidence.type() == CV_32FC1 && ref.confidence.size() == ref.bgr.size());
-    if (!sized || !confidence_sized) {
+    auto fits = [&](const cv::Mat& m) {
+      return m.empty() || (m.type() == CV_32FC1 && m.size() == ref.bgr.size());
+    };
+    if (!fits(ref.depth) || !fits(ref.confidence) || !fits(ref.mesh_depth)) {
       return absl::InvalidArgumentError(absl::StrCat(
-          "render: ", NameOf(ref), "'s depth map or confidence is not a CV_32FC1 image of its size"));
+          "render: ", NameOf(ref),
+          "'s depth map, confidence or mesh depth is not a CV_32FC1 image of its size"));
     }
   }
   if (options.method == RenderMethod::kDepth &&
@@ -924,11 +923,12 @@ std::pair<std::vector<ReferenceView>, std::vector<ReferenceView>> SplitForDepth(
           {refs.begin() + static_cast<std::ptrdiff_t>(used), refs.end()}};
 }
 
-// The maps of `refs` (those that have one).
+// The meshes' maps of `refs` (those that have one).
 std::vector<DepthMapView> MapsOf(const std::vector<ReferenceView>& refs) {
   std::vector<DepthMapView> maps;
   for (const ReferenceView& ref : refs) {
-    if (!ref.depth.empty()) maps.push_back({ref.camera, ref.depth, ref.confidence});
+    if (ref.depth.empty()) continue;
+    maps.push_back({ref.camera, ref.mesh_depth.empty() ? MeshDepthOf(ref) : ref.mesh_depth, {}});
   }
   return maps;
 }
@@ -1171,6 +1171,12 @@ DepthRange TargetDepthRange(const DepthRange& scene, const Camera& target,
     offset = std::max(offset, (ref.camera.Center() - target.Center()).norm());
   }
   return {std::max(0.5 * scene.near, scene.near - offset), scene.far + offset};
+}
+
+cv::Mat MeshDepthOf(const ReferenceView& ref) {
+  if (ref.depth.empty()) return {};
+  return MeshDepth({ref.camera, ref.depth, ref.confidence}, DepthWarpOptions().min_confidence,
+                   HoleClosing());
 }
 
 void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs,

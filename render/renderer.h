@@ -55,7 +55,15 @@ struct ReferenceView {
   // surface in front of, and weighs its samples by their confidence.
   cv::Mat depth;
   cv::Mat confidence;
+  // What the depth method's mesh is drawn from (MeshDepthOf): derived from
+  // `depth` and `confidence` once, where the reference is loaded. Empty with
+  // a depth map: derived again every frame, at a few ms each.
+  cv::Mat mesh_depth;
 };
+
+// The mesh depth of `ref` (ReferenceView::mesh_depth), from its depth map;
+// empty without one.
+cv::Mat MeshDepthOf(const ReferenceView& ref);
 
 // How to render a view. Each field's rule is in its comment; Validate checks
 // them all.

@@ -196,6 +196,7 @@ struct SceneData {
   std::vector<cv::Mat> truth, depth;
   std::vector<ReferenceDepth> ref_depth;  // computed once, as `ibr scene depth` would
   std::vector<ReferenceDepth> shipped;    // the same, quantised as a scene ships it
+  std::vector<cv::Mat> mesh_depth;        // of each shipped map, as a viewer derives it
   ReferenceDepthStats depth_stats;
 };
 
@@ -232,8 +233,12 @@ void ComputeReferenceDepth(const std::vector<cv::Mat>& truth, SceneData& data) {
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
           .count() / static_cast<double>(views.size());
   data.shipped.clear();
+  data.mesh_depth.clear();
   for (size_t i = 0; i < views.size(); ++i) {
     data.shipped.push_back(AsShipped(data.ref_depth[i], views[i].depth_range));
+    data.mesh_depth.push_back(
+        MeshDepthOf(ReferenceView(data.refs[i].id, data.refs[i].camera, {}, data.shipped[i].depth,
+                                  data.shipped[i].confidence)));
   }
   double surface = 0, within = 0, confident = 0, confident_within = 0;
   double background = 0, background_confident = 0;
@@ -321,7 +326,7 @@ double PrecomputeMsAt640x480(const std::string& name, ReferenceDepthStats::Accur
 }
 
 SceneData MakeScene(const std::string& name, int width, int height, int max_targets) {
-  SceneData data{*MakeSynthPreset(name, width, height), {1e300, 0}, {}, {}, {}, {}, {}, {}, {}};
+  SceneData data{*MakeSynthPreset(name, width, height), {1e300, 0}, {}, {}, {}, {}, {}, {}, {}, {}};
   std::vector<cv::Mat> ref_truth;
   for (size_t i = 0; i < data.preset.references.size(); ++i) {
     const NamedCamera& reference = data.preset.references[i];
@@ -375,6 +380,7 @@ absl::StatusOr<Row> Measure(const SceneData& scene, const std::string& name, con
       if (config.shipped_depth) {
         refs.back().depth = scene.shipped[i].depth;
         refs.back().confidence = scene.shipped[i].confidence;
+        refs.back().mesh_depth = scene.mesh_depth[i];
       }
     }
     o.depth_range = TargetDepthRange(scene.range, target, refs);  // as `ibr render` does

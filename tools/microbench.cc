@@ -139,6 +139,7 @@ struct ForwardAt640x480 {
       RenderSynthView(*preset.world, view.camera, 1, &view.bgr, &view.depth,
                       preset.references[i].photometry);
       view.confidence = cv::Mat::ones(view.depth.size(), CV_32FC1);
+      view.mesh_depth = MeshDepthOf(view);
       refs.push_back(view);
     }
     cv::Mat ignored;
@@ -178,6 +179,7 @@ struct ForwardShippedAt640x480 : ForwardAt640x480 {
       const DepthMap shipped = ShippedDepthMap(maps[i], views[i].depth_range);
       view.depth = shipped.depth;
       view.confidence = shipped.confidence;
+      view.mesh_depth = MeshDepthOf(view);
     }
   }
 };

@@ -47,6 +47,7 @@ struct CachedImage {
   cv::Mat bgr;         // empty: the image did not decode
   cv::Mat depth;       // its depth map, decoded; empty: none
   cv::Mat confidence;
+  cv::Mat mesh_depth;  // MeshDepthOf, derived once here rather than every frame
 };
 
 // The viewer's Peer service: serves its cache under its own peer id.
@@ -210,6 +211,8 @@ std::shared_ptr<const CachedImage> ViewerSession::Cache(ImageId id, const Fetche
     if (map.ok()) {
       cached->depth = map->depth;
       cached->confidence = map->confidence;
+      cached->mesh_depth =
+          MeshDepthOf(ReferenceView(id, camera, cached->bgr, cached->depth, cached->confidence));
     } else {
       LOG(WARNING) << map.status().message()
                    << "; the image is used without it (its depth is searched per frame)";
@@ -277,6 +280,7 @@ ViewerFrame ViewerSession::RenderFrame(int index, const Camera& target, const Te
     refs.push_back(
         {image.id, manifest_.CameraOf(image), cached->bgr, cached->depth, cached->confidence});
     refs.back().name = image.name;
+    refs.back().mesh_depth = cached->mesh_depth;
   }
   // A reference without its depth map is still used: where `depth` is asked
   // for and one is missing, `auto` decides (the epipolar search).

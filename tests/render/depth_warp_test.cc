@@ -234,6 +234,70 @@ TEST(RasteriseInTurn, PlanarSquaresDrawAsTheirCells) {
   }
 }
 
+// A slanted plane seen by a camera: its inverse depth is affine in the
+// pixel, so that closing a hole linearly in inverse depth is exact.
+cv::Mat SlantedPlaneDepth() {
+  cv::Mat depth(96, 128, CV_32FC1);
+  for (int r = 0; r < depth.rows; ++r) {
+    for (int c = 0; c < depth.cols; ++c) {
+      depth.at<float>(r, c) = 1.0f / (0.25f + 0.001f * (c + 0.5f) - 0.0005f * (r + 0.5f));
+    }
+  }
+  return depth;
+}
+
+TEST(MeshDepth, ClosesTheSmallHolesOfAPlaneExactlyAndLeavesWideOnesOpen) {
+  const cv::Mat truth = SlantedPlaneDepth();
+  DepthMapView map{At(0, 0), truth, cv::Mat::ones(truth.size(), CV_32FC1)};
+  // Scattered holes, away from the border (a run that reaches it has one end
+  // only) and from the wide hole.
+  cv::Mat small = cv::Mat::zeros(truth.size(), CV_8UC1);
+  for (int r = 1; r < truth.rows - 1; ++r) {
+    for (int c = 1; c < truth.cols - 1; ++c) {
+      small.at<uchar>(r, c) =
+          (r * 7 + c * 3) % 11 == 0 && !cv::Rect(58, 28, 24, 24).contains(cv::Point(c, r));
+    }
+  }
+  small(cv::Rect(10, 10, 5, 5)).setTo(1);
+  map.confidence.setTo(0.0f, small);
+  map.confidence(cv::Rect(30, 40, 3, 1)).setTo(0.02f);   // under min_confidence: dropped
+  map.confidence(cv::Rect(60, 30, 20, 20)).setTo(0.0f);  // wider than max_gap both ways
+  const HoleClosing closing;                             // max_gap 15
+  const cv::Mat mesh = MeshDepth(map, 0.05f, closing);
+  int closed = 0;
+  for (int r = 0; r < truth.rows; ++r) {
+    for (int c = 0; c < truth.cols; ++c) {
+      const float z = mesh.at<float>(r, c), t = truth.at<float>(r, c);
+      if (cv::Rect(60, 30, 20, 20).contains(cv::Point(c, r))) {
+        ASSERT_EQ(z, 0.0f) << r << "," << c;
+        continue;
+      }
+      ASSERT_NEAR(z, t, 1e-5 * t) << r << "," << c;
+      closed += small.at<uchar>(r, c) != 0;
+    }
+  }
+  EXPECT_GT(closed, 1000);
+  // Without closing, only the confident pixels keep depth.
+  const cv::Mat open = MeshDepth(map, 0.05f, HoleClosing{0, 1.02f});
+  EXPECT_EQ(cv::countNonZero(open), cv::countNonZero(map.confidence >= 0.05f));
+  EXPECT_EQ(open.at<float>(40, 31), 0.0f);
+}
+
+TEST(MeshDepth, LeavesAHoleAcrossADepthJumpOpen) {
+  const Camera camera = At(0, 0);
+  // The square (z = 3) spans columns 44 to 83 and rows 28 to 67; a band of
+  // unconfident columns over its left edge, the whole height of the view.
+  DepthMapView map{camera, TwoLayerDepth(camera), cv::Mat::ones(96, 128, CV_32FC1)};
+  ASSERT_EQ(map.depth.at<float>(48, 43), 6.0f);
+  ASSERT_EQ(map.depth.at<float>(48, 44), 3.0f);
+  map.confidence(cv::Rect(42, 0, 4, 96)).setTo(0.0f);
+  const cv::Mat mesh = MeshDepth(map, 0.05f, HoleClosing());
+  for (int c = 42; c < 46; ++c) {
+    EXPECT_EQ(mesh.at<float>(48, c), 0.0f) << c;          // wall to square: a jump, open
+    EXPECT_NEAR(mesh.at<float>(10, c), 6.0f, 1e-5) << c;  // wall to wall: closed
+  }
+}
+
 TEST(FillDepthHoles, HolesTakeTheFarSideAndEmptyMapsTheFarPlane) {
   cv::Mat depth = cv::Mat::zeros(16, 16, CV_32FC1);
   depth(cv::Rect(0, 0, 6, 16)).setTo(2.0f);   // near, on the left

@@ -701,6 +701,11 @@ TEST(RenderView, RejectsBadInput) {
       StatusIs(absl::StatusCode::kInvalidArgument,
                "RenderOptions.oracle_depth: must be the target's size, 160x120 (got 80x60)"));
   std::vector<ReferenceView> refs = f.Select(target, 3);
+  refs[2].mesh_depth = cv::Mat(60, 80, CV_32FC1, cv::Scalar(5));
+  EXPECT_THAT(RenderView(target, refs, f.options).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       "depth map, confidence or mesh depth is not a CV_32FC1 image of its size"));
+  refs[2].mesh_depth = cv::Mat();
   refs[1].bgr = refs[1].bgr(cv::Rect(0, 0, 80, 60)).clone();
   o = f.options;
   EXPECT_THAT(
