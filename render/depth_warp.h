@@ -58,9 +58,9 @@ void RasteriseIntoHoles(const Camera& target, const std::vector<DepthMapView>& m
 // inside the hull of its 8 corners), and its triangles set up only where
 // their pixel centres hold a hole; and where the map is planar
 // (DepthWarpOptions::planar_tolerance) a square of cells is drawn as two
-// triangles. With the maps a scene ships, which hold no depth where they are
-// not confident, a later map still has holes near most of its blocks, and the
-// rasteriser costs about twice the blend of 6 references (README).
+// triangles. With the maps a scene ships, even with their small holes closed
+// (MeshDepth), a later map still has holes near many of its blocks, and the
+// rasteriser costs 1.6-1.9x the blend of 6 references (README, 2026-12-22).
 void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps,
                      const DepthWarpOptions& options, cv::Mat& depth);
 
