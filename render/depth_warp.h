@@ -70,12 +70,13 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
 // agree. A map estimated from the reference's pixels is unconfident at
 // scattered pixels of a weakly textured surface: left open, every later map
 // is drawn over nearly the whole view to fill them (on `forward` at 640x480,
-// 58% of a target's pixels are holes after the best map, 33% after all nine).
-// Closed, the best map covers such a surface alone (37%, then 20%). A run of at most `max_gap`
-// pixels without depth, along a row or a column, whose ends' depths differ by at most `max_ratio`,
-// takes the inverse depth linear between them; a pixel closed along both, their mean. A depth jump
-// (the ends disagree) and a wide textureless area stay open. Computed once per reference, where it
-// is loaded (ReferenceView::mesh_depth).
+// 58% of a target's pixels are holes after the best map, 33% after all
+// nine; closed, 37% and 20%). A run of at most `max_gap` pixels without
+// depth, along a row or a column, whose ends' depths differ by at most
+// `max_ratio`, takes the inverse depth linear between them; a pixel closed
+// along both, their mean. A depth jump (the ends disagree) and a wide
+// textureless area stay open. Computed once per reference, where it is
+// loaded (ReferenceView::mesh_depth).
 struct HoleClosing {
   int max_gap = 15;
   float max_ratio = 1.02f;
