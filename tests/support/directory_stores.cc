@@ -1,6 +1,8 @@
 #include "tests/support/directory_stores.h"
 
 #include <glog/logging.h>
+#include <sys/socket.h>
+#include <sys/un.h>
 #include <unistd.h>
 
 #include <csignal>
@@ -10,6 +12,24 @@
 #include "absl/strings/str_split.h"
 
 namespace ibr::testing {
+namespace {
+
+// Whether a Unix socket at `path` accepts a connection.
+bool Accepts(const std::filesystem::path& path) {
+  sockaddr_un address{};
+  address.sun_family = AF_UNIX;
+  const std::string name = path.string();
+  CHECK_LT(name.size(), sizeof(address.sun_path)) << name;
+  name.copy(address.sun_path, name.size());
+  const int fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  PCHECK(fd >= 0) << "socket";
+  const bool accepted =
+      connect(fd, reinterpret_cast<const sockaddr*>(&address), sizeof(address)) == 0;
+  close(fd);
+  return accepted;
+}
+
+}  // namespace
 
 std::string RedisServer::Binary() {
   const char* path = std::getenv("PATH");
@@ -32,11 +52,13 @@ void RedisServer::Start() {
       std::vector<std::string>{binary, "--port", "0", "--unixsocket", socket_.string(), "--save",
                                "", "--appendonly", "no", "--dir", dir_.path().string()},
       dir_ / "redis.log");
-  for (int k = 0; k < 1000 && !std::filesystem::is_socket(socket_); ++k) {
+  // The socket's file appears at bind(), before redis-server listens on it:
+  // until then a connection is refused. Ready is when one is accepted.
+  for (int k = 0; k < 1000 && !Accepts(socket_); ++k) {
     CHECK(process_->running()) << "redis-server stopped: " << process_->log();
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
-  CHECK(std::filesystem::is_socket(socket_)) << "redis-server did not start: " << process_->log();
+  CHECK(Accepts(socket_)) << "redis-server did not start: " << process_->log();
 }
 
 void RedisServer::Stop() {
