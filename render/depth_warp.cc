@@ -1,13 +1,13 @@
 #include "render/depth_warp.h"
 
+#include <glog/logging.h>
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
-
-#include <glog/logging.h>
-#include <omp.h>
-
+#include <memory>
 #include <opencv2/core.hpp>
 
 namespace ibr {
@@ -15,7 +15,8 @@ namespace {
 
 // A reference pixel's vertex in the target: image position and 1/depth
 // (affine in the image over a planar triangle, so it interpolates exactly);
-// inverse 0 marks a vertex that takes no part.
+// inverse 0 marks a vertex that takes no part (in RasteriseInTurn, at x and y
+// NaN too).
 struct Vertex {
   float x = 0, y = 0;
   float inverse = 0;
@@ -213,6 +214,52 @@ class HoleTiles {
   std::vector<uint8_t> has_;
 };
 
+// The holes of a depth map (its pixels at 0), counted in any box at once
+// from their summed-area table.
+class HoleCounts {
+ public:
+  // Rows in parallel, then columns: each entry the holes above and left of it.
+  explicit HoleCounts(const cv::Mat& depth)
+      : sums_(depth.rows + 1, depth.cols + 1, CV_32SC1, cv::Scalar(0)) {
+#pragma omp parallel for schedule(static)
+    for (int r = 0; r < depth.rows; ++r) {
+      const float* in = depth.ptr<float>(r);
+      int32_t* out = sums_.ptr<int32_t>(r + 1);
+      int32_t run = 0;
+      for (int c = 0; c < depth.cols; ++c) out[c + 1] = run += in[c] == 0;
+    }
+    constexpr int kColumns = 64;
+#pragma omp parallel for schedule(static)
+    for (int from = 1; from <= depth.cols; from += kColumns) {
+      const int to = std::min(depth.cols + 1, from + kColumns);
+      for (int r = 2; r <= depth.rows; ++r) {
+        const int32_t* above = sums_.ptr<int32_t>(r - 1);
+        int32_t* out = sums_.ptr<int32_t>(r);
+        for (int c = from; c < to; ++c) out[c] += above[c];
+      }
+    }
+  }
+
+  // Whether a pixel centre in [x_lo, x_hi] x [y_lo, y_hi] (target pixel
+  // coordinates, centres at +0.5) is a hole.
+  bool Any(float x_lo, float x_hi, float y_lo, float y_hi) const {
+    const auto cols = static_cast<float>(sums_.cols - 1), rows = static_cast<float>(sums_.rows - 1);
+    // Clamped in float first: a vertex just in front of the target
+    // projects beyond what an int holds.
+    const int c0 = static_cast<int>(std::ceil(std::clamp(x_lo - 0.5f, 0.0f, cols)));
+    const int c1 = static_cast<int>(std::floor(std::clamp(x_hi - 0.5f, -1.0f, cols - 1)));
+    const int r0 = static_cast<int>(std::ceil(std::clamp(y_lo - 0.5f, 0.0f, rows)));
+    const int r1 = static_cast<int>(std::floor(std::clamp(y_hi - 0.5f, -1.0f, rows - 1)));
+    if (c0 > c1 || r0 > r1) return false;
+    const int32_t* top = sums_.ptr<int32_t>(r0);
+    const int32_t* bottom = sums_.ptr<int32_t>(r1 + 1);
+    return bottom[c1 + 1] - bottom[c0] - top[c1 + 1] + top[c0] > 0;
+  }
+
+ private:
+  cv::Mat sums_;  // CV_32SC1, a row and a column larger than the map
+};
+
 // One map's projection into the target: q ~ z * a p + b for the pixel p
 // (homogeneous, centres at +0.5) at depth z.
 struct MapProjection {
@@ -241,7 +288,7 @@ struct MapProjection {
 // block's least and largest depth over its corner rays, which projects
 // inside the hull of its 8 corners. False also where the block has no vertex.
 bool BlockMeetsHoles(const DepthMapView& map, const MapProjection& p, float min_confidence, int r0,
-                     int r1, int c0, int c1, const HoleTiles& tiles) {
+                     int r1, int c0, int c1, const HoleTiles& tiles, const HoleCounts* counts) {
   float lo = std::numeric_limits<float>::infinity(), hi = 0;
   // Over the vertices that take part (depth > 0, confidence at least
   // `min_confidence`), as selects so that the loop vectorises; without
@@ -285,6 +332,7 @@ bool BlockMeetsHoles(const DepthMapView& map, const MapProjection& p, float min_
       y_hi = std::max(y_hi, y);
     }
   }
+  if (counts != nullptr) return counts->Any(x_lo - 1, x_hi + 1, y_lo - 1, y_hi + 1);
   return tiles.Meets(x_lo - 1, x_hi + 1, y_lo - 1, y_hi + 1);
 }
 
@@ -320,13 +368,37 @@ bool Planar(const BlockVertices& block, int r0, int r1, int c0, int c1, float to
   return true;
 }
 
+// Whether a triangle of the vertices [r0, r1] x [c0, c1] of `block` can
+// draw into a hole: a pixel centre in the box of those that take part is one.
+bool SquareMeetsHoles(const BlockVertices& block, int r0, int r1, int c0, int c1,
+                      const HoleCounts& holes) {
+  float x_lo = std::numeric_limits<float>::infinity(), x_hi = -x_lo, y_lo = x_lo, y_hi = -x_lo;
+  for (int r = r0; r <= r1; ++r) {
+    const Vertex* row = &block.at(r, 0);
+    for (int c = c0; c <= c1; ++c) {
+      // A vertex that takes no part is at NaN: std::min and std::max keep
+      // their first argument against it.
+      x_lo = std::min(x_lo, row[c].x);
+      x_hi = std::max(x_hi, row[c].x);
+      y_lo = std::min(y_lo, row[c].y);
+      y_hi = std::max(y_hi, row[c].y);
+    }
+  }
+  return x_lo <= x_hi && holes.Any(x_lo, x_hi, y_lo, y_hi);
+}
+
 // Draws the cells [r0, r1) x [c0, c1) of `block`: as two triangles where
 // they are planar (and more than one), else split in four down to single
-// cells, each drawn as two triangles where they span no depth jump.
+// cells, each drawn as two triangles where they span no depth jump. With
+// `holes`, a square of 3 or 4 cells a side that is split is left whole where
+// the box of its vertices holds no hole: on `forward`'s shipped maps at
+// 640x480, the 8 later maps then set up 130k triangles, not 1.2M, and the
+// rasteriser takes 17 ms, not 23-24 (two threads); testing at every level,
+// or at 5 to 8 cells a side only, saved less (19 ms).
 // `draw(v0, v1, v2)` draws one triangle.
 template <typename Draw>
 void DrawCells(const BlockVertices& block, int r0, int r1, int c0, int c1, float tolerance,
-               float max_ratio, Draw& draw) {
+               float max_ratio, const HoleCounts* holes, Draw& draw) {
   const bool single = r1 - r0 == 1 && c1 - c0 == 1;
   if (single || (tolerance > 0 && Planar(block, r0, r1, c0, c1, tolerance))) {
     const Vertex &v00 = block.at(r0, c0), &v01 = block.at(r0, c1), &v10 = block.at(r1, c0),
@@ -335,12 +407,17 @@ void DrawCells(const BlockVertices& block, int r0, int r1, int c0, int c1, float
     if (!single || Spans(v01, v11, v10, max_ratio)) draw(v01, v11, v10);
     return;
   }
+  const int side = std::max(r1 - r0, c1 - c0);
+  if (holes != nullptr && side <= 4 && side > 2 &&
+      !SquareMeetsHoles(block, r0, r1, c0, c1, *holes)) {
+    return;
+  }
   const int rm = r1 - r0 > 1 ? (r0 + r1) / 2 : r1, cm = c1 - c0 > 1 ? (c0 + c1) / 2 : c1;
-  DrawCells(block, r0, rm, c0, cm, tolerance, max_ratio, draw);
-  if (cm < c1) DrawCells(block, r0, rm, cm, c1, tolerance, max_ratio, draw);
+  DrawCells(block, r0, rm, c0, cm, tolerance, max_ratio, holes, draw);
+  if (cm < c1) DrawCells(block, r0, rm, cm, c1, tolerance, max_ratio, holes, draw);
   if (rm < r1) {
-    DrawCells(block, rm, r1, c0, cm, tolerance, max_ratio, draw);
-    if (cm < c1) DrawCells(block, rm, r1, cm, c1, tolerance, max_ratio, draw);
+    DrawCells(block, rm, r1, c0, cm, tolerance, max_ratio, holes, draw);
+    if (cm < c1) DrawCells(block, rm, r1, cm, c1, tolerance, max_ratio, holes, draw);
   }
 }
 
@@ -372,11 +449,20 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
     }
     const MapProjection p(target, map);
     if (p.w < 2 || p.h < 2) continue;
+    // Where at least 2% of the view is still a hole, the holes' summed-area
+    // table, for DrawCells to leave the squares over none (the table costs
+    // more than it saves with fewer).
+    const std::unique_ptr<HoleCounts> counts =
+        all_holes || holes < static_cast<int>(depth.total() / 50)
+            ? nullptr
+            : std::make_unique<HoleCounts>(depth);
     const int blocks_x = (p.w - 2) / kBlock + 1, blocks_y = (p.h - 2) / kBlock + 1;
     const bool confident = !map.confidence.empty();
     const float floor = confident ? min_confidence : -std::numeric_limits<float>::infinity();
     const Eigen::Vector3d step = p.stride * p.a.col(0);
-    // `n` vertices of one row from `ray` (the first one's), `stride` pixels apart.
+    constexpr float kNoPart = std::numeric_limits<float>::quiet_NaN();
+    // `n` vertices of one row from `ray` (the first one's), `stride` pixels
+    // apart; one that takes no part at (NaN, NaN), inverse and depth 0.
     auto project = [&](const Eigen::Vector3d& ray, const float* depth_row,
                        const float* confidence_row, int stride, int n, Vertex* out) {
       const double ax = ray.x(), ay = ray.y(), az = ray.z();
@@ -392,8 +478,8 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
         const bool ok = (z > 0) & (confidence_row[i * stride] >= floor) & (qz > 1e-9);
         // One division: x and y in double to within an ulp, then float.
         const double inverse = 1.0 / qz;
-        out[i].x = ok ? static_cast<float>(qx * inverse) : 0.0f;
-        out[i].y = ok ? static_cast<float>(qy * inverse) : 0.0f;
+        out[i].x = ok ? static_cast<float>(qx * inverse) : kNoPart;
+        out[i].y = ok ? static_cast<float>(qy * inverse) : kNoPart;
         out[i].inverse = ok ? static_cast<float>(inverse) : 0.0f;
         out[i].depth = ok ? z : 0.0f;
       }
@@ -407,7 +493,8 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
         const int r0 = by * kBlock, r1 = std::min(r0 + kBlock, p.h - 1);
         for (int bx = 0; bx < blocks_x; ++bx) {
           const int c0 = bx * kBlock, c1 = std::min(c0 + kBlock, p.w - 1);
-          if (!all_holes && !BlockMeetsHoles(map, p, min_confidence, r0, r1, c0, c1, tiles)) {
+          if (!all_holes &&
+              !BlockMeetsHoles(map, p, min_confidence, r0, r1, c0, c1, tiles, counts.get())) {
             continue;
           }
           // The block's vertices, projected: a loop without branches per
@@ -429,7 +516,7 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
             DrawTriangle(a, b, c, mine, all_holes ? nullptr : &depth);
           };
           DrawCells(BlockVertices{block.data(), bw}, 0, r1 - r0, 0, bw - 1,
-                    options.planar_tolerance, max_ratio, draw);
+                    options.planar_tolerance, max_ratio, counts.get(), draw);
         }
       }
     }

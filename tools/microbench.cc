@@ -216,14 +216,18 @@ void DepthRows(benchmark::internal::Benchmark* b) {
 BENCHMARK_TEMPLATE(BM_RenderDepth640x480, ForwardAt640x480)->Apply(DepthRows);
 BENCHMARK_TEMPLATE(BM_RenderDepth640x480, ForwardShippedAt640x480)->Apply(DepthRows);
 
-// The depth method's rasterisation alone at 640x480: the 6 + 3 maps in turn
-// into the target (RasteriseInTurn), every cell drawn as its own two
-// triangles (arg 0) or planar squares as two (arg 1, the default).
+// The depth method's rasterisation alone at 640x480: the first `maps` of the
+// 6 + 3 meshes (arg 1; each reference's MeshDepth, as the renderer draws
+// them) in turn into the target (RasteriseInTurn), every cell drawn as its
+// own two triangles (arg 0 = 0) or planar squares as two (1, the default).
+template <typename Scene>
 void BM_RasteriseInTurn640x480(benchmark::State& state) {
-  static const ForwardAt640x480 scene;
+  static const Scene scene;
   std::vector<DepthMapView> maps;
   for (const ReferenceView& ref : scene.refs) {
-    maps.push_back({ref.camera, ref.depth, ref.confidence});
+    if (maps.size() < static_cast<size_t>(state.range(1))) {
+      maps.push_back({ref.camera, ref.mesh_depth, {}});
+    }
   }
   DepthWarpOptions options;
   if (state.range(0) == 0) options.planar_tolerance = 0;
@@ -233,9 +237,18 @@ void BM_RasteriseInTurn640x480(benchmark::State& state) {
     RasteriseInTurn(scene.target, maps, options, depth);
     benchmark::DoNotOptimize(depth.data);
   }
-  state.SetLabel(state.range(0) == 0 ? "every cell" : "planar squares whole");
+  state.SetLabel(absl::StrCat(state.range(0) == 0 ? "every cell" : "planar squares whole", ", ",
+                              maps.size(), " maps"));
 }
-BENCHMARK(BM_RasteriseInTurn640x480)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_RasteriseInTurn640x480, ForwardAt640x480)
+    ->Args({0, 9})
+    ->Args({1, 9})
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_RasteriseInTurn640x480, ForwardShippedAt640x480)
+    ->Args({0, 9})
+    ->Args({1, 9})
+    ->Args({1, 1})
+    ->Unit(benchmark::kMillisecond);
 
 // One reference's depth precompute at 640x480 (the target: 2 s on
 // 2 cores, goal 0.5 s), against its best 4 neighbours.
