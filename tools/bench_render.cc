@@ -106,9 +106,12 @@ std::vector<Config> Configs(bool quick) {
   // 27.24 / 21.99 / 24.06, 8: 28.61 / 26.50 / 22.18 / 23.80; with it (what
   // six had averaged on forward was mostly exposure), 3: 28.74 / 28.76 /
   // 21.67 / 24.40, 4: 29.48 / 28.83 / 21.76 / 24.13, 6: 29.57 / 28.25 /
-  // 22.01 / 24.04. 3 blend in about 60% of the time of 6 but cost the orbit
-  // its margin over the epipolar search (+0.8 dB, not the 1 its target asks);
-  // the rows with 3, and with 6 without compensation, show the trade.
+  // 22.01 / 24.04. At 640x480 with the meshes' small holes closed (the whole
+  // bench, 2026-12-22), 3: 29.21 / 30.97 / 24.02 / 23.63, 4: 29.85 / 30.31
+  // / 24.17 / 23.54, 6: 29.78 / 29.03 / 24.45 / 23.60, 4 in 75-80% of the
+  // time of 6; but on the LLFF export of `forward` (504x378, `ibr eval`), 4
+  // lose 0.57 dB to 6 (28.16 against 28.73), so 6 stay: the rows with 3 and
+  // 4, and with 6 without compensation, show the trade.
   RenderOptions shipped = base;
   shipped.refs = kShippedDepthReferences;
   auto shipped_params = [](const RenderOptions& o) {
@@ -119,11 +122,12 @@ std::vector<Config> Configs(bool quick) {
     add(method, shipped, shipped_params(shipped));
     configs.back().shipped_depth = true;
   }
-  RenderOptions fewer = shipped;
-  fewer.refs = 3;
+  RenderOptions three = shipped, four = shipped;
+  three.refs = 3;
+  four.refs = 4;
   RenderOptions uncompensated = shipped;
   uncompensated.compensate_exposure = false;
-  for (const RenderOptions& o : {fewer, uncompensated}) {
+  for (const RenderOptions& o : {three, four, uncompensated}) {
     add(RenderMethod::kDepth, o, shipped_params(o));
     configs.back().shipped_depth = true;
   }
