@@ -59,8 +59,11 @@ void RasteriseIntoHoles(const Camera& target, const std::vector<DepthMapView>& m
 // their pixel centres hold a hole; and where the map is planar
 // (DepthWarpOptions::planar_tolerance) a square of cells is drawn as two
 // triangles. With the maps a scene ships, even with their small holes closed
-// (MeshDepth), a later map still has holes near many of its blocks, and the
-// rasteriser costs 1.6-1.9x the blend of 6 references (README, 2026-12-22).
+// (MeshDepth), a later map still has holes near many of its blocks; where at
+// least 2% of the view is a hole, a block is culled by the exact count of the
+// holes under its bound (a summed-area table), and so is a square of 3-4 of
+// its cells by the box of its vertices. The rasteriser then costs 1.2-1.4x
+// the blend of 6 + 3 references (README, 2026-12-22, second round).
 void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps,
                      const DepthWarpOptions& options, cv::Mat& depth);
 
