@@ -1,13 +1,14 @@
 #include "render/depth_warp.h"
 
-#include <glog/logging.h>
-#include <omp.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <memory>
+
+#include <glog/logging.h>
+#include <omp.h>
+
 #include <opencv2/core.hpp>
 
 namespace ibr {
