@@ -108,7 +108,7 @@ std::vector<Config> Configs(bool quick) {
   // 21.67 / 24.40, 4: 29.48 / 28.83 / 21.76 / 24.13, 6: 29.57 / 28.25 /
   // 22.01 / 24.04. At 640x480 with the meshes' small holes closed (the whole
   // bench, 2026-12-22), 3: 29.21 / 30.97 / 24.02 / 23.63, 4: 29.85 / 30.31
-  // / 24.17 / 23.54, 6: 29.78 / 29.03 / 24.45 / 23.60, 4 in 75-80% of the
+  // / 24.17 / 23.54, 6: 29.78 / 29.03 / 24.45 / 23.60, 4 in 73-82% of the
   // time of 6; but on the LLFF export of `forward` (504x378, `ibr eval`), 4
   // lose 0.57 dB to 6 (28.16 against 28.73), so 6 stay: the rows with 3 and
   // 4, and with 6 without compensation, show the trade.
