@@ -500,7 +500,7 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
           }
           // The block's vertices, projected: a loop without branches per
           // row, which GCC vectorises (a vertex that takes no part, or is
-          // behind the target, all 0).
+          // behind the target, at NaN, its inverse and depth 0).
           const int bw = c1 - c0 + 1;
           for (int r = r0; r <= r1; ++r) {
             const float* depth_row = map.depth.ptr<float>(r * p.stride) + c0 * p.stride;
