@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
-#include <memory>
+#include <optional>
 
 #include <glog/logging.h>
 #include <omp.h>
@@ -77,6 +77,19 @@ int MeshStride(const Camera& reference, const Camera& target) {
   return std::clamp(static_cast<int>(std::floor(ratio + 1e-9)), 1, 8);
 }
 
+// The pixels, of `n` along an axis, whose centres (at +0.5: pixel i covers
+// [i, i + 1)) lie in [lo, hi]: first to last, none where first > last.
+// Clamped in float first: a vertex just in front of the target projects far
+// outside it, beyond what an int holds.
+struct PixelSpan {
+  int first, last;
+};
+PixelSpan CentresIn(float lo, float hi, int n) {
+  const auto last = static_cast<float>(n - 1);
+  return {static_cast<int>(std::ceil(std::clamp(lo - 0.5f, 0.0f, last + 1))),
+          static_cast<int>(std::floor(std::clamp(hi - 0.5f, -1.0f, last)))};
+}
+
 // Draws one triangle into a z-buffer of inverse depths (larger is nearer):
 // every pixel centre inside it (edges included, so that neighbours leave no
 // crack) keeps the larger of what it has and the triangle's 1/depth there.
@@ -86,20 +99,10 @@ int MeshStride(const Camera& reference, const Camera& target) {
 // set up.
 void DrawTriangle(const Vertex& p0, const Vertex& p1, const Vertex& p2, cv::Mat& nearest,
                   const cv::Mat* holes) {
-  // Pixel centres at +0.5: pixel i covers [i, i + 1). The box is clamped to
-  // the image in float first: a vertex just in front of the target projects
-  // far outside it, beyond what an int holds.
-  const float cols = static_cast<float>(nearest.cols), rows = static_cast<float>(nearest.rows);
-  auto clamp_x = [&](float v) { return std::clamp(v, -1.0f, cols); };
-  auto clamp_y = [&](float v) { return std::clamp(v, -1.0f, rows); };
-  const int x_lo =
-      std::max(0, static_cast<int>(std::ceil(clamp_x(std::min({p0.x, p1.x, p2.x}) - 0.5f))));
-  const int x_hi = std::min(
-      nearest.cols - 1, static_cast<int>(std::floor(clamp_x(std::max({p0.x, p1.x, p2.x}) - 0.5f))));
-  const int y_lo =
-      std::max(0, static_cast<int>(std::ceil(clamp_y(std::min({p0.y, p1.y, p2.y}) - 0.5f))));
-  const int y_hi = std::min(
-      nearest.rows - 1, static_cast<int>(std::floor(clamp_y(std::max({p0.y, p1.y, p2.y}) - 0.5f))));
+  const auto [x_lo, x_hi] =
+      CentresIn(std::min({p0.x, p1.x, p2.x}), std::max({p0.x, p1.x, p2.x}), nearest.cols);
+  const auto [y_lo, y_hi] =
+      CentresIn(std::min({p0.y, p1.y, p2.y}), std::max({p0.y, p1.y, p2.y}), nearest.rows);
   // Most triangles of a mesh at about a target pixel per vertex hold no pixel
   // centre: they leave before the division.
   if (x_lo > x_hi || y_lo > y_hi) return;
@@ -244,13 +247,8 @@ class HoleCounts {
   // Whether a pixel centre in [x_lo, x_hi] x [y_lo, y_hi] (target pixel
   // coordinates, centres at +0.5) is a hole.
   bool Any(float x_lo, float x_hi, float y_lo, float y_hi) const {
-    const auto cols = static_cast<float>(sums_.cols - 1), rows = static_cast<float>(sums_.rows - 1);
-    // Clamped in float first: a vertex just in front of the target
-    // projects beyond what an int holds.
-    const int c0 = static_cast<int>(std::ceil(std::clamp(x_lo - 0.5f, 0.0f, cols)));
-    const int c1 = static_cast<int>(std::floor(std::clamp(x_hi - 0.5f, -1.0f, cols - 1)));
-    const int r0 = static_cast<int>(std::ceil(std::clamp(y_lo - 0.5f, 0.0f, rows)));
-    const int r1 = static_cast<int>(std::floor(std::clamp(y_hi - 0.5f, -1.0f, rows - 1)));
+    const auto [c0, c1] = CentresIn(x_lo, x_hi, sums_.cols - 1);
+    const auto [r0, r1] = CentresIn(y_lo, y_hi, sums_.rows - 1);
     if (c0 > c1 || r0 > r1) return false;
     const int32_t* top = sums_.ptr<int32_t>(r0);
     const int32_t* bottom = sums_.ptr<int32_t>(r1 + 1);
@@ -453,10 +451,9 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
     // Where at least 2% of the view is still a hole, the holes' summed-area
     // table, for DrawCells to leave the squares over none (the table costs
     // more than it saves with fewer).
-    const std::unique_ptr<HoleCounts> counts =
-        all_holes || holes < static_cast<int>(depth.total() / 50)
-            ? nullptr
-            : std::make_unique<HoleCounts>(depth);
+    std::optional<HoleCounts> holes_under;
+    if (!all_holes && holes >= static_cast<int>(depth.total() / 50)) holes_under.emplace(depth);
+    const HoleCounts* counts = holes_under ? &*holes_under : nullptr;
     const int blocks_x = (p.w - 2) / kBlock + 1, blocks_y = (p.h - 2) / kBlock + 1;
     const bool confident = !map.confidence.empty();
     const float floor = confident ? min_confidence : -std::numeric_limits<float>::infinity();
@@ -495,7 +492,7 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
         for (int bx = 0; bx < blocks_x; ++bx) {
           const int c0 = bx * kBlock, c1 = std::min(c0 + kBlock, p.w - 1);
           if (!all_holes &&
-              !BlockMeetsHoles(map, p, min_confidence, r0, r1, c0, c1, tiles, counts.get())) {
+              !BlockMeetsHoles(map, p, min_confidence, r0, r1, c0, c1, tiles, counts)) {
             continue;
           }
           // The block's vertices, projected: a loop without branches per
@@ -517,7 +514,7 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
             DrawTriangle(a, b, c, mine, all_holes ? nullptr : &depth);
           };
           DrawCells(BlockVertices{block.data(), bw}, 0, r1 - r0, 0, bw - 1,
-                    options.planar_tolerance, max_ratio, counts.get(), draw);
+                    options.planar_tolerance, max_ratio, counts, draw);
         }
       }
     }

@@ -224,10 +224,8 @@ template <typename Scene>
 void BM_RasteriseInTurn640x480(benchmark::State& state) {
   static const Scene scene;
   std::vector<DepthMapView> maps;
-  for (const ReferenceView& ref : scene.refs) {
-    if (maps.size() < static_cast<size_t>(state.range(1))) {
-      maps.push_back({ref.camera, ref.mesh_depth, {}});
-    }
+  for (size_t i = 0; i < std::min(scene.refs.size(), static_cast<size_t>(state.range(1))); ++i) {
+    maps.push_back({scene.refs[i].camera, scene.refs[i].mesh_depth, {}});
   }
   DepthWarpOptions options;
   if (state.range(0) == 0) options.planar_tolerance = 0;

@@ -54,11 +54,12 @@ void RedisServer::Start() {
       dir_ / "redis.log");
   // The socket's file appears at bind(), before redis-server listens on it:
   // until then a connection is refused. Ready is when one is accepted.
-  for (int k = 0; k < 1000 && !Accepts(socket_); ++k) {
+  bool ready = false;
+  for (int k = 0; k < 1000 && !(ready = Accepts(socket_)); ++k) {
     CHECK(process_->running()) << "redis-server stopped: " << process_->log();
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
-  CHECK(Accepts(socket_)) << "redis-server did not start: " << process_->log();
+  CHECK(ready) << "redis-server did not start: " << process_->log();
 }
 
 void RedisServer::Stop() {
