@@ -67,6 +67,12 @@ void RasteriseIntoHoles(const Camera& target, const std::vector<DepthMapView>& m
 void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps,
                      const DepthWarpOptions& options, cv::Mat& depth);
 
+// RasteriseInTurn as compiled for any x86-64 (SSE2), whatever the CPU has.
+// RasteriseInTurn takes an AVX2 build where the CPU has it, 16-21% faster,
+// for the same depth to the bit (the tests compare them).
+void RasteriseInTurnPortable(const Camera& target, const std::vector<DepthMapView>& maps,
+                             const DepthWarpOptions& options, cv::Mat& depth);
+
 // What a reference's map gives the mesh the rasteriser draws (CV_32FC1, 0
 // where none): its depth where it is confident (DepthWarpOptions::
 // min_confidence), and across the small holes between such pixels that

@@ -200,6 +200,34 @@ TEST(RasteriseInTurn, KeepsWhatHasDepth) {
   EXPECT_EQ(cv::countNonZero(depth != expected), 0);
 }
 
+// The AVX2 build (where the CPU has it) and the portable one draw the same
+// depth to the bit, on maps like the ones a scene ships: noisy, with
+// scattered unconfident pixels, so that the later maps fill holes over most
+// of the view and cull by the holes' count (more than 2% of it).
+TEST(RasteriseInTurn, EveryInstructionSetDrawsTheSameDepth) {
+  const Camera target = At(0.05, 0.02);
+  cv::RNG rng(7);
+  std::vector<DepthMapView> maps;
+  for (double x : {0.1, -0.4, 0.7, -0.2}) {
+    const Camera reference = At(x, 0.05 * x);
+    cv::Mat depth = TwoLayerDepth(reference), noise(depth.size(), CV_32FC1);
+    rng.fill(noise, cv::RNG::UNIFORM, 0.995, 1.005);
+    depth = depth.mul(noise);
+    cv::Mat confidence(depth.size(), CV_32FC1);
+    rng.fill(confidence, cv::RNG::UNIFORM, -0.3, 1.0);
+    maps.push_back({reference, depth, confidence});
+  }
+  cv::Mat first = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
+  RasteriseInTurn(target, {maps[0]}, DepthWarpOptions(), first);
+  ASSERT_GT(cv::countNonZero(first == 0), 0.1 * first.total());
+  cv::Mat dispatched = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
+  cv::Mat portable = dispatched.clone();
+  RasteriseInTurn(target, maps, DepthWarpOptions(), dispatched);
+  RasteriseInTurnPortable(target, maps, DepthWarpOptions(), portable);
+  EXPECT_GT(cv::countNonZero(dispatched), cv::countNonZero(first) + 500);
+  EXPECT_EQ(cv::countNonZero(dispatched != portable), 0);
+}
+
 // DepthWarpOptions::planar_tolerance: drawing the planar squares of a map
 // as two triangles gives the per-cell mesh's depth, on planes (the two
 // layers, the jump between them still broken) and on a curved surface (a
