@@ -1,10 +1,10 @@
 #include "render/depth_warp.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
-#include <optional>
 
 #include <glog/logging.h>
 #include <omp.h>

@@ -15,15 +15,59 @@ PixelSpan CentresIn(float lo, float hi, int n) {
           static_cast<int>(std::floor(std::clamp(hi - 0.5f, -1.0f, last)))};
 }
 
+// Which pixels of the target are holes, a bit each (at 640x480, 38 KB: in
+// cache, where a table of counts of 1.2 MB was not), so that whether a box
+// holds one costs a word or two per row of it. HoleTiles::Refill sets them,
+// a byte per row of a tile (bit i of a row's word w is its pixel 64 w + i).
+class HoleBits {
+ public:
+  explicit HoleBits(cv::Size size)
+      : words_((size.width + 63) / 64),
+        width_(size.width),
+        height_(size.height),
+        bits_(static_cast<size_t>(words_) * size.height, 0) {}
+
+  // Row `y`'s bits, 8 pixels a byte.
+  uint8_t* Bytes(int y) { return reinterpret_cast<uint8_t*>(&bits_[static_cast<size_t>(y) * words_]); }
+
+  // Whether a pixel of columns `c` and rows `r` is a hole.
+  bool Any(PixelSpan c, PixelSpan r) const {
+    if (c.first > c.last || r.first > r.last) return false;
+    const int w0 = c.first / 64, w1 = c.last / 64;
+    const uint64_t head = ~uint64_t{0} << (c.first % 64), tail = ~uint64_t{0} >> (63 - c.last % 64);
+    for (int y = r.first; y <= r.last; ++y) {
+      const uint64_t* row = &bits_[static_cast<size_t>(y) * words_];
+      if (w0 == w1) {
+        if (row[w0] & head & tail) return true;
+        continue;
+      }
+      uint64_t any = (row[w0] & head) | (row[w1] & tail);
+      for (int w = w0 + 1; w < w1; ++w) any |= row[w];
+      if (any) return true;
+    }
+    return false;
+  }
+
+  // Whether a pixel centre in [x_lo, x_hi] x [y_lo, y_hi] (target pixel
+  // coordinates, centres at +0.5) is a hole.
+  bool Any(float x_lo, float x_hi, float y_lo, float y_hi) const {
+    return Any(CentresIn(x_lo, x_hi, width_), CentresIn(y_lo, y_hi, height_));
+  }
+
+ private:
+  static_assert(std::endian::native == std::endian::little, "a row's bytes are its words'");
+  int words_, width_, height_;
+  std::vector<uint64_t> bits_;
+};
+
 // Draws one triangle into a z-buffer of inverse depths (larger is nearer):
 // every pixel centre inside it (edges included, so that neighbours leave no
 // crack) keeps the larger of what it has and the triangle's 1/depth there.
 //
-// With `holes` (a depth map of the target's size, 0 at a hole), only into
-// its holes: a triangle whose pixel centres hold none is left before it is
-// set up.
+// With `holes`, only into the target's holes: a triangle whose pixel
+// centres hold none is left before it is set up.
 void DrawTriangle(const Vertex& p0, const Vertex& p1, const Vertex& p2, cv::Mat& nearest,
-                  const cv::Mat* holes) {
+                  const HoleBits* holes) {
   const auto [x_lo, x_hi] =
       CentresIn(std::min({p0.x, p1.x, p2.x}), std::max({p0.x, p1.x, p2.x}), nearest.cols);
   const auto [y_lo, y_hi] =
@@ -32,14 +76,7 @@ void DrawTriangle(const Vertex& p0, const Vertex& p1, const Vertex& p2, cv::Mat&
   // (a mesh of several vertices per target pixel has many; one of about a
   // pixel per vertex, few: 4% of the best map's on `forward` at 640x480).
   if (x_lo > x_hi || y_lo > y_hi) return;
-  if (holes != nullptr) {
-    bool any = false;
-    for (int y = y_lo; y <= y_hi; ++y) {
-      const float* row = holes->ptr<float>(y);
-      for (int x = x_lo; x <= x_hi; ++x) any |= row[x] == 0;
-    }
-    if (!any) return;
-  }
+  if (holes != nullptr && !holes->Any({x_lo, x_hi}, {y_lo, y_hi})) return;
   const float area = (p1.x - p0.x) * (p2.y - p0.y) - (p2.x - p0.x) * (p1.y - p0.y);
   if (std::abs(area) < 1e-8f) return;
   const float inv_area = 1.0f / area;
@@ -67,53 +104,11 @@ bool Spans(const Vertex& a, const Vertex& b, const Vertex& c, float max_ratio) {
   return (lo > 0) & (hi <= max_ratio * lo);
 }
 
-// The holes of a depth map (its pixels at 0), counted in any box at once
-// from their summed-area table: its rows set one by one (HoleTiles::Refill
-// does, as it counts the holes), then summed down the columns.
-class HoleCounts {
- public:
-  explicit HoleCounts(cv::Size size) : sums_(size.height + 1, size.width + 1, CV_32SC1) {
-    sums_.row(0).setTo(0);
-    sums_.col(0).setTo(0);
-  }
-
-  // The holes of row `r` to be summed along it: entry c the holes in its
-  // columns [0, c].
-  int32_t* Row(int r) { return sums_.ptr<int32_t>(r + 1) + 1; }
-
-  // Once every row is set: each entry the holes above and left of it.
-  void SumColumns() {
-    constexpr int kColumns = 64;
-#pragma omp parallel for schedule(static)
-    for (int from = 1; from < sums_.cols; from += kColumns) {
-      const int to = std::min(sums_.cols, from + kColumns);
-      for (int r = 2; r < sums_.rows; ++r) {
-        const int32_t* above = sums_.ptr<int32_t>(r - 1);
-        int32_t* out = sums_.ptr<int32_t>(r);
-        for (int c = from; c < to; ++c) out[c] += above[c];
-      }
-    }
-  }
-
-  // Whether a pixel centre in [x_lo, x_hi] x [y_lo, y_hi] (target pixel
-  // coordinates, centres at +0.5) is a hole.
-  bool Any(float x_lo, float x_hi, float y_lo, float y_hi) const {
-    const auto [c0, c1] = CentresIn(x_lo, x_hi, sums_.cols - 1);
-    const auto [r0, r1] = CentresIn(y_lo, y_hi, sums_.rows - 1);
-    if (c0 > c1 || r0 > r1) return false;
-    const int32_t* top = sums_.ptr<int32_t>(r0);
-    const int32_t* bottom = sums_.ptr<int32_t>(r1 + 1);
-    return bottom[c1 + 1] - bottom[c0] - top[c1 + 1] + top[c0] > 0;
-  }
-
- private:
-  cv::Mat sums_;  // CV_32SC1, a row and a column larger than the map
-};
-
 // Which kTile x kTile tiles of the target hold a pixel at 0.
 class HoleTiles {
  public:
   static constexpr int kTile = 8;
+  static_assert(kTile == 8, "a row of a tile is a byte of HoleBits");
 
   // Every tile holds a hole until Refill says otherwise.
   explicit HoleTiles(cv::Size size)
@@ -124,10 +119,10 @@ class HoleTiles {
 
   // Gives each hole of `depth` the nearest surface any of `nearest` (inverse
   // depths, larger is nearer, 0: none; none: the holes stay) holds there,
-  // then counts the holes left, in one pass: only over the tiles that held
-  // one, as `depth`'s holes are only ever filled (after the first map, a
-  // few). With `counts`, sets its rows too. The number of holes.
-  int Refill(const std::vector<cv::Mat>& nearest, HoleCounts* counts, cv::Mat& depth) {
+  // then counts the holes left and sets their `bits`, in one pass: only over
+  // the tiles that held one, as `depth`'s holes are only ever filled. The
+  // number of holes.
+  int Refill(const std::vector<cv::Mat>& nearest, HoleBits& bits, cv::Mat& depth) {
     int holes = 0;
 #pragma omp parallel for schedule(static) reduction(+ : holes)
     for (int ty = 0; ty < tiles_y_; ++ty) {
@@ -138,25 +133,23 @@ class HoleTiles {
       for (int y = y0; y < y1; ++y) {
         float* out = depth.ptr<float>(y);
         for (size_t i = 0; i < nearest.size(); ++i) drawn[i] = nearest[i].ptr<float>(y);
-        int32_t* sums = counts != nullptr ? counts->Row(y) : nullptr;
-        int32_t run = 0;
+        uint8_t* hole_bits = bits.Bytes(y);
         for (int tx = 0; tx < tiles_x_; ++tx) {
+          if (!has[tx]) continue;  // its bits are 0 already
           const int x0 = tx * kTile, x1 = std::min(x0 + kTile, size_.width);
-          if (!has[tx]) {
-            if (sums != nullptr) std::fill(sums + x0, sums + x1, run);
-            continue;
-          }
           int count = 0;
+          unsigned byte = 0;
           for (int x = x0; x < x1; ++x) {
             if (out[x] == 0) {
               float best = 0;
               for (const float* d : drawn) best = std::max(best, d[x]);
               if (best > 0) out[x] = 1.0f / best;
             }
-            count += out[x] == 0;
-            if (sums != nullptr) sums[x] = run + count;
+            const bool hole = out[x] == 0;
+            count += hole;
+            byte |= static_cast<unsigned>(hole) << (x - x0);
           }
-          run += count;
+          hole_bits[tx] = static_cast<uint8_t>(byte);
           left[static_cast<size_t>(tx)] += count;
         }
       }
@@ -166,25 +159,6 @@ class HoleTiles {
       }
     }
     return holes;
-  }
-
-  // Whether the box [lo_x, hi_x] x [lo_y, hi_y] (target pixels) meets a tile
-  // with a hole.
-  bool Meets(float lo_x, float hi_x, float lo_y, float hi_y) const {
-    if (!(hi_x >= 0 && hi_y >= 0 && lo_x < size_.width && lo_y < size_.height)) return false;
-    const int x0 = std::max(0, static_cast<int>(lo_x) / kTile);
-    const int x1 =
-        std::min(tiles_x_ - 1, static_cast<int>(std::min(hi_x, size_.width - 1.0f)) / kTile);
-    const int y0 = std::max(0, static_cast<int>(lo_y) / kTile);
-    const int y1 =
-        std::min(tiles_y_ - 1, static_cast<int>(std::min(hi_y, size_.height - 1.0f)) / kTile);
-    for (int ty = y0; ty <= y1; ++ty) {
-      const uint8_t* tiles = &has_[static_cast<size_t>(ty) * tiles_x_];
-      for (int tx = x0; tx <= x1; ++tx) {
-        if (tiles[tx]) return true;
-      }
-    }
-    return false;
   }
 
  private:
@@ -221,7 +195,7 @@ struct MapProjection {
 // block's least and largest depth over its corner rays, which projects
 // inside the hull of its 8 corners. False also where the block has no vertex.
 bool BlockMeetsHoles(const DepthMapView& map, const MapProjection& p, float min_confidence, int r0,
-                     int r1, int c0, int c1, const HoleTiles& tiles, const HoleCounts* counts) {
+                     int r1, int c0, int c1, const HoleBits& holes) {
   float lo = std::numeric_limits<float>::infinity(), hi = 0;
   // Over the vertices that take part (depth > 0, confidence at least
   // `min_confidence`), as selects so that the loop vectorises; without
@@ -265,8 +239,7 @@ bool BlockMeetsHoles(const DepthMapView& map, const MapProjection& p, float min_
       y_hi = std::max(y_hi, y);
     }
   }
-  if (counts != nullptr) return counts->Any(x_lo - 1, x_hi + 1, y_lo - 1, y_hi + 1);
-  return tiles.Meets(x_lo - 1, x_hi + 1, y_lo - 1, y_hi + 1);
+  return holes.Any(x_lo - 1, x_hi + 1, y_lo - 1, y_hi + 1);
 }
 
 // A block's projected vertices, `w` per row.
@@ -304,7 +277,7 @@ bool Planar(const BlockVertices& block, int r0, int r1, int c0, int c1, float to
 // Whether a triangle of the vertices [r0, r1] x [c0, c1] of `block` can
 // draw into a hole: a pixel centre in the box of those that take part is one.
 bool SquareMeetsHoles(const BlockVertices& block, int r0, int r1, int c0, int c1,
-                      const HoleCounts& holes) {
+                      const HoleBits& holes) {
   float x_lo = std::numeric_limits<float>::infinity(), x_hi = -x_lo, y_lo = x_lo, y_hi = -x_lo;
   for (int r = r0; r <= r1; ++r) {
     const Vertex* row = &block.at(r, 0);
@@ -331,7 +304,7 @@ bool SquareMeetsHoles(const BlockVertices& block, int r0, int r1, int c0, int c1
 // `draw(v0, v1, v2)` draws one triangle.
 template <typename Draw>
 void DrawCells(const BlockVertices& block, int r0, int r1, int c0, int c1, float tolerance,
-               float max_ratio, const HoleCounts* holes, Draw& draw) {
+               float max_ratio, const HoleBits* holes, Draw& draw) {
   const bool single = r1 - r0 == 1 && c1 - c0 == 1;
   if (single || (tolerance > 0 && Planar(block, r0, r1, c0, c1, tolerance))) {
     const Vertex &v00 = block.at(r0, c0), &v01 = block.at(r0, c1), &v10 = block.at(r1, c0),
@@ -367,15 +340,9 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
   const auto max_ratio = static_cast<float>(options.max_depth_ratio);
   const float min_confidence = options.min_confidence;
   constexpr int kBlock = 16;  // grid cells per block side
-  int holes = tiles.Refill({}, nullptr, depth);
-  // The holes' summed-area table, its rows set as they are counted after
-  // each map, and summed for the next where at least 2% of the view is still
-  // a hole (for DrawCells to leave the squares over none; it costs more than
-  // it saves with fewer).
-  std::optional<HoleCounts> holes_under;
-  bool summed = false;
-  for (size_t i = 0; i < maps.size(); ++i) {
-    const DepthMapView& map = maps[i];
+  HoleBits bits(size);
+  int holes = tiles.Refill({}, bits, depth);
+  for (const DepthMapView& map : maps) {
     CHECK_EQ(map.depth.type(), CV_32FC1);
     CHECK(map.depth.rows == map.camera.height() && map.depth.cols == map.camera.width());
     CHECK(map.confidence.empty() ||
@@ -387,7 +354,8 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
     }
     const MapProjection p(target, map);
     if (p.w < 2 || p.h < 2) continue;
-    const HoleCounts* counts = summed && !all_holes ? &*holes_under : nullptr;
+    // Where every pixel is a hole (the first map), nothing to cull by.
+    const HoleBits* holes_in = all_holes ? nullptr : &bits;
     const int blocks_x = (p.w - 2) / kBlock + 1, blocks_y = (p.h - 2) / kBlock + 1;
     const bool confident = !map.confidence.empty();
     const float floor = confident ? min_confidence : -std::numeric_limits<float>::infinity();
@@ -425,8 +393,7 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
         const int r0 = by * kBlock, r1 = std::min(r0 + kBlock, p.h - 1);
         for (int bx = 0; bx < blocks_x; ++bx) {
           const int c0 = bx * kBlock, c1 = std::min(c0 + kBlock, p.w - 1);
-          if (!all_holes &&
-              !BlockMeetsHoles(map, p, min_confidence, r0, r1, c0, c1, tiles, counts)) {
+          if (!all_holes && !BlockMeetsHoles(map, p, min_confidence, r0, r1, c0, c1, bits)) {
             continue;
           }
           // The block's vertices, projected: a loop without branches per
@@ -445,19 +412,15 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
             }
           }
           auto draw = [&](const Vertex& a, const Vertex& b, const Vertex& c) {
-            DrawTriangle(a, b, c, mine, all_holes ? nullptr : &depth);
+            DrawTriangle(a, b, c, mine, holes_in);
           };
           DrawCells(BlockVertices{block.data(), bw}, 0, r1 - r0, 0, bw - 1,
-                    options.planar_tolerance, max_ratio, counts, draw);
+                    options.planar_tolerance, max_ratio, holes_in, draw);
         }
       }
     }
     // The holes the map covers take the nearest surface any thread drew;
     // those left are counted for the next map.
-    const bool last = i + 1 == maps.size();
-    if (!last && !holes_under) holes_under.emplace(size);
-    holes = tiles.Refill(nearest, last ? nullptr : &*holes_under, depth);
-    summed = !last && holes >= static_cast<int>(depth.total() / 50);
-    if (summed) holes_under->SumColumns();
+    holes = tiles.Refill(nearest, bits, depth);
   }
 }
