@@ -53,22 +53,22 @@ void RasteriseIntoHoles(const Camera& target, const std::vector<DepthMapView>& m
 // aligned) map wins wherever it has a surface, the next ones fill its holes.
 // The same result as RasteriseIntoHoles called once per map, at a fraction of
 // the cost: one set of buffers for all maps, and a later map's vertices are
-// projected only in the blocks of its grid whose depths can land on a tile
-// with a hole (a block's pixels between its least and largest depth project
-// inside the hull of its 8 corners), and its triangles set up only where
-// their pixel centres hold a hole; and where the map is planar
+// projected only in the blocks of its grid whose depths can land on a hole
+// (a block's pixels between its least and largest depth project inside the
+// hull of its 8 corners), and its triangles set up only where their pixel
+// centres hold a hole; and where the map is planar
 // (DepthWarpOptions::planar_tolerance) a square of cells is drawn as two
 // triangles. With the maps a scene ships, even with their small holes closed
-// (MeshDepth), a later map still has holes near many of its blocks; where at
-// least 2% of the view is a hole, a block is culled by the exact count of the
-// holes under its bound (a summed-area table), and so is a square of 3-4 of
-// its cells by the box of its vertices. The rasteriser then costs 1.2-1.4x
-// the blend of 6 + 3 references (README, 2026-12-22, second round).
+// (MeshDepth), a later map still has holes near many of its blocks, so a
+// square of 3-4 of its cells is culled by the box of its vertices too. Every
+// cull asks a bitmap of the holes, which the pass that merges a map's
+// triangles into the view sets. The rasteriser then costs 0.9x
+// the blend of 6 + 3 references (README, 2026-12-23, third round).
 void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps,
                      const DepthWarpOptions& options, cv::Mat& depth);
 
 // RasteriseInTurn as compiled for any x86-64 (SSE2), whatever the CPU has.
-// RasteriseInTurn takes an AVX2 build where the CPU has it, 16-21% faster,
+// RasteriseInTurn takes an AVX2 build where the CPU has it, about 20% faster,
 // for the same depth to the bit (the tests compare them).
 void RasteriseInTurnPortable(const Camera& target, const std::vector<DepthMapView>& maps,
                              const DepthWarpOptions& options, cv::Mat& depth);

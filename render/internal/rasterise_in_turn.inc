@@ -190,8 +190,8 @@ struct MapProjection {
   }
 };
 
-// Whether the vertices [r0, r1] x [c0, c1] of `map` can draw into a tile
-// with a hole: every point of them lies, in 3D, in the frustum between the
+// Whether the vertices [r0, r1] x [c0, c1] of `map` can draw into a hole
+// (a pixel centre within a pixel of their bound): every point of them lies, in 3D, in the frustum between the
 // block's least and largest depth over its corner rays, which projects
 // inside the hull of its 8 corners. False also where the block has no vertex.
 bool BlockMeetsHoles(const DepthMapView& map, const MapProjection& p, float min_confidence, int r0,
