@@ -28,7 +28,9 @@ class HoleBits {
         bits_(static_cast<size_t>(words_) * size.height, 0) {}
 
   // Row `y`'s bits, 8 pixels a byte.
-  uint8_t* Bytes(int y) { return reinterpret_cast<uint8_t*>(&bits_[static_cast<size_t>(y) * words_]); }
+  uint8_t* Bytes(int y) {
+    return reinterpret_cast<uint8_t*>(&bits_[static_cast<size_t>(y) * words_]);
+  }
 
   // Whether a pixel of columns `c` and rows `r` is a hole.
   bool Any(PixelSpan c, PixelSpan r) const {
@@ -191,9 +193,10 @@ struct MapProjection {
 };
 
 // Whether the vertices [r0, r1] x [c0, c1] of `map` can draw into a hole
-// (a pixel centre within a pixel of their bound): every point of them lies, in 3D, in the frustum between the
-// block's least and largest depth over its corner rays, which projects
-// inside the hull of its 8 corners. False also where the block has no vertex.
+// (a pixel centre within a pixel of their bound): every point of them lies,
+// in 3D, in the frustum between the block's least and largest depth over its
+// corner rays, which projects inside the hull of its 8 corners. False also
+// where the block has no vertex.
 bool BlockMeetsHoles(const DepthMapView& map, const MapProjection& p, float min_confidence, int r0,
                      int r1, int c0, int c1, const HoleBits& holes) {
   float lo = std::numeric_limits<float>::infinity(), hi = 0;
