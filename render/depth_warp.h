@@ -68,8 +68,9 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
                      const DepthWarpOptions& options, cv::Mat& depth);
 
 // RasteriseInTurn as compiled for any x86-64 (SSE2), whatever the CPU has.
-// RasteriseInTurn takes an AVX2 build where the CPU has it, about 20% faster,
-// for the same depth to the bit (the tests compare them).
+// RasteriseInTurn takes an AVX2 build where the CPU has it (16% faster on
+// `forward`'s shipped maps at 640x480, 21% for the best map alone), for the
+// same depth to the bit (the tests compare them).
 void RasteriseInTurnPortable(const Camera& target, const std::vector<DepthMapView>& maps,
                              const DepthWarpOptions& options, cv::Mat& depth);
 

@@ -203,7 +203,7 @@ TEST(RasteriseInTurn, KeepsWhatHasDepth) {
 // The AVX2 build (where the CPU has it) and the portable one draw the same
 // depth to the bit, on maps like the ones a scene ships: noisy, with
 // scattered unconfident pixels, so that the later maps fill holes over most
-// of the view and cull by the holes' count (more than 2% of it).
+// of the view, culled by the holes' bitmap.
 TEST(RasteriseInTurn, EveryInstructionSetDrawsTheSameDepth) {
   const Camera target = At(0.05, 0.02);
   cv::RNG rng(7);
