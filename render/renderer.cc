@@ -247,8 +247,10 @@ inline float AsinToHalfRightAngle(float x) {
     const float sine = 0.5f * std::sqrt(dx * dx + dy * dy + dz * dz);
     const bool sees = (d > 0) & (d <= std::numeric_limits<float>::max()) & (hz > 0) & (x >= 0.5f) &
                       (y >= 0.5f) & (x <= x_hi) & (y <= y_hi) & (sine < sine_right);
-    xs[c] = x;
-    ys[c] = y;
+    // Where it does not see the point, at its first pixel's centre: any
+    // position read there is one of its pixels.
+    xs[c] = sees ? x : 0.5f;
+    ys[c] = sees ? y : 0.5f;
     zs[c] = hz;
     angles[c] = sees ? 2.0f * AsinToHalfRightAngle(sine) : -1.0f;
   }
@@ -281,27 +283,26 @@ inline float AsinToHalfRightAngle(float x) {
   }
   // The reference's own depth, where it is confident, says what it sees
   // there: a point well behind that is hidden from it. Branchless (a column
-  // the reference does not see reads pixel 0 and keeps its angle), so that
-  // the loop vectorises, its reads gathered.
+  // the reference does not see reads pixel 0 and keeps its angle; without a
+  // confidence map, a second read of the depth map stands in for its read,
+  // then trust is 1), so that the loop vectorises, its reads gathered: with
+  // the read of the confidence map conditional, it did not, and the test was
+  // a third of the blend's time.
   const float* __restrict own = ref.own_depth.ptr<float>(0);
   const int own_step = static_cast<int>(ref.own_depth.step1());
-  auto test = [&](const float* __restrict confident, int confident_step) {
+  const bool confident = ref.has_confidence;
+  const float* __restrict trusted = confident ? ref.confidence.ptr<float>(0) : own;
+  const int trusted_step = confident ? static_cast<int>(ref.confidence.step1()) : own_step;
 #pragma omp simd
-    for (int c = from; c < to; ++c) {
-      const bool sees = angle[c] >= 0;
-      const int col = sees ? static_cast<int>(xs[c]) : 0;
-      const int row = sees ? static_cast<int>(ys[c]) : 0;
-      const float seen = own[row * own_step + col];
-      const float trust = confident != nullptr ? confident[row * confident_step + col] : 1.0f;
-      const bool hidden = sees & (trust > 0) & (seen > 0) & (zs[c] > kMargin * seen);
-      angle[c] = hidden ? -1.0f : angle[c];
-      confidence[c] = sees & !hidden ? trust : 1.0f;
-    }
-  };
-  if (ref.has_confidence) {
-    test(ref.confidence.ptr<float>(0), static_cast<int>(ref.confidence.step1()));
-  } else {
-    test(nullptr, 0);
+  for (int c = from; c < to; ++c) {
+    const bool sees = angle[c] >= 0;
+    const auto col = static_cast<int>(xs[c]), row = static_cast<int>(ys[c]);
+    const float seen = own[row * own_step + col];
+    const float read = trusted[row * trusted_step + col];
+    const float trust = confident ? read : 1.0f;
+    const bool hidden = sees & (trust > 0) & (seen > 0) & (zs[c] > kMargin * seen);
+    angle[c] = hidden ? -1.0f : angle[c];
+    confidence[c] = sees & !hidden ? trust : 1.0f;
   }
 }
 
