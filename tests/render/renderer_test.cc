@@ -291,24 +291,34 @@ TEST(RenderView, DepthShowsTheNearLayerAndTheDisoccludedFarOneWithoutGhosts) {
   EXPECT_GT(on_disoccluded, Psnr(ghosted->bgr, truth, disoccluded) + 3);
 }
 
+// Two used references left of a target and a spare one right of it, with
+// their true depth: the right of the target's view is outside the used ones,
+// and the spare one sees part of it.
+struct SpareOnTheRight {
+  std::vector<ReferenceView> refs;
+  Camera target;
+  SpareOnTheRight() {
+    uint32_t id = 1;
+    for (double x : {-0.4, -0.6, 0.9}) {
+      cv::Mat depth;
+      refs.push_back(TwoLayers::Render(TwoLayers::At(x, 0), id++, &depth));
+      refs.back().depth = depth;
+      refs.back().confidence = cv::Mat::ones(depth.size(), CV_32FC1);
+    }
+    Rigid3d pose;  // at x = 0.3, turned a little to the right
+    pose.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(-0.25, Eigen::Vector3d::UnitY()));
+    pose.translation = -(pose.rotation * Eigen::Vector3d(0.3, 0, 0));
+    target = Camera(Intrinsics{100, 100, 64, 48, 128, 96}, pose);
+  }
+};
+
 // What the references used do not see comes from the spare references given
 // after them, and what none sees takes the colour around it: no black pixel,
 // no pixel without depth.
 TEST(RenderView, DepthLeavesNoHoleBlack) {
-  std::vector<ReferenceView> refs;
-  uint32_t id = 1;
-  // The used references are left of the target, so the right of its view
-  // is outside them; the spare one, on the right, sees part of it.
-  for (double x : {-0.4, -0.6, 0.9}) {
-    cv::Mat depth;
-    refs.push_back(TwoLayers::Render(TwoLayers::At(x, 0), id++, &depth));
-    refs.back().depth = depth;
-    refs.back().confidence = cv::Mat::ones(depth.size(), CV_32FC1);
-  }
-  Rigid3d pose;  // at x = 0.3, turned a little to the right
-  pose.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(-0.25, Eigen::Vector3d::UnitY()));
-  pose.translation = -(pose.rotation * Eigen::Vector3d(0.3, 0, 0));
-  const Camera target(Intrinsics{100, 100, 64, 48, 128, 96}, pose);
+  const SpareOnTheRight scene;
+  const std::vector<ReferenceView>& refs = scene.refs;
+  const Camera& target = scene.target;
   RenderOptions o;
   o.depth_range = {2, 10};
   o.method = RenderMethod::kDepth;
@@ -328,24 +338,40 @@ TEST(RenderView, DepthLeavesNoHoleBlack) {
   }
 }
 
+// The spare references' pass blends only where the used ones see nothing (a
+// mask of the view); there too the row-wise default blend (on a CPU with
+// AVX2, its sums 8 columns at a time) gives what the per-pixel one gives.
+TEST(RenderView, DepthSparePassBlendsAsThePerPixelOne) {
+  const SpareOnTheRight scene;
+  RenderOptions o;
+  o.depth_range = {2, 10};
+  o.method = RenderMethod::kDepth;
+  o.refs = 2;
+  auto by_row = RenderView(scene.target, scene.refs, o);
+  o.blend_nearest = 100;  // every reference the same weights, per pixel
+  auto by_pixel = RenderView(scene.target, scene.refs, o);
+  auto used_only = RenderView(scene.target, {scene.refs[0], scene.refs[1]}, o);
+  ASSERT_THAT(by_row.status(), IsOk());
+  ASSERT_THAT(by_pixel.status(), IsOk());
+  ASSERT_THAT(used_only.status(), IsOk());
+  EXPECT_GT(cv::countNonZero(by_pixel->coverage), cv::countNonZero(used_only->coverage) + 200);
+  EXPECT_EQ(cv::countNonZero(by_row->coverage != by_pixel->coverage), 0);
+  cv::Mat difference;
+  cv::absdiff(by_row->bgr, by_pixel->bgr, difference);
+  double worst = 0;
+  cv::minMaxLoc(difference.reshape(1), nullptr, &worst);
+  EXPECT_LE(worst, 1);  // float rounding of one sample's weight, nothing more
+}
+
 // The oracle given more references than it blends does as the depth method
 // does with them: the true depth, the first `refs` blended with each one's
 // occlusion test by its own depth, the spare ones only where those see
 // nothing, the rest the colour around it: the floor of the depth method's
 // own blend.
 TEST(RenderView, OracleWithSpareReferencesBlendsAsTheDepthMethodDoes) {
-  std::vector<ReferenceView> refs;
-  uint32_t id = 1;
-  for (double x : {-0.4, -0.6, 0.9}) {
-    cv::Mat depth;
-    refs.push_back(TwoLayers::Render(TwoLayers::At(x, 0), id++, &depth));
-    refs.back().depth = depth;
-    refs.back().confidence = cv::Mat::ones(depth.size(), CV_32FC1);
-  }
-  Rigid3d pose;
-  pose.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(-0.25, Eigen::Vector3d::UnitY()));
-  pose.translation = -(pose.rotation * Eigen::Vector3d(0.3, 0, 0));
-  const Camera target(Intrinsics{100, 100, 64, 48, 128, 96}, pose);
+  const SpareOnTheRight scene;
+  const std::vector<ReferenceView>& refs = scene.refs;
+  const Camera& target = scene.target;
   cv::Mat true_depth;
   const cv::Mat truth = TwoLayers::Render(target, 9, &true_depth).bgr;
   RenderOptions o;
@@ -553,7 +579,9 @@ TEST(BlendWithDepth, BlendNearestGivesTheReferencesPastTheKBestNoWeight) {
 // gathering); blend_nearest above the number of references gives every
 // reference the same weights through the per-pixel path. The two agree at
 // every pixel, with the references' own depth (confidence-weighted, occluded
-// samples dropped) and exposure gains, and with a mask of where to blend.
+// samples dropped) and exposure gains. On a CPU with AVX2 the row path sums 8
+// columns at a time, so this also checks those sums against the per-pixel
+// ones (DepthSparePassBlendsAsThePerPixelOne: with a mask of where to blend).
 TEST(BlendWithDepth, TheRowWiseDefaultBlendIsThePerPixelOne) {
   Fixture f("orbit");
   const Camera target = f.preset.targets[0].camera;
