@@ -15,21 +15,53 @@ PixelSpan CentresIn(float lo, float hi, int n) {
           static_cast<int>(std::floor(std::clamp(hi - 0.5f, -1.0f, last)))};
 }
 
-// Which pixels of the target are holes, a bit each (at 640x480, 38 KB: in
-// cache, where a table of counts of 1.2 MB was not), so that whether a box
-// holds one costs a word or two per row of it. HoleTiles::Refill sets them,
-// a byte per row of a tile (bit i of a row's word w is its pixel 64 w + i).
+// Which pixels of the target are holes (its depth at 0), a bit each (at
+// 640x480, 38 KB: in cache, where a table of counts of 1.2 MB was not), so
+// that whether a box holds one costs a word or two per row of it. Bit i of
+// a row's word w is its pixel 64 w + i.
 class HoleBits {
  public:
+  // Every pixel may be a hole until Refill says which are.
   explicit HoleBits(cv::Size size)
       : words_((size.width + 63) / 64),
         width_(size.width),
         height_(size.height),
-        bits_(static_cast<size_t>(words_) * size.height, 0) {}
+        bits_(static_cast<size_t>(words_) * size.height, ~uint64_t{0}) {}
 
-  // Row `y`'s bits, 8 pixels a byte.
-  uint8_t* Bytes(int y) {
-    return reinterpret_cast<uint8_t*>(&bits_[static_cast<size_t>(y) * words_]);
+  // Gives each hole of `depth` the nearest surface any of `nearest` (inverse
+  // depths, larger is nearer, 0: none; none: the holes stay) holds there,
+  // then records the holes left, in one pass: only over the bytes (8 pixels
+  // of a row) that held one, as `depth`'s holes are only ever filled. The
+  // number of holes.
+  int Refill(const std::vector<cv::Mat>& nearest, cv::Mat& depth) {
+    int holes = 0;
+    const int row_bytes = (width_ + 7) / 8;
+#pragma omp parallel reduction(+ : holes)
+    {
+      std::vector<const float*> drawn(nearest.size());
+#pragma omp for schedule(static)
+      for (int y = 0; y < height_; ++y) {
+        float* out = depth.ptr<float>(y);
+        for (size_t i = 0; i < nearest.size(); ++i) drawn[i] = nearest[i].ptr<float>(y);
+        auto* bytes = reinterpret_cast<uint8_t*>(&bits_[static_cast<size_t>(y) * words_]);
+        for (int b = 0; b < row_bytes; ++b) {
+          if (bytes[b] == 0) continue;  // no hole there, nor ever again
+          const int x0 = 8 * b, x1 = std::min(x0 + 8, width_);
+          unsigned byte = 0;
+          for (int x = x0; x < x1; ++x) {
+            if (out[x] == 0) {
+              float best = 0;
+              for (const float* d : drawn) best = std::max(best, d[x]);
+              if (best > 0) out[x] = 1.0f / best;
+            }
+            byte |= static_cast<unsigned>(out[x] == 0) << (x - x0);
+          }
+          bytes[b] = static_cast<uint8_t>(byte);
+          holes += std::popcount(byte);
+        }
+      }
+    }
+    return holes;
   }
 
   // Whether a pixel of columns `c` and rows `r` is a hole.
@@ -105,69 +137,6 @@ bool Spans(const Vertex& a, const Vertex& b, const Vertex& c, float max_ratio) {
               hi = std::max({a.depth, b.depth, c.depth});
   return (lo > 0) & (hi <= max_ratio * lo);
 }
-
-// Which kTile x kTile tiles of the target hold a pixel at 0.
-class HoleTiles {
- public:
-  static constexpr int kTile = 8;
-  static_assert(kTile == 8, "a row of a tile is a byte of HoleBits");
-
-  // Every tile holds a hole until Refill says otherwise.
-  explicit HoleTiles(cv::Size size)
-      : size_(size),
-        tiles_x_((size.width + kTile - 1) / kTile),
-        tiles_y_((size.height + kTile - 1) / kTile),
-        has_(static_cast<size_t>(tiles_x_) * tiles_y_, 1) {}
-
-  // Gives each hole of `depth` the nearest surface any of `nearest` (inverse
-  // depths, larger is nearer, 0: none; none: the holes stay) holds there,
-  // then counts the holes left and sets their `bits`, in one pass: only over
-  // the tiles that held one, as `depth`'s holes are only ever filled. The
-  // number of holes.
-  int Refill(const std::vector<cv::Mat>& nearest, HoleBits& bits, cv::Mat& depth) {
-    int holes = 0;
-#pragma omp parallel for schedule(static) reduction(+ : holes)
-    for (int ty = 0; ty < tiles_y_; ++ty) {
-      uint8_t* has = &has_[static_cast<size_t>(ty) * tiles_x_];
-      std::vector<int> left(static_cast<size_t>(tiles_x_), 0);  // per tile
-      std::vector<const float*> drawn(nearest.size());
-      const int y0 = ty * kTile, y1 = std::min(y0 + kTile, size_.height);
-      for (int y = y0; y < y1; ++y) {
-        float* out = depth.ptr<float>(y);
-        for (size_t i = 0; i < nearest.size(); ++i) drawn[i] = nearest[i].ptr<float>(y);
-        uint8_t* hole_bits = bits.Bytes(y);
-        for (int tx = 0; tx < tiles_x_; ++tx) {
-          if (!has[tx]) continue;  // its bits are 0 already
-          const int x0 = tx * kTile, x1 = std::min(x0 + kTile, size_.width);
-          int count = 0;
-          unsigned byte = 0;
-          for (int x = x0; x < x1; ++x) {
-            if (out[x] == 0) {
-              float best = 0;
-              for (const float* d : drawn) best = std::max(best, d[x]);
-              if (best > 0) out[x] = 1.0f / best;
-            }
-            const bool hole = out[x] == 0;
-            count += hole;
-            byte |= static_cast<unsigned>(hole) << (x - x0);
-          }
-          hole_bits[tx] = static_cast<uint8_t>(byte);
-          left[static_cast<size_t>(tx)] += count;
-        }
-      }
-      for (int tx = 0; tx < tiles_x_; ++tx) {
-        has[tx] = has[tx] && left[static_cast<size_t>(tx)] > 0;
-        holes += left[static_cast<size_t>(tx)];
-      }
-    }
-    return holes;
-  }
-
- private:
-  cv::Size size_;
-  int tiles_x_, tiles_y_;
-  std::vector<uint8_t> has_;
-};
 
 // One map's projection into the target: q ~ z * a p + b for the pixel p
 // (homogeneous, centres at +0.5) at depth z.
@@ -334,7 +303,6 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
                      const DepthWarpOptions& options, cv::Mat& depth) {
   const cv::Size size(target.width(), target.height());
   CHECK(depth.type() == CV_32FC1 && depth.size() == size);
-  HoleTiles tiles(size);
   // Each thread draws into its own buffer of inverse depths (larger is
   // nearer); a hole takes the nearest of them after each map. A buffer is 0
   // at every hole left (a pixel drawn is no longer one), so none is cleared
@@ -344,7 +312,7 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
   const float min_confidence = options.min_confidence;
   constexpr int kBlock = 16;  // grid cells per block side
   HoleBits bits(size);
-  int holes = tiles.Refill({}, bits, depth);
+  int holes = bits.Refill({}, depth);
   for (const DepthMapView& map : maps) {
     CHECK_EQ(map.depth.type(), CV_32FC1);
     CHECK(map.depth.rows == map.camera.height() && map.depth.cols == map.camera.width());
@@ -424,6 +392,6 @@ void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps
     }
     // The holes the map covers take the nearest surface any thread drew;
     // those left are counted for the next map.
-    holes = tiles.Refill(nearest, bits, depth);
+    holes = bits.Refill(nearest, depth);
   }
 }
