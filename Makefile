@@ -1,7 +1,9 @@
 # Thin wrapper over CMake: `make demo` runs the main job, `make test` the test
 # suite. Both install the Debian packages they need first (tools/install-deps.sh).
-BUILD ?= build
-TSAN_BUILD ?= build-tsan
+# The build directories are CMakePresets.json's (release, tsan, fuzz).
+BUILD := build
+TSAN_BUILD := build-tsan
+FUZZ_BUILD := build-fuzz
 JOBS ?= $(shell nproc)
 # CI sets CI=true: warnings become errors there.
 WERROR ?= $(if $(CI),ON,OFF)
@@ -28,7 +30,7 @@ ghz:
 	bash tools/install-ghz.sh || echo "ghz not installed: the bench tracker smoke test will be skipped"
 
 configure: deps
-	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DIBR_WERROR=$(WERROR)
+	cmake --preset release -DIBR_WERROR=$(WERROR)
 
 build: configure
 	cmake --build $(BUILD) -j $(JOBS)
@@ -53,9 +55,8 @@ test-docker: build
 # Warnings are the main build's job: instrumented code draws false
 # maybe-uninitialized warnings from Eigen, so -Werror stays off here.
 tsan: deps
-	cmake -S . -B $(TSAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-	  -DIBR_SANITIZE=thread -DIBR_WERROR=OFF
-	cmake --build $(TSAN_BUILD) -j $(JOBS) --target buffer_buffer_service_test
+	cmake --preset tsan
+	cmake --build --preset tsan -j $(JOBS)
 	TSAN_OPTIONS=halt_on_error=1 $(TSAN_BUILD)/tests/buffer_buffer_service_test
 
 # The main job: a tracker, an origin and 3 peers with shards of the corridor as
@@ -70,13 +71,11 @@ demo: build
 # libFuzzer targets (tests/fuzz/) built with clang, ASan and UBSan in their
 # own build directory, each run FUZZ_SECONDS on its corpus. The main build
 # stays with the default compiler.
-FUZZ_BUILD ?= build-fuzz
 FUZZ_SECONDS ?= 30
 fuzz:
 	bash tools/install-deps.sh --fuzz
-	CC=clang CXX=clang++ cmake -S . -B $(FUZZ_BUILD) -G Ninja \
-	  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DIBR_FUZZ=ON -DIBR_BUILD_TESTS=OFF -DIBR_WERROR=OFF
-	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target fuzz_targets
+	cmake --preset fuzz
+	cmake --build --preset fuzz -j $(JOBS)
 	bash tests/fuzz/run.sh $(FUZZ_BUILD) $(FUZZ_SECONDS)
 
 clean:
