@@ -18,33 +18,9 @@ if [ -x "$bin" ]; then
   echo "install-ghz: $bin is already there ($("$bin" --version 2>&1 | head -1))"
   exit 0
 fi
-go="${GO:-}"
-if [ -z "$go" ]; then
-  if command -v go >/dev/null 2>&1; then
-    go="$(command -v go)"
-  elif [ -x /usr/local/go/bin/go ]; then
-    go=/usr/local/go/bin/go
-  fi
-fi
-if [ -z "$go" ] || ! [ -x "$go" ]; then
-  echo "install-ghz: Go not found (not on PATH, not at /usr/local/go/bin/go); set GO=/path/to/go" >&2
-  exit 1
-fi
-mkdir -p "$dir"
-if ! [ -w "$dir" ]; then
-  echo "install-ghz: cannot write to $dir; run as root or set GHZ_DIR" >&2
-  exit 1
-fi
-
-# A private GOPATH and cache unless the caller set them: works as root in a
-# bare CI container with no HOME-based Go setup.
-tmp="$(mktemp -d)"
-trap 'chmod -R u+w "$tmp" 2>/dev/null || true; rm -rf "$tmp"' EXIT
-export GOPATH="${GOPATH:-$tmp/gopath}"
-export GOCACHE="${GOCACHE:-$tmp/gocache}"
-export GOFLAGS="${GOFLAGS:--modcacherw}"
-export GOTOOLCHAIN="${GOTOOLCHAIN:-local}"
-export CGO_ENABLED="${CGO_ENABLED:-0}"
+source "$(dirname "$0")/go-install-lib.sh"
+find_go
+prepare_go_install install-ghz "$dir"
 
 start=$SECONDS
 echo "install-ghz: $("$go" version); building ghz $version into $dir"
