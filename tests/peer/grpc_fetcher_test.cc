@@ -26,6 +26,7 @@
 #include "proto/rpc.h"
 #include "scene/manifest_proto.h"
 #include "tests/support/test_support.h"
+#include "tests/support/tiny_scene.h"
 #include "tracker/memory_directory.h"
 #include "tracker/tracker_service.h"
 

@@ -10,6 +10,7 @@
 #include "common/fs.h"
 #include "common/sha256.h"
 #include "tests/support/test_support.h"
+#include "tests/support/tiny_scene.h"
 
 namespace ibr {
 namespace {

@@ -15,6 +15,7 @@
 #include "ibr/v1/peer.grpc.pb.h"
 #include "proto/rpc.h"
 #include "tests/support/test_support.h"
+#include "tests/support/tiny_scene.h"
 
 namespace ibr {
 namespace {

@@ -8,6 +8,7 @@
 #include "scene/io/depth_io.h"
 #include "scene/io/image_io.h"
 #include "tests/support/test_support.h"
+#include "tests/support/tiny_scene.h"
 
 namespace ibr {
 namespace {

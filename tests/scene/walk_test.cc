@@ -5,6 +5,7 @@
 
 #include "scene/ranking.h"
 #include "tests/support/test_support.h"
+#include "tests/support/tiny_scene.h"
 
 namespace ibr {
 namespace {

@@ -14,6 +14,7 @@
 #include "common/fs.h"
 #include "scene/io/shard.h"
 #include "tests/support/test_support.h"
+#include "tests/support/tiny_scene.h"
 
 namespace ibr {
 namespace {

@@ -19,6 +19,7 @@
 #include "scene/io/image_io.h"
 #include "scene/scene.h"
 #include "tests/support/test_support.h"
+#include "tests/support/tiny_scene.h"
 
 namespace ibr {
 namespace {

@@ -15,6 +15,7 @@
 #include "scene/io/dataset.h"
 #include "scene/scene.h"
 #include "tests/support/test_support.h"
+#include "tests/support/tiny_scene.h"
 
 namespace ibr {
 namespace {

@@ -1,20 +1,13 @@
 #include "tests/support/test_support.h"
 
+#include <glog/logging.h>
 #include <stdlib.h>
 
 #include <array>
 #include <cstdio>
-#include <fstream>
-#include <random>
-#include <sstream>
-
-#include <glog/logging.h>
-#include <gtest/gtest.h>
-#include <opencv2/core.hpp>
 
 #include "common/fs.h"
-#include "scene/io/depth_io.h"
-#include "scene/io/image_io.h"
+#include "common/sha256.h"
 
 namespace ibr::testing {
 namespace fs = std::filesystem;
@@ -30,37 +23,22 @@ TempDir::~TempDir() {
   fs::remove_all(path_, ignored);
 }
 
-SceneManifest WriteTinyScene(const fs::path& dir, int num_images) {
+SceneManifest TinyManifest(int num_images) {
   SceneManifest manifest;
   manifest.name = "tiny";
   manifest.cameras.push_back({CameraId(1), Intrinsics{30, 30, 16, 12, 32, 24}});
-  std::mt19937 rng(42);
-  fs::create_directories(dir / kImagesDirName);
   for (int i = 0; i < num_images; ++i) {
-    cv::Mat bgr(24, 32, CV_8UC3);
-    cv::randu(bgr, cv::Scalar::all(0), cv::Scalar::all(255));
     ReferenceImage image;
     image.id = ImageId(static_cast<uint32_t>(i + 1));
     image.name = "img_" + std::to_string(i) + ".png";
     image.camera_id = CameraId(1);
     image.cam_from_world.translation = Eigen::Vector3d(-0.5 * i, 0, 0);
     image.depth_range = {1.0, 10.0 + i};
-    CHECK(WriteReferenceImage(dir / kImagesDirName, bgr, image).ok());
+    image.byte_size = image.name.size();
+    image.sha256 = Sha256Hex(image.name);
     manifest.images.push_back(image);
   }
   UpdateSceneDepthRange(manifest);
-  CHECK(WriteManifest(dir, manifest).ok());
-  return manifest;
-}
-
-SceneManifest WriteTinyDepthMaps(const fs::path& dir, SceneManifest manifest) {
-  const Intrinsics& k = manifest.cameras[0].intrinsics;
-  for (ReferenceImage& image : manifest.images) {
-    const DepthMap map{cv::Mat(k.height, k.width, CV_32FC1, cv::Scalar(2.0f)),
-                       cv::Mat(k.height, k.width, CV_32FC1, cv::Scalar(0.5f))};
-    CHECK(WriteDepthMap(dir / kDepthDirName, map, std::string(64, 'a'), image).ok());
-  }
-  CHECK(WriteManifest(dir, manifest).ok());
   return manifest;
 }
 

@@ -1,11 +1,15 @@
+// What every test may use, with no image codec behind it (the tracker's tests
+// link this and no OpenCV): a temporary directory, a tiny scene's manifest,
+// shell commands and the `ibr` binary, and gMock matchers for Eigen values and
+// absl::Status.
 #ifndef IBR_TESTS_SUPPORT_TEST_SUPPORT_H_
 #define IBR_TESTS_SUPPORT_TEST_SUPPORT_H_
 
-#include <filesystem>
-#include <string>
+#include <gmock/gmock.h>
 
 #include <Eigen/Core>
-#include <gmock/gmock.h>
+#include <filesystem>
+#include <string>
 
 #include "absl/status/status.h"
 #include "scene/scene.h"
@@ -26,13 +30,12 @@ class TempDir {
   std::filesystem::path path_;
 };
 
-// Writes a small valid scene: `num_images` random-noise PNGs of 32x24 pixels on
-// a line of cameras looking along +z. Returns its manifest.
-SceneManifest WriteTinyScene(const std::filesystem::path& dir, int num_images);
-
-// Adds a depth map (depth 2 everywhere, confidence 0.5) for every image of a
-// tiny scene and rewrites its manifest. Returns the manifest.
-SceneManifest WriteTinyDepthMaps(const std::filesystem::path& dir, SceneManifest manifest);
+// The manifest of a tiny scene, valid but with no files behind it: one camera
+// of 32x24 pixels and `num_images` PNG references img_0.png, img_1.png, ... on
+// a line of cameras looking along +z. Each image's hash and size stand for a
+// file that does not exist; WriteTinyScene (tests/support/tiny_scene.h) writes
+// the files and the real ones.
+SceneManifest TinyManifest(int num_images);
 
 // Runs a shell command; returns its exit status and its stdout and stderr together.
 struct CommandResult {
@@ -48,9 +51,7 @@ std::string IbrBinary();
 void ReplaceInFile(const std::filesystem::path& path, const std::string& from,
                    const std::string& to);
 
-MATCHER_P2(EigenNear, expected, tolerance, "") {
-  return (arg - expected).norm() <= tolerance;
-}
+MATCHER_P2(EigenNear, expected, tolerance, "") { return (arg - expected).norm() <= tolerance; }
 
 MATCHER(IsOk, "") { return arg.ok(); }
 

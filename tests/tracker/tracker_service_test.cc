@@ -20,8 +20,7 @@ namespace ibr {
 namespace {
 
 using ::ibr::testing::StatusIs;
-using ::ibr::testing::TempDir;
-using ::ibr::testing::WriteTinyScene;
+using ::ibr::testing::TinyManifest;
 
 class TrackerServiceTest : public ::testing::Test {
  protected:
@@ -81,8 +80,7 @@ class TrackerServiceTest : public ::testing::Test {
   }
   uint32_t ImageIdAt(int index) const { return manifest_.images[index].id.value(); }
 
-  TempDir dir_;
-  SceneManifest manifest_ = WriteTinyScene(dir_.path(), 3);
+  SceneManifest manifest_ = TinyManifest(3);
   absl::Time now_ = absl::FromUnixSeconds(1000);
   MemoryDirectory directory_{Settings(), [this] { return now_; }};
   TrackerService service_{&directory_};
@@ -230,8 +228,7 @@ TEST(TrackerServiceOnRedisTest, EveryRpcIsUnavailableWhileTheStoreIsDown) {
   absl::StatusOr<std::unique_ptr<Directory>> directory = OpenDirectory(redis.store());
   ASSERT_TRUE(directory.ok()) << directory.status();
   TrackerService service(directory->get());
-  TempDir dir;
-  const SceneManifest manifest = WriteTinyScene(dir.path(), 2);
+  const SceneManifest manifest = TinyManifest(2);
   v1::PublishSceneRequest publish;
   *publish.mutable_manifest() = ManifestToProto(manifest);
   v1::AnnounceRequest announce;

@@ -6,6 +6,7 @@
 
 #include "common/fs.h"
 #include "tests/support/test_support.h"
+#include "tests/support/tiny_scene.h"
 
 namespace ibr {
 namespace {
