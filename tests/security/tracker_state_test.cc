@@ -6,7 +6,6 @@
 #include <gtest/gtest.h>
 
 #include <array>
-#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "tests/support/directory_stores.h"
@@ -18,13 +17,9 @@ namespace {
 
 using ::ibr::testing::StatusIs;
 
-class TrackerStateTest : public ::testing::TestWithParam<testing::Store> {
+class TrackerStateTest : public testing::DirectoryStoreTest {
  protected:
-  TrackerStateTest() : store_(GetParam()) {}
-  void SetUp() override {
-    if (!store_.unavailable().empty()) GTEST_SKIP() << store_.unavailable();
-    directory_ = store_.Open(Settings(), [this] { return now_; });
-  }
+  TrackerStateTest() : DirectoryStoreTest(Settings()) {}
 
   static DirectorySettings Settings() {
     DirectorySettings settings;
@@ -48,10 +43,6 @@ class TrackerStateTest : public ::testing::TestWithParam<testing::Store> {
     a.held = {ImageId(1), ImageId(2)};
     return a;
   }
-
-  absl::Time now_ = absl::FromUnixSeconds(1000);
-  testing::DirectoryStore store_;
-  Directory* directory_ = nullptr;
 };
 
 TEST_P(TrackerStateTest, ANameBelongsToItsFirstPublisher) {
@@ -114,39 +105,27 @@ TEST_P(TrackerStateTest, AnnouncesAreRateLimitedPerIdentity) {
 // identity's burst is 10 announces in all, not 10 per tracker.
 TEST_P(TrackerStateTest, TheAnnounceRateHoldsAcrossRacingTrackers) {
   const std::string id = *Publish("corridor", "honest-manifest", "origin");
-  Directory* other = store_.Open(Settings(), [this] { return now_; });
   std::array<int, 2> accepted = {0, 0};
-  auto announce = [&](int side, Directory* tracker) {
+  RaceTwoTrackers([&](int side, Directory* tracker) {
     for (int k = 0; k < 20; ++k)
       accepted[side] += tracker->Announce(Peer(id, "mallory"), "mallory").ok();
-  };
-  std::thread first(announce, 0, directory_);
-  std::thread second(announce, 1, other);
-  first.join();
-  second.join();
+  });
   EXPECT_EQ(accepted[0] + accepted[1], 10);
 }
 
 // A publisher's scene quota (3) holds across racing trackers too.
 TEST_P(TrackerStateTest, APublishersQuotaHoldsAcrossRacingTrackers) {
-  Directory* other = store_.Open(Settings(), [this] { return now_; });
   std::array<int, 2> accepted = {0, 0};
-  auto publish = [&](int side, Directory* tracker) {
+  RaceTwoTrackers([&](int side, Directory* tracker) {
     for (int k = 0; k < 4; ++k) {
       const std::string name = absl::StrCat("junk-", side, "-", k);
       accepted[side] += tracker->Publish(name, name, {ImageId(1)}, "", "evil").ok();
     }
-  };
-  std::thread first(publish, 0, directory_);
-  std::thread second(publish, 1, other);
-  first.join();
-  second.join();
+  });
   EXPECT_EQ(accepted[0] + accepted[1], 3);
 }
 
-INSTANTIATE_TEST_SUITE_P(Stores, TrackerStateTest,
-                         ::testing::Values(testing::Store::kMemory, testing::Store::kRedis),
-                         testing::StoreName);
+INSTANTIATE_TEST_SUITE_P(Stores, TrackerStateTest, testing::AllStores(), testing::StoreName);
 
 }  // namespace
 }  // namespace ibr

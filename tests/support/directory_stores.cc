@@ -8,6 +8,7 @@
 #include <csignal>
 #include <cstdlib>
 #include <thread>
+#include <utility>
 
 #include "absl/strings/str_split.h"
 
@@ -90,6 +91,27 @@ Directory* DirectoryStore::Open(const DirectorySettings& settings, Directory::Cl
   CHECK(directory.ok()) << directory.status();
   directories_.push_back(std::move(*directory));
   return directories_.back().get();
+}
+
+DirectoryStoreTest::DirectoryStoreTest(DirectorySettings settings)
+    : settings_(std::move(settings)), store_(GetParam()) {}
+
+void DirectoryStoreTest::SetUp() {
+  if (!store_.unavailable().empty()) GTEST_SKIP() << store_.unavailable();
+  directory_ = OpenAnother();
+}
+
+Directory* DirectoryStoreTest::OpenAnother() {
+  return store_.Open(settings_, [this] { return now_; });
+}
+
+void DirectoryStoreTest::RaceTwoTrackers(
+    const std::function<void(int side, Directory* tracker)>& work) {
+  Directory* other = OpenAnother();
+  std::thread first(work, 0, directory_);
+  std::thread second(work, 1, other);
+  first.join();
+  second.join();
 }
 
 }  // namespace ibr::testing

@@ -3,8 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "common/process.h"
 #include "tests/support/test_support.h"
@@ -34,8 +36,10 @@ class RedisServer {
   std::unique_ptr<ChildProcess> process_;
 };
 
-// The stores the Directory tests run against, as a test parameter.
+// The stores the Directory tests run against, as a test parameter:
+//   INSTANTIATE_TEST_SUITE_P(Stores, MyTest, AllStores(), StoreName);
 enum class Store { kMemory, kRedis };
+inline auto AllStores() { return ::testing::Values(Store::kMemory, Store::kRedis); }
 std::string StoreName(const ::testing::TestParamInfo<Store>& info);
 
 // A test fixture's directories on one store: for kRedis a redis-server of its
@@ -55,6 +59,29 @@ class DirectoryStore {
   std::string unavailable_;
   std::unique_ptr<RedisServer> redis_;
   std::vector<std::unique_ptr<Directory>> directories_;
+};
+
+// A test of the Directory on each store (TEST_P, instantiated with
+// AllStores()): directory_ is opened with the settings given, on a fake clock
+// that reads now_; the test is skipped where the store cannot run.
+class DirectoryStoreTest : public ::testing::TestWithParam<Store> {
+ protected:
+  explicit DirectoryStoreTest(DirectorySettings settings);
+  void SetUp() override;
+
+  // Another tracker on the same store, with the same settings and clock (for
+  // kMemory the same directory: one process, one world).
+  Directory* OpenAnother();
+  // Runs work(0, directory_) and work(1, OpenAnother()) on two threads at
+  // once, as two trackers serving one store do; returns when both are done.
+  void RaceTwoTrackers(const std::function<void(int side, Directory* tracker)>& work);
+
+  absl::Time now_ = absl::FromUnixSeconds(1000);
+  Directory* directory_ = nullptr;
+
+ private:
+  DirectorySettings settings_;
+  DirectoryStore store_;
 };
 
 }  // namespace ibr::testing

@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include <array>
-#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "common/sha256.h"
@@ -16,13 +15,9 @@ namespace {
 
 using ::ibr::testing::StatusIs;
 
-class DirectoryTest : public ::testing::TestWithParam<testing::Store> {
+class DirectoryTest : public testing::DirectoryStoreTest {
  protected:
-  DirectoryTest() : store_(GetParam()) {}
-  void SetUp() override {
-    if (!store_.unavailable().empty()) GTEST_SKIP() << store_.unavailable();
-    directory_ = store_.Open(Settings(), [this] { return now_; });
-  }
+  DirectoryTest() : DirectoryStoreTest(Settings()) {}
 
   static DirectorySettings Settings() {
     DirectorySettings settings;
@@ -42,10 +37,6 @@ class DirectoryTest : public ::testing::TestWithParam<testing::Store> {
                     std::vector<ImageId> held) {
     return {scene_id, peer_id, peer_id + ".local:7701", PeerRole::kPeer, std::move(held), 0};
   }
-
-  absl::Time now_ = absl::FromUnixSeconds(1000);
-  testing::DirectoryStore store_;
-  Directory* directory_ = nullptr;
 };
 
 TEST_P(DirectoryTest, SceneIdIsTheHashOfTheManifest) {
@@ -164,7 +155,7 @@ TEST_P(DirectoryTest, PeersPerSceneAreBoundedButExpiredLeasesMakeRoom) {
 // Two trackers on one store (for memory: one directory, trivially) see one
 // world: what one is told, the other answers.
 TEST_P(DirectoryTest, TwoTrackersOnOneStoreGiveTheSameAnswers) {
-  Directory* other = store_.Open(Settings(), [this] { return now_; });
+  Directory* other = OpenAnother();
   const std::string id = PublishScene();
   EXPECT_EQ(*other->GetManifest(id), "manifest-bytes");
   ASSERT_TRUE(directory_->Announce(Peer(id, "a", {ImageId(1), ImageId(2)})).ok());
@@ -191,9 +182,8 @@ TEST_P(DirectoryTest, TwoTrackersOnOneStoreGiveTheSameAnswers) {
 // different owners give it to exactly one of them.
 TEST_P(DirectoryTest, ANameRacedByTwoOwnersHasExactlyOneWinner) {
   constexpr int kNames = 12;  // under the quota of 16 names per owner
-  Directory* other = store_.Open(Settings(), [this] { return now_; });
   std::array<std::array<absl::StatusCode, kNames>, 2> codes;
-  auto publish = [&](int side, Directory* tracker) {
+  RaceTwoTrackers([&](int side, Directory* tracker) {
     for (int k = 0; k < kNames; ++k) {
       codes[side][k] = tracker
                            ->Publish(absl::StrCat("name-", k), absl::StrCat("bytes-", k, "-", side),
@@ -201,11 +191,7 @@ TEST_P(DirectoryTest, ANameRacedByTwoOwnersHasExactlyOneWinner) {
                            .status()
                            .code();
     }
-  };
-  std::thread first(publish, 0, directory_);
-  std::thread second(publish, 1, other);
-  first.join();
-  second.join();
+  });
   for (int k = 0; k < kNames; ++k) {
     EXPECT_EQ((codes[0][k] == absl::StatusCode::kOk) + (codes[1][k] == absl::StatusCode::kOk), 1)
         << "name-" << k;
@@ -220,18 +206,13 @@ TEST_P(DirectoryTest, ANameRacedByTwoOwnersHasExactlyOneWinner) {
 // The live-peer bound holds when two trackers take the last slots at once.
 TEST_P(DirectoryTest, PeersPerSceneBoundHoldsUnderRacingTrackers) {
   const std::string id = PublishScene();
-  Directory* other = store_.Open(Settings(), [this] { return now_; });
   std::array<int, 2> accepted = {0, 0};
-  auto announce = [&](int side, Directory* tracker) {
+  RaceTwoTrackers([&](int side, Directory* tracker) {
     for (int k = 0; k < 10; ++k) {
       accepted[side] +=
           tracker->Announce(Peer(id, absl::StrCat("p", side, "-", k), {ImageId(1)})).ok();
     }
-  };
-  std::thread first(announce, 0, directory_);
-  std::thread second(announce, 1, other);
-  first.join();
-  second.join();
+  });
   EXPECT_EQ(accepted[0] + accepted[1], 3);
   EXPECT_EQ((*directory_->Locate(id, {ImageId(1)}))[ImageId(1)].size(), 3u);
 }
@@ -266,9 +247,7 @@ TEST(OpenDirectoryTest, BadStoresAreRefusedWithTheForms) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Stores, DirectoryTest,
-                         ::testing::Values(testing::Store::kMemory, testing::Store::kRedis),
-                         testing::StoreName);
+INSTANTIATE_TEST_SUITE_P(Stores, DirectoryTest, testing::AllStores(), testing::StoreName);
 
 }  // namespace
 }  // namespace ibr
