@@ -31,14 +31,23 @@ class TrackerServiceTest : public ::testing::Test {
     return settings;
   }
 
+  // One rpc, called as gRPC calls it, with a server context of its own.
+  template <typename Request, typename Response>
+  absl::StatusOr<Response> Call(grpc::Status (TrackerService::*rpc)(grpc::ServerContextBase*,
+                                                                    const Request*, Response*),
+                                const Request& request) {
+    Response response;
+    grpc::ServerContext context;
+    IBR_RETURN_IF_ERROR(FromGrpc((service_.*rpc)(&context, &request, &response)));
+    return response;
+  }
   absl::StatusOr<std::string> Publish(const v1::SceneManifest& manifest,
                                       const std::string& claimed = "") {
     v1::PublishSceneRequest request;
     *request.mutable_manifest() = manifest;
     request.set_scene_id(claimed);
-    v1::PublishSceneResponse response;
-    grpc::ServerContext context;
-    IBR_RETURN_IF_ERROR(FromGrpc(service_.PublishScene(&context, &request, &response)));
+    IBR_ASSIGN_OR_RETURN(const v1::PublishSceneResponse response,
+                         Call(&TrackerService::PublishScene, request));
     return response.scene_id();
   }
   std::string PublishTiny() {
@@ -47,10 +56,7 @@ class TrackerServiceTest : public ::testing::Test {
     return id.value_or("");
   }
   absl::StatusOr<v1::GetSceneResponse> GetScene(const v1::GetSceneRequest& request) {
-    v1::GetSceneResponse response;
-    grpc::ServerContext context;
-    IBR_RETURN_IF_ERROR(FromGrpc(service_.GetScene(&context, &request, &response)));
-    return response;
+    return Call(&TrackerService::GetScene, request);
   }
   absl::StatusOr<v1::AnnounceResponse> Announce(const std::string& scene_id,
                                                 const std::string& peer_id,
@@ -63,20 +69,14 @@ class TrackerServiceTest : public ::testing::Test {
     request.set_role(role);
     request.set_load(load);
     for (uint32_t id : held) request.add_held_image_ids(id);
-    v1::AnnounceResponse response;
-    grpc::ServerContext context;
-    IBR_RETURN_IF_ERROR(FromGrpc(service_.Announce(&context, &request, &response)));
-    return response;
+    return Call(&TrackerService::Announce, request);
   }
   absl::StatusOr<v1::LocateResponse> Locate(const std::string& scene_id,
                                             std::vector<uint32_t> ids) {
     v1::LocateRequest request;
     request.set_scene_id(scene_id);
     for (uint32_t id : ids) request.add_image_ids(id);
-    v1::LocateResponse response;
-    grpc::ServerContext context;
-    IBR_RETURN_IF_ERROR(FromGrpc(service_.Locate(&context, &request, &response)));
-    return response;
+    return Call(&TrackerService::Locate, request);
   }
   uint32_t ImageIdAt(int index) const { return manifest_.images[index].id.value(); }
 
@@ -188,22 +188,19 @@ TEST_F(TrackerServiceTest, LeaveDropsThePeerAtOnceAndListScenesCountsLivePeers) 
   ASSERT_TRUE(Announce(id, "a", {ImageIdAt(0)}).ok());
   ASSERT_TRUE(Announce(id, "b", {ImageIdAt(0)}).ok());
 
-  v1::ListScenesRequest list_request;
-  v1::ListScenesResponse list;
-  grpc::ServerContext list_context;
-  ASSERT_TRUE(service_.ListScenes(&list_context, &list_request, &list).ok());
-  ASSERT_EQ(list.scenes_size(), 1);
-  EXPECT_EQ(list.scenes(0).scene_id(), id);
-  EXPECT_EQ(list.scenes(0).name(), "tiny");
-  EXPECT_EQ(list.scenes(0).images(), 3u);
-  EXPECT_EQ(list.scenes(0).live_peers(), 2u);
+  const absl::StatusOr<v1::ListScenesResponse> list =
+      Call(&TrackerService::ListScenes, v1::ListScenesRequest());
+  ASSERT_TRUE(list.ok()) << list.status();
+  ASSERT_EQ(list->scenes_size(), 1);
+  EXPECT_EQ(list->scenes(0).scene_id(), id);
+  EXPECT_EQ(list->scenes(0).name(), "tiny");
+  EXPECT_EQ(list->scenes(0).images(), 3u);
+  EXPECT_EQ(list->scenes(0).live_peers(), 2u);
 
   v1::LeaveRequest leave;
   leave.set_scene_id(id);
   leave.set_peer_id("a");
-  v1::LeaveResponse left;
-  grpc::ServerContext leave_context;
-  ASSERT_TRUE(service_.Leave(&leave_context, &leave, &left).ok());
+  ASSERT_TRUE(Call(&TrackerService::Leave, leave).ok());
   const absl::StatusOr<v1::LocateResponse> located = Locate(id, {ImageIdAt(0)});
   ASSERT_TRUE(located.ok()) << located.status();
   ASSERT_EQ(located->locations(0).holders_size(), 1);
