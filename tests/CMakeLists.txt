@@ -14,9 +14,10 @@ endfunction()
 
 # What every test links: no image codec, so that the tracker's tests link no
 # OpenCV, as the tracker does not.
-add_library(ibr_test_support STATIC support/test_support.cc support/test_support.h)
+add_library(ibr_test_support STATIC support/test_support.cc support/test_support.h
+  support/ibr_commands.cc support/ibr_commands.h)
 target_link_libraries(ibr_test_support PUBLIC ibr_scene ibr_common GTest::gtest GTest::gmock
-  PRIVATE ibr_warnings)
+  PRIVATE ibr_warnings absl::strings)
 # A tiny scene written to disk, for the tests of layers that read images.
 add_library(ibr_tiny_scene STATIC support/tiny_scene.cc support/tiny_scene.h)
 target_link_libraries(ibr_tiny_scene PUBLIC ibr_test_support ibr_scene_io PRIVATE ibr_warnings)
@@ -66,8 +67,12 @@ ibr_test(viewer window_test ibr_scene_io ibr_common)
 add_dependencies(viewer_window_test ibr)
 set_tests_properties(viewer/window_test PROPERTIES TIMEOUT 180
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
-ibr_test(tools cli_test ibr_scene_io)
-add_dependencies(tools_cli_test ibr)
+# The `ibr` binary run as a user runs it: the command line, `ibr scene`,
+# `ibr render` and `ibr eval`, and each bench's --quick smoke test.
+foreach(name cli_test scene_commands_test render_command_test bench_commands_test)
+  ibr_test(tools ${name} ibr_scene_io)
+  add_dependencies(tools_${name} ibr)
+endforeach()
 # The charts' axes and drawing (tools/plot.cc is part of the `ibr` binary).
 ibr_test(tools plot_test ibr_common opencv_imgcodecs opencv_imgproc absl::str_format)
 target_sources(tools_plot_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/plot.cc)

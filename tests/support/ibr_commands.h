@@ -1,0 +1,31 @@
+// The `ibr` commands that tests run again and again, typed as a user types
+// them; each returns the command's exit status and output (RunCommand).
+#ifndef IBR_TESTS_SUPPORT_IBR_COMMANDS_H_
+#define IBR_TESTS_SUPPORT_IBR_COMMANDS_H_
+
+#include <filesystem>
+#include <string>
+
+#include "tests/support/test_support.h"
+
+namespace ibr::testing {
+
+// `ibr ARGS`, the binary under test (IbrBinary()).
+CommandResult RunIbr(const std::string& args);
+
+// `ibr scene synth --preset corridor` of `width` x `height` pixels with one
+// sample a pixel, into `out`: 16 references and 8 held-out targets
+// (out/targets/sparse, out/targets/images).
+CommandResult SynthCorridor(const std::filesystem::path& out, int width, int height);
+
+// `ibr scene import SOURCE --out OUT`, then `flags`.
+CommandResult ImportScene(const std::filesystem::path& source, const std::filesystem::path& out,
+                          const std::string& flags = "");
+
+// `ibr render` of a scene's held-out targets (scene/targets/sparse), scored
+// against their images (scene/targets/images), into `out`.
+CommandResult RenderTargets(const std::filesystem::path& scene, const std::filesystem::path& out);
+
+}  // namespace ibr::testing
+
+#endif  // IBR_TESTS_SUPPORT_IBR_COMMANDS_H_

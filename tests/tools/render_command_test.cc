@@ -1,0 +1,142 @@
+// `ibr render` and `ibr eval` through the real binary, on the synthetic
+// corridor: the views and their quality against the held-out images, a
+// recorded camera path as targets, depth maps warped where `ibr scene depth`
+// wrote them, and the paper table of every target.
+#include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_split.h"
+#include "common/fs.h"
+#include "scene/io/camera_path.h"
+#include "scene/io/colmap.h"
+#include "tests/support/ibr_commands.h"
+#include "tests/support/test_support.h"
+
+namespace ibr {
+namespace {
+
+namespace fs = std::filesystem;
+using ::ibr::testing::RenderTargets;
+using ::ibr::testing::RunIbr;
+using ::ibr::testing::SynthCorridor;
+using ::ibr::testing::TempDir;
+using ::testing::HasSubstr;
+
+TEST(RenderCommand, WritesViewsAndTheirQuality) {
+  TempDir dir;
+  const std::string scene = (dir / "corridor").string();
+  ASSERT_EQ(SynthCorridor(scene, 96, 72).exit_code, 0);
+  auto render = RenderTargets(scene, dir / "out");
+  ASSERT_EQ(render.exit_code, 0) << render.output;
+  auto csv = ReadFile(dir / "out" / "render.csv");
+  ASSERT_TRUE(csv.ok());
+  std::vector<std::string> lines = absl::StrSplit(*csv, '\n', absl::SkipEmpty());
+  ASSERT_EQ(lines.size(), 9u);  // header and 8 targets
+  EXPECT_EQ(lines[0], "name,method,ms,psnr,ssim,coverage");
+  EXPECT_THAT(*csv, HasSubstr("tgt_007.png,nearest,"));  // coincides with a reference
+  EXPECT_THAT(*csv, HasSubstr("tgt_000.png,epipolar,"));
+  EXPECT_TRUE(ReadFile(dir / "out" / "tgt_000.png").ok());
+  auto bad = RunIbr("render --scene " + scene + " --targets " + scene + "/targets/sparse --out " +
+                    (dir / "o2").string() + " --method nope");
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_THAT(bad.output, HasSubstr("unknown method 'nope'"));
+}
+
+// A camera path file, as `ibr view --record` writes it, is a set of targets
+// too: rendered with the scene's camera, named like the viewer's frames.
+TEST(RenderCommand, TakesARecordedPath) {
+  TempDir dir;
+  const std::string scene = (dir / "corridor").string();
+  ASSERT_EQ(SynthCorridor(scene, 64, 48).exit_code, 0);
+  auto targets = ReadColmapModel(dir / "corridor" / "targets" / "sparse");
+  ASSERT_TRUE(targets.ok()) << targets.status();
+  ASSERT_TRUE(WriteCameraPath(dir / "flown.txt", {targets->images[0].cam_from_world,
+                                                  targets->images[1].cam_from_world})
+                  .ok());
+  auto render = RunIbr("render --scene " + scene + " --targets " + (dir / "flown.txt").string() +
+                       " --out " + (dir / "out").string());
+  ASSERT_EQ(render.exit_code, 0) << render.output;
+  EXPECT_THAT(render.output, HasSubstr("wrote 2 views"));
+  auto csv = ReadFile(dir / "out" / "render.csv");
+  ASSERT_TRUE(csv.ok());
+  EXPECT_THAT(*csv, HasSubstr("\nframe-00000.png,"));
+  EXPECT_THAT(*csv, HasSubstr("\nframe-00001.png,"));
+  EXPECT_TRUE(ReadFile(dir / "out" / "frame-00001.png").ok());
+  ASSERT_TRUE(WriteFileAtomic(dir / "bad.txt", "1 0 0 0 0 0\n").ok());
+  auto bad = RunIbr("render --scene " + scene + " --targets " + (dir / "bad.txt").string() +
+                    " --out " + (dir / "bad").string());
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_THAT(bad.output, HasSubstr("bad.txt:1: expected 7 numbers"));
+}
+
+TEST(RenderCommand, WarpsTheMapsOfSceneDepthAndAMissingOneFallsBackToSearch) {
+  TempDir dir;
+  const std::string scene = (dir / "corridor").string();
+  ASSERT_EQ(SynthCorridor(scene, 96, 72).exit_code, 0);
+  auto depth = RunIbr("scene depth " + scene);
+  ASSERT_EQ(depth.exit_code, 0) << depth.output;
+  EXPECT_THAT(depth.output, HasSubstr("16 depth maps computed"));
+  auto again = RunIbr("scene depth " + scene);
+  EXPECT_THAT(again.output, HasSubstr("all 16 depth maps up to date"));
+  auto warped = RenderTargets(scene, dir / "warped");
+  ASSERT_EQ(warped.exit_code, 0) << warped.output;
+  auto csv = ReadFile(dir / "warped" / "render.csv");
+  ASSERT_TRUE(csv.ok());
+  EXPECT_THAT(*csv, HasSubstr("tgt_000.png,depth,"));
+  // One map corrupted on disk: its reference is used without it, with a warning.
+  ASSERT_TRUE(WriteFileAtomic(fs::path(scene) / "depth" / "3.png", "not a png").ok());
+  auto fallback = RenderTargets(scene, dir / "fallback");
+  ASSERT_EQ(fallback.exit_code, 0) << fallback.output;
+  EXPECT_THAT(fallback.output, HasSubstr("depth/3.png"));
+  EXPECT_THAT(fallback.output, HasSubstr("ref_002.png is used without it"));  // image id 3
+  auto info = RunIbr("scene info " + scene);
+  EXPECT_THAT(info.output, HasSubstr("depth maps: 16 listed, 15 present"));
+}
+
+TEST(EvalCommand, ScoresEveryTargetAndWritesThePaperTable) {
+  TempDir dir;
+  const std::string scene = (dir / "corridor").string();
+  ASSERT_EQ(SynthCorridor(scene, 64, 48).exit_code, 0);
+  const std::string out = (dir / "eval").string();
+  auto eval = RunIbr("eval " + scene + " --out " + out + " --save-images");
+  ASSERT_EQ(eval.exit_code, 0) << eval.output;
+  EXPECT_THAT(eval.output, HasSubstr("`ibr scene depth"));  // no maps: auto searches depth
+  auto csv = ReadFile(dir / "eval" / "eval.csv");
+  ASSERT_TRUE(csv.ok());
+  std::vector<std::string> lines = absl::StrSplit(*csv, '\n', absl::SkipEmpty());
+  ASSERT_EQ(lines.size(), 17u);  // header, then 8 targets for each of auto and nearest
+  EXPECT_EQ(lines[0], "scene,method,view,psnr,ssim,ms,psnr_covered,ssim_covered,coverage,used");
+  EXPECT_THAT(lines[1], ::testing::StartsWith("corridor,auto,tgt_000.png,"));
+  EXPECT_THAT(lines[9], ::testing::StartsWith("corridor,nearest,tgt_000.png,"));
+  for (size_t i = 1; i < lines.size(); ++i) {
+    std::vector<std::string> fields = absl::StrSplit(lines[i], ',');
+    ASSERT_EQ(fields.size(), 10u) << lines[i];
+    double psnr, ssim;
+    ASSERT_TRUE(absl::SimpleAtod(fields[3], &psnr) && absl::SimpleAtod(fields[4], &ssim));
+    EXPECT_GT(psnr, 5) << lines[i];
+    EXPECT_GT(ssim, 0) << lines[i];
+    EXPECT_LE(ssim, 1) << lines[i];
+  }
+  auto md = ReadFile(dir / "eval" / "eval.md");
+  ASSERT_TRUE(md.ok());
+  EXPECT_THAT(*md, HasSubstr("| auto | epipolar"));
+  EXPECT_THAT(*md, HasSubstr("| nearest | nearest | 8 |"));
+  EXPECT_THAT(*md, HasSubstr("PSNR over the whole image"));
+  EXPECT_TRUE(ReadFile(dir / "eval" / "nearest" / "tgt_003.png").ok());
+
+  auto twice = RunIbr("eval " + scene + " --method auto --method auto");
+  EXPECT_EQ(twice.exit_code, 1);
+  EXPECT_THAT(twice.output, HasSubstr("--method auto: given twice"));
+  auto bogus = RunIbr("eval " + scene + " --method nope");
+  EXPECT_THAT(bogus.output, HasSubstr("--method: unknown method 'nope'"));
+  fs::remove_all(fs::path(scene) / "targets");
+  auto none = RunIbr("eval " + scene + " --out " + out);
+  EXPECT_EQ(none.exit_code, 1);
+  EXPECT_THAT(none.output, HasSubstr("targets/sparse: no held-out targets"));
+}
+
+}  // namespace
+}  // namespace ibr
