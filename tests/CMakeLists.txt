@@ -124,8 +124,8 @@ add_test(NAME layering/layering_test
   COMMAND ${PROJECT_SOURCE_DIR}/tests/layering/layering_test.sh ${PROJECT_SOURCE_DIR}
           $<TARGET_FILE:ibrd> $<TARGET_FILE:layering_tracker_probe>)
 
-# Issue 14, attacks 1-4: identities over TLS (real tracker and peers with
-# certificates of one swarm CA) and tracker state that cannot be taken.
+# Attacks on the swarm's identities over TLS (a real tracker and peers with
+# certificates of one swarm CA) and on the tracker's state (`ctest -L security`).
 ibr_test(security tls_attacks_test ibr_peer ibr_tracker)
 add_dependencies(security_tls_attacks_test ibr)
 set_tests_properties(security/tls_attacks_test PROPERTIES LABELS security TIMEOUT 300)
@@ -134,8 +134,9 @@ set_tests_properties(security/tracker_state_test PROPERTIES LABELS security)
 ibr_test(security tls_identity_test ibr_common)
 set_tests_properties(security/tls_identity_test PROPERTIES LABELS security)
 
-# Issue 14's attacks on inputs and limits (5 to 8), each a test that the
-# attack fails now and the honest path still works (`ctest -L security`).
+# Attacks on inputs and limits (image bombs, path escapes, oversized requests,
+# damaged images, stale staging directories, a full disk): each test asserts
+# that the attack fails and the honest path still works.
 foreach(name image_bomb_test path_escape_test oversized_request_test truncated_image_test
              stale_staging_test full_disk_test)
   ibr_test(security ${name} ibr_peer ibr_tracker ibr_tiny_scene opencv_imgcodecs ZLIB::ZLIB)

@@ -1,7 +1,7 @@
-// Attack 8 (third item) of issue 14: `ibr scene shard` on a full disk said
-// "Input/output error". Now ENOSPC (and EDQUOT) is RESOURCE_EXHAUSTED, "no
-// space left on device", naming the path, and a failed write leaves nothing.
-// Tested on a tiny tmpfs (needs root and CAP_SYS_ADMIN; skipped without).
+// A full disk under `ibr scene shard` and the file layer, on a tmpfs of 16 KiB
+// (needs root and CAP_SYS_ADMIN; skipped without). What must hold: ENOSPC
+// (and EDQUOT) is RESOURCE_EXHAUSTED, "no space left on device", naming the
+// path, never a bare "Input/output error"; and a failed write leaves nothing.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <sys/mount.h>

@@ -1,10 +1,10 @@
-// Attack 5 of issue 14: a scene image whose PNG header claims 60000x60000
-// pixels (an 8.8 KB file, its SHA-256 recomputed into the manifest) made
-// `ibr view` and `ibr scene info` abort on an uncaught OpenCV error, and a
-// real 16384x16384 PNG cost 880 MB before its size was checked. Now the size
-// is read from the header and checked against the camera before any decode,
-// every decode returns a status, and the commands that show a scene leave the
-// image out with a warning while the honest images still load.
+// Image bombs: a scene image whose PNG header claims 60000x60000 pixels (a
+// file of a few KB, its SHA-256 recomputed into the manifest), and a real
+// 16384x16384 PNG. What must hold: the size is read from the header and
+// checked against the camera before any decode, so neither is decoded; every
+// decode returns a status instead of aborting on an OpenCV error; the
+// commands that show a scene leave the image out with a warning, and the
+// honest images still load.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <zlib.h>
@@ -113,7 +113,7 @@ TEST_F(ImageBombTest, APeerDoesNotServeIt) {
   EXPECT_EQ(store.Get(manifest_.images[kBomb].id), nullptr);
 }
 
-// A 16384x16384 PNG (the 880 MB decode of the issue): refused from its header
+// A 16384x16384 PNG (768 MiB of pixels once decoded): refused from its header
 // whatever the camera says, and no manifest may give a camera that size.
 TEST(ImageBomb, A16kImageIsRefusedBeforeItsDecode) {
   absl::StatusOr<std::string> png =

@@ -1,9 +1,10 @@
-// Attack 7 of issue 14: twelve Fetch requests carrying a 15 MB scene_id grew
-// the origin from 90 to 820 MB (and the tracker from 90 to 287 MB): every
-// server accepted 16 MiB requests. Now each service takes no more than its
-// largest honest request (a peer kilobytes, the tracker a manifest): a larger
+// Oversized requests, to make a server buffer and parse megabytes: a Fetch
+// carrying a 15 MB scene_id to a peer, and a request past the manifest limit
+// to the tracker, from a client that sends messages of any size to real
+// servers on 127.0.0.1. What must hold: each service takes no more than its
+// largest honest request (a peer kilobytes, the tracker a manifest); a larger
 // one fails with RESOURCE_EXHAUSTED before it is parsed, and honest requests
-// still work. Real servers on 127.0.0.1, a client that sends anything.
+// still work.
 #include <gmock/gmock.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
@@ -31,7 +32,7 @@ using ::ibr::testing::StatusIs;
 using ::ibr::testing::TempDir;
 using ::ibr::testing::WriteTinyScene;
 
-constexpr size_t kAttackBytes = 15'000'000;  // the issue's scene_id
+constexpr size_t kAttackBytes = 15'000'000;  // the scene_id of the attack
 
 // A channel that sends messages of any size: the attacker's client.
 std::shared_ptr<grpc::Channel> UnlimitedChannel(int port) {

@@ -1,8 +1,10 @@
-// Attack 6 of issue 14: `ibr scene import-colmap` with an image NAME of
-// `../../../x/payload.sh` wrote a file outside --out (and left it there when
-// it failed); an absolute NAME rewrote that path in place. Now every name from
-// a model or a manifest is checked before anything is read or written: the
-// error names the file, the record and the field, and nothing is written.
+// Path escapes: a COLMAP model whose image NAME is `../../../x/payload.sh`
+// (to write a file outside --out) or an absolute path (to rewrite that file
+// in place), given to `ibr scene import-colmap`, and manifest and dataset
+// names that escape, given to the writers and `ibr scene shard`. What must
+// hold: every name from a model or a manifest is checked before anything is
+// read or written; the error names the file, the record and the field; and
+// nothing is written, inside --out or outside.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 

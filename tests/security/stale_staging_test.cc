@@ -1,8 +1,9 @@
-// Attack 8 (second item) of issue 14: `kill -9` during `ibr scene synth` or an
-// import left `OUT.tmp-XXXXXX` directories that nothing cleaned. Now every
-// staging directory carries a marker with its writer's pid, and the next run
-// for the same OUT removes those whose writer is gone; a directory without
-// the marker, or of another OUT, or of a live writer, is never touched.
+// Stale staging directories: `kill -9` during `ibr scene synth` (or an
+// import) leaves its `OUT.tmp-XXXXXX` staging directory behind. What must
+// hold: every staging directory carries a marker with its writer's pid, and
+// the next run for the same OUT removes those whose writer is gone; a
+// directory without the marker, of another OUT, or of a live writer is never
+// touched.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <signal.h>

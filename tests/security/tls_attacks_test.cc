@@ -1,8 +1,11 @@
-// Attacks 1-4 of issue 14 against a swarm over mutual TLS: a tracker, an
-// origin and two shard peers as real `ibr` processes on loopback, each with
-// its own identity of one swarm CA; the attacker is this process with
-// certificates of its own (a peer's, an origin's, one of another CA). Each
-// test asserts the attack fails and an honest fetch still gets every image.
+// Attacks on the identities of a swarm over mutual TLS: a tracker, an origin
+// and two shard peers as real `ibr` processes on loopback, each with its own
+// identity of one swarm CA; the attacker is this process with certificates of
+// its own (a peer's, an origin's, one of another CA) or none. It impersonates
+// a peer, announces fake peers, leaves for others or claims the origin's
+// role, and takes a scene's name or fills the tracker's table. Each test
+// asserts that the attack fails and that an honest fetch still gets every
+// image.
 #include <glog/logging.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -236,7 +239,7 @@ class TlsAttacksTest : public ::testing::Test {
 TempDir* TlsAttacksTest::dir_ = nullptr;
 SceneManifest* TlsAttacksTest::manifest_ = nullptr;
 
-// Attack 1: announce an existing peer_id with another address.
+// Impersonation: announcing an existing peer_id with another address.
 TEST_F(TlsAttacksTest, AnnouncingAnotherPeersIdIsRefused) {
   BlackHole hole;
   // A swarm member naming another peer's id.
@@ -261,8 +264,8 @@ TEST_F(TlsAttacksTest, AnnouncingAnotherPeersIdIsRefused) {
   ExpectHonestFetchSucceeds();
 }
 
-// Attack 2: fake peers pointing at a black hole, or at another peer's port;
-// Replicate asked by anyone.
+// Fake peers pointing at a black hole, or at another peer's port; Replicate
+// asked by anyone.
 TEST_F(TlsAttacksTest, FakePeersAreRefusedOrFailTheirHandshake) {
   BlackHole hole;
   auto mallory = TrackerAs(As("mallory"));
@@ -308,7 +311,7 @@ TEST_F(TlsAttacksTest, FakePeersAreRefusedOrFailTheirHandshake) {
   ExpectHonestFetchSucceeds();
 }
 
-// Attack 3: Leave for another peer's id; claiming ROLE_ORIGIN.
+// Leave for another peer's id; claiming ROLE_ORIGIN.
 TEST_F(TlsAttacksTest, LeavingForAnotherPeerOrClaimingTheOriginRoleIsRefused) {
   auto mallory = TrackerAs(As("mallory"));
   auto anonymous = TrackerAs(Anonymous());
@@ -326,7 +329,7 @@ TEST_F(TlsAttacksTest, LeavingForAnotherPeerOrClaimingTheOriginRoleIsRefused) {
   ExpectHonestFetchSucceeds();
 }
 
-// Attack 4: publishing under someone else's scene name; filling the table.
+// Publishing under someone else's scene name; filling the table.
 TEST_F(TlsAttacksTest, PublishingUnderAnotherOwnersNameOrFillingTheTableIsRefused) {
   SceneManifest forged = manifest();
   forged.images[0].sha256 = std::string(64, '0');  // same name, another manifest

@@ -1,7 +1,9 @@
-// Tracker state that cannot be taken (issue 14, attack 4 and its bounds): a
-// scene name belongs to its first publisher, publishers have a quota, scenes
-// with no live peer expire, announces are rate-limited per identity. The
-// Directory with a fake clock: no sleeps.
+// Attacks on the tracker's state, through the Directory on each store with a
+// fake clock (no sleeps): taking over another publisher's scene name, filling
+// the scene table, keeping junk scenes alive, flooding announces. What must
+// hold: a name belongs to its first publisher, each publisher has a quota of
+// scenes, a scene with no live peer expires, announces are rate-limited per
+// identity, and each bound holds across trackers racing on one store.
 #include <glog/logging.h>
 #include <gtest/gtest.h>
 

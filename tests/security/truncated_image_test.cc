@@ -1,9 +1,10 @@
-// Attack 8 (first item) of issue 14: `ibr peer` served a truncated PNG whose
-// SHA-256 (and byte size) had been fixed up in the manifest: it checked only
-// hash and size. Now a peer checks the structure of what it loads, once at
-// start and without an image codec (ibrd links none): PNG chunks, CRCs, the
-// image data inflating to its size, IEND last; JPEG segments and EOI. The
-// damaged file is refused naming it; an honest scene is served whole.
+// Damaged images behind a fixed-up manifest: a truncated PNG, and other
+// structural damage, whose SHA-256 and byte size were rewritten into the
+// manifest so that hash and size match. What must hold: a peer checks the
+// structure of what it loads, once at start and without an image codec
+// (ibrd links none): PNG chunks, CRCs, the image data inflating to its size,
+// IEND last; JPEG segments and EOI. The damaged file is refused naming it;
+// an honest scene is served whole.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <zlib.h>
