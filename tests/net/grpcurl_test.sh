@@ -3,7 +3,7 @@
 # tracker and origin peer (the `ibr` binary) on loopback, queried through server
 # reflection only (no .proto files), checking list, describe, health, the
 # Tracker calls and a Fetch whose chunks decode to the image file's bytes (and
-# one of a depth map to the depth file's). Over mutual TLS, as the README shows:
+# one of a depth map to the depth file's). Over mutual TLS, as a user sets it up:
 # a swarm CA, the servers' identities and grpcurl's (a viewer's), and
 # `grpcurl -cacert -cert -key`; a plaintext call is refused.
 #

@@ -1,7 +1,7 @@
 // The P2P service end to end: a tracker, an origin and peers as real `ibr`
 // processes on loopback, and the fetcher in this process, with faults; over
-// mutual TLS, each process with its identity of one swarm CA (README, "Trust
-// model"); this process is the peer "tester".
+// mutual TLS, each process with its identity of one swarm CA; this process is
+// the peer "tester".
 #include <glog/logging.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -188,7 +188,7 @@ class SwarmTest : public ::testing::Test {
     return nullptr;
   }
 
-  // The run's report, as the issue asks: requests, retries and bytes per source.
+  // The run's report: requests, retries and bytes per source.
   static void Report(const std::string& what, const FetcherStats& stats) {
     std::string line = absl::StrCat(what, ": ", stats.requests, " requests, ", stats.retries,
                                     " retries, ", stats.bytes, " bytes;");

@@ -359,7 +359,8 @@ class ClosedPort {
 
 // The tracker of GrpcFetcherWithoutHolders, one honest peer holding the whole
 // scene, and fake holders announced for every image: black holes and closed
-// ports (the attack: 10 fakes made a fetch fail 2 of 16).
+// ports, more of them than the fetcher's attempts per image, so that a fetch
+// that tried holders blindly would give up on some images.
 class GrpcFetcherAmongFakeHolders : public GrpcFetcherWithoutHolders {
  protected:
   static constexpr int kImages = 8;

@@ -42,17 +42,17 @@ TEST(Demo, RendersTheWalkWithTheIdealSetAndStopsEverythingCleanly) {
   auto summary = ReadFile(out / "summary.json");
   ASSERT_TRUE(summary.ok());
   EXPECT_EQ(JsonNumber(*summary, "frames"), 40);
-  // How soon the ideal set arrives depends on the machine's load (0.8 to 1.0
-  // measured; the README's figure is from a quiet run): this asserts that the
-  // buffer manager works, which leaves most frames without their set if not.
+  // How soon the ideal set arrives depends on the machine's load: this bound
+  // asserts that the buffer manager works, which leaves most frames without
+  // their set if not.
   EXPECT_GE(JsonNumber(*summary, "ideal_share"), 0.6) << *summary;
   EXPECT_EQ(JsonNumber(*summary, "failed"), 0);
   EXPECT_GT(fs::file_size(out / "demo.mp4"), 1000u);
   // Frames as PNGs only when asked for (--save-frames).
   EXPECT_FALSE(fs::exists(out / "frames"));
-  // The quality against the ray-cast ground truth, beside the timing figures.
-  // The README's demo section has 26.7 dB and 0.894 at 320 px, 120 frames; the
-  // bounds leave room for a loaded machine (late references, black frames).
+  // The quality against the ray-cast ground truth, beside the timing figures;
+  // the bounds are far below a quiet machine's, leaving room for a loaded one
+  // (late references, black frames) but not for a broken renderer.
   EXPECT_GT(JsonNumber(*summary, "psnr_mean"), 15) << *summary;
   EXPECT_GT(JsonNumber(*summary, "ssim_mean"), 0.3) << *summary;
   EXPECT_LE(JsonNumber(*summary, "ssim_mean"), 1) << *summary;
