@@ -85,7 +85,7 @@ BufferServiceOptions Options() {
 // Rendering, viewpoint updates and fetches with failures all at once: the
 // renderer always gets a consistent texture set, and once the viewer stops
 // (and the network heals) the ideal set arrives.
-TEST(BufferService, StressRenderManageAndFetchInParallel) {
+TEST(BufferService, TextureSetsStayConsistentUnderParallelRenderingAndFailingFetches) {
   ThreadedFetcher fetcher(0.2);
   auto service = BufferService::Create(Options(), &fetcher);
   ASSERT_TRUE(service.ok()) << service.status();

@@ -81,7 +81,7 @@ TEST(SimulationPath, StaysBehindTheLine) {
   }
 }
 
-TEST(RunSimulation, RejectsBadCases) {
+TEST(RunSimulation, RefusesAFailureRateOfOneAndAnUnknownPolicy) {
   SimulationCase c;
   c.failure_rate = 1.0;
   EXPECT_THAT(RunSimulation(c).status(),
