@@ -17,12 +17,11 @@
 set -euo pipefail
 
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
-compose_file="$root/deploy/docker-compose.yml"
+smoke_name=compose_smoke
+# shellcheck source=tests/deploy/smoke_lib.sh
+source "$root/tests/deploy/smoke_lib.sh"
 
-if ! timeout 20 docker info >/dev/null 2>&1; then
-  echo "compose_smoke: docker is not usable here: skipped"
-  exit 77
-fi
+skip_unless_docker
 if timeout 20 docker compose version >/dev/null 2>&1; then
   compose_cmd=(docker compose)
 elif command -v docker-compose >/dev/null 2>&1; then
@@ -38,7 +37,7 @@ work=$(mktemp -d -p "${TMPDIR:-/tmp}" ibr-compose-smoke.XXXXXX)
 export IBR_TRACKER_PORT="" IBR_ORIGIN_PORT=""
 export IBR_USER="$(id -u):$(id -g)"
 export IBR_OUT="$work/unused"
-compose=("${compose_cmd[@]}" -p "$project" -f "$compose_file")
+compose=("${compose_cmd[@]}" -p "$project" -f "$root/deploy/docker-compose.yml")
 
 cleanup() {
   local rc=$?
@@ -49,21 +48,10 @@ cleanup() {
   fi
   timeout 120 "${compose[@]}" down -v --remove-orphans \
     >/dev/null 2>&1 || echo "compose_smoke: warning: down -v failed for project $project" >&2
-  if [ "${IBR_SMOKE_KEEP:-0}" = 1 ]; then
-    echo "compose_smoke: outputs kept in $work"
-  else
-    rm -rf "$work"
-  fi
-  exit "$rc"
+  finish_cleanup "$rc"
 }
-trap cleanup EXIT
-trap 'exit 130' INT
-trap 'exit 143' TERM
-
-smoke_name=compose_smoke
-smoke_budget_s=${IBR_SMOKE_BUDGET_S:-2150}
-# shellcheck source=tests/deploy/smoke_lib.sh
-source "$root/tests/deploy/smoke_lib.sh"
+on_exit cleanup
+start_budget "${IBR_SMOKE_BUDGET_S:-2150}"
 
 phase "base image"
 timeout "$(bound 600)" "$root/deploy/build-base-image.sh"
@@ -112,9 +100,10 @@ phase_end
 
 phase "wait healthy"
 services=(tracker origin peer0 peer1 peer2)
-deadline=$(( $(date +%s) + 120 ))
-while :; do
-  pending=()
+# check_services: each service's container in `pending` until healthy; fails on
+# one that is unhealthy, has exited or is missing.
+check_services() {
+  local s id status
   for s in "${services[@]}"; do
     id=$(timeout "$(bound 30)" "${compose[@]}" ps -q "$s")
     status=$(docker inspect -f '{{if .State.Health}}{{.State.Health.Status}}{{else}}{{.State.Status}}{{end}}' "$id" 2>/dev/null || echo missing)
@@ -124,13 +113,8 @@ while :; do
     fi
     [ "$status" = healthy ] || pending+=("$s:$status")
   done
-  [ ${#pending[@]} -eq 0 ] && break
-  if [ "$(date +%s)" -ge "$deadline" ]; then
-    echo "compose_smoke: not healthy after 120 s: ${pending[*]}" >&2
-    exit 1
-  fi
-  sleep 1
-done
+}
+wait_healthy 120 1 check_services
 phase_end
 
 # The published tracker port answers grpc.health.v1 from the host side too.
