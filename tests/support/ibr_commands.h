@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <string>
 
+#include "absl/status/statusor.h"
 #include "tests/support/test_support.h"
 
 namespace ibr::testing {
@@ -25,6 +26,18 @@ CommandResult ImportScene(const std::filesystem::path& source, const std::filesy
 // `ibr render` of a scene's held-out targets (scene/targets/sparse), scored
 // against their images (scene/targets/images), into `out`.
 CommandResult RenderTargets(const std::filesystem::path& scene, const std::filesystem::path& out);
+
+// ImportScene(source, out, flags), then RenderTargets(out, render): what the
+// import printed and the render.csv the render wrote, or an error with the
+// output of the command that failed.
+struct ImportedAndRendered {
+  std::string import_output;
+  std::string render_csv;
+};
+absl::StatusOr<ImportedAndRendered> ImportAndRenderTargets(const std::filesystem::path& source,
+                                                           const std::filesystem::path& out,
+                                                           const std::filesystem::path& render,
+                                                           const std::string& flags);
 
 }  // namespace ibr::testing
 

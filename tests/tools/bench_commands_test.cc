@@ -1,12 +1,14 @@
 // The smoke tests of `ibr bench ...` through the real binary, each in its
 // --quick form: the run succeeds and its report (CSV, Markdown, charts) exists
-// and is well formed; what a figure must reach is each bench's own target.
+// and is well formed. The figures are not checked against targets here.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <string>
 #include <vector>
 
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "common/fs.h"
@@ -23,24 +25,33 @@ using ::ibr::testing::RunIbr;
 using ::ibr::testing::TempDir;
 using ::testing::HasSubstr;
 
-// `ibr bench NAME --quick --out DIR`.
-CommandResult RunQuickBench(const std::string& name, const TempDir& dir) {
-  return RunIbr("bench " + name + " --quick --out " + dir.path().string());
-}
-
 // Whether `path` is a file that starts with the PNG signature.
 bool IsPng(const fs::path& path) {
   const auto bytes = ReadFile(path);
   return bytes.ok() && bytes->starts_with("\x89PNG");
 }
 
+// Each test runs one bench into a directory of its own and reads its report.
+class BenchCommandsTest : public ::testing::Test {
+ protected:
+  // `ibr bench NAME --quick --out DIR`, then the text of the report's `file`;
+  // an error with the command's output where it failed.
+  absl::StatusOr<std::string> RunQuick(const std::string& name, const std::string& file) {
+    const CommandResult bench = RunIbr("bench " + name + " --quick --out " + dir_.path().string());
+    if (bench.exit_code != 0) {
+      return absl::InternalError(
+          absl::StrCat("ibr bench ", name, " exited ", bench.exit_code, ": ", bench.output));
+    }
+    return ReadFile(dir_ / file);
+  }
+
+  TempDir dir_;
+};
+
 // The smoke test of `ibr bench cache`: its outputs exist and are well formed.
-TEST(BenchCommands, CacheQuickWritesItsReport) {
-  TempDir dir;
-  auto bench = RunQuickBench("cache", dir);
-  ASSERT_EQ(bench.exit_code, 0) << bench.output;
-  auto csv = ReadFile(dir / "requests.csv");
-  ASSERT_TRUE(csv.ok());
+TEST_F(BenchCommandsTest, CacheQuickWritesItsReport) {
+  const absl::StatusOr<std::string> csv = RunQuick("cache", "requests.csv");
+  ASSERT_TRUE(csv.ok()) << csv.status();
   std::vector<std::string> lines = absl::StrSplit(*csv, '\n', absl::SkipEmpty());
   ASSERT_GT(lines.size(), 10u);
   EXPECT_EQ(lines[0],
@@ -52,20 +63,17 @@ TEST(BenchCommands, CacheQuickWritesItsReport) {
   for (const char* movement : {",walk,", ",translate2d,", ",rotate,", ",random,", ",jump,"}) {
     EXPECT_THAT(*csv, HasSubstr(movement));
   }
-  auto tables = ReadFile(dir / "tables.md");
+  auto tables = ReadFile(dir_ / "tables.md");
   ASSERT_TRUE(tables.ok());
   EXPECT_THAT(*tables, HasSubstr("## Targets"));
   EXPECT_THAT(*tables, HasSubstr("Table 3.1"));
-  for (const char* png : {"failures.png", "movements.png"}) EXPECT_TRUE(IsPng(dir / png)) << png;
+  for (const char* png : {"failures.png", "movements.png"}) EXPECT_TRUE(IsPng(dir_ / png)) << png;
 }
 
 // The smoke test of `ibr bench render`: its outputs exist and are well formed.
-TEST(BenchCommands, RenderQuickWritesItsReport) {
-  TempDir dir;
-  auto bench = RunQuickBench("render", dir);
-  ASSERT_EQ(bench.exit_code, 0) << bench.output;
-  auto csv = ReadFile(dir / "results.csv");
-  ASSERT_TRUE(csv.ok());
+TEST_F(BenchCommandsTest, RenderQuickWritesItsReport) {
+  const absl::StatusOr<std::string> csv = RunQuick("render", "results.csv");
+  ASSERT_TRUE(csv.ok()) << csv.status();
   std::vector<std::string> lines = absl::StrSplit(*csv, '\n', absl::SkipEmpty());
   EXPECT_EQ(lines[0], "scene,method,params,ms,psnr,ssim,coverage");
   for (const char* method :
@@ -77,21 +85,18 @@ TEST(BenchCommands, RenderQuickWritesItsReport) {
   for (size_t i = 1; i < lines.size(); ++i) {
     EXPECT_EQ(std::count(lines[i].begin(), lines[i].end(), ','), 6) << lines[i];
   }
-  auto summary = ReadFile(dir / "summary.md");
+  auto summary = ReadFile(dir_ / "summary.md");
   ASSERT_TRUE(summary.ok());
   EXPECT_THAT(*summary, HasSubstr("## rotation"));
   EXPECT_THAT(*summary, HasSubstr("oracle (the floor)"));
-  EXPECT_TRUE(IsPng(dir / "pareto.png"));
+  EXPECT_TRUE(IsPng(dir_ / "pareto.png"));
 }
 
 // The smoke test of `ibr bench soak`: the swarm under kills, drops and a
 // corrupting peer for 20 s; what was delivered is intact and nothing crashed.
-TEST(BenchCommands, SoakQuickDeliversOnlyIntactFilesAndWritesItsReport) {
-  TempDir dir;
-  auto bench = RunQuickBench("soak", dir);
-  ASSERT_EQ(bench.exit_code, 0) << bench.output;
-  auto json = ReadFile(dir / "summary.json");
-  ASSERT_TRUE(json.ok());
+TEST_F(BenchCommandsTest, SoakQuickDeliversOnlyIntactFilesAndWritesItsReport) {
+  const absl::StatusOr<std::string> json = RunQuick("soak", "summary.json");
+  ASSERT_TRUE(json.ok()) << json.status();
   for (const char* field : {"\"corrupt_delivered\": 0,", "\"crashes\": 0,"}) {
     EXPECT_THAT(*json, HasSubstr(field)) << *json;
   }
@@ -101,7 +106,7 @@ TEST(BenchCommands, SoakQuickDeliversOnlyIntactFilesAndWritesItsReport) {
   for (const char* process : {"tracker", "origin", "peer-0", "bench (fetchers)"}) {
     EXPECT_THAT(*json, HasSubstr(absl::StrCat("{\"process\": \"", process, "\", \"start\": ")));
   }
-  auto rss = ReadFile(dir / "rss.csv");
+  auto rss = ReadFile(dir_ / "rss.csv");
   ASSERT_TRUE(rss.ok());
   std::vector<std::string> lines = absl::StrSplit(*rss, '\n', absl::SkipEmpty());
   ASSERT_GT(lines.size(), 4u * 20);  // 4 processes sampled every 250 ms for 20 s
@@ -109,35 +114,31 @@ TEST(BenchCommands, SoakQuickDeliversOnlyIntactFilesAndWritesItsReport) {
   for (size_t i = 1; i < lines.size(); ++i) {
     EXPECT_THAT(lines[i], ::testing::MatchesRegex("[0-9.]+,[a-z0-9 ()-]+,[1-9][0-9]*")) << i;
   }
-  auto summary = ReadFile(dir / "summary.md");
+  auto summary = ReadFile(dir_ / "summary.md");
   ASSERT_TRUE(summary.ok());
   EXPECT_THAT(*summary, HasSubstr("0 corrupt images delivered: met; 0 crashes: met"));
-  EXPECT_TRUE(fs::exists(dir / "logs" / "tracker.log"));
-  EXPECT_FALSE(fs::exists(dir / "work")) << "the scene and identities are removed";
+  EXPECT_TRUE(fs::exists(dir_ / "logs" / "tracker.log"));
+  EXPECT_FALSE(fs::exists(dir_ / "work")) << "the scene and identities are removed";
 }
 
-TEST(BenchCommands, SoakRefusesADurationOutOfRangeAndWritesNothing) {
-  TempDir dir;
+TEST_F(BenchCommandsTest, SoakRefusesADurationOutOfRangeAndWritesNothing) {
   for (const char* minutes : {"0", "-1", "2000"}) {
     auto bad =
-        RunIbr(absl::StrCat("bench soak --minutes ", minutes, " --out ", (dir / "soak").string()));
+        RunIbr(absl::StrCat("bench soak --minutes ", minutes, " --out ", (dir_ / "soak").string()));
     EXPECT_EQ(bad.exit_code, 1) << bad.output;
     EXPECT_THAT(bad.output, HasSubstr("--minutes must be in (0, 1440]")) << minutes;
   }
-  EXPECT_TRUE(fs::is_empty(dir.path()));
+  EXPECT_TRUE(fs::is_empty(dir_.path()));
 }
 
 // The smoke test of `ibr bench tracker`: ghz against a real tracker.
-TEST(BenchCommands, TrackerQuickWritesItsReport) {
+TEST_F(BenchCommandsTest, TrackerQuickWritesItsReport) {
   if (RunCommand("command -v ghz || test -x /usr/local/bin/ghz || test -x $HOME/go/bin/ghz")
           .exit_code != 0) {
     GTEST_SKIP() << "ghz is not installed (tools/install-ghz.sh; `make test` runs it)";
   }
-  TempDir dir;
-  auto bench = RunQuickBench("tracker", dir);
-  ASSERT_EQ(bench.exit_code, 0) << bench.output;
-  auto csv = ReadFile(dir / "tracker.csv");
-  ASSERT_TRUE(csv.ok());
+  const absl::StatusOr<std::string> csv = RunQuick("tracker", "tracker.csv");
+  ASSERT_TRUE(csv.ok()) << csv.status();
   std::vector<std::string> lines = absl::StrSplit(*csv, '\n', absl::SkipEmpty());
   ASSERT_GE(lines.size(), 3u) << *csv;
   EXPECT_EQ(lines[0],
@@ -151,7 +152,7 @@ TEST(BenchCommands, TrackerQuickWritesItsReport) {
     EXPECT_THAT(lines[3], ::testing::StartsWith("redis,1,Announce,50,"));
     EXPECT_THAT(lines[6], ::testing::StartsWith("redis,2,Locate,50,"));
     // The viewer through the loss of one of two trackers: it went on at the second.
-    auto failover = ReadFile(dir / "failover.csv");
+    auto failover = ReadFile(dir_ / "failover.csv");
     ASSERT_TRUE(failover.ok()) << failover.status();
     EXPECT_THAT(*failover,
                 ::testing::MatchesRegex("frames,kill_at_s,steady_ideal_share,failover_ideal_share,"
@@ -165,19 +166,16 @@ TEST(BenchCommands, TrackerQuickWritesItsReport) {
     EXPECT_GT(std::stod(fields[9]), 0) << "no ghz CPU measured: " << lines[i];
     EXPECT_LE(std::stod(fields[5]), std::stod(fields[6])) << "p50 above p99: " << lines[i];
   }
-  EXPECT_TRUE(IsPng(dir / "tracker.png"));
-  auto summary = ReadFile(dir / "summary.md");
+  EXPECT_TRUE(IsPng(dir_ / "tracker.png"));
+  auto summary = ReadFile(dir_ / "summary.md");
   ASSERT_TRUE(summary.ok());
   EXPECT_THAT(*summary, HasSubstr("its rates are not measurements"));
 }
 
 // The smoke test of `ibr bench transport`: a real peer and nginx on loopback.
-TEST(BenchCommands, TransportQuickWritesItsReport) {
-  TempDir dir;
-  auto bench = RunQuickBench("transport", dir);
-  ASSERT_EQ(bench.exit_code, 0) << bench.output;
-  auto transport = ReadFile(dir / "transport.csv");
-  ASSERT_TRUE(transport.ok());
+TEST_F(BenchCommandsTest, TransportQuickWritesItsReport) {
+  const absl::StatusOr<std::string> transport = RunQuick("transport", "transport.csv");
+  ASSERT_TRUE(transport.ok()) << transport.status();
   std::vector<std::string> lines = absl::StrSplit(*transport, '\n', absl::SkipEmpty());
   ASSERT_EQ(lines.size(), 7u) << *transport;
   EXPECT_EQ(lines[0], "system,parallel,mb_per_s,first_image_ms");
@@ -189,16 +187,16 @@ TEST(BenchCommands, TransportQuickWritesItsReport) {
     ASSERT_EQ(fields.size(), 4u) << lines[i];
     EXPECT_GT(std::stod(fields[2]), 0) << lines[i];
   }
-  auto swarm = ReadFile(dir / "swarm.csv");
+  auto swarm = ReadFile(dir_ / "swarm.csv");
   ASSERT_TRUE(swarm.ok());
   EXPECT_THAT(*swarm,
               ::testing::MatchesRegex("sources,fetchers,origin_share\n5,8,[01]\\.[0-9]+\n"));
   // Whole-scene fetches without and with 10 fake holders: every image delivered.
-  auto fakes = ReadFile(dir / "fakes.csv");
+  auto fakes = ReadFile(dir_ / "fakes.csv");
   ASSERT_TRUE(fakes.ok());
   EXPECT_THAT(*fakes, ::testing::MatchesRegex(
                           "fakes,runs,median_s,failed_images\n0,1,[0-9.]+,0\n10,1,[0-9.]+,0\n"));
-  auto summary = ReadFile(dir / "summary.md");
+  auto summary = ReadFile(dir_ / "summary.md");
   ASSERT_TRUE(summary.ok());
   EXPECT_THAT(*summary, HasSubstr("Target, ibr at least 60% of nginx at 4 parallel"));
 }

@@ -25,8 +25,8 @@ namespace ibr {
 namespace {
 
 namespace fs = std::filesystem;
+using ::ibr::testing::ImportAndRenderTargets;
 using ::ibr::testing::ImportScene;
-using ::ibr::testing::RenderTargets;
 using ::ibr::testing::RunIbr;
 using ::ibr::testing::SynthCorridor;
 using ::ibr::testing::TempDir;
@@ -151,15 +151,11 @@ TEST(SceneCommands, ImportsAnLlffFolderWithTheStandardSplit) {
   const absl::Status written = WriteLlffFolder(dir / "corridor", dir / "llff");
   ASSERT_TRUE(written.ok()) << written;
 
-  const fs::path out = dir / "imported";
-  auto import = ImportScene(dir / "llff", out, "--split standard");
-  ASSERT_EQ(import.exit_code, 0) << import.output;
-  EXPECT_THAT(import.output, HasSubstr("14 references, 2 targets from the LLFF scene"));
-  auto render = RenderTargets(out, dir / "render");
-  ASSERT_EQ(render.exit_code, 0) << render.output;
-  auto csv = ReadFile(dir / "render" / "render.csv");
-  ASSERT_TRUE(csv.ok());
-  EXPECT_THAT(*csv, HasSubstr("ref_008.png,"));
+  const auto imported =
+      ImportAndRenderTargets(dir / "llff", dir / "imported", dir / "render", "--split standard");
+  ASSERT_TRUE(imported.ok()) << imported.status();
+  EXPECT_THAT(imported->import_output, HasSubstr("14 references, 2 targets from the LLFF scene"));
+  EXPECT_THAT(imported->render_csv, HasSubstr("ref_008.png,"));
 
   auto depth = ImportScene(dir / "llff", dir / "again", "--depth-range 1,2");
   EXPECT_EQ(depth.exit_code, 1);
@@ -187,14 +183,12 @@ TEST(SceneCommands, ImportsANerfFolderWithTheStandardSplit) {
   auto no_depth = ImportScene(dir / "nerf", out, "--split standard");
   EXPECT_EQ(no_depth.exit_code, 1);
   EXPECT_THAT(no_depth.output, HasSubstr("(on the command line: --depth-range NEAR,FAR)"));
-  auto import = ImportScene(dir / "nerf", out, "--split standard --depth-range 0.5,30");
-  ASSERT_EQ(import.exit_code, 0) << import.output;
-  EXPECT_THAT(import.output, HasSubstr("16 references, 8 targets from the NeRF scene"));
-  auto render = RenderTargets(out, dir / "render");
-  ASSERT_EQ(render.exit_code, 0) << render.output;
-  auto csv = ReadFile(dir / "render" / "render.csv");
-  ASSERT_TRUE(csv.ok());
-  EXPECT_THAT(*csv, HasSubstr("test/tgt_007.png,nearest,"));  // coincides with a reference
+  const auto imported = ImportAndRenderTargets(dir / "nerf", out, dir / "render",
+                                               "--split standard --depth-range 0.5,30");
+  ASSERT_TRUE(imported.ok()) << imported.status();
+  EXPECT_THAT(imported->import_output, HasSubstr("16 references, 8 targets from the NeRF scene"));
+  // tgt_007 coincides with a reference.
+  EXPECT_THAT(imported->render_csv, HasSubstr("test/tgt_007.png,nearest,"));
   // The second command of the protocol: the paper table of the held-out views.
   auto eval = RunIbr("eval " + out.string() + " --method nearest --limit 2 --out " +
                      (dir / "eval").string());
