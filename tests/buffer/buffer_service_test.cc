@@ -2,12 +2,12 @@
 // Run under ThreadSanitizer by `make test` (build-tsan/).
 #include "buffer/buffer_service.h"
 
+#include <glog/logging.h>
+#include <gtest/gtest.h>
+
 #include <atomic>
 #include <map>
 #include <random>
-
-#include <glog/logging.h>
-#include <gtest/gtest.h>
 
 #include "buffer/cache_simulation.h"
 

@@ -1,11 +1,11 @@
 #include "peer/image_store.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <memory>
 #include <string>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "common/fs.h"
 #include "common/sha256.h"

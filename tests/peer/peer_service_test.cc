@@ -3,13 +3,13 @@
 // errors and injected faults included.
 #include "peer/peer_service.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <memory>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "common/status.h"
 #include "ibr/v1/peer.grpc.pb.h"
@@ -60,8 +60,7 @@ class PeerServiceTest : public ::testing::Test {
   }
 
   Fetched Fetch(const std::string& scene_id, uint32_t image, uint64_t offset,
-                absl::Duration deadline = absl::Seconds(10),
-                v1::Asset asset = v1::ASSET_IMAGE) {
+                absl::Duration deadline = absl::Seconds(10), v1::Asset asset = v1::ASSET_IMAGE) {
     v1::FetchRequest request;
     request.set_scene_id(scene_id);
     request.set_image_id(image);
@@ -150,8 +149,7 @@ TEST_F(PeerServiceTest, FetchServesADepthMapAsItsOwnAsset) {
   store_ = *std::move(store);
   Start();
   const uint32_t id = manifest_.images[0].id.value();
-  const Fetched depth =
-      Fetch(store_->scene_id(), id, 0, absl::Seconds(10), v1::ASSET_DEPTH);
+  const Fetched depth = Fetch(store_->scene_id(), id, 0, absl::Seconds(10), v1::ASSET_DEPTH);
   ASSERT_TRUE(depth.status.ok()) << depth.status;
   EXPECT_EQ(depth.bytes, *store_->GetDepth(ImageId(id)));
   EXPECT_NE(depth.bytes, *store_->Get(ImageId(id)));
@@ -159,8 +157,7 @@ TEST_F(PeerServiceTest, FetchServesADepthMapAsItsOwnAsset) {
                     v1::ASSET_DEPTH)
                   .status,
               StatusIs(absl::StatusCode::kNotFound, "does not hold the depth map of image 3"));
-  EXPECT_THAT(Fetch(store_->scene_id(), id, 0, absl::Seconds(10), static_cast<v1::Asset>(7))
-                  .status,
+  EXPECT_THAT(Fetch(store_->scene_id(), id, 0, absl::Seconds(10), static_cast<v1::Asset>(7)).status,
               StatusIs(absl::StatusCode::kInvalidArgument, "asset 7"));
   auto holdings = Holdings(store_->scene_id());
   ASSERT_TRUE(holdings.ok()) << holdings.status();

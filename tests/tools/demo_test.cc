@@ -1,13 +1,13 @@
 // `ibr demo` end to end: a tracker, an origin and peers as processes, and a
 // viewer on the thesis's walk.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <filesystem>
 #include <iostream>
 #include <regex>
 #include <string>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
@@ -35,8 +35,8 @@ double JsonNumber(const std::string& json, const std::string& key) {
 TEST(Demo, RendersTheWalkWithTheIdealSetAndStopsEverythingCleanly) {
   TempDir dir;
   const fs::path out = dir / "demo";
-  auto demo = RunCommand(absl::StrCat(IbrBinary(), " demo --frames 40 --width 160 --out ",
-                                      out.string()));
+  auto demo =
+      RunCommand(absl::StrCat(IbrBinary(), " demo --frames 40 --width 160 --out ", out.string()));
   ASSERT_EQ(demo.exit_code, 0) << demo.output;
   EXPECT_THAT(demo.output, HasSubstr("demo: results in"));
   auto summary = ReadFile(out / "summary.json");
@@ -70,14 +70,16 @@ TEST(Demo, RendersTheWalkWithTheIdealSetAndStopsEverythingCleanly) {
     auto log = ReadFile(entry.path());
     ASSERT_TRUE(log.ok());
     EXPECT_FALSE(std::regex_search(*log, std::regex("(^|\n)[EF][0-9]{8} ")))
-        << entry.path() << ":\n" << *log;
+        << entry.path() << ":\n"
+        << *log;
     EXPECT_THAT(*log, HasSubstr("SIGTERM")) << entry.path();
   }
 
   // The video plays in browsers: H.264 in yuv420p.
-  auto probe = RunCommand("ffprobe -v error -select_streams v:0 -show_entries "
-                          "stream=codec_name,pix_fmt -of default=noprint_wrappers=1 " +
-                          (out / "demo.mp4").string());
+  auto probe = RunCommand(
+      "ffprobe -v error -select_streams v:0 -show_entries "
+      "stream=codec_name,pix_fmt -of default=noprint_wrappers=1 " +
+      (out / "demo.mp4").string());
   if (RunCommand("ffprobe -version").exit_code != 0) {
     std::cout << "[  SKIPPED ] the video's codec: ffprobe is not installed\n";
   } else if (demo.output.find("cannot encode H.264") != std::string::npos) {
@@ -89,8 +91,10 @@ TEST(Demo, RendersTheWalkWithTheIdealSetAndStopsEverythingCleanly) {
   // A second, shorter run replaces the first whole: no frame, log or row of
   // the first survives; the scene is carried over, not synthesized again.
   ASSERT_TRUE(WriteFileAtomic(out / "stray.txt", "from before").ok());
-  auto again = RunCommand(absl::StrCat(IbrBinary(), " demo --frames 5 --width 160 --save-frames "
-                                       "--out ", out.string()));
+  auto again = RunCommand(absl::StrCat(IbrBinary(),
+                                       " demo --frames 5 --width 160 --save-frames "
+                                       "--out ",
+                                       out.string()));
   ASSERT_EQ(again.exit_code, 0) << again.output;
   EXPECT_THAT(again.output, ::testing::Not(HasSubstr("synthesizing")));
   EXPECT_FALSE(fs::exists(out / "stray.txt"));
