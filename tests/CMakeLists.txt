@@ -12,9 +12,15 @@ function(ibr_test folder name)
     ENVIRONMENT "IBR_BINARY=$<TARGET_FILE:ibr>;IBR_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endfunction()
 
-add_library(ibr_test_support STATIC support/test_support.cc support/test_support.h)
-target_link_libraries(ibr_test_support PUBLIC ibr_scene_io ibr_scene ibr_common GTest::gtest
-  GTest::gmock)
+# What every test links: no image codec, so that the tracker's tests link no
+# OpenCV, as the tracker does not.
+add_library(ibr_test_support STATIC support/test_support.cc support/test_support.h
+  support/ibr_commands.cc support/ibr_commands.h)
+target_link_libraries(ibr_test_support PUBLIC ibr_scene ibr_common GTest::gtest GTest::gmock
+  PRIVATE ibr_warnings absl::strings)
+# A tiny scene written to disk, for the tests of layers that read images.
+add_library(ibr_tiny_scene STATIC support/tiny_scene.cc support/tiny_scene.h)
+target_link_libraries(ibr_tiny_scene PUBLIC ibr_test_support ibr_scene_io PRIVATE ibr_warnings)
 # The Directory's stores for its tests (memory; Redis behind a redis-server the test starts).
 add_library(ibr_directory_stores STATIC support/directory_stores.cc support/directory_stores.h)
 target_link_libraries(ibr_directory_stores PUBLIC ibr_test_support ibr_tracker PRIVATE ibr_warnings)
@@ -25,16 +31,16 @@ ibr_test(common output_dir_test ibr_common)
 ibr_test(common address_test ibr_common)
 ibr_test(scene camera_test ibr_scene)
 ibr_test(scene ranking_test ibr_scene)
-ibr_test(scene scene_test ibr_scene_io)
+ibr_test(scene scene_test ibr_scene_io ibr_tiny_scene)
 ibr_test(scene image_header_test ibr_scene_io)
-ibr_test(scene walk_test ibr_scene)
+ibr_test(scene walk_test ibr_scene ibr_tiny_scene)
 ibr_test(scene/io camera_path_test ibr_scene_io)
 ibr_test(scene/io depth_io_test ibr_scene_io opencv_imgcodecs)
 ibr_test(scene/io colmap_test ibr_scene_io opencv_imgproc)
 ibr_test(scene/io export_test ibr_scene_io)
 ibr_test(scene/io llff_test ibr_scene_io opencv_imgcodecs)
 ibr_test(scene/io nerf_test ibr_scene_io opencv_imgcodecs nlohmann_json::nlohmann_json)
-ibr_test(scene/io shard_test ibr_scene_io)
+ibr_test(scene/io shard_test ibr_scene_io ibr_tiny_scene)
 ibr_test(scene/io synth_test ibr_scene_io)
 ibr_test(render epipolar_test ibr_render ibr_scene_io)
 ibr_test(render metrics_test ibr_render opencv_imgproc)
@@ -50,9 +56,9 @@ ibr_test(buffer replacement_policy_test ibr_buffer)
 ibr_test(buffer two_level_buffer_test ibr_buffer)
 ibr_test(tracker directory_test ibr_directory_stores)
 ibr_test(tracker tracker_service_test ibr_directory_stores)
-ibr_test(peer grpc_fetcher_test ibr_peer ibr_tracker)
-ibr_test(peer image_store_test ibr_peer)
-ibr_test(peer peer_service_test ibr_peer)
+ibr_test(peer grpc_fetcher_test ibr_peer ibr_tracker ibr_tiny_scene)
+ibr_test(peer image_store_test ibr_peer ibr_tiny_scene)
+ibr_test(peer peer_service_test ibr_peer ibr_tiny_scene)
 ibr_test(viewer flight_test ibr_viewer)
 ibr_test(viewer recorder_test ibr_viewer)
 ibr_test(viewer viewer_test ibr_viewer)
@@ -61,8 +67,12 @@ ibr_test(viewer window_test ibr_scene_io ibr_common)
 add_dependencies(viewer_window_test ibr)
 set_tests_properties(viewer/window_test PROPERTIES TIMEOUT 180
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
-ibr_test(tools cli_test ibr_scene_io)
-add_dependencies(tools_cli_test ibr)
+# The `ibr` binary run as a user runs it: the command line, `ibr scene`,
+# `ibr render` and `ibr eval`, and each bench's --quick smoke test.
+foreach(name cli_test scene_commands_test render_command_test bench_commands_test)
+  ibr_test(tools ${name} ibr_scene_io)
+  add_dependencies(tools_${name} ibr)
+endforeach()
 # The charts' axes and drawing (tools/plot.cc is part of the `ibr` binary).
 ibr_test(tools plot_test ibr_common opencv_imgcodecs opencv_imgproc absl::str_format)
 target_sources(tools_plot_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/plot.cc)
@@ -114,8 +124,8 @@ add_test(NAME layering/layering_test
   COMMAND ${PROJECT_SOURCE_DIR}/tests/layering/layering_test.sh ${PROJECT_SOURCE_DIR}
           $<TARGET_FILE:ibrd> $<TARGET_FILE:layering_tracker_probe>)
 
-# Issue 14, attacks 1-4: identities over TLS (real tracker and peers with
-# certificates of one swarm CA) and tracker state that cannot be taken.
+# Attacks on the swarm's identities over TLS (a real tracker and peers with
+# certificates of one swarm CA) and on the tracker's state (`ctest -L security`).
 ibr_test(security tls_attacks_test ibr_peer ibr_tracker)
 add_dependencies(security_tls_attacks_test ibr)
 set_tests_properties(security/tls_attacks_test PROPERTIES LABELS security TIMEOUT 300)
@@ -124,11 +134,12 @@ set_tests_properties(security/tracker_state_test PROPERTIES LABELS security)
 ibr_test(security tls_identity_test ibr_common)
 set_tests_properties(security/tls_identity_test PROPERTIES LABELS security)
 
-# Issue 14's attacks on inputs and limits (5 to 8), each a test that the
-# attack fails now and the honest path still works (`ctest -L security`).
+# Attacks on inputs and limits (image bombs, path escapes, oversized requests,
+# damaged images, stale staging directories, a full disk): each test asserts
+# that the attack fails and the honest path still works.
 foreach(name image_bomb_test path_escape_test oversized_request_test truncated_image_test
              stale_staging_test full_disk_test)
-  ibr_test(security ${name} ibr_peer ibr_tracker opencv_imgcodecs ZLIB::ZLIB)
+  ibr_test(security ${name} ibr_peer ibr_tracker ibr_tiny_scene opencv_imgcodecs ZLIB::ZLIB)
   add_dependencies(security_${name} ibr)
   set_tests_properties(security/${name} PROPERTIES LABELS security)
 endforeach()

@@ -2,12 +2,12 @@
 // Run under ThreadSanitizer by `make test` (build-tsan/).
 #include "buffer/buffer_service.h"
 
+#include <glog/logging.h>
+#include <gtest/gtest.h>
+
 #include <atomic>
 #include <map>
 #include <random>
-
-#include <glog/logging.h>
-#include <gtest/gtest.h>
 
 #include "buffer/cache_simulation.h"
 
@@ -85,7 +85,7 @@ BufferServiceOptions Options() {
 // Rendering, viewpoint updates and fetches with failures all at once: the
 // renderer always gets a consistent texture set, and once the viewer stops
 // (and the network heals) the ideal set arrives.
-TEST(BufferService, StressRenderManageAndFetchInParallel) {
+TEST(BufferService, TextureSetsStayConsistentUnderParallelRenderingAndFailingFetches) {
   ThreadedFetcher fetcher(0.2);
   auto service = BufferService::Create(Options(), &fetcher);
   ASSERT_TRUE(service.ok()) << service.status();

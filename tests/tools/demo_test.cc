@@ -1,13 +1,13 @@
 // `ibr demo` end to end: a tracker, an origin and peers as processes, and a
 // viewer on the thesis's walk.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <filesystem>
 #include <iostream>
 #include <regex>
 #include <string>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
@@ -35,24 +35,24 @@ double JsonNumber(const std::string& json, const std::string& key) {
 TEST(Demo, RendersTheWalkWithTheIdealSetAndStopsEverythingCleanly) {
   TempDir dir;
   const fs::path out = dir / "demo";
-  auto demo = RunCommand(absl::StrCat(IbrBinary(), " demo --frames 40 --width 160 --out ",
-                                      out.string()));
+  auto demo =
+      RunCommand(absl::StrCat(IbrBinary(), " demo --frames 40 --width 160 --out ", out.string()));
   ASSERT_EQ(demo.exit_code, 0) << demo.output;
   EXPECT_THAT(demo.output, HasSubstr("demo: results in"));
   auto summary = ReadFile(out / "summary.json");
   ASSERT_TRUE(summary.ok());
   EXPECT_EQ(JsonNumber(*summary, "frames"), 40);
-  // How soon the ideal set arrives depends on the machine's load (0.8 to 1.0
-  // measured; the README's figure is from a quiet run): this asserts that the
-  // buffer manager works, which leaves most frames without their set if not.
+  // How soon the ideal set arrives depends on the machine's load: this bound
+  // asserts that the buffer manager works, which leaves most frames without
+  // their set if not.
   EXPECT_GE(JsonNumber(*summary, "ideal_share"), 0.6) << *summary;
   EXPECT_EQ(JsonNumber(*summary, "failed"), 0);
   EXPECT_GT(fs::file_size(out / "demo.mp4"), 1000u);
   // Frames as PNGs only when asked for (--save-frames).
   EXPECT_FALSE(fs::exists(out / "frames"));
-  // The quality against the ray-cast ground truth, beside the timing figures.
-  // The README's demo section has 26.7 dB and 0.894 at 320 px, 120 frames; the
-  // bounds leave room for a loaded machine (late references, black frames).
+  // The quality against the ray-cast ground truth, beside the timing figures;
+  // the bounds are far below a quiet machine's, leaving room for a loaded one
+  // (late references, black frames) but not for a broken renderer.
   EXPECT_GT(JsonNumber(*summary, "psnr_mean"), 15) << *summary;
   EXPECT_GT(JsonNumber(*summary, "ssim_mean"), 0.3) << *summary;
   EXPECT_LE(JsonNumber(*summary, "ssim_mean"), 1) << *summary;
@@ -70,14 +70,16 @@ TEST(Demo, RendersTheWalkWithTheIdealSetAndStopsEverythingCleanly) {
     auto log = ReadFile(entry.path());
     ASSERT_TRUE(log.ok());
     EXPECT_FALSE(std::regex_search(*log, std::regex("(^|\n)[EF][0-9]{8} ")))
-        << entry.path() << ":\n" << *log;
+        << entry.path() << ":\n"
+        << *log;
     EXPECT_THAT(*log, HasSubstr("SIGTERM")) << entry.path();
   }
 
   // The video plays in browsers: H.264 in yuv420p.
-  auto probe = RunCommand("ffprobe -v error -select_streams v:0 -show_entries "
-                          "stream=codec_name,pix_fmt -of default=noprint_wrappers=1 " +
-                          (out / "demo.mp4").string());
+  auto probe = RunCommand(
+      "ffprobe -v error -select_streams v:0 -show_entries "
+      "stream=codec_name,pix_fmt -of default=noprint_wrappers=1 " +
+      (out / "demo.mp4").string());
   if (RunCommand("ffprobe -version").exit_code != 0) {
     std::cout << "[  SKIPPED ] the video's codec: ffprobe is not installed\n";
   } else if (demo.output.find("cannot encode H.264") != std::string::npos) {
@@ -89,8 +91,10 @@ TEST(Demo, RendersTheWalkWithTheIdealSetAndStopsEverythingCleanly) {
   // A second, shorter run replaces the first whole: no frame, log or row of
   // the first survives; the scene is carried over, not synthesized again.
   ASSERT_TRUE(WriteFileAtomic(out / "stray.txt", "from before").ok());
-  auto again = RunCommand(absl::StrCat(IbrBinary(), " demo --frames 5 --width 160 --save-frames "
-                                       "--out ", out.string()));
+  auto again = RunCommand(absl::StrCat(IbrBinary(),
+                                       " demo --frames 5 --width 160 --save-frames "
+                                       "--out ",
+                                       out.string()));
   ASSERT_EQ(again.exit_code, 0) << again.output;
   EXPECT_THAT(again.output, ::testing::Not(HasSubstr("synthesizing")));
   EXPECT_FALSE(fs::exists(out / "stray.txt"));
