@@ -17,11 +17,12 @@
 set -euo pipefail
 
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
-smoke_name=compose_smoke
-# shellcheck source=tests/deploy/smoke_lib.sh
-source "$root/tests/deploy/smoke_lib.sh"
+compose_file="$root/deploy/docker-compose.yml"
 
-skip_unless_docker
+if ! timeout 20 docker info >/dev/null 2>&1; then
+  echo "compose_smoke: docker is not usable here: skipped"
+  exit 77
+fi
 if timeout 20 docker compose version >/dev/null 2>&1; then
   compose_cmd=(docker compose)
 elif command -v docker-compose >/dev/null 2>&1; then
@@ -37,7 +38,7 @@ work=$(mktemp -d -p "${TMPDIR:-/tmp}" ibr-compose-smoke.XXXXXX)
 export IBR_TRACKER_PORT="" IBR_ORIGIN_PORT=""
 export IBR_USER="$(id -u):$(id -g)"
 export IBR_OUT="$work/unused"
-compose=("${compose_cmd[@]}" -p "$project" -f "$root/deploy/docker-compose.yml")
+compose=("${compose_cmd[@]}" -p "$project" -f "$compose_file")
 
 cleanup() {
   local rc=$?
@@ -48,10 +49,21 @@ cleanup() {
   fi
   timeout 120 "${compose[@]}" down -v --remove-orphans \
     >/dev/null 2>&1 || echo "compose_smoke: warning: down -v failed for project $project" >&2
-  finish_cleanup "$rc"
+  if [ "${IBR_SMOKE_KEEP:-0}" = 1 ]; then
+    echo "compose_smoke: outputs kept in $work"
+  else
+    rm -rf "$work"
+  fi
+  exit "$rc"
 }
-on_exit cleanup
-start_budget "${IBR_SMOKE_BUDGET_S:-2150}"
+trap cleanup EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
+
+smoke_name=compose_smoke
+smoke_budget_s=${IBR_SMOKE_BUDGET_S:-2150}
+# shellcheck source=tests/deploy/smoke_lib.sh
+source "$root/tests/deploy/smoke_lib.sh"
 
 phase "base image"
 timeout "$(bound 600)" "$root/deploy/build-base-image.sh"
@@ -100,10 +112,9 @@ phase_end
 
 phase "wait healthy"
 services=(tracker origin peer0 peer1 peer2)
-# check_services: each service's container in `pending` until healthy; fails on
-# one that is unhealthy, has exited or is missing.
-check_services() {
-  local s id status
+deadline=$(( $(date +%s) + 120 ))
+while :; do
+  pending=()
   for s in "${services[@]}"; do
     id=$(timeout "$(bound 30)" "${compose[@]}" ps -q "$s")
     status=$(docker inspect -f '{{if .State.Health}}{{.State.Health.Status}}{{else}}{{.State.Status}}{{end}}' "$id" 2>/dev/null || echo missing)
@@ -113,8 +124,13 @@ check_services() {
     fi
     [ "$status" = healthy ] || pending+=("$s:$status")
   done
-}
-wait_healthy 120 1 check_services
+  [ ${#pending[@]} -eq 0 ] && break
+  if [ "$(date +%s)" -ge "$deadline" ]; then
+    echo "compose_smoke: not healthy after 120 s: ${pending[*]}" >&2
+    exit 1
+  fi
+  sleep 1
+done
 phase_end
 
 # The published tracker port answers grpc.health.v1 from the host side too.

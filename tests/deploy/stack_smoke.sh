@@ -20,11 +20,12 @@
 set -euo pipefail
 
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
-smoke_name=stack_smoke
-# shellcheck source=tests/deploy/smoke_lib.sh
-source "$root/tests/deploy/smoke_lib.sh"
+stack_file="$root/deploy/stack.yml"
 
-skip_unless_docker
+if ! timeout 20 docker info >/dev/null 2>&1; then
+  echo "stack_smoke: docker is not usable here: skipped"
+  exit 77
+fi
 swarm_state=$(timeout 20 docker info -f '{{.Swarm.LocalNodeState}}')
 case "$swarm_state" in
   inactive) ;;
@@ -46,7 +47,10 @@ case "$swarm_state" in
     ;;
 esac
 
-start_budget "${IBR_SMOKE_BUDGET_S:-2150}"
+smoke_name=stack_smoke
+smoke_budget_s=${IBR_SMOKE_BUDGET_S:-2150}
+# shellcheck source=tests/deploy/smoke_lib.sh
+source "$root/tests/deploy/smoke_lib.sh"
 
 stack="ibrsmoke$$"
 work=$(mktemp -d -p "${TMPDIR:-/tmp}" ibr-stack-smoke.XXXXXX)
@@ -116,9 +120,16 @@ cleanup() {
       timeout 30 docker network rm docker_gwbridge >/dev/null 2>&1 || true
     fi
   fi
-  finish_cleanup "$rc"
+  if [ "${IBR_SMOKE_KEEP:-0}" = 1 ]; then
+    echo "stack_smoke: outputs kept in $work"
+  else
+    rm -rf "$work"
+  fi
+  exit "$rc"
 }
-on_exit cleanup
+trap cleanup EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
 
 phase "base image"
 timeout "$(bound 600)" "$root/deploy/build-base-image.sh"
@@ -152,7 +163,7 @@ fi
 phase_end
 
 phase "deploy"
-timeout "$(bound 120)" docker stack deploy --resolve-image never -c "$root/deploy/stack.yml" "$stack"
+timeout "$(bound 120)" docker stack deploy --resolve-image never -c "$stack_file" "$stack"
 phase_end
 
 # task_state TASK: "STATE EXIT" of a swarm task (EXIT empty until its container exits).
@@ -192,10 +203,10 @@ phase_end
 
 # Every running task of each daemon service healthy, as many as its replicas.
 phase "wait healthy"
-# check_daemons: each daemon service in `pending` until as many of its running
-# tasks as it has replicas are healthy.
-check_daemons() {
-  local s service want healthy task container health
+cap=$(bound 300)
+deadline=$(( $(date +%s) + cap ))
+while :; do
+  pending=()
   for s in "${daemons[@]}"; do
     service="${stack}_$s"
     want=$(docker service inspect -f '{{.Spec.Mode.Replicated.Replicas}}' "$service")
@@ -208,8 +219,13 @@ check_daemons() {
     done
     [ "$healthy" -ge "$want" ] || pending+=("$s:$healthy/$want")
   done
-}
-wait_healthy "$(bound 300)" 2 check_daemons
+  [ ${#pending[@]} -eq 0 ] && break
+  if [ "$(date +%s)" -ge "$deadline" ]; then
+    echo "stack_smoke: not healthy after $cap s: ${pending[*]}" >&2
+    exit 1
+  fi
+  sleep 2
+done
 phase_end
 
 # The trackers answer by their service name on the attachable overlay network, over
