@@ -18,8 +18,8 @@
 #include "render/metrics.h"
 #include "render/renderer.h"
 #include "scene/io/colmap.h"
+#include "scene/io/ground_truth.h"
 #include "scene/io/image_io.h"
-#include "scene/io/synth.h"
 #include "scene/manifest.h"
 #include "scene/scene.h"
 #include "tools/commands.h"
@@ -191,7 +191,7 @@ absl::Status RunEval(const EvalOptions& o) {
       if (method == RenderMethod::kOracle) {
         const fs::path depth_path =
             targets_dir / "depth" / fs::path(name).replace_extension(".pfm");
-        absl::StatusOr<cv::Mat> depth = ReadDepthMap(depth_path);
+        absl::StatusOr<cv::Mat> depth = ReadGroundTruthDepth(depth_path);
         if (!depth.ok()) {
           return Annotate(depth.status(),
                           "--method oracle needs the targets' true depth (targets/depth/)");

@@ -17,8 +17,8 @@
 #include "scene/io/camera_path.h"
 #include "scene/io/colmap.h"
 #include "scene/io/depth_io.h"
+#include "scene/io/ground_truth.h"
 #include "scene/io/image_io.h"
-#include "scene/io/synth.h"
 #include "scene/scene.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
@@ -130,7 +130,7 @@ absl::Status RunRender(RenderCommandOptions o) {
     if (options.method == RenderMethod::kOracle) {
       IBR_ASSIGN_OR_RETURN(
           options.oracle_depth,
-          ReadDepthMap(o.ground_truth_depth / fs::path(name).replace_extension(".pfm")));
+          ReadGroundTruthDepth(o.ground_truth_depth / fs::path(name).replace_extension(".pfm")));
     }
     absl::StatusOr<TargetRenderer::View> view = renderer.Render(camera, std::move(options));
     if (!view.ok()) return Annotate(InTermsOfFlags(view.status()), "target '" + name + "'");

@@ -1,15 +1,17 @@
 # Scenes in and out, with OpenCV: image encode/decode, dataset import (COLMAP, LLFF, NeRF) and export, the
-# synthetic scenes, sharding, camera path files.
+# synthetic scenes (their ray tracer, presets and ground truth), sharding, camera path files.
 add_library(ibr_scene_io
   camera_path.cc camera_path.h
   depth_io.cc depth_io.h
   colmap.cc colmap.h
   dataset.cc dataset.h
   export.cc export.h
+  ground_truth.cc ground_truth.h
   llff.cc llff.h
   nerf.cc nerf.h
-  npy.cc npy.h
   image_io.cc image_io.h
+  npy.cc npy.h
+  ray_tracer.cc ray_tracer.h
   shard.cc shard.h
   synth.cc synth.h
 )

@@ -1,18 +1,16 @@
 #include "scene/io/synth.h"
 
-#include <algorithm>
 #include <cmath>
 #include <limits>
-#include <optional>
 
-#include <glog/logging.h>
-#include <opencv2/imgcodecs.hpp>
+#include <opencv2/core.hpp>
 
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "common/fs.h"
 #include "common/status.h"
 #include "scene/io/colmap.h"
+#include "scene/io/ground_truth.h"
 #include "scene/io/image_io.h"
 #include "scene/scene.h"
 
@@ -21,202 +19,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using Eigen::Vector2d;
 using Eigen::Vector3d;
+using Pattern = SynthPattern;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-// ---------------------------------------------------------------- textures
-
-enum class Pattern { kFlat, kNoise, kBricks, kChecker, kStripes, kMarble, kTiles };
-
-// A surface's albedo as a function of its 2D surface coordinates (scene units).
-struct Material {
-  Pattern pattern = Pattern::kFlat;
-  Vector3d a{0.5, 0.5, 0.5};  // main colour, RGB in [0, 1]
-  Vector3d b{0.5, 0.5, 0.5};  // second colour
-  double scale = 1.0;         // feature size (period, brick width), scene units
-  uint32_t seed = 0;
-  double specular = 0.0;      // Blinn-Phong highlight strength (0: Lambertian only)
-  double shininess = 30.0;    // Blinn-Phong exponent
-};
-
-uint32_t Hash(int32_t x, int32_t y, uint32_t seed) {
-  uint32_t h = seed * 0x9E3779B9u ^ static_cast<uint32_t>(x) * 0x85EBCA6Bu ^
-               static_cast<uint32_t>(y) * 0xC2B2AE35u;
-  h ^= h >> 16;
-  h *= 0x7FEB352Du;
-  h ^= h >> 15;
-  h *= 0x846CA68Bu;
-  h ^= h >> 16;
-  return h;
-}
-
-double Lattice(int32_t x, int32_t y, uint32_t seed) {
-  return static_cast<double>(Hash(x, y, seed)) / 4294967296.0;
-}
-
-// Value noise in [0, 1) with a C2 (quintic) interpolant.
-double ValueNoise(const Vector2d& p, uint32_t seed) {
-  const double fx = std::floor(p.x()), fy = std::floor(p.y());
-  const auto x = static_cast<int32_t>(fx), y = static_cast<int32_t>(fy);
-  auto fade = [](double t) { return t * t * t * (t * (t * 6 - 15) + 10); };
-  const double u = fade(p.x() - fx), v = fade(p.y() - fy);
-  const double a = Lattice(x, y, seed), b = Lattice(x + 1, y, seed);
-  const double c = Lattice(x, y + 1, seed), d = Lattice(x + 1, y + 1, seed);
-  return (a + (b - a) * u) * (1 - v) + (c + (d - c) * u) * v;
-}
-
-// Fractal sum of `octaves` noise layers, normalized to [0, 1).
-double Fbm(const Vector2d& p, uint32_t seed, int octaves) {
-  double sum = 0, amplitude = 1, total = 0, frequency = 1;
-  for (int i = 0; i < octaves; ++i) {
-    sum += amplitude * ValueNoise(p * frequency, seed + static_cast<uint32_t>(i) * 101u);
-    total += amplitude;
-    amplitude *= 0.55;
-    frequency *= 2.03;
-  }
-  return sum / total;
-}
-
-Vector3d Mix(const Vector3d& a, const Vector3d& b, double t) { return a + (b - a) * t; }
-
-Vector3d Albedo(const Material& m, const Vector2d& uv_world) {
-  const Vector2d uv = uv_world / m.scale;
-  switch (m.pattern) {
-    case Pattern::kFlat:
-      return m.a;
-    case Pattern::kNoise: {
-      const double coarse = Fbm(uv, m.seed, 6);
-      const double fine = ValueNoise(uv * 9.0, m.seed + 7u) - 0.5;
-      return Mix(m.a, m.b, std::clamp(1.6 * coarse - 0.3, 0.0, 1.0)) * (1.0 + 0.25 * fine);
-    }
-    case Pattern::kBricks: {
-      const double row = std::floor(uv.y() * 2.5);
-      const double u = uv.x() + (static_cast<int64_t>(row) % 2 ? 0.5 : 0.0);
-      const double col = std::floor(u);
-      const double du = u - col, dv = uv.y() * 2.5 - row;
-      const bool mortar = du < 0.05 || dv < 0.12;
-      if (mortar) return Vector3d(0.78, 0.76, 0.72) * (0.9 + 0.2 * ValueNoise(uv * 20, m.seed));
-      const double tone = Lattice(static_cast<int32_t>(col), static_cast<int32_t>(row), m.seed);
-      return Mix(m.a, m.b, tone) * (0.8 + 0.35 * Fbm(uv * 6.0, m.seed + 3u, 3));
-    }
-    case Pattern::kChecker: {
-      const auto parity = static_cast<int64_t>(std::floor(uv.x()) + std::floor(uv.y()));
-      return (parity % 2 == 0) ? m.a : m.b;
-    }
-    case Pattern::kStripes:
-      return std::sin(2 * M_PI * uv.x()) > 0 ? m.a : m.b;
-    case Pattern::kMarble: {
-      const double t = 0.5 + 0.5 * std::sin(2 * M_PI * (uv.x() + 3.0 * Fbm(uv, m.seed, 5)));
-      return Mix(m.b, m.a, std::sqrt(t));
-    }
-    case Pattern::kTiles: {
-      const Vector2d cell(std::floor(uv.x()), std::floor(uv.y()));
-      const Vector2d f = uv - cell;
-      if (f.x() < 0.04 || f.y() < 0.04) return Vector3d(0.2, 0.2, 0.22);
-      const double tone =
-          Lattice(static_cast<int32_t>(cell.x()), static_cast<int32_t>(cell.y()), m.seed);
-      return Mix(m.a, m.b, tone) * (0.85 + 0.3 * Fbm(uv * 4.0, m.seed + 11u, 4));
-    }
-  }
-  return m.a;
-}
-
-// -------------------------------------------------------------- primitives
-
-struct Hit {
-  double t = kInf;
-  Vector3d normal;  // unit, facing the incoming ray
-  Vector2d uv;      // surface coordinates, scene units
-  int material = -1;
-};
-
-// A plane through `origin` spanned by unit axes u, v; bounded to
-// |s| <= half_u, |r| <= half_v in those axes (infinite extents allowed).
-struct Plane {
-  Vector3d origin, u, v;
-  double half_u = kInf, half_v = kInf;
-  int material = 0;
-
-  void Intersect(const Ray& ray, Hit& hit) const {
-    const Vector3d n = u.cross(v);
-    const double denom = n.dot(ray.direction);
-    if (std::abs(denom) < 1e-12) return;
-    const double t = n.dot(origin - ray.origin) / denom;
-    if (!(t > 1e-9) || t >= hit.t) return;
-    const Vector3d q = ray.origin + t * ray.direction - origin;
-    const double s = q.dot(u), r = q.dot(v);
-    if (std::abs(s) > half_u || std::abs(r) > half_v) return;
-    hit = {t, denom > 0 ? Vector3d(-n) : n, Vector2d(s, r), material};
-  }
-};
-
-// An oriented box: centre, world_from_box rotation, half extents. Seen from
-// inside (a room) it intersects its far wall.
-struct Box {
-  Vector3d center;
-  Eigen::Matrix3d world_from_box = Eigen::Matrix3d::Identity();
-  Vector3d half;
-  int material = 0;
-
-  void Intersect(const Ray& ray, Hit& hit) const {
-    const Vector3d o = world_from_box.transpose() * (ray.origin - center);
-    const Vector3d d = world_from_box.transpose() * ray.direction;
-    double t_near = -kInf, t_far = kInf;
-    for (int i = 0; i < 3; ++i) {
-      if (std::abs(d[i]) < 1e-15) {
-        if (std::abs(o[i]) > half[i]) return;
-        continue;
-      }
-      double t0 = (-half[i] - o[i]) / d[i], t1 = (half[i] - o[i]) / d[i];
-      if (t0 > t1) std::swap(t0, t1);
-      t_near = std::max(t_near, t0);
-      t_far = std::min(t_far, t1);
-    }
-    if (t_near > t_far) return;
-    const double t = t_near > 1e-9 ? t_near : t_far;
-    if (!(t > 1e-9) || t >= hit.t) return;
-    const Vector3d p = o + t * d;
-    int axis = 0;
-    double best = kInf;
-    for (int i = 0; i < 3; ++i) {
-      const double gap = std::abs(std::abs(p[i]) - half[i]);
-      if (gap < best) best = gap, axis = i;
-    }
-    Vector3d n_box = Vector3d::Zero();
-    n_box[axis] = p[axis] > 0 ? 1 : -1;
-    Vector3d n = world_from_box * n_box;
-    if (n.dot(ray.direction) > 0) n = -n;
-    const int a = (axis + 1) % 3, b = (axis + 2) % 3;
-    // Offset each face's coordinates so that faces do not repeat each other.
-    const double offset = 17.0 * axis + (p[axis] > 0 ? 0 : 7.0);
-    hit = {t, n, Vector2d(p[a] + offset, p[b]), material};
-  }
-};
-
-struct Sphere {
-  Vector3d center;
-  double radius = 1;
-  int material = 0;
-
-  void Intersect(const Ray& ray, Hit& hit) const {
-    const Vector3d oc = ray.origin - center;
-    const double b = oc.dot(ray.direction);
-    const double c = oc.squaredNorm() - radius * radius;
-    const double disc = b * b - c;
-    if (disc < 0) return;
-    const double sq = std::sqrt(disc);
-    double t = -b - sq;
-    if (!(t > 1e-9)) t = -b + sq;
-    if (!(t > 1e-9) || t >= hit.t) return;
-    const Vector3d n = (oc + t * ray.direction) / radius;
-    const double phi = std::atan2(n.z(), n.x());
-    const double theta = std::acos(std::clamp(n.y(), -1.0, 1.0));
-    hit = {t, n.dot(ray.direction) > 0 ? Vector3d(-n) : n,
-           Vector2d(radius * phi, radius * theta), material};
-  }
-};
 
 Eigen::Matrix3d Yaw(double degrees, const Vector3d& axis) {
   return Eigen::AngleAxisd(degrees * M_PI / 180.0, axis.normalized()).toRotationMatrix();
@@ -239,54 +45,6 @@ Rigid3d LookAt(const Vector3d& eye, const Vector3d& target, const Vector3d& down
   cam_from_world.translation = -(r * eye);
   return cam_from_world;
 }
-
-}  // namespace
-
-// ------------------------------------------------------------------- world
-
-class SynthWorld {
- public:
-  std::vector<Material> materials;
-  std::vector<Plane> planes;
-  std::vector<Box> boxes;
-  std::vector<Sphere> spheres;
-  Vector3d to_light = Vector3d(0, -1, 0);  // unit vector towards the light
-  double ambient = 0.35;
-  // What a ray that meets no surface sees (the presets without one are closed).
-  Vector3d background = Vector3d::Zero();
-
-  int AddMaterial(Pattern pattern, Vector3d a, Vector3d b, double scale, double specular = 0,
-                  double shininess = 30) {
-    materials.push_back({pattern, a, b, scale,
-                         static_cast<uint32_t>(materials.size() * 7919 + 13), specular,
-                         shininess});
-    return static_cast<int>(materials.size()) - 1;
-  }
-
-  Hit Trace(const Ray& ray) const {
-    Hit hit;
-    for (const Plane& p : planes) p.Intersect(ray, hit);
-    for (const Box& b : boxes) b.Intersect(ray, hit);
-    for (const Sphere& s : spheres) s.Intersect(ray, hit);
-    return hit;
-  }
-
-  // The light leaving the hit point towards the ray's origin.
-  Vector3d Radiance(const Hit& hit, const Vector3d& ray_direction) const {
-    if (hit.material < 0) return background;
-    const Material& m = materials[hit.material];
-    const double lambert = std::max(0.0, hit.normal.dot(to_light));
-    Vector3d radiance = Albedo(m, hit.uv) * (ambient + (1 - ambient) * lambert);
-    if (m.specular > 0 && lambert > 0) {
-      const Vector3d half = (to_light - ray_direction).normalized();
-      radiance += Vector3d::Constant(
-          m.specular * std::pow(std::max(0.0, hit.normal.dot(half)), m.shininess));
-    }
-    return radiance;
-  }
-};
-
-namespace {
 
 Intrinsics MakeIntrinsics(int width, int height) {
   // About 58 degrees of horizontal field of view whatever the size.
@@ -338,7 +96,9 @@ SynthPreset MakeCorridor(const Intrinsics& k) {
   }
   // Behind the line, between cameras, some turned a little; the last one
   // coincides with reference 8.
-  struct Target { double x, y, z, yaw; };
+  struct Target {
+    double x, y, z, yaw;
+  };
   constexpr Target kTargets[] = {{-3.2, 0, -0.8, 0},  {-2.05, 0, -0.5, 4}, {-1.1, -0.2, -1.2, -3},
                                  {-0.25, 0, -0.4, 0}, {0.6, 0, -1.0, 6},   {1.45, 0.1, -0.6, -5},
                                  {2.7, 0, -1.5, 0},   {0.25, 0, 0, 0}};
@@ -367,8 +127,8 @@ void AddRoomWithObjects(SynthWorld& w, double room_half) {
 
   w.boxes.push_back({Vector3d(0, room_half / 2 - 0.05, 0), Eigen::Matrix3d::Identity(),
                      Vector3d(room_half, room_half / 2, room_half), room});
-  w.planes.push_back({Vector3d(0, 0, 0), Vector3d::UnitZ(), Vector3d::UnitX(), room_half,
-                      room_half, floor});
+  w.planes.push_back(
+      {Vector3d(0, 0, 0), Vector3d::UnitZ(), Vector3d::UnitX(), room_half, room_half, floor});
   w.spheres.push_back({Vector3d(0, 0.9, 0), 0.9, marble});
   w.spheres.push_back({Vector3d(-1.8, 0.4, 0.9), 0.4, colourful});
   w.boxes.push_back({Vector3d(1.6, 0.45, 0.6), Yaw(30, up), Vector3d(0.45, 0.45, 0.45), bricks});
@@ -410,8 +170,8 @@ SynthPreset MakeRotation(const Intrinsics& k) {
   const int marble = w.AddMaterial(Pattern::kMarble, {0.9, 0.88, 0.8}, {0.2, 0.3, 0.45}, 0.6);
   const int colourful = w.AddMaterial(Pattern::kNoise, {0.2, 0.7, 0.9}, {0.9, 0.2, 0.5}, 0.4);
   for (int i = 0; i < 8; ++i) {
-    const Vector3d at = eye + OnRing(22.5 + 45.0 * i, 3.0 + 0.4 * (i % 3), 0) -
-                        Vector3d(0, eye.y(), 0);
+    const Vector3d at =
+        eye + OnRing(22.5 + 45.0 * i, 3.0 + 0.4 * (i % 3), 0) - Vector3d(0, eye.y(), 0);
     if (i % 2 == 0) {
       w.boxes.push_back({at + Vector3d(0, 0.5 + 0.2 * i, 0), Yaw(17.0 * i, Vector3d::UnitY()),
                          Vector3d(0.4, 0.5 + 0.2 * i, 0.4), i % 4 ? bricks : colourful});
@@ -439,40 +199,10 @@ SynthPreset MakeRotation(const Intrinsics& k) {
   return preset;
 }
 
-// A standard normal deviate as a function of (seed, pixel, channel): two
-// hashed uniforms through Box-Muller, so that noise does not depend on the
-// order threads render pixels in.
-double PixelNoise(uint32_t seed, int col, int row, int channel) {
-  const uint32_t s = seed * 3u + static_cast<uint32_t>(channel);
-  const double u1 = (Lattice(col, row, s) * 4294967295.0 + 1.0) / 4294967297.0;
-  const double u2 = Lattice(col, row, s + 0x5bd1e995u);
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2 * M_PI * u2);
-}
-
-// The sensor's response to a pixel's radiance: exposure gain, vignetting by
-// the off-axis angle, additive noise.
-Vector3d Expose(const Vector3d& radiance, const Camera& camera, int col, int row,
-                const SynthPhotometry& p) {
-  if (p.exposure == 1.0 && p.vignetting == 0.0 && p.noise_sigma == 0.0) return radiance;
-  double gain = p.exposure;
-  if (p.vignetting > 0) {
-    const Intrinsics& k = camera.intrinsics();
-    const double x = (col + 0.5 - k.cx) / k.fx, y = (row + 0.5 - k.cy) / k.fy;
-    const double cos2 = 1.0 / (1.0 + x * x + y * y);  // cos^2 of the off-axis angle
-    gain *= 1.0 - p.vignetting * (1.0 - cos2 * cos2);
-  }
-  Vector3d out = radiance * gain;
-  if (p.noise_sigma > 0) {
-    for (int ch = 0; ch < 3; ++ch)
-      out[ch] += p.noise_sigma * PixelNoise(p.noise_seed, col, row, ch);
-  }
-  return out;
-}
-
 // A uniform deviate in [lo, hi) for (index, slot) of a preset: jitter that is
 // the same on every platform (no std:: distribution).
 double Jitter(int index, int slot, double lo, double hi) {
-  return lo + (hi - lo) * Lattice(index, slot, 0xA5A5u);
+  return lo + (hi - lo) * LatticeUniform(index, slot, 0xA5A5u);
 }
 
 // The standard 360-degree object benchmark, made: an object of textured,
@@ -536,8 +266,7 @@ SynthPreset MakeObject(const Intrinsics& k) {
     p.noise_seed = 2000u + static_cast<uint32_t>(i);
     const int slot = (i * kCameras) / kTargets + 3;
     preset.targets.push_back(
-        {ViewName("tgt", i), Camera(k, LookAt(on_hemisphere(slot, kCameras, 0.5), look, down)),
-         p});
+        {ViewName("tgt", i), Camera(k, LookAt(on_hemisphere(slot, kCameras, 0.5), look, down)), p});
   }
   return preset;
 }
@@ -561,10 +290,10 @@ SynthPreset MakeForward(const Intrinsics& k) {
       w.AddMaterial(Pattern::kNoise, {0.8, 0.2, 0.15}, {0.95, 0.6, 0.2}, 0.15, 0.6, 80);
   const int poster = w.AddMaterial(Pattern::kFlat, {0.3, 0.5, 0.7}, {}, 1.0);
   const int checker = w.AddMaterial(Pattern::kChecker, {0.12, 0.12, 0.12}, {0.9, 0.9, 0.85}, 0.12);
-  w.planes.push_back({Vector3d(0, 0, 9), x, y, kInf, kInf, wall});                   // back wall
-  w.planes.push_back({Vector3d(-1.6, 0, 8.95), x, y, 1.2, 0.9, bricks});             // brick panel
-  w.planes.push_back({Vector3d(1.9, -0.9, 8.9), x, y, 0.9, 0.6, poster});            // textureless
-  w.planes.push_back({Vector3d(0, 1.6, 0), x, z, kInf, kInf, wall});                 // floor
+  w.planes.push_back({Vector3d(0, 0, 9), x, y, kInf, kInf, wall});         // back wall
+  w.planes.push_back({Vector3d(-1.6, 0, 8.95), x, y, 1.2, 0.9, bricks});   // brick panel
+  w.planes.push_back({Vector3d(1.9, -0.9, 8.9), x, y, 0.9, 0.6, poster});  // textureless
+  w.planes.push_back({Vector3d(0, 1.6, 0), x, z, kInf, kInf, wall});       // floor
   w.boxes.push_back({Vector3d(0.3, 1.1, 5.0), Yaw(12, y), Vector3d(1.6, 0.5, 0.9), table});
   w.spheres.push_back({Vector3d(0.9, 0.25, 4.6), 0.35, glossy});
   w.boxes.push_back({Vector3d(-1.1, 0.2, 6.2), Yaw(-20, y), Vector3d(0.35, 0.4, 0.35), checker});
@@ -600,8 +329,8 @@ SynthPreset MakeForward(const Intrinsics& k) {
       preset.references.push_back({ViewName("ref", index), shot(gx, gy, index), p});
     }
   }
-  const double kTargetCells[][2] = {{0.5, 0.5}, {2.5, 0.5}, {1.5, 1.5}, {3.5, 1.5},
-                                    {0.5, 2.5}, {2.5, 2.5}};
+  const double kTargetCells[][2] = {{0.5, 0.5}, {2.5, 0.5}, {1.5, 1.5},
+                                    {3.5, 1.5}, {0.5, 2.5}, {2.5, 2.5}};
   for (size_t i = 0; i < std::size(kTargetCells); ++i) {
     SynthPhotometry p = sensor;
     p.noise_seed = 4000u + static_cast<uint32_t>(i);
@@ -612,32 +341,18 @@ SynthPreset MakeForward(const Intrinsics& k) {
   return preset;
 }
 
-cv::Mat ToBgr8(const std::vector<Vector3d>& rgb, int width, int height) {
-  cv::Mat bgr(height, width, CV_8UC3);
-  for (int r = 0; r < height; ++r) {
-    auto* row = bgr.ptr<cv::Vec3b>(r);
-    for (int c = 0; c < width; ++c) {
-      const Vector3d& v = rgb[static_cast<size_t>(r) * width + c];
-      for (int ch = 0; ch < 3; ++ch) {
-        row[c][2 - ch] = static_cast<uint8_t>(std::lround(std::clamp(v[ch], 0.0, 1.0) * 255.0));
-      }
-    }
-  }
-  return bgr;
-}
-
 }  // namespace
 
 const std::vector<std::string>& SynthPresetNames() {
   static const std::vector<std::string> kNames = {"corridor", "orbit", "rotation", "object",
-                                                   "forward"};
+                                                  "forward"};
   return kNames;
 }
 
 absl::StatusOr<SynthPreset> MakeSynthPreset(const std::string& name, int width, int height) {
   if (width < 16 || height < 16 || width > 8192 || height > 8192) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "image size %dx%d: width and height must be in [16, 8192]", width, height));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("image size %dx%d: width and height must be in [16, 8192]", width, height));
   }
   const Intrinsics k = MakeIntrinsics(width, height);
   if (name == "corridor") return MakeCorridor(k);
@@ -645,67 +360,9 @@ absl::StatusOr<SynthPreset> MakeSynthPreset(const std::string& name, int width, 
   if (name == "rotation") return MakeRotation(k);
   if (name == "object") return MakeObject(k);
   if (name == "forward") return MakeForward(k);
-  return absl::InvalidArgumentError(absl::StrFormat(
-      "unknown preset '%s' (known: %s)", name, absl::StrJoin(SynthPresetNames(), ", ")));
+  return absl::InvalidArgumentError(absl::StrFormat("unknown preset '%s' (known: %s)", name,
+                                                    absl::StrJoin(SynthPresetNames(), ", ")));
 }
-
-void RenderSynthView(const SynthWorld& world, const Camera& camera, int supersample,
-                     cv::Mat* bgr, cv::Mat* depth, const SynthPhotometry& photometry) {
-  CHECK_GE(supersample, 1);
-  const int width = camera.width(), height = camera.height();
-  std::vector<Vector3d> rgb(static_cast<size_t>(width) * height);
-  if (depth != nullptr) depth->create(height, width, CV_32FC1);
-  const double inv = 1.0 / supersample;
-#pragma omp parallel for schedule(dynamic, 4)
-  for (int r = 0; r < height; ++r) {
-    for (int c = 0; c < width; ++c) {
-      Vector3d sum = Vector3d::Zero();
-      for (int sy = 0; sy < supersample; ++sy) {
-        for (int sx = 0; sx < supersample; ++sx) {
-          const Vector2d img(c + (sx + 0.5) * inv, r + (sy + 0.5) * inv);
-          const Ray ray = camera.RayThrough(img);
-          sum += world.Radiance(world.Trace(ray), ray.direction);
-        }
-      }
-      rgb[static_cast<size_t>(r) * width + c] =
-          Expose(sum * (inv * inv), camera, c, r, photometry);
-      if (depth != nullptr) {
-        const Ray ray = camera.RayThrough(Vector2d(c + 0.5, r + 0.5));
-        const Hit hit = world.Trace(ray);
-        const double z =
-            hit.material < 0
-                ? 0.0
-                : (camera.cam_from_world() * (ray.origin + hit.t * ray.direction)).z();
-        depth->at<float>(r, c) = static_cast<float>(z);
-      }
-    }
-  }
-  *bgr = ToBgr8(rgb, width, height);
-}
-
-absl::StatusOr<cv::Mat> ReadDepthMap(const fs::path& path) {
-  cv::Mat depth = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-  if (depth.empty() || depth.type() != CV_32FC1) {
-    return absl::DataLossError(path.string() + ": not a single-channel float PFM depth map");
-  }
-  return depth;
-}
-
-namespace {
-
-// "ref_003.png" -> "ref_003.pfm".
-std::string DepthFileName(const std::string& view_name) {
-  return fs::path(view_name).replace_extension(".pfm").string();
-}
-
-absl::Status WriteDepthMap(const fs::path& path, const cv::Mat& depth) {
-  if (!cv::imwrite(path.string(), depth)) {
-    return absl::InternalError(path.string() + ": cannot write depth map");
-  }
-  return absl::OkStatus();
-}
-
-}  // namespace
 
 absl::StatusOr<SynthSummary> WriteSynthScene(const SynthOptions& options,
                                              const std::function<void(int, int)>& progress) {
@@ -742,15 +399,14 @@ absl::StatusOr<SynthSummary> WriteSynthScene(const SynthOptions& options,
   for (size_t i = 0; i < preset.references.size(); ++i) {
     const NamedCamera& view = preset.references[i];
     cv::Mat depth;
-    IBR_ASSIGN_OR_RETURN(ReferenceImage image,
-                         write_view(view, i, root / kImagesDirName, &depth));
+    IBR_ASSIGN_OR_RETURN(ReferenceImage image, write_view(view, i, root / kImagesDirName, &depth));
     double min_depth, max_depth;
     cv::minMaxLoc(depth, &min_depth, &max_depth, nullptr, nullptr, depth > 0);
     if (!(max_depth > 0)) {
       return absl::InternalError(view.name + ": the preset's reference sees no surface");
     }
     image.depth_range = {min_depth / 1.05, max_depth * 1.05};
-    IBR_RETURN_IF_ERROR(WriteDepthMap(truth_dir / DepthFileName(view.name), depth));
+    IBR_RETURN_IF_ERROR(WriteGroundTruthDepth(truth_dir / GroundTruthDepthName(view.name), depth));
     manifest.images.push_back(std::move(image));
   }
   UpdateSceneDepthRange(manifest);
@@ -765,7 +421,8 @@ absl::StatusOr<SynthSummary> WriteSynthScene(const SynthOptions& options,
     const NamedCamera& view = preset.targets[i];
     cv::Mat depth;
     IBR_ASSIGN_OR_RETURN(ReferenceImage image, write_view(view, i, target_dir / "images", &depth));
-    IBR_RETURN_IF_ERROR(WriteDepthMap(target_dir / "depth" / DepthFileName(view.name), depth));
+    IBR_RETURN_IF_ERROR(
+        WriteGroundTruthDepth(target_dir / "depth" / GroundTruthDepthName(view.name), depth));
     targets.images.push_back(std::move(image));
   }
   IBR_RETURN_IF_ERROR(WriteColmapModel(target_dir / "sparse", ColmapModelFromManifest(targets)));
