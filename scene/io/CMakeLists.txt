@@ -4,6 +4,9 @@ add_library(ibr_scene_io
   camera_path.cc camera_path.h
   depth_io.cc depth_io.h
   colmap.cc colmap.h
+  colmap_binary.cc colmap_binary.h
+  colmap_model.cc colmap_model.h
+  colmap_text.cc colmap_text.h
   dataset.cc dataset.h
   export.cc export.h
   ground_truth.cc ground_truth.h

@@ -1,76 +1,25 @@
 #ifndef IBR_SCENE_IO_COLMAP_H_
 #define IBR_SCENE_IO_COLMAP_H_
 
-#include <cstdint>
+#include <Eigen/Core>
 #include <filesystem>
-#include <map>
+#include <opencv2/core/mat.hpp>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
-#include <opencv2/core/mat.hpp>
-
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
-#include "common/ids.h"
 #include "scene/camera.h"
+#include "scene/io/colmap_model.h"
 #include "scene/io/dataset.h"
 #include "scene/scene.h"
 
 namespace ibr {
 
-// COLMAP's model formats, see https://colmap.github.io/format.html: text
-// (cameras.txt, images.txt, points3D.txt) and binary (cameras.bin, images.bin,
-// points3D.bin: little-endian, COLMAP's default output). COLMAP's pixel
-// convention is ours: the centre of the top-left pixel is (0.5, 0.5), so
-// coordinates pass unchanged.
-
-enum class ColmapFormat { kText, kBinary };
-
-enum class ColmapCameraModel { kSimplePinhole, kPinhole, kSimpleRadial, kRadial, kOpenCv };
-
-struct ColmapCamera {
-  CameraId id;
-  ColmapCameraModel model = ColmapCameraModel::kPinhole;
-  int width = 0;
-  int height = 0;
-  // In COLMAP's order: SIMPLE_PINHOLE f cx cy; PINHOLE fx fy cx cy;
-  // SIMPLE_RADIAL f cx cy k; RADIAL f cx cy k1 k2; OPENCV fx fy cx cy k1 k2 p1 p2.
-  std::vector<double> params;
-};
-
-inline constexpr int64_t kNoPoint3D = -1;
-
-struct ColmapObservation {
-  Eigen::Vector2d xy;                 // pixels, COLMAP convention
-  int64_t point3d_id = kNoPoint3D;    // kNoPoint3D when not triangulated
-};
-
-struct ColmapImage {
-  ImageId id;
-  Rigid3d cam_from_world;  // normalized quaternion
-  CameraId camera_id;
-  std::string name;
-  std::vector<ColmapObservation> points2d;
-};
-
-struct ColmapPoint3D {
-  Eigen::Vector3d xyz;
-};
-
-struct ColmapModel {
-  std::vector<ColmapCamera> cameras;  // file order
-  std::vector<ColmapImage> images;    // ascending id
-  std::map<int64_t, ColmapPoint3D> points3d;
-  bool has_points3d = false;  // points3D.txt / points3D.bin was present
-  ColmapFormat format = ColmapFormat::kText;  // what ReadColmapModel read
-
-  // "images.txt" or "images.bin", as `format` names its files.
-  std::string FileName(absl::string_view stem) const;
-
-  const ColmapCamera* FindCamera(CameraId id) const;
-};
+// COLMAP models (colmap_model.h) in and out, in either encoding
+// (colmap_text.h, colmap_binary.h), found in a workspace and imported as a
+// scene.
 
 // The format of the model in `dir`: binary when it holds cameras.bin and
 // images.bin (even if text files are there too: COLMAP writes binary by default
@@ -78,16 +27,13 @@ struct ColmapModel {
 // cameras.txt and images.txt. NOT_FOUND lists what was looked for.
 absl::StatusOr<ColmapFormat> DetectColmapFormat(const std::filesystem::path& dir);
 
-// Reads the model in `dir`, text or binary (DetectColmapFormat). points3D is
-// optional. Text errors name the file and line: "DIR/images.txt:7: field 3 (QY)
-// is not a finite number: 'abc'"; binary errors the file, record and field:
-// "DIR/images.bin: image 2 (byte 170): field TX: file ends ...". A count is
-// checked against the bytes left before anything is allocated for it.
+// Reads the model in `dir`, text (ReadColmapText) or binary (ReadColmapBinary)
+// as DetectColmapFormat finds it. points3D is optional.
 absl::StatusOr<ColmapModel> ReadColmapModel(const std::filesystem::path& dir);
 
 // Writes the model into `dir` (created if needed) as cameras, images and
-// points3D in `format`, each file atomically. Image names must not contain
-// whitespace in the text format.
+// points3D in `format` (WriteColmapText, WriteColmapBinary), each file
+// atomically.
 absl::Status WriteColmapModel(const std::filesystem::path& dir, const ColmapModel& model,
                               ColmapFormat format = ColmapFormat::kText);
 
@@ -125,8 +71,8 @@ struct ImportColmapOptions {
   std::filesystem::path model_dir;
   // The images, by the names in the model; empty: found by FindColmapWorkspace.
   std::filesystem::path images_dir;
-  std::filesystem::path out;         // the scene directory to write
-  std::string scene_name;            // default: the name of `out`
+  std::filesystem::path out;  // the scene directory to write
+  std::string scene_name;     // default: the name of `out`
   // For images that observe no 3D point, or all images when the model has no
   // points3D.txt. Without it such an import fails, naming this field.
   std::optional<DepthRange> fallback_depth_range;
@@ -145,11 +91,11 @@ struct ImportColmapSummary {
   std::filesystem::path model_dir;   // the model folder read
   std::filesystem::path images_dir;  // the images folder read
   ColmapFormat format = ColmapFormat::kText;
-  int images = 0;   // references
-  int targets = 0;  // held out (ImportColmapOptions.split)
-  int undistorted = 0;            // images remapped from a distorted camera model
-  int depth_from_points = 0;      // images whose depth range came from 3D points
-  int depth_from_fallback = 0;    // images that took fallback_depth_range
+  int images = 0;               // references
+  int targets = 0;              // held out (ImportColmapOptions.split)
+  int undistorted = 0;          // images remapped from a distorted camera model
+  int depth_from_points = 0;    // images whose depth range came from 3D points
+  int depth_from_fallback = 0;  // images that took fallback_depth_range
 };
 
 // Imports a COLMAP model (text or binary) as a scene. Pinhole models are taken as they are
