@@ -29,6 +29,7 @@ ibr_test(scene scene_test ibr_scene_io)
 ibr_test(scene image_header_test ibr_scene_io)
 ibr_test(scene walk_test ibr_scene)
 ibr_test(scene/io camera_path_test ibr_scene_io)
+ibr_test(scene/io dataset_test ibr_scene_io)
 ibr_test(scene/io depth_io_test ibr_scene_io opencv_imgcodecs)
 # The small COLMAP reconstruction the colmap tests share.
 add_library(ibr_colmap_fixture STATIC scene/io/colmap_fixture.cc scene/io/colmap_fixture.h)

@@ -201,149 +201,163 @@ cv::Mat UndistortColmapImage(const cv::Mat& distorted, const ColmapCamera& camer
   return undistorted;
 }
 
-absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& options) {
-  if (options.fallback_depth_range) {
-    const DepthRange& r = *options.fallback_depth_range;
-    if (!(r.near > 0) || !(r.far > r.near) || !std::isfinite(r.far)) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "ImportColmapOptions.fallback_depth_range %g,%g: need 0 < near < far, both finite",
-          r.near, r.far));
-    }
-  }
-  IBR_ASSIGN_OR_RETURN(ColmapWorkspace workspace, FindColmapWorkspace(options.model_dir));
-  fs::path images_dir = options.images_dir;
-  if (images_dir.empty()) {
-    if (workspace.images_dir.empty()) {
-      std::vector<std::string> looked_at;
-      for (const fs::path& path : workspace.images_looked_at) looked_at.push_back(path.string());
-      return absl::NotFoundError(absl::StrCat(
-          "ImportColmapOptions.images_dir is not set and no images folder was found beside the "
-          "model ",
-          workspace.model_dir.string(), " (looked for ", absl::StrJoin(looked_at, ", "), ")"));
-    }
-    images_dir = workspace.images_dir;
-  }
-  IBR_ASSIGN_OR_RETURN(ColmapModel model, ReadColmapModel(workspace.model_dir));
-  // A NAME is read under images_dir and written under the output: every one is
-  // checked before anything is read or written, so `../../x` or an absolute
-  // NAME can neither escape the output nor leave a file behind.
-  for (const ColmapImage& colmap_image : model.images) {
-    if (absl::Status s = ValidateImageName(colmap_image.name); !s.ok()) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "%s: image %d: NAME '%s': %s", (workspace.model_dir / model.FileName("images")).string(),
-          colmap_image.id.value(), colmap_image.name, s.message()));
-    }
-  }
-  IBR_ASSIGN_OR_RETURN(StagingDir staging, StagingDir::Create(options.out));
+namespace {
 
-  SceneManifest manifest;
-  manifest.name = options.scene_name.empty()
-                      ? fs::absolute(options.out).lexically_normal().filename().string()
-                      : options.scene_name;
-  for (const ColmapCamera& camera : model.cameras) {
-    manifest.cameras.push_back({camera.id, PinholePart(camera)});
+absl::Status CheckFallbackDepthRange(const std::optional<DepthRange>& fallback) {
+  if (!fallback) return absl::OkStatus();
+  const DepthRange& r = *fallback;
+  if (!(r.near > 0) || !(r.far > r.near) || !std::isfinite(r.far)) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "ImportColmapOptions.fallback_depth_range %g,%g: need 0 < near < far, both finite", r.near,
+        r.far));
   }
+  return absl::OkStatus();
+}
 
-  ImportColmapSummary summary;
-  summary.model_dir = workspace.model_dir;
-  summary.images_dir = images_dir;
-  summary.format = model.format;
-  // The standard split of COLMAP scenes (Mip-NeRF 360's and 3DGS's `llffhold`):
-  // every 8th image in name order, from the first, is held out.
+// The images folder: the options' or else the one beside the model.
+absl::StatusOr<fs::path> ImagesDir(const ImportColmapOptions& options,
+                                   const ColmapWorkspace& workspace) {
+  if (!options.images_dir.empty()) return options.images_dir;
+  if (workspace.images_dir.empty()) {
+    std::vector<std::string> looked_at;
+    for (const fs::path& path : workspace.images_looked_at) looked_at.push_back(path.string());
+    return absl::NotFoundError(absl::StrCat(
+        "ImportColmapOptions.images_dir is not set and no images folder was found beside the "
+        "model ",
+        workspace.model_dir.string(), " (looked for ", absl::StrJoin(looked_at, ", "), ")"));
+  }
+  return workspace.images_dir;
+}
+
+// A NAME is read under the images folder and written under the output: every
+// one is checked before anything is read or written, so `../../x` or an
+// absolute NAME can neither escape the output nor leave a file behind.
+absl::Status CheckImageNames(const ColmapModel& model, const fs::path& images_file) {
+  for (const ColmapImage& image : model.images) {
+    if (absl::Status s = ValidateImageName(image.name); !s.ok()) {
+      return absl::InvalidArgumentError(absl::StrFormat("%s: image %d: NAME '%s': %s",
+                                                        images_file.string(), image.id.value(),
+                                                        image.name, s.message()));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// The standard split of COLMAP scenes (Mip-NeRF 360's and 3DGS's `llffhold`):
+// every 8th image in name order, from the first, is held out.
+std::set<std::string> HeldOutNames(const ColmapModel& model, DatasetSplit split) {
   std::set<std::string> held_out;
-  if (options.split == DatasetSplit::kStandard) {
-    std::vector<std::string> names;
-    for (const ColmapImage& image : model.images) names.push_back(image.name);
-    std::sort(names.begin(), names.end());
-    for (size_t i = 0; i < names.size(); i += 8) held_out.insert(names[i]);
-  }
-  SceneManifest targets;
-  for (const ColmapImage& colmap_image : model.images) {
-    const ColmapCamera& camera = *model.FindCamera(colmap_image.camera_id);
-    ReferenceImage image;
-    image.id = colmap_image.id;
-    image.name = colmap_image.name;
-    image.camera_id = colmap_image.camera_id;
-    image.cam_from_world = colmap_image.cam_from_world;
-    const std::string label = absl::StrFormat(
-        "%s: image %d '%s'", (workspace.model_dir / model.FileName("images")).string(),
-        image.id.value(), image.name);
+  if (split != DatasetSplit::kStandard) return held_out;
+  std::vector<std::string> names;
+  for (const ColmapImage& image : model.images) names.push_back(image.name);
+  std::sort(names.begin(), names.end());
+  for (size_t i = 0; i < names.size(); i += 8) held_out.insert(names[i]);
+  return held_out;
+}
 
-    // Depth range from the 3D points this image observes.
-    std::vector<double> depths;
-    for (const ColmapObservation& observation : colmap_image.points2d) {
-      auto it = model.points3d.find(observation.point3d_id);
-      if (observation.point3d_id == kNoPoint3D || it == model.points3d.end()) continue;
-      const double z = (image.cam_from_world * it->second.xyz).z();
-      if (z > 0) depths.push_back(z);
-    }
-    if (!depths.empty()) {
-      const double factor = 1.0 + options.depth_margin;
-      image.depth_range.near = Quantile(depths, options.depth_percentile) / factor;
-      image.depth_range.far = Quantile(depths, 1.0 - options.depth_percentile) * factor;
+// The depth range of `image` from the 3D points it observes in front of it;
+// none when it observes none.
+std::optional<DepthRange> DepthRangeFromPoints(const ColmapImage& image, const ColmapModel& model,
+                                               const ImportColmapOptions& options) {
+  std::vector<double> depths;
+  for (const ColmapObservation& observation : image.points2d) {
+    auto it = model.points3d.find(observation.point3d_id);
+    if (observation.point3d_id == kNoPoint3D || it == model.points3d.end()) continue;
+    const double z = (image.cam_from_world * it->second.xyz).z();
+    if (z > 0) depths.push_back(z);
+  }
+  if (depths.empty()) return std::nullopt;
+  const double factor = 1.0 + options.depth_margin;
+  return DepthRange{Quantile(depths, options.depth_percentile) / factor,
+                    Quantile(depths, 1.0 - options.depth_percentile) * factor};
+}
+
+// The image file of a view of `camera`, checked against it and decoded: its
+// bytes as they are for a pinhole camera, else undistorted onto its pinhole
+// camera and encoded as its name says. Errors begin with `label`.
+absl::StatusOr<std::string> LoadColmapImage(const fs::path& source, const std::string& name,
+                                            const ColmapCamera& camera,
+                                            const std::string& cameras_file,
+                                            const std::string& label) {
+  absl::StatusOr<std::string> bytes = ReadFile(source);
+  if (!bytes.ok()) return Annotate(bytes.status(), label);
+  // The size from the header, against the camera, before any decode.
+  absl::StatusOr<ImageHeader> header = ReadImageHeader(*bytes);
+  if (!header.ok()) return Annotate(header.status(), absl::StrCat(label, ": ", source.string()));
+  if (header->width != camera.width || header->height != camera.height) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: %s is %dx%d pixels but camera %d in %s says %dx%d", label,
+                        source.string(), header->width, header->height, camera.id.value(),
+                        cameras_file, camera.width, camera.height));
+  }
+  IBR_ASSIGN_OR_RETURN(cv::Mat decoded, DecodeImage(*bytes, source.string()));
+  if (!ColmapCameraModelInfoOf(camera.model).distorted) return bytes;  // no re-encoding loss
+  absl::StatusOr<std::string> encoded =
+      EncodeImage(UndistortColmapImage(decoded, camera), EncodingFromName(name));
+  if (!encoded.ok()) return Annotate(encoded.status(), label);
+  return encoded;
+}
+
+}  // namespace
+
+absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& options) {
+  IBR_RETURN_IF_ERROR(CheckFallbackDepthRange(options.fallback_depth_range));
+  IBR_ASSIGN_OR_RETURN(ColmapWorkspace workspace, FindColmapWorkspace(options.model_dir));
+  ImportColmapSummary summary;
+  IBR_ASSIGN_OR_RETURN(summary.images_dir, ImagesDir(options, workspace));
+  summary.model_dir = workspace.model_dir;
+  IBR_ASSIGN_OR_RETURN(const ColmapModel model, ReadColmapModel(workspace.model_dir));
+  summary.format = model.format;
+  const std::string images_file = (workspace.model_dir / model.FileName("images")).string();
+  IBR_RETURN_IF_ERROR(CheckImageNames(model, images_file));
+
+  DatasetSceneOptions scene{options.out, options.scene_name, options.force};
+  for (const ColmapCamera& camera : model.cameras) {
+    scene.cameras.push_back({camera.id, PinholePart(camera)});
+  }
+  const std::set<std::string> held_out = HeldOutNames(model, options.split);
+  std::vector<DatasetView> views;
+  for (const ColmapImage& image : model.images) {
+    const ColmapCamera& camera = *model.FindCamera(image.camera_id);
+    DatasetView view;
+    view.name = image.name;
+    view.source = summary.images_dir / image.name;
+    view.label = absl::StrFormat("%s: image %d '%s'", images_file, image.id.value(), image.name);
+    view.id = image.id;
+    view.camera_id = camera.id;
+    view.intrinsics = PinholePart(camera);
+    view.cam_from_world = image.cam_from_world;
+    view.target = held_out.contains(image.name);
+    if (std::optional<DepthRange> range = DepthRangeFromPoints(image, model, options)) {
+      view.depth_range = *range;
       ++summary.depth_from_points;
     } else if (options.fallback_depth_range) {
-      image.depth_range = *options.fallback_depth_range;
+      view.depth_range = *options.fallback_depth_range;
       ++summary.depth_from_fallback;
     } else {
       return absl::InvalidArgumentError(absl::StrCat(
-          label,
+          view.label,
           model.has_points3d ? " observes no 3D point in front of it"
                              : absl::StrCat(" has no depth information (the model has no ",
                                             model.FileName("points3D"), ")"),
           ", and ImportColmapOptions.fallback_depth_range is not set (the depth range to give "
           "such images, scene units along the optical axis)"));
     }
-
-    const fs::path source = images_dir / colmap_image.name;
-    absl::StatusOr<std::string> bytes = ReadFile(source);
-    if (!bytes.ok()) return Annotate(bytes.status(), label);
-    // The size from the header, against the camera, before any decode.
-    absl::StatusOr<ImageHeader> header = ReadImageHeader(*bytes);
-    if (!header.ok()) return Annotate(header.status(), absl::StrCat(label, ": ", source.string()));
-    if (header->width != camera.width || header->height != camera.height) {
-      return absl::InvalidArgumentError(
-          absl::StrFormat("%s: %s is %dx%d pixels but camera %d in %s says %dx%d", label,
-                          source.string(), header->width, header->height, camera.id.value(),
-                          model.FileName("cameras"), camera.width, camera.height));
-    }
-    IBR_ASSIGN_OR_RETURN(cv::Mat decoded, DecodeImage(*bytes, source.string()));
-    const bool target = held_out.contains(image.name);
-    const fs::path images_out =
-        target ? staging.path() / "targets" / kImagesDirName : staging.path() / kImagesDirName;
-    const bool is_png = bytes->starts_with("\x89PNG");
-    const bool is_jpeg = bytes->starts_with("\xFF\xD8\xFF");
-    const bool distorted = ColmapCameraModelInfoOf(camera.model).distorted;
-    if (distorted || !(is_png || is_jpeg)) {
-      const cv::Mat pixels = UndistortColmapImage(decoded, camera);
-      IBR_RETURN_IF_ERROR(Annotate(WriteReferenceImage(images_out, pixels, image), label));
-      if (distorted) ++summary.undistorted;
-    } else {
-      // Pinhole: the original bytes, untouched (no re-encoding loss).
-      const fs::path destination = images_out / image.name;
-      std::error_code ec;
-      fs::create_directories(destination.parent_path(), ec);
-      IBR_RETURN_IF_ERROR(WriteFileAtomic(destination, *bytes));
-      image.byte_size = bytes->size();
-      image.sha256 = Sha256Hex(*bytes);
-      image.encoding = is_png ? ImageEncoding::kPng : ImageEncoding::kJpeg;
-    }
-    (target ? targets : manifest).images.push_back(std::move(image));
-    ++(target ? summary.targets : summary.images);
+    view.load = [source = view.source, name = view.name, &camera,
+                 cameras_file = model.FileName("cameras"), label = view.label] {
+      return LoadColmapImage(source, name, camera, cameras_file, label);
+    };
+    if (ColmapCameraModelInfoOf(camera.model).distorted) ++summary.undistorted;
+    views.push_back(std::move(view));
   }
-  if (manifest.images.empty()) {
+  if (held_out.size() == model.images.size()) {
     return absl::InvalidArgumentError(
         absl::StrFormat("%s: all %d images are held out: a scene needs at least one reference",
-                        workspace.model_dir.string(), summary.targets));
+                        workspace.model_dir.string(), held_out.size()));
   }
-  UpdateSceneDepthRange(manifest);
-  IBR_RETURN_IF_ERROR(WriteManifest(staging.path(), manifest));
-  if (!targets.images.empty()) {
-    targets.cameras = manifest.cameras;
-    IBR_RETURN_IF_ERROR(
-        WriteColmapModel(staging.path() / "targets" / "sparse", ColmapModelFromManifest(targets)));
-  }
-  IBR_RETURN_IF_ERROR(staging.Commit(options.force));
+  IBR_ASSIGN_OR_RETURN(const DatasetSceneSummary written, WriteDatasetScene(views, scene));
+  summary.images = written.references;
+  summary.targets = written.targets;
   return summary;
 }
 

@@ -1,13 +1,11 @@
 #include "scene/io/colmap_binary.h"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <set>
 #include <string>
-#include <system_error>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -19,10 +17,6 @@ namespace ibr {
 namespace fs = std::filesystem;
 
 namespace {
-
-// COLMAP's binary files are its in-memory layout, little-endian, unpadded.
-static_assert(std::endian::native == std::endian::little,
-              "the COLMAP binary reader and writer assume a little-endian host");
 
 // Reads a COLMAP binary file front to back. Every error names the file, the
 // record being read (index and byte offset) and the field, and no count is
@@ -227,17 +221,8 @@ void Put(std::string& out, T value) {
 }  // namespace
 
 absl::StatusOr<ColmapModel> ReadColmapBinary(const fs::path& dir) {
-  ColmapModel model;
-  model.format = ColmapFormat::kBinary;
-  IBR_RETURN_IF_ERROR(ParseCamerasBinary(dir / "cameras.bin", model));
-  IBR_RETURN_IF_ERROR(ParseImagesBinary(dir / "images.bin", model));
-  const fs::path points = dir / "points3D.bin";
-  std::error_code ec;
-  if (fs::is_regular_file(points, ec)) {
-    model.has_points3d = true;
-    IBR_RETURN_IF_ERROR(ParsePoints3DBinary(points, model));
-  }
-  return model;
+  return ReadColmapFiles(
+      dir, {ColmapFormat::kBinary, ParseCamerasBinary, ParseImagesBinary, ParsePoints3DBinary});
 }
 
 absl::Status WriteColmapBinary(const fs::path& dir, const ColmapModel& model) {

@@ -1,6 +1,7 @@
 #ifndef IBR_SCENE_IO_COLMAP_BINARY_H_
 #define IBR_SCENE_IO_COLMAP_BINARY_H_
 
+#include <bit>
 #include <filesystem>
 
 #include "absl/status/status.h"
@@ -11,7 +12,10 @@ namespace ibr {
 
 // COLMAP's binary encoding of a model, its default output: cameras.bin,
 // images.bin and points3D.bin (https://colmap.github.io/format.html#binary-file-format),
-// COLMAP's in-memory layout, little-endian and unpadded.
+// COLMAP's in-memory layout, little-endian and unpadded. The reader and the
+// writer copy values as they are in memory, so they need a little-endian host.
+static_assert(std::endian::native == std::endian::little,
+              "the COLMAP binary reader and writer assume a little-endian host");
 
 // Reads cameras.bin, images.bin and, when it is there, points3D.bin of `dir`
 // (format kBinary). Errors name the file, the record and the field:

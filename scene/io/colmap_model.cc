@@ -5,9 +5,11 @@
 #include <algorithm>
 #include <cmath>
 #include <iterator>
+#include <system_error>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "common/status.h"
 
 namespace ibr {
 namespace {
@@ -53,6 +55,21 @@ const ColmapCameraModelInfo* FindColmapCameraModel(int32_t id) {
     if (info.id == id) return &info;
   }
   return nullptr;
+}
+
+absl::StatusOr<ColmapModel> ReadColmapFiles(const std::filesystem::path& dir,
+                                            const ColmapParsers& parsers) {
+  ColmapModel model;
+  model.format = parsers.format;
+  IBR_RETURN_IF_ERROR(parsers.cameras(dir / model.FileName("cameras"), model));
+  IBR_RETURN_IF_ERROR(parsers.images(dir / model.FileName("images"), model));
+  const std::filesystem::path points = dir / model.FileName("points3D");
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(points, ec)) {
+    model.has_points3d = true;
+    IBR_RETURN_IF_ERROR(parsers.points3d(points, model));
+  }
+  return model;
 }
 
 absl::Status CheckColmapImageSize(int64_t width, int64_t height) {

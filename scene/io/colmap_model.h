@@ -4,12 +4,14 @@
 #include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
+#include <filesystem>
 #include <map>
 #include <set>
 #include <string>
 #include <vector>
 
 #include "absl/status/status.h"
+#include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "common/ids.h"
 #include "scene/camera.h"
@@ -84,7 +86,23 @@ const ColmapCameraModelInfo& ColmapCameraModelInfoOf(ColmapCameraModel model);
 const ColmapCameraModelInfo* FindColmapCameraModel(absl::string_view name);
 const ColmapCameraModelInfo* FindColmapCameraModel(int32_t id);
 
-// The checks the text and the binary reader share. Each message says what is
+// What the text and the binary reader share.
+
+// The parsers of one encoding: each reads one file into a model whose format
+// is `format` (which names the files in messages).
+struct ColmapParsers {
+  ColmapFormat format;
+  absl::Status (*cameras)(const std::filesystem::path& file, ColmapModel& model);
+  absl::Status (*images)(const std::filesystem::path& file, ColmapModel& model);  // cameras read
+  absl::Status (*points3d)(const std::filesystem::path& file, ColmapModel& model);
+};
+
+// Reads the cameras, images and, when its file is there, points3D of the
+// model in `dir` with `parsers`.
+absl::StatusOr<ColmapModel> ReadColmapFiles(const std::filesystem::path& dir,
+                                            const ColmapParsers& parsers);
+
+// Checks of either encoding's fields. Each message says what is
 // wrong; the reader puts the place (file and line, or file and record) in
 // front.
 

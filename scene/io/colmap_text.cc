@@ -3,7 +3,6 @@
 #include <cmath>
 #include <set>
 #include <string>
-#include <system_error>
 #include <utility>
 #include <vector>
 
@@ -207,17 +206,7 @@ std::string FormatDouble(double v) { return absl::StrFormat("%.17g", v); }
 }  // namespace
 
 absl::StatusOr<ColmapModel> ReadColmapText(const fs::path& dir) {
-  ColmapModel model;
-  model.format = ColmapFormat::kText;
-  IBR_RETURN_IF_ERROR(ParseCameras(dir / "cameras.txt", model));
-  IBR_RETURN_IF_ERROR(ParseImages(dir / "images.txt", model));
-  const fs::path points = dir / "points3D.txt";
-  std::error_code ec;
-  if (fs::is_regular_file(points, ec)) {
-    model.has_points3d = true;
-    IBR_RETURN_IF_ERROR(ParsePoints3D(points, model));
-  }
-  return model;
+  return ReadColmapFiles(dir, {ColmapFormat::kText, ParseCameras, ParseImages, ParsePoints3D});
 }
 
 absl::Status WriteColmapText(const fs::path& dir, const ColmapModel& model) {

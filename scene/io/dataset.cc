@@ -41,12 +41,63 @@ absl::StatusOr<DetectedDataset> DetectDataset(const fs::path& source) {
   }
   absl::StatusOr<ColmapWorkspace> colmap = FindColmapWorkspace(source);
   if (colmap.ok()) return DetectedDataset{DatasetFormat::kColmap, colmap->model_dir};
-  return absl::NotFoundError(absl::StrCat(
-      source.string(),
-      ": no dataset found: looked for poses_bounds.npy (LLFF), transforms.json or "
-      "transforms_train.json (NeRF), and a COLMAP model: ",
-      colmap.status().message()));
+  return absl::NotFoundError(
+      absl::StrCat(source.string(),
+                   ": no dataset found: looked for poses_bounds.npy (LLFF), transforms.json or "
+                   "transforms_train.json (NeRF), and a COLMAP model: ",
+                   colmap.status().message()));
 }
+
+namespace {
+
+// The camera of `view` in `manifest`: the one it names, or the one with its
+// intrinsics (added when there is none yet).
+absl::StatusOr<CameraId> CameraOf(const DatasetView& view, SceneManifest& manifest) {
+  if (view.camera_id.IsValid()) {
+    if (manifest.FindCamera(view.camera_id) == nullptr) {
+      return absl::InvalidArgumentError(absl::StrCat(view.label, ": camera ",
+                                                     view.camera_id.value(),
+                                                     " is not one of DatasetSceneOptions.cameras"));
+    }
+    return view.camera_id;
+  }
+  CameraId camera_id;
+  for (const SceneCamera& camera : manifest.cameras) {
+    if (camera.intrinsics == view.intrinsics) camera_id = camera.id;
+  }
+  if (!camera_id.IsValid()) {
+    camera_id = CameraId(static_cast<uint32_t>(manifest.cameras.size() + 1));
+    manifest.cameras.push_back({camera_id, view.intrinsics});
+  }
+  return camera_id;
+}
+
+struct EncodedImage {
+  std::string bytes;
+  ImageEncoding encoding;
+};
+
+// The encoded image of `view`, checked against its intrinsics.
+absl::StatusOr<EncodedImage> LoadView(const DatasetView& view) {
+  absl::StatusOr<std::string> bytes;
+  if (view.load) {
+    bytes = view.load();
+    if (!bytes.ok()) return bytes.status();
+  } else {
+    bytes = view.bytes.empty() ? ReadFile(view.source) : absl::StatusOr<std::string>(view.bytes);
+    if (!bytes.ok()) return Annotate(bytes.status(), view.label);
+  }
+  absl::StatusOr<ImageHeader> header = ReadImageHeader(*bytes);
+  if (!header.ok()) return Annotate(header.status(), view.label + ": " + view.source.string());
+  if (header->width != view.intrinsics.width || header->height != view.intrinsics.height) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "%s: %s is %dx%d pixels, expected %dx%d", view.label, view.source.string(), header->width,
+        header->height, view.intrinsics.width, view.intrinsics.height));
+  }
+  return EncodedImage{*std::move(bytes), header->encoding};
+}
+
+}  // namespace
 
 absl::StatusOr<DatasetSceneSummary> WriteDatasetScene(const std::vector<DatasetView>& views,
                                                       const DatasetSceneOptions& options) {
@@ -63,41 +114,25 @@ absl::StatusOr<DatasetSceneSummary> WriteDatasetScene(const std::vector<DatasetV
   manifest.name = options.scene_name.empty()
                       ? fs::absolute(options.out).lexically_normal().filename().string()
                       : options.scene_name;
+  manifest.cameras = options.cameras;
   SceneManifest targets;
   DatasetSceneSummary summary;
   for (size_t i = 0; i < views.size(); ++i) {
     const DatasetView& view = views[i];
-    CameraId camera_id;
-    for (const SceneCamera& camera : manifest.cameras) {
-      if (camera.intrinsics == view.intrinsics) camera_id = camera.id;
-    }
-    if (!camera_id.IsValid()) {
-      camera_id = CameraId(static_cast<uint32_t>(manifest.cameras.size() + 1));
-      manifest.cameras.push_back({camera_id, view.intrinsics});
-    }
     ReferenceImage image;
-    image.id = ImageId(static_cast<uint32_t>(i + 1));
+    image.id = view.id.IsValid() ? view.id : ImageId(static_cast<uint32_t>(i + 1));
     image.name = view.name;
-    image.camera_id = camera_id;
+    IBR_ASSIGN_OR_RETURN(image.camera_id, CameraOf(view, manifest));
     image.cam_from_world = view.cam_from_world;
     image.depth_range = view.depth_range;
-    absl::StatusOr<std::string> bytes =
-        view.bytes.empty() ? ReadFile(view.source) : absl::StatusOr<std::string>(view.bytes);
-    if (!bytes.ok()) return Annotate(bytes.status(), view.label);
-    absl::StatusOr<ImageHeader> header = ReadImageHeader(*bytes);
-    if (!header.ok()) return Annotate(header.status(), view.label + ": " + view.source.string());
-    if (header->width != view.intrinsics.width || header->height != view.intrinsics.height) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "%s: %s is %dx%d pixels, expected %dx%d", view.label, view.source.string(),
-          header->width, header->height, view.intrinsics.width, view.intrinsics.height));
-    }
-    image.encoding = header->encoding;
-    image.byte_size = bytes->size();
-    image.sha256 = Sha256Hex(*bytes);
-    const fs::path dir = view.target ? staging.path() / "targets" / kImagesDirName
-                                     : staging.path() / kImagesDirName;
+    IBR_ASSIGN_OR_RETURN(const EncodedImage encoded, LoadView(view));
+    image.encoding = encoded.encoding;
+    image.byte_size = encoded.bytes.size();
+    image.sha256 = Sha256Hex(encoded.bytes);
+    const fs::path dir =
+        view.target ? staging.path() / "targets" / kImagesDirName : staging.path() / kImagesDirName;
     IBR_RETURN_IF_ERROR(CreateDirectories((dir / image.name).parent_path()));
-    IBR_RETURN_IF_ERROR(WriteFileAtomic(dir / image.name, *bytes));
+    IBR_RETURN_IF_ERROR(WriteFileAtomic(dir / image.name, encoded.bytes));
     (view.target ? targets : manifest).images.push_back(std::move(image));
     ++(view.target ? summary.targets : summary.references);
   }
@@ -109,8 +144,8 @@ absl::StatusOr<DatasetSceneSummary> WriteDatasetScene(const std::vector<DatasetV
   IBR_RETURN_IF_ERROR(WriteManifest(staging.path(), manifest));
   if (!targets.images.empty()) {
     targets.cameras = manifest.cameras;
-    IBR_RETURN_IF_ERROR(WriteColmapModel(staging.path() / "targets" / "sparse",
-                                         ColmapModelFromManifest(targets)));
+    IBR_RETURN_IF_ERROR(
+        WriteColmapModel(staging.path() / "targets" / "sparse", ColmapModelFromManifest(targets)));
   }
   IBR_RETURN_IF_ERROR(staging.Commit(options.force));
   return summary;

@@ -2,10 +2,13 @@
 #define IBR_SCENE_IO_DATASET_H_
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "common/ids.h"
+#include "common/status.h"
 #include "scene/camera.h"
 #include "scene/manifest.h"
 
@@ -32,7 +35,7 @@ absl::StatusOr<DetectedDataset> DetectDataset(const std::filesystem::path& sourc
 
 // Which views of a dataset are held out as targets with ground truth.
 enum class DatasetSplit {
-  kNone,      // every view is a reference
+  kNone,  // every view is a reference
   // The format's customary test views: LLFF and COLMAP every 8th from 0 (in
   // name order), NeRF the test split.
   kStandard,
@@ -43,8 +46,18 @@ struct DatasetView {
   std::string name;              // file name in the scene (relative to images/)
   std::filesystem::path source;  // the image file, PNG or JPEG, copied byte for byte
   std::string bytes;             // when not empty: the encoded image to write instead
-  std::string label;             // where it came from, for errors: "FILE row 3"
-  Intrinsics intrinsics;         // pinhole; its size must be the image's
+  // When set: the encoded image to write instead, made when the view is
+  // written, so that one image at a time is in memory (an importer that
+  // decodes or remaps every image). Its errors are returned as they are.
+  std::function<absl::StatusOr<std::string>()> load;
+  std::string label;  // where it came from, for errors: "FILE row 3"
+  // Ascending along `views`, as a manifest's are; invalid: the view's
+  // position in `views`, from 1.
+  ImageId id;
+  // One of DatasetSceneOptions::cameras; invalid: the camera of the views with
+  // these intrinsics, added after those.
+  CameraId camera_id;
+  Intrinsics intrinsics;  // pinhole; its size must be the image's
   Rigid3d cam_from_world;
   DepthRange depth_range;
   bool target = false;  // held out: written under targets/ with its pose
@@ -54,6 +67,9 @@ struct DatasetSceneOptions {
   std::filesystem::path out;  // the scene directory to write
   std::string scene_name;     // default: the name of `out`
   bool force = false;         // replace an existing `out`
+  // The scene's first cameras, in this order, whether views use them or not
+  // (a model's own, with their ids); a view names one by its camera_id.
+  std::vector<SceneCamera> cameras = {};
 };
 
 struct DatasetSceneSummary {
@@ -63,12 +79,24 @@ struct DatasetSceneSummary {
 
 // Writes views as a scene: the references as OUT/scene.json and OUT/images/,
 // the targets as synth writes them (OUT/targets/images/, OUT/targets/sparse/ a
-// COLMAP text model). Views with equal intrinsics share a camera; ids follow
-// the order of `views` from 1. Every image is checked (its header's size
-// against its intrinsics) before the scene, staged in a temporary directory, is
-// renamed into place, so a failed import writes nothing.
+// COLMAP text model). Cameras and ids as DatasetView says. Every image is
+// checked (its header's size against its intrinsics) before the scene, staged
+// in a temporary directory, is renamed into place, so a failed import writes
+// nothing.
 absl::StatusOr<DatasetSceneSummary> WriteDatasetScene(const std::vector<DatasetView>& views,
                                                       const DatasetSceneOptions& options);
+
+// The same for an importer whose summary counts `references` and `targets`:
+// `summary` with those set.
+template <typename ImportSummary>
+absl::StatusOr<ImportSummary> WriteDatasetScene(const std::vector<DatasetView>& views,
+                                                const DatasetSceneOptions& options,
+                                                ImportSummary summary) {
+  IBR_ASSIGN_OR_RETURN(DatasetSceneSummary written, WriteDatasetScene(views, options));
+  summary.references = written.references;
+  summary.targets = written.targets;
+  return summary;
+}
 
 }  // namespace ibr
 

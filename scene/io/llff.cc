@@ -158,11 +158,8 @@ absl::StatusOr<ImportLlffSummary> ImportLlff(const ImportLlffOptions& options) {
     view.target = options.split == DatasetSplit::kStandard && i % 8 == 0;
     views.push_back(std::move(view));
   }
-  IBR_ASSIGN_OR_RETURN(DatasetSceneSummary written,
-                       WriteDatasetScene(views, {options.out, options.scene_name, options.force}));
-  summary.references = written.references;
-  summary.targets = written.targets;
-  return summary;
+  return WriteDatasetScene(views, {options.out, options.scene_name, options.force},
+                           std::move(summary));
 }
 
 }  // namespace ibr

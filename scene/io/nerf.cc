@@ -406,11 +406,8 @@ absl::StatusOr<ImportNerfSummary> ImportNerf(const ImportNerfOptions& options) {
   }
   summary.depth_range = *range;
   for (DatasetView& view : views) view.depth_range = *range;
-  IBR_ASSIGN_OR_RETURN(DatasetSceneSummary written,
-                       WriteDatasetScene(views, {options.out, options.scene_name, options.force}));
-  summary.references = written.references;
-  summary.targets = written.targets;
-  return summary;
+  return WriteDatasetScene(views, {options.out, options.scene_name, options.force},
+                           std::move(summary));
 }
 
 }  // namespace ibr
