@@ -21,7 +21,7 @@ namespace ibr {
 // same fraction of a pixel everywhere in the range (for a 640x480 view with a
 // range of 1 to 10 units, a step is 1.4e-4 of the depth at the far end and
 // less nearer). Eight bits of confidence are more than rendering uses
-// (a weight). The file is about 1.3 bytes per pixel (README, measured).
+// (a weight).
 
 struct DepthMap {
   cv::Mat depth;       // CV_32FC1 along the camera's optical axis; 0: no depth

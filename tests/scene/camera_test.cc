@@ -17,7 +17,7 @@ Camera TestCamera() {
   return Camera(Intrinsics{500, 480, 320, 240, 640, 480}, cam_from_world);
 }
 
-TEST(Camera, ProjectUnprojectRoundTrip) {
+TEST(Camera, UnprojectedPixelProjectsBackToItself) {
   const Camera camera = TestCamera();
   const Eigen::Vector2d pixel(123.25, 401.5);
   const Eigen::Vector3d point = camera.WorldFromImg(pixel, 7.5);

@@ -148,7 +148,7 @@ TEST(LoadScene, PixelSizeDisagreeingWithCameraIsNamed) {
                        "says 32x24"));
 }
 
-TEST(LoadScene, NotASceneDirectory) {
+TEST(LoadScene, DirectoryWithoutAManifestIsNotFound) {
   TempDir dir;
   EXPECT_THAT(LoadScene(dir.path()).status(),
               StatusIs(absl::StatusCode::kNotFound, "is " + dir.path().string() + " a scene"));

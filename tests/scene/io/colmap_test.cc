@@ -8,6 +8,7 @@
 #include <random>
 
 #include "common/fs.h"
+#include "common/status.h"
 #include "scene/io/image_io.h"
 #include "tests/scene/io/colmap_fixture.h"
 #include "tests/support/test_support.h"
@@ -22,7 +23,6 @@ using ::ibr::testing::ExpectSameColmapModel;
 using ::ibr::testing::MakeColmapFixture;
 using ::ibr::testing::StatusIs;
 using ::ibr::testing::TempDir;
-using ::testing::HasSubstr;
 
 ImportColmapOptions ImportOptions(const TempDir& dir) {
   ImportColmapOptions options;
@@ -42,13 +42,25 @@ void WriteImages(const ColmapModel& model, const fs::path& dir) {
   }
 }
 
+// `model` as a text model in DIR/sparse with random images in DIR/images, as
+// ImportOptions expects them.
+void WriteWorkspace(const TempDir& dir, const ColmapModel& model) {
+  ASSERT_TRUE(WriteColmapModel(dir / "sparse", model).ok());
+  WriteImages(model, dir / "images");
+}
+
+// The scene ImportColmap(ImportOptions(dir)) makes of `model`'s workspace.
+absl::StatusOr<Scene> ImportWorkspace(const TempDir& dir, const ColmapModel& model) {
+  WriteWorkspace(dir, model);
+  IBR_RETURN_IF_ERROR(ImportColmap(ImportOptions(dir)).status());
+  return LoadScene(dir / "scene");
+}
+
 TEST(ImportColmap, ExportOfTheSceneGivesBackIdsNamesPosesAndCameras) {
   TempDir dir;
   ColmapFixture f = MakeColmapFixture();
-  ASSERT_TRUE(WriteColmapModel(dir / "sparse", f.model).ok());
-  WriteImages(f.model, dir / "images");
-  ImportColmapOptions options = ImportOptions(dir);
-  auto summary = ImportColmap(options);
+  WriteWorkspace(dir, f.model);
+  auto summary = ImportColmap(ImportOptions(dir));
   ASSERT_TRUE(summary.ok()) << summary.status();
   EXPECT_EQ(summary->images, 4);
   EXPECT_EQ(summary->depth_from_points, 4);
@@ -85,8 +97,7 @@ TEST(ImportColmap, StandardSplitHoldsOutEveryEighthImageByName) {
   TempDir dir;
   ColmapFixture f = MakeColmapFixture();
   std::reverse(f.model.images.begin(), f.model.images.end());  // not in name order
-  ASSERT_TRUE(WriteColmapModel(dir / "sparse", f.model).ok());
-  WriteImages(f.model, dir / "images");
+  WriteWorkspace(dir, f.model);
   ImportColmapOptions options = ImportOptions(dir);
   options.split = DatasetSplit::kStandard;
   auto summary = ImportColmap(options);
@@ -113,11 +124,8 @@ TEST(ImportColmap, StandardSplitHoldsOutEveryEighthImageByName) {
 TEST(ImportColmap, PointsReprojectOntoTheirObservations) {
   TempDir dir;
   ColmapFixture f = MakeColmapFixture();
-  ASSERT_TRUE(WriteColmapModel(dir / "sparse", f.model).ok());
-  WriteImages(f.model, dir / "images");
-  ASSERT_TRUE(ImportColmap(ImportOptions(dir)).ok());
-  auto scene = LoadScene(dir / "scene");
-  ASSERT_TRUE(scene.ok());
+  auto scene = ImportWorkspace(dir, f.model);
+  ASSERT_TRUE(scene.ok()) << scene.status();
   auto model = ReadColmapModel(dir / "sparse");  // as read back from text
   ASSERT_TRUE(model.ok());
   int checked = 0;
@@ -137,11 +145,8 @@ TEST(ImportColmap, PointsReprojectOntoTheirObservations) {
 TEST(ImportColmap, DepthRangeCoversTheObservedPoints) {
   TempDir dir;
   ColmapFixture f = MakeColmapFixture();
-  ASSERT_TRUE(WriteColmapModel(dir / "sparse", f.model).ok());
-  WriteImages(f.model, dir / "images");
-  ASSERT_TRUE(ImportColmap(ImportOptions(dir)).ok());
-  auto scene = LoadScene(dir / "scene");
-  ASSERT_TRUE(scene.ok());
+  auto scene = ImportWorkspace(dir, f.model);
+  ASSERT_TRUE(scene.ok()) << scene.status();
   for (const ColmapImage& image : f.model.images) {
     const DepthRange& range = scene->manifest.FindImage(image.id)->depth_range;
     for (const auto& [id, point] : f.model.points3d) {
@@ -157,9 +162,8 @@ TEST(ImportColmap, DepthRangeCoversTheObservedPoints) {
 TEST(ImportColmap, WithoutPointsNeedsAFallbackDepthRange) {
   TempDir dir;
   ColmapFixture f = MakeColmapFixture();
-  ASSERT_TRUE(WriteColmapModel(dir / "sparse", f.model).ok());
+  WriteWorkspace(dir, f.model);
   fs::remove(dir / "sparse" / "points3D.txt");
-  WriteImages(f.model, dir / "images");
   ImportColmapOptions options = ImportOptions(dir);
   EXPECT_THAT(ImportColmap(options).status(),
               StatusIs(absl::StatusCode::kInvalidArgument,
@@ -186,8 +190,7 @@ TEST(ImportColmap, InvalidFallbackDepthRangeIsNamed) {
 TEST(ImportColmap, ImageSizeDisagreeingWithCameraIsNamed) {
   TempDir dir;
   ColmapFixture f = MakeColmapFixture();
-  ASSERT_TRUE(WriteColmapModel(dir / "sparse", f.model).ok());
-  WriteImages(f.model, dir / "images");
+  WriteWorkspace(dir, f.model);
   cv::imwrite((dir / "images" / "views/im1.png").string(), cv::Mat(10, 10, CV_8UC3));
   EXPECT_THAT(ImportColmap(ImportOptions(dir)).status(),
               StatusIs(absl::StatusCode::kInvalidArgument,
@@ -205,8 +208,7 @@ TEST(ImportColmap, UndistortsOpenCvModelsOntoTheirPinholeCamera) {
   f.model.cameras[1].width = 160;
   f.model.cameras[1].height = 120;
   f.model.cameras[1].params = {120, 118, 80.5, 60.5, -0.25, 0.04, 0.003, -0.002};
-  ASSERT_TRUE(WriteColmapModel(dir / "sparse", f.model).ok());
-  WriteImages(f.model, dir / "images");
+  WriteWorkspace(dir, f.model);
   const ColmapCamera& camera = f.model.cameras[1];
   const Eigen::Vector2d ray(0.45, -0.3);  // normalized image coordinates
   const Eigen::Vector2d d = ColmapDistortNormalized(camera, ray);
@@ -330,8 +332,7 @@ TEST(FindColmapWorkspace, ListsWhatItLookedFor) {
 TEST(ImportColmap, BinaryWorkspaceImportsAsTheTextModel) {
   TempDir dir;
   ColmapFixture f = MakeColmapFixture();
-  ASSERT_TRUE(WriteColmapModel(dir / "sparse", f.model).ok());
-  WriteImages(f.model, dir / "images");
+  WriteWorkspace(dir, f.model);
   ASSERT_TRUE(ImportColmap(ImportOptions(dir)).ok());
 
   ASSERT_TRUE(WriteColmapModel(dir / "w" / "sparse" / "0", f.model, ColmapFormat::kBinary).ok());

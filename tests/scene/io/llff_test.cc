@@ -1,11 +1,11 @@
 #include "scene/io/llff.h"
 
+#include <gtest/gtest.h>
+
 #include <cstring>
 #include <functional>
-#include <random>
-
-#include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <random>
 
 #include "absl/strings/str_format.h"
 #include "common/fs.h"
@@ -19,7 +19,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using ::ibr::testing::EigenNear;
-using ::ibr::testing::StatusIs;
 using ::ibr::testing::TempDir;
 using ::testing::HasSubstr;
 
@@ -54,7 +53,8 @@ Fixture MakeLlff(const fs::path& dir) {
     const auto row = LlffRowFromCamera(f.cameras.back(), f.bounds.back());
     poses.values.insert(poses.values.end(), row.begin(), row.end());
   }
-  for (int i = 0; i < 20; ++i) f.points.emplace_back(0.3 * unit(rng), 0.3 * unit(rng), 5 + unit(rng));
+  for (int i = 0; i < 20; ++i)
+    f.points.emplace_back(0.3 * unit(rng), 0.3 * unit(rng), 5 + unit(rng));
   EXPECT_TRUE(WriteNpyMatrix(dir / "poses_bounds.npy", poses).ok());
   for (const auto& [folder, scale] : {std::pair{"images", 1}, std::pair{"images_4", 4}}) {
     fs::create_directories(dir / folder);
@@ -110,14 +110,15 @@ TEST(ImportLlff, PosesAndPixelsAreTheOriginals) {
 // identity rotation, and a point 10 in front of the centre lands on the image
 // centre.
 TEST(LlffViewFromRow, ConvertsLlffAxesToOurs) {
-  const double row[kLlffColumns] = {0, 1, 0, 1, 48,    //
-                                    1, 0, 0, 2, 64,    //
-                                    0, 0, -1, 3, 50,   //
+  const double row[kLlffColumns] = {0,   1, 0,  1, 48,  //
+                                    1,   0, 0,  2, 64,  //
+                                    0,   0, -1, 3, 50,  //
                                     0.5, 20};
   auto view = LlffViewFromRow(row, 64, 48);
   ASSERT_TRUE(view.ok()) << view.status();
-  EXPECT_NEAR(view->camera.cam_from_world().rotation.angularDistance(Eigen::Quaterniond::Identity()),
-              0, 1e-15);
+  EXPECT_NEAR(
+      view->camera.cam_from_world().rotation.angularDistance(Eigen::Quaterniond::Identity()), 0,
+      1e-15);
   EXPECT_THAT(view->camera.Center(), EigenNear(Eigen::Vector3d(1, 2, 3), 1e-15));
   auto centre = view->camera.ImgFromWorld(Eigen::Vector3d(1, 2, 13));
   ASSERT_TRUE(centre.has_value());
@@ -204,7 +205,7 @@ TEST(ReadNpyMatrix, ReadsEveryVersion) {
 
 struct MalformedCase {
   std::string name;
-  std::string npy;  // empty: keep the fixture's
+  std::string npy;                              // empty: keep the fixture's
   std::function<void(const fs::path&)> damage;  // on the LLFF folder
   std::string expected;
 };
@@ -241,31 +242,39 @@ std::function<void(const fs::path&)> SetValue(size_t row, size_t col, double val
 INSTANTIATE_TEST_SUITE_P(
     Inputs, MalformedLlff,
     ::testing::Values(
-        MalformedCase{"Float32",
-                      Npy("{'descr': '<f4', 'fortran_order': False, 'shape': (10, 17), }", 1,
-                          10 * 17 * 4),
-                      {}, "header field 'descr' is '<f4', expected '<f8'"},
-        MalformedCase{"FortranOrder",
-                      Npy("{'descr': '<f8', 'fortran_order': True, 'shape': (10, 17), }", 1,
-                          10 * 17 * 8),
-                      {}, "header field 'fortran_order' is True"},
-        MalformedCase{"WrongShape",
-                      Npy("{'descr': '<f8', 'fortran_order': False, 'shape': (10, 15), }", 1,
-                          10 * 15 * 8),
-                      {}, "header field 'shape' is (10, 15), expected (N, 17)"},
-        MalformedCase{"OneDimensional",
-                      Npy("{'descr': '<f8', 'fortran_order': False, 'shape': (170,), }", 1,
-                          170 * 8),
-                      {}, "header field 'shape' is (170,)"},
-        MalformedCase{"TruncatedData",
-                      Npy("{'descr': '<f8', 'fortran_order': False, 'shape': (10, 17), }", 1,
-                          9 * 17 * 8 + 5),
-                      {}, "header field 'shape' says 10 rows, but the data is 1229 bytes"},
-        MalformedCase{"HeaderLongerThanFile", std::string("\x93NUMPY\x01\x00\xff\x7f{}", 12), {},
+        MalformedCase{
+            "Float32",
+            Npy("{'descr': '<f4', 'fortran_order': False, 'shape': (10, 17), }", 1, 10 * 17 * 4),
+            {},
+            "header field 'descr' is '<f4', expected '<f8'"},
+        MalformedCase{
+            "FortranOrder",
+            Npy("{'descr': '<f8', 'fortran_order': True, 'shape': (10, 17), }", 1, 10 * 17 * 8),
+            {},
+            "header field 'fortran_order' is True"},
+        MalformedCase{
+            "WrongShape",
+            Npy("{'descr': '<f8', 'fortran_order': False, 'shape': (10, 15), }", 1, 10 * 15 * 8),
+            {},
+            "header field 'shape' is (10, 15), expected (N, 17)"},
+        MalformedCase{
+            "OneDimensional",
+            Npy("{'descr': '<f8', 'fortran_order': False, 'shape': (170,), }", 1, 170 * 8),
+            {},
+            "header field 'shape' is (170,)"},
+        MalformedCase{
+            "TruncatedData",
+            Npy("{'descr': '<f8', 'fortran_order': False, 'shape': (10, 17), }", 1, 9 * 17 * 8 + 5),
+            {},
+            "header field 'shape' says 10 rows, but the data is 1229 bytes"},
+        MalformedCase{"HeaderLongerThanFile",
+                      std::string("\x93NUMPY\x01\x00\xff\x7f{}", 12),
+                      {},
                       "header length 32767 is more than the 2 bytes left"},
         MalformedCase{"Version4",
                       Npy("{'descr': '<f8', 'fortran_order': False, 'shape': (10, 17), }", 4, 0),
-                      {}, "format version 4.0 is not supported"},
+                      {},
+                      "format version 4.0 is not supported"},
         MalformedCase{"NotNpy", "PK\x03\x04 a zip", {}, "not a .npy file"},
         MalformedCase{"NonRigidRotation", "", SetValue(3, 0, 2.0),
                       "row 3 (IMG_0003.JPG): the rotation (columns 0-2, 5-7, 10-12) is not a "

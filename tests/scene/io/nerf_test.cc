@@ -19,7 +19,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using ::ibr::testing::EigenNear;
-using ::ibr::testing::StatusIs;
 using ::ibr::testing::TempDir;
 using ::testing::HasSubstr;
 using Json = nlohmann::json;
