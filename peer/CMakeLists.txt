@@ -5,6 +5,7 @@ add_library(ibr_peer
   grpc_fetcher.cc grpc_fetcher.h
   image_store.cc image_store.h
   internal/source_choice.cc internal/source_choice.h
+  peer_node.cc peer_node.h
   peer_service.cc peer_service.h
   tracker_client.cc tracker_client.h
   tracker_set.cc tracker_set.h

@@ -218,6 +218,16 @@ int WaitForTerminationSignal() {
   return signal;
 }
 
+std::string TerminationSignalName(int signal) { return signal == SIGTERM ? "SIGTERM" : "SIGINT"; }
+
+std::string ServerSecurityNote() {
+  const TlsFiles* tls = ProcessTls();
+  if (tls == nullptr) return "no TLS: loopback-only dev mode, no identities";
+  return absl::StrCat("TLS as '", tls->name, "' (", tls->role, ") of the CA in ", tls->dir,
+                      RequireClientCert() ? ", client certificates required"
+                                          : ", client certificates required for writes");
+}
+
 std::string AdvertisedAddress(const std::string& listen, int port,
                               const std::string& advertise_host) {
   std::string host = listen.substr(0, listen.rfind(':'));

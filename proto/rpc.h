@@ -114,6 +114,12 @@ absl::Status WritePortFile(const std::filesystem::path& path, int port);
 // then returns the signal that came.
 void BlockTerminationSignals();
 int WaitForTerminationSignal();
+// "SIGTERM" or "SIGINT", for a server's lifecycle log.
+std::string TerminationSignalName(int signal);
+
+// What a server says at start about its transport: dev mode, or TLS with the
+// process's identity and whether client certificates are required.
+std::string ServerSecurityNote();
 
 // "host:port" with the host of `listen` replaced by `advertise_host` when the
 // listen host is a wildcard (0.0.0.0, [::]) and the port by `port`.

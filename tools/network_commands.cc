@@ -1,48 +1,35 @@
 // `ibr tracker`, `ibr peer` and `ibr fetch`: the P2P service on the command line.
-#include <unistd.h>
-
-#include <csignal>
-#include <cstdio>
-#include <filesystem>
-#include <iostream>
-#include <memory>
-#include <random>
-#include <string>
-#include <vector>
-
-#include <future>
-
 #include <glog/logging.h>
 #include <grpcpp/generic/generic_stub.h>
 
-#include "absl/strings/numbers.h"
+#include <cstdio>
+#include <filesystem>
+#include <future>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "common/fs.h"
 #include "common/identity.h"
-#include "proto/rpc.h"
 #include "common/status.h"
 #include "ibr/v1/tracker.grpc.pb.h"
-#include "peer/announcer.h"
 #include "peer/grpc_fetcher.h"
-#include "peer/image_store.h"
+#include "peer/peer_node.h"
 #include "peer/tracker_client.h"
 #include "peer/tracker_set.h"
-#include "peer/peer_service.h"
+#include "proto/rpc.h"
 #include "scene/manifest_proto.h"
 #include "tools/commands.h"
-#include "tracker/tracker_service.h"
+#include "tracker/tracker_node.h"
 
 namespace ibr {
 namespace {
 
 namespace fs = std::filesystem;
-
-// Shutting down: streams get this long to end before they are cancelled.
-constexpr absl::Duration kShutdownGrace = absl::Seconds(2);
-
-std::string SignalName(int signal) { return signal == SIGTERM ? "SIGTERM" : "SIGINT"; }
 
 // A daemon's lifecycle (listening, announced, shutting down) is what it says
 // to its operator and what scripts wait for: logged at INFO, which the other
@@ -54,15 +41,6 @@ absl::Status CheckFraction(double value, const char* flag) {
     return absl::InvalidArgumentError(absl::StrFormat("%s: %g is not in [0, 1]", flag, value));
   }
   return absl::OkStatus();
-}
-
-// What a server says at start about its transport (README, "Trust model").
-std::string SecurityNote() {
-  const TlsFiles* tls = ProcessTls();
-  if (tls == nullptr) return "no TLS: loopback-only dev mode, no identities";
-  return absl::StrCat("TLS as '", tls->name, "' (", tls->role, ") of the CA in ", tls->dir,
-                      RequireClientCert() ? ", client certificates required"
-                                          : ", client certificates required for writes");
 }
 
 // ---- ibr tracker --------------------------------------------------------------
@@ -80,41 +58,26 @@ struct TrackerFlags {
 
 absl::Status RunTracker(const TrackerFlags& flags) {
   if (flags.announce_interval_ms <= 0 || flags.lease_ttl_ms <= flags.announce_interval_ms) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "--lease-ttl-ms (%d) must be larger than --announce-interval-ms (%d) > 0",
-        flags.lease_ttl_ms, flags.announce_interval_ms));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("--lease-ttl-ms (%d) must be larger than --announce-interval-ms (%d) > 0",
+                        flags.lease_ttl_ms, flags.announce_interval_ms));
   }
-  ShowLifecycleLog();
-  BlockTerminationSignals();
-  DirectorySettings settings;
-  settings.lease_ttl = absl::Milliseconds(flags.lease_ttl_ms);
-  settings.announce_interval = absl::Milliseconds(flags.announce_interval_ms);
   if (flags.scene_ttl_s < 1 || flags.max_scenes_per_identity < 1 ||
       !(flags.announces_per_second > 0)) {
     return absl::InvalidArgumentError(
         "--scene-ttl-s, --max-scenes-per-identity and --announces-per-second must be > 0");
   }
-  settings.scene_ttl = absl::Seconds(flags.scene_ttl_s);
-  settings.max_scenes_per_identity = static_cast<size_t>(flags.max_scenes_per_identity);
-  settings.announces_per_second = flags.announces_per_second;
-  IBR_ASSIGN_OR_RETURN(std::unique_ptr<Directory> directory, OpenDirectory(flags.store, settings));
-  TrackerService service(directory.get());
-  grpc::ServerBuilder builder;
-  ConfigureServer(builder, kTrackerMaxRequestBytes);
-  builder.RegisterService(&service);
-  int port = 0;
-  IBR_ASSIGN_OR_RETURN(std::unique_ptr<grpc::Server> server,
-                       StartServer(builder, flags.listen, &port));
-  if (!flags.port_file.empty()) IBR_RETURN_IF_ERROR(WritePortFile(flags.port_file, port));
-  LOG(INFO) << "tracker listening on " << flags.listen.substr(0, flags.listen.rfind(':')) << ":"
-            << port << " (lease " << flags.lease_ttl_ms << " ms, announce every "
-            << flags.announce_interval_ms << " ms, store " << flags.store << "); "
-            << SecurityNote();
-  const int signal = WaitForTerminationSignal();
-  LOG(INFO) << SignalName(signal) << ", shutting down";
-  server->Shutdown(absl::ToChronoTime(absl::Now() + kShutdownGrace));
-  LOG(INFO) << "tracker stopped";
-  return absl::OkStatus();
+  TrackerNodeOptions options;
+  options.listen = flags.listen;
+  options.store = flags.store;
+  options.port_file = flags.port_file;
+  options.directory.lease_ttl = absl::Milliseconds(flags.lease_ttl_ms);
+  options.directory.announce_interval = absl::Milliseconds(flags.announce_interval_ms);
+  options.directory.scene_ttl = absl::Seconds(flags.scene_ttl_s);
+  options.directory.max_scenes_per_identity = static_cast<size_t>(flags.max_scenes_per_identity);
+  options.directory.announces_per_second = flags.announces_per_second;
+  ShowLifecycleLog();
+  return RunTrackerNode(options);
 }
 
 void AddTrackerCommand(CLI::App& app) {
@@ -156,131 +119,22 @@ void AddTrackerCommand(CLI::App& app) {
 
 // ---- ibr peer -----------------------------------------------------------------
 
-struct PeerFlags {
-  std::string listen = "127.0.0.1:0";
-  std::string advertise;
-  std::string tracker = "127.0.0.1:7700";
-  std::string scene;
-  std::string peer_id;
-  std::string port_file;
-  bool origin = false;
-  int chunk_kib = 256;
-  int tracker_wait_s = 10;
-  FaultOptions faults;
-};
-
-absl::Status RunPeer(const PeerFlags& flags) {
-  IBR_RETURN_IF_ERROR(CheckFraction(flags.faults.drop, "--fault-drop"));
-  IBR_RETURN_IF_ERROR(CheckFraction(flags.faults.corrupt, "--fault-corrupt"));
-  IBR_RETURN_IF_ERROR(CheckFraction(flags.faults.stall, "--fault-stall"));
-  if (flags.faults.latency_ms < 0) {
+absl::Status RunPeer(const PeerNodeOptions& options) {
+  IBR_RETURN_IF_ERROR(CheckFraction(options.faults.drop, "--fault-drop"));
+  IBR_RETURN_IF_ERROR(CheckFraction(options.faults.corrupt, "--fault-corrupt"));
+  IBR_RETURN_IF_ERROR(CheckFraction(options.faults.stall, "--fault-stall"));
+  if (options.faults.latency_ms < 0) {
     return absl::InvalidArgumentError("--fault-latency-ms must be >= 0");
   }
-  if (flags.chunk_kib < 1 || flags.chunk_kib > 8192) {
+  if (options.chunk_kib < 1 || options.chunk_kib > 8192) {
     return absl::InvalidArgumentError("--chunk-kib must be in [1, 8192]");
   }
   ShowLifecycleLog();
-  BlockTerminationSignals();
-  IBR_ASSIGN_OR_RETURN(std::unique_ptr<ImageStore> store,
-                       ImageStore::Open(flags.scene, /*require_all=*/flags.origin));
-  // Under TLS a peer is who its certificate says.
-  const TlsFiles* tls = ProcessTls();
-  if (tls != nullptr && !flags.peer_id.empty() && flags.peer_id != tls->name) {
-    return absl::InvalidArgumentError(absl::StrCat("--peer-id ", flags.peer_id,
-                                                   ": under --tls the peer id is the "
-                                                   "certificate's name, '",
-                                                   tls->name, "'"));
-  }
-  if (tls != nullptr && tls->name.empty()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(tls->dir, ": a peer needs node.crt and node.key (`ibr swarm issue`)"));
-  }
-  if (tls != nullptr && flags.origin && tls->role != "origin") {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--origin: the certificate in ", tls->dir, " is a ", tls->role, "'s, not an origin's"));
-  }
-  const std::string peer_id =
-      tls != nullptr        ? tls->name
-      : flags.peer_id.empty() ? absl::StrCat(flags.origin ? "origin-" : "peer-", getpid())
-                              : flags.peer_id;
-
-  // A peer fetches for Replicate with a fetcher of its own.
-  GrpcFetcherOptions fetcher_options;
-  fetcher_options.tracker = flags.tracker;
-  fetcher_options.manifest = store->manifest();
-  fetcher_options.self_peer_id = peer_id;
-  IBR_ASSIGN_OR_RETURN(std::unique_ptr<GrpcFetcher> fetcher,
-                       GrpcFetcher::Create(fetcher_options));
-  Announcer* announcer_ptr = nullptr;  // set below, before the server starts
-  PeerServiceOptions service_options;
-  service_options.peer_id = peer_id;
-  service_options.chunk_bytes = static_cast<size_t>(flags.chunk_kib) << 10;
-  service_options.faults = flags.faults;
-  service_options.replicate =
-      [&](const std::vector<ImageId>& ids) -> absl::StatusOr<int> {
-    std::vector<int> indices;
-    for (ImageId id : ids) {
-      indices.push_back(static_cast<int>(store->manifest().FindImage(id) -
-                                         store->manifest().images.data()));
-    }
-    int fetched = 0;
-    auto results = fetcher->FetchAll(indices);
-    for (size_t i = 0; i < ids.size(); ++i) {
-      if (!results[i].ok()) return results[i].status();
-      IBR_RETURN_IF_ERROR(store->Add(ids[i], results[i]->image));
-      if (results[i]->depth != nullptr) {
-        IBR_RETURN_IF_ERROR(store->AddDepth(ids[i], results[i]->depth));
-      }
-      ++fetched;
-    }
-    if (announcer_ptr != nullptr) announcer_ptr->Notify();
-    return fetched;
-  };
-  PeerService service(store.get(), service_options);
-
-  grpc::ServerBuilder builder;
-  ConfigureServer(builder, kPeerMaxRequestBytes);
-  builder.RegisterService(&service);
-  int port = 0;
-  IBR_ASSIGN_OR_RETURN(std::unique_ptr<grpc::Server> server,
-                       StartServer(builder, flags.listen, &port));
-  const std::string address = flags.advertise.empty()
-                                  ? AdvertisedAddress(flags.listen, port, "127.0.0.1")
-                                  : absl::StrCat(flags.advertise, ":", port);
-
-  AnnouncerOptions announce;
-  announce.tracker = flags.tracker;
-  announce.manifest = store->manifest();
-  announce.peer_id = peer_id;
-  announce.address = address;
-  announce.role = flags.origin ? v1::ROLE_ORIGIN : v1::ROLE_PEER;
-  announce.held = [&store] { return store->Held(); };
-  announce.load = [&service] { return service.load(); };
-  announce.connect_timeout = absl::Seconds(flags.tracker_wait_s);
-  absl::StatusOr<std::unique_ptr<Announcer>> announcer = Announcer::Start(announce);
-  if (!announcer.ok()) {
-    server->Shutdown(absl::ToChronoTime(absl::Now()));
-    return announcer.status();
-  }
-  announcer_ptr = announcer->get();
-  if (!flags.port_file.empty()) IBR_RETURN_IF_ERROR(WritePortFile(flags.port_file, port));
-  LOG(INFO) << absl::StrFormat("%s (%s) serving %d of %d images of scene '%s' (%s) on %s%s; %s",
-                               peer_id, flags.origin ? "origin" : "peer", store->Held().size(),
-                               store->manifest().images.size(), store->manifest().name,
-                               store->scene_id(), address,
-                               flags.faults.any() ? ", with fault injection" : "",
-                               SecurityNote());
-
-  const int signal = WaitForTerminationSignal();
-  LOG(INFO) << SignalName(signal) << ", leaving and shutting down";
-  (*announcer)->Stop();  // leave first: fetchers stop picking this peer
-  server->Shutdown(absl::ToChronoTime(absl::Now() + kShutdownGrace));
-  LOG(INFO) << peer_id << " stopped";
-  return absl::OkStatus();
+  return RunPeerNode(options);
 }
 
 void AddPeerCommand(CLI::App& app) {
-  auto flags = std::make_shared<PeerFlags>();
+  auto flags = std::make_shared<PeerNodeOptions>();
   CLI::App* cmd = app.add_subcommand(
       "peer",
       "Serve a scene directory, or a shard of one (`ibr scene shard`), to the swarm: announce\n"
@@ -293,8 +147,7 @@ void AddPeerCommand(CLI::App& app) {
   cmd->add_option("--advertise", flags->advertise,
                   "Host others reach this peer at (default: the listen host, or 127.0.0.1 for "
                   "a wildcard)");
-  cmd->add_option("--tracker", flags->tracker, kTrackerFlagHelp)
-      ->capture_default_str();
+  cmd->add_option("--tracker", flags->tracker, kTrackerFlagHelp)->capture_default_str();
   cmd->add_option("--scene", flags->scene, "Scene directory (or shard) to serve")->required();
   cmd->add_flag("--origin", flags->origin,
                 "This peer is the origin: it must hold every image of the scene");
@@ -384,11 +237,12 @@ absl::Status RunFetch(const FetchFlags& flags) {
     }
   }
   const FetcherStats stats = fetcher->stats();
-  std::printf("fetched %d of %zu images of '%s' (%s) and %d depth maps in %.2f s: %d requests, "
-              "%d retries, %d cancels, %.1f MB\n",
-              stats.arrived, indices.size(), manifest.name.c_str(), scene.first.c_str(),
-              stats.depth_arrived, seconds, stats.requests, stats.retries, stats.cancels,
-              stats.bytes / 1e6);
+  std::printf(
+      "fetched %d of %zu images of '%s' (%s) and %d depth maps in %.2f s: %d requests, "
+      "%d retries, %d cancels, %.1f MB\n",
+      stats.arrived, indices.size(), manifest.name.c_str(), scene.first.c_str(),
+      stats.depth_arrived, seconds, stats.requests, stats.retries, stats.cancels,
+      stats.bytes / 1e6);
   std::printf("%-24s %-22s %-7s %10s %8s %8s %8s %8s\n", "source", "address", "role", "bytes",
               "streams", "failures", "corrupt", "rtt_ms");
   for (const SourceStats& s : stats.sources) {
@@ -412,8 +266,7 @@ void AddFetchCommand(CLI::App& app) {
       "debugging and scripts): writes each image, verified against the manifest's SHA-256,\n"
       "into --out under its name; prints bytes, streams, failures per source. Exits non-zero\n"
       "if any image could not be fetched intact.");
-  cmd->add_option("--tracker", flags->tracker, kTrackerFlagHelp)
-      ->capture_default_str();
+  cmd->add_option("--tracker", flags->tracker, kTrackerFlagHelp)->capture_default_str();
   cmd->add_option("--scene-id", flags->scene_id,
                   "Scene id (`ibr scene info`, `ibr scenes` print it), or a unique prefix of it");
   cmd->add_option("--scene-name", flags->scene_name, "Scene name, if unique at the tracker");
@@ -515,8 +368,7 @@ void AddScenesCommand(CLI::App& app) {
   auto flags = std::make_shared<ScenesFlags>();
   CLI::App* cmd = app.add_subcommand(
       "scenes", "List the scenes a tracker knows: id, name, images and live peers.");
-  cmd->add_option("--tracker", flags->tracker, kTrackerFlagHelp)
-      ->capture_default_str();
+  cmd->add_option("--tracker", flags->tracker, kTrackerFlagHelp)->capture_default_str();
   cmd->add_option("--timeout-ms", flags->timeout_ms, "Deadline of the call")->capture_default_str();
   cmd->callback([flags] { Finish(RunScenes(*flags)); });
 }
@@ -556,8 +408,9 @@ void AddSwarmCommand(CLI::App& app) {
   swarm->require_subcommand(1);
   auto out = std::make_shared<std::string>();
   CLI::App* init = swarm->add_subcommand(
-      "init", "Create a swarm CA (ECDSA P-256): OUT/ca.key (0600, keep it off the nodes) and "
-              "OUT/ca.crt.");
+      "init",
+      "Create a swarm CA (ECDSA P-256): OUT/ca.key (0600, keep it off the nodes) and "
+      "OUT/ca.crt.");
   init->add_option("--out", *out, "CA directory")->required();
   init->callback([out] {
     const absl::Status status = CreateSwarmCa(*out);

@@ -4,6 +4,7 @@ add_library(ibr_tracker
   directory_errors.cc directory_errors.h
   memory_directory.cc memory_directory.h
   redis_directory.cc redis_directory.h
+  tracker_node.cc tracker_node.h
   tracker_service.cc tracker_service.h
 )
 add_library(ibr::tracker ALIAS ibr_tracker)

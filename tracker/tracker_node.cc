@@ -1,0 +1,56 @@
+#include "tracker/tracker_node.h"
+
+#include <glog/logging.h>
+#include <grpcpp/server.h>
+#include <grpcpp/server_builder.h>
+
+#include "absl/time/clock.h"
+#include "common/status.h"
+#include "proto/rpc.h"
+
+namespace ibr {
+namespace {
+
+// Shutting down: calls get this long to end before they are cancelled.
+constexpr absl::Duration kShutdownGrace = absl::Seconds(2);
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<TrackerNode>> TrackerNode::Start(const TrackerNodeOptions& options) {
+  std::unique_ptr<TrackerNode> node(new TrackerNode());
+  IBR_ASSIGN_OR_RETURN(node->directory_, OpenDirectory(options.store, options.directory));
+  node->service_ = std::make_unique<TrackerService>(node->directory_.get());
+  grpc::ServerBuilder builder;
+  ConfigureServer(builder, kTrackerMaxRequestBytes);
+  builder.RegisterService(node->service_.get());
+  IBR_ASSIGN_OR_RETURN(node->server_, StartServer(builder, options.listen, &node->port_));
+  if (!options.port_file.empty()) {
+    IBR_RETURN_IF_ERROR(WritePortFile(options.port_file, node->port_));
+  }
+  LOG(INFO) << "tracker listening on " << options.listen.substr(0, options.listen.rfind(':')) << ":"
+            << node->port_ << " (lease " << absl::ToInt64Milliseconds(options.directory.lease_ttl)
+            << " ms, announce every "
+            << absl::ToInt64Milliseconds(options.directory.announce_interval) << " ms, store "
+            << options.store << "); " << ServerSecurityNote();
+  return node;
+}
+
+void TrackerNode::Stop() {
+  if (stopped_ || server_ == nullptr) return;
+  stopped_ = true;
+  server_->Shutdown(absl::ToChronoTime(absl::Now() + kShutdownGrace));
+  LOG(INFO) << "tracker stopped";
+}
+
+TrackerNode::~TrackerNode() { Stop(); }
+
+absl::Status RunTrackerNode(const TrackerNodeOptions& options) {
+  BlockTerminationSignals();
+  IBR_ASSIGN_OR_RETURN(std::unique_ptr<TrackerNode> node, TrackerNode::Start(options));
+  const int signal = WaitForTerminationSignal();
+  LOG(INFO) << TerminationSignalName(signal) << ", shutting down";
+  node->Stop();
+  return absl::OkStatus();
+}
+
+}  // namespace ibr
