@@ -6,6 +6,7 @@ add_library(ibr_common
   output_dir.cc output_dir.h
   ids.h
   process.cc process.h
+  progress.cc progress.h
   sha256.cc sha256.h
   stats.cc stats.h
   status.cc status.h

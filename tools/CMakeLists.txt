@@ -4,7 +4,6 @@ add_library(ibr_cli STATIC
   cli.cc cli.h
   commands.h
   network_commands.cc
-  progress.cc progress.h
 )
 # `ibr --version`: the project's version and the commit it was configured at.
 execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}

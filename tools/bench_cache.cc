@@ -12,7 +12,7 @@
 #include "buffer/cache_simulation.h"
 #include "buffer/replacement_policy.h"
 #include "tools/plot.h"
-#include "tools/progress.h"
+#include "common/progress.h"
 
 namespace ibr {
 namespace fs = std::filesystem;

@@ -20,7 +20,7 @@
 #include "render/renderer.h"
 #include "scene/io/synth.h"
 #include "tools/plot.h"
-#include "tools/progress.h"
+#include "common/progress.h"
 
 namespace ibr {
 namespace {

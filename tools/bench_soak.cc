@@ -33,7 +33,7 @@
 #include "scene/io/shard.h"
 #include "scene/io/synth.h"
 #include "scene/scene.h"
-#include "tools/progress.h"
+#include "common/progress.h"
 
 namespace ibr {
 namespace {

@@ -23,7 +23,7 @@
 #include "scene/manifest.h"
 #include "scene/scene.h"
 #include "tools/commands.h"
-#include "tools/progress.h"
+#include "common/progress.h"
 #include "tools/target_render.h"
 
 namespace ibr {

@@ -26,7 +26,7 @@
 #include "scene/io/synth.h"
 #include "scene/scene.h"
 #include "tools/commands.h"
-#include "tools/progress.h"
+#include "common/progress.h"
 
 namespace ibr {
 namespace {

@@ -1,45 +1,36 @@
 // `ibr view` (join a scene as a viewer) and `ibr demo` (a whole swarm on
 // loopback, and a viewer on the thesis's walk).
-#include <signal.h>
-
-#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <functional>
 #include <iostream>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <thread>
 #include <utility>
 #include <vector>
 
-#include <opencv2/core.hpp>
-
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/synchronization/notification.h"
 #include "buffer/replacement_policy.h"
 #include "common/fs.h"
-#include "common/identity.h"
 #include "common/output_dir.h"
-#include "common/process.h"
+#include "common/progress.h"
 #include "common/status.h"
-#include "scene/io/camera_path.h"
+#include "proto/rpc.h"
 #include "render/metrics.h"
-#include "render/scene_depth.h"
-#include "scene/io/shard.h"
-#include "scene/io/synth.h"
+#include "scene/io/camera_path.h"
 #include "scene/walk.h"
 #include "tools/commands.h"
-#include "tools/progress.h"
+#include "viewer/demo_swarm.h"
 #include "viewer/flight.h"
 #include "viewer/flight_window.h"
 #include "viewer/recorder.h"
 #include "viewer/viewer.h"
-#include "proto/rpc.h"
 
 namespace ibr {
 namespace {
@@ -58,7 +49,7 @@ struct ViewFlags {
   int frames = 120;
   uint64_t seed = 1;
   std::string out;
-  bool force = false;       // replace an --out that is not a previous ibr output
+  bool force = false;        // replace an --out that is not a previous ibr output
   bool save_frames = false;  // OUT/frames/frame-NNNNN.png
   std::string frames_dir;    // the PNGs elsewhere, a directory of their own
   bool window = false;
@@ -214,10 +205,6 @@ absl::StatusOr<ViewerSummary> FlyInWindow(const ViewFlags& flags, const std::str
   return summary;
 }
 
-// The ground truth of a view: `cam_from_world` rendered at `size` (the demo
-// ray-casts its synthetic scene).
-using GroundTruth = std::function<cv::Mat(const Rigid3d& cam_from_world, cv::Size size)>;
-
 // The view's checks that need no network, before anything is written.
 absl::Status CheckViewFlags(const ViewFlags& flags) {
   IBR_RETURN_IF_ERROR(ViewerOptionsOf(flags, "").status());
@@ -329,7 +316,7 @@ absl::Status RunView(const ViewFlags& flags) {
     if (!made.ok()) return made.status();
     frames.emplace(*std::move(made));
   }
-  const fs::path frames_dir = frames            ? frames->path()
+  const fs::path frames_dir = frames              ? frames->path()
                               : flags.save_frames ? out.path() / "frames"
                                                   : fs::path();
   std::string codec;
@@ -344,7 +331,7 @@ absl::Status RunView(const ViewFlags& flags) {
   }
   std::printf("wrote %s (%s), frames.csv, summary.json%s\n",
               (fs::path(flags.out) / flags.video).string().c_str(), CodecName(codec).c_str(),
-              frames ? absl::StrCat("; frames in ", flags.frames_dir).c_str()
+              frames              ? absl::StrCat("; frames in ", flags.frames_dir).c_str()
               : flags.save_frames ? ", frames/"
                                   : "");
   return absl::OkStatus();
@@ -441,113 +428,6 @@ struct DemoFlags {
   ViewFlags view;
 };
 
-// The demo's scene and its shards.
-struct DemoScene {
-  fs::path scene;   // the corridor, whole: the origin's
-  fs::path shards;  // shard-0 ... shard-<peers - 1>
-};
-
-// The demo's corridor: its size and rays per pixel.
-constexpr int kDemoWidth = 640, kDemoHeight = 480, kDemoSupersample = 2;
-
-// The corridor in `out/scene` with its depth maps (kept between runs: both
-// are deterministic), split over `peers` shards in `out/shards`.
-absl::StatusOr<DemoScene> WriteDemoScene(const fs::path& out, int peers) {
-  DemoScene demo{out / "scene", out / "shards"};
-  if (!fs::exists(demo.scene / kManifestFileName)) {
-    SynthOptions synth;
-    synth.preset = "corridor";
-    synth.width = kDemoWidth;
-    synth.height = kDemoHeight;
-    synth.supersample = kDemoSupersample;
-    synth.out = demo.scene;
-    synth.force = true;
-    Progress progress("demo: synthesizing the corridor");
-    IBR_RETURN_IF_ERROR(WriteSynthScene(synth, [&](int done, int total) {
-                          progress.Update(done, total);
-                        }).status());
-  }
-  // Depth maps, so that the viewer warps them instead of searching depth;
-  // computed once, kept while current.
-  SceneDepthOptions depth;
-  Progress progress("demo: depth maps of the references");
-  depth.progress = [&](int done, int total) { progress.Update(done, total); };
-  IBR_RETURN_IF_ERROR(ComputeSceneDepth(demo.scene, depth).status());
-  ShardOptions shard;
-  shard.scene = demo.scene;
-  shard.peers = peers;
-  shard.replication = std::min(2, peers);
-  shard.out = demo.shards;
-  shard.force = true;
-  IBR_RETURN_IF_ERROR(WriteShards(shard).status());
-  return demo;
-}
-
-// The demo's identities (README, "Trust model"): a CA in OUT/tls/ca (kept
-// between runs) and a key and certificate per participant in OUT/tls/NAME.
-absl::Status WriteDemoIdentities(const fs::path& tls, int peers) {
-  std::vector<std::pair<std::string, SwarmRole>> names = {{"tracker", SwarmRole::kTracker},
-                                                          {"origin", SwarmRole::kOrigin},
-                                                          {"viewer", SwarmRole::kViewer}};
-  for (int k = 0; k < peers; ++k) names.push_back({absl::StrCat("peer-", k), SwarmRole::kPeer});
-  return IssueSwarmIdentities(tls, names);
-}
-
-// The demo's servers, as child processes of this one on loopback: a tracker,
-// an origin with the whole scene and a peer per shard, their logs in `logs`.
-// Whatever is still running when this goes is killed (ChildProcess).
-class DemoSwarm {
- public:
-  DemoSwarm(fs::path logs, fs::path tls) : logs_(std::move(logs)), tls_(std::move(tls)) {}
-
-  absl::Status Start(const DemoScene& scene, int peers) {
-    IBR_ASSIGN_OR_RETURN(int tracker_port,
-                         Spawn("tracker", {"tracker", "--listen", "127.0.0.1:0"}));
-    tracker_ = absl::StrCat("127.0.0.1:", tracker_port);
-    IBR_RETURN_IF_ERROR(Spawn("origin", {"peer", "--tracker", tracker_, "--scene",
-                                         scene.scene.string(), "--origin", "--peer-id", "origin"})
-                            .status());
-    for (int k = 0; k < peers; ++k) {
-      const std::string id = absl::StrCat("peer-", k);
-      IBR_RETURN_IF_ERROR(
-          Spawn(id, {"peer", "--tracker", tracker_, "--scene",
-                     (scene.shards / absl::StrCat("shard-", k)).string(), "--peer-id", id})
-              .status());
-    }
-    return absl::OkStatus();
-  }
-
-  const std::string& tracker() const { return tracker_; }
-
-  // SIGTERM to every server, then up to 10 s each to end; an error naming the
-  // logs when one did not exit cleanly.
-  absl::Status Stop() {
-    for (auto& child : children_) child->Signal(SIGTERM);
-    int unclean = 0;
-    for (auto& child : children_) unclean += child->Wait(10) != 0;
-    if (unclean > 0) {
-      return absl::InternalError(absl::StrCat(unclean, " servers did not stop cleanly"));
-    }
-    return absl::OkStatus();
-  }
-
- private:
-  // Starts `ibr <args>`; the port it bound.
-  absl::StatusOr<int> Spawn(const std::string& name, std::vector<std::string> args) {
-    // Each server is the identity of its name: tracker, origin, peer-K.
-    args.insert(args.begin(),
-                {fs::read_symlink("/proc/self/exe").string(), "--tls", (tls_ / name).string()});
-    IBR_ASSIGN_OR_RETURN(ServerProcess server, StartServerProcess(args, logs_, name));
-    children_.push_back(std::move(server.process));
-    return server.port;
-  }
-
-  fs::path logs_;
-  fs::path tls_;
-  std::string tracker_;
-  std::vector<std::unique_ptr<ChildProcess>> children_;
-};
-
 // The demo's summary.md: what was measured, in words.
 std::string DemoMarkdown(const DemoFlags& flags, const ViewerSummary& summary,
                          const std::string& codec) {
@@ -573,9 +453,9 @@ std::string DemoMarkdown(const DemoFlags& flags, const ViewerSummary& summary,
       flags.view.fps > 0 ? absl::StrFormat("paced at %g frames per second", flags.view.fps)
                          : std::string("unpaced, as fast as rendering allows"),
       summary.interval_ms_p99, summary.startup_ms, 100 * summary.ideal_share, flags.view.refs,
-      summary.mean_rank, (flags.view.refs + 1) / 2.0,
-      static_cast<long long>(summary.requests), static_cast<long long>(summary.retries),
-      static_cast<long long>(summary.cancels), static_cast<long long>(summary.failed));
+      summary.mean_rank, (flags.view.refs + 1) / 2.0, static_cast<long long>(summary.requests),
+      static_cast<long long>(summary.retries), static_cast<long long>(summary.cancels),
+      static_cast<long long>(summary.failed));
   if (!summary.psnr.empty()) {
     absl::StrAppendFormat(
         &md,
@@ -608,18 +488,8 @@ absl::Status RunDemo(DemoFlags flags) {
   // The whole demo runs over mutual TLS; this process is its viewer.
   IBR_RETURN_IF_ERROR(WriteDemoIdentities(out / "tls", flags.peers));
   IBR_RETURN_IF_ERROR(UseTls(out / "tls" / "viewer", /*require_client_cert=*/false));
-  // The ground truth of the walk: the corridor ray-cast at each frame's pose,
-  // with the intrinsics the viewer scales from the references'.
-  IBR_ASSIGN_OR_RETURN(const SynthPreset corridor,
-                       MakeSynthPreset("corridor", kDemoWidth, kDemoHeight));
-  const GroundTruth truth = [&corridor](const Rigid3d& cam_from_world, cv::Size size) {
-    const Camera camera(
-        ScaledIntrinsics(corridor.references.front().camera.intrinsics(), size.width),
-        cam_from_world);
-    cv::Mat bgr;
-    RenderSynthView(*corridor.world, camera, kDemoSupersample, &bgr, nullptr);
-    return bgr;
-  };
+  // The ground truth of the walk: the corridor ray-cast at each frame's pose.
+  IBR_ASSIGN_OR_RETURN(const GroundTruth truth, DemoGroundTruth());
 
   DemoSwarm swarm(out / "logs", out / "tls");
   const absl::Status started = swarm.Start(scene, flags.peers);
@@ -656,10 +526,11 @@ absl::Status RunDemo(DemoFlags flags) {
   }
   std::printf("quality against the ground truth: PSNR %.2f dB, SSIM %.4f (means over %d frames)\n",
               summary->PsnrMean(), summary->SsimMean(), summary->frames);
-  std::printf("demo: results in %s (demo.mp4 %s, summary.md, summary.json, frames.csv%s; server "
-              "logs in logs/)\n",
-              final_out.string().c_str(), CodecName(codec).c_str(),
-              flags.view.save_frames ? ", frames/" : "");
+  std::printf(
+      "demo: results in %s (demo.mp4 %s, summary.md, summary.json, frames.csv%s; server "
+      "logs in logs/)\n",
+      final_out.string().c_str(), CodecName(codec).c_str(),
+      flags.view.save_frames ? ", frames/" : "");
   return absl::OkStatus();
 }
 

@@ -1,7 +1,9 @@
 # The viewer application: joins a scene, wires the buffer service, the fetcher
 # and the renderer, runs the frame loop; its window (GLFW, OpenGL, Dear ImGui)
-# with keyboard and mouse flight, and the recording of a session.
+# with keyboard and mouse flight, and the recording of a session; the demo's
+# scene and swarm of child processes.
 add_library(ibr_viewer
+  demo_swarm.cc demo_swarm.h
   flight.cc flight.h
   flight_window.cc flight_window.h
   recorder.cc recorder.h

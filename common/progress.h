@@ -1,5 +1,5 @@
-#ifndef IBR_TOOLS_PROGRESS_H_
-#define IBR_TOOLS_PROGRESS_H_
+#ifndef IBR_COMMON_PROGRESS_H_
+#define IBR_COMMON_PROGRESS_H_
 
 #include <chrono>
 #include <string>
@@ -22,4 +22,4 @@ class Progress {
 
 }  // namespace ibr
 
-#endif  // IBR_TOOLS_PROGRESS_H_
+#endif  // IBR_COMMON_PROGRESS_H_

@@ -1,8 +1,9 @@
-#include "tools/progress.h"
+#include "common/progress.h"
 
 #include <unistd.h>
 
 #include <cstdio>
+#include <utility>
 
 namespace ibr {
 
