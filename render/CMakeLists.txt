@@ -1,7 +1,8 @@
 # The renderer: epipolar geometry, the epipolar mesh, plane sweep, blending,
 # metrics, the references' own depth; and `ibr scene depth`'s driver
-# (scene_depth), which reads and writes scenes through scene/io. No proto, no
-# gRPC, no file format of its own.
+# (scene_depth) and the offline renderer of a scene's targets
+# (target_renderer), which read scenes through scene/io. No proto, no gRPC, no
+# file format of its own.
 add_library(ibr_render
   depth_warp.cc depth_warp.h
   epipolar.cc epipolar.h
@@ -11,6 +12,7 @@ add_library(ibr_render
   reference_depth.cc reference_depth.h
   renderer.cc renderer.h
   scene_depth.cc scene_depth.h
+  target_renderer.cc target_renderer.h
 )
 add_library(ibr::render ALIAS ibr_render)
 target_link_libraries(ibr_render

@@ -42,7 +42,6 @@ add_executable(ibr
   eval_command.cc
   render_command.cc
   scene_commands.cc
-  target_render.cc target_render.h
   view_command.cc
 )
 target_link_libraries(ibr PRIVATE ibr_warnings ibr_cli ibr_viewer ibr_tracker ibr_peer ibr_buffer

@@ -22,7 +22,7 @@
 #include "scene/scene.h"
 #include "tools/commands.h"
 #include "common/progress.h"
-#include "tools/target_render.h"
+#include "render/target_renderer.h"
 
 namespace ibr {
 namespace fs = std::filesystem;

@@ -1,5 +1,5 @@
-#ifndef IBR_TOOLS_TARGET_RENDER_H_
-#define IBR_TOOLS_TARGET_RENDER_H_
+#ifndef IBR_RENDER_TARGET_RENDERER_H_
+#define IBR_RENDER_TARGET_RENDERER_H_
 
 #include <cstddef>
 #include <map>
@@ -50,4 +50,4 @@ absl::StatusOr<ReferenceView> LoadReference(const Scene& scene, const ReferenceI
 
 }  // namespace ibr
 
-#endif  // IBR_TOOLS_TARGET_RENDER_H_
+#endif  // IBR_RENDER_TARGET_RENDERER_H_

@@ -1,4 +1,4 @@
-#include "tools/target_render.h"
+#include "render/target_renderer.h"
 
 #include <glog/logging.h>
 
