@@ -76,9 +76,9 @@ if(IBR_BUILD_TESTS)
   find_package(GTest CONFIG REQUIRED)
 endif()
 
-# Layer order, dependencies pointing down only (README, "Architecture"):
+# Layer order, dependencies pointing down only (docs/architecture.md):
 # common -> proto -> scene -> scene/io -> render -> buffer -> tracker -> peer
-# -> viewer -> tools.
+# -> viewer -> bench -> tools.
 add_subdirectory(common)
 add_subdirectory(proto)
 add_subdirectory(scene)
@@ -87,6 +87,7 @@ add_subdirectory(buffer)
 add_subdirectory(tracker)
 add_subdirectory(peer)
 add_subdirectory(viewer)
+add_subdirectory(bench)
 add_subdirectory(tools)
 
 if(IBR_BUILD_TESTS)

@@ -63,9 +63,6 @@ set_tests_properties(viewer/window_test PROPERTIES TIMEOUT 180
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 ibr_test(tools cli_test ibr_scene_io)
 add_dependencies(tools_cli_test ibr)
-# The charts' axes and drawing (tools/plot.cc is part of the `ibr` binary).
-ibr_test(tools plot_test ibr_common opencv_imgcodecs opencv_imgproc absl::str_format)
-target_sources(tools_plot_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/plot.cc)
 ibr_test(tools demo_test ibr_common)
 add_dependencies(tools_demo_test ibr)
 set_tests_properties(tools/demo_test PROPERTIES TIMEOUT 300)
@@ -73,8 +70,10 @@ set_tests_properties(tools/demo_test PROPERTIES TIMEOUT 300)
 add_test(NAME tools/install_test
   COMMAND ${PROJECT_SOURCE_DIR}/tests/tools/install_test.sh ${CMAKE_BINARY_DIR})
 
+# The charts' axes and drawing of the benchmark reports.
+ibr_test(bench plot_test ibr_bench opencv_imgcodecs opencv_imgproc absl::str_format)
 # Every micro-benchmark once, so that none rots unnoticed.
-add_test(NAME tools/microbench_smoke COMMAND ibr_microbench --benchmark_min_time=0)
+add_test(NAME bench/microbench_smoke COMMAND ibr_microbench --benchmark_min_time=0)
 
 # The swarm on loopback: real tracker and peer processes (the `ibr` binary).
 ibr_test(net swarm_test ibr_peer ibr_directory_stores)
@@ -106,7 +105,7 @@ set_tests_properties(deploy/stack_smoke PROPERTIES
   DEPENDS deploy/compose_smoke
   TIMEOUT 2400)
 
-# The layering (README, "Architecture"): includes point down only, and ibrd
+# The layering (docs/architecture.md): includes point down only, and ibrd
 # and the tracker library link no OpenCV or OpenMP (checked with ldd).
 add_executable(layering_tracker_probe layering/tracker_probe.cc)
 target_link_libraries(layering_tracker_probe PRIVATE ibr_warnings ibr_tracker)

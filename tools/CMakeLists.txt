@@ -31,21 +31,15 @@ target_link_libraries(ibrd PRIVATE ibr_warnings ibr_cli)
 
 # `ibr`: every command.
 add_executable(ibr
-  bench_cache.cc bench_cache.h
   bench_commands.cc
-  bench_render.cc bench_render.h
-  bench_soak.cc bench_soak.h
-  bench_tracker.cc bench_tracker.h
-  bench_transport.cc bench_transport.h
-  main.cc
-  plot.cc plot.h
   eval_command.cc
+  main.cc
   render_command.cc
   scene_commands.cc
   view_command.cc
 )
-target_link_libraries(ibr PRIVATE ibr_warnings ibr_cli ibr_viewer ibr_tracker ibr_peer ibr_buffer
-  ibr_render ibr_scene_io ibr_scene ibr_proto ibr_common CLI11::CLI11
+target_link_libraries(ibr PRIVATE ibr_warnings ibr_cli ibr_bench ibr_viewer ibr_tracker ibr_peer
+  ibr_buffer ibr_render ibr_scene_io ibr_scene ibr_proto ibr_common CLI11::CLI11
   opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio
   nlohmann_json::nlohmann_json glog::glog absl::strings absl::str_format)
 
@@ -53,8 +47,3 @@ target_link_libraries(ibr PRIVATE ibr_warnings ibr_cli ibr_viewer ibr_tracker ib
 # into DIR/bin (default /usr/local/bin), on the PATH.
 include(GNUInstallDirs)
 install(TARGETS ibr ibrd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-
-# Google Benchmark micro-benchmarks of the inner loops (see microbench.cc).
-add_executable(ibr_microbench microbench.cc)
-target_link_libraries(ibr_microbench PRIVATE ibr_warnings ibr_render ibr_scene_io
-  benchmark::benchmark absl::strings)

@@ -2,11 +2,11 @@
 #include <iostream>
 #include <memory>
 
-#include "tools/bench_cache.h"
-#include "tools/bench_render.h"
-#include "tools/bench_soak.h"
-#include "tools/bench_tracker.h"
-#include "tools/bench_transport.h"
+#include "bench/cache_bench.h"
+#include "bench/render_bench.h"
+#include "bench/soak_bench.h"
+#include "bench/tracker_bench.h"
+#include "bench/transport_bench.h"
 #include "tools/commands.h"
 
 namespace ibr {

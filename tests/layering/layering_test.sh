@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Holds the layering of README's "Architecture": each folder includes only
-# the layers below it, OpenCV stays out of the layers the daemons link, no
-# protobuf type reaches render/ or buffer/, and the binaries that must not
-# link OpenCV or OpenMP do not.
+# Holds the layering of docs/architecture.md: each folder includes only the
+# layers below it, OpenCV stays out of the layers the daemons link, no
+# protobuf type reaches render/ or buffer/, tools/ only parses the command
+# line (no server, no child process, no class of its own), and the binaries
+# that must not link OpenCV or OpenMP do not.
 # Usage: layering_test.sh SOURCE_DIR IBRD_BINARY TRACKER_PROBE_BINARY
 set -uo pipefail
 src=$1 ibrd=$2 tracker_probe=$3
@@ -22,6 +23,8 @@ declare -A allowed=(
   [tracker]="common proto scene tracker"
   [peer]="common proto scene buffer peer"
   [viewer]="common proto scene scene/io render buffer peer viewer"
+  [bench]="common proto scene scene/io render buffer tracker peer viewer bench"
+  [tools]="common proto scene scene/io render buffer tracker peer viewer bench tools"
 )
 layer_of() {  # the layer of an include target or a source path
   case $1 in
@@ -31,7 +34,8 @@ layer_of() {  # the layer of an include target or a source path
   esac
 }
 for file in $(find "$src/common" "$src/proto" "$src/scene" "$src/render" "$src/buffer" \
-                   "$src/tracker" "$src/peer" "$src/viewer" -name '*.h' -o -name '*.cc'); do
+                   "$src/tracker" "$src/peer" "$src/viewer" "$src/bench" "$src/tools" \
+                   -name '*.h' -o -name '*.cc'); do
   rel=${file#"$src/"}
   folder=$(layer_of "$rel")
   may=${allowed[$folder]}
@@ -63,6 +67,19 @@ for file in $(find "$src/render" "$src/buffer" "$src/scene" -name '*.h' -o -name
     fail "$rel includes protobuf or gRPC code"
 done
 
+# tools/ maps flags onto options structs and calls a layer: it starts no
+# server and no child process and defines no class (nodes, swarms and
+# benchmarks are assembled in the layers that own them).
+for file in $(find "$src/tools" -name '*.h' -o -name '*.cc'); do
+  rel=${file#"$src/"}
+  grep -Eq '#include (<grpcpp/server|<grpcpp/.*server_builder|"common/process\.h")' "$file" &&
+    fail "$rel includes a server or process header: tools/ only parses flags"
+  grep -Eq '\b(ServerBuilder|StartServer|StartServerProcess|ChildProcess|fork|execv|execvp|posix_spawn|popen)\b' "$file" &&
+    fail "$rel starts a server or a child process: tools/ only parses flags"
+  grep -Eq '^[[:space:]]*class[[:space:]]+[A-Za-z_][A-Za-z0-9_]*([[:space:]]+final)?[[:space:]]*[:{]' "$file" &&
+    fail "$rel defines a class: tools/ only parses flags"
+done
+
 # The daemon and the tracker library link no OpenCV and no OpenMP.
 for binary in "$ibrd" "$tracker_probe"; do
   linked=$(ldd "$binary") || { fail "ldd $binary failed"; continue; }
@@ -75,4 +92,5 @@ if [ "$failures" -gt 0 ]; then
   echo "layering: $failures violation(s)"
   exit 1
 fi
-echo "layering: every include points down, ibrd and the tracker link no OpenCV or OpenMP"
+echo "layering: every include points down, tools/ only parses flags, ibrd and the tracker link" \
+  "no OpenCV or OpenMP"

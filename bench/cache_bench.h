@@ -1,5 +1,5 @@
-#ifndef IBR_TOOLS_BENCH_CACHE_H_
-#define IBR_TOOLS_BENCH_CACHE_H_
+#ifndef IBR_BENCH_CACHE_BENCH_H_
+#define IBR_BENCH_CACHE_BENCH_H_
 
 #include <cstdint>
 #include <filesystem>
@@ -20,4 +20,4 @@ absl::Status RunCacheBench(const CacheBenchOptions& options);
 
 }  // namespace ibr
 
-#endif  // IBR_TOOLS_BENCH_CACHE_H_
+#endif  // IBR_BENCH_CACHE_BENCH_H_

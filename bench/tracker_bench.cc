@@ -1,4 +1,4 @@
-#include "tools/bench_tracker.h"
+#include "bench/tracker_bench.h"
 
 #include <signal.h>
 #include <unistd.h>
@@ -30,7 +30,7 @@
 #include "scene/io/synth.h"
 #include "scene/manifest_proto.h"
 #include "scene/scene.h"
-#include "tools/plot.h"
+#include "bench/plot.h"
 
 namespace ibr {
 namespace {

@@ -1,4 +1,4 @@
-#include "tools/bench_soak.h"
+#include "bench/soak_bench.h"
 
 #include <signal.h>
 

@@ -1,4 +1,4 @@
-#include "tools/plot.h"
+#include "bench/plot.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,5 +1,5 @@
-#ifndef IBR_TOOLS_BENCH_RENDER_H_
-#define IBR_TOOLS_BENCH_RENDER_H_
+#ifndef IBR_BENCH_RENDER_BENCH_H_
+#define IBR_BENCH_RENDER_BENCH_H_
 
 #include <filesystem>
 #include <string>
@@ -22,4 +22,4 @@ absl::Status RunRenderBench(const RenderBenchOptions& options);
 
 }  // namespace ibr
 
-#endif  // IBR_TOOLS_BENCH_RENDER_H_
+#endif  // IBR_BENCH_RENDER_BENCH_H_

@@ -1,4 +1,4 @@
-#include "tools/bench_render.h"
+#include "bench/render_bench.h"
 
 #include <algorithm>
 #include <chrono>
@@ -19,7 +19,7 @@
 #include "render/scene_depth.h"
 #include "render/renderer.h"
 #include "scene/io/synth.h"
-#include "tools/plot.h"
+#include "bench/plot.h"
 #include "common/progress.h"
 
 namespace ibr {

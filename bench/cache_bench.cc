@@ -1,4 +1,4 @@
-#include "tools/bench_cache.h"
+#include "bench/cache_bench.h"
 
 #include <algorithm>
 #include <iostream>
@@ -11,7 +11,7 @@
 #include "common/status.h"
 #include "buffer/cache_simulation.h"
 #include "buffer/replacement_policy.h"
-#include "tools/plot.h"
+#include "bench/plot.h"
 #include "common/progress.h"
 
 namespace ibr {

@@ -1,5 +1,5 @@
-#ifndef IBR_TOOLS_BENCH_TRANSPORT_H_
-#define IBR_TOOLS_BENCH_TRANSPORT_H_
+#ifndef IBR_BENCH_TRANSPORT_BENCH_H_
+#define IBR_BENCH_TRANSPORT_BENCH_H_
 
 #include <filesystem>
 
@@ -24,4 +24,4 @@ absl::Status RunTransportBench(const TransportBenchOptions& options);
 
 }  // namespace ibr
 
-#endif  // IBR_TOOLS_BENCH_TRANSPORT_H_
+#endif  // IBR_BENCH_TRANSPORT_BENCH_H_

@@ -1,5 +1,5 @@
 // Google Benchmark micro-benchmarks of the inner loops:
-//   build/tools/ibr_microbench [--benchmark_filter=REGEX]
+//   build/bench/ibr_microbench [--benchmark_filter=REGEX]
 // The test suite runs each once (--benchmark_min_time=0) as a smoke test.
 #include <benchmark/benchmark.h>
 

@@ -1,5 +1,5 @@
-#ifndef IBR_TOOLS_BENCH_TRACKER_H_
-#define IBR_TOOLS_BENCH_TRACKER_H_
+#ifndef IBR_BENCH_TRACKER_BENCH_H_
+#define IBR_BENCH_TRACKER_BENCH_H_
 
 #include <filesystem>
 #include <string>
@@ -26,4 +26,4 @@ absl::Status RunTrackerBench(const TrackerBenchOptions& options);
 
 }  // namespace ibr
 
-#endif  // IBR_TOOLS_BENCH_TRACKER_H_
+#endif  // IBR_BENCH_TRACKER_BENCH_H_

@@ -1,5 +1,5 @@
-#ifndef IBR_TOOLS_BENCH_SOAK_H_
-#define IBR_TOOLS_BENCH_SOAK_H_
+#ifndef IBR_BENCH_SOAK_BENCH_H_
+#define IBR_BENCH_SOAK_BENCH_H_
 
 #include <cstdint>
 #include <filesystem>
@@ -26,4 +26,4 @@ absl::Status RunSoakBench(const SoakBenchOptions& options);
 
 }  // namespace ibr
 
-#endif  // IBR_TOOLS_BENCH_SOAK_H_
+#endif  // IBR_BENCH_SOAK_BENCH_H_

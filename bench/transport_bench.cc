@@ -1,4 +1,4 @@
-#include "tools/bench_transport.h"
+#include "bench/transport_bench.h"
 
 #include <arpa/inet.h>
 #include <netinet/in.h>

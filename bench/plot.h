@@ -1,5 +1,5 @@
-#ifndef IBR_TOOLS_PLOT_H_
-#define IBR_TOOLS_PLOT_H_
+#ifndef IBR_BENCH_PLOT_H_
+#define IBR_BENCH_PLOT_H_
 
 #include <filesystem>
 #include <string>
@@ -63,4 +63,4 @@ absl::Status WriteBarChart(const std::filesystem::path& path, const BarChart& ch
 
 }  // namespace ibr
 
-#endif  // IBR_TOOLS_PLOT_H_
+#endif  // IBR_BENCH_PLOT_H_
