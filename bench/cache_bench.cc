@@ -7,12 +7,13 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
-#include "common/fs.h"
-#include "common/status.h"
+#include "bench/plot.h"
+#include "bench/report.h"
 #include "buffer/cache_simulation.h"
 #include "buffer/replacement_policy.h"
-#include "bench/plot.h"
+#include "common/fs.h"
 #include "common/progress.h"
+#include "common/status.h"
 
 namespace ibr {
 namespace fs = std::filesystem;
@@ -21,9 +22,10 @@ namespace {
 
 // The thesis's numbers (DESIGN.md), to print beside ours.
 // Table 3.1: requests at step ratio 0.5, buffer 2x/4x/8x.
-const std::map<std::string, std::vector<int>> kTable31 = {
-    {"fifo", {145, 137, 121}}, {"clock", {144, 137, 121}}, {"lru", {143, 135, 119}},
-    {"pq", {143, 135, 119}}};
+const std::map<std::string, std::vector<int>> kTable31 = {{"fifo", {145, 137, 121}},
+                                                          {"clock", {144, 137, 121}},
+                                                          {"lru", {143, 135, 119}},
+                                                          {"pq", {143, 135, 119}}};
 // Table 3.2: FIFO requests at step ratio 0.5/1/2, buffer 2x/4x/8x.
 const std::map<double, std::vector<int>> kTable32 = {
     {0.5, {145, 137, 121}}, {1.0, {279, 259, 219}}, {2.0, {528, 484, 400}}};
@@ -63,17 +65,17 @@ class Results {
 };
 
 std::string Csv(const Results& results) {
-  std::string csv =
-      "experiment,movement,policy,steps,step_ratio,buffer_multiple,failure_rate,requests,"
-      "rank_mean,rank_max,rank_var\n";
+  Table table({"experiment", "movement", "policy", "steps", "step_ratio", "buffer_multiple",
+               "failure_rate", "requests", "rank_mean", "rank_max", "rank_var"});
   for (const SimulationResult& r : results.all()) {
     const SimulationCase& c = r.params;
-    absl::StrAppendFormat(&csv, "%s,%s,%s,%d,%g,%d,%g,%d,%.4f,%.4f,%.4f\n", c.experiment,
-                          MovementName(c.movement), c.policy, c.steps, c.step_ratio,
-                          c.buffer_multiple, c.failure_rate, r.requests, r.rank_mean, r.rank_max,
-                          r.rank_var);
+    table.AddRow({c.experiment, MovementName(c.movement), c.policy, absl::StrCat(c.steps),
+                  absl::StrFormat("%g", c.step_ratio), absl::StrCat(c.buffer_multiple),
+                  absl::StrFormat("%g", c.failure_rate), absl::StrCat(r.requests),
+                  absl::StrFormat("%.4f", r.rank_mean), absl::StrFormat("%.4f", r.rank_max),
+                  absl::StrFormat("%.4f", r.rank_var)});
   }
-  return csv;
+  return table.Csv();
 }
 
 SimulationCase MakeCase(const std::string& experiment, Movement movement, const std::string& policy,
@@ -90,13 +92,6 @@ SimulationCase MakeCase(const std::string& experiment, Movement movement, const 
   return c;
 }
 
-// The header separator of a markdown table with `columns` columns.
-std::string Separator(size_t columns) {
-  std::string row = "|";
-  for (size_t i = 0; i < columns; ++i) row += "---|";
-  return row + "\n";
-}
-
 double Change(double ours, double base) { return base > 0 ? 100.0 * (ours - base) / base : 0; }
 
 struct Plan {
@@ -110,181 +105,201 @@ struct Plan {
   int movement_steps = 6000;
 };
 
-std::string TablesMarkdown(const Results& results, const Plan& plan, const CacheBenchOptions& o) {
+// "ours (the thesis's)", each in `format`.
+std::string Beside(double ours, double thesis, const absl::FormatSpec<double>& format) {
+  return absl::StrFormat(format, ours) + " (" + absl::StrFormat(format, thesis) + ")";
+}
+
+// The columns of the walk's tables: "2x", "4x", "8x" after `first`.
+std::vector<std::string> MultipleHeader(const std::string& first, const Plan& plan) {
+  std::vector<std::string> header = {first};
+  for (int m : plan.walk_multiples) header.push_back(absl::StrCat(m, "x"));
+  return header;
+}
+
+// The columns of the tables over the walk's step ratios: "ratio 0.5", ... after `first`.
+std::vector<std::string> RatioHeader(const std::string& first, const Plan& plan) {
+  std::vector<std::string> header = {first};
+  for (double ratio : plan.walk_ratios) header.push_back(absl::StrFormat("ratio %.1f", ratio));
+  return header;
+}
+
+const SimulationResult& Walk(const Results& results, const std::string& policy, double ratio,
+                             int multiple) {
+  return results.Get("thesis_walk", "walk", policy, ratio, multiple);
+}
+
+// Tables 3.1 and 3.2: requests on the walk.
+std::string RequestTablesMarkdown(const Results& results, const Plan& plan) {
+  Table by_policy(MultipleHeader("policy", plan));
+  for (const std::string& p : ReplacementPolicyNames()) {
+    std::vector<std::string> row = {p};
+    for (size_t m = 0; m < plan.walk_multiples.size(); ++m) {
+      const auto& r = Walk(results, p, 0.5, plan.walk_multiples[m]);
+      row.push_back(kTable31.contains(p) ? Beside(r.requests, kTable31.at(p)[m], "%.0f")
+                                         : absl::StrCat(r.requests));
+    }
+    by_policy.AddRow(row);
+  }
+  Table by_ratio(MultipleHeader("step ratio", plan));
+  for (double ratio : plan.walk_ratios) {
+    std::vector<std::string> row = {absl::StrFormat("%.1f", ratio)};
+    for (size_t m = 0; m < plan.walk_multiples.size(); ++m) {
+      const auto& r = Walk(results, "fifo", ratio, plan.walk_multiples[m]);
+      row.push_back(Beside(r.requests, kTable32.at(ratio)[m], "%.0f"));
+    }
+    by_ratio.AddRow(row);
+  }
+  return "## Table 3.1: requests, 300-step walk, step ratio 0.5\n\n" + by_policy.Markdown() +
+         "\n## Table 3.2: FIFO requests, 300-step walk\n\n" + by_ratio.Markdown();
+}
+
+// Tables 3.3 and 3.4: the average order statistic on the walk.
+std::string RankTablesMarkdown(const Results& results, const Plan& plan) {
+  Table clock(RatioHeader("", plan));
+  const char* stats[] = {"max", "mean", "var"};
+  for (int s = 0; s < 3; ++s) {
+    std::vector<std::string> row = {stats[s]};
+    for (double ratio : plan.walk_ratios) {
+      const auto& r = Walk(results, "clock", ratio, 2);
+      const double ours = s == 0 ? r.rank_max : s == 1 ? r.rank_mean : r.rank_var;
+      row.push_back(Beside(ours, kTable33.at(ratio)[s], "%.2f"));
+    }
+    clock.AddRow(row);
+  }
+  Table max(RatioHeader("policy", plan));
+  for (const std::string& p : ReplacementPolicyNames()) {
+    std::vector<std::string> row = {p};
+    for (size_t i = 0; i < plan.walk_ratios.size(); ++i) {
+      const auto& r = Walk(results, p, plan.walk_ratios[i], 2);
+      row.push_back(kTable34.contains(p) ? Beside(r.rank_max, kTable34.at(p)[i], "%.2f")
+                                         : absl::StrFormat("%.2f", r.rank_max));
+    }
+    max.AddRow(row);
+  }
+  return "\n## Table 3.3: average order statistic, CLOCK, buffer 2x\n\n" + clock.Markdown() +
+         "\n## Table 3.4: max average order statistic, buffer 2x\n\n" + max.Markdown();
+}
+
+// Where the walk's figures differ from the thesis's, and why.
+std::string WalkDifferencesMarkdown(const Results& results) {
+  const auto& f05 = Walk(results, "fifo", 0.5, 2);
+  const auto& f10 = Walk(results, "fifo", 1.0, 2);
+  const auto& f20 = Walk(results, "fifo", 2.0, 2);
+  return absl::StrFormat(
+      "\n**The differences.** Requests: at step ratio 0.5 our FIFO matches the thesis "
+      "exactly (%d/%d/%d); at 1.0 and 2.0 ours are %+.1f%% and %+.1f%% off at 2x. The thesis "
+      "does not give its path's details: ours starts on a camera, turns at the end cameras, "
+      "and breaks ties between equidistant cameras towards the lower index; at ratio 2 every "
+      "step lands on a camera with a tie beside it, so the tie-break decides which neighbour "
+      "is fetched, which is where most of the gap is. Policies: on this walk all our "
+      "policies make the same requests, while the thesis has LRU and PQ 2 fewer than FIFO. "
+      "On a one-dimensional back-and-forth walk the images leave the buffer in the order "
+      "they came in whatever the policy, as the thesis itself explains (§3.5.1); its "
+      "2-request difference must come from a detail of its simulator, not the policies. MIN "
+      "equals them too: no policy can do better here, so PQ is within 0%% of MIN. Ranks: "
+      "our means are lower than the thesis's (CLOCK at 2x: %.2f/%.2f/%.2f against "
+      "1.73/2.43/4.14) and so are our maxima (%.1f/%.1f/%.1f against 2.5/3/6); we count "
+      "ties as sharing the best rank, as the thesis's own remark that the ideal is 1.0 "
+      "for two equidistant images implies, and our walk starts on a camera, so at ratio "
+      "0.5 half the steps are ties (average 1.0) and the others 1.5 or 2 right before a "
+      "request. The thesis's larger values suggest it counted ranks without ties or "
+      "averaged differently; the trend with the step ratio is the same.\n\n",
+      f05.requests, Walk(results, "fifo", 0.5, 4).requests, Walk(results, "fifo", 0.5, 8).requests,
+      Change(f10.requests, 279), Change(f20.requests, 528),
+      Walk(results, "clock", 0.5, 2).rank_mean, Walk(results, "clock", 1.0, 2).rank_mean,
+      Walk(results, "clock", 2.0, 2).rank_mean, f05.rank_max, f10.rank_max, f20.rank_max);
+}
+
+// The failures experiment's row of `policy` at `failure`.
+const SimulationResult& Failures(const Results& results, const Plan& plan,
+                                 const std::string& policy, double failure) {
+  return results.Get("failures", "translate2d", policy, 0.5, plan.failure_multiple, failure);
+}
+
+// Figs. 4.6-4.7: requests and the mean rank against the failure rate.
+std::string FailuresMarkdown(const Results& results, const Plan& plan) {
+  std::string md = absl::StrFormat(
+      "## Figs. 4.6-4.7: request failures, translate2d, %d steps, ratio 0.5, buffer %dx\n\n"
+      "Requests (mean rank of the texture set before the request) per failure rate:\n\n",
+      plan.failure_steps, plan.failure_multiple);
+  std::vector<std::string> header = {"policy"};
+  for (double f : plan.failures) header.push_back(absl::StrFormat("%.0f%%", 100 * f));
+  header.push_back("requests growth");
+  Table table(header);
+  for (const std::string& p : ReplacementPolicyNames()) {
+    std::vector<std::string> row = {p};
+    for (double f : plan.failures) {
+      const auto& r = Failures(results, plan, p, f);
+      row.push_back(absl::StrFormat("%d (%.2f)", r.requests, r.rank_mean));
+    }
+    const auto& lo = Failures(results, plan, p, plan.failures.front());
+    const auto& hi = Failures(results, plan, p, plan.failures.back());
+    row.push_back(absl::StrFormat("%+.0f%%", Change(hi.requests, lo.requests)));
+    table.AddRow(row);
+  }
+  const auto& lo = Failures(results, plan, "pq", plan.failures.front());
+  const auto& hi = Failures(results, plan, "pq", plan.failures.back());
+  return md + table.Markdown() +
+         absl::StrFormat(
+             "\nThe thesis saw requests grow by about 3%% from 2%% to 30%% failures; ours (PQ) "
+             "grow by %.0f%%. Here every failed request counts and the image, still ideal at "
+             "the next step, is requested again, so requests grow about as 1/(1 - failure "
+             "rate) on the images that are needed (1/0.7 = +43%% at 30%%), less what the "
+             "viewer has moved past; a growth of 3%% would mean that failed requests were "
+             "mostly not repeated, which the thesis does not explain. The texture set's "
+             "quality holds as the thesis found: PQ's mean rank goes from %.2f at 2%% to "
+             "%.2f at 30%% (ideal: 1.0-1.5), because a failed image is replaced by the best "
+             "one present, never by nothing.\n\n",
+             Change(hi.requests, lo.requests), lo.rank_mean, hi.rank_mean);
+}
+
+// The movements the thesis names but did not table, a table each.
+std::string MovementsMarkdown(const Results& results, const Plan& plan) {
   const std::vector<std::string>& policies = ReplacementPolicyNames();
   std::string md = absl::StrFormat(
-      "# Buffer replacement policies: `ibr bench cache%s --seed %d`\n\n"
-      "Trace-driven simulation (buffer/cache_simulation.h) of the thesis's setup (Fig. 4.3): "
-      "51 cameras 1 unit apart on a line, all facing the same way; the viewer behind the "
-      "line; 2 images per rendering; the buffer is `buffer_multiple` x 2 slots (2 texture, "
-      "the rest communication). Requests that do not fail arrive before the next step. The "
-      "average order statistic (rank: 1 = best, ties share the best rank) of the images used "
-      "is measured before each step's requests, as in §3.4.2. Seed %d drives the generated "
-      "paths and the failures; the walk is deterministic. Ours first, the thesis's in "
-      "brackets.\n\n",
-      o.quick ? " --quick" : "", o.seed, o.seed);
-
-  auto cell = [](double ours, double thesis, const char* fmt) {
-    return absl::StrFormat(fmt, ours) + " (" + absl::StrFormat(fmt, thesis) + ")";
-  };
-  {
-    md +=
-        "## Table 3.1: requests, 300-step walk, step ratio 0.5\n\n"
-        "| policy | 2x | 4x | 8x |\n|---|---|---|---|\n";
-    for (const std::string& p : policies) {
-      md += "| " + p;
-      for (size_t m = 0; m < plan.walk_multiples.size(); ++m) {
-        const auto& r = results.Get("thesis_walk", "walk", p, 0.5, plan.walk_multiples[m]);
-        md += " | " + (kTable31.contains(p) ? cell(r.requests, kTable31.at(p)[m], "%.0f")
-                                            : absl::StrCat(r.requests));
-      }
-      md += " |\n";
-    }
-    md +=
-        "\n## Table 3.2: FIFO requests, 300-step walk\n\n"
-        "| step ratio | 2x | 4x | 8x |\n|---|---|---|---|\n";
-    for (double ratio : plan.walk_ratios) {
-      md += absl::StrFormat("| %.1f", ratio);
-      for (size_t m = 0; m < plan.walk_multiples.size(); ++m) {
-        const auto& r = results.Get("thesis_walk", "walk", "fifo", ratio, plan.walk_multiples[m]);
-        md += " | " + cell(r.requests, kTable32.at(ratio)[m], "%.0f");
-      }
-      md += " |\n";
-    }
-    md +=
-        "\n## Table 3.3: average order statistic, CLOCK, buffer 2x\n\n"
-        "| | ratio 0.5 | ratio 1.0 | ratio 2.0 |\n|---|---|---|---|\n";
-    const char* stats[] = {"max", "mean", "var"};
-    for (int s = 0; s < 3; ++s) {
-      md += absl::StrCat("| ", stats[s]);
-      for (double ratio : plan.walk_ratios) {
-        const auto& r = results.Get("thesis_walk", "walk", "clock", ratio, 2);
-        const double ours = s == 0 ? r.rank_max : s == 1 ? r.rank_mean : r.rank_var;
-        md += " | " + cell(ours, kTable33.at(ratio)[s], "%.2f");
-      }
-      md += " |\n";
-    }
-    md +=
-        "\n## Table 3.4: max average order statistic, buffer 2x\n\n"
-        "| policy | ratio 0.5 | ratio 1.0 | ratio 2.0 |\n|---|---|---|---|\n";
-    for (const std::string& p : policies) {
-      md += "| " + p;
-      for (size_t i = 0; i < plan.walk_ratios.size(); ++i) {
-        const auto& r = results.Get("thesis_walk", "walk", p, plan.walk_ratios[i], 2);
-        md += " | " + (kTable34.contains(p) ? cell(r.rank_max, kTable34.at(p)[i], "%.2f")
-                                            : absl::StrFormat("%.2f", r.rank_max));
-      }
-      md += " |\n";
-    }
-    const auto& f05 = results.Get("thesis_walk", "walk", "fifo", 0.5, 2);
-    const auto& f10 = results.Get("thesis_walk", "walk", "fifo", 1.0, 2);
-    const auto& f20 = results.Get("thesis_walk", "walk", "fifo", 2.0, 2);
-    md += absl::StrFormat(
-        "\n**The differences.** Requests: at step ratio 0.5 our FIFO matches the thesis "
-        "exactly (%d/%d/%d); at 1.0 and 2.0 ours are %+.1f%% and %+.1f%% off at 2x. The thesis "
-        "does not give its path's details: ours starts on a camera, turns at the end cameras, "
-        "and breaks ties between equidistant cameras towards the lower index; at ratio 2 every "
-        "step lands on a camera with a tie beside it, so the tie-break decides which neighbour "
-        "is fetched, which is where most of the gap is. Policies: on this walk all our "
-        "policies make the same requests, while the thesis has LRU and PQ 2 fewer than FIFO. "
-        "On a one-dimensional back-and-forth walk the images leave the buffer in the order "
-        "they came in whatever the policy, as the thesis itself explains (§3.5.1); its "
-        "2-request difference must come from a detail of its simulator, not the policies. MIN "
-        "equals them too: no policy can do better here, so PQ is within 0%% of MIN. Ranks: "
-        "our means are lower than the thesis's (CLOCK at 2x: %.2f/%.2f/%.2f against "
-        "1.73/2.43/4.14) and so are our maxima (%.1f/%.1f/%.1f against 2.5/3/6); we count "
-        "ties as sharing the best rank, as the thesis's own remark that the ideal is 1.0 "
-        "for two equidistant images implies, and our walk starts on a camera, so at ratio "
-        "0.5 half the steps are ties (average 1.0) and the others 1.5 or 2 right before a "
-        "request. The thesis's larger values suggest it counted ranks without ties or "
-        "averaged differently; the trend with the step ratio is the same.\n\n",
-        f05.requests, results.Get("thesis_walk", "walk", "fifo", 0.5, 4).requests,
-        results.Get("thesis_walk", "walk", "fifo", 0.5, 8).requests,
-        Change(f10.requests, 279), Change(f20.requests, 528),
-        results.Get("thesis_walk", "walk", "clock", 0.5, 2).rank_mean,
-        results.Get("thesis_walk", "walk", "clock", 1.0, 2).rank_mean,
-        results.Get("thesis_walk", "walk", "clock", 2.0, 2).rank_mean, f05.rank_max,
-        f10.rank_max, f20.rank_max);
-  }
-
-  // Figs. 4.6-4.7.
-  md += absl::StrFormat(
-      "## Figs. 4.6-4.7: request failures, translate2d, %d steps, ratio 0.5, buffer %dx\n\n"
-      "Requests (mean rank of the texture set before the request) per failure rate:\n\n| policy",
-      plan.failure_steps, plan.failure_multiple);
-  for (double f : plan.failures) md += absl::StrFormat(" | %.0f%%", 100 * f);
-  md += " | requests growth |\n" + Separator(plan.failures.size() + 2);
-  for (const std::string& p : policies) {
-    md += "| " + p;
-    for (double f : plan.failures) {
-      const auto& r = results.Get("failures", "translate2d", p, 0.5, plan.failure_multiple, f);
-      md += absl::StrFormat(" | %d (%.2f)", r.requests, r.rank_mean);
-    }
-    const auto& lo = results.Get("failures", "translate2d", p, 0.5, plan.failure_multiple,
-                                 plan.failures.front());
-    const auto& hi =
-        results.Get("failures", "translate2d", p, 0.5, plan.failure_multiple, plan.failures.back());
-    md += absl::StrFormat(" | %+.0f%% |\n", Change(hi.requests, lo.requests));
-  }
-  {
-    const auto& lo = results.Get("failures", "translate2d", "pq", 0.5, plan.failure_multiple,
-                                 plan.failures.front());
-    const auto& hi = results.Get("failures", "translate2d", "pq", 0.5, plan.failure_multiple,
-                                 plan.failures.back());
-    md += absl::StrFormat(
-        "\nThe thesis saw requests grow by about 3%% from 2%% to 30%% failures; ours (PQ) grow "
-        "by %.0f%%. Here every failed request counts and the image, still ideal at the next "
-        "step, is requested again, so requests grow about as 1/(1 - failure rate) on the "
-        "images that are needed (1/0.7 = +43%% at 30%%), less what the viewer has moved past; "
-        "a growth of 3%% would mean that failed requests were mostly not repeated, which the "
-        "thesis does not explain. The texture set's quality holds as the thesis found: PQ's "
-        "mean rank goes from %.2f at 2%% to %.2f at 30%% (ideal: 1.0-1.5), because a failed "
-        "image is replaced by the best one present, never by nothing.\n\n",
-        Change(hi.requests, lo.requests), lo.rank_mean, hi.rank_mean);
-  }
-
-  // Movements.
-  md += absl::StrFormat(
       "## Movements the thesis names but did not table, %d steps each\n\n"
       "Requests per policy (mean rank before the request); the last columns compare "
       "lookahead (ours) and MIN (the offline bound) with LRU.\n\n",
       plan.movement_steps);
+  std::vector<std::string> header = {"ratio", "buffer"};
+  header.insert(header.end(), policies.begin(), policies.end());
+  header.insert(header.end(), {"lookahead vs lru", "min vs lru"});
   for (Movement movement : AllMovements()) {
-    md += absl::StrFormat("### %s\n\n| ratio | buffer", MovementName(movement));
-    for (const std::string& p : policies) md += " | " + p;
-    md += " | lookahead vs lru | min vs lru |\n" + Separator(policies.size() + 4);
+    const std::string name = MovementName(movement);
+    Table table(header);
     for (double ratio : plan.movement_ratios) {
       for (int m : plan.movement_multiples) {
-        md += absl::StrFormat("| %.1f | %dx", ratio, m);
+        std::vector<std::string> row = {absl::StrFormat("%.1f", ratio), absl::StrCat(m, "x")};
         for (const std::string& p : policies) {
-          const auto& r = results.Get("movements", MovementName(movement), p, ratio, m);
-          md += absl::StrFormat(" | %d (%.2f)", r.requests, r.rank_mean);
+          const auto& r = results.Get("movements", name, p, ratio, m);
+          row.push_back(absl::StrFormat("%d (%.2f)", r.requests, r.rank_mean));
         }
-        const auto& lru = results.Get("movements", MovementName(movement), "lru", ratio, m);
-        const auto& ours = results.Get("movements", MovementName(movement), "lookahead", ratio, m);
-        const auto& min = results.Get("movements", MovementName(movement), "min", ratio, m);
-        md += absl::StrFormat(" | %+.0f%% | %+.0f%% |\n", Change(ours.requests, lru.requests),
-                              Change(min.requests, lru.requests));
+        const auto& lru = results.Get("movements", name, "lru", ratio, m);
+        const auto& ours = results.Get("movements", name, "lookahead", ratio, m);
+        const auto& min = results.Get("movements", name, "min", ratio, m);
+        row.push_back(absl::StrFormat("%+.0f%%", Change(ours.requests, lru.requests)));
+        row.push_back(absl::StrFormat("%+.0f%%", Change(min.requests, lru.requests)));
+        table.AddRow(row);
       }
     }
-    md += "\n";
+    md += absl::StrFormat("### %s\n\n", name) + table.Markdown() + "\n";
   }
+  return md;
+}
 
-  // Targets.
-  md += "## Targets\n\n";
-  {
-    double worst = 0;
-    for (double ratio : plan.walk_ratios) {
-      for (int m : plan.walk_multiples) {
-        worst =
-            std::max(worst, Change(results.Get("thesis_walk", "walk", "pq", ratio, m).requests,
-                                   results.Get("thesis_walk", "walk", "min", ratio, m).requests));
-      }
+// The targets, each met or not.
+std::string TargetsMarkdown(const Results& results, const Plan& plan) {
+  std::string md = "## Targets\n\n";
+  double worst = 0;
+  for (double ratio : plan.walk_ratios) {
+    for (int m : plan.walk_multiples) {
+      worst = std::max(worst, Change(Walk(results, "pq", ratio, m).requests,
+                                     Walk(results, "min", ratio, m).requests));
     }
-    md += absl::StrFormat(
-        "- PQ within 10%% of MIN on the thesis's walks: worst case %+.1f%%: %s.\n", worst,
-        worst <= 10 ? "met" : "NOT met");
   }
+  md += absl::StrFormat("- PQ within 10%% of MIN on the thesis's walks: worst case %+.1f%%: %s.\n",
+                        worst, worst <= 10 ? "met" : "NOT met");
   for (const char* movement : {"random", "jump"}) {
     for (double ratio : plan.movement_ratios) {
       for (int m : plan.movement_multiples) {
@@ -306,16 +321,31 @@ std::string TablesMarkdown(const Results& results, const Plan& plan, const Cache
     }
   }
   for (const char* p : {"pq", "lookahead"}) {
-    const auto& lo = results.Get("failures", "translate2d", p, 0.5, plan.failure_multiple,
-                                 plan.failures.front());
-    const auto& hi =
-        results.Get("failures", "translate2d", p, 0.5, plan.failure_multiple, plan.failures.back());
+    const auto& lo = Failures(results, plan, p, plan.failures.front());
+    const auto& hi = Failures(results, plan, p, plan.failures.back());
     md += absl::StrFormat(
         "- %s: mean rank at %.0f%% failures %.2f vs %.2f at %.0f%%, within 0.5: %s.\n", p,
         100 * plan.failures.back(), hi.rank_mean, lo.rank_mean, 100 * plan.failures.front(),
         hi.rank_mean - lo.rank_mean <= 0.5 ? "met" : "NOT met");
   }
   return md;
+}
+
+std::string TablesMarkdown(const Results& results, const Plan& plan, const CacheBenchOptions& o) {
+  return absl::StrFormat(
+             "# Buffer replacement policies: `ibr bench cache%s --seed %d`\n\n"
+             "Trace-driven simulation (buffer/cache_simulation.h) of the thesis's setup (Fig. "
+             "4.3): 51 cameras 1 unit apart on a line, all facing the same way; the viewer "
+             "behind the line; 2 images per rendering; the buffer is `buffer_multiple` x 2 "
+             "slots (2 texture, the rest communication). Requests that do not fail arrive "
+             "before the next step. The average order statistic (rank: 1 = best, ties share "
+             "the best rank) of the images used is measured before each step's requests, as "
+             "in §3.4.2. Seed %d drives the generated paths and the failures; the walk is "
+             "deterministic. Ours first, the thesis's in brackets.\n\n",
+             o.quick ? " --quick" : "", o.seed, o.seed) +
+         RequestTablesMarkdown(results, plan) + RankTablesMarkdown(results, plan) +
+         WalkDifferencesMarkdown(results) + FailuresMarkdown(results, plan) +
+         MovementsMarkdown(results, plan) + TargetsMarkdown(results, plan);
 }
 
 absl::Status WriteCharts(const fs::path& out, const Results& results, const Plan& plan) {
@@ -336,9 +366,12 @@ absl::Status WriteCharts(const fs::path& out, const Results& results, const Plan
 
   const double ratio = plan.movement_ratios.back();
   const int multiple = 4;  // in both the full and the quick plan
-  BarChart bars{absl::StrFormat("Requests relative to LRU (ratio %.1f, buffer %dx)", ratio,
-                                multiple),
-                "requests / LRU's", {}, policies, {}};
+  BarChart bars{
+      absl::StrFormat("Requests relative to LRU (ratio %.1f, buffer %dx)", ratio, multiple),
+      "requests / LRU's",
+      {},
+      policies,
+      {}};
   for (Movement movement : AllMovements()) {
     bars.categories.push_back(MovementName(movement));
     const double lru =
@@ -386,11 +419,7 @@ absl::Status RunCacheBench(const CacheBenchOptions& options) {
       }
     }
   }
-  std::error_code ec;
-  fs::create_directories(options.out, ec);
-  if (ec) {
-    return absl::PermissionDeniedError(options.out.string() + ": cannot create: " + ec.message());
-  }
+  IBR_RETURN_IF_ERROR(CreateDirectories(options.out));
 
   std::cerr << absl::StrFormat("bench cache: %d cases, seed %d\n", cases.size(), options.seed);
   Progress progress("bench cache");

@@ -8,6 +8,7 @@
 #include <random>
 
 #include "absl/strings/str_cat.h"
+#include "bench/bench_scene.h"
 #include "render/depth_warp.h"
 #include "render/epipolar.h"
 #include "render/reference_depth.h"
@@ -113,8 +114,8 @@ void BM_BlendWithDepth(benchmark::State& state) {
   RenderOptions options;
   options.occlusion = state.range(1) != 0;
   for (auto _ : state) BlendWithDepth(target, refs, depth, options, &bgr, &coverage);
-  state.SetLabel(absl::StrCat(refs.size(), " references",
-                              options.occlusion ? "" : ", no occlusion test"));
+  state.SetLabel(
+      absl::StrCat(refs.size(), " references", options.occlusion ? "" : ", no occlusion test"));
 }
 BENCHMARK(BM_BlendWithDepth)
     ->Args({3, 0})
@@ -134,10 +135,11 @@ struct ForwardAt640x480 {
     target = preset.targets[0].camera;
     std::vector<Camera> cameras;
     for (const NamedCamera& reference : preset.references) cameras.push_back(reference.camera);
-    for (size_t i : SelectReferences(target, cameras, 9, 3.0)) {
-      ReferenceView view{ImageId(static_cast<uint32_t>(i + 1)), cameras[i], {}};
-      RenderSynthView(*preset.world, view.camera, 1, &view.bgr, &view.depth,
-                      preset.references[i].photometry);
+    SynthReferences best =
+        RenderSynthReferences(preset, 1, SelectReferences(target, cameras, 9, 3.0));
+    for (size_t k = 0; k < best.views.size(); ++k) {
+      ReferenceView& view = best.views[k];
+      view.depth = best.true_depth[k];
       view.confidence = cv::Mat::ones(view.depth.size(), CV_32FC1);
       view.mesh_depth = MeshDepthOf(view);
       refs.push_back(view);
@@ -156,24 +158,12 @@ struct ForwardAt640x480 {
 // fill more.
 struct ForwardShippedAt640x480 : ForwardAt640x480 {
   ForwardShippedAt640x480() {
+    const SynthReferences all = RenderSynthReferences(preset, 1);
     std::vector<DepthView> views;
-    for (const NamedCamera& reference : preset.references) {
-      cv::Mat bgr, depth, grey, grey_f;
-      RenderSynthView(*preset.world, reference.camera, 1, &bgr, &depth, reference.photometry);
-      double lo, hi;
-      cv::minMaxLoc(depth, &lo, &hi, nullptr, nullptr, depth > 0);
-      cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
-      grey.convertTo(grey_f, CV_32F);
-      views.push_back({reference.camera, grey_f, {lo / 1.05, hi * 1.05}});
+    for (size_t i = 0; i < all.views.size(); ++i) {
+      views.push_back(DepthViewOf(all.views[i].camera, all.views[i].bgr, all.true_depth[i]));
     }
-    const ReferenceDepthOptions options;
-    std::vector<ReferenceDepth> maps(views.size());
-    for (int i = 0; i < static_cast<int>(views.size()); ++i) {
-      absl::StatusOr<ReferenceDepth> map = EstimateReferenceDepth(
-          views, i, SelectDepthNeighbours(views, i, options.neighbours), options);
-      if (map.ok()) maps[static_cast<size_t>(i)] = *std::move(map);
-    }
-    ApplyGeometricConsistency(views, maps, options);
+    const std::vector<ReferenceDepth> maps = EstimateDepthMaps(views);
     for (ReferenceView& view : refs) {
       const size_t i = view.id.value() - 1;
       const DepthMap shipped = ShippedDepthMap(maps[i], views[i].depth_range);
@@ -248,8 +238,8 @@ BENCHMARK_TEMPLATE(BM_RasteriseInTurn640x480, ForwardShippedAt640x480)
     ->Args({1, 1})
     ->Unit(benchmark::kMillisecond);
 
-// One reference's depth precompute at 640x480 (the target: 2 s on
-// 2 cores, goal 0.5 s), against its best 4 neighbours.
+// One reference's depth precompute at 640x480, the size its target is stated
+// for (docs/benchmarks.md), against its best 4 neighbours.
 void BM_EstimateReferenceDepth640x480(benchmark::State& state) {
   static const ForwardAt640x480 scene;
   std::vector<DepthView> views;

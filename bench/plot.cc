@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -21,8 +20,8 @@ constexpr int kPlotRight = kWidth - kLegend - kRight;
 const cv::Scalar kInk(40, 40, 40), kGrid(225, 225, 225), kPaper(255, 255, 255);
 
 cv::Scalar Colour(size_t i) {
-  static const cv::Scalar kPalette[] = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44},
-                                        {40, 39, 214},  {189, 103, 148}, {75, 86, 140},
+  static const cv::Scalar kPalette[] = {{180, 119, 31},  {14, 127, 255},  {44, 160, 44},
+                                        {40, 39, 214},   {189, 103, 148}, {75, 86, 140},
                                         {194, 119, 227}, {127, 127, 127}};
   return kPalette[i % std::size(kPalette)];
 }
@@ -179,16 +178,15 @@ void PointLabel(cv::Mat& img, const std::string& label, cv::Point p, int radius,
     for (int dy : {0, -12, 12, -24, 24, 36}) {
       const cv::Rect box(x, p.y - radius - 2 + dy - size.height, size.width, size.height + 2);
       if ((box & plot) != box) continue;
-      if (std::any_of(taken->begin(), taken->end(),
-                      [&](const cv::Rect& r) {
-                        const cv::Rect apart(r.x - 4, r.y - 1, r.width + 8, r.height + 2);
-                        return (apart & box).area() > 0;
-                      })) {
+      if (std::any_of(taken->begin(), taken->end(), [&](const cv::Rect& r) {
+            const cv::Rect apart(r.x - 4, r.y - 1, r.width + 8, r.height + 2);
+            return (apart & box).area() > 0;
+          })) {
         continue;
       }
       taken->push_back(box);
-      cv::putText(img, label, {box.x, box.y + size.height}, cv::FONT_HERSHEY_SIMPLEX, kScale,
-                  kInk, 1, cv::LINE_AA);
+      cv::putText(img, label, {box.x, box.y + size.height}, cv::FONT_HERSHEY_SIMPLEX, kScale, kInk,
+                  1, cv::LINE_AA);
       return;
     }
   }
@@ -332,8 +330,8 @@ absl::Status WriteBarChart(const std::filesystem::path& path, const BarChart& ch
     for (int b = 0; b < bars; ++b) {
       const cv::Point top = frame.Map(0, chart.values[g][b]);
       cv::rectangle(img, {static_cast<int>(x0 + b * bar_width), top.y},
-                    {static_cast<int>(x0 + (b + 1) * bar_width) - 1, kHeight - kBottom},
-                    Colour(b), cv::FILLED);
+                    {static_cast<int>(x0 + (b + 1) * bar_width) - 1, kHeight - kBottom}, Colour(b),
+                    cv::FILLED);
     }
     Text(img, chart.categories[g],
          {static_cast<int>(x0 + group_width * 0.4), kHeight - kBottom + 18}, 0.4, 0);

@@ -19,7 +19,7 @@ namespace ibr {
 struct Series {
   std::string name;
   std::vector<std::pair<double, double>> points;  // (x, y), in x order
-  std::vector<std::string> labels;  // one per point, drawn beside it; empty: none
+  std::vector<std::string> labels;                // one per point, drawn beside it; empty: none
 };
 
 struct LineChart {

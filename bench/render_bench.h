@@ -10,9 +10,9 @@
 namespace ibr {
 
 struct RenderBenchOptions {
-  std::filesystem::path out;  // gets results.csv, pareto.png and summary.md
-  bool quick = false;         // small images, few configurations: CI's smoke test
-  int runs = 5;               // timed runs per configuration and target (median)
+  std::filesystem::path out;        // gets results.csv, pareto.png and summary.md
+  bool quick = false;               // small images, few configurations: CI's smoke test
+  int runs = 5;                     // timed runs per configuration and target (median)
   std::vector<std::string> scenes;  // built-in scenes to run; empty: all
 };
 

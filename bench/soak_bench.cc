@@ -1,5 +1,6 @@
 #include "bench/soak_bench.h"
 
+#include <glog/logging.h>
 #include <signal.h>
 
 #include <algorithm>
@@ -16,24 +17,21 @@
 #include <utility>
 #include <vector>
 
-#include <glog/logging.h>
-
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/strip.h"
+#include "bench/bench_scene.h"
+#include "bench/report.h"
 #include "common/fs.h"
 #include "common/identity.h"
 #include "common/process.h"
+#include "common/progress.h"
 #include "common/stats.h"
 #include "common/status.h"
 #include "peer/grpc_fetcher.h"
 #include "proto/rpc.h"
-#include "render/scene_depth.h"
-#include "scene/io/shard.h"
-#include "scene/io/synth.h"
 #include "scene/scene.h"
-#include "common/progress.h"
 
 namespace ibr {
 namespace {
@@ -120,11 +118,10 @@ class Swarm {
   absl::Status StartPeer(int k, int life) {
     std::vector<std::string> extra;
     if (k == kCorruptPeer) extra = {"--fault-corrupt", absl::StrCat(kCorruptShare)};
-    IBR_ASSIGN_OR_RETURN(
-        ServerProcess server,
-        Start(PeerName(k), absl::StrCat(PeerName(k), ".", life),
-              PeerArgs(PeerName(k), shards_ / absl::StrCat("shard-", k), 100 * (k + 1) + life,
-                       extra)));
+    IBR_ASSIGN_OR_RETURN(ServerProcess server,
+                         Start(PeerName(k), absl::StrCat(PeerName(k), ".", life),
+                               PeerArgs(PeerName(k), shards_ / absl::StrCat("shard-", k),
+                                        100 * (k + 1) + life, extra)));
     peers_[k] = std::move(server.process);
     return absl::OkStatus();
   }
@@ -136,23 +133,42 @@ class Swarm {
 
   // `ibr view` as a viewer identity: a walk of kViewerFrames frames.
   std::unique_ptr<ChildProcess> StartViewer(int run, uint64_t seed, const fs::path& out) const {
-    return std::make_unique<ChildProcess>(
-        std::vector<std::string>{ibr_, "--tls", (ids_ / "viewer").string(), "view", "--tracker",
-                                 tracker_, "--scene-name", "corridor", "--walk", "random",
-                                 "--seed", absl::StrCat(seed), "--frames",
-                                 absl::StrCat(kViewerFrames), "--width", "96", "--fps", "0",
-                                 "--out", out.string()},
-        logs_ / absl::StrCat("view-", run, ".log"));
+    return std::make_unique<ChildProcess>(std::vector<std::string>{ibr_,
+                                                                   "--tls",
+                                                                   (ids_ / "viewer").string(),
+                                                                   "view",
+                                                                   "--tracker",
+                                                                   tracker_,
+                                                                   "--scene-name",
+                                                                   "corridor",
+                                                                   "--walk",
+                                                                   "random",
+                                                                   "--seed",
+                                                                   absl::StrCat(seed),
+                                                                   "--frames",
+                                                                   absl::StrCat(kViewerFrames),
+                                                                   "--width",
+                                                                   "96",
+                                                                   "--fps",
+                                                                   "0",
+                                                                   "--out",
+                                                                   out.string()},
+                                          logs_ / absl::StrCat("view-", run, ".log"));
   }
 
  private:
-  std::vector<std::string> PeerArgs(const std::string& id, const fs::path& scene,
-                                    int fault_seed, const std::vector<std::string>& extra) const {
-    std::vector<std::string> args = {"peer",         "--tracker",
-                                     tracker_,       "--scene",
-                                     scene.string(), "--peer-id",
-                                     id,             "--fault-drop",
-                                     absl::StrCat(kDropShare), "--fault-seed",
+  std::vector<std::string> PeerArgs(const std::string& id, const fs::path& scene, int fault_seed,
+                                    const std::vector<std::string>& extra) const {
+    std::vector<std::string> args = {"peer",
+                                     "--tracker",
+                                     tracker_,
+                                     "--scene",
+                                     scene.string(),
+                                     "--peer-id",
+                                     id,
+                                     "--fault-drop",
+                                     absl::StrCat(kDropShare),
+                                     "--fault-seed",
                                      absl::StrCat(fault_seed)};
     args.insert(args.end(), extra.begin(), extra.end());
     return args;
@@ -269,12 +285,12 @@ void ViewerLoop(const Swarm& swarm, int slot, const fs::path& work, uint64_t see
       report.Problem(absl::StrCat("viewer ", run, " still running after 300 s: killed"));
       ++counts.viewer_failures;
     } else if (code >= 128) {
-      report.Crash(absl::StrCat("viewer ", run, " (signal ", code - 128, "): ", Tail(viewer->log())));
+      report.Crash(
+          absl::StrCat("viewer ", run, " (signal ", code - 128, "): ", Tail(viewer->log())));
     } else if (code != 0) {
       ++counts.viewer_failures;
       report.Problem(absl::StrCat("viewer ", run, " exit ", code, ": ", Tail(viewer->log())));
-    } else if (absl::StatusOr<std::string> summary = ReadFile(out / "summary.json");
-               summary.ok()) {
+    } else if (absl::StatusOr<std::string> summary = ReadFile(out / "summary.json"); summary.ok()) {
       counts.frames += std::max<int64_t>(0, JsonInt(*summary, "frames"));
       counts.viewer_fetch_failed += std::max<int64_t>(0, JsonInt(*summary, "failed"));
     } else {
@@ -310,29 +326,12 @@ absl::Status MakeIdentities(const fs::path& ids) {
   return IssueSwarmIdentities(ids, names);
 }
 
-struct Setup {
-  fs::path scene, shards;
-  SceneManifest manifest;
-};
-
-absl::StatusOr<Setup> MakeScene(const fs::path& work, bool quick) {
+absl::StatusOr<BenchScene> MakeScene(const fs::path& work, bool quick) {
   std::cerr << "bench soak: building the corridor scene, its depth maps and 4 shards\n";
-  SynthOptions synth;
-  synth.preset = "corridor";
-  synth.width = quick ? 160 : 320;
-  synth.height = quick ? 120 : 240;
-  synth.supersample = 1;
-  synth.out = work / "scene";
-  IBR_RETURN_IF_ERROR(WriteSynthScene(synth).status());
-  IBR_RETURN_IF_ERROR(ComputeSceneDepth(synth.out, {}).status());
-  ShardOptions shard;
-  shard.scene = synth.out;
-  shard.peers = kShardPeers;
-  shard.replication = 2;
-  shard.out = work / "shards";
-  IBR_RETURN_IF_ERROR(WriteShards(shard).status());
-  IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(synth.out));
-  return Setup{synth.out, shard.out, scene.manifest};
+  BenchSceneOptions options =
+      SwarmSceneOptions(work, quick ? 160 : 320, quick ? 120 : 240, kShardPeers, 2);
+  options.depth = true;
+  return WriteBenchScene(options);
 }
 
 struct Results {
@@ -362,8 +361,8 @@ constexpr double kRssGrowthGoal = 0.10;
 
 std::string SummaryJson(const Results& r) {
   const Counts& c = *r.counts;
-  const int64_t corrupt = (c.images_delivered - c.images_identical) +
-                          (c.depth_delivered - c.depth_identical);
+  const int64_t corrupt =
+      (c.images_delivered - c.images_identical) + (c.depth_delivered - c.depth_identical);
   std::string json = "{\n";
   absl::StrAppendFormat(&json, "  \"seconds\": %.1f,\n  \"warmup_s\": %.1f,\n", r.seconds,
                         r.warmup_s);
@@ -399,8 +398,8 @@ std::string SummaryJson(const Results& r) {
 
 std::string SummaryMd(const Results& r) {
   const Counts& c = *r.counts;
-  const int64_t corrupt = (c.images_delivered - c.images_identical) +
-                          (c.depth_delivered - c.depth_identical);
+  const int64_t corrupt =
+      (c.images_delivered - c.images_identical) + (c.depth_delivered - c.depth_identical);
   std::string md = absl::StrFormat(
       "# ibr bench soak\n\n"
       "A swarm on loopback over mutual TLS for %.0f s: a tracker, an origin and %d shard "
@@ -412,32 +411,40 @@ std::string SummaryMd(const Results& r) {
       "deliver compared byte for byte with the scene's file.\n\n",
       r.seconds, kShardPeers, kDropShare * 100, PeerName(kCorruptPeer), kCorruptShare * 100,
       PeerName(kSteadyPeer), kViewers, kViewerFrames, kFetchers);
-  absl::StrAppendFormat(
-      &md,
-      "| measure | value |\n|---|---:|\n"
-      "| whole-scene fetches | %d |\n| images delivered (all compared) | %d |\n"
-      "| depth maps delivered (all compared) | %d |\n| **corrupt delivered** | **%d** |\n"
-      "| corrupt images caught by SHA-256 | %d |\n| images given up on | %d |\n"
-      "| Fetch streams | %d |\n| viewer runs (failed) | %d (%d) |\n"
-      "| frames rendered | %d |\n| peer kills (restarts failed) | %d (%d) |\n"
-      "| **crashes** | **%zu** |\n\n",
-      c.fetcher_rounds.load(), c.images_delivered.load(), c.depth_delivered.load(), corrupt,
-      c.corrupt_rejected.load(), c.fetch_failed.load(), c.streams.load(), c.viewer_runs.load(),
-      c.viewer_failures.load(), c.frames.load(), c.kills, c.restart_failures,
-      r.report->crashes.size());
+  const Table::Align l = Table::Align::kLeft, right = Table::Align::kRight;
+  Table measures({"measure", "value"}, {l, right});
+  const auto count = [&](const char* measure, int64_t value) {
+    measures.AddRow({measure, absl::StrCat(value)});
+  };
+  const auto with_failed = [&](const char* measure, int64_t value, int64_t failed) {
+    measures.AddRow({measure, absl::StrFormat("%d (%d)", value, failed)});
+  };
+  count("whole-scene fetches", c.fetcher_rounds.load());
+  count("images delivered (all compared)", c.images_delivered.load());
+  count("depth maps delivered (all compared)", c.depth_delivered.load());
+  measures.AddRow({"**corrupt delivered**", absl::StrFormat("**%d**", corrupt)});
+  count("corrupt images caught by SHA-256", c.corrupt_rejected.load());
+  count("images given up on", c.fetch_failed.load());
+  count("Fetch streams", c.streams.load());
+  with_failed("viewer runs (failed)", c.viewer_runs.load(), c.viewer_failures.load());
+  count("frames rendered", c.frames.load());
+  with_failed("peer kills (restarts failed)", c.kills, c.restart_failures);
+  measures.AddRow({"**crashes**", absl::StrFormat("**%zu**", r.report->crashes.size())});
+  md += measures.Markdown() + "\n";
   absl::StrAppendFormat(&md,
                         "RSS (KiB; medians of the samples in the first 10%% of the run after "
-                        "a warm-up of %.0f s, and in the last 10%%):\n\n"
-                        "| process | at start | after warm-up | at end | growth |\n"
-                        "|---|---:|---:|---:|---:|\n",
+                        "a warm-up of %.0f s, and in the last 10%%):\n\n",
                         r.warmup_s);
+  Table rss({"process", "at start", "after warm-up", "at end", "growth"},
+            {l, right, right, right, right});
   bool rss_ok = true;
   for (const RssSeries& series : r.rss) {
     const RssFigures f = FiguresOf(series, r.seconds, r.warmup_s);
     rss_ok = rss_ok && f.growth < kRssGrowthGoal;
-    absl::StrAppendFormat(&md, "| %s | %d | %d | %d | %+.1f%% |\n", series.process, f.start,
-                          f.warm, f.end, 100 * f.growth);
+    rss.AddRow({series.process, absl::StrCat(f.start), absl::StrCat(f.warm), absl::StrCat(f.end),
+                absl::StrFormat("%+.1f%%", 100 * f.growth)});
   }
+  md += rss.Markdown();
   const auto verdict = [](bool met) { return met ? "met" : "NOT met"; };
   absl::StrAppendFormat(&md,
                         "\nGoals: 0 corrupt images delivered: %s; 0 crashes: %s; RSS growth "
@@ -456,13 +463,111 @@ std::string SummaryMd(const Results& r) {
 }
 
 std::string RssCsv(const std::vector<RssSeries>& rss) {
-  std::string csv = "t_s,process,rss_kib\n";
+  Table table({"t_s", "process", "rss_kib"});
   for (const RssSeries& series : rss) {
     for (const auto& [t, kib] : series.samples) {
-      absl::StrAppendFormat(&csv, "%.1f,%s,%d\n", t, series.process, kib);
+      table.AddRow({absl::StrFormat("%.1f", t), series.process, absl::StrCat(kib)});
     }
   }
-  return csv;
+  return table.Csv();
+}
+
+// The kills: every few seconds (2-4 s when quick, 4-10 s otherwise) one
+// shard peer but the steady one, the corrupting one included, is SIGKILLed
+// and started again 0.3-2 s later; a peer that exits without being killed
+// is a crash.
+class PeerKiller {
+ public:
+  PeerKiller(Swarm& swarm, uint64_t seed, bool quick, Clock::time_point start)
+      : swarm_(swarm),
+        random_(seed),
+        kill_lo_(quick ? 2 : 4),
+        kill_hi_(quick ? 4 : 10),
+        next_kill_(start + Millis(Uniform(kill_lo_, kill_hi_))) {}
+
+  void Tick(Counts& counts, Report& report) {
+    for (int k = 0; k < kShardPeers; ++k) {
+      if (k != dead_ && swarm_.peer(k) != nullptr && !swarm_.peer(k)->running()) {
+        report.Crash(absl::StrCat(PeerName(k), " exited (", swarm_.peer(k)->Wait(0),
+                                  ") without being killed: ", Tail(swarm_.peer(k)->log())));
+        swarm_.StopPeer(k);
+      }
+    }
+    if (dead_ >= 0 && Clock::now() >= restart_at_) {
+      if (absl::Status status = swarm_.StartPeer(dead_, ++lives_[dead_]); !status.ok()) {
+        ++counts.restart_failures;
+        report.Problem(absl::StrCat("restart of ", PeerName(dead_), ": ", status.ToString()));
+      }
+      dead_ = -1;
+    }
+    if (dead_ < 0 && Clock::now() >= next_kill_) {
+      dead_ = 1 + static_cast<int>(Uniform(0, kShardPeers - 1));
+      if (swarm_.peer(dead_) != nullptr) {
+        swarm_.StopPeer(dead_);
+        ++counts.kills;
+      }
+      restart_at_ = Clock::now() + Millis(Uniform(0.3, 2));
+      next_kill_ = Clock::now() + Millis(Uniform(kill_lo_, kill_hi_));
+    }
+  }
+
+ private:
+  double Uniform(double lo, double hi) {
+    return std::uniform_real_distribution<double>(lo, hi)(random_);
+  }
+  static std::chrono::milliseconds Millis(double seconds) {
+    return std::chrono::milliseconds(static_cast<int>(1000 * seconds));
+  }
+
+  Swarm& swarm_;
+  std::mt19937_64 random_;
+  const double kill_lo_, kill_hi_;
+  Clock::time_point next_kill_;
+  Clock::time_point restart_at_;
+  int dead_ = -1;  // the shard peer now down, if any
+  int lives_[kShardPeers] = {};
+};
+
+// The swarm of the soak started: the tracker, the origin and every shard peer.
+absl::StatusOr<std::unique_ptr<Swarm>> StartSwarm(const fs::path& ids, const fs::path& logs,
+                                                  const BenchScene& scene) {
+  auto swarm = std::make_unique<Swarm>(ids, logs, scene.dir, scene.shards,
+                                       fs::read_symlink("/proc/self/exe").string());
+  IBR_RETURN_IF_ERROR(swarm->StartTracker());
+  IBR_RETURN_IF_ERROR(swarm->StartOrigin());
+  for (int k = 0; k < kShardPeers; ++k) IBR_RETURN_IF_ERROR(swarm->StartPeer(k, 0));
+  return swarm;
+}
+
+// A crash for every long-lived server that is not running at the end.
+void CheckSurvivors(Swarm& swarm, Report& report) {
+  for (auto [name, process] :
+       {std::pair<std::string, ChildProcess*>{"tracker", &swarm.tracker_process()},
+        {"origin", &swarm.origin()},
+        {PeerName(kSteadyPeer), swarm.peer(kSteadyPeer)}}) {
+    if (process == nullptr || !process->running()) {
+      report.Crash(absl::StrCat(name, " is not running at the end",
+                                process ? ": " + Tail(process->log()) : ""));
+    }
+  }
+}
+
+// summary.json, summary.md and rss.csv in `out`; the summary on stdout. An
+// error when a process crashed or a corrupt file was delivered.
+absl::Status WriteSoakReport(const fs::path& out, const Results& results) {
+  IBR_RETURN_IF_ERROR(WriteReportFiles(out, {{"summary.json", SummaryJson(results)},
+                                             {"summary.md", SummaryMd(results)},
+                                             {"rss.csv", RssCsv(results.rss)}}));
+  std::cout << SummaryMd(results);
+  const Counts& counts = *results.counts;
+  const int64_t corrupt = (counts.images_delivered - counts.images_identical) +
+                          (counts.depth_delivered - counts.depth_identical);
+  if (!results.report->crashes.empty() || corrupt > 0) {
+    return absl::InternalError(
+        absl::StrFormat("soak: %d crashes and %d corrupt files delivered (summary.md lists them)",
+                        results.report->crashes.size(), corrupt));
+  }
+  return absl::OkStatus();
 }
 
 }  // namespace
@@ -479,25 +584,19 @@ absl::Status RunSoakBench(const SoakBenchOptions& options) {
   IBR_RETURN_IF_ERROR(CreateDirectories(work));
   IBR_RETURN_IF_ERROR(CreateDirectories(logs));
 
-  IBR_ASSIGN_OR_RETURN(Setup setup, MakeScene(work, options.quick));
-  IBR_ASSIGN_OR_RETURN(Originals originals, ReadOriginals(setup.scene, setup.manifest));
+  IBR_ASSIGN_OR_RETURN(const BenchScene setup, MakeScene(work, options.quick));
+  IBR_ASSIGN_OR_RETURN(Originals originals, ReadOriginals(setup.dir, setup.manifest));
   const fs::path ids = work / "ids";
   IBR_RETURN_IF_ERROR(MakeIdentities(ids));
   IBR_RETURN_IF_ERROR(UseTls(ids / "soak", /*require_client_cert=*/false));
-
-  auto swarm_owner = std::make_unique<Swarm>(ids, logs, setup.scene, setup.shards,
-                                             fs::read_symlink("/proc/self/exe").string());
+  IBR_ASSIGN_OR_RETURN(std::unique_ptr<Swarm> swarm_owner, StartSwarm(ids, logs, setup));
   Swarm& swarm = *swarm_owner;
-  IBR_RETURN_IF_ERROR(swarm.StartTracker());
-  IBR_RETURN_IF_ERROR(swarm.StartOrigin());
-  std::vector<int> lives(kShardPeers, 0);
-  for (int k = 0; k < kShardPeers; ++k) IBR_RETURN_IF_ERROR(swarm.StartPeer(k, 0));
 
   Counts counts;
   Report report;
   const Clock::time_point start = Clock::now();
-  const Clock::time_point end = start + std::chrono::duration_cast<Clock::duration>(
-                                            std::chrono::duration<double>(seconds));
+  const Clock::time_point end =
+      start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
   // A viewer takes a few seconds: the last starts early enough to end near `end`.
   const Clock::time_point last_viewer = end - std::chrono::seconds(options.quick ? 5 : 15);
   std::cerr << absl::StrFormat("bench soak: %.0f s of faults; the servers' logs go to OUT/logs\n",
@@ -522,59 +621,20 @@ absl::Status RunSoakBench(const SoakBenchOptions& options) {
                                 {"origin", swarm.origin().pid(), {}},
                                 {PeerName(kSteadyPeer), swarm.peer(kSteadyPeer)->pid(), {}},
                                 {"bench (fetchers)", static_cast<int>(getpid()), {}}};
-  std::mt19937_64 random(options.seed);
-  const auto uniform = [&](double lo, double hi) {
-    return std::uniform_real_distribution<double>(lo, hi)(random);
-  };
-  const double kill_lo = options.quick ? 2 : 4, kill_hi = options.quick ? 4 : 10;
-  Clock::time_point next_kill = start + std::chrono::milliseconds(
-                                            static_cast<int>(1000 * uniform(kill_lo, kill_hi)));
-  int dead = -1;  // the shard peer now down, if any
-  Clock::time_point restart_at;
+  PeerKiller killer(swarm, options.seed, options.quick, start);
   Progress progress("bench soak");
   while (Clock::now() < end) {
     const double t = Seconds(Clock::now() - start);
     for (RssSeries& series : rss) series.samples.emplace_back(t, RssKib(series.pid));
     progress.Update(static_cast<int>(t), static_cast<int>(seconds));
-    for (int k = 0; k < kShardPeers; ++k) {
-      if (k != dead && swarm.peer(k) != nullptr && !swarm.peer(k)->running()) {
-        report.Crash(absl::StrCat(PeerName(k), " exited (", swarm.peer(k)->Wait(0),
-                                  ") without being killed: ", Tail(swarm.peer(k)->log())));
-        swarm.StopPeer(k);
-      }
-    }
-    if (dead >= 0 && Clock::now() >= restart_at) {
-      if (absl::Status status = swarm.StartPeer(dead, ++lives[dead]); !status.ok()) {
-        ++counts.restart_failures;
-        report.Problem(absl::StrCat("restart of ", PeerName(dead), ": ", status.ToString()));
-      }
-      dead = -1;
-    }
-    if (dead < 0 && Clock::now() >= next_kill) {
-      // Any shard peer but the steady one, the corrupting one included.
-      dead = 1 + static_cast<int>(uniform(0, kShardPeers - 1));
-      if (swarm.peer(dead) != nullptr) {
-        swarm.StopPeer(dead);
-        ++counts.kills;
-      }
-      restart_at = Clock::now() + std::chrono::milliseconds(static_cast<int>(1000 * uniform(0.3, 2)));
-      next_kill = Clock::now() + std::chrono::milliseconds(
-                                     static_cast<int>(1000 * uniform(kill_lo, kill_hi)));
-    }
+    killer.Tick(counts, report);
     std::this_thread::sleep_for(std::chrono::milliseconds(options.quick ? 250 : 1000));
   }
   const double final_t = Seconds(Clock::now() - start);
   for (RssSeries& series : rss) series.samples.emplace_back(final_t, RssKib(series.pid));
   std::cerr << "bench soak: waiting for the last viewers and fetchers\n";
   for (std::thread& loop : loops) loop.join();
-  for (auto [name, process] : {std::pair<std::string, ChildProcess*>{"tracker", &swarm.tracker_process()},
-                               {"origin", &swarm.origin()},
-                               {PeerName(kSteadyPeer), swarm.peer(kSteadyPeer)}}) {
-    if (process == nullptr || !process->running()) {
-      report.Crash(absl::StrCat(name, " is not running at the end",
-                                process ? ": " + Tail(process->log()) : ""));
-    }
-  }
+  CheckSurvivors(swarm, report);
 
   Results results;
   results.seconds = final_t;
@@ -582,21 +642,11 @@ absl::Status RunSoakBench(const SoakBenchOptions& options) {
   results.counts = &counts;
   results.report = &report;
   results.rss = std::move(rss);
-  IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "summary.json", SummaryJson(results)));
-  IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "summary.md", SummaryMd(results)));
-  IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "rss.csv", RssCsv(results.rss)));
+  const absl::Status written = WriteSoakReport(out, results);
   swarm_owner.reset();  // the servers go before their files
   std::error_code ignored;
   fs::remove_all(work, ignored);
-  std::cout << SummaryMd(results);
-  const int64_t corrupt = (counts.images_delivered - counts.images_identical) +
-                          (counts.depth_delivered - counts.depth_identical);
-  if (!report.crashes.empty() || corrupt > 0) {
-    return absl::InternalError(absl::StrFormat(
-        "soak: %d crashes and %d corrupt files delivered (summary.md lists them)",
-        report.crashes.size(), corrupt));
-  }
-  return absl::OkStatus();
+  return written;
 }
 
 }  // namespace ibr

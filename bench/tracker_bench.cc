@@ -21,16 +21,16 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
+#include "bench/bench_scene.h"
+#include "bench/plot.h"
+#include "bench/report.h"
 #include "common/fs.h"
 #include "common/process.h"
 #include "common/status.h"
 #include "ibr/v1/tracker.grpc.pb.h"
 #include "proto/rpc.h"
-#include "scene/io/shard.h"
-#include "scene/io/synth.h"
 #include "scene/manifest_proto.h"
 #include "scene/scene.h"
-#include "bench/plot.h"
 
 namespace ibr {
 namespace {
@@ -172,15 +172,13 @@ class Bench {
   // The scene every row publishes and announces: the corridor's manifest
   // (16 images); its pixels are not needed.
   absl::Status MakeScene(const fs::path& work) {
-    SynthOptions synth;
-    synth.width = 64;
-    synth.height = 48;
-    synth.supersample = 1;
-    synth.out = work / "scene";
-    IBR_RETURN_IF_ERROR(WriteSynthScene(synth).status());
-    IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(synth.out));
+    BenchSceneOptions options;
+    options.width = 64;
+    options.height = 48;
+    options.out = work / "scene";
+    IBR_ASSIGN_OR_RETURN(const BenchScene scene, WriteBenchScene(options));
     manifest_ = ManifestToProto(scene.manifest);
-    scene_id_ = SceneIdOf(scene.manifest);
+    scene_id_ = scene.id;
     for (const ReferenceImage& image : scene.manifest.images) ids_.push_back(image.id.value());
     return absl::OkStatus();
   }
@@ -322,14 +320,31 @@ class Bench {
 };
 
 std::string Csv(const std::vector<Row>& rows) {
-  std::string csv =
-      "store,trackers,rpc,concurrency,rps,p50_ms,p99_ms,errors,tracker_cpu_us,client_cpu_us\n";
+  Table table({"store", "trackers", "rpc", "concurrency", "rps", "p50_ms", "p99_ms", "errors",
+               "tracker_cpu_us", "client_cpu_us"});
   for (const Row& r : rows) {
-    absl::StrAppendFormat(&csv, "%s,%d,%s,%d,%.1f,%.3f,%.3f,%d,%.1f,%.1f\n", r.store,
-                          r.trackers, r.rpc, r.concurrency, r.rps, r.p50_ms, r.p99_ms, r.errors,
-                          r.tracker_cpu_us, r.client_cpu_us);
+    table.AddRow({r.store, absl::StrCat(r.trackers), r.rpc, absl::StrCat(r.concurrency),
+                  absl::StrFormat("%.1f", r.rps), absl::StrFormat("%.3f", r.p50_ms),
+                  absl::StrFormat("%.3f", r.p99_ms), absl::StrCat(r.errors),
+                  absl::StrFormat("%.1f", r.tracker_cpu_us),
+                  absl::StrFormat("%.1f", r.client_cpu_us)});
   }
-  return csv;
+  return table.Csv();
+}
+
+// The rows as summary.md shows them.
+std::string RowsMarkdown(const std::vector<Row>& rows) {
+  const Table::Align l = Table::Align::kLeft, r = Table::Align::kRight;
+  Table table({"store", "trackers", "rpc", "calls/s", "p50 ms", "p99 ms", "errors",
+               "tracker CPU us/call", "ghz CPU us/call"},
+              {l, r, l, r, r, r, r, r, r});
+  for (const Row& row : rows) {
+    table.AddRow({row.store, absl::StrCat(row.trackers), row.rpc, absl::StrFormat("%.0f", row.rps),
+                  absl::StrFormat("%.2f", row.p50_ms), absl::StrFormat("%.2f", row.p99_ms),
+                  absl::StrCat(row.errors), absl::StrFormat("%.1f", row.tracker_cpu_us),
+                  absl::StrFormat("%.1f", row.client_cpu_us)});
+  }
+  return table.Markdown();
 }
 
 std::string Summary(const TrackerBenchOptions& options, const std::vector<Row>& rows, bool pinned) {
@@ -339,20 +354,13 @@ std::string Summary(const TrackerBenchOptions& options, const std::vector<Row>& 
       "(redis-server on a unix socket), %d concurrent calls over %d "
       "connections, %s per row after a warm-up of 2000 calls; %s. Announce renews one lease "
       "holding the 16 images of a published scene; Locate asks for those 16 images, each held "
-      "by %d leases.\n\n"
-      "| store | trackers | rpc | calls/s | p50 ms | p99 ms | errors | tracker CPU us/call | "
-      "ghz CPU us/call |\n"
-      "|---|---:|---|---:|---:|---:|---:|---:|---:|\n",
+      "by %d leases.\n\n",
       options.concurrency, options.connections,
       options.quick ? std::string("3000 calls") : absl::StrFormat("%g s", options.seconds),
       pinned ? "the servers pinned to core 0 and ghz to core 1 (taskset)"
              : "tracker and ghz unpinned (one core, or no taskset)",
       kHolders + 1);
-  for (const Row& r : rows) {
-    absl::StrAppendFormat(&md, "| %s | %d | %s | %.0f | %.2f | %.2f | %d | %.1f | %.1f |\n",
-                          r.store, r.trackers, r.rpc, r.rps, r.p50_ms, r.p99_ms, r.errors,
-                          r.tracker_cpu_us, r.client_cpu_us);
-  }
+  md += RowsMarkdown(rows);
   if (options.quick) {
     md += "\n--quick: a smoke test; its rates are not measurements.\n";
     return md;
@@ -413,20 +421,12 @@ absl::StatusOr<Failover> MeasureFailover(const std::string& store, const fs::pat
                                          const fs::path& logs, bool quick) {
   std::cerr << "bench tracker: failover, two trackers on one Redis and a viewer\n";
   const std::string ibr = fs::read_symlink("/proc/self/exe").string();
-  SynthOptions synth;
-  synth.preset = "corridor";
-  synth.width = 160;
-  synth.height = 120;
-  synth.supersample = 1;
-  synth.out = work / "failover-scene";
-  IBR_RETURN_IF_ERROR(WriteSynthScene(synth).status());
-  ShardOptions shard;
-  shard.scene = synth.out;
-  shard.peers = 2;
-  shard.out = work / "failover-shards";
-  IBR_RETURN_IF_ERROR(WriteShards(shard).status());
-  IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(synth.out));
-  const std::string scene_id = SceneIdOf(scene.manifest);  // its name is the rows' scene's too
+  BenchSceneOptions options;
+  options.out = work / "failover-scene";
+  options.shards = work / "failover-shards";
+  options.shard_peers = 2;
+  IBR_ASSIGN_OR_RETURN(const BenchScene scene, WriteBenchScene(options));
+  const std::string& scene_id = scene.id;  // its name is the rows' scene's too
 
   std::vector<std::unique_ptr<ChildProcess>> trackers, peers;
   std::vector<std::string> addresses;
@@ -451,10 +451,10 @@ absl::StatusOr<Failover> MeasureFailover(const std::string& store, const fs::pat
     peers.push_back(std::move(server.process));
     return absl::OkStatus();
   };
-  IBR_RETURN_IF_ERROR(start_peer("origin", synth.out, {"--origin"}));
-  for (int k = 0; k < shard.peers; ++k) {
+  IBR_RETURN_IF_ERROR(start_peer("origin", scene.dir, {"--origin"}));
+  for (int k = 0; k < options.shard_peers; ++k) {
     IBR_RETURN_IF_ERROR(
-        start_peer(absl::StrCat("peer-", k), shard.out / absl::StrCat("shard-", k), {}));
+        start_peer(absl::StrCat("peer-", k), scene.shards / absl::StrCat("shard-", k), {}));
   }
 
   Failover result;
@@ -481,6 +481,60 @@ absl::StatusOr<Failover> MeasureFailover(const std::string& store, const fs::pat
   IBR_ASSIGN_OR_RETURN(result.steady_ideal, fly("failover-view-steady", false));
   IBR_ASSIGN_OR_RETURN(result.failover_ideal, fly("failover-view-killed", true));
   return result;
+}
+
+// Calls per second per rpc, a bar per store and number of trackers.
+BarChart RpsChart(const std::vector<Row>& rows) {
+  BarChart chart;
+  chart.title = "ibr tracker under ghz";
+  chart.y_label = "calls per second";
+  chart.categories = {"Announce", "Locate"};
+  // Short names: the legend's column is narrow.
+  const auto series_of = [](const Row& r) {
+    return r.trackers == 1 ? r.store : absl::StrCat(r.store, " x", r.trackers);
+  };
+  for (const Row& r : rows) {
+    const std::string series = series_of(r);
+    if (std::find(chart.series.begin(), chart.series.end(), series) == chart.series.end()) {
+      chart.series.push_back(series);
+    }
+  }
+  chart.values.assign(chart.categories.size(), std::vector<double>(chart.series.size(), 0));
+  for (const Row& r : rows) {
+    const size_t c = r.rpc == "Announce" ? 0 : 1;
+    const size_t s =
+        std::find(chart.series.begin(), chart.series.end(), series_of(r)) - chart.series.begin();
+    chart.values[c][s] = r.rps;
+  }
+  return chart;
+}
+
+// The failover's paragraph of summary.md, its target met or not.
+std::string FailoverMarkdown(const Failover& failover, bool quick) {
+  const double drop = 100 * (failover.steady_ideal - failover.failover_ideal);
+  const char* verdict = quick ? "--quick: not a measurement"
+                        : !failover.failed_over
+                            ? "not measured: the viewer asked no tracker after the kill"
+                        : drop <= 2 ? "met"
+                                    : "NOT met";
+  return absl::StrFormat(
+      "\nFailover: `ibr view --tracker A,B` (two trackers on one Redis, an origin and 2 shard "
+      "peers given both) flies the seed walk of %d frames at 10 frames/s twice; the second "
+      "time the first tracker is SIGKILLed %.1f s in%s. Frames with the ideal texture set: "
+      "%.1f%% with both up, %.1f%% through the loss: %+.1f points (target: a drop of at most "
+      "2), %s.\n",
+      failover.frames, failover.kill_at_s,
+      failover.failed_over ? " (the viewer's log shows its calls going to the second)" : "",
+      100 * failover.steady_ideal, 100 * failover.failover_ideal, -drop + 0.0, verdict);
+}
+
+std::string FailoverCsv(const Failover& failover) {
+  Table csv({"frames", "kill_at_s", "steady_ideal_share", "failover_ideal_share", "failed_over"});
+  csv.AddRow({absl::StrCat(failover.frames), absl::StrFormat("%.2f", failover.kill_at_s),
+              absl::StrFormat("%.4f", failover.steady_ideal),
+              absl::StrFormat("%.4f", failover.failover_ideal),
+              absl::StrCat(static_cast<int>(failover.failed_over))});
+  return csv.Csv();
 }
 
 }  // namespace
@@ -530,53 +584,11 @@ absl::Status RunTrackerBench(const TrackerBenchOptions& options) {
   }
 
   IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "tracker.csv", Csv(rows)));
-  BarChart chart;
-  chart.title = "ibr tracker under ghz";
-  chart.y_label = "calls per second";
-  chart.categories = {"Announce", "Locate"};
-  // Short names: the legend's column is narrow.
-  const auto series_of = [](const Row& r) {
-    return r.trackers == 1 ? r.store : absl::StrCat(r.store, " x", r.trackers);
-  };
-  for (const Row& r : rows) {
-    const std::string series = series_of(r);
-    if (std::find(chart.series.begin(), chart.series.end(), series) == chart.series.end()) {
-      chart.series.push_back(series);
-    }
-  }
-  chart.values.assign(chart.categories.size(), std::vector<double>(chart.series.size(), 0));
-  for (const Row& r : rows) {
-    const size_t c = r.rpc == "Announce" ? 0 : 1;
-    const size_t s =
-        std::find(chart.series.begin(), chart.series.end(), series_of(r)) - chart.series.begin();
-    chart.values[c][s] = r.rps;
-  }
-  IBR_RETURN_IF_ERROR(WriteBarChart(out / "tracker.png", chart));
+  IBR_RETURN_IF_ERROR(WriteBarChart(out / "tracker.png", RpsChart(rows)));
   std::string md = Summary(options, rows, !PinTo(0).empty());
   if (failover) {
-    const double drop = 100 * (failover->steady_ideal - failover->failover_ideal);
-    const char* verdict = options.quick ? "--quick: not a measurement"
-                          : !failover->failed_over
-                              ? "not measured: the viewer asked no tracker after the kill"
-                          : drop <= 2 ? "met"
-                                      : "NOT met";
-    absl::StrAppendFormat(
-        &md,
-        "\nFailover: `ibr view --tracker A,B` (two trackers on one Redis, an origin and 2 shard "
-        "peers given both) flies the seed walk of %d frames at 10 frames/s twice; the second "
-        "time the first tracker is SIGKILLed %.1f s in%s. Frames with the ideal texture set: "
-        "%.1f%% with both up, %.1f%% through the loss: %+.1f points (target: a drop of at most "
-        "2), %s.\n",
-        failover->frames, failover->kill_at_s,
-        failover->failed_over ? " (the viewer's log shows its calls going to the second)" : "",
-        100 * failover->steady_ideal, 100 * failover->failover_ideal, -drop + 0.0, verdict);
-    IBR_RETURN_IF_ERROR(WriteFileAtomic(
-        out / "failover.csv",
-        absl::StrFormat(
-            "frames,kill_at_s,steady_ideal_share,failover_ideal_share,failed_over\n"
-            "%d,%.2f,%.4f,%.4f,%d\n",
-            failover->frames, failover->kill_at_s, failover->steady_ideal,
-            failover->failover_ideal, failover->failed_over)));
+    md += FailoverMarkdown(*failover, options.quick);
+    IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "failover.csv", FailoverCsv(*failover)));
   }
   if (!redis_note.empty()) md += "\nNo Redis rows: " + redis_note + "\n";
   IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "summary.md", md));

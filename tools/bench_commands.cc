@@ -14,6 +14,26 @@ namespace {
 
 namespace fs = std::filesystem;
 
+void AddOutFlag(CLI::App* cmd, fs::path* out) {
+  cmd->add_option("--out", *out, "Directory to write the report into")->required();
+}
+
+// The --force flag and the callback of a bench: `run` writes its report into
+// a staging directory, which then replaces --out whole (WriteOutputDir).
+template <typename Options>
+void WriteReportInto(CLI::App* cmd, std::shared_ptr<Options> options, std::string command,
+                     absl::Status (*run)(const Options&)) {
+  auto force = std::make_shared<bool>(false);
+  AddForceFlag(cmd, force.get());
+  cmd->callback([options, force, command, run] {
+    Finish(WriteOutputDir(options->out, command, *force, [&](const fs::path& dir) {
+      Options staged = *options;
+      staged.out = dir;
+      return run(staged);
+    }));
+  });
+}
+
 void AddCache(CLI::App& bench) {
   auto options = std::make_shared<CacheBenchOptions>();
   CLI::App* cmd = bench.add_subcommand(
@@ -23,19 +43,11 @@ void AddCache(CLI::App& bench) {
       "failure_rate,requests,rank_mean,rank_max,rank_var), OUT/tables.md (Tables 3.1-3.4 and\n"
       "Figs. 4.6-4.7 beside the thesis's numbers, the other movements, the targets) and\n"
       "OUT/failures.png, OUT/movements.png. Deterministic for a seed.");
-  cmd->add_option("--out", options->out, "Directory to write the report into")->required();
+  AddOutFlag(cmd, &options->out);
   cmd->add_flag("--quick", options->quick, "A small subset (seconds), for smoke tests");
   cmd->add_option("--seed", options->seed, "Seed of the generated paths and failures")
       ->capture_default_str();
-  auto force = std::make_shared<bool>(false);
-  AddForceFlag(cmd, force.get());
-  cmd->callback([options, force] {
-    Finish(WriteOutputDir(options->out, "bench cache", *force, [&](const fs::path& dir) {
-      auto staged = *options;
-      staged.out = dir;
-      return RunCacheBench(staged);
-    }));
-  });
+  WriteReportInto(cmd, options, "bench cache", RunCacheBench);
 }
 
 void AddRender(CLI::App& bench) {
@@ -46,21 +58,13 @@ void AddRender(CLI::App& bench) {
       "each method's parameters. Writes OUT/results.csv (scene,method,params,ms,psnr,ssim,\n"
       "coverage), OUT/pareto.png and OUT/summary.md (the comparison with plane sweep and the\n"
       "oracle, per scene). Takes minutes; --quick takes seconds.");
-  cmd->add_option("--out", options->out, "Directory to write the report into")->required();
+  AddOutFlag(cmd, &options->out);
   cmd->add_flag("--quick", options->quick, "Small images and few configurations (smoke test)");
   cmd->add_option("--runs", options->runs, "Timed runs per configuration and target (median)")
       ->capture_default_str();
   cmd->add_option("--scenes", options->scenes, "Only these built-in scenes (comma-separated)")
       ->delimiter(',');
-  auto force = std::make_shared<bool>(false);
-  AddForceFlag(cmd, force.get());
-  cmd->callback([options, force] {
-    Finish(WriteOutputDir(options->out, "bench render", *force, [&](const fs::path& dir) {
-      auto staged = *options;
-      staged.out = dir;
-      return RunRenderBench(staged);
-    }));
-  });
+  WriteReportInto(cmd, options, "bench render", RunRenderBench);
 }
 
 void AddTransport(CLI::App& bench) {
@@ -73,20 +77,12 @@ void AddTransport(CLI::App& bench) {
       "with 1 origin + 4 peers + 8 fetchers. Writes OUT/transport.csv (system,parallel,\n"
       "mb_per_s,first_image_ms), OUT/swarm.csv (sources,fetchers,origin_share),\n"
       "OUT/chunks.csv and OUT/summary.md. About a minute; --quick takes seconds.");
-  cmd->add_option("--out", options->out, "Directory to write the report into")->required();
+  AddOutFlag(cmd, &options->out);
   cmd->add_flag("--quick", options->quick, "Small images, one run (smoke test)");
   cmd->add_option("--runs", options->runs, "Timed runs per configuration (median)")
       ->capture_default_str();
   cmd->add_option("--nginx", options->nginx, "The nginx binary")->capture_default_str();
-  auto force = std::make_shared<bool>(false);
-  AddForceFlag(cmd, force.get());
-  cmd->callback([options, force] {
-    Finish(WriteOutputDir(options->out, "bench transport", *force, [&](const fs::path& dir) {
-      auto staged = *options;
-      staged.out = dir;
-      return RunTransportBench(staged);
-    }));
-  });
+  WriteReportInto(cmd, options, "bench transport", RunTransportBench);
 }
 
 void AddSoak(CLI::App& bench) {
@@ -102,9 +98,8 @@ void AddSoak(CLI::App& bench) {
       "rendered, crashes, RSS of the long-lived processes at start, after warm-up and at\n"
       "the end), OUT/rss.csv (t_s,process,rss_kib) and the servers' logs in OUT/logs.\n"
       "Exits non-zero on a crash or a corrupt file delivered. --quick runs 20 s.");
-  cmd->add_option("--out", options->out, "Directory to write the report into")->required();
-  cmd->add_option("--minutes", options->minutes, "How long the faults run")
-      ->capture_default_str();
+  AddOutFlag(cmd, &options->out);
+  cmd->add_option("--minutes", options->minutes, "How long the faults run")->capture_default_str();
   cmd->add_flag("--quick", options->quick, "20 s on a small scene (smoke test)");
   cmd->add_option("--seed", options->seed, "Seed of the kills, restarts and walks")
       ->capture_default_str();
@@ -135,7 +130,7 @@ void AddTracker(CLI::App& bench) {
       "to separate cores (taskset) where there are two. Writes OUT/tracker.csv (store,\n"
       "trackers,rpc,concurrency,rps,p50_ms,p99_ms,errors), OUT/tracker.png, OUT/summary.md\n"
       "and ghz's reports in OUT/logs. About a minute; --quick takes seconds.");
-  cmd->add_option("--out", options->out, "Directory to write the report into")->required();
+  AddOutFlag(cmd, &options->out);
   cmd->add_flag("--quick", options->quick, "3000 calls per row (smoke test)");
   cmd->add_option("--seconds", options->seconds, "Load per row, after a warm-up")
       ->capture_default_str();
@@ -145,22 +140,14 @@ void AddTracker(CLI::App& bench) {
       ->capture_default_str();
   cmd->add_option("--ghz", options->ghz,
                   "The ghz binary (default: on PATH, /usr/local/bin, ~/go/bin)");
-  auto force = std::make_shared<bool>(false);
-  AddForceFlag(cmd, force.get());
-  cmd->callback([options, force] {
-    Finish(WriteOutputDir(options->out, "bench tracker", *force, [&](const fs::path& dir) {
-      auto staged = *options;
-      staged.out = dir;
-      return RunTrackerBench(staged);
-    }));
-  });
+  WriteReportInto(cmd, options, "bench tracker", RunTrackerBench);
 }
 
 }  // namespace
 
 void AddBenchCommands(CLI::App& app) {
-  CLI::App* bench =
-      app.add_subcommand("bench", "Benchmarks that write reports (cache, render, transport, soak, tracker)");
+  CLI::App* bench = app.add_subcommand(
+      "bench", "Benchmarks that write reports (cache, render, transport, soak, tracker)");
   bench->require_subcommand(1);
   AddCache(*bench);
   AddRender(*bench);
