@@ -12,19 +12,20 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "bench/report.h"
 #include "common/fs.h"
+#include "common/progress.h"
 #include "common/stats.h"
 #include "common/status.h"
 #include "render/metrics.h"
 #include "render/renderer.h"
+#include "render/target_renderer.h"
 #include "scene/io/colmap.h"
 #include "scene/io/image_io.h"
 #include "scene/io/synth.h"
 #include "scene/manifest.h"
 #include "scene/scene.h"
 #include "tools/commands.h"
-#include "common/progress.h"
-#include "render/target_renderer.h"
 
 namespace ibr {
 namespace fs = std::filesystem;
@@ -72,20 +73,22 @@ std::string EvalMarkdown(const Scene& scene, size_t views,
                          const std::vector<std::pair<std::string, std::vector<ViewScore>>>& rows) {
   std::string md = absl::StrFormat(
       "# ibr eval: %s\n\n"
-      "Scene `%s` (%s), %d references, %d held-out views with ground truth.\n\n"
-      "| method | used | views | PSNR (dB) | SSIM | median ms | PSNR covered (dB) | "
-      "SSIM covered | coverage |\n"
-      "|---|---|---|---|---|---|---|---|---|\n",
+      "Scene `%s` (%s), %d references, %d held-out views with ground truth.\n\n",
       scene.manifest.name, scene.manifest.name, scene.dir.string(), scene.present.size(), views);
+  Table table({"method", "used", "views", "PSNR (dB)", "SSIM", "median ms", "PSNR covered (dB)",
+               "SSIM covered", "coverage"});
   for (const auto& [method, scores] : rows) {
     std::vector<double> ms;
     for (const ViewScore& s : scores) ms.push_back(s.ms);
-    absl::StrAppendFormat(
-        &md, "| %s | %s | %d | %.2f | %.4f | %.1f | %.2f | %.4f | %.3f |\n", method,
-        UsedSummary(scores), scores.size(), Mean(scores, &ViewScore::psnr),
-        Mean(scores, &ViewScore::ssim), Median(ms), Mean(scores, &ViewScore::psnr_covered),
-        Mean(scores, &ViewScore::ssim_covered), Mean(scores, &ViewScore::coverage));
+    table.AddRow({method, UsedSummary(scores), absl::StrCat(scores.size()),
+                  absl::StrFormat("%.2f", Mean(scores, &ViewScore::psnr)),
+                  absl::StrFormat("%.4f", Mean(scores, &ViewScore::ssim)),
+                  absl::StrFormat("%.1f", Median(ms)),
+                  absl::StrFormat("%.2f", Mean(scores, &ViewScore::psnr_covered)),
+                  absl::StrFormat("%.4f", Mean(scores, &ViewScore::ssim_covered)),
+                  absl::StrFormat("%.3f", Mean(scores, &ViewScore::coverage))});
   }
+  md += table.Markdown();
   for (const auto& [method, scores] : rows) {
     int capped = 0;
     for (const ViewScore& s : scores) capped += s.psnr >= kPsnrCap ? 1 : 0;
@@ -109,15 +112,11 @@ std::string EvalMarkdown(const Scene& scene, size_t views,
   return md;
 }
 
-absl::Status RunEval(const EvalOptions& o) {
-  if (o.limit < 0) return absl::InvalidArgumentError("--limit: must be >= 0");
-  if (o.depth_refs < 1 || o.spare_refs < 0 || o.refs < 1) {
-    return absl::InvalidArgumentError(
-        absl::StrFormat("--refs %d, --depth-refs %d, --spare-refs %d: need >= 1, >= 1, >= 0",
-                        o.refs, o.depth_refs, o.spare_refs));
-  }
+// The --method names, each once, with their methods.
+absl::StatusOr<std::vector<std::pair<std::string, RenderMethod>>> ParseMethods(
+    const std::vector<std::string>& names) {
   std::vector<std::pair<std::string, RenderMethod>> methods;
-  for (const std::string& name : o.methods) {
+  for (const std::string& name : names) {
     absl::StatusOr<RenderMethod> method = ParseRenderMethod(name);
     if (!method.ok()) return Annotate(method.status(), "--method");
     for (const auto& [seen, unused] : methods) {
@@ -125,43 +124,52 @@ absl::Status RunEval(const EvalOptions& o) {
     }
     methods.emplace_back(name, *method);
   }
-  LoadSceneOptions load;
-  load.verify_images = false;  // the references used are read (and verified) when first used
-  IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(o.scene, load));
-  for (const std::string& warning : scene.warnings) std::cerr << "warning: " << warning << "\n";
-  const fs::path targets_dir = o.scene / "targets";
-  const fs::path model_dir = targets_dir / "sparse";
+  return methods;
+}
+
+// The held-out targets of a scene: their cameras (the first `limit`; 0: all)
+// and, once ReadTruth has run, their ground truth, read and checked once for
+// every method.
+struct Targets {
+  fs::path dir;  // SCENE/targets
+  std::vector<std::pair<std::string, Camera>> cameras;
+  std::vector<cv::Mat> truth;
+};
+
+absl::StatusOr<Targets> LoadTargets(const fs::path& scene, int limit) {
+  Targets targets;
+  targets.dir = scene / "targets";
+  const fs::path model_dir = targets.dir / "sparse";
   if (!fs::is_directory(model_dir)) {
     return absl::FailedPreconditionError(absl::StrCat(
         model_dir.string(),
         ": no held-out targets (a COLMAP model of their poses, with their images in ",
-        (targets_dir / "images").string(),
+        (targets.dir / "images").string(),
         "); `ibr scene synth` writes them, and `ibr scene import --split standard` holds out "
         "the format's customary test views"));
   }
   IBR_ASSIGN_OR_RETURN(ColmapModel model, ReadColmapModel(model_dir));
-  IBR_ASSIGN_OR_RETURN(auto targets, ColmapPinholeCameras(model));
+  IBR_ASSIGN_OR_RETURN(targets.cameras, ColmapPinholeCameras(model));
   // A target's NAME becomes a path (its ground truth, its saved image).
-  for (const auto& target : targets) {
+  for (const auto& target : targets.cameras) {
     if (absl::Status s = ValidateImageName(target.first); !s.ok()) {
       return absl::InvalidArgumentError(absl::StrCat(model_dir.string(), ": target image NAME '",
                                                      target.first, "': ", s.message()));
     }
   }
-  if (o.limit > 0 && targets.size() > static_cast<size_t>(o.limit)) targets.resize(o.limit);
-  if (targets.empty()) return absl::FailedPreconditionError(model_dir.string() + ": no targets");
-  if (scene.depth_present.size() < scene.present.size()) {
-    std::cerr << "note: " << scene.present.size() - scene.depth_present.size() << " of "
-              << scene.present.size()
-              << " references have no depth map, so auto searches depth per view; `ibr scene "
-                 "depth "
-              << o.scene.string() << "` computes them\n";
+  if (limit > 0 && targets.cameras.size() > static_cast<size_t>(limit)) {
+    targets.cameras.resize(limit);
   }
+  if (targets.cameras.empty()) {
+    return absl::FailedPreconditionError(model_dir.string() + ": no targets");
+  }
+  return targets;
+}
 
-  // Ground truth, read and checked once for every method.
-  std::vector<cv::Mat> truth;
-  for (const auto& [name, camera] : targets) {
-    const fs::path path = targets_dir / "images" / name;
+absl::Status ReadTruth(Targets& targets) {
+  const fs::path model_dir = targets.dir / "sparse";
+  for (const auto& [name, camera] : targets.cameras) {
+    const fs::path path = targets.dir / "images" / name;
     IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
     IBR_ASSIGN_OR_RETURN(cv::Mat image, DecodeImage(bytes, path.string()));
     if (image.cols != camera.intrinsics().width || image.rows != camera.intrinsics().height) {
@@ -169,67 +177,100 @@ absl::Status RunEval(const EvalOptions& o) {
           "%s: %dx%d, but its camera in %s is %dx%d", path.string(), image.cols, image.rows,
           model_dir.string(), camera.intrinsics().width, camera.intrinsics().height));
     }
-    truth.push_back(std::move(image));
+    targets.truth.push_back(std::move(image));
   }
+  return absl::OkStatus();
+}
 
-  std::error_code ec;
-  fs::create_directories(o.out, ec);
-  if (ec) return absl::PermissionDeniedError(o.out.string() + ": cannot create: " + ec.message());
+// Target `t` rendered with `method` and scored against its ground truth;
+// its image written to OUT/<method>/ with --save-images.
+absl::StatusOr<ViewScore> ScoreView(const EvalOptions& o, TargetRenderer& renderer,
+                                    const Targets& targets, size_t t,
+                                    const std::string& method_name, RenderMethod method) {
+  const auto& [name, camera] = targets.cameras[t];
+  RenderOptions options;
+  options.method = method;
+  options.refs = o.refs;
+  if (method == RenderMethod::kOracle) {
+    const fs::path depth_path = targets.dir / "depth" / fs::path(name).replace_extension(".pfm");
+    absl::StatusOr<cv::Mat> depth = ReadDepthMap(depth_path);
+    if (!depth.ok()) {
+      return Annotate(depth.status(),
+                      "--method oracle needs the targets' true depth (targets/depth/)");
+    }
+    options.oracle_depth = *std::move(depth);
+  }
+  absl::StatusOr<TargetRenderer::View> view = renderer.Render(camera, std::move(options));
+  if (!view.ok()) {
+    return Annotate(view.status(), absl::StrCat("method ", method_name, ", view '", name, "'"));
+  }
+  const RenderResult& result = view->result;
+  const cv::Mat& truth = targets.truth[t];
+  ViewScore score;
+  score.view = name;
+  score.used = RenderMethodName(result.method);
+  score.ms = view->ms;
+  score.psnr = Psnr(result.bgr, truth);
+  score.ssim = Ssim(result.bgr, truth);
+  score.psnr_covered = Psnr(result.bgr, truth, result.coverage);
+  score.ssim_covered = Ssim(result.bgr, truth, result.coverage);
+  score.coverage = Coverage(result.coverage);
+  if (o.save_images) {
+    const fs::path path = o.out / method_name / fs::path(name).replace_extension(".png");
+    IBR_ASSIGN_OR_RETURN(std::string png, EncodeImage(result.bgr, ImageEncoding::kPng));
+    std::error_code ec;
+    fs::create_directories(path.parent_path(), ec);
+    IBR_RETURN_IF_ERROR(WriteFileAtomic(path, png));
+  }
+  return score;
+}
+
+absl::Status RunEval(const EvalOptions& o) {
+  if (o.limit < 0) return absl::InvalidArgumentError("--limit: must be >= 0");
+  if (o.depth_refs < 1 || o.spare_refs < 0 || o.refs < 1) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("--refs %d, --depth-refs %d, --spare-refs %d: need >= 1, >= 1, >= 0",
+                        o.refs, o.depth_refs, o.spare_refs));
+  }
+  IBR_ASSIGN_OR_RETURN(const auto methods, ParseMethods(o.methods));
+  LoadSceneOptions load;
+  load.verify_images = false;  // the references used are read (and verified) when first used
+  IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(o.scene, load));
+  for (const std::string& warning : scene.warnings) std::cerr << "warning: " << warning << "\n";
+  IBR_ASSIGN_OR_RETURN(Targets targets, LoadTargets(o.scene, o.limit));
+  if (scene.depth_present.size() < scene.present.size()) {
+    std::cerr << "note: " << scene.present.size() - scene.depth_present.size() << " of "
+              << scene.present.size()
+              << " references have no depth map, so auto searches depth per view; `ibr scene "
+                 "depth "
+              << o.scene.string() << "` computes them\n";
+  }
+  IBR_RETURN_IF_ERROR(ReadTruth(targets));
+  IBR_RETURN_IF_ERROR(CreateDirectories(o.out));
   TargetRenderer renderer(scene, o.depth_refs, o.spare_refs);
-  std::string csv = "scene,method,view,psnr,ssim,ms,psnr_covered,ssim_covered,coverage,used\n";
+  Table csv({"scene", "method", "view", "psnr", "ssim", "ms", "psnr_covered", "ssim_covered",
+             "coverage", "used"});
   std::vector<std::pair<std::string, std::vector<ViewScore>>> rows;
   Progress progress("eval");
-  const int total = static_cast<int>(methods.size() * targets.size());
+  const int total = static_cast<int>(methods.size() * targets.cameras.size());
   int done = 0;
   for (const auto& [method_name, method] : methods) {
     std::vector<ViewScore> scores;
-    for (size_t t = 0; t < targets.size(); ++t) {
-      const auto& [name, camera] = targets[t];
-      RenderOptions options;
-      options.method = method;
-      options.refs = o.refs;
-      if (method == RenderMethod::kOracle) {
-        const fs::path depth_path =
-            targets_dir / "depth" / fs::path(name).replace_extension(".pfm");
-        absl::StatusOr<cv::Mat> depth = ReadDepthMap(depth_path);
-        if (!depth.ok()) {
-          return Annotate(depth.status(),
-                          "--method oracle needs the targets' true depth (targets/depth/)");
-        }
-        options.oracle_depth = *std::move(depth);
-      }
-      absl::StatusOr<TargetRenderer::View> view = renderer.Render(camera, std::move(options));
-      if (!view.ok()) {
-        return Annotate(view.status(), absl::StrCat("method ", method_name, ", view '", name, "'"));
-      }
-      const RenderResult& result = view->result;
-      ViewScore score;
-      score.view = name;
-      score.used = RenderMethodName(result.method);
-      score.ms = view->ms;
-      score.psnr = Psnr(result.bgr, truth[t]);
-      score.ssim = Ssim(result.bgr, truth[t]);
-      score.psnr_covered = Psnr(result.bgr, truth[t], result.coverage);
-      score.ssim_covered = Ssim(result.bgr, truth[t], result.coverage);
-      score.coverage = Coverage(result.coverage);
-      absl::StrAppendFormat(&csv, "%s,%s,%s,%.3f,%.4f,%.2f,%.3f,%.4f,%.4f,%s\n",
-                            scene.manifest.name, method_name, name, score.psnr, score.ssim,
-                            score.ms, score.psnr_covered, score.ssim_covered, score.coverage,
-                            score.used);
-      if (o.save_images) {
-        const fs::path path = o.out / method_name / fs::path(name).replace_extension(".png");
-        IBR_ASSIGN_OR_RETURN(std::string png, EncodeImage(result.bgr, ImageEncoding::kPng));
-        fs::create_directories(path.parent_path(), ec);
-        IBR_RETURN_IF_ERROR(WriteFileAtomic(path, png));
-      }
+    for (size_t t = 0; t < targets.cameras.size(); ++t) {
+      IBR_ASSIGN_OR_RETURN(ViewScore score,
+                           ScoreView(o, renderer, targets, t, method_name, method));
+      csv.AddRow({scene.manifest.name, method_name, score.view, absl::StrFormat("%.3f", score.psnr),
+                  absl::StrFormat("%.4f", score.ssim), absl::StrFormat("%.2f", score.ms),
+                  absl::StrFormat("%.3f", score.psnr_covered),
+                  absl::StrFormat("%.4f", score.ssim_covered),
+                  absl::StrFormat("%.4f", score.coverage), score.used});
       scores.push_back(std::move(score));
       progress.Update(++done, total);
     }
     rows.emplace_back(method_name, std::move(scores));
   }
-  const std::string md = EvalMarkdown(scene, targets.size(), rows);
-  IBR_RETURN_IF_ERROR(WriteFileAtomic(o.out / "eval.csv", csv));
-  IBR_RETURN_IF_ERROR(WriteFileAtomic(o.out / "eval.md", md));
+  const std::string md = EvalMarkdown(scene, targets.cameras.size(), rows);
+  IBR_RETURN_IF_ERROR(WriteReportFiles(o.out, {{"eval.csv", csv.Csv()}, {"eval.md", md}}));
   std::cout << md << "\nwrote eval.csv and eval.md\n";
   return absl::OkStatus();
 }
