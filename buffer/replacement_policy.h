@@ -65,9 +65,8 @@ struct PolicyInputs {
 
 // FIFO, LRU, CLOCK, PQ (thesis §3.3), MIN (Belady's offline optimum: remove the
 // image needed again farthest in the future; needs `future`) and "lookahead",
-// ours (needs `ranker`; see replacement_policy.cc and the README). Names: fifo,
-// lru, clock, pq, lookahead, min. INVALID_ARGUMENT for an unknown name or a
-// missing input.
+// ours (needs `ranker`; see replacement_policy.cc). Names: fifo, lru, clock,
+// pq, lookahead, min. INVALID_ARGUMENT for an unknown name or a missing input.
 absl::StatusOr<std::unique_ptr<ReplacementPolicy>> MakeReplacementPolicy(
     const std::string& name, int num_images, const PolicyInputs& inputs = {});
 

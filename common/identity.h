@@ -12,7 +12,7 @@
 
 namespace ibr {
 
-// Swarm identities (README, "Trust model"): a swarm CA, an ECDSA P-256 key and
+// Swarm identities (docs/security.md): a swarm CA, an ECDSA P-256 key and
 // self-signed certificate, signs one key and certificate per participant; the
 // certificate's subject carries its name (CN) and role (OU). No gRPC here:
 // proto/rpc.cc turns the files into channel and server credentials.

@@ -269,7 +269,7 @@ grpc::Status PeerService::Replicate(grpc::ServerContext* context,
     return answer({grpc::StatusCode::UNIMPLEMENTED, "Replicate: this peer does not fetch"});
   }
   // Replicate makes this peer dial and fetch: over TLS only a swarm member
-  // that is not a viewer may ask (README, "Trust model").
+  // that is not a viewer may ask (docs/security.md).
   if (SecureCall(*context)) {
     const std::optional<CallerIdentity> caller = CallerOf(*context);
     if (!caller.has_value()) {

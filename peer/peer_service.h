@@ -37,8 +37,8 @@ struct PeerServiceOptions {
 // The ibr.v1.Peer service over an ImageStore. Fetch is served by the
 // callback API with raw messages: each chunk goes out as a small header (the
 // FetchChunk fields, encoded by hand) and a slice that points into the held
-// image, so the server copies no image byte in user space (README,
-// "Transport"). To a client it is the FetchChunk stream of peer.proto.
+// image, so the server copies no image byte in user space. To a client it is
+// the FetchChunk stream of peer.proto.
 class PeerService final : public v1::Peer::WithRawCallbackMethod_Fetch<v1::Peer::Service> {
  public:
   PeerService(ImageStore* store, PeerServiceOptions options);

@@ -24,7 +24,7 @@ grpc::Status ToGrpc(const absl::Status& status);
 // images, or one chunk, fits easily.
 inline constexpr int kMaxMessageBytes = 16 << 20;
 
-// Transport security (README, "Trust model"). A process either runs without
+// Transport security (docs/security.md). A process either runs without
 // TLS (dev mode: servers bind loopback only, there are no identities) or with
 // the identity directory of `--tls DIR` (common/identity.h): every channel and
 // server of the process then uses TLS with the swarm CA of DIR.
@@ -62,7 +62,7 @@ inline constexpr int kPeerMaxRequestBytes = 256 << 10;
 inline constexpr int kTrackerMaxRequestBytes = kMaxMessageBytes;
 
 // A channel to `address` (host:port) with keepalive and the HTTP/2 flow-control
-// settings of the transport benchmark (README, "Transport"), secured by the
+// settings the transport benchmark tunes (docs/p2p.md), secured by the
 // process's identity (ProcessTls).
 std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address);
 // The same with explicit credentials. With TLS and a non-empty

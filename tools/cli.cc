@@ -125,8 +125,8 @@ std::string UnknownCommand(const CLI::App& app, int argc, char** argv) {
 void PrintHelpTree(const CLI::App& app, const std::string& parent, std::ostream& out) {
   const std::string name =
       parent.empty() ? app.get_name() : absl::StrCat(parent, " ", app.get_name());
-  out << "==== " << name << " " << std::string(name.size() < 70 ? 70 - name.size() : 0, '=')
-      << "\n" << app.help(parent) << "\n";
+  out << "==== " << name << " " << std::string(name.size() < 70 ? 70 - name.size() : 0, '=') << "\n"
+      << app.help(parent) << "\n";
   for (const CLI::App* sub : app.get_subcommands({})) PrintHelpTree(*sub, name, out);
 }
 
@@ -160,15 +160,15 @@ int RunCommandLine(int argc, char** argv, const char* description,
                    const std::function<void(CLI::App&)>& add_commands) {
   // Image transfers allocate and free buffers of hundreds of KB many times a
   // second; glibc's defaults give that memory back to the kernel at once and
-  // fault it in again, which cut loopback throughput by 7x at 256 KiB chunks
-  // (README, "Transport"). Keep up to 64 MB of free heap instead.
+  // fault it in again, which throttles loopback transfers at large chunk
+  // sizes. Keep up to 64 MB of free heap instead.
   mallopt(M_MMAP_THRESHOLD, 8 << 20);
   mallopt(M_TRIM_THRESHOLD, 64 << 20);
   mallopt(M_TOP_PAD, 16 << 20);
   // Debian builds Abseil without NDEBUG, which leaves absl::Mutex's deadlock
   // detection on: every lock then updates one process-wide lock graph under
-  // a global spinlock, which a profile of the tracker under ghz showed in the
-  // Announce path. The tests keep it (they do not come through here).
+  // a global spinlock, which serialises a loaded tracker's Announce path. The
+  // tests keep it (they do not come through here).
   absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
   google::InitGoogleLogging(argv[0]);
   FLAGS_logtostderr = true;
@@ -186,8 +186,8 @@ int RunCommandLine(int argc, char** argv, const char* description,
   int verbose = 0;
   app.add_flag("-v,--verbose", verbose,
                "More logging: -v lifecycle and per-request logs, -vv per chunk");
-  // Transport security for every server and channel of the command (README,
-  // "Trust model"); global like -v, so `ibr --tls DIR peer` and
+  // Transport security for every server and channel of the command
+  // (docs/security.md); global like -v, so `ibr --tls DIR peer` and
   // `ibr peer --tls DIR` both work.
   std::string tls_dir;
   bool require_client_cert = false;

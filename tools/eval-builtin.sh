@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# The README's `ibr eval` table: built-in scenes exported to another tool's
+# The `ibr eval` table of docs/benchmarks.md: built-in scenes exported to another tool's
 # format, imported back with the standard split, given depth maps, and scored.
 #   tools/eval-builtin.sh [OUT_DIR] [IBR]   (defaults: out/eval, build/tools/ibr)
-# About 20 minutes on 2 cores. Each scene's table is OUT_DIR/eval-<scene>/eval.md.
+# Each scene's table is OUT_DIR/eval-<scene>/eval.md.
 set -euo pipefail
 OUT=${1:-out/eval}
 IBR=$(realpath "${2:-build/tools/ibr}")

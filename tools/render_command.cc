@@ -1,19 +1,21 @@
-#include <iostream>
-#include <string>
-#include <utility>
-
 #include <glog/logging.h>
+
+#include <iostream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <string>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_replace.h"
 #include "absl/strings/string_view.h"
 #include "common/fs.h"
+#include "common/progress.h"
 #include "common/status.h"
 #include "render/metrics.h"
 #include "render/renderer.h"
+#include "render/target_renderer.h"
 #include "scene/io/camera_path.h"
 #include "scene/io/colmap.h"
 #include "scene/io/depth_io.h"
@@ -21,8 +23,6 @@
 #include "scene/io/synth.h"
 #include "scene/scene.h"
 #include "tools/commands.h"
-#include "common/progress.h"
-#include "render/target_renderer.h"
 
 namespace ibr {
 namespace fs = std::filesystem;
@@ -38,8 +38,8 @@ struct RenderCommandOptions {
   std::string cost = "sad";
   bool write_depth = false;  // OUT/depth/<name>.png: the depth used, as inverse depth
   // Where every reference has its depth map and the method is depth or auto:
-  // references blended, and more only filling what those do not see (README,
-  // "Depth computed once per reference": 6 blend best on the captures).
+  // references blended, and more only filling what those do not see
+  // (docs/rendering.md).
   int depth_refs = 6;
   int spare_refs = 3;
   RenderOptions render;
@@ -254,8 +254,7 @@ void AddRenderCommand(CLI::App& app) {
   cmd->add_option("--planes", o->render.planes, "Plane sweep: number of planes")
       ->capture_default_str();
   AddRenamedFlag(cmd, "--window", "--sweep-window");
-  cmd->add_option("--sweep-window", o->render.window,
-                  "Plane sweep: aggregation window, px (odd)")
+  cmd->add_option("--sweep-window", o->render.window, "Plane sweep: aggregation window, px (odd)")
       ->capture_default_str();
   cmd->add_option("--ground-truth", o->ground_truth, "Ground-truth images, by target name");
   cmd->add_option("--ground-truth-depth", o->ground_truth_depth,

@@ -16,7 +16,7 @@ namespace {
 // hash (and never a whole unchecked request field).
 std::string ShortId(const std::string& scene_id) { return scene_id.substr(0, 12); }
 
-// Who may write (README, "Trust model"). Over TLS a write needs a client
+// Who may write (docs/security.md). Over TLS a write needs a client
 // certificate of the swarm: the caller is its name, and only an origin
 // publishes or announces as ROLE_ORIGIN. Without TLS (dev mode, loopback only)
 // there are no identities: the announcer is the peer_id it gives, and

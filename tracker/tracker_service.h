@@ -9,8 +9,8 @@ namespace ibr {
 // The ibr.v1.Tracker gRPC service over a Directory (which does the checks
 // and keeps the state): this class only converts messages. It is served on
 // gRPC's callback API: a call is answered on the thread that read it, with no
-// hand-off to a pool of synchronous-server threads (whose futex wake-ups were
-// most of a loaded tracker's time; README, "ibr bench tracker"). Each rpc is
+// hand-off to a pool of synchronous-server threads (whose futex wake-ups
+// dominate a loaded tracker's time). Each rpc is
 // also a plain function of (context, request, response), which the tests and
 // the fuzzer call directly.
 class TrackerService final : public v1::Tracker::CallbackService {
