@@ -9,42 +9,19 @@
 #   GHZ_VERSION  version to install (default v0.93.0)
 #   GO           the go binary (default: go on PATH, else /usr/local/go/bin/go)
 set -euo pipefail
+# shellcheck source=tools/go-install.sh
+source "$(dirname "${BASH_SOURCE[0]}")/go-install.sh"
 
 dir="${GHZ_DIR:-/usr/local/bin}"
 version="${GHZ_VERSION:-v0.93.0}"
 bin="$dir/ghz"
 
+find_go
 if [ -x "$bin" ]; then
   echo "install-ghz: $bin is already there ($("$bin" --version 2>&1 | head -1))"
   exit 0
 fi
-go="${GO:-}"
-if [ -z "$go" ]; then
-  if command -v go >/dev/null 2>&1; then
-    go="$(command -v go)"
-  elif [ -x /usr/local/go/bin/go ]; then
-    go=/usr/local/go/bin/go
-  fi
-fi
-if [ -z "$go" ] || ! [ -x "$go" ]; then
-  echo "install-ghz: Go not found (not on PATH, not at /usr/local/go/bin/go); set GO=/path/to/go" >&2
-  exit 1
-fi
-mkdir -p "$dir"
-if ! [ -w "$dir" ]; then
-  echo "install-ghz: cannot write to $dir; run as root or set GHZ_DIR" >&2
-  exit 1
-fi
-
-# A private GOPATH and cache unless the caller set them: works as root in a
-# bare CI container with no HOME-based Go setup.
-tmp="$(mktemp -d)"
-trap 'chmod -R u+w "$tmp" 2>/dev/null || true; rm -rf "$tmp"' EXIT
-export GOPATH="${GOPATH:-$tmp/gopath}"
-export GOCACHE="${GOCACHE:-$tmp/gocache}"
-export GOFLAGS="${GOFLAGS:--modcacherw}"
-export GOTOOLCHAIN="${GOTOOLCHAIN:-local}"
-export CGO_ENABLED="${CGO_ENABLED:-0}"
+prepare_go_install install-ghz "$dir" GHZ_DIR
 
 start=$SECONDS
 echo "install-ghz: $("$go" version); building ghz $version into $dir"

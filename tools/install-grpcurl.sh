@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs grpcurl, the command-line gRPC client used to poke at a running
 # tracker or peer (every ibr server serves reflection and grpc.health.v1.Health;
-# see the README) and by tests/net/grpcurl_test.sh.
+# see docs/p2p.md) and by tests/net/grpcurl_test.sh.
 #
 # Builds it from source with `go install` through the Go module proxy, so it
 # needs Go (found on PATH or at /usr/local/go/bin/go) and network access to the
@@ -15,6 +15,8 @@
 #   GO               the go binary to use (default: go on PATH, else
 #                    /usr/local/go/bin/go)
 set -euo pipefail
+# shellcheck source=tools/go-install.sh
+source "$(dirname "${BASH_SOURCE[0]}")/go-install.sh"
 
 dir="${GRPCURL_DIR:-/usr/local/bin}"
 version="${GRPCURL_VERSION:-v1.9.3}"
@@ -35,14 +37,7 @@ installed_version() {
   echo "$v"
 }
 
-go="${GO:-}"
-if [ -z "$go" ]; then
-  if command -v go >/dev/null 2>&1; then
-    go="$(command -v go)"
-  elif [ -x /usr/local/go/bin/go ]; then
-    go=/usr/local/go/bin/go
-  fi
-fi
+find_go
 
 have="$(installed_version "$bin")"
 if [ "$have" = "$version" ] || { [ -z "${GRPCURL_VERSION:-}" ] && [ "$have" = "$fallback" ]; }; then
@@ -50,27 +45,7 @@ if [ "$have" = "$version" ] || { [ -z "${GRPCURL_VERSION:-}" ] && [ "$have" = "$
   exit 0
 fi
 
-if [ -z "$go" ] || ! [ -x "$go" ]; then
-  echo "install-grpcurl: Go not found (not on PATH, not at /usr/local/go/bin/go)." >&2
-  echo "install-grpcurl: install Go (https://go.dev/dl/) or set GO=/path/to/go, then rerun." >&2
-  exit 1
-fi
-
-mkdir -p "$dir"
-if ! [ -w "$dir" ]; then
-  echo "install-grpcurl: cannot write to $dir; run as root or set GRPCURL_DIR" >&2
-  exit 1
-fi
-
-# Build in a private GOPATH/cache unless the caller set one, so the script
-# works as root in a bare CI container with no HOME-based Go setup.
-tmp="$(mktemp -d)"
-trap 'chmod -R u+w "$tmp" 2>/dev/null || true; rm -rf "$tmp"' EXIT
-export GOPATH="${GOPATH:-$tmp/gopath}"
-export GOCACHE="${GOCACHE:-$tmp/gocache}"
-export GOFLAGS="${GOFLAGS:--modcacherw}"
-export GOTOOLCHAIN="${GOTOOLCHAIN:-local}"
-export CGO_ENABLED="${CGO_ENABLED:-0}"
+prepare_go_install install-grpcurl "$dir" GRPCURL_DIR
 
 install_one() {
   echo "install-grpcurl: $("$go" version); building grpcurl $1 into $dir"
