@@ -1,9 +1,8 @@
 #ifndef IBR_TOOLS_CLI_H_
 #define IBR_TOOLS_CLI_H_
 
-#include <functional>
-
 #include <CLI/CLI.hpp>
+#include <functional>
 
 namespace ibr {
 

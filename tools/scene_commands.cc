@@ -1,7 +1,7 @@
 #include <algorithm>
 #include <array>
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 #include <initializer_list>
 #include <iostream>
 #include <optional>
@@ -15,6 +15,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
+#include "common/progress.h"
 #include "common/status.h"
 #include "render/scene_depth.h"
 #include "scene/io/colmap.h"
@@ -26,7 +27,6 @@
 #include "scene/io/synth.h"
 #include "scene/scene.h"
 #include "tools/commands.h"
-#include "common/progress.h"
 
 namespace ibr {
 namespace {
@@ -54,8 +54,9 @@ absl::Status WithFlags(
     if (absl::StrContains(status.message(), field)) flags.push_back(flag);
   }
   if (flags.empty()) return status;
-  return absl::Status(status.code(), absl::StrCat(status.message(), " (on the command line: ",
-                                                  absl::StrJoin(flags, ", "), ")"));
+  return absl::Status(
+      status.code(),
+      absl::StrCat(status.message(), " (on the command line: ", absl::StrJoin(flags, ", "), ")"));
 }
 
 // The scene summary of `ibr scene info`.
@@ -136,9 +137,8 @@ void AddSynth(CLI::App& scene) {
   cmd->add_flag("--force", options->force, "Replace OUT if it exists");
   cmd->callback([options] {
     Progress progress("synth " + options->preset);
-    auto summary = WriteSynthScene(*options, [&](int done, int total) {
-      progress.Update(done, total);
-    });
+    auto summary =
+        WriteSynthScene(*options, [&](int done, int total) { progress.Update(done, total); });
     if (summary.ok()) {
       std::cout << absl::StrFormat("wrote %s: %d references, %d targets (%dx%d)\n",
                                    options->out.string(), summary->references, summary->targets,
@@ -161,9 +161,9 @@ void RunImportColmap(ImportColmapOptions& options, const std::string& depth_rang
         "wrote %s: %d references, %d targets from the COLMAP %s model %s (images from %s; %d "
         "undistorted); depth range from 3D points for %d, from --depth-range for %d\n",
         options.out.string(), summary->images, summary->targets,
-        summary->format == ColmapFormat::kBinary ? "binary" : "text",
-        summary->model_dir.string(), summary->images_dir.string(), summary->undistorted,
-        summary->depth_from_points, summary->depth_from_fallback);
+        summary->format == ColmapFormat::kBinary ? "binary" : "text", summary->model_dir.string(),
+        summary->images_dir.string(), summary->undistorted, summary->depth_from_points,
+        summary->depth_from_fallback);
   }
   Finish(WithFlags(summary.status(),
                    {{"ImportColmapOptions.fallback_depth_range", "--depth-range NEAR,FAR"},
@@ -458,8 +458,8 @@ void AddDepth(CLI::App& scene) {
       std::cout << absl::StrFormat(
           "%s: %d depth maps computed (%.2f s each, %.0f%% of pixels confident), %d up to "
           "date; %d bytes of maps in all (%.0f per reference)\n",
-          *dir, report->computed, report->seconds_per_map, 100 * report->confident,
-          report->kept, report->bytes, total > 0 ? static_cast<double>(report->bytes) / total : 0);
+          *dir, report->computed, report->seconds_per_map, 100 * report->confident, report->kept,
+          report->bytes, total > 0 ? static_cast<double>(report->bytes) / total : 0);
       if (!report->no_depth.empty()) {
         std::cout << absl::StrFormat(
             "%d references have no map: no neighbour with parallax (a pure rotation?); "
@@ -467,8 +467,8 @@ void AddDepth(CLI::App& scene) {
             report->no_depth.size());
       }
     }
-    Finish(WithFlags(report.status(), {{"SceneDepthOptions.jobs", "--jobs"},
-                                       {"neighbours", "--neighbours"}}));
+    Finish(WithFlags(report.status(),
+                     {{"SceneDepthOptions.jobs", "--jobs"}, {"neighbours", "--neighbours"}}));
   });
 }
 
@@ -501,7 +501,8 @@ void AddShard(CLI::App& scene) {
 
 void AddSceneCommands(CLI::App& app) {
   CLI::App* scene = app.add_subcommand(
-      "scene", "Build, import, inspect, add depth to and split scenes (synth, import, import-colmap,\n"
+      "scene",
+      "Build, import, inspect, add depth to and split scenes (synth, import, import-colmap,\n"
       "export, info, depth, shard)");
   scene->require_subcommand(1);
   AddSynth(*scene);
