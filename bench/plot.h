@@ -1,5 +1,5 @@
-#ifndef IBR_TOOLS_PLOT_H_
-#define IBR_TOOLS_PLOT_H_
+#ifndef IBR_BENCH_PLOT_H_
+#define IBR_BENCH_PLOT_H_
 
 #include <filesystem>
 #include <string>
@@ -19,7 +19,7 @@ namespace ibr {
 struct Series {
   std::string name;
   std::vector<std::pair<double, double>> points;  // (x, y), in x order
-  std::vector<std::string> labels;  // one per point, drawn beside it; empty: none
+  std::vector<std::string> labels;                // one per point, drawn beside it; empty: none
 };
 
 struct LineChart {
@@ -63,4 +63,4 @@ absl::Status WriteBarChart(const std::filesystem::path& path, const BarChart& ch
 
 }  // namespace ibr
 
-#endif  // IBR_TOOLS_PLOT_H_
+#endif  // IBR_BENCH_PLOT_H_

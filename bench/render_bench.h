@@ -1,5 +1,5 @@
-#ifndef IBR_TOOLS_BENCH_RENDER_H_
-#define IBR_TOOLS_BENCH_RENDER_H_
+#ifndef IBR_BENCH_RENDER_BENCH_H_
+#define IBR_BENCH_RENDER_BENCH_H_
 
 #include <filesystem>
 #include <string>
@@ -10,9 +10,9 @@
 namespace ibr {
 
 struct RenderBenchOptions {
-  std::filesystem::path out;  // gets results.csv, pareto.png and summary.md
-  bool quick = false;         // small images, few configurations: CI's smoke test
-  int runs = 5;               // timed runs per configuration and target (median)
+  std::filesystem::path out;        // gets results.csv, pareto.png and summary.md
+  bool quick = false;               // small images, few configurations: CI's smoke test
+  int runs = 5;                     // timed runs per configuration and target (median)
   std::vector<std::string> scenes;  // built-in scenes to run; empty: all
 };
 
@@ -22,4 +22,4 @@ absl::Status RunRenderBench(const RenderBenchOptions& options);
 
 }  // namespace ibr
 
-#endif  // IBR_TOOLS_BENCH_RENDER_H_
+#endif  // IBR_BENCH_RENDER_BENCH_H_
