@@ -9,6 +9,8 @@ add_library(ibr_render
   internal/sampling.h
   metrics.cc metrics.h
   reference_depth.cc reference_depth.h
+  reference_view.cc reference_view.h
+  render_options.cc render_options.h
   renderer.cc renderer.h
   scene_depth.cc scene_depth.h
 )

@@ -14,6 +14,7 @@
 #endif
 
 #include <glog/logging.h>
+
 #include <opencv2/imgproc.hpp>
 
 #include "absl/strings/str_cat.h"
@@ -22,8 +23,8 @@
 #include "render/depth_warp.h"
 #include "render/epipolar.h"
 #include "render/internal/epipolar_mesh.h"
-#include "scene/ranking.h"
 #include "render/internal/sampling.h"
+#include "scene/ranking.h"
 
 namespace ibr {
 namespace {
@@ -856,12 +857,6 @@ cv::Mat PlaneSweepDepth(const Camera& target, const std::vector<ReferenceView>& 
   return depth;
 }
 
-// INVALID_ARGUMENT for RenderOptions.<field>: "must be <rule> (got <value>)".
-absl::Status Breaks(absl::string_view field, absl::string_view rule, const absl::AlphaNum& got) {
-  return absl::InvalidArgumentError(
-      absl::StrCat("RenderOptions.", field, ": must be ", rule, " (got ", got, ")"));
-}
-
 // --- RenderView's steps ------------------------------------------------------
 
 // A reference in messages, in the user's terms: its image's file name.
@@ -878,8 +873,8 @@ absl::Status CheckInputs(const Camera& target, const std::vector<ReferenceView>&
   for (const ReferenceView& ref : refs) {
     if (ref.bgr.type() != CV_8UC3 || ref.bgr.cols != ref.camera.width() ||
         ref.bgr.rows != ref.camera.height()) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "render: ", NameOf(ref), " is not a CV_8UC3 image of its camera's size"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("render: ", NameOf(ref), " is not a CV_8UC3 image of its camera's size"));
     }
   }
   if (refs.size() < 2 &&
@@ -958,8 +953,7 @@ MethodChoice ChooseAutomatically(const Camera& target, const std::vector<Referen
   }
   if (std::all_of(refs.begin(), refs.end(),
                   [](const ReferenceView& ref) { return !ref.depth.empty(); })) {
-    return {RenderMethod::kDepth, "every reference ships its depth map: warped, no search",
-            fronto};
+    return {RenderMethod::kDepth, "every reference ships its depth map: warped, no search", fronto};
   }
   if (refs.size() < 2) {
     return {RenderMethod::kHomography,
@@ -1087,9 +1081,9 @@ void FillColourHoles(const cv::Mat& coverage, cv::Mat& bgr) {
     for (int c = 0; c < w; ++c) {
       const cv::Vec4f& s = sum.at<cv::Vec4f>(r, c);
       if (coverage.at<uchar>(r, c) || s[3] == 0) continue;
-      bgr.at<cv::Vec3b>(r, c) = cv::Vec3b(cv::saturate_cast<uchar>(s[0] / s[3]),
-                                          cv::saturate_cast<uchar>(s[1] / s[3]),
-                                          cv::saturate_cast<uchar>(s[2] / s[3]));
+      bgr.at<cv::Vec3b>(r, c) =
+          cv::Vec3b(cv::saturate_cast<uchar>(s[0] / s[3]), cv::saturate_cast<uchar>(s[1] / s[3]),
+                    cv::saturate_cast<uchar>(s[2] / s[3]));
     }
   }
 }
@@ -1137,100 +1131,6 @@ cv::Mat TargetDepth(const Camera& target, const std::vector<ReferenceView>& refs
 
 }  // namespace
 
-const char* RenderMethodName(RenderMethod method) {
-  switch (method) {
-    case RenderMethod::kAuto:
-      return "auto";
-    case RenderMethod::kEpipolar:
-      return "epipolar";
-    case RenderMethod::kPlaneSweep:
-      return "planesweep";
-    case RenderMethod::kNearest:
-      return "nearest";
-    case RenderMethod::kHomography:
-      return "homography";
-    case RenderMethod::kOracle:
-      return "oracle";
-    case RenderMethod::kDepth:
-      return "depth";
-  }
-  return "?";
-}
-
-absl::StatusOr<RenderMethod> ParseRenderMethod(const std::string& name) {
-  for (RenderMethod m : {RenderMethod::kAuto, RenderMethod::kEpipolar, RenderMethod::kPlaneSweep,
-                         RenderMethod::kNearest, RenderMethod::kHomography, RenderMethod::kOracle,
-                         RenderMethod::kDepth}) {
-    if (name == RenderMethodName(m)) return m;
-  }
-  return absl::InvalidArgumentError(absl::StrCat(
-      "unknown method '", name,
-      "' (known: auto, epipolar, planesweep, nearest, homography, oracle, depth)"));
-}
-
-const char* MatchCostName(RenderOptions::MatchCost cost) {
-  switch (cost) {
-    case RenderOptions::MatchCost::kSad:
-      return "sad";
-    case RenderOptions::MatchCost::kZncc:
-      return "zncc";
-    case RenderOptions::MatchCost::kCensus:
-      return "census";
-  }
-  return "?";
-}
-
-absl::StatusOr<RenderOptions::MatchCost> ParseMatchCost(const std::string& name) {
-  for (auto cost : {RenderOptions::MatchCost::kSad, RenderOptions::MatchCost::kZncc,
-                    RenderOptions::MatchCost::kCensus}) {
-    if (name == MatchCostName(cost)) return cost;
-  }
-  return absl::InvalidArgumentError(
-      absl::StrCat("unknown matching cost '", name, "' (known: sad, zncc, census)"));
-}
-
-absl::Status RenderOptions::Validate() const {
-  if (refs < 1) return Breaks("refs", ">= 1", refs);
-  const DepthRange& range = depth_range;
-  if (!(range.near > 0 && range.near < range.far && std::isfinite(range.far))) {
-    return Breaks("depth_range", "0 < near < far < infinity",
-                  absl::StrFormat("near %g, far %g", range.near, range.far));
-  }
-  if (min_step < 1) return Breaks("min_step", ">= 1", min_step);
-  if (mesh_step < min_step) {
-    return Breaks("mesh_step", ">= RenderOptions.min_step",
-                  absl::StrFormat("%d < %d", mesh_step, min_step));
-  }
-  if (depth_samples < 2) return Breaks("depth_samples", ">= 2", depth_samples);
-  if (refine_samples < 2) return Breaks("refine_samples", ">= 2", refine_samples);
-  if (!(jump_px >= 0)) return Breaks("jump_px", ">= 0", jump_px);
-  if (patch_radius < 0) return Breaks("patch_radius", ">= 0", patch_radius);
-  if (match_cost != MatchCost::kSad && (patch_radius < 1 || patch_radius > 3)) {
-    return Breaks("patch_radius",
-                  "1 to 3 with RenderOptions.match_cost zncc or census (a census holds 64 taps)",
-                  patch_radius);
-  }
-  if (!(truncation > 0 && std::isfinite(truncation))) {
-    return Breaks("truncation", "> 0 and finite", truncation);
-  }
-  if (!(textureless_std >= 0)) return Breaks("textureless_std", ">= 0", textureless_std);
-  if (!(smoothness >= 0 && std::isfinite(smoothness))) {
-    return Breaks("smoothness", ">= 0 and finite", smoothness);
-  }
-  if (planes < 2) return Breaks("planes", ">= 2", planes);
-  if (window < 1 || window % 2 == 0) return Breaks("window", "odd and >= 1", window);
-  if (!(consistency >= 0)) return Breaks("consistency", ">= 0", consistency);
-  if (blend_nearest < 0) return Breaks("blend_nearest", ">= 0", blend_nearest);
-  if (!(plane_depth >= 0 && std::isfinite(plane_depth))) {
-    return Breaks("plane_depth", ">= 0 and finite", plane_depth);
-  }
-  if (method == RenderMethod::kOracle && oracle_depth.type() != CV_32FC1) {
-    return Breaks("oracle_depth", "a CV_32FC1 depth map for the oracle method",
-                  oracle_depth.empty() ? "none" : "another type");
-  }
-  return absl::OkStatus();
-}
-
 std::vector<size_t> SelectReferences(const Camera& target, const std::vector<Camera>& cameras,
                                      int k, double focus_depth) {
   const Viewpoint view = ViewOf(target, focus_depth);
@@ -1261,12 +1161,6 @@ DepthRange TargetDepthRange(const DepthRange& scene, const Camera& target,
     offset = std::max(offset, (ref.camera.Center() - target.Center()).norm());
   }
   return {std::max(0.5 * scene.near, scene.near - offset), scene.far + offset};
-}
-
-cv::Mat MeshDepthOf(const ReferenceView& ref) {
-  if (ref.depth.empty()) return {};
-  return MeshDepth({ref.camera, ref.depth, ref.confidence}, DepthWarpOptions().min_confidence,
-                   HoleClosing());
 }
 
 void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs,
