@@ -3,9 +3,14 @@
 # (scene_depth), which reads and writes scenes through scene/io. No proto, no
 # gRPC, no file format of its own.
 add_library(ibr_render
+  blend.cc blend.h
+  internal/blend.h internal/blend_avx2.h
   depth_warp.cc depth_warp.h
   epipolar.cc epipolar.h
+  exposure_gains.cc internal/exposure_gains.h
   internal/epipolar_mesh.h epipolar_mesh.cc
+  internal/reference_choice.h
+  internal/row_projection.h
   internal/sampling.h
   metrics.cc metrics.h
   reference_depth.cc reference_depth.h

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "render/blend.h"
 #include "render/reference_view.h"
 #include "render/render_options.h"
 #include "scene/camera.h"
@@ -47,19 +48,6 @@ std::vector<size_t> SelectReferences(const Camera& target, const std::vector<Cam
 // target that far off sees depths up to that much nearer or farther.
 DepthRange TargetDepthRange(const DepthRange& scene, const Camera& target,
                             const std::vector<ReferenceView>& refs);
-
-// Texture mapping with a per-pixel depth (thesis §5.2.3): each pixel's 3D point
-// is projected into every reference that sees it (in front, inside the image;
-// any number of references) and the bilinear samples are blended with
-// normalized weights from the angle between the reference ray and the target
-// ray (RenderOptions::blending), lowered where a sample disagrees with the
-// best-aligned one (RenderOptions::consistency); with RenderOptions::occlusion,
-// a reference is skipped where the depth itself says it is hidden. `depth` is
-// CV_32FC1 of the target's size, not positive or not finite where unknown
-// (black and uncovered there).
-void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs,
-                    const cv::Mat& depth, const RenderOptions& options, cv::Mat* bgr,
-                    cv::Mat* coverage);
 
 // Renders one target view. INVALID_ARGUMENT for no references, a reference
 // image not of its camera's size, fewer than 2 references for a method that
