@@ -13,6 +13,7 @@ add_library(ibr_render
   internal/row_projection.h
   internal/sampling.h
   metrics.cc metrics.h
+  plane_sweep.cc internal/plane_sweep.h
   reference_depth.cc reference_depth.h
   reference_view.cc reference_view.h
   render_options.cc render_options.h
