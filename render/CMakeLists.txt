@@ -8,12 +8,15 @@ add_library(ibr_render
   depth_warp.cc depth_warp.h
   epipolar.cc epipolar.h
   exposure_gains.cc internal/exposure_gains.h
+  internal/cpu_dispatch.h
   internal/epipolar_mesh.h epipolar_mesh.cc
+  internal/mesh_raster.h
   internal/reference_choice.h
   internal/row_projection.h
   internal/sampling.h
   metrics.cc metrics.h
   plane_sweep.cc internal/plane_sweep.h
+  rasterise_in_turn.cc
   reference_depth.cc reference_depth.h
   reference_view.cc reference_view.h
   render_options.cc render_options.h

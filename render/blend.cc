@@ -18,6 +18,7 @@
 #include "render/epipolar.h"
 #include "render/internal/blend.h"
 #include "render/internal/blend_avx2.h"
+#include "render/internal/cpu_dispatch.h"
 #include "render/internal/exposure_gains.h"
 #include "render/internal/reference_choice.h"
 #include "render/internal/row_projection.h"
@@ -272,7 +273,7 @@ template <bool kAvx2>
     const float* xs = row.x.data() + row.at(j, 0);
     const float* ys = row.y.data() + row.at(j, 0);
     int first = from;  // the first column the loop below sums
-#if defined(__x86_64__) && defined(__GNUC__)
+#if IBR_AVX2_BUILD
     if constexpr (kAvx2) {
       first = SumSamplesAvx2(ref.colour, ref.inverse_gain, weight, xs, ys, mask, from, to, total,
                              sum_b, sum_g, sum_r);
@@ -341,16 +342,15 @@ template <bool kAvx2>
   }
 }
 
-// BlendRowBody compiled twice: for any x86-64 (SSE2, 4 floats a vector) and
-// for AVX2 (8), chosen once by what the CPU has. No FMA in either: the
-// same operations, rounded alike, so the same image on every machine.
+// BlendRowBody compiled for any x86-64 (SSE2, 4 floats a vector) and for
+// AVX2 (8), as render/internal/cpu_dispatch.h says.
 void BlendRowPortable(const std::vector<BlendReference>& blend, const Eigen::Matrix3d& k_inv,
                       const cv::Mat& depth, const RenderOptions& options, int r, const uchar* mask,
                       RowSamples& row, PixelSamples& samples, cv::Vec3b* bgr, uchar* coverage) {
   BlendRowBody<false>(blend, k_inv, depth, options, r, mask, row, samples, bgr, coverage);
 }
 
-#if defined(__x86_64__) && defined(__GNUC__)
+#if IBR_AVX2_BUILD
 [[gnu::target("avx2")]] void BlendRowAvx2(const std::vector<BlendReference>& blend,
                                           const Eigen::Matrix3d& k_inv, const cv::Mat& depth,
                                           const RenderOptions& options, int r, const uchar* mask,
@@ -365,9 +365,8 @@ void BlendRowPortable(const std::vector<BlendReference>& blend, const Eigen::Mat
 void BlendRow(const std::vector<BlendReference>& blend, const Eigen::Matrix3d& k_inv,
               const cv::Mat& depth, const RenderOptions& options, int r, const uchar* mask,
               RowSamples& row, PixelSamples& samples, cv::Vec3b* bgr, uchar* coverage) {
-#if defined(__x86_64__) && defined(__GNUC__)
-  static const bool avx2 = __builtin_cpu_supports("avx2");
-  if (avx2) {
+#if IBR_AVX2_BUILD
+  if (CpuHasAvx2()) {
     BlendRowAvx2(blend, k_inv, depth, options, r, mask, row, samples, bgr, coverage);
     return;
   }

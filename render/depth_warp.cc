@@ -1,28 +1,18 @@
 #include "render/depth_warp.h"
 
-#include <algorithm>
-#include <bit>
-#include <cmath>
-#include <cstdint>
-#include <limits>
-
 #include <glog/logging.h>
 #include <omp.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
 #include <opencv2/core.hpp>
+
+#include "render/internal/mesh_raster.h"
 
 namespace ibr {
 namespace {
-
-// A reference pixel's vertex in the target: image position and 1/depth
-// (affine in the image over a planar triangle, so it interpolates exactly);
-// inverse 0 marks a vertex that takes no part (in RasteriseInTurn, at x and y
-// NaN too).
-struct Vertex {
-  float x = 0, y = 0;
-  float inverse = 0;
-  float depth = 0;  // in the reference, for the jump test
-};
 
 // The vertices of one reference's map, every `stride`-th pixel along both
 // axes, projected into the target: q ~ z * (K_t R K_r^-1) p + K_t t, with
@@ -40,8 +30,8 @@ VertexGrid ProjectVertices(const Camera& target, const DepthMapView& map, float 
   grid.h = (map.camera.height() - 1) / stride + 1;
   const Rigid3d t_from_r = target.cam_from_world() * map.camera.cam_from_world().Inverse();
   const Eigen::Matrix3d k_t = target.intrinsics().K();
-  const Eigen::Matrix3d a = k_t * t_from_r.rotation.toRotationMatrix() *
-                            map.camera.intrinsics().K().inverse();
+  const Eigen::Matrix3d a =
+      k_t * t_from_r.rotation.toRotationMatrix() * map.camera.intrinsics().K().inverse();
   const Eigen::Vector3d b = k_t * t_from_r.translation;
   const Eigen::Vector3d step = stride * a.col(0);
   grid.vertices.resize(static_cast<size_t>(grid.w) * grid.h);
@@ -68,53 +58,7 @@ VertexGrid ProjectVertices(const Camera& target, const DepthMapView& map, float 
   return grid;
 }
 
-// The mesh's vertex spacing, in reference pixels: about one target pixel.
-// A reference sharper than the target (its focal length, in pixels, a
-// multiple of the target's) would otherwise draw several triangles per
-// target pixel, at no gain: a 640x480 map into a 320x240 view drew four.
-int MeshStride(const Camera& reference, const Camera& target) {
-  const double ratio = reference.intrinsics().fx / target.intrinsics().fx;
-  return std::clamp(static_cast<int>(std::floor(ratio + 1e-9)), 1, 8);
-}
-
-// The rasteriser's code twice: for any x86-64 (SSE2) and for AVX2, chosen
-// once by what the CPU has, as the blend is (render/renderer.cc). Only the
-// functions the file defines take the target, and the OpenMP regions outlined
-// from them; what they call from a header keeps the baseline's (no AVX2 in a
-// symbol any other file can link to). No FMA in either: the same operations,
-// rounded alike, so the same depth on every machine. AVX2 (8 floats, or 4
-// doubles, a vector, and rounding in one instruction) draws `forward`'s
-// shipped maps at 640x480 16% faster.
-namespace portable {
-#include "render/internal/rasterise_in_turn.inc"
-}  // namespace portable
-#if defined(__x86_64__) && defined(__GNUC__)
-#pragma GCC push_options
-#pragma GCC target("avx2")
-namespace avx2 {
-#include "render/internal/rasterise_in_turn.inc"
-}  // namespace avx2
-#pragma GCC pop_options
-#endif
-
 }  // namespace
-
-void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps,
-                     const DepthWarpOptions& options, cv::Mat& depth) {
-#if defined(__x86_64__) && defined(__GNUC__)
-  static const bool has_avx2 = __builtin_cpu_supports("avx2");
-  if (has_avx2) {
-    avx2::RasteriseInTurn(target, maps, options, depth);
-    return;
-  }
-#endif
-  RasteriseInTurnPortable(target, maps, options, depth);
-}
-
-void RasteriseInTurnPortable(const Camera& target, const std::vector<DepthMapView>& maps,
-                             const DepthWarpOptions& options, cv::Mat& depth) {
-  portable::RasteriseInTurn(target, maps, options, depth);
-}
 
 cv::Mat RasteriseDepthMaps(const Camera& target, const std::vector<DepthMapView>& maps,
                            const DepthWarpOptions& options) {
@@ -176,8 +120,8 @@ void RasteriseIntoHoles(const Camera& target, const std::vector<DepthMapView>& m
     CHECK(map.depth.rows == map.camera.height() && map.depth.cols == map.camera.width());
     CHECK(map.confidence.empty() ||
           (map.confidence.type() == CV_32FC1 && map.confidence.size() == map.depth.size()));
-    const VertexGrid grid = ProjectVertices(target, map, options.min_confidence,
-                                            MeshStride(map.camera, target));
+    const VertexGrid grid =
+        ProjectVertices(target, map, options.min_confidence, MeshStride(map.camera, target));
 #pragma omp parallel for schedule(dynamic, 8)
     for (int r = 0; r < grid.h - 1; ++r) {
       cv::Mat& mine = nearest[static_cast<size_t>(omp_get_thread_num())];
@@ -186,11 +130,11 @@ void RasteriseIntoHoles(const Camera& target, const std::vector<DepthMapView>& m
         const Vertex& v01 = grid.at(r, c + 1);
         const Vertex& v10 = grid.at(r + 1, c);
         const Vertex& v11 = grid.at(r + 1, c + 1);
-        if (portable::Spans(v00, v01, v10, max_ratio) && needed(v00, v01, v10)) {
-          portable::DrawTriangle(v00, v01, v10, mine, nullptr);
+        if (Spans(v00, v01, v10, max_ratio) && needed(v00, v01, v10)) {
+          DrawTriangle(v00, v01, v10, mine, nullptr);
         }
-        if (portable::Spans(v01, v11, v10, max_ratio) && needed(v01, v11, v10)) {
-          portable::DrawTriangle(v01, v11, v10, mine, nullptr);
+        if (Spans(v01, v11, v10, max_ratio) && needed(v01, v11, v10)) {
+          DrawTriangle(v01, v11, v10, mine, nullptr);
         }
       }
     }

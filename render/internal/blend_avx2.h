@@ -4,7 +4,9 @@
 // The blend's AVX2 code, internal to render/blend.cc: only its AVX2 build
 // calls it, on a CPU that has AVX2.
 
-#if defined(__x86_64__) && defined(__GNUC__)
+#include "render/internal/cpu_dispatch.h"
+
+#if IBR_AVX2_BUILD
 #include <immintrin.h>
 
 #include <opencv2/core/mat.hpp>
