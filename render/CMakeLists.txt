@@ -22,6 +22,8 @@ add_library(ibr_render
   render_options.cc render_options.h
   renderer.cc renderer.h
   scene_depth.cc scene_depth.h
+  sweep_volume.cc internal/sweep_volume.h
+  zncc_cost.cc internal/zncc_cost.h
 )
 add_library(ibr::render ALIAS ibr_render)
 target_link_libraries(ibr_render
