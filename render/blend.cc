@@ -235,8 +235,7 @@ bool BlendsByReference(const RenderOptions& options) {
 // weights as AngularWeights (one sample: any weight blends to its colour
 // alone), times the confidence factor, the same sums in the same order.
 // With kAvx2 (the AVX2 build only), the samples are summed 8 columns at a
-// time (SumSamplesAvx2): the oracle's 3-reference pass on `forward` at
-// 640x480 then took 6.3 ms on one thread, not 8.6.
+// time (SumSamplesAvx2).
 template <bool kAvx2>
 [[gnu::always_inline]] inline void BlendRowByReference(const std::vector<BlendReference>& blend,
                                                        int from, int to, const uchar* mask,

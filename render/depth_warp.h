@@ -1,9 +1,8 @@
 #ifndef IBR_RENDER_DEPTH_WARP_H_
 #define IBR_RENDER_DEPTH_WARP_H_
 
-#include <vector>
-
 #include <opencv2/core/mat.hpp>
+#include <vector>
 
 #include "scene/camera.h"
 
@@ -30,9 +29,8 @@ struct DepthWarpOptions {
   // RasteriseInTurn only: a square of the mesh's cells (16 x 16 down to 2 x 2)
   // whose vertices' inverse depths are affine over the reference's pixel grid
   // (one plane) to within this share of themselves is drawn as two triangles,
-  // not two per cell: exact for a plane, and a plane's parallax error of
-  // 1e-3 of its inverse depth moves a 640x480 forward view's samples by
-  // under 0.1 px. 0: every cell drawn as its own.
+  // not two per cell: exact for a plane, and off a plane by at most this
+  // share of the inverse depth. 0: every cell drawn as its own.
   float planar_tolerance = 1e-3f;
 };
 
@@ -62,15 +60,13 @@ void RasteriseIntoHoles(const Camera& target, const std::vector<DepthMapView>& m
 // (MeshDepth), a later map still has holes near many of its blocks, so a
 // square of 3-4 of its cells is culled by the box of its vertices too. Every
 // cull asks a bitmap of the holes, which the pass that merges a map's
-// triangles into the view sets. The rasteriser then costs 0.9x
-// the blend of 6 + 3 references (README, 2026-12-23, third round).
+// triangles into the view sets.
 void RasteriseInTurn(const Camera& target, const std::vector<DepthMapView>& maps,
                      const DepthWarpOptions& options, cv::Mat& depth);
 
 // RasteriseInTurn as compiled for any x86-64 (SSE2), whatever the CPU has.
-// RasteriseInTurn takes an AVX2 build where the CPU has it (16% faster on
-// `forward`'s shipped maps at 640x480, 21% for the best map alone), for the
-// same depth to the bit (the tests compare them).
+// RasteriseInTurn takes an AVX2 build where the CPU has it, for the same
+// depth to the bit (the tests compare them).
 void RasteriseInTurnPortable(const Camera& target, const std::vector<DepthMapView>& maps,
                              const DepthWarpOptions& options, cv::Mat& depth);
 
@@ -79,9 +75,8 @@ void RasteriseInTurnPortable(const Camera& target, const std::vector<DepthMapVie
 // min_confidence), and across the small holes between such pixels that
 // agree. A map estimated from the reference's pixels is unconfident at
 // scattered pixels of a weakly textured surface: left open, every later map
-// is drawn over nearly the whole view to fill them (on `forward` at 640x480,
-// 58% of a target's pixels are holes after the best map, 33% after all
-// nine; closed, 37% and 20%). A run of at most `max_gap` pixels without
+// is drawn over nearly the whole view to fill them. A run of at most
+// `max_gap` pixels without
 // depth, along a row or a column, whose ends' depths differ by at most
 // `max_ratio`, takes the inverse depth linear between them; a pixel closed
 // along both, their mean. A depth jump (the ends disagree) and a wide

@@ -14,17 +14,15 @@ std::vector<float> ExposureGains(const std::vector<BlendReference>& blend,
   const size_t k = blend.size();
   std::vector<float> gains(k, 1.0f);
   if (k < 2) return gains;
-  // About kGainPixels pixels at any size: every 16th of every 16th row at
-  // 640x480 (more cost the blend 10%), every 4th at 160x120 (fewer leave
-  // an object on a plain background too few samples).
+  // About kGainPixels pixels at any size: enough that an object on a plain
+  // background keeps samples, few enough to cost little beside the blend.
   constexpr double kGainPixels = 1200;
   const int stride = std::max(1, static_cast<int>(std::sqrt(depth.total() / kGainPixels)));
   constexpr float kMinConfidence = 0.5f;
   constexpr float kDark = 8, kBright = 247;  // usable grey levels of a sample, all channels
   constexpr int kMinSamples = 32;
   // The samples of each grid row, grouped by pixel: log grey level and
-  // reference, and where each pixel's end. Rows in parallel (a tenth of the
-  // blend's time at 640x480, all of it serial before), joined in order.
+  // reference, and where each pixel's end. Rows in parallel, joined in order.
   struct GridRow {
     std::vector<float> level;
     std::vector<int> reference;

@@ -1,9 +1,8 @@
 #ifndef IBR_RENDER_REFERENCE_DEPTH_H_
 #define IBR_RENDER_REFERENCE_DEPTH_H_
 
-#include <vector>
-
 #include <opencv2/core/mat.hpp>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -39,9 +38,10 @@ namespace ibr {
 //    the rest by how well the best ZNCC matches.
 // 5. With every reference's map at hand (ApplyGeometricConsistency): a pixel
 //    keeps its confidence only where at least `min_consistent` neighbours'
-//    maps (all of them, if it has fewer) agree, confidently, with its depth (relative difference
-//    under `consistency_depth`, and the point reprojected back within `consistency_px`); elsewhere
-//    it gets 0. A confident wrong depth is what rendering must not get.
+//    maps (all of them, if it has fewer) agree, confidently, with its depth
+//    (relative difference under `consistency_depth`, and the point
+//    reprojected back within `consistency_px`); elsewhere it gets 0. A
+//    confident wrong depth is what rendering must not get.
 //
 // Coarse to fine (`coarse_levels`): steps 1-4 run on the views at half the
 // size, and the full-size map refines the half-size one: each pixel tries the
@@ -51,37 +51,24 @@ namespace ibr {
 // sub-step, every hypothesis scored by the same ZNCC, each window sample
 // warped by its own pixel's depth (so a slanted surface matches); then a 3x3
 // median, a pixel it moved by more than a plane step losing its confidence.
-// Measured by `ibr bench render --quick` on one reference per scene at
-// 640x480 before step 5 (a loaded 2-core machine, 2026-12-15; times vary 2x
-// with the load), pixels within 1% of the truth / confident / confident ones
-// within 1%:
-//   full-size sweep (0 levels), 6.0-8.2 s: forward 69.5/71.6/76.8%, object
-//     81.0/80.6/83.3%, corridor 60.4/64.2/71.2%, orbit 62.8/73.4/74.5%;
-//   1 level, no median, 0.9-1.1 s: 63.0/66.7/75.7, 80.4/78.6/83.2,
-//     55.5/61.8/69.7, 62.0/65.4/80.6;
-//   1 level, a second parabola at half a step: worse on the noisy forward
-//     scene (55.8/62.8/68.3);
-//   1 level with the median and its outlier test (the default), 0.5-2.1 s:
-//     65.8/63.3/82.6, 81.3/73.1/86.5, 56.3/57.4/75.0, 63.0/61.4/85.2;
-//   2 levels, no median, 0.26-0.31 s: 59.7/65.6/73.5, 78.1/76.5/82.0,
-//     51.8/60.7/68.9, 59.5/62.9/80.8.
-// One level meets the 2 s per 640x480 reference, and with the median
-// its confident pixels are right more often than the full-size sweep's; it
-// marks fewer confident, and finds a few points fewer right on corridor.
+// One coarse level (the default) costs a fraction of the full-size sweep,
+// and with the median its confident pixels are right more often than the
+// full-size sweep's, though fewer are confident; a second level is cheaper
+// still and less accurate.
 
 struct ReferenceDepthOptions {
-  int neighbours = 4;            // views matched against each reference
-  int best_of = 2;               // neighbour costs averaged per pixel and plane (the lowest)
-  int min_planes = 32;           // depth hypotheses per reference, at least
-  int max_planes = 192;          // and at most
-  double plane_step_px = 1.0;    // parallax of one plane step in the widest neighbour, pixels
-  int window = 7;                // ZNCC window side, pixels (odd)
-  double min_texture = 2.5;      // grey std of the reference's window below which a pixel
-                                 // is textureless (grey levels of 255)
-  double min_zncc = 0.5;         // best ZNCC (averaged as the cost is) below which a pixel
-                                 // is not confident
-  double p1 = 0.03;              // SGM penalty of a one-plane step, cost units
-  double p2 = 0.2;               // SGM penalty of a larger jump, cost units
+  int neighbours = 4;               // views matched against each reference
+  int best_of = 2;                  // neighbour costs averaged per pixel and plane (the lowest)
+  int min_planes = 32;              // depth hypotheses per reference, at least
+  int max_planes = 192;             // and at most
+  double plane_step_px = 1.0;       // parallax of one plane step in the widest neighbour, pixels
+  int window = 7;                   // ZNCC window side, pixels (odd)
+  double min_texture = 2.5;         // grey std of the reference's window below which a pixel
+                                    // is textureless (grey levels of 255)
+  double min_zncc = 0.5;            // best ZNCC (averaged as the cost is) below which a pixel
+                                    // is not confident
+  double p1 = 0.03;                 // SGM penalty of a one-plane step, cost units
+  double p2 = 0.2;                  // SGM penalty of a larger jump, cost units
   double consistency_depth = 0.01;  // relative depth agreement with a neighbour's map
   double consistency_px = 1.0;      // reprojection agreement, pixels
   int min_consistent = 1;           // neighbours that must agree
@@ -91,8 +78,8 @@ struct ReferenceDepthOptions {
   // `window` pixels away, then `refine_steps` plane steps either side);
   // 0: the sweep at full size. Levels stop where the image would get
   // narrower than 4 windows.
-  int coarse_levels = 1;            // in [0, 4]
-  int refine_steps = 2;             // plane steps of the finer level tried either side, [1, 8]
+  int coarse_levels = 1;  // in [0, 4]
+  int refine_steps = 2;   // plane steps of the finer level tried either side, [1, 8]
 
   // OK, or INVALID_ARGUMENT naming the field and the rule.
   absl::Status Validate() const;
@@ -106,9 +93,9 @@ struct DepthView {
 };
 
 struct ReferenceDepth {
-  cv::Mat depth;       // CV_32FC1 depth along the optical axis, everywhere; where the
-                       // confidence is 0 it is what the aggregation carried in: a guess
-  cv::Mat confidence;  // CV_32FC1 in [0, 1]
+  cv::Mat depth;                // CV_32FC1 depth along the optical axis, everywhere; where the
+                                // confidence is 0 it is what the aggregation carried in: a guess
+  cv::Mat confidence;           // CV_32FC1 in [0, 1]
   std::vector<int> neighbours;  // the views it was matched against
   int planes = 0;               // hypotheses searched
 };
@@ -124,8 +111,7 @@ std::vector<int> SelectDepthNeighbours(const std::vector<DepthView>& views, int 
 // neighbour out of range (or the reference itself), a grey image not of its
 // camera's size, a bad depth range, or no neighbour.
 absl::StatusOr<ReferenceDepth> EstimateReferenceDepth(const std::vector<DepthView>& views,
-                                                      int index,
-                                                      const std::vector<int>& neighbours,
+                                                      int index, const std::vector<int>& neighbours,
                                                       const ReferenceDepthOptions& options);
 
 // Step 5 over all references' maps (`maps[i]` of `views[i]`; an empty map is

@@ -35,7 +35,7 @@ struct ReferenceView {
   cv::Mat confidence;
   // What the depth method's mesh is drawn from (MeshDepthOf): derived from
   // `depth` and `confidence` once, where the reference is loaded. Empty with
-  // a depth map: derived again every frame, at a few ms each.
+  // a depth map: derived again every frame.
   cv::Mat mesh_depth;
 };
 

@@ -62,7 +62,7 @@ struct RenderOptions {
   // reference best aligned with the target, which most likely sees what the
   // target sees) with each other reference, a pair where one does not see the
   // point costing 1, so that a hypothesis is not favoured for being seen by
-  // fewer references. (All pairs measured no better and cost k(k-1)/2.)
+  // fewer references. (All pairs would cost k(k-1)/2 and match no better.)
   enum class MatchCost { kSad, kZncc, kCensus };
   MatchCost match_cost = MatchCost::kSad;
   double truncation = 30;        // kSad, and plane sweep: grey levels, > 0 and finite
@@ -98,14 +98,14 @@ struct RenderOptions {
   // depth map in the way: each reference gets a z-buffer of the target's depth
   // splatted into it, and a point more than 3% behind it is occluded there.
   // Off by default: with the true depth it removes the ghosts, but a searched
-  // depth's wrong near blobs then hide the right reference from correct pixels
-  // (measured in the README, "The renderer").
+  // depth's wrong near blobs then hide the right reference from correct
+  // pixels.
   bool occlusion = false;
   // Photo-consistency weighting, grey levels, >= 0: a reference's sample that
   // differs from the best-aligned reference's by a mean |colour difference| d
   // has its weight divided by 1 + (d / consistency)^2. 0: off, the default: it
-  // gives up the averaging of the references' resampling noise and measured a
-  // loss on the built-in scenes (README, "The renderer").
+  // gives up the averaging of the references' resampling noise, which the
+  // built-in scenes gain more from.
   double consistency = 0;
   // Exposure compensation: each reference's gain against the others' is
   // estimated from the grey levels they give the same points of the view (the

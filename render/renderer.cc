@@ -195,11 +195,8 @@ std::vector<DepthMapView> MapsOf(const std::vector<ReferenceView>& refs) {
 // spare references' into what those leave; then the far side of what
 // surrounds a hole, else the far end of the depth range, so that no pixel is
 // left without depth. Rasterising each map only into the holes of the ones
-// before skips most of their triangles: on `forward` at 640x480 with 3
-// references (BM_RenderDepth640x480, loaded machine) 164 ms against 251 ms
-// for z-buffering every used map whole, and `ibr bench render --quick`
-// `depth` PSNR forward / object / orbit / corridor 28.31 / 27.49 / 22.01 /
-// 24.04 dB against 28.31 / 27.24 / 21.99 / 24.06.
+// before skips most of their triangles, where z-buffering every used map
+// whole would draw them all.
 cv::Mat DepthFromReferenceMaps(const Camera& target, const std::vector<ReferenceView>& refs,
                                const RenderOptions& options) {
   const auto [used, spare] = SplitForDepth(refs, options);

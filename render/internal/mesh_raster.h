@@ -50,10 +50,9 @@ struct PixelSpan {
           static_cast<int>(std::floor(std::clamp(hi - 0.5f, -1.0f, last)))};
 }
 
-// Which pixels of the target are holes (its depth at 0), a bit each (at
-// 640x480, 38 KB: in cache, where a table of counts of 1.2 MB was not), so
-// that whether a box holds one costs a word or two per row of it. Bit i of
-// a row's word w is its pixel 64 w + i.
+// Which pixels of the target are holes (its depth at 0), a bit each (small
+// enough to stay in cache), so that whether a box holds one costs a word or
+// two per row of it. Bit i of a row's word w is its pixel 64 w + i.
 class HoleBits {
  public:
   // Every pixel may be a hole until Refill says which are.
@@ -143,8 +142,7 @@ class HoleBits {
   const auto [y_lo, y_hi] =
       CentresIn(std::min({p0.y, p1.y, p2.y}), std::max({p0.y, p1.y, p2.y}), nearest.rows);
   // A triangle whose box holds no pixel centre leaves before the division
-  // (a mesh of several vertices per target pixel has many; one of about a
-  // pixel per vertex, few: 4% of the best map's on `forward` at 640x480).
+  // (a mesh of several vertices per target pixel has many).
   if (x_lo > x_hi || y_lo > y_hi) return;
   if (holes != nullptr && !holes->Any({x_lo, x_hi}, {y_lo, y_hi})) return;
   const float area = (p1.x - p0.x) * (p2.y - p0.y) - (p2.x - p0.x) * (p1.y - p0.y);

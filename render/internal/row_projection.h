@@ -90,8 +90,8 @@ inline float AsinToHalfRightAngle(float x) {
 // [from, to): where it sees each column's point and at what angle to the
 // target's ray; angle -1 where it does not (no depth, behind it, outside its
 // image or past a right angle from the target's side). Always inlined, as is
-// TestOcclusionInRow: the blend and ExposureGains both call them, and as
-// calls the blend was 10-20% slower.
+// TestOcclusionInRow: called per row and reference from the blend and
+// ExposureGains, and compiled into the blend's AVX2 build.
 [[gnu::always_inline]] inline void ProjectRow(const BlendReference& ref, size_t j,
                                               const Eigen::Matrix3d& k_inv, const float* row_depth,
                                               int r, int from, int to, RowSamples& samples) {
@@ -175,9 +175,8 @@ inline float AsinToHalfRightAngle(float x) {
   // there: a point well behind that is hidden from it. Branchless (a column
   // the reference does not see reads pixel 0 and keeps its angle; without a
   // confidence map, a second read of the depth map stands in for its read,
-  // then trust is 1), so that the loop vectorises, its reads gathered: with
-  // the read of the confidence map conditional, it did not, and the test was
-  // a third of the blend's time.
+  // then trust is 1), so that the loop vectorises, its reads gathered (a
+  // conditional read of the confidence map would keep it from vectorising).
   const float* __restrict own = ref.own_depth.ptr<float>(0);
   const int own_step = static_cast<int>(ref.own_depth.step1());
   const bool confident = ref.has_confidence;

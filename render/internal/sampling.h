@@ -38,10 +38,10 @@ bool SampleF(const cv::Mat& image, double x, double y, float* out) {
 }
 
 // The same from a CV_8UC(n) image, into floats (0..255): the same values as
-// SampleF of the image converted to float, without converting it (a 640x480
-// colour image is 3.7 MB as floats, written anew for every rendered view).
-// Always inlined: called per sample from more than one loop, GCC would
-// otherwise make it a call, 10-20% of the blend's time.
+// SampleF of the image converted to float, without converting it (a colour
+// image as floats is 12 bytes a pixel, written anew for every rendered view).
+// Always inlined: called per sample from more than one loop, where GCC would
+// otherwise make it a call.
 template <int kChannels>
 [[gnu::always_inline]] inline bool SampleU8(const cv::Mat& image, double x, double y, float* out) {
   const double u = x - 0.5, v = y - 0.5;
