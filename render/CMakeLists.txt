@@ -4,7 +4,7 @@
 # gRPC, no file format of its own.
 add_library(ibr_render
   blend.cc blend.h
-  internal/blend.h internal/blend_avx2.h
+  internal/blend_avx2.h
   depth_warp.cc depth_warp.h
   epipolar.cc epipolar.h
   exposure_gains.cc internal/exposure_gains.h

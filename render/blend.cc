@@ -16,7 +16,6 @@
 #include <opencv2/core.hpp>
 
 #include "render/epipolar.h"
-#include "render/internal/blend.h"
 #include "render/internal/blend_avx2.h"
 #include "render/internal/cpu_dispatch.h"
 #include "render/internal/exposure_gains.h"
@@ -455,8 +454,6 @@ void FillColourHoles(const cv::Mat& coverage, cv::Mat& bgr) {
 
 }  // namespace
 
-// kDepth's blend: the used references, then the spare ones where those see
-// nothing, then the colour around what no reference sees, never black.
 void BlendReferenceDepth(const Camera& target, const std::vector<ReferenceView>& refs,
                          const cv::Mat& depth, const RenderOptions& options, cv::Mat* bgr,
                          cv::Mat* coverage) {

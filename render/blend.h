@@ -26,6 +26,16 @@ void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs
                     const cv::Mat& depth, const RenderOptions& options, cv::Mat* bgr,
                     cv::Mat* coverage);
 
+// The depth method's blend (RenderMethod::kDepth, and kOracle given more
+// references than RenderOptions::refs): the first RenderOptions::refs of
+// `refs` (the best first) blend as BlendWithDepth does, the rest only where
+// those see nothing, all under one set of exposure gains; what none sees
+// takes the colour around it, so that no pixel is left black. `coverage`
+// says what some reference sees.
+void BlendReferenceDepth(const Camera& target, const std::vector<ReferenceView>& refs,
+                         const cv::Mat& depth, const RenderOptions& options, cv::Mat* bgr,
+                         cv::Mat* coverage);
+
 }  // namespace ibr
 
 #endif  // IBR_RENDER_BLEND_H_
