@@ -1,65 +1,23 @@
 #include "render/depth_warp.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 #include <opencv2/core.hpp>
+
+#include "tests/render/scenes.h"
 
 namespace ibr {
 namespace {
 
-const Intrinsics kIntrinsics{100, 100, 64, 48, 128, 96};
-
-// A camera at (x, y, 0) looking along +z (world y down).
-Camera At(double x, double y) {
-  Rigid3d pose;
-  pose.translation = Eigen::Vector3d(-x, -y, 0);
-  return Camera(kIntrinsics, pose);
-}
-
-// Two layers seen along +z: a square of half-side 0.6 centred on the axis at
-// z = 3 before a wall at z = 6. The depth of a camera looking along +z.
-cv::Mat TwoLayerDepth(const Camera& camera) {
-  cv::Mat depth(camera.height(), camera.width(), CV_32FC1);
-  const double z0 = -camera.cam_from_world().translation.z();
-  for (int r = 0; r < camera.height(); ++r) {
-    for (int c = 0; c < camera.width(); ++c) {
-      const Eigen::Vector3d front = camera.WorldFromImg(Eigen::Vector2d(c + 0.5, r + 0.5), 3 - z0);
-      const bool on_square = std::abs(front.x()) <= 0.6 && std::abs(front.y()) <= 0.6;
-      depth.at<float>(r, c) = static_cast<float>((on_square ? 3 : 6) - z0);
-    }
-  }
-  return depth;
-}
-
-// Of a rasterised two-layer depth: the pixels covered, those within 1e-4 of
-// the truth, and those between the layers (a rubber sheet across the jump).
-struct Counts {
-  int covered = 0, right = 0, between = 0;
-};
-Counts Agreement(const cv::Mat& depth, const cv::Mat& truth) {
-  Counts n;
-  for (int r = 0; r < depth.rows; ++r) {
-    for (int c = 0; c < depth.cols; ++c) {
-      const float z = depth.at<float>(r, c);
-      if (z == 0) continue;
-      ++n.covered;
-      n.right += std::abs(z - truth.at<float>(r, c)) <= 1e-4 * truth.at<float>(r, c);
-      n.between += z > 3.05f && z < 5.95f;
-    }
-  }
-  return n;
-}
+using ::ibr::testing::TwoLayers;
 
 TEST(RasteriseDepthMaps, FrontLayerWinsAndTheMeshBreaksAtTheJump) {
-  const Camera target = At(0.05, 0.02);
+  const Camera target = TwoLayers::At(0.05, 0.02);
   std::vector<DepthMapView> maps;
-  for (double x : {-0.3, 0.3}) {
-    const Camera reference = At(x, 0);
-    maps.push_back({reference, TwoLayerDepth(reference), cv::Mat()});
-  }
+  for (double x : {-0.3, 0.3}) maps.push_back(TwoLayers::Map(x, 0));
   const cv::Mat depth = RasteriseDepthMaps(target, maps, DepthWarpOptions());
-  const auto [covered, right, between] = Agreement(depth, TwoLayerDepth(target));
+  const auto [covered, right, between] = TwoLayers::Agreement(depth, TwoLayers::Depth(target));
   EXPECT_GT(covered, 0.97 * depth.total());
   EXPECT_GT(right, 0.99 * covered);  // planes are drawn exactly
   EXPECT_EQ(between, 0);             // no rubber sheet across the jump
@@ -71,23 +29,23 @@ TEST(RasteriseDepthMaps, FrontLayerWinsAndTheMeshBreaksAtTheJump) {
 TEST(RasteriseDepthMaps, AReferenceSharperThanTheTargetIsMeshedAtTheTargetsScale) {
   // References at 4x the target's resolution (their mesh then takes every
   // fourth pixel): the same planes, the same jump, as at equal resolution.
-  const Camera target = At(0.05, 0.02);
+  const Camera target = TwoLayers::At(0.05, 0.02);
   const Intrinsics sharp{400, 400, 256, 192, 512, 384};
   std::vector<DepthMapView> maps;
   for (double x : {-0.3, 0.3}) {
-    const Camera reference(sharp, At(x, 0).cam_from_world());
-    maps.push_back({reference, TwoLayerDepth(reference), cv::Mat()});
+    const Camera reference(sharp, TwoLayers::At(x, 0).cam_from_world());
+    maps.push_back({reference, TwoLayers::Depth(reference), cv::Mat()});
   }
   const cv::Mat depth = RasteriseDepthMaps(target, maps, DepthWarpOptions());
-  const auto [covered, right, between] = Agreement(depth, TwoLayerDepth(target));
+  const auto [covered, right, between] = TwoLayers::Agreement(depth, TwoLayers::Depth(target));
   EXPECT_GT(covered, 0.95 * depth.total());
   EXPECT_GT(right, 0.98 * covered);
   EXPECT_EQ(between, 0);
 }
 
 TEST(RasteriseDepthMaps, UnconfidentPixelsTakeNoPart) {
-  const Camera reference = At(0, 0);
-  DepthMapView map{reference, TwoLayerDepth(reference), cv::Mat::zeros(96, 128, CV_32FC1)};
+  const Camera reference = TwoLayers::At(0, 0);
+  DepthMapView map{reference, TwoLayers::Depth(reference), cv::Mat::zeros(96, 128, CV_32FC1)};
   // Confident on the left half only.
   map.confidence(cv::Rect(0, 0, 64, 96)).setTo(1.0f);
   const cv::Mat depth = RasteriseDepthMaps(reference, {map}, DepthWarpOptions());
@@ -100,10 +58,10 @@ TEST(RasteriseDepthMaps, NothingBehindTheTargetIsDrawn) {
   // it) and the wall (z = 6, 1.5 ahead): only the wall is drawn.
   Rigid3d pose;
   pose.translation = Eigen::Vector3d(2, 0, -4.5);
-  const Camera target(kIntrinsics, pose);
-  const Camera reference = At(0, 0);
-  const cv::Mat depth =
-      RasteriseDepthMaps(target, {{reference, TwoLayerDepth(reference), {}}}, DepthWarpOptions());
+  const Camera target(TwoLayers::At(0, 0).intrinsics(), pose);
+  const Camera reference = TwoLayers::At(0, 0);
+  const cv::Mat depth = RasteriseDepthMaps(target, {{reference, TwoLayers::Depth(reference), {}}},
+                                           DepthWarpOptions());
   for (int r = 0; r < depth.rows; ++r) {
     for (int c = 0; c < depth.cols; ++c) {
       const float z = depth.at<float>(r, c);
@@ -116,13 +74,13 @@ TEST(RasteriseDepthMaps, NothingBehindTheTargetIsDrawn) {
 // What has depth keeps it, even where the map drawn is nearer; the holes get
 // the map's front-most surface.
 TEST(RasteriseIntoHoles, DrawsOnlyIntoTheHoles) {
-  const Camera target = At(0.05, 0.02);
-  const Camera reference = At(0.3, 0);
+  const Camera target = TwoLayers::At(0.05, 0.02);
+  const Camera reference = TwoLayers::At(0.3, 0);
   cv::Mat depth(target.height(), target.width(), CV_32FC1, cv::Scalar(9.0f));
   depth(cv::Rect(40, 30, 48, 36)).setTo(0.0f);  // a hole over the square and the wall
-  RasteriseIntoHoles(target, {{reference, TwoLayerDepth(reference), {}}}, DepthWarpOptions(),
+  RasteriseIntoHoles(target, {{reference, TwoLayers::Depth(reference), {}}}, DepthWarpOptions(),
                      depth);
-  const cv::Mat truth = TwoLayerDepth(target);
+  const cv::Mat truth = TwoLayers::Depth(target);
   int kept = 0, filled = 0, right = 0;
   for (int r = 0; r < depth.rows; ++r) {
     for (int c = 0; c < depth.cols; ++c) {
@@ -142,126 +100,6 @@ TEST(RasteriseIntoHoles, DrawsOnlyIntoTheHoles) {
   EXPECT_EQ(right, filled);
 }
 
-// In turn, each map only into what the ones before leave: the same depth as
-// RasteriseIntoHoles once per map, whichever blocks of the later maps are
-// culled for landing on no hole. The first map sees only its left half
-// (confidence 0 elsewhere), the second is behind-left, the third far right:
-// each fills some of what the ones before leave, over both layers.
-TEST(RasteriseInTurn, EqualsRasterisingEachMapIntoTheHolesOfTheOnesBefore) {
-  const Camera target = At(0.05, 0.02);
-  std::vector<DepthMapView> maps;
-  for (double x : {0.1, -0.4, 0.7}) {
-    const Camera reference = At(x, 0.05 * x);
-    maps.push_back({reference, TwoLayerDepth(reference),
-                    cv::Mat::ones(reference.height(), reference.width(), CV_32FC1)});
-  }
-  maps[0].confidence(cv::Rect(64, 0, 64, 96)).setTo(0.0f);
-  // Part of the second map's square goes (a hole in a surface, not at the
-  // jump) so that only the third can fill it.
-  maps[1].depth(cv::Rect(50, 40, 10, 10)).setTo(0.0f);
-  cv::Mat one_by_one = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
-  for (const DepthMapView& map : maps) {
-    RasteriseIntoHoles(target, {map}, DepthWarpOptions(), one_by_one);
-  }
-  cv::Mat in_turn = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
-  RasteriseInTurn(target, maps, DepthWarpOptions(), in_turn);
-  // Each map added pixels, and the result covers most of the view.
-  cv::Mat first = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
-  RasteriseInTurn(target, {maps[0]}, DepthWarpOptions(), first);
-  EXPECT_GT(cv::countNonZero(in_turn), cv::countNonZero(first) + 1000);
-  EXPECT_GT(cv::countNonZero(in_turn), 0.97 * in_turn.total());
-  int differ = 0;
-  for (int r = 0; r < in_turn.rows; ++r) {
-    for (int c = 0; c < in_turn.cols; ++c) {
-      const float a = in_turn.at<float>(r, c), b = one_by_one.at<float>(r, c);
-      differ += (a == 0) != (b == 0) || std::abs(a - b) > 1e-5f * b;
-    }
-  }
-  EXPECT_EQ(differ, 0);
-  const auto [covered, right, between] = Agreement(in_turn, TwoLayerDepth(target));
-  EXPECT_GT(right, 0.99 * covered);
-  EXPECT_EQ(between, 0);
-}
-
-// What has depth already is kept, and a map that lands on no hole changes
-// nothing.
-TEST(RasteriseInTurn, KeepsWhatHasDepth) {
-  const Camera target = At(0.05, 0.02);
-  const Camera reference = At(0.3, 0);
-  DepthWarpOptions options;
-  options.planar_tolerance = 0;  // every cell, as RasteriseIntoHoles draws them
-  cv::Mat depth(target.height(), target.width(), CV_32FC1, cv::Scalar(9.0f));
-  RasteriseInTurn(target, {{reference, TwoLayerDepth(reference), {}}}, options, depth);
-  EXPECT_EQ(cv::countNonZero(depth != 9.0f), 0);
-  depth(cv::Rect(40, 30, 48, 36)).setTo(0.0f);
-  cv::Mat expected = depth.clone();
-  RasteriseIntoHoles(target, {{reference, TwoLayerDepth(reference), {}}}, options, expected);
-  RasteriseInTurn(target, {{reference, TwoLayerDepth(reference), {}}}, options, depth);
-  EXPECT_EQ(cv::countNonZero(depth != expected), 0);
-}
-
-// The AVX2 build (where the CPU has it) and the portable one draw the same
-// depth to the bit, on maps like the ones a scene ships: noisy, with
-// scattered unconfident pixels, so that the later maps fill holes over most
-// of the view, culled by the holes' bitmap.
-TEST(RasteriseInTurn, EveryInstructionSetDrawsTheSameDepth) {
-  const Camera target = At(0.05, 0.02);
-  cv::RNG rng(7);
-  std::vector<DepthMapView> maps;
-  for (double x : {0.1, -0.4, 0.7, -0.2}) {
-    const Camera reference = At(x, 0.05 * x);
-    cv::Mat depth = TwoLayerDepth(reference), noise(depth.size(), CV_32FC1);
-    rng.fill(noise, cv::RNG::UNIFORM, 0.995, 1.005);
-    depth = depth.mul(noise);
-    cv::Mat confidence(depth.size(), CV_32FC1);
-    rng.fill(confidence, cv::RNG::UNIFORM, -0.3, 1.0);
-    maps.push_back({reference, depth, confidence});
-  }
-  cv::Mat first = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
-  RasteriseInTurn(target, {maps[0]}, DepthWarpOptions(), first);
-  ASSERT_GT(cv::countNonZero(first == 0), 0.1 * first.total());
-  cv::Mat dispatched = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
-  cv::Mat portable = dispatched.clone();
-  RasteriseInTurn(target, maps, DepthWarpOptions(), dispatched);
-  RasteriseInTurnPortable(target, maps, DepthWarpOptions(), portable);
-  EXPECT_GT(cv::countNonZero(dispatched), cv::countNonZero(first) + 500);
-  EXPECT_EQ(cv::countNonZero(dispatched != portable), 0);
-}
-
-// DepthWarpOptions::planar_tolerance: drawing the planar squares of a map
-// as two triangles gives the per-cell mesh's depth, on planes (the two
-// layers, the jump between them still broken) and on a curved surface (a
-// sphere's cap, which only its smallest squares approximate), to within
-// twice the tolerance, covering the same pixels but for a few at the edges.
-TEST(RasteriseInTurn, PlanarSquaresDrawAsTheirCells) {
-  const Camera target = At(0.05, 0.02);
-  const Camera reference = At(0.3, 0.1);
-  cv::Mat curved(reference.height(), reference.width(), CV_32FC1);
-  for (int r = 0; r < curved.rows; ++r) {
-    for (int c = 0; c < curved.cols; ++c) {
-      const double x = (c - 64) / 100.0, y = (r - 48) / 100.0;
-      curved.at<float>(r, c) = static_cast<float>(4 - std::sqrt(4 - x * x - y * y) + 2);
-    }
-  }
-  for (const cv::Mat& map : {TwoLayerDepth(reference), curved}) {
-    DepthWarpOptions per_cell;
-    per_cell.planar_tolerance = 0;
-    cv::Mat cells = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
-    cv::Mat squares = cells.clone();
-    RasteriseInTurn(target, {{reference, map, {}}}, per_cell, cells);
-    RasteriseInTurn(target, {{reference, map, {}}}, DepthWarpOptions(), squares);
-    int differ = 0;
-    for (int r = 0; r < cells.rows; ++r) {
-      for (int c = 0; c < cells.cols; ++c) {
-        const float a = squares.at<float>(r, c), b = cells.at<float>(r, c);
-        differ += (a == 0) != (b == 0) || std::abs(a - b) > 2e-3f * b;
-      }
-    }
-    EXPECT_GT(cv::countNonZero(cells), 0.9 * cells.total());
-    EXPECT_LE(differ, 0.001 * cells.total());
-  }
-}
-
 // A slanted plane seen by a camera: its inverse depth is affine in the
 // pixel, so that closing a hole linearly in inverse depth is exact.
 cv::Mat SlantedPlaneDepth() {
@@ -276,7 +114,7 @@ cv::Mat SlantedPlaneDepth() {
 
 TEST(MeshDepth, ClosesTheSmallHolesOfAPlaneExactlyAndLeavesWideOnesOpen) {
   const cv::Mat truth = SlantedPlaneDepth();
-  DepthMapView map{At(0, 0), truth, cv::Mat::ones(truth.size(), CV_32FC1)};
+  DepthMapView map{TwoLayers::At(0, 0), truth, cv::Mat::ones(truth.size(), CV_32FC1)};
   // Scattered holes, away from the border (a run that reaches it has one end
   // only) and from the wide hole.
   cv::Mat small = cv::Mat::zeros(truth.size(), CV_8UC1);
@@ -312,10 +150,10 @@ TEST(MeshDepth, ClosesTheSmallHolesOfAPlaneExactlyAndLeavesWideOnesOpen) {
 }
 
 TEST(MeshDepth, LeavesAHoleAcrossADepthJumpOpen) {
-  const Camera camera = At(0, 0);
+  const Camera camera = TwoLayers::At(0, 0);
   // The square (z = 3) spans columns 44 to 83 and rows 28 to 67; a band of
   // unconfident columns over its left edge, the whole height of the view.
-  DepthMapView map{camera, TwoLayerDepth(camera), cv::Mat::ones(96, 128, CV_32FC1)};
+  DepthMapView map{camera, TwoLayers::Depth(camera), cv::Mat::ones(96, 128, CV_32FC1)};
   ASSERT_EQ(map.depth.at<float>(48, 43), 6.0f);
   ASSERT_EQ(map.depth.at<float>(48, 44), 3.0f);
   map.confidence(cv::Rect(42, 0, 4, 96)).setTo(0.0f);

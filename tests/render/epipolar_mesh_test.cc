@@ -1,5 +1,7 @@
 #include "render/internal/epipolar_mesh.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -7,8 +9,6 @@
 #include <optional>
 #include <random>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace ibr {
 namespace {
@@ -39,17 +39,24 @@ double Best(const std::vector<float>& cost, const Volume& v, int r, int c) {
   return best.value_or(-1);
 }
 
+// A 5 x 5 grid of 16 hypotheses, each vertex's costs a shallow bowl around
+// hypothesis 5 but the centre's: a steep one around `centre`, and 0.3 at 5.
+Volume CentreApart(int centre) {
+  Volume v(5, 5, 16);
+  for (int r = 0; r < v.rows; ++r) {
+    for (int c = 0; c < v.cols; ++c) v.Bowl(r, c, 5, 0.25f);
+  }
+  v.Bowl(2, 2, centre, 1.0f);
+  v.At(2, 2)[5] = 0.3f;
+  return v;
+}
+
 // A noisy vertex whose lowest cost is far from its neighbours' depth, where it
 // costs a little more: winner-take-all keeps the outlier, the aggregation
 // takes the neighbours' depth (the jump's penalty outweighs the difference)
 // and leaves the neighbours where they were.
 TEST(AggregateSemiGlobal, AnOutlierTakesItsNeighboursDepth) {
-  Volume v(5, 5, 16);
-  for (int r = 0; r < v.rows; ++r) {
-    for (int c = 0; c < v.cols; ++c) v.Bowl(r, c, 5, 0.25f);
-  }
-  v.Bowl(2, 2, 12, 1.0f);
-  v.At(2, 2)[5] = 0.3f;
+  Volume v = CentreApart(12);
   EXPECT_EQ(Best(v.cost, v, 2, 2), 12.0);
   const std::vector<float> total = AggregateSemiGlobal(v.cost, v.rows, v.cols, v.n, 0.5f, 1.0f);
   for (int r = 0; r < v.rows; ++r) {
@@ -95,12 +102,7 @@ TEST(AggregateSemiGlobal, KeepsARegionTheCostsSupportMoreThanItsJumps) {
 // not an outlier) pays p1 for that step, not the jump's p2, and keeps it,
 // though the difference is the outlier's above.
 TEST(AggregateSemiGlobal, KeepsASmallStepThatPaysP1PerHypothesis) {
-  Volume v(5, 5, 16);
-  for (int r = 0; r < v.rows; ++r) {
-    for (int c = 0; c < v.cols; ++c) v.Bowl(r, c, 5, 0.25f);
-  }
-  v.Bowl(2, 2, 6, 1.0f);
-  v.At(2, 2)[5] = 0.3f;
+  Volume v = CentreApart(6);
   const std::vector<float> total = AggregateSemiGlobal(v.cost, v.rows, v.cols, v.n, 0.05f, 1.0f);
   for (int r = 0; r < v.rows; ++r) {
     for (int c = 0; c < v.cols; ++c) {

@@ -1,9 +1,9 @@
 #include "render/epipolar.h"
 
-#include <random>
+#include <gtest/gtest.h>
 
 #include <Eigen/SVD>
-#include <gtest/gtest.h>
+#include <random>
 
 #include "tests/support/test_support.h"
 
@@ -120,10 +120,10 @@ TEST(EpipolarGeometry, HypothesesBehindTheReferenceAreClippedOrRefused) {
 //   2e-9 px * (1 + |x_ref| / f) * (1 + (|C_virtual| + |C_ref|) / baseline),
 // i.e. relative to the pixel scale, and worse as the baseline gets small
 // against the centres' distance from the origin (the relative translation
-// then loses digits to cancellation); the worst case measured is 0.07 of it.
+// then loses digits to cancellation).
 // F is rank 2 (s3 <= 1e-12 s1), every pair with coincident centres (one in a
 // hundred) is reported as such, and nothing is NaN or Inf.
-TEST(EpipolarGeometry, StressRandomPairs) {
+TEST(EpipolarGeometry, RandomNearDegeneratePairsStayWithinTheErrorBound) {
   std::mt19937_64 rng(20261213);
   std::uniform_real_distribution<double> unit(0, 1);
   auto log_uniform = [&](double lo, double hi) {
@@ -133,15 +133,15 @@ TEST(EpipolarGeometry, StressRandomPairs) {
     return Eigen::Vector3d(unit(rng) - 0.5, unit(rng) - 0.5, unit(rng) - 0.5).normalized();
   };
   auto random_rotation = [&](int kind) {
-    double angle = kind == 0 ? log_uniform(1e-12, 1e-3)
+    double angle = kind == 0   ? log_uniform(1e-12, 1e-3)
                    : kind == 1 ? M_PI - log_uniform(1e-12, 1e-3)
                                : unit(rng) * M_PI;
     return Eigen::AngleAxisd(angle, random_direction()).toRotationMatrix();
   };
   auto random_intrinsics = [&] {
     const double f = log_uniform(10, 1e5);
-    return Intrinsics{f, f * log_uniform(0.5, 2), (unit(rng) * 3 - 1) * 640,
-                      (unit(rng) * 3 - 1) * 480, 640, 480};
+    return Intrinsics{
+        f, f * log_uniform(0.5, 2), (unit(rng) * 3 - 1) * 640, (unit(rng) * 3 - 1) * 480, 640, 480};
   };
   int checked = 0, coincident = 0;
   double worst = 0;
@@ -187,12 +187,11 @@ TEST(EpipolarGeometry, StressRandomPairs) {
     const Eigen::Vector3d point = virtual_camera.WorldFromImg(pixel, depth);
     const auto x_ref = reference.ImgFromWorld(point);
     if (!x_ref || !x_ref->allFinite() || x_ref->norm() > 1e12) continue;
-    const double bound =
-        2e-9 * (1 + x_ref->norm() / k_ref.fx) * (1 + scale / baseline);
+    const double bound = 2e-9 * (1 + x_ref->norm() / k_ref.fx) * (1 + scale / baseline);
     const double distance = LineDistance(*f, pixel, *x_ref);
     worst = std::max(worst, distance / bound);
-    ASSERT_LE(distance, bound) << "trial " << trial << " baseline " << baseline << " f "
-                               << k_ref.fx << " depth " << depth;
+    ASSERT_LE(distance, bound) << "trial " << trial << " baseline " << baseline << " f " << k_ref.fx
+                               << " depth " << depth;
     ++checked;
   }
   EXPECT_GT(checked, 50000);

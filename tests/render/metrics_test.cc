@@ -1,10 +1,10 @@
 #include "render/metrics.h"
 
-#include <random>
-
 #include <gtest/gtest.h>
+
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <random>
 
 namespace ibr {
 namespace {
@@ -22,7 +22,7 @@ cv::Mat Noise(int seed) {
   return image;
 }
 
-TEST(Psnr, KnownValues) {
+TEST(Psnr, InfiniteForIdenticalImagesAndFromTheMseOtherwise) {
   const cv::Mat a(10, 10, CV_8UC3, cv::Scalar::all(100));
   EXPECT_TRUE(std::isinf(Psnr(a, a)));
   const cv::Mat b(10, 10, CV_8UC3, cv::Scalar::all(110));  // MSE 100

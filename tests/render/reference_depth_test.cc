@@ -1,14 +1,14 @@
 #include "render/reference_depth.h"
 
-#include <cmath>
-#include <functional>
-#include <optional>
-
+#include <glog/logging.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <glog/logging.h>
+
+#include <cmath>
+#include <functional>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 
 #include "tests/support/test_support.h"
 
@@ -110,18 +110,20 @@ struct Estimated {
   std::vector<ReferenceDepth> maps;
 };
 
-Estimated EstimateAll(const World& world, const std::vector<Camera>& cameras, double background,
-                      const DepthRange& range, const ReferenceDepthOptions& options) {
+// Every view's map of `world` seen by 5 cameras on a line 0.5 apart (depth
+// range 2 to 12, the default options), and the views' true depth.
+Estimated EstimateOnALine(const World& world, double background) {
+  const ReferenceDepthOptions options;
+  const std::vector<Camera> cameras = CamerasOnALine(5, 0.5);
   Estimated out;
   for (const Camera& camera : cameras) {
     cv::Mat depth;
-    out.views.push_back(Render(world, camera, background, range, &depth));
+    out.views.push_back(Render(world, camera, background, {2.0, 12.0}, &depth));
     out.truth.push_back(depth);
   }
   for (int i = 0; i < static_cast<int>(cameras.size()); ++i) {
-    auto map = EstimateReferenceDepth(out.views, i,
-                                      SelectDepthNeighbours(out.views, i, options.neighbours),
-                                      options);
+    auto map = EstimateReferenceDepth(
+        out.views, i, SelectDepthNeighbours(out.views, i, options.neighbours), options);
     CHECK(map.ok()) << map.status();
     out.maps.push_back(*std::move(map));
   }
@@ -145,9 +147,7 @@ std::optional<Surface> SlantedPlane(const Ray& ray) {
 // a plane (the rest within 1%); the spread is unbiased (medians under 0.05%),
 // the sub-plane parabola's error at one pixel of parallax per plane.
 TEST(EstimateReferenceDepth, SlantedPlaneWithin0_5PercentWhereConfident) {
-  const ReferenceDepthOptions options;
-  const Estimated e = EstimateAll(SlantedPlane, CamerasOnALine(5, 0.5), 128, {2.0, 12.0},
-                                  options);
+  const Estimated e = EstimateOnALine(SlantedPlane, 128);
   for (int i : {1, 2, 3}) {
     SCOPED_TRACE(i);
     const cv::Mat confident = e.maps[i].confidence > 0;
@@ -173,23 +173,20 @@ std::optional<Surface> SphereBeforeNothing(const Ray& ray) {
 
 TEST(EstimateReferenceDepth, SphereWithin0_5PercentAndTheBackgroundNeverConfident) {
   const ReferenceDepthOptions options;
-  const Estimated e = EstimateAll(SphereBeforeNothing, CamerasOnALine(5, 0.5), 200, {2.0, 12.0},
-                                  options);
+  const Estimated e = EstimateOnALine(SphereBeforeNothing, 200);
   for (int i : {1, 2, 3}) {
     SCOPED_TRACE(i);
     const cv::Mat confident = e.maps[i].confidence > 0;
     const cv::Mat sphere = e.truth[i] > 0;
     EXPECT_GT(cv::countNonZero(confident & sphere), 0.6 * cv::countNonZero(sphere));
     // A sphere curves under the fronto-parallel window, most near its limb:
-    // less is within 0.5% than on the plane (measured 0.60-0.68 within 0.5%,
-    // 0.80-0.81 within 1%).
+    // less is within 0.5% than on the plane.
     EXPECT_GT(ShareWithin(e.maps[i].depth, e.truth[i], confident & sphere, 0.005), 0.55);
     EXPECT_GT(ShareWithin(e.maps[i].depth, e.truth[i], confident & sphere, 0.01), 0.75);
     // The background beyond the matching window's reach of the sphere: no
     // confident depth at all, though it matches at every depth.
     cv::Mat near_sphere;
-    cv::dilate(sphere, near_sphere,
-               cv::Mat::ones(options.window + 2, options.window + 2, CV_8UC1));
+    cv::dilate(sphere, near_sphere, cv::Mat::ones(options.window + 2, options.window + 2, CV_8UC1));
     EXPECT_EQ(cv::countNonZero(confident & ~near_sphere), 0);
   }
 }
@@ -239,13 +236,12 @@ TEST(SelectDepthNeighbours, PrefersATwelveDegreeAngleAndSkipsTheSameCentre) {
   EXPECT_THAT(best, ::testing::Not(::testing::Contains(7)));
 }
 
-TEST(ReferenceDepthOptions, EveryRuleIsNamed) {
+TEST(ReferenceDepthOptionsValidate, RefusesEveryBrokenRuleNamingTheField) {
   const auto refused = [](auto change, const char* field) {
     ReferenceDepthOptions options;
     change(options);
-    EXPECT_THAT(options.Validate(),
-                StatusIs(absl::StatusCode::kInvalidArgument,
-                         std::string("ReferenceDepthOptions.") + field + ":"));
+    EXPECT_THAT(options.Validate(), StatusIs(absl::StatusCode::kInvalidArgument,
+                                             std::string("ReferenceDepthOptions.") + field + ":"));
   };
   EXPECT_TRUE(ReferenceDepthOptions().Validate().ok());
   refused([](auto& o) { o.neighbours = 0; }, "neighbours");
@@ -265,6 +261,9 @@ TEST(ReferenceDepthOptions, EveryRuleIsNamed) {
   refused([](auto& o) { o.coarse_levels = 5; }, "coarse_levels");
   refused([](auto& o) { o.refine_steps = 0; }, "refine_steps");
   refused([](auto& o) { o.refine_steps = 9; }, "refine_steps");
+}
+
+TEST(EstimateReferenceDepth, RefusesAReferenceWithoutNeighbours) {
   std::vector<DepthView> one = {{CamerasOnALine(1, 1)[0], cv::Mat(120, 160, CV_32FC1), {1, 2}}};
   EXPECT_THAT(EstimateReferenceDepth(one, 0, {}, ReferenceDepthOptions()).status(),
               StatusIs(absl::StatusCode::kInvalidArgument, "no neighbour"));

@@ -1,6 +1,7 @@
 #include "render/scene_depth.h"
 
 #include <gtest/gtest.h>
+
 #include <opencv2/core.hpp>
 
 #include "common/fs.h"
@@ -80,8 +81,8 @@ TEST_F(SceneDepthTest, RecomputesOnlyMissingCorruptAndStaleMaps) {
   SceneManifest manifest = Manifest();
   const int n = static_cast<int>(manifest.images.size());
   fs::remove(scene_dir() / "depth" / DepthMapName(manifest.images[0].id));
-  ASSERT_TRUE(WriteFileAtomic(scene_dir() / "depth" / DepthMapName(manifest.images[1].id), "x")
-                  .ok());
+  ASSERT_TRUE(
+      WriteFileAtomic(scene_dir() / "depth" / DepthMapName(manifest.images[1].id), "x").ok());
   auto repaired = ComputeSceneDepth(scene_dir(), {});
   ASSERT_TRUE(repaired.ok()) << repaired.status();
   EXPECT_EQ(repaired->computed, 2);
