@@ -4,14 +4,27 @@
 # (target_renderer), which read scenes through scene/io. No proto, no gRPC, no
 # file format of its own.
 add_library(ibr_render
+  blend.cc blend.h
+  internal/blend_avx2.h
   depth_warp.cc depth_warp.h
   epipolar.cc epipolar.h
+  exposure_gains.cc internal/exposure_gains.h
+  internal/cpu_dispatch.h
   internal/epipolar_mesh.h epipolar_mesh.cc
+  internal/mesh_raster.h
+  internal/reference_choice.h
+  internal/row_projection.h
   internal/sampling.h
   metrics.cc metrics.h
+  plane_sweep.cc internal/plane_sweep.h
+  rasterise_in_turn.cc
   reference_depth.cc reference_depth.h
+  reference_view.cc reference_view.h
+  render_options.cc render_options.h
   renderer.cc renderer.h
   scene_depth.cc scene_depth.h
+  sweep_volume.cc internal/sweep_volume.h
+  zncc_cost.cc internal/zncc_cost.h
   target_renderer.cc target_renderer.h
 )
 add_library(ibr::render ALIAS ibr_render)
