@@ -1,9 +1,9 @@
 #ifndef IBR_RENDER_INTERNAL_REFERENCE_CHOICE_H_
 #define IBR_RENDER_INTERNAL_REFERENCE_CHOICE_H_
 
-// What the methods take from the references and the options beyond the
-// options' fields, internal to render/: shared by the method choice
-// (render/renderer.cc), the blend and the plane sweep.
+// Which reference and which plane the methods start from, and how the depth
+// method splits its references, internal to render/: shared by the method
+// choice (render/renderer.cc), the blend and the plane sweep.
 
 #include <algorithm>
 #include <cmath>
