@@ -254,7 +254,8 @@ std::string Summary(const std::vector<Row>& rows, const std::vector<std::string>
   if (o.quick) {
     md +=
         "**--quick**: tiny images, few configurations and one timed run each: this shows "
-        "that the bench runs, not how fast the methods are. The speed figures the README "
+        "that the bench runs, not how fast the methods are. The speed figures in "
+        "docs/benchmarks.md "
         "quotes come from the full run (`ibr bench render --out DIR`).\n\n";
   }
   for (const std::string& scene : scenes) {

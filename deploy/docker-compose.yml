@@ -19,7 +19,7 @@
 # advertise their service names, so only containers on this project's network can fetch
 # from them.
 #
-# Everything runs over mutual TLS (README, "Trust model"): the `scene` service also
+# Everything runs over mutual TLS (docs/security.md, "Trust model"): the `scene` service also
 # creates the swarm's CA and one identity per service (/tls/NAME: ca.crt, node.crt,
 # node.key) in the named volume `tls`, once; each service mounts it read-only and runs
 # with --tls /tls/NAME. From the host, use /tls/viewer's files with grpcurl -cacert

@@ -15,7 +15,7 @@
 #   docker volume rm ibr_scenes ibr_tls ibr_out     # once no ibr_ container is left
 #
 # `docker stack deploy` builds nothing: the images must be on every node that runs their
-# tasks (README, "Docker Swarm": a second host). `--resolve-image never` keeps it from
+# tasks (docs/deploy.md: a second host). `--resolve-image never` keeps it from
 # asking a registry for images that only exist here.
 #
 # Order. A stack has no depends_on: every task starts at once. The one-shot `scene` job
@@ -38,7 +38,7 @@
 # Trust, as in compose: mutual TLS everywhere. The two trackers share the identity
 # `tracker` (its certificate names the DNS name clients dial). Peers advertise their
 # overlay IP address: a fetcher checks that the holder's certificate carries the peer id
-# the tracker listed, not the address (README, "Trust model").
+# the tracker listed, not the address (docs/security.md, "Trust model").
 
 version: "3.9"
 

@@ -403,7 +403,7 @@ absl::Status RunSwarmIssue(const SwarmIssueFlags& flags) {
 void AddSwarmCommand(CLI::App& app) {
   CLI::App* swarm = app.add_subcommand(
       "swarm",
-      "A swarm's identities (README, \"Trust model\"): a CA, and a key and certificate per\n"
+      "A swarm's identities (docs/security.md): a CA, and a key and certificate per\n"
       "tracker, origin, peer and viewer, for --tls.");
   swarm->require_subcommand(1);
   auto out = std::make_shared<std::string>();

@@ -368,7 +368,7 @@ void AddViewOptions(CLI::App* cmd, ViewFlags* flags) {
   std::vector<std::string> policies = ReplacementPolicyNames();
   std::erase(policies, "min");
   cmd->add_option("--policy", flags->policy,
-                  "Buffer replacement policy (README, \"The buffer manager\")")
+                  "Buffer replacement policy (docs/p2p.md, \"The buffer manager\")")
       ->check(CLI::IsMember(policies))
       ->capture_default_str();
   cmd->add_option("--fps", flags->fps,
