@@ -5,10 +5,10 @@
 #include <memory>
 #include <vector>
 
-#include "scene/ranking.h"
 #include "buffer/replacement_policy.h"
 #include "buffer/two_level_buffer.h"
 #include "common/ids.h"
+#include "scene/ranking.h"
 
 namespace ibr {
 
@@ -44,11 +44,11 @@ struct BufferStats {
 // What a viewpoint's texture set was worth, measured before requesting
 // (thesis §3.4.2: after the request the ideal images would always be there).
 struct ViewQuality {
-  bool any = false;         // false while the texture set is empty
+  bool any = false;  // false while the texture set is empty
   // Average order statistic of the texture set, an empty slot counting as the
   // worst rank (the number of images), so every slot while `any` is false.
   double mean_rank = 0;
-  bool ideal = false;       // the texture set is the ideal set (up to ties), no slot empty
+  bool ideal = false;  // the texture set is the ideal set (up to ties), no slot empty
 };
 
 // The buffer management of thesis ch. 4: on each viewpoint it ranks, reorganizes

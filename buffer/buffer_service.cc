@@ -34,8 +34,8 @@ class BufferService::SourceAdapter : public ImageSource {
   std::vector<RefIndex> in_flight_;
 };
 
-absl::StatusOr<std::unique_ptr<BufferService>> BufferService::Create(
-    BufferServiceOptions options, Fetcher* fetcher) {
+absl::StatusOr<std::unique_ptr<BufferService>> BufferService::Create(BufferServiceOptions options,
+                                                                     Fetcher* fetcher) {
   if (options.references.empty()) {
     return absl::InvalidArgumentError("buffer service: no reference images");
   }
@@ -61,8 +61,7 @@ BufferService::BufferService(BufferServiceOptions options, Fetcher* fetcher,
       inbox_(std::make_shared<Inbox>()),
       source_(std::make_unique<SourceAdapter>(fetcher, inbox_)),
       manager_(std::make_unique<BufferManager>(static_cast<int>(options_.references.size()),
-                                               options_.buffer, std::move(policy),
-                                               source_.get())),
+                                               options_.buffer, std::move(policy), source_.get())),
       texture_(std::make_shared<TextureSet>()),
       thread_(&BufferService::Run, this) {}
 

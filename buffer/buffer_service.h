@@ -43,11 +43,11 @@ class Fetcher {
 
 // What the render thread reads: an immutable snapshot of the texture buffer.
 struct TextureSet {
-  int64_t version = 0;                // grows with every change
-  std::vector<RefIndex> images;       // by texture slot
+  int64_t version = 0;                 // grows with every change
+  std::vector<RefIndex> images;        // by texture slot
   std::vector<ImagePayload> payloads;  // the images' payloads, same order
-  double mean_rank = 0;               // under the latest ranking; empty slots count worst
-  bool ideal = false;                 // the ideal set, up to ties
+  double mean_rank = 0;                // under the latest ranking; empty slots count worst
+  bool ideal = false;                  // the ideal set, up to ties
 };
 
 struct BufferServiceOptions {

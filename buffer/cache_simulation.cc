@@ -80,7 +80,7 @@ std::vector<ReferencePose> SimulationReferences(const SimulationScene& scene) {
 
 WeightFunction SimulationWeight(Movement movement) {
   return movement == Movement::kRotate || movement == Movement::kRandom ? AngularWeight
-                                                                         : InverseDistanceWeight;
+                                                                        : InverseDistanceWeight;
 }
 
 std::vector<Viewpoint> SimulationPath(const SimulationCase& params, const SimulationScene& scene) {

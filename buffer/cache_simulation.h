@@ -29,22 +29,22 @@ const char* MovementName(Movement movement);
 const std::vector<Movement>& AllMovements();
 
 struct SimulationScene {
-  int cameras = 51;       // on the line x = 0, spacing, 2 * spacing, ...
-  double spacing = 1.0;   // between neighbouring cameras, scene units
+  int cameras = 51;      // on the line x = 0, spacing, 2 * spacing, ...
+  double spacing = 1.0;  // between neighbouring cameras, scene units
   double focus_depth = 5.0;
 };
 
 struct SimulationCase {
-  std::string experiment;       // a label for the report
+  std::string experiment;  // a label for the report
   Movement movement = Movement::kWalk;
   std::string policy = "pq";
   int steps = 300;
-  double step_ratio = 0.5;      // viewer step / camera spacing
-  int buffer_multiple = 2;      // whole buffer = multiple x texture slots
-  double failure_rate = 0.0;    // probability that a request fails
+  double step_ratio = 0.5;    // viewer step / camera spacing
+  int buffer_multiple = 2;    // whole buffer = multiple x texture slots
+  double failure_rate = 0.0;  // probability that a request fails
   uint64_t seed = 1;
-  int texture_slots = 2;        // images per rendering
-  PolicyInputs tuning;           // lookahead tuning (its future and ranker are ignored)
+  int texture_slots = 2;  // images per rendering
+  PolicyInputs tuning;    // lookahead tuning (its future and ranker are ignored)
 };
 
 struct SimulationResult {
@@ -53,7 +53,7 @@ struct SimulationResult {
   int64_t requests = 0;
   double rank_mean = 0;  // average order statistic of the images used, before the request
   double rank_max = 0;
-  double rank_var = 0;   // population variance over the measured steps
+  double rank_var = 0;     // population variance over the measured steps
   double ideal_share = 0;  // share of steps whose texture set was ideal before the request
   int measured_steps = 0;  // steps with something to render (all but the first)
 };

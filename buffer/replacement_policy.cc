@@ -4,8 +4,8 @@
 #include <limits>
 #include <map>
 
-#include <Eigen/Geometry>
 #include <glog/logging.h>
+#include <Eigen/Geometry>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
@@ -34,8 +34,7 @@ class FifoPolicy : public ReplacementPolicy {
   explicit FifoPolicy(int num_images) : inserted_(num_images, 0) {}
   std::string name() const override { return "fifo"; }
   void OnInsert(RefIndex image, int, int64_t) override { inserted_[image.value()] = ++clock_; }
-  RefIndex ChooseVictim(const std::vector<EvictionCandidate>& c, const Ranking&,
-                        int64_t) override {
+  RefIndex ChooseVictim(const std::vector<EvictionCandidate>& c, const Ranking&, int64_t) override {
     return ArgMin(c, [&](RefIndex image) { return inserted_[image.value()]; });
   }
 
@@ -51,8 +50,7 @@ class LruPolicy : public ReplacementPolicy {
   std::string name() const override { return "lru"; }
   void OnInsert(RefIndex image, int, int64_t) override { used_[image.value()] = ++clock_; }
   void OnUse(RefIndex image, int64_t) override { used_[image.value()] = ++clock_; }
-  RefIndex ChooseVictim(const std::vector<EvictionCandidate>& c, const Ranking&,
-                        int64_t) override {
+  RefIndex ChooseVictim(const std::vector<EvictionCandidate>& c, const Ranking&, int64_t) override {
     return ArgMin(c, [&](RefIndex image) { return used_[image.value()]; });
   }
 
@@ -188,12 +186,11 @@ class LookaheadPolicy : public ReplacementPolicy {
     probed_step_ = -1;  // probes are computed when first needed at this step
   }
 
-  RefIndex ChooseVictim(const std::vector<EvictionCandidate>& candidates,
-                        const Ranking& ranking, int64_t step) override {
+  RefIndex ChooseVictim(const std::vector<EvictionCandidate>& candidates, const Ranking& ranking,
+                        int64_t step) override {
     if (probed_step_ != step) Probe(step);
     return ArgMin(candidates, [&](RefIndex image) {
-      return std::make_tuple(-reach_[image.value()], memory_[image.value()],
-                             ranking.weight(image));
+      return std::make_tuple(-reach_[image.value()], memory_[image.value()], ranking.weight(image));
     });
   }
 
@@ -237,7 +234,7 @@ class LookaheadPolicy : public ReplacementPolicy {
   std::vector<int> reach_;
   Viewpoint view_;
   bool has_view_ = false;
-  double step_length_ = 0;  // mean motion per step, standing still included
+  double step_length_ = 0;   // mean motion per step, standing still included
   double typical_step_ = 0;  // mean length of the steps that moved
   double turn_ = 0;          // mean turn per step, radians
   int64_t last_jump_ = -1;
@@ -247,8 +244,7 @@ class LookaheadPolicy : public ReplacementPolicy {
 }  // namespace
 
 const std::vector<std::string>& ReplacementPolicyNames() {
-  static const std::vector<std::string> kNames = {"fifo", "lru", "clock", "pq", "lookahead",
-                                                  "min"};
+  static const std::vector<std::string> kNames = {"fifo", "lru", "clock", "pq", "lookahead", "min"};
   return kNames;
 }
 
@@ -268,10 +264,9 @@ absl::StatusOr<std::unique_ptr<ReplacementPolicy>> MakeReplacementPolicy(
     }
     return std::make_unique<MinPolicy>(num_images, *inputs.future);
   }
-  return absl::InvalidArgumentError(absl::StrCat("unknown replacement policy '", name,
-                                                 "' (known: ",
-                                                 absl::StrJoin(ReplacementPolicyNames(), ", "),
-                                                 ")"));
+  return absl::InvalidArgumentError(
+      absl::StrCat("unknown replacement policy '", name,
+                   "' (known: ", absl::StrJoin(ReplacementPolicyNames(), ", "), ")"));
 }
 
 }  // namespace ibr

@@ -56,10 +56,10 @@ struct PolicyInputs {
   Ranker ranker;                          // lookahead only
   int texture_slots = 2;                  // size of an ideal set
   // Lookahead tuning (see LookaheadPolicy in replacement_policy.cc).
-  int lookahead_steps = 4;        // probes reach this many steps of motion away
-  double recency_decay = 0.5;     // per step, of an image's count of ideal steps
-  double memory_decay = 0.998;    // the same, within jump_memory_steps of a jump
-  double jump_factor = 5.0;       // a step this many typical steps long is a jump
+  int lookahead_steps = 4;      // probes reach this many steps of motion away
+  double recency_decay = 0.5;   // per step, of an image's count of ideal steps
+  double memory_decay = 0.998;  // the same, within jump_memory_steps of a jump
+  double jump_factor = 5.0;     // a step this many typical steps long is a jump
   int64_t jump_memory_steps = 500;
 };
 

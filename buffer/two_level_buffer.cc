@@ -94,9 +94,8 @@ std::vector<RefIndex> TwoLevelBuffer::CommunicationImages(ImageState state) cons
 }
 
 absl::Status TwoLevelBuffer::Forbidden(const char* action, RefIndex image, const char* why) const {
-  return absl::FailedPreconditionError(absl::StrFormat("%s image %d: %s (it is %s)", action,
-                                                       image.value(), why,
-                                                       ImageStateName(meta(image).state)));
+  return absl::FailedPreconditionError(absl::StrFormat(
+      "%s image %d: %s (it is %s)", action, image.value(), why, ImageStateName(meta(image).state)));
 }
 
 void TwoLevelBuffer::SwapPositions(int a, int b) {

@@ -103,9 +103,9 @@ class TwoLevelBuffer {
   void Release(RefIndex image);
 
   int texture_slots_;
-  std::vector<Slot> slots_;             // the buffer slots array
-  std::vector<int> slot_of_position_;   // the slot pointer array: first texture_slots_ are texture
-  std::vector<Meta> meta_;              // the metadata array, indexed by image
+  std::vector<Slot> slots_;            // the buffer slots array
+  std::vector<int> slot_of_position_;  // the slot pointer array: first texture_slots_ are texture
+  std::vector<Meta> meta_;             // the metadata array, indexed by image
 };
 
 }  // namespace ibr

@@ -147,8 +147,7 @@ absl::StatusOr<StagingDir> StagingDir::Create(const fs::path& final_path) {
 }
 
 StagingDir::StagingDir(StagingDir&& other) noexcept
-    : final_path_(std::move(other.final_path_)),
-      staging_path_(std::move(other.staging_path_)) {
+    : final_path_(std::move(other.final_path_)), staging_path_(std::move(other.staging_path_)) {
   other.staging_path_.clear();
 }
 

@@ -287,9 +287,8 @@ absl::StatusOr<CertificateIdentity> IdentityFromPem(absl::string_view pem) {
   return identity;
 }
 
-absl::Status IssueSwarmIdentities(
-    const std::filesystem::path& dir,
-    const std::vector<std::pair<std::string, SwarmRole>>& members) {
+absl::Status IssueSwarmIdentities(const std::filesystem::path& dir,
+                                  const std::vector<std::pair<std::string, SwarmRole>>& members) {
   if (!std::filesystem::exists(dir / "ca" / kCaKeyFile)) {
     IBR_RETURN_IF_ERROR(CreateSwarmCa(dir / "ca"));
   }

@@ -60,9 +60,8 @@ absl::Status IssueIdentity(const IssueOptions& options);
 // A whole swarm's identities for a test, a demo or a bench on one machine:
 // the CA in DIR/ca (created unless it is there: kept between runs) and each
 // member's key and certificate in DIR/NAME, as IssueIdentity writes them.
-absl::Status IssueSwarmIdentities(
-    const std::filesystem::path& dir,
-    const std::vector<std::pair<std::string, SwarmRole>>& members);
+absl::Status IssueSwarmIdentities(const std::filesystem::path& dir,
+                                  const std::vector<std::pair<std::string, SwarmRole>>& members);
 
 // Name and role as a certificate's subject carries them (CN, OU).
 struct CertificateIdentity {

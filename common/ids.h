@@ -46,9 +46,7 @@ using RefIndex = Id<struct RefIndexTag>;
 
 template <typename Tag>
 struct std::hash<ibr::Id<Tag>> {
-  size_t operator()(ibr::Id<Tag> id) const noexcept {
-    return std::hash<uint32_t>()(id.value());
-  }
+  size_t operator()(ibr::Id<Tag> id) const noexcept { return std::hash<uint32_t>()(id.value()); }
 };
 
 #endif  // IBR_COMMON_IDS_H_

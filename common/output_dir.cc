@@ -22,8 +22,7 @@ absl::StatusOr<OutputDir> OutputDir::Create(const fs::path& final_path, std::str
   if (fs::is_directory(status) && !force && !fs::is_empty(final_path, ec) &&
       !fs::exists(final_path / kOutputMarkerName, ec)) {
     return absl::FailedPreconditionError(absl::StrCat(
-        final_path.string(),
-        ": exists and is not an ibr output directory (no ", kOutputMarkerName,
+        final_path.string(), ": exists and is not an ibr output directory (no ", kOutputMarkerName,
         "); choose another --out, or pass --force to replace it whole"));
   }
   IBR_ASSIGN_OR_RETURN(StagingDir staging, StagingDir::Create(final_path));

@@ -21,8 +21,7 @@ namespace ibr {
 
 namespace fs = std::filesystem;
 
-ChildProcess::ChildProcess(const std::vector<std::string>& argv, const fs::path& log)
-    : log_(log) {
+ChildProcess::ChildProcess(const std::vector<std::string>& argv, const fs::path& log) : log_(log) {
   // Everything the child needs is built before fork: the test process has
   // gRPC threads, and only async-signal-safe calls are safe after fork.
   std::vector<char*> args;
@@ -93,9 +92,8 @@ std::string WaitForFile(const fs::path& path, double timeout_s) {
   return "";
 }
 
-absl::StatusOr<ServerProcess> StartServerProcess(std::vector<std::string> argv,
-                                                 const fs::path& dir, const std::string& name,
-                                                 double timeout_s) {
+absl::StatusOr<ServerProcess> StartServerProcess(std::vector<std::string> argv, const fs::path& dir,
+                                                 const std::string& name, double timeout_s) {
   const fs::path port_file = dir / (name + ".port");
   std::error_code error;
   fs::remove(port_file, error);

@@ -4,16 +4,16 @@
 #include <string_view>
 
 #include "absl/status/status.h"
-#include "absl/strings/string_view.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 
 // Our Abseil (20220623) has no status macros; these are the two we use.
 
 // Returns from the enclosing function if `expr` (an absl::Status) is not OK.
-#define IBR_RETURN_IF_ERROR(expr)                  \
-  do {                                             \
-    ::absl::Status ibr_status_ = (expr);           \
-    if (!ibr_status_.ok()) return ibr_status_;     \
+#define IBR_RETURN_IF_ERROR(expr)              \
+  do {                                         \
+    ::absl::Status ibr_status_ = (expr);       \
+    if (!ibr_status_.ok()) return ibr_status_; \
   } while (false)
 
 #define IBR_STATUS_CONCAT_INNER_(a, b) a##b
@@ -24,8 +24,8 @@
 #define IBR_ASSIGN_OR_RETURN(lhs, expr) \
   IBR_ASSIGN_OR_RETURN_IMPL_(IBR_STATUS_CONCAT_(ibr_statusor_, __LINE__), lhs, expr)
 
-#define IBR_ASSIGN_OR_RETURN_IMPL_(statusor, lhs, expr) \
-  auto statusor = (expr);                               \
+#define IBR_ASSIGN_OR_RETURN_IMPL_(statusor, lhs, expr)    \
+  auto statusor = (expr);                                  \
   if (!statusor.ok()) return std::move(statusor).status(); \
   lhs = std::move(statusor).value()
 

@@ -38,8 +38,8 @@ class Announcer {
   // Publishes the scene if the tracker lacks it and announces once; an
   // unreachable tracker (within connect_timeout) is an UNAVAILABLE error that
   // names its address. With several trackers, every call fails over
-  // (TrackerSet): a lease is renewed at whichever answers. A peer that may not publish (under TLS only an origin
-  // may) waits up to connect_timeout for the origin to, then fails
+  // (TrackerSet): a lease is renewed at whichever answers. A peer that may not publish (under TLS
+  // only an origin may) waits up to connect_timeout for the origin to, then fails
   // FAILED_PRECONDITION.
   static absl::StatusOr<std::unique_ptr<Announcer>> Start(AnnouncerOptions options);
   ~Announcer();  // Stop()
@@ -54,7 +54,7 @@ class Announcer {
 
   const AnnouncerOptions options_;
   const std::string scene_id_;
-  std::unique_ptr<TrackerSet> trackers_;  // set by Start
+  std::unique_ptr<TrackerSet> trackers_;        // set by Start
   absl::Duration interval_ = absl::Seconds(3);  // Run thread only after Start
 
   std::mutex mutex_;

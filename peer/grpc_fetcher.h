@@ -18,8 +18,8 @@
 #include "buffer/buffer_service.h"
 #include "ibr/v1/peer.grpc.pb.h"
 #include "ibr/v1/tracker.grpc.pb.h"
-#include "peer/tracker_set.h"
 #include "peer/internal/source_choice.h"
+#include "peer/tracker_set.h"
 #include "scene/scene.h"
 
 namespace ibr {

@@ -19,16 +19,17 @@ absl::StatusOr<std::unique_ptr<ImageStore>> ImageStore::Open(const std::filesyst
   for (ImageId id : scene.present) {
     const ReferenceImage& image = *scene.manifest.FindImage(id);
     IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(scene.ImagePath(image)));
-    IBR_RETURN_IF_ERROR(Annotate(
-        store->Add(id, std::make_shared<const std::string>(std::move(bytes))),
-        scene.ImagePath(image).string()));
+    IBR_RETURN_IF_ERROR(
+        Annotate(store->Add(id, std::make_shared<const std::string>(std::move(bytes))),
+                 scene.ImagePath(image).string()));
   }
   for (const std::string& warning : scene.warnings) LOG(WARNING) << warning;
   for (ImageId id : scene.depth_present) {
     const ReferenceImage& image = *scene.manifest.FindImage(id);
     absl::StatusOr<std::string> bytes = ReadFile(scene.DepthPath(image));
     absl::Status added = bytes.status();
-    if (bytes.ok()) added = store->AddDepth(id, std::make_shared<const std::string>(*std::move(bytes)));
+    if (bytes.ok())
+      added = store->AddDepth(id, std::make_shared<const std::string>(*std::move(bytes)));
     LOG_IF(WARNING, !added.ok()) << scene.DepthPath(image).string() << ": " << added.message()
                                  << "; image " << id << " is served without its depth map";
   }

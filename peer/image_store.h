@@ -48,7 +48,7 @@ class ImageStore {
   // Adds an image's depth map, checked the same way (CheckDepthMapBytes;
   // NOT_FOUND also when the manifest lists no depth map for it).
   absl::Status AddDepth(ImageId id, std::shared_ptr<const std::string> bytes);
-  void Remove(ImageId id);  // the image and its depth map
+  void Remove(ImageId id);                 // the image and its depth map
   std::vector<ImageId> Held() const;       // ascending
   std::vector<ImageId> HeldDepth() const;  // images whose depth map is held, ascending
 

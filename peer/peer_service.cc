@@ -10,8 +10,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/address.h"
-#include "proto/rpc.h"
 #include "common/status.h"
+#include "proto/rpc.h"
 
 namespace ibr {
 namespace {
@@ -21,8 +21,7 @@ void SleepMs(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)
 }  // namespace
 
 PeerService::PeerService(ImageStore* store, PeerServiceOptions options)
-    : store_(*store), options_(std::move(options)), rng_(options_.faults.seed) {
-}
+    : store_(*store), options_(std::move(options)), rng_(options_.faults.seed) {}
 
 double PeerService::Uniform() {
   std::lock_guard lock(rng_mutex_);
@@ -179,8 +178,7 @@ grpc::ServerWriteReactor<grpc::ByteBuffer>* PeerService::Fetch(grpc::CallbackSer
   };
   v1::FetchRequest request;
   grpc::ByteBuffer copy(*raw);
-  if (!grpc::GenericDeserialize<grpc::ProtoBufferReader, v1::FetchRequest>(&copy, &request)
-           .ok()) {
+  if (!grpc::GenericDeserialize<grpc::ProtoBufferReader, v1::FetchRequest>(&copy, &request).ok()) {
     return refuse(grpc::StatusCode::INVALID_ARGUMENT,
                   "Fetch: the request is not an ibr.v1.FetchRequest");
   }
@@ -192,9 +190,9 @@ grpc::ServerWriteReactor<grpc::ByteBuffer>* PeerService::Fetch(grpc::CallbackSer
   }
   const bool depth = request.asset() == v1::ASSET_DEPTH;
   if (!depth && request.asset() != v1::ASSET_IMAGE) {
-    return refuse(grpc::StatusCode::INVALID_ARGUMENT,
-                  absl::StrCat("Fetch: asset ", request.asset(),
-                               " is neither ASSET_IMAGE nor ASSET_DEPTH"));
+    return refuse(
+        grpc::StatusCode::INVALID_ARGUMENT,
+        absl::StrCat("Fetch: asset ", request.asset(), " is neither ASSET_IMAGE nor ASSET_DEPTH"));
   }
   FetchReactor::Plan plan;
   plan.id = id;
@@ -273,8 +271,8 @@ grpc::Status PeerService::Replicate(grpc::ServerContext* context,
   if (SecureCall(*context)) {
     const std::optional<CallerIdentity> caller = CallerOf(*context);
     if (!caller.has_value()) {
-      return answer({grpc::StatusCode::UNAUTHENTICATED,
-                     "Replicate needs a client certificate of the swarm"});
+      return answer(
+          {grpc::StatusCode::UNAUTHENTICATED, "Replicate needs a client certificate of the swarm"});
     }
     if (caller->role != "tracker" && caller->role != "origin" && caller->role != "peer") {
       return answer({grpc::StatusCode::PERMISSION_DENIED,

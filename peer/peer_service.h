@@ -17,11 +17,11 @@ namespace ibr {
 
 // Faults a peer injects on purpose, for the fault tests (`ibr peer --fault-*`).
 struct FaultOptions {
-  double drop = 0;      // share of Fetch streams ended with UNAVAILABLE mid-transfer
-  double corrupt = 0;   // share of images (fixed per image id) served with a flipped byte
-  double stall = 0;     // share of Fetch streams that stop sending without closing
-  int latency_ms = 0;   // added before the first chunk of every Fetch and to Ping
-  uint64_t seed = 1;    // of the choices above
+  double drop = 0;     // share of Fetch streams ended with UNAVAILABLE mid-transfer
+  double corrupt = 0;  // share of images (fixed per image id) served with a flipped byte
+  double stall = 0;    // share of Fetch streams that stop sending without closing
+  int latency_ms = 0;  // added before the first chunk of every Fetch and to Ping
+  uint64_t seed = 1;   // of the choices above
   bool any() const { return drop > 0 || corrupt > 0 || stall > 0 || latency_ms > 0; }
 };
 

@@ -57,10 +57,10 @@ class EpipolarGeometry {
   // parametrized by inverse depth s = 1/d in [1/far, 1/near], clipped to the
   // part in front of the reference. nullopt when no part of it is in front.
   struct Segment {
-    Eigen::Vector3d a;      // homogeneous point at s = 0 (infinite depth)
-    Eigen::Vector3d b;      // its derivative in s
-    double s_min = 0;       // 1/far, or larger after clipping
-    double s_max = 0;       // 1/near, or smaller after clipping
+    Eigen::Vector3d a;  // homogeneous point at s = 0 (infinite depth)
+    Eigen::Vector3d b;  // its derivative in s
+    double s_min = 0;   // 1/far, or larger after clipping
+    double s_max = 0;   // 1/near, or smaller after clipping
     // The homogeneous reference point at inverse depth s.
     Eigen::Vector3d At(double s) const { return a + s * b; }
   };
@@ -69,8 +69,7 @@ class EpipolarGeometry {
 
   // The reference pixel of the point at depth `depth` along the virtual pixel's
   // ray; nullopt when that point is not in front of the reference.
-  std::optional<Eigen::Vector2d> Transfer(const Eigen::Vector2d& virtual_pixel,
-                                          double depth) const;
+  std::optional<Eigen::Vector2d> Transfer(const Eigen::Vector2d& virtual_pixel, double depth) const;
 
  private:
   Camera virtual_camera_;

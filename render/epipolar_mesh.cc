@@ -73,8 +73,8 @@ class Searcher {
     parallax_ = std::max(target.intrinsics().fx, target.intrinsics().fy) * baseline;
     std::vector<Camera> cameras;
     for (const ReferenceView& ref : refs) cameras.push_back(ref.camera);
-    anchor_ = static_cast<int>(
-        SelectReferences(target, cameras, 1, std::sqrt(near_ * far_)).front());
+    anchor_ =
+        static_cast<int>(SelectReferences(target, cameras, 1, std::sqrt(near_ * far_)).front());
     // The anchor's local grey std, over at least 3x3 (a single tap has none).
     const int window = 2 * std::max(options.patch_radius, 1) + 1;
     const cv::Mat& grey = grey_[anchor_];
@@ -87,8 +87,14 @@ class Searcher {
   // Per-thread scratch.
   struct Scratch {
     explicit Scratch(const Searcher& s)
-        : segments(s.k_), valid(s.k_), seen(s.k_), h(s.k_), step(s.k_),
-          values(static_cast<size_t>(s.k_) * s.patch_), norm(s.k_), census(s.k_) {}
+        : segments(s.k_),
+          valid(s.k_),
+          seen(s.k_),
+          h(s.k_),
+          step(s.k_),
+          values(static_cast<size_t>(s.k_) * s.patch_),
+          norm(s.k_),
+          census(s.k_) {}
     std::vector<EpipolarGeometry::Segment> segments;
     std::vector<char> valid, seen;
     std::vector<Eigen::Vector3d> h, step;
@@ -342,9 +348,9 @@ cv::Mat RasterizeMesh(const cv::Mat& inverse_depth, const std::vector<double>& x
 #pragma omp parallel for
   for (int r = 0; r < height; ++r) {
     const double y = r + 0.5;
-    const int gy = std::clamp(
-        static_cast<int>(std::upper_bound(ys.begin(), ys.end(), y) - ys.begin()) - 1, 0,
-        static_cast<int>(ys.size()) - 2);
+    const int gy =
+        std::clamp(static_cast<int>(std::upper_bound(ys.begin(), ys.end(), y) - ys.begin()) - 1, 0,
+                   static_cast<int>(ys.size()) - 2);
     const double v = std::clamp((y - ys[gy]) / (ys[gy + 1] - ys[gy]), 0.0, 1.0);
     const double* top = inverse_depth.ptr<double>(gy);
     const double* bottom = inverse_depth.ptr<double>(gy + 1);

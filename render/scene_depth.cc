@@ -56,8 +56,7 @@ DepthMap ShippedDepthMap(const ReferenceDepth& map, const DepthRange& range) {
 }
 
 std::string SceneDepthInputs(const SceneManifest& manifest, int index,
-                             const std::vector<int>& neighbours,
-                             const ReferenceDepthOptions& o) {
+                             const std::vector<int>& neighbours, const ReferenceDepthOptions& o) {
   std::string text = absl::StrFormat(
       "ibr reference depth v%d\nneighbours %d best_of %d planes %d-%d step %.17g window %d "
       "texture %.17g zncc %.17g p1 %.17g p2 %.17g consistency %.17g %.17g %d coarse %d "

@@ -30,12 +30,12 @@ struct SceneDepthOptions {
 };
 
 struct SceneDepthReport {
-  int computed = 0;                // maps written
-  int kept = 0;                    // up to date, left alone
-  std::vector<ImageId> no_depth;   // no neighbour with parallax: no map
-  double seconds_per_map = 0;      // of the computed ones, wall time
-  double confident = 0;            // share of the computed maps' pixels with confidence > 0
-  uint64_t bytes = 0;              // of all the scene's maps
+  int computed = 0;               // maps written
+  int kept = 0;                   // up to date, left alone
+  std::vector<ImageId> no_depth;  // no neighbour with parallax: no map
+  double seconds_per_map = 0;     // of the computed ones, wall time
+  double confident = 0;           // share of the computed maps' pixels with confidence > 0
+  uint64_t bytes = 0;             // of all the scene's maps
 };
 
 // What a scene ships of a map (and so what viewers render from): only its

@@ -13,9 +13,7 @@ struct Rigid3d {
   Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
   Eigen::Vector3d translation = Eigen::Vector3d::Zero();
 
-  Eigen::Vector3d operator*(const Eigen::Vector3d& x) const {
-    return rotation * x + translation;
-  }
+  Eigen::Vector3d operator*(const Eigen::Vector3d& x) const { return rotation * x + translation; }
   Rigid3d Inverse() const;
   // (this * other) * x == this * (other * x).
   Rigid3d operator*(const Rigid3d& other) const;
@@ -25,10 +23,10 @@ struct Rigid3d {
 // Pinhole intrinsics in pixels. The centre of pixel (col, row) is at the
 // continuous coordinate (col + 0.5, row + 0.5), as in COLMAP (DESIGN.md).
 struct Intrinsics {
-  double fx = 0;  // focal length along x, pixels
-  double fy = 0;  // focal length along y, pixels
-  double cx = 0;  // principal point x, pixels (continuous convention)
-  double cy = 0;  // principal point y, pixels (continuous convention)
+  double fx = 0;   // focal length along x, pixels
+  double fy = 0;   // focal length along y, pixels
+  double cx = 0;   // principal point x, pixels (continuous convention)
+  double cy = 0;   // principal point y, pixels (continuous convention)
   int width = 0;   // pixels
   int height = 0;  // pixels
 

@@ -50,8 +50,8 @@ absl::StatusOr<ImageHeader> ReadJpegHeader(absl::string_view bytes) {
     if (at + 2 > bytes.size()) break;
     const uint32_t length = BigEndian(bytes, at, 2);
     if (length < 2) return absl::DataLossError("JPEG: segment shorter than its length field");
-    const bool frame = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 &&
-                       marker != 0xCC;
+    const bool frame =
+        marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
     if (frame) {
       if (length < 7 || at + 7 > bytes.size()) break;
       return ImageHeader{ImageEncoding::kJpeg, static_cast<int>(BigEndian(bytes, at + 5, 2)),
@@ -76,9 +76,9 @@ absl::StatusOr<ImageHeader> ReadImageHeader(absl::string_view bytes) {
           ? ReadJpegHeader(bytes)
           : absl::DataLossError("neither a PNG nor a JPEG file (unknown signature)");
   if (header.ok() && (header->width <= 0 || header->height <= 0)) {
-    return absl::DataLossError(
-        absl::StrFormat("%s header says %dx%d pixels", EncodingName(header->encoding),
-                        header->width, header->height));
+    return absl::DataLossError(absl::StrFormat("%s header says %dx%d pixels",
+                                               EncodingName(header->encoding), header->width,
+                                               header->height));
   }
   return header;
 }
@@ -316,16 +316,17 @@ namespace {
 // manifest entry's fields ("" for the image's own, ".depth" for its map's).
 absl::Status CheckBytes(const SceneManifest& manifest, const ReferenceImage& image,
                         uint64_t byte_size, const std::string& sha256, ImageEncoding encoding,
-                        absl::string_view bytes, absl::string_view label,
-                        absl::string_view field) {
+                        absl::string_view bytes, absl::string_view label, absl::string_view field) {
   if (bytes.size() != byte_size) {
-    return absl::DataLossError(absl::StrFormat("%s%s.byte_size: manifest says %d bytes, file has %d",
-                                               label, field, byte_size, bytes.size()));
+    return absl::DataLossError(
+        absl::StrFormat("%s%s.byte_size: manifest says %d bytes, file has %d", label, field,
+                        byte_size, bytes.size()));
   }
   const std::string digest = Sha256Hex(bytes);
   if (digest != sha256) {
-    return absl::DataLossError(absl::StrFormat(
-        "%s%s.sha256: mismatch: manifest says %s, file hashes to %s", label, field, sha256, digest));
+    return absl::DataLossError(
+        absl::StrFormat("%s%s.sha256: mismatch: manifest says %s, file hashes to %s", label, field,
+                        sha256, digest));
   }
   absl::StatusOr<ImageHeader> header = ReadImageHeader(bytes);
   if (!header.ok()) return Annotate(header.status(), label);

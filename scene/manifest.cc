@@ -73,7 +73,7 @@ ImageEncoding EncodingFromName(absl::string_view name) {
   std::transform(lower.begin(), lower.end(), lower.begin(),
                  [](unsigned char c) { return std::tolower(c); });
   return absl::EndsWith(lower, ".jpg") || absl::EndsWith(lower, ".jpeg") ? ImageEncoding::kJpeg
-                                                                          : ImageEncoding::kPng;
+                                                                         : ImageEncoding::kPng;
 }
 
 const SceneCamera* SceneManifest::FindCamera(CameraId id) const {
@@ -89,8 +89,7 @@ const ReferenceImage* SceneManifest::FindImage(ImageId id) const {
   return it != images.end() && it->id == id ? &*it : nullptr;
 }
 
-absl::StatusOr<size_t> FindImageByUserName(const SceneManifest& manifest,
-                                           absl::string_view name) {
+absl::StatusOr<size_t> FindImageByUserName(const SceneManifest& manifest, absl::string_view name) {
   for (const bool whole : {true, false}) {
     for (size_t i = 0; i < manifest.images.size(); ++i) {
       const std::string& image = manifest.images[i].name;
@@ -132,9 +131,9 @@ absl::Status ValidateManifest(const SceneManifest& manifest) {
           absl::StrFormat("cameras[%d].id: duplicate id %d", i, camera.id.value()));
     }
     if (!AllFinite({k.fx, k.fy}) || !(k.fx > 0) || !(k.fy > 0)) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "%s.fx/fy: focal length must be positive and finite, got fx=%g fy=%g", field, k.fx,
-          k.fy));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s.fx/fy: focal length must be positive and finite, got fx=%g fy=%g",
+                          field, k.fx, k.fy));
     }
     if (!AllFinite({k.cx, k.cy})) {
       return absl::InvalidArgumentError(absl::StrCat(field, ".cx/cy: not finite"));
@@ -157,9 +156,9 @@ absl::Status ValidateManifest(const SceneManifest& manifest) {
       return absl::InvalidArgumentError(absl::StrCat(label, ".id: reserved value"));
     }
     if (i > 0 && !(manifest.images[i - 1].id < image.id)) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          label, ".id: ids must be unique and ascending (previous is ",
-          manifest.images[i - 1].id.value(), ")"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(label, ".id: ids must be unique and ascending (previous is ",
+                       manifest.images[i - 1].id.value(), ")"));
     }
     if (absl::Status s = ValidateImageName(image.name); !s.ok()) {
       return absl::InvalidArgumentError(absl::StrCat(label, ".name: ", s.message()));
@@ -178,9 +177,9 @@ absl::Status ValidateManifest(const SceneManifest& manifest) {
           absl::StrCat(label, ".pose.qw/qx/qy/qz: quaternion is not finite"));
     }
     if (std::abs(q.norm() - 1.0) > kUnitQuaternionTolerance) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "%s.pose.qw/qx/qy/qz: quaternion norm is %.9g, must be 1 (to %g)", label, q.norm(),
-          kUnitQuaternionTolerance));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s.pose.qw/qx/qy/qz: quaternion norm is %.9g, must be 1 (to %g)", label,
+                          q.norm(), kUnitQuaternionTolerance));
     }
     if (!AllFinite({t.x(), t.y(), t.z()})) {
       return absl::InvalidArgumentError(

@@ -50,8 +50,8 @@ struct ReferenceImage {
   Rigid3d cam_from_world;
   DepthRange depth_range;
   ImageEncoding encoding = ImageEncoding::kPng;
-  uint64_t byte_size = 0;  // bytes of the encoded file
-  std::string sha256;      // of the encoded file, lower-case hex
+  uint64_t byte_size = 0;             // bytes of the encoded file
+  std::string sha256;                 // of the encoded file, lower-case hex
   std::optional<DepthMapFile> depth;  // none: viewers search depth per frame
 };
 

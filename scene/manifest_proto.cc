@@ -74,14 +74,13 @@ absl::StatusOr<SceneManifest> FromProtoUnchecked(const v1::SceneManifest& proto)
     const v1::Intrinsics& k = camera.intrinsics();
     constexpr uint32_t kMaxSide = 1 << 16;
     if (k.width() > kMaxSide || k.height() > kMaxSide) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "cameras (id %d).intrinsics: %dx%d exceeds the %d pixel limit per side", camera.id(),
-          k.width(), k.height(), kMaxSide));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("cameras (id %d).intrinsics: %dx%d exceeds the %d pixel limit per side",
+                          camera.id(), k.width(), k.height(), kMaxSide));
     }
-    manifest.cameras.push_back(
-        {CameraId(camera.id()),
-         Intrinsics{k.fx(), k.fy(), k.cx(), k.cy(), static_cast<int>(k.width()),
-                    static_cast<int>(k.height())}});
+    manifest.cameras.push_back({CameraId(camera.id()), Intrinsics{k.fx(), k.fy(), k.cx(), k.cy(),
+                                                                  static_cast<int>(k.width()),
+                                                                  static_cast<int>(k.height())}});
   }
   for (const v1::ReferenceImage& image : proto.images()) {
     ReferenceImage out;
@@ -110,10 +109,10 @@ absl::StatusOr<SceneManifest> FromProtoUnchecked(const v1::SceneManifest& proto)
     if (image.has_depth()) {
       const v1::DepthMap& depth = image.depth();
       if (depth.encoding() != v1::DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8) {
-        return absl::InvalidArgumentError(absl::StrFormat(
-            "images (id %d, '%s').depth.encoding: must be "
-            "DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8",
-            image.id(), image.name()));
+        return absl::InvalidArgumentError(
+            absl::StrFormat("images (id %d, '%s').depth.encoding: must be "
+                            "DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8",
+                            image.id(), image.name()));
       }
       out.depth = DepthMapFile{depth.byte_size(), depth.sha256(), depth.inputs_sha256()};
     }

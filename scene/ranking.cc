@@ -110,8 +110,7 @@ void Ranking::Sort() {
 }
 
 std::vector<RefIndex> Ranking::Top(int k) const {
-  return std::vector<RefIndex>(order_.begin(),
-                               order_.begin() + std::min<size_t>(k, order_.size()));
+  return std::vector<RefIndex>(order_.begin(), order_.begin() + std::min<size_t>(k, order_.size()));
 }
 
 }  // namespace ibr

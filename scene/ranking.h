@@ -16,8 +16,8 @@ namespace ibr {
 // camera's frame; x right, y down): the pixel rectangle [0, width] x [0,
 // height] through the intrinsics. Unknown (all 0) where only a pose is given.
 struct FieldOfView {
-  double left = 0, right = 0;   // x/z at the image's left and right edges
-  double top = 0, bottom = 0;   // y/z at its top and bottom edges
+  double left = 0, right = 0;  // x/z at the image's left and right edges
+  double top = 0, bottom = 0;  // y/z at its top and bottom edges
   bool known() const { return right > left && bottom > top; }
 };
 FieldOfView FieldOfViewOf(const Intrinsics& intrinsics);
@@ -116,9 +116,9 @@ class Ranking {
  private:
   void Sort();
 
-  std::vector<double> weights_;   // by index
+  std::vector<double> weights_;  // by index
   std::vector<RefIndex> order_;
-  std::vector<int> ranks_;        // by index
+  std::vector<int> ranks_;  // by index
 };
 
 }  // namespace ibr

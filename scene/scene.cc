@@ -68,10 +68,9 @@ absl::StatusOr<Scene> LoadScene(const fs::path& dir, const LoadSceneOptions& opt
   const fs::path manifest_path = dir / kManifestFileName;
   absl::StatusOr<std::string> json = ReadFile(manifest_path);
   if (!json.ok()) {
-    return absl::Status(json.status().code(),
-                        absl::StrCat(manifest_path.string(),
-                                     ": cannot read the scene manifest (is ", dir.string(),
-                                     " a scene directory?)"));
+    return absl::Status(json.status().code(), absl::StrCat(manifest_path.string(),
+                                                           ": cannot read the scene manifest (is ",
+                                                           dir.string(), " a scene directory?)"));
   }
   IBR_ASSIGN_OR_RETURN(scene.manifest, ManifestFromJson(*json, manifest_path.string()));
   for (size_t i = 0; i < scene.manifest.images.size(); ++i) {

@@ -31,8 +31,7 @@ Rigid3d LookAlong(const Eigen::Vector3d& centre, const Eigen::Vector3d& forward,
 }  // namespace
 
 absl::StatusOr<std::vector<Rigid3d>> MakeWalk(const SceneManifest& manifest,
-                                              const std::string& kind, int frames,
-                                              uint64_t seed) {
+                                              const std::string& kind, int frames, uint64_t seed) {
   if (manifest.images.empty()) return absl::InvalidArgumentError("the scene has no image");
   if (frames < 1) return absl::InvalidArgumentError("a walk needs at least one frame");
   std::vector<Eigen::Vector3d> centres;
@@ -49,8 +48,7 @@ absl::StatusOr<std::vector<Rigid3d>> MakeWalk(const SceneManifest& manifest,
   mean_centre /= n;
   mean_forward.normalize();
   mean_down.normalize();
-  const double focus =
-      std::sqrt(manifest.depth_range.near * manifest.depth_range.far);
+  const double focus = std::sqrt(manifest.depth_range.near * manifest.depth_range.far);
   std::vector<Rigid3d> poses;
   if (kind == "seed") {
     const int segments = std::max<int>(1, static_cast<int>(centres.size()) - 1);

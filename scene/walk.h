@@ -19,8 +19,7 @@ namespace ibr {
 // - "random": a random walk in the references' plane, heading jittered, kept
 //   within their bounding box grown by one baseline (seeded).
 absl::StatusOr<std::vector<Rigid3d>> MakeWalk(const SceneManifest& manifest,
-                                              const std::string& kind, int frames,
-                                              uint64_t seed);
+                                              const std::string& kind, int frames, uint64_t seed);
 
 }  // namespace ibr
 

@@ -61,8 +61,7 @@ grpc::Status PeerIdOf(const Writer& writer, const std::string& requested, const 
 }
 
 // A callback rpc's answer, given at once.
-grpc::ServerUnaryReactor* Answer(grpc::CallbackServerContext* context,
-                                 const grpc::Status& status) {
+grpc::ServerUnaryReactor* Answer(grpc::CallbackServerContext* context, const grpc::Status& status) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   reactor->Finish(status);
   return reactor;
@@ -198,8 +197,8 @@ grpc::Status TrackerService::Announce(grpc::ServerContextBase* context,
   return grpc::Status::OK;
 }
 
-grpc::Status TrackerService::Leave(grpc::ServerContextBase* context, const v1::LeaveRequest* request,
-                                   v1::LeaveResponse*) {
+grpc::Status TrackerService::Leave(grpc::ServerContextBase* context,
+                                   const v1::LeaveRequest* request, v1::LeaveResponse*) {
   const Writer writer = WriterOf(*context, "Leave");
   if (!writer.status.ok()) return writer.status;
   std::string peer_id;
@@ -209,7 +208,8 @@ grpc::Status TrackerService::Leave(grpc::ServerContextBase* context, const v1::L
   return ToGrpc(Annotate(directory_.Leave(request->scene_id(), peer_id), "Leave"));
 }
 
-grpc::Status TrackerService::ListScenes(grpc::ServerContextBase* context, const v1::ListScenesRequest*,
+grpc::Status TrackerService::ListScenes(grpc::ServerContextBase* context,
+                                        const v1::ListScenesRequest*,
                                         v1::ListScenesResponse* response) {
   absl::StatusOr<std::vector<SceneListing>> listings = directory_.ListScenes();
   if (!listings.ok()) return ToGrpc(Annotate(listings.status(), "ListScenes"));
@@ -224,7 +224,8 @@ grpc::Status TrackerService::ListScenes(grpc::ServerContextBase* context, const 
   return grpc::Status::OK;
 }
 
-grpc::Status TrackerService::Locate(grpc::ServerContextBase* context, const v1::LocateRequest* request,
+grpc::Status TrackerService::Locate(grpc::ServerContextBase* context,
+                                    const v1::LocateRequest* request,
                                     v1::LocateResponse* response) {
   std::vector<ImageId> ids;
   ids.reserve(request->image_ids_size());
@@ -249,38 +250,42 @@ grpc::Status TrackerService::Locate(grpc::ServerContextBase* context, const v1::
 }
 
 grpc::ServerUnaryReactor* TrackerService::PublishScene(grpc::CallbackServerContext* context,
-                                              const v1::PublishSceneRequest* request,
-                                              v1::PublishSceneResponse* response) {
-  return Answer(context, PublishScene(static_cast<grpc::ServerContextBase*>(context), request, response));
+                                                       const v1::PublishSceneRequest* request,
+                                                       v1::PublishSceneResponse* response) {
+  return Answer(context,
+                PublishScene(static_cast<grpc::ServerContextBase*>(context), request, response));
 }
 
 grpc::ServerUnaryReactor* TrackerService::GetScene(grpc::CallbackServerContext* context,
-                                              const v1::GetSceneRequest* request,
-                                              v1::GetSceneResponse* response) {
-  return Answer(context, GetScene(static_cast<grpc::ServerContextBase*>(context), request, response));
+                                                   const v1::GetSceneRequest* request,
+                                                   v1::GetSceneResponse* response) {
+  return Answer(context,
+                GetScene(static_cast<grpc::ServerContextBase*>(context), request, response));
 }
 
 grpc::ServerUnaryReactor* TrackerService::Announce(grpc::CallbackServerContext* context,
-                                              const v1::AnnounceRequest* request,
-                                              v1::AnnounceResponse* response) {
-  return Answer(context, Announce(static_cast<grpc::ServerContextBase*>(context), request, response));
+                                                   const v1::AnnounceRequest* request,
+                                                   v1::AnnounceResponse* response) {
+  return Answer(context,
+                Announce(static_cast<grpc::ServerContextBase*>(context), request, response));
 }
 
 grpc::ServerUnaryReactor* TrackerService::Leave(grpc::CallbackServerContext* context,
-                                              const v1::LeaveRequest* request,
-                                              v1::LeaveResponse* response) {
+                                                const v1::LeaveRequest* request,
+                                                v1::LeaveResponse* response) {
   return Answer(context, Leave(static_cast<grpc::ServerContextBase*>(context), request, response));
 }
 
 grpc::ServerUnaryReactor* TrackerService::ListScenes(grpc::CallbackServerContext* context,
-                                              const v1::ListScenesRequest* request,
-                                              v1::ListScenesResponse* response) {
-  return Answer(context, ListScenes(static_cast<grpc::ServerContextBase*>(context), request, response));
+                                                     const v1::ListScenesRequest* request,
+                                                     v1::ListScenesResponse* response) {
+  return Answer(context,
+                ListScenes(static_cast<grpc::ServerContextBase*>(context), request, response));
 }
 
 grpc::ServerUnaryReactor* TrackerService::Locate(grpc::CallbackServerContext* context,
-                                              const v1::LocateRequest* request,
-                                              v1::LocateResponse* response) {
+                                                 const v1::LocateRequest* request,
+                                                 v1::LocateResponse* response) {
   return Answer(context, Locate(static_cast<grpc::ServerContextBase*>(context), request, response));
 }
 

@@ -8,10 +8,10 @@
 
 #define GL_SILENCE_DEPRECATION
 #include <GLFW/glfw3.h>
-#include <glog/logging.h>
-#include <imgui.h>
 #include <backends/imgui_impl_glfw.h>
 #include <backends/imgui_impl_opengl2.h>
+#include <glog/logging.h>
+#include <imgui.h>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"

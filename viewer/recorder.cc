@@ -55,8 +55,8 @@ absl::Status Recorder::OpenVideo(cv::Size size) {
     if (fourcc.size() != 4) return absl::InvalidArgumentError("not a FourCC: " + fourcc);
     // FFmpeg's, explicitly: the other back ends write no H.264 in MP4.
     video_->open(staged_video_.string(), cv::CAP_FFMPEG,
-                 cv::VideoWriter::fourcc(fourcc[0], fourcc[1], fourcc[2], fourcc[3]),
-                 options_.fps, size);
+                 cv::VideoWriter::fourcc(fourcc[0], fourcc[1], fourcc[2], fourcc[3]), options_.fps,
+                 size);
     if (video_->isOpened()) {
       codec_ = fourcc;
       if (fourcc != options_.codecs.front()) {
@@ -77,8 +77,8 @@ absl::Status Recorder::Add(const ViewerFrame& frame) {
   video_->write(frame.bgr);
   if (!options_.frames_dir.empty()) {
     IBR_ASSIGN_OR_RETURN(std::string png, EncodeImage(frame.bgr, ImageEncoding::kPng));
-    IBR_RETURN_IF_ERROR(WriteFileAtomic(
-        options_.frames_dir / absl::StrFormat("frame-%05d.png", frame.index), png));
+    IBR_RETURN_IF_ERROR(
+        WriteFileAtomic(options_.frames_dir / absl::StrFormat("frame-%05d.png", frame.index), png));
   }
   // The method without auto's reason, which may hold commas.
   absl::StrAppendFormat(&csv_, "%d,%.3f,%d,%.3f,%s,%s\n", frame.index, frame.ms, frame.ideal,

@@ -12,15 +12,15 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "proto/rpc.h"
+#include "buffer/buffer_service.h"
 #include "common/stats.h"
 #include "common/status.h"
 #include "peer/announcer.h"
-#include "buffer/buffer_service.h"
 #include "peer/grpc_fetcher.h"
 #include "peer/image_store.h"
 #include "peer/peer_service.h"
 #include "peer/tracker_client.h"
+#include "proto/rpc.h"
 #include "scene/io/depth_io.h"
 #include "scene/io/image_io.h"
 #include "scene/ranking.h"
@@ -44,8 +44,8 @@ std::string JsonString(const std::string& s) {
 
 // What the buffer holds for an image: the verified bytes and the decoded image.
 struct CachedImage {
-  cv::Mat bgr;         // empty: the image did not decode
-  cv::Mat depth;       // its depth map, decoded; empty: none
+  cv::Mat bgr;    // empty: the image did not decode
+  cv::Mat depth;  // its depth map, decoded; empty: none
   cv::Mat confidence;
   cv::Mat mesh_depth;  // MeshDepthOf, derived once here rather than every frame
 };
@@ -109,10 +109,10 @@ class ViewerSession {
   const std::string scene_id_;
   const SceneManifest manifest_;
   const std::string peer_id_;
-  const int texture_slots_;      // references per rendering
-  const double focus_depth_;     // of its viewpoints: the scene's mid depth, scene units
-  RenderOptions render_;         // options.render for these slots and the scene's depth range
-  ImageStore store_;             // every image fetched, served to others
+  const int texture_slots_;   // references per rendering
+  const double focus_depth_;  // of its viewpoints: the scene's mid depth, scene units
+  RenderOptions render_;      // options.render for these slots and the scene's depth range
+  ImageStore store_;          // every image fetched, served to others
   PeerService peer_service_;
   std::unique_ptr<grpc::Server> server_;
   std::unique_ptr<Announcer> announcer_;
@@ -139,9 +139,10 @@ ViewerSession::ViewerSession(const ViewerOptions& options, Clock::time_point joi
       scene_id_(std::move(scene_id)),
       manifest_(std::move(manifest)),
       // Under TLS the viewer is who its certificate says.
-      peer_id_(!options.peer_id.empty()                              ? options.peer_id
-               : ProcessTls() != nullptr && !ProcessTls()->name.empty() ? ProcessTls()->name
-                                                                      : absl::StrCat("viewer-", getpid())),
+      peer_id_(!options.peer_id.empty() ? options.peer_id
+               : ProcessTls() != nullptr && !ProcessTls()->name.empty()
+                   ? ProcessTls()->name
+                   : absl::StrCat("viewer-", getpid())),
       texture_slots_(std::clamp(options.render.refs, 1, static_cast<int>(manifest_.images.size()))),
       focus_depth_(std::sqrt(manifest_.depth_range.near * manifest_.depth_range.far)),
       render_(options.render),
@@ -350,8 +351,12 @@ void ViewerSession::Stop() {
 Intrinsics ScaledIntrinsics(const Intrinsics& intrinsics, int width) {
   if (width <= 0 || width == intrinsics.width) return intrinsics;
   const double s = static_cast<double>(width) / intrinsics.width;
-  return Intrinsics{intrinsics.fx * s, intrinsics.fy * s, intrinsics.cx * s, intrinsics.cy * s,
-                    width, std::max(1, static_cast<int>(std::lround(intrinsics.height * s)))};
+  return Intrinsics{intrinsics.fx * s,
+                    intrinsics.fy * s,
+                    intrinsics.cx * s,
+                    intrinsics.cy * s,
+                    width,
+                    std::max(1, static_cast<int>(std::lround(intrinsics.height * s)))};
 }
 
 FramePacer::FramePacer(double fps, Clock::time_point start)
@@ -497,8 +502,8 @@ std::string ViewerSummary::ToJson() const {
                           display_age_ms_p50, display_age_ms_p99);
   }
   if (!psnr.empty()) {
-    absl::StrAppendFormat(&json, ",\n  \"psnr_mean\": %.3f,\n  \"ssim_mean\": %.4f,\n",
-                          PsnrMean(), SsimMean());
+    absl::StrAppendFormat(&json, ",\n  \"psnr_mean\": %.3f,\n  \"ssim_mean\": %.4f,\n", PsnrMean(),
+                          SsimMean());
     absl::StrAppendFormat(&json, "  \"psnr_min\": %.3f,\n  \"ssim_min\": %.4f,\n", PsnrMin(),
                           SsimMin());
     json += "  \"psnr\": [";

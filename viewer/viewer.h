@@ -15,8 +15,8 @@
 #include <opencv2/core/mat.hpp>
 
 #include "absl/status/statusor.h"
-#include "scene/camera.h"
 #include "render/renderer.h"
+#include "scene/camera.h"
 #include "scene/scene.h"
 
 namespace ibr {
@@ -36,17 +36,17 @@ struct ViewerOptions {
   // The next view to render, given the frame number and the scene; nullopt
   // ends the session. Called on the render thread.
   std::function<std::optional<ViewRequest>(int frame, const SceneManifest& manifest)> next_pose;
-  int width = 0;  // of the virtual camera (the scene camera's intrinsics scaled); 0: as is
+  int width = 0;         // of the virtual camera (the scene camera's intrinsics scaled); 0: as is
   RenderOptions render;  // method etc.; refs = texture slots; depth range from the scene
   int communication_slots = 6;
   int prefetch = 1;  // images past the ideal set also fetched (BufferManagerOptions)
   std::string policy = "lookahead";
   int max_in_flight = 4;
   std::string listen = "127.0.0.1:0";  // where the viewer serves its cache
-  std::string advertise;  // the host others reach it at (default: the listen host, or
-                          // 127.0.0.1 for a wildcard)
+  std::string advertise;               // the host others reach it at (default: the listen host, or
+                                       // 127.0.0.1 for a wildcard)
   std::string peer_id;                 // default: viewer-<pid>
-  double startup_wait_s = 10;  // before the first frame, for the first texture set
+  double startup_wait_s = 10;          // before the first frame, for the first texture set
   // Frames are shown at this rate (a display's pace): a frame that renders
   // faster waits for its slot, a slower one is late. 0: as fast as possible.
   double fps = 10;
@@ -65,7 +65,7 @@ struct ViewerFrame {
   bool ideal = false;
   double mean_rank = 0;
   std::vector<std::string> texture;  // the texture set, by image name (as the files are named)
-  std::string method;  // what ran, and why (auto)
+  std::string method;                // what ran, and why (auto)
   int requests_in_flight = 0;
   uint64_t bytes_fetched = 0;  // by the viewer so far, images and depth maps
 };
@@ -73,9 +73,9 @@ struct ViewerFrame {
 struct ViewerSummary {
   std::string scene_id;
   int frames = 0;
-  double startup_ms = 0;  // joining until the first texture set
-  double frame_ms_p50 = 0, frame_ms_p99 = 0;  // render time per frame
-  double fps_p50 = 0, fps_p99 = 0;            // 1000 / the render times above
+  double startup_ms = 0;                            // joining until the first texture set
+  double frame_ms_p50 = 0, frame_ms_p99 = 0;        // render time per frame
+  double fps_p50 = 0, fps_p99 = 0;                  // 1000 / the render times above
   double interval_ms_p50 = 0, interval_ms_p99 = 0;  // between frames shown
   int64_t requests = 0, retries = 0, cancels = 0, failed = 0;
   double mean_rank = 0;

@@ -55,8 +55,7 @@ struct InverseDepthPlane {
 // says no, so the full mesh runs). `residual_px` gets that 90th percentile.
 std::optional<InverseDepthPlane> ProbeScenePlane(const Camera& target,
                                                  const std::vector<ReferenceView>& refs,
-                                                 const RenderOptions& options,
-                                                 double* residual_px);
+                                                 const RenderOptions& options, double* residual_px);
 
 // Depth from a plane (0 where the plane is behind the target or at infinity).
 cv::Mat PlaneDepthMap(const InverseDepthPlane& plane, int width, int height);

@@ -30,15 +30,15 @@ absl::StatusOr<std::vector<Rigid3d>> ReadCameraPath(const fs::path& path) {
           absl::StrSplit(line, absl::ByAnyChar(" \t"), absl::SkipEmpty());
       double v[7];
       if (fields.size() != 7) {
-        return absl::InvalidArgumentError(absl::StrFormat(
-            "%s:%d: expected 7 numbers (qw qx qy qz tx ty tz), got %d fields", path.string(),
-            line_number, fields.size()));
+        return absl::InvalidArgumentError(
+            absl::StrFormat("%s:%d: expected 7 numbers (qw qx qy qz tx ty tz), got %d fields",
+                            path.string(), line_number, fields.size()));
       }
       for (int i = 0; i < 7; ++i) {
         if (!absl::SimpleAtod(fields[i], &v[i]) || !std::isfinite(v[i])) {
-          return absl::InvalidArgumentError(absl::StrFormat(
-              "%s:%d: field %d is not a finite number: '%s'", path.string(), line_number, i + 1,
-              fields[i]));
+          return absl::InvalidArgumentError(
+              absl::StrFormat("%s:%d: field %d is not a finite number: '%s'", path.string(),
+                              line_number, i + 1, fields[i]));
         }
       }
       const Eigen::Quaterniond q(v[0], v[1], v[2], v[3]);
@@ -61,8 +61,8 @@ absl::Status WriteCameraPath(const fs::path& path, const std::vector<Rigid3d>& p
       "# ibr camera path: qw qx qy qz tx ty tz (cam_from_world), one pose per line\n";
   for (const Rigid3d& p : poses) {
     const Eigen::Quaterniond& q = p.rotation;
-    absl::StrAppendFormat(&text, "%.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", q.w(), q.x(),
-                          q.y(), q.z(), p.translation.x(), p.translation.y(), p.translation.z());
+    absl::StrAppendFormat(&text, "%.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", q.w(), q.x(), q.y(),
+                          q.z(), p.translation.x(), p.translation.y(), p.translation.z());
   }
   return WriteFileAtomic(path, text);
 }

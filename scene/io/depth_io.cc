@@ -55,9 +55,9 @@ absl::StatusOr<std::string> EncodeDepthMap(const DepthMap& map, const DepthRange
         "depth map: depth and confidence must be non-empty CV_32FC1 maps of one size");
   }
   if (!ValidRange(range)) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "depth map: depth range near %g, far %g: need 0 < near < far < inf", range.near,
-        range.far));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("depth map: depth range near %g, far %g: need 0 < near < far < inf",
+                        range.near, range.far));
   }
   cv::Mat packed(map.depth.size(), CV_8UC3);
   for (int r = 0; r < packed.rows; ++r) {
@@ -88,16 +88,17 @@ absl::StatusOr<DepthMap> DecodeDepthMap(absl::string_view bytes, int width, int 
                         header->height, width, height));
   }
   if (!ValidRange(range)) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "%s: depth range near %g, far %g: need 0 < near < far < inf", source, range.near,
-        range.far));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: depth range near %g, far %g: need 0 < near < far < inf", source,
+                        range.near, range.far));
   }
   IBR_ASSIGN_OR_RETURN(const cv::Mat packed,
                        DecodeImage(bytes, source, DecodedChannels::kAsStored));
   if (packed.type() != CV_8UC3 || packed.cols != width || packed.rows != height) {
     return absl::DataLossError(
-        absl::StrCat(source, ": not an 8-bit RGB PNG depth map (DEPTH_ENCODING_PNG_INVERSE16_"
-                             "CONFIDENCE8)"));
+        absl::StrCat(source,
+                     ": not an 8-bit RGB PNG depth map (DEPTH_ENCODING_PNG_INVERSE16_"
+                     "CONFIDENCE8)"));
   }
   DepthMap map{cv::Mat(packed.size(), CV_32FC1), cv::Mat(packed.size(), CV_32FC1)};
   for (int r = 0; r < packed.rows; ++r) {
@@ -116,8 +117,8 @@ DepthMap QuantiseDepthMap(const DepthMap& map, const DepthRange& range) {
   DepthMap out{cv::Mat(map.depth.size(), CV_32FC1), cv::Mat(map.depth.size(), CV_32FC1)};
   for (int r = 0; r < map.depth.rows; ++r) {
     for (int c = 0; c < map.depth.cols; ++c) {
-      const cv::Vec3b p =
-          PackPixel(QuantiseDepth(map.depth.at<float>(r, c), range), map.confidence.at<float>(r, c));
+      const cv::Vec3b p = PackPixel(QuantiseDepth(map.depth.at<float>(r, c), range),
+                                    map.confidence.at<float>(r, c));
       out.depth.at<float>(r, c) = DequantiseDepth(static_cast<uint16_t>(p[2] << 8 | p[1]), range);
       out.confidence.at<float>(r, c) = out.depth.at<float>(r, c) > 0 ? p[0] / 255.0f : 0.0f;
     }

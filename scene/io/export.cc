@@ -48,8 +48,8 @@ absl::Status WriteLlff(const Scene& scene, const fs::path& out) {
     }
     const auto row = LlffRowFromCamera(camera, image->depth_range);
     poses.values.insert(poses.values.end(), row.begin(), row.end());
-    IBR_RETURN_IF_ERROR(CopyImage(scene.dir / kImagesDirName / image->name,
-                                  out / kImagesDirName, image->name));
+    IBR_RETURN_IF_ERROR(
+        CopyImage(scene.dir / kImagesDirName / image->name, out / kImagesDirName, image->name));
   }
   return WriteNpyMatrix(out / "poses_bounds.npy", poses);
 }
@@ -91,8 +91,8 @@ absl::StatusOr<int> WriteNerf(const Scene& scene, const fs::path& out) {
       IBR_RETURN_IF_ERROR(CopyImage(targets_dir / kImagesDirName / name, out / "test", name));
     }
   }
-  for (const auto& [split, cameras] : {std::pair{"train", &references},
-                                       std::pair{"test", &targets}}) {
+  for (const auto& [split, cameras] :
+       {std::pair{"train", &references}, std::pair{"test", &targets}}) {
     // near and far: the scene's depth range, which transforms files do not
     // otherwise carry (ImportNerf reads them back).
     const nlohmann::json file = {{"near", scene.manifest.depth_range.near},

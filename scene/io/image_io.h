@@ -36,8 +36,8 @@ absl::StatusOr<cv::Mat> LoadImage(const Scene& scene, const ReferenceImage& imag
 
 // Encodes `bgr` into `images_dir / image.name` and fills in image.byte_size,
 // image.sha256 and image.encoding (from the name's extension: .png or .jpg).
-absl::Status WriteReferenceImage(const std::filesystem::path& images_dir,
-                                 const cv::Mat& bgr, ReferenceImage& image);
+absl::Status WriteReferenceImage(const std::filesystem::path& images_dir, const cv::Mat& bgr,
+                                 ReferenceImage& image);
 
 }  // namespace ibr
 

@@ -40,12 +40,12 @@ struct LlffView {
 absl::StatusOr<LlffView> LlffViewFromRow(const double* row, int width, int height);
 
 struct ImportLlffOptions {
-  std::filesystem::path source;      // the folder holding poses_bounds.npy
+  std::filesystem::path source;  // the folder holding poses_bounds.npy
   // Empty: the first of SOURCE/images, images_4, images_8; with the standard
   // split, images_8 first (the protocol scores at an eighth of the size).
   std::filesystem::path images_dir;
-  std::filesystem::path out;         // the scene directory to write
-  std::string scene_name;            // default: the name of `out`
+  std::filesystem::path out;  // the scene directory to write
+  std::string scene_name;     // default: the name of `out`
   // kStandard: every 8th image from the first is a target (NeRF's LLFF
   // protocol, `llffhold = 8`).
   DatasetSplit split = DatasetSplit::kNone;

@@ -57,8 +57,8 @@ struct ImportNerfSummary {
   std::vector<std::filesystem::path> files;  // the transforms files read
   int references = 0;
   int targets = 0;
-  int composited = 0;   // RGBA images composited onto the background
-  int undistorted = 0;  // images remapped from k1 k2 p1 p2 distortion
+  int composited = 0;            // RGBA images composited onto the background
+  int undistorted = 0;           // images remapped from k1 k2 p1 p2 distortion
   DepthRange depth_range;        // of every view (ImportNerfOptions.depth_range)
   std::string depth_range_from;  // where it came from, in words
 };

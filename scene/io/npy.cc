@@ -53,8 +53,8 @@ absl::StatusOr<std::map<std::string, std::string>> ParseHeaderDict(absl::string_
     skip_space();
     if (i >= text.size()) break;
     if (text[i] != '\'' && text[i] != '"') {
-      return absl::InvalidArgumentError(absl::StrCat("header: expected a quoted key at '",
-                                                     text.substr(i, 16), "'"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("header: expected a quoted key at '", text.substr(i, 16), "'"));
     }
     IBR_ASSIGN_OR_RETURN(std::string key, quoted());
     skip_space();
@@ -69,8 +69,8 @@ absl::StatusOr<std::map<std::string, std::string>> ParseHeaderDict(absl::string_
     } else if (i < text.size() && text[i] == '(') {
       const size_t end = text.find(')', i);
       if (end == absl::string_view::npos) {
-        return absl::InvalidArgumentError(absl::StrCat("header field '", key,
-                                                       "': unterminated tuple"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("header field '", key, "': unterminated tuple"));
       }
       value = std::string(text.substr(i, end - i + 1));
       i = end + 1;
@@ -112,8 +112,8 @@ absl::StatusOr<NpyMatrix> ReadNpyMatrix(const fs::path& path, size_t cols) {
     header_len = len;
     header_start = 12;
   } else {
-    return error(absl::StrFormat("format version %d.%d is not supported (1.0, 2.0, 3.0 are)",
-                                 major, static_cast<unsigned char>(data[7])));
+    return error(absl::StrFormat("format version %d.%d is not supported (1.0, 2.0, 3.0 are)", major,
+                                 static_cast<unsigned char>(data[7])));
   }
   if (header_len > data.size() - header_start) {
     return error(absl::StrFormat("header length %d is more than the %d bytes left", header_len,
@@ -141,15 +141,15 @@ absl::StatusOr<NpyMatrix> ReadNpyMatrix(const fs::path& path, size_t cols) {
   NpyMatrix matrix;
   if (dims.size() != 2 || !absl::SimpleAtoi(dims[0], &matrix.rows) ||
       !absl::SimpleAtoi(dims[1], &matrix.cols) || matrix.cols != cols || matrix.rows == 0) {
-    return error(absl::StrFormat("header field 'shape' is %s, expected (N, %d) with N >= 1",
-                                 shape, cols));
+    return error(
+        absl::StrFormat("header field 'shape' is %s, expected (N, %d) with N >= 1", shape, cols));
   }
   const size_t left = data.size() - header_start - header_len;
   const size_t row_bytes = 8 * cols;
   if (left % row_bytes != 0 || left / row_bytes != matrix.rows) {
     return error(absl::StrFormat(
-        "header field 'shape' says %d rows, but the data is %d bytes (%d bytes a row)",
-        matrix.rows, left, row_bytes));
+        "header field 'shape' says %d rows, but the data is %d bytes (%d bytes a row)", matrix.rows,
+        left, row_bytes));
   }
   matrix.values.resize(matrix.rows * cols);
   std::memcpy(matrix.values.data(), data.data() + header_start + header_len, left);
@@ -157,8 +157,8 @@ absl::StatusOr<NpyMatrix> ReadNpyMatrix(const fs::path& path, size_t cols) {
 }
 
 absl::Status WriteNpyMatrix(const fs::path& path, const NpyMatrix& matrix) {
-  std::string header = absl::StrFormat("{'descr': '<f8', 'fortran_order': False, 'shape': (%d, %d), }",
-                                       matrix.rows, matrix.cols);
+  std::string header = absl::StrFormat(
+      "{'descr': '<f8', 'fortran_order': False, 'shape': (%d, %d), }", matrix.rows, matrix.cols);
   // Pad with spaces so that the data starts at a multiple of 64, ending in '\n'.
   const size_t unpadded = kMagicSize + 4 + header.size() + 1;
   header.append((64 - unpadded % 64) % 64, ' ');

@@ -63,8 +63,8 @@ absl::StatusOr<std::vector<std::vector<ImageId>>> WriteShards(const ShardOptions
           LinkOrCopy(scene.ImagePath(image), shard_dir / kImagesDirName / image.name));
       // An image's depth map goes wherever the image goes.
       if (scene.HasDepth(id)) {
-        IBR_RETURN_IF_ERROR(LinkOrCopy(scene.DepthPath(image),
-                                       shard_dir / kDepthDirName / DepthMapName(image.id)));
+        IBR_RETURN_IF_ERROR(
+            LinkOrCopy(scene.DepthPath(image), shard_dir / kDepthDirName / DepthMapName(image.id)));
       }
     }
   }

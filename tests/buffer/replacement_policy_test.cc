@@ -1,8 +1,8 @@
 #include "buffer/replacement_policy.h"
 
-#include <Eigen/Geometry>
 #include <glog/logging.h>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "buffer/cache_simulation.h"
 #include "tests/support/test_support.h"
@@ -52,9 +52,9 @@ TEST(ClockPolicy, GivesASecondChance) {
   EXPECT_EQ(policy->ChooseVictim(kCandidates, kRanking, 2), RefIndex(0));
   // Now 1..3 are DISCARD and the hand is past slot 10; a use saves image 1.
   policy->OnUse(RefIndex(1), 3);
-  EXPECT_EQ(policy->ChooseVictim({{RefIndex(1), 11}, {RefIndex(2), 12}, {RefIndex(3), 13}},
-                                 kRanking, 3),
-            RefIndex(2));
+  EXPECT_EQ(
+      policy->ChooseVictim({{RefIndex(1), 11}, {RefIndex(2), 12}, {RefIndex(3), 13}}, kRanking, 3),
+      RefIndex(2));
 }
 
 TEST(PriorityQueuePolicy, EvictsTheLowestWeight) {
@@ -69,9 +69,9 @@ TEST(MinPolicy, EvictsTheImageNeededFarthestAhead) {
   inputs.future = &future;
   auto policy = Make("min", inputs);
   EXPECT_EQ(policy->ChooseVictim(kCandidates, kRanking, 2), RefIndex(1));
-  EXPECT_EQ(policy->ChooseVictim({{RefIndex(0), 10}, {RefIndex(2), 12}, {RefIndex(3), 13}},
-                                 kRanking, 2),
-            RefIndex(3));
+  EXPECT_EQ(
+      policy->ChooseVictim({{RefIndex(0), 10}, {RefIndex(2), 12}, {RefIndex(3), 13}}, kRanking, 2),
+      RefIndex(3));
 }
 
 TEST(MakeReplacementPolicy, RefusesUnknownNamesAndMissingInputs) {
@@ -151,9 +151,9 @@ TEST(LookaheadPolicy, RemembersThePlaceLeftByAJump) {
   for (int i = 0; i < 10; ++i) visit(40 + 0.5 * i);       // walk on: 40 .. 44.5
   // Neither 5 nor 41 is a short motion away from x = 44.5; 41 was ideal for a
   // few steps just now, 5 for thirty before the jump: memory keeps 5.
-  EXPECT_EQ((*policy)->ChooseVictim({{RefIndex(5), 0}, {RefIndex(41), 1}}, inputs.ranker(view),
-                                    step - 1),
-            RefIndex(41));
+  EXPECT_EQ(
+      (*policy)->ChooseVictim({{RefIndex(5), 0}, {RefIndex(41), 1}}, inputs.ranker(view), step - 1),
+      RefIndex(41));
 }
 
 }  // namespace

@@ -13,16 +13,16 @@ namespace {
 using ::ibr::testing::StatusIs;
 
 TEST(ValidateHostPort, TakesHostPortAndBracketedIpv6) {
-  for (const char* good : {"127.0.0.1:7700", "peer0:7701", "node-3.swarm.example:443",
-                           "a_b:1", "[::1]:7700", "[2001:db8::7]:80", "x:65535"}) {
+  for (const char* good : {"127.0.0.1:7700", "peer0:7701", "node-3.swarm.example:443", "a_b:1",
+                           "[::1]:7700", "[2001:db8::7]:80", "x:65535"}) {
     EXPECT_TRUE(ValidateHostPort(good).ok()) << good;
   }
 }
 
 TEST(ValidateHostPort, RefusesWhatIsNoDialableAddress) {
-  for (const char* bad : {"", "not an address", "unix:/tmp/socket", "127.0.0.1", "127.0.0.1:",
-                          "127.0.0.1:0", "127.0.0.1:99999", "127.0.0.1:7a", ":7700", "[::1]",
-                          "[::1]7700", "[zz]:80", "::1:7700", "host:+80"}) {
+  for (const char* bad : {"", "not an address", "unix:/tmp/socket", "127.0.0.1",
+                          "127.0.0.1:", "127.0.0.1:0", "127.0.0.1:99999", "127.0.0.1:7a", ":7700",
+                          "[::1]", "[::1]7700", "[zz]:80", "::1:7700", "host:+80"}) {
     EXPECT_THAT(ValidateHostPort(bad), StatusIs(absl::StatusCode::kInvalidArgument, "address"))
         << bad;
   }

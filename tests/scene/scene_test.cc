@@ -113,8 +113,7 @@ TEST(LoadScene, ShaMismatchNamesTheFileAndField) {
   ASSERT_TRUE(bytes.ok());
   (*bytes)[bytes->size() / 2] ^= 0x55;
   ASSERT_TRUE(WriteFileAtomic(dir / "images" / "img_0.png", *bytes).ok());
-  EXPECT_THAT(LoadScene(dir.path()).status(),
-              StatusIs(absl::StatusCode::kDataLoss, "img_0.png')"));
+  EXPECT_THAT(LoadScene(dir.path()).status(), StatusIs(absl::StatusCode::kDataLoss, "img_0.png')"));
   EXPECT_THAT(LoadScene(dir.path()).status(),
               StatusIs(absl::StatusCode::kDataLoss, ".sha256: mismatch"));
 }
@@ -128,8 +127,7 @@ TEST(LoadScene, UnreadableImageNamesTheFile) {
   manifest.images[1].byte_size = garbage.size();
   manifest.images[1].sha256 = Sha256Hex(garbage);
   ASSERT_TRUE(WriteManifest(dir.path(), manifest).ok());
-  EXPECT_THAT(LoadScene(dir.path()).status(),
-              StatusIs(absl::StatusCode::kDataLoss, "img_1.png')"));
+  EXPECT_THAT(LoadScene(dir.path()).status(), StatusIs(absl::StatusCode::kDataLoss, "img_1.png')"));
   // Loading checks the header without decoding; decoding says why too.
   EXPECT_THAT(LoadScene(dir.path()).status(),
               StatusIs(absl::StatusCode::kDataLoss, "neither a PNG nor a JPEG"));

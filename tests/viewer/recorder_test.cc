@@ -5,9 +5,9 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Geometry>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
 #include "absl/strings/str_split.h"
@@ -111,8 +111,8 @@ TEST(Recorder, WritesNoFramesOrPathUnlessAskedFor) {
   ASSERT_TRUE(recorder.ok()) << recorder.status();
   ASSERT_THAT(recorder->Add(Frame(0)), IsOk());
   ASSERT_THAT(recorder->Finish(ViewerSummary()), IsOk());
-  EXPECT_THAT(Listing(dir.path()), ::testing::ElementsAre("out", "out/frames.csv",
-                                                          "out/summary.json", "out/view.mp4"));
+  EXPECT_THAT(Listing(dir.path()),
+              ::testing::ElementsAre("out", "out/frames.csv", "out/summary.json", "out/view.mp4"));
 }
 
 TEST(Recorder, SessionThatEndsWithoutFinishLeavesNoVideo) {
@@ -132,13 +132,12 @@ TEST(Recorder, SessionThatEndsWithoutFinishLeavesNoVideo) {
 std::string ProbedCodec(const fs::path& video) {
   auto probe = ::ibr::testing::RunCommand(
       "ffprobe -v error -select_streams v:0 -show_entries stream=codec_name,pix_fmt "
-      "-of default=noprint_wrappers=1 " + video.string());
+      "-of default=noprint_wrappers=1 " +
+      video.string());
   return probe.exit_code == 0 ? probe.output : "";
 }
 
-bool HaveFfprobe() {
-  return ::ibr::testing::RunCommand("ffprobe -version").exit_code == 0;
-}
+bool HaveFfprobe() { return ::ibr::testing::RunCommand("ffprobe -version").exit_code == 0; }
 
 TEST(Recorder, VideoIsH264WhereFfmpegHasAnEncoder) {
   if (!HaveFfprobe()) GTEST_SKIP() << "ffprobe is not installed (tools/install-deps.sh)";

@@ -11,9 +11,9 @@
 namespace ibr {
 namespace {
 
+using std::chrono::milliseconds;
 using ::testing::ElementsAre;
 using ::testing::Pair;
-using std::chrono::milliseconds;
 
 TEST(ScaledIntrinsics, ScalesFocalLengthsAndPrincipalPointAndRoundsTheHeight) {
   const Intrinsics scene{500, 510, 320, 240, 640, 481};

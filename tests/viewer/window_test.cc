@@ -10,9 +10,9 @@
 #include <thread>
 #include <vector>
 
-#include <Eigen/Geometry>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"

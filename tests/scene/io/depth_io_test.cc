@@ -40,7 +40,7 @@ TEST(QuantiseDepth, MapsNoDepthToZeroAndClampsIntoTheRange) {
   EXPECT_EQ(QuantiseDepth(INFINITY, kRange), 0);
   EXPECT_EQ(DequantiseDepth(0, kRange), 0.0f);
   EXPECT_EQ(QuantiseDepth(0.5f, kRange), 65535);  // nearer than near: near
-  EXPECT_EQ(QuantiseDepth(20.0f, kRange), 1);      // beyond far: far
+  EXPECT_EQ(QuantiseDepth(20.0f, kRange), 1);     // beyond far: far
   EXPECT_FLOAT_EQ(DequantiseDepth(65535, kRange), 1.0f);
   EXPECT_FLOAT_EQ(DequantiseDepth(1, kRange), 10.0f);
 }
@@ -91,9 +91,9 @@ TEST(DepthMapFile, DecodeRefusesWhatIsNoDepthMapOfThisImage) {
               StatusIs(absl::StatusCode::kDataLoss, "must be a PNG"));
   std::vector<uchar> grey16;
   ASSERT_TRUE(cv::imencode(".png", cv::Mat(6, 8, CV_16UC1, cv::Scalar(7)), grey16));
-  EXPECT_THAT(DecodeDepthMap(std::string(grey16.begin(), grey16.end()), 8, 6, kRange, "d.png")
-                  .status(),
-              StatusIs(absl::StatusCode::kDataLoss, "not an 8-bit RGB PNG"));
+  EXPECT_THAT(
+      DecodeDepthMap(std::string(grey16.begin(), grey16.end()), 8, 6, kRange, "d.png").status(),
+      StatusIs(absl::StatusCode::kDataLoss, "not an 8-bit RGB PNG"));
 }
 
 }  // namespace

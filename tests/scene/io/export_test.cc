@@ -47,12 +47,11 @@ void ExpectSameReferences(const SceneManifest& original, const SceneManifest& im
     EXPECT_EQ(a.intrinsics().width, b.intrinsics().width);
     EXPECT_NEAR(a.intrinsics().fx, b.intrinsics().fx, 1e-9);
     EXPECT_NEAR(a.intrinsics().cx, b.intrinsics().cx, 1e-9);
-    EXPECT_NEAR(a.cam_from_world().rotation.angularDistance(b.cam_from_world().rotation), 0,
-                1e-9);
+    EXPECT_NEAR(a.cam_from_world().rotation.angularDistance(b.cam_from_world().rotation), 0, 1e-9);
     EXPECT_THAT(b.cam_from_world().translation, EigenNear(a.cam_from_world().translation, 1e-9));
     const Eigen::Vector3d point =
-        a.cam_from_world().Inverse() * Eigen::Vector3d(0.3, -0.2, 0.5 * (want.depth_range.near +
-                                                                          want.depth_range.far));
+        a.cam_from_world().Inverse() *
+        Eigen::Vector3d(0.3, -0.2, 0.5 * (want.depth_range.near + want.depth_range.far));
     EXPECT_LT((*a.ImgFromWorld(point) - *b.ImgFromWorld(point)).norm(), 0.01);
     EXPECT_EQ(want.sha256, got->sha256);
     if (same_depth) {
@@ -76,8 +75,8 @@ TEST(ExportScene, ColmapTextAndBinaryReimportAsTheScene) {
     options.fallback_depth_range = DepthRange{0.5, 20};
     auto summary = ImportColmap(options);
     ASSERT_TRUE(summary.ok()) << summary.status();
-    EXPECT_EQ(summary->format, format == ExportFormat::kColmapText ? ColmapFormat::kText
-                                                                   : ColmapFormat::kBinary);
+    EXPECT_EQ(summary->format,
+              format == ExportFormat::kColmapText ? ColmapFormat::kText : ColmapFormat::kBinary);
     auto back = LoadScene(dir / "back");
     ASSERT_TRUE(back.ok()) << back.status();
     ExpectSameReferences(original->manifest, back->manifest, false);
