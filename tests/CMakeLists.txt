@@ -159,3 +159,9 @@ foreach(name image_bomb_test path_escape_test oversized_request_test truncated_i
   add_dependencies(security_${name} ibr)
   set_tests_properties(security/${name} PROPERTIES LABELS security)
 endforeach()
+
+# The docs against the tree and the binary: every relative link resolves, every `ibr`
+# command line in a code block parses, the README stays short, no comment is dated.
+add_test(NAME docs/docs_check
+  COMMAND python3 ${PROJECT_SOURCE_DIR}/tests/docs/docs_check.py ${PROJECT_SOURCE_DIR}
+          $<TARGET_FILE:ibr>)

@@ -16,6 +16,7 @@ packages=(
   libglfw3-dev libimgui-dev libgl-dev libgl1-mesa-dri xvfb xauth xdotool
   libhiredis-dev redis-server  # the tracker's Redis store (--store redis://...) and its tests
   ffmpeg  # ffprobe: the tests check that videos are H.264 (OpenCV encodes through libavcodec)
+  python3  # tests/docs/docs_check.py: the docs against the tree and the binary
 )
 # `make fuzz` (tools/install-deps.sh --fuzz): clang, its libFuzzer and
 # sanitizer runtimes, and its OpenMP; the main build does not use them.
