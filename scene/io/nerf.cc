@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -59,14 +60,8 @@ struct Frame {
   bool undistorted = false;
 };
 
-// One frame of a transforms file as a view.
-absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::path& dir,
-                                const ImportNerfOptions& options) {
-  if (!frame.is_object()) return absl::InvalidArgumentError("is not an object");
-  auto path_it = frame.find("file_path");
-  if (path_it == frame.end() || !path_it->is_string()) {
-    return absl::InvalidArgumentError("no file_path (a string)");
-  }
+// A frame's transform_matrix: camera-to-world, 4x4 or 3x4 rows of finite numbers, rigid.
+absl::StatusOr<Eigen::Matrix4d> ReadTransformMatrix(const Json& frame) {
   auto matrix_it = frame.find("transform_matrix");
   if (matrix_it == frame.end()) return absl::InvalidArgumentError("no transform_matrix");
   Eigen::Matrix4d m;
@@ -98,9 +93,16 @@ absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::p
         "transform_matrix is not rigid (R^T R - I up to %g, det %g, last row %g %g %g %g)", error,
         m.topLeftCorner<3, 3>().determinant(), m(3, 0), m(3, 1), m(3, 2), m(3, 3)));
   }
-  // OPENCV's k1 k2 p1 p2 are undistorted as the COLMAP import does; the
-  // fisheye and higher-order terms are not.
-  double distortion[4] = {0, 0, 0, 0};
+  return m;
+}
+
+// OPENCV's k1, k2, p1, p2.
+using Distortion = std::array<double, 4>;
+
+// A frame's k1 k2 p1 p2 (0 where absent), undistorted as the COLMAP import does; a
+// fisheye or higher-order term (k3, k4) other than 0 is refused.
+absl::StatusOr<Distortion> ReadDistortion(const Json& frame, const Json& file) {
+  Distortion distortion = {0, 0, 0, 0};
   static constexpr const char* kDistortion[] = {"k1", "k2", "p1", "p2"};
   for (int k = 0; k < 4; ++k) {
     IBR_ASSIGN_OR_RETURN(std::optional<double> value, Number(frame, file, kDistortion[k]));
@@ -115,25 +117,19 @@ absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::p
                        "capture first, e.g. with COLMAP's image_undistorter)"));
     }
   }
+  return distortion;
+}
 
-  Frame out;
-  IBR_ASSIGN_OR_RETURN(out.view.source, FindImage(dir, path_it->get<std::string>()));
-  IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(out.view.source));
-  absl::StatusOr<cv::Mat> decoded =
-      DecodeImage(bytes, out.view.source.string(), DecodedChannels::kAsStored);
-  if (!decoded.ok() || decoded->depth() != CV_8U) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(out.view.source.string(), ": not an 8-bit PNG or JPEG image",
-                     decoded.ok() ? "" : absl::StrCat(" (", decoded.status().message(), ")")));
-  }
-  cv::Mat pixels = *std::move(decoded);
-  const int width = pixels.cols, height = pixels.rows;
+// The pinhole intrinsics of a `width` x `height` image: fl_x (or camera_angle_x), fl_y,
+// cx, cy, checked against w and h where given; `image` names the file in errors.
+absl::StatusOr<Intrinsics> ReadIntrinsics(const Json& frame, const Json& file, int width,
+                                          int height, const std::string& image) {
   IBR_ASSIGN_OR_RETURN(std::optional<double> w, Number(frame, file, "w"));
   IBR_ASSIGN_OR_RETURN(std::optional<double> h, Number(frame, file, "h"));
   if ((w && *w != width) || (h && *h != height)) {
     return absl::InvalidArgumentError(absl::StrFormat("%s is %dx%d pixels but w, h say %gx%g",
-                                                      out.view.source.string(), width, height,
-                                                      w.value_or(width), h.value_or(height)));
+                                                      image, width, height, w.value_or(width),
+                                                      h.value_or(height)));
   }
   IBR_ASSIGN_OR_RETURN(std::optional<double> fl_x, Number(frame, file, "fl_x"));
   IBR_ASSIGN_OR_RETURN(std::optional<double> fl_y, Number(frame, file, "fl_y"));
@@ -151,8 +147,53 @@ absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::p
   }
   const double fy = fl_y.value_or(fx);
   if (!(fx > 0) || !(fy > 0)) return absl::InvalidArgumentError("fl_x, fl_y must be positive");
-  out.view.intrinsics =
-      Intrinsics{fx, fy, cx.value_or(width / 2.0), cy.value_or(height / 2.0), width, height};
+  return Intrinsics{fx, fy, cx.value_or(width / 2.0), cy.value_or(height / 2.0), width, height};
+}
+
+// An RGBA image composited onto `background` (R, G, B), straight (not premultiplied)
+// alpha, as PNG stores it.
+cv::Mat CompositeOnBackground(const cv::Mat& rgba, const std::array<uint8_t, 3>& background) {
+  const cv::Vec3d bgr_background(background[2], background[1], background[0]);
+  cv::Mat bgr(rgba.size(), CV_8UC3);
+  for (int r = 0; r < rgba.rows; ++r) {
+    for (int c = 0; c < rgba.cols; ++c) {
+      const cv::Vec4b& p = rgba.at<cv::Vec4b>(r, c);
+      const double a = p[3] / 255.0;
+      cv::Vec3b& q = bgr.at<cv::Vec3b>(r, c);
+      for (int k = 0; k < 3; ++k) {
+        q[k] = cv::saturate_cast<uint8_t>(a * p[k] + (1 - a) * bgr_background[k]);
+      }
+    }
+  }
+  return bgr;
+}
+
+// One frame of a transforms file as a view.
+absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::path& dir,
+                                const ImportNerfOptions& options) {
+  if (!frame.is_object()) return absl::InvalidArgumentError("is not an object");
+  auto path_it = frame.find("file_path");
+  if (path_it == frame.end() || !path_it->is_string()) {
+    return absl::InvalidArgumentError("no file_path (a string)");
+  }
+  IBR_ASSIGN_OR_RETURN(const Eigen::Matrix4d m, ReadTransformMatrix(frame));
+  IBR_ASSIGN_OR_RETURN(const Distortion distortion, ReadDistortion(frame, file));
+
+  Frame out;
+  IBR_ASSIGN_OR_RETURN(out.view.source, FindImage(dir, path_it->get<std::string>()));
+  IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(out.view.source));
+  absl::StatusOr<cv::Mat> decoded =
+      DecodeImage(bytes, out.view.source.string(), DecodedChannels::kAsStored);
+  if (!decoded.ok() || decoded->depth() != CV_8U) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(out.view.source.string(), ": not an 8-bit PNG or JPEG image",
+                     decoded.ok() ? "" : absl::StrCat(" (", decoded.status().message(), ")")));
+  }
+  cv::Mat pixels = *std::move(decoded);
+  const int width = pixels.cols, height = pixels.rows;
+  IBR_ASSIGN_OR_RETURN(out.view.intrinsics,
+                       ReadIntrinsics(frame, file, width, height, out.view.source.string()));
+  const Eigen::Matrix3d world_from_cam = m.topLeftCorner<3, 3>() * kFlipYZ;
   out.view.cam_from_world.rotation = Eigen::Quaterniond(world_from_cam.transpose()).normalized();
   out.view.cam_from_world.translation =
       -(out.view.cam_from_world.rotation * Eigen::Vector3d(m.topRightCorner<3, 1>()));
@@ -161,20 +202,7 @@ absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::p
   const bool distorted =
       distortion[0] != 0 || distortion[1] != 0 || distortion[2] != 0 || distortion[3] != 0;
   if (pixels.channels() == 4) {
-    // Straight (not premultiplied) alpha, as PNG stores it.
-    const cv::Vec3d background(options.background[2], options.background[1], options.background[0]);
-    cv::Mat bgr(pixels.size(), CV_8UC3);
-    for (int r = 0; r < pixels.rows; ++r) {
-      for (int c = 0; c < pixels.cols; ++c) {
-        const cv::Vec4b p = pixels.at<cv::Vec4b>(r, c);
-        const double a = p[3] / 255.0;
-        cv::Vec3b& q = bgr.at<cv::Vec3b>(r, c);
-        for (int k = 0; k < 3; ++k) {
-          q[k] = cv::saturate_cast<uint8_t>(a * p[k] + (1 - a) * background[k]);
-        }
-      }
-    }
-    pixels = bgr;
+    pixels = CompositeOnBackground(pixels, options.background);
     out.view.name = fs::path(out.view.name).replace_extension(".png").generic_string();
     out.rgba = true;
   } else if (pixels.channels() != 3) {
