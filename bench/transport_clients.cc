@@ -15,6 +15,8 @@
 #include <thread>
 #include <utility>
 
+#include <glog/logging.h>
+
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
@@ -75,7 +77,9 @@ LoopbackSocket::LoopbackSocket(bool listening) : fd_(socket(AF_INET, SOCK_STREAM
   sockaddr_in address{};
   address.sin_family = AF_INET;
   address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd_, reinterpret_cast<sockaddr*>(&address), sizeof(address));
+  // A loopback socket on a port of the kernel's choice: a failure is the machine's.
+  PCHECK(bind(fd_, reinterpret_cast<sockaddr*>(&address), sizeof(address)) == 0)
+      << "bind to 127.0.0.1";
   if (listening) listen(fd_, 1024);
   socklen_t length = sizeof(address);
   getsockname(fd_, reinterpret_cast<sockaddr*>(&address), &length);

@@ -73,7 +73,8 @@ void NeighbourCost(const WindowStats& ref, const cv::Mat& grey, const Eigen::Mat
   const cv::Mat& cross = buffers.cross;
   cv::Mat* cost = &buffers.cost;
   cost->create(size, CV_32FC1);
-  const double margin = window / 2 + 1;
+  const int half_window = window / 2;
+  const double margin = half_window + 1;
   const double max_x = grey.cols - margin, max_y = grey.rows - margin;
   // Where each pixel lands, stepped along the row: the homogeneous point is
   // linear in the column.
@@ -113,7 +114,8 @@ void PerPixelNeighbourCost(const WindowStats& ref, const cv::Mat& grey, const Ca
   map_x.create(size, CV_32FC1);
   map_y.create(size, CV_32FC1);
   cv::Mat seen(size, CV_8UC1);
-  const double margin = window / 2 + 1;
+  const int half_window = window / 2;
+  const double margin = half_window + 1;
   const double max_x = grey.cols - margin, max_y = grey.rows - margin;
   for (int r = 0; r < size.height; ++r) {
     const float* sr = s.ptr<float>(r);

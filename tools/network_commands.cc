@@ -308,7 +308,7 @@ absl::Status RunHealth(const HealthFlags& flags) {
   context.set_deadline(absl::ToChronoTime(absl::Now() + absl::Milliseconds(flags.timeout_ms)));
   std::promise<grpc::Status> done;
   stub.UnaryCall(&context, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request_buffer,
-                 &response, [&done](grpc::Status status) { done.set_value(status); });
+                 &response, [&done](const grpc::Status& status) { done.set_value(status); });
   const grpc::Status status = done.get_future().get();
   if (!status.ok()) return Annotate(FromGrpc(status), absl::StrCat("health of ", flags.address));
   std::vector<grpc::Slice> slices;

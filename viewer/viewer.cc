@@ -179,7 +179,7 @@ absl::Status ViewerSession::StartFetching() {
   fetch.self_peer_id = peer_id_;
   fetch.max_in_flight = options_.max_in_flight;
   // Decoded on the fetcher's workers, so the render thread gets images ready to use.
-  fetch.make_payload = [this](ImageId id, FetchedImage fetched) {
+  fetch.make_payload = [this](ImageId id, const FetchedImage& fetched) {
     return ImagePayload(std::shared_ptr<const CachedImage>(Cache(id, fetched)));
   };
   IBR_ASSIGN_OR_RETURN(fetcher_, GrpcFetcher::Create(fetch));

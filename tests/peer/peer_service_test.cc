@@ -94,7 +94,7 @@ class PeerServiceTest : public ::testing::Test {
     return response;
   }
   absl::StatusOr<v1::ReplicateResponse> Replicate(const std::string& scene_id,
-                                                  std::vector<uint32_t> ids) {
+                                                  const std::vector<uint32_t>& ids) {
     v1::ReplicateRequest request;
     request.set_scene_id(scene_id);
     for (uint32_t id : ids) request.add_image_ids(id);

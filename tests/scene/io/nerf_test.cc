@@ -254,7 +254,7 @@ void PrintTo(const MalformedCase& c, std::ostream* os) { *os << c.name; }
 
 // Edits frame `i` of transforms_train.json.
 std::function<void(const fs::path&, ImportNerfOptions&)> EditFrame(
-    int i, std::function<void(Json&)> edit) {
+    int i, const std::function<void(Json&)>& edit) {
   return [=](const fs::path& dir, ImportNerfOptions&) {
     Json file = Json::parse(*ReadFile(dir / "transforms_train.json"));
     edit(file["frames"][i]);
