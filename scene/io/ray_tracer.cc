@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 namespace ibr {
 namespace {
@@ -217,10 +218,10 @@ void SynthSphere::Intersect(const Ray& ray, SynthHit& hit) const {
 
 // ------------------------------------------------------------------- world
 
-int SynthWorld::AddMaterial(SynthPattern pattern, const Vector3d& a, const Vector3d& b,
-                            double scale, double specular, double shininess) {
-  materials.push_back({pattern, a, b, scale, static_cast<uint32_t>(materials.size() * 7919 + 13),
-                       specular, shininess});
+int SynthWorld::AddMaterial(SynthPattern pattern, Vector3d a, Vector3d b, double scale,
+                            double specular, double shininess) {
+  materials.push_back({pattern, std::move(a), std::move(b), scale,
+                       static_cast<uint32_t>(materials.size() * 7919 + 13), specular, shininess});
   return static_cast<int>(materials.size()) - 1;
 }
 

@@ -88,8 +88,8 @@ class SynthWorld {
   Eigen::Vector3d background = Eigen::Vector3d::Zero();
 
   // Appends a material (its seed from its index) and returns its index.
-  int AddMaterial(SynthPattern pattern, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                  double scale, double specular = 0, double shininess = 30);
+  int AddMaterial(SynthPattern pattern, Eigen::Vector3d a, Eigen::Vector3d b, double scale,
+                  double specular = 0, double shininess = 30);
 
   // The nearest surface along `ray` (material -1 where there is none).
   SynthHit Trace(const Ray& ray) const;
