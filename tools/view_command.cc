@@ -1,99 +1,32 @@
 // `ibr view` (join a scene as a viewer) and `ibr demo` (a whole swarm on
 // loopback, and a viewer on the thesis's walk).
-#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <memory>
-#include <opencv2/core.hpp>
-#include <optional>
 #include <string>
-#include <thread>
-#include <utility>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "absl/synchronization/notification.h"
 #include "buffer/replacement_policy.h"
-#include "common/fs.h"
-#include "common/output_dir.h"
-#include "common/progress.h"
 #include "common/status.h"
-#include "proto/rpc.h"
-#include "render/metrics.h"
-#include "scene/io/camera_path.h"
-#include "scene/walk.h"
 #include "tools/commands.h"
-#include "viewer/demo_swarm.h"
-#include "viewer/flight.h"
-#include "viewer/flight_window.h"
+#include "viewer/demo.h"
 #include "viewer/recorder.h"
-#include "viewer/viewer.h"
+#include "viewer/view_session.h"
 
 namespace ibr {
 namespace {
 
 namespace fs = std::filesystem;
 
-// The methods `ibr view` accepts: all of the renderer's but oracle.
-constexpr char kViewMethods[] = "auto, depth, epipolar, planesweep, nearest or homography";
-
-struct ViewFlags {
-  std::string tracker = "127.0.0.1:7700";
-  std::string scene_id;
-  std::string scene_name;
-  std::string path;
-  std::string walk;
-  int frames = 120;
-  uint64_t seed = 1;
-  std::string out;
-  bool force = false;        // replace an --out that is not a previous ibr output
-  bool save_frames = false;  // OUT/frames/frame-NNNNN.png
-  std::string frames_dir;    // the PNGs elsewhere, a directory of their own
-  bool window = false;
-  std::string record;
-  int width = 320;
-  std::string method = "auto";
-  int refs = 3;
-  std::string policy = "lookahead";
-  std::string video = "view.mp4";
-  std::string listen = "127.0.0.1:0";
-  std::string advertise;
-  double fps = 10;  // display pace and video rate
-  // The window's (--window):
-  double max_fps = 60;         // display frames per second at most; 0: the display's refresh
-  double speed = 1.5;          // camera spacings per second at the start
-  double render_scale = 0.25;  // rendered width / window width at the start
-};
-
-// The viewer's options from the flags; `peer_label` names the viewer (default: viewer-<pid>).
-absl::StatusOr<ViewerOptions> ViewerOptionsOf(const ViewFlags& flags,
-                                              const std::string& peer_label) {
-  ViewerOptions options;
-  options.tracker = flags.tracker;
-  options.scene_id = flags.scene_id;
-  options.scene_name = flags.scene_name;
-  options.width = flags.width;
-  absl::StatusOr<RenderMethod> method = ParseRenderMethod(flags.method);
-  // The viewer has no ground-truth depth, which oracle needs.
-  const bool oracle = method.ok() && *method == RenderMethod::kOracle;
-  if (!method.ok() || oracle) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--method ", flags.method,
-        oracle ? ": not available in the viewer (it needs the ground-truth depth of every frame)"
-               : ": unknown method",
-        "; use ", kViewMethods));
-  }
-  options.render.method = *method;
-  options.render.refs = flags.refs;
-  options.policy = flags.policy;
-  options.fps = flags.fps;
-  options.listen = flags.listen;
-  options.advertise = flags.advertise;
-  if (!peer_label.empty()) options.peer_id = peer_label;
-  return options;
+// The session's settings that come from the environment rather than flags:
+// the display, and where its notes go (stderr).
+void SetSessionEnvironment(ViewSessionOptions* options) {
+  options->display = std::getenv("DISPLAY") != nullptr;
+  options->note = [](const std::string& line) { std::cerr << line << "\n"; };
 }
 
 // The session's line on stdout; a window's says what its display showed apart
@@ -119,225 +52,25 @@ void PrintSummary(const ViewerSummary& summary) {
       summary.interval_ms_p99, fetches.c_str());
 }
 
-// The window of a flight over `manifest`, from `start` or the first pose of
-// the --walk (default: the seed walk's).
-absl::StatusOr<std::unique_ptr<FlightWindow>> OpenFlightWindow(const ViewFlags& flags,
-                                                               const SceneManifest& manifest,
-                                                               std::optional<Rigid3d> start,
-                                                               const fs::path& out) {
-  if (!start) {
-    IBR_ASSIGN_OR_RETURN(
-        std::vector<Rigid3d> walk,
-        MakeWalk(manifest, flags.walk.empty() ? "seed" : flags.walk, flags.frames, flags.seed));
-    start = walk.front();
-  }
-  FlightWindowOptions window;
-  window.camera = manifest.cameras.front().intrinsics;
-  // The viewer's focus for ranking too (ViewOf): the scene's mid depth.
-  window.focus_depth = std::sqrt(manifest.depth_range.near * manifest.depth_range.far);
-  window.render_scale = flags.render_scale;
-  window.max_fps = flags.max_fps;
-  window.method = flags.method;
-  window.out = out;
-  FlightOptions flight;
-  // The speed is in the scene's camera spacings.
-  flight.speed = flags.speed * CameraSpacing(manifest);
-  return FlightWindow::Open(window, *start, flight);
-}
-
-// Flies a viewer in a window (FlightWindow) from the start of the --path or
-// --walk (default: the seed walk's); writes `out`/summary.json, the path flown
-// to --record, and what the window's keys ask for (recorded paths, snapshots).
-// The viewer renders on a thread of its own, fed through a FrameExchange;
-// this thread, which opened the window, flies and shows.
-absl::StatusOr<ViewerSummary> FlyInWindow(const ViewFlags& flags, const std::string& peer_label,
-                                          const fs::path& out) {
-  std::optional<Rigid3d> start;
-  if (!flags.path.empty()) {
-    IBR_ASSIGN_OR_RETURN(std::vector<Rigid3d> path, ReadCameraPath(flags.path));
-    if (path.empty()) return absl::InvalidArgumentError(flags.path + ": the camera path is empty");
-    start = path.front();
-  }
-  IBR_ASSIGN_OR_RETURN(ViewerOptions options, ViewerOptionsOf(flags, peer_label));
-  // Rendering is paced by the views the window posts, one per display frame.
-  options.fps = 0;
-
-  // The window opens once the scene is known (its camera, its spacing): the
-  // render thread hands it over at its first pose, or ends without one.
-  FrameExchange exchange;
-  std::optional<SceneManifest> manifest;
-  absl::Notification scene_known;
-  options.next_pose = [&](int index, const SceneManifest& scene) -> std::optional<ViewRequest> {
-    if (index == 0) {
-      manifest = scene;
-      scene_known.Notify();
-    }
-    return exchange.Take();
-  };
-  absl::StatusOr<ViewerSummary> summary;
-  std::thread render_thread([&] {
-    summary = RunViewer(options, [&](const ViewerFrame& frame) {
-      exchange.Publish(frame);
-      return absl::OkStatus();
-    });
-    exchange.Close();
-    if (!scene_known.HasBeenNotified()) scene_known.Notify();
-  });
-  scene_known.WaitForNotification();
-  absl::Status flown;
-  std::unique_ptr<FlightWindow> window;
-  if (manifest) {
-    absl::StatusOr<std::unique_ptr<FlightWindow>> opened =
-        OpenFlightWindow(flags, *manifest, start, out);
-    flown = opened.status();
-    if (opened.ok()) {
-      window = *std::move(opened);
-      flown = window->Fly(exchange);
-    }
-  }
-  exchange.Close();  // ends the render thread's session, if the window ended first
-  render_thread.join();
-  IBR_RETURN_IF_ERROR(flown);
-  IBR_RETURN_IF_ERROR(summary.status());
-  window->AddDisplayTo(*summary);
-  IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "summary.json", summary->ToJson()));
-  if (!flags.record.empty()) IBR_RETURN_IF_ERROR(WriteCameraPath(flags.record, window->flown()));
-  return summary;
-}
-
-// The view's checks that need no network, before anything is written.
-absl::Status CheckViewFlags(const ViewFlags& flags) {
-  IBR_RETURN_IF_ERROR(ViewerOptionsOf(flags, "").status());
-  if (flags.scene_id.empty() == flags.scene_name.empty()) {
-    return absl::InvalidArgumentError("give exactly one of --scene-id and --scene-name");
-  }
-  if (flags.window) {
-    if (!flags.path.empty() && !flags.walk.empty()) {
-      return absl::InvalidArgumentError("give at most one of --path and --walk");
-    }
-    if (flags.max_fps < 0 || flags.speed <= 0 || flags.render_scale <= 0) {
-      return absl::InvalidArgumentError("--max-fps must be >= 0, --speed and --render-scale > 0");
-    }
-    if (std::getenv("DISPLAY") == nullptr) {
-      return absl::FailedPreconditionError("--window needs a display, and DISPLAY is not set");
-    }
-    return absl::OkStatus();
-  }
-  if (flags.path.empty() == flags.walk.empty()) {
-    return absl::InvalidArgumentError("give exactly one of --path and --walk");
-  }
-  if (flags.save_frames && !flags.frames_dir.empty()) {
-    return absl::InvalidArgumentError("give at most one of --save-frames and --frames-dir");
-  }
-  if (!flags.frames_dir.empty()) {
-    const fs::path inside = fs::absolute(flags.frames_dir)
-                                .lexically_normal()
-                                .lexically_relative(fs::absolute(flags.out).lexically_normal());
-    if (inside.empty() || *inside.begin() != "..") {
-      return absl::InvalidArgumentError(
-          "--frames-dir: inside --out, which each run replaces whole; use --save-frames for "
-          "OUT/frames");
-    }
-  }
-  return absl::OkStatus();
-}
-
-// Runs a viewer along the --path or --walk, or flown in a --window, and
-// records what it renders into `out` (the staged --out) and the frame PNGs, if
-// asked for, into `frames_dir`. With a `truth`, scores every frame against it.
-// The summary, for the caller to report once the output is in place.
-absl::StatusOr<ViewerSummary> ViewAndRecord(const ViewFlags& flags, const std::string& peer_label,
-                                            const fs::path& out, const fs::path& frames_dir,
-                                            const GroundTruth& truth, std::string* codec) {
-  IBR_RETURN_IF_ERROR(CheckViewFlags(flags));
-  if (flags.window) return FlyInWindow(flags, peer_label, out);
-  std::vector<Rigid3d> path;
-  if (!flags.path.empty()) {
-    IBR_ASSIGN_OR_RETURN(path, ReadCameraPath(flags.path));
-  }
-  RecorderOptions recording;
-  recording.out = out;
-  recording.frames_dir = frames_dir;
-  recording.video = flags.video;
-  // Unpaced frames still make a video, at the default rate.
-  recording.fps = flags.fps > 0 ? flags.fps : RecorderOptions().fps;
-  recording.camera_path = flags.record;
-  IBR_ASSIGN_OR_RETURN(Recorder recorder, Recorder::Create(recording));
-  IBR_ASSIGN_OR_RETURN(ViewerOptions options, ViewerOptionsOf(flags, peer_label));
-
-  // A walk needs the scene, which the viewer gets from the tracker: it is made
-  // at the first pose.
-  options.next_pose = [&](int frame, const SceneManifest& manifest) -> std::optional<ViewRequest> {
-    if (path.empty()) {
-      absl::StatusOr<std::vector<Rigid3d>> walk =
-          MakeWalk(manifest, flags.walk.empty() ? "seed" : flags.walk, flags.frames, flags.seed);
-      if (!walk.ok()) {
-        std::cerr << "ibr view: " << walk.status().message() << "\n";
-        return std::nullopt;
-      }
-      path = *std::move(walk);
-    }
-    if (frame >= static_cast<int>(path.size())) return std::nullopt;
-    return path[frame];
-  };
-  Progress progress("view");
-  // The frames to score, scored once the flight is over: the ground truth is
-  // not the render loop's work.
-  std::vector<std::pair<Rigid3d, cv::Mat>> shown;
-  auto on_frame = [&](const ViewerFrame& frame) -> absl::Status {
-    IBR_RETURN_IF_ERROR(recorder.Add(frame));
-    if (truth) shown.emplace_back(frame.cam_from_world, frame.bgr.clone());
-    progress.Update(frame.index + 1, static_cast<int>(path.size()));
-    return absl::OkStatus();
-  };
-  IBR_ASSIGN_OR_RETURN(ViewerSummary summary, RunViewer(options, on_frame));
-  if (truth) {
-    Progress scoring("ground truth of each frame");
-    for (const auto& [cam_from_world, bgr] : shown) {
-      const cv::Mat expected = truth(cam_from_world, bgr.size());
-      summary.psnr.push_back(Psnr(bgr, expected));
-      summary.ssim.push_back(Ssim(bgr, expected));
-      scoring.Update(static_cast<int>(summary.psnr.size()), static_cast<int>(shown.size()));
-    }
-  }
-  IBR_RETURN_IF_ERROR(recorder.Finish(summary));
-  *codec = recorder.codec();
-  return summary;
-}
-
-// `ibr view`: the session into --out (replaced whole), the PNGs into
-// OUT/frames or --frames-dir if asked for.
-absl::Status RunView(const ViewFlags& flags) {
-  IBR_RETURN_IF_ERROR(CheckViewFlags(flags));
-  IBR_ASSIGN_OR_RETURN(OutputDir out, OutputDir::Create(flags.out, "view", flags.force));
-  std::optional<OutputDir> frames;
-  if (!flags.frames_dir.empty()) {
-    absl::StatusOr<OutputDir> made = OutputDir::Create(flags.frames_dir, "view", flags.force);
-    if (!made.ok()) return made.status();
-    frames.emplace(*std::move(made));
-  }
-  const fs::path frames_dir = frames              ? frames->path()
-                              : flags.save_frames ? out.path() / "frames"
-                                                  : fs::path();
-  std::string codec;
-  IBR_ASSIGN_OR_RETURN(ViewerSummary summary,
-                       ViewAndRecord(flags, "", out.path(), frames_dir, {}, &codec));
-  IBR_RETURN_IF_ERROR(out.Commit());
-  if (frames) IBR_RETURN_IF_ERROR(frames->Commit());
-  PrintSummary(summary);
-  if (flags.window) {
-    std::printf("wrote %s/summary.json\n", flags.out.c_str());
+// `ibr view`: the session, then its lines on stdout.
+absl::Status RunView(ViewSessionOptions options) {
+  SetSessionEnvironment(&options);
+  IBR_ASSIGN_OR_RETURN(const ViewSessionResult result, RunViewSession(options));
+  PrintSummary(result.summary);
+  if (options.window) {
+    std::printf("wrote %s/summary.json\n", options.out.c_str());
     return absl::OkStatus();
   }
   std::printf("wrote %s (%s), frames.csv, summary.json%s\n",
-              (fs::path(flags.out) / flags.video).string().c_str(), CodecName(codec).c_str(),
-              frames              ? absl::StrCat("; frames in ", flags.frames_dir).c_str()
-              : flags.save_frames ? ", frames/"
-                                  : "");
+              (fs::path(options.out) / options.video).string().c_str(),
+              CodecName(result.codec).c_str(),
+              !options.frames_dir.empty() ? absl::StrCat("; frames in ", options.frames_dir).c_str()
+              : options.save_frames       ? ", frames/"
+                                          : "");
   return absl::OkStatus();
 }
 
-void AddViewOptions(CLI::App* cmd, ViewFlags* flags) {
+void AddViewOptions(CLI::App* cmd, ViewSessionOptions* flags) {
   cmd->add_flag("--window", flags->window,
                 "Fly interactively in a window (needs a display and OpenGL) instead of a path");
   cmd->add_option("--max-fps", flags->max_fps,
@@ -381,7 +114,7 @@ void AddViewOptions(CLI::App* cmd, ViewFlags* flags) {
 }
 
 void AddViewCommand(CLI::App& app) {
-  auto flags = std::make_shared<ViewFlags>();
+  auto flags = std::make_shared<ViewSessionOptions>();
   CLI::App* cmd = app.add_subcommand(
       "view",
       "Join a scene as a viewer and fly a camera path: the buffer manager keeps the best\n"
@@ -422,120 +155,28 @@ void AddViewCommand(CLI::App& app) {
 
 // ---- ibr demo -------------------------------------------------------------------
 
-struct DemoFlags {
-  std::string out = "out/demo";
-  int peers = 3;
-  ViewFlags view;
-};
-
-// The demo's summary.md: what was measured, in words.
-std::string DemoMarkdown(const DemoFlags& flags, const ViewerSummary& summary,
-                         const std::string& codec) {
-  std::string md = "# ibr demo\n\n";
-  absl::StrAppendFormat(
-      &md,
-      "A viewer flew %d frames of the thesis's walk (seed %d) through the synthetic corridor at "
-      "%d pixels wide, fetching its references over mutual TLS from an origin and %d peers "
-      "(child processes on loopback), and rendered each frame with `--method %s` from the "
-      "references present at that moment.\n\n",
-      summary.frames, static_cast<int>(flags.view.seed), flags.view.width, flags.peers,
-      flags.view.method);
-  absl::StrAppendFormat(
-      &md,
-      "- Render time per frame (the renderer alone, on this machine's CPU): %.1f ms median, "
-      "%.1f ms at the 99th percentile.\n"
-      "- Frames were shown every %.1f ms (median; %s), %.1f ms at the 99th percentile.\n"
-      "- From joining to the first texture set: %.0f ms.\n"
-      "- %.0f%% of the frames had the ideal texture set (the %d references the buffer ranks "
-      "best for the pose); the mean rank of the set in use was %.2f (the ideal set's: %.2f).\n"
-      "- Requests: %lld, of which %lld retried elsewhere and %lld cancelled; %lld failed.\n",
-      summary.frame_ms_p50, summary.frame_ms_p99, summary.interval_ms_p50,
-      flags.view.fps > 0 ? absl::StrFormat("paced at %g frames per second", flags.view.fps)
-                         : std::string("unpaced, as fast as rendering allows"),
-      summary.interval_ms_p99, summary.startup_ms, 100 * summary.ideal_share, flags.view.refs,
-      summary.mean_rank, (flags.view.refs + 1) / 2.0, static_cast<long long>(summary.requests),
-      static_cast<long long>(summary.retries), static_cast<long long>(summary.cancels),
-      static_cast<long long>(summary.failed));
-  if (!summary.psnr.empty()) {
-    absl::StrAppendFormat(
-        &md,
-        "- Quality against the ground truth (each pose ray-cast from the corridor's geometry, "
-        "the same as the references were): PSNR %.2f dB mean (lowest frame %.2f), SSIM %.4f "
-        "mean (lowest %.4f), over all %d frames, the first ones rendered before every "
-        "reference had arrived included. Per frame: summary.json (`psnr`, `ssim`).\n",
-        summary.PsnrMean(), summary.PsnrMin(), summary.SsimMean(), summary.SsimMin(),
-        static_cast<int>(summary.psnr.size()));
-  }
-  absl::StrAppendFormat(&md,
-                        "\nFiles: demo.mp4 (%s), frames.csv (per frame: render ms, ideal set, "
-                        "mean rank, method, texture set), summary.json, logs/ (the servers').\n",
-                        CodecName(codec));
-  return md;
-}
-
-absl::Status RunDemo(DemoFlags flags) {
-  if (flags.peers < 1) return absl::InvalidArgumentError("--peers must be >= 1");
-  const fs::path final_out(flags.out);
-  IBR_ASSIGN_OR_RETURN(OutputDir output, OutputDir::Create(final_out, "demo", flags.view.force));
-  // The scene with its depth maps and the CA are deterministic or meant to
-  // last: carried over from the previous run; everything else is new.
-  IBR_RETURN_IF_ERROR(output.Keep("scene"));
-  IBR_RETURN_IF_ERROR(output.Keep(fs::path("tls") / "ca"));
-  const fs::path out = output.path();
-  IBR_RETURN_IF_ERROR(CreateDirectories(out / "logs"));
-
-  IBR_ASSIGN_OR_RETURN(const DemoScene scene, WriteDemoScene(out, flags.peers));
-  // The whole demo runs over mutual TLS; this process is its viewer.
-  IBR_RETURN_IF_ERROR(WriteDemoIdentities(out / "tls", flags.peers));
-  IBR_RETURN_IF_ERROR(UseTls(out / "tls" / "viewer", /*require_client_cert=*/false));
-  // The ground truth of the walk: the corridor ray-cast at each frame's pose.
-  IBR_ASSIGN_OR_RETURN(const GroundTruth truth, DemoGroundTruth());
-
-  DemoSwarm swarm(out / "logs", out / "tls");
-  const absl::Status started = swarm.Start(scene, flags.peers);
-  absl::StatusOr<ViewerSummary> summary = absl::UnknownError("the viewer did not run");
-  std::string codec;
-  if (!started.ok()) {
-    summary = started;
-  } else {
-    std::cerr << absl::StrFormat("demo: tracker on %s, an origin and %d peers with shards\n",
-                                 swarm.tracker(), flags.peers);
-    flags.view.tracker = swarm.tracker();
-    flags.view.scene_name = "corridor";
-    flags.view.walk = "seed";
-    flags.view.out = out.string();
-    flags.view.video = "demo.mp4";
-    summary = ViewAndRecord(flags.view, "viewer", out,
-                            flags.view.save_frames ? out / "frames" : fs::path(), truth, &codec);
-  }
-  const absl::Status stopped = swarm.Stop();
-  if (summary.ok() && !flags.view.window) {
-    IBR_RETURN_IF_ERROR(WriteFileAtomic(out / "summary.md", DemoMarkdown(flags, *summary, codec)));
-  }
-  // A failed run is kept too, for its servers' logs: it replaces the previous
-  // run whole all the same.
-  IBR_RETURN_IF_ERROR(output.Commit());
-  const std::string logs = (final_out / "logs").string();
-  if (!summary.ok()) return Annotate(summary.status(), "demo (server logs in " + logs + ")");
-  if (!stopped.ok()) return Annotate(stopped, "demo (server logs in " + logs + ")");
-  PrintSummary(*summary);
-  if (flags.view.window) {
-    std::printf("demo: results in %s (summary.json; server logs in logs/)\n",
-                final_out.string().c_str());
+// `ibr demo`: the demo, then its lines on stdout.
+absl::Status RunDemoCommand(DemoOptions options) {
+  SetSessionEnvironment(&options.view);
+  IBR_ASSIGN_OR_RETURN(const ViewSessionResult result, RunDemo(options));
+  const ViewerSummary& summary = result.summary;
+  PrintSummary(summary);
+  if (options.view.window) {
+    std::printf("demo: results in %s (summary.json; server logs in logs/)\n", options.out.c_str());
     return absl::OkStatus();
   }
   std::printf("quality against the ground truth: PSNR %.2f dB, SSIM %.4f (means over %d frames)\n",
-              summary->PsnrMean(), summary->SsimMean(), summary->frames);
+              summary.PsnrMean(), summary.SsimMean(), summary.frames);
   std::printf(
       "demo: results in %s (demo.mp4 %s, summary.md, summary.json, frames.csv%s; server "
       "logs in logs/)\n",
-      final_out.string().c_str(), CodecName(codec).c_str(),
-      flags.view.save_frames ? ", frames/" : "");
+      options.out.c_str(), CodecName(result.codec).c_str(),
+      options.view.save_frames ? ", frames/" : "");
   return absl::OkStatus();
 }
 
 void AddDemoCommand(CLI::App& app) {
-  auto flags = std::make_shared<DemoFlags>();
+  auto flags = std::make_shared<DemoOptions>();
   CLI::App* cmd = app.add_subcommand(
       "demo",
       "The whole system on this machine: synthesize the corridor, compute its depth maps\n"
@@ -549,7 +190,7 @@ void AddDemoCommand(CLI::App& app) {
   cmd->add_option("--out", flags->out, "Output directory")->capture_default_str();
   cmd->add_option("--peers", flags->peers, "Peers holding shards")->capture_default_str();
   AddViewOptions(cmd, &flags->view);
-  cmd->callback([flags] { Finish(RunDemo(*flags)); });
+  cmd->callback([flags] { Finish(RunDemoCommand(*flags)); });
 }
 
 }  // namespace

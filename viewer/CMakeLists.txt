@@ -1,12 +1,14 @@
 # The viewer application: joins a scene, wires the buffer service, the fetcher
 # and the renderer, runs the frame loop; its window (GLFW, OpenGL, Dear ImGui)
 # with keyboard and mouse flight, and the recording of a session; the demo's
-# scene and swarm of child processes.
+# scene and swarm of child processes; the sessions `ibr view` and `ibr demo` run.
 add_library(ibr_viewer
+  demo.cc demo.h
   demo_swarm.cc demo_swarm.h
   flight.cc flight.h
   flight_window.cc flight_window.h
   recorder.cc recorder.h
+  view_session.cc view_session.h
   viewer.cc viewer.h
 )
 add_library(ibr::viewer ALIAS ibr_viewer)
