@@ -131,9 +131,9 @@ std::shared_ptr<grpc::Channel> MakeChannelToPeer(const std::string& address,
                      ProcessTls() != nullptr ? expected_name : "");
 }
 
-std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address,
-                                           std::shared_ptr<grpc::ChannelCredentials> credentials,
-                                           const std::string& expected_name) {
+std::shared_ptr<grpc::Channel> MakeChannel(
+    const std::string& address, const std::shared_ptr<grpc::ChannelCredentials>& credentials,
+    const std::string& expected_name) {
   grpc::ChannelArguments args;
   if (!expected_name.empty()) args.SetSslTargetNameOverride(expected_name);
   args.SetMaxReceiveMessageSize(kMaxMessageBytes);

@@ -69,9 +69,9 @@ std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address);
 // `expected_name`, the server must present a swarm certificate for that name
 // (a DNS name in its subjectAltName), not one for the address's host: how a
 // fetcher checks that a holder is who the tracker said.
-std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address,
-                                           std::shared_ptr<grpc::ChannelCredentials> credentials,
-                                           const std::string& expected_name = "");
+std::shared_ptr<grpc::Channel> MakeChannel(
+    const std::string& address, const std::shared_ptr<grpc::ChannelCredentials>& credentials,
+    const std::string& expected_name = "");
 // MakeChannel with the process's credentials and `expected_name` (under TLS).
 std::shared_ptr<grpc::Channel> MakeChannelToPeer(const std::string& address,
                                                  const std::string& expected_name);

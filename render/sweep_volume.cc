@@ -45,7 +45,9 @@ void CombineNeighbours(const std::vector<NeighbourBuffers>& buffers, int best_of
         for (int j = 0; j < best_of; ++j) total += lowest[j];
         value = total / static_cast<float>(best_of);
       }
-      out[static_cast<size_t>(r) * width + c] = static_cast<uint16_t>(value * kCostScale + 0.5f);
+      // value >= 0: adding a half and truncating rounds half up, as the volume is defined.
+      out[static_cast<size_t>(r) * width + c] =
+          static_cast<uint16_t>(value * kCostScale + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
     }
   }
 }

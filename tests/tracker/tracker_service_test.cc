@@ -60,7 +60,7 @@ class TrackerServiceTest : public ::testing::Test {
   }
   absl::StatusOr<v1::AnnounceResponse> Announce(const std::string& scene_id,
                                                 const std::string& peer_id,
-                                                std::vector<uint32_t> held,
+                                                const std::vector<uint32_t>& held,
                                                 v1::Role role = v1::ROLE_PEER, uint32_t load = 0) {
     v1::AnnounceRequest request;
     request.set_scene_id(scene_id);
@@ -72,7 +72,7 @@ class TrackerServiceTest : public ::testing::Test {
     return Call(&TrackerService::Announce, request);
   }
   absl::StatusOr<v1::LocateResponse> Locate(const std::string& scene_id,
-                                            std::vector<uint32_t> ids) {
+                                            const std::vector<uint32_t>& ids) {
     v1::LocateRequest request;
     request.set_scene_id(scene_id);
     for (uint32_t id : ids) request.add_image_ids(id);
