@@ -18,28 +18,10 @@
 
 namespace ibr {
 
-// Bilinear sample of a CV_32FC(n) image; false outside the area where all four
-// taps exist.
-template <int kChannels>
-bool SampleF(const cv::Mat& image, double x, double y, float* out) {
-  const double u = x - 0.5, v = y - 0.5;
-  if (!(u >= 0 && v >= 0 && u <= image.cols - 1 && v <= image.rows - 1)) return false;
-  const int x0 = std::min(static_cast<int>(u), image.cols - 2);
-  const int y0 = std::min(static_cast<int>(v), image.rows - 2);
-  const float fx = static_cast<float>(u - x0), fy = static_cast<float>(v - y0);
-  const float* r0 = image.ptr<float>(y0) + x0 * kChannels;
-  const float* r1 = image.ptr<float>(y0 + 1) + x0 * kChannels;
-  for (int c = 0; c < kChannels; ++c) {
-    const float top = r0[c] + fx * (r0[c + kChannels] - r0[c]);
-    const float bottom = r1[c] + fx * (r1[c + kChannels] - r1[c]);
-    out[c] = top + fy * (bottom - top);
-  }
-  return true;
-}
-
-// The same from a CV_8UC(n) image, into floats (0..255): the same values as
-// SampleF of the image converted to float, without converting it (a colour
-// image as floats is 12 bytes a pixel, written anew for every rendered view).
+// Bilinear sample of a CV_8UC(n) image at (x, y), pixel centres at +0.5, into
+// floats (0..255); false outside the area where all four taps exist. It reads
+// the bytes as they are, not a float copy of the image (a colour image as floats
+// is 12 bytes a pixel, written anew for every rendered view).
 // Always inlined: called per sample from more than one loop, where GCC would
 // otherwise make it a call.
 template <int kChannels>

@@ -14,18 +14,6 @@
 namespace ibr {
 namespace fs = std::filesystem;
 
-const char* DatasetFormatName(DatasetFormat format) {
-  switch (format) {
-    case DatasetFormat::kColmap:
-      return "colmap";
-    case DatasetFormat::kLlff:
-      return "llff";
-    case DatasetFormat::kNerf:
-      return "nerf";
-  }
-  return "?";
-}
-
 absl::StatusOr<DetectedDataset> DetectDataset(const fs::path& source) {
   std::error_code ec;
   if (!fs::is_directory(source, ec)) {

@@ -17,9 +17,6 @@ namespace ibr {
 // The dataset formats `ibr scene import` knows.
 enum class DatasetFormat { kColmap, kLlff, kNerf };
 
-// "colmap", "llff", "nerf".
-const char* DatasetFormatName(DatasetFormat format);
-
 struct DetectedDataset {
   DatasetFormat format = DatasetFormat::kColmap;
   std::filesystem::path file;  // what decided it: poses_bounds.npy, transforms*.json, a model
