@@ -28,13 +28,19 @@ struct DepthRange {
   bool operator==(const DepthRange&) const = default;
 };
 
-// A reference's depth map file, `depth/<image id>.png` (proto DepthMap; its
-// one encoding is DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8, see scene.proto
-// and scene/io/depth_io.h).
+// How a depth map file is encoded (scene.proto's DepthEncoding,
+// scene/io/depth_io.h).
+enum class DepthEncoding {
+  kInverse16Confidence8,             // RGB: no provenance (every depth is estimated)
+  kInverse16Confidence8Provenance8,  // RGBA: alpha is the pixel's provenance
+};
+
+// A reference's depth map file, `depth/<image id>.png` (proto DepthMap).
 struct DepthMapFile {
   uint64_t byte_size = 0;     // bytes of the file
   std::string sha256;         // of the file, lower-case hex
   std::string inputs_sha256;  // of what it was computed from: a change makes it stale
+  DepthEncoding encoding = DepthEncoding::kInverse16Confidence8Provenance8;
   bool operator==(const DepthMapFile&) const = default;
 };
 

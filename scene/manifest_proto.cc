@@ -56,7 +56,9 @@ v1::SceneManifest ToProtoUnchecked(const SceneManifest& manifest) {
     out->set_sha256(image.sha256);
     if (image.depth.has_value()) {
       v1::DepthMap* depth = out->mutable_depth();
-      depth->set_encoding(v1::DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8);
+      depth->set_encoding(image.depth->encoding == DepthEncoding::kInverse16Confidence8
+                              ? v1::DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8
+                              : v1::DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8_PROVENANCE8);
       depth->set_byte_size(image.depth->byte_size);
       depth->set_sha256(image.depth->sha256);
       depth->set_inputs_sha256(image.depth->inputs_sha256);
@@ -108,13 +110,23 @@ absl::StatusOr<SceneManifest> FromProtoUnchecked(const v1::SceneManifest& proto)
     out.sha256 = image.sha256();
     if (image.has_depth()) {
       const v1::DepthMap& depth = image.depth();
-      if (depth.encoding() != v1::DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8) {
-        return absl::InvalidArgumentError(
-            absl::StrFormat("images (id %d, '%s').depth.encoding: must be "
-                            "DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8",
-                            image.id(), image.name()));
+      DepthEncoding encoding;
+      switch (depth.encoding()) {
+        case v1::DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8:
+          encoding = DepthEncoding::kInverse16Confidence8;
+          break;
+        case v1::DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8_PROVENANCE8:
+          encoding = DepthEncoding::kInverse16Confidence8Provenance8;
+          break;
+        default:
+          return absl::InvalidArgumentError(absl::StrFormat(
+              "images (id %d, '%s').depth.encoding: must be "
+              "DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8 or "
+              "DEPTH_ENCODING_PNG_INVERSE16_CONFIDENCE8_PROVENANCE8",
+              image.id(), image.name()));
       }
-      out.depth = DepthMapFile{depth.byte_size(), depth.sha256(), depth.inputs_sha256()};
+      out.depth =
+          DepthMapFile{depth.byte_size(), depth.sha256(), depth.inputs_sha256(), encoding};
     }
     manifest.images.push_back(std::move(out));
   }

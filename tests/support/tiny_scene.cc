@@ -28,7 +28,7 @@ SceneManifest WriteTinyDepthMaps(const fs::path& dir, SceneManifest manifest) {
   const Intrinsics& k = manifest.cameras[0].intrinsics;
   for (ReferenceImage& image : manifest.images) {
     const DepthMap map{cv::Mat(k.height, k.width, CV_32FC1, cv::Scalar(2.0f)),
-                       cv::Mat(k.height, k.width, CV_32FC1, cv::Scalar(0.5f))};
+                       cv::Mat(k.height, k.width, CV_32FC1, cv::Scalar(0.5f)), {}};
     CHECK(WriteDepthMap(dir / kDepthDirName, map, std::string(64, 'a'), image).ok());
   }
   CHECK(WriteManifest(dir, manifest).ok());

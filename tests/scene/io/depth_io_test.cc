@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "scene/io/image_io.h"
 #include "tests/support/test_support.h"
@@ -16,7 +17,7 @@ using ::ibr::testing::StatusIs;
 const DepthRange kRange{1.0, 10.0};
 
 DepthMap Ramp(int width, int height) {
-  DepthMap map{cv::Mat(height, width, CV_32FC1), cv::Mat(height, width, CV_32FC1)};
+  DepthMap map{cv::Mat(height, width, CV_32FC1), cv::Mat(height, width, CV_32FC1), {}};
   for (int r = 0; r < height; ++r) {
     for (int c = 0; c < width; ++c) {
       map.depth.at<float>(r, c) = 1.0f + 9.0f * static_cast<float>(c) / (width - 1);
@@ -93,7 +94,67 @@ TEST(DepthMapFile, DecodeRefusesWhatIsNoDepthMapOfThisImage) {
   ASSERT_TRUE(cv::imencode(".png", cv::Mat(6, 8, CV_16UC1, cv::Scalar(7)), grey16));
   EXPECT_THAT(
       DecodeDepthMap(std::string(grey16.begin(), grey16.end()), 8, 6, kRange, "d.png").status(),
-      StatusIs(absl::StatusCode::kDataLoss, "not an 8-bit RGB PNG"));
+      StatusIs(absl::StatusCode::kDataLoss, "not an 8-bit RGB or RGBA PNG"));
+}
+
+TEST(DepthMapFile, KeepsEachPixelsProvenance) {
+  DepthMap map = Ramp(8, 6);
+  map.provenance = cv::Mat(6, 8, CV_8UC1, cv::Scalar(1));
+  map.provenance.at<uchar>(0, 1) = static_cast<uchar>(DepthProvenance::kFused);
+  map.provenance.at<uchar>(0, 2) = static_cast<uchar>(DepthProvenance::kCompleted);
+  map.depth.at<float>(0, 3) = 0;
+  map.provenance.at<uchar>(0, 3) = static_cast<uchar>(DepthProvenance::kNoSurface);
+  map.depth.at<float>(0, 4) = 0;  // estimated without depth: none
+  map.provenance.at<uchar>(0, 5) = static_cast<uchar>(DepthProvenance::kNoSurface);  // has depth
+  auto bytes = EncodeDepthMap(map, kRange);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  auto back = DecodeDepthMap(*bytes, 8, 6, kRange, "d.png");
+  ASSERT_TRUE(back.ok()) << back.status();
+  auto at = [&](int c) { return ProvenanceAt(*back, 0, c); };
+  EXPECT_EQ(at(0), DepthProvenance::kEstimated);
+  EXPECT_EQ(at(1), DepthProvenance::kFused);
+  EXPECT_EQ(at(2), DepthProvenance::kCompleted);
+  EXPECT_EQ(at(3), DepthProvenance::kNoSurface);
+  EXPECT_EQ(back->depth.at<float>(0, 3), 0.0f);
+  EXPECT_EQ(at(4), DepthProvenance::kNone);
+  EXPECT_EQ(at(5), DepthProvenance::kEstimated);
+  EXPECT_GT(back->depth.at<float>(0, 5), 0.0f);
+  const DepthMap quantised = QuantiseDepthMap(map, kRange);
+  EXPECT_EQ(cv::norm(quantised.provenance, back->provenance, cv::NORM_INF), 0);
+}
+
+TEST(DepthMapFile, ReadsTheRgbFormWithEveryDepthEstimated) {
+  DepthMap map = Ramp(8, 6);
+  map.depth.at<float>(1, 1) = 0;
+  auto bytes = EncodeDepthMap(map, kRange);
+  ASSERT_TRUE(bytes.ok());
+  auto rgba = DecodeImage(*bytes, "d.png", DecodedChannels::kAsStored);
+  ASSERT_TRUE(rgba.ok());
+  cv::Mat rgb;
+  cv::cvtColor(*rgba, rgb, cv::COLOR_BGRA2BGR);
+  std::vector<uchar> png;
+  ASSERT_TRUE(cv::imencode(".png", rgb, png));
+  auto back = DecodeDepthMap(std::string(png.begin(), png.end()), 8, 6, kRange, "d.png");
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(ProvenanceAt(*back, 0, 0), DepthProvenance::kEstimated);
+  EXPECT_EQ(ProvenanceAt(*back, 1, 1), DepthProvenance::kNone);
+  EXPECT_EQ(cv::norm(back->depth, QuantiseDepthMap(map, kRange).depth, cv::NORM_INF), 0);
+}
+
+TEST(DepthMapFile, RefusesAProvenanceItDoesNotKnow) {
+  DepthMap map = Ramp(8, 6);
+  map.provenance = cv::Mat(6, 8, CV_8UC1, cv::Scalar(9));
+  EXPECT_THAT(EncodeDepthMap(map, kRange).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "provenance"));
+  auto bytes = EncodeDepthMap(Ramp(8, 6), kRange);
+  ASSERT_TRUE(bytes.ok());
+  auto rgba = DecodeImage(*bytes, "d.png", DecodedChannels::kAsStored);
+  ASSERT_TRUE(rgba.ok());
+  rgba->at<cv::Vec4b>(2, 3)[3] = 7;
+  std::vector<uchar> png;
+  ASSERT_TRUE(cv::imencode(".png", *rgba, png));
+  EXPECT_THAT(DecodeDepthMap(std::string(png.begin(), png.end()), 8, 6, kRange, "d.png").status(),
+              StatusIs(absl::StatusCode::kDataLoss, "d.png: pixel (3, 2): provenance 7"));
 }
 
 }  // namespace
