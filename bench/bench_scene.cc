@@ -82,7 +82,8 @@ DepthView DepthViewOf(const Camera& camera, const cv::Mat& bgr, const cv::Mat& t
 }
 
 std::vector<ReferenceDepth> EstimateDepthMaps(const std::vector<DepthView>& views,
-                                              const ReferenceDepthOptions& options) {
+                                              const ReferenceDepthOptions& options,
+                                              const DepthFusionOptions& fusion) {
   std::vector<ReferenceDepth> maps(views.size());
   for (int i = 0; i < static_cast<int>(views.size()); ++i) {
     absl::StatusOr<ReferenceDepth> map = EstimateReferenceDepth(
@@ -90,6 +91,7 @@ std::vector<ReferenceDepth> EstimateDepthMaps(const std::vector<DepthView>& view
     if (map.ok()) maps[static_cast<size_t>(i)] = *std::move(map);
   }
   ApplyGeometricConsistency(views, maps, options);
+  FuseAndCompleteDepthMaps(views, maps, fusion);
   return maps;
 }
 

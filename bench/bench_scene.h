@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "render/depth_fusion.h"
 #include "render/reference_depth.h"
 #include "render/renderer.h"
 #include "scene/io/synth.h"
@@ -72,10 +73,12 @@ DepthRange SearchRangeOf(const cv::Mat& true_depth);
 DepthView DepthViewOf(const Camera& camera, const cv::Mat& bgr, const cv::Mat& true_depth);
 
 // Every view's depth map from its own pixels against its neighbours, then the
-// consistency check over all of them, as `ibr scene depth` computes them; a
-// view with no neighbour of enough parallax keeps an empty map.
+// consistency check over all of them, then fusion and completion
+// (render/depth_fusion.h), as `ibr scene depth` computes them; a view with no
+// neighbour of enough parallax keeps an empty map.
 std::vector<ReferenceDepth> EstimateDepthMaps(const std::vector<DepthView>& views,
-                                              const ReferenceDepthOptions& options = {});
+                                              const ReferenceDepthOptions& options = {},
+                                              const DepthFusionOptions& fusion = {});
 
 }  // namespace ibr
 

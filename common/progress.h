@@ -7,7 +7,8 @@
 namespace ibr {
 
 // Progress of a long command on stderr: a bar redrawn in place on a terminal,
-// one line per tenth otherwise (so logs stay readable).
+// one line per tenth otherwise (so logs stay readable); each with the time
+// taken and, at the pace so far, the time left.
 class Progress {
  public:
   explicit Progress(std::string label);

@@ -6,6 +6,7 @@
 add_library(ibr_render
   blend.cc blend.h
   internal/blend_avx2.h
+  depth_fusion.cc depth_fusion.h
   depth_warp.cc depth_warp.h
   epipolar.cc epipolar.h
   exposure_gains.cc internal/exposure_gains.h

@@ -96,6 +96,9 @@ struct ReferenceDepth {
   cv::Mat depth;                // CV_32FC1 depth along the optical axis, everywhere; where the
                                 // confidence is 0 it is what the aggregation carried in: a guess
   cv::Mat confidence;           // CV_32FC1 in [0, 1]
+  // CV_8UC1 of DepthProvenance (scene/io/depth_io.h) once fused and completed
+  // (render/depth_fusion.h); empty: estimated wherever confident.
+  cv::Mat provenance;
   std::vector<int> neighbours;  // the views it was matched against
   int planes = 0;               // hypotheses searched
 };

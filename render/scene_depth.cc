@@ -22,7 +22,7 @@ namespace {
 
 // Bumped whenever the estimate changes in a way that its options do not show,
 // so that every map computed before goes stale.
-constexpr int kMethodVersion = 1;
+constexpr int kMethodVersion = 2;
 
 void AppendView(const SceneManifest& manifest, const ReferenceImage& image, std::string& out) {
   const Intrinsics& k = manifest.FindCamera(image.camera_id)->intrinsics;
@@ -50,13 +50,15 @@ DepthMap ShippedDepthMap(const ReferenceDepth& map, const DepthRange& range) {
   // Only confident depth: nothing downstream trusts the rest, and the file is
   // then mostly what the surfaces need (a plain background compresses to
   // nothing).
-  DepthMap confident{map.depth.clone(), map.confidence};
+  DepthMap confident{map.depth.clone(), map.confidence, map.provenance};
   confident.depth.setTo(0.0f, map.confidence <= 0);
   return QuantiseDepthMap(confident, range);
 }
 
 std::string SceneDepthInputs(const SceneManifest& manifest, int index,
-                             const std::vector<int>& neighbours, const ReferenceDepthOptions& o) {
+                             const std::vector<int>& neighbours, const SceneDepthOptions& options) {
+  const ReferenceDepthOptions& o = options.depth;
+  const DepthFusionOptions& f = options.fusion;
   std::string text = absl::StrFormat(
       "ibr reference depth v%d\nneighbours %d best_of %d planes %d-%d step %.17g window %d "
       "texture %.17g zncc %.17g p1 %.17g p2 %.17g consistency %.17g %.17g %d coarse %d "
@@ -64,6 +66,12 @@ std::string SceneDepthInputs(const SceneManifest& manifest, int index,
       kMethodVersion, o.neighbours, o.best_of, o.min_planes, o.max_planes, o.plane_step_px,
       o.window, o.min_texture, o.min_zncc, o.p1, o.p2, o.consistency_depth, o.consistency_px,
       o.min_consistent, o.coarse_levels, o.refine_steps);
+  absl::StrAppendFormat(
+      &text,
+      "fusion %d maps %d support %d depth %.17g confidence %.17g edge %.17g plane %d %.17g "
+      "%.17g complete %d\n",
+      f.fuse, f.fusion_maps, f.min_fused_support, f.fusion_depth, f.fused_confidence,
+      f.edge_gradient, f.min_plane_support, f.plane_tolerance, f.completed_confidence, f.complete);
   AppendView(manifest, manifest.images[index], text);
   for (int n : neighbours) AppendView(manifest, manifest.images[n], text);
   return Sha256Hex(text);
@@ -72,6 +80,7 @@ std::string SceneDepthInputs(const SceneManifest& manifest, int index,
 absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const fs::path& dir,
                                                    const SceneDepthOptions& options) {
   IBR_RETURN_IF_ERROR(Annotate(options.depth.Validate(), "SceneDepthOptions.depth"));
+  IBR_RETURN_IF_ERROR(Annotate(options.fusion.Validate(), "SceneDepthOptions.fusion"));
   if (options.jobs < 0) {
     return absl::InvalidArgumentError(
         absl::StrCat("SceneDepthOptions.jobs: ", options.jobs, ": must be >= 0 (0: every core)"));
@@ -91,7 +100,7 @@ absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const fs::path& dir,
   std::vector<int> stale;
   for (int i = 0; i < n; ++i) {
     neighbours[i] = SelectDepthNeighbours(views, i, options.depth.neighbours);
-    inputs[i] = SceneDepthInputs(manifest, i, neighbours[i], options.depth);
+    inputs[i] = SceneDepthInputs(manifest, i, neighbours[i], options);
     const ReferenceImage& image = manifest.images[i];
     const bool current = image.depth.has_value() && image.depth->inputs_sha256 == inputs[i] &&
                          scene.HasDepth(image.id);
@@ -132,10 +141,12 @@ absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const fs::path& dir,
       if (!kept.ok()) continue;  // checked at load, so only a file changed since
       maps[j].depth = kept->depth;
       maps[j].confidence = kept->confidence;
+      maps[j].provenance = kept->provenance;
       maps[j].neighbours = neighbours[j];
     }
   }
   ApplyGeometricConsistency(views, maps, options.depth);
+  FuseAndCompleteDepthMaps(views, maps, options.fusion);
 
   const fs::path depth_dir = dir / kDepthDirName;
   double confident = 0, pixels = 0;

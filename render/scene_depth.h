@@ -8,6 +8,7 @@
 
 #include "absl/status/statusor.h"
 #include "common/ids.h"
+#include "render/depth_fusion.h"
 #include "render/reference_depth.h"
 #include "scene/io/depth_io.h"
 
@@ -23,6 +24,7 @@ namespace ibr {
 
 struct SceneDepthOptions {
   ReferenceDepthOptions depth;
+  DepthFusionOptions fusion;
   bool force = false;  // recompute every map
   int jobs = 0;        // threads; 0: one per core
   // After each map computed: how many of `total` are done.
@@ -39,16 +41,16 @@ struct SceneDepthReport {
 };
 
 // What a scene ships of a map (and so what viewers render from): only its
-// confident depth, quantised as the depth file quantises it
-// (scene/io/depth_io.h).
+// confident depth, with its provenance, quantised as the depth file
+// quantises it (scene/io/depth_io.h).
 DepthMap ShippedDepthMap(const ReferenceDepth& map, const DepthRange& range);
 
 // The staleness key of view `index`'s map: a SHA-256 over the method version,
-// `options`, and the image bytes' SHA-256, camera, pose and depth range of the
+// `options` (the estimate's and the fusion's), and the image bytes' SHA-256, camera, pose and depth range of the
 // view and of each of `neighbours` (manifest indices).
 std::string SceneDepthInputs(const SceneManifest& manifest, int index,
                              const std::vector<int>& neighbours,
-                             const ReferenceDepthOptions& options);
+                             const SceneDepthOptions& options);
 
 // Computes the missing and stale maps of the scene in `dir` and rewrites its
 // manifest (atomically, last). Errors name the file or the option.
