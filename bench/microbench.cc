@@ -141,7 +141,7 @@ struct ForwardAt640x480 {
       ReferenceView& view = best.views[k];
       view.depth = best.true_depth[k];
       view.confidence = cv::Mat::ones(view.depth.size(), CV_32FC1);
-      view.mesh_depth = MeshDepthOf(view);
+      DeriveMeshDepth(view);
       refs.push_back(view);
     }
     cv::Mat ignored;
@@ -151,7 +151,8 @@ struct ForwardAt640x480 {
 
 // The same view with the maps a scene ships: every reference's depth
 // estimated from its own pixels against its neighbours among all the
-// scene's references, the consistency check over them, quantised
+// scene's references, the consistency check, fusion and completion over
+// them, quantised
 // (ShippedDepthMap), as `ibr scene depth` and `ibr bench render` do. Not the
 // truth's large clean planes: noisier, with holes where confidence is low,
 // so the rasteriser draws more of its cells one by one and the later maps
@@ -169,7 +170,8 @@ struct ForwardShippedAt640x480 : ForwardAt640x480 {
       const DepthMap shipped = ShippedDepthMap(maps[i], views[i].depth_range);
       view.depth = shipped.depth;
       view.confidence = shipped.confidence;
-      view.mesh_depth = MeshDepthOf(view);
+      view.provenance = shipped.provenance;
+      DeriveMeshDepth(view);
     }
   }
 };

@@ -22,6 +22,7 @@
 #include "render/reference_depth.h"
 #include "render/renderer.h"
 #include "render/scene_depth.h"
+#include "scene/io/depth_io.h"
 #include "scene/io/synth.h"
 
 namespace ibr {
@@ -160,6 +161,7 @@ struct SceneData {
   std::vector<ReferenceDepth> ref_depth;  // computed once, as `ibr scene depth` would
   std::vector<ReferenceDepth> shipped;    // the same, quantised as a scene ships it
   std::vector<cv::Mat> mesh_depth;        // of each shipped map, as a viewer derives it
+  std::vector<cv::Mat> seen_mesh_depth;   // the same
   ReferenceDepthStats depth_stats;
 };
 
@@ -167,10 +169,13 @@ struct SceneData {
 // the background apart.
 struct DepthCounts {
   double surface = 0, within = 0, confident = 0, confident_within = 0;  // surface pixels
+  double estimated = 0, fused = 0, completed = 0;                     // surface pixels
   double background = 0, background_confident = 0;
 
-  // `map`'s pixels: within 1% of `truth`, confident (confidence > 0), both.
+  // `map`'s pixels: within 1% of `truth`, confident (confidence > 0), both;
+  // by provenance.
   void Add(const ReferenceDepth& map, const cv::Mat& truth) {
+    const DepthMap provenance{map.depth, map.confidence, map.provenance};
     for (int r = 0; r < truth.rows; ++r) {
       for (int c = 0; c < truth.cols; ++c) {
         const float t = truth.at<float>(r, c);
@@ -185,6 +190,11 @@ struct DepthCounts {
         within += right;
         confident += sure;
         confident_within += right && sure;
+        if (!sure) continue;
+        const DepthProvenance from = ProvenanceAt(provenance, r, c);
+        estimated += from == DepthProvenance::kEstimated;
+        fused += from == DepthProvenance::kFused;
+        completed += from == DepthProvenance::kCompleted;
       }
     }
   }
@@ -194,7 +204,7 @@ struct DepthCounts {
 // what users get.
 ReferenceDepth AsShipped(const ReferenceDepth& map, const DepthRange& range) {
   const DepthMap shipped = ShippedDepthMap(map, range);
-  return {shipped.depth, shipped.confidence, map.neighbours, map.planes};
+  return {shipped.depth, shipped.confidence, shipped.provenance, map.neighbours, map.planes};
 }
 
 // Every reference's depth map from its own pixels (render/reference_depth.h),
@@ -212,11 +222,15 @@ void ComputeReferenceDepth(const std::vector<cv::Mat>& truth, SceneData& data) {
       static_cast<double>(views.size());
   data.shipped.clear();
   data.mesh_depth.clear();
+  data.seen_mesh_depth.clear();
   for (size_t i = 0; i < views.size(); ++i) {
     data.shipped.push_back(AsShipped(data.ref_depth[i], views[i].depth_range));
-    data.mesh_depth.push_back(
-        MeshDepthOf(ReferenceView(data.refs[i].id, data.refs[i].camera, {}, data.shipped[i].depth,
-                                  data.shipped[i].confidence)));
+    ReferenceView view(data.refs[i].id, data.refs[i].camera, {}, data.shipped[i].depth,
+                       data.shipped[i].confidence);
+    view.provenance = data.shipped[i].provenance;
+    DeriveMeshDepth(view);
+    data.mesh_depth.push_back(view.mesh_depth);
+    data.seen_mesh_depth.push_back(view.seen_mesh_depth);
   }
   DepthCounts counts;
   for (size_t i = 0; i < views.size(); ++i) {
@@ -226,6 +240,12 @@ void ComputeReferenceDepth(const std::vector<cv::Mat>& truth, SceneData& data) {
   data.depth_stats.confident = counts.surface > 0 ? counts.confident / counts.surface : 0;
   data.depth_stats.confident_within_1_percent =
       counts.confident > 0 ? counts.confident_within / counts.confident : 0;
+  if (counts.surface > 0) {
+    data.depth_stats.dense_within_1_percent = counts.confident_within / counts.surface;
+    data.depth_stats.estimated = counts.estimated / counts.surface;
+    data.depth_stats.fused = counts.fused / counts.surface;
+    data.depth_stats.completed = counts.completed / counts.surface;
+  }
   data.depth_stats.background_confident =
       counts.background > 0 ? counts.background_confident / counts.background : 0;
 }
@@ -277,7 +297,7 @@ double PrecomputeMsAt640x480(const std::string& name, ReferenceDepthStats::Accur
 }
 
 SceneData MakeScene(const std::string& name, int width, int height, int max_targets) {
-  SceneData data{*MakeSynthPreset(name, width, height), {1e300, 0}, {}, {}, {}, {}, {}, {}, {}, {}};
+  SceneData data{*MakeSynthPreset(name, width, height), {1e300, 0}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
   SynthReferences references = RenderSynthReferences(data.preset, 2);
   const std::vector<cv::Mat>& ref_truth = references.true_depth;
   for (const cv::Mat& depth : ref_truth) {
@@ -326,7 +346,9 @@ absl::StatusOr<Row> Measure(const SceneData& scene, const std::string& name, con
       if (config.shipped_depth) {
         refs.back().depth = scene.shipped[i].depth;
         refs.back().confidence = scene.shipped[i].confidence;
+        refs.back().provenance = scene.shipped[i].provenance;
         refs.back().mesh_depth = scene.mesh_depth[i];
+        refs.back().seen_mesh_depth = scene.seen_mesh_depth[i];
       }
     }
     o.depth_range = TargetDepthRange(scene.range, target, refs);  // as `ibr render` does

@@ -14,9 +14,8 @@ namespace {
 // The lines of a scene's summary about the depth maps computed once per
 // reference, and the depth targets, each met or not.
 std::string ShippedDepthSummary(const std::vector<Row>& of, const std::string& scene,
-                                const ReferenceDepthStats& stats, const Row& sweep,
-                                const Row& epipolar, const Row& nearest, const Row& oracle,
-                                int width, int height) {
+                                const ReferenceDepthStats& stats, const Row& nearest,
+                                const Row& oracle, int width, int height) {
   const Row* depth = nullptr;
   const Row* automatic = nullptr;
   const Row* same_blend = nullptr;  // the oracle with the same blend
@@ -38,29 +37,28 @@ std::string ShippedDepthSummary(const std::vector<Row>& of, const std::string& s
   const double per_vga = stats.ms_at_640x480;
   std::string md = absl::StrFormat(
       "- shipped depth, computed once: %.0f ms per %dx%d reference (one reference at 640x480: "
-      "%.0f ms); %.1f%% of the references' surface pixels within 1%% of the true depth, %.1f%% "
-      "confident, %.1f%% of those within 1%%; %.2f%% of the background (no surface) "
-      "confident; at 640x480 (one reference, before the consistency check): %.1f%% within "
-      "1%%, %.1f%% confident, %.1f%% of those within 1%%. `depth` %.2f dB in %.1f ms, `auto` "
-      "with it %.2f dB in %.1f ms (%s).\n",
-      stats.ms_per_reference, width, height, per_vga, 100 * stats.within_1_percent,
-      100 * stats.confident, 100 * stats.confident_within_1_percent,
-      100 * stats.background_confident, 100 * stats.at_640x480.within_1_percent,
-      100 * stats.at_640x480.confident, 100 * stats.at_640x480.confident_within_1_percent,
-      depth->psnr, depth->ms, automatic->psnr, automatic->ms,
-      RenderMethodName(automatic->config.method));
-  const double a = automatic->psnr;
+      "%.0f ms); of the references' surface pixels, %.1f%% shipped within 1%% of the true "
+      "depth (%.1f%% estimated, %.1f%% fused, %.1f%% completed; %.1f%% of the shipped within "
+      "1%%); %.2f%% of the background (no surface) given a depth. `depth` %.2f dB in %.1f ms, "
+      "`auto` with it %.2f dB in %.1f ms (%s).\n",
+      stats.ms_per_reference, width, height, per_vga, 100 * stats.dense_within_1_percent,
+      100 * stats.estimated, 100 * stats.fused, 100 * stats.completed,
+      100 * stats.confident_within_1_percent, 100 * stats.background_confident, depth->psnr,
+      depth->ms, automatic->psnr, automatic->ms, RenderMethodName(automatic->config.method));
+  // The geometry targets: density by scene (object's includes its background
+  // in the denominator's complement, not in it: surface pixels only).
+  const double dense_target = scene == "corridor" || scene == "orbit" ? 0.95 : 0.90;
+  const double ms_per_vga = depth->ms * (640.0 * 480.0) / (static_cast<double>(width) * height);
   md += absl::StrFormat(
-      "- depth targets: auto >= best plane sweep + 1 dB: %s (%+.2f); >= best epipolar + 1 dB: "
-      "%s (%+.2f); within 1.5 dB of the oracle: %s (%+.2f); time <= the oracle's: %s (%.2fx); "
-      "precompute <= 2 s per 640x480 reference: %s",
-      met(a >= sweep.psnr + 1), a - sweep.psnr, met(a >= epipolar.psnr + 1), a - epipolar.psnr,
-      met(a >= oracle.psnr - 1.5), a - oracle.psnr, met(automatic->ms <= oracle.ms),
-      automatic->ms / oracle.ms, met(per_vga <= 2000));
-  if (scene == "object" || scene == "forward") {
-    const double over = scene == "object" ? 8 : 6;
-    md += absl::StrFormat("; >= nearest + %.0f dB: %s (%+.2f)", over, met(a >= nearest.psnr + over),
-                          a - nearest.psnr);
+      "- geometry targets: shipped within 1%% >= %.0f%%: %s (%.1f%%); `depth` within 1.0 dB of "
+      "the oracle: %s (%+.2f); a view <= 15 ms per 640x480: %s (%.1f ms); precompute <= 1.0 s "
+      "per 640x480 reference: %s",
+      100 * dense_target, met(stats.dense_within_1_percent >= dense_target),
+      100 * stats.dense_within_1_percent, met(depth->psnr >= oracle.psnr - 1.0),
+      depth->psnr - oracle.psnr, met(ms_per_vga <= 15), ms_per_vga, met(per_vga <= 1000));
+  if (same_blend != nullptr) {
+    md += absl::StrFormat("; `depth` <= 1.5x the oracle's time with the same references: %s (%.2fx)",
+                          met(depth->ms <= 1.5 * same_blend->ms), depth->ms / same_blend->ms);
   }
   md += ".\n";
   if (same_blend != nullptr) {
@@ -221,8 +219,7 @@ std::string SceneSummary(const std::vector<Row>& of, const std::string& scene,
     return md + "(not every method ran)\n\n";
   }
   md += MethodLines(of, b);
-  md += ShippedDepthSummary(of, scene, depth_stats, *b.sweep, *b.best_epipolar, *b.nearest,
-                            *b.oracle, width, height);
+  md += ShippedDepthSummary(of, scene, depth_stats, *b.nearest, *b.oracle, width, height);
   if (b.oracle_occlusion != nullptr) {
     md += absl::StrFormat(
         "- oracle with the occlusion test: %.2f dB over %.1f%% of the view (without: %.1f%%): "

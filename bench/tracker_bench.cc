@@ -403,14 +403,14 @@ struct Failover {
   bool failed_over = false;  // the viewer's log says a call went to the second tracker
 };
 
-// The ideal_share of an `ibr view` summary.json.
+// The ideal_set_share of an `ibr view` summary.json: the buffer's measure.
 absl::StatusOr<double> IdealShareOf(const fs::path& summary) {
   IBR_ASSIGN_OR_RETURN(std::string text, ReadFile(summary));
   const nlohmann::json json = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (json.is_discarded() || !json.contains("ideal_share")) {
-    return absl::DataLossError(absl::StrCat(summary.string(), ": no ideal_share"));
+  if (json.is_discarded() || !json.contains("ideal_set_share")) {
+    return absl::DataLossError(absl::StrCat(summary.string(), ": no ideal_set_share"));
   }
-  return json["ideal_share"].get<double>();
+  return json["ideal_set_share"].get<double>();
 }
 
 // Two trackers on one Redis, an origin and two shard peers given both, and

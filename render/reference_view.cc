@@ -1,13 +1,24 @@
 #include "render/reference_view.h"
 
+#include <opencv2/core.hpp>
+
 #include "render/depth_warp.h"
+#include "scene/io/depth_io.h"
 
 namespace ibr {
 
-cv::Mat MeshDepthOf(const ReferenceView& ref) {
-  if (ref.depth.empty()) return {};
-  return MeshDepth({ref.camera, ref.depth, ref.confidence}, DepthWarpOptions().min_confidence,
-                   HoleClosing());
+void DeriveMeshDepth(ReferenceView& ref) {
+  ref.mesh_depth.release();
+  ref.seen_mesh_depth.release();
+  if (ref.depth.empty()) return;
+  const float floor = DepthWarpOptions().min_confidence;
+  ref.mesh_depth = MeshDepth({ref.camera, ref.depth, ref.confidence}, floor, HoleClosing());
+  if (ref.provenance.empty()) return;
+  const cv::Mat completed = ref.provenance == static_cast<uchar>(DepthProvenance::kCompleted);
+  if (cv::countNonZero(completed) == 0) return;
+  cv::Mat seen = ref.depth.clone();
+  seen.setTo(0.0f, completed);
+  ref.seen_mesh_depth = MeshDepth({ref.camera, seen, ref.confidence}, floor, HoleClosing());
 }
 
 }  // namespace ibr

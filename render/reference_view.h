@@ -33,15 +33,22 @@ struct ReferenceView {
   // surface in front of, and weighs its samples by their confidence.
   cv::Mat depth;
   cv::Mat confidence;
-  // What the depth method's mesh is drawn from (MeshDepthOf): derived from
-  // `depth` and `confidence` once, where the reference is loaded. Empty with
-  // a depth map: derived again every frame.
+  // Where each pixel's depth came from (CV_8UC1 of DepthProvenance,
+  // scene/io/depth_io.h); empty: every depth estimated.
+  cv::Mat provenance;
+  // What the depth method's meshes are drawn from (DeriveMeshDepth): derived
+  // from the map once, where the reference is loaded. Empty with a depth map:
+  // derived again every frame. `seen_mesh_depth` is the mesh of the surfaces
+  // seen (estimated or fused pixels), empty where that is all of them (no
+  // completed pixel): the renderer draws it first, and counts what only the
+  // completed pixels cover as filled, not seen.
   cv::Mat mesh_depth;
+  cv::Mat seen_mesh_depth;
 };
 
-// The mesh depth of `ref` (ReferenceView::mesh_depth), from its depth map;
-// empty without one.
-cv::Mat MeshDepthOf(const ReferenceView& ref);
+// Sets `ref.mesh_depth` and `ref.seen_mesh_depth` from its depth map (both
+// empty without one).
+void DeriveMeshDepth(ReferenceView& ref);
 
 }  // namespace ibr
 

@@ -179,12 +179,24 @@ void NearestReference(const Camera& target, const std::vector<ReferenceView>& re
   *coverage = cv::Mat(size, CV_8UC1, cv::Scalar(255));
 }
 
-// The meshes' maps of `refs` (those that have one).
-std::vector<DepthMapView> MapsOf(const std::vector<ReferenceView>& refs) {
+// The meshes of `refs` (those with a depth map, in order): of the surfaces
+// they saw (`seen`), or of those they completed too, where they have any.
+std::vector<DepthMapView> MeshesOf(const std::vector<ReferenceView>& refs, bool seen) {
   std::vector<DepthMapView> maps;
   for (const ReferenceView& ref : refs) {
     if (ref.depth.empty()) continue;
-    maps.push_back({ref.camera, ref.mesh_depth.empty() ? MeshDepthOf(ref) : ref.mesh_depth, {}});
+    ReferenceView derived;
+    const ReferenceView* meshes = &ref;
+    if (ref.mesh_depth.empty()) {
+      derived = ref;
+      DeriveMeshDepth(derived);
+      meshes = &derived;
+    }
+    if (meshes->seen_mesh_depth.empty()) {
+      if (seen) maps.push_back({ref.camera, meshes->mesh_depth, {}});
+    } else {
+      maps.push_back({ref.camera, seen ? meshes->seen_mesh_depth : meshes->mesh_depth, {}});
+    }
   }
   return maps;
 }
@@ -192,18 +204,24 @@ std::vector<DepthMapView> MapsOf(const std::vector<ReferenceView>& refs) {
 // kDepth: the references' depth maps rasterised into the target, the best
 // aligned one's first (the surface the target sees is in front in it too,
 // but where its map is wrong), the next used ones' into what it leaves, the
-// spare references' into what those leave; then the far side of what
-// surrounds a hole, else the far end of the depth range, so that no pixel is
-// left without depth. Rasterising each map only into the holes of the ones
-// before skips most of their triangles, where z-buffering every used map
-// whole would draw them all.
+// spare references' into what those leave: first the surfaces they saw, then
+// into what is still open those they completed (counted in `filled`); then
+// the far side of what surrounds a hole, else the far end of the depth range
+// (counted too), so that no pixel is left without depth. Rasterising each
+// map only into the holes of the ones before skips most of their triangles,
+// where z-buffering every used map whole would draw them all.
 cv::Mat DepthFromReferenceMaps(const Camera& target, const std::vector<ReferenceView>& refs,
-                               const RenderOptions& options) {
+                               const RenderOptions& options, double* filled) {
   const auto [used, spare] = SplitForDepth(refs, options);
   cv::Mat depth = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
-  std::vector<DepthMapView> maps = MapsOf(used);
-  for (const DepthMapView& map : MapsOf(spare)) maps.push_back(map);
-  RasteriseInTurn(target, maps, DepthWarpOptions(), depth);
+  for (const bool seen : {true, false}) {
+    std::vector<DepthMapView> maps = MeshesOf(used, seen);
+    for (const DepthMapView& map : MeshesOf(spare, seen)) maps.push_back(map);
+    if (!maps.empty()) RasteriseInTurn(target, maps, DepthWarpOptions(), depth);
+    if (seen) {
+      *filled = 1.0 - cv::countNonZero(depth) / static_cast<double>(depth.total());
+    }
+  }
   FillDepthHoles(depth, static_cast<float>(options.depth_range.far));
   return depth;
 }
@@ -211,12 +229,14 @@ cv::Mat DepthFromReferenceMaps(const Camera& target, const std::vector<Reference
 // The per-pixel depth of the chosen method, which is not kNearest.
 cv::Mat TargetDepth(const Camera& target, const std::vector<ReferenceView>& refs,
                     const RenderOptions& options, const MethodChoice& choice,
-                    RenderResult::MeshStats* mesh) {
+                    RenderResult::MeshStats* mesh, double* filled) {
   if (choice.method == RenderMethod::kHomography) {
     return PlaneDepthMap(choice.plane, target.width(), target.height());
   }
   if (choice.method == RenderMethod::kOracle) return options.oracle_depth;
-  if (choice.method == RenderMethod::kDepth) return DepthFromReferenceMaps(target, refs, options);
+  if (choice.method == RenderMethod::kDepth) {
+    return DepthFromReferenceMaps(target, refs, options, filled);
+  }
   if (choice.method == RenderMethod::kEpipolar) {
     return EpipolarMeshDepth(target, refs, options, mesh);
   }
@@ -274,7 +294,7 @@ absl::StatusOr<RenderResult> RenderView(const Camera& target,
   if (choice.method == RenderMethod::kNearest) {
     NearestReference(target, refs, options, &result.bgr, &result.coverage);
   } else {
-    result.depth = TargetDepth(target, refs, options, choice, &result.mesh);
+    result.depth = TargetDepth(target, refs, options, choice, &result.mesh, &result.filled);
     // The oracle given more references than it blends does as kDepth does
     // with them: the floor of that same blend, with the true depth.
     if (choice.method == RenderMethod::kDepth ||

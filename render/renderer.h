@@ -35,6 +35,11 @@ struct RenderResult {
     int interpolated = 0;  // vertices added elsewhere, interpolated
   };
   MeshStats mesh;
+  // The depth method's share of pixels filled rather than seen: where no
+  // reference's surface, as estimated or fused, covers the pixel, but one
+  // it completed does (render/depth_fusion.h), or none does and the depth
+  // around is taken. 0 for the other methods.
+  double filled = 0;
 };
 
 // The `k` references most useful for a target, best first: by the angular

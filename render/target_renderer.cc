@@ -21,7 +21,8 @@ absl::StatusOr<ReferenceView> LoadReference(const Scene& scene, const ReferenceI
   if (map.ok()) {
     view.depth = map->depth;
     view.confidence = map->confidence;
-    view.mesh_depth = MeshDepthOf(view);
+    view.provenance = map->provenance;
+    DeriveMeshDepth(view);
   } else {
     LOG(WARNING) << map.status().message() << "; " << image.name
                  << " is used without it (its depth is searched)";

@@ -33,8 +33,10 @@ void SetSessionEnvironment(ViewSessionOptions* options) {
 // from what was rendered.
 void PrintSummary(const ViewerSummary& summary) {
   const std::string fetches = absl::StrFormat(
-      "%.0f%% with the ideal texture set, %d requests, %d retries, %d cancels",
-      100 * summary.ideal_share, summary.requests, summary.retries, summary.cancels);
+      "%.0f%% with the ideal texture set, %.0f%% ideal (that set, at most %.0f%% of the pixels "
+      "filled; %.1f%% filled on average), %d requests, %d retries, %d cancels",
+      100 * summary.ideal_set_share, 100 * summary.ideal_share, 100 * kMostFilledOfIdeal,
+      100 * summary.filled_mean, summary.requests, summary.retries, summary.cancels);
   if (summary.display_frames > 0) {
     std::printf(
         "%d frames rendered, %.1f ms each (p50; p99 %.1f), one every %.1f ms (p50; p99 %.1f); "

@@ -34,14 +34,18 @@ std::string DemoMarkdown(const DemoOptions& options, const ViewerSummary& summar
       "%.1f ms at the 99th percentile.\n"
       "- Frames were shown every %.1f ms (median; %s), %.1f ms at the 99th percentile.\n"
       "- From joining to the first texture set: %.0f ms.\n"
-      "- %.0f%% of the frames had the ideal texture set (the %d references the buffer ranks "
-      "best for the pose); the mean rank of the set in use was %.2f (the ideal set's: %.2f).\n"
+      "- %.0f%% of the frames had the texture set the buffer ranks best for the pose (%d "
+      "references); %.0f%% were ideal, that set and at most %.0f%% of the pixels filled "
+      "rather than seen (a frame's mean: %.1f%%). The mean rank of the set in use was %.2f "
+      "(the ideal set's: %.2f).\n"
       "- Requests: %lld, of which %lld retried elsewhere and %lld cancelled; %lld failed.\n",
       summary.frame_ms_p50, summary.frame_ms_p99, summary.interval_ms_p50,
       options.view.fps > 0 ? absl::StrFormat("paced at %g frames per second", options.view.fps)
                            : std::string("unpaced, as fast as rendering allows"),
-      summary.interval_ms_p99, summary.startup_ms, 100 * summary.ideal_share, options.view.refs,
-      summary.mean_rank, (options.view.refs + 1) / 2.0, static_cast<long long>(summary.requests),
+      summary.interval_ms_p99, summary.startup_ms, 100 * summary.ideal_set_share,
+      options.view.refs, 100 * summary.ideal_share, 100 * kMostFilledOfIdeal,
+      100 * summary.filled_mean, summary.mean_rank, (options.view.refs + 1) / 2.0,
+      static_cast<long long>(summary.requests),
       static_cast<long long>(summary.retries), static_cast<long long>(summary.cancels),
       static_cast<long long>(summary.failed));
   if (!summary.psnr.empty()) {
@@ -55,8 +59,8 @@ std::string DemoMarkdown(const DemoOptions& options, const ViewerSummary& summar
         static_cast<int>(summary.psnr.size()));
   }
   absl::StrAppendFormat(&md,
-                        "\nFiles: demo.mp4 (%s), frames.csv (per frame: render ms, ideal set, "
-                        "mean rank, method, texture set), summary.json, logs/ (the servers').\n",
+                        "\nFiles: demo.mp4 (%s), frames.csv (per frame: render ms, ideal, share "
+                        "filled, mean rank, method, texture set), summary.json, logs/ (the servers').\n",
                         CodecName(codec));
   return md;
 }

@@ -372,8 +372,10 @@ void FlightWindow::DrawOverlay(Clock::time_point now) {
     } else {
       ImGui::Text("method: %s", ran.c_str());
     }
-    ImGui::Text("texture [%s] %s, mean rank %.2f", absl::StrJoin(frame.texture, " ").c_str(),
-                frame.ideal ? "ideal" : "NOT ideal", frame.mean_rank);
+    ImGui::Text("texture [%s] %s, mean rank %.2f; %.1f%% of the pixels filled, not seen%s",
+                absl::StrJoin(frame.texture, " ").c_str(),
+                frame.ideal_set ? "ideal" : "NOT ideal", frame.mean_rank, 100 * frame.filled,
+                frame.ideal_set && !frame.ideal ? " (so the frame is NOT ideal)" : "");
     ImGui::Text("requests in flight %d, fetched %s", frame.requests_in_flight,
                 Megabytes(frame.bytes_fetched).c_str());
   }

@@ -39,7 +39,7 @@ Recorder::Recorder(RecorderOptions options)
     : options_(std::move(options)),
       staged_video_(options_.out / ("." + options_.video + ".tmp.mp4")),
       video_(std::make_unique<cv::VideoWriter>()),
-      csv_("frame,ms,ideal,mean_rank,method,texture\n") {}
+      csv_("frame,ms,ideal,ideal_set,filled,mean_rank,method,texture\n") {}
 
 Recorder::Recorder(Recorder&& other) noexcept = default;
 
@@ -81,8 +81,9 @@ absl::Status Recorder::Add(const ViewerFrame& frame) {
         WriteFileAtomic(options_.frames_dir / absl::StrFormat("frame-%05d.png", frame.index), png));
   }
   // The method without auto's reason, which may hold commas.
-  absl::StrAppendFormat(&csv_, "%d,%.3f,%d,%.3f,%s,%s\n", frame.index, frame.ms, frame.ideal,
-                        frame.mean_rank, frame.method.substr(0, frame.method.find(':')),
+  absl::StrAppendFormat(&csv_, "%d,%.3f,%d,%d,%.4f,%.3f,%s,%s\n", frame.index, frame.ms,
+                        frame.ideal, frame.ideal_set, frame.filled, frame.mean_rank,
+                        frame.method.substr(0, frame.method.find(':')),
                         absl::StrJoin(frame.texture, " "));
   poses_.push_back(frame.cam_from_world);
   return absl::OkStatus();

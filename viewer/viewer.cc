@@ -47,7 +47,9 @@ struct CachedImage {
   cv::Mat bgr;    // empty: the image did not decode
   cv::Mat depth;  // its depth map, decoded; empty: none
   cv::Mat confidence;
-  cv::Mat mesh_depth;  // MeshDepthOf, derived once here rather than every frame
+  cv::Mat provenance;
+  // DeriveMeshDepth's, derived once here rather than every frame.
+  cv::Mat mesh_depth, seen_mesh_depth;
 };
 
 // The viewer's Peer service: serves its cache under its own peer id.
@@ -210,10 +212,14 @@ std::shared_ptr<const CachedImage> ViewerSession::Cache(ImageId id, const Fetche
         DecodeDepthMap(*fetched.depth, camera.width(), camera.height(), image.depth_range,
                        absl::StrCat("depth map of image ", image.name));
     if (map.ok()) {
-      cached->depth = map->depth;
-      cached->confidence = map->confidence;
-      cached->mesh_depth =
-          MeshDepthOf(ReferenceView(id, camera, cached->bgr, cached->depth, cached->confidence));
+      ReferenceView view(id, camera, cached->bgr, map->depth, map->confidence);
+      view.provenance = map->provenance;
+      DeriveMeshDepth(view);
+      cached->depth = view.depth;
+      cached->confidence = view.confidence;
+      cached->provenance = view.provenance;
+      cached->mesh_depth = view.mesh_depth;
+      cached->seen_mesh_depth = view.seen_mesh_depth;
     } else {
       LOG(WARNING) << map.status().message()
                    << "; the image is used without it (its depth is searched per frame)";
@@ -270,7 +276,7 @@ ViewerFrame ViewerSession::RenderFrame(int index, const Camera& target, const Te
   ViewerFrame frame;
   frame.index = index;
   frame.cam_from_world = target.cam_from_world();
-  frame.ideal = texture.ideal;
+  frame.ideal_set = texture.ideal;
   frame.mean_rank = texture.mean_rank;
   std::vector<ReferenceView> refs;
   for (size_t slot = 0; slot < texture.images.size(); ++slot) {
@@ -281,7 +287,9 @@ ViewerFrame ViewerSession::RenderFrame(int index, const Camera& target, const Te
     refs.push_back(
         {image.id, manifest_.CameraOf(image), cached->bgr, cached->depth, cached->confidence});
     refs.back().name = image.name;
+    refs.back().provenance = cached->provenance;
     refs.back().mesh_depth = cached->mesh_depth;
+    refs.back().seen_mesh_depth = cached->seen_mesh_depth;
   }
   // A reference without its depth map is still used: where `depth` is asked
   // for and one is missing, `auto` decides (the epipolar search).
@@ -295,6 +303,8 @@ ViewerFrame ViewerSession::RenderFrame(int index, const Camera& target, const Te
   if (result.ok()) {
     frame.bgr = result->bgr;
     frame.method = RenderMethodName(result->method);
+    frame.filled = result->filled;
+    frame.ideal = frame.ideal_set && frame.filled <= kMostFilledOfIdeal;
   } else {
     frame.bgr = cv::Mat::zeros(target.height(), target.width(), CV_8UC3);
     frame.method = absl::StrCat("none: ", result.status().message());
@@ -417,6 +427,8 @@ void FrameStatistics::Add(const ViewerFrame& frame) {
   if (frame.index > 0) interval_ms_.push_back(frame.interval_ms);
   rank_sum_ += frame.mean_rank;
   ideal_frames_ += frame.ideal;
+  ideal_set_frames_ += frame.ideal_set;
+  filled_sum_ += frame.filled;
   ++methods_[frame.method.substr(0, frame.method.find(':'))];
 }
 
@@ -432,6 +444,8 @@ ViewerSummary FrameStatistics::Summary() const {
   if (summary.frames > 0) {
     summary.mean_rank = rank_sum_ / summary.frames;
     summary.ideal_share = static_cast<double>(ideal_frames_) / summary.frames;
+    summary.ideal_set_share = static_cast<double>(ideal_set_frames_) / summary.frames;
+    summary.filled_mean = filled_sum_ / summary.frames;
   }
   summary.methods = methods_;
   return summary;
@@ -477,8 +491,10 @@ std::string ViewerSummary::ToJson() const {
                         "  \"requests\": %d,\n  \"retries\": %d,\n  \"cancels\": %d,\n"
                         "  \"failed\": %d,\n",
                         requests, retries, cancels, failed);
-  absl::StrAppendFormat(&json, "  \"mean_rank\": %.4f,\n  \"ideal_share\": %.4f,\n", mean_rank,
-                        ideal_share);
+  absl::StrAppendFormat(&json,
+                        "  \"mean_rank\": %.4f,\n  \"ideal_share\": %.4f,\n"
+                        "  \"ideal_set_share\": %.4f,\n  \"filled_mean\": %.4f,\n",
+                        mean_rank, ideal_share, ideal_set_share, filled_mean);
   json += "  \"bytes_per_source\": {";
   bool first = true;
   for (const auto& [source, bytes] : bytes_per_source) {

@@ -52,6 +52,10 @@ struct ViewerOptions {
   double fps = 10;
 };
 
+// The share of a frame's pixels filled rather than seen above which it is
+// not called ideal.
+constexpr double kMostFilledOfIdeal = 0.05;
+
 // One rendered frame, as the render thread saw it.
 struct ViewerFrame {
   int index = 0;
@@ -61,8 +65,12 @@ struct ViewerFrame {
   double interval_ms = 0;  // since the previous frame was shown
   // The buffer's measure of the texture set under this viewpoint's ranking
   // (TextureSet, BufferManager::Quality): the ideal set, and its mean rank
-  // with empty slots counting worst.
+  // with empty slots counting worst. `ideal` is the frame's: the ideal set,
+  // and at most kMostFilledOfIdeal of its pixels filled rather than seen
+  // (RenderResult::filled).
+  bool ideal_set = false;
   bool ideal = false;
+  double filled = 0;  // RenderResult::filled
   double mean_rank = 0;
   std::vector<std::string> texture;  // the texture set, by image name (as the files are named)
   std::string method;                // what ran, and why (auto)
@@ -79,7 +87,9 @@ struct ViewerSummary {
   double interval_ms_p50 = 0, interval_ms_p99 = 0;  // between frames shown
   int64_t requests = 0, retries = 0, cancels = 0, failed = 0;
   double mean_rank = 0;
-  double ideal_share = 0;
+  double ideal_share = 0;      // of frames ideal (ViewerFrame::ideal)
+  double ideal_set_share = 0;  // of frames whose texture set was ideal, the buffer's measure
+  double filled_mean = 0;      // of ViewerFrame::filled over the frames
   std::map<std::string, uint64_t> bytes_per_source;  // by peer id
   std::map<std::string, int> methods;                // frames per method
   // Where a window showed the frames on a thread of its own (FlightWindow):
@@ -176,7 +186,8 @@ class FrameStatistics {
   std::vector<double> frame_ms_;
   std::vector<double> interval_ms_;
   double rank_sum_ = 0;
-  int ideal_frames_ = 0;
+  int ideal_frames_ = 0, ideal_set_frames_ = 0;
+  double filled_sum_ = 0;
   std::map<std::string, int> methods_;
 };
 

@@ -35,6 +35,10 @@ struct ReferenceDepthStats {
   double within_1_percent = 0;            // share of surface pixels within 1% of the truth
   double confident = 0;                   // share of surface pixels with confidence > 0
   double confident_within_1_percent = 0;  // of those, within 1%
+  // Share of surface pixels whose shipped depth (confidence > 0) is within
+  // 1% of the truth: the density target.
+  double dense_within_1_percent = 0;
+  double estimated = 0, fused = 0, completed = 0;  // shares of surface pixels shipped so
   double background_confident = 0;        // share of background pixels with confidence > 0
 };
 

@@ -45,7 +45,10 @@ TEST(Demo, RendersTheWalkWithTheIdealSetAndStopsEverythingCleanly) {
   // How soon the ideal set arrives depends on the machine's load: this bound
   // asserts that the buffer manager works, which leaves most frames without
   // their set if not.
-  EXPECT_GE(JsonNumber(*summary, "ideal_share"), 0.6) << *summary;
+  EXPECT_GE(JsonNumber(*summary, "ideal_set_share"), 0.6) << *summary;
+  EXPECT_LE(JsonNumber(*summary, "ideal_share"), JsonNumber(*summary, "ideal_set_share"));
+  EXPECT_GE(JsonNumber(*summary, "filled_mean"), 0) << *summary;
+  EXPECT_LT(JsonNumber(*summary, "filled_mean"), 1) << *summary;
   EXPECT_EQ(JsonNumber(*summary, "failed"), 0);
   EXPECT_GT(fs::file_size(out / "demo.mp4"), 1000u);
   // Frames as PNGs only when asked for (--save-frames).
@@ -63,7 +66,7 @@ TEST(Demo, RendersTheWalkWithTheIdealSetAndStopsEverythingCleanly) {
   EXPECT_THAT(*words, HasSubstr("A viewer flew 40 frames of the thesis's walk"));
   auto frames = ReadFile(out / "frames.csv");
   ASSERT_TRUE(frames.ok());
-  EXPECT_THAT(*frames, ::testing::StartsWith("frame,ms,ideal,mean_rank,method,texture\n"));
+  EXPECT_THAT(*frames, ::testing::StartsWith("frame,ms,ideal,ideal_set,filled,mean_rank,method,texture\n"));
   // No server logged an error (glog's E and F lines) and each stopped on SIGTERM.
   for (const auto& entry : fs::directory_iterator(out / "logs")) {
     if (entry.path().extension() != ".log") continue;

@@ -33,7 +33,9 @@ ViewerFrame Frame(int index) {
   frame.cam_from_world.translation = Eigen::Vector3d(0.5 * index, 0, 0);
   frame.bgr = cv::Mat(48, 64, CV_8UC3, cv::Scalar(40 * index, 100, 200));
   frame.ms = 10.25 + index;
-  frame.ideal = index != 1;
+  frame.ideal_set = index != 1;
+  frame.ideal = index == 0;
+  frame.filled = index == 2 ? 0.25 : 0;
   frame.mean_rank = 2;
   frame.texture = {"ref_002.png", "ref_000.png", "ref_001.png"};
   frame.method = index == 2 ? "nearest: coincides with image 3, within 1e-9" : "epipolar";
@@ -85,10 +87,10 @@ TEST(Recorder, WritesFramesVideoCsvSummaryAndPath) {
   auto csv = ReadFile(options.out / "frames.csv");
   ASSERT_TRUE(csv.ok());
   EXPECT_EQ(*csv,
-            "frame,ms,ideal,mean_rank,method,texture\n"
-            "0,10.250,1,2.000,epipolar,ref_002.png ref_000.png ref_001.png\n"
-            "1,11.250,0,2.000,epipolar,ref_002.png ref_000.png ref_001.png\n"
-            "2,12.250,1,2.000,nearest,ref_002.png ref_000.png ref_001.png\n");
+            "frame,ms,ideal,ideal_set,filled,mean_rank,method,texture\n"
+            "0,10.250,1,1,0.0000,2.000,epipolar,ref_002.png ref_000.png ref_001.png\n"
+            "1,11.250,0,0,0.0000,2.000,epipolar,ref_002.png ref_000.png ref_001.png\n"
+            "2,12.250,0,1,0.2500,2.000,nearest,ref_002.png ref_000.png ref_001.png\n");
   auto json = ReadFile(options.out / "summary.json");
   ASSERT_TRUE(json.ok());
   EXPECT_EQ(*json, summary.ToJson());

@@ -73,7 +73,9 @@ ViewerFrame Frame(int index, double ms, double interval_ms, double mean_rank, bo
   frame.ms = ms;
   frame.interval_ms = interval_ms;
   frame.mean_rank = mean_rank;
-  frame.ideal = ideal;
+  frame.ideal_set = ideal;
+  frame.ideal = ideal && index != 3;  // frame 3 mostly filled
+  frame.filled = index == 3 ? 0.5 : 0;
   frame.method = method;
   return frame;
 }
@@ -94,7 +96,9 @@ TEST(FrameStatistics, SummarizesRenderTimesIntervalsRanksAndMethods) {
   EXPECT_DOUBLE_EQ(summary.interval_ms_p50, 120);
   EXPECT_DOUBLE_EQ(summary.interval_ms_p99, 139.6);  // 120 + 0.98 * (140 - 120)
   EXPECT_DOUBLE_EQ(summary.mean_rank, 1.75);
-  EXPECT_DOUBLE_EQ(summary.ideal_share, 0.75);
+  EXPECT_DOUBLE_EQ(summary.ideal_set_share, 0.75);
+  EXPECT_DOUBLE_EQ(summary.ideal_share, 0.5);
+  EXPECT_DOUBLE_EQ(summary.filled_mean, 0.125);
   EXPECT_THAT(summary.methods, ElementsAre(Pair("epipolar", 3), Pair("none", 1)));
   EXPECT_TRUE(summary.scene_id.empty());
   EXPECT_EQ(summary.requests, 0);
@@ -129,6 +133,8 @@ TEST(ViewerSummary, ToJsonWritesEveryFieldAndEscapesStrings) {
   summary.failed = 0;
   summary.mean_rank = 1.25;
   summary.ideal_share = 2.0 / 3;
+  summary.ideal_set_share = 0.75;
+  summary.filled_mean = 0.125;
   summary.bytes_per_source = {{"peer-1", 2048}, {"origin", 100}};
   summary.methods = {{"none", 1}, {"epipolar", 2}};
   // Quotes and backslashes escaped, control characters dropped; maps by key.
@@ -148,6 +154,8 @@ TEST(ViewerSummary, ToJsonWritesEveryFieldAndEscapesStrings) {
   "failed": 0,
   "mean_rank": 1.2500,
   "ideal_share": 0.6667,
+  "ideal_set_share": 0.7500,
+  "filled_mean": 0.1250,
   "bytes_per_source": {"origin": 100, "peer-1": 2048},
   "methods": {"epipolar": 2, "none": 1}
 }
