@@ -4,6 +4,7 @@
 # processes. Above the viewer, below the command line.
 add_library(ibr_bench STATIC
   bench_scene.cc bench_scene.h
+  depth_compare.cc depth_compare.h
   cache_bench.cc cache_bench.h
   plot.cc plot.h
   internal/render_bench_rows.h
@@ -25,3 +26,7 @@ target_link_libraries(ibr_bench
 add_executable(ibr_microbench microbench.cc)
 target_link_libraries(ibr_microbench PRIVATE ibr_warnings ibr_bench ibr_render ibr_scene_io
   benchmark::benchmark absl::strings)
+
+# The references' depth estimators side by side on the built-in scenes (see depth_compare.h).
+add_executable(ibr_depth_compare depth_compare_main.cc)
+target_link_libraries(ibr_depth_compare PRIVATE ibr_warnings ibr_bench)

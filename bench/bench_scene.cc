@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "common/status.h"
+#include "render/patch_match.h"
 #include "render/scene_depth.h"
 #include "scene/io/shard.h"
 
@@ -89,7 +90,11 @@ std::vector<ReferenceDepth> EstimateDepthMaps(const std::vector<DepthView>& view
         views, i, SelectDepthNeighbours(views, i, options.neighbours), options);
     if (map.ok()) maps[static_cast<size_t>(i)] = *std::move(map);
   }
-  ApplyGeometricConsistency(views, maps, options);
+  if (options.estimator == DepthEstimator::kPatchMatch) {
+    RefineWithGeometricConsistency(views, maps, options.patch_match);
+  } else {
+    ApplyGeometricConsistency(views, maps, options);
+  }
   return maps;
 }
 

@@ -72,8 +72,9 @@ DepthRange SearchRangeOf(const cv::Mat& true_depth);
 DepthView DepthViewOf(const Camera& camera, const cv::Mat& bgr, const cv::Mat& true_depth);
 
 // Every view's depth map from its own pixels against its neighbours, then the
-// consistency check over all of them, as `ibr scene depth` computes them; a
-// view with no neighbour of enough parallax keeps an empty map.
+// consistency check over all of them (ApplyGeometricConsistency, or for
+// PatchMatch RefineWithGeometricConsistency), as `ibr scene depth` computes
+// them; a view with no neighbour of enough parallax keeps an empty map.
 std::vector<ReferenceDepth> EstimateDepthMaps(const std::vector<DepthView>& views,
                                               const ReferenceDepthOptions& options = {});
 

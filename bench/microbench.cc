@@ -263,6 +263,30 @@ void BM_EstimateReferenceDepth640x480(benchmark::State& state) {
 }
 BENCHMARK(BM_EstimateReferenceDepth640x480)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
+// The same reference's map by PatchMatch (ReferenceDepthOptions::estimator),
+// before the geometric consistency step that needs every map.
+void BM_PatchMatch640x480(benchmark::State& state) {
+  static const ForwardAt640x480 scene;
+  std::vector<DepthView> views;
+  for (const ReferenceView& ref : scene.refs) {
+    cv::Mat grey;
+    cv::cvtColor(ref.bgr, grey, cv::COLOR_BGR2GRAY);
+    DepthView view{ref.camera, {}, {}};
+    grey.convertTo(view.grey, CV_32F);
+    double lo, hi;
+    cv::minMaxLoc(ref.depth, &lo, &hi);
+    view.depth_range = {lo / 1.05, hi * 1.05};
+    views.push_back(view);
+  }
+  ReferenceDepthOptions options;
+  options.estimator = DepthEstimator::kPatchMatch;
+  const std::vector<int> neighbours = SelectDepthNeighbours(views, 0, options.neighbours);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(EstimateReferenceDepth(views, 0, neighbours, options));
+  }
+}
+BENCHMARK(BM_PatchMatch640x480)->Unit(benchmark::kMillisecond);
+
 }  // namespace
 }  // namespace ibr
 

@@ -15,7 +15,10 @@ add_library(ibr_render
   internal/reference_choice.h
   internal/row_projection.h
   internal/sampling.h
+  internal/depth_views.h
   metrics.cc metrics.h
+  patch_match.cc patch_match.h patch_match_options.h
+  patch_match_solver.cc internal/patch_match_cost.h internal/patch_match_solver.h
   plane_sweep.cc internal/plane_sweep.h
   rasterise_in_turn.cc
   reference_depth.cc reference_depth.h

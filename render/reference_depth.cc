@@ -13,8 +13,10 @@
 
 #include "absl/strings/str_format.h"
 #include "common/status.h"
+#include "render/internal/depth_views.h"
 #include "render/internal/sweep_volume.h"
 #include "render/internal/zncc_cost.h"
+#include "render/patch_match.h"
 
 namespace ibr {
 namespace {
@@ -176,11 +178,10 @@ cv::Mat RefineInverseDepth(const std::vector<DepthView>& views, int index,
   return zncc;
 }
 
-// What EstimateReferenceDepth needs of its views beyond valid options: the
-// index and neighbours among them, their grey images of their cameras'
-// size, the reference's depth range, and a neighbour at all.
-absl::Status CheckViews(const std::vector<DepthView>& views, int index,
-                        const std::vector<int>& neighbours) {
+}  // namespace
+
+absl::Status CheckDepthViews(const std::vector<DepthView>& views, int index,
+                             const std::vector<int>& neighbours) {
   if (index < 0 || index >= static_cast<int>(views.size())) {
     return absl::InvalidArgumentError(
         absl::StrFormat("reference %d: not one of the %d views", index, views.size()));
@@ -221,6 +222,8 @@ absl::Status CheckViews(const std::vector<DepthView>& views, int index,
   }
   return absl::OkStatus();
 }
+
+namespace {
 
 // Coarse to fine: the depth at half the size (one coarse level fewer),
 // refined at full size (RefineInverseDepth), confident as well as the
@@ -329,6 +332,9 @@ absl::Status ReferenceDepthOptions::Validate() const {
        }) {
     if (!s.ok()) return s;
   }
+  if (estimator == DepthEstimator::kPatchMatch) {
+    return Annotate(patch_match.Validate(), "ReferenceDepthOptions.patch_match");
+  }
   return absl::OkStatus();
 }
 
@@ -368,7 +374,10 @@ absl::StatusOr<ReferenceDepth> EstimateReferenceDepth(const std::vector<DepthVie
                                                       int index, const std::vector<int>& neighbours,
                                                       const ReferenceDepthOptions& options) {
   if (absl::Status valid = options.Validate(); !valid.ok()) return valid;
-  IBR_RETURN_IF_ERROR(CheckViews(views, index, neighbours));
+  if (options.estimator == DepthEstimator::kPatchMatch) {
+    return EstimatePatchMatchDepth(views, index, neighbours, options.patch_match);
+  }
+  IBR_RETURN_IF_ERROR(CheckDepthViews(views, index, neighbours));
   const DepthView& ref = views[index];
   const std::vector<double> s = InverseDepths(views, index, neighbours, options);
   const WindowStats stats = StatsOf(ref.grey, options.window);

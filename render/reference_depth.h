@@ -6,6 +6,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "render/patch_match_options.h"
 #include "scene/camera.h"
 #include "scene/manifest.h"
 
@@ -56,7 +57,13 @@ namespace ibr {
 // full-size sweep's, though fewer are confident; a second level is cheaper
 // still and less accurate.
 
+// Which estimator computes a reference's map: the plane sweep above, or
+// PatchMatch multi-view stereo (render/patch_match.h).
+enum class DepthEstimator { kSweep, kPatchMatch };
+
 struct ReferenceDepthOptions {
+  DepthEstimator estimator = DepthEstimator::kSweep;
+  PatchMatchOptions patch_match;    // for kPatchMatch, which of the fields below uses `neighbours`
   int neighbours = 4;               // views matched against each reference
   int best_of = 2;                  // neighbour costs averaged per pixel and plane (the lowest)
   int min_planes = 32;              // depth hypotheses per reference, at least
@@ -107,9 +114,11 @@ struct ReferenceDepth {
 // see the same surfaces). Fewer than `count` when fewer qualify.
 std::vector<int> SelectDepthNeighbours(const std::vector<DepthView>& views, int index, int count);
 
-// Steps 1-4 for one reference. INVALID_ARGUMENT for bad options, an index or
-// neighbour out of range (or the reference itself), a grey image not of its
-// camera's size, a bad depth range, or no neighbour.
+// Steps 1-4 for one reference (with DepthEstimator::kPatchMatch,
+// EstimatePatchMatchDepth with `options.patch_match` instead). INVALID_ARGUMENT
+// for bad options, an index or neighbour out of range (or the reference
+// itself), a grey image not of its camera's size, a bad depth range, or no
+// neighbour.
 absl::StatusOr<ReferenceDepth> EstimateReferenceDepth(const std::vector<DepthView>& views,
                                                       int index, const std::vector<int>& neighbours,
                                                       const ReferenceDepthOptions& options);
