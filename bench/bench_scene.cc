@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "common/status.h"
+#include "render/patch_match.h"
 #include "render/scene_depth.h"
 #include "scene/io/shard.h"
 

@@ -1,6 +1,8 @@
 #include "render/scene_depth.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <set>
 #include <utility>
 
@@ -12,6 +14,8 @@
 #include "absl/strings/str_format.h"
 #include "common/sha256.h"
 #include "common/status.h"
+#include "render/internal/patch_match_solver.h"
+#include "render/patch_match.h"
 #include "scene/io/image_io.h"
 #include "scene/scene.h"
 
@@ -43,6 +47,59 @@ absl::StatusOr<DepthView> DepthViewOf(const Scene& scene, const ReferenceImage& 
   return DepthView{scene.manifest.CameraOf(image), grey_f, image.depth_range};
 }
 
+// The size a view's map is computed at: its own, or scaled so that its
+// longer side is `max_size` (never enlarged).
+cv::Size WorkingSize(const Camera& camera, int max_size) {
+  const int longer = std::max(camera.width(), camera.height());
+  if (max_size <= 0 || longer <= max_size) return {camera.width(), camera.height()};
+  const double s = static_cast<double>(max_size) / longer;
+  return {std::max(1, static_cast<int>(std::lround(camera.width() * s))),
+          std::max(1, static_cast<int>(std::lround(camera.height() * s)))};
+}
+
+DepthView ScaledView(const DepthView& view, cv::Size size) {
+  if (size == view.grey.size()) return view;
+  DepthView scaled{patch_match::ScaledCamera(view.camera, size.width, size.height), {}, view.depth_range};
+  cv::resize(view.grey, scaled.grey, size, 0, 0, cv::INTER_AREA);
+  return scaled;
+}
+
+// `map` brought to `size`, each pixel from the nearest one.
+void ResizeMap(ReferenceDepth& map, cv::Size size) {
+  if (map.depth.empty() || map.depth.size() == size) return;
+  for (cv::Mat* m : {&map.depth, &map.confidence, &map.provenance}) {
+    if (!m->empty()) cv::resize(*m, *m, size, 0, 0, cv::INTER_NEAREST);
+  }
+}
+
+// Share of `grey`'s pixels whose `window` x `window` grey std is at least
+// `min_texture`, as the estimators require for a match.
+double TexturedShare(const cv::Mat& grey, int window, double min_texture) {
+  cv::Mat mean, mean_sq;
+  cv::boxFilter(grey, mean, CV_32F, {window, window});
+  cv::boxFilter(grey.mul(grey), mean_sq, CV_32F, {window, window});
+  const cv::Mat variance = mean_sq - mean.mul(mean);
+  return cv::countNonZero(variance >= min_texture * min_texture) /
+         static_cast<double>(grey.total());
+}
+
+// What was shipped of `map` (ShippedDepthMap's), counted.
+void CountShipped(const DepthMap& map, ReferenceDepthSummary& s) {
+  const double total = static_cast<double>(map.depth.total());
+  const cv::Mat has = map.depth > 0;
+  s.dense = cv::countNonZero(has) / total;
+  if (map.provenance.empty()) {
+    s.estimated = s.dense;
+    return;
+  }
+  auto share = [&](DepthProvenance p) {
+    return cv::countNonZero(has & (map.provenance == static_cast<uchar>(p))) / total;
+  };
+  s.estimated = share(DepthProvenance::kEstimated);
+  s.fused = share(DepthProvenance::kFused);
+  s.completed = share(DepthProvenance::kCompleted);
+}
+
 }  // namespace
 
 DepthMap ShippedDepthMap(const ReferenceDepth& map, const DepthRange& range) {
@@ -55,6 +112,30 @@ DepthMap ShippedDepthMap(const ReferenceDepth& map, const DepthRange& range) {
   return QuantiseDepthMap(confident, range);
 }
 
+std::string SparseDepthCause(const ReferenceDepthSummary& s) {
+  if (s.neighbours < 2) {
+    return absl::StrFormat(
+        "only %d neighbour%s that see%s it with parallax: add views around it, or raise "
+        "--neighbours",
+        s.neighbours, s.neighbours == 1 ? "" : "s", s.neighbours == 1 ? "s" : "");
+  }
+  if (s.reprojection_px > 1.5) {
+    return absl::StrFormat(
+        "calibration: its depth and its neighbours' disagree by %.1f px (median "
+        "forward-backward reprojection error); check the poses and intrinsics",
+        s.reprojection_px);
+  }
+  if (s.textured < 0.6) {
+    return absl::StrFormat(
+        "little texture: %.0f%% of its pixels have none to match (plain walls, sky, a uniform "
+        "background)",
+        100 * (1 - s.textured));
+  }
+  if (s.reprojection_px < 0) return "its neighbours see little of what it sees";
+  return "its neighbours disagree with it (occlusions, reflections, moving objects or "
+         "changes of exposure)";
+}
+
 std::string SceneDepthInputs(const SceneManifest& manifest, int index,
                              const std::vector<int>& neighbours, const SceneDepthOptions& options) {
   const ReferenceDepthOptions& o = options.depth;
@@ -62,10 +143,23 @@ std::string SceneDepthInputs(const SceneManifest& manifest, int index,
   std::string text = absl::StrFormat(
       "ibr reference depth v%d\nneighbours %d best_of %d planes %d-%d step %.17g window %d "
       "texture %.17g zncc %.17g p1 %.17g p2 %.17g consistency %.17g %.17g %d coarse %d "
-      "refine %d\n",
+      "refine %d max_size %d\n",
       kMethodVersion, o.neighbours, o.best_of, o.min_planes, o.max_planes, o.plane_step_px,
       o.window, o.min_texture, o.min_zncc, o.p1, o.p2, o.consistency_depth, o.consistency_px,
-      o.min_consistent, o.coarse_levels, o.refine_steps);
+      o.min_consistent, o.coarse_levels, o.refine_steps, options.max_size);
+  if (o.estimator == DepthEstimator::kPatchMatch) {
+    const PatchMatchOptions& p = o.patch_match;
+    absl::StrAppendFormat(
+        &text,
+        "patchmatch neighbours %d window %d step %d sigma %.17g %.17g scales %d iterations %d "
+        "%d pixels %d reach %d cost %.17g %.17g texture %.17g max %.17g geometric %d %.17g "
+        "%.17g consistency %.17g %.17g %.17g %d seed %u\n",
+        p.max_neighbours, p.window, p.window_step, p.sigma_spatial, p.sigma_grey, p.scales,
+        p.coarse_iterations, p.fine_iterations, p.max_iterated_pixels, p.far_reach, p.good_cost,
+        p.bad_cost, p.min_texture, p.max_cost, p.geometric_iterations, p.geometric_weight,
+        p.max_geometric_px, p.consistency_depth, p.consistency_px, p.error_factor,
+        p.min_consistent, p.seed);
+  }
   absl::StrAppendFormat(
       &text,
       "fusion %d maps %d support %d depth %.17g confidence %.17g edge %.17g plane %d %.17g "
@@ -85,6 +179,10 @@ absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const fs::path& dir,
     return absl::InvalidArgumentError(
         absl::StrCat("SceneDepthOptions.jobs: ", options.jobs, ": must be >= 0 (0: every core)"));
   }
+  if (options.max_size < 0 || (options.max_size > 0 && options.max_size < 32)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "SceneDepthOptions.max_size: ", options.max_size, ": must be 0 (full size) or >= 32"));
+  }
   IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(dir));
   for (const std::string& warning : scene.warnings) LOG(WARNING) << warning;
   SceneManifest& manifest = scene.manifest;
@@ -93,7 +191,7 @@ absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const fs::path& dir,
   std::vector<DepthView> views;
   for (const ReferenceImage& image : manifest.images) {
     IBR_ASSIGN_OR_RETURN(DepthView view, DepthViewOf(scene, image));
-    views.push_back(std::move(view));
+    views.push_back(ScaledView(view, WorkingSize(view.camera, options.max_size)));
   }
   std::vector<std::vector<int>> neighbours(n);
   std::vector<std::string> inputs(n);
@@ -143,9 +241,20 @@ absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const fs::path& dir,
       maps[j].confidence = kept->confidence;
       maps[j].provenance = kept->provenance;
       maps[j].neighbours = neighbours[j];
+      ResizeMap(maps[j], views[j].grey.size());
     }
   }
   ApplyGeometricConsistency(views, maps, options.depth);
+  std::vector<double> reprojection(n, -1);
+  for (int i : computed) {
+    std::vector<double> errors;
+    for (int j : neighbours[i]) {
+      if (auto e = MedianReprojectionError(views, maps, i, j)) errors.push_back(*e);
+    }
+    if (errors.empty()) continue;
+    std::nth_element(errors.begin(), errors.begin() + errors.size() / 2, errors.end());
+    reprojection[i] = errors[errors.size() / 2];
+  }
   FuseAndCompleteDepthMaps(views, maps, options.fusion);
 
   const fs::path depth_dir = dir / kDepthDirName;
@@ -156,8 +265,18 @@ absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const fs::path& dir,
       image.depth.reset();
       continue;
     }
+    ResizeMap(maps[i], {manifest.CameraOf(image).width(), manifest.CameraOf(image).height()});
     const DepthMap map = ShippedDepthMap(maps[i], image.depth_range);
     IBR_RETURN_IF_ERROR(WriteDepthMap(depth_dir, map, inputs[i], image));
+    ReferenceDepthSummary& summary = report.maps.emplace_back();
+    summary.id = image.id;
+    summary.name = image.name;
+    summary.neighbours = static_cast<int>(maps[i].neighbours.size());
+    summary.reprojection_px = reprojection[i];
+    summary.textured =
+        TexturedShare(views[i].grey, options.depth.window, options.depth.min_texture);
+    CountShipped(map, summary);
+    if (summary.dense < kMinDenseShare) summary.warning = SparseDepthCause(summary);
     confident += cv::countNonZero(map.confidence > 0);
     pixels += static_cast<double>(map.confidence.total());
     ++report.computed;

@@ -27,9 +27,34 @@ struct SceneDepthOptions {
   DepthFusionOptions fusion;
   bool force = false;  // recompute every map
   int jobs = 0;        // threads; 0: one per core
+  // Where positive, each map is estimated, checked, fused and completed on
+  // the images scaled so that their longer side is at most this many pixels,
+  // then brought to the image's size (nearest pixel): about the square of the
+  // scale faster, with a coarser map.
+  int max_size = 0;
   // After each map computed: how many of `total` are done.
   std::function<void(int done, int total)> progress;
 };
+
+// How one computed map came out.
+struct ReferenceDepthSummary {
+  ImageId id;
+  std::string name;
+  int neighbours = 0;  // views it was matched against
+  // Shares of its pixels: with a depth (dense: estimated, fused or
+  // completed), and each of those; `textured`: of pixels whose window has
+  // texture enough to match (ReferenceDepthOptions::min_texture).
+  double dense = 0, estimated = 0, fused = 0, completed = 0, textured = 0;
+  // The median over its neighbours of the median forward-backward
+  // reprojection error through their maps (MedianReprojectionError,
+  // render/patch_match.h), pixels; negative where none could be measured.
+  double reprojection_px = -1;
+  // Where it is under kMinDenseShare dense: its likely cause (SparseDepthCause).
+  std::string warning;
+};
+
+// A map less dense than this is reported with its likely cause.
+inline constexpr double kMinDenseShare = 0.5;
 
 struct SceneDepthReport {
   int computed = 0;               // maps written
@@ -38,7 +63,13 @@ struct SceneDepthReport {
   double seconds_per_map = 0;     // of the computed ones, wall time
   double confident = 0;           // share of the computed maps' pixels with confidence > 0
   uint64_t bytes = 0;             // of all the scene's maps
+  std::vector<ReferenceDepthSummary> maps;  // the computed ones, in manifest order
 };
+
+// The likely cause of a sparse map, in words for its user, from what was
+// measured of it: too few neighbours, a calibration error (reprojection over
+// 1.5 px), too little texture, or else neighbours that disagree.
+std::string SparseDepthCause(const ReferenceDepthSummary& summary);
 
 // What a scene ships of a map (and so what viewers render from): only its
 // confident depth, with its provenance, quantised as the depth file

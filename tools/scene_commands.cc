@@ -428,14 +428,46 @@ void AddInfo(CLI::App& scene) {
   });
 }
 
+// One line per computed map on stdout; a warning on stderr for each sparse
+// one, with its likely cause.
+void PrintDepthSummaries(const std::vector<ReferenceDepthSummary>& maps) {
+  if (maps.empty()) return;
+  std::cout << "  id  dense  estimated  fused  completed  textured  reprojection  name\n";
+  for (const ReferenceDepthSummary& m : maps) {
+    std::cout << absl::StrFormat("%4d  %4.0f%%  %8.0f%%  %4.0f%%  %8.0f%%  %7.0f%%  %s  %s\n", m.id.value(),
+                                 100 * m.dense, 100 * m.estimated, 100 * m.fused,
+                                 100 * m.completed, 100 * m.textured,
+                                 m.reprojection_px < 0
+                                     ? std::string("         -  ")
+                                     : absl::StrFormat("%9.2f px", m.reprojection_px),
+                                 m.name);
+  }
+  int sparse = 0;
+  for (const ReferenceDepthSummary& m : maps) {
+    if (m.warning.empty()) continue;
+    ++sparse;
+    std::cerr << absl::StrFormat("ibr: warning: depth of image %d ('%s') is %.0f%% dense: %s\n",
+                                 m.id.value(), m.name, 100 * m.dense, m.warning);
+  }
+  if (sparse > 0) {
+    std::cerr << absl::StrFormat(
+        "ibr: warning: %d of %d maps under %.0f%% dense; viewers guess the rest of those views\n",
+        sparse, maps.size(), 100 * kMinDenseShare);
+  }
+}
+
 void AddDepth(CLI::App& scene) {
   auto dir = std::make_shared<std::string>();
   auto options = std::make_shared<SceneDepthOptions>();
+  auto estimator = std::make_shared<std::string>(
+      options->depth.estimator == DepthEstimator::kPatchMatch ? "patchmatch" : "sweep");
   CLI::App* cmd = scene.add_subcommand(
       "depth",
       "Compute a depth map and a confidence map for every reference, from its own pixels\n"
-      "against its best neighbours (a reference-centric plane sweep: ZNCC, semi-global\n"
-      "aggregation, multi-view consistency; see render/reference_depth.h). Writes\n"
+      "against its best neighbours (--estimator: a reference-centric plane sweep with ZNCC and\n"
+      "semi-global aggregation, or PatchMatch multi-view stereo; then multi-view consistency),\n"
+      "then fill each map's holes from the depth other references agree on (fusion) and\n"
+      "complete what is left along the image's edges (render/depth_fusion.h). Writes\n"
       "SCENE/depth/<image id>.png and lists each map in SCENE/scene.json (which changes the\n"
       "scene id). Only maps that are missing, corrupt or stale (their image, a neighbour's\n"
       "image or pose, or the options changed) are computed, unless --force. Deterministic.\n"
@@ -446,7 +478,18 @@ void AddDepth(CLI::App& scene) {
   cmd->add_option("--neighbours", options->depth.neighbours,
                   "Views each reference is matched against")
       ->capture_default_str();
-  cmd->callback([dir, options] {
+  cmd->add_option("--estimator", *estimator,
+                  "sweep: plane sweep and semi-global aggregation; patchmatch: slanted planes, "
+                  "propagation, per-pixel view selection (docs/rendering.md compares them)")
+      ->check(CLI::IsMember({"sweep", "patchmatch"}))
+      ->capture_default_str();
+  cmd->add_option("--max-size", options->max_size,
+                  "Estimate on the images scaled to at most this many pixels along their longer "
+                  "side, then bring the maps to full size: faster, coarser (0: full size)")
+      ->capture_default_str();
+  cmd->callback([dir, options, estimator] {
+    options->depth.estimator =
+        *estimator == "patchmatch" ? DepthEstimator::kPatchMatch : DepthEstimator::kSweep;
     Progress progress("depth");
     options->progress = [&](int done, int total) { progress.Update(done, total); };
     absl::StatusOr<SceneDepthReport> report = ComputeSceneDepth(*dir, *options);
@@ -454,6 +497,7 @@ void AddDepth(CLI::App& scene) {
       std::cout << absl::StrFormat("%s: all %d depth maps up to date (--force recomputes them)\n",
                                    *dir, report->kept);
     } else if (report.ok()) {
+      PrintDepthSummaries(report->maps);
       const int total = report->computed + report->kept;
       std::cout << absl::StrFormat(
           "%s: %d depth maps computed (%.2f s each, %.0f%% of pixels confident), %d up to "
@@ -467,8 +511,9 @@ void AddDepth(CLI::App& scene) {
             report->no_depth.size());
       }
     }
-    Finish(WithFlags(report.status(),
-                     {{"SceneDepthOptions.jobs", "--jobs"}, {"neighbours", "--neighbours"}}));
+    Finish(WithFlags(report.status(), {{"SceneDepthOptions.jobs", "--jobs"},
+                                       {"SceneDepthOptions.max_size", "--max-size"},
+                                       {"neighbours", "--neighbours"}}));
   });
 }
 

@@ -108,6 +108,84 @@ TEST_F(SceneDepthTest, ShippedMapsAreConfidentOnlyWhereTheyHaveDepth) {
   EXPECT_GT(cv::countNonZero(map->depth > 0), 0);
 }
 
+TEST_F(SceneDepthTest, SummarisesEveryComputedMapAsShipped) {
+  auto report = ComputeSceneDepth(scene_dir(), {});
+  ASSERT_TRUE(report.ok()) << report.status();
+  auto scene = LoadScene(scene_dir());
+  ASSERT_TRUE(scene.ok());
+  ASSERT_EQ(report->maps.size(), scene->manifest.images.size());
+  for (size_t i = 0; i < report->maps.size(); ++i) {
+    const ReferenceDepthSummary& m = report->maps[i];
+    const ReferenceImage& image = scene->manifest.images[i];
+    EXPECT_EQ(m.id, image.id);
+    EXPECT_EQ(m.name, image.name);
+    auto map = LoadDepthMap(*scene, image);
+    ASSERT_TRUE(map.ok()) << map.status();
+    EXPECT_DOUBLE_EQ(m.dense, cv::countNonZero(map->depth > 0) / static_cast<double>(map->depth.total()));
+    EXPECT_NEAR(m.estimated + m.fused + m.completed, m.dense, 1e-9);
+    EXPECT_GT(m.neighbours, 0);
+    // A ray-traced scene is calibrated exactly: a fraction of a pixel.
+    EXPECT_GE(m.reprojection_px, 0);
+    EXPECT_LT(m.reprojection_px, 1.0);
+    EXPECT_EQ(m.warning.empty(), m.dense >= kMinDenseShare) << m.warning;
+  }
+  // Nothing computed, nothing summarised.
+  auto again = ComputeSceneDepth(scene_dir(), {});
+  ASSERT_TRUE(again.ok());
+  EXPECT_TRUE(again->maps.empty());
+}
+
+TEST(SparseDepthCause, NamesWhatWasMeasuredWrong) {
+  ReferenceDepthSummary s;
+  s.neighbours = 1;
+  s.reprojection_px = 0.2;
+  s.textured = 0.9;
+  EXPECT_THAT(SparseDepthCause(s), ::testing::HasSubstr("only 1 neighbour that sees it"));
+  s.neighbours = 4;
+  s.reprojection_px = 3.2;
+  EXPECT_THAT(SparseDepthCause(s), ::testing::HasSubstr("calibration: its depth and its neighbours' disagree by 3.2 px"));
+  s.reprojection_px = 0.2;
+  s.textured = 0.25;
+  EXPECT_THAT(SparseDepthCause(s), ::testing::HasSubstr("little texture: 75% of its pixels"));
+  s.textured = 0.9;
+  EXPECT_THAT(SparseDepthCause(s), ::testing::HasSubstr("neighbours disagree"));
+}
+
+TEST_F(SceneDepthTest, EstimatesAtMaxSizeAndShipsFullSizeMaps) {
+  SceneDepthOptions options;
+  options.max_size = 32;
+  auto small = ComputeSceneDepth(scene_dir(), options);
+  ASSERT_TRUE(small.ok()) << small.status();
+  auto scene = LoadScene(scene_dir());
+  ASSERT_TRUE(scene.ok());
+  const std::string small_id = SceneIdOf(scene->manifest);
+  auto map = LoadDepthMap(*scene, scene->manifest.images[2]);
+  ASSERT_TRUE(map.ok()) << map.status();
+  EXPECT_EQ(map->depth.cols, 64);
+  EXPECT_EQ(map->depth.rows, 48);
+  // Estimated on a 32x24 grid: every depth repeats in 2x2 blocks.
+  const cv::Mat& d = map->depth;
+  int blocks = 0, uniform = 0;
+  for (int r = 0; r + 1 < d.rows; r += 2) {
+    for (int c = 0; c + 1 < d.cols; c += 2) {
+      ++blocks;
+      const float v = d.at<float>(r, c);
+      uniform += d.at<float>(r, c + 1) == v && d.at<float>(r + 1, c) == v &&
+                 d.at<float>(r + 1, c + 1) == v;
+    }
+  }
+  EXPECT_GT(uniform, 0.9 * blocks);
+  // Another size is another input: every map is recomputed.
+  options.max_size = 0;
+  auto full = ComputeSceneDepth(scene_dir(), options);
+  ASSERT_TRUE(full.ok());
+  EXPECT_EQ(full->kept, 0);
+  EXPECT_NE(SceneIdOf(Manifest()), small_id);
+  options.max_size = 8;
+  EXPECT_THAT(ComputeSceneDepth(scene_dir(), options).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "SceneDepthOptions.max_size"));
+}
+
 TEST_F(SceneDepthTest, RefusesBadOptionsByName) {
   SceneDepthOptions options;
   options.jobs = -1;

@@ -79,6 +79,16 @@ TEST(RenderCommand, WarpsTheMapsOfSceneDepthAndAMissingOneFallsBackToSearch) {
   auto depth = RunIbr("scene depth " + scene);
   ASSERT_EQ(depth.exit_code, 0) << depth.output;
   EXPECT_THAT(depth.output, HasSubstr("16 depth maps computed"));
+  // A line per map: its density by provenance, texture and reprojection error.
+  EXPECT_THAT(depth.output, HasSubstr("id  dense  estimated  fused  completed  textured"));
+  EXPECT_THAT(depth.output, ::testing::ContainsRegex("\n +1 +[0-9]+% .* px  ref_000.png\n"));
+  auto patch_match = RunIbr("scene depth --estimator patchmatch --max-size 64 " + scene);
+  ASSERT_EQ(patch_match.exit_code, 0) << patch_match.output;
+  EXPECT_THAT(patch_match.output, HasSubstr("16 depth maps computed"));
+  auto bad = RunIbr("scene depth --max-size 8 " + scene);
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_THAT(bad.output, HasSubstr("8: must be 0 (full size) or >= 32 (on the command line: --max-size)"));
+  ASSERT_EQ(RunIbr("scene depth " + scene).exit_code, 0);
   auto again = RunIbr("scene depth " + scene);
   EXPECT_THAT(again.output, HasSubstr("all 16 depth maps up to date"));
   auto warped = RenderTargets(scene, dir / "warped");
