@@ -8,6 +8,7 @@ add_library(ibr_bench STATIC
   plot.cc plot.h
   internal/render_bench_rows.h
   render_bench.cc render_bench.h
+  render_bench_contention.cc
   render_bench_summary.cc
   report.cc report.h
   soak_bench.cc soak_bench.h

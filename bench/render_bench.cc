@@ -6,6 +6,7 @@
 #include <map>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -27,6 +28,8 @@
 namespace ibr {
 namespace render_bench {
 namespace {
+
+namespace fs = std::filesystem;
 
 // The share of pixels whose depth moves them by at most 2 px, at the largest
 // baseline of the references used, from where the true depth would put them.
@@ -58,6 +61,8 @@ std::string EpipolarParams(const RenderOptions& o) {
       o.textureless_std > 0 ? "" : "no-textureless-skip;", o.occlusion ? "occlusion;" : "",
       o.consistency > 0 ? absl::StrFormat("consistency=%g;", o.consistency) : "", o.refs);
 }
+
+}  // namespace
 
 std::vector<Config> Configs(bool quick) {
   std::vector<Config> configs;
@@ -151,17 +156,7 @@ std::vector<Config> Configs(bool quick) {
   return configs;
 }
 
-struct SceneData {
-  SynthPreset preset;
-  DepthRange range;  // of the references, as `ibr scene synth` writes it
-  std::vector<ReferenceView> refs;
-  std::vector<NamedCamera> targets;
-  std::vector<cv::Mat> truth, depth;
-  std::vector<ReferenceDepth> ref_depth;  // computed once, as `ibr scene depth` would
-  std::vector<ReferenceDepth> shipped;    // the same, quantised as a scene ships it
-  std::vector<cv::Mat> mesh_depth;        // of each shipped map, as a viewer derives it
-  ReferenceDepthStats depth_stats;
-};
+namespace {
 
 // Pixels of depth maps against the truth: the surface (true depth > 0) and
 // the background apart.
@@ -230,49 +225,50 @@ void ComputeReferenceDepth(const std::vector<cv::Mat>& truth, SceneData& data) {
       counts.background > 0 ? counts.background_confident / counts.background : 0;
 }
 
-// The depth precompute of one reference (the scene's first) at 640x480, the
-// size the precompute target is stated for: the median of 3 runs of
-// EstimateReferenceDepth against its neighbours (the consistency check over
-// all maps adds a few per cent and needs them all), and how its map compares
-// with the truth (before the consistency check) into `stats`.
-double PrecomputeMsAt640x480(const std::string& name, ReferenceDepthStats::Accuracy& stats) {
-  const SynthPreset preset = *MakeSynthPreset(name, 640, 480);
+}  // namespace
+
+std::optional<PrecomputeCase> MakePrecomputeCase(const std::string& name, int width, int height) {
+  const SynthPreset preset = *MakeSynthPreset(name, width, height);
   const ReferenceDepthOptions options;
-  std::vector<DepthView> views;
+  PrecomputeCase c;
   for (const NamedCamera& reference : preset.references) {
-    views.push_back({reference.camera, {}, {1, 2}});
+    c.views.push_back({reference.camera, {}, {1, 2}});
   }
   auto render = [&](int i, cv::Mat* depth) {
     cv::Mat bgr, grey;
-    RenderSynthView(*preset.world, views[i].camera, 2, &bgr, depth,
+    RenderSynthView(*preset.world, c.views[i].camera, 2, &bgr, depth,
                     preset.references[i].photometry);
     cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
-    grey.convertTo(views[i].grey, CV_32F);
+    grey.convertTo(c.views[i].grey, CV_32F);
   };
+  render(0, &c.truth);
+  c.views[0].depth_range = SearchRangeOf(c.truth);
+  c.neighbours = SelectDepthNeighbours(c.views, 0, options.neighbours);
+  if (c.neighbours.empty()) return std::nullopt;
   cv::Mat depth;
-  render(0, &depth);
-  views[0].depth_range = SearchRangeOf(depth);
-  const std::vector<int> neighbours = SelectDepthNeighbours(views, 0, options.neighbours);
-  if (neighbours.empty()) return 0;
-  cv::Mat truth;
-  render(0, &truth);
-  for (int n : neighbours) render(n, &depth);
+  for (int n : c.neighbours) render(n, &depth);
+  return c;
+}
+
+double TimePrecompute(const PrecomputeCase& c, ReferenceDepthStats::Accuracy* stats) {
   std::vector<double> times;
   absl::StatusOr<ReferenceDepth> map;
   for (int run = 0; run < 3; ++run) {
     const auto start = std::chrono::steady_clock::now();
-    map = EstimateReferenceDepth(views, 0, neighbours, options);
+    map = EstimateReferenceDepth(c.views, 0, c.neighbours, ReferenceDepthOptions());
     if (!map.ok()) return 0;
     times.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
             .count());
   }
-  DepthCounts counts;
-  counts.Add(*map, truth);
-  stats.within_1_percent = counts.surface > 0 ? counts.within / counts.surface : 0;
-  stats.confident = counts.surface > 0 ? counts.confident / counts.surface : 0;
-  stats.confident_within_1_percent =
-      counts.confident > 0 ? counts.confident_within / counts.confident : 0;
+  if (stats != nullptr) {
+    DepthCounts counts;
+    counts.Add(*map, c.truth);
+    stats->within_1_percent = counts.surface > 0 ? counts.within / counts.surface : 0;
+    stats->confident = counts.surface > 0 ? counts.confident / counts.surface : 0;
+    stats->confident_within_1_percent =
+        counts.confident > 0 ? counts.confident_within / counts.confident : 0;
+  }
   return Median(times);
 }
 
@@ -291,7 +287,11 @@ SceneData MakeScene(const std::string& name, int width, int height, int max_targ
     data.depth_stats.at_640x480 = {data.depth_stats.within_1_percent, data.depth_stats.confident,
                                    data.depth_stats.confident_within_1_percent};
   } else {
-    data.depth_stats.ms_at_640x480 = PrecomputeMsAt640x480(name, data.depth_stats.at_640x480);
+    // One reference at 640x480, the size the precompute target is stated for
+    // (the consistency check over all maps adds a few per cent and needs them all).
+    const std::optional<PrecomputeCase> vga = MakePrecomputeCase(name, 640, 480);
+    data.depth_stats.ms_at_640x480 =
+        vga.has_value() ? TimePrecompute(*vga, &data.depth_stats.at_640x480) : 0;
   }
   // Targets spread over the preset's list.
   const int n = static_cast<int>(data.preset.targets.size());
@@ -362,6 +362,8 @@ absl::StatusOr<Row> Measure(const SceneData& scene, const std::string& name, con
   return row;
 }
 
+namespace {
+
 // The rows no other row of the same scene and method beats in both time and PSNR.
 std::vector<Row> Frontier(std::vector<Row> rows) {
   std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.ms < b.ms; });
@@ -378,11 +380,17 @@ std::vector<Row> Frontier(std::vector<Row> rows) {
 
 }  // namespace
 
+BenchShape ShapeOf(const RenderBenchOptions& options) {
+  return options.quick ? BenchShape{160, 120, 1, 1} : BenchShape{640, 480, 4, options.runs};
+}
+
 absl::Status Run(const RenderBenchOptions& options) {
   if (options.runs < 1) return absl::InvalidArgumentError("--runs must be at least 1");
-  const int width = options.quick ? 160 : 640, height = options.quick ? 120 : 480;
-  const int targets = options.quick ? 1 : 4;
-  const int runs = options.quick ? 1 : options.runs;
+  if (options.contention_only) return RunContentionOnly(options);
+  const BenchShape shape = ShapeOf(options);
+  const int width = shape.width, height = shape.height;
+  const int targets = shape.targets;
+  const int runs = shape.runs;
   RenderBenchOptions effective = options;
   effective.runs = runs;
   IBR_RETURN_IF_ERROR(CreateDirectories(options.out));
@@ -403,8 +411,9 @@ absl::Status Run(const RenderBenchOptions& options) {
   int done = 0;
   const int total = static_cast<int>(scenes.size() * configs.size());
   std::map<std::string, ReferenceDepthStats> depth_stats;
+  std::optional<SceneData> contention_scene;  // kept for the contention rows
   for (const std::string& name : scenes) {
-    const SceneData scene = MakeScene(name, width, height, targets);
+    SceneData scene = MakeScene(name, width, height, targets);
     depth_stats[name] = scene.depth_stats;
     const bool any_depth = std::any_of(scene.ref_depth.begin(), scene.ref_depth.end(),
                                        [](const ReferenceDepth& d) { return !d.depth.empty(); });
@@ -414,7 +423,15 @@ absl::Status Run(const RenderBenchOptions& options) {
       IBR_ASSIGN_OR_RETURN(Row row, Measure(scene, name, config, runs));
       rows.push_back(row);
     }
+    if (name == kContentionScene) contention_scene = std::move(scene);
   }
+  const fs::path children = options.out / "contention-children";
+  IBR_ASSIGN_OR_RETURN(
+      const std::vector<ContentionRow> contention,
+      MeasureContentionRows(options, contention_scene ? &*contention_scene : nullptr, children));
+  std::error_code error;
+  fs::remove_all(children, error);
+  IBR_RETURN_IF_ERROR(WriteFileAtomic(options.out / "contention.csv", ContentionCsv(contention)));
 
   // The columns other tools read; psnr and ssim over the whole image.
   Table csv({"scene", "method", "params", "ms", "psnr", "ssim", "coverage"});
@@ -451,8 +468,9 @@ absl::Status Run(const RenderBenchOptions& options) {
   IBR_RETURN_IF_ERROR(WriteLineCharts(options.out / "pareto.png", panels));
   IBR_RETURN_IF_ERROR(
       WriteFileAtomic(options.out / "summary.md",
-                      Summary(rows, scenes, depth_stats, effective, width, height, targets)));
-  std::cout << "wrote results.csv, pareto.png, summary.md\n";
+                      Summary(rows, scenes, depth_stats, effective, width, height, targets) +
+                          ContentionSummary(contention, options.quick)));
+  std::cout << "wrote results.csv, contention.csv, pareto.png, summary.md\n";
   return absl::OkStatus();
 }
 

@@ -14,6 +14,9 @@ struct RenderBenchOptions {
   bool quick = false;               // small images, few configurations: CI's smoke test
   int runs = 5;                     // timed runs per configuration and target (median)
   std::vector<std::string> scenes;  // built-in scenes to run; empty: all
+  // Only the contention rows of this process (contention.csv): what the
+  // bench runs in the child `ibr` it starts for each wait policy compared.
+  bool contention_only = false;
 };
 
 // `ibr bench render`: run time against error for every method on the built-in

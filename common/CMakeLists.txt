@@ -10,6 +10,7 @@ add_library(ibr_common
   sha256.cc sha256.h
   stats.cc stats.h
   status.cc status.h
+  wait_policy.cc wait_policy.h
 )
 add_library(ibr::common ALIAS ibr_common)
 target_include_directories(ibr_common PUBLIC ${PROJECT_SOURCE_DIR})

@@ -56,14 +56,22 @@ void AddRender(CLI::App& bench) {
       "render",
       "Run time against error of every rendering method on the built-in scenes, sweeping\n"
       "each method's parameters. Writes OUT/results.csv (scene,method,params,ms,psnr,ssim,\n"
-      "coverage), OUT/pareto.png and OUT/summary.md (the comparison with plane sweep and the\n"
-      "oracle, per scene). Takes minutes; --quick takes seconds.");
+      "coverage), OUT/pareto.png, OUT/contention.csv (policy,process,work,scene,size,\n"
+      "busy_processes,quiet_ms,contended_ms,ratio: a render and a depth precompute quiet and\n"
+      "beside one busy process per core, under this process's OpenMP wait policy and, in\n"
+      "child processes, others) and OUT/summary.md (the comparison with plane sweep and the\n"
+      "oracle, per scene; the contention rows). Takes minutes; --quick takes seconds.");
   AddOutFlag(cmd, &options->out);
   cmd->add_flag("--quick", options->quick, "Small images and few configurations (smoke test)");
   cmd->add_option("--runs", options->runs, "Timed runs per configuration and target (median)")
       ->capture_default_str();
   cmd->add_option("--scenes", options->scenes, "Only these built-in scenes (comma-separated)")
       ->delimiter(',');
+  // What the bench runs in each child `ibr` it starts for a wait policy; no
+  // user's option (hidden).
+  cmd->add_flag("--contention-only", options->contention_only,
+                "Only this process's contention rows, into OUT/contention.csv")
+      ->group("");
   WriteReportInto(cmd, options, "bench render", RunRenderBench);
 }
 

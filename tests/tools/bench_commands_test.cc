@@ -90,6 +90,32 @@ TEST_F(BenchCommandsTest, RenderQuickWritesItsReport) {
   EXPECT_THAT(*summary, HasSubstr("## rotation"));
   EXPECT_THAT(*summary, HasSubstr("oracle (the floor)"));
   EXPECT_TRUE(IsPng(dir_ / "pareto.png"));
+  // The contention rows: this process's policy, then a child `ibr` with
+  // libgomp's default, each a render and a precompute, quiet and contended.
+  auto contention = ReadFile(dir_ / "contention.csv");
+  ASSERT_TRUE(contention.ok()) << contention.status();
+  lines = absl::StrSplit(*contention, '\n', absl::SkipEmpty());
+  ASSERT_EQ(lines.size(), 5u) << *contention;
+  EXPECT_EQ(lines[0], "policy,process,work,scene,size,busy_processes,quiet_ms,contended_ms,ratio");
+  const std::string number = ",[0-9]+\\.[0-9]+";
+  const std::string rest = absl::StrCat(",corridor,160x120,[1-9][0-9]*", number, number, number);
+  // This process's policy is whatever the test's environment gives `ibr`
+  // (tests/tools/main_test.cc checks which that is).
+  EXPECT_THAT(lines[1], ::testing::MatchesRegex(absl::StrCat("[^,]+,this,render", rest)));
+  EXPECT_THAT(lines[2], ::testing::MatchesRegex(absl::StrCat("[^,]+,this,precompute", rest)));
+  EXPECT_THAT(lines[3],
+              ::testing::MatchesRegex(absl::StrCat("GOMP_SPINCOUNT=300000,child,render", rest)));
+  EXPECT_THAT(lines[4], ::testing::MatchesRegex(
+                            absl::StrCat("GOMP_SPINCOUNT=300000,child,precompute", rest)));
+  for (size_t i = 1; i < lines.size(); ++i) {
+    const std::vector<std::string> fields = absl::StrSplit(lines[i], ',');
+    EXPECT_GT(std::stod(fields[6]), 0) << lines[i];
+    EXPECT_GT(std::stod(fields[7]), 0) << lines[i];
+  }
+  EXPECT_THAT(*summary, HasSubstr("## Under contention"));
+  EXPECT_THAT(*summary, HasSubstr("| GOMP_SPINCOUNT=300000 | child | precompute |"));
+  EXPECT_THAT(*summary, ::testing::ContainsRegex("target, render and precompute at most 2.5x"));
+  EXPECT_FALSE(fs::exists(dir_ / "contention-children")) << "the children's outputs are removed";
 }
 
 // The smoke test of `ibr bench soak`: the swarm under kills, drops and a
