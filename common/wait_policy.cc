@@ -1,5 +1,7 @@
 #include "common/wait_policy.h"
 
+#include <unistd.h>
+
 #include <cstdlib>
 #include <cstring>
 
@@ -7,6 +9,36 @@
 #include "absl/strings/str_replace.h"
 
 namespace ibr {
+namespace {
+
+// Whether `entry` ("NAME=value") is the variable `name`, without libc.
+bool IsVariable(const char* entry, const char* name) {
+  while (*name != '\0' && *entry == *name) ++entry, ++name;
+  return *name == '\0' && *entry == '=';
+}
+
+}  // namespace
+
+void UseFairWaitPolicy(int /*argc*/, char** argv, char** envp) {
+  // No allocation: libc is not initialised yet. An environment of more
+  // variables than this keeps libgomp's default.
+  constexpr int kMaxVariables = 4096;
+  static char* env[kMaxVariables + 3];
+  static char policy[] = "OMP_WAIT_POLICY=passive";  // kWaitPolicyVariable=kFairWaitPolicy
+  static char marker[] = "IBR_WAIT_POLICY_SET=1";    // kWaitPolicySetByIbr=1
+  int n = 0;
+  for (char** entry = envp; *entry != nullptr; ++entry, ++n) {
+    if (IsVariable(*entry, kWaitPolicyVariable) || IsVariable(*entry, "GOMP_SPINCOUNT") ||
+        IsVariable(*entry, kWaitPolicySetByIbr) || n == kMaxVariables) {
+      return;
+    }
+    env[n] = *entry;
+  }
+  env[n++] = policy;
+  env[n++] = marker;
+  env[n] = nullptr;
+  execve("/proc/self/exe", argv, env);
+}
 
 std::string DescribeWaitPolicy(const char* wait_policy, const char* spin_count, bool set_by_ibr) {
   // The values as the user wrote them, any comma made harmless for a CSV cell.

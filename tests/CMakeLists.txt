@@ -88,7 +88,7 @@ set_tests_properties(viewer/window_test PROPERTIES TIMEOUT 180
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 # The `ibr` binary run as a user runs it: the command line, `ibr scene`,
 # `ibr render` and `ibr eval`, and each bench's --quick smoke test.
-foreach(name cli_test scene_commands_test render_command_test bench_commands_test)
+foreach(name cli_test main_test scene_commands_test render_command_test bench_commands_test)
   ibr_test(tools ${name} ibr_scene_io)
   add_dependencies(tools_${name} ibr)
 endforeach()

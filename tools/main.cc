@@ -1,7 +1,14 @@
 // `ibr`: every command. The command line is mapped onto the libraries'
 // options structs in tools/ and nowhere else.
+#include "common/wait_policy.h"
 #include "tools/cli.h"
 #include "tools/commands.h"
+
+// OpenMP's threads sleep when they wait unless the user names a policy: run
+// before any library's constructor, this may execute the binary again with
+// OMP_WAIT_POLICY set (common/wait_policy.h).
+[[gnu::section(".preinit_array"),
+  gnu::used]] static void (*const kFairWaitPolicy)(int, char**, char**) = ibr::UseFairWaitPolicy;
 
 int main(int argc, char** argv) {
   return ibr::RunCommandLine(
