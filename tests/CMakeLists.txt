@@ -29,6 +29,8 @@ ibr_test(common sha256_test ibr_common)
 ibr_test(common fs_test ibr_common)
 ibr_test(common output_dir_test ibr_common)
 ibr_test(common address_test ibr_common)
+ibr_test(common process_test ibr_common)
+ibr_test(common wait_policy_test ibr_common)
 ibr_test(scene camera_test ibr_scene)
 ibr_test(scene ranking_test ibr_scene)
 ibr_test(scene scene_test ibr_scene_io ibr_tiny_scene)
@@ -88,7 +90,7 @@ set_tests_properties(viewer/window_test PROPERTIES TIMEOUT 180
   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 # The `ibr` binary run as a user runs it: the command line, `ibr scene`,
 # `ibr render` and `ibr eval`, and each bench's --quick smoke test.
-foreach(name cli_test scene_commands_test render_command_test bench_commands_test)
+foreach(name cli_test main_test scene_commands_test render_command_test bench_commands_test)
   ibr_test(tools ${name} ibr_scene_io)
   add_dependencies(tools_${name} ibr)
 endforeach()
