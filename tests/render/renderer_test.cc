@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "render/metrics.h"
+#include "scene/io/depth_io.h"
 #include "scene/io/synth.h"
 #include "tests/render/scenes.h"
 #include "tests/support/test_support.h"
@@ -180,6 +181,38 @@ TEST(RenderView, DepthLeavesNoHoleBlack) {
     cv::cvtColor(result->bgr, grey, cv::COLOR_BGR2GRAY);
     EXPECT_EQ(cv::countNonZero(grey == 0), 0);
   }
+}
+
+// A view at a reference is seen whole; one past every reference sees what
+// none of them saw and says how much (RenderResult::filled); a surface that a
+// reference only completed counts as filled, not seen.
+TEST(RenderView, DepthReportsTheShareFilledRatherThanSeen) {
+  std::vector<ReferenceView> refs;
+  uint32_t id = 1;
+  for (double x : {0.0, 0.3}) {
+    cv::Mat depth;
+    refs.push_back(TwoLayers::Render(TwoLayers::At(x, 0), id++, &depth));
+    refs.back().depth = depth;
+    refs.back().confidence = cv::Mat::ones(depth.size(), CV_32FC1);
+  }
+  RenderOptions o;
+  o.depth_range = {2, 10};
+  o.method = RenderMethod::kDepth;
+  auto at = RenderView(refs[0].camera, refs, o);
+  ASSERT_THAT(at.status(), IsOk());
+  EXPECT_LT(at->filled, 0.01);
+  auto past = RenderView(TwoLayers::At(1.5, 0.5), refs, o);
+  ASSERT_THAT(past.status(), IsOk());
+  EXPECT_GT(past->filled, 0.05);
+  EXPECT_LT(past->filled, 1.0);
+  for (ReferenceView& ref : refs) {
+    ref.provenance = cv::Mat(ref.depth.size(), CV_8UC1,
+                             cv::Scalar(static_cast<int>(DepthProvenance::kCompleted)));
+  }
+  auto completed = RenderView(refs[0].camera, refs, o);
+  ASSERT_THAT(completed.status(), IsOk());
+  EXPECT_GT(completed->filled, 0.99);
+  EXPECT_EQ(cv::countNonZero(completed->depth <= 0), 0);  // still drawn, from the completed maps
 }
 
 // The spare references' pass blends only where the used ones see nothing (a
