@@ -49,13 +49,16 @@ std::string ShippedDepthSummary(const std::vector<Row>& of, const std::string& s
   // in the denominator's complement, not in it: surface pixels only).
   const double dense_target = scene == "corridor" || scene == "orbit" ? 0.95 : 0.90;
   const double ms_per_vga = depth->ms * (640.0 * 480.0) / (static_cast<double>(width) * height);
+  // The oracle `depth` is held to: the same blend with the true depth where
+  // it ran (what `depth` would be with perfect maps), else the plain one.
+  const Row& floor = same_blend != nullptr ? *same_blend : oracle;
   md += absl::StrFormat(
       "- geometry targets: shipped within 1%% >= %.0f%%: %s (%.1f%%); `depth` within 1.0 dB of "
-      "the oracle: %s (%+.2f); a view <= 15 ms per 640x480: %s (%.1f ms); precompute <= 1.0 s "
-      "per 640x480 reference: %s",
+      "the oracle (%s): %s (%+.2f); a view <= 15 ms per 640x480: %s (%.1f ms); precompute <= "
+      "1.0 s per 640x480 reference: %s",
       100 * dense_target, met(stats.dense_within_1_percent >= dense_target),
-      100 * stats.dense_within_1_percent, met(depth->psnr >= oracle.psnr - 1.0),
-      depth->psnr - oracle.psnr, met(ms_per_vga <= 15), ms_per_vga, met(per_vga <= 1000));
+      100 * stats.dense_within_1_percent, floor.config.params, met(depth->psnr >= floor.psnr - 1.0),
+      depth->psnr - floor.psnr, met(ms_per_vga <= 15), ms_per_vga, met(per_vga <= 1000));
   if (same_blend != nullptr) {
     md += absl::StrFormat("; `depth` <= 1.5x the oracle's time with the same references: %s (%.2fx)",
                           met(depth->ms <= 1.5 * same_blend->ms), depth->ms / same_blend->ms);
