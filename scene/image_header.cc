@@ -313,7 +313,8 @@ absl::Status CheckImageStructure(absl::string_view bytes) {
 namespace {
 
 // What CheckImageBytes and CheckDepthMapBytes check; `field` names the
-// manifest entry's fields ("" for the image's own, ".depth" for its map's).
+// manifest entry's fields ("" for the image's own, ".depth" for its map's,
+// ".mask" for its mask's).
 absl::Status CheckBytes(const SceneManifest& manifest, const ReferenceImage& image,
                         uint64_t byte_size, const std::string& sha256, ImageEncoding encoding,
                         absl::string_view bytes, absl::string_view label, absl::string_view field) {
@@ -344,7 +345,7 @@ absl::Status CheckBytes(const SceneManifest& manifest, const ReferenceImage& ima
   if (header->width != k.width || header->height != k.height) {
     return absl::InvalidArgumentError(absl::StrFormat(
         "%s: %s is %dx%d pixels but its camera %d (cameras.intrinsics.width/height) says %dx%d",
-        label, field.empty() ? "image" : "depth map", header->width, header->height,
+        label, field.empty() ? "image" : field == ".mask" ? "mask" : "depth map", header->width, header->height,
         image.camera_id.value(), k.width, k.height));
   }
   return Annotate(CheckImageStructure(bytes), absl::StrCat(label, field));
@@ -365,6 +366,15 @@ absl::Status CheckDepthMapBytes(const SceneManifest& manifest, const ReferenceIm
   }
   return CheckBytes(manifest, image, image.depth->byte_size, image.depth->sha256,
                     ImageEncoding::kPng, bytes, label, ".depth");
+}
+
+absl::Status CheckMaskBytes(const SceneManifest& manifest, const ReferenceImage& image,
+                            absl::string_view bytes, absl::string_view label) {
+  if (!image.mask.has_value()) {
+    return absl::NotFoundError(absl::StrCat(label, ".mask: the manifest lists no mask"));
+  }
+  return CheckBytes(manifest, image, image.mask->byte_size, image.mask->sha256,
+                    ImageEncoding::kPng, bytes, label, ".mask");
 }
 
 }  // namespace ibr

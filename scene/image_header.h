@@ -46,6 +46,11 @@ absl::Status CheckImageBytes(const SceneManifest& manifest, const ReferenceImage
 absl::Status CheckDepthMapBytes(const SceneManifest& manifest, const ReferenceImage& image,
                                 absl::string_view bytes, absl::string_view label);
 
+// The same for an image's foreground mask (its entry's `mask`: a PNG of the
+// camera's pixel size); NOT_FOUND when the entry lists no mask.
+absl::Status CheckMaskBytes(const SceneManifest& manifest, const ReferenceImage& image,
+                            absl::string_view bytes, absl::string_view label);
+
 }  // namespace ibr
 
 #endif  // IBR_SCENE_IMAGE_HEADER_H_

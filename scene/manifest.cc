@@ -43,6 +43,8 @@ bool IsSha256Hex(const std::string& s) {
 
 std::string DepthMapName(ImageId id) { return absl::StrCat(id.value(), ".png"); }
 
+std::string MaskName(ImageId id) { return absl::StrCat(id.value(), ".png"); }
+
 std::string ManifestImageLabel(size_t index, const ReferenceImage& image) {
   return absl::StrFormat("images[%d] (id %d, '%s')", index, image.id.value(), image.name);
 }
@@ -205,6 +207,15 @@ absl::Status ValidateManifest(const SceneManifest& manifest) {
       if (image.depth->byte_size == 0) {
         return absl::InvalidArgumentError(
             absl::StrCat(label, ".depth.byte_size: must be positive"));
+      }
+    }
+    if (image.mask.has_value()) {
+      if (!IsSha256Hex(image.mask->sha256)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(label, ".mask.sha256: must be 64 lower-case hex characters"));
+      }
+      if (image.mask->byte_size == 0) {
+        return absl::InvalidArgumentError(absl::StrCat(label, ".mask.byte_size: must be positive"));
       }
     }
   }

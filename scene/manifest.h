@@ -44,6 +44,14 @@ struct DepthMapFile {
   bool operator==(const DepthMapFile&) const = default;
 };
 
+// A reference's foreground mask file, `masks/<image id>.png` (proto
+// ForegroundMask): 8-bit grey, 255 foreground, 0 background (scene/io/mask_io.h).
+struct MaskFile {
+  uint64_t byte_size = 0;  // bytes of the file
+  std::string sha256;      // of the file, lower-case hex
+  bool operator==(const MaskFile&) const = default;
+};
+
 struct SceneCamera {
   CameraId id;
   Intrinsics intrinsics;
@@ -59,6 +67,7 @@ struct ReferenceImage {
   uint64_t byte_size = 0;             // bytes of the encoded file
   std::string sha256;                 // of the encoded file, lower-case hex
   std::optional<DepthMapFile> depth;  // none: viewers search depth per frame
+  std::optional<MaskFile> mask;       // none: no pixel is known to be background
 };
 
 struct SceneManifest {
@@ -99,6 +108,9 @@ absl::StatusOr<size_t> FindImageByUserName(const SceneManifest& manifest, absl::
 
 // The depth map's file name of an image, relative to the scene's depth/.
 std::string DepthMapName(ImageId id);
+
+// The foreground mask's file name of an image, relative to the scene's masks/.
+std::string MaskName(ImageId id);
 
 // A name from a manifest or a model becomes a path under images/, so it must be
 // relative, with '/' separators, no '.' or '..' component, no control

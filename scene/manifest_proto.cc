@@ -63,6 +63,10 @@ v1::SceneManifest ToProtoUnchecked(const SceneManifest& manifest) {
       depth->set_sha256(image.depth->sha256);
       depth->set_inputs_sha256(image.depth->inputs_sha256);
     }
+    if (image.mask.has_value()) {
+      out->mutable_mask()->set_byte_size(image.mask->byte_size);
+      out->mutable_mask()->set_sha256(image.mask->sha256);
+    }
   }
   proto.mutable_depth_range()->set_near(Canonical(manifest.depth_range.near));
   proto.mutable_depth_range()->set_far(Canonical(manifest.depth_range.far));
@@ -128,6 +132,7 @@ absl::StatusOr<SceneManifest> FromProtoUnchecked(const v1::SceneManifest& proto)
       out.depth =
           DepthMapFile{depth.byte_size(), depth.sha256(), depth.inputs_sha256(), encoding};
     }
+    if (image.has_mask()) out.mask = MaskFile{image.mask().byte_size(), image.mask().sha256()};
     manifest.images.push_back(std::move(out));
   }
   manifest.depth_range = {proto.depth_range().near(), proto.depth_range().far()};

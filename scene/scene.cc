@@ -42,6 +42,38 @@ absl::StatusOr<std::string> ReadAndCheckDepth(const Scene& scene, size_t index,
   return bytes;
 }
 
+std::string MaskFileLabel(const Scene& scene, size_t index, const ReferenceImage& image) {
+  return absl::StrCat(scene.MaskPath(image).string(), " (", kManifestFileName, " ",
+                      ManifestImageLabel(index, image), ")");
+}
+
+absl::StatusOr<std::string> ReadAndCheckMask(const Scene& scene, size_t index,
+                                             const ReferenceImage& image) {
+  const std::string label = MaskFileLabel(scene, index, image);
+  absl::StatusOr<std::string> bytes = ReadFile(scene.MaskPath(image));
+  if (!bytes.ok()) return Annotate(bytes.status(), label + ": cannot read the file");
+  IBR_RETURN_IF_ERROR(CheckMaskBytes(scene.manifest, image, *bytes, label));
+  return bytes;
+}
+
+// Whether the listed mask of a present image may be used; a warning in
+// `scene` where it may not.
+bool MaskUsable(Scene& scene, size_t index, const ReferenceImage& image, bool verify) {
+  std::error_code ec;
+  if (!fs::exists(scene.MaskPath(image), ec)) {
+    scene.warnings.push_back(absl::StrCat(MaskFileLabel(scene, index, image),
+                                          ": mask is missing; no pixel of it is known background"));
+    return false;
+  }
+  if (!verify) return true;
+  if (absl::Status s = ReadAndCheckMask(scene, index, image).status(); !s.ok()) {
+    scene.warnings.push_back(
+        absl::StrCat(s.message(), "; the mask is not used, no pixel of it is known background"));
+    return false;
+  }
+  return true;
+}
+
 size_t IndexOf(const Scene& scene, const ReferenceImage& image) {
   const size_t index = static_cast<size_t>(&image - scene.manifest.images.data());
   CHECK_LT(index, scene.manifest.images.size()) << "image not of this scene";
@@ -58,8 +90,16 @@ fs::path Scene::DepthPath(const ReferenceImage& image) const {
   return dir / kDepthDirName / DepthMapName(image.id);
 }
 
+fs::path Scene::MaskPath(const ReferenceImage& image) const {
+  return dir / kMasksDirName / MaskName(image.id);
+}
+
 bool Scene::HasDepth(ImageId id) const {
   return std::binary_search(depth_present.begin(), depth_present.end(), id);
+}
+
+bool Scene::HasMask(ImageId id) const {
+  return std::binary_search(mask_present.begin(), mask_present.end(), id);
 }
 
 absl::StatusOr<Scene> LoadScene(const fs::path& dir, const LoadSceneOptions& options) {
@@ -90,6 +130,9 @@ absl::StatusOr<Scene> LoadScene(const fs::path& dir, const LoadSceneOptions& opt
       }
     }
     scene.present.push_back(image.id);
+    if (image.mask.has_value() && MaskUsable(scene, i, image, options.verify_images)) {
+      scene.mask_present.push_back(image.id);
+    }
     if (!image.depth.has_value()) continue;
     if (!fs::exists(scene.DepthPath(image), ec)) {
       scene.warnings.push_back(absl::StrCat(DepthFileLabel(scene, i, image),
@@ -114,6 +157,10 @@ absl::StatusOr<std::string> ReadImageFile(const Scene& scene, const ReferenceIma
 
 absl::StatusOr<std::string> ReadDepthMapFile(const Scene& scene, const ReferenceImage& image) {
   return ReadAndCheckDepth(scene, IndexOf(scene, image), image);
+}
+
+absl::StatusOr<std::string> ReadMaskFile(const Scene& scene, const ReferenceImage& image) {
+  return ReadAndCheckMask(scene, IndexOf(scene, image), image);
 }
 
 absl::Status WriteManifest(const fs::path& dir, const SceneManifest& manifest) {

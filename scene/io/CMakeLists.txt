@@ -11,6 +11,7 @@ add_library(ibr_scene_io
   export.cc export.h
   ground_truth.cc ground_truth.h
   llff.cc llff.h
+  mask_io.cc mask_io.h
   nerf.cc nerf.h
   image_io.cc image_io.h
   npy.cc npy.h

@@ -121,6 +121,12 @@ absl::StatusOr<DatasetSceneSummary> WriteDatasetScene(const std::vector<DatasetV
         view.target ? staging.path() / "targets" / kImagesDirName : staging.path() / kImagesDirName;
     IBR_RETURN_IF_ERROR(CreateDirectories((dir / image.name).parent_path()));
     IBR_RETURN_IF_ERROR(WriteFileAtomic(dir / image.name, encoded.bytes));
+    if (!view.target && !view.mask.empty()) {
+      const fs::path mask_path = staging.path() / kMasksDirName / MaskName(image.id);
+      IBR_RETURN_IF_ERROR(CreateDirectories(mask_path.parent_path()));
+      IBR_RETURN_IF_ERROR(WriteFileAtomic(mask_path, view.mask));
+      image.mask = MaskFile{view.mask.size(), Sha256Hex(view.mask)};
+    }
     (view.target ? targets : manifest).images.push_back(std::move(image));
     ++(view.target ? summary.targets : summary.references);
   }

@@ -47,6 +47,10 @@ struct DatasetView {
   // written, so that one image at a time is in memory (an importer that
   // decodes or remaps every image). Its errors are returned as they are.
   std::function<absl::StatusOr<std::string>()> load;
+  // When not empty: the reference's foreground mask, encoded (EncodeMask,
+  // scene/io/mask_io.h), written as masks/<id>.png and listed in the
+  // manifest. A target's is not written.
+  std::string mask;
   std::string label;  // where it came from, for errors: "FILE row 3"
   // Ascending along `views`, as a manifest's are; invalid: the view's
   // position in `views`, from 1.
@@ -74,7 +78,8 @@ struct DatasetSceneSummary {
   int targets = 0;
 };
 
-// Writes views as a scene: the references as OUT/scene.json and OUT/images/,
+// Writes views as a scene: the references as OUT/scene.json, OUT/images/ and
+// their masks OUT/masks/,
 // the targets as synth writes them (OUT/targets/images/, OUT/targets/sparse/ a
 // COLMAP text model). Cameras and ids as DatasetView says. Every image is
 // checked (its header's size against its intrinsics) before the scene, staged

@@ -18,6 +18,7 @@
 #include "common/status.h"
 #include "scene/io/colmap.h"
 #include "scene/io/image_io.h"
+#include "scene/io/mask_io.h"
 
 namespace ibr {
 namespace fs = std::filesystem;
@@ -201,7 +202,9 @@ absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::p
 
   const bool distorted =
       distortion[0] != 0 || distortion[1] != 0 || distortion[2] != 0 || distortion[3] != 0;
+  cv::Mat mask;  // an RGBA image's foreground: its alpha kept
   if (pixels.channels() == 4) {
+    mask = MaskFromAlpha(pixels);
     pixels = CompositeOnBackground(pixels, options.background);
     out.view.name = fs::path(out.view.name).replace_extension(".png").generic_string();
     out.rgba = true;
@@ -218,7 +221,12 @@ absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::p
         height,
         {k.fx, k.fy, k.cx, k.cy, distortion[0], distortion[1], distortion[2], distortion[3]}};
     pixels = UndistortColmapImage(pixels, camera);
+    // Remapped as the image is (outside it: background), then thresholded again.
+    if (!mask.empty()) mask = UndistortColmapImage(mask, camera) >= 128;
     out.undistorted = true;
+  }
+  if (!mask.empty()) {
+    IBR_ASSIGN_OR_RETURN(out.view.mask, EncodeMask(mask));
   }
   if (out.rgba || distorted) {
     IBR_ASSIGN_OR_RETURN(out.view.bytes, EncodeImage(pixels, EncodingFromName(out.view.name)));

@@ -48,7 +48,9 @@ struct ImportNerfOptions {
   // one point (an object capture), half the nearest view's depth of it to 1.5
   // times the farthest's (the Blender scenes: 2,6, NeRF's own); else an error.
   std::optional<DepthRange> depth_range;
-  // RGBA images are composited onto this colour (R, G, B) and written as PNG.
+  // RGBA images are composited onto this colour (R, G, B) and written as PNG,
+  // and their alpha kept as the reference's foreground mask (masks/, below
+  // half opaque is background: MaskFromAlpha, scene/io/mask_io.h).
   std::array<uint8_t, 3> background = {255, 255, 255};
   bool force = false;  // replace an existing `out`
 };
@@ -57,7 +59,7 @@ struct ImportNerfSummary {
   std::vector<std::filesystem::path> files;  // the transforms files read
   int references = 0;
   int targets = 0;
-  int composited = 0;            // RGBA images composited onto the background
+  int composited = 0;            // RGBA images composited onto the background, masks kept
   int undistorted = 0;           // images remapped from k1 k2 p1 p2 distortion
   DepthRange depth_range;        // of every view (ImportNerfOptions.depth_range)
   std::string depth_range_from;  // where it came from, in words

@@ -66,6 +66,11 @@ absl::StatusOr<std::vector<std::vector<ImageId>>> WriteShards(const ShardOptions
         IBR_RETURN_IF_ERROR(
             LinkOrCopy(scene.DepthPath(image), shard_dir / kDepthDirName / DepthMapName(image.id)));
       }
+      // And its mask, as its depth map does.
+      if (scene.HasMask(id)) {
+        IBR_RETURN_IF_ERROR(
+            LinkOrCopy(scene.MaskPath(image), shard_dir / kMasksDirName / MaskName(image.id)));
+      }
     }
   }
   IBR_RETURN_IF_ERROR(staging.Commit(options.force));

@@ -12,6 +12,7 @@
 #include "scene/io/colmap.h"
 #include "scene/io/ground_truth.h"
 #include "scene/io/image_io.h"
+#include "scene/io/mask_io.h"
 #include "scene/scene.h"
 
 namespace ibr {
@@ -407,6 +408,11 @@ absl::StatusOr<SynthSummary> WriteSynthScene(const SynthOptions& options,
     }
     image.depth_range = {min_depth / 1.05, max_depth * 1.05};
     IBR_RETURN_IF_ERROR(WriteGroundTruthDepth(truth_dir / GroundTruthDepthName(view.name), depth));
+    // Where the view sees background (its pixel centre's ray meets nothing),
+    // the scene says so, as an import keeps an RGBA dataset's alpha.
+    if (cv::countNonZero(depth > 0) < static_cast<int>(depth.total())) {
+      IBR_RETURN_IF_ERROR(WriteMask(root / kMasksDirName, depth > 0, image));
+    }
     manifest.images.push_back(std::move(image));
   }
   UpdateSceneDepthRange(manifest);

@@ -70,6 +70,10 @@ struct SynthSummary {
 
 // Writes a preset as a scene directory:
 //   OUT/scene.json, OUT/images/ref_NNN.png            the reference images
+//   OUT/masks/<id>.png                                 the foreground masks of the
+//                                                     references that see background
+//                                                     (object): where a ray meets no
+//                                                     surface (mask_io.h)
 //   OUT/truth/depth/ref_NNN.pfm                       their true depth (ground_truth.h)
 //   OUT/targets/images/tgt_NNN.png                    ground-truth target views
 //   OUT/targets/depth/tgt_NNN.pfm                     their true depth

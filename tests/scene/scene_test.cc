@@ -7,6 +7,7 @@
 #include "common/sha256.h"
 #include "scene/io/depth_io.h"
 #include "scene/io/image_io.h"
+#include "scene/io/mask_io.h"
 #include "tests/support/test_support.h"
 #include "tests/support/tiny_scene.h"
 
@@ -202,6 +203,73 @@ TEST(LoadScene, MissingOrCorruptDepthMapIsAWarningNotAnError) {
   EXPECT_THAT(ReadDepthMapFile(*scene, scene->manifest.images[1]).status(),
               StatusIs(absl::StatusCode::kDataLoss, ".depth.sha256"));
 }
+
+// Writes a mask (the left half background) for every image of a tiny scene
+// and rewrites its manifest.
+SceneManifest WriteTinyMasks(const fs::path& dir, SceneManifest manifest) {
+  for (ReferenceImage& image : manifest.images) {
+    const Intrinsics& k = manifest.FindCamera(image.camera_id)->intrinsics;
+    cv::Mat mask(k.height, k.width, CV_8UC1, cv::Scalar(kMaskForeground));
+    mask.colRange(0, k.width / 2).setTo(kMaskBackground);
+    EXPECT_TRUE(WriteMask(dir / kMasksDirName, mask, image).ok());
+  }
+  EXPECT_TRUE(WriteManifest(dir, manifest).ok());
+  return manifest;
+}
+
+TEST(LoadScene, ReadsAndChecksMasks) {
+  TempDir dir;
+  const SceneManifest manifest = WriteTinyMasks(dir.path(), WriteTinyScene(dir.path(), 2));
+  auto scene = LoadScene(dir.path());
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  ASSERT_TRUE(scene->manifest.images[1].mask.has_value());
+  EXPECT_EQ(*scene->manifest.images[1].mask, *manifest.images[1].mask);
+  EXPECT_EQ(scene->mask_present, (std::vector<ImageId>{ImageId(1), ImageId(2)}));
+  EXPECT_TRUE(scene->warnings.empty());
+  EXPECT_EQ(scene->MaskPath(scene->manifest.images[1]), dir / "masks" / "2.png");
+  auto mask = LoadMask(*scene, scene->manifest.images[0]);
+  ASSERT_TRUE(mask.ok()) << mask.status();
+  EXPECT_EQ(mask->at<uchar>(3, 2), kMaskBackground);
+  EXPECT_EQ(mask->at<uchar>(3, 30), kMaskForeground);
+  // Masks are part of the scene's identity, and survive the JSON.
+  SceneManifest without = manifest;
+  without.images[1].mask.reset();
+  EXPECT_NE(SceneIdOf(without), SceneIdOf(manifest));
+  EXPECT_EQ(SceneIdOf(scene->manifest), SceneIdOf(manifest));
+}
+
+TEST(LoadScene, MissingOrCorruptMaskIsAWarningNotAnError) {
+  TempDir dir;
+  WriteTinyMasks(dir.path(), WriteTinyScene(dir.path(), 3));
+  fs::remove(dir / "masks" / "1.png");
+  auto bytes = ReadFile(dir / "masks" / "2.png");
+  ASSERT_TRUE(bytes.ok());
+  (*bytes)[bytes->size() / 2] ^= 0x55;
+  ASSERT_TRUE(WriteFileAtomic(dir / "masks" / "2.png", *bytes).ok());
+  auto scene = LoadScene(dir.path());
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  EXPECT_EQ(scene->present.size(), 3u);
+  EXPECT_EQ(scene->mask_present, std::vector<ImageId>{ImageId(3)});
+  ASSERT_EQ(scene->warnings.size(), 2u);
+  EXPECT_THAT(scene->warnings[0], HasSubstr("masks/1.png"));
+  EXPECT_THAT(scene->warnings[0], HasSubstr("missing"));
+  EXPECT_THAT(scene->warnings[1], HasSubstr("masks/2.png"));
+  EXPECT_THAT(scene->warnings[1], HasSubstr(".mask.sha256: mismatch"));
+  EXPECT_THAT(ReadMaskFile(*scene, scene->manifest.images[1]).status(),
+              StatusIs(absl::StatusCode::kDataLoss, ".mask.sha256"));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    MaskFields, BadManifest,
+    ::testing::Values(BadManifestCase{"MaskSha", "\"name\": \"img_0.png\",",
+                                      "\"name\": \"img_0.png\", \"mask\": {\"byte_size\": 5, "
+                                      "\"sha256\": \"ab\"},",
+                                      "images[0] (id 1, 'img_0.png').mask.sha256: must be 64"},
+                      BadManifestCase{"MaskSize", "\"name\": \"img_0.png\",",
+                                      "\"name\": \"img_0.png\", \"mask\": {\"sha256\": "
+                                      "\"" + std::string(64, 'a') + "\"},",
+                                      "images[0] (id 1, 'img_0.png').mask.byte_size: must be"}),
+    [](const auto& info) { return info.param.name; });
 
 INSTANTIATE_TEST_SUITE_P(
     DepthFields, BadManifest,

@@ -9,8 +9,10 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/fs.h"
+#include "common/sha256.h"
 #include "scene/io/colmap.h"
 #include "scene/io/image_io.h"
+#include "scene/io/mask_io.h"
 #include "scene/scene.h"
 #include "tests/support/test_support.h"
 
@@ -156,6 +158,7 @@ TEST(ImportNerf, ConvertsOpenGlAxesToOurs) {
   EXPECT_GT(camera.ImgFromWorld(Eigen::Vector3d(1, 0, -5))->x(), 19.5);     // right is right
   EXPECT_LT(camera.ImgFromWorld(Eigen::Vector3d(0, 1, -5))->y(), 15.25);    // up is up
   EXPECT_FALSE(camera.ImgFromWorld(Eigen::Vector3d(0, 0, 5)).has_value());  // behind
+  EXPECT_FALSE(scene->manifest.images[0].mask.has_value());  // no alpha, no mask
   // A 3-channel JPEG is copied byte for byte.
   EXPECT_EQ(*ReadFile(dir / "scene" / "images" / "a.jpg"), *ReadFile(dir / "nerf" / "a.jpg"));
 }
@@ -173,6 +176,33 @@ TEST(ImportNerf, CompositesRgbaOntoTheBackground) {
   EXPECT_EQ(image->at<cv::Vec3b>(5, 5), cv::Vec3b(30, 20, 10));  // transparent: BGR of 10,20,30
   EXPECT_EQ(image->at<cv::Vec3b>(5, kWidth - 1), cv::Vec3b(0, 0, 255));  // opaque red
   EXPECT_EQ(image->at<cv::Vec3b>(0, 0), cv::Vec3b(15, 110, 5));          // half: 128/255
+}
+
+TEST(ImportNerf, KeepsRgbaAlphaAsTheForegroundMask) {
+  TempDir dir;
+  MakeNerf(dir / "nerf");
+  ASSERT_TRUE(ImportNerf(Options(dir)).ok());
+  auto scene = LoadScene(dir / "scene");
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  EXPECT_TRUE(scene->warnings.empty());
+  EXPECT_EQ(scene->mask_present.size(), 6u);
+  const ReferenceImage& image = scene->manifest.images[0];
+  ASSERT_TRUE(image.mask.has_value());
+  EXPECT_EQ(scene->MaskPath(image), dir / "scene" / "masks" / "1.png");
+  auto bytes = ReadFile(scene->MaskPath(image));
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  EXPECT_EQ(image.mask->byte_size, bytes->size());
+  EXPECT_EQ(image.mask->sha256, Sha256Hex(*bytes));
+  auto mask = LoadMask(*scene, image);
+  ASSERT_TRUE(mask.ok()) << mask.status();
+  EXPECT_EQ(mask->at<uchar>(5, 5), kMaskBackground);           // transparent
+  EXPECT_EQ(mask->at<uchar>(5, kWidth - 1), kMaskForeground);  // opaque
+  EXPECT_EQ(mask->at<uchar>(0, 0), kMaskForeground);           // alpha 128: half opaque
+  EXPECT_EQ(cv::countNonZero(*mask), kWidth * kHeight / 2 + 1);
+  // The image is composited all the same, for scoring.
+  auto composited = LoadImage(*scene, image);
+  ASSERT_TRUE(composited.ok()) << composited.status();
+  EXPECT_EQ(composited->at<cv::Vec3b>(5, 5), cv::Vec3b(255, 255, 255));
 }
 
 TEST(ImportNerf, StandardSplitMakesTheTestFramesTargets) {
