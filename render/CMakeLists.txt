@@ -9,6 +9,7 @@ add_library(ibr_render
   depth_fusion.cc depth_fusion.h
   depth_warp.cc depth_warp.h
   epipolar.cc epipolar.h
+  foreground_mask.cc foreground_mask.h
   exposure_gains.cc internal/exposure_gains.h
   internal/cpu_dispatch.h
   internal/epipolar_mesh.h epipolar_mesh.cc
@@ -16,6 +17,7 @@ add_library(ibr_render
   internal/reference_choice.h
   internal/row_projection.h
   internal/sampling.h
+  known_background.cc known_background.h
   metrics.cc metrics.h
   plane_sweep.cc internal/plane_sweep.h
   rasterise_in_turn.cc

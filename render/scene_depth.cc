@@ -12,6 +12,7 @@
 #include "absl/strings/str_format.h"
 #include "common/sha256.h"
 #include "common/status.h"
+#include "render/foreground_mask.h"
 #include "scene/io/image_io.h"
 #include "scene/scene.h"
 
@@ -33,6 +34,7 @@ void AppendView(const SceneManifest& manifest, const ReferenceImage& image, std:
   absl::StrAppendFormat(&out, "%.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", q.w(),
                         q.x(), q.y(), q.z(), t.x(), t.y(), t.z(), image.depth_range.near,
                         image.depth_range.far);
+  if (image.mask.has_value()) absl::StrAppendFormat(&out, "mask %s\n", image.mask->sha256);
 }
 
 absl::StatusOr<DepthView> DepthViewOf(const Scene& scene, const ReferenceImage& image) {
@@ -95,12 +97,19 @@ absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const fs::path& dir,
     IBR_ASSIGN_OR_RETURN(DepthView view, DepthViewOf(scene, image));
     views.push_back(std::move(view));
   }
+  // A mask counts where it is used: one listed but unusable leaves the map
+  // stale, to be recomputed once the mask is back.
+  const std::vector<cv::Mat> masks = LoadForegroundMasks(scene);
+  SceneManifest digested = manifest;
+  for (int i = 0; i < n; ++i) {
+    if (masks[i].empty()) digested.images[i].mask.reset();
+  }
   std::vector<std::vector<int>> neighbours(n);
   std::vector<std::string> inputs(n);
   std::vector<int> stale;
   for (int i = 0; i < n; ++i) {
     neighbours[i] = SelectDepthNeighbours(views, i, options.depth.neighbours);
-    inputs[i] = SceneDepthInputs(manifest, i, neighbours[i], options);
+    inputs[i] = SceneDepthInputs(digested, i, neighbours[i], options);
     const ReferenceImage& image = manifest.images[i];
     const bool current = image.depth.has_value() && image.depth->inputs_sha256 == inputs[i] &&
                          scene.HasDepth(image.id);
@@ -121,6 +130,7 @@ absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const fs::path& dir,
         EstimateReferenceDepth(views, i, neighbours[i], options.depth);
     if (map.ok()) {
       maps[i] = *std::move(map);
+      ApplyForegroundMask(masks[i], maps[i]);  // before anything reads it
       computed.insert(i);
     } else if (neighbours[i].empty()) {
       report.no_depth.push_back(manifest.images[i].id);  // e.g. a pure rotation
