@@ -456,7 +456,7 @@ void FillColourHoles(const cv::Mat& coverage, cv::Mat& bgr) {
 
 void BlendReferenceDepth(const Camera& target, const std::vector<ReferenceView>& refs,
                          const cv::Mat& depth, const RenderOptions& options, cv::Mat* bgr,
-                         cv::Mat* coverage) {
+                         cv::Mat* coverage, const KnownBackground* background) {
   const auto [used, spare] = SplitForDepth(refs, options);
   // One set of gains over all of them, so that the spare ones' fill matches.
   const std::vector<float> gains = GainsFor(target, refs, depth, options);
@@ -469,6 +469,11 @@ void BlendReferenceDepth(const Camera& target, const std::vector<ReferenceView>&
   bgr->create(depth.size(), CV_8UC3);
   coverage->create(depth.size(), CV_8UC1);
   BlendInto(target, used, depth, options, of(0, used.size()), cv::Mat(), bgr, coverage);
+  if (background != nullptr) {
+    const cv::Vec3b& colour = background->bgr;
+    bgr->setTo(cv::Scalar(colour[0], colour[1], colour[2]), background->mask);
+    coverage->setTo(255, background->mask);
+  }
   if (!spare.empty() && cv::countNonZero(*coverage) < static_cast<int>(coverage->total())) {
     BlendInto(target, spare, depth, options, of(used.size(), spare.size()), *coverage == 0, bgr,
               coverage);

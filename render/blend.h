@@ -7,6 +7,7 @@
 #include <opencv2/core/mat.hpp>
 #include <vector>
 
+#include "render/known_background.h"
 #include "render/reference_view.h"
 #include "render/render_options.h"
 #include "scene/camera.h"
@@ -31,10 +32,11 @@ void BlendWithDepth(const Camera& target, const std::vector<ReferenceView>& refs
 // `refs` (the best first) blend as BlendWithDepth does, the rest only where
 // those see nothing, all under one set of exposure gains; what none sees
 // takes the colour around it, so that no pixel is left black. `coverage`
-// says what some reference sees.
+// says what some reference sees. With `background` (not null), its pixels
+// take its colour and count as covered before the colour around is taken.
 void BlendReferenceDepth(const Camera& target, const std::vector<ReferenceView>& refs,
                          const cv::Mat& depth, const RenderOptions& options, cv::Mat* bgr,
-                         cv::Mat* coverage);
+                         cv::Mat* coverage, const KnownBackground* background = nullptr);
 
 }  // namespace ibr
 

@@ -3,6 +3,7 @@
 #include <opencv2/core.hpp>
 
 #include "render/depth_warp.h"
+#include "render/known_background.h"
 #include "scene/io/depth_io.h"
 
 namespace ibr {
@@ -10,10 +11,16 @@ namespace ibr {
 void DeriveMeshDepth(ReferenceView& ref) {
   ref.mesh_depth.release();
   ref.seen_mesh_depth.release();
+  ref.no_surface_distance.release();
+  ref.background_bgr = cv::Vec3b();
   if (ref.depth.empty()) return;
   const float floor = DepthWarpOptions().min_confidence;
   ref.mesh_depth = MeshDepth({ref.camera, ref.depth, ref.confidence}, floor, HoleClosing());
   if (ref.provenance.empty()) return;
+  ref.no_surface_distance = NoSurfaceDistance(ref.provenance);
+  if (!ref.no_surface_distance.empty() && !ref.bgr.empty()) {
+    ref.background_bgr = NoSurfaceColour(ref.bgr, ref.provenance);
+  }
   const cv::Mat completed = ref.provenance == static_cast<uchar>(DepthProvenance::kCompleted);
   if (cv::countNonZero(completed) == 0) return;
   cv::Mat seen = ref.depth.clone();

@@ -44,10 +44,18 @@ struct ReferenceView {
   // completed pixels cover as filled, not seen.
   cv::Mat mesh_depth;
   cv::Mat seen_mesh_depth;
+  // Where its map says no surface (kNoSurface, known background): each such
+  // pixel's distance to the nearest pixel that is not (NoSurfaceDistance,
+  // render/known_background.h), and their median colour, the background's
+  // (NoSurfaceColour; with `bgr` set). Derived with the meshes; empty where
+  // the map has no such pixel. The depth method draws the background where
+  // the references show that the target's ray meets no surface.
+  cv::Mat no_surface_distance;
+  cv::Vec3b background_bgr;
 };
 
-// Sets `ref.mesh_depth` and `ref.seen_mesh_depth` from its depth map (both
-// empty without one).
+// Sets `ref.mesh_depth`, `ref.seen_mesh_depth`, `ref.no_surface_distance` and
+// `ref.background_bgr` from its depth map (all empty without one).
 void DeriveMeshDepth(ReferenceView& ref);
 
 }  // namespace ibr

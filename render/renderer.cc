@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstddef>
 #include <numeric>
+#include <optional>
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <utility>
@@ -19,6 +20,7 @@
 #include "render/internal/epipolar_mesh.h"
 #include "render/internal/plane_sweep.h"
 #include "render/internal/reference_choice.h"
+#include "render/known_background.h"
 #include "scene/ranking.h"
 
 namespace ibr {
@@ -206,12 +208,16 @@ std::vector<DepthMapView> MeshesOf(const std::vector<ReferenceView>& refs, bool 
 // but where its map is wrong), the next used ones' into what it leaves, the
 // spare references' into what those leave: first the surfaces they saw, then
 // into what is still open those they completed (counted in `filled`); then
-// the far side of what surrounds a hole, else the far end of the depth range
-// (counted too), so that no pixel is left without depth. Rasterising each
+// what is still open and the references show to meet no surface is known
+// background (`background`: seen, not filled, and left at depth 0); the rest
+// takes the far side of what surrounds a hole, else the far end of the depth
+// range (counted as filled), so that no other pixel is left without depth.
+// Rasterising each
 // map only into the holes of the ones before skips most of their triangles,
 // where z-buffering every used map whole would draw them all.
 cv::Mat DepthFromReferenceMaps(const Camera& target, const std::vector<ReferenceView>& refs,
-                               const RenderOptions& options, double* filled) {
+                               const RenderOptions& options, double* filled,
+                               std::optional<KnownBackground>* background) {
   const auto [used, spare] = SplitForDepth(refs, options);
   cv::Mat depth = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
   for (const bool seen : {true, false}) {
@@ -222,20 +228,26 @@ cv::Mat DepthFromReferenceMaps(const Camera& target, const std::vector<Reference
       *filled = 1.0 - cv::countNonZero(depth) / static_cast<double>(depth.total());
     }
   }
+  *background = FindKnownBackground(target, refs, depth, options.depth_range);
   FillDepthHoles(depth, static_cast<float>(options.depth_range.far));
+  if (background->has_value()) {
+    *filled -= (*background)->pixels / static_cast<double>(depth.total());
+    depth.setTo(0.0f, (*background)->mask);
+  }
   return depth;
 }
 
 // The per-pixel depth of the chosen method, which is not kNearest.
 cv::Mat TargetDepth(const Camera& target, const std::vector<ReferenceView>& refs,
                     const RenderOptions& options, const MethodChoice& choice,
-                    RenderResult::MeshStats* mesh, double* filled) {
+                    RenderResult::MeshStats* mesh, double* filled,
+                    std::optional<KnownBackground>* background) {
   if (choice.method == RenderMethod::kHomography) {
     return PlaneDepthMap(choice.plane, target.width(), target.height());
   }
   if (choice.method == RenderMethod::kOracle) return options.oracle_depth;
   if (choice.method == RenderMethod::kDepth) {
-    return DepthFromReferenceMaps(target, refs, options, filled);
+    return DepthFromReferenceMaps(target, refs, options, filled, background);
   }
   if (choice.method == RenderMethod::kEpipolar) {
     return EpipolarMeshDepth(target, refs, options, mesh);
@@ -294,13 +306,17 @@ absl::StatusOr<RenderResult> RenderView(const Camera& target,
   if (choice.method == RenderMethod::kNearest) {
     NearestReference(target, refs, options, &result.bgr, &result.coverage);
   } else {
-    result.depth = TargetDepth(target, refs, options, choice, &result.mesh, &result.filled);
+    std::optional<KnownBackground> background;
+    result.depth =
+        TargetDepth(target, refs, options, choice, &result.mesh, &result.filled, &background);
+    if (background.has_value()) result.background = background->mask;
     // The oracle given more references than it blends does as kDepth does
     // with them: the floor of that same blend, with the true depth.
     if (choice.method == RenderMethod::kDepth ||
         (choice.method == RenderMethod::kOracle &&
          refs.size() > static_cast<size_t>(options.refs))) {
-      BlendReferenceDepth(target, refs, result.depth, options, &result.bgr, &result.coverage);
+      BlendReferenceDepth(target, refs, result.depth, options, &result.bgr, &result.coverage,
+                          background.has_value() ? &*background : nullptr);
     } else {
       BlendWithDepth(target, refs, result.depth, options, &result.bgr, &result.coverage);
     }

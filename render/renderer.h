@@ -24,7 +24,12 @@ namespace ibr {
 struct RenderResult {
   cv::Mat bgr;                                // CV_8UC3, the target's size
   cv::Mat coverage;                           // CV_8UC1: 255 where some reference sees the pixel
-  cv::Mat depth;                              // CV_32FC1 depth used (empty for nearest)
+  cv::Mat depth;                              // CV_32FC1 depth used (empty for nearest);
+                                              // 0 where `background` is set
+  // The depth method's known background (render/known_background.h): 255
+  // where the references show the target's ray to meet no surface, drawn in
+  // the background's colour; empty where there is none.
+  cv::Mat background;
   RenderMethod method = RenderMethod::kAuto;  // the method that ran
   std::string reason;                         // why auto chose it, or the method's name
   // The epipolar mesh's work (zero for the other methods).
@@ -38,7 +43,8 @@ struct RenderResult {
   // The depth method's share of pixels filled rather than seen: where no
   // reference's surface, as estimated or fused, covers the pixel, but one
   // it completed does (render/depth_fusion.h), or none does and the depth
-  // around is taken. 0 for the other methods.
+  // around is taken; known background counts as seen. 0 for the other
+  // methods.
   double filled = 0;
 };
 

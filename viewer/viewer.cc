@@ -49,7 +49,8 @@ struct CachedImage {
   cv::Mat confidence;
   cv::Mat provenance;
   // DeriveMeshDepth's, derived once here rather than every frame.
-  cv::Mat mesh_depth, seen_mesh_depth;
+  cv::Mat mesh_depth, seen_mesh_depth, no_surface_distance;
+  cv::Vec3b background_bgr;
 };
 
 // The viewer's Peer service: serves its cache under its own peer id.
@@ -220,6 +221,8 @@ std::shared_ptr<const CachedImage> ViewerSession::Cache(ImageId id, const Fetche
       cached->provenance = view.provenance;
       cached->mesh_depth = view.mesh_depth;
       cached->seen_mesh_depth = view.seen_mesh_depth;
+      cached->no_surface_distance = view.no_surface_distance;
+      cached->background_bgr = view.background_bgr;
     } else {
       LOG(WARNING) << map.status().message()
                    << "; the image is used without it (its depth is searched per frame)";
@@ -290,6 +293,8 @@ ViewerFrame ViewerSession::RenderFrame(int index, const Camera& target, const Te
     refs.back().provenance = cached->provenance;
     refs.back().mesh_depth = cached->mesh_depth;
     refs.back().seen_mesh_depth = cached->seen_mesh_depth;
+    refs.back().no_surface_distance = cached->no_surface_distance;
+    refs.back().background_bgr = cached->background_bgr;
   }
   // A reference without its depth map is still used: where `depth` is asked
   // for and one is missing, `auto` decides (the epipolar search).
