@@ -9,6 +9,7 @@ add_library(ibr_render
   depth_fusion.cc depth_fusion.h
   depth_warp.cc depth_warp.h
   epipolar.cc epipolar.h
+  foreground_mask.cc foreground_mask.h
   exposure_gains.cc internal/exposure_gains.h
   internal/cpu_dispatch.h
   internal/epipolar_mesh.h epipolar_mesh.cc
@@ -17,6 +18,7 @@ add_library(ibr_render
   internal/row_projection.h
   internal/sampling.h
   internal/depth_views.h
+  known_background.cc known_background.h
   metrics.cc metrics.h
   patch_match.cc patch_match.h patch_match_options.h
   patch_match_solver.cc internal/patch_match_cost.h internal/patch_match_solver.h

@@ -16,6 +16,7 @@
 #include "common/status.h"
 #include "render/internal/patch_match_solver.h"
 #include "render/patch_match.h"
+#include "render/foreground_mask.h"
 #include "scene/io/image_io.h"
 #include "scene/scene.h"
 
@@ -37,6 +38,7 @@ void AppendView(const SceneManifest& manifest, const ReferenceImage& image, std:
   absl::StrAppendFormat(&out, "%.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", q.w(),
                         q.x(), q.y(), q.z(), t.x(), t.y(), t.z(), image.depth_range.near,
                         image.depth_range.far);
+  if (image.mask.has_value()) absl::StrAppendFormat(&out, "mask %s\n", image.mask->sha256);
 }
 
 absl::StatusOr<DepthView> DepthViewOf(const Scene& scene, const ReferenceImage& image) {
@@ -85,13 +87,16 @@ double TexturedShare(const cv::Mat& grey, int window, double min_texture) {
 
 // What was shipped of `map` (ShippedDepthMap's), counted.
 void CountShipped(const DepthMap& map, ReferenceDepthSummary& s) {
-  const double total = static_cast<double>(map.depth.total());
   const cv::Mat has = map.depth > 0;
-  s.dense = cv::countNonZero(has) / total;
   if (map.provenance.empty()) {
-    s.estimated = s.dense;
+    s.dense = s.estimated = cv::countNonZero(has) / static_cast<double>(map.depth.total());
     return;
   }
+  // Known background (a mask's) is not a surface to give depth to.
+  const double total = std::max<double>(
+      1, static_cast<double>(map.depth.total()) -
+             cv::countNonZero(map.provenance == static_cast<uchar>(DepthProvenance::kNoSurface)));
+  s.dense = cv::countNonZero(has) / total;
   auto share = [&](DepthProvenance p) {
     return cv::countNonZero(has & (map.provenance == static_cast<uchar>(p))) / total;
   };
@@ -193,12 +198,23 @@ absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const fs::path& dir,
     IBR_ASSIGN_OR_RETURN(DepthView view, DepthViewOf(scene, image));
     views.push_back(ScaledView(view, WorkingSize(view.camera, options.max_size)));
   }
+  // A mask counts where it is used: one listed but unusable leaves the map
+  // stale, to be recomputed once the mask is back.
+  std::vector<cv::Mat> masks = LoadForegroundMasks(scene);
+  SceneManifest digested = manifest;
+  for (int i = 0; i < n; ++i) {
+    if (masks[i].empty()) {
+      digested.images[i].mask.reset();
+    } else if (masks[i].size() != views[i].grey.size()) {  // --max-size
+      cv::resize(masks[i], masks[i], views[i].grey.size(), 0, 0, cv::INTER_NEAREST);
+    }
+  }
   std::vector<std::vector<int>> neighbours(n);
   std::vector<std::string> inputs(n);
   std::vector<int> stale;
   for (int i = 0; i < n; ++i) {
     neighbours[i] = SelectDepthNeighbours(views, i, options.depth.neighbours);
-    inputs[i] = SceneDepthInputs(manifest, i, neighbours[i], options);
+    inputs[i] = SceneDepthInputs(digested, i, neighbours[i], options);
     const ReferenceImage& image = manifest.images[i];
     const bool current = image.depth.has_value() && image.depth->inputs_sha256 == inputs[i] &&
                          scene.HasDepth(image.id);
@@ -219,6 +235,7 @@ absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const fs::path& dir,
         EstimateReferenceDepth(views, i, neighbours[i], options.depth);
     if (map.ok()) {
       maps[i] = *std::move(map);
+      ApplyForegroundMask(masks[i], maps[i]);  // before anything reads it
       computed.insert(i);
     } else if (neighbours[i].empty()) {
       report.no_depth.push_back(manifest.images[i].id);  // e.g. a pure rotation

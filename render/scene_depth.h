@@ -41,9 +41,10 @@ struct ReferenceDepthSummary {
   ImageId id;
   std::string name;
   int neighbours = 0;  // views it was matched against
-  // Shares of its pixels: with a depth (dense: estimated, fused or
-  // completed), and each of those; `textured`: of pixels whose window has
-  // texture enough to match (ReferenceDepthOptions::min_texture).
+  // Shares of its pixels, known background (no surface) apart: with a depth
+  // (dense: estimated, fused or completed), and each of those; `textured`:
+  // of all its pixels, those whose window has texture enough to match
+  // (ReferenceDepthOptions::min_texture).
   double dense = 0, estimated = 0, fused = 0, completed = 0, textured = 0;
   // The median over its neighbours of the median forward-backward
   // reprojection error through their maps (MedianReprojectionError,
@@ -78,7 +79,9 @@ DepthMap ShippedDepthMap(const ReferenceDepth& map, const DepthRange& range);
 
 // The staleness key of view `index`'s map: a SHA-256 over the method version,
 // `options` (the estimate's and the fusion's), and the image bytes' SHA-256, camera, pose and depth range of the
-// view and of each of `neighbours` (manifest indices).
+// view and of each of `neighbours` (manifest indices), and the SHA-256 of
+// the foreground mask of each that lists one (ComputeSceneDepth gives its
+// background no depth, render/foreground_mask.h).
 std::string SceneDepthInputs(const SceneManifest& manifest, int index,
                              const std::vector<int>& neighbours,
                              const SceneDepthOptions& options);
