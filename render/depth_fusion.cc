@@ -323,7 +323,11 @@ void FuseAndCompleteDepthMaps(const std::vector<DepthView>& views,
                               const DepthFusionOptions& options) {
   CHECK_EQ(views.size(), maps.size());
   for (ReferenceDepth& map : maps) {
-    if (!map.depth.empty()) map.provenance = ProvenanceOf(map).clone();
+    if (map.depth.empty()) continue;
+    map.provenance = ProvenanceOf(map).clone();
+    // An estimate the consistency check took the confidence of is a hole.
+    map.provenance.setTo(kNone, (map.provenance == kEstimated) &
+                                    ~((map.confidence > 0) & (map.depth > 0)));
   }
   if (options.fuse) Fuse(views, maps, options);
   if (!options.complete) return;

@@ -212,9 +212,8 @@ std::vector<DepthMapView> MeshesOf(const std::vector<ReferenceView>& refs, bool 
 // background (`background`: seen, not filled, and left at depth 0); the rest
 // takes the far side of what surrounds a hole, else the far end of the depth
 // range (counted as filled), so that no other pixel is left without depth.
-// Rasterising each
-// map only into the holes of the ones before skips most of their triangles,
-// where z-buffering every used map whole would draw them all.
+// Rasterising each map only into the holes of the ones before skips most of
+// their triangles, where z-buffering every used map whole would draw them all.
 cv::Mat DepthFromReferenceMaps(const Camera& target, const std::vector<ReferenceView>& refs,
                                const RenderOptions& options, double* filled,
                                std::optional<KnownBackground>* background) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <set>
 #include <utility>
 
@@ -245,23 +246,37 @@ absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const fs::path& dir,
     }
     if (options.progress) options.progress(static_cast<int>(s) + 1, static_cast<int>(stale.size()));
   }
-  omp_set_num_threads(saved_threads);
+  if (!failure.ok()) omp_set_num_threads(saved_threads);
   IBR_RETURN_IF_ERROR(failure);
-  // The consistency check of a new map looks at its neighbours' maps: new
-  // ones unfiltered, kept ones as shipped.
+  // The consistency check and the fusion of a new map look at its
+  // neighbours' maps: new ones as estimated, kept ones as they were
+  // estimated (their shipped estimated depth, not what they fused or
+  // completed, as in a run that computes them all), and neither step
+  // changes a kept map.
+  std::map<int, ReferenceDepth> kept_maps;
   for (int i : computed) {
     for (int j : neighbours[i]) {
       if (!maps[j].depth.empty() || !scene.HasDepth(manifest.images[j].id)) continue;
       absl::StatusOr<DepthMap> kept = LoadDepthMap(scene, manifest.images[j]);
       if (!kept.ok()) continue;  // checked at load, so only a file changed since
-      maps[j].depth = kept->depth;
-      maps[j].confidence = kept->confidence;
-      maps[j].provenance = kept->provenance;
-      maps[j].neighbours = neighbours[j];
-      ResizeMap(maps[j], views[j].grey.size());
+      ReferenceDepth& map = maps[j];
+      map.depth = kept->depth;
+      map.confidence = kept->confidence;
+      if (!kept->provenance.empty()) {
+        const cv::Mat filled = kept->provenance != static_cast<uchar>(DepthProvenance::kEstimated);
+        map.depth.setTo(0.0f, filled);
+        map.confidence.setTo(0.0f, filled);
+      }
+      map.neighbours = neighbours[j];
+      ResizeMap(map, views[j].grey.size());
+      kept_maps[j] = {map.depth.clone(), map.confidence.clone(), {}, map.neighbours, 0};
     }
   }
   ApplyGeometricConsistency(views, maps, options.depth);
+  for (auto& [j, map] : kept_maps) maps[j] = std::move(map);
+  // PatchMatch's refinement makes its maps anew: the background is the
+  // mask's again.
+  for (int i : computed) ApplyForegroundMask(masks[i], maps[i]);
   std::vector<double> reprojection(n, -1);
   for (int i : computed) {
     std::vector<double> errors;
@@ -273,6 +288,7 @@ absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const fs::path& dir,
     reprojection[i] = errors[errors.size() / 2];
   }
   FuseAndCompleteDepthMaps(views, maps, options.fusion);
+  omp_set_num_threads(saved_threads);
 
   const fs::path depth_dir = dir / kDepthDirName;
   double confident = 0, pixels = 0;

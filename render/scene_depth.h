@@ -78,10 +78,13 @@ std::string SparseDepthCause(const ReferenceDepthSummary& summary);
 DepthMap ShippedDepthMap(const ReferenceDepth& map, const DepthRange& range);
 
 // The staleness key of view `index`'s map: a SHA-256 over the method version,
-// `options` (the estimate's and the fusion's), and the image bytes' SHA-256, camera, pose and depth range of the
-// view and of each of `neighbours` (manifest indices), and the SHA-256 of
-// the foreground mask of each that lists one (ComputeSceneDepth gives its
-// background no depth, render/foreground_mask.h).
+// `options` (the estimate's and the fusion's), and the image bytes' SHA-256,
+// camera, pose and depth range of the view and of each of `neighbours`
+// (manifest indices), and the SHA-256 of the foreground mask of each that
+// `manifest` lists one for (ComputeSceneDepth passes a manifest without the
+// masks it could not use, and gives a mask's background no depth,
+// render/foreground_mask.h). The views that have `index` as a neighbour,
+// which fusion also draws from, are not in it.
 std::string SceneDepthInputs(const SceneManifest& manifest, int index,
                              const std::vector<int>& neighbours,
                              const SceneDepthOptions& options);

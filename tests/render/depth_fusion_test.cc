@@ -98,6 +98,19 @@ TEST(CompleteDepthMap, CompletesEachRegionAnEdgeCutsOff) {
   }
 }
 
+// An estimate that the consistency check took the confidence of, still
+// marked estimated (a mask gave the map its provenance before the check),
+// is a hole like any other.
+TEST(FuseAndCompleteDepthMaps, TreatsAnEstimateWithoutConfidenceAsAHole) {
+  ThreeWalls walls;
+  walls.map.provenance = cv::Mat(walls.grey.size(), CV_8UC1,
+                                 cv::Scalar(static_cast<int>(DepthProvenance::kEstimated)));
+  std::vector<ReferenceDepth> maps{walls.map};
+  const std::vector<DepthView> views{{TwoLayers::At(0, 0), walls.grey, kRange}};
+  FuseAndCompleteDepthMaps(views, maps, DepthFusionOptions());
+  EXPECT_EQ(cv::countNonZero(maps[0].provenance(cv::Rect(41, 0, 38, 90)) != kCompleted), 0);
+}
+
 TEST(FuseAndCompleteDepthMaps, FillsAHoleFromAnotherReferencesSurface) {
   cv::Mat truth_a, truth_b;
   const Camera a = TwoLayers::At(0, 0), b = TwoLayers::At(0.4, 0);

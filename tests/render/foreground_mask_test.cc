@@ -101,6 +101,19 @@ TEST_F(SceneDepthWithMask, TheBackgroundHasNoSurfaceExactlyAndTheRestIsAsEstimat
             0);
 }
 
+// PatchMatch's geometric refinement makes its maps anew: the mask still
+// holds in what is shipped, and fusion and completion leave it alone.
+TEST_F(SceneDepthWithMask, PatchMatchKeepsTheBackgroundFreeOfSurface) {
+  WriteMaskOf(3, 20);
+  SceneDepthOptions options;
+  options.depth.estimator = DepthEstimator::kPatchMatch;
+  ASSERT_TRUE(ComputeSceneDepth(dir(), options).ok());
+  const DepthMap map = MapOf(3);
+  EXPECT_EQ(cv::countNonZero(map.provenance == kNoSurface), 20 * 48);
+  EXPECT_EQ(cv::countNonZero(map.depth.colRange(0, 20)), 0);
+  EXPECT_GT(cv::countNonZero(map.depth.colRange(20, 64)), 0);
+}
+
 TEST_F(SceneDepthWithMask, AChangedMaskMakesTheMapStale) {
   WriteMaskOf(3, 20);
   ASSERT_TRUE(ComputeSceneDepth(dir(), {}).ok());
