@@ -14,46 +14,39 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string FileLabel(const Scene& scene, size_t index, const ReferenceImage& image) {
-  return absl::StrCat(scene.ImagePath(image).string(), " (", kManifestFileName, " ",
-                      ManifestImageLabel(index, image), ")");
+// A file of a reference (its image, depth map or mask) in messages: its path
+// and its manifest entry.
+std::string FileLabel(const fs::path& path, size_t index, const ReferenceImage& image) {
+  return absl::StrCat(path.string(), " (", kManifestFileName, " ", ManifestImageLabel(index, image),
+                      ")");
+}
+
+// The bytes of `path`, checked by `check` against the manifest entry.
+using BytesCheck = absl::Status (*)(const SceneManifest&, const ReferenceImage&,
+                                    absl::string_view, absl::string_view);
+absl::StatusOr<std::string> ReadAndCheckFile(const Scene& scene, const fs::path& path,
+                                             size_t index, const ReferenceImage& image,
+                                             BytesCheck check) {
+  const std::string label = FileLabel(path, index, image);
+  absl::StatusOr<std::string> bytes = ReadFile(path);
+  if (!bytes.ok()) return Annotate(bytes.status(), label + ": cannot read the file");
+  IBR_RETURN_IF_ERROR(check(scene.manifest, image, *bytes, label));
+  return bytes;
 }
 
 absl::StatusOr<std::string> ReadAndCheck(const Scene& scene, size_t index,
                                          const ReferenceImage& image) {
-  const std::string label = FileLabel(scene, index, image);
-  absl::StatusOr<std::string> bytes = ReadFile(scene.ImagePath(image));
-  if (!bytes.ok()) return Annotate(bytes.status(), label + ": cannot read the file");
-  IBR_RETURN_IF_ERROR(CheckImageBytes(scene.manifest, image, *bytes, label));
-  return bytes;
-}
-
-std::string DepthFileLabel(const Scene& scene, size_t index, const ReferenceImage& image) {
-  return absl::StrCat(scene.DepthPath(image).string(), " (", kManifestFileName, " ",
-                      ManifestImageLabel(index, image), ")");
+  return ReadAndCheckFile(scene, scene.ImagePath(image), index, image, CheckImageBytes);
 }
 
 absl::StatusOr<std::string> ReadAndCheckDepth(const Scene& scene, size_t index,
                                               const ReferenceImage& image) {
-  const std::string label = DepthFileLabel(scene, index, image);
-  absl::StatusOr<std::string> bytes = ReadFile(scene.DepthPath(image));
-  if (!bytes.ok()) return Annotate(bytes.status(), label + ": cannot read the file");
-  IBR_RETURN_IF_ERROR(CheckDepthMapBytes(scene.manifest, image, *bytes, label));
-  return bytes;
-}
-
-std::string MaskFileLabel(const Scene& scene, size_t index, const ReferenceImage& image) {
-  return absl::StrCat(scene.MaskPath(image).string(), " (", kManifestFileName, " ",
-                      ManifestImageLabel(index, image), ")");
+  return ReadAndCheckFile(scene, scene.DepthPath(image), index, image, CheckDepthMapBytes);
 }
 
 absl::StatusOr<std::string> ReadAndCheckMask(const Scene& scene, size_t index,
                                              const ReferenceImage& image) {
-  const std::string label = MaskFileLabel(scene, index, image);
-  absl::StatusOr<std::string> bytes = ReadFile(scene.MaskPath(image));
-  if (!bytes.ok()) return Annotate(bytes.status(), label + ": cannot read the file");
-  IBR_RETURN_IF_ERROR(CheckMaskBytes(scene.manifest, image, *bytes, label));
-  return bytes;
+  return ReadAndCheckFile(scene, scene.MaskPath(image), index, image, CheckMaskBytes);
 }
 
 // Whether the listed mask of a present image may be used; a warning in
@@ -61,7 +54,7 @@ absl::StatusOr<std::string> ReadAndCheckMask(const Scene& scene, size_t index,
 bool MaskUsable(Scene& scene, size_t index, const ReferenceImage& image, bool verify) {
   std::error_code ec;
   if (!fs::exists(scene.MaskPath(image), ec)) {
-    scene.warnings.push_back(absl::StrCat(MaskFileLabel(scene, index, image),
+    scene.warnings.push_back(absl::StrCat(FileLabel(scene.MaskPath(image), index, image),
                                           ": mask is missing; no pixel of it is known background"));
     return false;
   }
@@ -118,7 +111,8 @@ absl::StatusOr<Scene> LoadScene(const fs::path& dir, const LoadSceneOptions& opt
     std::error_code ec;
     if (!fs::exists(scene.ImagePath(image), ec)) {
       if (options.require_all_images) {
-        return absl::NotFoundError(absl::StrCat(FileLabel(scene, i, image), ": file is missing"));
+        return absl::NotFoundError(
+            absl::StrCat(FileLabel(scene.ImagePath(image), i, image), ": file is missing"));
       }
       continue;
     }
@@ -135,7 +129,7 @@ absl::StatusOr<Scene> LoadScene(const fs::path& dir, const LoadSceneOptions& opt
     }
     if (!image.depth.has_value()) continue;
     if (!fs::exists(scene.DepthPath(image), ec)) {
-      scene.warnings.push_back(absl::StrCat(DepthFileLabel(scene, i, image),
+      scene.warnings.push_back(absl::StrCat(FileLabel(scene.DepthPath(image), i, image),
                                             ": depth map is missing; its depth will be searched"));
       continue;
     }
