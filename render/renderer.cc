@@ -181,26 +181,32 @@ void NearestReference(const Camera& target, const std::vector<ReferenceView>& re
   *coverage = cv::Mat(size, CV_8UC1, cv::Scalar(255));
 }
 
-// The meshes of `refs` (those with a depth map, in order): of the surfaces
-// they saw (`seen`), or of those they completed too, where they have any.
-std::vector<DepthMapView> MeshesOf(const std::vector<ReferenceView>& refs, bool seen) {
-  std::vector<DepthMapView> maps;
+// The meshes the depth method draws, in two passes: of the surfaces the
+// references saw, then of those they completed too (only for references
+// that have completed pixels).
+struct DepthMeshes {
+  std::vector<DepthMapView> seen, completed;
+};
+
+// Adds the meshes of `refs` (those with a depth map, in order), derived here
+// once for those loaded without them.
+void AddMeshes(const std::vector<ReferenceView>& refs, DepthMeshes& meshes) {
   for (const ReferenceView& ref : refs) {
     if (ref.depth.empty()) continue;
-    ReferenceView derived;
-    const ReferenceView* meshes = &ref;
-    if (ref.mesh_depth.empty()) {
-      derived = ref;
+    cv::Mat mesh = ref.mesh_depth, seen = ref.seen_mesh_depth;
+    if (mesh.empty()) {
+      ReferenceView derived = ref;
       DeriveMeshDepth(derived);
-      meshes = &derived;
+      mesh = derived.mesh_depth;
+      seen = derived.seen_mesh_depth;
     }
-    if (meshes->seen_mesh_depth.empty()) {
-      if (seen) maps.push_back({ref.camera, meshes->mesh_depth, {}});
+    if (seen.empty()) {
+      meshes.seen.push_back({ref.camera, mesh, {}});
     } else {
-      maps.push_back({ref.camera, seen ? meshes->seen_mesh_depth : meshes->mesh_depth, {}});
+      meshes.seen.push_back({ref.camera, seen, {}});
+      meshes.completed.push_back({ref.camera, mesh, {}});
     }
   }
-  return maps;
 }
 
 // kDepth: the references' depth maps rasterised into the target, the best
@@ -219,13 +225,13 @@ cv::Mat DepthFromReferenceMaps(const Camera& target, const std::vector<Reference
                                std::optional<KnownBackground>* background) {
   const auto [used, spare] = SplitForDepth(refs, options);
   cv::Mat depth = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
-  for (const bool seen : {true, false}) {
-    std::vector<DepthMapView> maps = MeshesOf(used, seen);
-    for (const DepthMapView& map : MeshesOf(spare, seen)) maps.push_back(map);
-    if (!maps.empty()) RasteriseInTurn(target, maps, DepthWarpOptions(), depth);
-    if (seen) {
-      *filled = 1.0 - cv::countNonZero(depth) / static_cast<double>(depth.total());
-    }
+  DepthMeshes meshes;
+  AddMeshes(used, meshes);
+  AddMeshes(spare, meshes);
+  if (!meshes.seen.empty()) RasteriseInTurn(target, meshes.seen, DepthWarpOptions(), depth);
+  *filled = 1.0 - cv::countNonZero(depth) / static_cast<double>(depth.total());
+  if (!meshes.completed.empty()) {
+    RasteriseInTurn(target, meshes.completed, DepthWarpOptions(), depth);
   }
   *background = FindKnownBackground(target, refs, depth, options.depth_range);
   FillDepthHoles(depth, static_cast<float>(options.depth_range.far));
