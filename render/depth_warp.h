@@ -32,6 +32,11 @@ struct DepthWarpOptions {
   // not two per cell: exact for a plane, and off a plane by at most this
   // share of the inverse depth. 0: every cell drawn as its own.
   float planar_tolerance = 1e-3f;
+  // RasteriseInTurn only: the pixels between the vertices of the mesh of a
+  // map after the first, at least (MeshStride may ask for more). Such a map
+  // only fills what the ones before it leave, mostly small holes: at 2, a
+  // quarter of the vertices and triangles to project and set up.
+  int later_stride = 1;
 };
 
 // The target's depth along its optical axis (CV_32FC1), 0 where no

@@ -31,12 +31,12 @@ struct MapProjection {
   int stride = 1;
   int w = 0, h = 0;  // vertices along each axis
 
-  MapProjection(const Camera& target, const DepthMapView& map) {
+  MapProjection(const Camera& target, const DepthMapView& map, int min_stride) {
     const Rigid3d t_from_r = target.cam_from_world() * map.camera.cam_from_world().Inverse();
     const Eigen::Matrix3d k_t = target.intrinsics().K();
     a = k_t * t_from_r.rotation.toRotationMatrix() * map.camera.intrinsics().K().inverse();
     b = k_t * t_from_r.translation;
-    stride = MeshStride(map.camera, target);
+    stride = std::max(min_stride, MeshStride(map.camera, target));
     w = (map.camera.width() - 1) / stride + 1;
     h = (map.camera.height() - 1) / stride + 1;
   }
@@ -177,9 +177,12 @@ struct BlockVertices {
 
 // Whether the vertices [r0, r1] x [c0, c1] of `block` all take part and lie
 // on one plane of the reference: their inverse depths (in the reference)
-// affine over its pixel grid to within `tolerance` of themselves.
+// affine over its pixel grid to within `tolerance` of themselves. A strip one
+// cell wide is not: any two lines of vertices are affine across it, a depth
+// jump between them too.
 [[gnu::always_inline]] inline bool Planar(const BlockVertices& block, int r0, int r1, int c0,
                                           int c1, float tolerance) {
+  if (r1 - r0 < 2 || c1 - c0 < 2) return false;
   const Vertex &a = block.at(r0, c0), &b = block.at(r0, c1), &c = block.at(r1, c0),
                &d = block.at(r1, c1);
   if (a.inverse == 0 || b.inverse == 0 || c.inverse == 0 || d.inverse == 0) return false;
@@ -314,7 +317,7 @@ void RasteriseInTurnWith(bool avx2, const Camera& target, const std::vector<Dept
     for (cv::Mat& m : nearest) {
       if (m.empty()) m = cv::Mat::zeros(size, CV_32FC1);
     }
-    const MapProjection p(target, map);
+    const MapProjection p(target, map, &map == &maps.front() ? 1 : options.later_stride);
     if (p.w < 2 || p.h < 2) continue;
     const bool confident = !map.confidence.empty();
     const MapPass pass{

@@ -219,7 +219,9 @@ void AddMeshes(const std::vector<ReferenceView>& refs, DepthMeshes& meshes) {
 // takes the far side of what surrounds a hole, else the far end of the depth
 // range (counted as filled), so that no other pixel is left without depth.
 // Rasterising each map only into the holes of the ones before skips most of
-// their triangles, where z-buffering every used map whole would draw them all.
+// their triangles, where z-buffering every used map whole would draw them all;
+// the maps after the first fill those holes from a mesh of every other pixel
+// (DepthWarpOptions::later_stride; what it costs in quality, docs/rendering.md).
 cv::Mat DepthFromReferenceMaps(const Camera& target, const std::vector<ReferenceView>& refs,
                                const RenderOptions& options, double* filled,
                                std::optional<KnownBackground>* background) {
@@ -228,11 +230,11 @@ cv::Mat DepthFromReferenceMaps(const Camera& target, const std::vector<Reference
   DepthMeshes meshes;
   AddMeshes(used, meshes);
   AddMeshes(spare, meshes);
-  if (!meshes.seen.empty()) RasteriseInTurn(target, meshes.seen, DepthWarpOptions(), depth);
+  DepthWarpOptions warp;
+  warp.later_stride = 2;
+  if (!meshes.seen.empty()) RasteriseInTurn(target, meshes.seen, warp, depth);
   *filled = 1.0 - cv::countNonZero(depth) / static_cast<double>(depth.total());
-  if (!meshes.completed.empty()) {
-    RasteriseInTurn(target, meshes.completed, DepthWarpOptions(), depth);
-  }
+  if (!meshes.completed.empty()) RasteriseInTurn(target, meshes.completed, warp, depth);
   *background = FindKnownBackground(target, refs, depth, options.depth_range);
   FillDepthHoles(depth, static_cast<float>(options.depth_range.far));
   if (background->has_value()) {

@@ -51,6 +51,32 @@ TEST(RasteriseInTurn, EqualsRasterisingEachMapIntoTheHolesOfTheOnesBefore) {
   EXPECT_EQ(between, 0);
 }
 
+// The same three maps with the later ones' meshes on every other pixel: the
+// first map's pixels are as they were, the later ones still fill its holes
+// (all but a few pixels at the jumps, which their coarser meshes leave
+// open), with the right layer, never a sheet across the jump.
+TEST(RasteriseInTurn, LaterMapsOnACoarserMeshFillTheFirstOnesHoles) {
+  std::vector<DepthMapView> maps;
+  for (double x : {0.1, -0.4, 0.7}) {
+    maps.push_back(TwoLayers::Map(x, 0.05 * x, cv::Mat::ones(96, 128, CV_32FC1)));
+  }
+  const Camera target = TwoLayers::At(0.05, 0.02);
+  maps[0].confidence(cv::Rect(64, 0, 64, 96)).setTo(0.0f);
+  cv::Mat fine = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
+  RasteriseInTurn(target, maps, DepthWarpOptions(), fine);
+  DepthWarpOptions coarse_options;
+  coarse_options.later_stride = 2;
+  cv::Mat coarse = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
+  RasteriseInTurn(target, maps, coarse_options, coarse);
+  cv::Mat first = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
+  RasteriseInTurn(target, {maps[0]}, DepthWarpOptions(), first);
+  EXPECT_EQ(cv::countNonZero((coarse != first) & (first != 0)), 0);
+  EXPECT_GT(cv::countNonZero(coarse), cv::countNonZero(fine) - 0.02 * fine.total());
+  const auto [covered, right, between] = TwoLayers::Agreement(coarse, TwoLayers::Depth(target));
+  EXPECT_GT(right, 0.99 * covered);
+  EXPECT_EQ(between, 0);
+}
+
 // What has depth already is kept, and a map that lands on no hole changes
 // nothing.
 TEST(RasteriseInTurn, KeepsWhatHasDepth) {
