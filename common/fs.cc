@@ -6,6 +6,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -129,10 +130,27 @@ void RemoveStaleStagingDirs(const fs::path& target) {
 
 }  // namespace
 
+bool IsWithin(const fs::path& path, const fs::path& dir) {
+  auto resolved = [](const fs::path& p) {
+    std::error_code ec;
+    fs::path r = fs::weakly_canonical(fs::absolute(p), ec);
+    if (ec) r = fs::absolute(p).lexically_normal();
+    if (r.filename().empty() && r != r.root_path()) r = r.parent_path();
+    return r;
+  };
+  const fs::path p = resolved(path), d = resolved(dir);
+  return std::mismatch(d.begin(), d.end(), p.begin(), p.end()).first == d.end();
+}
+
 absl::StatusOr<StagingDir> StagingDir::Create(const fs::path& final_path) {
   fs::path target = fs::absolute(final_path).lexically_normal();
   if (target.filename().empty()) target = target.parent_path();
   std::error_code ec;
+  if (const fs::path cwd = fs::current_path(ec); !ec && IsWithin(cwd, target)) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        final_path.string(), ": holds the working directory ", cwd.string(),
+        ", which writing this output would replace; choose another output directory"));
+  }
   fs::create_directories(target.parent_path(), ec);
   if (ec) return FileError(target.parent_path(), "cannot create directory", ec);
   RemoveStaleStagingDirs(target);

@@ -30,6 +30,10 @@ absl::Status CreateDirectories(const std::filesystem::path& dir);
 // `path`, so that a reader never sees a half-written file.
 absl::Status WriteFileAtomic(const std::filesystem::path& path, absl::string_view data);
 
+// Whether `path` is `dir` or lies under it, each made absolute and its
+// symbolic links resolved as far as it exists.
+bool IsWithin(const std::filesystem::path& path, const std::filesystem::path& dir);
+
 // A directory built in a temporary place beside its final path and renamed into
 // position by Commit(). If Commit() is never reached (an error on the way), the
 // destructor removes the temporary directory: a failed write leaves nothing.
@@ -44,7 +48,9 @@ class StagingDir {
  public:
   // Removes stale staging directories of `final_path` (see above), then
   // creates `<final_path>.tmp-XXXXXX` with its marker. Fails if the parent
-  // cannot be created.
+  // cannot be created, and FAILED_PRECONDITION where `final_path` holds the
+  // working directory (`--out .`): replacing it would delete what the user
+  // works in.
   static absl::StatusOr<StagingDir> Create(const std::filesystem::path& final_path);
 
   StagingDir(StagingDir&& other) noexcept;

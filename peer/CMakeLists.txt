@@ -13,4 +13,4 @@ add_library(ibr_peer
 add_library(ibr::peer ALIAS ibr_peer)
 target_link_libraries(ibr_peer
   PUBLIC ibr_buffer ibr_scene ibr_proto Threads::Threads absl::synchronization absl::time
-  PRIVATE ibr_warnings absl::strings absl::str_format)
+  PRIVATE ibr_warnings absl::flat_hash_set absl::strings absl::str_format)

@@ -103,9 +103,15 @@ absl::Status PeerNode::StartServing(const PeerNodeOptions& options) {
   return absl::OkStatus();
 }
 
-// Fetches `ids` into the store with the peer's own fetcher, then tells the
-// tracker at once.
-absl::StatusOr<int> PeerNode::Replicate(const std::vector<ImageId>& ids) {
+// Fetches those of `ids` the store still lacks into it with the peer's own
+// fetcher, one Replicate at a time (concurrent ones asking for the same
+// images fetch them once), then tells the tracker at once.
+absl::StatusOr<int> PeerNode::Replicate(const std::vector<ImageId>& asked) {
+  absl::MutexLock lock(&replicate_mutex_);
+  std::vector<ImageId> ids;
+  for (ImageId id : asked) {
+    if (store_->Get(id) == nullptr) ids.push_back(id);
+  }
   std::vector<int> indices;
   for (ImageId id : ids) {
     indices.push_back(

@@ -13,6 +13,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "peer/announcer.h"
 #include "peer/grpc_fetcher.h"
 #include "peer/image_store.h"
@@ -71,6 +72,7 @@ class PeerNode {
   std::unique_ptr<grpc::Server> server_;
   std::unique_ptr<Announcer> announcer_;
   std::atomic<Announcer*> announced_{nullptr};  // set once the first announce succeeded
+  absl::Mutex replicate_mutex_;                  // one Replicate fetches at a time
   bool stopped_ = false;
 };
 

@@ -8,6 +8,7 @@
 #include <grpcpp/alarm.h>
 #include <grpcpp/support/proto_buffer_reader.h>
 
+#include "absl/container/flat_hash_set.h"
 #include "absl/strings/str_cat.h"
 #include "common/address.h"
 #include "common/status.h"
@@ -284,8 +285,12 @@ grpc::Status PeerService::Replicate(grpc::ServerContext* context,
     return answer({grpc::StatusCode::INVALID_ARGUMENT,
                    absl::StrCat("Replicate: this peer serves scene ", store_.scene_id())});
   }
+  // Each id counts once, however often the request repeats it: the fetches
+  // are bounded by the scene, not by the request's size.
   std::vector<ImageId> missing;
+  absl::flat_hash_set<uint32_t> asked;
   for (uint32_t raw : request->image_ids()) {
+    if (!asked.insert(raw).second) continue;
     const ImageId id(raw);
     if (store_.manifest().FindImage(id) == nullptr) {
       return answer({grpc::StatusCode::INVALID_ARGUMENT,

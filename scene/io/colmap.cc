@@ -322,6 +322,7 @@ absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& opti
     DatasetView view;
     view.name = image.name;
     view.source = summary.images_dir / image.name;
+    IBR_RETURN_IF_ERROR(CheckInsideDataset(view.source, summary.images_dir));
     view.label = absl::StrFormat("%s: image %d '%s'", images_file, image.id.value(), image.name);
     view.id = image.id;
     view.camera_id = camera.id;

@@ -78,6 +78,13 @@ struct DatasetSceneSummary {
   int targets = 0;
 };
 
+// Whether the dataset's file `file` lies inside its folder `root`, symbolic
+// links resolved: a link in a dataset that points out of it (at a user's key
+// or another scene) would copy that file into the scene, and from there to
+// the swarm. INVALID_ARGUMENT names the file and where it leads.
+absl::Status CheckInsideDataset(const std::filesystem::path& file,
+                                const std::filesystem::path& root);
+
 // Writes views as a scene: the references as OUT/scene.json, OUT/images/ and
 // their masks OUT/masks/,
 // the targets as synth writes them (OUT/targets/images/, OUT/targets/sparse/ a

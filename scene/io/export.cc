@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "common/fs.h"
+#include "common/output_dir.h"
 #include "common/status.h"
 #include "scene/io/colmap.h"
 #include "scene/io/llff.h"
@@ -108,7 +109,13 @@ absl::StatusOr<int> WriteNerf(const Scene& scene, const fs::path& out) {
 
 absl::StatusOr<ExportSummary> ExportScene(const ExportOptions& options) {
   IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(options.scene));
-  IBR_ASSIGN_OR_RETURN(StagingDir staging, StagingDir::Create(options.out));
+  if (IsWithin(options.out, options.scene) || IsWithin(options.scene, options.out)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--out ", options.out.string(), " is the scene ", options.scene.string(),
+        ", lies inside it or holds it; an export is written beside the scene, never over it"));
+  }
+  IBR_ASSIGN_OR_RETURN(OutputDir staging, OutputDir::Create(options.out, "scene export",
+                                                            options.force));
   ExportSummary summary;
   summary.references = static_cast<int>(scene.manifest.images.size());
   switch (options.format) {
@@ -133,7 +140,7 @@ absl::StatusOr<ExportSummary> ExportScene(const ExportOptions& options) {
       break;
     }
   }
-  IBR_RETURN_IF_ERROR(staging.Commit(options.force));
+  IBR_RETURN_IF_ERROR(staging.Commit());
   return summary;
 }
 

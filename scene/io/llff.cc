@@ -144,6 +144,7 @@ absl::StatusOr<ImportLlffSummary> ImportLlff(const ImportLlffOptions& options) {
     view.name = files[i].filename().string();
     view.source = files[i];
     view.label = absl::StrFormat("%s: row %d (%s)", poses_path.string(), i, view.name);
+    IBR_RETURN_IF_ERROR(CheckInsideDataset(files[i], options.source));
     absl::StatusOr<std::string> bytes = ReadFile(files[i]);
     if (!bytes.ok()) return Annotate(bytes.status(), view.label);
     absl::StatusOr<ImageHeader> header = ReadImageHeader(*bytes);

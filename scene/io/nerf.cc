@@ -182,6 +182,7 @@ absl::StatusOr<Frame> ReadFrame(const Json& frame, const Json& file, const fs::p
 
   Frame out;
   IBR_ASSIGN_OR_RETURN(out.view.source, FindImage(dir, path_it->get<std::string>()));
+  IBR_RETURN_IF_ERROR(CheckInsideDataset(out.view.source, options.source));
   IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(out.view.source));
   absl::StatusOr<cv::Mat> decoded =
       DecodeImage(bytes, out.view.source.string(), DecodedChannels::kAsStored);

@@ -10,8 +10,10 @@
 
 #include <algorithm>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "common/fs.h"
 #include "scene/io/colmap.h"
 #include "scene/io/dataset.h"
@@ -128,6 +130,77 @@ TEST_F(PathEscapeTest, DatasetViewNamesAreCheckedBeforeAnyWrite) {
                        "transforms.json: frames[0]: image name '../escape.png'"));
   EXPECT_FALSE(fs::exists(root_ / "out"));
   EXPECT_FALSE(fs::exists(root_ / "escape.png"));
+}
+
+// A dataset whose image is a symbolic link out of it (at the user's file) is
+// refused in every format, naming the link and where it leads, before
+// anything is written; the same dataset without the link imports.
+TEST_F(PathEscapeTest, AnImageLinkedOutOfTheDatasetIsRefusedInEveryFormat) {
+  const fs::path victim = dir_.path() / "victim.sh";
+  for (const auto& [format, images] : std::vector<std::pair<std::string, std::string>>{
+           {"llff", "images"}, {"nerf", "train"}, {"colmap-text", "images"}}) {
+    const fs::path dataset = dir_.path() / format, out = dir_.path() / (format + "-scene");
+    const auto exported = RunCommand(absl::StrCat(IbrBinary(), " scene export ",
+                                                  (root_ / "scene").string(), " --format ", format,
+                                                  " --out ", dataset.string()));
+    ASSERT_EQ(exported.exit_code, 0) << exported.output;
+    const std::string depth_range = format == "llff" ? "" : " --depth-range 0.5,10";
+    const std::string import = absl::StrCat(IbrBinary(), " scene import ", dataset.string(),
+                                            depth_range, " --out ", out.string());
+    fs::path first;
+    for (const auto& entry : fs::directory_iterator(dataset / images)) {
+      if (first.empty() || entry.path() < first) first = entry.path();
+    }
+    ASSERT_FALSE(first.empty()) << format;
+    const fs::path kept = dir_.path() / (format + "-kept.png");
+    fs::rename(first, kept);
+    fs::create_symlink(victim, first);
+    const auto refused = RunCommand(import);
+    EXPECT_NE(refused.exit_code, 0) << format;
+    EXPECT_THAT(refused.output, HasSubstr(first.string() + " leads to " + victim.string()))
+        << format;
+    EXPECT_THAT(refused.output, HasSubstr("outside the dataset's folder")) << format;
+    EXPECT_FALSE(fs::exists(out)) << format;
+    EXPECT_EQ(*ReadFile(victim), "keep\n");
+    fs::remove(first);
+    fs::rename(kept, first);
+    const auto honest = RunCommand(import);
+    EXPECT_EQ(honest.exit_code, 0) << format << ": " << honest.output;
+  }
+}
+
+// An export never replaces its own scene, a folder holding it or one inside
+// it, nor the working directory (`--out .`), even with --force.
+TEST_F(PathEscapeTest, AnExportOverItsSceneOrTheWorkingDirectoryIsRefused) {
+  const fs::path scene = root_ / "scene";
+  const std::vector<std::string> before = Tree(dir_.path());
+  for (const fs::path& out : {scene, scene / "images" / "x", root_}) {
+    const auto result = RunCommand(absl::StrCat(IbrBinary(), " scene export ", scene.string(),
+                                                " --format llff --force --out ", out.string()));
+    EXPECT_NE(result.exit_code, 0) << out;
+    EXPECT_THAT(result.output, HasSubstr("never over it")) << out;
+  }
+  const fs::path elsewhere = dir_.path() / "elsewhere";
+  fs::create_directories(elsewhere);
+  const auto here = RunCommand(absl::StrCat("cd ", elsewhere.string(), " && ", IbrBinary(),
+                                            " scene export ", scene.string(),
+                                            " --format llff --force --out ."));
+  EXPECT_NE(here.exit_code, 0);
+  EXPECT_THAT(here.output, HasSubstr("holds the working directory"));
+  fs::remove(elsewhere);
+  EXPECT_EQ(Tree(dir_.path()), before);
+  // A folder of the user's is replaced only with --force.
+  const fs::path mine = dir_.path() / "mine";
+  fs::create_directories(mine);
+  ASSERT_TRUE(WriteFileAtomic(mine / "notes.txt", "keep\n").ok());
+  const std::string export_to_mine = absl::StrCat(IbrBinary(), " scene export ", scene.string(),
+                                                  " --format llff --out ", mine.string());
+  EXPECT_NE(RunCommand(export_to_mine).exit_code, 0);
+  EXPECT_EQ(*ReadFile(mine / "notes.txt"), "keep\n");
+  EXPECT_EQ(RunCommand(export_to_mine + " --force").exit_code, 0);
+  EXPECT_TRUE(fs::exists(mine / "poses_bounds.npy"));
+  // Its own previous export is replaced without it.
+  EXPECT_EQ(RunCommand(export_to_mine).exit_code, 0);
 }
 
 // A manifest is checked when it is read: a scene whose scene.json names

@@ -311,6 +311,26 @@ TEST_F(TlsAttacksTest, FakePeersAreRefusedOrFailTheirHandshake) {
   ExpectHonestFetchSucceeds();
 }
 
+// Replicate repeating every id: a peer fetches each missing image once,
+// not once per repetition (which multiplied its memory by the request).
+TEST_F(TlsAttacksTest, ReplicateFetchesEachImageOnceHoweverOftenAsked) {
+  v1::ReplicateRequest replicate;
+  replicate.set_scene_id(scene_id());
+  for (int k = 0; k < 1000; ++k) {
+    for (const ReferenceImage& image : manifest().images) replicate.add_image_ids(image.id.value());
+  }
+  auto stub = v1::Peer::NewStub(MakeChannel(peer_addresses_[0], As("mallory"), "peer-0"));
+  grpc::ClientContext context;
+  context.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(60)));
+  v1::ReplicateResponse response;
+  const grpc::Status status = stub->Replicate(&context, replicate, &response);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_GT(response.fetched(), 0u);
+  EXPECT_EQ(response.fetched() + response.already_held(),
+            static_cast<uint32_t>(manifest().images.size()));
+  ExpectHonestFetchSucceeds();
+}
+
 // Leave for another peer's id; claiming ROLE_ORIGIN.
 TEST_F(TlsAttacksTest, LeavingForAnotherPeerOrClaimingTheOriginRoleIsRefused) {
   auto mallory = TrackerAs(As("mallory"));
