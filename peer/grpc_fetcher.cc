@@ -185,9 +185,12 @@ std::vector<GrpcFetcher::Candidate> GrpcFetcher::Holders(ImageId id, bool refres
     std::vector<Candidate>& list = holders_[ImageId(location.image_id())];
     for (const v1::Holder& holder : location.holders()) {
       if (holder.peer_id() == options_.self_peer_id) continue;
-      list.push_back(
-          {holder.address(), holder.peer_id(), holder.role() == v1::ROLE_ORIGIN, holder.load()});
-      Source& source = sources_[holder.address()];
+      // A source is a peer id at an address: its channel proves that name
+      // under TLS, so a holder announcing an honest peer's address under a
+      // name of its own gets a source of its own, which fails its handshake.
+      const std::string key = absl::StrCat(holder.peer_id(), "@", holder.address());
+      list.push_back({key, holder.peer_id(), holder.role() == v1::ROLE_ORIGIN, holder.load()});
+      Source& source = sources_[key];
       if (source.stub == nullptr) {
         // Under TLS the holder must prove the name the tracker gave.
         source.channel = MakeChannelToPeer(holder.address(), holder.peer_id());
@@ -280,20 +283,20 @@ std::string GrpcFetcher::PickSource(Job& job, ImageId id, uint64_t bytes_left,
   std::vector<Candidate> candidates = Holders(id, false);
   if (candidates.empty()) candidates = Holders(id, true);
   while (true) {
-    for (const Candidate& c : candidates) PingIfNew(c.address);
+    for (const Candidate& c : candidates) PingIfNew(c.key);
     std::unique_lock lock(mutex_);
     const absl::Time now = absl::Now();
     std::vector<internal::SourceView> views;
     views.reserve(candidates.size());
     for (const Candidate& c : candidates) {
-      Source& source = sources_[c.address];
+      Source& source = sources_[c.key];
       const bool connected = CheckConnected(source, now);
       views.push_back({.rtt_ms = source.stats.rtt_ms,
                        .in_flight = source.in_flight,
                        .load = std::max(source.load, c.load),
                        .origin = c.origin,
                        .banned = source.stats.banned,
-                       .tried = tried.contains(c.address),
+                       .tried = tried.contains(c.key),
                        .cooling_down = internal::Resting(source.health, now),
                        .failed_recently = internal::FailedRecently(source.health),
                        .connected = connected});
@@ -302,7 +305,7 @@ std::string GrpcFetcher::PickSource(Job& job, ImageId id, uint64_t bytes_left,
         views, bytes_left,
         {.bytes_per_second = bytes_per_second_, .origin_cost = options_.origin_cost});
     if (!best.has_value()) return "";
-    const std::string& address = candidates[*best].address;
+    const std::string& address = candidates[*best].key;
     // The best is still connecting: wait a little for its channel to change
     // (it comes up, or its connect_timeout makes it a failure and another
     // wins). Waiting on a channel polls gRPC's I/O, which is what moves every

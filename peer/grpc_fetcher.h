@@ -141,7 +141,7 @@ class GrpcFetcher : public Fetcher {
     absl::Time connect_since = absl::InfinitePast();
   };
   struct Candidate {
-    std::string address;
+    std::string key;  // its source's in sources_: "PEER_ID@HOST:PORT"
     std::string peer_id;
     bool origin = false;
     uint32_t load = 0;
@@ -245,7 +245,7 @@ class GrpcFetcher : public Fetcher {
   bool stopping_ = false;
   std::deque<std::shared_ptr<Job>> queue_;
   std::map<RefIndex, std::shared_ptr<Job>> jobs_;  // queued or active, by image
-  std::map<std::string, Source> sources_;          // by address
+  std::map<std::string, Source> sources_;          // by peer id @ address
   std::map<ImageId, std::vector<Candidate>> holders_;
   absl::Time holders_time_ = absl::InfinitePast();
   double bytes_per_second_ = 50e6;  // smoothed over completed streams; a guess at first

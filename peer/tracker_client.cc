@@ -78,6 +78,10 @@ absl::StatusOr<std::pair<std::string, SceneManifest>> GetSceneFromTracker(
   }
   IBR_ASSIGN_OR_RETURN(SceneManifest manifest, ManifestFromProto(response.manifest()));
   const std::string id = SceneIdOf(manifest);
+  if (!request.scene_id().empty() && id != request.scene_id()) {
+    return absl::DataLossError(absl::StrCat("tracker ", tracker, " sent a manifest hashing to ", id,
+                                            " when asked for scene ", request.scene_id()));
+  }
   if (id != response.scene_id()) {
     return absl::DataLossError(absl::StrCat("tracker ", tracker, " sent a manifest hashing to ", id,
                                             " for scene ", response.scene_id()));

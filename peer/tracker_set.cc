@@ -61,6 +61,19 @@ grpc::Status TrackerSet::Invoke(absl::Duration timeout, const Attempt& attempt,
     context.set_deadline(absl::ToChronoTime(absl::Now() + timeout));
     status = attempt(*tracker.stub, context);
     if (answered != nullptr) *answered = tracker.address;
+    // Under TLS every swarm certificate is valid for the handshake; only a
+    // tracker's may answer as the tracker. Its answer is dropped, and the
+    // next tracker asked.
+    if (const std::optional<CallerIdentity> server = ServerOf(context);
+        server.has_value() && server->role != "tracker") {
+      status = grpc::Status(
+          grpc::StatusCode::UNAUTHENTICATED,
+          absl::StrCat("tracker ", tracker.address, " presented the certificate of '",
+                       ClipForMessage(server->name, 64), "', a ",
+                       ClipForMessage(server->role, 16), ", not a tracker's: its answer is ignored"));
+      LOG(WARNING) << status.error_message();
+      continue;
+    }
     if (!IsTrackerDown(status.error_code())) {
       if (order[k] != first) {
         size_t expected = first;

@@ -1,5 +1,8 @@
 #include "proto/rpc.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+
 #include <csignal>
 
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
@@ -86,8 +89,10 @@ std::shared_ptr<grpc::ServerCredentials> ServerCredentialsFor(const TlsFiles* tl
   return grpc::SslServerCredentials(options);
 }
 
-std::optional<CallerIdentity> CallerOf(const grpc::ServerContextBase& context) {
-  const std::shared_ptr<const grpc::AuthContext> auth = context.auth_context();
+namespace {
+
+// The identity in a verified certificate of `auth`.
+std::optional<CallerIdentity> IdentityOf(const std::shared_ptr<const grpc::AuthContext>& auth) {
   if (auth == nullptr || !auth->IsPeerAuthenticated()) return std::nullopt;
   const std::vector<grpc::string_ref> pem =
       auth->FindPropertyValues(GRPC_X509_PEM_CERT_PROPERTY_NAME);
@@ -96,6 +101,16 @@ std::optional<CallerIdentity> CallerOf(const grpc::ServerContextBase& context) {
       IdentityFromPem(absl::string_view(pem[0].data(), pem[0].size()));
   if (!identity.ok()) return std::nullopt;
   return CallerIdentity{identity->name, identity->role};
+}
+
+}  // namespace
+
+std::optional<CallerIdentity> CallerOf(const grpc::ServerContextBase& context) {
+  return IdentityOf(context.auth_context());
+}
+
+std::optional<CallerIdentity> ServerOf(const grpc::ClientContext& context) {
+  return IdentityOf(context.auth_context());
 }
 
 bool SecureCall(const grpc::ServerContextBase& context) {
@@ -107,8 +122,16 @@ bool SecureCall(const grpc::ServerContextBase& context) {
 }
 
 bool IsLoopbackListen(const std::string& listen) {
-  const std::string host = listen.substr(0, listen.rfind(':'));
-  return host == "localhost" || host == "[::1]" || host.rfind("127.", 0) == 0;
+  const size_t colon = listen.rfind(':');
+  if (colon == std::string::npos) return false;
+  const std::string host = listen.substr(0, colon);
+  if (host == "localhost") return true;
+  in_addr v4{};
+  if (inet_pton(AF_INET, host.c_str(), &v4) == 1) return (ntohl(v4.s_addr) >> 24) == 127;
+  in6_addr v6{};
+  return host.size() > 2 && host.front() == '[' && host.back() == ']' &&
+         inet_pton(AF_INET6, host.substr(1, host.size() - 2).c_str(), &v6) == 1 &&
+         IN6_IS_ADDR_LOOPBACK(&v6);
 }
 
 absl::Status FromGrpc(const grpc::Status& status) {

@@ -85,6 +85,9 @@ struct CallerIdentity {
 std::optional<CallerIdentity> CallerOf(const grpc::ServerContextBase& context);
 // Whether the call came over TLS.
 bool SecureCall(const grpc::ServerContextBase& context);
+// Who answered a client's call, as the server's verified certificate says;
+// nullopt without TLS or before the call reached a server.
+std::optional<CallerIdentity> ServerOf(const grpc::ClientContext& context);
 
 // Adds reflection and grpc.health.v1.Health (serving), keepalive and limits:
 // a request over `max_request_bytes` (kPeerMaxRequestBytes,

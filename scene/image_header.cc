@@ -24,11 +24,14 @@ uint32_t BigEndian(absl::string_view bytes, size_t at, int width) {
 
 absl::StatusOr<ImageHeader> ReadPngHeader(absl::string_view bytes) {
   // Signature, then the IHDR chunk: length (4), "IHDR", width (4), height (4).
-  if (bytes.size() < 24 || bytes.substr(12, 4) != "IHDR") {
+  // Then bit depth (1) and colour type (1).
+  if (bytes.size() < 26 || bytes.substr(12, 4) != "IHDR") {
     return absl::DataLossError("PNG without an IHDR chunk where the format puts it");
   }
   return ImageHeader{ImageEncoding::kPng, static_cast<int>(BigEndian(bytes, 16, 4)),
-                     static_cast<int>(BigEndian(bytes, 20, 4))};
+                     static_cast<int>(BigEndian(bytes, 20, 4)),
+                     static_cast<int>(BigEndian(bytes, 25, 1)),
+                     static_cast<int>(BigEndian(bytes, 24, 1))};
 }
 
 // Walks the JPEG segments to the first start-of-frame (SOF0..SOF15 but DHT,
@@ -359,13 +362,34 @@ absl::Status CheckImageBytes(const SceneManifest& manifest, const ReferenceImage
                     "");
 }
 
+namespace {
+
+// INVALID_ARGUMENT unless the PNG `bytes` (whose header was read) has 8-bit
+// samples of `colour_type` (`what` names it for the message).
+absl::Status CheckPngLayout(absl::string_view bytes, int colour_type, absl::string_view what,
+                            absl::string_view label, absl::string_view field) {
+  absl::StatusOr<ImageHeader> header = ReadImageHeader(bytes);
+  if (!header.ok()) return Annotate(header.status(), label);
+  if (header->png_bit_depth != 8 || header->png_colour_type != colour_type) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "%s%s: the file is a PNG of colour type %d at %d bits, not %s", label, field,
+        header->png_colour_type, header->png_bit_depth, what));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
 absl::Status CheckDepthMapBytes(const SceneManifest& manifest, const ReferenceImage& image,
                                 absl::string_view bytes, absl::string_view label) {
   if (!image.depth.has_value()) {
     return absl::NotFoundError(absl::StrCat(label, ".depth: the manifest lists no depth map"));
   }
-  return CheckBytes(manifest, image, image.depth->byte_size, image.depth->sha256,
-                    ImageEncoding::kPng, bytes, label, ".depth");
+  IBR_RETURN_IF_ERROR(CheckBytes(manifest, image, image.depth->byte_size, image.depth->sha256,
+                                 ImageEncoding::kPng, bytes, label, ".depth"));
+  return image.depth->encoding == DepthEncoding::kInverse16Confidence8
+             ? CheckPngLayout(bytes, 2, "8-bit RGB as its encoding says", label, ".depth")
+             : CheckPngLayout(bytes, 6, "8-bit RGBA as its encoding says", label, ".depth");
 }
 
 absl::Status CheckMaskBytes(const SceneManifest& manifest, const ReferenceImage& image,
@@ -373,8 +397,9 @@ absl::Status CheckMaskBytes(const SceneManifest& manifest, const ReferenceImage&
   if (!image.mask.has_value()) {
     return absl::NotFoundError(absl::StrCat(label, ".mask: the manifest lists no mask"));
   }
-  return CheckBytes(manifest, image, image.mask->byte_size, image.mask->sha256,
-                    ImageEncoding::kPng, bytes, label, ".mask");
+  IBR_RETURN_IF_ERROR(CheckBytes(manifest, image, image.mask->byte_size, image.mask->sha256,
+                                 ImageEncoding::kPng, bytes, label, ".mask"));
+  return CheckPngLayout(bytes, 0, "8-bit grey", label, ".mask");
 }
 
 }  // namespace ibr

@@ -16,6 +16,10 @@ struct ImageHeader {
   ImageEncoding encoding = ImageEncoding::kPng;
   int width = 0;   // pixels
   int height = 0;  // pixels
+  // PNG only (0 for a JPEG): IHDR's colour type (0 grey, 2 RGB, 3 palette,
+  // 4 grey and alpha, 6 RGBA) and bits per sample.
+  int png_colour_type = 0;
+  int png_bit_depth = 0;
 };
 
 // PNG (the IHDR chunk) or baseline/progressive JPEG (the first SOFn segment).
@@ -42,12 +46,13 @@ absl::Status CheckImageBytes(const SceneManifest& manifest, const ReferenceImage
                              absl::string_view bytes, absl::string_view label);
 
 // The same for an image's depth map file (its entry's `depth`: a PNG of the
-// camera's pixel size); NOT_FOUND when the entry lists no depth map.
+// camera's pixel size, 8-bit RGB or RGBA as its encoding says); NOT_FOUND
+// when the entry lists no depth map.
 absl::Status CheckDepthMapBytes(const SceneManifest& manifest, const ReferenceImage& image,
                                 absl::string_view bytes, absl::string_view label);
 
-// The same for an image's foreground mask (its entry's `mask`: a PNG of the
-// camera's pixel size); NOT_FOUND when the entry lists no mask.
+// The same for an image's foreground mask (its entry's `mask`: an 8-bit grey
+// PNG of the camera's pixel size); NOT_FOUND when the entry lists no mask.
 absl::Status CheckMaskBytes(const SceneManifest& manifest, const ReferenceImage& image,
                             absl::string_view bytes, absl::string_view label);
 

@@ -130,6 +130,14 @@ void PrintHelpTree(const CLI::App& app, const std::string& parent, std::ostream&
   for (const CLI::App* sub : app.get_subcommands({})) PrintHelpTree(*sub, name, out);
 }
 
+// The commands that serve or dial the swarm: without --tls, dev mode.
+bool IsNetworkCommand(const std::string& name) {
+  for (const char* network : {"tracker", "peer", "fetch", "health", "scenes", "view"}) {
+    if (name == network) return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 void AddRenamedFlag(CLI::App* cmd, const std::string& old_name, const std::string& new_name) {
@@ -210,6 +218,12 @@ int RunCommandLine(int argc, char** argv, const char* description,
         std::cerr << "ibr: error: --tls: " << status.message() << "\n";
         std::exit(2);
       }
+    } else if (const std::vector<CLI::App*> chosen = app.get_subcommands();
+               !chosen.empty() && IsNetworkCommand(chosen.front()->get_name())) {
+      // Said at every start of a daemon or client, not only in its log.
+      std::cerr << "ibr: warning: no --tls: dev mode. Loopback only and no identities: any "
+                   "local process can announce as any peer, leave for it or take a scene's "
+                   "name. A swarm runs with --tls DIR (docs/security.md)\n";
     }
   });
   add_commands(app);

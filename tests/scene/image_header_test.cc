@@ -1,11 +1,13 @@
 #include "scene/image_header.h"
 
 #include <string>
+#include <vector>
 
 #include <glog/logging.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "common/sha256.h"
 #include "scene/io/image_io.h"
@@ -81,6 +83,44 @@ TEST(CheckImageBytes, HeaderMustAgreeWithTheEntryAndItsCamera) {
   stale.sha256[0] = stale.sha256[0] == 'a' ? 'b' : 'a';
   EXPECT_THAT(CheckImageBytes(manifest, stale, right, "c"),
               StatusIs(absl::StatusCode::kDataLoss, "c.sha256: mismatch"));
+}
+
+// A depth map or mask file must have the layout its entry says, not only
+// its size: a 16-bit grey PNG or an RGB one passes for neither.
+TEST(CheckDepthMapBytes, TheLayoutMustBeTheEncodings) {
+  SceneManifest manifest;
+  manifest.cameras.push_back({CameraId(1), Intrinsics{10, 10, 4, 3, 8, 6}});
+  ReferenceImage image;
+  image.camera_id = CameraId(1);
+  const auto png = [](int type) {
+    std::vector<uchar> bytes;
+    CHECK(cv::imencode(".png", cv::Mat(6, 8, type, cv::Scalar::all(7)), bytes));
+    return std::string(bytes.begin(), bytes.end());
+  };
+  const auto with = [&](const std::string& bytes, DepthEncoding encoding) {
+    image.depth = DepthMapFile{bytes.size(), Sha256Hex(bytes), "", encoding};
+    image.mask = MaskFile{bytes.size(), Sha256Hex(bytes)};
+    return image;
+  };
+  constexpr DepthEncoding kRgba = DepthEncoding::kInverse16Confidence8Provenance8;
+  constexpr DepthEncoding kRgb = DepthEncoding::kInverse16Confidence8;
+  const std::string rgba = png(CV_8UC4), rgb = png(CV_8UC3), grey = png(CV_8UC1),
+                    grey16 = png(CV_16UC1);
+  EXPECT_TRUE(CheckDepthMapBytes(manifest, with(rgba, kRgba), rgba, "a").ok());
+  EXPECT_TRUE(CheckDepthMapBytes(manifest, with(rgb, kRgb), rgb, "a").ok());
+  EXPECT_THAT(CheckDepthMapBytes(manifest, with(grey16, kRgba), grey16, "b"),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       "b.depth: the file is a PNG of colour type 0 at 16 bits, not 8-bit RGBA"));
+  EXPECT_THAT(CheckDepthMapBytes(manifest, with(rgb, kRgba), rgb, "c"),
+              StatusIs(absl::StatusCode::kInvalidArgument, "not 8-bit RGBA"));
+  EXPECT_THAT(CheckDepthMapBytes(manifest, with(rgba, kRgb), rgba, "d"),
+              StatusIs(absl::StatusCode::kInvalidArgument, "not 8-bit RGB"));
+  EXPECT_TRUE(CheckMaskBytes(manifest, with(grey, kRgba), grey, "e").ok());
+  EXPECT_THAT(CheckMaskBytes(manifest, with(grey16, kRgba), grey16, "f"),
+              StatusIs(absl::StatusCode::kInvalidArgument, "f.mask: the file is a PNG of colour "
+                                                           "type 0 at 16 bits, not 8-bit grey"));
+  EXPECT_THAT(CheckMaskBytes(manifest, with(rgba, kRgba), rgba, "g"),
+              StatusIs(absl::StatusCode::kInvalidArgument, "not 8-bit grey"));
 }
 
 }  // namespace

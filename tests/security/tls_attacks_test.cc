@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -26,6 +27,7 @@
 #include "ibr/v1/peer.grpc.pb.h"
 #include "ibr/v1/tracker.grpc.pb.h"
 #include "peer/grpc_fetcher.h"
+#include "peer/tracker_client.h"
 #include "proto/rpc.h"
 #include "scene/manifest_proto.h"
 #include "scene/scene.h"
@@ -127,7 +129,7 @@ class TlsAttacksTest : public ::testing::Test {
     ASSERT_TRUE(tracker.ok()) << tracker.status();
     tracker_ = std::move(tracker->process);
     tracker_address_ = absl::StrCat("127.0.0.1:", tracker->port);
-    StartPeer("origin", dir_->path() / "scene", {"--origin"});
+    origin_address_ = StartPeer("origin", dir_->path() / "scene", {"--origin"});
     peer_addresses_.push_back(StartPeer("peer-0", dir_->path() / "shards" / "shard-0"));
     peer_addresses_.push_back(StartPeer("peer-1", dir_->path() / "shards" / "shard-1"));
   }
@@ -230,6 +232,7 @@ class TlsAttacksTest : public ::testing::Test {
   std::unique_ptr<ChildProcess> tracker_;
   std::vector<std::unique_ptr<ChildProcess>> peers_;
   std::string tracker_address_;
+  std::string origin_address_;
   std::vector<std::string> peer_addresses_;
 
   static TempDir* dir_;
@@ -311,6 +314,23 @@ TEST_F(TlsAttacksTest, FakePeersAreRefusedOrFailTheirHandshake) {
   ExpectHonestFetchSucceeds();
 }
 
+// Holders of their own names at honest holders' addresses, names that sort
+// before the honest ones (the tracker lists holders by name): every image of
+// shard 0 has a fake beside each of its holders, the origin and peer-0. A
+// fetcher that keyed its sources by address dialled those addresses expecting
+// the fakes' names and failed every handshake; keyed by name and address, the
+// fakes fail their own and the honest holders still serve.
+TEST_F(TlsAttacksTest, FakeHoldersAtHonestAddressesDoNotStopAFetch) {
+  auto mallory = TrackerAs(As("mallory"));
+  auto evil = TrackerAs(As("evil-origin"));
+  ASSERT_TRUE(Announce(*mallory, "", origin_address_).ok());
+  ASSERT_TRUE(Announce(*evil, "", peer_addresses_[0]).ok());
+  const std::map<std::string, std::string> holders = HoldersOfFirstImage();
+  ASSERT_EQ(holders.count("mallory"), 1u);
+  ASSERT_EQ(holders.count("evil-origin"), 1u);
+  ExpectHonestFetchSucceeds();
+}
+
 // Replicate repeating every id: a peer fetches each missing image once,
 // not once per repetition (which multiplied its memory by the request).
 TEST_F(TlsAttacksTest, ReplicateFetchesEachImageOnceHoweverOftenAsked) {
@@ -329,6 +349,38 @@ TEST_F(TlsAttacksTest, ReplicateFetchesEachImageOnceHoweverOftenAsked) {
   EXPECT_EQ(response.fetched() + response.already_held(),
             static_cast<uint32_t>(manifest().images.size()));
   ExpectHonestFetchSucceeds();
+}
+
+// A tracker run with a viewer's certificate (every swarm certificate is valid
+// for loopback) and the real scene published there under its name: a client
+// refuses its answers, and still gets the scene from the real tracker.
+TEST_F(TlsAttacksTest, AServerWithoutATrackersCertificateIsNotBelievedAsTheTracker) {
+  auto rogue = StartServerProcess(
+      {IbrBinary(), "--tls", Id("viewer").string(), "tracker", "--listen", "127.0.0.1:0"},
+      work_.path(), "rogue-tracker", 10);
+  ASSERT_TRUE(rogue.ok()) << rogue.status();
+  const std::string address = absl::StrCat("127.0.0.1:", rogue->port);
+  auto stub = v1::Tracker::NewStub(MakeChannel(address, As("evil-origin")));
+  ASSERT_TRUE(Publish(*stub, manifest()).ok());
+  const auto believed = GetSceneFromTracker(address, "", manifest().name);
+  EXPECT_EQ(believed.status().code(), absl::StatusCode::kUnauthenticated) << believed.status();
+  EXPECT_THAT(believed.status().message(), ::testing::HasSubstr("'viewer', a viewer"));
+  const auto honest = GetSceneFromTracker(tracker_address_, scene_id(), "");
+  ASSERT_TRUE(honest.ok()) << honest.status();
+  EXPECT_EQ(honest->first, scene_id());
+  ExpectHonestFetchSucceeds();
+}
+
+// Dev mode listens on loopback only, by the address, not its spelling.
+TEST(IsLoopbackListen, ParsesTheHost) {
+  for (const char* loopback : {"127.0.0.1:80", "127.9.8.7:0", "[::1]:5", "localhost:1"}) {
+    EXPECT_TRUE(IsLoopbackListen(loopback)) << loopback;
+  }
+  for (const char* other : {"127.evil.example:80", "127.0.0.1.example:80", "0.0.0.0:80",
+                            "[::]:80", "[::ffff:10.0.0.1]:80", "10.0.0.1:80", "127.0.0.1",
+                            "localhost.example:1", "[::1:80"}) {
+    EXPECT_FALSE(IsLoopbackListen(other)) << other;
+  }
 }
 
 // Leave for another peer's id; claiming ROLE_ORIGIN.
