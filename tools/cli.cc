@@ -130,6 +130,18 @@ void PrintHelpTree(const CLI::App& app, const std::string& parent, std::ostream&
   for (const CLI::App* sub : app.get_subcommands({})) PrintHelpTree(*sub, name, out);
 }
 
+// The exit status of a command line that cannot be parsed.
+constexpr int kUsageError = 2;
+
+// What a parse error prints and returns: --help and --version as CLI11 does
+// (status 0), any other as "ibr: error: WHAT" and kUsageError.
+int UsageError(const CLI::App& app, const CLI::ParseError& e) {
+  if (e.get_exit_code() == 0) return app.exit(e);
+  std::cerr << "ibr: error: " << e.what() << "\n"
+            << "Run with --help for more information.\n";
+  return kUsageError;
+}
+
 // The commands that serve or dial the swarm: without --tls, dev mode.
 bool IsNetworkCommand(const std::string& name) {
   for (const char* network : {"tracker", "peer", "fetch", "health", "scenes", "view"}) {
@@ -229,7 +241,7 @@ int RunCommandLine(int argc, char** argv, const char* description,
   add_commands(app);
   if (const std::string unknown = UnknownCommand(app, argc, argv); !unknown.empty()) {
     std::cerr << unknown << "\n";
-    return 109;  // CLI11's exit code for an extra positional
+    return kUsageError;
   }
   try {
     app.parse(argc, argv);
@@ -243,7 +255,7 @@ int RunCommandLine(int argc, char** argv, const char* description,
     return 0;
   } catch (const CLI::ExtrasError& e) {
     // An option no command on the way knows: the closest one that exists.
-    const int code = app.exit(e);
+    const int code = UsageError(app, e);
     std::string name;
     std::vector<std::string> options;
     for (const CLI::App* command = GivenCommand(app, &name); command != nullptr;
@@ -265,7 +277,7 @@ int RunCommandLine(int argc, char** argv, const char* description,
     }
     return code;
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    return UsageError(app, e);
   }
   return ExitCode();
 }

@@ -153,7 +153,8 @@ TEST(Cli, GlobalVerboseWorksAfterTheCommandToo) {
   auto before = RunIbr("-v " + synth + (dir / "b").string());
   EXPECT_EQ(before.exit_code, 0) << before.output;
   auto wrong = RunIbr(synth + (dir / "c").string() + " --no-such-flag");
-  EXPECT_NE(wrong.exit_code, 0);
+  EXPECT_EQ(wrong.exit_code, 2);
+  EXPECT_THAT(wrong.output, HasSubstr("ibr: error: "));
   EXPECT_THAT(wrong.output, HasSubstr("--no-such-flag"));
   EXPECT_THAT(wrong.output, ::testing::Not(HasSubstr("did you mean")));
   auto typo = RunIbr(synth + (dir / "c").string() + " --widht 32");
@@ -172,6 +173,13 @@ TEST(Cli, AnUnknownPresetAMissingSceneAndAMalformedRangeAreRefused) {
   auto unknown = RunIbr("scene synth --preset moon --out " + (dir / "x").string());
   EXPECT_NE(unknown.exit_code, 0);
   EXPECT_THAT(unknown.output, HasSubstr("moon"));
+  // A value the parser refuses, or a required option left out: a usage error.
+  for (const std::string& line :
+       {"scene synth --width wide --out " + (dir / "x").string(), std::string("scene synth")}) {
+    auto refused = RunIbr(line);
+    EXPECT_EQ(refused.exit_code, 2) << line << ": " << refused.output;
+    EXPECT_THAT(refused.output, ::testing::StartsWith("ibr: error: ")) << line;
+  }
   auto missing = RunIbr("scene info " + (dir / "nothing").string());
   EXPECT_EQ(missing.exit_code, 1);
   EXPECT_THAT(missing.output, HasSubstr("ibr: error: "));
