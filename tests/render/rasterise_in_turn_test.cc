@@ -12,18 +12,25 @@ namespace {
 
 using ::ibr::testing::TwoLayers;
 
-// In turn, each map only into what the ones before leave: the same depth as
-// RasteriseIntoHoles once per map, whichever blocks of the later maps are
-// culled for landing on no hole. The first map sees only its left half
-// (confidence 0 elsewhere), the second is behind-left, the third far right:
-// each fills some of what the ones before leave, over both layers.
-TEST(RasteriseInTurn, EqualsRasterisingEachMapIntoTheHolesOfTheOnesBefore) {
+// Three maps of the two layers around the target TwoLayers::At(0.05, 0.02):
+// the first sees only its left half (confidence 0 elsewhere), the second is
+// behind-left, the third far right, so each fills some of what the ones
+// before leave, over both layers.
+std::vector<DepthMapView> ThreeMaps() {
   std::vector<DepthMapView> maps;
   for (double x : {0.1, -0.4, 0.7}) {
     maps.push_back(TwoLayers::Map(x, 0.05 * x, cv::Mat::ones(96, 128, CV_32FC1)));
   }
-  const Camera target = TwoLayers::At(0.05, 0.02);
   maps[0].confidence(cv::Rect(64, 0, 64, 96)).setTo(0.0f);
+  return maps;
+}
+
+// In turn, each map only into what the ones before leave: the same depth as
+// RasteriseIntoHoles once per map, whichever blocks of the later maps are
+// culled for landing on no hole (ThreeMaps).
+TEST(RasteriseInTurn, EqualsRasterisingEachMapIntoTheHolesOfTheOnesBefore) {
+  std::vector<DepthMapView> maps = ThreeMaps();
+  const Camera target = TwoLayers::At(0.05, 0.02);
   // Part of the second map's square goes (a hole in a surface, not at the
   // jump) so that only the third can fill it.
   maps[1].depth(cv::Rect(50, 40, 10, 10)).setTo(0.0f);
@@ -51,17 +58,13 @@ TEST(RasteriseInTurn, EqualsRasterisingEachMapIntoTheHolesOfTheOnesBefore) {
   EXPECT_EQ(between, 0);
 }
 
-// The same three maps with the later ones' meshes on every other pixel: the
+// ThreeMaps with the later ones' meshes on every other pixel: the
 // first map's pixels are as they were, the later ones still fill its holes
 // (all but a few pixels at the jumps, which their coarser meshes leave
 // open), with the right layer, never a sheet across the jump.
 TEST(RasteriseInTurn, LaterMapsOnACoarserMeshFillTheFirstOnesHoles) {
-  std::vector<DepthMapView> maps;
-  for (double x : {0.1, -0.4, 0.7}) {
-    maps.push_back(TwoLayers::Map(x, 0.05 * x, cv::Mat::ones(96, 128, CV_32FC1)));
-  }
+  const std::vector<DepthMapView> maps = ThreeMaps();
   const Camera target = TwoLayers::At(0.05, 0.02);
-  maps[0].confidence(cv::Rect(64, 0, 64, 96)).setTo(0.0f);
   cv::Mat fine = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
   RasteriseInTurn(target, maps, DepthWarpOptions(), fine);
   DepthWarpOptions coarse_options;
