@@ -55,7 +55,7 @@ TEST(Main, KeepsTheArgumentsAndTheExitCodeOfTheCommand) {
   EXPECT_EQ(refused.exit_code, 1) << refused.output;
   EXPECT_THAT(refused.output, HasSubstr("--runs must be at least 1"));
   const auto unknown = RunIbrWith("", "bogus");
-  EXPECT_EQ(unknown.exit_code, 109) << unknown.output;
+  EXPECT_EQ(unknown.exit_code, 2) << unknown.output;
   EXPECT_THAT(unknown.output, HasSubstr("unknown command 'bogus'"));
   // argv[0] as the user typed it: the program's name in its messages.
   const auto named = RunCommand(
