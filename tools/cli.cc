@@ -223,12 +223,12 @@ int RunCommandLine(int argc, char** argv, const char* description,
     FLAGS_v = verbose;
     if (require_client_cert && tls_dir.empty()) {
       std::cerr << "ibr: error: --require-client-cert needs --tls DIR\n";
-      std::exit(2);
+      std::exit(kUsageError);
     }
     if (!tls_dir.empty()) {
       if (absl::Status status = UseTls(tls_dir, require_client_cert); !status.ok()) {
         std::cerr << "ibr: error: --tls: " << status.message() << "\n";
-        std::exit(2);
+        std::exit(kUsageError);
       }
     } else if (const std::vector<CLI::App*> chosen = app.get_subcommands();
                !chosen.empty() && IsNetworkCommand(chosen.front()->get_name())) {

@@ -1,6 +1,5 @@
 #include "scene/io/dataset.h"
 
-#include <algorithm>
 #include <system_error>
 
 #include "absl/strings/str_cat.h"
@@ -16,19 +15,12 @@ namespace ibr {
 namespace fs = std::filesystem;
 
 absl::Status CheckInsideDataset(const fs::path& file, const fs::path& root) {
+  if (IsWithin(file, root)) return absl::OkStatus();
   std::error_code ec;
-  const fs::path real_root = fs::weakly_canonical(root, ec);
-  if (ec) return absl::NotFoundError(absl::StrCat(root.string(), ": ", ec.message()));
   const fs::path real = fs::weakly_canonical(file, ec);
-  if (ec) return absl::NotFoundError(absl::StrCat(file.string(), ": ", ec.message()));
-  const auto [in_root, in_file] =
-      std::mismatch(real_root.begin(), real_root.end(), real.begin(), real.end());
-  if (in_root != real_root.end()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        file.string(), " leads to ", real.string(), ", outside the dataset's folder ",
-        root.string(), ": refused (a dataset's images must lie inside it; copy the file in)"));
-  }
-  return absl::OkStatus();
+  return absl::InvalidArgumentError(absl::StrCat(
+      file.string(), " leads to ", (ec ? file : real).string(), ", outside the dataset's folder ",
+      root.string(), ": refused (a dataset's images must lie inside it; copy the file in)"));
 }
 
 absl::StatusOr<DetectedDataset> DetectDataset(const fs::path& source) {
