@@ -21,6 +21,16 @@ double Ssim(const cv::Mat& image, const cv::Mat& truth, const cv::Mat& mask = cv
 // The share of pixels set in a CV_8UC1 mask (which pixels some reference sees).
 double Coverage(const cv::Mat& mask);
 
+// A render scored against its ground truth: PSNR and SSIM over the whole
+// image, and the same over the pixels set in `covered` (those some reference
+// sees), with their share. One SSIM map serves both.
+struct ImageQuality {
+  double psnr = 0, psnr_covered = 0;
+  double ssim = 0, ssim_covered = 0;
+  double coverage = 0;
+};
+ImageQuality Score(const cv::Mat& image, const cv::Mat& truth, const cv::Mat& covered);
+
 }  // namespace ibr
 
 #endif  // IBR_RENDER_METRICS_H_

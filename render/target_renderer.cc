@@ -2,6 +2,7 @@
 
 #include <glog/logging.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <utility>
@@ -13,11 +14,20 @@
 namespace ibr {
 
 absl::StatusOr<ReferenceView> LoadReference(const Scene& scene, const ReferenceImage& image) {
-  IBR_ASSIGN_OR_RETURN(cv::Mat bgr, LoadImage(scene, image));
-  ReferenceView view(image.id, scene.manifest.CameraOf(image), bgr);
+  // The image and its depth map decode at once, one on each of two threads.
+  absl::StatusOr<cv::Mat> bgr;
+  absl::StatusOr<DepthMap> map = absl::NotFoundError("no depth map");
+#pragma omp parallel sections num_threads(2)
+  {
+#pragma omp section
+    bgr = LoadImage(scene, image);
+#pragma omp section
+    if (image.depth.has_value()) map = LoadDepthMap(scene, image);
+  }
+  IBR_RETURN_IF_ERROR(bgr.status());
+  ReferenceView view(image.id, scene.manifest.CameraOf(image), *bgr);
   view.name = image.name;
   if (!image.depth.has_value()) return view;
-  absl::StatusOr<DepthMap> map = LoadDepthMap(scene, image);
   if (map.ok()) {
     view.depth = map->depth;
     view.confidence = map->confidence;
@@ -30,10 +40,11 @@ absl::StatusOr<ReferenceView> LoadReference(const Scene& scene, const ReferenceI
   return view;
 }
 
-TargetRenderer::TargetRenderer(const Scene& scene, int depth_refs, int spare_refs)
+TargetRenderer::TargetRenderer(const Scene& scene, int depth_refs, int spare_refs, size_t kept)
     : scene_(scene),
       depth_refs_(depth_refs),
       spare_refs_(spare_refs),
+      kept_(kept),
       focus_(std::sqrt(scene.manifest.depth_range.near * scene.manifest.depth_range.far)),
       all_depth_(!scene.present.empty() && scene.depth_present.size() == scene.present.size()) {
   for (ImageId id : scene.present) {
@@ -51,9 +62,11 @@ absl::StatusOr<TargetRenderer::View> TargetRenderer::Render(const Camera& target
                                    options.method == RenderMethod::kAuto);
   const int k = warp ? depth_refs_ + spare_refs_ : options.refs;
   std::vector<ReferenceView> refs;
+  ++renders_;
   for (size_t index : SelectReferences(target, cameras_, k, focus_)) {
     if (unusable_.contains(index)) continue;
-    if (!decoded_.contains(index)) {
+    auto it = decoded_.find(index);
+    if (it == decoded_.end()) {
       absl::StatusOr<ReferenceView> view = LoadReference(scene_, *present_[index]);
       if (!view.ok()) {
         LOG(WARNING) << view.status().message() << "; image " << present_[index]->name
@@ -61,9 +74,18 @@ absl::StatusOr<TargetRenderer::View> TargetRenderer::Render(const Camera& target
         unusable_.insert(index);
         continue;
       }
-      decoded_.emplace(index, *std::move(view));
+      it = decoded_.emplace(index, Decoded{*std::move(view)}).first;
     }
-    refs.push_back(decoded_.at(index));
+    it->second.last_used = renders_;
+    refs.push_back(it->second.view);  // shares the pixels
+  }
+  const size_t kept =
+      kept_ > 0 ? kept_
+                : 2 * static_cast<size_t>(std::max(depth_refs_ + spare_refs_, options.refs));
+  while (decoded_.size() > kept) {
+    decoded_.erase(std::min_element(
+        decoded_.begin(), decoded_.end(),
+        [](const auto& a, const auto& b) { return a.second.last_used < b.second.last_used; }));
   }
   if (refs.empty()) {
     return absl::FailedPreconditionError(

@@ -59,6 +59,7 @@ target_link_libraries(ibr_render_test_scenes PUBLIC ibr_render ibr_scene_io GTes
   PRIVATE ibr_warnings)
 ibr_test(render epipolar_test ibr_render ibr_scene_io)
 ibr_test(render metrics_test ibr_render opencv_imgproc)
+ibr_test(render target_renderer_test ibr_render ibr_tiny_scene)
 ibr_test(render depth_fusion_test ibr_render_test_scenes opencv_imgproc)
 ibr_test(render depth_warp_test ibr_render_test_scenes)
 ibr_test(render rasterise_in_turn_test ibr_render_test_scenes)

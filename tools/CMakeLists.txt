@@ -34,6 +34,7 @@ add_executable(ibr
   bench_commands.cc
   eval_command.cc
   main.cc
+  path_command.cc
   render_command.cc
   scene_commands.cc
   view_command.cc

@@ -17,6 +17,8 @@ namespace ibr {
 void AddSceneCommands(CLI::App& app);
 // `ibr render`.
 void AddRenderCommand(CLI::App& app);
+// `ibr path`.
+void AddPathCommand(CLI::App& app);
 // `ibr eval`.
 void AddEvalCommand(CLI::App& app);
 // `ibr bench cache | render | transport`.

@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <future>
 #include <iostream>
 #include <limits>
 #include <map>
@@ -20,6 +21,7 @@
 #include "render/metrics.h"
 #include "render/renderer.h"
 #include "render/target_renderer.h"
+#include "scene/image_header.h"
 #include "scene/io/colmap.h"
 #include "scene/io/ground_truth.h"
 #include "scene/io/image_io.h"
@@ -127,13 +129,11 @@ absl::StatusOr<std::vector<std::pair<std::string, RenderMethod>>> ParseMethods(
   return methods;
 }
 
-// The held-out targets of a scene: their cameras (the first `limit`; 0: all)
-// and, once ReadTruth has run, their ground truth, read and checked once for
-// every method.
+// The held-out targets of a scene: their cameras (the first `limit`; 0: all);
+// their ground truth in dir/images/, by name.
 struct Targets {
   fs::path dir;  // SCENE/targets
   std::vector<std::pair<std::string, Camera>> cameras;
-  std::vector<cv::Mat> truth;
 };
 
 absl::StatusOr<Targets> LoadTargets(const fs::path& scene, int limit) {
@@ -166,26 +166,28 @@ absl::StatusOr<Targets> LoadTargets(const fs::path& scene, int limit) {
   return targets;
 }
 
-absl::Status ReadTruth(Targets& targets) {
-  const fs::path model_dir = targets.dir / "sparse";
-  for (const auto& [name, camera] : targets.cameras) {
-    const fs::path path = targets.dir / "images" / name;
-    IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
-    IBR_ASSIGN_OR_RETURN(cv::Mat image, DecodeImage(bytes, path.string()));
-    if (image.cols != camera.intrinsics().width || image.rows != camera.intrinsics().height) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "%s: %dx%d, but its camera in %s is %dx%d", path.string(), image.cols, image.rows,
-          model_dir.string(), camera.intrinsics().width, camera.intrinsics().height));
-    }
-    targets.truth.push_back(std::move(image));
+// Target `t`'s ground truth: read, its header checked against its camera
+// (decoded only with `decode`, so that every target is checked before the
+// first render without holding the images).
+absl::StatusOr<cv::Mat> ReadTruth(const Targets& targets, size_t t, bool decode) {
+  const auto& [name, camera] = targets.cameras[t];
+  const fs::path path = targets.dir / "images" / name;
+  IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
+  absl::StatusOr<ImageHeader> header = ReadImageHeader(bytes);
+  if (!header.ok()) return Annotate(header.status(), path.string());
+  if (header->width != camera.intrinsics().width || header->height != camera.intrinsics().height) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "%s: %dx%d, but its camera in %s is %dx%d", path.string(), header->width, header->height,
+        (targets.dir / "sparse").string(), camera.intrinsics().width, camera.intrinsics().height));
   }
-  return absl::OkStatus();
+  if (!decode) return cv::Mat();
+  return DecodeImage(bytes, path.string());
 }
 
 // Target `t` rendered with `method` and scored against its ground truth;
 // its image written to OUT/<method>/ with --save-images.
 absl::StatusOr<ViewScore> ScoreView(const EvalOptions& o, TargetRenderer& renderer,
-                                    const Targets& targets, size_t t,
+                                    const Targets& targets, size_t t, const cv::Mat& truth,
                                     const std::string& method_name, RenderMethod method) {
   const auto& [name, camera] = targets.cameras[t];
   RenderOptions options;
@@ -205,19 +207,20 @@ absl::StatusOr<ViewScore> ScoreView(const EvalOptions& o, TargetRenderer& render
     return Annotate(view.status(), absl::StrCat("method ", method_name, ", view '", name, "'"));
   }
   const RenderResult& result = view->result;
-  const cv::Mat& truth = targets.truth[t];
+  const ImageQuality quality = Score(result.bgr, truth, result.coverage);
   ViewScore score;
   score.view = name;
   score.used = RenderMethodName(result.method);
   score.ms = view->ms;
-  score.psnr = Psnr(result.bgr, truth);
-  score.ssim = Ssim(result.bgr, truth);
-  score.psnr_covered = Psnr(result.bgr, truth, result.coverage);
-  score.ssim_covered = Ssim(result.bgr, truth, result.coverage);
-  score.coverage = Coverage(result.coverage);
+  score.psnr = quality.psnr;
+  score.ssim = quality.ssim;
+  score.psnr_covered = quality.psnr_covered;
+  score.ssim_covered = quality.ssim_covered;
+  score.coverage = quality.coverage;
   if (o.save_images) {
     const fs::path path = o.out / method_name / fs::path(name).replace_extension(".png");
-    IBR_ASSIGN_OR_RETURN(std::string png, EncodeImage(result.bgr, ImageEncoding::kPng));
+    IBR_ASSIGN_OR_RETURN(std::string png,
+                         EncodeImage(result.bgr, ImageEncoding::kPng, PngEffort::kFast));
     std::error_code ec;
     fs::create_directories(path.parent_path(), ec);
     IBR_RETURN_IF_ERROR(WriteFileAtomic(path, png));
@@ -245,29 +248,52 @@ absl::Status RunEval(const EvalOptions& o) {
                  "depth "
               << o.scene.string() << "` computes them\n";
   }
-  IBR_RETURN_IF_ERROR(ReadTruth(targets));
+  for (size_t t = 0; t < targets.cameras.size(); ++t) {
+    IBR_RETURN_IF_ERROR(ReadTruth(targets, t, /*decode=*/false).status());
+  }
+  for (const auto& [name, method] : methods) {
+    if (method == RenderMethod::kOracle && !fs::is_directory(targets.dir / "depth")) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "--method oracle needs the targets' true depth in ", (targets.dir / "depth").string(),
+          ", which only synthetic scenes have (`ibr scene synth`)"));
+    }
+  }
   IBR_RETURN_IF_ERROR(CreateDirectories(o.out));
+  // Target by target, every method: each reference is decoded once for all
+  // methods while the targets near it are rendered, each truth read once.
   TargetRenderer renderer(scene, o.depth_refs, o.spare_refs);
-  Table csv({"scene", "method", "view", "psnr", "ssim", "ms", "psnr_covered", "ssim_covered",
-             "coverage", "used"});
   std::vector<std::pair<std::string, std::vector<ViewScore>>> rows;
+  for (const auto& [method_name, unused] : methods) rows.push_back({method_name, {}});
   Progress progress("eval");
   const int total = static_cast<int>(methods.size() * targets.cameras.size());
   int done = 0;
-  for (const auto& [method_name, method] : methods) {
-    std::vector<ViewScore> scores;
-    for (size_t t = 0; t < targets.cameras.size(); ++t) {
+  // Each ground truth is read and decoded on a thread of its own while the
+  // target before it renders.
+  const auto read_truth = [&targets](size_t t) {
+    return std::async(std::launch::async, [&targets, t] { return ReadTruth(targets, t, true); });
+  };
+  std::future<absl::StatusOr<cv::Mat>> next_truth = read_truth(0);
+  for (size_t t = 0; t < targets.cameras.size(); ++t) {
+    IBR_ASSIGN_OR_RETURN(const cv::Mat truth, next_truth.get());
+    if (t + 1 < targets.cameras.size()) next_truth = read_truth(t + 1);
+    for (size_t m = 0; m < methods.size(); ++m) {
+      const auto& [method_name, method] = methods[m];
       IBR_ASSIGN_OR_RETURN(ViewScore score,
-                           ScoreView(o, renderer, targets, t, method_name, method));
+                           ScoreView(o, renderer, targets, t, truth, method_name, method));
+      rows[m].second.push_back(std::move(score));
+      progress.Update(++done, total);
+    }
+  }
+  Table csv({"scene", "method", "view", "psnr", "ssim", "ms", "psnr_covered", "ssim_covered",
+             "coverage", "used"});
+  for (const auto& [method_name, scores] : rows) {
+    for (const ViewScore& score : scores) {
       csv.AddRow({scene.manifest.name, method_name, score.view, absl::StrFormat("%.3f", score.psnr),
                   absl::StrFormat("%.4f", score.ssim), absl::StrFormat("%.2f", score.ms),
                   absl::StrFormat("%.3f", score.psnr_covered),
                   absl::StrFormat("%.4f", score.ssim_covered),
                   absl::StrFormat("%.4f", score.coverage), score.used});
-      scores.push_back(std::move(score));
-      progress.Update(++done, total);
     }
-    rows.emplace_back(method_name, std::move(scores));
   }
   const std::string md = EvalMarkdown(scene, targets.cameras.size(), rows);
   IBR_RETURN_IF_ERROR(WriteReportFiles(o.out, {{"eval.csv", csv.Csv()}, {"eval.md", md}}));

@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
       [](CLI::App& app) {
         ibr::AddSceneCommands(app);
         ibr::AddRenderCommand(app);
+        ibr::AddPathCommand(app);
         ibr::AddEvalCommand(app);
         ibr::AddBenchCommands(app);
         ibr::AddNetworkCommands(app);

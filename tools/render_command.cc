@@ -3,6 +3,7 @@
 #include <iostream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <string>
 #include <utility>
 
@@ -23,6 +24,8 @@
 #include "scene/io/image_io.h"
 #include "scene/scene.h"
 #include "tools/commands.h"
+#include "viewer/video_file.h"
+#include "viewer/viewer.h"
 
 namespace ibr {
 namespace fs = std::filesystem;
@@ -31,7 +34,11 @@ namespace {
 struct RenderCommandOptions {
   fs::path scene;
   fs::path targets;  // a COLMAP model of the target poses, or a camera path file
+  fs::path path;     // a camera path file (the same as --targets with one)
   fs::path out;
+  fs::path video;               // also an MP4 of the views in order; empty: none
+  double fps = 30;              // the video's frame rate
+  int width = 0;                // the views' width, intrinsics scaled; 0: the targets' own
   fs::path ground_truth;        // optional: images by target name
   fs::path ground_truth_depth;  // optional: <stem>.pfm per target (method oracle)
   std::string method = "auto";
@@ -72,24 +79,29 @@ absl::Status InTermsOfFlags(const absl::Status& status) {
 }
 
 // The targets, named: a COLMAP model (a directory, or its images.txt) with
-// its cameras and image names, or a camera path file (`ibr view --record`,
-// scene/io/camera_path.h) whose poses take the scene's first camera and the
-// names of the frames `ibr view` writes, frame-00000.png on.
+// its cameras and image names, or a camera path file (`ibr path`,
+// `ibr view --record`; scene/io/camera_path.h) whose poses take the scene's
+// first camera and the names of the frames `ibr view` writes, frame-00000.png
+// on. Each scaled to `width` where it is not 0.
 absl::StatusOr<std::vector<std::pair<std::string, Camera>>> ReadTargets(
-    const fs::path& path, const SceneManifest& manifest) {
+    const fs::path& path, const SceneManifest& manifest, int width) {
+  std::vector<std::pair<std::string, Camera>> targets;
   if (fs::is_directory(path) || path.filename() == "images.txt") {
     IBR_ASSIGN_OR_RETURN(ColmapModel model,
                          ReadColmapModel(fs::is_directory(path) ? path : path.parent_path()));
-    return ColmapPinholeCameras(model);
+    IBR_ASSIGN_OR_RETURN(targets, ColmapPinholeCameras(model));
+  } else {
+    IBR_ASSIGN_OR_RETURN(std::vector<Rigid3d> poses, ReadCameraPath(path));
+    if (manifest.cameras.empty()) {
+      return absl::FailedPreconditionError("the scene has no camera to render its path with");
+    }
+    for (size_t i = 0; i < poses.size(); ++i) {
+      targets.emplace_back(absl::StrFormat("frame-%05d.png", i),
+                           Camera(manifest.cameras.front().intrinsics, poses[i]));
+    }
   }
-  IBR_ASSIGN_OR_RETURN(std::vector<Rigid3d> poses, ReadCameraPath(path));
-  if (manifest.cameras.empty()) {
-    return absl::FailedPreconditionError("the scene has no camera to render its path with");
-  }
-  std::vector<std::pair<std::string, Camera>> targets;
-  for (size_t i = 0; i < poses.size(); ++i) {
-    targets.emplace_back(absl::StrFormat("frame-%05d.png", i),
-                         Camera(manifest.cameras.front().intrinsics, poses[i]));
+  for (auto& [name, camera] : targets) {
+    camera = Camera(ScaledIntrinsics(camera.intrinsics(), width), camera.cam_from_world());
   }
   return targets;
 }
@@ -100,11 +112,20 @@ absl::Status RunRender(RenderCommandOptions o) {
   LoadSceneOptions load;
   load.verify_images = false;  // only the references used are read (and verified)
   IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(o.scene, load));
-  IBR_ASSIGN_OR_RETURN(auto targets, ReadTargets(o.targets, scene.manifest));
+  if (o.targets.empty() == o.path.empty()) {
+    return absl::InvalidArgumentError("give the targets as --targets MODEL or --path FILE");
+  }
+  if (o.width < 0) return absl::InvalidArgumentError("--width: need >= 0 (0: the targets' own)");
+  if (!o.video.empty() && (o.video.extension() != ".mp4" || !(o.fps > 0))) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "--video %s --fps %g: need a .mp4 file and a rate > 0", o.video.string(), o.fps));
+  }
+  const fs::path& targets_file = o.path.empty() ? o.targets : o.path;
+  IBR_ASSIGN_OR_RETURN(auto targets, ReadTargets(targets_file, scene.manifest, o.width));
   // A target's NAME becomes a path under --out: all checked before any write.
   for (const auto& target : targets) {
     if (absl::Status s = ValidateImageName(target.first); !s.ok()) {
-      return absl::InvalidArgumentError(absl::StrCat(o.targets.string(), ": target image NAME '",
+      return absl::InvalidArgumentError(absl::StrCat(targets_file.string(), ": target image NAME '",
                                                      target.first, "': ", s.message()));
     }
   }
@@ -121,8 +142,13 @@ absl::Status RunRender(RenderCommandOptions o) {
     return absl::InvalidArgumentError(absl::StrFormat(
         "--depth-refs %d, --spare-refs %d: need >= 1 and >= 0", o.depth_refs, o.spare_refs));
   }
+  std::optional<VideoFile> video;
+  if (!o.video.empty()) {
+    IBR_RETURN_IF_ERROR(CreateDirectories(fs::absolute(o.video).parent_path()));
+    video.emplace(o.video, o.fps);
+  }
   TargetRenderer renderer(scene, o.depth_refs, o.spare_refs);
-  std::string csv = "name,method,ms,psnr,ssim,coverage\n";
+  std::string csv = "name,method,ms,psnr,psnr_covered,ssim,coverage\n";
   Progress progress("render");
   for (size_t t = 0; t < targets.size(); ++t) {
     const auto& [name, camera] = targets[t];
@@ -138,7 +164,8 @@ absl::Status RunRender(RenderCommandOptions o) {
     const double ms = view->ms;
     const DepthRange& range = view->options.depth_range;
     const fs::path out_name = fs::path(name).replace_extension(".png");
-    IBR_ASSIGN_OR_RETURN(std::string png, EncodeImage(result.bgr, ImageEncoding::kPng));
+    IBR_ASSIGN_OR_RETURN(std::string png,
+                         EncodeImage(result.bgr, ImageEncoding::kPng, PngEffort::kFast));
     fs::create_directories((o.out / out_name).parent_path(), ec);
     IBR_RETURN_IF_ERROR(WriteFileAtomic(o.out / out_name, png));
     if (o.write_depth && !result.depth.empty()) {
@@ -150,12 +177,14 @@ absl::Status RunRender(RenderCommandOptions o) {
       grey.setTo(0, result.depth <= 0);
       cv::Mat bgr;
       cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
-      IBR_ASSIGN_OR_RETURN(std::string depth_png, EncodeImage(bgr, ImageEncoding::kPng));
+      IBR_ASSIGN_OR_RETURN(std::string depth_png,
+                           EncodeImage(bgr, ImageEncoding::kPng, PngEffort::kFast));
       const fs::path depth_name = fs::path("depth") / out_name;
       fs::create_directories((o.out / depth_name).parent_path(), ec);
       IBR_RETURN_IF_ERROR(WriteFileAtomic(o.out / depth_name, depth_png));
     }
-    std::string quality = ",,";
+    if (video) IBR_RETURN_IF_ERROR(video->Add(result.bgr));
+    std::string quality = ",,,";
     if (!o.ground_truth.empty()) {
       const fs::path truth_path = o.ground_truth / name;
       IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(truth_path));
@@ -163,10 +192,11 @@ absl::Status RunRender(RenderCommandOptions o) {
       if (truth.size() != result.bgr.size()) {
         return absl::InvalidArgumentError(truth_path.string() + ": not the target's size");
       }
-      // Quality over the pixels some reference sees; how many that is, is coverage.
-      quality =
-          absl::StrFormat("%.3f,%.4f,%.4f", Psnr(result.bgr, truth, result.coverage),
-                          Ssim(result.bgr, truth, result.coverage), Coverage(result.coverage));
+      // PSNR over the whole image, and over the pixels some reference sees;
+      // SSIM over the whole image; how many pixels are seen is coverage.
+      quality = absl::StrFormat("%.3f,%.3f,%.4f,%.4f", Psnr(result.bgr, truth),
+                                Psnr(result.bgr, truth, result.coverage), Ssim(result.bgr, truth),
+                                Coverage(result.coverage));
     }
     absl::StrAppendFormat(&csv, "%s,%s,%.2f,%s\n", name, RenderMethodName(result.method), ms,
                           quality);
@@ -182,6 +212,11 @@ absl::Status RunRender(RenderCommandOptions o) {
   IBR_RETURN_IF_ERROR(WriteFileAtomic(o.out / "render.csv", csv));
   std::cout << absl::StrFormat("wrote %d views and %s\n", targets.size(),
                                (o.out / "render.csv").string());
+  if (video) {
+    IBR_RETURN_IF_ERROR(video->Finish());
+    std::cout << absl::StrFormat("wrote %s (%s, %g frames/s)\n", o.video.string(),
+                                 CodecName(video->codec()), o.fps);
+  }
   return absl::OkStatus();
 }
 
@@ -192,19 +227,34 @@ void AddRenderCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "render",
       "Render target poses offline from a local scene.\n"
-      "The targets are a COLMAP model (text or binary; pinhole cameras), or a camera path file\n"
-      "as `ibr view --record` writes it (one `qw qx qy qz tx ty tz`, cam_from_world, per line),\n"
-      "rendered with the scene's first camera and named frame-00000.png on. Writes\n"
-      "OUT/<target name>.png and OUT/render.csv (name,method,ms,psnr,ssim,coverage; the last\n"
-      "three only with --ground-truth; PSNR and SSIM over the covered pixels, coverage the share\n"
-      "of pixels some reference sees). ms is the rendering alone, references decoded.");
+      "The targets are a camera path (--path: `ibr path` writes one, `ibr view --record` too;\n"
+      "one `qw qx qy qz tx ty tz`, cam_from_world, per line), rendered with the scene's first\n"
+      "camera and named frame-00000.png on, or a COLMAP model (--targets; text or binary,\n"
+      "pinhole cameras) with its own cameras and names. Writes OUT/<target name>.png and\n"
+      "OUT/render.csv (name,method,ms,psnr,psnr_covered,ssim,coverage; the last four only with\n"
+      "--ground-truth: PSNR and SSIM over the whole image, psnr_covered over the pixels some\n"
+      "reference sees, coverage the share of those), and with --video an MP4 of the views in\n"
+      "order. ms is the rendering alone, references decoded.\n"
+      "A fly-through of a scene: ibr path --scene S --kind spiral --out p.txt &&\n"
+      "  ibr render --scene S --path p.txt --out frames --video fly.mp4");
   cmd->add_option("--scene", o->scene, "Scene directory")
       ->required()
       ->check(CLI::ExistingDirectory);
+  CLI::Option* path = cmd->add_option("--path", o->path, "Target poses: a camera path file")
+                          ->check(CLI::ExistingFile);
   cmd->add_option("--targets", o->targets,
-                  "Target poses: a COLMAP model directory, or a camera path file")
-      ->required()
-      ->check(CLI::ExistingPath);
+                  "Target poses: a COLMAP model directory (or its images.txt), or a camera "
+                  "path file")
+      ->check(CLI::ExistingPath)
+      ->excludes(path);
+  cmd->add_option("--video", o->video,
+                  "Also write the views, in order, as this MP4 (H.264 where FFmpeg has an "
+                  "encoder, else MPEG-4 Part 2)");
+  cmd->add_option("--fps", o->fps, "Frame rate of --video")->capture_default_str();
+  cmd->add_option("--width", o->width,
+                  "Render at this width, the height and the intrinsics scaled alike (0: the "
+                  "targets' size)")
+      ->capture_default_str();
   cmd->add_option("--out", o->out, "Directory for the rendered views")->required();
   cmd->add_option("--method", o->method,
                   "auto|depth|epipolar|planesweep|nearest|homography|oracle (auto: depth where "

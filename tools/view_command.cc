@@ -12,6 +12,7 @@
 #include "absl/strings/str_format.h"
 #include "buffer/replacement_policy.h"
 #include "common/status.h"
+#include "scene/walk.h"
 #include "tools/commands.h"
 #include "viewer/demo.h"
 #include "viewer/recorder.h"
@@ -137,7 +138,8 @@ void AddViewCommand(CLI::App& app) {
   cmd->add_option("--scene-id", flags->scene_id, "Scene id, or a unique prefix of it");
   cmd->add_option("--scene-name", flags->scene_name, "Scene name, if unique at the tracker");
   cmd->add_option("--path", flags->path, "Camera path file (format above)");
-  cmd->add_option("--walk", flags->walk, "Generated path: seed (the thesis's walk), orbit, random");
+  cmd->add_option("--walk", flags->walk,
+                  absl::StrCat("Generated path (as `ibr path --kind` makes it): ", kWalkKinds));
   cmd->add_option("--out", flags->out, "Output directory")->required();
   cmd->add_option("--record", flags->record,
                   "Save the path flown (the poses of the frames, format above) to this file");

@@ -8,6 +8,7 @@ add_library(ibr_viewer
   flight.cc flight.h
   flight_window.cc flight_window.h
   recorder.cc recorder.h
+  video_file.cc video_file.h
   view_session.cc view_session.h
   viewer.cc viewer.h
 )

@@ -277,7 +277,8 @@ absl::Status FlightWindow::WriteSnapshot() {
   }
   const std::filesystem::path path =
       options_.out / absl::StrFormat("snapshot-%02d.png", snapshots_++);
-  IBR_ASSIGN_OR_RETURN(std::string png, EncodeImage(shown_->frame.bgr, ImageEncoding::kPng));
+  IBR_ASSIGN_OR_RETURN(std::string png,
+                       EncodeImage(shown_->frame.bgr, ImageEncoding::kPng, PngEffort::kFast));
   IBR_RETURN_IF_ERROR(WriteFileAtomic(path, png));
   Tell("wrote " + path.string());
   return absl::OkStatus();
@@ -373,8 +374,8 @@ void FlightWindow::DrawOverlay(Clock::time_point now) {
       ImGui::Text("method: %s", ran.c_str());
     }
     ImGui::Text("texture [%s] %s, mean rank %.2f; %.1f%% of the pixels filled, not seen%s",
-                absl::StrJoin(frame.texture, " ").c_str(),
-                frame.ideal_set ? "ideal" : "NOT ideal", frame.mean_rank, 100 * frame.filled,
+                absl::StrJoin(frame.texture, " ").c_str(), frame.ideal_set ? "ideal" : "NOT ideal",
+                frame.mean_rank, 100 * frame.filled,
                 frame.ideal_set && !frame.ideal ? " (so the frame is NOT ideal)" : "");
     ImGui::Text("requests in flight %d, fetched %s", frame.requests_in_flight,
                 Megabytes(frame.bytes_fetched).c_str());

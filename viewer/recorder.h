@@ -2,20 +2,14 @@
 #define IBR_VIEWER_RECORDER_H_
 
 #include <filesystem>
-#include <memory>
 #include <string>
 #include <vector>
-
-#include <opencv2/core/types.hpp>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "scene/camera.h"
+#include "viewer/video_file.h"
 #include "viewer/viewer.h"
-
-namespace cv {
-class VideoWriter;
-}  // namespace cv
 
 namespace ibr {
 
@@ -26,19 +20,13 @@ struct RecorderOptions {
   // Where each frame also goes as frame-NNNNN.png; empty: no PNGs (the video
   // has the frames). Created if needed.
   std::filesystem::path frames_dir;
-  std::string video = "view.mp4";  // the video's file name in `out`
-  double fps = 10;                 // the video's frame rate, frames per second
-  // The video codecs to try, as FourCCs, best first: H.264 (plays in browsers)
-  // where the platform's FFmpeg has an encoder, else MPEG-4 Part 2 (mp4v), with
-  // a warning. All in an MP4 container.
-  std::vector<std::string> codecs = {"avc1", "mp4v"};
+  std::string video = "view.mp4";                  // the video's file name in `out`
+  double fps = 10;                                 // the video's frame rate, frames per second
+  std::vector<std::string> codecs = kVideoCodecs;  // to try, best first (VideoFile)
   // Where to save the poses of the frames as a camera path
   // (scene/io/camera_path.h), the path flown; empty: not saved.
   std::filesystem::path camera_path;
 };
-
-// What a FourCC of RecorderOptions::codecs is, in words ("H.264").
-std::string CodecName(const std::string& fourcc);
 
 class Recorder {
  public:
@@ -47,8 +35,8 @@ class Recorder {
   Recorder(Recorder&& other) noexcept;
   Recorder& operator=(Recorder&&) = delete;
   Recorder(const Recorder&) = delete;
-  // Removes the staged video when Finish was not reached.
-  ~Recorder();
+  // The staged video is removed when Finish was not reached.
+  ~Recorder() = default;
 
   // Appends the frame to the video (opened at the first frame, at its size,
   // with the first codec that opens), writes its PNG if asked for, and keeps
@@ -60,19 +48,15 @@ class Recorder {
   absl::Status Finish(const ViewerSummary& summary);
 
   // The FourCC the video is written with; empty before the first frame.
-  const std::string& codec() const { return codec_; }
+  const std::string& codec() const { return video_.codec(); }
 
  private:
   explicit Recorder(RecorderOptions options);
-  // Opens the video with the first of options_.codecs that works.
-  absl::Status OpenVideo(cv::Size size);
 
   RecorderOptions options_;
-  std::filesystem::path staged_video_;      // the video until Finish
-  std::unique_ptr<cv::VideoWriter> video_;  // null once moved from
-  std::string codec_;                       // of the open video
-  std::string csv_;                         // frames.csv so far
-  std::vector<Rigid3d> poses_;              // cam_from_world of each frame
+  VideoFile video_;
+  std::string csv_;             // frames.csv so far
+  std::vector<Rigid3d> poses_;  // cam_from_world of each frame
 };
 
 }  // namespace ibr

@@ -29,7 +29,7 @@ struct ViewSessionOptions {
   std::string scene_id;
   std::string scene_name;
   std::string path;  // a camera path file (scene/io/camera_path.h), or
-  std::string walk;  // a generated walk: seed, orbit, random (MakeWalk)
+  std::string walk;  // a generated path: a kind of MakeWalk (scene/walk.h)
   int frames = 120;  // of a generated walk
   uint64_t seed = 1;
   std::string out;

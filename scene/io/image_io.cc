@@ -16,7 +16,8 @@
 namespace ibr {
 namespace fs = std::filesystem;
 
-absl::StatusOr<std::string> EncodeImage(const cv::Mat& bgr, ImageEncoding encoding) {
+absl::StatusOr<std::string> EncodeImage(const cv::Mat& bgr, ImageEncoding encoding,
+                                        PngEffort effort) {
   CHECK_EQ(bgr.type(), CV_8UC3);
   std::vector<uchar> buffer;
   std::vector<int> params;
@@ -25,7 +26,7 @@ absl::StatusOr<std::string> EncodeImage(const cv::Mat& bgr, ImageEncoding encodi
     ext = ".jpg";
     params = {cv::IMWRITE_JPEG_QUALITY, 95};
   } else {
-    params = {cv::IMWRITE_PNG_COMPRESSION, 6};
+    params = {cv::IMWRITE_PNG_COMPRESSION, effort == PngEffort::kFast ? 1 : 6};
   }
   if (!cv::imencode(ext, bgr, buffer, params)) {
     return absl::InternalError(absl::StrCat("cannot encode image as ", ext));

@@ -21,8 +21,14 @@ namespace ibr {
 // channels and bit depth (depth maps, imports that look at alpha).
 enum class DecodedChannels { kBgr, kAsStored };
 
-// PNG (compression 6) or JPEG (quality 95).
-absl::StatusOr<std::string> EncodeImage(const cv::Mat& bgr, ImageEncoding encoding);
+// How hard a PNG's zlib works: kSmall (level 6) for what a scene stores and
+// peers serve; kFast (level 1, about 4x faster, a fifth larger) for rendered
+// output such as frames and snapshots.
+enum class PngEffort { kSmall, kFast };
+
+// PNG, or JPEG (quality 95).
+absl::StatusOr<std::string> EncodeImage(const cv::Mat& bgr, ImageEncoding encoding,
+                                        PngEffort effort = PngEffort::kSmall);
 
 // Decodes a PNG or JPEG after reading its header (ReadImageHeader) and
 // refusing more than kMaxImagePixels before any pixel memory is taken.

@@ -39,6 +39,7 @@ TEST(Cli, EveryCommandHasHelp) {
                                     "scene depth",
                                     "scene shard",
                                     "render",
+                                    "path",
                                     "eval",
                                     "bench",
                                     "bench cache",

@@ -10,6 +10,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_split.h"
 #include "common/fs.h"
+#include "scene/image_header.h"
 #include "scene/io/camera_path.h"
 #include "scene/io/colmap.h"
 #include "tests/support/ibr_commands.h"
@@ -35,7 +36,19 @@ TEST(RenderCommand, WritesViewsAndTheirQuality) {
   ASSERT_TRUE(csv.ok());
   std::vector<std::string> lines = absl::StrSplit(*csv, '\n', absl::SkipEmpty());
   ASSERT_EQ(lines.size(), 9u);  // header and 8 targets
-  EXPECT_EQ(lines[0], "name,method,ms,psnr,ssim,coverage");
+  EXPECT_EQ(lines[0], "name,method,ms,psnr,psnr_covered,ssim,coverage");
+  // psnr is the whole image's, as in eval: never above the covered pixels' alone
+  // where some pixel is uncovered.
+  for (size_t i = 1; i < lines.size(); ++i) {
+    std::vector<std::string> fields = absl::StrSplit(lines[i], ',');
+    ASSERT_EQ(fields.size(), 7u) << lines[i];
+    double psnr, covered, coverage;
+    ASSERT_TRUE(absl::SimpleAtod(fields[3], &psnr) && absl::SimpleAtod(fields[4], &covered) &&
+                absl::SimpleAtod(fields[6], &coverage));
+    if (coverage < 1) {
+      EXPECT_LE(psnr, covered) << lines[i];
+    }
+  }
   EXPECT_THAT(*csv, HasSubstr("tgt_007.png,nearest,"));  // coincides with a reference
   EXPECT_THAT(*csv, HasSubstr("tgt_000.png,epipolar,"));
   EXPECT_TRUE(ReadFile(dir / "out" / "tgt_000.png").ok());
@@ -72,6 +85,47 @@ TEST(RenderCommand, TakesARecordedPath) {
   EXPECT_THAT(bad.output, HasSubstr("bad.txt:1: expected 7 numbers"));
 }
 
+// `ibr path` writes a camera path over the references, and `ibr render
+// --path` renders it, at --width, into a video beside the frames.
+TEST(RenderCommand, RendersAGeneratedPathIntoAVideo) {
+  TempDir dir;
+  const std::string scene = (dir / "corridor").string();
+  ASSERT_EQ(SynthCorridor(scene, 64, 48).exit_code, 0);
+  const fs::path path = dir / "paths" / "spline.txt";
+  auto made = RunIbr("path " + scene + " --kind interpolate --frames 6 --out " + path.string());
+  ASSERT_EQ(made.exit_code, 0) << made.output;
+  EXPECT_THAT(made.output, HasSubstr("wrote 6 poses (interpolate over 16 references)"));
+  auto poses = ReadCameraPath(path);
+  ASSERT_TRUE(poses.ok()) << poses.status();
+  EXPECT_EQ(poses->size(), 6u);
+  const fs::path video = dir / "videos" / "fly.mp4";
+  auto render = RunIbr("render --scene " + scene + " --path " + path.string() + " --out " +
+                       (dir / "out").string() + " --width 32 --video " + video.string());
+  ASSERT_EQ(render.exit_code, 0) << render.output;
+  EXPECT_THAT(render.output, HasSubstr("wrote " + video.string()));
+  EXPECT_GT(fs::file_size(video), 0u);
+  EXPECT_FALSE(fs::exists(dir / "videos" / ".fly.mp4.tmp.mp4"));
+  auto frame = ReadFile(dir / "out" / "frame-00005.png");
+  ASSERT_TRUE(frame.ok());
+  auto header = ReadImageHeader(*frame);
+  ASSERT_TRUE(header.ok());
+  EXPECT_EQ(header->width, 32);
+  EXPECT_EQ(header->height, 24);
+
+  auto both = RunIbr("render --scene " + scene + " --path " + path.string() + " --targets " +
+                     path.string() + " --out " + (dir / "o2").string());
+  EXPECT_EQ(both.exit_code, 2) << both.output;
+  auto neither = RunIbr("render --scene " + scene + " --out " + (dir / "o3").string());
+  EXPECT_EQ(neither.exit_code, 1);
+  EXPECT_THAT(neither.output, HasSubstr("give the targets as --targets MODEL or --path FILE"));
+  auto avi = RunIbr("render --scene " + scene + " --path " + path.string() + " --out " +
+                    (dir / "o4").string() + " --video x.avi");
+  EXPECT_THAT(avi.output, HasSubstr("--video x.avi --fps 30: need a .mp4 file"));
+  auto kind = RunIbr("path " + scene + " --kind circle --out " + (dir / "c.txt").string());
+  EXPECT_EQ(kind.exit_code, 2);
+  EXPECT_THAT(kind.output, HasSubstr("--kind"));
+}
+
 TEST(RenderCommand, WarpsTheMapsOfSceneDepthAndAMissingOneFallsBackToSearch) {
   TempDir dir;
   const std::string scene = (dir / "corridor").string();
@@ -87,7 +141,8 @@ TEST(RenderCommand, WarpsTheMapsOfSceneDepthAndAMissingOneFallsBackToSearch) {
   EXPECT_THAT(patch_match.output, HasSubstr("16 depth maps computed"));
   auto bad = RunIbr("scene depth --max-size 8 " + scene);
   EXPECT_EQ(bad.exit_code, 1);
-  EXPECT_THAT(bad.output, HasSubstr("8: must be 0 (full size) or >= 32 (on the command line: --max-size)"));
+  EXPECT_THAT(bad.output,
+              HasSubstr("8: must be 0 (full size) or >= 32 (on the command line: --max-size)"));
   ASSERT_EQ(RunIbr("scene depth " + scene).exit_code, 0);
   auto again = RunIbr("scene depth " + scene);
   EXPECT_THAT(again.output, HasSubstr("all 16 depth maps up to date"));
@@ -142,6 +197,10 @@ TEST(EvalCommand, ScoresEveryTargetAndWritesThePaperTable) {
   EXPECT_THAT(twice.output, HasSubstr("--method auto: given twice"));
   auto bogus = RunIbr("eval " + scene + " --method nope");
   EXPECT_THAT(bogus.output, HasSubstr("--method: unknown method 'nope'"));
+  fs::remove_all(fs::path(scene) / "targets" / "depth");
+  auto oracle = RunIbr("eval " + scene + " --method oracle --out " + out);
+  EXPECT_EQ(oracle.exit_code, 1);
+  EXPECT_THAT(oracle.output, HasSubstr("--method oracle needs the targets' true depth in"));
   fs::remove_all(fs::path(scene) / "targets");
   auto none = RunIbr("eval " + scene + " --out " + out);
   EXPECT_EQ(none.exit_code, 1);

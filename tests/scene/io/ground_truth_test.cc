@@ -41,7 +41,7 @@ TEST(ReadGroundTruthDepth, RefusesAnImageThatIsNotOneFloatChannel) {
   EXPECT_THAT(ReadGroundTruthDepth(dir / "d.png").status(),
               StatusIs(absl::StatusCode::kDataLoss, "not a single-channel float PFM"));
   EXPECT_THAT(ReadGroundTruthDepth(dir / "missing.pfm").status(),
-              StatusIs(absl::StatusCode::kDataLoss, "missing.pfm"));
+              StatusIs(absl::StatusCode::kNotFound, "missing.pfm: no such depth map"));
 }
 
 }  // namespace
