@@ -86,6 +86,7 @@ ibr_test(peer peer_service_test ibr_peer ibr_tiny_scene)
 ibr_test(viewer flight_test ibr_viewer)
 ibr_test(viewer recorder_test ibr_viewer)
 ibr_test(viewer viewer_test ibr_viewer)
+ibr_test(viewer disk_fetcher_test ibr_viewer ibr_tiny_scene)
 # The window under Xvfb, driven by xdotool; skipped where either or OpenGL is missing.
 ibr_test(viewer window_test ibr_scene_io ibr_common)
 add_dependencies(viewer_window_test ibr)

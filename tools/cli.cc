@@ -142,9 +142,15 @@ int UsageError(const CLI::App& app, const CLI::ParseError& e) {
   return kUsageError;
 }
 
-// The commands that serve or dial the swarm: without --tls, dev mode.
-bool IsNetworkCommand(const std::string& name) {
-  for (const char* network : {"tracker", "peer", "fetch", "health", "scenes", "view"}) {
+// The commands that serve or dial the swarm (`ibr view` unless it flies a
+// scene from disk): without --tls, dev mode.
+bool IsNetworkCommand(const CLI::App& command) {
+  const std::string& name = command.get_name();
+  if (name == "view") {
+    const CLI::Option* local = command.get_option_no_throw("--scene");
+    return local == nullptr || local->count() == 0;
+  }
+  for (const char* network : {"tracker", "peer", "fetch", "health", "scenes"}) {
     if (name == network) return true;
   }
   return false;
@@ -231,7 +237,7 @@ int RunCommandLine(int argc, char** argv, const char* description,
         std::exit(kUsageError);
       }
     } else if (const std::vector<CLI::App*> chosen = app.get_subcommands();
-               !chosen.empty() && IsNetworkCommand(chosen.front()->get_name())) {
+               !chosen.empty() && IsNetworkCommand(*chosen.front())) {
       // Said at every start of a daemon or client, not only in its log.
       std::cerr << "ibr: warning: no --tls: dev mode. Loopback only and no identities: any "
                    "local process can announce as any peer, leave for it or take a scene's "

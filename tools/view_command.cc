@@ -123,7 +123,9 @@ void AddViewCommand(CLI::App& app) {
       "Join a scene as a viewer and fly a camera path: the buffer manager keeps the best\n"
       "references, the fetcher streams the missing ones from the swarm, and each frame is\n"
       "rendered from what is present (the render thread never waits on the network). The\n"
-      "viewer serves what it fetched to others. Writes OUT/<video> (H.264 in MP4 where\n"
+      "viewer serves what it fetched to others. With --scene DIR it flies a scene from disk\n"
+      "instead, no tracker or peer: the same buffer and renderer, the references read from\n"
+      "the directory. Writes OUT/<video> (H.264 in MP4 where\n"
       "FFmpeg has the encoder, else MPEG-4 Part 2 with a warning), OUT/frames.csv and\n"
       "OUT/summary.json; the frames as PNGs only with --save-frames or --frames-dir. OUT is\n"
       "replaced whole by each run. With --window, an interactive window instead, from the\n"
@@ -135,6 +137,10 @@ void AddViewCommand(CLI::App& app) {
       "Camera path file: one `qw qx qy qz tx ty tz` (cam_from_world) per line, '#' comments;\n"
       "or a COLMAP text model directory / images.txt.");
   cmd->add_option("--tracker", flags->tracker, kTrackerFlagHelp)->capture_default_str();
+  cmd->add_option("--scene", flags->scene_dir,
+                  "A scene directory, flown locally: no tracker or peer, the references read "
+                  "from it into the same buffer")
+      ->check(CLI::ExistingDirectory);
   cmd->add_option("--scene-id", flags->scene_id, "Scene id, or a unique prefix of it");
   cmd->add_option("--scene-name", flags->scene_name, "Scene name, if unique at the tracker");
   cmd->add_option("--path", flags->path, "Camera path file (format above)");
@@ -169,8 +175,11 @@ absl::Status RunDemoCommand(DemoOptions options) {
     std::printf("demo: results in %s (summary.json; server logs in logs/)\n", options.out.c_str());
     return absl::OkStatus();
   }
-  std::printf("quality against the ground truth: PSNR %.2f dB, SSIM %.4f (means over %d frames)\n",
-              summary.PsnrMean(), summary.SsimMean(), summary.frames);
+  if (!summary.psnr.empty()) {
+    std::printf(
+        "quality against the ground truth: PSNR %.2f dB, SSIM %.4f (means over %d frames)\n",
+        summary.PsnrMean(), summary.SsimMean(), summary.frames);
+  }
   std::printf(
       "demo: results in %s (demo.mp4 %s, summary.md, summary.json, frames.csv%s; server "
       "logs in logs/)\n",
@@ -190,8 +199,12 @@ void AddDemoCommand(CLI::App& app) {
       "PSNR, SSIM), write OUT/demo.mp4, OUT/frames.csv, OUT/summary.json (timing and\n"
       "quality) and OUT/summary.md (the same in words), and shut everything down. OUT is\n"
       "replaced whole by each run (the scene and the CA carried over). With --window, fly\n"
-      "the corridor yourself instead (`ibr view --help`).");
+      "the corridor yourself instead (`ibr view --help`). With --scene DIR, any scene\n"
+      "instead of the corridor, along the spline through its references (not scored: it has\n"
+      "no ground truth; its depth maps only where it ships them).");
   cmd->add_option("--out", flags->out, "Output directory")->capture_default_str();
+  cmd->add_option("--scene", flags->scene, "A scene directory to fly instead of the corridor")
+      ->check(CLI::ExistingDirectory);
   cmd->add_option("--peers", flags->peers, "Peers holding shards")->capture_default_str();
   AddViewOptions(cmd, &flags->view);
   cmd->callback([flags] { Finish(RunDemoCommand(*flags)); });

@@ -7,6 +7,7 @@ add_library(ibr_viewer
   demo_swarm.cc demo_swarm.h
   flight.cc flight.h
   flight_window.cc flight_window.h
+  disk_fetcher.cc disk_fetcher.h
   recorder.cc recorder.h
   video_file.cc video_file.h
   view_session.cc view_session.h

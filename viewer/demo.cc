@@ -3,11 +3,13 @@
 #include <filesystem>
 #include <string>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "common/fs.h"
 #include "common/output_dir.h"
 #include "common/status.h"
 #include "proto/rpc.h"
+#include "scene/scene.h"
 #include "viewer/demo_swarm.h"
 #include "viewer/recorder.h"
 
@@ -22,12 +24,13 @@ std::string DemoMarkdown(const DemoOptions& options, const ViewerSummary& summar
   std::string md = "# ibr demo\n\n";
   absl::StrAppendFormat(
       &md,
-      "A viewer flew %d frames of the thesis's walk (seed %d) through the synthetic corridor at "
-      "%d pixels wide, fetching its references over mutual TLS from an origin and %d peers "
-      "(child processes on loopback), and rendered each frame with `--method %s` from the "
-      "references present at that moment.\n\n",
-      summary.frames, static_cast<int>(options.view.seed), options.view.width, options.peers,
-      options.view.method);
+      "A viewer flew %d frames %s at %d pixels wide, fetching its references over mutual TLS "
+      "from an origin and %d peers (child processes on loopback), and rendered each frame "
+      "with `--method %s` from the references present at that moment.\n\n",
+      summary.frames,
+      options.scene.empty() ? "of the thesis's walk through the synthetic corridor"
+                            : absl::StrCat("along the references of ", options.scene),
+      options.view.width, options.peers, options.view.method);
   absl::StrAppendFormat(
       &md,
       "- Render time per frame (the renderer alone, on this machine's CPU): %.1f ms median, "
@@ -42,10 +45,9 @@ std::string DemoMarkdown(const DemoOptions& options, const ViewerSummary& summar
       summary.frame_ms_p50, summary.frame_ms_p99, summary.interval_ms_p50,
       options.view.fps > 0 ? absl::StrFormat("paced at %g frames per second", options.view.fps)
                            : std::string("unpaced, as fast as rendering allows"),
-      summary.interval_ms_p99, summary.startup_ms, 100 * summary.ideal_set_share,
-      options.view.refs, 100 * summary.ideal_share, 100 * kMostFilledOfIdeal,
-      100 * summary.filled_mean, summary.mean_rank, (options.view.refs + 1) / 2.0,
-      static_cast<long long>(summary.requests),
+      summary.interval_ms_p99, summary.startup_ms, 100 * summary.ideal_set_share, options.view.refs,
+      100 * summary.ideal_share, 100 * kMostFilledOfIdeal, 100 * summary.filled_mean,
+      summary.mean_rank, (options.view.refs + 1) / 2.0, static_cast<long long>(summary.requests),
       static_cast<long long>(summary.retries), static_cast<long long>(summary.cancels),
       static_cast<long long>(summary.failed));
   if (!summary.psnr.empty()) {
@@ -58,10 +60,11 @@ std::string DemoMarkdown(const DemoOptions& options, const ViewerSummary& summar
         summary.PsnrMean(), summary.PsnrMin(), summary.SsimMean(), summary.SsimMin(),
         static_cast<int>(summary.psnr.size()));
   }
-  absl::StrAppendFormat(&md,
-                        "\nFiles: demo.mp4 (%s), frames.csv (per frame: render ms, ideal, share "
-                        "filled, mean rank, method, texture set), summary.json, logs/ (the servers').\n",
-                        CodecName(codec));
+  absl::StrAppendFormat(
+      &md,
+      "\nFiles: demo.mp4 (%s), frames.csv (per frame: render ms, ideal, share "
+      "filled, mean rank, method, texture set), summary.json, logs/ (the servers').\n",
+      CodecName(codec));
   return md;
 }
 
@@ -78,12 +81,27 @@ absl::StatusOr<ViewSessionResult> RunDemo(DemoOptions options) {
   const fs::path out = output.path();
   IBR_RETURN_IF_ERROR(CreateDirectories(out / "logs"));
 
-  IBR_ASSIGN_OR_RETURN(const DemoScene scene, WriteDemoScene(out, options.peers));
+  std::string scene_id;
+  GroundTruth truth;
+  if (options.scene.empty()) {
+    // The ground truth of the walk: the corridor ray-cast at each frame's pose.
+    IBR_ASSIGN_OR_RETURN(truth, DemoGroundTruth());
+  } else {
+    LoadSceneOptions load;
+    load.verify_images = false;  // the origin checks what it serves
+    IBR_ASSIGN_OR_RETURN(const Scene scene, LoadScene(options.scene, load));
+    scene_id = SceneIdOf(scene.manifest);
+    if (scene.depth_present.size() < scene.present.size()) {
+      options.view.note(absl::StrFormat(
+          "demo: %d of %d references have no depth map, so the viewer searches depth per frame "
+          "(`ibr scene depth %s` computes them)",
+          scene.present.size() - scene.depth_present.size(), scene.present.size(), options.scene));
+    }
+  }
+  IBR_ASSIGN_OR_RETURN(const DemoScene scene, WriteDemoScene(out, options.peers, options.scene));
   // The whole demo runs over mutual TLS; this process is its viewer.
   IBR_RETURN_IF_ERROR(WriteDemoIdentities(out / "tls", options.peers));
   IBR_RETURN_IF_ERROR(UseTls(out / "tls" / "viewer", /*require_client_cert=*/false));
-  // The ground truth of the walk: the corridor ray-cast at each frame's pose.
-  IBR_ASSIGN_OR_RETURN(const GroundTruth truth, DemoGroundTruth());
 
   DemoSwarm swarm(out / "logs", out / "tls");
   const absl::Status started = swarm.Start(scene, options.peers);
@@ -94,8 +112,13 @@ absl::StatusOr<ViewSessionResult> RunDemo(DemoOptions options) {
     options.view.note(absl::StrFormat("demo: tracker on %s, an origin and %d peers with shards",
                                       swarm.tracker(), options.peers));
     options.view.tracker = swarm.tracker();
-    options.view.scene_name = "corridor";
-    options.view.walk = "seed";
+    if (options.scene.empty()) {
+      options.view.scene_name = "corridor";
+      options.view.walk = "seed";
+    } else {
+      options.view.scene_id = scene_id;
+      options.view.walk = "interpolate";
+    }
     options.view.video = "demo.mp4";
     viewed = RecordViewSession(options.view, "viewer", out,
                                options.view.save_frames ? out / "frames" : fs::path(), truth);

@@ -2,8 +2,9 @@
 #define IBR_VIEWER_DEMO_H_
 
 // `ibr demo`: the whole system on this machine, a viewer on the thesis's walk
-// through the synthetic corridor against a swarm on loopback (DemoSwarm),
-// each frame scored against its ground truth.
+// through the synthetic corridor (or along any scene) against a swarm on
+// loopback (DemoSwarm), each of the corridor's frames scored against its
+// ground truth.
 
 #include <string>
 
@@ -15,6 +16,11 @@ namespace ibr {
 struct DemoOptions {
   std::string out = "out/demo";  // replaced whole by each run, the scene and the CA carried over
   int peers = 3;                 // peers holding shards, at least 1
+  // A scene directory to fly instead of the corridor, along the interpolated
+  // path through its references: served as it is by the origin (read, never
+  // written: depth maps only where it ships them), sharded into OUT, and not
+  // scored (there is no ground truth).
+  std::string scene;
   // The viewer's settings; its tracker, scene, walk, video and output
   // directories are the demo's own.
   ViewSessionOptions view;

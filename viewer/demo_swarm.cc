@@ -25,9 +25,9 @@ constexpr int kDemoWidth = 640, kDemoHeight = 480, kDemoSupersample = 2;
 
 }  // namespace
 
-absl::StatusOr<DemoScene> WriteDemoScene(const fs::path& out, int peers) {
-  DemoScene demo{out / "scene", out / "shards"};
-  if (!fs::exists(demo.scene / kManifestFileName)) {
+absl::StatusOr<DemoScene> WriteDemoScene(const fs::path& out, int peers, const fs::path& source) {
+  DemoScene demo{source.empty() ? out / "scene" : source, out / "shards"};
+  if (source.empty() && !fs::exists(demo.scene / kManifestFileName)) {
     SynthOptions synth;
     synth.preset = "corridor";
     synth.width = kDemoWidth;
@@ -41,11 +41,13 @@ absl::StatusOr<DemoScene> WriteDemoScene(const fs::path& out, int peers) {
                         }).status());
   }
   // Depth maps, so that the viewer warps them instead of searching depth;
-  // computed once, kept while current.
-  SceneDepthOptions depth;
-  Progress progress("demo: depth maps of the references");
-  depth.progress = [&](int done, int total) { progress.Update(done, total); };
-  IBR_RETURN_IF_ERROR(ComputeSceneDepth(demo.scene, depth).status());
+  // computed once, kept while current; a user's scene is not written to.
+  if (source.empty()) {
+    SceneDepthOptions depth;
+    Progress progress("demo: depth maps of the references");
+    depth.progress = [&](int done, int total) { progress.Update(done, total); };
+    IBR_RETURN_IF_ERROR(ComputeSceneDepth(demo.scene, depth).status());
+  }
   ShardOptions shard;
   shard.scene = demo.scene;
   shard.peers = peers;

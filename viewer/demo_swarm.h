@@ -29,9 +29,11 @@ struct DemoScene {
 };
 
 // The corridor in `out/scene` with its depth maps (kept between runs: both
-// are deterministic), split over `peers` shards (each image on two, or one
-// with a single peer) in `out/shards`. Shows its progress on stderr.
-absl::StatusOr<DemoScene> WriteDemoScene(const std::filesystem::path& out, int peers);
+// are deterministic), or `source` as it is where not empty, split over
+// `peers` shards (each image on two, or one with a single peer) in
+// `out/shards`. Shows its progress on stderr.
+absl::StatusOr<DemoScene> WriteDemoScene(const std::filesystem::path& out, int peers,
+                                         const std::filesystem::path& source = {});
 
 // The demo's identities: a CA in `tls`/ca (kept between runs) and a key and
 // certificate per participant in `tls`/NAME: tracker, origin, viewer and

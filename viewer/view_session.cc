@@ -37,6 +37,7 @@ absl::StatusOr<ViewerOptions> ViewerOptionsOf(const ViewSessionOptions& session,
   options.tracker = session.tracker;
   options.scene_id = session.scene_id;
   options.scene_name = session.scene_name;
+  options.scene_dir = session.scene_dir;
   options.width = session.width;
   absl::StatusOr<RenderMethod> method = ParseRenderMethod(session.method);
   // The viewer has no ground-truth depth, which oracle needs.
@@ -152,8 +153,10 @@ absl::StatusOr<ViewerSummary> FlyInWindow(const ViewSessionOptions& session,
 
 absl::Status CheckViewSession(const ViewSessionOptions& session) {
   IBR_RETURN_IF_ERROR(ViewerOptionsOf(session, "").status());
-  if (session.scene_id.empty() == session.scene_name.empty()) {
-    return absl::InvalidArgumentError("give exactly one of --scene-id and --scene-name");
+  if (!session.scene_id.empty() + !session.scene_name.empty() + !session.scene_dir.empty() != 1) {
+    return absl::InvalidArgumentError(
+        "give exactly one of --scene DIR (a scene on disk), --scene-id and --scene-name (at "
+        "--tracker)");
   }
   if (session.window) {
     if (!session.path.empty() && !session.walk.empty()) {

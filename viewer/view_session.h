@@ -25,9 +25,11 @@ inline constexpr char kViewMethods[] = "auto, depth, epipolar, planesweep, neare
 // A session's settings, one per flag of `ibr view`, with its defaults.
 struct ViewSessionOptions {
   std::string tracker = "127.0.0.1:7700";
-  // The scene: exactly one of its id (or a unique prefix of it) and its name.
+  // The scene: exactly one of its id (or a unique prefix of it) and its name
+  // at the tracker, and a directory flown locally (ViewerOptions::scene_dir).
   std::string scene_id;
   std::string scene_name;
+  std::string scene_dir;
   std::string path;  // a camera path file (scene/io/camera_path.h), or
   std::string walk;  // a generated path: a kind of MakeWalk (scene/walk.h)
   int frames = 120;  // of a generated walk

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <thread>
 #include <utility>
 
@@ -24,6 +25,7 @@
 #include "scene/io/depth_io.h"
 #include "scene/io/image_io.h"
 #include "scene/ranking.h"
+#include "viewer/disk_fetcher.h"
 
 namespace ibr {
 namespace {
@@ -77,6 +79,8 @@ void AddFetches(const FetcherStats& stats, ViewerSummary& summary) {
 class ViewerSession {
  public:
   static absl::StatusOr<std::unique_ptr<ViewerSession>> Join(const ViewerOptions& options);
+  // A scene from disk, no swarm: the references read by a DiskFetcher.
+  static absl::StatusOr<std::unique_ptr<ViewerSession>> Open(const ViewerOptions& options);
   ~ViewerSession() { Stop(); }
 
   // The start-up, then a frame for each pose of the path, paced; stops the
@@ -119,8 +123,16 @@ class ViewerSession {
   PeerService peer_service_;
   std::unique_ptr<grpc::Server> server_;
   std::unique_ptr<Announcer> announcer_;
-  std::unique_ptr<GrpcFetcher> fetcher_;    // its workers use store_ and announcer_
+  // Exactly one of the two fetchers: the swarm's or, for a local scene, the
+  // disk's (which reads local_scene_); fetcher_ is it.
+  std::optional<Scene> local_scene_;
+  std::unique_ptr<GrpcFetcher> grpc_fetcher_;  // its workers use store_ and announcer_
+  std::unique_ptr<DiskFetcher> disk_fetcher_;  // its workers use store_
+  Fetcher* fetcher_ = nullptr;
   std::unique_ptr<BufferService> service_;  // its thread uses fetcher_
+  FetcherStats FetchStats() const {
+    return grpc_fetcher_ != nullptr ? grpc_fetcher_->stats() : disk_fetcher_->stats();
+  }
 };
 
 absl::StatusOr<std::unique_ptr<ViewerSession>> ViewerSession::Join(const ViewerOptions& options) {
@@ -130,6 +142,21 @@ absl::StatusOr<std::unique_ptr<ViewerSession>> ViewerSession::Join(const ViewerO
   std::unique_ptr<ViewerSession> session(
       new ViewerSession(options, joined, std::move(scene.first), std::move(scene.second)));
   IBR_RETURN_IF_ERROR(session->StartServing());
+  IBR_RETURN_IF_ERROR(session->StartFetching());
+  IBR_RETURN_IF_ERROR(session->StartBuffer());
+  return session;
+}
+
+absl::StatusOr<std::unique_ptr<ViewerSession>> ViewerSession::Open(const ViewerOptions& options) {
+  const Clock::time_point joined = Clock::now();
+  LoadSceneOptions load;
+  load.verify_images = false;  // each image is checked when the buffer reads it
+  IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(options.scene_dir, load));
+  for (const std::string& warning : scene.warnings) LOG(WARNING) << warning;
+  std::string scene_id = SceneIdOf(scene.manifest);
+  std::unique_ptr<ViewerSession> session(
+      new ViewerSession(options, joined, std::move(scene_id), scene.manifest));
+  session->local_scene_ = std::move(scene);
   IBR_RETURN_IF_ERROR(session->StartFetching());
   IBR_RETURN_IF_ERROR(session->StartBuffer());
   return session;
@@ -176,16 +203,23 @@ absl::Status ViewerSession::StartServing() {
 }
 
 absl::Status ViewerSession::StartFetching() {
+  // Decoded on the fetcher's workers, so the render thread gets images ready to use.
+  auto make_payload = [this](ImageId id, const FetchedImage& fetched) {
+    return ImagePayload(std::shared_ptr<const CachedImage>(Cache(id, fetched)));
+  };
+  if (local_scene_.has_value()) {
+    disk_fetcher_ = std::make_unique<DiskFetcher>(*local_scene_, make_payload);
+    fetcher_ = disk_fetcher_.get();
+    return absl::OkStatus();
+  }
   GrpcFetcherOptions fetch;
   fetch.tracker = options_.tracker;
   fetch.manifest = manifest_;
   fetch.self_peer_id = peer_id_;
   fetch.max_in_flight = options_.max_in_flight;
-  // Decoded on the fetcher's workers, so the render thread gets images ready to use.
-  fetch.make_payload = [this](ImageId id, const FetchedImage& fetched) {
-    return ImagePayload(std::shared_ptr<const CachedImage>(Cache(id, fetched)));
-  };
-  IBR_ASSIGN_OR_RETURN(fetcher_, GrpcFetcher::Create(fetch));
+  fetch.make_payload = make_payload;
+  IBR_ASSIGN_OR_RETURN(grpc_fetcher_, GrpcFetcher::Create(fetch));
+  fetcher_ = grpc_fetcher_.get();
   return absl::OkStatus();
 }
 
@@ -230,7 +264,7 @@ std::shared_ptr<const CachedImage> ViewerSession::Cache(ImageId id, const Fetche
     const absl::Status depth_added = store_.AddDepth(id, fetched.depth);
     LOG_IF(WARNING, !depth_added.ok()) << depth_added;
   }
-  announcer_->Notify();
+  if (announcer_ != nullptr) announcer_->Notify();
   return cached;
 }
 
@@ -246,7 +280,7 @@ absl::Status ViewerSession::StartBuffer() {
     buffer.references.push_back(ReferencePoseOf(manifest_.CameraOf(image)));
   }
   buffer.weight = ViewCoverageWeight;
-  IBR_ASSIGN_OR_RETURN(service_, BufferService::Create(buffer, fetcher_.get()));
+  IBR_ASSIGN_OR_RETURN(service_, BufferService::Create(buffer, fetcher_));
   return absl::OkStatus();
 }
 
@@ -316,7 +350,7 @@ ViewerFrame ViewerSession::RenderFrame(int index, const Camera& target, const Te
   }
   frame.ms = Ms(Clock::now() - start);
   service_->Rendered();
-  const FetcherStats stats = fetcher_->stats();
+  const FetcherStats stats = FetchStats();
   frame.requests_in_flight = stats.images - stats.arrived - stats.failed - stats.cancels;
   frame.bytes_fetched = stats.bytes;
   return frame;
@@ -346,14 +380,16 @@ absl::StatusOr<ViewerSummary> ViewerSession::Run(const FrameCallback& on_frame) 
   summary.scene_id = scene_id_;
   summary.startup_ms = startup_ms;
   service_.reset();  // cancels what is in flight, so that the fetcher counts it
-  AddFetches(fetcher_->stats(), summary);
+  AddFetches(FetchStats(), summary);
   Stop();
   return summary;
 }
 
 void ViewerSession::Stop() {
   service_.reset();
-  fetcher_.reset();
+  fetcher_ = nullptr;
+  grpc_fetcher_.reset();
+  disk_fetcher_.reset();
   announcer_.reset();  // leaves the swarm
   if (server_ != nullptr) {
     server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(1));
@@ -543,7 +579,9 @@ std::string ViewerSummary::ToJson() const {
 
 absl::StatusOr<ViewerSummary> RunViewer(const ViewerOptions& options,
                                         const FrameCallback& on_frame) {
-  IBR_ASSIGN_OR_RETURN(std::unique_ptr<ViewerSession> session, ViewerSession::Join(options));
+  IBR_ASSIGN_OR_RETURN(std::unique_ptr<ViewerSession> session, options.scene_dir.empty()
+                                                                   ? ViewerSession::Join(options)
+                                                                   : ViewerSession::Open(options));
   return session->Run(on_frame);
 }
 

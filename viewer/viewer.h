@@ -33,6 +33,9 @@ struct ViewerOptions {
   std::string tracker;     // host:port
   std::string scene_id;    // or, if empty,
   std::string scene_name;  // the scene's name at the tracker
+  // Or a scene directory flown locally: no tracker, no server, the
+  // references read from it (DiskFetcher) into the same buffer.
+  std::filesystem::path scene_dir;
   // The next view to render, given the frame number and the scene; nullopt
   // ends the session. Called on the render thread.
   std::function<std::optional<ViewRequest>(int frame, const SceneManifest& manifest)> next_pose;
@@ -193,7 +196,8 @@ class FrameStatistics {
 
 // Joins the scene as a viewer: fetches the manifest from the tracker (checked
 // against its id), announces itself (role viewer) and serves every image it
-// has fetched, and runs the three parallel tasks of thesis §4.3.1: the buffer
+// has fetched (with `scene_dir`: reads the scene, and neither announces nor
+// serves), and runs the three parallel tasks of thesis §4.3.1: the buffer
 // service on its thread, the gRPC fetcher on its workers, rendering on the
 // calling thread. The render thread never waits on the network: a frame whose
 // ideal set has not arrived is rendered from what is present, and says so in

@@ -285,7 +285,7 @@ TEST(Cli, ViewAcceptsEveryMethodButOracleAndListsThem) {
       EXPECT_THAT(view.output, HasSubstr(allowed));
     } else {
       EXPECT_THAT(allowed, HasSubstr(method));
-      EXPECT_THAT(view.output, HasSubstr("give exactly one of --scene-id")) << method;
+      EXPECT_THAT(view.output, HasSubstr("give exactly one of --scene DIR")) << method;
       EXPECT_THAT(view.output, ::testing::Not(HasSubstr("--method"))) << method;
     }
   }
@@ -293,6 +293,29 @@ TEST(Cli, ViewAcceptsEveryMethodButOracleAndListsThem) {
       RunIbr("view --scene-name c --walk seed --method bogus --out " + (dir / "v").string());
   EXPECT_THAT(bogus.output, HasSubstr("--method bogus: unknown method; " + allowed));
   EXPECT_FALSE(fs::exists(dir / "v"));
+}
+
+// `ibr view --scene DIR` flies a scene from disk: no tracker, no server, no
+// dev-mode warning, every byte from the disk.
+TEST(Cli, ViewFliesASceneFromDiskWithoutASwarm) {
+  TempDir dir;
+  const std::string scene = (dir / "corridor").string();
+  ASSERT_EQ(SynthCorridor(scene, 64, 48).exit_code, 0);
+  const fs::path out = dir / "view";
+  auto view =
+      RunIbr("view --scene " + scene + " --walk interpolate --frames 6 --fps 0 --width 48 " +
+             "--out " + out.string());
+  ASSERT_EQ(view.exit_code, 0) << view.output;
+  EXPECT_THAT(view.output, HasSubstr("6 frames"));
+  EXPECT_THAT(view.output, ::testing::Not(HasSubstr("dev mode")));
+  auto summary = ReadFile(out / "summary.json");
+  ASSERT_TRUE(summary.ok());
+  EXPECT_THAT(*summary, ::testing::ContainsRegex("\"bytes_per_source\": \\{\"disk\": [1-9]"));
+  EXPECT_TRUE(fs::exists(out / "view.mp4"));
+  auto both = RunIbr("view --scene " + scene + " --scene-name corridor --walk seed --out " +
+                     (dir / "v2").string());
+  EXPECT_EQ(both.exit_code, 1);
+  EXPECT_THAT(both.output, HasSubstr("give exactly one of --scene DIR"));
 }
 
 // A tracker and an origin on loopback: `ibr scenes` lists what the tracker

@@ -66,7 +66,8 @@ TEST(Demo, RendersTheWalkWithTheIdealSetAndStopsEverythingCleanly) {
   EXPECT_THAT(*words, HasSubstr("A viewer flew 40 frames of the thesis's walk"));
   auto frames = ReadFile(out / "frames.csv");
   ASSERT_TRUE(frames.ok());
-  EXPECT_THAT(*frames, ::testing::StartsWith("frame,ms,ideal,ideal_set,filled,mean_rank,method,texture\n"));
+  EXPECT_THAT(*frames,
+              ::testing::StartsWith("frame,ms,ideal,ideal_set,filled,mean_rank,method,texture\n"));
   // No server logged an error (glog's E and F lines) and each stopped on SIGTERM.
   for (const auto& entry : fs::directory_iterator(out / "logs")) {
     if (entry.path().extension() != ".log") continue;
@@ -113,6 +114,34 @@ TEST(Demo, RendersTheWalkWithTheIdealSetAndStopsEverythingCleanly) {
   for (const auto& entry : fs::directory_iterator(dir.path())) {
     EXPECT_EQ(entry.path().filename(), "demo") << entry.path();
   }
+}
+
+// `ibr demo --scene DIR` flies any scene through the swarm: the scene is
+// served as it is (nothing written into it), and nothing is scored.
+TEST(Demo, FliesAnyScene) {
+  TempDir dir;
+  const fs::path scene = dir / "corridor";
+  ASSERT_EQ(RunCommand(absl::StrCat(IbrBinary(), " scene synth --preset corridor --width 64 ",
+                                    "--height 48 --supersample 1 --out ", scene.string()))
+                .exit_code,
+            0);
+  const fs::path out = dir / "demo";
+  auto demo = RunCommand(absl::StrCat(IbrBinary(), " demo --scene ", scene.string(),
+                                      " --peers 1 --frames 8 --width 48 --out ", out.string()));
+  ASSERT_EQ(demo.exit_code, 0) << demo.output;
+  EXPECT_THAT(demo.output, HasSubstr("16 references have no depth map"));
+  EXPECT_THAT(demo.output, ::testing::Not(HasSubstr("quality against the ground truth")));
+  auto summary = ReadFile(out / "summary.json");
+  ASSERT_TRUE(summary.ok());
+  EXPECT_EQ(JsonNumber(*summary, "frames"), 8);
+  EXPECT_EQ(JsonNumber(*summary, "failed"), 0);
+  EXPECT_THAT(*summary, ::testing::Not(HasSubstr("psnr")));
+  auto words = ReadFile(out / "summary.md");
+  ASSERT_TRUE(words.ok());
+  EXPECT_THAT(*words,
+              HasSubstr("A viewer flew 8 frames along the references of " + scene.string()));
+  EXPECT_FALSE(fs::exists(scene / "depth"));
+  EXPECT_FALSE(fs::exists(out / "scene"));
 }
 
 }  // namespace
