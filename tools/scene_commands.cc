@@ -148,6 +148,14 @@ void AddSynth(CLI::App& scene) {
   });
 }
 
+// The line an import adds when it read back an ibr export whole.
+void PrintRestored(bool restored) {
+  if (restored) {
+    std::cout << "  restored from the export's ibr/ sidecar: the same scene (ids, poses, depth "
+                 "ranges, depth maps, masks, targets), the same scene id\n";
+  }
+}
+
 // Runs a COLMAP import and reports it; `import` and `import-colmap` share it.
 void RunImportColmap(ImportColmapOptions& options, const std::string& depth_range) {
   if (!depth_range.empty()) {
@@ -164,6 +172,7 @@ void RunImportColmap(ImportColmapOptions& options, const std::string& depth_rang
         summary->format == ColmapFormat::kBinary ? "binary" : "text", summary->model_dir.string(),
         summary->images_dir.string(), summary->undistorted, summary->depth_from_points,
         summary->depth_from_fallback);
+    PrintRestored(summary->restored);
   }
   Finish(WithFlags(summary.status(),
                    {{"ImportColmapOptions.fallback_depth_range", "--depth-range NEAR,FAR"},
@@ -242,17 +251,19 @@ void RunImportNerf(const ImportFlags& flags) {
         summary->files.size(), summary->composited, flags.background, summary->depth_range.near,
         summary->depth_range.far,
         flags.depth_range.empty() ? summary->depth_range_from : "--depth-range");
+    PrintRestored(summary->restored);
   }
   Finish(WithFlags(summary.status(), {{"ImportNerfOptions.depth_range", "--depth-range NEAR,FAR"},
                                       {"ImportNerfOptions.split", "--split"}}));
 }
 
 void RunImportLlff(const ImportFlags& flags) {
-  if (!flags.depth_range.empty()) {
-    return Finish(absl::InvalidArgumentError(
-        "--depth-range: an LLFF scene's depth ranges are the bounds of poses_bounds.npy"));
-  }
   ImportLlffOptions options;
+  if (!flags.depth_range.empty()) {
+    absl::StatusOr<DepthRange> range = ParseDepthRange(flags.depth_range);
+    if (!range.ok()) return Finish(range.status());
+    options.depth_range = *range;
+  }
   options.source = flags.source;
   options.images_dir = flags.images;
   options.out = flags.out;
@@ -266,6 +277,7 @@ void RunImportLlff(const ImportFlags& flags) {
         "times the poses' size)\n",
         flags.out.string(), summary->references, summary->targets, flags.source.string(),
         summary->images_dir.string(), summary->scale);
+    PrintRestored(summary->restored);
   }
   Finish(WithFlags(summary.status(), {{"ImportLlffOptions.images_dir", "--images DIR"}}));
 }
@@ -306,8 +318,9 @@ void AddImport(CLI::App& scene) {
   AddRenamedFlag(cmd, "--name", "--scene-name");
   cmd->add_option("--depth-range", flags->depth_range,
                   absl::StrCat("COLMAP: ", kDepthRangeHelp,
-                               ". NeRF: every view's range (required, e.g. 2,6 for the Blender "
-                               "scenes)"));
+                               ". NeRF: every view's range instead of the one the file gives or "
+                               "the cameras imply (e.g. 2,6 for the Blender scenes). LLFF: every "
+                               "view's range instead of its bounds"));
   cmd->add_option("--split", flags->split,
                   "standard: hold out the format's customary test views as targets with ground "
                   "truth (OUT/targets/images, OUT/targets/sparse; LLFF and COLMAP: every 8th image "
@@ -381,12 +394,14 @@ void AddExport(CLI::App& scene) {
   CLI::App* cmd = scene.add_subcommand(
       "export",
       "Write a scene in another tool's format, so that COLMAP, NeRF or 3DGS trainers work on\n"
-      "the same scene; `ibr scene import` reads it back with the same poses and intrinsics.\n"
-      "colmap-text, colmap-bin: OUT/sparse/0 (no 3D points: a re-import needs --depth-range)\n"
-      "and OUT/images. llff: OUT/poses_bounds.npy (bounds = the depth ranges) and OUT/images\n"
-      "(needs fx = fy and the principal point at the centre). nerf: OUT/transforms_train.json\n"
-      "(the references) and transforms_test.json (the scene's targets/, if any), images in\n"
-      "OUT/train and OUT/test (no depth ranges: a re-import needs --depth-range).");
+      "the same scene. colmap-text, colmap-bin: OUT/sparse/0 (no 3D points) and OUT/images.\n"
+      "llff: OUT/poses_bounds.npy (bounds = the depth ranges) and OUT/images (needs fx = fy\n"
+      "and the principal point at the centre). nerf: OUT/transforms_train.json (the\n"
+      "references) and transforms_test.json (the scene's targets/, if any), images in\n"
+      "OUT/train and OUT/test, the scene's depth range as near and far. Every format also\n"
+      "gets OUT/ibr/: what it cannot hold (per-image depth ranges, depth maps, masks, ids,\n"
+      "the targets of colmap and llff), so that `ibr scene import OUT` gives back the same\n"
+      "scene, scene id and all, while the dataset is unchanged; other tools ignore it.");
   cmd->add_option("SCENE", options->scene, "Scene directory")->required();
   cmd->add_option("--format", *format, "Format to write")
       ->check(CLI::IsMember({"colmap-text", "colmap-bin", "llff", "nerf"}))
@@ -434,13 +449,12 @@ void PrintDepthSummaries(const std::vector<ReferenceDepthSummary>& maps) {
   if (maps.empty()) return;
   std::cout << "  id  dense  estimated  fused  completed  textured  reprojection  name\n";
   for (const ReferenceDepthSummary& m : maps) {
-    std::cout << absl::StrFormat("%4d  %4.0f%%  %8.0f%%  %4.0f%%  %8.0f%%  %7.0f%%  %s  %s\n", m.id.value(),
-                                 100 * m.dense, 100 * m.estimated, 100 * m.fused,
-                                 100 * m.completed, 100 * m.textured,
-                                 m.reprojection_px < 0
-                                     ? std::string("         -  ")
-                                     : absl::StrFormat("%9.2f px", m.reprojection_px),
-                                 m.name);
+    std::cout << absl::StrFormat(
+        "%4d  %4.0f%%  %8.0f%%  %4.0f%%  %8.0f%%  %7.0f%%  %s  %s\n", m.id.value(), 100 * m.dense,
+        100 * m.estimated, 100 * m.fused, 100 * m.completed, 100 * m.textured,
+        m.reprojection_px < 0 ? std::string("         -  ")
+                              : absl::StrFormat("%9.2f px", m.reprojection_px),
+        m.name);
   }
   int sparse = 0;
   for (const ReferenceDepthSummary& m : maps) {

@@ -9,6 +9,7 @@ add_library(ibr_scene_io
   colmap_text.cc colmap_text.h
   dataset.cc dataset.h
   export.cc export.h
+  export_sidecar.cc export_sidecar.h
   ground_truth.cc ground_truth.h
   llff.cc llff.h
   mask_io.cc mask_io.h

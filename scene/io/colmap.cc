@@ -19,6 +19,7 @@
 #include "scene/image_header.h"
 #include "scene/io/colmap_binary.h"
 #include "scene/io/colmap_text.h"
+#include "scene/io/export_sidecar.h"
 #include "scene/io/image_io.h"
 
 namespace ibr {
@@ -312,6 +313,9 @@ absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& opti
   IBR_RETURN_IF_ERROR(CheckImageNames(model, images_file));
 
   DatasetSceneOptions scene{options.out, options.scene_name, options.force};
+  scene.dataset_root = options.model_dir;
+  // An ibr export's sidecar gives every image its depth range.
+  const bool sidecar = HasExportSidecar(options.model_dir);
   for (const ColmapCamera& camera : model.cameras) {
     scene.cameras.push_back({camera.id, PinholePart(camera)});
   }
@@ -336,13 +340,16 @@ absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& opti
       view.depth_range = *options.fallback_depth_range;
       ++summary.depth_from_fallback;
     } else {
-      return absl::InvalidArgumentError(absl::StrCat(
+      const absl::Status missing = absl::InvalidArgumentError(absl::StrCat(
           view.label,
           model.has_points3d ? " observes no 3D point in front of it"
                              : absl::StrCat(" has no depth information (the model has no ",
                                             model.FileName("points3D"), ")"),
           ", and ImportColmapOptions.fallback_depth_range is not set (the depth range to give "
           "such images, scene units along the optical axis)"));
+      if (!sidecar) return missing;
+      view.depth_range = DepthRange{1, 2};  // the sidecar's, once applied
+      view.missing_depth_range = std::string(missing.message());
     }
     view.load = [source = view.source, name = view.name, &camera,
                  cameras_file = model.FileName("cameras"), label = view.label] {
@@ -359,6 +366,7 @@ absl::StatusOr<ImportColmapSummary> ImportColmap(const ImportColmapOptions& opti
   IBR_ASSIGN_OR_RETURN(const DatasetSceneSummary written, WriteDatasetScene(views, scene));
   summary.images = written.references;
   summary.targets = written.targets;
+  summary.restored = written.restored;
   return summary;
 }
 

@@ -88,6 +88,7 @@ struct ImportColmapOptions {
 };
 
 struct ImportColmapSummary {
+  bool restored = false;             // from an ibr export's sidecar (export_sidecar.h)
   std::filesystem::path model_dir;   // the model folder read
   std::filesystem::path images_dir;  // the images folder read
   ColmapFormat format = ColmapFormat::kText;

@@ -9,6 +9,7 @@
 #include "common/status.h"
 #include "scene/image_header.h"
 #include "scene/io/colmap.h"
+#include "scene/io/export_sidecar.h"
 #include "scene/scene.h"
 
 namespace ibr {
@@ -96,8 +97,19 @@ absl::StatusOr<EncodedImage> LoadView(const DatasetView& view) {
 
 }  // namespace
 
-absl::StatusOr<DatasetSceneSummary> WriteDatasetScene(const std::vector<DatasetView>& views,
-                                                      const DatasetSceneOptions& options) {
+absl::StatusOr<DatasetSceneSummary> WriteDatasetScene(const std::vector<DatasetView>& found,
+                                                      const DatasetSceneOptions& given) {
+  std::vector<DatasetView> views = found;
+  DatasetSceneOptions options = given;
+  bool restored = false;
+  if (!options.dataset_root.empty()) {
+    IBR_ASSIGN_OR_RETURN(restored, ApplyExportSidecar(options.dataset_root, views, options));
+  }
+  for (const DatasetView& view : views) {
+    if (!view.target && !view.missing_depth_range.empty()) {
+      return absl::InvalidArgumentError(view.missing_depth_range);
+    }
+  }
   // Every name becomes a path under the output: all are checked before
   // anything is written, so a bad one leaves nothing behind.
   for (const DatasetView& view : views) {
@@ -114,6 +126,7 @@ absl::StatusOr<DatasetSceneSummary> WriteDatasetScene(const std::vector<DatasetV
   manifest.cameras = options.cameras;
   SceneManifest targets;
   DatasetSceneSummary summary;
+  summary.restored = restored;
   for (size_t i = 0; i < views.size(); ++i) {
     const DatasetView& view = views[i];
     ReferenceImage image;
@@ -135,6 +148,24 @@ absl::StatusOr<DatasetSceneSummary> WriteDatasetScene(const std::vector<DatasetV
       IBR_RETURN_IF_ERROR(CreateDirectories(mask_path.parent_path()));
       IBR_RETURN_IF_ERROR(WriteFileAtomic(mask_path, view.mask));
       image.mask = MaskFile{view.mask.size(), Sha256Hex(view.mask)};
+    }
+    if (!view.target && !view.depth.empty()) {
+      const fs::path depth_path = staging.path() / kDepthDirName / DepthMapName(image.id);
+      IBR_RETURN_IF_ERROR(CreateDirectories(depth_path.parent_path()));
+      IBR_RETURN_IF_ERROR(WriteFileAtomic(depth_path, view.depth));
+      image.depth = view.depth_entry;
+      image.depth->byte_size = view.depth.size();
+      image.depth->sha256 = Sha256Hex(view.depth);
+    }
+    if (view.target && !options.targets_depth.empty()) {
+      const fs::path truth = fs::path(image.name).replace_extension(".pfm");
+      std::error_code ec;
+      if (fs::is_regular_file(options.targets_depth / truth, ec)) {
+        IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(options.targets_depth / truth));
+        const fs::path to = staging.path() / "targets" / "depth" / truth;
+        IBR_RETURN_IF_ERROR(CreateDirectories(to.parent_path()));
+        IBR_RETURN_IF_ERROR(WriteFileAtomic(to, bytes));
+      }
     }
     (view.target ? targets : manifest).images.push_back(std::move(image));
     ++(view.target ? summary.targets : summary.references);

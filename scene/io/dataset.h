@@ -51,6 +51,11 @@ struct DatasetView {
   // scene/io/mask_io.h), written as masks/<id>.png and listed in the
   // manifest. A target's is not written.
   std::string mask;
+  // When not empty: the reference's depth map file, written as
+  // depth/<id>.png and listed with `depth_entry` (its size and hash from the
+  // bytes). An import of an ibr export restores these (export_sidecar.h).
+  std::string depth;
+  DepthMapFile depth_entry;
   std::string label;  // where it came from, for errors: "FILE row 3"
   // Ascending along `views`, as a manifest's are; invalid: the view's
   // position in `views`, from 1.
@@ -61,6 +66,9 @@ struct DatasetView {
   Intrinsics intrinsics;  // pinhole; its size must be the image's
   Rigid3d cam_from_world;
   DepthRange depth_range;
+  // When not empty: `depth_range` is a placeholder, and this the error if the
+  // import's sidecar (export_sidecar.h) does not give the view its range.
+  std::string missing_depth_range;
   bool target = false;  // held out: written under targets/ with its pose
 };
 
@@ -71,11 +79,17 @@ struct DatasetSceneOptions {
   // The scene's first cameras, in this order, whether views use them or not
   // (a model's own, with their ids); a view names one by its camera_id.
   std::vector<SceneCamera> cameras = {};
+  // The dataset folder the user named: where it holds an ibr export's
+  // sidecar (OUT/ibr/, export_sidecar.h), that is applied to the views.
+  std::filesystem::path dataset_root = {};
+  // When set: the targets' true depth (<name>.pfm), copied to targets/depth/.
+  std::filesystem::path targets_depth = {};
 };
 
 struct DatasetSceneSummary {
   int references = 0;
   int targets = 0;
+  bool restored = false;  // an ibr export's sidecar gave back the scene (export_sidecar.h)
 };
 
 // Whether the dataset's file `file` lies inside its folder `root`, symbolic
@@ -104,6 +118,7 @@ absl::StatusOr<ImportSummary> WriteDatasetScene(const std::vector<DatasetView>& 
   IBR_ASSIGN_OR_RETURN(DatasetSceneSummary written, WriteDatasetScene(views, options));
   summary.references = written.references;
   summary.targets = written.targets;
+  summary.restored = written.restored;
   return summary;
 }
 

@@ -13,6 +13,7 @@
 #include "common/output_dir.h"
 #include "common/status.h"
 #include "scene/io/colmap.h"
+#include "scene/io/export_sidecar.h"
 #include "scene/io/llff.h"
 #include "scene/io/nerf.h"
 #include "scene/io/npy.h"
@@ -30,7 +31,7 @@ absl::Status CopyImage(const fs::path& from, const fs::path& dir, const std::str
   return WriteFileAtomic(dir / name, bytes);
 }
 
-absl::Status WriteLlff(const Scene& scene, const fs::path& out) {
+absl::Status WriteLlff(const Scene& scene, const fs::path& out, std::vector<ExportedFile>& files) {
   std::vector<const ReferenceImage*> images;
   for (const ReferenceImage& image : scene.manifest.images) images.push_back(&image);
   // LLFF's rows are in image name order.
@@ -51,6 +52,7 @@ absl::Status WriteLlff(const Scene& scene, const fs::path& out) {
     poses.values.insert(poses.values.end(), row.begin(), row.end());
     IBR_RETURN_IF_ERROR(
         CopyImage(scene.dir / kImagesDirName / image->name, out / kImagesDirName, image->name));
+    files.push_back({(fs::path(kImagesDirName) / image->name).string(), image->id, ""});
   }
   return WriteNpyMatrix(out / "poses_bounds.npy", poses);
 }
@@ -75,12 +77,14 @@ nlohmann::json NerfFrames(const std::vector<std::pair<std::string, Camera>>& cam
   return frames;
 }
 
-absl::StatusOr<int> WriteNerf(const Scene& scene, const fs::path& out) {
+absl::StatusOr<int> WriteNerf(const Scene& scene, const fs::path& out,
+                              std::vector<ExportedFile>& files) {
   std::vector<std::pair<std::string, Camera>> references;
   for (const ReferenceImage& image : scene.manifest.images) {
     references.emplace_back(image.name, scene.manifest.CameraOf(image));
     IBR_RETURN_IF_ERROR(
         CopyImage(scene.dir / kImagesDirName / image.name, out / "train", image.name));
+    files.push_back({(fs::path("train") / image.name).string(), image.id, ""});
   }
   std::vector<std::pair<std::string, Camera>> targets;
   std::error_code ec;
@@ -90,6 +94,7 @@ absl::StatusOr<int> WriteNerf(const Scene& scene, const fs::path& out) {
     IBR_ASSIGN_OR_RETURN(targets, ColmapPinholeCameras(model));
     for (const auto& [name, camera] : targets) {
       IBR_RETURN_IF_ERROR(CopyImage(targets_dir / kImagesDirName / name, out / "test", name));
+      files.push_back({(fs::path("test") / name).string(), ImageId(), name});
     }
   }
   for (const auto& [split, cameras] :
@@ -114,10 +119,11 @@ absl::StatusOr<ExportSummary> ExportScene(const ExportOptions& options) {
         "--out ", options.out.string(), " is the scene ", options.scene.string(),
         ", lies inside it or holds it; an export is written beside the scene, never over it"));
   }
-  IBR_ASSIGN_OR_RETURN(OutputDir staging, OutputDir::Create(options.out, "scene export",
-                                                            options.force));
+  IBR_ASSIGN_OR_RETURN(OutputDir staging,
+                       OutputDir::Create(options.out, "scene export", options.force));
   ExportSummary summary;
   summary.references = static_cast<int>(scene.manifest.images.size());
+  std::vector<ExportedFile> files;  // where each image went, for the sidecar
   switch (options.format) {
     case ExportFormat::kColmapText:
     case ExportFormat::kColmapBinary: {
@@ -129,16 +135,25 @@ absl::StatusOr<ExportSummary> ExportScene(const ExportOptions& options) {
       for (const ReferenceImage& image : scene.manifest.images) {
         IBR_RETURN_IF_ERROR(CopyImage(scene.dir / kImagesDirName / image.name,
                                       staging.path() / kImagesDirName, image.name));
+        files.push_back({(fs::path(kImagesDirName) / image.name).string(), image.id, ""});
       }
       break;
     }
     case ExportFormat::kLlff:
-      IBR_RETURN_IF_ERROR(WriteLlff(scene, staging.path()));
+      IBR_RETURN_IF_ERROR(WriteLlff(scene, staging.path(), files));
       break;
     case ExportFormat::kNerf: {
-      IBR_ASSIGN_OR_RETURN(summary.targets, WriteNerf(scene, staging.path()));
+      IBR_ASSIGN_OR_RETURN(summary.targets, WriteNerf(scene, staging.path(), files));
       break;
     }
+  }
+  // A NeRF export holds its targets as the test split; the other formats'
+  // are the sidecar's.
+  const bool nerf = options.format == ExportFormat::kNerf;
+  IBR_RETURN_IF_ERROR(WriteExportSidecar(scene, files, !nerf, staging.path()));
+  if (!nerf && fs::is_directory(scene.dir / "targets" / "sparse")) {
+    IBR_ASSIGN_OR_RETURN(ColmapModel model, ReadColmapModel(scene.dir / "targets" / "sparse"));
+    summary.targets = static_cast<int>(model.images.size());
   }
   IBR_RETURN_IF_ERROR(staging.Commit());
   return summary;

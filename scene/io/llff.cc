@@ -155,12 +155,13 @@ absl::StatusOr<ImportLlffSummary> ImportLlff(const ImportLlffOptions& options) {
     if (i == 0) summary.scale = header->width / At(&poses.values[0], 1, 4);
     view.intrinsics = llff->camera.intrinsics();
     view.cam_from_world = llff->camera.cam_from_world();
-    view.depth_range = llff->bounds;
+    view.depth_range = options.depth_range.value_or(llff->bounds);
     view.target = options.split == DatasetSplit::kStandard && i % 8 == 0;
     views.push_back(std::move(view));
   }
-  return WriteDatasetScene(views, {options.out, options.scene_name, options.force},
-                           std::move(summary));
+  DatasetSceneOptions scene{options.out, options.scene_name, options.force};
+  scene.dataset_root = options.source;
+  return WriteDatasetScene(views, scene, std::move(summary));
 }
 
 }  // namespace ibr

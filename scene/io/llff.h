@@ -3,6 +3,7 @@
 
 #include <array>
 #include <filesystem>
+#include <optional>
 #include <string>
 
 #include "absl/status/statusor.h"
@@ -49,10 +50,13 @@ struct ImportLlffOptions {
   // kStandard: every 8th image from the first is a target (NeRF's LLFF
   // protocol, `llffhold = 8`).
   DatasetSplit split = DatasetSplit::kNone;
+  // Every view's depth range instead of its bounds in poses_bounds.npy.
+  std::optional<DepthRange> depth_range;
   bool force = false;  // replace an existing `out`
 };
 
 struct ImportLlffSummary {
+  bool restored = false;             // from an ibr export's sidecar (export_sidecar.h)
   std::filesystem::path images_dir;  // the images read
   double scale = 1;                  // image width / the rows' W
   int references = 0;

@@ -443,8 +443,9 @@ absl::StatusOr<ImportNerfSummary> ImportNerf(const ImportNerfOptions& options) {
   }
   summary.depth_range = *range;
   for (DatasetView& view : views) view.depth_range = *range;
-  return WriteDatasetScene(views, {options.out, options.scene_name, options.force},
-                           std::move(summary));
+  DatasetSceneOptions scene{options.out, options.scene_name, options.force};
+  scene.dataset_root = options.source;
+  return WriteDatasetScene(views, scene, std::move(summary));
 }
 
 }  // namespace ibr

@@ -56,6 +56,7 @@ struct ImportNerfOptions {
 };
 
 struct ImportNerfSummary {
+  bool restored = false;                     // from an ibr export's sidecar (export_sidecar.h)
   std::vector<std::filesystem::path> files;  // the transforms files read
   int references = 0;
   int targets = 0;

@@ -157,9 +157,14 @@ TEST(SceneCommands, ImportsAnLlffFolderWithTheStandardSplit) {
   EXPECT_THAT(imported->import_output, HasSubstr("14 references, 2 targets from the LLFF scene"));
   EXPECT_THAT(imported->render_csv, HasSubstr("ref_008.png,"));
 
-  auto depth = ImportScene(dir / "llff", dir / "again", "--depth-range 1,2");
-  EXPECT_EQ(depth.exit_code, 1);
-  EXPECT_THAT(depth.output, HasSubstr("depth ranges are the bounds of poses_bounds.npy"));
+  // --depth-range replaces every view's bounds.
+  auto depth = ImportScene(dir / "llff", dir / "ranged", "--depth-range 1,2");
+  ASSERT_EQ(depth.exit_code, 0) << depth.output;
+  auto ranged = LoadScene(dir / "ranged");
+  ASSERT_TRUE(ranged.ok()) << ranged.status();
+  for (const ReferenceImage& image : ranged->manifest.images) {
+    EXPECT_EQ(image.depth_range, (DepthRange{1, 2})) << image.name;
+  }
   auto background = ImportScene(dir / "llff", dir / "again", "--background black");
   EXPECT_EQ(background.exit_code, 1);
   EXPECT_THAT(background.output, HasSubstr("--background: only a NeRF scene's RGBA images"));

@@ -1,9 +1,17 @@
 #include "scene/io/export.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <map>
+#include <string>
 #include "common/fs.h"
+#include "common/sha256.h"
+
+#include <opencv2/core.hpp>
+
 #include "scene/io/colmap.h"
+#include "scene/io/depth_io.h"
 #include "scene/io/llff.h"
 #include "scene/io/nerf.h"
 #include "scene/io/synth.h"
@@ -138,6 +146,149 @@ TEST(ExportScene, LlffRefusesWhatItCannotHold) {
               StatusIs(absl::StatusCode::kInvalidArgument,
                        "LLFF holds one focal length, the principal point at the image centre"));
   EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
+// The built-in object (with its foreground masks and targets' true depth),
+// 32x24, with a depth map for every reference.
+fs::path MakeObjectWithDepth(const TempDir& dir) {
+  SynthOptions synth;
+  synth.preset = "object";
+  synth.width = 32;
+  synth.height = 24;
+  synth.supersample = 1;
+  synth.out = dir / "object";
+  EXPECT_TRUE(WriteSynthScene(synth).ok());
+  auto scene = LoadScene(synth.out);
+  EXPECT_TRUE(scene.ok()) << scene.status();
+  for (ReferenceImage& image : scene->manifest.images) {
+    const float mid = 0.5f * static_cast<float>(image.depth_range.near + image.depth_range.far);
+    const DepthMap map{cv::Mat(24, 32, CV_32FC1, cv::Scalar(mid)),
+                       cv::Mat(24, 32, CV_32FC1, cv::Scalar(0.5f)),
+                       {}};
+    EXPECT_TRUE(WriteDepthMap(synth.out / kDepthDirName, map, std::string(64, 'b'), image).ok());
+  }
+  EXPECT_TRUE(WriteManifest(synth.out, scene->manifest).ok());
+  return synth.out;
+}
+
+// Every file under `dir`, by its path relative to it, with its SHA-256.
+std::map<std::string, std::string> Files(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
+    if (!entry.is_regular_file()) continue;
+    files[fs::relative(entry.path(), dir).string()] = Sha256Hex(*ReadFile(entry.path()));
+  }
+  return files;
+}
+
+// The files of `a` and `b` that differ or are in one only.
+std::vector<std::string> Differences(const std::map<std::string, std::string>& a,
+                                     const std::map<std::string, std::string>& b) {
+  std::vector<std::string> names;
+  for (const auto& [name, hash] : a) {
+    if (!b.contains(name) || b.at(name) != hash) names.push_back(name);
+  }
+  for (const auto& [name, hash] : b) {
+    if (!a.contains(name)) names.push_back(name);
+  }
+  return names;
+}
+
+// An export read back by `ibr scene import`'s importers with their defaults
+// (no depth range, no split) is the scene itself: its manifest and so its
+// scene id, its depth maps and masks, its targets with their poses, images
+// and true depth.
+TEST(ExportScene, EveryFormatReimportsAsTheSameScene) {
+  TempDir dir;
+  const fs::path original = MakeObjectWithDepth(dir);
+  auto scene = LoadScene(original);
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  ASSERT_TRUE(scene->manifest.images.front().mask.has_value());
+  ASSERT_TRUE(scene->manifest.images.front().depth.has_value());
+  const std::map<std::string, std::string> files = Files(original);
+  for (ExportFormat format : {ExportFormat::kColmapText, ExportFormat::kColmapBinary,
+                              ExportFormat::kNerf, ExportFormat::kLlff}) {
+    SCOPED_TRACE(static_cast<int>(format));
+    fs::remove_all(dir / "out");
+    fs::remove_all(dir / "back");
+    auto exported = ExportScene({original, dir / "out", format, false});
+    ASSERT_TRUE(exported.ok()) << exported.status();
+    EXPECT_EQ(exported->targets, 8);
+    bool restored = false;
+    if (format == ExportFormat::kNerf) {
+      ImportNerfOptions options;
+      options.source = dir / "out";
+      options.out = dir / "back";
+      auto summary = ImportNerf(options);
+      ASSERT_TRUE(summary.ok()) << summary.status();
+      restored = summary->restored;
+    } else if (format == ExportFormat::kLlff) {
+      ImportLlffOptions options;
+      options.source = dir / "out";
+      options.out = dir / "back";
+      auto summary = ImportLlff(options);
+      ASSERT_TRUE(summary.ok()) << summary.status();
+      restored = summary->restored;
+    } else {
+      ImportColmapOptions options;
+      options.model_dir = dir / "out";
+      options.out = dir / "back";
+      auto summary = ImportColmap(options);
+      ASSERT_TRUE(summary.ok()) << summary.status();
+      restored = summary->restored;
+    }
+    EXPECT_TRUE(restored);
+    auto back = LoadScene(dir / "back");
+    ASSERT_TRUE(back.ok()) << back.status();
+    EXPECT_EQ(SceneIdOf(back->manifest), SceneIdOf(scene->manifest));
+    // Byte for byte, every file but the synthetic references' true depth
+    // (truth/, for benchmarks) and the targets' model, whose quaternions the
+    // reader normalises again (compared to 1e-12 below).
+    std::map<std::string, std::string> want = files;
+    std::erase_if(want, [](const auto& file) { return file.first.starts_with("truth/"); });
+    want.erase("targets/sparse/images.txt");
+    std::map<std::string, std::string> got = Files(dir / "back");
+    got.erase("targets/sparse/images.txt");
+    EXPECT_THAT(Differences(got, want), ::testing::IsEmpty());
+    auto targets = ReadColmapModel(dir / "back" / "targets" / "sparse");
+    auto original_targets = ReadColmapModel(original / "targets" / "sparse");
+    ASSERT_TRUE(targets.ok() && original_targets.ok());
+    ASSERT_EQ(targets->images.size(), original_targets->images.size());
+    for (size_t i = 0; i < targets->images.size(); ++i) {
+      const ColmapImage& a = targets->images[i];
+      const ColmapImage& b = original_targets->images[i];
+      EXPECT_EQ(a.id, b.id);
+      EXPECT_EQ(a.name, b.name);
+      EXPECT_NEAR(a.cam_from_world.rotation.angularDistance(b.cam_from_world.rotation), 0, 1e-12);
+      EXPECT_THAT(a.cam_from_world.translation, EigenNear(b.cam_from_world.translation, 1e-12));
+    }
+  }
+}
+
+// An export edited since (here one pose) is imported from its format alone,
+// its sidecar ignored: nothing stale (depth maps, ranges) comes with it.
+TEST(ExportScene, AnEditedExportIsImportedFromItsFormatAlone) {
+  TempDir dir;
+  const fs::path original = MakeObjectWithDepth(dir);
+  ASSERT_TRUE(ExportScene({original, dir / "out", ExportFormat::kColmapText, false}).ok());
+  auto model = ReadColmapModel(dir / "out" / "sparse" / "0");
+  ASSERT_TRUE(model.ok());
+  model->images[3].cam_from_world.translation.x() += 0.01;
+  ASSERT_TRUE(WriteColmapModel(dir / "out" / "sparse" / "0", *model, ColmapFormat::kText).ok());
+  ImportColmapOptions options;
+  options.model_dir = dir / "out";
+  options.out = dir / "back";
+  EXPECT_THAT(ImportColmap(options).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "fallback_depth_range is not set"));
+  options.fallback_depth_range = DepthRange{1, 5};
+  auto summary = ImportColmap(options);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_FALSE(summary->restored);
+  EXPECT_EQ(summary->targets, 0);
+  auto back = LoadScene(dir / "back");
+  ASSERT_TRUE(back.ok());
+  EXPECT_FALSE(back->manifest.images.front().depth.has_value());
+  EXPECT_EQ(back->manifest.images.front().depth_range, (DepthRange{1, 5}));
 }
 
 }  // namespace
