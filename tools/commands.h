@@ -7,7 +7,12 @@
 #include <iostream>
 #include <string>
 
+#include <initializer_list>
+#include <utility>
+
 #include "absl/status/status.h"
+#include "absl/strings/str_replace.h"
+#include "absl/strings/string_view.h"
 #include "common/output_dir.h"
 #include "common/status.h"
 
@@ -38,6 +43,21 @@ int ExitCode();
 // --sweep-window in `ibr render`"), not taken for an unknown option. Hidden
 // from the help and from the suggestions after a typo.
 void AddRenamedFlag(CLI::App* cmd, const std::string& old_name, const std::string& new_name);
+
+// A library's error names the options field it is about (libraries know no
+// flags); the command that maps its flags onto those fields names the flag
+// instead: each `field` in the message is replaced by its `flag` (an empty
+// flag drops a prefix such as "SceneDepthOptions.depth: ").
+inline absl::Status InTermsOfFlags(
+    const absl::Status& status,
+    std::initializer_list<std::pair<absl::string_view, absl::string_view>> flag_of_field) {
+  if (status.ok()) return status;
+  std::string message(status.message());
+  for (const auto& [field, flag] : flag_of_field) {
+    message = absl::StrReplaceAll(message, {{field, flag}});
+  }
+  return absl::Status(status.code(), message);
+}
 
 // Runs `write` on a staging directory for a command's --out and, when it
 // succeeds, puts it in place of the previous run's whole (OutputDir: someone

@@ -9,8 +9,6 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "absl/strings/str_replace.h"
-#include "absl/strings/string_view.h"
 #include "common/fs.h"
 #include "common/progress.h"
 #include "common/status.h"
@@ -52,30 +50,20 @@ struct RenderCommandOptions {
   RenderOptions render;
 };
 
-// The flags that set RenderOptions' fields, so that an error about a field
-// names the flag the user typed.
-constexpr std::pair<absl::string_view, absl::string_view> kFlagOfField[] = {
-    {"refs", "--refs"},
-    {"mesh_step", "--mesh-step"},
-    {"min_step", "--min-step"},
-    {"depth_samples", "--depth-samples"},
-    {"refine_samples", "--refine-samples"},
-    {"jump_px", "--jump-px"},
-    {"patch_radius", "--patch-radius"},
-    {"match_cost", "--cost"},
-    {"smoothness", "--smoothness"},
-    {"consistency", "--consistency"},
-    {"planes", "--planes"},
-    {"window", "--sweep-window"},
-};
-
-// `status` with each "RenderOptions.<field>" that a flag sets replaced by the flag.
-absl::Status InTermsOfFlags(const absl::Status& status) {
-  std::string message(status.message());
-  for (const auto& [field, flag] : kFlagOfField) {
-    message = absl::StrReplaceAll(message, {{absl::StrCat("RenderOptions.", field), flag}});
-  }
-  return absl::Status(status.code(), message);
+// `status` with each RenderOptions field that a flag sets named by the flag.
+absl::Status WithRenderFlags(const absl::Status& status) {
+  return InTermsOfFlags(status, {{"RenderOptions.refs", "--refs"},
+                                 {"RenderOptions.mesh_step", "--mesh-step"},
+                                 {"RenderOptions.min_step", "--min-step"},
+                                 {"RenderOptions.depth_samples", "--depth-samples"},
+                                 {"RenderOptions.refine_samples", "--refine-samples"},
+                                 {"RenderOptions.jump_px", "--jump-px"},
+                                 {"RenderOptions.patch_radius", "--patch-radius"},
+                                 {"RenderOptions.match_cost", "--cost"},
+                                 {"RenderOptions.smoothness", "--smoothness"},
+                                 {"RenderOptions.consistency", "--consistency"},
+                                 {"RenderOptions.planes", "--planes"},
+                                 {"RenderOptions.window", "--sweep-window"}});
 }
 
 // The targets, named: a COLMAP model (a directory, or its images.txt) with
@@ -159,7 +147,7 @@ absl::Status RunRender(RenderCommandOptions o) {
           ReadGroundTruthDepth(o.ground_truth_depth / fs::path(name).replace_extension(".pfm")));
     }
     absl::StatusOr<TargetRenderer::View> view = renderer.Render(camera, std::move(options));
-    if (!view.ok()) return Annotate(InTermsOfFlags(view.status()), "target '" + name + "'");
+    if (!view.ok()) return Annotate(WithRenderFlags(view.status()), "target '" + name + "'");
     const RenderResult& result = view->result;
     const double ms = view->ms;
     const DepthRange& range = view->options.depth_range;

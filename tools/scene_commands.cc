@@ -43,22 +43,6 @@ absl::StatusOr<DepthRange> ParseDepthRange(const std::string& text) {
   return range;
 }
 
-// A library's error names the options field it is about, since libraries know
-// no flags; here, where flags are mapped onto those fields, it gets the flags
-// too. `flag_of_field`: ("ShardOptions.peers", "--peers"), ...
-absl::Status WithFlags(
-    const absl::Status& status,
-    std::initializer_list<std::pair<absl::string_view, absl::string_view>> flag_of_field) {
-  std::vector<absl::string_view> flags;
-  for (const auto& [field, flag] : flag_of_field) {
-    if (absl::StrContains(status.message(), field)) flags.push_back(flag);
-  }
-  if (flags.empty()) return status;
-  return absl::Status(
-      status.code(),
-      absl::StrCat(status.message(), " (on the command line: ", absl::StrJoin(flags, ", "), ")"));
-}
-
 // The scene summary of `ibr scene info`.
 void PrintSceneInfo(const Scene& scene) {
   const SceneManifest& m = scene.manifest;
@@ -174,9 +158,9 @@ void RunImportColmap(ImportColmapOptions& options, const std::string& depth_rang
         summary->depth_from_fallback);
     PrintRestored(summary->restored);
   }
-  Finish(WithFlags(summary.status(),
-                   {{"ImportColmapOptions.fallback_depth_range", "--depth-range NEAR,FAR"},
-                    {"ImportColmapOptions.images_dir", "--images DIR"}}));
+  Finish(InTermsOfFlags(summary.status(),
+                        {{"ImportColmapOptions.fallback_depth_range", "--depth-range"},
+                         {"ImportColmapOptions.images_dir", "--images"}}));
 }
 
 constexpr char kColmapImportHelp[] =
@@ -253,8 +237,8 @@ void RunImportNerf(const ImportFlags& flags) {
         flags.depth_range.empty() ? summary->depth_range_from : "--depth-range");
     PrintRestored(summary->restored);
   }
-  Finish(WithFlags(summary.status(), {{"ImportNerfOptions.depth_range", "--depth-range NEAR,FAR"},
-                                      {"ImportNerfOptions.split", "--split"}}));
+  Finish(InTermsOfFlags(summary.status(), {{"ImportNerfOptions.depth_range", "--depth-range"},
+                                           {"ImportNerfOptions.split", "--split"}}));
 }
 
 void RunImportLlff(const ImportFlags& flags) {
@@ -279,7 +263,7 @@ void RunImportLlff(const ImportFlags& flags) {
         summary->images_dir.string(), summary->scale);
     PrintRestored(summary->restored);
   }
-  Finish(WithFlags(summary.status(), {{"ImportLlffOptions.images_dir", "--images DIR"}}));
+  Finish(InTermsOfFlags(summary.status(), {{"ImportLlffOptions.images_dir", "--images"}}));
 }
 
 void AddImport(CLI::App& scene) {
@@ -525,9 +509,10 @@ void AddDepth(CLI::App& scene) {
             report->no_depth.size());
       }
     }
-    Finish(WithFlags(report.status(), {{"SceneDepthOptions.jobs", "--jobs"},
-                                       {"SceneDepthOptions.max_size", "--max-size"},
-                                       {"neighbours", "--neighbours"}}));
+    Finish(InTermsOfFlags(report.status(), {{"SceneDepthOptions.depth: ", ""},
+                                            {"SceneDepthOptions.jobs", "--jobs"},
+                                            {"SceneDepthOptions.max_size", "--max-size"},
+                                            {"ReferenceDepthOptions.neighbours", "--neighbours"}}));
   });
 }
 
@@ -551,8 +536,8 @@ void AddShard(CLI::App& scene) {
         std::cout << absl::StrFormat("shard-%d: %d images\n", k, (*shards)[k].size());
       }
     }
-    Finish(WithFlags(shards.status(), {{"ShardOptions.peers", "--peers"},
-                                       {"ShardOptions.replication", "--replication"}}));
+    Finish(InTermsOfFlags(shards.status(), {{"ShardOptions.peers", "--peers"},
+                                            {"ShardOptions.replication", "--replication"}}));
   });
 }
 

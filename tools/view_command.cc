@@ -1,5 +1,6 @@
 // `ibr view` (join a scene as a viewer) and `ibr demo` (a whole swarm on
 // loopback, and a viewer on the thesis's walk).
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -30,13 +31,20 @@ void SetSessionEnvironment(ViewSessionOptions* options) {
   options->note = [](const std::string& line) { std::cerr << line << "\n"; };
 }
 
+// A share as a percentage that says 100% and 0% only when it is exactly so
+// (99.5% is "99.5%", not "100%").
+std::string Percent(double share) {
+  if (share >= 1 || share <= 0) return absl::StrFormat("%.0f%%", 100 * share);
+  return absl::StrFormat("%.1f%%", std::clamp(100 * share, 0.1, 99.9));
+}
+
 // The session's line on stdout; a window's says what its display showed apart
 // from what was rendered.
 void PrintSummary(const ViewerSummary& summary) {
   const std::string fetches = absl::StrFormat(
-      "%.0f%% with the ideal texture set, %.0f%% ideal (that set, at most %.0f%% of the pixels "
+      "%s with the ideal texture set, %s ideal (that set, at most %.0f%% of the pixels "
       "filled; %.1f%% filled on average), %d requests, %d retries, %d cancels",
-      100 * summary.ideal_set_share, 100 * summary.ideal_share, 100 * kMostFilledOfIdeal,
+      Percent(summary.ideal_set_share), Percent(summary.ideal_share), 100 * kMostFilledOfIdeal,
       100 * summary.filled_mean, summary.requests, summary.retries, summary.cancels);
   if (summary.display_frames > 0) {
     std::printf(

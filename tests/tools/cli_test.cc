@@ -27,6 +27,7 @@ using ::ibr::testing::RunIbr;
 using ::ibr::testing::SynthCorridor;
 using ::ibr::testing::TempDir;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 TEST(Cli, EveryCommandHasHelp) {
   for (const std::string command : {"",
@@ -192,7 +193,7 @@ TEST(Cli, AnUnknownPresetAMissingSceneAndAMalformedRangeAreRefused) {
   EXPECT_THAT(no_depth.output, HasSubstr("--depth-range '5': expected NEAR,FAR"));
 }
 
-// The libraries name the options field; the command adds the flag that sets it.
+// The libraries name the options field; the command names the flag that sets it.
 TEST(Cli, LibraryErrorsNameTheFlag) {
   TempDir dir;
   const std::string scene = (dir / "corridor").string();
@@ -201,21 +202,23 @@ TEST(Cli, LibraryErrorsNameTheFlag) {
   auto no_points = RunIbr("scene import-colmap --model " + scene + "/targets/sparse --images " +
                           scene + "/targets/images --out " + (dir / "imported").string());
   EXPECT_EQ(no_points.exit_code, 1);
-  EXPECT_THAT(no_points.output,
-              HasSubstr("ImportColmapOptions.fallback_depth_range is not set (the depth range"));
-  EXPECT_THAT(no_points.output, HasSubstr("(on the command line: --depth-range NEAR,FAR)"));
+  EXPECT_THAT(no_points.output, HasSubstr("and --depth-range is not set (the depth range"));
+  EXPECT_THAT(no_points.output, Not(HasSubstr("Options.")));
   auto bad_range =
       RunIbr("scene import-colmap --model " + scene + "/targets/sparse --images " + scene +
              "/targets/images --out " + (dir / "imported").string() + " --depth-range 2,1");
   EXPECT_EQ(bad_range.exit_code, 1);
-  EXPECT_THAT(bad_range.output, HasSubstr("fallback_depth_range 2,1: need 0 < near < far"));
-  EXPECT_THAT(bad_range.output, HasSubstr("(on the command line: --depth-range NEAR,FAR)"));
+  EXPECT_THAT(bad_range.output, HasSubstr("--depth-range 2,1: need 0 < near < far"));
   auto shard = RunIbr("scene shard " + scene + " --peers 2 --replication 3 --out " +
                       (dir / "shards").string());
   EXPECT_EQ(shard.exit_code, 1);
-  EXPECT_THAT(shard.output,
-              HasSubstr("ShardOptions.replication 3: must be in [1, ShardOptions.peers 2] (on "
-                        "the command line: --peers, --replication)"));
+  EXPECT_THAT(shard.output, HasSubstr("--replication 3: must be in [1, --peers 2]"));
+  auto jobs = RunIbr("scene depth " + scene + " --jobs -1");
+  EXPECT_EQ(jobs.exit_code, 1);
+  EXPECT_THAT(jobs.output, HasSubstr("--jobs: -1: must be >= 0"));
+  auto neighbours = RunIbr("scene depth " + scene + " --neighbours 40");
+  EXPECT_EQ(neighbours.exit_code, 1);
+  EXPECT_THAT(neighbours.output, HasSubstr("error: --neighbours: must be"));
 }
 
 // Each run of a command that writes --out replaces the previous run's output

@@ -141,8 +141,7 @@ TEST(RenderCommand, WarpsTheMapsOfSceneDepthAndAMissingOneFallsBackToSearch) {
   EXPECT_THAT(patch_match.output, HasSubstr("16 depth maps computed"));
   auto bad = RunIbr("scene depth --max-size 8 " + scene);
   EXPECT_EQ(bad.exit_code, 1);
-  EXPECT_THAT(bad.output,
-              HasSubstr("8: must be 0 (full size) or >= 32 (on the command line: --max-size)"));
+  EXPECT_THAT(bad.output, HasSubstr("--max-size: 8: must be 0 (full size) or >= 32"));
   ASSERT_EQ(RunIbr("scene depth " + scene).exit_code, 0);
   auto again = RunIbr("scene depth " + scene);
   EXPECT_THAT(again.output, HasSubstr("all 16 depth maps up to date"));

@@ -135,7 +135,7 @@ TEST(SceneCommands, ImportDetectsAColmapWorkspace) {
   auto no_images = ImportScene(dir / "ws", dir / "again", "--depth-range 0.5,20");
   EXPECT_EQ(no_images.exit_code, 1);
   EXPECT_THAT(no_images.output, HasSubstr("no images folder was found"));
-  EXPECT_THAT(no_images.output, HasSubstr("(on the command line: --images DIR)"));
+  EXPECT_THAT(no_images.output, HasSubstr("--images is not set and no images folder"));
   EXPECT_FALSE(fs::exists(dir / "again"));
 
   auto nothing = ImportScene(dir / "corridor" / "images", dir / "again");
@@ -187,7 +187,7 @@ TEST(SceneCommands, ImportsANerfFolderWithTheStandardSplit) {
   const fs::path out = dir / "imported";
   auto no_depth = ImportScene(dir / "nerf", out, "--split standard");
   EXPECT_EQ(no_depth.exit_code, 1);
-  EXPECT_THAT(no_depth.output, HasSubstr("(on the command line: --depth-range NEAR,FAR)"));
+  EXPECT_THAT(no_depth.output, HasSubstr("--depth-range is not set, and"));
   const auto imported = ImportAndRenderTargets(dir / "nerf", out, dir / "render",
                                                "--split standard --depth-range 0.5,30");
   ASSERT_TRUE(imported.ok()) << imported.status();
