@@ -166,22 +166,70 @@ void FlightWindow::OnScroll(GLFWwindow* window, double, double dy) {
   if (!ImGui::GetIO().WantCaptureMouse) self.wheel_ += dy;
 }
 
+namespace {
+
+// The keys that fly: w, s, a, d, q, e (FlightInput's forward, back, left,
+// right, down, up).
+constexpr int kFlightKeys[] = {GLFW_KEY_W, GLFW_KEY_S, GLFW_KEY_A,
+                               GLFW_KEY_D, GLFW_KEY_Q, GLFW_KEY_E};
+
+// The same pose to the bit: a camera that did not move.
+bool SamePose(const Rigid3d& a, const Rigid3d& b) {
+  return a.rotation.coeffs() == b.rotation.coeffs() && a.translation == b.translation;
+}
+
+bool SameView(const ViewRequest& a, const ViewRequest& b) {
+  return a.width == b.width && SamePose(a.cam_from_world, b.cam_from_world);
+}
+
+}  // namespace
+
 absl::Status FlightWindow::Fly(FrameExchange& exchange) {
   FramePacer pacer(options_.max_fps, Clock::now());
   std::optional<Clock::time_point> last_moved, last_swapped;
+  bool idle = false;
   while (true) {
-    glfwPollEvents();
+    // Idle (a still camera whose view is rendered, ideal and refined): no
+    // render and no redraw, only a wait for input (or a quarter second, for
+    // the overlay's clock).
+    if (idle) {
+      glfwWaitEventsTimeout(0.25);
+    } else {
+      glfwPollEvents();
+    }
     if (glfwWindowShouldClose(window_) || exchange.closed()) break;
     // Moves by the time since the previous display frame, once the first
     // rendered frame is up (the start-up waits for the first texture set); a
-    // stall of the whole program (the window dragged, say) counts at most 1 s.
+    // stall of the whole program (the window dragged, say) counts at most 1 s,
+    // and an idle wait not at all (no key was held through it).
     const Clock::time_point now = Clock::now();
+    if (idle) last_moved = now;
+    const Rigid3d before = flight_.pose();
     Move(shown_ && last_moved ? std::min(1.0, Ms(now - *last_moved) / 1000) : 0);
     last_moved = now;
-    exchange.Post(Request(), now);
-    if (std::optional<FrameExchange::Published> published = exchange.TakeFrame()) {
+    const bool moved = !SamePose(before, flight_.pose());
+    if (moved || !still_since_) still_since_ = now;
+    // A view is posted once, and again only after its frame came back (and
+    // was not yet ideal): the render thread is never handed the same view
+    // twice while it renders it.
+    const std::optional<ViewRequest> request = NextRequest(now);
+    if (request && (!posted_ || answered_ || !SameView(*request, *posted_))) {
+      exchange.Post(*request, now);
+      posted_ = request;
+      answered_ = false;
+    }
+    std::optional<FrameExchange::Published> published = exchange.TakeFrame();
+    const bool arrived = published.has_value();
+    if (published) {
+      if (posted_ && published->frame.bgr.cols == posted_->width &&
+          SamePose(published->frame.cam_from_world, posted_->cam_from_world)) {
+        answered_ = true;
+      }
       Receive(*std::move(published), now);
     }
+    idle = !moved && !request && !arrived && !snapshot_ && !InputHeld() && now >= told_until_ &&
+           shown_;
+    if (idle) continue;
     DrawImage();
     DrawOverlay(now);
     std::this_thread::sleep_until(pacer.Show(Clock::now()));
@@ -211,6 +259,32 @@ absl::Status FlightWindow::Fly(FrameExchange& exchange) {
   return ToggleRecording();
 }
 
+bool FlightWindow::InputHeld() const {
+  for (int key : kFlightKeys) {
+    if (glfwGetKey(window_, key) == GLFW_PRESS) return true;
+  }
+  return dragging_;
+}
+
+std::optional<ViewRequest> FlightWindow::NextRequest(Clock::time_point now) const {
+  const ViewRequest moving = Request(render_scale_);
+  // Until a frame of this very view has come with its ideal texture set, the
+  // view is rendered again and again (the references are still arriving).
+  const auto shows = [this](const ViewRequest& request) {
+    return shown_ && shown_->frame.ideal_set && shown_->frame.bgr.cols == request.width &&
+           SamePose(shown_->frame.cam_from_world, request.cam_from_world);
+  };
+  if (!still_since_ || now - *still_since_ < kRefineAfter || render_scale_ >= 1) {
+    if (render_scale_ >= 1 && shows(moving)) return std::nullopt;
+    return moving;
+  }
+  // At rest: once at the window's own resolution, then nothing.
+  const ViewRequest refined = Request(1);
+  if (shows(refined)) return std::nullopt;
+  if (!shows(moving) && !(shown_ && shown_->frame.bgr.cols == refined.width)) return moving;
+  return refined;
+}
+
 void FlightWindow::Move(double dt_s) {
   if (std::exchange(reset_, false)) flight_.Reset();
   if (std::exchange(toggle_recording_, false)) {
@@ -219,12 +293,12 @@ void FlightWindow::Move(double dt_s) {
   }
   FlightInput input;
   auto held = [this](int key) { return glfwGetKey(window_, key) == GLFW_PRESS; };
-  input.forward = held(GLFW_KEY_W);
-  input.back = held(GLFW_KEY_S);
-  input.left = held(GLFW_KEY_A);
-  input.right = held(GLFW_KEY_D);
-  input.down = held(GLFW_KEY_Q);
-  input.up = held(GLFW_KEY_E);
+  input.forward = held(kFlightKeys[0]);
+  input.back = held(kFlightKeys[1]);
+  input.left = held(kFlightKeys[2]);
+  input.right = held(kFlightKeys[3]);
+  input.down = held(kFlightKeys[4]);
+  input.up = held(kFlightKeys[5]);
   input.drag_pixels = std::exchange(drag_, Eigen::Vector2d::Zero());
   input.wheel_notches = std::exchange(wheel_, 0);
   flight_.Advance(input, dt_s);
@@ -233,12 +307,11 @@ void FlightWindow::Move(double dt_s) {
   if (recording_) recorded_.push_back(pose);
 }
 
-ViewRequest FlightWindow::Request() const {
+ViewRequest FlightWindow::Request(double scale) const {
   int framebuffer_width = 0, framebuffer_height = 0;
   glfwGetFramebufferSize(window_, &framebuffer_width, &framebuffer_height);
-  return ViewRequest(
-      flight_.pose(),
-      std::max(16, static_cast<int>(std::lround(framebuffer_width * render_scale_))));
+  return ViewRequest(flight_.pose(),
+                     std::max(16, static_cast<int>(std::lround(framebuffer_width * scale))));
 }
 
 void FlightWindow::Receive(FrameExchange::Published published, Clock::time_point now) {

@@ -50,7 +50,9 @@ struct FlightWindowOptions {
 // writes OUT/snapshot-NN.png, -/= the resolution, Esc or closing the window
 // ends. Rendering runs on another thread (RunViewer's, fed through a
 // FrameExchange), so the window moves the camera and redraws at the display's
-// pace whatever a frame costs to render. Used from the thread that opened it.
+// pace whatever a frame costs to render; a camera at rest is rendered once
+// more at the window's resolution, and then neither renders nor redraws
+// until input comes. Used from the thread that opened it.
 class FlightWindow {
  public:
   // Opens the window; FAILED_PRECONDITION when there is no display or OpenGL.
@@ -85,7 +87,14 @@ class FlightWindow {
   // Applies the input gathered since the last call and moves the camera by `dt_s`.
   void Move(double dt_s);
   // The view to render for the camera's pose now, at the resolution scale.
-  ViewRequest Request() const;
+  // The view at the flight's pose, rendered at `scale` x the window's width.
+  ViewRequest Request(double scale) const;
+  // What to render next: the view at render_scale_ while the camera moves (and
+  // until a frame of it has its ideal texture set), then, once it has rested
+  // kRefineAfter, at the window's own resolution; nothing once that is shown.
+  std::optional<ViewRequest> NextRequest(Clock::time_point now) const;
+  // Whether a flight key or the mouse button is held.
+  bool InputHeld() const;
   // A newly rendered frame: uploaded once to the texture, shown from then on.
   void Receive(FrameExchange::Published published, Clock::time_point now);
   absl::Status ToggleRecording();
@@ -109,6 +118,12 @@ class FlightWindow {
   bool reset_ = false, toggle_recording_ = false, snapshot_ = false;
   // The frame shown (none before the first arrives) and when its view was posted.
   std::optional<FrameExchange::Published> shown_;
+  // The view posted last, and whether its frame has come back.
+  std::optional<ViewRequest> posted_;
+  bool answered_ = false;
+  // Since when the camera has not moved; none before the first display frame.
+  std::optional<Clock::time_point> still_since_;
+  static constexpr Clock::duration kRefineAfter = std::chrono::milliseconds(200);
   // Rates over the last half second: display frames shown, and frames rendered.
   Clock::time_point rates_since_;
   int rates_display_frames_ = 0;

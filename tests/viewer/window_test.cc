@@ -81,28 +81,86 @@ double JsonNumber(const std::string& json, const std::string& key) {
 // Rendering is slow here on purpose (1152x864 on the CPU, a few frames a
 // second): the window still shows and flies at the display's pace, the
 // camera moving by the time each key is held, not by whole rendered frames.
-TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldADragTurnsAndKeysRecordAndReset) {
+// Starts Xvfb (logging to `log`) and points DISPLAY at it; the reason it
+// could not, or empty.
+std::string StartXvfb(std::unique_ptr<ChildProcess>& server, const fs::path& log) {
   const std::string xvfb = Which("Xvfb");
   if (xvfb.empty() || Which("xdotool").empty()) {
-    GTEST_SKIP() << "needs Xvfb and xdotool (tools/install-deps.sh installs them)";
+    return "needs Xvfb and xdotool (tools/install-deps.sh installs them)";
   }
-  TempDir dir;
   // Xvfb picks a free display and writes its number to its stdout, the log.
-  ChildProcess server({xvfb, "-displayfd", "1", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"},
-                      dir / "xvfb.log");
+  server = std::make_unique<ChildProcess>(
+      std::vector<std::string>{xvfb, "-displayfd", "1", "-screen", "0", "1280x1024x24", "-nolisten",
+                               "tcp"},
+      log);
   int display = -1;
   const Clock::time_point until = Clock::now() + std::chrono::seconds(20);
-  while (display < 0 && server.running() && Clock::now() < until) {
-    std::string log = server.log();
-    log.resize(log.rfind('\n') + 1);  // whole lines only (none: npos + 1 == 0)
-    for (absl::string_view line : absl::StrSplit(log, '\n')) {
+  while (display < 0 && server->running() && Clock::now() < until) {
+    std::string text = server->log();
+    text.resize(text.rfind('\n') + 1);  // whole lines only (none: npos + 1 == 0)
+    for (absl::string_view line : absl::StrSplit(text, '\n')) {
       if (!line.empty() && absl::SimpleAtoi(line, &display)) break;
       display = -1;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  if (display < 0) GTEST_SKIP() << "Xvfb did not start: " << server.log();
+  if (display < 0) return "Xvfb did not start: " + server->log();
   setenv("DISPLAY", absl::StrCat(":", display).c_str(), 1);
+  return "";
+}
+
+// Waits up to 60 s for the window's first frame; false if it never came.
+bool WaitForFirstFrame(ChildProcess& viewer) {
+  const Clock::time_point shown_by = Clock::now() + std::chrono::seconds(60);
+  while (viewer.log().find("window: first frame shown") == std::string::npos && viewer.running() &&
+         Clock::now() < shown_by) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return viewer.log().find("window: first frame shown") != std::string::npos;
+}
+
+// A camera at rest is rendered once more at the window's resolution, and then
+// not at all: 3 s still in a window whose 288-px frames render in a few ms
+// (which a window rendering continuously would show some hundred times).
+TEST(FlightWindow, AStillCameraIsRefinedOnceAndThenLeftAlone) {
+  TempDir dir;
+  std::unique_ptr<ChildProcess> server;
+  if (const std::string why = StartXvfb(server, dir / "xvfb.log"); !why.empty()) {
+    GTEST_SKIP() << why;
+  }
+  const std::string ibr = IbrBinary();
+  ASSERT_EQ(RunCommand(absl::StrCat(ibr, " scene synth --preset corridor --width 160 --height 120 ",
+                                    "--supersample 1 --out ", (dir / "scene").string()))
+                .exit_code,
+            0);
+  ChildProcess viewer({ibr, "-v", "view", "--scene", (dir / "scene").string(), "--window",
+                       "--render-scale", "0.25", "--out", (dir / "out").string()},
+                      dir / "viewer.log");
+  if (!WaitForFirstFrame(viewer) && viewer.log().find("cannot open") != std::string::npos) {
+    GTEST_SKIP() << "no OpenGL window under Xvfb: " << viewer.log();
+  }
+  ASSERT_THAT(viewer.log(), ::testing::HasSubstr("window: first frame shown"));
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  const auto search = RunCommand("xdotool search --onlyvisible --name '^ibr view$'");
+  ASSERT_EQ(search.exit_code, 0) << search.output;
+  const std::string window = search.output.substr(0, search.output.find('\n'));
+  Xdotool(absl::StrCat("mousemove --window ", window, " 300 300"));
+  Xdotool(absl::StrCat("windowfocus ", window));
+  Xdotool("key Escape");
+  ASSERT_EQ(viewer.Wait(60), 0) << viewer.log();
+  const absl::StatusOr<std::string> summary = ReadFile(dir / "out" / "summary.json");
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  // The first frame, its re-renders while references arrived, the refined one.
+  EXPECT_GE(JsonNumber(*summary, "frames"), 2) << *summary;
+  EXPECT_LE(JsonNumber(*summary, "frames"), 12) << *summary;
+}
+
+TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldADragTurnsAndKeysRecordAndReset) {
+  TempDir dir;
+  std::unique_ptr<ChildProcess> server;
+  if (const std::string why = StartXvfb(server, dir / "xvfb.log"); !why.empty()) {
+    GTEST_SKIP() << why;
+  }
 
   const std::string ibr = IbrBinary();
   ASSERT_EQ(RunCommand(absl::StrCat(ibr,
@@ -126,12 +184,7 @@ TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldADragTurnsAndKeysRecordA
       {ibr, "-v", "view", "--tracker", address, "--scene-name", "corridor", "--window",
        "--render-scale", "1", "--record", flown.string(), "--out", (dir / "out").string()},
       dir / "viewer.log");
-  const Clock::time_point shown_by = Clock::now() + std::chrono::seconds(60);
-  while (viewer.log().find("window: first frame shown") == std::string::npos && viewer.running() &&
-         Clock::now() < shown_by) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  if (!viewer.running() && viewer.log().find("cannot open") != std::string::npos) {
+  if (!WaitForFirstFrame(viewer) && viewer.log().find("cannot open") != std::string::npos) {
     GTEST_SKIP() << "no OpenGL window under Xvfb: " << viewer.log();
   }
   ASSERT_THAT(viewer.log(), ::testing::HasSubstr("window: first frame shown"));
