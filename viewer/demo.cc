@@ -120,6 +120,7 @@ absl::StatusOr<ViewSessionResult> RunDemo(DemoOptions options) {
       options.view.walk = "interpolate";
     }
     options.view.video = "demo.mp4";
+    options.view.out = final_out.string();  // as the window's messages name it
     viewed = RecordViewSession(options.view, "viewer", out,
                                options.view.save_frames ? out / "frames" : fs::path(), truth);
   }

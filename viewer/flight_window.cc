@@ -259,6 +259,10 @@ absl::Status FlightWindow::Fly(FrameExchange& exchange) {
   return ToggleRecording();
 }
 
+std::filesystem::path FlightWindow::Shown(const std::filesystem::path& path) const {
+  return options_.shown_out.empty() ? path : options_.shown_out / path.filename();
+}
+
 bool FlightWindow::InputHeld() const {
   for (int key : kFlightKeys) {
     if (glfwGetKey(window_, key) == GLFW_PRESS) return true;
@@ -340,7 +344,8 @@ absl::Status FlightWindow::ToggleRecording() {
   }
   const std::filesystem::path path = options_.out / absl::StrFormat("path-%02d.txt", recordings_++);
   IBR_RETURN_IF_ERROR(WriteCameraPath(path, recorded_));
-  Tell(absl::StrCat("wrote the path recorded (", recorded_.size(), " poses) to ", path.string()));
+  Tell(absl::StrCat("wrote the path recorded (", recorded_.size(), " poses) to ",
+                    Shown(path).string()));
   return absl::OkStatus();
 }
 
@@ -353,7 +358,7 @@ absl::Status FlightWindow::WriteSnapshot() {
   IBR_ASSIGN_OR_RETURN(std::string png,
                        EncodeImage(shown_->frame.bgr, ImageEncoding::kPng, PngEffort::kFast));
   IBR_RETURN_IF_ERROR(WriteFileAtomic(path, png));
-  Tell("wrote " + path.string());
+  Tell("wrote " + Shown(path).string());
   return absl::OkStatus();
 }
 
@@ -446,12 +451,18 @@ void FlightWindow::DrawOverlay(Clock::time_point now) {
     } else {
       ImGui::Text("method: %s", ran.c_str());
     }
-    ImGui::Text("texture [%s] %s, mean rank %.2f; %.1f%% of the pixels filled, not seen%s",
-                absl::StrJoin(frame.texture, " ").c_str(), frame.ideal_set ? "ideal" : "NOT ideal",
-                frame.mean_rank, 100 * frame.filled,
-                frame.ideal_set && !frame.ideal ? " (so the frame is NOT ideal)" : "");
-    ImGui::Text("requests in flight %d, fetched %s", frame.requests_in_flight,
-                Megabytes(frame.bytes_fetched).c_str());
+    ImGui::Text("texture [%s] %s, mean rank %.2f", absl::StrJoin(frame.texture, " ").c_str(),
+                frame.ideal_set ? "ideal" : "NOT ideal", frame.mean_rank);
+    ImGui::Text("pixels: %.1f%% filled, not seen%s; %.1f%% no reference covers", 100 * frame.filled,
+                frame.ideal_set && !frame.ideal ? " (so the frame is NOT ideal)" : "",
+                100 * frame.uncovered);
+    std::vector<std::string> sources;
+    for (const auto& [peer, bytes] : frame.bytes_by_source) {
+      if (bytes > 0) sources.push_back(absl::StrCat(peer, " ", Megabytes(bytes)));
+    }
+    ImGui::Text("requests in flight %d, fetched %s%s", frame.requests_in_flight,
+                Megabytes(frame.bytes_fetched).c_str(),
+                sources.empty() ? "" : absl::StrCat(": ", absl::StrJoin(sources, ", ")).c_str());
   }
   ImGui::Text("speed %.3g units/s%s", flight_.speed(), recording_ ? "   RECORDING" : "");
   float scale = static_cast<float>(render_scale_);

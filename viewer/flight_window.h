@@ -37,6 +37,9 @@ struct FlightWindowOptions {
                                 // such as Xvfb, would otherwise spin); 0: vsync's pace alone
   std::string method = "auto";  // asked for, shown beside what ran
   std::filesystem::path out;    // where snapshots and recorded paths go
+  // `out` as the user named it, for messages, where `out` is its staging
+  // directory until the session ends; empty: `out`.
+  std::filesystem::path shown_out;
 };
 
 // The viewer's interactive window (GLFW, OpenGL, Dear ImGui): shows the newest
@@ -95,6 +98,8 @@ class FlightWindow {
   std::optional<ViewRequest> NextRequest(Clock::time_point now) const;
   // Whether a flight key or the mouse button is held.
   bool InputHeld() const;
+  // A file in options_.out as messages name it (options_.shown_out).
+  std::filesystem::path Shown(const std::filesystem::path& path) const;
   // A newly rendered frame: uploaded once to the texture, shown from then on.
   void Receive(FrameExchange::Published published, Clock::time_point now);
   absl::Status ToggleRecording();

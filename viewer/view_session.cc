@@ -79,6 +79,7 @@ absl::StatusOr<std::unique_ptr<FlightWindow>> OpenFlightWindow(const ViewSession
   window.max_fps = session.max_fps;
   window.method = session.method;
   window.out = out;
+  window.shown_out = session.out;
   FlightOptions flight;
   // The speed is in the scene's camera spacings.
   flight.speed = session.speed * CameraSpacing(manifest);

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <optional>
 #include <thread>
 #include <utility>
@@ -22,6 +23,7 @@
 #include "peer/peer_service.h"
 #include "peer/tracker_client.h"
 #include "proto/rpc.h"
+#include "render/metrics.h"
 #include "scene/io/depth_io.h"
 #include "scene/io/image_io.h"
 #include "scene/ranking.h"
@@ -343,6 +345,7 @@ ViewerFrame ViewerSession::RenderFrame(int index, const Camera& target, const Te
     frame.bgr = result->bgr;
     frame.method = RenderMethodName(result->method);
     frame.filled = result->filled;
+    frame.uncovered = 1 - Coverage(result->coverage);
     frame.ideal = frame.ideal_set && frame.filled <= kMostFilledOfIdeal;
   } else {
     frame.bgr = cv::Mat::zeros(target.height(), target.width(), CV_8UC3);
@@ -353,6 +356,11 @@ ViewerFrame ViewerSession::RenderFrame(int index, const Camera& target, const Te
   const FetcherStats stats = FetchStats();
   frame.requests_in_flight = stats.images - stats.arrived - stats.failed - stats.cancels;
   frame.bytes_fetched = stats.bytes;
+  std::map<std::string, uint64_t> by_source;
+  for (const SourceStats& source : stats.sources) by_source[source.peer_id] += source.bytes;
+  frame.bytes_by_source.assign(by_source.begin(), by_source.end());
+  std::sort(frame.bytes_by_source.begin(), frame.bytes_by_source.end(),
+            [](const auto& a, const auto& b) { return a.second > b.second; });
   return frame;
 }
 

@@ -10,6 +10,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
@@ -73,12 +74,15 @@ struct ViewerFrame {
   // (RenderResult::filled).
   bool ideal_set = false;
   bool ideal = false;
-  double filled = 0;  // RenderResult::filled
+  double filled = 0;     // RenderResult::filled
+  double uncovered = 0;  // the share of the pixels no reference covers (RenderResult::coverage)
   double mean_rank = 0;
   std::vector<std::string> texture;  // the texture set, by image name (as the files are named)
   std::string method;                // what ran, and why (auto)
   int requests_in_flight = 0;
   uint64_t bytes_fetched = 0;  // by the viewer so far, images and depth maps
+  // The same by the peer that sent them (the disk's, "disk"), most first.
+  std::vector<std::pair<std::string, uint64_t>> bytes_by_source;
 };
 
 struct ViewerSummary {

@@ -261,6 +261,10 @@ TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldADragTurnsAndKeysRecordA
     EXPECT_LT(pose.rotation.angularDistance(after.rotation), 1e-6);
   }
   EXPECT_TRUE(fs::exists(dir / "out" / "snapshot-00.png"));
+  // The messages name the output folder the files end up in, not its staging.
+  EXPECT_THAT(viewer.log(), ::testing::HasSubstr("to " + (dir / "out" / "path-00.txt").string()));
+  EXPECT_THAT(viewer.log(),
+              ::testing::HasSubstr("wrote " + (dir / "out" / "snapshot-00.png").string()));
   EXPECT_LT((CentreOf(poses->back()) - CentreOf(poses->front())).norm(), 1e-9);
   EXPECT_LT(poses->back().rotation.angularDistance(poses->front().rotation), 1e-9);
   // The window kept showing (and flying) while the next frame rendered:
