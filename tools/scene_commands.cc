@@ -378,11 +378,13 @@ void AddExport(CLI::App& scene) {
   CLI::App* cmd = scene.add_subcommand(
       "export",
       "Write a scene in another tool's format, so that COLMAP, NeRF or 3DGS trainers work on\n"
-      "the same scene. colmap-text, colmap-bin: OUT/sparse/0 (no 3D points) and OUT/images.\n"
+      "the same scene. colmap-text, colmap-bin: OUT/sparse/0 (no 3D points), OUT/images and\n"
+      "the depth maps in OUT/stereo/depth_maps (COLMAP's .geometric.bin).\n"
       "llff: OUT/poses_bounds.npy (bounds = the depth ranges) and OUT/images (needs fx = fy\n"
       "and the principal point at the centre). nerf: OUT/transforms_train.json (the\n"
       "references) and transforms_test.json (the scene's targets/, if any), images in\n"
-      "OUT/train and OUT/test, the scene's depth range as near and far. Every format also\n"
+      "OUT/train and OUT/test, the scene's depth range as near and far, the depth maps as\n"
+      "nerfstudio's depth_file_path (OUT/depth, 16-bit millimetres). Every format also\n"
       "gets OUT/ibr/: what it cannot hold (per-image depth ranges, depth maps, masks, ids,\n"
       "the targets of colmap and llff), so that `ibr scene import OUT` gives back the same\n"
       "scene, scene id and all, while the dataset is unchanged; other tools ignore it.");

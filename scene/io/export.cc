@@ -1,11 +1,15 @@
 #include "scene/io/export.h"
 
 #include <algorithm>
+#include <bit>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -13,6 +17,7 @@
 #include "common/output_dir.h"
 #include "common/status.h"
 #include "scene/io/colmap.h"
+#include "scene/io/depth_io.h"
 #include "scene/io/export_sidecar.h"
 #include "scene/io/llff.h"
 #include "scene/io/nerf.h"
@@ -29,6 +34,48 @@ absl::Status CopyImage(const fs::path& from, const fs::path& dir, const std::str
   IBR_ASSIGN_OR_RETURN(std::string bytes, ReadFile(from));
   IBR_RETURN_IF_ERROR(CreateDirectories((dir / name).parent_path()));
   return WriteFileAtomic(dir / name, bytes);
+}
+
+// The depth maps the scene ships, in the two formats other tools read:
+// COLMAP's dense depth maps (OUT/stereo/depth_maps/<name>.geometric.bin: the
+// text header "width&height&1&", then float32 depth along the optical axis,
+// little-endian, row by row; 0 where there is none) and nerfstudio's
+// (OUT/<dir>/<stem>.png: 16-bit depth in millimetres of scene units, its
+// default depth_unit_scale_factor 1e-3; 0 where there is none or the depth
+// passes 65.535 units). Returns each image's nerfstudio file, by id.
+absl::StatusOr<std::map<ImageId, std::string>> WriteNativeDepth(const Scene& scene,
+                                                                const fs::path& out, bool colmap,
+                                                                const std::string& png_dir) {
+  std::map<ImageId, std::string> files;
+  for (const ReferenceImage& image : scene.manifest.images) {
+    if (!image.depth.has_value()) continue;
+    IBR_ASSIGN_OR_RETURN(DepthMap map, LoadDepthMap(scene, image));
+    if (colmap) {
+      static_assert(std::endian::native == std::endian::little, "COLMAP's maps are little-endian");
+      std::string bytes = absl::StrFormat("%d&%d&1&", map.depth.cols, map.depth.rows);
+      for (int r = 0; r < map.depth.rows; ++r) {
+        bytes.append(reinterpret_cast<const char*>(map.depth.ptr<float>(r)),
+                     map.depth.cols * sizeof(float));
+      }
+      const fs::path path = out / "stereo" / "depth_maps" / (image.name + ".geometric.bin");
+      IBR_RETURN_IF_ERROR(CreateDirectories(path.parent_path()));
+      IBR_RETURN_IF_ERROR(WriteFileAtomic(path, bytes));
+    } else {
+      cv::Mat millimetres;
+      map.depth.convertTo(millimetres, CV_16U, 1000.0);
+      millimetres.setTo(0, map.depth * 1000.0 > 65535.0);
+      std::vector<uchar> png;
+      if (!cv::imencode(".png", millimetres, png)) {
+        return absl::InternalError("cannot encode the depth of " + image.name);
+      }
+      const std::string file =
+          (fs::path(png_dir) / fs::path(image.name).replace_extension(".png")).string();
+      IBR_RETURN_IF_ERROR(CreateDirectories((out / file).parent_path()));
+      IBR_RETURN_IF_ERROR(WriteFileAtomic(out / file, std::string(png.begin(), png.end())));
+      files[image.id] = file;
+    }
+  }
+  return files;
 }
 
 absl::Status WriteLlff(const Scene& scene, const fs::path& out, std::vector<ExportedFile>& files) {
@@ -58,7 +105,8 @@ absl::Status WriteLlff(const Scene& scene, const fs::path& out, std::vector<Expo
 }
 
 nlohmann::json NerfFrames(const std::vector<std::pair<std::string, Camera>>& cameras,
-                          const std::string& split) {
+                          const std::string& split,
+                          const std::vector<std::string>& depth_files = {}) {
   nlohmann::json frames = nlohmann::json::array();
   for (const auto& [name, camera] : cameras) {
     const Eigen::Matrix4d m = NerfTransformFromCamera(camera);
@@ -73,12 +121,17 @@ nlohmann::json NerfFrames(const std::vector<std::pair<std::string, Camera>>& cam
                       {"w", k.width},
                       {"h", k.height},
                       {"transform_matrix", matrix}});
+    const size_t i = frames.size() - 1;
+    if (i < depth_files.size() && !depth_files[i].empty()) {
+      frames.back()["depth_file_path"] = "./" + depth_files[i];
+    }
   }
   return frames;
 }
 
 absl::StatusOr<int> WriteNerf(const Scene& scene, const fs::path& out,
                               std::vector<ExportedFile>& files) {
+  IBR_ASSIGN_OR_RETURN(const auto depth_files, WriteNativeDepth(scene, out, false, "depth"));
   std::vector<std::pair<std::string, Camera>> references;
   for (const ReferenceImage& image : scene.manifest.images) {
     references.emplace_back(image.name, scene.manifest.CameraOf(image));
@@ -97,13 +150,21 @@ absl::StatusOr<int> WriteNerf(const Scene& scene, const fs::path& out,
       files.push_back({(fs::path("test") / name).string(), ImageId(), name});
     }
   }
+  std::vector<std::string> reference_depth;
+  for (const ReferenceImage& image : scene.manifest.images) {
+    const auto it = depth_files.find(image.id);
+    reference_depth.push_back(it == depth_files.end() ? "" : it->second);
+  }
   for (const auto& [split, cameras] :
        {std::pair{"train", &references}, std::pair{"test", &targets}}) {
     // near and far: the scene's depth range, which transforms files do not
     // otherwise carry (ImportNerf reads them back).
-    const nlohmann::json file = {{"near", scene.manifest.depth_range.near},
-                                 {"far", scene.manifest.depth_range.far},
-                                 {"frames", NerfFrames(*cameras, split)}};
+    const bool train = std::string(split) == "train";
+    const nlohmann::json file = {
+        {"near", scene.manifest.depth_range.near},
+        {"far", scene.manifest.depth_range.far},
+        {"frames",
+         NerfFrames(*cameras, split, train ? reference_depth : std::vector<std::string>{})}};
     IBR_RETURN_IF_ERROR(
         WriteFileAtomic(out / absl::StrCat("transforms_", split, ".json"), file.dump(2)));
   }
@@ -137,6 +198,7 @@ absl::StatusOr<ExportSummary> ExportScene(const ExportOptions& options) {
                                       staging.path() / kImagesDirName, image.name));
         files.push_back({(fs::path(kImagesDirName) / image.name).string(), image.id, ""});
       }
+      IBR_RETURN_IF_ERROR(WriteNativeDepth(scene, staging.path(), true, "").status());
       break;
     }
     case ExportFormat::kLlff:

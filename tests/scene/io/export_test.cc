@@ -3,12 +3,14 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <map>
 #include <string>
 #include "common/fs.h"
 #include "common/sha256.h"
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "scene/io/colmap.h"
 #include "scene/io/depth_io.h"
@@ -238,6 +240,31 @@ TEST(ExportScene, EveryFormatReimportsAsTheSameScene) {
       restored = summary->restored;
     }
     EXPECT_TRUE(restored);
+    // The depth maps also as the format's own tools read them.
+    const ReferenceImage& first = scene->manifest.images.front();
+    auto map = LoadDepthMap(*scene, first);
+    ASSERT_TRUE(map.ok()) << map.status();
+    const float depth = map->depth.at<float>(12, 16);
+    if (format == ExportFormat::kColmapText || format == ExportFormat::kColmapBinary) {
+      auto bytes =
+          ReadFile(dir / "out" / "stereo" / "depth_maps" / (first.name + ".geometric.bin"));
+      ASSERT_TRUE(bytes.ok()) << bytes.status();
+      ASSERT_EQ(bytes->size(), std::string("32&24&1&").size() + 32 * 24 * sizeof(float));
+      EXPECT_TRUE(bytes->starts_with("32&24&1&"));
+      float stored = 0;
+      std::memcpy(&stored, bytes->data() + 8 + (12 * 32 + 16) * sizeof(float), sizeof(float));
+      EXPECT_EQ(stored, depth);
+    }
+    if (format == ExportFormat::kNerf) {
+      auto transforms = ReadFile(dir / "out" / "transforms_train.json");
+      ASSERT_TRUE(transforms.ok());
+      EXPECT_THAT(*transforms,
+                  ::testing::HasSubstr("\"depth_file_path\": \"./depth/ref_000.png\""));
+      const cv::Mat millimetres =
+          cv::imread((dir / "out" / "depth" / "ref_000.png").string(), cv::IMREAD_UNCHANGED);
+      ASSERT_EQ(millimetres.type(), CV_16UC1);
+      EXPECT_NEAR(millimetres.at<uint16_t>(12, 16), 1000 * depth, 0.5);
+    }
     auto back = LoadScene(dir / "back");
     ASSERT_TRUE(back.ok()) << back.status();
     EXPECT_EQ(SceneIdOf(back->manifest), SceneIdOf(scene->manifest));
