@@ -142,7 +142,7 @@ class Swarm {
                                                                    "--scene-name",
                                                                    "corridor",
                                                                    "--walk",
-                                                                   "random",
+                                                                   "walk",
                                                                    "--seed",
                                                                    absl::StrCat(seed),
                                                                    "--frames",

@@ -177,6 +177,12 @@ grpc::ServerWriteReactor<grpc::ByteBuffer>* PeerService::Fetch(grpc::CallbackSer
     VLOG(1) << "Fetch by " << context->peer() << " refused: " << FromGrpc(status);
     return new FetchReactor(&load_, status);
   };
+  // Counted before the request is read: an open stream costs memory whatever it asks.
+  if (load_.load() >= options_.max_streams) {
+    return refuse(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                  absl::StrCat("Fetch: peer ", options_.peer_id, " serves ", options_.max_streams,
+                               " streams at once, all open; try another holder"));
+  }
   v1::FetchRequest request;
   grpc::ByteBuffer copy(*raw);
   if (!grpc::GenericDeserialize<grpc::ProtoBufferReader, v1::FetchRequest>(&copy, &request).ok()) {

@@ -28,6 +28,10 @@ struct FaultOptions {
 struct PeerServiceOptions {
   std::string peer_id;
   size_t chunk_bytes = 256 << 10;
+  // Fetch streams served at once, at most; one more is refused with
+  // RESOURCE_EXHAUSTED (its fetcher tries another holder), so that clients
+  // that open streams and never read hold a bounded share of the peer's memory.
+  uint32_t max_streams = 256;
   FaultOptions faults;
   // Fetches the given images into the store (replication on request); sets
   // the number fetched. Unset: Replicate answers UNIMPLEMENTED.

@@ -59,6 +59,8 @@ std::shared_ptr<grpc::ServerCredentials> ServerCredentialsFor(const TlsFiles* tl
 // Replicate of thousands of ids) is a few bytes to kilobytes; only the
 // tracker's PublishScene carries a manifest.
 inline constexpr int kPeerMaxRequestBytes = 256 << 10;
+// Concurrent streams a server allows on one HTTP/2 connection.
+inline constexpr int kMaxStreamsPerConnection = 100;
 inline constexpr int kTrackerMaxRequestBytes = kMaxMessageBytes;
 
 // A channel to `address` (host:port) with keepalive and the HTTP/2 flow-control

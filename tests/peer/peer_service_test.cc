@@ -277,5 +277,36 @@ TEST_F(PeerServiceTest, AStalledStreamCountsInTheLoadUntilTheClientGivesUp) {
   EXPECT_EQ(service_->load(), 0u);
 }
 
+// Streams that never end (stalled here, as a client that never reads holds
+// them) are served up to max_streams; one more is refused with
+// RESOURCE_EXHAUSTED, and once they end the peer serves again.
+TEST_F(PeerServiceTest, FetchStreamsPastTheCapAreRefusedUntilOthersEnd) {
+  PeerServiceOptions options;
+  options.faults.stall = 1;
+  options.max_streams = 3;
+  Start(options);
+  const ReferenceImage& image = manifest_.images[0];
+  std::vector<std::thread> clients;
+  std::vector<Fetched> stalled(3);
+  for (int i = 0; i < 3; ++i) {
+    clients.emplace_back([&, i] {
+      stalled[i] = Fetch(store_->scene_id(), image.id.value(), 0, absl::Milliseconds(1500));
+    });
+  }
+  const absl::Time give_up = absl::Now() + absl::Seconds(5);
+  while (service_->load() < 3 && absl::Now() < give_up) absl::SleepFor(absl::Milliseconds(5));
+  ASSERT_EQ(service_->load(), 3u);
+  const Fetched refused = Fetch(image);
+  EXPECT_THAT(refused.status,
+              StatusIs(absl::StatusCode::kResourceExhausted, "serves 3 streams at once"));
+  EXPECT_TRUE(refused.bytes.empty());
+  for (std::thread& client : clients) client.join();
+  while (service_->load() != 0 && absl::Now() < give_up) absl::SleepFor(absl::Milliseconds(5));
+  EXPECT_EQ(service_->load(), 0u);
+  // Served again (stalled as before, but no longer refused).
+  const Fetched again = Fetch(store_->scene_id(), image.id.value(), 0, absl::Milliseconds(300));
+  EXPECT_THAT(again.status, StatusIs(absl::StatusCode::kDeadlineExceeded, ""));
+}
+
 }  // namespace
 }  // namespace ibr
