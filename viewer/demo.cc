@@ -63,7 +63,7 @@ std::string DemoMarkdown(const DemoOptions& options, const ViewerSummary& summar
   absl::StrAppendFormat(
       &md,
       "\nFiles: demo.mp4 (%s), frames.csv (per frame: render ms, ideal, share "
-      "filled, mean rank, method, texture set), summary.json, logs/ (the servers').\n",
+      "filled, mean rank, method, texture set, the reason), summary.json, logs/ (the servers').\n",
       CodecName(codec));
   return md;
 }

@@ -6,6 +6,8 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "absl/strings/str_replace.h"
+#include "absl/strings/strip.h"
 #include "common/fs.h"
 #include "common/status.h"
 #include "scene/io/camera_path.h"
@@ -29,7 +31,7 @@ absl::StatusOr<Recorder> Recorder::Create(RecorderOptions options) {
 Recorder::Recorder(RecorderOptions options)
     : options_(std::move(options)),
       video_(options_.out / options_.video, options_.fps, options_.codecs),
-      csv_("frame,ms,ideal,ideal_set,filled,mean_rank,method,texture\n") {}
+      csv_("frame,ms,ideal,ideal_set,filled,mean_rank,method,texture,reason\n") {}
 
 Recorder::Recorder(Recorder&& other) noexcept = default;
 
@@ -41,11 +43,20 @@ absl::Status Recorder::Add(const ViewerFrame& frame) {
     IBR_RETURN_IF_ERROR(
         WriteFileAtomic(options_.frames_dir / absl::StrFormat("frame-%05d.png", frame.index), png));
   }
-  // The method without auto's reason, which may hold commas.
-  absl::StrAppendFormat(&csv_, "%d,%.3f,%d,%d,%.4f,%.3f,%s,%s\n", frame.index, frame.ms,
+  // The method, then its reason (auto's choice, or why a frame is black) as
+  // a quoted field: it may hold commas.
+  const size_t colon = frame.method.find(':');
+  std::string reason;
+  if (colon != std::string::npos) {
+    reason = absl::StrCat(
+        "\"",
+        absl::StrReplaceAll(absl::StripLeadingAsciiWhitespace(frame.method.substr(colon + 1)),
+                            {{"\"", "\"\""}}),
+        "\"");
+  }
+  absl::StrAppendFormat(&csv_, "%d,%.3f,%d,%d,%.4f,%.3f,%s,%s,%s\n", frame.index, frame.ms,
                         frame.ideal, frame.ideal_set, frame.filled, frame.mean_rank,
-                        frame.method.substr(0, frame.method.find(':')),
-                        absl::StrJoin(frame.texture, " "));
+                        frame.method.substr(0, colon), absl::StrJoin(frame.texture, " "), reason);
   poses_.push_back(frame.cam_from_world);
   return absl::OkStatus();
 }

@@ -66,8 +66,8 @@ TEST(Demo, RendersTheWalkWithTheIdealSetAndStopsEverythingCleanly) {
   EXPECT_THAT(*words, HasSubstr("A viewer flew 40 frames of the thesis's walk"));
   auto frames = ReadFile(out / "frames.csv");
   ASSERT_TRUE(frames.ok());
-  EXPECT_THAT(*frames,
-              ::testing::StartsWith("frame,ms,ideal,ideal_set,filled,mean_rank,method,texture\n"));
+  EXPECT_THAT(*frames, ::testing::StartsWith(
+                           "frame,ms,ideal,ideal_set,filled,mean_rank,method,texture,reason\n"));
   // No server logged an error (glog's E and F lines) and each stopped on SIGTERM.
   for (const auto& entry : fs::directory_iterator(out / "logs")) {
     if (entry.path().extension() != ".log") continue;

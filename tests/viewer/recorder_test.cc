@@ -87,10 +87,11 @@ TEST(Recorder, WritesFramesVideoCsvSummaryAndPath) {
   auto csv = ReadFile(options.out / "frames.csv");
   ASSERT_TRUE(csv.ok());
   EXPECT_EQ(*csv,
-            "frame,ms,ideal,ideal_set,filled,mean_rank,method,texture\n"
-            "0,10.250,1,1,0.0000,2.000,epipolar,ref_002.png ref_000.png ref_001.png\n"
-            "1,11.250,0,0,0.0000,2.000,epipolar,ref_002.png ref_000.png ref_001.png\n"
-            "2,12.250,0,1,0.2500,2.000,nearest,ref_002.png ref_000.png ref_001.png\n");
+            "frame,ms,ideal,ideal_set,filled,mean_rank,method,texture,reason\n"
+            "0,10.250,1,1,0.0000,2.000,epipolar,ref_002.png ref_000.png ref_001.png,\n"
+            "1,11.250,0,0,0.0000,2.000,epipolar,ref_002.png ref_000.png ref_001.png,\n"
+            "2,12.250,0,1,0.2500,2.000,nearest,ref_002.png ref_000.png ref_001.png,"
+            "\"coincides with image 3, within 1e-9\"\n");
   auto json = ReadFile(options.out / "summary.json");
   ASSERT_TRUE(json.ok());
   EXPECT_EQ(*json, summary.ToJson());
