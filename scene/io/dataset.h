@@ -66,8 +66,8 @@ struct DatasetView {
   Intrinsics intrinsics;  // pinhole; its size must be the image's
   Rigid3d cam_from_world;
   DepthRange depth_range;
-  // When not empty: `depth_range` is a placeholder, and this the error if the
-  // import's sidecar (export_sidecar.h) does not give the view its range.
+  // When not empty: `depth_range` is not the view's yet, and this is the error
+  // if the import's sidecar (export_sidecar.h) does not give it one.
   std::string missing_depth_range;
   bool target = false;  // held out: written under targets/ with its pose
 };

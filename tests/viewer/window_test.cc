@@ -109,6 +109,19 @@ std::string StartXvfb(std::unique_ptr<ChildProcess>& server, const fs::path& log
   return "";
 }
 
+// Puts the pointer over the viewer's window and focuses it (Xvfb has no
+// window manager: keys go to the window under the pointer); false if there
+// is no such window.
+bool FocusWindow() {
+  const auto search = RunCommand("xdotool search --onlyvisible --name '^ibr view$'");
+  EXPECT_EQ(search.exit_code, 0) << search.output;
+  if (search.exit_code != 0) return false;
+  const std::string window = search.output.substr(0, search.output.find('\n'));
+  Xdotool(absl::StrCat("mousemove --window ", window, " 300 300"));
+  Xdotool(absl::StrCat("windowfocus ", window));
+  return true;
+}
+
 // Waits up to 60 s for the window's first frame; false if it never came.
 bool WaitForFirstFrame(ChildProcess& viewer) {
   const Clock::time_point shown_by = Clock::now() + std::chrono::seconds(60);
@@ -141,11 +154,7 @@ TEST(FlightWindow, AStillCameraIsRefinedOnceAndThenLeftAlone) {
   }
   ASSERT_THAT(viewer.log(), ::testing::HasSubstr("window: first frame shown"));
   std::this_thread::sleep_for(std::chrono::seconds(3));
-  const auto search = RunCommand("xdotool search --onlyvisible --name '^ibr view$'");
-  ASSERT_EQ(search.exit_code, 0) << search.output;
-  const std::string window = search.output.substr(0, search.output.find('\n'));
-  Xdotool(absl::StrCat("mousemove --window ", window, " 300 300"));
-  Xdotool(absl::StrCat("windowfocus ", window));
+  ASSERT_TRUE(FocusWindow());
   Xdotool("key Escape");
   ASSERT_EQ(viewer.Wait(60), 0) << viewer.log();
   const absl::StatusOr<std::string> summary = ReadFile(dir / "out" / "summary.json");
@@ -191,12 +200,7 @@ TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldADragTurnsAndKeysRecordA
   const double speed = SpeedIn(viewer.log());
   ASSERT_GT(speed, 0) << viewer.log();
 
-  // Keys go to the window under the pointer (Xvfb has no window manager).
-  const auto search = RunCommand("xdotool search --onlyvisible --name '^ibr view$'");
-  ASSERT_EQ(search.exit_code, 0) << search.output;
-  const std::string window = search.output.substr(0, search.output.find('\n'));
-  Xdotool(absl::StrCat("mousemove --window ", window, " 300 300"));
-  Xdotool(absl::StrCat("windowfocus ", window));
+  ASSERT_TRUE(FocusWindow());
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const double short_s = HoldKey("w", 1.0);
   std::this_thread::sleep_for(std::chrono::milliseconds(700));

@@ -28,14 +28,15 @@ using ::ibr::testing::EigenNear;
 using ::ibr::testing::StatusIs;
 using ::ibr::testing::TempDir;
 
-// The built-in scene, its references and targets.
-fs::path MakeSynth(const TempDir& dir) {
+// A built-in scene at 32x24 in `dir`/`name`, its references and targets.
+fs::path MakeSynth(const TempDir& dir, const std::string& preset = "orbit",
+                   const std::string& name = "synth") {
   SynthOptions synth;
-  synth.preset = "orbit";
+  synth.preset = preset;
   synth.width = 32;
   synth.height = 24;
   synth.supersample = 1;
-  synth.out = dir / "synth";
+  synth.out = dir / name;
   EXPECT_TRUE(WriteSynthScene(synth).ok());
   return synth.out;
 }
@@ -153,24 +154,18 @@ TEST(ExportScene, LlffRefusesWhatItCannotHold) {
 // The built-in object (with its foreground masks and targets' true depth),
 // 32x24, with a depth map for every reference.
 fs::path MakeObjectWithDepth(const TempDir& dir) {
-  SynthOptions synth;
-  synth.preset = "object";
-  synth.width = 32;
-  synth.height = 24;
-  synth.supersample = 1;
-  synth.out = dir / "object";
-  EXPECT_TRUE(WriteSynthScene(synth).ok());
-  auto scene = LoadScene(synth.out);
+  const fs::path out = MakeSynth(dir, "object", "object");
+  auto scene = LoadScene(out);
   EXPECT_TRUE(scene.ok()) << scene.status();
   for (ReferenceImage& image : scene->manifest.images) {
     const float mid = 0.5f * static_cast<float>(image.depth_range.near + image.depth_range.far);
     const DepthMap map{cv::Mat(24, 32, CV_32FC1, cv::Scalar(mid)),
                        cv::Mat(24, 32, CV_32FC1, cv::Scalar(0.5f)),
                        {}};
-    EXPECT_TRUE(WriteDepthMap(synth.out / kDepthDirName, map, std::string(64, 'b'), image).ok());
+    EXPECT_TRUE(WriteDepthMap(out / kDepthDirName, map, std::string(64, 'b'), image).ok());
   }
-  EXPECT_TRUE(WriteManifest(synth.out, scene->manifest).ok());
-  return synth.out;
+  EXPECT_TRUE(WriteManifest(out, scene->manifest).ok());
+  return out;
 }
 
 // Every file under `dir`, by its path relative to it, with its SHA-256.
