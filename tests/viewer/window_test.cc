@@ -122,6 +122,15 @@ bool FocusWindow() {
   return true;
 }
 
+// The corridor at 160x120, as the window tests fly it; false if synth failed.
+bool WriteCorridor(const fs::path& out) {
+  const auto synth = RunCommand(absl::StrCat(
+      IbrBinary(), " scene synth --preset corridor --width 160 --height 120 --supersample 1 --out ",
+      out.string()));
+  EXPECT_EQ(synth.exit_code, 0) << synth.output;
+  return synth.exit_code == 0;
+}
+
 // Waits up to 60 s for the window's first frame; false if it never came.
 bool WaitForFirstFrame(ChildProcess& viewer) {
   const Clock::time_point shown_by = Clock::now() + std::chrono::seconds(60);
@@ -142,10 +151,7 @@ TEST(FlightWindow, AStillCameraIsRefinedOnceAndThenLeftAlone) {
     GTEST_SKIP() << why;
   }
   const std::string ibr = IbrBinary();
-  ASSERT_EQ(RunCommand(absl::StrCat(ibr, " scene synth --preset corridor --width 160 --height 120 ",
-                                    "--supersample 1 --out ", (dir / "scene").string()))
-                .exit_code,
-            0);
+  ASSERT_TRUE(WriteCorridor(dir / "scene"));
   ChildProcess viewer({ibr, "-v", "view", "--scene", (dir / "scene").string(), "--window",
                        "--render-scale", "0.25", "--out", (dir / "out").string()},
                       dir / "viewer.log");
@@ -170,14 +176,8 @@ TEST(FlightWindow, HeldKeyMovesInProportionToTheTimeHeldADragTurnsAndKeysRecordA
   if (const std::string why = StartXvfb(server, dir / "xvfb.log"); !why.empty()) {
     GTEST_SKIP() << why;
   }
-
   const std::string ibr = IbrBinary();
-  ASSERT_EQ(RunCommand(absl::StrCat(ibr,
-                                    " scene synth --preset corridor --width 160 --height 120 "
-                                    "--supersample 1 --out ",
-                                    (dir / "scene").string()))
-                .exit_code,
-            0);
+  ASSERT_TRUE(WriteCorridor(dir / "scene"));
   auto tracker =
       StartServerProcess({ibr, "tracker", "--listen", "127.0.0.1:0"}, dir.path(), "tracker");
   ASSERT_TRUE(tracker.ok()) << tracker.status();

@@ -8,6 +8,7 @@
 #include <string>
 #include "common/fs.h"
 #include "common/sha256.h"
+#include "common/status.h"
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -191,6 +192,31 @@ std::vector<std::string> Differences(const std::map<std::string, std::string>& a
   return names;
 }
 
+// `from`, an export in `format`, imported into `to` by its format's importer
+// with its defaults (no depth range, no split): whether the sidecar restored it.
+absl::StatusOr<bool> ImportWithDefaults(ExportFormat format, const fs::path& from,
+                                        const fs::path& to) {
+  if (format == ExportFormat::kNerf) {
+    ImportNerfOptions options;
+    options.source = from;
+    options.out = to;
+    IBR_ASSIGN_OR_RETURN(const ImportNerfSummary summary, ImportNerf(options));
+    return summary.restored;
+  }
+  if (format == ExportFormat::kLlff) {
+    ImportLlffOptions options;
+    options.source = from;
+    options.out = to;
+    IBR_ASSIGN_OR_RETURN(const ImportLlffSummary summary, ImportLlff(options));
+    return summary.restored;
+  }
+  ImportColmapOptions options;
+  options.model_dir = from;
+  options.out = to;
+  IBR_ASSIGN_OR_RETURN(const ImportColmapSummary summary, ImportColmap(options));
+  return summary.restored;
+}
+
 // An export read back by `ibr scene import`'s importers with their defaults
 // (no depth range, no split) is the scene itself: its manifest and so its
 // scene id, its depth maps and masks, its targets with their poses, images
@@ -211,30 +237,9 @@ TEST(ExportScene, EveryFormatReimportsAsTheSameScene) {
     auto exported = ExportScene({original, dir / "out", format, false});
     ASSERT_TRUE(exported.ok()) << exported.status();
     EXPECT_EQ(exported->targets, 8);
-    bool restored = false;
-    if (format == ExportFormat::kNerf) {
-      ImportNerfOptions options;
-      options.source = dir / "out";
-      options.out = dir / "back";
-      auto summary = ImportNerf(options);
-      ASSERT_TRUE(summary.ok()) << summary.status();
-      restored = summary->restored;
-    } else if (format == ExportFormat::kLlff) {
-      ImportLlffOptions options;
-      options.source = dir / "out";
-      options.out = dir / "back";
-      auto summary = ImportLlff(options);
-      ASSERT_TRUE(summary.ok()) << summary.status();
-      restored = summary->restored;
-    } else {
-      ImportColmapOptions options;
-      options.model_dir = dir / "out";
-      options.out = dir / "back";
-      auto summary = ImportColmap(options);
-      ASSERT_TRUE(summary.ok()) << summary.status();
-      restored = summary->restored;
-    }
-    EXPECT_TRUE(restored);
+    const absl::StatusOr<bool> restored = ImportWithDefaults(format, dir / "out", dir / "back");
+    ASSERT_TRUE(restored.ok()) << restored.status();
+    EXPECT_TRUE(*restored);
     // The depth maps also as the format's own tools read them.
     const ReferenceImage& first = scene->manifest.images.front();
     auto map = LoadDepthMap(*scene, first);
