@@ -7,12 +7,16 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
+#include <numeric>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <random>
 #include <set>
 
 #include "absl/strings/str_format.h"
 #include "render/depth_warp.h"
+#include "render/internal/sampling.h"
 #include "scene/io/depth_io.h"
 
 namespace ibr {
@@ -161,18 +165,18 @@ bool Spans(const std::vector<Point>& points) {
     covariance += d * d.transpose();
   }
   covariance /= static_cast<double>(points.size());
-  const Eigen::Vector2d eigen = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(covariance)
-                                    .eigenvalues();  // ascending
+  const Eigen::Vector2d eigen =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(covariance).eigenvalues();  // ascending
   return eigen[0] >= 1.0 && eigen[0] >= eigen[1] / 64.0;
 }
 
-// The plane of a region's border `points` by RANSAC (seeded by `seed`),
-// refitted to its inliers; the share of points that fit it, 0 if none does
-// well enough (DepthFusionOptions).
-double BorderPlane(const std::vector<Point>& points, uint32_t seed,
-                   const DepthFusionOptions& options, Plane* plane) {
+// The plane of `points` by RANSAC (seeded by `seed`), refitted to its
+// inliers, and those inliers; false where none has `min_plane_support` of
+// them spanning it (Spans).
+bool RansacPlane(const std::vector<Point>& points, uint32_t seed, const DepthFusionOptions& options,
+                 Plane* plane, std::vector<Point>* inliers) {
   const int n = static_cast<int>(points.size());
-  if (n < options.min_plane_support) return 0;
+  if (n < options.min_plane_support) return false;
   std::mt19937 random(seed);
   std::uniform_int_distribution<int> pick(0, n - 1);
   int best_count = 0;
@@ -189,20 +193,156 @@ double BorderPlane(const std::vector<Point>& points, uint32_t seed,
       best = candidate;
     }
   }
-  if (best_count == 0) return 0;
-  std::vector<Point> inliers;
-  for (const Point& p : points) {
-    if (Fits(best, p, options.plane_tolerance)) inliers.push_back(p);
+  if (best_count == 0) return false;
+  auto fitting = [&](const Plane& plane) {
+    inliers->clear();
+    for (const Point& p : points) {
+      if (Fits(plane, p, options.plane_tolerance)) inliers->push_back(p);
+    }
+  };
+  fitting(best);
+  if (!FitPlane(*inliers, &best)) return false;
+  fitting(best);
+  if (static_cast<int>(inliers->size()) < options.min_plane_support || !Spans(*inliers)) {
+    return false;
   }
-  if (!FitPlane(inliers, &best)) return 0;
-  inliers.clear();
-  for (const Point& p : points) {
-    if (Fits(best, p, options.plane_tolerance)) inliers.push_back(p);
-  }
-  const int count = static_cast<int>(inliers.size());
-  if (count < options.min_plane_support || 2 * count < n || !Spans(inliers)) return 0;
   *plane = best;
-  return static_cast<double>(count) / n;
+  return true;
+}
+
+// A plane a region might be completed with, and the share of its border
+// that fits it.
+struct Candidate {
+  Plane plane;
+  double fit = 0;
+};
+
+// The planes of a region's border `points`: the one most of them fit, then
+// the one most of the rest fit (a region beside a silhouette borders two
+// surfaces, and the one with more border is not always its own).
+std::vector<Candidate> BorderPlanes(const std::vector<Point>& points, uint32_t seed,
+                                    const DepthFusionOptions& options) {
+  std::vector<Candidate> candidates;
+  std::vector<Point> rest = points, inliers;
+  for (int k = 0; k < 2; ++k) {
+    Plane plane;
+    if (!RansacPlane(rest, seed + k, options, &plane, &inliers)) break;
+    int count = 0;
+    for (const Point& p : points) count += Fits(plane, p, options.plane_tolerance);
+    candidates.push_back({plane, static_cast<double>(count) / points.size()});
+    std::erase_if(rest, [&](const Point& p) { return Fits(plane, p, options.plane_tolerance); });
+  }
+  return candidates;
+}
+
+// How well a plane explains a region where the reference's neighbours see
+// it: the region's pixels near its edge (where a wrong depth moves them off
+// the surface in a neighbour) lifted onto the plane and sampled in each
+// neighbour's grey image; the cost in a neighbour is the mean absolute
+// difference of the two sets of grey levels once each is centred on its
+// mean (blind to an exposure offset), and the plane's cost the least over
+// the neighbours that see at least half of them. Infinity where none does.
+class PlaneJudge {
+ public:
+  PlaneJudge(const std::vector<DepthView>& views, int index, const std::vector<int>& neighbours)
+      : views_(views), index_(index), neighbours_(neighbours) {}
+
+  bool empty() const { return neighbours_.empty(); }
+
+  float Cost(const Plane& plane, const std::vector<int>& band, int width) const {
+    const Camera& ref = views_[index_].camera;
+    const cv::Mat& grey = views_[index_].grey;
+    std::vector<Eigen::Vector3d> points;
+    std::vector<float> own;
+    for (int p : band) {
+      const double x = p % width + 0.5, y = p / width + 0.5, s = plane.At(x, y);
+      if (!(s > 0)) continue;
+      points.push_back(ref.WorldFromImg({x, y}, 1 / s));
+      own.push_back(grey.at<float>(p / width, p % width));
+    }
+    float best = std::numeric_limits<float>::infinity();
+    std::vector<float> a, b;
+    for (int j : neighbours_) {
+      a.clear();
+      b.clear();
+      for (size_t k = 0; k < points.size(); ++k) {
+        const std::optional<Eigen::Vector2d> q = views_[j].camera.ImgFromWorld(points[k]);
+        float value = 0;
+        if (q && SamplePatch(views_[j].grey, q->x(), q->y(), 0, &value)) {
+          a.push_back(own[k]);
+          b.push_back(value);
+        }
+      }
+      if (a.empty() || 2 * a.size() < band.size()) continue;
+      const float mean_a = std::accumulate(a.begin(), a.end(), 0.0f) / a.size();
+      const float mean_b = std::accumulate(b.begin(), b.end(), 0.0f) / b.size();
+      float sum = 0;
+      for (size_t k = 0; k < a.size(); ++k) sum += std::abs((a[k] - mean_a) - (b[k] - mean_b));
+      best = std::min(best, sum / a.size());
+    }
+    return best;
+  }
+
+ private:
+  const std::vector<DepthView>& views_;
+  const int index_;
+  const std::vector<int>& neighbours_;
+};
+
+// The pixels of a region (`label` in `labels`) within `reach` pixels of one
+// outside it, at most `max_count` of them, evenly spaced in scan order.
+std::vector<int> EdgeBand(const cv::Mat& labels, const std::vector<int>& pixels, int label,
+                          int reach, size_t max_count) {
+  std::vector<int> band;
+  const int w = labels.cols, h = labels.rows;
+  for (int p : pixels) {
+    const int r = p / w, c = p % w;
+    bool near_edge = false;
+    for (int y = std::max(0, r - reach); y <= std::min(h - 1, r + reach) && !near_edge; ++y) {
+      for (int x = std::max(0, c - reach); x <= std::min(w - 1, c + reach); ++x) {
+        if (labels.at<int>(y, x) != label) {
+          near_edge = true;
+          break;
+        }
+      }
+    }
+    if (near_edge) band.push_back(p);
+  }
+  if (band.size() > max_count) {
+    std::vector<int> sampled;
+    const double step = static_cast<double>(band.size()) / max_count;
+    for (size_t k = 0; k < max_count; ++k) sampled.push_back(band[static_cast<size_t>(k * step)]);
+    band = std::move(sampled);
+  }
+  return band;
+}
+
+// The plane a region is completed with, of its border's candidates: the
+// first where it fits half the border, else none; with a judge and a region
+// of at least `kMinJudged` pixels, a candidate whose cost is under
+// `kMaxCost` grey levels and `kClearly` times every other's is chosen
+// instead (a region beside a silhouette, the border of its own surface the
+// smaller part), or where the first fits too little.
+std::optional<Candidate> ChoosePlane(const std::vector<Candidate>& candidates,
+                                     const PlaneJudge* judge, const cv::Mat& labels,
+                                     const std::vector<int>& pixels, int label) {
+  constexpr size_t kMinJudged = 64;
+  constexpr float kClearly = 0.7f, kMaxCost = 6.0f;
+  if (candidates.empty()) return std::nullopt;
+  std::optional<Candidate> chosen;
+  if (2 * candidates[0].fit >= 1) chosen = candidates[0];
+  if (judge == nullptr || judge->empty() || pixels.size() < kMinJudged) return chosen;
+  const std::vector<int> band = EdgeBand(labels, pixels, label, 3, 512);
+  std::vector<float> cost;
+  for (const Candidate& c : candidates) cost.push_back(judge->Cost(c.plane, band, labels.cols));
+  for (size_t k = 0; k < candidates.size(); ++k) {
+    bool clear = cost[k] <= kMaxCost;
+    for (size_t other = 0; other < candidates.size(); ++other) {
+      if (other != k) clear = clear && cost[k] < kClearly * cost[other];
+    }
+    if (clear) return candidates[k];
+  }
+  return chosen;
 }
 
 }  // namespace
@@ -232,8 +372,11 @@ absl::Status DepthFusionOptions::Validate() const {
   return absl::OkStatus();
 }
 
-void CompleteDepthMap(const cv::Mat& grey, const DepthRange& range, ReferenceDepth& map,
-                      const DepthFusionOptions& options) {
+namespace {
+
+// CompleteDepthMap, its planes chosen by `judge` where it has neighbours.
+void Complete(const cv::Mat& grey, const DepthRange& range, ReferenceDepth& map,
+              const DepthFusionOptions& options, const PlaneJudge* judge) {
   CHECK_EQ(grey.size(), map.depth.size());
   map.provenance = ProvenanceOf(map).clone();
   const cv::Mat has_depth = (map.confidence > 0) & (map.depth > 0);
@@ -280,8 +423,8 @@ void CompleteDepthMap(const cv::Mat& grey, const DepthRange& range, ReferenceDep
       for (int y = std::max(0, r - 1); y <= std::min(h - 1, r + 1); ++y) {
         for (int x = std::max(0, c - 1); x <= std::min(w - 1, c + 1); ++x) {
           const int label = labels.at<int>(y, x);
-          if (label <= 0 || std::find(seen.begin(), seen.begin() + found, label) !=
-                                seen.begin() + found) {
+          if (label <= 0 ||
+              std::find(seen.begin(), seen.begin() + found, label) != seen.begin() + found) {
             continue;
           }
           seen[found++] = label;
@@ -294,9 +437,12 @@ void CompleteDepthMap(const cv::Mat& grey, const DepthRange& range, ReferenceDep
   const double s_near = 1.0 / range.near, s_far = 1.0 / range.far;
 #pragma omp parallel for schedule(dynamic, 16)
   for (int label = 1; label < count; ++label) {
-    Plane plane;
-    const double fit = BorderPlane(border[label], static_cast<uint32_t>(label), options, &plane);
-    if (fit <= 0) continue;
+    const std::optional<Candidate> chosen =
+        ChoosePlane(BorderPlanes(border[label], static_cast<uint32_t>(label), options), judge,
+                    labels, pixels[label], label);
+    if (!chosen) continue;
+    const Plane& plane = chosen->plane;
+    const double fit = chosen->fit;
     // Every pixel's depth on the plane, within the range searched (slack of
     // a few per cent: a surface just outside is still that surface).
     bool inside = true;
@@ -318,6 +464,13 @@ void CompleteDepthMap(const cv::Mat& grey, const DepthRange& range, ReferenceDep
   }
 }
 
+}  // namespace
+
+void CompleteDepthMap(const cv::Mat& grey, const DepthRange& range, ReferenceDepth& map,
+                      const DepthFusionOptions& options) {
+  Complete(grey, range, map, options, nullptr);
+}
+
 void FuseAndCompleteDepthMaps(const std::vector<DepthView>& views,
                               std::vector<ReferenceDepth>& maps,
                               const DepthFusionOptions& options) {
@@ -326,13 +479,15 @@ void FuseAndCompleteDepthMaps(const std::vector<DepthView>& views,
     if (map.depth.empty()) continue;
     map.provenance = ProvenanceOf(map).clone();
     // An estimate the consistency check took the confidence of is a hole.
-    map.provenance.setTo(kNone, (map.provenance == kEstimated) &
-                                    ~((map.confidence > 0) & (map.depth > 0)));
+    map.provenance.setTo(
+        kNone, (map.provenance == kEstimated) & ~((map.confidence > 0) & (map.depth > 0)));
   }
   if (options.fuse) Fuse(views, maps, options);
   if (!options.complete) return;
   for (size_t i = 0; i < maps.size(); ++i) {
-    if (!maps[i].depth.empty()) CompleteDepthMap(views[i].grey, views[i].depth_range, maps[i], options);
+    if (maps[i].depth.empty()) continue;
+    const PlaneJudge judge(views, static_cast<int>(i), maps[i].neighbours);
+    Complete(views[i].grey, views[i].depth_range, maps[i], options, &judge);
   }
 }
 

@@ -22,9 +22,18 @@
 //    which a plane is, found by RANSAC within `plane_tolerance` of the
 //    inverse depth and refitted) takes that plane, where at least
 //    `min_plane_support` of its border pixels and half of them fit it and
-//    they span it in both directions. A textureless wall between textured
-//    ones is completed so; a hole that no plane explains (a background
-//    behind an object's silhouette, a curved patch) stays a hole.
+//    they span it in both directions. A region beside a silhouette borders
+//    two surfaces, and the larger share of its border is not always its own
+//    (a uniform box face whose edges the match gave the floor's depth): the
+//    plane RANSAC finds in the border the first plane leaves is a candidate
+//    too, and in FuseAndCompleteDepthMaps the reference's neighbours judge
+//    a region of 64 pixels or more: its pixels near its edge, lifted onto a
+//    candidate, land on the same patch in a neighbour only at the right
+//    depth; a candidate clearly cheaper there than every other is taken,
+//    even the second, or the first where it fits under half the border. A
+//    textureless wall between textured ones is completed so; a hole that no
+//    plane explains (a background behind an object's silhouette, a curved
+//    patch) stays a hole.
 // Filled pixels carry the confidence of what filled them: `fused_confidence`
 // and `completed_confidence` times the share of the border that fits.
 
@@ -63,7 +72,9 @@ struct DepthFillStats {
 void FuseAndCompleteDepthMaps(const std::vector<DepthView>& views,
                               std::vector<ReferenceDepth>& maps, const DepthFusionOptions& options);
 
-// Completion alone, of one map of a reference whose grey image is `grey`.
+// Completion alone, of one map of a reference whose grey image is `grey`:
+// with no neighbours to judge, a region takes the plane of half its border
+// or none.
 void CompleteDepthMap(const cv::Mat& grey, const DepthRange& range, ReferenceDepth& map,
                       const DepthFusionOptions& options);
 

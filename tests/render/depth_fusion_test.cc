@@ -132,8 +132,8 @@ TEST(FuseAndCompleteDepthMaps, FillsAHoleFromAnotherReferencesSurface) {
   DepthFusionOptions options;
   options.complete = false;
   // By default one other reference is not enough to fuse a depth.
-  std::vector<ReferenceDepth> alone = {{maps[0].depth.clone(), maps[0].confidence.clone(), {}, {1}, 0},
-                                       maps[1]};
+  std::vector<ReferenceDepth> alone = {
+      {maps[0].depth.clone(), maps[0].confidence.clone(), {}, {1}, 0}, maps[1]};
   FuseAndCompleteDepthMaps(views, alone, options);
   EXPECT_EQ(FillStatsOf(alone[0]).fused, 0);
   options.min_fused_support = 1;
@@ -151,11 +151,78 @@ TEST(FuseAndCompleteDepthMaps, FillsAHoleFromAnotherReferencesSurface) {
   EXPECT_EQ(stats.none, 0);
 }
 
+// TwoLayers' square, of one grey, before its wall, textured; a hole over the
+// square's inside in the map of the camera at the origin, whose ring of
+// pixels around it says the wall on the left, the bottom and half the top,
+// the square on the rest (a match that fattened the wall over the square's
+// edges): the wall's plane fits most of the hole's border.
+struct UniformSquare {
+  static constexpr int kLeft = 44, kTop = 28, kSide = 40;  // the square in the first view
+  std::vector<DepthView> views;
+  std::vector<ReferenceDepth> maps;
+
+  UniformSquare() {
+    for (const Camera& camera :
+         {TwoLayers::At(0, 0), TwoLayers::At(0.4, 0), TwoLayers::At(0, 0.4)}) {
+      cv::Mat grey(camera.height(), camera.width(), CV_32FC1);
+      for (int r = 0; r < grey.rows; ++r) {
+        for (int c = 0; c < grey.cols; ++c) {
+          bool square = false;
+          const Eigen::Vector3d p =
+              TwoLayers::Hit(camera.RayThrough(Eigen::Vector2d(c + 0.5, r + 0.5)), &square);
+          grey.at<float>(r, c) =
+              square ? 128.0f
+                     : static_cast<float>(128 + 70 * std::sin(9 * p.x()) * std::cos(8 * p.y()));
+        }
+      }
+      views.push_back({camera, grey, {2, 8}});
+      maps.push_back({TwoLayers::Depth(camera), cv::Mat::ones(grey.size(), CV_32FC1), {}, {}, 0});
+    }
+    maps[0].neighbours = {1, 2};
+    maps[1].neighbours = maps[2].neighbours = {0};
+    const cv::Rect inside(kLeft + 1, kTop + 1, kSide - 2, kSide - 2);
+    maps[0].confidence(inside).setTo(0.0f);
+    maps[0].depth(inside).setTo(0.0f);
+    const int right = kLeft + kSide - 1, bottom = kTop + kSide - 1;
+    cv::Mat& depth = maps[0].depth;
+    depth(cv::Rect(kLeft, kTop, 1, kSide)).setTo(6.0f);                  // left
+    depth(cv::Rect(kLeft, bottom, kSide, 1)).setTo(6.0f);                // bottom
+    depth(cv::Rect(kLeft, kTop, kSide / 2, 1)).setTo(6.0f);              // top, left half
+    depth(cv::Rect(kLeft + kSide / 2, kTop, kSide / 2, 1)).setTo(3.0f);  // top, right half
+    depth(cv::Rect(right, kTop, 1, kSide - 1)).setTo(3.0f);              // right
+  }
+
+  // The share of the square's inside completed within 1% of `z`.
+  double CompletedAt(float z) const {
+    int n = 0;
+    for (int r = kTop + 1; r < kTop + kSide - 1; ++r) {
+      for (int c = kLeft + 1; c < kLeft + kSide - 1; ++c) {
+        n += maps[0].provenance.at<uchar>(r, c) == kCompleted &&
+             std::abs(maps[0].depth.at<float>(r, c) - z) <= 0.01f * z;
+      }
+    }
+    return n / static_cast<double>((kSide - 2) * (kSide - 2));
+  }
+};
+
+TEST(FuseAndCompleteDepthMaps, CompletesAUniformSurfaceWithThePlaneItsNeighboursSeeItOn) {
+  DepthFusionOptions options;
+  options.fuse = false;  // the other two maps would fuse the square's depth in
+  UniformSquare alone;
+  // From the image alone the most of the border wins: the wall shows through.
+  CompleteDepthMap(alone.views[0].grey, alone.views[0].depth_range, alone.maps[0], options);
+  EXPECT_GT(alone.CompletedAt(6.0f), 0.99);
+  // The neighbours see the square's edges where its own plane puts them.
+  UniformSquare judged;
+  FuseAndCompleteDepthMaps(judged.views, judged.maps, options);
+  EXPECT_GT(judged.CompletedAt(3.0f), 0.99);
+}
+
 TEST(DepthFusionOptionsValidate, NamesTheField) {
   DepthFusionOptions o;
   o.min_fused_support = 9;
-  EXPECT_THAT(o.Validate(), StatusIs(absl::StatusCode::kInvalidArgument,
-                                     "DepthFusionOptions.min_fused_support"));
+  EXPECT_THAT(o.Validate(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "DepthFusionOptions.min_fused_support"));
   o = {};
   o.plane_tolerance = 0;
   EXPECT_THAT(o.Validate(),
