@@ -101,6 +101,7 @@ absl::Status RenderOptions::Validate() const {
   if (window < 1 || window % 2 == 0) return Breaks("window", "odd and >= 1", window);
   if (!(consistency >= 0)) return Breaks("consistency", ">= 0", consistency);
   if (blend_nearest < 0) return Breaks("blend_nearest", ">= 0", blend_nearest);
+  if (depth_scale < 1 || depth_scale > 4) return Breaks("depth_scale", "in [1, 4]", depth_scale);
   if (!(plane_depth >= 0 && std::isfinite(plane_depth))) {
     return Breaks("plane_depth", ">= 0 and finite", plane_depth);
   }

@@ -114,6 +114,14 @@ struct RenderOptions {
   // comes out at their mean exposure. Off: samples are blended as they are.
   bool compensate_exposure = true;
 
+  // Depth method: the references' maps are rasterised into the view at
+  // 1 / `depth_scale` of its width and height where that leaves at least
+  // 160 x 120 pixels (else at its size), and each pixel takes the depth of
+  // the cell it lies in: at 2, a quarter of the pixels and, through the
+  // meshes' stride (about a target pixel per vertex), of the triangles. In
+  // [1, 4]; 1: at the view's size.
+  int depth_scale = 2;
+
   // Homography: the proxy plane's depth, >= 0 and finite; 0 = geometric mean of
   // depth_range.
   double plane_depth = 0;

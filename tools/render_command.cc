@@ -62,6 +62,7 @@ absl::Status WithRenderFlags(const absl::Status& status) {
                                  {"RenderOptions.match_cost", "--cost"},
                                  {"RenderOptions.smoothness", "--smoothness"},
                                  {"RenderOptions.consistency", "--consistency"},
+                                 {"RenderOptions.depth_scale", "--depth-scale"},
                                  {"RenderOptions.planes", "--planes"},
                                  {"RenderOptions.window", "--sweep-window"}});
 }
@@ -257,6 +258,10 @@ void AddRenderCommand(CLI::App& app) {
   cmd->add_option("--spare-refs", o->spare_refs,
                   "With depth maps: references past --depth-refs that only fill what those "
                   "do not see")
+      ->capture_default_str();
+  cmd->add_option("--depth-scale", o->render.depth_scale,
+                  "With depth maps: rasterise them at 1/N of the view's width and height "
+                  "(where that leaves 160x120 pixels; 1: full size)")
       ->capture_default_str();
   cmd->add_option("--mesh-step", o->render.mesh_step,
                   "Epipolar: pixels between coarse mesh vertices")

@@ -136,6 +136,61 @@ TEST(RenderView, DepthShowsTheNearLayerAndTheDisoccludedFarOneWithoutGhosts) {
   EXPECT_GT(on_disoccluded, Psnr(ghosted->bgr, truth, disoccluded) + 3);
 }
 
+// At 320x240 the depth method rasterises the maps at half the size by
+// default (RenderOptions::depth_scale): each 2x2 cell of the view takes one
+// depth, the right layer away from the square's edges, and the picture
+// there is the full size one's.
+TEST(RenderView, DepthRasterisedAtHalfSizeKeepsEachLayer) {
+  auto at = [](double x, double y) {
+    Rigid3d pose;
+    pose.translation = Eigen::Vector3d(-x, -y, 0);
+    return Camera(Intrinsics{250, 250, 160, 120, 320, 240}, pose);
+  };
+  std::vector<ReferenceView> refs;
+  uint32_t id = 1;
+  for (double x : {0.1, -0.3, 0.4}) {
+    cv::Mat depth;
+    refs.push_back(TwoLayers::Render(at(x, 0), id++, &depth));
+    refs.back().depth = depth;
+    refs.back().confidence = cv::Mat::ones(depth.size(), CV_32FC1);
+  }
+  const Camera target = at(0.15, 0.05);
+  cv::Mat true_depth;
+  const cv::Mat truth = TwoLayers::Render(target, 9, &true_depth).bgr;
+  RenderOptions o;
+  o.depth_range = {2, 10};
+  o.method = RenderMethod::kDepth;
+  ASSERT_EQ(o.depth_scale, 2);
+  auto half = RenderView(target, refs, o);
+  o.depth_scale = 1;
+  auto full = RenderView(target, refs, o);
+  ASSERT_THAT(half.status(), IsOk());
+  ASSERT_THAT(full.status(), IsOk());
+  // Away from the square's edge: the truth's layer the same 3 px around.
+  cv::Mat lo, hi, inside;
+  cv::erode(true_depth, lo, cv::Mat::ones(7, 7, CV_8UC1));
+  cv::dilate(true_depth, hi, cv::Mat::ones(7, 7, CV_8UC1));
+  inside = (hi - lo) < 0.1f;
+  int cells_split = 0, off_layer = 0;
+  for (int r = 0; r < 240; ++r) {
+    for (int c = 0; c < 320; ++c) {
+      const float d = half->depth.at<float>(r, c);
+      cells_split += d != half->depth.at<float>(r & ~1, c & ~1);
+      const float t = true_depth.at<float>(r, c);
+      off_layer += inside.at<uchar>(r, c) && std::abs(d - t) > 0.01f * t;
+    }
+  }
+  EXPECT_EQ(cells_split, 0);
+  EXPECT_GT(cv::countNonZero(inside), 60000);
+  EXPECT_EQ(off_layer, 0);
+  EXPECT_NEAR(half->filled, full->filled, 0.01);
+  // What it costs is at the edges, where a cell straddles both layers: about
+  // 1 dB over the whole view here, where the square's edge is sharp and of
+  // high contrast all round (0.1 dB on the built-in scenes).
+  EXPECT_NEAR(Psnr(half->bgr, truth, inside), Psnr(full->bgr, truth, inside), 0.2);
+  EXPECT_GT(Psnr(half->bgr, truth), Psnr(full->bgr, truth) - 1.5);
+}
+
 // Two used references left of a target and a spare one right of it, with
 // their true depth: the right of the target's view is outside the used ones,
 // and the spare one sees part of it.
