@@ -250,14 +250,6 @@ void UpdatePixel(const Problem& p, const PatchMatchOptions& o, const Context& ct
 
 }  // namespace
 
-Camera ScaledCamera(const Camera& camera, int width, int height) {
-  const Intrinsics& k = camera.intrinsics();
-  const double sx = static_cast<double>(width) / k.width;
-  const double sy = static_cast<double>(height) / k.height;
-  return Camera(Intrinsics{k.fx * sx, k.fy * sy, k.cx * sx, k.cy * sy, width, height},
-                camera.cam_from_world());
-}
-
 Neighbour NeighbourOf(const Camera& reference, const Camera& other) {
   const PlaneHomographies h(reference, other);
   Neighbour n;
@@ -284,14 +276,14 @@ Problem MakeProblem(const std::vector<DepthView>& views, int index,
   Problem p;
   p.scale = scale;
   p.grey = grey_at(index);
-  const Camera ref = ScaledCamera(views[index].camera, p.grey.cols, p.grey.rows);
+  const Camera ref = views[index].camera.Resized(p.grey.cols, p.grey.rows);
   p.k = ref.intrinsics().K().cast<float>();
   p.k_inv = ref.intrinsics().K().inverse().cast<float>();
   p.near = static_cast<float>(views[index].depth_range.near);
   p.far = static_cast<float>(views[index].depth_range.far);
   for (size_t j = 0; j < neighbours.size(); ++j) {
     const cv::Mat grey = grey_at(neighbours[j]);
-    Neighbour n = NeighbourOf(ref, ScaledCamera(views[neighbours[j]].camera, grey.cols, grey.rows));
+    Neighbour n = NeighbourOf(ref, views[neighbours[j]].camera.Resized(grey.cols, grey.rows));
     n.grey = grey;
     if (j < depths.size()) n.depth = depths[j];
     p.neighbours.push_back(std::move(n));

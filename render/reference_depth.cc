@@ -58,12 +58,9 @@ std::vector<DepthView> HalfSize(const std::vector<DepthView>& views, int index,
   std::vector<DepthView> half;
   half.reserve(views.size());
   for (const DepthView& v : views) {
-    const Intrinsics& k = v.camera.intrinsics();
-    const int w = std::max(1, k.width / 2), h = std::max(1, k.height / 2);
-    const double sx = static_cast<double>(w) / k.width, sy = static_cast<double>(h) / k.height;
-    half.push_back({Camera(Intrinsics{k.fx * sx, k.fy * sy, k.cx * sx, k.cy * sy, w, h},
-                           v.camera.cam_from_world()),
-                    cv::Mat(), v.depth_range});
+    half.push_back(
+        {v.camera.Resized(std::max(1, v.camera.width() / 2), std::max(1, v.camera.height() / 2)),
+         cv::Mat(), v.depth_range});
   }
   auto shrink = [&](int i) {
     cv::resize(views[i].grey, half[i].grey,

@@ -222,17 +222,12 @@ void AddMeshes(const std::vector<ReferenceView>& refs, DepthMeshes& meshes) {
 // their triangles, where z-buffering every used map whole would draw them all;
 // the maps after the first fill those holes from a mesh of every other pixel
 // (DepthWarpOptions::later_stride; what it costs in quality, docs/rendering.md).
-DepthWarpOptions MeshWarp() {
-  DepthWarpOptions warp;
-  warp.later_stride = 2;
-  return warp;
-}
-
 cv::Mat DepthAtViewSize(const Camera& target, const std::vector<ReferenceView>& refs,
                         const DepthMeshes& meshes, const RenderOptions& options, double* filled,
                         std::optional<KnownBackground>* background) {
   cv::Mat depth = cv::Mat::zeros(target.height(), target.width(), CV_32FC1);
-  const DepthWarpOptions warp = MeshWarp();
+  DepthWarpOptions warp;
+  warp.later_stride = 2;
   if (!meshes.seen.empty()) RasteriseInTurn(target, meshes.seen, warp, depth);
   *filled = 1.0 - cv::countNonZero(depth) / static_cast<double>(depth.total());
   if (!meshes.completed.empty()) RasteriseInTurn(target, meshes.completed, warp, depth);
@@ -247,8 +242,6 @@ cv::Mat DepthAtViewSize(const Camera& target, const std::vector<ReferenceView>& 
 
 // DepthAtViewSize at 1 / RenderOptions::depth_scale of the view's size
 // (where that leaves 160 x 120 pixels), each pixel taking its cell's depth.
-// (Drawing the cells beside a depth jump again at the view's size costs
-// more than rasterising the whole view at its size.)
 cv::Mat DepthFromReferenceMaps(const Camera& target, const std::vector<ReferenceView>& refs,
                                const RenderOptions& options, double* filled,
                                std::optional<KnownBackground>* background) {
@@ -261,10 +254,8 @@ cv::Mat DepthFromReferenceMaps(const Camera& target, const std::vector<Reference
   if (options.depth_scale == 1 || w < 160 || h < 120) {
     return DepthAtViewSize(target, refs, meshes, options, filled, background);
   }
-  const double sx = static_cast<double>(w) / k.width, sy = static_cast<double>(h) / k.height;
-  const Camera coarse(Intrinsics{k.fx * sx, k.fy * sy, k.cx * sx, k.cy * sy, w, h},
-                      target.cam_from_world());
-  const cv::Mat depth = DepthAtViewSize(coarse, refs, meshes, options, filled, background);
+  const cv::Mat depth =
+      DepthAtViewSize(target.Resized(w, h), refs, meshes, options, filled, background);
   const cv::Size size(k.width, k.height);
   cv::Mat full;
   cv::resize(depth, full, size, 0, 0, cv::INTER_NEAREST);

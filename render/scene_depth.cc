@@ -15,9 +15,8 @@
 #include "absl/strings/str_format.h"
 #include "common/sha256.h"
 #include "common/status.h"
-#include "render/internal/patch_match_solver.h"
-#include "render/patch_match.h"
 #include "render/foreground_mask.h"
+#include "render/patch_match.h"
 #include "scene/io/image_io.h"
 #include "scene/scene.h"
 
@@ -62,7 +61,7 @@ cv::Size WorkingSize(const Camera& camera, int max_size) {
 
 DepthView ScaledView(const DepthView& view, cv::Size size) {
   if (size == view.grey.size()) return view;
-  DepthView scaled{patch_match::ScaledCamera(view.camera, size.width, size.height), {}, view.depth_range};
+  DepthView scaled{view.camera.Resized(size.width, size.height), {}, view.depth_range};
   cv::resize(view.grey, scaled.grey, size, 0, 0, cv::INTER_AREA);
   return scaled;
 }
@@ -163,8 +162,8 @@ std::string SceneDepthInputs(const SceneManifest& manifest, int index,
         p.max_neighbours, p.window, p.window_step, p.sigma_spatial, p.sigma_grey, p.scales,
         p.coarse_iterations, p.fine_iterations, p.max_iterated_pixels, p.far_reach, p.good_cost,
         p.bad_cost, p.min_texture, p.max_cost, p.geometric_iterations, p.geometric_weight,
-        p.max_geometric_px, p.consistency_depth, p.consistency_px, p.error_factor,
-        p.min_consistent, p.seed);
+        p.max_geometric_px, p.consistency_depth, p.consistency_px, p.error_factor, p.min_consistent,
+        p.seed);
   }
   absl::StrAppendFormat(
       &text,
@@ -186,8 +185,8 @@ absl::StatusOr<SceneDepthReport> ComputeSceneDepth(const fs::path& dir,
         absl::StrCat("SceneDepthOptions.jobs: ", options.jobs, ": must be >= 0 (0: every core)"));
   }
   if (options.max_size < 0 || (options.max_size > 0 && options.max_size < 32)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "SceneDepthOptions.max_size: ", options.max_size, ": must be 0 (full size) or >= 32"));
+    return absl::InvalidArgumentError(absl::StrCat("SceneDepthOptions.max_size: ", options.max_size,
+                                                   ": must be 0 (full size) or >= 32"));
   }
   IBR_ASSIGN_OR_RETURN(Scene scene, LoadScene(dir));
   for (const std::string& warning : scene.warnings) LOG(WARNING) << warning;

@@ -29,6 +29,14 @@ Eigen::Matrix3d Intrinsics::K() const {
   return k;
 }
 
+Camera Camera::Resized(int width, int height) const {
+  const Intrinsics& k = intrinsics_;
+  const double sx = static_cast<double>(width) / k.width;
+  const double sy = static_cast<double>(height) / k.height;
+  return Camera(Intrinsics{k.fx * sx, k.fy * sy, k.cx * sx, k.cy * sy, width, height},
+                cam_from_world_);
+}
+
 Eigen::Vector3d Camera::Center() const {
   return -(cam_from_world_.rotation.conjugate() * cam_from_world_.translation);
 }

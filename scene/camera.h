@@ -53,6 +53,11 @@ class Camera {
   int width() const { return intrinsics_.width; }
   int height() const { return intrinsics_.height; }
 
+  // The same camera for the image resampled to `width` x `height` (> 0):
+  // continuous image coordinates scale by the size ratio along each axis, and
+  // so do the intrinsics.
+  Camera Resized(int width, int height) const;
+
   // Camera centre in world coordinates: -R^T t.
   Eigen::Vector3d Center() const;
   // The 3x4 projection matrix P = K [R | t].

@@ -29,10 +29,6 @@ struct Problem {
   int scale = 0;               // 0 the full size; seeds the random numbers
 };
 
-// The views' cameras scaled to `width` x `height` (continuous image
-// coordinates scale by the size ratio, so the intrinsics do too).
-Camera ScaledCamera(const Camera& camera, int width, int height);
-
 // `other` as a neighbour of `reference` (no grey image, no depth map).
 Neighbour NeighbourOf(const Camera& reference, const Camera& other);
 

@@ -27,6 +27,20 @@ TEST(Camera, UnprojectedPixelProjectsBackToItself) {
   EXPECT_THAT(*projected, EigenNear(pixel, 1e-9));
 }
 
+// A point seen at pixel p of the image is seen at p scaled by the size ratio
+// in the image resized, each axis by its own ratio.
+TEST(Camera, ResizedSeesEachPointAtItsPixelScaled) {
+  const Camera camera = TestCamera();
+  const Camera resized = camera.Resized(213, 160);
+  EXPECT_EQ(resized.width(), 213);
+  EXPECT_EQ(resized.height(), 160);
+  EXPECT_THAT(resized.Center(), EigenNear(camera.Center(), 1e-12));
+  const Eigen::Vector3d point = camera.WorldFromImg(Eigen::Vector2d(123.25, 401.5), 7.5);
+  auto at = resized.ImgFromWorld(point);
+  ASSERT_TRUE(at.has_value());
+  EXPECT_THAT(*at, EigenNear(Eigen::Vector2d(123.25 * 213 / 640, 401.5 * 160 / 480), 1e-9));
+}
+
 TEST(Camera, PrincipalPointIsWherePixelCentresSayItIs) {
   // The optical axis projects to (cx, cy); pixel (col, row) has its centre at
   // (col + 0.5, row + 0.5). With cx = 320 the axis lies on the border between
