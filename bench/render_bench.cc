@@ -76,12 +76,15 @@ std::vector<Config> Configs(bool quick) {
   // kShippedDepthReferences: each reference's own depth says what it sees, so
   // more of them average noise without ghosting, but blur more where the
   // depth is off. The rows with 3 and 4, and with 6 without exposure
-  // compensation, show that trade (docs/benchmarks.md has the figures).
+  // compensation, show that trade, and the row at depth_scale 2 the one of
+  // rasterising the maps at half size (docs/benchmarks.md has the figures).
   RenderOptions shipped = base;
   shipped.refs = kShippedDepthReferences;
   auto shipped_params = [](const RenderOptions& o) {
-    return absl::StrFormat("refs=%d;spare=%d;%sshipped-depth", o.refs, kSpareReferences,
-                           o.compensate_exposure ? "" : "no-exposure-compensation;");
+    return absl::StrFormat(
+        "refs=%d;spare=%d;%s%sshipped-depth", o.refs, kSpareReferences,
+        o.compensate_exposure ? "" : "no-exposure-compensation;",
+        o.depth_scale == 1 ? "" : absl::StrFormat("depth-scale=%d;", o.depth_scale));
   };
   for (RenderMethod method : {RenderMethod::kDepth, RenderMethod::kAuto}) {
     add(method, shipped, shipped_params(shipped));
@@ -90,9 +93,10 @@ std::vector<Config> Configs(bool quick) {
   RenderOptions three = shipped, four = shipped;
   three.refs = 3;
   four.refs = 4;
-  RenderOptions uncompensated = shipped;
+  RenderOptions uncompensated = shipped, half_size = shipped;
   uncompensated.compensate_exposure = false;
-  for (const RenderOptions& o : {three, four, uncompensated}) {
+  half_size.depth_scale = 2;
+  for (const RenderOptions& o : {three, four, uncompensated, half_size}) {
     add(RenderMethod::kDepth, o, shipped_params(o));
     configs.back().shipped_depth = true;
   }
@@ -163,7 +167,7 @@ namespace {
 // the background apart.
 struct DepthCounts {
   double surface = 0, within = 0, confident = 0, confident_within = 0;  // surface pixels
-  double estimated = 0, fused = 0, completed = 0;                     // surface pixels
+  double estimated = 0, fused = 0, completed = 0;                       // surface pixels
   double background = 0, background_confident = 0;
 
   // `map`'s pixels: within 1% of `truth`, confident (confidence > 0), both;
@@ -292,7 +296,8 @@ double TimePrecompute(const PrecomputeCase& c, ReferenceDepthStats::Accuracy* st
 }
 
 SceneData MakeScene(const std::string& name, int width, int height, int max_targets) {
-  SceneData data{*MakeSynthPreset(name, width, height), {1e300, 0}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+  SceneData data{
+      *MakeSynthPreset(name, width, height), {1e300, 0}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
   SynthReferences references = RenderSynthReferences(data.preset, 2);
   const std::vector<cv::Mat>& ref_truth = references.true_depth;
   for (const cv::Mat& depth : ref_truth) {

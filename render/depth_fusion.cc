@@ -318,27 +318,34 @@ std::vector<int> EdgeBand(const cv::Mat& labels, const std::vector<int>& pixels,
 }
 
 // The plane a region is completed with, of its border's candidates: the
-// first where it fits half the border, else none; with a judge and a region
-// of at least `kMinJudged` pixels, a candidate whose cost is under
-// `kMaxCost` grey levels and `kClearly` times every other's is chosen
-// instead (a region beside a silhouette, the border of its own surface the
-// smaller part), or where the first fits too little.
+// first where it fits half the border, else none; with a judge, two
+// candidates and a region of at least `kMinJudged` pixels, the one whose
+// cost is under `kMaxCost` grey levels, `kClearly` times the other's and
+// `kGap` grey levels below it is
+// chosen instead (a region beside a silhouette, the border of its own
+// surface the smaller part), even where the first fits too little.
 std::optional<Candidate> ChoosePlane(const std::vector<Candidate>& candidates,
                                      const PlaneJudge* judge, const cv::Mat& labels,
                                      const std::vector<int>& pixels, int label) {
   constexpr size_t kMinJudged = 64;
-  constexpr float kClearly = 0.7f, kMaxCost = 6.0f;
+  constexpr float kClearly = 0.7f, kGap = 2.0f, kMaxCost = 6.0f;
   if (candidates.empty()) return std::nullopt;
   std::optional<Candidate> chosen;
   if (2 * candidates[0].fit >= 1) chosen = candidates[0];
-  if (judge == nullptr || judge->empty() || pixels.size() < kMinJudged) return chosen;
+  // A lone candidate is not judged: on a uniform background every plane
+  // lands on the same patch, so only a difference between two says anything.
+  if (judge == nullptr || judge->empty() || pixels.size() < kMinJudged || candidates.size() < 2) {
+    return chosen;
+  }
   const std::vector<int> band = EdgeBand(labels, pixels, label, 3, 512);
   std::vector<float> cost;
   for (const Candidate& c : candidates) cost.push_back(judge->Cost(c.plane, band, labels.cols));
   for (size_t k = 0; k < candidates.size(); ++k) {
     bool clear = cost[k] <= kMaxCost;
     for (size_t other = 0; other < candidates.size(); ++other) {
-      if (other != k) clear = clear && cost[k] < kClearly * cost[other];
+      if (other != k) {
+        clear = clear && cost[k] < kClearly * cost[other] && cost[other] - cost[k] >= kGap;
+      }
     }
     if (clear) return candidates[k];
   }

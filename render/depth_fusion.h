@@ -29,8 +29,10 @@
 //    too, and in FuseAndCompleteDepthMaps the reference's neighbours judge
 //    a region of 64 pixels or more: its pixels near its edge, lifted onto a
 //    candidate, land on the same patch in a neighbour only at the right
-//    depth; a candidate clearly cheaper there than every other is taken,
-//    even the second, or the first where it fits under half the border. A
+//    depth; of two candidates, one clearly cheaper there than the other is
+//    taken, even the second, even where the first fits under half the
+//    border (a lone candidate is not judged: on a uniform background every
+//    plane lands on the same patch). A
 //    textureless wall between textured ones is completed so; a hole that no
 //    plane explains (a background behind an object's silhouette, a curved
 //    patch) stays a hole.

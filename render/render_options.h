@@ -118,9 +118,9 @@ struct RenderOptions {
   // 1 / `depth_scale` of its width and height where that leaves at least
   // 160 x 120 pixels (else at its size), and each pixel takes the depth of
   // the cell it lies in: at 2, a quarter of the pixels and, through the
-  // meshes' stride (about a target pixel per vertex), of the triangles. In
-  // [1, 4]; 1: at the view's size.
-  int depth_scale = 2;
+  // meshes' stride (about a target pixel per vertex), of the triangles, for
+  // a loss at depth edges. In [1, 4]; 1: at the view's size.
+  int depth_scale = 1;
 
   // Homography: the proxy plane's depth, >= 0 and finite; 0 = geometric mean of
   // depth_range.

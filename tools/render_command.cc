@@ -261,7 +261,8 @@ void AddRenderCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--depth-scale", o->render.depth_scale,
                   "With depth maps: rasterise them at 1/N of the view's width and height "
-                  "(where that leaves 160x120 pixels; 1: full size)")
+                  "(where that leaves 160x120 pixels): 2 is about a third faster, 0.1-0.3 dB "
+                  "lower")
       ->capture_default_str();
   cmd->add_option("--mesh-step", o->render.mesh_step,
                   "Epipolar: pixels between coarse mesh vertices")

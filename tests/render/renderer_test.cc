@@ -136,8 +136,8 @@ TEST(RenderView, DepthShowsTheNearLayerAndTheDisoccludedFarOneWithoutGhosts) {
   EXPECT_GT(on_disoccluded, Psnr(ghosted->bgr, truth, disoccluded) + 3);
 }
 
-// At 320x240 the depth method rasterises the maps at half the size by
-// default (RenderOptions::depth_scale): each 2x2 cell of the view takes one
+// At 320x240 and RenderOptions::depth_scale 2 the depth method rasterises
+// the maps at half the size: each 2x2 cell of the view takes one
 // depth, the right layer away from the square's edges, and the picture
 // there is the full size one's.
 TEST(RenderView, DepthRasterisedAtHalfSizeKeepsEachLayer) {
@@ -160,7 +160,7 @@ TEST(RenderView, DepthRasterisedAtHalfSizeKeepsEachLayer) {
   RenderOptions o;
   o.depth_range = {2, 10};
   o.method = RenderMethod::kDepth;
-  ASSERT_EQ(o.depth_scale, 2);
+  o.depth_scale = 2;
   auto half = RenderView(target, refs, o);
   o.depth_scale = 1;
   auto full = RenderView(target, refs, o);
