@@ -1,8 +1,6 @@
 #include "peer/peer_node.h"
 
 #include <glog/logging.h>
-#include <grpcpp/server.h>
-#include <grpcpp/server_builder.h>
 #include <unistd.h>
 
 #include <utility>
@@ -74,11 +72,10 @@ absl::Status PeerNode::StartServing(const PeerNodeOptions& options) {
   service.replicate = [this](const std::vector<ImageId>& ids) { return Replicate(ids); };
   service_ = std::make_unique<PeerService>(store_.get(), service);
 
-  grpc::ServerBuilder builder;
-  ConfigureServer(builder, kPeerMaxRequestBytes);
-  builder.RegisterService(service_.get());
-  int port = 0;
-  IBR_ASSIGN_OR_RETURN(server_, StartServer(builder, options.listen, &port));
+  IBR_ASSIGN_OR_RETURN(server_, RpcServer::Start({.listen = options.listen,
+                                                  .max_request_bytes = kPeerMaxRequestBytes,
+                                                  .services = {service_.get()}}));
+  const int port = server_->port();
   address_ = options.advertise.empty() ? AdvertisedAddress(options.listen, port, "127.0.0.1")
                                        : absl::StrCat(options.advertise, ":", port);
 
@@ -93,7 +90,7 @@ absl::Status PeerNode::StartServing(const PeerNodeOptions& options) {
   announce.connect_timeout = absl::Seconds(options.tracker_wait_s);
   absl::StatusOr<std::unique_ptr<Announcer>> announcer = Announcer::Start(announce);
   if (!announcer.ok()) {
-    server_->Shutdown(absl::ToChronoTime(absl::Now()));
+    server_->Shutdown(absl::ZeroDuration());
     stopped_ = true;
     return announcer.status();
   }
@@ -135,7 +132,7 @@ void PeerNode::Stop() {
   if (stopped_ || server_ == nullptr) return;
   stopped_ = true;
   if (announcer_ != nullptr) announcer_->Stop();  // leave first: fetchers stop picking this peer
-  server_->Shutdown(absl::ToChronoTime(absl::Now() + kShutdownGrace));
+  server_->Shutdown(kShutdownGrace);
   LOG(INFO) << peer_id_ << " stopped";
 }
 

@@ -18,10 +18,7 @@
 #include "peer/grpc_fetcher.h"
 #include "peer/image_store.h"
 #include "peer/peer_service.h"
-
-namespace grpc {
-class Server;
-}  // namespace grpc
+#include "proto/rpc_server.h"
 
 namespace ibr {
 
@@ -69,10 +66,10 @@ class PeerNode {
   std::unique_ptr<ImageStore> store_;
   std::unique_ptr<GrpcFetcher> fetcher_;
   std::unique_ptr<PeerService> service_;
-  std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<RpcServer> server_;
   std::unique_ptr<Announcer> announcer_;
   std::atomic<Announcer*> announced_{nullptr};  // set once the first announce succeeded
-  absl::Mutex replicate_mutex_;                  // one Replicate fetches at a time
+  absl::Mutex replicate_mutex_;                 // one Replicate fetches at a time
   bool stopped_ = false;
 };
 

@@ -28,8 +28,9 @@ add_library(ibr_proto_generated STATIC ${_gen_srcs})
 target_include_directories(ibr_proto_generated PUBLIC ${_gen_dir})
 target_link_libraries(ibr_proto_generated PUBLIC protobuf::libprotobuf gRPC::grpc++)
 
-add_library(ibr_proto rpc.cc rpc.h)
+add_library(ibr_proto rpc.cc rpc.h rpc_server.cc rpc_server.h)
 add_library(ibr::proto ALIAS ibr_proto)
 target_link_libraries(ibr_proto
   PUBLIC ibr_proto_generated ibr_common gRPC::grpc++ absl::status absl::statusor
+    absl::synchronization absl::time
   PRIVATE ibr_warnings gRPC::grpc++_reflection absl::strings)

@@ -30,6 +30,10 @@ constexpr int kKeepaliveTimeoutMs = 5'000;
 // comes back (a restart, a failover target) would stay unused for minutes.
 // Capped here, a channel retries a lost server at least every 2 s.
 constexpr int kMaxReconnectBackoffMs = 2'000;
+// A connection that has not finished its TLS and HTTP/2 handshakes in this
+// long is closed (gRPC's default is 120 s): a half-open connection holds a
+// descriptor, and a flood of them would hold the process's every one.
+constexpr int kHandshakeTimeoutMs = 10'000;
 
 TlsFiles* process_tls = nullptr;  // set once by UseTls, never freed
 bool require_client_cert = false;
@@ -185,11 +189,17 @@ void ConfigureServer(grpc::ServerBuilder& builder, int max_request_bytes) {
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, kKeepaliveMs);
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, kKeepaliveTimeoutMs);
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder.AddChannelArgument(GRPC_ARG_SERVER_HANDSHAKE_TIMEOUT_MS, kHandshakeTimeoutMs);
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10'000);
   builder.AddChannelArgument(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, kStreamWindowBytes);
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MAX_FRAME_SIZE, kMaxFrameBytes);
   // Per connection; more wait on the client's side (HTTP/2's SETTINGS).
   builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, kMaxStreamsPerConnection);
+  // The memory the server's transports may hold for calls (requests being
+  // received): past it gRPC reclaims by closing connections (GOAWAY).
+  grpc::ResourceQuota quota("ibr-server");
+  quota.Resize(kServerMemoryBytes);
+  builder.SetResourceQuota(quota);
 }
 
 absl::StatusOr<std::unique_ptr<grpc::Server>> StartServer(grpc::ServerBuilder& builder,

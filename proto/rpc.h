@@ -62,6 +62,12 @@ inline constexpr int kPeerMaxRequestBytes = 256 << 10;
 // Concurrent streams a server allows on one HTTP/2 connection.
 inline constexpr int kMaxStreamsPerConnection = 100;
 inline constexpr int kTrackerMaxRequestBytes = kMaxMessageBytes;
+// The memory one server's connections may hold for the calls they receive
+// (gRPC's ResourceQuota, ConfigureServer). gRPC receives a request whole
+// before its size is checked, so without it a flood of large requests costs
+// their sum; past it gRPC closes connections (GOAWAY, UNAVAILABLE to their
+// callers) to get memory back. Room for four of the largest honest request.
+inline constexpr size_t kServerMemoryBytes = 64 << 20;
 
 // A channel to `address` (host:port) with keepalive and the HTTP/2 flow-control
 // settings the transport benchmark tunes (docs/p2p.md), secured by the
@@ -93,7 +99,9 @@ std::optional<CallerIdentity> ServerOf(const grpc::ClientContext& context);
 
 // Adds reflection and grpc.health.v1.Health (serving), keepalive and limits:
 // a request over `max_request_bytes` (kPeerMaxRequestBytes,
-// kTrackerMaxRequestBytes) fails with RESOURCE_EXHAUSTED before it is parsed.
+// kTrackerMaxRequestBytes) fails with RESOURCE_EXHAUSTED before it is parsed,
+// the transports hold at most kServerMemoryBytes, and a connection must
+// finish its handshakes within 10 s.
 // Call before AddListeningPort and BuildAndStart.
 void ConfigureServer(grpc::ServerBuilder& builder, int max_request_bytes);
 

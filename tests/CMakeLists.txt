@@ -112,6 +112,7 @@ add_test(NAME bench/microbench_smoke COMMAND ibr_microbench --benchmark_min_time
 
 # The swarm on loopback: real tracker and peer processes (the `ibr` binary).
 ibr_test(net swarm_test ibr_peer ibr_directory_stores)
+ibr_test(net rpc_server_test ibr_proto)
 add_dependencies(net_swarm_test ibr)
 set_tests_properties(net/swarm_test PROPERTIES TIMEOUT 300)
 
@@ -157,6 +158,12 @@ ibr_test(security tracker_state_test ibr_directory_stores)
 set_tests_properties(security/tracker_state_test PROPERTIES LABELS security)
 ibr_test(security tls_identity_test ibr_common)
 set_tests_properties(security/tls_identity_test PROPERTIES LABELS security)
+ibr_test(security descriptor_exhaustion_test ibr_common)
+add_dependencies(security_descriptor_exhaustion_test ibr)
+set_tests_properties(security/descriptor_exhaustion_test PROPERTIES LABELS security TIMEOUT 180)
+ibr_test(security request_memory_test ibr_proto)
+add_dependencies(security_request_memory_test ibr)
+set_tests_properties(security/request_memory_test PROPERTIES LABELS security TIMEOUT 300)
 
 # Attacks on inputs and limits (image bombs, path escapes, oversized requests,
 # damaged images, stale staging directories, a full disk): each test asserts

@@ -1,8 +1,6 @@
 #include "tracker/tracker_node.h"
 
 #include <glog/logging.h>
-#include <grpcpp/server.h>
-#include <grpcpp/server_builder.h>
 
 #include "absl/time/clock.h"
 #include "common/status.h"
@@ -20,15 +18,15 @@ absl::StatusOr<std::unique_ptr<TrackerNode>> TrackerNode::Start(const TrackerNod
   std::unique_ptr<TrackerNode> node(new TrackerNode());
   IBR_ASSIGN_OR_RETURN(node->directory_, OpenDirectory(options.store, options.directory));
   node->service_ = std::make_unique<TrackerService>(node->directory_.get());
-  grpc::ServerBuilder builder;
-  ConfigureServer(builder, kTrackerMaxRequestBytes);
-  builder.RegisterService(node->service_.get());
-  IBR_ASSIGN_OR_RETURN(node->server_, StartServer(builder, options.listen, &node->port_));
+  IBR_ASSIGN_OR_RETURN(node->server_,
+                       RpcServer::Start({.listen = options.listen,
+                                         .max_request_bytes = kTrackerMaxRequestBytes,
+                                         .services = {node->service_.get()}}));
   if (!options.port_file.empty()) {
-    IBR_RETURN_IF_ERROR(WritePortFile(options.port_file, node->port_));
+    IBR_RETURN_IF_ERROR(WritePortFile(options.port_file, node->port()));
   }
   LOG(INFO) << "tracker listening on " << options.listen.substr(0, options.listen.rfind(':')) << ":"
-            << node->port_ << " (lease " << absl::ToInt64Milliseconds(options.directory.lease_ttl)
+            << node->port() << " (lease " << absl::ToInt64Milliseconds(options.directory.lease_ttl)
             << " ms, announce every "
             << absl::ToInt64Milliseconds(options.directory.announce_interval) << " ms, store "
             << options.store << "); " << ServerSecurityNote();
@@ -38,7 +36,7 @@ absl::StatusOr<std::unique_ptr<TrackerNode>> TrackerNode::Start(const TrackerNod
 void TrackerNode::Stop() {
   if (stopped_ || server_ == nullptr) return;
   stopped_ = true;
-  server_->Shutdown(absl::ToChronoTime(absl::Now() + kShutdownGrace));
+  server_->Shutdown(kShutdownGrace);
   LOG(INFO) << "tracker stopped";
 }
 

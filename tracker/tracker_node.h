@@ -11,12 +11,9 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "proto/rpc_server.h"
 #include "tracker/directory.h"
 #include "tracker/tracker_service.h"
-
-namespace grpc {
-class Server;
-}  // namespace grpc
 
 namespace ibr {
 
@@ -40,15 +37,14 @@ class TrackerNode {
   // Gives the open calls a short grace, then cancels them. Idempotent.
   void Stop();
 
-  int port() const { return port_; }
+  int port() const { return server_->port(); }
 
  private:
   TrackerNode() = default;
 
   std::unique_ptr<Directory> directory_;
   std::unique_ptr<TrackerService> service_;
-  std::unique_ptr<grpc::Server> server_;
-  int port_ = 0;
+  std::unique_ptr<RpcServer> server_;
   bool stopped_ = false;
 };
 

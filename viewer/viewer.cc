@@ -23,6 +23,7 @@
 #include "peer/peer_service.h"
 #include "peer/tracker_client.h"
 #include "proto/rpc.h"
+#include "proto/rpc_server.h"
 #include "render/metrics.h"
 #include "scene/io/depth_io.h"
 #include "scene/io/image_io.h"
@@ -123,7 +124,7 @@ class ViewerSession {
   RenderOptions render_;      // options.render for these slots and the scene's depth range
   ImageStore store_;          // every image fetched, served to others
   PeerService peer_service_;
-  std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<RpcServer> server_;
   std::unique_ptr<Announcer> announcer_;
   // Exactly one of the two fetchers: the swarm's or, for a local scene, the
   // disk's (which reads local_scene_); fetcher_ is it.
@@ -185,11 +186,10 @@ ViewerSession::ViewerSession(const ViewerOptions& options, Clock::time_point joi
 }
 
 absl::Status ViewerSession::StartServing() {
-  grpc::ServerBuilder builder;
-  ConfigureServer(builder, kPeerMaxRequestBytes);
-  builder.RegisterService(&peer_service_);
-  int port = 0;
-  IBR_ASSIGN_OR_RETURN(server_, StartServer(builder, options_.listen, &port));
+  IBR_ASSIGN_OR_RETURN(server_, RpcServer::Start({.listen = options_.listen,
+                                                  .max_request_bytes = kPeerMaxRequestBytes,
+                                                  .services = {&peer_service_}}));
+  const int port = server_->port();
   AnnouncerOptions announce;
   announce.tracker = options_.tracker;
   announce.manifest = manifest_;
@@ -400,7 +400,7 @@ void ViewerSession::Stop() {
   disk_fetcher_.reset();
   announcer_.reset();  // leaves the swarm
   if (server_ != nullptr) {
-    server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(1));
+    server_->Shutdown(absl::Seconds(1));
     server_.reset();
   }
 }

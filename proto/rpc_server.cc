@@ -1,0 +1,169 @@
+#include "proto/rpc_server.h"
+
+#include <dirent.h>
+#include <glog/logging.h>
+#include <grpcpp/server_builder.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+
+#include <algorithm>
+#include <utility>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "common/status.h"
+#include "proto/rpc.h"
+
+namespace ibr {
+namespace {
+
+// A rebuild needs a few descriptors (the new listener, its epoll and wakeup
+// fds); below this many free it would fail as accept did.
+constexpr int kDescriptorReserve = 32;
+// The old server's calls get this long once its successor listens.
+constexpr absl::Duration kRebuildGrace = absl::Seconds(2);
+
+// Raises the soft limit on open descriptors to the hard one, once.
+void RaiseDescriptorLimit() {
+  static const bool raised = [] {
+    rlimit limit{};
+    if (getrlimit(RLIMIT_NOFILE, &limit) != 0 || limit.rlim_cur >= limit.rlim_max) return false;
+    limit.rlim_cur = limit.rlim_max;
+    return setrlimit(RLIMIT_NOFILE, &limit) == 0;
+  }();
+  (void)raised;
+}
+
+// The port `fd` is bound to if it is a listening TCP socket, else -1.
+int ListeningPort(int fd) {
+  int listening = 0;
+  socklen_t size = sizeof listening;
+  if (getsockopt(fd, SOL_SOCKET, SO_ACCEPTCONN, &listening, &size) != 0 || listening == 0) {
+    return -1;
+  }
+  sockaddr_storage address{};
+  size = sizeof address;
+  if (getsockname(fd, reinterpret_cast<sockaddr*>(&address), &size) != 0) return -1;
+  if (address.ss_family == AF_INET) {
+    return ntohs(reinterpret_cast<const sockaddr_in*>(&address)->sin_port);
+  }
+  if (address.ss_family == AF_INET6) {
+    return ntohs(reinterpret_cast<const sockaddr_in6*>(&address)->sin6_port);
+  }
+  return -1;
+}
+
+}  // namespace
+
+ListenerState ListenersOn(int port) {
+  ListenerState state;
+  rlimit limit{};
+  if (getrlimit(RLIMIT_NOFILE, &limit) == 0) {
+    state.descriptor_limit = static_cast<int>(std::min<rlim_t>(limit.rlim_cur, 1 << 30));
+  }
+  DIR* dir = opendir("/proc/self/fd");
+  if (dir == nullptr) return state;
+  while (const dirent* entry = readdir(dir)) {
+    int fd = 0;
+    if (!absl::SimpleAtoi(entry->d_name, &fd)) continue;
+    ++state.open_descriptors;
+    if (fd == dirfd(dir) || ListeningPort(fd) != port) continue;
+    // For a listening socket, TCP_INFO's unacked is the accept queue's length.
+    tcp_info info{};
+    socklen_t size = sizeof info;
+    if (getsockopt(fd, IPPROTO_TCP, TCP_INFO, &info, &size) != 0) continue;
+    ++state.listeners;
+    state.waiting += static_cast<int>(info.tcpi_unacked);
+  }
+  closedir(dir);
+  return state;
+}
+
+absl::StatusOr<std::unique_ptr<RpcServer>> RpcServer::Start(RpcServerOptions options) {
+  RaiseDescriptorLimit();
+  std::unique_ptr<RpcServer> server(new RpcServer(std::move(options)));
+  IBR_ASSIGN_OR_RETURN(std::unique_ptr<grpc::Server> built,
+                       server->Build(server->options_.listen, &server->port_));
+  {
+    absl::MutexLock lock(&server->mutex_);
+    server->server_ = std::move(built);
+  }
+  server->watcher_ = std::thread([raw = server.get()] { raw->Watch(); });
+  return server;
+}
+
+absl::StatusOr<std::unique_ptr<grpc::Server>> RpcServer::Build(const std::string& listen,
+                                                               int* port) const {
+  grpc::ServerBuilder builder;
+  ConfigureServer(builder, options_.max_request_bytes);
+  for (grpc::Service* service : options_.services) builder.RegisterService(service);
+  return StartServer(builder, listen, port);
+}
+
+void RpcServer::Watch() {
+  int stalled = 0;
+  absl::MutexLock lock(&mutex_);
+  while (!mutex_.AwaitWithTimeout(absl::Condition(&stopping_), options_.check_interval)) {
+    mutex_.Unlock();
+    const ListenerState state = ListenersOn(port_);
+    const bool deaf =
+        state.waiting > 0 && state.open_descriptors + kDescriptorReserve <= state.descriptor_limit;
+    stalled = deaf ? stalled + 1 : 0;
+    if (stalled >= options_.stalled_checks) {
+      stalled = 0;
+      Rebuild(state.waiting);
+    }
+    mutex_.Lock();
+  }
+}
+
+void RpcServer::Rebuild(int waiting) {
+  const std::string listen =
+      absl::StrCat(options_.listen.substr(0, options_.listen.rfind(':')), ":", port_);
+  int port = 0;
+  absl::StatusOr<std::unique_ptr<grpc::Server>> fresh = Build(listen, &port);
+  if (!fresh.ok()) {
+    LOG(WARNING) << "the server on " << listen << " accepts no connections (" << waiting
+                 << " waiting) and could not be built again: " << fresh.status();
+    return;
+  }
+  std::unique_ptr<grpc::Server> old;
+  {
+    absl::MutexLock lock(&mutex_);
+    old = std::move(server_);
+    server_ = *std::move(fresh);
+    ++rebuilds_;
+  }
+  LOG(WARNING) << "the server on " << listen << " accepted no connections for "
+               << options_.stalled_checks << " checks (" << waiting
+               << " waiting; an accept error such as too many open files stops gRPC's "
+                  "listener): built again on the same port";
+  old->Shutdown(absl::ToChronoTime(absl::Now() + kRebuildGrace));
+}
+
+void RpcServer::Shutdown(absl::Duration grace) {
+  {
+    absl::MutexLock lock(&mutex_);
+    if (stopping_) return;
+    stopping_ = true;
+  }
+  if (watcher_.joinable()) watcher_.join();
+  std::unique_ptr<grpc::Server> server;
+  {
+    absl::MutexLock lock(&mutex_);
+    server = std::move(server_);
+  }
+  if (server != nullptr) server->Shutdown(absl::ToChronoTime(absl::Now() + grace));
+}
+
+int RpcServer::rebuilds() const {
+  absl::MutexLock lock(&mutex_);
+  return rebuilds_;
+}
+
+RpcServer::~RpcServer() { Shutdown(absl::ZeroDuration()); }
+
+}  // namespace ibr

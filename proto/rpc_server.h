@@ -1,0 +1,85 @@
+#ifndef IBR_PROTO_RPC_SERVER_H_
+#define IBR_PROTO_RPC_SERVER_H_
+
+// An ibr node's gRPC server (tracker, peer, viewer) that keeps accepting
+// connections. gRPC (1.51, Debian's) stops accepting on a listener for good
+// after an accept error other than EAGAIN or ECONNABORTED: EMFILE, when a
+// flood of connections has taken every descriptor the process may open, so
+// the server stayed deaf after the flood ended. An RpcServer checks its
+// listening sockets every `check_interval`: connections waiting in their
+// accept queue for `stalled_checks` checks in a row while the process has
+// descriptors free mean that nobody accepts them, and the server is built
+// again on the same port (SO_REUSEPORT lets the new listener bind beside the
+// old one, whose calls then get a grace before it goes). docs/security.md.
+
+#include <grpcpp/server.h>
+
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+
+namespace ibr {
+
+struct RpcServerOptions {
+  std::string listen;  // host:port; port 0: any free port
+  // ConfigureServer's limit (kPeerMaxRequestBytes, kTrackerMaxRequestBytes).
+  int max_request_bytes = 0;
+  std::vector<grpc::Service*> services;  // each outlives the server
+  absl::Duration check_interval = absl::Seconds(1);
+  int stalled_checks = 3;
+};
+
+class RpcServer {
+ public:
+  // Configures (ConfigureServer) and starts the server as StartServer does,
+  // with the process's identity, and raises the process's soft limit on open
+  // descriptors to its hard limit. UNAVAILABLE or INVALID_ARGUMENT as
+  // StartServer.
+  static absl::StatusOr<std::unique_ptr<RpcServer>> Start(RpcServerOptions options);
+  ~RpcServer();  // Shutdown(zero)
+  RpcServer(const RpcServer&) = delete;
+  RpcServer& operator=(const RpcServer&) = delete;
+
+  int port() const { return port_; }
+  // Stops watching, then gives open calls `grace` before cancelling them.
+  // Idempotent.
+  void Shutdown(absl::Duration grace);
+  // How many times the server was built again since Start.
+  int rebuilds() const;
+
+ private:
+  explicit RpcServer(RpcServerOptions options) : options_(std::move(options)) {}
+  absl::StatusOr<std::unique_ptr<grpc::Server>> Build(const std::string& listen, int* port) const;
+  void Watch();
+  void Rebuild(int waiting);
+
+  const RpcServerOptions options_;
+  int port_ = 0;
+  std::thread watcher_;
+  mutable absl::Mutex mutex_;
+  std::unique_ptr<grpc::Server> server_ ABSL_GUARDED_BY(mutex_);
+  bool stopping_ ABSL_GUARDED_BY(mutex_) = false;
+  int rebuilds_ ABSL_GUARDED_BY(mutex_) = 0;
+};
+
+// What the process's listening TCP sockets on `port` hold: the connections
+// the kernel has completed and nobody has accepted yet, over all of them
+// (IPv4 and IPv6), and how many descriptors the process has open against its
+// soft limit. `listeners` 0: none listens on `port`.
+struct ListenerState {
+  int listeners = 0;
+  int waiting = 0;
+  int open_descriptors = 0;
+  int descriptor_limit = 0;
+};
+ListenerState ListenersOn(int port);
+
+}  // namespace ibr
+
+#endif  // IBR_PROTO_RPC_SERVER_H_

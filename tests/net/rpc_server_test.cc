@@ -1,0 +1,100 @@
+// RpcServer (proto/rpc_server.h): what it reads of its listening sockets, and
+// that a server that accepts is left alone. Its rebuild of a server that no
+// longer accepts is tested against real processes out of descriptors
+// (tests/security/descriptor_exhaustion_test.cc).
+#include "proto/rpc_server.h"
+
+#include <glog/logging.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <memory>
+
+#include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "proto/rpc.h"
+
+namespace ibr {
+namespace {
+
+// A TCP socket on 127.0.0.1 connected to `port`.
+int ConnectTo(int port) {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  CHECK_GE(fd, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = htons(static_cast<uint16_t>(port));
+  CHECK_EQ(connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  return fd;
+}
+
+TEST(ListenersOn, CountsTheConnectionsNobodyHasAccepted) {
+  const int listener = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(bind(listener, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  ASSERT_EQ(listen(listener, 16), 0);
+  socklen_t size = sizeof addr;
+  ASSERT_EQ(getsockname(listener, reinterpret_cast<sockaddr*>(&addr), &size), 0);
+  const int port = ntohs(addr.sin_port);
+
+  ListenerState state = ListenersOn(port);
+  EXPECT_EQ(state.listeners, 1);
+  EXPECT_EQ(state.waiting, 0);
+  EXPECT_GT(state.open_descriptors, 3);
+  EXPECT_GE(state.descriptor_limit, state.open_descriptors);
+
+  const int clients[] = {ConnectTo(port), ConnectTo(port), ConnectTo(port)};
+  state = ListenersOn(port);
+  EXPECT_EQ(state.listeners, 1);
+  EXPECT_EQ(state.waiting, 3);
+  const int accepted = accept(listener, nullptr, nullptr);
+  ASSERT_GE(accepted, 0);
+  EXPECT_EQ(ListenersOn(port).waiting, 2);
+  // The connected sockets share the port but do not listen.
+  close(listener);
+  EXPECT_EQ(ListenersOn(port).listeners, 0);
+  close(accepted);
+  for (const int fd : clients) close(fd);
+}
+
+TEST(RpcServer, ServesAndIsNotRebuiltWhileItAccepts) {
+  absl::StatusOr<std::unique_ptr<RpcServer>> server =
+      RpcServer::Start({.listen = "127.0.0.1:0",
+                        .max_request_bytes = kPeerMaxRequestBytes,
+                        .check_interval = absl::Milliseconds(20),
+                        .stalled_checks = 2});
+  ASSERT_TRUE(server.ok()) << server.status();
+  const int port = (*server)->port();
+  ASSERT_GT(port, 0);
+  EXPECT_EQ(ListenersOn(port).listeners, 1);
+  // Connections come and go, each accepted at once.
+  for (int i = 0; i < 20; ++i) {
+    auto stub = grpc::health::v1::Health::NewStub(MakeChannel(absl::StrCat("127.0.0.1:", port)));
+    grpc::ClientContext context;
+    context.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(5)));
+    grpc::health::v1::HealthCheckRequest request;
+    grpc::health::v1::HealthCheckResponse response;
+    ASSERT_TRUE(stub->Check(&context, request, &response).ok()) << i;
+    EXPECT_EQ(response.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+    absl::SleepFor(absl::Milliseconds(10));
+  }
+  EXPECT_EQ((*server)->rebuilds(), 0);
+  (*server)->Shutdown(absl::ZeroDuration());
+  (*server)->Shutdown(absl::ZeroDuration());  // idempotent
+  EXPECT_EQ(ListenersOn(port).listeners, 0);
+}
+
+TEST(RpcServer, AnAddressItCannotBindIsUnavailable) {
+  absl::StatusOr<std::unique_ptr<RpcServer>> bad =
+      RpcServer::Start({.listen = "127.0.0.1:notaport", .max_request_bytes = kPeerMaxRequestBytes});
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kUnavailable) << bad.status();
+}
+
+}  // namespace
+}  // namespace ibr
