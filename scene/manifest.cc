@@ -35,11 +35,11 @@ absl::Status ValidateDepthRange(const DepthRange& range, absl::string_view field
   return absl::OkStatus();
 }
 
-bool IsSha256Hex(const std::string& s) {
-  return s.size() == 64 && s.find_first_not_of("0123456789abcdef") == std::string::npos;
-}
-
 }  // namespace
+
+bool IsSha256Hex(absl::string_view s) {
+  return s.size() == 64 && s.find_first_not_of("0123456789abcdef") == absl::string_view::npos;
+}
 
 std::string DepthMapName(ImageId id) { return absl::StrCat(id.value(), ".png"); }
 

@@ -135,6 +135,9 @@ absl::StatusOr<SceneManifest> ManifestFromJson(absl::string_view json, absl::str
 // can verify the manifest, and through the manifest every image.
 std::string SerializeManifest(const SceneManifest& manifest);
 std::string SceneIdOf(const SceneManifest& manifest);
+// Whether `s` is a SHA-256 as a manifest and a scene id write it: 64
+// lowercase hex digits.
+bool IsSha256Hex(absl::string_view s);
 
 }  // namespace ibr
 

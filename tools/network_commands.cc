@@ -93,9 +93,11 @@ void AddTrackerCommand(CLI::App& app) {
   cmd->add_option("--listen", flags->listen, "host:port to listen on (port 0: any free port)")
       ->capture_default_str();
   cmd->add_option("--store", flags->store,
-                  "Where the directory lives: memory, redis://HOST:PORT[/DB] or "
-                  "unix:///PATH/TO.sock (Redis must be reachable at start; later outages "
-                  "answer UNAVAILABLE)")
+                  "Where the directory lives: memory, redis://[[USER]:PASSWORD@]HOST:PORT[/DB] "
+                  "or unix:///PATH/TO.sock (Redis must be reachable at start; later outages "
+                  "answer UNAVAILABLE). A Redis with a password gets the URL's, else "
+                  "$IBR_REDIS_PASSWORD (and $IBR_REDIS_USER), which keeps it off the command "
+                  "line; no message shows it")
       ->capture_default_str();
   cmd->add_option("--port-file", flags->port_file,
                   "Write the bound port to this file once listening (for scripts and tests)");

@@ -68,8 +68,14 @@ absl::StatusOr<std::unique_ptr<Directory>> OpenDirectory(const std::string& stor
     return std::unique_ptr<Directory>(std::move(redis));
   }
   return absl::InvalidArgumentError(
-      absl::StrCat("store '", ClipForMessage(store),
+      absl::StrCat("store '", ClipForMessage(ShownStore(store)),
                    "': expected memory, redis://HOST:PORT[/DB] or unix:///PATH/TO.sock"));
+}
+
+std::string ShownStore(const std::string& store) {
+  const size_t at = store.rfind('@');
+  if (!absl::StartsWith(store, "redis://") || at == std::string::npos) return store;
+  return absl::StrCat("redis://***", store.substr(at));
 }
 
 }  // namespace ibr

@@ -136,11 +136,16 @@ class Directory {
 };
 
 // The directory a `--store` names: "memory" (MemoryDirectory),
-// "redis://HOST:PORT[/DB]" or "unix:///PATH/TO.sock" (RedisDirectory, which
-// connects once here: UNAVAILABLE if it cannot). INVALID_ARGUMENT otherwise.
+// "redis://[[USER]:PASSWORD@]HOST:PORT[/DB]" or "unix:///PATH/TO.sock"
+// (RedisDirectory, which connects once here: UNAVAILABLE if it cannot).
+// INVALID_ARGUMENT otherwise.
 absl::StatusOr<std::unique_ptr<Directory>> OpenDirectory(const std::string& store,
                                                          DirectorySettings settings = {},
                                                          Directory::Clock clock = absl::Now);
+
+// `store` as errors and logs show it: what a redis:// URL has before '@' (its
+// password) as "***".
+std::string ShownStore(const std::string& store);
 
 }  // namespace ibr
 

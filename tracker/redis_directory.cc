@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <csignal>
+#include <cstdlib>
 #include <cstring>
 
 #include "absl/strings/match.h"
@@ -304,8 +305,9 @@ absl::StatusOr<std::unique_ptr<RedisDirectory>> RedisDirectory::Open(const std::
                                                                      DirectorySettings settings,
                                                                      Clock clock) {
   Endpoint endpoint;
+  const std::string shown = ShownStore(store);
   auto bad = [&](const std::string& why) {
-    return absl::InvalidArgumentError(absl::StrCat("store '", ClipForMessage(store), "': ", why));
+    return absl::InvalidArgumentError(absl::StrCat("store '", ClipForMessage(shown), "': ", why));
   };
   if (absl::StartsWith(store, "unix://")) {
     endpoint.socket_path = store.substr(7);
@@ -314,6 +316,16 @@ absl::StatusOr<std::unique_ptr<RedisDirectory>> RedisDirectory::Open(const std::
     }
   } else if (absl::StartsWith(store, "redis://")) {
     std::string rest = store.substr(8);
+    if (const size_t at = rest.rfind('@'); at != std::string::npos) {
+      const std::string userinfo = rest.substr(0, at);
+      rest = rest.substr(at + 1);
+      const size_t colon = userinfo.find(':');
+      if (colon == std::string::npos) {
+        return bad("expected redis://[USER]:PASSWORD@HOST:PORT (a ':' before the password)");
+      }
+      endpoint.user = userinfo.substr(0, colon);
+      endpoint.password = userinfo.substr(colon + 1);
+    }
     if (const size_t slash = rest.find('/'); slash != std::string::npos) {
       if (!absl::SimpleAtoi(rest.substr(slash + 1), &endpoint.db) || endpoint.db < 0) {
         return bad("the database after '/' is not a number >= 0");
@@ -324,17 +336,24 @@ absl::StatusOr<std::unique_ptr<RedisDirectory>> RedisDirectory::Open(const std::
     if (colon == std::string::npos || colon == 0 ||
         !absl::SimpleAtoi(rest.substr(colon + 1), &endpoint.port) || endpoint.port < 1 ||
         endpoint.port > 65535) {
-      return bad("expected redis://HOST:PORT[/DB]");
+      return bad("expected redis://[[USER]:PASSWORD@]HOST:PORT[/DB]");
     }
     endpoint.host = rest.substr(0, colon);
   } else {
     return bad("expected redis://HOST:PORT[/DB] or unix:///PATH/TO.sock");
   }
+  if (endpoint.password.empty()) {
+    if (const char* password = std::getenv("IBR_REDIS_PASSWORD"); password != nullptr) {
+      endpoint.password = password;
+      const char* user = std::getenv("IBR_REDIS_USER");
+      endpoint.user = user != nullptr ? user : "";
+    }
+  }
   // hiredis writes with write(2): a Redis that went away must be an error on
   // the call, not a SIGPIPE that ends the tracker.
   std::signal(SIGPIPE, SIG_IGN);
   std::unique_ptr<RedisDirectory> directory(
-      new RedisDirectory(store, std::move(endpoint), settings, std::move(clock)));
+      new RedisDirectory(shown, std::move(endpoint), settings, std::move(clock)));
   IBR_ASSIGN_OR_RETURN(redisContext * context, directory->Acquire(/*fresh=*/true));
   for (int script = 0; script < kNumScripts; ++script) {
     Reply reply(static_cast<redisReply*>(
@@ -376,6 +395,20 @@ absl::StatusOr<redisContext*> RedisDirectory::Acquire(bool fresh) const {
   }
   const timeval command_timeout{2, 0};
   redisSetTimeout(context, command_timeout);
+  if (!endpoint_.password.empty()) {
+    Reply reply(static_cast<redisReply*>(
+        endpoint_.user.empty()
+            ? redisCommand(context, "AUTH %b", endpoint_.password.data(), endpoint_.password.size())
+            : redisCommand(context, "AUTH %b %b", endpoint_.user.data(), endpoint_.user.size(),
+                           endpoint_.password.data(), endpoint_.password.size())));
+    if (reply == nullptr || reply->type == REDIS_REPLY_ERROR) {
+      // Redis's answer names no password ("WRONGPASS invalid username-password pair").
+      const absl::Status status =
+          Unavailable(absl::StrCat("AUTH: ", reply ? Text(reply.get()) : context->errstr));
+      redisFree(context);
+      return status;
+    }
+  }
   if (endpoint_.db != 0) {
     Reply reply(static_cast<redisReply*>(redisCommand(context, "SELECT %d", endpoint_.db)));
     if (reply == nullptr || reply->type == REDIS_REPLY_ERROR) {

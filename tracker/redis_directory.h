@@ -28,8 +28,12 @@ namespace ibr {
 // synchronised to well under the lease TTL (NTP).
 class RedisDirectory final : public Directory {
  public:
-  // `store`: "redis://HOST:PORT[/DB]" or "unix:///PATH/TO.sock". Connects and
-  // loads the scripts: UNAVAILABLE if Redis cannot be reached.
+  // `store`: "redis://[[USER]:PASSWORD@]HOST:PORT[/DB]" or
+  // "unix:///PATH/TO.sock". A Redis that asks for a password (requirepass,
+  // ACL users) gets the URL's, else IBR_REDIS_PASSWORD's (and IBR_REDIS_USER's)
+  // from the environment, with AUTH on every connection. Connects and loads
+  // the scripts: UNAVAILABLE if Redis cannot be reached or refuses the
+  // password. No error or log line shows the password.
   static absl::StatusOr<std::unique_ptr<RedisDirectory>> Open(const std::string& store,
                                                               DirectorySettings settings = {},
                                                               Clock clock = absl::Now);
@@ -55,6 +59,7 @@ class RedisDirectory final : public Directory {
     int port = 0;
     std::string socket_path;  // for unix://
     int db = 0;
+    std::string user, password;  // AUTH's; no AUTH when `password` is empty
   };
   struct ReplyDeleter {
     void operator()(redisReply* reply) const;

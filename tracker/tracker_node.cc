@@ -29,7 +29,7 @@ absl::StatusOr<std::unique_ptr<TrackerNode>> TrackerNode::Start(const TrackerNod
             << node->port() << " (lease " << absl::ToInt64Milliseconds(options.directory.lease_ttl)
             << " ms, announce every "
             << absl::ToInt64Milliseconds(options.directory.announce_interval) << " ms, store "
-            << options.store << "); " << ServerSecurityNote();
+            << ShownStore(options.store) << "); " << ServerSecurityNote();
   return node;
 }
 

@@ -16,6 +16,16 @@ namespace {
 // hash (and never a whole unchecked request field).
 std::string ShortId(const std::string& scene_id) { return scene_id.substr(0, 12); }
 
+// A request's scene id must be one (the manifest's SHA-256, 64 lowercase hex
+// digits) before it reaches the store, where it is part of keys: an id like
+// "ID:leases" would otherwise name another scene's records.
+grpc::Status CheckSceneId(const std::string& scene_id, const char* rpc) {
+  if (IsSha256Hex(scene_id)) return grpc::Status::OK;
+  return {grpc::StatusCode::INVALID_ARGUMENT,
+          absl::StrCat(rpc, ": scene_id '", ClipForMessage(scene_id, 16),
+                       "' is not a scene id (the manifest's SHA-256: 64 lowercase hex digits)")};
+}
+
 // Who may write (docs/security.md). Over TLS a write needs a client
 // certificate of the swarm: the caller is its name, and only an origin
 // publishes or announces as ROLE_ORIGIN. Without TLS (dev mode, loopback only)
@@ -156,6 +166,8 @@ grpc::Status TrackerService::GetScene(grpc::ServerContextBase* context,
     }
   } else if (request->scene_case() != v1::GetSceneRequest::kSceneId) {
     return answer({grpc::StatusCode::INVALID_ARGUMENT, "GetScene: set scene_id or name"});
+  } else if (grpc::Status s = CheckSceneId(id, "GetScene"); !s.ok()) {
+    return answer(s);
   }
   absl::StatusOr<std::string> bytes = directory_.GetManifest(id);
   if (!bytes.ok()) return answer(ToGrpc(Annotate(bytes.status(), "GetScene")));
@@ -180,6 +192,7 @@ grpc::Status TrackerService::Announce(grpc::ServerContextBase* context,
             absl::StrCat("Announce: only an origin announces ROLE_ORIGIN; '", writer.name,
                          "' is a ", ClipForMessage(writer.role, 16))};
   }
+  if (grpc::Status s = CheckSceneId(request->scene_id(), "Announce"); !s.ok()) return s;
   a.scene_id = request->scene_id();
   a.address = request->address();
   a.role = FromProto(request->role());
@@ -203,6 +216,7 @@ grpc::Status TrackerService::Leave(grpc::ServerContextBase* context,
   if (!writer.status.ok()) return writer.status;
   std::string peer_id;
   if (grpc::Status s = PeerIdOf(writer, request->peer_id(), "Leave", &peer_id); !s.ok()) return s;
+  if (grpc::Status s = CheckSceneId(request->scene_id(), "Leave"); !s.ok()) return s;
   VLOG(1) << "Leave of scene " << ShortId(request->scene_id()) << " by peer '"
           << peer_id.substr(0, 64) << "'";
   return ToGrpc(Annotate(directory_.Leave(request->scene_id(), peer_id), "Leave"));
@@ -227,6 +241,7 @@ grpc::Status TrackerService::ListScenes(grpc::ServerContextBase* context,
 grpc::Status TrackerService::Locate(grpc::ServerContextBase* context,
                                     const v1::LocateRequest* request,
                                     v1::LocateResponse* response) {
+  if (grpc::Status s = CheckSceneId(request->scene_id(), "Locate"); !s.ok()) return s;
   std::vector<ImageId> ids;
   ids.reserve(request->image_ids_size());
   for (uint32_t id : request->image_ids()) ids.push_back(ImageId(id));

@@ -3,16 +3,22 @@
 // the scene table, keeping junk scenes alive, flooding announces. What must
 // hold: a name belongs to its first publisher, each publisher has a quota of
 // scenes, a scene with no live peer expires, announces are rate-limited per
-// identity, and each bound holds across trackers racing on one store.
+// identity, each bound holds across trackers racing on one store, and no
+// request's scene id reaches the store unless it is one.
 #include <glog/logging.h>
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cstdlib>
+#include <memory>
 
 #include "absl/strings/str_cat.h"
+#include "proto/rpc.h"
 #include "tests/support/directory_stores.h"
 #include "tests/support/test_support.h"
 #include "tracker/directory.h"
+#include "tracker/tracker_service.h"
 
 namespace ibr {
 namespace {
@@ -127,7 +133,79 @@ TEST_P(TrackerStateTest, APublishersQuotaHoldsAcrossRacingTrackers) {
   EXPECT_EQ(accepted[0] + accepted[1], 3);
 }
 
+// Scene ids are part of the store's keys: an id that names another scene's
+// records ("ID:leases", "ID:images"), or is no SHA-256 at all, is refused by
+// every rpc before the store sees it, and the scene's own records are intact.
+TEST_P(TrackerStateTest, ASceneIdThatNamesAnotherScenesRecordsIsRefused) {
+  TrackerService service(directory_);
+  const std::string id = *Publish("corridor", "honest-manifest", "origin");
+  ASSERT_TRUE(directory_->Announce(Peer(id, "peer-0"), "peer-0").ok());
+  for (const std::string& bad : {id + ":leases", id + ":images", id.substr(0, 63) + "A",
+                                 std::string("../") + id, std::string()}) {
+    SCOPED_TRACE(bad);
+    v1::AnnounceRequest announce;
+    announce.set_scene_id(bad);
+    announce.set_peer_id("mallory");
+    announce.set_address("127.0.0.1:7702");
+    announce.add_held_image_ids(1);
+    v1::AnnounceResponse announced;
+    grpc::ServerContext announcing;
+    EXPECT_THAT(FromGrpc(service.Announce(&announcing, &announce, &announced)),
+                StatusIs(absl::StatusCode::kInvalidArgument, "is not a scene id"));
+    v1::GetSceneRequest get;
+    get.set_scene_id(bad);
+    v1::GetSceneResponse got;
+    grpc::ServerContext getting;
+    EXPECT_THAT(FromGrpc(service.GetScene(&getting, &get, &got)),
+                StatusIs(absl::StatusCode::kInvalidArgument, "is not a scene id"));
+    v1::LocateRequest locate;
+    locate.set_scene_id(bad);
+    locate.add_image_ids(1);
+    v1::LocateResponse located;
+    grpc::ServerContext locating;
+    EXPECT_THAT(FromGrpc(service.Locate(&locating, &locate, &located)),
+                StatusIs(absl::StatusCode::kInvalidArgument, "is not a scene id"));
+    v1::LeaveRequest leave;
+    leave.set_scene_id(bad);
+    leave.set_peer_id("peer-0");
+    v1::LeaveResponse left;
+    grpc::ServerContext leaving;
+    EXPECT_THAT(FromGrpc(service.Leave(&leaving, &leave, &left)),
+                StatusIs(absl::StatusCode::kInvalidArgument, "is not a scene id"));
+  }
+  auto holders = directory_->Locate(id, {ImageId(1), ImageId(2)});
+  ASSERT_TRUE(holders.ok()) << holders.status();
+  ASSERT_EQ((*holders)[ImageId(1)].size(), 1u);
+  EXPECT_EQ((*holders)[ImageId(1)][0].peer_id, "peer-0");
+  EXPECT_EQ(directory_->ListScenes()->size(), 1u);
+}
+
 INSTANTIATE_TEST_SUITE_P(Stores, TrackerStateTest, testing::AllStores(), testing::StoreName);
+
+// A Redis with a password (requirepass): the tracker gets in with the right
+// one, from IBR_REDIS_PASSWORD or the URL, and no error shows the password.
+TEST(RedisPassword, TheTrackerAuthenticatesAndNoMessageShowsThePassword) {
+  if (testing::RedisServer::Binary().empty()) GTEST_SKIP() << "redis-server is not installed";
+  testing::RedisServer redis("s3cret-pw");
+  EXPECT_THAT(OpenDirectory(redis.store()).status(),
+              StatusIs(absl::StatusCode::kUnavailable, "NOAUTH"));
+  setenv("IBR_REDIS_PASSWORD", "wrong-pw", 1);
+  const absl::Status wrong = OpenDirectory(redis.store()).status();
+  EXPECT_THAT(wrong, StatusIs(absl::StatusCode::kUnavailable, "AUTH: WRONGPASS"));
+  EXPECT_THAT(wrong.message(), ::testing::Not(::testing::HasSubstr("wrong-pw")));
+  setenv("IBR_REDIS_PASSWORD", "s3cret-pw", 1);
+  absl::StatusOr<std::unique_ptr<Directory>> right = OpenDirectory(redis.store());
+  unsetenv("IBR_REDIS_PASSWORD");
+  ASSERT_TRUE(right.ok()) << right.status();
+  EXPECT_TRUE((*right)->Publish("corridor", "honest-manifest", {ImageId(1)}, "", "origin").ok());
+  // The URL's password: parsed, and shown as *** (nothing listens on port 1).
+  const absl::Status url = OpenDirectory("redis://:s3cret-pw@127.0.0.1:1").status();
+  EXPECT_THAT(url, StatusIs(absl::StatusCode::kUnavailable, "redis://***@127.0.0.1:1"));
+  EXPECT_THAT(url.message(), ::testing::Not(::testing::HasSubstr("s3cret")));
+  EXPECT_THAT(OpenDirectory("redis://s3cret-pw@127.0.0.1:1").status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "redis://***@127.0.0.1:1"));
+  EXPECT_EQ(ShownStore("redis://me:pw@host:6379/2"), "redis://***@host:6379/2");
+}
 
 }  // namespace
 }  // namespace ibr

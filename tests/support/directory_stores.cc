@@ -42,17 +42,21 @@ std::string RedisServer::Binary() {
   return "";
 }
 
-RedisServer::RedisServer() : socket_(dir_ / "redis.sock") { Start(); }
+RedisServer::RedisServer(std::string password)
+    : socket_(dir_ / "redis.sock"), password_(std::move(password)) {
+  Start();
+}
 
 RedisServer::~RedisServer() { Stop(); }
 
 void RedisServer::Start() {
   const std::string binary = Binary();
   CHECK(!binary.empty()) << "redis-server is not installed";
-  process_ = std::make_unique<ChildProcess>(
-      std::vector<std::string>{binary, "--port", "0", "--unixsocket", socket_.string(), "--save",
-                               "", "--appendonly", "no", "--dir", dir_.path().string()},
-      dir_ / "redis.log");
+  std::vector<std::string> argv = {
+      binary, "--port",       "0",  "--unixsocket", socket_.string(),    "--save",
+      "",     "--appendonly", "no", "--dir",        dir_.path().string()};
+  if (!password_.empty()) argv.insert(argv.end(), {"--requirepass", password_});
+  process_ = std::make_unique<ChildProcess>(argv, dir_ / "redis.log");
   // The socket's file appears at bind(), before redis-server listens on it:
   // until then a connection is refused. Ready is when one is accepted.
   bool ready = false;

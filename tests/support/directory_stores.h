@@ -21,7 +21,9 @@ class RedisServer {
   // Where redis-server is on PATH; "" if it is not installed.
   static std::string Binary();
 
-  RedisServer();  // CHECKs that it starts (within 10 s)
+  // CHECKs that it starts (within 10 s). With a `password`, Redis asks every
+  // connection for it (requirepass).
+  explicit RedisServer(std::string password = "");
   ~RedisServer();
   RedisServer(const RedisServer&) = delete;
   RedisServer& operator=(const RedisServer&) = delete;
@@ -33,6 +35,7 @@ class RedisServer {
  private:
   TempDir dir_;
   std::filesystem::path socket_;
+  std::string password_;
   std::unique_ptr<ChildProcess> process_;
 };
 

@@ -151,8 +151,9 @@ TEST_F(TrackerServiceTest, AnnounceTellsTheLeaseAndIntervalAndChecksTheImages) {
   EXPECT_EQ(response->announce_interval_ms(), 1500u);
   EXPECT_THAT(Announce(id, "a", {99}).status(), StatusIs(absl::StatusCode::kInvalidArgument,
                                                          "Announce: announce from a: image id 99"));
-  EXPECT_THAT(Announce("unknown", "a", {}).status(),
-              StatusIs(absl::StatusCode::kNotFound, "no scene published with id unknown"));
+  const std::string unknown(64, 'e');
+  EXPECT_THAT(Announce(unknown, "a", {}).status(),
+              StatusIs(absl::StatusCode::kNotFound, "no scene published with id " + unknown));
 }
 
 TEST_F(TrackerServiceTest, LocateAnswersEveryImageAskedWithItsLiveHolders) {
@@ -178,7 +179,7 @@ TEST_F(TrackerServiceTest, LocateAnswersEveryImageAskedWithItsLiveHolders) {
   for (const v1::Holder& holder : response->locations(2).holders()) roles.push_back(holder.role());
   EXPECT_THAT(roles, ::testing::UnorderedElementsAre(v1::ROLE_ORIGIN, v1::ROLE_VIEWER));
 
-  EXPECT_THAT(Locate("unknown", {ImageIdAt(0)}).status(),
+  EXPECT_THAT(Locate(std::string(64, 'e'), {ImageIdAt(0)}).status(),
               StatusIs(absl::StatusCode::kNotFound, "Locate"));
   EXPECT_THAT(Locate(id, {99}).status(), StatusIs(absl::StatusCode::kInvalidArgument, "99"));
 }
