@@ -1,7 +1,7 @@
 # Generated code goes to the build tree and is wrapped, with rpc.{h,cc} (the
 # settings every channel and server shares), as one library: ibr_proto.
 # Every .proto here gets both the message code and the gRPC service stubs.
-set(IBR_PROTOS ibr/v1/scene.proto ibr/v1/tracker.proto ibr/v1/peer.proto
+set(IBR_PROTOS ibr/v1/scene.proto ibr/v1/tracker.proto ibr/v1/peer.proto ibr/v1/tracker_state.proto
   grpc/health/v1/health.proto)
 
 set(_gen_dir ${CMAKE_CURRENT_BINARY_DIR})

@@ -48,6 +48,7 @@ absl::Status CheckFraction(double value, const char* flag) {
 struct TrackerFlags {
   std::string listen = "127.0.0.1:7700";
   std::string store = "memory";
+  std::string state;
   std::string port_file;
   int lease_ttl_ms = 10'000;
   int announce_interval_ms = 3'000;
@@ -76,6 +77,7 @@ absl::Status RunTracker(const TrackerFlags& flags) {
   options.directory.scene_ttl = absl::Seconds(flags.scene_ttl_s);
   options.directory.max_scenes_per_identity = static_cast<size_t>(flags.max_scenes_per_identity);
   options.directory.announces_per_second = flags.announces_per_second;
+  options.directory.state_file = flags.state;
   ShowLifecycleLog();
   return RunTrackerNode(options);
 }
@@ -99,6 +101,11 @@ void AddTrackerCommand(CLI::App& app) {
                   "$IBR_REDIS_PASSWORD (and $IBR_REDIS_USER), which keeps it off the command "
                   "line; no message shows it")
       ->capture_default_str();
+  cmd->add_option("--state", flags->state,
+                  "With --store memory: keep the published scenes (names, their owners, "
+                  "manifests) in this file, written atomically on every change and read back "
+                  "at start, so that a restart keeps each name with its owner (peers announce "
+                  "again by themselves). Without it a restarted tracker starts empty");
   cmd->add_option("--port-file", flags->port_file,
                   "Write the bound port to this file once listening (for scripts and tests)");
   cmd->add_option("--lease-ttl-ms", flags->lease_ttl_ms,

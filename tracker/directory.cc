@@ -61,7 +61,16 @@ absl::Status Directory::Announce(const Announcement& a, const std::string& ident
 absl::StatusOr<std::unique_ptr<Directory>> OpenDirectory(const std::string& store,
                                                          DirectorySettings settings,
                                                          Directory::Clock clock) {
-  if (store == "memory") return std::make_unique<MemoryDirectory>(settings, std::move(clock));
+  if (store == "memory") {
+    IBR_ASSIGN_OR_RETURN(std::unique_ptr<MemoryDirectory> memory,
+                         MemoryDirectory::Open(settings, std::move(clock)));
+    return std::unique_ptr<Directory>(std::move(memory));
+  }
+  if (!settings.state_file.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--state ", settings.state_file.string(),
+        ": only the memory store needs a state file (Redis keeps the directory itself)"));
+  }
   if (absl::StartsWith(store, "redis://") || absl::StartsWith(store, "unix://")) {
     IBR_ASSIGN_OR_RETURN(std::unique_ptr<RedisDirectory> redis,
                          RedisDirectory::Open(store, settings, std::move(clock)));

@@ -2,6 +2,7 @@
 #define IBR_TRACKER_DIRECTORY_H_
 
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <memory>
@@ -40,6 +41,10 @@ struct DirectorySettings {
   // announces per second it may make (a burst of twice that).
   size_t max_scenes_per_identity = 16;
   double announces_per_second = 20;
+  // The memory store only: where its published scenes (names, owners,
+  // manifests) are kept across restarts (MemoryDirectory::Open); empty: not
+  // kept.
+  std::filesystem::path state_file;
 };
 
 enum class PeerRole { kOrigin, kPeer, kViewer };

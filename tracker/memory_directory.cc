@@ -1,13 +1,74 @@
 #include "tracker/memory_directory.h"
 
-#include <algorithm>
+#include <glog/logging.h>
 
+#include <algorithm>
+#include <system_error>
+
+#include "absl/strings/str_cat.h"
+#include "common/fs.h"
+#include "common/sha256.h"
+#include "common/status.h"
+#include "ibr/v1/tracker_state.pb.h"
 #include "tracker/directory_errors.h"
 
 namespace ibr {
 
 MemoryDirectory::MemoryDirectory(DirectorySettings settings, Clock clock)
     : Directory(settings, std::move(clock)) {}
+
+absl::StatusOr<std::unique_ptr<MemoryDirectory>> MemoryDirectory::Open(DirectorySettings settings,
+                                                                       Clock clock) {
+  auto directory = std::make_unique<MemoryDirectory>(std::move(settings), std::move(clock));
+  if (!directory->settings().state_file.empty()) {
+    const absl::Time now = directory->Now();
+    absl::MutexLock lock(&directory->mutex_);
+    IBR_RETURN_IF_ERROR(directory->LoadState(now));
+  }
+  return directory;
+}
+
+absl::Status MemoryDirectory::LoadState(absl::Time now) {
+  const std::filesystem::path& path = settings().state_file;
+  std::error_code error;
+  if (!std::filesystem::exists(path, error)) return absl::OkStatus();
+  IBR_ASSIGN_OR_RETURN(const std::string bytes, ReadFile(path));
+  v1::TrackerState state;
+  if (!state.ParseFromString(bytes)) {
+    return absl::DataLossError(
+        absl::StrCat(path.string(), ": not a tracker state file (ibr.v1.TrackerState)"));
+  }
+  for (int i = 0; i < state.scenes_size(); ++i) {
+    const v1::TrackerState::Scene& stored = state.scenes(i);
+    if (Sha256Hex(stored.manifest()) != stored.scene_id()) {
+      return absl::DataLossError(absl::StrCat(path.string(), ": scenes[", i,
+                                              "]: the manifest does not hash to its scene_id"));
+    }
+    SceneEntry& entry = scenes_[stored.scene_id()];
+    entry.name = stored.name();
+    entry.owner = stored.owner();
+    entry.manifest = stored.manifest();
+    entry.alive_until = std::max(absl::FromUnixMicros(stored.alive_until_unix_us()), now);
+    for (uint32_t id : stored.image_ids()) entry.image_ids.insert(ImageId(id));
+  }
+  LOG(INFO) << "tracker state: " << scenes_.size() << " scenes from " << path.string();
+  return absl::OkStatus();
+}
+
+absl::Status MemoryDirectory::SaveState() const {
+  if (settings().state_file.empty()) return absl::OkStatus();
+  v1::TrackerState state;
+  for (const auto& [id, scene] : scenes_) {
+    v1::TrackerState::Scene* stored = state.add_scenes();
+    stored->set_scene_id(id);
+    stored->set_name(scene.name);
+    stored->set_owner(scene.owner);
+    stored->set_manifest(scene.manifest);
+    for (ImageId image : scene.image_ids) stored->add_image_ids(image.value());
+    stored->set_alive_until_unix_us(absl::ToUnixMicros(scene.alive_until));
+  }
+  return WriteFileAtomic(settings().state_file, state.SerializeAsString());
+}
 
 bool MemoryDirectory::Live(const Lease& lease, absl::Time now) const {
   return now - lease.holder.last_seen <= settings().lease_ttl;
@@ -26,6 +87,7 @@ bool MemoryDirectory::ExpiredNow(const SceneEntry& scene, absl::Time now) const 
 }
 
 void MemoryDirectory::ExpireScenes(absl::Time now) {
+  const size_t before = scenes_.size();
   for (auto it = scenes_.begin(); it != scenes_.end();) {
     SceneEntry& scene = it->second;
     for (const auto& [peer_id, lease] : scene.leases) {
@@ -33,6 +95,9 @@ void MemoryDirectory::ExpireScenes(absl::Time now) {
           std::max(scene.alive_until, lease.holder.last_seen + settings().lease_ttl);
     }
     it = Expired(scene, now) ? scenes_.erase(it) : std::next(it);
+  }
+  if (scenes_.size() < before) {
+    if (const absl::Status saved = SaveState(); !saved.ok()) LOG(ERROR) << saved;
   }
   // Buckets refill in 2 s; an idle one is full, the same as none.
   std::erase_if(announce_buckets_,
@@ -84,6 +149,11 @@ absl::StatusOr<std::string> MemoryDirectory::PublishChecked(const std::string& i
   entry.alive_until = now;
   entry.manifest = manifest;
   entry.image_ids.insert(image_ids.begin(), image_ids.end());
+  // Kept only once it is on disk, where there is a state file.
+  if (absl::Status saved = SaveState(); !saved.ok()) {
+    scenes_.erase(id);
+    return saved;
+  }
   return id;
 }
 

@@ -122,16 +122,23 @@ class TlsAttacksTest : public ::testing::Test {
   static std::string scene_id() { return SceneIdOf(manifest()); }
 
   void SetUp() override {
-    auto tracker = StartServerProcess({IbrBinary(), "--tls", Id("tracker").string(), "tracker",
-                                       "--listen", "127.0.0.1:0", "--announce-interval-ms", "200",
-                                       "--lease-ttl-ms", "1500", "--max-scenes-per-identity", "4"},
-                                      work_.path(), "tracker", 10);
-    ASSERT_TRUE(tracker.ok()) << tracker.status();
-    tracker_ = std::move(tracker->process);
-    tracker_address_ = absl::StrCat("127.0.0.1:", tracker->port);
+    ASSERT_NO_FATAL_FAILURE(StartTracker("127.0.0.1:0"));
     origin_address_ = StartPeer("origin", dir_->path() / "scene", {"--origin"});
     peer_addresses_.push_back(StartPeer("peer-0", dir_->path() / "shards" / "shard-0"));
     peer_addresses_.push_back(StartPeer("peer-1", dir_->path() / "shards" / "shard-1"));
+  }
+
+  // The tracker on `listen`, its scenes kept in work_/tracker.state.
+  void StartTracker(const std::string& listen) {
+    fs::remove(work_.path() / "tracker.port");  // a restart's, once it listens
+    auto tracker = StartServerProcess(
+        {IbrBinary(), "--tls", Id("tracker").string(), "tracker", "--listen", listen,
+         "--announce-interval-ms", "200", "--lease-ttl-ms", "1500", "--max-scenes-per-identity",
+         "4", "--state", (work_.path() / "tracker.state").string()},
+        work_.path(), "tracker", 10);
+    ASSERT_TRUE(tracker.ok()) << tracker.status();
+    tracker_ = std::move(tracker->process);
+    tracker_address_ = absl::StrCat("127.0.0.1:", tracker->port);
   }
 
   std::string StartPeer(const std::string& name, const fs::path& scene,
@@ -376,9 +383,9 @@ TEST(IsLoopbackListen, ParsesTheHost) {
   for (const char* loopback : {"127.0.0.1:80", "127.9.8.7:0", "[::1]:5", "localhost:1"}) {
     EXPECT_TRUE(IsLoopbackListen(loopback)) << loopback;
   }
-  for (const char* other : {"127.evil.example:80", "127.0.0.1.example:80", "0.0.0.0:80",
-                            "[::]:80", "[::ffff:10.0.0.1]:80", "10.0.0.1:80", "127.0.0.1",
-                            "localhost.example:1", "[::1:80"}) {
+  for (const char* other :
+       {"127.evil.example:80", "127.0.0.1.example:80", "0.0.0.0:80", "[::]:80",
+        "[::ffff:10.0.0.1]:80", "10.0.0.1:80", "127.0.0.1", "localhost.example:1", "[::1:80"}) {
     EXPECT_FALSE(IsLoopbackListen(other)) << other;
   }
 }
@@ -436,6 +443,31 @@ TEST_F(TlsAttacksTest, PublishingUnderAnotherOwnersNameOrFillingTheTableIsRefuse
   grpc::ClientContext context;
   ASSERT_TRUE(TrackerAs(As("viewer"))->GetScene(&context, get, &got).ok());
   EXPECT_EQ(got.scene_id(), scene_id());
+  ExpectHonestFetchSucceeds();
+}
+
+// A tracker restart: the scenes come back from its state file with their
+// owners, so the name is still the origin's when another origin publishes
+// first after the restart, and the peers, announcing again, are found.
+TEST_F(TlsAttacksTest, ANameStaysWithItsOwnerAcrossATrackerRestart) {
+  tracker_->Signal(SIGKILL);
+  ASSERT_GE(tracker_->Wait(10), 0);
+  ASSERT_NO_FATAL_FAILURE(StartTracker(tracker_address_));
+  SceneManifest forged = manifest();
+  forged.images[0].sha256 = std::string(64, '0');
+  auto evil = TrackerAs(As("evil-origin"));
+  EXPECT_EQ(Publish(*evil, forged).error_code(), grpc::StatusCode::PERMISSION_DENIED)
+      << tracker_->log();
+  v1::GetSceneRequest get;
+  get.set_name(manifest().name);
+  v1::GetSceneResponse got;
+  grpc::ClientContext context;
+  ASSERT_TRUE(TrackerAs(As("viewer"))->GetScene(&context, get, &got).ok());
+  EXPECT_EQ(got.scene_id(), scene_id());
+  EXPECT_THAT(tracker_->log(), ::testing::HasSubstr("tracker state: 1 scenes from"));
+  // The peers find the restarted tracker on the same port within a few
+  // announce intervals (their reconnect backoff is capped at 2 s).
+  absl::SleepFor(absl::Seconds(3));
   ExpectHonestFetchSucceeds();
 }
 

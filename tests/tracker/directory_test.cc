@@ -6,6 +6,7 @@
 #include <array>
 
 #include "absl/strings/str_cat.h"
+#include "common/fs.h"
 #include "common/sha256.h"
 #include "tests/support/directory_stores.h"
 #include "tests/support/test_support.h"
@@ -245,6 +246,50 @@ TEST(OpenDirectoryTest, BadStoresAreRefusedWithTheForms) {
                 StatusIs(absl::StatusCode::kInvalidArgument, "store '"))
         << store;
   }
+}
+
+// The memory store with a state file: the scenes and their owners live on in
+// it, the leases do not.
+TEST(MemoryStateTest, ScenesAndOwnersComeBackFromTheStateFileLeasesDoNot) {
+  testing::TempDir dir;
+  DirectorySettings settings;
+  settings.state_file = dir.path() / "tracker.state";
+  std::string id;
+  {
+    auto first = OpenDirectory("memory", settings);
+    ASSERT_TRUE(first.ok()) << first.status();
+    id = *(*first)->Publish("corridor", "honest-manifest", {ImageId(1), ImageId(2)}, "", "origin");
+    ASSERT_TRUE((*first)->Publish("junk", "junk", {ImageId(1)}, "", "evil").ok());
+    Announcement a;
+    a.scene_id = id;
+    a.peer_id = "peer-0";
+    a.address = "127.0.0.1:7701";
+    a.held = {ImageId(1)};
+    ASSERT_TRUE((*first)->Announce(a).ok());
+  }
+  auto second = OpenDirectory("memory", settings);
+  ASSERT_TRUE(second.ok()) << second.status();
+  EXPECT_EQ(*(*second)->GetManifest(id), "honest-manifest");
+  EXPECT_EQ((*second)->ListScenes()->size(), 2u);
+  EXPECT_THAT((*second)->Publish("corridor", "forged-manifest", {ImageId(1)}, "", "evil").status(),
+              StatusIs(absl::StatusCode::kPermissionDenied, "corridor"));
+  EXPECT_TRUE((*(*second)->Locate(id, {ImageId(1)}))[ImageId(1)].empty());
+
+  // A file that is not one, or whose manifest is not its id's, is refused
+  // naming it.
+  ASSERT_TRUE(WriteFileAtomic(settings.state_file, "not a state").ok());
+  EXPECT_THAT(OpenDirectory("memory", settings).status(),
+              StatusIs(absl::StatusCode::kDataLoss, settings.state_file.string()));
+  // A state file that cannot be written: the publish fails and keeps nothing.
+  DirectorySettings unwritable;
+  unwritable.state_file = dir.path() / "missing" / "tracker.state";
+  auto third = OpenDirectory("memory", unwritable);
+  ASSERT_TRUE(third.ok()) << third.status();
+  EXPECT_FALSE((*third)->Publish("corridor", "honest-manifest", {ImageId(1)}, "", "origin").ok());
+  EXPECT_TRUE((*third)->ListScenes()->empty());
+  // Redis keeps its state itself.
+  EXPECT_THAT(OpenDirectory("redis://h:1", settings).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "only the memory store"));
 }
 
 INSTANTIATE_TEST_SUITE_P(Stores, DirectoryTest, testing::AllStores(), testing::StoreName);
