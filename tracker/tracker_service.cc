@@ -1,6 +1,8 @@
 #include "tracker/tracker_service.h"
 
 #include <glog/logging.h>
+#include <grpcpp/support/proto_buffer_reader.h>
+#include <grpcpp/support/proto_buffer_writer.h>
 
 #include "absl/strings/str_cat.h"
 #include "common/address.h"
@@ -70,9 +72,29 @@ grpc::Status PeerIdOf(const Writer& writer, const std::string& requested, const 
   return grpc::Status::OK;
 }
 
-// A callback rpc's answer, given at once.
-grpc::ServerUnaryReactor* Answer(grpc::CallbackServerContext* context, const grpc::Status& status) {
+// A raw callback rpc's answer, given at once: `raw` parsed as a Request
+// (INVALID_ARGUMENT naming the message where it is not one), `rpc`'s function
+// called, and its Response serialized into `out`.
+template <typename Request, typename Response>
+grpc::ServerUnaryReactor* Answer(grpc::CallbackServerContext* context, const grpc::ByteBuffer* raw,
+                                 grpc::ByteBuffer* out, const char* name, TrackerService* service,
+                                 grpc::Status (TrackerService::*rpc)(grpc::ServerContextBase*,
+                                                                     const Request*, Response*)) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  Request request;
+  grpc::ByteBuffer bytes(*raw);
+  if (!grpc::GenericDeserialize<grpc::ProtoBufferReader, Request>(&bytes, &request).ok()) {
+    reactor->Finish(
+        {grpc::StatusCode::INVALID_ARGUMENT,
+         absl::StrCat(name, ": the request is not an ", Request::descriptor()->full_name())});
+    return reactor;
+  }
+  Response response;
+  grpc::Status status = (service->*rpc)(context, &request, &response);
+  bool own_buffer = false;
+  if (status.ok()) {
+    status = grpc::GenericSerialize<grpc::ProtoBufferWriter, Response>(response, out, &own_buffer);
+  }
   reactor->Finish(status);
   return reactor;
 }
@@ -265,43 +287,45 @@ grpc::Status TrackerService::Locate(grpc::ServerContextBase* context,
 }
 
 grpc::ServerUnaryReactor* TrackerService::PublishScene(grpc::CallbackServerContext* context,
-                                                       const v1::PublishSceneRequest* request,
-                                                       v1::PublishSceneResponse* response) {
-  return Answer(context,
-                PublishScene(static_cast<grpc::ServerContextBase*>(context), request, response));
+                                                       const grpc::ByteBuffer* request,
+                                                       grpc::ByteBuffer* response) {
+  return Answer<v1::PublishSceneRequest, v1::PublishSceneResponse>(
+      context, request, response, "PublishScene", this, &TrackerService::PublishScene);
 }
 
 grpc::ServerUnaryReactor* TrackerService::GetScene(grpc::CallbackServerContext* context,
-                                                   const v1::GetSceneRequest* request,
-                                                   v1::GetSceneResponse* response) {
-  return Answer(context,
-                GetScene(static_cast<grpc::ServerContextBase*>(context), request, response));
+                                                   const grpc::ByteBuffer* request,
+                                                   grpc::ByteBuffer* response) {
+  return Answer<v1::GetSceneRequest, v1::GetSceneResponse>(context, request, response, "GetScene",
+                                                           this, &TrackerService::GetScene);
 }
 
 grpc::ServerUnaryReactor* TrackerService::Announce(grpc::CallbackServerContext* context,
-                                                   const v1::AnnounceRequest* request,
-                                                   v1::AnnounceResponse* response) {
-  return Answer(context,
-                Announce(static_cast<grpc::ServerContextBase*>(context), request, response));
+                                                   const grpc::ByteBuffer* request,
+                                                   grpc::ByteBuffer* response) {
+  return Answer<v1::AnnounceRequest, v1::AnnounceResponse>(context, request, response, "Announce",
+                                                           this, &TrackerService::Announce);
 }
 
 grpc::ServerUnaryReactor* TrackerService::Leave(grpc::CallbackServerContext* context,
-                                                const v1::LeaveRequest* request,
-                                                v1::LeaveResponse* response) {
-  return Answer(context, Leave(static_cast<grpc::ServerContextBase*>(context), request, response));
+                                                const grpc::ByteBuffer* request,
+                                                grpc::ByteBuffer* response) {
+  return Answer<v1::LeaveRequest, v1::LeaveResponse>(context, request, response, "Leave", this,
+                                                     &TrackerService::Leave);
 }
 
 grpc::ServerUnaryReactor* TrackerService::ListScenes(grpc::CallbackServerContext* context,
-                                                     const v1::ListScenesRequest* request,
-                                                     v1::ListScenesResponse* response) {
-  return Answer(context,
-                ListScenes(static_cast<grpc::ServerContextBase*>(context), request, response));
+                                                     const grpc::ByteBuffer* request,
+                                                     grpc::ByteBuffer* response) {
+  return Answer<v1::ListScenesRequest, v1::ListScenesResponse>(
+      context, request, response, "ListScenes", this, &TrackerService::ListScenes);
 }
 
 grpc::ServerUnaryReactor* TrackerService::Locate(grpc::CallbackServerContext* context,
-                                                 const v1::LocateRequest* request,
-                                                 v1::LocateResponse* response) {
-  return Answer(context, Locate(static_cast<grpc::ServerContextBase*>(context), request, response));
+                                                 const grpc::ByteBuffer* request,
+                                                 grpc::ByteBuffer* response) {
+  return Answer<v1::LocateRequest, v1::LocateResponse>(context, request, response, "Locate", this,
+                                                       &TrackerService::Locate);
 }
 
 }  // namespace ibr

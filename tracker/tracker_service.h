@@ -13,7 +13,13 @@ namespace ibr {
 // dominate a loaded tracker's time). Each rpc is
 // also a plain function of (context, request, response), which the tests and
 // the fuzzer call directly.
-class TrackerService final : public v1::Tracker::CallbackService {
+// Every rpc on the callback API, each taking its request as bytes.
+using RawTrackerService = v1::Tracker::WithRawCallbackMethod_PublishScene<
+    v1::Tracker::WithRawCallbackMethod_GetScene<v1::Tracker::WithRawCallbackMethod_Announce<
+        v1::Tracker::WithRawCallbackMethod_Leave<v1::Tracker::WithRawCallbackMethod_ListScenes<
+            v1::Tracker::WithRawCallbackMethod_Locate<v1::Tracker::Service>>>>>>;
+
+class TrackerService final : public RawTrackerService {
  public:
   explicit TrackerService(Directory* directory);
 
@@ -31,25 +37,28 @@ class TrackerService final : public v1::Tracker::CallbackService {
   grpc::Status Locate(grpc::ServerContextBase* context, const v1::LocateRequest* request,
                       v1::LocateResponse* response);
 
-  // The callback API's entry points: each answers with the function above.
+  // The callback API's entry points, raw: each parses its request itself
+  // (INVALID_ARGUMENT, naming the message, for bytes that are not one; gRPC
+  // would answer UNIMPLEMENTED with no message) and answers with the
+  // function above.
   grpc::ServerUnaryReactor* PublishScene(grpc::CallbackServerContext* context,
-                                         const v1::PublishSceneRequest* request,
-                                         v1::PublishSceneResponse* response) override;
+                                         const grpc::ByteBuffer* request,
+                                         grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* GetScene(grpc::CallbackServerContext* context,
-                                     const v1::GetSceneRequest* request,
-                                     v1::GetSceneResponse* response) override;
+                                     const grpc::ByteBuffer* request,
+                                     grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* Announce(grpc::CallbackServerContext* context,
-                                     const v1::AnnounceRequest* request,
-                                     v1::AnnounceResponse* response) override;
+                                     const grpc::ByteBuffer* request,
+                                     grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* Leave(grpc::CallbackServerContext* context,
-                                  const v1::LeaveRequest* request,
-                                  v1::LeaveResponse* response) override;
+                                  const grpc::ByteBuffer* request,
+                                  grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* ListScenes(grpc::CallbackServerContext* context,
-                                       const v1::ListScenesRequest* request,
-                                       v1::ListScenesResponse* response) override;
+                                       const grpc::ByteBuffer* request,
+                                       grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* Locate(grpc::CallbackServerContext* context,
-                                   const v1::LocateRequest* request,
-                                   v1::LocateResponse* response) override;
+                                   const grpc::ByteBuffer* request,
+                                   grpc::ByteBuffer* response) override;
 
  private:
   Directory& directory_;

@@ -4,11 +4,13 @@
 // servers on 127.0.0.1. What must hold: each service takes no more than its
 // largest honest request (a peer kilobytes, the tracker a manifest); a larger
 // one fails with RESOURCE_EXHAUSTED before it is parsed, and honest requests
-// still work.
+// still work. And requests that are no message at all.
 #include <gmock/gmock.h>
+#include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include <future>
 #include <memory>
 #include <string>
 
@@ -143,6 +145,39 @@ TEST(TrackerRequestSize, ARequestOverTheManifestLimitIsRefusedAndPublishStillWor
   grpc::ClientContext context;
   ASSERT_TRUE(stub->GetScene(&context, honest, &got).ok());
   EXPECT_EQ(got.manifest().images_size(), 2);
+  (*server)->Shutdown();
+}
+
+// Bytes that are no protobuf message, to each of the tracker's rpcs: each is
+// INVALID_ARGUMENT naming the message it expected (gRPC's own answer would be
+// UNIMPLEMENTED with no message), and the tracker still answers.
+TEST(TrackerRequestSize, AMalformedRequestIsInvalidArgumentNamingTheMessage) {
+  MemoryDirectory directory;
+  TrackerService service(&directory);
+  grpc::ServerBuilder builder;
+  ConfigureServer(builder, kTrackerMaxRequestBytes);
+  builder.RegisterService(&service);
+  int port = 0;
+  absl::StatusOr<std::unique_ptr<grpc::Server>> server = StartServer(builder, "127.0.0.1:0", &port);
+  ASSERT_TRUE(server.ok()) << server.status();
+  grpc::GenericStub stub(UnlimitedChannel(port));
+  for (const char* rpc :
+       {"PublishScene", "GetScene", "Announce", "Leave", "ListScenes", "Locate"}) {
+    const std::string junk = "\xff\xff\xff\xff\x0f\x12\x99 not a message";
+    grpc::Slice slice(junk);
+    grpc::ByteBuffer request(&slice, 1), response;
+    grpc::ClientContext context;
+    std::promise<grpc::Status> done;
+    stub.UnaryCall(&context, absl::StrCat("/ibr.v1.Tracker/", rpc), grpc::StubOptions(), &request,
+                   &response, [&](grpc::Status status) { done.set_value(status); });
+    EXPECT_THAT(FromGrpc(done.get_future().get()),
+                StatusIs(absl::StatusCode::kInvalidArgument,
+                         absl::StrCat(rpc, ": the request is not an ibr.v1.", rpc, "Request")));
+  }
+  auto tracker = v1::Tracker::NewStub(UnlimitedChannel(port));
+  grpc::ClientContext context;
+  v1::ListScenesResponse listed;
+  EXPECT_TRUE(tracker->ListScenes(&context, v1::ListScenesRequest(), &listed).ok());
   (*server)->Shutdown();
 }
 
