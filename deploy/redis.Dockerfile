@@ -12,8 +12,9 @@
 # The directory is soft state: the trackers keep none on disk either (README, "The P2P
 # service"): when Redis restarts empty, the origin republishes and the peers announce
 # again within a few announce intervals. So no snapshots, no append-only file.
-# Reachable only on the stack's overlay network (it publishes no port), hence no
-# password and protected mode off.
+# The stack runs it with a password (--requirepass from the `scene` job's
+# /tls/redis/password); the default command below, with none and protected mode off,
+# is for a Redis that only trusted processes can reach.
 FROM debian:bookworm
 ENV DEBIAN_FRONTEND=noninteractive
 RUN apt-get update -q \

@@ -35,7 +35,8 @@
 #   docker run --rm --network ibr_default -v ibr_tls:/tls:ro ibr-node:latest \
 #     --tls /tls/viewer health tracker:7700
 #
-# Trust, as in compose: mutual TLS everywhere. The two trackers share the identity
+# Trust, as in compose: mutual TLS everywhere, and Redis asks for a password (random,
+# written by the `scene` job to /tls/redis/password). The two trackers share the identity
 # `tracker` (its certificate names the DNS name clients dial). Peers advertise their
 # overlay IP address: a fetcher checks that the holder's certificate carries the peer id
 # the tracker listed, not the address (docs/security.md, "Trust model").
@@ -70,6 +71,11 @@ services:
     entrypoint: ["/bin/sh", "-ec"]
     command:
       - |
+        if ! [ -f /tls/redis/password ]; then
+          mkdir -p /tls/redis
+          head -c 32 /dev/urandom | od -An -tx1 | tr -d ' \n' > /tls/redis/password.tmp
+          mv /tls/redis/password.tmp /tls/redis/password
+        fi
         if ! [ -f /tls/viewer/node.crt ]; then
           ibr swarm init --out /tls/ca
           ibr swarm issue --ca /tls/ca --role tracker --name tracker --dns tracker --dns localhost --ip 127.0.0.1 --out /tls/tracker
@@ -93,12 +99,20 @@ services:
       restart_policy:
         condition: none
 
+  # With the password the `scene` job wrote (the trackers read it through
+  # IBR_REDIS_PASSWORD_FILE): the viewer shares this network, and without one
+  # anything on it could rewrite the directory.
   redis:
     image: ibr-redis:latest
+    volumes:
+      - tls:/tls:ro
+    entrypoint: ["/bin/sh", "-ec", 'until [ -f /tls/redis/password ]; do sleep 1; done;
+                 exec redis-server --bind 0.0.0.0 --port 6379 --requirepass "$$(cat /tls/redis/password)"
+                 --save "" --appendonly no']
     healthcheck:
       <<: *health
-      start_period: 10s
-      test: ["CMD", "redis-cli", "ping"]
+      test: ["CMD", "sh", "-c",
+             'redis-cli --no-auth-warning -a "$$(cat /tls/redis/password)" ping | grep -q PONG']
     deploy:
       endpoint_mode: dnsrr
       restart_policy: *restart
@@ -110,6 +124,8 @@ services:
       - tls:/tls:ro
     command: ["ibrd", "--tls", "/tls/tracker", "tracker", "--listen", "0.0.0.0:7700",
               "--store", "redis://redis:6379"]
+    environment:
+      - IBR_REDIS_PASSWORD_FILE=/tls/redis/password
     healthcheck:
       <<: *health
       test: ["CMD", "ibrd", "--tls", "/tls/tracker", "health", "--timeout-ms", "1000",

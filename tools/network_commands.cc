@@ -99,7 +99,7 @@ void AddTrackerCommand(CLI::App& app) {
                   "or unix:///PATH/TO.sock (Redis must be reachable at start; later outages "
                   "answer UNAVAILABLE). A Redis with a password gets the URL's, else "
                   "$IBR_REDIS_PASSWORD (and $IBR_REDIS_USER), which keeps it off the command "
-                  "line; no message shows it")
+                  "line (or $IBR_REDIS_PASSWORD_FILE, a file holding it); no message shows it")
       ->capture_default_str();
   cmd->add_option("--state", flags->state,
                   "With --store memory: keep the published scenes (names, their owners, "

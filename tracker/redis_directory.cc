@@ -8,10 +8,12 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "common/address.h"
+#include "common/fs.h"
 #include "common/status.h"
 #include "tracker/directory_errors.h"
 
@@ -345,8 +347,17 @@ absl::StatusOr<std::unique_ptr<RedisDirectory>> RedisDirectory::Open(const std::
   if (endpoint.password.empty()) {
     if (const char* password = std::getenv("IBR_REDIS_PASSWORD"); password != nullptr) {
       endpoint.password = password;
-      const char* user = std::getenv("IBR_REDIS_USER");
-      endpoint.user = user != nullptr ? user : "";
+    } else if (const char* file = std::getenv("IBR_REDIS_PASSWORD_FILE"); file != nullptr) {
+      absl::StatusOr<std::string> read = ReadFile(file);
+      if (!read.ok()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("IBR_REDIS_PASSWORD_FILE: ", read.status().message()));
+      }
+      endpoint.password = std::string(absl::StripTrailingAsciiWhitespace(*read));
+    }
+    if (const char* user = std::getenv("IBR_REDIS_USER");
+        user != nullptr && !endpoint.password.empty()) {
+      endpoint.user = user;
     }
   }
   // hiredis writes with write(2): a Redis that went away must be an error on

@@ -30,8 +30,10 @@ class RedisDirectory final : public Directory {
  public:
   // `store`: "redis://[[USER]:PASSWORD@]HOST:PORT[/DB]" or
   // "unix:///PATH/TO.sock". A Redis that asks for a password (requirepass,
-  // ACL users) gets the URL's, else IBR_REDIS_PASSWORD's (and IBR_REDIS_USER's)
-  // from the environment, with AUTH on every connection. Connects and loads
+  // ACL users) gets the URL's, else IBR_REDIS_PASSWORD's, else the contents of
+  // the file IBR_REDIS_PASSWORD_FILE names (a Docker secret; trailing
+  // whitespace dropped), with IBR_REDIS_USER's user, by AUTH on every
+  // connection. Connects and loads
   // the scripts: UNAVAILABLE if Redis cannot be reached or refuses the
   // password. No error or log line shows the password.
   static absl::StatusOr<std::unique_ptr<RedisDirectory>> Open(const std::string& store,

@@ -14,6 +14,7 @@
 #include <memory>
 
 #include "absl/strings/str_cat.h"
+#include "common/fs.h"
 #include "proto/rpc.h"
 #include "tests/support/directory_stores.h"
 #include "tests/support/test_support.h"
@@ -197,6 +198,16 @@ TEST(RedisPassword, TheTrackerAuthenticatesAndNoMessageShowsThePassword) {
   absl::StatusOr<std::unique_ptr<Directory>> right = OpenDirectory(redis.store());
   unsetenv("IBR_REDIS_PASSWORD");
   ASSERT_TRUE(right.ok()) << right.status();
+  // From a file, as a Docker secret gives it (its newline dropped).
+  testing::TempDir dir;
+  const std::string secret = (dir.path() / "redis-password").string();
+  ASSERT_TRUE(WriteFileAtomic(secret, "s3cret-pw\n").ok());
+  setenv("IBR_REDIS_PASSWORD_FILE", secret.c_str(), 1);
+  EXPECT_TRUE(OpenDirectory(redis.store()).ok());
+  setenv("IBR_REDIS_PASSWORD_FILE", (dir.path() / "missing").c_str(), 1);
+  EXPECT_THAT(OpenDirectory(redis.store()).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "IBR_REDIS_PASSWORD_FILE"));
+  unsetenv("IBR_REDIS_PASSWORD_FILE");
   EXPECT_TRUE((*right)->Publish("corridor", "honest-manifest", {ImageId(1)}, "", "origin").ok());
   // The URL's password: parsed, and shown as *** (nothing listens on port 1).
   const absl::Status url = OpenDirectory("redis://:s3cret-pw@127.0.0.1:1").status();
