@@ -98,8 +98,9 @@ void AddTrackerCommand(CLI::App& app) {
                   "Where the directory lives: memory, redis://[[USER]:PASSWORD@]HOST:PORT[/DB] "
                   "or unix:///PATH/TO.sock (Redis must be reachable at start; later outages "
                   "answer UNAVAILABLE). A Redis with a password gets the URL's, else "
-                  "$IBR_REDIS_PASSWORD (and $IBR_REDIS_USER), which keeps it off the command "
-                  "line (or $IBR_REDIS_PASSWORD_FILE, a file holding it); no message shows it")
+                  "$IBR_REDIS_PASSWORD's or the contents of the file $IBR_REDIS_PASSWORD_FILE "
+                  "names (the user: $IBR_REDIS_USER), which keep it off the command line; no "
+                  "message shows it")
       ->capture_default_str();
   cmd->add_option("--state", flags->state,
                   "With --store memory: keep the published scenes (names, their owners, "
