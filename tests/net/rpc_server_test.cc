@@ -16,21 +16,12 @@
 #include "absl/time/clock.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "proto/rpc.h"
+#include "tests/support/test_support.h"
 
 namespace ibr {
 namespace {
 
-// A TCP socket on 127.0.0.1 connected to `port`.
-int ConnectTo(int port) {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  CHECK_GE(fd, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  addr.sin_port = htons(static_cast<uint16_t>(port));
-  CHECK_EQ(connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
-  return fd;
-}
+using ::ibr::testing::ConnectToLoopback;
 
 TEST(ListenersOn, CountsTheConnectionsNobodyHasAccepted) {
   const int listener = socket(AF_INET, SOCK_STREAM, 0);
@@ -49,7 +40,7 @@ TEST(ListenersOn, CountsTheConnectionsNobodyHasAccepted) {
   EXPECT_GT(state.open_descriptors, 3);
   EXPECT_GE(state.descriptor_limit, state.open_descriptors);
 
-  const int clients[] = {ConnectTo(port), ConnectTo(port), ConnectTo(port)};
+  const int clients[] = {ConnectToLoopback(port), ConnectToLoopback(port), ConnectToLoopback(port)};
   state = ListenersOn(port);
   EXPECT_EQ(state.listeners, 1);
   EXPECT_EQ(state.waiting, 3);

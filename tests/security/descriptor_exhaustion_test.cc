@@ -6,11 +6,8 @@
 // attacker's connections close, each server accepts again by itself (its
 // RpcServer builds it again on the same port), and an honest `ibr fetch`
 // gets every image.
-#include <glog/logging.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -21,6 +18,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 #include "common/process.h"
+#include "tests/support/ibr_commands.h"
 #include "tests/support/test_support.h"
 
 namespace ibr {
@@ -28,29 +26,21 @@ namespace {
 
 namespace fs = std::filesystem;
 
+using ::ibr::testing::ConnectToLoopback;
 using ::ibr::testing::IbrBinary;
 using ::ibr::testing::RunCommand;
+using ::ibr::testing::SynthCorridor;
 using ::ibr::testing::TempDir;
 
 constexpr int kDescriptorLimit = 192;
 constexpr int kAttackConnections = 300;  // per server, past the limit
 
 // TCP connections to 127.0.0.1:port that never send a byte; closed when this
-// goes. The kernel completes each from the listener's backlog, so they
-// connect whether or not the server accepts them.
+// goes.
 class SilentConnections {
  public:
   SilentConnections(int port, int count) {
-    for (int i = 0; i < count; ++i) {
-      const int fd = socket(AF_INET, SOCK_STREAM, 0);
-      CHECK_GE(fd, 0);
-      sockaddr_in addr{};
-      addr.sin_family = AF_INET;
-      addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-      addr.sin_port = htons(static_cast<uint16_t>(port));
-      CHECK_EQ(connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0) << i;
-      fds_.push_back(fd);
-    }
+    for (int i = 0; i < count; ++i) fds_.push_back(ConnectToLoopback(port));
   }
   ~SilentConnections() {
     for (const int fd : fds_) close(fd);
@@ -76,12 +66,7 @@ TEST(DescriptorExhaustionTest, ServersAcceptAgainOnceAFloodOfConnectionsCloses) 
   TempDir dir;
   const std::string ibr = IbrBinary();
   const fs::path scene = dir.path() / "scene";
-  ASSERT_EQ(RunCommand(absl::StrCat(ibr,
-                                    " scene synth --preset corridor --width 160 --height 120 "
-                                    "--supersample 1 --out ",
-                                    scene.string()))
-                .exit_code,
-            0);
+  ASSERT_EQ(SynthCorridor(scene, 160, 120).exit_code, 0);
   const std::vector<std::string> limited = {
       "/usr/bin/prlimit", absl::StrCat("--nofile=", kDescriptorLimit, ":", kDescriptorLimit), "--",
       ibr};

@@ -45,6 +45,14 @@ std::shared_ptr<grpc::Channel> UnlimitedChannel(int port) {
                                    grpc::InsecureChannelCredentials(), args);
 }
 
+// `service` on a tracker's server on 127.0.0.1 (`port` gets its port).
+absl::StatusOr<std::unique_ptr<grpc::Server>> ServeTracker(TrackerService& service, int* port) {
+  grpc::ServerBuilder builder;
+  ConfigureServer(builder, kTrackerMaxRequestBytes);
+  builder.RegisterService(&service);
+  return StartServer(builder, "127.0.0.1:0", port);
+}
+
 class PeerRequestSizeTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -116,11 +124,8 @@ TEST(TrackerRequestSize, ARequestOverTheManifestLimitIsRefusedAndPublishStillWor
   const SceneManifest manifest = WriteTinyScene(dir.path(), 2);
   MemoryDirectory directory;
   TrackerService service(&directory);
-  grpc::ServerBuilder builder;
-  ConfigureServer(builder, kTrackerMaxRequestBytes);
-  builder.RegisterService(&service);
   int port = 0;
-  absl::StatusOr<std::unique_ptr<grpc::Server>> server = StartServer(builder, "127.0.0.1:0", &port);
+  absl::StatusOr<std::unique_ptr<grpc::Server>> server = ServeTracker(service, &port);
   ASSERT_TRUE(server.ok()) << server.status();
   std::unique_ptr<v1::Tracker::Stub> stub = v1::Tracker::NewStub(UnlimitedChannel(port));
 
@@ -154,11 +159,8 @@ TEST(TrackerRequestSize, ARequestOverTheManifestLimitIsRefusedAndPublishStillWor
 TEST(TrackerRequestSize, AMalformedRequestIsInvalidArgumentNamingTheMessage) {
   MemoryDirectory directory;
   TrackerService service(&directory);
-  grpc::ServerBuilder builder;
-  ConfigureServer(builder, kTrackerMaxRequestBytes);
-  builder.RegisterService(&service);
   int port = 0;
-  absl::StatusOr<std::unique_ptr<grpc::Server>> server = StartServer(builder, "127.0.0.1:0", &port);
+  absl::StatusOr<std::unique_ptr<grpc::Server>> server = ServeTracker(service, &port);
   ASSERT_TRUE(server.ok()) << server.status();
   grpc::GenericStub stub(UnlimitedChannel(port));
   for (const char* rpc :

@@ -23,6 +23,7 @@
 #include "common/process.h"
 #include "ibr/v1/peer.grpc.pb.h"
 #include "ibr/v1/tracker.grpc.pb.h"
+#include "tests/support/ibr_commands.h"
 #include "tests/support/test_support.h"
 
 namespace ibr {
@@ -32,6 +33,7 @@ namespace fs = std::filesystem;
 
 using ::ibr::testing::IbrBinary;
 using ::ibr::testing::RunCommand;
+using ::ibr::testing::SynthCorridor;
 using ::ibr::testing::TempDir;
 
 constexpr size_t kAttackBytes = 15'000'000;
@@ -98,12 +100,7 @@ class RequestMemoryTest : public ::testing::Test {
  protected:
   void SetUp() override {
     const std::string ibr = IbrBinary();
-    ASSERT_EQ(RunCommand(absl::StrCat(ibr,
-                                      " scene synth --preset corridor --width 160 --height 120 "
-                                      "--supersample 1 --out ",
-                                      (dir_.path() / "scene").string()))
-                  .exit_code,
-              0);
+    ASSERT_EQ(SynthCorridor(dir_.path() / "scene", 160, 120).exit_code, 0);
     auto tracker =
         StartServerProcess({ibr, "tracker", "--listen", "127.0.0.1:0"}, dir_.path(), "tracker", 15);
     ASSERT_TRUE(tracker.ok()) << tracker.status();

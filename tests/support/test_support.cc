@@ -1,7 +1,9 @@
 #include "tests/support/test_support.h"
 
 #include <glog/logging.h>
+#include <netinet/in.h>
 #include <stdlib.h>
+#include <sys/socket.h>
 
 #include <array>
 #include <cstdio>
@@ -53,6 +55,17 @@ CommandResult RunCommand(const std::string& command) {
   const int status = pclose(pipe);
   result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return result;
+}
+
+int ConnectToLoopback(int port) {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  CHECK_GE(fd, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = htons(static_cast<uint16_t>(port));
+  CHECK_EQ(connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0) << "127.0.0.1:" << port;
+  return fd;
 }
 
 std::string IbrBinary() {

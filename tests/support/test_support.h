@@ -47,6 +47,11 @@ CommandResult RunCommand(const std::string& command);
 // The `ibr` binary under test (set by CTest in IBR_BINARY).
 std::string IbrBinary();
 
+// A TCP socket connected to 127.0.0.1:`port` (CHECKs that it connects; the
+// caller closes it). The kernel completes the connection from the listener's
+// backlog whether or not the server accepts it.
+int ConnectToLoopback(int port);
+
 // Replaces the first occurrence of `from` in a file with `to`.
 void ReplaceInFile(const std::filesystem::path& path, const std::string& from,
                    const std::string& to);
