@@ -9,6 +9,7 @@
 #include <sys/socket.h>
 
 #include <algorithm>
+#include <mutex>
 #include <utility>
 
 #include "absl/strings/numbers.h"
@@ -28,13 +29,14 @@ constexpr absl::Duration kRebuildGrace = absl::Seconds(2);
 
 // Raises the soft limit on open descriptors to the hard one, once.
 void RaiseDescriptorLimit() {
-  static const bool raised = [] {
+  static std::once_flag once;
+  std::call_once(once, [] {
     rlimit limit{};
-    if (getrlimit(RLIMIT_NOFILE, &limit) != 0 || limit.rlim_cur >= limit.rlim_max) return false;
-    limit.rlim_cur = limit.rlim_max;
-    return setrlimit(RLIMIT_NOFILE, &limit) == 0;
-  }();
-  (void)raised;
+    if (getrlimit(RLIMIT_NOFILE, &limit) == 0 && limit.rlim_cur < limit.rlim_max) {
+      limit.rlim_cur = limit.rlim_max;
+      setrlimit(RLIMIT_NOFILE, &limit);
+    }
+  });
 }
 
 // The port `fd` is bound to if it is a listening TCP socket, else -1.
