@@ -1,5 +1,6 @@
 #include "proto/rpc_server.h"
 
+#include <arpa/inet.h>
 #include <dirent.h>
 #include <glog/logging.h>
 #include <grpcpp/server_builder.h>
@@ -7,8 +8,10 @@
 #include <netinet/tcp.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 
 #include <algorithm>
+#include <map>
 #include <mutex>
 #include <utility>
 
@@ -39,23 +42,28 @@ void RaiseDescriptorLimit() {
   });
 }
 
-// The port `fd` is bound to if it is a listening TCP socket, else -1.
-int ListeningPort(int fd) {
-  int listening = 0;
-  socklen_t size = sizeof listening;
-  if (getsockopt(fd, SOL_SOCKET, SO_ACCEPTCONN, &listening, &size) != 0 || listening == 0) {
-    return -1;
-  }
-  sockaddr_storage address{};
-  size = sizeof address;
-  if (getsockname(fd, reinterpret_cast<sockaddr*>(&address), &size) != 0) return -1;
+// The port of `address` (IPv4 or IPv6), its IP as text into `ip`; -1 else.
+int PortOf(const sockaddr_storage& address, std::string* ip) {
+  char text[INET6_ADDRSTRLEN] = {};
   if (address.ss_family == AF_INET) {
-    return ntohs(reinterpret_cast<const sockaddr_in*>(&address)->sin_port);
+    const auto* v4 = reinterpret_cast<const sockaddr_in*>(&address);
+    if (ip != nullptr) inet_ntop(AF_INET, &v4->sin_addr, text, sizeof text);
+    if (ip != nullptr) *ip = text;
+    return ntohs(v4->sin_port);
   }
   if (address.ss_family == AF_INET6) {
-    return ntohs(reinterpret_cast<const sockaddr_in6*>(&address)->sin6_port);
+    const auto* v6 = reinterpret_cast<const sockaddr_in6*>(&address);
+    if (ip != nullptr) inet_ntop(AF_INET6, &v6->sin6_addr, text, sizeof text);
+    if (ip != nullptr) *ip = text;
+    return ntohs(v6->sin6_port);
   }
   return -1;
+}
+
+// The inode of `fd`'s socket; 0 if it is not a socket.
+unsigned long SocketInode(int fd) {
+  struct stat info {};
+  return fstat(fd, &info) == 0 && S_ISSOCK(info.st_mode) ? info.st_ino : 0;
 }
 
 }  // namespace
@@ -72,15 +80,38 @@ ListenerState ListenersOn(int port) {
     int fd = 0;
     if (!absl::SimpleAtoi(entry->d_name, &fd)) continue;
     ++state.open_descriptors;
-    if (fd == dirfd(dir) || ListeningPort(fd) != port) continue;
-    // For a listening socket, TCP_INFO's unacked is the accept queue's length.
-    tcp_info info{};
-    socklen_t size = sizeof info;
-    if (getsockopt(fd, IPPROTO_TCP, TCP_INFO, &info, &size) != 0) continue;
-    ++state.listeners;
-    state.waiting += static_cast<int>(info.tcpi_unacked);
+    const unsigned long inode = fd == dirfd(dir) ? 0 : SocketInode(fd);
+    sockaddr_storage local{};
+    socklen_t size = sizeof local;
+    if (inode == 0 || getsockname(fd, reinterpret_cast<sockaddr*>(&local), &size) != 0 ||
+        PortOf(local, nullptr) != port) {
+      continue;
+    }
+    int listening = 0;
+    size = sizeof listening;
+    if (getsockopt(fd, SOL_SOCKET, SO_ACCEPTCONN, &listening, &size) != 0) continue;
+    if (listening != 0) {
+      // For a listening socket, TCP_INFO's unacked is the accept queue's length.
+      tcp_info info{};
+      size = sizeof info;
+      if (getsockopt(fd, IPPROTO_TCP, TCP_INFO, &info, &size) != 0) continue;
+      ++state.listeners;
+      state.waiting += static_cast<int>(info.tcpi_unacked);
+      continue;
+    }
+    AcceptedConnection connection{.fd = fd, .inode = inode};
+    sockaddr_storage peer{};
+    size = sizeof peer;
+    if (getpeername(fd, reinterpret_cast<sockaddr*>(&peer), &size) != 0 ||
+        PortOf(peer, &connection.address) < 0) {
+      continue;
+    }
+    state.accepted.push_back(std::move(connection));
   }
   closedir(dir);
+  std::sort(
+      state.accepted.begin(), state.accepted.end(),
+      [](const AcceptedConnection& a, const AcceptedConnection& b) { return a.inode < b.inode; });
   return state;
 }
 
@@ -111,6 +142,7 @@ void RpcServer::Watch() {
   while (!mutex_.AwaitWithTimeout(absl::Condition(&stopping_), options_.check_interval)) {
     mutex_.Unlock();
     const ListenerState state = ListenersOn(port_);
+    CutConnections(state);
     const bool deaf =
         state.waiting > 0 && state.open_descriptors + kDescriptorReserve <= state.descriptor_limit;
     stalled = deaf ? stalled + 1 : 0;
@@ -144,6 +176,36 @@ void RpcServer::Rebuild(int waiting) {
                << " waiting; an accept error such as too many open files stops gRPC's "
                   "listener): built again on the same port";
   old->Shutdown(absl::ToChronoTime(absl::Now() + kRebuildGrace));
+}
+
+void RpcServer::CutConnections(const ListenerState& state) const {
+  // Oldest first: each connection past a cap is one of the newest.
+  std::map<std::string, int> per_address;
+  int kept = 0, cut = 0;
+  std::map<std::string, int> cut_from;
+  for (const AcceptedConnection& connection : state.accepted) {
+    int& from_address = per_address[connection.address];
+    if (from_address < options_.max_connections_per_address && kept < options_.max_connections) {
+      ++from_address;
+      ++kept;
+      continue;
+    }
+    // Still the socket that was read (gRPC may have closed it, and the
+    // descriptor gone to another since): shut down, which gRPC then sees as
+    // the connection closed, and closes its descriptor itself.
+    if (SocketInode(connection.fd) == connection.inode && shutdown(connection.fd, SHUT_RDWR) == 0) {
+      ++cut;
+      ++cut_from[connection.address];
+    }
+  }
+  if (cut == 0) return;
+  std::string from;
+  for (const auto& [address, count] : cut_from) {
+    absl::StrAppend(&from, from.empty() ? "" : ", ", count, " from ", address);
+  }
+  LOG(WARNING) << "the server on port " << port_ << " shut down " << cut
+               << " connections past its caps (" << options_.max_connections_per_address
+               << " per address, " << options_.max_connections << " in all): " << from;
 }
 
 void RpcServer::Shutdown(absl::Duration grace) {

@@ -10,7 +10,9 @@
 // accept queue for `stalled_checks` checks in a row while the process has
 // descriptors free mean that nobody accepts them, and the server is built
 // again on the same port (SO_REUSEPORT lets the new listener bind beside the
-// old one, whose calls then get a grace before it goes). docs/security.md.
+// old one, whose calls then get a grace before it goes). The same check caps
+// the connections it accepted, per client address and in all, which gRPC
+// 1.51 cannot. docs/security.md.
 
 #include <grpcpp/server.h>
 
@@ -33,7 +35,31 @@ struct RpcServerOptions {
   std::vector<grpc::Service*> services;  // each outlives the server
   absl::Duration check_interval = absl::Seconds(1);
   int stalled_checks = 3;
+  // Connections the server keeps, from one client address and in all; at a
+  // check, those past either are shut down, the newest first (gRPC 1.51 has
+  // no such cap: a flood is cut back once a check_interval, not refused).
+  int max_connections_per_address = 512;
+  int max_connections = 8192;
 };
+
+// What the process's listening TCP sockets on `port` hold: the connections
+// the kernel has completed and nobody has accepted yet, over all of them
+// (IPv4 and IPv6); the connections the process accepted on `port`, oldest
+// first; and how many descriptors the process has open against its soft
+// limit. `listeners` 0: none listens on `port`.
+struct AcceptedConnection {
+  int fd = -1;
+  unsigned long inode = 0;  // the socket's: larger is newer
+  std::string address;      // the client's IP address, as text
+};
+struct ListenerState {
+  int listeners = 0;
+  int waiting = 0;
+  std::vector<AcceptedConnection> accepted;
+  int open_descriptors = 0;
+  int descriptor_limit = 0;
+};
+ListenerState ListenersOn(int port);
 
 class RpcServer {
  public:
@@ -58,6 +84,8 @@ class RpcServer {
   absl::StatusOr<std::unique_ptr<grpc::Server>> Build(const std::string& listen, int* port) const;
   void Watch();
   void Rebuild(int waiting);
+  // Shuts down the connections of `state` past the options' caps.
+  void CutConnections(const ListenerState& state) const;
 
   const RpcServerOptions options_;
   int port_ = 0;
@@ -67,18 +95,6 @@ class RpcServer {
   bool stopping_ ABSL_GUARDED_BY(mutex_) = false;
   int rebuilds_ ABSL_GUARDED_BY(mutex_) = 0;
 };
-
-// What the process's listening TCP sockets on `port` hold: the connections
-// the kernel has completed and nobody has accepted yet, over all of them
-// (IPv4 and IPv6), and how many descriptors the process has open against its
-// soft limit. `listeners` 0: none listens on `port`.
-struct ListenerState {
-  int listeners = 0;
-  int waiting = 0;
-  int open_descriptors = 0;
-  int descriptor_limit = 0;
-};
-ListenerState ListenersOn(int port);
 
 }  // namespace ibr
 

@@ -10,7 +10,9 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <memory>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
@@ -79,6 +81,52 @@ TEST(RpcServer, ServesAndIsNotRebuiltWhileItAccepts) {
   (*server)->Shutdown(absl::ZeroDuration());
   (*server)->Shutdown(absl::ZeroDuration());  // idempotent
   EXPECT_EQ(ListenersOn(port).listeners, 0);
+}
+
+// `count` silent connections to a server with `options`' caps: how many the
+// server shut down (the client reads end of file) once it accepted them all,
+// and whether the oldest is kept.
+struct Cut {
+  int closed = 0;
+  bool oldest_kept = false;
+};
+Cut ConnectPastTheCaps(RpcServerOptions options, int count) {
+  options.listen = "127.0.0.1:0";
+  options.max_request_bytes = kPeerMaxRequestBytes;
+  options.check_interval = absl::Milliseconds(20);
+  absl::StatusOr<std::unique_ptr<RpcServer>> server = RpcServer::Start(options);
+  CHECK(server.ok()) << server.status();
+  std::vector<int> fds;
+  for (int i = 0; i < count; ++i) fds.push_back(ConnectToLoopback((*server)->port()));
+  // Reads what the server sent (its HTTP/2 settings) to the end of file, if
+  // it closed the connection.
+  auto closed = [](int fd) {
+    char bytes[4096];
+    ssize_t got = 0;
+    while ((got = recv(fd, bytes, sizeof bytes, MSG_DONTWAIT)) > 0) {
+    }
+    return got == 0;
+  };
+  Cut cut;
+  const int keep = std::min(options.max_connections_per_address, options.max_connections);
+  for (int k = 0; k < 250 && cut.closed < count - keep; ++k) {
+    absl::SleepFor(absl::Milliseconds(20));
+    cut.closed = static_cast<int>(std::count_if(fds.begin(), fds.end(), closed));
+  }
+  absl::SleepFor(absl::Milliseconds(100));  // a few checks more: no more are cut
+  cut.closed = static_cast<int>(std::count_if(fds.begin(), fds.end(), closed));
+  cut.oldest_kept = !closed(fds.front());
+  for (const int fd : fds) close(fd);
+  return cut;
+}
+
+TEST(RpcServer, ConnectionsPastTheCapsAreShutDownTheNewestFirst) {
+  const Cut per_address = ConnectPastTheCaps({.max_connections_per_address = 4}, 10);
+  EXPECT_EQ(per_address.closed, 6);
+  EXPECT_TRUE(per_address.oldest_kept);
+  const Cut in_all = ConnectPastTheCaps({.max_connections = 3}, 10);
+  EXPECT_EQ(in_all.closed, 7);
+  EXPECT_TRUE(in_all.oldest_kept);
 }
 
 TEST(RpcServer, AnAddressItCannotBindIsUnavailable) {
