@@ -219,6 +219,17 @@ class TlsAttacksTest : public ::testing::Test {
     return holders;
   }
 
+  // The scene id the tracker gives the viewer for `name` (GetScene by name);
+  // the status's message where it gives none.
+  std::string SceneIdOfName(const std::string& name) const {
+    v1::GetSceneRequest get;
+    get.set_name(name);
+    v1::GetSceneResponse got;
+    grpc::ClientContext context;
+    const grpc::Status status = TrackerAs(As("viewer"))->GetScene(&context, get, &got);
+    return status.ok() ? got.scene_id() : status.error_message();
+  }
+
   // The honest fetch: every image, intact, as the viewer.
   void ExpectHonestFetchSucceeds() const {
     GrpcFetcherOptions options;
@@ -437,12 +448,7 @@ TEST_F(TlsAttacksTest, PublishingUnderAnotherOwnersNameOrFillingTheTableIsRefuse
   SceneManifest second = manifest();
   second.name = "corridor-2";
   EXPECT_TRUE(Publish(*origin, second).ok());
-  v1::GetSceneRequest get;
-  get.set_name(manifest().name);
-  v1::GetSceneResponse got;
-  grpc::ClientContext context;
-  ASSERT_TRUE(TrackerAs(As("viewer"))->GetScene(&context, get, &got).ok());
-  EXPECT_EQ(got.scene_id(), scene_id());
+  EXPECT_EQ(SceneIdOfName(manifest().name), scene_id());
   ExpectHonestFetchSucceeds();
 }
 
@@ -458,12 +464,7 @@ TEST_F(TlsAttacksTest, ANameStaysWithItsOwnerAcrossATrackerRestart) {
   auto evil = TrackerAs(As("evil-origin"));
   EXPECT_EQ(Publish(*evil, forged).error_code(), grpc::StatusCode::PERMISSION_DENIED)
       << tracker_->log();
-  v1::GetSceneRequest get;
-  get.set_name(manifest().name);
-  v1::GetSceneResponse got;
-  grpc::ClientContext context;
-  ASSERT_TRUE(TrackerAs(As("viewer"))->GetScene(&context, get, &got).ok());
-  EXPECT_EQ(got.scene_id(), scene_id());
+  EXPECT_EQ(SceneIdOfName(manifest().name), scene_id());
   EXPECT_THAT(tracker_->log(), ::testing::HasSubstr("tracker state: 1 scenes from"));
   // The peers find the restarted tracker on the same port within a few
   // announce intervals (their reconnect backoff is capped at 2 s).
