@@ -99,7 +99,7 @@ ListenerState ListenersOn(int port) {
       state.waiting += static_cast<int>(info.tcpi_unacked);
       continue;
     }
-    AcceptedConnection connection{.fd = fd, .inode = inode};
+    AcceptedConnection connection{.fd = fd, .inode = inode, .address = {}};
     sockaddr_storage peer{};
     size = sizeof peer;
     if (getpeername(fd, reinterpret_cast<sockaddr*>(&peer), &size) != 0 ||

@@ -57,11 +57,12 @@ TEST(ListenersOn, CountsTheConnectionsNobodyHasAccepted) {
 }
 
 TEST(RpcServer, ServesAndIsNotRebuiltWhileItAccepts) {
-  absl::StatusOr<std::unique_ptr<RpcServer>> server =
-      RpcServer::Start({.listen = "127.0.0.1:0",
-                        .max_request_bytes = kPeerMaxRequestBytes,
-                        .check_interval = absl::Milliseconds(20),
-                        .stalled_checks = 2});
+  RpcServerOptions options;
+  options.listen = "127.0.0.1:0";
+  options.max_request_bytes = kPeerMaxRequestBytes;
+  options.check_interval = absl::Milliseconds(20);
+  options.stalled_checks = 2;
+  absl::StatusOr<std::unique_ptr<RpcServer>> server = RpcServer::Start(options);
   ASSERT_TRUE(server.ok()) << server.status();
   const int port = (*server)->port();
   ASSERT_GT(port, 0);
@@ -83,14 +84,18 @@ TEST(RpcServer, ServesAndIsNotRebuiltWhileItAccepts) {
   EXPECT_EQ(ListenersOn(port).listeners, 0);
 }
 
-// `count` silent connections to a server with `options`' caps: how many the
-// server shut down (the client reads end of file) once it accepted them all,
-// and whether the oldest is kept.
+// `count` silent connections to a server that keeps `per_address` of them
+// from one address and `in_all` in all: how many the server shut down (the
+// client reads end of file) once it accepted them all, and whether the
+// oldest is kept.
 struct Cut {
   int closed = 0;
   bool oldest_kept = false;
 };
-Cut ConnectPastTheCaps(RpcServerOptions options, int count) {
+Cut ConnectPastTheCaps(int per_address, int in_all, int count) {
+  RpcServerOptions options;
+  options.max_connections_per_address = per_address;
+  options.max_connections = in_all;
   options.listen = "127.0.0.1:0";
   options.max_request_bytes = kPeerMaxRequestBytes;
   options.check_interval = absl::Milliseconds(20);
@@ -121,17 +126,19 @@ Cut ConnectPastTheCaps(RpcServerOptions options, int count) {
 }
 
 TEST(RpcServer, ConnectionsPastTheCapsAreShutDownTheNewestFirst) {
-  const Cut per_address = ConnectPastTheCaps({.max_connections_per_address = 4}, 10);
+  const Cut per_address = ConnectPastTheCaps(4, 8192, 10);
   EXPECT_EQ(per_address.closed, 6);
   EXPECT_TRUE(per_address.oldest_kept);
-  const Cut in_all = ConnectPastTheCaps({.max_connections = 3}, 10);
+  const Cut in_all = ConnectPastTheCaps(512, 3, 10);
   EXPECT_EQ(in_all.closed, 7);
   EXPECT_TRUE(in_all.oldest_kept);
 }
 
 TEST(RpcServer, AnAddressItCannotBindIsUnavailable) {
-  absl::StatusOr<std::unique_ptr<RpcServer>> bad =
-      RpcServer::Start({.listen = "127.0.0.1:notaport", .max_request_bytes = kPeerMaxRequestBytes});
+  RpcServerOptions options;
+  options.listen = "127.0.0.1:notaport";
+  options.max_request_bytes = kPeerMaxRequestBytes;
+  absl::StatusOr<std::unique_ptr<RpcServer>> bad = RpcServer::Start(options);
   EXPECT_EQ(bad.status().code(), absl::StatusCode::kUnavailable) << bad.status();
 }
 
