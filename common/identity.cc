@@ -1,5 +1,6 @@
 #include "common/identity.h"
 
+#include <arpa/inet.h>
 #include <fcntl.h>
 #include <openssl/bio.h>
 #include <openssl/ec.h>
@@ -34,6 +35,8 @@ struct Deleter {
 using Key = std::unique_ptr<EVP_PKEY, Deleter<EVP_PKEY, EVP_PKEY_free>>;
 using Cert = std::unique_ptr<X509, Deleter<X509, X509_free>>;
 using Bio = std::unique_ptr<BIO, Deleter<BIO, BIO_free_all>>;
+using Crl = std::unique_ptr<X509_CRL, Deleter<X509_CRL, X509_CRL_free>>;
+using Time = std::unique_ptr<ASN1_TIME, Deleter<ASN1_TIME, ASN1_TIME_free>>;
 
 std::string OpenSslError(absl::string_view what) {
   char buffer[256] = "unknown error";
@@ -165,6 +168,71 @@ std::string EntryOf(X509_NAME* name, int nid) {
   return out;
 }
 
+// A serial number in hexadecimal, upper case (OpenSSL's BN_bn2hex).
+std::string SerialHex(const ASN1_INTEGER* serial) {
+  BIGNUM* bn = ASN1_INTEGER_to_BN(serial, nullptr);
+  if (bn == nullptr) return "";
+  char* hex = BN_bn2hex(bn);
+  BN_free(bn);
+  if (hex == nullptr) return "";
+  std::string out(hex);
+  OPENSSL_free(hex);
+  return out;
+}
+
+// The subjectAltName entries of `cert`, as "DNS:name" and "IP:address".
+std::vector<std::string> AltNamesOf(X509* cert) {
+  std::vector<std::string> out;
+  auto* names =
+      static_cast<GENERAL_NAMES*>(X509_get_ext_d2i(cert, NID_subject_alt_name, nullptr, nullptr));
+  if (names == nullptr) return out;
+  for (int i = 0; i < sk_GENERAL_NAME_num(names); ++i) {
+    const GENERAL_NAME* name = sk_GENERAL_NAME_value(names, i);
+    if (name->type == GEN_DNS) {
+      const ASN1_IA5STRING* dns = name->d.dNSName;
+      out.push_back(absl::StrCat(
+          "DNS:", absl::string_view(reinterpret_cast<const char*>(ASN1_STRING_get0_data(dns)),
+                                    static_cast<size_t>(ASN1_STRING_length(dns)))));
+    } else if (name->type == GEN_IPADD) {
+      const ASN1_OCTET_STRING* ip = name->d.iPAddress;
+      char text[INET6_ADDRSTRLEN] = "";
+      const int length = ASN1_STRING_length(ip);
+      if ((length == 4 || length == 16) &&
+          inet_ntop(length == 4 ? AF_INET : AF_INET6, ASN1_STRING_get0_data(ip), text,
+                    sizeof text) != nullptr) {
+        out.push_back(absl::StrCat("IP:", text));
+      }
+    }
+  }
+  GENERAL_NAMES_free(names);
+  return out;
+}
+
+absl::StatusOr<Crl> ParseCrl(absl::string_view pem, const std::string& where) {
+  Bio bio(BIO_new_mem_buf(pem.data(), static_cast<int>(pem.size())));
+  Crl crl(PEM_read_bio_X509_CRL(bio.get(), nullptr, nullptr, nullptr));
+  if (crl == nullptr) {
+    return absl::InvalidArgumentError(OpenSslError(absl::StrCat(where, ": not a PEM CRL")));
+  }
+  return crl;
+}
+
+// The serials `crl` lists, once its issuer and signature are `ca`'s.
+absl::StatusOr<std::set<std::string>> SerialsOf(X509_CRL* crl, X509* ca, const std::string& where) {
+  if (X509_NAME_cmp(X509_CRL_get_issuer(crl), X509_get_subject_name(ca)) != 0 ||
+      X509_CRL_verify(crl, X509_get0_pubkey(ca)) != 1) {
+    ERR_clear_error();
+    return absl::InvalidArgumentError(
+        absl::StrCat(where, ": not a revocation list signed by this swarm's CA"));
+  }
+  std::set<std::string> serials;
+  STACK_OF(X509_REVOKED)* revoked = X509_CRL_get_REVOKED(crl);
+  for (int i = 0; i < sk_X509_REVOKED_num(revoked); ++i) {
+    serials.insert(SerialHex(X509_REVOKED_get0_serialNumber(sk_X509_REVOKED_value(revoked, i))));
+  }
+  return serials;
+}
+
 }  // namespace
 
 const char* SwarmRoleName(SwarmRole role) {
@@ -239,9 +307,10 @@ absl::Status IssueIdentity(const IssueOptions& o) {
   IBR_ASSIGN_OR_RETURN(Cert ca_cert, ParseCert(ca_cert_pem, (o.ca / kCaCertFile).string()));
   IBR_ASSIGN_OR_RETURN(Key ca_key, ParseKey(ca_key_pem, (o.ca / kCaKeyFile).string()));
   std::vector<std::string> san = {absl::StrCat("DNS:", o.name)};
-  if (o.dns.empty() && o.ips.empty()) {
+  if (o.loopback) {
     san.push_back("DNS:localhost");
     san.push_back("IP:127.0.0.1");
+    san.push_back("IP:::1");
   }
   for (const std::string& dns : o.dns) san.push_back(absl::StrCat("DNS:", dns));
   for (const std::string& ip : o.ips) san.push_back(absl::StrCat("IP:", ip));
@@ -279,8 +348,9 @@ absl::Status IssueIdentity(const IssueOptions& o) {
 absl::StatusOr<CertificateIdentity> IdentityFromPem(absl::string_view pem) {
   IBR_ASSIGN_OR_RETURN(Cert cert, ParseCert(pem, "peer certificate"));
   X509_NAME* subject = X509_get_subject_name(cert.get());
-  CertificateIdentity identity{EntryOf(subject, NID_commonName),
-                               EntryOf(subject, NID_organizationalUnitName)};
+  CertificateIdentity identity{
+      EntryOf(subject, NID_commonName), EntryOf(subject, NID_organizationalUnitName),
+      SerialHex(X509_get0_serialNumber(cert.get())), AltNamesOf(cert.get())};
   if (identity.name.empty()) {
     return absl::InvalidArgumentError("peer certificate: subject has no CN");
   }
@@ -298,9 +368,77 @@ absl::Status IssueSwarmIdentities(const std::filesystem::path& dir,
     issue.role = role;
     issue.name = name;
     issue.out = dir / name;
+    issue.loopback = true;
     IBR_RETURN_IF_ERROR(IssueIdentity(issue));
   }
   return absl::OkStatus();
+}
+
+absl::StatusOr<int> RevokeIdentities(const fs::path& ca, const std::vector<fs::path>& certs) {
+  const fs::path ca_cert_path = ca / kCaCertFile, ca_key_path = ca / kCaKeyFile,
+                 crl_path = ca / kCrlFile;
+  IBR_ASSIGN_OR_RETURN(const std::string ca_cert_pem, ReadFile(ca_cert_path));
+  IBR_ASSIGN_OR_RETURN(const std::string ca_key_pem, ReadFile(ca_key_path));
+  IBR_ASSIGN_OR_RETURN(Cert ca_cert, ParseCert(ca_cert_pem, ca_cert_path.string()));
+  IBR_ASSIGN_OR_RETURN(Key ca_key, ParseKey(ca_key_pem, ca_key_path.string()));
+  std::set<std::string> serials;
+  if (fs::exists(crl_path)) {
+    IBR_ASSIGN_OR_RETURN(const std::string pem, ReadFile(crl_path));
+    IBR_ASSIGN_OR_RETURN(Crl old, ParseCrl(pem, crl_path.string()));
+    IBR_ASSIGN_OR_RETURN(serials, SerialsOf(old.get(), ca_cert.get(), crl_path.string()));
+  }
+  for (const fs::path& path : certs) {
+    IBR_ASSIGN_OR_RETURN(const std::string pem, ReadFile(path));
+    IBR_ASSIGN_OR_RETURN(Cert cert, ParseCert(pem, path.string()));
+    if (X509_NAME_cmp(X509_get_issuer_name(cert.get()), X509_get_subject_name(ca_cert.get())) !=
+            0 ||
+        X509_verify(cert.get(), X509_get0_pubkey(ca_cert.get())) != 1) {
+      ERR_clear_error();
+      return absl::InvalidArgumentError(
+          absl::StrCat(path.string(), ": not a certificate issued by the CA in ", ca.string()));
+    }
+    serials.insert(SerialHex(X509_get0_serialNumber(cert.get())));
+  }
+  Crl crl(X509_CRL_new());
+  Time now(ASN1_TIME_new()), next(ASN1_TIME_new());
+  constexpr long kValidSeconds = 86400L * 3650;  // as long as the CA
+  bool ok = crl != nullptr && now != nullptr && next != nullptr &&
+            X509_CRL_set_version(crl.get(), 1) &&  // v2
+            X509_CRL_set_issuer_name(crl.get(), X509_get_subject_name(ca_cert.get())) &&
+            X509_gmtime_adj(now.get(), 0) != nullptr &&
+            X509_gmtime_adj(next.get(), kValidSeconds) != nullptr &&
+            X509_CRL_set1_lastUpdate(crl.get(), now.get()) &&
+            X509_CRL_set1_nextUpdate(crl.get(), next.get());
+  for (const std::string& hex : serials) {
+    if (!ok) break;
+    BIGNUM* bn = nullptr;
+    X509_REVOKED* entry = X509_REVOKED_new();
+    ASN1_INTEGER* serial = nullptr;
+    ok = entry != nullptr && BN_hex2bn(&bn, hex.c_str()) != 0 &&
+         (serial = BN_to_ASN1_INTEGER(bn, nullptr)) != nullptr &&
+         X509_REVOKED_set_serialNumber(entry, serial) &&
+         X509_REVOKED_set_revocationDate(entry, now.get()) &&
+         X509_CRL_add0_revoked(crl.get(), entry);
+    if (!ok) X509_REVOKED_free(entry);
+    ASN1_INTEGER_free(serial);
+    BN_free(bn);
+  }
+  ok = ok && X509_CRL_sort(crl.get()) && X509_CRL_sign(crl.get(), ca_key.get(), EVP_sha256()) > 0;
+  if (!ok) return absl::InternalError(OpenSslError("writing the revocation list"));
+  Bio bio(BIO_new(BIO_s_mem()));
+  if (!PEM_write_bio_X509_CRL(bio.get(), crl.get())) {
+    return absl::InternalError(OpenSslError("writing the revocation list"));
+  }
+  IBR_RETURN_IF_ERROR(WriteFileWithMode(crl_path, BioString(bio.get()), 0644));
+  return static_cast<int>(serials.size());
+}
+
+absl::StatusOr<std::set<std::string>> RevokedSerials(absl::string_view crl_pem,
+                                                     absl::string_view ca_pem,
+                                                     const std::string& where) {
+  IBR_ASSIGN_OR_RETURN(Cert ca, ParseCert(ca_pem, "the swarm CA certificate"));
+  IBR_ASSIGN_OR_RETURN(Crl crl, ParseCrl(crl_pem, where));
+  return SerialsOf(crl.get(), ca.get(), where);
 }
 
 }  // namespace ibr

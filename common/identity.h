@@ -2,6 +2,7 @@
 #define IBR_COMMON_IDENTITY_H_
 
 #include <filesystem>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -25,6 +26,10 @@ inline constexpr char kCaCertFile[] = "ca.crt";
 inline constexpr char kCaKeyFile[] = "ca.key";
 inline constexpr char kNodeCertFile[] = "node.crt";
 inline constexpr char kNodeKeyFile[] = "node.key";
+// The CA's revocation list: `ibr swarm revoke` writes it into the CA
+// directory; copied into an identity directory, the node refuses the
+// certificates it lists (proto/rpc.h, LoadTlsFiles).
+inline constexpr char kCrlFile[] = "crl.pem";
 
 enum class SwarmRole { kTracker, kOrigin, kPeer, kViewer };
 
@@ -47,28 +52,48 @@ struct IssueOptions {
   std::string name;
   std::vector<std::string> dns;  // subjectAltName DNS entries besides the name
   std::vector<std::string> ips;  // subjectAltName IP entries
-  std::filesystem::path out;     // the identity directory to write
+  // Also "localhost", 127.0.0.1 and ::1: a server that clients on its own
+  // machine dial by a loopback address (tests, demos, a one-host swarm).
+  bool loopback = false;
+  std::filesystem::path out;  // the identity directory to write
   int days = 825;
 };
 
 // Issues a key and a certificate signed by the CA: CN=name, OU=role, SAN the
-// name, "localhost", 127.0.0.1 (unless ips/dns are given, then those and the
-// name). Writes node.key (0600), node.crt and ca.crt into `out`, each
-// atomically.
+// name and what `options` adds, nothing else. Writes node.key (0600),
+// node.crt and ca.crt into `out`, each atomically.
 absl::Status IssueIdentity(const IssueOptions& options);
 
 // A whole swarm's identities for a test, a demo or a bench on one machine:
 // the CA in DIR/ca (created unless it is there: kept between runs) and each
-// member's key and certificate in DIR/NAME, as IssueIdentity writes them.
+// member's key and certificate in DIR/NAME, as IssueIdentity writes them
+// with `loopback`.
 absl::Status IssueSwarmIdentities(const std::filesystem::path& dir,
                                   const std::vector<std::pair<std::string, SwarmRole>>& members);
 
 // Name and role as a certificate's subject carries them (CN, OU).
 struct CertificateIdentity {
   std::string name;
-  std::string role;  // as written; ParseSwarmRole checks it
+  std::string role;                    // as written; ParseSwarmRole checks it
+  std::string serial;                  // hexadecimal, upper case, as a CRL lists it
+  std::vector<std::string> alt_names;  // "DNS:name", "IP:127.0.0.1"
 };
 absl::StatusOr<CertificateIdentity> IdentityFromPem(absl::string_view pem);
+
+// Adds the certificates in the PEM files `certs` (each issued by the CA in
+// `ca`) to the CA's revocation list, CA/crl.pem: an X.509 CRL signed by
+// ca.key, keeping what it revoked before, written atomically (a new one if
+// there is none). INVALID_ARGUMENT naming a file that is not a certificate
+// of this CA. The number of certificates it lists now.
+absl::StatusOr<int> RevokeIdentities(const std::filesystem::path& ca,
+                                     const std::vector<std::filesystem::path>& certs);
+
+// The serials (as CertificateIdentity::serial) that the CRL `crl_pem` revokes,
+// once its signature is checked against the CA certificate `ca_pem`;
+// INVALID_ARGUMENT naming `where` if it is no CRL or not the CA's.
+absl::StatusOr<std::set<std::string>> RevokedSerials(absl::string_view crl_pem,
+                                                     absl::string_view ca_pem,
+                                                     const std::string& where);
 
 }  // namespace ibr
 

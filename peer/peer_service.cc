@@ -281,6 +281,7 @@ grpc::Status PeerService::Replicate(grpc::ServerContext* context,
       return answer(
           {grpc::StatusCode::UNAUTHENTICATED, "Replicate needs a client certificate of the swarm"});
     }
+    if (caller->revoked) return answer(RevokedStatus(*caller, "Replicate"));
     if (caller->role != "tracker" && caller->role != "origin" && caller->role != "peer") {
       return answer({grpc::StatusCode::PERMISSION_DENIED,
                      absl::StrCat("Replicate: '", caller->name, "' is a ",

@@ -64,13 +64,18 @@ grpc::Status TrackerSet::Invoke(absl::Duration timeout, const Attempt& attempt,
     // Under TLS every swarm certificate is valid for the handshake; only a
     // tracker's may answer as the tracker. Its answer is dropped, and the
     // next tracker asked.
-    if (const std::optional<CallerIdentity> server = ServerOf(context);
-        server.has_value() && server->role != "tracker") {
+    const std::optional<CallerIdentity> server = ServerOf(context);
+    if (server.has_value() && server->revoked) {
+      status = RevokedStatus(*server, absl::StrCat("tracker ", tracker.address));
+      LOG(WARNING) << status.error_message() << ": its answer is ignored";
+      continue;
+    }
+    if (server.has_value() && server->role != "tracker") {
       status = grpc::Status(
           grpc::StatusCode::UNAUTHENTICATED,
           absl::StrCat("tracker ", tracker.address, " presented the certificate of '",
-                       ClipForMessage(server->name, 64), "', a ",
-                       ClipForMessage(server->role, 16), ", not a tracker's: its answer is ignored"));
+                       ClipForMessage(server->name, 64), "', a ", ClipForMessage(server->role, 16),
+                       ", not a tracker's: its answer is ignored"));
       LOG(WARNING) << status.error_message();
       continue;
     }

@@ -51,6 +51,7 @@ absl::StatusOr<TlsFiles> LoadTlsFiles(const std::filesystem::path& dir) {
         absl::StrCat(dir.string(), ": has ", has_cert ? kNodeCertFile : kNodeKeyFile, " without ",
                      has_cert ? kNodeKeyFile : kNodeCertFile));
   }
+  std::string serial;  // of node.crt
   if (has_cert) {
     IBR_ASSIGN_OR_RETURN(tls.cert_pem, ReadFile(dir / kNodeCertFile));
     IBR_ASSIGN_OR_RETURN(tls.key_pem, ReadFile(dir / kNodeKeyFile));
@@ -60,6 +61,16 @@ absl::StatusOr<TlsFiles> LoadTlsFiles(const std::filesystem::path& dir) {
     }
     tls.name = identity->name;
     tls.role = identity->role;
+    serial = identity->serial;
+  }
+  if (const std::filesystem::path crl = dir / kCrlFile; std::filesystem::exists(crl)) {
+    IBR_ASSIGN_OR_RETURN(const std::string pem, ReadFile(crl));
+    IBR_ASSIGN_OR_RETURN(tls.revoked, RevokedSerials(pem, tls.ca_pem, crl.string()));
+    if (has_cert && tls.revoked.contains(serial)) {
+      return absl::PermissionDeniedError(absl::StrCat(
+          (dir / kNodeCertFile).string(), ": the certificate of '", tls.name, "' is revoked (",
+          crl.string(), "): issue this node a new one (`ibr swarm issue`)"));
+    }
   }
   return tls;
 }
@@ -104,7 +115,9 @@ std::optional<CallerIdentity> IdentityOf(const std::shared_ptr<const grpc::AuthC
   absl::StatusOr<CertificateIdentity> identity =
       IdentityFromPem(absl::string_view(pem[0].data(), pem[0].size()));
   if (!identity.ok()) return std::nullopt;
-  return CallerIdentity{identity->name, identity->role};
+  const TlsFiles* tls = ProcessTls();
+  return CallerIdentity{identity->name, identity->role,
+                        tls != nullptr && tls->revoked.contains(identity->serial)};
 }
 
 }  // namespace
@@ -115,6 +128,12 @@ std::optional<CallerIdentity> CallerOf(const grpc::ServerContextBase& context) {
 
 std::optional<CallerIdentity> ServerOf(const grpc::ClientContext& context) {
   return IdentityOf(context.auth_context());
+}
+
+grpc::Status RevokedStatus(const CallerIdentity& identity, absl::string_view what) {
+  return {grpc::StatusCode::UNAUTHENTICATED,
+          absl::StrCat(what, ": the certificate of '", ClipForMessage(identity.name, 64),
+                       "' is revoked by the swarm's revocation list (crl.pem)")};
 }
 
 bool SecureCall(const grpc::ServerContextBase& context) {

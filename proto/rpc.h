@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 
 #include "absl/status/status.h"
@@ -35,8 +36,12 @@ struct TlsFiles {
   std::string key_pem;
   std::string name;  // CN and OU of node.crt, empty without one
   std::string role;
+  // The serials DIR/crl.pem revokes (`ibr swarm revoke`); empty without one.
+  std::set<std::string> revoked;
 };
-// Reads DIR/ca.crt and, if present, DIR/node.{crt,key}; errors name the file.
+// Reads DIR/ca.crt and, if present, DIR/node.{crt,key} and DIR/crl.pem (a
+// revocation list signed by the CA); errors name the file. A node.crt that
+// crl.pem revokes is refused.
 absl::StatusOr<TlsFiles> LoadTlsFiles(const std::filesystem::path& dir);
 
 // Makes `dir` the process's identity (call once, before any channel or
@@ -86,10 +91,16 @@ std::shared_ptr<grpc::Channel> MakeChannelToPeer(const std::string& address,
 
 // Who called, as its verified client certificate says (name = CN, role = OU).
 // nullopt when the call came without a certificate or without TLS.
+// `revoked`: the process's crl.pem lists the certificate; whoever checks an
+// identity refuses it (RevokedStatus).
 struct CallerIdentity {
   std::string name;
   std::string role;
+  bool revoked = false;
 };
+// UNAUTHENTICATED for `what` (an rpc, or "tracker HOST:PORT"), naming the
+// revoked certificate of `identity`.
+grpc::Status RevokedStatus(const CallerIdentity& identity, absl::string_view what);
 std::optional<CallerIdentity> CallerOf(const grpc::ServerContextBase& context);
 // Whether the call came over TLS.
 bool SecureCall(const grpc::ServerContextBase& context);

@@ -391,6 +391,7 @@ struct SwarmIssueFlags {
   std::string name;
   std::vector<std::string> dns;
   std::vector<std::string> ips;
+  bool localhost = false;
   std::string out;
   int days = 825;
 };
@@ -402,6 +403,7 @@ absl::Status RunSwarmIssue(const SwarmIssueFlags& flags) {
   options.name = flags.name;
   options.dns = flags.dns;
   options.ips = flags.ips;
+  options.loopback = flags.localhost;
   options.out = flags.out;
   options.days = flags.days;
   IBR_RETURN_IF_ERROR(IssueIdentity(options));
@@ -431,16 +433,41 @@ void AddSwarmCommand(CLI::App& app) {
   CLI::App* issue = swarm->add_subcommand(
       "issue",
       "Issue a key and certificate signed by the CA: subject CN=NAME, OU=ROLE; subjectAltName\n"
-      "NAME and, unless --dns or --ip is given, localhost and 127.0.0.1. Writes OUT/node.key\n"
+      "NAME and what --dns, --ip and --localhost add, nothing else. Writes OUT/node.key\n"
       "(0600), OUT/node.crt and OUT/ca.crt: the directory to pass as --tls.");
   issue->add_option("--ca", flags->ca, "CA directory (`ibr swarm init`)")->required();
   issue->add_option("--role", flags->role, "tracker, origin, peer or viewer")->required();
   issue->add_option("--name", flags->name, "Name: the peer id under TLS ([a-z0-9-])")->required();
   issue->add_option("--dns", flags->dns, "subjectAltName DNS names (repeatable)");
   issue->add_option("--ip", flags->ips, "subjectAltName IP addresses (repeatable)");
+  issue->add_flag("--localhost", flags->localhost,
+                  "Also localhost, 127.0.0.1 and ::1: for a tracker or origin that clients on its\n"
+                  "own machine dial by a loopback address");
   issue->add_option("--days", flags->days, "Validity")->capture_default_str();
   issue->add_option("--out", flags->out, "Identity directory to write")->required();
   issue->callback([flags] { Finish(RunSwarmIssue(*flags)); });
+  auto revoke_ca = std::make_shared<std::string>();
+  auto revoke_certs = std::make_shared<std::vector<std::string>>();
+  CLI::App* revoke = swarm->add_subcommand(
+      "revoke",
+      "Revoke certificates: adds each CERT (a node.crt the CA issued) to CA/crl.pem, a\n"
+      "revocation list signed by the CA, keeping the ones revoked before. Copy crl.pem into\n"
+      "each node's --tls directory beside ca.crt and restart the node: trackers then refuse\n"
+      "writes from those certificates, peers their Replicate, clients a tracker that presents\n"
+      "one, and a node whose own certificate is listed does not start.");
+  revoke->add_option("--ca", *revoke_ca, "CA directory (`ibr swarm init`)")->required();
+  revoke->add_option("cert", *revoke_certs, "node.crt files to revoke")->required();
+  revoke->callback([revoke_ca, revoke_certs] {
+    const std::vector<std::filesystem::path> certs(revoke_certs->begin(), revoke_certs->end());
+    const absl::StatusOr<int> listed = RevokeIdentities(*revoke_ca, certs);
+    if (listed.ok()) {
+      std::printf(
+          "%s: %d certificate(s) revoked in all; copy it into every node's --tls "
+          "directory\n",
+          (std::filesystem::path(*revoke_ca) / kCrlFile).c_str(), *listed);
+    }
+    Finish(listed.status());
+  });
 }
 
 }  // namespace

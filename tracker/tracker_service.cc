@@ -52,6 +52,10 @@ Writer WriterOf(const grpc::ServerContextBase& context, const char* rpc) {
                                   "with node.crt from `ibr swarm issue`)")};
     return writer;
   }
+  if (caller->revoked) {
+    writer.status = RevokedStatus(*caller, rpc);
+    return writer;
+  }
   writer.name = caller->name;
   writer.role = caller->role;
   return writer;

@@ -155,7 +155,7 @@ image_size="$(wc -c <"$image_file" | tr -d ' ')"
 step="swarm identities"
 "$IBR_BINARY" swarm init --out "$T/tls/ca" >"$T/swarm.log" 2>&1 || fail "ibr swarm init failed"
 for id in tracker:tracker origin:origin client:viewer; do
-  "$IBR_BINARY" swarm issue --ca "$T/tls/ca" --name "${id%%:*}" --role "${id##*:}" \
+  "$IBR_BINARY" swarm issue --ca "$T/tls/ca" --name "${id%%:*}" --role "${id##*:}" --localhost \
     --out "$T/tls/${id%%:*}" >>"$T/swarm.log" 2>&1 || fail "ibr swarm issue ${id%%:*} failed"
 done
 [ "$(stat -c %a "$T/tls/client/node.key")" = 600 ] || fail "node.key is not 0600"

@@ -76,7 +76,7 @@ class SwarmTest : public ::testing::Test {
                                : name == "viewer"                   ? "viewer"
                                                                     : "peer";
       ASSERT_EQ(RunCommand(absl::StrCat(ibr, " swarm issue --ca ", ca.string(), " --role ", role,
-                                        " --name ", name, " --out ", Id(name).string()))
+                                        " --name ", name, " --localhost --out ", Id(name).string()))
                     .exit_code,
                 0)
           << name;

@@ -40,6 +40,7 @@ namespace fs = std::filesystem;
 
 using ::ibr::testing::IbrBinary;
 using ::ibr::testing::RunCommand;
+using ::ibr::testing::StatusIs;
 using ::ibr::testing::TempDir;
 
 // A TCP port that accepts connections and never answers (the kernel
@@ -96,13 +97,14 @@ class TlsAttacksTest : public ::testing::Test {
              {"viewer", "viewer", "ca"},
              {"mallory", "peer", "ca"},
              {"evil-origin", "origin", "ca"},
+             {"old-tracker", "tracker", "ca"},
              {"impostor", "peer", "rogue-ca"}}) {
       const std::string name_arg = name == "impostor" ? "peer-0" : name;
-      ASSERT_EQ(
-          RunCommand(absl::StrCat(ibr, " swarm issue --ca ", (d / ca).string(), " --role ", role,
-                                  " --name ", name_arg, " --out ", (d / "ids" / name).string()))
-              .exit_code,
-          0)
+      ASSERT_EQ(RunCommand(absl::StrCat(ibr, " swarm issue --ca ", (d / ca).string(), " --role ",
+                                        role, " --name ", name_arg, " --localhost --out ",
+                                        (d / "ids" / name).string()))
+                    .exit_code,
+                0)
           << name;
     }
     auto scene = LoadScene(d / "scene");
@@ -128,11 +130,13 @@ class TlsAttacksTest : public ::testing::Test {
     peer_addresses_.push_back(StartPeer("peer-1", dir_->path() / "shards" / "shard-1"));
   }
 
-  // The tracker on `listen`, its scenes kept in work_/tracker.state.
-  void StartTracker(const std::string& listen) {
+  // The tracker on `listen` with the identity directory `identity` (the
+  // tracker's when empty), its scenes kept in work_/tracker.state.
+  void StartTracker(const std::string& listen, fs::path identity = {}) {
+    if (identity.empty()) identity = Id("tracker");
     fs::remove(work_.path() / "tracker.port");  // a restart's, once it listens
     auto tracker = StartServerProcess(
-        {IbrBinary(), "--tls", Id("tracker").string(), "tracker", "--listen", listen,
+        {IbrBinary(), "--tls", identity.string(), "tracker", "--listen", listen,
          "--announce-interval-ms", "200", "--lease-ttl-ms", "1500", "--max-scenes-per-identity",
          "4", "--state", (work_.path() / "tracker.state").string()},
         work_.path(), "tracker", 10);
@@ -386,6 +390,72 @@ TEST_F(TlsAttacksTest, AServerWithoutATrackersCertificateIsNotBelievedAsTheTrack
   const auto honest = GetSceneFromTracker(tracker_address_, scene_id(), "");
   ASSERT_TRUE(honest.ok()) << honest.status();
   EXPECT_EQ(honest->first, scene_id());
+  ExpectHonestFetchSucceeds();
+}
+
+// Revocation: the identity directory `name`, copied into the test's work
+// directory with the CA's revocation list beside its ca.crt.
+fs::path WithRevocationList(const fs::path& identity, const fs::path& ca, const fs::path& into) {
+  fs::copy(identity, into, fs::copy_options::recursive);
+  fs::copy_file(ca / kCrlFile, into / kCrlFile);
+  return into;
+}
+
+// Certificates revoked with `ibr swarm revoke`: a tracker given the list
+// refuses their writes, a client given it drops a tracker's answer signed by
+// one, and a node whose own certificate is listed does not start; honest
+// fetches go on.
+TEST_F(TlsAttacksTest, RevokedCertificatesAreRefusedWhereverAnIdentityCounts) {
+  ASSERT_TRUE(Announce(*TrackerAs(As("mallory")), "mallory", "127.0.0.1:1").ok());
+  const fs::path ca = dir_->path() / "ca";
+  const auto revoke = RunCommand(absl::StrCat(
+      IbrBinary(), " swarm revoke --ca ", ca.string(), " ",
+      (Id("mallory") / kNodeCertFile).string(), " ", (Id("evil-origin") / kNodeCertFile).string(),
+      " ", (Id("old-tracker") / kNodeCertFile).string()));
+  ASSERT_EQ(revoke.exit_code, 0) << revoke.output;
+  EXPECT_THAT(revoke.output, ::testing::HasSubstr("3 certificate(s) revoked"));
+  tracker_->Signal(SIGKILL);
+  ASSERT_GE(tracker_->Wait(10), 0);
+  ASSERT_NO_FATAL_FAILURE(StartTracker(
+      tracker_address_, WithRevocationList(Id("tracker"), ca, work_.path() / "tracker-id")));
+
+  const grpc::Status announce = Announce(*TrackerAs(As("mallory")), "mallory", "127.0.0.1:1");
+  EXPECT_EQ(announce.error_code(), grpc::StatusCode::UNAUTHENTICATED) << announce.error_message();
+  EXPECT_THAT(announce.error_message(), ::testing::HasSubstr("'mallory' is revoked"));
+  SceneManifest forged = manifest();
+  forged.name = "evil-scene";
+  EXPECT_EQ(Publish(*TrackerAs(As("evil-origin")), forged).error_code(),
+            grpc::StatusCode::UNAUTHENTICATED);
+
+  // A tracker run with a revoked tracker certificate (it has no list) is not
+  // believed by a client that has one.
+  auto rogue = StartServerProcess(
+      {IbrBinary(), "--tls", Id("old-tracker").string(), "tracker", "--listen", "127.0.0.1:0"},
+      work_.path(), "old-tracker", 10);
+  ASSERT_TRUE(rogue.ok()) << rogue.status();
+  const fs::path viewer = WithRevocationList(Id("viewer"), ca, work_.path() / "viewer-id");
+  const auto listed = RunCommand(absl::StrCat(
+      IbrBinary(), " --tls ", viewer.string(), " scenes --tracker 127.0.0.1:", rogue->port));
+  EXPECT_NE(listed.exit_code, 0) << listed.output;
+  EXPECT_THAT(listed.output, ::testing::HasSubstr("'old-tracker' is revoked"));
+
+  // A node whose own certificate is revoked refuses to start, naming it.
+  const fs::path mallory = WithRevocationList(Id("mallory"), ca, work_.path() / "mallory-id");
+  const auto started = RunCommand(
+      absl::StrCat("timeout 20 ", IbrBinary(), " --tls ", mallory.string(), " peer --tracker ",
+                   tracker_address_, " --scene ", (dir_->path() / "scene").string()));
+  EXPECT_NE(started.exit_code, 0);
+  EXPECT_THAT(started.output, ::testing::HasSubstr("the certificate of 'mallory' is revoked"));
+
+  // A list the CA did not sign stops a node too.
+  const fs::path forged_list = work_.path() / "rogue-id";
+  fs::copy(Id("viewer"), forged_list, fs::copy_options::recursive);
+  ASSERT_TRUE(RevokeIdentities(dir_->path() / "rogue-ca", {Id("impostor") / kNodeCertFile}).ok());
+  fs::copy_file(dir_->path() / "rogue-ca" / kCrlFile, forged_list / kCrlFile);
+  EXPECT_THAT(LoadTlsFiles(forged_list).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, "not a revocation list signed by"));
+
+  absl::SleepFor(absl::Seconds(3));  // the peers find the restarted tracker
   ExpectHonestFetchSucceeds();
 }
 

@@ -57,7 +57,8 @@ TEST(Cli, EveryCommandHasHelp) {
                                     "demo",
                                     "swarm",
                                     "swarm init",
-                                    "swarm issue"}) {
+                                    "swarm issue",
+                                    "swarm revoke"}) {
     const auto result = RunIbr("" + command + " --help");
     EXPECT_EQ(result.exit_code, 0) << command << ": " << result.output;
     EXPECT_THAT(result.output, HasSubstr("Usage")) << command;
@@ -89,9 +90,10 @@ TEST(Cli, HelpAllShowsEveryCommandWithItsOptions) {
   auto all = RunIbr("--help-all");
   ASSERT_EQ(all.exit_code, 0) << all.output;
   for (const std::string command :
-       {"scene synth", "scene import", "scene info", "scene depth", "scene shard", "render", "eval",
-        "bench cache", "bench render", "bench transport", "tracker", "peer", "fetch", "scenes",
-        "health", "view", "demo", "swarm init", "swarm issue"}) {
+       {"scene synth", "scene import", "scene info",  "scene depth",  "scene shard",
+        "render",      "eval",         "bench cache", "bench render", "bench transport",
+        "tracker",     "peer",         "fetch",       "scenes",       "health",
+        "view",        "demo",         "swarm init",  "swarm issue",  "swarm revoke"}) {
     EXPECT_THAT(all.output, HasSubstr("==== ibr " + command + " =")) << command;
   }
   // Options of commands two levels down, which CLI11's own --help-all leaves out.
