@@ -12,6 +12,7 @@ add_library(ibr_bench STATIC
   render_bench_contention.cc
   render_bench_summary.cc
   report.cc report.h
+  soak_adversary.cc soak_adversary.h
   soak_bench.cc soak_bench.h
   tracker_bench.cc tracker_bench.h
   transport_bench.cc transport_bench.h

@@ -23,6 +23,7 @@
 #include "absl/strings/strip.h"
 #include "bench/bench_scene.h"
 #include "bench/report.h"
+#include "bench/soak_adversary.h"
 #include "common/fs.h"
 #include "common/identity.h"
 #include "common/process.h"
@@ -111,6 +112,7 @@ class Swarm {
   absl::Status StartOrigin() {
     IBR_ASSIGN_OR_RETURN(ServerProcess server,
                          Start("origin", "origin", PeerArgs("origin", scene_, 0, {"--origin"})));
+    origin_address_ = absl::StrCat("127.0.0.1:", server.port);
     origin_ = std::move(server.process);
     return absl::OkStatus();
   }
@@ -122,9 +124,13 @@ class Swarm {
                          Start(PeerName(k), absl::StrCat(PeerName(k), ".", life),
                                PeerArgs(PeerName(k), shards_ / absl::StrCat("shard-", k),
                                         100 * (k + 1) + life, extra)));
+    peer_addresses_[k] = absl::StrCat("127.0.0.1:", server.port);
     peers_[k] = std::move(server.process);
     return absl::OkStatus();
   }
+  const std::string& origin_address() const { return origin_address_; }
+  // Where shard peer k listened last.
+  const std::string& peer_address(int k) const { return peer_addresses_[k]; }
   ChildProcess* peer(int k) { return peers_[k].get(); }
   void StopPeer(int k) { peers_[k].reset(); }  // SIGKILL
   ChildProcess& tracker_process() { return *tracker_process_; }
@@ -181,9 +187,10 @@ class Swarm {
 
   fs::path ids_, logs_, scene_, shards_;
   std::string ibr_;
-  std::string tracker_;
+  std::string tracker_, origin_address_;
   std::unique_ptr<ChildProcess> tracker_process_, origin_;
   std::unique_ptr<ChildProcess> peers_[kShardPeers];
+  std::string peer_addresses_[kShardPeers];
 };
 
 // Counters shared by the loops.
@@ -202,6 +209,9 @@ struct Counts {
   std::atomic<int64_t> viewer_fetch_failed{0};
   int64_t kills = 0;
   int64_t restart_failures = 0;
+  // Seconds each whole-scene fetch took, of those that got every image.
+  std::mutex mutex;
+  std::vector<double> complete_fetch_s;
 };
 
 // The scene's files, to compare what a fetcher delivers against.
@@ -232,6 +242,7 @@ void FetcherLoop(const std::string& tracker, const SceneManifest& manifest,
   std::vector<int> all(manifest.images.size());
   for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
   while (Clock::now() < end) {
+    const Clock::time_point round_start = Clock::now();
     GrpcFetcherOptions options;
     options.tracker = tracker;
     options.manifest = manifest;
@@ -242,6 +253,10 @@ void FetcherLoop(const std::string& tracker, const SceneManifest& manifest,
       continue;
     }
     const std::vector<absl::StatusOr<FetchedImage>> results = (*fetcher)->FetchAll(all);
+    if (std::all_of(results.begin(), results.end(), [](const auto& r) { return r.ok(); })) {
+      std::lock_guard lock(counts.mutex);
+      counts.complete_fetch_s.push_back(Seconds(Clock::now() - round_start));
+    }
     for (size_t i = 0; i < results.size(); ++i) {
       if (!results[i].ok()) {
         ++counts.fetch_failed;
@@ -318,10 +333,10 @@ struct RssSeries {
 };
 
 absl::Status MakeIdentities(const fs::path& ids) {
-  std::vector<std::pair<std::string, SwarmRole>> names = {{"tracker", SwarmRole::kTracker},
-                                                          {"origin", SwarmRole::kOrigin},
-                                                          {"viewer", SwarmRole::kViewer},
-                                                          {"soak", SwarmRole::kViewer}};
+  std::vector<std::pair<std::string, SwarmRole>> names = {
+      {"tracker", SwarmRole::kTracker}, {"origin", SwarmRole::kOrigin},
+      {"viewer", SwarmRole::kViewer},   {"soak", SwarmRole::kViewer},
+      {"mallory", SwarmRole::kPeer},    {"evil-origin", SwarmRole::kOrigin}};
   for (int k = 0; k < kShardPeers; ++k) names.emplace_back(PeerName(k), SwarmRole::kPeer);
   return IssueSwarmIdentities(ids, names);
 }
@@ -340,7 +355,26 @@ struct Results {
   Counts* counts = nullptr;
   Report* report = nullptr;
   std::vector<RssSeries> rss;
+  const AdversaryTally* adversary = nullptr;  // null: no adversary ran
 };
+
+// The whole-scene fetches: how many got every image, and their times.
+struct FetchFigures {
+  double complete_share = 0;  // of the rounds
+  double p50_s = 0, p99_s = 0;
+};
+FetchFigures FetchFiguresOf(Counts& c) {
+  std::lock_guard lock(c.mutex);
+  FetchFigures f;
+  if (c.fetcher_rounds > 0) {
+    f.complete_share = static_cast<double>(c.complete_fetch_s.size()) / c.fetcher_rounds;
+  }
+  if (!c.complete_fetch_s.empty()) {
+    f.p50_s = Quantile(c.complete_fetch_s, 0.5);
+    f.p99_s = Quantile(c.complete_fetch_s, 0.99);
+  }
+  return f;
+}
 
 // RSS figures of a series: after the start, at the end of the warm-up, at the end.
 struct RssFigures {
@@ -384,6 +418,22 @@ std::string SummaryJson(const Results& r) {
                         c.viewer_runs.load(), c.viewer_failures.load(), c.frames.load(),
                         c.viewer_fetch_failed.load(), c.kills, c.restart_failures,
                         r.report->crashes.size());
+  const FetchFigures fetches = FetchFiguresOf(*r.counts);
+  absl::StrAppendFormat(&json,
+                        "  \"complete_fetch_share\": %.4f,\n  \"complete_fetch_p50_s\": %.3f,\n"
+                        "  \"complete_fetch_p99_s\": %.3f,\n",
+                        fetches.complete_share, fetches.p50_s, fetches.p99_s);
+  if (r.adversary != nullptr) {
+    json += "  \"adversary\": [";
+    bool first = true;
+    for (const auto& [attack, a] : r.adversary->counts()) {
+      absl::StrAppendFormat(&json,
+                            "%s\n    {\"attack\": \"%s\", \"tries\": %d, \"as_expected\": %d}",
+                            first ? "" : ",", attack, a.tries, a.expected);
+      first = false;
+    }
+    json += "\n  ],\n";
+  }
   json += "  \"rss_kib\": [";
   for (size_t i = 0; i < r.rss.size(); ++i) {
     const RssFigures f = FiguresOf(r.rss[i], r.seconds, r.warmup_s);
@@ -430,7 +480,25 @@ std::string SummaryMd(const Results& r) {
   count("frames rendered", c.frames.load());
   with_failed("peer kills (restarts failed)", c.kills, c.restart_failures);
   measures.AddRow({"**crashes**", absl::StrFormat("**%zu**", r.report->crashes.size())});
+  const FetchFigures fetches = FetchFiguresOf(*r.counts);
+  measures.AddRow({"whole-scene fetches that got every image",
+                   absl::StrFormat("%.1f%%", 100 * fetches.complete_share)});
+  measures.AddRow(
+      {"their time, p50 / p99", absl::StrFormat("%.3f s / %.3f s", fetches.p50_s, fetches.p99_s)});
   md += measures.Markdown() + "\n";
+  if (r.adversary != nullptr) {
+    md +=
+        "The adversary (bench/soak_adversary.h), beside the churn, as the peer 'mallory' "
+        "and the origin 'evil-origin' of the swarm's CA, each attack answered as the "
+        "defence answers it or not:\n\n";
+    Table attacks({"attack", "tries", "answered as the defence does", "last other answer"},
+                  {l, right, right, l});
+    for (const auto& [attack, a] : r.adversary->counts()) {
+      attacks.AddRow({attack, absl::StrCat(a.tries), absl::StrCat(a.expected),
+                      a.unexpected.empty() ? "-" : a.unexpected});
+    }
+    md += attacks.Markdown() + "\n";
+  }
   absl::StrAppendFormat(&md,
                         "RSS (KiB; medians of the samples in the first 10%% of the run after "
                         "a warm-up of %.0f s, and in the last 10%%):\n\n",
@@ -448,9 +516,14 @@ std::string SummaryMd(const Results& r) {
   const auto verdict = [](bool met) { return met ? "met" : "NOT met"; };
   absl::StrAppendFormat(&md,
                         "\nGoals: 0 corrupt images delivered: %s; 0 crashes: %s; RSS growth "
-                        "after the warm-up under %.0f%% in every long-lived process: %s.\n",
+                        "after the warm-up under %.0f%% in every long-lived process: %s",
                         verdict(corrupt == 0), verdict(r.report->crashes.empty()),
                         100 * kRssGrowthGoal, verdict(rss_ok));
+  if (r.adversary != nullptr) {
+    absl::StrAppendFormat(&md, "; every attack answered as the defence does: %s",
+                          verdict(r.adversary->unexpected() == 0));
+  }
+  md += ".\n";
   if (!r.report->crashes.empty()) {
     md += "\nCrashes:\n\n";
     for (const std::string& crash : r.report->crashes) md += "- " + crash + "\n";
@@ -562,10 +635,12 @@ absl::Status WriteSoakReport(const fs::path& out, const Results& results) {
   const Counts& counts = *results.counts;
   const int64_t corrupt = (counts.images_delivered - counts.images_identical) +
                           (counts.depth_delivered - counts.depth_identical);
-  if (!results.report->crashes.empty() || corrupt > 0) {
-    return absl::InternalError(
-        absl::StrFormat("soak: %d crashes and %d corrupt files delivered (summary.md lists them)",
-                        results.report->crashes.size(), corrupt));
+  const int64_t attacks = results.adversary != nullptr ? results.adversary->unexpected() : 0;
+  if (!results.report->crashes.empty() || corrupt > 0 || attacks > 0) {
+    return absl::InternalError(absl::StrFormat(
+        "soak: %d crashes, %d corrupt files delivered, %d attacks answered otherwise than "
+        "their defence (summary.md lists them)",
+        results.report->crashes.size(), corrupt, attacks));
   }
   return absl::OkStatus();
 }
@@ -614,6 +689,16 @@ absl::Status RunSoakBench(const SoakBenchOptions& options) {
     loops.emplace_back(ViewerLoop, std::cref(swarm), v, work, options.seed * 1000, last_viewer,
                        std::ref(counts), std::ref(report));
   }
+  AdversaryTally adversary;
+  const AdversaryTargets targets{.tracker = swarm.tracker(),
+                                 .origin = swarm.origin_address(),
+                                 .steady_peer = swarm.peer_address(kSteadyPeer),
+                                 .honest_peer = swarm.peer_address(1),
+                                 .ids = ids,
+                                 .manifest = setup.manifest};
+  if (options.adversary) {
+    loops.emplace_back(AdversaryLoop, std::cref(targets), end, std::ref(adversary));
+  }
 
   // RSS of the processes that live through the whole run, sampled every
   // second by this thread, which also runs the kills.
@@ -642,6 +727,7 @@ absl::Status RunSoakBench(const SoakBenchOptions& options) {
   results.counts = &counts;
   results.report = &report;
   results.rss = std::move(rss);
+  if (options.adversary) results.adversary = &adversary;
   const absl::Status written = WriteSoakReport(out, results);
   swarm_owner.reset();  // the servers go before their files
   std::error_code ignored;

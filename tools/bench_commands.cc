@@ -105,12 +105,17 @@ void AddSoak(CLI::App& bench) {
       "OUT/summary.json, OUT/summary.md (images fetched, corrupt ones delivered, frames\n"
       "rendered, crashes, RSS of the long-lived processes at start, after warm-up and at\n"
       "the end), OUT/rss.csv (t_s,process,rss_kib) and the servers' logs in OUT/logs.\n"
-      "Exits non-zero on a crash or a corrupt file delivered. --quick runs 20 s.");
+      "With --adversary, a misbehaving member of the swarm repeats beside the churn the\n"
+      "attacks docs/security.md holds off (bench/soak_adversary.h), and the summary adds\n"
+      "each attack's tries and answers. Exits non-zero on a crash, a corrupt file delivered\n"
+      "or an attack answered otherwise than by its defence. --quick runs 20 s.");
   AddOutFlag(cmd, &options->out);
   cmd->add_option("--minutes", options->minutes, "How long the faults run")->capture_default_str();
   cmd->add_flag("--quick", options->quick, "20 s on a small scene (smoke test)");
   cmd->add_option("--seed", options->seed, "Seed of the kills, restarts and walks")
       ->capture_default_str();
+  cmd->add_flag("--adversary", options->adversary,
+                "Also run a misbehaving swarm member that repeats the known attacks");
   auto force = std::make_shared<bool>(false);
   AddForceFlag(cmd, force.get());
   cmd->callback([options, force] {

@@ -118,13 +118,24 @@ TEST_F(BenchCommandsTest, RenderQuickWritesItsReport) {
   EXPECT_FALSE(fs::exists(dir_ / "contention-children")) << "the children's outputs are removed";
 }
 
-// The smoke test of `ibr bench soak`: the swarm under kills, drops and a
-// corrupting peer for 20 s; what was delivered is intact and nothing crashed.
+// The smoke test of `ibr bench soak --adversary`: the swarm under kills,
+// drops, a corrupting peer and the adversary's attacks for 20 s; what was
+// delivered is intact, nothing crashed, and every attack met its defence.
 TEST_F(BenchCommandsTest, SoakQuickDeliversOnlyIntactFilesAndWritesItsReport) {
-  const absl::StatusOr<std::string> json = RunQuick("soak", "summary.json");
+  const absl::StatusOr<std::string> json = RunQuick("soak --adversary", "summary.json");
   ASSERT_TRUE(json.ok()) << json.status();
   for (const char* field : {"\"corrupt_delivered\": 0,", "\"crashes\": 0,"}) {
     EXPECT_THAT(*json, HasSubstr(field)) << *json;
+  }
+  EXPECT_THAT(*json, ::testing::ContainsRegex("\"complete_fetch_share\": [01]\\.[0-9]+,"));
+  for (const char* attack :
+       {"replicate-duplicates", "half-open-flood", "fake-holder", "impersonate", "squat-name",
+        "fill-table", "key-injection", "stream-flood", "large-request"}) {
+    // Tried; that each try met its defence is the verdict below (and the
+    // exit status: one that did not fails the run).
+    EXPECT_THAT(*json, ::testing::ContainsRegex(
+                           absl::StrCat("\\{\"attack\": \"", attack, "\", \"tries\": [1-9]")))
+        << attack;
   }
   for (const char* field : {"images_delivered", "frames_rendered", "peer_kills"}) {
     EXPECT_THAT(*json, ::testing::ContainsRegex(absl::StrCat("\"", field, "\": [1-9]"))) << *json;
@@ -143,6 +154,7 @@ TEST_F(BenchCommandsTest, SoakQuickDeliversOnlyIntactFilesAndWritesItsReport) {
   auto summary = ReadFile(dir_ / "summary.md");
   ASSERT_TRUE(summary.ok());
   EXPECT_THAT(*summary, HasSubstr("0 corrupt images delivered: met; 0 crashes: met"));
+  EXPECT_THAT(*summary, HasSubstr("every attack answered as the defence does: met"));
   EXPECT_TRUE(fs::exists(dir_ / "logs" / "tracker.log"));
   EXPECT_FALSE(fs::exists(dir_ / "work")) << "the scene and identities are removed";
 }
