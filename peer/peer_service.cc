@@ -12,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "common/address.h"
 #include "common/status.h"
+#include "proto/raw_unary.h"
 #include "proto/rpc.h"
 
 namespace ibr {
@@ -238,7 +239,8 @@ grpc::ServerWriteReactor<grpc::ByteBuffer>* PeerService::Fetch(grpc::CallbackSer
   return new FetchReactor(&load_, std::move(plan));
 }
 
-grpc::Status PeerService::Holdings(grpc::ServerContext* context, const v1::HoldingsRequest* request,
+grpc::Status PeerService::Holdings(grpc::ServerContextBase* context,
+                                   const v1::HoldingsRequest* request,
                                    v1::HoldingsResponse* response) {
   if (!request->scene_id().empty() && request->scene_id() != store_.scene_id()) {
     VLOG(1) << "Holdings by " << context->peer() << " refused: another scene";
@@ -252,7 +254,7 @@ grpc::Status PeerService::Holdings(grpc::ServerContext* context, const v1::Holdi
   return grpc::Status::OK;
 }
 
-grpc::Status PeerService::Ping(grpc::ServerContext* context, const v1::PingRequest*,
+grpc::Status PeerService::Ping(grpc::ServerContextBase* context, const v1::PingRequest*,
                                v1::PingResponse* response) {
   VLOG(1) << "Ping by " << context->peer();
   if (options_.faults.latency_ms > 0) SleepMs(options_.faults.latency_ms);
@@ -261,7 +263,7 @@ grpc::Status PeerService::Ping(grpc::ServerContext* context, const v1::PingReque
   return grpc::Status::OK;
 }
 
-grpc::Status PeerService::Replicate(grpc::ServerContext* context,
+grpc::Status PeerService::Replicate(grpc::ServerContextBase* context,
                                     const v1::ReplicateRequest* request,
                                     v1::ReplicateResponse* response) {
   auto answer = [&](const grpc::Status& status) {
@@ -313,6 +315,51 @@ grpc::Status PeerService::Replicate(grpc::ServerContext* context,
   if (!fetched.ok()) return answer(ToGrpc(Annotate(fetched.status(), "Replicate")));
   response->set_fetched(*fetched);
   return answer(grpc::Status::OK);
+}
+
+grpc::ServerUnaryReactor* PeerService::Holdings(grpc::CallbackServerContext* context,
+                                                const grpc::ByteBuffer* request,
+                                                grpc::ByteBuffer* response) {
+  return AnswerRaw<v1::HoldingsRequest, v1::HoldingsResponse>(
+      context, request, response, "Holdings",
+      [&](const v1::HoldingsRequest* q, v1::HoldingsResponse* r) {
+        return Holdings(context, q, r);
+      });
+}
+
+grpc::ServerUnaryReactor* PeerService::Ping(grpc::CallbackServerContext* context,
+                                            const grpc::ByteBuffer* request,
+                                            grpc::ByteBuffer* response) {
+  return AnswerRaw<v1::PingRequest, v1::PingResponse>(
+      context, request, response, "Ping",
+      [&](const v1::PingRequest* q, v1::PingResponse* r) { return Ping(context, q, r); });
+}
+
+grpc::ServerUnaryReactor* PeerService::Replicate(grpc::CallbackServerContext* context,
+                                                 const grpc::ByteBuffer* raw,
+                                                 grpc::ByteBuffer* out) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  auto request = std::make_unique<v1::ReplicateRequest>();
+  if (const grpc::Status parsed = ParseRawRequest(raw, "Replicate", request.get()); !parsed.ok()) {
+    reactor->Finish(parsed);
+    return reactor;
+  }
+  if (replicating_.fetch_add(1) >= kMaxReplicates) {
+    replicating_.fetch_sub(1);
+    reactor->Finish(
+        {grpc::StatusCode::RESOURCE_EXHAUSTED,
+         absl::StrCat("Replicate: this peer runs ", kMaxReplicates, " already; ask again later")});
+    return reactor;
+  }
+  // The fetches block: not on gRPC's callback threads. The call, and so
+  // `context` and `out`, lasts until Finish.
+  std::thread([this, context, reactor, out, request = std::move(request)] {
+    v1::ReplicateResponse response;
+    const grpc::Status status = Replicate(context, request.get(), &response);
+    replicating_.fetch_sub(1);
+    FinishRaw(reactor, status, response, out);
+  }).detach();
+  return reactor;
 }
 
 }  // namespace ibr

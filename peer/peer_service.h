@@ -38,23 +38,46 @@ struct PeerServiceOptions {
   std::function<absl::StatusOr<int>(const std::vector<ImageId>&)> replicate;
 };
 
-// The ibr.v1.Peer service over an ImageStore. Fetch is served by the
-// callback API with raw messages: each chunk goes out as a small header (the
-// FetchChunk fields, encoded by hand) and a slice that points into the held
-// image, so the server copies no image byte in user space. To a client it is
-// the FetchChunk stream of peer.proto.
-class PeerService final : public v1::Peer::WithRawCallbackMethod_Fetch<v1::Peer::Service> {
+// Every rpc of ibr.v1.Peer on the callback API, each taking its request as
+// bytes (proto/raw_unary.h: bytes that are no request message are
+// INVALID_ARGUMENT naming it).
+using RawPeerService = v1::Peer::WithRawCallbackMethod_Fetch<
+    v1::Peer::WithRawCallbackMethod_Holdings<v1::Peer::WithRawCallbackMethod_Ping<
+        v1::Peer::WithRawCallbackMethod_Replicate<v1::Peer::Service>>>>;
+
+// The ibr.v1.Peer service over an ImageStore. Fetch sends each chunk as a
+// small header (the FetchChunk fields, encoded by hand) and a slice that
+// points into the held image, so the server copies no image byte in user
+// space; to a client it is the FetchChunk stream of peer.proto. Holdings and
+// Ping are answered on the thread that read them; Replicate, which waits on
+// fetches, on a thread of its own, at most kMaxReplicates at once.
+class PeerService final : public RawPeerService {
  public:
+  static constexpr int kMaxReplicates = 4;
+
   PeerService(ImageStore* store, PeerServiceOptions options);
 
   grpc::ServerWriteReactor<grpc::ByteBuffer>* Fetch(grpc::CallbackServerContext* context,
                                                     const grpc::ByteBuffer* request) override;
-  grpc::Status Holdings(grpc::ServerContext*, const v1::HoldingsRequest* request,
-                        v1::HoldingsResponse* response) override;
-  grpc::Status Ping(grpc::ServerContext*, const v1::PingRequest*,
-                    v1::PingResponse* response) override;
-  grpc::Status Replicate(grpc::ServerContext*, const v1::ReplicateRequest* request,
-                         v1::ReplicateResponse* response) override;
+  // The unary rpcs as plain functions of (context, request, response), which
+  // the raw entry points below, the tests and the fuzzer call.
+  grpc::Status Holdings(grpc::ServerContextBase* context, const v1::HoldingsRequest* request,
+                        v1::HoldingsResponse* response);
+  grpc::Status Ping(grpc::ServerContextBase* context, const v1::PingRequest*,
+                    v1::PingResponse* response);
+  grpc::Status Replicate(grpc::ServerContextBase* context, const v1::ReplicateRequest* request,
+                         v1::ReplicateResponse* response);
+
+  grpc::ServerUnaryReactor* Holdings(grpc::CallbackServerContext* context,
+                                     const grpc::ByteBuffer* request,
+                                     grpc::ByteBuffer* response) override;
+  grpc::ServerUnaryReactor* Ping(grpc::CallbackServerContext* context,
+                                 const grpc::ByteBuffer* request,
+                                 grpc::ByteBuffer* response) override;
+  // One more than kMaxReplicates at once is RESOURCE_EXHAUSTED.
+  grpc::ServerUnaryReactor* Replicate(grpc::CallbackServerContext* context,
+                                      const grpc::ByteBuffer* request,
+                                      grpc::ByteBuffer* response) override;
 
   // Fetch streams being served now.
   uint32_t load() const { return load_.load(); }
@@ -67,6 +90,7 @@ class PeerService final : public v1::Peer::WithRawCallbackMethod_Fetch<v1::Peer:
   ImageStore& store_;
   const PeerServiceOptions options_;
   std::atomic<uint32_t> load_{0};
+  std::atomic<int> replicating_{0};
   std::mutex rng_mutex_;
   std::mt19937_64 rng_;
 };

@@ -1,12 +1,11 @@
 #include "tracker/tracker_service.h"
 
 #include <glog/logging.h>
-#include <grpcpp/support/proto_buffer_reader.h>
-#include <grpcpp/support/proto_buffer_writer.h>
 
 #include "absl/strings/str_cat.h"
 #include "common/address.h"
 #include "common/status.h"
+#include "proto/raw_unary.h"
 #include "proto/rpc.h"
 #include "scene/manifest_proto.h"
 #include "scene/scene.h"
@@ -76,31 +75,17 @@ grpc::Status PeerIdOf(const Writer& writer, const std::string& requested, const 
   return grpc::Status::OK;
 }
 
-// A raw callback rpc's answer, given at once: `raw` parsed as a Request
-// (INVALID_ARGUMENT naming the message where it is not one), `rpc`'s function
-// called, and its Response serialized into `out`.
+// A raw callback rpc's answer, given at once (AnswerRaw): `rpc`'s function
+// called on the parsed request.
 template <typename Request, typename Response>
 grpc::ServerUnaryReactor* Answer(grpc::CallbackServerContext* context, const grpc::ByteBuffer* raw,
                                  grpc::ByteBuffer* out, const char* name, TrackerService* service,
                                  grpc::Status (TrackerService::*rpc)(grpc::ServerContextBase*,
                                                                      const Request*, Response*)) {
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  Request request;
-  grpc::ByteBuffer bytes(*raw);
-  if (!grpc::GenericDeserialize<grpc::ProtoBufferReader, Request>(&bytes, &request).ok()) {
-    reactor->Finish(
-        {grpc::StatusCode::INVALID_ARGUMENT,
-         absl::StrCat(name, ": the request is not an ", Request::descriptor()->full_name())});
-    return reactor;
-  }
-  Response response;
-  grpc::Status status = (service->*rpc)(context, &request, &response);
-  bool own_buffer = false;
-  if (status.ok()) {
-    status = grpc::GenericSerialize<grpc::ProtoBufferWriter, Response>(response, out, &own_buffer);
-  }
-  reactor->Finish(status);
-  return reactor;
+  return AnswerRaw<Request, Response>(context, raw, out, name,
+                                      [&](const Request* request, Response* response) {
+                                        return (service->*rpc)(context, request, response);
+                                      });
 }
 
 }  // namespace

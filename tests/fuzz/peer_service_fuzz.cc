@@ -58,8 +58,10 @@ bool Parse(absl::string_view bytes, const Peer& peer, Request& request) {
   return true;
 }
 
-template <typename Request, typename Response, typename Method>
-void Call(Peer& peer, absl::string_view bytes, Method method) {
+template <typename Request, typename Response>
+void Call(Peer& peer, absl::string_view bytes,
+          grpc::Status (PeerService::*method)(grpc::ServerContextBase*, const Request*,
+                                              Response*)) {
   Request request;
   if (!Parse(bytes, peer, request)) return;
   Response response;

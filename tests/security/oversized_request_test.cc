@@ -10,9 +10,13 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <condition_variable>
 #include <future>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "common/status.h"
@@ -71,7 +75,8 @@ class PeerRequestSizeTest : public ::testing::Test {
         StartServer(builder, "127.0.0.1:0", &port);
     ASSERT_TRUE(server.ok()) << server.status();
     server_ = *std::move(server);
-    stub_ = v1::Peer::NewStub(UnlimitedChannel(port));
+    stub_channel_ = UnlimitedChannel(port);
+    stub_ = v1::Peer::NewStub(stub_channel_);
   }
   void TearDown() override {
     if (server_ != nullptr) server_->Shutdown();
@@ -93,6 +98,7 @@ class PeerRequestSizeTest : public ::testing::Test {
   std::unique_ptr<ImageStore> store_;
   std::unique_ptr<PeerService> service_;
   std::unique_ptr<grpc::Server> server_;
+  std::shared_ptr<grpc::Channel> stub_channel_;
   std::unique_ptr<v1::Peer::Stub> stub_;
 };
 
@@ -117,6 +123,87 @@ TEST_F(PeerRequestSizeTest, ARequestJustOverTheLimitIsRefusedToo) {
   grpc::ClientContext context;
   EXPECT_THAT(FromGrpc(stub_->Replicate(&context, request, &response)),
               StatusIs(absl::StatusCode::kResourceExhausted, ""));
+}
+
+// Bytes that are no protobuf message, to each of a peer's unary rpcs: each
+// is INVALID_ARGUMENT naming the message it expected, and the peer still
+// answers.
+TEST_F(PeerRequestSizeTest, AMalformedRequestIsInvalidArgumentNamingTheMessage) {
+  grpc::GenericStub stub(stub_channel_);
+  for (const char* rpc : {"Holdings", "Ping", "Replicate"}) {
+    const std::string junk = "\xff\xff\xff\xff\x0f\x12\x99 not a message";
+    grpc::Slice slice(junk);
+    grpc::ByteBuffer request(&slice, 1), response;
+    grpc::ClientContext context;
+    std::promise<grpc::Status> done;
+    stub.UnaryCall(&context, absl::StrCat("/ibr.v1.Peer/", rpc), grpc::StubOptions(), &request,
+                   &response, [&](grpc::Status status) { done.set_value(status); });
+    EXPECT_THAT(FromGrpc(done.get_future().get()),
+                StatusIs(absl::StatusCode::kInvalidArgument,
+                         absl::StrCat(rpc, ": the request is not an ibr.v1.", rpc, "Request")));
+  }
+  grpc::ClientContext context;
+  v1::PingResponse pong;
+  ASSERT_TRUE(stub_->Ping(&context, v1::PingRequest(), &pong).ok());
+  EXPECT_EQ(pong.peer_id(), "origin");
+}
+
+// Replicate waits on fetches, each on a thread of its own: a flood of them
+// holds at most PeerService::kMaxReplicates; one more is refused at once.
+TEST(PeerReplicate, AtMostFourRunAtOnceAndOneMoreIsRefused) {
+  TempDir dir;
+  const SceneManifest manifest = WriteTinyScene(dir.path(), 2);
+  absl::StatusOr<std::unique_ptr<ImageStore>> store = ImageStore::Open(dir.path(), true);
+  ASSERT_TRUE(store.ok()) << store.status();
+  std::mutex mutex;
+  std::condition_variable changed;
+  int running = 0;
+  bool release = false;
+  PeerServiceOptions options;
+  options.peer_id = "origin";
+  options.replicate = [&](const std::vector<ImageId>&) -> absl::StatusOr<int> {
+    std::unique_lock lock(mutex);
+    ++running;
+    changed.notify_all();
+    changed.wait(lock, [&] { return release; });
+    return 0;
+  };
+  PeerService service(store->get(), options);
+  grpc::ServerBuilder builder;
+  ConfigureServer(builder, kPeerMaxRequestBytes);
+  builder.RegisterService(&service);
+  int port = 0;
+  absl::StatusOr<std::unique_ptr<grpc::Server>> server = StartServer(builder, "127.0.0.1:0", &port);
+  ASSERT_TRUE(server.ok()) << server.status();
+  auto stub = v1::Peer::NewStub(UnlimitedChannel(port));
+  v1::ReplicateRequest request;
+  request.set_scene_id((*store)->scene_id());
+  std::vector<std::thread> waiting;
+  std::atomic<int> ok{0};
+  for (int k = 0; k < PeerService::kMaxReplicates; ++k) {
+    waiting.emplace_back([&] {
+      grpc::ClientContext context;
+      v1::ReplicateResponse response;
+      ok += stub->Replicate(&context, request, &response).ok();
+    });
+  }
+  {
+    std::unique_lock lock(mutex);
+    ASSERT_TRUE(changed.wait_for(lock, std::chrono::seconds(10),
+                                 [&] { return running == PeerService::kMaxReplicates; }));
+  }
+  grpc::ClientContext context;
+  v1::ReplicateResponse response;
+  EXPECT_THAT(FromGrpc(stub->Replicate(&context, request, &response)),
+              StatusIs(absl::StatusCode::kResourceExhausted, "runs 4 already"));
+  {
+    std::lock_guard lock(mutex);
+    release = true;
+  }
+  changed.notify_all();
+  for (std::thread& t : waiting) t.join();
+  EXPECT_EQ(ok.load(), PeerService::kMaxReplicates);
+  (*server)->Shutdown();
 }
 
 TEST(TrackerRequestSize, ARequestOverTheManifestLimitIsRefusedAndPublishStillWorks) {
