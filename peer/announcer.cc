@@ -31,11 +31,14 @@ absl::StatusOr<std::unique_ptr<Announcer>> Announcer::Start(AnnouncerOptions opt
   }
   // A peer started before its origin finds the scene unknown and may not
   // publish it itself: it waits for the origin, as long as for the tracker.
+  // So does one whose identity is over its announce rate (other processes of
+  // the same identity announcing at once): the rate lets it in shortly.
   const absl::Time give_up = absl::Now() + o.connect_timeout;
   for (bool said = false;; said = true) {
     absl::Status status = announcer->AnnounceOnce();
     if (status.ok()) break;
-    if (!absl::IsFailedPrecondition(status) || absl::Now() + kRetryInterval > give_up) {
+    const bool transient = absl::IsFailedPrecondition(status) || absl::IsResourceExhausted(status);
+    if (!transient || absl::Now() + kRetryInterval > give_up) {
       return Annotate(status, absl::StrCat("tracker ", o.tracker));
     }
     LOG_IF(INFO, !said) << status.message() << "; waiting up to "

@@ -432,6 +432,31 @@ TEST_F(SwarmTest, PeerStartedBeforeItsOriginWaitsForItThenServes) {
   EXPECT_EQ(response.scenes(0).live_peers(), 2u);
 }
 
+// A peer whose identity is over its announce rate when it starts (another
+// process of the same identity announced a burst) waits for the rate, then
+// announces and serves.
+TEST_F(SwarmTest, PeerStartedOverItsAnnounceRateWaitsForIt) {
+  StartTracker(0, {"--announces-per-second", "1"});
+  StartOrigin();
+  absl::StatusOr<TlsFiles> peer_0 = LoadTlsFiles(Id("peer-0"));
+  ASSERT_TRUE(peer_0.ok()) << peer_0.status();
+  auto stub = v1::Tracker::NewStub(MakeChannel(tracker(), ChannelCredentialsFor(&*peer_0)));
+  v1::AnnounceRequest burst;
+  burst.set_scene_id(SceneIdOf(manifest()));
+  burst.set_peer_id("peer-0");
+  burst.set_address("127.0.0.1:1");
+  grpc::Status status;
+  for (int k = 0; k < 10 && status.error_code() != grpc::RESOURCE_EXHAUSTED; ++k) {
+    grpc::ClientContext context;
+    v1::AnnounceResponse response;
+    status = stub->Announce(&context, burst, &response);
+  }
+  ASSERT_EQ(status.error_code(), grpc::RESOURCE_EXHAUSTED) << status.error_message();
+  ChildProcess& peer = StartPeer("peer-0", Shard(0));
+  EXPECT_THAT(peer.log(), ::testing::HasSubstr("announces a second; waiting up to"));
+  EXPECT_TRUE(peer.running()) << peer.log();
+}
+
 TEST_F(SwarmTest, PeerLeavesOnSigtermAndExitsCleanly) {
   StartTracker();
   ChildProcess& origin = StartOrigin();
