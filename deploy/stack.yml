@@ -36,7 +36,8 @@
 #     --tls /tls/viewer health tracker:7700
 #
 # Trust, as in compose: mutual TLS everywhere, and Redis asks for a password (random,
-# written by the `scene` job to /tls/redis/password). The two trackers share the identity
+# written by the `scene` job to /tls/redis/password) on a network of its own with the
+# trackers (`store`). The two trackers share the identity
 # `tracker` (its certificate names the DNS name clients dial). Peers advertise their
 # overlay IP address: a fetcher checks that the holder's certificate carries the peer id
 # the tracker listed, not the address (docs/security.md, "Trust model").
@@ -99,11 +100,13 @@ services:
       restart_policy:
         condition: none
 
-  # With the password the `scene` job wrote (the trackers read it through
-  # IBR_REDIS_PASSWORD_FILE): the viewer shares this network, and without one
-  # anything on it could rewrite the directory.
+  # On the `store` network only, which the trackers join and nothing else does: the
+  # viewer, the peers and whatever attaches to `default` cannot reach it. It asks for
+  # the password the `scene` job wrote too (the trackers read it through
+  # IBR_REDIS_PASSWORD_FILE).
   redis:
     image: ibr-redis:latest
+    networks: [store]
     volumes:
       - tls:/tls:ro
     entrypoint: ["/bin/sh", "-ec", 'until [ -f /tls/redis/password ]; do sleep 1; done;
@@ -120,6 +123,7 @@ services:
   tracker:
     <<: *after-scene
     image: ibr-node:latest
+    networks: [default, store]
     volumes:
       - tls:/tls:ro
     command: ["ibrd", "--tls", "/tls/tracker", "tracker", "--listen", "0.0.0.0:7700",
@@ -212,6 +216,10 @@ networks:
   default:
     driver: overlay
     attachable: true
+  # Redis and the trackers; `internal`: no route out, and not attachable from the host.
+  store:
+    driver: overlay
+    internal: true
 
 volumes:
   scenes:

@@ -90,13 +90,16 @@ void AddTrackerCommand(CLI::App& app) {
       "hold each image. Peers keep a lease by announcing; one that stops is dropped after the\n"
       "lease TTL. Serves ibr.v1.Tracker, grpc.health.v1.Health and reflection. Stops cleanly\n"
       "on SIGTERM or SIGINT. The directory lives in this process (--store memory) or in a\n"
-      "Redis that several trackers share (--store redis://HOST:PORT[/DB] or\n"
-      "unix:///PATH/TO.sock); trackers on one Redis give the same answers.");
+      "Redis that several trackers share (--store redis://HOST:PORT[/DB], rediss:// for\n"
+      "TLS, or unix:///PATH/TO.sock); trackers on one Redis give the same answers.");
   cmd->add_option("--listen", flags->listen, "host:port to listen on (port 0: any free port)")
       ->capture_default_str();
   cmd->add_option("--store", flags->store,
-                  "Where the directory lives: memory, redis://[[USER]:PASSWORD@]HOST:PORT[/DB] "
-                  "or unix:///PATH/TO.sock (Redis must be reachable at start; later outages "
+                  "Where the directory lives: memory, redis://[[USER]:PASSWORD@]HOST:PORT[/DB], "
+                  "the same as rediss:// over TLS (Redis's certificate checked against the "
+                  "swarm's CA of --tls, or the CA file $IBR_REDIS_CA_FILE names, and against "
+                  "HOST; the tracker's certificate shown if Redis asks for one), or "
+                  "unix:///PATH/TO.sock (Redis must be reachable at start; later outages "
                   "answer UNAVAILABLE). A Redis with a password gets the URL's, else "
                   "$IBR_REDIS_PASSWORD's or the contents of the file $IBR_REDIS_PASSWORD_FILE "
                   "names (the user: $IBR_REDIS_USER), which keep it off the command line; no "

@@ -71,20 +71,26 @@ absl::StatusOr<std::unique_ptr<Directory>> OpenDirectory(const std::string& stor
         "--state ", settings.state_file.string(),
         ": only the memory store needs a state file (Redis keeps the directory itself)"));
   }
-  if (absl::StartsWith(store, "redis://") || absl::StartsWith(store, "unix://")) {
+  if (absl::StartsWith(store, "redis://") || absl::StartsWith(store, "rediss://") ||
+      absl::StartsWith(store, "unix://")) {
     IBR_ASSIGN_OR_RETURN(std::unique_ptr<RedisDirectory> redis,
                          RedisDirectory::Open(store, settings, std::move(clock)));
     return std::unique_ptr<Directory>(std::move(redis));
   }
   return absl::InvalidArgumentError(
       absl::StrCat("store '", ClipForMessage(ShownStore(store)),
-                   "': expected memory, redis://HOST:PORT[/DB] or unix:///PATH/TO.sock"));
+                   "': expected memory, redis://HOST:PORT[/DB], rediss://HOST:PORT[/DB] or "
+                   "unix:///PATH/TO.sock"));
 }
 
 std::string ShownStore(const std::string& store) {
   const size_t at = store.rfind('@');
-  if (!absl::StartsWith(store, "redis://") || at == std::string::npos) return store;
-  return absl::StrCat("redis://***", store.substr(at));
+  const size_t scheme = store.find("://");
+  if (!(absl::StartsWith(store, "redis://") || absl::StartsWith(store, "rediss://")) ||
+      at == std::string::npos) {
+    return store;
+  }
+  return absl::StrCat(store.substr(0, scheme + 3), "***", store.substr(at));
 }
 
 }  // namespace ibr

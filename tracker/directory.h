@@ -13,6 +13,7 @@
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
 #include "common/ids.h"
+#include "tracker/redis_tls.h"
 
 namespace ibr {
 
@@ -45,6 +46,11 @@ struct DirectorySettings {
   // manifests) are kept across restarts (MemoryDirectory::Open); empty: not
   // kept.
   std::filesystem::path state_file;
+  // The Redis store over TLS only (rediss://): the CA its certificate must
+  // chain to and the tracker's own certificate, if Redis asks for one. The
+  // tracker fills it from its --tls identity; IBR_REDIS_CA_FILE replaces the
+  // CA (RedisDirectory::Open).
+  RedisTls redis_tls;
 };
 
 enum class PeerRole { kOrigin, kPeer, kViewer };

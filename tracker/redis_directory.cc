@@ -316,14 +316,15 @@ absl::StatusOr<std::unique_ptr<RedisDirectory>> RedisDirectory::Open(const std::
     if (!absl::StartsWith(endpoint.socket_path, "/")) {
       return bad("expected unix:///PATH/TO.sock (an absolute path)");
     }
-  } else if (absl::StartsWith(store, "redis://")) {
-    std::string rest = store.substr(8);
+  } else if (absl::StartsWith(store, "redis://") || absl::StartsWith(store, "rediss://")) {
+    endpoint.tls = absl::StartsWith(store, "rediss://");
+    std::string rest = store.substr(endpoint.tls ? 9 : 8);
     if (const size_t at = rest.rfind('@'); at != std::string::npos) {
       const std::string userinfo = rest.substr(0, at);
       rest = rest.substr(at + 1);
       const size_t colon = userinfo.find(':');
       if (colon == std::string::npos) {
-        return bad("expected redis://[USER]:PASSWORD@HOST:PORT (a ':' before the password)");
+        return bad("expected redis[s]://[USER]:PASSWORD@HOST:PORT (a ':' before the password)");
       }
       endpoint.user = userinfo.substr(0, colon);
       endpoint.password = userinfo.substr(colon + 1);
@@ -338,11 +339,13 @@ absl::StatusOr<std::unique_ptr<RedisDirectory>> RedisDirectory::Open(const std::
     if (colon == std::string::npos || colon == 0 ||
         !absl::SimpleAtoi(rest.substr(colon + 1), &endpoint.port) || endpoint.port < 1 ||
         endpoint.port > 65535) {
-      return bad("expected redis://[[USER]:PASSWORD@]HOST:PORT[/DB]");
+      return bad("expected redis[s]://[[USER]:PASSWORD@]HOST:PORT[/DB]");
     }
     endpoint.host = rest.substr(0, colon);
   } else {
-    return bad("expected redis://HOST:PORT[/DB] or unix:///PATH/TO.sock");
+    return bad(
+        "expected redis://HOST:PORT[/DB], rediss://HOST:PORT[/DB] (TLS) or "
+        "unix:///PATH/TO.sock");
   }
   if (endpoint.password.empty()) {
     if (const char* password = std::getenv("IBR_REDIS_PASSWORD"); password != nullptr) {
@@ -358,6 +361,22 @@ absl::StatusOr<std::unique_ptr<RedisDirectory>> RedisDirectory::Open(const std::
     if (const char* user = std::getenv("IBR_REDIS_USER");
         user != nullptr && !endpoint.password.empty()) {
       endpoint.user = user;
+    }
+  }
+  if (endpoint.tls) {
+    endpoint.tls_files = settings.redis_tls;
+    if (const char* file = std::getenv("IBR_REDIS_CA_FILE"); file != nullptr) {
+      absl::StatusOr<std::string> read = ReadFile(file);
+      if (!read.ok()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("IBR_REDIS_CA_FILE: ", read.status().message()));
+      }
+      endpoint.tls_files.ca_pem = *read;
+    }
+    if (endpoint.tls_files.ca_pem.empty()) {
+      return bad(
+          "rediss:// needs the CA of Redis's certificate: the swarm's (--tls DIR) or "
+          "IBR_REDIS_CA_FILE");
     }
   }
   // hiredis writes with write(2): a Redis that went away must be an error on
@@ -395,10 +414,17 @@ absl::StatusOr<redisContext*> RedisDirectory::Acquire(bool fresh) const {
     }
   }
   const timeval connect_timeout{1, 0};
-  redisContext* context =
-      endpoint_.socket_path.empty()
-          ? redisConnectWithTimeout(endpoint_.host.c_str(), endpoint_.port, connect_timeout)
-          : redisConnectUnixWithTimeout(endpoint_.socket_path.c_str(), connect_timeout);
+  redisContext* context = nullptr;
+  if (endpoint_.tls) {
+    const absl::StatusOr<int> fd =
+        ConnectRedisTls(endpoint_.host, endpoint_.port, endpoint_.tls_files, absl::Seconds(1));
+    if (!fd.ok()) return Unavailable(std::string(fd.status().message()));
+    context = redisConnectFd(*fd);
+  } else if (endpoint_.socket_path.empty()) {
+    context = redisConnectWithTimeout(endpoint_.host.c_str(), endpoint_.port, connect_timeout);
+  } else {
+    context = redisConnectUnixWithTimeout(endpoint_.socket_path.c_str(), connect_timeout);
+  }
   if (context == nullptr || context->err != 0) {
     const std::string why = context ? context->errstr : "out of memory";
     redisFree(context);

@@ -57,8 +57,10 @@ class RedisDirectory final : public Directory {
 
  private:
   struct Endpoint {
-    std::string host;  // with `port`, for redis://
+    std::string host;  // with `port`, for redis:// and rediss://
     int port = 0;
+    bool tls = false;  // rediss://
+    RedisTls tls_files;
     std::string socket_path;  // for unix://
     int db = 0;
     std::string user, password;  // AUTH's; no AUTH when `password` is empty

@@ -16,7 +16,13 @@ constexpr absl::Duration kShutdownGrace = absl::Seconds(2);
 
 absl::StatusOr<std::unique_ptr<TrackerNode>> TrackerNode::Start(const TrackerNodeOptions& options) {
   std::unique_ptr<TrackerNode> node(new TrackerNode());
-  IBR_ASSIGN_OR_RETURN(node->directory_, OpenDirectory(options.store, options.directory));
+  DirectorySettings settings = options.directory;
+  // A Redis over TLS is checked against the swarm's CA, and shown the
+  // tracker's certificate if it asks for one.
+  if (const TlsFiles* tls = ProcessTls(); tls != nullptr) {
+    settings.redis_tls = {tls->ca_pem, tls->cert_pem, tls->key_pem};
+  }
+  IBR_ASSIGN_OR_RETURN(node->directory_, OpenDirectory(options.store, settings));
   node->service_ = std::make_unique<TrackerService>(node->directory_.get());
   IBR_ASSIGN_OR_RETURN(node->server_,
                        RpcServer::Start({.listen = options.listen,

@@ -84,7 +84,8 @@ teardown() {
       # shellcheck disable=SC2086
       docker rm -f $left >/dev/null 2>&1 || true
     fi
-    if [ -z "$left" ] && ! docker network inspect "${stack}_default" >/dev/null 2>&1; then
+    if [ -z "$left" ] && ! docker network inspect "${stack}_default" >/dev/null 2>&1 &&
+      ! docker network inspect "${stack}_store" >/dev/null 2>&1; then
       break
     fi
     sleep 1
@@ -232,6 +233,14 @@ phase_end
 # TLS, as the viewer (its identity is in the stack's `tls` volume).
 timeout "$(bound 60)" docker run --rm --network "${stack}_default" -v "${stack}_tls:/tls:ro" \
   ibr-node:latest --tls /tls/viewer health tracker:7700
+# Redis is not on that network: from it, its name does not even resolve (a reply, PONG
+# or NOAUTH, would mean the viewer could reach the directory's store).
+reply=$(timeout "$(bound 60)" docker run --rm --network "${stack}_default" \
+  --entrypoint redis-cli ibr-redis:latest -h redis -p 6379 ping 2>&1 || true)
+if printf '%s' "$reply" | grep -qE 'PONG|NOAUTH'; then
+  echo "stack_smoke: Redis answers on the network the viewer is on: $reply" >&2
+  exit 1
+fi
 
 # check_view RUN: copies the viewer's /out/view into $work/RUN, which must hold
 # frames.csv (one row per frame) and summary.json, then empties /out for the next run.

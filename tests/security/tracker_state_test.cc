@@ -15,6 +15,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/fs.h"
+#include "common/identity.h"
 #include "proto/rpc.h"
 #include "tests/support/directory_stores.h"
 #include "tests/support/test_support.h"
@@ -216,6 +217,69 @@ TEST(RedisPassword, TheTrackerAuthenticatesAndNoMessageShowsThePassword) {
   EXPECT_THAT(OpenDirectory("redis://s3cret-pw@127.0.0.1:1").status(),
               StatusIs(absl::StatusCode::kInvalidArgument, "redis://***@127.0.0.1:1"));
   EXPECT_EQ(ShownStore("redis://me:pw@host:6379/2"), "redis://***@host:6379/2");
+}
+
+// A Redis over TLS (rediss://): its certificate must chain to the CA the
+// tracker has and name the host it dialled, and Redis takes the tracker's
+// certificate; a Redis with another CA's certificate, or one for another
+// name, is refused, as is rediss:// with no CA to check against.
+TEST(RedisTls, TheTrackerTalksToRedisOverTlsAndChecksItsCertificate) {
+  if (testing::RedisServer::Binary().empty()) GTEST_SKIP() << "redis-server is not installed";
+  testing::TempDir dir;
+  const std::filesystem::path ca = dir.path() / "ca", rogue = dir.path() / "rogue";
+  ASSERT_TRUE(CreateSwarmCa(ca).ok());
+  ASSERT_TRUE(CreateSwarmCa(rogue).ok());
+  auto issue = [&](const std::string& name, const std::filesystem::path& by, bool loopback) {
+    IssueOptions options;
+    options.ca = by;
+    options.name = name;
+    options.loopback = loopback;
+    options.out = dir.path() / name;
+    CHECK(IssueIdentity(options).ok());
+    return options.out;
+  };
+  const std::filesystem::path redis_id = issue("redis", ca, true);
+  const std::filesystem::path tracker = issue("tracker", ca, true);
+  const std::filesystem::path impostor = issue("impostor", rogue, true);
+  const std::filesystem::path elsewhere = issue("elsewhere", ca, false);  // named for no loopback
+  auto redis_with = [&](const std::filesystem::path& id) {
+    return std::make_unique<testing::RedisServer>(
+        "", testing::RedisServer::Tls{id / kNodeCertFile, id / kNodeKeyFile, ca / kCaCertFile});
+  };
+  DirectorySettings settings;
+  settings.redis_tls = {*ReadFile(ca / kCaCertFile), *ReadFile(tracker / kNodeCertFile),
+                        *ReadFile(tracker / kNodeKeyFile)};
+  {
+    auto redis = redis_with(redis_id);
+    const std::string store = absl::StrCat("rediss://127.0.0.1:", redis->tls_port());
+    absl::StatusOr<std::unique_ptr<Directory>> directory = OpenDirectory(store, settings);
+    ASSERT_TRUE(directory.ok()) << directory.status();
+    auto published = (*directory)->Publish("corridor", "manifest", {ImageId(1)}, "", "origin");
+    ASSERT_TRUE(published.ok()) << published.status();
+    // The same Redis, seen through its Unix socket without TLS, holds it.
+    auto plain = OpenDirectory(redis->store());
+    ASSERT_TRUE(plain.ok()) << plain.status();
+    EXPECT_EQ(*(*plain)->GetManifest(*published), "manifest");
+    // Without the tracker's certificate Redis closes the handshake.
+    DirectorySettings anonymous = settings;
+    anonymous.redis_tls.cert_pem.clear();
+    anonymous.redis_tls.key_pem.clear();
+    EXPECT_THAT(OpenDirectory(store, anonymous).status(),
+                StatusIs(absl::StatusCode::kUnavailable, store));
+    // The CA from IBR_REDIS_CA_FILE replaces the swarm's: another CA's fails.
+    setenv("IBR_REDIS_CA_FILE", (rogue / kCaCertFile).c_str(), 1);
+    const absl::Status other_ca = OpenDirectory(store, settings).status();
+    unsetenv("IBR_REDIS_CA_FILE");
+    EXPECT_THAT(other_ca, StatusIs(absl::StatusCode::kUnavailable, "Redis's certificate"));
+    EXPECT_THAT(OpenDirectory(store, DirectorySettings()).status(),
+                StatusIs(absl::StatusCode::kInvalidArgument, "rediss:// needs the CA"));
+  }
+  for (const std::filesystem::path& wrong : {impostor, elsewhere}) {
+    auto redis = redis_with(wrong);
+    const absl::Status status =
+        OpenDirectory(absl::StrCat("rediss://127.0.0.1:", redis->tls_port()), settings).status();
+    EXPECT_THAT(status, StatusIs(absl::StatusCode::kUnavailable, "Redis's certificate")) << wrong;
+  }
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
 #include "tests/support/directory_stores.h"
 
+#include <arpa/inet.h>
 #include <glog/logging.h>
+#include <netinet/in.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <unistd.h>
@@ -30,6 +32,20 @@ bool Accepts(const std::filesystem::path& path) {
   return accepted;
 }
 
+// A TCP port of 127.0.0.1 that nothing listens on now (the kernel's pick).
+int FreeLoopbackPort() {
+  const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  PCHECK(fd >= 0) << "socket";
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t size = sizeof address;
+  PCHECK(bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address) == 0 &&
+         getsockname(fd, reinterpret_cast<sockaddr*>(&address), &size) == 0);
+  close(fd);
+  return ntohs(address.sin_port);
+}
+
 }  // namespace
 
 std::string RedisServer::Binary() {
@@ -42,8 +58,9 @@ std::string RedisServer::Binary() {
   return "";
 }
 
-RedisServer::RedisServer(std::string password)
-    : socket_(dir_ / "redis.sock"), password_(std::move(password)) {
+RedisServer::RedisServer(std::string password, std::optional<Tls> tls)
+    : socket_(dir_ / "redis.sock"), password_(std::move(password)), tls_(std::move(tls)) {
+  if (tls_.has_value()) tls_port_ = FreeLoopbackPort();
   Start();
 }
 
@@ -56,6 +73,11 @@ void RedisServer::Start() {
       binary, "--port",       "0",  "--unixsocket", socket_.string(),    "--save",
       "",     "--appendonly", "no", "--dir",        dir_.path().string()};
   if (!password_.empty()) argv.insert(argv.end(), {"--requirepass", password_});
+  if (tls_.has_value()) {
+    argv.insert(argv.end(), {"--bind", "127.0.0.1", "--tls-port", std::to_string(tls_port_),
+                             "--tls-cert-file", tls_->cert.string(), "--tls-key-file",
+                             tls_->key.string(), "--tls-ca-cert-file", tls_->ca.string()});
+  }
   process_ = std::make_unique<ChildProcess>(argv, dir_ / "redis.log");
   // The socket's file appears at bind(), before redis-server listens on it:
   // until then a connection is refused. Ready is when one is accepted.

@@ -5,6 +5,7 @@
 
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,14 +22,22 @@ class RedisServer {
   // Where redis-server is on PATH; "" if it is not installed.
   static std::string Binary();
 
+  // Redis over TLS too, on a TCP port of loopback: its certificate and key,
+  // and the CA whose certificates it takes from clients (tls-auth-clients).
+  struct Tls {
+    std::filesystem::path cert, key, ca;
+  };
+
   // CHECKs that it starts (within 10 s). With a `password`, Redis asks every
-  // connection for it (requirepass).
-  explicit RedisServer(std::string password = "");
+  // connection for it (requirepass); with `tls`, it also serves TLS
+  // (tls_port).
+  explicit RedisServer(std::string password = "", std::optional<Tls> tls = std::nullopt);
   ~RedisServer();
   RedisServer(const RedisServer&) = delete;
   RedisServer& operator=(const RedisServer&) = delete;
 
   std::string store() const { return "unix://" + socket_.string(); }  // for OpenDirectory
+  int tls_port() const { return tls_port_; }                          // 0 without TLS
   void Stop();
   void Start();  // again, on the same socket, empty
 
@@ -36,6 +45,8 @@ class RedisServer {
   TempDir dir_;
   std::filesystem::path socket_;
   std::string password_;
+  std::optional<Tls> tls_;
+  int tls_port_ = 0;
   std::unique_ptr<ChildProcess> process_;
 };
 
