@@ -32,6 +32,7 @@
 #include "common/status.h"
 #include "peer/grpc_fetcher.h"
 #include "proto/rpc.h"
+#include "proto/rpc_server.h"
 #include "scene/scene.h"
 
 namespace ibr {
@@ -652,6 +653,9 @@ absl::Status RunSoakBench(const SoakBenchOptions& options) {
     return absl::InvalidArgumentError(
         absl::StrCat("--minutes must be in (0, 1440], got ", options.minutes));
   }
+  // The fetchers' RSS is measured as the servers' is, with the same malloc
+  // arenas (the adversary's large requests are made from this process too).
+  PrepareServingProcess();
   const double seconds = options.quick ? 20 : options.minutes * 60;
   const fs::path out = fs::absolute(options.out);
   const fs::path work = out / "work";

@@ -11,6 +11,7 @@
 #include "absl/time/clock.h"
 #include "common/status.h"
 #include "proto/rpc.h"
+#include "proto/rpc_server.h"
 
 namespace ibr {
 namespace {
@@ -44,6 +45,7 @@ absl::StatusOr<std::string> PeerIdOf(const PeerNodeOptions& options) {
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<PeerNode>> PeerNode::Start(const PeerNodeOptions& options) {
+  PrepareServingProcess();  // before any thread allocates
   std::unique_ptr<PeerNode> node(new PeerNode());
   IBR_ASSIGN_OR_RETURN(node->store_,
                        ImageStore::Open(options.scene, /*require_all=*/options.origin));

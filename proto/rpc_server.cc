@@ -4,6 +4,7 @@
 #include <dirent.h>
 #include <glog/logging.h>
 #include <grpcpp/server_builder.h>
+#include <malloc.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <sys/resource.h>
@@ -11,6 +12,7 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <map>
 #include <mutex>
 #include <utility>
@@ -30,17 +32,12 @@ constexpr int kDescriptorReserve = 32;
 // The old server's calls get this long once its successor listens.
 constexpr absl::Duration kRebuildGrace = absl::Seconds(2);
 
-// Raises the soft limit on open descriptors to the hard one, once.
-void RaiseDescriptorLimit() {
-  static std::once_flag once;
-  std::call_once(once, [] {
-    rlimit limit{};
-    if (getrlimit(RLIMIT_NOFILE, &limit) == 0 && limit.rlim_cur < limit.rlim_max) {
-      limit.rlim_cur = limit.rlim_max;
-      setrlimit(RLIMIT_NOFILE, &limit);
-    }
-  });
-}
+// glibc's malloc arenas a serving process keeps (unless MALLOC_ARENA_MAX
+// says otherwise). By default each thread that allocates may get one of its
+// own, up to 8 per core, and memory freed in one is not reused by another:
+// under a stream of large requests and short connections, a tracker's RSS
+// crept up 20% in 10 minutes with the default and 1% with 2.
+constexpr int kMallocArenas = 2;
 
 // The port of `address` (IPv4 or IPv6), its IP as text into `ip`; -1 else.
 int PortOf(const sockaddr_storage& address, std::string* ip) {
@@ -115,8 +112,20 @@ ListenerState ListenersOn(int port) {
   return state;
 }
 
+void PrepareServingProcess() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    rlimit limit{};
+    if (getrlimit(RLIMIT_NOFILE, &limit) == 0 && limit.rlim_cur < limit.rlim_max) {
+      limit.rlim_cur = limit.rlim_max;
+      setrlimit(RLIMIT_NOFILE, &limit);
+    }
+    if (std::getenv("MALLOC_ARENA_MAX") == nullptr) mallopt(M_ARENA_MAX, kMallocArenas);
+  });
+}
+
 absl::StatusOr<std::unique_ptr<RpcServer>> RpcServer::Start(RpcServerOptions options) {
-  RaiseDescriptorLimit();
+  PrepareServingProcess();
   std::unique_ptr<RpcServer> server(new RpcServer(std::move(options)));
   IBR_ASSIGN_OR_RETURN(std::unique_ptr<grpc::Server> built,
                        server->Build(server->options_.listen, &server->port_));

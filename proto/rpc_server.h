@@ -61,12 +61,19 @@ struct ListenerState {
 };
 ListenerState ListenersOn(int port);
 
+// Once per process, for one that serves: raises its soft limit on open
+// descriptors to its hard limit, and caps glibc's malloc arenas at 2 (unless
+// MALLOC_ARENA_MAX is set; by default a thread may get an arena of its own,
+// up to 8 per core, whose free memory no other thread reuses, and a server's
+// RSS creeps up under floods of large requests and short connections). Call
+// before the process starts threads; RpcServer::Start calls it too.
+void PrepareServingProcess();
+
 class RpcServer {
  public:
   // Configures (ConfigureServer) and starts the server as StartServer does,
-  // with the process's identity, and raises the process's soft limit on open
-  // descriptors to its hard limit. UNAVAILABLE or INVALID_ARGUMENT as
-  // StartServer.
+  // with the process's identity, after PrepareServingProcess. UNAVAILABLE or
+  // INVALID_ARGUMENT as StartServer.
   static absl::StatusOr<std::unique_ptr<RpcServer>> Start(RpcServerOptions options);
   ~RpcServer();  // Shutdown(zero)
   RpcServer(const RpcServer&) = delete;

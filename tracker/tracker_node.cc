@@ -5,6 +5,7 @@
 #include "absl/time/clock.h"
 #include "common/status.h"
 #include "proto/rpc.h"
+#include "proto/rpc_server.h"
 
 namespace ibr {
 namespace {
@@ -15,6 +16,7 @@ constexpr absl::Duration kShutdownGrace = absl::Seconds(2);
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<TrackerNode>> TrackerNode::Start(const TrackerNodeOptions& options) {
+  PrepareServingProcess();  // before any thread allocates
   std::unique_ptr<TrackerNode> node(new TrackerNode());
   DirectorySettings settings = options.directory;
   // A Redis over TLS is checked against the swarm's CA, and shown the
