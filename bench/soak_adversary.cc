@@ -61,7 +61,7 @@ std::unique_ptr<grpc::ClientContext> Deadline(double seconds) {
   return context;
 }
 
-// The attacker's side of the swarm: its identities' credentials and stubs.
+// The attacker: the credentials of its identities, and the attacks.
 class Adversary {
  public:
   Adversary(const AdversaryTargets& t, AdversaryTally& tally) : t_(t), tally_(tally) {

@@ -106,9 +106,8 @@ ListenerState ListenersOn(int port) {
     state.accepted.push_back(std::move(connection));
   }
   closedir(dir);
-  std::sort(
-      state.accepted.begin(), state.accepted.end(),
-      [](const AcceptedConnection& a, const AcceptedConnection& b) { return a.inode < b.inode; });
+  std::sort(state.accepted.begin(), state.accepted.end(),
+            [](const AcceptedConnection& a, const AcceptedConnection& b) { return a.fd < b.fd; });
   return state;
 }
 
@@ -187,12 +186,26 @@ void RpcServer::Rebuild(int waiting) {
   old->Shutdown(absl::ToChronoTime(absl::Now() + kRebuildGrace));
 }
 
-void RpcServer::CutConnections(const ListenerState& state) const {
+void RpcServer::CutConnections(const ListenerState& state) {
+  ++checks_;
+  std::map<unsigned long, uint64_t> seen;
+  for (const AcceptedConnection& connection : state.accepted) {
+    const auto it = first_seen_.find(connection.inode);
+    seen[connection.inode] = it != first_seen_.end() ? it->second : checks_;
+  }
+  first_seen_ = std::move(seen);
   // Oldest first: each connection past a cap is one of the newest.
+  std::vector<const AcceptedConnection*> oldest_first;
+  for (const AcceptedConnection& connection : state.accepted) oldest_first.push_back(&connection);
+  std::stable_sort(oldest_first.begin(), oldest_first.end(),
+                   [&](const AcceptedConnection* a, const AcceptedConnection* b) {
+                     return first_seen_[a->inode] < first_seen_[b->inode];
+                   });
   std::map<std::string, int> per_address;
   int kept = 0, cut = 0;
   std::map<std::string, int> cut_from;
-  for (const AcceptedConnection& connection : state.accepted) {
+  for (const AcceptedConnection* next : oldest_first) {
+    const AcceptedConnection& connection = *next;
     int& from_address = per_address[connection.address];
     if (from_address < options_.max_connections_per_address && kept < options_.max_connections) {
       ++from_address;

@@ -16,6 +16,7 @@
 
 #include <grpcpp/server.h>
 
+#include <map>
 #include <memory>
 #include <string>
 #include <thread>
@@ -44,12 +45,12 @@ struct RpcServerOptions {
 
 // What the process's listening TCP sockets on `port` hold: the connections
 // the kernel has completed and nobody has accepted yet, over all of them
-// (IPv4 and IPv6); the connections the process accepted on `port`, oldest
-// first; and how many descriptors the process has open against its soft
+// (IPv4 and IPv6); the connections the process accepted on `port`, by
+// descriptor; and how many descriptors the process has open against its soft
 // limit. `listeners` 0: none listens on `port`.
 struct AcceptedConnection {
   int fd = -1;
-  unsigned long inode = 0;  // the socket's: larger is newer
+  unsigned long inode = 0;  // the socket's, to tell it from a later one on the same fd
   std::string address;      // the client's IP address, as text
 };
 struct ListenerState {
@@ -91,11 +92,19 @@ class RpcServer {
   absl::StatusOr<std::unique_ptr<grpc::Server>> Build(const std::string& listen, int* port) const;
   void Watch();
   void Rebuild(int waiting);
-  // Shuts down the connections of `state` past the options' caps.
-  void CutConnections(const ListenerState& state) const;
+  // Shuts down the connections of `state` past the options' caps, the
+  // newest first: those first seen at a later check, and of those seen at
+  // one check, the later descriptor (the kernel gives the lowest free one, so
+  // connections accepted one after another get rising descriptors). Socket
+  // inodes do not tell: the kernel hands them out in batches per CPU.
+  void CutConnections(const ListenerState& state);
 
   const RpcServerOptions options_;
   int port_ = 0;
+  // The watcher's: the check at which each accepted socket (by inode) was
+  // first seen, and the checks made.
+  std::map<unsigned long, uint64_t> first_seen_;
+  uint64_t checks_ = 0;
   std::thread watcher_;
   mutable absl::Mutex mutex_;
   std::unique_ptr<grpc::Server> server_ ABSL_GUARDED_BY(mutex_);
