@@ -49,6 +49,21 @@ std::shared_ptr<grpc::Channel> UnlimitedChannel(int port) {
                                    grpc::InsecureChannelCredentials(), args);
 }
 
+// How `method` ("/ibr.v1.Service/Rpc") answers bytes that are no protobuf
+// message.
+grpc::Status CallWithJunk(const std::shared_ptr<grpc::Channel>& channel,
+                          const std::string& method) {
+  grpc::GenericStub stub(channel);
+  const std::string junk = "\xff\xff\xff\xff\x0f\x12\x99 not a message";
+  grpc::Slice slice(junk);
+  grpc::ByteBuffer request(&slice, 1), response;
+  grpc::ClientContext context;
+  std::promise<grpc::Status> done;
+  stub.UnaryCall(&context, method, grpc::StubOptions(), &request, &response,
+                 [&](grpc::Status status) { done.set_value(status); });
+  return done.get_future().get();
+}
+
 // `service` on a tracker's server on 127.0.0.1 (`port` gets its port).
 absl::StatusOr<std::unique_ptr<grpc::Server>> ServeTracker(TrackerService& service, int* port) {
   grpc::ServerBuilder builder;
@@ -129,16 +144,8 @@ TEST_F(PeerRequestSizeTest, ARequestJustOverTheLimitIsRefusedToo) {
 // is INVALID_ARGUMENT naming the message it expected, and the peer still
 // answers.
 TEST_F(PeerRequestSizeTest, AMalformedRequestIsInvalidArgumentNamingTheMessage) {
-  grpc::GenericStub stub(stub_channel_);
   for (const char* rpc : {"Holdings", "Ping", "Replicate"}) {
-    const std::string junk = "\xff\xff\xff\xff\x0f\x12\x99 not a message";
-    grpc::Slice slice(junk);
-    grpc::ByteBuffer request(&slice, 1), response;
-    grpc::ClientContext context;
-    std::promise<grpc::Status> done;
-    stub.UnaryCall(&context, absl::StrCat("/ibr.v1.Peer/", rpc), grpc::StubOptions(), &request,
-                   &response, [&](grpc::Status status) { done.set_value(status); });
-    EXPECT_THAT(FromGrpc(done.get_future().get()),
+    EXPECT_THAT(FromGrpc(CallWithJunk(stub_channel_, absl::StrCat("/ibr.v1.Peer/", rpc))),
                 StatusIs(absl::StatusCode::kInvalidArgument,
                          absl::StrCat(rpc, ": the request is not an ibr.v1.", rpc, "Request")));
   }
@@ -249,21 +256,14 @@ TEST(TrackerRequestSize, AMalformedRequestIsInvalidArgumentNamingTheMessage) {
   int port = 0;
   absl::StatusOr<std::unique_ptr<grpc::Server>> server = ServeTracker(service, &port);
   ASSERT_TRUE(server.ok()) << server.status();
-  grpc::GenericStub stub(UnlimitedChannel(port));
+  const std::shared_ptr<grpc::Channel> channel = UnlimitedChannel(port);
   for (const char* rpc :
        {"PublishScene", "GetScene", "Announce", "Leave", "ListScenes", "Locate"}) {
-    const std::string junk = "\xff\xff\xff\xff\x0f\x12\x99 not a message";
-    grpc::Slice slice(junk);
-    grpc::ByteBuffer request(&slice, 1), response;
-    grpc::ClientContext context;
-    std::promise<grpc::Status> done;
-    stub.UnaryCall(&context, absl::StrCat("/ibr.v1.Tracker/", rpc), grpc::StubOptions(), &request,
-                   &response, [&](grpc::Status status) { done.set_value(status); });
-    EXPECT_THAT(FromGrpc(done.get_future().get()),
+    EXPECT_THAT(FromGrpc(CallWithJunk(channel, absl::StrCat("/ibr.v1.Tracker/", rpc))),
                 StatusIs(absl::StatusCode::kInvalidArgument,
                          absl::StrCat(rpc, ": the request is not an ibr.v1.", rpc, "Request")));
   }
-  auto tracker = v1::Tracker::NewStub(UnlimitedChannel(port));
+  auto tracker = v1::Tracker::NewStub(channel);
   grpc::ClientContext context;
   v1::ListScenesResponse listed;
   EXPECT_TRUE(tracker->ListScenes(&context, v1::ListScenesRequest(), &listed).ok());
