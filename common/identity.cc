@@ -102,22 +102,25 @@ absl::StatusOr<std::string> CertPem(X509* cert) {
   return BioString(bio.get());
 }
 
-absl::StatusOr<Cert> ParseCert(absl::string_view pem, const std::string& where) {
+// The first PEM object of `pem` as `read` (OpenSSL's PEM_read_bio_*) reads
+// it; INVALID_ARGUMENT "WHERE: not a PEM WHAT" where there is none.
+template <typename Owned, auto read>
+absl::StatusOr<Owned> ParsePem(absl::string_view pem, const std::string& where,
+                               absl::string_view what) {
   Bio bio(BIO_new_mem_buf(pem.data(), static_cast<int>(pem.size())));
-  Cert cert(PEM_read_bio_X509(bio.get(), nullptr, nullptr, nullptr));
-  if (cert == nullptr) {
-    return absl::InvalidArgumentError(OpenSslError(absl::StrCat(where, ": not a PEM certificate")));
+  Owned object(read(bio.get(), nullptr, nullptr, nullptr));
+  if (object == nullptr) {
+    return absl::InvalidArgumentError(OpenSslError(absl::StrCat(where, ": not a PEM ", what)));
   }
-  return cert;
+  return object;
+}
+
+absl::StatusOr<Cert> ParseCert(absl::string_view pem, const std::string& where) {
+  return ParsePem<Cert, PEM_read_bio_X509>(pem, where, "certificate");
 }
 
 absl::StatusOr<Key> ParseKey(absl::string_view pem, const std::string& where) {
-  Bio bio(BIO_new_mem_buf(pem.data(), static_cast<int>(pem.size())));
-  Key key(PEM_read_bio_PrivateKey(bio.get(), nullptr, nullptr, nullptr));
-  if (key == nullptr) {
-    return absl::InvalidArgumentError(OpenSslError(absl::StrCat(where, ": not a PEM key")));
-  }
-  return key;
+  return ParsePem<Key, PEM_read_bio_PrivateKey>(pem, where, "key");
 }
 
 // A certificate with a random serial, valid from an hour ago (clock skew)
@@ -209,12 +212,7 @@ std::vector<std::string> AltNamesOf(X509* cert) {
 }
 
 absl::StatusOr<Crl> ParseCrl(absl::string_view pem, const std::string& where) {
-  Bio bio(BIO_new_mem_buf(pem.data(), static_cast<int>(pem.size())));
-  Crl crl(PEM_read_bio_X509_CRL(bio.get(), nullptr, nullptr, nullptr));
-  if (crl == nullptr) {
-    return absl::InvalidArgumentError(OpenSslError(absl::StrCat(where, ": not a PEM CRL")));
-  }
-  return crl;
+  return ParsePem<Crl, PEM_read_bio_X509_CRL>(pem, where, "CRL");
 }
 
 // The serials `crl` lists, once its issuer and signature are `ca`'s.
